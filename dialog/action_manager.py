@@ -187,8 +187,9 @@ class ActionManager:
         """A contextualized act of the person (None: not understood) → what to do."""
         if act is None:
             return self._not_understood()
-        self.failures = 0
         k = act.kind
+        if not (k == ActKind.ASSERT_RESEGMENT and self._unseen(act.object)):
+            self.failures = 0
         if k == ActKind.POS_FEEDBACK and not self.last_complete and self.last_question:
             return Decision(to_say=[self.last_question])
         if k == ActKind.ASSERT_RESEGMENT:
@@ -230,6 +231,24 @@ class ActionManager:
         if len(got) == 1:
             return ObjectRef(id=got[0])
         return copy.copy(ref)
+
+    def _unseen(self, ref: ObjectRef | None) -> bool:
+        """A description of the person's (not anaphora, not an id) that fits no segment."""
+        if ref is None or ref.id is not None or not self.segments:
+            return False
+        if ref.color is None and ref.place is None and ref.size is None:
+            return False
+        return not self.resolve(ref)
+
+    def _not_seen(self, ref: ObjectRef) -> Decision:
+        """ "Sorry, I do not see the green segment", then the question again (counted as a
+        failure, so repeated misses end in a graceful give-up)."""
+        self.failures += 1
+        if self.failures > self.config.max_failures:
+            return self._not_understood()
+        said = ObjectRef(color=ref.color, place=ref.place, size=ref.size)
+        again = [self.last_question] if self.last_question is not None else []
+        return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *again])
 
     def _not_understood(self) -> Decision:
         self.failures += 1
@@ -280,7 +299,10 @@ class ActionManager:
                 self.which = (act, cands)
                 self.last_question = ask
                 return Decision(to_say=[ask])
-        # nothing here fits (or cannot be told apart): let the analysis decide
+        if not cands and self._unseen(ref):
+            assert ref is not None
+            return self._not_seen(ref)
+        # cannot be told apart: let the analysis decide
         fwd = copy.copy(act)
         fwd.object = copy.copy(ref)
         return Decision(to_analysis=[fwd])

@@ -78,6 +78,7 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         "Describe": "RobotAct",
         "Acknowledge": "RobotAct",
         "NotUnderstood": "RobotAct",
+        "NotSeen": "RobotAct",
         "GiveUp": "RobotAct",
     }
 )

@@ -404,6 +404,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("Describe", "i see {scene:Count}", user=False),
     _p("Acknowledge", "okay", user=False),
     _p("NotUnderstood", "sorry , i did not understand —", user=False),
+    _p("NotSeen", "sorry , i do not see {object:Object}", user=False),
     _p("GiveUp", "sorry , i will leave it as it is", user=False),
 )
 

@@ -75,6 +75,9 @@ def act_to_concept(act: DialogAct) -> Concept:
             "AskMerge",
             {"a": ref_to_concept(act.objects[0]), "b": ref_to_concept(act.objects[1])},
         )
+    if k == ActKind.NEG_FEEDBACK and act.object is not None and not act.object.is_empty():
+        # a description that fits no segment: "sorry, I do not see a green one"
+        return Concept("NotSeen", {"object": ref_to_concept(act.object)})
     simple = {
         ActKind.REQUEST_HOLD: "Hold",
         ActKind.CONFIRM_SCENE: "Thanks",

@@ -192,3 +192,41 @@ def test_merge_two_segments_named_by_their_shared_colour() -> None:
     assert [o.id for o in t.to_analysis[0].objects] == [4, 5]
     t = s.hear_text("merge the brown one and the blue one")  # no blue: the words go on
     assert [o.color for o in t.to_analysis[0].objects] == ["brown", "blue"]
+
+
+def test_a_description_that_fits_no_segment_is_answered_and_the_question_repeated() -> None:
+    s = DialogSession()
+    segs = [ObjectRef(id=1, color="red", place="leftmost"), ObjectRef(id=2, color="blue")]
+    for u in s.from_analysis(
+        [
+            DialogAct(ActKind.SCENE, objects=segs),
+            DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=1), nobjects=2),
+        ]
+    ):
+        s.delivered(u)
+    t = s.hear_text("no, the green one")
+    assert not t.to_analysis and not t.gave_up
+    assert [u.text for u in t.utterances] == [
+        "Sorry, I do not see the green segment.",
+        "So, should I split the red segment?",
+    ]
+    for u in t.utterances:
+        s.delivered(u)
+    t = s.hear_text("the blue one")  # a description that fits goes on, as an id
+    assert t.to_analysis[0].kind == ActKind.ASSERT_RESEGMENT
+    assert t.to_analysis[0].object == ObjectRef(id=2)
+
+
+def test_repeated_unseen_descriptions_end_in_a_give_up() -> None:
+    s = DialogSession()
+    for u in s.from_analysis(
+        [
+            DialogAct(ActKind.SCENE, objects=[ObjectRef(id=1, color="red")]),
+            DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=1), nobjects=2),
+        ]
+    ):
+        s.delivered(u)
+    gave_up = [
+        s.hear_text(text).gave_up for text in ("the green one", "the purple one", "the pink one")
+    ]
+    assert gave_up == [False, False, True]
