@@ -91,6 +91,11 @@ class SpeechConfig:
         state_grammars: decode against the answers expected after the robot's last act
             (:meth:`SpeechRecognizer.expect`), falling back to the whole grammar when that
             finds nothing.
+        cmn_redecode: when the live cepstral mean moved by more than this (Euclidean,
+            cepstral units) during an utterance — the first utterance of a session, or a
+            new room or microphone — decode the utterance again with the updated mean.
+            The live mean starts from the model's prior, far from a real voice, and a first
+            answer decoded with it is often wrong. 0 turns it off.
     """
 
     beam: float = 1e-48
@@ -102,6 +107,7 @@ class SpeechConfig:
     exclude: tuple[str, ...] = SPEECH_EXCLUDED
     espeak_pronunciations: bool = True
     state_grammars: bool = True
+    cmn_redecode: float = 7.0
 
 
 # The answers expected after each robot act (content phrase types; yes / no always).
@@ -199,6 +205,7 @@ class SpeechRecognizer:
         self._in_utt = False
         self._audio: list[bytes] = []
         self._rng = np.random.default_rng(0)
+        self._cmn_start = np.zeros(0)
 
     def expect(self, act: ActKind | None) -> None:
         """Listen for the answers to the robot act ``act`` (None: any user phrase).
@@ -214,6 +221,7 @@ class SpeechRecognizer:
         """Begin an utterance."""
         if self._decoder.current_search() != self._search:
             self._decoder.activate_search(self._search)
+        self._cmn_start = _cmn(self._decoder.get_cmn(False))
         self._decoder.start_utt()
         self._in_utt = True
         self._audio = []
@@ -251,18 +259,28 @@ class SpeechRecognizer:
         self._decoder.end_utt()
         self._in_utt = False
         words = self._words()
+        cmn = _cmn(self._decoder.get_cmn(True))
+        moved = float(np.linalg.norm(cmn - self._cmn_start)) if len(cmn) else 0.0
+        if 0 < self.config.cmn_redecode < moved and self._audio:
+            log.debug("cepstral mean moved by %.1f: decoding again", moved)
+            words = self._redecode(self._search)
         if not words and self._search != _FULL and self._audio:
-            self._decoder.activate_search(_FULL)
-            self._decoder.start_utt()
-            step = 2 * self.config.chunk_samples
-            data = b"".join(self._audio)
-            for k in range(0, len(data), step):
-                self._decoder.process_raw(data[k : k + step], False, False)
-            self._decoder.end_utt()
-            words = self._words()
+            words = self._redecode(_FULL)
             self._decoder.activate_search(self._search)
         self._audio = []
         return words
+
+    def _redecode(self, search: str) -> list[str]:
+        """Decode the buffered utterance again (same audio, current cepstral mean)."""
+        if self._decoder.current_search() != search:
+            self._decoder.activate_search(search)
+        self._decoder.start_utt()
+        step = 2 * self.config.chunk_samples
+        data = b"".join(self._audio)
+        for k in range(0, len(data), step):
+            self._decoder.process_raw(data[k : k + step], False, False)
+        self._decoder.end_utt()
+        return self._words()
 
     def _words(self) -> list[str]:
         h = self._decoder.hyp()
@@ -282,3 +300,11 @@ class SpeechRecognizer:
     def decode_wav(self, source: str | Path | bytes) -> list[str]:
         """Decode a WAV file (any rate; resampled to 16 kHz)."""
         return self.decode(read_wav(source))
+
+
+def _cmn(text: str) -> np.ndarray:
+    """pocketsphinx's cepstral mean ("40,3,-1,…") as a vector (empty if unreadable)."""
+    try:
+        return np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        return np.zeros(0)

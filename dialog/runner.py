@@ -24,7 +24,7 @@ from bus.acts import ActKind, DialogAct
 from dialog.iu import Edit, Module
 from dialog.recognizer import SAMPLE_RATE_HZ, SpeechRecognizer
 from dialog.session import DialogSession, Turn
-from dialog.speech import Microphone, SpeechOutput, is_speech
+from dialog.speech import is_speech
 from dialog.vocalizer import Utterance
 
 log = logging.getLogger(__name__)
@@ -150,6 +150,26 @@ class TextChannel:
         return session.hear_text(line)
 
 
+PRE_ROLL_CHUNKS = 8
+"""Microphone chunks (~30 ms each) kept from before speech was detected."""
+
+
+class AudioOut(Protocol):
+    """A loudspeaker: :class:`dialog.speech.SpeechOutput` or a recorded stand-in."""
+
+    def start(self, text: str, n_words: int) -> None: ...
+    def playing(self) -> bool: ...
+    def fraction_said(self) -> float: ...
+    def stop(self) -> None: ...
+
+
+class AudioIn(Protocol):
+    """A microphone: :class:`dialog.speech.Microphone` or recordings; ``read`` raises
+    EOFError when a recorded input is over."""
+
+    def read(self) -> bytes: ...
+
+
 class VoiceChannel:
     """espeak-ng out, microphone + pocketsphinx in; speech during playback stops it.
 
@@ -163,8 +183,8 @@ class VoiceChannel:
 
     def __init__(
         self,
-        output: SpeechOutput,
-        mic: Microphone,
+        output: AudioOut,
+        mic: AudioIn,
         recognizer: SpeechRecognizer,
         out: TextIO,
         silence_end_s: float = 0.8,
@@ -182,13 +202,18 @@ class VoiceChannel:
         self.out.flush()
         self.output.start(utterance.text, len(utterance.words))
         loud = 0
+        recent: list[bytes] = []  # the onset of a barge-in, kept for the decoder
         while self.output.playing():
-            chunk = self.mic.read()
+            try:
+                chunk = self.mic.read()
+            except EOFError:
+                break
+            recent = [*recent[-(PRE_ROLL_CHUNKS - 1) :], chunk]
             loud = loud + 1 if is_speech(chunk) else 0
             if loud >= 3:  # ~90 ms of speech: the person is talking over the robot
                 frac = self.output.fraction_said()
                 self.output.stop()
-                self._barged = [chunk]
+                self._barged = recent
                 return int(frac * len(utterance.words))
         return len(utterance.words)
 
@@ -199,9 +224,17 @@ class VoiceChannel:
         t0 = time.monotonic()
         heard = bool(chunks)
         quiet_s = 0.0  # audio time since the last speech chunk
+        before: list[bytes] = []  # quiet just before the speech starts (pre-roll)
         while True:
-            c = self.mic.read()
+            try:
+                c = self.mic.read()
+            except EOFError:
+                if heard:
+                    break
+                return EOF
             if is_speech(c):
+                if not heard:
+                    chunks.extend(before)
                 heard = True
                 quiet_s = 0.0
             else:
@@ -212,6 +245,8 @@ class VoiceChannel:
                     break
             elif time.monotonic() - t0 > timeout_s:
                 return None
+            else:
+                before = [*before[-(PRE_ROLL_CHUNKS - 1) :], c]
         turn = session.hear_audio(chunks)
         self.out.write(f"user: {turn.text}\n")
         return turn

@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     import cv2
 
     from behaviours.commands.segment import overlay, segments_json
-    from dialog.runner import LineSource, TextChannel, VoiceChannel, converse
+    from dialog.runner import LineSource, TextChannel, converse
     from hw.replay import load_frame
     from perception.analysis import SceneAnalysis
     from perception.ranker import load_default
@@ -139,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.input}: no object found on the table; nothing to ask about")
     analysis = SceneAnalysis(seg, load_default().rank)
     speech = None
+    if args.audio_in or args.speech_out is not None:
+        args.voice = True
     if args.voice:
         from dialog.recognizer import SpeechRecognizer
 
@@ -151,10 +153,8 @@ def run(args: argparse.Namespace) -> int:
     result = None
     try:
         if args.voice:
-            from dialog.speech import Microphone, SpeechOutput, Voice
-
             assert speech is not None
-            channel: Any = VoiceChannel(SpeechOutput(Voice()), Microphone(), speech, sys.stdout)
+            channel: Any = _voice_channel(args, speech)
         else:
             delay = args.word_delay if args.word_delay is not None else (0.06 if tty else 0.0)
             channel = TextChannel(sys.stdout, LineSource(sys.stdin), word_delay_s=delay)
@@ -185,6 +185,25 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _voice_channel(args: argparse.Namespace, speech: Any) -> Any:
+    """Loudspeaker + microphone, or the recorded stand-ins of :mod:`dialog.recorded`."""
+    from dialog.runner import VoiceChannel
+    from dialog.speech import Microphone, SpeechOutput, Voice
+
+    if not args.audio_in and args.speech_out is None:
+        return VoiceChannel(SpeechOutput(Voice()), Microphone(), speech, sys.stdout)
+    from dialog.recorded import AudioClock, FileSpeechOutput, RecordedMicrophone, load_recordings
+
+    if not args.audio_in:
+        raise InputError("--speech-out without a microphone: give the answers with --audio-in")
+    barge = frozenset(args.audio_in[i - 1] for i in args.barge_in if 0 < i <= len(args.audio_in))
+    recordings = load_recordings(list(args.audio_in), barge)
+    clock = AudioClock()
+    out = FileSpeechOutput(clock, Voice(), args.speech_out)
+    mic = RecordedMicrophone(recordings, clock, out)
+    return VoiceChannel(out, mic, speech, sys.stdout)
+
+
 def register(sub: Any) -> None:
     """Add the ``ask`` command."""
     p: argparse.ArgumentParser = sub.add_parser(
@@ -197,6 +216,28 @@ def register(sub: Any) -> None:
     p.add_argument("input", type=Path, help="a .pcd file or an RGB-D frame")
     p.add_argument("--out", type=Path, default=Path("ask-out"), help="output folder")
     p.add_argument("--voice", action="store_true", help="speak (espeak-ng) and listen (mic)")
+    p.add_argument(
+        "--audio-in",
+        type=Path,
+        nargs="+",
+        metavar="WAV",
+        help="the person's answers as recordings, one per turn, instead of the microphone "
+        "(implies --voice; each starts after the robot stops talking)",
+    )
+    p.add_argument(
+        "--barge-in",
+        type=int,
+        nargs="+",
+        default=[],
+        metavar="K",
+        help="with --audio-in: the K-th recordings (1-based) start while the robot talks",
+    )
+    p.add_argument(
+        "--speech-out",
+        type=Path,
+        metavar="DIR",
+        help="write the robot's speech as WAV files here instead of playing it",
+    )
     p.add_argument("--log", type=Path, help="write every act as JSON lines to this file")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for an answer")
     p.add_argument(

@@ -1,0 +1,105 @@
+"""``interseg ask --voice`` with recorded answers: the whole spoken chain on a real frame.
+
+The answers are synthesised with espeak-ng and played as the microphone by
+:mod:`dialog.recorded`; skips without espeak-ng or the data.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from behaviours.cli import main
+from bus.errors import InputError
+from dialog.speech import Voice, espeak_available, synthesize
+
+needs_espeak = pytest.mark.skipif(not espeak_available(), reason="espeak-ng not installed")
+
+
+def _answers(tmp: Path, texts: list[str]) -> list[Path]:
+    out = []
+    for k, t in enumerate(texts):
+        p = tmp / f"answer{k + 1}.wav"
+        p.write_bytes(synthesize(t, Voice("en-us", 150)))
+        out.append(p)
+    return out
+
+
+def _frame(data_root: Path) -> Path:
+    frame = data_root / "mosd-learn" / "learn20.pcd"
+    if not frame.exists():
+        pytest.skip(f"{frame} not found")
+    return frame
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_ask_by_voice_from_recorded_answers(data_root: Path, tmp_path: Path) -> None:
+    frame = _frame(data_root)
+    wavs = _answers(tmp_path, ["no there are three objects", "yes", "yes", "yes", "yes"])
+    log = tmp_path / "ask.jsonl"
+    speech = tmp_path / "robot"
+    argv = ["ask", str(frame), "--out", str(tmp_path / "out"), "--log", str(log)]
+    code = main([*argv, "--audio-in", *map(str, wavs), "--speech-out", str(speech)])
+    assert code == 0
+    entries = [json.loads(line) for line in log.read_text().splitlines()]
+    user = [e for e in entries if e["speaker"] == "user"]
+    assert user[0]["text"] == "no there are three objects"
+    assert user[0]["act"] == "AssertScene" and user[0]["args"] == {"nobjects": 3}
+    assert entries[-1] == {**entries[-1], "speaker": "robot", "act": "ConfirmScene"}
+    info = json.loads((tmp_path / "out" / "segments.json").read_text())
+    assert info["dialog"]["confirmed"] is True
+    robot = [e for e in entries if e["speaker"] == "robot"]
+    assert len(sorted(speech.glob("*.wav"))) == len(robot)  # every robot line was spoken
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_a_recorded_barge_in_cuts_the_robot_off(data_root: Path, tmp_path: Path) -> None:
+    frame = _frame(data_root)
+    wavs = _answers(tmp_path, ["no there are three objects", "yes", "yes", "yes"])
+    log = tmp_path / "ask.jsonl"
+    argv = ["ask", str(frame), "--out", str(tmp_path / "out"), "--log", str(log)]
+    assert main([*argv, "--audio-in", *map(str, wavs), "--barge-in", "1"]) == 0
+    entries = [json.loads(line) for line in log.read_text().splitlines()]
+    first = entries[0]
+    assert first["speaker"] == "robot" and first["text"].endswith("…")  # cut off
+    assert entries[1]["speaker"] == "user" and entries[1]["act"] == "AssertScene"
+
+
+@needs_espeak
+def test_recorded_microphone_plays_answers_after_the_robot_then_ends() -> None:
+    from dialog.recorded import AudioClock, FileSpeechOutput, RecordedMicrophone, Recording
+    from dialog.speech import is_speech
+
+    clock = AudioClock()
+    out = FileSpeechOutput(clock)
+    tone = (8000 * np.sin(np.arange(8000) * 0.3)).astype(np.int16)  # 0.5 s, loud
+    mic = RecordedMicrophone([Recording(Path("a.wav"), tone)], clock, out, gap_s=0.2, tail_s=1.0)
+    out.start("hello there", 2)
+    loud_while_playing = []
+    while out.playing():
+        loud_while_playing.append(is_speech(mic.read()))
+    assert loud_while_playing and not any(loud_while_playing)  # the person waits
+    chunks = []
+    with pytest.raises(EOFError):
+        for _ in range(1000):
+            chunks.append(mic.read())
+    loud = [is_speech(c) for c in chunks]
+    first = loud.index(True)
+    assert abs(first * 480 / 16000 - 0.2) < 0.05  # starts gap_s after the robot stopped
+    assert sum(loud) == pytest.approx(8000 / 480, abs=2)
+
+
+def test_a_missing_or_broken_answer_file_is_named(tmp_path: Path) -> None:
+    from dialog.recorded import load_recordings
+
+    with pytest.raises(InputError, match=r"nope\.wav"):
+        load_recordings([tmp_path / "nope.wav"])
+    bad = tmp_path / "bad.wav"
+    bad.write_bytes(b"RIFF0000WAVEjunk")
+    with pytest.raises(InputError, match=r"bad\.wav"):
+        load_recordings([bad])
