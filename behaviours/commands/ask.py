@@ -126,17 +126,17 @@ def run(args: argparse.Namespace) -> int:
 
     from behaviours.commands.segment import overlay, segments_json
     from dialog.runner import LineSource, TextChannel, converse
-    from hw.replay import load_frame
+    from hw.replay import Intrinsics, load_frame
     from perception.analysis import SceneAnalysis
     from perception.ranker import load_default
     from perception.segment import segment_frame
 
-    frame = load_frame(args.input)
+    frame = load_frame(args.input, Intrinsics.parse(args.intrinsics) if args.intrinsics else None)
     t0 = time.perf_counter()
     seg = segment_frame(frame)
     seconds = time.perf_counter() - t0
     if seg.n_segments == 0:
-        raise InputError(f"{args.input}: no object found on the table; nothing to ask about")
+        return _empty_table(args, frame, seg, seconds)
     analysis = SceneAnalysis(seg, load_default().rank)
     speech = None
     if args.audio_in or args.speech_out is not None:
@@ -185,6 +185,29 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _empty_table(args: argparse.Namespace, frame: Any, seg: Segmentation, seconds: float) -> int:
+    """Nothing on the table: say so, write the (empty) results, and end cleanly."""
+    import cv2
+
+    from behaviours.commands.segment import overlay, segments_json
+
+    text = "I do not see any object on the table."
+    print(f"robot: {text}")
+    if args.log is not None:
+        entry = {"t": 0.0, "speaker": "robot", "text": text, "act": "Scene"}
+        args.log.write_text(json.dumps({**entry, "args": {"nobjects": 0}}) + "\n")
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    labels = seg.label_image()
+    cv2.imwrite(str(out / "labels.png"), labels)
+    info = segments_json(seg, seconds, str(args.input))
+    info["dialog"] = {"confirmed": False, "ended": "empty table", "turns": 0, "operations": []}
+    (out / "segments.json").write_text(json.dumps(info, indent=2) + "\n")
+    cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels))
+    print(f"{args.input}: no object on the table → {out / 'segments.json'}")
+    return 0
+
+
 def _voice_channel(args: argparse.Namespace, speech: Any) -> Any:
     """Loudspeaker + microphone, or the recorded stand-ins of :mod:`dialog.recorded`."""
     from dialog.runner import VoiceChannel
@@ -215,6 +238,11 @@ def register(sub: Any) -> None:
     )
     p.add_argument("input", type=Path, help="a .pcd file or an RGB-D frame")
     p.add_argument("--out", type=Path, default=Path("ask-out"), help="output folder")
+    p.add_argument(
+        "--intrinsics",
+        metavar="FX,FY,CX,CY",
+        help="camera intrinsics of an RGB-D frame without intrinsics.json (OCID: 615,615,320,240)",
+    )
     p.add_argument("--voice", action="store_true", help="speak (espeak-ng) and listen (mic)")
     p.add_argument(
         "--audio-in",

@@ -47,3 +47,23 @@ def test_ask_is_registered() -> None:
 
     args = build_parser().parse_args(["ask", "x.pcd", "--voice", "--log", "l.jsonl"])
     assert args.voice and str(args.log) == "l.jsonl"
+
+
+def test_ask_on_an_empty_table_says_so_and_writes_empty_results(
+    data_root: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    frame = data_root / "ocid-easy" / "rgb" / "result_2018-08-24-13-22-52.png"  # empty table
+    if not frame.exists():
+        pytest.skip(f"{frame} not found")
+    monkeypatch.setattr("sys.stdin", io.StringIO(""))
+    out = tmp_path / "out"
+    argv = ["ask", str(frame), "--intrinsics", "615,615,320,240", "--out", str(out)]
+    assert main(argv) == 0
+    assert "robot: I do not see any object on the table." in capsys.readouterr().out
+    info = json.loads((out / "segments.json").read_text())
+    assert info["n_segments"] == 0 and info["dialog"]["ended"] == "empty table"
+    labels = cv2.imread(str(out / "labels.png"), cv2.IMREAD_UNCHANGED)
+    assert labels is not None and not labels.any()
