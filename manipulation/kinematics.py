@@ -339,12 +339,15 @@ class ArmModel:
         T_world_base: (4, 4) float64 pose of the arm base in the world.
         kinematics: the chain.
         q_seed: (7,) IK seed, rad; ``None`` = the chain's ready pose.
+        tcp_reach_m: the TCP stays within this of the shoulder (0.333 m above the base): the
+            Panda's rated reach, which its controller (and the twin) enforces.
     """
 
     arm_id: str
     T_world_base: np.ndarray
     kinematics: PandaKinematics = field(default_factory=PandaKinematics)
     q_seed: np.ndarray | None = None
+    tcp_reach_m: float = 0.845
 
     def __post_init__(self) -> None:
         T = np.asarray(self.T_world_base, dtype=np.float64)
@@ -408,7 +411,8 @@ class ArmModel:
         return self.kinematics.ik(self.to_base(position_world), axis, seed, R_base, restarts)
 
     def roughly_reachable(self, position_world: np.ndarray) -> bool:
-        """A cheap sphere test before IK: the wrist centre within the arm's span of the shoulder.
+        """A cheap sphere test before IK: the TCP within ``tcp_reach_m`` and the wrist centre
+        within the arm's span of the shoulder.
 
         The wrist centre for a down-pointing tool lies above the TCP by the flange + tool length;
         its distance to the shoulder (0.333 m above the base) must not exceed the sum of the
@@ -417,5 +421,7 @@ class ArmModel:
         p = self.to_base(position_world)
         wrist = p + np.array([0.0, 0.0, _FLANGE_D_M + self.kinematics.tool_offset_m])
         shoulder = np.array([0.0, 0.0, 0.333])
+        if np.linalg.norm(p - shoulder) > self.tcp_reach_m:
+            return False
         reach = np.hypot(0.316, 0.0825) + np.hypot(0.384, 0.0825) + 0.088
         return bool(np.linalg.norm(wrist - shoulder) <= reach)

@@ -19,6 +19,7 @@ refused with :class:`PushRefusedError` and its reasons.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -28,6 +29,7 @@ import numpy as np
 
 from bus.errors import InputError, IntersegError
 from bus.messages import CartesianMove
+from manipulation.clearance import ObstacleMap
 from manipulation.kinematics import ArmModel
 
 logger = logging.getLogger(__name__)
@@ -244,8 +246,22 @@ class PushConfig:
         table_margin_m: the pushed object must stay this far inside the table edge.
         image_margin_px: the pushed object must stay this far inside the image.
         direction_step_rad: alternatives to the preferred direction, in steps of this …
-        max_deviation_rad: … up to this far from it.
+        max_deviation_rad: … up to this far from it (π: all the way round the object).
         straight_line_checks: intermediate points of the push checked by IK.
+        hand_half_widths_m: the half widths of ``hand_boxes`` across the push (along the
+            hand's long axis), metres.
+        obstacle_clearance_m: with an obstacle map, the hand keeps this far (horizontally)
+            from other objects where it is lowered and along its push …
+        obstacle_margin_m: … and passes this far above their tops.
+        path_clearance_m: the pushed object's path counts as free when no other object stands
+            within this of its swept footprint.
+        pushable_margin_m: directions after which the object's far side (from the arm) plus
+            this is out of the arm's reach come after the others, so the object can be
+            pushed again.
+        raised_push_heights_m: with an obstacle map, each direction is also tried this much
+            higher (the hand body then passes over low neighbours) …
+        max_push_height_fraction: … but no higher than this fraction of the object's height …
+        min_engagement_m: … and with the finger tips at least this far below its top.
     """
 
     push_distance_m: float = 0.15
@@ -271,8 +287,16 @@ class PushConfig:
     table_margin_m: float = 0.02
     image_margin_px: float = 8.0
     direction_step_rad: float = np.pi / 8
-    max_deviation_rad: float = np.pi / 2
+    max_deviation_rad: float = np.pi
     straight_line_checks: int = 2
+    hand_half_widths_m: tuple[float, ...] = (0.03, 0.105, 0.06)
+    pushable_margin_m: float = 0.08
+    raised_push_heights_m: tuple[float, ...] = (0.015, 0.03)
+    max_push_height_fraction: float = 0.6
+    min_engagement_m: float = 0.015
+    obstacle_clearance_m: float = 0.015
+    obstacle_margin_m: float = 0.01
+    path_clearance_m: float = 0.005
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:
@@ -282,6 +306,11 @@ class PushConfig:
         if not self.approach_force_limit_N > 0:
             raise InputError(
                 f"approach_force_limit_N must be > 0, got {self.approach_force_limit_N}"
+            )
+        if len(self.hand_half_widths_m) != len(self.hand_boxes):
+            raise InputError(
+                f"hand_half_widths_m needs one width per hand box ({len(self.hand_boxes)}), "
+                f"got {len(self.hand_half_widths_m)}"
             )
         if not 0 < self.lower_force_limit_N < self.push_force_limit_N:
             raise InputError(
@@ -355,6 +384,33 @@ def _rotate_xy(d: np.ndarray, angle: float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class _Clearance:
+    """What a push would run into, by the obstacle map (all ``False`` without one).
+
+    Attributes:
+        lowering: the hand lowered beside the object would land on another object.
+        sweep: the hand pushing would run into another object.
+        path: the pushed object would be pushed into another object.
+    """
+
+    lowering: bool = False
+    sweep: bool = False
+    path: bool = False
+
+    def describe(self) -> str:
+        parts = [
+            name
+            for name, bad in (
+                ("the hand would be lowered onto another object", self.lowering),
+                ("the hand would run into another object", self.sweep),
+                ("the object would be pushed into another", self.path),
+            )
+            if bad
+        ]
+        return "; ".join(parts) or "clear"
+
+
+@dataclass(frozen=True)
 class _Geometry:
     direction: np.ndarray
     deviation_rad: float
@@ -363,6 +419,8 @@ class _Geometry:
     end_world: np.ndarray
     object_end_world: np.ndarray
     tilt_rad: float
+    clearance: _Clearance = _Clearance()
+    level: int = 0  # 0: the planned push height, k: the k-th raised one
 
 
 def _directions(preferred: np.ndarray, cfg: PushConfig) -> list[tuple[np.ndarray, float]]:
@@ -371,9 +429,61 @@ def _directions(preferred: np.ndarray, cfg: PushConfig) -> list[tuple[np.ndarray
     while k * cfg.direction_step_rad <= cfg.max_deviation_rad + 1e-9:
         a = k * cfg.direction_step_rad
         out.append((_rotate_xy(preferred, a), a))
-        out.append((_rotate_xy(preferred, -a), a))
+        if a < np.pi - 1e-9:  # the half turn only once
+            out.append((_rotate_xy(preferred, -a), a))
         k += 1
     return out
+
+
+def _hand_samples(cfg: PushConfig, tilt_rad: float) -> np.ndarray:
+    """(M, 3) samples of the hand's volume: (forward along the push, across it, height) from
+    the TCP, about 2 cm apart."""
+    c, s = np.cos(tilt_rad), np.sin(tilt_rad)
+    pts = []
+    for (half, z_min, z_max), width in zip(cfg.hand_boxes, cfg.hand_half_widths_m, strict=True):
+        n_y = max(2, int(np.ceil(2 * width / 0.02)) + 1)
+        for x in np.linspace(-half, half, max(2, int(np.ceil(2 * half / 0.02)) + 1)):
+            for z in np.linspace(z_min, z_max, max(2, int(np.ceil((z_max - z_min) / 0.02)) + 1)):
+                for y in np.linspace(-width, width, n_y):
+                    pts.append((x * c + z * s, y, x * s - z * c))
+    return np.asarray(pts, dtype=np.float64)
+
+
+def _clearance(
+    geo: _Geometry,
+    target: PushTarget,
+    hand: np.ndarray,
+    near: ObstacleMap,
+    touching: ObstacleMap,
+    cfg: PushConfig,
+) -> _Clearance:
+    """Check a push against the obstacle map: ``near`` dilated by the hand's clearance,
+    ``touching`` by the object's."""
+    d = geo.direction[:2]
+    n = np.array([-d[1], d[0]])
+    hand_xy = hand[:, 0:1] * d + hand[:, 1:2] * n
+    z = geo.start_world[2] + hand[:, 2]
+    margin = cfg.obstacle_margin_m
+
+    def hits(offset_xy: np.ndarray, margin_m: float) -> bool:
+        xy = geo.start_world[:2] + hand_xy + offset_xy
+        return bool(np.any(z < near.top_at(xy) + margin_m))
+
+    # Lowered straight down: the hand's volume at the start covers every column it passed.
+    lowering = hits(np.zeros(2), margin)
+    travel = float(np.linalg.norm(geo.end_world[:2] - geo.start_world[:2]))
+    steps = np.linspace(0.0, travel, max(2, int(np.ceil(travel / 0.01)) + 1))[1:]
+    sweep = any(hits(t * d, 0.0) for t in steps)
+    # The object's footprint swept along the push.
+    lo, hi = target.min_world[:2], target.max_world[:2]
+    gx = np.linspace(lo[0], hi[0], max(2, int(np.ceil((hi[0] - lo[0]) / 0.01)) + 1))
+    gy = np.linspace(lo[1], hi[1], max(2, int(np.ceil((hi[1] - lo[1]) / 0.01)) + 1))
+    foot = np.array([[x, y] for x in gx for y in gy])
+    shift = geo.object_end_world[:2] - target.centre_world[:2]
+    path_steps = np.linspace(0.0, 1.0, max(2, int(np.ceil(np.linalg.norm(shift) / 0.01)) + 1))
+    swept = np.vstack([foot + u * shift for u in path_steps])
+    path = bool(np.any(touching.top_at(swept) > touching.table_z_m + cfg.obstacle_margin_m))
+    return _Clearance(lowering, sweep, path)
 
 
 def _hand_points(cfg: PushConfig, tilt_rad: float) -> np.ndarray:
@@ -543,14 +653,61 @@ def hand_orientation_xyzw(
     )
 
 
+def obstacle_map(
+    points_world: np.ndarray, workspace: Workspace, target: PushTarget, cell_m: float = 0.01
+) -> ObstacleMap:
+    """The obstacles for pushing ``target``: the scene points (N, 3) over the table's
+    workspace, the target's own box (and a margin around it) left out."""
+    return ObstacleMap.from_points(
+        points_world,
+        workspace.min_world[:2],
+        workspace.max_world[:2],
+        workspace.table_z_m,
+        target.min_world,
+        target.max_world,
+        cell_m=cell_m,
+    )
+
+
+def hand_points_world(T_world_tcp: np.ndarray, config: PushConfig | None = None) -> np.ndarray:
+    """(M, 3) samples of the hand's volume (``hand_boxes``, about 2 cm apart) at the TCP pose
+    ``T_world_tcp`` (4, 4) of a push orientation (tool x along the push, y across it)."""
+    cfg = config or PushConfig()
+    local = _hand_samples(cfg, 0.0)  # (forward, across, height) = (x, y, -z) in the tool frame
+    tool = np.column_stack([local[:, 0], local[:, 1], -local[:, 2]])
+    T = np.asarray(T_world_tcp, dtype=np.float64)
+    return np.asarray(tool @ T[:3, :3].T + T[:3, 3])
+
+
+def mark_contact(
+    obstacles: ObstacleMap,
+    T_world_tcp: np.ndarray,
+    config: PushConfig | None = None,
+    depth_m: float = 0.04,
+) -> ObstacleMap:
+    """The obstacle map with what the hand met at ``T_world_tcp`` (4, 4): the cells under the
+    hand's lowest parts (within ``depth_m`` of its lowest point) are taken up to their height,
+    so a new plan lowers the hand elsewhere."""
+    pts = hand_points_world(T_world_tcp, config)
+    low = pts[pts[:, 2] <= float(pts[:, 2].min()) + depth_m]
+    return obstacles.with_points(low, radius_m=0.01)
+
+
 def plan_push(
     target: PushTarget,
     arms: Sequence[ArmModel],
     workspace: Workspace,
     camera: CameraModel | None,
     config: PushConfig | None = None,
+    obstacles: ObstacleMap | None = None,
 ) -> PushPlan:
     """Plan a guarded push of ``target`` with the best-placed of ``arms``.
+
+    With an obstacle map, the directions are ranked by what they would run into: first
+    those where the hand is lowered onto free table, then those whose push sweeps the hand
+    past the other objects, then those that push the object into free space; within each,
+    the preferred tilt and the smallest turn from the central point come first. The approach
+    passes above the highest obstacle.
 
     Args:
         target: the object's box, world frame.
@@ -558,6 +715,8 @@ def plan_push(
         workspace: where the hand may go; its x–y extent is the table.
         camera: the camera whose view must keep the object; ``None`` skips the view tests.
         config: planner settings.
+        obstacles: the other objects on the table (see :func:`obstacle_map`); ``None``
+            plans as if the table were otherwise empty.
 
     Returns:
         A :class:`PushPlan` whose every waypoint is inside ``workspace`` and reachable.
@@ -585,6 +744,11 @@ def plan_push(
             f"the approach height {safe_z:.3f} m (object top + clearance) is above the "
             f"workspace top {workspace.max_world[2]:.3f} m"
         )
+    if obstacles is not None:
+        # Above the other objects too, as far as the workspace allows.
+        safe_z = max(
+            safe_z, min(obstacles.highest_m + cfg.approach_clearance_m, workspace.max_world[2])
+        )
     central = (
         workspace.centre_world
         if cfg.central_point_world is None
@@ -601,26 +765,75 @@ def plan_push(
     geometries: list[_Geometry] = []
     tall = float(target.max_world[2]) - push_z > cfg.tilt_above_m
     tilts = (cfg.tilt_rad, 0.0) if tall and cfg.tilt_rad > 0 else (0.0,)
-    for direction, deviation in _directions(preferred, cfg):
-        for tilt in tilts:
-            geo, why = _geometry(
-                target, direction, deviation, workspace, camera, cfg, safe_z, push_z, tilt
-            )
-            if geo is None:
-                angle = np.degrees(np.arctan2(direction[1], direction[0]))
-                reasons.append(f"direction {angle:.0f}°, tilt {np.degrees(tilt):.0f}°: {why}")
-            else:
-                geometries.append(geo)
+    heights = [push_z]
+    if obstacles is not None:
+        # Higher pushes let the hand body pass over low neighbours; the finger tips still
+        # meet the object well below its top and below its middle.
+        cap = min(
+            workspace.table_z_m + cfg.max_push_height_fraction * height,
+            float(target.max_world[2]) - cfg.min_engagement_m + cfg.hand_boxes[0][2],
+        )
+        heights += [push_z + dz for dz in cfg.raised_push_heights_m if push_z + dz <= cap]
+    for level, z in enumerate(heights):
+        for direction, deviation in _directions(preferred, cfg):
+            for tilt in tilts:
+                geo, why = _geometry(
+                    target, direction, deviation, workspace, camera, cfg, safe_z, z, tilt
+                )
+                if geo is None:
+                    if level == 0:
+                        angle = np.degrees(np.arctan2(direction[1], direction[0]))
+                        reasons.append(
+                            f"direction {angle:.0f}°, tilt {np.degrees(tilt):.0f}°: {why}"
+                        )
+                else:
+                    geometries.append(dataclasses.replace(geo, level=level))
     if not geometries:
         shown = reasons[:4] + ([f"… {len(reasons) - 4} more"] if len(reasons) > 4 else [])
         raise PushRefusedError("no push direction keeps the object on the table and in view", shown)
+    if obstacles is not None:
+        near = obstacles.dilated(cfg.obstacle_clearance_m)
+        touching = obstacles.dilated(cfg.path_clearance_m)
+        samples = {t: _hand_samples(cfg, t) for t in tilts}
+        geometries = [
+            dataclasses.replace(
+                g, clearance=_clearance(g, target, samples[g.tilt_rad], near, touching, cfg)
+            )
+            for g in geometries
+        ]
 
     # A tall object is better pushed tilted in another direction than upright in the preferred
     # one (upright, the hand body or the wrist would hit it high and topple it).
-    def rank(g: _Geometry) -> tuple[int, float]:
-        return (0 if g.tilt_rad == tilts[0] else 1, g.deviation_rad)
+    # With obstacles: free lowering first, then a free path for the object, then a free sweep
+    # of the hand; the lowest push height last.
+    reach_probe = float(np.max(target.half_extent_m[:2])) + cfg.pushable_margin_m
+
+    def pushable_after(g: _Geometry) -> bool:
+        """Can the object be pushed again from its far side (from the arm) after this push?"""
+        end = np.array([g.object_end_world[0], g.object_end_world[1], g.start_world[2]])
+        for arm in arms:
+            away = _unit_xy(end - arm.base_world)
+            probe = end if away is None else end + away * reach_probe
+            if arm.roughly_reachable(probe):
+                return True
+        return False
+
+    def rank(g: _Geometry) -> tuple[bool, bool, bool, bool, int, float, int]:
+        k = g.clearance
+        tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
+        return (
+            k.lowering,
+            not pushable_after(g),
+            k.path,
+            k.sweep,
+            tilt_rank,
+            round(g.deviation_rad, 6),
+            g.level,
+        )
 
     geometries.sort(key=rank)
+    if geometries[0].clearance.lowering:
+        logger.info("every push direction lowers the hand onto another object; trying anyway")
     arm_reasons: list[str] = []
     for geo in geometries:
         n = cfg.straight_line_checks
@@ -647,11 +860,12 @@ def plan_push(
                 problem = _verify_path(arm, plan)
                 if problem is None:
                     logger.info(
-                        "push planned with %s: vector %s, deviation %.0f°, tilt %.0f°",
+                        "push planned with %s: vector %s, deviation %.0f°, tilt %.0f°, %s",
                         arm.arm_id,
                         np.round(plan.push_vector_world, 3).tolist(),
                         np.degrees(plan.deviation_rad),
                         np.degrees(plan.tilt_rad),
+                        geo.clearance.describe(),
                     )
                     return plan
                 arm_reasons.append(f"{arm.arm_id}: {problem}")

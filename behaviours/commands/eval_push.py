@@ -32,10 +32,18 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from bus.errors import ConfigError, InputError, IntersegError
-from bus.messages import RgbdFrame
+from bus.messages import MoveStatus, RgbdFrame
 from manipulation.executor import ExecStatus, execute_plan
 from manipulation.kinematics import ArmModel
-from manipulation.planner import CameraModel, PushConfig, PushTarget, Workspace, plan_push
+from manipulation.planner import (
+    CameraModel,
+    PushConfig,
+    PushTarget,
+    Workspace,
+    mark_contact,
+    obstacle_map,
+    plan_push,
+)
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import initial_poses, relocalise_open3d, transform
 from perception.push.descriptor import ObjectModel, learn, recognise
@@ -226,16 +234,20 @@ class _Episode:
         return f if self.args.full_res else halve(f)
 
     def push(self, points_world: np.ndarray, frame: RgbdFrame, table_z: float, k: int = 0) -> str:
-        """Push the points' box; on a contact or refusal try the next central point (3 tries)."""
-        st = self.twin.arm.state()
-        arm = ArmModel.from_state(st.arm_id, st.q[:7], st.T_world_ee)
+        """Push the points' box, the hand kept clear of the other objects seen in ``frame``;
+        after a contact the spot is marked as taken and the push re-planned (3 tries), after
+        a refusal the next central point is tried."""
         ws = Workspace(np.array(WORKSPACE[0]), np.array(WORKSPACE[1]))
         cam = CameraModel(frame.K, frame.T_world_cam, frame.shape[1], frame.shape[0])
         low = points_world.copy()
         low[:, 2] = table_z  # a hypothesis stands on the table
         target = PushTarget.from_points(np.vstack([points_world, low]))
+        cloud = organise(frame)
+        obstacles = obstacle_map(cloud.points_world[cloud.valid], ws, target)
         tries = []
         for i in range(3):
+            st = self.twin.arm.state()
+            arm = ArmModel.from_state(st.arm_id, st.q[:7], st.T_world_ee)
             centre = np.array([*CENTRAL_POINTS[(k + i) % len(CENTRAL_POINTS)], table_z])
             cfg = (
                 PushConfig(
@@ -245,7 +257,7 @@ class _Episode:
                 else PushConfig(central_point_world=centre)
             )
             try:
-                plan = plan_push(target, [arm], ws, cam, cfg)
+                plan = plan_push(target, [arm], ws, cam, cfg, obstacles)
             except IntersegError as exc:
                 tries.append(f"refused: {exc}")
                 continue
@@ -256,6 +268,8 @@ class _Episode:
             tries.append(f"{rep.status.value}: {rep.reason}")
             if rep.status is not ExecStatus.CONTACT:
                 break
+            hit = next(o for _, o in rep.outcomes if o.status is MoveStatus.CONTACT)
+            obstacles = mark_contact(obstacles, hit.T_world_ee, cfg)
             self.twin.arm.home()
         return "; ".join(tries)
 

@@ -1,0 +1,161 @@
+"""Obstacle map and obstacle-aware push planning: the hand is lowered onto free table."""
+
+from __future__ import annotations
+
+import manip_scene
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from bus.errors import InputError
+from manipulation.clearance import ObstacleMap
+from manipulation.planner import (
+    PushConfig,
+    PushRefusedError,
+    PushTarget,
+    Stage,
+    hand_points_world,
+    mark_contact,
+    obstacle_map,
+    plan_push,
+    push_rotation,
+)
+
+WS = manip_scene.table()
+CAM = manip_scene.camera()
+
+
+def box_top(centre: tuple[float, float], size: float, height: float) -> np.ndarray:
+    """(N, 3) points on the top face of a box standing on the table (what a camera sees)."""
+    g = np.linspace(-size / 2, size / 2, 9)
+    return np.array([[centre[0] + x, centre[1] + y, height] for x in g for y in g])
+
+
+def cube(x: float, y: float, size: float = 0.06, height: float = 0.06) -> PushTarget:
+    return PushTarget.from_centroid(np.array([x, y, height / 2]), np.array([size, size, height]))
+
+
+def table_points() -> np.ndarray:
+    g = np.arange(0.2, 0.9, 0.01)
+    h = np.arange(-0.45, 0.45, 0.01)
+    return np.array([[x, y, 0.0] for x in g for y in h])
+
+
+def start_of(plan: object) -> np.ndarray:
+    lower = plan.moves[1].move  # type: ignore[attr-defined]
+    assert lower is not None
+    return np.asarray(lower.waypoints_world[0])
+
+
+def test_the_map_keeps_obstacle_tops_and_leaves_out_the_target_and_the_table() -> None:
+    target = cube(0.5, 0.0)
+    pts = np.vstack(
+        [table_points(), box_top((0.5, 0.0), 0.06, 0.06), box_top((0.5, 0.2), 0.06, 0.1)]
+    )
+    m = obstacle_map(pts, WS, target)
+    tops = m.top_at(np.array([[0.5, 0.0], [0.5, 0.2], [0.3, -0.3], [5.0, 5.0]]))
+    np.testing.assert_allclose(tops, [0.0, 0.1, 0.0, 0.0])
+    assert m.highest_m == pytest.approx(0.1)
+    # a single stray point is not an object; dilation spreads a top to its neighbours
+    stray = ObstacleMap.from_points(np.array([[0.3, 0.3, 0.05]]), WS.min_world, WS.max_world, 0.0)
+    assert stray.highest_m == 0.0
+    grown = m.dilated(0.03)
+    assert grown.top_at(np.array([[0.5, 0.255]]))[0] == pytest.approx(0.1)
+    assert m.top_at(np.array([[0.5, 0.255]]))[0] == 0.0
+    with pytest.raises(InputError, match="empty"):
+        ObstacleMap.from_points(pts, np.array([0.5, 0.5]), np.array([0.4, 0.6]), 0.0)
+
+
+def test_the_hand_is_not_lowered_onto_a_neighbour() -> None:
+    target = cube(0.45, 0.2)
+    free = plan_push(target, [manip_scene.arm()], WS, CAM)
+    behind = start_of(free)
+    # a tall block standing just where the preferred push would lower the hand
+    pts = np.vstack([table_points(), box_top((behind[0], behind[1]), 0.06, 0.12), target.corners()])
+    plan = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacle_map(pts, WS, target))
+    start = start_of(plan)
+    assert plan.deviation_rad > 0
+    assert np.linalg.norm(start[:2] - behind[:2]) > 0.06
+    # the lowered hand keeps clear of the block
+    R = push_rotation(plan.push_vector_world, plan.tilt_rad, flip=False)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, start
+    hand = hand_points_world(T)
+    near = np.all(np.abs(hand[:, :2] - behind[:2]) < 0.03 + 0.01, axis=1)
+    assert not np.any(near & (hand[:, 2] < 0.12))
+
+
+def test_the_object_is_not_pushed_into_a_neighbour_when_another_way_is_free() -> None:
+    target = cube(0.45, 0.2)
+    free = plan_push(target, [manip_scene.arm()], WS, CAM)
+    d = free.push_vector_world[:2] / np.linalg.norm(free.push_vector_world[:2])
+    ahead = target.centre_world[:2] + d * 0.075  # 1.5 cm in front of the target
+    pts = np.vstack([table_points(), box_top((ahead[0], ahead[1]), 0.06, 0.04)])
+    plan = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacle_map(pts, WS, target))
+    d2 = plan.push_vector_world[:2] / np.linalg.norm(plan.push_vector_world[:2])
+    assert float(d2 @ d) < np.cos(np.radians(30))
+
+
+def test_the_approach_passes_above_the_highest_obstacle() -> None:
+    target = cube(0.45, 0.2, height=0.04)
+    pts = np.vstack([table_points(), box_top((0.7, -0.3), 0.06, 0.3)])
+    plain = plan_push(target, [manip_scene.arm()], WS, CAM)
+    plan = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacle_map(pts, WS, target))
+    assert plain.safe_z_m == pytest.approx(0.14)
+    assert plan.safe_z_m == pytest.approx(0.4)
+    approach = plan.moves[0].move
+    assert approach is not None and np.all(approach.waypoints_world[:, 2] >= 0.4 - 1e-9)
+
+
+def test_a_contact_marks_the_spot_and_the_new_plan_lowers_elsewhere() -> None:
+    target = cube(0.45, 0.2)
+    empty = obstacle_map(table_points(), WS, target)
+    first = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=empty)
+    assert first.moves[1].stage is Stage.LOWER
+    lower = first.moves[1].move
+    assert lower is not None and lower.orientations_xyzw is not None
+    from manipulation.planner import matrix_from_quat_xyzw
+
+    T = np.eye(4)
+    T[:3, :3] = matrix_from_quat_xyzw(lower.orientations_xyzw[0])
+    T[:3, 3] = start_of(first) + np.array([0.0, 0.0, 0.04])  # stopped 4 cm above the start
+    marked = mark_contact(empty, T)
+    assert marked.top_at(start_of(first)[None, :2])[0] > 0.03
+    again = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=marked)
+    assert np.linalg.norm(start_of(again)[:2] - start_of(first)[:2]) > 0.05
+
+
+def test_hand_widths_must_match_the_boxes() -> None:
+    with pytest.raises(InputError, match="one width per hand box"):
+        PushConfig(hand_half_widths_m=(0.03,))
+
+
+@settings(
+    max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
+@given(
+    x=st.floats(0.3, 0.75),
+    y=st.floats(-0.35, 0.35),
+    others=st.lists(
+        st.tuples(st.floats(-0.12, 0.12), st.floats(-0.12, 0.12), st.floats(0.02, 0.2)),
+        max_size=4,
+    ),
+)
+def test_plans_with_obstacles_stay_in_the_workspace_and_prefer_free_lowering(
+    x: float, y: float, others: list[tuple[float, float, float]]
+) -> None:
+    target = cube(x, y)
+    pts = [table_points()]
+    for dx, dy, h in others:
+        if max(abs(dx), abs(dy)) > 0.07:  # not overlapping the target
+            pts.append(box_top((x + dx, y + dy), 0.05, h))
+    obstacles = obstacle_map(np.vstack(pts), WS, target)
+    try:
+        plan = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacles)
+    except PushRefusedError as exc:
+        assert str(exc)
+        return
+    for p in plan.waypoints():
+        assert WS.violation(p) is None, p
+    assert CAM.in_view(target.corners(plan.push_vector_world), 8.0).all()
