@@ -42,6 +42,20 @@ class VerifyConfig:
             where the colour leaves the core's colours, degrees.
         core_colour_distance: a colour (normalised RGB) closer than this to one of the core's
             colours belongs to the object's appearance.
+        cut_concave: neighbouring pixels on a concave crease (a valley seen from the camera,
+            sharper than ``max_normal_deg``) are not joined, whatever their colours: where two
+            convex objects touch in view they meet in such a valley, while the edges between
+            an object's own faces are convex.
+        join_convex: a colour foreign to the core is also joined across a convex crease (an
+            object's differently coloured faces), not only across smooth surface.
+        min_part_share: a connected part is kept when it holds at least this share of the core
+            points of the part holding most (0: every part holding a core point).
+        own_needs_shape: pixels of the core's colours, too, are joined only across smooth
+            surface or a convex crease (else: anywhere but across a concave crease).
+        crease_min_bend: a crease is convex / concave when the normalised bend
+            ``(n_a − n_b)·(p_a − p_b)/|p_a − p_b|`` is above this / below its negative …
+        crease_max_along: … and, for a convex one, the pair crosses it: the cosine between the
+            pair and the crease direction is below this.
     """
 
     min_motion_m: float = 0.03
@@ -57,6 +71,12 @@ class VerifyConfig:
     max_jump_m: float = 0.01
     max_normal_deg: float = 30.0
     core_colour_distance: float = 0.04
+    cut_concave: bool = True
+    join_convex: bool = True
+    crease_min_bend: float = 0.15
+    own_needs_shape: bool = False
+    min_part_share: float = 0.2
+    crease_max_along: float = 0.3
 
 
 def mean_displacement(T: np.ndarray, points: np.ndarray) -> float:
@@ -183,18 +203,59 @@ def extend(
     return pool[taken & ~is_seed]
 
 
+def _one_sided(fwd: np.ndarray, bwd: np.ndarray) -> np.ndarray:
+    """Per pixel the shorter of two (…, 3) differences (NaN counts as infinitely long)."""
+    lf = np.nan_to_num(np.linalg.norm(fwd, axis=-1), nan=np.inf)
+    lb = np.nan_to_num(np.linalg.norm(bwd, axis=-1), nan=np.inf)
+    return np.where((lf <= lb)[..., None], fwd, bwd)
+
+
 def pixel_normals(cloud: OrganisedCloud) -> np.ndarray:
-    """(H*W, 3) unit normals from the organised grid (central differences), NaN where unknown."""
+    """(H*W, 3) unit normals from the organised grid, NaN where unknown, towards the camera.
+
+    Each pixel takes, along each image axis, the shorter of the forward and backward
+    difference: at a depth jump or a crease the normal is that of one of the two surfaces,
+    not a blend across them.
+    """
     h, w = cloud.image_shape
     p = cloud.points_world.reshape(h, w, 3)
-    du = np.full_like(p, np.nan)
-    dv = np.full_like(p, np.nan)
-    du[:, 1:-1] = p[:, 2:] - p[:, :-2]
-    dv[1:-1, :] = p[2:, :] - p[:-2, :]
-    n = np.cross(du, dv)
+    fu = np.full_like(p, np.nan)
+    fv = np.full_like(p, np.nan)
+    fu[:, :-1] = p[:, 1:] - p[:, :-1]
+    fv[:-1, :] = p[1:, :] - p[:-1, :]
+    bu = np.full_like(p, np.nan)
+    bv = np.full_like(p, np.nan)
+    bu[:, 1:] = fu[:, :-1]
+    bv[1:, :] = fv[:-1, :]
+    n = np.cross(_one_sided(fu, bu), _one_sided(fv, bv))
     with np.errstate(invalid="ignore", divide="ignore"):
         n /= np.linalg.norm(n, axis=2, keepdims=True)
-    return np.asarray(n.reshape(-1, 3))
+    n = n.reshape(-1, 3)
+    away = np.einsum("ij,ij->i", n, cloud.points_world - cloud.T_world_cam[:3, 3]) > 0
+    n[away] *= -1.0
+    return np.asarray(n)
+
+
+def _creases(
+    n_a: np.ndarray, n_b: np.ndarray, dp: np.ndarray, config: VerifyConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """(E,) bool each: the pairs on a convex (ridge) and on a concave (valley) crease.
+
+    With normals towards the camera, ``(n_a − n_b)·(p_a − p_b)`` is positive on a ridge and
+    negative in a valley (as in LCCP, Christoph Stein et al. 2014). A ridge also has to be
+    crossed: the pair must not run along the crease direction ``n_a × n_b`` (where two
+    objects meet at a point, the pairs around it bend either way).
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        length = np.linalg.norm(dp, axis=1)
+        bend = np.einsum("ij,ij->i", n_a - n_b, dp) / length
+        edge = np.cross(n_a, n_b)
+        along = np.abs(np.einsum("ij,ij->i", edge, dp)) / (np.linalg.norm(edge, axis=1) * length)
+    bend = np.nan_to_num(bend, nan=0.0)
+    along = np.nan_to_num(along, nan=1.0)
+    convex = (bend > config.crease_min_bend) & (along < config.crease_max_along)
+    concave = bend < -config.crease_min_bend
+    return convex, concave
 
 
 def connected_extension(
@@ -260,10 +321,21 @@ def connected_extension(
         b = r2[ok] * w + c2[ok]
         ok2 = node_id[b] >= 0
         a, b = a[ok2], b[ok2]
-        near = np.linalg.norm(pts[a] - pts[b], axis=1) < config.max_jump_m
-        cos = np.abs(np.einsum("ij,ij->i", normals[a], normals[b]))
-        smooth = np.nan_to_num(cos, nan=0.0) >= cos_max
-        join = near & ((own[a] & own[b]) | smooth)
+        dp = pts[a] - pts[b]
+        near = np.linalg.norm(dp, axis=1) < config.max_jump_m
+        cos = np.einsum("ij,ij->i", normals[a], normals[b])
+        known = np.isfinite(cos)
+        smooth = known & (np.nan_to_num(cos, nan=0.0) >= cos_max)
+        convex, concave = _creases(normals[a], normals[b], dp, config)
+        convex &= known & ~smooth
+        concave &= known & ~smooth
+        same = own[a] & own[b]
+        if config.own_needs_shape:
+            same &= ~known | smooth | convex
+        elif config.cut_concave:
+            same &= ~concave
+        across = smooth | convex if config.join_convex else smooth
+        join = near & (same | across)
         src.append(node_id[a[join]])
         dst.append(node_id[b[join]])
     i = np.concatenate(src)
@@ -271,7 +343,10 @@ def connected_extension(
     graph = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(len(nodes), len(nodes)))
     _, comp = connected_components(graph, directed=False)
     core = np.intersect1d(core_index, nodes)
-    keep_comp = np.unique(comp[node_id[core]]) if len(core) else np.unique(comp[node_id[seeds]])
+    held, count = np.unique(comp[node_id[core if len(core) else seeds]], return_counts=True)
+    # a part holding only a few stray core points (a neighbour the hypothesis reached into)
+    # is not the object
+    keep_comp = held[count >= config.min_part_share * count.max()]
     kept = np.isin(comp, keep_comp)
     # no farther than the 3-D growth would reach from the kept seeds
     kept_seeds = seeds[kept[node_id[seeds]]]
