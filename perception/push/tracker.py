@@ -25,7 +25,14 @@ from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.push.change import ChangeConfig, ChangeResult, detect_change
 from perception.push.cloud import OrganisedCloud, fit_support_plane, organise
-from perception.push.colour_icp import ColourTree, IcpConfig, evaluate, relocalise, transform
+from perception.push.colour_icp import (
+    ColourTree,
+    IcpConfig,
+    colour_scale,
+    evaluate,
+    relocalise,
+    transform,
+)
 from perception.push.hypotheses import HypothesisConfig, generate_hypotheses, hypothesis_from_pixels
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 from perception.push.verify import (
@@ -62,6 +69,8 @@ class TrackerConfig:
             is not analysed separately.
         min_width_m: new hypotheses thinner than this (second principal extent) are slivers
             of change along an object's edge, not objects, metres.
+        split_k: cluster-count range of x-means splitting a followed hypothesis that no longer
+            moved as one.
         seed: random seed.
     """
 
@@ -76,6 +85,7 @@ class TrackerConfig:
     max_analysed: int = 12
     max_overlap: float = 0.7
     min_width_m: float = 0.02
+    split_k: tuple[int, int] = (2, 3)
     seed: int = 0
 
 
@@ -235,7 +245,10 @@ class PushTracker:
         pool = change.changed_after & above_a
         t_rel = 0.0
         t_ver = 0.0
-        for hyp in candidates:
+        queue = list(candidates)
+        split = False
+        while queue:
+            hyp = queue.pop(0)
             ts = time.perf_counter()
             reloc = relocalise(
                 hyp.points_world,
@@ -258,6 +271,12 @@ class PushTracker:
             outcome.seconds = time.perf_counter() - ts
             t_ver += time.perf_counter() - tv
             outcomes.append(outcome)
+            if tracking and not split and hyp is self._tracked[0] and not outcome.accepted:
+                # the followed hypothesis no longer moves as one: it held two objects that
+                # moved alike until now; its parts are relocalised on their own (the
+                # hypothesis then follows the part that matches, paper §IV-B)
+                split = True
+                queue = self._parts(hyp, before) + queue
         timings["relocalise"] = t_rel
         timings["verify"] = t_ver
 
@@ -364,6 +383,37 @@ class PushTracker:
         out = _dedupe(base, cfg.max_overlap)[: cfg.max_analysed]
         pushed = [h for h in self._initial if h.id == pushed_id and h not in out]
         return pushed + out  # the pushed hypothesis is always analysed
+
+    def _parts(self, hyp: Hypothesis, before: OrganisedCloud) -> list[Hypothesis]:
+        """The followed hypothesis split by x-means in position + colour (largest first)."""
+        cfg = self.config
+        if len(hyp) < 2 * cfg.verify.min_points or hyp.core is None:
+            return []
+        feats = np.hstack(
+            [
+                hyp.points_world,
+                colour_scale(cfg.icp.colour_weight_m) * hyp.chroma.astype(np.float64),
+            ]
+        )
+        labels = xmeans(feats, cfg.split_k[0], cfg.split_k[1], seed=cfg.seed)
+        parts = []
+        for lab in np.unique(labels):
+            sel = labels == lab
+            if sel.sum() < cfg.verify.min_points or sel.all():
+                continue
+            part = hypothesis_from_pixels(
+                before,
+                hyp.pixel_index[sel],
+                "part",
+                self._new_id(),
+                hyp.confirmations[sel],
+            )
+            part.pushes_moved = hyp.pushes_moved
+            part.core = hyp.core[sel]
+            part.core_chroma = hyp.core_chroma
+            parts.append(part)
+        parts.sort(key=len, reverse=True)
+        return parts
 
     def _regions(
         self, after: OrganisedCloud, mask: np.ndarray

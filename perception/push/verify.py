@@ -48,10 +48,11 @@ class VerifyConfig:
             an object's own faces are convex.
         join_convex: a colour foreign to the core is also joined across a convex crease (an
             object's differently coloured faces), not only across smooth surface.
+        min_foreign_enclosure: a part of colours foreign to the core, joined to the object
+            only across smooth surface, is kept when at least this share of its outline borders
+            on the object's own colours (0: always kept).
         min_part_share: a connected part is kept when it holds at least this share of the core
             points of the part holding most (0: every part holding a core point).
-        own_needs_shape: pixels of the core's colours, too, are joined only across smooth
-            surface or a convex crease (else: anywhere but across a concave crease).
         crease_min_bend: a crease is convex / concave when the normalised bend
             ``(n_a − n_b)·(p_a − p_b)/|p_a − p_b|`` is above this / below its negative …
         crease_max_along: … and, for a convex one, the pair crosses it: the cosine between the
@@ -74,9 +75,9 @@ class VerifyConfig:
     cut_concave: bool = True
     join_convex: bool = True
     crease_min_bend: float = 0.15
-    own_needs_shape: bool = False
     min_part_share: float = 0.2
     crease_max_along: float = 0.3
+    min_foreign_enclosure: float = 0.5
 
 
 def mean_displacement(T: np.ndarray, points: np.ndarray) -> float:
@@ -258,6 +259,78 @@ def _creases(
     return convex, concave
 
 
+def _unenclosed_foreign(
+    nodes: np.ndarray,
+    i: np.ndarray,
+    j: np.ndarray,
+    ridge: np.ndarray,
+    own: np.ndarray,
+    image_shape: tuple[int, int],
+    min_enclosure: float,
+) -> np.ndarray:
+    """(N,) bool per node: foreign-coloured parts joined to the object only across smooth surface
+    and bordering on the object's own colours along less than ``min_enclosure`` of their outline.
+
+    A print on a face lies inside the face's own colour (or between two of its parts); the
+    face of a neighbour that touches the object in one plane shares one edge with it and is
+    otherwise surrounded by other things. A part joined to the own colours across a convex
+    crease (a face of another colour) is kept.
+
+    Args:
+        nodes: (N,) flat pixels of the graph's nodes.
+        i, j: (E,) node ids of the joined pairs.
+        ridge: (E,) bool, the pair was joined across a convex crease.
+        own: (H*W,) bool, the pixel's colour is one of the core's.
+        image_shape: (H, W).
+        min_enclosure: smallest share of the outline on own-coloured nodes.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    h, w = image_shape
+    n = len(nodes)
+    foreign = ~own[nodes]
+    drop = np.zeros(n, dtype=bool)
+    if not foreign.any():
+        return drop
+    ff = foreign[i] & foreign[j]
+    g = coo_matrix((np.ones(int(ff.sum()), dtype=np.int8), (i[ff], j[ff])), shape=(n, n))
+    _, comp = connected_components(g, directed=False)
+    comp = np.where(foreign, comp, -1)
+    n_comp = int(comp.max()) + 1
+    # parts reaching the own colours across a convex crease
+    mixed = foreign[i] != foreign[j]
+    fi = np.where(foreign[i], i, j)[mixed & ridge]
+    convex_part = np.zeros(n_comp, dtype=bool)
+    convex_part[comp[fi]] = True
+    # outline: 8-neighbour pairs from a part's pixel to a pixel outside the part
+    part_img = np.full(h * w, -1, dtype=np.int64)
+    part_img[nodes] = comp
+    own_node = np.zeros(h * w, dtype=bool)
+    own_node[nodes[~foreign]] = True
+    part_img = part_img.reshape(h, w)
+    own_node = own_node.reshape(h, w)
+    outline = np.zeros(n_comp)
+    enclosed = np.zeros(n_comp)
+    pad_part = np.pad(part_img, 1, constant_values=-1)
+    pad_own = np.pad(own_node, 1, constant_values=False)
+    inside = part_img >= 0
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr == 0 and dc == 0:
+                continue
+            other = pad_part[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
+            border = inside & (other != part_img)
+            ids = part_img[border]
+            outline += np.bincount(ids, minlength=n_comp)
+            on_own = pad_own[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w][border]
+            enclosed += np.bincount(ids[on_own], minlength=n_comp)
+    share = enclosed / np.maximum(outline, 1.0)
+    bad = ~convex_part & (share < min_enclosure)
+    drop[foreign] = bad[comp[foreign]]
+    return drop
+
+
 def connected_extension(
     seed_index: np.ndarray,
     core_index: np.ndarray,
@@ -314,6 +387,7 @@ def connected_extension(
     rows, cols = np.divmod(nodes, w)
     src: list[np.ndarray] = []
     dst: list[np.ndarray] = []
+    ridge: list[np.ndarray] = []
     for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
         r2, c2 = rows + dr, cols + dc
         ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
@@ -330,16 +404,21 @@ def connected_extension(
         convex &= known & ~smooth
         concave &= known & ~smooth
         same = own[a] & own[b]
-        if config.own_needs_shape:
-            same &= ~known | smooth | convex
-        elif config.cut_concave:
+        if config.cut_concave:
             same &= ~concave
         across = smooth | convex if config.join_convex else smooth
         join = near & (same | across)
         src.append(node_id[a[join]])
         dst.append(node_id[b[join]])
+        ridge.append(convex[join])
     i = np.concatenate(src)
     j = np.concatenate(dst)
+    if config.min_foreign_enclosure > 0 and len(core_chroma):
+        drop = _unenclosed_foreign(
+            nodes, i, j, np.concatenate(ridge), own, (h, w), config.min_foreign_enclosure
+        )
+        ok = ~(drop[i] | drop[j])
+        i, j = i[ok], j[ok]
     graph = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(len(nodes), len(nodes)))
     _, comp = connected_components(graph, directed=False)
     core = np.intersect1d(core_index, nodes)
