@@ -304,12 +304,12 @@ def _unenclosed_foreign(
     convex_part = np.zeros(n_comp, dtype=bool)
     convex_part[comp[fi]] = True
     # outline: 8-neighbour pairs from a part's pixel to a pixel outside the part
-    part_img = np.full(h * w, -1, dtype=np.int64)
-    part_img[nodes] = comp
-    own_node = np.zeros(h * w, dtype=bool)
-    own_node[nodes[~foreign]] = True
-    part_img = part_img.reshape(h, w)
-    own_node = own_node.reshape(h, w)
+    part_flat = np.full(h * w, -1, dtype=np.int64)
+    part_flat[nodes] = comp
+    own_flat = np.zeros(h * w, dtype=bool)
+    own_flat[nodes[~foreign]] = True
+    part_img = part_flat.reshape(h, w)
+    own_node = own_flat.reshape(h, w)
     outline = np.zeros(n_comp)
     enclosed = np.zeros(n_comp)
     pad_part = np.pad(part_img, 1, constant_values=-1)
