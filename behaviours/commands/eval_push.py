@@ -319,6 +319,17 @@ def _recognition_trials(
     out: dict[str, bool] = {}
     if after3 is not None:
         out["similar_view"] = _recognised(model, after3, label)
+    # The twin colours untextured models by their index in the scene: pin every object's
+    # colour, or removing the object would recolour the ones after it (one of them often
+    # taking the learned object's colour).
+    pinned = []
+    with ep.twin.locked() as c:
+        for spec, body in zip(scene.objects, ep.twin.objects, strict=True):
+            rgba = spec.rgba
+            if rgba is None:
+                rgba = tuple(float(v) for v in c.getVisualShapeData(body)[0][7])
+            pinned.append(dataclasses.replace(spec, rgba=rgba))
+    scene = dataclasses.replace(scene, objects=tuple(pinned))
     objs = list(scene.objects)
     turned = dataclasses.replace(objs[i_obj], yaw_deg=objs[i_obj].yaw_deg + 90.0)
     out["different_view"] = _recognised(
@@ -343,7 +354,13 @@ def _recognition_trials(
     out["occluded"] = _recognised(
         model, ep.reset(dataclasses.replace(scene, objects=(*objs, occluder))), label
     )
-    without = tuple(objs[:i_obj] + objs[i_obj + 1 :])
+    me = objs[i_obj]
+    # without the object and without identical copies of it (same model and colour)
+    without = tuple(
+        o
+        for o in objs
+        if not (o.urdf == me.urdf and o.rgba == me.rgba and abs(o.scale - me.scale) < 0.05)
+    )
     if without:
         out["false_positive"] = _recognised(
             model, ep.reset(dataclasses.replace(scene, objects=without)), None
