@@ -3,7 +3,7 @@
 Random box targets (3–15 cm, 2–25 cm tall) on a 70 × 90 cm table in front of one Panda (and of
 two Pandas), a head camera opposite; plans and refusals are timed separately, and so are
 single IK queries and the push choice over 20 hypotheses. Prints medians (and 95th
-percentiles).
+percentiles); also plans among three touching neighbours, with the obstacle map.
 
 With ``--twin K`` it also plans and executes K rounds of pushes on the pybullet twin (a cube
 and six YCB models, one object per scene at a random place) and prints how many were pushed,
@@ -26,6 +26,7 @@ from manipulation.planner import (
     PushRefusedError,
     PushTarget,
     Workspace,
+    obstacle_map,
     plan_push,
     reachability_check,
 )
@@ -90,6 +91,26 @@ def main() -> None:
         _stats(f"plan_push, {label}: planned", planned)
         _stats(f"plan_push, {label}: refused", refused)
         _stats(f"plan_push, {label}: all", planned + refused)
+    # Cluttered: each target with four neighbours touching it (gap 0-8 mm), seen from above.
+    cluttered, blocked = [], 0
+    for t in targets[: max(1, args.n // 4)]:
+        c, half = t.centre_world, t.half_extent_m
+        tops = []
+        for side in rng.permutation(4)[:3]:
+            d = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]][side], dtype=np.float64)
+            n_half = rng.uniform(0.02, 0.06)
+            centre = c[:2] + d * (half[:2] @ np.abs(d) + n_half + rng.uniform(0, 0.008))
+            g = np.linspace(-n_half, n_half, 7)
+            h = rng.uniform(0.03, 0.2)
+            tops += [[centre[0] + x, centre[1] + y, h] for x in g for y in g]
+        obstacles = obstacle_map(np.asarray(tops), ws, t)
+        t0 = time.perf_counter()
+        try:
+            plan_push(t, one, ws, cam, obstacles=obstacles)
+        except PushRefusedError:
+            blocked += 1
+        cluttered.append(time.perf_counter() - t0)
+    _stats(f"plan_push, 1 arm, cluttered (refused {blocked})", cluttered)
     ik = []
     arm = one[0]
     for _ in range(args.n):

@@ -20,6 +20,7 @@ refused with :class:`PushRefusedError` and its reasons.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -256,8 +257,10 @@ class PushConfig:
         path_clearance_m: the pushed object's path counts as free when no other object stands
             within this of its swept footprint.
         pushable_margin_m: directions after which the object's far side (from the arm) plus
-            this is out of the arm's reach come after the others, so the object can be
-            pushed again.
+            this is out of the arm's reach come after the others …
+        keep_pushable: … so that the object can be pushed again (``False``: the last push);
+        short_push_m: with an obstacle map, pushes this long are tried too, for when the full
+            distance would leave the object out of reach.
         raised_push_heights_m: with an obstacle map, each direction is also tried this much
             higher (the hand body then passes over low neighbours) …
         max_push_height_fraction: … but no higher than this fraction of the object's height …
@@ -291,8 +294,10 @@ class PushConfig:
     straight_line_checks: int = 2
     hand_half_widths_m: tuple[float, ...] = (0.03, 0.105, 0.06)
     pushable_margin_m: float = 0.08
+    keep_pushable: bool = True
+    short_push_m: float = 0.10
     raised_push_heights_m: tuple[float, ...] = (0.015, 0.03)
-    max_push_height_fraction: float = 0.6
+    max_push_height_fraction: float = 0.8
     min_engagement_m: float = 0.015
     obstacle_clearance_m: float = 0.015
     obstacle_margin_m: float = 0.01
@@ -307,6 +312,8 @@ class PushConfig:
             raise InputError(
                 f"approach_force_limit_N must be > 0, got {self.approach_force_limit_N}"
             )
+        if not 0.10 <= self.short_push_m <= 0.20:
+            raise InputError(f"short_push_m must be within 0.10–0.20, got {self.short_push_m}")
         if len(self.hand_half_widths_m) != len(self.hand_boxes):
             raise InputError(
                 f"hand_half_widths_m needs one width per hand box ({len(self.hand_boxes)}), "
@@ -419,6 +426,7 @@ class _Geometry:
     end_world: np.ndarray
     object_end_world: np.ndarray
     tilt_rad: float
+    distance_m: float
     clearance: _Clearance = _Clearance()
     level: int = 0  # 0: the planned push height, k: the k-th raised one
 
@@ -515,6 +523,7 @@ def _geometry(
     safe_z: float,
     push_z: float,
     tilt_rad: float,
+    distance_m: float,
 ) -> tuple[_Geometry | None, str]:
     c = target.centre_world
     half = target.half_extent_m
@@ -526,9 +535,9 @@ def _geometry(
     below_top = hand[:, 1] < float(target.max_world[2]) - push_z + 0.005
     radius = max(float(hand[below_top, 0].max()) if below_top.any() else 0.0, 0.0)
     back = support + cfg.standoff_m + radius
-    shift = direction * cfg.push_distance_m
+    shift = direction * distance_m
     start = np.array([c[0] - direction[0] * back, c[1] - direction[1] * back, push_z])
-    travel = cfg.push_distance_m + cfg.standoff_m + cfg.push_overshoot_m
+    travel = distance_m + cfg.standoff_m + cfg.push_overshoot_m
     end = start + direction * travel
     pre = np.array([start[0], start[1], safe_z])
     # The object must stay on the table …
@@ -544,7 +553,7 @@ def _geometry(
         bad = workspace.violation(p)
         if bad is not None:
             return None, bad
-    return _Geometry(direction, deviation, pre, start, end, c + shift, tilt_rad), ""
+    return _Geometry(direction, deviation, pre, start, end, c + shift, tilt_rad, distance_m), ""
 
 
 def _ik_chain(
@@ -766,6 +775,7 @@ def plan_push(
     tall = float(target.max_world[2]) - push_z > cfg.tilt_above_m
     tilts = (cfg.tilt_rad, 0.0) if tall and cfg.tilt_rad > 0 else (0.0,)
     heights = [push_z]
+    distances = [cfg.push_distance_m]
     if obstacles is not None:
         # Higher pushes let the hand body pass over low neighbours; the finger tips still
         # meet the object well below its top and below its middle.
@@ -774,14 +784,16 @@ def plan_push(
             float(target.max_world[2]) - cfg.min_engagement_m + cfg.hand_boxes[0][2],
         )
         heights += [push_z + dz for dz in cfg.raised_push_heights_m if push_z + dz <= cap]
+        if cfg.keep_pushable and cfg.short_push_m < cfg.push_distance_m:
+            distances.append(cfg.short_push_m)
     for level, z in enumerate(heights):
         for direction, deviation in _directions(preferred, cfg):
-            for tilt in tilts:
+            for tilt, dist in itertools.product(tilts, distances):
                 geo, why = _geometry(
-                    target, direction, deviation, workspace, camera, cfg, safe_z, z, tilt
+                    target, direction, deviation, workspace, camera, cfg, safe_z, z, tilt, dist
                 )
                 if geo is None:
-                    if level == 0:
+                    if level == 0 and dist == distances[0]:
                         angle = np.degrees(np.arctan2(direction[1], direction[0]))
                         reasons.append(
                             f"direction {angle:.0f}°, tilt {np.degrees(tilt):.0f}°: {why}"
@@ -818,14 +830,15 @@ def plan_push(
                 return True
         return False
 
-    def rank(g: _Geometry) -> tuple[bool, bool, bool, bool, int, float, int]:
+    def rank(g: _Geometry) -> tuple[bool, bool, bool, bool, bool, int, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
+            cfg.keep_pushable and not pushable_after(g),
             k.lowering,
-            not pushable_after(g),
             k.path,
             k.sweep,
+            g.distance_m < cfg.push_distance_m,
             tilt_rank,
             round(g.deviation_rad, 6),
             g.level,
@@ -953,7 +966,7 @@ def _assemble(
     return PushPlan(
         arm.arm_id,
         moves,
-        geo.direction * cfg.push_distance_m,
+        geo.direction * geo.distance_m,
         geo.object_end_world,
         safe_z,
         geo.deviation_rad,

@@ -136,19 +136,29 @@ def relocalisation_ok(
     after_points_on_object: np.ndarray,
     label: int,
     tol_m: float = 0.01,
+    T_true: np.ndarray | None = None,
 ) -> bool | None:
     """Did the estimated motion put the hypothesis' object points onto the object?
 
     A symmetric object turned about its axis of symmetry fits as well (the paper accepts
     that), so success is judged by where the points land, not by the pose: at least 80 % of
     the hypothesis' points that lay on the object must land within ``tol_m`` of the object's
-    points after the push. ``None`` when the hypothesis held no point of the object.
+    points after the push. With the object's true motion ``T_true`` only the points it puts
+    onto the object's visible points are judged (a side the push turned away or hid behind
+    another object has nothing to land on). ``None`` when the hypothesis held no point of the
+    object (still in view).
     """
     on = labels_before.reshape(-1)[hyp.pixel_index] == label
     if on.sum() < 10 or len(after_points_on_object) < 10:
         return None
-    moved = transform(T_est, hyp.points_world[on])
-    d, _ = cKDTree(after_points_on_object).query(moved, distance_upper_bound=tol_m)
+    pts = hyp.points_world[on]
+    tree = cKDTree(after_points_on_object)
+    if T_true is not None:
+        d_true, _ = tree.query(transform(T_true, pts), distance_upper_bound=tol_m)
+        pts = pts[np.isfinite(d_true)]
+        if len(pts) < 10:
+            return None
+    d, _ = tree.query(transform(T_est, pts), distance_upper_bound=tol_m)
     return bool(np.mean(np.isfinite(d)) >= 0.8)
 
 
@@ -249,12 +259,17 @@ class _Episode:
             st = self.twin.arm.state()
             arm = ArmModel.from_state(st.arm_id, st.q[:7], st.T_world_ee)
             centre = np.array([*CENTRAL_POINTS[(k + i) % len(CENTRAL_POINTS)], table_z])
+            # Before the last push, keep the object where it can be pushed again.
+            last = k >= self.args.pushes - 1
             cfg = (
                 PushConfig(
-                    min_push_height_m=0.05, max_push_height_m=0.08, central_point_world=centre
+                    min_push_height_m=0.05,
+                    max_push_height_m=0.08,
+                    central_point_world=centre,
+                    keep_pushable=not last,
                 )
                 if not self.args.planner_height
-                else PushConfig(central_point_world=centre)
+                else PushConfig(central_point_world=centre, keep_pushable=not last)
             )
             try:
                 plan = plan_push(target, [arm], ws, cam, cfg, obstacles)
@@ -407,7 +422,7 @@ def _trial(
     before = frame
     stem = f"{len(rows['objects']):03d}_{scene.name}_obj{label}"
     if args.dump is not None:
-        _save_frame(args.dump / f"{stem}_push0.npz", frame, chosen.id)
+        _save_frame(args.dump / f"{stem}_push0.npz", frame, chosen.id, ep.twin.object_pose(label))
     for k in range(args.pushes):
         pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
         T_obj_before = ep.twin.object_pose(label)
@@ -437,7 +452,10 @@ def _trial(
         if o is not None and o.before is not None:
             cloud_a = organise(after)
             on_obj = cloud_a.points_world[(after.labels.reshape(-1) == label) & cloud_a.valid]
-            ok = relocalisation_ok(o.T_motion, o.before, before.labels, on_obj, label)
+            T_true = T_obj_after @ np.linalg.inv(T_obj_before)
+            ok = relocalisation_ok(
+                o.T_motion, o.before, before.labels, on_obj, label, T_true=T_true
+            )
             if ok is not None:
                 rows["reloc"].append(ok)
                 row["relocalised"] = ok
@@ -462,7 +480,7 @@ def _trial(
                         ctx.after.rgb[valid],
                         starts,
                     )
-                    ok3 = relocalisation_ok(T_o3d, hyp, before.labels, on_obj, label)
+                    ok3 = relocalisation_ok(T_o3d, hyp, before.labels, on_obj, label, T_true=T_true)
                     rows["reloc_o3d"].append(bool(ok3))
                     row["relocalised_o3d"] = bool(ok3)
                     rows["reloc_o3d_pair"].append(ok)
@@ -471,7 +489,7 @@ def _trial(
         per_push.append(row)
         if args.dump is not None:
             _dump(args.dump / f"{stem}_push{k + 1}.png", after, a, label)
-            _save_frame(args.dump / f"{stem}_push{k + 1}.npz", after, chosen.id)
+            _save_frame(args.dump / f"{stem}_push{k + 1}.npz", after, chosen.id, T_obj_after)
         if (
             k == 1
             and not args.no_recognition
@@ -513,8 +531,8 @@ def _trial(
             rows["recognition"][key].append(False)
 
 
-def _save_frame(path: Path, frame: RgbdFrame, pushed_id: int) -> None:
-    """The frame (with its labels) as ``.npz``, to replay the tracker offline on it."""
+def _save_frame(path: Path, frame: RgbdFrame, pushed_id: int, T_world_obj: np.ndarray) -> None:
+    """The frame (with its labels and the object's pose) as ``.npz``, to replay offline."""
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(
         path,
@@ -524,6 +542,7 @@ def _save_frame(path: Path, frame: RgbdFrame, pushed_id: int) -> None:
         T_world_cam=frame.T_world_cam,
         labels=frame.labels if frame.labels is not None else np.zeros(0, np.int32),
         pushed_id=np.int64(pushed_id),
+        T_world_obj=np.asarray(T_world_obj, dtype=np.float64),
     )
 
 
