@@ -49,6 +49,23 @@ def test_relocalisation_check_uses_where_the_points_land() -> None:
     assert relocalisation_ok(np.eye(4), hyp, before.labels, on_obj, 7) is None
 
 
+def test_relocalisation_check_judges_only_points_still_in_view() -> None:
+    before, after = ps.push_pair(0.07, 0.03, 0.4)
+    cb, ca = organise(before), organise(after)
+    assert before.labels is not None and after.labels is not None
+    pix = np.flatnonzero((before.labels.reshape(-1) == 1) & cb.valid)
+    hyp = hypothesis_from_pixels(cb, pix, "test", 1)
+    on_obj = ca.points_world[(after.labels.reshape(-1) == 1) & ca.valid]
+    seen = on_obj[on_obj[:, 0] < np.median(on_obj[:, 0])]  # half the object hidden after
+    T_gt = ps.gt_motion(ps.RED, 0.07, 0.03, 0.4)
+    assert not relocalisation_ok(T_gt, hyp, before.labels, seen, 1)  # hidden points count
+    assert relocalisation_ok(T_gt, hyp, before.labels, seen, 1, T_true=T_gt)
+    assert not relocalisation_ok(np.eye(4), hyp, before.labels, seen, 1, T_true=T_gt)
+    off = T_gt.copy()
+    off[:3, 3] += [0.02, 0.0, 0.0]
+    assert not relocalisation_ok(off, hyp, before.labels, seen, 1, T_true=T_gt)
+
+
 def test_fig6_plot_is_written(tmp_path: Path) -> None:
     rows = [
         {"push": 1, "segmentation_ratio": 0.7, "false_positive_rate": 0.02},
