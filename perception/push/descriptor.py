@@ -8,6 +8,13 @@ pixels apart. Recognition scans windows of the object's size, keeps those whose 
 intersection with the model is high, and confirms a window by colour ICP of the learned
 RGB-D points (accepted when the mean position + colour distance is below 1 cm, colour
 weighted as in relocalisation).
+
+As measured in the twin (``bench/bench_recognition.py``) the paper's 1 cm test alone also
+accepts a small unicoloured object fitted into part of a larger blob of its colour and
+rejects a correct match whose learned points are partly hidden. So the distance is taken
+over the learned points the camera can see after the motion (not those turned away or
+behind an occluder), most of them must be inliers, and the depth-continuous surface of the
+object's colours that the match lies on must fit the learned object's box.
 """
 
 from __future__ import annotations
@@ -17,12 +24,19 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped, unused-ignore]
 
 from bus.errors import InputError
 from perception.push.cloud import OrganisedCloud
-from perception.push.colour_icp import ColourTree, IcpConfig, colour_icp, initial_poses
+from perception.push.colour_icp import (
+    ColourTree,
+    IcpConfig,
+    colour_icp,
+    initial_poses,
+    transform,
+)
 
 log = logging.getLogger(__name__)
 
@@ -46,6 +60,21 @@ class DescriptorConfig:
         accept_distance_m: ICP acceptance: mean position + colour distance, metres (paper:
             1 cm).
         min_height_m: only points this far above the table take part in ICP, metres.
+        icp_points: learned points used for ICP and the checks (subsampled).
+        yaw_starts_rad: turns about the table normal ICP starts from in each window.
+        depth_tolerance_m: a moved learned point this close (along the ray) to the surface
+            the camera saw counts as seen; farther behind as hidden, in front as a
+            violation, metres.
+        min_visible: at least this share of the learned points must be seen (or violate).
+        min_inliers: at least this share of the visible points must lie within the ICP
+            inlier distance (position + colour).
+        colour_tolerance: a pixel is of the object's colours within this normalised-RGB
+            distance of a learned point.
+        depth_jump_m: neighbouring pixels farther apart in depth belong to different
+            surfaces, metres.
+        box_margin_m: margin of the learned points' box for the size check, metres.
+        max_outside: at most this share of the found surface may fall outside that box:
+            rejects a match inside a larger blob of the same colour.
     """
 
     n_clusters: int = 10
@@ -57,6 +86,15 @@ class DescriptorConfig:
     max_candidates: int = 5
     accept_distance_m: float = 0.01
     min_height_m: float = 0.008
+    icp_points: int = 600
+    yaw_starts_rad: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+    depth_tolerance_m: float = 0.01
+    min_visible: float = 0.3
+    min_inliers: float = 0.8
+    colour_tolerance: float = 0.08
+    depth_jump_m: float = 0.01
+    box_margin_m: float = 0.015
+    max_outside: float = 0.04
 
 
 @dataclass
@@ -99,6 +137,7 @@ class Recognition:
     distance_m: float
     T: np.ndarray
     window: tuple[int, int, int, int]
+    check: Check | None = None
 
 
 def receptive_fields(rgb: np.ndarray, derivative_weight: float) -> np.ndarray:
@@ -203,6 +242,162 @@ def learn(
     )
 
 
+@dataclass(frozen=True)
+class Check:
+    """How well a learned object, moved by a candidate motion, explains a frame.
+
+    Each moved learned point is projected into the frame and compared with the surface the
+    camera saw there: it is *hidden* when it lies behind that surface (turned away or covered
+    by something in front) or outside the image, a *violation* when it lies in front of it
+    (the camera would have seen it there) and *seen* otherwise.
+
+    Attributes:
+        visible: share of the learned points that are seen or violations.
+        score_m: mean 6-D distance (position + weighted colour, truncated at the ICP
+            correspondence limit) of the visible points to the frame, metres.
+        inliers: share of the visible points closer than the inlier distance (6-D).
+        violations: share of the visible points in front of the seen surface.
+        extent: area of the depth-continuous surfaces of the object's colours that the
+            matched image region belongs to, over the region's area: about 1 for the object,
+            more when it was fitted into part of a larger blob of its colour (or turned).
+        outside: share of those surfaces' points that, moved back to where the object was
+            learned, fall outside the learned points' box (plus a margin): a blob larger
+            than the object.
+    """
+
+    visible: float
+    score_m: float
+    inliers: float
+    violations: float
+    extent: float
+    outside: float
+
+
+def check_match(
+    points: np.ndarray,
+    chroma: np.ndarray,
+    T: np.ndarray,
+    cloud: OrganisedCloud,
+    tree: ColourTree,
+    usable: np.ndarray,
+    config: DescriptorConfig,
+    icp: IcpConfig,
+) -> Check:
+    """Measure a candidate motion of the learned points against a frame (see :class:`Check`).
+
+    Args:
+        points: (N, 3) learned points, world frame.
+        chroma: (N, 3) their normalised RGB.
+        T: (4, 4) candidate motion.
+        cloud: the frame's cloud.
+        tree: colour KD-tree of the frame's usable points.
+        usable: (H*W,) bool, valid and above the table.
+        config: descriptor parameters (tolerances).
+        icp: colour weight and correspondence limit.
+    """
+    h, w = cloud.image_shape
+    moved = transform(T, points)
+    idx, inside = cloud.project(moved)
+    Tc = cloud.T_world_cam
+    z = (moved - Tc[:3, 3]) @ Tc[:3, 2]
+    seen_pts = cloud.points_world[idx]
+    z_seen = np.nan_to_num((seen_pts - Tc[:3, 3]) @ Tc[:3, 2], nan=np.inf)
+    ok_px = inside & cloud.valid[idx]
+    tol = config.depth_tolerance_m
+    violation = ok_px & (z < z_seen - tol)
+    seen = ok_px & (np.abs(z - z_seen) <= tol)
+    vis = seen | violation
+    n = max(1, len(points))
+    if vis.sum() < 10:
+        return Check(float(vis.sum() / n), icp.max_correspondence_m, 0.0, 1.0, np.inf, 1.0)
+    dmax = icp.max_correspondence_m
+    d, _ = tree.query(moved[vis], chroma[vis], dmax)
+    trunc = np.minimum(d, dmax)
+    seen_sil = np.zeros((h, w), np.uint8)
+    srows, scols = np.divmod(idx[seen], w)
+    seen_sil[srows, scols] = 1
+    closed = cv2.morphologyEx(seen_sil, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+    ext, comp = _extent(closed > 0, chroma, cloud, usable, config)
+    outside = 1.0
+    if len(comp):
+        # the surface found, taken back to where the object was learned, must fit its box
+        back = transform(np.linalg.inv(T), cloud.points_world[comp])
+        lo = points.min(axis=0) - config.box_margin_m
+        hi = points.max(axis=0) + config.box_margin_m
+        outside = float(np.mean(np.any((back < lo) | (back > hi), axis=1)))
+    return Check(
+        visible=float(vis.sum() / n),
+        score_m=float(np.mean(trunc)),
+        inliers=float(np.mean(d < icp.inlier_m)),
+        violations=float(violation.sum() / vis.sum()),
+        extent=ext,
+        outside=outside,
+    )
+
+
+def _extent(
+    region: np.ndarray,
+    chroma: np.ndarray,
+    cloud: OrganisedCloud,
+    usable: np.ndarray,
+    config: DescriptorConfig,
+) -> tuple[float, np.ndarray]:
+    """Area of the depth-continuous surfaces of the object's colours touching ``region``.
+
+    Over the area of ``region`` itself (both counted on pixels of the object's colours),
+    within a window three times the region's size; and the flat pixel indices of those
+    surfaces.
+    """
+    h, w = cloud.image_shape
+    rows, cols = np.nonzero(region)
+    none = np.zeros(0, dtype=np.int64)
+    if not len(rows):
+        return float("inf"), none
+    rh, rw = rows.max() - rows.min() + 1, cols.max() - cols.min() + 1
+    r0, r1 = max(0, rows.min() - rh), min(h, rows.max() + rh + 1)
+    c0, c1 = max(0, cols.min() - rw), min(w, cols.max() + rw + 1)
+    sub = np.zeros((h, w), dtype=bool)
+    sub[r0:r1, c0:c1] = True
+    flat = np.flatnonzero(sub.reshape(-1) & usable)
+    ok = np.zeros(h * w, dtype=bool)
+    if len(flat):
+        d, _ = cKDTree(chroma).query(
+            cloud.chroma[flat], distance_upper_bound=config.colour_tolerance
+        )
+        ok[flat[np.isfinite(d)]] = True
+    z = np.nan_to_num(
+        (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2], nan=0.0
+    )
+    zz = z.reshape(h, w)[r0:r1, c0:c1]
+    jump = np.zeros(zz.shape, dtype=bool)
+    dz_r = np.abs(np.diff(zz, axis=1)) > config.depth_jump_m
+    dz_d = np.abs(np.diff(zz, axis=0)) > config.depth_jump_m
+    jump[:, 1:] |= dz_r
+    jump[:, :-1] |= dz_r
+    jump[1:, :] |= dz_d
+    jump[:-1, :] |= dz_d
+    mask = ok.reshape(h, w)[r0:r1, c0:c1] & ~jump
+    _n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=4)
+    reg = region[r0:r1, c0:c1] & mask
+    if not reg.any():
+        return float("inf"), none
+    touched = np.unique(lab[reg])
+    touched = touched[touched > 0]
+    comp = np.isin(lab, touched)
+    rr, cc = np.nonzero(comp)
+    return float(comp.sum() / reg.sum()), (rr + r0) * w + (cc + c0)
+
+
+def accepted(c: Check, config: DescriptorConfig) -> bool:
+    """Whether a candidate passes every test of :class:`DescriptorConfig`."""
+    return (
+        c.visible >= config.min_visible
+        and c.score_m < config.accept_distance_m
+        and c.inliers >= config.min_inliers
+        and c.outside <= config.max_outside
+    )
+
+
 def recognise(
     model: ObjectModel,
     cloud: OrganisedCloud,
@@ -211,6 +406,11 @@ def recognise(
     icp: IcpConfig | None = None,
 ) -> Recognition:
     """Look for a learned object in a frame.
+
+    Windows of the learned object's image size are ranked by the histogram intersection of
+    their RFCH with the model's; in the best (non-overlapping) ones the learned points are
+    registered by colour ICP from several turns, each result is refined on its inliers and
+    measured by :func:`check_match`; the first that passes :func:`accepted` is the object.
 
     Args:
         model: from :func:`learn`.
@@ -233,7 +433,8 @@ def recognise(
     feat = receptive_fields(cloud.rgb.reshape(h, w, 3), cfg.derivative_weight)
     lab = _quantise(feat, model.centres, cfg.outlier_factor * 3.0 * model.radius)
     height = np.nan_to_num(cloud.points_world @ plane[:3] + plane[3], nan=-1.0)
-    usable = (cloud.valid & (height > cfg.min_height_m)).reshape(h, w)
+    usable_flat = cloud.valid & (height > cfg.min_height_m)
+    usable = usable_flat.reshape(h, w)
     lab = np.where(usable, lab, k)
     # integral images of pair counts per histogram bin
     counts = np.zeros((k * k, h + 1, w + 1), dtype=np.float32)
@@ -265,7 +466,7 @@ def recognise(
     best = Recognition(
         False, float(inter[order[0]]) if len(order) else 0.0, np.inf, np.eye(4), (0, 0, wh, ww)
     )
-    valid_idx = np.flatnonzero(usable.reshape(-1))
+    valid_idx = np.flatnonzero(usable_flat)
     if len(valid_idx) < 10:
         return best
     tree = ColourTree(cloud.points_world[valid_idx], cloud.chroma[valid_idx], icfg.colour_weight_m)
@@ -273,9 +474,18 @@ def recognise(
     up = plane[:3]
     rng = np.random.default_rng(0)
     sel = np.arange(len(model.points_world))
-    if len(sel) > 600:
-        sel = np.sort(rng.choice(len(sel), 600, replace=False))
+    if len(sel) > cfg.icp_points:
+        sel = np.sort(rng.choice(len(sel), cfg.icp_points, replace=False))
     mp, mc = model.points_world[sel], model.chroma[sel]
+    search = IcpConfig(
+        colour_weight_m=icfg.colour_weight_m,
+        max_iterations=icfg.max_iterations,
+        max_correspondence_m=icfg.max_correspondence_m,
+        inlier_m=icfg.inlier_m,
+        yaw_starts_rad=cfg.yaw_starts_rad,
+        min_histogram_similarity=0.0,
+    )
+    best_score = np.inf
     for j in order:
         if inter[j] < cfg.min_intersection or len(tried) >= cfg.max_candidates:
             break
@@ -289,17 +499,20 @@ def recognise(
         if len(pix) < 10:
             continue
         region = [(cloud.points_world[pix], cloud.chroma[pix])]
-        starts = initial_poses(mp, mc, region, up, IcpConfig(min_histogram_similarity=0.0))
-        for _name, T0 in starts:
-            res = colour_icp(mp, mc, tree, T0, icfg)
-            if res.score_m < best.distance_m:
-                best = Recognition(
-                    res.score_m < cfg.accept_distance_m,
-                    float(inter[j]),
-                    res.score_m,
-                    res.T,
-                    (r, c, wh, ww),
-                )
-        if best.found:
-            break
+        for _name, T0 in initial_poses(mp, mc, region, up, search):
+            res = colour_icp(mp, mc, tree, T0, search)
+            # refine on the pairs that fit (the rest may be hidden or occluded)
+            d, _ = tree.query(transform(res.T, mp), mc, search.max_correspondence_m)
+            keep = d < 2.0 * search.inlier_m
+            T = res.T
+            if keep.sum() >= 10:
+                T = colour_icp(mp[keep], mc[keep], tree, T, search, 2.0 * search.inlier_m).T
+            chk = check_match(mp, mc, T, cloud, tree, usable_flat, cfg, search)
+            passed = accepted(chk, cfg)
+            key = chk.score_m if chk.visible >= cfg.min_visible else np.inf
+            if passed or key < best_score:
+                best_score = key
+                best = Recognition(passed, float(inter[j]), chk.score_m, T, (r, c, wh, ww), chk)
+            if passed:
+                return best
     return best

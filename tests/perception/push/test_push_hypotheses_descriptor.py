@@ -68,6 +68,28 @@ def test_descriptor_recognises_the_object_and_not_its_absence() -> None:
         learn(cloud, np.zeros(frame.shape, dtype=bool))
 
 
+def test_descriptor_rejects_a_larger_box_of_the_same_colour_and_finds_a_covered_one() -> None:
+    small = SyntheticBox((0.0, 0.0), (0.05, 0.05, 0.06), 0.3, (200, 40, 40))
+    frame = ps.scene([small, ps.BLUE, ps.GREEN])
+    model = learn(organise(frame), ps.lab(frame) == 1)
+    # a bigger box of the same colour where the small one was: the small box fits into a
+    # corner of it (within 1 cm), but the red surface it lies on is too large
+    big = SyntheticBox((0.0, 0.0), (0.11, 0.09, 0.10), 0.3, (200, 40, 40))
+    blob = organise(ps.scene([big, ps.BLUE, ps.GREEN]))
+    r = recognise(model, blob, fit_support_plane(blob))
+    assert not r.found
+    assert r.check is not None and r.check.outside > 0.04
+    # the small box moved, with a grey box in front covering about a third of it
+    moved = small.moved(0.03, -0.04, 0.3)
+    grey = SyntheticBox((0.0, -0.09), (0.12, 0.03, 0.05), 0.0, (128, 128, 128))
+    frame_covered = ps.scene([moved, grey, ps.BLUE, ps.GREEN])
+    uncovered = ps.scene([moved, ps.BLUE, ps.GREEN])
+    assert (ps.lab(frame_covered) == 1).sum() < 0.8 * (ps.lab(uncovered) == 1).sum()
+    covered = organise(frame_covered)
+    r = recognise(model, covered, fit_support_plane(covered))
+    assert r.found and r.check is not None and r.check.score_m < 0.01
+
+
 def test_handler_phases_and_codec_round_trip() -> None:
     before, after = ps.push_pair()
     handler = PushAnalyseHandler()

@@ -1,0 +1,305 @@
+"""Benchmark of object recognition from the learned RFCH descriptor (paper §V-D, Table I).
+
+In the pybullet twin, for every object of random scenes (``sim.scene.random_scene``, the head
+camera opposite the arm and the images halved, as ``interseg eval push`` does), a descriptor
+is learned from a mask of the object and the object is looked for in four new frames:
+
+- similar view: the object moved to a free spot 8–20 cm away and turned by up to ±20°
+  (about what three pushes do);
+- different view: the object turned 90° in place;
+- occluded: a grey cube between the camera and the object (as the eval places it);
+- without: the scene without the object; anything found is a false positive.
+
+A recognition counts when more than half of the learned points, moved by the found motion,
+land on the object's ground-truth pixels (as the eval scores it). Masks:
+
+- ``gt``: the ground-truth mask in the first frame (isolates recognition itself);
+- ``tracked``: the push tracker's segmentation after two pushes, exactly as the eval learns
+  it (``--mask tracked`` or ``both``; much slower, it pushes).
+
+Both models are tested on the same frames, so the difference is due to the mask.
+
+Run: ``.venv/bin/python bench/bench_recognition.py --seeds 0-5 [--mask gt|tracked|both]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from behaviours.commands.eval_push import (
+    OPPOSITE_CAMERA,
+    WORKSPACE,
+    _Episode,
+)
+from bus.errors import InputError
+from bus.messages import RgbdFrame
+from perception.push.cloud import fit_support_plane, organise
+from perception.push.colour_icp import transform
+from perception.push.descriptor import ObjectModel, Recognition, learn, recognise
+from perception.push.tracker import PushTracker
+
+CONDITIONS = ("similar_view", "different_view", "occluded", "false_positive")
+
+
+def _seeds(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        if "-" in part:
+            a, b = part.split("-")
+            out += list(range(int(a), int(b) + 1))
+        elif part:
+            out.append(int(part))
+    return out
+
+
+def _radius(spec: Any) -> float:
+    from sim.scene import model_half_extents_xy, resolve_model
+
+    hx, hy = model_half_extents_xy(resolve_model(spec.urdf, "", None), spec.scale)
+    return float(math.hypot(hx, hy))
+
+
+def _moved_scene(scene: Any, i_obj: int, rng: np.random.Generator) -> Any | None:
+    """The scene with object ``i_obj`` at a free spot 8–20 cm away, turned by ≤ 20°."""
+    from sim.scene import VISIBLE_REGION_XY_M
+
+    objs = list(scene.objects)
+    me = objs[i_obj]
+    r_me = _radius(me)
+    others = [(np.array(o.position), _radius(o)) for j, o in enumerate(objs) if j != i_obj]
+    x0, x1, y0, y1 = VISIBLE_REGION_XY_M
+    p0 = np.array(me.position)
+    for _ in range(300):
+        ang = float(rng.uniform(-np.pi, np.pi))
+        d = float(rng.uniform(0.08, 0.20))
+        p = p0 + d * np.array([math.cos(ang), math.sin(ang)])
+        if not (x0 <= p[0] <= x1 and y0 <= p[1] <= y1):
+            continue
+        if all(np.linalg.norm(p - q) > r_me + r + 0.01 for q, r in others):
+            moved = dataclasses.replace(
+                me,
+                position=(float(p[0]), float(p[1])),
+                yaw_deg=me.yaw_deg + float(rng.uniform(-20.0, 20.0)),
+            )
+            return dataclasses.replace(
+                scene, objects=tuple([*objs[:i_obj], moved, *objs[i_obj + 1 :]])
+            )
+    return None
+
+
+def pin_colours(twin: Any, scene: Any) -> Any:
+    """The scene with every object's colour as the twin shows it now.
+
+    The twin colours untextured models by their index in the scene, so removing an object
+    would recolour the ones after it; a pinned scene keeps every object looking the same.
+    """
+    objs = []
+    with twin.locked() as c:
+        for spec, body in zip(scene.objects, twin.objects, strict=True):
+            rgba = spec.rgba
+            if rgba is None:
+                rgba = tuple(float(v) for v in c.getVisualShapeData(body)[0][7])
+            objs.append(dataclasses.replace(spec, rgba=rgba))
+    return dataclasses.replace(scene, objects=tuple(objs))
+
+
+def _test_scenes(scene: Any, i_obj: int, rng: np.random.Generator) -> dict[str, Any]:
+    """The four test scenes of Table I (same construction as the eval where it has one)."""
+    from sim.scene import ObjectSpec
+
+    objs = list(scene.objects)
+    out: dict[str, Any] = {}
+    moved = _moved_scene(scene, i_obj, rng)
+    if moved is not None:
+        out["similar_view"] = moved
+    turned = dataclasses.replace(objs[i_obj], yaw_deg=objs[i_obj].yaw_deg + 90.0)
+    out["different_view"] = dataclasses.replace(
+        scene, objects=tuple([*objs[:i_obj], turned, *objs[i_obj + 1 :]])
+    )
+    cam = np.array(OPPOSITE_CAMERA[0][:2])
+    pos = np.array(objs[i_obj].position)
+    toward = (cam - pos) / np.linalg.norm(cam - pos)
+    occ_xy = pos + 0.085 * toward
+    occluder = ObjectSpec(
+        "pybullet_data:cube_small.urdf",
+        (float(occ_xy[0]), float(occ_xy[1])),
+        0.0,
+        1.1,
+        (0.6, 0.6, 0.6, 1.0),
+        1.0,
+    )
+    out["occluded"] = dataclasses.replace(scene, objects=(*objs, occluder))
+    without = tuple(o for o in objs if not _same_look(o, objs[i_obj]))
+    if without:
+        out["false_positive"] = dataclasses.replace(scene, objects=without)
+    return out
+
+
+def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
+    """Ground-truth label under most of the moved learned points (0: table, -1: none)."""
+    cloud = organise(frame)
+    idx, inside = cloud.project(transform(rec.T, model.points_world))
+    assert frame.labels is not None
+    on = frame.labels.reshape(-1)[idx[inside]]
+    if not len(on):
+        return -1
+    vals, counts = np.unique(on, return_counts=True)
+    return int(vals[np.argmax(counts)]) if counts.max() > 0.5 * len(on) else -1
+
+
+def _same_look(a: Any, b: Any) -> bool:
+    """Identical model and colour: recognition cannot tell them apart."""
+    return bool(a.urdf == b.urdf and a.rgba == b.rgba and abs(a.scale - b.scale) < 0.05)
+
+
+def _tracked_model(ep: _Episode, scene: Any, label: int) -> tuple[ObjectModel | None, str]:
+    """Learn as the eval does: push the hypothesis most on the object twice, then learn."""
+    frame = ep.reset(scene)
+    assert frame.labels is not None
+    tracker = PushTracker()
+    hyps = tracker.observe_before(frame)
+    plane = tracker.plane
+    assert plane is not None
+    table_z = float(-plane[3] / plane[2]) if abs(plane[2]) > 0.5 else WORKSPACE[0][2]
+    lab = frame.labels.reshape(-1)
+    scored = [
+        (int((lab[h.pixel_index] == label).sum()), h)
+        for h in hyps
+        if (lab[h.pixel_index] == label).mean() >= 0.5
+    ]
+    if not scored:
+        return None, "no hypothesis"
+    chosen = max(scored, key=lambda s: s[0])[1]
+    before = frame
+    for k in range(2):
+        pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
+        ep.push(pts, before, table_z, k)
+        after = ep.capture()
+        a = tracker.observe_after(after, None if tracker.tracked else chosen.id)
+        before = after
+    if a.segment_mask is None or not a.segment_mask.any():
+        return None, "no segmentation"
+    assert after.labels is not None
+    seg = a.segment_mask.reshape(-1)
+    gt = after.labels.reshape(-1) == label
+    ratio = (seg & gt).sum() / max(1, gt.sum())
+    fp = (seg & ~gt).sum() / max(1, seg.sum())
+    note = f"mask ratio {ratio:.2f} fp {fp:.2f}"
+    try:
+        return learn(organise(after), a.segment_mask), note
+    except InputError as exc:
+        return None, str(exc)
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    from sim.scene import random_scene
+    from sim.twin import Twin
+
+    masks = ["gt", "tracked"] if args.mask == "both" else [args.mask]
+    res: dict[str, dict[str, list[bool]]] = {m: {c: [] for c in CONDITIONS} for m in masks}
+    times: list[float] = []
+    cases: list[dict[str, Any]] = []
+    scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
+    ep_args = argparse.Namespace(scene_camera=False, full_res=False, planner_height=False)
+    with Twin(scenes[0]) as twin:
+        ep = _Episode(twin, ep_args)
+        for scene in scenes:
+            for i_obj in range(len(scene.objects)):
+                label = i_obj + 1
+                frame = ep.reset(scene)
+                scene = pin_colours(twin, scene)  # the same scene, colours pinned
+                assert frame.labels is not None
+                if (frame.labels == label).sum() < 50:
+                    continue
+                models: dict[str, ObjectModel | None] = {}
+                notes: dict[str, str] = {}
+                if "gt" in masks:
+                    models["gt"] = learn(organise(frame), frame.labels == label)
+                if "tracked" in masks:
+                    models["tracked"], notes["tracked"] = _tracked_model(ep, scene, label)
+                rng = np.random.default_rng(1000 * scene.seed + i_obj)
+                for cond, sc in _test_scenes(scene, i_obj, rng).items():
+                    f = ep.reset(sc)
+                    cloud = organise(f)
+                    plane = fit_support_plane(cloud)
+                    for m, model in models.items():
+                        if model is None:
+                            if cond != "false_positive":
+                                res[m][cond].append(False)
+                            continue
+                        t0 = time.perf_counter()
+                        rec = recognise(model, cloud, plane)
+                        times.append(time.perf_counter() - t0)
+                        landed = _landed_on(model, rec, f) if rec.found else -1
+                        on = "-" if landed < 1 else sc.objects[landed - 1].urdf
+                        if cond == "false_positive":
+                            ok = rec.found
+                        else:
+                            ok = landed >= 1 and _same_look(
+                                sc.objects[landed - 1], scene.objects[i_obj]
+                            )
+                        res[m][cond].append(ok)
+                        cases.append(
+                            {
+                                "seed": scene.seed,
+                                "object": label,
+                                "urdf": scene.objects[i_obj].urdf,
+                                "mask": m,
+                                "condition": cond,
+                                "ok": ok,
+                                "found": rec.found,
+                                "distance_m": rec.distance_m,
+                                "intersection": rec.intersection,
+                                "landed_on": on,
+                                "note": notes.get(m, ""),
+                            }
+                        )
+                        if args.verbose:
+                            print(
+                                f"seed {scene.seed} obj {label} {scene.objects[i_obj].urdf:35s} "
+                                f"{m:7s} {cond:15s} ok={ok!s:5s} found={rec.found!s:5s} "
+                                f"d={rec.distance_m:.4f} inter={rec.intersection:.2f} on={on} "
+                                f"{notes.get(m, '')}",
+                                flush=True,
+                            )
+    summary: dict[str, Any] = {
+        m: {c: float(np.mean(v)) if v else 0.0 for c, v in r.items()} for m, r in res.items()
+    }
+    for m, r in res.items():
+        print(
+            f"{m:7s}: "
+            + ", ".join(f"{c} {np.mean(v) if v else 0.0:.3f} (n={len(v)})" for c, v in r.items())
+        )
+    if times:
+        print(
+            f"time per recognition: median {np.median(times):.3f} s, "
+            f"90th percentile {np.percentile(times, 90):.3f} s (n={len(times)})"
+        )
+    out = {"recognition": summary, "median_s": float(np.median(times)) if times else 0.0}
+    if args.json is not None:
+        args.json.write_text(json.dumps({**out, "cases": cases}, indent=2, default=float))
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seeds", default="0-5", help="scene seeds, e.g. 0-5 or 1,3,7")
+    p.add_argument("--objects", type=int, default=4, help="objects per scene")
+    p.add_argument("--mask", choices=("gt", "tracked", "both"), default="gt")
+    p.add_argument("--json", type=Path, help="write per-case results here")
+    p.add_argument("-v", "--verbose", action="store_true", help="print every case")
+    logging.basicConfig(level=logging.WARNING)
+    run(p.parse_args())
+
+
+if __name__ == "__main__":
+    main()
