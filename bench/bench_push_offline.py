@@ -5,9 +5,10 @@ first push (``<stem>_push0.npz``, with the id of the pushed hypothesis) and the 
 each push (``<stem>_push<k>.npz``), all with ground-truth labels. This script feeds them to a
 fresh :class:`~perception.push.tracker.PushTracker` exactly as the evaluation does and prints,
 per push, the segmentation ratio and false-positive rate — over all pushes and over the pushes
-that moved the object (at least ``--moved`` metres: from the run's JSON when given, else the
-shift of the object's labelled points) — the relocalisation success of the tracked hypothesis
-and the analysis time.
+that moved the object (at least ``--moved`` metres: from the object poses saved with the frames,
+else from the run's JSON when given, else the shift of the object's labelled points) — the
+relocalisation success of the tracked hypothesis (judged as the evaluation does; on the points
+still in view when the poses were saved) and the analysis time.
 
 Run: ``.venv/bin/python bench/bench_push_offline.py DIR [--json FILE] [--set KEY=VALUE] [-v]``.
 """
@@ -33,14 +34,15 @@ from perception.push.tracker import PushTracker, TrackerConfig
 STEM = re.compile(r"^(?P<index>\d+)_(?P<scene>.+)_obj(?P<label>\d+)$")
 
 
-def load(path: Path) -> tuple[RgbdFrame, int]:
-    """A dumped frame and the id of the hypothesis pushed first."""
+def load(path: Path) -> tuple[RgbdFrame, int, np.ndarray | None]:
+    """A dumped frame, the id of the hypothesis pushed first and the object's pose (if saved)."""
     z = np.load(path)
     labels = z["labels"] if z["labels"].size else None
     frame = RgbdFrame(
         rgb=z["rgb"], depth=z["depth"], K=z["K"], T_world_cam=z["T_world_cam"], labels=labels
     )
-    return frame, int(z["pushed_id"])
+    pose = np.asarray(z["T_world_obj"]) if "T_world_obj" in z.files else None
+    return frame, int(z["pushed_id"]), pose
 
 
 def label_shift_m(before: RgbdFrame, after: RgbdFrame, label: int) -> float:
@@ -65,13 +67,13 @@ def replay(
         if m is None:
             continue
         index, label = int(m["index"]), int(m["label"])
-        frame, pushed_id = load(p0)
+        frame, pushed_id, pose = load(p0)
         tracker = PushTracker(config)
         tracker.observe_before(frame)
         before = frame
         k = 1
         while (pk := dump / f"{stem}_push{k}.npz").exists():
-            after, _ = load(pk)
+            after, _, pose_after = load(pk)
             t0 = time.perf_counter()
             c0 = time.process_time()
             a = tracker.observe_after(after, None if tracker.tracked else pushed_id)
@@ -79,11 +81,14 @@ def replay(
             assert after.labels is not None and before.labels is not None
             seg = a.segment_mask if a.segment_mask is not None else np.zeros(1, bool)
             ratio, fp = ratio_fp(seg, after.labels, label)
-            moved = (
-                moved_json[index][k - 1]
-                if index in moved_json and len(moved_json[index]) >= k
-                else label_shift_m(before, after, label)
-            )
+            T_true = None
+            if pose is not None and pose_after is not None:
+                T_true = pose_after @ np.linalg.inv(pose)
+                moved = float(np.linalg.norm(pose_after[:3, 3] - pose[:3, 3]))
+            elif index in moved_json and len(moved_json[index]) >= k:
+                moved = moved_json[index][k - 1]
+            else:
+                moved = label_shift_m(before, after, label)
             row: dict[str, Any] = {
                 "stem": stem,
                 "push": k,
@@ -99,7 +104,9 @@ def replay(
             if o is not None and o.before is not None:
                 ca = organise(after)
                 on_obj = ca.points_world[(after.labels.reshape(-1) == label) & ca.valid]
-                row["reloc"] = relocalisation_ok(o.T_motion, o.before, before.labels, on_obj, label)
+                row["reloc"] = relocalisation_ok(
+                    o.T_motion, o.before, before.labels, on_obj, label, T_true=T_true
+                )
             rows.append(row)
             if verbose:
                 print(
@@ -107,7 +114,7 @@ def replay(
                     f"fp {fp:.3f} reloc {row['reloc']} {wall:.2f} s — {a.message}",
                     flush=True,
                 )
-            before = after
+            before, pose = after, pose_after
             k += 1
     return rows
 
