@@ -2,15 +2,17 @@
 
     .venv/bin/python bench/bench_dialog.py            # latency figures
     .venv/bin/python bench/bench_dialog.py --speech   # + espeak-ng → pocketsphinx accuracy, RTF
-    .venv/bin/python bench/bench_dialog.py --speech-only [--no-state] [--no-espeak-dict]
-        [--no-exclude] [--noise-floor RMS] [--wip W]   # speech only, with ablations
+    .venv/bin/python bench/bench_dialog.py --speech-only [--sets tuning,held-out]
+        [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
+        [--no-cmn-redecode] [--noise-floor RMS] [--wip W]   # speech only, with ablations
 
 Prints medians. The speech part synthesises the domain sentences with several espeak-ng voices
 and speeds, resamples to 16 kHz and decodes them in JSGF grammar mode against the grammar of
 the answers expected after the robot act each sentence answers; for a tuning set and a
 held-out set (other sentences, other voices) it reports sentence
 accuracy (exact words), meaning accuracy (same interpretation as the typed sentence) and the
-real-time factor (decode time / audio duration).
+real-time factor (decode time / audio duration; wall clock, and the process's CPU time, which
+other jobs on a shared machine disturb less).
 """
 
 from __future__ import annotations
@@ -94,6 +96,10 @@ HELD_OUT_SENTENCES = [
 ]
 TUNE_VOICES = [("en-us", 140), ("en-us", 175), ("en-gb", 150), ("en-us+f3", 150)]
 HELD_OUT_VOICES = [("en-us+m3", 160), ("en-gb-x-rp", 170), ("en-us+f2", 135), ("en-us", 195)]
+SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[tuple[str, int]]]] = {
+    "tuning": (TUNE_SENTENCES, TUNE_VOICES),
+    "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
+}
 
 
 def bench_interpreter(repeats: int) -> None:
@@ -147,7 +153,23 @@ def bench_response(repeats: int) -> None:
     )
 
 
-def bench_speech(config: SpeechConfig) -> None:
+# The speech grammar's exclusions before "that is …" answers were kept (only the alternatives
+# "that", "that one" … beside "the" are left out now): --exclude-that-is, for the ablation.
+EXCLUDE_THAT_IS = (
+    "that is",
+    "that is correct",
+    "that is right",
+    "that is true",
+    "this is correct",
+    "that is it",
+    "that is fine",
+    "that is wrong",
+    "that is not right",
+    "that is not correct",
+)
+
+
+def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
     from dialog.recognizer import SAMPLE_RATE_HZ, SpeechRecognizer, read_wav
     from dialog.speech import Voice, espeak_available, synthesize
 
@@ -156,20 +178,22 @@ def bench_speech(config: SpeechConfig) -> None:
         return
     rec = SpeechRecognizer(config=config)
     interp = Interpreter()
-    for set_name, sentences, voices in (
-        ("tuning", TUNE_SENTENCES, TUNE_VOICES),
-        ("held-out", HELD_OUT_SENTENCES, HELD_OUT_VOICES),
-    ):
+    for set_name in sets:
+        sentences, voices = SPEECH_SETS[set_name]
         exact = meaning = n = 0
         rtfs: list[float] = []
+        cpu_rtfs: list[float] = []
         misses: list[str] = []
         for name, wpm in voices:
             for act, s in sentences:
                 audio = read_wav(synthesize(s, Voice(name, wpm)))
                 rec.expect(act)
                 t = time.perf_counter()
+                c = time.process_time()
                 words = rec.decode(audio)
-                rtfs.append((time.perf_counter() - t) / (len(audio) / SAMPLE_RATE_HZ))
+                duration_s = len(audio) / SAMPLE_RATE_HZ
+                rtfs.append((time.perf_counter() - t) / duration_s)
+                cpu_rtfs.append((time.process_time() - c) / duration_s)
                 n += 1
                 want = tokenize(s)
                 exact += words == want
@@ -184,6 +208,7 @@ def bench_speech(config: SpeechConfig) -> None:
             f"speech, {set_name} ({len(voices)} voices/speeds × {len(sentences)} sentences): "
             f"sentence accuracy {100 * exact / n:.1f} %, meaning accuracy "
             f"{100 * meaning / n:.1f} %, real-time factor median {statistics.median(rtfs):.3f}"
+            f" (CPU {statistics.median(cpu_rtfs):.3f})"
         )
         for m in misses:
             print(m)
@@ -197,6 +222,22 @@ def main() -> int:
     ap.add_argument("--no-state", action="store_true", help="speech: whole grammar only")
     ap.add_argument("--no-espeak-dict", action="store_true", help="speech: CMU dictionary only")
     ap.add_argument("--no-exclude", action="store_true", help="speech: keep every wording")
+    ap.add_argument(
+        "--exclude-that-is",
+        action="store_true",
+        help='speech: also leave out the "that is …" answers (the exclusions before)',
+    )
+    ap.add_argument(
+        "--no-endpoint", action="store_true", help="speech: feed the quiet around speech too"
+    )
+    ap.add_argument(
+        "--no-cmn-redecode", action="store_true", help="speech: no second pass on a CMN jump"
+    )
+    ap.add_argument(
+        "--sets",
+        default="tuning,held-out",
+        help=f"speech: comma-separated sets out of {','.join(SPEECH_SETS)}",
+    )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     args = ap.parse_args()
@@ -208,10 +249,15 @@ def main() -> int:
             SpeechConfig(
                 state_grammars=not args.no_state,
                 espeak_pronunciations=not args.no_espeak_dict,
-                exclude=() if args.no_exclude else SpeechConfig.exclude,
+                exclude=()
+                if args.no_exclude
+                else SpeechConfig.exclude + (EXCLUDE_THAT_IS if args.exclude_that_is else ()),
+                endpointing=not args.no_endpoint,
+                cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
                 wip=args.wip,
-            )
+            ),
+            [x for x in args.sets.split(",") if x],
         )
     return 0
 

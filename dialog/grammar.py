@@ -409,10 +409,11 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
 )
 
 
-# Words and alternatives (words joined by spaces, as :meth:`Grammar.to_jsgf` writes them)
-# that the speech grammar leaves out: synonyms and homophones of a kept wording with the same
-# meaning. In speech they only add confusions ("nope" beside "no", "right most" beside
-# "rightmost", "that" beside "the"); typed input keeps them all.
+# Alternatives (words joined by spaces, as :meth:`Grammar.to_jsgf` writes them) that the
+# speech grammar leaves out: synonyms and homophones of a kept wording with the same meaning.
+# In speech they only add confusions ("nope" beside "no", "right most" beside "rightmost",
+# "that" beside "the"); typed input keeps them all. An entry drops the alternatives it equals,
+# not every alternative holding its words: "that" (beside "the") goes, "that is correct" stays.
 SPEECH_EXCLUDED: tuple[str, ...] = (
     "nope",
     "nah",
@@ -434,6 +435,15 @@ SPEECH_EXCLUDED: tuple[str, ...] = (
     "back most",
     "this",
     "that",
+    "this one",
+    "that one",
+    "this segment",
+    "that segment",
+    "this thing",
+    "that thing",
+    "this object",
+    "that object",
+    "this is",
     "split it",
     "do it",
     "please do",
@@ -576,10 +586,11 @@ class Grammar:
             kinds: keep only the content phrases whose concept type is or inherits from one
                 of these (the answers expected in a dialog state); yes / no stay. None keeps
                 every content phrase.
-            exclude: words, and alternatives (their words joined by spaces, e.g.
-                ``"split it"``), left out of the speech grammar: synonyms and homophones
-                of a kept wording ("nope" beside "no", "right most" beside "rightmost")
-                that the recogniser confuses with it for no gain in meaning.
+            exclude: alternatives (their words joined by spaces, e.g. ``"split it"``;
+                a single word drops the alternatives that are that word) left out of the
+                speech grammar: synonyms and homophones of a kept wording ("nope" beside
+                "no", "right most" beside "rightmost") that the recogniser confuses with it
+                for no gain in meaning.
         """
         known = set(known_words) if known_words is not None else None
         dropped = frozenset(exclude)
@@ -587,7 +598,7 @@ class Grammar:
         def ok(word: str) -> bool:
             if word in PUNCTUATION or not re.fullmatch(r"[a-z']+", word):
                 return False
-            return word not in dropped and (known is None or word in known)
+            return known is None or word in known
 
         used_types: set[str] = set()
 

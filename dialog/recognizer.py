@@ -96,6 +96,13 @@ class SpeechConfig:
             new room or microphone — decode the utterance again with the updated mean.
             The live mean starts from the model's prior, far from a real voice, and a first
             answer decoded with it is often wrong. 0 turns it off.
+        endpointing: feed the decoder only the speech and ``endpoint_margin_s`` of quiet
+            on each side of it. A long stretch of quiet (or of the noise floor) after the
+            last word makes the decoder add a phone or a word there ("one" heard as
+            "white", "ones"). Off, every sample is fed.
+        endpoint_rms: a 10 ms frame of input quieter than this RMS (int16 units, before
+            the noise floor) counts as quiet.
+        endpoint_margin_s: quiet kept before the first and after the last loud frame.
     """
 
     beam: float = 1e-48
@@ -108,7 +115,12 @@ class SpeechConfig:
     espeak_pronunciations: bool = True
     state_grammars: bool = True
     cmn_redecode: float = 7.0
+    endpointing: bool = True
+    endpoint_rms: float = 100.0
+    endpoint_margin_s: float = 0.1
 
+
+_FRAME_SAMPLES = SAMPLE_RATE_HZ // 100  # 10 ms
 
 # The answers expected after each robot act (content phrase types; yes / no always).
 EXPECTED_KINDS: dict[ActKind, tuple[str, ...]] = {
@@ -205,6 +217,9 @@ class SpeechRecognizer:
         self._in_utt = False
         self._audio: list[bytes] = []
         self._rng = np.random.default_rng(0)
+        self._quiet = b""  # input since the last loud frame, not yet fed (endpointing)
+        self._fed_samples = 0
+        self._heard = False  # a loud frame in this utterance (endpointing)
         self._cmn_start = np.zeros(0)
 
     def expect(self, act: ActKind | None) -> None:
@@ -226,6 +241,9 @@ class SpeechRecognizer:
         self._in_utt = True
         self._audio = []
         self._rng = np.random.default_rng(0)
+        self._quiet = b""
+        self._heard = False
+        self._fed_samples = 0
 
     def _front_end(self, pcm: bytes) -> bytes:
         rms = self.config.noise_floor_rms
@@ -235,14 +253,49 @@ class SpeechRecognizer:
         x += self._rng.normal(0.0, rms, len(x))
         return np.clip(np.round(x), -32768, 32767).astype("<i2").tobytes()
 
+    def _endpoint(self, pcm: bytes) -> bytes:
+        """The part of ``pcm`` to decode now; quiet after the last loud frame waits."""
+        c = self.config
+        margin = 2 * round(c.endpoint_margin_s * SAMPLE_RATE_HZ)
+        x = np.frombuffer(pcm[: len(pcm) // 2 * 2], dtype="<i2").astype(np.float64)
+        frames = np.zeros(-(-len(x) // _FRAME_SAMPLES) * _FRAME_SAMPLES)
+        frames[: len(x)] = x * x
+        # a short last frame is judged by its own samples
+        n = np.full(len(frames) // _FRAME_SAMPLES, float(_FRAME_SAMPLES))
+        if len(n) and len(x) % _FRAME_SAMPLES:
+            n[-1] = len(x) % _FRAME_SAMPLES
+        rms = np.sqrt(frames.reshape(-1, _FRAME_SAMPLES).sum(axis=1) / np.maximum(n, 1.0))
+        loud = np.flatnonzero(rms >= c.endpoint_rms)
+        buf = self._quiet + pcm[: 2 * len(x)]
+        if not len(loud):
+            self._quiet = buf if self._heard else buf[len(buf) - min(margin, len(buf)) :]
+            return b""
+        offset = len(self._quiet)
+        first = offset + 2 * _FRAME_SAMPLES * int(loud[0])
+        end = offset + min(2 * len(x), 2 * _FRAME_SAMPLES * (int(loud[-1]) + 1))
+        start = 0 if self._heard else max(0, first - margin)
+        self._heard = True
+        self._quiet = buf[end:]
+        return buf[start:end]
+
+    def _process(self, pcm: bytes) -> None:
+        if pcm:
+            data = self._front_end(pcm)
+            self._audio.append(data)
+            self._fed_samples += len(data) // 2
+            self._decoder.process_raw(data, False, False)
+
     def feed(self, pcm: bytes) -> list[str]:
         """Feed int16 16 kHz PCM; return the words of the current partial hypothesis."""
         if not self._in_utt:
             self.start()
-        data = self._front_end(pcm)
-        self._audio.append(data)
-        self._decoder.process_raw(data, False, False)
+        self._process(self._endpoint(pcm) if self.config.endpointing else pcm)
         return self._words()
+
+    @property
+    def fed_s(self) -> float:
+        """Seconds of audio the decoder was given in the current or last utterance."""
+        return self._fed_samples / SAMPLE_RATE_HZ
 
     def in_speech(self) -> bool:
         """Whether the decoder currently hears speech (voice barge-in)."""
@@ -256,6 +309,9 @@ class SpeechRecognizer:
         """
         if not self._in_utt:
             return []
+        margin = 2 * round(self.config.endpoint_margin_s * SAMPLE_RATE_HZ)
+        self._process(self._quiet[:margin])
+        self._quiet = b""
         self._decoder.end_utt()
         self._in_utt = False
         words = self._words()

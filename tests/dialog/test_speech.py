@@ -197,3 +197,53 @@ def test_session_listens_for_the_answers_to_the_question_just_asked() -> None:
         for utt in session.say([act]):
             session.delivered(utt)
     assert rec.expected == [ActKind.CHECK_SCENE, None]
+
+
+def test_endpointing_feeds_the_speech_and_a_margin_of_quiet() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rate = SAMPLE_RATE_HZ
+    tone = (3000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)).astype(np.int16)
+    audio = np.concatenate([np.zeros(rate // 2, np.int16), tone, np.zeros(rate, np.int16)])
+    for chunk in (480, 1600, 7000):  # streaming chunk size must not matter
+        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk))
+        rec.decode(audio)
+        assert rec.fed_s == pytest.approx(0.1 + 0.3 + 0.1, abs=0.011)
+    rec = SpeechRecognizer(config=SpeechConfig(endpointing=False))
+    rec.decode(audio)
+    assert rec.fed_s == pytest.approx(len(audio) / rate)
+
+
+@needs_espeak
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("act", "sentence"),
+    [
+        (ActKind.REQUEST_RESEGMENT, "find out yourself"),  # ends in a weak fricative
+        (ActKind.CHECK_SCENE, "that is correct"),  # a closure, then a burst
+        (ActKind.CHECK_SCENE, "there are six objects"),
+    ],
+)
+def test_endpointing_keeps_the_ends_of_words(
+    recognizer: SpeechRecognizer, act: ActKind, sentence: str
+) -> None:
+    # 1.5 s of quiet after the words, as when the runner waits for the end of an answer
+    speech = read_wav(synthesize(sentence, Voice("en-us", 150)))
+    audio = np.concatenate([speech, np.zeros(3 * SAMPLE_RATE_HZ // 2, np.int16)])
+    try:
+        recognizer.expect(act)
+        assert recognizer.decode(audio) == sentence.split()
+        assert recognizer.fed_s < len(speech) / SAMPLE_RATE_HZ  # the quiet was not fed
+    finally:
+        recognizer.expect(None)
+
+
+def test_speech_grammar_keeps_that_is_answers_but_not_that_for_the() -> None:
+    import re
+
+    from dialog.grammar import DEFAULT_GRAMMAR, SPEECH_EXCLUDED
+
+    full = DEFAULT_GRAMMAR.to_jsgf(exclude=SPEECH_EXCLUDED)
+    assert "| that is correct |" in full and "| that is right |" in full
+    # "that" as a determiner or anaphora ("that one", "( the | that )") is left out
+    assert not re.search(r"\bthat\b(?! is)(?!')", full)
