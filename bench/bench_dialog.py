@@ -30,6 +30,7 @@ from dialog.grammar import tokenize
 from dialog.interpreter import Interpreter
 from dialog.recognizer import SpeechConfig
 from dialog.session import DialogSession
+from dialog.speech import Voice
 
 UTTERANCES = [
     "no there are three objects",
@@ -94,11 +95,59 @@ HELD_OUT_SENTENCES = [
     (ActKind.CHECK_SCENE, "there are six objects"),
     (ActKind.REQUEST_RESEGMENT, "the black one"),
 ]
-TUNE_VOICES = [("en-us", 140), ("en-us", 175), ("en-gb", 150), ("en-us+f3", 150)]
-HELD_OUT_VOICES = [("en-us+m3", 160), ("en-gb-x-rp", 170), ("en-us+f2", 135), ("en-us", 195)]
-SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[tuple[str, int]]]] = {
+# A second held-out set, written after the errors of HELD_OUT had been looked at (so HELD_OUT
+# no longer is one for the changes made after that): other sentences, some of them answers
+# the robot's act does not expect (a count after a merge question, a merge after a scene
+# check), other voices, speeds and pitches. Nothing was tuned on it.
+NEW_HELD_OUT_SENTENCES = [
+    (ActKind.CHECK_SCENE, "that is right"),
+    (ActKind.CHECK_SCENE, "there should be three objects"),
+    (ActKind.CHECK_SCENE, "no there are two"),
+    (ActKind.CHECK_SCENE, "correct"),
+    (ActKind.CHECK_SCENE, "not quite there are five objects"),
+    (ActKind.CHECK_SCENE, "four objects"),
+    (ActKind.CHECK_SCENE, "no they are three objects"),
+    (ActKind.CHECK_SCENE, "i am not sure"),
+    (ActKind.CHECK_SCENE, "no merge the two red ones"),
+    (ActKind.REQUEST_RESEGMENT, "the brown one"),
+    (ActKind.REQUEST_RESEGMENT, "no the small one"),
+    (ActKind.REQUEST_RESEGMENT, "no one in front of the other"),
+    (ActKind.REQUEST_RESEGMENT, "they are stacked"),
+    (ActKind.REQUEST_RESEGMENT, "the pink object"),
+    (ActKind.REQUEST_RESEGMENT, "split the blue one into two pieces"),
+    (ActKind.REQUEST_RESEGMENT, "no they are beside each other"),
+    (ActKind.REQUEST_RESEGMENT, "the middle one"),
+    (ActKind.REQUEST_RESEGMENT, "the thing on the right"),
+    (ActKind.REQUEST_RESEGMENT, "push it"),
+    (ActKind.REQUEST_RESEGMENT, "there are three objects"),
+    (ActKind.REQUEST_MERGE, "yes they are one object"),
+    (ActKind.REQUEST_MERGE, "join them"),
+    (ActKind.REQUEST_MERGE, "they go together"),
+    (ActKind.REQUEST_MERGE, "no they are on top of each other"),
+    (ActKind.REQUEST_MERGE, "no they are two objects"),
+]
+TUNE_VOICES = [
+    Voice("en-us", 140),
+    Voice("en-us", 175),
+    Voice("en-gb", 150),
+    Voice("en-us+f3", 150),
+]
+HELD_OUT_VOICES = [
+    Voice("en-us+m3", 160),
+    Voice("en-gb-x-rp", 170),
+    Voice("en-us+f2", 135),
+    Voice("en-us", 195),
+]
+NEW_HELD_OUT_VOICES = [
+    Voice("en-us+m1", 150, pitch=40),
+    Voice("en-gb-scotland", 165, pitch=55),
+    Voice("en-us+f4", 145, pitch=65),
+    Voice("en-us-nyc", 180, pitch=45),
+]
+SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),
     "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
+    "new-held-out": (NEW_HELD_OUT_SENTENCES, NEW_HELD_OUT_VOICES),
 }
 
 
@@ -171,7 +220,7 @@ EXCLUDE_THAT_IS = (
 
 def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
     from dialog.recognizer import SAMPLE_RATE_HZ, SpeechRecognizer, read_wav
-    from dialog.speech import Voice, espeak_available, synthesize
+    from dialog.speech import espeak_available, synthesize
 
     if not espeak_available():
         print("speech: espeak-ng not installed, skipped")
@@ -184,9 +233,12 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
         rtfs: list[float] = []
         cpu_rtfs: list[float] = []
         misses: list[str] = []
-        for name, wpm in voices:
+        for voice in voices:
+            label = f"{voice.name}@{voice.speed_wpm}" + (
+                f"/p{voice.pitch}" if voice.pitch != Voice.pitch else ""
+            )
             for act, s in sentences:
-                audio = read_wav(synthesize(s, Voice(name, wpm)))
+                audio = read_wav(synthesize(s, voice))
                 rec.expect(act)
                 t = time.perf_counter()
                 c = time.process_time()
@@ -201,8 +253,7 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
                 meaning += same
                 if words != want:
                     misses.append(
-                        f"  {name}@{wpm}: {s!r} → {' '.join(words)!r}"
-                        f"{' (same meaning)' if same else ''}"
+                        f"  {label}: {s!r} → {' '.join(words)!r}{' (same meaning)' if same else ''}"
                     )
         print(
             f"speech, {set_name} ({len(voices)} voices/speeds × {len(sentences)} sentences): "
