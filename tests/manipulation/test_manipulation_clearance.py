@@ -12,6 +12,7 @@ from bus.errors import InputError
 from manipulation.clearance import ObstacleMap
 from manipulation.planner import (
     PushConfig,
+    PushPlan,
     PushRefusedError,
     PushTarget,
     Stage,
@@ -42,8 +43,9 @@ def table_points() -> np.ndarray:
     return np.array([[x, y, 0.0] for x in g for y in h])
 
 
-def start_of(plan: object) -> np.ndarray:
-    lower = plan.moves[1].move  # type: ignore[attr-defined]
+def start_of(plan: PushPlan) -> np.ndarray:
+    """Where the hand is lowered to (the start of the push)."""
+    lower = plan.moves[1].move
     assert lower is not None
     return np.asarray(lower.waypoints_world[0])
 
@@ -159,3 +161,26 @@ def test_plans_with_obstacles_stay_in_the_workspace_and_prefer_free_lowering(
     for p in plan.waypoints():
         assert WS.violation(p) is None, p
     assert CAM.in_view(target.corners(plan.push_vector_world), 8.0).all()
+
+
+def test_the_object_is_kept_where_the_arm_can_push_it_again() -> None:
+    arm = manip_scene.arm()
+    target = cube(0.55, 0.0)
+    away = np.array([0.9, 0.0, 0.0])  # the preferred push would take it out of reach
+    last = plan_push(
+        target, [arm], WS, CAM, PushConfig(central_point_world=away, keep_pushable=False)
+    )
+    assert last.deviation_rad == 0.0
+    plan = plan_push(
+        target,
+        [arm],
+        WS,
+        CAM,
+        PushConfig(central_point_world=away),
+        obstacles=obstacle_map(table_points(), WS, target),
+    )
+    end = plan.predicted_end_world
+    probe = np.array([end[0], end[1], start_of(plan)[2]])
+    probe[:2] += probe[:2] / np.linalg.norm(probe[:2]) * (0.03 + 0.08)
+    assert arm.roughly_reachable(probe)
+    assert not arm.roughly_reachable(np.array([0.70 + 0.11, 0.0, probe[2]]))
