@@ -39,6 +39,7 @@ from perception.push.verify import (
     VerifyConfig,
     connected_extension,
     extend,
+    height_threshold,
     mean_displacement,
     motion_consistent,
     pixel_normals,
@@ -212,8 +213,9 @@ class PushTracker:
         up = plane[:3]
         height_a = after.points_world @ up + plane[3]
         height_b = before.points_world @ up + plane[3]
-        above_a = after.valid & (np.nan_to_num(height_a, nan=-1.0) > cfg.verify.min_height_m)
-        above_b = before.valid & (np.nan_to_num(height_b, nan=-1.0) > cfg.verify.min_height_m)
+        min_h = height_threshold(height_b[before.valid], cfg.verify)
+        above_a = after.valid & (np.nan_to_num(height_a, nan=-1.0) > min_h)
+        above_b = before.valid & (np.nan_to_num(height_b, nan=-1.0) > min_h)
         tracking = bool(self._tracked)
         candidates = self._candidates(before, change, above_b, pushed_id)
         timings["hypotheses"] = time.perf_counter() - t1

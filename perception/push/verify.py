@@ -24,7 +24,11 @@ class VerifyConfig:
             after the motion is closer than this, metres …
         extend_step_m: … and candidates are changed points within this of the object, metres,
         extend_steps: grown this many times.
-        min_height_m: candidate points must be at least this far above the table, metres.
+        min_height_m: candidate points must be at least this far above the table, metres …
+        min_height_floor_m: … or, on a table that the depth shows with little noise, at least
+            ``height_noise_factor`` × its noise (robust standard deviation of the heights near
+            the plane) and this, metres.
+        height_noise_factor: see ``min_height_floor_m``.
         min_points: hypotheses with fewer verified points are rejected.
         consistent_extension: candidates must also be consistent with the hypothesis' motion:
             moved back by it, a candidate must match the cloud before the push (position +
@@ -66,6 +70,8 @@ class VerifyConfig:
     extend_step_m: float = 0.012
     extend_steps: int = 12
     min_height_m: float = 0.008
+    min_height_floor_m: float = 0.003
+    height_noise_factor: float = 4.0
     min_points: int = 30
     consistent_extension: bool = True
     continuous_extension: bool = True
@@ -78,6 +84,29 @@ class VerifyConfig:
     min_part_share: float = 0.2
     crease_max_along: float = 0.3
     min_foreign_enclosure: float = 0.5
+
+
+def height_threshold(heights_m: np.ndarray, config: VerifyConfig) -> float:
+    """Height above the table (metres) a point needs to count as part of an object.
+
+    ``height_noise_factor`` × the table's noise (1.4826 × the median absolute height of the
+    points within ``min_height_m`` of the plane), kept within ``min_height_floor_m`` …
+    ``min_height_m``: noisy depth keeps the full margin, clean depth keeps the objects' lowest
+    millimetres.
+
+    Args:
+        heights_m: (N,) signed heights above the supporting plane of the valid points, metres.
+        config: thresholds.
+    """
+    h = np.asarray(heights_m, dtype=np.float64)
+    near = np.abs(h[np.isfinite(h)])
+    near = near[near < config.min_height_m]
+    if len(near) < 100:
+        return config.min_height_m
+    sigma = 1.4826 * float(np.median(near))
+    return float(
+        np.clip(config.height_noise_factor * sigma, config.min_height_floor_m, config.min_height_m)
+    )
 
 
 def mean_displacement(T: np.ndarray, points: np.ndarray) -> float:
