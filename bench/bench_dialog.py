@@ -4,7 +4,8 @@
     .venv/bin/python bench/bench_dialog.py --speech   # + espeak-ng → pocketsphinx accuracy, RTF
     .venv/bin/python bench/bench_dialog.py --speech-only [--sets tuning,held-out]
         [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
-        [--no-cmn-redecode] [--noise-floor RMS] [--wip W]   # speech only, with ablations
+        [--no-cmn-redecode] [--unexpected-weight W] [--noise-floor RMS] [--wip W]
+        # speech only, with ablations
 
 Prints medians. The speech part synthesises the domain sentences with several espeak-ng voices
 and speeds, resamples to 16 kHz and decodes them in JSGF grammar mode against the grammar of
@@ -225,10 +226,12 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
     if not espeak_available():
         print("speech: espeak-ng not installed, skipped")
         return
-    rec = SpeechRecognizer(config=config)
     interp = Interpreter()
     for set_name in sets:
         sentences, voices = SPEECH_SETS[set_name]
+        # a recogniser of its own per set: the live cepstral mean carries over from one
+        # utterance to the next, so a set's figure would depend on the sets run before it
+        rec = SpeechRecognizer(config=config)
         exact = meaning = n = 0
         rtfs: list[float] = []
         cpu_rtfs: list[float] = []
@@ -289,6 +292,12 @@ def main() -> int:
         default="tuning,held-out",
         help=f"speech: comma-separated sets out of {','.join(SPEECH_SETS)}",
     )
+    ap.add_argument(
+        "--unexpected-weight",
+        type=float,
+        default=SpeechConfig.unexpected_weight,
+        help="speech: weight of the unexpected answers in a state grammar (0: left out)",
+    )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     args = ap.parse_args()
@@ -304,6 +313,7 @@ def main() -> int:
                 if args.no_exclude
                 else SpeechConfig.exclude + (EXCLUDE_THAT_IS if args.exclude_that_is else ()),
                 endpointing=not args.no_endpoint,
+                unexpected_weight=args.unexpected_weight,
                 cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
                 wip=args.wip,

@@ -569,6 +569,7 @@ class Grammar:
         max_alternatives: int | None = None,
         kinds: Iterable[str] | None = None,
         exclude: Iterable[str] = (),
+        others_weight: float | None = None,
     ) -> str:
         """The user phrases as a JSGF grammar for speech recognition.
 
@@ -591,6 +592,10 @@ class Grammar:
                 speech grammar: synonyms and homophones of a kept wording ("nope" beside
                 "no", "right most" beside "rightmost") that the recogniser confuses with it
                 for no gain in meaning.
+            others_weight: with ``kinds``, keep the other content phrases too, each
+                weighted by this against 1 for an expected one: the answers expected in
+                the dialog state are preferred, an unexpected one can still be heard.
+                None leaves the others out.
         """
         known = set(known_words) if known_words is not None else None
         dropped = frozenset(exclude)
@@ -643,18 +648,22 @@ class Grammar:
 
         wanted = tuple(kinds) if kinds is not None else None
         spoken = [p for p in self.user_phrases if p.speech]
+        contents = [p for p in spoken if not isa(p.kind, "Feedback") and p.kind != "Editing"]
         content = alts_of(
-            p
-            for p in spoken
-            if not isa(p.kind, "Feedback")
-            and p.kind != "Editing"
-            and (wanted is None or any(isa(p.kind, k) for k in wanted))
+            p for p in contents if wanted is None or any(isa(p.kind, k) for k in wanted)
         )
+        content_rule = " | ".join(content)
+        if wanted is not None and others_weight is not None:
+            others = [a for a in alts_of(contents) if a not in content]
+            content_rule = " | ".join(
+                [f"/1/ {a}" for a in content] + [f"/{others_weight:g}/ {a}" for a in others]
+            )
+            content += others
         feedback = alts_of(p for p in spoken if isa(p.kind, "Feedback"))
         top = "<feedback> | [ <feedback> ] <content>" if content else "<feedback>"
         rules = [
             f"public <utterance> = {top} ;",
-            *([f"<content> = {' | '.join(content)} ;"] if content else []),
+            *([f"<content> = {content_rule} ;"] if content else []),
             f"<feedback> = {' | '.join(feedback)} ;",
         ]
         done: set[str] = set()

@@ -103,6 +103,11 @@ class SpeechConfig:
         endpoint_rms: a 10 ms frame of input quieter than this RMS (int16 units, before
             the noise floor) counts as quiet.
         endpoint_margin_s: quiet kept before the first and after the last loud frame.
+        unexpected_weight: a state grammar holds the unexpected answers too, each weighted
+            by this against 1 for an expected one (JSGF weights), so an answer the robot
+            did not expect is heard as itself rather than forced into an expected one.
+            0 leaves them out (only the fallback to the whole grammar when nothing was
+            heard).
     """
 
     beam: float = 1e-48
@@ -118,6 +123,7 @@ class SpeechConfig:
     endpointing: bool = True
     endpoint_rms: float = 100.0
     endpoint_margin_s: float = 0.1
+    unexpected_weight: float = 0.0
 
 
 _FRAME_SAMPLES = SAMPLE_RATE_HZ // 100  # 10 ms
@@ -208,8 +214,10 @@ class SpeechRecognizer:
         self._states: dict[ActKind, str] = {}
         if c.state_grammars:
             for act, kinds in EXPECTED_KINDS.items():
+                others = c.unexpected_weight if c.unexpected_weight > 0 else None
                 self._decoder.add_jsgf_string(
-                    act.value, grammar.to_jsgf(known, exclude=c.exclude, kinds=kinds)
+                    act.value,
+                    grammar.to_jsgf(known, exclude=c.exclude, kinds=kinds, others_weight=others),
                 )
                 self._states[act] = act.value
         self._search = _FULL

@@ -247,3 +247,30 @@ def test_speech_grammar_keeps_that_is_answers_but_not_that_for_the() -> None:
     assert "| that is correct |" in full and "| that is right |" in full
     # "that" as a determiner or anaphora ("that one", "( the | that )") is left out
     assert not re.search(r"\bthat\b(?! is)(?!')", full)
+
+
+def test_state_grammar_can_weight_the_unexpected_answers_in() -> None:
+    from dialog.grammar import DEFAULT_GRAMMAR, SPEECH_EXCLUDED
+
+    scene = DEFAULT_GRAMMAR.to_jsgf(
+        exclude=SPEECH_EXCLUDED, kinds=("Count", "Explore"), others_weight=0.1
+    )
+    content = next(line for line in scene.splitlines() if line.startswith("<content>"))
+    assert "/1/ there ( are" in content and "/0.1/ ( merge | join" in content
+    assert "/0.1/ there" not in content  # an expected answer keeps its full weight
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_an_unexpected_answer_is_heard_with_weighted_state_grammars() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rec = SpeechRecognizer(config=SpeechConfig(unexpected_weight=0.1))
+    merge = read_wav(synthesize("merge them", Voice("en-us", 150)))
+    count = read_wav(synthesize("there are two objects", Voice("en-us", 150)))
+    rec.expect(ActKind.REQUEST_MERGE)
+    assert rec.decode(merge) == ["merge", "them"]  # expected
+    assert rec.decode(count) == ["there", "are", "two", "objects"]  # unexpected
+    rec.expect(ActKind.CHECK_SCENE)
+    assert rec.decode(count) == ["there", "are", "two", "objects"]  # expected
+    assert rec.decode(merge) == ["merge", "them"]  # unexpected
