@@ -128,6 +128,17 @@ class ObstacleMap:
         out[inside] = self.top_z[ij[inside, 0], ij[inside, 1]]
         return out
 
+    def highest_within(self, min_xy: np.ndarray, max_xy: np.ndarray) -> float:
+        """The highest obstacle top over the rectangle ``min_xy``–``max_xy`` (2,) each."""
+        lo = np.floor((np.asarray(min_xy, dtype=np.float64)[:2] - self.origin_xy) / self.cell_m)
+        hi = np.floor((np.asarray(max_xy, dtype=np.float64)[:2] - self.origin_xy) / self.cell_m)
+        n = np.array(self.top_z.shape)
+        i0, j0 = np.clip(lo.astype(int), 0, n - 1)
+        i1, j1 = np.clip(hi.astype(int), 0, n - 1)
+        if hi[0] < 0 or hi[1] < 0 or lo[0] >= n[0] or lo[1] >= n[1]:
+            return self.table_z_m
+        return float(self.top_z[i0 : i1 + 1, j0 : j1 + 1].max())
+
     @property
     def highest_m(self) -> float:
         """The highest obstacle top in the map."""

@@ -258,6 +258,8 @@ class PushConfig:
             within this of its swept footprint.
         pushable_margin_m: directions after which the object's far side (from the arm) plus
             this is out of the arm's reach come after the others …
+        approach_margin_m: with an obstacle map, the approach passes above the obstacles
+            within the push distance plus this of the target (when the arm reaches so high).
         keep_pushable: … so that the object can be pushed again (``False``: the last push);
         short_push_m: with an obstacle map, pushes this long are tried too, for when the full
             distance would leave the object out of reach.
@@ -294,6 +296,7 @@ class PushConfig:
     straight_line_checks: int = 2
     hand_half_widths_m: tuple[float, ...] = (0.03, 0.105, 0.06)
     pushable_margin_m: float = 0.08
+    approach_margin_m: float = 0.15
     keep_pushable: bool = True
     short_push_m: float = 0.10
     raised_push_heights_m: tuple[float, ...] = (0.015, 0.03)
@@ -395,7 +398,8 @@ class _Clearance:
     """What a push would run into, by the obstacle map (all ``False`` without one).
 
     Attributes:
-        lowering: the hand lowered beside the object would land on another object.
+        lowering: the hand lowered beside the object would land on another object …
+        lowering_depth_m: … this far below that object's top (plus the margin).
         sweep: the hand pushing would run into another object.
         path: the pushed object would be pushed into another object.
     """
@@ -403,6 +407,7 @@ class _Clearance:
     lowering: bool = False
     sweep: bool = False
     path: bool = False
+    lowering_depth_m: float = 0.0
 
     def describe(self) -> str:
         parts = [
@@ -473,12 +478,15 @@ def _clearance(
     z = geo.start_world[2] + hand[:, 2]
     margin = cfg.obstacle_margin_m
 
-    def hits(offset_xy: np.ndarray, margin_m: float) -> bool:
+    def depth(offset_xy: np.ndarray, margin_m: float) -> float:
         xy = geo.start_world[:2] + hand_xy + offset_xy
-        return bool(np.any(z < near.top_at(xy) + margin_m))
+        return max(float(np.max(near.top_at(xy) + margin_m - z)), 0.0)
+
+    def hits(offset_xy: np.ndarray, margin_m: float) -> bool:
+        return depth(offset_xy, margin_m) > 0.0
 
     # Lowered straight down: the hand's volume at the start covers every column it passed.
-    lowering = hits(np.zeros(2), margin)
+    lowering_depth = depth(np.zeros(2), margin)
     travel = float(np.linalg.norm(geo.end_world[:2] - geo.start_world[:2]))
     steps = np.linspace(0.0, travel, max(2, int(np.ceil(travel / 0.01)) + 1))[1:]
     sweep = any(hits(t * d, 0.0) for t in steps)
@@ -491,7 +499,7 @@ def _clearance(
     path_steps = np.linspace(0.0, 1.0, max(2, int(np.ceil(np.linalg.norm(shift) / 0.01)) + 1))
     swept = np.vstack([foot + u * shift for u in path_steps])
     path = bool(np.any(touching.top_at(swept) > touching.table_z_m + cfg.obstacle_margin_m))
-    return _Clearance(lowering, sweep, path)
+    return _Clearance(lowering_depth > 0.0, sweep, path, lowering_depth)
 
 
 def _hand_points(cfg: PushConfig, tilt_rad: float) -> np.ndarray:
@@ -716,7 +724,8 @@ def plan_push(
     those where the hand is lowered onto free table, then those whose push sweeps the hand
     past the other objects, then those that push the object into free space; within each,
     the preferred tilt and the smallest turn from the central point come first. The approach
-    passes above the highest obstacle.
+    passes above the obstacles around the target (or, where the arm cannot reach so high, at
+    the target's own clearance).
 
     Args:
         target: the object's box, world frame.
@@ -737,6 +746,27 @@ def plan_push(
     cfg = config or PushConfig()
     if not arms:
         raise InputError("plan_push needs at least one arm")
+    try:
+        return _plan_push(target, arms, workspace, camera, cfg, obstacles, True)
+    except PushRefusedError as exc:
+        if obstacles is None:
+            raise
+        # Above a tall neighbour the arm may not reach; pass at the target's own height
+        # (the approach is guarded too).
+        logger.info("no push above the neighbours (%s); approaching lower", exc)
+        return _plan_push(target, arms, workspace, camera, cfg, obstacles, False)
+
+
+def _plan_push(
+    target: PushTarget,
+    arms: Sequence[ArmModel],
+    workspace: Workspace,
+    camera: CameraModel | None,
+    cfg: PushConfig,
+    obstacles: ObstacleMap | None,
+    raise_approach: bool,
+) -> PushPlan:
+    """:func:`plan_push`; ``raise_approach``: the approach passes above the obstacles too."""
     c = target.centre_world
     if np.any(c[:2] < workspace.min_world[:2]) or np.any(c[:2] > workspace.max_world[:2]):
         raise PushRefusedError(
@@ -753,11 +783,13 @@ def plan_push(
             f"the approach height {safe_z:.3f} m (object top + clearance) is above the "
             f"workspace top {workspace.max_world[2]:.3f} m"
         )
-    if obstacles is not None:
-        # Above the other objects too, as far as the workspace allows.
-        safe_z = max(
-            safe_z, min(obstacles.highest_m + cfg.approach_clearance_m, workspace.max_world[2])
+    if obstacles is not None and raise_approach:
+        # Above the other objects around the target too, as far as the workspace allows.
+        around = cfg.push_distance_m + cfg.approach_margin_m
+        near_top = obstacles.highest_within(
+            target.min_world[:2] - around, target.max_world[:2] + around
         )
+        safe_z = max(safe_z, min(near_top + cfg.approach_clearance_m, workspace.max_world[2]))
     central = (
         workspace.centre_world
         if cfg.central_point_world is None
@@ -830,12 +862,14 @@ def plan_push(
                 return True
         return False
 
-    def rank(g: _Geometry) -> tuple[bool, bool, bool, bool, bool, int, float, int]:
+    def rank(g: _Geometry) -> tuple[bool, int, bool, bool, bool, int, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
             cfg.keep_pushable and not pushable_after(g),
-            k.lowering,
+            # when every way down is taken: the shallowest (e.g. the target's own unseen part
+            # rather than a tall neighbour), in 2 cm steps
+            int(np.ceil(k.lowering_depth_m / 0.02)),
             k.path,
             k.sweep,
             g.distance_m < cfg.push_distance_m,

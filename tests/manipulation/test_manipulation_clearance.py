@@ -99,15 +99,19 @@ def test_the_object_is_not_pushed_into_a_neighbour_when_another_way_is_free() ->
     assert float(d2 @ d) < np.cos(np.radians(30))
 
 
-def test_the_approach_passes_above_the_highest_obstacle() -> None:
+def test_the_approach_passes_above_the_obstacles_around_the_target() -> None:
     target = cube(0.45, 0.2, height=0.04)
-    pts = np.vstack([table_points(), box_top((0.7, -0.3), 0.06, 0.3)])
+    pts = np.vstack([table_points(), box_top((0.6, 0.05), 0.06, 0.3)])
     plain = plan_push(target, [manip_scene.arm()], WS, CAM)
     plan = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacle_map(pts, WS, target))
     assert plain.safe_z_m == pytest.approx(0.14)
     assert plan.safe_z_m == pytest.approx(0.4)
     approach = plan.moves[0].move
     assert approach is not None and np.all(approach.waypoints_world[:, 2] >= 0.4 - 1e-9)
+    # a tall object far from the target does not raise the approach
+    far = np.vstack([table_points(), box_top((0.85, -0.4), 0.06, 0.3)])
+    low = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacle_map(far, WS, target))
+    assert low.safe_z_m == pytest.approx(0.14)
 
 
 def test_a_contact_marks_the_spot_and_the_new_plan_lowers_elsewhere() -> None:
