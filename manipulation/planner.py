@@ -10,7 +10,15 @@ joint-limit margin.
 The hand's long axis lies across the push. An object that reaches up to the hand body is
 pushed with the tool tilted forward (45°) so that the finger tips lead and touch it low; pushed
 by the upright hand body or wrist, a tall object topples. When the central point cannot be
-reached, directions turned away from it (in 22.5° steps, up to 90°) are tried.
+reached, directions turned away from it (in 22.5° steps, all the way round) are tried.
+
+Given an :class:`~manipulation.clearance.ObstacleMap` of the other objects (the scene cloud
+without the target), the directions are ranked by what they would run into: the object must
+stay where the arm can push it again, the hand is lowered onto free table, the object's path
+and the hand's sweep should be free (a push a little higher lets the hand body pass over low
+neighbours; a 10 cm push may keep the object within reach); then the preferred tilt and the
+smallest turn from the central point win. A contact reported by a guarded move can be marked
+in the map (:func:`mark_contact`) before planning again.
 
 Pure: numpy in, :class:`bus.messages.CartesianMove` out. Every waypoint is checked against the
 table workspace and the arm's IK before a plan is returned; a target that cannot be pushed is
