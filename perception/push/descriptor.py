@@ -6,8 +6,8 @@ magnitude) and second derivative (Laplacian) of the intensity — which is quant
 cluster centres learned on the object; the histogram counts pairs of quantised pixels a few
 pixels apart. Recognition scans windows of the object's size, keeps those whose histogram
 intersection with the model is high, and confirms a window by colour ICP of the learned
-RGB-D points (accepted when the mean position + colour distance is below 1 cm, colour
-weighted as in relocalisation).
+RGB-D points (accepted when the mean position + colour distance is below a threshold — the
+paper's 1 cm; 6 mm on the twin's clean depth — colour weighted as in relocalisation).
 
 As measured in the twin (``bench/bench_recognition.py``) the paper's 1 cm test alone also
 accepts a small unicoloured object fitted into part of a larger blob of its colour and
@@ -57,8 +57,10 @@ class DescriptorConfig:
         stride_fraction: window stride as a fraction of the window size.
         min_intersection: windows with a lower histogram intersection are not confirmed.
         max_candidates: at most this many windows are confirmed by ICP.
-        accept_distance_m: ICP acceptance: mean position + colour distance, metres (paper:
-            1 cm).
+        accept_distance_m: ICP acceptance: mean position + colour distance of the visible
+            learned points, metres. The paper's 1 cm suits stereo depth; on the twin's
+            rendered depth 6 mm keeps similar-view recognition (true matches: median
+            2–3 mm) and rejects most same-coloured objects of another shape (6–9 mm).
         min_height_m: only points this far above the table take part in ICP, metres.
         icp_points: learned points used for ICP and the checks (subsampled).
         yaw_starts_rad: turns about the table normal ICP starts from in each window.
@@ -84,7 +86,7 @@ class DescriptorConfig:
     stride_fraction: float = 0.25
     min_intersection: float = 0.45
     max_candidates: int = 5
-    accept_distance_m: float = 0.01
+    accept_distance_m: float = 0.006
     min_height_m: float = 0.008
     icp_points: int = 600
     yaw_starts_rad: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
