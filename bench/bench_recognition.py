@@ -209,7 +209,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     times: list[float] = []
     cases: list[dict[str, Any]] = []
     scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
-    ep_args = argparse.Namespace(scene_camera=False, full_res=False, planner_height=False)
+    ep_args = argparse.Namespace(scene_camera=False, full_res=False, planner_height=False, pushes=3)
     with Twin(scenes[0]) as twin:
         ep = _Episode(twin, ep_args)
         for scene in scenes:
@@ -260,6 +260,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                 "distance_m": rec.distance_m,
                                 "intersection": rec.intersection,
                                 "landed_on": on,
+                                "check": None
+                                if getattr(rec, "check", None) is None
+                                else dataclasses.asdict(rec.check),
                                 "note": notes.get(m, ""),
                             }
                         )
@@ -268,6 +271,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                 f"seed {scene.seed} obj {label} {scene.objects[i_obj].urdf:35s} "
                                 f"{m:7s} {cond:15s} ok={ok!s:5s} found={rec.found!s:5s} "
                                 f"d={rec.distance_m:.4f} inter={rec.intersection:.2f} on={on} "
+                                f"{getattr(rec, 'check', '')} "
                                 f"{notes.get(m, '')}",
                                 flush=True,
                             )
