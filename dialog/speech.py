@@ -113,18 +113,21 @@ class SpeechOutput:
 
 
 class Microphone:
-    """16 kHz mono int16 audio from the default ALSA input, opened on first read."""
+    """16 kHz mono int16 audio from an ALSA input (``device``, e.g. ``plughw:1``; default the
+    system's), opened on first read."""
 
-    def __init__(self, chunk_samples: int = 480) -> None:
+    def __init__(self, chunk_samples: int = 480, device: str | None = None) -> None:
         self.chunk_samples = chunk_samples
+        self.device = device
         self._proc: subprocess.Popen[bytes] | None = None
 
     def _open(self) -> subprocess.Popen[bytes]:
         if self._proc is None:
             if shutil.which("arecord") is None:
                 raise DeviceError("no microphone: the ALSA 'arecord' program is not installed")
+            dev = ["-D", self.device] if self.device else []
             self._proc = subprocess.Popen(
-                ["arecord", "-q", "-f", "S16_LE", "-r", "16000", "-c", "1", "-t", "raw"],
+                ["arecord", "-q", *dev, "-f", "S16_LE", "-r", "16000", "-c", "1", "-t", "raw"],
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
             )

@@ -214,7 +214,8 @@ def _voice_channel(args: argparse.Namespace, speech: Any) -> Any:
     from dialog.speech import Microphone, SpeechOutput, Voice
 
     if not args.audio_in and args.speech_out is None:
-        return VoiceChannel(SpeechOutput(Voice()), Microphone(), speech, sys.stdout)
+        live = Microphone(device=args.mic)
+        return VoiceChannel(SpeechOutput(Voice()), live, speech, sys.stdout)
     from dialog.recorded import AudioClock, FileSpeechOutput, RecordedMicrophone, load_recordings
 
     if not args.audio_in:
@@ -244,6 +245,11 @@ def register(sub: Any) -> None:
         help="camera intrinsics of an RGB-D frame without intrinsics.json (OCID: 615,615,320,240)",
     )
     p.add_argument("--voice", action="store_true", help="speak (espeak-ng) and listen (mic)")
+    p.add_argument(
+        "--mic",
+        metavar="DEVICE",
+        help="ALSA capture device for --voice (arecord -D, e.g. plughw:1; `arecord -L` lists them)",
+    )
     p.add_argument(
         "--audio-in",
         type=Path,

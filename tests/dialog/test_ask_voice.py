@@ -103,3 +103,23 @@ def test_a_missing_or_broken_answer_file_is_named(tmp_path: Path) -> None:
     bad.write_bytes(b"RIFF0000WAVEjunk")
     with pytest.raises(InputError, match=r"bad\.wav"):
         load_recordings([bad])
+
+
+def test_the_microphone_opens_the_named_alsa_device(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dialog.speech as speech
+
+    calls: list[list[str]] = []
+
+    class _Proc:
+        def __init__(self, argv: list[str], **_: object) -> None:
+            import io
+
+            calls.append(argv)
+            self.stdout = io.BytesIO(bytes(960))
+
+    monkeypatch.setattr(speech.shutil, "which", lambda name: "/usr/bin/" + name)
+    monkeypatch.setattr(speech.subprocess, "Popen", _Proc)
+    assert len(speech.Microphone(device="plughw:1").read()) == 960
+    assert calls[0][:4] == ["arecord", "-q", "-D", "plughw:1"]
+    speech.Microphone().read()
+    assert "-D" not in calls[1]
