@@ -273,7 +273,8 @@ class PushConfig:
             distance would leave the object out of reach.
         raised_push_heights_m: with an obstacle map, each direction is also tried this much
             higher (the hand body then passes over low neighbours) …
-        max_push_height_fraction: … but no higher than this fraction of the object's height …
+        max_push_height_fraction: … but no higher than this fraction of the object's height
+            (nor than ``max_push_height_m``) …
         min_engagement_m: … and with the finger tips at least this far below its top.
     """
 
@@ -821,6 +822,7 @@ def _plan_push(
         # meet the object well below its top and below its middle.
         cap = min(
             workspace.table_z_m + cfg.max_push_height_fraction * height,
+            workspace.table_z_m + cfg.max_push_height_m,
             float(target.max_world[2]) - cfg.min_engagement_m + cfg.hand_boxes[0][2],
         )
         heights += [push_z + dz for dz in cfg.raised_push_heights_m if push_z + dz <= cap]
@@ -870,7 +872,7 @@ def _plan_push(
                 return True
         return False
 
-    def rank(g: _Geometry) -> tuple[bool, int, bool, bool, bool, int, float, int]:
+    def rank(g: _Geometry) -> tuple[bool, int, int, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
@@ -878,10 +880,11 @@ def _plan_push(
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),
+            # a tall object pushed upright topples: the tilt before a free path or sweep
+            tilt_rank,
             k.path,
             k.sweep,
             g.distance_m < cfg.push_distance_m,
-            tilt_rank,
             round(g.deviation_rad, 6),
             g.level,
         )
