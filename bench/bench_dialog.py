@@ -5,7 +5,9 @@
     .venv/bin/python bench/bench_dialog.py --speech-only [--sets tuning,held-out]
         [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
         [--no-cmn-redecode] [--unexpected-weight W] [--noise-floor RMS] [--wip W]
-        # speech only, with ablations
+        [--choose-full [--choose-margin M] [--choose-redecode]] [--no-filler] [--topn N]
+        [--ds N]
+        # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected
 
 Prints medians. The speech part synthesises the domain sentences with several espeak-ng voices
 and speeds, resamples to 16 kHz and decodes them in JSGF grammar mode against the grammar of
@@ -127,6 +129,17 @@ NEW_HELD_OUT_SENTENCES = [
     (ActKind.REQUEST_MERGE, "no they are on top of each other"),
     (ActKind.REQUEST_MERGE, "no they are two objects"),
 ]
+# Tuning sentences answered after a robot act that does not expect them (the tuning voices):
+# for choosing the margin of the whole-grammar chooser (--choose-full).
+UNEXPECTED_SENTENCES = [
+    (ActKind.REQUEST_MERGE, "there are two objects"),
+    (ActKind.REQUEST_RESEGMENT, "there are four objects"),
+    (ActKind.CHECK_SCENE, "merge them"),
+    (ActKind.CHECK_SCENE, "the green one"),
+    (ActKind.CHECK_SCENE, "no next to each other"),
+    (ActKind.REQUEST_MERGE, "split the red one"),
+    (ActKind.CHECK_SCENE, "split it into three"),
+]
 TUNE_VOICES = [
     Voice("en-us", 140),
     Voice("en-us", 175),
@@ -149,6 +162,7 @@ SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),
     "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
     "new-held-out": (NEW_HELD_OUT_SENTENCES, NEW_HELD_OUT_VOICES),
+    "unexpected": (UNEXPECTED_SENTENCES, TUNE_VOICES),
 }
 
 
@@ -298,6 +312,25 @@ def main() -> int:
         default=SpeechConfig.unexpected_weight,
         help="speech: weight of the unexpected answers in a state grammar (0: left out)",
     )
+    ap.add_argument(
+        "--choose-full",
+        action="store_true",
+        help="speech: decode with the whole grammar too, keep it when it scores better",
+    )
+    ap.add_argument(
+        "--choose-margin",
+        type=float,
+        default=SpeechConfig.choose_margin,
+        help="speech: how much better the whole grammar's path score must be",
+    )
+    ap.add_argument(
+        "--choose-redecode",
+        action="store_true",
+        help="speech: the chooser decodes the buffered audio again (no second decoder)",
+    )
+    ap.add_argument("--no-filler", action="store_true", help="speech: fsgusefiller=no")
+    ap.add_argument("--topn", type=int, default=SpeechConfig.topn)
+    ap.add_argument("--ds", type=int, default=SpeechConfig.ds, help="speech: frame downsampling")
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     args = ap.parse_args()
@@ -317,6 +350,12 @@ def main() -> int:
                 cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
                 wip=args.wip,
+                choose_full=args.choose_full,
+                choose_margin=args.choose_margin,
+                choose_parallel=not args.choose_redecode,
+                fsgusefiller=not args.no_filler,
+                topn=args.topn,
+                ds=args.ds,
             ),
             [x for x in args.sets.split(",") if x],
         )

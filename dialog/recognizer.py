@@ -15,12 +15,16 @@ import wave
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bus.acts import ActKind
 from bus.errors import DeviceError, InputError
 from dialog.grammar import DEFAULT_GRAMMAR, SPEECH_EXCLUDED, Grammar, tokenize
+
+if TYPE_CHECKING:
+    from pocketsphinx import Decoder
 
 log = logging.getLogger(__name__)
 
@@ -108,6 +112,23 @@ class SpeechConfig:
             did not expect is heard as itself rather than forced into an expected one.
             0 leaves them out (only the fallback to the whole grammar when nothing was
             heard).
+        choose_full: with state grammars, decode every utterance against the whole grammar
+            too and keep that result when its path score beats the state grammar's by more
+            than ``choose_margin``: an answer the robot did not expect is heard as itself.
+            Both searches start from the same cepstral mean, so their scores (log
+            likelihood, acoustic and grammar) are comparable.
+        choose_margin: how much better (pocketsphinx log units) the whole grammar's path
+            score must be. The whole grammar spreads its probability over more answers, so
+            an expected answer scores a little lower in it than in the state grammar.
+        choose_parallel: a second decoder with the whole grammar is fed alongside (its
+            result is ready when the person stops); off, the buffered utterance is decoded
+            again in :meth:`SpeechRecognizer.finish`.
+        choose_beam: the main and phone beams of the chooser's second decoder (0: ``beam``
+            and ``pbeam``). Pruning changes which paths survive, not their scores, so a
+            narrower beam keeps the scores comparable and makes the larger search cheaper.
+        fsgusefiller: let the grammar search insert silence and fillers between words.
+        topn: Gaussians per mixture scored in full (fewer: faster, coarser).
+        ds: frame downsampling (2 scores every other frame: about half the search time).
     """
 
     beam: float = 1e-48
@@ -124,6 +145,13 @@ class SpeechConfig:
     endpoint_rms: float = 100.0
     endpoint_margin_s: float = 0.1
     unexpected_weight: float = 0.0
+    choose_full: bool = False
+    choose_margin: float = 400.0
+    choose_parallel: bool = True
+    choose_beam: float = 0.0
+    fsgusefiller: bool = True
+    topn: int = 4
+    ds: int = 1
 
 
 _FRAME_SAMPLES = SAMPLE_RATE_HZ // 100  # 10 ms
@@ -199,18 +227,31 @@ class SpeechRecognizer:
         with tempfile.TemporaryDirectory() as tmp:
             dict_path = Path(tmp) / "domain.dict"
             write_dictionary(dict_path, prons)
-            self._decoder = Decoder(
-                lm=None,
-                dict=str(dict_path),
-                logfn="/dev/null",
-                beam=c.beam,
-                wbeam=c.wbeam,
-                pbeam=c.pbeam,
-                wip=c.wip,
-            )
+            settings = {
+                "lm": None,
+                "dict": str(dict_path),
+                "logfn": "/dev/null",
+                "beam": c.beam,
+                "wbeam": c.wbeam,
+                "pbeam": c.pbeam,
+                "wip": c.wip,
+                "fsgusefiller": c.fsgusefiller,
+                "topn": c.topn,
+                "ds": c.ds,
+            }
+            self._decoder = Decoder(**settings)
+            # the chooser's second search over the whole grammar, fed alongside
+            self._full: Decoder | None = None
+            if c.state_grammars and c.choose_full and c.choose_parallel:
+                if c.choose_beam > 0:
+                    settings.update(beam=c.choose_beam, pbeam=c.choose_beam)
+                self._full = Decoder(**settings)
         known = sorted(prons)  # contractions ("don't") are left to their expansions
         self.jsgf = grammar.to_jsgf(known, exclude=c.exclude)
         self._decoder.add_jsgf_string(_FULL, self.jsgf)
+        if self._full is not None:
+            self._full.add_jsgf_string(_FULL, self.jsgf)
+            self._full.activate_search(_FULL)
         self._states: dict[ActKind, str] = {}
         if c.state_grammars:
             for act, kinds in EXPECTED_KINDS.items():
@@ -228,7 +269,8 @@ class SpeechRecognizer:
         self._quiet = b""  # input since the last loud frame, not yet fed (endpointing)
         self._fed_samples = 0
         self._heard = False  # a loud frame in this utterance (endpointing)
-        self._cmn_start = np.zeros(0)
+        self._cmn_start = ""
+        self._full_in_utt = False
 
     def expect(self, act: ActKind | None) -> None:
         """Listen for the answers to the robot act ``act`` (None: any user phrase).
@@ -244,9 +286,13 @@ class SpeechRecognizer:
         """Begin an utterance."""
         if self._decoder.current_search() != self._search:
             self._decoder.activate_search(self._search)
-        self._cmn_start = _cmn(self._decoder.get_cmn(False))
+        self._cmn_start = self._decoder.get_cmn(False)
         self._decoder.start_utt()
         self._in_utt = True
+        self._full_in_utt = self._full is not None and self._search != _FULL
+        if self._full is not None and self._full_in_utt:
+            self._full.set_cmn(self._cmn_start)  # the same start as the state search
+            self._full.start_utt()
         self._audio = []
         self._rng = np.random.default_rng(0)
         self._quiet = b""
@@ -292,6 +338,8 @@ class SpeechRecognizer:
             self._audio.append(data)
             self._fed_samples += len(data) // 2
             self._decoder.process_raw(data, False, False)
+            if self._full is not None and self._full_in_utt:
+                self._full.process_raw(data, False, False)
 
     def feed(self, pcm: bytes) -> list[str]:
         """Feed int16 16 kHz PCM; return the words of the current partial hypothesis."""
@@ -312,8 +360,10 @@ class SpeechRecognizer:
     def finish(self) -> list[str]:
         """End the utterance; return the final words.
 
-        When a state grammar heard nothing, the utterance is decoded again against the
-        whole grammar (the person answered something unexpected).
+        With ``config.choose_full``, the whole grammar's result replaces the state
+        grammar's when its path score is better by more than ``config.choose_margin``;
+        without, when a state grammar heard nothing, the utterance is decoded again against
+        the whole grammar (the person answered something unexpected).
         """
         if not self._in_utt:
             return []
@@ -322,35 +372,59 @@ class SpeechRecognizer:
         self._quiet = b""
         self._decoder.end_utt()
         self._in_utt = False
-        words = self._words()
+        if self._full is not None and self._full_in_utt:
+            self._full.end_utt()
+            self._full_in_utt = False
+        words, score = _result(self._decoder)
+        used_cmn = self._cmn_start  # the mean this result was decoded with
         cmn = _cmn(self._decoder.get_cmn(True))
-        moved = float(np.linalg.norm(cmn - self._cmn_start)) if len(cmn) else 0.0
-        if 0 < self.config.cmn_redecode < moved and self._audio:
+        start = _cmn(self._cmn_start)
+        moved = float(np.linalg.norm(cmn - start)) if len(cmn) == len(start) else 0.0
+        redecoded = 0 < self.config.cmn_redecode < moved and bool(self._audio)
+        if redecoded:
             log.debug("cepstral mean moved by %.1f: decoding again", moved)
-            words = self._redecode(self._search)
-        if not words and self._search != _FULL and self._audio:
-            words = self._redecode(_FULL)
-            self._decoder.activate_search(self._search)
+            used_cmn = self._decoder.get_cmn(False)
+            words, score = self._redecode(self._decoder, self._search)
+        if self._search != _FULL and self._audio:
+            if self.config.choose_full:
+                words = self._choose(words, score, used_cmn, redecoded)
+            elif not words:
+                words, _ = self._redecode(self._decoder, _FULL)
+                self._decoder.activate_search(self._search)
         self._audio = []
         return words
 
-    def _redecode(self, search: str) -> list[str]:
-        """Decode the buffered utterance again (same audio, current cepstral mean)."""
-        if self._decoder.current_search() != search:
-            self._decoder.activate_search(search)
-        self._decoder.start_utt()
+    def _choose(self, words: list[str], score: int, cmn: str, redecoded: bool) -> list[str]:
+        """The state grammar's words, or the whole grammar's when they score better."""
+        if self._full is not None and not redecoded:
+            full_words, full_score = _result(self._full)
+        else:
+            decoder = self._full if self._full is not None else self._decoder
+            after = self._decoder.get_cmn(False)
+            decoder.set_cmn(cmn)
+            full_words, full_score = self._redecode(decoder, _FULL)
+            decoder.set_cmn(after)
+            if decoder is self._decoder:
+                self._decoder.activate_search(self._search)
+        if full_words and (not words or full_score > score + self.config.choose_margin):
+            log.debug("whole grammar %d > state %d: %s", full_score, score, full_words)
+            return full_words
+        return words
+
+    def _redecode(self, decoder: Decoder, search: str) -> tuple[list[str], int]:
+        """Decode the buffered utterance again (same audio, the decoder's current mean)."""
+        if decoder.current_search() != search:
+            decoder.activate_search(search)
+        decoder.start_utt()
         step = 2 * self.config.chunk_samples
         data = b"".join(self._audio)
         for k in range(0, len(data), step):
-            self._decoder.process_raw(data[k : k + step], False, False)
-        self._decoder.end_utt()
-        return self._words()
+            decoder.process_raw(data[k : k + step], False, False)
+        decoder.end_utt()
+        return _result(decoder)
 
     def _words(self) -> list[str]:
-        h = self._decoder.hyp()
-        if h is None or not h.hypstr:
-            return []
-        return [w for w in h.hypstr.split() if not w.startswith("<") and not w.startswith("[")]
+        return _result(self._decoder)[0]
 
     def decode(self, samples: np.ndarray) -> list[str]:
         """Decode a whole utterance of (N,) int16 16 kHz samples; return its words."""
@@ -364,6 +438,16 @@ class SpeechRecognizer:
     def decode_wav(self, source: str | Path | bytes) -> list[str]:
         """Decode a WAV file (any rate; resampled to 16 kHz)."""
         return self.decode(read_wav(source))
+
+
+def _result(decoder: Decoder) -> tuple[list[str], int]:
+    """The words of a decoder's best hypothesis (no fillers) and its path score."""
+    h = decoder.hyp()
+    if h is None or not h.hypstr:
+        return [], 0
+    words = [w for w in h.hypstr.split() if not w.startswith("<") and not w.startswith("[")]
+    # the binding gives the score as a probability; back to the decoder's log units
+    return words, int(decoder.get_logmath().log(h.best_score))
 
 
 def _cmn(text: str) -> np.ndarray:

@@ -274,3 +274,26 @@ def test_an_unexpected_answer_is_heard_with_weighted_state_grammars() -> None:
     rec.expect(ActKind.CHECK_SCENE)
     assert rec.decode(count) == ["there", "are", "two", "objects"]  # expected
     assert rec.decode(merge) == ["merge", "them"]  # unexpected
+
+
+@needs_espeak
+@pytest.mark.slow
+@pytest.mark.parametrize("parallel", [True, False])
+def test_the_chooser_hears_an_unexpected_answer_with_the_state_grammar_active(
+    parallel: bool,
+) -> None:
+    from dialog.recognizer import SpeechConfig
+
+    count = read_wav(synthesize("there are two objects", Voice("en-us", 150)))
+    merge = read_wav(synthesize("merge them", Voice("en-us", 150)))
+    plain = SpeechRecognizer()
+    plain.expect(ActKind.REQUEST_MERGE)
+    # the state grammar alone forces the count into an answer to the merge question
+    assert plain.decode(count) != ["there", "are", "two", "objects"]
+    rec = SpeechRecognizer(config=SpeechConfig(choose_full=True, choose_parallel=parallel))
+    rec.expect(ActKind.REQUEST_MERGE)
+    assert rec.decode(count) == ["there", "are", "two", "objects"]  # unexpected
+    assert rec.decode(merge) == ["merge", "them"]  # expected
+    rec.expect(ActKind.CHECK_SCENE)
+    assert rec.decode(count) == ["there", "are", "two", "objects"]  # expected
+    assert rec.decode(merge) == ["merge", "them"]  # unexpected
