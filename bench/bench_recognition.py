@@ -17,7 +17,14 @@ land on the object's ground-truth pixels (as the eval scores it). Masks:
 - ``tracked``: the push tracker's segmentation after two pushes, exactly as the eval learns
   it (``--mask tracked`` or ``both``; much slower, it pushes).
 
-Both models are tested on the same frames, so the difference is due to the mask.
+Both models are tested on the same frames, so the difference is due to the mask (but the
+tracked model was learned after two pushes, where the object has moved and turned, so its
+"similar view" is less similar than the eval's frame after the third push).
+
+The test scenes pin every object's colour (:func:`pin_colours`): the twin colours untextured
+models by their index, so removing an object would otherwise recolour the others. A match on
+an identical copy (same model, colour and scale) counts as recognised; the scene without the
+object also leaves its identical copies out.
 
 Run: ``.venv/bin/python bench/bench_recognition.py --seeds 0-5 [--mask gt|tracked|both]``.
 """
