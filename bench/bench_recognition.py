@@ -43,9 +43,11 @@ from typing import Any
 import numpy as np
 
 from behaviours.commands.eval_push import (
-    OPPOSITE_CAMERA,
     WORKSPACE,
     _Episode,
+    pin_colours,
+    same_look,
+    table_one_scenes,
 )
 from bus.errors import InputError
 from bus.messages import RgbdFrame
@@ -103,52 +105,13 @@ def _moved_scene(scene: Any, i_obj: int, rng: np.random.Generator) -> Any | None
     return None
 
 
-def pin_colours(twin: Any, scene: Any) -> Any:
-    """The scene with every object's colour as the twin shows it now.
-
-    The twin colours untextured models by their index in the scene, so removing an object
-    would recolour the ones after it; a pinned scene keeps every object looking the same.
-    """
-    objs = []
-    with twin.locked() as c:
-        for spec, body in zip(scene.objects, twin.objects, strict=True):
-            rgba = spec.rgba
-            if rgba is None:
-                rgba = tuple(float(v) for v in c.getVisualShapeData(body)[0][7])
-            objs.append(dataclasses.replace(spec, rgba=rgba))
-    return dataclasses.replace(scene, objects=tuple(objs))
-
-
 def _test_scenes(scene: Any, i_obj: int, rng: np.random.Generator) -> dict[str, Any]:
-    """The four test scenes of Table I (same construction as the eval where it has one)."""
-    from sim.scene import ObjectSpec
-
-    objs = list(scene.objects)
+    """The four test scenes of Table I: the eval's three and a moved copy (similar view)."""
     out: dict[str, Any] = {}
     moved = _moved_scene(scene, i_obj, rng)
     if moved is not None:
         out["similar_view"] = moved
-    turned = dataclasses.replace(objs[i_obj], yaw_deg=objs[i_obj].yaw_deg + 90.0)
-    out["different_view"] = dataclasses.replace(
-        scene, objects=tuple([*objs[:i_obj], turned, *objs[i_obj + 1 :]])
-    )
-    cam = np.array(OPPOSITE_CAMERA[0][:2])
-    pos = np.array(objs[i_obj].position)
-    toward = (cam - pos) / np.linalg.norm(cam - pos)
-    occ_xy = pos + 0.085 * toward
-    occluder = ObjectSpec(
-        "pybullet_data:cube_small.urdf",
-        (float(occ_xy[0]), float(occ_xy[1])),
-        0.0,
-        1.1,
-        (0.6, 0.6, 0.6, 1.0),
-        1.0,
-    )
-    out["occluded"] = dataclasses.replace(scene, objects=(*objs, occluder))
-    without = tuple(o for o in objs if not _same_look(o, objs[i_obj]))
-    if without:
-        out["false_positive"] = dataclasses.replace(scene, objects=without)
-    return out
+    return {**out, **table_one_scenes(scene, i_obj)}
 
 
 def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
@@ -161,11 +124,6 @@ def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
         return -1
     vals, counts = np.unique(on, return_counts=True)
     return int(vals[np.argmax(counts)]) if counts.max() > 0.5 * len(on) else -1
-
-
-def _same_look(a: Any, b: Any) -> bool:
-    """Identical model and colour: recognition cannot tell them apart."""
-    return bool(a.urdf == b.urdf and a.rgba == b.rgba and abs(a.scale - b.scale) < 0.05)
 
 
 def _tracked_model(ep: _Episode, scene: Any, label: int) -> tuple[ObjectModel | None, str]:
@@ -251,7 +209,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                         if cond == "false_positive":
                             ok = rec.found
                         else:
-                            ok = landed >= 1 and _same_look(
+                            ok = landed >= 1 and same_look(
                                 sc.objects[landed - 1], scene.objects[i_obj]
                             )
                         res[m][cond].append(ok)

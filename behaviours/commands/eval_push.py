@@ -325,35 +325,42 @@ def _recognised(model: ObjectModel, frame: RgbdFrame, label: int | None) -> bool
     return bool(on.mean() > 0.5) if len(on) else False
 
 
-def _recognition_trials(
-    ep: _Episode, scene: Any, i_obj: int, model: ObjectModel, after3: RgbdFrame | None
-) -> dict[str, bool]:
-    from sim.scene import ObjectSpec
+def pin_colours(twin: Any, scene: Any) -> Any:
+    """The scene with every object's colour as the twin shows it now.
 
-    label = i_obj + 1
-    out: dict[str, bool] = {}
-    if after3 is not None:
-        out["similar_view"] = _recognised(model, after3, label)
-    # The twin colours untextured models by their index in the scene: pin every object's
-    # colour, or removing the object would recolour the ones after it (one of them often
-    # taking the learned object's colour).
+    The twin colours untextured models by their index in the scene, so removing an object
+    would recolour the ones after it (one of them often taking the learned object's
+    colour); a pinned scene keeps every object looking the same.
+    """
     pinned = []
-    with ep.twin.locked() as c:
-        for spec, body in zip(scene.objects, ep.twin.objects, strict=True):
+    with twin.locked() as c:
+        for spec, body in zip(scene.objects, twin.objects, strict=True):
             rgba = spec.rgba
             if rgba is None:
                 rgba = tuple(float(v) for v in c.getVisualShapeData(body)[0][7])
             pinned.append(dataclasses.replace(spec, rgba=rgba))
-    scene = dataclasses.replace(scene, objects=tuple(pinned))
+    return dataclasses.replace(scene, objects=tuple(pinned))
+
+
+def same_look(a: Any, b: Any) -> bool:
+    """Identical model and colour: recognition cannot tell them apart."""
+    return bool(a.urdf == b.urdf and a.rgba == b.rgba and abs(a.scale - b.scale) < 0.05)
+
+
+def table_one_scenes(scene: Any, i_obj: int) -> dict[str, Any]:
+    """Table I's test scenes of object ``i_obj`` of a pinned scene: ``different_view`` (the
+    object turned 90 deg), ``occluded`` (a cube between it and the camera) and
+    ``false_positive`` (without it and without identical copies; absent when nothing is
+    left)."""
+    from sim.scene import ObjectSpec
+
     objs = list(scene.objects)
     turned = dataclasses.replace(objs[i_obj], yaw_deg=objs[i_obj].yaw_deg + 90.0)
-    out["different_view"] = _recognised(
-        model,
-        ep.reset(
-            dataclasses.replace(scene, objects=tuple([*objs[:i_obj], turned, *objs[i_obj + 1 :]]))
-        ),
-        label,
-    )
+    out = {
+        "different_view": dataclasses.replace(
+            scene, objects=tuple([*objs[:i_obj], turned, *objs[i_obj + 1 :]])
+        )
+    }
     cam = np.array(OPPOSITE_CAMERA[0][:2])
     pos = np.array(objs[i_obj].position)
     toward = (cam - pos) / np.linalg.norm(cam - pos)
@@ -366,20 +373,22 @@ def _recognition_trials(
         (0.6, 0.6, 0.6, 1.0),
         1.0,
     )
-    out["occluded"] = _recognised(
-        model, ep.reset(dataclasses.replace(scene, objects=(*objs, occluder))), label
-    )
-    me = objs[i_obj]
-    # without the object and without identical copies of it (same model and colour)
-    without = tuple(
-        o
-        for o in objs
-        if not (o.urdf == me.urdf and o.rgba == me.rgba and abs(o.scale - me.scale) < 0.05)
-    )
+    out["occluded"] = dataclasses.replace(scene, objects=(*objs, occluder))
+    without = tuple(o for o in objs if not same_look(o, objs[i_obj]))
     if without:
-        out["false_positive"] = _recognised(
-            model, ep.reset(dataclasses.replace(scene, objects=without)), None
-        )
+        out["false_positive"] = dataclasses.replace(scene, objects=without)
+    return out
+
+
+def _recognition_trials(
+    ep: _Episode, scene: Any, i_obj: int, model: ObjectModel, after3: RgbdFrame | None
+) -> dict[str, bool]:
+    label = i_obj + 1
+    out: dict[str, bool] = {}
+    if after3 is not None:
+        out["similar_view"] = _recognised(model, after3, label)
+    for cond, test in table_one_scenes(pin_colours(ep.twin, scene), i_obj).items():
+        out[cond] = _recognised(model, ep.reset(test), None if cond == "false_positive" else label)
     return out
 
 
