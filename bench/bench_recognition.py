@@ -43,10 +43,10 @@ from typing import Any
 import numpy as np
 
 from behaviours.commands.eval_push import (
-    WORKSPACE,
     _Episode,
     pin_colours,
     same_look,
+    start_on_object,
     table_one_scenes,
 )
 from bus.errors import InputError
@@ -54,7 +54,6 @@ from bus.messages import RgbdFrame
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import transform
 from perception.push.descriptor import ObjectModel, Recognition, learn, recognise
-from perception.push.tracker import PushTracker
 
 CONDITIONS = ("similar_view", "different_view", "occluded", "false_positive")
 
@@ -129,21 +128,9 @@ def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
 def _tracked_model(ep: _Episode, scene: Any, label: int) -> tuple[ObjectModel | None, str]:
     """Learn as the eval does: push the hypothesis most on the object twice, then learn."""
     frame = ep.reset(scene)
-    assert frame.labels is not None
-    tracker = PushTracker()
-    hyps = tracker.observe_before(frame)
-    plane = tracker.plane
-    assert plane is not None
-    table_z = float(-plane[3] / plane[2]) if abs(plane[2]) > 0.5 else WORKSPACE[0][2]
-    lab = frame.labels.reshape(-1)
-    scored = [
-        (int((lab[h.pixel_index] == label).sum()), h)
-        for h in hyps
-        if (lab[h.pixel_index] == label).mean() >= 0.5
-    ]
-    if not scored:
+    tracker, chosen, table_z = start_on_object(frame, label)
+    if chosen is None:
         return None, "no hypothesis"
-    chosen = max(scored, key=lambda s: s[0])[1]
     before = frame
     for k in range(2):
         pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world

@@ -392,14 +392,10 @@ def _recognition_trials(
     return out
 
 
-def _trial(
-    ep: _Episode, scene: Any, i_obj: int, args: argparse.Namespace, rows: dict[str, Any]
-) -> None:
-    label = i_obj + 1
-    frame = ep.reset(scene)
-    if frame.labels is None or not (frame.labels == label).any():
-        rows["skipped"].append(f"{scene.name}/{label}: not visible")
-        return
+def start_on_object(frame: RgbdFrame, label: int) -> tuple[PushTracker, Hypothesis | None, float]:
+    """A tracker on ``frame``, the hypothesis most on object ``label`` (at least half of it
+    on the object; None when there is none) and the table height."""
+    assert frame.labels is not None
     tracker = PushTracker()
     hyps = tracker.observe_before(frame)
     plane = tracker.plane
@@ -411,10 +407,23 @@ def _trial(
         for h in hyps
         if (lab[h.pixel_index] == label).mean() >= 0.5
     ]
+    chosen = max(scored, key=lambda s: s[0])[1] if scored else None
+    return tracker, chosen, table_z
+
+
+def _trial(
+    ep: _Episode, scene: Any, i_obj: int, args: argparse.Namespace, rows: dict[str, Any]
+) -> None:
+    label = i_obj + 1
+    frame = ep.reset(scene)
+    if frame.labels is None or not (frame.labels == label).any():
+        rows["skipped"].append(f"{scene.name}/{label}: not visible")
+        return
+    tracker, chosen_or_none, table_z = start_on_object(frame, label)
     per_push: list[dict[str, Any]] = []
     model: ObjectModel | None = None
     after3: RgbdFrame | None = None
-    if not scored:
+    if chosen_or_none is None:
         rows["no_hypothesis"] += 1
         for k in range(args.pushes):
             per_push.append(
@@ -427,7 +436,7 @@ def _trial(
             )
         rows["objects"].append({"scene": scene.name, "label": label, "per_push": per_push})
         return
-    chosen = max(scored, key=lambda s: s[0])[1]
+    chosen = chosen_or_none
     before = frame
     stem = f"{len(rows['objects']):03d}_{scene.name}_obj{label}"
     if args.dump is not None:

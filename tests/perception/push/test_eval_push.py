@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -37,25 +38,25 @@ def test_halving_keeps_points_in_place() -> None:
     )
 
 
-def test_relocalisation_check_uses_where_the_points_land() -> None:
+def _pushed_red_box() -> tuple[Any, Any, np.ndarray]:
+    """The synthetic push of the red box: before frame, its hypothesis, its points after."""
     before, after = ps.push_pair(0.07, 0.03, 0.4)
     cb, ca = organise(before), organise(after)
     assert before.labels is not None and after.labels is not None
     pix = np.flatnonzero((before.labels.reshape(-1) == 1) & cb.valid)
     hyp = hypothesis_from_pixels(cb, pix, "test", 1)
-    on_obj = ca.points_world[(after.labels.reshape(-1) == 1) & ca.valid]
+    return before, hyp, ca.points_world[(after.labels.reshape(-1) == 1) & ca.valid]
+
+
+def test_relocalisation_check_uses_where_the_points_land() -> None:
+    before, hyp, on_obj = _pushed_red_box()
     assert relocalisation_ok(ps.gt_motion(ps.RED, 0.07, 0.03, 0.4), hyp, before.labels, on_obj, 1)
     assert not relocalisation_ok(np.eye(4), hyp, before.labels, on_obj, 1)
     assert relocalisation_ok(np.eye(4), hyp, before.labels, on_obj, 7) is None
 
 
 def test_relocalisation_check_judges_only_points_still_in_view() -> None:
-    before, after = ps.push_pair(0.07, 0.03, 0.4)
-    cb, ca = organise(before), organise(after)
-    assert before.labels is not None and after.labels is not None
-    pix = np.flatnonzero((before.labels.reshape(-1) == 1) & cb.valid)
-    hyp = hypothesis_from_pixels(cb, pix, "test", 1)
-    on_obj = ca.points_world[(after.labels.reshape(-1) == 1) & ca.valid]
+    before, hyp, on_obj = _pushed_red_box()
     seen = on_obj[on_obj[:, 0] < np.median(on_obj[:, 0])]  # half the object hidden after
     T_gt = ps.gt_motion(ps.RED, 0.07, 0.03, 0.4)
     assert not relocalisation_ok(T_gt, hyp, before.labels, seen, 1)  # hidden points count
