@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     times: list[float] = []
     cases: list[dict[str, Any]] = []
     scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
-    ep_args = argparse.Namespace(scene_camera=False, full_res=False, planner_height=False, pushes=3)
+    ep_args = argparse.Namespace(scene_camera=False, full_res=False, fixed_height=False, pushes=3)
     with Twin(scenes[0]) as twin:
         ep = _Episode(twin, ep_args)
         for scene in scenes:

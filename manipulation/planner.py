@@ -243,9 +243,14 @@ class PushConfig:
             this much forward, so the finger tips lead and touch it low (a tall object pushed
             by the hand body topples) …
         tilt_above_m: … when its top is more than this above the TCP.
-        push_height_fraction: push at this fraction of the object's height …
+        push_height_fraction: the TCP pushes at this fraction of the object's height …
         min_push_height_m: … but at least this far above the table …
-        max_push_height_m: … and at most this far.
+        max_push_height_m: … and at most this far (the TCP height; pushed lower, the hand
+            body and wrist of an upright push met tall objects high and toppled them) …
+        tip_height_fraction: … while the finger tips stay no higher than this fraction of
+            the object's height, so a low object (a banana, a tuna can) is met about its
+            middle rather than passed over; never lower than the workspace's clearance
+            (``None``: no such cap, the TCP at 5–8 cm whatever the object's height).
         approach_force_limit_N: contact limit of the approach well above the objects (the
             arm's own accelerations show on the wrist sensor).
         lower_force_limit_N: contact limit while lowering beside the object.
@@ -291,8 +296,9 @@ class PushConfig:
     tilt_rad: float = np.pi / 4
     tilt_above_m: float = 0.03
     push_height_fraction: float = 0.4
-    min_push_height_m: float = 0.02
-    max_push_height_m: float = 0.06
+    min_push_height_m: float = 0.05
+    max_push_height_m: float = 0.08
+    tip_height_fraction: float | None = 0.5
     approach_force_limit_N: float = 20.0
     lower_force_limit_N: float = 8.0
     push_force_limit_N: float = 30.0
@@ -719,6 +725,24 @@ def mark_contact(
     return obstacles.with_points(low, radius_m=0.01)
 
 
+def push_height_m(object_height_m: float, config: PushConfig | None = None) -> float:
+    """How high above the table the TCP pushes an object ``object_height_m`` tall.
+
+    ``push_height_fraction`` of its height within ``min_push_height_m``–``max_push_height_m``,
+    lowered so that the finger tips (``hand_boxes[0]`` reaches below the TCP) are no higher
+    than ``tip_height_fraction`` of its height: a 20 cm box is pushed at 8 cm, a 10 cm can at
+    5 cm, a 3.5 cm banana at 2.9 cm (its tips at 1.75 cm). The planner raises a push whose
+    hand would come closer to the table than the workspace allows.
+    """
+    cfg = config or PushConfig()
+    h = max(float(object_height_m), 0.0)
+    z = float(np.clip(cfg.push_height_fraction * h, cfg.min_push_height_m, cfg.max_push_height_m))
+    if cfg.tip_height_fraction is None:
+        return z
+    tip_below_tcp = max(float(cfg.hand_boxes[0][2]), 0.0)
+    return min(z, cfg.tip_height_fraction * h + tip_below_tcp)
+
+
 def plan_push(
     target: PushTarget,
     arms: Sequence[ArmModel],
@@ -782,9 +806,7 @@ def _plan_push(
             f"target centre ({c[0]:.3f}, {c[1]:.3f}) is not on the table workspace",
         )
     height = max(float(target.max_world[2]) - workspace.table_z_m, 0.0)
-    push_z = workspace.table_z_m + float(
-        np.clip(cfg.push_height_fraction * height, cfg.min_push_height_m, cfg.max_push_height_m)
-    )
+    push_z = workspace.table_z_m + push_height_m(height, cfg)
     push_z = max(push_z, workspace.table_z_m + workspace.min_clearance_m)
     safe_z = float(target.max_world[2]) + cfg.approach_clearance_m
     if safe_z > workspace.max_world[2]:

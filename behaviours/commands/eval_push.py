@@ -90,10 +90,10 @@ def register(sub: Any) -> None:
         help="compare with Open3D on every push (default: the first relocalised push of a trial)",
     )
     p.add_argument(
-        "--planner-height",
+        "--fixed-height",
         action="store_true",
-        help="push at the planner's default height (2–6 cm above the table) instead of 5–8 cm: "
-        "measured on seeds 5–9, more pushes failed (8 vs 5 of 48) and 2 objects toppled",
+        help="push at 5–8 cm above the table whatever the object's height (as before the "
+        "planner's default lowered the push for low objects, which the hand passed over)",
     )
     p.add_argument("--dump", type=Path, help="write overlay images of every push here")
     p.set_defaults(func=run)
@@ -261,16 +261,9 @@ class _Episode:
             centre = np.array([*CENTRAL_POINTS[(k + i) % len(CENTRAL_POINTS)], table_z])
             # Before the last push, keep the object where it can be pushed again.
             last = k >= self.args.pushes - 1
-            cfg = (
-                PushConfig(
-                    min_push_height_m=0.05,
-                    max_push_height_m=0.08,
-                    central_point_world=centre,
-                    keep_pushable=not last,
-                )
-                if not self.args.planner_height
-                else PushConfig(central_point_world=centre, keep_pushable=not last)
-            )
+            cfg = PushConfig(central_point_world=centre, keep_pushable=not last)
+            if self.args.fixed_height:
+                cfg = dataclasses.replace(cfg, tip_height_fraction=None)
             try:
                 plan = plan_push(target, [arm], ws, cam, cfg, obstacles)
             except IntersegError as exc:

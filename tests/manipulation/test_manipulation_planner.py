@@ -184,6 +184,33 @@ def test_tall_objects_are_pushed_with_the_finger_tips_leading() -> None:
     assert flat.tilt_rad == 0.0
 
 
+def test_the_push_height_follows_the_objects_height() -> None:
+    from manipulation.planner import push_height_m
+
+    def lowered(height: float, cfg: PushConfig | None = None) -> float:
+        plan = plan_push(
+            cube(0.4, 0.2, size=0.07, height=height), [manip_scene.arm()], WS, CAM, cfg
+        )
+        lower = plan.moves[1].move
+        assert lower is not None
+        return float(lower.waypoints_world[0, 2] - WS.table_z_m)
+
+    tip = PushConfig().hand_boxes[0][2]  # the finger tips reach this far below the TCP
+    # tall objects: 40 % of their height within 5–8 cm (the TCP), as before
+    assert lowered(0.2) == pytest.approx(0.08)
+    assert lowered(0.15) == pytest.approx(0.06)
+    assert lowered(0.10) == pytest.approx(0.05)
+    # a low object (a banana, 3.5 cm) is met at its middle, not passed over …
+    assert lowered(0.035) - tip == pytest.approx(0.0175)
+    assert lowered(0.035) - tip < 0.035
+    # … and the fingers never come closer to the table than the workspace allows
+    assert lowered(0.012) - tip >= WS.min_clearance_m - 1e-9
+    # without the cap (eval-push --fixed-height) the hand would pass above the banana
+    assert lowered(0.035, PushConfig(tip_height_fraction=None)) - tip > 0.035
+    assert push_height_m(0.035) == pytest.approx(0.5 * 0.035 + tip)
+    assert push_height_m(0.0) == pytest.approx(tip)  # raised by the planner to clear the table
+
+
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
 def test_quaternion_and_matrix_round_trip(v: list[float]) -> None:

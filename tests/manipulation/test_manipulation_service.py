@@ -88,8 +88,9 @@ def test_points_target_works_too(rig: Rig) -> None:
 
 
 def test_contact_while_lowering_is_reported_and_the_push_never_starts() -> None:
-    # an unseen surface 5 cm above the table: the guarded lowering meets it
-    rig = Rig(FakeArm(contact_z=0.05, ft=FakeForceTorque(), time_scale=200.0))
+    # an unseen surface 7 cm above the table (the 8 cm object is pushed at 5 cm): the guarded
+    # lowering meets it
+    rig = Rig(FakeArm(contact_z=0.07, ft=FakeForceTorque(), time_scale=200.0))
     try:
         out = rig.push.call(request(), timeout_s=20.0)
         assert out.status is PushStatus.CONTACT, out.reason
@@ -97,7 +98,7 @@ def test_contact_while_lowering_is_reported_and_the_push_never_starts() -> None:
         assert out.wrench is not None and out.wrench.force_magnitude_N > 8.0
         assert out.wrench.force_magnitude_N < 30.0
         assert not any(
-            m.force_limit_N == 30.0 and m.guarded and m.waypoints_world[0, 2] < 0.05
+            m.force_limit_N == 30.0 and m.guarded and m.waypoints_world[0, 2] < 0.07
             for m in rig.arm.moves
         )
     finally:

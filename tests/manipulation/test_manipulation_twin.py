@@ -77,7 +77,7 @@ def test_lowering_onto_an_unseen_object_stops_on_contact_on_the_twin() -> None:
     out, T0, T1 = _push_on_twin(
         (
             ObjectSpec("pybullet_data:cube_small.urdf", (0.5, 0.2), scale=1.6, mass_kg=0.25),
-            ObjectSpec("pybullet_data:cube_small.urdf", (0.465, 0.35), scale=1.6, mass_kg=2.0),
+            ObjectSpec("pybullet_data:cube_small.urdf", (0.475, 0.31), scale=1.6, mass_kg=2.0),
         )
     )
     assert out.status is PushStatus.CONTACT, out.reason
