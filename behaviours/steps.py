@@ -335,8 +335,25 @@ def free_destination(
 PUSHED_STAGES = frozenset({"lift", "retreat"})
 
 
+def scene_points(frame: RgbdFrame, lo: np.ndarray, hi: np.ndarray, stride: int = 2) -> np.ndarray:
+    """(M, 3) float32 world points of ``frame`` over the workspace ``lo``…``hi`` (3,) each,
+    above its table (``lo[2]``) and below its top: what the hand must keep clear of on a push.
+
+    Every ``stride``-th pixel in x and y (the obstacle map's 1 cm cells need no more), so the
+    request stays small.
+    """
+    mask = np.zeros(frame.shape, bool)
+    mask[:: max(stride, 1), :: max(stride, 1)] = True
+    pts = points_of(frame, mask)
+    keep = np.all((pts[:, :2] >= lo[:2]) & (pts[:, :2] <= hi[:2]), axis=1)
+    keep &= (pts[:, 2] > lo[2] + 0.005) & (pts[:, 2] <= hi[2])
+    return np.ascontiguousarray(pts[keep], dtype=np.float32)
+
+
 def push_call(cfg: AppConfig) -> Call:
-    """``manipulation/push`` of the target segment; counts the push and logs the event."""
+    """``manipulation/push`` of the target segment, with the segmented frame's points (see
+    :func:`scene_points`) so the service plans around the other objects; counts the push and
+    logs the event."""
 
     def request(bb: Board) -> PushRequest:
         st = _state(bb)
@@ -362,6 +379,7 @@ def push_call(cfg: AppConfig) -> Call:
             image_height=h,
             push_distance_m=cfg.workspace.push_distance_m,
             central_point_world=dest,
+            scene_points_world=scene_points(st.frame, lo, hi),
         )
 
     def on_reply(bb: Board, out: PushOutcome) -> str:

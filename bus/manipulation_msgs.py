@@ -1,8 +1,9 @@
 """Messages of the manipulation service: ``manipulation/push``.
 
 A :class:`PushRequest` names the object (its points, or its centroid and extent), the table
-workspace the hand may use and the camera that must keep the object in view; the reply is a
-:class:`PushOutcome`.
+workspace the hand may use, the camera that must keep the object in view and, optionally, the
+scene's points, from which the service maps the other objects the hand must keep clear of; the
+reply is a :class:`PushOutcome`.
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ class PushRequest:
         push_distance_m: how far to push (0.10–0.20).
         central_point_world: optional (3,) where the push heads; default the table centre.
         arm_ids: arms that may push; empty = every arm the service knows.
+        scene_points_world: optional (M, 3) float32 points of the scene, metres, world frame
+            (the target's may be among them): the service maps the other objects from them
+            (:func:`manipulation.planner.obstacle_map`, the target's box left out) and plans
+            the push around them; ``None`` = plan as if the table held nothing else.
     """
 
     workspace_min_world: np.ndarray
@@ -58,10 +63,13 @@ class PushRequest:
     push_distance_m: float = 0.15
     central_point_world: np.ndarray | None = None
     arm_ids: list[str] = field(default_factory=list)
+    scene_points_world: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         check_array("workspace_min_world", self.workspace_min_world, (3,), np.float64)
         check_array("workspace_max_world", self.workspace_max_world, (3,), np.float64)
+        if self.scene_points_world is not None:
+            check_array("scene_points_world", self.scene_points_world, (None, 3), np.float32)
         if self.target_points_world is not None:
             check_array("target_points_world", self.target_points_world, (None, 3), np.float64)
             if len(self.target_points_world) == 0:

@@ -5,7 +5,9 @@
 
 A push request is planned with :func:`manipulation.planner.plan_push` for the arms the driver
 node reports (their base poses come from the configuration or, when not configured, from each
-arm's reported ``arm/state``: ``T_world_base = T_world_ee · FK(q)⁻¹``), then executed with
+arm's reported ``arm/state``: ``T_world_base = T_world_ee · FK(q)⁻¹``) — around the other
+objects when the request carries the scene's points (an obstacle map of them, the target's box
+left out, as eval-push plans) — then executed with
 :func:`manipulation.executor.execute_plan` through the driver's ``arm/move`` and ``arm/home``;
 the latest ``ft/wrench`` publication is reported with a contact. A malformed request gets an
 error reply and the service keeps serving.
@@ -37,6 +39,7 @@ from bus.messages import Ack, ArmRequest, ArmState, CartesianMove, MoveOutcome, 
 from bus.node import NodeHandle
 from bus.rpc import Client, Server
 from manipulation.choice import ChoiceConfig, Hypothesis, choose_push
+from manipulation.clearance import ObstacleMap
 from manipulation.executor import ExecStatus, execute_plan
 from manipulation.kinematics import ArmModel, PandaKinematics
 from manipulation.planner import (
@@ -45,6 +48,7 @@ from manipulation.planner import (
     PushRefusedError,
     PushTarget,
     Workspace,
+    obstacle_map,
     plan_push,
     reachability_check,
 )
@@ -97,7 +101,7 @@ class _LatestWrench:
 
 def _request_to_problem(
     req: PushRequest, cfg: ManipulationServiceConfig
-) -> tuple[PushTarget, Workspace, CameraModel | None, PushConfig]:
+) -> tuple[PushTarget, Workspace, CameraModel | None, PushConfig, ObstacleMap | None]:
     """Turn a request into planner inputs; raises InputError on inconsistent values."""
     try:
         workspace = Workspace(req.workspace_min_world, req.workspace_max_world)
@@ -118,9 +122,17 @@ def _request_to_problem(
                 else cfg.push.central_point_world
             ),
         )
+        obstacles = None
+        if req.scene_points_world is not None:
+            scene = req.scene_points_world
+            # checked again here: a request built in-process skips the codec's checks
+            if not isinstance(scene, np.ndarray) or scene.ndim != 2 or scene.shape[1] != 3:
+                shape = getattr(scene, "shape", type(scene).__name__)
+                raise InputError(f"scene_points_world must be (M, 3), got {shape}")
+            obstacles = obstacle_map(scene.astype(np.float64), workspace, target)
     except InputError as exc:
         raise InputError(f"manipulation/push: {exc}") from exc
-    return target, workspace, camera, push_cfg
+    return target, workspace, camera, push_cfg, obstacles
 
 
 class PushService:
@@ -221,11 +233,11 @@ class PushService:
 
     def handle(self, req: PushRequest) -> PushOutcome:
         """Plan and execute one push; see the module docstring."""
-        target, workspace, camera, push_cfg = _request_to_problem(req, self.cfg)
+        target, workspace, camera, push_cfg, obstacles = _request_to_problem(req, self.cfg)
         if not self._busy.acquire(blocking=False):
             return PushOutcome(PushStatus.FAILED, reason="another push is in progress")
         try:
-            return self._handle(req, target, workspace, camera, push_cfg)
+            return self._handle(req, target, workspace, camera, push_cfg, obstacles)
         finally:
             self._busy.release()
 
@@ -236,6 +248,7 @@ class PushService:
         workspace: Workspace,
         camera: CameraModel | None,
         push_cfg: PushConfig,
+        obstacles: ObstacleMap | None = None,
     ) -> PushOutcome:
         arms, problems = self._arms(req.arm_ids)
         if not arms:
@@ -244,7 +257,7 @@ class PushService:
             )
         t0 = time.perf_counter()
         try:
-            plan = plan_push(target, arms, workspace, camera, push_cfg)
+            plan = plan_push(target, arms, workspace, camera, push_cfg, obstacles)
         except PushRefusedError as exc:
             return PushOutcome(
                 PushStatus.UNREACHABLE,

@@ -232,3 +232,47 @@ def test_request_that_cannot_be_built_fails_with_the_reason(sessions) -> None:  
         assert tick_until_done(leaf)[-1] == Status.FAILURE
     assert leaf.feedback_message == "nothing to look at"
     assert np.isfinite(leaf.service_wait_s)
+
+
+def test_the_push_step_sends_the_scene_points_for_an_obstacle_aware_push(sessions) -> None:  # type: ignore[no-untyped-def]
+    from bh_fakes import FakeWorld, seg_msg, serve_world
+
+    from behaviours import steps
+
+    a, b = sessions
+    cfg = AppConfig()
+    lo, hi = cfg.workspace.arrays()
+    # the synthetic boxes seen from 1 m straight above the table (top at lo[2]): table at
+    # depth 1.0, both boxes 10 cm high
+    f = synthetic_frame()
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]
+    T[:3, 3] = [0.55, 0.0, lo[2] + 1.0]
+    frame = RgbdFrame(f.rgb, f.depth, f.K, T, f.stamp_s, f.labels, f.frame_id)
+    assert frame.labels is not None
+    state = steps.SceneState.of(frame, seg_msg(frame.labels, "scene-1"), "segment")
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, cfg)
+    steps.start_run(bb)
+    bb.set(bbk.SEGMENTATION, state, overwrite=True)
+    bb.set(bbk.TARGET, 1, overwrite=True)
+    world = FakeWorld()
+    with serve_world(a, world):
+        leaf = ServiceCall("Push", steps.push_call(cfg), service_wait_s=5.0)
+        leaf.setup(bus=_bus(b))
+        assert tick_until_done(leaf)[-1] == Status.SUCCESS, leaf.feedback_message
+    assert len(world.pushes) == 1
+    scene = world.pushes[0].scene_points_world
+    assert scene is not None and scene.dtype == np.float32 and scene.shape[1] == 3
+    # only what stands on the table inside the workspace: the two boxes' tops, no table
+    assert np.all((scene[:, :2] >= lo[:2]) & (scene[:, :2] <= hi[:2]))
+    np.testing.assert_allclose(scene[:, 2], lo[2] + 0.1, atol=1e-4)
+    # the neighbour (segment 2) is among them, not only the target (every second pixel)
+    whole = steps.points_of(frame, np.ones(frame.shape, bool))
+    for sid in (1, 2):
+        on = steps.points_of(frame, frame.labels == sid)
+        near = np.min(np.linalg.norm(scene[:, None, :2] - on[None, :, :2], axis=2), axis=0)
+        assert np.mean(near < 1e-4) == pytest.approx(0.25, abs=0.1)
+    assert len(scene) < len(whole) / 4

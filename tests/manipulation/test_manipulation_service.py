@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from typing import Any, cast
 
 import manip_scene
 import numpy as np
 import pytest
 
-from bus.errors import RemoteError
+from bus.errors import InputError, RemoteError
 from bus.keys import Node, key
 from bus.manipulation_msgs import PushOutcome, PushRequest, PushStatus
+from bus.messages import CartesianMove
 from bus.node import NodeHandle, wait_for
 from bus.rpc import Client
 from bus.session import open_loopback_group
@@ -136,6 +138,59 @@ def test_malformed_requests_get_error_replies_and_the_service_keeps_serving(rig:
     assert rig.arm.moves == []
     time.sleep(0.05)
     assert rig.push.call(request(), timeout_s=20.0).status is PushStatus.PUSHED
+
+
+def _lowering_xy(moves: list[CartesianMove]) -> np.ndarray:
+    """Where the hand was lowered beside the object (the 8 N guarded move)."""
+    lower = [m for m in moves if m.guarded and m.force_limit_N == 8.0]
+    assert len(lower) == 1
+    return np.asarray(lower[0].waypoints_world[0, :2])
+
+
+def test_scene_points_make_the_push_keep_clear_of_the_other_objects(rig: Rig) -> None:
+    # without the scene, the hand is lowered behind the target, towards the table's corner
+    plain = rig.push.call(request(), timeout_s=20.0)
+    assert plain.status is PushStatus.PUSHED, plain.reason
+    spot = _lowering_xy(rig.arm.moves)
+    # a 10 cm block stands just there; the scene cloud also holds the target and the table
+    rng = np.random.default_rng(2)
+    block = np.column_stack([spot + rng.uniform(-0.025, 0.025, (400, 2)), np.full(400, 0.10)])
+    target = np.array([0.45, 0.2, 0.0]) + rng.uniform(-0.03, 0.03, (400, 3)) * [1, 1, 0]
+    target[:, 2] = 0.08
+    table = np.column_stack([rng.uniform(0.2, 0.9, 2000), rng.uniform(-0.45, 0.45, 2000)])
+    scene = np.vstack([block, target, np.column_stack([table, np.zeros(2000)])])
+    req = request()
+    req.scene_points_world = scene.astype(np.float32)
+    rig.arm.moves.clear()
+    out = rig.push.call(req, timeout_s=20.0)
+    assert out.status is PushStatus.PUSHED, out.reason
+    lowered = _lowering_xy(rig.arm.moves)
+    # lowered elsewhere: clear of the block's footprint (and of the hand's clearance)
+    assert np.max(np.abs(lowered - spot)) > 0.025 + 0.03
+    assert not np.allclose(out.push_vector_world, plain.push_vector_world)
+    # the target's own points are not obstacles: the push still meets it from behind
+    assert np.linalg.norm(out.push_vector_world) == pytest.approx(0.15, abs=0.051)
+
+
+def test_bad_scene_points_get_an_error_reply_and_the_service_keeps_serving(rig: Rig) -> None:
+    bad = request()
+    bad.scene_points_world = np.zeros((20, 2), np.float32)
+    with pytest.raises(RemoteError, match="scene_points_world must have shape"):
+        rig.push.call(bad, timeout_s=10.0)
+    assert rig.arm.moves == []
+    assert rig.push.call(request(), timeout_s=20.0).status is PushStatus.PUSHED
+
+
+def test_bad_scene_points_in_process_are_an_input_error() -> None:
+    from manipulation.service import PushService
+
+    cfg = ManipulationServiceConfig(base_poses={"arm0": np.eye(4)})
+    never = cast("Client[Any]", None)  # the request is refused before any call
+    service = PushService(cfg, never, never, never)
+    req = request()
+    req.scene_points_world = np.zeros((20, 4), np.float32)  # built right, then spoiled
+    with pytest.raises(InputError, match=r"manipulation/push: scene_points_world must be"):
+        service.handle(req)
 
 
 def test_choose_ranks_hypotheses_over_the_bus(rig: Rig) -> None:
