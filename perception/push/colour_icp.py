@@ -48,6 +48,8 @@ class IcpConfig:
         inlier_m: refinement keeps pairs closer than this (6-D), metres.
         n_regions: how many similar-colour regions seed starts.
         yaw_starts_rad: rotations about the up axis tried at each seed.
+        small_turn_rad: besides the ``n_continue`` best starts, the best one whose motion
+            turns the hypothesis by at most this is iterated to convergence too.
         histogram_bins: bins per chroma axis of the colour histograms.
         min_histogram_similarity: regions less similar than this (Bhattacharyya coefficient) are
             not tried.
@@ -69,6 +71,7 @@ class IcpConfig:
     inlier_m: float = 0.012
     n_regions: int = 4
     yaw_starts_rad: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+    small_turn_rad: float = np.pi / 4
     histogram_bins: int = 8
     min_histogram_similarity: float = 0.5
 
@@ -243,6 +246,12 @@ def _subsample(n: int, k: int, rng: np.random.Generator) -> np.ndarray:
     return np.arange(n) if n <= k else np.sort(rng.choice(n, k, replace=False))
 
 
+def _turn_rad(T: np.ndarray) -> float:
+    """Rotation angle of a (4, 4) rigid motion, radians."""
+    c = (float(np.trace(T[:3, :3])) - 1.0) / 2.0
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
 def _yaw_about(centre: np.ndarray, up: np.ndarray, yaw: float) -> np.ndarray:
     up = up / np.linalg.norm(up)
     Kx = np.array([[0, -up[2], up[1]], [up[2], 0, -up[0]], [-up[1], up[0], 0]])
@@ -369,7 +378,14 @@ def relocalise(
             tried.append(name)
     scored.sort(key=lambda s: s[0])
     finals: list[tuple[float, float, str, np.ndarray]] = [(old_score, moved_m, "old_pose", old.T)]
-    for _score, name, T in scored[: cfg.n_continue]:
+    go_on = scored[: cfg.n_continue]
+    # the best start that turned the hypothesis little goes on too: seen from one side, a
+    # symmetric object turned half-way round hides the sides that disagree and can look best
+    # after the short search runs, but pushes rarely turn objects that far
+    little = [s for s in scored if _turn_rad(s[2]) <= cfg.small_turn_rad]
+    if little and all(little[0] is not s for s in go_on):
+        go_on.append(little[0])
+    for _score, name, T in go_on:
         if name == "old_pose":
             continue
         res = colour_icp(ps, cs, full_target, T, cfg)

@@ -28,6 +28,7 @@ from perception.push.cloud import OrganisedCloud, fit_support_plane, organise
 from perception.push.colour_icp import (
     ColourTree,
     IcpConfig,
+    chroma_histogram,
     colour_scale,
     evaluate,
     relocalise,
@@ -72,6 +73,14 @@ class TrackerConfig:
             of change along an object's edge, not objects, metres.
         split_k: cluster-count range of x-means splitting a followed hypothesis that no longer
             moved as one.
+        colour_regions: besides the x-means clusters, the multi-start search is seeded at up
+            to this many connected parts of the changed points whose colours the hypothesis
+            has (histogram back-projection, nearest to its old place first): a moved object
+            that x-means lumped with a larger neighbour is still found.
+        colour_region_share: a chroma bin counts as the hypothesis' colour when it holds at
+            least this share of its points.
+        colour_region_min: a back-projected part needs at least this share of the
+            hypothesis' point count (and 10 points).
         seed: random seed.
     """
 
@@ -87,6 +96,9 @@ class TrackerConfig:
     max_overlap: float = 0.7
     min_width_m: float = 0.02
     split_k: tuple[int, int] = (2, 3)
+    colour_regions: int = 3
+    colour_region_share: float = 0.02
+    colour_region_min: float = 0.2
     seed: int = 0
 
 
@@ -257,7 +269,7 @@ class PushTracker:
                 hyp.chroma,
                 full_tree,
                 search_tree,
-                regions,
+                regions + self._colour_regions(hyp, after, pool),
                 up,
                 cfg.icp,
                 cfg.seed,
@@ -382,6 +394,9 @@ class PushTracker:
             h for h in base if h in self._tracked or _width_m(h.points_world) >= cfg.min_width_m
         ]
         base.sort(key=len, reverse=True)
+        if self._tracked:  # the followed hypothesis first: never dropped inside a larger one
+            base.remove(self._tracked[0])
+            base.insert(0, self._tracked[0])
         out = _dedupe(base, cfg.max_overlap)[: cfg.max_analysed]
         pushed = [h for h in self._initial if h.id == pushed_id and h not in out]
         return pushed + out  # the pushed hypothesis is always analysed
@@ -431,6 +446,45 @@ class PushTracker:
             sel = pix[labels == lab]
             out.append((after.points_world[sel], after.chroma[sel]))
         return out
+
+    def _colour_regions(
+        self, hyp: Hypothesis, after: OrganisedCloud, mask: np.ndarray
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Seed regions where the changed after points have the hypothesis' colours.
+
+        The changed points whose (r, g) chromaticity bin holds at least
+        ``colour_region_share`` of the hypothesis' points, split into 8-connected image parts;
+        the parts of at least ``colour_region_min`` × its size, nearest its old centre first.
+        """
+        cfg = self.config
+        n = cfg.colour_regions
+        pix = np.flatnonzero(mask)
+        if n <= 0 or len(pix) < 10 or len(hyp) < 10:
+            return []
+        bins = cfg.icp.histogram_bins
+        hist = chroma_histogram(hyp.chroma, bins).reshape(bins, bins)
+        ch = after.chroma[pix]
+        qr = np.clip((ch[:, 0] * bins).astype(np.int64), 0, bins - 1)
+        qg = np.clip((ch[:, 1] * bins).astype(np.int64), 0, bins - 1)
+        sel = pix[hist[qr, qg] >= cfg.colour_region_share]
+        if len(sel) < 10:
+            return []
+        h, w = after.image_shape
+        m = np.zeros(h * w, dtype=np.uint8)
+        m[sel] = 1
+        _, lab = cv2.connectedComponents(m.reshape(h, w), connectivity=8)
+        lab_sel = lab.reshape(-1)[sel]
+        ids, counts = np.unique(lab_sel, return_counts=True)
+        need = max(10, int(cfg.colour_region_min * len(hyp)))
+        centre = hyp.points_world.mean(axis=0)
+        parts = []
+        for i in ids[counts >= need]:
+            part = sel[lab_sel == i]
+            pts = after.points_world[part]
+            dist = float(np.linalg.norm(pts.mean(axis=0) - centre))
+            parts.append((dist, pts, after.chroma[part]))
+        parts.sort(key=lambda p: p[0])
+        return [(p, c) for _, p, c in parts[:n]]
 
     def _verify(
         self,
