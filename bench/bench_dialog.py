@@ -6,7 +6,7 @@
         [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
         [--no-cmn-redecode] [--unexpected-weight W] [--noise-floor RMS] [--wip W]
         [--choose-full [--choose-margin M] [--choose-redecode]] [--no-filler] [--topn N]
-        [--ds N]
+        [--ds N] [--batch-cmn] [--vtln [--warp-utterances K] [--warp-grid W,W,…]] [--warp W]
         # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected
 
 Prints medians. The speech part synthesises the domain sentences with several espeak-ng voices
@@ -250,7 +250,9 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
         rtfs: list[float] = []
         cpu_rtfs: list[float] = []
         misses: list[str] = []
+        per_voice: list[str] = []
         for voice in voices:
+            voice_exact = exact
             label = f"{voice.name}@{voice.speed_wpm}" + (
                 f"/p{voice.pitch}" if voice.pitch != Voice.pitch else ""
             )
@@ -272,12 +274,15 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
                     misses.append(
                         f"  {label}: {s!r} → {' '.join(words)!r}{' (same meaning)' if same else ''}"
                     )
+            per_voice.append(f"{label} {exact - voice_exact}/{len(sentences)} warp {rec.warp:g}")
         print(
             f"speech, {set_name} ({len(voices)} voices/speeds × {len(sentences)} sentences): "
             f"sentence accuracy {100 * exact / n:.1f} %, meaning accuracy "
             f"{100 * meaning / n:.1f} %, real-time factor median {statistics.median(rtfs):.3f}"
-            f" (CPU {statistics.median(cpu_rtfs):.3f})"
+            f" (CPU {statistics.median(cpu_rtfs):.3f}, mean {statistics.mean(cpu_rtfs):.3f}, "
+            f"max {max(cpu_rtfs):.3f})"
         )
+        print("  per voice: " + ", ".join(per_voice))
         for m in misses:
             print(m)
 
@@ -331,6 +336,28 @@ def main() -> int:
     ap.add_argument("--no-filler", action="store_true", help="speech: fsgusefiller=no")
     ap.add_argument("--topn", type=int, default=SpeechConfig.topn)
     ap.add_argument("--ds", type=int, default=SpeechConfig.ds, help="speech: frame downsampling")
+    ap.add_argument(
+        "--batch-cmn",
+        action="store_true",
+        help="speech: on a cepstral-mean jump, decode again with the utterance's own mean",
+    )
+    ap.add_argument(
+        "--vtln", action="store_true", help="speech: estimate a warp factor per speaker"
+    )
+    ap.add_argument(
+        "--warp-utterances",
+        type=int,
+        default=SpeechConfig.warp_utterances,
+        help="speech: utterances of a speaker the warp estimate sums over",
+    )
+    ap.add_argument(
+        "--warp-grid",
+        default=",".join(f"{w:g}" for w in SpeechConfig.warp_grid),
+        help="speech: comma-separated warp factors the estimate tries",
+    )
+    ap.add_argument(
+        "--warp", type=float, default=SpeechConfig.warp, help="speech: (initial) warp factor"
+    )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     args = ap.parse_args()
@@ -356,6 +383,11 @@ def main() -> int:
                 fsgusefiller=not args.no_filler,
                 topn=args.topn,
                 ds=args.ds,
+                batch_cmn=args.batch_cmn,
+                vtln=args.vtln,
+                warp=args.warp,
+                warp_utterances=args.warp_utterances,
+                warp_grid=tuple(float(w) for w in args.warp_grid.split(",")),
             ),
             [x for x in args.sets.split(",") if x],
         )

@@ -129,6 +129,23 @@ class SpeechConfig:
         fsgusefiller: let the grammar search insert silence and fillers between words.
         topn: Gaussians per mixture scored in full (fewer: faster, coarser).
         ds: frame downsampling (2 scores every other frame: about half the search time).
+        batch_cmn: when the cepstral mean jumped (``cmn_redecode``), decode the utterance
+            again with the cepstra normalised by their mean over the utterance (batch CMN),
+            and start the live mean from that mean. The live mean moves only about a third
+            of the way to a new voice's mean in one utterance, so the ordinary second pass
+            still decodes a new speaker's first answer with a mean far from theirs.
+        vtln: speaker normalisation by vocal tract length: the front end's mel filters
+            are warped (``inverse_linear``: the filter at warped frequency f reads the
+            spectrum at ``warp`` × f) by a factor estimated per speaker. After each of the
+            first ``warp_utterances`` utterances of a speaker, the words heard are aligned
+            to the audio with every factor of ``warp_grid`` (each from the same cepstral
+            mean, one alignment pass to settle the mean for that factor and one to score);
+            the factor whose summed path score (log likelihood) is best is kept, and the
+            utterance is decoded again when it changed. A new speaker is a jump of the
+            cepstral mean (``cmn_redecode``): the scores start again.
+        warp: the warp factor before any estimate (1: no warping).
+        warp_grid: the factors tried by the estimate.
+        warp_utterances: how many utterances of a speaker the estimate sums over.
     """
 
     beam: float = 1e-48
@@ -152,6 +169,11 @@ class SpeechConfig:
     fsgusefiller: bool = True
     topn: int = 4
     ds: int = 1
+    batch_cmn: bool = False
+    vtln: bool = False
+    warp: float = 1.0
+    warp_grid: tuple[float, ...] = (0.88, 0.92, 0.96, 1.0, 1.04, 1.08, 1.12)
+    warp_utterances: int = 3
 
 
 _FRAME_SAMPLES = SAMPLE_RATE_HZ // 100  # 10 ms
@@ -238,6 +260,8 @@ class SpeechRecognizer:
                 "fsgusefiller": c.fsgusefiller,
                 "topn": c.topn,
                 "ds": c.ds,
+                "warp_type": "inverse_linear",
+                "warp_params": f"{c.warp:g}",
             }
             self._decoder = Decoder(**settings)
             # the chooser's second search over the whole grammar, fed alongside
@@ -271,6 +295,14 @@ class SpeechRecognizer:
         self._heard = False  # a loud frame in this utterance (endpointing)
         self._cmn_start = ""
         self._full_in_utt = False
+        self._warp = c.warp
+        self._warp_scores = np.zeros(len(c.warp_grid))  # summed path score per factor
+        self._warp_heard = 0  # utterances of this speaker in the warp estimate
+
+    @property
+    def warp(self) -> float:
+        """The front end's current warp factor (:attr:`SpeechConfig.vtln`)."""
+        return self._warp
 
     def expect(self, act: ActKind | None) -> None:
         """Listen for the answers to the robot act ``act`` (None: any user phrase).
@@ -383,8 +415,24 @@ class SpeechRecognizer:
         redecoded = 0 < self.config.cmn_redecode < moved and bool(self._audio)
         if redecoded:
             log.debug("cepstral mean moved by %.1f: decoding again", moved)
-            used_cmn = self._decoder.get_cmn(False)
-            words, score = self._redecode(self._decoder, self._search)
+            if self.config.batch_cmn:
+                words, score = self._decode_batch(self._search)
+                used_cmn = self._decoder.get_cmn(False)  # this utterance's own mean
+                self._set_warp(self._warp, used_cmn)  # the live mean from there on
+            else:
+                used_cmn = self._decoder.get_cmn(False)
+                words, score = self._redecode(self._decoder, self._search)
+        if self.config.vtln and self._audio:
+            if redecoded:  # a new speaker, or the first one
+                self._warp_scores[:] = 0.0
+                self._warp_heard = 0
+            if words and self._warp_heard < self.config.warp_utterances:
+                before = self._warp
+                self._estimate_warp(words)
+                if self._warp != before:
+                    used_cmn = self._decoder.get_cmn(False)
+                    words, score = self._redecode(self._decoder, self._search)
+                    redecoded = True
         if self._search != _FULL and self._audio:
             if self.config.choose_full:
                 words = self._choose(words, score, used_cmn, redecoded)
@@ -410,6 +458,55 @@ class SpeechRecognizer:
             log.debug("whole grammar %d > state %d: %s", full_score, score, full_words)
             return full_words
         return words
+
+    def _set_warp(self, warp: float, cmn: str) -> None:
+        """Rebuild the front end(s) with the warp factor ``warp``, starting from mean ``cmn``."""
+        for decoder in (self._decoder, self._full):
+            if decoder is not None:
+                decoder.config["warp_params"] = f"{warp:g}"
+                decoder.reinit_feat()  # this also resets the cepstral mean
+                decoder.set_cmn(cmn)
+        self._warp = warp
+
+    def _estimate_warp(self, words: list[str]) -> None:
+        """Add this utterance's alignment scores per warp factor; keep the best factor.
+
+        Each factor's alignment normalises the cepstra by their mean over the utterance
+        (batch), so the scores do not depend on the live mean. The decoder is left with the
+        best factor, its search reactivated and its live mean as it was.
+        """
+        grid = self.config.warp_grid
+        kept = self._decoder.get_cmn(False)
+        data = b"".join(self._audio)
+        scores = np.zeros(len(grid))
+        try:
+            for k, w in enumerate(grid):
+                self._set_warp(w, kept)  # this also turns batch CMN back on
+                self._decoder.set_align_text(" ".join(words))
+                self._decoder.start_utt()
+                self._decoder.process_raw(data, False, True)  # the whole utterance: batch CMN
+                self._decoder.end_utt()
+                scores[k] = _result(self._decoder)[1]
+        except RuntimeError as exc:  # pragma: no cover - the words come from the dictionary
+            log.debug("no warp estimate: %s", exc)
+        else:
+            self._warp_scores += scores
+            self._warp_heard += 1
+        best = float(grid[int(np.argmax(self._warp_scores))]) if self._warp_heard else self._warp
+        log.debug("warp scores %s: %g", self._warp_scores.tolist(), best)
+        # the live mean stays: a mean from this utterance alone (batch) decoded worse
+        self._set_warp(best, kept)
+        self._decoder.activate_search(self._search)
+
+    def _decode_batch(self, search: str) -> tuple[list[str], int]:
+        """Decode the buffered utterance again, its cepstra normalised by their own mean."""
+        self._set_warp(self._warp, self._decoder.get_cmn(False))  # back to batch CMN
+        if self._decoder.current_search() != search:
+            self._decoder.activate_search(search)
+        self._decoder.start_utt()
+        self._decoder.process_raw(b"".join(self._audio), False, True)
+        self._decoder.end_utt()
+        return _result(self._decoder)
 
     def _redecode(self, decoder: Decoder, search: str) -> tuple[list[str], int]:
         """Decode the buffered utterance again (same audio, the decoder's current mean)."""

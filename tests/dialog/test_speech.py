@@ -297,3 +297,41 @@ def test_the_chooser_hears_an_unexpected_answer_with_the_state_grammar_active(
     rec.expect(ActKind.CHECK_SCENE)
     assert rec.decode(count) == ["there", "are", "two", "objects"]  # expected
     assert rec.decode(merge) == ["merge", "them"]  # unexpected
+
+
+def _frequency_scaled(samples: np.ndarray, factor: float) -> np.ndarray:
+    """The 16 kHz samples with every frequency multiplied by ``factor`` (and sped up)."""
+    return resample_to_16k(samples, round(SAMPLE_RATE_HZ * factor))
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_the_warp_estimate_follows_the_voices_formants() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    answers = [
+        (ActKind.CHECK_SCENE, "there are two objects"),
+        (ActKind.REQUEST_RESEGMENT, "no the yellow one"),
+        (ActKind.REQUEST_MERGE, "merge them"),
+    ]
+    config = SpeechConfig(vtln=True, warp_utterances=3)
+    warps: dict[float, float] = {}
+    for factor in (1 / 1.1, 1.1):  # a longer and a shorter vocal tract than espeak's
+        rec = SpeechRecognizer(config=config)
+        assert rec.warp == 1.0
+        for act, sentence in answers:
+            rec.expect(act)
+            rec.decode(
+                _frequency_scaled(read_wav(synthesize(sentence, Voice("en-us", 150))), factor)
+            )
+        warps[factor] = rec.warp
+        assert rec.warp in config.warp_grid
+    # higher formants need filters that read higher frequencies: a larger inverse_linear factor
+    assert warps[1.1] > warps[1 / 1.1]
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_without_vtln_the_front_end_is_not_warped(recognizer: SpeechRecognizer) -> None:
+    recognizer.decode(read_wav(synthesize("yes", Voice("en-us+f3", 150))))
+    assert recognizer.warp == 1.0
