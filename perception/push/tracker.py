@@ -73,6 +73,7 @@ class TrackerConfig:
             of change along an object's edge, not objects, metres.
         split_k: cluster-count range of x-means splitting a followed hypothesis that no longer
             moved as one.
+        sub_share, better_match, poor_match_m: see :meth:`PushTracker._representative`.
         colour_regions: besides the x-means clusters, the multi-start search is seeded at up
             to this many connected parts of the changed points whose colours the hypothesis
             has (histogram back-projection, nearest to its old place first): a moved object
@@ -96,6 +97,9 @@ class TrackerConfig:
     max_overlap: float = 0.7
     min_width_m: float = 0.02
     split_k: tuple[int, int] = (2, 3)
+    sub_share: float = 0.5
+    better_match: float = 0.8
+    poor_match_m: float = 0.005
     colour_regions: int = 3
     colour_region_share: float = 0.02
     colour_region_min: float = 0.2
@@ -583,6 +587,7 @@ class PushTracker:
         acc = [o for o in outcomes if o.accepted and o.result is not None]
         acc.sort(key=lambda o: -(o.result.n_confirmed if o.result is not None else 0))
         groups: list[tuple[HypothesisOutcome, np.ndarray]] = []
+        members: list[list[HypothesisOutcome]] = []
         pushed_group: int | None = None
         for o in acc:
             assert o.result is not None
@@ -597,6 +602,7 @@ class PushTracker:
                 overlap = np.isin(o.result.pixel_index, g.result.pixel_index).mean()
                 if overlap > 0.5 or (diff < self.config.same_motion_m and overlap > 0.2):
                     same = True
+                    members[gi].append(o)
                     if o.hypothesis_id == pushed_id:
                         pushed_group = gi
                     break
@@ -604,8 +610,13 @@ class PushTracker:
                 if o.hypothesis_id == pushed_id:
                     pushed_group = len(groups)
                 groups.append((o, ref_pts))
+                members.append([o])
         if pushed_group is not None:  # the object that moved with the pushed hypothesis first,
             pushed = next(o for o in acc if o.hypothesis_id == pushed_id)  # represented by it
+            rep = self._representative(pushed, acc)  # or a part of it that matched better
+            if rep is not pushed:
+                pushed = rep
+                pushed_group = next(gi for gi, m in enumerate(members) if rep in m)
             groups.pop(pushed_group)
             groups.insert(
                 0,
@@ -616,24 +627,74 @@ class PushTracker:
             )
         return [g.result for g, _ in groups if g.result is not None]
 
+    def _representative(
+        self, pushed: HypothesisOutcome, accepted: list[HypothesisOutcome]
+    ) -> HypothesisOutcome:
+        """The accepted hypothesis to follow for the pushed one.
+
+        The pushed one itself, unless it matched poorly (score above ``poor_match_m``) and an
+        accepted one lying mostly within it before and after the push (``sub_share`` of its
+        points) matched clearly better (score below ``better_match`` × the pushed one's); of
+        those the one holding most of the pushed hypothesis' points. A pushed hypothesis
+        reaching over touching neighbours that moved a little differently matches worse than
+        its part on one object.
+        """
+        cfg = self.config
+        if pushed.before is None or len(pushed.before) == 0 or pushed.score_m <= cfg.poor_match_m:
+            return pushed
+        step = cfg.verify.extend_step_m
+        tree = cKDTree(pushed.before.points_world)
+        best, best_held = pushed, 0.0
+        for o in accepted:
+            if o is pushed or o.before is None or len(o.before) == 0:
+                continue
+            if o.score_m >= cfg.better_match * pushed.score_m:
+                continue
+            d, _ = tree.query(o.before.points_world, distance_upper_bound=step)
+            if float(np.mean(np.isfinite(d))) < cfg.sub_share:
+                continue
+            if (
+                pushed.result is not None
+                and o.result is not None
+                and np.isin(o.result.pixel_index, pushed.result.pixel_index).mean() < cfg.sub_share
+            ):  # and after it
+                continue
+            d2, _ = cKDTree(o.before.points_world).query(
+                pushed.before.points_world, distance_upper_bound=step
+            )
+            held = float(np.mean(np.isfinite(d2)))
+            if held > best_held:
+                best, best_held = o, held
+        return best
+
 
 def _sharing(
     hyp: Hypothesis, outcomes: list[HypothesisOutcome], distance_m: float, share: float = 0.2
 ) -> int | None:
-    """Id of the accepted hypothesis holding (before the push) most of ``hyp``'s points.
+    """Id of the accepted hypothesis that (before the push) best shares ``hyp``'s points.
 
-    Returns ``None`` when none holds at least ``share`` of them (within ``distance_m``).
+    Of those holding at least ``share`` of ``hyp``'s points (within ``distance_m``), the one
+    with the most shared points on both sides (held share × the share of its own points near
+    ``hyp``): a hypothesis spanning the pushed object and its neighbours holds as much of it as
+    one on the object alone, but most of it lies elsewhere. ``None`` when none holds enough.
     """
-    best, best_share = None, share
+    best, best_f = None, 0.0
+    if len(hyp) == 0:
+        return None
+    hyp_tree = cKDTree(hyp.points_world)
     for o in outcomes:
-        if not o.accepted or o.before is None or len(hyp) == 0 or len(o.before) == 0:
+        if not o.accepted or o.before is None or len(o.before) == 0:
             continue
         d, _ = cKDTree(o.before.points_world).query(
             hyp.points_world, distance_upper_bound=distance_m
         )
-        f = float(np.mean(np.isfinite(d)))
-        if f >= best_share:
-            best, best_share = o.hypothesis_id, f
+        held = float(np.mean(np.isfinite(d)))
+        if held < share:
+            continue
+        d2, _ = hyp_tree.query(o.before.points_world, distance_upper_bound=distance_m)
+        f = held * float(np.mean(np.isfinite(d2)))
+        if f > best_f:
+            best, best_f = o.hypothesis_id, f
     return best
 
 
