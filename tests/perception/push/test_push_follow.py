@@ -1,0 +1,105 @@
+"""Which hypothesis the tracker follows: colour-seeded search, the pushed one's proxy and part."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.push.cloud import organise
+from perception.push.tracker import PushTracker, TrackerConfig, _sharing
+from perception.push.types import Hypothesis, HypothesisOutcome
+
+from . import push_scenes as ps
+
+
+def _grid(x0: float, y0: float, nx: int, ny: int, step: float = 0.005) -> np.ndarray:
+    xs, ys = np.meshgrid(x0 + step * np.arange(nx), y0 + step * np.arange(ny))
+    return np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.05)], axis=1)
+
+
+def _hyp(hyp_id: int, points: np.ndarray, pixels: np.ndarray | None = None) -> Hypothesis:
+    n = len(points)
+    return Hypothesis(
+        id=hyp_id,
+        points_world=points,
+        rgb=np.full((n, 3), 0.5, np.float32),
+        chroma=np.full((n, 3), 1 / 3, np.float32),
+        pixel_index=np.arange(n, dtype=np.int64) if pixels is None else pixels,
+        confirmations=np.ones(n, dtype=np.int32),
+        source="test",
+    )
+
+
+def _outcome(
+    before: Hypothesis, score_m: float = 0.002, result: Hypothesis | None = None
+) -> HypothesisOutcome:
+    return HypothesisOutcome(
+        hypothesis_id=before.id,
+        source="test",
+        T_motion=np.eye(4),
+        motion_m=0.1,
+        score_m=score_m,
+        changed_fraction=1.0,
+        accepted=True,
+        reason="",
+        verified=np.ones(len(before), dtype=bool),
+        result=result if result is not None else before,
+        before=before,
+    )
+
+
+def test_the_proxy_of_an_unverified_pushed_hypothesis_is_the_one_on_its_object() -> None:
+    pushed = _hyp(1, _grid(0.0, 0.0, 8, 8))
+    on_object = _outcome(_hyp(2, _grid(-0.005, -0.005, 10, 10)))
+    # holds all of the pushed points too, but spans two neighbours besides
+    spanning = _outcome(_hyp(3, np.vstack([_grid(0.0, 0.0, 8, 8), _grid(0.05, 0.0, 16, 8)])))
+    for order in ([on_object, spanning], [spanning, on_object]):
+        assert _sharing(pushed, order, 0.012) == 2
+    # one holding too little of it is no proxy
+    far = _outcome(_hyp(4, _grid(0.2, 0.2, 8, 8)))
+    assert _sharing(pushed, [far], 0.012) is None
+
+
+def test_a_poorly_matched_pushed_hypothesis_is_followed_through_its_better_part() -> None:
+    tracker = PushTracker()
+    span_pts = np.vstack([_grid(0.0, 0.0, 8, 8), _grid(0.04, 0.0, 8, 8)])
+    span_result = _hyp(1, span_pts, np.arange(128, dtype=np.int64))
+    part_result = _hyp(2, _grid(0.0, 0.0, 8, 8), np.arange(64, dtype=np.int64))
+    pushed = _outcome(_hyp(1, span_pts), score_m=0.008, result=span_result)
+    part = _outcome(_hyp(2, _grid(0.0, 0.0, 8, 8)), score_m=0.003, result=part_result)
+    assert tracker._representative(pushed, [pushed, part]) is part
+    # a pushed hypothesis that matched well stays followed itself
+    good = _outcome(_hyp(1, span_pts), score_m=0.004, result=span_result)
+    assert tracker._representative(good, [good, part]) is good
+    # a part that ended up elsewhere after the push is not the pushed object
+    away = _outcome(
+        _hyp(2, _grid(0.0, 0.0, 8, 8)),
+        score_m=0.003,
+        result=_hyp(2, _grid(0.0, 0.0, 8, 8), np.arange(500, 564, dtype=np.int64)),
+    )
+    assert tracker._representative(pushed, [pushed, away]) is pushed
+
+
+def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> None:
+    before, after = ps.push_pair(0.07, 0.03, 0.4)
+    tracker = PushTracker()
+    hyps = tracker.observe_before(before)
+    lab_b = ps.lab(before).reshape(-1)
+    red = max(hyps, key=lambda h: int((lab_b[h.pixel_index] == 1).sum()))
+    assert (lab_b[red.pixel_index] == 1).mean() > 0.9
+    cloud = organise(after)
+    plane = tracker.plane
+    assert plane is not None
+    above = cloud.valid & (np.nan_to_num(cloud.points_world @ plane[:3] + plane[3]) > 0.01)
+    regions = tracker._colour_regions(red, cloud, above)
+    assert regions
+    lab_a = ps.lab(after).reshape(-1)
+    red_after = cloud.points_world[(lab_a == 1) & cloud.valid].mean(axis=0)
+    pts, _chroma = regions[0]
+    assert np.linalg.norm(pts.mean(axis=0) - red_after) < 0.03
+    # none on the blue or green box, whose colours the red hypothesis does not have
+    for other in (2, 3):
+        centre = cloud.points_world[(lab_a == other) & cloud.valid].mean(axis=0)
+        assert all(np.linalg.norm(p.mean(axis=0) - centre) > 0.03 for p, _ in regions)
+    assert (
+        tracker.__class__(TrackerConfig(colour_regions=0))._colour_regions(red, cloud, above) == []
+    )
