@@ -418,10 +418,18 @@ class ArmModel:
         its distance to the shoulder (0.333 m above the base) must not exceed the sum of the
         upper-arm and forearm lengths.
         """
+        return self.reach_excess_m(position_world) <= 0.0
+
+    def reach_excess_m(self, position_world: np.ndarray) -> float:
+        """How far (metres) a TCP position (3,) lies beyond the sphere test of
+        :meth:`roughly_reachable`; zero or less when it passes (less: inside by that much)."""
         p = self.to_base(position_world)
         wrist = p + np.array([0.0, 0.0, _FLANGE_D_M + self.kinematics.tool_offset_m])
         shoulder = np.array([0.0, 0.0, 0.333])
-        if np.linalg.norm(p - shoulder) > self.tcp_reach_m:
-            return False
         reach = np.hypot(0.316, 0.0825) + np.hypot(0.384, 0.0825) + 0.088
-        return bool(np.linalg.norm(wrist - shoulder) <= reach)
+        return float(
+            max(
+                np.linalg.norm(p - shoulder) - self.tcp_reach_m,
+                np.linalg.norm(wrist - shoulder) - reach,
+            )
+        )

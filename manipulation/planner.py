@@ -7,18 +7,23 @@ under a higher limit, lifts and leaves the camera's view. Of several arms the be
 is chosen: the one that can push closest to the preferred direction with the largest
 joint-limit margin.
 
-The hand's long axis lies across the push. An object that reaches up to the hand body is
-pushed with the tool tilted forward (45°) so that the finger tips lead and touch it low; pushed
-by the upright hand body or wrist, a tall object topples. When the central point cannot be
-reached, directions turned away from it (in 22.5° steps, all the way round) are tried.
+The TCP pushes at 40 % of the object's height, 5–8 cm above the table, and a low object about
+its middle (the finger tips no higher than half its height, or 2 cm below its top when that is
+higher; see :func:`push_height_m`): the hand neither passes over a banana nor meets a tall box
+with its body. The hand's long axis lies across the push. An object that reaches up to the
+hand body is pushed with the tool tilted forward (45°) so that the finger tips lead and touch
+it low; pushed by the upright hand body or wrist, a tall object topples. When the central
+point cannot be reached, directions turned away from it (in 22.5° steps, all the way round)
+are tried.
 
 Given an :class:`~manipulation.clearance.ObstacleMap` of the other objects (the scene cloud
 without the target), the directions are ranked by what they would run into: the object must
 stay where the arm can push it again, the hand is lowered onto free table, the object's path
 and the hand's sweep should be free (a push a little higher lets the hand body pass over low
-neighbours; a 10 cm push may keep the object within reach); then the preferred tilt and the
-smallest turn from the central point win. A contact reported by a guarded move can be marked
-in the map (:func:`mark_contact`) before planning again.
+neighbours; a 10 cm push may keep the object within reach; when no push keeps it within reach,
+the one that leaves it least far out); then the preferred tilt and the smallest turn from the
+central point win. A contact reported by a guarded move can be marked in the map
+(:func:`mark_contact`) before planning again.
 
 Pure: numpy in, :class:`bus.messages.CartesianMove` out. Every waypoint is checked against the
 table workspace and the arm's IK before a plan is returned; a target that cannot be pushed is
@@ -249,8 +254,11 @@ class PushConfig:
             body and wrist of an upright push met tall objects high and toppled them) …
         tip_height_fraction: … while the finger tips stay no higher than this fraction of
             the object's height, so a low object (a banana, a tuna can) is met about its
-            middle rather than passed over; never lower than the workspace's clearance
-            (``None``: no such cap, the TCP at 5–8 cm whatever the object's height).
+            middle rather than passed over …
+        tip_engagement_m: … or, when that is higher, this far below its top (an object of
+            middle height is not pushed lower than it needs: lowered deeper, the hand meets
+            its neighbours more often); never lower than the workspace's clearance
+            (``tip_height_fraction=None``: the TCP at 5–8 cm whatever the object's height).
         approach_force_limit_N: contact limit of the approach well above the objects (the
             arm's own accelerations show on the wrist sensor).
         lower_force_limit_N: contact limit while lowering beside the object.
@@ -274,6 +282,9 @@ class PushConfig:
         approach_margin_m: with an obstacle map, the approach passes above the obstacles
             within the push distance plus this of the target (when the arm reaches so high).
         keep_pushable: … so that the object can be pushed again (``False``: the last push);
+        pushable_step_m: … and of those, the ones that leave it less far out of reach first,
+            in steps of this (an object already near the edge of reach is pushed along it
+            rather than away from the arm);
         short_push_m: with an obstacle map, pushes this long are tried too, for when the full
             distance would leave the object out of reach.
         raised_push_heights_m: with an obstacle map, each direction is also tried this much
@@ -299,6 +310,7 @@ class PushConfig:
     min_push_height_m: float = 0.05
     max_push_height_m: float = 0.08
     tip_height_fraction: float | None = 0.5
+    tip_engagement_m: float = 0.02
     approach_force_limit_N: float = 20.0
     lower_force_limit_N: float = 8.0
     push_force_limit_N: float = 30.0
@@ -313,6 +325,7 @@ class PushConfig:
     pushable_margin_m: float = 0.08
     approach_margin_m: float = 0.15
     keep_pushable: bool = True
+    pushable_step_m: float = 0.03
     short_push_m: float = 0.10
     raised_push_heights_m: tuple[float, ...] = (0.015, 0.03)
     max_push_height_fraction: float = 0.8
@@ -730,9 +743,11 @@ def push_height_m(object_height_m: float, config: PushConfig | None = None) -> f
 
     ``push_height_fraction`` of its height within ``min_push_height_m``–``max_push_height_m``,
     lowered so that the finger tips (``hand_boxes[0]`` reaches below the TCP) are no higher
-    than ``tip_height_fraction`` of its height: a 20 cm box is pushed at 8 cm, a 10 cm can at
-    5 cm, a 3.5 cm banana at 2.9 cm (its tips at 1.75 cm). The planner raises a push whose
-    hand would come closer to the table than the workspace allows.
+    than ``tip_height_fraction`` of its height or ``tip_engagement_m`` below its top,
+    whichever is higher: a 20 cm box is pushed at 8 cm, a 10 cm can at 5 cm, a 5.7 cm cube at
+    4.8 cm (its tips 2 cm below the top), a 3.5 cm banana at 2.9 cm (its tips at 1.75 cm).
+    The planner raises a push whose hand would come closer to the table than the workspace
+    allows.
     """
     cfg = config or PushConfig()
     h = max(float(object_height_m), 0.0)
@@ -740,7 +755,8 @@ def push_height_m(object_height_m: float, config: PushConfig | None = None) -> f
     if cfg.tip_height_fraction is None:
         return z
     tip_below_tcp = max(float(cfg.hand_boxes[0][2]), 0.0)
-    return min(z, cfg.tip_height_fraction * h + tip_below_tcp)
+    tip = max(cfg.tip_height_fraction * h, h - cfg.tip_engagement_m)
+    return min(z, tip + tip_below_tcp)
 
 
 def plan_push(
@@ -884,21 +900,24 @@ def _plan_push(
     # of the hand; the lowest push height last.
     reach_probe = float(np.max(target.half_extent_m[:2])) + cfg.pushable_margin_m
 
-    def pushable_after(g: _Geometry) -> bool:
-        """Can the object be pushed again from its far side (from the arm) after this push?"""
+    def out_of_reach(g: _Geometry) -> int:
+        """How far out of every arm's reach the object's far side (from the arm) is after this
+        push, in ``pushable_step_m`` steps (0: it can be pushed again)."""
         end = np.array([g.object_end_world[0], g.object_end_world[1], g.start_world[2]])
+        excess = np.inf
         for arm in arms:
             away = _unit_xy(end - arm.base_world)
             probe = end if away is None else end + away * reach_probe
-            if arm.roughly_reachable(probe):
-                return True
-        return False
+            excess = min(excess, arm.reach_excess_m(probe))
+        if excess <= 0.0:
+            return 0
+        return 1 + int(excess // max(cfg.pushable_step_m, 1e-6))
 
-    def rank(g: _Geometry) -> tuple[bool, int, int, bool, bool, bool, float, int]:
+    def rank(g: _Geometry) -> tuple[int, int, int, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
-            cfg.keep_pushable and not pushable_after(g),
+            out_of_reach(g) if cfg.keep_pushable else 0,
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),

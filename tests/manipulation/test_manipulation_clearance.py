@@ -188,3 +188,34 @@ def test_the_object_is_kept_where_the_arm_can_push_it_again() -> None:
     probe[:2] += probe[:2] / np.linalg.norm(probe[:2]) * (0.03 + 0.08)
     assert arm.roughly_reachable(probe)
     assert not arm.roughly_reachable(np.array([0.70 + 0.11, 0.0, probe[2]]))
+
+
+def test_an_object_at_the_edge_of_reach_is_not_pushed_farther_out() -> None:
+    # no push keeps this cube where it can be pushed from behind again; of those that leave
+    # it out of reach, the one that leaves it least far out wins, not the nearest turn from
+    # the (outward) preferred direction
+    arm = manip_scene.arm()
+    target = cube(0.74, 0.0)
+    away = np.array([0.9, 0.0, 0.0])
+    obstacles = obstacle_map(table_points(), WS, target)
+    plan = plan_push(target, [arm], WS, CAM, PushConfig(central_point_world=away), obstacles)
+    r_end = float(np.linalg.norm(plan.predicted_end_world[:2] - arm.base_world[:2]))
+    assert r_end < 0.74  # brought back towards the arm
+    coarse = plan_push(
+        target,
+        [arm],
+        WS,
+        CAM,
+        PushConfig(central_point_world=away, pushable_step_m=10.0),  # out of reach: all alike
+        obstacles,
+    )
+    assert float(np.linalg.norm(coarse.predicted_end_world[:2] - arm.base_world[:2])) > r_end
+
+
+def test_reach_excess_is_the_sphere_test_as_a_distance() -> None:
+    arm = manip_scene.arm()
+    for x in np.linspace(0.3, 1.0, 15):
+        p = np.array([x, 0.1, 0.05])
+        assert arm.roughly_reachable(p) == (arm.reach_excess_m(p) <= 0.0)
+    near, far = arm.reach_excess_m(np.array([0.7, 0, 0.05])), arm.reach_excess_m([0.8, 0, 0.05])
+    assert far - near == pytest.approx(0.1, abs=0.02)

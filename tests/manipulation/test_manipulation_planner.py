@@ -208,6 +208,8 @@ def test_the_push_height_follows_the_objects_height() -> None:
     # without the cap (eval-push --fixed-height) the hand would pass above the banana
     assert lowered(0.035, PushConfig(tip_height_fraction=None)) - tip > 0.035
     assert push_height_m(0.035) == pytest.approx(0.5 * 0.035 + tip)
+    # a middle-height object (5.7 cm): the tips 2 cm below its top, not lower
+    assert lowered(0.057) - tip == pytest.approx(0.037)
     assert push_height_m(0.0) == pytest.approx(tip)  # raised by the planner to clear the table
 
 
