@@ -305,17 +305,21 @@ def _jitter(scene: Any, trial: int) -> Any:
     return dataclasses.replace(scene, objects=objs)
 
 
-def _recognised(model: ObjectModel, frame: RgbdFrame, label: int | None) -> bool:
-    """Recognition in a frame; with a label it must land on that object."""
+def _recognised(model: ObjectModel, frame: RgbdFrame, labels: set[int] | None) -> bool:
+    """Recognition in a frame; with labels (the object and its identical copies, which
+    recognition cannot tell apart) it must land on one of them."""
     cloud = organise(frame)
     rec = recognise(model, cloud, fit_support_plane(cloud))
     if not rec.found:
         return False
-    if label is None or frame.labels is None:
+    if labels is None or frame.labels is None:
         return True
     idx, inside = cloud.project(transform(rec.T, model.points_world))
-    on = frame.labels.reshape(-1)[idx[inside]] == label
-    return bool(on.mean() > 0.5) if len(on) else False
+    on = frame.labels.reshape(-1)[idx[inside]]
+    if not len(on):
+        return False
+    vals, counts = np.unique(on, return_counts=True)
+    return bool(counts.max() > 0.5 * len(on) and int(vals[np.argmax(counts)]) in labels)
 
 
 def pin_colours(twin: Any, scene: Any) -> Any:
@@ -376,12 +380,17 @@ def table_one_scenes(scene: Any, i_obj: int) -> dict[str, Any]:
 def _recognition_trials(
     ep: _Episode, scene: Any, i_obj: int, model: ObjectModel, after3: RgbdFrame | None
 ) -> dict[str, bool]:
-    label = i_obj + 1
+    """Table I for one learned object: the frame after the third push (similar view) and
+    the test scenes of :func:`table_one_scenes`. A match on an identical copy counts (the
+    false-positive scene leaves the copies out)."""
+    pinned = pin_colours(ep.twin, scene)
+    me = pinned.objects[i_obj]
+    copies = {j + 1 for j, o in enumerate(pinned.objects) if same_look(o, me)}
     out: dict[str, bool] = {}
     if after3 is not None:
-        out["similar_view"] = _recognised(model, after3, label)
-    for cond, test in table_one_scenes(pin_colours(ep.twin, scene), i_obj).items():
-        out[cond] = _recognised(model, ep.reset(test), None if cond == "false_positive" else label)
+        out["similar_view"] = _recognised(model, after3, copies)
+    for cond, test in table_one_scenes(pinned, i_obj).items():
+        out[cond] = _recognised(model, ep.reset(test), None if cond == "false_positive" else copies)
     return out
 
 
