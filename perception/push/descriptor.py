@@ -7,7 +7,8 @@ cluster centres learned on the object; the histogram counts pairs of quantised p
 pixels apart. Recognition scans windows of the object's size, keeps those whose histogram
 intersection with the model is high, and confirms a window by colour ICP of the learned
 RGB-D points (accepted when the mean position + colour distance is below a threshold — the
-paper's 1 cm; 6 mm on the twin's clean depth — colour weighted as in relocalisation).
+paper's 1 cm; 5.5 mm on the twin's clean depth, 7 mm when few learned points lie in front of
+the surface the camera saw — colour weighted as in relocalisation).
 
 As measured in the twin (``bench/bench_recognition.py``) the paper's 1 cm test alone also
 accepts a small unicoloured object fitted into part of a larger blob of its colour and
@@ -59,8 +60,14 @@ class DescriptorConfig:
         max_candidates: at most this many windows are confirmed by ICP.
         accept_distance_m: ICP acceptance: mean position + colour distance of the visible
             learned points, metres. The paper's 1 cm suits stereo depth; on the twin's
-            rendered depth 6 mm keeps similar-view recognition (true matches: median
-            2–3 mm) and rejects most same-coloured objects of another shape (6–9 mm).
+            rendered depth true matches lie at 1–4 mm (a turned or textured object up to
+            7 mm) and same-coloured objects of another shape at 6–9 mm.
+        clear_distance_m: a match between ``accept_distance_m`` and this is accepted too
+            when few of its visible points lie in front of the seen surface (at most
+            ``clear_violations``): a wrong object fitted at that distance pokes out of the
+            surface (violations 0.3–0.5 in the twin), a true match turned or textured
+            rarely does (about 0.1).
+        clear_violations: see ``clear_distance_m``.
         min_height_m: only points this far above the table take part in ICP, metres.
         icp_points: learned points used for ICP and the checks (subsampled).
         yaw_starts_rad: turns about the table normal ICP starts from in each window.
@@ -86,7 +93,9 @@ class DescriptorConfig:
     stride_fraction: float = 0.25
     min_intersection: float = 0.45
     max_candidates: int = 5
-    accept_distance_m: float = 0.006
+    accept_distance_m: float = 0.0055
+    clear_distance_m: float = 0.007
+    clear_violations: float = 0.2
     min_height_m: float = 0.008
     icp_points: int = 600
     yaw_starts_rad: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
@@ -392,9 +401,12 @@ def _extent(
 
 def accepted(c: Check, config: DescriptorConfig) -> bool:
     """Whether a candidate passes every test of :class:`DescriptorConfig`."""
+    close = c.score_m < config.accept_distance_m or (
+        c.score_m < config.clear_distance_m and c.violations <= config.clear_violations
+    )
     return (
         c.visible >= config.min_visible
-        and c.score_m < config.accept_distance_m
+        and close
         and c.inliers >= config.min_inliers
         and c.outside <= config.max_outside
     )

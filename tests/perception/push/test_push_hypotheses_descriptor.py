@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from bus.codec import decode, encode
 from bus.errors import InputError
 from perception.push.cloud import fit_support_plane, organise
-from perception.push.descriptor import learn, recognise
+from perception.push.descriptor import Check, DescriptorConfig, accepted, learn, recognise
 from perception.push.heightmap import relative_height_map
 from perception.push.hypotheses import generate_hypotheses, saliency_map
 from perception.push.service_api import (
@@ -88,6 +90,21 @@ def test_descriptor_rejects_a_larger_box_of_the_same_colour_and_finds_a_covered_
     covered = organise(frame_covered)
     r = recognise(model, covered, fit_support_plane(covered))
     assert r.found and r.check is not None and r.check.score_m < 0.01
+
+
+def test_acceptance_allows_a_looser_fit_only_when_little_pokes_out_of_the_surface() -> None:
+    cfg = DescriptorConfig()
+    fit = Check(visible=0.9, score_m=0.0, inliers=0.95, violations=0.0, extent=1.0, outside=0.0)
+
+    def ok(score_m: float, violations: float) -> bool:
+        return accepted(replace(fit, score_m=score_m, violations=violations), cfg)
+
+    assert ok(0.9 * cfg.accept_distance_m, 0.45)  # close: violations do not matter
+    between = 0.5 * (cfg.accept_distance_m + cfg.clear_distance_m)
+    assert ok(between, 0.5 * cfg.clear_violations)
+    assert not ok(between, 2.0 * cfg.clear_violations)  # a wrong object poking out
+    assert not ok(1.05 * cfg.clear_distance_m, 0.0)
+    assert not accepted(replace(fit, score_m=0.001, outside=0.3), cfg)  # inside a larger blob
 
 
 def test_handler_phases_and_codec_round_trip() -> None:
