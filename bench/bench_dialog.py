@@ -5,7 +5,8 @@
     .venv/bin/python bench/bench_dialog.py --speech-only [--sets tuning,held-out]
         [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
         [--no-cmn-redecode] [--unexpected-weight W] [--noise-floor RMS] [--wip W]
-        [--choose-full [--choose-margin M] [--choose-redecode]] [--no-filler] [--topn N]
+        [--choose-full [--choose-margin M] [--choose-redecode] [--choose-gate S]]
+        [--no-filler] [--topn N]
         [--ds N] [--batch-cmn] [--vtln [--warp-utterances K] [--warp-grid W,W,…]] [--warp W]
         # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected
 
@@ -333,6 +334,12 @@ def main() -> int:
         action="store_true",
         help="speech: the chooser decodes the buffered audio again (no second decoder)",
     )
+    ap.add_argument(
+        "--choose-gate",
+        type=float,
+        default=SpeechConfig.choose_gate,
+        help="speech: the chooser only below this path score per frame (< 0; no second decoder)",
+    )
     ap.add_argument("--no-filler", action="store_true", help="speech: fsgusefiller=no")
     ap.add_argument("--topn", type=int, default=SpeechConfig.topn)
     ap.add_argument("--ds", type=int, default=SpeechConfig.ds, help="speech: frame downsampling")
@@ -380,6 +387,7 @@ def main() -> int:
                 choose_full=args.choose_full,
                 choose_margin=args.choose_margin,
                 choose_parallel=not args.choose_redecode,
+                choose_gate=args.choose_gate,
                 fsgusefiller=not args.no_filler,
                 topn=args.topn,
                 ds=args.ds,

@@ -126,6 +126,10 @@ class SpeechConfig:
         choose_beam: the main and phone beams of the chooser's second decoder (0: ``beam``
             and ``pbeam``). Pruning changes which paths survive, not their scores, so a
             narrower beam keeps the scores comparable and makes the larger search cheaper.
+        choose_gate: below 0, the chooser decodes against the whole grammar only when the
+            state grammar's path score per frame is below this (an answer forced into the
+            expected ones fits them badly), by decoding the buffered utterance again (no
+            second decoder); 0: every utterance.
         fsgusefiller: let the grammar search insert silence and fillers between words.
         topn: Gaussians per mixture scored in full (fewer: faster, coarser).
         ds: frame downsampling (2 scores every other frame: about half the search time).
@@ -166,6 +170,7 @@ class SpeechConfig:
     choose_margin: float = 400.0
     choose_parallel: bool = True
     choose_beam: float = 0.0
+    choose_gate: float = 0.0
     fsgusefiller: bool = True
     topn: int = 4
     ds: int = 1
@@ -266,7 +271,7 @@ class SpeechRecognizer:
             self._decoder = Decoder(**settings)
             # the chooser's second search over the whole grammar, fed alongside
             self._full: Decoder | None = None
-            if c.state_grammars and c.choose_full and c.choose_parallel:
+            if c.state_grammars and c.choose_full and c.choose_parallel and c.choose_gate >= 0:
                 if c.choose_beam > 0:
                     settings.update(beam=c.choose_beam, pbeam=c.choose_beam)
                 self._full = Decoder(**settings)
@@ -434,7 +439,9 @@ class SpeechRecognizer:
                     words, score = self._redecode(self._decoder, self._search)
                     redecoded = True
         if self._search != _FULL and self._audio:
-            if self.config.choose_full:
+            gate = self.config.choose_gate
+            frames = max(self._decoder.n_frames(), 1)
+            if self.config.choose_full and (gate >= 0 or not words or score < gate * frames):
                 words = self._choose(words, score, used_cmn, redecoded)
             elif not words:
                 words, _ = self._redecode(self._decoder, _FULL)

@@ -335,3 +335,20 @@ def test_the_warp_estimate_follows_the_voices_formants() -> None:
 def test_without_vtln_the_front_end_is_not_warped(recognizer: SpeechRecognizer) -> None:
     recognizer.decode(read_wav(synthesize("yes", Voice("en-us+f3", 150))))
     assert recognizer.warp == 1.0
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_the_gated_chooser_decodes_the_whole_grammar_only_for_a_poor_fit() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    count = read_wav(synthesize("there are two objects", Voice("en-us", 150)))
+    merge = read_wav(synthesize("merge them", Voice("en-us", 150)))
+    never = SpeechRecognizer(config=SpeechConfig(choose_full=True, choose_gate=-1e6))
+    never.expect(ActKind.REQUEST_MERGE)
+    # no state grammar result scores that badly: the count stays forced into the merge answers
+    assert never.decode(count) != ["there", "are", "two", "objects"]
+    rec = SpeechRecognizer(config=SpeechConfig(choose_full=True, choose_gate=-30.0))
+    rec.expect(ActKind.REQUEST_MERGE)
+    assert rec.decode(count) == ["there", "are", "two", "objects"]  # unexpected
+    assert rec.decode(merge) == ["merge", "them"]  # expected
