@@ -55,6 +55,9 @@ class VerifyConfig:
         min_foreign_enclosure: a part of colours foreign to the core, joined to the object
             only across smooth surface, is kept when at least this share of its outline borders
             on the object's own colours (0: always kept).
+        max_seam_valley: a part of colours foreign to the core is cut off when more than this
+            share of the neighbouring pixel pairs on its seam with the object's own colours
+            (those without a depth jump) lies on a concave crease (1: never).
         min_part_share: a connected part is kept when it holds at least this share of the core
             points of the part holding most (0: every part holding a core point).
         crease_min_bend: a crease is convex / concave when the normalised bend
@@ -84,6 +87,7 @@ class VerifyConfig:
     min_part_share: float = 0.2
     crease_max_along: float = 0.3
     min_foreign_enclosure: float = 0.5
+    max_seam_valley: float = 0.4
 
 
 def height_threshold(heights_m: np.ndarray, config: VerifyConfig) -> float:
@@ -296,6 +300,8 @@ def _unenclosed_foreign(
     own: np.ndarray,
     image_shape: tuple[int, int],
     min_enclosure: float,
+    seam: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    max_seam_valley: float = 1.0,
 ) -> np.ndarray:
     """(N,) bool per node: foreign-coloured parts joined to the object only across smooth surface
     and bordering on the object's own colours along less than ``min_enclosure`` of their outline.
@@ -312,6 +318,14 @@ def _unenclosed_foreign(
         own: (H*W,) bool, the pixel's colour is one of the core's.
         image_shape: (H, W).
         min_enclosure: smallest share of the outline on own-coloured nodes.
+        seam: (C,) node ids each of the neighbouring pairs between own and foreign colours
+            without a depth jump between them (joined or not), and (C,) bool whether the pair
+            lies on a concave crease.
+        max_seam_valley: a foreign part is also dropped when more than this share of its
+            seam with the own colours is a valley: where two convex objects touch they meet
+            in one, and only a few pairs along it join by chance (noisy normals), while an
+            object's differently coloured faces meet at ridges and its prints on smooth
+            surface.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -356,6 +370,12 @@ def _unenclosed_foreign(
             enclosed += np.bincount(ids[on_own], minlength=n_comp)
     share = enclosed / np.maximum(outline, 1.0)
     bad = ~convex_part & (share < min_enclosure)
+    if seam is not None and max_seam_valley < 1.0:
+        si, sj, valley = seam
+        fs = comp[np.where(foreign[si], si, sj)]
+        length = np.bincount(fs, minlength=n_comp).astype(np.float64)
+        in_valley = np.bincount(fs[valley], minlength=n_comp).astype(np.float64)
+        bad |= in_valley > max_seam_valley * np.maximum(length, 1.0)
     drop[foreign] = bad[comp[foreign]]
     return drop
 
@@ -417,6 +437,9 @@ def connected_extension(
     src: list[np.ndarray] = []
     dst: list[np.ndarray] = []
     ridge: list[np.ndarray] = []
+    c_src: list[np.ndarray] = []
+    c_dst: list[np.ndarray] = []
+    c_valley: list[np.ndarray] = []
     for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
         r2, c2 = rows + dr, cols + dc
         ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
@@ -437,6 +460,10 @@ def connected_extension(
             same &= ~concave
         across = smooth | convex if config.join_convex else smooth
         join = near & (same | across)
+        seam = near & (own[a] != own[b])
+        c_src.append(node_id[a[seam]])
+        c_dst.append(node_id[b[seam]])
+        c_valley.append(concave[seam])
         src.append(node_id[a[join]])
         dst.append(node_id[b[join]])
         ridge.append(convex[join])
@@ -444,7 +471,15 @@ def connected_extension(
     j = np.concatenate(dst)
     if config.min_foreign_enclosure > 0 and len(core_chroma):
         drop = _unenclosed_foreign(
-            nodes, i, j, np.concatenate(ridge), own, (h, w), config.min_foreign_enclosure
+            nodes,
+            i,
+            j,
+            np.concatenate(ridge),
+            own,
+            (h, w),
+            config.min_foreign_enclosure,
+            (np.concatenate(c_src), np.concatenate(c_dst), np.concatenate(c_valley)),
+            config.max_seam_valley,
         )
         ok = ~(drop[i] | drop[j])
         i, j = i[ok], j[ok]

@@ -1,12 +1,17 @@
-"""Which hypothesis the tracker follows: colour-seeded search, the pushed one's proxy and part."""
+"""Which hypothesis the tracker follows and what it keeps: colour-seeded search, the pushed
+one's proxy and part, a neighbour met in a valley,
+a low object's hypothesis."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from perception.push.cloud import organise
+from perception.push.cloud import fit_support_plane, organise
+from perception.push.hypotheses import HypothesisConfig, generate_hypotheses
+from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker, TrackerConfig, _sharing
 from perception.push.types import Hypothesis, HypothesisOutcome
+from perception.push.verify import _unenclosed_foreign
 
 from . import push_scenes as ps
 
@@ -103,3 +108,56 @@ def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> No
     assert (
         tracker.__class__(TrackerConfig(colour_regions=0))._colour_regions(red, cloud, above) == []
     )
+
+
+def _two_part_graph() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A 4 × 8 image: own colour in columns 0–3, foreign in 4–7; every neighbour pair within
+    a part joined and one pair across the seam joined at a ridge (noisy normals)."""
+    h, w = 4, 8
+    nodes = np.arange(h * w)
+    pairs = [(r * w + c, r * w + c + 1) for r in range(h) for c in range(w - 1) if c != 3]
+    pairs += [(r * w + c, (r + 1) * w + c) for r in range(h - 1) for c in range(w)]
+    pairs.append((3, 4))
+    i, j = (np.array(x) for x in zip(*pairs, strict=True))
+    ridge = np.zeros(len(i), dtype=bool)
+    ridge[-1] = True
+    own = (nodes % w) < 4
+    return nodes, i, j, ridge, own
+
+
+def test_a_foreign_part_meeting_the_object_in_a_valley_is_cut() -> None:
+    nodes, i, j, ridge, own = _two_part_graph()
+    seam_i = np.array([3, 11, 19, 27])
+    seam_j = seam_i + 1
+    foreign = ~own
+    for valley, limit, dropped in (
+        ([True, True, True, False], 0.4, True),  # touching objects: mostly a valley
+        ([False, False, False, False], 0.4, False),  # another face of the object: a ridge
+        ([True, True, True, False], 1.0, False),  # the rule off
+    ):
+        drop = _unenclosed_foreign(
+            nodes,
+            i,
+            j,
+            ridge,
+            own,
+            (4, 8),
+            0.5,
+            (seam_i, seam_j, np.array(valley)),
+            limit,
+        )
+        assert bool(drop[foreign].all()) is dropped and not drop[own].any(), (valley, limit)
+
+
+def test_a_low_object_between_taller_ones_keeps_its_hypothesis() -> None:
+    low = SyntheticBox((0.0, -0.05), (0.06, 0.05, 0.02), 0.0, (40, 180, 60))
+    tall = SyntheticBox((0.0, 0.0), (0.14, 0.05, 0.15), 0.0, (200, 40, 40))
+    tall2 = SyntheticBox((0.085, -0.05), (0.05, 0.05, 0.15), 0.0, (40, 60, 200))
+    f = render([low, tall, tall2], ps.W, ps.H)
+    cloud = organise(f)
+    plane = fit_support_plane(cloud)
+    lab = ps.lab(f).reshape(-1)
+    for rim_share, found in ((0.3, True), (1.1, False)):  # 1.1: the relative height map alone
+        hyps = generate_hypotheses(cloud, plane, HypothesisConfig(min_rim_share=rim_share))
+        on_low = [h for h in hyps if (lab[h.pixel_index] == 1).mean() >= 0.5]
+        assert bool(on_low) is found, rim_share
