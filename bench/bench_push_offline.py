@@ -3,7 +3,9 @@
 ``interseg eval-push --dump DIR --json FILE`` saves, per object trial, the frame before the
 first push (``<stem>_push0.npz``, with the id of the pushed hypothesis) and the frame after
 each push (``<stem>_push<k>.npz``), all with ground-truth labels. This script feeds them to a
-fresh :class:`~perception.push.tracker.PushTracker` exactly as the evaluation does and prints,
+fresh :class:`~perception.push.tracker.PushTracker` exactly as the evaluation does (the pushed
+hypothesis chosen by the evaluation's rule from this code's hypotheses; the dumped id when none
+qualifies) and prints,
 per push, the segmentation ratio and false-positive rate — over all pushes and over the pushes
 that moved the object (at least ``--moved`` metres: from the object poses saved with the frames,
 else from the run's JSON when given, else the shift of the object's labelled points) — the
@@ -30,6 +32,7 @@ from behaviours.commands.eval_push import _tracked_outcome, ratio_fp, relocalisa
 from bus.messages import RgbdFrame
 from perception.push.cloud import organise
 from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.types import Hypothesis
 
 STEM = re.compile(r"^(?P<index>\d+)_(?P<scene>.+)_obj(?P<label>\d+)$")
 
@@ -56,6 +59,19 @@ def label_shift_m(before: RgbdFrame, after: RgbdFrame, label: int) -> float:
     return float(np.linalg.norm(pa.mean(axis=0) - pb.mean(axis=0)))
 
 
+def choose(hyps: list[Hypothesis], labels: np.ndarray | None, label: int) -> int | None:
+    """Id of the hypothesis eval-push pushes: most points on the object, at least half on it."""
+    if labels is None:
+        return None
+    lab = labels.reshape(-1)
+    scored = [
+        (int((lab[h.pixel_index] == label).sum()), h.id)
+        for h in hyps
+        if (lab[h.pixel_index] == label).mean() >= 0.5
+    ]
+    return max(scored, key=lambda s: s[0])[1] if scored else None
+
+
 def replay(
     dump: Path, config: TrackerConfig, moved_json: dict[int, list[float]], verbose: bool
 ) -> list[dict[str, Any]]:
@@ -69,7 +85,12 @@ def replay(
         index, label = int(m["index"]), int(m["label"])
         frame, pushed_id, pose = load(p0)
         tracker = PushTracker(config)
-        tracker.observe_before(frame)
+        hyps = tracker.observe_before(frame)
+        # the hypothesis the evaluation would push with this code (the dumped id names one
+        # of the hypotheses of the code that made the dump)
+        chosen = choose(hyps, frame.labels, label)
+        if chosen is not None:
+            pushed_id = chosen
         before = frame
         k = 1
         while (pk := dump / f"{stem}_push{k}.npz").exists():

@@ -46,7 +46,10 @@ class HypothesisConfig:
         saliency_sigmas: a region is salient above mean + this × std of the saliency map.
         max_covered: saliency regions covered more than this by other hypotheses are dropped.
         height_bins_px: bin sizes of the relative height map, pixels.
-        min_relative_height_m: hypotheses whose mean relative height is below this are dropped.
+        min_relative_height_m: hypotheses whose mean relative height is below this are dropped
+            unless they rise from the table on part of their outline: on at least
+            ``min_rim_share`` of a ``rim_px`` ring around them the height is ``min_step_m``
+            below theirs.
         max_hypotheses: at most this many are kept (largest first).
         seed: random seed of the RANSAC fits.
     """
@@ -67,6 +70,9 @@ class HypothesisConfig:
     max_covered: float = 0.5
     height_bins_px: tuple[int, ...] = (8, 16, 32)
     min_relative_height_m: float = 0.0
+    rim_px: int = 4
+    min_step_m: float = 0.01
+    min_rim_share: float = 0.3
     max_hypotheses: int = 40
     seed: int = 0
 
@@ -246,6 +252,31 @@ def _salient_regions(
     return out
 
 
+def _rises_from_table(
+    pix: np.ndarray,
+    height_m: np.ndarray,
+    valid: np.ndarray,
+    image_shape: tuple[int, int],
+    cfg: HypothesisConfig,
+) -> bool:
+    """Whether a region stands above the table on part of its outline.
+
+    A low object beside a taller one is lower than its bins' neighbours on average (the
+    relative height map is negative there) and still higher than its surroundings where it
+    borders on the table: at least ``min_rim_share`` of the valid pixels of a
+    ``rim_px``-wide ring around it lie lower than its median height by ``min_step_m``.
+    """
+    h, w = image_shape
+    m = np.zeros(h * w, dtype=np.uint8)
+    m[pix] = 1
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * cfg.rim_px + 1, 2 * cfg.rim_px + 1))
+    ring = (cv2.dilate(m.reshape(h, w), k).reshape(-1) > 0) & (m == 0) & valid
+    if not ring.any():
+        return False
+    lower = height_m[ring] < float(np.median(height_m[pix])) - cfg.min_step_m
+    return float(np.mean(lower)) >= cfg.min_rim_share
+
+
 def generate_hypotheses(
     cloud: OrganisedCloud,
     plane: np.ndarray,
@@ -290,7 +321,9 @@ def generate_hypotheses(
             kept.append(("saliency", pix))
     out = []
     for src, pix in kept:
-        if float(rel[pix].mean()) <= cfg.min_relative_height_m:
+        if float(rel[pix].mean()) <= cfg.min_relative_height_m and not _rises_from_table(
+            pix, height, cloud.valid, (h, w), cfg
+        ):
             continue
         out.append(hypothesis_from_pixels(cloud, pix, src, make_id()))
     out.sort(key=len, reverse=True)
