@@ -92,7 +92,7 @@ class DescriptorConfig:
     outlier_factor: float = 1.5
     stride_fraction: float = 0.25
     min_intersection: float = 0.45
-    max_candidates: int = 5
+    max_candidates: int = 8
     accept_distance_m: float = 0.0055
     clear_distance_m: float = 0.007
     clear_violations: float = 0.2
