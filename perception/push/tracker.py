@@ -617,6 +617,7 @@ class PushTracker:
             if rep is not pushed:
                 pushed = rep
                 pushed_group = next(gi for gi, m in enumerate(members) if rep in m)
+            self._carve(pushed, acc)
             groups.pop(pushed_group)
             groups.insert(
                 0,
@@ -627,6 +628,31 @@ class PushTracker:
             )
         return [g.result for g, _ in groups if g.result is not None]
 
+    def _carve(self, rep: HypothesisOutcome, accepted: list[HypothesisOutcome]) -> None:
+        """Cut out of a poorly matched followed hypothesis' result the results of clearly
+        better matched hypotheses lying within it that moved differently (paper §IV-B: objects
+        that moved differently are separated by their motions); in place."""
+        cfg = self.config
+        res = rep.result
+        if res is None or rep.score_m <= cfg.poor_match_m:
+            return
+        drop = np.zeros(len(res), dtype=bool)
+        for o in accepted:
+            if o is rep or o.result is None or o.before is None or len(o.before) == 0:
+                continue
+            if o.score_m >= cfg.better_match * rep.score_m:
+                continue
+            pts = o.before.points_world
+            diff = np.linalg.norm(transform(o.T_motion, pts) - transform(rep.T_motion, pts), axis=1)
+            if float(diff.mean()) < cfg.same_motion_m:
+                continue
+            inside = np.isin(o.result.pixel_index, res.pixel_index)
+            if inside.mean() >= cfg.sub_share:
+                drop |= np.isin(res.pixel_index, o.result.pixel_index)
+        keep = ~drop
+        if drop.any() and int(np.count_nonzero(res.confirmations[keep])) >= cfg.verify.min_points:
+            rep.result = _subset(res, keep)
+
     def _representative(
         self, pushed: HypothesisOutcome, accepted: list[HypothesisOutcome]
     ) -> HypothesisOutcome:
@@ -635,7 +661,8 @@ class PushTracker:
         The pushed one itself, unless it matched poorly (score above ``poor_match_m``) and an
         accepted one lying mostly within it before and after the push (``sub_share`` of its
         points) matched clearly better (score below ``better_match`` × the pushed one's); of
-        those the one holding most of the pushed hypothesis' points. A pushed hypothesis
+        those holding at least ``sub_share`` of the pushed hypothesis' points (its main
+        object, not a neighbour it reached onto) the one holding most. A pushed hypothesis
         reaching over touching neighbours that moved a little differently matches worse than
         its part on one object.
         """
@@ -663,9 +690,25 @@ class PushTracker:
                 pushed.before.points_world, distance_upper_bound=step
             )
             held = float(np.mean(np.isfinite(d2)))
-            if held > best_held:
+            if held >= cfg.sub_share and held > best_held:
                 best, best_held = o, held
         return best
+
+
+def _subset(hyp: Hypothesis, keep: np.ndarray) -> Hypothesis:
+    """The hypothesis restricted to the points where ``keep`` (same id and history)."""
+    return Hypothesis(
+        id=hyp.id,
+        points_world=hyp.points_world[keep],
+        rgb=hyp.rgb[keep],
+        chroma=hyp.chroma[keep],
+        pixel_index=hyp.pixel_index[keep],
+        confirmations=hyp.confirmations[keep],
+        source=hyp.source,
+        pushes_moved=hyp.pushes_moved,
+        core=None if hyp.core is None else hyp.core[keep],
+        core_chroma=hyp.core_chroma,
+    )
 
 
 def _sharing(

@@ -161,3 +161,23 @@ def test_a_low_object_between_taller_ones_keeps_its_hypothesis() -> None:
         hyps = generate_hypotheses(cloud, plane, HypothesisConfig(min_rim_share=rim_share))
         on_low = [h for h in hyps if (lab[h.pixel_index] == 1).mean() >= 0.5]
         assert bool(on_low) is found, rim_share
+
+
+def test_a_better_matched_part_that_moved_differently_is_cut_out_of_a_poor_match() -> None:
+    tracker = PushTracker()
+    span_pts = np.vstack([_grid(0.0, 0.0, 8, 8), _grid(0.04, 0.0, 8, 8)])
+    span_pix = np.arange(128, dtype=np.int64)
+
+    def pushed(score_m: float) -> HypothesisOutcome:
+        return _outcome(_hyp(1, span_pts), score_m=score_m, result=_hyp(1, span_pts, span_pix))
+
+    neighbour_result = _hyp(2, _grid(0.04, 0.0, 8, 8), np.arange(64, 128, dtype=np.int64))
+    for shift_m, score_m, cut in ((0.05, 0.008, True), (0.0, 0.008, False), (0.05, 0.004, False)):
+        other = _outcome(_hyp(2, _grid(0.04, 0.0, 8, 8)), score_m=0.003, result=neighbour_result)
+        other.T_motion = np.eye(4)
+        other.T_motion[0, 3] = shift_m  # moved differently (or alike when 0)
+        rep = pushed(score_m)
+        tracker._carve(rep, [rep, other])
+        assert rep.result is not None
+        expect = np.arange(64) if cut else span_pix
+        assert np.array_equal(rep.result.pixel_index, expect), (shift_m, score_m)
