@@ -125,12 +125,21 @@ def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
     return int(vals[np.argmax(counts)]) if counts.max() > 0.5 * len(on) else -1
 
 
-def _tracked_model(ep: _Episode, scene: Any, label: int) -> tuple[ObjectModel | None, str]:
-    """Learn as the eval does: push the hypothesis most on the object twice, then learn."""
+#: A tracked mask with more than this share of its pixels off the object counts as bad.
+BAD_MASK_FP = 0.2
+
+
+def _tracked_model(
+    ep: _Episode, scene: Any, label: int
+) -> tuple[ObjectModel | None, str, float | None]:
+    """Learn as the eval does: push the hypothesis most on the object twice, then learn.
+
+    Returns the model (None when there is no segmentation), a note and the mask's
+    false-positive share (None without a mask)."""
     frame = ep.reset(scene)
     tracker, chosen, table_z = start_on_object(frame, label)
     if chosen is None:
-        return None, "no hypothesis"
+        return None, "no hypothesis", None
     before = frame
     for k in range(2):
         pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
@@ -139,7 +148,7 @@ def _tracked_model(ep: _Episode, scene: Any, label: int) -> tuple[ObjectModel | 
         a = tracker.observe_after(after, None if tracker.tracked else chosen.id)
         before = after
     if a.segment_mask is None or not a.segment_mask.any():
-        return None, "no segmentation"
+        return None, "no segmentation", None
     assert after.labels is not None
     seg = a.segment_mask.reshape(-1)
     gt = after.labels.reshape(-1) == label
@@ -147,9 +156,9 @@ def _tracked_model(ep: _Episode, scene: Any, label: int) -> tuple[ObjectModel | 
     fp = (seg & ~gt).sum() / max(1, seg.sum())
     note = f"mask ratio {ratio:.2f} fp {fp:.2f}"
     try:
-        return learn(organise(after), a.segment_mask), note
+        return learn(organise(after), a.segment_mask), note, float(fp)
     except InputError as exc:
-        return None, str(exc)
+        return None, str(exc), float(fp)
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -176,8 +185,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 notes: dict[str, str] = {}
                 if "gt" in masks:
                     models["gt"] = learn(organise(frame), frame.labels == label)
+                mask_fp: float | None = None
                 if "tracked" in masks:
-                    models["tracked"], notes["tracked"] = _tracked_model(ep, scene, label)
+                    models["tracked"], notes["tracked"], mask_fp = _tracked_model(ep, scene, label)
                 rng = np.random.default_rng(1000 * scene.seed + i_obj)
                 for cond, sc in _test_scenes(scene, i_obj, rng).items():
                     f = ep.reset(sc)
@@ -187,6 +197,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                         if model is None:
                             if cond != "false_positive":
                                 res[m][cond].append(False)
+                                cases.append(
+                                    {
+                                        "seed": scene.seed,
+                                        "object": label,
+                                        "mask": m,
+                                        "condition": cond,
+                                        "ok": False,
+                                        "mask_fp": mask_fp,
+                                        "note": notes.get(m, ""),
+                                    }
+                                )
                             continue
                         t0 = time.perf_counter()
                         rec = recognise(model, cloud, plane)
@@ -213,8 +234,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                 "intersection": rec.intersection,
                                 "landed_on": on,
                                 "check": None
-                                if getattr(rec, "check", None) is None
+                                if rec.check is None
                                 else dataclasses.asdict(rec.check),
+                                "mask_fp": mask_fp if m == "tracked" else 0.0,
                                 "note": notes.get(m, ""),
                             }
                         )
@@ -235,6 +257,23 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             f"{m:7s}: "
             + ", ".join(f"{c} {np.mean(v) if v else 0.0:.3f} (n={len(v)})" for c, v in r.items())
         )
+    if "tracked" in masks:
+        # why tracked-mask trials failed: no model, a mask mostly off the object, recognition
+        for c in CONDITIONS:
+            failed = [
+                x
+                for x in cases
+                if x["mask"] == "tracked"
+                and x["condition"] == c
+                and x["ok"] == (c == CONDITIONS[3])
+            ]
+            none = sum(x["mask_fp"] is None for x in failed)
+            bad = sum(x["mask_fp"] is not None and x["mask_fp"] > BAD_MASK_FP for x in failed)
+            print(
+                f"tracked {c} failures: {len(failed)} (no model {none}, "
+                f"mask > {BAD_MASK_FP:.0%} off the object {bad}, "
+                f"recognition {len(failed) - none - bad})"
+            )
     if times:
         print(
             f"time per recognition: median {np.median(times):.3f} s, "
