@@ -74,6 +74,11 @@ class TrackerConfig:
         split_k: cluster-count range of x-means splitting a followed hypothesis that no longer
             moved as one.
         sub_share, better_match, poor_match_m: see :meth:`PushTracker._representative`.
+        carve: cut better matched hypotheses that moved differently out of a poorly matched
+            followed one (:meth:`PushTracker._carve`). Off: on the real-twin replays it changes
+            little (all pushes FP 0.030 -> 0.028, ratio 0.878 both) but on bench_push's
+            touching pairs that moved differently it cut the pushed box itself (ratio 0.936 ->
+            0.564).
         colour_regions: besides the x-means clusters, the multi-start search is seeded at up
             to this many connected parts of the changed points whose colours the hypothesis
             has (histogram back-projection, nearest to its old place first): a moved object
@@ -100,6 +105,7 @@ class TrackerConfig:
     sub_share: float = 0.5
     better_match: float = 0.8
     poor_match_m: float = 0.005
+    carve: bool = False
     colour_regions: int = 3
     colour_region_share: float = 0.02
     colour_region_min: float = 0.2
@@ -617,7 +623,8 @@ class PushTracker:
             if rep is not pushed:
                 pushed = rep
                 pushed_group = next(gi for gi, m in enumerate(members) if rep in m)
-            self._carve(pushed, acc)
+            if self.config.carve:
+                self._carve(pushed, acc)
             groups.pop(pushed_group)
             groups.insert(
                 0,
