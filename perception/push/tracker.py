@@ -684,8 +684,7 @@ class PushTracker:
                 continue
             if o.score_m >= cfg.better_match * pushed.score_m:
                 continue
-            d, _ = tree.query(o.before.points_world, distance_upper_bound=step)
-            if float(np.mean(np.isfinite(d))) < cfg.sub_share:
+            if _near_share(tree, o.before.points_world, step) < cfg.sub_share:
                 continue
             if (
                 pushed.result is not None
@@ -693,13 +692,16 @@ class PushTracker:
                 and np.isin(o.result.pixel_index, pushed.result.pixel_index).mean() < cfg.sub_share
             ):  # and after it
                 continue
-            d2, _ = cKDTree(o.before.points_world).query(
-                pushed.before.points_world, distance_upper_bound=step
-            )
-            held = float(np.mean(np.isfinite(d2)))
+            held = _near_share(cKDTree(o.before.points_world), pushed.before.points_world, step)
             if held >= cfg.sub_share and held > best_held:
                 best, best_held = o, held
         return best
+
+
+def _near_share(tree: cKDTree, points: np.ndarray, distance_m: float) -> float:
+    """Share of ``points`` (N, 3) within ``distance_m`` of the points in ``tree``."""
+    d, _ = tree.query(points, distance_upper_bound=distance_m)
+    return float(np.mean(np.isfinite(d)))
 
 
 def _subset(hyp: Hypothesis, keep: np.ndarray) -> Hypothesis:
@@ -735,14 +737,10 @@ def _sharing(
     for o in outcomes:
         if not o.accepted or o.before is None or len(o.before) == 0:
             continue
-        d, _ = cKDTree(o.before.points_world).query(
-            hyp.points_world, distance_upper_bound=distance_m
-        )
-        held = float(np.mean(np.isfinite(d)))
+        held = _near_share(cKDTree(o.before.points_world), hyp.points_world, distance_m)
         if held < share:
             continue
-        d2, _ = hyp_tree.query(o.before.points_world, distance_upper_bound=distance_m)
-        f = held * float(np.mean(np.isfinite(d2)))
+        f = held * _near_share(hyp_tree, o.before.points_world, distance_m)
         if f > best_f:
             best, best_f = o.hypothesis_id, f
     return best
