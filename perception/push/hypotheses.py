@@ -2,9 +2,11 @@
 
 Three generators, then a filter:
 
-- unicoloured image regions of plausible object size (5–50 cm);
+- unicoloured image regions of plausible object size (5–50 cm), connected in space (a
+  jump in depth between neighbouring pixels separates them);
 - ORB features grouped on common planes, upright cylinders or spheres (RANSAC) and by
   proximity;
+- surfaces connected in space that those leave uncovered;
 - difference-of-Gaussians saliency ``Σ_c |G(σ1) * I_c − G(σN) * I_c|`` (σ1 = 80 px,
   σN = 10 px) for regions not yet covered;
 - the relative local height map keeps hypotheses higher than their surroundings.
@@ -38,6 +40,12 @@ class HypothesisConfig:
         min_height_m: points closer to the table are not part of any hypothesis, metres.
         chroma_bins: quantisation of normalised (r, g) for unicoloured regions.
         intensity_bins: quantisation of brightness for unicoloured regions.
+        max_step_m: neighbouring pixels farther apart than this in space do not join one
+            unicoloured region or surface (an object seen in front of another of its
+            colour), metres.
+        surface_regions: also propose surfaces connected in space (whatever their colour)
+            that the unicoloured regions and feature groups leave mostly uncovered (a dark
+            object whose colour noise spreads over many colour bins).
         orb_features: ORB keypoints detected.
         ransac_distance_m: inlier distance of plane/cylinder/sphere fits, metres.
         min_group_features: features a geometric group needs.
@@ -60,6 +68,8 @@ class HypothesisConfig:
     min_height_m: float = 0.008
     chroma_bins: int = 8
     intensity_bins: int = 3
+    max_step_m: float = 0.03
+    surface_regions: bool = True
     orb_features: int = 600
     ransac_distance_m: float = 0.006
     min_group_features: int = 8
@@ -115,32 +125,63 @@ def saliency_map(rgb: np.ndarray, sigma_coarse_px: float, sigma_fine_px: float) 
     return np.asarray(cv2.resize(s, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.float64)
 
 
-def _unicolour_regions(
-    cloud: OrganisedCloud, usable: np.ndarray, cfg: HypothesisConfig
-) -> list[np.ndarray]:
-    h, w = cloud.image_shape
-    rgb = cv2.GaussianBlur(cloud.rgb.reshape(h, w, 3), (5, 5), 1.0)
+def _quantised_colours(rgb: np.ndarray, cfg: HypothesisConfig) -> np.ndarray:
+    """Colour bin of every pixel of an (H, W, 3) image: normalised (r, g) and brightness."""
     chroma = rgb / np.maximum(rgb.sum(axis=2, keepdims=True), 1e-3)
     b = cfg.chroma_bins
     qr = np.clip((chroma[..., 0] * b).astype(np.int32), 0, b - 1)
     qg = np.clip((chroma[..., 1] * b).astype(np.int32), 0, b - 1)
-    qi = np.clip(
-        (rgb.mean(axis=2) * cfg.intensity_bins).astype(np.int32), 0, cfg.intensity_bins - 1
-    )
-    q = (qr * b + qg) * cfg.intensity_bins + qi
-    q = np.where(usable.reshape(h, w), q, -1)
-    out = []
-    for val in np.unique(q):
-        if val < 0:
-            continue
-        m = (q == val).astype(np.uint8)
-        if m.sum() < cfg.min_points:
-            continue
-        n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
-        for i in range(1, n):
-            if stats[i, cv2.CC_STAT_AREA] >= cfg.min_points:
-                out.append(np.flatnonzero(lab.reshape(-1) == i))
-    return out
+    n_i = cfg.intensity_bins
+    qi = np.clip((rgb.mean(axis=2) * n_i).astype(np.int32), 0, n_i - 1)
+    return np.asarray((qr * b + qg) * n_i + qi, dtype=np.int64)
+
+
+def _connected_in_space(
+    q: np.ndarray, points: np.ndarray, max_step_m: float, min_points: int
+) -> list[np.ndarray]:
+    """Regions of equal ``q`` (>= 0) connected by 8-neighbours closer than ``max_step_m`` in
+    space: two objects of one colour that only meet in the image (one seen behind or on top
+    of the other) are separate regions. Flat pixel indices of each region of at least
+    ``min_points`` pixels."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    h, w = q.shape
+    idx = np.arange(h * w).reshape(h, w)
+    pts = points.reshape(h, w, 3)
+    rows, cols = [], []
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        ys = slice(0, h - dy)
+        yd = slice(dy, h)
+        xs = slice(max(0, -dx), w - max(0, dx))
+        xd = slice(max(0, dx), w - max(0, -dx))
+        a, b = q[ys, xs], q[yd, xd]
+        step = np.linalg.norm(pts[ys, xs] - pts[yd, xd], axis=2)
+        join = (a >= 0) & (a == b) & (step < max_step_m)
+        rows.append(idx[ys, xs][join])
+        cols.append(idx[yd, xd][join])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    g = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(h * w, h * w))
+    _, comp = connected_components(g, directed=False)
+    comp = np.where(q.reshape(-1) >= 0, comp, -1)
+    order = np.argsort(comp, kind="stable")
+    ids, starts, counts = np.unique(comp[order], return_index=True, return_counts=True)
+    return [
+        np.sort(order[s : s + n])
+        for cid, s, n in zip(ids, starts, counts, strict=True)
+        if cid >= 0 and n >= min_points
+    ]
+
+
+def _unicolour_regions(
+    cloud: OrganisedCloud, usable: np.ndarray, cfg: HypothesisConfig
+) -> list[np.ndarray]:
+    """Unicoloured regions, connected in space (:func:`_connected_in_space`)."""
+    h, w = cloud.image_shape
+    rgb = cv2.GaussianBlur(cloud.rgb.reshape(h, w, 3), (5, 5), 1.0)
+    q = np.where(usable.reshape(h, w), _quantised_colours(rgb, cfg), -1)
+    pts = np.nan_to_num(cloud.points_world, nan=1e3)
+    return _connected_in_space(q, pts, cfg.max_step_m, cfg.min_points)
 
 
 def _ransac(
@@ -315,6 +356,16 @@ def generate_hypotheses(
             continue
         kept.append((src, pix))
         covered[pix] = True
+    if cfg.surface_regions:
+        q = np.where(usable, 0, -1).reshape(h, w)
+        pts = np.nan_to_num(cloud.points_world, nan=1e3)
+        for pix in _connected_in_space(q, pts, cfg.max_step_m, cfg.min_points):
+            if covered[pix].mean() > cfg.max_covered:
+                continue
+            ext = _extent_m(cloud.points_world[pix])
+            if cfg.min_size_m <= ext <= cfg.max_size_m:
+                kept.append(("surface", pix))
+                covered[pix] = True
     for pix in _salient_regions(cloud, usable, covered, cfg):
         ext = _extent_m(cloud.points_world[pix])
         if cfg.min_size_m <= ext <= cfg.max_size_m:

@@ -12,7 +12,7 @@ from bus.errors import InputError
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.descriptor import Check, DescriptorConfig, accepted, learn, recognise
 from perception.push.heightmap import relative_height_map
-from perception.push.hypotheses import generate_hypotheses, saliency_map
+from perception.push.hypotheses import HypothesisConfig, generate_hypotheses, saliency_map
 from perception.push.service_api import (
     PushAnalyseHandler,
     PushAnalysisReply,
@@ -20,6 +20,7 @@ from perception.push.service_api import (
     PushPhase,
 )
 from perception.push.synthetic import SyntheticBox
+from perception.push.types import Hypothesis
 
 from . import push_scenes as ps
 
@@ -120,3 +121,60 @@ def test_handler_phases_and_codec_round_trip() -> None:
     assert ra.motion_world is not None and ra.motion_world.shape == (4, 4)
     assert handler(PushObserve(PushPhase.RESET)).message == "tracker reset"
     assert not handler.tracker.tracked
+
+
+def _best_share(hyps: list[Hypothesis], labels: np.ndarray, label: int) -> float:
+    return max(((labels[h.pixel_index] == label).mean() for h in hyps), default=0.0)
+
+
+def _best_cover(hyps: list[Hypothesis], labels: np.ndarray, label: int) -> float:
+    """The largest share of the object that one hypothesis mostly on it covers."""
+    n = max(1, int((labels == label).sum()))
+    return max(
+        (
+            float((labels[h.pixel_index] == label).sum() / n)
+            for h in hyps
+            if (labels[h.pixel_index] == label).mean() > 0.5
+        ),
+        default=0.0,
+    )
+
+
+def test_an_object_seen_behind_another_of_its_colour_is_a_hypothesis_of_its_own() -> None:
+    # a low yellow box behind a taller yellow one: in the image the tall box's top meets the
+    # low box's top (one colour region), in space they are centimetres apart
+    low = SyntheticBox((0.0, 0.09), (0.10, 0.10, 0.03), 0.0, (220, 200, 30))
+    tall = SyntheticBox((0.0, -0.03), (0.16, 0.08, 0.10), 0.0, (220, 200, 30))
+    frame = ps.scene([low, tall])
+    cloud = organise(frame)
+    labels = ps.lab(frame).reshape(-1)
+    plane = fit_support_plane(cloud)
+    assert _best_share(generate_hypotheses(cloud, plane), labels, 1) > 0.9
+    joined = HypothesisConfig(max_step_m=10.0)  # regions not cut where space jumps
+    assert _best_share(generate_hypotheses(cloud, plane, joined), labels, 1) < 0.5
+
+
+def test_an_object_of_many_colour_bins_is_found_as_a_surface() -> None:
+    # a box painted with a smooth two-way colour gradient of constant brightness (no
+    # corners for ORB): each colour bin holds a small patch of it, too small for a region
+    box = SyntheticBox((0.0, 0.0), (0.07, 0.05, 0.05), 0.3, (60, 60, 60))
+    frame = ps.scene([box, ps.BLUE])
+    on = ps.lab(frame) == 1
+    ys, xs = np.nonzero(on)
+    u = (xs - xs.min()) / max(1, xs.max() - xs.min())
+    v = (ys - ys.min()) / max(1, ys.max() - ys.min())
+    rgb = frame.rgb.copy()
+    r, g = 20 + 100 * u, 20 + 100 * v
+    rgb[ys, xs] = np.stack([r, g, 200 - r - g], axis=1).astype(np.uint8)
+    frame = replace(frame, rgb=rgb)
+    cloud = organise(frame)
+    labels = ps.lab(frame).reshape(-1)
+    plane = fit_support_plane(cloud)
+    # coverage of the object by one hypothesis lying on it; saliency off (here it would find
+    # the lone box too, in clutter its regions span several objects)
+    no_saliency = HypothesisConfig(saliency_sigmas=1e9)
+    hyps = generate_hypotheses(cloud, plane, no_saliency)
+    assert _best_cover(hyps, labels, 1) > 0.9
+    assert all((labels[h.pixel_index] > 0).mean() > 0.9 for h in hyps)
+    no_surface = replace(no_saliency, surface_regions=False)
+    assert _best_cover(generate_hypotheses(cloud, plane, no_surface), labels, 1) < 0.5
