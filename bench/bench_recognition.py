@@ -11,7 +11,10 @@ is learned from a mask of the object and the object is looked for in four new fr
 - without: the scene without the object; anything found is a false positive.
 
 A recognition counts when more than half of the learned points, moved by the found motion,
-land on the object's ground-truth pixels (as the eval scores it). Masks:
+land on the object's ground-truth pixels (as the eval scores it). Besides the rates it prints
+how often one of the candidate windows recognition confirms by ICP lies on the object (most of
+the window's seed pixels on it or an identical copy): the rest are misses ICP cannot repair.
+Masks:
 
 - ``gt``: the ground-truth mask in the first frame (isolates recognition itself);
 - ``tracked``: the push tracker's segmentation after two pushes, exactly as the eval learns
@@ -53,7 +56,14 @@ from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import transform
-from perception.push.descriptor import ObjectModel, Recognition, learn, recognise
+from perception.push.descriptor import (
+    Candidate,
+    ObjectModel,
+    Recognition,
+    candidate_windows,
+    learn,
+    recognise,
+)
 
 CONDITIONS = ("similar_view", "different_view", "occluded", "false_positive")
 
@@ -125,6 +135,15 @@ def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
     return int(vals[np.argmax(counts)]) if counts.max() > 0.5 * len(on) else -1
 
 
+def _on_object(cand: Candidate, frame: RgbdFrame, labels: set[int]) -> bool:
+    """Whether most of a candidate's seed pixels lie on one of the objects ``labels``."""
+    assert frame.labels is not None
+    if not len(cand.pixels):
+        return False
+    vals, counts = np.unique(frame.labels.reshape(-1)[cand.pixels], return_counts=True)
+    return bool(counts.max() > 0.5 * len(cand.pixels) and int(vals[np.argmax(counts)]) in labels)
+
+
 #: A tracked mask with more than this share of its pixels off the object counts as bad.
 BAD_MASK_FP = 0.2
 
@@ -168,6 +187,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     masks = ["gt", "tracked"] if args.mask == "both" else [args.mask]
     res: dict[str, dict[str, list[bool]]] = {m: {c: [] for c in CONDITIONS} for m in masks}
     times: list[float] = []
+    recall: dict[str, list[bool]] = {m: [] for m in masks}
     cases: list[dict[str, Any]] = []
     scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
     ep_args = argparse.Namespace(scene_camera=False, full_res=False, fixed_height=False, pushes=3)
@@ -221,6 +241,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                 sc.objects[landed - 1], scene.objects[i_obj]
                             )
                         res[m][cond].append(ok)
+                        good_window: bool | None = None
+                        if cond != "false_positive":
+                            copies = {
+                                j + 1
+                                for j, o in enumerate(sc.objects)
+                                if same_look(o, scene.objects[i_obj])
+                            }
+                            good_window = any(
+                                _on_object(c, f, copies)
+                                for c in candidate_windows(model, cloud, plane)
+                            )
+                            recall[m].append(good_window)
                         cases.append(
                             {
                                 "seed": scene.seed,
@@ -233,6 +265,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                 "distance_m": rec.distance_m,
                                 "intersection": rec.intersection,
                                 "landed_on": on,
+                                "good_window": good_window,
                                 "check": None
                                 if rec.check is None
                                 else dataclasses.asdict(rec.check),
@@ -273,6 +306,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 f"tracked {c} failures: {len(failed)} (no model {none}, "
                 f"mask > {BAD_MASK_FP:.0%} off the object {bad}, "
                 f"recognition {len(failed) - none - bad})"
+            )
+    for m, v in recall.items():
+        if v:
+            print(
+                f"{m:7s}: a window on the object among the candidates in {np.mean(v):.3f} "
+                f"of the trials with the object (n={len(v)})"
             )
     if times:
         print(

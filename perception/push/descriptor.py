@@ -34,6 +34,8 @@ from perception.push.cloud import OrganisedCloud
 from perception.push.colour_icp import (
     ColourTree,
     IcpConfig,
+    bhattacharyya,
+    chroma_histogram,
     colour_icp,
     initial_poses,
     transform,
@@ -84,6 +86,16 @@ class DescriptorConfig:
         box_margin_m: margin of the learned points' box for the size check, metres.
         max_outside: at most this share of the found surface may fall outside that box:
             rejects a match inside a larger blob of the same colour.
+        colour_candidates: besides the descriptor's windows, this many windows centred on
+            regions of the object's colours are confirmed (see :func:`colour_regions`).
+        colour_bins: bins per axis of the (r, g) chromaticity histogram back-projected.
+        colour_mass: the object's colours are the most frequent bins holding this share of
+            its learned points (the rest: stray pixels of a mask off the object).
+        region_min_share: a colour region must hold at least this share of the learned
+            points' pixel count (a partly occluded object still does) …
+        region_max_share: … and at most this multiple of it.
+        region_min_similarity: and its chromaticity histogram must resemble the object's
+            (Bhattacharyya coefficient) at least this much.
     """
 
     n_clusters: int = 10
@@ -106,6 +118,12 @@ class DescriptorConfig:
     depth_jump_m: float = 0.01
     box_margin_m: float = 0.015
     max_outside: float = 0.04
+    colour_candidates: int = 3
+    colour_bins: int = 16
+    colour_mass: float = 0.9
+    region_min_share: float = 0.2
+    region_max_share: float = 3.0
+    region_min_similarity: float = 0.5
 
 
 @dataclass
@@ -412,36 +430,96 @@ def accepted(c: Check, config: DescriptorConfig) -> bool:
     )
 
 
-def recognise(
+def colour_regions(
     model: ObjectModel,
     cloud: OrganisedCloud,
-    plane: np.ndarray,
-    config: DescriptorConfig | None = None,
-    icp: IcpConfig | None = None,
-) -> Recognition:
-    """Look for a learned object in a frame.
+    usable: np.ndarray,
+    config: DescriptorConfig,
+) -> list[tuple[float, np.ndarray]]:
+    """Depth-continuous image regions of the object's colours, of plausible size.
 
-    Windows of the learned object's image size are ranked by the histogram intersection of
-    their RFCH with the model's; in the best (non-overlapping) ones the learned points are
-    registered by colour ICP from several turns, each result is refined on its inliers and
-    measured by :func:`check_match`; the first that passes :func:`accepted` is the object.
+    The learned points' (r, g) chromaticity histogram is back-projected onto the frame: a
+    usable pixel is of the object's colours when its bin is among the most frequent ones
+    holding ``colour_mass`` of the learned points. Those pixels, split where the depth
+    jumps, form connected regions; a region holding ``region_min_share`` … ``region_max_share``
+    times the learned pixel count whose histogram resembles the object's is a candidate.
 
     Args:
         model: from :func:`learn`.
         cloud: the frame's cloud.
-        plane: (4,) supporting plane, unit normal up.
-        config: descriptor parameters.
-        icp: ICP parameters (colour weight, iterations).
+        usable: (H*W,) bool, valid and above the table.
+        config: parameters.
 
-    Raises:
-        InputError: the model was made with another feature definition.
+    Returns:
+        ``(score, flat pixel indices)`` per region, best first: the histogram similarity
+        times the region's size relative to the learned object's (at most 1).
     """
-    cfg = config or DescriptorConfig()
-    icfg = icp or IcpConfig()
-    if model.version != DESCRIPTOR_VERSION:
-        raise InputError(
-            f"object model version {model.version}, this code reads {DESCRIPTOR_VERSION}"
-        )
+    h, w = cloud.image_shape
+    bins = config.colour_bins
+    hm = chroma_histogram(model.chroma, bins)
+    order = np.argsort(-hm)
+    n_keep = int(np.searchsorted(np.cumsum(hm[order]), config.colour_mass)) + 1
+    colours = np.zeros(bins * bins, dtype=bool)
+    colours[order[:n_keep]] = True
+    ch = np.nan_to_num(cloud.chroma[:, :2], nan=0.0)
+    cell = np.clip((ch * bins).astype(np.int64), 0, bins - 1)
+    member = usable & colours[cell[:, 0] * bins + cell[:, 1]]
+    z = np.nan_to_num(
+        (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2], nan=0.0
+    ).reshape(h, w)
+    cut = np.zeros((h, w), dtype=bool)
+    dz_r = np.abs(np.diff(z, axis=1)) > config.depth_jump_m
+    dz_d = np.abs(np.diff(z, axis=0)) > config.depth_jump_m
+    cut[:, 1:] |= dz_r
+    cut[1:, :] |= dz_d
+    mask = member.reshape(h, w) & ~cut
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4)
+    n_model = len(model.points_world)
+    lo, hi = config.region_min_share * n_model, config.region_max_share * n_model
+    out: list[tuple[float, np.ndarray]] = []
+    flat_lab = lab.reshape(-1)
+    for i in range(1, n):
+        area = int(stats[i, cv2.CC_STAT_AREA])
+        if not lo <= area <= hi:
+            continue
+        pix = np.flatnonzero(flat_lab == i)
+        sim = bhattacharyya(hm, chroma_histogram(cloud.chroma[pix], bins))
+        if sim >= config.region_min_similarity:
+            out.append((sim * min(1.0, area / max(1, n_model)), pix))
+    out.sort(key=lambda r: -r[0])
+    return out
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A window where the learned object may be.
+
+    Attributes:
+        window: (row, col, h, w).
+        intersection: histogram intersection of the window's RFCH with the model's.
+        pixels: flat indices of the pixels whose points seed ICP: the window's pixels of
+            the object's receptive fields, or the colour region.
+        source: ``"descriptor"`` (a best window of the RFCH scan) or ``"colour"`` (centred on
+            a region of :func:`colour_regions`).
+    """
+
+    window: tuple[int, int, int, int]
+    intersection: float
+    pixels: np.ndarray
+    source: str
+
+
+@dataclass
+class _Scan:
+    candidates: list[Candidate]
+    best_intersection: float
+    usable: np.ndarray
+    window_px: tuple[int, int]
+
+
+def _scan(
+    model: ObjectModel, cloud: OrganisedCloud, plane: np.ndarray, cfg: DescriptorConfig
+) -> _Scan:
     h, w = cloud.image_shape
     k = len(model.centres)
     feat = receptive_fields(cloud.rgb.reshape(h, w, 3), cfg.derivative_weight)
@@ -460,31 +538,110 @@ def recognise(
     integ = counts[used].cumsum(axis=1).cumsum(axis=2)
     total = counts.sum(axis=0).cumsum(axis=0).cumsum(axis=1)
     wh, ww = min(model.window_px[0], h), min(model.window_px[1], w)
+    min_pairs = 0.2 * max(1.0, float(model.histogram.size))
+
+    def intersections(R: np.ndarray, C: np.ndarray) -> np.ndarray:
+        def box(a: np.ndarray) -> np.ndarray:
+            return np.asarray(
+                a[..., R + wh, C + ww] - a[..., R, C + ww] - a[..., R + wh, C] + a[..., R, C]
+            )
+
+        n_pairs = box(total)
+        win_hist = box(integ) / np.maximum(n_pairs, 1.0)[None, :]
+        inter = np.minimum(win_hist, model.histogram[used][:, None]).sum(axis=0)
+        return np.asarray(np.where(n_pairs < min_pairs, 0.0, inter))
+
     sy = max(1, int(wh * cfg.stride_fraction))
     sx = max(1, int(ww * cfg.stride_fraction))
-    r0 = np.arange(0, h - wh + 1, sy)
-    c0 = np.arange(0, w - ww + 1, sx)
-    R2, C2 = np.meshgrid(r0, c0, indexing="ij")
+    R2, C2 = np.meshgrid(np.arange(0, h - wh + 1, sy), np.arange(0, w - ww + 1, sx), indexing="ij")
     R, C = R2.ravel(), C2.ravel()
-
-    def box(a: np.ndarray) -> np.ndarray:
-        return np.asarray(
-            a[..., R + wh, C + ww] - a[..., R, C + ww] - a[..., R + wh, C] + a[..., R, C]
-        )
-
-    tot = np.maximum(box(total), 1.0)
-    win_hist = box(integ) / tot[None, :]
-    inter = np.minimum(win_hist, model.histogram[used][:, None]).sum(axis=0)
-    inter[box(total) < 0.2 * max(1.0, float(model.histogram.size))] = 0.0
+    inter = intersections(R, C)
     order = np.argsort(-inter)
-    best = Recognition(
-        False, float(inter[order[0]]) if len(order) else 0.0, np.inf, np.eye(4), (0, 0, wh, ww)
-    )
+    best = float(inter[order[0]]) if len(order) else 0.0
+    of_object = (usable & (lab < k)).reshape(-1)
+
+    def near(r: int, c: int, taken: list[Candidate]) -> bool:
+        return any(abs(r - t.window[0]) < wh // 2 and abs(c - t.window[1]) < ww // 2 for t in taken)
+
+    colour: list[Candidate] = []
+    if cfg.colour_candidates > 0:
+        for _score, pix in colour_regions(model, cloud, usable_flat, cfg):
+            if len(colour) >= cfg.colour_candidates:
+                break
+            rows, cols = np.divmod(pix, w)
+            cy = (int(rows.min()) + int(rows.max())) // 2
+            cx = (int(cols.min()) + int(cols.max())) // 2
+            r = int(np.clip(cy - wh // 2, 0, h - wh))
+            c = int(np.clip(cx - ww // 2, 0, w - ww))
+            if near(r, c, colour):
+                continue
+            i_rc = intersections(np.array([r]), np.array([c]))
+            colour.append(Candidate((r, c, wh, ww), float(i_rc[0]), pix, "colour"))
+    scanned: list[Candidate] = []
+    for j in order:
+        if inter[j] < cfg.min_intersection or len(scanned) >= cfg.max_candidates:
+            break
+        r, c = int(R[j]), int(C[j])
+        if near(r, c, scanned) or near(r, c, colour):
+            continue  # non-maximum suppression; a colour region's window covers it
+        win = np.zeros((h, w), dtype=bool)
+        win[r : r + wh, c : c + ww] = True
+        pix = np.flatnonzero(win.reshape(-1) & of_object)
+        scanned.append(Candidate((r, c, wh, ww), float(inter[j]), pix, "descriptor"))
+    merged = sorted(colour + scanned, key=lambda x: -x.intersection)
+    return _Scan(merged, best, usable_flat, (wh, ww))
+
+
+def candidate_windows(
+    model: ObjectModel,
+    cloud: OrganisedCloud,
+    plane: np.ndarray,
+    config: DescriptorConfig | None = None,
+) -> list[Candidate]:
+    """The windows :func:`recognise` confirms, in the order it tries them."""
+    return _scan(model, cloud, plane, config or DescriptorConfig()).candidates
+
+
+def recognise(
+    model: ObjectModel,
+    cloud: OrganisedCloud,
+    plane: np.ndarray,
+    config: DescriptorConfig | None = None,
+    icp: IcpConfig | None = None,
+) -> Recognition:
+    """Look for a learned object in a frame.
+
+    Windows of the learned object's image size are ranked by the histogram intersection of
+    their RFCH with the model's; the best (non-overlapping) ones and those centred on
+    regions of the object's colours (:func:`colour_regions`) are candidates
+    (:func:`candidate_windows`). In each the learned points are registered by colour ICP
+    from several turns, each result is refined on its inliers and measured by
+    :func:`check_match`; the first that passes :func:`accepted` is the object.
+
+    Args:
+        model: from :func:`learn`.
+        cloud: the frame's cloud.
+        plane: (4,) supporting plane, unit normal up.
+        config: descriptor parameters.
+        icp: ICP parameters (colour weight, iterations).
+
+    Raises:
+        InputError: the model was made with another feature definition.
+    """
+    cfg = config or DescriptorConfig()
+    icfg = icp or IcpConfig()
+    if model.version != DESCRIPTOR_VERSION:
+        raise InputError(
+            f"object model version {model.version}, this code reads {DESCRIPTOR_VERSION}"
+        )
+    scan = _scan(model, cloud, plane, cfg)
+    wh, ww = scan.window_px
+    usable_flat = scan.usable
+    best = Recognition(False, scan.best_intersection, np.inf, np.eye(4), (0, 0, wh, ww))
     valid_idx = np.flatnonzero(usable_flat)
     if len(valid_idx) < 10:
         return best
     tree = ColourTree(cloud.points_world[valid_idx], cloud.chroma[valid_idx], icfg.colour_weight_m)
-    tried: list[tuple[int, int]] = []
     up = plane[:3]
     rng = np.random.default_rng(0)
     sel = np.arange(len(model.points_world))
@@ -500,16 +657,8 @@ def recognise(
         min_histogram_similarity=0.0,
     )
     best_score = np.inf
-    for j in order:
-        if inter[j] < cfg.min_intersection or len(tried) >= cfg.max_candidates:
-            break
-        r, c = int(R[j]), int(C[j])
-        if any(abs(r - a) < wh // 2 and abs(c - b) < ww // 2 for a, b in tried):
-            continue  # non-maximum suppression
-        tried.append((r, c))
-        win = np.zeros((h, w), dtype=bool)
-        win[r : r + wh, c : c + ww] = True
-        pix = np.flatnonzero((win & usable & (lab < k)).reshape(-1))
+    for cand in scan.candidates:
+        pix = cand.pixels
         if len(pix) < 10:
             continue
         region = [(cloud.points_world[pix], cloud.chroma[pix])]
@@ -526,7 +675,7 @@ def recognise(
             key = chk.score_m if chk.visible >= cfg.min_visible else np.inf
             if passed or key < best_score:
                 best_score = key
-                best = Recognition(passed, float(inter[j]), chk.score_m, T, (r, c, wh, ww), chk)
+                best = Recognition(passed, cand.intersection, chk.score_m, T, cand.window, chk)
             if passed:
                 return best
     return best

@@ -10,7 +10,15 @@ import pytest
 from bus.codec import decode, encode
 from bus.errors import InputError
 from perception.push.cloud import fit_support_plane, organise
-from perception.push.descriptor import Check, DescriptorConfig, accepted, learn, recognise
+from perception.push.descriptor import (
+    Check,
+    DescriptorConfig,
+    accepted,
+    candidate_windows,
+    colour_regions,
+    learn,
+    recognise,
+)
 from perception.push.heightmap import relative_height_map
 from perception.push.hypotheses import HypothesisConfig, generate_hypotheses, saliency_map
 from perception.push.service_api import (
@@ -91,6 +99,34 @@ def test_descriptor_rejects_a_larger_box_of_the_same_colour_and_finds_a_covered_
     covered = organise(frame_covered)
     r = recognise(model, covered, fit_support_plane(covered))
     assert r.found and r.check is not None and r.check.score_m < 0.01
+
+
+def test_colour_regions_seed_a_window_on_the_object_of_its_colours_only() -> None:
+    red = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40), striped=True)
+    frame = ps.scene([red, ps.BLUE, ps.GREEN])
+    model = learn(organise(frame), ps.lab(frame) == 1)
+    cfg = DescriptorConfig()
+    moved_frame = ps.scene([red.moved(0.05, -0.06, 0.2), ps.BLUE, ps.GREEN])
+    seen = organise(moved_frame)
+    plane = fit_support_plane(seen)
+    usable = seen.valid & (seen.points_world @ plane[:3] + plane[3] > cfg.min_height_m)
+    labels = ps.lab(moved_frame).reshape(-1)
+    regions = colour_regions(model, seen, usable, cfg)
+    assert regions
+    for _score, pix in regions:  # none on the blue or green box
+        assert (labels[pix] == 1).mean() > 0.9
+    assert (labels[regions[0][1]] == 1).sum() > 0.5 * (labels == 1).sum()
+    cands = candidate_windows(model, seen, plane, cfg)
+    colour = [c for c in cands if c.source == "colour"]
+    assert colour and (labels[colour[0].pixels] == 1).mean() > 0.9
+    # a red box four times the learned one's image size is no candidate region
+    big = SyntheticBox((0.0, 0.0), (0.16, 0.12, 0.14), 0.0, (200, 40, 40), striped=True)
+    blob_frame = ps.scene([big, ps.BLUE, ps.GREEN])
+    blob = organise(blob_frame)
+    plane_b = fit_support_plane(blob)
+    usable_b = blob.valid & (blob.points_world @ plane_b[:3] + plane_b[3] > cfg.min_height_m)
+    assert (ps.lab(blob_frame) == 1).sum() > cfg.region_max_share * len(model.points_world)
+    assert not colour_regions(model, blob, usable_b, cfg)
 
 
 def test_acceptance_allows_a_looser_fit_only_when_little_pokes_out_of_the_surface() -> None:
