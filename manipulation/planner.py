@@ -166,6 +166,24 @@ class CameraModel:
         return np.asarray(ok & np.all(np.isfinite(uv), axis=1))
 
 
+def _main_groups(points: np.ndarray, link_m: float, min_share: float) -> np.ndarray:
+    """The points (N, 3) of the groups linked by gaps under ``link_m`` that hold at least
+    ``min_share`` of them (the largest group always)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    if n < 2 or link_m <= 0:
+        return points
+    pairs = cKDTree(points).query_pairs(link_m, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, group = connected_components(graph, directed=False)
+    sizes = np.bincount(group)
+    keep = (sizes >= min_share * n) | (sizes == sizes.max())
+    return np.asarray(points[keep[group]])
+
+
 @dataclass(frozen=True)
 class PushTarget:
     """What to push: an axis-aligned box around the object, world frame.
@@ -189,14 +207,20 @@ class PushTarget:
         object.__setattr__(self, "max_world", hi)
 
     @staticmethod
-    def from_points(points_world: np.ndarray) -> PushTarget:
-        """The box around (N, 3) points (non-finite rows dropped)."""
+    def from_points(
+        points_world: np.ndarray, link_m: float = 0.03, min_share: float = 0.1
+    ) -> PushTarget:
+        """The box around (N, 3) points (non-finite rows dropped), without stray parts: of
+        the groups of points linked by gaps under ``link_m``, those holding less than
+        ``min_share`` of the points are left out (a hypothesis' few pixels on an object far
+        behind it made a 4 cm banana's box 21 cm tall, and the hand passed over it)."""
         pts = np.asarray(points_world, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise InputError(f"target points must be (N, 3), got {pts.shape}")
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if len(pts) == 0:
             raise InputError("target points hold no finite point")
+        pts = _main_groups(pts, link_m, min_share)
         return PushTarget(pts.min(axis=0), pts.max(axis=0))
 
     @staticmethod
@@ -292,6 +316,9 @@ class PushConfig:
         max_push_height_fraction: … but no higher than this fraction of the object's height
             (nor than ``max_push_height_m``) …
         min_engagement_m: … and with the finger tips at least this far below its top.
+        avoid_directions_world: (x, y) push directions that did not move the object before;
+            directions within ``avoid_within_rad`` of one of them come after the others
+            (that keep the object within reach).
     """
 
     push_distance_m: float = 0.15
@@ -333,6 +360,8 @@ class PushConfig:
     obstacle_clearance_m: float = 0.015
     obstacle_margin_m: float = 0.01
     path_clearance_m: float = 0.005
+    avoid_directions_world: tuple[tuple[float, float], ...] = ()
+    avoid_within_rad: float = np.pi / 6
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:
@@ -913,11 +942,21 @@ def _plan_push(
             return 0
         return 1 + int(excess // max(cfg.pushable_step_m, 1e-6))
 
-    def rank(g: _Geometry) -> tuple[int, int, int, bool, bool, bool, float, int]:
+    avoid = [
+        u
+        for u in (_unit_xy(np.array([x, y, 0.0])) for x, y in cfg.avoid_directions_world)
+        if u is not None
+    ]
+
+    def avoided(g: _Geometry) -> bool:
+        return any(float(g.direction @ u) > np.cos(cfg.avoid_within_rad) for u in avoid)
+
+    def rank(g: _Geometry) -> tuple[int, bool, int, int, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
             out_of_reach(g) if cfg.keep_pushable else 0,
+            avoided(g),
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),

@@ -223,6 +223,8 @@ class _Episode:
     def __init__(self, twin: Any, args: argparse.Namespace) -> None:
         self.twin = twin
         self.args = args
+        #: the points last pushed and the directions pushed them (see :meth:`push`)
+        self._last: tuple[bytes, list[tuple[float, float]]] | None = None
 
     def reset(self, scene: Any) -> RgbdFrame:
         from sim.scene import CameraSpec
@@ -246,7 +248,9 @@ class _Episode:
     def push(self, points_world: np.ndarray, frame: RgbdFrame, table_z: float, k: int = 0) -> str:
         """Push the points' box, the hand kept clear of the other objects seen in ``frame``;
         after a contact the spot is marked as taken and the push re-planned (3 tries), after
-        a refusal the next central point is tried."""
+        a refusal the next central point is tried. Asked to push the same points again (the
+        last push moved nothing the tracker saw), the directions already tried come last and
+        the hand goes lower."""
         ws = Workspace(np.array(WORKSPACE[0]), np.array(WORKSPACE[1]))
         cam = CameraModel(frame.K, frame.T_world_cam, frame.shape[1], frame.shape[0])
         low = points_world.copy()
@@ -254,6 +258,10 @@ class _Episode:
         target = PushTarget.from_points(np.vstack([points_world, low]))
         cloud = organise(frame)
         obstacles = obstacle_map(cloud.points_world[cloud.valid], ws, target)
+        key = points_world.tobytes()
+        tried: list[tuple[float, float]] = []
+        if k > 0 and self._last is not None and self._last[0] == key:
+            tried = self._last[1]
         tries = []
         for i in range(3):
             st = self.twin.arm.state()
@@ -261,14 +269,23 @@ class _Episode:
             centre = np.array([*CENTRAL_POINTS[(k + i) % len(CENTRAL_POINTS)], table_z])
             # Before the last push, keep the object where it can be pushed again.
             last = k >= self.args.pushes - 1
-            cfg = PushConfig(central_point_world=centre, keep_pushable=not last)
+            cfg = PushConfig(
+                central_point_world=centre,
+                keep_pushable=not last,
+                avoid_directions_world=tuple(tried),
+            )
             if self.args.fixed_height:
                 cfg = dataclasses.replace(cfg, tip_height_fraction=None)
+            elif tried:  # the finger tips lower on the object
+                cfg = dataclasses.replace(cfg, tip_height_fraction=0.3, tip_engagement_m=0.035)
             try:
                 plan = plan_push(target, [arm], ws, cam, cfg, obstacles)
             except IntersegError as exc:
                 tries.append(f"refused: {exc}")
                 continue
+            d = plan.push_vector_world
+            tried = [*tried, (float(d[0]), float(d[1]))]
+            self._last = (key, tried)
             rep = execute_plan(plan, ws, self.twin.arm.move, self.twin.arm.home)
             self.twin.run_for(0.3)
             if rep.status is ExecStatus.PUSHED:

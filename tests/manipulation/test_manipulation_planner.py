@@ -243,3 +243,28 @@ def test_path_verification_rejects_a_stage_the_arm_cannot_follow() -> None:
     )
     why = _verify_path(arm, dataclasses.replace(plan, moves=moves))
     assert why is not None and why.startswith("push")
+
+
+def test_a_few_stray_points_far_from_the_object_do_not_make_its_box() -> None:
+    # a 4 cm tall object's points and one point on an object 28 cm behind it, 20 cm up
+    rng = np.random.default_rng(0)
+    obj = rng.uniform([0.40, 0.10, 0.0], [0.48, 0.14, 0.04], size=(60, 3))
+    stray = np.array([[0.68, 0.12, 0.20]])
+    box = PushTarget.from_points(np.vstack([obj, stray]))
+    np.testing.assert_allclose(box.max_world, obj.max(axis=0))
+    np.testing.assert_allclose(box.min_world, obj.min(axis=0))
+    # two large parts of one object (its middle hidden) are both kept
+    far_part = obj + np.array([0.0, 0.06, 0.0])
+    both = PushTarget.from_points(np.vstack([obj, far_part]))
+    assert both.max_world[1] == pytest.approx(far_part[:, 1].max())
+
+
+def test_directions_that_did_not_move_the_object_come_after_the_others() -> None:
+    target = cube(0.45, 0.2)
+    first = plan_push(target, [manip_scene.arm()], WS, CAM)
+    d0 = first.push_vector_world[:2] / np.linalg.norm(first.push_vector_world[:2])
+    cfg = PushConfig(avoid_directions_world=((float(d0[0]), float(d0[1])),))
+    again = plan_push(target, [manip_scene.arm()], WS, CAM, cfg)
+    d1 = again.push_vector_world[:2] / np.linalg.norm(again.push_vector_world[:2])
+    assert float(d0 @ d1) < np.cos(cfg.avoid_within_rad)
+    assert again.deviation_rad > 0
