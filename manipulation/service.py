@@ -9,8 +9,10 @@ arm's reported ``arm/state``: ``T_world_base = T_world_ee · FK(q)⁻¹``) — a
 objects when the request carries the scene's points (an obstacle map of them, the target's box
 left out, as eval-push plans) — then executed with
 :func:`manipulation.executor.execute_plan` through the driver's ``arm/move`` and ``arm/home``;
-the latest ``ft/wrench`` publication is reported with a contact. A malformed request gets an
-error reply and the service keeps serving.
+the latest ``ft/wrench`` publication is reported with a contact. A push stopped by a contact
+is planned again (``contact_replans`` times) with the spot the hand met marked as taken and
+its direction ranked last, so it comes from another side; the outcome is the last attempt's.
+A malformed request gets an error reply and the service keeps serving.
 """
 
 from __future__ import annotations
@@ -35,7 +37,15 @@ from bus.manipulation_msgs import (
     PushRequest,
     PushStatus,
 )
-from bus.messages import Ack, ArmRequest, ArmState, CartesianMove, MoveOutcome, Wrench
+from bus.messages import (
+    Ack,
+    ArmRequest,
+    ArmState,
+    CartesianMove,
+    MoveOutcome,
+    MoveStatus,
+    Wrench,
+)
 from bus.node import NodeHandle
 from bus.rpc import Client, Server
 from manipulation.choice import ChoiceConfig, Hypothesis, choose_push
@@ -48,6 +58,7 @@ from manipulation.planner import (
     PushRefusedError,
     PushTarget,
     Workspace,
+    mark_contact,
     obstacle_map,
     plan_push,
     reachability_check,
@@ -70,6 +81,8 @@ class ManipulationServiceConfig:
         move_timeout_s: how long one stage may take.
         state_timeout_s: how long ``arm/state`` may take.
         wrench_max_age_s: an ``ft/wrench`` older than this is not reported.
+        contact_replans: after a contact, plan and execute again this many times, the spot
+            the hand met marked in the obstacle map and the direction tried ranked last.
     """
 
     arm_ids: tuple[str, ...] = ("arm0",)
@@ -79,6 +92,7 @@ class ManipulationServiceConfig:
     move_timeout_s: float = 30.0
     state_timeout_s: float = 3.0
     wrench_max_age_s: float = 1.0
+    contact_replans: int = 1
 
 
 class _LatestWrench:
@@ -250,46 +264,81 @@ class PushService:
         push_cfg: PushConfig,
         obstacles: ObstacleMap | None = None,
     ) -> PushOutcome:
-        arms, problems = self._arms(req.arm_ids)
-        if not arms:
-            return PushOutcome(
-                PushStatus.FAILED, reason="no arm answered arm/state: " + "; ".join(problems)
-            )
-        t0 = time.perf_counter()
-        try:
-            plan = plan_push(target, arms, workspace, camera, push_cfg, obstacles)
-        except PushRefusedError as exc:
-            return PushOutcome(
-                PushStatus.UNREACHABLE,
-                reason=str(exc),
-                planning_s=time.perf_counter() - t0,
-            )
-        planning_s = time.perf_counter() - t0
-        arm_id = plan.arm_id
+        notes: list[str] = []
+        planning_s = 0.0
+        last: PushOutcome | None = None
+        for attempt in range(1 + max(self.cfg.contact_replans, 0)):
+            arms, problems = self._arms(req.arm_ids)
+            if not arms:
+                return PushOutcome(
+                    PushStatus.FAILED,
+                    reason="; ".join([*notes, "no arm answered arm/state: " + "; ".join(problems)]),
+                )
+            t0 = time.perf_counter()
+            try:
+                plan = plan_push(target, arms, workspace, camera, push_cfg, obstacles)
+            except PushRefusedError as exc:
+                if last is not None:  # refused after a contact: the contact is the outcome
+                    return dataclasses.replace(
+                        last, reason="; ".join([*notes, f"no other push: {exc}"])
+                    )
+                return PushOutcome(
+                    PushStatus.UNREACHABLE,
+                    reason=str(exc),
+                    planning_s=time.perf_counter() - t0,
+                )
+            planning_s += time.perf_counter() - t0
+            arm_id = plan.arm_id
 
-        def home() -> MoveOutcome:
-            return self._home.call(ArmRequest(arm_id), self.cfg.move_timeout_s)
+            def home(arm_id: str = arm_id) -> MoveOutcome:
+                return self._home.call(ArmRequest(arm_id), self.cfg.move_timeout_s)
 
-        report = execute_plan(
-            plan,
-            workspace,
-            self._send_move,
-            home,
-            lambda: self.wrench.get(self.cfg.wrench_max_age_s),
-        )
-        status = PushStatus(report.status.value)
-        if report.status is ExecStatus.PUSHED:
-            logger.info("pushed with %s by %s", arm_id, plan.push_vector_world.round(3).tolist())
-        return PushOutcome(
-            status,
-            reason=report.reason,
-            push_vector_world=np.asarray(plan.push_vector_world, dtype=np.float64),
-            predicted_end_world=np.asarray(plan.predicted_end_world, dtype=np.float64),
-            arm_id=arm_id,
-            stage="" if report.stage is None else report.stage.value,
-            wrench=report.wrench,
-            planning_s=planning_s,
-        )
+            report = execute_plan(
+                plan,
+                workspace,
+                self._send_move,
+                home,
+                lambda: self.wrench.get(self.cfg.wrench_max_age_s),
+            )
+            status = PushStatus(report.status.value)
+            if report.status is ExecStatus.PUSHED:
+                logger.info(
+                    "pushed with %s by %s", arm_id, plan.push_vector_world.round(3).tolist()
+                )
+            last = PushOutcome(
+                status,
+                reason="; ".join([*notes, report.reason] if report.reason else notes),
+                push_vector_world=np.asarray(plan.push_vector_world, dtype=np.float64),
+                predicted_end_world=np.asarray(plan.predicted_end_world, dtype=np.float64),
+                arm_id=arm_id,
+                stage="" if report.stage is None else report.stage.value,
+                wrench=report.wrench,
+                planning_s=planning_s,
+            )
+            hit = next(
+                (o for _, o in report.outcomes if o.status is MoveStatus.CONTACT),
+                None,
+            )
+            if report.status is not ExecStatus.CONTACT or hit is None or not report.recovered:
+                return last
+            if attempt >= self.cfg.contact_replans:
+                return last
+            # Plan again: the spot the hand met is taken, the direction tried comes last.
+            logger.info("contact (%s); planning the push again from another side", report.reason)
+            notes.append(f"{report.reason}; planned again")
+            if obstacles is None:
+                obstacles = obstacle_map(np.zeros((0, 3)), workspace, target)
+            obstacles = mark_contact(obstacles, hit.T_world_ee, push_cfg)
+            d = plan.push_vector_world
+            push_cfg = dataclasses.replace(
+                push_cfg,
+                avoid_directions_world=(
+                    *push_cfg.avoid_directions_world,
+                    (float(d[0]), float(d[1])),
+                ),
+            )
+        assert last is not None  # the loop runs at least once and returns
+        return last
 
 
 def run_manipulation_service(

@@ -97,6 +97,8 @@ def test_contact_while_lowering_is_reported_and_the_push_never_starts() -> None:
         out = rig.push.call(request(), timeout_s=20.0)
         assert out.status is PushStatus.CONTACT, out.reason
         assert out.stage == "lower"
+        # planned again once from another side, which met the surface too
+        assert out.reason.count("contact during lower") == 2 and "planned again" in out.reason
         assert out.wrench is not None and out.wrench.force_magnitude_N > 8.0
         assert out.wrench.force_magnitude_N < 30.0
         assert not any(
@@ -105,6 +107,42 @@ def test_contact_while_lowering_is_reported_and_the_push_never_starts() -> None:
         )
     finally:
         rig.close()
+
+
+class _PostArm(FakeArm):
+    """A fake arm with an unseen post: a surface at ``contact_z`` only within ``radius_m``
+    (x-y) of ``post_xy``."""
+
+    def __init__(self, post_xy: np.ndarray, radius_m: float, **kw: Any) -> None:
+        super().__init__(**kw)
+        self.post_xy = np.asarray(post_xy, dtype=np.float64)
+        self.radius_m = radius_m
+
+    def _contact_force(self) -> np.ndarray:
+        if np.linalg.norm(self.position[:2] - self.post_xy) > self.radius_m:
+            return np.zeros(3)
+        return super()._contact_force()
+
+
+def test_after_a_contact_the_push_is_planned_again_from_another_side(rig: Rig) -> None:
+    plain = rig.push.call(request(), timeout_s=20.0)
+    assert plain.status is PushStatus.PUSHED, plain.reason
+    spot = _lowering_xy(rig.arm.moves)
+    # an unseen post 7 cm high just where the hand was lowered
+    post = _PostArm(spot, 0.02, contact_z=0.07, ft=FakeForceTorque(), time_scale=200.0)
+    other = Rig(post)
+    try:
+        out = other.push.call(request(), timeout_s=30.0)
+        assert out.status is PushStatus.PUSHED, out.reason
+        assert "contact during lower" in out.reason and "planned again" in out.reason
+        lowered = [m for m in post.moves if m.guarded and m.force_limit_N == 8.0]
+        assert len(lowered) == 2
+        assert np.linalg.norm(lowered[1].waypoints_world[0, :2] - spot) > 0.03
+        d0 = plain.push_vector_world[:2] / np.linalg.norm(plain.push_vector_world[:2])
+        d1 = out.push_vector_world[:2] / np.linalg.norm(out.push_vector_world[:2])
+        assert float(d0 @ d1) < np.cos(np.pi / 6)  # another side
+    finally:
+        other.close()
 
 
 def test_unreachable_target_is_refused_before_the_arm_moves() -> None:
