@@ -15,7 +15,9 @@ from manipulation.service import ManipulationServiceConfig, run_manipulation_ser
 pytestmark = pytest.mark.sim
 
 
-def _push_on_twin(objects: tuple[object, ...]) -> tuple[PushOutcome, np.ndarray, np.ndarray]:
+def _push_on_twin(
+    objects: tuple[object, ...], cfg: ManipulationServiceConfig | None = None
+) -> tuple[PushOutcome, np.ndarray, np.ndarray]:
     """Push object 1 of a scene through the whole stack; its pose before and after."""
     from hw.node import DriverNode
     from sim.scene import TABLE_TOP_Z_M, Scene
@@ -33,7 +35,7 @@ def _push_on_twin(objects: tuple[object, ...]) -> tuple[PushOutcome, np.ndarray,
                 NodeHandle(man, Node.MANIPULATION) as node,
             ):
                 # base pose not configured: the service derives it from arm/state
-                run_manipulation_service(node, ManipulationServiceConfig())
+                run_manipulation_service(node, cfg or ManipulationServiceConfig())
                 wait_for(cli, [Node.ARM, Node.FT, Node.MANIPULATION], 10.0)
                 z = TABLE_TOP_Z_M
                 req = PushRequest(
@@ -74,13 +76,18 @@ def test_lowering_onto_an_unseen_object_stops_on_contact_on_the_twin() -> None:
     from sim.scene import ObjectSpec
 
     # a second block stands just where the hand is lowered behind the target
-    out, T0, T1 = _push_on_twin(
-        (
-            ObjectSpec("pybullet_data:cube_small.urdf", (0.5, 0.2), scale=1.6, mass_kg=0.25),
-            ObjectSpec("pybullet_data:cube_small.urdf", (0.475, 0.31), scale=1.6, mass_kg=2.0),
-        )
+    scene = (
+        ObjectSpec("pybullet_data:cube_small.urdf", (0.5, 0.2), scale=1.6, mass_kg=0.25),
+        ObjectSpec("pybullet_data:cube_small.urdf", (0.475, 0.31), scale=1.6, mass_kg=2.0),
     )
+    out, T0, T1 = _push_on_twin(scene, ManipulationServiceConfig(contact_replans=0))
     assert out.status is PushStatus.CONTACT, out.reason
     assert out.stage == "lower"
     assert out.wrench is not None
     assert np.linalg.norm(T1[:2, 3] - T0[:2, 3]) < 0.01  # the target was never pushed
+    # by default the push is planned again from another side, and moves the target
+    out, T0, T1 = _push_on_twin(scene)
+    assert out.status is PushStatus.PUSHED, out.reason
+    assert "contact during lower" in out.reason and "planned again" in out.reason
+    assert np.linalg.norm(T1[:2, 3] - T0[:2, 3]) > 0.05
+    assert T1[2, 2] > 0.98
