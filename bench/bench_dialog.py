@@ -8,7 +8,10 @@
         [--choose-full [--choose-margin M] [--choose-redecode] [--choose-gate S]]
         [--no-filler] [--topn N]
         [--ds N] [--batch-cmn] [--vtln [--warp-utterances K] [--warp-grid W,W,…]] [--warp W]
-        # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected
+        [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
+         [--mllr-weight W] [--mllr-max-utterances M]]
+        # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected,
+        # adapt-dev
 
 Prints medians. The speech part synthesises the domain sentences with several espeak-ng voices
 and speeds, resamples to 16 kHz and decodes them in JSGF grammar mode against the grammar of
@@ -22,6 +25,7 @@ other jobs on a shared machine disturb less).
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -159,11 +163,20 @@ NEW_HELD_OUT_VOICES = [
     Voice("en-us+f4", 145, pitch=65),
     Voice("en-us-nyc", 180, pitch=45),
 ]
+# The tuning sentences in voices of no other set, accents and pitches far from the tuning
+# voices: for developing speaker adaptation (--mllr) without looking at the held-out sets.
+ADAPT_DEV_VOICES = [
+    Voice("en-029", 160, pitch=45),
+    Voice("en-gb-x-gbcwmd", 155, pitch=60),
+    Voice("en-us+m7", 170, pitch=35),
+    Voice("en-gb-x-gbclan+f1", 150, pitch=70),
+]
 SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),
     "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
     "new-held-out": (NEW_HELD_OUT_SENTENCES, NEW_HELD_OUT_VOICES),
     "unexpected": (UNEXPECTED_SENTENCES, TUNE_VOICES),
+    "adapt-dev": (TUNE_SENTENCES, ADAPT_DEV_VOICES),
 }
 
 
@@ -250,6 +263,8 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
         exact = meaning = n = 0
         rtfs: list[float] = []
         cpu_rtfs: list[float] = []
+        audio_s = cpu_s = child_s = 0.0
+        estimates = 0
         misses: list[str] = []
         per_voice: list[str] = []
         for voice in voices:
@@ -260,12 +275,29 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
             for act, s in sentences:
                 audio = read_wav(synthesize(s, voice))
                 rec.expect(act)
+                load_s = rec.mllr_load_s
+                adapt_s = rec.mllr_adapt_s
+                children = os.times()
                 t = time.perf_counter()
                 c = time.process_time()
                 words = rec.decode(audio)
+                cpu = time.process_time() - c
+                wall = time.perf_counter() - t
+                after = os.times()
+                # per utterance: the decode alone; speaker adaptation (the estimate in child
+                # processes, waited for at the next utterance's start, and loading the
+                # adapted model) goes into the totals below
+                adapt_wall = rec.mllr_adapt_s - adapt_s
+                estimates += adapt_wall > 0
+                load = rec.mllr_load_s - load_s
                 duration_s = len(audio) / SAMPLE_RATE_HZ
-                rtfs.append((time.perf_counter() - t) / duration_s)
-                cpu_rtfs.append((time.process_time() - c) / duration_s)
+                rtfs.append((wall - adapt_wall) / duration_s)
+                cpu_rtfs.append((cpu - load) / duration_s)
+                audio_s += duration_s
+                cpu_s += cpu
+                child_s += (after.children_user + after.children_system) - (
+                    children.children_user + children.children_system
+                )
                 n += 1
                 want = tokenize(s)
                 exact += words == want
@@ -275,7 +307,9 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
                     misses.append(
                         f"  {label}: {s!r} → {' '.join(words)!r}{' (same meaning)' if same else ''}"
                     )
-            per_voice.append(f"{label} {exact - voice_exact}/{len(sentences)} warp {rec.warp:g}")
+            extra = f" warp {rec.warp:g}" if config.vtln else ""
+            extra += f" mllr {'yes' if rec.mllr_path else 'no'}" if config.mllr else ""
+            per_voice.append(f"{label} {exact - voice_exact}/{len(sentences)}{extra}")
         print(
             f"speech, {set_name} ({len(voices)} voices/speeds × {len(sentences)} sentences): "
             f"sentence accuracy {100 * exact / n:.1f} %, meaning accuracy "
@@ -283,6 +317,14 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
             f" (CPU {statistics.median(cpu_rtfs):.3f}, mean {statistics.mean(cpu_rtfs):.3f}, "
             f"max {max(cpu_rtfs):.3f})"
         )
+        if config.mllr:
+            print(
+                f"  speaker adaptation: {estimates} estimates, wall {rec.mllr_adapt_s:.2f} s "
+                f"in all ({rec.mllr_adapt_s / max(estimates, 1):.2f} s each, of which "
+                f"loading {rec.mllr_load_s / max(estimates, 1):.2f} s); CPU RTF over the "
+                f"set {cpu_s / audio_s:.3f} without the child processes, "
+                f"{(cpu_s + child_s) / audio_s:.3f} with them"
+            )
         print("  per voice: " + ", ".join(per_voice))
         for m in misses:
             print(m)
@@ -365,6 +407,26 @@ def main() -> int:
     ap.add_argument(
         "--warp", type=float, default=SpeechConfig.warp, help="speech: (initial) warp factor"
     )
+    ap.add_argument(
+        "--mllr", action="store_true", help="speech: unsupervised MLLR per speaker (sphinxtrain)"
+    )
+    ap.add_argument(
+        "--mllr-utterances",
+        type=int,
+        default=SpeechConfig.mllr_utterances,
+        help="speech: utterances of a speaker the MLLR transform is estimated from",
+    )
+    ap.add_argument(
+        "--mllr-min-score",
+        type=float,
+        default=SpeechConfig.mllr_min_score,
+        help="speech: path score per frame an utterance needs to be used for MLLR",
+    )
+    ap.add_argument("--mllr-weight", type=float, default=SpeechConfig.mllr_weight)
+    ap.add_argument("--mllr-max-utterances", type=int, default=SpeechConfig.mllr_max_utterances)
+    ap.add_argument(
+        "--mllr-shift-only", action="store_true", help="speech: MLLR shift of the means only"
+    )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     args = ap.parse_args()
@@ -396,6 +458,12 @@ def main() -> int:
                 warp=args.warp,
                 warp_utterances=args.warp_utterances,
                 warp_grid=tuple(float(w) for w in args.warp_grid.split(",")),
+                mllr=args.mllr,
+                mllr_utterances=args.mllr_utterances,
+                mllr_min_score=args.mllr_min_score,
+                mllr_mult=not args.mllr_shift_only,
+                mllr_weight=args.mllr_weight,
+                mllr_max_utterances=args.mllr_max_utterances,
             ),
             [x for x in args.sets.split(",") if x],
         )

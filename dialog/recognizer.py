@@ -11,6 +11,7 @@ import io
 import logging
 import re
 import tempfile
+import time
 import wave
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ import numpy as np
 
 from bus.acts import ActKind
 from bus.errors import DeviceError, InputError
+from dialog.adapt import MllrAdapter
 from dialog.grammar import DEFAULT_GRAMMAR, SPEECH_EXCLUDED, Grammar, tokenize
 
 if TYPE_CHECKING:
@@ -150,6 +152,25 @@ class SpeechConfig:
         warp: the warp factor before any estimate (1: no warping).
         warp_grid: the factors tried by the estimate.
         warp_utterances: how many utterances of a speaker the estimate sums over.
+        mllr: unsupervised speaker adaptation (:mod:`dialog.adapt`): the audio and the
+            words heard in the first ``mllr_utterances`` confident utterances of a speaker
+            (path score per frame at least ``mllr_min_score``) give one global MLLR
+            transform of the acoustic model's means (sphinxtrain's ``bw`` and
+            ``mllr_solve``, in a child process started when the last of them is heard),
+            and the later utterances of that speaker are decoded with it. A new speaker is
+            a jump of the cepstral mean (``cmn_redecode``): back to the speaker-independent
+            model, and a new estimate. Needs the Debian packages of
+            :data:`dialog.adapt.DEBIAN_PACKAGES`; without them it is off (logged).
+        mllr_utterances: utterances of a speaker the transform is estimated from.
+        mllr_min_score: an utterance whose path score per frame is below this is not used.
+        mllr_mult: estimate the full matrix and the shift (off: only the shift).
+        mllr_weight: the transform is moved towards the identity by this (1: as estimated;
+            :func:`dialog.adapt.shrink_mllr`).
+        mllr_max_utterances: after the first estimate, the transform is estimated again
+            from all of the speaker's confident utterances so far every
+            ``mllr_utterances`` more, up to this many (``mllr_utterances``: only once).
+        mllr_wait: the next utterance waits for a running estimate (off: it is decoded
+            without the transform when the estimate has not finished yet).
     """
 
     beam: float = 1e-48
@@ -179,6 +200,13 @@ class SpeechConfig:
     warp: float = 1.0
     warp_grid: tuple[float, ...] = (0.88, 0.92, 0.96, 1.0, 1.04, 1.08, 1.12)
     warp_utterances: int = 3
+    mllr: bool = False
+    mllr_utterances: int = 3
+    mllr_min_score: float = -40.0
+    mllr_mult: bool = True
+    mllr_weight: float = 1.0
+    mllr_max_utterances: int = 3
+    mllr_wait: bool = True
 
 
 _FRAME_SAMPLES = SAMPLE_RATE_HZ // 100  # 10 ms
@@ -241,7 +269,7 @@ class SpeechRecognizer:
     ) -> None:
         self.config = config if config is not None else SpeechConfig()
         try:
-            from pocketsphinx import Decoder, get_model_path
+            from pocketsphinx import get_model_path
         except ImportError as exc:  # pragma: no cover - pocketsphinx is a dependency
             raise DeviceError("pocketsphinx is not installed") from exc
         c = self.config
@@ -251,47 +279,46 @@ class SpeechRecognizer:
             for w, extra in read_dictionary(PRONUNCIATIONS_FILE, words).items():
                 have = prons.setdefault(w, [])
                 have.extend(p for p in extra if p not in have)
-        with tempfile.TemporaryDirectory() as tmp:
-            dict_path = Path(tmp) / "domain.dict"
-            write_dictionary(dict_path, prons)
-            settings = {
-                "lm": None,
-                "dict": str(dict_path),
-                "logfn": "/dev/null",
-                "beam": c.beam,
-                "wbeam": c.wbeam,
-                "pbeam": c.pbeam,
-                "wip": c.wip,
-                "fsgusefiller": c.fsgusefiller,
-                "topn": c.topn,
-                "ds": c.ds,
-                "warp_type": "inverse_linear",
-                "warp_params": f"{c.warp:g}",
-            }
-            self._decoder = Decoder(**settings)
-            # the chooser's second search over the whole grammar, fed alongside
-            self._full: Decoder | None = None
-            if c.state_grammars and c.choose_full and c.choose_parallel and c.choose_gate >= 0:
-                if c.choose_beam > 0:
-                    settings.update(beam=c.choose_beam, pbeam=c.choose_beam)
-                self._full = Decoder(**settings)
+        # the dictionary stays for the recogniser's lifetime: a decoder with a speaker's
+        # transform (config.mllr) is built from the same settings later
+        self._tmp = tempfile.TemporaryDirectory(prefix="interseg-asr-")
+        dict_path = Path(self._tmp.name) / "domain.dict"
+        write_dictionary(dict_path, prons)
+        settings: dict[str, object] = {
+            "lm": None,
+            "dict": str(dict_path),
+            "logfn": "/dev/null",
+            "beam": c.beam,
+            "wbeam": c.wbeam,
+            "pbeam": c.pbeam,
+            "wip": c.wip,
+            "fsgusefiller": c.fsgusefiller,
+            "topn": c.topn,
+            "ds": c.ds,
+            "warp_type": "inverse_linear",
+            "warp_params": f"{c.warp:g}",
+        }
+        self._settings = dict(settings)
+        # the chooser's second search over the whole grammar, fed alongside
+        self._full_settings: dict[str, object] | None = None
+        if c.state_grammars and c.choose_full and c.choose_parallel and c.choose_gate >= 0:
+            if c.choose_beam > 0:
+                settings.update(beam=c.choose_beam, pbeam=c.choose_beam)
+            self._full_settings = dict(settings)
         known = sorted(prons)  # contractions ("don't") are left to their expansions
         self.jsgf = grammar.to_jsgf(known, exclude=c.exclude)
-        self._decoder.add_jsgf_string(_FULL, self.jsgf)
-        if self._full is not None:
-            self._full.add_jsgf_string(_FULL, self.jsgf)
-            self._full.activate_search(_FULL)
+        self._grammars: dict[str, str] = {_FULL: self.jsgf}
         self._states: dict[ActKind, str] = {}
         if c.state_grammars:
             for act, kinds in EXPECTED_KINDS.items():
                 others = c.unexpected_weight if c.unexpected_weight > 0 else None
-                self._decoder.add_jsgf_string(
-                    act.value,
-                    grammar.to_jsgf(known, exclude=c.exclude, kinds=kinds, others_weight=others),
+                self._grammars[act.value] = grammar.to_jsgf(
+                    known, exclude=c.exclude, kinds=kinds, others_weight=others
                 )
                 self._states[act] = act.value
+        self._decoder, self._full = self._new_decoders(None)
+        self._base = (self._decoder, self._full)  # the speaker-independent model
         self._search = _FULL
-        self._decoder.activate_search(_FULL)
         self._in_utt = False
         self._audio: list[bytes] = []
         self._rng = np.random.default_rng(0)
@@ -303,6 +330,86 @@ class SpeechRecognizer:
         self._warp = c.warp
         self._warp_scores = np.zeros(len(c.warp_grid))  # summed path score per factor
         self._warp_heard = 0  # utterances of this speaker in the warp estimate
+        self._adapter: MllrAdapter | None = None
+        if c.mllr:
+            try:
+                self._adapter = MllrAdapter(
+                    Path(get_model_path()) / "en-us" / "en-us",
+                    dict_path,
+                    c.mllr_mult,
+                    weight=c.mllr_weight,
+                )
+            except DeviceError as exc:
+                log.warning("no speaker adaptation: %s", exc)
+        self._mllr_heard: list[tuple[bytes, list[str]]] = []  # this speaker's, so far
+        self.mllr_path: Path | None = None  # the transform in use (None: none)
+        self.mllr_load_s = 0.0  # wall time spent building adapted decoders
+
+    def _new_decoders(self, mllr: Path | None) -> tuple[Decoder, Decoder | None]:
+        """The decoder (every search) and the chooser's, with the MLLR transform ``mllr``."""
+        from pocketsphinx import Decoder
+
+        extra = {"mllr": str(mllr)} if mllr is not None else {}
+        decoder = Decoder(**self._settings, **extra)
+        for name, jsgf in self._grammars.items():
+            decoder.add_jsgf_string(name, jsgf)
+        decoder.activate_search(_FULL)
+        full = None
+        if self._full_settings is not None:
+            full = Decoder(**self._full_settings, **extra)
+            full.add_jsgf_string(_FULL, self.jsgf)
+            full.activate_search(_FULL)
+        return decoder, full
+
+    def _use_decoders(self, decoders: tuple[Decoder, Decoder | None]) -> None:
+        """Switch to other decoders, keeping the live cepstral mean and the search."""
+        cmn = self._decoder.get_cmn(False)
+        self._decoder, self._full = decoders
+        for d in decoders:
+            if d is not None:
+                d.set_cmn(cmn)
+        if self._decoder.current_search() != self._search:
+            self._decoder.activate_search(self._search)
+
+    def _collect_mllr(self, wait: bool) -> None:
+        """Load the speaker's transform when its estimate has finished."""
+        if self._adapter is None or not self._adapter.running:
+            return
+        path = self._adapter.poll(wait=wait)
+        if path is not None:
+            t = time.perf_counter()
+            decoders = self._new_decoders(path)
+            self._use_decoders(decoders)
+            self.mllr_path = path
+            self.mllr_load_s += time.perf_counter() - t
+            log.debug("speaker transform %s loaded", path)
+
+    def _adapt(self, words: list[str], score: int, new_speaker: bool) -> None:
+        """Keep a confident utterance of this speaker; start the estimate after enough."""
+        adapter = self._adapter
+        if adapter is None:
+            return
+        c = self.config
+        if new_speaker:
+            adapter.cancel()
+            self._mllr_heard = []
+        heard = len(self._mllr_heard)
+        if heard >= max(c.mllr_max_utterances, c.mllr_utterances) or adapter.running:
+            return
+        frames = max(self._decoder.n_frames(), 1)
+        log.debug("mllr: score per frame %.1f", score / frames)
+        if words and self._audio and score >= c.mllr_min_score * frames:
+            self._mllr_heard.append((b"".join(self._audio), list(words)))
+        if len(self._mllr_heard) > heard and len(self._mllr_heard) % c.mllr_utterances == 0:
+            adapter.start(self._mllr_heard)
+
+    @property
+    def mllr_adapt_s(self) -> float:
+        """Wall time of the speaker adaptation so far: estimates (child processes) and
+        loading the adapted model."""
+        return (self._adapter.total_wall_s if self._adapter is not None else 0.0) + (
+            self.mllr_load_s
+        )
 
     @property
     def warp(self) -> float:
@@ -321,6 +428,7 @@ class SpeechRecognizer:
 
     def start(self) -> None:
         """Begin an utterance."""
+        self._collect_mllr(self.config.mllr_wait)
         if self._decoder.current_search() != self._search:
             self._decoder.activate_search(self._search)
         self._cmn_start = self._decoder.get_cmn(False)
@@ -418,8 +526,12 @@ class SpeechRecognizer:
         start = _cmn(self._cmn_start)
         moved = float(np.linalg.norm(cmn - start)) if len(cmn) == len(start) else 0.0
         redecoded = 0 < self.config.cmn_redecode < moved and bool(self._audio)
+        new_speaker = redecoded  # the first utterance, or another speaker
         if redecoded:
             log.debug("cepstral mean moved by %.1f: decoding again", moved)
+            if self.mllr_path is not None:  # a new speaker: the speaker-independent model
+                self._use_decoders(self._base)
+                self.mllr_path = None
             if self.config.batch_cmn:
                 words, score = self._decode_batch(self._search)
                 used_cmn = self._decoder.get_cmn(False)  # this utterance's own mean
@@ -446,6 +558,7 @@ class SpeechRecognizer:
             elif not words:
                 words, _ = self._redecode(self._decoder, _FULL)
                 self._decoder.activate_search(self._search)
+        self._adapt(words, score, new_speaker)
         self._audio = []
         return words
 
