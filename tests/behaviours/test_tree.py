@@ -327,3 +327,56 @@ def test_failed_retreat_counts_as_a_push_and_sends_the_arm_home(sessions) -> Non
     assert result.metrics["pushes"] == 1
     assert any("then retreat failed" in ln for ln in lines), lines
     assert result.verdict == "every segment is confident"
+
+
+def test_a_push_stopped_by_a_contact_is_tried_once_more_from_another_side(sessions) -> None:  # type: ignore[no-untyped-def]
+    from bus.manipulation_msgs import PushOutcome, PushStatus
+
+    a, b = sessions
+    world = FakeWorld(p_wrong=[[0.9, 0.2], [0.1, 0.1]])
+    met = np.array([0.0, 0.1, 0.0])
+
+    def contact_then_push(req):  # type: ignore[no-untyped-def]
+        world.pushes.append(req)
+        if len(world.pushes) == 1:
+            return PushOutcome(
+                PushStatus.CONTACT, "contact during lower at 9 N", met, np.zeros(3), "arm0", "lower"
+            )
+        return PushOutcome(
+            PushStatus.PUSHED, "", np.array([0.1, 0.0, 0.0]), np.zeros(3), "arm0", "retreat"
+        )
+
+    world.push = contact_then_push  # type: ignore[method-assign]
+    lines: list[str] = []
+    with serve_world(a, world):
+        result = run_tree(b, _cfg(max_pushes=2), None, lines.append)
+    assert len(world.pushes) == 2, "\n".join(lines)
+    again = world.pushes[1]
+    assert again.central_point_world is not None
+    pts = again.target_points_world
+    assert pts is not None
+    toward = again.central_point_world[:2] - pts.mean(axis=0)[:2]
+    toward /= np.linalg.norm(toward)
+    assert float(toward @ met[:2] / np.linalg.norm(met[:2])) < np.cos(np.pi / 3) + 1e-6
+    assert world.calls["track"] == 1  # looked and tracked after the second push only
+    assert result.metrics["pushes"] == 2
+    assert result.verdict == "every segment is confident"
+
+
+def test_a_second_contact_is_not_tried_again(sessions) -> None:  # type: ignore[no-untyped-def]
+    from bus.manipulation_msgs import PushOutcome, PushStatus
+
+    a, b = sessions
+    world = FakeWorld(p_wrong=[[0.9, 0.2], [0.9, 0.2]])
+
+    def always_contact(req):  # type: ignore[no-untyped-def]
+        world.pushes.append(req)
+        v = np.array([0.0, 0.1, 0.0]) if len(world.pushes) % 2 else np.array([0.1, 0.0, 0.0])
+        return PushOutcome(PushStatus.CONTACT, "contact", v, np.zeros(3), "arm0", "lower")
+
+    world.push = always_contact  # type: ignore[method-assign]
+    with serve_world(a, world):
+        run_tree(b, _cfg(max_pushes=2), None)
+    # one push and one from another side per try; nothing tracked after a contact
+    assert len(world.pushes) == 2
+    assert world.calls.get("track", 0) == 0
