@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -352,3 +354,131 @@ def test_the_gated_chooser_decodes_the_whole_grammar_only_for_a_poor_fit() -> No
     rec.expect(ActKind.REQUEST_MERGE)
     assert rec.decode(count) == ["there", "are", "two", "objects"]  # unexpected
     assert rec.decode(merge) == ["merge", "them"]  # expected
+
+
+# --- per-speaker MLLR (dialog.adapt; skip without sphinxtrain) ---------------------------
+
+needs_sphinxtrain = pytest.mark.skipif(
+    bool(__import__("dialog.adapt", fromlist=["missing_tools"]).missing_tools()),
+    reason="sphinxtrain / sphinxbase-utils / pocketsphinx (Debian) are not installed",
+)
+
+
+def _model_dir() -> Path:
+    from pocketsphinx import get_model_path
+
+    return Path(get_model_path()) / "en-us" / "en-us"
+
+
+def test_the_quantised_mixture_weights_read_as_probabilities() -> None:
+    from dialog.adapt import read_sendump
+
+    w = read_sendump(_model_dir() / "sendump")
+    assert w.shape == (5126, 3, 128)  # senones × streams × Gaussians of the en-us model
+    assert np.allclose(w.sum(axis=2), 1.0)
+    # a senone's weight is spread over a few of its codebook's Gaussians, not uniform
+    assert float(np.median(w.max(axis=2))) > 5.0 / 128
+
+
+def test_a_transform_is_shrunk_towards_the_identity(tmp_path: Path) -> None:
+    from bus.errors import DeviceError
+    from dialog.adapt import shrink_mllr
+
+    a = np.array([[2.0, 1.0], [0.0, 3.0]])
+    rows = [" ".join(f"{v:g}" for v in r) for r in a]
+    text = "\n".join(["1", "1", "2", *rows, "4 -2", "1.0 1.0"]) + "\n"
+    path = tmp_path / "mllr"
+    path.write_text(text)
+    shrink_mllr(path, 0.25)
+    v = [float(x) for x in path.read_text().split()]
+    assert v[:3] == [1, 1, 2]
+    assert np.allclose(np.array(v[3:7]).reshape(2, 2), [[1.25, 0.25], [0.0, 1.5]])
+    assert np.allclose(v[7:9], [1.0, -0.5]) and v[9:] == [1.0, 1.0]
+    path.write_text("1\n1\n2\n1 0\n")
+    with pytest.raises(DeviceError, match="not an MLLR file"):
+        shrink_mllr(path, 0.5)
+
+
+def _align_score(pcm: bytes, words: list[str], mllr: Path | None) -> int:
+    from pocketsphinx import Decoder
+
+    extra = {"mllr": str(mllr)} if mllr is not None else {}
+    d = Decoder(lm=None, logfn="/dev/null", **extra)
+    d.set_align_text(" ".join(words))
+    d.start_utt()
+    d.process_raw(pcm, False, True)
+    d.end_utt()
+    h = d.hyp()
+    assert h is not None
+    return int(d.get_logmath().log(h.best_score))
+
+
+@needs_espeak
+@needs_sphinxtrain
+@pytest.mark.slow
+def test_the_speakers_transform_makes_their_speech_more_likely() -> None:
+    from pocketsphinx import get_model_path
+
+    from dialog.adapt import MllrAdapter
+
+    sentences = ["no there are three objects", "split the red one", "they are one object"]
+    rng = np.random.default_rng(0)
+    utts: list[tuple[bytes, list[str]]] = []
+    for s in sentences:
+        x = read_wav(synthesize(s, Voice("en-029", 160, pitch=45))).astype(np.float64)
+        x += rng.normal(0.0, 50.0, len(x))  # the recogniser's noise floor
+        utts.append((np.clip(x, -32768, 32767).astype("<i2").tobytes(), s.split()))
+    dictionary = Path(get_model_path()) / "en-us" / "cmudict-en-us.dict"
+    adapter = MllrAdapter(_model_dir(), dictionary)
+    try:
+        assert adapter.poll() is None and not adapter.running
+        adapter.start(utts)
+        assert adapter.running
+        path = adapter.poll(wait=True)
+        assert path is not None and adapter.last_wall_s > 0
+        assert adapter.poll() is None  # collected once
+        lines = path.read_text().split("\n")
+        assert lines[:3] == ["1", "3", "13"]  # one class, three streams of 13
+        before = sum(_align_score(p, w, None) for p, w in utts)
+        after = sum(_align_score(p, w, path) for p, w in utts)
+        assert after > before
+    finally:
+        adapter.close()
+
+
+@needs_espeak
+@needs_sphinxtrain
+@pytest.mark.slow
+def test_the_recogniser_adapts_to_a_speaker_and_starts_again_for_the_next() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rec = SpeechRecognizer(config=SpeechConfig(mllr=True, mllr_utterances=2, mllr_weight=0.5))
+    voice = Voice("en-us", 150)
+    rec.expect(ActKind.CHECK_SCENE)
+    assert rec.decode_wav(synthesize("no there are three objects", voice))
+    assert rec.mllr_path is None
+    assert rec.decode_wav(synthesize("there are two objects", voice))
+    assert rec.mllr_path is None  # estimated in a child process while the robot talks
+    words = rec.decode_wav(synthesize("there are four objects", voice))
+    assert rec.mllr_path is not None and rec.mllr_adapt_s > 0
+    assert words == ["there", "are", "four", "objects"]
+    # a jump of the cepstral mean (here a 6 times louder input: another microphone or
+    # speaker) goes back to the speaker-independent model
+    x = read_wav(synthesize("no there are three objects", Voice("en-us+f3", 150)))
+    rec.decode(np.clip(6.0 * x, -32768, 32767).astype(np.int16))
+    assert rec.mllr_path is None
+
+
+def test_without_the_tools_adaptation_is_off_with_a_clear_message(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    import dialog.adapt
+    from bus.errors import DeviceError
+    from dialog.recognizer import SpeechConfig
+
+    monkeypatch.setattr(dialog.adapt, "find_tool", lambda name: None)
+    with pytest.raises(DeviceError, match="sphinxtrain"):
+        dialog.adapt.MllrAdapter(_model_dir(), Path("/nonexistent"))
+    with caplog.at_level("WARNING"):
+        rec = SpeechRecognizer(config=SpeechConfig(mllr=True))
+    assert "no speaker adaptation" in caplog.text and rec.mllr_adapt_s == 0.0
