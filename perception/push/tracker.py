@@ -109,6 +109,13 @@ class TrackerConfig:
     colour_regions: int = 3
     colour_region_share: float = 0.02
     colour_region_min: float = 0.2
+    exclusive: bool = True
+    contest_overlap: float = 0.8
+    contest_shared: float = 0.2
+    contest_margin_m: float = 0.03
+    contest_max_score_m: float = 0.005
+    moved_better: float = 0.6
+    cut_rivals: bool = False
     seed: int = 0
 
 
@@ -304,6 +311,24 @@ class PushTracker:
         timings["relocalise"] = t_rel
         timings["verify"] = t_ver
 
+        focus = pushed_id if pushed_id is not None else (self._tracked[0].id if tracking else None)
+        if cfg.exclusive and focus is not None:
+            ts = time.perf_counter()
+            self._resolve_contest(
+                outcomes,
+                focus,
+                after,
+                valid_a,
+                search_idx,
+                regions,
+                up,
+                change,
+                pool,
+                before_tree,
+                before,
+            )
+            timings["contest"] = time.perf_counter() - ts
+
         if pushed_id is None and tracking:
             pushed_id = self._tracked[0].id
         others_moved = 0
@@ -322,7 +347,29 @@ class PushTracker:
                     pushed_hyp.points_world, pushed_hyp.chroma, full_tree, np.eye(4), cfg.icp
                 )
                 proxy = _sharing(pushed_hyp, outcomes, cfg.verify.extend_step_m)
-                stayed = stay.score_m <= cfg.verify.max_score_m or proxy is None
+                # moved by its own relocalisation or by the motion of its proxy it matches
+                # clearly better than in place: it moved (a large object pushed a little keeps
+                # much of itself in unchanged space and fails only that test), it did not stay
+                moved_scores = [
+                    o.score_m
+                    for o in outcomes
+                    if o.hypothesis_id == pushed_hyp.id and o.motion_m > cfg.verify.min_motion_m
+                ]
+                via = next((o for o in outcomes if o.accepted and o.hypothesis_id == proxy), None)
+                if via is not None:
+                    moved_scores.append(
+                        evaluate(
+                            pushed_hyp.points_world,
+                            pushed_hyp.chroma,
+                            full_tree,
+                            via.T_motion,
+                            cfg.icp,
+                        ).score_m
+                    )
+                moved_better = min(moved_scores, default=np.inf) < cfg.moved_better * stay.score_m
+                stayed = (stay.score_m <= cfg.verify.max_score_m and not moved_better) or (
+                    proxy is None
+                )
                 if not stayed and proxy is not None:
                     pushed_id = proxy
         objects = self._group(outcomes, pushed_id)
@@ -576,6 +623,139 @@ class PushTracker:
             result=result,
         )
 
+    def _resolve_contest(
+        self,
+        outcomes: list[HypothesisOutcome],
+        focus: int,
+        after: OrganisedCloud,
+        valid_a: np.ndarray,
+        search_idx: np.ndarray,
+        regions: list[tuple[np.ndarray, np.ndarray]],
+        up: np.ndarray,
+        change: ChangeResult,
+        pool: np.ndarray,
+        before_tree: ColourTree | None,
+        before: OrganisedCloud,
+    ) -> None:
+        """One place after the push for one place before it: settle the focus' place; in place.
+
+        When an accepted hypothesis from elsewhere before the push (sharing at most
+        ``contest_shared`` of the points either way) that matched well (score at most
+        ``contest_max_score_m``) lands where the focus landed (holding ``contest_overlap`` of
+        its result) by a shorter motion, one of the two is wrong: an identical copy or a
+        same-coloured neighbour that the push moved too fits as well as the pushed object
+        does, and colour and shape cannot tell them apart, but the motions can. Each is
+        relocalised and verified again without the other's result; the pair of places with
+        the smaller total motion wins (a place the other cannot leave for an accepted one
+        counts as infinitely far). The losing outcome is replaced by its new one.
+        """
+        cfg = self.config
+        pi = next(
+            (
+                i
+                for i in range(len(outcomes) - 1, -1, -1)
+                if outcomes[i].hypothesis_id == focus
+                and outcomes[i].accepted
+                and outcomes[i].result is not None
+                and outcomes[i].before is not None
+            ),
+            None,
+        )
+        if pi is None:
+            return
+        p = outcomes[pi]
+        assert p.result is not None and p.before is not None
+        step = cfg.verify.extend_step_m
+        p_tree = cKDTree(p.before.points_world)
+        rival: int | None = None
+        for oi, o in enumerate(outcomes):
+            if o is p or not o.accepted or o.result is None or o.before is None:
+                continue
+            if len(o.before) == 0 or o.motion_m >= p.motion_m - cfg.contest_margin_m:
+                continue
+            if o.score_m > cfg.contest_max_score_m:
+                continue
+            if np.isin(p.result.pixel_index, o.result.pixel_index).mean() < cfg.contest_overlap:
+                continue
+            if _near_share(p_tree, o.before.points_world, step) > cfg.contest_shared:
+                continue
+            o_tree = cKDTree(o.before.points_world)
+            if _near_share(o_tree, p.before.points_world, step) > cfg.contest_shared:
+                continue
+            if rival is None or o.motion_m < outcomes[rival].motion_m:
+                rival = oi
+        if rival is None:
+            return
+        o = outcomes[rival]
+        assert o.result is not None
+        args = (after, valid_a, search_idx, regions, up, change, pool, before_tree, before)
+        p_new = self._elsewhere(p, o.result.pixel_index, *args)
+        o_new = self._elsewhere(o, p.result.pixel_index, *args)
+
+        def far(x: HypothesisOutcome) -> float:
+            good = x.accepted and x.score_m <= cfg.contest_max_score_m
+            return x.motion_m if good else float(np.inf)
+
+        keep = p.motion_m + far(o_new)
+        switch = far(p_new) + o.motion_m
+        log.info(
+            "hypothesis %d and %d landed on one place: total motion %.2f m keeping it, "
+            "%.2f m giving it up",
+            p.hypothesis_id,
+            o.hypothesis_id,
+            keep,
+            switch,
+        )
+        if switch < keep:
+            outcomes[pi] = p_new
+        elif np.isfinite(keep):
+            outcomes[rival] = o_new
+
+    def _elsewhere(
+        self,
+        outcome: HypothesisOutcome,
+        gone: np.ndarray,
+        after: OrganisedCloud,
+        valid_a: np.ndarray,
+        search_idx: np.ndarray,
+        regions: list[tuple[np.ndarray, np.ndarray]],
+        up: np.ndarray,
+        change: ChangeResult,
+        pool: np.ndarray,
+        before_tree: ColourTree | None,
+        before: OrganisedCloud,
+    ) -> HypothesisOutcome:
+        """The outcome's hypothesis relocalised and verified without the after pixels ``gone``."""
+        cfg = self.config
+        hyp = outcome.before
+        assert hyp is not None
+        ts = time.perf_counter()
+        keep_v = valid_a[~np.isin(valid_a, gone)]
+        keep_s = search_idx[~np.isin(search_idx, gone)]
+        w = cfg.icp.colour_weight_m
+        full_r = ColourTree(after.points_world[keep_v], after.chroma[keep_v], w)
+        search_r = ColourTree(after.points_world[keep_s], after.chroma[keep_s], w)
+        pool_r = pool.copy()
+        pool_r[gone] = False
+        reloc = relocalise(
+            hyp.points_world,
+            hyp.chroma,
+            full_r,
+            search_r,
+            regions + self._colour_regions(hyp, after, pool_r),
+            up,
+            cfg.icp,
+            cfg.seed,
+            view=after,
+        )
+        new = self._verify(
+            hyp, reloc.result.T, after, full_r, keep_v, change, pool_r, before_tree, before
+        )
+        new.relocalisation_start = "elsewhere/" + reloc.start
+        new.before = hyp
+        new.seconds = time.perf_counter() - ts
+        return new
+
     @staticmethod
     def _pushed_moved(outcomes: list[HypothesisOutcome], pushed_id: int) -> bool:
         """Whether the pushed hypothesis was accepted as moved."""
@@ -625,6 +805,8 @@ class PushTracker:
                 pushed_group = next(gi for gi, m in enumerate(members) if rep in m)
             if self.config.carve:
                 self._carve(pushed, acc)
+            if self.config.cut_rivals:
+                self._cut_rivals(pushed, acc)
             groups.pop(pushed_group)
             groups.insert(
                 0,
@@ -659,6 +841,43 @@ class PushTracker:
         keep = ~drop
         if drop.any() and int(np.count_nonzero(res.confirmations[keep])) >= cfg.verify.min_points:
             rep.result = _subset(res, keep)
+
+    def _cut_rivals(self, rep: HypothesisOutcome, accepted: list[HypothesisOutcome]) -> None:
+        """Leave the results of neighbours that moved differently out of the followed
+        hypothesis' unconfirmed candidates; in place.
+
+        An accepted hypothesis that matched well (score at most ``contest_max_score_m``) from
+        elsewhere before the push (sharing at most ``contest_shared`` of the points either
+        way) whose motion differs from the followed
+        one's (by ``same_motion_m`` on its points) is another object: candidates of the
+        followed hypothesis (grown, not verified) lying in its result are that object's, not
+        this one's (a touching neighbour pushed along, paper §IV-B: objects that moved
+        differently are separated by their motions).
+        """
+        cfg = self.config
+        res = rep.result
+        if res is None or rep.before is None or len(rep.before) == 0:
+            return
+        step = cfg.verify.extend_step_m
+        r_tree = cKDTree(rep.before.points_world)
+        cand = res.confirmations == 0
+        drop = np.zeros(len(res), dtype=bool)
+        for o in accepted:
+            if o is rep or o.result is None or o.before is None or len(o.before) == 0:
+                continue
+            if o.score_m > cfg.contest_max_score_m:
+                continue
+            pts = o.before.points_world
+            diff = np.linalg.norm(transform(o.T_motion, pts) - transform(rep.T_motion, pts), axis=1)
+            if float(diff.mean()) < cfg.same_motion_m:
+                continue
+            if _near_share(r_tree, pts, step) > cfg.contest_shared:
+                continue
+            if _near_share(cKDTree(pts), rep.before.points_world, step) > cfg.contest_shared:
+                continue
+            drop |= cand & np.isin(res.pixel_index, o.result.pixel_index)
+        if drop.any():
+            rep.result = _subset(res, ~drop)
 
     def _representative(
         self, pushed: HypothesisOutcome, accepted: list[HypothesisOutcome]

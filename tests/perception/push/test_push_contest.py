@@ -1,0 +1,70 @@
+"""One place after a push for one place before it (identical copies), and a large object
+pushed a little is not taken to have stayed."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from perception.push.synthetic import SyntheticBox, render
+from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.types import PushAnalysis
+
+from . import push_scenes as ps
+
+
+def _push(
+    config: TrackerConfig, boxes: list[SyntheticBox], moved: list[SyntheticBox]
+) -> tuple[PushAnalysis, tuple[float, float]]:
+    """Push the first box (label 1): the hypothesis eval-push would push, then the analysis."""
+    before, after = render(boxes, ps.W, ps.H), render(moved, ps.W, ps.H)
+    tracker = PushTracker(config)
+    hyps = tracker.observe_before(before)
+    lab = ps.lab(before).reshape(-1)
+    pushed = max(
+        (int((lab[h.pixel_index] == 1).sum()), h.id)
+        for h in hyps
+        if (lab[h.pixel_index] == 1).mean() >= 0.5
+    )[1]
+    analysis = tracker.observe_after(after, pushed)
+    return analysis, ps.ratio_fp(analysis.segment_mask, ps.lab(after), 1)
+
+
+def test_the_pushed_copy_is_not_placed_where_its_nudged_twin_went() -> None:
+    # two identical boxes; the push moves the first 16 cm and nudges its twin 6 cm to a place
+    # only 10 cm from the first one's old place: colour and shape fit there as well, and the
+    # smaller motion used to win
+    a = SyntheticBox((0.0, 0.0), (0.05, 0.05, 0.06), 0.0, (200, 40, 40), striped=True)
+    twin = dataclasses.replace(a, center_xy=(-0.03, 0.12))
+    boxes = [a, twin, ps.GREEN]
+    moved = [a.moved(0.16, 0.0, 0.0), twin.moved(0.05, -0.03, 0.0), ps.GREEN]
+    analysis, (ratio, fp) = _push(TrackerConfig(), boxes, moved)
+    assert ratio > 0.8 and fp < 0.05, analysis.message
+    assert any(o.relocalisation_start.startswith("elsewhere/") for o in analysis.outcomes)
+    # without the one-to-one rule the segment is the twin
+    _, (ratio0, fp0) = _push(TrackerConfig(exclusive=False), boxes, moved)
+    assert ratio0 < 0.1 and fp0 > 0.9
+
+
+def test_a_twin_that_stayed_apart_keeps_the_pushed_copy_where_it_went() -> None:
+    # the twin's new place is farther from the first box's old place than its own: nothing
+    # to settle, the pushed copy is found where it went
+    a = SyntheticBox((0.0, 0.0), (0.05, 0.05, 0.06), 0.0, (200, 40, 40), striped=True)
+    twin = dataclasses.replace(a, center_xy=(0.0, 0.12))
+    boxes = [a, twin, ps.GREEN]
+    moved = [a.moved(0.16, 0.0, 0.0), twin.moved(0.04, -0.04, 0.0), ps.GREEN]
+    analysis, (ratio, fp) = _push(TrackerConfig(), boxes, moved)
+    assert ratio > 0.8 and fp < 0.05, analysis.message
+
+
+def test_a_large_object_pushed_a_little_did_not_stay() -> None:
+    # a 20 cm box moved 3.5 cm keeps two thirds of its points in unchanged space: its own
+    # relocalisation finds the motion but fails the changed-space test, while in place it
+    # matches within the acceptance distance too; it moved clearly better than it stayed
+    big = SyntheticBox((0.0, 0.0), (0.2, 0.12, 0.08), 0.0, (200, 40, 40), striped=True)
+    boxes = [big, ps.GREEN]
+    moved = [big.moved(0.0, 0.035, 0.0), ps.GREEN]
+    analysis, (ratio, fp) = _push(TrackerConfig(), boxes, moved)
+    assert analysis.objects, analysis.message
+    assert ratio > 0.3 and fp < 0.05
+    stayed, (ratio0, _) = _push(TrackerConfig(moved_better=0.0), boxes, moved)
+    assert not stayed.objects and ratio0 == 0.0
