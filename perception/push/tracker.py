@@ -87,6 +87,18 @@ class TrackerConfig:
             least this share of its points.
         colour_region_min: a back-projected part needs at least this share of the
             hypothesis' point count (and 10 points).
+        exclusive: one place after the push for one place before it: when a well matched
+            hypothesis from elsewhere lands where the followed one landed by a shorter
+            motion, the pair of places with the smaller total motion is kept
+            (:meth:`PushTracker._resolve_contest`).
+        contest_overlap: the rival holds at least this share of the followed result, …
+        contest_shared: … shares at most this share of the points before the push either
+            way (within ``verify.extend_step_m``), …
+        contest_margin_m: … moved at least this much less, metres, …
+        contest_max_score_m: … and matched within this, metres (so must a new place).
+        moved_better: a pushed hypothesis that was not accepted did not stay in place when,
+            moved by its own relocalisation (more than ``verify.min_motion_m``) or by its
+            proxy's motion, it matches better than this × its in-place score.
         seed: random seed.
     """
 
@@ -115,7 +127,6 @@ class TrackerConfig:
     contest_margin_m: float = 0.03
     contest_max_score_m: float = 0.005
     moved_better: float = 0.6
-    cut_rivals: bool = False
     seed: int = 0
 
 
@@ -805,8 +816,6 @@ class PushTracker:
                 pushed_group = next(gi for gi, m in enumerate(members) if rep in m)
             if self.config.carve:
                 self._carve(pushed, acc)
-            if self.config.cut_rivals:
-                self._cut_rivals(pushed, acc)
             groups.pop(pushed_group)
             groups.insert(
                 0,
@@ -841,43 +850,6 @@ class PushTracker:
         keep = ~drop
         if drop.any() and int(np.count_nonzero(res.confirmations[keep])) >= cfg.verify.min_points:
             rep.result = _subset(res, keep)
-
-    def _cut_rivals(self, rep: HypothesisOutcome, accepted: list[HypothesisOutcome]) -> None:
-        """Leave the results of neighbours that moved differently out of the followed
-        hypothesis' unconfirmed candidates; in place.
-
-        An accepted hypothesis that matched well (score at most ``contest_max_score_m``) from
-        elsewhere before the push (sharing at most ``contest_shared`` of the points either
-        way) whose motion differs from the followed
-        one's (by ``same_motion_m`` on its points) is another object: candidates of the
-        followed hypothesis (grown, not verified) lying in its result are that object's, not
-        this one's (a touching neighbour pushed along, paper §IV-B: objects that moved
-        differently are separated by their motions).
-        """
-        cfg = self.config
-        res = rep.result
-        if res is None or rep.before is None or len(rep.before) == 0:
-            return
-        step = cfg.verify.extend_step_m
-        r_tree = cKDTree(rep.before.points_world)
-        cand = res.confirmations == 0
-        drop = np.zeros(len(res), dtype=bool)
-        for o in accepted:
-            if o is rep or o.result is None or o.before is None or len(o.before) == 0:
-                continue
-            if o.score_m > cfg.contest_max_score_m:
-                continue
-            pts = o.before.points_world
-            diff = np.linalg.norm(transform(o.T_motion, pts) - transform(rep.T_motion, pts), axis=1)
-            if float(diff.mean()) < cfg.same_motion_m:
-                continue
-            if _near_share(r_tree, pts, step) > cfg.contest_shared:
-                continue
-            if _near_share(cKDTree(pts), rep.before.points_world, step) > cfg.contest_shared:
-                continue
-            drop |= cand & np.isin(res.pixel_index, o.result.pixel_index)
-        if drop.any():
-            rep.result = _subset(res, ~drop)
 
     def _representative(
         self, pushed: HypothesisOutcome, accepted: list[HypothesisOutcome]
