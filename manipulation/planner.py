@@ -317,8 +317,8 @@ class PushConfig:
             (nor than ``max_push_height_m``) …
         min_engagement_m: … and with the finger tips at least this far below its top.
         avoid_directions_world: (x, y) push directions that did not move the object before;
-            directions within ``avoid_within_rad`` of one of them come after the others
-            (that keep the object within reach).
+            directions within ``avoid_within_rad`` of one of them come after all others
+            (even those that leave the object out of reach).
     """
 
     push_distance_m: float = 0.15
@@ -951,12 +951,12 @@ def _plan_push(
     def avoided(g: _Geometry) -> bool:
         return any(float(g.direction @ u) > np.cos(cfg.avoid_within_rad) for u in avoid)
 
-    def rank(g: _Geometry) -> tuple[int, bool, int, int, bool, bool, bool, float, int]:
+    def rank(g: _Geometry) -> tuple[bool, int, int, int, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
-            out_of_reach(g) if cfg.keep_pushable else 0,
             avoided(g),
+            out_of_reach(g) if cfg.keep_pushable else 0,
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),

@@ -259,9 +259,10 @@ class _Episode:
         cloud = organise(frame)
         obstacles = obstacle_map(cloud.points_world[cloud.valid], ws, target)
         key = points_world.tobytes()
-        tried: list[tuple[float, float]] = []
-        if k > 0 and self._last is not None and self._last[0] == key:
-            tried = self._last[1]
+        repeat = k > 0 and self._last is not None and self._last[0] == key
+        # directions pushed in the last call (avoided on a repeat) and in this one
+        avoid = tuple(self._last[1]) if repeat and self._last else ()
+        tried = list(avoid)
         tries = []
         for i in range(3):
             st = self.twin.arm.state()
@@ -272,12 +273,17 @@ class _Episode:
             cfg = PushConfig(
                 central_point_world=centre,
                 keep_pushable=not last,
-                avoid_directions_world=tuple(tried),
+                avoid_directions_world=avoid,
             )
             if self.args.fixed_height:
                 cfg = dataclasses.replace(cfg, tip_height_fraction=None)
-            elif tried:  # the finger tips lower on the object
-                cfg = dataclasses.replace(cfg, tip_height_fraction=0.3, tip_engagement_m=0.035)
+            elif repeat:  # the finger tips lower on the object, never raised over neighbours
+                cfg = dataclasses.replace(
+                    cfg,
+                    tip_height_fraction=0.3,
+                    tip_engagement_m=0.035,
+                    raised_push_heights_m=(),
+                )
             try:
                 plan = plan_push(target, [arm], ws, cam, cfg, obstacles)
             except IntersegError as exc:
