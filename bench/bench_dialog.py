@@ -9,7 +9,8 @@
         [--no-filler] [--topn N]
         [--ds N] [--batch-cmn] [--vtln [--warp-utterances K] [--warp-grid W,W,…]] [--warp W]
         [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
-         [--mllr-weight W] [--mllr-max-utterances M]]
+         [--mllr-weight W] [--mllr-max-utterances M]
+         [--mllr-enrol]]
         # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected,
         # adapt-dev
 
@@ -171,6 +172,13 @@ ADAPT_DEV_VOICES = [
     Voice("en-us+m7", 170, pitch=35),
     Voice("en-gb-x-gbclan+f1", 150, pitch=70),
 ]
+# What a person reads for supervised adaptation (--mllr-enrol): domain words, none of the
+# bench sentences.
+ENROL_PROMPTS = [
+    "the orange box is on top of the green one",
+    "the small red one is behind the big blue one",
+    "no there are eight pieces",
+]
 SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),
     "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
@@ -247,7 +255,7 @@ EXCLUDE_THAT_IS = (
 )
 
 
-def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
+def bench_speech(config: SpeechConfig, sets: list[str], enrol: bool = False) -> None:
     from dialog.recognizer import SAMPLE_RATE_HZ, SpeechRecognizer, read_wav
     from dialog.speech import espeak_available, synthesize
 
@@ -264,6 +272,7 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
         rtfs: list[float] = []
         cpu_rtfs: list[float] = []
         audio_s = cpu_s = child_s = 0.0
+        enrol_s: list[float] = []
         estimates = 0
         misses: list[str] = []
         per_voice: list[str] = []
@@ -272,6 +281,14 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
             label = f"{voice.name}@{voice.speed_wpm}" + (
                 f"/p{voice.pitch}" if voice.pitch != Voice.pitch else ""
             )
+            if enrol:
+                t = time.perf_counter()
+                enrolled = rec.enrol(
+                    [(read_wav(synthesize(p, voice)), tokenize(p)) for p in ENROL_PROMPTS]
+                )
+                enrol_s.append(time.perf_counter() - t)
+                if not enrolled:
+                    print(f"  {label}: enrolment failed")
             for act, s in sentences:
                 audio = read_wav(synthesize(s, voice))
                 rec.expect(act)
@@ -317,7 +334,12 @@ def bench_speech(config: SpeechConfig, sets: list[str]) -> None:
             f" (CPU {statistics.median(cpu_rtfs):.3f}, mean {statistics.mean(cpu_rtfs):.3f}, "
             f"max {max(cpu_rtfs):.3f})"
         )
-        if config.mllr:
+        if enrol_s:
+            print(
+                f"  enrolment ({len(ENROL_PROMPTS)} prompts, decoded and estimated): wall "
+                f"{statistics.mean(enrol_s):.2f} s per voice (not in the figures above)"
+            )
+        elif config.mllr:
             print(
                 f"  speaker adaptation: {estimates} estimates, wall {rec.mllr_adapt_s:.2f} s "
                 f"in all ({rec.mllr_adapt_s / max(estimates, 1):.2f} s each, of which "
@@ -425,6 +447,11 @@ def main() -> int:
     ap.add_argument("--mllr-weight", type=float, default=SpeechConfig.mllr_weight)
     ap.add_argument("--mllr-max-utterances", type=int, default=SpeechConfig.mllr_max_utterances)
     ap.add_argument(
+        "--mllr-enrol",
+        action="store_true",
+        help="speech: supervised MLLR, each voice first reads the enrolment prompts",
+    )
+    ap.add_argument(
         "--mllr-shift-only", action="store_true", help="speech: MLLR shift of the means only"
     )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
@@ -458,7 +485,7 @@ def main() -> int:
                 warp=args.warp,
                 warp_utterances=args.warp_utterances,
                 warp_grid=tuple(float(w) for w in args.warp_grid.split(",")),
-                mllr=args.mllr,
+                mllr=args.mllr or args.mllr_enrol,
                 mllr_utterances=args.mllr_utterances,
                 mllr_min_score=args.mllr_min_score,
                 mllr_mult=not args.mllr_shift_only,
@@ -466,6 +493,7 @@ def main() -> int:
                 mllr_max_utterances=args.mllr_max_utterances,
             ),
             [x for x in args.sets.split(",") if x],
+            enrol=args.mllr_enrol,
         )
     return 0
 

@@ -344,6 +344,8 @@ class SpeechRecognizer:
         self._mllr_heard: list[tuple[bytes, list[str]]] = []  # this speaker's, so far
         self.mllr_path: Path | None = None  # the transform in use (None: none)
         self.mllr_load_s = 0.0  # wall time spent building adapted decoders
+        self._enrolled = False  # a transform from prompted utterances (enrol)
+        self._last_audio = b""  # what the decoder was fed in the last utterance
 
     def _new_decoders(self, mllr: Path | None) -> tuple[Decoder, Decoder | None]:
         """The decoder (every search) and the chooser's, with the MLLR transform ``mllr``."""
@@ -384,10 +386,34 @@ class SpeechRecognizer:
             self.mllr_load_s += time.perf_counter() - t
             log.debug("speaker transform %s loaded", path)
 
+    def enrol(self, utterances: Sequence[tuple[np.ndarray, Sequence[str]]]) -> bool:
+        """Supervised adaptation: the person read these prompts (int16 samples, words).
+
+        The utterances go through the front end as when decoding (the live cepstral mean
+        follows them); the transform is estimated from the prompts' words and loaded before
+        this returns, and kept for the session: no unsupervised estimate, no reset on a
+        jump of the cepstral mean.
+
+        Returns:
+            Whether a transform is in use (False without the tools, or if it failed).
+        """
+        adapter = self._adapter
+        if adapter is None:
+            return False
+        adapter.cancel()
+        heard: list[tuple[bytes, list[str]]] = []
+        for samples, words in utterances:
+            self.decode(samples)
+            heard.append((self._last_audio, list(words)))
+        adapter.start(heard)
+        self._collect_mllr(wait=True)
+        self._enrolled = self.mllr_path is not None
+        return self._enrolled
+
     def _adapt(self, words: list[str], score: int, new_speaker: bool) -> None:
         """Keep a confident utterance of this speaker; start the estimate after enough."""
         adapter = self._adapter
-        if adapter is None:
+        if adapter is None or self._enrolled:
             return
         c = self.config
         if new_speaker:
@@ -398,8 +424,8 @@ class SpeechRecognizer:
             return
         frames = max(self._decoder.n_frames(), 1)
         log.debug("mllr: score per frame %.1f", score / frames)
-        if words and self._audio and score >= c.mllr_min_score * frames:
-            self._mllr_heard.append((b"".join(self._audio), list(words)))
+        if words and self._last_audio and score >= c.mllr_min_score * frames:
+            self._mllr_heard.append((self._last_audio, list(words)))
         if len(self._mllr_heard) > heard and len(self._mllr_heard) % c.mllr_utterances == 0:
             adapter.start(self._mllr_heard)
 
@@ -529,7 +555,8 @@ class SpeechRecognizer:
         new_speaker = redecoded  # the first utterance, or another speaker
         if redecoded:
             log.debug("cepstral mean moved by %.1f: decoding again", moved)
-            if self.mllr_path is not None:  # a new speaker: the speaker-independent model
+            if self.mllr_path is not None and not self._enrolled:
+                # a new speaker: the speaker-independent model
                 self._use_decoders(self._base)
                 self.mllr_path = None
             if self.config.batch_cmn:
@@ -558,6 +585,7 @@ class SpeechRecognizer:
             elif not words:
                 words, _ = self._redecode(self._decoder, _FULL)
                 self._decoder.activate_search(self._search)
+        self._last_audio = b"".join(self._audio)
         self._adapt(words, score, new_speaker)
         self._audio = []
         return words

@@ -482,3 +482,22 @@ def test_without_the_tools_adaptation_is_off_with_a_clear_message(
     with caplog.at_level("WARNING"):
         rec = SpeechRecognizer(config=SpeechConfig(mllr=True))
     assert "no speaker adaptation" in caplog.text and rec.mllr_adapt_s == 0.0
+
+
+@needs_espeak
+@needs_sphinxtrain
+@pytest.mark.slow
+def test_enrolment_adapts_to_the_prompts_read_and_keeps_the_transform() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rec = SpeechRecognizer(config=SpeechConfig(mllr=True))
+    voice = Voice("en-029", 160, pitch=45)
+    prompts = ["the orange box is on top of the green one", "no there are eight pieces"]
+    assert rec.enrol([(read_wav(synthesize(p, voice)), p.split()) for p in prompts])
+    path = rec.mllr_path
+    assert path is not None and rec.mllr_adapt_s > 0
+    rec.expect(ActKind.REQUEST_RESEGMENT)
+    x = read_wav(synthesize("the green one", voice))
+    assert rec.decode(x) == ["the", "green", "one"]
+    rec.decode(np.clip(6.0 * x, -32768, 32767).astype(np.int16))  # a jump of the mean
+    assert rec.mllr_path == path  # the enrolled speaker's transform stays
