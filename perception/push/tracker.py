@@ -95,10 +95,14 @@ class TrackerConfig:
         contest_shared: … shares at most this share of the points before the push either
             way (within ``verify.extend_step_m``), …
         contest_margin_m: … moved at least this much less, metres, …
-        contest_max_score_m: … and matched within this, metres (so must a new place).
+        contest_max_score_m: … and matched within this, metres; a new place must match
+            within this or ``contest_score_ratio`` × the contested place's score.
         moved_better: a pushed hypothesis that was not accepted did not stay in place when,
             moved by its own relocalisation (more than ``verify.min_motion_m``) or by its
             proxy's motion, it matches better than this × its in-place score.
+        occupant_share: while following an object, the before-frame points where its result
+            lies that were not its own compete for the place when they are at least this
+            share of it (:meth:`PushTracker._occupant`).
         seed: random seed.
     """
 
@@ -126,7 +130,9 @@ class TrackerConfig:
     contest_shared: float = 0.2
     contest_margin_m: float = 0.03
     contest_max_score_m: float = 0.005
+    contest_score_ratio: float = 2.0
     moved_better: float = 0.6
+    occupant_share: float = 0.3
     seed: int = 0
 
 
@@ -325,6 +331,34 @@ class PushTracker:
         focus = pushed_id if pushed_id is not None else (self._tracked[0].id if tracking else None)
         if cfg.exclusive and focus is not None:
             ts = time.perf_counter()
+            if tracking:  # no other hypotheses are analysed: what was where it went?
+                occ = self._occupant(outcomes, focus, before, above_b)
+                if occ is not None:
+                    reloc = relocalise(
+                        occ.points_world,
+                        occ.chroma,
+                        full_tree,
+                        search_tree,
+                        regions + self._colour_regions(occ, after, pool),
+                        up,
+                        cfg.icp,
+                        cfg.seed,
+                        view=after,
+                    )
+                    o = self._verify(
+                        occ,
+                        reloc.result.T,
+                        after,
+                        full_tree,
+                        valid_a,
+                        change,
+                        pool,
+                        before_tree,
+                        before,
+                    )
+                    o.relocalisation_start = reloc.start
+                    o.before = occ
+                    outcomes.append(o)
             self._resolve_contest(
                 outcomes,
                 focus,
@@ -703,12 +737,14 @@ class PushTracker:
         p_new = self._elsewhere(p, o.result.pixel_index, *args)
         o_new = self._elsewhere(o, p.result.pixel_index, *args)
 
-        def far(x: HypothesisOutcome) -> float:
-            good = x.accepted and x.score_m <= cfg.contest_max_score_m
+        def far(x: HypothesisOutcome, was: HypothesisOutcome) -> float:
+            # a new place must match well, or about as well as the contested one
+            limit = max(cfg.contest_max_score_m, cfg.contest_score_ratio * was.score_m)
+            good = x.accepted and x.score_m <= limit
             return x.motion_m if good else float(np.inf)
 
-        keep = p.motion_m + far(o_new)
-        switch = far(p_new) + o.motion_m
+        keep = p.motion_m + far(o_new, o)
+        switch = far(p_new, p) + o.motion_m
         log.info(
             "hypothesis %d and %d landed on one place: total motion %.2f m keeping it, "
             "%.2f m giving it up",
@@ -721,6 +757,41 @@ class PushTracker:
             outcomes[pi] = p_new
         elif np.isfinite(keep):
             outcomes[rival] = o_new
+
+    def _occupant(
+        self,
+        outcomes: list[HypothesisOutcome],
+        focus: int,
+        before: OrganisedCloud,
+        above_b: np.ndarray,
+    ) -> Hypothesis | None:
+        """What the camera saw before the push where the followed hypothesis landed.
+
+        The before-frame points (above the table) at the pixels of its accepted result that
+        were not its own: when they are at least half of that result, something stood there
+        (an identical copy the push nudged, or a static object behind); as a hypothesis of its
+        own it competes for the place (:meth:`_resolve_contest`).
+        """
+        cfg = self.config
+        p = next(
+            (
+                o
+                for o in reversed(outcomes)
+                if o.hypothesis_id == focus
+                and o.accepted
+                and o.result is not None
+                and o.before is not None
+            ),
+            None,
+        )
+        if p is None:
+            return None
+        assert p.result is not None and p.before is not None
+        pix = p.result.pixel_index
+        pix = pix[above_b[pix] & ~np.isin(pix, p.before.pixel_index)]
+        if len(pix) < max(cfg.verify.min_points, cfg.occupant_share * len(p.result)):
+            return None
+        return hypothesis_from_pixels(before, pix, "occupant", self._new_id())
 
     def _elsewhere(
         self,
