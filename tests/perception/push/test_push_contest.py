@@ -1,13 +1,17 @@
-"""One place after a push for one place before it (identical copies), and a large object
-pushed a little is not taken to have stayed."""
+"""One place after a push for one place before it (identical copies, what stood where the
+followed object landed), and a large object pushed a little is not taken to have stayed."""
 
 from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
+from perception.push.cloud import fit_support_plane, organise
+from perception.push.hypotheses import hypothesis_from_pixels
 from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker, TrackerConfig
-from perception.push.types import PushAnalysis
+from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
 from . import push_scenes as ps
 
@@ -68,3 +72,41 @@ def test_a_large_object_pushed_a_little_did_not_stay() -> None:
     assert ratio > 0.3 and fp < 0.05
     stayed, (ratio0, _) = _push(TrackerConfig(moved_better=0.0), boxes, moved)
     assert not stayed.objects and ratio0 == 0.0
+
+
+def _landed(before_hyp: Hypothesis, result: Hypothesis) -> HypothesisOutcome:
+    return HypothesisOutcome(
+        hypothesis_id=before_hyp.id,
+        source="test",
+        T_motion=np.eye(4),
+        motion_m=0.15,
+        score_m=0.003,
+        changed_fraction=1.0,
+        accepted=True,
+        reason="",
+        verified=np.ones(len(before_hyp), dtype=bool),
+        result=result,
+        before=before_hyp,
+    )
+
+
+def test_what_stood_where_the_followed_object_landed_is_its_occupant() -> None:
+    # the followed box (label 1) is said to have landed on the pixels of the twin (label 2)
+    a = SyntheticBox((0.0, 0.0), (0.05, 0.05, 0.06), 0.0, (200, 40, 40), striped=True)
+    twin = dataclasses.replace(a, center_xy=(0.08, 0.10))
+    frame = render([a, twin, ps.GREEN], ps.W, ps.H)
+    cloud = organise(frame)
+    plane = fit_support_plane(cloud)
+    above = cloud.valid & (np.nan_to_num(cloud.points_world @ plane[:3] + plane[3]) > 0.008)
+    lab = ps.lab(frame).reshape(-1)
+    own = hypothesis_from_pixels(cloud, np.flatnonzero((lab == 1) & cloud.valid), "test", 1)
+    on_twin = hypothesis_from_pixels(cloud, np.flatnonzero((lab == 2) & cloud.valid), "test", 1)
+    tracker = PushTracker()
+    occ = tracker._occupant([_landed(own, on_twin)], 1, cloud, above)
+    assert occ is not None and occ.source == "occupant"
+    assert (lab[occ.pixel_index] == 2).mean() > 0.95
+    assert len(occ) >= 0.9 * len(on_twin)
+    # landed on its own old place and on bare table: nothing else stood there
+    table = np.flatnonzero(cloud.valid & ~above)[: len(own)]
+    back = hypothesis_from_pixels(cloud, np.concatenate([own.pixel_index, table]), "test", 1)
+    assert tracker._occupant([_landed(own, back)], 1, cloud, above) is None
