@@ -35,6 +35,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
+from dialog.adapt import ENROL_PROMPTS
 from dialog.grammar import tokenize
 from dialog.interpreter import Interpreter
 from dialog.recognizer import SpeechConfig
@@ -171,13 +172,6 @@ ADAPT_DEV_VOICES = [
     Voice("en-gb-x-gbcwmd", 155, pitch=60),
     Voice("en-us+m7", 170, pitch=35),
     Voice("en-gb-x-gbclan+f1", 150, pitch=70),
-]
-# What a person reads for supervised adaptation (--mllr-enrol): domain words, none of the
-# bench sentences.
-ENROL_PROMPTS = [
-    "the orange box is on top of the green one",
-    "the small red one is behind the big blue one",
-    "no there are eight pieces",
 ]
 SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),

@@ -37,6 +37,13 @@ log = logging.getLogger(__name__)
 SPHINXTRAIN_DIR = Path("/usr/lib/sphinxtrain")
 DEBIAN_PACKAGES = ("sphinxtrain", "sphinxbase-utils", "pocketsphinx")
 _TOOLS = ("sphinx_fe", "bw", "mllr_solve", "pocketsphinx_mdef_convert")
+# What a person reads for supervised adaptation (``interseg ask --voice --enrol``, bench
+# --mllr-enrol): domain words, none of the bench sentences.
+ENROL_PROMPTS = (
+    "the orange box is on top of the green one",
+    "the small red one is behind the big blue one",
+    "no there are eight pieces",
+)
 
 
 def find_tool(name: str) -> str | None:

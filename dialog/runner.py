@@ -20,6 +20,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, TextIO
 
+import numpy as np
+
 from bus.acts import ActKind, DialogAct
 from dialog.iu import Edit, Module
 from dialog.recognizer import SAMPLE_RATE_HZ, SpeechRecognizer
@@ -219,6 +221,31 @@ class VoiceChannel:
 
     def listen(self, session: DialogSession, timeout_s: float) -> Turn | _Eof | None:
         """See :class:`Channel`."""
+        got = self.record(timeout_s)
+        if not isinstance(got, list):
+            return got
+        turn = session.hear_audio(got)
+        self.out.write(f"user: {turn.text}\n")
+        return turn
+
+    def prompt(self, text: str) -> None:
+        """Say a line that is no dialog act (an enrolment prompt) and let it finish."""
+        self.out.write(f"robot: {text}\n")
+        self.out.flush()
+        self.output.start(text, len(text.split()))
+        while self.output.playing():
+            try:
+                self.mic.read()
+            except EOFError:
+                return
+
+    def record(self, timeout_s: float) -> list[bytes] | _Eof | None:
+        """One utterance as PCM chunks (from its onset to ``silence_end_s`` of quiet).
+
+        Returns:
+            The chunks, :data:`EOF` at the end of input, or None after ``timeout_s`` without
+            speech.
+        """
         chunks = list(self._barged)
         self._barged = []
         t0 = time.monotonic()
@@ -247,9 +274,40 @@ class VoiceChannel:
                 return None
             else:
                 before = [*before[-(PRE_ROLL_CHUNKS - 1) :], c]
-        turn = session.hear_audio(chunks)
-        self.out.write(f"user: {turn.text}\n")
-        return turn
+        return chunks
+
+
+def enrol_speaker(channel: VoiceChannel, prompts: Sequence[str], timeout_s: float) -> bool:
+    """Supervised speaker adaptation before a spoken session: the person reads the prompts.
+
+    Each prompt is said, one utterance is recorded after it, and the recognizer estimates
+    its MLLR transform from the recordings and the prompts' words
+    (:meth:`SpeechRecognizer.enrol`). Silence or the end of input stops the enrolment and
+    the session goes on with the plain model.
+
+    Returns:
+        Whether the recognizer is now adapted to this person.
+    """
+    from dialog.grammar import tokenize
+
+    channel.prompt(f"Before we start, please read {len(prompts)} sentences after me.")
+    heard: list[tuple[np.ndarray, Sequence[str]]] = []
+    for text in prompts:
+        channel.prompt(f"Please say: {text}.")
+        got = channel.record(timeout_s)
+        if not isinstance(got, list):
+            log.warning(
+                "enrolment stopped after %d of %d prompts: no answer", len(heard), len(prompts)
+            )
+            return False
+        samples = np.frombuffer(b"".join(got), dtype=np.int16)
+        channel.out.write(f"user: ({len(samples) / SAMPLE_RATE_HZ:.1f} s read)\n")
+        heard.append((samples, tokenize(text)))
+    adapted = channel.recognizer.enrol(heard)
+    if not adapted:
+        log.warning("enrolment gave no speaker adaptation; going on with the plain model")
+    channel.prompt("Thank you.")
+    return adapted
 
 
 class ThreadedRunner:

@@ -131,6 +131,8 @@ def run(args: argparse.Namespace) -> int:
     from perception.ranker import load_default
     from perception.segment import segment_frame
 
+    if args.enrol and not (args.voice or args.audio_in or args.speech_out is not None):
+        raise InputError("--enrol adapts the speech recognizer: use it with --voice or --audio-in")
     frame = load_frame(args.input, Intrinsics.parse(args.intrinsics) if args.intrinsics else None)
     t0 = time.perf_counter()
     seg = segment_frame(frame)
@@ -139,12 +141,13 @@ def run(args: argparse.Namespace) -> int:
         return _empty_table(args, frame, seg, seconds)
     analysis = SceneAnalysis(seg, load_default().rank)
     speech = None
+    adapted = False
     if args.audio_in or args.speech_out is not None:
         args.voice = True
     if args.voice:
-        from dialog.recognizer import SpeechRecognizer
+        from dialog.recognizer import SpeechConfig, SpeechRecognizer
 
-        speech = SpeechRecognizer()
+        speech = SpeechRecognizer(config=SpeechConfig(mllr=args.enrol))
     session = DialogSession(speech=speech)
     log_fh = open(args.log, "w", encoding="utf-8") if args.log else None  # noqa: SIM115
     if log_fh is not None:
@@ -155,6 +158,11 @@ def run(args: argparse.Namespace) -> int:
         if args.voice:
             assert speech is not None
             channel: Any = _voice_channel(args, speech)
+            if args.enrol:
+                from dialog.adapt import ENROL_PROMPTS
+                from dialog.runner import enrol_speaker
+
+                adapted = enrol_speaker(channel, ENROL_PROMPTS, args.timeout)
         else:
             delay = args.word_delay if args.word_delay is not None else (0.06 if tty else 0.0)
             channel = TextChannel(sys.stdout, LineSource(sys.stdin), word_delay_s=delay)
@@ -175,6 +183,8 @@ def run(args: argparse.Namespace) -> int:
             "turns": result.turns if result is not None else None,
             "operations": [op.kind for op in analysis.operations],
         }
+        if args.voice:
+            info["dialog"]["speaker_adapted"] = adapted
         (out / "segments.json").write_text(json.dumps(info, indent=2) + "\n")
         cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels))
     assert result is not None
@@ -271,6 +281,13 @@ def register(sub: Any) -> None:
         type=Path,
         metavar="DIR",
         help="write the robot's speech as WAV files here instead of playing it",
+    )
+    p.add_argument(
+        "--enrol",
+        action="store_true",
+        help="with --voice: the person first reads 3 prompted sentences, and the recognizer "
+        "adapts to their voice (MLLR; needs the Debian packages sphinxtrain, sphinxbase-utils, "
+        "pocketsphinx; with --audio-in the first 3 recordings are the readings)",
     )
     p.add_argument("--log", type=Path, help="write every act as JSON lines to this file")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for an answer")

@@ -14,9 +14,14 @@ import pytest
 
 from behaviours.cli import main
 from bus.errors import InputError
+from dialog.adapt import missing_tools
 from dialog.speech import Voice, espeak_available, synthesize
 
 needs_espeak = pytest.mark.skipif(not espeak_available(), reason="espeak-ng not installed")
+needs_sphinxtrain = pytest.mark.skipif(
+    bool(missing_tools()),
+    reason="sphinxtrain / sphinxbase-utils / pocketsphinx (Debian) not installed",
+)
 
 
 def _answers(tmp: Path, texts: list[str]) -> list[Path]:
@@ -68,6 +73,56 @@ def test_a_recorded_barge_in_cuts_the_robot_off(data_root: Path, tmp_path: Path)
     first = entries[0]
     assert first["speaker"] == "robot" and first["text"].endswith("…")  # cut off
     assert entries[1]["speaker"] == "user" and entries[1]["act"] == "AssertScene"
+
+
+@needs_espeak
+@needs_sphinxtrain
+@pytest.mark.slow
+def test_ask_enrols_the_speaker_from_the_first_recordings(data_root: Path, tmp_path: Path) -> None:
+    from dialog.adapt import ENROL_PROMPTS
+
+    frame = _frame(data_root)
+    answers = ["no there are three objects", "yes", "yes", "yes", "yes"]
+    wavs = _answers(tmp_path, [*ENROL_PROMPTS, *answers])
+    log = tmp_path / "ask.jsonl"
+    argv = ["ask", str(frame), "--out", str(tmp_path / "out"), "--log", str(log), "--enrol"]
+    assert main([*argv, "--audio-in", *map(str, wavs)]) == 0
+    info = json.loads((tmp_path / "out" / "segments.json").read_text())
+    assert info["dialog"]["speaker_adapted"] is True
+    assert info["dialog"]["confirmed"] is True
+    entries = [json.loads(line) for line in log.read_text().splitlines()]
+    user = [e for e in entries if e["speaker"] == "user"]
+    # the readings are not dialog turns: the first turn is the first answer
+    assert user[0]["act"] == "AssertScene" and user[0]["args"] == {"nobjects": 3}
+
+
+@needs_espeak
+def test_enrolment_stops_on_silence_and_the_session_goes_on_unadapted() -> None:
+    import io
+
+    from dialog.recognizer import SpeechConfig, SpeechRecognizer
+    from dialog.recorded import AudioClock, FileSpeechOutput, RecordedMicrophone
+    from dialog.runner import VoiceChannel, enrol_speaker
+
+    clock = AudioClock()
+    out = FileSpeechOutput(clock)
+    mic = RecordedMicrophone([], clock, out)
+    rec = SpeechRecognizer(config=SpeechConfig(mllr=True))
+    printed = io.StringIO()
+    channel = VoiceChannel(out, mic, rec, printed)
+    assert enrol_speaker(channel, ("the red one", "yes"), timeout_s=1.0) is False
+    assert rec.mllr_path is None
+    assert "robot: Please say: the red one." in printed.getvalue()
+    assert "yes" not in printed.getvalue()  # stopped at the first prompt
+
+
+def test_enrol_without_a_voice_is_refused(
+    data_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    frame = _frame(data_root)
+    assert main(["ask", str(frame), "--out", str(tmp_path / "out"), "--enrol"]) != 0
+    assert "--enrol" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # refused before anything was done
 
 
 @needs_espeak
