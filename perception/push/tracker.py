@@ -103,6 +103,9 @@ class TrackerConfig:
         occupant_share: while following an object, the before-frame points where its result
             lies that were not its own compete for the place when they are at least this
             share of it (:meth:`PushTracker._occupant`).
+        tracking_rivals: while following an object, up to this many x-means clusters of the
+            changed points away from it are relocalised too, as rivals for its place
+            (:meth:`PushTracker._moved_elsewhere`; 0: none).
         seed: random seed.
     """
 
@@ -133,6 +136,7 @@ class TrackerConfig:
     contest_score_ratio: float = 2.0
     moved_better: float = 0.6
     occupant_share: float = 0.3
+    tracking_rivals: int = 2
     seed: int = 0
 
 
@@ -331,9 +335,14 @@ class PushTracker:
         focus = pushed_id if pushed_id is not None else (self._tracked[0].id if tracking else None)
         if cfg.exclusive and focus is not None:
             ts = time.perf_counter()
-            if tracking:  # no other hypotheses are analysed: what was where it went?
-                occ = self._occupant(outcomes, focus, before, above_b)
-                if occ is not None:
+            if tracking:  # no other hypotheses are analysed: what was where it went, and
+                # what else moved?
+                rivals = [self._occupant(outcomes, focus, before, above_b)]
+                if cfg.tracking_rivals > 0:
+                    rivals += self._moved_elsewhere(before, change, above_b)
+                for occ in rivals:
+                    if occ is None:
+                        continue
                     reloc = relocalise(
                         occ.points_world,
                         occ.chroma,
@@ -757,6 +766,34 @@ class PushTracker:
             outcomes[pi] = p_new
         elif np.isfinite(keep):
             outcomes[rival] = o_new
+
+    def _moved_elsewhere(
+        self, before: OrganisedCloud, change: ChangeResult, above_b: np.ndarray
+    ) -> list[Hypothesis]:
+        """While following an object: x-means clusters of the changed points before the push
+        away from it (other objects the push moved), the ``tracking_rivals`` largest."""
+        cfg = self.config
+        t = self._tracked[0]
+        mask = change.changed_before & above_b
+        mask[t.pixel_index] = False
+        pool = np.flatnonzero(mask)
+        if len(pool) < max(2 * cfg.xmeans_k[0], cfg.verify.min_points):
+            return []
+        pts = before.points_world[pool]
+        d, _ = cKDTree(t.points_world).query(pts, distance_upper_bound=cfg.verify.extend_step_m)
+        pool = pool[~np.isfinite(d)]
+        if len(pool) < max(2 * cfg.xmeans_k[0], cfg.verify.min_points):
+            return []
+        labels = xmeans(before.points_world[pool], cfg.xmeans_k[0], cfg.xmeans_k[1], seed=cfg.seed)
+        out = []
+        for lab in np.unique(labels):
+            pix = pool[labels == lab]
+            if len(pix) >= cfg.verify.min_points and _width_m(before.points_world[pix]) >= (
+                cfg.min_width_m
+            ):
+                out.append(hypothesis_from_pixels(before, pix, "rival", self._new_id()))
+        out.sort(key=len, reverse=True)
+        return out[: cfg.tracking_rivals]
 
     def _occupant(
         self,

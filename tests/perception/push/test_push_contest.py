@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 
+from perception.push.change import detect_change
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.hypotheses import hypothesis_from_pixels
 from perception.push.synthetic import SyntheticBox, render
@@ -110,3 +111,22 @@ def test_what_stood_where_the_followed_object_landed_is_its_occupant() -> None:
     table = np.flatnonzero(cloud.valid & ~above)[: len(own)]
     back = hypothesis_from_pixels(cloud, np.concatenate([own.pixel_index, table]), "test", 1)
     assert tracker._occupant([_landed(own, back)], 1, cloud, above) is None
+
+
+def test_while_following_an_object_what_else_moved_becomes_a_rival() -> None:
+    a = SyntheticBox((0.0, 0.0), (0.05, 0.05, 0.06), 0.0, (200, 40, 40), striped=True)
+    other = SyntheticBox((0.1, 0.08), (0.05, 0.05, 0.06), 0.0, (40, 60, 200))
+    before = render([a, other, ps.GREEN], ps.W, ps.H)
+    after = render([a.moved(0.1, 0.0, 0.0), other.moved(0.04, 0.03, 0.0), ps.GREEN], ps.W, ps.H)
+    cb, ca = organise(before), organise(after)
+    plane = fit_support_plane(cb)
+    above = cb.valid & (np.nan_to_num(cb.points_world @ plane[:3] + plane[3]) > 0.008)
+    lab = ps.lab(before).reshape(-1)
+    tracker = PushTracker()
+    tracker._tracked = [
+        hypothesis_from_pixels(cb, np.flatnonzero((lab == 1) & cb.valid), "test", 1)
+    ]
+    rivals = tracker._moved_elsewhere(cb, detect_change(cb, ca), above)
+    assert 1 <= len(rivals) <= tracker.config.tracking_rivals
+    for r in rivals:  # on the other box that moved, none on the followed one
+        assert (lab[r.pixel_index] == 2).mean() > 0.9
