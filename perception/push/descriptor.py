@@ -5,7 +5,9 @@ pixel gets a receptive-field vector — normalised colour, first derivative (gra
 magnitude) and second derivative (Laplacian) of the intensity — which is quantised against
 cluster centres learned on the object; the histogram counts pairs of quantised pixels a few
 pixels apart. Recognition scans windows of the object's size, keeps those whose histogram
-intersection with the model is high, and confirms a window by colour ICP of the learned
+intersection with the model is high — and, after them, windows on depth-continuous regions
+of the object's colours (its chromaticity histogram back-projected), where the scan's windows
+missed a partly hidden or turned object — and confirms a window by colour ICP of the learned
 RGB-D points (accepted when the mean position + colour distance is below a threshold — the
 paper's 1 cm; 5.5 mm on the twin's clean depth, 7 mm when few learned points lie in front of
 the surface the camera saw — colour weighted as in relocalisation).
@@ -88,6 +90,11 @@ class DescriptorConfig:
             rejects a match inside a larger blob of the same colour.
         colour_candidates: besides the descriptor's windows, this many windows centred on
             regions of the object's colours are confirmed (see :func:`colour_regions`).
+        colour_first: the colour regions' windows are ranked with the descriptor's by histogram
+            intersection (and suppress descriptor windows they overlap) instead of being tried
+            after them. Measured on the cached bench_recognition frames: false positives with
+            ground-truth masks 0.035 -> 0.028, but with the tracked masks two occluded objects
+            fitted onto a same-coloured cube found first (occluded 0.644 -> 0.610).
         colour_bins: bins per axis of the (r, g) chromaticity histogram back-projected.
         colour_mass: the object's colours are the most frequent bins holding this share of
             its learned points (the rest: stray pixels of a mask off the object).
@@ -119,6 +126,7 @@ class DescriptorConfig:
     box_margin_m: float = 0.015
     max_outside: float = 0.04
     colour_candidates: int = 3
+    colour_first: bool = False
     colour_bins: int = 16
     colour_mass: float = 0.9
     region_min_share: float = 0.2
@@ -582,13 +590,16 @@ def _scan(
         if inter[j] < cfg.min_intersection or len(scanned) >= cfg.max_candidates:
             break
         r, c = int(R[j]), int(C[j])
-        if near(r, c, scanned) or near(r, c, colour):
+        if near(r, c, scanned) or (cfg.colour_first and near(r, c, colour)):
             continue  # non-maximum suppression; a colour region's window covers it
         win = np.zeros((h, w), dtype=bool)
         win[r : r + wh, c : c + ww] = True
         pix = np.flatnonzero(win.reshape(-1) & of_object)
         scanned.append(Candidate((r, c, wh, ww), float(inter[j]), pix, "descriptor"))
-    merged = sorted(colour + scanned, key=lambda x: -x.intersection)
+    if cfg.colour_first:
+        merged = sorted(colour + scanned, key=lambda x: -x.intersection)
+    else:
+        merged = scanned + colour
     return _Scan(merged, best, usable_flat, (wh, ww))
 
 
@@ -612,8 +623,8 @@ def recognise(
     """Look for a learned object in a frame.
 
     Windows of the learned object's image size are ranked by the histogram intersection of
-    their RFCH with the model's; the best (non-overlapping) ones and those centred on
-    regions of the object's colours (:func:`colour_regions`) are candidates
+    their RFCH with the model's; the best (non-overlapping) ones and, after them, those
+    centred on regions of the object's colours (:func:`colour_regions`) are candidates
     (:func:`candidate_windows`). In each the learned points are registered by colour ICP
     from several turns, each result is refined on its inliers and measured by
     :func:`check_match`; the first that passes :func:`accepted` is the object.
