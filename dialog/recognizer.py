@@ -208,6 +208,18 @@ class SpeechConfig:
     mllr_max_utterances: int = 3
     mllr_wait: bool = True
 
+    @classmethod
+    def enrolled(cls) -> SpeechConfig:
+        """For a person who reads the enrolment prompts first (``interseg ask --enrol``).
+
+        MLLR on, and the whole grammar decoded again when the state grammar's path score
+        per frame is below -32, without fillers. ``bench/bench_dialog.py --speech-only
+        --mllr-enrol --choose-full --no-filler --choose-gate -32`` (2026-12-14): sentence
+        accuracy tuning 96.2 %, held-out 96.9 %, new held-out 84.0 %, unexpected 75.0 %
+        (enrolment alone: 96.2 / 96.9 / 77.0 / 39.3 %), median CPU RTF 0.030-0.059.
+        """
+        return cls(mllr=True, choose_full=True, choose_gate=-32.0, fsgusefiller=False)
+
 
 _FRAME_SAMPLES = SAMPLE_RATE_HZ // 100  # 10 ms
 

@@ -147,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     if args.voice:
         from dialog.recognizer import SpeechConfig, SpeechRecognizer
 
-        speech = SpeechRecognizer(config=SpeechConfig(mllr=args.enrol))
+        speech = SpeechRecognizer(config=SpeechConfig.enrolled() if args.enrol else None)
     session = DialogSession(speech=speech)
     log_fh = open(args.log, "w", encoding="utf-8") if args.log else None  # noqa: SIM115
     if log_fh is not None:
@@ -287,7 +287,8 @@ def register(sub: Any) -> None:
         action="store_true",
         help="with --voice: the person first reads 3 prompted sentences, and the recognizer "
         "adapts to their voice (MLLR; needs the Debian packages sphinxtrain, sphinxbase-utils, "
-        "pocketsphinx; with --audio-in the first 3 recordings are the readings)",
+        "pocketsphinx; with --audio-in the first 3 recordings are the readings); an answer "
+        "the dialog did not expect is then also decoded against the whole grammar",
     )
     p.add_argument("--log", type=Path, help="write every act as JSON lines to this file")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for an answer")
