@@ -301,27 +301,12 @@ class PushTracker:
         split = False
         while queue:
             hyp = queue.pop(0)
-            ts = time.perf_counter()
-            reloc = relocalise(
-                hyp.points_world,
-                hyp.chroma,
-                full_tree,
-                search_tree,
-                regions + self._colour_regions(hyp, after, pool),
-                up,
-                cfg.icp,
-                cfg.seed,
-                view=after,
-            )
-            tv = time.perf_counter()
-            t_rel += tv - ts
-            outcome = self._verify(
-                hyp, reloc.result.T, after, full_tree, valid_a, change, pool, before_tree, before
-            )
-            outcome.relocalisation_start = reloc.start
-            outcome.before = hyp
-            outcome.seconds = time.perf_counter() - ts
-            t_ver += time.perf_counter() - tv
+            outcome, reloc_s = self._relocalise_and_verify(
+                hyp, after, full_tree, search_tree, regions, up, valid_a, change, pool,
+                before_tree, before,
+            )  # fmt: skip
+            t_rel += reloc_s
+            t_ver += outcome.seconds - reloc_s
             outcomes.append(outcome)
             if tracking and not split and hyp is self._tracked[0] and not outcome.accepted:
                 # the followed hypothesis no longer moves as one: it held two objects that
@@ -343,30 +328,10 @@ class PushTracker:
                 for occ in rivals:
                     if occ is None:
                         continue
-                    reloc = relocalise(
-                        occ.points_world,
-                        occ.chroma,
-                        full_tree,
-                        search_tree,
-                        regions + self._colour_regions(occ, after, pool),
-                        up,
-                        cfg.icp,
-                        cfg.seed,
-                        view=after,
-                    )
-                    o = self._verify(
-                        occ,
-                        reloc.result.T,
-                        after,
-                        full_tree,
-                        valid_a,
-                        change,
-                        pool,
-                        before_tree,
-                        before,
-                    )
-                    o.relocalisation_start = reloc.start
-                    o.before = occ
+                    o, _ = self._relocalise_and_verify(
+                        occ, after, full_tree, search_tree, regions, up, valid_a, change,
+                        pool, before_tree, before,
+                    )  # fmt: skip
                     outcomes.append(o)
             self._resolve_contest(
                 outcomes,
@@ -596,6 +561,45 @@ class PushTracker:
             parts.append((dist, pts, after.chroma[part]))
         parts.sort(key=lambda p: p[0])
         return [(p, c) for _, p, c in parts[:n]]
+
+    def _relocalise_and_verify(
+        self,
+        hyp: Hypothesis,
+        after: OrganisedCloud,
+        full_tree: ColourTree,
+        search_tree: ColourTree,
+        regions: list[tuple[np.ndarray, np.ndarray]],
+        up: np.ndarray,
+        valid: np.ndarray,
+        change: ChangeResult,
+        pool: np.ndarray,
+        before_tree: ColourTree | None,
+        before: OrganisedCloud | None,
+    ) -> tuple[HypothesisOutcome, float]:
+        """Relocalise ``hyp`` in the after view (changed regions and regions of its colours
+        as starts), then verify it; returns the outcome (with its start, the hypothesis
+        and the seconds of both) and the seconds the relocalisation took."""
+        cfg = self.config
+        ts = time.perf_counter()
+        reloc = relocalise(
+            hyp.points_world,
+            hyp.chroma,
+            full_tree,
+            search_tree,
+            regions + self._colour_regions(hyp, after, pool),
+            up,
+            cfg.icp,
+            cfg.seed,
+            view=after,
+        )
+        reloc_s = time.perf_counter() - ts
+        outcome = self._verify(
+            hyp, reloc.result.T, after, full_tree, valid, change, pool, before_tree, before
+        )
+        outcome.relocalisation_start = reloc.start
+        outcome.before = hyp
+        outcome.seconds = time.perf_counter() - ts
+        return outcome, reloc_s
 
     def _verify(
         self,
@@ -856,22 +860,11 @@ class PushTracker:
         search_r = ColourTree(after.points_world[keep_s], after.chroma[keep_s], w)
         pool_r = pool.copy()
         pool_r[gone] = False
-        reloc = relocalise(
-            hyp.points_world,
-            hyp.chroma,
-            full_r,
-            search_r,
-            regions + self._colour_regions(hyp, after, pool_r),
-            up,
-            cfg.icp,
-            cfg.seed,
-            view=after,
-        )
-        new = self._verify(
-            hyp, reloc.result.T, after, full_r, keep_v, change, pool_r, before_tree, before
-        )
-        new.relocalisation_start = "elsewhere/" + reloc.start
-        new.before = hyp
+        new, _ = self._relocalise_and_verify(
+            hyp, after, full_r, search_r, regions, up, keep_v, change, pool_r, before_tree,
+            before,
+        )  # fmt: skip
+        new.relocalisation_start = "elsewhere/" + new.relocalisation_start
         new.seconds = time.perf_counter() - ts
         return new
 
