@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -159,6 +159,37 @@ class SearchContext:
     up: np.ndarray
 
 
+@dataclass(frozen=True)
+class _Search:
+    """The after-push view one hypothesis is relocalised and verified in.
+
+    Attributes:
+        after: the cloud after the push.
+        full_tree: colour KD-tree over the ``valid`` points.
+        search_tree: colour KD-tree over the ``search_idx`` points.
+        regions: seed regions of the multi-start search.
+        up: (3,) table normal.
+        valid: flat indices of the after points a match may land on.
+        search_idx: flat indices of the changed (dilated) after points.
+        change: the change detection of this push.
+        pool: (N,) bool, changed after points above the table a result may grow into.
+        before_tree: colour KD-tree over the valid before points (consistent extension).
+        before: the cloud before the push.
+    """
+
+    after: OrganisedCloud
+    full_tree: ColourTree
+    search_tree: ColourTree
+    regions: list[tuple[np.ndarray, np.ndarray]]
+    up: np.ndarray
+    valid: np.ndarray
+    search_idx: np.ndarray
+    change: ChangeResult
+    pool: np.ndarray
+    before_tree: ColourTree | None
+    before: OrganisedCloud
+
+
 class PushTracker:
     """Segment unknown objects by pushing them (Schiebener et al., §III–IV).
 
@@ -295,16 +326,17 @@ class PushTracker:
 
         outcomes: list[HypothesisOutcome] = []
         pool = change.changed_after & above_a
+        search = _Search(
+            after, full_tree, search_tree, regions, up, valid_a, search_idx, change, pool,
+            before_tree, before,
+        )  # fmt: skip
         t_rel = 0.0
         t_ver = 0.0
         queue = list(candidates)
         split = False
         while queue:
             hyp = queue.pop(0)
-            outcome, reloc_s = self._relocalise_and_verify(
-                hyp, after, full_tree, search_tree, regions, up, valid_a, change, pool,
-                before_tree, before,
-            )  # fmt: skip
+            outcome, reloc_s = self._relocalise_and_verify(hyp, search)
             t_rel += reloc_s
             t_ver += outcome.seconds - reloc_s
             outcomes.append(outcome)
@@ -328,24 +360,9 @@ class PushTracker:
                 for occ in rivals:
                     if occ is None:
                         continue
-                    o, _ = self._relocalise_and_verify(
-                        occ, after, full_tree, search_tree, regions, up, valid_a, change,
-                        pool, before_tree, before,
-                    )  # fmt: skip
+                    o, _ = self._relocalise_and_verify(occ, search)
                     outcomes.append(o)
-            self._resolve_contest(
-                outcomes,
-                focus,
-                after,
-                valid_a,
-                search_idx,
-                regions,
-                up,
-                change,
-                pool,
-                before_tree,
-                before,
-            )
+            self._resolve_contest(outcomes, focus, search)
             timings["contest"] = time.perf_counter() - ts
 
         if pushed_id is None and tracking:
@@ -563,18 +580,7 @@ class PushTracker:
         return [(p, c) for _, p, c in parts[:n]]
 
     def _relocalise_and_verify(
-        self,
-        hyp: Hypothesis,
-        after: OrganisedCloud,
-        full_tree: ColourTree,
-        search_tree: ColourTree,
-        regions: list[tuple[np.ndarray, np.ndarray]],
-        up: np.ndarray,
-        valid: np.ndarray,
-        change: ChangeResult,
-        pool: np.ndarray,
-        before_tree: ColourTree | None,
-        before: OrganisedCloud | None,
+        self, hyp: Hypothesis, s: _Search
     ) -> tuple[HypothesisOutcome, float]:
         """Relocalise ``hyp`` in the after view (changed regions and regions of its colours
         as starts), then verify it; returns the outcome (with its start, the hypothesis
@@ -584,18 +590,19 @@ class PushTracker:
         reloc = relocalise(
             hyp.points_world,
             hyp.chroma,
-            full_tree,
-            search_tree,
-            regions + self._colour_regions(hyp, after, pool),
-            up,
+            s.full_tree,
+            s.search_tree,
+            s.regions + self._colour_regions(hyp, s.after, s.pool),
+            s.up,
             cfg.icp,
             cfg.seed,
-            view=after,
+            view=s.after,
         )
         reloc_s = time.perf_counter() - ts
         outcome = self._verify(
-            hyp, reloc.result.T, after, full_tree, valid, change, pool, before_tree, before
-        )
+            hyp, reloc.result.T, s.after, s.full_tree, s.valid, s.change, s.pool,
+            s.before_tree, s.before,
+        )  # fmt: skip
         outcome.relocalisation_start = reloc.start
         outcome.before = hyp
         outcome.seconds = time.perf_counter() - ts
@@ -682,18 +689,7 @@ class PushTracker:
         )
 
     def _resolve_contest(
-        self,
-        outcomes: list[HypothesisOutcome],
-        focus: int,
-        after: OrganisedCloud,
-        valid_a: np.ndarray,
-        search_idx: np.ndarray,
-        regions: list[tuple[np.ndarray, np.ndarray]],
-        up: np.ndarray,
-        change: ChangeResult,
-        pool: np.ndarray,
-        before_tree: ColourTree | None,
-        before: OrganisedCloud,
+        self, outcomes: list[HypothesisOutcome], focus: int, search: _Search
     ) -> None:
         """One place after the push for one place before it: settle the focus' place; in place.
 
@@ -746,9 +742,8 @@ class PushTracker:
             return
         o = outcomes[rival]
         assert o.result is not None
-        args = (after, valid_a, search_idx, regions, up, change, pool, before_tree, before)
-        p_new = self._elsewhere(p, o.result.pixel_index, *args)
-        o_new = self._elsewhere(o, p.result.pixel_index, *args)
+        p_new = self._elsewhere(p, o.result.pixel_index, search)
+        o_new = self._elsewhere(o, p.result.pixel_index, search)
 
         def far(x: HypothesisOutcome, was: HypothesisOutcome) -> float:
             # a new place must match well, or about as well as the contested one
@@ -835,35 +830,28 @@ class PushTracker:
         return hypothesis_from_pixels(before, pix, "occupant", self._new_id())
 
     def _elsewhere(
-        self,
-        outcome: HypothesisOutcome,
-        gone: np.ndarray,
-        after: OrganisedCloud,
-        valid_a: np.ndarray,
-        search_idx: np.ndarray,
-        regions: list[tuple[np.ndarray, np.ndarray]],
-        up: np.ndarray,
-        change: ChangeResult,
-        pool: np.ndarray,
-        before_tree: ColourTree | None,
-        before: OrganisedCloud,
+        self, outcome: HypothesisOutcome, gone: np.ndarray, s: _Search
     ) -> HypothesisOutcome:
         """The outcome's hypothesis relocalised and verified without the after pixels ``gone``."""
         cfg = self.config
         hyp = outcome.before
         assert hyp is not None
         ts = time.perf_counter()
-        keep_v = valid_a[~np.isin(valid_a, gone)]
-        keep_s = search_idx[~np.isin(search_idx, gone)]
+        keep_v = s.valid[~np.isin(s.valid, gone)]
+        keep_s = s.search_idx[~np.isin(s.search_idx, gone)]
         w = cfg.icp.colour_weight_m
-        full_r = ColourTree(after.points_world[keep_v], after.chroma[keep_v], w)
-        search_r = ColourTree(after.points_world[keep_s], after.chroma[keep_s], w)
-        pool_r = pool.copy()
+        pts, chroma = s.after.points_world, s.after.chroma
+        pool_r = s.pool.copy()
         pool_r[gone] = False
-        new, _ = self._relocalise_and_verify(
-            hyp, after, full_r, search_r, regions, up, keep_v, change, pool_r, before_tree,
-            before,
-        )  # fmt: skip
+        without = replace(
+            s,
+            full_tree=ColourTree(pts[keep_v], chroma[keep_v], w),
+            search_tree=ColourTree(pts[keep_s], chroma[keep_s], w),
+            valid=keep_v,
+            search_idx=keep_s,
+            pool=pool_r,
+        )
+        new, _ = self._relocalise_and_verify(hyp, without)
         new.relocalisation_start = "elsewhere/" + new.relocalisation_start
         new.seconds = time.perf_counter() - ts
         return new
