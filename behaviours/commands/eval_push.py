@@ -401,19 +401,37 @@ def table_one_scenes(scene: Any, i_obj: int) -> dict[str, Any]:
 
 
 def _recognition_trials(
-    ep: _Episode, scene: Any, i_obj: int, model: ObjectModel, after3: RgbdFrame | None
+    ep: _Episode,
+    scene: Any,
+    i_obj: int,
+    model: ObjectModel,
+    after3: RgbdFrame | None,
+    dump: Path | None = None,
 ) -> dict[str, bool]:
     """Table I for one learned object: the frame after the third push (similar view) and
     the test scenes of :func:`table_one_scenes`. A match on an identical copy counts (the
-    false-positive scene leaves the copies out)."""
+    false-positive scene leaves the copies out). With ``dump`` (a path stem) each test frame
+    is saved as ``<stem>_<condition>.npz`` with the labels that count (``copies``), so that
+    ``bench/bench_push_offline.py --recognition`` can replay Table I."""
     pinned = pin_colours(ep.twin, scene)
     me = pinned.objects[i_obj]
     copies = {j + 1 for j, o in enumerate(pinned.objects) if same_look(o, me)}
     out: dict[str, bool] = {}
-    if after3 is not None:
-        out["similar_view"] = _recognised(model, after3, copies)
-    for cond, test in table_one_scenes(pinned, i_obj).items():
-        out[cond] = _recognised(model, ep.reset(test), None if cond == "false_positive" else copies)
+    tests: list[tuple[str, Any]] = [("similar_view", after3)] if after3 is not None else []
+    tests += list(table_one_scenes(pinned, i_obj).items())
+    for cond, test in tests:
+        frame = after3 if cond == "similar_view" else ep.reset(test)
+        assert frame is not None
+        counted = None if cond == "false_positive" else copies
+        if dump is not None:
+            _save_frame(
+                dump.parent / f"{dump.name}_{cond}.npz",
+                frame,
+                -1,
+                ep.twin.object_pose(i_obj + 1) if counted is not None else np.eye(4),
+                copies=sorted(counted or ()),
+            )
+        out[cond] = _recognised(model, frame, counted)
     return out
 
 
@@ -565,7 +583,9 @@ def _trial(
         }
     )
     if model is not None:
-        rec = _recognition_trials(ep, scene, i_obj, model, after3)
+        rec = _recognition_trials(
+            ep, scene, i_obj, model, after3, None if args.dump is None else args.dump / stem
+        )
         for key, val in rec.items():
             rows["recognition"][key].append(val)
         rows["objects"][-1]["recognition"] = rec
@@ -574,19 +594,29 @@ def _trial(
             rows["recognition"][key].append(False)
 
 
-def _save_frame(path: Path, frame: RgbdFrame, pushed_id: int, T_world_obj: np.ndarray) -> None:
-    """The frame (with its labels and the object's pose) as ``.npz``, to replay offline."""
+def _save_frame(
+    path: Path,
+    frame: RgbdFrame,
+    pushed_id: int,
+    T_world_obj: np.ndarray,
+    copies: list[int] | None = None,
+) -> None:
+    """The frame (with its labels, the object's pose and, for a Table I frame, the labels a
+    recognition may land on: empty for the scene without the object) as ``.npz``, to replay
+    offline."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(
-        path,
-        rgb=frame.rgb,
-        depth=frame.depth,
-        K=frame.K,
-        T_world_cam=frame.T_world_cam,
-        labels=frame.labels if frame.labels is not None else np.zeros(0, np.int32),
-        pushed_id=np.int64(pushed_id),
-        T_world_obj=np.asarray(T_world_obj, dtype=np.float64),
-    )
+    arrays: dict[str, Any] = {
+        "rgb": frame.rgb,
+        "depth": frame.depth,
+        "K": frame.K,
+        "T_world_cam": frame.T_world_cam,
+        "labels": frame.labels if frame.labels is not None else np.zeros(0, np.int32),
+        "pushed_id": np.int64(pushed_id),
+        "T_world_obj": np.asarray(T_world_obj, dtype=np.float64),
+    }
+    if copies is not None:
+        arrays["copies"] = np.asarray(copies, dtype=np.int64)
+    np.savez_compressed(path, **arrays)
 
 
 def _dump(path: Path, frame: RgbdFrame, a: PushAnalysis, label: int) -> None:
