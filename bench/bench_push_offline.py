@@ -28,11 +28,18 @@ from typing import Any
 
 import numpy as np
 
-from behaviours.commands.eval_push import _tracked_outcome, ratio_fp, relocalisation_ok
+from behaviours.commands.eval_push import (
+    _recognised,
+    _tracked_outcome,
+    ratio_fp,
+    relocalisation_ok,
+)
+from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.push.cloud import organise
+from perception.push.descriptor import DescriptorConfig, ObjectModel, learn
 from perception.push.tracker import PushTracker, TrackerConfig
-from perception.push.types import Hypothesis
+from perception.push.types import Hypothesis, PushAnalysis
 
 STEM = re.compile(r"^(?P<index>\d+)_(?P<scene>.+)_obj(?P<label>\d+)$")
 
@@ -72,6 +79,22 @@ def choose(hyps: list[Hypothesis], labels: np.ndarray | None, label: int) -> int
     return max(scored, key=lambda s: s[0])[1] if scored else None
 
 
+def start(
+    p0: Path, label: int, config: TrackerConfig
+) -> tuple[PushTracker, int, RgbdFrame, np.ndarray | None]:
+    """A tracker on a trial's first frame, the id of the hypothesis to push, the frame and
+    the object's pose."""
+    frame, pushed_id, pose = load(p0)
+    tracker = PushTracker(config)
+    hyps = tracker.observe_before(frame)
+    # the hypothesis the evaluation would push with this code (the dumped id names one
+    # of the hypotheses of the code that made the dump)
+    chosen = choose(hyps, frame.labels, label)
+    if chosen is not None:
+        pushed_id = chosen
+    return tracker, pushed_id, frame, pose
+
+
 def replay(
     dump: Path, config: TrackerConfig, moved_json: dict[int, list[float]], verbose: bool
 ) -> list[dict[str, Any]]:
@@ -83,14 +106,7 @@ def replay(
         if m is None:
             continue
         index, label = int(m["index"]), int(m["label"])
-        frame, pushed_id, pose = load(p0)
-        tracker = PushTracker(config)
-        hyps = tracker.observe_before(frame)
-        # the hypothesis the evaluation would push with this code (the dumped id names one
-        # of the hypotheses of the code that made the dump)
-        chosen = choose(hyps, frame.labels, label)
-        if chosen is not None:
-            pushed_id = chosen
+        tracker, pushed_id, frame, pose = start(p0, label, config)
         before = frame
         k = 1
         while (pk := dump / f"{stem}_push{k}.npz").exists():
@@ -140,6 +156,151 @@ def replay(
     return rows
 
 
+#: Table I's conditions, in the eval's order (false positives: found at all, in the scene
+#: without the object).
+CONDITIONS = ("similar_view", "different_view", "occluded", "false_positive")
+
+
+def load_table_one(dump: Path, stem: str) -> dict[str, tuple[RgbdFrame, set[int] | None]]:
+    """A trial's dumped Table I frames with the labels a recognition may land on (None for
+    the scene without the object: anything found there counts); absent conditions left out."""
+    out: dict[str, tuple[RgbdFrame, set[int] | None]] = {}
+    for cond in CONDITIONS:
+        path = dump / f"{stem}_{cond}.npz"
+        if not path.exists():
+            continue
+        frame, _, _ = load(path)
+        z = np.load(path)
+        if "copies" not in z.files:
+            raise ValueError(f"{path}: no 'copies' (written by an older eval-push --dump)")
+        copies = {int(c) for c in z["copies"]}
+        out[cond] = (frame, None if cond == "false_positive" else copies)
+    return out
+
+
+def learned_model(
+    after: RgbdFrame, a: PushAnalysis, dconfig: DescriptorConfig
+) -> tuple[ObjectModel | None, str]:
+    """The model the eval learns after push 2 (None and why when there is none)."""
+    if a.segment_mask is None or not a.segment_mask.any():
+        return None, "no segmentation after push 2"
+    try:
+        return learn(organise(after), a.segment_mask, dconfig), ""
+    except InputError as exc:
+        return None, str(exc)
+
+
+def _why(ok: bool, cond: str, detail: dict[str, Any]) -> str:
+    rec = detail["recognition"]
+    c = rec.check
+    check = (
+        "no check"
+        if c is None
+        else f"vis {c.visible:.2f} d {c.score_m * 1000:.1f} mm in {c.inliers:.2f} "
+        f"viol {c.violations:.2f} out {c.outside:.2f}"
+    )
+    if not rec.found:
+        what = "not found"
+    elif cond == "false_positive":
+        what = "found (false positive)"
+    elif ok:
+        what = f"found on label {detail['landed']}"
+    else:
+        what = f"found on the wrong object (label {detail['landed']})"
+    return f"{what}; inter {rec.intersection:.2f}, {check}"
+
+
+def replay_recognition(
+    dump: Path,
+    config: TrackerConfig,
+    dconfig: DescriptorConfig,
+    verbose: bool,
+    eval_json: dict[str, Any] | None = None,
+) -> tuple[dict[str, list[bool]], int, list[tuple[str, str, bool, bool]]]:
+    """Table I of every object trial in ``dump``, as ``interseg eval push`` scores it.
+
+    The tracker is replayed up to push 2, a model learned from its segmentation and looked
+    for in the dumped Table I frames (scored by the eval's own ``_recognised``); a trial
+    without a model counts as a miss in the first three conditions. Returns the outcomes per
+    condition, the number of trials skipped (a model but no Table I frames: the eval had no
+    model) and, with the eval's JSON, ``(stem, condition, eval, replay)`` per outcome both
+    have."""
+    res: dict[str, list[bool]] = {c: [] for c in CONDITIONS}
+    skipped = 0
+    pairs: list[tuple[str, str, bool, bool]] = []
+    objects = eval_json["details"]["objects"] if eval_json is not None else []
+    for p0 in sorted(dump.glob("*_push0.npz")):
+        stem = p0.name[: -len("_push0.npz")]
+        m = STEM.match(stem)
+        if m is None:
+            continue
+        index, label = int(m["index"]), int(m["label"])
+        tracker, pushed_id, before, _ = start(p0, label, config)
+        a: PushAnalysis | None = None
+        after = before
+        for k in (1, 2):
+            pk = dump / f"{stem}_push{k}.npz"
+            if not pk.exists():
+                break
+            after, _, _ = load(pk)
+            a = tracker.observe_after(after, None if tracker.tracked else pushed_id)
+        if a is None:
+            continue
+        model, why_none = learned_model(after, a, dconfig)
+        assert after.labels is not None
+        seg = a.segment_mask if a.segment_mask is not None else np.zeros(1, bool)
+        ratio, fp = ratio_fp(seg, after.labels, label)
+        mask_note = f"push-2 mask ratio {ratio:.2f} fp {fp:.2f}"
+        tests = load_table_one(dump, stem)
+        ev = objects[index].get("recognition") if index < len(objects) else None
+        if model is None:
+            for cond in CONDITIONS[:3]:
+                res[cond].append(False)
+                if verbose:
+                    print(f"{stem} {cond:15s} miss: no model ({why_none}); {mask_note}")
+            if index < len(objects):  # the eval counts a trial without a model as missed
+                pairs += [
+                    (stem, c, bool(ev.get(c)) if ev else False, False) for c in CONDITIONS[:3]
+                ]
+            continue
+        if not tests:
+            skipped += 1
+            if verbose:
+                print(f"{stem} skipped: a model but no Table I frames; {mask_note}")
+            continue
+        for cond, (frame, labels) in tests.items():
+            detail: dict[str, Any] = {}
+            ok = _recognised(model, frame, labels, dconfig, detail)
+            res[cond].append(ok)
+            if ev is not None and cond in ev:
+                pairs.append((stem, cond, bool(ev[cond]), ok))
+            if verbose:
+                mark = "miss" if ok == (cond == "false_positive") else "ok  "
+                print(f"{stem} {cond:15s} {mark}: {_why(ok, cond, detail)}; {mask_note}")
+    return res, skipped, pairs
+
+
+def summarise_recognition(
+    res: dict[str, list[bool]], skipped: int, pairs: list[tuple[str, str, bool, bool]]
+) -> None:
+    """Print Table I (and the agreement with the eval's own outcomes)."""
+    print(
+        "Table I: "
+        + ", ".join(f"{c} {np.mean(v) if v else 0.0:.3f} (n={len(v)})" for c, v in res.items())
+    )
+    print(f"skipped {skipped} trial(s) with a model but no Table I frames (the eval had none)")
+    if pairs:
+        agree = sum(e == r for _, _, e, r in pairs)
+        print(f"agreement with the eval's outcomes: {agree} of {len(pairs)}")
+        for stem, cond, e, r in pairs:
+            if e != r:
+                print(f"  {stem} {cond}: eval {e}, replay {r}")
+        for cond in CONDITIONS:
+            ev = [e for _, c, e, _ in pairs if c == cond]
+            if ev:
+                print(f"  eval {cond} on these: {np.mean(ev):.3f} (n={len(ev)})")
+
+
 def summarise(rows: list[dict[str, Any]], moved_m: float) -> None:
     """Print the figures."""
     n_push = max((r["push"] for r in rows), default=0)
@@ -186,6 +347,18 @@ def moved_from_json(path: Path | None) -> dict[int, list[float]]:
     }
 
 
+def configure_descriptor(settings: list[str]) -> DescriptorConfig:
+    """A descriptor config with ``field=value`` overrides (``accept_distance_m=0.006``)."""
+    cfg = DescriptorConfig()
+    for item in settings:
+        name, _, text = item.partition("=")
+        value: Any = json.loads(text.lower() if text.lower() in ("true", "false") else text)
+        if isinstance(getattr(cfg, name), tuple):
+            value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+        cfg = dataclasses.replace(cfg, **{name: value})
+    return cfg
+
+
 def configure(settings: list[str]) -> TrackerConfig:
     """A tracker config with ``section.field=value`` overrides (``verify.max_jump_m=0.008``)."""
     cfg = TrackerConfig()
@@ -212,12 +385,39 @@ def main() -> None:
     ap.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter"
     )
+    ap.add_argument(
+        "--recognition",
+        action="store_true",
+        help="Table I instead: learn after push 2, recognise in the dumped Table I frames",
+    )
+    ap.add_argument(
+        "--dset",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a descriptor parameter (with --recognition)",
+    )
     args = ap.parse_args()
     if args.json and len(args.json) != len(args.dump):
         ap.error("give one --json file per dump folder")
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     config = configure(args.set)
+    if args.recognition:
+        dconfig = configure_descriptor(args.dset)
+        res: dict[str, list[bool]] = {c: [] for c in CONDITIONS}
+        skipped = 0
+        pairs: list[tuple[str, str, bool, bool]] = []
+        for i, d in enumerate(args.dump):
+            ej = json.loads(args.json[i].read_text()) if args.json else None
+            r, s, p = replay_recognition(d, config, dconfig, args.verbose, ej)
+            for c in CONDITIONS:
+                res[c] += r[c]
+            skipped += s
+            pairs += p
+        summarise_recognition(res, skipped, pairs)
+        print(f"replay took {time.perf_counter() - t0:.0f} s")
+        return
     for i, d in enumerate(args.dump):
         rows += replay(
             d, config, moved_from_json(args.json[i] if args.json else None), args.verbose

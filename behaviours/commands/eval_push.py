@@ -46,7 +46,7 @@ from manipulation.planner import (
 )
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import initial_poses, relocalise_open3d, transform
-from perception.push.descriptor import ObjectModel, learn, recognise
+from perception.push.descriptor import DescriptorConfig, ObjectModel, learn, recognise
 from perception.push.tracker import PushTracker
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
@@ -328,11 +328,22 @@ def _jitter(scene: Any, trial: int) -> Any:
     return dataclasses.replace(scene, objects=objs)
 
 
-def _recognised(model: ObjectModel, frame: RgbdFrame, labels: set[int] | None) -> bool:
+def _recognised(
+    model: ObjectModel,
+    frame: RgbdFrame,
+    labels: set[int] | None,
+    config: DescriptorConfig | None = None,
+    detail: dict[str, Any] | None = None,
+) -> bool:
     """Recognition in a frame; with labels (the object and its identical copies, which
-    recognition cannot tell apart) it must land on one of them."""
+    recognition cannot tell apart) it must land on one of them: more than half of the
+    learned points, moved by the found motion, on its pixels. ``detail`` (when given)
+    receives the ``recognition`` and the label most moved points landed on (``landed``:
+    -1 for none or no majority; None when not found or not scored)."""
     cloud = organise(frame)
-    rec = recognise(model, cloud, fit_support_plane(cloud))
+    rec = recognise(model, cloud, fit_support_plane(cloud), config)
+    if detail is not None:
+        detail.update(recognition=rec, landed=None)
     if not rec.found:
         return False
     if labels is None or frame.labels is None:
@@ -340,9 +351,14 @@ def _recognised(model: ObjectModel, frame: RgbdFrame, labels: set[int] | None) -
     idx, inside = cloud.project(transform(rec.T, model.points_world))
     on = frame.labels.reshape(-1)[idx[inside]]
     if not len(on):
+        if detail is not None:
+            detail["landed"] = -1
         return False
     vals, counts = np.unique(on, return_counts=True)
-    return bool(counts.max() > 0.5 * len(on) and int(vals[np.argmax(counts)]) in labels)
+    major = counts.max() > 0.5 * len(on)
+    if detail is not None:
+        detail["landed"] = int(vals[np.argmax(counts)]) if major else -1
+    return bool(major and int(vals[np.argmax(counts)]) in labels)
 
 
 def pin_colours(twin: Any, scene: Any) -> Any:
