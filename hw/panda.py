@@ -82,7 +82,7 @@ def slerp(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
         b, dot = -b, -dot
     if dot > 0.9995:
         out = a + t * (b - a)
-        return out / np.linalg.norm(out)
+        return np.asarray(out / np.linalg.norm(out))
     theta = math.acos(dot)
     out = (math.sin((1 - t) * theta) * a + math.sin(t * theta) * b) / math.sin(theta)
     return out / np.linalg.norm(out)

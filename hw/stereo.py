@@ -232,7 +232,7 @@ class StereoMatcher:
         bad = ~np.isfinite(depth) | (depth < self.config.min_depth_m)
         bad |= depth > self.config.max_depth_m
         depth[bad] = 0.0
-        return depth.astype(np.float32)
+        return np.asarray(depth, dtype=np.float32)
 
 
 def _to_gray(img: np.ndarray) -> np.ndarray:

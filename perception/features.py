@@ -166,7 +166,7 @@ def _voxel_counts(coords: np.ndarray, origin: np.ndarray, size_m: float) -> np.n
 
 
 def _n_cells(extent: np.ndarray, size_m: float) -> np.ndarray:
-    return np.maximum(np.floor(extent / size_m).astype(np.int64) + 1, 1)
+    return np.asarray(np.maximum(np.floor(extent / size_m).astype(np.int64) + 1, 1))
 
 
 def entropy_features(

@@ -80,7 +80,7 @@ def _f(p: float, r: float) -> float:
 
 def _tie_break(f: np.ndarray, support: np.ndarray) -> np.ndarray:
     """Matching weights: F, ties broken by the larger shared support (ids never matter)."""
-    return f + 1e-6 * support / max(float(support.max(initial=0.0)), 1.0)
+    return np.asarray(f + 1e-6 * support / max(float(support.max(initial=0.0)), 1.0))
 
 
 def contingency(pred: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
