@@ -290,36 +290,21 @@ def rank_call(cfg: AppConfig) -> Call:
 
 
 def free_destination(
-    st: SceneState,
-    target: int,
-    distance_m: float,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    n: int = 24,
-    avoid_world: np.ndarray | None = None,
-    avoid_within_rad: float = np.pi / 3,
+    st: SceneState, target: int, distance_m: float, lo: np.ndarray, hi: np.ndarray, n: int = 24
 ) -> np.ndarray | None:
     """Where to push ``target`` so it ends up away from the other segments.
 
     Candidates lie ``distance_m`` from the target's centroid (``n`` directions on the table,
     inside the workspace ``lo``…``hi`` with a margin); each is scored by how close the other
     segments come to the straight path of the push (centroid distance minus half their
-    footprint); the best-scored one wins. With ``avoid_world`` (a push direction that met
-    something) directions within ``avoid_within_rad`` of it are left out, and among equally
-    free ones the one turned farthest from it wins (so also without other segments).
+    footprint); the best-scored one wins.
 
     Returns:
-        (3,) float64 world point, or ``None`` when there is no other segment (and nothing to
-        avoid) or no candidate.
+        (3,) float64 world point, or ``None`` when there is no other segment or no candidate.
     """
     seg = {s.id: s for s in st.segments}
-    if target not in seg or (len(seg) < 2 and avoid_world is None):
+    if target not in seg or len(seg) < 2:
         return None
-    avoid = None
-    if avoid_world is not None:
-        v = np.asarray(avoid_world, np.float64)[:2]
-        norm = float(np.linalg.norm(v))
-        avoid = v / norm if norm > 1e-9 else None
     c = np.asarray(seg[target].centroid_world, np.float64)
     others = [
         (np.asarray(s.centroid_world[:2], np.float64), 0.5 * float(np.max(s.box_extent[:2])))
@@ -327,12 +312,9 @@ def free_destination(
         if s.id != target
     ]
     half = 0.5 * float(np.max(seg[target].box_extent[:2]))
-    best, best_score = None, (-np.inf, -np.inf)
+    best, best_score = None, -np.inf
     for a in np.linspace(0.0, 2 * np.pi, n, endpoint=False):
         d = np.array([np.cos(a), np.sin(a)])
-        turned = 0.0 if avoid is None else -float(d @ avoid)
-        if avoid is not None and -turned > np.cos(avoid_within_rad):
-            continue
         end = c[:2] + distance_m * d
         margin = half + 0.02
         if np.any(end < lo[:2] + margin) or np.any(end > hi[:2] - margin):
@@ -342,10 +324,8 @@ def free_destination(
             t = float(np.clip((centre - c[:2]) @ d, 0.0, distance_m))
             gap = float(np.linalg.norm(c[:2] + t * d - centre)) - r - half
             score = min(score, gap)
-        # gaps above 5 cm count as free alike: then the turn from the avoided direction
-        key = (min(score, 0.05) if avoid is not None else score, turned)
-        if key > best_score:
-            best, best_score = end, key
+        if score > best_score:
+            best, best_score = end, score
     if best is None:
         return None
     return np.array([best[0], best[1], c[2]], np.float64)
@@ -370,45 +350,10 @@ def scene_points(frame: RgbdFrame, lo: np.ndarray, hi: np.ndarray, stride: int =
     return np.ascontiguousarray(pts[keep], dtype=np.float32)
 
 
-def _quarter_turn(
-    st: SceneState, target: int, tried_world: np.ndarray, lo: np.ndarray, hi: np.ndarray
-) -> np.ndarray | None:
-    """The target's centroid moved by ``tried_world`` (3,) turned a quarter either way, the
-    end nearer the workspace ``lo``…``hi`` centre; ``None`` without the target."""
-    seg = {s.id: s for s in st.segments}
-    if target not in seg:
-        return None
-    c = np.asarray(seg[target].centroid_world, np.float64)
-    v = np.asarray(tried_world, np.float64)
-    centre = 0.5 * (np.asarray(lo[:2], np.float64) + np.asarray(hi[:2], np.float64))
-    ends = [c[:2] + np.array([-v[1], v[0]]), c[:2] + np.array([v[1], -v[0]])]
-    end = min(ends, key=lambda e: float(np.linalg.norm(e - centre)))
-    return np.array([end[0], end[1], c[2]], np.float64)
-
-
-def contact_on_this_push(bb: Board) -> tuple[bool, str]:
-    """Whether the last push of this target in this view stopped on a contact (and was not
-    itself the push again from another side)."""
-    st = _state(bb)
-    events = list(_get(bb, bbk.PUSH_EVENTS, []) or [])
-    if not events:
-        return False, "no push yet"
-    last = events[-1]
-    target = _get(bb, bbk.TARGET)
-    if last.get("target") != target or last.get("step") != st.step:
-        return False, "no push of this target in this view"
-    if last.get("status") != PushStatus.CONTACT.value:
-        return False, f"the push ended {last.get('status')}"
-    if last.get("again"):
-        return False, "the push from another side met something too"
-    return True, f"the push met something ({last.get('reason')}): from another side"
-
-
-def push_call(cfg: AppConfig, again: bool = False) -> Call:
+def push_call(cfg: AppConfig) -> Call:
     """``manipulation/push`` of the target segment, with the segmented frame's points (see
     :func:`scene_points`) so the service plans around the other objects; counts the push and
-    logs the event. ``again``: the push after one that stopped on a contact, towards a point
-    at least 60° turned from that push's direction (:func:`free_destination`)."""
+    logs the event."""
 
     def request(bb: Board) -> PushRequest:
         st = _state(bb)
@@ -422,19 +367,7 @@ def push_call(cfg: AppConfig, again: bool = False) -> Call:
         h, w = st.frame.shape
         bb.set(bbk.FRAME_BEFORE_PUSH, st.frame, overwrite=True)
         dest = None
-        if again:
-            last = _get(bb, bbk.PUSH_OUTCOME)
-            tried = None if last is None else np.asarray(last.push_vector_world, np.float64)
-            dest = free_destination(
-                st, int(target), cfg.workspace.push_distance_m, lo, hi, avoid_world=tried
-            )
-            if dest is None and tried is not None and np.linalg.norm(tried[:2]) > 1e-9:
-                # no candidate inside the workspace margins: a quarter turn from the push that
-                # met something, the one ending nearer the workspace centre
-                dest = _quarter_turn(st, int(target), tried, lo, hi)
-            if dest is None:
-                raise StepFailed(f"no other side to push {st.describe(target)} from")
-        elif cfg.workspace.push_into_free_space:
+        if cfg.workspace.push_into_free_space:
             dest = free_destination(st, int(target), cfg.workspace.push_distance_m, lo, hi)
         return PushRequest(
             lo,
@@ -472,7 +405,6 @@ def push_call(cfg: AppConfig, again: bool = False) -> Call:
                 "stage": out.stage,
                 "vector_m": [round(float(v), 3) for v in out.push_vector_world],
                 "step": st.step,
-                "again": again,
             }
         )
         bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
@@ -493,7 +425,7 @@ def push_call(cfg: AppConfig, again: bool = False) -> Call:
         request,
         on_reply,
         cfg.timeouts.push_s,
-        reads=(bbk.SEGMENTATION, bbk.TARGET, bbk.PUSHES, bbk.PUSH_EVENTS, bbk.PUSH_OUTCOME),
+        reads=(bbk.SEGMENTATION, bbk.TARGET, bbk.PUSHES, bbk.PUSH_EVENTS),
         writes=(bbk.FRAME_BEFORE_PUSH, bbk.PUSHES, bbk.PUSH_OUTCOME, bbk.PUSH_EVENTS),
         on_cancel=stop_arms,
     )

@@ -76,8 +76,7 @@ def create_ask(cfg: AppConfig) -> Behaviour:
 
 
 def create_push(cfg: AppConfig) -> Behaviour:
-    """Push the target (once more from another side when the push stopped on a contact),
-    look again, track what moved, re-segment, verify."""
+    """Push the target, look again, track what moved, re-segment, verify."""
     return _seq(
         "Push it",
         Check(
@@ -85,22 +84,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
             steps.can_push,
             reads=(bbk.CONFIG, bbk.PUSHES, bbk.TARGET, bbk.RANKING),
         ),
-        py_trees.composites.Selector(
-            name="Push, or again from another side after a contact",
-            memory=True,
-            children=[
-                _call("Push", steps.push_call(cfg), cfg),
-                _seq(
-                    "Push again from another side",
-                    Check(
-                        "Stopped by a contact?",
-                        steps.contact_on_this_push,
-                        reads=(bbk.PUSH_EVENTS, bbk.TARGET, bbk.SEGMENTATION),
-                    ),
-                    _call("Push from another side", steps.push_call(cfg, again=True), cfg),
-                ),
-            ],
-        ),
+        _call("Push", steps.push_call(cfg), cfg),
         py_trees.composites.Selector(
             name="Arm out of view",
             memory=True,
