@@ -12,7 +12,14 @@ else from the run's JSON when given, else the shift of the object's labelled poi
 relocalisation success of the tracked hypothesis (judged as the evaluation does; on the points
 still in view when the poses were saved) and the analysis time.
 
-Run: ``.venv/bin/python bench/bench_push_offline.py DIR [--json FILE] [--set KEY=VALUE] [-v]``.
+With ``--recognition`` it replays Table I instead: a descriptor learned as the evaluation
+learns it (after push 2) is looked for in the frames ``eval-push --dump`` saved for Table I
+(``<stem>_{similar_view,different_view,occluded,false_positive}.npz``) and scored by the
+evaluation's own rule; ``-v`` says per trial why a recognition failed, ``--json`` compares
+with the evaluation's outcomes, ``--dset`` overrides descriptor parameters.
+
+Run: ``.venv/bin/python bench/bench_push_offline.py DIR [--json FILE] [--set KEY=VALUE] [-v]
+[--recognition [--dset KEY=VALUE]]``.
 """
 
 from __future__ import annotations
@@ -34,10 +41,9 @@ from behaviours.commands.eval_push import (
     ratio_fp,
     relocalisation_ok,
 )
-from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.push.cloud import organise
-from perception.push.descriptor import DescriptorConfig, ObjectModel, learn
+from perception.push.descriptor import DescriptorConfig, learn_after_push
 from perception.push.tracker import PushTracker, TrackerConfig
 from perception.push.types import Hypothesis, PushAnalysis
 
@@ -178,18 +184,6 @@ def load_table_one(dump: Path, stem: str) -> dict[str, tuple[RgbdFrame, set[int]
     return out
 
 
-def learned_model(
-    after: RgbdFrame, a: PushAnalysis, dconfig: DescriptorConfig
-) -> tuple[ObjectModel | None, str]:
-    """The model the eval learns after push 2 (None and why when there is none)."""
-    if a.segment_mask is None or not a.segment_mask.any():
-        return None, "no segmentation after push 2"
-    try:
-        return learn(organise(after), a.segment_mask, dconfig), ""
-    except InputError as exc:
-        return None, str(exc)
-
-
 def _why(ok: bool, cond: str, detail: dict[str, Any]) -> str:
     rec = detail["recognition"]
     c = rec.check
@@ -219,12 +213,12 @@ def replay_recognition(
 ) -> tuple[dict[str, list[bool]], int, list[tuple[str, str, bool, bool]]]:
     """Table I of every object trial in ``dump``, as ``interseg eval push`` scores it.
 
-    The tracker is replayed up to push 2, a model learned from its segmentation and looked
-    for in the dumped Table I frames (scored by the eval's own ``_recognised``); a trial
-    without a model counts as a miss in the first three conditions. Returns the outcomes per
-    condition, the number of trials skipped (a model but no Table I frames: the eval had no
-    model) and, with the eval's JSON, ``(stem, condition, eval, replay)`` per outcome both
-    have."""
+    The tracker is replayed up to push 2 and a model learned from its segmentation (after
+    push 1 when push 2 did not verify the object moving, as the eval does) is looked for in
+    the dumped Table I frames (scored by the eval's own ``_recognised``); a trial without a
+    model counts as a miss in the first three conditions. Returns the outcomes per condition,
+    the number of trials skipped (a model but no Table I frames: the eval had none) and, with
+    the eval's JSON, ``(stem, condition, eval, replay)`` per outcome both have."""
     res: dict[str, list[bool]] = {c: [] for c in CONDITIONS}
     skipped = 0
     pairs: list[tuple[str, str, bool, bool]] = []
@@ -235,18 +229,22 @@ def replay_recognition(
         if m is None:
             continue
         index, label = int(m["index"]), int(m["label"])
-        tracker, pushed_id, before, _ = start(p0, label, config)
-        a: PushAnalysis | None = None
-        after = before
+        tracker, pushed_id, _, _ = start(p0, label, config)
+        pushes: list[tuple[RgbdFrame, PushAnalysis]] = []
         for k in (1, 2):
             pk = dump / f"{stem}_push{k}.npz"
             if not pk.exists():
                 break
             after, _, _ = load(pk)
-            a = tracker.observe_after(after, None if tracker.tracked else pushed_id)
-        if a is None:
+            pushes.append(
+                (after, tracker.observe_after(after, None if tracker.tracked else pushed_id))
+            )
+        if not pushes:
             continue
-        model, why_none = learned_model(after, a, dconfig)
+        after, a = pushes[-1]
+        model = None
+        for f, ak in pushes:  # as the eval learns it
+            model = learn_after_push(model, organise(f), ak, dconfig)
         assert after.labels is not None
         seg = a.segment_mask if a.segment_mask is not None else np.zeros(1, bool)
         ratio, fp = ratio_fp(seg, after.labels, label)
@@ -257,7 +255,7 @@ def replay_recognition(
             for cond in CONDITIONS[:3]:
                 res[cond].append(False)
                 if verbose:
-                    print(f"{stem} {cond:15s} miss: no model ({why_none}); {mask_note}")
+                    print(f"{stem} {cond:15s} miss: no model; {mask_note}")
             if index < len(objects):  # the eval counts a trial without a model as missed
                 pairs += [
                     (stem, c, bool(ev.get(c)) if ev else False, False) for c in CONDITIONS[:3]

@@ -46,7 +46,12 @@ from manipulation.planner import (
 )
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import initial_poses, relocalise_open3d, transform
-from perception.push.descriptor import DescriptorConfig, ObjectModel, learn, recognise
+from perception.push.descriptor import (
+    DescriptorConfig,
+    ObjectModel,
+    learn_after_push,
+    recognise,
+)
 from perception.push.tracker import PushTracker
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
@@ -567,16 +572,9 @@ def _trial(
         if args.dump is not None:
             _dump(args.dump / f"{stem}_push{k + 1}.png", after, a, label)
             _save_frame(args.dump / f"{stem}_push{k + 1}.npz", after, chosen.id, T_obj_after)
-        if (
-            k == 1
-            and not args.no_recognition
-            and a.segment_mask is not None
-            and a.segment_mask.any()
-        ):
-            try:
-                model = learn(organise(after), a.segment_mask)
-            except InputError as exc:
-                log.info("no descriptor: %s", exc)
+        if k <= 1 and not args.no_recognition:
+            # learned after push 2, or after push 1 when push 2 did not verify the object moving
+            model = learn_after_push(model, organise(after), a)
         if k == 2:
             after3 = after
         before = after

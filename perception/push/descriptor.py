@@ -42,6 +42,7 @@ from perception.push.colour_icp import (
     initial_poses,
     transform,
 )
+from perception.push.types import PushAnalysis
 
 log = logging.getLogger(__name__)
 
@@ -277,6 +278,36 @@ def learn(
     return ObjectModel(
         centres, radius, hist, win, cloud.points_world[idx].copy(), cloud.chroma[idx].copy()
     )
+
+
+def learn_after_push(
+    model: ObjectModel | None,
+    cloud: OrganisedCloud,
+    analysis: PushAnalysis,
+    config: DescriptorConfig | None = None,
+) -> ObjectModel | None:
+    """The model of a pushed object after one more push.
+
+    Learned from the push's segmentation when the push verified the object moving (or when
+    there is no model yet); otherwise the model learned after an earlier push stays: a push
+    that lost the object has no segmentation, and one that moved nothing the tracker verified
+    segments the object's old place projected into the new frame (off the object when it did
+    move a little).
+
+    Args:
+        model: the model learned so far (None: none yet).
+        cloud: the frame after the push.
+        analysis: the tracker's analysis of the push.
+        config: parameters.
+    """
+    mask = analysis.segment_mask
+    if mask is None or not mask.any() or (model is not None and not analysis.objects):
+        return model
+    try:
+        return learn(cloud, mask, config)
+    except InputError as exc:
+        log.info("no descriptor from this push: %s", exc)
+        return model
 
 
 @dataclass(frozen=True)
