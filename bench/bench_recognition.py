@@ -29,7 +29,13 @@ models by their index, so removing an object would otherwise recolour the others
 an identical copy (same model, colour and scale) counts as recognised; the scene without the
 object also leaves its identical copies out.
 
-Run: ``.venv/bin/python bench/bench_recognition.py --seeds 0-5 [--mask gt|tracked|both]``.
+With ``--dset KEY=VALUE`` every model is tested a second time, on the same frames, with that
+descriptor parameter overridden (printed as ``gt+dset``): the twin does not render a scene
+identically from run to run on a loaded machine (seeds 0-9, ground-truth masks, two runs an
+hour apart: occluded 0.950 and 0.825), so only such a paired run compares two settings.
+
+Run: ``.venv/bin/python bench/bench_recognition.py --seeds 0-5 [--mask gt|tracked|both]
+[--dset KEY=VALUE]``.
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bench_push_offline import configure_descriptor  # type: ignore[import-not-found]
 
 from behaviours.commands.eval_push import (
     _Episode,
@@ -58,6 +65,7 @@ from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import transform
 from perception.push.descriptor import (
     Candidate,
+    DescriptorConfig,
     ObjectModel,
     Recognition,
     candidate_windows,
@@ -185,9 +193,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from sim.twin import Twin
 
     masks = ["gt", "tracked"] if args.mask == "both" else [args.mask]
-    res: dict[str, dict[str, list[bool]]] = {m: {c: [] for c in CONDITIONS} for m in masks}
+    # with --dset every model is also tested with the overridden parameters, on the same frames
+    configs: dict[str, DescriptorConfig | None] = {m: None for m in masks}
+    if args.dset:
+        configs.update({f"{m}+dset": configure_descriptor(args.dset) for m in masks})
+    names = list(configs)
+    res: dict[str, dict[str, list[bool]]] = {m: {c: [] for c in CONDITIONS} for m in names}
     times: list[float] = []
-    recall: dict[str, list[bool]] = {m: [] for m in masks}
+    recall: dict[str, list[bool]] = {m: [] for m in names}
     cases: list[dict[str, Any]] = []
     scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
     ep_args = argparse.Namespace(scene_camera=False, full_res=False, fixed_height=False, pushes=3)
@@ -208,6 +221,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 mask_fp: float | None = None
                 if "tracked" in masks:
                     models["tracked"], notes["tracked"], mask_fp = _tracked_model(ep, scene, label)
+                for m in masks:
+                    if f"{m}+dset" in configs:
+                        models[f"{m}+dset"], notes[f"{m}+dset"] = models[m], notes.get(m, "")
                 rng = np.random.default_rng(1000 * scene.seed + i_obj)
                 for cond, sc in _test_scenes(scene, i_obj, rng).items():
                     f = ep.reset(sc)
@@ -230,7 +246,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                 )
                             continue
                         t0 = time.perf_counter()
-                        rec = recognise(model, cloud, plane)
+                        rec = recognise(model, cloud, plane, configs[m])
                         times.append(time.perf_counter() - t0)
                         landed = _landed_on(model, rec, f) if rec.found else -1
                         on = "-" if landed < 1 else sc.objects[landed - 1].urdf
@@ -250,7 +266,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                             }
                             good_window = any(
                                 _on_object(c, f, copies)
-                                for c in candidate_windows(model, cloud, plane)
+                                for c in candidate_windows(model, cloud, plane, configs[m])
                             )
                             recall[m].append(good_window)
                         cases.append(
@@ -269,7 +285,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                 "check": None
                                 if rec.check is None
                                 else dataclasses.asdict(rec.check),
-                                "mask_fp": mask_fp if m == "tracked" else 0.0,
+                                "mask_fp": mask_fp if m.startswith("tracked") else 0.0,
                                 "note": notes.get(m, ""),
                             }
                         )
@@ -329,6 +345,13 @@ def main() -> None:
     p.add_argument("--seeds", default="0-5", help="scene seeds, e.g. 0-5 or 1,3,7")
     p.add_argument("--objects", type=int, default=4, help="objects per scene")
     p.add_argument("--mask", choices=("gt", "tracked", "both"), default="gt")
+    p.add_argument(
+        "--dset",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="also test every model with this descriptor parameter overridden (same frames)",
+    )
     p.add_argument("--json", type=Path, help="write per-case results here")
     p.add_argument("-v", "--verbose", action="store_true", help="print every case")
     logging.basicConfig(level=logging.WARNING)

@@ -104,6 +104,18 @@ class DescriptorConfig:
         region_max_share: … and at most this multiple of it.
         region_min_similarity: and its chromaticity histogram must resemble the object's
             (Bhattacharyya coefficient) at least this much.
+        visible_refinements: after each ICP run, this many times the learned points hidden
+            at the pose found (turned away, or behind something) are left out and ICP run
+            again on the rest from there (off: it admits false positives): their wrong
+            pairs pull the fit of a turned or partly hidden object off (in the twin a tall
+            box turned 45° with its foot behind a cube: 9 mm, half its visible points in
+            front of the surface, even from the true pose, which fits within 2.2 mm).
+            Measured 0 -> 2 on the eval-push dumps of e8653da (seeds 40, 50-54, 43 trials):
+            similar view 0.860 -> 0.907, different 0.837 -> 0.860, occluded 0.721 -> 0.767,
+            but false positives 0 -> 0.047 (a wooden block fitted, 60 % of it visible,
+            across other objects); bench_recognition ground-truth masks, seeds 0-9, on the
+            same frames: similar 0.921 -> 0.921, different 1.000 -> 1.000, occluded
+            0.825 -> 0.850, false positives 0 -> 0.
     """
 
     n_clusters: int = 10
@@ -133,6 +145,7 @@ class DescriptorConfig:
     region_min_share: float = 0.2
     region_max_share: float = 3.0
     region_min_similarity: float = 0.5
+    visible_refinements: int = 0
 
 
 @dataclass
@@ -341,6 +354,22 @@ class Check:
     outside: float
 
 
+def _visibility(
+    moved: np.ndarray, cloud: OrganisedCloud, tol_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flat pixel index of each moved point, and whether it is *seen* (within ``tol_m`` of
+    the surface the camera saw there along the ray) or a *violation* (in front of it); the
+    rest are hidden (behind that surface, or outside the image or valid depth)."""
+    idx, inside = cloud.project(moved)
+    Tc = cloud.T_world_cam
+    z = (moved - Tc[:3, 3]) @ Tc[:3, 2]
+    z_seen = np.nan_to_num((cloud.points_world[idx] - Tc[:3, 3]) @ Tc[:3, 2], nan=np.inf)
+    ok_px = inside & cloud.valid[idx]
+    violation = ok_px & (z < z_seen - tol_m)
+    seen = ok_px & (np.abs(z - z_seen) <= tol_m)
+    return idx, seen, violation
+
+
 def check_match(
     points: np.ndarray,
     chroma: np.ndarray,
@@ -365,15 +394,7 @@ def check_match(
     """
     h, w = cloud.image_shape
     moved = transform(T, points)
-    idx, inside = cloud.project(moved)
-    Tc = cloud.T_world_cam
-    z = (moved - Tc[:3, 3]) @ Tc[:3, 2]
-    seen_pts = cloud.points_world[idx]
-    z_seen = np.nan_to_num((seen_pts - Tc[:3, 3]) @ Tc[:3, 2], nan=np.inf)
-    ok_px = inside & cloud.valid[idx]
-    tol = config.depth_tolerance_m
-    violation = ok_px & (z < z_seen - tol)
-    seen = ok_px & (np.abs(z - z_seen) <= tol)
+    idx, seen, violation = _visibility(moved, cloud, config.depth_tolerance_m)
     vis = seen | violation
     n = max(1, len(points))
     if vis.sum() < 10:
@@ -657,7 +678,8 @@ def recognise(
     their RFCH with the model's; the best (non-overlapping) ones and, after them, those
     centred on regions of the object's colours (:func:`colour_regions`) are candidates
     (:func:`candidate_windows`). In each the learned points are registered by colour ICP
-    from several turns, each result is refined on its inliers and measured by
+    from several turns (each result optionally registered again on its visible points,
+    ``visible_refinements``), refined on its inliers and measured by
     :func:`check_match`; the first that passes :func:`accepted` is the object.
 
     Args:
@@ -705,11 +727,17 @@ def recognise(
             continue
         region = [(cloud.points_world[pix], cloud.chroma[pix])]
         for _name, T0 in initial_poses(mp, mc, region, up, search):
-            res = colour_icp(mp, mc, tree, T0, search)
+            T = colour_icp(mp, mc, tree, T0, search).T
+            for _ in range(cfg.visible_refinements):
+                # again on the points the camera can see there: hidden ones pull the fit off
+                _, seen, violation = _visibility(transform(T, mp), cloud, cfg.depth_tolerance_m)
+                vis = seen | violation
+                if vis.sum() < 10:
+                    break
+                T = colour_icp(mp[vis], mc[vis], tree, T, search).T
             # refine on the pairs that fit (the rest may be hidden or occluded)
-            d, _ = tree.query(transform(res.T, mp), mc, search.max_correspondence_m)
+            d, _ = tree.query(transform(T, mp), mc, search.max_correspondence_m)
             keep = d < 2.0 * search.inlier_m
-            T = res.T
             if keep.sum() >= 10:
                 T = colour_icp(mp[keep], mc[keep], tree, T, search, 2.0 * search.inlier_m).T
             chk = check_match(mp, mc, T, cloud, tree, usable_flat, cfg, search)
