@@ -58,6 +58,9 @@ class HypothesisConfig:
             unless they rise from the table on part of their outline: on at least
             ``min_rim_share`` of a ``rim_px`` ring around them the height is ``min_step_m``
             below theirs.
+        rim_level_out: the ring's pixels level with the region (within ``min_step_m``: the
+            rest of its own surface, e.g. a face split over two colour bins) are left out of
+            that share; it is taken over the ring's pixels above or below it.
         max_hypotheses: at most this many are kept (largest first).
         seed: random seed of the RANSAC fits.
     """
@@ -83,6 +86,7 @@ class HypothesisConfig:
     rim_px: int = 4
     min_step_m: float = 0.01
     min_rim_share: float = 0.3
+    rim_level_out: bool = True
     max_hypotheses: int = 40
     seed: int = 0
 
@@ -305,7 +309,8 @@ def _rises_from_table(
     A low object beside a taller one is lower than its bins' neighbours on average (the
     relative height map is negative there) and still higher than its surroundings where it
     borders on the table: at least ``min_rim_share`` of the valid pixels of a
-    ``rim_px``-wide ring around it lie lower than its median height by ``min_step_m``.
+    ``rim_px``-wide ring around it lie lower than its median height by ``min_step_m``
+    (with ``rim_level_out``: of the ring's pixels not level with it).
     """
     h, w = image_shape
     m = np.zeros(h * w, dtype=np.uint8)
@@ -314,7 +319,11 @@ def _rises_from_table(
     ring = (cv2.dilate(m.reshape(h, w), k).reshape(-1) > 0) & (m == 0) & valid
     if not ring.any():
         return False
-    lower = height_m[ring] < float(np.median(height_m[pix])) - cfg.min_step_m
+    med = float(np.median(height_m[pix]))
+    lower = height_m[ring] < med - cfg.min_step_m
+    if cfg.rim_level_out:
+        stepped = np.abs(height_m[ring] - med) > cfg.min_step_m
+        return bool(stepped.any()) and float(lower.sum() / stepped.sum()) >= cfg.min_rim_share
     return float(np.mean(lower)) >= cfg.min_rim_share
 
 

@@ -106,6 +106,15 @@ class TrackerConfig:
         tracking_rivals: while following an object, up to this many x-means clusters of the
             changed points away from it are relocalised too, as rivals for its place
             (:meth:`PushTracker._moved_elsewhere`; 0: none).
+        rep_elsewhere: see :meth:`PushTracker._representative`.
+        cut_claimed: see :meth:`PushTracker._cut_claimed`.
+        contest_fallback: when in a contest neither pair of places passes the
+            ``contest_score_ratio`` limit, the pair passing the acceptance tests (each new
+            place verifying at least half the points of the contested one) with the smaller
+            total motion wins (:meth:`PushTracker._resolve_contest`).
+        follow_slide: a followed object that neither verified as moved nor still matches
+            where it was, but whose own relocalisation matches well by a motion too small to
+            verify, is followed where it slid (:meth:`PushTracker._slid`) instead of lost.
         seed: random seed.
     """
 
@@ -137,6 +146,10 @@ class TrackerConfig:
     moved_better: float = 0.6
     occupant_share: float = 0.3
     tracking_rivals: int = 2
+    follow_slide: bool = True
+    rep_elsewhere: bool = True
+    cut_claimed: bool = False
+    contest_fallback: bool = True
     seed: int = 0
 
 
@@ -340,7 +353,13 @@ class PushTracker:
             t_rel += reloc_s
             t_ver += outcome.seconds - reloc_s
             outcomes.append(outcome)
-            if tracking and not split and hyp is self._tracked[0] and not outcome.accepted:
+            if (
+                tracking
+                and not split
+                and hyp is self._tracked[0]
+                and not outcome.accepted
+                and not (cfg.follow_slide and _slide_only(outcome, cfg))
+            ):
                 # the followed hypothesis no longer moves as one: it held two objects that
                 # moved alike until now; its parts are relocalised on their own (the
                 # hypothesis then follows the part that matches, paper §IV-B)
@@ -414,25 +433,35 @@ class PushTracker:
         if tracking and objects:
             # after the first push only the best-confirmed moving object is followed
             objects = objects[:1] if self.pushes >= 2 else objects
+        if cfg.cut_claimed and objects:
+            objects[0] = self._cut_claimed(objects[0], outcomes)
         kept_in_place = False
+        slid: Hypothesis | None = None
         if tracking and not objects:
             # the followed object did not move (the push missed it): it stays where it was
             # (its points still match the cloud where they were)
             t = self._tracked[0]
             still = evaluate(t.points_world, t.chroma, full_tree, np.eye(4), cfg.icp)
-            kept_in_place = still.score_m <= cfg.verify.max_score_m
+            if cfg.follow_slide:
+                slid = self._slid(t, outcomes, search, still.score_m)
+            kept_in_place = slid is None and still.score_m <= cfg.verify.max_score_m
         segment = empty.copy()
         if kept_in_place:
             idx, inside = after.project(self._tracked[0].points_world)
             segment.reshape(-1)[idx[inside]] = True
             self._tracked = self._tracked[:1]
+        elif slid is not None:
+            self._tracked = [slid]
+            segment = slid.mask((h, w))
         else:
             self._tracked = objects
             if objects:
                 segment = objects[0].mask((h, w))
         self._before = after
         n_acc = sum(o.accepted for o in outcomes)
-        if objects:
+        if slid is not None:
+            msg = "the followed object moved too little to verify it; followed where it slid"
+        elif objects:
             msg = (
                 f"{n_acc} of {len(outcomes)} hypotheses moved and verified; "
                 f"{len(objects)} object(s), best {objects[0].n_confirmed} confirmed points"
@@ -619,15 +648,18 @@ class PushTracker:
         pool: np.ndarray,
         before_tree: ColourTree | None = None,
         before: OrganisedCloud | None = None,
+        min_motion_m: float | None = None,
     ) -> HypothesisOutcome:
         cfg = self.config
+        if min_motion_m is None:
+            min_motion_m = cfg.verify.min_motion_m
         motion = mean_displacement(T, hyp.points_world)
         ver = verify_points(
             hyp, T, after, full_tree, valid_a, change.changed_after, cfg.verify, cfg.icp
         )
         reasons = []
-        if motion <= cfg.verify.min_motion_m:
-            reasons.append(f"moved {motion * 100:.1f} cm ≤ {cfg.verify.min_motion_m * 100:.0f} cm")
+        if motion <= min_motion_m:
+            reasons.append(f"moved {motion * 100:.1f} cm ≤ {min_motion_m * 100:.0f} cm")
         if ver.score_m > cfg.verify.max_score_m:
             reasons.append(f"match distance {ver.score_m * 100:.2f} cm too large")
         if ver.changed_fraction < cfg.verify.min_changed_fraction:
@@ -753,6 +785,18 @@ class PushTracker:
 
         keep = p.motion_m + far(o_new, o)
         switch = far(p_new, p) + o.motion_m
+        if cfg.contest_fallback and not (np.isfinite(keep) or np.isfinite(switch)):
+            # neither pair of places passes the close-match limit: the pair that passes the
+            # acceptance tests at all (holding half the points), with the smaller total motion
+            def held(x: HypothesisOutcome, was: HypothesisOutcome) -> float:
+                # accepted, and verifying at least half as many points as the contested place
+                n_was = was.result.n_confirmed if was.result is not None else 0
+                ok = x.accepted and x.result is not None and 2 * x.result.n_confirmed >= n_was
+                return x.motion_m if ok else float(np.inf)
+
+            keep = p.motion_m + held(o_new, o)
+            switch = held(p_new, p) + o.motion_m
+            log.info("contest fallback: neither pair matches closely; acceptance alone")
         log.info(
             "hypothesis %d and %d landed on one place: total motion %.2f m keeping it, "
             "%.2f m giving it up",
@@ -856,6 +900,66 @@ class PushTracker:
         new.seconds = time.perf_counter() - ts
         return new
 
+    def _cut_claimed(self, obj: Hypothesis, outcomes: list[HypothesisOutcome]) -> Hypothesis:
+        """The followed result without its candidates (unconfirmed points) that another
+        accepted hypothesis verified: one from elsewhere before the push (sharing at most
+        ``contest_shared`` of the points either way) that moved differently (by more than
+        ``same_motion_m``). Growth through a touching same-coloured neighbour reaches the
+        points that the neighbour's own hypothesis verified where it went."""
+        cfg = self.config
+        p = next((o for o in outcomes if o.result is obj and o.before is not None), None)
+        if p is None or p.before is None or len(p.before) == 0:
+            return obj
+        step = cfg.verify.extend_step_m
+        p_tree = cKDTree(p.before.points_world)
+        drop = np.zeros(len(obj), dtype=bool)
+        cand = obj.confirmations == 0
+        for o in outcomes:
+            if o is p or not o.accepted or o.result is None or o.before is None:
+                continue
+            if len(o.before) == 0 or o.hypothesis_id == p.hypothesis_id:
+                continue
+            pts = o.before.points_world
+            diff = np.linalg.norm(transform(p.T_motion, pts) - transform(o.T_motion, pts), axis=1)
+            if float(diff.mean()) <= cfg.same_motion_m:
+                continue
+            if _near_share(p_tree, pts, step) > cfg.contest_shared:
+                continue
+            if _near_share(cKDTree(pts), p.before.points_world, step) > cfg.contest_shared:
+                continue
+            claimed = o.result.pixel_index[o.result.confirmations > 0]
+            drop |= cand & np.isin(obj.pixel_index, claimed)
+        if not drop.any():
+            return obj
+        out = _subset(obj, ~drop)
+        p.result = out
+        return out
+
+    def _slid(
+        self, t: Hypothesis, outcomes: list[HypothesisOutcome], s: _Search, still_m: float
+    ) -> Hypothesis | None:
+        """The followed hypothesis ``t`` where its own relocalisation put it, when that
+        matched cleanly (score within ``poor_match_m``) and clearly better than in place
+        (below ``moved_better`` × ``still_m``, its in-place score) by a motion too small to
+        verify (at most ``verify.min_motion_m``): verified and extended there as after an
+        accepted push, the motion test waived (it tells an object from noise; this one is
+        known to be an object) and its points verified in unchanged space too. ``None``
+        otherwise or when it fails the other tests."""
+        cfg = self.config
+        o = next((o for o in outcomes if o.before is t), None)
+        if o is None or not _slide_only(o, cfg):
+            return None
+        if o.score_m >= cfg.moved_better * still_m:
+            return None
+        # a slide leaves much of the object on its old place, where nothing changed: its
+        # matched points there are verified too (candidates still only in changed space)
+        anywhere = replace(s.change, changed_after=np.ones_like(s.change.changed_after))
+        res = self._verify(
+            t, o.T_motion, s.after, s.full_tree, s.valid, anywhere, s.pool, s.before_tree,
+            s.before, min_motion_m=-1.0,
+        )  # fmt: skip
+        return res.result if res.accepted else None
+
     @staticmethod
     def _pushed_moved(outcomes: list[HypothesisOutcome], pushed_id: int) -> bool:
         """Whether the pushed hypothesis was accepted as moved."""
@@ -951,7 +1055,9 @@ class PushTracker:
         those holding at least ``sub_share`` of the pushed hypothesis' points (its main
         object, not a neighbour it reached onto) the one holding most. A pushed hypothesis
         reaching over touching neighbours that moved a little differently matches worse than
-        its part on one object.
+        its part on one object. With ``rep_elsewhere`` one at least as large as the pushed
+        one need not lie within it after the push: the same points matched clearly better
+        somewhere else (a pushed hypothesis placed on a moved twin).
         """
         cfg = self.config
         if pushed.before is None or len(pushed.before) == 0 or pushed.score_m <= cfg.poor_match_m:
@@ -966,16 +1072,27 @@ class PushTracker:
                 continue
             if _near_share(tree, o.before.points_world, step) < cfg.sub_share:
                 continue
+            # and after it, unless it is at least as large: then the pushed hypothesis' own
+            # relocalisation is the doubtful one
+            larger = cfg.rep_elsewhere and len(o.before) >= len(pushed.before)
             if (
-                pushed.result is not None
+                not larger
+                and pushed.result is not None
                 and o.result is not None
                 and np.isin(o.result.pixel_index, pushed.result.pixel_index).mean() < cfg.sub_share
-            ):  # and after it
+            ):
                 continue
             held = _near_share(cKDTree(o.before.points_world), pushed.before.points_world, step)
             if held >= cfg.sub_share and held > best_held:
                 best, best_held = o, held
         return best
+
+
+def _slide_only(o: HypothesisOutcome, cfg: TrackerConfig) -> bool:
+    """Whether a relocalisation matched cleanly (within ``poor_match_m``) by a motion too
+    small to verify: the hypothesis moved as one, only a little (not a compromise between
+    two objects that moved differently, which matches poorly)."""
+    return o.score_m <= cfg.poor_match_m and o.motion_m <= cfg.verify.min_motion_m
 
 
 def _near_share(tree: cKDTree, points: np.ndarray, distance_m: float) -> float:

@@ -130,3 +130,44 @@ def test_while_following_an_object_what_else_moved_becomes_a_rival() -> None:
     assert 1 <= len(rivals) <= tracker.config.tracking_rivals
     for r in rivals:  # on the other box that moved, none on the followed one
         assert (lab[r.pixel_index] == 2).mean() > 0.9
+
+
+def test_when_no_pair_of_places_matches_closely_the_acceptable_pair_with_less_motion_wins() -> None:
+    def hyp(hyp_id: int, x0: float, pixels: np.ndarray) -> Hypothesis:
+        xs, ys = np.meshgrid(x0 + 0.005 * np.arange(8), 0.005 * np.arange(8))
+        pts = np.stack([xs.ravel(), ys.ravel(), np.full(64, 0.05)], axis=1)
+        return Hypothesis(
+            id=hyp_id,
+            points_world=pts,
+            rgb=np.full((64, 3), 0.5, np.float32),
+            chroma=np.full((64, 3), 1 / 3, np.float32),
+            pixel_index=pixels,
+            confirmations=np.ones(64, dtype=np.int32),
+            source="test",
+        )
+
+    def outcome(
+        h: Hypothesis, motion: float, score: float, result: Hypothesis | None
+    ) -> HypothesisOutcome:
+        return HypothesisOutcome(
+            hypothesis_id=h.id, source="test", T_motion=np.eye(4), motion_m=motion,
+            score_m=score, changed_fraction=1.0, accepted=result is not None, reason="",
+            verified=np.ones(len(h), dtype=bool), result=result, before=h,
+        )  # fmt: skip
+
+    place = np.arange(64, dtype=np.int64)  # where both landed
+    pushed = hyp(1, 0.0, np.arange(100, 164, dtype=np.int64))
+    twin = hyp(2, 0.2, np.arange(200, 264, dtype=np.int64))
+    # the pushed copy went 23 cm onto the twin, which moved 3 cm
+    p = outcome(pushed, 0.23, 0.003, hyp(1, 0.0, place))
+    o = outcome(twin, 0.03, 0.002, hyp(2, 0.0, place))
+    # elsewhere the pushed copy matches only loosely (7.7 mm: its turned side) 11 cm away,
+    # and the twin cannot leave the place for an accepted one
+    p_new = outcome(pushed, 0.11, 0.0077, hyp(1, 0.0, np.arange(300, 364, dtype=np.int64)))
+    o_new = outcome(twin, 0.03, 0.01, None)
+    for fallback, follows in ((True, p_new), (False, p)):
+        tracker = PushTracker(TrackerConfig(contest_fallback=fallback))
+        tracker._elsewhere = lambda x, gone, s: p_new if x is p else o_new  # type: ignore[method-assign]
+        outcomes = [p, o]
+        tracker._resolve_contest(outcomes, 1, None)  # type: ignore[arg-type]
+        assert outcomes[0] is follows, fallback

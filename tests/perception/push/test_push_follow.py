@@ -82,6 +82,16 @@ def test_a_poorly_matched_pushed_hypothesis_is_followed_through_its_better_part(
         result=_hyp(2, _grid(0.0, 0.0, 8, 8), np.arange(500, 564, dtype=np.int64)),
     )
     assert tracker._representative(pushed, [pushed, away]) is pushed
+    # one as large holding the same points that ended up elsewhere matched better: the
+    # pushed hypothesis' own place is the doubtful one (it was placed on a moved twin)
+    same = _outcome(
+        _hyp(3, _grid(-0.005, 0.0, 18, 8)),
+        score_m=0.003,
+        result=_hyp(3, _grid(0.0, 0.0, 18, 8), np.arange(500, 644, dtype=np.int64)),
+    )
+    assert tracker._representative(pushed, [pushed, same]) is same
+    within = PushTracker(TrackerConfig(rep_elsewhere=False))
+    assert within._representative(pushed, [pushed, same]) is pushed
 
 
 def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> None:
@@ -181,3 +191,45 @@ def test_a_better_matched_part_that_moved_differently_is_cut_out_of_a_poor_match
         assert rep.result is not None
         expect = np.arange(64) if cut else span_pix
         assert np.array_equal(rep.result.pixel_index, expect), (shift_m, score_m)
+
+
+def test_the_rest_of_its_own_surface_does_not_hide_that_a_region_rises_from_the_table() -> None:
+    from perception.push.hypotheses import _rises_from_table
+
+    h, w = 20, 20
+    height = np.full((h, w), 0.02)  # the region (rows 8-11, cols 8-11) and its own surface
+    height[:10, 12:] = 0.05  # a taller neighbour behind on the right
+    height[10:, 12:] = 0.0  # the table in front on the right
+    rows, cols = np.meshgrid(np.arange(8, 12), np.arange(8, 12), indexing="ij")
+    pix = (rows * w + cols).ravel()
+    valid = np.ones(h * w, dtype=bool)
+    flat = height.reshape(-1)
+    whole_ring = HypothesisConfig(rim_level_out=False)
+    assert not _rises_from_table(pix, flat, valid, (h, w), whole_ring)  # table under 30 %
+    level_out = HypothesisConfig()
+    assert _rises_from_table(pix, flat, valid, (h, w), level_out)
+    # on the table (nothing lower around it) it still does not rise
+    assert not _rises_from_table(pix, np.zeros(h * w), valid, (h, w), level_out)
+
+
+def test_candidates_that_a_neighbour_moving_differently_verified_are_cut_off() -> None:
+    tracker = PushTracker(TrackerConfig(cut_claimed=True))
+    pushed = _outcome(_hyp(1, _grid(0.0, 0.0, 8, 8)))
+    pushed.T_motion = np.eye(4)
+    pushed.T_motion[0, 3] = 0.10
+    # its result: 64 confirmed points on itself and 64 candidates grown onto the neighbour
+    res = _hyp(1, _grid(0.1, 0.0, 16, 8), np.arange(128, dtype=np.int64))
+    res.confirmations = np.r_[np.ones(64, np.int32), np.zeros(64, np.int32)]
+    pushed.result = res
+    # the neighbour, elsewhere before the push, moved 6 cm and verified those pixels itself
+    nb = _outcome(
+        _hyp(2, _grid(0.2, 0.0, 8, 8)), result=_hyp(2, _grid(0.14, 0.0, 8, 8), np.arange(64, 128))
+    )
+    nb.T_motion = np.eye(4)
+    nb.T_motion[0, 3] = -0.06
+    out = tracker._cut_claimed(res, [pushed, nb])
+    assert len(out) == 64 and (out.confirmations > 0).all()
+    # moving alike, it is left alone
+    pushed.result = res
+    nb.T_motion = pushed.T_motion
+    assert len(tracker._cut_claimed(res, [pushed, nb])) == 128

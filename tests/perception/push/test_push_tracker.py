@@ -69,6 +69,23 @@ def test_nothing_moved_is_a_clear_outcome_and_keeps_the_object() -> None:
     assert tracker.tracked
 
 
+def test_a_followed_object_that_slid_too_little_to_verify_is_followed_where_it_went() -> None:
+    b1 = ps.RED.moved(0.07, 0.03, 0.4)
+    b2 = b1.moved(0.02, 0.0, 0.1)  # about 2 cm: under the 3 cm an object must move
+    frames = [ps.scene([b, ps.BLUE, ps.GREEN]) for b in (ps.RED, b1, b2)]
+    got = {}
+    for slide in (True, False):
+        tracker = PushTracker(TrackerConfig(follow_slide=slide))
+        tracker.observe_before(frames[0])
+        tracker.observe_after(frames[1])
+        a = tracker.observe_after(frames[2])
+        got[slide] = ps.ratio_fp(a.segment_mask, frames[2].labels, 1)
+        assert tracker.tracked, slide
+    ratio, fp = got[True]
+    assert ratio > 0.9 and fp < 0.05, got
+    assert got[False][1] > 0.1, got  # kept where it was, it reaches onto the table
+
+
 def test_nothing_moved_on_the_first_push() -> None:
     f = ps.scene()
     a = analyse_push(f, ps.scene())
