@@ -8,9 +8,10 @@ false-positive rate (share of the segmentation not on it) are measured against t
 ground-truth labels — the paper's Fig. 6. The relocalisation of the tracked hypothesis is
 checked against the object's ground-truth motion, and Open3D's coloured ICP is run from the
 same starts for comparison. After the second push a descriptor is learned from the
-segmentation and the object is looked for in a similar view (after the third push), a
-different view (turned 90°), partly occluded (a block in front of it) and in the scene without
-it (false positives) — Table I.
+segmentation (from the first push's when the second did not verify the object moving, see
+:func:`~perception.push.descriptor.learn_after_push`) and the object is looked for in a
+similar view (after the third push), a different view (turned 90°), partly occluded (a block
+in front of it) and in the scene without it (false positives) — Table I.
 
 The ground truth only chooses which object each trial is about and scores the results; the
 perception pipeline never sees it.
