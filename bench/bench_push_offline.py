@@ -30,6 +30,7 @@ import json
 import re
 import statistics
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -85,6 +86,16 @@ def choose(hyps: list[Hypothesis], labels: np.ndarray | None, label: int) -> int
     return max(scored, key=lambda s: s[0])[1] if scored else None
 
 
+def trials(dump: Path) -> Iterator[tuple[Path, str, int, int]]:
+    """The object trials dumped in ``dump``: the frame before the first push, the trial's file
+    stem, its index in the run and the object's label."""
+    for p0 in sorted(dump.glob("*_push0.npz")):
+        stem = p0.name[: -len("_push0.npz")]
+        m = STEM.match(stem)
+        if m is not None:
+            yield p0, stem, int(m["index"]), int(m["label"])
+
+
 def start(
     p0: Path, label: int, config: TrackerConfig
 ) -> tuple[PushTracker, int, RgbdFrame, np.ndarray | None]:
@@ -106,12 +117,7 @@ def replay(
 ) -> list[dict[str, Any]]:
     """Rows (one per push) of every object trial in ``dump``."""
     rows: list[dict[str, Any]] = []
-    for p0 in sorted(dump.glob("*_push0.npz")):
-        stem = p0.name[: -len("_push0.npz")]
-        m = STEM.match(stem)
-        if m is None:
-            continue
-        index, label = int(m["index"]), int(m["label"])
+    for p0, stem, index, label in trials(dump):
         tracker, pushed_id, frame, pose = start(p0, label, config)
         before = frame
         k = 1
@@ -223,12 +229,7 @@ def replay_recognition(
     skipped = 0
     pairs: list[tuple[str, str, bool, bool]] = []
     objects = eval_json["details"]["objects"] if eval_json is not None else []
-    for p0 in sorted(dump.glob("*_push0.npz")):
-        stem = p0.name[: -len("_push0.npz")]
-        m = STEM.match(stem)
-        if m is None:
-            continue
-        index, label = int(m["index"]), int(m["label"])
+    for p0, stem, index, label in trials(dump):
         tracker, pushed_id, _, _ = start(p0, label, config)
         pushes: list[tuple[RgbdFrame, PushAnalysis]] = []
         for k in (1, 2):
