@@ -25,6 +25,7 @@ import itertools
 import json
 import logging
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -439,11 +440,14 @@ def _recognition_trials(
     me = pinned.objects[i_obj]
     copies = {j + 1 for j, o in enumerate(pinned.objects) if same_look(o, me)}
     out: dict[str, bool] = {}
-    tests: list[tuple[str, Any]] = [("similar_view", after3)] if after3 is not None else []
-    tests += list(table_one_scenes(pinned, i_obj).items())
-    for cond, test in tests:
-        frame = after3 if cond == "similar_view" else ep.reset(test)
-        assert frame is not None
+
+    def frames() -> Iterator[tuple[str, RgbdFrame]]:
+        if after3 is not None:
+            yield "similar_view", after3
+        for cond, test in table_one_scenes(pinned, i_obj).items():
+            yield cond, ep.reset(test)
+
+    for cond, frame in frames():
         counted = None if cond == "false_positive" else copies
         if dump is not None:
             _save_frame(
