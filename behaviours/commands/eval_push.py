@@ -15,6 +15,11 @@ in front of it) and in the scene without it (false positives) — Table I.
 
 The ground truth only chooses which object each trial is about and scores the results; the
 perception pipeline never sees it.
+
+The twin runs in lockstep by default: simulated time passes only while the arm moves and in
+the settling waits, so a run gives the same figures on a quiet or a loaded machine.
+``--free-running`` lets physics run in real time between moves instead, as the robot's world
+does; objects still sliding then settle for as long as the analysis happened to take.
 """
 
 from __future__ import annotations
@@ -103,6 +108,13 @@ def register(sub: Any) -> None:
         "planner's default lowered the push for low objects, which the hand passed over)",
     )
     p.add_argument("--dump", type=Path, help="write overlay images of every push here")
+    p.add_argument(
+        "--free-running",
+        action="store_true",
+        help="let the twin's physics run in real time between moves, as on the robot (default: "
+        "lockstep, simulated time passes only during moves and settling, so a run replays "
+        "exactly whatever the machine's load)",
+    )
     p.set_defaults(func=run)
 
 
@@ -703,6 +715,7 @@ def _summarise(rows: dict[str, Any], args: argparse.Namespace, t0: float) -> dic
             "skipped": rows["skipped"],
             "objects": rows["objects"],
             "wall_s": time.perf_counter() - t0,
+            "twin": "free-running" if args.free_running else "lockstep",
         },
     }
     return result
@@ -715,7 +728,12 @@ def run(args: argparse.Namespace) -> int:
     if args.pushes < 1 or args.trials < 1:
         raise InputError("eval push: --pushes and --trials must be at least 1")
     scenes = _scenes(args)
-    cfg = TwinConfig(models_dir=None if args.models is None else str(args.models))
+    cfg = TwinConfig(
+        models_dir=None if args.models is None else str(args.models),
+        # lockstep: between moves the world only changes in run_for, so what the camera sees
+        # does not depend on how long the analysis took on a loaded machine
+        idle_speed_factor=1.0 if args.free_running else 0.0,
+    )
     rows: dict[str, Any] = {
         "objects": [],
         "skipped": [],

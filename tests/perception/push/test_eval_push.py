@@ -106,3 +106,32 @@ def test_eval_push_runs_in_the_twin(tmp_path: Path) -> None:
         "false_positive",
     }
     assert out.with_suffix(".png").is_file()
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_eval_push_replays_exactly_in_lockstep(tmp_path: Path) -> None:
+    """The default lockstep twin: two runs of the same trial give the same figures, however
+    long the analysis took (a free-running twin lets objects settle for as long as that)."""
+    from behaviours.cli import main
+
+    def run(name: str) -> list[dict[str, object]]:
+        out = tmp_path / f"{name}.json"
+        code = main(
+            [
+                "eval-push", "--random", "1", "--objects", "2", "--max-objects", "1",
+                "--trials", "1", "--pushes", "1", "--no-open3d", "--no-recognition",
+                "--json", str(out),
+            ]
+        )  # fmt: skip
+        assert code == 0
+        res = json.loads(out.read_text())
+        assert res["details"]["twin"] == "lockstep"
+        rows = [dict(r) for o in res["details"]["objects"] for r in o["per_push"]]
+        for r in rows:
+            r.pop("seconds", None)
+        return rows
+
+    first = run("a")
+    assert first and first[0]["status"] == "pushed"
+    assert run("b") == first
