@@ -8,8 +8,10 @@ is checked against the workspace; a plan that leaves it is refused and nothing m
 Outcomes: ``pushed``; ``contact`` (a guarded stage stopped on contact — the stage and wrench
 are reported, the hand is lifted straight up and sent out of view, the push itself is never
 started after a contact on the way down); ``unreachable`` (refused before any motion);
-``failed`` (a move failed or raised — the reason is reported). A retreat that fails after the
-push falls back to the arm's home pose (out of view too).
+``failed`` (a move failed or raised — the reason is reported). An approach that fails (the
+arm's path from where it stands is blocked, e.g. by a joint limit) is tried once more from
+the home pose; a retreat that fails after the push falls back to the home pose (out of view
+too).
 """
 
 from __future__ import annotations
@@ -111,6 +113,20 @@ def execute_plan(
     for pm in plan.moves:
         outcome = _run_stage(pm, move, home)
         done.append((pm.stage, outcome))
+        if (
+            pm.stage is Stage.APPROACH
+            and outcome.status is MoveStatus.FAILED
+            and home is not None
+            and len(done) == 1
+        ):
+            # Nothing has moved near the objects yet. The arm's path from where the last
+            # retreat left it may be blocked by a joint limit; from home it usually is not.
+            logger.info("approach failed (%s); going home and trying again", outcome.reason)
+            back = _call(home, "home")
+            done.append((Stage.RETREAT, back))
+            if back.status is MoveStatus.REACHED:
+                outcome = _run_stage(pm, move, home)
+                done.append((pm.stage, outcome))
         if outcome.status is MoveStatus.REACHED:
             continue
         if (

@@ -108,10 +108,11 @@ def test_plan_outside_the_workspace_is_refused_before_any_motion() -> None:
 
 
 def test_failed_move_and_transport_errors_are_failures_with_reasons() -> None:
-    arm = ScriptedArm({0: MoveStatus.FAILED})
+    arm = ScriptedArm({0: MoveStatus.FAILED, 1: MoveStatus.FAILED})
     report = execute_plan(plan(), WS, arm.move, arm.home)
     assert report.status is ExecStatus.FAILED and "joint limit" in report.reason
-    assert report.stage is Stage.APPROACH and len(arm.moves) == 2  # approach + recovery lift
+    # approach, home, approach again, recovery lift, home
+    assert report.stage is Stage.APPROACH and len(arm.moves) == 3 and arm.homes == 2
 
     def timeout(req: CartesianMove) -> MoveOutcome:
         raise RequestTimeout("arm/move: no reply within 30 s")
@@ -137,6 +138,17 @@ def test_executor_statuses_match_the_bus_push_statuses() -> None:
     from bus.manipulation_msgs import PushStatus
 
     assert {s.value for s in ExecStatus} == {s.value for s in PushStatus}
+
+
+def test_a_failed_approach_is_tried_again_from_home() -> None:
+    p = plan()
+    arm = ScriptedArm({0: MoveStatus.FAILED})
+    report = execute_plan(p, WS, arm.move, arm.home)
+    assert report.status is ExecStatus.PUSHED and arm.homes == 1
+    assert arm.moves[1] is arm.moves[0]  # the same approach, sent again after going home
+    assert [s for s, _ in report.outcomes][:3] == [Stage.APPROACH, Stage.RETREAT, Stage.APPROACH]
+    no_home = execute_plan(p, WS, ScriptedArm({0: MoveStatus.FAILED}).move, None)
+    assert no_home.status is ExecStatus.FAILED and no_home.stage is Stage.APPROACH
 
 
 def test_a_failed_retreat_falls_back_to_home() -> None:
