@@ -79,20 +79,22 @@ def test_fig6_plot_is_written(tmp_path: Path) -> None:
     assert (img[:, :, 2] > 180).any()  # the red line
 
 
+def _one_push(out: Path) -> list[str]:
+    """eval-push arguments: one object of a random scene, one trial, one push."""
+    return [
+        "eval-push", "--random", "1", "--objects", "2", "--max-objects", "1",
+        "--trials", "1", "--pushes", "1", "--no-open3d", "--no-recognition",
+        "--json", str(out),
+    ]  # fmt: skip
+
+
 @pytest.mark.sim
 @pytest.mark.slow
 def test_eval_push_runs_in_the_twin(tmp_path: Path) -> None:
     from behaviours.cli import main
 
     out = tmp_path / "push.json"
-    code = main(
-        [
-            "eval-push", "--random", "1", "--objects", "2", "--max-objects", "1",
-            "--trials", "1", "--pushes", "1", "--no-open3d", "--no-recognition",
-            "--json", str(out),
-        ]
-    )  # fmt: skip
-    assert code == 0
+    assert main(_one_push(out)) == 0
     res = json.loads(out.read_text())
     assert set(res) >= {
         "per_push", "relocalisation_success", "seconds_per_analysis", "recognition"
@@ -117,14 +119,7 @@ def test_eval_push_replays_exactly_in_lockstep(tmp_path: Path) -> None:
 
     def run(name: str) -> list[dict[str, object]]:
         out = tmp_path / f"{name}.json"
-        code = main(
-            [
-                "eval-push", "--random", "1", "--objects", "2", "--max-objects", "1",
-                "--trials", "1", "--pushes", "1", "--no-open3d", "--no-recognition",
-                "--json", str(out),
-            ]
-        )  # fmt: skip
-        assert code == 0
+        assert main(_one_push(out)) == 0
         res = json.loads(out.read_text())
         assert res["details"]["twin"] == "lockstep"
         rows = [dict(r) for o in res["details"]["objects"] for r in o["per_push"]]
