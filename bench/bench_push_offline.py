@@ -44,7 +44,7 @@ from behaviours.commands.eval_push import (
 )
 from bus.messages import RgbdFrame
 from perception.push.cloud import organise
-from perception.push.descriptor import DescriptorConfig, learn_after_push
+from perception.push.descriptor import DescriptorConfig, ObjectModel, learn_after_push
 from perception.push.tracker import PushTracker, TrackerConfig
 from perception.push.types import Hypothesis, PushAnalysis
 
@@ -210,6 +210,29 @@ def _why(ok: bool, cond: str, detail: dict[str, Any]) -> str:
     return f"{what}; inter {rec.intersection:.2f}, {check}"
 
 
+def learn_as_eval(
+    pushes: list[tuple[RgbdFrame, PushAnalysis]], label: int, dconfig: DescriptorConfig
+) -> tuple[ObjectModel | None, str]:
+    """The Table I model learned from the pushes' analyses as the eval learns it, and a note
+    of each push's segmentation (ratio, false-positive rate) and of the push learned from
+    (the last one whose segmentation made or changed the model)."""
+    model = None
+    notes = []
+    source = 0
+    for k, (frame, a) in enumerate(pushes, start=1):
+        new = learn_after_push(model, organise(frame), a, dconfig)
+        if new is not model:
+            source = k
+        model = new
+        assert frame.labels is not None
+        seg = a.segment_mask if a.segment_mask is not None else np.zeros(1, bool)
+        ratio, fp = ratio_fp(seg, frame.labels, label)
+        notes.append(f"push-{k} mask ratio {ratio:.2f} fp {fp:.2f}")
+    if source:
+        notes.append(f"model from push {source}")
+    return model, "; ".join(notes)
+
+
 def replay_recognition(
     dump: Path,
     config: TrackerConfig,
@@ -242,14 +265,7 @@ def replay_recognition(
             )
         if not pushes:
             continue
-        after, a = pushes[-1]
-        model = None
-        for f, ak in pushes:  # as the eval learns it
-            model = learn_after_push(model, organise(f), ak, dconfig)
-        assert after.labels is not None
-        seg = a.segment_mask if a.segment_mask is not None else np.zeros(1, bool)
-        ratio, fp = ratio_fp(seg, after.labels, label)
-        mask_note = f"push-2 mask ratio {ratio:.2f} fp {fp:.2f}"
+        model, mask_note = learn_as_eval(pushes, label, dconfig)
         tests = load_table_one(dump, stem)
         ev = objects[index].get("recognition") if index < len(objects) else None
         if model is None:
