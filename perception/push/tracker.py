@@ -347,9 +347,10 @@ class PushTracker:
         t_ver = 0.0
         queue = list(candidates)
         split = False
+        focus = pushed_id if pushed_id is not None else (self._tracked[0].id if tracking else None)
         while queue:
             hyp = queue.pop(0)
-            outcome, reloc_s = self._relocalise_and_verify(hyp, search)
+            outcome, reloc_s = self._relocalise_and_verify(hyp, search, retry=hyp.id == focus)
             t_rel += reloc_s
             t_ver += outcome.seconds - reloc_s
             outcomes.append(outcome)
@@ -368,7 +369,6 @@ class PushTracker:
         timings["relocalise"] = t_rel
         timings["verify"] = t_ver
 
-        focus = pushed_id if pushed_id is not None else (self._tracked[0].id if tracking else None)
         if cfg.exclusive and focus is not None:
             ts = time.perf_counter()
             if tracking:  # no other hypotheses are analysed: what was where it went, and
@@ -609,11 +609,19 @@ class PushTracker:
         return [(p, c) for _, p, c in parts[:n]]
 
     def _relocalise_and_verify(
-        self, hyp: Hypothesis, s: _Search
+        self, hyp: Hypothesis, s: _Search, retry: bool = False
     ) -> tuple[HypothesisOutcome, float]:
         """Relocalise ``hyp`` in the after view (changed regions and regions of its colours
         as starts), then verify it; returns the outcome (with its start, the hypothesis
-        and the seconds of both) and the seconds the relocalisation took."""
+        and the seconds of both) and the seconds the relocalisation took.
+
+        With ``retry`` (the pushed or followed hypothesis), a relocalisation that matched
+        well but landed largely on unchanged space away from the hypothesis' old place
+        (:meth:`_on_static`: a static same-coloured neighbour, which stayed where it was) is
+        tried once more without the after points it landed on (:meth:`_elsewhere`); the new
+        outcome replaces it when accepted and matching within ``contest_max_score_m`` or
+        ``contest_score_ratio`` × the first one's score (a larger object, of which the
+        hypothesis held a part, lands on its own unchanged rest: a worse match elsewhere)."""
         cfg = self.config
         ts = time.perf_counter()
         reloc = relocalise(
@@ -635,7 +643,32 @@ class PushTracker:
         outcome.relocalisation_start = reloc.start
         outcome.before = hyp
         outcome.seconds = time.perf_counter() - ts
+        if retry and self._on_static(hyp, outcome.T_motion, s):
+            landing = _near_pixels(
+                s.after, s.valid, transform(outcome.T_motion, hyp.points_world),
+                cfg.verify.extend_step_m,
+            )  # fmt: skip
+            new = self._elsewhere(outcome, landing, s)
+            # the new place must match about as well as the first (as in a contest)
+            limit = max(cfg.contest_max_score_m, cfg.contest_score_ratio * outcome.score_m)
+            if new.accepted and new.score_m <= limit:
+                new.seconds += outcome.seconds
+                return new, reloc_s
+            outcome.seconds += new.seconds
         return outcome, reloc_s
+
+    def _on_static(self, hyp: Hypothesis, T: np.ndarray, s: _Search) -> bool:
+        """Whether ``hyp`` moved by ``T`` moved and matches well but lands on more than
+        ``verify.max_foreign_unchanged`` of unchanged space away from its old place."""
+        vc = self.config.verify
+        if vc.max_foreign_unchanged >= 1.0 or mean_displacement(T, hyp.points_world) <= (
+            vc.min_motion_m
+        ):
+            return False
+        ver = verify_points(
+            hyp, T, s.after, s.full_tree, s.valid, s.change.changed_after, vc, self.config.icp
+        )
+        return ver.score_m <= vc.max_score_m and ver.foreign_unchanged > vc.max_foreign_unchanged
 
     def _verify(
         self,
@@ -1099,6 +1132,16 @@ def _near_share(tree: cKDTree, points: np.ndarray, distance_m: float) -> float:
     """Share of ``points`` (N, 3) within ``distance_m`` of the points in ``tree``."""
     d, _ = tree.query(points, distance_upper_bound=distance_m)
     return float(np.mean(np.isfinite(d)))
+
+
+def _near_pixels(
+    cloud: OrganisedCloud, index: np.ndarray, points: np.ndarray, distance_m: float
+) -> np.ndarray:
+    """The flat pixels of ``index`` whose points lie within ``distance_m`` of ``points``."""
+    if len(points) == 0 or len(index) == 0:
+        return np.zeros(0, dtype=np.int64)
+    d, _ = cKDTree(points).query(cloud.points_world[index], distance_upper_bound=distance_m)
+    return np.asarray(index[np.isfinite(d)], dtype=np.int64)
 
 
 def _subset(hyp: Hypothesis, keep: np.ndarray) -> Hypothesis:

@@ -20,6 +20,17 @@ class VerifyConfig:
         min_motion_m: a hypothesis must move more than this on average, metres (paper: 3 cm).
         max_score_m: mean truncated position+colour distance after the motion, metres.
         min_changed_fraction: share of its moved points that must land in changed space.
+        max_foreign_unchanged: a pushed or followed hypothesis whose moved points land in
+            unchanged space away from its own old place (farther than ``extend_step_m`` from
+            every point it had before the push) for more than this share is searched for once
+            more elsewhere (``PushTracker._relocalise_and_verify``): where nothing changed,
+            whatever stood there stayed, so it matched a static neighbour (a same-coloured
+            twin), not itself; a large object pushed a little lands in unchanged space only on
+            its own old place (1: never, and the share is not computed). Off: 0.25 on the
+            replays of seeds 70-74 / 80-84 makes push 3 ratio/FP 0.820/0.132 -> 0.846/0.121 and
+            0.900/0.025 -> 0.925/0.002 (seed 72 obj 4, seed 82 obj 2, seed 84 obj 2 trial 1
+            had each landed on a static same-coloured neighbour; seed 80 obj 1 loses a little,
+            push 1 ratio 0.982 -> 0.951) and leaves seeds 50-54 / 40-44 as they were.
         point_distance_m: a point is verified when its nearest neighbour (position + colour)
             after the motion is closer than this, metres …
         extend_step_m: … and candidates are changed points within this of the object, metres,
@@ -69,6 +80,7 @@ class VerifyConfig:
     min_motion_m: float = 0.03
     max_score_m: float = 0.015
     min_changed_fraction: float = 0.5
+    max_foreign_unchanged: float = 1.0
     point_distance_m: float = 0.012
     extend_step_m: float = 0.012
     extend_steps: int = 12
@@ -127,12 +139,16 @@ class Verification:
         matched_index: (N,) int64 flat pixel in the after frame each point matched (-1: none).
         changed_fraction: share of moved points whose match lies in changed space.
         score_m: mean truncated 6-D distance after the motion, metres.
+        foreign_unchanged: share of moved points whose match lies in unchanged space farther
+            than ``extend_step_m`` from every point of the hypothesis before the push (0 when
+            ``config.max_foreign_unchanged`` is 1: not computed).
     """
 
     verified: np.ndarray
     matched_index: np.ndarray
     changed_fraction: float
     score_m: float
+    foreign_unchanged: float = 0.0
 
 
 def verify_points(
@@ -165,7 +181,14 @@ def verify_points(
     in_changed[found] = changed_after[matched[found]]
     verified = found & (d < config.point_distance_m) & in_changed
     score = float(np.mean(np.minimum(d, icp.max_correspondence_m))) if len(d) else np.inf
-    return Verification(verified, matched, float(np.mean(in_changed)), score)
+    foreign = 0.0
+    still = np.flatnonzero(found & ~in_changed)
+    if len(still) and config.max_foreign_unchanged < 1.0:
+        d_own, _ = cKDTree(hyp.points_world).query(
+            after.points_world[matched[still]], distance_upper_bound=config.extend_step_m
+        )
+        foreign = float(np.sum(~np.isfinite(d_own)) / len(hyp))
+    return Verification(verified, matched, float(np.mean(in_changed)), score, foreign)
 
 
 def motion_consistent(
