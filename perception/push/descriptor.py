@@ -116,6 +116,21 @@ class DescriptorConfig:
             across other objects); bench_recognition ground-truth masks, seeds 0-9, on the
             same frames: similar 0.921 -> 0.921, different 1.000 -> 1.000, occluded
             0.825 -> 0.850, false positives 0 -> 0.
+        merge_views: learning after a push that verified the object moving keeps the earlier
+            model's points that the push's motion carries onto a surface of their colour the
+            frame sees off the new segmentation and joined to it in the image (no depth jump
+            between): the part of the object the new mask missed (see
+            :func:`learn_after_push`). The descriptor histogram stays the new mask's.
+        merge_max_conflict: … only when at most this share of the earlier points, moved,
+            are contradicted by the frame (in front of the surface seen, or seen on another
+            colour): an earlier mask that held part of a neighbour (push-1 false positives
+            0.25-0.64 in the eval-push dumps) has 0.13-0.40 contradicted, clean ones that
+            add points 0.01-0.03;
+        merge_min_share: … and when the points added number at least this share of the new
+            model's (fewer are stray points: two on a touching same-coloured cube joined its
+            surface to the match and failed the box check) …
+        merge_max_share: … and at most this share (more is something that moved with the
+            object).
     """
 
     n_clusters: int = 10
@@ -146,6 +161,10 @@ class DescriptorConfig:
     region_max_share: float = 3.0
     region_min_similarity: float = 0.5
     visible_refinements: int = 0
+    merge_views: bool = True
+    merge_max_conflict: float = 0.1
+    merge_min_share: float = 0.05
+    merge_max_share: float = 0.5
 
 
 @dataclass
@@ -305,7 +324,10 @@ def learn_after_push(
     there is no model yet); otherwise the model learned after an earlier push stays: a push
     that lost the object has no segmentation, and one that moved nothing the tracker verified
     segments the object's old place projected into the new frame (off the object when it did
-    move a little).
+    move a little). With ``merge_views`` the new model also keeps the earlier one's points
+    that the push's motion (the tracked object's) carries onto the object where the new
+    segmentation missed it (:func:`_merge_views`): a push's mask sometimes loses a quarter
+    of an object the previous one held whole.
 
     Args:
         model: the model learned so far (None: none yet).
@@ -313,14 +335,75 @@ def learn_after_push(
         analysis: the tracker's analysis of the push.
         config: parameters.
     """
+    cfg = config or DescriptorConfig()
     mask = analysis.segment_mask
     if mask is None or not mask.any() or (model is not None and not analysis.objects):
         return model
     try:
-        return learn(cloud, mask, config)
+        new = learn(cloud, mask, cfg)
     except InputError as exc:
         log.info("no descriptor from this push: %s", exc)
         return model
+    if model is None or not cfg.merge_views:
+        return new
+    tid = analysis.objects[0].id
+    T = next((o.T_motion for o in analysis.outcomes if o.accepted and o.hypothesis_id == tid), None)
+    if T is None:
+        return new
+    return _merge_views(new, model, T, cloud, mask, cfg)
+
+
+def _merge_views(
+    new: ObjectModel,
+    old: ObjectModel,
+    T: np.ndarray,
+    cloud: OrganisedCloud,
+    mask: np.ndarray,
+    cfg: DescriptorConfig,
+) -> ObjectModel:
+    """``new`` with the points of ``old`` that, moved by the push's motion ``T``, this frame
+    sees on a surface of their colour off the new mask, joined to it in the image: the part
+    of the object the new segmentation missed (see :class:`DescriptorConfig`, ``merge_*``).
+
+    Nothing is added when more than ``merge_max_conflict`` of the moved earlier points are
+    contradicted by the frame (in front of the surface it saw, or seen on another colour):
+    the earlier mask then held a part of a neighbour that did not move with the object.
+    """
+    moved = transform(T, old.points_world)
+    idx, seen, violation = _visibility(moved, cloud, cfg.depth_tolerance_m)
+    in_mask = np.asarray(mask, dtype=bool).reshape(-1)[idx]
+    frame_chroma = np.nan_to_num(cloud.chroma[idx], nan=np.inf)
+    same_colour = np.linalg.norm(frame_chroma - old.chroma, axis=1) < cfg.colour_tolerance
+    if np.mean(violation | (seen & ~same_colour)) > cfg.merge_max_conflict:
+        return new  # the earlier mask held something that did not move with the object
+    keep = seen & same_colour & ~in_mask
+    if keep.any():
+        # only where it continues the new segmentation in the image (no depth jump between)
+        h, w = cloud.image_shape
+        m = np.asarray(mask, dtype=bool).reshape(-1).copy()
+        m[idx[keep]] = True
+        z = np.nan_to_num(
+            (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2], nan=0.0
+        ).reshape(h, w)
+        cut = np.zeros((h, w), dtype=bool)
+        cut[:, 1:] |= np.abs(np.diff(z, axis=1)) > cfg.depth_jump_m
+        cut[1:, :] |= np.abs(np.diff(z, axis=0)) > cfg.depth_jump_m
+        joinable = (m.reshape(h, w) & ~cut).astype(np.uint8)
+        _n, lab = cv2.connectedComponents(joinable, connectivity=8)
+        flat = lab.reshape(-1)
+        joined = np.unique(flat[np.asarray(mask, dtype=bool).reshape(-1)])
+        keep &= np.isin(flat[idx], joined[joined > 0])
+    n_new = len(new.points_world)
+    if not cfg.merge_min_share * n_new <= keep.sum() <= cfg.merge_max_share * n_new:
+        return new
+    return ObjectModel(
+        new.centres,
+        new.radius,
+        new.histogram,
+        new.window_px,
+        np.vstack([new.points_world, moved[keep]]),
+        np.vstack([new.chroma, old.chroma[keep]]),
+    )
 
 
 @dataclass(frozen=True)
