@@ -26,8 +26,8 @@ class VerifyConfig:
             more elsewhere (``PushTracker._relocalise_and_verify``): where nothing changed,
             whatever stood there stayed, so it matched a static neighbour (a same-coloured
             twin), not itself; a large object pushed a little lands in unchanged space only on
-            its own old place (1: never, and the share is not computed). Off: 0.25 on the
-            replays of seeds 70-74 / 80-84 makes push 3 ratio/FP 0.820/0.132 -> 0.846/0.121 and
+            its own old place (1: never, and the share is not computed). 0.25 (against 1) on
+            the replays of seeds 70-74 / 80-84 makes push 3 ratio/FP 0.820/0.132 -> 0.846/0.121 and
             0.900/0.025 -> 0.925/0.002 (seed 72 obj 4, seed 82 obj 2, seed 84 obj 2 trial 1
             had each landed on a static same-coloured neighbour; seed 80 obj 1 loses a little,
             push 1 ratio 0.982 -> 0.951) and leaves seeds 50-54 / 40-44 as they were.
@@ -80,7 +80,7 @@ class VerifyConfig:
     min_motion_m: float = 0.03
     max_score_m: float = 0.015
     min_changed_fraction: float = 0.5
-    max_foreign_unchanged: float = 1.0
+    max_foreign_unchanged: float = 0.25
     point_distance_m: float = 0.012
     extend_step_m: float = 0.012
     extend_steps: int = 12

@@ -53,9 +53,8 @@ def test_points_landing_on_a_twin_that_stayed_are_foreign_unchanged() -> None:
     assert on_twin.score_m < cfg.max_score_m  # the twin fits as well as the object itself
     assert on_twin.foreign_unchanged > 0.8
     assert true.foreign_unchanged < 0.05
-    off = verify_points(
-        hyp, _onto_twin(), ca, tree, valid, change.changed_after, VerifyConfig(), icp
-    )
+    never = VerifyConfig(max_foreign_unchanged=1.0)
+    off = verify_points(hyp, _onto_twin(), ca, tree, valid, change.changed_after, never, icp)
     assert off.foreign_unchanged == 0.0  # not computed when the limit is off
 
 
