@@ -382,12 +382,7 @@ def _merge_views(
         h, w = cloud.image_shape
         m = np.asarray(mask, dtype=bool).reshape(-1).copy()
         m[idx[keep]] = True
-        z = np.nan_to_num(
-            (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2], nan=0.0
-        ).reshape(h, w)
-        cut = np.zeros((h, w), dtype=bool)
-        cut[:, 1:] |= np.abs(np.diff(z, axis=1)) > cfg.depth_jump_m
-        cut[1:, :] |= np.abs(np.diff(z, axis=0)) > cfg.depth_jump_m
+        cut = _depth_cuts(_camera_depth(cloud), cfg.depth_jump_m)
         joinable = (m.reshape(h, w) & ~cut).astype(np.uint8)
         _n, lab = cv2.connectedComponents(joinable, connectivity=8)
         flat = lab.reshape(-1)
@@ -537,10 +532,7 @@ def _extent(
             cloud.chroma[flat], distance_upper_bound=config.colour_tolerance
         )
         ok[flat[np.isfinite(d)]] = True
-    z = np.nan_to_num(
-        (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2], nan=0.0
-    )
-    zz = z.reshape(h, w)[r0:r1, c0:c1]
+    zz = _camera_depth(cloud)[r0:r1, c0:c1]
     jump = np.zeros(zz.shape, dtype=bool)
     dz_r = np.abs(np.diff(zz, axis=1)) > config.depth_jump_m
     dz_d = np.abs(np.diff(zz, axis=0)) > config.depth_jump_m
@@ -558,6 +550,22 @@ def _extent(
     comp = np.isin(lab, touched)
     rr, cc = np.nonzero(comp)
     return float(comp.sum() / reg.sum()), (rr + r0) * w + (cc + c0)
+
+
+def _camera_depth(cloud: OrganisedCloud) -> np.ndarray:
+    """(H, W) depth of every pixel along the camera's axis, metres (0 where invalid)."""
+    h, w = cloud.image_shape
+    z = (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2]
+    return np.asarray(np.nan_to_num(z, nan=0.0).reshape(h, w))
+
+
+def _depth_cuts(z: np.ndarray, jump_m: float) -> np.ndarray:
+    """(H, W) bool: pixels whose depth differs by more than ``jump_m`` from the pixel left
+    of or above them (so that connected regions split there)."""
+    cut = np.zeros(z.shape, dtype=bool)
+    cut[:, 1:] |= np.abs(np.diff(z, axis=1)) > jump_m
+    cut[1:, :] |= np.abs(np.diff(z, axis=0)) > jump_m
+    return cut
 
 
 def accepted(c: Check, config: DescriptorConfig) -> bool:
@@ -607,14 +615,7 @@ def colour_regions(
     ch = np.nan_to_num(cloud.chroma[:, :2], nan=0.0)
     cell = np.clip((ch * bins).astype(np.int64), 0, bins - 1)
     member = usable & colours[cell[:, 0] * bins + cell[:, 1]]
-    z = np.nan_to_num(
-        (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2], nan=0.0
-    ).reshape(h, w)
-    cut = np.zeros((h, w), dtype=bool)
-    dz_r = np.abs(np.diff(z, axis=1)) > config.depth_jump_m
-    dz_d = np.abs(np.diff(z, axis=0)) > config.depth_jump_m
-    cut[:, 1:] |= dz_r
-    cut[1:, :] |= dz_d
+    cut = _depth_cuts(_camera_depth(cloud), config.depth_jump_m)
     mask = member.reshape(h, w) & ~cut
     n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4)
     n_model = len(model.points_world)
