@@ -89,6 +89,12 @@ class DescriptorConfig:
         box_margin_m: margin of the learned points' box for the size check, metres.
         max_outside: at most this share of the found surface may fall outside that box:
             rejects a match inside a larger blob of the same colour.
+        box_colour_mass: the found surface is of the object's main colours: the most
+            frequent (r, g) bins holding this share of the learned points (1: any learned
+            point's colour). A model whose mask held a few pixels of a neighbour (or whose
+            colours include a minor one) otherwise joins a touching neighbour of that colour
+            to the match (seed 91: a can with 5 % of a red cube's pixels, fitted to 0.1 mm,
+            had 31 % of its surface outside the box, all on the cube).
         colour_candidates: besides the descriptor's windows, this many windows centred on
             regions of the object's colours are confirmed (see :func:`colour_regions`).
         colour_first: the colour regions' windows are ranked with the descriptor's by histogram
@@ -153,6 +159,7 @@ class DescriptorConfig:
     depth_jump_m: float = 0.01
     box_margin_m: float = 0.015
     max_outside: float = 0.04
+    box_colour_mass: float = 0.9
     colour_candidates: int = 3
     colour_first: bool = False
     colour_bins: int = 16
@@ -484,7 +491,9 @@ def check_match(
     srows, scols = np.divmod(idx[seen], w)
     seen_sil[srows, scols] = 1
     closed = cv2.morphologyEx(seen_sil, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
-    ext, comp = _extent(closed > 0, chroma, cloud, usable, config)
+    bins = config.colour_bins
+    main = _main_colours(chroma, bins, config.box_colour_mass)[_colour_bin(chroma, bins)]
+    ext, comp = _extent(closed > 0, chroma[main], cloud, usable, config)
     outside = 1.0
     if len(comp):
         # the surface found, taken back to where the object was learned, must fit its box
@@ -581,6 +590,23 @@ def accepted(c: Check, config: DescriptorConfig) -> bool:
     )
 
 
+def _colour_bin(chroma: np.ndarray, bins: int) -> np.ndarray:
+    """(N,) int (r, g) chromaticity bin of each colour (as :func:`chroma_histogram` bins)."""
+    cell = np.clip((chroma[:, :2] * bins).astype(np.int64), 0, bins - 1)
+    return np.asarray(cell[:, 0] * bins + cell[:, 1])
+
+
+def _main_colours(chroma: np.ndarray, bins: int, mass: float) -> np.ndarray:
+    """(bins * bins,) bool: the most frequent (r, g) bins of ``chroma`` holding ``mass`` of
+    it (every occupied bin for 1)."""
+    hist = chroma_histogram(chroma, bins)
+    order = np.argsort(-hist)
+    n_keep = int(np.searchsorted(np.cumsum(hist[order]), mass)) + 1
+    colours = np.zeros(bins * bins, dtype=bool)
+    colours[order[:n_keep]] = True
+    return colours & (hist > 0)
+
+
 def colour_regions(
     model: ObjectModel,
     cloud: OrganisedCloud,
@@ -608,13 +634,8 @@ def colour_regions(
     h, w = cloud.image_shape
     bins = config.colour_bins
     hm = chroma_histogram(model.chroma, bins)
-    order = np.argsort(-hm)
-    n_keep = int(np.searchsorted(np.cumsum(hm[order]), config.colour_mass)) + 1
-    colours = np.zeros(bins * bins, dtype=bool)
-    colours[order[:n_keep]] = True
-    ch = np.nan_to_num(cloud.chroma[:, :2], nan=0.0)
-    cell = np.clip((ch * bins).astype(np.int64), 0, bins - 1)
-    member = usable & colours[cell[:, 0] * bins + cell[:, 1]]
+    colours = _main_colours(model.chroma, bins, config.colour_mass)
+    member = usable & colours[_colour_bin(np.nan_to_num(cloud.chroma, nan=0.0), bins)]
     cut = _depth_cuts(_camera_depth(cloud), config.depth_jump_m)
     mask = member.reshape(h, w) & ~cut
     n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4)
