@@ -10,11 +10,12 @@ joint-limit margin.
 The TCP pushes at 40 % of the object's height, 5–8 cm above the table, and a low object about
 its middle (the finger tips no higher than half its height, or 2 cm below its top when that is
 higher; see :func:`push_height_m`): the hand neither passes over a banana nor meets a tall box
-with its body. The hand's long axis lies across the push. An object that reaches up to the
-hand body is pushed with the tool tilted forward (45°) so that the finger tips lead and touch
-it low; pushed by the upright hand body or wrist, a tall object topples. When the central
-point cannot be reached, directions turned away from it (in 22.5° steps, all the way round)
-are tried.
+with its body. The hand's long axis lies across the push (optionally turned along it, its
+narrow side leading, when every upright push would lower it onto a neighbour). An object that
+reaches up to the hand body is pushed with the tool tilted forward (45°) so that the finger tips
+lead and touch it low; pushed by the upright hand body or wrist, a tall object topples. When
+the central point cannot be reached, directions turned away from it (in 22.5° steps, all the
+way round) are tried.
 
 Given an :class:`~manipulation.clearance.ObstacleMap` of the other objects (the scene cloud
 without the target), the directions are ranked by what they would run into: the object must
@@ -319,6 +320,13 @@ class PushConfig:
         avoid_directions_world: (x, y) push directions that did not move the object before;
             directions within ``avoid_within_rad`` of one of them come after all others
             (even those that leave the object out of reach).
+        turn_when_boxed_in: with an obstacle map, when the upright hand would be lowered onto
+            another object in every direction, the hand turned 90° about the tool axis is
+            tried too (untilted): its narrow side (the 7 cm hand body, the 2.8 cm finger
+            pads) leads and its 21 cm long axis lies along the push, so it fits a gap behind
+            an object boxed in by its neighbours; an upright push comes first where both
+            are lowered equally freely (off: on seed 80 it saved 3 of 4 first-try contacts
+            and raised push 1 0.958 -> 0.981 but push 3 fell 0.986 -> 0.980).
     """
 
     push_distance_m: float = 0.15
@@ -362,6 +370,7 @@ class PushConfig:
     path_clearance_m: float = 0.005
     avoid_directions_world: tuple[tuple[float, float], ...] = ()
     avoid_within_rad: float = np.pi / 6
+    turn_when_boxed_in: bool = False
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:
@@ -491,6 +500,7 @@ class _Geometry:
     distance_m: float
     clearance: _Clearance = _Clearance()
     level: int = 0  # 0: the planned push height, k: the k-th raised one
+    turned: bool = False  # the hand's long axis along the push (see _turned)
 
 
 def _directions(preferred: np.ndarray, cfg: PushConfig) -> list[tuple[np.ndarray, float]]:
@@ -517,6 +527,18 @@ def _hand_samples(cfg: PushConfig, tilt_rad: float) -> np.ndarray:
                 for y in np.linspace(-width, width, n_y):
                     pts.append((x * c + z * s, y, x * s - z * c))
     return np.asarray(pts, dtype=np.float64)
+
+
+def _turned(cfg: PushConfig) -> PushConfig:
+    """The hand turned 90° about the tool axis: each box's depth along the push and half
+    width across it swap."""
+    boxes = tuple(
+        (w, z_min, z_max)
+        for (_, z_min, z_max), w in zip(cfg.hand_boxes, cfg.hand_half_widths_m, strict=True)
+    )
+    return dataclasses.replace(
+        cfg, hand_boxes=boxes, hand_half_widths_m=tuple(b[0] for b in cfg.hand_boxes)
+    )
 
 
 def _clearance(
@@ -697,23 +719,30 @@ def quat_xyzw_from_matrix(R: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out)
 
 
-def push_rotation(direction_world: np.ndarray, tilt_rad: float, flip: bool) -> np.ndarray:
+def push_rotation(
+    direction_world: np.ndarray, tilt_rad: float, flip: bool, turned: bool = False
+) -> np.ndarray:
     """The pushing hand orientation (3, 3), world frame: tool z down (tilted ``tilt_rad``
     towards the push), the hand's long axis (tool y) across the push, tool x along the push
-    (``flip``: against it — the hand is symmetric under a half turn about tool z)."""
+    (``flip``: against it — the hand is symmetric under a half turn about tool z);
+    ``turned``: a quarter turn further about tool z, the long axis along the push."""
     d = np.array([direction_world[0], direction_world[1], 0.0])
     d /= np.linalg.norm(d)
     z = tool_axis_world(d, tilt_rad)
     x = np.cos(tilt_rad) * d + np.sin(tilt_rad) * np.array([0.0, 0.0, 1.0])
     if flip:
         x = -x
-    return np.column_stack([x, np.cross(z, x), z])
+    y = np.cross(z, x)
+    if turned:
+        x, y = y, -x
+    return np.column_stack([x, y, z])
 
 
-def _flips(direction_world: np.ndarray, arm: ArmModel) -> tuple[bool, bool]:
-    """Both half turns of the hand, the one nearer the arm's forward axis (least wrist turn)
-    first."""
-    flip = float(np.asarray(direction_world)[:2] @ arm.T_world_base[:2, 0]) < 0
+def _flips(direction_world: np.ndarray, arm: ArmModel, turned: bool = False) -> tuple[bool, bool]:
+    """Both half turns of the hand, the one whose tool x is nearer the arm's forward axis
+    (least wrist turn) first."""
+    x = push_rotation(direction_world, 0.0, False, turned)[:2, 0]
+    flip = float(x @ arm.T_world_base[:2, 0]) < 0
     return (flip, not flip)
 
 
@@ -895,33 +924,57 @@ def _plan_push(
         heights += [push_z + dz for dz in cfg.raised_push_heights_m if push_z + dz <= cap]
         if cfg.keep_pushable and cfg.short_push_m < cfg.push_distance_m:
             distances.append(cfg.short_push_m)
-    for level, z in enumerate(heights):
-        for direction, deviation in _directions(preferred, cfg):
-            for tilt, dist in itertools.product(tilts, distances):
-                geo, why = _geometry(
-                    target, direction, deviation, workspace, camera, cfg, safe_z, z, tilt, dist
-                )
-                if geo is None:
-                    if level == 0 and dist == distances[0]:
-                        angle = np.degrees(np.arctan2(direction[1], direction[0]))
-                        reasons.append(
-                            f"direction {angle:.0f}°, tilt {np.degrees(tilt):.0f}°: {why}"
-                        )
-                else:
-                    geometries.append(dataclasses.replace(geo, level=level))
-    if not geometries:
-        shown = reasons[:4] + ([f"… {len(reasons) - 4} more"] if len(reasons) > 4 else [])
-        raise PushRefusedError("no push direction keeps the object on the table and in view", shown)
-    if obstacles is not None:
+
+    def candidates(hand_tilts: Sequence[float], turned: bool) -> list[_Geometry]:
+        """Every push direction, height, tilt and distance that keeps the object on the table
+        and in view, checked against the obstacles when there are any."""
+        hand_cfg = _turned(cfg) if turned else cfg
+        out: list[_Geometry] = []
+        for level, z in enumerate(heights):
+            for direction, deviation in _directions(preferred, cfg):
+                for tilt, dist in itertools.product(hand_tilts, distances):
+                    geo, why = _geometry(
+                        target,
+                        direction,
+                        deviation,
+                        workspace,
+                        camera,
+                        hand_cfg,
+                        safe_z,
+                        z,
+                        tilt,
+                        dist,
+                    )
+                    if geo is None:
+                        if level == 0 and dist == distances[0] and not turned:
+                            angle = np.degrees(np.arctan2(direction[1], direction[0]))
+                            reasons.append(
+                                f"direction {angle:.0f}°, tilt {np.degrees(tilt):.0f}°: {why}"
+                            )
+                    else:
+                        out.append(dataclasses.replace(geo, level=level, turned=turned))
+        if obstacles is None:
+            return out
         near = obstacles.dilated(cfg.obstacle_clearance_m)
         touching = obstacles.dilated(cfg.path_clearance_m)
-        samples = {t: _hand_samples(cfg, t) for t in tilts}
-        geometries = [
+        samples = {t: _hand_samples(hand_cfg, t) for t in hand_tilts}
+        return [
             dataclasses.replace(
                 g, clearance=_clearance(g, target, samples[g.tilt_rad], near, touching, cfg)
             )
-            for g in geometries
+            for g in out
         ]
+
+    geometries = candidates(tilts, False)
+    if not geometries:
+        shown = reasons[:4] + ([f"… {len(reasons) - 4} more"] if len(reasons) > 4 else [])
+        raise PushRefusedError("no push direction keeps the object on the table and in view", shown)
+    if (
+        obstacles is not None
+        and cfg.turn_when_boxed_in
+        and all(g.clearance.lowering for g in geometries)
+    ):
+        geometries += candidates((0.0,), True)
 
     # A tall object is better pushed tilted in another direction than upright in the preferred
     # one (upright, the hand body or the wrist would hit it high and topple it).
@@ -951,7 +1004,7 @@ def _plan_push(
     def avoided(g: _Geometry) -> bool:
         return any(float(g.direction @ u) > np.cos(cfg.avoid_within_rad) for u in avoid)
 
-    def rank(g: _Geometry) -> tuple[bool, int, int, int, bool, bool, bool, float, int]:
+    def rank(g: _Geometry) -> tuple[bool, int, int, bool, int, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
@@ -960,6 +1013,7 @@ def _plan_push(
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),
+            g.turned,
             # a tall object pushed upright topples: the tilt before a free path or sweep
             tilt_rank,
             k.path,
@@ -972,6 +1026,8 @@ def _plan_push(
     geometries.sort(key=rank)
     if geometries[0].clearance.lowering:
         logger.info("every push direction lowers the hand onto another object; trying anyway")
+    elif geometries[0].turned:
+        logger.info("every upright push lowers the hand onto another object; turning the hand")
     arm_reasons: list[str] = []
     for geo in geometries:
         n = cfg.straight_line_checks
@@ -982,8 +1038,8 @@ def _plan_push(
         lifted = np.array([geo.end_world[0], geo.end_world[1], safe_z])
         passing: list[tuple[float, int, ArmModel, np.ndarray]] = []
         for index, arm in enumerate(arms):
-            for flip in _flips(geo.direction, arm):
-                R = push_rotation(geo.direction, geo.tilt_rad, flip)
+            for flip in _flips(geo.direction, arm, geo.turned):
+                R = push_rotation(geo.direction, geo.tilt_rad, flip, geo.turned)
                 ok, margin, why = _ik_chain(
                     arm, [geo.pre_world, geo.start_world, *line, geo.end_world, lifted], R
                 )

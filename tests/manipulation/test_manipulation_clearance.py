@@ -219,3 +219,31 @@ def test_reach_excess_is_the_sphere_test_as_a_distance() -> None:
         assert arm.roughly_reachable(p) == (arm.reach_excess_m(p) <= 0.0)
     near, far = arm.reach_excess_m(np.array([0.7, 0, 0.05])), arm.reach_excess_m([0.8, 0, 0.05])
     assert far - near == pytest.approx(0.1, abs=0.02)
+
+
+def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> None:
+    # Tall walls 7 cm either side of a small cube: lowered upright, the 21 cm hand body lies
+    # across the push and meets a wall in every direction; turned, its 7 cm side fits between.
+    target = cube(0.45, 0.0, size=0.057, height=0.057)
+    walls = [box_top((x, y), 0.06, 0.12) for x in np.arange(0.25, 0.76, 0.05) for y in (-0.1, 0.1)]
+    obstacles = obstacle_map(np.vstack([table_points(), *walls]), WS, target)
+    arm = manip_scene.arm()
+    turning = PushConfig(turn_when_boxed_in=True)
+    plan = plan_push(target, [arm], WS, CAM, turning, obstacles=obstacles)
+    d = plan.push_vector_world / np.linalg.norm(plan.push_vector_world)
+    lower = plan.moves[1].move
+    assert lower is not None and lower.orientations_xyzw is not None
+    from manipulation.planner import matrix_from_quat_xyzw
+
+    R = matrix_from_quat_xyzw(lower.orientations_xyzw[0])
+    assert abs(float(R[:, 1] @ d)) > 0.99  # the hand's long axis along the push
+    assert abs(d[0]) > 0.99  # along the gap
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, start_of(plan)
+    hand = hand_points_world(T)
+    assert np.all((np.abs(hand[:, 1]) < 0.07) | (hand[:, 2] > 0.12))  # clear of the walls
+    upright = plan_push(target, [arm], WS, CAM, obstacles=obstacles)  # off by default
+    lower = upright.moves[1].move
+    assert lower is not None and lower.orientations_xyzw is not None
+    d = upright.push_vector_world / np.linalg.norm(upright.push_vector_world)
+    assert abs(float(matrix_from_quat_xyzw(lower.orientations_xyzw[0])[:, 0] @ d)) > 0.99
