@@ -102,6 +102,8 @@ ARM_BASE_XY = (-0.05, 0.0)
 FINGER_TIP_BELOW_EE_M = 0.011
 #: Height of the hand's underside above the end-effector point, metres (pointing down).
 PALM_ABOVE_EE_M = 0.035
+#: A Cartesian move's samples must be reached by IK within this (metres, radians).
+IK_TOLERANCE = (0.005, 0.05)
 #: Gripper pointing down (tool z along world -z), quaternion x, y, z, w.
 DOWN_XYZW = tuple(float(v) for v in Rotation.from_euler("xyz", [math.pi, 0.0, 0.0]).as_quat())
 
@@ -148,6 +150,10 @@ class TwinConfig:
             contact makes the force jump by tens of newtons per step; real pads and a
             compliant controller give a few N/mm).
         pad_damping_Ns_per_m: contact damping of the hand and finger pads, N·s/m.
+        ik_finish: when pybullet's IK stalls outside ``IK_TOLERANCE`` of a reachable pose,
+            finish it by damped least squares (off: such a move fails, e.g. seed 90's approach
+            from home, 'IK misses (0.28, -0.37, 0.83) by 0.6 cm'); a move whose every sample
+            pybullet reaches follows the same joint path either way.
     """
 
     physics_hz: float = 240.0
@@ -168,6 +174,7 @@ class TwinConfig:
     models_dir: str | None = None
     pad_stiffness_N_per_m: float = 4000.0
     pad_damping_Ns_per_m: float = 80.0
+    ik_finish: bool = True
 
 
 @dataclass(frozen=True)
@@ -320,9 +327,13 @@ class _Motion:
 
 
 class _Kinematics:
-    """IK and FK on a private copy of the Panda in its own DIRECT client (never rendered)."""
+    """IK and FK on a private copy of the Panda in its own DIRECT client (never rendered).
 
-    def __init__(self, base_pos: tuple[float, float, float]) -> None:
+    IK is pybullet's null-space IK, finished by damped least squares when that stalls outside
+    ``IK_TOLERANCE`` and ``finish`` is set."""
+
+    def __init__(self, base_pos: tuple[float, float, float], finish: bool = False) -> None:
+        self.finish = finish
         with c_stdout_silenced():
             self.client = bullet_client.BulletClient(p.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
@@ -375,12 +386,38 @@ class _Kinematics:
                 residualThreshold=1e-5,
             )
             q = np.clip(np.asarray(sol[:7], float), self.lower[:7], self.upper[:7])
-            T = self.fk(q)
-            pos_err = float(np.linalg.norm(T[:3, 3] - pos))
-            rot_err = float((Rotation.from_matrix(T[:3, :3]).inv() * target).magnitude())
+            pos_err, rot_err = self._errors(q, pos, target)
             if pos_err < 5e-4 and rot_err < 5e-3:
                 break
-        return q, pos_err, rot_err
+        if not self.finish or (pos_err <= IK_TOLERANCE[0] and rot_err <= IK_TOLERANCE[1]):
+            return q, pos_err, rot_err
+        # pybullet's null-space IK can stall short of a reachable pose (0.5-1 cm off, e.g. at
+        # (0.28, -0.37, 0.83) pointing down, seed 90): finish with damped least squares (only
+        # then, so that every move that passed before follows the same joint path).
+        best = (q, pos_err, rot_err)
+        for _ in range(30):
+            T = self.fk(q)
+            e = np.r_[pos - T[:3, 3], (target * Rotation.from_matrix(T[:3, :3]).inv()).as_rotvec()]
+            zeros = [0.0] * len(self.movable)
+            full = [*(float(v) for v in q), 0.0, 0.0]
+            lin, ang = self.client.calculateJacobian(
+                self.robot, EE_LINK, [0, 0, 0], full, zeros, zeros
+            )
+            J = np.vstack([np.asarray(lin)[:, :7], np.asarray(ang)[:, :7]])
+            step = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e)
+            q = np.clip(q + step, self.lower[:7], self.upper[:7])
+            pos_err, rot_err = self._errors(q, pos, target)
+            if pos_err + 0.1 * rot_err < best[1] + 0.1 * best[2]:
+                best = (q, pos_err, rot_err)
+            if pos_err < 5e-4 and rot_err < 5e-3:
+                break
+        return best
+
+    def _errors(self, q: np.ndarray, pos: np.ndarray, target: Rotation) -> tuple[float, float]:
+        """Position (m) and angle (rad) errors of joints ``q`` (7,) against a pose."""
+        T = self.fk(q)
+        rot_err = float((Rotation.from_matrix(T[:3, :3]).inv() * target).magnitude())
+        return float(np.linalg.norm(T[:3, 3] - pos)), rot_err
 
 
 class Twin:
@@ -410,7 +447,9 @@ class Twin:
         if self.config.renderer == Renderer.EGL and not gui:
             self._egl_plugin = self._load_egl()
         self._tmp = tempfile.TemporaryDirectory(prefix="interseg-twin-")
-        self._kin = _Kinematics((ARM_BASE_XY[0], ARM_BASE_XY[1], self.config.table_top_z_m))
+        self._kin = _Kinematics(
+            (ARM_BASE_XY[0], ARM_BASE_XY[1], self.config.table_top_z_m), self.config.ik_finish
+        )
         self._thread: threading.Thread | None = None
         self._stop_thread = threading.Event()
         self._wake = threading.Event()
@@ -1124,7 +1163,7 @@ class TwinArm:
                 q_samples.append(q)
                 continue
             q_new, pos_err, rot_err = twin._kin.ik(samples_pos[s], samples_rot[s], q)
-            if pos_err > 0.005 or rot_err > 0.05:
+            if pos_err > IK_TOLERANCE[0] or rot_err > IK_TOLERANCE[1]:
                 return (
                     f"waypoint {seg_of[s]} unreachable: IK misses "
                     f"{np.round(samples_pos[s], 3).tolist()} by {pos_err * 100:.1f} cm / "

@@ -12,7 +12,7 @@ from bus.errors import ConfigError
 from bus.messages import CartesianMove, MoveStatus
 from hw.interfaces import Arm, ForceTorque, Head
 from sim.scene import TABLE_TOP_Z_M, ObjectSpec, Scene, default_scene_path, load_scene
-from sim.twin import DepthSource, Twin, TwinConfig
+from sim.twin import DOWN_XYZW, HOME_Q, DepthSource, Twin, TwinConfig
 
 pytestmark = pytest.mark.sim
 
@@ -136,6 +136,23 @@ def test_an_unguarded_move_through_free_space_reaches_every_waypoint(twin: Twin)
     assert out.status is MoveStatus.REACHED and out.waypoints_done == 3
     np.testing.assert_allclose(out.T_world_ee[:3, 3], pts[-1], atol=0.005)
     assert out.T_world_ee[2, 2] < -0.99  # pointing down
+
+
+def test_a_move_from_home_reaches_a_pose_where_pybullet_ik_stalls(twin: Twin) -> None:
+    # pybullet's null-space IK stops 1.2 cm short of this reachable pose pointing down (seed 90's
+    # approach failed on it even from home); ik_finish (on) finishes it by damped least squares
+    point = (0.281, -0.367, TOP + 0.206)
+    _, pos_err, rot_err = twin._kin.ik(np.array(point), np.array(DOWN_XYZW), np.array(HOME_Q))
+    assert pos_err < 5e-4 and rot_err < 5e-3
+    assert twin.arm.home().status is MoveStatus.REACHED
+    out = twin.arm.move(CartesianMove(np.array([point]), speed_mps=0.2))
+    assert out.status is MoveStatus.REACHED, out.reason
+    np.testing.assert_allclose(out.T_world_ee[:3, 3], point, atol=0.005)
+    config = TwinConfig(idle_speed_factor=0.0, ik_finish=False)
+    with Twin(load_scene(default_scene_path()), config=config) as stalling:
+        assert stalling.arm.home().status is MoveStatus.REACHED
+        out = stalling.arm.move(CartesianMove(np.array([point]), speed_mps=0.2))
+        assert out.status is MoveStatus.FAILED and "IK misses" in out.reason
 
 
 @pytest.mark.parametrize(
