@@ -23,7 +23,7 @@ object's colours that the match lies on must fit the learned object's box.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -122,6 +122,27 @@ class DescriptorConfig:
             across other objects); bench_recognition ground-truth masks, seeds 0-9, on the
             same frames: similar 0.921 -> 0.921, different 1.000 -> 1.000, occluded
             0.825 -> 0.850, false positives 0 -> 0.
+        visible_icp: every ICP iteration pairs only the learned points the camera can see
+            under the current motion (not those turned away or behind the seen surface; off:
+            a trade). The check scores the visible points, and the hidden ones pull the fit
+            off the true pose onto the visible surfaces: in the eval-push dumps of seeds
+            90-104 five misses inspected all pass the check at the ground-truth pose (2-3 mm,
+            violations <= 0.06) but ICP from there drifts to 6-12 mm, violations 0.3-0.6.
+            Measured on (similar/different/occluded/FP): seeds 90-94 0.850/0.825/0.875/0.000
+            -> 0.875/0.900/0.800/0.000, 100-104 0.816/0.737/0.711/0.105 -> 0.816/0.868/0.711/
+            0.132, 70-74 0.842/0.816/0.816/0.135 -> 0.816/0.842/0.816/0.162: turned objects
+            are found far more often, but fits that slide behind an occluder or into a
+            same-coloured blob, hiding what does not fit, are accepted too.
+        visible_retry_violations: a start whose fit (on every learned point) fails is fitted
+            once more with ``visible_icp``, and that fit accepted when it passes and at most
+            this share of its visible points lies in front of the seen surface (negative:
+            off). A turned object's true pose has few (0.01-0.06 in the dumps). Measured
+            0.1 vs off (similar/different/occluded/FP): seeds 90-94 0.850/0.825/0.875/0.000 ->
+            0.875/0.900/0.875/0.000; 100-104 0.816/0.737/0.711/0.105 -> 0.816/0.868/0.711/
+            0.132; 70-74 0.842/0.816/0.816/0.135 -> 0.842/0.842/0.816/0.135; 80-84
+            0.975/0.900/0.900/0.026 -> 0.975/0.925/0.900/0.051; 50-54 0.838/0.811/0.730/0.000
+            -> 0.892/0.811/0.784/0.027: every recognition rate up or equal, but three more
+            false positives (two of them with under half the learned points visible).
         merge_views: learning after a push that verified the object moving keeps the earlier
             model's points that the push's motion carries onto a surface of their colour the
             frame sees off the new segmentation and joined to it in the image (no depth jump
@@ -168,6 +189,8 @@ class DescriptorConfig:
     region_max_share: float = 3.0
     region_min_similarity: float = 0.5
     visible_refinements: int = 0
+    visible_icp: bool = False
+    visible_retry_violations: float = -1.0
     merge_views: bool = True
     merge_max_conflict: float = 0.1
     merge_min_share: float = 0.05
@@ -770,6 +793,36 @@ def candidate_windows(
     return _scan(model, cloud, plane, config or DescriptorConfig()).candidates
 
 
+def _icp(
+    points: np.ndarray,
+    chroma: np.ndarray,
+    tree: ColourTree,
+    T: np.ndarray,
+    icp: IcpConfig,
+    cloud: OrganisedCloud,
+    cfg: DescriptorConfig,
+    max_correspondence_m: float | None = None,
+) -> np.ndarray:
+    """Colour ICP of the learned points from ``T``; with ``cfg.visible_icp`` each iteration
+    pairs only the points the camera can see under the current motion (seen, or in front
+    of the seen surface; all of them while fewer than ``min_visible`` are)."""
+    if not cfg.visible_icp:
+        return colour_icp(points, chroma, tree, T, icp, max_correspondence_m).T
+    step = replace(icp, max_iterations=1)
+    prev = np.inf
+    for _ in range(icp.max_iterations):
+        _, seen, violation = _visibility(transform(T, points), cloud, cfg.depth_tolerance_m)
+        vis = seen | violation
+        if vis.sum() < max(3, cfg.min_visible * len(points)):
+            vis[:] = True
+        res = colour_icp(points[vis], chroma[vis], tree, T, step, max_correspondence_m)
+        T = res.T
+        if prev < np.inf and prev - res.score_m <= icp.tolerance * prev:
+            break
+        prev = res.score_m
+    return T
+
+
 def recognise(
     model: ObjectModel,
     cloud: OrganisedCloud,
@@ -826,31 +879,41 @@ def recognise(
         min_histogram_similarity=0.0,
     )
     best_score = np.inf
+
+    def fit(T0: np.ndarray, c: DescriptorConfig) -> tuple[np.ndarray, Check]:
+        T = _icp(mp, mc, tree, T0, search, cloud, c)
+        for _ in range(c.visible_refinements):
+            # again on the points the camera can see there: hidden ones pull the fit off
+            _, seen, violation = _visibility(transform(T, mp), cloud, c.depth_tolerance_m)
+            vis = seen | violation
+            if vis.sum() < 10:
+                break
+            T = _icp(mp[vis], mc[vis], tree, T, search, cloud, c)
+        # refine on the pairs that fit (the rest may be hidden or occluded)
+        d, _ = tree.query(transform(T, mp), mc, search.max_correspondence_m)
+        keep = d < 2.0 * search.inlier_m
+        if keep.sum() >= 10:
+            T = _icp(mp[keep], mc[keep], tree, T, search, cloud, c, 2.0 * search.inlier_m)
+        return T, check_match(mp, mc, T, cloud, tree, usable_flat, c, search)
+
+    retry = replace(cfg, visible_icp=True)
     for cand in scan.candidates:
         pix = cand.pixels
         if len(pix) < 10:
             continue
         region = [(cloud.points_world[pix], cloud.chroma[pix])]
         for _name, T0 in initial_poses(mp, mc, region, up, search):
-            T = colour_icp(mp, mc, tree, T0, search).T
-            for _ in range(cfg.visible_refinements):
-                # again on the points the camera can see there: hidden ones pull the fit off
-                _, seen, violation = _visibility(transform(T, mp), cloud, cfg.depth_tolerance_m)
-                vis = seen | violation
-                if vis.sum() < 10:
-                    break
-                T = colour_icp(mp[vis], mc[vis], tree, T, search).T
-            # refine on the pairs that fit (the rest may be hidden or occluded)
-            d, _ = tree.query(transform(T, mp), mc, search.max_correspondence_m)
-            keep = d < 2.0 * search.inlier_m
-            if keep.sum() >= 10:
-                T = colour_icp(mp[keep], mc[keep], tree, T, search, 2.0 * search.inlier_m).T
-            chk = check_match(mp, mc, T, cloud, tree, usable_flat, cfg, search)
+            T, chk = fit(T0, cfg)
             passed = accepted(chk, cfg)
+            if not passed and not cfg.visible_icp and cfg.visible_retry_violations >= 0.0:
+                Tv, chk_v = fit(T0, retry)
+                if accepted(chk_v, cfg) and chk_v.violations <= cfg.visible_retry_violations:
+                    T, chk, passed = Tv, chk_v, True
             key = chk.score_m if chk.visible >= cfg.min_visible else np.inf
             if passed or key < best_score:
                 best_score = key
                 best = Recognition(passed, cand.intersection, chk.score_m, T, cand.window, chk)
             if passed:
                 return best
+    return best
     return best

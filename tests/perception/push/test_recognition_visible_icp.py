@@ -1,0 +1,54 @@
+"""Recognition's ICP on the learned points the camera can see (DescriptorConfig.visible_icp)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from perception.push.cloud import fit_support_plane, organise
+from perception.push.colour_icp import ColourTree, IcpConfig, transform
+from perception.push.descriptor import DescriptorConfig, _icp, learn, recognise
+from perception.push.synthetic import SyntheticBox
+
+from . import push_scenes as ps
+
+
+def test_icp_from_the_true_pose_of_a_turned_box_stays_there_on_its_visible_points() -> None:
+    tall = SyntheticBox((0.0, 0.0), (0.05, 0.04, 0.12), 0.0, (200, 40, 40), striped=True)
+    frame = ps.scene([tall])
+    model = learn(organise(frame), ps.lab(frame) == 1)
+    # turned a quarter: the sides learned face away, two others face the camera
+    seen = organise(ps.scene([tall.moved(0.02, -0.02, np.pi / 2)]))
+    plane = fit_support_plane(seen)
+    cfg, icp = DescriptorConfig(), IcpConfig()
+    height = np.nan_to_num(seen.points_world @ plane[:3] + plane[3], nan=-1.0)
+    usable = np.flatnonzero(seen.valid & (height > cfg.min_height_m))
+    tree = ColourTree(seen.points_world[usable], seen.chroma[usable], icp.colour_weight_m)
+    T_true = ps.gt_motion(tall, 0.02, -0.02, np.pi / 2)
+    truth = transform(T_true, model.points_world)
+
+    def error_m(visible_icp: bool) -> float:
+        c = replace(cfg, visible_icp=visible_icp)
+        T = _icp(model.points_world, model.chroma, tree, T_true, icp, seen, c)
+        return float(np.linalg.norm(transform(T, model.points_world) - truth, axis=1).mean())
+
+    assert error_m(True) < 0.01
+    # on every learned point the hidden sides pull the fit onto the visible ones
+    assert error_m(False) > 0.02
+
+
+def test_a_turned_box_missed_by_icp_on_every_point_is_found_by_the_visible_retry() -> None:
+    flat = SyntheticBox((0.0, 0.0), (0.06, 0.03, 0.10), 0.0, (200, 40, 40))
+    frame = ps.scene([flat, ps.BLUE, ps.GREEN])
+    model = learn(organise(frame), ps.lab(frame) == 1)
+    seen = organise(ps.scene([flat.moved(0.02, -0.02, np.pi / 2), ps.BLUE, ps.GREEN]))
+    plane = fit_support_plane(seen)
+    assert not recognise(model, seen, plane).found
+    cfg = DescriptorConfig(visible_retry_violations=0.1)
+    r = recognise(model, seen, plane, cfg)
+    assert r.found and r.check is not None and r.check.violations <= 0.1
+    truth = transform(ps.gt_motion(flat, 0.02, -0.02, np.pi / 2), model.points_world)
+    assert np.linalg.norm(transform(r.T, model.points_world) - truth, axis=1).mean() < 0.01
+    absent = organise(ps.scene([ps.BLUE, ps.GREEN]))
+    assert not recognise(model, absent, fit_support_plane(absent), cfg).found
