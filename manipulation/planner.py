@@ -325,8 +325,10 @@ class PushConfig:
             tried too (untilted): its narrow side (the 7 cm hand body, the 2.8 cm finger
             pads) leads and its 21 cm long axis lies along the push, so it fits a gap behind
             an object boxed in by its neighbours; an upright push comes first where both
-            are lowered equally freely (off: on seed 80 it saved 3 of 4 first-try contacts
-            and raised push 1 0.958 -> 0.981 but push 3 fell 0.986 -> 0.980).
+            are lowered equally freely. Twin runs, lockstep, before -> after: seed 103 obj 4
+            and seed 82's boxed-in cubes pushed on push 3 instead of three contacts (0.96 ->
+            0.97, 0.95 -> 0.97); seeds 90 and 92 identical; seed 80 first-try contacts 4 ->
+            1, push 1 / 2 / 3 ratio 0.958 / 0.963 / 0.986 -> 0.981 / 0.964 / 0.980.
     """
 
     push_distance_m: float = 0.15
@@ -370,7 +372,7 @@ class PushConfig:
     path_clearance_m: float = 0.005
     avoid_directions_world: tuple[tuple[float, float], ...] = ()
     avoid_within_rad: float = np.pi / 6
-    turn_when_boxed_in: bool = False
+    turn_when_boxed_in: bool = True
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:

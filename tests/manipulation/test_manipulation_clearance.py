@@ -228,8 +228,7 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
     walls = [box_top((x, y), 0.06, 0.12) for x in np.arange(0.25, 0.76, 0.05) for y in (-0.1, 0.1)]
     obstacles = obstacle_map(np.vstack([table_points(), *walls]), WS, target)
     arm = manip_scene.arm()
-    turning = PushConfig(turn_when_boxed_in=True)
-    plan = plan_push(target, [arm], WS, CAM, turning, obstacles=obstacles)
+    plan = plan_push(target, [arm], WS, CAM, obstacles=obstacles)  # on by default
     d = plan.push_vector_world / np.linalg.norm(plan.push_vector_world)
     lower = plan.moves[1].move
     assert lower is not None and lower.orientations_xyzw is not None
@@ -242,7 +241,8 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
     T[:3, :3], T[:3, 3] = R, start_of(plan)
     hand = hand_points_world(T)
     assert np.all((np.abs(hand[:, 1]) < 0.07) | (hand[:, 2] > 0.12))  # clear of the walls
-    upright = plan_push(target, [arm], WS, CAM, obstacles=obstacles)  # off by default
+    upright_only = PushConfig(turn_when_boxed_in=False)
+    upright = plan_push(target, [arm], WS, CAM, upright_only, obstacles=obstacles)
     lower = upright.moves[1].move
     assert lower is not None and lower.orientations_xyzw is not None
     d = upright.push_vector_world / np.linalg.norm(upright.push_vector_world)
