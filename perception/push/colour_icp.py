@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -41,6 +42,26 @@ class IcpConfig:
         visibility_aware: candidates are scored without the points the motion turned out of
             the camera's view (when the after cloud is given).
         min_visible: a candidate must leave at least this share of points visible.
+        visible_icp: with the after cloud, a continued start whose ICP result leaves more
+            than ``visible_icp_hidden`` of the points out of the camera's sight is also
+            iterated pairing only the points the camera can see under the current motion
+            (:func:`seen_by`), and the better scored of the two counts — unless that run
+            hid more than ``visible_icp_margin`` more of the points; the final refinement of
+            such a result pairs the visible points too. A side the push turned away
+            otherwise pulls the pose onto the visible surfaces (a tall textured box turned
+            50°: ICP from the true pose drifted from 2.1 to 5.7 mm, and the search settled
+            on the half-turned pose). bench_push_offline DIR -v, seeds 90-94: push 1 ratio
+            0.925 -> 0.931, push 3 0.920 / 0.026 unchanged, relocalisation 0.945 -> 0.954,
+            no row worse. Tried: visible pairing in every run (old pose and the short
+            search runs too) lost the pushed object at push 1 on seeds 92 and 84 (a small
+            apple fitted tighter onto a same-coloured object); in the continued runs alone,
+            ungated, seed 84's apple was still lost (80-84 push 3 0.948 / 0.013 -> 0.921 /
+            0.055); without the margin, bench_push's touching pairs that moved differently
+            fell 0.936 / 0.020 -> 0.865 / 0.120 (the run hid the half that did not fit;
+            with the margin 0.938 / 0.027).
+        visible_icp_hidden: see ``visible_icp``.
+        visible_icp_margin: the visible-point run counts only when it leaves at most this
+            much more of the points hidden than the plain run did.
         tolerance: stop when the relative decrease of the mean distance is below this.
         max_correspondence_m: pairs farther than this (6-D) are ignored, metres.
         search_points: points of the hypothesis used in each multi-start run.
@@ -64,6 +85,9 @@ class IcpConfig:
     tie_margin_m: float = 0.00025
     visibility_aware: bool = True
     min_visible: float = 0.3
+    visible_icp: bool = True
+    visible_icp_hidden: float = 0.2
+    visible_icp_margin: float = 0.05
     tolerance: float = 1e-3
     max_correspondence_m: float = 0.04
     search_points: int = 300
@@ -175,6 +199,7 @@ def colour_icp(
     T_init: np.ndarray,
     config: IcpConfig | None = None,
     max_correspondence_m: float | None = None,
+    pairable: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> IcpResult:
     """Register source points to a target in position + colour.
 
@@ -185,6 +210,10 @@ def colour_icp(
         T_init: (4, 4) initial motion.
         config: parameters.
         max_correspondence_m: overrides ``config.max_correspondence_m``.
+        pairable: given the moved points (N, 3), which of them may be paired, e.g. those
+            the target's camera can see (:func:`seen_by`): a side the motion turned away
+            has nothing to match and would otherwise pull the pose onto the visible
+            surfaces. All points are paired while fewer than ``config.min_visible`` may be.
     """
     cfg = config or IcpConfig()
     dmax = cfg.max_correspondence_m if max_correspondence_m is None else max_correspondence_m
@@ -195,6 +224,10 @@ def colour_icp(
         moved = transform(T, points)
         d, j = target.query(moved, chroma, dmax)
         ok = np.isfinite(d)
+        if pairable is not None:
+            seen = ok & pairable(moved)
+            if seen.sum() >= cfg.min_visible * len(moved):
+                ok = seen
         if ok.sum() < 3:
             break
         mean = float(np.mean(np.minimum(d, dmax)))
@@ -322,14 +355,34 @@ def visible_score(
     trunc = np.minimum(d, dmax)
     if view is None or not config.visibility_aware:
         return float(np.mean(trunc))
-    idx, inside = view.project(moved)
-    Tc = view.T_world_cam
-    z = (moved - Tc[:3, 3]) @ Tc[:3, 2]
-    z_seen = np.nan_to_num((view.points_world[idx] - Tc[:3, 3]) @ Tc[:3, 2], nan=np.inf)
-    hidden = ~inside | (view.valid[idx] & (z > z_seen + config.inlier_m))  # or out of view
+    hidden = hidden_from(view, moved, config.inlier_m)
     if np.mean(~hidden) < config.min_visible:
         return dmax
     return float(np.mean(trunc[~hidden]))
+
+
+def hidden_from(view: OrganisedCloud, points: np.ndarray, tolerance_m: float) -> np.ndarray:
+    """(N,) bool: ``points`` the camera of ``view`` cannot see — outside the image, or more
+    than ``tolerance_m`` (along the camera axis) behind the surface it saw there."""
+    idx, inside = view.project(points)
+    Tc = view.T_world_cam
+    z = (points - Tc[:3, 3]) @ Tc[:3, 2]
+    z_seen = np.nan_to_num((view.points_world[idx] - Tc[:3, 3]) @ Tc[:3, 2], nan=np.inf)
+    return np.asarray(~inside | (view.valid[idx] & (z > z_seen + tolerance_m)))
+
+
+def seen_by(view: OrganisedCloud, tolerance_m: float) -> Callable[[np.ndarray], np.ndarray]:
+    """A ``pairable`` test for :func:`colour_icp`: the points the camera of ``view`` can
+    see (:func:`hidden_from`)."""
+    return lambda moved: ~hidden_from(view, moved, tolerance_m)
+
+
+def _hidden_share(view: OrganisedCloud | None, moved: np.ndarray, cfg: IcpConfig) -> float:
+    """Share of ``moved`` the camera of ``view`` cannot see (0 without a view or with
+    ``visible_icp`` off)."""
+    if view is None or not cfg.visible_icp:
+        return 0.0
+    return float(np.mean(hidden_from(view, moved, cfg.inlier_m)))
 
 
 def relocalise(
@@ -389,8 +442,20 @@ def relocalise(
         if name == "old_pose":
             continue
         res = colour_icp(ps, cs, full_target, T, cfg)
-        motion = float(np.mean(np.linalg.norm(transform(res.T, ps) - ps, axis=1)))
-        finals.append((visible_score(ps, cs, full_target, res.T, cfg, view), motion, name, res.T))
+        runs = [(name, res.T)]
+        hidden = _hidden_share(view, transform(res.T, ps), cfg)
+        if view is not None and hidden > cfg.visible_icp_hidden:
+            # many points turned away: ICP on the visible ones competes (it is not pulled
+            # onto the visible surfaces by the hidden side) — unless it got there by hiding
+            # more of them (a hypothesis of two objects that moved differently hides the one
+            # that does not fit behind the other)
+            T_vis = colour_icp(ps, cs, full_target, T, cfg, pairable=seen_by(view, cfg.inlier_m)).T
+            if _hidden_share(view, transform(T_vis, ps), cfg) <= hidden + cfg.visible_icp_margin:
+                runs.append((name + "/visible", T_vis))
+        for run_name, T_run in runs:
+            motion = float(np.mean(np.linalg.norm(transform(T_run, ps) - ps, axis=1)))
+            score = visible_score(ps, cs, full_target, T_run, cfg, view)
+            finals.append((score, motion, run_name, T_run))
     # of the (nearly) equally good matches take the smallest motion: a symmetric object
     # turned half-way round fits as well, but the push did not turn it
     best_score = min(f[0] for f in finals)
@@ -402,7 +467,15 @@ def relocalise(
     d, _ = full_target.query(transform(best_T, pr), cr, cfg.max_correspondence_m)
     keep = d < 2.0 * cfg.inlier_m
     if keep.sum() >= 10:
-        refined = colour_icp(pr[keep], cr[keep], full_target, best_T, cfg, 2.0 * cfg.inlier_m)
+        seen = None
+        if (
+            view is not None
+            and _hidden_share(view, transform(best_T, pr), cfg) > cfg.visible_icp_hidden
+        ):
+            seen = seen_by(view, cfg.inlier_m)
+        refined = colour_icp(
+            pr[keep], cr[keep], full_target, best_T, cfg, 2.0 * cfg.inlier_m, pairable=seen
+        )
         best_T = refined.T
     final = evaluate(pr, cr, full_target, best_T, cfg)
     return Relocalisation(final, best_name, len(candidates), time.perf_counter() - t0, tried)

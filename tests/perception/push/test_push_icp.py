@@ -13,11 +13,14 @@ from perception.push.colour_icp import (
     ColourTree,
     IcpConfig,
     colour_icp,
+    hidden_from,
     relocalise,
     relocalise_open3d,
     rigid_fit,
+    seen_by,
     transform,
 )
+from perception.push.synthetic import SyntheticBox, default_camera, look_at, render
 from perception.push.xmeans import xmeans
 
 from . import push_scenes as ps
@@ -114,3 +117,42 @@ def test_xmeans_picks_the_number_of_blobs() -> None:
     for i in range(3):
         assert len(np.unique(labels[i * 200 : (i + 1) * 200])) == 1
     assert len(np.unique(xmeans(pts[:3], 2, 5))) == 1  # too few points: one cluster
+
+
+def test_visible_icp_ignores_the_sides_the_motion_turned_away() -> None:
+    """Points of a box seen from two sides, matched to one view of it moved and turned:
+    plain ICP is pulled by the far side (nothing to pair with but the near faces), the
+    visibility-aware one pairs only what the camera can see and lands on the truth."""
+    box = SyntheticBox((0.0, 0.0), (0.06, 0.16, 0.12), 0.3, striped=True)
+    _K, T_cam = default_camera()
+    back = look_at(np.array([-T_cam[0, 3], -T_cam[1, 3], T_cam[2, 3]]), np.array([0, 0, 0.05]))
+    parts = []
+    for frame in (render([box]), render([box], T_world_cam=back)):
+        c = organise(frame)
+        i = np.flatnonzero((frame.labels.reshape(-1) == 1) & c.valid)
+        parts.append((c.points_world[i], c.chroma[i]))
+    pts = np.vstack([p for p, _ in parts])
+    chroma = np.vstack([c for _, c in parts])
+    moved = box.moved(0.05, 0.03, 0.5)
+    after = organise(render([moved]))
+    v = np.flatnonzero(after.valid)
+    target = ColourTree(after.points_world[v], after.chroma[v], 0.1)
+    T_true = moved.pose() @ np.linalg.inv(box.pose())
+    start = Rotation.from_euler("z", 0.2).as_matrix()
+    T0 = np.eye(4)
+    c0 = transform(T_true, pts).mean(axis=0)
+    T0[:3, :3] = start
+    T0[:3, 3] = c0 - start @ c0 + np.array([0.01, -0.01, 0.0])
+    T0 = T0 @ T_true
+    hidden = hidden_from(after, transform(T_true, pts), 0.012)
+    assert 0.15 < hidden.mean() < 0.6  # the far side is hidden, the near side seen
+
+    def error_m(visible: bool) -> float:
+        cfg = IcpConfig(max_iterations=60)
+        seen = seen_by(after, cfg.inlier_m) if visible else None
+        res = colour_icp(pts, chroma, target, T0, cfg, pairable=seen)
+        return float(np.linalg.norm(transform(res.T, pts) - transform(T_true, pts), axis=1).mean())
+
+    plain, visible = error_m(False), error_m(True)
+    assert visible < 3e-3, f"visible ICP off by {visible * 1000:.1f} mm"
+    assert plain > 3 * visible, f"plain {plain * 1000:.1f} mm, visible {visible * 1000:.1f} mm"
