@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import logging
 import math
 import os
 import sys
@@ -41,6 +42,8 @@ import numpy as np
 import yaml
 
 from bus.errors import ConfigError
+
+log = logging.getLogger(__name__)
 
 PYBULLET_DATA_PREFIX = "pybullet_data:"
 YCB_PREFIX = "ycb:"
@@ -465,6 +468,16 @@ def _unit_half_extents_xy(urdf: str) -> tuple[float, float]:
             client.disconnect()
 
 
+@functools.cache
+def _warn_no_models(where: Path) -> None:
+    """Say once that random scenes fall back to pybullet_data cubes."""
+    log.warning(
+        "no YCB models at %s: random scenes use pybullet_data cubes only "
+        "(set INTERSEG_DATA to the data folder or pass --models)",
+        where,
+    )
+
+
 def random_scene(
     n_objects: int,
     seed: int,
@@ -498,6 +511,8 @@ def random_scene(
         mdir = given
     else:
         mdir = default_models_dir() if default_models_dir().is_dir() else None
+        if mdir is None:
+            _warn_no_models(default_models_dir())
     pool: list[tuple[str, tuple[float, float]]] = list(_PYBULLET_POOL)
     if mdir is not None:
         is_default = mdir.resolve() == default_models_dir().resolve()

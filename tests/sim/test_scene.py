@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import pytest
@@ -137,10 +138,12 @@ def _touching_pairs(scene: Scene, gap_m: float) -> int:
 
 
 def test_random_scene_is_seeded_in_view_close_and_round_trips(
-    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
     monkeypatch.setenv("INTERSEG_DATA", str(tmp_path / "no-data"))  # pybullet_data only
-    a = random_scene(4, seed=11)
+    with caplog.at_level(logging.WARNING, logger="sim.scene"):
+        a = random_scene(4, seed=11)
+    assert "no YCB models at" in caplog.text and "no-data" in caplog.text
     assert a == random_scene(4, seed=11)
     assert a.objects != random_scene(4, seed=12).objects
     assert len(a.objects) == 4
