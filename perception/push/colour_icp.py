@@ -58,7 +58,12 @@ class IcpConfig:
             ungated, seed 84's apple was still lost (80-84 push 3 0.948 / 0.013 -> 0.921 /
             0.055); without the margin, bench_push's touching pairs that moved differently
             fell 0.936 / 0.020 -> 0.865 / 0.120 (the run hid the half that did not fit;
-            with the margin 0.938 / 0.027).
+            with the margin 0.938 / 0.027). Off: a trade. On the seen dumps it helped
+            (90-94 reloc 0.945 -> 0.954, 100-104 0.925 -> 0.934) or changed nothing (70-74,
+            80-84), but on the held-out seeds' pushes (110-114, 120-124 dumps, replayed
+            both ways) relocalisation was unchanged (0.990, 0.966) and two trials lost:
+            seed 110's cube at push 2 0.992 -> 0.711, seed 121's cube at push 3 0.868 ->
+            0.000 (120-124 push 3 0.931 / 0.026 -> 0.910 / 0.051).
         visible_icp_hidden: see ``visible_icp``.
         visible_icp_margin: the visible-point run counts only when it leaves at most this
             much more of the points hidden than the plain run did.
@@ -85,7 +90,7 @@ class IcpConfig:
     tie_margin_m: float = 0.00025
     visibility_aware: bool = True
     min_visible: float = 0.3
-    visible_icp: bool = True
+    visible_icp: bool = False
     visible_icp_hidden: float = 0.2
     visible_icp_margin: float = 0.05
     tolerance: float = 1e-3
