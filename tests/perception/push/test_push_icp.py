@@ -119,20 +119,28 @@ def test_xmeans_picks_the_number_of_blobs() -> None:
     assert len(np.unique(xmeans(pts[:3], 2, 5))) == 1  # too few points: one cluster
 
 
-def test_visible_icp_ignores_the_sides_the_motion_turned_away() -> None:
-    """Points of a box seen from two sides, matched to one view of it moved and turned:
-    plain ICP is pulled by the far side (nothing to pair with but the near faces), the
-    visibility-aware one pairs only what the camera can see and lands on the truth."""
-    box = SyntheticBox((0.0, 0.0), (0.06, 0.16, 0.12), 0.3, striped=True)
+#: A tall striped box, and its points seen from the default camera and from behind.
+TALL = SyntheticBox((0.0, 0.0), (0.06, 0.16, 0.12), 0.3, striped=True)
+
+
+def _two_sided(box: SyntheticBox) -> tuple[np.ndarray, np.ndarray]:
     _K, T_cam = default_camera()
     back = look_at(np.array([-T_cam[0, 3], -T_cam[1, 3], T_cam[2, 3]]), np.array([0, 0, 0.05]))
     parts = []
     for frame in (render([box]), render([box], T_world_cam=back)):
         c = organise(frame)
+        assert frame.labels is not None
         i = np.flatnonzero((frame.labels.reshape(-1) == 1) & c.valid)
         parts.append((c.points_world[i], c.chroma[i]))
-    pts = np.vstack([p for p, _ in parts])
-    chroma = np.vstack([c for _, c in parts])
+    return np.vstack([p for p, _ in parts]), np.vstack([c for _, c in parts])
+
+
+def test_visible_icp_ignores_the_sides_the_motion_turned_away() -> None:
+    """Points of a box seen from two sides, matched to one view of it moved and turned:
+    plain ICP is pulled by the far side (nothing to pair with but the near faces), the
+    visibility-aware one pairs only what the camera can see and lands on the truth."""
+    box = TALL
+    pts, chroma = _two_sided(box)
     moved = box.moved(0.05, 0.03, 0.5)
     after = organise(render([moved]))
     v = np.flatnonzero(after.valid)
@@ -156,3 +164,30 @@ def test_visible_icp_ignores_the_sides_the_motion_turned_away() -> None:
     plain, visible = error_m(False), error_m(True)
     assert visible < 3e-3, f"visible ICP off by {visible * 1000:.1f} mm"
     assert plain > 3 * visible, f"plain {plain * 1000:.1f} mm, visible {visible * 1000:.1f} mm"
+
+
+def test_relocalise_with_visible_icp_finds_a_turned_two_sided_box() -> None:
+    """IcpConfig.visible_icp: the continued start and the refinement of a result with many
+    points turned away pair the visible ones (plain: ~6 mm off)."""
+    pts, chroma = _two_sided(TALL)
+    moved = TALL.moved(0.08, -0.02, 0.8)
+    frame = render([moved])
+    after = organise(frame)
+    v = np.flatnonzero(after.valid)
+    full = ColourTree(after.points_world[v], after.chroma[v], 0.1)
+    assert frame.labels is not None
+    m = np.flatnonzero((frame.labels.reshape(-1) == 1) & after.valid)
+    search = ColourTree(after.points_world[m], after.chroma[m], 0.1)
+    regions = [(after.points_world[m], after.chroma[m])]
+    T_true = moved.pose() @ np.linalg.inv(TALL.pose())
+    up = np.array([0.0, 0.0, 1.0])
+
+    def error_m(visible: bool) -> float:
+        cfg = IcpConfig(visible_icp=visible)
+        r = relocalise(pts, chroma, full, search, regions, up, cfg, view=after)
+        moved_pts = transform(r.result.T, pts)
+        return float(np.linalg.norm(moved_pts - transform(T_true, pts), axis=1).mean())
+
+    plain, visible = error_m(False), error_m(True)
+    assert visible < 3e-3, f"visible ICP off by {visible * 1000:.1f} mm"
+    assert plain > 2 * visible, f"plain {plain * 1000:.1f} mm, visible {visible * 1000:.1f} mm"
