@@ -927,6 +927,10 @@ def _plan_push(
         if cfg.keep_pushable and cfg.short_push_m < cfg.push_distance_m:
             distances.append(cfg.short_push_m)
 
+    # the obstacle map grown by the hand's and the object's clearances, once for both hands
+    near = None if obstacles is None else obstacles.dilated(cfg.obstacle_clearance_m)
+    touching = None if obstacles is None else obstacles.dilated(cfg.path_clearance_m)
+
     def candidates(hand_tilts: Sequence[float], turned: bool) -> list[_Geometry]:
         """Every push direction, height, tilt and distance that keeps the object on the table
         and in view, checked against the obstacles when there are any."""
@@ -955,10 +959,8 @@ def _plan_push(
                             )
                     else:
                         out.append(dataclasses.replace(geo, level=level, turned=turned))
-        if obstacles is None:
+        if near is None or touching is None:
             return out
-        near = obstacles.dilated(cfg.obstacle_clearance_m)
-        touching = obstacles.dilated(cfg.path_clearance_m)
         samples = {t: _hand_samples(hand_cfg, t) for t in hand_tilts}
         return [
             dataclasses.replace(
