@@ -395,8 +395,8 @@ class _Kinematics:
         # (0.28, -0.37, 0.83) pointing down, seed 90): finish with damped least squares (only
         # then, so that every move that passed before follows the same joint path).
         best = (q, pos_err, rot_err)
+        T = self.fk(q)
         for _ in range(30):
-            T = self.fk(q)
             e = np.r_[pos - T[:3, 3], (target * Rotation.from_matrix(T[:3, :3]).inv()).as_rotvec()]
             zeros = [0.0] * len(self.movable)
             full = [*(float(v) for v in q), 0.0, 0.0]
@@ -406,7 +406,8 @@ class _Kinematics:
             J = np.vstack([np.asarray(lin)[:, :7], np.asarray(ang)[:, :7]])
             step = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e)
             q = np.clip(q + step, self.lower[:7], self.upper[:7])
-            pos_err, rot_err = self._errors(q, pos, target)
+            T = self.fk(q)
+            pos_err, rot_err = _pose_errors(T, pos, target)
             if pos_err + 0.1 * rot_err < best[1] + 0.1 * best[2]:
                 best = (q, pos_err, rot_err)
             if pos_err < 5e-4 and rot_err < 5e-3:
@@ -415,9 +416,13 @@ class _Kinematics:
 
     def _errors(self, q: np.ndarray, pos: np.ndarray, target: Rotation) -> tuple[float, float]:
         """Position (m) and angle (rad) errors of joints ``q`` (7,) against a pose."""
-        T = self.fk(q)
-        rot_err = float((Rotation.from_matrix(T[:3, :3]).inv() * target).magnitude())
-        return float(np.linalg.norm(T[:3, 3] - pos)), rot_err
+        return _pose_errors(self.fk(q), pos, target)
+
+
+def _pose_errors(T: np.ndarray, pos: np.ndarray, target: Rotation) -> tuple[float, float]:
+    """Position (m) and angle (rad) errors of pose ``T`` (4, 4) against a position and turn."""
+    rot_err = float((Rotation.from_matrix(T[:3, :3]).inv() * target).magnitude())
+    return float(np.linalg.norm(T[:3, 3] - pos)), rot_err
 
 
 class Twin:
