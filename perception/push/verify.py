@@ -57,6 +57,11 @@ class VerifyConfig:
             where the colour leaves the core's colours, degrees.
         core_colour_distance: a colour (normalised RGB) closer than this to one of the core's
             colours belongs to the object's appearance.
+        core_colour_support: a colour of the verified points becomes one of the core's only
+            when at least this share of them lies within ``core_colour_distance`` of it: a few
+            pixels of a neighbour's colour along the object's outline (or a dark object's
+            noisy chroma reaching a neighbour's) would make the neighbour own-coloured, joined
+            across every surface but a valley (0: every colour).
         cut_concave: neighbouring pixels on a concave crease (a valley seen from the camera,
             sharper than ``max_normal_deg``) are not joined, whatever their colours: where two
             convex objects touch in view they meet in such a valley, while the edges between
@@ -69,6 +74,26 @@ class VerifyConfig:
         max_seam_valley: a part of colours foreign to the core is cut off when more than this
             share of the neighbouring pixel pairs on its seam with the object's own colours
             (those without a depth jump) lies on a concave crease (1: never).
+        ridge_majority: a foreign part joined to the own colours across a convex crease counts
+            as the object's differently coloured face only when its seam with them holds at
+            least as many pairs on a convex crease as on a concave one: where two touching
+            objects meet in a valley a few pairs along it bend the other way by noise (seed
+            121's orange cube and the dark brick beside it: 2 ridge, 15 valley pairs of 45).
+            With ``max_seam_jump`` 0.5, replaying the dumps of seeds 120-124 / 110-114 / 70-74 /
+            80-84 / 90-94 / 100-104 (bench_push_offline -v, all pushes, push 1/2/3 ratio/FP):
+            0.935/0.051 0.936/0.050 0.931/0.026 -> 0.935/0.026 0.936/0.024 0.934/0.026 (reloc
+            0.966 -> 0.974); 0.910/0.031 -> 0.910/0.029 at push 1; 0.898/0.094 -> 0.898/0.066
+            at push 1; 80-84 unchanged; 0.925/0.048 0.926/0.046 0.920/0.026 -> 0.925/0.026
+            0.926/0.022 0.920/0.015; 100-104 unchanged (seeds 121 obj 2, 123 obj 4, 72 obj 3,
+            94 obj 4 lose a neighbour of 40-55 % FP).
+        max_seam_jump: a part of colours foreign to the core is cut off when more than this
+            share of the neighbouring pixel pairs between it and the object's own colours
+            (depth jumps included) are depth jumps (farther apart than ``max_jump_m``): a
+            neighbour seen beside the object meets it mostly at an occluding edge, touching it
+            in a few pairs, while an object's own faces and prints continue its surface
+            (1: never); parts of fewer than ``min_points`` pixels are left to the other tests
+            (seed 82's box lost 8 pixels of its outline to this test). Measured together with
+            ``ridge_majority``: see there.
         min_part_share: a connected part is kept when it holds at least this share of the core
             points of the part holding most (0: every part holding a core point).
         crease_min_bend: a crease is convex / concave when the normalised bend
@@ -93,6 +118,7 @@ class VerifyConfig:
     max_jump_m: float = 0.01
     max_normal_deg: float = 30.0
     core_colour_distance: float = 0.04
+    core_colour_support: float = 0.0
     cut_concave: bool = True
     join_convex: bool = True
     crease_min_bend: float = 0.15
@@ -100,6 +126,8 @@ class VerifyConfig:
     crease_max_along: float = 0.3
     min_foreign_enclosure: float = 0.5
     max_seam_valley: float = 0.4
+    ridge_majority: bool = True
+    max_seam_jump: float = 0.5
 
 
 def height_threshold(heights_m: np.ndarray, config: VerifyConfig) -> float:
@@ -325,6 +353,10 @@ def _unenclosed_foreign(
     min_enclosure: float,
     seam: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     max_seam_valley: float = 1.0,
+    seam_ridge: np.ndarray | None = None,
+    seam_jump: tuple[np.ndarray, np.ndarray] | None = None,
+    max_seam_jump: float = 1.0,
+    min_jump_part: int = 0,
 ) -> np.ndarray:
     """(N,) bool per node: foreign-coloured parts joined to the object only across smooth surface
     and bordering on the object's own colours along less than ``min_enclosure`` of their outline.
@@ -349,6 +381,15 @@ def _unenclosed_foreign(
             in one, and only a few pairs along it join by chance (noisy normals), while an
             object's differently coloured faces meet at ridges and its prints on smooth
             surface.
+        seam_ridge: (C,) bool per seam pair, on a convex crease: when given, a part joined
+            across a convex crease is kept as a face of the object only when its seam holds at
+            least as many ridge pairs as valley pairs.
+        seam_jump: (D,) node ids each of the neighbouring pairs between own and foreign
+            colours with a depth jump between them.
+        max_seam_jump: a foreign part is also dropped when more than this share of its seam
+            pairs (``seam`` and ``seam_jump`` together) are depth jumps …
+        min_jump_part: … when it has at least this many nodes (a few pixels along the
+            outline are too few to tell).
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -369,6 +410,11 @@ def _unenclosed_foreign(
     fi = np.where(foreign[i], i, j)[mixed & ridge]
     convex_part = np.zeros(n_comp, dtype=bool)
     convex_part[comp[fi]] = True
+    if seam is not None and seam_ridge is not None:
+        si, sj, valley = seam
+        fs = comp[np.where(foreign[si], si, sj)]
+        ridges = np.bincount(fs[seam_ridge], minlength=n_comp)
+        convex_part &= ridges >= np.bincount(fs[valley], minlength=n_comp)
     # outline: 8-neighbour pairs from a part's pixel to a pixel outside the part
     part_flat = np.full(h * w, -1, dtype=np.int64)
     part_flat[nodes] = comp
@@ -399,6 +445,13 @@ def _unenclosed_foreign(
         length = np.bincount(fs, minlength=n_comp).astype(np.float64)
         in_valley = np.bincount(fs[valley], minlength=n_comp).astype(np.float64)
         bad |= in_valley > max_seam_valley * np.maximum(length, 1.0)
+    if seam is not None and seam_jump is not None and max_seam_jump < 1.0:
+        si, sj, _ = seam
+        joined = np.bincount(comp[np.where(foreign[si], si, sj)], minlength=n_comp)
+        ji, jj = seam_jump
+        jumps = np.bincount(comp[np.where(foreign[ji], ji, jj)], minlength=n_comp)
+        size = np.bincount(comp[foreign], minlength=n_comp)
+        bad |= (jumps > max_seam_jump * np.maximum(joined + jumps, 1)) & (size >= min_jump_part)
     drop[foreign] = bad[comp[foreign]]
     return drop
 
@@ -463,6 +516,9 @@ def connected_extension(
     c_src: list[np.ndarray] = []
     c_dst: list[np.ndarray] = []
     c_valley: list[np.ndarray] = []
+    c_ridge: list[np.ndarray] = []
+    j_src: list[np.ndarray] = []
+    j_dst: list[np.ndarray] = []
     for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
         r2, c2 = rows + dr, cols + dc
         ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
@@ -487,6 +543,10 @@ def connected_extension(
         c_src.append(node_id[a[seam]])
         c_dst.append(node_id[b[seam]])
         c_valley.append(concave[seam])
+        c_ridge.append(convex[seam])
+        jump = ~near & (own[a] != own[b])
+        j_src.append(node_id[a[jump]])
+        j_dst.append(node_id[b[jump]])
         src.append(node_id[a[join]])
         dst.append(node_id[b[join]])
         ridge.append(convex[join])
@@ -503,6 +563,10 @@ def connected_extension(
             config.min_foreign_enclosure,
             (np.concatenate(c_src), np.concatenate(c_dst), np.concatenate(c_valley)),
             config.max_seam_valley,
+            np.concatenate(c_ridge) if config.ridge_majority else None,
+            (np.concatenate(j_src), np.concatenate(j_dst)),
+            config.max_seam_jump,
+            config.min_points,
         )
         ok = ~(drop[i] | drop[j])
         i, j = i[ok], j[ok]

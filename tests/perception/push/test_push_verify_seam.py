@@ -1,0 +1,63 @@
+"""The seam between an object's own colours and a foreign part: what decides that the part is a
+face of the object or a touching neighbour."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.push.verify import _unenclosed_foreign
+
+from .test_push_follow import _two_part_graph
+
+
+def test_a_foreign_part_joined_at_a_ridge_but_meeting_the_object_in_a_valley_is_cut() -> None:
+    # one noisy ridge pair joins the neighbour; its seam is more valley than ridge (the
+    # valley share alone, 2 of 4, is not tested here: max_seam_valley 1)
+    nodes, i, j, ridge, own = _two_part_graph()
+    seam_i = np.array([3, 11, 19, 27])
+    valley = np.array([False, True, True, False])
+    foreign = ~own
+    for seam_ridge, dropped in (
+        (np.array([True, False, False, False]), True),  # 1 ridge, 2 valley pairs: touching
+        (np.array([True, True, False, True]), False),  # 3 ridge, 2 valley: another face
+        (None, False),  # the rule off: any ridge pair joins
+    ):
+        drop = _unenclosed_foreign(
+            nodes, i, j, ridge, own, (4, 8), 0.5, (seam_i, seam_i + 1, valley), 1.0, seam_ridge
+        )
+        assert bool(drop[foreign].all()) is dropped and not drop[own].any(), seam_ridge
+
+
+def test_a_foreign_part_meeting_the_object_mostly_at_a_depth_jump_is_cut() -> None:
+    # joined at a ridge pair, its 4 seam pairs without a jump are no valley; the other pairs
+    # between the two colours are depth jumps (a neighbour beside the object, not its face)
+    nodes, i, j, ridge, own = _two_part_graph()
+    seam_i = np.array([3, 11, 19, 27])
+    seam = (seam_i, seam_i + 1, np.zeros(4, dtype=bool))
+    foreign = ~own
+    jumps = (np.array([3, 11, 19, 11, 19]), np.array([12, 20, 28, 4, 12]))
+    for n_jumps, limit, min_part, dropped in (
+        (5, 0.5, 0, True),  # 5 of 9 pairs are jumps
+        (3, 0.5, 0, False),  # 3 of 7
+        (5, 1.0, 0, False),  # the rule off
+        (5, 0.5, 17, False),  # the part (16 pixels) too small to tell
+    ):
+        drop = _unenclosed_foreign(
+            nodes, i, j, ridge, own, (4, 8), 0.5, seam, 0.4, None,
+            (jumps[0][:n_jumps], jumps[1][:n_jumps]), limit, min_part,
+        )  # fmt: skip
+        assert bool(drop[foreign].all()) is dropped and not drop[own].any(), (n_jumps, min_part)
+
+
+def test_core_colours_held_by_a_few_outline_pixels_are_not_the_objects() -> None:
+    from perception.push.tracker import _colour_set
+
+    rng = np.random.default_rng(0)
+    own = np.array([0.64, 0.21, 0.15]) + rng.normal(0.0, 0.01, (95, 3))  # a dark, noisy object
+    neighbour = np.tile([0.76, 0.13, 0.11], (3, 1))  # three pixels of a red neighbour's colour
+    chroma = np.vstack([own, neighbour])
+    for min_share, red in ((0.05, False), (0.0, True)):
+        colours = _colour_set(chroma, radius=0.04, min_share=min_share)
+        has_red = bool((np.linalg.norm(colours - neighbour[0], axis=1) < 0.04).any())
+        assert has_red is red, min_share
+        assert (np.linalg.norm(colours - [0.64, 0.21, 0.15], axis=1) < 0.02).any()
