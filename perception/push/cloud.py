@@ -48,28 +48,43 @@ class OrganisedCloud:
         return int(self.valid.sum())
 
     def project(self, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Project world points into this frame's image.
+        """Project world points into this frame's image (see :func:`project`)."""
+        return project(points_world, self.K, self.T_world_cam, self.image_shape)
 
-        Args:
-            points_world: (N, 3) float64, metres, world frame.
 
-        Returns:
-            ``(pixel_index, inside)``: (N,) int64 flat index ``row * W + col`` (0 where outside)
-            and (N,) bool, in front of the camera and inside the image.
-        """
-        h, w = self.image_shape
-        T_cam_world = np.linalg.inv(self.T_world_cam)
-        p = points_world @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
-        z = p[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = self.K[0, 0] * p[:, 0] / z + self.K[0, 2]
-            v = self.K[1, 1] * p[:, 1] / z + self.K[1, 2]
-        col = np.round(u)
-        row = np.round(v)
-        inside = (z > 1e-6) & (col >= 0) & (col < w) & (row >= 0) & (row < h)
-        idx = np.zeros(len(points_world), dtype=np.int64)
-        idx[inside] = row[inside].astype(np.int64) * w + col[inside].astype(np.int64)
-        return idx, inside
+def project(
+    points_world: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray, image_shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Project world points into a pinhole camera's image.
+
+    Args:
+        points_world: (N, 3) float64, metres, world frame.
+        K: (3, 3) intrinsics.
+        T_world_cam: (4, 4) camera pose.
+        image_shape: (H, W).
+
+    Returns:
+        ``(pixel_index, inside)``: (N,) int64 flat index ``row * W + col`` (0 where outside)
+        and (N,) bool, in front of the camera and inside the image.
+    """
+    h, w = image_shape
+    T_cam_world = np.linalg.inv(T_world_cam)
+    p = points_world @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+    z = p[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = K[0, 0] * p[:, 0] / z + K[0, 2]
+        v = K[1, 1] * p[:, 1] / z + K[1, 2]
+    col = np.round(u)
+    row = np.round(v)
+    inside = (z > 1e-6) & (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    idx = np.zeros(len(points_world), dtype=np.int64)
+    idx[inside] = row[inside].astype(np.int64) * w + col[inside].astype(np.int64)
+    return idx, inside
+
+
+def axis_depth(points_world: np.ndarray, T_world_cam: np.ndarray) -> np.ndarray:
+    """(N,) depth of world points along a camera's optical axis, metres (NaN stays NaN)."""
+    return np.asarray((points_world - T_world_cam[:3, 3]) @ T_world_cam[:3, 2])
 
 
 def chromaticity(rgb: np.ndarray) -> np.ndarray:

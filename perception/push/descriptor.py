@@ -32,7 +32,7 @@ from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped, unused-ignore]
 
 from bus.errors import InputError
-from perception.push.cloud import OrganisedCloud
+from perception.push.cloud import OrganisedCloud, axis_depth, project
 from perception.push.colour_icp import (
     ColourTree,
     IcpConfig,
@@ -95,6 +95,21 @@ class DescriptorConfig:
             colours include a minor one) otherwise joins a touching neighbour of that colour
             to the match (seed 91: a can with 5 % of a red cube's pixels, fitted to 0.1 mm,
             had 31 % of its surface outside the box, all on the cube).
+        box_learned_view: the found surface's points outside the box count only where the
+            camera, when the object was learned, saw that place (off: everywhere): an object
+            learned partly hidden behind another (or turned) is larger than its learned
+            points, and what the box test finds beyond them lay out of sight then (seed 112:
+            a cube learned behind a mug fits its true pose at 1.7 mm with 18 % of its
+            surface outside the box). Not below the learned points' lowest point: a fit
+            turned over would hide a larger blob's extra part under the table. Measured on
+            the eval-push dump replays (``bench_push_offline.py DIR --json EVAL
+            --recognition``, similar/different/occluded/FP, off -> on): seeds 110-114
+            0.897/0.923/0.897/0.053 -> 0.923/0.923/0.897/0.053, 100-104 0.816/0.737/0.711/
+            0.105 -> 0.842/0.763/0.737/0.105, 70-74 0.842/0.816/0.816/0.135 -> 0.868/0.816/
+            0.816/0.135; 120-124, 90-94 and 80-84 unchanged (six misses became finds, no find
+            was lost, no false positive added); ground-truth masks (``bench_recognition.py
+            --mask gt --seeds 0-9 --dset box_learned_view=true``) 0.946/0.950/0.950/0.000
+            both ways.
         colour_candidates: besides the descriptor's windows, this many windows centred on
             regions of the object's colours are confirmed (see :func:`colour_regions`).
         colour_first: the colour regions' windows are ranked with the descriptor's by histogram
@@ -181,6 +196,7 @@ class DescriptorConfig:
     box_margin_m: float = 0.015
     max_outside: float = 0.04
     box_colour_mass: float = 0.9
+    box_learned_view: bool = True
     colour_candidates: int = 3
     colour_first: bool = False
     colour_bins: int = 16
@@ -209,6 +225,7 @@ class ObjectModel:
         points_world: (N, 3) float64 learned RGB-D points, world frame.
         chroma: (N, 3) their normalised RGB.
         version: :data:`DESCRIPTOR_VERSION` of the feature definition.
+        view: where the camera saw the object from when it was learned (None: unknown).
     """
 
     centres: np.ndarray
@@ -218,6 +235,41 @@ class ObjectModel:
     points_world: np.ndarray
     chroma: np.ndarray
     version: int = DESCRIPTOR_VERSION
+    view: LearnedView | None = None
+
+
+@dataclass(frozen=True)
+class LearnedView:
+    """The camera's view of a learned object: what it could and could not have seen then.
+
+    Attributes:
+        depth: (H*W,) float32 depth of every pixel along the camera axis, metres (NaN
+            where invalid).
+        K: (3, 3) intrinsics.
+        T_world_cam: (4, 4) camera pose.
+        image_shape: (H, W).
+    """
+
+    depth: np.ndarray
+    K: np.ndarray
+    T_world_cam: np.ndarray
+    image_shape: tuple[int, int]
+
+    @classmethod
+    def of(cls, cloud: OrganisedCloud) -> LearnedView:
+        """The view of a frame's cloud."""
+        Tc = cloud.T_world_cam
+        z = axis_depth(cloud.points_world, Tc).astype(np.float32)
+        return cls(z, cloud.K.copy(), Tc.copy(), cloud.image_shape)
+
+    def hidden(self, points_world: np.ndarray, tol_m: float) -> np.ndarray:
+        """(N,) bool: the points lay more than ``tol_m`` behind the surface the camera saw
+        (inside the image, with valid depth): the camera could not have seen them."""
+        idx, inside = project(points_world, self.K, self.T_world_cam, self.image_shape)
+        z = axis_depth(points_world, self.T_world_cam)
+        z_seen = np.where(inside, self.depth[idx], np.nan)
+        with np.errstate(invalid="ignore"):
+            return np.asarray(z > z_seen + tol_m)
 
 
 @dataclass
@@ -338,7 +390,13 @@ def learn(
     win = (int(rows.max() - rows.min() + 1), int(cols.max() - cols.min() + 1))
     idx = np.flatnonzero(m.reshape(-1))
     return ObjectModel(
-        centres, radius, hist, win, cloud.points_world[idx].copy(), cloud.chroma[idx].copy()
+        centres,
+        radius,
+        hist,
+        win,
+        cloud.points_world[idx].copy(),
+        cloud.chroma[idx].copy(),
+        view=LearnedView.of(cloud),
     )
 
 
@@ -421,13 +479,10 @@ def _merge_views(
     n_new = len(new.points_world)
     if not cfg.merge_min_share * n_new <= keep.sum() <= cfg.merge_max_share * n_new:
         return new
-    return ObjectModel(
-        new.centres,
-        new.radius,
-        new.histogram,
-        new.window_px,
-        np.vstack([new.points_world, moved[keep]]),
-        np.vstack([new.chroma, old.chroma[keep]]),
+    return replace(
+        new,
+        points_world=np.vstack([new.points_world, moved[keep]]),
+        chroma=np.vstack([new.chroma, old.chroma[keep]]),
     )
 
 
@@ -470,8 +525,8 @@ def _visibility(
     rest are hidden (behind that surface, or outside the image or valid depth)."""
     idx, inside = cloud.project(moved)
     Tc = cloud.T_world_cam
-    z = (moved - Tc[:3, 3]) @ Tc[:3, 2]
-    z_seen = np.nan_to_num((cloud.points_world[idx] - Tc[:3, 3]) @ Tc[:3, 2], nan=np.inf)
+    z = axis_depth(moved, Tc)
+    z_seen = np.nan_to_num(axis_depth(cloud.points_world[idx], Tc), nan=np.inf)
     ok_px = inside & cloud.valid[idx]
     violation = ok_px & (z < z_seen - tol_m)
     seen = ok_px & (np.abs(z - z_seen) <= tol_m)
@@ -487,6 +542,7 @@ def check_match(
     usable: np.ndarray,
     config: DescriptorConfig,
     icp: IcpConfig,
+    view: LearnedView | None = None,
 ) -> Check:
     """Measure a candidate motion of the learned points against a frame (see :class:`Check`).
 
@@ -499,6 +555,8 @@ def check_match(
         usable: (H*W,) bool, valid and above the table.
         config: descriptor parameters (tolerances).
         icp: colour weight and correspondence limit.
+        view: the learned object's view (with ``box_learned_view``, what lies outside the
+            learned box where the camera could not see then does not count).
     """
     h, w = cloud.image_shape
     moved = transform(T, points)
@@ -523,7 +581,13 @@ def check_match(
         back = transform(np.linalg.inv(T), cloud.points_world[comp])
         lo = points.min(axis=0) - config.box_margin_m
         hi = points.max(axis=0) + config.box_margin_m
-        outside = float(np.mean(np.any((back < lo) | (back > hi), axis=1)))
+        off_box = np.any((back < lo) | (back > hi), axis=1)
+        if view is not None and config.box_learned_view:
+            # the object may extend where the camera could not see it when it was learned,
+            # but not below the table it stood on (hidden too; world z is up)
+            above = back[:, 2] >= lo[2]
+            off_box &= ~(above & view.hidden(back, config.depth_tolerance_m))
+        outside = float(np.mean(off_box))
     return Check(
         visible=float(vis.sum() / n),
         score_m=float(np.mean(trunc)),
@@ -587,7 +651,7 @@ def _extent(
 def _camera_depth(cloud: OrganisedCloud) -> np.ndarray:
     """(H, W) depth of every pixel along the camera's axis, metres (0 where invalid)."""
     h, w = cloud.image_shape
-    z = (cloud.points_world - cloud.T_world_cam[:3, 3]) @ cloud.T_world_cam[:3, 2]
+    z = axis_depth(cloud.points_world, cloud.T_world_cam)
     return np.asarray(np.nan_to_num(z, nan=0.0).reshape(h, w))
 
 
@@ -894,7 +958,7 @@ def recognise(
         keep = d < 2.0 * search.inlier_m
         if keep.sum() >= 10:
             T = _icp(mp[keep], mc[keep], tree, T, search, cloud, c, 2.0 * search.inlier_m)
-        return T, check_match(mp, mc, T, cloud, tree, usable_flat, c, search)
+        return T, check_match(mp, mc, T, cloud, tree, usable_flat, c, search, model.view)
 
     retry = replace(cfg, visible_icp=True)
     for cand in scan.candidates:
@@ -915,5 +979,4 @@ def recognise(
                 best = Recognition(passed, cand.intersection, chk.score_m, T, cand.window, chk)
             if passed:
                 return best
-    return best
     return best

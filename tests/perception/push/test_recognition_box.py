@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from perception.push.cloud import fit_support_plane, organise
-from perception.push.descriptor import DescriptorConfig, learn, recognise
+from perception.push.descriptor import DescriptorConfig, LearnedView, learn, recognise
 from perception.push.synthetic import SyntheticBox
 
 from . import push_scenes as ps
@@ -33,3 +33,52 @@ def test_a_few_pixels_of_a_touching_neighbour_in_the_mask_do_not_join_it_to_the_
     # with every learned colour the red box is part of the surface, larger than the box
     old = recognise(model, cloud, fit_support_plane(cloud), replace(cfg, box_colour_mass=1.0))
     assert not old.found and old.check is not None and old.check.outside > cfg.max_outside
+
+
+BLUE = SyntheticBox((0.0, 0.05), (0.07, 0.07, 0.07), 0.3, (40, 60, 200))
+GREY = SyntheticBox((-0.02, -0.05), (0.07, 0.04, 0.16), 0.0, (128, 128, 128))  # in front
+
+
+def test_an_object_learned_mostly_hidden_is_found_with_its_hidden_part_in_view() -> None:
+    frame = ps.scene([BLUE, GREY])
+    model = learn(organise(frame), ps.lab(frame) == 1)  # a quarter of the box is in sight
+    assert model.view is not None
+    cfg = DescriptorConfig()
+    for dx, dy, dyaw in ((0.08, -0.02, 0.2), (0.1, 0.0, -0.3), (-0.1, 0.02, 0.5)):
+        test = organise(ps.scene([BLUE.moved(dx, dy, dyaw)]))
+        plane = fit_support_plane(test)
+        # all of it in sight lies beyond the learned points' box ...
+        strict = recognise(model, test, plane, replace(cfg, box_learned_view=False))
+        assert not strict.found and strict.check is not None
+        assert strict.check.outside > cfg.max_outside
+        # ... but where the grey box hid it when it was learned
+        r = recognise(model, test, plane, cfg)
+        assert r.found and r.check is not None and r.check.outside <= cfg.max_outside
+
+
+def test_what_the_learned_view_saw_still_bounds_the_object() -> None:
+    frame = ps.scene([BLUE])
+    model = learn(organise(frame), ps.lab(frame) == 1)
+    cfg = DescriptorConfig()
+    # boxes of its colour larger than it, in every direction: their extra part lies where the
+    # camera saw the table (or, for a match turned over, below it)
+    for size in ((0.14, 0.07, 0.07), (0.07, 0.14, 0.07), (0.07, 0.07, 0.14), (0.12, 0.12, 0.07)):
+        for dx, dy, dyaw in ((0.08, -0.02, 0.2), (0.1, 0.0, -0.3)):
+            big = replace(BLUE, size_m=size).moved(dx, dy, dyaw)
+            test = organise(ps.scene([big]))
+            assert not recognise(model, test, fit_support_plane(test), cfg).found, size
+
+
+def test_the_learned_view_tells_what_the_camera_could_not_see() -> None:
+    frame = ps.scene([BLUE, GREY])
+    cloud = organise(frame)
+    view = LearnedView.of(cloud)
+    lab = ps.lab(frame).reshape(-1)
+    on_grey = cloud.points_world[(lab == 2) & cloud.valid][::50]
+    towards_cam = cloud.T_world_cam[:3, 3] - on_grey
+    towards_cam /= np.linalg.norm(towards_cam, axis=1, keepdims=True)
+    assert view.hidden(on_grey - 0.03 * towards_cam, 0.01).all()  # behind the grey box
+    assert not view.hidden(on_grey, 0.01).any()  # on it
+    assert not view.hidden(on_grey + 0.03 * towards_cam, 0.01).any()  # in front of it
+    outside = np.array([[5.0, 0.0, 0.0]])  # out of the image
+    assert not view.hidden(outside, 0.01).any()
