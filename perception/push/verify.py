@@ -61,7 +61,14 @@ class VerifyConfig:
             when at least this share of them lies within ``core_colour_distance`` of it: a few
             pixels of a neighbour's colour along the object's outline (or a dark object's
             noisy chroma reaching a neighbour's) would make the neighbour own-coloured, joined
-            across every surface but a valley (0: every colour).
+            across every surface but a valley (0: every colour). Off: a trade. 0.05 on the
+            replays (bench_push_offline -v, push 1/2/3 ratio/FP): seeds 120-124 0.935/0.026
+            0.936/0.024 -> 0.933/0.024 0.948/0.022 (seed 120 obj 2 push 2 0.248 -> 0.759, seed
+            123 obj 3 push 1 0.873 -> 0.833), 70-74 push 2/3 FP 0.098/0.150 -> 0.079/0.132,
+            90-94 push 3 ratio 0.920 -> 0.924, reloc 0.945 -> 0.954, 100-104 push 2 FP 0.075 ->
+            0.058, reloc 0.925 -> 0.934, but 80-84 push 1/2 ratio 0.912/0.921 -> 0.911/0.920
+            (seed 81 obj 2 push 2 0.510 -> 0.463) and 100-104 push 1 0.943 -> 0.942: colours
+            of the object's own that cover under 5 % of it (a small face) are lost too.
         cut_concave: neighbouring pixels on a concave crease (a valley seen from the camera,
             sharper than ``max_normal_deg``) are not joined, whatever their colours: where two
             convex objects touch in view they meet in such a valley, while the edges between
@@ -95,7 +102,11 @@ class VerifyConfig:
             (seed 82's box lost 8 pixels of its outline to this test). Measured together with
             ``ridge_majority``: see there.
         min_part_share: a connected part is kept when it holds at least this share of the core
-            points of the part holding most (0: every part holding a core point).
+            points of the part holding most (0: every part holding a core point). 0.3 (a
+            trade, not taken) drops a neighbour whose few points the first hypothesis held
+            (seed 103 obj 1: push 2 0.705/0.621 -> 0.987/0.000) but on the replay of seeds
+            120-124 push 1 FP 0.026 -> 0.016, reloc 0.974 -> 0.983, push 2 ratio 0.936 ->
+            0.929 (seed 120 obj 1 0.986 -> 0.954); 110-114 unchanged.
         crease_min_bend: a crease is convex / concave when the normalised bend
             ``(n_a − n_b)·(p_a − p_b)/|p_a − p_b|`` is above this / below its negative …
         crease_max_along: … and, for a convex one, the pair crosses it: the cosine between the
