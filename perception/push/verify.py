@@ -92,7 +92,10 @@ class VerifyConfig:
             0.966 -> 0.974); 0.910/0.031 -> 0.910/0.029 at push 1; 0.898/0.094 -> 0.898/0.066
             at push 1; 80-84 unchanged; 0.925/0.048 0.926/0.046 0.920/0.026 -> 0.925/0.026
             0.926/0.022 0.920/0.015; 100-104 unchanged (seeds 121 obj 2, 123 obj 4, 72 obj 3,
-            94 obj 4 lose a neighbour of 40-55 % FP).
+            94 obj 4 lose a neighbour of 40-55 % FP). Table I from the same dumps
+            (``--json EVAL --recognition``, similar/different/occluded/FP): seeds 120-124
+            0.950/0.825/0.750/0.025 -> 0.975/0.875/0.800/0.025, 90-94 0.850/0.825/0.875/0.000
+            -> 0.875/0.825/0.875/0.000.
         max_seam_jump: a part of colours foreign to the core is cut off when more than this
             share of the neighbouring pixel pairs between it and the object's own colours
             (depth jumps included) are depth jumps (farther apart than ``max_jump_m``): a
