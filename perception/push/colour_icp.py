@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from perception.push.cloud import MAX_CHROMA_DISTANCE, OrganisedCloud
+from perception.push.cloud import MAX_CHROMA_DISTANCE, OrganisedCloud, axis_depth
 
 log = logging.getLogger(__name__)
 
@@ -370,9 +370,8 @@ def hidden_from(view: OrganisedCloud, points: np.ndarray, tolerance_m: float) ->
     """(N,) bool: ``points`` the camera of ``view`` cannot see — outside the image, or more
     than ``tolerance_m`` (along the camera axis) behind the surface it saw there."""
     idx, inside = view.project(points)
-    Tc = view.T_world_cam
-    z = (points - Tc[:3, 3]) @ Tc[:3, 2]
-    z_seen = np.nan_to_num((view.points_world[idx] - Tc[:3, 3]) @ Tc[:3, 2], nan=np.inf)
+    z = axis_depth(points, view.T_world_cam)
+    z_seen = np.nan_to_num(axis_depth(view.points_world[idx], view.T_world_cam), nan=np.inf)
     return np.asarray(~inside | (view.valid[idx] & (z > z_seen + tolerance_m)))
 
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from perception.push.cloud import OrganisedCloud
+from perception.push.cloud import OrganisedCloud, axis_depth
 from perception.push.colour_icp import ColourTree, IcpConfig, transform
 from perception.push.types import Hypothesis
 
@@ -251,10 +251,8 @@ def motion_consistent(
     d, _ = before_tree.query(back, after.chroma[pixel_index], distance_m)
     match = np.isfinite(d) & (d < distance_m)
     idx, inside = before.project(back)
-    Tb = before.T_world_cam
-    z_back = (back - Tb[:3, 3]) @ Tb[:3, 2]
-    seen = before.points_world[idx]
-    z_seen = (seen - Tb[:3, 3]) @ Tb[:3, 2]
+    z_back = axis_depth(back, before.T_world_cam)
+    z_seen = axis_depth(before.points_world[idx], before.T_world_cam)
     hidden = inside & before.valid[idx] & (z_back > np.nan_to_num(z_seen, nan=np.inf) + distance_m)
     return np.asarray(match | hidden)
 
