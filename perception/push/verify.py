@@ -422,9 +422,12 @@ def _unenclosed_foreign(
     fi = np.where(foreign[i], i, j)[mixed & ridge]
     convex_part = np.zeros(n_comp, dtype=bool)
     convex_part[comp[fi]] = True
-    if seam is not None and seam_ridge is not None:
+    # the part each seam pair's foreign pixel belongs to, and whether the pair is in a valley
+    fs, valley = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+    if seam is not None:
         si, sj, valley = seam
         fs = comp[np.where(foreign[si], si, sj)]
+    if seam is not None and seam_ridge is not None:
         ridges = np.bincount(fs[seam_ridge], minlength=n_comp)
         convex_part &= ridges >= np.bincount(fs[valley], minlength=n_comp)
     # outline: 8-neighbour pairs from a part's pixel to a pixel outside the part
@@ -452,14 +455,11 @@ def _unenclosed_foreign(
     share = enclosed / np.maximum(outline, 1.0)
     bad = ~convex_part & (share < min_enclosure)
     if seam is not None and max_seam_valley < 1.0:
-        si, sj, valley = seam
-        fs = comp[np.where(foreign[si], si, sj)]
         length = np.bincount(fs, minlength=n_comp).astype(np.float64)
         in_valley = np.bincount(fs[valley], minlength=n_comp).astype(np.float64)
         bad |= in_valley > max_seam_valley * np.maximum(length, 1.0)
     if seam is not None and seam_jump is not None and max_seam_jump < 1.0:
-        si, sj, _ = seam
-        joined = np.bincount(comp[np.where(foreign[si], si, sj)], minlength=n_comp)
+        joined = np.bincount(fs, minlength=n_comp)
         ji, jj = seam_jump
         jumps = np.bincount(comp[np.where(foreign[ji], ji, jj)], minlength=n_comp)
         size = np.bincount(comp[foreign], minlength=n_comp)
