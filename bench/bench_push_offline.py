@@ -14,7 +14,7 @@ still in view when the poses were saved) and the analysis time.
 
 With ``--recognition`` it replays Table I instead: a descriptor learned as the evaluation
 learns it (after push 2) is looked for in the frames ``eval-push --dump`` saved for Table I
-(``<stem>_{similar_view,different_view,occluded,false_positive}.npz``) and scored by the
+(``<stem>_<condition>.npz``, the conditions of ``CONDITIONS``) and scored by the
 evaluation's own rule; ``-v`` says per trial why a recognition failed, ``--json`` compares
 with the evaluation's outcomes, ``--dset`` overrides descriptor parameters.
 
@@ -170,7 +170,8 @@ def replay(
 
 #: Table I's conditions, in the eval's order (false positives: found at all, in the scene
 #: without the object).
-CONDITIONS = ("similar_view", "different_view", "occluded", "false_positive")
+#: ``after_push_3``: in dumps made before it was scored apart, ``similar_view`` holds that frame
+CONDITIONS = ("similar_view", "different_view", "occluded", "false_positive", "after_push_3")
 
 
 def load_table_one(dump: Path, stem: str) -> dict[str, tuple[RgbdFrame, set[int] | None]]:
@@ -245,7 +246,7 @@ def replay_recognition(
     The tracker is replayed up to push 2 and a model learned from its segmentation (after
     push 1 when push 2 did not verify the object moving, as the eval does) is looked for in
     the dumped Table I frames (scored by the eval's own ``_recognised``); a trial without a
-    model counts as a miss in the first three conditions. Returns the outcomes per condition,
+    model counts as a miss where the object is in view. Returns the outcomes per condition,
     the number of trials skipped (a model but no Table I frames: the eval had none) and, with
     the eval's JSON, ``(stem, condition, eval, replay)`` per outcome both have."""
     res: dict[str, list[bool]] = {c: [] for c in CONDITIONS}
@@ -269,14 +270,18 @@ def replay_recognition(
         tests = load_table_one(dump, stem)
         ev = objects[index].get("recognition") if index < len(objects) else None
         if model is None:
-            for cond in CONDITIONS[:3]:
+            # the conditions with the object in view (after_push_3 where it was dumped)
+            missed = [
+                c
+                for c in CONDITIONS
+                if c != "false_positive" and (c != "after_push_3" or c in tests)
+            ]
+            for cond in missed:
                 res[cond].append(False)
                 if verbose:
                     print(f"{stem} {cond:15s} miss: no model; {mask_note}")
             if index < len(objects):  # the eval counts a trial without a model as missed
-                pairs += [
-                    (stem, c, bool(ev.get(c)) if ev else False, False) for c in CONDITIONS[:3]
-                ]
+                pairs += [(stem, c, bool(ev.get(c)) if ev else False, False) for c in missed]
             continue
         if not tests:
             skipped += 1

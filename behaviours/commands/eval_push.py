@@ -9,9 +9,14 @@ ground-truth labels — the paper's Fig. 6. The relocalisation of the tracked hy
 checked against the object's ground-truth motion, and Open3D's coloured ICP is run from the
 same starts for comparison. After the second push a descriptor is learned from the
 segmentation (from the first push's when the second did not verify the object moving, see
-:func:`~perception.push.descriptor.learn_after_push`) and the object is looked for in a
-similar view (after the third push), a different view (turned 90°), partly occluded (a block
-in front of it) and in the scene without it (false positives) — Table I.
+:func:`~perception.push.descriptor.learn_after_push`) and the object is looked for — Table I —
+back at its place in the scene before the pushes: seen as when it was learned (similar view:
+turned as the pushes turned it, and as much again as the camera's bearing changed between the
+two places), turned 90° from that (different view), seen so with a block in front of it
+(partly occluded), and in the scene without it (false positives). The paper's similar view is
+the object "seen from approximately the same point of view as during learning"; the frame
+after the third push, which earlier evaluations used instead, is scored too
+(``after_push_3``): a push may turn the object 30–60° or hide it behind another.
 
 The ground truth only chooses which object each trial is about and scores the results; the
 perception pipeline never sees it.
@@ -402,20 +407,50 @@ def same_look(a: Any, b: Any) -> bool:
     return bool(a.urdf == b.urdf and a.rgba == b.rgba and abs(a.scale - b.scale) < 0.05)
 
 
-def table_one_scenes(scene: Any, i_obj: int) -> dict[str, Any]:
-    """Table I's test scenes of object ``i_obj`` of a pinned scene: ``different_view`` (the
-    object turned 90 deg), ``occluded`` (a cube between it and the camera) and
-    ``false_positive`` (without it and without identical copies; absent when nothing is
-    left)."""
+def learned_view_yaw_deg(
+    spec_yaw_deg: float,
+    spec_xy: tuple[float, float],
+    T_start: np.ndarray,
+    T_learned: np.ndarray,
+    camera_xy: np.ndarray,
+) -> float:
+    """The yaw (degrees) that shows an object put back at its scene place ``spec_xy`` to the
+    camera as it was seen when its model was learned.
+
+    That is its scene yaw, plus the pushes' turn about the vertical (from its settled pose
+    ``T_start`` to ``T_learned``, both (4, 4) world), plus the change of the camera's bearing
+    (from ``camera_xy``) between the place where it was learned and its scene place: what the
+    camera sees of an upright object depends on its yaw less that bearing.
+    """
+    R = T_learned[:3, :3] @ T_start[:3, :3].T
+    turn = np.arctan2(R[1, 0], R[0, 0])
+    cam = np.asarray(camera_xy, dtype=np.float64)[:2]
+
+    def bearing(xy: np.ndarray) -> float:
+        d = np.asarray(xy, dtype=np.float64)[:2] - cam
+        return float(np.arctan2(d[1], d[0]))
+
+    shift = bearing(np.asarray(spec_xy)) - bearing(T_learned[:2, 3])
+    change = np.angle(np.exp(1j * (turn + shift)))  # within ±180°
+    return float(spec_yaw_deg + np.degrees(change))
+
+
+def table_one_scenes(scene: Any, i_obj: int, yaw_deg: float | None = None) -> dict[str, Any]:
+    """Table I's test scenes of object ``i_obj`` of a pinned scene, the object at its place
+    turned to ``yaw_deg`` (default: its scene yaw; see :func:`learned_view_yaw_deg`):
+    ``similar_view`` (so), ``different_view`` (turned 90° more), ``occluded`` (so, with a
+    cube between it and the camera) and ``false_positive`` (without it and without identical
+    copies; absent when nothing is left)."""
     from sim.scene import ObjectSpec
 
     objs = list(scene.objects)
-    turned = dataclasses.replace(objs[i_obj], yaw_deg=objs[i_obj].yaw_deg + 90.0)
-    out = {
-        "different_view": dataclasses.replace(
-            scene, objects=tuple([*objs[:i_obj], turned, *objs[i_obj + 1 :]])
-        )
-    }
+    yaw = objs[i_obj].yaw_deg if yaw_deg is None else yaw_deg
+
+    def with_yaw(y: float, *extra: Any) -> Any:
+        me = dataclasses.replace(objs[i_obj], yaw_deg=y)
+        return dataclasses.replace(scene, objects=(*objs[:i_obj], me, *objs[i_obj + 1 :], *extra))
+
+    out = {"similar_view": with_yaw(yaw), "different_view": with_yaw(yaw + 90.0)}
     cam = np.array(OPPOSITE_CAMERA[0][:2])
     pos = np.array(objs[i_obj].position)
     toward = (cam - pos) / np.linalg.norm(cam - pos)
@@ -428,7 +463,7 @@ def table_one_scenes(scene: Any, i_obj: int) -> dict[str, Any]:
         (0.6, 0.6, 0.6, 1.0),
         1.0,
     )
-    out["occluded"] = dataclasses.replace(scene, objects=(*objs, occluder))
+    out["occluded"] = with_yaw(yaw, occluder)
     without = tuple(o for o in objs if not same_look(o, objs[i_obj]))
     if without:
         out["false_positive"] = dataclasses.replace(scene, objects=without)
@@ -442,11 +477,13 @@ def _recognition_trials(
     model: ObjectModel,
     after3: RgbdFrame | None,
     dump: Path | None = None,
+    yaw_deg: float | None = None,
 ) -> dict[str, bool]:
-    """Table I for one learned object: the frame after the third push (similar view) and
-    the test scenes of :func:`table_one_scenes`. A match on an identical copy counts (the
-    false-positive scene leaves the copies out). With ``dump`` (a path stem) each test frame
-    is saved as ``<stem>_<condition>.npz`` with the labels that count (``copies``), so that
+    """Table I for one learned object: the test scenes of :func:`table_one_scenes` (the
+    object turned to ``yaw_deg``, as it was seen when learned) and the frame after the third
+    push (``after_push_3``). A match on an identical copy counts (the false-positive scene
+    leaves the copies out). With ``dump`` (a path stem) each test frame is saved as
+    ``<stem>_<condition>.npz`` with the labels that count (``copies``), so that
     ``bench/bench_push_offline.py --recognition`` can replay Table I."""
     pinned = pin_colours(ep.twin, scene)
     me = pinned.objects[i_obj]
@@ -455,8 +492,8 @@ def _recognition_trials(
 
     def frames() -> Iterator[tuple[str, RgbdFrame]]:
         if after3 is not None:
-            yield "similar_view", after3
-        for cond, test in table_one_scenes(pinned, i_obj).items():
+            yield "after_push_3", after3
+        for cond, test in table_one_scenes(pinned, i_obj, yaw_deg).items():
             yield cond, ep.reset(test)
 
     for cond, frame in frames():
@@ -522,6 +559,8 @@ def _trial(
     stem = f"{len(rows['objects']):03d}_{scene.name}_obj{label}"
     if args.dump is not None:
         _save_frame(args.dump / f"{stem}_push0.npz", frame, chosen.id, ep.twin.object_pose(label))
+    # the object's settled pose and its pose when its model was learned
+    T_start = T_learned = ep.twin.object_pose(label)
     for k in range(args.pushes):
         pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
         T_obj_before = ep.twin.object_pose(label)
@@ -591,7 +630,10 @@ def _trial(
             _save_frame(args.dump / f"{stem}_push{k + 1}.npz", after, chosen.id, T_obj_after)
         if k <= 1 and not args.no_recognition:
             # learned after push 2, or after push 1 when push 2 did not verify the object moving
-            model = learn_after_push(model, organise(after), a)
+            learned = learn_after_push(model, organise(after), a)
+            if learned is not model:
+                T_learned = T_obj_after
+            model = learned
         if k == 2:
             after3 = after
         before = after
@@ -614,14 +656,21 @@ def _trial(
         }
     )
     if model is not None:
+        spec = scene.objects[i_obj]
+        yaw = learned_view_yaw_deg(
+            spec.yaw_deg, spec.position, T_start, T_learned, before.T_world_cam[:2, 3]
+        )
         rec = _recognition_trials(
-            ep, scene, i_obj, model, after3, None if args.dump is None else args.dump / stem
+            ep, scene, i_obj, model, after3, None if args.dump is None else args.dump / stem, yaw
         )
         for key, val in rec.items():
             rows["recognition"][key].append(val)
         rows["objects"][-1]["recognition"] = rec
+        # a model learned lying on its side is shown upright in the test scenes
+        up = float(np.clip(T_learned[:3, 2] @ T_start[:3, 2], -1.0, 1.0))
+        rows["objects"][-1]["learned_tilt_deg"] = float(np.degrees(np.arccos(up)))
     elif not args.no_recognition:
-        for key in ("similar_view", "different_view", "occluded"):
+        for key in ("similar_view", "different_view", "occluded", "after_push_3"):
             rows["recognition"][key].append(False)
 
 
@@ -749,6 +798,7 @@ def run(args: argparse.Namespace) -> int:
             "different_view": [],
             "occluded": [],
             "false_positive": [],
+            "after_push_3": [],
         },
     }
     t0 = time.perf_counter()

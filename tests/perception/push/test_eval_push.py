@@ -10,7 +10,14 @@ import cv2
 import numpy as np
 import pytest
 
-from behaviours.commands.eval_push import halve, plot_fig6, ratio_fp, relocalisation_ok
+from behaviours.commands.eval_push import (
+    halve,
+    learned_view_yaw_deg,
+    plot_fig6,
+    ratio_fp,
+    relocalisation_ok,
+    table_one_scenes,
+)
 from perception.push.cloud import organise
 from perception.push.hypotheses import hypothesis_from_pixels
 
@@ -79,6 +86,49 @@ def test_fig6_plot_is_written(tmp_path: Path) -> None:
     assert (img[:, :, 2] > 180).any()  # the red line
 
 
+def _pose(x: float, y: float, yaw_deg: float, tilt_deg: float = 0.0) -> np.ndarray:
+    a, t = np.radians(yaw_deg), np.radians(tilt_deg)
+    Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    Rx = np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
+    T = np.eye(4)
+    T[:3, :3] = Rz @ Rx
+    T[:3, 3] = (x, y, 0.65)
+    return T
+
+
+def test_the_learned_view_is_the_pushes_turn_less_the_bearing_change() -> None:
+    cam = np.array([1.0, 0.0])
+    start = _pose(0.5, 0.0, 20.0, tilt_deg=90.0)  # a model lying on its side: yaw is about z
+    # pushed straight away from the camera and turned 30°: the same bearing
+    assert learned_view_yaw_deg(20.0, (0.5, 0.0), start, _pose(0.4, 0.0, 50.0, 90.0), cam) == (
+        pytest.approx(50.0)
+    )
+    # pushed sideways without turning: seen 45° more from the side, so turned back 45°
+    # at its place to show the camera the same face
+    assert learned_view_yaw_deg(20.0, (0.5, 0.0), start, _pose(0.5, -0.5, 20.0, 90.0), cam) == (
+        pytest.approx(20.0 - 45.0)
+    )
+
+
+def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:
+    from sim.scene import random_scene
+
+    scene = random_scene(3, 5)
+    out = table_one_scenes(scene, 1, yaw_deg=33.0)
+    assert set(out) == {"similar_view", "different_view", "occluded", "false_positive"}
+    for cond, turn in (("similar_view", 33.0), ("different_view", 123.0), ("occluded", 33.0)):
+        objs = out[cond].objects
+        assert objs[1].yaw_deg == pytest.approx(turn)
+        assert objs[1].position == scene.objects[1].position
+        assert [o.yaw_deg for i, o in enumerate(objs[:3]) if i != 1] == [
+            o.yaw_deg for i, o in enumerate(scene.objects) if i != 1
+        ]
+    assert len(out["occluded"].objects) == 4 and len(out["similar_view"].objects) == 3
+    assert table_one_scenes(scene, 1)["similar_view"].objects[1].yaw_deg == (
+        scene.objects[1].yaw_deg
+    )
+
+
 def _one_push(out: Path) -> list[str]:
     """eval-push arguments: one object of a random scene, one trial, one push."""
     return [
@@ -106,6 +156,7 @@ def test_eval_push_runs_in_the_twin(tmp_path: Path) -> None:
         "different_view",
         "occluded",
         "false_positive",
+        "after_push_3",
     }
     assert out.with_suffix(".png").is_file()
 
