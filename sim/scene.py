@@ -11,6 +11,7 @@ A scene file looks like this (every field but ``objects`` has a default; inside 
       - urdf: pybullet_data:cube_small.urdf   # or ycb:NAME, or a path relative to the file
         position: [0.55, 0.05]                # x, y on the table, metres (z: dropped onto it)
         yaw_deg: 30
+        tilt_xyzw: [0.707, 0.0, 0.0, 0.707]   # optional: lying on its side (before the yaw)
         scale: 1.5
         rgba: [0.9, 0.1, 0.1, 1.0]            # optional recolour
         mass_kg: 0.3                          # optional
@@ -121,6 +122,8 @@ class ObjectSpec:
         urdf: model reference (``pybullet_data:NAME``, ``ycb:NAME`` or a path).
         position: (x, y) on the table, metres, world frame; z comes from dropping it.
         yaw_deg: rotation about world z, degrees.
+        tilt_xyzw: optional unit quaternion (x, y, z, w) of how the model lies before the yaw
+            turns it (world orientation ``Rz(yaw) · tilt``); ``None``: upright as modelled.
         scale: uniform scale of the model.
         rgba: optional colour, each in [0, 1]; ``None`` keeps the model's (or picks one for
             an untextured model).
@@ -133,6 +136,7 @@ class ObjectSpec:
     scale: float = 1.0
     rgba: tuple[float, float, float, float] | None = None
     mass_kg: float | None = None
+    tilt_xyzw: tuple[float, float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -192,7 +196,7 @@ def resolve_model(ref: str, base_dir: str = "", models_dir: Path | None = None) 
 
 _SCENE_FIELDS = {"name", "seed", "camera", "objects"}
 _CAMERA_FIELDS = {"position", "target", "fov_deg", "width", "height"}
-_OBJECT_FIELDS = {"urdf", "position", "yaw_deg", "scale", "rgba", "mass_kg"}
+_OBJECT_FIELDS = {"urdf", "position", "yaw_deg", "scale", "rgba", "mass_kg", "tilt_xyzw"}
 
 
 def _fail(source: str, where: str, problem: str) -> ConfigError:
@@ -282,6 +286,13 @@ def _parse_object(source: str, i: int, data: Any) -> ObjectSpec:
         kw["rgba"] = rgba
     if data.get("mass_kg") is not None:
         kw["mass_kg"] = _number(source, f"{where}.mass_kg", data["mass_kg"], positive=True)
+    if data.get("tilt_xyzw") is not None:
+        q = np.asarray(_vector(source, f"{where}.tilt_xyzw", data["tilt_xyzw"], 4))
+        norm = float(np.linalg.norm(q))
+        if norm < 1e-6:
+            raise _fail(source, f"{where}.tilt_xyzw", f"must be a non-zero quaternion, got {q}")
+        x, y, z, w = (float(v) for v in q / norm)
+        kw["tilt_xyzw"] = (x, y, z, w)
     return ObjectSpec(urdf=urdf.strip(), position=(pos[0], pos[1]), **kw)
 
 
@@ -358,6 +369,8 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
             d["rgba"] = [round(float(v), 3) for v in o.rgba]
         if o.mass_kg is not None:
             d["mass_kg"] = round(float(o.mass_kg), 4)
+        if o.tilt_xyzw is not None:
+            d["tilt_xyzw"] = [round(float(v), 6) for v in o.tilt_xyzw]
         objects.append(d)
     cam = scene.camera
     return {

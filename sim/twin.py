@@ -725,7 +725,10 @@ class Twin:
             for shape in c.getVisualShapeData(body):
                 c.changeVisualShape(body, shape[1], rgbaColor=rgba)
         pos, _ = c.getBasePositionAndOrientation(body)
-        quat = Rotation.from_euler("z", math.radians(spec.yaw_deg)).as_quat()
+        yaw = Rotation.from_euler("z", math.radians(spec.yaw_deg))
+        quat = (
+            yaw if spec.tilt_xyzw is None else yaw * Rotation.from_quat(spec.tilt_xyzw)
+        ).as_quat()
         # Drop it onto whatever is below: the table, or objects loaded before it (stacks).
         c.resetBasePositionAndOrientation(body, (spec.position[0], spec.position[1], 2.0), quat)
         lo2, hi2 = (np.asarray(v) for v in c.getAABB(body))
@@ -734,7 +737,9 @@ class Twin:
             olo, ohi = (np.asarray(v) for v in c.getAABB(other))
             if np.all(olo[:2] < hi2[:2] - 0.003) and np.all(lo2[:2] + 0.003 < ohi[:2]):
                 support = max(support, float(ohi[2]))
-        z = support + (pos[2] - lo[2]) + 0.001
+        # the lowest point as it lies (a tilt changes it; the yaw alone does not)
+        bottom = (pos[2] - lo[2]) if spec.tilt_xyzw is None else (2.0 - lo2[2])
+        z = support + bottom + 0.001
         c.resetBasePositionAndOrientation(body, (spec.position[0], spec.position[1], z), quat)
         log.debug("object %d %s mass %.3f kg extents %s", i + 1, name, mass, extents)
         return body

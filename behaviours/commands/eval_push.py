@@ -72,6 +72,9 @@ log = logging.getLogger(__name__)
 #: Head camera opposite the arm: the scenes' default camera sits behind the Panda, whose
 #: links fill most of its view.
 OPPOSITE_CAMERA = ((1.15, 0.0, 1.2), (0.55, 0.0, 0.62))
+#: A model learned with its object tilted more than this (degrees) from how it stood is shown
+#: lying so in Table I's scenes.
+LYING_DEG = 20.0
 #: Pushes head for these points (x, y) in turn; a push that meets something tries the next.
 CENTRAL_POINTS = ((0.6, 0.0), (0.6, 0.15), (0.6, -0.15), (0.5, 0.0))
 #: Where the hand may go (x–y: the front part of the table), metres, world frame.
@@ -407,6 +410,17 @@ def same_look(a: Any, b: Any) -> bool:
     return bool(a.urdf == b.urdf and a.rgba == b.rgba and abs(a.scale - b.scale) < 0.05)
 
 
+def _bearing_shift(spec_xy: Any, learned_xy: Any, camera_xy: Any) -> float:
+    """How much farther round (rad) the camera sees the scene place than the learned one."""
+    cam = np.asarray(camera_xy, dtype=np.float64)[:2]
+
+    def bearing(xy: Any) -> float:
+        d = np.asarray(xy, dtype=np.float64)[:2] - cam
+        return float(np.arctan2(d[1], d[0]))
+
+    return bearing(spec_xy) - bearing(learned_xy)
+
+
 def learned_view_yaw_deg(
     spec_yaw_deg: float,
     spec_xy: tuple[float, float],
@@ -424,30 +438,47 @@ def learned_view_yaw_deg(
     """
     R = T_learned[:3, :3] @ T_start[:3, :3].T
     turn = np.arctan2(R[1, 0], R[0, 0])
-    cam = np.asarray(camera_xy, dtype=np.float64)[:2]
-
-    def bearing(xy: np.ndarray) -> float:
-        d = np.asarray(xy, dtype=np.float64)[:2] - cam
-        return float(np.arctan2(d[1], d[0]))
-
-    shift = bearing(np.asarray(spec_xy)) - bearing(T_learned[:2, 3])
+    shift = _bearing_shift(spec_xy, T_learned[:2, 3], camera_xy)
     change = np.angle(np.exp(1j * (turn + shift)))  # within ±180°
     return float(spec_yaw_deg + np.degrees(change))
 
 
-def table_one_scenes(scene: Any, i_obj: int, yaw_deg: float | None = None) -> dict[str, Any]:
+def learned_view_tilt_xyzw(
+    yaw_deg: float, spec_xy: tuple[float, float], T_learned: np.ndarray, camera_xy: np.ndarray
+) -> tuple[float, float, float, float]:
+    """The scene tilt (:class:`sim.scene.ObjectSpec` ``tilt_xyzw``) that, turned by
+    ``yaw_deg``, lays an object at its scene place ``spec_xy`` as it lay when learned (its
+    orientation in ``T_learned``, turned by the change of the camera's bearing): for a model
+    learned after a push toppled it."""
+    from scipy.spatial.transform import Rotation
+
+    shift = _bearing_shift(spec_xy, T_learned[:2, 3], camera_xy)
+    R = Rotation.from_euler("z", np.radians(yaw_deg)).inv() * (
+        Rotation.from_euler("z", shift) * Rotation.from_matrix(T_learned[:3, :3])
+    )
+    x, y, z, w = (float(v) for v in R.as_quat())
+    return (x, y, z, w)
+
+
+def table_one_scenes(
+    scene: Any,
+    i_obj: int,
+    yaw_deg: float | None = None,
+    tilt_xyzw: tuple[float, float, float, float] | None = None,
+) -> dict[str, Any]:
     """Table I's test scenes of object ``i_obj`` of a pinned scene, the object at its place
-    turned to ``yaw_deg`` (default: its scene yaw; see :func:`learned_view_yaw_deg`):
-    ``similar_view`` (so), ``different_view`` (turned 90° more), ``occluded`` (so, with a
-    cube between it and the camera) and ``false_positive`` (without it and without identical
-    copies; absent when nothing is left)."""
+    turned to ``yaw_deg`` (default: its scene yaw; see :func:`learned_view_yaw_deg`) and
+    lying as ``tilt_xyzw`` says (default: upright): ``similar_view`` (so), ``different_view``
+    (turned 90° more), ``occluded`` (so, with a cube between it and the camera) and
+    ``false_positive`` (without it and without identical copies; absent when nothing is
+    left)."""
     from sim.scene import ObjectSpec
 
     objs = list(scene.objects)
     yaw = objs[i_obj].yaw_deg if yaw_deg is None else yaw_deg
 
     def with_yaw(y: float, *extra: Any) -> Any:
-        me = dataclasses.replace(objs[i_obj], yaw_deg=y)
+        me = dataclasses.replace(objs[i_obj], yaw_deg=y, tilt_xyzw=tilt_xyzw)
         return dataclasses.replace(scene, objects=(*objs[:i_obj], me, *objs[i_obj + 1 :], *extra))
 
     out = {"similar_view": with_yaw(yaw), "different_view": with_yaw(yaw + 90.0)}
@@ -478,13 +509,14 @@ def _recognition_trials(
     after3: RgbdFrame | None,
     dump: Path | None = None,
     yaw_deg: float | None = None,
+    tilt_xyzw: tuple[float, float, float, float] | None = None,
 ) -> dict[str, bool]:
     """Table I for one learned object: the test scenes of :func:`table_one_scenes` (the
-    object turned to ``yaw_deg``, as it was seen when learned) and the frame after the third
-    push (``after_push_3``). A match on an identical copy counts (the false-positive scene
-    leaves the copies out). With ``dump`` (a path stem) each test frame is saved as
-    ``<stem>_<condition>.npz`` with the labels that count (``copies``), so that
-    ``bench/bench_push_offline.py --recognition`` can replay Table I."""
+    object turned to ``yaw_deg`` and lying as ``tilt_xyzw``, as it was seen when learned) and
+    the frame after the third push (``after_push_3``). A match on an identical copy counts
+    (the false-positive scene leaves the copies out). With ``dump`` (a path stem) each test
+    frame is saved as ``<stem>_<condition>.npz`` with the labels that count (``copies``), so
+    that ``bench/bench_push_offline.py --recognition`` can replay Table I."""
     pinned = pin_colours(ep.twin, scene)
     me = pinned.objects[i_obj]
     copies = {j + 1 for j, o in enumerate(pinned.objects) if same_look(o, me)}
@@ -493,7 +525,7 @@ def _recognition_trials(
     def frames() -> Iterator[tuple[str, RgbdFrame]]:
         if after3 is not None:
             yield "after_push_3", after3
-        for cond, test in table_one_scenes(pinned, i_obj, yaw_deg).items():
+        for cond, test in table_one_scenes(pinned, i_obj, yaw_deg, tilt_xyzw).items():
             yield cond, ep.reset(test)
 
     for cond, frame in frames():
@@ -657,18 +689,31 @@ def _trial(
     )
     if model is not None:
         spec = scene.objects[i_obj]
-        yaw = learned_view_yaw_deg(
-            spec.yaw_deg, spec.position, T_start, T_learned, before.T_world_cam[:2, 3]
+        cam_xy = before.T_world_cam[:2, 3]
+        yaw = learned_view_yaw_deg(spec.yaw_deg, spec.position, T_start, T_learned, cam_xy)
+        up = float(np.clip(T_learned[:3, 2] @ T_start[:3, 2], -1.0, 1.0))
+        tilt_deg = float(np.degrees(np.arccos(up)))
+        # a model learned after a push toppled it is shown lying so; upright ones stand as
+        # modelled (a few degrees of lean against a neighbour would drop it onto it)
+        tilt = (
+            learned_view_tilt_xyzw(yaw, spec.position, T_learned, cam_xy)
+            if tilt_deg > LYING_DEG
+            else None
         )
         rec = _recognition_trials(
-            ep, scene, i_obj, model, after3, None if args.dump is None else args.dump / stem, yaw
+            ep,
+            scene,
+            i_obj,
+            model,
+            after3,
+            None if args.dump is None else args.dump / stem,
+            yaw,
+            tilt,
         )
         for key, val in rec.items():
             rows["recognition"][key].append(val)
         rows["objects"][-1]["recognition"] = rec
-        # a model learned lying on its side is shown upright in the test scenes
-        up = float(np.clip(T_learned[:3, 2] @ T_start[:3, 2], -1.0, 1.0))
-        rows["objects"][-1]["learned_tilt_deg"] = float(np.degrees(np.arccos(up)))
+        rows["objects"][-1]["learned_tilt_deg"] = tilt_deg
     elif not args.no_recognition:
         for key in ("similar_view", "different_view", "occluded", "after_push_3"):
             rows["recognition"][key].append(False)

@@ -129,6 +129,22 @@ def test_yaml_round_trip() -> None:
     assert again.name == scene.name and again.seed == scene.seed
 
 
+def test_a_tilt_is_read_normalised_written_back_and_checked() -> None:
+    text = "objects: [{urdf: a.urdf, position: [0.5, 0], yaw_deg: 10, tilt_xyzw: [1, 0, 0, 1]}]"
+    (obj,) = scene_from_yaml(text).objects
+    assert obj.tilt_xyzw == pytest.approx((2**-0.5, 0.0, 0.0, 2**-0.5))
+    again = scene_from_yaml(scene_to_yaml(Scene((obj,))))
+    assert again.objects[0].tilt_xyzw == pytest.approx(obj.tilt_xyzw)
+    assert (
+        scene_from_yaml("objects: [{urdf: a.urdf, position: [0.5, 0]}]").objects[0].tilt_xyzw
+        is None
+    )
+    with pytest.raises(ConfigError, match=r"objects\[0\]\.tilt_xyzw: must be a non-zero"):
+        scene_from_yaml("objects: [{urdf: a.urdf, position: [0, 0], tilt_xyzw: [0, 0, 0, 0]}]")
+    with pytest.raises(ConfigError, match=r"objects\[0\]\.tilt_xyzw: must be a list of 4"):
+        scene_from_yaml("objects: [{urdf: a.urdf, position: [0, 0], tilt_xyzw: [0, 0, 1]}]")
+
+
 def _touching_pairs(scene: Scene, gap_m: float) -> int:
     import numpy as np
 

@@ -218,6 +218,29 @@ def test_reset_loads_a_new_scene_and_keeps_the_old_on_error(twin: Twin, tmp_path
     assert twin.scene.name == "one" and len(twin.ground_truth().objects) == 1
 
 
+def test_a_tilted_object_is_laid_on_the_table_as_tilted(twin: Twin) -> None:
+    from scipy.spatial.transform import Rotation
+
+    tilt = tuple(Rotation.from_euler("x", 90, degrees=True).as_quat())
+    box = ObjectSpec("pybullet_data:cube_small.urdf", (0.6, 0.0), 30.0, scale=1.4)
+    lying = ObjectSpec(
+        "pybullet_data:cube_small.urdf",
+        (0.6, 0.2),
+        30.0,
+        scale=1.4,
+        tilt_xyzw=tilt,  # type: ignore[arg-type]
+    )
+    twin.reset(Scene((box, lying), name="tilt"))
+    twin.run_for(0.3)
+    want = Rotation.from_euler("z", 30, degrees=True) * Rotation.from_quat(tilt)
+    got = Rotation.from_matrix(twin.object_pose(2)[:3, :3])
+    assert (want.inv() * got).magnitude() < np.radians(3)
+    upright = Rotation.from_matrix(twin.object_pose(1)[:3, :3])
+    assert (Rotation.from_euler("z", 30, degrees=True).inv() * upright).magnitude() < np.radians(3)
+    # both rest on the table: a cube's centre at half its size whichever face is down
+    assert twin.object_pose(2)[2, 3] == pytest.approx(twin.object_pose(1)[2, 3], abs=0.003)
+
+
 def test_ycb_models_get_real_masses_and_colours(data_root: Path) -> None:
     scene = Scene(
         (

@@ -12,6 +12,7 @@ import pytest
 
 from behaviours.commands.eval_push import (
     halve,
+    learned_view_tilt_xyzw,
     learned_view_yaw_deg,
     plot_fig6,
     ratio_fp,
@@ -110,6 +111,20 @@ def test_the_learned_view_is_the_pushes_turn_less_the_bearing_change() -> None:
     )
 
 
+def test_a_model_learned_lying_down_is_laid_so_at_its_place() -> None:
+    from scipy.spatial.transform import Rotation
+
+    cam = np.array([1.0, 0.0])
+    start = _pose(0.5, 0.0, 20.0)
+    learned = _pose(0.5, -0.5, 70.0, tilt_deg=90.0)  # pushed sideways, toppled and turned
+    yaw = learned_view_yaw_deg(20.0, (0.5, 0.0), start, learned, cam)
+    tilt = learned_view_tilt_xyzw(yaw, (0.5, 0.0), learned, cam)
+    placed = Rotation.from_euler("z", yaw, degrees=True) * Rotation.from_quat(tilt)
+    # as learned, turned by the bearing change (-45°)
+    want = Rotation.from_euler("z", -45, degrees=True) * Rotation.from_matrix(learned[:3, :3])
+    assert (want.inv() * placed).magnitude() < 1e-9
+
+
 def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:
     from sim.scene import random_scene
 
@@ -127,6 +142,10 @@ def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> N
     assert table_one_scenes(scene, 1)["similar_view"].objects[1].yaw_deg == (
         scene.objects[1].yaw_deg
     )
+    tilt = (0.5, 0.5, 0.5, 0.5)
+    lying = table_one_scenes(scene, 1, 33.0, tilt)
+    assert all(lying[c].objects[1].tilt_xyzw == tilt for c in ("similar_view", "occluded"))
+    assert all(o.tilt_xyzw is None for o in lying["false_positive"].objects)
 
 
 def _one_push(out: Path) -> list[str]:
