@@ -123,12 +123,15 @@ def _moved_scene(scene: Any, i_obj: int, rng: np.random.Generator) -> Any | None
 
 
 def _test_scenes(scene: Any, i_obj: int, rng: np.random.Generator) -> dict[str, Any]:
-    """The four test scenes of Table I: the eval's three and a moved copy (similar view)."""
+    """The four test scenes of Table I: the eval's three and a moved copy (similar view; the
+    eval's own similar view puts the object back where it was learned, which for a model
+    learned from the first frame is that frame)."""
     out: dict[str, Any] = {}
     moved = _moved_scene(scene, i_obj, rng)
     if moved is not None:
         out["similar_view"] = moved
-    return {**out, **table_one_scenes(scene, i_obj)}
+    rest = {k: v for k, v in table_one_scenes(scene, i_obj).items() if k != "similar_view"}
+    return {**out, **rest}
 
 
 def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
