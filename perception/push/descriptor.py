@@ -173,6 +173,32 @@ class DescriptorConfig:
             surface to the match and failed the box check) …
         merge_max_share: … and at most this share (more is something that moved with the
             object).
+        max_colour_violations: a match with more than this share of its visible points in
+            front of a seen surface of their own colour (1: off) is accepted only when it
+            rests where the learned object stood: its lowest points (5th percentile of the
+            height) within ``rest_tolerance_m`` of the learned ones'. A same-coloured object
+            of another shape (or the object fitted tilted into a blob of its colour) has
+            the model poke out of its surface: in the eval-push dumps the false positives
+            fitted at 4.7-5.5 mm had 0.26-0.36 of their points so and sat 3.5-27 mm higher
+            than learned; true finds with as many (0.28-0.35: an occluded object) rest
+            within 2 mm. Violations in front of another colour (the background behind a
+            turned object's edge) do not count: over all violations the same test trades
+            finds for false positives (> 0.3 rejected: 5 of 19 false positives over eight
+            dump sets, but 3/279 similar, 10/259 different and 6/254 occluded finds lost).
+            Measured 0.25 vs off on the eight eval-push dump sets (``bench_push_offline.py
+            DIR --json EVAL --recognition``; similar/different/occluded finds and false
+            positives, counts): seeds 130-134 35/30/29/3 of 40/40/40/36 -> 35/31/29/1,
+            140-144 31/29/30/3 of 38 -> 31/29/30/2, 80-84 39/36/36/1 of 40/40/40/39 ->
+            39/36/36/0; 70-74, 90-94, 100-104, 110-114 and 120-124 unchanged (these five
+            from replaying every candidate fit offline, which gives the bench's figures);
+            over all 313 trials 280/259/256/19 -> 280/260/256/15 (false-positive rate
+            0.062 -> 0.049). Plateau: 0.22-0.25 with a 2-3.5 mm tolerance give the same.
+            Ground-truth masks (``bench_recognition.py --mask gt --seeds 0-9 --dset
+            max_colour_violations=1.0``): 0.946/0.950/0.950/0.000 both ways. Not taken, a
+            trade: also rejecting fits turned more than 30° whose bottom is over 15 mm off
+            (cubes fitted on their side into a same-coloured object) removes one more false
+            positive but loses an occluded find (seeds 90-94 and 110-114 worse).
+        rest_tolerance_m: see ``max_colour_violations``, metres.
     """
 
     n_clusters: int = 10
@@ -211,6 +237,8 @@ class DescriptorConfig:
     merge_max_conflict: float = 0.1
     merge_min_share: float = 0.05
     merge_max_share: float = 0.5
+    max_colour_violations: float = 0.25
+    rest_tolerance_m: float = 0.003
 
 
 @dataclass
@@ -460,8 +488,7 @@ def _merge_views(
     moved = transform(T, old.points_world)
     idx, seen, violation = _visibility(moved, cloud, cfg.depth_tolerance_m)
     in_mask = np.asarray(mask, dtype=bool).reshape(-1)[idx]
-    frame_chroma = np.nan_to_num(cloud.chroma[idx], nan=np.inf)
-    same_colour = np.linalg.norm(frame_chroma - old.chroma, axis=1) < cfg.colour_tolerance
+    same_colour = _same_colour(cloud, idx, old.chroma, cfg.colour_tolerance)
     if np.mean(violation | (seen & ~same_colour)) > cfg.merge_max_conflict:
         return new  # the earlier mask held something that did not move with the object
     keep = seen & same_colour & ~in_mask
@@ -507,6 +534,10 @@ class Check:
         outside: share of those surfaces' points that, moved back to where the object was
             learned, fall outside the learned points' box (plus a margin): a blob larger
             than the object.
+        colour_violations: share of the visible points that are violations in front of a
+            surface of their own colour (see ``DescriptorConfig.max_colour_violations``).
+        lift_m: how much higher the moved points' lowest part (5th percentile of their
+            height, world z) lies than the learned points' (where the object stood), metres.
     """
 
     visible: float
@@ -515,6 +546,17 @@ class Check:
     violations: float
     extent: float
     outside: float
+    colour_violations: float = 0.0
+    lift_m: float = 0.0
+
+
+def _same_colour(
+    cloud: OrganisedCloud, idx: np.ndarray, chroma: np.ndarray, tol: float
+) -> np.ndarray:
+    """(N,) bool: the frame's pixel ``idx`` of each point is of the point's colour (within
+    ``tol`` in normalised RGB; never at a pixel without colour)."""
+    frame_chroma = np.nan_to_num(cloud.chroma[idx], nan=np.inf)
+    return np.asarray(np.linalg.norm(frame_chroma - chroma, axis=1) < tol)
 
 
 def _visibility(
@@ -588,6 +630,7 @@ def check_match(
             above = back[:, 2] >= lo[2]
             off_box &= ~(above & view.hidden(back, config.depth_tolerance_m))
         outside = float(np.mean(off_box))
+    own = violation & _same_colour(cloud, idx, chroma, config.colour_tolerance)
     return Check(
         visible=float(vis.sum() / n),
         score_m=float(np.mean(trunc)),
@@ -595,6 +638,8 @@ def check_match(
         violations=float(violation.sum() / vis.sum()),
         extent=ext,
         outside=outside,
+        colour_violations=float(own.sum() / vis.sum()),
+        lift_m=float(np.percentile(moved[:, 2], 5) - np.percentile(points[:, 2], 5)),
     )
 
 
@@ -674,6 +719,10 @@ def accepted(c: Check, config: DescriptorConfig) -> bool:
         and close
         and c.inliers >= config.min_inliers
         and c.outside <= config.max_outside
+        and (
+            c.colour_violations <= config.max_colour_violations
+            or abs(c.lift_m) <= config.rest_tolerance_m
+        )
     )
 
 
