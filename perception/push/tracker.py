@@ -107,7 +107,24 @@ class TrackerConfig:
             changed points away from it are relocalised too, as rivals for its place
             (:meth:`PushTracker._moved_elsewhere`; 0: none).
         rep_elsewhere: see :meth:`PushTracker._representative`.
-        cut_claimed: see :meth:`PushTracker._cut_claimed`.
+        cut_claimed: while following an object (push 2 on), :meth:`PushTracker._cut_claimed`:
+            a touching same-coloured neighbour that moved differently is no longer grown into
+            (seed 140's blue cube and blue can: push 2 FP 0.356 -> 0.043). bench_push_offline
+            DIR -v over the eight dump sets (push 1/2/3 ratio/FP, off -> on): seeds 140-144
+            0.946/0.098 0.945/0.064 0.936/0.091 -> 0.946/0.098 0.945/0.056 0.936/0.080,
+            100-104 push 2 FP 0.075 -> 0.073, 120-124 push 3 FP 0.026 -> 0.025; 70-74, 80-84,
+            90-94, 110-114, 130-134 unchanged; relocalisation unchanged on all. At push 1 too
+            (as first written, ungated) it cut the pushed object's own faces that a second
+            hypothesis of the same object had verified with a different motion (push 1
+            ratio: seeds 70-74 0.898 -> 0.877, 100-104 0.943 -> 0.926, 120-124 0.935 ->
+            0.916, 140-144 0.946 -> 0.919).
+        claim_max_score_m: a hypothesis claims points only when it matched within this, metres
+            (a rival of the followed object's own unheld points, or one landed on it by a
+            poor fit, matched at 3.5-11.7 mm on seeds 83 and 120; the neighbours claiming
+            their own points at 1.0-2.3 mm), …
+        claim_overlap: … and when at most this share of the points it verified lie on the
+            followed result's confirmed points (more: it landed on the object, not beside it;
+            seeds 100, 111, 130 lost 10-20 % of the object at push 2 without this).
         contest_fallback: when in a contest neither pair of places passes the
             ``contest_score_ratio`` limit, the pair passing the acceptance tests (each new
             place verifying at least half the points of the contested one) with the smaller
@@ -148,7 +165,9 @@ class TrackerConfig:
     tracking_rivals: int = 2
     follow_slide: bool = True
     rep_elsewhere: bool = True
-    cut_claimed: bool = False
+    cut_claimed: bool = True
+    claim_overlap: float = 0.1
+    claim_max_score_m: float = 0.003
     contest_fallback: bool = True
     seed: int = 0
 
@@ -433,7 +452,7 @@ class PushTracker:
         if tracking and objects:
             # after the first push only the best-confirmed moving object is followed
             objects = objects[:1] if self.pushes >= 2 else objects
-        if cfg.cut_claimed and objects:
+        if cfg.cut_claimed and objects and tracking:
             objects[0] = self._cut_claimed(objects[0], outcomes)
         kept_in_place = False
         slid: Hypothesis | None = None
@@ -941,8 +960,10 @@ class PushTracker:
         """The followed result without its candidates (unconfirmed points) that another
         accepted hypothesis verified: one from elsewhere before the push (sharing at most
         ``contest_shared`` of the points either way) that moved differently (by more than
-        ``same_motion_m``). Growth through a touching same-coloured neighbour reaches the
-        points that the neighbour's own hypothesis verified where it went."""
+        ``same_motion_m``), matched within ``claim_max_score_m`` and verified at most
+        ``claim_overlap`` of its points on the result's confirmed ones. Growth through a
+        touching same-coloured neighbour reaches the points that the neighbour's own
+        hypothesis verified where it went."""
         cfg = self.config
         p = next((o for o in outcomes if o.result is obj and o.before is not None), None)
         if p is None or p.before is None or len(p.before) == 0:
@@ -951,6 +972,7 @@ class PushTracker:
         p_tree = cKDTree(p.before.points_world)
         drop = np.zeros(len(obj), dtype=bool)
         cand = obj.confirmations == 0
+        own = obj.pixel_index[~cand]
         for o in outcomes:
             if o is p or not o.accepted or o.result is None or o.before is None:
                 continue
@@ -964,7 +986,11 @@ class PushTracker:
                 continue
             if _near_share(cKDTree(pts), p.before.points_world, step) > cfg.contest_shared:
                 continue
+            if o.score_m > cfg.claim_max_score_m:
+                continue
             claimed = o.result.pixel_index[o.result.confirmations > 0]
+            if np.isin(claimed, own).mean() > cfg.claim_overlap:
+                continue  # it verified onto the object's own points: it landed on it
             drop |= cand & np.isin(obj.pixel_index, claimed)
         if not drop.any():
             return obj
