@@ -212,21 +212,26 @@ def test_the_rest_of_its_own_surface_does_not_hide_that_a_region_rises_from_the_
     assert not _rises_from_table(pix, np.zeros(h * w), valid, (h, w), level_out)
 
 
-def test_candidates_that_a_neighbour_moving_differently_verified_are_cut_off() -> None:
-    tracker = PushTracker(TrackerConfig(cut_claimed=True))
+def _pushed_and_neighbour(
+    nb_pixels: np.ndarray,
+) -> tuple[HypothesisOutcome, Hypothesis, HypothesisOutcome]:
     pushed = _outcome(_hyp(1, _grid(0.0, 0.0, 8, 8)))
     pushed.T_motion = np.eye(4)
     pushed.T_motion[0, 3] = 0.10
-    # its result: 64 confirmed points on itself and 64 candidates grown onto the neighbour
+    # its result: 64 confirmed points on itself (pixels 0-63), 64 candidates (64-127)
     res = _hyp(1, _grid(0.1, 0.0, 16, 8), np.arange(128, dtype=np.int64))
     res.confirmations = np.r_[np.ones(64, np.int32), np.zeros(64, np.int32)]
     pushed.result = res
-    # the neighbour, elsewhere before the push, moved 6 cm and verified those pixels itself
-    nb = _outcome(
-        _hyp(2, _grid(0.2, 0.0, 8, 8)), result=_hyp(2, _grid(0.14, 0.0, 8, 8), np.arange(64, 128))
-    )
+    # a hypothesis from elsewhere before the push that moved differently (6 cm the other way)
+    nb = _outcome(_hyp(2, _grid(0.2, 0.0, 8, 8)), result=_hyp(2, _grid(0.14, 0.0, 8, 8), nb_pixels))
     nb.T_motion = np.eye(4)
     nb.T_motion[0, 3] = -0.06
+    return pushed, res, nb
+
+
+def test_candidates_that_a_neighbour_moving_differently_verified_are_cut_off() -> None:
+    tracker = PushTracker(TrackerConfig(cut_claimed=True))
+    pushed, res, nb = _pushed_and_neighbour(np.arange(64, 128))
     out = tracker._cut_claimed(res, [pushed, nb])
     assert len(out) == 64 and (out.confirmations > 0).all()
     # moving alike, it is left alone

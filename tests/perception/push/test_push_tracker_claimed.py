@@ -11,24 +11,7 @@ from perception.push.tracker import PushTracker, TrackerConfig
 from perception.push.types import Hypothesis, HypothesisOutcome
 
 from . import push_scenes as ps
-from .test_push_follow import _grid, _hyp, _outcome
-
-
-def _pushed_and_neighbour(
-    nb_pixels: np.ndarray,
-) -> tuple[HypothesisOutcome, Hypothesis, HypothesisOutcome]:
-    pushed = _outcome(_hyp(1, _grid(0.0, 0.0, 8, 8)))
-    pushed.T_motion = np.eye(4)
-    pushed.T_motion[0, 3] = 0.10
-    # its result: 64 confirmed points on itself (pixels 0-63), 64 candidates (64-127)
-    res = _hyp(1, _grid(0.1, 0.0, 16, 8), np.arange(128, dtype=np.int64))
-    res.confirmations = np.r_[np.ones(64, np.int32), np.zeros(64, np.int32)]
-    pushed.result = res
-    # a hypothesis from elsewhere before the push that moved differently (6 cm the other way)
-    nb = _outcome(_hyp(2, _grid(0.2, 0.0, 8, 8)), result=_hyp(2, _grid(0.14, 0.0, 8, 8), nb_pixels))
-    nb.T_motion = np.eye(4)
-    nb.T_motion[0, 3] = -0.06
-    return pushed, res, nb
+from .test_push_follow import _pushed_and_neighbour
 
 
 def test_a_claim_verified_onto_the_objects_own_points_is_ignored() -> None:
