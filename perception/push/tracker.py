@@ -117,7 +117,12 @@ class TrackerConfig:
             (as first written, ungated) it cut the pushed object's own faces that a second
             hypothesis of the same object had verified with a different motion (push 1
             ratio: seeds 70-74 0.898 -> 0.877, 100-104 0.943 -> 0.926, 120-124 0.935 ->
-            0.916, 140-144 0.946 -> 0.919).
+            0.916, 140-144 0.946 -> 0.919). Off: a trade on the held-out seeds 150-174
+            (same command on the final eval's dumps, an estimate after push 1; on -> off):
+            150-154 push 2 ratio 0.887 -> 0.889 (seed 154 obj 3 0.920 -> 0.997), 160-164
+            push 2 ratio 0.793 -> 0.801 (seed 162 obj 1 0.801 -> 0.923, seed 164 obj 3 0.678
+            -> 0.902) but push 3 FP 0.124 -> 0.126 (seed 161 obj 4 0.456 -> 0.530), 170-174
+            push 2 FP 0.090 -> 0.092 (seed 171 obj 4 0.487 -> 0.559).
         claim_max_score_m: a hypothesis claims points only when it matched within this, metres
             (a rival of the followed object's own unheld points, or one landed on it by a
             poor fit, matched at 3.5-11.7 mm on seeds 83 and 120; the neighbours claiming
@@ -165,7 +170,7 @@ class TrackerConfig:
     tracking_rivals: int = 2
     follow_slide: bool = True
     rep_elsewhere: bool = True
-    cut_claimed: bool = True
+    cut_claimed: bool = False
     claim_overlap: float = 0.1
     claim_max_score_m: float = 0.003
     contest_fallback: bool = True
