@@ -271,11 +271,12 @@ def replay_recognition(
         tests = load_table_one(dump, stem)
         ev = objects[index].get("recognition") if index < len(objects) else None
         if model is None:
-            # the conditions with the object in view (after_push_3 where it was dumped)
+            # the conditions with the object in view (after_push_3 in dumps that score it)
+            scored_apart = next(dump.glob("*_after_push_3.npz"), None) is not None
             missed = [
                 c
                 for c in CONDITIONS
-                if c != "false_positive" and (c != "after_push_3" or c in tests)
+                if c != "false_positive" and (c != "after_push_3" or scored_apart)
             ]
             for cond in missed:
                 res[cond].append(False)
