@@ -122,7 +122,10 @@ class TrackerConfig:
             150-154 push 2 ratio 0.887 -> 0.889 (seed 154 obj 3 0.920 -> 0.997), 160-164
             push 2 ratio 0.793 -> 0.801 (seed 162 obj 1 0.801 -> 0.923, seed 164 obj 3 0.678
             -> 0.902) but push 3 FP 0.124 -> 0.126 (seed 161 obj 4 0.456 -> 0.530), 170-174
-            push 2 FP 0.090 -> 0.092 (seed 171 obj 4 0.487 -> 0.559).
+            push 2 FP 0.090 -> 0.092 (seed 171 obj 4 0.487 -> 0.559); push 3 ratio within
+            0.001. Table I from the same dumps (``--json EVAL --recognition``): on 170-174 a
+            recognition false positive more off (seed 171 obj 4: 4 -> 5 of 37), on 160-164
+            one after-push-3 find fewer (seed 162 obj 1).
         claim_max_score_m: a hypothesis claims points only when it matched within this, metres
             (a rival of the followed object's own unheld points, or one landed on it by a
             poor fit, matched at 3.5-11.7 mm on seeds 83 and 120; the neighbours claiming
