@@ -254,6 +254,12 @@ def replay_recognition(
     skipped = 0
     pairs: list[tuple[str, str, bool, bool]] = []
     objects = eval_json["details"]["objects"] if eval_json is not None else []
+    # a trial without a model misses where the object is in view (after_push_3 in dumps
+    # that score it)
+    scored_apart = next(dump.glob("*_after_push_3.npz"), None) is not None
+    missed = [
+        c for c in CONDITIONS if c != "false_positive" and (c != "after_push_3" or scored_apart)
+    ]
     for p0, stem, index, label in trials(dump):
         tracker, pushed_id, _, _ = start(p0, label, config)
         pushes: list[tuple[RgbdFrame, PushAnalysis]] = []
@@ -271,13 +277,6 @@ def replay_recognition(
         tests = load_table_one(dump, stem)
         ev = objects[index].get("recognition") if index < len(objects) else None
         if model is None:
-            # the conditions with the object in view (after_push_3 in dumps that score it)
-            scored_apart = next(dump.glob("*_after_push_3.npz"), None) is not None
-            missed = [
-                c
-                for c in CONDITIONS
-                if c != "false_positive" and (c != "after_push_3" or scored_apart)
-            ]
             for cond in missed:
                 res[cond].append(False)
                 if verbose:
