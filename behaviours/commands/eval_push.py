@@ -252,6 +252,8 @@ class _Episode:
         self.args = args
         #: the points last pushed and the directions pushed them (see :meth:`push`)
         self._last: tuple[bytes, list[tuple[float, float]]] | None = None
+        #: the intended object displacement of the last push that ran (zeros: none ran)
+        self.push_vector = np.zeros(3)
 
     def reset(self, scene: Any) -> RgbdFrame:
         from sim.scene import CameraSpec
@@ -286,6 +288,7 @@ class _Episode:
         cloud = organise(frame)
         obstacles = obstacle_map(cloud.points_world[cloud.valid], ws, target)
         key = points_world.tobytes()
+        self.push_vector = np.zeros(3)
         repeat = k > 0 and self._last is not None and self._last[0] == key
         # directions pushed in the last call (avoided on a repeat) and in this one
         avoid = tuple(self._last[1]) if repeat and self._last else ()
@@ -322,6 +325,7 @@ class _Episode:
             rep = execute_plan(plan, ws, self.twin.arm.move, self.twin.arm.home)
             self.twin.run_for(0.3)
             if rep.status is ExecStatus.PUSHED:
+                self.push_vector = np.asarray(d, dtype=np.float64).copy()
                 return "pushed" if not tries else f"pushed (try {i + 1})"
             tries.append(f"{rep.status.value}: {rep.reason}")
             if rep.status is not ExecStatus.CONTACT:
@@ -659,7 +663,13 @@ def _trial(
         per_push.append(row)
         if args.dump is not None:
             _dump(args.dump / f"{stem}_push{k + 1}.png", after, a, label)
-            _save_frame(args.dump / f"{stem}_push{k + 1}.npz", after, chosen.id, T_obj_after)
+            _save_frame(
+                args.dump / f"{stem}_push{k + 1}.npz",
+                after,
+                chosen.id,
+                T_obj_after,
+                push_vector=ep.push_vector,
+            )
         if k <= 1 and not args.no_recognition:
             # learned after push 2, or after push 1 when push 2 did not verify the object moving
             learned = learn_after_push(model, organise(after), a)
@@ -725,10 +735,11 @@ def _save_frame(
     pushed_id: int,
     T_world_obj: np.ndarray,
     copies: list[int] | None = None,
+    push_vector: np.ndarray | None = None,
 ) -> None:
-    """The frame (with its labels, the object's pose and, for a Table I frame, the labels a
-    recognition may land on: empty for the scene without the object) as ``.npz``, to replay
-    offline."""
+    """The frame (with its labels, the object's pose, after a push the push's intended
+    displacement, and for a Table I frame the labels a recognition may land on: empty for
+    the scene without the object) as ``.npz``, to replay offline."""
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, Any] = {
         "rgb": frame.rgb,
@@ -739,6 +750,8 @@ def _save_frame(
         "pushed_id": np.int64(pushed_id),
         "T_world_obj": np.asarray(T_world_obj, dtype=np.float64),
     }
+    if push_vector is not None:
+        arrays["push_vector_world"] = np.asarray(push_vector, dtype=np.float64)
     if copies is not None:
         arrays["copies"] = np.asarray(copies, dtype=np.int64)
     np.savez_compressed(path, **arrays)
