@@ -51,6 +51,12 @@ from perception.push.types import Hypothesis, PushAnalysis
 STEM = re.compile(r"^(?P<index>\d+)_(?P<scene>.+)_obj(?P<label>\d+)$")
 
 
+def push_vector(path: Path) -> np.ndarray | None:
+    """The intended displacement of the push before a dumped frame (None: not recorded)."""
+    z = np.load(path)
+    return np.asarray(z["push_vector_world"]) if "push_vector_world" in z.files else None
+
+
 def load(path: Path) -> tuple[RgbdFrame, int, np.ndarray | None]:
     """A dumped frame, the id of the hypothesis pushed first and the object's pose (if saved)."""
     z = np.load(path)
@@ -125,7 +131,9 @@ def replay(
             after, _, pose_after = load(pk)
             t0 = time.perf_counter()
             c0 = time.process_time()
-            a = tracker.observe_after(after, None if tracker.tracked else pushed_id)
+            a = tracker.observe_after(
+                after, None if tracker.tracked else pushed_id, push_vector=push_vector(pk)
+            )
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             assert after.labels is not None and before.labels is not None
             seg = a.segment_mask if a.segment_mask is not None else np.zeros(1, bool)
@@ -268,9 +276,8 @@ def replay_recognition(
             if not pk.exists():
                 break
             after, _, _ = load(pk)
-            pushes.append(
-                (after, tracker.observe_after(after, None if tracker.tracked else pushed_id))
-            )
+            pid = None if tracker.tracked else pushed_id
+            pushes.append((after, tracker.observe_after(after, pid, push_vector=push_vector(pk))))
         if not pushes:
             continue
         model, mask_note = learn_as_eval(pushes, label, dconfig)

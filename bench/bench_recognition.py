@@ -175,7 +175,9 @@ def _tracked_model(
         pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
         ep.push(pts, before, table_z, k)
         after = ep.capture()
-        a = tracker.observe_after(after, None if tracker.tracked else chosen.id)
+        a = tracker.observe_after(
+            after, None if tracker.tracked else chosen.id, push_vector=ep.push_vector
+        )
         before = after
     if a.segment_mask is None or not a.segment_mask.any():
         return None, "no segmentation", None

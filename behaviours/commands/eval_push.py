@@ -603,7 +603,9 @@ def _trial(
         status = ep.push(pts, before, table_z, k)
         after = ep.capture()
         T_obj_after = ep.twin.object_pose(label)
-        a = tracker.observe_after(after, None if tracker.tracked else chosen.id)
+        a = tracker.observe_after(
+            after, None if tracker.tracked else chosen.id, push_vector=ep.push_vector
+        )
         assert after.labels is not None and before.labels is not None
         ratio, fp = ratio_fp(
             a.segment_mask if a.segment_mask is not None else np.zeros(1, bool), after.labels, label

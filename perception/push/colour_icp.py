@@ -79,6 +79,12 @@ class IcpConfig:
         histogram_bins: bins per chroma axis of the colour histograms.
         min_histogram_similarity: regions less similar than this (Bhattacharyya coefficient) are
             not tried.
+        push_start_fractions: given the push's intended displacement of the hypothesis,
+            starts are also the hypothesis moved by these fractions of it (turned by each of
+            ``yaw_starts_rad``), and the best of them is iterated to convergence besides the
+            ``n_continue`` best starts. The colour-region starts put a small object pushed
+            against a same-coloured larger one onto the larger one's corner, which the short
+            runs can score best (see :func:`push_starts`). Empty: no push starts.
     """
 
     colour_weight_m: float = 0.10
@@ -103,6 +109,7 @@ class IcpConfig:
     small_turn_rad: float = np.pi / 4
     histogram_bins: int = 8
     min_histogram_similarity: float = 0.5
+    push_start_fractions: tuple[float, ...] = (0.5, 1.0)
 
 
 @dataclass
@@ -330,12 +337,39 @@ def initial_poses(
     scored.sort(key=lambda s: -s[0])
     out = []
     for _sim, i, c_reg in scored[: config.n_regions]:
-        shift = c_reg - c_hyp
-        shift -= (shift @ up) * up / (up @ up)  # keep the height: objects slide on the table
-        for j, yaw in enumerate(config.yaw_starts_rad):
-            T = _yaw_about(c_hyp, up, yaw)
-            T[:3, 3] += shift
-            out.append((f"region{i}/yaw{j}", T))
+        out += _slid_and_turned(c_hyp, c_reg - c_hyp, up, f"region{i}", config)
+    return out
+
+
+def _slid_and_turned(
+    centre: np.ndarray, shift: np.ndarray, up: np.ndarray, name: str, config: IcpConfig
+) -> list[tuple[str, np.ndarray]]:
+    """Motions turning about ``centre`` by each of ``yaw_starts_rad`` and sliding by the
+    horizontal part of ``shift`` (objects slide on the table: the height is kept)."""
+    flat = shift - (shift @ up) * up / (up @ up)
+    out = []
+    for j, yaw in enumerate(config.yaw_starts_rad):
+        T = _yaw_about(centre, up, yaw)
+        T[:3, 3] += flat
+        out.append((f"{name}/yaw{j}", T))
+    return out
+
+
+def push_starts(
+    points: np.ndarray, push_shift: np.ndarray, up: np.ndarray, config: IcpConfig
+) -> list[tuple[str, np.ndarray]]:
+    """Starting motions from the push: the hypothesis slid by each of
+    ``push_start_fractions`` of the push's intended displacement ``push_shift`` (3,), turned.
+
+    A pushed object goes the way the hand pushed it, rarely as far (the hand meets it after
+    a run-up and it may slide off sideways); colour-region starts alone miss it where a
+    larger object of its colour moved too."""
+    c = points.mean(axis=0)
+    out = []
+    for i, f in enumerate(config.push_start_fractions):
+        out += _slid_and_turned(
+            c, f * np.asarray(push_shift, dtype=np.float64), up, f"push{i}", config
+        )
     return out
 
 
@@ -399,6 +433,7 @@ def relocalise(
     config: IcpConfig | None = None,
     seed: int = 0,
     view: OrganisedCloud | None = None,
+    push_shift: np.ndarray | None = None,
 ) -> Relocalisation:
     """Find where a hypothesis went: ICP from the old pose, then multi-start, then refine.
 
@@ -412,6 +447,8 @@ def relocalise(
         config: parameters.
         seed: subsampling seed.
         view: the cloud after the push, for visibility-aware scoring of the candidates.
+        push_shift: (3,) the push's intended displacement of the hypothesis (when it is the
+            one pushed), for more starts (:func:`push_starts`).
     """
     cfg = config or IcpConfig()
     t0 = time.perf_counter()
@@ -429,7 +466,10 @@ def relocalise(
     old_score = visible_score(ps, cs, full_target, old.T, cfg, view)
     scored: list[tuple[float, str, np.ndarray]] = [(old_score, "old_pose", old.T)]
     if len(search_target) >= 10:
-        for name, T0 in initial_poses(points, chroma, regions, up, cfg):
+        starts = initial_poses(points, chroma, regions, up, cfg)
+        if push_shift is not None:
+            starts += push_starts(points, push_shift, up, cfg)
+        for name, T0 in starts:
             res = colour_icp(ps, cs, search_target, T0, search_cfg)
             scored.append((visible_score(ps, cs, full_target, res.T, cfg, view), name, res.T))
             tried.append(name)
@@ -440,8 +480,11 @@ def relocalise(
     # symmetric object turned half-way round hides the sides that disagree and can look best
     # after the short search runs, but pushes rarely turn objects that far
     little = [s for s in scored if _turn_rad(s[2]) <= cfg.small_turn_rad]
-    if little and all(little[0] is not s for s in go_on):
-        go_on.append(little[0])
+    # and so does the best start from the push
+    pushed = [s for s in scored if s[1].startswith("push")]
+    for extra in (little, pushed):
+        if extra and all(extra[0] is not s for s in go_on):
+            go_on.append(extra[0])
     for _score, name, T in go_on:
         if name == "old_pose":
             continue

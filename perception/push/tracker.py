@@ -215,6 +215,8 @@ class _Search:
         pool: (N,) bool, changed after points above the table a result may grow into.
         before_tree: colour KD-tree over the valid before points (consistent extension).
         before: the cloud before the push.
+        push_shift: (3,) the push's intended displacement of the pushed (or followed)
+            hypothesis, when known.
     """
 
     after: OrganisedCloud
@@ -228,6 +230,7 @@ class _Search:
     pool: np.ndarray
     before_tree: ColourTree | None
     before: OrganisedCloud
+    push_shift: np.ndarray | None = None
 
 
 class PushTracker:
@@ -291,7 +294,12 @@ class PushTracker:
         return list(self._initial)
 
     # ------------------------------------------------------------------ after
-    def observe_after(self, frame: RgbdFrame, pushed_id: int | None = None) -> PushAnalysis:
+    def observe_after(
+        self,
+        frame: RgbdFrame,
+        pushed_id: int | None = None,
+        push_vector: np.ndarray | None = None,
+    ) -> PushAnalysis:
         """Analyse the frame after a push against the frame before it.
 
         Args:
@@ -299,12 +307,24 @@ class PushTracker:
             pushed_id: id of the hypothesis that was pushed, when known; the object it moved
                 with is then followed first (otherwise the one with most confirmed points,
                 as in the paper). While following an object, that object counts as pushed.
+            push_vector: (3,) the push's intended displacement of the pushed (or followed)
+                hypothesis, metres, when known: its relocalisation also starts from there
+                (:func:`~perception.push.colour_icp.push_starts`). Zeros count as unknown.
 
         Raises:
             InputError: no before frame was observed, or the frame has no valid depth.
         """
         if self._before is None or self._plane is None:
             raise InputError("observe_after called before observe_before: no frame before the push")
+        push_shift = None
+        if push_vector is not None:
+            push_shift = np.asarray(push_vector, dtype=np.float64).reshape(-1)
+            if push_shift.shape != (3,) or not np.isfinite(push_shift).all():
+                raise InputError(
+                    f"push_vector must be 3 finite numbers (metres), got {push_vector!r}"
+                )
+            if not push_shift.any():
+                push_shift = None
         t0 = time.perf_counter()
         cfg = self.config
         timings: dict[str, float] = {}
@@ -368,7 +388,7 @@ class PushTracker:
         pool = change.changed_after & above_a
         search = _Search(
             after, full_tree, search_tree, regions, up, valid_a, search_idx, change, pool,
-            before_tree, before,
+            before_tree, before, push_shift,
         )  # fmt: skip
         t_rel = 0.0
         t_ver = 0.0
@@ -377,7 +397,9 @@ class PushTracker:
         focus = pushed_id if pushed_id is not None else (self._tracked[0].id if tracking else None)
         while queue:
             hyp = queue.pop(0)
-            outcome, reloc_s = self._relocalise_and_verify(hyp, search, retry=hyp.id == focus)
+            outcome, reloc_s = self._relocalise_and_verify(
+                hyp, search, retry=hyp.id == focus, pushed=hyp.id == focus
+            )
             t_rel += reloc_s
             t_ver += outcome.seconds - reloc_s
             outcomes.append(outcome)
@@ -636,11 +658,12 @@ class PushTracker:
         return [(p, c) for _, p, c in parts[:n]]
 
     def _relocalise_and_verify(
-        self, hyp: Hypothesis, s: _Search, retry: bool = False
+        self, hyp: Hypothesis, s: _Search, retry: bool = False, pushed: bool = False
     ) -> tuple[HypothesisOutcome, float]:
         """Relocalise ``hyp`` in the after view (changed regions and regions of its colours
-        as starts), then verify it; returns the outcome (with its start, the hypothesis
-        and the seconds of both) and the seconds the relocalisation took.
+        as starts, and where the push sent it when it is the ``pushed`` one), then verify
+        it; returns the outcome (with its start, the hypothesis and the seconds of both)
+        and the seconds the relocalisation took.
 
         With ``retry`` (the pushed or followed hypothesis), a relocalisation that matched
         well but landed largely on unchanged space away from the hypothesis' old place
@@ -661,6 +684,7 @@ class PushTracker:
             cfg.icp,
             cfg.seed,
             view=s.after,
+            push_shift=s.push_shift if pushed else None,
         )
         reloc_s = time.perf_counter() - ts
         outcome = self._verify(
@@ -675,7 +699,7 @@ class PushTracker:
                 s.after, s.valid, transform(outcome.T_motion, hyp.points_world),
                 cfg.verify.extend_step_m,
             )  # fmt: skip
-            new = self._elsewhere(outcome, landing, s)
+            new = self._elsewhere(outcome, landing, s, pushed=pushed)
             # the new place must match about as well as the first (as in a contest)
             limit = max(cfg.contest_max_score_m, cfg.contest_score_ratio * outcome.score_m)
             if new.accepted and new.score_m <= limit:
@@ -838,7 +862,7 @@ class PushTracker:
             return
         o = outcomes[rival]
         assert o.result is not None
-        p_new = self._elsewhere(p, o.result.pixel_index, search)
+        p_new = self._elsewhere(p, o.result.pixel_index, search, pushed=True)
         o_new = self._elsewhere(o, p.result.pixel_index, search)
 
         def far(x: HypothesisOutcome, was: HypothesisOutcome) -> float:
@@ -938,9 +962,10 @@ class PushTracker:
         return hypothesis_from_pixels(before, pix, "occupant", self._new_id())
 
     def _elsewhere(
-        self, outcome: HypothesisOutcome, gone: np.ndarray, s: _Search
+        self, outcome: HypothesisOutcome, gone: np.ndarray, s: _Search, pushed: bool = False
     ) -> HypothesisOutcome:
-        """The outcome's hypothesis relocalised and verified without the after pixels ``gone``."""
+        """The outcome's hypothesis relocalised and verified without the after pixels ``gone``
+        (with the push's starts when it is the ``pushed`` one)."""
         cfg = self.config
         hyp = outcome.before
         assert hyp is not None
@@ -959,7 +984,7 @@ class PushTracker:
             search_idx=keep_s,
             pool=pool_r,
         )
-        new, _ = self._relocalise_and_verify(hyp, without)
+        new, _ = self._relocalise_and_verify(hyp, without, pushed=pushed)
         new.relocalisation_start = "elsewhere/" + new.relocalisation_start
         new.seconds = time.perf_counter() - ts
         return new

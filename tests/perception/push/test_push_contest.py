@@ -167,7 +167,7 @@ def test_when_no_pair_of_places_matches_closely_the_acceptable_pair_with_less_mo
     o_new = outcome(twin, 0.03, 0.01, None)
     for fallback, follows in ((True, p_new), (False, p)):
         tracker = PushTracker(TrackerConfig(contest_fallback=fallback))
-        tracker._elsewhere = lambda x, gone, s: p_new if x is p else o_new  # type: ignore[method-assign]
+        tracker._elsewhere = lambda x, gone, s, pushed=False: p_new if x is p else o_new  # type: ignore[method-assign]
         outcomes = [p, o]
         tracker._resolve_contest(outcomes, 1, None)  # type: ignore[arg-type]
         assert outcomes[0] is follows, fallback

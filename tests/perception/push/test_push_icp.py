@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import open3d as o3d
 from hypothesis import given, settings
@@ -14,6 +16,7 @@ from perception.push.colour_icp import (
     IcpConfig,
     colour_icp,
     hidden_from,
+    push_starts,
     relocalise,
     relocalise_open3d,
     rigid_fit,
@@ -73,8 +76,12 @@ def test_colour_icp_recovers_a_small_rigid_motion(
     assert err < 3e-3, f"mean point error {err * 1000:.2f} mm"
 
 
-def test_relocalise_finds_a_far_moved_box_from_a_colour_region() -> None:
-    before, after = ps.push_pair(0.12, -0.05, 1.0)  # too far for ICP from the old pose
+def _far_push() -> SimpleNamespace:
+    """The red box moved 13 cm and turned 1 rad (too far for ICP from the old pose): its
+    points, chroma and RGB before, the after cloud (trees of it and of the box's changed
+    part, that part as the one colour region) and ``on_box``: the share of the points a
+    motion puts on the moved box's surface."""
+    before, after = ps.push_pair(0.12, -0.05, 1.0)
     cb, ca = organise(before), organise(after)
     idx = np.flatnonzero((ps.lab(before).reshape(-1) == 1) & cb.valid)
     pts, chroma = cb.points_world[idx], cb.chroma[idx]
@@ -83,9 +90,7 @@ def test_relocalise_finds_a_far_moved_box_from_a_colour_region() -> None:
     moved = np.flatnonzero((ps.lab(after).reshape(-1) == 1) & ca.valid)
     search = ColourTree(ca.points_world[moved], ca.chroma[moved], 0.1)
     regions = [(ca.points_world[moved], ca.chroma[moved])]
-    up = np.array([0.0, 0.0, 1.0])
-    reloc = relocalise(pts, chroma, full, search, regions, up)
-    # the red box is unicoloured and symmetric: a half-turned pose fits as well, so judge the
+    # the red box is unicoloured and symmetric: a half-turned pose fits as well, so judge a
     # result by whether the moved points lie on the moved box (box frame coordinates)
     box_after = ps.RED.moved(0.12, -0.05, 1.0)
     half = np.asarray(box_after.size_m) / 2
@@ -96,14 +101,24 @@ def test_relocalise_finds_a_far_moved_box_from_a_colour_region() -> None:
         surface = np.min(half - np.abs(q), axis=1) < 0.004
         return float(np.mean(inside & surface))
 
+    return SimpleNamespace(
+        pts=pts, chroma=chroma, rgb=cb.rgb[idx], after=ca, valid=valid, full=full,
+        search=search, regions=regions, on_box=on_box,
+    )  # fmt: skip
+
+
+def test_relocalise_finds_a_far_moved_box_from_a_colour_region() -> None:
+    f = _far_push()
+    reloc = relocalise(f.pts, f.chroma, f.full, f.search, f.regions, np.array([0.0, 0.0, 1.0]))
     assert reloc.start != "old_pose"
-    assert on_box(reloc.result.T) > 0.95
+    assert f.on_box(reloc.result.T) > 0.95
     # ICP from the old pose alone ends somewhere else
-    only_old = colour_icp(pts, chroma, full, np.eye(4))
-    assert on_box(only_old.T) < 0.5
+    only_old = colour_icp(f.pts, f.chroma, f.full, np.eye(4))
+    assert f.on_box(only_old.T) < 0.5
     # Open3D's coloured ICP from the same starts, as the comparison in eval-push
+    ca, valid = f.after, f.valid
     T_o3d, fitness, _ = relocalise_open3d(
-        pts, cb.rgb[idx], ca.points_world[valid], ca.rgb[valid], [("old", np.eye(4))]
+        f.pts, f.rgb, ca.points_world[valid], ca.rgb[valid], [("old", np.eye(4))]
     )
     assert 0.0 <= fitness <= 1.0 and T_o3d.shape == (4, 4)
 
@@ -191,3 +206,31 @@ def test_relocalise_with_visible_icp_finds_a_turned_two_sided_box() -> None:
     plain, visible = error_m(False), error_m(True)
     assert visible < 3e-3, f"visible ICP off by {visible * 1000:.1f} mm"
     assert plain > 2 * visible, f"plain {plain * 1000:.1f} mm, visible {visible * 1000:.1f} mm"
+
+
+def test_push_starts_slide_the_hypothesis_along_the_push_and_turn_it() -> None:
+    pts = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.0, 0.02, 0.04]])
+    c = pts.mean(axis=0)
+    up = np.array([0.0, 0.0, 1.0])
+    cfg = IcpConfig(push_start_fractions=(0.5, 1.0), yaw_starts_rad=(0.0, np.pi / 2))
+    starts = push_starts(pts, np.array([0.10, 0.0, 0.03]), up, cfg)
+    assert [n for n, _ in starts] == ["push0/yaw0", "push0/yaw1", "push1/yaw0", "push1/yaw1"]
+    for (_, T), f in zip(starts, (0.5, 0.5, 1.0, 1.0), strict=True):
+        # the centre slides by the horizontal part of the push only
+        want = c + np.array([0.10 * f, 0.0, 0.0])
+        np.testing.assert_allclose(transform(T, c[None])[0], want, atol=1e-12)
+    np.testing.assert_allclose(starts[1][1][:3, :3] @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-12)
+    assert push_starts(pts, np.array([0.1, 0.0, 0.0]), up, IcpConfig(push_start_fractions=())) == []
+
+
+def test_relocalise_finds_a_pushed_box_from_the_push_without_colour_regions() -> None:
+    f = _far_push()
+    up = np.array([0.0, 0.0, 1.0])
+    # no colour region seeds a start: only the old pose is tried, and it is wrong
+    lost = relocalise(f.pts, f.chroma, f.full, f.search, [], up)
+    assert lost.start == "old_pose" and f.on_box(lost.result.T) < 0.5
+    # the push meant to move it 15 cm that way: starting from there finds it
+    shift = np.array([0.14, -0.06, 0.0])
+    found = relocalise(f.pts, f.chroma, f.full, f.search, [], up, push_shift=shift)
+    assert found.start.startswith("push")
+    assert f.on_box(found.result.T) > 0.95

@@ -7,7 +7,7 @@ import pytest
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
-from perception.push.colour_icp import transform
+from perception.push.colour_icp import IcpConfig, transform
 from perception.push.synthetic import SyntheticBox
 from perception.push.tracker import PushTracker, TrackerConfig, analyse_push
 from perception.push.verify import VerifyConfig
@@ -104,6 +104,25 @@ def test_bad_input_is_refused_clearly() -> None:
     tracker.observe_before(f)
     with pytest.raises(InputError, match="no valid depth"):
         tracker.observe_after(blank)
+    for bad in (np.array([0.1, 0.0]), np.array([np.nan, 0.0, 0.0])):
+        with pytest.raises(InputError, match="push_vector must be 3 finite numbers"):
+            tracker.observe_after(f, push_vector=bad)
+
+
+def test_the_push_vector_leads_the_pushed_hypothesis_where_the_push_sent_it() -> None:
+    # the red box pushed 13 cm and turned 1 rad; without colour-region starts the search
+    # has only the old pose, and finds it only from where the push sent it
+    before, after = ps.push_pair(0.12, -0.05, 1.0)
+    cfg = TrackerConfig(icp=IcpConfig(n_regions=0))
+    found = []
+    for push in (None, np.zeros(3), np.array([0.14, -0.06, 0.0])):
+        tracker = PushTracker(cfg)
+        hyps = tracker.observe_before(before)
+        red = max(hyps, key=lambda h: (ps.lab(before).reshape(-1)[h.pixel_index] == 1).sum())
+        a = tracker.observe_after(after, red.id, push_vector=push)
+        found.append(ps.ratio_fp(a.segment_mask, after.labels, 1))
+    assert found[0][0] < 0.5 and found[1] == found[0]  # zeros: no push known
+    assert found[2][0] > 0.5 and found[2][1] < 0.05, found
 
 
 def test_objects_that_moved_differently_are_separated() -> None:
