@@ -50,12 +50,21 @@ from manipulation.kinematics import ArmModel
 logger = logging.getLogger(__name__)
 
 
-class PushRefusedError(IntersegError):
-    """No arm can push the target safely; ``reasons`` says why, per arm and direction."""
+#: the reason a waypoint fails when it lies beyond the arm's reach
+BEYOND_REACH = "beyond the arm's reach"
 
-    def __init__(self, message: str, reasons: Sequence[str] = ()) -> None:
+
+class PushRefusedError(IntersegError):
+    """No arm can push the target safely; ``reasons`` says why, per arm and direction, and
+    ``beyond_reach`` whether every way to push it failed only because the hand would have to
+    go beyond the arms' reach (the object is out of reach, not in the way of anything)."""
+
+    def __init__(
+        self, message: str, reasons: Sequence[str] = (), beyond_reach: bool = False
+    ) -> None:
         super().__init__(message + ("" if not reasons else ": " + "; ".join(reasons)))
         self.reasons = tuple(reasons)
+        self.beyond_reach = beyond_reach
 
 
 @dataclass(frozen=True)
@@ -654,7 +663,7 @@ def _ik_chain(
     margin = 0.5
     for i, p in enumerate(points):
         if not arm.roughly_reachable(p):
-            return False, 0.0, f"({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) beyond the arm's reach"
+            return False, 0.0, f"({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) {BEYOND_REACH}"
         # Later points start from the previous solution: restarts would only find another
         # configuration, which the arm could not reach along a straight line anyway.
         res = arm.ik_world(p, q_seed=q, R_world=R_world, restarts=None if i == 0 else 0)
@@ -1068,7 +1077,8 @@ def _plan_push(
                     return plan
                 arm_reasons.append(f"{arm.arm_id}: {problem}")
     shown = arm_reasons[:3] + ([f"… {len(arm_reasons) - 3} more"] if len(arm_reasons) > 3 else [])
-    raise PushRefusedError("the target is not reachable by any arm", shown)
+    beyond = bool(arm_reasons) and all(r.endswith(BEYOND_REACH) for r in arm_reasons)
+    raise PushRefusedError("the target is not reachable by any arm", shown, beyond)
 
 
 def _assemble(

@@ -50,6 +50,7 @@ from manipulation.kinematics import ArmModel
 from manipulation.planner import (
     CameraModel,
     PushConfig,
+    PushRefusedError,
     PushTarget,
     Workspace,
     mark_contact,
@@ -254,6 +255,8 @@ class _Episode:
         self._last: tuple[bytes, list[tuple[float, float]]] | None = None
         #: the intended object displacement of the last push that ran (zeros: none ran)
         self.push_vector = np.zeros(3)
+        #: whether the last push was refused, every try, as beyond the arms' reach
+        self.out_of_reach = False
 
     def reset(self, scene: Any) -> RgbdFrame:
         from sim.scene import CameraSpec
@@ -289,6 +292,8 @@ class _Episode:
         obstacles = obstacle_map(cloud.points_world[cloud.valid], ws, target)
         key = points_world.tobytes()
         self.push_vector = np.zeros(3)
+        self.out_of_reach = False
+        far = True  # every try refused as beyond the arms' reach
         repeat = k > 0 and self._last is not None and self._last[0] == key
         # directions pushed in the last call (avoided on a repeat) and in this one
         avoid = tuple(self._last[1]) if repeat and self._last else ()
@@ -317,8 +322,10 @@ class _Episode:
             try:
                 plan = plan_push(target, [arm], ws, cam, cfg, obstacles)
             except IntersegError as exc:
+                far = far and isinstance(exc, PushRefusedError) and exc.beyond_reach
                 tries.append(f"refused: {exc}")
                 continue
+            far = False
             d = plan.push_vector_world
             tried = [*tried, (float(d[0]), float(d[1]))]
             self._last = (key, tried)
@@ -333,6 +340,7 @@ class _Episode:
             hit = next(o for _, o in rep.outcomes if o.status is MoveStatus.CONTACT)
             obstacles = mark_contact(obstacles, hit.T_world_ee, cfg)
             self.twin.arm.home()
+        self.out_of_reach = far
         return "; ".join(tries)
 
 
@@ -615,6 +623,7 @@ def _trial(
             "segmentation_ratio": ratio,
             "false_positive_rate": fp,
             "status": status,
+            "out_of_reach": ep.out_of_reach,
             "changed": a.changed,
             "seconds": a.seconds,
         }
@@ -726,7 +735,7 @@ def _trial(
             rows["recognition"][key].append(val)
         rows["objects"][-1]["recognition"] = rec
         rows["objects"][-1]["learned_tilt_deg"] = tilt_deg
-    elif not args.no_recognition:
+    elif not args.no_recognition and not out_of_reach(per_push):
         for key in ("similar_view", "different_view", "occluded", "after_push_3"):
             rows["recognition"][key].append(False)
 
@@ -776,15 +785,18 @@ def _dump(path: Path, frame: RgbdFrame, a: PushAnalysis, label: int) -> None:
     cv2.imwrite(str(path), out)
 
 
-def _mean(xs: list[Any]) -> float:
-    return float(np.mean(xs)) if xs else 0.0
+def out_of_reach(per_push: list[dict[str, Any]]) -> bool:
+    """Whether a trial's every push was refused before the arm moved because no arm can
+    reach the object: it was never pushed, so it is no pushed object of Fig. 6 or Table I
+    (the issue measures "each pushed object")."""
+    return bool(per_push) and all(r.get("out_of_reach", False) for r in per_push)
 
 
-def _summarise(rows: dict[str, Any], args: argparse.Namespace, t0: float) -> dict[str, Any]:
-    """The JSON result from the rows collected so far."""
+def _fig6(objects: list[dict[str, Any]], pushes: int) -> list[dict[str, Any]]:
+    """Mean segmentation ratio and false-positive rate after each push over ``objects``."""
     per_push = []
-    for k in range(args.pushes):
-        rs = [o["per_push"][k] for o in rows["objects"] if len(o["per_push"]) > k]
+    for k in range(pushes):
+        rs = [o["per_push"][k] for o in objects if len(o["per_push"]) > k]
         per_push.append(
             {
                 "push": k + 1,
@@ -792,9 +804,42 @@ def _summarise(rows: dict[str, Any], args: argparse.Namespace, t0: float) -> dic
                 "false_positive_rate": _mean([r["false_positive_rate"] for r in rs]),
             }
         )
+    return per_push
+
+
+def _mean(xs: list[Any]) -> float:
+    return float(np.mean(xs)) if xs else 0.0
+
+
+def empty_rows() -> dict[str, Any]:
+    """What a run collects, before its first trial (see :func:`summarise`)."""
+    return {
+        "objects": [],
+        "skipped": [],
+        "no_hypothesis": 0,
+        "analysis_s": [],
+        "reloc": [],
+        "reloc_o3d": [],
+        "reloc_o3d_pair": [],
+        "reloc_o3d_s": [],
+        "reloc_ours_s": [],
+        "recognition": {
+            "similar_view": [],
+            "different_view": [],
+            "occluded": [],
+            "false_positive": [],
+            "after_push_3": [],
+        },
+    }
+
+
+def summarise(rows: dict[str, Any], args: argparse.Namespace, t0: float) -> dict[str, Any]:
+    """The JSON result from the rows collected so far (objects out of the arms' reach are
+    left out of the means and listed; ``details.per_push_all_objects`` counts them as 0)."""
+    reached = [o for o in rows["objects"] if not out_of_reach(o["per_push"])]
     rec = rows["recognition"]
     result: dict[str, Any] = {
-        "per_push": per_push,
+        "per_push": _fig6(reached, args.pushes),
         "relocalisation_success": _mean(rows["reloc"]),
         "seconds_per_analysis": float(np.median(rows["analysis_s"])) if rows["analysis_s"] else 0.0,
         "recognition": {k: _mean(v) for k, v in rec.items()},
@@ -821,6 +866,12 @@ def _summarise(rows: dict[str, Any], args: argparse.Namespace, t0: float) -> dic
             ),
             "recognition_counts": {k: len(v) for k, v in rec.items()},
             "objects_without_hypothesis": rows["no_hypothesis"],
+            "out_of_reach": [
+                f"{o['scene']}/{o['label']} {o.get('name', '')}".strip()
+                for o in rows["objects"]
+                if out_of_reach(o["per_push"])
+            ],
+            "per_push_all_objects": _fig6(rows["objects"], args.pushes),
             "skipped": rows["skipped"],
             "objects": rows["objects"],
             "wall_s": time.perf_counter() - t0,
@@ -843,24 +894,7 @@ def run(args: argparse.Namespace) -> int:
         # does not depend on how long the analysis took on a loaded machine
         idle_speed_factor=1.0 if args.free_running else 0.0,
     )
-    rows: dict[str, Any] = {
-        "objects": [],
-        "skipped": [],
-        "no_hypothesis": 0,
-        "analysis_s": [],
-        "reloc": [],
-        "reloc_o3d": [],
-        "reloc_o3d_pair": [],
-        "reloc_o3d_s": [],
-        "reloc_ours_s": [],
-        "recognition": {
-            "similar_view": [],
-            "different_view": [],
-            "occluded": [],
-            "false_positive": [],
-            "after_push_3": [],
-        },
-    }
+    rows = empty_rows()
     t0 = time.perf_counter()
     n_done = 0
     with Twin(scenes[0], config=cfg) as twin:
@@ -875,14 +909,14 @@ def run(args: argparse.Namespace) -> int:
                 if args.json is not None:  # partial results survive an interrupted run
                     args.json.parent.mkdir(parents=True, exist_ok=True)
                     args.json.write_text(
-                        json.dumps(_summarise(rows, args, t0), indent=2, default=float)
+                        json.dumps(summarise(rows, args, t0), indent=2, default=float)
                     )
                 print(
                     f"object {n_done}: {scene.name} #{i_obj + 1} done "
                     f"({time.perf_counter() - t0:.0f} s)",
                     flush=True,
                 )
-    result = _summarise(rows, args, t0)
+    result = summarise(rows, args, t0)
     per_push = result["per_push"]
     for r in per_push:
         print(
@@ -890,6 +924,14 @@ def run(args: argparse.Namespace) -> int:
             f"false positive rate {r['false_positive_rate']:.3f}"
         )
     d = result["details"]
+    if d["out_of_reach"]:
+        last = d["per_push_all_objects"][-1]
+        print(
+            f"{len(d['out_of_reach'])} object trial(s) out of every arm's reach, never pushed "
+            f"and left out above: {', '.join(d['out_of_reach'])}; counted as 0, push "
+            f"{last['push']} would be {last['segmentation_ratio']:.3f} / "
+            f"{last['false_positive_rate']:.3f}"
+        )
     print(
         f"relocalisation success {result['relocalisation_success']:.3f} "
         f"(n={d['n_relocalisations']}); on the {d['n_open3d_comparisons']} pushes compared: "

@@ -101,8 +101,10 @@ def test_best_placed_arm_is_chosen() -> None:
 
 def test_unreachable_target_is_refused() -> None:
     far_arm = manip_scene.arm(x=-0.9)
-    with pytest.raises(PushRefusedError, match="not reachable"):
+    with pytest.raises(PushRefusedError, match="not reachable") as refused:
         plan_push(cube(0.8, 0.0), [far_arm], WS, CAM)
+    # nothing but the distance stands in the way: the object is out of reach
+    assert refused.value.beyond_reach
 
 
 def test_target_off_the_table_or_too_tall_is_refused() -> None:
@@ -118,8 +120,9 @@ def test_object_that_would_leave_the_view_is_refused() -> None:
     narrow = type(cam)(
         cam.K * np.array([[4, 1, 1], [1, 4, 1], [1, 1, 1]]), cam.T_world_cam, 640, 480
     )
-    with pytest.raises(PushRefusedError, match="view"):
+    with pytest.raises(PushRefusedError, match="view") as refused:
         plan_push(cube(0.3, 0.35), [manip_scene.arm()], WS, narrow)
+    assert not refused.value.beyond_reach
 
 
 def test_bad_push_distance_is_rejected() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import cv2
@@ -11,12 +12,14 @@ import numpy as np
 import pytest
 
 from behaviours.commands.eval_push import (
+    empty_rows,
     halve,
     learned_view_tilt_xyzw,
     learned_view_yaw_deg,
     plot_fig6,
     ratio_fp,
     relocalisation_ok,
+    summarise,
     table_one_scenes,
 )
 from perception.push.cloud import organise
@@ -200,3 +203,22 @@ def test_eval_push_replays_exactly_in_lockstep(tmp_path: Path) -> None:
     first = run("a")
     assert first and first[0]["status"] == "pushed"
     assert run("b") == first
+
+
+def test_objects_out_of_reach_are_no_pushed_objects_and_are_listed() -> None:
+    def trial(label: int, ratio: float, far: bool) -> dict[str, Any]:
+        row = {"segmentation_ratio": ratio, "false_positive_rate": 0.1 * ratio}
+        pushes = [{**row, "push": k + 1, "status": "x", "out_of_reach": far} for k in range(2)]
+        return {"scene": "s", "label": label, "name": "box", "per_push": pushes}
+
+    rows = empty_rows()
+    # out of reach at both pushes; at one push only (it was pushed once); never
+    rows["objects"] = [trial(1, 0.0, True), trial(2, 0.8, False), trial(3, 0.6, False)]
+    rows["objects"][1]["per_push"][1]["out_of_reach"] = True
+    args = SimpleNamespace(pushes=2, free_running=False)
+    out = summarise(rows, args, 0.0)  # type: ignore[arg-type]
+    assert [p["segmentation_ratio"] for p in out["per_push"]] == pytest.approx([0.7, 0.7])
+    assert out["per_push"][0]["false_positive_rate"] == pytest.approx(0.07)
+    assert out["details"]["out_of_reach"] == ["s/1 box"]
+    every = out["details"]["per_push_all_objects"]
+    assert [p["segmentation_ratio"] for p in every] == pytest.approx([1.4 / 3, 1.4 / 3])
