@@ -80,11 +80,13 @@ class IcpConfig:
         min_histogram_similarity: regions less similar than this (Bhattacharyya coefficient) are
             not tried.
         push_start_fractions: given the push's intended displacement of the hypothesis,
-            starts are also the hypothesis moved by these fractions of it (turned by each of
-            ``yaw_starts_rad``), and the best of them is iterated to convergence besides the
-            ``n_continue`` best starts. The colour-region starts put a small object pushed
-            against a same-coloured larger one onto the larger one's corner, which the short
-            runs can score best (see :func:`push_starts`). Empty: no push starts.
+            starts are also the hypothesis moved by these fractions of it (turned by each
+            of ``push_start_yaws_rad``), and the best of them is iterated to convergence
+            besides the ``n_continue`` best starts. The colour-region starts put a small
+            object pushed against a same-coloured larger one onto the larger one's corner,
+            which the short runs can score best (see :func:`push_starts`). Empty: no push
+            starts.
+        push_start_yaws_rad: see ``push_start_fractions``.
     """
 
     colour_weight_m: float = 0.10
@@ -110,6 +112,7 @@ class IcpConfig:
     histogram_bins: int = 8
     min_histogram_similarity: float = 0.5
     push_start_fractions: tuple[float, ...] = (0.5, 1.0)
+    push_start_yaws_rad: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
 
 
 @dataclass
@@ -337,18 +340,18 @@ def initial_poses(
     scored.sort(key=lambda s: -s[0])
     out = []
     for _sim, i, c_reg in scored[: config.n_regions]:
-        out += _slid_and_turned(c_hyp, c_reg - c_hyp, up, f"region{i}", config)
+        out += _slid_and_turned(c_hyp, c_reg - c_hyp, up, f"region{i}", config.yaw_starts_rad)
     return out
 
 
 def _slid_and_turned(
-    centre: np.ndarray, shift: np.ndarray, up: np.ndarray, name: str, config: IcpConfig
+    centre: np.ndarray, shift: np.ndarray, up: np.ndarray, name: str, yaws: tuple[float, ...]
 ) -> list[tuple[str, np.ndarray]]:
-    """Motions turning about ``centre`` by each of ``yaw_starts_rad`` and sliding by the
-    horizontal part of ``shift`` (objects slide on the table: the height is kept)."""
+    """Motions turning about ``centre`` by each of ``yaws`` and sliding by the horizontal
+    part of ``shift`` (objects slide on the table: the height is kept)."""
     flat = shift - (shift @ up) * up / (up @ up)
     out = []
-    for j, yaw in enumerate(config.yaw_starts_rad):
+    for j, yaw in enumerate(yaws):
         T = _yaw_about(centre, up, yaw)
         T[:3, 3] += flat
         out.append((f"{name}/yaw{j}", T))
@@ -367,9 +370,8 @@ def push_starts(
     c = points.mean(axis=0)
     out = []
     for i, f in enumerate(config.push_start_fractions):
-        out += _slid_and_turned(
-            c, f * np.asarray(push_shift, dtype=np.float64), up, f"push{i}", config
-        )
+        shift = f * np.asarray(push_shift, dtype=np.float64)
+        out += _slid_and_turned(c, shift, up, f"push{i}", config.push_start_yaws_rad)
     return out
 
 

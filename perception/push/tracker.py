@@ -140,6 +140,14 @@ class TrackerConfig:
         follow_slide: a followed object that neither verified as moved nor still matches
             where it was, but whose own relocalisation matches well by a motion too small to
             verify, is followed where it slid (:meth:`PushTracker._slid`) instead of lost.
+        push_along: when the push's intended displacement is known, a motion of the pushed
+            (or followed) hypothesis agrees with it when its centre went along the push by
+            this range of fractions of the push's length …
+        push_across: … and sideways by at most this fraction of it (twin pushes: the
+            object went 0.75-1.08 of the 15 cm planned, within 14° of its direction). A place
+            that agrees is not given up for one elsewhere: neither for landing on unchanged
+            space (:meth:`PushTracker._on_static`) nor to a rival in a contest
+            (:meth:`PushTracker._resolve_contest`). ``push_across`` 0: never.
         seed: random seed.
     """
 
@@ -177,6 +185,8 @@ class TrackerConfig:
     claim_overlap: float = 0.1
     claim_max_score_m: float = 0.003
     contest_fallback: bool = True
+    push_along: tuple[float, float] = (0.4, 1.3)
+    push_across: float = 0.35
     seed: int = 0
 
 
@@ -694,7 +704,11 @@ class PushTracker:
         outcome.relocalisation_start = reloc.start
         outcome.before = hyp
         outcome.seconds = time.perf_counter() - ts
-        if retry and self._on_static(hyp, outcome.T_motion, s):
+        if (
+            retry
+            and self._on_static(hyp, outcome.T_motion, s)
+            and not (pushed and self._agrees_with_push(hyp, outcome.T_motion, s))
+        ):
             landing = _near_pixels(
                 s.after, s.valid, transform(outcome.T_motion, hyp.points_world),
                 cfg.verify.extend_step_m,
@@ -707,6 +721,25 @@ class PushTracker:
                 return new, reloc_s
             outcome.seconds += new.seconds
         return outcome, reloc_s
+
+    def _agrees_with_push(self, hyp: Hypothesis, T: np.ndarray, s: _Search) -> bool:
+        """Whether ``hyp`` moved by ``T`` went where the push sent it (``push_along``,
+        ``push_across``); False when the push is unknown."""
+        cfg = self.config
+        if s.push_shift is None or cfg.push_across <= 0:
+            return False
+        up = s.up / np.linalg.norm(s.up)
+        p = s.push_shift - (s.push_shift @ up) * up
+        length = float(np.linalg.norm(p))
+        if length < 1e-6:
+            return False
+        c = hyp.points_world.mean(axis=0)
+        d = transform(T, c[None])[0] - c
+        d -= (d @ up) * up
+        along = float(d @ p) / length
+        across = float(np.linalg.norm(d - along * p / length))
+        lo, hi = cfg.push_along
+        return lo * length <= along <= hi * length and across <= cfg.push_across * length
 
     def _on_static(self, hyp: Hypothesis, T: np.ndarray, s: _Search) -> bool:
         """Whether ``hyp`` moved by ``T`` moved and matches well but lands on more than
@@ -821,7 +854,8 @@ class PushTracker:
         does, and colour and shape cannot tell them apart, but the motions can. Each is
         relocalised and verified again without the other's result; the pair of places with
         the smaller total motion wins (a place the other cannot leave for an accepted one
-        counts as infinitely far). The losing outcome is replaced by its new one.
+        counts as infinitely far). The losing outcome is replaced by its new one. A focus
+        that went where the push sent it (:meth:`_agrees_with_push`) is not contested.
         """
         cfg = self.config
         pi = next(
@@ -858,8 +892,8 @@ class PushTracker:
                 continue
             if rival is None or o.motion_m < outcomes[rival].motion_m:
                 rival = oi
-        if rival is None:
-            return
+        if rival is None or self._agrees_with_push(p.before, p.T_motion, search):
+            return  # (the focus went where the push sent it: it keeps its place)
         o = outcomes[rival]
         assert o.result is not None
         p_new = self._elsewhere(p, o.result.pixel_index, search, pushed=True)

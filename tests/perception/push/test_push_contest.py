@@ -4,6 +4,7 @@ followed object landed), and a large object pushed a little is not taken to have
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -169,5 +170,6 @@ def test_when_no_pair_of_places_matches_closely_the_acceptable_pair_with_less_mo
         tracker = PushTracker(TrackerConfig(contest_fallback=fallback))
         tracker._elsewhere = lambda x, gone, s, pushed=False: p_new if x is p else o_new  # type: ignore[method-assign]
         outcomes = [p, o]
-        tracker._resolve_contest(outcomes, 1, None)  # type: ignore[arg-type]
+        unknown_push = SimpleNamespace(push_shift=None)  # the rest is not consulted
+        tracker._resolve_contest(outcomes, 1, unknown_push)  # type: ignore[arg-type]
         assert outcomes[0] is follows, fallback

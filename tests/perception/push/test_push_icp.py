@@ -212,7 +212,7 @@ def test_push_starts_slide_the_hypothesis_along_the_push_and_turn_it() -> None:
     pts = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.0, 0.02, 0.04]])
     c = pts.mean(axis=0)
     up = np.array([0.0, 0.0, 1.0])
-    cfg = IcpConfig(push_start_fractions=(0.5, 1.0), yaw_starts_rad=(0.0, np.pi / 2))
+    cfg = IcpConfig(push_start_fractions=(0.5, 1.0), push_start_yaws_rad=(0.0, np.pi / 2))
     starts = push_starts(pts, np.array([0.10, 0.0, 0.03]), up, cfg)
     assert [n for n, _ in starts] == ["push0/yaw0", "push0/yaw1", "push1/yaw0", "push1/yaw1"]
     for (_, T), f in zip(starts, (0.5, 0.5, 1.0, 1.0), strict=True):

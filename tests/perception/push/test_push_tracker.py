@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from bus.messages import RgbdFrame
 from perception.push.colour_icp import IcpConfig, transform
 from perception.push.synthetic import SyntheticBox
 from perception.push.tracker import PushTracker, TrackerConfig, analyse_push
+from perception.push.types import Hypothesis
 from perception.push.verify import VerifyConfig
 
 from . import push_scenes as ps
@@ -184,3 +187,29 @@ def test_another_object_moving_while_the_pushed_one_stays_is_not_followed() -> N
     # without knowing what was pushed, whatever moved is segmented (the paper)
     b = analyse_push(before, after)
     assert b.objects, b.message
+
+
+def test_a_motion_agrees_with_the_push_when_it_went_along_it_about_as_far() -> None:
+    pts = np.array([[0.5, 0.0, 0.7], [0.52, 0.0, 0.7], [0.5, 0.02, 0.7], [0.52, 0.02, 0.75]])
+    grey = np.full((4, 3), 1 / 3, np.float32)
+    hyp = Hypothesis(0, pts, grey, grey, np.arange(4), np.zeros(4, np.int32), "test")
+    up = np.array([0.0, 0.0, 2.0])  # the table normal need not be a unit vector
+
+    def moved(dx: float, dy: float, dz: float = 0.0) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, 3] = [dx, dy, dz]
+        return T
+
+    s = SimpleNamespace(push_shift=np.array([0.15, 0.0, 0.02]), up=up)
+    tracker = PushTracker()
+    agrees = tracker._agrees_with_push
+    assert agrees(hyp, moved(0.13, 0.02, 0.01), s)  # type: ignore[arg-type]
+    assert agrees(hyp, moved(0.07, 0.0), s)  # type: ignore[arg-type]
+    assert not agrees(hyp, moved(0.23, 0.0), s)  # type: ignore[arg-type]  # far beyond
+    assert not agrees(hyp, moved(0.10, 0.07), s)  # type: ignore[arg-type]  # sideways
+    assert not agrees(hyp, moved(-0.10, 0.0), s)  # type: ignore[arg-type]  # backwards
+    assert not agrees(hyp, np.eye(4), s)  # type: ignore[arg-type]  # stayed
+    unknown = SimpleNamespace(push_shift=None, up=up)
+    assert not agrees(hyp, moved(0.13, 0.0), unknown)  # type: ignore[arg-type]
+    off = PushTracker(TrackerConfig(push_across=0.0))
+    assert not off._agrees_with_push(hyp, moved(0.13, 0.0), s)  # type: ignore[arg-type]
