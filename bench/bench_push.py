@@ -2,10 +2,10 @@
 
 Each trial renders a 320×240 scene (76 800 points, about the paper's 65 000) of five boxes on a
 textured table, moves one box rigidly three times (5–15 cm, up to ±35°) and lets the push
-tracker analyse each push. Reported: time of ``observe_after`` (change detection +
-hypotheses + relocalisation + verification), time of hypothesis generation, segmentation
-ratio / false-positive rate after each push for the improved tracker and for the paper's
-extension rule, and relocalisation success and time of our colour ICP against Open3D's
+tracker analyse each push (told the push's intended displacement, as the eval tells it the
+plan's). Reported: time of ``observe_after`` (change detection + hypotheses + relocalisation
++ verification), time of hypothesis generation, segmentation ratio / false-positive rate
+after each push for the improved tracker and for the paper's extension rule, and relocalisation success and time of our colour ICP against Open3D's
 coloured ICP started from the same poses.
 
 Run: ``.venv/bin/python bench/bench_push.py [--trials N]``.
@@ -147,7 +147,9 @@ def main() -> None:
             for k in range(args.pushes):
                 t0 = time.perf_counter()
                 c0 = time.process_time()
-                a = tracker.observe_after(frames[k + 1], None if k else pushed.id)
+                # the push's intended displacement, as the eval passes the plan's
+                push = np.array([moves[k][0], moves[k][1], 0.0])
+                a = tracker.observe_after(frames[k + 1], None if k else pushed.id, push_vector=push)
                 dt = time.perf_counter() - t0
                 dc = time.process_time() - c0
                 segm = (
