@@ -5,8 +5,9 @@ textured table, moves one box rigidly three times (5–15 cm, up to ±35°) and 
 tracker analyse each push (told the push's intended displacement, as the eval tells it the
 plan's). Reported: time of ``observe_after`` (change detection + hypotheses + relocalisation
 + verification), time of hypothesis generation, segmentation ratio / false-positive rate
-after each push for the improved tracker and for the paper's extension rule, and relocalisation success and time of our colour ICP against Open3D's
-coloured ICP started from the same poses.
+after each push for the improved tracker and for the paper's extension rule, and
+relocalisation success and time of our colour ICP against Open3D's coloured ICP started from
+the same poses.
 
 Run: ``.venv/bin/python bench/bench_push.py [--trials N]``.
 """
