@@ -86,7 +86,13 @@ class IcpConfig:
             object pushed against a same-coloured larger one onto the larger one's corner,
             which the short runs can score best (see :func:`push_starts`). Empty: no push
             starts.
-        push_start_yaws_rad: see ``push_start_fractions``.
+        push_start_yaws_rad: see ``push_start_fractions``. Not half a turn: a push seldom
+            turns an object that far, and a symmetric box fits half-turned about as well
+            (bench_push, the push's displacement given: push 1 0.962 with none of these
+            starts, 0.925 with the half turn among them (one box of 8 fitted half-turned,
+            0.89 -> 0.60), 0.973 without it; the failure trials of seeds 152-172 replay the
+            same with and without it; turned by only ±45° seed 160's cube took in more of
+            the sugar box, FP 0.06 -> 0.16).
     """
 
     colour_weight_m: float = 0.10
@@ -112,7 +118,7 @@ class IcpConfig:
     histogram_bins: int = 8
     min_histogram_similarity: float = 0.5
     push_start_fractions: tuple[float, ...] = (0.5, 1.0)
-    push_start_yaws_rad: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+    push_start_yaws_rad: tuple[float, ...] = (0.0, np.pi / 2, -np.pi / 2)
 
 
 @dataclass
