@@ -51,21 +51,17 @@ from perception.push.types import Hypothesis, PushAnalysis
 STEM = re.compile(r"^(?P<index>\d+)_(?P<scene>.+)_obj(?P<label>\d+)$")
 
 
-def push_vector(path: Path) -> np.ndarray | None:
-    """The intended displacement of the push before a dumped frame (None: not recorded)."""
-    z = np.load(path)
-    return np.asarray(z["push_vector_world"]) if "push_vector_world" in z.files else None
-
-
-def load(path: Path) -> tuple[RgbdFrame, int, np.ndarray | None]:
-    """A dumped frame, the id of the hypothesis pushed first and the object's pose (if saved)."""
+def load(path: Path) -> tuple[RgbdFrame, int, np.ndarray | None, np.ndarray | None]:
+    """A dumped frame, the id of the hypothesis pushed first, the object's pose and the
+    intended displacement of the push before the frame (each None when not recorded)."""
     z = np.load(path)
     labels = z["labels"] if z["labels"].size else None
     frame = RgbdFrame(
         rgb=z["rgb"], depth=z["depth"], K=z["K"], T_world_cam=z["T_world_cam"], labels=labels
     )
     pose = np.asarray(z["T_world_obj"]) if "T_world_obj" in z.files else None
-    return frame, int(z["pushed_id"]), pose
+    push = np.asarray(z["push_vector_world"]) if "push_vector_world" in z.files else None
+    return frame, int(z["pushed_id"]), pose, push
 
 
 def label_shift_m(before: RgbdFrame, after: RgbdFrame, label: int) -> float:
@@ -107,7 +103,7 @@ def start(
 ) -> tuple[PushTracker, int, RgbdFrame, np.ndarray | None]:
     """A tracker on a trial's first frame, the id of the hypothesis to push, the frame and
     the object's pose."""
-    frame, pushed_id, pose = load(p0)
+    frame, pushed_id, pose, _ = load(p0)
     tracker = PushTracker(config)
     hyps = tracker.observe_before(frame)
     # the hypothesis the evaluation would push with this code (the dumped id names one
@@ -128,11 +124,11 @@ def replay(
         before = frame
         k = 1
         while (pk := dump / f"{stem}_push{k}.npz").exists():
-            after, _, pose_after = load(pk)
+            after, _, pose_after, push = load(pk)
             t0 = time.perf_counter()
             c0 = time.process_time()
             a = tracker.observe_after(
-                after, None if tracker.tracked else pushed_id, push_vector=push_vector(pk)
+                after, None if tracker.tracked else pushed_id, push_vector=push
             )
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             assert after.labels is not None and before.labels is not None
@@ -190,7 +186,7 @@ def load_table_one(dump: Path, stem: str) -> dict[str, tuple[RgbdFrame, set[int]
         path = dump / f"{stem}_{cond}.npz"
         if not path.exists():
             continue
-        frame, _, _ = load(path)
+        frame, _, _, _ = load(path)
         z = np.load(path)
         if "copies" not in z.files:
             raise ValueError(f"{path}: no 'copies' (written by an older eval-push --dump)")
@@ -275,9 +271,9 @@ def replay_recognition(
             pk = dump / f"{stem}_push{k}.npz"
             if not pk.exists():
                 break
-            after, _, _ = load(pk)
+            after, _, _, push = load(pk)
             pid = None if tracker.tracked else pushed_id
-            pushes.append((after, tracker.observe_after(after, pid, push_vector=push_vector(pk))))
+            pushes.append((after, tracker.observe_after(after, pid, push_vector=push)))
         if not pushes:
             continue
         model, mask_note = learn_as_eval(pushes, label, dconfig)

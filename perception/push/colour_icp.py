@@ -364,6 +364,10 @@ def _slid_and_turned(
     return out
 
 
+#: the name of every start :func:`push_starts` makes begins so
+PUSH_START = "push"
+
+
 def push_starts(
     points: np.ndarray, push_shift: np.ndarray, up: np.ndarray, config: IcpConfig
 ) -> list[tuple[str, np.ndarray]]:
@@ -377,7 +381,7 @@ def push_starts(
     out = []
     for i, f in enumerate(config.push_start_fractions):
         shift = f * np.asarray(push_shift, dtype=np.float64)
-        out += _slid_and_turned(c, shift, up, f"push{i}", config.push_start_yaws_rad)
+        out += _slid_and_turned(c, shift, up, f"{PUSH_START}{i}", config.push_start_yaws_rad)
     return out
 
 
@@ -489,7 +493,7 @@ def relocalise(
     # after the short search runs, but pushes rarely turn objects that far
     little = [s for s in scored if _turn_rad(s[2]) <= cfg.small_turn_rad]
     # and so does the best start from the push
-    pushed = [s for s in scored if s[1].startswith("push")]
+    pushed = [s for s in scored if s[1].startswith(PUSH_START)]
     for extra in (little, pushed):
         if extra and all(extra[0] is not s for s in go_on):
             go_on.append(extra[0])
