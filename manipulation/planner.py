@@ -338,6 +338,15 @@ class PushConfig:
             and seed 82's boxed-in cubes pushed on push 3 instead of three contacts (0.96 ->
             0.97, 0.95 -> 0.97); seeds 90 and 92 identical; seed 80 first-try contacts 4 ->
             1, push 1 / 2 / 3 ratio 0.958 / 0.963 / 0.986 -> 0.981 / 0.964 / 0.980.
+        max_hidden_share: with an obstacle map and a camera, directions after which more
+            than this share of the object would be hidden behind other objects
+            (:func:`hidden_share`) come after those where the hand is lowered as freely
+            (1: off). Predicted from the frame before each push of the eval-push dumps of
+            seeds 190-204 (240 pushes, the object's true box and shift): the 7 pushes after
+            which under 30 % of the object's pixels were left all predict more than 0.59
+            hidden; of the 7 predicting more than 0.85, 5 left under 15 % (4 none), while
+            lower thresholds mostly flag objects that stayed in view (the occluder was
+            pushed along too: 0.84 predicted, 85 % of the pixels left).
     """
 
     push_distance_m: float = 0.15
@@ -382,6 +391,7 @@ class PushConfig:
     avoid_directions_world: tuple[tuple[float, float], ...] = ()
     avoid_within_rad: float = np.pi / 6
     turn_when_boxed_in: bool = True
+    max_hidden_share: float = 0.85
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:
@@ -479,12 +489,15 @@ class _Clearance:
         lowering_depth_m: … this far below that object's top (plus the margin).
         sweep: the hand pushing would run into another object.
         path: the pushed object would be pushed into another object.
+        hidden: the pushed object would end behind another, out of the camera's sight
+            (:func:`hidden_share` above ``PushConfig.max_hidden_share``).
     """
 
     lowering: bool = False
     sweep: bool = False
     path: bool = False
     lowering_depth_m: float = 0.0
+    hidden: bool = False
 
     def describe(self) -> str:
         parts = [
@@ -493,6 +506,7 @@ class _Clearance:
                 ("the hand would be lowered onto another object", self.lowering),
                 ("the hand would run into another object", self.sweep),
                 ("the object would be pushed into another", self.path),
+                ("the object would end hidden behind another", self.hidden),
             )
             if bad
         ]
@@ -550,6 +564,65 @@ def _turned(cfg: PushConfig) -> PushConfig:
     return dataclasses.replace(
         cfg, hand_boxes=boxes, hand_half_widths_m=tuple(b[0] for b in cfg.hand_boxes)
     )
+
+
+def hidden_share(
+    target: PushTarget,
+    shift_world: np.ndarray,
+    obstacles: ObstacleMap,
+    camera: CameraModel,
+    samples: int = 5,
+    tolerance_m: float = 0.005,
+) -> float:
+    """The share of the target's box, moved by ``shift_world`` (3,), that the obstacles
+    would hide from the camera: of sample points on its top face and on the side faces
+    turned to the camera (``samples`` × ``samples`` on each), those whose line of sight
+    passes more than ``tolerance_m`` below an obstacle's top outside the box's own
+    footprint. The map holds what the camera saw of the other objects, so a hidden point
+    is hidden by a surface seen in front of it; what stands unseen behind them is table."""
+    shift = np.asarray(shift_world, dtype=np.float64).reshape(3)
+    lo, hi = target.min_world + shift, target.max_world + shift
+    eye = np.asarray(camera.T_world_cam[:3, 3], dtype=np.float64)
+    u = np.linspace(0.0, 1.0, samples)
+    faces = []
+    a, b = np.meshgrid(u, u, indexing="ij")
+    a, b = a.reshape(-1), b.reshape(-1)
+
+    def face(axis: int, value: float) -> np.ndarray:
+        others = [i for i in range(3) if i != axis]
+        p = np.empty((len(a), 3))
+        p[:, axis] = value
+        p[:, others[0]] = lo[others[0]] + a * (hi[others[0]] - lo[others[0]])
+        p[:, others[1]] = lo[others[1]] + b * (hi[others[1]] - lo[others[1]])
+        return p
+
+    if eye[2] > hi[2]:
+        faces.append(face(2, hi[2]))
+    for axis in (0, 1):
+        if eye[axis] > hi[axis]:
+            faces.append(face(axis, hi[axis]))
+        elif eye[axis] < lo[axis]:
+            faces.append(face(axis, lo[axis]))
+    if not faces:
+        return 0.0
+    pts = np.vstack(faces)
+    ray = eye - pts
+    top = obstacles.highest_m
+    if top <= obstacles.table_z_m:
+        return 0.0
+    # march each sight line until it passes above the highest obstacle
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_end = np.where(ray[:, 2] > 1e-9, (top - pts[:, 2]) / ray[:, 2], 1.0)
+    t_end = np.clip(t_end, 0.0, 1.0)
+    run = float(np.max(np.hypot(ray[:, 0], ray[:, 1]) * t_end))
+    n = max(2, int(np.ceil(run / (0.5 * obstacles.cell_m))) + 1)
+    t = np.linspace(0.0, 1.0, n)[1:][None, :] * t_end[:, None]  # (N, S)
+    along = pts[:, None, :] + t[..., None] * ray[:, None, :]
+    xy = along[..., :2].reshape(-1, 2)
+    own = np.all((xy >= lo[:2] - obstacles.cell_m) & (xy <= hi[:2] + obstacles.cell_m), axis=1)
+    under = obstacles.top_at(xy) > along[..., 2].reshape(-1) + tolerance_m
+    hidden = (under & ~own).reshape(t.shape).any(axis=1)
+    return float(hidden.mean())
 
 
 def _clearance(
@@ -973,10 +1046,28 @@ def _plan_push(
         samples = {t: _hand_samples(hand_cfg, t) for t in hand_tilts}
         return [
             dataclasses.replace(
-                g, clearance=_clearance(g, target, samples[g.tilt_rad], near, touching, cfg)
+                g,
+                clearance=dataclasses.replace(
+                    _clearance(g, target, samples[g.tilt_rad], near, touching, cfg),
+                    hidden=hidden(g),
+                ),
             )
             for g in out
         ]
+
+    sight: dict[tuple[float, float, float], bool] = {}
+
+    def hidden(g: _Geometry) -> bool:
+        """Whether the object would end out of the camera's sight (by direction and
+        distance; the same for every height and tilt)."""
+        if camera is None or obstacles is None or cfg.max_hidden_share >= 1.0:
+            return False
+        key = (round(float(g.direction[0]), 6), round(float(g.direction[1]), 6), g.distance_m)
+        if key not in sight:
+            shift = g.object_end_world - target.centre_world
+            shift[2] = 0.0
+            sight[key] = hidden_share(target, shift, obstacles, camera) > cfg.max_hidden_share
+        return sight[key]
 
     geometries = candidates(tilts, False)
     if not geometries:
@@ -1017,7 +1108,9 @@ def _plan_push(
     def avoided(g: _Geometry) -> bool:
         return any(float(g.direction @ u) > np.cos(cfg.avoid_within_rad) for u in avoid)
 
-    def rank(g: _Geometry) -> tuple[bool, int, int, bool, int, bool, bool, bool, float, int]:
+    def rank(
+        g: _Geometry,
+    ) -> tuple[bool, int, int, bool, bool, int, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
@@ -1026,6 +1119,8 @@ def _plan_push(
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),
+            # an object pushed out of sight is lost to the analysis of the push
+            k.hidden,
             g.turned,
             # a tall object pushed upright topples: the tilt before a free path or sweep
             tilt_rank,

@@ -17,6 +17,7 @@ from manipulation.planner import (
     PushTarget,
     Stage,
     hand_points_world,
+    hidden_share,
     mark_contact,
     obstacle_map,
     plan_push,
@@ -130,6 +131,61 @@ def test_a_contact_marks_the_spot_and_the_new_plan_lowers_elsewhere() -> None:
     assert marked.top_at(start_of(first)[None, :2])[0] > 0.03
     again = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=marked)
     assert np.linalg.norm(start_of(again)[:2] - start_of(first)[:2]) > 0.05
+
+
+def test_hidden_share_counts_what_stands_between_the_object_and_the_camera() -> None:
+    target = cube(0.5, 0.0, size=0.05, height=0.04)
+    eye = CAM.T_world_cam[:3, 3]
+    toward = (eye[:2] - target.centre_world[:2]) / np.linalg.norm(eye[:2] - target.centre_world[:2])
+    none = np.zeros(3)
+    empty = obstacle_map(table_points(), WS, target)
+    assert hidden_share(target, none, empty, CAM) == 0.0
+    # a tall wall 10 cm in front of the object (towards the camera) hides all of it …
+    front = target.centre_world[:2] + 0.1 * toward
+    wall = [box_top((front[0], front[1] + dy), 0.05, 0.3) for dy in (-0.04, 0.0, 0.04)]
+    walled = obstacle_map(np.vstack([table_points(), *wall]), WS, target)
+    assert hidden_share(target, none, walled, CAM) == 1.0
+    # … a low one only the lower part of the side the camera sees …
+    low = [box_top((front[0], front[1] + dy), 0.05, 0.06) for dy in (-0.04, 0.0, 0.04)]
+    share = hidden_share(
+        target, none, obstacle_map(np.vstack([table_points(), *low]), WS, target), CAM
+    )
+    assert 0.0 < share < 0.5
+    # … and the same wall behind the object nothing; moved 20 cm sideways it is in sight again
+    back = target.centre_world[:2] - 0.1 * toward
+    behind = [box_top((back[0], back[1] + dy), 0.05, 0.3) for dy in (-0.04, 0.0, 0.04)]
+    assert (
+        hidden_share(
+            target, none, obstacle_map(np.vstack([table_points(), *behind]), WS, target), CAM
+        )
+        == 0.0
+    )
+    assert hidden_share(target, np.array([0.0, 0.2, 0.0]), walled, CAM) == 0.0
+
+
+def test_the_object_is_not_pushed_behind_a_tall_neighbour_when_another_way_keeps_it_in_sight() -> (
+    None
+):
+    target = cube(0.45, 0.2, size=0.05, height=0.04)
+    free = plan_push(target, [manip_scene.arm()], WS, CAM)
+    end = free.predicted_end_world[:2]
+    eye = CAM.T_world_cam[:3, 3]
+    toward = (eye[:2] - end) / np.linalg.norm(eye[:2] - end)
+    block = end + 0.12 * toward  # a tall box between where the push ends and the camera
+    tall = [
+        box_top((block[0] + dx, block[1] + dy), 0.04, 0.25)
+        for dx in (-0.02, 0.02)
+        for dy in (-0.02, 0.02)
+    ]
+    pts = np.vstack([table_points(), *tall])
+    obstacles = obstacle_map(pts, WS, target)
+    assert hidden_share(target, free.push_vector_world, obstacles, CAM) > 0.85
+    plan = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacles)
+    assert hidden_share(target, plan.push_vector_world, obstacles, CAM) <= 0.85
+    # switched off, the push ends behind the block
+    off = PushConfig(max_hidden_share=1.0)
+    blind = plan_push(target, [manip_scene.arm()], WS, CAM, off, obstacles)
+    assert hidden_share(target, blind.push_vector_world, obstacles, CAM) > 0.85
 
 
 def test_hand_widths_must_match_the_boxes() -> None:
