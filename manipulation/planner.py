@@ -585,8 +585,8 @@ def hidden_share(
     eye = np.asarray(camera.T_world_cam[:3, 3], dtype=np.float64)
     u = np.linspace(0.0, 1.0, samples)
     faces = []
-    a, b = np.meshgrid(u, u, indexing="ij")
-    a, b = a.reshape(-1), b.reshape(-1)
+    grid = np.meshgrid(u, u, indexing="ij")
+    a, b = grid[0].reshape(-1), grid[1].reshape(-1)
 
     def face(axis: int, value: float) -> np.ndarray:
         others = [i for i in range(3) if i != axis]
