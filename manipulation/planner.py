@@ -1110,7 +1110,7 @@ def _plan_push(
 
     def rank(
         g: _Geometry,
-    ) -> tuple[bool, int, int, bool, bool, int, bool, bool, bool, float, int]:
+    ) -> tuple[bool, int, int, bool, int, bool, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
@@ -1119,13 +1119,14 @@ def _plan_push(
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),
-            # an object pushed out of sight is lost to the analysis of the push
-            k.hidden,
             g.turned,
             # a tall object pushed upright topples: the tilt before a free path or sweep
             tilt_rank,
             k.path,
             k.sweep,
+            # an object pushed out of sight is lost to the analysis of the push (pushed into
+            # another object, which moves too, where it ends is hard to foresee)
+            k.hidden,
             g.distance_m < cfg.push_distance_m,
             round(g.deviation_rad, 6),
             g.level,
