@@ -340,13 +340,15 @@ class PushConfig:
             1, push 1 / 2 / 3 ratio 0.958 / 0.963 / 0.986 -> 0.981 / 0.964 / 0.980.
         max_hidden_share: with an obstacle map and a camera, directions after which more
             than this share of the object would be hidden behind other objects
-            (:func:`hidden_share`) come after those where the hand is lowered as freely
-            (1: off). Predicted from the frame before each push of the eval-push dumps of
-            seeds 190-204 (240 pushes, the object's true box and shift): the 7 pushes after
-            which under 30 % of the object's pixels were left all predict more than 0.59
-            hidden; of the 7 predicting more than 0.85, 5 left under 15 % (4 none), while
-            lower thresholds mostly flag objects that stayed in view (the occluder was
-            pushed along too: 0.84 predicted, 85 % of the pixels left).
+            (:func:`hidden_share`) come after those as free of obstacles (the lowering,
+            the object's path, the hand's sweep: an object pushed into another, which then
+            moves too, ends where the map cannot foresee); 1: off. Predicted from the
+            frame before each push of the eval-push dumps of seeds 190-204 (240 pushes,
+            the object's true box and shift): the 7 pushes after which under 30 % of the
+            object's pixels were left all predict more than 0.59 hidden; of the 7
+            predicting more than 0.85, 5 left under 15 % (4 none), while lower thresholds
+            mostly flag objects that stayed in view (the occluder was pushed along too:
+            0.84 predicted, 85 % of the pixels left).
     """
 
     push_distance_m: float = 0.15
