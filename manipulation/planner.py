@@ -581,8 +581,16 @@ def hidden_share(
     turned to the camera (``samples`` × ``samples`` on each), those whose line of sight
     passes more than ``tolerance_m`` below an obstacle's top outside the box's own
     footprint. The map holds what the camera saw of the other objects, so a hidden point
-    is hidden by a surface seen in front of it; what stands unseen behind them is table."""
-    shift = np.asarray(shift_world, dtype=np.float64).reshape(3)
+    is hidden by a surface seen in front of it; what stands unseen behind them is table.
+
+    Raises:
+        InputError: the shift is not 3 finite numbers, or ``samples`` is below 2.
+    """
+    shift = np.asarray(shift_world, dtype=np.float64).reshape(-1)
+    if shift.shape != (3,) or not np.all(np.isfinite(shift)):
+        raise InputError(f"shift_world must be 3 finite numbers (metres), got {shift_world!r}")
+    if samples < 2:
+        raise InputError(f"hidden_share needs at least 2 samples per side, got {samples}")
     lo, hi = target.min_world + shift, target.max_world + shift
     eye = np.asarray(camera.T_world_cam[:3, 3], dtype=np.float64)
     u = np.linspace(0.0, 1.0, samples)

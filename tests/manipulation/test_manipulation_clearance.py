@@ -161,6 +161,10 @@ def test_hidden_share_counts_what_stands_between_the_object_and_the_camera() -> 
         == 0.0
     )
     assert hidden_share(target, np.array([0.0, 0.2, 0.0]), walled, CAM) == 0.0
+    with pytest.raises(InputError, match="shift_world"):
+        hidden_share(target, np.array([0.0, np.nan, 0.0]), walled, CAM)
+    with pytest.raises(InputError, match="shift_world"):
+        hidden_share(target, np.zeros(2), walled, CAM)
 
 
 def test_the_object_is_not_pushed_behind_a_tall_neighbour_when_another_way_keeps_it_in_sight() -> (
