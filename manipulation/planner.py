@@ -1074,8 +1074,7 @@ def _plan_push(
             return False
         key = (round(float(g.direction[0]), 6), round(float(g.direction[1]), 6), g.distance_m)
         if key not in sight:
-            shift = g.object_end_world - target.centre_world
-            shift[2] = 0.0
+            shift = g.direction * g.distance_m  # (= object_end_world - the target's centre)
             sight[key] = hidden_share(target, shift, obstacles, camera) > cfg.max_hidden_share
         return sight[key]
 
