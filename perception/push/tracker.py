@@ -146,8 +146,13 @@ class TrackerConfig:
         push_across: … and sideways by at most this fraction of it (twin pushes: the
             object went 0.75-1.08 of the 15 cm planned, within 14° of its direction). A place
             that agrees is not given up for one elsewhere: neither for landing on unchanged
-            space (:meth:`PushTracker._on_static`) nor to a rival in a contest
-            (:meth:`PushTracker._resolve_contest`). ``push_across`` 0: never.
+            space (:meth:`PushTracker._on_static`), nor to a rival in a contest
+            (:meth:`PushTracker._resolve_contest`), nor for a better-matched representative
+            whose motion does not agree (:meth:`PushTracker._representative`: seed 192's
+            cube, pushed 14 cm along a 15 cm push, was given up for a larger hypothesis of
+            it matched onto a moved wood block 23 cm away; replayed on the dumps of seeds
+            190-194 push 3 0.761 / 0.123 -> 0.785 / 0.098, that trial 0.00 -> 0.97 at push
+            2 and 3, no other push changed; 200-204 unchanged). ``push_across`` 0: never.
         seed: random seed.
     """
 
@@ -486,7 +491,7 @@ class PushTracker:
                 )
                 if not stayed and proxy is not None:
                     pushed_id = proxy
-        objects = self._group(outcomes, pushed_id)
+        objects = self._group(outcomes, pushed_id, search)
         if stayed and objects:
             others_moved, objects = len(objects), []
         if tracking and objects:
@@ -1096,7 +1101,10 @@ class PushTracker:
         return any(o.accepted and o.hypothesis_id == pushed_id for o in outcomes)
 
     def _group(
-        self, outcomes: list[HypothesisOutcome], pushed_id: int | None = None
+        self,
+        outcomes: list[HypothesisOutcome],
+        pushed_id: int | None = None,
+        search: _Search | None = None,
     ) -> list[Hypothesis]:
         """One hypothesis per object: the one with most confirmed points.
 
@@ -1133,7 +1141,7 @@ class PushTracker:
                 members.append([o])
         if pushed_group is not None:  # the object that moved with the pushed hypothesis first,
             pushed = next(o for o in acc if o.hypothesis_id == pushed_id)  # represented by it
-            rep = self._representative(pushed, acc)  # or a part of it that matched better
+            rep = self._representative(pushed, acc, search)  # or a part of it that matched better
             if rep is not pushed:
                 pushed = rep
                 pushed_group = next(gi for gi, m in enumerate(members) if rep in m)
@@ -1175,7 +1183,10 @@ class PushTracker:
             rep.result = _subset(res, keep)
 
     def _representative(
-        self, pushed: HypothesisOutcome, accepted: list[HypothesisOutcome]
+        self,
+        pushed: HypothesisOutcome,
+        accepted: list[HypothesisOutcome],
+        search: _Search | None = None,
     ) -> HypothesisOutcome:
         """The accepted hypothesis to follow for the pushed one.
 
@@ -1187,7 +1198,10 @@ class PushTracker:
         reaching over touching neighbours that moved a little differently matches worse than
         its part on one object. With ``rep_elsewhere`` one at least as large as the pushed
         one need not lie within it after the push: the same points matched clearly better
-        somewhere else (a pushed hypothesis placed on a moved twin).
+        somewhere else (a pushed hypothesis placed on a moved twin). With the ``search``
+        (the push's displacement), a pushed hypothesis that went where the push sent it
+        (:meth:`_agrees_with_push`) is not given up for one that did not (a larger
+        hypothesis of the object matched onto a moved look-alike).
         """
         cfg = self.config
         if pushed.before is None or len(pushed.before) == 0 or pushed.score_m <= cfg.poor_match_m:
@@ -1195,8 +1209,15 @@ class PushTracker:
         step = cfg.verify.extend_step_m
         tree = cKDTree(pushed.before.points_world)
         best, best_held = pushed, 0.0
+        went = search is not None and self._agrees_with_push(
+            pushed.before, pushed.T_motion, search
+        )
         for o in accepted:
             if o is pushed or o.before is None or len(o.before) == 0:
+                continue
+            if went and search is not None and not self._agrees_with_push(
+                o.before, o.T_motion, search
+            ):
                 continue
             if o.score_m >= cfg.better_match * pushed.score_m:
                 continue

@@ -4,6 +4,8 @@ a low object's hypothesis."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from perception.push.cloud import fit_support_plane, organise
@@ -92,6 +94,40 @@ def test_a_poorly_matched_pushed_hypothesis_is_followed_through_its_better_part(
     assert tracker._representative(pushed, [pushed, same]) is same
     within = PushTracker(TrackerConfig(rep_elsewhere=False))
     assert within._representative(pushed, [pushed, same]) is pushed
+
+
+def _moved(outcome: HypothesisOutcome, shift: tuple[float, float, float]) -> HypothesisOutcome:
+    outcome.T_motion = np.eye(4)
+    outcome.T_motion[:3, 3] = shift
+    return outcome
+
+
+def test_a_pushed_hypothesis_that_went_where_the_push_sent_it_keeps_being_followed() -> None:
+    tracker = PushTracker()
+    span_pts = np.vstack([_grid(0.0, 0.0, 8, 8), _grid(0.04, 0.0, 8, 8)])
+    span_result = _hyp(1, span_pts, np.arange(128, dtype=np.int64))
+    # poorly matched, but it went 14 cm along a 15 cm push
+    pushed = _moved(_outcome(_hyp(1, span_pts), 0.008, span_result), (0.14, 0.0, 0.0))
+    # a larger hypothesis of the same points matched better on a look-alike 25 cm away
+    larger = _moved(
+        _outcome(
+            _hyp(3, _grid(-0.005, 0.0, 18, 8)),
+            0.003,
+            _hyp(3, _grid(0.0, 0.0, 18, 8), np.arange(500, 644, dtype=np.int64)),
+        ),
+        (0.2, 0.15, 0.0),
+    )
+    up = np.array([0.0, 0.0, 1.0])
+    push = SimpleNamespace(push_shift=np.array([0.15, 0.0, 0.0]), up=up)
+    assert tracker._representative(pushed, [pushed, larger], push) is pushed  # type: ignore[arg-type]
+    # without the push it is given up as before, and for one that went the push's way too
+    assert tracker._representative(pushed, [pushed, larger]) is larger
+    _moved(larger, (0.13, 0.01, 0.0))
+    assert tracker._representative(pushed, [pushed, larger], push) is larger  # type: ignore[arg-type]
+    # a pushed hypothesis that went elsewhere than the push sent it is no reason to keep it
+    _moved(pushed, (0.0, 0.14, 0.0))
+    _moved(larger, (0.2, 0.15, 0.0))
+    assert tracker._representative(pushed, [pushed, larger], push) is larger  # type: ignore[arg-type]
 
 
 def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> None:
