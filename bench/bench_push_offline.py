@@ -234,8 +234,11 @@ def learn_as_eval(
         seg = a.segment_mask if a.segment_mask is not None else np.zeros(1, bool)
         ratio, fp = ratio_fp(seg, frame.labels, label)
         notes.append(f"push-{k} mask ratio {ratio:.2f} fp {fp:.2f}")
-    if source:
-        notes.append(f"model from push {source}")
+    if source and model is not None:
+        notes.append(
+            f"model from push {source} (its own surface {model.outside_learned:.2f} outside "
+            "its box)"
+        )
     return model, "; ".join(notes)
 
 

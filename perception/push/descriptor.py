@@ -32,7 +32,7 @@ from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped, unused-ignore]
 
 from bus.errors import InputError
-from perception.push.cloud import OrganisedCloud, axis_depth, project
+from perception.push.cloud import OrganisedCloud, axis_depth, fit_support_plane, project
 from perception.push.colour_icp import (
     ColourTree,
     IcpConfig,
@@ -89,6 +89,16 @@ class DescriptorConfig:
         box_margin_m: margin of the learned points' box for the size check, metres.
         max_outside: at most this share of the found surface may fall outside that box:
             rejects a match inside a larger blob of the same colour.
+        box_learned_extent: … plus the share that fell outside it in the frame the object
+            was learned from (``ObjectModel.outside_learned``), up to this much: a model
+            learned from a mask holding part of the object (24-60 % in the held-out misses
+            of seeds 223 and 234) has a box smaller than the object, whose own surface then
+            falls outside it wherever it is found (0.21-0.32). Only for a fit with at most
+            ``clear_violations`` whose lowest part lies within ``rest_tolerance_m`` of where
+            the learned points' lay (``Check.lift_m``: resting on the table as the object
+            did): a model of a quarter of a can fitted onto a similar-coloured object as
+            well as onto the can (2.1 mm, violations 0.04, 0.35 outside), but 6 mm higher.
+            0: off.
         box_colour_mass: the found surface is of the object's main colours: the most
             frequent (r, g) bins holding this share of the learned points (1: any learned
             point's colour). A model whose mask held a few pixels of a neighbour (or whose
@@ -221,6 +231,7 @@ class DescriptorConfig:
     depth_jump_m: float = 0.01
     box_margin_m: float = 0.015
     max_outside: float = 0.04
+    box_learned_extent: float = 0.4
     box_colour_mass: float = 0.9
     box_learned_view: bool = True
     colour_candidates: int = 3
@@ -254,6 +265,10 @@ class ObjectModel:
         chroma: (N, 3) their normalised RGB.
         version: :data:`DESCRIPTOR_VERSION` of the feature definition.
         view: where the camera saw the object from when it was learned (None: unknown).
+        outside_learned: the share of the surface of the object's colours joined to the
+            learned points in the frame they were learned from that lay outside their box
+            (:func:`learned_outside`): more than 0 when the mask held only part of the
+            object, or a touching neighbour of its colour stood there.
     """
 
     centres: np.ndarray
@@ -264,6 +279,7 @@ class ObjectModel:
     chroma: np.ndarray
     version: int = DESCRIPTOR_VERSION
     view: LearnedView | None = None
+    outside_learned: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -381,7 +397,11 @@ def _histogram(
 
 
 def learn(
-    cloud: OrganisedCloud, mask: np.ndarray, config: DescriptorConfig | None = None, seed: int = 0
+    cloud: OrganisedCloud,
+    mask: np.ndarray,
+    config: DescriptorConfig | None = None,
+    seed: int = 0,
+    plane: np.ndarray | None = None,
 ) -> ObjectModel:
     """Learn an object from its segmentation.
 
@@ -390,6 +410,8 @@ def learn(
         mask: (H, W) or (H*W,) bool segmentation of the object.
         config: parameters.
         seed: k-means seed.
+        plane: (4,) the supporting plane (fitted when not given and needed:
+            ``box_learned_extent``).
 
     Raises:
         InputError: the mask holds too few valid pixels.
@@ -417,7 +439,7 @@ def learn(
     rows, cols = np.nonzero(m)
     win = (int(rows.max() - rows.min() + 1), int(cols.max() - cols.min() + 1))
     idx = np.flatnonzero(m.reshape(-1))
-    return ObjectModel(
+    model = ObjectModel(
         centres,
         radius,
         hist,
@@ -426,6 +448,40 @@ def learn(
         cloud.chroma[idx].copy(),
         view=LearnedView.of(cloud),
     )
+    model.outside_learned = learned_outside(model, cloud, cfg, plane)
+    return model
+
+
+def learned_outside(
+    model: ObjectModel,
+    cloud: OrganisedCloud,
+    config: DescriptorConfig | None = None,
+    plane: np.ndarray | None = None,
+) -> float:
+    """The box test's ``outside`` of a model in the frame it was learned from, where it
+    lies as learned (:func:`check_match` at the identity): the share of the surface of its
+    colours joined to it that its box leaves out. 0 with ``box_learned_extent`` off.
+
+    Args:
+        model: the learned object.
+        cloud: the frame it was learned from.
+        config: parameters.
+        plane: (4,) the supporting plane (fitted when not given).
+    """
+    cfg = config or DescriptorConfig()
+    if cfg.box_learned_extent <= 0.0 or len(model.points_world) < 10:
+        return 0.0
+    if plane is None:
+        plane = fit_support_plane(cloud)
+    height = np.nan_to_num(cloud.points_world @ plane[:3] + plane[3], nan=-1.0)
+    usable = cloud.valid & (height > cfg.min_height_m)
+    idx = np.flatnonzero(usable)
+    if len(idx) < 10:
+        return 0.0
+    icp = IcpConfig()
+    tree = ColourTree(cloud.points_world[idx], cloud.chroma[idx], icp.colour_weight_m)
+    chk = check_match(model.points_world, model.chroma, np.eye(4), cloud, tree, usable, cfg, icp)
+    return chk.outside
 
 
 def learn_after_push(
@@ -455,8 +511,9 @@ def learn_after_push(
     mask = analysis.segment_mask
     if mask is None or not mask.any() or (model is not None and not analysis.objects):
         return model
+    plane = fit_support_plane(cloud) if cfg.box_learned_extent > 0.0 else None
     try:
-        new = learn(cloud, mask, cfg)
+        new = learn(cloud, mask, cfg, plane=plane)
     except InputError as exc:
         log.info("no descriptor from this push: %s", exc)
         return model
@@ -466,7 +523,10 @@ def learn_after_push(
     T = next((o.T_motion for o in analysis.outcomes if o.accepted and o.hypothesis_id == tid), None)
     if T is None:
         return new
-    return _merge_views(new, model, T, cloud, mask, cfg)
+    merged = _merge_views(new, model, T, cloud, mask, cfg)
+    if merged is not new:  # its box grew
+        merged.outside_learned = learned_outside(merged, cloud, cfg, plane)
+    return merged
 
 
 def _merge_views(
@@ -709,8 +769,13 @@ def _depth_cuts(z: np.ndarray, jump_m: float) -> np.ndarray:
     return cut
 
 
-def accepted(c: Check, config: DescriptorConfig) -> bool:
-    """Whether a candidate passes every test of :class:`DescriptorConfig`."""
+def accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -> bool:
+    """Whether a candidate passes every test of :class:`DescriptorConfig` (for a model whose
+    own surface left ``outside_learned`` outside its box when it was learned)."""
+    allowance = 0.0
+    if c.violations <= config.clear_violations and abs(c.lift_m) <= config.rest_tolerance_m:
+        # a clean fit resting as the object rested (see box_learned_extent)
+        allowance = min(config.box_learned_extent, outside_learned)
     close = c.score_m < config.accept_distance_m or (
         c.score_m < config.clear_distance_m and c.violations <= config.clear_violations
     )
@@ -718,7 +783,7 @@ def accepted(c: Check, config: DescriptorConfig) -> bool:
         c.visible >= config.min_visible
         and close
         and c.inliers >= config.min_inliers
-        and c.outside <= config.max_outside
+        and c.outside <= config.max_outside + max(0.0, allowance)
         and (
             c.colour_violations <= config.max_colour_violations
             or abs(c.lift_m) <= config.rest_tolerance_m
@@ -1017,10 +1082,13 @@ def recognise(
         region = [(cloud.points_world[pix], cloud.chroma[pix])]
         for _name, T0 in initial_poses(mp, mc, region, up, search):
             T, chk = fit(T0, cfg)
-            passed = accepted(chk, cfg)
+            passed = accepted(chk, cfg, model.outside_learned)
             if not passed and not cfg.visible_icp and cfg.visible_retry_violations >= 0.0:
                 Tv, chk_v = fit(T0, retry)
-                if accepted(chk_v, cfg) and chk_v.violations <= cfg.visible_retry_violations:
+                if (
+                    accepted(chk_v, cfg, model.outside_learned)
+                    and chk_v.violations <= cfg.visible_retry_violations
+                ):
                     T, chk, passed = Tv, chk_v, True
             key = chk.score_m if chk.visible >= cfg.min_visible else np.inf
             if passed or key < best_score:

@@ -7,7 +7,14 @@ from dataclasses import replace
 import numpy as np
 
 from perception.push.cloud import fit_support_plane, organise
-from perception.push.descriptor import DescriptorConfig, LearnedView, learn, recognise
+from perception.push.descriptor import (
+    Check,
+    DescriptorConfig,
+    LearnedView,
+    accepted,
+    learn,
+    recognise,
+)
 from perception.push.synthetic import SyntheticBox
 
 from . import push_scenes as ps
@@ -82,3 +89,44 @@ def test_the_learned_view_tells_what_the_camera_could_not_see() -> None:
     assert not view.hidden(on_grey + 0.03 * towards_cam, 0.01).any()  # in front of it
     outside = np.array([[5.0, 0.0, 0.0]])  # out of the image
     assert not view.hidden(outside, 0.01).any()
+
+
+def test_a_model_learned_from_part_of_the_object_allows_for_the_rest_of_it() -> None:
+    long = SyntheticBox((0.0, 0.05), (0.16, 0.06, 0.06), 0.3, (40, 60, 200))
+    frame = ps.scene([long])
+    cloud = organise(frame)
+    on_it = (ps.lab(frame) == 1).reshape(-1) & cloud.valid
+    along = cloud.points_world[:, :2] @ np.array([np.cos(0.3), np.sin(0.3)])
+    part = on_it & (along < np.percentile(along[on_it], 40))  # the mask held 40 % of it
+    model = learn(cloud, part)
+    assert learn(cloud, on_it).outside_learned <= 0.02
+    assert 0.2 <= model.outside_learned <= 0.7
+    cfg = DescriptorConfig()
+    off = replace(cfg, box_learned_extent=0.0)
+    assert learn(cloud, part, off).outside_learned == 0.0
+    for dx, dy, dyaw in ((0.06, -0.02, 0.2), (0.04, 0.0, -0.3)):
+        test = organise(ps.scene([long.moved(dx, dy, dyaw)]))
+        plane = fit_support_plane(test)
+        # the rest of the box lies outside the part's box wherever the box is found ...
+        strict = recognise(model, test, plane, off)
+        assert not strict.found and strict.check is not None
+        assert strict.check.outside > cfg.max_outside
+        # ... as it did where it was learned
+        r = recognise(model, test, plane, cfg)
+        assert r.found, (dx, dy, dyaw)
+        # a box of its colour twice as large is still too large
+        big = replace(long, size_m=(0.32, 0.12, 0.12)).moved(dx, dy, dyaw)
+        test = organise(ps.scene([big]))
+        assert not recognise(model, test, fit_support_plane(test), cfg).found
+
+
+def test_the_learned_extent_allows_only_a_clean_fit_resting_as_the_object_did() -> None:
+    cfg = DescriptorConfig()
+    fit = Check(visible=1.0, score_m=0.002, inliers=1.0, violations=0.05, extent=1.0, outside=0.3)
+    assert accepted(fit, cfg, outside_learned=0.38)
+    assert not accepted(fit, cfg)  # learned whole: the surface is too large
+    assert not accepted(replace(fit, lift_m=0.006), cfg, outside_learned=0.38)  # floating
+    assert not accepted(replace(fit, violations=0.25), cfg, outside_learned=0.38)
+    # at most box_learned_extent more than max_outside
+    assert not accepted(replace(fit, outside=0.5), cfg, outside_learned=0.9)
+    assert not accepted(fit, replace(cfg, box_learned_extent=0.0), outside_learned=0.38)
