@@ -438,7 +438,18 @@ def track_call(cfg: AppConfig) -> Call:
         before = _get(bb, bbk.FRAME_BEFORE_PUSH)
         if not isinstance(before, RgbdFrame):
             raise StepFailed("no frame from before the push")
-        return PushTrackRequest(before, _frame(bb))
+        # the pushed segment (of the segmentation of the frame before the push, not yet
+        # re-segmented) and where the push meant it to go
+        mask = None
+        st = _get(bb, bbk.SEGMENTATION)
+        target = _get(bb, bbk.TARGET)
+        if isinstance(st, SceneState) and st.frame is before and target is not None:
+            mask = (st.labels == int(target)).astype(np.uint8)
+        out = _get(bb, bbk.PUSH_OUTCOME)
+        vector = None
+        if isinstance(out, PushOutcome) and np.any(out.push_vector_world):
+            vector = np.asarray(out.push_vector_world, dtype=np.float64)
+        return PushTrackRequest(before, _frame(bb), mask, vector)
 
     def on_reply(bb: Board, reply: PushTrackReply) -> str:
         if reply.moved_mask.shape != _frame(bb).shape:
@@ -462,7 +473,14 @@ def track_call(cfg: AppConfig) -> Call:
         request,
         on_reply,
         cfg.timeouts.track_s,
-        reads=(bbk.FRAME_BEFORE_PUSH, bbk.FRAME, bbk.PUSH_EVENTS),
+        reads=(
+            bbk.FRAME_BEFORE_PUSH,
+            bbk.FRAME,
+            bbk.PUSH_EVENTS,
+            bbk.SEGMENTATION,
+            bbk.TARGET,
+            bbk.PUSH_OUTCOME,
+        ),
         writes=(bbk.PUSH_ANALYSIS, bbk.PUSH_EVENTS),
     )
 

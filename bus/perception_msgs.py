@@ -196,13 +196,32 @@ class AnalyseReply:
 # ------------------------------------------------------------------- push analysis
 
 
-@message(version=1)
+@message(version=2)
 @dataclass
 class PushTrackRequest:
-    """What moved between ``before`` and ``after`` (the frames around one push)."""
+    """What moved between ``before`` and ``after`` (the frames around one push).
+
+    Attributes:
+        before: the frame before the push.
+        after: the frame after it.
+        target_mask: optional (H, W) uint8 of ``before``, 1 = the segment that was pushed:
+            the object it moved with is followed first (otherwise the one with most
+            verified points).
+        push_vector_world: optional (3,) float64 the push's intended displacement of the
+            target, metres, world frame (``PushOutcome.push_vector_world``): where the
+            pushed object is also looked for.
+    """
 
     before: RgbdFrame
     after: RgbdFrame
+    target_mask: np.ndarray | None = None
+    push_vector_world: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.target_mask is not None:
+            check_array("target_mask", self.target_mask, (None, None), np.uint8)
+        if self.push_vector_world is not None:
+            check_array("push_vector_world", self.push_vector_world, (3,), np.float64)
 
 
 @message(version=1)

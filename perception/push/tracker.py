@@ -1209,14 +1209,14 @@ class PushTracker:
         step = cfg.verify.extend_step_m
         tree = cKDTree(pushed.before.points_world)
         best, best_held = pushed, 0.0
-        went = search is not None and self._agrees_with_push(
-            pushed.before, pushed.T_motion, search
-        )
+        went = search is not None and self._agrees_with_push(pushed.before, pushed.T_motion, search)
         for o in accepted:
             if o is pushed or o.before is None or len(o.before) == 0:
                 continue
-            if went and search is not None and not self._agrees_with_push(
-                o.before, o.T_motion, search
+            if (
+                went
+                and search is not None
+                and not self._agrees_with_push(o.before, o.T_motion, search)
             ):
                 continue
             if o.score_m >= cfg.better_match * pushed.score_m:
@@ -1341,12 +1341,55 @@ def _dedupe(hyps: list[Hypothesis], max_overlap: float) -> list[Hypothesis]:
 
 
 def analyse_push(
-    before: RgbdFrame, after: RgbdFrame, config: TrackerConfig | None = None
+    before: RgbdFrame,
+    after: RgbdFrame,
+    config: TrackerConfig | None = None,
+    target_mask: np.ndarray | None = None,
+    push_vector: np.ndarray | None = None,
 ) -> PushAnalysis:
     """One-shot analysis of a push from its two frames (for the perception service).
 
     Generates hypotheses on ``before``, then analyses ``after``; see :class:`PushTracker`.
+
+    Args:
+        before, after: the frames before and after the push.
+        config: parameters.
+        target_mask: (H, W) or (H*W,) bool of ``before``: the segment that was pushed. The
+            hypothesis on it (:func:`pushed_hypothesis`) counts as the pushed one.
+        push_vector: (3,) the push's intended displacement of the target, metres.
+
+    Raises:
+        InputError: a frame without valid depth, a mask that does not fit ``before``, or a
+            push vector that is not 3 finite numbers.
     """
     tracker = PushTracker(config)
-    tracker.observe_before(before)
-    return tracker.observe_after(after)
+    hyps = tracker.observe_before(before)
+    pushed = None
+    if target_mask is not None:
+        mask = np.asarray(target_mask).astype(bool).reshape(-1)
+        if mask.size != before.shape[0] * before.shape[1]:
+            raise InputError(
+                f"target mask of {mask.size} pixels for a {before.shape} frame before the push"
+            )
+        pushed = pushed_hypothesis(hyps, mask)
+    return tracker.observe_after(after, pushed, push_vector=push_vector)
+
+
+def pushed_hypothesis(hyps: list[Hypothesis], target: np.ndarray) -> int | None:
+    """Id of the hypothesis standing for a pushed segment: of those with at least half of
+    their pixels on it, the one with most (None: none).
+
+    Args:
+        hyps: hypotheses of the frame before the push.
+        target: (H*W,) bool, the pushed segment's pixels in that frame.
+    """
+    best: tuple[int, int] | None = None
+    for h in hyps:
+        n_on = int(target[h.pixel_index].sum())
+        if (
+            len(h.pixel_index)
+            and 2 * n_on >= len(h.pixel_index)
+            and (best is None or n_on > best[0])
+        ):
+            best = (n_on, h.id)
+    return None if best is None else best[1]

@@ -78,6 +78,7 @@ class FakeWorld:
     _n: dict[str, int] = field(default_factory=dict)
     calls: dict[str, int] = field(default_factory=dict)
     pushes: list[PushRequest] = field(default_factory=list)
+    tracks: list[PushTrackRequest] = field(default_factory=list)
     stops: int = 0
     _scenes: int = 0
     _ranks: int = 0
@@ -136,6 +137,7 @@ class FakeWorld:
 
     def track(self, req: PushTrackRequest) -> PushTrackReply:
         self._count("track")
+        self.tracks.append(req)
         labels = req.after.labels
         assert labels is not None
         moved = (labels == 1).astype(np.uint8)

@@ -167,6 +167,12 @@ def test_exploration_pushes_the_doubtful_segment_and_trusts_what_moved(sessions,
     req = world.pushes[0]
     assert req.target_points_world is not None and len(req.target_points_world) > 10
     assert req.K is not None and req.image_width == 64
+    # what moved was asked about the pushed segment and the push's vector
+    track = world.tracks[0]
+    assert track.target_mask is not None and track.target_mask.shape == track.before.shape
+    assert track.target_mask.any() and not track.target_mask.all()
+    assert track.push_vector_world is not None
+    np.testing.assert_allclose(track.push_vector_world, [0.0, 0.1, 0.0])
     # the run file and the report
     records = load_run(tmp_path / "run.jsonl")
     assert records[0]["kind"] == "tree" and records[-1]["kind"] == "end"

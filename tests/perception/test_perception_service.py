@@ -163,3 +163,16 @@ def test_over_zenoh_loopback(sessions) -> None:  # type: ignore[no-untyped-def]
                 PushTrackReply,
                 30.0,
             )
+        # told which segment was pushed; a mask of another size is refused
+        mask = (still.labels == 1).astype(np.uint8)  # type: ignore[union-attr]
+        told = PushTrackRequest(still, still, mask, np.array([0.1, 0.0, 0.0]))
+        track = call(client_s, f"{base}/push_analyse", told, PushTrackReply, 30.0)
+        assert not track.changed
+        with pytest.raises(RemoteError, match="does not fit"):
+            call(
+                client_s,
+                f"{base}/push_analyse",
+                PushTrackRequest(still, still, mask[:10]),
+                PushTrackReply,
+                30.0,
+            )

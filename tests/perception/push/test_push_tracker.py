@@ -11,7 +11,7 @@ from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.push.colour_icp import IcpConfig, transform
 from perception.push.synthetic import SyntheticBox
-from perception.push.tracker import PushTracker, TrackerConfig, analyse_push
+from perception.push.tracker import PushTracker, TrackerConfig, analyse_push, pushed_hypothesis
 from perception.push.types import Hypothesis
 from perception.push.verify import VerifyConfig
 
@@ -213,3 +213,40 @@ def test_a_motion_agrees_with_the_push_when_it_went_along_it_about_as_far() -> N
     assert not agrees(hyp, moved(0.13, 0.0), unknown)  # type: ignore[arg-type]
     off = PushTracker(TrackerConfig(push_across=0.0))
     assert not off._agrees_with_push(hyp, moved(0.13, 0.0), s)  # type: ignore[arg-type]
+
+
+def test_the_one_shot_analysis_follows_the_pushed_segment_when_told_it() -> None:
+    before = ps.scene()
+    after = ps.scene([ps.RED, ps.BLUE.moved(0.06, 0.05, 0.4), ps.GREEN])
+    red = ps.lab(before) == 1
+    # told that the red box was pushed, the blue box's motion is not taken for it
+    a = analyse_push(before, after, target_mask=red, push_vector=np.array([0.1, 0.0, 0.0]))
+    assert "stayed in place" in a.message and not a.objects
+    # the blue box pushed: it is segmented
+    blue = ps.lab(before) == 2
+    b = analyse_push(before, after, target_mask=blue.astype(np.uint8))
+    assert b.objects, b.message
+    ratio, fp = ps.ratio_fp(b.segment_mask, after.labels, 2)
+    assert ratio > 0.8 and fp < 0.05, (ratio, fp)
+    with pytest.raises(InputError, match="target mask"):
+        analyse_push(before, after, target_mask=red[:10])
+    with pytest.raises(InputError, match="push_vector"):
+        analyse_push(before, after, target_mask=red, push_vector=np.array([0.1, np.nan, 0.0]))
+
+
+def test_the_pushed_hypothesis_of_a_segment_lies_mostly_on_it() -> None:
+    grey = np.full((4, 3), 1 / 3, np.float32)
+
+    def hyp(i: int, pixels: list[int]) -> Hypothesis:
+        pts = np.zeros((len(pixels), 3))
+        g = grey[: len(pixels)]
+        return Hypothesis(i, pts, g, g, np.array(pixels), np.zeros(len(pixels), np.int32), "t")
+
+    target = np.zeros(10, dtype=bool)
+    target[:4] = True
+    small = hyp(1, [0, 1])  # all on the segment
+    large = hyp(2, [1, 2, 3, 8])  # 3 of 4 on it: the most
+    spread = hyp(3, [0, 1, 2, 5, 6, 7, 9])  # 3 on it, but less than half
+    assert pushed_hypothesis([small, large, spread], target) == 2
+    assert pushed_hypothesis([spread], target) is None
+    assert pushed_hypothesis([], target) is None
