@@ -33,7 +33,8 @@ def test_the_note_gives_each_push_mask_and_the_push_learned_from() -> None:
     assert model is not None
     np.testing.assert_allclose(model.points_world, learn(organise(frame), half).points_world)
     assert note == (
-        "push-1 mask ratio 1.00 fp 0.00; push-2 mask ratio 0.50 fp 0.00; model from push 2"
+        "push-1 mask ratio 1.00 fp 0.00; push-2 mask ratio 0.50 fp 0.00; model from push 2 "
+        "(its own surface 0.36 outside its box)"  # the other half of the box
     )
     # push 2 did not: push 1's model stays
     model, note = learn_as_eval(
@@ -41,7 +42,9 @@ def test_the_note_gives_each_push_mask_and_the_push_learned_from() -> None:
     )
     assert model is not None
     np.testing.assert_allclose(model.points_world, learn(organise(frame), red).points_world)
-    assert note.endswith("push-2 mask ratio 0.50 fp 0.00; model from push 1")
+    assert note.endswith(
+        "push-2 mask ratio 0.50 fp 0.00; model from push 1 (its own surface 0.00 outside its box)"
+    )
     # nothing to learn from
     empty = np.zeros_like(red)
     model, note = learn_as_eval([(frame, _analysis(empty, True))], 1, cfg)
