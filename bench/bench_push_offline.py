@@ -45,7 +45,7 @@ from behaviours.commands.eval_push import (
 from bus.messages import RgbdFrame
 from perception.push.cloud import organise
 from perception.push.descriptor import DescriptorConfig, ObjectModel, learn_after_push
-from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.tracker import PushTracker, TrackerConfig, pushed_hypothesis
 from perception.push.types import Hypothesis, PushAnalysis
 
 STEM = re.compile(r"^(?P<index>\d+)_(?P<scene>.+)_obj(?P<label>\d+)$")
@@ -79,13 +79,7 @@ def choose(hyps: list[Hypothesis], labels: np.ndarray | None, label: int) -> int
     """Id of the hypothesis eval-push pushes: most points on the object, at least half on it."""
     if labels is None:
         return None
-    lab = labels.reshape(-1)
-    scored = [
-        (int((lab[h.pixel_index] == label).sum()), h.id)
-        for h in hyps
-        if (lab[h.pixel_index] == label).mean() >= 0.5
-    ]
-    return max(scored, key=lambda s: s[0])[1] if scored else None
+    return pushed_hypothesis(hyps, labels.reshape(-1) == label)
 
 
 def trials(dump: Path) -> Iterator[tuple[Path, str, int, int]]:

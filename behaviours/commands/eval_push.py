@@ -65,7 +65,7 @@ from perception.push.descriptor import (
     learn_after_push,
     recognise,
 )
-from perception.push.tracker import PushTracker
+from perception.push.tracker import PushTracker, pushed_hypothesis
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
 log = logging.getLogger(__name__)
@@ -563,13 +563,8 @@ def start_on_object(frame: RgbdFrame, label: int) -> tuple[PushTracker, Hypothes
     plane = tracker.plane
     assert plane is not None
     table_z = float(-plane[3] / plane[2]) if abs(plane[2]) > 0.5 else WORKSPACE[0][2]
-    lab = frame.labels.reshape(-1)
-    scored = [
-        (int((lab[h.pixel_index] == label).sum()), h)
-        for h in hyps
-        if (lab[h.pixel_index] == label).mean() >= 0.5
-    ]
-    chosen = max(scored, key=lambda s: s[0])[1] if scored else None
+    chosen_id = pushed_hypothesis(hyps, frame.labels.reshape(-1) == label)
+    chosen = next((h for h in hyps if h.id == chosen_id), None)
     return tracker, chosen, table_z
 
 

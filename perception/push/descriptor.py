@@ -471,10 +471,7 @@ def learned_outside(
     cfg = config or DescriptorConfig()
     if cfg.box_learned_extent <= 0.0 or len(model.points_world) < 10:
         return 0.0
-    if plane is None:
-        plane = fit_support_plane(cloud)
-    height = np.nan_to_num(cloud.points_world @ plane[:3] + plane[3], nan=-1.0)
-    usable = cloud.valid & (height > cfg.min_height_m)
+    usable = _usable(cloud, fit_support_plane(cloud) if plane is None else plane, cfg)
     idx = np.flatnonzero(usable)
     if len(idx) < 10:
         return 0.0
@@ -775,7 +772,7 @@ def accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -
     allowance = 0.0
     if c.violations <= config.clear_violations and abs(c.lift_m) <= config.rest_tolerance_m:
         # a clean fit resting as the object rested (see box_learned_extent)
-        allowance = min(config.box_learned_extent, outside_learned)
+        allowance = max(0.0, min(config.box_learned_extent, outside_learned))
     close = c.score_m < config.accept_distance_m or (
         c.score_m < config.clear_distance_m and c.violations <= config.clear_violations
     )
@@ -783,7 +780,7 @@ def accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -
         c.visible >= config.min_visible
         and close
         and c.inliers >= config.min_inliers
-        and c.outside <= config.max_outside + max(0.0, allowance)
+        and c.outside <= config.max_outside + allowance
         and (
             c.colour_violations <= config.max_colour_violations
             or abs(c.lift_m) <= config.rest_tolerance_m
@@ -883,6 +880,12 @@ class _Scan:
     window_px: tuple[int, int]
 
 
+def _usable(cloud: OrganisedCloud, plane: np.ndarray, cfg: DescriptorConfig) -> np.ndarray:
+    """(H*W,) bool: valid pixels more than ``min_height_m`` above the supporting plane."""
+    height = np.nan_to_num(cloud.points_world @ plane[:3] + plane[3], nan=-1.0)
+    return np.asarray(cloud.valid & (height > cfg.min_height_m))
+
+
 def _scan(
     model: ObjectModel, cloud: OrganisedCloud, plane: np.ndarray, cfg: DescriptorConfig
 ) -> _Scan:
@@ -890,8 +893,7 @@ def _scan(
     k = len(model.centres)
     feat = receptive_fields(cloud.rgb.reshape(h, w, 3), cfg.derivative_weight)
     lab = _quantise(feat, model.centres, cfg.outlier_factor * 3.0 * model.radius)
-    height = np.nan_to_num(cloud.points_world @ plane[:3] + plane[3], nan=-1.0)
-    usable_flat = cloud.valid & (height > cfg.min_height_m)
+    usable_flat = _usable(cloud, plane, cfg)
     usable = usable_flat.reshape(h, w)
     lab = np.where(usable, lab, k)
     # integral images of pair counts per histogram bin
