@@ -591,6 +591,9 @@ def hidden_share(
         raise InputError(f"shift_world must be 3 finite numbers (metres), got {shift_world!r}")
     if samples < 2:
         raise InputError(f"hidden_share needs at least 2 samples per side, got {samples}")
+    top = obstacles.highest_m
+    if top <= obstacles.table_z_m:
+        return 0.0  # nothing stands on the table to hide it
     lo, hi = target.min_world + shift, target.max_world + shift
     eye = np.asarray(camera.T_world_cam[:3, 3], dtype=np.float64)
     u = np.linspace(0.0, 1.0, samples)
@@ -617,9 +620,6 @@ def hidden_share(
         return 0.0
     pts = np.vstack(faces)
     ray = eye - pts
-    top = obstacles.highest_m
-    if top <= obstacles.table_z_m:
-        return 0.0
     # march each sight line until it passes above the highest obstacle
     with np.errstate(divide="ignore", invalid="ignore"):
         t_end = np.where(ray[:, 2] > 1e-9, (top - pts[:, 2]) / ray[:, 2], 1.0)
