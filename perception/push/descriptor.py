@@ -110,8 +110,9 @@ class DescriptorConfig:
             learned partly hidden behind another (or turned) is larger than its learned
             points, and what the box test finds beyond them lay out of sight then (seed 112:
             a cube learned behind a mug fits its true pose at 1.7 mm with 18 % of its
-            surface outside the box). Not below the learned points' lowest point: a fit
-            turned over would hide a larger blob's extra part under the table. Measured on
+            surface outside the box). Not below the table it stood on (see
+            ``box_hidden_to_table``): a fit turned over would hide a larger blob's extra part
+            under the table. Measured on
             the eval-push dump replays (``bench_push_offline.py DIR --json EVAL
             --recognition``, similar/different/occluded/FP, off -> on): seeds 110-114
             0.897/0.923/0.897/0.053 -> 0.923/0.923/0.897/0.053, 100-104 0.816/0.737/0.711/
@@ -120,6 +121,17 @@ class DescriptorConfig:
             was lost, no false positive added); ground-truth masks (``bench_recognition.py
             --mask gt --seeds 0-9 --dset box_learned_view=true``) 0.946/0.950/0.950/0.000
             both ways.
+        box_hidden_to_table: what was hidden when the object was learned counts down to the
+            table under it (``LearnedView.table_z``) instead of down to the learned points'
+            lowest point (off): an object learned with its foot behind a lower neighbour has
+            learned points only from above the neighbour, and its foot, in view wherever it
+            is found, lay below them (seed 242: a tall box learned behind a can fits its
+            similar view at 1.7 mm with 7 % of its surface outside the box, all at its foot).
+            Measured off -> on on the nine eval-push dump sets of seeds 190-274 (models
+            learned once from the tracker's replay, Table I recognised with both; counts of
+            similar/different/occluded/after-push-3 finds and false positives): 200-204
+            29/29/31/34/3 -> 30/30/32/35/3 of 40 (seed 203 obj 3), 240-244 35/33/34/36/0 ->
+            36/34/35/37/0 of 40 (seed 242 obj 1); 190-194, 210-234, 250-274 unchanged.
         colour_candidates: besides the descriptor's windows, this many windows centred on
             regions of the object's colours are confirmed (see :func:`colour_regions`).
         colour_first: the colour regions' windows are ranked with the descriptor's by histogram
@@ -167,7 +179,22 @@ class DescriptorConfig:
             0.132; 70-74 0.842/0.816/0.816/0.135 -> 0.842/0.842/0.816/0.135; 80-84
             0.975/0.900/0.900/0.026 -> 0.975/0.925/0.900/0.051; 50-54 0.838/0.811/0.730/0.000
             -> 0.892/0.811/0.784/0.027: every recognition rate up or equal, but three more
-            false positives (two of them with under half the learned points visible).
+            false positives (two of them with under half the learned points visible). Off
+            until ``visible_retry_rest_m`` made it worth its false positives.
+        visible_retry_rest_m: the retry's fit is taken only when it rests as the learned
+            object did: |``Check.lift_m``| within this, metres (negative: any; see
+            :func:`retry_accepted`). The retry fits the visible points alone, which a larger
+            same-coloured object or blob can hold a little above the table (a 7 cm cube's
+            model in a corner of a 12 cm box of its colour: 2.96 mm; of the nine false
+            positives the retry added in the dumps, a 3 mm limit refuses six; the other three
+            lay 2.1-2.9 mm off, one of them a model learned from another object; the eight
+            added finds inspected lay within 1.9 mm). Measured on the eleven eval-push dump
+            sets of seeds 190-294 (models learned once from the tracker's replay, Table I
+            recognised with each setting; similar/different/
+            occluded/after-push-3 finds and false positives of 428/428/428/428/420 trials):
+            retry off 383/366/378/374/13; retry on with any lift 389/382/383/380/22, with
+            0.003 387/380/380/380/16, 0.0025 387/381/380/380/15, 0.002 387/381/380/380/14.
+            Chosen on these sets, so held-out figures are in the issue's notes.
         merge_views: learning after a push that verified the object moving keeps the earlier
             model's points that the push's motion carries onto a surface of their colour the
             frame sees off the new segmentation and joined to it in the image (no depth jump
@@ -234,6 +261,7 @@ class DescriptorConfig:
     box_learned_extent: float = 0.4
     box_colour_mass: float = 0.9
     box_learned_view: bool = True
+    box_hidden_to_table: bool = True
     colour_candidates: int = 3
     colour_first: bool = False
     colour_bins: int = 16
@@ -243,7 +271,8 @@ class DescriptorConfig:
     region_min_similarity: float = 0.5
     visible_refinements: int = 0
     visible_icp: bool = False
-    visible_retry_violations: float = -1.0
+    visible_retry_violations: float = 0.1
+    visible_retry_rest_m: float = 0.002
     merge_views: bool = True
     merge_max_conflict: float = 0.1
     merge_min_share: float = 0.05
@@ -292,19 +321,28 @@ class LearnedView:
         K: (3, 3) intrinsics.
         T_world_cam: (4, 4) camera pose.
         image_shape: (H, W).
+        table_z: height (world z) of the supporting plane under the learned points, metres
+            (None: unknown).
     """
 
     depth: np.ndarray
     K: np.ndarray
     T_world_cam: np.ndarray
     image_shape: tuple[int, int]
+    table_z: float | None = None
 
     @classmethod
-    def of(cls, cloud: OrganisedCloud) -> LearnedView:
-        """The view of a frame's cloud."""
+    def of(
+        cls, cloud: OrganisedCloud, plane: np.ndarray | None = None, at: np.ndarray | None = None
+    ) -> LearnedView:
+        """The view of a frame's cloud; with the supporting ``plane`` (4,) and a point ``at``
+        (3,) above it, also the table's height there."""
         Tc = cloud.T_world_cam
         z = axis_depth(cloud.points_world, Tc).astype(np.float32)
-        return cls(z, cloud.K.copy(), Tc.copy(), cloud.image_shape)
+        table_z = None
+        if plane is not None and at is not None and abs(plane[2]) > 0.5:
+            table_z = float(-(plane[3] + plane[0] * at[0] + plane[1] * at[1]) / plane[2])
+        return cls(z, cloud.K.copy(), Tc.copy(), cloud.image_shape, table_z)
 
     def hidden(self, points_world: np.ndarray, tol_m: float) -> np.ndarray:
         """(N,) bool: the points lay more than ``tol_m`` behind the surface the camera saw
@@ -411,7 +449,7 @@ def learn(
         config: parameters.
         seed: k-means seed.
         plane: (4,) the supporting plane (fitted when not given and needed:
-            ``box_learned_extent``).
+            ``box_learned_extent``, ``box_hidden_to_table``).
 
     Raises:
         InputError: the mask holds too few valid pixels.
@@ -439,14 +477,17 @@ def learn(
     rows, cols = np.nonzero(m)
     win = (int(rows.max() - rows.min() + 1), int(cols.max() - cols.min() + 1))
     idx = np.flatnonzero(m.reshape(-1))
+    pts = cloud.points_world[idx].copy()
+    if plane is None and (cfg.box_learned_extent > 0.0 or cfg.box_hidden_to_table):
+        plane = fit_support_plane(cloud)
     model = ObjectModel(
         centres,
         radius,
         hist,
         win,
-        cloud.points_world[idx].copy(),
+        pts,
         cloud.chroma[idx].copy(),
-        view=LearnedView.of(cloud),
+        view=LearnedView.of(cloud, plane, pts.mean(axis=0)),
     )
     model.outside_learned = learned_outside(model, cloud, cfg, plane)
     return model
@@ -508,7 +549,8 @@ def learn_after_push(
     mask = analysis.segment_mask
     if mask is None or not mask.any() or (model is not None and not analysis.objects):
         return model
-    plane = fit_support_plane(cloud) if cfg.box_learned_extent > 0.0 else None
+    needs_plane = cfg.box_learned_extent > 0.0 or cfg.box_hidden_to_table
+    plane = fit_support_plane(cloud) if needs_plane else None
     try:
         new = learn(cloud, mask, cfg, plane=plane)
     except InputError as exc:
@@ -684,7 +726,10 @@ def check_match(
         if view is not None and config.box_learned_view:
             # the object may extend where the camera could not see it when it was learned,
             # but not below the table it stood on (hidden too; world z is up)
-            above = back[:, 2] >= lo[2]
+            floor = lo[2]
+            if config.box_hidden_to_table and view.table_z is not None:
+                floor = min(floor, view.table_z)
+            above = back[:, 2] >= floor
             off_box &= ~(above & view.hidden(back, config.depth_tolerance_m))
         outside = float(np.mean(off_box))
     own = violation & _same_colour(cloud, idx, chroma, config.colour_tolerance)
@@ -785,6 +830,17 @@ def accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -
             c.colour_violations <= config.max_colour_violations
             or abs(c.lift_m) <= config.rest_tolerance_m
         )
+    )
+
+
+def retry_accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -> bool:
+    """Whether a fit of the visible-points retry (``visible_retry_violations``) is taken: it
+    passes :func:`accepted`, has at most ``visible_retry_violations`` and rests as the
+    learned object did (|lift| within ``visible_retry_rest_m``)."""
+    return (
+        accepted(c, config, outside_learned)
+        and c.violations <= config.visible_retry_violations
+        and (config.visible_retry_rest_m < 0.0 or abs(c.lift_m) <= config.visible_retry_rest_m)
     )
 
 
@@ -1087,10 +1143,7 @@ def recognise(
             passed = accepted(chk, cfg, model.outside_learned)
             if not passed and not cfg.visible_icp and cfg.visible_retry_violations >= 0.0:
                 Tv, chk_v = fit(T0, retry)
-                if (
-                    accepted(chk_v, cfg, model.outside_learned)
-                    and chk_v.violations <= cfg.visible_retry_violations
-                ):
+                if retry_accepted(chk_v, cfg, model.outside_learned):
                     T, chk, passed = Tv, chk_v, True
             key = chk.score_m if chk.visible >= cfg.min_visible else np.inf
             if passed or key < best_score:

@@ -130,3 +130,25 @@ def test_the_learned_extent_allows_only_a_clean_fit_resting_as_the_object_did() 
     # at most box_learned_extent more than max_outside
     assert not accepted(replace(fit, outside=0.5), cfg, outside_learned=0.9)
     assert not accepted(fit, replace(cfg, box_learned_extent=0.0), outside_learned=0.38)
+
+
+def test_an_object_whose_foot_was_hidden_when_learned_may_reach_down_to_the_table() -> None:
+    tall = SyntheticBox((0.0, 0.05), (0.06, 0.06, 0.16), 0.0, (40, 60, 200))
+    low = SyntheticBox((0.0, -0.05), (0.16, 0.04, 0.11), 0.0, (128, 128, 128))  # its foot
+    frame = ps.scene([tall, low])
+    cloud = organise(frame)
+    model = learn(cloud, ps.lab(frame) == 1)  # its upper part, above the grey box
+    assert model.view is not None and model.view.table_z is not None
+    assert abs(model.view.table_z - float(cloud.points_world[cloud.valid][:, 2].min())) < 0.01
+    learned_foot = float(model.points_world[:, 2].min()) - model.view.table_z
+    assert learned_foot > 0.05  # the learned points begin well above the table
+    cfg = DescriptorConfig()
+    for dx, dy, dyaw in ((0.08, -0.02, 0.2), (-0.08, 0.0, -0.3)):
+        test = organise(ps.scene([tall.moved(dx, dy, dyaw)]))
+        plane = fit_support_plane(test)
+        # in sight down to the table: its foot lies below the learned points' box, ...
+        old = recognise(model, test, plane, replace(cfg, box_hidden_to_table=False))
+        assert not old.found and old.check is not None and old.check.outside > cfg.max_outside
+        # ... where the grey box hid it when it was learned, above the table
+        r = recognise(model, test, plane, cfg)
+        assert r.found and r.check is not None and r.check.outside <= cfg.max_outside

@@ -8,7 +8,15 @@ import numpy as np
 
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import ColourTree, IcpConfig, transform
-from perception.push.descriptor import DescriptorConfig, _icp, learn, recognise
+from perception.push.descriptor import (
+    Check,
+    DescriptorConfig,
+    _icp,
+    accepted,
+    learn,
+    recognise,
+    retry_accepted,
+)
 from perception.push.synthetic import SyntheticBox
 
 from . import push_scenes as ps
@@ -44,11 +52,30 @@ def test_a_turned_box_missed_by_icp_on_every_point_is_found_by_the_visible_retry
     model = learn(organise(frame), ps.lab(frame) == 1)
     seen = organise(ps.scene([flat.moved(0.02, -0.02, np.pi / 2), ps.BLUE, ps.GREEN]))
     plane = fit_support_plane(seen)
-    assert not recognise(model, seen, plane).found
-    cfg = DescriptorConfig(visible_retry_violations=0.1)
+    assert not recognise(model, seen, plane, DescriptorConfig(visible_retry_violations=-1.0)).found
+    cfg = DescriptorConfig()  # the retry is on by default
     r = recognise(model, seen, plane, cfg)
     assert r.found and r.check is not None and r.check.violations <= 0.1
     truth = transform(ps.gt_motion(flat, 0.02, -0.02, np.pi / 2), model.points_world)
     assert np.linalg.norm(transform(r.T, model.points_world) - truth, axis=1).mean() < 0.01
     absent = organise(ps.scene([ps.BLUE, ps.GREEN]))
     assert not recognise(model, absent, fit_support_plane(absent), cfg).found
+
+
+def test_the_visible_retry_takes_only_a_fit_resting_as_the_object_did() -> None:
+    cfg = DescriptorConfig(visible_retry_violations=0.1, visible_retry_rest_m=0.002)
+    fit = Check(
+        visible=0.5,
+        score_m=0.0025,
+        inliers=1.0,
+        violations=0.02,
+        extent=1.1,
+        outside=0.0,
+        lift_m=0.0015,
+    )
+    assert accepted(fit, cfg) and retry_accepted(fit, cfg)
+    assert not retry_accepted(replace(fit, violations=0.15), cfg)  # pokes out of the surface
+    floating = replace(fit, lift_m=0.0028)  # standing on something, or fitted into a blob
+    assert accepted(floating, cfg) and not retry_accepted(floating, cfg)
+    assert retry_accepted(floating, replace(cfg, visible_retry_rest_m=-1.0))
+    assert not retry_accepted(replace(fit, score_m=0.009), cfg)  # fails the acceptance tests
