@@ -126,7 +126,7 @@ class DescriptorConfig:
             lowest point (off): an object learned with its foot behind a lower neighbour has
             learned points only from above the neighbour, and its foot, in view wherever it
             is found, lay below them (seed 242: a tall box learned behind a can fits its
-            similar view at 1.7 mm with 7 % of its surface outside the box, all at its foot).
+            similar view at 1.7 mm with 7 % of its surface outside the box).
             Measured off -> on on the nine eval-push dump sets of seeds 190-274 (models
             learned once from the tracker's replay, Table I recognised with both; counts of
             similar/different/occluded/after-push-3 finds and false positives): 200-204
@@ -190,11 +190,11 @@ class DescriptorConfig:
             lay 2.1-2.9 mm off, one of them a model learned from another object; the eight
             added finds inspected lay within 1.9 mm). Measured on the eleven eval-push dump
             sets of seeds 190-294 (models learned once from the tracker's replay, Table I
-            recognised with each setting; similar/different/
-            occluded/after-push-3 finds and false positives of 428/428/428/428/420 trials):
-            retry off 383/366/378/374/13; retry on with any lift 389/382/383/380/22, with
-            0.003 387/380/380/380/16, 0.0025 387/381/380/380/15, 0.002 387/381/380/380/14.
-            Chosen on these sets, so held-out figures are in the issue's notes.
+            recognised with each setting; similar/different/occluded/after-push-3 finds and
+            false positives of 428/428/428/428/420 trials): retry off 383/366/378/374/13;
+            retry on with any lift 389/382/383/380/22, with 0.003 387/380/380/380/16, 0.0025
+            387/381/380/380/15, 0.002 387/381/380/380/14. Chosen on these sets, so held-out
+            figures are in the issue's notes.
         merge_views: learning after a push that verified the object moving keeps the earlier
             model's points that the push's motion carries onto a surface of their colour the
             frame sees off the new segmentation and joined to it in the image (no depth jump
