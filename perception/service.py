@@ -215,10 +215,6 @@ def push_analyse(req: PushTrackRequest) -> PushTrackReply:
 
     if req.before.shape != req.after.shape:
         raise InputError(f"before {req.before.shape} and after {req.after.shape} frames differ")
-    if req.target_mask is not None and req.target_mask.shape != req.before.shape:
-        raise InputError(
-            f"target mask {req.target_mask.shape} does not fit the frames {req.before.shape}"
-        )
     analysis = analyse_push(
         req.before, req.after, target_mask=req.target_mask, push_vector=req.push_vector_world
     )

@@ -1366,12 +1366,13 @@ def analyse_push(
     hyps = tracker.observe_before(before)
     pushed = None
     if target_mask is not None:
-        mask = np.asarray(target_mask).astype(bool).reshape(-1)
-        if mask.size != before.shape[0] * before.shape[1]:
+        mask = np.asarray(target_mask)
+        h, w = before.shape
+        if mask.shape not in ((h, w), (h * w,)):
             raise InputError(
-                f"target mask of {mask.size} pixels for a {before.shape} frame before the push"
+                f"target mask {mask.shape} does not fit the frame before the push {before.shape}"
             )
-        pushed = pushed_hypothesis(hyps, mask)
+        pushed = pushed_hypothesis(hyps, mask.astype(bool).reshape(-1))
     return tracker.observe_after(after, pushed, push_vector=push_vector)
 
 

@@ -230,6 +230,8 @@ def test_the_one_shot_analysis_follows_the_pushed_segment_when_told_it() -> None
     assert ratio > 0.8 and fp < 0.05, (ratio, fp)
     with pytest.raises(InputError, match="target mask"):
         analyse_push(before, after, target_mask=red[:10])
+    with pytest.raises(InputError, match="target mask"):  # the right size, turned
+        analyse_push(before, after, target_mask=red.T)
     with pytest.raises(InputError, match="push_vector"):
         analyse_push(before, after, target_mask=red, push_vector=np.array([0.1, np.nan, 0.0]))
 
