@@ -23,6 +23,7 @@ object's colours that the match lies on must fit the learned object's box.
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 
 import cv2
@@ -262,6 +263,7 @@ class DescriptorConfig:
     box_colour_mass: float = 0.9
     box_learned_view: bool = True
     box_hidden_to_table: bool = True
+    box_colour_edges: bool = True
     colour_candidates: int = 3
     colour_first: bool = False
     colour_bins: int = 16
@@ -279,6 +281,7 @@ class DescriptorConfig:
     merge_max_share: float = 0.5
     max_colour_violations: float = 0.25
     rest_tolerance_m: float = 0.003
+    prefer_clean: bool = True
 
 
 @dataclass
@@ -783,6 +786,16 @@ def _extent(
     jump[:, :-1] |= dz_r
     jump[1:, :] |= dz_d
     jump[:-1, :] |= dz_d
+    if config.box_colour_edges:
+        # and where the colour changes: a many-coloured object's faces are joined only
+        # through the object itself, not through a neighbour of one of its colours
+        cc = np.nan_to_num(cloud.chroma.reshape(h, w, 3)[r0:r1, c0:c1], nan=0.0)
+        dc_r = np.linalg.norm(np.diff(cc, axis=1), axis=2) > config.colour_tolerance
+        dc_d = np.linalg.norm(np.diff(cc, axis=0), axis=2) > config.colour_tolerance
+        jump[:, 1:] |= dc_r
+        jump[:, :-1] |= dc_r
+        jump[1:, :] |= dc_d
+        jump[:-1, :] |= dc_d
     mask = ok.reshape(h, w)[r0:r1, c0:c1] & ~jump
     _n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=4)
     reg = region[r0:r1, c0:c1] & mask
@@ -815,7 +828,7 @@ def accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -
     """Whether a candidate passes every test of :class:`DescriptorConfig` (for a model whose
     own surface left ``outside_learned`` outside its box when it was learned)."""
     allowance = 0.0
-    if c.violations <= config.clear_violations and abs(c.lift_m) <= config.rest_tolerance_m:
+    if clean(c, config):
         # a clean fit resting as the object rested (see box_learned_extent)
         allowance = max(0.0, min(config.box_learned_extent, outside_learned))
     close = c.score_m < config.accept_distance_m or (
@@ -831,6 +844,12 @@ def accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -
             or abs(c.lift_m) <= config.rest_tolerance_m
         )
     )
+
+
+def clean(c: Check, config: DescriptorConfig) -> bool:
+    """Whether a fit is clean: at most ``clear_violations`` of its visible points in front of
+    the seen surface, resting as the learned object did (|lift| within ``rest_tolerance_m``)."""
+    return c.violations <= config.clear_violations and abs(c.lift_m) <= config.rest_tolerance_m
 
 
 def retry_accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -> bool:
@@ -1059,6 +1078,28 @@ def _icp(
     return T
 
 
+def choose(attempts: Iterable[Recognition], config: DescriptorConfig) -> Recognition | None:
+    """The recognition among a window search's fits (taken in order, lazily): the first that
+    passed and is :func:`clean`; with ``prefer_clean`` off, or when none is, the first that
+    passed; when none passed, the closest fit with at least ``min_visible`` of the learned
+    points seen (None: no such fit)."""
+    first: Recognition | None = None
+    closest: Recognition | None = None
+    for r in attempts:
+        if r.found:
+            if r.check is None or not config.prefer_clean or clean(r.check, config):
+                return r
+            first = first or r  # a fit that passed loosely: a cleaner one may come later
+        elif (
+            first is None
+            and r.check is not None
+            and r.check.visible >= config.min_visible
+            and (closest is None or r.distance_m < closest.distance_m)
+        ):
+            closest = r
+    return first or closest
+
+
 def recognise(
     model: ObjectModel,
     cloud: OrganisedCloud,
@@ -1114,7 +1155,6 @@ def recognise(
         yaw_starts_rad=cfg.yaw_starts_rad,
         min_histogram_similarity=0.0,
     )
-    best_score = np.inf
 
     def fit(T0: np.ndarray, c: DescriptorConfig) -> tuple[np.ndarray, Check]:
         T = _icp(mp, mc, tree, T0, search, cloud, c)
@@ -1133,22 +1173,27 @@ def recognise(
         return T, check_match(mp, mc, T, cloud, tree, usable_flat, c, search, model.view)
 
     retry = replace(cfg, visible_icp=True)
-    for cand in scan.candidates:
-        pix = cand.pixels
-        if len(pix) < 10:
-            continue
-        region = [(cloud.points_world[pix], cloud.chroma[pix])]
-        for _name, T0 in initial_poses(mp, mc, region, up, search):
-            T, chk = fit(T0, cfg)
-            passed = accepted(chk, cfg, model.outside_learned)
-            if not passed and not cfg.visible_icp and cfg.visible_retry_violations >= 0.0:
-                Tv, chk_v = fit(T0, retry)
-                if retry_accepted(chk_v, cfg, model.outside_learned):
-                    T, chk, passed = Tv, chk_v, True
-            key = chk.score_m if chk.visible >= cfg.min_visible else np.inf
-            if passed or key < best_score:
-                best_score = key
-                best = Recognition(passed, cand.intersection, chk.score_m, T, cand.window, chk)
-            if passed:
-                return best
-    return best
+
+    def attempts() -> Iterator[Recognition]:
+        """Each window's fits from each start, lazily (a Recognition per fit, ``found``: it
+        passed)."""
+        for cand in scan.candidates:
+            pix = cand.pixels
+            if len(pix) < 10:
+                continue
+            region = [(cloud.points_world[pix], cloud.chroma[pix])]
+            for _name, T0 in initial_poses(mp, mc, region, up, search):
+                T, chk = fit(T0, cfg)
+                passed = accepted(chk, cfg, model.outside_learned)
+                loose = passed and cfg.prefer_clean and not clean(chk, cfg)
+                if (
+                    (loose or not passed)
+                    and not cfg.visible_icp
+                    and cfg.visible_retry_violations >= 0.0
+                ):
+                    Tv, chk_v = fit(T0, retry)
+                    if retry_accepted(chk_v, cfg, model.outside_learned):
+                        T, chk, passed = Tv, chk_v, True
+                yield Recognition(passed, cand.intersection, chk.score_m, T, cand.window, chk)
+
+    return choose(attempts(), cfg) or best

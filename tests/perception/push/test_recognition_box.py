@@ -37,8 +37,10 @@ def test_a_few_pixels_of_a_touching_neighbour_in_the_mask_do_not_join_it_to_the_
     cfg = DescriptorConfig()
     r = recognise(model, cloud, fit_support_plane(cloud), cfg)
     assert r.found and r.check is not None and r.check.outside <= cfg.max_outside
-    # with every learned colour the red box is part of the surface, larger than the box
-    old = recognise(model, cloud, fit_support_plane(cloud), replace(cfg, box_colour_mass=1.0))
+    # with every learned colour (and no cut where the colour changes) the red box is part of
+    # the surface, larger than the box
+    loose = replace(cfg, box_colour_mass=1.0, box_colour_edges=False)
+    old = recognise(model, cloud, fit_support_plane(cloud), loose)
     assert not old.found and old.check is not None and old.check.outside > cfg.max_outside
 
 
@@ -152,3 +154,21 @@ def test_an_object_whose_foot_was_hidden_when_learned_may_reach_down_to_the_tabl
         # ... where the grey box hid it when it was learned, above the table
         r = recognise(model, test, plane, cfg)
         assert r.found and r.check is not None and r.check.outside <= cfg.max_outside
+
+
+def test_a_neighbour_of_one_of_its_colours_touching_another_of_its_faces_is_not_joined() -> None:
+    # a two-coloured object (a red and a yellow box glued side by side) ...
+    red = SyntheticBox((0.0, 0.0), (0.06, 0.06, 0.06), 0.0, (200, 40, 40))
+    yellow = SyntheticBox((0.06, 0.0), (0.06, 0.06, 0.06), 0.0, (230, 210, 40))
+    frame = ps.scene([red, yellow])
+    model = learn(organise(frame), ps.lab(frame) > 0)
+    # ... found again with a yellow box touching its red side
+    other = SyntheticBox((-0.06, 0.0), (0.06, 0.06, 0.06), 0.0, (230, 210, 40))
+    test = organise(ps.scene([red, yellow, other]))
+    plane = fit_support_plane(test)
+    cfg = DescriptorConfig()
+    r = recognise(model, test, plane, cfg)
+    assert r.found and r.check is not None and r.check.outside <= cfg.max_outside
+    # joined through the red face, the yellow box looked like more of the object
+    old = recognise(model, test, plane, replace(cfg, box_colour_edges=False))
+    assert not old.found and old.check is not None and old.check.outside > cfg.max_outside

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import replace
 
 import numpy as np
@@ -11,8 +12,11 @@ from perception.push.colour_icp import ColourTree, IcpConfig, transform
 from perception.push.descriptor import (
     Check,
     DescriptorConfig,
+    Recognition,
     _icp,
     accepted,
+    choose,
+    clean,
     learn,
     recognise,
     retry_accepted,
@@ -79,3 +83,56 @@ def test_the_visible_retry_takes_only_a_fit_resting_as_the_object_did() -> None:
     assert accepted(floating, cfg) and not retry_accepted(floating, cfg)
     assert retry_accepted(floating, replace(cfg, visible_retry_rest_m=-1.0))
     assert not retry_accepted(replace(fit, score_m=0.009), cfg)  # fails the acceptance tests
+
+
+def _attempt(
+    found: bool, score_m: float, violations: float = 0.02, lift_m: float = 0.0, visible: float = 0.9
+) -> Recognition:
+    """A fit of a window search as :func:`recognise` makes them."""
+    check = Check(
+        visible=visible,
+        score_m=score_m,
+        inliers=1.0,
+        violations=violations,
+        extent=1.0,
+        outside=0.0,
+        lift_m=lift_m,
+    )
+    return Recognition(found, 0.8, score_m, np.eye(4), (0, 0, 10, 10), check)
+
+
+def test_a_loose_fit_that_passes_gives_way_to_a_clean_one_in_a_later_window() -> None:
+    cfg = DescriptorConfig()
+    loose = _attempt(True, 0.0045, violations=0.25)  # a quarter pokes out of the seen surface
+    lifted = _attempt(True, 0.0045, lift_m=0.02)  # standing 2 cm above where it stood
+    good = _attempt(True, 0.002)
+    assert loose.check is not None and lifted.check is not None
+    assert not clean(loose.check, cfg) and not clean(lifted.check, cfg)
+    assert choose([loose, _attempt(False, 0.003), good], cfg) is good
+    assert choose([lifted, good], cfg) is good
+    assert choose([loose, lifted], cfg) is loose  # no clean one: the first that passed
+    assert choose([loose, good], replace(cfg, prefer_clean=False)) is loose
+
+
+def test_the_search_stops_at_the_first_clean_fit() -> None:
+    cfg = DescriptorConfig()
+    seen: list[int] = []
+
+    def attempts() -> Iterator[Recognition]:
+        for i, r in enumerate(
+            [_attempt(False, 0.01), _attempt(True, 0.003), _attempt(True, 0.001)]
+        ):
+            seen.append(i)
+            yield r
+
+    r = choose(attempts(), cfg)
+    assert r is not None and r.distance_m == 0.003 and seen == [0, 1]
+
+
+def test_without_a_fit_that_passes_the_closest_well_seen_one_is_returned_not_found() -> None:
+    cfg = DescriptorConfig()
+    hidden = _attempt(False, 0.001, visible=0.1)  # mostly hidden, too little seen to tell
+    far, near = _attempt(False, 0.02), _attempt(False, 0.009)
+    r = choose([hidden, far, near], cfg)
+    assert r is near and not r.found
+    assert choose([hidden], cfg) is None
