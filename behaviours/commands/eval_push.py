@@ -64,6 +64,7 @@ from perception.push.descriptor import (
     ObjectModel,
     learn_after_push,
     recognise,
+    visibility,
 )
 from perception.push.tracker import PushTracker, pushed_hypothesis
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
@@ -376,19 +377,23 @@ def _recognised(
 ) -> bool:
     """Recognition in a frame; with labels (the object and its identical copies, which
     recognition cannot tell apart) it must land on one of them: more than half of the
-    learned points, moved by the found motion, on its pixels. ``detail`` (when given)
-    receives the ``recognition`` and the label most moved points landed on (``landed``:
-    -1 for none or no majority; None when not found or not scored)."""
+    learned points that the found motion puts on the surface the camera saw (within the
+    depth tolerance) on its pixels. The points it puts behind that surface are not scored:
+    where the object is partly hidden they land on whatever hides it. ``detail`` (when
+    given) receives the ``recognition`` and the label most scored points landed on
+    (``landed``: -1 for none or no majority; None when not found or not scored)."""
+    cfg = config or DescriptorConfig()
     cloud = organise(frame)
-    rec = recognise(model, cloud, fit_support_plane(cloud), config)
+    rec = recognise(model, cloud, fit_support_plane(cloud), cfg)
     if detail is not None:
         detail.update(recognition=rec, landed=None)
     if not rec.found:
         return False
     if labels is None or frame.labels is None:
         return True
-    idx, inside = cloud.project(transform(rec.T, model.points_world))
-    on = frame.labels.reshape(-1)[idx[inside]]
+    moved = transform(rec.T, model.points_world)
+    idx, seen, _ = visibility(moved, cloud, cfg.depth_tolerance_m)
+    on = frame.labels.reshape(-1)[idx[seen]]
     if not len(on):
         if detail is not None:
             detail["landed"] = -1

@@ -588,7 +588,7 @@ def _merge_views(
     the earlier mask then held a part of a neighbour that did not move with the object.
     """
     moved = transform(T, old.points_world)
-    idx, seen, violation = _visibility(moved, cloud, cfg.depth_tolerance_m)
+    idx, seen, violation = visibility(moved, cloud, cfg.depth_tolerance_m)
     in_mask = np.asarray(mask, dtype=bool).reshape(-1)[idx]
     same_colour = _same_colour(cloud, idx, old.chroma, cfg.colour_tolerance)
     if np.mean(violation | (seen & ~same_colour)) > cfg.merge_max_conflict:
@@ -661,7 +661,7 @@ def _same_colour(
     return np.asarray(np.linalg.norm(frame_chroma - chroma, axis=1) < tol)
 
 
-def _visibility(
+def visibility(
     moved: np.ndarray, cloud: OrganisedCloud, tol_m: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flat pixel index of each moved point, and whether it is *seen* (within ``tol_m`` of
@@ -704,7 +704,7 @@ def check_match(
     """
     h, w = cloud.image_shape
     moved = transform(T, points)
-    idx, seen, violation = _visibility(moved, cloud, config.depth_tolerance_m)
+    idx, seen, violation = visibility(moved, cloud, config.depth_tolerance_m)
     vis = seen | violation
     n = max(1, len(points))
     if vis.sum() < 10:
@@ -1066,7 +1066,7 @@ def _icp(
     step = replace(icp, max_iterations=1)
     prev = np.inf
     for _ in range(icp.max_iterations):
-        _, seen, violation = _visibility(transform(T, points), cloud, cfg.depth_tolerance_m)
+        _, seen, violation = visibility(transform(T, points), cloud, cfg.depth_tolerance_m)
         vis = seen | violation
         if vis.sum() < max(3, cfg.min_visible * len(points)):
             vis[:] = True
@@ -1115,7 +1115,8 @@ def recognise(
     (:func:`candidate_windows`). In each the learned points are registered by colour ICP
     from several turns (each result optionally registered again on its visible points,
     ``visible_refinements``), refined on its inliers and measured by
-    :func:`check_match`; the first that passes :func:`accepted` is the object.
+    :func:`check_match`; the first that passes :func:`accepted` is the object, or with
+    ``prefer_clean`` the first :func:`clean` one that passes (see :func:`choose`).
 
     Args:
         model: from :func:`learn`.
@@ -1160,7 +1161,7 @@ def recognise(
         T = _icp(mp, mc, tree, T0, search, cloud, c)
         for _ in range(c.visible_refinements):
             # again on the points the camera can see there: hidden ones pull the fit off
-            _, seen, violation = _visibility(transform(T, mp), cloud, c.depth_tolerance_m)
+            _, seen, violation = visibility(transform(T, mp), cloud, c.depth_tolerance_m)
             vis = seen | violation
             if vis.sum() < 10:
                 break

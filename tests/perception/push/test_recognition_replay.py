@@ -7,10 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from behaviours.commands import eval_push
 from behaviours.commands.eval_push import _recognised, _save_frame
 from bench.bench_push_offline import load_table_one
 from perception.push.cloud import organise
-from perception.push.descriptor import learn
+from perception.push.descriptor import Recognition, learn
+from perception.push.synthetic import SyntheticBox
 
 from . import push_scenes as ps
 
@@ -44,3 +46,25 @@ def test_recognition_counts_only_on_the_labels_given_and_reports_where_it_landed
     absent = ps.scene([ps.BLUE, ps.GREEN])
     assert not _recognised(model, absent, None, detail=detail)
     assert detail["landed"] is None
+
+
+def test_a_match_on_an_object_mostly_hidden_is_scored_on_the_points_in_sight(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    tall = SyntheticBox((0.0, 0.04), (0.06, 0.06, 0.12), 0.0, (200, 40, 40))
+    model = learn(organise(ps.scene([tall])), ps.lab(ps.scene([tall])) == 1)
+    # a grey box in front hides most of it
+    grey = SyntheticBox((0.0, -0.02), (0.10, 0.04, 0.12), 0.0, (128, 128, 128))
+    test = ps.scene([tall, grey])
+    cloud = organise(test)
+    # the match at the true pose: most learned points, moved there, project onto the grey box
+    idx, inside = cloud.project(model.points_world)
+    assert np.mean(ps.lab(test).reshape(-1)[idx[inside]] == 1) < 0.5
+    found = Recognition(True, 1.0, 0.002, np.eye(4), (0, 0, 1, 1))
+    monkeypatch.setattr(eval_push, "recognise", lambda *args, **kwargs: found)
+    detail: dict[str, object] = {}
+    assert _recognised(model, test, {1}, detail=detail) and detail["landed"] == 1
+    # a match off the object is still refused: there the points in sight lie on the grey box
+    off = Recognition(True, 1.0, 0.002, ps.gt_motion(tall, 0.0, -0.06, 0.0), (0, 0, 1, 1))
+    monkeypatch.setattr(eval_push, "recognise", lambda *args, **kwargs: off)
+    assert not _recognised(model, test, {1}, detail=detail)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from perception.push.cloud import organise
-from perception.push.descriptor import _visibility
+from perception.push.descriptor import visibility
 
 from . import push_scenes as ps
 
@@ -19,7 +19,7 @@ def test_points_on_in_front_of_and_behind_the_seen_surface() -> None:
     ray /= np.linalg.norm(ray, axis=1, keepdims=True)
     outside = np.array([[5.0, 5.0, -5.0]])  # behind the camera: outside the image
     moved = np.vstack([pts, pts - 0.03 * ray, pts + 0.03 * ray, outside])
-    idx, seen, violation = _visibility(moved, cloud, 0.01)
+    idx, seen, violation = visibility(moved, cloud, 0.01)
     n = len(pts)
     np.testing.assert_array_equal(idx[:n], on)
     assert seen[:n].all() and not violation[:n].any()
