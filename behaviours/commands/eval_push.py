@@ -19,7 +19,11 @@ after the third push, which earlier evaluations used instead, is scored too
 (``after_push_3``): a push may turn the object 30–60° or hide it behind another.
 
 The ground truth only chooses which object each trial is about and scores the results; the
-perception pipeline never sees it.
+perception pipeline never sees it. An object the camera sees fewer pixels of than the
+smallest hypothesis has (``HypothesisConfig.min_points``; typically one standing behind a
+taller object at the start) cannot be the target of a push: its trials are skipped and
+listed (``details.skipped``), like those of an object out of sight altogether; an object
+shown larger than that but without a hypothesis mostly on it counts with ratio 0.
 
 The twin runs in lockstep by default: simulated time passes only while the arm moves and in
 the settling waits, so a run gives the same figures on a quiet or a loaded machine.
@@ -66,7 +70,7 @@ from perception.push.descriptor import (
     recognise,
     visibility,
 )
-from perception.push.tracker import PushTracker, pushed_hypothesis
+from perception.push.tracker import PushTracker, TrackerConfig, pushed_hypothesis
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
 log = logging.getLogger(__name__)
@@ -578,8 +582,11 @@ def _trial(
 ) -> None:
     label = i_obj + 1
     frame = ep.reset(scene)
-    if frame.labels is None or not (frame.labels == label).any():
-        rows["skipped"].append(f"{scene.name}/{label}: not visible")
+    shown = 0 if frame.labels is None else int((frame.labels == label).sum())
+    if shown < TrackerConfig().hypotheses.min_points:
+        # not even the smallest hypothesis fits on what the camera sees of it (an object
+        # behind a taller one): it cannot be pushed on purpose
+        rows["skipped"].append(f"{scene.name}/{label}: not visible ({shown} pixels)")
         return
     tracker, chosen_or_none, table_z = start_on_object(frame, label)
     per_push: list[dict[str, Any]] = []

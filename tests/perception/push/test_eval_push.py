@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from types import SimpleNamespace
@@ -222,3 +223,18 @@ def test_objects_out_of_reach_are_no_pushed_objects_and_are_listed() -> None:
     assert out["details"]["out_of_reach"] == ["s/1 box"]
     every = out["details"]["per_push_all_objects"]
     assert [p["segmentation_ratio"] for p in every] == pytest.approx([1.4 / 3, 1.4 / 3])
+
+
+def test_an_object_showing_fewer_pixels_than_the_smallest_hypothesis_is_skipped() -> None:
+    from behaviours.commands.eval_push import _trial
+
+    frame = ps.scene()
+    labels = ps.lab(frame).copy()
+    keep = np.flatnonzero(labels.reshape(-1) == 1)[:39]  # a sliver behind a taller object
+    labels.reshape(-1)[np.setdiff1d(np.flatnonzero(labels.reshape(-1) == 1), keep)] = 0
+    shown = dataclasses.replace(frame, labels=labels)
+    ep = SimpleNamespace(reset=lambda scene: shown)
+    rows = empty_rows()
+    scene = SimpleNamespace(name="s")
+    _trial(ep, scene, 0, SimpleNamespace(pushes=3), rows)  # type: ignore[arg-type]
+    assert rows["skipped"] == ["s/1: not visible (39 pixels)"] and not rows["objects"]
