@@ -10,10 +10,11 @@ is learned from a mask of the object and the object is looked for in four new fr
 - occluded: a grey cube between the camera and the object (as the eval places it);
 - without: the scene without the object; anything found is a false positive.
 
-A recognition counts when more than half of the learned points, moved by the found motion,
-land on the object's ground-truth pixels (as the eval scores it). Besides the rates it prints
-how often one of the candidate windows recognition confirms by ICP lies on the object (most of
-the window's seed pixels on it or an identical copy): the rest are misses ICP cannot repair.
+A recognition counts when more than half of the learned points that the found motion puts on
+the surface the camera saw land on the object's ground-truth pixels (as the eval scores it).
+Besides the rates it prints how often one of the candidate windows recognition confirms by ICP
+lies on the object (most of the window's seed pixels on it or an identical copy): the rest
+are misses ICP cannot repair.
 Masks:
 
 - ``gt``: the ground-truth mask in the first frame (isolates recognition itself);
@@ -54,6 +55,7 @@ from bench_push_offline import configure_descriptor  # type: ignore[import-not-f
 
 from behaviours.commands.eval_push import (
     _Episode,
+    landed_on,
     pin_colours,
     same_look,
     start_on_object,
@@ -62,7 +64,6 @@ from behaviours.commands.eval_push import (
 from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.push.cloud import fit_support_plane, organise
-from perception.push.colour_icp import transform
 from perception.push.descriptor import (
     Candidate,
     DescriptorConfig,
@@ -135,15 +136,11 @@ def _test_scenes(scene: Any, i_obj: int, rng: np.random.Generator) -> dict[str, 
 
 
 def _landed_on(model: ObjectModel, rec: Recognition, frame: RgbdFrame) -> int:
-    """Ground-truth label under most of the moved learned points (0: table, -1: none)."""
-    cloud = organise(frame)
-    idx, inside = cloud.project(transform(rec.T, model.points_world))
+    """Ground-truth label under most of the moved learned points in sight (0: table, -1:
+    none), as the eval scores it (:func:`~behaviours.commands.eval_push.landed_on`)."""
     assert frame.labels is not None
-    on = frame.labels.reshape(-1)[idx[inside]]
-    if not len(on):
-        return -1
-    vals, counts = np.unique(on, return_counts=True)
-    return int(vals[np.argmax(counts)]) if counts.max() > 0.5 * len(on) else -1
+    tol = DescriptorConfig().depth_tolerance_m
+    return landed_on(model, rec.T, organise(frame), frame.labels, tol)
 
 
 def _on_object(cand: Candidate, frame: RgbdFrame, labels: set[int]) -> bool:

@@ -61,7 +61,7 @@ from manipulation.planner import (
     obstacle_map,
     plan_push,
 )
-from perception.push.cloud import fit_support_plane, organise
+from perception.push.cloud import OrganisedCloud, fit_support_plane, organise
 from perception.push.colour_icp import initial_poses, relocalise_open3d, transform
 from perception.push.descriptor import (
     DescriptorConfig,
@@ -395,18 +395,30 @@ def _recognised(
         return False
     if labels is None or frame.labels is None:
         return True
-    moved = transform(rec.T, model.points_world)
-    idx, seen, _ = visibility(moved, cloud, cfg.depth_tolerance_m)
-    on = frame.labels.reshape(-1)[idx[seen]]
-    if not len(on):
-        if detail is not None:
-            detail["landed"] = -1
-        return False
-    vals, counts = np.unique(on, return_counts=True)
-    major = counts.max() > 0.5 * len(on)
+    landed = landed_on(model, rec.T, cloud, frame.labels, cfg.depth_tolerance_m)
     if detail is not None:
-        detail["landed"] = int(vals[np.argmax(counts)]) if major else -1
-    return bool(major and int(vals[np.argmax(counts)]) in labels)
+        detail["landed"] = landed
+    return landed in labels
+
+
+def landed_on(
+    model: ObjectModel,
+    T: np.ndarray,
+    cloud: OrganisedCloud,
+    labels: np.ndarray,
+    depth_tolerance_m: float,
+) -> int:
+    """The ground-truth label (0: the table) under most of the learned points that the
+    motion ``T`` puts on the surface the camera saw, within ``depth_tolerance_m`` (-1: no
+    such point, or no label under more than half of them). Points it puts behind that surface
+    are left out: where the object is partly hidden they land on whatever hides it."""
+    moved = transform(T, model.points_world)
+    idx, seen, _ = visibility(moved, cloud, depth_tolerance_m)
+    on = labels.reshape(-1)[idx[seen]]
+    if not len(on):
+        return -1
+    vals, counts = np.unique(on, return_counts=True)
+    return int(vals[np.argmax(counts)]) if counts.max() > 0.5 * len(on) else -1
 
 
 def pin_colours(twin: Any, scene: Any) -> Any:
