@@ -237,6 +237,28 @@ class DescriptorConfig:
             (cubes fitted on their side into a same-coloured object) removes one more false
             positive but loses an occluded find (seeds 90-94 and 110-114 worse).
         rest_tolerance_m: see ``max_colour_violations``, metres.
+        prefer_clean: a fit that passes but is not :func:`clean` (more than
+            ``clear_violations`` of its visible points in front of the seen surface, or
+            resting more than ``rest_tolerance_m`` off where the learned object stood) is
+            fitted again on its visible points (``visible_retry_violations``), and when that
+            does not pass either the search goes on for a clean fit in the later windows;
+            the first loose fit is the answer only when none comes (:func:`choose`; off: the
+            first fit that passes). In the eval-push dumps a loose pass lay on a neighbour
+            (seed 290 obj 1: violations 0.23, 2.7 cm high, at a window ranked before the
+            object's own) or slid off a partly hidden object (seed 302 obj 1: violations
+            0.26, 2.5 cm off) where the object's clean fit came later. It cannot add a false
+            positive: where the object is absent a loose pass is found either way.
+        box_colour_edges: the surface of the box test is also cut where neighbouring pixels
+            differ in colour by more than ``colour_tolerance``, so a many-coloured object's
+            faces join its neighbours only through the colour they share at the seam (seed
+            334 obj 3: a Rubik's cube joined, through its red top, to a yellow box it
+            touched, 59 % of the surface outside its box at the true pose; 0 with the cut).
+            The cut pixels leave the surface too, which can raise the share outside for a
+            textured object beside a plain one (seed 280 obj 2 after push 3).
+        Both measured together against both off, on the eval-push dump sets (models learned
+        once from the tracker's replay, Table I recognised with each setting and scored as
+        the eval does; similar/different/occluded/after-push-3 finds and false positives):
+        see the issue's notes for the per-set figures.
     """
 
     n_clusters: int = 10
