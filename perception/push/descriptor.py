@@ -246,7 +246,8 @@ class DescriptorConfig:
             first fit that passes). In the eval-push dumps a loose pass lay on a neighbour
             (seed 290 obj 1: violations 0.23, 2.7 cm high, at a window ranked before the
             object's own) or slid off a partly hidden object (seed 302 obj 1: violations
-            0.26, 2.5 cm off) where the object's clean fit came later. It cannot add a false
+            0.26, 2.5 cm off) where the object's clean fit came later; one find was lost to
+            a clean fit elsewhere (seed 284 obj 1, different view). It cannot add a false
             positive: where the object is absent a loose pass is found either way.
         box_colour_edges: the surface of the box test is also cut where neighbouring pixels
             differ in colour by more than ``colour_tolerance``, so a many-coloured object's
@@ -255,10 +256,13 @@ class DescriptorConfig:
             touched, 59 % of the surface outside its box at the true pose; 0 with the cut).
             The cut pixels leave the surface too, which can raise the share outside for a
             textured object beside a plain one (seed 280 obj 2 after push 3).
-        Both measured together against both off, on the eval-push dump sets (models learned
-        once from the tracker's replay, Table I recognised with each setting and scored as
-        the eval does; similar/different/occluded/after-push-3 finds and false positives):
-        see the issue's notes for the per-set figures.
+        Both measured together against both off on the fourteen eval-push dump sets of seeds
+        240-374 (models learned once from the tracker's replay, Table I recognised with each
+        setting and scored as the eval does; similar/different/occluded/after-push-3 finds
+        of 542 and false positives of 535): 507/501/491/502/16 -> 511/504/498/504/16. Of
+        the frames that changed on nine of the sets, prefer_clean alone gained 7 and lost 1,
+        box_colour_edges alone gained 9 and lost 1. Per frame (200 frames of seeds 340-344,
+        paired): median 0.129 -> 0.136 s, 90th percentile 1.39 -> 1.87 s.
     """
 
     n_clusters: int = 10
