@@ -20,8 +20,8 @@ after the third push, which earlier evaluations used instead, is scored too
 
 The ground truth only chooses which object each trial is about and scores the results; the
 perception pipeline never sees it. An object the camera sees fewer pixels of than the
-smallest hypothesis has (``HypothesisConfig.min_points``; typically one standing behind a
-taller object at the start) cannot be the target of a push: its trials are skipped and
+smallest hypothesis has (``HypothesisConfig.min_points``; e.g. seed 354's objects behind
+a tall wood block at the start) cannot be the target of a push: its trials are skipped and
 listed (``details.skipped``), like those of an object out of sight altogether; an object
 shown larger than that but without a hypothesis mostly on it counts with ratio 0.
 
@@ -596,8 +596,8 @@ def _trial(
     frame = ep.reset(scene)
     shown = 0 if frame.labels is None else int((frame.labels == label).sum())
     if shown < TrackerConfig().hypotheses.min_points:
-        # not even the smallest hypothesis fits on what the camera sees of it (an object
-        # behind a taller one): it cannot be pushed on purpose
+        # not even the smallest hypothesis fits on what the camera sees of it: it cannot be
+        # pushed on purpose
         rows["skipped"].append(f"{scene.name}/{label}: not visible ({shown} pixels)")
         return
     tracker, chosen_or_none, table_z = start_on_object(frame, label)

@@ -781,7 +781,8 @@ def _extent(
     usable: np.ndarray,
     config: DescriptorConfig,
 ) -> tuple[float, np.ndarray]:
-    """Area of the depth-continuous surfaces of the object's colours touching ``region``.
+    """Area of the depth-continuous (with ``box_colour_edges``, also colour-continuous)
+    surfaces of the object's colours touching ``region``.
 
     Over the area of ``region`` itself (both counted on pixels of the object's colours),
     within a window three times the region's size; and the flat pixel indices of those
