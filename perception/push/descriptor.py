@@ -806,23 +806,16 @@ def _extent(
         )
         ok[flat[np.isfinite(d)]] = True
     zz = _camera_depth(cloud)[r0:r1, c0:c1]
-    jump = np.zeros(zz.shape, dtype=bool)
-    dz_r = np.abs(np.diff(zz, axis=1)) > config.depth_jump_m
-    dz_d = np.abs(np.diff(zz, axis=0)) > config.depth_jump_m
-    jump[:, 1:] |= dz_r
-    jump[:, :-1] |= dz_r
-    jump[1:, :] |= dz_d
-    jump[:-1, :] |= dz_d
+    jump = _edge_pixels(
+        np.abs(np.diff(zz, axis=1)), np.abs(np.diff(zz, axis=0)), config.depth_jump_m
+    )
     if config.box_colour_edges:
         # and where the colour changes: a many-coloured object's faces are joined only
         # through the object itself, not through a neighbour of one of its colours
         cc = np.nan_to_num(cloud.chroma.reshape(h, w, 3)[r0:r1, c0:c1], nan=0.0)
-        dc_r = np.linalg.norm(np.diff(cc, axis=1), axis=2) > config.colour_tolerance
-        dc_d = np.linalg.norm(np.diff(cc, axis=0), axis=2) > config.colour_tolerance
-        jump[:, 1:] |= dc_r
-        jump[:, :-1] |= dc_r
-        jump[1:, :] |= dc_d
-        jump[:-1, :] |= dc_d
+        dc_r = np.linalg.norm(np.diff(cc, axis=1), axis=2)
+        dc_d = np.linalg.norm(np.diff(cc, axis=0), axis=2)
+        jump |= _edge_pixels(dc_r, dc_d, config.colour_tolerance)
     mask = ok.reshape(h, w)[r0:r1, c0:c1] & ~jump
     _n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=4)
     reg = region[r0:r1, c0:c1] & mask
@@ -833,6 +826,19 @@ def _extent(
     comp = np.isin(lab, touched)
     rr, cc = np.nonzero(comp)
     return float(comp.sum() / reg.sum()), (rr + r0) * w + (cc + c0)
+
+
+def _edge_pixels(step_right: np.ndarray, step_down: np.ndarray, limit: float) -> np.ndarray:
+    """(H, W) bool: pixels on either side of a step above ``limit`` to their right
+    neighbour (``step_right``, (H, W-1)) or the one below (``step_down``, (H-1, W))."""
+    h, w = step_down.shape[0] + 1, step_right.shape[1] + 1
+    edge = np.zeros((h, w), dtype=bool)
+    right, down = step_right > limit, step_down > limit
+    edge[:, 1:] |= right
+    edge[:, :-1] |= right
+    edge[1:, :] |= down
+    edge[:-1, :] |= down
+    return edge
 
 
 def _camera_depth(cloud: OrganisedCloud) -> np.ndarray:
