@@ -78,9 +78,12 @@ log = logging.getLogger(__name__)
 #: Head camera opposite the arm: the scenes' default camera sits behind the Panda, whose
 #: links fill most of its view.
 OPPOSITE_CAMERA = ((1.15, 0.0, 1.2), (0.55, 0.0, 0.62))
-#: A model learned with its object tilted more than this (degrees) from how it stood is shown
-#: lying so in Table I's scenes.
+#: A model learned with its object tilted more than this (degrees) from how it stood, or
+#: from upright when it lay from the start, is shown lying so in Table I's scenes.
 LYING_DEG = 20.0
+#: An object that settled farther than this (metres) from its scene place when the scene was
+#: dropped (it fell over and rolled) is put back in Table I where it settled.
+SETTLE_MOVE_M = 0.02
 #: Pushes head for these points (x, y) in turn; a push that meets something tries the next.
 CENTRAL_POINTS = ((0.6, 0.0), (0.6, 0.15), (0.6, -0.15), (0.5, 0.0))
 #: Where the hand may go (x–y: the front part of the table), metres, world frame.
@@ -493,30 +496,67 @@ def learned_view_tilt_xyzw(
     return (x, y, z, w)
 
 
+def _tilt_deg(R: np.ndarray, up: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip(R[:3, 2] @ up, -1.0, 1.0))))
+
+
+def learned_view(
+    spec_xy: tuple[float, float],
+    spec_yaw_deg: float,
+    T_start: np.ndarray,
+    T_learned: np.ndarray,
+    camera_xy: np.ndarray,
+) -> tuple[tuple[float, float], float, tuple[float, float, float, float] | None]:
+    """Where and how Table I puts an object back so that the camera sees it as when its model
+    was learned: ``(place_xy, yaw_deg, tilt_xyzw)`` for :func:`table_one_scenes`.
+
+    The place is the scene's ``spec_xy``, unless the object settled more than
+    :data:`SETTLE_MOVE_M` from it when the scene was dropped (``T_start``, (4, 4) world): then
+    where it settled. An object that fell over when dropped can roll far (seed 412 obj 4, a
+    can, rolled 11 cm; put back upright at its scene place it stood behind a wood block, 0
+    pixels in view). A model learned with the object more than :data:`LYING_DEG` off how it
+    stood at the start, or off upright when it lay from the start and still does, is laid as
+    it was learned (:func:`learned_view_tilt_xyzw`); otherwise it stands as modelled, turned
+    by :func:`learned_view_yaw_deg` (a few degrees of lean against a neighbour would drop it
+    onto it)."""
+    xy = spec_xy
+    if float(np.hypot(T_start[0, 3] - spec_xy[0], T_start[1, 3] - spec_xy[1])) > SETTLE_MOVE_M:
+        xy = (float(T_start[0, 3]), float(T_start[1, 3]))
+    yaw = learned_view_yaw_deg(spec_yaw_deg, xy, T_start, T_learned, camera_xy)
+    z = np.array([0.0, 0.0, 1.0])
+    toppled = _tilt_deg(T_learned, T_start[:3, 2]) > LYING_DEG
+    lay = _tilt_deg(T_start, z) > LYING_DEG and _tilt_deg(T_learned, z) > LYING_DEG
+    if not (toppled or lay):
+        return xy, yaw, None
+    return xy, yaw, learned_view_tilt_xyzw(yaw, xy, T_learned, camera_xy)
+
+
 def table_one_scenes(
     scene: Any,
     i_obj: int,
     yaw_deg: float | None = None,
     tilt_xyzw: tuple[float, float, float, float] | None = None,
+    place_xy: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
-    """Table I's test scenes of object ``i_obj`` of a pinned scene, the object at its place
-    turned to ``yaw_deg`` (default: its scene yaw; see :func:`learned_view_yaw_deg`) and
-    lying as ``tilt_xyzw`` says (default: upright): ``similar_view`` (so), ``different_view``
-    (turned 90° more), ``occluded`` (so, with a cube between it and the camera) and
-    ``false_positive`` (without it and without identical copies; absent when nothing is
-    left)."""
+    """Table I's test scenes of object ``i_obj`` of a pinned scene, the object at
+    ``place_xy`` (default: its scene place) turned to ``yaw_deg`` (default: its scene yaw;
+    see :func:`learned_view`) and lying as ``tilt_xyzw`` says (default: upright):
+    ``similar_view`` (so), ``different_view`` (turned 90° more), ``occluded`` (so, with a
+    cube between it and the camera) and ``false_positive`` (without it and without identical
+    copies; absent when nothing is left)."""
     from sim.scene import ObjectSpec
 
     objs = list(scene.objects)
     yaw = objs[i_obj].yaw_deg if yaw_deg is None else yaw_deg
+    xy = objs[i_obj].position if place_xy is None else place_xy
 
     def with_yaw(y: float, *extra: Any) -> Any:
-        me = dataclasses.replace(objs[i_obj], yaw_deg=y, tilt_xyzw=tilt_xyzw)
+        me = dataclasses.replace(objs[i_obj], position=xy, yaw_deg=y, tilt_xyzw=tilt_xyzw)
         return dataclasses.replace(scene, objects=(*objs[:i_obj], me, *objs[i_obj + 1 :], *extra))
 
     out = {"similar_view": with_yaw(yaw), "different_view": with_yaw(yaw + 90.0)}
     cam = np.array(OPPOSITE_CAMERA[0][:2])
-    pos = np.array(objs[i_obj].position)
+    pos = np.array(xy)
     toward = (cam - pos) / np.linalg.norm(cam - pos)
     occ_xy = pos + 0.085 * toward
     occluder = ObjectSpec(
@@ -543,9 +583,11 @@ def _recognition_trials(
     dump: Path | None = None,
     yaw_deg: float | None = None,
     tilt_xyzw: tuple[float, float, float, float] | None = None,
+    place_xy: tuple[float, float] | None = None,
 ) -> dict[str, bool]:
     """Table I for one learned object: the test scenes of :func:`table_one_scenes` (the
-    object turned to ``yaw_deg`` and lying as ``tilt_xyzw``, as it was seen when learned) and
+    object at ``place_xy``, turned to ``yaw_deg`` and lying as ``tilt_xyzw``, as it was seen
+    when learned; see :func:`learned_view`) and
     the frame after the third push (``after_push_3``). A match on an identical copy counts
     (the false-positive scene leaves the copies out). With ``dump`` (a path stem) each test
     frame is saved as ``<stem>_<condition>.npz`` with the labels that count (``copies``), so
@@ -558,7 +600,7 @@ def _recognition_trials(
     def frames() -> Iterator[tuple[str, RgbdFrame]]:
         if after3 is not None:
             yield "after_push_3", after3
-        for cond, test in table_one_scenes(pinned, i_obj, yaw_deg, tilt_xyzw).items():
+        for cond, test in table_one_scenes(pinned, i_obj, yaw_deg, tilt_xyzw, place_xy).items():
             yield cond, ep.reset(test)
 
     for cond, frame in frames():
@@ -730,16 +772,8 @@ def _trial(
     if model is not None:
         spec = scene.objects[i_obj]
         cam_xy = before.T_world_cam[:2, 3]
-        yaw = learned_view_yaw_deg(spec.yaw_deg, spec.position, T_start, T_learned, cam_xy)
-        up = float(np.clip(T_learned[:3, 2] @ T_start[:3, 2], -1.0, 1.0))
-        tilt_deg = float(np.degrees(np.arccos(up)))
-        # a model learned after a push toppled it is shown lying so; upright ones stand as
-        # modelled (a few degrees of lean against a neighbour would drop it onto it)
-        tilt = (
-            learned_view_tilt_xyzw(yaw, spec.position, T_learned, cam_xy)
-            if tilt_deg > LYING_DEG
-            else None
-        )
+        place, yaw, tilt = learned_view(spec.position, spec.yaw_deg, T_start, T_learned, cam_xy)
+        tilt_deg = _tilt_deg(T_learned, T_start[:3, 2])
         rec = _recognition_trials(
             ep,
             scene,
@@ -749,6 +783,7 @@ def _trial(
             None if args.dump is None else args.dump / stem,
             yaw,
             tilt,
+            place,
         )
         for key, val in rec.items():
             rows["recognition"][key].append(val)

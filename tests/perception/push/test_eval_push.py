@@ -15,6 +15,7 @@ import pytest
 from behaviours.commands.eval_push import (
     empty_rows,
     halve,
+    learned_view,
     learned_view_tilt_xyzw,
     learned_view_yaw_deg,
     plot_fig6,
@@ -129,6 +130,31 @@ def test_a_model_learned_lying_down_is_laid_so_at_its_place() -> None:
     assert (want.inv() * placed).magnitude() < 1e-9
 
 
+def test_an_object_that_fell_over_and_rolled_when_dropped_is_put_back_where_it_lay() -> None:
+    from scipy.spatial.transform import Rotation
+
+    cam = np.array([1.0, 0.0])
+    # settled 3 mm from its scene place, upright, and pushed without toppling: as before
+    start = _pose(0.503, 0.0, 20.0)
+    xy, yaw, tilt = learned_view((0.5, 0.0), 20.0, start, _pose(0.4, 0.0, 50.0), cam)
+    assert xy == (0.5, 0.0) and tilt is None
+    assert yaw == pytest.approx(50.0)  # the pushes' turn; the same bearing
+    # fell over when dropped and rolled 11 cm; pushed on, still lying: laid so where it lay
+    start = _pose(0.5, 0.11, 20.0, tilt_deg=90.0)
+    learned = _pose(0.45, 0.11, 35.0, tilt_deg=90.0)
+    xy, yaw, tilt = learned_view((0.5, 0.0), 20.0, start, learned, cam)
+    assert xy == pytest.approx((0.5, 0.11))
+    assert tilt is not None
+    placed = Rotation.from_euler("z", yaw, degrees=True) * Rotation.from_quat(tilt)
+    # as learned, turned by the change of bearing from where it was learned to its place
+    shift = np.arctan2(0.11, -0.5) - np.arctan2(0.11, -0.55)
+    want = Rotation.from_euler("z", shift) * Rotation.from_matrix(learned[:3, :3])
+    assert (want.inv() * placed).magnitude() < 1e-9
+    # upright from the start, leaning 15° on a neighbour when learned: stands as modelled
+    leaning = _pose(0.45, 0.0, 20.0, tilt_deg=15.0)
+    assert learned_view((0.5, 0.0), 20.0, _pose(0.5, 0.0, 20.0), leaning, cam)[2] is None
+
+
 def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:
     from sim.scene import random_scene
 
@@ -150,6 +176,12 @@ def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> N
     lying = table_one_scenes(scene, 1, 33.0, tilt)
     assert all(lying[c].objects[1].tilt_xyzw == tilt for c in ("similar_view", "occluded"))
     assert all(o.tilt_xyzw is None for o in lying["false_positive"].objects)
+    moved = table_one_scenes(scene, 1, 33.0, None, (0.61, -0.07))
+    for cond in ("similar_view", "different_view", "occluded"):
+        assert moved[cond].objects[1].position == (0.61, -0.07)
+    # the occluder stands between the camera and where the object is put back
+    occ = np.array(moved["occluded"].objects[-1].position)
+    assert np.linalg.norm(occ - (0.61, -0.07)) == pytest.approx(0.085)
 
 
 def _one_push(out: Path) -> list[str]:
