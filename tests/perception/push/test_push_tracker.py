@@ -252,3 +252,12 @@ def test_the_pushed_hypothesis_of_a_segment_lies_mostly_on_it() -> None:
     assert pushed_hypothesis([small, large, spread], target) == 2
     assert pushed_hypothesis([spread], target) is None
     assert pushed_hypothesis([], target) is None
+    # one barely half on it (a feature group across two touching objects) gives way to a
+    # smaller one wholly on it, and stands for it only when there is no such one
+    target[:8] = True
+    straddle = hyp(4, [0, 1, 2, 3, 4, 10, 11, 12, 13])
+    pure = hyp(5, [6, 7])
+    target = np.concatenate([target, np.zeros(4, bool)])
+    assert pushed_hypothesis([straddle, pure], target) == 5
+    assert pushed_hypothesis([straddle], target) == 4
+    assert pushed_hypothesis([straddle, pure], target, mostly=0.5) == 4
