@@ -13,10 +13,11 @@ relocalisation success of the tracked hypothesis (judged as the evaluation does;
 still in view when the poses were saved) and the analysis time.
 
 With ``--recognition`` it replays Table I instead: a descriptor learned as the evaluation
-learns it (after push 2) is looked for in the frames ``eval-push --dump`` saved for Table I
-(``<stem>_<condition>.npz``, the conditions of ``CONDITIONS``) and scored by the
-evaluation's own rule; ``-v`` says per trial why a recognition failed, ``--json`` compares
-with the evaluation's outcomes, ``--dset`` overrides descriptor parameters.
+learns it (after the second push the hand made) is looked for in the frames ``eval-push
+--dump`` saved for Table I (``<stem>_<condition>.npz``, the conditions of ``CONDITIONS``)
+and scored by the evaluation's own rule; ``-v`` says per trial why a recognition failed,
+``--json`` compares with the evaluation's outcomes, ``--dset`` overrides descriptor
+parameters.
 
 Run: ``.venv/bin/python bench/bench_push_offline.py DIR [--json FILE] [--set KEY=VALUE] [-v]
 [--recognition [--dset KEY=VALUE]]``.
@@ -39,6 +40,7 @@ import numpy as np
 from behaviours.commands.eval_push import (
     _recognised,
     _tracked_outcome,
+    learning_pushes,
     ratio_fp,
     relocalisation_ok,
 )
@@ -215,7 +217,8 @@ def learn_as_eval(
 ) -> tuple[ObjectModel | None, str]:
     """The Table I model learned from the pushes' analyses as the eval learns it, and a note
     of each push's segmentation (ratio, false-positive rate) and of the push learned from
-    (the last one whose segmentation made or changed the model)."""
+    (the last one whose segmentation made or changed the model); ``push-k`` is the k-th of
+    ``pushes`` (the pushes made)."""
     model = None
     notes = []
     source = 0
@@ -245,8 +248,10 @@ def replay_recognition(
 ) -> tuple[dict[str, list[bool]], int, list[tuple[str, str, bool, bool]]]:
     """Table I of every object trial in ``dump``, as ``interseg eval push`` scores it.
 
-    The tracker is replayed up to push 2 and a model learned from its segmentation (after
-    push 1 when push 2 did not verify the object moving, as the eval does) is looked for in
+    The tracker is replayed up to the second push the hand made (push 2 unless one was
+    refused or stopped on contact) and a model learned from the segmentations of the pushes
+    made (from the first when the second did not verify the object moving, as the eval does)
+    is looked for in
     the dumped Table I frames (scored by the eval's own ``_recognised``); a trial without a
     model counts as a miss where the object is in view. Returns the outcomes per condition,
     the number of trials skipped (a model but no Table I frames: the eval had none) and, with
@@ -264,13 +269,21 @@ def replay_recognition(
     for p0, stem, index, label in trials(dump):
         tracker, pushed_id, _, _ = start(p0, label, config)
         pushes: list[tuple[RgbdFrame, PushAnalysis]] = []
-        for k in (1, 2):
+        # the eval learns from the first two pushes the hand made (from the JSON's statuses;
+        # without it every push counts as made)
+        statuses = (
+            [str(r["status"]) for r in objects[index]["per_push"]] if index < len(objects) else []
+        )
+        made = [k + 1 for k in learning_pushes(statuses + ["pushed"] * (3 - len(statuses)))]
+        for k in range(1, made[-1] + 1 if made else 1):
             pk = dump / f"{stem}_push{k}.npz"
             if not pk.exists():
                 break
             after, _, _, push = load(pk)
             pid = None if tracker.tracked else pushed_id
-            pushes.append((after, tracker.observe_after(after, pid, push_vector=push)))
+            a = tracker.observe_after(after, pid, push_vector=push)
+            if k in made:
+                pushes.append((after, a))
         if not pushes:
             continue
         model, mask_note = learn_as_eval(pushes, label, dconfig)
@@ -409,7 +422,7 @@ def main() -> None:
     ap.add_argument(
         "--recognition",
         action="store_true",
-        help="Table I instead: learn after push 2, recognise in the dumped Table I frames",
+        help="Table I instead: learn as the eval does, recognise in the dumped Table I frames",
     )
     ap.add_argument(
         "--dset",

@@ -618,8 +618,9 @@ def _recognition_trials(
 
 
 def start_on_object(frame: RgbdFrame, label: int) -> tuple[PushTracker, Hypothesis | None, float]:
-    """A tracker on ``frame``, the hypothesis most on object ``label`` (at least half of it
-    on the object; None when there is none) and the table height."""
+    """A tracker on ``frame``, the hypothesis that stands for object ``label``
+    (:func:`~perception.push.tracker.pushed_hypothesis`: most on it of those mostly on it,
+    else of those at least half on it; None when there is none) and the table height."""
     assert frame.labels is not None
     tracker = PushTracker()
     hyps = tracker.observe_before(frame)
@@ -666,6 +667,7 @@ def _trial(
         _save_frame(args.dump / f"{stem}_push0.npz", frame, chosen.id, ep.twin.object_pose(label))
     # the object's settled pose and its pose when its model was learned
     T_start = T_learned = ep.twin.object_pose(label)
+    learned_at = -1  # the push (0-based) whose frame the model was last learned from
     for k in range(args.pushes):
         pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
         T_obj_before = ep.twin.object_pose(label)
@@ -742,13 +744,14 @@ def _trial(
                 T_obj_after,
                 push_vector=ep.push_vector,
             )
-        if k <= 1 and not args.no_recognition:
-            # learned after push 2, or after push 1 when push 2 did not verify the object moving
+        if k in learning_pushes([r["status"] for r in per_push]) and not args.no_recognition:
             learned = learn_after_push(model, organise(after), a)
             if learned is not model:
                 T_learned = T_obj_after
+                learned_at = k
             model = learned
-        if k == 2:
+        if k == 2 and learned_at != k:
+            # (a model learned from this very frame is not tested on it)
             after3 = after
         before = after
         log.info(
@@ -837,6 +840,14 @@ def _dump(path: Path, frame: RgbdFrame, a: PushAnalysis, label: int) -> None:
         cv2.drawContours(out, contours, -1, (255, 255, 255), 1)
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), out)
+
+
+def learning_pushes(statuses: list[str]) -> list[int]:
+    """Which pushes (0-based) of those with ``statuses`` Table I's model is learned from: the
+    first two the hand made (status ``pushed…``; one refused or stopped on contact is no
+    push). The model is learned after the second, or after the first when the second did
+    not verify the object moving (:func:`~perception.push.descriptor.learn_after_push`)."""
+    return [k for k, st in enumerate(statuses) if str(st).startswith("pushed")][:2]
 
 
 def out_of_reach(per_push: list[dict[str, Any]]) -> bool:

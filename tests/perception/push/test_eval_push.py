@@ -18,6 +18,7 @@ from behaviours.commands.eval_push import (
     learned_view,
     learned_view_tilt_xyzw,
     learned_view_yaw_deg,
+    learning_pushes,
     plot_fig6,
     ratio_fp,
     relocalisation_ok,
@@ -153,6 +154,15 @@ def test_an_object_that_fell_over_and_rolled_when_dropped_is_put_back_where_it_l
     # upright from the start, leaning 15° on a neighbour when learned: stands as modelled
     leaning = _pose(0.45, 0.0, 20.0, tilt_deg=15.0)
     assert learned_view((0.5, 0.0), 20.0, _pose(0.5, 0.0, 20.0), leaning, cam)[2] is None
+
+
+def test_the_model_is_learned_from_the_first_two_pushes_the_hand_made() -> None:
+    assert learning_pushes(["pushed", "pushed", "pushed"]) == [0, 1]
+    # two pushes stopped on contact while lowering: the third is the first push made
+    contact = "contact: contact during lower at 16.1 N"
+    assert learning_pushes([contact, contact, "pushed (try 2)"]) == [2]
+    assert learning_pushes([contact, "pushed", "refused: beyond reach; pushed"]) == [1]
+    assert learning_pushes(["refused: out of reach", contact]) == []
 
 
 def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:
