@@ -40,6 +40,7 @@ import numpy as np
 from behaviours.commands.eval_push import (
     _recognised,
     _tracked_outcome,
+    hidden_pixels,
     learning_pushes,
     ratio_fp,
     relocalisation_ok,
@@ -303,6 +304,11 @@ def replay_recognition(
                 print(f"{stem} skipped: a model but no Table I frames; {mask_note}")
             continue
         for cond, (frame, labels) in tests.items():
+            shown = None if labels is None else hidden_pixels(frame.labels, label)
+            if shown is not None:  # no test, as in the eval
+                if verbose:
+                    print(f"{stem} {cond:15s} left out: not visible ({shown} pixels)")
+                continue
             detail: dict[str, Any] = {}
             ok = _recognised(model, frame, labels, dconfig, detail)
             res[cond].append(ok)

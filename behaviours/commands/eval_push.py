@@ -23,7 +23,9 @@ perception pipeline never sees it. An object the camera sees fewer pixels of tha
 smallest hypothesis has (``HypothesisConfig.min_points``; e.g. seed 354's objects behind
 a tall wood block at the start) cannot be the target of a push: its trials are skipped and
 listed (``details.skipped``), like those of an object out of sight altogether; an object
-shown larger than that but without a hypothesis mostly on it counts with ratio 0.
+shown larger than that but without a hypothesis mostly on it counts with ratio 0. A Table I
+frame in which the object shows as little is no test of recognition either (seeds 450 and
+451: the occluder in front of a small cube hid it whole) and is listed there too.
 
 The twin runs in lockstep by default: simulated time passes only while the arm moves and in
 the settling waits, so a run gives the same figures on a quiet or a loaded machine.
@@ -584,18 +586,21 @@ def _recognition_trials(
     yaw_deg: float | None = None,
     tilt_xyzw: tuple[float, float, float, float] | None = None,
     place_xy: tuple[float, float] | None = None,
-) -> dict[str, bool]:
+) -> tuple[dict[str, bool], dict[str, int]]:
     """Table I for one learned object: the test scenes of :func:`table_one_scenes` (the
     object at ``place_xy``, turned to ``yaw_deg`` and lying as ``tilt_xyzw``, as it was seen
     when learned; see :func:`learned_view`) and
     the frame after the third push (``after_push_3``). A match on an identical copy counts
-    (the false-positive scene leaves the copies out). With ``dump`` (a path stem) each test
+    (the false-positive scene leaves the copies out). A condition in whose frame the object
+    shows fewer pixels than the smallest hypothesis (:func:`hidden_pixels`) is no test and
+    is returned apart, with that pixel count. With ``dump`` (a path stem) each test
     frame is saved as ``<stem>_<condition>.npz`` with the labels that count (``copies``), so
     that ``bench/bench_push_offline.py --recognition`` can replay Table I."""
     pinned = pin_colours(ep.twin, scene)
     me = pinned.objects[i_obj]
     copies = {j + 1 for j, o in enumerate(pinned.objects) if same_look(o, me)}
     out: dict[str, bool] = {}
+    hidden: dict[str, int] = {}
 
     def frames() -> Iterator[tuple[str, RgbdFrame]]:
         if after3 is not None:
@@ -613,8 +618,21 @@ def _recognition_trials(
                 ep.twin.object_pose(i_obj + 1) if counted is not None else np.eye(4),
                 copies=sorted(counted or ()),
             )
+        shown = None if counted is None else hidden_pixels(frame.labels, i_obj + 1)
+        if shown is not None:
+            hidden[cond] = shown
+            continue
         out[cond] = _recognised(model, frame, counted)
-    return out
+    return out, hidden
+
+
+def hidden_pixels(labels: np.ndarray | None, label: int) -> int | None:
+    """How many pixels object ``label`` shows in a frame with ``labels`` when they are fewer
+    than the smallest hypothesis' (``TrackerConfig().hypotheses.min_points``): so hidden that
+    it can be neither pushed on purpose nor found (an occluder 5.5 cm wide in front of a
+    small cube hides it whole). None when it shows more."""
+    n = 0 if labels is None else int((labels == label).sum())
+    return n if n < TrackerConfig().hypotheses.min_points else None
 
 
 def start_on_object(frame: RgbdFrame, label: int) -> tuple[PushTracker, Hypothesis | None, float]:
@@ -637,8 +655,8 @@ def _trial(
 ) -> None:
     label = i_obj + 1
     frame = ep.reset(scene)
-    shown = 0 if frame.labels is None else int((frame.labels == label).sum())
-    if shown < TrackerConfig().hypotheses.min_points:
+    shown = hidden_pixels(frame.labels, label)
+    if shown is not None:
         # not even the smallest hypothesis fits on what the camera sees of it: it cannot be
         # pushed on purpose
         rows["skipped"].append(f"{scene.name}/{label}: not visible ({shown} pixels)")
@@ -777,7 +795,7 @@ def _trial(
         cam_xy = before.T_world_cam[:2, 3]
         place, yaw, tilt = learned_view(spec.position, spec.yaw_deg, T_start, T_learned, cam_xy)
         tilt_deg = _tilt_deg(T_learned, T_start[:3, 2])
-        rec = _recognition_trials(
+        rec, hidden = _recognition_trials(
             ep,
             scene,
             i_obj,
@@ -791,6 +809,8 @@ def _trial(
         for key, val in rec.items():
             rows["recognition"][key].append(val)
         rows["objects"][-1]["recognition"] = rec
+        for key, n in hidden.items():
+            rows["skipped"].append(f"{scene.name}/{label} {key}: not visible ({n} pixels)")
         rows["objects"][-1]["learned_tilt_deg"] = tilt_deg
     elif not args.no_recognition and not out_of_reach(per_push):
         for key in ("similar_view", "different_view", "occluded", "after_push_3"):

@@ -15,6 +15,7 @@ import pytest
 from behaviours.commands.eval_push import (
     empty_rows,
     halve,
+    hidden_pixels,
     learned_view,
     learned_view_tilt_xyzw,
     learned_view_yaw_deg,
@@ -163,6 +164,19 @@ def test_the_model_is_learned_from_the_first_two_pushes_the_hand_made() -> None:
     assert learning_pushes([contact, contact, "pushed (try 2)"]) == [2]
     assert learning_pushes([contact, "pushed", "refused: beyond reach; pushed"]) == [1]
     assert learning_pushes(["refused: out of reach", contact]) == []
+
+
+def test_a_view_that_hides_the_object_is_no_test() -> None:
+    from perception.push.tracker import TrackerConfig
+
+    least = TrackerConfig().hypotheses.min_points
+    labels = np.zeros((20, 2 * least), np.int32)
+    labels[:2, : least - 1] = 3  # 2 * (least - 1) pixels of object 3, 0 of object 2
+    assert hidden_pixels(labels, 2) == 0
+    assert hidden_pixels(labels, 3) is None
+    labels[1] = 0
+    assert hidden_pixels(labels, 3) == least - 1
+    assert hidden_pixels(None, 3) == 0
 
 
 def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:
