@@ -285,8 +285,9 @@ def replay_recognition(
             a = tracker.observe_after(after, pid, push_vector=push)
             if k in made:
                 pushes.append((after, a))
-        if not pushes:
+        if not pushes and made:  # no push frames dumped
             continue
+        # (no push made: no model, a miss as in the eval)
         model, mask_note = learn_as_eval(pushes, label, dconfig)
         tests = load_table_one(dump, stem)
         ev = objects[index].get("recognition") if index < len(objects) else None
