@@ -192,7 +192,9 @@ def test_stop_ends_a_move(twin: Twin) -> None:
     import threading
 
     outcomes = []
-    slow = CartesianMove(np.array([[0.45, 0.3, TOP + 0.3]]), speed_mps=0.01)  # ~40 s simulated
+    # ~200 s simulated: still moving when the stop comes, however late a loaded machine
+    # schedules this thread
+    slow = CartesianMove(np.array([[0.45, 0.3, TOP + 0.3]]), speed_mps=0.002)
     mover = threading.Thread(target=lambda: outcomes.append(twin.arm.move(slow)))
     mover.start()
     while not twin.arm.state().moving and mover.is_alive():
