@@ -275,7 +275,7 @@ def replay_recognition(
         statuses = (
             [str(r["status"]) for r in objects[index]["per_push"]] if index < len(objects) else []
         )
-        made = [k + 1 for k in learning_pushes(statuses + ["pushed"] * (3 - len(statuses)))]
+        made = [k + 1 for k in learning_pushes(statuses or ["pushed", "pushed"])]
         for k in range(1, made[-1] + 1 if made else 1):
             pk = dump / f"{stem}_push{k}.npz"
             if not pk.exists():
