@@ -256,6 +256,13 @@ class DescriptorConfig:
             touched, 59 % of the surface outside its box at the true pose; 0 with the cut).
             The cut pixels leave the surface too, which can raise the share outside for a
             textured object beside a plain one (seed 280 obj 2 after push 3).
+        box_crease_deg: the surface of the box test is also cut at concave creases, where
+            the surface normals of neighbouring pixels differ by more than this angle and
+            each lies in front of the other's tangent plane (0: off): a same-coloured
+            neighbour the object touches joins its faces across an inner corner with no
+            depth jump (the back edge of a cube's top against the front face of a box
+            behind it), while a larger object the model was fitted into continues the
+            match's faces, or turns away from the camera at its own (convex) edges.
         Both measured together against both off on the fourteen eval-push dump sets of seeds
         240-374 (models learned once from the tracker's replay, Table I recognised with each
         setting and scored as the eval does; similar/different/occluded/after-push-3 finds
@@ -290,6 +297,7 @@ class DescriptorConfig:
     box_learned_view: bool = True
     box_hidden_to_table: bool = True
     box_colour_edges: bool = True
+    box_crease_deg: float = 35.0
     colour_candidates: int = 3
     colour_first: bool = False
     colour_bins: int = 16
@@ -816,6 +824,12 @@ def _extent(
         dc_r = np.linalg.norm(np.diff(cc, axis=1), axis=2)
         dc_d = np.linalg.norm(np.diff(cc, axis=0), axis=2)
         jump |= _edge_pixels(dc_r, dc_d, config.colour_tolerance)
+    if config.box_crease_deg > 0.0:
+        jump |= concave_creases(
+            cloud.points_world.reshape(h, w, 3)[r0:r1, c0:c1],
+            cloud.T_world_cam[:3, 3],
+            config.box_crease_deg,
+        )
     mask = ok.reshape(h, w)[r0:r1, c0:c1] & ~jump
     _n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=4)
     reg = region[r0:r1, c0:c1] & mask
@@ -826,6 +840,36 @@ def _extent(
     comp = np.isin(lab, touched)
     rr, cc = np.nonzero(comp)
     return float(comp.sum() / reg.sum()), (rr + r0) * w + (cc + c0)
+
+
+def concave_creases(points: np.ndarray, camera: np.ndarray, max_deg: float) -> np.ndarray:
+    """(H, W) bool: pixels of an organised (H, W, 3) cloud on either side of a concave
+    crease, where the surface normals (of each pixel's forward differences, turned towards
+    ``camera``, (3,)) of neighbouring pixels differ by more than ``max_deg`` and each pixel
+    lies in front of the other's tangent plane: an inner corner, where one surface meets
+    another that rises behind it. An object's own edges seen from outside are convex and
+    not cut. Pixels without a normal (an invalid neighbour) are not cut."""
+    h, w = points.shape[:2]
+    normals = np.full((h, w, 3), np.nan)
+    if h >= 2 and w >= 2:
+        p = points
+        n = np.cross(p[:-1, 1:] - p[:-1, :-1], p[1:, :-1] - p[:-1, :-1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            n = n / np.linalg.norm(n, axis=2, keepdims=True)
+            towards = np.sum(n * (np.asarray(camera, dtype=np.float64) - p[:-1, :-1]), axis=2)
+        normals[:-1, :-1] = np.where(towards[..., None] < 0.0, -n, n)
+    cos_max = np.cos(np.radians(max_deg))
+
+    def step(na: np.ndarray, nb: np.ndarray, pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            bent = np.sum(na * nb, axis=2) < cos_max
+            concave = np.sum((nb - na) * (pb - pa), axis=2) < 0.0
+        cut: np.ndarray = (bent & concave).astype(np.float64)  # nan compares false: not cut
+        return cut
+
+    right = step(normals[:, :-1], normals[:, 1:], points[:, :-1], points[:, 1:])
+    down = step(normals[:-1, :], normals[1:, :], points[:-1, :], points[1:, :])
+    return _edge_pixels(right, down, 0.5)
 
 
 def _edge_pixels(step_right: np.ndarray, step_down: np.ndarray, limit: float) -> np.ndarray:

@@ -12,6 +12,7 @@ from perception.push.descriptor import (
     DescriptorConfig,
     LearnedView,
     accepted,
+    concave_creases,
     learn,
     recognise,
 )
@@ -172,3 +173,42 @@ def test_a_neighbour_of_one_of_its_colours_touching_another_of_its_faces_is_not_
     # joined through the red face, the yellow box looked like more of the object
     old = recognise(model, test, plane, replace(cfg, box_colour_edges=False))
     assert not old.found and old.check is not None and old.check.outside > cfg.max_outside
+
+
+def test_a_same_coloured_box_the_object_touches_is_cut_off_at_the_crease() -> None:
+    cube = SyntheticBox((0.0, 0.0), (0.06, 0.06, 0.06), 0.0, (40, 60, 200))
+    tall = SyntheticBox((0.0, 0.06), (0.08, 0.06, 0.16), 0.0, (40, 60, 200))  # behind it
+    alone = ps.scene([cube])
+    model = learn(organise(alone), ps.lab(alone) == 1)
+    test = organise(ps.scene([cube, tall]))
+    plane = fit_support_plane(test)
+    cfg = DescriptorConfig()
+    r = recognise(model, test, plane, cfg)
+    assert r.found and r.check is not None and r.check.outside <= cfg.max_outside
+    # without the cut the tall box's front face joins the cube's top across the edge where
+    # they touch, and most of that surface lies outside the cube's box
+    uncut = recognise(model, test, plane, replace(cfg, box_crease_deg=0.0))
+    assert not uncut.found and uncut.check is not None
+    assert uncut.check.outside > cfg.max_outside
+
+
+def test_creases_lie_where_a_surface_meets_one_rising_behind_it() -> None:
+    u, v = np.meshgrid(np.linspace(0.0, 0.1, 21), np.linspace(0.0, 0.1, 11))
+    # a floor and a ramp rising from it at 45° (columns 10 on)
+    fold = np.stack([u, v, np.where(u < 0.05, 0.0, u - 0.05)], axis=2)
+    above, below = np.array([0.05, 0.05, 1.0]), np.array([0.05, 0.05, -1.0])
+    cut = concave_creases(fold, above, 30.0)  # seen from above: an inner corner
+    cols = np.flatnonzero(cut.any(axis=0))
+    assert len(cols) and cols.min() >= 8 and cols.max() <= 11  # beside the fold only
+    assert not concave_creases(fold, below, 30.0).any()  # from below: an outer edge
+    assert not concave_creases(fold, above, 50.0).any()
+    flat = np.stack([u, v, 0.3 * u + 0.1 * v], axis=2)
+    assert not concave_creases(flat, above, 5.0).any()
+    # the inside of a can of 3.3 cm radius, 2 mm a pixel: 3.5° from pixel to pixel
+    a = np.linspace(-1.2, 1.2, 40)
+    x, z = 0.033 * np.sin(a), 0.033 - 0.033 * np.cos(a)
+    inside = np.stack([np.tile(x, (11, 1)), np.tile(v[:, :1], (1, 40)), np.tile(z, (11, 1))], 2)
+    assert not concave_creases(inside, above, 30.0).any()
+    holes = fold.copy()
+    holes[5, 3] = np.nan  # an invalid pixel cuts nothing around it
+    assert not concave_creases(holes, above, 30.0)[:, :7].any()
