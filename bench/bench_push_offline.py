@@ -42,6 +42,7 @@ from behaviours.commands.eval_push import (
     _tracked_outcome,
     hidden_pixels,
     learning_pushes,
+    out_of_reach,
     ratio_fp,
     relocalisation_ok,
 )
@@ -268,13 +269,16 @@ def replay_recognition(
         c for c in CONDITIONS if c != "false_positive" and (c != "after_push_3" or scored_apart)
     ]
     for p0, stem, index, label in trials(dump):
+        per_push = objects[index]["per_push"] if index < len(objects) else []
+        if out_of_reach(per_push):  # never pushed: no pushed object of Table I, as in the eval
+            if verbose:
+                print(f"{stem} left out: every push refused, out of reach")
+            continue
         tracker, pushed_id, _, _ = start(p0, label, config)
         pushes: list[tuple[RgbdFrame, PushAnalysis]] = []
         # the eval learns from the first two pushes the hand made (from the JSON's statuses;
         # without it every push counts as made)
-        statuses = (
-            [str(r["status"]) for r in objects[index]["per_push"]] if index < len(objects) else []
-        )
+        statuses = [str(r["status"]) for r in per_push]
         made = [k + 1 for k in learning_pushes(statuses or ["pushed", "pushed"])]
         for k in range(1, made[-1] + 1 if made else 1):
             pk = dump / f"{stem}_push{k}.npz"
