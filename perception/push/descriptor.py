@@ -262,7 +262,15 @@ class DescriptorConfig:
             neighbour the object touches joins its faces across an inner corner with no
             depth jump (the back edge of a cube's top against the front face of a box
             behind it), while a larger object the model was fitted into continues the
-            match's faces, or turns away from the camera at its own (convex) edges.
+            match's faces, or turns away from the camera at its own (convex) edges. Found on
+            seed 541 (a blue cube against a blue wood block: true fits at 1.7-2.6 mm had
+            0.42-0.48 of the surface outside the box). Replayed Table I
+            (``bench_push_offline DIR --json EVAL --recognition``, against the eval's own
+            outcomes, 0 -> 35°) on sixteen eval-push dump sets of seeds 440-594 (about
+            3000 outcomes): 10 finds more (seed 541 obj 1 x2, obj 2: 3 similar, 2
+            different, 2 occluded; 484, 511, 573: after push 3), none fewer, false
+            positives unchanged; per frame (48 frames of seeds 540-544, paired) median
+            time ratio 0.99.
         Both measured together against both off on the fourteen eval-push dump sets of seeds
         240-374 (models learned once from the tracker's replay, Table I recognised with each
         setting and scored as the eval does; similar/different/occluded/after-push-3 finds
