@@ -258,7 +258,7 @@ class DescriptorConfig:
             textured object beside a plain one (seed 280 obj 2 after push 3).
         box_crease_deg: the surface of the box test is also cut at concave creases, where
             the surface normals of neighbouring pixels differ by more than this angle and
-            each lies in front of the other's tangent plane (0: off): a same-coloured
+            turn towards each other across the step (0: off): a same-coloured
             neighbour the object touches joins its faces across an inner corner with no
             depth jump (the back edge of a cube's top against the front face of a box
             behind it), while a larger object the model was fitted into continues the
@@ -853,8 +853,9 @@ def _extent(
 def concave_creases(points: np.ndarray, camera: np.ndarray, max_deg: float) -> np.ndarray:
     """(H, W) bool: pixels of an organised (H, W, 3) cloud on either side of a concave
     crease, where the surface normals (of each pixel's forward differences, turned towards
-    ``camera``, (3,)) of neighbouring pixels differ by more than ``max_deg`` and each pixel
-    lies in front of the other's tangent plane: an inner corner, where one surface meets
+    ``camera``, (3,)) of neighbouring pixels differ by more than ``max_deg`` and turn towards
+    each other across the step (``(n_b - n_a) . (p_b - p_a) < 0``: on the whole each pixel
+    lies in front of the other's tangent plane): an inner corner, where one surface meets
     another that rises behind it. An object's own edges seen from outside are convex and
     not cut. Pixels without a normal (an invalid neighbour) are not cut."""
     h, w = points.shape[:2]
