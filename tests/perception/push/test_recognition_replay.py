@@ -9,10 +9,11 @@ import pytest
 
 from behaviours.commands import eval_push
 from behaviours.commands.eval_push import _recognised, _save_frame
-from bench.bench_push_offline import load_table_one
+from bench.bench_push_offline import load_table_one, replay_recognition
 from perception.push.cloud import organise
-from perception.push.descriptor import Recognition, learn
+from perception.push.descriptor import DescriptorConfig, Recognition, learn
 from perception.push.synthetic import SyntheticBox
+from perception.push.tracker import TrackerConfig
 
 from . import push_scenes as ps
 
@@ -68,3 +69,22 @@ def test_a_match_on_an_object_mostly_hidden_is_scored_on_the_points_in_sight(
     off = Recognition(True, 1.0, 0.002, ps.gt_motion(tall, 0.0, -0.06, 0.0), (0, 0, 1, 1))
     monkeypatch.setattr(eval_push, "recognise", lambda *args, **kwargs: off)
     assert not _recognised(model, test, {1}, detail=detail)
+
+
+def test_a_trial_refused_as_out_of_reach_is_left_out_of_the_replayed_table_one(
+    tmp_path: Path,
+) -> None:
+    frame = ps.scene()
+    _save_frame(tmp_path / "000_s_obj1_push0.npz", frame, 1, np.eye(4))
+    refused = {"status": "refused: out of reach", "out_of_reach": True}
+    run = {"details": {"objects": [{"per_push": [refused, refused, refused]}]}}
+    res, skipped, pairs = replay_recognition(
+        tmp_path, TrackerConfig(), DescriptorConfig(), False, run
+    )
+    assert all(not v for v in res.values()) and skipped == 0 and not pairs
+    # refused for another reason: pushed by nobody, so no model, and a miss where in view
+    other = {"status": "refused: the hand would meet a neighbour", "out_of_reach": False}
+    run["details"]["objects"][0]["per_push"] = [other, other, other]
+    res, _, pairs = replay_recognition(tmp_path, TrackerConfig(), DescriptorConfig(), False, run)
+    assert res["similar_view"] == [False] and res["false_positive"] == []
+    assert {c for _, c, _, _ in pairs} >= {"similar_view", "different_view", "occluded"}
