@@ -289,10 +289,10 @@ class _Episode:
 
     def push(self, points_world: np.ndarray, frame: RgbdFrame, table_z: float, k: int = 0) -> str:
         """Push the points' box, the hand kept clear of the other objects seen in ``frame``;
-        after a contact the spot is marked as taken and the push re-planned (3 tries), after
-        a refusal the next central point is tried. Asked to push the same points again (the
-        last push moved nothing the tracker saw), the directions already tried come last and
-        the hand goes lower."""
+        after a contact the spot is marked as taken, the direction tried comes last and the
+        push is re-planned (3 tries), after a refusal the next central point is tried. Asked
+        to push the same points again (the last push moved nothing the tracker saw), the
+        directions already tried come last and the hand goes lower."""
         ws = Workspace(np.array(WORKSPACE[0]), np.array(WORKSPACE[1]))
         cam = CameraModel(frame.K, frame.T_world_cam, frame.shape[1], frame.shape[0])
         low = points_world.copy()
@@ -308,6 +308,7 @@ class _Episode:
         # directions pushed in the last call (avoided on a repeat) and in this one
         avoid = tuple(self._last[1]) if repeat and self._last else ()
         tried = list(avoid)
+        met: list[tuple[float, float]] = []  # directions of this call that met something
         tries = []
         for i in range(3):
             st = self.twin.arm.state()
@@ -318,7 +319,7 @@ class _Episode:
             cfg = PushConfig(
                 central_point_world=centre,
                 keep_pushable=not last,
-                avoid_directions_world=avoid,
+                avoid_directions_world=(*avoid, *met),
             )
             if self.args.fixed_height:
                 cfg = dataclasses.replace(cfg, tip_height_fraction=None)
@@ -348,7 +349,10 @@ class _Episode:
             if rep.status is not ExecStatus.CONTACT:
                 break
             hit = next(o for _, o in rep.outcomes if o.status is MoveStatus.CONTACT)
+            # as the manipulation service does: the spot met is taken and the direction
+            # tried comes last (the arm, not the hand, may have met something)
             obstacles = mark_contact(obstacles, hit.T_world_ee, cfg)
+            met.append((float(d[0]), float(d[1])))
             self.twin.arm.home()
         self.out_of_reach = far
         return "; ".join(tries)
