@@ -146,11 +146,6 @@ class DescriptorConfig:
         region_min_share: a colour region must hold at least this share of the learned
             points' pixel count (a partly occluded object still does) …
         region_max_share: … and at most this multiple of it.
-        region_scale_depth: the region's pixel count is taken to the distance the object
-            was learned from first (times the square of the ratio of their median depths;
-            with the model's ``view``): seen nearer, an object covers more pixels. Seed 600:
-            a flat sponge learned 0.90 m from the camera showed 509 pixels at 0.74 m in its
-            scene place, 3.6 times the 141 learned, and was no candidate (348 scaled).
         region_min_similarity: and its chromaticity histogram must resemble the object's
             (Bhattacharyya coefficient) at least this much.
         visible_refinements: after each ICP run, this many times the learned points hidden
@@ -329,7 +324,6 @@ class DescriptorConfig:
     max_colour_violations: float = 0.25
     rest_tolerance_m: float = 0.003
     prefer_clean: bool = True
-    region_scale_depth: bool = True
 
 
 @dataclass
@@ -984,9 +978,7 @@ def colour_regions(
     usable pixel is of the object's colours when its bin is among the most frequent ones
     holding ``colour_mass`` of the learned points. Those pixels, split where the depth
     jumps, form connected regions; a region holding ``region_min_share`` … ``region_max_share``
-    times the learned pixel count (with ``region_scale_depth``, as many pixels as it would
-    cover at the distance the object was learned from) whose histogram resembles the
-    object's is a candidate.
+    times the learned pixel count whose histogram resembles the object's is a candidate.
 
     Args:
         model: from :func:`learn`.
@@ -996,36 +988,25 @@ def colour_regions(
 
     Returns:
         ``(score, flat pixel indices)`` per region, best first: the histogram similarity
-        times the region's (scaled) size relative to the learned object's (at most 1).
+        times the region's size relative to the learned object's (at most 1).
     """
     h, w = cloud.image_shape
     bins = config.colour_bins
     hm = chroma_histogram(model.chroma, bins)
     colours = _main_colours(model.chroma, bins, config.colour_mass)
     member = usable & colours[_colour_bin(np.nan_to_num(cloud.chroma, nan=0.0), bins)]
-    depth = _camera_depth(cloud)
-    cut = _depth_cuts(depth, config.depth_jump_m)
+    cut = _depth_cuts(_camera_depth(cloud), config.depth_jump_m)
     mask = member.reshape(h, w) & ~cut
     n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4)
     n_model = len(model.points_world)
     lo, hi = config.region_min_share * n_model, config.region_max_share * n_model
-    learned_z = None
-    if config.region_scale_depth and model.view is not None and n_model:
-        learned_z = float(np.median(axis_depth(model.points_world, model.view.T_world_cam)))
     out: list[tuple[float, np.ndarray]] = []
     flat_lab = lab.reshape(-1)
-    flat_depth = depth.reshape(-1)
     for i in range(1, n):
-        area = float(stats[i, cv2.CC_STAT_AREA])
-        if learned_z is None and not lo <= area <= hi:
+        area = int(stats[i, cv2.CC_STAT_AREA])
+        if not lo <= area <= hi:
             continue
         pix = np.flatnonzero(flat_lab == i)
-        if learned_z is not None:
-            # the pixels it would cover at the distance the object was learned from
-            z = float(np.median(flat_depth[pix]))
-            area *= (z / learned_z) ** 2 if z > 0.0 and learned_z > 0.0 else 1.0
-            if not lo <= area <= hi:
-                continue
         sim = bhattacharyya(hm, chroma_histogram(cloud.chroma[pix], bins))
         if sim >= config.region_min_similarity:
             out.append((sim * min(1.0, area / max(1, n_model)), pix))

@@ -119,33 +119,14 @@ def test_colour_regions_seed_a_window_on_the_object_of_its_colours_only() -> Non
     cands = candidate_windows(model, seen, plane, cfg)
     colour = [c for c in cands if c.source == "colour"]
     assert colour and (labels[colour[0].pixels] == 1).mean() > 0.9
-    # a red box seven times the learned one's footprint is no candidate region (its image
-    # size taken to the distance the red box was learned from)
-    big = SyntheticBox((0.0, 0.0), (0.22, 0.16, 0.12), 0.0, (200, 40, 40), striped=True)
+    # a red box four times the learned one's image size is no candidate region
+    big = SyntheticBox((0.0, 0.0), (0.16, 0.12, 0.14), 0.0, (200, 40, 40), striped=True)
     blob_frame = ps.scene([big, ps.BLUE, ps.GREEN])
     blob = organise(blob_frame)
     plane_b = fit_support_plane(blob)
     usable_b = blob.valid & (blob.points_world @ plane_b[:3] + plane_b[3] > cfg.min_height_m)
     assert (ps.lab(blob_frame) == 1).sum() > cfg.region_max_share * len(model.points_world)
     assert not colour_regions(model, blob, usable_b, cfg)
-
-
-def test_a_colour_region_is_sized_at_the_distance_the_object_was_learned_from() -> None:
-    # learned at the far side of the table, seen at the near side: over three times the
-    # pixels (seed 600: a sponge learned 0.90 m away was missed in its scene place, 0.74 m)
-    red = SyntheticBox((0.0, 0.3), (0.08, 0.06, 0.03), 0.0, (200, 40, 40), striped=True)
-    far = ps.scene([red])
-    model = learn(organise(far), ps.lab(far) == 1)
-    near_frame = ps.scene([replace(red, center_xy=(0.0, -0.2))])
-    near = organise(near_frame)
-    plane = fit_support_plane(near)
-    cfg = DescriptorConfig()
-    usable = near.valid & (near.points_world @ plane[:3] + plane[3] > cfg.min_height_m)
-    shown = (ps.lab(near_frame) == 1).sum()
-    assert shown > cfg.region_max_share * len(model.points_world)
-    regions = colour_regions(model, near, usable, cfg)
-    assert len(regions) == 1 and (ps.lab(near_frame).reshape(-1)[regions[0][1]] == 1).all()
-    assert not colour_regions(model, near, usable, replace(cfg, region_scale_depth=False))
 
 
 def test_acceptance_allows_a_looser_fit_only_when_little_pokes_out_of_the_surface() -> None:
