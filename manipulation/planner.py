@@ -890,6 +890,24 @@ def mark_contact(
     return obstacles.with_points(low, radius_m=0.01)
 
 
+def after_contact(
+    obstacles: ObstacleMap,
+    T_world_tcp: np.ndarray,
+    push_vector_world: np.ndarray,
+    config: PushConfig,
+) -> tuple[ObstacleMap, PushConfig]:
+    """What planning again after a push stopped on contact knows: the spot the hand met at
+    ``T_world_tcp`` (4, 4) is taken (:func:`mark_contact`) and the push's direction
+    (``push_vector_world``, (3,)) comes after the others (``avoid_directions_world``) — it may
+    have been the arm, not the hand, that met something, with the hand's own spot free."""
+    d = np.asarray(push_vector_world, dtype=np.float64)
+    avoid = (*config.avoid_directions_world, (float(d[0]), float(d[1])))
+    return (
+        mark_contact(obstacles, T_world_tcp, config),
+        dataclasses.replace(config, avoid_directions_world=avoid),
+    )
+
+
 def push_height_m(object_height_m: float, config: PushConfig | None = None) -> float:
     """How high above the table the TCP pushes an object ``object_height_m`` tall.
 

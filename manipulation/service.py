@@ -58,7 +58,7 @@ from manipulation.planner import (
     PushRefusedError,
     PushTarget,
     Workspace,
-    mark_contact,
+    after_contact,
     obstacle_map,
     plan_push,
     reachability_check,
@@ -328,14 +328,8 @@ class PushService:
             notes.append(f"{report.reason}; planned again")
             if obstacles is None:
                 obstacles = obstacle_map(np.zeros((0, 3)), workspace, target)
-            obstacles = mark_contact(obstacles, hit.T_world_ee, push_cfg)
-            d = plan.push_vector_world
-            push_cfg = dataclasses.replace(
-                push_cfg,
-                avoid_directions_world=(
-                    *push_cfg.avoid_directions_world,
-                    (float(d[0]), float(d[1])),
-                ),
+            obstacles, push_cfg = after_contact(
+                obstacles, hit.T_world_ee, plan.push_vector_world, push_cfg
             )
         assert last is not None  # the loop runs at least once and returns
         return last

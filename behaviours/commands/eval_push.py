@@ -59,7 +59,7 @@ from manipulation.planner import (
     PushRefusedError,
     PushTarget,
     Workspace,
-    mark_contact,
+    after_contact,
     obstacle_map,
     plan_push,
 )
@@ -308,7 +308,6 @@ class _Episode:
         # directions pushed in the last call (avoided on a repeat) and in this one
         avoid = tuple(self._last[1]) if repeat and self._last else ()
         tried = list(avoid)
-        met: list[tuple[float, float]] = []  # directions of this call that met something
         tries = []
         for i in range(3):
             st = self.twin.arm.state()
@@ -319,7 +318,7 @@ class _Episode:
             cfg = PushConfig(
                 central_point_world=centre,
                 keep_pushable=not last,
-                avoid_directions_world=(*avoid, *met),
+                avoid_directions_world=avoid,
             )
             if self.args.fixed_height:
                 cfg = dataclasses.replace(cfg, tip_height_fraction=None)
@@ -349,10 +348,9 @@ class _Episode:
             if rep.status is not ExecStatus.CONTACT:
                 break
             hit = next(o for _, o in rep.outcomes if o.status is MoveStatus.CONTACT)
-            # as the manipulation service does: the spot met is taken and the direction
-            # tried comes last (the arm, not the hand, may have met something)
-            obstacles = mark_contact(obstacles, hit.T_world_ee, cfg)
-            met.append((float(d[0]), float(d[1])))
+            # as the manipulation service does: the spot met is taken, the direction last
+            obstacles, cfg = after_contact(obstacles, hit.T_world_ee, d, cfg)
+            avoid = cfg.avoid_directions_world
             self.twin.arm.home()
         self.out_of_reach = far
         return "; ".join(tries)

@@ -861,11 +861,11 @@ def concave_creases(points: np.ndarray, camera: np.ndarray, max_deg: float) -> n
     h, w = points.shape[:2]
     normals = np.full((h, w, 3), np.nan)
     if h >= 2 and w >= 2:
-        p = points
-        n = np.cross(p[:-1, 1:] - p[:-1, :-1], p[1:, :-1] - p[:-1, :-1])
+        p = points[:-1, :-1]
+        n = np.cross(points[:-1, 1:] - p, points[1:, :-1] - p)
         with np.errstate(invalid="ignore", divide="ignore"):
             n = n / np.linalg.norm(n, axis=2, keepdims=True)
-            towards = np.sum(n * (np.asarray(camera, dtype=np.float64) - p[:-1, :-1]), axis=2)
+            towards = np.sum(n * (np.asarray(camera, dtype=np.float64) - p), axis=2)
         normals[:-1, :-1] = np.where(towards[..., None] < 0.0, -n, n)
     cos_max = np.cos(np.radians(max_deg))
 

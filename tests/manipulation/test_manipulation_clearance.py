@@ -16,6 +16,7 @@ from manipulation.planner import (
     PushRefusedError,
     PushTarget,
     Stage,
+    after_contact,
     hand_points_world,
     hidden_share,
     mark_contact,
@@ -131,6 +132,12 @@ def test_a_contact_marks_the_spot_and_the_new_plan_lowers_elsewhere() -> None:
     assert marked.top_at(start_of(first)[None, :2])[0] > 0.03
     again = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=marked)
     assert np.linalg.norm(start_of(again)[:2] - start_of(first)[:2]) > 0.05
+    # after_contact marks the same spot and puts the push's direction after the others
+    cfg = PushConfig(avoid_directions_world=((0.0, 1.0),))
+    taken, after = after_contact(empty, T, first.push_vector_world, cfg)
+    assert np.array_equal(taken.top_z, mark_contact(empty, T, cfg).top_z)
+    d = first.push_vector_world
+    assert after.avoid_directions_world == ((0.0, 1.0), (float(d[0]), float(d[1])))
 
 
 def test_hidden_share_counts_what_stands_between_the_object_and_the_camera() -> None:
