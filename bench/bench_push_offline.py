@@ -201,7 +201,7 @@ def _why(ok: bool, cond: str, detail: dict[str, Any]) -> str:
         if c is None
         else f"vis {c.visible:.2f} d {c.score_m * 1000:.1f} mm in {c.inliers:.2f} "
         f"viol {c.violations:.2f} (own colour {c.colour_violations:.2f}) out {c.outside:.2f} "
-        f"lift {c.lift_m * 1000:.1f} mm"
+        f"lift {c.lift_m * 1000:.1f} mm sunk {c.sunk:.2f}"
     )
     if not rec.found:
         what = "not found"

@@ -237,6 +237,19 @@ class DescriptorConfig:
             (cubes fitted on their side into a same-coloured object) removes one more false
             positive but loses an occluded find (seeds 90-94 and 110-114 worse).
         rest_tolerance_m: see ``max_colour_violations``, metres.
+        max_sunk: a fit with more than this share of the learned points (moved) lower than
+            ``sink_tolerance_m`` under the supporting plane is no match (1: off). An object
+            rests on the table, never in it, but a point under the table is hidden from the
+            camera like one turned away, so the visibility tests let such a fit through: a
+            model fitted with its top part into a same-coloured surface, the rest sunk into
+            the table. Replayed Table I (``bench_push_offline.py DIR --recognition -v``) on
+            the seventeen eval-push dump sets of seeds 520-684 (only a chosen fit with
+            ``lift_m`` under -18 mm can sink this far, and all 28 trials with a chosen fit
+            under -5 mm were replayed): of the 114 such fits, the true finds had at most
+            0.03 sunk (seed 604 obj 4, a different view), fits on another object 0.06-0.38;
+            0.05: 2 false positives fewer (630 obj 1, 634 obj 4) and 1 occluded find more
+            (634 obj 4, on the wrong object before), none fewer; 0.1 kept 634 obj 4's.
+        sink_tolerance_m: see ``max_sunk``, metres.
         prefer_clean: a fit that passes but is not :func:`clean` (more than
             ``clear_violations`` of its visible points in front of the seen surface, or
             resting more than ``rest_tolerance_m`` off where the learned object stood) is
@@ -323,6 +336,8 @@ class DescriptorConfig:
     merge_max_share: float = 0.5
     max_colour_violations: float = 0.25
     rest_tolerance_m: float = 0.003
+    max_sunk: float = 0.05
+    sink_tolerance_m: float = 0.01
     prefer_clean: bool = True
 
 
@@ -682,6 +697,8 @@ class Check:
             surface of their own colour (see ``DescriptorConfig.max_colour_violations``).
         lift_m: how much higher the moved points' lowest part (5th percentile of their
             height, world z) lies than the learned points' (where the object stood), metres.
+        sunk: share of the moved points more than ``DescriptorConfig.sink_tolerance_m``
+            under the supporting plane (0 when no plane was given).
     """
 
     visible: float
@@ -692,6 +709,7 @@ class Check:
     outside: float
     colour_violations: float = 0.0
     lift_m: float = 0.0
+    sunk: float = 0.0
 
 
 def _same_colour(
@@ -729,6 +747,7 @@ def check_match(
     config: DescriptorConfig,
     icp: IcpConfig,
     view: LearnedView | None = None,
+    plane: np.ndarray | None = None,
 ) -> Check:
     """Measure a candidate motion of the learned points against a frame (see :class:`Check`).
 
@@ -743,6 +762,7 @@ def check_match(
         icp: colour weight and correspondence limit.
         view: the learned object's view (with ``box_learned_view``, what lies outside the
             learned box where the camera could not see then does not count).
+        plane: (4,) the frame's supporting plane (unit normal up), for ``Check.sunk``.
     """
     h, w = cloud.image_shape
     moved = transform(T, points)
@@ -778,6 +798,9 @@ def check_match(
             off_box &= ~(above & view.hidden(back, config.depth_tolerance_m))
         outside = float(np.mean(off_box))
     own = violation & _same_colour(cloud, idx, chroma, config.colour_tolerance)
+    sunk = 0.0
+    if plane is not None:
+        sunk = float(np.mean(moved @ plane[:3] + plane[3] < -config.sink_tolerance_m))
     return Check(
         visible=float(vis.sum() / n),
         score_m=float(np.mean(trunc)),
@@ -787,6 +810,7 @@ def check_match(
         outside=outside,
         colour_violations=float(own.sum() / vis.sum()),
         lift_m=float(np.percentile(moved[:, 2], 5) - np.percentile(points[:, 2], 5)),
+        sunk=sunk,
     )
 
 
@@ -925,6 +949,7 @@ def accepted(c: Check, config: DescriptorConfig, outside_learned: float = 0.0) -
         and close
         and c.inliers >= config.min_inliers
         and c.outside <= config.max_outside + allowance
+        and c.sunk <= config.max_sunk
         and (
             c.colour_violations <= config.max_colour_violations
             or abs(c.lift_m) <= config.rest_tolerance_m
@@ -1257,7 +1282,7 @@ def recognise(
         keep = d < 2.0 * search.inlier_m
         if keep.sum() >= 10:
             T = _icp(mp[keep], mc[keep], tree, T, search, cloud, c, 2.0 * search.inlier_m)
-        return T, check_match(mp, mc, T, cloud, tree, usable_flat, c, search, model.view)
+        return T, check_match(mp, mc, T, cloud, tree, usable_flat, c, search, model.view, plane)
 
     retry = replace(cfg, visible_icp=True)
 

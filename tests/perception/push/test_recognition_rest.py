@@ -1,4 +1,5 @@
-"""The fit's own-colour violations and its lift off where the learned object stood."""
+"""The fit's own-colour violations, its lift off where the learned object stood and how much
+of it sank into the table."""
 
 from __future__ import annotations
 
@@ -17,13 +18,18 @@ BOX = SyntheticBox((0.0, 0.0), (0.07, 0.07, 0.07), 0.3, (40, 60, 200))
 
 
 def _check(
-    model_cloud: OrganisedCloud, mask: np.ndarray, cloud: OrganisedCloud, T: np.ndarray
+    model_cloud: OrganisedCloud,
+    mask: np.ndarray,
+    cloud: OrganisedCloud,
+    T: np.ndarray,
+    plane: np.ndarray | None = None,
 ) -> Check:
     idx = np.flatnonzero(mask & model_cloud.valid)
     usable = cloud.valid & (cloud.points_world[:, 2] > 0.005)
     tree = ColourTree(cloud.points_world[usable], cloud.chroma[usable], IcpConfig().colour_weight_m)
     pts, chroma = model_cloud.points_world[idx], model_cloud.chroma[idx]
-    return check_match(pts, chroma, T, cloud, tree, usable, DescriptorConfig(), IcpConfig())
+    cfg = DescriptorConfig()
+    return check_match(pts, chroma, T, cloud, tree, usable, cfg, IcpConfig(), plane=plane)
 
 
 def test_violations_count_in_front_of_the_objects_own_colour_only() -> None:
@@ -62,3 +68,29 @@ def test_a_fit_poking_out_of_its_colour_is_accepted_only_resting_where_it_stood(
     assert not accepted(lifted, cfg)
     assert accepted(replace(lifted, colour_violations=0.2), cfg)
     assert accepted(lifted, replace(cfg, max_colour_violations=1.0))  # off
+
+
+TABLE = np.array([0.0, 0.0, 1.0, 0.0])  # the synthetic scenes' table: z = 0, normal up
+
+
+def test_sunk_is_the_share_of_the_fit_below_the_table() -> None:
+    frame = ps.scene([BOX])
+    cloud = organise(frame)
+    mask = ps.lab(frame).reshape(-1) == 1
+    assert _check(cloud, mask, cloud, np.eye(4), TABLE).sunk == 0.0
+    down = np.eye(4)
+    down[2, 3] = -0.03  # 3 cm into the table: the points lower than 2 cm on the box sink
+    pts = cloud.points_world[mask & cloud.valid]
+    expected = float(np.mean(pts[:, 2] - 0.03 < -DescriptorConfig().sink_tolerance_m))
+    assert expected > 0.1
+    assert abs(_check(cloud, mask, cloud, down, TABLE).sunk - expected) < 0.02
+    assert _check(cloud, mask, cloud, down).sunk == 0.0  # no plane given: not measured
+
+
+def test_a_fit_sunk_into_the_table_is_no_match() -> None:
+    cfg = DescriptorConfig()
+    good = Check(0.8, 0.004, 0.95, 0.05, 1.0, 0.0, sunk=0.03)
+    assert accepted(good, cfg)
+    sunk = replace(good, sunk=0.2)
+    assert not accepted(sunk, cfg)
+    assert accepted(sunk, replace(cfg, max_sunk=1.0))  # off
