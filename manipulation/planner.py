@@ -348,14 +348,7 @@ class PushConfig:
             object's pixels were left all predict more than 0.59 hidden; of the 7
             predicting more than 0.85, 5 left under 15 % (4 none), while lower thresholds
             mostly flag objects that stayed in view (the occluder was pushed along too:
-            0.84 predicted, 85 % of the pixels left). Such a direction comes before the
-            tilt, a free path and a free sweep: an object out of sight is lost to every
-            push after it. On the dumps of seeds 690-724 (code with 0.85, ranked after the
-            sweep) 16 pushes left under 30 % of the object's pixels after it moved over
-            3 cm; for 13 the direction planned predicted over 0.7 (0.71-1.0, the object's
-            true box), 5 of them over 0.85, all chosen by the rank; over the 1867 pushes of
-            the dumps of seeds 520-684, 46 predicted over 0.7, 7 of them lost the object
-            and 35 kept half its pixels.
+            0.84 predicted, 85 % of the pixels left).
     """
 
     push_distance_m: float = 0.15

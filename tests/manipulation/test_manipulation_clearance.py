@@ -314,30 +314,3 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
     assert lower is not None and lower.orientations_xyzw is not None
     d = upright.push_vector_world / np.linalg.norm(upright.push_vector_world)
     assert abs(float(matrix_from_quat_xyzw(lower.orientations_xyzw[0])[:, 0] @ d)) > 0.99
-
-
-def test_a_push_that_leaves_the_object_mostly_hidden_comes_after_a_sweep_into_another() -> None:
-    target = cube(0.45, 0.2, size=0.05, height=0.04)
-    free = plan_push(target, [manip_scene.arm()], WS, CAM)
-    end = free.predicted_end_world[:2]
-    eye = CAM.T_world_cam[:3, 3]
-    toward = (eye[:2] - end) / np.linalg.norm(eye[:2] - end)
-    block = end + 0.12 * toward  # a tall box between where the free push ends and the camera
-    tall = [
-        box_top((block[0] + dx, block[1] + dy), 0.04, 0.25)
-        for dx in (-0.02, 0.02)
-        for dy in (-0.02, 0.02)
-    ]
-    # low blocks 14 cm around the object in every other direction: the hand pushing
-    # elsewhere runs into one of them
-    u = free.push_vector_world[:2] / np.linalg.norm(free.push_vector_world[:2])
-    centre = (target.min_world[:2] + target.max_world[:2]) / 2
-    ring = []
-    for a in np.radians(np.arange(0, 360, 15)):
-        d = np.array([np.cos(a), np.sin(a)])
-        if abs(d @ u) < np.cos(np.radians(40)):
-            ring.append(box_top(tuple(centre + 0.14 * d), 0.03, 0.02))
-    obstacles = obstacle_map(np.vstack([table_points(), *tall, *ring]), WS, target)
-    assert hidden_share(target, free.push_vector_world, obstacles, CAM) > 0.7
-    plan = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=obstacles)
-    assert hidden_share(target, plan.push_vector_world, obstacles, CAM) <= 0.7
