@@ -393,7 +393,7 @@ class PushConfig:
     avoid_directions_world: tuple[tuple[float, float], ...] = ()
     avoid_within_rad: float = np.pi / 6
     turn_when_boxed_in: bool = True
-    max_hidden_share: float = 0.7
+    max_hidden_share: float = 0.85
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:
@@ -1137,7 +1137,7 @@ def _plan_push(
 
     def rank(
         g: _Geometry,
-    ) -> tuple[bool, int, int, bool, bool, int, bool, bool, bool, float, int]:
+    ) -> tuple[bool, int, int, bool, int, bool, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
@@ -1147,13 +1147,13 @@ def _plan_push(
             # rather than a tall neighbour), in 2 cm steps
             int(np.ceil(k.lowering_depth_m / 0.02)),
             g.turned,
-            # an object pushed out of sight is lost to the analysis of the push and to every
-            # push after it: before the tilt, a free path or sweep (see max_hidden_share)
-            k.hidden,
             # a tall object pushed upright topples: the tilt before a free path or sweep
             tilt_rank,
             k.path,
             k.sweep,
+            # an object pushed out of sight is lost to the analysis of the push (pushed into
+            # another object, which moves too, where it ends is hard to foresee)
+            k.hidden,
             g.distance_m < cfg.push_distance_m,
             round(g.deviation_rad, 6),
             g.level,
