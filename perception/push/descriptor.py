@@ -248,7 +248,8 @@ class DescriptorConfig:
             under -5 mm were replayed): of the 114 such fits, the true finds had at most
             0.03 sunk (seed 604 obj 4, a different view), fits on another object 0.06-0.38;
             0.05: 2 false positives fewer (630 obj 1, 634 obj 4) and 1 occluded find more
-            (634 obj 4, on the wrong object before), none fewer; 0.1 kept 634 obj 4's.
+            (634 obj 4, on the wrong object before), none fewer; at 0.1 634 obj 4's false
+            positive stays. Held out, seeds 690-724 (about 750 outcomes): none changed.
         sink_tolerance_m: see ``max_sunk``, metres.
         prefer_clean: a fit that passes but is not :func:`clean` (more than
             ``clear_violations`` of its visible points in front of the seen surface, or
