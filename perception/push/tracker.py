@@ -179,7 +179,7 @@ class TrackerConfig:
     contest_overlap: float = 0.8
     contest_shared: float = 0.2
     contest_margin_m: float = 0.03
-    contest_max_score_m: float = 0.005
+    contest_max_score_m: float = 0.007
     contest_score_ratio: float = 2.0
     moved_better: float = 0.6
     occupant_share: float = 0.3
