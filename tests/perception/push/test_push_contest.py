@@ -173,3 +173,43 @@ def test_when_no_pair_of_places_matches_closely_the_acceptable_pair_with_less_mo
         unknown_push = SimpleNamespace(push_shift=None)  # the rest is not consulted
         tracker._resolve_contest(outcomes, 1, unknown_push)  # type: ignore[arg-type]
         assert outcomes[0] is follows, fallback
+
+
+def test_a_neighbour_the_push_moved_contests_the_place_even_when_it_matches_a_little_loosely() -> (
+    None
+):
+    # seed 710: the pushed banana (5.2 mm) was placed 22 cm away on the yellow box it pushed,
+    # which moved 7.5 cm and matched there at 6.4 mm, over the old 5 mm limit for a rival
+    def hyp(hyp_id: int, x0: float, pixels: np.ndarray) -> Hypothesis:
+        xs, ys = np.meshgrid(x0 + 0.005 * np.arange(8), 0.005 * np.arange(8))
+        pts = np.stack([xs.ravel(), ys.ravel(), np.full(64, 0.05)], axis=1)
+        return Hypothesis(
+            id=hyp_id, points_world=pts, rgb=np.full((64, 3), 0.5, np.float32),
+            chroma=np.full((64, 3), 1 / 3, np.float32), pixel_index=pixels,
+            confirmations=np.ones(64, dtype=np.int32), source="test",
+        )  # fmt: skip
+
+    def outcome(
+        h: Hypothesis, motion: float, score: float, result: Hypothesis
+    ) -> HypothesisOutcome:
+        return HypothesisOutcome(
+            hypothesis_id=h.id, source="test", T_motion=np.eye(4), motion_m=motion,
+            score_m=score, changed_fraction=1.0, accepted=True, reason="",
+            verified=np.ones(len(h), dtype=bool), result=result, before=h,
+        )  # fmt: skip
+
+    place = np.arange(64, dtype=np.int64)
+    banana = hyp(1, 0.0, np.arange(100, 164, dtype=np.int64))
+    box = hyp(2, 0.2, np.arange(200, 264, dtype=np.int64))
+    p = outcome(banana, 0.223, 0.0052, hyp(1, 0.0, place))
+    o = outcome(box, 0.075, 0.0064, hyp(2, 0.0, place))
+    # without each other's place: the banana where it went, the box a little farther on
+    p_new = outcome(banana, 0.105, 0.0061, hyp(1, 0.0, np.arange(300, 364, dtype=np.int64)))
+    o_new = outcome(box, 0.077, 0.0065, hyp(2, 0.0, np.arange(400, 464, dtype=np.int64)))
+    for limit, follows in ((0.007, p_new), (0.005, p)):
+        tracker = PushTracker(TrackerConfig(contest_max_score_m=limit))
+        tracker._elsewhere = lambda x, gone, s, pushed=False: p_new if x is p else o_new  # type: ignore[method-assign]
+        outcomes = [p, o]
+        tracker._resolve_contest(outcomes, 1, SimpleNamespace(push_shift=None))  # type: ignore[arg-type]
+        assert outcomes[0] is follows, limit
+    assert TrackerConfig().contest_max_score_m == 0.007
