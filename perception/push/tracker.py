@@ -96,7 +96,16 @@ class TrackerConfig:
             way (within ``verify.extend_step_m``), …
         contest_margin_m: … moved at least this much less, metres, …
         contest_max_score_m: … and matched within this, metres; a new place must match
-            within this or ``contest_score_ratio`` × the contested place's score.
+            within this or ``contest_score_ratio`` × the contested place's score. 7 mm
+            (was 5): seed 710's banana was placed 22 cm off on the yellow box it had
+            pushed, which moved 7.5 cm and matched there at 6.4 mm, so it was no rival.
+            Push 1 replayed from the eval-push dumps of seeds 630-734 (431 trials): that
+            banana's two trials 0.00 -> 0.93 segmentation ratio (false positives 1.00 ->
+            0.00), no other trial changed. Paired lockstep evals of the held-out seeds
+            740-774 (156 trials, 9 changed): similar view 142 -> 143 of 154, different
+            view 138 -> 139, occluded 140 either way (seed 744 obj 1 gained it, seed 770
+            obj 1 lost it with push ratios equal to 2 places), relocalisation 0.973 ->
+            0.975, push 3 ratio 0.927 either way, false positives 8 either way.
         moved_better: a pushed hypothesis that was not accepted did not stay in place when,
             moved by its own relocalisation (more than ``verify.min_motion_m``) or by its
             proxy's motion, it matches better than this × its in-place score.
