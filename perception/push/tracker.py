@@ -102,7 +102,7 @@ class TrackerConfig:
             Push 1 replayed from the eval-push dumps of seeds 630-734 (431 trials): that
             banana's two trials 0.00 -> 0.93 segmentation ratio (false positives 1.00 ->
             0.00), no other trial changed. Paired lockstep evals of the held-out seeds
-            740-774 (156 trials, 9 changed): similar view 142 -> 143 of 154, different
+            740-774 (156 trials, 11 changed): similar view 142 -> 143 of 154, different
             view 138 -> 139, occluded 140 either way (seed 744 obj 1 gained it, seed 770
             obj 1 lost it with push ratios equal to 2 places), relocalisation 0.973 ->
             0.975, push 3 ratio 0.927 either way, false positives 8 either way.
