@@ -133,29 +133,33 @@ def test_while_following_an_object_what_else_moved_becomes_a_rival() -> None:
         assert (lab[r.pixel_index] == 2).mean() > 0.9
 
 
+def hyp(hyp_id: int, x0: float, pixels: np.ndarray) -> Hypothesis:
+    """A flat grey 8 x 8 patch of points (5 mm apart) starting at x = ``x0``."""
+    xs, ys = np.meshgrid(x0 + 0.005 * np.arange(8), 0.005 * np.arange(8))
+    pts = np.stack([xs.ravel(), ys.ravel(), np.full(64, 0.05)], axis=1)
+    return Hypothesis(
+        id=hyp_id,
+        points_world=pts,
+        rgb=np.full((64, 3), 0.5, np.float32),
+        chroma=np.full((64, 3), 1 / 3, np.float32),
+        pixel_index=pixels,
+        confirmations=np.ones(64, dtype=np.int32),
+        source="test",
+    )
+
+
+def outcome(
+    h: Hypothesis, motion: float, score: float, result: Hypothesis | None
+) -> HypothesisOutcome:
+    """``h`` moved ``motion`` and matched at ``score``; accepted when it has a ``result``."""
+    return HypothesisOutcome(
+        hypothesis_id=h.id, source="test", T_motion=np.eye(4), motion_m=motion,
+        score_m=score, changed_fraction=1.0, accepted=result is not None, reason="",
+        verified=np.ones(len(h), dtype=bool), result=result, before=h,
+    )  # fmt: skip
+
+
 def test_when_no_pair_of_places_matches_closely_the_acceptable_pair_with_less_motion_wins() -> None:
-    def hyp(hyp_id: int, x0: float, pixels: np.ndarray) -> Hypothesis:
-        xs, ys = np.meshgrid(x0 + 0.005 * np.arange(8), 0.005 * np.arange(8))
-        pts = np.stack([xs.ravel(), ys.ravel(), np.full(64, 0.05)], axis=1)
-        return Hypothesis(
-            id=hyp_id,
-            points_world=pts,
-            rgb=np.full((64, 3), 0.5, np.float32),
-            chroma=np.full((64, 3), 1 / 3, np.float32),
-            pixel_index=pixels,
-            confirmations=np.ones(64, dtype=np.int32),
-            source="test",
-        )
-
-    def outcome(
-        h: Hypothesis, motion: float, score: float, result: Hypothesis | None
-    ) -> HypothesisOutcome:
-        return HypothesisOutcome(
-            hypothesis_id=h.id, source="test", T_motion=np.eye(4), motion_m=motion,
-            score_m=score, changed_fraction=1.0, accepted=result is not None, reason="",
-            verified=np.ones(len(h), dtype=bool), result=result, before=h,
-        )  # fmt: skip
-
     place = np.arange(64, dtype=np.int64)  # where both landed
     pushed = hyp(1, 0.0, np.arange(100, 164, dtype=np.int64))
     twin = hyp(2, 0.2, np.arange(200, 264, dtype=np.int64))
@@ -180,24 +184,6 @@ def test_a_neighbour_the_push_moved_contests_the_place_even_when_it_matches_a_li
 ):
     # seed 710: the pushed banana (5.2 mm) was placed 22 cm away on the yellow box it pushed,
     # which moved 7.5 cm and matched there at 6.4 mm, over the old 5 mm limit for a rival
-    def hyp(hyp_id: int, x0: float, pixels: np.ndarray) -> Hypothesis:
-        xs, ys = np.meshgrid(x0 + 0.005 * np.arange(8), 0.005 * np.arange(8))
-        pts = np.stack([xs.ravel(), ys.ravel(), np.full(64, 0.05)], axis=1)
-        return Hypothesis(
-            id=hyp_id, points_world=pts, rgb=np.full((64, 3), 0.5, np.float32),
-            chroma=np.full((64, 3), 1 / 3, np.float32), pixel_index=pixels,
-            confirmations=np.ones(64, dtype=np.int32), source="test",
-        )  # fmt: skip
-
-    def outcome(
-        h: Hypothesis, motion: float, score: float, result: Hypothesis
-    ) -> HypothesisOutcome:
-        return HypothesisOutcome(
-            hypothesis_id=h.id, source="test", T_motion=np.eye(4), motion_m=motion,
-            score_m=score, changed_fraction=1.0, accepted=True, reason="",
-            verified=np.ones(len(h), dtype=bool), result=result, before=h,
-        )  # fmt: skip
-
     place = np.arange(64, dtype=np.int64)
     banana = hyp(1, 0.0, np.arange(100, 164, dtype=np.int64))
     box = hyp(2, 0.2, np.arange(200, 264, dtype=np.int64))
