@@ -135,6 +135,24 @@ class TrackerConfig:
             0.001. Table I from the same dumps (``--json EVAL --recognition``): on 170-174 a
             recognition false positive more off (seed 171 obj 4: 4 -> 5 of 37), on 160-164
             one after-push-3 find fewer (seed 162 obj 1).
+        cut_apart: while following an object (push 2 on), :meth:`PushTracker._cut_apart`:
+            the followed result gives up its candidates that lie on a neighbour an earlier
+            push moved differently (:meth:`PushTracker._moved_apart`). A touching neighbour of
+            the object's colour that moves as one with it from the second push on is
+            otherwise grown into through the surface they share (seed 751: a green cube
+            pushed 11 cm and a green can beside it 4 cm on push 1, then both 15 cm: push 2 FP
+            0.32, and the model learned then was not found in the similar view).
+        apart_motion_m: two objects of one push whose motions differ by more than this (mean
+            displacement of either one's points) are apart, metres: two hypotheses of one
+            object fitted with different motions differ less (seed 741 obj 2: 1.8 cm), objects
+            pushed apart 4-13 cm in the dumps of seeds 740-754.
+        apart_nearer: a candidate lies on the neighbour when it is within
+            ``verify.point_distance_m`` of the neighbour's points and less than this times as
+            far from them as from the object's (both moved by their motions). On the dumps of
+            seeds 740-754 the candidates on the neighbour lay 1.6-2.6 mm from its points
+            (median; at most 0.31 times as far as from the object's, 90th percentile), those on
+            the object itself that a plain nearest-object split gave away 12-33 mm (at least
+            0.49 times as far, 10th percentile).
         claim_max_score_m: a hypothesis claims points only when it matched within this, metres
             (a rival of the followed object's own unheld points, or one landed on it by a
             poor fit, matched at 3.5-11.7 mm on seeds 83 and 120; the neighbours claiming
@@ -196,6 +214,9 @@ class TrackerConfig:
     follow_slide: bool = True
     rep_elsewhere: bool = True
     cut_claimed: bool = False
+    cut_apart: bool = True
+    apart_motion_m: float = 0.03
+    apart_nearer: float = 0.5
     claim_overlap: float = 0.1
     claim_max_score_m: float = 0.003
     contest_fallback: bool = True
@@ -274,6 +295,8 @@ class PushTracker:
         self.pushes = 0
         self.last_context: SearchContext | None = None
         self._normals: np.ndarray | None = None
+        # pairs of tracked hypothesis ids that an earlier push moved differently
+        self._apart: set[frozenset[int]] = set()
 
     # ------------------------------------------------------------------ state
     @property
@@ -508,6 +531,10 @@ class PushTracker:
             objects = objects[:1] if self.pushes >= 2 else objects
         if cfg.cut_claimed and objects and tracking:
             objects[0] = self._cut_claimed(objects[0], outcomes)
+        if cfg.cut_apart and objects and tracking:
+            objects[0] = self._cut_apart(objects[0], outcomes)
+        if cfg.cut_apart:
+            self._apart |= self._moved_apart(objects, outcomes)
         kept_in_place = False
         slid: Hypothesis | None = None
         if tracking and not objects:
@@ -1076,6 +1103,85 @@ class PushTracker:
         if not drop.any():
             return obj
         out = _subset(obj, ~drop)
+        p.result = out
+        return out
+
+    def _moved_apart(
+        self, objects: list[Hypothesis], outcomes: list[HypothesisOutcome]
+    ) -> set[frozenset[int]]:
+        """The pairs of this push's objects (ids) whose motions differed by more than
+        ``apart_motion_m`` on either one's points: separate objects, whatever later pushes
+        do to them (paper §IV-B: objects that moved differently are separated by their
+        motions)."""
+        by_result = {id(o.result): o for o in outcomes if o.accepted and o.result is not None}
+        moved = [by_result[id(h)] for h in objects if id(h) in by_result]
+        pairs: set[frozenset[int]] = set()
+        for i, a in enumerate(moved):
+            for b in moved[i + 1 :]:
+                if a.before is None or b.before is None or a.hypothesis_id == b.hypothesis_id:
+                    continue
+                diffs = [
+                    float(
+                        np.linalg.norm(
+                            transform(a.T_motion, pts) - transform(b.T_motion, pts), axis=1
+                        ).mean()
+                    )
+                    for pts in (a.before.points_world, b.before.points_world)
+                    if len(pts)
+                ]
+                if diffs and min(diffs) > self.config.apart_motion_m:
+                    log.info(
+                        "hypotheses %d and %d moved apart by %.1f cm",
+                        a.hypothesis_id,
+                        b.hypothesis_id,
+                        100 * min(diffs),
+                    )
+                    pairs.add(frozenset((a.hypothesis_id, b.hypothesis_id)))
+        return pairs
+
+    def _cut_apart(self, obj: Hypothesis, outcomes: list[HypothesisOutcome]) -> Hypothesis:
+        """The followed result without its candidates (unconfirmed points) that lie on a
+        neighbour an earlier push moved apart from it (:meth:`_moved_apart`): within
+        ``verify.point_distance_m`` of the points the neighbour held before this push, moved
+        by its motion, and less than ``apart_nearer`` times as far from them as from the
+        object's (moved by its own). A touching neighbour that moves as one with the object
+        from the second push on is grown into through the surface they share; the earlier
+        push told the two apart.
+        Only a neighbour that was accepted, matched within ``claim_max_score_m`` and
+        verified at most ``claim_overlap`` of its points on the result's confirmed ones
+        takes points (more: it landed on the object)."""
+        cfg = self.config
+        p = next((o for o in outcomes if o.result is obj and o.before is not None), None)
+        cand = obj.confirmations == 0
+        if p is None or p.before is None or len(p.before) == 0 or not cand.any():
+            return obj
+        own_idx = obj.pixel_index[~cand]
+        d_own, _ = cKDTree(transform(p.T_motion, p.before.points_world)).query(
+            obj.points_world[cand]
+        )
+        drop = np.zeros(int(cand.sum()), dtype=bool)
+        for o in outcomes:
+            if o is p or not o.accepted or o.result is None or o.before is None:
+                continue
+            if len(o.before) == 0 or o.hypothesis_id == p.hypothesis_id:
+                continue
+            if frozenset((p.hypothesis_id, o.hypothesis_id)) not in self._apart:
+                continue
+            if o.score_m > cfg.claim_max_score_m:
+                continue
+            verified = o.result.pixel_index[o.result.confirmations > 0]
+            if len(verified) == 0 or np.isin(verified, own_idx).mean() > cfg.claim_overlap:
+                continue  # it verified onto the object's own points: it landed on it
+            d_other, _ = cKDTree(transform(o.T_motion, o.before.points_world)).query(
+                obj.points_world[cand]
+            )
+            # on the neighbour's surface, and clearly nearer to it than to the object
+            drop |= (d_other < cfg.verify.point_distance_m) & (d_other < cfg.apart_nearer * d_own)
+        if not drop.any():
+            return obj
+        keep = np.ones(len(obj), dtype=bool)
+        keep[np.flatnonzero(cand)[drop]] = False
+        out = _subset(obj, keep)
         p.result = out
         return out
 
