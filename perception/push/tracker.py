@@ -141,7 +141,15 @@ class TrackerConfig:
             the object's colour that moves as one with it from the second push on is
             otherwise grown into through the surface they share (seed 751: a green cube
             pushed 11 cm and a green can beside it 4 cm on push 1, then both 15 cm: push 2 FP
-            0.32, and the model learned then was not found in the similar view).
+            0.32, and the model learned then was not found in the similar view). Replayed
+            (``bench_push_offline.py DIR -v``, off -> on) on the eval-push dumps of seeds
+            630-634, 660-664, 680-684 and 740-774 (275 trials; push 1 cannot change): push 2
+            FP 0.444 -> 0.116 (seed 742 obj 4), 0.324 -> 0.056 (751 obj 1), 0.082 -> 0.005
+            (751 obj 3), 0.287 / 0.259 -> 0.185 / 0.130 (630 obj 1 x2); push 2 ratio lost at
+            most 0.013 (630 obj 1, 774 obj 1), no other push moved by more than 0.007. Table I
+            from the same replays of those trials (``--json EVAL --recognition``): similar 2,
+            different 2, occluded 1, after push 3 3 finds more, 1 false positive fewer (751
+            obj 3), none lost.
         apart_motion_m: two objects of one push whose motions differ by more than this (mean
             displacement of either one's points) are apart, metres: two hypotheses of one
             object fitted with different motions differ less (seed 741 obj 2: 1.8 cm), objects
