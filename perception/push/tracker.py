@@ -145,8 +145,9 @@ class TrackerConfig:
             (``bench_push_offline.py DIR -v``, off -> on) on the eval-push dumps of seeds
             630-634, 660-664, 680-684 and 740-774 (275 trials; push 1 cannot change): push 2
             FP 0.444 -> 0.116 (seed 742 obj 4), 0.324 -> 0.056 (751 obj 1), 0.082 -> 0.005
-            (751 obj 3), 0.287 / 0.259 -> 0.185 / 0.130 (630 obj 1 x2); push 2 ratio lost at
-            most 0.013 (630 obj 1, 774 obj 1), no other push moved by more than 0.007. Table I
+            (751 obj 3), 0.287 / 0.259 -> 0.185 / 0.130 (630 obj 1 x2), push 3 FP 0.398 ->
+            0.130 (751 obj 1); no ratio fell by more than 0.013 (630 obj 1 and 774 obj 1 at
+            push 2, 742 obj 4 at push 3), and no other push changed. Table I
             from the same replays of those trials (``--json EVAL --recognition``): similar 2,
             different 2, occluded 1, after push 3 3 finds more, 1 false positive fewer (751
             obj 3), none lost.
