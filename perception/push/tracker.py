@@ -1096,8 +1096,7 @@ class PushTracker:
             if len(o.before) == 0 or o.hypothesis_id == p.hypothesis_id:
                 continue
             pts = o.before.points_world
-            diff = np.linalg.norm(transform(p.T_motion, pts) - transform(o.T_motion, pts), axis=1)
-            if float(diff.mean()) <= cfg.same_motion_m:
+            if _motion_gap(p.T_motion, o.T_motion, pts) <= cfg.same_motion_m:
                 continue
             if _near_share(p_tree, pts, step) > cfg.contest_shared:
                 continue
@@ -1130,11 +1129,7 @@ class PushTracker:
                 if a.before is None or b.before is None or a.hypothesis_id == b.hypothesis_id:
                     continue
                 diffs = [
-                    float(
-                        np.linalg.norm(
-                            transform(a.T_motion, pts) - transform(b.T_motion, pts), axis=1
-                        ).mean()
-                    )
+                    _motion_gap(a.T_motion, b.T_motion, pts)
                     for pts in (a.before.points_world, b.before.points_world)
                     if len(pts)
                 ]
@@ -1155,10 +1150,9 @@ class PushTracker:
         by its motion, and less than ``apart_nearer`` times as far from them as from the
         object's (moved by its own). A touching neighbour that moves as one with the object
         from the second push on is grown into through the surface they share; the earlier
-        push told the two apart.
-        Only a neighbour that was accepted, matched within ``claim_max_score_m`` and
-        verified at most ``claim_overlap`` of its points on the result's confirmed ones
-        takes points (more: it landed on the object)."""
+        push told the two apart. Only a neighbour that was accepted, matched within
+        ``claim_max_score_m`` and verified at most ``claim_overlap`` of its points on the
+        result's confirmed ones takes points (more: it landed on the object)."""
         cfg = self.config
         p = next((o for o in outcomes if o.result is obj and o.before is not None), None)
         cand = obj.confirmations == 0
@@ -1296,8 +1290,7 @@ class PushTracker:
             if o.score_m >= cfg.better_match * rep.score_m:
                 continue
             pts = o.before.points_world
-            diff = np.linalg.norm(transform(o.T_motion, pts) - transform(rep.T_motion, pts), axis=1)
-            if float(diff.mean()) < cfg.same_motion_m:
+            if _motion_gap(o.T_motion, rep.T_motion, pts) < cfg.same_motion_m:
                 continue
             inside = np.isin(o.result.pixel_index, res.pixel_index)
             if inside.mean() >= cfg.sub_share:
@@ -1368,6 +1361,12 @@ def _slide_only(o: HypothesisOutcome, cfg: TrackerConfig) -> bool:
     small to verify: the hypothesis moved as one, only a little (not a compromise between
     two objects that moved differently, which matches poorly)."""
     return o.score_m <= cfg.poor_match_m and o.motion_m <= cfg.verify.min_motion_m
+
+
+def _motion_gap(T_a: np.ndarray, T_b: np.ndarray, points: np.ndarray) -> float:
+    """Mean distance between ``points`` (N, 3) moved by ``T_a`` and moved by ``T_b``, metres:
+    how differently two motions move one object."""
+    return float(np.linalg.norm(transform(T_a, points) - transform(T_b, points), axis=1).mean())
 
 
 def _near_share(tree: cKDTree, points: np.ndarray, distance_m: float) -> float:
