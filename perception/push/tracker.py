@@ -143,7 +143,7 @@ class TrackerConfig:
             pushed 11 cm and a green can beside it 4 cm on push 1, then both 15 cm: push 2 FP
             0.32, and the model learned then was not found in the similar view). Replayed
             (``bench_push_offline.py DIR -v``, off -> on) on the eval-push dumps of seeds
-            630-634, 660-664, 680-684 and 740-774 (275 trials; push 1 cannot change): push 2
+            630-634, 660-664, 680-684 and 740-774 (273 trials; push 1 cannot change): push 2
             FP 0.444 -> 0.116 (seed 742 obj 4), 0.324 -> 0.056 (751 obj 1), 0.082 -> 0.005
             (751 obj 3), 0.287 / 0.259 -> 0.185 / 0.130 (630 obj 1 x2), push 3 FP 0.398 ->
             0.130 (751 obj 1); no ratio fell by more than 0.013 (630 obj 1 and 774 obj 1 at
