@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 
 import cv2
@@ -1090,11 +1091,8 @@ class PushTracker:
         drop = np.zeros(len(obj), dtype=bool)
         cand = obj.confirmations == 0
         own = obj.pixel_index[~cand]
-        for o in outcomes:
-            if o is p or not o.accepted or o.result is None or o.before is None:
-                continue
-            if len(o.before) == 0 or o.hypothesis_id == p.hypothesis_id:
-                continue
+        for o, claimed in self._claimants(p, own, outcomes):
+            assert o.before is not None
             pts = o.before.points_world
             if _motion_gap(p.T_motion, o.T_motion, pts) <= cfg.same_motion_m:
                 continue
@@ -1102,17 +1100,32 @@ class PushTracker:
                 continue
             if _near_share(cKDTree(pts), p.before.points_world, step) > cfg.contest_shared:
                 continue
-            if o.score_m > cfg.claim_max_score_m:
-                continue
-            claimed = o.result.pixel_index[o.result.confirmations > 0]
-            if np.isin(claimed, own).mean() > cfg.claim_overlap:
-                continue  # it verified onto the object's own points: it landed on it
             drop |= cand & np.isin(obj.pixel_index, claimed)
         if not drop.any():
             return obj
         out = _subset(obj, ~drop)
         p.result = out
         return out
+
+    def _claimants(
+        self, p: HypothesisOutcome, own: np.ndarray, outcomes: list[HypothesisOutcome]
+    ) -> Iterator[tuple[HypothesisOutcome, np.ndarray]]:
+        """The accepted hypotheses other than ``p`` that may take points from its result,
+        with the after pixels each verified: held points before the push, matched within
+        ``claim_max_score_m``, verified something and at most ``claim_overlap`` of it on the
+        result's confirmed pixels ``own`` (more: it landed on the object, not beside it)."""
+        cfg = self.config
+        for o in outcomes:
+            if o is p or not o.accepted or o.result is None or o.before is None:
+                continue
+            if len(o.before) == 0 or o.hypothesis_id == p.hypothesis_id:
+                continue
+            if o.score_m > cfg.claim_max_score_m:
+                continue
+            claimed = o.result.pixel_index[o.result.confirmations > 0]
+            if len(claimed) == 0 or np.isin(claimed, own).mean() > cfg.claim_overlap:
+                continue
+            yield o, claimed
 
     def _moved_apart(
         self, objects: list[Hypothesis], outcomes: list[HypothesisOutcome]
@@ -1158,23 +1171,16 @@ class PushTracker:
         cand = obj.confirmations == 0
         if p is None or p.before is None or len(p.before) == 0 or not cand.any():
             return obj
-        own_idx = obj.pixel_index[~cand]
+        if not any(p.hypothesis_id in pair for pair in self._apart):
+            return obj
         d_own, _ = cKDTree(transform(p.T_motion, p.before.points_world)).query(
             obj.points_world[cand]
         )
         drop = np.zeros(int(cand.sum()), dtype=bool)
-        for o in outcomes:
-            if o is p or not o.accepted or o.result is None or o.before is None:
-                continue
-            if len(o.before) == 0 or o.hypothesis_id == p.hypothesis_id:
-                continue
+        for o, _claimed in self._claimants(p, obj.pixel_index[~cand], outcomes):
             if frozenset((p.hypothesis_id, o.hypothesis_id)) not in self._apart:
                 continue
-            if o.score_m > cfg.claim_max_score_m:
-                continue
-            verified = o.result.pixel_index[o.result.confirmations > 0]
-            if len(verified) == 0 or np.isin(verified, own_idx).mean() > cfg.claim_overlap:
-                continue  # it verified onto the object's own points: it landed on it
+            assert o.before is not None
             d_other, _ = cKDTree(transform(o.T_motion, o.before.points_world)).query(
                 obj.points_world[cand]
             )
