@@ -176,10 +176,14 @@ def replay(
 CONDITIONS = ("similar_view", "different_view", "occluded", "false_positive", "after_push_3")
 
 
-def load_table_one(dump: Path, stem: str) -> dict[str, tuple[RgbdFrame, set[int] | None]]:
+def load_table_one(
+    dump: Path, stem: str, label: int
+) -> dict[str, tuple[RgbdFrame, set[int] | None, int]]:
     """A trial's dumped Table I frames with the labels a recognition may land on (None for
-    the scene without the object: anything found there counts); absent conditions left out."""
-    out: dict[str, tuple[RgbdFrame, set[int] | None]] = {}
+    the scene without the object: anything found there counts) and the object's own label
+    (``label`` unless the eval left objects out of the view and saved another); absent
+    conditions left out."""
+    out: dict[str, tuple[RgbdFrame, set[int] | None, int]] = {}
     for cond in CONDITIONS:
         path = dump / f"{stem}_{cond}.npz"
         if not path.exists():
@@ -189,7 +193,8 @@ def load_table_one(dump: Path, stem: str) -> dict[str, tuple[RgbdFrame, set[int]
         if "copies" not in z.files:
             raise ValueError(f"{path}: no 'copies' (written by an older eval-push --dump)")
         copies = {int(c) for c in z["copies"]}
-        out[cond] = (frame, None if cond == "false_positive" else copies)
+        own = int(z["label"]) if "label" in z.files else label
+        out[cond] = (frame, None if cond == "false_positive" else copies, own)
     return out
 
 
@@ -293,7 +298,7 @@ def replay_recognition(
             continue
         # (no push made: no model, a miss as in the eval)
         model, mask_note = learn_as_eval(pushes, label, dconfig)
-        tests = load_table_one(dump, stem)
+        tests = load_table_one(dump, stem, label)
         ev = objects[index].get("recognition") if index < len(objects) else None
         if model is None:
             for cond in missed:
@@ -308,8 +313,8 @@ def replay_recognition(
             if verbose:
                 print(f"{stem} skipped: a model but no Table I frames; {mask_note}")
             continue
-        for cond, (frame, labels) in tests.items():
-            shown = None if labels is None else hidden_pixels(frame.labels, label)
+        for cond, (frame, labels, own) in tests.items():
+            shown = None if labels is None else hidden_pixels(frame.labels, own)
             if shown is not None:  # no test, as in the eval
                 if verbose:
                     print(f"{stem} {cond:15s} left out: not visible ({shown} pixels)")

@@ -14,7 +14,10 @@ back at its place in the scene before the pushes: seen as when it was learned (s
 turned as the pushes turned it, and as much again as the camera's bearing changed between the
 two places), turned 90° from that (different view), seen so with a block in front of it
 (partly occluded), and in the scene without it (false positives). The paper's similar view is
-the object "seen from approximately the same point of view as during learning"; the frame
+the object "seen from approximately the same point of view as during learning", and being
+"partly occluded by other objects" is its own condition: the scene's other objects that would
+hide part of the object in the similar or the different view are left out of that view's
+scene (:func:`occluders`; the rest stay, to confuse), and the occluded view has its block. The frame
 after the third push, which earlier evaluations used instead, is scored too
 (``after_push_3``): a push may turn the object 30–60° or hide it behind another.
 
@@ -86,6 +89,11 @@ LYING_DEG = 20.0
 #: An object that settled farther than this (metres) from its scene place when the scene was
 #: dropped (it fell over and rolled) is put back in Table I where it settled.
 SETTLE_MOVE_M = 0.02
+#: Table I's views of the object as it was learned, and turned 90°: in these, an object of the
+#: scene hiding at least :data:`OCCLUDER_SHARE` of what the camera sees of the object alone is
+#: left out (partly occluded is the ``occluded`` view's condition).
+UNOCCLUDED_VIEWS = ("similar_view", "different_view")
+OCCLUDER_SHARE = 0.05
 #: Pushes head for these points (x, y) in turn; a push that meets something tries the next.
 CENTRAL_POINTS = ((0.6, 0.0), (0.6, 0.15), (0.6, -0.15), (0.5, 0.0))
 #: Where the hand may go (x–y: the front part of the table), metres, world frame.
@@ -588,11 +596,14 @@ def _recognition_trials(
     yaw_deg: float | None = None,
     tilt_xyzw: tuple[float, float, float, float] | None = None,
     place_xy: tuple[float, float] | None = None,
-) -> tuple[dict[str, bool], dict[str, int]]:
+) -> tuple[dict[str, bool], dict[str, int], dict[str, list[str]]]:
     """Table I for one learned object: the test scenes of :func:`table_one_scenes` (the
     object at ``place_xy``, turned to ``yaw_deg`` and lying as ``tilt_xyzw``, as it was seen
     when learned; see :func:`learned_view`) and
-    the frame after the third push (``after_push_3``). A match on an identical copy counts
+    the frame after the third push (``after_push_3``). In the views of
+    :data:`UNOCCLUDED_VIEWS` the scene's objects that hide part of it (:func:`occluders`,
+    against a frame of it alone) are left out, and returned apart (their URDFs per view).
+    A match on an identical copy counts
     (the false-positive scene leaves the copies out). A condition in whose frame the object
     shows fewer pixels than the smallest hypothesis (:func:`hidden_pixels`) is no test and
     is returned apart, with that pixel count. With ``dump`` (a path stem) each test
@@ -603,29 +614,75 @@ def _recognition_trials(
     copies = {j + 1 for j, o in enumerate(pinned.objects) if same_look(o, me)}
     out: dict[str, bool] = {}
     hidden: dict[str, int] = {}
+    cleared: dict[str, list[str]] = {}
 
-    def frames() -> Iterator[tuple[str, RgbdFrame]]:
+    def frames() -> Iterator[tuple[str, RgbdFrame, int, set[int]]]:
         if after3 is not None:
-            yield "after_push_3", after3
+            yield "after_push_3", after3, i_obj + 1, copies
         for cond, test in table_one_scenes(pinned, i_obj, yaw_deg, tilt_xyzw, place_xy).items():
-            yield cond, ep.reset(test)
+            frame = ep.reset(test)
+            label, counted = i_obj + 1, copies
+            if cond in UNOCCLUDED_VIEWS and len(test.objects) > 1 and frame.labels is not None:
+                alone = ep.reset(dataclasses.replace(test, objects=(test.objects[i_obj],)))
+                assert alone.labels is not None
+                drop = occluders(alone.labels == 1, frame.labels, label)
+                if drop:
+                    cleared[cond] = [test.objects[j - 1].urdf for j in drop]
+                    test, label, counted = without_objects(test, i_obj, drop, copies)
+                    frame = ep.reset(test)
+            yield cond, frame, label, counted
 
-    for cond, frame in frames():
-        counted = None if cond == "false_positive" else copies
+    for cond, frame, label, counted_here in frames():
+        counted = None if cond == "false_positive" else counted_here
         if dump is not None:
             _save_frame(
                 dump.parent / f"{dump.name}_{cond}.npz",
                 frame,
                 -1,
-                ep.twin.object_pose(i_obj + 1) if counted is not None else np.eye(4),
+                ep.twin.object_pose(label) if counted is not None else np.eye(4),
                 copies=sorted(counted or ()),
+                label=label,
             )
-        shown = None if counted is None else hidden_pixels(frame.labels, i_obj + 1)
+        shown = None if counted is None else hidden_pixels(frame.labels, label)
         if shown is not None:
             hidden[cond] = shown
             continue
         out[cond] = _recognised(model, frame, counted)
-    return out, hidden
+    return out, hidden, cleared
+
+
+def occluders(
+    alone: np.ndarray, labels: np.ndarray, label: int, min_share: float = OCCLUDER_SHARE
+) -> list[int]:
+    """The labels of the other objects that hide at least ``min_share`` of an object in a
+    frame with ground truth ``labels``: of the pixels where the camera sees it when it is the
+    only object (``alone``, a mask of ``labels``' shape), those that show another object's
+    label instead of its own ``label``. Sorted; the table (0) is none."""
+    seen = np.asarray(alone, dtype=bool).reshape(-1)
+    n = int(seen.sum())
+    if n == 0:
+        return []
+    vals, counts = np.unique(np.asarray(labels).reshape(-1)[seen], return_counts=True)
+    hide = (vals > 0) & (vals != label) & (counts >= min_share * n)
+    return [int(v) for v in vals[hide]]
+
+
+def without_objects(
+    scene: Any, i_obj: int, drop: list[int], copies: set[int]
+) -> tuple[Any, int, set[int]]:
+    """The scene without its objects of labels ``drop`` (an object's label is its index + 1),
+    with the label object ``i_obj`` has in it and the labels its ``copies`` (labels in
+    ``scene``) have in it, those dropped left out."""
+    if i_obj + 1 in drop:
+        raise InputError(f"eval push: object {i_obj + 1} cannot be left out of its own view")
+    keep = [j for j in range(len(scene.objects)) if j + 1 not in drop]
+    new = {j + 1: k + 1 for k, j in enumerate(keep)}
+    objs = tuple(scene.objects[j] for j in keep)
+    return (
+        dataclasses.replace(scene, objects=objs),
+        new[i_obj + 1],
+        {new[c] for c in copies if c in new},
+    )
 
 
 def hidden_pixels(labels: np.ndarray | None, label: int) -> int | None:
@@ -797,7 +854,7 @@ def _trial(
         cam_xy = before.T_world_cam[:2, 3]
         place, yaw, tilt = learned_view(spec.position, spec.yaw_deg, T_start, T_learned, cam_xy)
         tilt_deg = _tilt_deg(T_learned, T_start[:3, 2])
-        rec, hidden = _recognition_trials(
+        rec, hidden, cleared = _recognition_trials(
             ep,
             scene,
             i_obj,
@@ -813,6 +870,8 @@ def _trial(
         rows["objects"][-1]["recognition"] = rec
         for key, n in hidden.items():
             rows["skipped"].append(f"{scene.name}/{label} {key}: not visible ({n} pixels)")
+        if cleared:
+            rows["objects"][-1]["occluders_left_out"] = cleared
         rows["objects"][-1]["learned_tilt_deg"] = tilt_deg
     elif not args.no_recognition and not out_of_reach(per_push):
         for key in ("similar_view", "different_view", "occluded", "after_push_3"):
@@ -826,10 +885,12 @@ def _save_frame(
     T_world_obj: np.ndarray,
     copies: list[int] | None = None,
     push_vector: np.ndarray | None = None,
+    label: int | None = None,
 ) -> None:
     """The frame (with its labels, the object's pose, after a push the push's intended
-    displacement, and for a Table I frame the labels a recognition may land on: empty for
-    the scene without the object) as ``.npz``, to replay offline."""
+    displacement, and for a Table I frame the labels a recognition may land on, empty for
+    the scene without the object, and the object's own label, which differs from the
+    trial's where objects were left out) as ``.npz``, to replay offline."""
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, Any] = {
         "rgb": frame.rgb,
@@ -844,6 +905,8 @@ def _save_frame(
         arrays["push_vector_world"] = np.asarray(push_vector, dtype=np.float64)
     if copies is not None:
         arrays["copies"] = np.asarray(copies, dtype=np.int64)
+    if label is not None:
+        arrays["label"] = np.int64(label)
     np.savez_compressed(path, **arrays)
 
 
@@ -953,6 +1016,9 @@ def summarise(rows: dict[str, Any], args: argparse.Namespace, t0: float) -> dict
             ),
             "recognition_counts": {k: len(v) for k, v in rec.items()},
             "objects_without_hypothesis": rows["no_hypothesis"],
+            "views_without_occluders": sum(
+                len(o.get("occluders_left_out", {})) for o in rows["objects"]
+            ),
             "out_of_reach": [
                 f"{o['scene']}/{o['label']} {o.get('name', '')}".strip()
                 for o in rows["objects"]

@@ -20,12 +20,15 @@ from behaviours.commands.eval_push import (
     learned_view_tilt_xyzw,
     learned_view_yaw_deg,
     learning_pushes,
+    occluders,
     plot_fig6,
     ratio_fp,
     relocalisation_ok,
     summarise,
     table_one_scenes,
+    without_objects,
 )
+from bus.errors import InputError
 from perception.push.cloud import organise
 from perception.push.hypotheses import hypothesis_from_pixels
 
@@ -177,6 +180,72 @@ def test_a_view_that_hides_the_object_is_no_test() -> None:
     labels[1] = 0
     assert hidden_pixels(labels, 3) == least - 1
     assert hidden_pixels(None, 3) == 0
+
+
+def test_occluders_are_the_objects_hiding_part_of_what_the_camera_sees_alone() -> None:
+    alone = np.zeros((10, 10), bool)
+    alone[2:8, 2:8] = True  # 36 pixels of object 2 when it is the only one
+    labels = np.zeros((10, 10), np.int32)
+    labels[2:8, 2:8] = 2
+    labels[7, 2:8] = 3  # object 3 hides 6 of them (17 %)
+    labels[2, 2] = 4  # object 4 one (3 %)
+    labels[0, :] = 5  # object 5 shows beside it, hiding nothing
+    labels[3, 3] = 0  # a pixel of the table is no object
+    assert occluders(alone, labels, 2) == [3]
+    assert occluders(alone, labels, 2, min_share=0.02) == [3, 4]
+    assert occluders(np.zeros_like(alone), labels, 2) == []
+
+
+def test_objects_left_out_of_a_view_renumber_the_labels() -> None:
+    from sim.scene import random_scene
+
+    scene = random_scene(4, 5)
+    out, label, copies = without_objects(scene, 2, [1, 4], {3, 4})
+    assert out.objects == (scene.objects[1], scene.objects[2])
+    assert label == 2 and copies == {2}  # the copy left out is no copy in the view
+    assert without_objects(scene, 0, [], {1}) == (scene, 1, {1})
+    with pytest.raises(InputError, match="its own view"):
+        without_objects(scene, 2, [3], {3})
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_path: Path) -> None:
+    """A big block between the object and the camera is left out of the learned and turned
+    views (the paper's "partly occluded by other objects" is the occluded view's condition);
+    an object beside it stays, and the dumped frames carry the object's label in them."""
+    from behaviours.commands.eval_push import OPPOSITE_CAMERA, _Episode, _recognition_trials
+    from perception.push.descriptor import learn
+    from sim.scene import ObjectSpec, Scene
+    from sim.twin import Twin, TwinConfig
+
+    cube = "pybullet_data:cube_small.urdf"
+    me = ObjectSpec(cube, (0.55, 0.0), 10.0, 1.5, (0.85, 0.15, 0.15, 1.0))
+    block = ObjectSpec(cube, (0.68, 0.0), 0.0, 3.0, (0.2, 0.3, 0.8, 1.0))
+    beside = ObjectSpec(cube, (0.55, 0.2), 0.0, 1.5, (0.2, 0.7, 0.3, 1.0))
+    scene = Scene(objects=(block, me, beside), name="blocked")
+    args = SimpleNamespace(scene_camera=False, full_res=False)
+    with Twin(scene, config=TwinConfig(idle_speed_factor=0.0)) as twin:
+        ep = _Episode(twin, args)
+        seen = ep.reset(Scene(objects=(me,), name="alone"))
+        assert seen.labels is not None and seen.T_world_cam[0, 3] == pytest.approx(
+            OPPOSITE_CAMERA[0][0]
+        )
+        model = learn(organise(seen), seen.labels.reshape(-1) == 1)
+        blocked = ep.reset(scene)
+        assert blocked.labels is not None
+        hid = occluders(seen.labels == 1, blocked.labels, 2)
+        assert hid == [1]  # the block hides part of it where the scene puts it
+        ep.reset(scene)
+        rec, _, cleared = _recognition_trials(ep, scene, 1, model, None, tmp_path / "t")
+    assert set(cleared) == {"similar_view", "different_view"}
+    assert cleared["similar_view"] == [cube]
+    assert rec["similar_view"]
+    z = np.load(tmp_path / "t_similar_view.npz")
+    assert int(z["label"]) == 1 and list(z["copies"]) == [1]  # the block gone: it is label 1
+    assert set(np.unique(z["labels"])) == {0, 1, 2}  # the object and the one beside it
+    z = np.load(tmp_path / "t_occluded.npz")
+    assert int(z["label"]) == 2  # the occluded view keeps every object
 
 
 def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:

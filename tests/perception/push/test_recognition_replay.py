@@ -23,15 +23,19 @@ def test_table_one_frames_load_with_the_labels_that_count(tmp_path: Path) -> Non
     stem = "000_s_obj1"
     _save_frame(tmp_path / f"{stem}_similar_view.npz", frame, -1, np.eye(4), copies=[1, 3])
     _save_frame(tmp_path / f"{stem}_false_positive.npz", frame, -1, np.eye(4), copies=[])
-    got = load_table_one(tmp_path, stem)
-    assert set(got) == {"similar_view", "false_positive"}  # absent conditions left out
+    # a view the eval left an occluder out of saves the object's label in it
+    _save_frame(tmp_path / f"{stem}_different_view.npz", frame, -1, np.eye(4), copies=[1], label=1)
+    got = load_table_one(tmp_path, stem, 2)
+    assert set(got) == {"similar_view", "different_view", "false_positive"}  # absent: left out
     assert got["similar_view"][1] == {1, 3}
     assert got["false_positive"][1] is None  # anything found there counts
+    assert got["similar_view"][2] == 2  # no label saved: the trial's
+    assert got["different_view"][2] == 1
     np.testing.assert_array_equal(got["similar_view"][0].labels, ps.lab(frame))
     # a frame of an older dump, without the labels that count, is refused
     _save_frame(tmp_path / f"{stem}_occluded.npz", frame, -1, np.eye(4))
     with pytest.raises(ValueError, match="copies"):
-        load_table_one(tmp_path, stem)
+        load_table_one(tmp_path, stem, 2)
 
 
 def test_recognition_counts_only_on_the_labels_given_and_reports_where_it_landed() -> None:
