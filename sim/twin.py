@@ -578,10 +578,18 @@ class Twin:
             )
 
     def run_for(self, duration_s: float, timeout_s: float = 60.0) -> None:
-        """Block until ``duration_s`` of simulated time has passed, running unthrottled."""
+        """Block until ``duration_s`` of simulated time has passed, running unthrottled.
+
+        The time is counted from the end of the physics step in progress: a move ends during
+        the step that reached its last target, before that step has advanced the world, so
+        a caller returning from the move could otherwise read the clock either side of that
+        step's advance and, on a loaded machine, wait one step less (the lockstep evals of
+        seeds 784 and 790 then differed by micrometres, which later pushes grew to
+        centimetres)."""
         self.check_alive()
-        target = self._sim_time_s + duration_s
-        self._fast_until_s = max(self._fast_until_s, target)
+        with self.locked():
+            target = self._sim_time_s + duration_s
+            self._fast_until_s = max(self._fast_until_s, target)
         self._wake.set()
         deadline = time.monotonic() + timeout_s
         with self._tick:
@@ -767,7 +775,8 @@ class Twin:
         try:
             while not self._stop_thread.is_set():
                 self._wake.clear()
-                moving = self._motion is not None or self._sim_time_s < self._fast_until_s
+                # (within a nanosecond, as run_for waits: the summed steps round)
+                moving = self._motion is not None or (self._sim_time_s < self._fast_until_s - 1e-9)
                 factor = self.config.speed_factor if moving else self.config.idle_speed_factor
                 if factor == 0.0:  # paused while idle: wait for a move or run_for
                     self._wake.wait(0.05)

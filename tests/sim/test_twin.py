@@ -283,6 +283,30 @@ def test_the_same_scene_and_moves_give_the_same_result(twin: Twin) -> None:
     np.testing.assert_allclose(episode(), episode(), atol=1e-6)
 
 
+def test_run_for_counts_from_the_end_of_the_step_in_progress(twin: Twin) -> None:
+    """A move ends inside the step that reached its target, before the step advances the
+    world: a run_for called at once must not count that step's advance as its own."""
+    import threading
+    import time
+
+    n = 24  # run for 24.5 steps: 25 (half a step: rounding cannot decide)
+    t0 = twin.sim_time_s
+    inside = threading.Event()
+
+    def step_in_progress() -> None:
+        with twin.locked():  # as the physics thread holds the lock while it steps
+            inside.set()
+            time.sleep(0.2)
+            twin._step_locked()
+
+    th = threading.Thread(target=step_in_progress)
+    th.start()
+    inside.wait()
+    twin.run_for((n + 0.5) * twin.dt_s)
+    th.join()
+    assert round((twin.sim_time_s - t0) / twin.dt_s) == 1 + (n + 1)  # that step, then 25
+
+
 def test_look_at_turns_the_camera(twin: Twin) -> None:
     target = np.array([0.7, 0.2, TOP])
     twin.head.look_at(target)
