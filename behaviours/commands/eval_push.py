@@ -616,12 +616,15 @@ def _recognition_trials(
     hidden: dict[str, int] = {}
     cleared: dict[str, list[str]] = {}
 
-    def frames() -> Iterator[tuple[str, RgbdFrame, int, set[int]]]:
+    def frames() -> Iterator[tuple[str, RgbdFrame, int, set[int], np.ndarray]]:
+        # (condition, frame, the object's label in it, its copies' labels, its pose)
         if after3 is not None:
-            yield "after_push_3", after3, i_obj + 1, copies
+            yield "after_push_3", after3, i_obj + 1, copies, ep.twin.object_pose(i_obj + 1)
         for cond, test in table_one_scenes(pinned, i_obj, yaw_deg, tilt_xyzw, place_xy).items():
             frame = ep.reset(test)
             label, counted = i_obj + 1, copies
+            present = cond != "false_positive"
+            pose = ep.twin.object_pose(label) if present else np.eye(4)
             if cond in UNOCCLUDED_VIEWS and len(test.objects) > 1 and frame.labels is not None:
                 alone = ep.reset(dataclasses.replace(test, objects=(test.objects[i_obj],)))
                 assert alone.labels is not None
@@ -630,16 +633,17 @@ def _recognition_trials(
                     cleared[cond] = [test.objects[j - 1].urdf for j in drop]
                     test, label, counted = without_objects(test, i_obj, drop, copies)
                     frame = ep.reset(test)
-            yield cond, frame, label, counted
+                    pose = ep.twin.object_pose(label)
+            yield cond, frame, label, counted, pose
 
-    for cond, frame, label, counted_here in frames():
+    for cond, frame, label, counted_here, pose in frames():
         counted = None if cond == "false_positive" else counted_here
         if dump is not None:
             _save_frame(
                 dump.parent / f"{dump.name}_{cond}.npz",
                 frame,
                 -1,
-                ep.twin.object_pose(label) if counted is not None else np.eye(4),
+                pose,
                 copies=sorted(counted or ()),
                 label=label,
             )

@@ -238,6 +238,12 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
         assert hid == [1]  # the block hides part of it where the scene puts it
         ep.reset(scene)
         rec, _, cleared = _recognition_trials(ep, scene, 1, model, None, tmp_path / "t")
+        # nothing hides the object beside: its views keep every object
+        ep.reset(scene)
+        _, _, none = _recognition_trials(ep, scene, 2, model, None, tmp_path / "u")
+    assert none == {}
+    z = np.load(tmp_path / "u_similar_view.npz")
+    assert int(z["label"]) == 3 and {1, 3} <= set(np.unique(z["labels"]))
     assert set(cleared) == {"similar_view", "different_view"}
     assert cleared["similar_view"] == [cube]
     assert rec["similar_view"]
