@@ -190,6 +190,15 @@ class TrackerConfig:
             it matched onto a moved wood block 23 cm away; replayed on the dumps of seeds
             190-194 push 3 0.761 / 0.123 -> 0.785 / 0.098, that trial 0.00 -> 0.97 at push
             2 and 3, no other push changed; 200-204 unchanged). ``push_across`` 0: never.
+            The upper fraction was 1.3 until a same-coloured neighbour the push moved less
+            took the pushed object's place at 1.27 of the push (seed 831's soup-can lid on a
+            blue box, 19 cm along a 15 cm push; it went 14 cm): 1.15, above the twin's 1.08,
+            lets the contest settle that place. Push 1 replayed (as
+            ``bench/bench_push_offline.py`` does) on the eval-push dumps of seeds 520-734,
+            740-774 and 780-854, 1323 trials, against the evals' own push-1 figures: three
+            trials changed, 831 obj 2 0.000 / 1.000 -> 0.997 / 0.000 and 710 obj 1 (both
+            trials) 0.000 / 1.000 -> 0.933 / 0.000 and 0.924 / 0.000, and 761 obj 4's ratio
+            went 0.974 -> 0.980; none other.
         seed: random seed.
     """
 
@@ -230,7 +239,7 @@ class TrackerConfig:
     claim_overlap: float = 0.1
     claim_max_score_m: float = 0.003
     contest_fallback: bool = True
-    push_along: tuple[float, float] = (0.4, 1.3)
+    push_along: tuple[float, float] = (0.4, 1.15)
     push_across: float = 0.35
     seed: int = 0
 
