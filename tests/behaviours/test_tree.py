@@ -298,12 +298,14 @@ def test_time_budget_preempts_a_push_and_stops_the_arm(sessions, tmp_path) -> No
     real_push = world.push
 
     def slow_push(req):  # type: ignore[no-untyped-def]
-        time.sleep(3.0)
+        time.sleep(6.0)
         return real_push(req)
 
     world.push = slow_push  # type: ignore[method-assign]
     with serve_world(a, world):
-        result = run_tree(b, _cfg(max_seconds=1.0), None)
+        # (a budget long enough to reach the push on a loaded machine: with 1 s, the look,
+        # segmentation and ranking alone used it up while five evals shared the 2 cores)
+        result = run_tree(b, _cfg(max_seconds=2.5), None)
     assert result.verdict.startswith("out of time"), result.verdict
     assert world.stops >= 1  # the abandoned push stopped the arm
 
