@@ -583,9 +583,10 @@ class Twin:
         The time is counted from the end of the physics step in progress: a move ends during
         the step that reached its last target, before that step has advanced the world, so
         a caller returning from the move could otherwise read the clock either side of that
-        step's advance and, on a loaded machine, wait one step less (the lockstep evals of
-        seeds 784 and 790 then differed by micrometres, which later pushes grew to
-        centimetres)."""
+        step's advance and, on a loaded machine, wait one step less (probably why paired
+        lockstep evals of seeds 784 and 790 differed by micrometres before a push, which
+        later pushes grew to centimetres; since, paired runs of seeds 860-874 agree to the
+        bit)."""
         self.check_alive()
         with self.locked():
             target = self._sim_time_s + duration_s
