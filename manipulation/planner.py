@@ -57,7 +57,10 @@ BEYOND_REACH = "beyond the arm's reach"
 class PushRefusedError(IntersegError):
     """No arm can push the target safely; ``reasons`` says why, per arm and direction, and
     ``beyond_reach`` whether every way to push it failed only because the hand would have to
-    go beyond the arms' reach (the object is out of reach, not in the way of anything)."""
+    go beyond the arms' reach (the object is out of reach, not in the way of anything): to a
+    point farther than an arm reaches, or to one that no joint configuration reaches with
+    the hand turned as the push needs (seeds 863, 864, 872 and 891: objects at x 0.72-0.76 m,
+    pushed toward the centre from beyond 0.8 m, where the few nearer tries failed only so)."""
 
     def __init__(
         self, message: str, reasons: Sequence[str] = (), beyond_reach: bool = False
@@ -754,8 +757,8 @@ def _ik_chain(
             return (
                 False,
                 0.0,
-                f"no IK for ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}), "
-                f"error {res.position_error_m * 100:.1f} cm",
+                f"no IK for ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) with the hand so turned, "
+                f"error {res.position_error_m * 100:.1f} cm: {BEYOND_REACH}",
             )
         q = res.q
         margin = min(margin, res.limit_margin)

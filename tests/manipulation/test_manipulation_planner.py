@@ -107,6 +107,23 @@ def test_unreachable_target_is_refused() -> None:
     assert refused.value.beyond_reach
 
 
+def test_a_pose_no_joint_configuration_reaches_is_beyond_reach() -> None:
+    """A point near enough that IK is tried, but which no configuration reaches with the hand
+    turned as the push needs, is out of the arm's reach too (the planner then refuses with
+    ``beyond_reach``), unlike an obstacle or the view."""
+    from types import SimpleNamespace
+
+    from manipulation.planner import BEYOND_REACH, _ik_chain
+
+    failed = SimpleNamespace(success=False, position_error_m=0.0004, q=None, limit_margin=0.0)
+    arm = SimpleNamespace(
+        q_seed=np.zeros(7), roughly_reachable=lambda p: True, ik_world=lambda *a, **k: failed
+    )
+    ok, _, why = _ik_chain(arm, [np.array([0.7, -0.15, 0.64])])  # type: ignore[arg-type]
+    assert not ok and why.startswith("no IK for (0.70, -0.15, 0.64)")
+    assert why.endswith(BEYOND_REACH)
+
+
 def test_target_off_the_table_or_too_tall_is_refused() -> None:
     with pytest.raises(PushRefusedError, match="not on the table"):
         plan_push(cube(1.2, 0.0), [manip_scene.arm()], WS, CAM)
