@@ -616,15 +616,19 @@ def _recognition_trials(
     hidden: dict[str, int] = {}
     cleared: dict[str, list[str]] = {}
 
-    def frames() -> Iterator[tuple[str, RgbdFrame, int, set[int], np.ndarray]]:
-        # (condition, frame, the object's label in it, its copies' labels, its pose)
+    def frames() -> Iterator[tuple[str, RgbdFrame, int, set[int] | None, np.ndarray]]:
+        # (condition, frame, the object's label in it, the labels that count — None in the
+        # scene without it: anything found there counts —, its pose)
         if after3 is not None:
             yield "after_push_3", after3, i_obj + 1, copies, ep.twin.object_pose(i_obj + 1)
         for cond, test in table_one_scenes(pinned, i_obj, yaw_deg, tilt_xyzw, place_xy).items():
             frame = ep.reset(test)
-            label, counted = i_obj + 1, copies
-            present = cond != "false_positive"
-            pose = ep.twin.object_pose(label) if present else np.eye(4)
+            label = i_obj + 1
+            if cond == "false_positive":
+                yield cond, frame, label, None, np.eye(4)
+                continue
+            counted: set[int] = copies
+            pose = ep.twin.object_pose(label)
             if cond in UNOCCLUDED_VIEWS and len(test.objects) > 1 and frame.labels is not None:
                 alone = ep.reset(dataclasses.replace(test, objects=(test.objects[i_obj],)))
                 assert alone.labels is not None
@@ -636,8 +640,7 @@ def _recognition_trials(
                     pose = ep.twin.object_pose(label)
             yield cond, frame, label, counted, pose
 
-    for cond, frame, label, counted_here, pose in frames():
-        counted = None if cond == "false_positive" else counted_here
+    for cond, frame, label, counted, pose in frames():
         if dump is not None:
             _save_frame(
                 dump.parent / f"{dump.name}_{cond}.npz",
