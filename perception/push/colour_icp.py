@@ -93,6 +93,16 @@ class IcpConfig:
             0.89 -> 0.60), 0.973 without it; the failure trials of seeds 152-172 replay the
             same with and without it; turned by only ±45° seed 160's cube took in more of
             the sugar box, FP 0.06 -> 0.16).
+        push_backward: given the push's intended displacement, a moved pose of the pushed
+            hypothesis whose centre went back against the push by more than this fraction of
+            the push's length is not taken (the old pose always can be). The hand only
+            pushes forward: in the eval-push dumps of seeds 520-620 and 630-894 (3865
+            pushes, the pushed object's true motion) 7 went back by more than 0.2 of the
+            push, 3 by more than 0.4 (two of them fell off the table, 0.31 and 0.79 m; seed
+            542 obj 1 went back 0.61), the 4 others by 0.21-0.29 (toppled, or knocked by
+            the hand coming down). Seed 881's apple, pushed 14.7 cm, was placed on its
+            twin 16 cm away, 9.4 cm back against the push (matched 0.44 mm there, 0.71 mm
+            where the push had sent it). 1: off.
     """
 
     colour_weight_m: float = 0.10
@@ -119,6 +129,7 @@ class IcpConfig:
     min_histogram_similarity: float = 0.5
     push_start_fractions: tuple[float, ...] = (0.5, 1.0)
     push_start_yaws_rad: tuple[float, ...] = (0.0, np.pi / 2, -np.pi / 2)
+    push_backward: float = 0.4
 
 
 @dataclass
@@ -435,6 +446,24 @@ def _hidden_share(view: OrganisedCloud | None, moved: np.ndarray, cfg: IcpConfig
     return float(np.mean(hidden_from(view, moved, cfg.inlier_m)))
 
 
+def went_back(
+    points: np.ndarray, T: np.ndarray, push_shift: np.ndarray, up: np.ndarray, fraction: float
+) -> bool:
+    """Whether motion ``T`` takes the centre of ``points`` back against the push
+    ``push_shift`` (3,) by more than ``fraction`` of its length (both along the table, whose
+    normal is ``up``); False for a push without horizontal length."""
+    u = np.asarray(up, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    p = np.asarray(push_shift, dtype=np.float64)
+    p = p - (p @ u) * u
+    length = float(np.linalg.norm(p))
+    if length < 1e-9:
+        return False
+    c = points.mean(axis=0)
+    d = transform(T, c[None])[0] - c
+    return float(d @ p) / length < -fraction * length
+
+
 def relocalise(
     points: np.ndarray,
     chroma: np.ndarray,
@@ -460,7 +489,8 @@ def relocalise(
         seed: subsampling seed.
         view: the cloud after the push, for visibility-aware scoring of the candidates.
         push_shift: (3,) the push's intended displacement of the hypothesis (when it is the
-            one pushed), for more starts (:func:`push_starts`).
+            one pushed), for more starts (:func:`push_starts`); a pose far back against it
+            is not taken (``push_backward``).
     """
     cfg = config or IcpConfig()
     t0 = time.perf_counter()
@@ -515,6 +545,13 @@ def relocalise(
             motion = float(np.mean(np.linalg.norm(transform(T_run, ps) - ps, axis=1)))
             score = visible_score(ps, cs, full_target, T_run, cfg, view)
             finals.append((score, motion, run_name, T_run))
+    if push_shift is not None:
+        # the hand pushes forward: a pose far back against the push is another object
+        finals = [
+            f
+            for f in finals
+            if f[2] == "old_pose" or not went_back(points, f[3], push_shift, up, cfg.push_backward)
+        ]
     # of the (nearly) equally good matches take the smallest motion: a symmetric object
     # turned half-way round fits as well, but the push did not turn it
     best_score = min(f[0] for f in finals)

@@ -22,6 +22,7 @@ from perception.push.colour_icp import (
     rigid_fit,
     seen_by,
     transform,
+    went_back,
 )
 from perception.push.synthetic import SyntheticBox, default_camera, look_at, render
 from perception.push.xmeans import xmeans
@@ -234,3 +235,35 @@ def test_relocalise_finds_a_pushed_box_from_the_push_without_colour_regions() ->
     found = relocalise(f.pts, f.chroma, f.full, f.search, [], up, push_shift=shift)
     assert found.start.startswith("push")
     assert f.on_box(found.result.T) > 0.95
+
+
+def test_went_back_measures_the_motion_along_the_table_against_the_push() -> None:
+    pts = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.0, 0.02, 0.04]])
+    up = np.array([0.0, 0.0, 1.0])
+    push = np.array([0.10, 0.0, 0.05])  # its height does not count
+
+    def moved(dx: float, dy: float, dz: float = 0.0) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, 3] = [dx, dy, dz]
+        return T
+
+    assert went_back(pts, moved(-0.05, 0.0), push, up, 0.4)
+    assert not went_back(pts, moved(-0.03, 0.0), push, up, 0.4)
+    # sideways, forward and up are not back
+    assert not went_back(pts, moved(0.0, -0.2, 0.1), push, up, 0.4)
+    assert not went_back(pts, moved(0.12, 0.0), push, up, 0.4)
+    assert not went_back(pts, moved(-0.05, 0.0), np.array([0.0, 0.0, 0.1]), up, 0.4)
+
+
+def test_relocalise_does_not_take_a_place_back_against_the_push() -> None:
+    f = _far_push()
+    up = np.array([0.0, 0.0, 1.0])
+    # the box went 13 cm this way; told the push went the other way, the place it went to is
+    # back against the push: not taken
+    back = np.array([-0.14, 0.06, 0.0])
+    kept = relocalise(f.pts, f.chroma, f.full, f.search, f.regions, up, push_shift=back)
+    assert f.on_box(kept.result.T) < 0.5
+    assert not went_back(f.pts, kept.result.T, back, up, 0.4)
+    off = IcpConfig(push_backward=1.0)
+    found = relocalise(f.pts, f.chroma, f.full, f.search, f.regions, up, off, push_shift=back)
+    assert found.start != "old_pose" and f.on_box(found.result.T) > 0.95
