@@ -343,9 +343,12 @@ class PushConfig:
             1, push 1 / 2 / 3 ratio 0.958 / 0.963 / 0.986 -> 0.981 / 0.964 / 0.980.
         max_hidden_share: with an obstacle map and a camera, directions after which more
             than this share of the object would be hidden behind other objects
-            (:func:`hidden_share`) come after those as free of obstacles (the lowering,
-            the object's path, the hand's sweep: an object pushed into another, which then
-            moves too, ends where the map cannot foresee); 1: off. Predicted from the
+            (:func:`hidden_share`) come after all others but the directions to avoid: after
+            those that leave the object less pushable or lower the hand onto another object
+            too (an object out of sight is lost to the analysis; a hand lowered onto a
+            neighbour stops at the contact, and the push is planned again). They came after
+            only those as free of obstacles until seed 893's apple, pushed behind a tall box
+            in both trials, lost (push 3 ratio 0.00, FP 1.00). 1: off. Predicted from the
             frame before each push of the eval-push dumps of seeds 190-204 (240 pushes,
             the object's true box and shift): the 7 pushes after which under 30 % of the
             object's pixels were left all predict more than 0.59 hidden; of the 7
@@ -1140,11 +1143,15 @@ def _plan_push(
 
     def rank(
         g: _Geometry,
-    ) -> tuple[bool, int, int, bool, int, bool, bool, bool, bool, float, int]:
+    ) -> tuple[bool, bool, int, int, bool, int, bool, bool, bool, float, int]:
         k = g.clearance
         tilt_rank = 0 if g.tilt_rad == tilts[0] else 1
         return (
             avoided(g),
+            # an object pushed out of sight is lost to the analysis of the push: worse than
+            # one left less pushable, or a hand lowered onto a neighbour (which stops at the
+            # contact, and the push is planned again)
+            k.hidden,
             out_of_reach(g) if cfg.keep_pushable else 0,
             # when every way down is taken: the shallowest (e.g. the target's own unseen part
             # rather than a tall neighbour), in 2 cm steps
@@ -1154,9 +1161,6 @@ def _plan_push(
             tilt_rank,
             k.path,
             k.sweep,
-            # an object pushed out of sight is lost to the analysis of the push (pushed into
-            # another object, which moves too, where it ends is hard to foresee)
-            k.hidden,
             g.distance_m < cfg.push_distance_m,
             round(g.deviation_rad, 6),
             g.level,

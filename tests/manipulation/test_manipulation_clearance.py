@@ -314,3 +314,41 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
     assert lower is not None and lower.orientations_xyzw is not None
     d = upright.push_vector_world / np.linalg.norm(upright.push_vector_world)
     assert abs(float(matrix_from_quat_xyzw(lower.orientations_xyzw[0])[:, 0] @ d)) > 0.99
+
+
+def test_keeping_the_object_in_sight_comes_before_a_free_way_down() -> None:
+    target = cube(0.45, 0.2, size=0.05, height=0.04)
+    arm = manip_scene.arm()
+    free = plan_push(target, [arm], WS, CAM)
+    d = free.push_vector_world[:2] / np.linalg.norm(free.push_vector_world[:2])
+    # posts round the object, 10 cm out, leave the hand a free way down only behind it (for
+    # the push it would make anyway) …
+    ring = [np.cos(a) * np.array([1.0, 0.0]) + np.sin(a) * np.array([0.0, 1.0]) for a in (
+        np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    )]  # fmt: skip
+    posts = [
+        box_top((0.45 + 0.1 * u[0], 0.2 + 0.1 * u[1]), 0.02, 0.10)
+        for u in ring
+        if u @ -d <= np.cos(np.radians(60))
+    ]
+    base = np.vstack([table_points(), *posts])
+    blind = PushConfig(max_hidden_share=1.0)
+    down = plan_push(target, [arm], WS, CAM, blind, obstacle_map(base, WS, target))
+    # … and a tall box between where that push ends and the camera
+    end = down.predicted_end_world[:2]
+    eye = CAM.T_world_cam[:3, 3]
+    block = end + 0.12 * (eye[:2] - end) / np.linalg.norm(eye[:2] - end)
+    tall = [
+        box_top((block[0] + dx, block[1] + dy), 0.04, 0.25)
+        for dx in (-0.02, 0.02)
+        for dy in (-0.02, 0.02)
+    ]
+    obstacles = obstacle_map(np.vstack([base, *tall]), WS, target)
+    hidden = plan_push(target, [arm], WS, CAM, blind, obstacles)
+    np.testing.assert_allclose(hidden.push_vector_world, down.push_vector_world)
+    assert hidden_share(target, hidden.push_vector_world, obstacles, CAM) > 0.85
+    # in sight, the hand lowered beside a post, rather than out of sight by the free way down
+    plan = plan_push(target, [arm], WS, CAM, obstacles=obstacles)
+    assert hidden_share(target, plan.push_vector_world, obstacles, CAM) <= 0.85
+    start = start_of(plan)
+    assert min(np.linalg.norm(p[:, :2].mean(axis=0) - start[:2]) for p in posts) < 0.08
