@@ -862,14 +862,17 @@ class PushTracker:
             if cfg.verify.continuous_extension:
                 if hyp.core is None or hyp.core_chroma is None:  # first accepted push
                     core_idx = uniq
-                    core_chroma = _colour_set(
-                        after.chroma[uniq],
-                        radius=cfg.verify.core_colour_distance,
-                        min_share=cfg.verify.core_colour_support,
-                    )
+                    core_chroma = self._core_colours(after, uniq)
                 else:
                     core_idx = np.unique(seeds[hyp.core[ver.verified]])
                     core_chroma = hyp.core_chroma
+                    if len(core_idx) < cfg.verify.min_core_points:
+                        # the faces first verified turned away: every verified point is
+                        # the object's core now, its colours the core's too
+                        core_idx = uniq
+                        core_chroma = np.unique(
+                            np.vstack([core_chroma, self._core_colours(after, uniq)]), axis=0
+                        )
                 if self._normals is None:
                     self._normals = pixel_normals(after)
                 kept, cand = connected_extension(
@@ -899,6 +902,13 @@ class PushTracker:
             reason="; ".join(reasons),
             verified=ver.verified,
             result=result,
+        )
+
+    def _core_colours(self, after: OrganisedCloud, pixels: np.ndarray) -> np.ndarray:
+        """The colours of a core made of these after pixels (:func:`_colour_set`)."""
+        vc = self.config.verify
+        return _colour_set(
+            after.chroma[pixels], radius=vc.core_colour_distance, min_share=vc.core_colour_support
         )
 
     def _resolve_contest(

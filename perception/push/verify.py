@@ -57,6 +57,12 @@ class VerifyConfig:
             where the colour leaves the core's colours, degrees.
         core_colour_distance: a colour (normalised RGB) closer than this to one of the core's
             colours belongs to the object's appearance.
+        min_core_points: when fewer verified points than this descend from the first core
+            (the faces the object was first verified by turned away or hid), every verified
+            point becomes the core, and their colours join the core's (0: never). Seed 894's
+            Rubik's cube, first verified by 30 points of one face, kept 2 of them after push
+            2 and its segment shrank to those 2 of its 268 pixels, though 247 of its 281
+            points verified; seed 870's Rubik's cube lost a third of itself at push 3 so.
         core_colour_support: a colour of the verified points becomes one of the core's only
             when at least this share of them lies within ``core_colour_distance`` of it: a few
             pixels of a neighbour's colour along the object's outline (or a dark object's
@@ -133,6 +139,7 @@ class VerifyConfig:
     max_normal_deg: float = 30.0
     core_colour_distance: float = 0.04
     core_colour_support: float = 0.0
+    min_core_points: int = 30
     cut_concave: bool = True
     join_convex: bool = True
     crease_min_bend: float = 0.15

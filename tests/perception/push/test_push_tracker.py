@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -261,3 +262,47 @@ def test_the_pushed_hypothesis_of_a_segment_lies_mostly_on_it() -> None:
     assert pushed_hypothesis([straddle, pure], target) == 5
     assert pushed_hypothesis([straddle], target) == 4
     assert pushed_hypothesis([straddle, pure], target, mostly=0.5) == 4
+
+
+def _blue_sided(frame: RgbdFrame, label: int, top_z: float) -> RgbdFrame:
+    """The frame with the sides of the box ``label`` (its points below ``top_z``) blue."""
+    from perception.push.cloud import organise
+
+    c = organise(frame)
+    side = (ps.lab(frame).reshape(-1) == label) & c.valid
+    side &= np.nan_to_num(c.points_world[:, 2], nan=1.0) < top_z - 0.004
+    rgb = frame.rgb.copy().reshape(-1, 3)
+    rgb[side] = (40, 60, 200)
+    return dataclasses.replace(frame, rgb=rgb.reshape(frame.rgb.shape))
+
+
+def test_a_core_whose_faces_turned_away_gives_way_to_the_verified_points() -> None:
+    # a red-topped box with blue sides, pushed twice; after the first push 20 points are
+    # left of its core (the blue sides, by which it was first verified), as when the faces
+    # it was first verified by turn away
+    top = ps.RED.size_m[2]
+    moves = [(0.07, 0.03, 0.4), (-0.05, 0.06, -0.3)]
+    box, frames = ps.RED, [_blue_sided(ps.scene(), 1, top)]
+    for m in moves:
+        box = box.moved(*m)
+        frames.append(_blue_sided(ps.scene([box, ps.BLUE, ps.GREEN]), 1, top))
+    ratios = {}
+    for min_core in (30, 0):
+        cfg = TrackerConfig(verify=VerifyConfig(join_convex=False, min_core_points=min_core))
+        tracker = PushTracker(cfg)
+        tracker.observe_before(frames[0])
+        first = tracker.observe_after(frames[1])
+        assert first.objects, first.message
+        t = tracker.tracked[0]
+        assert t.core is not None and t.core_chroma is not None
+        core = np.flatnonzero(t.core)
+        assert np.all(t.points_world[core, 2] < top - 0.004)  # on the sides
+        t.core[:] = False
+        t.core[core[:: max(1, len(core) // 20)][:20]] = True
+        tracker.observe_before(frames[1])
+        second = tracker.observe_after(frames[2])
+        ratios[min_core] = ps.ratio_fp(second.segment_mask, frames[2].labels, 1)
+    # the red top meets the blue sides at a convex crease, not joined here: held by a core
+    # of 20 side points the segment is the sides alone; the verified points hold the top too
+    assert ratios[30][0] > 0.85 and ratios[30][1] < 0.05, ratios
+    assert ratios[0][0] < 0.75, ratios
