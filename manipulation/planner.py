@@ -348,7 +348,13 @@ class PushConfig:
             too (an object out of sight is lost to the analysis; a hand lowered onto a
             neighbour stops at the contact, and the push is planned again). They came after
             only those as free of obstacles until seed 893's apple, pushed behind a tall box
-            in both trials, lost (push 3 ratio 0.00, FP 1.00). 1: off. Predicted from the
+            in both trials, was lost. Paired lockstep evals of seeds 860-894 (152 trials,
+            before -> after): 893 obj 1 push 3 0.00 / 1.00 -> 0.95 / 0.00 and its second
+            trial's push 2 0.00 -> 0.95, 880 obj 1 push 2 0.00 -> 0.96 and 0.99, 893 obj 2
+            push 2 0.00 / 1.00 -> 0.98 / 0.01; but 891 obj 2's push 2 met a neighbour three
+            times (0.97 -> 0.87, and Table I learned from a 44-pixel view after push 3 lost
+            its similar, different and occluded finds) and 890 obj 4's push 3 went 0.97 ->
+            0.88. 1: off. Predicted from the
             frame before each push of the eval-push dumps of seeds 190-204 (240 pushes,
             the object's true box and shift): the 7 pushes after which under 30 % of the
             object's pixels were left all predict more than 0.59 hidden; of the 7

@@ -102,7 +102,11 @@ class IcpConfig:
             542 obj 1 went back 0.61), the 4 others by 0.21-0.29 (toppled, or knocked by
             the hand coming down). Seed 881's apple, pushed 14.7 cm, was placed on its
             twin 16 cm away, 9.4 cm back against the push (matched 0.44 mm there, 0.71 mm
-            where the push had sent it). 1: off.
+            where the push had sent it). Push 1 replayed on the eval-push dumps of seeds
+            780-833 and 860-894 (360 trials): at 0.2 that apple 0.00 / 1.00 -> 0.97 / 0.00
+            and seed 784 obj 2 (toppled back 0.29) 0.93 -> 0.85, no other; at 0.4 784 is
+            unchanged, and the paired lockstep evals of seeds 860-894 changed that apple
+            alone. 1: off.
     """
 
     colour_weight_m: float = 0.10

@@ -63,6 +63,11 @@ class VerifyConfig:
             Rubik's cube, first verified by 30 points of one face, kept 2 of them after push
             2 and its segment shrank to those 2 of its 268 pixels, though 247 of its 281
             points verified; seed 870's Rubik's cube lost a third of itself at push 3 so.
+            Pushes 1-3 replayed on the eval-push dumps of seeds 780-793 and 860-894 (214
+            trials; push 2 exact): four trials changed, none for the worse: 894 obj 3 push 2
+            / 3 0.007 / 0.000 -> 0.903 / 0.925, 780 obj 3 0.039 / 0.000 -> 0.938 / 0.918,
+            870 obj 1 push 3 0.684 -> 0.905 and 0.651 -> 0.898; the paired lockstep evals of
+            seeds 860-894 gave the same three of them.
         core_colour_support: a colour of the verified points becomes one of the core's only
             when at least this share of them lies within ``core_colour_distance`` of it: a few
             pixels of a neighbour's colour along the object's outline (or a dark object's
