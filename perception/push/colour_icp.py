@@ -105,8 +105,8 @@ class IcpConfig:
             where the push had sent it). Push 1 replayed on the eval-push dumps of seeds
             780-833 and 860-894 (360 trials): at 0.2 that apple 0.00 / 1.00 -> 0.97 / 0.00
             and seed 784 obj 2 (toppled back 0.29) 0.93 -> 0.85, no other; at 0.4 784 is
-            unchanged, and the paired lockstep evals of seeds 860-894 changed that apple
-            alone. 1: off.
+            unchanged; the paired lockstep evals of seeds 860-894 fixed that apple as
+            replayed. 1: off.
     """
 
     colour_weight_m: float = 0.10
