@@ -323,9 +323,7 @@ def test_keeping_the_object_in_sight_comes_before_a_free_way_down() -> None:
     d = free.push_vector_world[:2] / np.linalg.norm(free.push_vector_world[:2])
     # posts round the object, 10 cm out, leave the hand a free way down only behind it (for
     # the push it would make anyway) …
-    ring = [np.cos(a) * np.array([1.0, 0.0]) + np.sin(a) * np.array([0.0, 1.0]) for a in (
-        np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
-    )]  # fmt: skip
+    ring = [np.array([np.cos(a), np.sin(a)]) for a in np.linspace(0, 2 * np.pi, 16, endpoint=False)]
     posts = [
         box_top((0.45 + 0.1 * u[0], 0.2 + 0.1 * u[1]), 0.02, 0.10)
         for u in ring

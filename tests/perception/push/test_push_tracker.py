@@ -10,6 +10,7 @@ import pytest
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from perception.push.cloud import organise
 from perception.push.colour_icp import IcpConfig, transform
 from perception.push.synthetic import SyntheticBox
 from perception.push.tracker import PushTracker, TrackerConfig, analyse_push, pushed_hypothesis
@@ -266,8 +267,6 @@ def test_the_pushed_hypothesis_of_a_segment_lies_mostly_on_it() -> None:
 
 def _blue_sided(frame: RgbdFrame, label: int, top_z: float) -> RgbdFrame:
     """The frame with the sides of the box ``label`` (its points below ``top_z``) blue."""
-    from perception.push.cloud import organise
-
     c = organise(frame)
     side = (ps.lab(frame).reshape(-1) == label) & c.valid
     side &= np.nan_to_num(c.points_world[:, 2], nan=1.0) < top_z - 0.004
