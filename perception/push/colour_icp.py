@@ -450,22 +450,36 @@ def _hidden_share(view: OrganisedCloud | None, moved: np.ndarray, cfg: IcpConfig
     return float(np.mean(hidden_from(view, moved, cfg.inlier_m)))
 
 
-def went_back(
-    points: np.ndarray, T: np.ndarray, push_shift: np.ndarray, up: np.ndarray, fraction: float
-) -> bool:
-    """Whether motion ``T`` takes the centre of ``points`` back against the push
-    ``push_shift`` (3,) by more than ``fraction`` of its length (both along the table, whose
-    normal is ``up``); False for a push without horizontal length."""
+def along_push(
+    points: np.ndarray, T: np.ndarray, push_shift: np.ndarray, up: np.ndarray
+) -> tuple[float, float, float]:
+    """How motion ``T`` moved the centre of ``points`` relative to the push ``push_shift``
+    (3,), all along the table (whose normal is ``up``): ``(along, across, length)`` — metres
+    along the push, metres sideways of it, and the push's own length (0: no horizontal
+    push, and along and across 0 too)."""
     u = np.asarray(up, dtype=np.float64)
     u = u / np.linalg.norm(u)
     p = np.asarray(push_shift, dtype=np.float64)
     p = p - (p @ u) * u
     length = float(np.linalg.norm(p))
     if length < 1e-9:
-        return False
+        return 0.0, 0.0, 0.0
     c = points.mean(axis=0)
     d = transform(T, c[None])[0] - c
-    return float(d @ p) / length < -fraction * length
+    d -= (d @ u) * u
+    along = float(d @ p) / length
+    across = float(np.linalg.norm(d - along * p / length))
+    return along, across, length
+
+
+def went_back(
+    points: np.ndarray, T: np.ndarray, push_shift: np.ndarray, up: np.ndarray, fraction: float
+) -> bool:
+    """Whether motion ``T`` takes the centre of ``points`` back against the push
+    ``push_shift`` (3,) by more than ``fraction`` of its length (:func:`along_push`); False
+    for a push without horizontal length."""
+    along, _, length = along_push(points, T, push_shift, up)
+    return length > 0.0 and along < -fraction * length
 
 
 def relocalise(

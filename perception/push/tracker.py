@@ -29,6 +29,7 @@ from perception.push.cloud import OrganisedCloud, fit_support_plane, organise
 from perception.push.colour_icp import (
     ColourTree,
     IcpConfig,
+    along_push,
     chroma_histogram,
     colour_scale,
     evaluate,
@@ -788,16 +789,9 @@ class PushTracker:
         cfg = self.config
         if s.push_shift is None or cfg.push_across <= 0:
             return False
-        up = s.up / np.linalg.norm(s.up)
-        p = s.push_shift - (s.push_shift @ up) * up
-        length = float(np.linalg.norm(p))
+        along, across, length = along_push(hyp.points_world, T, s.push_shift, s.up)
         if length < 1e-6:
             return False
-        c = hyp.points_world.mean(axis=0)
-        d = transform(T, c[None])[0] - c
-        d -= (d @ up) * up
-        along = float(d @ p) / length
-        across = float(np.linalg.norm(d - along * p / length))
         lo, hi = cfg.push_along
         return lo * length <= along <= hi * length and across <= cfg.push_across * length
 

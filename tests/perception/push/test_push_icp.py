@@ -14,6 +14,7 @@ from perception.push.cloud import organise
 from perception.push.colour_icp import (
     ColourTree,
     IcpConfig,
+    along_push,
     colour_icp,
     hidden_from,
     push_starts,
@@ -253,6 +254,8 @@ def test_went_back_measures_the_motion_along_the_table_against_the_push() -> Non
     assert not went_back(pts, moved(0.0, -0.2, 0.1), push, up, 0.4)
     assert not went_back(pts, moved(0.12, 0.0), push, up, 0.4)
     assert not went_back(pts, moved(-0.05, 0.0), np.array([0.0, 0.0, 0.1]), up, 0.4)
+    along, across, length = along_push(pts, moved(0.06, -0.08, 0.3), push, up)
+    np.testing.assert_allclose([along, across, length], [0.06, 0.08, 0.10], atol=1e-12)
 
 
 def test_relocalise_does_not_take_a_place_back_against_the_push() -> None:
