@@ -36,7 +36,10 @@ QUESTIONS = "/budget/questions"  # int, questions answered (or timed out)
 
 # --- push -----------------------------------------------------------------------------
 PUSH_OUTCOME = "/push/outcome"  # bus.manipulation_msgs.PushOutcome of the last push
-PUSH_ANALYSIS = "/push/analysis"  # behaviours.services.TrackReply of the last push
+PUSH_SESSION = "/push/session"  # str | None: the tracking session of the object pushed now
+PUSH_TRACKED = "/push/tracked"  # dict[str, steps.PushedObject]: open tracking sessions by id
+PUSH_ANALYSIS = "/push/analysis"  # bus.perception_msgs.PushTrackReply of the last push
+VERIFIED = "/push/verified"  # dict[str, steps.PushedObject]: objects verified by pushing
 SPLIT = "/push/split"  # int | None: a segment that held more than the object that moved
 PUSH_EVENTS = "/push/events"  # list[dict]: one per push (target, status, motion, moved)
 PUSHES = "/budget/pushes"  # int, pushes made
@@ -63,7 +66,10 @@ ALL_KEYS: tuple[str, ...] = (
     TRANSCRIPT,
     QUESTIONS,
     PUSH_OUTCOME,
+    PUSH_SESSION,
+    PUSH_TRACKED,
     PUSH_ANALYSIS,
+    VERIFIED,
     SPLIT,
     PUSH_EVENTS,
     PUSHES,

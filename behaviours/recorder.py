@@ -275,7 +275,7 @@ class Recorder:
         try:
             moved = None
             if state.source == "push" and analysis is not None:
-                mm = getattr(analysis, "moved_mask", None)
+                mm = getattr(analysis, "mask", None)
                 if isinstance(mm, np.ndarray) and mm.shape == state.labels.shape:
                     moved = mm.astype(bool)
             img = overlay(state.frame.rgb, state.labels, confident, moved)

@@ -26,6 +26,7 @@ from bus.messages import Ack, ArmRequest, CaptureRequest, MoveOutcome, MoveStatu
 from bus.perception_msgs import (
     AnalyseReply,
     AnalyseRequest,
+    PushTrackPhase,
     PushTrackReply,
     PushTrackRequest,
     RankReply,
@@ -95,6 +96,94 @@ class SceneState:
                 for s in self.segments
             ],
         }
+
+
+@dataclass
+class PushedObject:
+    """An object a push tracking session of the perception service follows
+    (``perception/push_track``), as the tree knows it after the session's last reply.
+
+    Attributes:
+        session_id: the session.
+        mask: (H, W) bool, its pixels in ``frame``.
+        frame: the frame ``mask`` is of: the frame after its last push (before any push, the
+            frame it was chosen in).
+        points_world: (N, 3) float64 its points, world frame: what is pushed next.
+        verified: a push accepted its motion as one rigid object and the tracker follows it.
+        n_verified: its points verified by at least one push.
+        pushes: pushes of it analysed.
+        moved: its last push moved it (motion accepted).
+        motion_m: its accepted motion at that push, metres.
+        segment: its segment in the segmentation of ``frame`` when it was last verified
+            (None: none held it).
+    """
+
+    session_id: str
+    mask: np.ndarray
+    frame: RgbdFrame
+    points_world: np.ndarray
+    verified: bool = False
+    n_verified: int = 0
+    pushes: int = 0
+    moved: bool = False
+    motion_m: float = 0.0
+    segment: int | None = None
+
+    @classmethod
+    def of(cls, reply: PushTrackReply, frame: RgbdFrame) -> PushedObject:
+        """The object a ``perception/push_track`` reply describes, its mask on ``frame``.
+
+        Raises:
+            StepFailed: the mask does not fit the frame.
+        """
+        if reply.mask.shape != frame.shape:
+            raise StepFailed(
+                f"perception/push_track: mask {reply.mask.shape} does not fit the frame "
+                f"{frame.shape}"
+            )
+        return cls(
+            reply.session_id,
+            reply.mask.astype(bool),
+            frame,
+            np.asarray(reply.points_world, np.float64),
+            reply.verified,
+            reply.n_verified,
+            reply.pushes,
+            reply.moved,
+            reply.motion_m,
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly summary (recorder, viewer)."""
+        return {
+            "session": self.session_id,
+            "verified": self.verified,
+            "n_verified": self.n_verified,
+            "pushes": self.pushes,
+            "moved": self.moved,
+            "motion_m": round(self.motion_m, 3),
+            "segment": self.segment,
+            "pixels": int(np.count_nonzero(self.mask)),
+        }
+
+
+def verified_segments(st: SceneState, verified: dict[str, PushedObject]) -> dict[int, str]:
+    """The segments of ``st`` that hold an object verified by pushing: ``{segment id: session
+    id}``, a segment holding at least half of the object's pixels whose mask is of the same
+    frame as the segmentation (an object whose frame has been replaced is left out)."""
+    out: dict[int, str] = {}
+    for sid, obj in verified.items():
+        if obj.frame is not st.frame or obj.mask.shape != st.labels.shape:
+            continue
+        on = st.labels[obj.mask]
+        on = on[on > 0]
+        if not len(on):
+            continue
+        cand, counts = np.unique(on, return_counts=True)
+        best = int(np.argmax(counts))
+        if 2 * int(counts[best]) >= int(np.count_nonzero(obj.mask)):
+            out[int(cand[best])] = sid
+    return out
 
 
 def _get(bb: Board, key: str, default: Any = None) -> Any:
@@ -350,8 +439,18 @@ def scene_points(frame: RgbdFrame, lo: np.ndarray, hi: np.ndarray, stride: int =
     return np.ascontiguousarray(pts[keep], dtype=np.float32)
 
 
+def _pushed_object(bb: Board) -> PushedObject | None:
+    """The object the current tracking session follows (None: no session)."""
+    sid = _get(bb, bbk.PUSH_SESSION)
+    tracked = _get(bb, bbk.PUSH_TRACKED, {}) or {}
+    obj = tracked.get(sid) if sid else None
+    return obj if isinstance(obj, PushedObject) else None
+
+
 def push_call(cfg: AppConfig) -> Call:
-    """``manipulation/push`` of the target segment, with the segmented frame's points (see
+    """``manipulation/push`` of the target: the points of the object its tracking session
+    follows (the hypothesis standing for the segment, or the object verified so far; the
+    segment's own points when it has none), with the segmented frame's points (see
     :func:`scene_points`) so the service plans around the other objects; counts the push and
     logs the event."""
 
@@ -360,7 +459,11 @@ def push_call(cfg: AppConfig) -> Call:
         target = _get(bb, bbk.TARGET)
         if target is None:
             raise StepFailed("nothing to push: no target segment")
-        pts = points_of(st.frame, st.labels == target)
+        obj = _pushed_object(bb)
+        if obj is not None and len(obj.points_world) >= 10:
+            pts = obj.points_world
+        else:
+            pts = points_of(st.frame, st.labels == target)
         if len(pts) < 10:
             raise StepFailed(f"{st.describe(target)} has too few points to push ({len(pts)})")
         lo, hi = cfg.workspace.arrays()
@@ -425,41 +528,116 @@ def push_call(cfg: AppConfig) -> Call:
         request,
         on_reply,
         cfg.timeouts.push_s,
-        reads=(bbk.SEGMENTATION, bbk.TARGET, bbk.PUSHES, bbk.PUSH_EVENTS),
+        reads=(
+            bbk.SEGMENTATION,
+            bbk.TARGET,
+            bbk.PUSH_SESSION,
+            bbk.PUSH_TRACKED,
+            bbk.PUSHES,
+            bbk.PUSH_EVENTS,
+        ),
         writes=(bbk.FRAME_BEFORE_PUSH, bbk.PUSHES, bbk.PUSH_OUTCOME, bbk.PUSH_EVENTS),
         on_cancel=stop_arms,
     )
 
 
-def track_call(cfg: AppConfig) -> Call:
-    """``perception/push_analyse`` of the frames before and after the push → ``/push/analysis``."""
+def track_target(bb: Board) -> str:
+    """Continue the tracking session whose object is the target segment → ``/push/session``:
+    the open session whose object's mask covers the segment's pixels with intersection over
+    union ≥ 0.5, best first; fails when there is none (a new session begins)."""
+    st = _state(bb)
+    target = _get(bb, bbk.TARGET)
+    bb.set(bbk.PUSH_SESSION, None, overwrite=True)
+    if target is None:
+        raise StepFailed("no target segment")
+    seg = st.labels == int(target)
+    best, best_iou = None, 0.0
+    for sid, obj in (_get(bb, bbk.PUSH_TRACKED, {}) or {}).items():
+        if not isinstance(obj, PushedObject) or obj.mask.shape != seg.shape:
+            continue
+        union = int(np.count_nonzero(obj.mask | seg))
+        iou = float(np.count_nonzero(obj.mask & seg)) / float(max(union, 1))
+        if iou > best_iou:
+            best, best_iou = sid, iou
+    if best is None or best_iou < 0.5:
+        raise StepFailed(f"no tracking session follows {st.describe(int(target))}")
+    bb.set(bbk.PUSH_SESSION, best, overwrite=True)
+    return f"{best} follows {st.describe(int(target))} (IoU {best_iou:.2f})"
+
+
+def begin_track_call(cfg: AppConfig) -> Call:
+    """``perception/push_track`` begin on the segmented frame and the target segment → a new
+    session in ``/push/tracked``, ``/push/session``."""
 
     def request(bb: Board) -> PushTrackRequest:
-        before = _get(bb, bbk.FRAME_BEFORE_PUSH)
-        if not isinstance(before, RgbdFrame):
-            raise StepFailed("no frame from before the push")
-        # the pushed segment (of the segmentation of the frame before the push, not yet
-        # re-segmented) and where the push meant it to go
-        mask = None
-        st = _get(bb, bbk.SEGMENTATION)
+        st = _state(bb)
         target = _get(bb, bbk.TARGET)
-        if isinstance(st, SceneState) and st.frame is before and target is not None:
-            mask = (st.labels == int(target)).astype(np.uint8)
+        if target is None:
+            raise StepFailed("no target segment to track")
+        mask = (st.labels == int(target)).astype(np.uint8)
+        return PushTrackRequest(PushTrackPhase.BEGIN, frame=st.frame, target_mask=mask)
+
+    def on_reply(bb: Board, reply: PushTrackReply) -> str:
+        st = _state(bb)
+        obj = PushedObject.of(reply, st.frame)
+        tracked = dict(_get(bb, bbk.PUSH_TRACKED, {}) or {})
+        tracked[obj.session_id] = obj
+        bb.set(bbk.PUSH_TRACKED, tracked, overwrite=True)
+        bb.set(bbk.PUSH_SESSION, obj.session_id, overwrite=True)
+        return f"{reply.session_id}: {reply.message} ({reply.seconds:.1f} s)"
+
+    return Call(
+        Node.PERCEPTION,
+        "push_track",
+        PushTrackReply,
+        request,
+        on_reply,
+        cfg.timeouts.track_s,
+        reads=(bbk.SEGMENTATION, bbk.TARGET, bbk.PUSH_TRACKED),
+        writes=(bbk.PUSH_TRACKED, bbk.PUSH_SESSION),
+    )
+
+
+def track_call(cfg: AppConfig) -> Call:
+    """``perception/push_track`` after the push: the session's analysis of the new frame →
+    ``/push/analysis``, the object in ``/push/tracked``, and in ``/push/verified`` while it is
+    verified. The session ends (its descriptor kept by the service) when the push budget is
+    spent."""
+
+    def request(bb: Board) -> PushTrackRequest:
+        sid = _get(bb, bbk.PUSH_SESSION)
+        if not sid:
+            raise StepFailed("no tracking session for the push")
         out = _get(bb, bbk.PUSH_OUTCOME)
         vector = None
         if isinstance(out, PushOutcome) and np.any(out.push_vector_world):
             vector = np.asarray(out.push_vector_world, dtype=np.float64)
-        return PushTrackRequest(before, _frame(bb), mask, vector)
+        last = int(_get(bb, bbk.PUSHES, 0) or 0) >= cfg.budget.max_pushes
+        return PushTrackRequest(
+            PushTrackPhase.AFTER, str(sid), _frame(bb), push_vector_world=vector, end=last
+        )
 
     def on_reply(bb: Board, reply: PushTrackReply) -> str:
-        if reply.moved_mask.shape != _frame(bb).shape:
-            raise StepFailed(f"perception/push_analyse: mask {reply.moved_mask.shape} does not fit")
+        obj = PushedObject.of(reply, _frame(bb))
         bb.set(bbk.PUSH_ANALYSIS, reply, overwrite=True)
+        tracked = dict(_get(bb, bbk.PUSH_TRACKED, {}) or {})
+        verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
+        tracked.pop(obj.session_id, None)
+        if not reply.ended:
+            tracked[obj.session_id] = obj
+        verified.pop(obj.session_id, None)
+        if obj.verified and obj.mask.any():
+            verified[obj.session_id] = obj
+        bb.set(bbk.PUSH_TRACKED, tracked, overwrite=True)
+        bb.set(bbk.VERIFIED, verified, overwrite=True)
         events = list(_get(bb, bbk.PUSH_EVENTS, []) or [])
         if events:
             events[-1] = {
                 **events[-1],
-                "moved": reply.changed and reply.n_objects > 0,
+                "session": reply.session_id,
+                "moved": reply.moved,
+                "verified": reply.verified,
+                "n_verified": reply.n_verified,
                 "motion_m": round(reply.motion_m, 3),
                 "analysis": reply.message,
             }
@@ -468,20 +646,21 @@ def track_call(cfg: AppConfig) -> Call:
 
     return Call(
         Node.PERCEPTION,
-        "push_analyse",
+        "push_track",
         PushTrackReply,
         request,
         on_reply,
         cfg.timeouts.track_s,
         reads=(
-            bbk.FRAME_BEFORE_PUSH,
             bbk.FRAME,
-            bbk.PUSH_EVENTS,
-            bbk.SEGMENTATION,
-            bbk.TARGET,
+            bbk.PUSH_SESSION,
             bbk.PUSH_OUTCOME,
+            bbk.PUSHES,
+            bbk.PUSH_EVENTS,
+            bbk.PUSH_TRACKED,
+            bbk.VERIFIED,
         ),
-        writes=(bbk.PUSH_ANALYSIS, bbk.PUSH_EVENTS),
+        writes=(bbk.PUSH_ANALYSIS, bbk.PUSH_EVENTS, bbk.PUSH_TRACKED, bbk.VERIFIED),
     )
 
 
@@ -719,8 +898,9 @@ def can_push(bb: Board) -> tuple[bool, str]:
 
 
 def _moved_segment(st: SceneState, analysis: PushTrackReply) -> tuple[int, float]:
-    """The segment holding most moved pixels, and the share of it that moved."""
-    moved = analysis.moved_mask.astype(bool) & (st.labels > 0)
+    """The segment holding most of the tracked object's pixels, and the share of it they
+    cover."""
+    moved = analysis.mask.astype(bool) & (st.labels > 0)
     if not moved.any():
         raise StepFailed("the moved object is not in the new segmentation")
     cand, counts = np.unique(st.labels[moved], return_counts=True)
@@ -732,26 +912,40 @@ def _moved_segment(st: SceneState, analysis: PushTrackReply) -> tuple[int, float
     return sid, share
 
 
-def verify_push(bb: Board) -> str:
-    """Trust the segment that moved as one under the push; note one that held more than it.
+def _note_segment(bb: Board, analysis: PushTrackReply, sid: int) -> None:
+    """Record ``sid`` as the segment of the verified object of ``analysis``."""
+    verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
+    obj = verified.get(analysis.session_id)
+    if isinstance(obj, PushedObject):
+        verified[analysis.session_id] = replace(obj, segment=sid)
+        bb.set(bbk.VERIFIED, verified, overwrite=True)
 
-    The moved pixels (tracker) are compared with the new segmentation: the segment that holds
-    most of them becomes confident ("pushed") when they cover at least half of it; when they
-    cover less, the segment held more than the moved object and is marked for a split
+
+def verify_push(bb: Board) -> str:
+    """Trust the segment holding the object the push verified; note one that held more.
+
+    The object's pixels after the push (its tracking session: verified by this push or an
+    earlier one, ``/push/verified``) are compared with the new segmentation: the segment
+    that holds most of them becomes confident ("pushed") when they cover at least half of it;
+    when they cover less, the segment held more than the object and is marked for a split
     (``/push/split``).
     """
     analysis = _get(bb, bbk.PUSH_ANALYSIS)
     st = _state(bb)
     bb.set(bbk.SPLIT, None, overwrite=True)
-    if not isinstance(analysis, PushTrackReply) or not analysis.changed or not analysis.n_objects:
+    if not isinstance(analysis, PushTrackReply) or not analysis.verified:
         why = analysis.message if isinstance(analysis, PushTrackReply) else "no analysis"
         raise StepFailed(f"nothing verified: {why}")
     sid, share = _moved_segment(st, analysis)
+    how = "moved as one object" if analysis.moved else "is the object an earlier push verified"
     if share >= 0.5:
         confident = dict(_get(bb, bbk.CONFIDENT, {}) or {})
         confident[sid] = "pushed"
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
-        return f"{st.describe(sid)} moved as one object ({share:.0%} of it moved)"
+        _note_segment(bb, analysis, sid)
+        return (
+            f"{st.describe(sid)} {how} ({share:.0%} of it, {analysis.n_verified} points verified)"
+        )
     bb.set(bbk.SPLIT, sid, overwrite=True)
     return f"only {share:.0%} of {st.describe(sid)} moved: it holds more than one object"
 
@@ -780,6 +974,7 @@ def split_call(cfg: AppConfig) -> Call:
             confident = dict(_get(bb, bbk.CONFIDENT, {}) or {})
             confident[new_sid] = "pushed"
             bb.set(bbk.CONFIDENT, confident, overwrite=True)
+            _note_segment(bb, analysis, new_sid)
             msg += f"; segment {new_sid} is the moved object ({share:.0%} moved)"
         bb.set(bbk.SPLIT, None, overwrite=True)
         return msg
@@ -791,8 +986,8 @@ def split_call(cfg: AppConfig) -> Call:
         request,
         on_reply,
         cfg.timeouts.segment_s,
-        reads=(bbk.SPLIT, bbk.PUSH_ANALYSIS, *SEG_WRITES),
-        writes=(bbk.SPLIT, *SEG_WRITES),
+        reads=(bbk.SPLIT, bbk.PUSH_ANALYSIS, bbk.VERIFIED, *SEG_WRITES),
+        writes=(bbk.SPLIT, bbk.VERIFIED, *SEG_WRITES),
     )
 
 

@@ -76,7 +76,21 @@ def create_ask(cfg: AppConfig) -> Behaviour:
 
 
 def create_push(cfg: AppConfig) -> Behaviour:
-    """Push the target, look again, track what moved, re-segment, verify."""
+    """Track the target (a session of the perception service per pushed object), push it,
+    look again, track what moved, re-segment, verify."""
+    track = py_trees.composites.Selector(
+        name="Track the target",
+        memory=True,
+        children=[
+            Compute(
+                "Tracking it already?",
+                steps.track_target,
+                reads=(bbk.SEGMENTATION, bbk.TARGET, bbk.PUSH_TRACKED),
+                writes=(bbk.PUSH_SESSION,),
+            ),
+            _call("Start tracking it", steps.begin_track_call(cfg), cfg, retry=True),
+        ],
+    )
     return _seq(
         "Push it",
         Check(
@@ -84,6 +98,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
             steps.can_push,
             reads=(bbk.CONFIG, bbk.PUSHES, bbk.TARGET, bbk.RANKING),
         ),
+        track,
         _call("Push", steps.push_call(cfg), cfg),
         py_trees.composites.Selector(
             name="Arm out of view",
@@ -94,13 +109,14 @@ def create_push(cfg: AppConfig) -> Behaviour:
             ],
         ),
         _call("Look again", steps.capture_call(cfg), cfg, retry=True),
-        _call("Track what moved", steps.track_call(cfg), cfg, retry=True),
+        # not retried: each request is one more push of the session's object
+        _call("Track what moved", steps.track_call(cfg), cfg),
         _call("Re-segment the new view", steps.segment_call(cfg, "push"), cfg, retry=True),
         Compute(
             "Verify the moved object",
             steps.verify_push,
-            reads=(bbk.PUSH_ANALYSIS, bbk.CONFIDENT, bbk.SEGMENTATION),
-            writes=(bbk.CONFIDENT, bbk.SPLIT),
+            reads=(bbk.PUSH_ANALYSIS, bbk.CONFIDENT, bbk.SEGMENTATION, bbk.VERIFIED),
+            writes=(bbk.CONFIDENT, bbk.SPLIT, bbk.VERIFIED),
         ),
         py_trees.composites.Selector(
             name="Split what did not move with it",

@@ -73,7 +73,7 @@ class Services:
 
 def serve_perception(session: zenoh.Session, robot: str = DEFAULT_ROBOT) -> Services:
     """Serve the perception the tree uses: ``perception/*`` (segment, rank, resegment,
-    analyse, push_analyse)."""
+    analyse, push_track)."""
     from perception.service import run_perception_service
 
     out = Services()

@@ -1,5 +1,5 @@
 """Messages of the perception service: ``perception/segment``, ``rank``, ``resegment``,
-``analyse``.
+``analyse`` and ``push_track``.
 
 The service keeps the clouds it segmented (a segmentation can only be re-segmented where its
 points are); requests name the scene by the ``scene_id`` the segment reply gave (empty = the
@@ -193,29 +193,49 @@ class AnalyseReply:
     done: bool = False
 
 
-# ------------------------------------------------------------------- push analysis
+# ------------------------------------------------------------------- push tracking
 
 
-@message(version=2)
+class PushTrackPhase(str, Enum):
+    """What a ``perception/push_track`` request does to a tracking session."""
+
+    BEGIN = "begin"
+    AFTER = "after"
+    END = "end"
+
+
+@message(version=3)
 @dataclass
 class PushTrackRequest:
-    """What moved between ``before`` and ``after`` (the frames around one push).
+    """One step of a push tracking session (``perception/push_track`` → :class:`PushTrackReply`).
+
+    A session follows one pushed object across its pushes: ``begin`` takes the frame before
+    the first push and the mask of the segment to push (a new session; its id comes back),
+    ``after`` the frame after each push, ``end`` closes it and keeps its learned descriptor
+    for recognition.
 
     Attributes:
-        before: the frame before the push.
-        after: the frame after it.
-        target_mask: optional (H, W) uint8 of ``before``, 1 = the segment that was pushed:
-            the object it moved with is followed first (otherwise the one with most
-            verified points).
-        push_vector_world: optional (3,) float64 the push's intended displacement of the
-            target, metres, world frame (``PushOutcome.push_vector_world``): where the
-            pushed object is also looked for.
+        phase: begin, after or end.
+        session_id: the session (``after``, ``end``; empty for ``begin``).
+        frame: ``begin``: the frame before the first push; ``after``: the frame after the push.
+        target_mask: ``begin``: optional (H, W) uint8 of ``frame``, 1 = the segment to push:
+            the hypothesis standing for it is the object (otherwise the one the first push
+            verifies with most points).
+        push_vector_world: ``after``: optional (3,) float64 the push's intended displacement
+            of the object, metres, world frame (``PushOutcome.push_vector_world``): where the
+            object is also looked for.
+        pushed: ``after``: the hand made the push (refused or stopped on its way: False; such
+            a push teaches the descriptor nothing).
+        end: ``after``: end the session after this push (as an ``end`` request would).
     """
 
-    before: RgbdFrame
-    after: RgbdFrame
+    phase: PushTrackPhase
+    session_id: str = ""
+    frame: RgbdFrame | None = None
     target_mask: np.ndarray | None = None
     push_vector_world: np.ndarray | None = None
+    pushed: bool = True
+    end: bool = False
 
     def __post_init__(self) -> None:
         if self.target_mask is not None:
@@ -226,26 +246,70 @@ class PushTrackRequest:
 
 @message(version=1)
 @dataclass
-class PushTrackReply:
-    """The analysis of one push.
+class LearnedObjectInfo:
+    """A descriptor the perception service learned of a pushed object and keeps.
 
     Attributes:
-        changed: whether anything changed at all.
-        message: a readable summary.
-        moved_mask: (H, W) uint8, 1 = the pixels of the object that moved (after frame).
-        n_objects: distinct moving objects found.
-        accepted: hypotheses accepted.
-        motion_m: mean displacement of the tracked object, metres (0 when none).
-        seconds: time the analysis took.
+        object_id: its name in the service (the session's id).
+        n_points: learned RGB-D points.
+        window_px: (height, width) of its image region when learned, pixels.
+        pushes: pushes the session analysed before it ended.
     """
 
-    changed: bool
+    object_id: str
+    n_points: int
+    window_px: tuple[int, int]
+    pushes: int = 0
+
+
+@message(version=2)
+@dataclass
+class PushTrackReply:
+    """Where a push tracking session stands after a request.
+
+    Attributes:
+        session_id: the session.
+        phase: the request's phase.
+        message: a readable summary.
+        mask: (H, W) uint8 on the grid of the session's frames, 1 = the object's pixels in
+            the latest one: ``begin``: the hypothesis standing for the target; ``after`` and
+            ``end``: the followed object in the frame after the last push (all 0: lost, or
+            no hypothesis stood for the target).
+        points_world: (N, 3) float64 the object's points, world frame: what to push next.
+        changed: ``after``: whether anything changed at all.
+        moved: ``after``: the push moved the object and its motion was accepted.
+        verified: a push of the session accepted the object's motion and it is followed.
+        motion_m: ``after``: mean displacement of the object under that motion, metres.
+        n_verified: the object's points verified by at least one push.
+        pushes: pushes analysed in the session.
+        n_hypotheses: ``begin``: hypotheses found; ``after``: hypotheses analysed.
+        n_objects: ``after``: distinct moving objects found.
+        accepted: ``after``: hypotheses whose motion was accepted.
+        learned: the session holds a learned descriptor.
+        ended: the session ended (``end``, or ``after`` with ``end``).
+        descriptor: when it ended with a learned descriptor: the descriptor the service keeps.
+        seconds: time the request took.
+    """
+
+    session_id: str
+    phase: PushTrackPhase
     message: str
-    moved_mask: np.ndarray
+    mask: np.ndarray
+    points_world: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    changed: bool = False
+    moved: bool = False
+    verified: bool = False
+    motion_m: float = 0.0
+    n_verified: int = 0
+    pushes: int = 0
+    n_hypotheses: int = 0
     n_objects: int = 0
     accepted: int = 0
-    motion_m: float = 0.0
+    learned: bool = False
+    ended: bool = False
+    descriptor: LearnedObjectInfo | None = None
     seconds: float = 0.0
 
     def __post_init__(self) -> None:
-        check_array("moved_mask", self.moved_mask, (None, None), np.uint8)
+        check_array("mask", self.mask, (None, None), np.uint8)
+        check_array("points_world", self.points_world, (None, 3), np.float64)

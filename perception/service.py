@@ -1,20 +1,24 @@
-"""The perception node: segment, rank, re-segment and the scene analysis on the bus.
+"""The perception node: segment, rank, re-segment, the scene analysis and push tracking on the bus.
 
-:class:`PerceptionService` holds the pure handlers (message in, message out) and the scenes
-it has segmented (their clouds are needed to re-segment; the latest ``max_scenes`` are
-kept). :func:`run_perception_service` serves them on ``perception/segment``,
-``perception/rank``, ``perception/resegment`` and ``perception/analyse`` of a
-:class:`bus.node.NodeHandle`. Handlers raise :class:`bus.errors.IntersegError` subclasses for
-bad requests, which the RPC layer turns into error replies.
+:class:`PerceptionService` holds the pure handlers (message in, message out), the scenes it
+has segmented (their clouds are needed to re-segment; the latest ``max_scenes`` are kept),
+the push tracking sessions (one :class:`~perception.push.session.PushSession` per pushed
+object; the latest ``max_push_sessions`` are kept) and the descriptors learned of pushed
+objects. :func:`run_perception_service` serves them on ``perception/segment``,
+``perception/rank``, ``perception/resegment``, ``perception/analyse`` and
+``perception/push_track`` of a :class:`bus.node.NodeHandle`. Handlers raise
+:class:`bus.errors.IntersegError` subclasses for bad requests, which the RPC layer turns into
+error replies.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,6 +27,8 @@ from bus.node import NodeHandle
 from bus.perception_msgs import (
     AnalyseReply,
     AnalyseRequest,
+    LearnedObjectInfo,
+    PushTrackPhase,
     PushTrackReply,
     PushTrackRequest,
     RankReply,
@@ -35,6 +41,15 @@ from bus.perception_msgs import (
 )
 from bus.rpc import Server
 from perception.analysis import SceneAnalysis, guess_relation
+from perception.push.descriptor import ObjectModel
+from perception.push.session import (
+    PushSession,
+    PushStep,
+    PushTrackingConfig,
+    subsample,
+    subsample_mask,
+    upsample_mask,
+)
 from perception.types import Segmentation
 
 log = logging.getLogger(__name__)
@@ -76,6 +91,15 @@ def to_message(
 
 
 @dataclass
+class _Tracking:
+    """A push tracking session and the full-resolution grid of its frames."""
+
+    session: PushSession
+    shape: tuple[int, int]
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+@dataclass
 class _Scene:
     seg: Segmentation
     frame_id: str
@@ -90,6 +114,10 @@ class PerceptionService:
         segment: frame → segmentation (default :func:`perception.segment.segment_frame`).
         rank: segmentation → ranking (default: the shipped ranker, loaded on first use).
         max_scenes: scenes kept for later requests.
+        push: how pushed objects are tracked, verified and learned.
+        max_push_sessions: push tracking sessions kept open; a new one ends the oldest (8:
+            more objects than a table scene holds).
+        max_learned: descriptors of pushed objects kept; a new one drops the oldest.
     """
 
     def __init__(
@@ -97,6 +125,9 @@ class PerceptionService:
         segment: Callable[..., Segmentation] | None = None,
         rank: RankFn | None = None,
         max_scenes: int = 8,
+        push: PushTrackingConfig | None = None,
+        max_push_sessions: int = 8,
+        max_learned: int = 32,
     ) -> None:
         self._segment = segment
         self._rank = rank
@@ -104,6 +135,12 @@ class PerceptionService:
         self._counter = 0
         self._max = max_scenes
         self._lock = threading.RLock()
+        self.push_config = push or PushTrackingConfig()
+        self._tracking: OrderedDict[str, _Tracking] = OrderedDict()
+        self._learned: OrderedDict[str, tuple[ObjectModel, LearnedObjectInfo]] = OrderedDict()
+        self._push_counter = 0
+        self._max_push = max(1, max_push_sessions)
+        self._max_learned = max(1, max_learned)
 
     # ------------------------------------------------------------------ helpers
 
@@ -208,34 +245,160 @@ class PerceptionService:
                 self._replace(scene, scene.analysis.seg)
             return AnalyseReply(acts, self._reply(scene_id, scene), scene.analysis.done)
 
+    # ------------------------------------------------------------------ push tracking
 
-def push_analyse(req: PushTrackRequest) -> PushTrackReply:
-    """``perception/push_analyse``: what the push between the two frames moved."""
-    from perception.push.tracker import analyse_push
+    def push_track(self, req: PushTrackRequest) -> PushTrackReply:
+        """``perception/push_track``: begin a session, analyse a push, or end it.
 
-    if req.before.shape != req.after.shape:
-        raise InputError(f"before {req.before.shape} and after {req.after.shape} frames differ")
-    analysis = analyse_push(
-        req.before, req.after, target_mask=req.target_mask, push_vector=req.push_vector_world
-    )
-    h, w = req.after.shape
-    mask = analysis.segment_mask
-    moved = (
-        np.zeros((h, w), np.uint8)
-        if mask is None
-        else np.asarray(mask, bool).reshape(h, w).astype(np.uint8)
-    )
-    accepted = analysis.accepted
-    motion = max((o.motion_m for o in accepted), default=0.0)
-    return PushTrackReply(
-        changed=bool(analysis.changed),
-        message=analysis.message,
-        moved_mask=moved,
-        n_objects=len(analysis.objects),
-        accepted=len(accepted),
-        motion_m=float(motion),
-        seconds=float(analysis.seconds),
-    )
+        Raises:
+            InputError: a request without the frame its phase needs, an unknown session id,
+                a frame or mask that does not fit the session, an unusable frame.
+        """
+        t0 = time.perf_counter()
+        if req.phase is PushTrackPhase.BEGIN:
+            return self._begin(req, t0)
+        with self._lock:
+            tracking = self._tracking.get(req.session_id)
+            if tracking is None:
+                raise InputError(
+                    f"push_track {req.phase.value}: unknown session_id {req.session_id!r}; "
+                    f"open: {list(self._tracking)}"
+                )
+        with tracking.lock:
+            if req.phase is PushTrackPhase.END:
+                return self._end(req.session_id, tracking, "session ended", t0)
+            if req.frame is None:
+                raise InputError("push_track after: needs the frame after the push")
+            if req.frame.shape != tracking.shape:
+                raise InputError(
+                    f"push_track after: the frame {req.frame.shape} is not the size of the "
+                    f"session's frames {tracking.shape}"
+                )
+            stride = self.push_config.pixel_stride
+            step = tracking.session.after_push(
+                subsample(req.frame, stride), req.push_vector_world, req.pushed
+            )
+            a = step.analysis
+            if req.end:
+                return self._end(req.session_id, tracking, a.message, t0, step)
+            return self._track_reply(req, tracking, a.message, t0, step)
+
+    def learned_objects(self) -> dict[str, ObjectModel]:
+        """The descriptors learned of pushed objects, by object id, oldest first."""
+        with self._lock:
+            return {k: model for k, (model, _) in self._learned.items()}
+
+    def _begin(self, req: PushTrackRequest, t0: float) -> PushTrackReply:
+        if req.session_id:
+            raise InputError(
+                f"push_track begin starts a new session: no session_id, got {req.session_id!r}"
+            )
+        if req.frame is None:
+            raise InputError("push_track begin: needs the frame before the push")
+        stride = self.push_config.pixel_stride
+        mask = None
+        if req.target_mask is not None:
+            if req.target_mask.shape != req.frame.shape:
+                raise InputError(
+                    f"push_track begin: target mask {req.target_mask.shape} does not fit the "
+                    f"frame {req.frame.shape}"
+                )
+            mask = subsample_mask(req.target_mask, stride).astype(bool)
+        session = PushSession(subsample(req.frame, stride), mask, self.push_config)
+        tracking = _Tracking(session, req.frame.shape)
+        with self._lock:
+            self._push_counter += 1
+            sid = f"push-{self._push_counter}"
+            self._tracking[sid] = tracking
+            while len(self._tracking) > self._max_push:
+                old, dropped = self._tracking.popitem(last=False)
+                self._keep_learned(old, dropped.session)
+        n = len(session.hypotheses)
+        found = (
+            "a hypothesis stands for the target"
+            if session.target is not None
+            else (
+                "no hypothesis stands for the target"
+                if req.target_mask is not None
+                else "no target"
+            )
+        )
+        return self._track_reply(
+            PushTrackRequest(PushTrackPhase.BEGIN, sid), tracking, f"{n} hypotheses; {found}", t0
+        )
+
+    def _keep_learned(self, sid: str, session: PushSession) -> LearnedObjectInfo | None:
+        """Keep a closing session's descriptor (if it learned one) for recognition."""
+        model = session.model
+        if model is None:
+            return None
+        info = LearnedObjectInfo(
+            sid,
+            len(model.points_world),
+            (int(model.window_px[0]), int(model.window_px[1])),
+            session.pushes,
+        )
+        with self._lock:
+            self._learned[sid] = (model, info)
+            while len(self._learned) > self._max_learned:
+                self._learned.popitem(last=False)
+        return info
+
+    def _end(
+        self,
+        sid: str,
+        tracking: _Tracking,
+        message: str,
+        t0: float,
+        step: PushStep | None = None,
+    ) -> PushTrackReply:
+        with self._lock:
+            self._tracking.pop(sid, None)
+        info = self._keep_learned(sid, tracking.session)
+        req = PushTrackRequest(PushTrackPhase.AFTER if step else PushTrackPhase.END, sid)
+        learned = f"; descriptor of {info.n_points} points kept" if info else "; nothing learned"
+        reply = self._track_reply(req, tracking, message + learned, t0, step)
+        reply.ended = True
+        reply.descriptor = info
+        return reply
+
+    def _track_reply(
+        self,
+        req: PushTrackRequest,
+        tracking: _Tracking,
+        message: str,
+        t0: float,
+        step: PushStep | None = None,
+    ) -> PushTrackReply:
+        session = tracking.session
+        stride = self.push_config.pixel_stride
+        mask = upsample_mask(session.target_mask, stride, tracking.shape).astype(np.uint8)
+        points = session.target_points
+        reply = PushTrackReply(
+            session_id=req.session_id,
+            phase=req.phase,
+            message=message,
+            mask=mask,
+            points_world=np.zeros((0, 3)) if points is None else np.asarray(points, np.float64),
+            verified=session.verified,
+            pushes=session.pushes,
+            n_hypotheses=len(session.hypotheses),
+            learned=session.model is not None,
+            seconds=time.perf_counter() - t0,
+        )
+        if step is not None:
+            a = step.analysis
+            reply.changed = bool(a.changed)
+            reply.moved = step.moved
+            reply.motion_m = step.motion_m
+            reply.n_verified = step.n_verified
+            reply.points_world = np.asarray(step.points_world, np.float64)
+            reply.n_hypotheses = len(a.outcomes)
+            reply.n_objects = len(a.objects)
+            reply.accepted = len(a.accepted)
+        elif session.tracker.tracked:
+            reply.n_verified = session.tracker.tracked[0].n_confirmed
+        return reply
 
 
 def run_perception_service(
@@ -252,5 +415,5 @@ def run_perception_service(
         node.serve("rank", svc.rank, RankRequest),
         node.serve("resegment", svc.resegment, ResegmentCommand),
         node.serve("analyse", svc.analyse, AnalyseRequest),
-        node.serve("push_analyse", push_analyse, PushTrackRequest),
+        node.serve("push_track", svc.push_track, PushTrackRequest),
     ]

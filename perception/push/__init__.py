@@ -1,10 +1,13 @@
 """Segmentation by pushing (Schiebener, Ude & Asfour): hypotheses, change, colour ICP,
 verification and accumulation, and a colour co-occurrence descriptor for recognition.
 
-The entry point is :class:`perception.push.tracker.PushTracker`; :func:`analyse_push` is the
-one-shot form the perception service calls.
+:class:`perception.push.session.PushSession` is the pipeline one pushed object goes through
+(the perception service keeps one per object, ``interseg eval push`` drives it too); it runs a
+:class:`perception.push.tracker.PushTracker` across the object's pushes and learns its
+descriptor. :func:`analyse_push` is the one-shot form of a single push.
 """
 
+from perception.push.session import PushSession, PushStep, PushTrackingConfig
 from perception.push.tracker import PushTracker, TrackerConfig, analyse_push
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
@@ -12,7 +15,10 @@ __all__ = [
     "Hypothesis",
     "HypothesisOutcome",
     "PushAnalysis",
+    "PushSession",
+    "PushStep",
     "PushTracker",
+    "PushTrackingConfig",
     "TrackerConfig",
     "analyse_push",
 ]

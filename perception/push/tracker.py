@@ -1,6 +1,7 @@
 """The push tracker: hypotheses before a push, change, relocalisation and verification after.
 
-:class:`PushTracker` is a pure class the behaviour tree or the perception service drives::
+:class:`PushTracker` is a pure class; :class:`~perception.push.session.PushSession` drives one
+across the pushes of an object (for the perception service and ``interseg eval push``)::
 
     tracker = PushTracker()
     hyps = tracker.observe_before(frame)        # initial hypotheses (or the tracked object)
@@ -1489,7 +1490,7 @@ def analyse_push(
     target_mask: np.ndarray | None = None,
     push_vector: np.ndarray | None = None,
 ) -> PushAnalysis:
-    """One-shot analysis of a push from its two frames (for the perception service).
+    """One-shot analysis of a push from its two frames.
 
     Generates hypotheses on ``before``, then analyses ``after``; see :class:`PushTracker`.
 

@@ -27,6 +27,7 @@ from bus.messages import (
 )
 from bus.node import NodeHandle
 from bus.perception_msgs import (
+    PushTrackPhase,
     PushTrackReply,
     PushTrackRequest,
     RankReply,
@@ -136,12 +137,21 @@ class FakeWorld:
         )
 
     def track(self, req: PushTrackRequest) -> PushTrackReply:
-        self._count("track")
+        """``push_track``: a session begun on the target; after a push, box 1 moved and
+        verified."""
+        self._count("track" if req.phase is PushTrackPhase.AFTER else f"track_{req.phase.value}")
         self.tracks.append(req)
-        labels = req.after.labels
-        assert labels is not None
-        moved = (labels == 1).astype(np.uint8)
-        return PushTrackReply(True, "1 object moved", moved, 1, 3, 0.1, 0.01)
+        if req.phase is PushTrackPhase.BEGIN:
+            assert req.frame is not None and req.target_mask is not None
+            sid = f"push-{self.calls['track_begin']}"
+            pts = np.tile([[0.5, 0.0, 0.65]], (20, 1)) + 0.001 * np.arange(20)[:, None]
+            return PushTrackReply(sid, req.phase, "2 hypotheses", req.target_mask, pts)
+        assert req.frame is not None and req.frame.labels is not None
+        moved = (req.frame.labels == 1).astype(np.uint8)
+        return PushTrackReply(
+            req.session_id, req.phase, "1 object moved", moved, np.zeros((30, 3)), True, True,
+            True, 0.1, 30, 1, 3, 1, 1, ended=req.end,
+        )  # fmt: skip
 
 
 @contextmanager
@@ -166,7 +176,7 @@ def serve_world(
         man.serve("push", world.push, PushRequest)
         nodes.update(head=head, arm=arm, manipulation=man)
         if with_tracker and with_perception:
-            nodes["perception"].serve("push_analyse", world.track, PushTrackRequest)
+            nodes["perception"].serve("push_track", world.track, PushTrackRequest)
         ft = stack.enter_context(NodeHandle(session, Node.FT))
         nodes["ft"] = ft
         ft.publisher("wrench")

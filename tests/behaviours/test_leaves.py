@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import py_trees
@@ -283,3 +284,114 @@ def test_the_push_step_sends_the_scene_points_for_an_obstacle_aware_push(session
         near = np.min(np.linalg.norm(scene[:, None, :2] - on[None, :, :2], axis=2), axis=0)
         assert np.mean(near < 1e-4) == pytest.approx(0.25, abs=0.1)
     assert len(scene) < len(whole) / 4
+
+
+def _board_with(cfg: AppConfig) -> py_trees.blackboard.Client:
+    from behaviours import steps
+
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, cfg)
+    steps.start_run(bb)
+    return bb
+
+
+def _pushed_red() -> list[RgbdFrame]:
+    """A red box pushed twice beside two others (frames before, after 1, after 2; 240×180)."""
+    from perception.push.synthetic import SyntheticBox, render
+
+    red = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
+    blue = SyntheticBox((0.12, 0.05), (0.06, 0.06, 0.06), 0.5, (40, 60, 200), striped=True)
+    green = SyntheticBox((-0.11, 0.07), (0.05, 0.09, 0.05), 0.2, (40, 180, 60))
+    b1 = red.moved(0.07, 0.03, 0.4)
+    return [render([b, blue, green], 240, 180) for b in (red, b1, b1.moved(-0.05, 0.06, -0.3))]
+
+
+def test_the_track_leaves_follow_the_pushed_segment_in_one_session_and_mark_it_verified(
+    sessions,  # type: ignore[no-untyped-def]
+) -> None:
+    """Start tracking → push → track what moved → verify, twice, against the real
+    perception service: one session, the object verified on the blackboard with its mask."""
+    from bh_fakes import seg_msg
+
+    from behaviours import steps
+    from bus.manipulation_msgs import PushOutcome, PushStatus
+    from perception.push.session import PushTrackingConfig
+    from perception.service import PerceptionService, run_perception_service
+
+    a, b = sessions
+    cfg = AppConfig()
+    frames = _pushed_red()
+    bb = _board_with(cfg)
+
+    def segmented(frame: RgbdFrame, source: str) -> None:
+        assert frame.labels is not None
+        steps.adopt(bb, steps.SceneState.of(frame, seg_msg(frame.labels, source), source))
+        bb.set(bbk.FRAME, frame, overwrite=True)
+
+    def run(leaf_call: Any, name: str) -> str:
+        leaf = ServiceCall(name, leaf_call, service_wait_s=5.0)
+        leaf.setup(bus=_bus(b))
+        assert tick_until_done(leaf, limit_s=60.0)[-1] == Status.SUCCESS, leaf.feedback_message
+        return str(leaf.feedback_message)
+
+    svc = PerceptionService(push=PushTrackingConfig(pixel_stride=1))
+    with NodeHandle(a, Node.PERCEPTION) as node:
+        run_perception_service(node, svc)
+        time.sleep(0.3)
+        segmented(frames[0], "segment")
+        bb.set(bbk.TARGET, 1, overwrite=True)
+        with pytest.raises(StepFailed, match="no tracking session follows"):
+            steps.track_target(bb)
+        run(steps.begin_track_call(cfg), "Start tracking it")
+        sid = bb.get(bbk.PUSH_SESSION)
+        assert sid == "push-1" and list(bb.get(bbk.PUSH_TRACKED)) == [sid]
+        for k, frame in enumerate(frames[1:]):
+            if k:  # the re-segmented red box (picked again) is the object the session follows
+                bb.set(bbk.TARGET, 1, overwrite=True)
+                assert "push-1 follows segment 1" in steps.track_target(bb)
+            push = np.array([0.07, 0.03, 0.0])
+            bb.set(bbk.PUSH_OUTCOME, PushOutcome(PushStatus.PUSHED, "", push), overwrite=True)
+            bb.set(bbk.PUSHES, k + 1, overwrite=True)
+            bb.set(bbk.FRAME, frame, overwrite=True)
+            run(steps.track_call(cfg), "Track what moved")
+            reply = bb.get(bbk.PUSH_ANALYSIS)
+            assert reply.session_id == sid and reply.moved and reply.verified
+            segmented(frame, "push")
+            assert "moved as one object" in steps.verify_push(bb)
+            assert bb.get(bbk.CONFIDENT) == {1: "pushed"}
+            verified = bb.get(bbk.VERIFIED)
+            assert list(verified) == [sid]
+            obj = verified[sid]
+            assert obj.segment == 1 and obj.frame is frame and obj.pushes == k + 1
+            on_red = obj.mask & (frame.labels == 1)
+            assert on_red.sum() > 0.85 * (frame.labels == 1).sum()
+            assert steps.verified_segments(bb.get(bbk.SEGMENTATION), verified) == {1: sid}
+    assert svc.learned_objects() == {}  # the session is still open: the budget is not spent
+
+
+def test_verification_needs_a_verified_object_and_verified_segments_need_its_frame() -> None:
+    from bh_fakes import seg_msg
+
+    from behaviours import steps
+    from bus.perception_msgs import PushTrackPhase, PushTrackReply
+
+    cfg = AppConfig()
+    bb = _board_with(cfg)
+    frame = synthetic_frame()
+    assert frame.labels is not None
+    st = steps.SceneState.of(frame, seg_msg(frame.labels, "s"), "push")
+    steps.adopt(bb, st)
+    lost = PushTrackReply("push-1", PushTrackPhase.AFTER, "lost it", np.zeros((48, 64), np.uint8))
+    bb.set(bbk.PUSH_ANALYSIS, lost, overwrite=True)
+    with pytest.raises(StepFailed, match="nothing verified: lost it"):
+        steps.verify_push(bb)
+    mask = frame.labels == 2
+    obj = steps.PushedObject("push-1", mask, frame, np.zeros((0, 3)), verified=True)
+    st = bb.get(bbk.SEGMENTATION)
+    assert steps.verified_segments(st, {"push-1": obj}) == {2: "push-1"}
+    other = steps.PushedObject("push-1", mask, synthetic_frame(), np.zeros((0, 3)), verified=True)
+    assert steps.verified_segments(st, {"push-1": other}) == {}  # a mask of another frame
+    with pytest.raises(StepFailed, match="does not fit"):
+        steps.PushedObject.of(lost, synthetic_frame(32, 24))

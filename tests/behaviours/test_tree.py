@@ -163,16 +163,24 @@ def test_exploration_pushes_the_doubtful_segment_and_trusts_what_moved(sessions,
     assert world.calls["home"] == 1  # out of the camera's view before looking again
     assert result.metrics["pushes"] == 1 and result.metrics["segmented"] == 2
     assert any("moved as one object" in ln for ln in lines)
-    # the push was aimed at segment 1's points, in the workspace, with the camera
+    # a tracking session began on the pushed segment, before the push
+    begin, after = world.tracks
+    assert begin.phase.value == "begin" and begin.frame is not None
+    assert begin.target_mask is not None and begin.target_mask.shape == begin.frame.shape
+    assert begin.target_mask.any() and not begin.target_mask.all()
+    # the push was aimed at the points of the object the session follows, with the camera
     req = world.pushes[0]
-    assert req.target_points_world is not None and len(req.target_points_world) > 10
+    assert req.target_points_world is not None and len(req.target_points_world) == 20
     assert req.K is not None and req.image_width == 64
-    # what moved was asked about the pushed segment and the push's vector
-    track = world.tracks[0]
-    assert track.target_mask is not None and track.target_mask.shape == track.before.shape
-    assert track.target_mask.any() and not track.target_mask.all()
-    assert track.push_vector_world is not None
-    np.testing.assert_allclose(track.push_vector_world, [0.0, 0.1, 0.0])
+    # the session was given the frame after the push and the push's vector
+    assert after.phase.value == "after" and after.session_id == "push-1"
+    assert after.push_vector_world is not None
+    np.testing.assert_allclose(after.push_vector_world, [0.0, 0.1, 0.0])
+    # the object verified by the push, with its mask, on the blackboard
+    verified = bbk.get(bbk.VERIFIED)
+    assert isinstance(verified, dict) and list(verified) == ["push-1"]
+    obj = verified["push-1"]
+    assert obj.verified and obj.segment == 1 and obj.mask.shape == (48, 64) and obj.mask.any()
     # the run file and the report
     records = load_run(tmp_path / "run.jsonl")
     assert records[0]["kind"] == "tree" and records[-1]["kind"] == "end"
@@ -181,7 +189,7 @@ def test_exploration_pushes_the_doubtful_segment_and_trusts_what_moved(sessions,
     images = [r["links"]["image"] for r in ticks if r["links"].get("image")]
     assert images and all((tmp_path / p).is_file() for p in images)
     changed = set().union(*(r["bb"].keys() for r in ticks))
-    assert {bbk.FRAME, bbk.SEGMENTATION, bbk.RANKING, bbk.PUSH_EVENTS} <= changed
+    assert {bbk.FRAME, bbk.SEGMENTATION, bbk.RANKING, bbk.PUSH_EVENTS, bbk.VERIFIED} <= changed
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert {"objects", "segmented", "overlap_f", "pushes", "questions", "seconds"} <= set(metrics)
     assert (tmp_path / "report.html").read_text().count("<img") >= len(images)
@@ -222,7 +230,7 @@ def _serve_perception(session, world: FakeWorld) -> NodeHandle:  # type: ignore[
     perc.serve("segment", world.segment, SegmentRequest)
     perc.serve("rank", world.rank, RankRequest)
     perc.serve("resegment", world.resegment, ResegmentCommand)
-    perc.serve("push_analyse", world.track, PushTrackRequest)
+    perc.serve("push_track", world.track, PushTrackRequest)
     return perc
 
 

@@ -1,4 +1,4 @@
-"""The perception service: pure handlers, and the four keys over zenoh loopback."""
+"""The perception service: pure handlers, and its keys over zenoh loopback."""
 
 from __future__ import annotations
 
@@ -14,6 +14,9 @@ from bus.node import NodeHandle
 from bus.perception_msgs import (
     AnalyseReply,
     AnalyseRequest,
+    PushTrackPhase,
+    PushTrackReply,
+    PushTrackRequest,
     RankReply,
     RankRequest,
     ResegmentCommand,
@@ -145,34 +148,124 @@ def test_over_zenoh_loopback(sessions) -> None:  # type: ignore[no-untyped-def]
         # still serving after the errors
         again = call(client_s, f"{base}/rank", RankRequest(), RankReply, 10.0)
         assert again.segment_ids == [1, 2]
-        # push analysis: nothing moved between two copies of a frame; mismatched frames refused
-        from bus.perception_msgs import PushTrackReply, PushTrackRequest
+        # push tracking: a session begun, a push that moved nothing, bad requests refused
         from hw.fakes import synthetic_frame
 
         still = synthetic_frame(160, 120)
-        track = call(
-            client_s, f"{base}/push_analyse", PushTrackRequest(still, still), PushTrackReply, 30.0
-        )
-        assert not track.changed and track.moved_mask.shape == (120, 160)
-        assert not track.moved_mask.any()
-        with pytest.raises(RemoteError, match="differ"):
-            call(
-                client_s,
-                f"{base}/push_analyse",
-                PushTrackRequest(still, synthetic_frame(64, 48)),
-                PushTrackReply,
-                30.0,
-            )
-        # told which segment was pushed; a mask of another size is refused
         mask = (still.labels == 1).astype(np.uint8)  # type: ignore[union-attr]
-        told = PushTrackRequest(still, still, mask, np.array([0.1, 0.0, 0.0]))
-        track = call(client_s, f"{base}/push_analyse", told, PushTrackReply, 30.0)
-        assert not track.changed
+        track = f"{base}/push_track"
+        begun = call(
+            client_s,
+            track,
+            PushTrackRequest(PushTrackPhase.BEGIN, frame=still, target_mask=mask),
+            PushTrackReply,
+            30.0,
+        )
+        assert begun.session_id and begun.mask.shape == (120, 160)
+        after = PushTrackRequest(
+            PushTrackPhase.AFTER, begun.session_id, still, push_vector_world=np.array([0.1, 0, 0])
+        )
+        reply = call(client_s, track, after, PushTrackReply, 30.0)
+        assert not reply.changed and not reply.verified and reply.pushes == 1
+        with pytest.raises(RemoteError, match="not the size"):
+            bad = PushTrackRequest(PushTrackPhase.AFTER, begun.session_id, synthetic_frame(64, 48))
+            call(client_s, track, bad, PushTrackReply, 30.0)
         with pytest.raises(RemoteError, match="does not fit"):
+            bad = PushTrackRequest(PushTrackPhase.BEGIN, frame=still, target_mask=mask[:10])
+            call(client_s, track, bad, PushTrackReply, 30.0)
+        with pytest.raises(RemoteError, match="unknown session_id 'push-9'"):
             call(
                 client_s,
-                f"{base}/push_analyse",
-                PushTrackRequest(still, still, mask[:10]),
+                track,
+                PushTrackRequest(PushTrackPhase.END, "push-9"),
                 PushTrackReply,
                 30.0,
             )
+        with pytest.raises(RemoteError, match="expected a PushTrackRequest"):
+            call(client_s, track, Empty(), PushTrackReply, 30.0)
+        ended = call(
+            client_s,
+            track,
+            PushTrackRequest(PushTrackPhase.END, begun.session_id),
+            PushTrackReply,
+            30.0,
+        )
+        assert ended.ended and ended.descriptor is None  # a push that moved nothing teaches nothing
+
+
+# ------------------------------------------------------------------------------ push tracking
+
+
+def _pushes() -> list[RgbdFrame]:
+    """A red box pushed twice beside two others (frames before, after 1, after 2; 240×180)."""
+    from perception.push.synthetic import SyntheticBox, render
+
+    red = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
+    blue = SyntheticBox((0.12, 0.05), (0.06, 0.06, 0.06), 0.5, (40, 60, 200), striped=True)
+    green = SyntheticBox((-0.11, 0.07), (0.05, 0.09, 0.05), 0.2, (40, 180, 60))
+    b1 = red.moved(0.07, 0.03, 0.4)
+    b2 = b1.moved(-0.05, 0.06, -0.3)
+    return [render([b, blue, green], 240, 180) for b in (red, b1, b2)]
+
+
+def test_push_tracking_follows_one_object_across_pushes_and_keeps_its_descriptor() -> None:
+    from perception.push.session import PushTrackingConfig
+
+    svc = PerceptionService(push=PushTrackingConfig(pixel_stride=1))
+    frames = _pushes()
+    red = (frames[0].labels == 1).astype(np.uint8)  # type: ignore[union-attr]
+    begun = svc.push_track(PushTrackRequest(PushTrackPhase.BEGIN, frame=frames[0], target_mask=red))
+    assert begun.phase is PushTrackPhase.BEGIN and begun.n_hypotheses > 0
+    assert begun.mask.shape == frames[0].shape and len(begun.points_world) > 0
+    assert not begun.verified and not begun.ended
+    sid = begun.session_id
+    first = svc.push_track(
+        PushTrackRequest(PushTrackPhase.AFTER, sid, frames[1], None, np.array([0.07, 0.03, 0.0]))
+    )
+    assert first.changed and first.moved and first.verified and first.learned
+    assert first.motion_m > 0.03 and first.n_verified > 0 and first.pushes == 1
+    on_red = first.mask.astype(bool) & (frames[1].labels == 1)  # type: ignore[operator]
+    assert on_red.sum() > 0.85 * (frames[1].labels == 1).sum()  # type: ignore[union-attr]
+    last = svc.push_track(PushTrackRequest(PushTrackPhase.AFTER, sid, frames[2], end=True))
+    assert last.verified and last.ended and last.pushes == 2
+    assert last.n_verified >= first.n_verified
+    assert last.descriptor is not None and last.descriptor.object_id == sid
+    assert last.descriptor.n_points > 0 and last.descriptor.pushes == 2
+    assert list(svc.learned_objects()) == [sid]
+    with pytest.raises(InputError, match="unknown session_id"):
+        svc.push_track(PushTrackRequest(PushTrackPhase.AFTER, sid, frames[2]))
+    back = decode(encode(last), PushTrackReply)
+    np.testing.assert_array_equal(back.mask, last.mask)
+    assert back.descriptor == last.descriptor
+
+
+def test_push_tracking_masks_come_back_on_the_frames_grid_when_subsampled() -> None:
+    svc = PerceptionService()  # every second pixel, the default
+    frames = _pushes()
+    red = (frames[0].labels == 1).astype(np.uint8)  # type: ignore[union-attr]
+    begun = svc.push_track(PushTrackRequest(PushTrackPhase.BEGIN, frame=frames[0], target_mask=red))
+    assert begun.mask.shape == frames[0].shape
+    share = (begun.mask.astype(bool) & (red > 0)).sum() / max(1, int(begun.mask.sum()))
+    assert share > 0.75
+
+
+def test_push_tracking_refuses_bad_requests_and_keeps_a_bounded_number_of_sessions() -> None:
+    svc = PerceptionService(max_push_sessions=2)
+    f = _pushes()[0]
+    with pytest.raises(InputError, match="needs the frame before"):
+        svc.push_track(PushTrackRequest(PushTrackPhase.BEGIN))
+    with pytest.raises(InputError, match="starts a new session"):
+        svc.push_track(PushTrackRequest(PushTrackPhase.BEGIN, "push-1", f))
+    ids = [
+        svc.push_track(PushTrackRequest(PushTrackPhase.BEGIN, frame=f)).session_id for _ in range(3)
+    ]
+    assert ids == ["push-1", "push-2", "push-3"]
+    with pytest.raises(
+        InputError, match=r"unknown session_id 'push-1'; open: \['push-2', 'push-3'\]"
+    ):
+        svc.push_track(PushTrackRequest(PushTrackPhase.AFTER, "push-1", f))
+    with pytest.raises(InputError, match="needs the frame after"):
+        svc.push_track(PushTrackRequest(PushTrackPhase.AFTER, "push-2"))
+    ended = svc.push_track(PushTrackRequest(PushTrackPhase.END, "push-3"))
+    assert ended.ended and ended.descriptor is None and ended.pushes == 0
+    assert svc.learned_objects() == {}

@@ -1,4 +1,4 @@
-"""Initial hypotheses, saliency, the relative height map, the RFCH descriptor, the handler."""
+"""Initial hypotheses, saliency, the relative height map, the RFCH descriptor."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bus.codec import decode, encode
 from bus.errors import InputError
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.descriptor import (
@@ -21,12 +20,6 @@ from perception.push.descriptor import (
 )
 from perception.push.heightmap import relative_height_map
 from perception.push.hypotheses import HypothesisConfig, generate_hypotheses, saliency_map
-from perception.push.service_api import (
-    PushAnalyseHandler,
-    PushAnalysisReply,
-    PushObserve,
-    PushPhase,
-)
 from perception.push.synthetic import SyntheticBox
 from perception.push.types import Hypothesis
 
@@ -142,21 +135,6 @@ def test_acceptance_allows_a_looser_fit_only_when_little_pokes_out_of_the_surfac
     assert not ok(between, 2.0 * cfg.clear_violations)  # a wrong object poking out
     assert not ok(1.05 * cfg.clear_distance_m, 0.0)
     assert not accepted(replace(fit, score_m=0.001, outside=0.3), cfg)  # inside a larger blob
-
-
-def test_handler_phases_and_codec_round_trip() -> None:
-    before, after = ps.push_pair()
-    handler = PushAnalyseHandler()
-    with pytest.raises(InputError, match="needs a frame"):
-        handler(PushObserve(PushPhase.BEFORE))
-    req = decode(encode(PushObserve(PushPhase.BEFORE, before)), PushObserve)
-    rb = handler(req)
-    assert rb.hypotheses
-    ra = decode(encode(handler(PushObserve(PushPhase.AFTER, after))), PushAnalysisReply)
-    assert ra.changed and ra.segment_mask is not None and ra.segment_mask.any()
-    assert ra.motion_world is not None and ra.motion_world.shape == (4, 4)
-    assert handler(PushObserve(PushPhase.RESET)).message == "tracker reset"
-    assert not handler.tracker.tracked
 
 
 def _best_share(hyps: list[Hypothesis], labels: np.ndarray, label: int) -> float:
