@@ -451,20 +451,36 @@ def _rects_overlap(a: np.ndarray, b: np.ndarray, margin_m: float) -> bool:
     return True
 
 
-def model_half_extents_xy(urdf: Path, scale: float) -> tuple[float, float]:
-    """Half extents (x, y) of a model's AABB at yaw 0, metres.
+@dataclass(frozen=True)
+class ModelInfo:
+    """What a random scene reads from a model itself (at scale 1, upright as modelled, yaw 0).
 
-    Loads the model (once per file) in a throw-away DIRECT pybullet client.
+    Attributes:
+        urdf: the URDF file.
+        half_extents_xy: (x, y) half extents of the axis-aligned bounds of its collision
+            geometry (every link), metres.
+        centre_xy: (x, y) centre of those bounds relative to the model's origin, metres.
+        own_looks: it shows a texture image or a colour other than white of its own; a
+            model without either gets a colour in random scenes.
+    """
+
+    urdf: Path
+    half_extents_xy: tuple[float, float]
+    centre_xy: tuple[float, float]
+    own_looks: bool
+
+
+def inspect_model(urdf: str | os.PathLike[str]) -> ModelInfo:
+    """Load a model (once per file) in a throw-away DIRECT pybullet client and read it.
 
     Raises:
-        ConfigError: pybullet cannot load the model.
+        ConfigError: pybullet cannot load the model (naming the file).
     """
-    hx, hy = _unit_half_extents_xy(str(urdf))
-    return (hx * scale, hy * scale)
+    return _inspect_model(str(Path(urdf).resolve()))
 
 
-@functools.lru_cache(maxsize=64)
-def _unit_half_extents_xy(urdf: str) -> tuple[float, float]:
+@functools.lru_cache(maxsize=256)
+def _inspect_model(urdf: str) -> ModelInfo:
     with c_stdout_silenced():
         import pybullet as p
         from pybullet_utils import bullet_client
@@ -475,10 +491,89 @@ def _unit_half_extents_xy(urdf: str) -> tuple[float, float]:
                 body = client.loadURDF(urdf)
             except Exception as exc:  # pybullet raises plain `error`
                 raise ConfigError(f"model {urdf} failed to load in pybullet: {exc}") from exc
-            lo, hi = client.getAABB(body)
-            return ((hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0)
+            boxes = [client.getAABB(body, j) for j in range(-1, client.getNumJoints(body))]
+            lo = np.min([b[0] for b in boxes], axis=0).astype(np.float64)
+            hi = np.max([b[1] for b in boxes], axis=0).astype(np.float64)
+            shapes = client.getVisualShapeData(body, flags=p.VISUAL_SHAPE_DATA_TEXTURE_UNIQUE_IDS)
         finally:
             client.disconnect()
+    # (…, rgbaColor, textureUniqueId): -1 when no texture image was found
+    own_looks = any(
+        (len(s) > 8 and int(s[8]) >= 0) or tuple(s[7][:3]) != (1.0, 1.0, 1.0) for s in shapes
+    )
+    half, centre = (hi - lo) / 2.0, (hi + lo) / 2.0
+    return ModelInfo(
+        urdf=Path(urdf),
+        half_extents_xy=(float(half[0]), float(half[1])),
+        centre_xy=(float(centre[0]), float(centre[1])),
+        own_looks=own_looks,
+    )
+
+
+def model_half_extents_xy(urdf: Path, scale: float) -> tuple[float, float]:
+    """Half extents (x, y) of a model's AABB at yaw 0, metres (see :func:`inspect_model`).
+
+    Raises:
+        ConfigError: pybullet cannot load the model.
+    """
+    hx, hy = inspect_model(urdf).half_extents_xy
+    return (hx * scale, hy * scale)
+
+
+#: A model narrower than this across its footprint, metres, is left out of random scenes:
+#: the default camera sees it as a few pixels (about 1.3 mm per pixel on the table).
+MIN_FOOTPRINT_M = 0.01
+
+
+def _unusable(info: ModelInfo) -> str:
+    """Why a model cannot be placed in a random scene ("" when it can)."""
+    hx, hy = info.half_extents_xy
+    x0, x1, y0, y1 = VISIBLE_REGION_XY_M
+    if 2 * min(hx, hy) < MIN_FOOTPRINT_M:
+        return (
+            f"footprint {2 * hx:.3f} x {2 * hy:.3f} m (of its collision geometry) is under "
+            f"{MIN_FOOTPRINT_M} m across"
+        )
+    if 2 * math.hypot(hx, hy) > min(x1 - x0, y1 - y0):
+        return (
+            f"footprint {2 * hx:.3f} x {2 * hy:.3f} m does not fit, turned, in the "
+            f"{x1 - x0:.2f} x {y1 - y0:.2f} m region the camera sees"
+        )
+    return ""
+
+
+def models_in(models_dir: str | os.PathLike[str]) -> list[ModelInfo]:
+    """Every usable model (``*.urdf``) directly in a folder, in file-name order.
+
+    Each file is loaded (:func:`inspect_model`); models too small to see or too large for the
+    camera's view are left out with a warning.
+
+    Raises:
+        ConfigError: the folder is missing or holds no URDF, a URDF fails to load (naming
+            the file), or no model is usable (naming the folder and why).
+    """
+    folder = Path(models_dir)
+    if not folder.is_dir():
+        raise ConfigError(f"random scene: models dir {folder} does not exist")
+    files = sorted(f for f in folder.glob("*.urdf") if f.is_file())
+    if not files:
+        raise ConfigError(f"random scene: no URDF models (*.urdf) in {folder}")
+    usable: list[ModelInfo] = []
+    reasons: list[str] = []
+    for f in files:
+        try:
+            info = inspect_model(f)
+        except ConfigError as exc:
+            raise ConfigError(f"random scene: {exc}") from exc
+        why = _unusable(info)
+        if why:
+            log.warning("random scene: %s left out: %s", f, why)
+            reasons.append(f"{f.name}: {why}")
+        else:
+            usable.append(info)
+    if not usable:
+        raise ConfigError(f"random scene: no usable model in {folder} ({'; '.join(reasons)})")
+    return usable
 
 
 @functools.cache
@@ -491,70 +586,167 @@ def _warn_no_models(where: Path) -> None:
     )
 
 
+@dataclass(frozen=True)
+class _Candidate:
+    """A model a random scene may place: reference, footprint, scales, recolour."""
+
+    ref: str
+    info: ModelInfo
+    scale_range: tuple[float, float]
+    recolour: bool
+
+
+def _folder_pool(folder: Path) -> list[_Candidate]:
+    """Every usable model of ``folder`` as modelled (scale 1); those without looks of their
+    own are recoloured. References are ``ycb:NAME`` in the default models folder (a scene
+    file that works on any machine with the data), absolute paths elsewhere."""
+    is_default = folder.resolve() == default_models_dir().resolve()
+    return [
+        _Candidate(
+            f"{YCB_PREFIX}{info.urdf.stem}" if is_default else str(info.urdf),
+            info,
+            (1.0, 1.0),
+            not info.own_looks,
+        )
+        for info in models_in(folder)
+    ]
+
+
+def _development_pool(mdir: Path | None) -> list[_Candidate]:
+    """The development mix: pybullet_data cubes (recoloured) and, when the models folder
+    exists, a set of its boxes and cans. Footprints are taken as centred on each model's
+    origin, so that these scenes stay as they were generated before."""
+    refs: list[tuple[str, tuple[float, float]]] = list(_PYBULLET_POOL)
+    if mdir is not None:
+        refs += [
+            (f"{YCB_PREFIX}{n}", (1.0, 1.0)) for n in _YCB_POOL if (mdir / f"{n}.urdf").is_file()
+        ]
+    out = []
+    for ref, scales in refs:
+        info = inspect_model(resolve_model(ref, "", mdir))
+        out.append(
+            _Candidate(
+                ref,
+                replace(info, centre_xy=(0.0, 0.0)),
+                scales,
+                ref.startswith(PYBULLET_DATA_PREFIX),
+            )
+        )
+    return out
+
+
+#: Default range of the gap between an object and the one it is put against, metres.
+DEFAULT_GAP_M = (0.0, 0.008)
+
+
 def random_scene(
     n_objects: int,
     seed: int,
     models_dir: str | os.PathLike[str] | None = None,
     camera: CameraSpec | None = None,
+    gap_m: tuple[float, float] = DEFAULT_GAP_M,
 ) -> Scene:
     """A random scene of ``n_objects`` touching or nearly touching objects in view.
 
-    The first object is placed in the camera's view; each next one is put against a
-    random earlier one (side by side, aligned within a few degrees, gap 0–8 mm), the hard
-    case of the papers; placements that would overlap anything are retried.
+    The first object is placed in the camera's view; each next one is put against a random
+    earlier one (side by side, aligned within a few degrees, ``gap_m`` apart), the hard case
+    of the papers; placements that would overlap anything are retried. Footprints are the
+    models' own bounds (:func:`inspect_model`).
+
+    With ``models_dir``, every usable URDF directly in it is a candidate (see
+    :func:`models_in`), as modelled (scale 1), each used once before any is used twice; a
+    model without a texture or colour of its own gets a colour of :data:`PALETTE`, and the
+    twin gives a model without a real mass one from its volume. Without it, the development
+    mix: pybullet_data cubes and, when the default models folder exists, some of its boxes
+    and cans.
 
     Args:
         n_objects: how many objects (1–12).
         seed: random seed; the same seed gives the same scene.
-        models_dir: folder of YCB URDFs; ``None`` uses the default one when it exists,
-            otherwise only pybullet_data objects are used.
+        models_dir: folder of URDFs; ``None`` for the development mix.
         camera: the camera; ``None`` for the default.
+        gap_m: (min, max) gap between an object and the one it is put against, metres,
+            drawn uniformly; 0 ≤ min ≤ max ≤ 0.1.
 
     Raises:
-        ConfigError: bad ``n_objects``, a missing ``models_dir``, or no placement found.
+        ConfigError: bad ``n_objects`` or ``gap_m``, a missing or unusable ``models_dir`` or
+            a model in it that fails to load (see :func:`models_in`), or no placement found.
     """
     if not 1 <= n_objects <= 12:
         raise ConfigError(f"random scene: n_objects must be in 1..12, got {n_objects}")
+    gap_lo, gap_hi = (float(g) for g in gap_m)
+    if not 0.0 <= gap_lo <= gap_hi <= 0.1:
+        raise ConfigError(
+            f"random scene: the gap must be 0 <= min <= max <= 0.1 m, got {gap_lo}..{gap_hi}"
+        )
     rng = np.random.default_rng(seed)
-    mdir: Path | None
     if models_dir is not None:
-        given = Path(models_dir)
-        if not given.is_dir():
-            raise ConfigError(f"random scene: models dir {given} does not exist")
-        mdir = given
+        pool = _folder_pool(Path(models_dir))
     else:
         mdir = default_models_dir() if default_models_dir().is_dir() else None
         if mdir is None:
             _warn_no_models(default_models_dir())
-    pool: list[tuple[str, tuple[float, float]]] = list(_PYBULLET_POOL)
-    if mdir is not None:
-        is_default = mdir.resolve() == default_models_dir().resolve()
-        pool += [
-            (
-                f"{YCB_PREFIX}{name}" if is_default else str((mdir / f"{name}.urdf").resolve()),
-                (1.0, 1.0),
-            )
-            for name in _YCB_POOL
-            if (mdir / f"{name}.urdf").is_file()
-        ]
+        pool = _development_pool(mdir)
+    try:
+        objects = _place(pool, n_objects, rng, (gap_lo, gap_hi), once_each=models_dir is not None)
+    except _NoPlace as exc:
+        raise ConfigError(
+            f"random scene: no free place for object {exc.k} of {n_objects} (seed {seed})"
+        ) from None
+    return Scene(
+        objects=objects,
+        name=f"random-{n_objects}-seed{seed}",
+        seed=seed,
+        camera=camera or CameraSpec(),
+        source=f"<random scene seed {seed}>",
+    )
+
+
+class _NoPlace(Exception):
+    """Object ``k`` (1-based) found no free place."""
+
+    def __init__(self, k: int) -> None:
+        super().__init__(k)
+        self.k = k
+
+
+def _place(
+    pool: Sequence[_Candidate],
+    n_objects: int,
+    rng: np.random.Generator,
+    gap_m: tuple[float, float],
+    once_each: bool,
+) -> tuple[ObjectSpec, ...]:
+    """Place ``n_objects`` from ``pool`` (see :func:`random_scene`); ``once_each``: draw
+    among the models not placed yet while there are any.
+
+    Raises:
+        _NoPlace: an object found no free place in 200 tries.
+    """
     x0, x1, y0, y1 = VISIBLE_REGION_XY_M
-    placed: list[tuple[ObjectSpec, np.ndarray, tuple[float, float]]] = []
+    # each placed object: its spec, footprint corners (4, 2), footprint centre, half extents
+    placed: list[tuple[ObjectSpec, np.ndarray, tuple[float, float], tuple[float, float]]] = []
     colours = list(PALETTE)
     rng.shuffle(colours)  # type: ignore[arg-type]
     for k in range(n_objects):
         for _attempt in range(200):
-            ref, (s_lo, s_hi) = pool[int(rng.integers(len(pool)))]
+            choices = pool
+            if once_each:
+                used = {o.urdf for o, _, _, _ in placed}
+                choices = [c for c in pool if c.ref not in used] or pool
+            cand = choices[int(rng.integers(len(choices)))]
+            s_lo, s_hi = cand.scale_range
             scale = round(float(rng.uniform(s_lo, s_hi)), 3)
-            hx, hy = model_half_extents_xy(resolve_model(ref, "", mdir), scale)
+            hx, hy = (h * scale for h in cand.info.half_extents_xy)
             if not placed:
                 cx = float(rng.uniform(x0 + 0.08, x1 - 0.08))
                 cy = float(rng.uniform(y0 + 0.08, y1 - 0.08))
                 yaw = float(rng.uniform(-np.pi, np.pi))
             else:
-                anchor, _, (ahx, ahy) = placed[int(rng.integers(len(placed)))]
+                anchor, _, (acx, acy), (ahx, ahy) = placed[int(rng.integers(len(placed)))]
                 ayaw = math.radians(anchor.yaw_deg)
                 side = int(rng.integers(4))
-                gap = float(rng.uniform(0.0, 0.008))
+                gap = float(rng.uniform(*gap_m))
                 yaw = ayaw + math.radians(float(rng.uniform(-4.0, 4.0)))
                 # along anchor x (sides 0/1) or y (sides 2/3)
                 if side < 2:
@@ -566,31 +758,26 @@ def random_scene(
                     along = float(rng.uniform(-0.5, 0.5)) * max(ahx - hx, 0.0)
                     local = np.array([along, d if side == 2 else -d])
                 c, s = math.cos(ayaw), math.sin(ayaw)
-                cx = anchor.position[0] + c * local[0] - s * local[1]
-                cy = anchor.position[1] + s * local[0] + c * local[1]
+                cx = acx + c * local[0] - s * local[1]
+                cy = acy + s * local[0] + c * local[1]
             if not (x0 <= cx <= x1 and y0 <= cy <= y1):
                 continue
             corners = _rect_corners(cx, cy, hx, hy, yaw)
-            if any(_rects_overlap(corners, other, 0.001) for _, other, _ in placed):
+            if any(_rects_overlap(corners, other, 0.001) for _, other, _, _ in placed):
                 continue
-            rgba = colours[k % len(colours)] if ref.startswith(PYBULLET_DATA_PREFIX) else None
+            # the model's origin, from the centre of its footprint
+            ox, oy = (o * scale for o in cand.info.centre_xy)
+            c, s = math.cos(yaw), math.sin(yaw)
+            px, py = cx - (c * ox - s * oy), cy - (s * ox + c * oy)
             spec = ObjectSpec(
-                urdf=ref,
-                position=(round(cx, 4), round(cy, 4)),
+                urdf=cand.ref,
+                position=(round(px, 4), round(py, 4)),
                 yaw_deg=round(math.degrees(math.atan2(math.sin(yaw), math.cos(yaw))), 2),
                 scale=scale,
-                rgba=rgba,
+                rgba=colours[k % len(colours)] if cand.recolour else None,
             )
-            placed.append((spec, corners, (hx, hy)))
+            placed.append((spec, corners, (round(cx, 4), round(cy, 4)), (hx, hy)))
             break
         else:
-            raise ConfigError(
-                f"random scene: no free place for object {k + 1} of {n_objects} (seed {seed})"
-            )
-    return Scene(
-        objects=tuple(o for o, _, _ in placed),
-        name=f"random-{n_objects}-seed{seed}",
-        seed=seed,
-        camera=camera or CameraSpec(),
-        source=f"<random scene seed {seed}>",
-    )
+            raise _NoPlace(k + 1)
+    return tuple(o for o, _, _, _ in placed)

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.errors import ConfigError
+from sim.scene import DEFAULT_GAP_M
 
 
 def register(sub: Any) -> None:
@@ -23,21 +24,49 @@ def register(sub: Any) -> None:
         "random",
         help="a random scene of touching or nearly touching objects in the camera's view",
         description="Write a random scene: objects side by side, touching or a few mm apart "
-        "(the hard cases of the papers), all in the default camera's view. YCB models are "
-        "used when --models (or $INTERSEG_DATA/ycb) exists, pybullet_data cubes otherwise.",
+        "(the hard cases of the papers; --gap-cm for wider gaps), all in the default camera's "
+        "view. With --models DIR every URDF in DIR is used, as modelled: sizes from its own "
+        "bounds, a colour for a model without one, a mass from its volume for a model without "
+        "a real one. Without --models: pybullet_data cubes and, when $INTERSEG_DATA/ycb exists, "
+        "some of its boxes and cans.",
     )
-    r.add_argument("--objects", type=int, default=3, metavar="N", help="how many (default 3)")
-    r.add_argument("--seed", type=int, default=0, metavar="K", help="random seed (default 0)")
-    r.add_argument("--models", type=Path, metavar="DIR", help="folder of YCB URDFs")
+    add_random_args(r)
     r.add_argument("--out", type=Path, metavar="FILE", help="write here instead of stdout")
     r.set_defaults(func=run_random)
+
+
+def add_random_args(p: argparse.ArgumentParser | argparse._ArgumentGroup, objects: int = 3) -> None:
+    """Add the options of a random scene: ``--objects``, ``--seed``, ``--models``,
+    ``--gap-cm``."""
+    p.add_argument(
+        "--objects", type=int, default=objects, metavar="N", help=f"how many (default {objects})"
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="K", help="random seed (default 0)")
+    p.add_argument(
+        "--models", type=Path, metavar="DIR", help="folder of URDFs: every *.urdf directly in it"
+    )
+    p.add_argument(
+        "--gap-cm",
+        type=float,
+        nargs=2,
+        default=[100 * g for g in DEFAULT_GAP_M],
+        metavar=("MIN", "MAX"),
+        help="gap between an object and the one it is put against, centimetres, drawn "
+        "uniformly (default %(default)s)",
+    )
+
+
+def gap_m(args: argparse.Namespace) -> tuple[float, float]:
+    """``--gap-cm`` in metres."""
+    lo, hi = args.gap_cm
+    return (float(lo) / 100.0, float(hi) / 100.0)
 
 
 def run_random(args: argparse.Namespace) -> int:
     """Write (or print) a random scene."""
     from sim.scene import random_scene, scene_to_yaml
 
-    scene = random_scene(args.objects, args.seed, models_dir=args.models)
+    scene = random_scene(args.objects, args.seed, models_dir=args.models, gap_m=gap_m(args))
     text = scene_to_yaml(scene)
     if args.out is None:
         sys.stdout.write(text)
