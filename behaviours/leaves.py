@@ -412,7 +412,8 @@ class WrenchMonitor:
         """Take a reading (|force|, newtons)."""
         self.force_N = float(force_N)
         self.at_s = time.monotonic()
-        if self.force_N > self.max_force_N and not self.tripped:
+        # not (|F| <= limit): a NaN reading trips the guard too
+        if not self.force_N <= self.max_force_N and not self.tripped:
             self.tripped = f"|F| = {self.force_N:.1f} N > {self.max_force_N:.0f} N"
 
     def ok(self) -> bool:

@@ -492,7 +492,7 @@ def push_call(cfg: AppConfig) -> Call:
         pushed = out.status is PushStatus.PUSHED or (
             out.status is PushStatus.FAILED and out.stage in PUSHED_STAGES
         )
-        moved_arm = pushed or out.status is PushStatus.CONTACT
+        moved_arm = pushed or out.status in (PushStatus.CONTACT, PushStatus.STOPPED)
         pushes = int(_get(bb, bbk.PUSHES, 0) or 0) + (1 if moved_arm else 0)
         bb.set(bbk.PUSHES, pushes, overwrite=True)
         bb.set(bbk.PUSH_OUTCOME, out, overwrite=True)
@@ -512,6 +512,10 @@ def push_call(cfg: AppConfig) -> Call:
         )
         bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
         why = f": {out.reason}" if out.reason else ""
+        if out.status is PushStatus.STOPPED:
+            # Someone stopped the arm (Ctrl-C, the wrench guard, an operator's arm/stop): the
+            # run ends here; nothing pushes again.
+            bb.set(bbk.VERDICT, f"stopped: push of {st.describe(target)}{why}", overwrite=True)
         if not pushed:
             raise StepFailed(f"push of {st.describe(target)}: {out.status.value}{why}")
         d = float(np.linalg.norm(out.push_vector_world))

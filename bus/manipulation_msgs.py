@@ -24,6 +24,8 @@ class PushStatus(str, Enum):
     CONTACT = "contact"
     UNREACHABLE = "unreachable"
     FAILED = "failed"
+    #: an ``arm/stop`` (Ctrl-C, the wrench guard) ended the push; nothing retries it
+    STOPPED = "stopped"
 
 
 @message(version=1)

@@ -227,6 +227,8 @@ class MoveStatus(str, Enum):
     REACHED = "reached"
     CONTACT = "contact"
     FAILED = "failed"
+    #: ended by ``arm/stop`` (or refused while the arm is stopped): never to be retried
+    STOPPED = "stopped"
 
 
 @message(version=1)
@@ -235,7 +237,7 @@ class MoveOutcome:
     """The outcome of a :class:`CartesianMove`.
 
     Attributes:
-        status: reached, stopped on contact, or failed.
+        status: reached, stopped on contact, failed, or stopped by ``arm/stop``.
         reason: why it stopped or failed (empty when reached).
         wrench: the wrench at the stop (contact) or the last reading.
         T_world_ee: (4, 4) float64 final end-effector pose.

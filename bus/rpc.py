@@ -8,6 +8,13 @@ zenoh 1.10 traps handled here: the server drops each query after replying (other
 caller waits for its whole timeout); the client uses a callback handler rather than a channel
 (``try_recv`` on a finished query's channel raises ``ZError``); replies arriving after the
 caller's timeout or cancel are ignored.
+
+Every request carries its caller's timeout and wall-clock deadline (the query's attachment,
+``"<timeout s>;<unix deadline s>"`` in ASCII); the server turns the earlier of the two into a
+deadline on its own monotonic clock, which a handler reads with :func:`request_deadline` — so
+work that waited (in transit, behind another query on the same key, in an arm's queue) can be
+dropped once nobody waits for it any more. Across machines the wall-clock part assumes clocks
+synchronised (NTP); a skewed clock makes requests expire early, never late.
 """
 
 from __future__ import annotations
@@ -40,6 +47,46 @@ Rep = TypeVar("Rep")
 # can be seen before its queryables have propagated); an absent service fails after it.
 DISCOVERY_WINDOW_S = 1.0
 RESEND_DELAY_S = 0.05
+# The longest timeout a request may declare: a larger (or unreadable) one counts as this.
+MAX_DECLARED_TIMEOUT_S = 3600.0
+
+_handling = threading.local()
+
+
+def request_deadline() -> float | None:
+    """The ``time.monotonic()`` deadline of the request this thread is handling, or ``None``
+    (not in a handler, or the caller declared no timeout)."""
+    deadline = getattr(_handling, "deadline", None)
+    return deadline if isinstance(deadline, float) else None
+
+
+def _declared_timeout(query: zenoh.Query) -> float | None:
+    """What is left of the caller's time from the query's attachment, seconds (the lesser
+    of its timeout and its wall-clock deadline less now); ``None`` when absent."""
+    try:
+        att = query.attachment
+        if att is None:
+            return None
+        raw = att.to_bytes()
+        if not raw or len(raw) > 64:
+            return MAX_DECLARED_TIMEOUT_S
+        parts = [float(v) for v in raw.decode("ascii").split(";")]
+    except (ValueError, UnicodeDecodeError):
+        return MAX_DECLARED_TIMEOUT_S
+    except Exception:
+        return None
+    if len(parts) > 1:
+        parts[1] -= time.time()
+    value = min(parts)
+    if value != value or value <= 0.0:  # NaN or not positive: already expired
+        return 0.0
+    return min(value, MAX_DECLARED_TIMEOUT_S)
+
+
+def _attachment(remaining_s: float) -> bytes:
+    """The attachment of a request with ``remaining_s`` seconds left."""
+    remaining_s = max(0.0, remaining_s)
+    return f"{remaining_s:.3f};{time.time() + remaining_s:.3f}".encode("ascii")
 
 
 class Server:
@@ -69,7 +116,12 @@ class Server:
                 if payload is None:
                     raise CodecError("request has no payload")
                 request = decode(payload.to_bytes(), self._request_type)
-                reply = self._handler(request)
+                timeout = _declared_timeout(query)
+                _handling.deadline = None if timeout is None else time.monotonic() + timeout
+                try:
+                    reply = self._handler(request)
+                finally:
+                    _handling.deadline = None
                 body = encode(reply)
             except CodecError as exc:
                 self.errors += 1
@@ -271,6 +323,8 @@ class Client(Generic[Rep]):
                         pending._on_reply, pending._on_finished, indirect=False
                     ),
                     payload=payload,
+                    # what is left of the caller's timeout (a resend has less)
+                    attachment=_attachment(pending._deadline - time.monotonic()),
                     # our own deadline fires first; zenoh's is a backstop
                     timeout=max(0.05, pending._deadline - time.monotonic()) + 0.5,
                     cancellation_token=pending.token,

@@ -188,7 +188,7 @@ class FakeArm:
                 while True:
                     if self._stop.is_set():
                         return MoveOutcome(
-                            MoveStatus.FAILED, "stopped", self.ft.read(), self._pose(), i, peak
+                            MoveStatus.STOPPED, "stopped", self.ft.read(), self._pose(), i, peak
                         )
                     delta = target - self.position
                     dist = float(np.linalg.norm(delta))

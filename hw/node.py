@@ -5,20 +5,29 @@ Keys (``interseg/<robot>/<node>/<name>``):
 * ``head/capture`` (CaptureRequest → RgbdFrame; each frame is also published on
   ``head/frame``), ``head/look_at`` (LookAtRequest → Ack);
 * ``arm/state`` (ArmRequest → ArmState; also published at ``state_rate_hz``),
-  ``arm/move`` (CartesianMove → MoveOutcome), ``arm/stop`` and ``arm/home`` (ArmRequest);
+  ``arm/move`` (CartesianMove → MoveOutcome), ``arm/stop``, ``arm/resume`` and ``arm/home``
+  (ArmRequest);
 * ``ft/wrench`` (Wrench publication at ``wrench_rate_hz`` ≥ 100 Hz), ``ft/bias`` (Empty → Ack).
 
 A move runs in its own worker so ``arm/stop`` is answered while the arm moves.
+
+A stop latches: ``arm/stop`` stops the move under way (planning included) and every move or
+home that arrives, or waits in the arm's queue, is answered ``STOPPED`` without moving, until
+``arm/resume``. A move or home whose caller's deadline (:func:`bus.rpc.request_deadline`) has
+passed before it starts is dropped, and one still running at its deadline is stopped.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 
+import numpy as np
 import zenoh
 
 from bus.errors import DeviceError
@@ -32,9 +41,11 @@ from bus.messages import (
     Empty,
     LookAtRequest,
     MoveOutcome,
+    MoveStatus,
     RgbdFrame,
 )
 from bus.node import NodeHandle, Publisher
+from bus.rpc import request_deadline
 from hw.interfaces import Arm, ForceTorque, Head
 
 log = logging.getLogger(__name__)
@@ -66,10 +77,14 @@ class DriverNode:
         self.ft = ft
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
+        #: arm_id → monotonic time of the stop that holds it (absent: free to move)
+        self._latched: dict[str, float] = {}
+        self._latch_lock = threading.Lock()
         self._nodes: list[NodeHandle] = []
-        self._pool = ThreadPoolExecutor(
-            max_workers=max(1, len(self.arms)), thread_name_prefix="arm"
-        )
+        # one worker per arm: its moves run one after another, in the order they came
+        self._pools = {
+            a: ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"arm-{a}") for a in self.arms
+        }
         self.wrench_rate_hz = wrench_rate_hz
         self.published_wrenches = 0
         if head is not None:
@@ -83,6 +98,7 @@ class DriverNode:
             n.serve("state", self._state, ArmRequest)
             n.serve("move", self._move, CartesianMove)
             n.serve("stop", self._arm_stop, ArmRequest)
+            n.serve("resume", self._arm_resume, ArmRequest)
             n.serve("home", self._home, ArmRequest)
             self._start(self._publish_states, n.publisher("state"), state_rate_hz, "arm-state")
             self._nodes.append(n)
@@ -129,19 +145,90 @@ class DriverNode:
 
     def _move(self, req: CartesianMove) -> MoveOutcome:
         arm = self._arm(req.arm_id)
-        return self._pool.submit(arm.move, req).result()
-
-    def _arm_stop(self, req: ArmRequest) -> Ack:
-        if req.arm_id == "*":
-            for arm in self.arms.values():
-                arm.stop()
-        else:
-            self._arm(req.arm_id).stop()
-        return Ack(True, "stopped")
+        return self._run(arm, lambda: arm.move(req), "move")
 
     def _home(self, req: ArmRequest) -> MoveOutcome:
         arm = self._arm(req.arm_id)
-        return self._pool.submit(arm.home).result()
+        return self._run(arm, arm.home, "home")
+
+    def _refusal(self, arm: Arm, deadline: float | None) -> MoveOutcome | None:
+        """Why a move may not start now (latched stop, passed deadline), or ``None``."""
+        with self._latch_lock:
+            since = self._latched.get(arm.arm_id)
+        if since is not None:
+            ago = time.monotonic() - since
+            return self._not_moved(
+                arm, f"the arm is stopped (arm/stop {ago:.1f} s ago); arm/resume releases it"
+            )
+        if deadline is not None and time.monotonic() >= deadline:
+            return self._not_moved(arm, "dropped: its caller's deadline passed before it started")
+        return None
+
+    def _not_moved(self, arm: Arm, reason: str) -> MoveOutcome:
+        try:
+            T = arm.state().T_world_ee
+        except Exception:
+            T = np.eye(4)
+        return MoveOutcome(MoveStatus.STOPPED, reason, None, np.asarray(T, dtype=np.float64))
+
+    def _run(self, arm: Arm, fn: Callable[[], MoveOutcome], what: str) -> MoveOutcome:
+        """Run ``fn`` in the arm's worker unless refused; stop it at the caller's deadline."""
+        deadline = request_deadline()
+        refused = self._refusal(arm, deadline)
+        if refused is not None:
+            log.info("arm %s: %s refused: %s", arm.arm_id, what, refused.reason)
+            return refused
+
+        started = threading.Event()
+
+        def job() -> MoveOutcome:
+            # checked again in the worker: the move may have waited behind another
+            late = self._refusal(arm, deadline)
+            if late is not None:
+                return late
+            started.set()
+            return fn()
+
+        future = self._pools[arm.arm_id].submit(job)
+        if deadline is None:
+            return future.result()
+        try:
+            return future.result(timeout=max(0.0, deadline - time.monotonic()))
+        except FutureTimeout:
+            if future.cancel():  # still queued behind another move: it never starts
+                return self._not_moved(arm, "dropped: its caller's deadline passed in the queue")
+            if not started.wait(0.0):  # refused in the worker just now
+                return future.result()
+            log.warning(
+                "arm %s: %s still running at its caller's deadline: stopping", arm.arm_id, what
+            )
+            arm.stop()
+            out = future.result()
+            if out.status is MoveStatus.STOPPED:
+                out = dataclasses.replace(out, reason="stopped at its caller's deadline")
+            return out
+
+    def _arm_stop(self, req: ArmRequest) -> Ack:
+        arms = list(self.arms.values()) if req.arm_id == "*" else [self._arm(req.arm_id)]
+        now = time.monotonic()
+        with self._latch_lock:
+            for arm in arms:
+                self._latched.setdefault(arm.arm_id, now)
+        for arm in arms:
+            arm.stop()
+        return Ack(True, "stopped")
+
+    def _arm_resume(self, req: ArmRequest) -> Ack:
+        arms = list(self.arms.values()) if req.arm_id == "*" else [self._arm(req.arm_id)]
+        with self._latch_lock:
+            for arm in arms:
+                self._latched.pop(arm.arm_id, None)
+        return Ack(True, "resumed")
+
+    def stopped(self, arm_id: str) -> bool:
+        """Whether ``arm_id`` is held by a stop (until ``arm/resume``)."""
+        with self._latch_lock:
+            return arm_id in self._latched
 
     def _publish_states(self, pub: Publisher) -> None:
         for arm in self.arms.values():
@@ -193,7 +280,8 @@ class DriverNode:
             t.join(timeout=2.0)
         for n in self._nodes:
             n.close()
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        for pool in self._pools.values():
+            pool.shutdown(wait=False, cancel_futures=True)
 
     def __enter__(self) -> DriverNode:
         return self

@@ -177,6 +177,8 @@ class PandaArm:
         self._T_world_base = np.asarray(config.T_world_base, dtype=np.float64)
         self._T_base_world = np.linalg.inv(self._T_world_base)
         self._stop = threading.Event()
+        self._stops = 0  # counts stop() calls: a move planned across one does not start
+        self._stop_lock = threading.Lock()
         self._move_lock = threading.Lock()
         self._moving = False
         self._force_bias = np.zeros(6)
@@ -228,12 +230,14 @@ class PandaArm:
 
     def move(self, request: CartesianMove) -> MoveOutcome:
         """Execute a Cartesian move; a guarded move stops where |F| > ``force_limit_N``."""
+        stops = self._stops
         plan = self._plan(request)
         if isinstance(plan, MoveOutcome):
             return plan
         positions, orientations = plan
         with self._move_lock:
-            self._stop.clear()
+            if not self._start(stops):
+                return self._failed("stopped while being planned", stopped=True)
             self._moving = True
             try:
                 if request.guarded:
@@ -242,9 +246,19 @@ class PandaArm:
             finally:
                 self._moving = False
 
+    def _start(self, stops: int) -> bool:
+        """Clear the stop flag for a new motion unless a stop came after ``stops`` was read."""
+        with self._stop_lock:
+            if self._stops != stops:
+                return False
+            self._stop.clear()
+            return True
+
     def stop(self) -> None:
-        """Stop any motion now (safe from another thread)."""
-        self._stop.set()
+        """Stop any motion now (safe from another thread); a move being planned never starts."""
+        with self._stop_lock:
+            self._stops += 1
+            self._stop.set()
         if self._moving:
             try:
                 self._panda.get_robot().stop()
@@ -253,8 +267,10 @@ class PandaArm:
 
     def home(self) -> MoveOutcome:
         """``move_to_start``: the arm's start pose, out of the camera's view."""
+        stops = self._stops
         with self._move_lock:
-            self._stop.clear()
+            if not self._start(stops):
+                return self._failed("stopped", stopped=True)
             self._moving = True
             try:
                 ok = bool(self._panda.move_to_start())
@@ -308,10 +324,10 @@ class PandaArm:
             )
         except RuntimeError as exc:
             if self._stop.is_set():
-                return self._failed("stopped", recover=True)
+                return self._failed("stopped", recover=True, stopped=True)
             return self._failed(f"robot error during the move: {exc}", recover=True)
         if self._stop.is_set():
-            return self._failed("stopped")
+            return self._failed("stopped", stopped=True)
         if not ok:
             return self._failed("move_to_pose did not reach the last waypoint")
         return self._outcome(MoveStatus.REACHED, "", waypoints_done=len(positions))
@@ -401,11 +417,18 @@ class PandaArm:
                                 )
                     done += 1
         except _Stopped:
-            return self._failed("stopped", waypoints_done=done, peak=peak, wrench=last)
+            return self._failed(
+                "stopped", waypoints_done=done, peak=peak, wrench=last, stopped=True
+            )
         except RuntimeError as exc:
             if self._stop.is_set():  # Robot.stop() preempts the control loop with an error
                 return self._failed(
-                    "stopped", recover=True, waypoints_done=done, peak=peak, wrench=last
+                    "stopped",
+                    recover=True,
+                    waypoints_done=done,
+                    peak=peak,
+                    wrench=last,
+                    stopped=True,
                 )
             return self._failed(
                 f"robot error during the guarded move: {exc}",
@@ -456,6 +479,7 @@ class PandaArm:
         waypoints_done: int = 0,
         peak: float = 0.0,
         wrench: Wrench | None = None,
+        stopped: bool = False,
     ) -> MoveOutcome:
         log.warning("panda %s: move failed: %s", self.config.host, reason)
         if recover:
@@ -464,7 +488,11 @@ class PandaArm:
             except RuntimeError as exc:
                 reason = f"{reason}; automatic recovery failed: {exc}"
         return self._outcome(
-            MoveStatus.FAILED, reason, wrench=wrench, waypoints_done=waypoints_done, peak=peak
+            MoveStatus.STOPPED if stopped else MoveStatus.FAILED,
+            reason,
+            wrench=wrench,
+            waypoints_done=waypoints_done,
+            peak=peak,
         )
 
 

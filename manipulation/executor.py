@@ -8,9 +8,11 @@ is checked against the workspace; a plan that leaves it is refused and nothing m
 Outcomes: ``pushed``; ``contact`` (a guarded stage stopped on contact — the stage and wrench
 are reported, the hand is lifted straight up and sent out of view, the push itself is never
 started after a contact on the way down); ``unreachable`` (refused before any motion);
-``failed`` (a move failed or raised — the reason is reported). An approach that fails (the
-arm's path from where it stands is blocked, e.g. by a joint limit) is tried once more from
-the home pose; a retreat that fails after the push falls back to the home pose (out of view
+``failed`` (a move failed or raised — the reason is reported); ``stopped`` (a move ended
+``STOPPED`` by ``arm/stop``, or was refused because the arm is held stopped: the push ends at
+once, in whatever stage, and nothing more is sent — no retry, no lift, no home). An
+approach that fails (the arm's path from where it stands is blocked, e.g. by a joint limit)
+is tried once more from the home pose; a retreat that fails after the push falls back to the home pose (out of view
 too).
 """
 
@@ -41,6 +43,7 @@ class ExecStatus(str, Enum):
     CONTACT = "contact"
     UNREACHABLE = "unreachable"
     FAILED = "failed"
+    STOPPED = "stopped"
 
 
 @dataclass(frozen=True)
@@ -48,7 +51,7 @@ class ExecReport:
     """The outcome of executing a plan.
 
     Attributes:
-        status: pushed, contact, unreachable or failed.
+        status: pushed, contact, unreachable, failed or stopped.
         reason: what happened, for people.
         stage: the stage that ended the push (``None`` when refused before motion).
         wrench: the wrench at the contact or the last known one.
@@ -110,9 +113,21 @@ def execute_plan(
         logger.warning("push refused before motion: %s", bad)
         return ExecReport(ExecStatus.UNREACHABLE, f"refused before any motion: {bad}", None)
     done: list[tuple[Stage, MoveOutcome]] = []
+
+    def stopped(stage: Stage, outcome: MoveOutcome, after: str = "") -> ExecReport:
+        reason = f"stopped during {stage.value}" + (
+            f" ({outcome.reason})" if outcome.reason and outcome.reason != "stopped" else ""
+        )
+        if after:
+            reason = f"{reason}, after {after}"
+        logger.warning("push %s", reason)
+        return ExecReport(ExecStatus.STOPPED, reason, stage, outcome.wrench, tuple(done))
+
     for pm in plan.moves:
         outcome = _run_stage(pm, move, home)
         done.append((pm.stage, outcome))
+        if outcome.status is MoveStatus.STOPPED:
+            return stopped(pm.stage, outcome)
         if (
             pm.stage is Stage.APPROACH
             and outcome.status is MoveStatus.FAILED
@@ -124,9 +139,13 @@ def execute_plan(
             logger.info("approach failed (%s); going home and trying again", outcome.reason)
             back = _call(home, "home")
             done.append((Stage.RETREAT, back))
+            if back.status is MoveStatus.STOPPED:
+                return stopped(pm.stage, back, f"the approach failed: {outcome.reason}")
             if back.status is MoveStatus.REACHED:
                 outcome = _run_stage(pm, move, home)
                 done.append((pm.stage, outcome))
+                if outcome.status is MoveStatus.STOPPED:
+                    return stopped(pm.stage, outcome)
         if outcome.status is MoveStatus.REACHED:
             continue
         if (
@@ -137,8 +156,11 @@ def execute_plan(
         ):
             # The push is done; the arm's home pose is out of view too.
             logger.info("retreat failed (%s); going home instead", outcome.reason)
+            failed = outcome.reason
             outcome = _call(home, "home")
             done.append((pm.stage, outcome))
+            if outcome.status is MoveStatus.STOPPED:
+                return stopped(pm.stage, outcome, f"the retreat failed: {failed}")
             if outcome.status is MoveStatus.REACHED:
                 continue
         wrench = outcome.wrench
@@ -188,6 +210,8 @@ def _recover(
         lift = CartesianMove(up[None, :], speed_mps=0.05, guarded=False, arm_id=plan.arm_id)
         res = _call(lambda: move(lift), "recovery lift")
         done.append((Stage.LIFT, res))
+        if res.status is MoveStatus.STOPPED:  # a stop ends the recovery too
+            return False
         ok = res.status is MoveStatus.REACHED
     if home is not None:
         res = _call(home, "home")

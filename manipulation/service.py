@@ -12,6 +12,8 @@ left out, as eval-push plans) — then executed with
 the latest ``ft/wrench`` publication is reported with a contact. A push stopped by a contact
 is planned again (``contact_replans`` times) with the spot the hand met marked as taken and
 its direction ranked last, so it comes from another side; the outcome is the last attempt's.
+A push ended by ``arm/stop`` comes back ``STOPPED`` and is never planned again. Each push
+request first releases (``arm/resume``) a stop that held the arms from before it.
 A malformed request gets an error reply and the service keeps serving.
 """
 
@@ -159,12 +161,14 @@ class PushService:
         state: Client[ArmState],
         home: Client[MoveOutcome],
         stop: Client[Any] | None = None,
+        resume: Client[Any] | None = None,
     ) -> None:
         self.cfg = cfg
         self._move = move
         self._state = state
         self._home = home
         self._stop = stop
+        self._resume = resume
         self.wrench = _LatestWrench()
         self._busy = threading.Lock()
         self._kinematics = PandaKinematics(tool_offset_m=cfg.tool_offset_m)
@@ -202,6 +206,15 @@ class PushService:
                 except IntersegError:
                     logger.exception("arm/stop after a move timeout failed")
             raise
+
+    def _release(self, arm_ids: list[str]) -> None:
+        if self._resume is None:
+            return
+        for arm_id in arm_ids:
+            try:
+                self._resume.call(ArmRequest(arm_id), self.cfg.state_timeout_s)
+            except IntersegError as exc:  # a driver without arm/resume has no latch
+                logger.debug("arm/resume %s: %s", arm_id, exc)
 
     def choose(self, req: ChoosePushRequest) -> ChoosePushReply:
         """Rank hypotheses for pushing; see :func:`manipulation.choice.choose_push`."""
@@ -251,6 +264,9 @@ class PushService:
         if not self._busy.acquire(blocking=False):
             return PushOutcome(PushStatus.FAILED, reason="another push is in progress")
         try:
+            # A new push request is a new command: it releases a stop that held the arms
+            # (a stop that comes from here on ends this push, and nothing in it retries).
+            self._release(req.arm_ids or list(self.cfg.arm_ids))
             return self._handle(req, target, workspace, camera, push_cfg, obstacles)
         finally:
             self._busy.release()
@@ -320,7 +336,7 @@ class PushService:
                 None,
             )
             if report.status is not ExecStatus.CONTACT or hit is None or not report.recovered:
-                return last
+                return last  # a stopped push (ExecStatus.STOPPED) ends here, never replanned
             if attempt >= self.cfg.contact_replans:
                 return last
             # Plan again: the spot the hand met is taken, the direction tried comes last.
@@ -351,6 +367,7 @@ def run_manipulation_service(
         node_handle.client(Node.ARM, "state", ArmState),
         node_handle.client(Node.ARM, "home", MoveOutcome),
         node_handle.client(Node.ARM, "stop", Ack),
+        node_handle.client(Node.ARM, "resume", Ack),
     )
     node_handle.subscribe(Node.FT, "wrench", Wrench, service.wrench.update)
     servers = [

@@ -309,6 +309,10 @@ def _is_untextured(urdf: Path) -> bool:
     return False
 
 
+# The longest one move may take, seconds: a push stage takes a few; longer holds the arm.
+MAX_MOVE_S = 120.0
+
+
 @dataclass
 class _Motion:
     """An arm move being executed by the physics thread."""
@@ -852,7 +856,7 @@ class Twin:
     def _control(self, motion: _Motion) -> None:
         if motion.stop_requested:
             self._hold(self._q())
-            self._finish_motion(MoveStatus.FAILED, "stopped")
+            self._finish_motion(MoveStatus.STOPPED, "stopped")
             return
         if motion.step < len(motion.q_targets):
             self._hold(motion.q_targets[motion.step])
@@ -869,7 +873,8 @@ class Twin:
         force = self._ft_raw[-1][:3] - motion.baseline_N
         mag = float(np.linalg.norm(force))
         motion.peak_force_N = max(motion.peak_force_N, mag)
-        if motion.guarded and mag > motion.force_limit_N:
+        # not (mag <= limit): a NaN reading trips the guard too
+        if motion.guarded and not mag <= motion.force_limit_N:
             # Stop and back off along the path by ~30 ms of motion to release the contact.
             back = max(0, min(motion.step, len(motion.q_targets)) - 1 - 8)
             self._hold(motion.q_targets[back])
@@ -1099,6 +1104,7 @@ class TwinArm:
     def __init__(self, twin: Twin) -> None:
         self._twin = twin
         self._plan_lock = threading.Lock()  # the kinematics client is not thread-safe
+        self._stops = 0  # counts stop() calls: a move planned across one does not start
 
     @property
     def arm_id(self) -> str:
@@ -1219,8 +1225,8 @@ class TwinArm:
             total *= qdot_peak / 0.5
             t_acc *= qdot_peak / 0.5
             v_peak /= qdot_peak / 0.5
-        if total > 600.0:
-            return f"the move would take {total:.0f} s (over 600 s): speed_mps too low"
+        if total > MAX_MOVE_S:
+            return f"the move would take {total:.0f} s (over {MAX_MOVE_S:.0f} s): speed_mps too low"
         n_steps = max(1, math.ceil(total / twin.dt_s))
         t = np.arange(1, n_steps + 1) * (total / n_steps)
         s_path = np.where(
@@ -1247,6 +1253,7 @@ class TwinArm:
         with twin.locked():
             busy = twin._motion is not None
             q0, T0 = twin._q(), twin._ee_pose()
+            stops = self._stops
         if busy:
             return self._fail("another move is in progress", T0)
         with self._plan_lock:
@@ -1262,6 +1269,10 @@ class TwinArm:
             baseline_N=np.zeros(3),
         )
         with twin.locked():
+            if self._stops != stops:  # stopped while it was being planned: never starts
+                return MoveOutcome(
+                    MoveStatus.STOPPED, "stopped while being planned", T_world_ee=twin._ee_pose()
+                )
             if twin._motion is not None:
                 return self._fail("another move is in progress", T0)
             motion.baseline_N = twin._ft_filtered()[:3]
@@ -1280,9 +1291,17 @@ class TwinArm:
 
     def move_joints(self, q_target: np.ndarray, max_speed_radps: float = 0.8) -> MoveOutcome:
         """Move in joint space to ``q_target`` (7,) rad, unguarded, with a speed limit."""
+        with self._twin.locked():
+            stops = self._stops
+        return self._move_joints(q_target, max_speed_radps, stops)
+
+    def _move_joints(self, q_target: np.ndarray, max_speed_radps: float, stops: int) -> MoveOutcome:
+        """:meth:`move_joints`, not started when a stop came after ``stops`` was read."""
         twin = self._twin
         twin.check_alive()
         with twin.locked():
+            if self._stops != stops:
+                return MoveOutcome(MoveStatus.STOPPED, "stopped", T_world_ee=twin._ee_pose())
             if twin._motion is not None:
                 return self._fail("another move is in progress", twin._ee_pose())
             q0 = twin._q()
@@ -1302,15 +1321,19 @@ class TwinArm:
         return self._wait(motion)
 
     def stop(self) -> None:
-        """Stop the current move now; it ends FAILED with reason ``stopped``."""
+        """Stop the current move at the next physics step (it ends ``STOPPED``); a move being
+        planned does not start."""
         twin = self._twin
         with twin.locked():
+            self._stops += 1
             if twin._motion is not None:
                 twin._motion.stop_requested = True
 
     def home(self) -> MoveOutcome:
         """Lift clear of the table if low, then fold the arm up behind its base (out of view)."""
         twin = self._twin
+        with twin.locked():
+            stops = self._stops
         T = self.state().T_world_ee
         if T[2, 3] < twin.config.table_top_z_m + 0.15:
             lift = T[:3, 3] + np.array([0.0, 0.0, twin.config.table_top_z_m + 0.2 - T[2, 3]])
@@ -1318,9 +1341,11 @@ class TwinArm:
             out = self.move(
                 CartesianMove(lift[None, :], orientations_xyzw=quat[None, :], speed_mps=0.2)
             )
+            if out.status is MoveStatus.STOPPED:
+                return out
             if out.status != MoveStatus.REACHED:
                 log.warning("home: lift failed (%s); moving in joint space", out.reason)
-        return self.move_joints(np.asarray(HOME_Q))
+        return self._move_joints(np.asarray(HOME_Q), 0.8, stops)
 
     def down_pose(self) -> tuple[float, float, float, float]:
         """The default (pointing down) gripper orientation, quaternion x, y, z, w."""

@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from bus.errors import RemoteError
+from bus.errors import RemoteError, RequestTimeout
 from bus.keys import Node, key
 from bus.messages import (
     Ack,
@@ -58,8 +58,64 @@ def test_driver_node_serves_devices(sessions) -> None:  # type: ignore[no-untype
         assert Client(b, key(Node.ARM, "stop"), Ack).call(ArmRequest(), 5.0).ok
         assert time.monotonic() - t0 < 1.0
         out = move.wait()
-        assert out.status is MoveStatus.FAILED and "stopped" in out.reason
+        assert out.status is MoveStatus.STOPPED and "stopped" in out.reason
         with pytest.raises(RemoteError, match="no arm"):
             Client(b, key(Node.ARM, "state"), ArmState).call(ArmRequest("arm9"), 5.0)
         assert Client(b, key(Node.FT, "bias"), Ack).call(Empty(), 5.0).ok
         assert node.published_wrenches > 0
+
+
+def test_a_stop_latches_until_resume_and_refuses_queued_moves(sessions) -> None:  # type: ignore[no-untyped-def]
+    a, b = sessions
+    arm = FakeArm(time_scale=1.0)
+    with DriverNode(a, None, [arm], None) as node:
+        wait_for(b, [Node.ARM], timeout_s=5.0)
+        move = Client(b, key(Node.ARM, "move"), MoveOutcome)
+        long = move.request(CartesianMove(np.array([[0.8, 0.3, 0.3]]), speed_mps=0.05), 20.0)
+        time.sleep(0.2)
+        queued = move.request(CartesianMove(np.array([[0.3, 0.0, 0.5]])), 20.0)
+        time.sleep(0.1)
+        assert Client(b, key(Node.ARM, "stop"), Ack).call(ArmRequest(), 5.0).ok
+        assert long.wait().status is MoveStatus.STOPPED
+        out = queued.wait()
+        assert out.status is MoveStatus.STOPPED and "arm/resume" in out.reason
+        assert len(arm.moves) == 1 and node.stopped("arm0")
+        home = Client(b, key(Node.ARM, "home"), MoveOutcome).call(ArmRequest(), 5.0)
+        assert home.status is MoveStatus.STOPPED and len(arm.moves) == 1
+        assert Client(b, key(Node.ARM, "resume"), Ack).call(ArmRequest(), 5.0).ok
+        again = move.call(CartesianMove(np.array([[0.3, 0.0, 0.5]])), 20.0)
+        assert again.status is MoveStatus.REACHED and len(arm.moves) == 2
+
+
+def test_no_move_outlives_its_caller_in_100_seeded_trials(sessions) -> None:  # type: ignore[no-untyped-def]
+    """A move queued behind another, whose caller gives up (timeout, then ``arm/stop`` as the
+    manipulation service does) or whose deadline passes while it waits, never runs."""
+    a, b = sessions
+    rng = np.random.default_rng(20261224)
+    arm = FakeArm(time_scale=1.0)
+    stale_run = 0
+    with DriverNode(a, None, [arm], None):
+        wait_for(b, [Node.ARM], timeout_s=5.0)
+        move = Client(b, key(Node.ARM, "move"), MoveOutcome)
+        stop = Client(b, key(Node.ARM, "stop"), Ack)
+        resume = Client(b, key(Node.ARM, "resume"), Ack)
+        for trial in range(100):
+            resume.call(ArmRequest(), 5.0)
+            arm.position = arm.home_world.copy()
+            n0 = len(arm.moves)
+            # a blocking move of 40-120 ms, then a stale one with a 5-30 ms timeout
+            far = arm.home_world + np.array([0.0, float(rng.uniform(0.02, 0.06)), 0.0])
+            blocking = move.request(CartesianMove(far[None, :], speed_mps=0.5), 5.0)
+            time.sleep(0.005)
+            stale_target = np.array([[0.5, 0.0, 0.4]])
+            stale = move.request(CartesianMove(stale_target), float(rng.uniform(0.005, 0.03)))
+            with pytest.raises(RequestTimeout):
+                stale.wait()
+            if trial % 2 == 0:  # the caller gives up and stops the arm
+                stop.call(ArmRequest(), 5.0)
+            blocking.wait()
+            time.sleep(0.01)
+            stale_run += sum(
+                1 for m in arm.moves[n0:] if np.allclose(m.waypoints_world, stale_target)
+            )
+    assert stale_run == 0

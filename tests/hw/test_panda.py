@@ -414,7 +414,7 @@ def test_stop_ends_a_guarded_move() -> None:
     out = arm.move(
         CartesianMove(waypoints_world=np.array([[0.307, 0.0, 0.2]]), speed_mps=0.01, guarded=True)
     )
-    assert out.status is MoveStatus.FAILED and out.reason == "stopped"
+    assert out.status is MoveStatus.STOPPED and out.reason == "stopped"
     assert ft.reads == 20 and robot.controller is None
     assert robot.robot.stops == 1 and robot.recovers == 1
 
@@ -434,7 +434,7 @@ def test_stop_from_another_thread_ends_a_trajectory() -> None:
     arm.stop()
     t.join(10.0)
     (out,) = result
-    assert out.status is MoveStatus.FAILED and out.reason == "stopped"
+    assert out.status is MoveStatus.STOPPED and out.reason == "stopped"
     assert robot.robot.stops == 1 and robot.recovers == 1
 
 

@@ -160,3 +160,28 @@ def test_a_failed_retreat_falls_back_to_home() -> None:
     assert report.status is ExecStatus.PUSHED and arm.homes == 1
     no_home = execute_plan(p, WS, ScriptedArm({retreat_index: MoveStatus.FAILED}).move, None)
     assert no_home.status is ExecStatus.FAILED and no_home.stage is Stage.RETREAT
+
+
+def test_a_stopped_move_ends_the_push_in_every_stage_with_nothing_sent_after() -> None:
+    p = plan()
+    sent = [m for m in p.moves if m.move is not None]
+    for i, pm in enumerate(sent):
+        arm = ScriptedArm({i: MoveStatus.STOPPED})
+        report = execute_plan(p, WS, arm.move, arm.home)
+        assert report.status is ExecStatus.STOPPED, pm.stage
+        assert report.stage is pm.stage
+        assert len(arm.moves) == i + 1 and arm.homes == 0  # no retry, no lift, no home
+
+
+def test_an_approach_that_failed_is_not_retried_once_the_arm_is_stopped() -> None:
+    p = plan()
+    arm = ScriptedArm({0: MoveStatus.FAILED})
+
+    def stopped_home() -> MoveOutcome:
+        arm.homes += 1
+        return MoveOutcome(MoveStatus.STOPPED, "the arm is stopped")
+
+    report = execute_plan(p, WS, arm.move, stopped_home)
+    assert report.status is ExecStatus.STOPPED and report.stage is Stage.APPROACH
+    assert len(arm.moves) == 1 and arm.homes == 1
+    assert "joint limit" in report.reason

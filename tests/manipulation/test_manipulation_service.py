@@ -271,8 +271,12 @@ def test_a_move_that_overruns_its_timeout_is_stopped_and_reported() -> None:
         wait_for(rig.client_session, [Node.MANIPULATION], 5.0)
         time.sleep(0.2)
         out = rig.push.call(request(), timeout_s=20.0)
-        assert out.status is PushStatus.FAILED
-        assert "approach" in out.reason and "no reply" in out.reason
+        # the driver stops the move at its caller's deadline, or the caller's timeout comes
+        # first (then it sends arm/stop): either way the push ends in its approach
+        assert out.status in (PushStatus.STOPPED, PushStatus.FAILED)
+        assert "approach" in out.reason
+        assert "deadline" in out.reason or "no reply" in out.reason
+        assert len(slow.moves) == 1  # nothing was sent after the approach: no home, no retry
         deadline = time.monotonic() + 5.0
         while slow.state().moving and time.monotonic() < deadline:
             time.sleep(0.05)

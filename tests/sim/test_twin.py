@@ -192,9 +192,9 @@ def test_stop_ends_a_move(twin: Twin) -> None:
     import threading
 
     outcomes = []
-    # ~200 s simulated: still moving when the stop comes, however late a loaded machine
+    # ~80 s simulated: still moving when the stop comes, however late a loaded machine
     # schedules this thread
-    slow = CartesianMove(np.array([[0.45, 0.3, TOP + 0.3]]), speed_mps=0.002)
+    slow = CartesianMove(np.array([[0.45, 0.3, TOP + 0.3]]), speed_mps=0.005)
     mover = threading.Thread(target=lambda: outcomes.append(twin.arm.move(slow)))
     mover.start()
     while not twin.arm.state().moving and mover.is_alive():
@@ -202,7 +202,7 @@ def test_stop_ends_a_move(twin: Twin) -> None:
     twin.arm.stop()
     mover.join()
     (out,) = outcomes
-    assert out.status is MoveStatus.FAILED and out.reason == "stopped"
+    assert out.status is MoveStatus.STOPPED and out.reason == "stopped"
     assert not twin.arm.state().moving
 
 
