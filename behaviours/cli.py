@@ -58,11 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    # `interseg eval push …` is its own command (different options from `eval DATA`).
+    # `interseg eval push …` and `eval explore …` are commands of their own (different
+    # options from `eval DATA`).
     for i, word in enumerate(argv):
         if not word.startswith("-"):
-            if word == "eval" and argv[i + 1 : i + 2] == ["push"]:
-                argv[i : i + 2] = ["eval-push"]
+            if word == "eval" and argv[i + 1 : i + 2] in (["push"], ["explore"]):
+                argv[i : i + 2] = [f"eval-{argv[i + 1]}"]
             break
     parser = build_parser()
     args = parser.parse_args(argv)

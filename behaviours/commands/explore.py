@@ -8,11 +8,14 @@ import sys
 import time
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from behaviours.commands._common import add_bus_args, bus_config
 from behaviours.config import AppConfig, load_config
 from bus.session import open_session
+
+if TYPE_CHECKING:
+    from behaviours.wiring import Embedded
 
 
 def add_run_args(p: argparse.ArgumentParser, default_report: str) -> None:
@@ -73,6 +76,22 @@ def app_config(args: argparse.Namespace, person: bool) -> AppConfig:
     return dataclasses.replace(cfg, budget=budget, person=person, robot=args.robot)
 
 
+def start_embedded(
+    stack: ExitStack, cfg: AppConfig, robot: str, listen: tuple[str, ...], **embedded: Any
+) -> tuple[Embedded, AppConfig]:
+    """Start the twin (or replay head) and every service in this process, closed with
+    ``stack``; returns the system and ``cfg`` with its push workspace on the twin's table.
+
+    ``embedded`` goes to :class:`behaviours.wiring.Embedded` (``scene_path``, ``person``…).
+    """
+    from behaviours import wiring
+
+    system = stack.enter_context(wiring.Embedded(robot=robot, listen=listen, **embedded))
+    if system.twin is not None:
+        cfg = dataclasses.replace(cfg, workspace=system.workspace(cfg.workspace))
+    return system, cfg
+
+
 def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: Any) -> int:
     """Run the tree embedded or distributed; print the outcome; 0 when it finished."""
     from behaviours import wiring
@@ -96,11 +115,7 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
             wiring.wait_for_services(session, cfg, args.wait)
         else:
             say("starting the twin and the services in this process …")
-            system = stack.enter_context(
-                wiring.Embedded(robot=args.robot, listen=tuple(args.listen), **embedded)
-            )
-            if system.twin is not None:
-                cfg = dataclasses.replace(cfg, workspace=system.workspace(cfg.workspace))
+            system, cfg = start_embedded(stack, cfg, args.robot, tuple(args.listen), **embedded)
             assert system.tree_session is not None
             session = system.tree_session
             say(f"up in {time.monotonic() - t0:.1f} s: {', '.join(system.nodes)}")

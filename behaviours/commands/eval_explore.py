@@ -1,0 +1,498 @@
+"""``interseg eval-explore`` (``interseg eval explore``): the exploration run over many twin scenes.
+
+Each scene is explored as ``interseg explore --scene FILE`` explores it: the same configuration
+(``--config``, ``--pushes``, ``--questions``, ``--seconds``, read by
+:func:`behaviours.commands.explore.app_config`), the twin and every service started in this
+process (:func:`behaviours.commands.explore.start_embedded`), and the tree built, ticked and
+scored by :func:`behaviours.wiring.run_tree`. Scenes are random (``--random N``: seeds K,
+K+1, …, see :func:`sim.scene.random_scene`) or scene files (``--scenes``).
+
+Per scene it reports the run's own metrics (``metrics.json``): objects, segmented (the final
+segment matched to an object has overlap F ≥ ``segmented_f``, 0.75), overlap F, pushes,
+questions, seconds (the tree's run), verdict; the wall time with start-up; and the same scores
+after each push spent (``after_push``: the segmentation the tree held last with that many
+pushes spent, scored against that frame's ground truth the way the final one is). A scene that
+raises is recorded with its error and the others still run; its objects count as not
+segmented in the totals.
+
+Progress goes to stderr, one line as each scene starts and ends; the totals to stdout;
+``--json FILE`` gets ``{"scenes": [...], "total": {...}, "config": {...}}`` after every scene,
+and a PNG (``--plot``, default the JSON's name with ``.png``) shows the objects segmented and
+the overlap F against the pushes spent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import sys
+import tempfile
+import time
+import traceback
+from collections import Counter
+from contextlib import ExitStack
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from behaviours.commands.scene import add_random_args, gap_m
+from behaviours.config import AppConfig
+from bus.errors import ConfigError, InputError
+from bus.keys import DEFAULT_ROBOT
+
+log = logging.getLogger(__name__)
+
+
+def register(sub: Any) -> None:
+    """Add the ``eval-explore`` command (``interseg eval explore``)."""
+    p: argparse.ArgumentParser = sub.add_parser(
+        "eval-explore",
+        prog="interseg eval explore",
+        help="measure the exploration run (interseg explore) over many twin scenes",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--random", type=int, metavar="N", help="N random scenes")
+    src.add_argument("--scenes", type=Path, metavar="DIR", help="folder of scene YAML files")
+    g = p.add_argument_group("random scenes (with --random; scene i has seed K + i)")
+    add_random_args(g, objects=4)
+    p.add_argument("--json", type=Path, required=True, metavar="FILE", help="results as JSON")
+    p.add_argument("--plot", type=Path, metavar="FILE", help="PNG (default: FILE.png of --json)")
+    p.add_argument(
+        "--report", type=Path, metavar="DIR", help="each scene's report and scene file in DIR/NAME/"
+    )
+    p.add_argument("--config", type=Path, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument("--pushes", type=int, help="push budget per scene (default from the config)")
+    p.add_argument("--questions", type=int, help="question budget (default from the config)")
+    p.add_argument("--seconds", type=float, help="time budget per scene, seconds (config)")
+    p.set_defaults(func=run, robot=DEFAULT_ROBOT)
+
+
+# ----------------------------------------------------------------------------- scenes
+
+
+@dataclass(frozen=True)
+class SceneJob:
+    """One scene to explore.
+
+    Attributes:
+        name: the scene's name (its folder under ``--report``).
+        source: where it comes from: its file, or ``random seed K``.
+        path: its scene file; ``None`` for a random scene not written yet.
+        scene: the random scene (``None`` for a file).
+    """
+
+    name: str
+    source: str
+    path: Path | None = None
+    scene: Any = None
+
+
+def scene_jobs(args: argparse.Namespace) -> list[SceneJob]:
+    """The scenes ``--random`` or ``--scenes`` name.
+
+    Raises:
+        InputError: ``--random`` below 1.
+        ConfigError: no scene file in ``--scenes``; random scenes that cannot be made (no
+            usable model, a model that fails to load, a bad gap).
+    """
+    if args.scenes is not None:
+        folder: Path = args.scenes
+        files = [folder] if folder.is_file() else sorted(folder.glob("*.yaml"))
+        if not files:
+            raise ConfigError(f"eval explore: no scene YAML files in {folder}")
+        return [SceneJob(f.stem, str(f), path=f) for f in files]
+    from sim.scene import random_scene
+
+    if args.random < 1:
+        raise InputError(f"eval explore: --random must be at least 1, got {args.random}")
+    jobs = []
+    for i in range(args.random):
+        seed = args.seed + i
+        scene = random_scene(args.objects, seed, args.models, gap_m=gap_m(args))
+        jobs.append(SceneJob(scene.name, f"random seed {seed}", scene=scene))
+    return jobs
+
+
+# ----------------------------------------------------------------------------- one scene
+
+
+class SegmentationLog:
+    """The segmentation the tree held last with each number of pushes spent.
+
+    Fed like the live viewer (``viewer`` of :func:`behaviours.wiring.run_tree`): after every
+    tick that changed something it looks at the blackboard and keeps a reference; scoring
+    waits until the run is over, so it costs the run no time.
+    """
+
+    def __init__(self) -> None:
+        self.by_pushes: dict[int, Any] = {}
+
+    def feed_tree(self, structure: list[dict[str, Any]]) -> None:
+        """The tree's structure (not needed)."""
+
+    def feed(self, data: dict[str, Any]) -> None:
+        """One tick record: keep the current segmentation under the pushes spent so far."""
+        from behaviours import blackboard as bbk
+        from behaviours.steps import SceneState
+
+        state = bbk.get(bbk.SEGMENTATION)
+        if isinstance(state, SceneState):
+            pushes = bbk.get(bbk.PUSHES, 0)
+            self.by_pushes[pushes if isinstance(pushes, int) else 0] = state
+
+    def after_push(self, final: dict[str, Any], segmented_f: float) -> list[dict[str, Any]]:
+        """``{"pushes", "segmented", "overlap_f"}`` after 0, 1, … pushes up to the run's
+        last; the last is the run's final metrics, each earlier one the segmentation held
+        last with that many pushes (the one before when none was made then)."""
+        from behaviours.report import compute_metrics
+        from behaviours.wiring import ground_truth_objects
+
+        n_pushes = int(final.get("pushes") or 0)
+        out: list[dict[str, Any]] = []
+        state = None
+        for k in range(n_pushes):
+            state = self.by_pushes.get(k, state)
+            if state is None:
+                out.append({"pushes": k, "segmented": 0, "overlap_f": 0.0})
+                continue
+            m = compute_metrics(
+                state.labels,
+                ground_truth_objects(state.frame),
+                k,
+                0,
+                0.0,
+                final.get("objects"),
+                segmented_f,
+            )
+            out.append({"pushes": k, "segmented": m["segmented"], "overlap_f": m["overlap_f"]})
+        out.append(
+            {"pushes": n_pushes, "segmented": final["segmented"], "overlap_f": final["overlap_f"]}
+        )
+        return out
+
+
+def explore_scene(
+    job: SceneJob, cfg: AppConfig, scene_dir: Path, report_dir: Path | None
+) -> dict[str, Any]:
+    """Explore one scene as ``interseg explore --scene`` does and return its record.
+
+    Args:
+        job: the scene.
+        cfg: the configuration (``interseg explore``'s, from the same flags).
+        scene_dir: where a random scene's file is written.
+        report_dir: the scene's report folder (``None``: no report).
+
+    Raises:
+        Exception: whatever the run raised (the caller records it).
+    """
+    from behaviours import wiring
+    from behaviours.commands.explore import start_embedded
+    from sim.scene import load_scene, scene_to_yaml
+
+    path = job.path
+    if path is None:
+        scene_dir.mkdir(parents=True, exist_ok=True)
+        path = scene_dir / "scene.yaml"
+        path.write_text(scene_to_yaml(job.scene), encoding="utf-8")
+    n_objects = len(load_scene(path).objects)
+    log_ = SegmentationLog()
+    t0 = time.monotonic()
+    with ExitStack() as stack:
+        system, run_cfg = start_embedded(stack, cfg, cfg.robot, (), scene_path=str(path))
+        assert system.tree_session is not None
+        result = wiring.run_tree(
+            system.tree_session,
+            run_cfg,
+            report_dir,
+            None,
+            title=f"interseg exploration: {job.name}",
+            viewer=log_,
+        )
+    wall_s = time.monotonic() - t0
+    m = result.metrics
+    if not m.get("ground_truth"):
+        raise RuntimeError(f"the run ended without metrics against ground truth: {m}")
+    return {
+        "scene": job.name,
+        "source": job.source,
+        "file": str(path),
+        "objects": int(m["objects"] if m["objects"] is not None else n_objects),
+        "segmented": int(m["segmented"]),
+        "overlap_f": float(m["overlap_f"]),
+        "pushes": int(m["pushes"]),
+        "questions": int(m["questions"]),
+        "seconds": float(m["seconds"]),
+        "wall_seconds": round(wall_s, 2),
+        "verdict": result.verdict or result.status,
+        "segments": m.get("segments"),
+        "per_object_f": m.get("per_object_f", {}),
+        "after_push": log_.after_push(m, cfg.segmented_f),
+        "report": None if result.report is None else str(result.report),
+        "interrupted": result.interrupted,
+        "error": None,
+    }
+
+
+def failed_scene(job: SceneJob, exc: BaseException, wall_s: float) -> dict[str, Any]:
+    """The record of a scene whose run raised ``exc``."""
+    n_objects = None if job.scene is None else len(job.scene.objects)
+    if n_objects is None and job.path is not None:
+        try:
+            from sim.scene import load_scene
+
+            n_objects = len(load_scene(job.path).objects)
+        except Exception:
+            n_objects = None
+    return {
+        "scene": job.name,
+        "source": job.source,
+        "file": None if job.path is None else str(job.path),
+        "objects": n_objects,
+        "segmented": 0,
+        "overlap_f": None,
+        "pushes": None,
+        "questions": None,
+        "seconds": None,
+        "wall_seconds": round(wall_s, 2),
+        "verdict": "failed",
+        "error": f"{type(exc).__name__}: {exc}",
+        "traceback": "".join(traceback.format_exception(exc)),
+    }
+
+
+# ----------------------------------------------------------------------------- totals
+
+
+def _mean(xs: list[float]) -> float | None:
+    return float(np.mean(xs)) if xs else None
+
+
+def after_push_totals(done: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Over the scenes that ran, after 0, 1, … pushes: the share of objects segmented and the
+    mean overlap F (a scene that stopped pushing earlier keeps its last figures), and how
+    many scenes had spent at least that many pushes (``scenes_pushing``)."""
+    if not done:
+        return []
+    top = max(len(s["after_push"]) for s in done)
+    objects = sum(s["objects"] for s in done)
+    out = []
+    for k in range(top):
+        rows = [s["after_push"][min(k, len(s["after_push"]) - 1)] for s in done]
+        out.append(
+            {
+                "pushes": k,
+                "segmented": int(sum(r["segmented"] for r in rows)),
+                "segmented_share": sum(r["segmented"] for r in rows) / objects if objects else 0.0,
+                "overlap_f": float(np.mean([r["overlap_f"] for r in rows])),
+                "scenes_pushing": sum(1 for s in done if len(s["after_push"]) > k),
+            }
+        )
+    return out
+
+
+def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
+    """The totals over every scene; a failed scene's objects count as not segmented, and it
+    is left out of the means."""
+    done = [s for s in scenes if s.get("error") is None]
+    objects = sum(int(s["objects"] or 0) for s in scenes)
+    segmented = sum(int(s["segmented"] or 0) for s in scenes)
+    done_objects = sum(s["objects"] for s in done)
+    pushes = sum(s["pushes"] for s in done)
+    return {
+        "scenes": len(scenes),
+        "scenes_failed": len(scenes) - len(done),
+        "scenes_whole": sum(1 for s in done if s["segmented"] == s["objects"]),
+        "objects": objects,
+        "segmented": segmented,
+        "segmented_share": segmented / objects if objects else None,
+        "overlap_f_mean": _mean([s["overlap_f"] for s in done]),
+        "pushes": pushes,
+        "pushes_per_object": pushes / done_objects if done_objects else None,
+        "questions": sum(s["questions"] for s in done),
+        "seconds_mean": _mean([s["seconds"] for s in done]),
+        "seconds_max": max((s["seconds"] for s in done), default=None),
+        "wall_seconds_mean": _mean([s["wall_seconds"] for s in scenes]),
+        "wall_seconds_max": max((s["wall_seconds"] for s in scenes), default=None),
+        "wall_seconds_total": round(sum(s["wall_seconds"] for s in scenes), 2),
+        "verdicts": dict(Counter(str(s["verdict"]) for s in scenes)),
+        "after_push": after_push_totals(done),
+    }
+
+
+# ----------------------------------------------------------------------------- the plot
+
+
+def plot_after_push(
+    scenes: list[dict[str, Any]], total: dict[str, Any], path: Path, segmented_f: float = 0.75
+) -> None:
+    """Objects segmented (%, left axis) and mean overlap F (right axis) against pushes spent:
+    lines for the scenes' means after each push, dots for each scene's end; ``segmented_f``
+    is the F an object needed (for the legend)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    done = [s for s in scenes if s.get("error") is None]
+    rows = total["after_push"]
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax_f = ax.twinx()
+    ks = [r["pushes"] for r in rows]
+    h: list[Any] = [
+        *ax.plot(
+            ks,
+            [100 * r["segmented_share"] for r in rows],
+            "o-",
+            color="tab:blue",
+            label=f"objects segmented (F ≥ {segmented_f:g}), all scenes",
+        ),
+        *ax_f.plot(
+            ks,
+            [r["overlap_f"] for r in rows],
+            "s--",
+            color="tab:orange",
+            label="mean overlap F, all scenes",
+        ),
+    ]
+    if done:
+        jitter = np.linspace(-0.08, 0.08, len(done)) if len(done) > 1 else np.zeros(1)
+        h.append(
+            ax.scatter(
+                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
+                [100 * s["segmented"] / s["objects"] if s["objects"] else 0 for s in done],
+                marker="o",
+                facecolors="none",
+                edgecolors="tab:blue",
+                alpha=0.6,
+                label="one scene at its end: segmented",
+            )
+        )
+        h.append(
+            ax_f.scatter(
+                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
+                [s["overlap_f"] for s in done],
+                marker="x",
+                color="tab:orange",
+                alpha=0.6,
+                label="one scene at its end: overlap F",
+            )
+        )
+    ax.set_xlabel("pushes spent (count); n: scenes that spent at least that many")
+    ax.set_ylabel(f"objects segmented (% of {total['objects']})")
+    ax_f.set_ylabel("overlap F (0–1)")
+    ax.set_ylim(0, 105)
+    ax_f.set_ylim(0, 1.05)
+    ax.set_xticks(ks or [0], [f"{r['pushes']}\nn={r['scenes_pushing']}" for r in rows] or ["0"])
+    ax.grid(alpha=0.3)
+    ax.set_title(
+        f"interseg eval explore: {total['scenes']} scenes "
+        f"({total['scenes_failed']} failed), {total['objects']} objects",
+        fontsize=10,
+    )
+    fig.legend(handles=h, loc="outside lower center", ncol=2, fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+
+
+# ----------------------------------------------------------------------------- the command
+
+
+def _line(s: dict[str, Any]) -> str:
+    if s.get("error") is not None:
+        return f"FAILED after {s['wall_seconds']:.1f} s: {s['error']}"
+    return (
+        f"{s['segmented']} of {s['objects']} segmented, overlap F {s['overlap_f']:.3f}, "
+        f"{s['pushes']} pushes, {s['questions']} questions, {s['seconds']:.1f} s "
+        f"(wall {s['wall_seconds']:.1f} s): {s['verdict']}"
+    )
+
+
+def _write(path: Path, result: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1, default=str), encoding="utf-8")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Explore every scene; print progress and totals; write ``--json`` and the plot.
+
+    Returns 0 when every scene ran, 1 when one failed, 130 when interrupted.
+    """
+    from behaviours.commands.explore import app_config
+
+    cfg = app_config(args, person=False)
+    jobs = scene_jobs(args)
+    scenes: list[dict[str, Any]] = []
+    result: dict[str, Any] = {
+        "command": "eval explore",
+        "source": str(args.scenes) if args.scenes is not None else f"random {args.random}",
+        "config_file": None if args.config is None else str(args.config),
+        "config": dataclasses.asdict(cfg),
+        "scenes": scenes,
+        "total": totals(scenes),
+    }
+    if args.random is not None:
+        result["random"] = {
+            "n": args.random,
+            "seed": args.seed,
+            "objects": args.objects,
+            "models": None if args.models is None else str(args.models),
+            "gap_m": list(gap_m(args)),
+        }
+
+    def say(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
+    interrupted = False
+    with tempfile.TemporaryDirectory(prefix="interseg-eval-explore-") as tmp:
+        for i, job in enumerate(jobs):
+            tag = f"[{i + 1}/{len(jobs)}] {job.name}"
+            say(f"{tag}: exploring ({job.source}) …")
+            base = Path(tmp) if args.report is None else args.report
+            report = None if args.report is None else args.report / job.name
+            t0 = time.monotonic()
+            try:
+                record = explore_scene(job, cfg, base / job.name, report)
+            except KeyboardInterrupt as exc:
+                record = failed_scene(job, exc, time.monotonic() - t0)
+                record["verdict"] = "interrupted (Ctrl-C)"
+                interrupted = True
+            except Exception as exc:
+                log.debug("scene %s failed", job.name, exc_info=True)
+                record = failed_scene(job, exc, time.monotonic() - t0)
+            scenes.append(record)
+            interrupted = interrupted or bool(record.get("interrupted"))
+            say(f"{tag}: {_line(record)}")
+            result["total"] = totals(scenes)
+            _write(args.json, result)
+            if interrupted:
+                break
+    total = result["total"]
+    plot = args.plot or args.json.with_suffix(".png")
+    plot_after_push(scenes, total, plot, cfg.segmented_f)
+    share = total["segmented_share"]
+    f_mean = total["overlap_f_mean"]
+    per_obj = total["pushes_per_object"]
+    print(
+        f"{total['scenes']} scenes ({total['scenes_failed']} failed, {total['scenes_whole']} "
+        f"whole): {total['segmented']} of {total['objects']} objects segmented"
+        + (f" ({100 * share:.0f} %)" if share is not None else "")
+        + (f", mean overlap F {f_mean:.3f}" if f_mean is not None else "")
+        + (f", {per_obj:.2f} pushes per object" if per_obj is not None else "")
+        + f", {total['questions']} questions"
+        + (
+            f", {total['seconds_mean']:.1f} s per run (max {total['seconds_max']:.1f})"
+            if total["seconds_mean"] is not None
+            else ""
+        )
+        + f", wall {total['wall_seconds_total']:.0f} s in all"
+    )
+    print(f"results: {args.json}; plot: {plot}")
+    if interrupted:
+        return 130
+    return 1 if total["scenes_failed"] else 0

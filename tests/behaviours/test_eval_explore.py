@@ -1,0 +1,135 @@
+"""``interseg eval explore``: totals, a failing scene that does not end the evaluation, and a
+real run of the exploration on a random scene of models nothing in the code knows."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from behaviours.cli import main
+from behaviours.commands import eval_explore
+from behaviours.commands.eval_explore import SceneJob, after_push_totals, totals
+
+FIELDS = {"objects", "segmented", "overlap_f", "pushes", "questions", "seconds", "verdict"}
+
+
+def _record(name: str, objects: int, after: list[tuple[int, float]], **kw: Any) -> dict[str, Any]:
+    rows = [{"pushes": k, "segmented": s, "overlap_f": f} for k, (s, f) in enumerate(after)]
+    return {
+        "scene": name,
+        "objects": objects,
+        "segmented": rows[-1]["segmented"],
+        "overlap_f": rows[-1]["overlap_f"],
+        "pushes": len(rows) - 1,
+        "questions": 0,
+        "seconds": 10.0,
+        "wall_seconds": 12.0,
+        "verdict": "push budget spent",
+        "after_push": rows,
+        "error": None,
+        **kw,
+    }
+
+
+def test_totals_count_a_failed_scenes_objects_as_not_segmented() -> None:
+    a = _record("a", 4, [(1, 0.5), (2, 0.7), (4, 0.95)])
+    b = _record("b", 4, [(3, 0.8)], verdict="every segment is confident")
+    failed = {"scene": "c", "objects": 4, "segmented": 0, "wall_seconds": 1.0, "verdict": "failed"}
+    failed["error"] = "RuntimeError: boom"
+    t = totals([a, b, failed])
+    assert (t["scenes"], t["scenes_failed"], t["scenes_whole"]) == (3, 1, 1)
+    assert (t["objects"], t["segmented"]) == (12, 7)
+    assert t["segmented_share"] == pytest.approx(7 / 12)
+    assert t["overlap_f_mean"] == pytest.approx((0.95 + 0.8) / 2)
+    assert t["pushes"] == 2 and t["pushes_per_object"] == pytest.approx(2 / 8)
+    assert t["verdicts"] == {"push budget spent": 1, "every segment is confident": 1, "failed": 1}
+    # after k pushes: a scene that stopped keeps its last figures
+    curve = after_push_totals([a, b])
+    assert [r["segmented"] for r in curve] == [4, 5, 7]
+    assert [r["scenes_pushing"] for r in curve] == [2, 1, 1]
+    assert curve[2]["overlap_f"] == pytest.approx((0.95 + 0.8) / 2)
+
+
+def test_a_scene_that_raises_is_recorded_and_the_rest_still_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.yaml").write_text("objects: []\n")
+    ran: list[str] = []
+
+    def fake(job: SceneJob, cfg: Any, scene_dir: Path, report_dir: Path | None) -> dict[str, Any]:
+        ran.append(job.name)
+        if job.name == "a":
+            raise RuntimeError("the twin fell over")
+        assert cfg.budget.max_pushes == 2  # --pushes passed through
+        return _record(job.name, 3, [(1, 0.4), (3, 0.9)])
+
+    monkeypatch.setattr(eval_explore, "explore_scene", fake)
+    out = tmp_path / "r.json"
+    code = main(["eval", "explore", "--scenes", str(tmp_path), "--pushes", "2", "--json", str(out)])
+    assert code == 1 and ran == ["a", "b"]
+    result = json.loads(out.read_text())
+    first, second = result["scenes"]
+    assert first["error"] == "RuntimeError: the twin fell over" and first["verdict"] == "failed"
+    assert second["error"] is None and result["total"]["segmented"] == 3
+    assert (tmp_path / "r.png").stat().st_size > 0
+    err = capfd.readouterr().err
+    assert "[1/2] a: FAILED" in err and "[2/2] b: 3 of 3 segmented" in err
+
+
+def test_bad_sources_fail_cleanly(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    out = str(tmp_path / "r.json")
+    assert main(["eval", "explore", "--scenes", str(tmp_path), "--json", out]) == 2
+    assert "no scene YAML files" in capfd.readouterr().err
+    (tmp_path / "m").mkdir()
+    args = ["eval", "explore", "--random", "1", "--models", str(tmp_path / "m"), "--json", out]
+    assert main(args) == 2
+    assert f"no URDF models (*.urdf) in {tmp_path / 'm'}" in capfd.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["eval", "explore", "--random", "1"])  # --json is required
+
+
+_BOX = (
+    '<?xml version="1.0"?><robot name="{n}"><link name="base"><inertial><mass value="0.25"/>'
+    '<inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
+    "<visual><geometry>{g}</geometry></visual><collision><geometry>{g}</geometry></collision>"
+    "</link></robot>"
+)
+
+
+@pytest.mark.sim
+def test_eval_explore_runs_the_exploration_on_unseen_models(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    models = tmp_path / "models"
+    models.mkdir()
+    (models / "crate.urdf").write_text(_BOX.format(n="crate", g='<box size="0.07 0.05 0.06"/>'))
+    (models / "tin.urdf").write_text(
+        _BOX.format(n="tin", g='<cylinder radius="0.032" length="0.09"/>')
+    )
+    out = tmp_path / "ee.json"
+    args = ["eval", "explore", "--random", "1", "--seed", "3", "--objects", "2"]
+    args += ["--models", str(models), "--gap-cm", "2", "4", "--pushes", "1", "--seconds", "40"]
+    code = main([*args, "--json", str(out), "--report", str(tmp_path / "rep")])
+    assert code == 0, capfd.readouterr().err
+    result = json.loads(out.read_text())
+    (scene,) = result["scenes"]
+    assert set(scene) >= FIELDS and scene["error"] is None
+    assert scene["objects"] == 2 and 0 <= scene["segmented"] <= 2
+    assert 0.0 <= scene["overlap_f"] <= 1.0 and scene["pushes"] <= 1 and scene["questions"] == 0
+    assert scene["after_push"][-1]["segmented"] == scene["segmented"]
+    assert len(scene["after_push"]) == scene["pushes"] + 1
+    # the run's own report says the same
+    metrics = json.loads((tmp_path / "rep" / scene["scene"] / "metrics.json").read_text())
+    assert {k: metrics[k] for k in ("segmented", "overlap_f", "pushes")} == {
+        k: scene[k] for k in ("segmented", "overlap_f", "pushes")
+    }
+    t = result["total"]
+    assert (t["scenes"], t["scenes_failed"], t["objects"]) == (1, 0, 2)
+    assert result["config"]["budget"]["max_pushes"] == 1
+    assert result["random"]["gap_m"] == [0.02, 0.04]
+    assert (tmp_path / "ee.png").stat().st_size > 0
+    assert "[1/1] random-2-seed3:" in capfd.readouterr().err
