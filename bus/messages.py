@@ -1,8 +1,10 @@
 """Platform messages: frames, arm, wrench, moves, ground truth, generic replies.
 
 Every message is a frozen-ish dataclass registered with :func:`bus.codec.message`; its
-``__post_init__`` validates shapes and dtypes so a malformed message fails at the boundary
-with a message that shows what was received.
+``__post_init__`` validates shapes, dtypes and, for requests, physical bounds (the constants
+below), so a malformed or absurd message fails at the boundary with a message that shows what
+was received: decoding turns the ``ValueError`` into a :class:`~bus.errors.CodecError`, and the
+service answers with an error reply and keeps serving.
 """
 
 from __future__ import annotations
@@ -14,6 +16,29 @@ from typing import Any
 import numpy as np
 
 from bus.codec import message
+
+#: Largest |coordinate| of a world point in a request, metres: a robot cell spans a few metres
+#: around its world origin, so a larger value is garbage (1e308, millimetres sent as metres).
+MAX_WORLD_COORD_M = 10.0
+#: Most waypoints in one CartesianMove: a push stage has one or two; 256 holds a densely sampled
+#: path and bounds what one request can make an arm plan.
+MAX_WAYPOINTS = 256
+#: Slowest CartesianMove.speed_mps, m/s: at 1 mm/s one Panda reach (0.855 m) already takes 14 min.
+MIN_SPEED_MPS = 0.001
+#: Fastest CartesianMove.speed_mps, m/s: below the Panda's 1.7 m/s Cartesian limit, above any
+#: approach or push here (0.2 m/s at most).
+MAX_SPEED_MPS = 1.0
+#: Largest CartesianMove.force_limit_N, newtons: five times the hardest push here (30 N), about
+#: the contact force ISO/TS 15066 allows on a hand; a guard set higher protects nothing.
+MAX_FORCE_LIMIT_N = 150.0
+#: Shortest quaternion taken (and normalised): a shorter one is a zero quaternion plus rounding,
+#: its direction no rotation the sender meant.
+MIN_QUATERNION_NORM = 1e-3
+#: Longest arm name, characters: names are short identifiers ("arm0", "*" for every arm).
+MAX_ARM_ID_CHARS = 64
+#: Longest scene text, characters: a 64-object scene is about 10 kB; this bounds what the YAML
+#: parser is given.
+MAX_SCENE_YAML_CHARS = 1_000_000
 
 
 def check_array(
@@ -43,6 +68,64 @@ def check_array(
     if dtype is not None and arr.dtype != np.dtype(dtype):
         raise ValueError(f"{name} must be {np.dtype(dtype)}, got {arr.dtype}")
     return arr
+
+
+def check_world_points(name: str, points: np.ndarray) -> None:
+    """Check that world points, metres, are finite and within :data:`MAX_WORLD_COORD_M`.
+
+    Raises:
+        ValueError: naming the first bad value.
+    """
+    bad = np.flatnonzero(~np.isfinite(points))
+    if bad.size:
+        raise ValueError(f"{name} must be finite, got {points.flat[bad[0]]}")
+    peak = float(np.max(np.abs(points), initial=0.0))
+    if peak > MAX_WORLD_COORD_M:
+        raise ValueError(
+            f"{name} must lie within {MAX_WORLD_COORD_M:g} m of the world origin on each axis, "
+            f"got a coordinate of {peak:g} m"
+        )
+
+
+def check_look_at_target(target_world: Any) -> np.ndarray:
+    """A look-at target as a new (3,) float64 array, metres, world frame.
+
+    Raises:
+        ValueError: it is not 3 finite numbers within :data:`MAX_WORLD_COORD_M` of the origin.
+    """
+    try:
+        target = np.array(target_world, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"target_world must be 3 numbers, got {target_world!r:.60}") from exc
+    check_array("target_world", target, (3,))
+    check_world_points("target_world", target)
+    return target
+
+
+def unit_quaternions(name: str, quats: np.ndarray) -> np.ndarray:
+    """(N, 4) quaternions scaled to unit length (overflow-safe).
+
+    Raises:
+        ValueError: one is not finite or shorter than :data:`MIN_QUATERNION_NORM`.
+    """
+    bad = np.flatnonzero(~np.all(np.isfinite(quats), axis=1))
+    if bad.size:
+        raise ValueError(f"{name}[{bad[0]}] must be finite, got {quats[bad[0]].tolist()}")
+    peak = np.max(np.abs(quats), axis=1, keepdims=True)
+    scaled = quats / np.where(peak > 0.0, peak, 1.0)  # every entry in [-1, 1]: no overflow
+    lengths = np.linalg.norm(scaled, axis=1, keepdims=True)
+    short = np.flatnonzero((peak * lengths)[:, 0] < MIN_QUATERNION_NORM)
+    if short.size:
+        raise ValueError(
+            f"{name}[{short[0]}] must be a rotation (norm >= {MIN_QUATERNION_NORM:g}), "
+            f"got {quats[short[0]].tolist()}"
+        )
+    return np.asarray(scaled / lengths)
+
+
+def _check_arm_id(arm_id: str) -> None:
+    if len(arm_id) > MAX_ARM_ID_CHARS:
+        raise ValueError(f"arm_id must be at most {MAX_ARM_ID_CHARS} characters, got {len(arm_id)}")
 
 
 @message(version=1)
@@ -118,12 +201,17 @@ class CaptureRequest:
 @message(version=1)
 @dataclass
 class LookAtRequest:
-    """Point the head at ``target_world`` (3,) float64, metres, world frame."""
+    """Point the head at ``target_world`` (3,) float64, metres, world frame.
+
+    The target must be finite and within :data:`MAX_WORLD_COORD_M` of the origin on each axis;
+    a head may refuse more (the twin: a target far from its table, or at the camera itself).
+    """
 
     target_world: np.ndarray
 
     def __post_init__(self) -> None:
         check_array("target_world", self.target_world, (3,), np.float64)
+        check_world_points("target_world", self.target_world)
 
 
 @message(version=1)
@@ -186,11 +274,16 @@ class CartesianMove:
     """Move the end effector through Cartesian waypoints.
 
     Attributes:
-        waypoints_world: (N, 3) float64 positions, metres, world frame.
-        orientations_xyzw: optional (N, 4) float64 quaternions; ``None`` keeps the gripper
+        waypoints_world: (N, 3) float64 positions, metres, world frame; 1 to
+            :data:`MAX_WAYPOINTS` of them, finite, within :data:`MAX_WORLD_COORD_M` of the
+            origin on each axis (the arm refuses those out of its reach with a reason).
+        orientations_xyzw: optional (N, 4) float64 quaternions, normalised on construction
+            (finite, no shorter than :data:`MIN_QUATERNION_NORM`); ``None`` keeps the gripper
             pointing down.
-        speed_mps: Cartesian speed limit, m/s.
-        force_limit_N: stop when |force| exceeds this (guarded moves only), newtons.
+        speed_mps: Cartesian speed limit, m/s, in [:data:`MIN_SPEED_MPS`,
+            :data:`MAX_SPEED_MPS`].
+        force_limit_N: stop when |force| exceeds this (guarded moves only), newtons, in
+            (0, :data:`MAX_FORCE_LIMIT_N`].
         guarded: whether contact stops the move.
         arm_id: which arm.
     """
@@ -204,10 +297,12 @@ class CartesianMove:
 
     def __post_init__(self) -> None:
         check_array("waypoints_world", self.waypoints_world, (None, 3), np.float64)
-        if len(self.waypoints_world) == 0:
-            raise ValueError("waypoints_world must hold at least one waypoint")
-        if not np.all(np.isfinite(self.waypoints_world)):
-            raise ValueError("waypoints_world must be finite")
+        if not 1 <= len(self.waypoints_world) <= MAX_WAYPOINTS:
+            raise ValueError(
+                f"waypoints_world must hold 1 to at most {MAX_WAYPOINTS} waypoints, "
+                f"got {len(self.waypoints_world)}"
+            )
+        check_world_points("waypoints_world", self.waypoints_world)
         if self.orientations_xyzw is not None:
             check_array(
                 "orientations_xyzw",
@@ -215,10 +310,17 @@ class CartesianMove:
                 (len(self.waypoints_world), 4),
                 np.float64,
             )
-        if not self.speed_mps > 0:
-            raise ValueError(f"speed_mps must be > 0, got {self.speed_mps}")
-        if not self.force_limit_N > 0:
-            raise ValueError(f"force_limit_N must be > 0, got {self.force_limit_N}")
+            self.orientations_xyzw = unit_quaternions("orientations_xyzw", self.orientations_xyzw)
+        if not MIN_SPEED_MPS <= self.speed_mps <= MAX_SPEED_MPS:  # NaN fails too
+            raise ValueError(
+                f"speed_mps must be in [{MIN_SPEED_MPS:g}, {MAX_SPEED_MPS:g}] m/s, "
+                f"got {self.speed_mps}"
+            )
+        if not 0.0 < self.force_limit_N <= MAX_FORCE_LIMIT_N:  # inf would turn the guard off
+            raise ValueError(
+                f"force_limit_N must be in (0, {MAX_FORCE_LIMIT_N:g}] N, got {self.force_limit_N}"
+            )
+        _check_arm_id(self.arm_id)
 
 
 class MoveStatus(str, Enum):
@@ -259,9 +361,12 @@ class MoveOutcome:
 @message(version=1)
 @dataclass
 class ArmRequest:
-    """A request naming an arm (stop, home, state)."""
+    """A request naming an arm (stop, home, state); ``"*"`` is every arm (stop)."""
 
     arm_id: str = "arm0"
+
+    def __post_init__(self) -> None:
+        _check_arm_id(self.arm_id)
 
 
 @message(version=1)
@@ -296,9 +401,17 @@ class GroundTruth:
 @message(version=1)
 @dataclass
 class ResetRequest:
-    """Reload the twin's scene; ``scene_yaml`` replaces it when not empty."""
+    """Reload the twin's scene; ``scene_yaml`` (at most :data:`MAX_SCENE_YAML_CHARS`) replaces
+    it when not empty."""
 
     scene_yaml: str = ""
+
+    def __post_init__(self) -> None:
+        if len(self.scene_yaml) > MAX_SCENE_YAML_CHARS:
+            raise ValueError(
+                f"scene_yaml must be at most {MAX_SCENE_YAML_CHARS} characters, "
+                f"got {len(self.scene_yaml)}"
+            )
 
 
 @message(version=1)

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bus.messages import ArmState, CartesianMove, MoveOutcome, MoveStatus, RgbdFrame, Wrench
+from hw.interfaces import look_at_target
 
 
 def synthetic_frame(
@@ -55,8 +56,8 @@ class FakeHead:
         return RgbdFrame(f.rgb, f.depth, f.K, f.T_world_cam, time.time(), f.labels, f.frame_id)
 
     def look_at(self, target_world: np.ndarray) -> None:
-        """Remember the target."""
-        self.target_world = np.asarray(target_world, np.float64).copy()
+        """Remember the target (checked as every head checks it)."""
+        self.target_world = look_at_target(target_world)
 
     def __enter__(self) -> FakeHead:
         return self

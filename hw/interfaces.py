@@ -6,11 +6,35 @@ structural (``typing.Protocol``): a class needs the methods, not a base class.
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from bus.messages import ArmState, CartesianMove, MoveOutcome, RgbdFrame, Wrench
+from bus.errors import InputError
+from bus.messages import (
+    ArmState,
+    CartesianMove,
+    MoveOutcome,
+    RgbdFrame,
+    Wrench,
+    check_look_at_target,
+)
+
+
+def look_at_target(target_world: Any) -> np.ndarray:
+    """A :meth:`Head.look_at` target as a new (3,) float64 array, metres, world frame.
+
+    Every head checks its target with this, fixed ones too, so a caller's bad target fails
+    the same way whatever the head (and as ``head/look_at`` refuses it on the bus).
+
+    Raises:
+        InputError: it is not 3 finite numbers within
+            :data:`bus.messages.MAX_WORLD_COORD_M` of the world origin on each axis.
+    """
+    try:
+        return check_look_at_target(target_world)
+    except ValueError as exc:
+        raise InputError(f"look_at {exc}") from exc
 
 
 @runtime_checkable
@@ -26,7 +50,12 @@ class Head(Protocol):
         ...
 
     def look_at(self, target_world: np.ndarray) -> None:
-        """Point the head at ``target_world`` (3,) metres, world frame."""
+        """Point the head at ``target_world`` (3,) metres, world frame.
+
+        Raises:
+            bus.errors.InputError: the target is not finite or metres away
+                (:func:`look_at_target`), or is one this head cannot aim at.
+        """
         ...
 
 

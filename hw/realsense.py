@@ -17,6 +17,7 @@ import numpy as np
 
 from bus.errors import ConfigError, DeviceError
 from bus.messages import RgbdFrame
+from hw.interfaces import look_at_target
 
 log = logging.getLogger(__name__)
 
@@ -166,8 +167,10 @@ class RealSenseHead:
         )
 
     def look_at(self, target_world: np.ndarray) -> None:
-        """A RealSense head is fixed: the view does not change (the target is only logged)."""
-        log.debug("%s: fixed head, look_at(%s) ignored", self.name, target_world)
+        """A RealSense head is fixed: the view does not change (the target is checked, then
+        logged)."""
+        target = look_at_target(target_world)
+        log.debug("%s: fixed head, look_at(%s) ignored", self.name, target.tolist())
 
 
 def open_realsense(

@@ -29,6 +29,7 @@ import numpy as np
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from hw.interfaces import look_at_target
 from hw.pcd import PcdCloud, read_pcd
 
 log = logging.getLogger(__name__)
@@ -274,8 +275,8 @@ class ReplayHead:
         )
 
     def look_at(self, target_world: np.ndarray) -> None:
-        """A recording cannot be re-aimed; the request is logged and ignored."""
-        log.info("replay head ignores look_at(%s)", np.asarray(target_world).round(3).tolist())
+        """A recording cannot be re-aimed; the target is checked, logged and ignored."""
+        log.info("replay head ignores look_at(%s)", look_at_target(target_world).round(3).tolist())
 
     def __enter__(self) -> ReplayHead:
         return self

@@ -29,6 +29,7 @@ import numpy as np
 from bus.errors import ConfigError, DeviceError, InputError
 from bus.messages import RgbdFrame
 from hw.calibration import StereoCalibration, load_stereo_calibration, save_stereo_calibration
+from hw.interfaces import look_at_target
 
 log = logging.getLogger(__name__)
 
@@ -525,8 +526,10 @@ class StereoHead:
         return self.frame_from_pair(left, right, stamp_s=time.time())
 
     def look_at(self, target_world: np.ndarray) -> None:
-        """A stereo head is fixed: the view does not change (the target is only logged)."""
-        log.debug("%s: fixed head, look_at(%s) ignored", self.source.name, target_world)
+        """A stereo head is fixed: the view does not change (the target is checked, then
+        logged)."""
+        target = look_at_target(target_world)
+        log.debug("%s: fixed head, look_at(%s) ignored", self.source.name, target.tolist())
 
 
 def open_stereo_head(

@@ -24,8 +24,9 @@ def serve_sim(node: NodeHandle, twin: Twin) -> list[Server]:
 
     ``sim/reset`` reloads the current scene, or the scene given as YAML text in the request
     (relative model paths resolve against the node's working directory). A scene that does
-    not parse or load is answered with ``Ack(ok=False)`` naming the field; the old scene
-    stays.
+    not parse, has a value out of the physical bounds of :mod:`sim.scene` (a camera larger
+    than a 4K sensor, an object off the table, ...) or does not load is answered with
+    ``Ack(ok=False)`` naming the field, and the old scene stays: the node keeps serving.
 
     Args:
         node: the ``sim`` node handle (its liveliness token is the caller's business).

@@ -52,14 +52,19 @@ from bus.messages import (
     RgbdFrame,
     Wrench,
 )
+from hw.interfaces import look_at_target
 from sim.scene import (
     PALETTE,
+    TABLE_TOP_XY_M,
     TABLE_TOP_Z_M,
     CameraSpec,
     ObjectSpec,
     Scene,
     c_stdout_silenced,
+    check_camera,
     default_models_dir,
+    look_at_problem,
+    validate_scene,
 )
 from sim.stereo import SgbmConfig, sgbm_depth
 
@@ -438,10 +443,12 @@ class Twin:
         config: simulation settings.
 
     Raises:
-        ConfigError: a model of the scene cannot be found or loaded.
+        ConfigError: a field of the scene is out of bounds (:func:`sim.scene.validate_scene`),
+            or a model cannot be found or loaded.
     """
 
     def __init__(self, scene: Scene, gui: bool = False, config: TwinConfig | None = None) -> None:
+        validate_scene(scene)
         self.config = config or TwinConfig()
         self.scene = scene
         self.gui = gui
@@ -607,15 +614,21 @@ class Twin:
     def reset(self, scene: Scene | None = None) -> None:
         """Reload the scene (``scene`` replaces it when given); the arm goes home.
 
+        A new scene is checked first (:func:`sim.scene.validate_scene`): one out of bounds
+        changes nothing, not even a move in progress.
+
         Raises:
-            ConfigError: a model of the new scene cannot be loaded (the old scene is kept).
+            ConfigError: the new scene is out of bounds (nothing changed) or a model of it
+                cannot be loaded (the old scene is rebuilt, as after any failure to build).
         """
+        if scene is not None:
+            validate_scene(scene)
         with self.locked():
             self._finish_motion(MoveStatus.FAILED, "twin reset")
             old = self.scene
             try:
                 self._build(scene or self.scene)
-            except ConfigError:
+            except Exception:
                 self._build(old)
                 raise
 
@@ -632,8 +645,9 @@ class Twin:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
         c.loadURDF("plane.urdf")
         top = cfg.table_top_z_m
-        half = (0.675, 0.7, 0.02)
-        centre = (0.425, 0.0, top - half[2])
+        x0, x1, y0, y1 = TABLE_TOP_XY_M  # the top scene objects are checked to stand on
+        half = ((x1 - x0) / 2.0, (y1 - y0) / 2.0, 0.02)
+        centre = ((x0 + x1) / 2.0, (y0 + y1) / 2.0, top - half[2])
         col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half)
         vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=(0.72, 0.62, 0.5, 1))
         self.table = c.createMultiBody(0.0, col, vis, centre)
@@ -938,7 +952,13 @@ class TwinHead:
         self.target = np.asarray(self.spec.target, float)
 
     def set_camera(self, spec: CameraSpec) -> None:
-        """Use the camera of a scene (position, target, field of view, size)."""
+        """Use the camera of a scene (position, target, field of view, size).
+
+        Raises:
+            ConfigError: the camera is out of bounds (:func:`sim.scene.check_camera`); the
+                camera is unchanged.
+        """
+        check_camera(spec, "set_camera")
         self.spec = spec
         self.eye = np.asarray(spec.position, float)
         self.target = np.asarray(spec.target, float)
@@ -954,12 +974,17 @@ class TwinHead:
         return camera_pose(self.eye, self.target)
 
     def look_at(self, target_world: np.ndarray) -> None:
-        """Point the camera at ``target_world`` (3,) metres, world frame; it stays in place."""
-        t = np.asarray(target_world, dtype=np.float64)
-        if t.shape != (3,) or not np.all(np.isfinite(t)):
-            raise InputError(f"look_at target must be 3 finite numbers, got shape {t.shape}")
-        if np.linalg.norm(t - self.eye) < 1e-3:
-            raise InputError("look_at target coincides with the camera position")
+        """Point the camera at ``target_world`` (3,) metres, world frame; it stays in place.
+
+        Raises:
+            InputError: the target is not finite, far from the table
+                (:data:`sim.scene.CAMERA_MAX_DISTANCE_M`) or at the camera; the camera is
+                unchanged.
+        """
+        t = look_at_target(target_world)
+        problem = look_at_problem(self.eye, t)
+        if problem:
+            raise InputError(f"look_at target_world: {problem}")
         self.target = t
 
     def _render(

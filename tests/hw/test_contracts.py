@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from bus.errors import InputError
 from bus.messages import CartesianMove, MoveStatus, RgbdFrame
 from hw.fakes import FakeArm, FakeForceTorque, FakeHead
 from hw.interfaces import Arm, ForceTorque, Head
@@ -97,6 +98,10 @@ def test_head_contract(
         )
         assert b.stamp_s >= a.stamp_s
         head.look_at(np.array([0.5, 0.0, 0.6]))
+        # a target no head could aim at is refused by every head, fixed ones too
+        for bad in ([1e308, 0.0, 0.6], [-1e308, -1e308, -1e308], [np.nan, 0.0, 0.6]):
+            with pytest.raises(InputError, match="target_world"):
+                head.look_at(np.array(bad))
 
 
 @contextmanager

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from bus.errors import DeviceError
-from bus.messages import CartesianMove, MoveStatus, Wrench
+from bus.messages import MAX_FORCE_LIMIT_N, CartesianMove, MoveStatus, Wrench
 from hw.interfaces import Arm
 from hw.panda import (
     DOWN_XYZW,
@@ -451,7 +451,9 @@ def test_guarded_move_that_cannot_reach_fails_after_settling() -> None:
     robot.surface_z = 0.3
     out = arm.move(
         CartesianMove(
-            waypoints_world=np.array([[0.307, 0.0, 0.27]]), force_limit_N=1000.0, guarded=True
+            waypoints_world=np.array([[0.307, 0.0, 0.27]]),
+            force_limit_N=MAX_FORCE_LIMIT_N,  # its press on the table stays below this
+            guarded=True,
         )
     )
     assert (

@@ -183,3 +183,97 @@ def test_random_scene_rejects_bad_arguments(tmp_path: Path) -> None:
         random_scene(0, seed=1)
     with pytest.raises(ConfigError, match="does not exist"):
         random_scene(2, seed=1, models_dir=tmp_path / "absent")
+
+
+HUGE_CAMERA = "camera: {width: 100000, height: 100000}\nobjects: []"
+
+
+@pytest.mark.parametrize(
+    ("text", "field", "problem"),
+    [
+        (HUGE_CAMERA, "camera.width", "16..4096"),
+        ("camera: {width: 4096, height: 4096}\nobjects: []", "camera.height", "pixels"),
+        ("camera: {height: 8}\nobjects: []", "camera.height", "16..4096"),
+        ("camera: {fov_deg: 170}\nobjects: []", "camera.fov_deg", "[10, 120]"),
+        ("camera: {fov_deg: 2}\nobjects: []", "camera.fov_deg", "[10, 120]"),
+        ("camera: {position: [.nan, 0, 1]}\nobjects: []", "camera.position[0]", "finite"),
+        ("camera: {position: [1.0e+308, 0, 1]}\nobjects: []", "camera.position", "table"),
+        ("camera: {target: [0, -1.0e+308, 1]}\nobjects: []", "camera.target", "table"),
+        ("camera: {target: [0.0, -0.1, 1.25]}\nobjects: []", "camera.target", "position"),
+        ("objects: [{urdf: a.urdf, position: [3.0, 0]}]", "objects[0].position", "table"),
+        ("objects: [{urdf: a.urdf, position: [0.5, -1.0e+9]}]", "objects[0].position", "table"),
+        ("objects: [{urdf: a.urdf, position: [0.5, 0], mass_kg: -1}]", "objects[0].mass_kg", ""),
+        (
+            "objects: [{urdf: a.urdf, position: [0.5, 0], mass_kg: 1.0e+6}]",
+            "objects[0].mass_kg",
+            "",
+        ),
+        ("objects: [{urdf: a.urdf, position: [0.5, 0], scale: 1.0e+6}]", "objects[0].scale", ""),
+        (
+            "objects: [{urdf: a.urdf, position: [0.5, 0], yaw_deg: 1.0e+300}]",
+            "objects[0].yaw_deg",
+            "",
+        ),
+        ("objects: [{urdf: a.urdf, position: [0.5, 0], rgba: [.nan, 0, 0, 1]}]", "rgba[0]", ""),
+        ("objects: []\nseed: -1", "seed", ">= 0"),
+        ("objects: []\nseed: 100000000000000000000000", "seed", ""),
+        (f"objects: []\nname: {'n' * 1000}", "name", "characters"),
+        (f"objects: [{{urdf: {'a' * 5000}, position: [0.5, 0]}}]", "objects[0].urdf", "long"),
+        (
+            "objects: [" + ", ".join(["{urdf: a.urdf, position: [0.5, 0]}"] * 65) + "]",
+            "objects",
+            "at most 64",
+        ),
+    ],
+)
+def test_values_out_of_physical_bounds_name_the_file_and_the_field(
+    tmp_path: Path, text: str, field: str, problem: str
+) -> None:
+    path = tmp_path / "bounds.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_scene(path)
+    msg = str(info.value)
+    assert str(path) in msg and f"{field}:" in msg and problem in msg, msg
+
+
+def test_bounds_accept_the_extremes_they_name() -> None:
+    cam = "camera: {width: 4096, height: 2160, fov_deg: 120}"
+    obj = "{urdf: a.urdf, position: [1.1, -0.7], mass_kg: 10, scale: 10, yaw_deg: -360}"
+    scene = scene_from_yaml(f"{cam}\nseed: 0\nobjects: [{obj}]")
+    assert (scene.camera.width, scene.camera.height) == (4096, 2160)
+
+
+def test_a_huge_tilt_is_normalised_not_turned_to_zero() -> None:
+    text = "objects: [{urdf: a.urdf, position: [0.5, 0], tilt_xyzw: [1.0e+308, 0, 0, 1.0e+308]}]"
+    (obj,) = scene_from_yaml(text).objects
+    assert obj.tilt_xyzw == pytest.approx((2**-0.5, 0.0, 0.0, 2**-0.5))
+
+
+def test_deeply_nested_yaml_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="<string>: "):
+        scene_from_yaml("objects: " + "[" * 100_000 + "]" * 100_000)
+
+
+def test_scenes_built_in_code_are_checked_too() -> None:
+    from dataclasses import replace
+
+    from sim.scene import validate_scene
+
+    good = load_scene(default_scene_path())
+    validate_scene(good)
+    huge = replace(good, camera=CameraSpec(width=100_000, height=100_000))
+    with pytest.raises(ConfigError, match=r"camera\.width: "):
+        validate_scene(huge)
+    off = replace(good, objects=(ObjectSpec("pybullet_data:cube_small.urdf", (5.0, 0.0)),))
+    with pytest.raises(ConfigError, match=r"objects\[0\]\.position: "):
+        validate_scene(off)
+    heavy = replace(good, objects=(ObjectSpec("a.urdf", (0.5, 0.0), mass_kg=float("nan")),))
+    with pytest.raises(ConfigError, match=r"objects\[0\]\.mass_kg: "):
+        validate_scene(heavy)
+
+
+def test_a_model_path_the_system_cannot_stat_is_a_config_error() -> None:
+    scene = Scene((ObjectSpec("a" * 300 + ".urdf", (0.5, 0.0)),), source="s.yaml")
+    with pytest.raises(ConfigError, match=r"s\.yaml: objects\[0\]\.urdf: "):
+        scene.resolve_urdf(0)

@@ -36,3 +36,16 @@ def test_scene_random_bad_arguments_fail_cleanly(
     assert "does not exist" in capfd.readouterr().err
     with pytest.raises(SystemExit):
         main(["scene", "random", "--objects", "many"])
+
+
+def test_explore_refuses_a_scene_out_of_bounds_at_once(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    scene = tmp_path / "huge.yaml"
+    scene.write_text(
+        "camera: {width: 100000, height: 100000}\n"
+        "objects: [{urdf: 'pybullet_data:cube_small.urdf', position: [0.6, 0.05]}]\n"
+    )
+    assert main(["explore", "--scene", str(scene), "--report", str(tmp_path / "r")]) == 2
+    err = capfd.readouterr().err
+    assert f"{scene}: camera.width: " in err and "100000" in err

@@ -60,3 +60,31 @@ def test_ground_truth_and_reset_over_the_bus(sessions: list[zenoh.Session]) -> N
         assert not ack.ok and "objects[0].position" in ack.message
         ack = call(client, key(Node.SIM, "reset"), ResetRequest(), Ack, timeout_s=10.0)
         assert ack.ok and "one-box" in ack.message  # an empty request reloads the scene
+
+
+HUGE_CAMERA = """
+name: huge-camera
+camera: {width: 100000, height: 100000}
+objects:
+  - {urdf: "pybullet_data:cube_small.urdf", position: [0.6, 0.05]}
+"""
+
+
+def test_a_reset_out_of_bounds_is_refused_and_the_node_keeps_serving(
+    sessions: list[zenoh.Session],
+) -> None:
+    server, client = sessions
+    with Twin(load_scene(default_scene_path())) as twin, NodeHandle(server, Node.SIM) as node:
+        serve_sim(node, twin)
+        wait_for(client, [Node.SIM], timeout_s=10.0)
+        _first_ground_truth(client)
+        reset = key(Node.SIM, "reset")
+        ack = call(client, reset, ResetRequest(HUGE_CAMERA), Ack, timeout_s=10.0)
+        assert not ack.ok
+        assert "<sim/reset>: camera.width:" in ack.message and "100000" in ack.message
+        assert (twin.head.spec.width, twin.head.spec.height) == (640, 480)
+        assert twin.scene.name == "default"
+        gt = call(client, key(Node.SIM, "ground_truth"), Empty(), GroundTruth, timeout_s=10.0)
+        assert gt.labels is not None and gt.labels.shape == (480, 640)
+        ack = call(client, reset, ResetRequest(ONE_BOX), Ack, timeout_s=10.0)
+        assert ack.ok and "one-box" in ack.message
