@@ -10,12 +10,16 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
 from bus.errors import ConfigError
+
+if TYPE_CHECKING:
+    from manipulation.retry import RetryConfig
+    from perception.push.session import PushTrackingConfig
 
 
 @dataclass(frozen=True)
@@ -111,24 +115,64 @@ class SafetyConfig:
 
 @dataclass(frozen=True)
 class WorkspaceConfig:
-    """The table workspace the arm may push in, world frame, metres.
+    """The table workspace the arm may push in, world frame, metres (``interseg explore`` and
+    ``interseg eval push`` put its floor on the twin's table top).
 
     Attributes:
         min_world: lower corner (its z is the table surface).
         max_world: upper corner (its z is the highest allowed hand position).
-        push_distance_m: how far a push moves an object.
-        push_into_free_space: aim each push where no other segment is in the way
-            (otherwise the manipulation service heads for the table centre).
+        push_distance_m: how far a push moves an object (0.10–0.20, the paper's range); 0.15
+            moves an object clearly more than the tracker's 3 cm and keeps it on the table.
+        push_into_free_space: aim each push where no other segment is in the way first
+            (then the central points of ``push.retry``).
     """
 
-    min_world: tuple[float, float, float] = (0.25, -0.45, 0.62)
-    max_world: tuple[float, float, float] = (0.85, 0.45, 1.10)
-    push_distance_m: float = 0.12
+    min_world: tuple[float, float, float] = (0.25, -0.5, 0.62)
+    max_world: tuple[float, float, float] = (0.95, 0.5, 1.10)
+    push_distance_m: float = 0.15
     push_into_free_space: bool = True
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(3,) float64 lower and upper corners."""
         return np.asarray(self.min_world, np.float64), np.asarray(self.max_world, np.float64)
+
+    def on_table(self, table_top_z_m: float, height_m: float = 0.48) -> WorkspaceConfig:
+        """The workspace with its floor on a table top at ``table_top_z_m`` and its ceiling
+        ``height_m`` above it (0.48: as high as the arm lifts the hand over objects)."""
+        return dataclasses.replace(
+            self,
+            min_world=(self.min_world[0], self.min_world[1], table_top_z_m),
+            max_world=(self.max_world[0], self.max_world[1], table_top_z_m + height_m),
+        )
+
+
+def _tracking() -> PushTrackingConfig:
+    from perception.push.session import PushTrackingConfig
+
+    return PushTrackingConfig()
+
+
+def _retry() -> RetryConfig:
+    from manipulation.retry import RetryConfig
+
+    return RetryConfig()
+
+
+@dataclass(frozen=True)
+class PushPipelineConfig:
+    """The push pipeline the tree's services and ``interseg eval push`` both run (its classes
+    are imported when a configuration is first built).
+
+    Attributes:
+        tracking: how pushed objects are tracked, verified and learned (the perception
+            service's ``perception/push_track``,
+            :class:`perception.push.session.PushTrackingConfig`).
+        retry: how a push is tried again (the manipulation service's ``manipulation/push``,
+            :class:`manipulation.retry.RetryConfig`).
+    """
+
+    tracking: PushTrackingConfig = field(default_factory=_tracking)
+    retry: RetryConfig = field(default_factory=_retry)
 
 
 @dataclass(frozen=True)
@@ -140,7 +184,8 @@ class AppConfig:
         budget: questions, pushes, time.
         timeouts: per-service timeouts.
         safety: the arm guard.
-        workspace: the push workspace.
+        workspace: the push workspace and distance.
+        push: the push pipeline (tracking, retries).
         person: whether a person is in the loop (session) or not (exploration).
         robot: the ``<robot>`` key segment.
         tick_period_s: time between ticks, seconds.
@@ -154,11 +199,19 @@ class AppConfig:
     timeouts: TimeoutConfig = field(default_factory=TimeoutConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     workspace: WorkspaceConfig = field(default_factory=WorkspaceConfig)
+    push: PushPipelineConfig = field(default_factory=PushPipelineConfig)
     person: bool = False
     robot: str = "twin"
     tick_period_s: float = 0.02
     snapshot_every: int = 10
     segmented_f: float = 0.75
+
+
+def _tuples(value: Any) -> Any:
+    """A YAML sequence (of sequences) as a tuple (of tuples)."""
+    if isinstance(value, (list, tuple)):
+        return tuple(_tuples(v) for v in value)
+    return value
 
 
 def _build(cls: type[Any], data: Any, source: str, where: str) -> Any:
@@ -176,7 +229,7 @@ def _build(cls: type[Any], data: Any, source: str, where: str) -> Any:
         if dataclasses.is_dataclass(default):
             kwargs[name] = _build(type(default), value, source, f"{where}.{name}".strip("."))
         elif isinstance(default, tuple):
-            kwargs[name] = tuple(value)
+            kwargs[name] = _tuples(value)
         else:
             kwargs[name] = type(default)(value) if default is not None else value
     return cls(**kwargs)

@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import sys
 import time
@@ -71,26 +70,32 @@ class Services:
         self.close()
 
 
-def serve_perception(session: zenoh.Session, robot: str = DEFAULT_ROBOT) -> Services:
+def serve_perception(
+    session: zenoh.Session, robot: str = DEFAULT_ROBOT, cfg: AppConfig | None = None
+) -> Services:
     """Serve the perception the tree uses: ``perception/*`` (segment, rank, resegment,
-    analyse, push_track)."""
-    from perception.service import run_perception_service
+    analyse, push_track), its push tracking as ``cfg.push.tracking`` says."""
+    from perception.service import PerceptionService, run_perception_service
 
     out = Services()
     node = out.add(NodeHandle(session, Node.PERCEPTION, robot), Node.PERCEPTION.value)
-    run_perception_service(node)
+    push = None if cfg is None else cfg.push.tracking
+    run_perception_service(node, PerceptionService(push=push))
     return out
 
 
 def serve_manipulation(
-    session: zenoh.Session, robot: str = DEFAULT_ROBOT, cfg: Any = None
+    session: zenoh.Session, robot: str = DEFAULT_ROBOT, cfg: AppConfig | None = None
 ) -> Services:
-    """Serve ``manipulation/push`` (through the driver node's ``arm/*`` and ``ft/wrench``)."""
-    from manipulation.service import run_manipulation_service
+    """Serve ``manipulation/push`` (through the driver node's ``arm/*`` and ``ft/wrench``),
+    pushes tried again as ``cfg.push.retry`` says."""
+    from manipulation.service import ManipulationServiceConfig, run_manipulation_service
 
     out = Services()
     node = out.add(NodeHandle(session, Node.MANIPULATION, robot), Node.MANIPULATION.value)
-    run_manipulation_service(node, cfg)
+    run_manipulation_service(
+        node, None if cfg is None else ManipulationServiceConfig(retry=cfg.push.retry)
+    )
     return out
 
 
@@ -146,6 +151,8 @@ class Embedded:
         stdin, stdout: the person's terminal (default: this process's).
         listen: extra endpoints the in-process bus listens on (so `interseg viewer
             --connect …` or other nodes can join it).
+        config: the application's configuration; the services take their sections of it
+            (the push pipeline: tracking, retries). None: the defaults.
     """
 
     scene_path: str | None = None
@@ -156,6 +163,7 @@ class Embedded:
     stdin: TextIO | None = None
     stdout: TextIO | None = None
     listen: tuple[str, ...] = ()
+    config: AppConfig | None = None
 
     def __post_init__(self) -> None:
         self._stack = ExitStack()
@@ -201,7 +209,7 @@ class Embedded:
             )
             sim = self._stack.enter_context(NodeHandle(s_sim, Node.SIM, self.robot))
             serve_sim(sim, twin)
-            self._stack.enter_context(serve_manipulation(s_manip, self.robot))
+            self._stack.enter_context(serve_manipulation(s_manip, self.robot, self.config))
             self.nodes = [
                 Node.HEAD.value,
                 Node.ARM.value,
@@ -209,7 +217,7 @@ class Embedded:
                 Node.SIM.value,
                 Node.MANIPULATION.value,
             ]
-        perc = self._stack.enter_context(serve_perception(s_perc, self.robot))
+        perc = self._stack.enter_context(serve_perception(s_perc, self.robot, self.config))
         self.nodes += perc.nodes
         if self.person:
             self._stack.enter_context(
@@ -223,12 +231,7 @@ class Embedded:
         d = d or WorkspaceConfig()
         if self.twin is None:
             return d
-        top = float(self.twin.config.table_top_z_m)
-        return dataclasses.replace(
-            d,
-            min_world=(d.min_world[0], d.min_world[1], top),
-            max_world=(d.max_world[0], d.max_world[1], top + 0.48),
-        )
+        return d.on_table(float(self.twin.config.table_top_z_m))
 
     def __exit__(self, *exc: object) -> None:
         self._stack.close()

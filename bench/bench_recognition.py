@@ -54,6 +54,7 @@ import numpy as np
 from bench_push_offline import configure_descriptor  # type: ignore[import-not-found]
 
 from behaviours.commands.eval_push import (
+    PushSetup,
     _Episode,
     landed_on,
     pin_colours,
@@ -61,8 +62,10 @@ from behaviours.commands.eval_push import (
     start_on_object,
     table_one_scenes,
 )
+from behaviours.config import AppConfig
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from manipulation.retry import PushMemory
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.descriptor import (
     Candidate,
@@ -164,17 +167,17 @@ def _tracked_model(
     Returns the model (None when there is no segmentation), a note and the mask's
     false-positive share (None without a mask)."""
     frame = ep.reset(scene)
-    tracker, chosen, table_z = start_on_object(frame, label)
-    if chosen is None:
+    session = start_on_object(frame, label, ep.setup.tracking)
+    if session.target is None:
         return None, "no hypothesis", None
+    ep.memory = PushMemory()
     before = frame
     for k in range(2):
-        pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
-        ep.push(pts, before, table_z, k)
+        pts = session.target_points
+        assert pts is not None
+        status = ep.push(pts, before, k)
         after = ep.capture()
-        a = tracker.observe_after(
-            after, None if tracker.tracked else chosen.id, push_vector=ep.push_vector
-        )
+        a = session.after_push(after, ep.push_vector, status.startswith("pushed")).analysis
         before = after
     if a.segment_mask is None or not a.segment_mask.any():
         return None, "no segmentation", None
@@ -207,7 +210,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
     ep_args = argparse.Namespace(scene_camera=False, full_res=False, fixed_height=False, pushes=3)
     with Twin(scenes[0]) as twin:
-        ep = _Episode(twin, ep_args)
+        setup = PushSetup.of(AppConfig(), ep_args, float(twin.config.table_top_z_m))
+        setup = dataclasses.replace(
+            setup, tracking=dataclasses.replace(setup.tracking, learn=False)
+        )
+        ep = _Episode(twin, ep_args, setup)
         for scene in scenes:
             for i_obj in range(len(scene.objects)):
                 label = i_obj + 1

@@ -28,10 +28,10 @@ class PushStatus(str, Enum):
     STOPPED = "stopped"
 
 
-@message(version=1)
+@message(version=2)
 @dataclass
 class PushRequest:
-    """Push one object.
+    """Push one object (tried again as :mod:`manipulation.retry` says).
 
     Attributes:
         workspace_min_world: (3,) float64 lower corner of the table workspace, metres, world
@@ -51,6 +51,14 @@ class PushRequest:
             (the target's may be among them): the service maps the other objects from them
             (:func:`manipulation.planner.obstacle_map`, the target's box left out) and plans
             the push around them; ``None`` = plan as if the table held nothing else.
+        push_index: pushes of this object before this one (which of the service's central
+            points is tried first).
+        keep_pushable: keep the object where it can be pushed again (False: its last push).
+        repeat: the last push of the same points moved nothing the tracker saw: the
+            directions it tried (``avoid_directions_world``) come last and the finger tips
+            go lower (:class:`manipulation.retry.PushMemory` says when).
+        avoid_directions_world: optional (K, 2) float64 push directions (x, y) tried by that
+            push.
     """
 
     workspace_min_world: np.ndarray
@@ -66,10 +74,20 @@ class PushRequest:
     central_point_world: np.ndarray | None = None
     arm_ids: list[str] = field(default_factory=list)
     scene_points_world: np.ndarray | None = None
+    push_index: int = 0
+    keep_pushable: bool = True
+    repeat: bool = False
+    avoid_directions_world: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         check_array("workspace_min_world", self.workspace_min_world, (3,), np.float64)
         check_array("workspace_max_world", self.workspace_max_world, (3,), np.float64)
+        if self.avoid_directions_world is not None:
+            check_array(
+                "avoid_directions_world", self.avoid_directions_world, (None, 2), np.float64
+            )
+        if self.push_index < 0:
+            raise ValueError(f"push_index must be >= 0, got {self.push_index}")
         if self.scene_points_world is not None:
             check_array("scene_points_world", self.scene_points_world, (None, 3), np.float32)
         if self.target_points_world is not None:
@@ -98,21 +116,28 @@ class PushRequest:
             check_array("central_point_world", self.central_point_world, (3,), np.float64)
 
 
-@message(version=1)
+@message(version=2)
 @dataclass
 class PushOutcome:
     """What a push did.
 
     Attributes:
-        status: pushed, stopped on contact, unreachable (refused before motion) or failed.
-        reason: what happened, for people.
-        push_vector_world: (3,) float64 intended object displacement, metres (zeros when no
-            plan was made).
+        status: pushed, stopped on contact, unreachable (refused before motion), failed, or
+            stopped by ``arm/stop``.
+        reason: what happened, for people (each try's outcome when it was tried again).
+        push_vector_world: (3,) float64 intended object displacement of the last plan
+            executed, metres (zeros when no plan was made).
         predicted_end_world: (3,) float64 predicted object centre after the push.
         arm_id: the arm used ("" when none).
         stage: the stage that ended it: approach, lower, push, lift, retreat ("" when refused).
         wrench: the force-torque reading at a contact, or the last one.
         planning_s: time spent planning, seconds.
+        planned_directions_world: (K, 2) float64 push directions (x, y) of the plans executed,
+            in order.
+        tried_directions_world: (J, 2) float64 the directions it was asked to avoid, then
+            those: what a repeat of the push avoids.
+        beyond_reach: every try was refused as beyond every arm's reach.
+        tries: plans tried (refused or executed).
     """
 
     status: PushStatus
@@ -123,10 +148,18 @@ class PushOutcome:
     stage: str = ""
     wrench: Wrench | None = None
     planning_s: float = 0.0
+    planned_directions_world: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    tried_directions_world: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    beyond_reach: bool = False
+    tries: int = 0
 
     def __post_init__(self) -> None:
         check_array("push_vector_world", self.push_vector_world, (3,), np.float64)
         check_array("predicted_end_world", self.predicted_end_world, (3,), np.float64)
+        check_array(
+            "planned_directions_world", self.planned_directions_world, (None, 2), np.float64
+        )
+        check_array("tried_directions_world", self.tried_directions_world, (None, 2), np.float64)
 
 
 @message(version=1)

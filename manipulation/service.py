@@ -7,11 +7,12 @@ A push request is planned with :func:`manipulation.planner.plan_push` for the ar
 node reports (their base poses come from the configuration or, when not configured, from each
 arm's reported ``arm/state``: ``T_world_base = T_world_ee · FK(q)⁻¹``) — around the other
 objects when the request carries the scene's points (an obstacle map of them, the target's box
-left out, as eval-push plans) — then executed with
-:func:`manipulation.executor.execute_plan` through the driver's ``arm/move`` and ``arm/home``;
-the latest ``ft/wrench`` publication is reported with a contact. A push stopped by a contact
-is planned again (``contact_replans`` times) with the spot the hand met marked as taken and
-its direction ranked last, so it comes from another side; the outcome is the last attempt's.
+left out) — then executed with :func:`manipulation.executor.execute_plan` through the
+driver's ``arm/move`` and ``arm/home``; the latest ``ft/wrench`` publication is reported with
+a contact. Refused and contact-stopped pushes are tried again by the push retry policy
+(:func:`manipulation.retry.push_with_retries`, the one ``interseg eval push`` uses too):
+towards the next central point after a refusal, from another side after a contact; the
+outcome is the last attempt's.
 A push ended by ``arm/stop`` comes back ``STOPPED`` and is never planned again. Each push
 request first releases (``arm/resume``) a stop that held the arms from before it.
 A malformed request gets an error reply and the service keeps serving.
@@ -45,26 +46,24 @@ from bus.messages import (
     ArmState,
     CartesianMove,
     MoveOutcome,
-    MoveStatus,
     Wrench,
 )
 from bus.node import NodeHandle
 from bus.rpc import Client, Server
 from manipulation.choice import ChoiceConfig, Hypothesis, choose_push
 from manipulation.clearance import ObstacleMap
-from manipulation.executor import ExecStatus, execute_plan
+from manipulation.executor import ExecReport, ExecStatus, execute_plan
 from manipulation.kinematics import ArmModel, PandaKinematics
 from manipulation.planner import (
     CameraModel,
     PushConfig,
-    PushRefusedError,
+    PushPlan,
     PushTarget,
     Workspace,
-    after_contact,
     obstacle_map,
-    plan_push,
     reachability_check,
 )
+from manipulation.retry import PushAsk, RetryConfig, push_with_retries, standing_target
 
 logger = logging.getLogger(__name__)
 
@@ -78,13 +77,12 @@ class ManipulationServiceConfig:
         base_poses: optional ``arm_id → (4, 4) T_world_base``; arms not listed get their base
             pose from their reported state.
         tool_offset_m: TCP beyond the flange (must match the driver's ``T_world_ee``).
-        push: planner settings (distance, force limits, speeds); a request's
-            ``push_distance_m`` / ``central_point_world`` override them.
+        push: planner settings (force limits, speeds); a request's ``push_distance_m``
+            overrides its distance, its ``central_point_world`` (or this one) is tried first.
         move_timeout_s: how long one stage may take.
         state_timeout_s: how long ``arm/state`` may take.
         wrench_max_age_s: an ``ft/wrench`` older than this is not reported.
-        contact_replans: after a contact, plan and execute again this many times, the spot
-            the hand met marked in the obstacle map and the direction tried ranked last.
+        retry: how a refused or contact-stopped push is tried again.
     """
 
     arm_ids: tuple[str, ...] = ("arm0",)
@@ -94,7 +92,7 @@ class ManipulationServiceConfig:
     move_timeout_s: float = 30.0
     state_timeout_s: float = 3.0
     wrench_max_age_s: float = 1.0
-    contact_replans: int = 1
+    retry: RetryConfig = field(default_factory=RetryConfig)
 
 
 class _LatestWrench:
@@ -117,21 +115,25 @@ class _LatestWrench:
 
 def _request_to_problem(
     req: PushRequest, cfg: ManipulationServiceConfig
-) -> tuple[PushTarget, Workspace, CameraModel | None, PushConfig, ObstacleMap | None]:
+) -> tuple[PushTarget, Workspace, CameraModel | None, PushConfig, ObstacleMap | None, PushAsk]:
     """Turn a request into planner inputs; raises InputError on inconsistent values."""
     try:
         workspace = Workspace(req.workspace_min_world, req.workspace_max_world)
         if req.target_points_world is not None:
-            target = PushTarget.from_points(req.target_points_world)
+            target = standing_target(req.target_points_world, workspace.table_z_m)
         else:
             assert req.target_centroid_world is not None and req.target_extent_m is not None
             target = PushTarget.from_centroid(req.target_centroid_world, req.target_extent_m)
         camera = None
         if req.K is not None and req.T_world_cam is not None:
             camera = CameraModel(req.K, req.T_world_cam, req.image_width, req.image_height)
-        push_cfg = dataclasses.replace(
-            cfg.push,
-            push_distance_m=float(req.push_distance_m),
+        push_cfg = dataclasses.replace(cfg.push, push_distance_m=float(req.push_distance_m))
+        avoid = () if req.avoid_directions_world is None else req.avoid_directions_world
+        ask = PushAsk(
+            push_index=int(req.push_index),
+            keep_pushable=bool(req.keep_pushable),
+            repeat=bool(req.repeat),
+            avoid_directions_world=tuple((float(x), float(y)) for x, y in avoid),
             central_point_world=(
                 req.central_point_world
                 if req.central_point_world is not None
@@ -148,7 +150,7 @@ def _request_to_problem(
             obstacles = obstacle_map(scene.astype(np.float64), workspace, target)
     except InputError as exc:
         raise InputError(f"manipulation/push: {exc}") from exc
-    return target, workspace, camera, push_cfg, obstacles
+    return target, workspace, camera, push_cfg, obstacles, ask
 
 
 class PushService:
@@ -260,14 +262,14 @@ class PushService:
 
     def handle(self, req: PushRequest) -> PushOutcome:
         """Plan and execute one push; see the module docstring."""
-        target, workspace, camera, push_cfg, obstacles = _request_to_problem(req, self.cfg)
+        target, workspace, camera, push_cfg, obstacles, ask = _request_to_problem(req, self.cfg)
         if not self._busy.acquire(blocking=False):
             return PushOutcome(PushStatus.FAILED, reason="another push is in progress")
         try:
             # A new push request is a new command: it releases a stop that held the arms
             # (a stop that comes from here on ends this push, and nothing in it retries).
             self._release(req.arm_ids or list(self.cfg.arm_ids))
-            return self._handle(req, target, workspace, camera, push_cfg, obstacles)
+            return self._handle(req, target, workspace, camera, push_cfg, obstacles, ask)
         finally:
             self._busy.release()
 
@@ -278,77 +280,60 @@ class PushService:
         workspace: Workspace,
         camera: CameraModel | None,
         push_cfg: PushConfig,
-        obstacles: ObstacleMap | None = None,
+        obstacles: ObstacleMap | None,
+        ask: PushAsk,
     ) -> PushOutcome:
-        notes: list[str] = []
-        planning_s = 0.0
-        last: PushOutcome | None = None
-        for attempt in range(1 + max(self.cfg.contact_replans, 0)):
-            arms, problems = self._arms(req.arm_ids)
-            if not arms:
-                return PushOutcome(
-                    PushStatus.FAILED,
-                    reason="; ".join([*notes, "no arm answered arm/state: " + "; ".join(problems)]),
-                )
-            t0 = time.perf_counter()
-            try:
-                plan = plan_push(target, arms, workspace, camera, push_cfg, obstacles)
-            except PushRefusedError as exc:
-                if last is not None:  # refused after a contact: the contact is the outcome
-                    return dataclasses.replace(
-                        last, reason="; ".join([*notes, f"no other push: {exc}"])
-                    )
-                return PushOutcome(
-                    PushStatus.UNREACHABLE,
-                    reason=str(exc),
-                    planning_s=time.perf_counter() - t0,
-                )
-            planning_s += time.perf_counter() - t0
-            arm_id = plan.arm_id
+        problems: list[str] = []
 
-            def home(arm_id: str = arm_id) -> MoveOutcome:
+        def arms() -> list[ArmModel]:
+            found, why = self._arms(req.arm_ids)
+            problems[:] = why
+            return found
+
+        def execute(plan: PushPlan) -> ExecReport:
+            def home(arm_id: str = plan.arm_id) -> MoveOutcome:
                 return self._home.call(ArmRequest(arm_id), self.cfg.move_timeout_s)
 
-            report = execute_plan(
+            return execute_plan(
                 plan,
                 workspace,
                 self._send_move,
                 home,
                 lambda: self.wrench.get(self.cfg.wrench_max_age_s),
             )
-            status = PushStatus(report.status.value)
-            if report.status is ExecStatus.PUSHED:
-                logger.info(
-                    "pushed with %s by %s", arm_id, plan.push_vector_world.round(3).tolist()
-                )
-            last = PushOutcome(
-                status,
-                reason="; ".join([*notes, report.reason] if report.reason else notes),
-                push_vector_world=np.asarray(plan.push_vector_world, dtype=np.float64),
-                predicted_end_world=np.asarray(plan.predicted_end_world, dtype=np.float64),
-                arm_id=arm_id,
-                stage="" if report.stage is None else report.stage.value,
-                wrench=report.wrench,
-                planning_s=planning_s,
+
+        res = push_with_retries(
+            target, workspace, camera, obstacles, push_cfg, ask, self.cfg.retry, arms, execute
+        )
+        reason = res.reason
+        if problems and res.report is None and res.status is ExecStatus.UNREACHABLE:
+            return PushOutcome(
+                PushStatus.FAILED,
+                reason="; ".join([reason, "no arm answered arm/state: " + "; ".join(problems)]),
             )
-            hit = next(
-                (o for _, o in report.outcomes if o.status is MoveStatus.CONTACT),
-                None,
+        plan, report = res.plan, res.report
+        if res.status is ExecStatus.PUSHED and plan is not None:
+            logger.info(
+                "pushed with %s by %s", plan.arm_id, plan.push_vector_world.round(3).tolist()
             )
-            if report.status is not ExecStatus.CONTACT or hit is None or not report.recovered:
-                return last  # a stopped push (ExecStatus.STOPPED) ends here, never replanned
-            if attempt >= self.cfg.contact_replans:
-                return last
-            # Plan again: the spot the hand met is taken, the direction tried comes last.
-            logger.info("contact (%s); planning the push again from another side", report.reason)
-            notes.append(f"{report.reason}; planned again")
-            if obstacles is None:
-                obstacles = obstacle_map(np.zeros((0, 3)), workspace, target)
-            obstacles, push_cfg = after_contact(
-                obstacles, hit.T_world_ee, plan.push_vector_world, push_cfg
-            )
-        assert last is not None  # the loop runs at least once and returns
-        return last
+        return PushOutcome(
+            PushStatus(res.status.value),
+            reason=reason,
+            push_vector_world=(
+                np.zeros(3) if plan is None else np.asarray(plan.push_vector_world, np.float64)
+            ),
+            predicted_end_world=(
+                np.zeros(3) if plan is None else np.asarray(plan.predicted_end_world, np.float64)
+            ),
+            arm_id="" if plan is None else plan.arm_id,
+            stage="" if report is None or report.stage is None else report.stage.value,
+            wrench=None if report is None else report.wrench,
+            planning_s=res.planning_s,
+            planned_directions_world=np.array(res.planned_directions, np.float64).reshape(-1, 2),
+            tried_directions_world=np.array(res.tried_directions, np.float64).reshape(-1, 2),
+            beyond_reach=res.beyond_reach,
+            tries=res.tries,
+        )
 
 
 def run_manipulation_service(

@@ -45,6 +45,7 @@ import json
 import logging
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -52,31 +53,24 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bus.errors import ConfigError, InputError, IntersegError
-from bus.messages import MoveStatus, RgbdFrame
-from manipulation.executor import ExecStatus, execute_plan
+from behaviours.config import AppConfig, load_config
+from bus.errors import ConfigError, InputError
+from bus.messages import RgbdFrame
+from manipulation.executor import ExecReport, ExecStatus, execute_plan
 from manipulation.kinematics import ArmModel
-from manipulation.planner import (
-    CameraModel,
-    PushConfig,
-    PushRefusedError,
-    PushTarget,
-    Workspace,
-    after_contact,
-    obstacle_map,
-    plan_push,
-)
+from manipulation.planner import CameraModel, PushConfig, PushPlan, Workspace, obstacle_map
+from manipulation.retry import PushMemory, RetryConfig, push_with_retries, standing_target
 from perception.push.cloud import OrganisedCloud, fit_support_plane, organise
 from perception.push.colour_icp import initial_poses, relocalise_open3d, transform
 from perception.push.descriptor import (
     DescriptorConfig,
     ObjectModel,
-    learn_after_push,
     recognise,
     visibility,
 )
-from perception.push.tracker import PushTracker, TrackerConfig, pushed_hypothesis
-from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
+from perception.push.session import PushSession, PushTrackingConfig, subsample, tracked_outcome
+from perception.push.tracker import TrackerConfig
+from perception.push.types import Hypothesis, PushAnalysis
 
 log = logging.getLogger(__name__)
 
@@ -94,10 +88,6 @@ SETTLE_MOVE_M = 0.02
 #: left out (partly occluded is the ``occluded`` view's condition).
 UNOCCLUDED_VIEWS = ("similar_view", "different_view")
 OCCLUDER_SHARE = 0.05
-#: Pushes head for these points (x, y) in turn; a push that meets something tries the next.
-CENTRAL_POINTS = ((0.6, 0.0), (0.6, 0.15), (0.6, -0.15), (0.5, 0.0))
-#: Where the hand may go (x–y: the front part of the table), metres, world frame.
-WORKSPACE = ((0.25, -0.5, 0.62), (0.95, 0.5, 1.1))
 
 
 def register(sub: Any) -> None:
@@ -117,6 +107,12 @@ def register(sub: Any) -> None:
     p.add_argument("--trials", type=int, default=2, help="trials per object")
     p.add_argument("--max-objects", type=int, default=0, help="stop after this many objects")
     p.add_argument("--models", type=Path, help="folder of URDF models (YCB layout)")
+    p.add_argument(
+        "--config",
+        type=Path,
+        help="YAML file of behaviours.config.AppConfig: its push workspace and distance, "
+        "tracking and retry policy (the ones interseg explore uses)",
+    )
     p.add_argument("--json", type=Path, help="write the results as JSON here")
     p.add_argument("--plot", type=Path, help="Fig. 6 as a PNG (default: next to --json)")
     p.add_argument("--scene-camera", action="store_true", help="use the scenes' own camera")
@@ -150,20 +146,7 @@ def register(sub: Any) -> None:
 
 def halve(frame: RgbdFrame) -> RgbdFrame:
     """Every second pixel in x and y (as the paper does), intrinsics adjusted."""
-    K = frame.K.copy()
-    K[0, 0] /= 2.0
-    K[1, 1] /= 2.0
-    K[0, 2] /= 2.0
-    K[1, 2] /= 2.0
-    return RgbdFrame(
-        rgb=np.ascontiguousarray(frame.rgb[::2, ::2]),
-        depth=np.ascontiguousarray(frame.depth[::2, ::2]),
-        K=K,
-        T_world_cam=frame.T_world_cam,
-        stamp_s=frame.stamp_s,
-        labels=None if frame.labels is None else np.ascontiguousarray(frame.labels[::2, ::2]),
-        frame_id=frame.frame_id,
-    )
+    return subsample(frame, 2)
 
 
 def ratio_fp(segment: np.ndarray, labels: np.ndarray, label: int) -> tuple[float, float]:
@@ -206,13 +189,6 @@ def relocalisation_ok(
             return None
     d, _ = tree.query(transform(T_est, pts), distance_upper_bound=tol_m)
     return bool(np.mean(np.isfinite(d)) >= 0.8)
-
-
-def _tracked_outcome(a: PushAnalysis) -> HypothesisOutcome | None:
-    if not a.objects:
-        return None
-    tid = a.objects[0].id
-    return next((o for o in a.outcomes if o.accepted and o.hypothesis_id == tid), None)
 
 
 def plot_fig6(per_push: list[dict[str, float]], path: Path) -> None:
@@ -263,14 +239,49 @@ def plot_fig6(per_push: list[dict[str, float]], path: Path) -> None:
 # --------------------------------------------------------------------------- the twin side
 
 
+@dataclass(frozen=True)
+class PushSetup:
+    """The push pipeline of an evaluation: the application's configuration (``--config``)
+    with the flags that change it.
+
+    Attributes:
+        tracking: the tracking sessions' settings (no learning with ``--no-recognition``,
+            every pixel with ``--full-res``).
+        retry: the push retry policy.
+        workspace: where the hand may go, its floor on the twin's table top.
+        planner: the planner's settings (the configured push distance; ``--fixed-height``:
+            the TCP at 5–8 cm whatever the object's height).
+    """
+
+    tracking: PushTrackingConfig
+    retry: RetryConfig
+    workspace: Workspace
+    planner: PushConfig
+
+    @classmethod
+    def of(cls, cfg: AppConfig, args: argparse.Namespace, table_top_z_m: float) -> PushSetup:
+        """The setup of ``cfg`` as ``args`` change it, on a table at ``table_top_z_m``."""
+        tracking = cfg.push.tracking
+        if getattr(args, "no_recognition", False):
+            tracking = dataclasses.replace(tracking, learn=False)
+        if getattr(args, "full_res", False):
+            tracking = dataclasses.replace(tracking, pixel_stride=1)
+        lo, hi = cfg.workspace.on_table(table_top_z_m).arrays()
+        planner = PushConfig(push_distance_m=cfg.workspace.push_distance_m)
+        if getattr(args, "fixed_height", False):
+            planner = dataclasses.replace(planner, tip_height_fraction=None)
+        return cls(tracking, cfg.push.retry, Workspace(lo, hi), planner)
+
+
 class _Episode:
     """One twin with a scene; pushes and captures."""
 
-    def __init__(self, twin: Any, args: argparse.Namespace) -> None:
+    def __init__(self, twin: Any, args: argparse.Namespace, setup: PushSetup) -> None:
         self.twin = twin
         self.args = args
-        #: the points last pushed and the directions pushed them (see :meth:`push`)
-        self._last: tuple[bytes, list[tuple[float, float]]] | None = None
+        self.setup = setup
+        #: the pushes of the object of the trial so far (what makes a push a repeat)
+        self.memory = PushMemory()
         #: the intended object displacement of the last push that ran (zeros: none ran)
         self.push_vector = np.zeros(3)
         #: whether the last push was refused, every try, as beyond the arms' reach
@@ -292,76 +303,43 @@ class _Episode:
         return self.capture()
 
     def capture(self) -> RgbdFrame:
-        f = self.twin.head.capture()
-        return f if self.args.full_res else halve(f)
+        """A frame of the head, at the resolution the tracker analyses."""
+        return subsample(self.twin.head.capture(), self.setup.tracking.pixel_stride)
 
-    def push(self, points_world: np.ndarray, frame: RgbdFrame, table_z: float, k: int = 0) -> str:
-        """Push the points' box, the hand kept clear of the other objects seen in ``frame``;
-        after a contact the spot is marked as taken, the direction tried comes last and the
-        push is re-planned (3 tries), after a refusal the next central point is tried. Asked
-        to push the same points again (the last push moved nothing the tracker saw), the
-        directions already tried come last and the hand goes lower."""
-        ws = Workspace(np.array(WORKSPACE[0]), np.array(WORKSPACE[1]))
+    def push(self, points_world: np.ndarray, frame: RgbdFrame, k: int = 0) -> str:
+        """Push the points' box (standing on the table) as the manipulation service does
+        (:func:`~manipulation.retry.push_with_retries`), the hand kept clear of the other
+        objects seen in ``frame``; push ``k`` of the trial's object (the last one of
+        ``--pushes`` need not keep it pushable)."""
+        setup = self.setup
+        ws = setup.workspace
         cam = CameraModel(frame.K, frame.T_world_cam, frame.shape[1], frame.shape[0])
-        low = points_world.copy()
-        low[:, 2] = table_z  # a hypothesis stands on the table
-        target = PushTarget.from_points(np.vstack([points_world, low]))
+        target = standing_target(points_world, ws.table_z_m)
         cloud = organise(frame)
         obstacles = obstacle_map(cloud.points_world[cloud.valid], ws, target)
-        key = points_world.tobytes()
-        self.push_vector = np.zeros(3)
-        self.out_of_reach = False
-        far = True  # every try refused as beyond the arms' reach
-        repeat = k > 0 and self._last is not None and self._last[0] == key
-        # directions pushed in the last call (avoided on a repeat) and in this one
-        avoid = tuple(self._last[1]) if repeat and self._last else ()
-        tried = list(avoid)
-        tries = []
-        for i in range(3):
+        ask = self.memory.ask(points_world, k, keep_pushable=k < self.args.pushes - 1)
+
+        def arms() -> list[ArmModel]:
             st = self.twin.arm.state()
-            arm = ArmModel.from_state(st.arm_id, st.q[:7], st.T_world_ee)
-            centre = np.array([*CENTRAL_POINTS[(k + i) % len(CENTRAL_POINTS)], table_z])
-            # Before the last push, keep the object where it can be pushed again.
-            last = k >= self.args.pushes - 1
-            cfg = PushConfig(
-                central_point_world=centre,
-                keep_pushable=not last,
-                avoid_directions_world=avoid,
-            )
-            if self.args.fixed_height:
-                cfg = dataclasses.replace(cfg, tip_height_fraction=None)
-            elif repeat:  # the finger tips lower on the object, never raised over neighbours
-                cfg = dataclasses.replace(
-                    cfg,
-                    tip_height_fraction=0.3,
-                    tip_engagement_m=0.035,
-                    raised_push_heights_m=(),
-                )
-            try:
-                plan = plan_push(target, [arm], ws, cam, cfg, obstacles)
-            except IntersegError as exc:
-                far = far and isinstance(exc, PushRefusedError) and exc.beyond_reach
-                tries.append(f"refused: {exc}")
-                continue
-            far = False
-            d = plan.push_vector_world
-            tried = [*tried, (float(d[0]), float(d[1]))]
-            self._last = (key, tried)
-            rep = execute_plan(plan, ws, self.twin.arm.move, self.twin.arm.home)
+            return [ArmModel.from_state(st.arm_id, st.q[:7], st.T_world_ee)]
+
+        def execute(plan: PushPlan) -> ExecReport:
+            report = execute_plan(plan, ws, self.twin.arm.move, self.twin.arm.home)
             self.twin.run_for(0.3)
-            if rep.status is ExecStatus.PUSHED:
-                self.push_vector = np.asarray(d, dtype=np.float64).copy()
-                return "pushed" if not tries else f"pushed (try {i + 1})"
-            tries.append(f"{rep.status.value}: {rep.reason}")
-            if rep.status is not ExecStatus.CONTACT:
-                break
-            hit = next(o for _, o in rep.outcomes if o.status is MoveStatus.CONTACT)
-            # as the manipulation service does: the spot met is taken, the direction last
-            obstacles, cfg = after_contact(obstacles, hit.T_world_ee, d, cfg)
-            avoid = cfg.avoid_directions_world
-            self.twin.arm.home()
-        self.out_of_reach = far
-        return "; ".join(tries)
+            return report
+
+        result = push_with_retries(
+            target, ws, cam, obstacles, setup.planner, ask, setup.retry, arms, execute
+        )
+        self.memory.record(points_world, result.planned_directions, result.tried_directions)
+        pushed = result.status is ExecStatus.PUSHED and result.plan is not None
+        self.push_vector = (
+            np.asarray(result.plan.push_vector_world, dtype=np.float64).copy()
+            if pushed and result.plan is not None
+            else np.zeros(3)
+        )
+        self.out_of_reach = result.beyond_reach
+        return result.reason
 
 
 def _scenes(args: argparse.Namespace) -> list[Any]:
@@ -650,11 +628,12 @@ def _recognition_trials(
                 copies=sorted(counted or ()),
                 label=label,
             )
-        shown = None if counted is None else hidden_pixels(frame.labels, label)
+        least = ep.setup.tracking.tracker.hypotheses.min_points
+        shown = None if counted is None else hidden_pixels(frame.labels, label, least)
         if shown is not None:
             hidden[cond] = shown
             continue
-        out[cond] = _recognised(model, frame, counted)
+        out[cond] = _recognised(model, frame, counted, ep.setup.tracking.descriptor)
     return out, hidden, cleared
 
 
@@ -692,28 +671,28 @@ def without_objects(
     )
 
 
-def hidden_pixels(labels: np.ndarray | None, label: int) -> int | None:
+def hidden_pixels(
+    labels: np.ndarray | None, label: int, min_points: int | None = None
+) -> int | None:
     """How many pixels object ``label`` shows in a frame with ``labels`` when they are fewer
-    than the smallest hypothesis' (``TrackerConfig().hypotheses.min_points``): so hidden that
-    it can be neither pushed on purpose nor found (an occluder 5.5 cm wide in front of a
-    small cube hides it whole). None when it shows more."""
+    than the smallest hypothesis' (``min_points``, default
+    ``TrackerConfig().hypotheses.min_points``): so hidden that it can be neither pushed on
+    purpose nor found (an occluder 5.5 cm wide in front of a small cube hides it whole). None
+    when it shows more."""
+    least = TrackerConfig().hypotheses.min_points if min_points is None else min_points
     n = 0 if labels is None else int((labels == label).sum())
-    return n if n < TrackerConfig().hypotheses.min_points else None
+    return n if n < least else None
 
 
-def start_on_object(frame: RgbdFrame, label: int) -> tuple[PushTracker, Hypothesis | None, float]:
-    """A tracker on ``frame``, the hypothesis that stands for object ``label``
-    (:func:`~perception.push.tracker.pushed_hypothesis`: most on it of those mostly on it,
-    else of those at least half on it; None when there is none) and the table height."""
+def start_on_object(
+    frame: RgbdFrame, label: int, config: PushTrackingConfig | None = None
+) -> PushSession:
+    """A tracking session on ``frame`` for object ``label``: its target is the hypothesis
+    standing for the object (:func:`~perception.push.tracker.pushed_hypothesis` of its
+    ground-truth pixels: most on it of those mostly on it, else of those at least half on
+    it; None when there is none)."""
     assert frame.labels is not None
-    tracker = PushTracker()
-    hyps = tracker.observe_before(frame)
-    plane = tracker.plane
-    assert plane is not None
-    table_z = float(-plane[3] / plane[2]) if abs(plane[2]) > 0.5 else WORKSPACE[0][2]
-    chosen_id = pushed_hypothesis(hyps, frame.labels.reshape(-1) == label)
-    chosen = next((h for h in hyps if h.id == chosen_id), None)
-    return tracker, chosen, table_z
+    return PushSession(frame, frame.labels == label, config)
 
 
 def _trial(
@@ -721,17 +700,20 @@ def _trial(
 ) -> None:
     label = i_obj + 1
     frame = ep.reset(scene)
-    shown = hidden_pixels(frame.labels, label)
+    tracking = ep.setup.tracking
+    shown = hidden_pixels(frame.labels, label, tracking.tracker.hypotheses.min_points)
     if shown is not None:
         # not even the smallest hypothesis fits on what the camera sees of it: it cannot be
         # pushed on purpose
         rows["skipped"].append(f"{scene.name}/{label}: not visible ({shown} pixels)")
         return
-    tracker, chosen_or_none, table_z = start_on_object(frame, label)
+    session = start_on_object(frame, label, tracking)
+    tracker = session.tracker
+    ep.memory = PushMemory()
     per_push: list[dict[str, Any]] = []
     model: ObjectModel | None = None
     after3: RgbdFrame | None = None
-    if chosen_or_none is None:
+    if session.target is None:
         rows["no_hypothesis"] += 1
         for k in range(args.pushes):
             per_push.append(
@@ -744,7 +726,7 @@ def _trial(
             )
         rows["objects"].append({"scene": scene.name, "label": label, "per_push": per_push})
         return
-    chosen = chosen_or_none
+    chosen = session.target
     before = frame
     stem = f"{len(rows['objects']):03d}_{scene.name}_obj{label}"
     if args.dump is not None:
@@ -753,14 +735,14 @@ def _trial(
     T_start = T_learned = ep.twin.object_pose(label)
     learned_at = -1  # the push (0-based) whose frame the model was last learned from
     for k in range(args.pushes):
-        pts = tracker.tracked[0].points_world if tracker.tracked else chosen.points_world
+        pts = session.target_points
+        assert pts is not None
         T_obj_before = ep.twin.object_pose(label)
-        status = ep.push(pts, before, table_z, k)
+        status = ep.push(pts, before, k)
         after = ep.capture()
         T_obj_after = ep.twin.object_pose(label)
-        a = tracker.observe_after(
-            after, None if tracker.tracked else chosen.id, push_vector=ep.push_vector
-        )
+        step = session.after_push(after, ep.push_vector, pushed=status.startswith("pushed"))
+        a = step.analysis
         assert after.labels is not None and before.labels is not None
         ratio, fp = ratio_fp(
             a.segment_mask if a.segment_mask is not None else np.zeros(1, bool), after.labels, label
@@ -780,7 +762,7 @@ def _trial(
         row["object_moved_m"] = gt_moved
         cos_tilt = float(np.clip(T_obj_after[:3, 2] @ T_obj_before[:3, 2], -1.0, 1.0))
         row["tilt_deg"] = float(np.degrees(np.arccos(cos_tilt)))
-        o = _tracked_outcome(a)
+        o = tracked_outcome(a)
         if o is not None and o.before is not None:
             cloud_a = organise(after)
             on_obj = cloud_a.points_world[(after.labels.reshape(-1) == label) & cloud_a.valid]
@@ -828,12 +810,10 @@ def _trial(
                 T_obj_after,
                 push_vector=ep.push_vector,
             )
-        if k in learning_pushes([r["status"] for r in per_push]) and not args.no_recognition:
-            learned = learn_after_push(model, organise(after), a)
-            if learned is not model:
-                T_learned = T_obj_after
-                learned_at = k
-            model = learned
+        if step.learned:  # the session learned the model after this push
+            T_learned = T_obj_after
+            learned_at = k
+        model = session.model
         if k == 2 and learned_at != k:
             # (a model learned from this very frame is not tested on it)
             after3 = after
@@ -938,7 +918,8 @@ def learning_pushes(statuses: list[str]) -> list[int]:
     """Which pushes (0-based) of those with ``statuses`` Table I's model is learned from: the
     first two the hand made (status ``pushed…``; one refused or stopped on contact is no
     push). The model is learned after the second, or after the first when the second did
-    not verify the object moving (:func:`~perception.push.descriptor.learn_after_push`)."""
+    not verify the object moving (:func:`~perception.push.descriptor.learn_after_push`), as
+    :class:`~perception.push.session.PushSession` learns it."""
     return [k for k, st in enumerate(statuses) if str(st).startswith("pushed")][:2]
 
 
@@ -1057,8 +1038,9 @@ def run(args: argparse.Namespace) -> int:
     rows = empty_rows()
     t0 = time.perf_counter()
     n_done = 0
+    app = load_config(getattr(args, "config", None))
     with Twin(scenes[0], config=cfg) as twin:
-        ep = _Episode(twin, args)
+        ep = _Episode(twin, args, PushSetup.of(app, args, float(twin.config.table_top_z_m)))
         for scene in scenes:
             for i_obj in range(len(scene.objects)):
                 if args.max_objects and n_done >= args.max_objects:

@@ -57,6 +57,12 @@ def register(sub: Any) -> None:
         help="panda: T_world_base as 16 comma-separated numbers (row-major) or a .json/.npy file",
     )
     p.add_argument("--ft-host", help="panda: a Net F/T wrist sensor for guarded moves")
+    p.add_argument(
+        "--config",
+        type=Path,
+        help="perception, manipulation: YAML file of behaviours.config.AppConfig (its push "
+        "section: tracking, retry)",
+    )
     add_bus_args(p)
     p.set_defaults(func=run)
 
@@ -183,7 +189,12 @@ def run(args: argparse.Namespace) -> int:
         elif args.node in ("perception", "manipulation", "dialog"):
             from behaviours import wiring
 
-            served = getattr(wiring, f"serve_{args.node}")(session, robot=args.robot)
+            kwargs: dict[str, Any] = {}
+            if args.node in ("perception", "manipulation"):
+                from behaviours.config import load_config
+
+                kwargs["cfg"] = load_config(args.config)
+            served = getattr(wiring, f"serve_{args.node}")(session, robot=args.robot, **kwargs)
             if hasattr(served, "close"):
                 stack.callback(served.close)
         else:

@@ -97,8 +97,8 @@ def test_contact_while_lowering_is_reported_and_the_push_never_starts() -> None:
         out = rig.push.call(request(), timeout_s=20.0)
         assert out.status is PushStatus.CONTACT, out.reason
         assert out.stage == "lower"
-        # planned again once from another side, which met the surface too
-        assert out.reason.count("contact during lower") == 2 and "planned again" in out.reason
+        # planned again from other sides (the retry policy's tries), which met it too
+        assert out.reason.count("contact during lower") == 3 and out.tries == 3
         assert out.wrench is not None and out.wrench.force_magnitude_N > 8.0
         assert out.wrench.force_magnitude_N < 30.0
         assert not any(
@@ -134,7 +134,8 @@ def test_after_a_contact_the_push_is_planned_again_from_another_side(rig: Rig) -
     try:
         out = other.push.call(request(), timeout_s=30.0)
         assert out.status is PushStatus.PUSHED, out.reason
-        assert "contact during lower" in out.reason and "planned again" in out.reason
+        assert out.reason == "pushed (try 2)" and out.tries == 2
+        assert out.planned_directions_world.shape == (2, 2)
         lowered = [m for m in post.moves if m.guarded and m.force_limit_N == 8.0]
         assert len(lowered) == 2
         assert np.linalg.norm(lowered[1].waypoints_world[0, :2] - spot) > 0.03

@@ -10,6 +10,7 @@ from bus.manipulation_msgs import PushOutcome, PushRequest, PushStatus
 from bus.node import NodeHandle, wait_for
 from bus.rpc import Client
 from bus.session import open_loopback_group
+from manipulation.retry import RetryConfig
 from manipulation.service import ManipulationServiceConfig, run_manipulation_service
 
 pytestmark = pytest.mark.sim
@@ -80,7 +81,7 @@ def test_lowering_onto_an_unseen_object_stops_on_contact_on_the_twin() -> None:
         ObjectSpec("pybullet_data:cube_small.urdf", (0.5, 0.2), scale=1.6, mass_kg=0.25),
         ObjectSpec("pybullet_data:cube_small.urdf", (0.475, 0.31), scale=1.6, mass_kg=2.0),
     )
-    out, T0, T1 = _push_on_twin(scene, ManipulationServiceConfig(contact_replans=0))
+    out, T0, T1 = _push_on_twin(scene, ManipulationServiceConfig(retry=RetryConfig(tries=1)))
     assert out.status is PushStatus.CONTACT, out.reason
     assert out.stage == "lower"
     assert out.wrench is not None
@@ -88,6 +89,6 @@ def test_lowering_onto_an_unseen_object_stops_on_contact_on_the_twin() -> None:
     # by default the push is planned again from another side, and moves the target
     out, T0, T1 = _push_on_twin(scene)
     assert out.status is PushStatus.PUSHED, out.reason
-    assert "contact during lower" in out.reason and "planned again" in out.reason
+    assert out.reason.startswith("pushed (try") and out.tries >= 2
     assert np.linalg.norm(T1[:2, 3] - T0[:2, 3]) > 0.05
     assert T1[2, 2] > 0.98

@@ -214,7 +214,13 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
     """A big block between the object and the camera is left out of the learned and turned
     views (the paper's "partly occluded by other objects" is the occluded view's condition);
     an object beside it stays, and the dumped frames carry the object's label in them."""
-    from behaviours.commands.eval_push import OPPOSITE_CAMERA, _Episode, _recognition_trials
+    from behaviours.commands.eval_push import (
+        OPPOSITE_CAMERA,
+        PushSetup,
+        _Episode,
+        _recognition_trials,
+    )
+    from behaviours.config import AppConfig
     from perception.push.descriptor import learn
     from sim.scene import ObjectSpec, Scene
     from sim.twin import Twin, TwinConfig
@@ -226,7 +232,8 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
     scene = Scene(objects=(block, me, beside), name="blocked")
     args = SimpleNamespace(scene_camera=False, full_res=False)
     with Twin(scene, config=TwinConfig(idle_speed_factor=0.0)) as twin:
-        ep = _Episode(twin, args)
+        setup = PushSetup.of(AppConfig(), args, float(twin.config.table_top_z_m))  # type: ignore[arg-type]
+        ep = _Episode(twin, args, setup)
         seen = ep.reset(Scene(objects=(me,), name="alone"))
         assert seen.labels is not None and seen.T_world_cam[0, 3] == pytest.approx(
             OPPOSITE_CAMERA[0][0]
@@ -364,77 +371,12 @@ def test_an_object_showing_fewer_pixels_than_the_smallest_hypothesis_is_skipped(
     keep = np.flatnonzero(labels.reshape(-1) == 1)[:39]  # a sliver behind a taller object
     labels.reshape(-1)[np.setdiff1d(np.flatnonzero(labels.reshape(-1) == 1), keep)] = 0
     shown = dataclasses.replace(frame, labels=labels)
-    ep = SimpleNamespace(reset=lambda scene: shown)
+    from behaviours.commands.eval_push import PushSetup
+    from behaviours.config import AppConfig
+
+    setup = PushSetup.of(AppConfig(), SimpleNamespace(), 0.62)  # type: ignore[arg-type]
+    ep = SimpleNamespace(reset=lambda scene: shown, setup=setup)
     rows = empty_rows()
     scene = SimpleNamespace(name="s")
     _trial(ep, scene, 0, SimpleNamespace(pushes=3), rows)  # type: ignore[arg-type]
     assert rows["skipped"] == ["s/1: not visible (39 pixels)"] and not rows["objects"]
-
-
-def test_a_push_that_met_something_is_planned_again_in_another_direction(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """After a contact while lowering, the next try pushes from another side, also when the
-    hand's own spot looked free (the forearm met a tall neighbour, seed 613)."""
-    from behaviours.commands import eval_push
-    from behaviours.commands.eval_push import WORKSPACE, _Episode
-    from bus.messages import MoveOutcome, MoveStatus
-    from manipulation.kinematics import PANDA_Q_READY, PandaKinematics
-    from manipulation.planner import PushConfig, matrix_from_quat_xyzw
-    from perception.push.synthetic import SyntheticBox, look_at, render
-
-    table_z = WORKSPACE[0][2]
-    K = np.array([[216.0, 0.0, 119.5], [0.0, 216.0, 89.5], [0.0, 0.0, 1.0]])
-    T_cam = look_at(np.array([1.15, 0.0, 0.58]), np.array([0.55, 0.0, 0.0]))
-    box = SyntheticBox((0.68, -0.22), (0.06, 0.06, 0.06), 0.3)  # both first central points ahead
-    frame = render([box], 240, 180, K, T_cam)
-    T_cam[2, 3] += table_z  # the synthetic table (z = 0) raised to the twin's
-    frame = dataclasses.replace(frame, T_world_cam=T_cam)
-    cloud = organise(frame)
-    points = cloud.points_world[(ps.lab(frame).reshape(-1) == 1) & cloud.valid]
-
-    class Arm:
-        def __init__(self) -> None:
-            self.kin = PandaKinematics()
-            self.T_base = np.eye(4)
-            self.T_base[:3, 3] = (-0.05, 0.0, table_z)
-            self.lowered: list[np.ndarray] = []
-
-        def state(self) -> Any:
-            q = PANDA_Q_READY.copy()
-            return SimpleNamespace(arm_id="arm0", q=q, T_world_ee=self.T_base @ self.kin.fk(q))
-
-        def move(self, req: Any) -> MoveOutcome:
-            T = np.eye(4)
-            T[:3, 3] = req.waypoints_world[-1]
-            if req.orientations_xyzw is not None:
-                T[:3, :3] = matrix_from_quat_xyzw(req.orientations_xyzw[-1])
-            if req.force_limit_N == PushConfig().lower_force_limit_N:
-                self.lowered.append(T[:3, 3].copy())
-                if len(self.lowered) == 1:
-                    # met high up, 15 cm towards the base: the spot the hand came down on
-                    # is not where the contact was
-                    T[:3, 3] += (-0.15, 0.0, 0.15)
-                    return MoveOutcome(MoveStatus.CONTACT, "contact", T_world_ee=T)
-            return MoveOutcome(MoveStatus.REACHED, T_world_ee=T)
-
-        def home(self) -> MoveOutcome:
-            return MoveOutcome(MoveStatus.REACHED)
-
-    planned: list[np.ndarray] = []
-
-    def plan_push(*args: Any) -> Any:
-        plan = real_plan_push(*args)
-        planned.append(plan.push_vector_world[:2])
-        return plan
-
-    real_plan_push = eval_push.plan_push
-    monkeypatch.setattr(eval_push, "plan_push", plan_push)
-    arm = Arm()
-    twin = SimpleNamespace(arm=arm, run_for=lambda s: None)
-    ep = _Episode(twin, SimpleNamespace(pushes=3, fixed_height=False))  # type: ignore[arg-type]
-    status = ep.push(points, frame, table_z, 0)
-    assert status == "pushed (try 2)"
-    first, second = planned
-    cos = float(first @ second / (np.linalg.norm(first) * np.linalg.norm(second)))
-    assert cos < np.cos(PushConfig().avoid_within_rad)

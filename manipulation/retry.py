@@ -1,0 +1,299 @@
+"""The push retry policy: how one push of an object is planned, executed and tried again.
+
+The manipulation service's ``manipulation/push`` and ``interseg eval push`` push through
+:func:`push_with_retries`, so the tree and the evaluation push alike:
+
+* a push heads for a central point in front of the robot (paper §III-B); the k-th push of an
+  object starts at the k-th of :attr:`RetryConfig.central_points_xy`, and each further try
+  takes the next (after the caller's own central point, when it gives one);
+* a plan refused (no arm reaches a push that keeps the object in view and on the table) is
+  tried towards the next central point;
+* a push stopped by a contact is planned again with the spot the hand met marked as taken
+  and its direction ranked last (:func:`~manipulation.planner.after_contact`), so it comes
+  from another side; any other failure, or a stop, ends the push;
+* before the last push of an object, the object is kept where it can be pushed again
+  (:attr:`PushAsk.keep_pushable`);
+* a repeat — the last push moved nothing the tracker saw, and the same points are pushed
+  again — ranks the directions tried then last and lowers the finger tips on the object
+  (:class:`PushMemory` tells the caller when a push is one).
+
+The object is pushed as the box of its points reaching down to the table
+(:func:`standing_target`): a hypothesis is what the camera sees of an object standing there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bus.errors import InputError, IntersegError
+from bus.messages import MoveStatus
+from manipulation.clearance import ObstacleMap
+from manipulation.executor import ExecReport, ExecStatus
+from manipulation.kinematics import ArmModel
+from manipulation.planner import (
+    CameraModel,
+    PushConfig,
+    PushPlan,
+    PushRefusedError,
+    PushTarget,
+    Workspace,
+    after_contact,
+    obstacle_map,
+    plan_push,
+)
+
+logger = logging.getLogger(__name__)
+
+Direction = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class RetryConfig:
+    """How a push that is refused or meets something is tried again.
+
+    Attributes:
+        central_points_xy: points (x, y) pushes head for, world frame, metres: in front of the
+            robot and inside the camera's view of the table, so a pushed object stays where it
+            can be seen and pushed again (the paper's central point, one per try).
+        tries: plans per push (refused or executed); 3 lets a push meet something once and
+            still come from two other sides.
+        repeat_tip_height_fraction: on a repeat, the finger tips at most this fraction of the
+            object's height (:attr:`PushConfig.tip_height_fraction`; 0.3: well below the
+            middle a push that moved nothing may have passed over) …
+        repeat_tip_engagement_m: … or this far below its top, whichever is higher, metres; and
+            the hand is never raised over neighbours on a repeat.
+    """
+
+    central_points_xy: tuple[tuple[float, float], ...] = (
+        (0.6, 0.0),
+        (0.6, 0.15),
+        (0.6, -0.15),
+        (0.5, 0.0),
+    )
+    tries: int = 3
+    repeat_tip_height_fraction: float = 0.3
+    repeat_tip_engagement_m: float = 0.035
+
+    def __post_init__(self) -> None:
+        if not self.central_points_xy:
+            raise InputError("central_points_xy must hold at least one point")
+        if self.tries < 1:
+            raise InputError(f"tries must be at least 1, got {self.tries}")
+
+
+@dataclass(frozen=True)
+class PushAsk:
+    """What the caller knows about the push it asks for.
+
+    Attributes:
+        push_index: pushes of this object before this one (which central point comes first).
+        keep_pushable: keep the object where it can be pushed again (False: its last push).
+        repeat: the last push of the same points moved nothing the tracker saw.
+        avoid_directions_world: (x, y) directions tried then, ranked last on a repeat.
+        central_point_world: (3,) the caller's own central point, tried first (None: the
+            configured ones only).
+    """
+
+    push_index: int = 0
+    keep_pushable: bool = True
+    repeat: bool = False
+    avoid_directions_world: tuple[Direction, ...] = ()
+    central_point_world: np.ndarray | None = None
+
+
+@dataclass
+class PushResult:
+    """How a push ended after its tries.
+
+    Attributes:
+        status: pushed, contact, unreachable (every try refused before motion), failed or
+            stopped.
+        reason: what happened: ``pushed``, ``pushed (try 2)``, or each try's outcome.
+        plan: the last plan executed (None: none).
+        report: its execution report (None: none).
+        planned_directions: (x, y) directions of the plans executed, in order.
+        tried_directions: the directions to avoid it was asked to, then those.
+        beyond_reach: every try was refused as beyond every arm's reach.
+        tries: tries made.
+        planning_s: time spent planning, seconds.
+    """
+
+    status: ExecStatus
+    reason: str
+    plan: PushPlan | None = None
+    report: ExecReport | None = None
+    planned_directions: tuple[Direction, ...] = ()
+    tried_directions: tuple[Direction, ...] = ()
+    beyond_reach: bool = False
+    tries: int = 0
+    planning_s: float = 0.0
+
+
+@dataclass
+class PushMemory:
+    """What the earlier pushes of one object tell the next: how many were asked for, the
+    points pushed by the last one that ran a plan, and the directions it tried."""
+
+    pushes: int = 0
+    points_key: bytes | None = None
+    tried: tuple[Direction, ...] = field(default_factory=tuple)
+
+    def ask(
+        self,
+        points_world: np.ndarray,
+        push_index: int | None = None,
+        keep_pushable: bool = True,
+        central_point_world: np.ndarray | None = None,
+    ) -> PushAsk:
+        """The :class:`PushAsk` of pushing ``points_world`` (N, 3) as push ``push_index``
+        (default: the pushes asked for so far): a repeat when the last push that ran pushed
+        the very same points (the tracker did not update the object)."""
+        k = self.pushes if push_index is None else push_index
+        repeat = k > 0 and self.points_key == _key(points_world)
+        return PushAsk(k, keep_pushable, repeat, self.tried if repeat else (), central_point_world)
+
+    def record(
+        self,
+        points_world: np.ndarray,
+        planned: tuple[Direction, ...],
+        tried: tuple[Direction, ...],
+    ) -> None:
+        """Remember a push of ``points_world``: the directions of the plans it ran
+        (``planned``) and those it avoided, then those (``tried``)."""
+        self.pushes += 1
+        if planned:
+            self.points_key = _key(points_world)
+            self.tried = tuple(tried)
+
+
+def _key(points_world: np.ndarray) -> bytes:
+    return np.ascontiguousarray(points_world, dtype=np.float64).tobytes()
+
+
+def standing_target(points_world: np.ndarray, table_z_m: float) -> PushTarget:
+    """The box of an object's points (N, 3) reaching down to the table at ``table_z_m``."""
+    pts = np.asarray(points_world, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise InputError(f"target points must be (N, 3), got {pts.shape}")
+    low = pts.copy()
+    low[:, 2] = table_z_m
+    return PushTarget.from_points(np.vstack([pts, low]))
+
+
+def push_with_retries(
+    target: PushTarget,
+    workspace: Workspace,
+    camera: CameraModel | None,
+    obstacles: ObstacleMap | None,
+    base: PushConfig,
+    ask: PushAsk,
+    retry: RetryConfig,
+    arms: Callable[[], list[ArmModel]],
+    execute: Callable[[PushPlan], ExecReport],
+) -> PushResult:
+    """Plan and execute one push of ``target``, trying again as the module docstring says.
+
+    Args:
+        target: the object's box.
+        workspace: where the hand may go; its floor is the table.
+        camera: the camera that must keep the object in view (None: no view constraint).
+        obstacles: the other objects the hand keeps clear of (None: none known).
+        base: planner settings (push distance, forces, …); each try replaces its central
+            point, ``keep_pushable``, the directions to avoid and, on a repeat, the tips'
+            height.
+        ask: what the caller knows about this push.
+        retry: the policy's settings.
+        arms: the arms that may push, as they stand now (called before each try; an empty
+            list ends the push).
+        execute: executes a plan (:func:`~manipulation.executor.execute_plan` with the arm's
+            moves) and returns its report.
+    """
+    table_z = workspace.table_z_m
+    centres = [] if ask.central_point_world is None else [np.asarray(ask.central_point_world)]
+    n = len(retry.central_points_xy)
+    for i in range(retry.tries):
+        x, y = retry.central_points_xy[(ask.push_index + i) % n]
+        centres.append(np.array([x, y, table_z]))
+    avoid = tuple(ask.avoid_directions_world) if ask.repeat else ()
+    tried: list[Direction] = list(avoid)
+    planned: list[Direction] = []
+    notes: list[str] = []
+    far = True  # every try refused as beyond the arms' reach
+    planning_s = 0.0
+    plan: PushPlan | None = None
+    report: ExecReport | None = None
+    for i in range(retry.tries):
+        cfg = dataclasses.replace(
+            base,
+            central_point_world=centres[i],
+            keep_pushable=ask.keep_pushable,
+            avoid_directions_world=avoid,
+        )
+        if ask.repeat and base.tip_height_fraction is not None:
+            # the finger tips lower on the object, never raised over neighbours
+            cfg = dataclasses.replace(
+                cfg,
+                tip_height_fraction=retry.repeat_tip_height_fraction,
+                tip_engagement_m=retry.repeat_tip_engagement_m,
+                raised_push_heights_m=(),
+            )
+        models = arms()
+        if not models:
+            notes.append("no arm to push with")
+            far = False
+            break
+        t0 = time.perf_counter()
+        try:
+            new = plan_push(target, models, workspace, camera, cfg, obstacles)
+        except IntersegError as exc:
+            planning_s += time.perf_counter() - t0
+            far = far and isinstance(exc, PushRefusedError) and exc.beyond_reach
+            notes.append(f"refused: {exc}")
+            continue
+        planning_s += time.perf_counter() - t0
+        far = False
+        plan = new
+        d = plan.push_vector_world
+        planned.append((float(d[0]), float(d[1])))
+        tried.append((float(d[0]), float(d[1])))
+        report = execute(plan)
+        if report.status is ExecStatus.PUSHED:
+            reason = "pushed" if not notes else f"pushed (try {i + 1})"
+            return PushResult(
+                ExecStatus.PUSHED,
+                reason,
+                plan,
+                report,
+                tuple(planned),
+                tuple(tried),
+                False,
+                i + 1,
+                planning_s,
+            )
+        notes.append(f"{report.status.value}: {report.reason}")
+        hit = next((o for _, o in report.outcomes if o.status is MoveStatus.CONTACT), None)
+        if report.status is not ExecStatus.CONTACT or hit is None or not report.recovered:
+            break  # failed, stopped, or the hand did not get away from what it met
+        logger.info("contact (%s); planning the push again from another side", report.reason)
+        if obstacles is None:
+            obstacles = obstacle_map(np.zeros((0, 3)), workspace, target)
+        obstacles, cfg = after_contact(obstacles, hit.T_world_ee, d, cfg)
+        avoid = cfg.avoid_directions_world
+    status = ExecStatus.UNREACHABLE if report is None else report.status
+    return PushResult(
+        status,
+        "; ".join(notes),
+        plan,
+        report,
+        tuple(planned),
+        tuple(tried),
+        far,
+        len(notes),
+        planning_s,
+    )
