@@ -25,6 +25,7 @@ SEGMENTATION = "/segment/segmentation"  # behaviours.steps.SceneState
 STEP = "/segment/step"  # int, how many segmentations were made (report image index)
 RANKING = "/rank/ranking"  # list[tuple[int, float]]: (segment id, p_wrong), doubtful first
 CONFIDENT = "/rank/confident"  # dict[int, str]: segment id → why it is trusted
+RANKER_TRUSTED = "/rank/trusted"  # bool: the ranker's word alone makes a segment confident
 TARGET = "/rank/target"  # int | None, the segment the round works on
 GIVEN_UP = "/rank/given_up"  # list[int]: segments neither asking nor pushing could resolve
 
@@ -43,6 +44,7 @@ VERIFIED = "/push/verified"  # dict[str, steps.PushedObject]: objects verified b
 SPLIT = "/push/split"  # int | None: a segment that held more than the object that moved
 PUSH_EVENTS = "/push/events"  # list[dict]: one per push (target, status, motion, moved)
 PUSHES = "/budget/pushes"  # int, pushes made
+MOST_SEGMENTS = "/budget/most_segments"  # int, the most segments of any segmentation so far
 
 # --- again or done --------------------------------------------------------------------
 VERDICT = "/loop/verdict"  # str: "" while going on, else why the run stops
@@ -59,6 +61,7 @@ ALL_KEYS: tuple[str, ...] = (
     STEP,
     RANKING,
     CONFIDENT,
+    RANKER_TRUSTED,
     TARGET,
     GIVEN_UP,
     QUESTION,
@@ -73,6 +76,7 @@ ALL_KEYS: tuple[str, ...] = (
     SPLIT,
     PUSH_EVENTS,
     PUSHES,
+    MOST_SEGMENTS,
     VERDICT,
     METRICS,
 )

@@ -38,6 +38,10 @@ class PolicyConfig:
         push_above: push the most uncertain segment only when its uncertainty is at least
             this (a segment confirmed by a push is never pushed again).
         ask_when_person: whether to ask at all when a person is in the loop.
+        ranker_alone: with nobody in the loop, when the ranker's word alone makes a segment
+            confident: ``"calibrated"`` only with a ranker whose calibration was shown on
+            held-out twin and real scenes (the rank reply says so), ``"never"`` (only a push
+            that verified it), ``"always"``. Otherwise every segment needs a push's evidence.
     """
 
     confident_below: float = 0.5
@@ -45,6 +49,20 @@ class PolicyConfig:
     ask_above: float = 0.5
     push_above: float = 0.5
     ask_when_person: bool = True
+    ranker_alone: str = "calibrated"
+
+    def __post_init__(self) -> None:
+        if self.ranker_alone not in ("calibrated", "never", "always"):
+            raise ConfigError(
+                f"policy.ranker_alone must be calibrated, never or always, "
+                f"got {self.ranker_alone!r}"
+            )
+
+    def ranker_trusted(self, person: bool, calibration_shown: bool) -> bool:
+        """Whether the ranker alone may call a segment confident."""
+        if person or self.ranker_alone == "always":
+            return True
+        return self.ranker_alone == "calibrated" and calibration_shown
 
     def trust_below(self, person: bool) -> float:
         """The ranker probability under which a segment is confident."""
@@ -57,15 +75,41 @@ class BudgetConfig:
 
     Attributes:
         max_questions: questions to the person.
-        max_pushes: pushes.
+        max_pushes: pushes; ``None`` = ``pushes_per_segment`` for every segment the run has
+            seen at once (the most segments of any segmentation), at most ``push_cap``.
+        pushes_per_segment: pushes each segment may need (two verify an object and extend
+            it; the push paper's 2–3).
+        push_cap: the most pushes of a run whose budget follows the scene.
         max_seconds: wall time of the exploration (the report is written after it), seconds.
         max_rounds: rounds of ask-or-push (a backstop for rounds that change nothing).
     """
 
     max_questions: int = 6
-    max_pushes: int = 3
+    max_pushes: int | None = None
+    pushes_per_segment: int = 2
+    push_cap: int = 24
     max_seconds: float = 170.0
-    max_rounds: int = 10
+    max_rounds: int = 60
+
+    def __post_init__(self) -> None:
+        mp = self.max_pushes
+        if mp is not None and (isinstance(mp, bool) or not isinstance(mp, int) or mp < 0):
+            raise ConfigError(f"budget.max_pushes must be a whole number ≥ 0 or null, got {mp!r}")
+        for name in ("pushes_per_segment", "push_cap", "max_rounds", "max_questions"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"budget.{name} must be ≥ 0, got {getattr(self, name)}")
+        if not self.max_seconds >= 0:  # NaN too
+            raise ConfigError(f"budget.max_seconds must be ≥ 0, got {self.max_seconds}")
+
+    def pushes_allowed(self, segments: int) -> int:
+        """The push budget of a run that has seen at most ``segments`` segments at once."""
+        if self.max_pushes is not None:
+            return self.max_pushes
+        return min(self.push_cap, self.pushes_per_segment * max(1, segments))
+
+    def may_push(self) -> bool:
+        """Whether the run may push at all."""
+        return self.max_pushes is None or self.max_pushes > 0
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,7 @@ from bus.perception_msgs import (
     SegmentInfo,
     SegmentRequest,
 )
+from manipulation.retry import PushMemory
 
 log = logging.getLogger(__name__)
 
@@ -116,6 +117,7 @@ class PushedObject:
         motion_m: its accepted motion at that push, metres.
         segment: its segment in the segmentation of ``frame`` when it was last verified
             (None: none held it).
+        memory: what its pushes so far tell the next one (the push retry policy's).
     """
 
     session_id: str
@@ -128,6 +130,7 @@ class PushedObject:
     moved: bool = False
     motion_m: float = 0.0
     segment: int | None = None
+    memory: PushMemory = field(default_factory=PushMemory)
 
     @classmethod
     def of(cls, reply: PushTrackReply, frame: RgbdFrame) -> PushedObject:
@@ -270,6 +273,8 @@ def adopt(bb: Board, new: SceneState) -> str:
         confident = {}
         given_up = []
     bb.set(bbk.SEGMENTATION, new, overwrite=True)
+    most = int(_get(bb, bbk.MOST_SEGMENTS, 0) or 0)
+    bb.set(bbk.MOST_SEGMENTS, max(most, len(new.segments)), overwrite=True)
     bb.set(bbk.STEP, step, overwrite=True)
     bb.set(bbk.CONFIDENT, confident, overwrite=True)
     bb.set(bbk.GIVEN_UP, given_up, overwrite=True)
@@ -284,6 +289,7 @@ def adopt(bb: Board, new: SceneState) -> str:
 
 SEG_WRITES = (
     bbk.SEGMENTATION,
+    bbk.MOST_SEGMENTS,
     bbk.STEP,
     bbk.CONFIDENT,
     bbk.GIVEN_UP,
@@ -311,14 +317,82 @@ def capture_call(cfg: AppConfig) -> Call:
     )
 
 
+#: Depth change, metres, under which a pixel of a verified object still shows it.
+STILL_THERE_M = 0.01
+#: Share of a verified object's pixels that must still show it for it to be known in a frame.
+STILL_THERE_SHARE = 0.6
+
+
+def known_objects(
+    frame: RgbdFrame, verified: dict[str, PushedObject], first: str | None = None
+) -> list[tuple[str, np.ndarray]]:
+    """The objects verified by pushing that ``frame`` shows where they were: ``(session id,
+    (H, W) bool mask)``, ``first`` first, then the most verified points first; no pixel in two.
+
+    An object whose mask is of ``frame`` itself is known there. One of an earlier frame, from
+    the same camera pose, is known by the pixels whose depth changed less than
+    :data:`STILL_THERE_M`, when they are at least :data:`STILL_THERE_SHARE` of it (otherwise
+    it moved or is hidden, and the next segmentation finds it again).
+    """
+    order = sorted(verified.items(), key=lambda kv: (kv[0] != first, -kv[1].n_verified, kv[0]))
+    taken = np.zeros(frame.shape, dtype=bool)
+    out: list[tuple[str, np.ndarray]] = []
+    for sid, obj in order:
+        if not obj.verified or obj.mask.shape != frame.shape:
+            continue
+        mask = np.asarray(obj.mask, dtype=bool)
+        if obj.frame is not frame:
+            if not np.allclose(obj.frame.T_world_cam, frame.T_world_cam, atol=1e-4):
+                continue
+            now, then = frame.depth, obj.frame.depth
+            with np.errstate(invalid="ignore"):
+                still = (now > 0) & (then > 0) & (np.abs(now - then) < STILL_THERE_M)
+            kept = mask & still
+            if np.count_nonzero(kept) < STILL_THERE_SHARE * np.count_nonzero(mask):
+                continue
+            mask = kept
+        mask = mask & ~taken
+        if mask.any():
+            taken |= mask
+            out.append((sid, mask))
+    return out
+
+
 def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
-    """``perception/segment`` of ``/look/frame`` → ``/segment/segmentation``."""
+    """``perception/segment`` of ``/look/frame`` → ``/segment/segmentation``; the objects
+    verified by pushing that the frame still shows (:func:`known_objects`) are segments of
+    their own, and confident ("pushed")."""
+
+    def known(bb: Board) -> list[tuple[str, np.ndarray]]:
+        verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
+        return known_objects(_frame(bb), verified, _get(bb, bbk.PUSH_SESSION))
 
     def request(bb: Board) -> SegmentRequest:
-        return SegmentRequest(_frame(bb), rank=False)
+        masks = [m for _, m in known(bb)]
+        stack = np.stack(masks).astype(np.uint8) if masks else None
+        return SegmentRequest(_frame(bb), rank=False, known_masks=stack)
 
     def on_reply(bb: Board, reply: SegmentationMsg) -> str:
-        return adopt(bb, SceneState.of(_frame(bb), reply, source)) + f" ({reply.scene_id})"
+        msg = adopt(bb, SceneState.of(_frame(bb), reply, source)) + f" ({reply.scene_id})"
+        st = _state(bb)
+        confident = dict(_get(bb, bbk.CONFIDENT, {}) or {})
+        verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
+        n = 0
+        for session, mask in known(bb):
+            on = st.labels[mask]
+            on = on[on > 0]
+            if not len(on):
+                continue
+            cand, counts = np.unique(on, return_counts=True)
+            seg = int(cand[int(np.argmax(counts))])
+            confident[seg] = "pushed"
+            obj = verified.get(session)
+            if isinstance(obj, PushedObject):
+                verified[session] = replace(obj, segment=seg)
+            n += 1
+        bb.set(bbk.CONFIDENT, confident, overwrite=True)
+        bb.set(bbk.VERIFIED, verified, overwrite=True)
+        return msg + (f"; {n} verified objects kept" if n else "")
 
     return Call(
         Node.PERCEPTION,
@@ -327,8 +401,8 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         request,
         on_reply,
         cfg.timeouts.segment_s,
-        reads=(bbk.FRAME, *SEG_WRITES),
-        writes=SEG_WRITES,
+        reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
+        writes=(*SEG_WRITES, bbk.VERIFIED),
     )
 
 
@@ -356,9 +430,13 @@ def rank_call(cfg: AppConfig) -> Call:
             if why != "ranker" and i in st.ids
         }
         trust = cfg.policy.trust_below(cfg.person)
-        for i, p in ranking:
-            if p < trust and i not in confident:
-                confident[i] = "ranker"
+        calibrated = bool(getattr(reply, "calibration_shown", False))
+        trusted = cfg.policy.ranker_trusted(cfg.person, calibrated)
+        bb.set(bbk.RANKER_TRUSTED, trusted, overwrite=True)
+        if trusted:
+            for i, p in ranking:
+                if p < trust and i not in confident:
+                    confident[i] = "ranker"
         bb.set(bbk.RANKING, ranking, overwrite=True)
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         if not ranking:
@@ -374,7 +452,7 @@ def rank_call(cfg: AppConfig) -> Call:
         on_reply,
         cfg.timeouts.rank_s,
         reads=(bbk.SEGMENTATION, bbk.CONFIDENT),
-        writes=(bbk.RANKING, bbk.CONFIDENT),
+        writes=(bbk.RANKING, bbk.CONFIDENT, bbk.RANKER_TRUSTED),
     )
 
 
@@ -447,23 +525,30 @@ def _pushed_object(bb: Board) -> PushedObject | None:
     return obj if isinstance(obj, PushedObject) else None
 
 
+def _push_points(bb: Board, st: SceneState, target: int) -> np.ndarray:
+    """(N, 3) what a push of ``target`` pushes: the points of the object its tracking session
+    follows, or the segment's own points when the session has none."""
+    obj = _pushed_object(bb)
+    if obj is not None and len(obj.points_world) >= 10:
+        return obj.points_world
+    return points_of(st.frame, st.labels == target)
+
+
 def push_call(cfg: AppConfig) -> Call:
     """``manipulation/push`` of the target: the points of the object its tracking session
     follows (the hypothesis standing for the segment, or the object verified so far; the
     segment's own points when it has none), with the segmented frame's points (see
-    :func:`scene_points`) so the service plans around the other objects; counts the push and
-    logs the event."""
+    :func:`scene_points`) so the service plans around the other objects, and what the
+    session's earlier pushes tell the service's retry policy (``manipulation.retry``: which
+    push of the object it is, whether it is the last the budget allows, whether it repeats a
+    push that moved nothing); counts the push and logs the event."""
 
     def request(bb: Board) -> PushRequest:
         st = _state(bb)
         target = _get(bb, bbk.TARGET)
         if target is None:
             raise StepFailed("nothing to push: no target segment")
-        obj = _pushed_object(bb)
-        if obj is not None and len(obj.points_world) >= 10:
-            pts = obj.points_world
-        else:
-            pts = points_of(st.frame, st.labels == target)
+        pts = _push_points(bb, st, int(target))
         if len(pts) < 10:
             raise StepFailed(f"{st.describe(target)} has too few points to push ({len(pts)})")
         lo, hi = cfg.workspace.arrays()
@@ -472,6 +557,11 @@ def push_call(cfg: AppConfig) -> Call:
         dest = None
         if cfg.workspace.push_into_free_space:
             dest = free_destination(st, int(target), cfg.workspace.push_distance_m, lo, hi)
+        obj = _pushed_object(bb)
+        memory = obj.memory if obj is not None else PushMemory()
+        pushes = int(_get(bb, bbk.PUSHES, 0) or 0)
+        ask = memory.ask(pts, keep_pushable=pushes + 1 < push_budget(bb))
+        avoid = np.array(ask.avoid_directions_world, np.float64).reshape(-1, 2)
         return PushRequest(
             lo,
             hi,
@@ -483,11 +573,22 @@ def push_call(cfg: AppConfig) -> Call:
             push_distance_m=cfg.workspace.push_distance_m,
             central_point_world=dest,
             scene_points_world=scene_points(st.frame, lo, hi),
+            push_index=ask.push_index,
+            keep_pushable=ask.keep_pushable,
+            repeat=ask.repeat,
+            avoid_directions_world=avoid if ask.repeat else None,
         )
 
     def on_reply(bb: Board, out: PushOutcome) -> str:
         st = _state(bb)
         target = int(_get(bb, bbk.TARGET) or 0)
+        obj = _pushed_object(bb)
+        if obj is not None:  # what the next push of the object must know of this one
+            obj.memory.record(
+                _push_points(bb, st, target),
+                tuple((float(x), float(y)) for x, y in out.planned_directions_world),
+                tuple((float(x), float(y)) for x, y in out.tried_directions_world),
+            )
         # a push that failed after the push stage itself (lift, retreat) has moved the object
         pushed = out.status is PushStatus.PUSHED or (
             out.status is PushStatus.FAILED and out.stage in PUSHED_STAGES
@@ -533,11 +634,13 @@ def push_call(cfg: AppConfig) -> Call:
         on_reply,
         cfg.timeouts.push_s,
         reads=(
+            bbk.CONFIG,
             bbk.SEGMENTATION,
             bbk.TARGET,
             bbk.PUSH_SESSION,
             bbk.PUSH_TRACKED,
             bbk.PUSHES,
+            bbk.MOST_SEGMENTS,
             bbk.PUSH_EVENTS,
         ),
         writes=(bbk.FRAME_BEFORE_PUSH, bbk.PUSHES, bbk.PUSH_OUTCOME, bbk.PUSH_EVENTS),
@@ -616,7 +719,7 @@ def track_call(cfg: AppConfig) -> Call:
         vector = None
         if isinstance(out, PushOutcome) and np.any(out.push_vector_world):
             vector = np.asarray(out.push_vector_world, dtype=np.float64)
-        last = int(_get(bb, bbk.PUSHES, 0) or 0) >= cfg.budget.max_pushes
+        last = int(_get(bb, bbk.PUSHES, 0) or 0) >= push_budget(bb)
         return PushTrackRequest(
             PushTrackPhase.AFTER, str(sid), _frame(bb), push_vector_world=vector, end=last
         )
@@ -626,7 +729,9 @@ def track_call(cfg: AppConfig) -> Call:
         bb.set(bbk.PUSH_ANALYSIS, reply, overwrite=True)
         tracked = dict(_get(bb, bbk.PUSH_TRACKED, {}) or {})
         verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
-        tracked.pop(obj.session_id, None)
+        old = tracked.pop(obj.session_id, None)
+        if isinstance(old, PushedObject):
+            obj.memory = old.memory
         if not reply.ended:
             tracked[obj.session_id] = obj
         verified.pop(obj.session_id, None)
@@ -660,6 +765,7 @@ def track_call(cfg: AppConfig) -> Call:
             bbk.PUSH_SESSION,
             bbk.PUSH_OUTCOME,
             bbk.PUSHES,
+            bbk.MOST_SEGMENTS,
             bbk.PUSH_EVENTS,
             bbk.PUSH_TRACKED,
             bbk.VERIFIED,
@@ -803,6 +909,8 @@ def start_run(bb: Board) -> str:
         (bbk.ROUND, 0),
         (bbk.QUESTIONS, 0),
         (bbk.PUSHES, 0),
+        (bbk.MOST_SEGMENTS, 0),
+        (bbk.RANKER_TRUSTED, False),
         (bbk.VERDICT, ""),
         (bbk.CONFIDENT, {}),
         (bbk.GIVEN_UP, []),
@@ -815,8 +923,14 @@ def start_run(bb: Board) -> str:
         bb.set(k, v, overwrite=True)
     cfg = _cfg(bb)
     who = "with a person" if cfg.person else "autonomously"
+    b = cfg.budget
+    pushes = (
+        f"≤ {b.max_pushes} pushes"
+        if b.max_pushes is not None
+        else f"≤ {b.pushes_per_segment} pushes a segment (≤ {b.push_cap})"
+    )
     return (
-        f"exploring {who}: ≤ {cfg.budget.max_pushes} pushes, "
+        f"exploring {who}: {pushes}, "
         f"≤ {cfg.budget.max_questions} questions, ≤ {cfg.budget.max_seconds:.0f} s"
     )
 
@@ -889,16 +1003,29 @@ def answered(bb: Board) -> tuple[bool, str]:
     return True, f"answer: {a.kind.value}"
 
 
+def push_budget(bb: Board) -> int:
+    """The run's push budget now (:meth:`BudgetConfig.pushes_allowed` of the most segments
+    seen at once)."""
+    return _cfg(bb).budget.pushes_allowed(int(_get(bb, bbk.MOST_SEGMENTS, 0) or 0))
+
+
 def can_push(bb: Board) -> tuple[bool, str]:
-    """Pushes are left and the target is doubtful enough to push."""
+    """Pushes are left and the target needs one: doubtful enough, or, when the ranker may not
+    call a segment confident alone, any segment not yet confident."""
     cfg = _cfg(bb)
     n = int(_get(bb, bbk.PUSHES, 0) or 0)
-    if n >= cfg.budget.max_pushes:
-        return False, f"push budget spent ({n} of {cfg.budget.max_pushes})"
+    budget = push_budget(bb)
+    if n >= budget:
+        return False, f"push budget spent ({n} of {budget})"
     p = _target_p(bb)
-    if p < cfg.policy.push_above:
+    if _ranker_trusted(bb) and p < cfg.policy.push_above:
         return False, f"p(wrong) {p:.2f} < {cfg.policy.push_above:.2f}: not worth a push"
-    return True, f"push {n + 1} of {cfg.budget.max_pushes}, p(wrong) {p:.2f}"
+    return True, f"push {n + 1} of {budget}, p(wrong) {p:.2f}"
+
+
+def _ranker_trusted(bb: Board) -> bool:
+    """Whether the last ranking's word alone counts (see ``PolicyConfig.ranker_trusted``)."""
+    return bool(_get(bb, bbk.RANKER_TRUSTED, False))
 
 
 def _moved_segment(st: SceneState, analysis: PushTrackReply) -> tuple[int, float]:
@@ -1027,7 +1154,7 @@ def take_stock(bb: Board) -> str:
         verdict = "every segment is confident"
     elif not left:
         verdict = "nothing left to try"
-    elif pushes >= cfg.budget.max_pushes and not can_still_ask:
+    elif pushes >= push_budget(bb) and not can_still_ask:
         verdict = f"budget spent: {pushes} pushes, {questions} questions"
     elif elapsed >= cfg.budget.max_seconds:
         verdict = f"out of time ({elapsed:.0f} s)"

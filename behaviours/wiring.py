@@ -260,7 +260,7 @@ def _close_session(s: zenoh.Session) -> None:
 def required_nodes(cfg: AppConfig, pushes: bool = True) -> list[str]:
     """The nodes the tree calls."""
     nodes = [Node.HEAD.value, Node.PERCEPTION.value, Node.ARM.value]
-    if pushes and cfg.budget.max_pushes > 0:
+    if pushes and cfg.budget.may_push():
         nodes += [Node.MANIPULATION.value, Node.FT.value]
     if cfg.person:
         nodes.append(Node.DIALOG.value)

@@ -96,10 +96,23 @@ class SegmentationMsg:
 @message(version=1)
 @dataclass
 class SegmentRequest:
-    """Segment a frame (``perception/segment`` → :class:`SegmentationMsg`)."""
+    """Segment a frame (``perception/segment`` → :class:`SegmentationMsg`).
+
+    Attributes:
+        frame: the frame.
+        rank: rank the segments in the reply.
+        known_masks: optional (K, H, W) uint8 masks (nonzero = the object) of objects already
+            verified in this frame (by pushing): each becomes a segment of its own, in order.
+    """
 
     frame: RgbdFrame
     rank: bool = True
+    known_masks: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.known_masks is not None:
+            h, w = self.frame.shape
+            check_array("known_masks", self.known_masks, (None, h, w), np.uint8)
 
 
 @message(version=1)

@@ -12,8 +12,8 @@ started after a contact on the way down); ``unreachable`` (refused before any mo
 ``STOPPED`` by ``arm/stop``, or was refused because the arm is held stopped: the push ends at
 once, in whatever stage, and nothing more is sent — no retry, no lift, no home). An
 approach that fails (the arm's path from where it stands is blocked, e.g. by a joint limit)
-is tried once more from the home pose; a retreat that fails after the push falls back to the home pose (out of view
-too).
+is tried once more from the home pose; a retreat that fails after the push falls back to the
+home pose (out of view too).
 """
 
 from __future__ import annotations

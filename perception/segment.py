@@ -213,3 +213,56 @@ def segment_frame(frame: RgbdFrame, cfg: SegmentConfig | None = None) -> Segment
     cfg = cfg or SegmentConfig()
     cloud = frame_to_cloud(frame, cfg.cloud)
     return segment_cloud(cloud, cfg, rgb=frame.rgb)
+
+
+def impose_known(
+    seg: Segmentation, known: list[np.ndarray], min_points: int, absorb_below: float = 0.25
+) -> Segmentation:
+    """The segmentation with each known object (a pixel mask of the frame) as one segment of
+    its own, the rest of every segment it overlapped kept as it was.
+
+    Objects verified by pushing are authoritative: a fresh segmentation that merged one with a
+    neighbour gives the neighbour back as what is left of the merged segment. What is left of
+    a segment that mostly was the object (under ``absorb_below`` of it) is the object's own
+    unverified rim and joins it.
+
+    Args:
+        seg: a segmentation of a frame.
+        known: (H, W) bool masks on that frame's grid, one per known object, in priority order
+            (a pixel in two masks goes to the first).
+        min_points: segments with fewer points become background afterwards.
+        absorb_below: the share of a segment under which its remnant joins the object.
+
+    Returns:
+        A new segmentation of the same cloud.
+    """
+    if not known:
+        return seg
+    cloud = seg.cloud
+    labels = np.asarray(seg.labels, dtype=np.int64).copy()
+    own = np.zeros(len(labels), dtype=np.int64)  # 0 = no known object; k+1 = known[k]
+    for k, mask in enumerate(known):
+        flat = np.asarray(mask, dtype=bool).ravel()
+        if flat.size <= int(cloud.pixel_index.max(initial=0)):
+            raise ValueError(f"known mask {k} has {flat.size} pixels, fewer than the frame's")
+        hit = flat[cloud.pixel_index] & (own == 0)
+        own[hit] = k + 1
+    base = int(labels.max(initial=0)) + 1
+    out = labels.copy()
+    for k in range(len(known)):
+        members = own == k + 1
+        if not members.any():
+            continue
+        out[members] = base + k
+    # remnants: what a known object left of a segment it overlapped
+    for sid in np.unique(labels[own > 0]):
+        if sid <= 0:
+            continue
+        whole = labels == sid
+        rest = whole & (own == 0)
+        if not rest.any():
+            continue
+        if np.count_nonzero(rest) < absorb_below * np.count_nonzero(whole):
+            objs, counts = np.unique(own[whole & (own > 0)], return_counts=True)
+            out[rest] = base + int(objs[int(np.argmax(counts))]) - 1
+    return make_segmentation(cloud, relabel(cloud, out, min_points))

@@ -182,6 +182,12 @@ class PerceptionService:
 
             self._segment = segment_frame
         seg = self._segment(req.frame)
+        if req.known_masks is not None and len(req.known_masks):
+            from perception.segment import SegmentConfig, impose_known
+
+            seg = impose_known(
+                seg, [m > 0 for m in req.known_masks], SegmentConfig().min_segment_points
+            )
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"

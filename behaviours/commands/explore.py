@@ -80,13 +80,16 @@ def start_embedded(
     stack: ExitStack, cfg: AppConfig, robot: str, listen: tuple[str, ...], **embedded: Any
 ) -> tuple[Embedded, AppConfig]:
     """Start the twin (or replay head) and every service in this process, closed with
-    ``stack``; returns the system and ``cfg`` with its push workspace on the twin's table.
+    ``stack``, the services configured by ``cfg`` (its push section); returns the system and
+    ``cfg`` with its push workspace on the twin's table.
 
     ``embedded`` goes to :class:`behaviours.wiring.Embedded` (``scene_path``, ``person``…).
     """
     from behaviours import wiring
 
-    system = stack.enter_context(wiring.Embedded(robot=robot, listen=listen, **embedded))
+    system = stack.enter_context(
+        wiring.Embedded(robot=robot, listen=listen, config=cfg, **embedded)
+    )
     if system.twin is not None:
         cfg = dataclasses.replace(cfg, workspace=system.workspace(cfg.workspace))
     return system, cfg

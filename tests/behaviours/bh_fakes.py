@@ -80,6 +80,7 @@ class FakeWorld:
     calls: dict[str, int] = field(default_factory=dict)
     pushes: list[PushRequest] = field(default_factory=list)
     tracks: list[PushTrackRequest] = field(default_factory=list)
+    _box_of: dict[str, int] = field(default_factory=dict)
     stops: int = 0
     _scenes: int = 0
     _ranks: int = 0
@@ -137,17 +138,20 @@ class FakeWorld:
         )
 
     def track(self, req: PushTrackRequest) -> PushTrackReply:
-        """``push_track``: a session begun on the target; after a push, box 1 moved and
-        verified."""
+        """``push_track``: a session begun on the target; after a push, the box the session
+        began on moved and is verified (box 1 when the target held no box)."""
         self._count("track" if req.phase is PushTrackPhase.AFTER else f"track_{req.phase.value}")
         self.tracks.append(req)
         if req.phase is PushTrackPhase.BEGIN:
             assert req.frame is not None and req.target_mask is not None
             sid = f"push-{self.calls['track_begin']}"
+            on = req.frame.labels[req.target_mask > 0] if req.frame.labels is not None else []
+            on = [int(v) for v in on if v > 0]
+            self._box_of[sid] = min(on) if on else 1  # of several boxes, box 1 moves
             pts = np.tile([[0.5, 0.0, 0.65]], (20, 1)) + 0.001 * np.arange(20)[:, None]
             return PushTrackReply(sid, req.phase, "2 hypotheses", req.target_mask, pts)
         assert req.frame is not None and req.frame.labels is not None
-        moved = (req.frame.labels == 1).astype(np.uint8)
+        moved = (req.frame.labels == self._box_of.get(req.session_id, 1)).astype(np.uint8)
         return PushTrackReply(
             req.session_id, req.phase, "1 object moved", moved, np.zeros((30, 3)), True, True,
             True, 0.1, 30, 1, 3, 1, 1, ended=req.end,

@@ -395,3 +395,56 @@ def test_verification_needs_a_verified_object_and_verified_segments_need_its_fra
     assert steps.verified_segments(st, {"push-1": other}) == {}  # a mask of another frame
     with pytest.raises(StepFailed, match="does not fit"):
         steps.PushedObject.of(lost, synthetic_frame(32, 24))
+
+
+def test_the_push_leaf_tells_the_retry_policy_what_the_objects_pushes_so_far_were(
+    sessions,  # type: ignore[no-untyped-def]
+) -> None:
+    """The second push of the same points (the tracker did not update them) is a repeat that
+    avoids the directions tried; the push the budget ends with need not keep it pushable."""
+    from bh_fakes import seg_msg
+
+    from behaviours import steps
+    from behaviours.config import BudgetConfig
+    from bus.manipulation_msgs import PushOutcome, PushRequest, PushStatus
+
+    a, b = sessions
+    cfg = AppConfig(budget=BudgetConfig(max_pushes=3))
+    bb = _board_with(cfg)
+    frame = synthetic_frame()
+    assert frame.labels is not None
+    steps.adopt(bb, steps.SceneState.of(frame, seg_msg(frame.labels, "s"), "segment"))
+    bb.set(bbk.TARGET, 1, overwrite=True)
+    pts = steps.points_of(frame, frame.labels == 1)
+    obj = steps.PushedObject("push-1", frame.labels == 1, frame, pts)
+    bb.set(bbk.PUSH_TRACKED, {"push-1": obj}, overwrite=True)
+    bb.set(bbk.PUSH_SESSION, "push-1", overwrite=True)
+    asked: list[PushRequest] = []
+
+    def push(req: PushRequest) -> PushOutcome:
+        asked.append(req)
+        d = [[0.0, 0.15]]
+        return PushOutcome(
+            PushStatus.PUSHED,
+            "pushed",
+            np.array([0.0, 0.15, 0.0]),
+            planned_directions_world=np.array(d),
+            tried_directions_world=np.array(d),
+            tries=1,
+        )
+
+    with NodeHandle(a, Node.MANIPULATION) as node:
+        node.serve("push", push, PushRequest)
+        time.sleep(0.3)
+        for _ in range(3):
+            leaf = ServiceCall("Push", steps.push_call(cfg), service_wait_s=5.0)
+            leaf.setup(bus=_bus(b))
+            assert tick_until_done(leaf)[-1] == Status.SUCCESS, leaf.feedback_message
+    first, second, third = asked
+    assert first.push_index == 0 and first.keep_pushable and not first.repeat
+    assert first.avoid_directions_world is None
+    assert second.push_index == 1 and second.repeat and second.keep_pushable
+    assert second.avoid_directions_world is not None
+    np.testing.assert_allclose(second.avoid_directions_world, [[0.0, 0.15]])
+    assert third.push_index == 2 and not third.keep_pushable  # the budget's last push
+    assert obj.memory.pushes == 3

@@ -21,6 +21,7 @@ from behaviours.recorder import load_run
 from behaviours.trees import create_root
 from behaviours.wiring import run_tree
 from bus.acts import ActKind, DialogAct
+from bus.errors import ConfigError
 from bus.keys import Node
 from bus.node import NodeHandle
 from bus.perception_msgs import SegmentRequest
@@ -80,8 +81,49 @@ def test_push_needs_budget_and_doubt() -> None:
     bb.set(bbk.PUSHES, 2, overwrite=True)
     ok, why = steps.can_push(bb)
     assert not ok and "budget spent" in why
-    bb = _board(cfg, TARGET=2, RANKING=[(2, 0.3)])
+    # a segment the ranker is sure of is not worth a push only when the ranker is trusted
+    bb = _board(cfg, TARGET=2, RANKING=[(2, 0.3)], RANKER_TRUSTED=True)
     assert not steps.can_push(bb)[0]
+    bb = _board(cfg, TARGET=2, RANKING=[(2, 0.3)], RANKER_TRUSTED=False)
+    assert steps.can_push(bb)[0]
+
+
+def test_the_push_budget_follows_the_segments_seen() -> None:
+    auto = BudgetConfig(max_pushes=None, pushes_per_segment=2, push_cap=10)
+    assert [auto.pushes_allowed(n) for n in (0, 1, 3, 8)] == [2, 2, 6, 10]
+    assert BudgetConfig(max_pushes=3).pushes_allowed(8) == 3
+    bb = _board(AppConfig(budget=auto), TARGET=1, RANKING=[(1, 0.9)])
+    _scene(bb)  # two segments
+    bb.set(bbk.PUSHES, 3, overwrite=True)
+    assert steps.can_push(bb)[0]
+    bb.set(bbk.PUSHES, 4, overwrite=True)
+    assert not steps.can_push(bb)[0]
+    with pytest.raises(ConfigError, match="max_pushes"):
+        BudgetConfig(max_pushes=-1)
+
+
+def test_the_ranker_alone_is_trusted_only_calibrated_or_with_a_person() -> None:
+    p = PolicyConfig()
+    assert p.ranker_alone == "calibrated"
+    assert not p.ranker_trusted(person=False, calibration_shown=False)
+    assert p.ranker_trusted(person=False, calibration_shown=True)
+    assert p.ranker_trusted(person=True, calibration_shown=False)
+    assert not PolicyConfig(ranker_alone="never").ranker_trusted(False, True)
+    with pytest.raises(ConfigError, match="ranker_alone"):
+        PolicyConfig(ranker_alone="sometimes")
+
+
+def test_a_verified_object_is_known_where_the_depth_did_not_change() -> None:
+    frame = synthetic_frame()
+    mask = frame.labels == 1
+    obj = steps.PushedObject("s1", mask, frame, np.zeros((0, 3)), verified=True, n_verified=50)
+    assert [s for s, _ in steps.known_objects(frame, {"s1": obj})] == ["s1"]
+    later = dataclasses.replace(frame, depth=frame.depth.copy())
+    assert [s for s, _ in steps.known_objects(later, {"s1": obj})] == ["s1"]
+    moved = dataclasses.replace(frame, depth=np.where(mask, frame.depth + 0.05, frame.depth))
+    assert steps.known_objects(moved, {"s1": obj}) == []
+    unverified = dataclasses.replace(obj, verified=False)
+    assert steps.known_objects(frame, {"s1": unverified}) == []
 
 
 def test_silence_or_find_out_yourself_hand_over_to_pushing() -> None:
@@ -147,9 +189,11 @@ def test_pick_target_skips_confident_and_given_up() -> None:
 # ------------------------------------------------------------------------------ whole runs
 
 
-def _cfg(**budget: float) -> AppConfig:
+def _cfg(ranker_alone: str = "always", **budget: float) -> AppConfig:
+    """The fake world's ranker stands for a calibrated one unless ``ranker_alone`` says."""
     b = dataclasses.replace(BudgetConfig(max_seconds=30.0), **budget)  # type: ignore[arg-type]
-    return AppConfig(budget=b, tick_period_s=0.005)
+    policy = PolicyConfig(ranker_alone=ranker_alone)
+    return AppConfig(budget=b, policy=policy, tick_period_s=0.005)
 
 
 def test_exploration_pushes_the_doubtful_segment_and_trusts_what_moved(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -193,6 +237,19 @@ def test_exploration_pushes_the_doubtful_segment_and_trusts_what_moved(sessions,
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert {"objects", "segmented", "overlap_f", "pushes", "questions", "seconds"} <= set(metrics)
     assert (tmp_path / "report.html").read_text().count("<img") >= len(images)
+
+
+def test_an_uncalibrated_ranker_makes_nothing_confident_every_segment_is_pushed(sessions) -> None:  # type: ignore[no-untyped-def]
+    a, b = sessions
+    world = FakeWorld(p_wrong=[[0.9, 0.2], [0.9, 0.2], [0.9, 0.2]])
+    lines: list[str] = []
+    with serve_world(a, world):
+        result = run_tree(b, _cfg("calibrated", max_pushes=None), None, lines.append)
+    # segment 2 looks confident to the ranker (0.2) but is pushed too; the budget followed the
+    # two segments (2 × 2) and the run ended when both were verified, not when ranked
+    assert world.calls["push"] == 2, lines
+    assert result.verdict == "every segment is confident", lines
+    assert any("≤ 2 pushes a segment" in ln for ln in lines)
 
 
 def test_under_segmented_push_splits_what_did_not_move(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -116,3 +116,52 @@ def test_ocid_empty_table_has_no_segments() -> None:
     assert frame.labels is not None
     assert frame.labels.max() < 3  # the recording shows no object
     assert segment_frame(frame).n_segments == 0
+
+
+def _strip_cloud() -> tuple[object, np.ndarray]:
+    """A 1 × 30 grid of points along x: pixels 0-9, 10-19, 20-29 (three blobs)."""
+    from perception.types import SceneCloud
+
+    n = 30
+    pts = np.stack([np.arange(n) * 0.01, np.zeros(n), np.full(n, 0.05)], axis=1)
+    cloud = SceneCloud(
+        points_world=pts,
+        colors=np.full((n, 3), 0.5, np.float32),
+        pixel_index=np.arange(n, dtype=np.int64),
+        image_shape=(1, n),
+    )
+    return cloud, np.arange(n)
+
+
+def test_impose_known_gives_a_verified_object_back_its_own_segment() -> None:
+    from perception.segment import impose_known, make_segmentation
+
+    cloud, x = _strip_cloud()
+    merged = make_segmentation(cloud, np.where(x < 20, 1, 2).astype(np.int32))  # 0-19 as one
+    known = (x >= 10) & (x < 20)  # the pushed object: pixels 10-19
+    out = impose_known(merged, [known.reshape(1, -1)], min_points=3)
+    labels = out.labels
+    assert out.n_segments == 3
+    assert len(set(labels[:10])) == 1 and len(set(labels[10:20])) == 1
+    assert labels[0] != labels[10] != labels[20]
+
+
+def test_impose_known_lets_the_object_absorb_its_own_rim() -> None:
+    from perception.segment import impose_known, make_segmentation
+
+    cloud, x = _strip_cloud()
+    seg = make_segmentation(cloud, np.where(x < 20, 1, 2).astype(np.int32))
+    known = x < 17  # the object verified without its last 3 pixels (3 < 0.25 × 20)
+    out = impose_known(seg, [known.reshape(1, -1)], min_points=2)
+    assert out.n_segments == 2
+    assert len(set(out.labels[:20])) == 1
+
+
+def test_impose_known_with_nothing_known_changes_nothing() -> None:
+    from perception.segment import impose_known, make_segmentation
+
+    cloud, x = _strip_cloud()
+    seg = make_segmentation(cloud, np.where(x < 20, 1, 2).astype(np.int32))
+    assert impose_known(seg, [], min_points=3) is seg
+    with pytest.raises(ValueError, match="fewer than the frame"):
+        impose_known(seg, [np.ones((1, 5), bool)], min_points=3)
