@@ -761,6 +761,7 @@ def track_call(cfg: AppConfig) -> Call:
         on_reply,
         cfg.timeouts.track_s,
         reads=(
+            bbk.CONFIG,
             bbk.FRAME,
             bbk.PUSH_SESSION,
             bbk.PUSH_OUTCOME,

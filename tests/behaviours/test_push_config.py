@@ -1,0 +1,76 @@
+"""One push configuration: the --config file's workspace and push sections reach the
+perception and manipulation services and ``interseg eval push``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+
+from behaviours import wiring
+from behaviours.commands.eval_push import PushSetup
+from behaviours.config import AppConfig, load_config
+from bus.errors import ConfigError
+
+YAML = """
+workspace:
+  push_distance_m: 0.12
+push:
+  tracking:
+    pixel_stride: 1
+    tracker:
+      hypotheses:
+        min_points: 50
+  retry:
+    tries: 2
+    central_points_xy: [[0.6, 0.0], [0.5, 0.1]]
+"""
+
+
+def _config(tmp_path: Path, text: str = YAML) -> AppConfig:
+    path = tmp_path / "interseg.yaml"
+    path.write_text(text, encoding="utf-8")
+    return load_config(path)
+
+
+def test_the_push_sections_load_from_the_config_file(tmp_path: Path) -> None:
+    cfg = _config(tmp_path)
+    assert cfg.workspace.push_distance_m == 0.12
+    assert cfg.push.tracking.pixel_stride == 1
+    assert cfg.push.tracking.tracker.hypotheses.min_points == 50
+    assert cfg.push.retry.tries == 2
+    assert cfg.push.retry.central_points_xy == ((0.6, 0.0), (0.5, 0.1))
+    with pytest.raises(ConfigError, match=r"unknown field push\.retry\.triez"):
+        _config(tmp_path, "push:\n  retry:\n    triez: 2\n")
+
+
+def test_eval_push_and_the_services_take_the_same_sections(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    cfg = _config(tmp_path)
+    setup = PushSetup.of(cfg, SimpleNamespace(), 0.62)  # type: ignore[arg-type]
+    assert setup.tracking is cfg.push.tracking and setup.retry is cfg.push.retry
+    assert setup.planner.push_distance_m == 0.12
+    assert setup.workspace.table_z_m == 0.62
+    assert list(setup.workspace.max_world[:2]) == list(cfg.workspace.max_world[:2])
+    flags = SimpleNamespace(no_recognition=True, full_res=False, fixed_height=True)
+    changed = PushSetup.of(cfg, flags, 0.62)  # type: ignore[arg-type]
+    assert not changed.tracking.learn and changed.planner.tip_height_fraction is None
+
+    import manipulation.service
+    import perception.service
+
+    seen: dict[str, Any] = {}
+    monkeypatch.setattr(
+        perception.service, "run_perception_service", lambda node, svc: seen.update(p=svc)
+    )
+    monkeypatch.setattr(
+        manipulation.service, "run_manipulation_service", lambda node, c: seen.update(m=c)
+    )
+    monkeypatch.setattr(wiring, "NodeHandle", lambda *a, **k: SimpleNamespace(close=lambda: None))
+    wiring.serve_perception(None, cfg=cfg)  # type: ignore[arg-type]
+    wiring.serve_manipulation(None, cfg=cfg)  # type: ignore[arg-type]
+    assert seen["p"].push_config is cfg.push.tracking
+    assert seen["m"].retry is cfg.push.retry
