@@ -1,9 +1,13 @@
 """``interseg eval-push`` (``interseg eval push``): segmentation by pushing, measured in the twin.
 
 For each object of each scene (and each trial) the twin is reset, the head captures a frame,
-the push tracker generates hypotheses, and the hypothesis lying most on the object is pushed
-with the manipulation planner (later pushes push the tracked hypothesis). After each push the
-tracker analyses the new frame; the segmentation ratio (share of the object covered) and the
+and a push tracking session (:class:`~perception.push.session.PushSession`, the one the
+perception service keeps per pushed object for the tree) generates hypotheses; the hypothesis
+lying most on the object is pushed through the manipulation service's retry policy
+(:func:`~manipulation.retry.push_with_retries`; later pushes push the tracked hypothesis), with
+the workspace, push distance, tracking and retry settings of the application's configuration
+(``--config``, as ``interseg explore`` uses them). After each push the session analyses the new
+frame; the segmentation ratio (share of the object covered) and the
 false-positive rate (share of the segmentation not on it) are measured against the twin's
 ground-truth labels — the paper's Fig. 6. The relocalisation of the tracked hypothesis is
 checked against the object's ground-truth motion, and Open3D's coloured ICP is run from the
