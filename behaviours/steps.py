@@ -609,6 +609,7 @@ def push_call(cfg: AppConfig) -> Call:
                 "stage": out.stage,
                 "vector_m": [round(float(v), 3) for v in out.push_vector_world],
                 "step": st.step,
+                "round": int(_get(bb, bbk.ROUND, 0) or 0),
             }
         )
         bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
@@ -1124,8 +1125,24 @@ def split_call(cfg: AppConfig) -> Call:
 
 
 def give_up(bb: Board) -> str:
-    """Neither asking nor pushing resolved the target: leave it and try the next one."""
+    """Neither asking nor pushing resolved the target: leave it and try the next one — unless
+    it was pushed this round and its tracking session has pushes left
+    (``budget.pushes_per_segment``): then a later round pushes it again, from what this push
+    taught (the session's push memory)."""
     sid = _get(bb, bbk.TARGET)
+    events = list(_get(bb, bbk.PUSH_EVENTS, []) or [])
+    obj = _pushed_object(bb)
+    this_round = int(_get(bb, bbk.ROUND, 0) or 0)
+    if (
+        sid is not None
+        and events
+        and events[-1].get("round") == this_round
+        and events[-1].get("status") == PushStatus.PUSHED.value
+        and obj is not None
+        and obj.pushes < _cfg(bb).budget.pushes_per_segment
+    ):
+        st = _state(bb)
+        return f"{st.describe(int(sid))}: push {obj.pushes} did not settle it; it is pushed again"
     given = list(_get(bb, bbk.GIVEN_UP, []) or [])
     if sid is not None and sid not in given:
         given.append(int(sid))

@@ -147,7 +147,16 @@ def create_round(cfg: AppConfig) -> Behaviour:
             Compute(
                 "Give up on the segment",
                 steps.give_up,
-                reads=(bbk.TARGET, bbk.GIVEN_UP, bbk.SEGMENTATION),
+                reads=(
+                    bbk.TARGET,
+                    bbk.GIVEN_UP,
+                    bbk.SEGMENTATION,
+                    bbk.PUSH_EVENTS,
+                    bbk.PUSH_SESSION,
+                    bbk.PUSH_TRACKED,
+                    bbk.ROUND,
+                    bbk.CONFIG,
+                ),
                 writes=(bbk.GIVEN_UP,),
             ),
         ],

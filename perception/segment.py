@@ -216,15 +216,19 @@ def segment_frame(frame: RgbdFrame, cfg: SegmentConfig | None = None) -> Segment
 
 
 def impose_known(
-    seg: Segmentation, known: list[np.ndarray], min_points: int, absorb_below: float = 0.25
+    seg: Segmentation,
+    known: list[np.ndarray],
+    min_points: int,
+    absorb_below: float = 0.25,
+    absorb_delta_e: float = 20.0,
 ) -> Segmentation:
     """The segmentation with each known object (a pixel mask of the frame) as one segment of
     its own, the rest of every segment it overlapped kept as it was.
 
     Objects verified by pushing are authoritative: a fresh segmentation that merged one with a
     neighbour gives the neighbour back as what is left of the merged segment. What is left of
-    a segment that mostly was the object (under ``absorb_below`` of it) is the object's own
-    unverified rim and joins it.
+    a segment that mostly was the object (under ``absorb_below`` of it) and has its colour is
+    the object's own unverified rim and joins it; one of another colour is another object.
 
     Args:
         seg: a segmentation of a frame.
@@ -232,6 +236,8 @@ def impose_known(
             (a pixel in two masks goes to the first).
         min_points: segments with fewer points become background afterwards.
         absorb_below: the share of a segment under which its remnant joins the object.
+        absorb_delta_e: the largest CIE76 colour difference (Lab) between the mean colours of
+            a remnant and the object for it to join; 20 is clearly different colours.
 
     Returns:
         A new segmentation of the same cloud.
@@ -264,5 +270,9 @@ def impose_known(
             continue
         if np.count_nonzero(rest) < absorb_below * np.count_nonzero(whole):
             objs, counts = np.unique(own[whole & (own > 0)], return_counts=True)
-            out[rest] = base + int(objs[int(np.argmax(counts))]) - 1
+            k = int(objs[int(np.argmax(counts))])
+            lab_rest = rgb_to_lab(cloud.colors[rest]).mean(axis=0)
+            lab_obj = rgb_to_lab(cloud.colors[own == k]).mean(axis=0)
+            if float(np.linalg.norm(lab_rest - lab_obj)) <= absorb_delta_e:
+                out[rest] = base + k - 1
     return make_segmentation(cloud, relabel(cloud, out, min_points))

@@ -27,7 +27,11 @@ def add_run_args(p: argparse.ArgumentParser, default_report: str) -> None:
         default=Path(default_report),
         help="folder for the report, run.jsonl and images (default %(default)s)",
     )
-    p.add_argument("--pushes", type=int, help="push budget (default from the config: 3)")
+    p.add_argument(
+        "--pushes",
+        type=int,
+        help="push budget (default from the config: two per segment seen, at most 24)",
+    )
     p.add_argument("--questions", type=int, help="question budget (default 6)")
     p.add_argument("--seconds", type=float, help="time budget, seconds (default 170)")
     p.add_argument(

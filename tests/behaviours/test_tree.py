@@ -400,3 +400,20 @@ def test_failed_retreat_counts_as_a_push_and_sends_the_arm_home(sessions) -> Non
     assert result.metrics["pushes"] == 1
     assert any("then retreat failed" in ln for ln in lines), lines
     assert result.verdict == "every segment is confident"
+
+
+def test_a_segment_pushed_once_without_verification_is_pushed_again_then_given_up() -> None:
+    bb = _board(AppConfig(budget=BudgetConfig(pushes_per_segment=2)))
+    _scene(bb)
+    frame = bbk.get(bbk.SEGMENTATION).frame  # type: ignore[attr-defined]
+    obj = steps.PushedObject("s1", frame.labels == 1, frame, np.zeros((0, 3)), pushes=1)
+    bb.set(bbk.ROUND, 3, overwrite=True)
+    bb.set(bbk.TARGET, 1, overwrite=True)
+    bb.set(bbk.PUSH_SESSION, "s1", overwrite=True)
+    bb.set(bbk.PUSH_TRACKED, {"s1": obj}, overwrite=True)
+    bb.set(bbk.PUSH_EVENTS, [{"round": 3, "status": "pushed"}], overwrite=True)
+    assert "pushed again" in steps.give_up(bb)
+    assert bbk.get(bbk.GIVEN_UP) == []
+    bb.set(bbk.PUSH_TRACKED, {"s1": dataclasses.replace(obj, pushes=2)}, overwrite=True)
+    steps.give_up(bb)
+    assert bbk.get(bbk.GIVEN_UP) == [1]

@@ -155,6 +155,10 @@ def test_impose_known_lets_the_object_absorb_its_own_rim() -> None:
     out = impose_known(seg, [known.reshape(1, -1)], min_points=2)
     assert out.n_segments == 2
     assert len(set(out.labels[:20])) == 1
+    # a remnant of another colour is another object, however small
+    cloud.colors[17:20] = [0.9, 0.1, 0.1]
+    out = impose_known(seg, [known.reshape(1, -1)], min_points=2)
+    assert out.n_segments == 3 and out.labels[17] != out.labels[0]
 
 
 def test_impose_known_with_nothing_known_changes_nothing() -> None:
