@@ -123,7 +123,7 @@ class RankRequest:
     scene_id: str = ""
 
 
-@message(version=1)
+@message(version=2)
 @dataclass
 class RankReply:
     """Segments, the most doubtful first.
@@ -132,11 +132,17 @@ class RankReply:
         scene_id: the scene ranked.
         segment_ids: segment ids, most likely wrong first.
         p_wrong: probability each is wrong, same order.
+        calibration_shown: the ranker's probabilities were shown calibrated: its model
+            records an expected calibration error ≤ 0.05 on held-out real and on held-out
+            twin scenes (``perception.ranker.Ranker.calibration_shown``). Only then may a
+            low ``p_wrong`` alone make a segment confident; False for a model without such
+            figures and for a ranking function that is not a model's.
     """
 
     scene_id: str
     segment_ids: list[int] = field(default_factory=list)
     p_wrong: list[float] = field(default_factory=list)
+    calibration_shown: bool = False
 
     def __post_init__(self) -> None:
         if len(self.segment_ids) != len(self.p_wrong):

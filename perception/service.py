@@ -197,11 +197,17 @@ class PerceptionService:
             return self._reply(scene_id, self._scenes[scene_id], rank=req.rank)
 
     def rank(self, req: RankRequest) -> RankReply:
-        """``perception/rank``: the scene's segments, most doubtful first."""
+        """``perception/rank``: the scene's segments, most doubtful first, and whether the
+        ranker's calibration was shown (a ranking function that is a :class:`Ranker`'s
+        ``rank``, with its recorded held-out figures; any other function: not shown)."""
+        from perception.ranker import Ranker
+
         with self._lock:
             scene_id, scene = self._scene(req.scene_id)
             ranking = self._ranking(scene)
-        return RankReply(scene_id, [i for i, _ in ranking], [p for _, p in ranking])
+            ranker = getattr(self._rank_fn(), "__self__", None)
+        shown = isinstance(ranker, Ranker) and ranker.calibration_shown()
+        return RankReply(scene_id, [i for i, _ in ranking], [p for _, p in ranking], shown)
 
     def resegment(self, cmd: ResegmentCommand) -> SegmentationMsg:
         """``perception/resegment``: split, merge or add, then the new segmentation."""
