@@ -9,13 +9,20 @@ segmentation, the dialog and the pushes — live (server-sent events) or from a 
   ``/api/state`` (mode, tree structure, current state), ``/api/events`` (SSE: one ``data:``
   line per tick), ``/api/run`` (every tick record of a recorded run) and ``/files/…`` (the
   run's images).
+
+What the page shows comes from a run file or from any peer publishing ``tree/snapshot``, so
+it is treated as hostile: the page writes it only as text (``textContent``, never markup),
+every response carries a Content-Security-Policy that allows no inline script and nothing
+from elsewhere (:data:`CSP`), and a request whose ``Host`` header is not this server's
+loopback address is refused (403), so a web page the browser visits cannot reach the viewer
+through a name of its own that resolves to 127.0.0.1 (DNS rebinding).
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import mimetypes
+import math
 import threading
 import time
 from http import HTTPStatus
@@ -28,6 +35,24 @@ from behaviours.recorder import load_run
 log = logging.getLogger(__name__)
 
 STATIC = Path(__file__).resolve().parent / "static"
+
+#: The page's script, styles, data and images come only from this server (images also as the
+#: ``data:`` URLs of live snapshots); no inline script, no plug-ins, no framing, no forms.
+CSP = (
+    "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+    "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'"
+)
+#: The page's own files and their types.
+STATIC_TYPES = {
+    "index.html": "text/html; charset=utf-8",
+    "app.js": "text/javascript; charset=utf-8",
+    "style.css": "text/css; charset=utf-8",
+}
+#: What ``/files/…`` serves from a run's folder: the recorder's images, nothing a browser
+#: would run.
+FILE_TYPES = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
+#: How a live snapshot's inlined image must start (what :class:`Recorder` publishes).
+IMAGE_DATA_PREFIX = "data:image/png;base64,"
 
 
 class ViewerState:
@@ -59,7 +84,9 @@ class ViewerState:
         records = load_run(path)
         ticks = [r for r in records if r.get("kind") == "tick"]
         end = next((r for r in records if r.get("kind") == "end"), None)
-        st = cls(records[0].get("nodes", []), ticks, path.parent)
+        nodes = records[0].get("nodes")
+        nodes = [n for n in nodes if isinstance(n, dict)] if isinstance(nodes, list) else []
+        st = cls(nodes, ticks, path.parent)
         if end is not None:
             st.current["end"] = end
         return st
@@ -72,21 +99,43 @@ class ViewerState:
             self._cond.notify_all()
 
     def feed(self, data: dict[str, Any]) -> None:
-        """Merge one tick record (a snapshot's ``data``) into the live state."""
+        """Merge one tick record into the live state: a recorder's tick dictionary, or a
+        ``tree/snapshot``'s ``data`` (its ``json`` text is decoded, see
+        :func:`behaviours.recorder.snapshot_data`).
+
+        Fields of the wrong type are left out (a snapshot may come from any peer); an image
+        is taken only as a PNG ``data:`` URL or a link into the run's folder.
+
+        Raises:
+            ValueError: ``data`` holds no tick dictionary.
+        """
+        raw = data.get("json")
+        if isinstance(raw, str):
+            data = json.loads(raw)
+        if not isinstance(data, dict):
+            raise ValueError(f"a tick record is a JSON object, not {type(data).__name__}")
         with self._cond:
             cur = self.current
-            cur["tick"] = int(data.get("tick", cur["tick"]))
-            cur["t"] = data.get("t")
-            cur["elapsed_s"] = data.get("elapsed_s")
-            cur["status"] = data.get("status", cur["status"])
-            cur["tip"] = data.get("tip")
-            cur["bb"] = {**cur["bb"], **(data.get("bb") or {})}
-            if data.get("image_data"):
-                cur["image"] = data["image_data"]
-            elif (data.get("links") or {}).get("image") and self.run_dir is not None:
-                cur["image"] = "/files/" + data["links"]["image"]
-            if "nodes" in data:
-                self.structure = data["nodes"]
+            tick = data.get("tick")
+            if isinstance(tick, int) and not isinstance(tick, bool):
+                cur["tick"] = tick
+            cur["t"] = _number(data.get("t"))
+            cur["elapsed_s"] = _number(data.get("elapsed_s"))
+            status = data.get("status", cur["status"])
+            cur["status"] = status if isinstance(status, dict) else {}
+            cur["tip"] = data.get("tip") if isinstance(data.get("tip"), int) else None
+            bb = data.get("bb")
+            cur["bb"] = {**cur["bb"], **(bb if isinstance(bb, dict) else {})}
+            image = data.get("image_data")
+            links = data.get("links")
+            link = links.get("image") if isinstance(links, dict) else None
+            if isinstance(image, str) and image.startswith(IMAGE_DATA_PREFIX):
+                cur["image"] = image
+            elif isinstance(link, str) and link and self.run_dir is not None:
+                cur["image"] = "/files/" + link
+            nodes = data.get("nodes")
+            if isinstance(nodes, list) and all(isinstance(n, dict) for n in nodes):
+                self.structure = nodes
             cur["received"] = time.time()
             self.seq += 1
             self._cond.notify_all()
@@ -103,28 +152,64 @@ class ViewerState:
             return self.seq
 
 
+def _number(v: Any) -> float | None:
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return float(v) if ok else None
+
+
+def _finite(v: Any) -> Any:
+    """``v`` with every NaN or infinity replaced by ``None`` (JSON has neither, and the page's
+    ``JSON.parse`` refuses the ``NaN`` Python writes)."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite(x) for x in v]
+    return v
+
+
+def json_bytes(data: Any) -> bytes:
+    """``data`` as JSON the page can parse (non-finite numbers as ``null``)."""
+    try:
+        text = json.dumps(data, default=str, allow_nan=False)
+    except ValueError:
+        text = json.dumps(_finite(data), default=str, allow_nan=False)
+    return text.encode()
+
+
 class _Handler(BaseHTTPRequestHandler):
     server: _Server
 
     def log_message(self, format: str, *args: Any) -> None:
         log.debug("viewer: " + format, *args)
 
-    def _send(self, code: int, body: bytes, ctype: str) -> None:
+    def _headers(self, code: int, ctype: str) -> None:
         self.send_response(code)
         self.send_header("Content-Type", ctype)
-        self.send_header("Content-Length", str(len(body)))
         self.send_header("Cache-Control", "no-store")
+        self.send_header("Content-Security-Policy", CSP)
+        self.send_header("X-Content-Type-Options", "nosniff")
+        self.send_header("Referrer-Policy", "no-referrer")
+
+    def _send(self, code: int, body: bytes, ctype: str) -> None:
+        self._headers(code, ctype)
+        self.send_header("Content-Length", str(len(body)))
         self.end_headers()
         self.wfile.write(body)
 
     def _json(self, data: Any) -> None:
-        self._send(HTTPStatus.OK, json.dumps(data, default=str).encode(), "application/json")
+        self._send(HTTPStatus.OK, json_bytes(data), "application/json")
 
     def do_GET(self) -> None:
         state = self.server.state
         path = self.path.split("?", 1)[0]
         try:
-            if path in ("/", "/index.html"):
+            host = (self.headers.get("Host") or "").strip().lower()
+            if host not in self.server.hosts:
+                log.warning("viewer: request for Host %r refused", host)
+                self._send(HTTPStatus.FORBIDDEN, b"unexpected Host header", "text/plain")
+            elif path in ("/", "/index.html"):
                 self._static("index.html")
             elif path in ("/app.js", "/style.css"):
                 self._static(path[1:])
@@ -155,27 +240,19 @@ class _Handler(BaseHTTPRequestHandler):
             log.debug("viewer client went away")
 
     def _static(self, name: str) -> None:
-        body = (STATIC / name).read_bytes()
-        ctype = mimetypes.guess_type(name)[0] or "application/octet-stream"
-        self._send(
-            HTTPStatus.OK,
-            body,
-            ctype + ("; charset=utf-8" if "text" in ctype or name.endswith(".js") else ""),
-        )
+        self._send(HTTPStatus.OK, (STATIC / name).read_bytes(), STATIC_TYPES[name])
 
     def _file(self, root: Path, rel: str) -> None:
         target = (root / rel).resolve()
-        if root.resolve() not in target.parents or not target.is_file():
+        ctype = FILE_TYPES.get(target.suffix.lower())
+        if ctype is None or root.resolve() not in target.parents or not target.is_file():
             self._send(HTTPStatus.NOT_FOUND, b"not found", "text/plain")
             return
-        ctype = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
         self._send(HTTPStatus.OK, target.read_bytes(), ctype)
 
     def _events(self) -> None:
         state = self.server.state
-        self.send_response(HTTPStatus.OK)
-        self.send_header("Content-Type", "text/event-stream")
-        self.send_header("Cache-Control", "no-store")
+        self._headers(HTTPStatus.OK, "text/event-stream")
         self.send_header("Connection", "keep-alive")
         self.end_headers()
         seq = -1
@@ -188,7 +265,7 @@ class _Handler(BaseHTTPRequestHandler):
             seq = new
             snap = state.snapshot()
             snap["structure_len"] = len(state.structure)
-            self.wfile.write(b"data: " + json.dumps(snap, default=str).encode() + b"\n\n")
+            self.wfile.write(b"data: " + json_bytes(snap) + b"\n\n")
             self.wfile.flush()
 
 
@@ -199,10 +276,23 @@ class _Server(ThreadingHTTPServer):
         super().__init__(addr, _Handler)
         self.state = state
         self.closing = threading.Event()
+        self.hosts = allowed_hosts(addr[0], int(self.server_address[1]))
+
+
+def allowed_hosts(bound: str, port: int) -> frozenset[str]:
+    """The ``Host`` headers the viewer answers (lower case): its loopback names with its port
+    — ``127.0.0.1:PORT``, ``localhost:PORT``, ``[::1]:PORT`` — and the address it is bound
+    to, when that is a single address rather than a wildcard."""
+    hosts = {f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}"}
+    if bound not in ("", "0.0.0.0", "::"):
+        hosts.add(f"[{bound}]:{port}" if ":" in bound else f"{bound}:{port}")
+    return frozenset(h.lower() for h in hosts)
 
 
 class ViewerServer:
     """Serves a :class:`ViewerState` on ``127.0.0.1:port`` in a background thread.
+
+    Requests whose ``Host`` header is not one of :func:`allowed_hosts` get 403.
 
     Args:
         state: what to show.

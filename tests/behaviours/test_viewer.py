@@ -142,3 +142,136 @@ def test_state_api_serves_json_without_a_browser() -> None:
         data = json.loads(r.read())
     assert data["mode"] == "live" and data["state"]["tick"] == 3
     assert data["structure"][0]["name"] == "interseg"
+
+
+# ------------------------------------------------------------------------------ hostile input
+
+# Each payload sets window.__pwned if the page ever runs it: markup in text, a quote that
+# leaves an attribute (and focuses itself to fire its handler), a string that closes a JS
+# literal.
+PAYLOADS = (
+    '"><img src=x onerror="window.__pwned=1">',
+    "'');window.__pwned=2;//",
+    "<script>window.__pwned=3</script>",
+    'x" tabindex="1" autofocus onfocus="window.__pwned=4" y="',
+)
+
+
+def _hostile_records() -> list[dict[str, Any]]:
+    nodes = [
+        {"id": i, "name": p, "type": "Sequence", "parent": None if i == 0 else 0, "depth": 1}
+        for i, p in enumerate(PAYLOADS)
+    ]
+    status = {str(i): ["R", p] for i, p in enumerate(PAYLOADS)}
+    bb = {
+        PAYLOADS[0]: PAYLOADS[1],
+        "/ask/transcript": [{"speaker": p, "text": p, "act": p} for p in PAYLOADS],
+        "/push/events": [{"target_name": p, "status": p, "reason": p} for p in PAYLOADS],
+        "/loop/verdict": PAYLOADS[0],
+    }
+    return [
+        {"kind": "tree", "nodes": nodes, "keys": []},
+        {"kind": "tick", "tick": 1, "status": status, "tip": 0, "bb": bb, "links": {}},
+        {"kind": "end", "verdict": PAYLOADS[1], "metrics": {}},
+    ]
+
+
+def _assert_shown_as_text(browser: Any) -> None:
+    _wait(browser, "document.body.dataset.tick === '1'")
+    assert browser.execute_script("return window.__pwned") is None
+    assert browser.execute_script("return document.querySelectorAll('img').length") == 1
+    assert browser.execute_script("return document.querySelectorAll('script').length") == 1
+    assert not browser.execute_script("return document.querySelector('[onfocus]')")
+    names = browser.execute_script(
+        "return [...document.querySelectorAll('#tree .name')].map((e) => e.textContent)"
+    )
+    assert names == list(PAYLOADS)
+    for box in ("tree", "blackboard", "transcript", "pushes"):
+        shown = browser.execute_script(f"return document.getElementById('{box}').textContent")
+        assert all(p in shown for p in PAYLOADS[:2]), (box, shown)
+
+
+def test_a_hostile_run_file_is_shown_as_text_and_runs_no_script(browser, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "run.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in _hostile_records()), encoding="utf-8")
+    with ViewerServer(ViewerState.from_run(path)) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        _assert_shown_as_text(browser)
+        assert PAYLOADS[1] in browser.find_element("id", "verdict").text
+
+
+def test_a_hostile_live_snapshot_is_shown_as_text_and_runs_no_script(browser) -> None:  # type: ignore[no-untyped-def]
+    tree, tick, _ = _hostile_records()
+    state = ViewerState()
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        # as a peer publishes it on tree/snapshot: the tick as JSON text, an image that is
+        # not an image
+        data = {**tick, "nodes": tree["nodes"], "image_data": "javascript:window.__pwned=5"}
+        state.feed({"json": json.dumps(data)})
+        _assert_shown_as_text(browser)
+        assert not browser.find_element("id", "image").get_attribute("src")
+
+
+def _raw_get(url: str, host: str | None, path: str = "/") -> tuple[int, dict[str, str]]:
+    """A GET with exactly this Host header (``None``: none), as a rebinding page would send."""
+    import socket
+
+    port = int(url.rstrip("/").rsplit(":", 1)[1])
+    lines = [f"GET {path} HTTP/1.1", *([f"Host: {host}"] if host is not None else [])]
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as s:
+        s.sendall(("\r\n".join([*lines, "Connection: close", "", ""])).encode())
+        raw = b""
+        while chunk := s.recv(65536):
+            raw += chunk
+    head = raw.split(b"\r\n\r\n", 1)[0].decode("latin-1").split("\r\n")
+    headers = dict(h.split(": ", 1) for h in head[1:])
+    return int(head[0].split()[1]), {k.lower(): v for k, v in headers.items()}
+
+
+def test_requests_for_another_host_are_refused() -> None:
+    state = ViewerState(tree_structure(create_root()))
+    with ViewerServer(state) as server:
+        port = server.url.rstrip("/").rsplit(":", 1)[1]
+        for path in ("/", "/api/state", "/api/run", "/app.js"):
+            assert _raw_get(server.url, "evil.example", path)[0] == 403, path
+            assert _raw_get(server.url, f"evil.example:{port}", path)[0] == 403, path
+        assert _raw_get(server.url, None)[0] == 403
+        assert _raw_get(server.url, "127.0.0.1:1")[0] == 403  # another port
+        for name in ("127.0.0.1", "localhost", "[::1]", "LOCALHOST"):
+            host = f"{name}:{port}"
+            assert _raw_get(server.url, host)[0] == 200, host
+
+
+def test_every_response_forbids_inline_script_and_other_origins(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    (tmp_path / "images").mkdir()
+    (tmp_path / "images" / "a.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    (tmp_path / "evil.html").write_text("<script>alert(1)</script>")
+    state = ViewerState(tree_structure(create_root()), run_dir=tmp_path)
+    with ViewerServer(state) as server:
+        host = server.url.split("//")[1].rstrip("/")
+        for path in ("/", "/app.js", "/api/state", "/files/images/a.png", "/nothing"):
+            _, headers = _raw_get(server.url, host, path)
+            csp = headers["content-security-policy"]
+            assert "default-src 'none'" in csp and "script-src 'self';" in csp, path
+            assert "unsafe-inline" not in csp and "unsafe-eval" not in csp
+            assert headers["x-content-type-options"] == "nosniff"
+        assert _raw_get(server.url, host, "/app.js")[1]["content-type"].startswith(
+            "text/javascript"
+        )
+        # a run folder's files: its images only, nothing a browser would run
+        assert _raw_get(server.url, host, "/files/images/a.png")[0] == 200
+        assert _raw_get(server.url, host, "/files/evil.html")[0] == 404
+
+
+def test_a_snapshot_as_published_on_the_bus_is_shown() -> None:
+    """``interseg viewer --connect`` feeds each ``tree/snapshot``'s data as published: the tick
+    as JSON text; non-finite numbers still reach the page as JSON it can parse."""
+    state = ViewerState()
+    tick = {"tick": 7, "status": {"0": ["R", "x"]}, "bb": {"/run/round": float("nan")}}
+    state.feed({"json": json.dumps(tick)})
+    with ViewerServer(state) as server, urllib.request.urlopen(server.url + "api/state") as r:
+        data = json.loads(r.read(), parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
+    assert data["state"]["tick"] == 7 and data["state"]["bb"] == {"/run/round": None}

@@ -1,4 +1,8 @@
 // interseg viewer: live (server-sent events) or a recorded run (timeline).
+//
+// Everything shown comes from a run file or from any peer publishing tree/snapshot: it is
+// written as text only (textContent, never innerHTML), and an image is shown only from this
+// server or as a PNG data: URL. The server's Content-Security-Policy forbids inline script.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -7,64 +11,91 @@ let runTicks = null;   // recorded run: the tick records
 let runStates = null;  // recorded run: the merged state after each tick
 let playing = null;
 
-function esc(s) {
-  return String(s === undefined || s === null ? "" : s)
-    .replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;");
+function text(v) {
+  return v === undefined || v === null ? "" : String(v);
+}
+
+// The tree's nodes, whatever a run file or a peer sent: a list of objects.
+function nodesOf(v) {
+  return Array.isArray(v) ? v.filter((n) => n && typeof n === "object") : [];
+}
+
+// A new element holding `content` as text (a string) or as child nodes (an array).
+function el(tag, content, className) {
+  const e = document.createElement(tag);
+  if (Array.isArray(content)) e.append(...content);
+  else e.textContent = text(content);
+  if (className) e.className = className;
+  return e;
 }
 
 function renderTree(status, tip) {
   const ul = $("tree");
   if (ul.children.length !== structure.length) {
-    ul.innerHTML = "";
-    for (const n of structure) {
-      const li = document.createElement("li");
-      li.dataset.id = n.id;
-      li.style.paddingLeft = (4 + 14 * n.depth) + "px";
-      li.innerHTML = `<span class="name">${esc(n.name)}</span><span class="fb"></span>`;
-      ul.appendChild(li);
-    }
+    ul.replaceChildren(...structure.map((n) => {
+      const li = el("li", [el("span", n.name, "name"), el("span", "", "fb")]);
+      li.dataset.id = text(n.id);
+      li.style.paddingLeft = (4 + 14 * (Number(n.depth) || 0)) + "px";
+      return li;
+    }));
   }
+  const all = status && typeof status === "object" ? status : {};
   for (const li of ul.children) {
-    const st = (status || {})[li.dataset.id] || ["I", ""];
-    li.className = st[0] + (String(tip) === li.dataset.id ? " tip" : "");
-    li.querySelector(".fb").textContent = st[1] || "";
-    li.title = st[1] || "";
+    const st = Array.isArray(all[li.dataset.id]) ? all[li.dataset.id] : ["I", ""];
+    const letter = ["S", "F", "R", "I"].includes(st[0]) ? st[0] : "I";
+    li.className = letter + (String(tip) === li.dataset.id ? " tip" : "");
+    li.querySelector(".fb").textContent = text(st[1]);
+    li.title = text(st[1]);
   }
 }
 
 function renderBlackboard(bb) {
-  const rows = Object.keys(bb || {}).map((k) =>
-    `<tr><td>${esc(k)}</td><td><pre>${esc(JSON.stringify(bb[k], null, 1))}</pre></td></tr>`);
-  $("blackboard").innerHTML = rows.join("");
+  $("blackboard").replaceChildren(...Object.keys(bb || {}).map((k) =>
+    el("tr", [el("td", k), el("td", [el("pre", JSON.stringify(bb[k], null, 1))])])));
 }
 
 function renderTranscript(lines) {
-  $("transcript").innerHTML = (lines || []).map((t) =>
-    `<p class="${esc(t.speaker)}"><b>${esc(t.speaker)}:</b> ${esc(t.text || "")} ` +
-    `<i>${esc(t.act)}</i></p>`).join("") || "<p>no dialog</p>";
+  const items = Array.isArray(lines) ? lines : [];
+  if (!items.length) { $("transcript").replaceChildren(el("p", "no dialog")); return; }
+  $("transcript").replaceChildren(...items.map((t) => {
+    t = t && typeof t === "object" ? t : {};
+    const speaker = text(t.speaker);
+    return el("p", [el("b", speaker + ":"), " " + text(t.text) + " ", el("i", t.act)],
+      ["robot", "user"].includes(speaker) ? speaker : "");
+  }));
 }
 
 function renderPushes(events) {
-  if (!events || !events.length) { $("pushes").innerHTML = "<tr><td>no push</td></tr>"; return; }
+  if (!Array.isArray(events) || !events.length) {
+    $("pushes").replaceChildren(el("tr", [el("td", "no push")]));
+    return;
+  }
   const cols = ["target_name", "status", "moved", "motion_m", "reason"];
-  $("pushes").innerHTML = "<tr>" + cols.map((c) => `<th>${c}</th>`).join("") + "</tr>" +
-    events.map((e) => "<tr>" + cols.map((c) => `<td>${esc(e[c])}</td>`).join("") + "</tr>").join("");
+  $("pushes").replaceChildren(
+    el("tr", cols.map((c) => el("th", c))),
+    ...events.map((e) => el("tr", cols.map((c) => el("td", (e || {})[c])))));
+}
+
+// Only this server's files and inlined PNGs are shown as images.
+function safeImage(src) {
+  return typeof src === "string" &&
+    (src.startsWith("/files/") || src.startsWith("data:image/png;base64,"));
 }
 
 function render(state) {
-  $("tick").textContent = state.tick;
+  $("tick").textContent = text(state.tick);
   $("elapsed").textContent = state.elapsed_s !== undefined && state.elapsed_s !== null
     ? `${Number(state.elapsed_s).toFixed(1)} s` : "";
   renderTree(state.status, state.tip);
-  const bb = state.bb || {};
+  const bb = state.bb && typeof state.bb === "object" ? state.bb : {};
   renderBlackboard(bb);
   renderTranscript(bb["/ask/transcript"]);
   renderPushes(bb["/push/events"]);
-  if (state.image && $("image").getAttribute("src") !== state.image) {
+  if (safeImage(state.image) && $("image").getAttribute("src") !== state.image) {
     $("image").setAttribute("src", state.image);
   }
-  $("verdict").textContent = bb["/loop/verdict"] ? "verdict: " + bb["/loop/verdict"] : "";
-  document.body.dataset.tick = state.tick;
+  $("verdict").textContent = bb["/loop/verdict"] ? "verdict: " + text(bb["/loop/verdict"]) : "";
+  document.body.dataset.tick = text(state.tick);
 }
 
 // ------------------------------------------------------------------ recorded run
@@ -73,7 +104,9 @@ function buildRunStates(ticks) {
   let bb = {}, image = "";
   for (const r of ticks) {
     bb = Object.assign({}, bb, r.bb || {});
-    if (r.links && r.links.image) image = "/files/" + r.links.image;
+    if (r.links && typeof r.links.image === "string" && r.links.image) {
+      image = "/files/" + r.links.image;
+    }
     states.push({tick: r.tick, elapsed_s: r.elapsed_s, status: r.status, tip: r.tip, bb, image});
   }
   return states;
@@ -90,8 +123,8 @@ function show(i) {
 
 async function startRun() {
   const run = await (await fetch("/api/run")).json();
-  structure = run.structure;
-  runTicks = run.ticks;
+  structure = nodesOf(run.structure);
+  runTicks = Array.isArray(run.ticks) ? run.ticks : [];
   runStates = buildRunStates(runTicks);
   $("timeline-bar").hidden = false;
   $("timeline").max = Math.max(0, runStates.length - 1);
@@ -111,7 +144,7 @@ async function startRun() {
     if (e.key === "ArrowRight") show(Number($("timeline").value) + 1);
   });
   show(0);
-  if (run.end && run.end.verdict) $("verdict").textContent = "verdict: " + run.end.verdict;
+  if (run.end && run.end.verdict) $("verdict").textContent = "verdict: " + text(run.end.verdict);
 }
 
 // ------------------------------------------------------------------ live
@@ -121,7 +154,7 @@ function startLive(first) {
   source.onmessage = async (e) => {
     const state = JSON.parse(e.data);
     if (state.structure_len !== structure.length) {
-      structure = (await (await fetch("/api/state")).json()).structure;
+      structure = nodesOf((await (await fetch("/api/state")).json()).structure);
     }
     render(state);
     window.lastReceived = performance.now();
@@ -132,7 +165,7 @@ function startLive(first) {
 
 (async function main() {
   const info = await (await fetch("/api/state")).json();
-  structure = info.structure;
+  structure = nodesOf(info.structure);
   $("mode").textContent = info.mode === "run" ? "recorded run" : "live";
   document.body.dataset.mode = info.mode;
   if (info.mode === "run") await startRun(); else startLive(info.state);
