@@ -39,7 +39,6 @@ import numpy as np
 
 from behaviours.commands.eval_push import (
     _recognised,
-    _tracked_outcome,
     hidden_pixels,
     learning_pushes,
     out_of_reach,
@@ -49,6 +48,7 @@ from behaviours.commands.eval_push import (
 from bus.messages import RgbdFrame
 from perception.push.cloud import organise
 from perception.push.descriptor import DescriptorConfig, ObjectModel, learn_after_push
+from perception.push.session import tracked_outcome
 from perception.push.tracker import PushTracker, TrackerConfig, pushed_hypothesis
 from perception.push.types import Hypothesis, PushAnalysis
 
@@ -151,7 +151,7 @@ def replay(
                 "cpu_s": cpu,
                 "reloc": None,
             }
-            o = _tracked_outcome(a)
+            o = tracked_outcome(a)
             if o is not None and o.before is not None:
                 ca = organise(after)
                 on_obj = ca.points_world[(after.labels.reshape(-1) == label) & ca.valid]
