@@ -4,6 +4,10 @@ File layout of a run folder::
 
     run.jsonl               the records (below)
     images/step_03.png      the segmentation after step 3 (overlay)
+    .lock                   held by the run writing the folder (:class:`RunFolderLock`)
+
+One run at a time writes a folder: a second run given a folder in use is refused
+(:class:`RunFolderInUse`) before it writes anything there.
 
 Records (one JSON object a line, ``"kind"`` says which):
 
@@ -26,8 +30,11 @@ from __future__ import annotations
 
 import base64
 import dataclasses
+import errno
+import fcntl
 import json
 import logging
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -42,11 +49,64 @@ from py_trees.common import Status
 from behaviours import blackboard as bbk
 from behaviours.images import overlay, png_bytes
 from bus.acts import DialogAct
+from bus.errors import InputError
 from bus.messages import RgbdFrame, TreeSnapshot
 
 log = logging.getLogger(__name__)
 
 STATUS_LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "I"}
+
+
+class RunFolderInUse(InputError):
+    """Another run is writing the run folder."""
+
+
+class RunFolderLock:
+    """An exclusive lock on a run folder, held from before its first file is written until
+    the run's end record: ``fcntl.flock`` on ``FOLDER/.lock``, which holds the holder's pid.
+
+    The kernel releases the lock when its holder exits, however it ends, so a crashed run
+    leaves no stale lock; the file itself stays.
+
+    Args:
+        folder: the run folder (made when missing).
+
+    Raises:
+        RunFolderInUse: another run (another process, or another recorder in this one) holds
+            the folder; the message gives its pid.
+        bus.errors.InputError: the folder cannot be made or written.
+    """
+
+    NAME = ".lock"
+
+    def __init__(self, folder: Path) -> None:
+        self.path = folder / self.NAME
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(f"{folder}: cannot write a run there: {exc.strerror}") from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            holder = os.read(fd, 32).decode("ascii", "replace").strip() or "unknown"
+            os.close(fd)
+            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN):
+                raise InputError(f"{self.path}: cannot lock: {exc.strerror}") from exc
+            raise RunFolderInUse(
+                f"{folder}: another run (pid {holder}) is writing this folder; wait for it to "
+                "end or give another folder"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._fd: int | None = fd
+
+    def release(self) -> None:
+        """Let another run have the folder (again: nothing)."""
+        if self._fd is not None:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
 
 
 def tree_structure(root: py_trees.behaviour.Behaviour) -> list[dict[str, Any]]:
@@ -124,10 +184,13 @@ class Recorder:
     Args:
         root: the tree's root.
         run_dir: the folder for ``run.jsonl`` and ``images/`` (``None``: record nothing,
-            publish only).
+            publish only), locked (:class:`RunFolderLock`) until :meth:`close`.
         publish: called with each :class:`TreeSnapshot` (e.g. a publisher's ``put``).
         snapshot_every: publish at least every n-th tick.
         on_change: called with each recorded tick dictionary (the progress display).
+
+    Raises:
+        RunFolderInUse: another run is writing ``run_dir``.
     """
 
     def __init__(
@@ -159,10 +222,16 @@ class Recorder:
         self._started = time.monotonic()
         self._tick_started = 0.0
         self.last_tick_ms = 0.0
+        self._folder_lock: RunFolderLock | None = None
+        self._closed = False
         if run_dir is not None:
-            run_dir.mkdir(parents=True, exist_ok=True)
-            (run_dir / "images").mkdir(exist_ok=True)
-            self._file = (run_dir / "run.jsonl").open("w", encoding="utf-8")
+            self._folder_lock = RunFolderLock(run_dir)
+            try:
+                (run_dir / "images").mkdir(exist_ok=True)
+                self._file = (run_dir / "run.jsonl").open("w", encoding="utf-8")
+            except OSError as exc:
+                self._folder_lock.release()
+                raise InputError(f"{run_dir}: cannot write a run there: {exc}") from exc
         self._write(
             {"kind": "tree", "nodes": self.structure, "keys": list(bbk.ALL_KEYS), "t": time.time()}
         )
@@ -312,12 +381,18 @@ class Recorder:
         return line
 
     def close(self, verdict: str = "", metrics: dict[str, Any] | None = None) -> None:
-        """Write the end record and close the file."""
+        """Write the end record, close the file and release the folder (once: a second call
+        does nothing)."""
+        if self._closed:
+            return
+        self._closed = True
         self._write({"kind": "end", "verdict": verdict, "metrics": metrics or {}, "t": time.time()})
         with self._lock:
             if self._file is not None:
                 self._file.close()
                 self._file = None
+        if self._folder_lock is not None:
+            self._folder_lock.release()
 
 
 def _dumps(rec: dict[str, Any]) -> str:
@@ -345,8 +420,6 @@ def load_run(path: Path) -> list[dict[str, Any]]:
     Raises:
         bus.errors.InputError: the file is missing or holds no tree record.
     """
-    from bus.errors import InputError
-
     if not path.is_file():
         raise InputError(f"{path}: no such run file")
     out: list[dict[str, Any]] = []

@@ -319,14 +319,13 @@ def run_tree(
         max_ticks: stop after this many ticks (tests).
         title: the report's title.
         viewer: a :class:`behaviours.viewer.ViewerState` fed with every snapshot.
+
+    Raises:
+        behaviours.recorder.RunFolderInUse: another run is writing ``report_dir``.
     """
     py_trees.blackboard.Blackboard.clear()
     started = time.monotonic()
     monitor = WrenchMonitor(cfg.safety.max_force_N, cfg.safety.wrench_max_age_s)
-    bus = BusContext.open(session, cfg.robot)
-    node = NodeHandle(session, Node.TREE, cfg.robot)
-    node.subscribe(Node.FT, "wrench", Wrench, lambda w: monitor.update(w.force_magnitude_N))
-    snapshots = node.publisher("snapshot")
     recorder_box: list[Recorder] = []
     result: dict[str, Any] = {}
 
@@ -341,6 +340,7 @@ def run_tree(
         if viewer is not None:
             viewer.feed(snapshot_data(snap))
 
+    # first: a report folder another run is writing is refused before anything is opened
     recorder = Recorder(
         root,
         report_dir,
@@ -349,6 +349,10 @@ def run_tree(
         _progress_printer(progress, root) if progress else None,
     )
     recorder_box.append(recorder)
+    bus = BusContext.open(session, cfg.robot)
+    node = NodeHandle(session, Node.TREE, cfg.robot)
+    node.subscribe(Node.FT, "wrench", Wrench, lambda w: monitor.update(w.force_magnitude_N))
+    snapshots = node.publisher("snapshot")
     if viewer is not None:
         viewer.feed_tree(recorder.structure)
     tree = py_trees.trees.BehaviourTree(root)

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import py_trees
@@ -13,7 +17,7 @@ from py_trees.common import Status
 
 from behaviours import blackboard as bbk
 from behaviours.leaves import Compute
-from behaviours.recorder import Recorder, load_run, snapshot_data, summarise
+from behaviours.recorder import Recorder, RunFolderInUse, load_run, snapshot_data, summarise
 from bus.acts import ActKind, DialogAct
 from bus.codec import decode, encode
 from bus.errors import InputError
@@ -135,3 +139,52 @@ def test_a_truncated_run_file_still_loads(tmp_path: Path) -> None:
     (tmp_path / "bad.jsonl").write_text('{"kind": "tick"}\n')
     with pytest.raises(InputError, match="not a run file"):
         load_run(tmp_path / "bad.jsonl")
+
+
+def test_a_run_folder_in_use_is_refused_and_left_as_its_run_writes_it(tmp_path: Path) -> None:
+    tree, root = _tree()
+    rec = Recorder(root, tmp_path, None)
+    rec.attach(tree)
+    tree.tick()
+    with pytest.raises(RunFolderInUse, match=rf"another run \(pid {os.getpid()}\)"):
+        Recorder(_tree()[1], tmp_path, None)
+    tree.tick()
+    rec.close("done")
+    rec.close("again")  # a second close writes nothing
+    kinds = [r["kind"] for r in load_run(tmp_path / "run.jsonl")]
+    assert kinds.count("tree") == 1 and kinds.count("end") == 1 and kinds[-1] == "end"
+    Recorder(root, tmp_path, None).close()  # free again once the run ended
+
+
+def test_a_run_folder_locked_by_another_process_is_refused_before_anything_is_written(
+    tmp_path: Path, sessions: list[Any]
+) -> None:
+    from behaviours.config import AppConfig
+    from behaviours.wiring import run_tree
+
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys; from pathlib import Path; from behaviours.recorder import RunFolderLock;"
+            "lock = RunFolderLock(Path(sys.argv[1])); print('locked', flush=True);"
+            "sys.stdin.readline()",
+            str(tmp_path),
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=Path(__file__).resolve().parents[2],
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
+        with pytest.raises(RunFolderInUse, match=rf"pid {holder.pid}\)") as err:
+            run_tree(sessions[0], AppConfig(), tmp_path)
+        assert isinstance(err.value, InputError)  # the CLI's clear message and exit 2
+        assert sorted(p.name for p in tmp_path.iterdir()) == [".lock"]
+    finally:
+        assert holder.stdin is not None
+        holder.stdin.close()
+        holder.wait(timeout=10)
+    # the holder is gone, however it ended: the folder is free
+    Recorder(_tree()[1], tmp_path, None).close()
