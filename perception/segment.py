@@ -221,14 +221,17 @@ def impose_known(
     min_points: int,
     absorb_below: float = 0.25,
     absorb_delta_e: float = 20.0,
+    touch_m: float = 0.015,
 ) -> Segmentation:
     """The segmentation with each known object (a pixel mask of the frame) as one segment of
     its own, the rest of every segment it overlapped kept as it was.
 
     Objects verified by pushing are authoritative: a fresh segmentation that merged one with a
     neighbour gives the neighbour back as what is left of the merged segment. What is left of
-    a segment that mostly was the object (under ``absorb_below`` of it) and has its colour is
-    the object's own unverified rim and joins it; one of another colour is another object.
+    a segment that has the object's colour and either was mostly the object (under
+    ``absorb_below`` of it) or touches it is the object's own unverified part (verification
+    keeps only points a push confirmed) and joins it; one of another colour is another
+    object.
 
     Args:
         seg: a segmentation of a frame.
@@ -238,6 +241,8 @@ def impose_known(
         absorb_below: the share of a segment under which its remnant joins the object.
         absorb_delta_e: the largest CIE76 colour difference (Lab) between the mean colours of
             a remnant and the object for it to join; 20 is clearly different colours.
+        touch_m: a remnant with a point this close to the object's points touches it, metres
+            (a few point spacings of the cloud).
 
     Returns:
         A new segmentation of the same cloud.
@@ -268,11 +273,21 @@ def impose_known(
         rest = whole & (own == 0)
         if not rest.any():
             continue
-        if np.count_nonzero(rest) < absorb_below * np.count_nonzero(whole):
-            objs, counts = np.unique(own[whole & (own > 0)], return_counts=True)
-            k = int(objs[int(np.argmax(counts))])
-            lab_rest = rgb_to_lab(cloud.colors[rest]).mean(axis=0)
-            lab_obj = rgb_to_lab(cloud.colors[own == k]).mean(axis=0)
-            if float(np.linalg.norm(lab_rest - lab_obj)) <= absorb_delta_e:
-                out[rest] = base + k - 1
+        objs, counts = np.unique(own[whole & (own > 0)], return_counts=True)
+        k = int(objs[int(np.argmax(counts))])
+        lab_rest = rgb_to_lab(cloud.colors[rest]).mean(axis=0)
+        lab_obj = rgb_to_lab(cloud.colors[own == k]).mean(axis=0)
+        if float(np.linalg.norm(lab_rest - lab_obj)) > absorb_delta_e:
+            continue  # another colour: another object
+        small = np.count_nonzero(rest) < absorb_below * np.count_nonzero(whole)
+        if small or _touches(cloud.points_world[rest], cloud.points_world[own == k], touch_m):
+            out[rest] = base + k - 1
     return make_segmentation(cloud, relabel(cloud, out, min_points))
+
+
+def _touches(a: np.ndarray, b: np.ndarray, within_m: float) -> bool:
+    """Whether some point of ``a`` (N, 3) lies within ``within_m`` metres of one of ``b``."""
+    if not len(a) or not len(b):
+        return False
+    d, _ = cKDTree(b).query(a, k=1, distance_upper_bound=within_m)
+    return bool(np.isfinite(d).any())

@@ -138,6 +138,7 @@ def test_impose_known_gives_a_verified_object_back_its_own_segment() -> None:
 
     cloud, x = _strip_cloud()
     merged = make_segmentation(cloud, np.where(x < 20, 1, 2).astype(np.int32))  # 0-19 as one
+    cloud.colors[:10] = [0.1, 0.2, 0.9]  # the neighbour merged with it is blue
     known = (x >= 10) & (x < 20)  # the pushed object: pixels 10-19
     out = impose_known(merged, [known.reshape(1, -1)], min_points=3)
     labels = out.labels
@@ -159,6 +160,20 @@ def test_impose_known_lets_the_object_absorb_its_own_rim() -> None:
     cloud.colors[17:20] = [0.9, 0.1, 0.1]
     out = impose_known(seg, [known.reshape(1, -1)], min_points=2)
     assert out.n_segments == 3 and out.labels[17] != out.labels[0]
+
+
+def test_impose_known_joins_a_touching_remnant_of_the_objects_colour() -> None:
+    from perception.segment import impose_known, make_segmentation
+
+    cloud, x = _strip_cloud()
+    seg = make_segmentation(cloud, np.where(x < 20, 1, 2).astype(np.int32))
+    known = x < 10  # verified: half of the segment; the other half touches it, same colour
+    out = impose_known(seg, [known.reshape(1, -1)], min_points=2)
+    assert out.n_segments == 2 and len(set(out.labels[:20])) == 1
+    # the same remnant 5 cm away is another object
+    cloud.points_world[10:20, 0] += 0.05
+    out = impose_known(seg, [known.reshape(1, -1)], min_points=2)
+    assert out.n_segments == 3
 
 
 def test_impose_known_with_nothing_known_changes_nothing() -> None:
