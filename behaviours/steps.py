@@ -1022,7 +1022,8 @@ def can_push(bb: Board) -> tuple[bool, str]:
     p = _target_p(bb)
     if _ranker_trusted(bb) and p < cfg.policy.push_above:
         return False, f"p(wrong) {p:.2f} < {cfg.policy.push_above:.2f}: not worth a push"
-    return True, f"push {n + 1} of {budget}, p(wrong) {p:.2f}"
+    why = f"p(wrong) {p:.2f}" if _ranker_trusted(bb) else "not verified yet"
+    return True, f"push {n + 1} of {budget} so far ({why})"
 
 
 def _ranker_trusted(bb: Board) -> bool:

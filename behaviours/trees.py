@@ -94,7 +94,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
     return _seq(
         "Push it",
         Check(
-            "Pushes left and segment doubtful enough?",
+            "Pushes left and segment in doubt?",
             steps.can_push,
             reads=(
                 bbk.CONFIG,
