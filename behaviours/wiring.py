@@ -6,7 +6,9 @@
   the sim node and every service — each on its own zenoh session, linked on loopback
   (:func:`bus.session.open_loopback_group`); its ``tree_session`` is for the tree.
 * :func:`run_tree`: builds the tree, records it, publishes its snapshots, ticks it to the end;
-  Ctrl-C stops the arm and still saves the run and the report.
+  Ctrl-C stops the arm and still saves the run and the report. A node the tree calls that
+  leaves the bus for good fails the run, and an arm whose push lost the manipulation node is
+  sent home (:mod:`behaviours.run_watch`).
 """
 
 from __future__ import annotations
@@ -30,11 +32,12 @@ from behaviours.config import AppConfig, WorkspaceConfig
 from behaviours.leaves import Board, BusContext, WrenchMonitor
 from behaviours.recorder import Recorder, snapshot_data, tree_structure
 from behaviours.report import compute_metrics, write_report
+from behaviours.run_watch import RunWatch, send_arm_home
 from behaviours.steps import SceneState
 from behaviours.trees import create_root
 from bus.errors import IntersegError
 from bus.keys import DEFAULT_ROBOT, Node, key
-from bus.messages import Ack, ArmRequest, Empty, GroundTruth, TreeSnapshot, Wrench
+from bus.messages import Ack, ArmRequest, ArmState, Empty, GroundTruth, TreeSnapshot, Wrench
 from bus.node import NodeHandle, wait_for
 from bus.rpc import call
 from bus.session import BusConfig, free_loopback_endpoint, open_loopback_group, open_session
@@ -281,6 +284,8 @@ class RunResult:
         run_file: the recorded run.
         status: the root's final status.
         interrupted: Ctrl-C ended it.
+        failure: why the run failed (a node it calls left the bus and is not back, or the
+            tree stopped: a failure, a wrench, an ``arm/stop``); ``""`` when it did not.
     """
 
     verdict: str
@@ -290,6 +295,7 @@ class RunResult:
     status: str
     interrupted: bool = False
     tick_ms: list[float] = field(default_factory=list)
+    failure: str = ""
 
 
 def _ground_truth_count(session: zenoh.Session, robot: str) -> int | None:
@@ -328,8 +334,18 @@ def run_tree(
     monitor = WrenchMonitor(cfg.safety.max_force_N, cfg.safety.wrench_max_age_s)
     recorder_box: list[Recorder] = []
     result: dict[str, Any] = {}
+    failure = ""
 
     def report(bb: Board) -> str:
+        nonlocal failure
+        lost = watch.lost_now()
+        if lost and not failure:  # the tree ended while a node it calls is gone
+            ended = str(bbk.get(bbk.VERDICT, "") or "")
+            if ended.startswith("stopped"):  # why the tree stopped comes first
+                failure = verdict = f"{ended} (and {lost})"
+            else:
+                failure, verdict = lost, f"failed: {lost} (the tree ended: {ended})"
+            writer.set(bbk.VERDICT, verdict, overwrite=True)
         rec = recorder_box[0]
         return _write_report(bb, rec, root, cfg, bus, report_dir, started, result, title)
 
@@ -352,40 +368,56 @@ def run_tree(
     bus = BusContext.open(session, cfg.robot)
     node = NodeHandle(session, Node.TREE, cfg.robot)
     node.subscribe(Node.FT, "wrench", Wrench, lambda w: monitor.update(w.force_magnitude_N))
+    arms: set[str] = set()
+    node.subscribe(Node.ARM, "state", ArmState, lambda st: arms.add(st.arm_id))
     snapshots = node.publisher("snapshot")
+    watch = RunWatch(root, bus, required_nodes(cfg), cfg.timeouts.service_wait_s)
     if viewer is not None:
         viewer.feed_tree(recorder.structure)
     tree = py_trees.trees.BehaviourTree(root)
     recorder.attach(tree)
     writer = py_trees.blackboard.Client(name="run")
-    writer.register_key(bbk.CONFIG, access=py_trees.common.Access.WRITE)
+    for k in (bbk.CONFIG, bbk.VERDICT, bbk.METRICS):
+        writer.register_key(k, access=py_trees.common.Access.WRITE)
     writer.set(bbk.CONFIG, cfg)
     tick_ms: list[float] = []
     interrupted = False
+
+    def end_early(verdict: str) -> None:
+        """Stop every arm and the tree; write the report with ``verdict``."""
+        _stop_arms(session, cfg)
+        root.stop(Status.INVALID)
+        if "metrics" not in result:
+            writer.set(bbk.VERDICT, verdict, overwrite=True)
+            try:
+                report(writer)
+            except Exception:
+                log.exception("report after %s failed", verdict)
+
     try:
         tree.setup(timeout=15.0, bus=bus)
         while root.status not in (Status.SUCCESS, Status.FAILURE):
             t0 = time.perf_counter()
             tree.tick()
             tick_ms.append(recorder.last_tick_ms)
+            if watch.after_tick():
+                done = send_arm_home(session, cfg, monitor, sorted(arms) or _pushing_arms())
+                log.warning("the manipulation node left the bus during a push: %s", done)
+                if progress is not None:
+                    progress(f"the manipulation node left the bus during a push: {done}")
+            lost = watch.lost_for_good()
+            if lost and root.status is Status.RUNNING:
+                failure = lost
+                log.warning("the run failed: %s", failure)
+                end_early(f"failed: {failure}")
+                break
             if max_ticks is not None and tree.count >= max_ticks:
                 break
             time.sleep(max(0.0, cfg.tick_period_s - (time.perf_counter() - t0)))
     except KeyboardInterrupt:
         interrupted = True
         log.warning("interrupted: stopping every arm")
-        _stop_arms(session, cfg)
-        root.stop(Status.INVALID)
-        if "metrics" not in result:
-            reporter = py_trees.blackboard.Client(name="report on interrupt")
-            for k in bbk.ALL_KEYS:
-                reporter.register_key(k, access=py_trees.common.Access.WRITE)
-            verdict = "interrupted (Ctrl-C)"
-            reporter.set(bbk.VERDICT, verdict, overwrite=True)
-            try:
-                report(reporter)
-            except Exception:
-                log.exception("report after interrupt failed")
+        end_early("interrupted (Ctrl-C)")
     finally:
         verdict = str(bbk.get(bbk.VERDICT, "") or "")
         recorder.close(verdict, result.get("metrics"))
@@ -399,7 +431,16 @@ def run_tree(
         status=root.status.value,
         interrupted=interrupted,
         tick_ms=tick_ms,
+        failure=failure or (verdict if verdict.startswith("stopped") else ""),
     )
+
+
+def _pushing_arms() -> list[str]:
+    """The arms the run's pushes used (``arm0`` when none is known)."""
+    events = bbk.get(bbk.PUSH_EVENTS, [])
+    if not isinstance(events, list):
+        return ["arm0"]
+    return sorted({str(e["arm"]) for e in events if e.get("arm")}) or ["arm0"]
 
 
 def _stop_arms(session: zenoh.Session, cfg: AppConfig) -> None:

@@ -15,7 +15,7 @@ from behaviours.config import AppConfig, load_config
 from bus.session import open_session
 
 if TYPE_CHECKING:
-    from behaviours.wiring import Embedded
+    from behaviours.wiring import Embedded, RunResult
 
 
 def add_run_args(p: argparse.ArgumentParser, default_report: str) -> None:
@@ -100,7 +100,7 @@ def start_embedded(
 
 
 def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: Any) -> int:
-    """Run the tree embedded or distributed; print the outcome; 0 when it finished."""
+    """Run the tree embedded or distributed; print the outcome; its :func:`exit_status`."""
     from behaviours import wiring
 
     def say(line: str) -> None:
@@ -141,9 +141,18 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
         print(f"report: {result.report}")
     if result.run_file is not None:
         print(f"run: {result.run_file} (replay: interseg viewer --run {result.run_file})")
+    return exit_status(result)
+
+
+def exit_status(result: RunResult) -> int:
+    """The process's exit code for a run: 130 after Ctrl-C, 1 when it failed (saying why on
+    stderr), 0 when it finished."""
     if result.interrupted:
         return 130
-    return 1 if result.verdict.startswith("stopped") else 0
+    if result.failure:
+        print(f"the run failed: {result.failure}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
