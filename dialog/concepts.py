@@ -69,6 +69,7 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         # robot acts (generation, also understood when the person echoes them)
         "RobotAct": "Concept",
         "CheckScene": "RobotAct",
+        "CheckEmpty": "RobotAct",
         "AskSplit": "RobotAct",
         "AskRelation": "RobotAct",
         "AskWhich": "RobotAct",

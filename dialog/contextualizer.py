@@ -11,7 +11,7 @@ delivered before a barge-in: an act cut off before its content is not answered b
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.concepts import Concept
@@ -148,6 +148,21 @@ class Contextualizer:
         turn = self.last_robot
         R = turn.act if turn is not None else None
         complete = turn.complete if turn is not None else False
+        if p.count == 0 and not (R is not None and R.kind == ActKind.CHECK_SCENE):
+            # "there is nothing …" only answers "is the table empty?"
+            p = replace(p, count=None)
+        if (
+            R is not None
+            and R.kind == ActKind.CHECK_SCENE
+            and R.nobjects is not None
+            and complete
+            and p.feedback != "No"
+            and not p.objects
+            and p.action is None
+            and R.nobjects in (p.count, p.number)
+        ):
+            # the robot's own count said back ("yes, only two", "exactly two"): a confirmation
+            return DialogAct(ActKind.CONFIRM_SCENE)
         obj = self._resolve(p.objects[-1]) if p.objects else None
 
         if p.action is not None and p.action.kind == "Explore":

@@ -276,6 +276,15 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     _p("Count", "{nobjects:Number} (objects | things | items | boxes | of them)"),
+    # an empty table: the answer to "is the table empty?" (read only after that question)
+    _p(
+        "Count",
+        "((it | the table) is empty | there (is | are) (nothing | no objects) [on it | on the"
+        " table | there] | nothing [is] on it | (it | the table) is (clear | bare))",
+        fixed={"nobjects": number(0)},
+        generate=False,
+    ),
+    _p("Count", "no objects", fixed={"nobjects": number(0)}, user=False),
     _p(
         "Count",
         "(they are | those are | these are) {nobjects:Number} (objects | things | items | boxes)",
@@ -391,6 +400,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     # ---- robot acts
     _p("CheckScene", "i think {scene:Count}", user=False),
     _p("CheckScene", "is this correct", user=False),
+    _p("CheckEmpty", "i don't see any object — is the table empty", user=False),
     _p(
         "AskSplit",
         "[+so ,] should i split {object:Object} [+into {nobjects:Number} objects]",

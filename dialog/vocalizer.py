@@ -15,7 +15,9 @@ from dialog.concepts import Concept, number
 from dialog.grammar import DEFAULT_GRAMMAR, PUNCTUATION, Grammar
 from dialog.refs import ANAPHORA, RELATION_CONCEPT, ref_to_concept
 
-QUESTIONS = frozenset({"CheckScene", "AskSplit", "AskRelation", "AskWhich", "AskMerge"})
+QUESTIONS = frozenset(
+    {"CheckScene", "CheckEmpty", "AskSplit", "AskRelation", "AskWhich", "AskMerge"}
+)
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,8 @@ def act_to_concept(act: DialogAct) -> Concept:
     if k == ActKind.CHECK_SCENE:
         if act.nobjects is None:
             return Concept("CheckScene")
+        if act.nobjects == 0:  # nothing segmented: "is the table empty?"
+            return Concept("CheckEmpty")
         return Concept("CheckScene", {"scene": _count(act.nobjects)})
     if k == ActKind.SCENE:
         n = act.nobjects if act.nobjects is not None else len(act.objects)

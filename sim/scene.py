@@ -859,7 +859,8 @@ def random_scene(
 
     Raises:
         ConfigError: bad ``n_objects`` or ``gap_m``, a missing or unusable ``models_dir`` or
-            a model in it that fails to load (see :func:`models_in`), or no placement found.
+            a model in it that fails to load (see :func:`models_in`); :class:`NoLayout`: no
+            placement found for this seed.
     """
     if not 1 <= n_objects <= 12:
         raise ConfigError(f"random scene: n_objects must be in 1..12, got {n_objects}")
@@ -879,7 +880,7 @@ def random_scene(
     try:
         objects = _place(pool, n_objects, rng, (gap_lo, gap_hi), once_each=models_dir is not None)
     except _NoPlace as exc:
-        raise ConfigError(
+        raise NoLayout(
             f"random scene: no free place for object {exc.k} of {n_objects} (seed {seed})"
         ) from None
     return Scene(
@@ -889,6 +890,10 @@ def random_scene(
         camera=camera or CameraSpec(),
         source=f"<random scene seed {seed}>",
     )
+
+
+class NoLayout(ConfigError):
+    """A random scene's objects found no placement for that seed (another seed may)."""
 
 
 class _NoPlace(Exception):

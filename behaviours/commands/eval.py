@@ -339,12 +339,14 @@ def run_eval(args: argparse.Namespace) -> int:
         try:
             scene = load_scene(path, args.intrinsics)
             res = evaluate_scene(scene, ranker.rank, args.interact, args.max_questions, images)
-        except InputError as exc:
-            print(f"[{k}/{len(paths)}] {name}: skipped: {exc}", file=sys.stderr)
+        except Exception as exc:  # one scene's failure is recorded; the evaluation goes on
+            what = "skipped" if isinstance(exc, InputError) else "failed"
+            error = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
+            if not isinstance(exc, InputError):
+                log.warning("scene %s failed", name, exc_info=True)
+            print(f"[{k}/{len(paths)}] {name}: {what}: {error}", file=sys.stderr)
             results.append(
-                SceneResult(
-                    name, {}, {}, {}, 0, False, 0, 0, 0, 0, {}, [], None, None, [], str(exc)
-                )
+                SceneResult(name, {}, {}, {}, 0, False, 0, 0, 0, 0, {}, [], None, None, [], error)
             )
             continue
         results.append(res)

@@ -93,8 +93,11 @@ class SceneJob:
     scene: Any = None
 
 
-def scene_jobs(args: argparse.Namespace) -> list[SceneJob]:
-    """The scenes ``--random`` or ``--scenes`` name.
+def scene_jobs(
+    args: argparse.Namespace, not_generated: list[dict[str, Any]] | None = None
+) -> list[SceneJob]:
+    """The scenes ``--random`` or ``--scenes`` name; a random seed whose objects find no
+    placement is left out and listed in ``not_generated`` (seed and why).
 
     Raises:
         InputError: ``--random`` below 1.
@@ -107,14 +110,20 @@ def scene_jobs(args: argparse.Namespace) -> list[SceneJob]:
         if not files:
             raise ConfigError(f"eval explore: no scene YAML files in {folder}")
         return [SceneJob(f.stem, str(f), path=f) for f in files]
-    from sim.scene import random_scene
+    from sim.scene import NoLayout, random_scene
 
     if args.random < 1:
         raise InputError(f"eval explore: --random must be at least 1, got {args.random}")
     jobs = []
     for i in range(args.random):
         seed = args.seed + i
-        scene = random_scene(args.objects, seed, args.models, gap_m=gap_m(args))
+        try:
+            scene = random_scene(args.objects, seed, args.models, gap_m=gap_m(args))
+        except NoLayout as exc:
+            if not_generated is None:
+                raise
+            not_generated.append({"seed": seed, "why": str(exc)})
+            continue
         jobs.append(SceneJob(scene.name, f"random seed {seed}", scene=scene))
     return jobs
 
@@ -426,7 +435,13 @@ def run(args: argparse.Namespace) -> int:
     from behaviours.commands.explore import app_config
 
     cfg = app_config(args, person=False)
-    jobs = scene_jobs(args)
+    output_file(args.json, "--json")
+    if args.plot is not None:
+        output_file(args.plot, "--plot")
+    if args.report is not None:
+        output_dir(args.report, "--report")
+    not_generated: list[dict[str, Any]] = []
+    jobs = scene_jobs(args, not_generated)
     scenes: list[dict[str, Any]] = []
     result: dict[str, Any] = {
         "command": "eval explore",
@@ -447,6 +462,13 @@ def run(args: argparse.Namespace) -> int:
 
     def say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
+
+    if not_generated:
+        result["not_generated"] = not_generated
+        for ng in not_generated:
+            say(f"seed {ng['seed']}: not generated ({ng['why']}); left out")
+    if not jobs:
+        raise ConfigError("eval explore: no random scene could be generated")
 
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="interseg-eval-explore-") as tmp:

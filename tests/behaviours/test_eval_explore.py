@@ -133,3 +133,27 @@ def test_eval_explore_runs_the_exploration_on_unseen_models(
     assert result["random"]["gap_m"] == [0.02, 0.04]
     assert (tmp_path / "ee.png").stat().st_size > 0
     assert "[1/1] random-2-seed3:" in capfd.readouterr().err
+
+
+def test_a_random_seed_without_a_layout_is_left_out_and_listed(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import argparse
+
+    import sim.scene
+    from behaviours.commands.eval_explore import scene_jobs
+    from sim.scene import NoLayout, Scene
+
+    def fake(n: int, seed: int, models: object, gap_m: object) -> Scene:
+        if seed == 11:
+            raise NoLayout(f"random scene: no free place for object {n} of {n} (seed {seed})")
+        return Scene((), name=f"s{seed}", seed=seed)
+
+    monkeypatch.setattr(sim.scene, "random_scene", fake)
+    args = argparse.Namespace(
+        scenes=None, random=3, seed=10, objects=8, models=None, gap_cm=(0.0, 1.0)
+    )
+    missing: list[dict[str, object]] = []
+    jobs = scene_jobs(args, missing)
+    assert [j.name for j in jobs] == ["s10", "s12"]
+    assert missing == [
+        {"seed": 11, "why": "random scene: no free place for object 8 of 8 (seed 11)"}
+    ]

@@ -1,0 +1,89 @@
+"""A scene with nothing segmented: the robot asks whether the table is empty."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+from dialog_helpers import fake_segmentation
+
+from behaviours.commands.ask import SpeakingOracle
+from bus.acts import ActKind, DialogAct
+from bus.errors import ConfigError
+from dialog.contextualizer import Contextualizer
+from dialog.grammar import tokenize
+from dialog.interpreter import Interpreter
+from dialog.vocalizer import Vocalizer
+from perception.analysis import SceneAnalysis, run_dialog
+from perception.metrics import METRIC_NAMES
+from perception.segment import make_segmentation
+
+
+def _empty_segmentation():  # type: ignore[no-untyped-def]
+    seg = fake_segmentation(["red"])
+    return make_segmentation(seg.cloud, np.zeros(len(seg.cloud), np.int32))
+
+
+def test_robot_asks_whether_the_table_is_empty() -> None:
+    text = Vocalizer().say(DialogAct(ActKind.CHECK_SCENE, nobjects=0)).text
+    assert text == "I don't see any object — is the table empty?"
+
+
+def test_answers_to_the_empty_table_question() -> None:
+    interp = Interpreter()
+    for said, kind, n in [
+        ("yes", ActKind.CONFIRM_SCENE, None),
+        ("yes, it is empty", ActKind.CONFIRM_SCENE, None),
+        ("there is nothing on it", ActKind.CONFIRM_SCENE, None),
+        ("no, there are two objects", ActKind.ASSERT_SCENE, 2),
+        ("no, there is one", ActKind.ASSERT_SCENE, 1),
+        ("no", ActKind.NEG_FEEDBACK, None),
+    ]:
+        c = Contextualizer()
+        c.robot_said(DialogAct(ActKind.CHECK_SCENE, nobjects=0), 9, 9, 9)
+        act = c.contextualize(interp.interpret(tokenize(said)), said)
+        assert act is not None and (act.kind, act.nobjects) == (kind, n), said
+
+
+def test_oracle_speech_talks_about_an_empty_scene() -> None:
+    seg = _empty_segmentation()
+    assert seg.segments == []
+    gt = np.zeros(len(seg.cloud), np.int32)
+    oracle = SpeakingOracle(gt)
+    outcome = run_dialog(SceneAnalysis(seg, lambda s: []), oracle, max_questions=3)
+    assert outcome.questions >= 1
+    asked = [a for a in outcome.acts if a.kind == ActKind.CHECK_SCENE]
+    assert asked and asked[0].nobjects == 0
+    assert oracle.utterances
+
+
+def test_one_failing_scene_does_not_stop_the_evaluation(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import behaviours.commands.eval as ev
+    import perception.ranker
+
+    def evaluate(scene: str, *args: object, **kw: object) -> ev.SceneResult:
+        if scene == "bad":
+            raise ConfigError("the grammar has no phrase that says Number(value:0)")
+        f = dict.fromkeys(METRIC_NAMES, 1.0)
+        return ev.SceneResult(scene, f, f, f, 1, True, 1, 1, 1, 1, {"segment": 0.1}, [], None, None)
+
+    monkeypatch.setattr(ev, "list_scenes", lambda data: ["bad", "good"])
+    monkeypatch.setattr(ev, "load_scene", lambda path, intrinsics=None: path)
+    monkeypatch.setattr(ev, "evaluate_scene", evaluate)
+    monkeypatch.setattr(perception.ranker, "load_default", lambda: argparse.Namespace(rank=None))
+    args = argparse.Namespace(
+        data=["x"],
+        interact="oracle-speech",
+        max_questions=3,
+        json=None,
+        images=None,
+        model=None,
+        intrinsics=None,
+    )
+    assert ev.run_eval(args) == 0
+    err = capsys.readouterr().err
+    assert "bad: failed: ConfigError: the grammar has no phrase" in err
+    assert "good:" in err
