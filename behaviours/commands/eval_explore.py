@@ -435,11 +435,6 @@ def run(args: argparse.Namespace) -> int:
     from behaviours.commands.explore import app_config
 
     cfg = app_config(args, person=False)
-    output_file(args.json, "--json")
-    if args.plot is not None:
-        output_file(args.plot, "--plot")
-    if args.report is not None:
-        output_dir(args.report, "--report")
     not_generated: list[dict[str, Any]] = []
     jobs = scene_jobs(args, not_generated)
     scenes: list[dict[str, Any]] = []
