@@ -56,11 +56,16 @@ class Subscription:
         self._sub = session.declare_subscriber(keyexpr, zenoh.handlers.Callback(self._on_sample))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
+        # Nothing may escape a zenoh callback: a sample that does not decode is counted.
         try:
             msg = decode(sample.payload.to_bytes(), self._type)
         except CodecError as exc:
             self.malformed += 1
             log.warning("%s: malformed sample ignored: %s", self.keyexpr, exc)
+            return
+        except Exception:  # decode promises CodecError only; a lapse is still a bad sample
+            self.malformed += 1
+            log.exception("%s: malformed sample ignored (not a CodecError)", self.keyexpr)
             return
         try:
             self._callback(msg)
