@@ -55,6 +55,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(exc: BaseException) -> str:
+    """An error's message on one line (zenoh's and YAML's span several)."""
+    return " ".join(str(exc).split())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -72,7 +77,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code = args.func(args)
     except IntersegError as exc:
-        print(f"interseg {args.command}: error: {exc}", file=sys.stderr)
+        print(f"interseg {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or socket the checks before the work could not foresee
+        log.debug("%s failed", args.command, exc_info=True)
+        print(f"interseg {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"interseg {args.command}: interrupted", file=sys.stderr)

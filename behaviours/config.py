@@ -2,12 +2,15 @@
 
 Frozen dataclasses; :func:`load_config` reads a YAML file (keys as the field names, nested
 sections as nested mappings) and the CLI overrides single fields with
-:func:`dataclasses.replace`.
+:func:`dataclasses.replace`. Each section checks the range of every field when it is made, and
+an error names the section and the field (and the file, when one was read).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -16,10 +19,47 @@ import numpy as np
 import yaml
 
 from bus.errors import ConfigError
+from bus.keys import Node, key
+from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
 
 if TYPE_CHECKING:
     from manipulation.retry import RetryConfig
     from perception.push.session import PushTrackingConfig
+
+#: Longest push, metres: more than twice the paper's longest (0.20), well short of a table's
+#: width; a longer one only sweeps objects off the table.
+MAX_PUSH_DISTANCE_M = 0.5
+#: Slowest tick, seconds: the tree looks at the wrench guard once a tick.
+MAX_TICK_PERIOD_S = 1.0
+
+
+def _number(value: Any) -> bool:
+    """A finite real number (not a bool)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _whole(value: Any) -> bool:
+    """A whole number (not a bool)."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def _point(value: Any) -> bool:
+    """Three finite coordinates within :data:`~bus.messages.MAX_WORLD_COORD_M`, metres."""
+    try:
+        coords = list(value)
+    except TypeError:
+        return False
+    return (
+        not isinstance(value, str)
+        and len(coords) == 3
+        and all(_number(c) and abs(c) <= MAX_WORLD_COORD_M for c in coords)
+    )
+
+
+def _require(ok: bool, where: str, rule: str, value: Any) -> None:
+    """Raise a ConfigError naming the field ``where`` unless ``ok``."""
+    if not ok:
+        raise ConfigError(f"{where} must be {rule}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -52,6 +92,15 @@ class PolicyConfig:
     ranker_alone: str = "calibrated"
 
     def __post_init__(self) -> None:
+        for name in ("confident_below", "confident_below_alone", "ask_above", "push_above"):
+            value = getattr(self, name)
+            _require(_number(value) and 0 <= value <= 1, f"policy.{name}", "in [0, 1]", value)
+        _require(
+            isinstance(self.ask_when_person, bool),
+            "policy.ask_when_person",
+            "true or false",
+            self.ask_when_person,
+        )
         if self.ranker_alone not in ("calibrated", "never", "always"):
             raise ConfigError(
                 f"policy.ranker_alone must be calibrated, never or always, "
@@ -142,6 +191,16 @@ class TimeoutConfig:
     service_wait_s: float = 60.0
     retries: int = 2
 
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "retries":
+                _require(
+                    _whole(value) and value >= 0, "timeouts.retries", "a whole number ≥ 0", value
+                )
+            else:
+                _require(_number(value) and value > 0, f"timeouts.{f.name}", "seconds > 0", value)
+
 
 @dataclass(frozen=True)
 class SafetyConfig:
@@ -155,6 +214,17 @@ class SafetyConfig:
 
     max_force_N: float = 40.0
     wrench_max_age_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        force = self.max_force_N
+        _require(
+            _number(force) and 0 < force <= MAX_FORCE_LIMIT_N,
+            "safety.max_force_N",
+            f"newtons in (0, {MAX_FORCE_LIMIT_N:g}] (the bus's largest move force limit)",
+            force,
+        )
+        age = self.wrench_max_age_s
+        _require(_number(age) and age > 0, "safety.wrench_max_age_s", "seconds > 0", age)
 
 
 @dataclass(frozen=True)
@@ -175,6 +245,35 @@ class WorkspaceConfig:
     max_world: tuple[float, float, float] = (0.95, 0.5, 1.10)
     push_distance_m: float = 0.15
     push_into_free_space: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("min_world", "max_world"):
+            corner = getattr(self, name)
+            _require(
+                _point(corner),
+                f"workspace.{name}",
+                f"[x, y, z], metres, each within {MAX_WORLD_COORD_M:g} of the origin",
+                corner,
+            )
+        _require(
+            all(lo < hi for lo, hi in zip(self.min_world, self.max_world, strict=True)),
+            "workspace.max_world",
+            "above workspace.min_world on every axis",
+            self.max_world,
+        )
+        d = self.push_distance_m
+        _require(
+            _number(d) and 0 < d <= MAX_PUSH_DISTANCE_M,
+            "workspace.push_distance_m",
+            f"metres in (0, {MAX_PUSH_DISTANCE_M:g}]",
+            d,
+        )
+        _require(
+            isinstance(self.push_into_free_space, bool),
+            "workspace.push_into_free_space",
+            "true or false",
+            self.push_into_free_space,
+        )
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(3,) float64 lower and upper corners."""
@@ -250,6 +349,26 @@ class AppConfig:
     snapshot_every: int = 10
     segmented_f: float = 0.75
 
+    def __post_init__(self) -> None:
+        _require(isinstance(self.person, bool), "person", "true or false", self.person)
+        try:
+            key(Node.TREE, "alive", self.robot)  # the robot is a key expression segment
+        except (TypeError, ValueError, AttributeError):
+            raise ConfigError(
+                f"robot must be letters, digits, '_' or '-', got {self.robot!r}"
+            ) from None
+        tick = self.tick_period_s
+        _require(
+            _number(tick) and 0 < tick <= MAX_TICK_PERIOD_S,
+            "tick_period_s",
+            f"seconds in (0, {MAX_TICK_PERIOD_S:g}]",
+            tick,
+        )
+        every = self.snapshot_every
+        _require(_whole(every) and every >= 1, "snapshot_every", "a whole number ≥ 1", every)
+        f = self.segmented_f
+        _require(_number(f) and 0 <= f <= 1, "segmented_f", "in [0, 1]", f)
+
 
 def _tuples(value: Any) -> Any:
     """A YAML sequence (of sequences) as a tuple (of tuples)."""
@@ -270,20 +389,50 @@ def _build(cls: type[Any], data: Any, source: str, where: str) -> Any:
                 f"known: {', '.join(sorted(fields))}"
             )
         default = getattr(cls(), name)
+        path = f"{where}.{name}".strip(".")
         if dataclasses.is_dataclass(default):
-            kwargs[name] = _build(type(default), value, source, f"{where}.{name}".strip("."))
+            kwargs[name] = _build(type(default), value, source, path)
         elif isinstance(default, tuple):
             kwargs[name] = _tuples(value)
+        elif default is None:
+            kwargs[name] = value
         else:
-            kwargs[name] = type(default)(value) if default is not None else value
-    return cls(**kwargs)
+            kwargs[name] = _scalar(type(default), value, source, path)
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:  # the section's own check, which names the field
+        raise ConfigError(f"{source}: {exc}") from exc
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{source}: {where or 'top level'}: {exc}") from exc
+
+
+def _scalar(kind: type[Any], value: Any, source: str, where: str) -> Any:
+    """A YAML scalar as the type of its field's default (``kind``); numbers written as text
+    are read (YAML takes ``1e-3`` for a string), a bool is only ``true``/``false``, a whole
+    number is not given as a fraction."""
+    want = {bool: "true or false", int: "a whole number", float: "a number"}.get(kind, "text")
+    if kind is bool or isinstance(value, bool):
+        if kind is bool and isinstance(value, bool):
+            return value
+        raise ConfigError(f"{source}: {where} must be {want}, got {value!r}")
+    if (
+        isinstance(value, (dict, list, tuple))
+        or value is None
+        or (kind is int and isinstance(value, float) and not value.is_integer())
+    ):
+        raise ConfigError(f"{source}: {where} must be {want}, got {value!r}")
+    try:
+        return kind(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}: {where} must be {want}, got {value!r}") from None
 
 
 def load_config(path: str | Path | None) -> AppConfig:
     """Read an :class:`AppConfig` from a YAML file (``None``: the defaults).
 
     Raises:
-        ConfigError: the file is missing, not YAML, or names an unknown field.
+        ConfigError: the file is missing, not YAML, names an unknown field, or holds a value
+            out of its field's range (the message names the file and the field).
     """
     if path is None:
         return AppConfig()
@@ -294,8 +443,5 @@ def load_config(path: str | Path | None) -> AppConfig:
         raise ConfigError(f"{p}: cannot read the config file: {exc}") from exc
     except yaml.YAMLError as exc:
         raise ConfigError(f"{p}: not valid YAML: {exc}") from exc
-    try:
-        cfg: AppConfig = _build(AppConfig, data, str(p), "")
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{p}: invalid value: {exc}") from exc
+    cfg: AppConfig = _build(AppConfig, data, str(p), "")
     return cfg

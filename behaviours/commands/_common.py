@@ -1,14 +1,24 @@
-"""Options every bus-connected command shares: endpoints, zenoh config, robot name."""
+"""What the commands share: the bus options (endpoints, zenoh config, robot name), argparse
+types that refuse out-of-range values naming the flag, and checks of output paths made before
+any work is done."""
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import re
 import signal
 import threading
+from pathlib import Path
 from types import FrameType
 
-from bus.keys import DEFAULT_ROBOT
+from bus.errors import InputError
+from bus.keys import DEFAULT_ROBOT, Node, key
 from bus.session import DEFAULT_RENDEZVOUS, BusConfig
+
+# a zenoh endpoint: <protocol>/<address>[?<metadata>][#<config>]
+_ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S.*$")
 
 
 def add_bus_args(p: argparse.ArgumentParser) -> None:
@@ -18,6 +28,7 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         "--connect",
         action="append",
         default=[],
+        type=endpoint,
         metavar="ENDPOINT",
         help="zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable)",
     )
@@ -25,17 +36,152 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         "--listen",
         action="append",
         default=[],
+        type=endpoint,
         metavar="ENDPOINT",
         help="zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
     )
     g.add_argument("--zenoh-config", metavar="FILE", help="zenoh JSON5 config file")
-    g.add_argument("--robot", default=DEFAULT_ROBOT, help="robot name in the key expressions")
+    g.add_argument(
+        "--robot",
+        default=DEFAULT_ROBOT,
+        type=robot_name,
+        help="robot name in the key expressions (letters, digits, '_', '-')",
+    )
     g.add_argument("--scouting", action="store_true", help="enable multicast scouting")
     g.add_argument(
         "--rendezvous",
         default=DEFAULT_RENDEZVOUS,
+        type=endpoint,
         help="loopback meeting point when no endpoint is given (default %(default)s)",
     )
+
+
+# ----------------------------------------------------------------------------- argparse types
+# Each raises ArgumentTypeError, which argparse prints as "argument --FLAG: <message>" with
+# the usage, exit code 2.
+
+
+def robot_name(text: str) -> str:
+    """``--robot``: one segment of a key expression."""
+    try:
+        key(Node.TREE, "alive", text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+    return text
+
+
+def endpoint(text: str) -> str:
+    """``--connect`` / ``--listen``: a zenoh endpoint ``<protocol>/<address>``."""
+    if not _ENDPOINT.match(text):
+        raise argparse.ArgumentTypeError(
+            f"a zenoh endpoint is <protocol>/<address>, e.g. tcp/10.0.0.2:7447; got {text!r}"
+        )
+    return text
+
+
+def port(text: str) -> int:
+    """A TCP port, 1–65535."""
+    value = _int(text)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"a TCP port is 1-65535, got {value}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """A whole number ≥ 0 (a budget: pushes, questions)."""
+    value = _int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number ≥ 0, got {value}")
+    return value
+
+
+def positive_seconds(text: str) -> float:
+    """A duration, seconds: finite and > 0 (NaN or infinity would mean no limit)."""
+    value = _float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text}")
+    return value
+
+
+def nonnegative_seconds(text: str) -> float:
+    """A duration, seconds: finite and ≥ 0."""
+    value = _float(text)
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds ≥ 0, got {text}")
+    return value
+
+
+def intrinsics_text(text: str) -> str:
+    """``--intrinsics fx,fy,cx,cy``: pinhole intrinsics in pixels, finite, focal lengths > 0
+    and the principal point ≥ 0; returns the text (``hw.replay.Intrinsics.parse`` reads it)."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4:
+        raise argparse.ArgumentTypeError(f"must be fx,fy,cx,cy (4 numbers, pixels), got {text!r}")
+    fx, fy, cx, cy = values
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"fx,fy,cx,cy must be finite, got {text!r}")
+    if fx <= 0 or fy <= 0 or cx < 0 or cy < 0:
+        raise argparse.ArgumentTypeError(
+            f"focal lengths fx, fy must be > 0 and the principal point cx, cy ≥ 0, got {text!r}"
+        )
+    return text
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+
+
+def _float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+
+
+# ----------------------------------------------------------------------------- output paths
+
+
+def output_dir(path: Path, flag: str) -> Path:
+    """Create the output folder ``path`` of option ``flag`` now, before the command's work.
+
+    Raises:
+        InputError: naming the flag and the folder: it is a file, cannot be made, or is not
+            writable.
+    """
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{flag} {path}: exists and is not a folder")
+    _make_folder(path, flag, path)
+    return path
+
+
+def output_file(path: Path, flag: str) -> Path:
+    """Check that the output file ``path`` of option ``flag`` can be written (its folder is
+    made now), before the command's work.
+
+    Raises:
+        InputError: naming the flag and the file: it is a folder, or its folder cannot be made
+            or is not writable.
+    """
+    if path.is_dir():
+        raise InputError(f"{flag} {path}: is a folder, not a file")
+    _make_folder(path.parent, flag, path)
+    return path
+
+
+def _make_folder(folder: Path, flag: str, shown: Path) -> None:
+    where = "the folder" if folder == shown else f"its folder {folder}"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{flag} {shown}: cannot create {where}: {exc.strerror or exc}") from exc
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {shown}: {where} is not writable")
 
 
 def bus_config(args: argparse.Namespace) -> BusConfig:

@@ -24,6 +24,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from behaviours.commands._common import intrinsics_text, output_dir, output_file, positive_seconds
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.errors import InputError
 from dialog.session import DialogSession, LogEntry
@@ -133,6 +134,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.enrol and not (args.voice or args.audio_in or args.speech_out is not None):
         raise InputError("--enrol adapts the speech recognizer: use it with --voice or --audio-in")
+    output_dir(args.out, "--out")
+    if args.log is not None:
+        output_file(args.log, "--log")
     frame = load_frame(args.input, Intrinsics.parse(args.intrinsics) if args.intrinsics else None)
     t0 = time.perf_counter()
     seg = segment_frame(frame)
@@ -251,6 +255,7 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("ask-out"), help="output folder")
     p.add_argument(
         "--intrinsics",
+        type=intrinsics_text,
         metavar="FX,FY,CX,CY",
         help="camera intrinsics of an RGB-D frame without intrinsics.json (OCID: 615,615,320,240)",
     )
@@ -291,7 +296,9 @@ def register(sub: Any) -> None:
         "the dialog did not expect is then also decoded against the whole grammar",
     )
     p.add_argument("--log", type=Path, help="write every act as JSON lines to this file")
-    p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for an answer")
+    p.add_argument(
+        "--timeout", type=positive_seconds, default=60.0, help="seconds to wait for an answer"
+    )
     p.add_argument(
         "--word-delay",
         type=float,

@@ -11,6 +11,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from behaviours.commands._common import intrinsics_text, output_dir
 from bus.errors import InputError
 from bus.messages import RgbdFrame
 
@@ -29,7 +30,11 @@ def register(sub: Any) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--scene", type=Path, help="scene YAML for the twin")
     src.add_argument("--replay", type=Path, help="a .pcd file or an RGB-D frame/folder")
-    p.add_argument("--intrinsics", help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json")
+    p.add_argument(
+        "--intrinsics",
+        type=intrinsics_text,
+        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
+    )
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.set_defaults(func=run)
 
@@ -94,6 +99,7 @@ def _write_ply(frame: RgbdFrame, path: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Capture and write one frame."""
+    output_dir(args.out, "--out")
     if args.replay is not None:
         from hw.replay import Intrinsics, load_frame
 

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from behaviours.commands._common import intrinsics_text, output_dir, output_file
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame
@@ -330,6 +331,10 @@ def run_eval(args: argparse.Namespace) -> int:
         )
     if args.max_questions < 0:
         raise InputError(f"--max-questions must be ≥ 0, got {args.max_questions}")
+    if args.json:
+        output_file(Path(args.json), "--json")
+    if args.images:
+        output_dir(Path(args.images), "--images")
     ranker = Ranker.load(args.model) if args.model else load_default()
     paths = list_scenes(args.data)
     images = Path(args.images) if args.images else None
@@ -410,6 +415,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--model", metavar="FILE", help="ranker model (default: the shipped one)")
     p.add_argument(
         "--intrinsics",
+        type=intrinsics_text,
         metavar="FX,FY,CX,CY",
         help="for RGB-D recordings without intrinsics.json (OCID: 615,615,320,240)",
     )

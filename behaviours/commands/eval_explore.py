@@ -39,6 +39,12 @@ from typing import Any
 
 import numpy as np
 
+from behaviours.commands._common import (
+    nonnegative_int,
+    output_dir,
+    output_file,
+    positive_seconds,
+)
 from behaviours.commands.scene import add_random_args, gap_m
 from behaviours.config import AppConfig
 from bus.errors import ConfigError, InputError
@@ -67,9 +73,15 @@ def register(sub: Any) -> None:
         "--report", type=Path, metavar="DIR", help="each scene's report and scene file in DIR/NAME/"
     )
     p.add_argument("--config", type=Path, help="YAML file of behaviours.config.AppConfig")
-    p.add_argument("--pushes", type=int, help="push budget per scene (default from the config)")
-    p.add_argument("--questions", type=int, help="question budget (default from the config)")
-    p.add_argument("--seconds", type=float, help="time budget per scene, seconds (config)")
+    p.add_argument(
+        "--pushes", type=nonnegative_int, help="push budget per scene (default from the config)"
+    )
+    p.add_argument(
+        "--questions", type=nonnegative_int, help="question budget (default from the config)"
+    )
+    p.add_argument(
+        "--seconds", type=positive_seconds, help="time budget per scene, seconds (config)"
+    )
     p.set_defaults(func=run, robot=DEFAULT_ROBOT)
 
 
@@ -435,6 +447,11 @@ def run(args: argparse.Namespace) -> int:
     from behaviours.commands.explore import app_config
 
     cfg = app_config(args, person=False)
+    output_file(args.json, "--json")
+    if args.plot is not None:
+        output_file(args.plot, "--plot")
+    if args.report is not None:
+        output_dir(args.report, "--report")
     not_generated: list[dict[str, Any]] = []
     jobs = scene_jobs(args, not_generated)
     scenes: list[dict[str, Any]] = []

@@ -57,6 +57,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from behaviours.commands._common import output_dir, output_file
 from behaviours.config import AppConfig, load_config
 from bus.errors import ConfigError, InputError
 from bus.messages import RgbdFrame
@@ -1032,6 +1033,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.pushes < 1 or args.trials < 1:
         raise InputError("eval push: --pushes and --trials must be at least 1")
+    for path, flag in ((args.json, "--json"), (args.plot, "--plot")):
+        if path is not None:
+            output_file(path, flag)
+    if args.dump is not None:
+        output_dir(args.dump, "--dump")
     scenes = _scenes(args)
     cfg = TwinConfig(
         models_dir=None if args.models is None else str(args.models),

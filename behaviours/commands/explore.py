@@ -10,8 +10,17 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from behaviours.commands._common import add_bus_args, bus_config
+from behaviours.commands._common import (
+    add_bus_args,
+    bus_config,
+    nonnegative_int,
+    nonnegative_seconds,
+    output_dir,
+    port,
+    positive_seconds,
+)
 from behaviours.config import AppConfig, load_config
+from bus.errors import ConfigError
 from bus.session import open_session
 
 if TYPE_CHECKING:
@@ -29,23 +38,26 @@ def add_run_args(p: argparse.ArgumentParser, default_report: str) -> None:
     )
     p.add_argument(
         "--pushes",
-        type=int,
+        type=nonnegative_int,
         help="push budget (default from the config: two per segment seen, at most 24)",
     )
-    p.add_argument("--questions", type=int, help="question budget (default 6)")
-    p.add_argument("--seconds", type=float, help="time budget, seconds (default 170)")
+    p.add_argument("--questions", type=nonnegative_int, help="question budget (default 6)")
+    p.add_argument("--seconds", type=positive_seconds, help="time budget, seconds (default 170)")
     p.add_argument(
         "--no-embedded",
         action="store_true",
         help="run only the tree; the services run elsewhere (`interseg serve …`)",
     )
     p.add_argument(
-        "--wait", type=float, default=60.0, help="seconds to wait for the services' liveliness"
+        "--wait",
+        type=nonnegative_seconds,
+        default=60.0,
+        help="seconds to wait for the services' liveliness",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.add_argument(
         "--viewer",
-        type=int,
+        type=port,
         metavar="PORT",
         help="serve the live viewer on http://127.0.0.1:PORT/ while the tree runs",
     )
@@ -72,9 +84,9 @@ def app_config(args: argparse.Namespace, person: bool) -> AppConfig:
     cfg = load_config(args.config)
     budget = cfg.budget
     if args.pushes is not None:
-        budget = dataclasses.replace(budget, max_pushes=max(0, args.pushes))
+        budget = dataclasses.replace(budget, max_pushes=args.pushes)
     if args.questions is not None:
-        budget = dataclasses.replace(budget, max_questions=max(0, args.questions))
+        budget = dataclasses.replace(budget, max_questions=args.questions)
     if args.seconds is not None:
         budget = dataclasses.replace(budget, max_seconds=float(args.seconds))
     return dataclasses.replace(cfg, budget=budget, person=person, robot=args.robot)
@@ -99,6 +111,28 @@ def start_embedded(
     return system, cfg
 
 
+def _refuse_remote_flags(args: argparse.Namespace) -> None:
+    """An embedded run opens its own sessions: refuse the bus flags it would not use.
+
+    Raises:
+        ConfigError: naming ``--connect``, ``--zenoh-config`` or ``--scouting``.
+    """
+    given = [
+        flag
+        for flag, value in (
+            ("--connect", args.connect),
+            ("--zenoh-config", args.zenoh_config),
+            ("--scouting", args.scouting),
+        )
+        if value
+    ]
+    if given:
+        raise ConfigError(
+            f"{', '.join(given)}: only with --no-embedded (the embedded run's nodes meet on a "
+            "private loopback port; --listen lets a viewer or other nodes join it)"
+        )
+
+
 def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: Any) -> int:
     """Run the tree embedded or distributed; print the outcome; its :func:`exit_status`."""
     from behaviours import wiring
@@ -106,6 +140,9 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
     def say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
+    if not args.no_embedded:
+        _refuse_remote_flags(args)
+    output_dir(args.report, "--report")
     progress = None if args.quiet else say
     t0 = time.monotonic()
     with ExitStack() as stack:

@@ -12,6 +12,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from behaviours.commands._common import intrinsics_text, output_dir
 from bus.errors import IntersegError
 from hw.replay import Intrinsics, load_frame
 from perception.segment import segment_frame
@@ -51,7 +52,11 @@ def register(sub: Any) -> None:
     )
     p.add_argument("input", type=Path, help="a .pcd file or an RGB-D frame")
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--intrinsics", help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json")
+    p.add_argument(
+        "--intrinsics",
+        type=intrinsics_text,
+        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
+    )
     p.set_defaults(func=run)
 
 
@@ -131,13 +136,12 @@ def overlay(rgb: np.ndarray, labels: np.ndarray) -> np.ndarray:
 
 def run(args: argparse.Namespace) -> int:
     """Segment ``args.input`` and write the three files into ``args.out``."""
+    out = output_dir(args.out, "--out")
     intr = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
     frame = load_frame(args.input, intr)
     t0 = time.perf_counter()
     seg = segment_frame(frame)
     seconds = time.perf_counter() - t0
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     labels = seg.label_image()
     cv2.imwrite(str(out / "labels.png"), labels)
     (out / "segments.json").write_text(

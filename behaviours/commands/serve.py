@@ -9,7 +9,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from behaviours.commands._common import add_bus_args, bus_config, wait_for_interrupt
+from behaviours.commands._common import (
+    add_bus_args,
+    bus_config,
+    intrinsics_text,
+    port,
+    positive_seconds,
+    wait_for_interrupt,
+)
 from bus.errors import ConfigError, InputError
 from bus.session import open_session
 
@@ -31,7 +38,11 @@ def register(sub: Any) -> None:
     p.add_argument("paths", nargs="*", type=Path, help="recordings for `serve replay`")
     p.add_argument("--scene", type=Path, help="scene YAML for `serve sim`")
     p.add_argument("--gui", action="store_true", help="show the pybullet GUI (`serve sim`)")
-    p.add_argument("--intrinsics", help="fx,fy,cx,cy for RGB-D recordings (`serve replay`)")
+    p.add_argument(
+        "--intrinsics",
+        type=intrinsics_text,
+        help="fx,fy,cx,cy for RGB-D recordings (`serve replay`)",
+    )
     p.add_argument(
         "--driver", help="device driver: head: stereo|realsense|replay, ft: netft, arm: panda"
     )
@@ -40,10 +51,12 @@ def register(sub: Any) -> None:
     p.add_argument("--right", help="right camera (omit with --side-by-side)")
     p.add_argument("--side-by-side", action="store_true", help="one stream holding both views")
     p.add_argument("--host", help="device address (netft, panda)")
-    p.add_argument("--port", type=int, help="device port (netft; default 49152)")
+    p.add_argument("--port", type=port, help="device port (netft; default 49152)")
     p.add_argument("--counts-per-force", type=float, help="Net F/T counts per newton")
     p.add_argument("--counts-per-torque", type=float, help="Net F/T counts per newton-metre")
-    p.add_argument("--timeout", type=float, help="seconds before a silent device is an error")
+    p.add_argument(
+        "--timeout", type=positive_seconds, help="seconds before a silent device is an error"
+    )
     p.add_argument("--device-bias", action="store_true", help="Net F/T: bias on the box")
     p.add_argument("--loop", action="store_true", help="stereo recordings: start over at the end")
     p.add_argument("--num-disparities", type=int, help="stereo: SGBM disparity range (x16)")

@@ -12,9 +12,10 @@ from typing import Any
 
 import py_trees
 
+from behaviours.commands._common import output_file
 from behaviours.config import load_config
 from behaviours.trees import create_root
-from bus.errors import ConfigError
+from bus.errors import ConfigError, InputError
 
 FORMATS = ("ascii", "unicode", "dot", "svg", "png")
 
@@ -68,10 +69,14 @@ def render(fmt: str, person: bool = False, config: Path | None = None) -> bytes:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``interseg tree``."""
+    if args.out is not None:
+        output_file(args.out, "--out")
     data = render(args.format, args.person, args.config)
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_bytes(data)
+        try:
+            args.out.write_bytes(data)
+        except OSError as exc:
+            raise InputError(f"--out {args.out}: cannot write: {exc.strerror or exc}") from exc
         print(f"wrote {args.out} ({len(data)} bytes)", file=sys.stderr)
         return 0
     if args.format == "png":

@@ -8,9 +8,8 @@ import webbrowser
 from pathlib import Path
 from typing import Any
 
-from behaviours.commands._common import add_bus_args, bus_config, wait_for_interrupt
+from behaviours.commands._common import add_bus_args, bus_config, port, wait_for_interrupt
 from behaviours.viewer import ViewerServer, ViewerState
-from bus.errors import InputError
 from bus.keys import Node, key
 from bus.messages import TreeSnapshot
 from bus.node import Subscription
@@ -29,7 +28,7 @@ def register(sub: Any) -> None:
         "the tree's session, e.g. one started with `interseg explore --listen …`).",
     )
     p.add_argument("--run", type=Path, help="a recorded run.jsonl (or its folder)")
-    p.add_argument("--port", type=int, default=8765, help="HTTP port (default %(default)s)")
+    p.add_argument("--port", type=port, default=8765, help="HTTP port (default %(default)s)")
     p.add_argument("--open", action="store_true", help="open the page in a web browser")
     add_bus_args(p)
     p.set_defaults(func=run)
@@ -50,8 +49,6 @@ def run(args: argparse.Namespace) -> int:
                 webbrowser.open(server.url)
             wait_for_interrupt()
         return 0
-    if args.port <= 0:
-        raise InputError("--port must be > 0")
     state = ViewerState()
     with open_session(bus_config(args)) as session:
         sub = Subscription(

@@ -1,0 +1,284 @@
+"""Bad command-line input: one clear line naming the flag, file or field, exit code 2, no
+traceback, and nothing started (no twin, no session) before the input is refused."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from behaviours.cli import main
+from hw.pcd import write_pcd
+
+HERE = Path(__file__).parent
+TINY = ["--scene", str(HERE / "tiny_scene.yaml"), "--seconds", "1", "--pushes", "0", "--quiet"]
+
+
+def refused(argv: list[str], capsys: pytest.CaptureFixture[str], *named: str) -> str:
+    """Run the CLI on ``argv``; assert it exits 2 with one error line naming each of
+    ``named`` and no traceback; return that line."""
+    code: int | str | None
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "Traceback" not in err
+    # the last line is the error; before it, at most argparse's usage
+    *usage, line = err.strip().splitlines()
+    assert ": error: " in line and all(u.startswith(("usage:", " ")) for u in usage), err
+    for name in named:
+        assert name in line, line
+    return line
+
+
+@pytest.fixture
+def pcd(tmp_path: Path) -> Path:
+    """A small organized cloud of a flat wall, 12 × 16."""
+    h, w = 12, 16
+    v, u = np.mgrid[0:h, 0:w]
+    path = tmp_path / "scene.pcd"
+    write_pcd(
+        path,
+        {
+            "x": ((u.ravel() - 7.5) * 1.2 / 20).astype(np.float32),
+            "y": ((v.ravel() - 5.5) * 1.2 / 20).astype(np.float32),
+            "z": np.full(h * w, 1.2, np.float32),
+            "rgba": np.full(h * w, 0xFF204060, np.uint32),
+        },
+        width=w,
+        height=h,
+    )
+    return path
+
+
+@pytest.fixture
+def a_file(tmp_path: Path) -> Path:
+    path = tmp_path / "a_file"
+    path.write_text("not a folder\n")
+    return path
+
+
+# ----------------------------------------------------------------------------- output paths
+
+
+def test_segment_out_an_existing_file(pcd: Path, a_file: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["segment", str(pcd), "--out", str(a_file)], capsys, "--out", str(a_file))
+
+
+def test_segment_out_a_path_that_cannot_be_made(pcd: Path, a_file: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = a_file / "out"  # under a file: no folder can be made there
+    refused(["segment", str(pcd), "--out", str(out)], capsys, "--out", str(out))
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_segment_out_a_read_only_folder(pcd: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        refused(["segment", str(pcd), "--out", str(locked)], capsys, "--out", "not writable")
+    finally:
+        locked.chmod(0o700)
+
+
+def test_capture_out_an_existing_file(pcd: Path, a_file: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["capture", "--replay", str(pcd), "--out", str(a_file)], capsys, "--out")
+
+
+def test_tree_out_a_folder(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["tree", "--out", str(tmp_path)], capsys, "--out", "folder")
+
+
+def test_tree_out_under_a_file(a_file: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["tree", "--out", str(a_file / "tree.txt")], capsys, "--out", str(a_file))
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_tree_out_a_write_that_fails(capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["tree", "--out", "/dev/full"], capsys, "--out", "/dev/full")
+
+
+def test_any_other_file_error_is_one_line(monkeypatch: pytest.MonkeyPatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    def unreadable(*args: object) -> bytes:
+        raise PermissionError(13, "Permission denied", "/models/tree.json")
+
+    monkeypatch.setattr("behaviours.commands.tree.render", unreadable)
+    refused(["tree"], capsys, "Permission denied", "/models/tree.json")
+
+
+def test_ask_out_an_existing_file_and_log_a_folder(  # type: ignore[no-untyped-def]
+    pcd: Path, a_file: Path, tmp_path: Path, capsys
+) -> None:
+    refused(["ask", str(pcd), "--out", str(a_file)], capsys, "--out")
+    refused(
+        ["ask", str(pcd), "--out", str(tmp_path / "o"), "--log", str(tmp_path)], capsys, "--log"
+    )
+
+
+def test_eval_json_a_folder_and_images_a_file(  # type: ignore[no-untyped-def]
+    pcd: Path, a_file: Path, tmp_path: Path, capsys
+) -> None:
+    refused(["eval", str(pcd), "--json", str(tmp_path)], capsys, "--json")
+    refused(["eval", str(pcd), "--images", str(a_file)], capsys, "--images")
+
+
+def test_explore_report_an_existing_file(a_file: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["explore", *TINY, "--report", str(a_file)], capsys, "--report")
+
+
+def test_eval_explore_json_under_a_file(a_file: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = a_file / "r.json"
+    refused(["eval", "explore", "--random", "1", "--json", str(out)], capsys, "--json")
+
+
+# ----------------------------------------------------------------------------- robot, ports
+
+
+@pytest.mark.parametrize("command", [["explore", *TINY], ["viewer"], ["serve", "perception"]])
+def test_a_robot_name_that_breaks_key_expressions(command: list[str], capsys) -> None:  # type: ignore[no-untyped-def]
+    refused([*command, "--robot", "a/b"], capsys, "--robot", "a/b")
+
+
+@pytest.mark.parametrize("port", ["70000", "65536"])
+def test_viewer_port_out_of_range(port: str, capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["viewer", f"--port={port}"], capsys, "--port")
+
+
+def test_explore_viewer_port_out_of_range(capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["explore", *TINY, "--viewer", "70000"], capsys, "--viewer")
+
+
+# ----------------------------------------------------------------------------- numbers
+
+
+@pytest.mark.parametrize(
+    "value", ["nan,615,320,240", "0,615,320,240", "615,-615,320,240", "615,615,inf,240", "1,2,3"]
+)
+@pytest.mark.parametrize("command", ["segment", "capture", "ask", "eval", "serve"])
+def test_intrinsics_nan_zero_or_negative(  # type: ignore[no-untyped-def]
+    command: str, value: str, pcd: Path, tmp_path: Path, capsys
+) -> None:
+    argv = {
+        "segment": ["segment", str(pcd), "--out", str(tmp_path / "o")],
+        "capture": ["capture", "--replay", str(pcd), "--out", str(tmp_path / "o")],
+        "ask": ["ask", str(pcd), "--out", str(tmp_path / "o")],
+        "eval": ["eval", str(pcd)],
+        "serve": ["serve", "replay", str(pcd)],
+    }[command]
+    refused([*argv, f"--intrinsics={value}"], capsys, "--intrinsics", value)
+
+
+@pytest.mark.parametrize(
+    ("flag", "value"),
+    [
+        ("--seconds", "nan"),
+        ("--seconds", "inf"),
+        ("--seconds", "0"),
+        ("--seconds", "-5"),
+        ("--pushes", "-1"),
+        ("--questions", "-1"),
+        ("--wait", "nan"),
+    ],
+)
+@pytest.mark.parametrize("command", ["explore", "session"])
+def test_budgets_and_seconds_out_of_range(  # type: ignore[no-untyped-def]
+    command: str, flag: str, value: str, tmp_path: Path, capsys
+) -> None:
+    argv = [command, "--scene", str(HERE / "tiny_scene.yaml"), "--quiet", f"{flag}={value}"]
+    refused([*argv, "--report", str(tmp_path / "r")], capsys, flag)
+
+
+def test_eval_explore_seconds_nan(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    argv = ["eval", "explore", "--random", "1", "--json", str(tmp_path / "r.json")]
+    refused([*argv, "--seconds", "nan"], capsys, "--seconds")
+
+
+def test_ask_timeout_nan(pcd: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    argv = ["ask", str(pcd), "--out", str(tmp_path / "o"), "--timeout", "nan"]
+    refused(argv, capsys, "--timeout")
+
+
+# ----------------------------------------------------------------------------- config files
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "field"),
+    [
+        ("safety: {max_force_N: -1}", "safety.max_force_N"),
+        ("safety: {max_force_N: .inf}", "safety.max_force_N"),
+        ("safety: {wrench_max_age_s: 0}", "safety.wrench_max_age_s"),
+        ("policy: {push_above: .nan}", "policy.push_above"),
+        ("policy: {ask_above: 1.5}", "policy.ask_above"),
+        ("policy: {ask_when_person: 'no'}", "policy.ask_when_person"),
+        ("budget: {max_seconds: -3}", "budget.max_seconds"),
+        ("budget: {max_questions: abc}", "budget.max_questions"),
+        ("budget: {max_questions: 2.5}", "budget.max_questions"),
+        ("timeouts: {push_s: 0}", "timeouts.push_s"),
+        ("timeouts: {retries: -1}", "timeouts.retries"),
+        ("workspace: {push_distance_m: 2.0}", "workspace.push_distance_m"),
+        ("workspace: {min_world: [0.9, 0.5, 1.2]}", "workspace.max_world"),
+        ("workspace: {max_world: [1, .nan, 1]}", "workspace.max_world"),
+        ("workspace: {min_world: 5}", "workspace.min_world"),
+        ("robot: a/b", "robot"),
+        ("tick_period_s: 0", "tick_period_s"),
+        ("snapshot_every: 0", "snapshot_every"),
+        ("segmented_f: .nan", "segmented_f"),
+    ],
+)
+def test_config_field_out_of_range_names_the_file_and_field(  # type: ignore[no-untyped-def]
+    yaml_text: str, field: str, tmp_path: Path, capsys
+) -> None:
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(yaml_text + "\n")
+    refused(["tree", "--config", str(cfg)], capsys, str(cfg), f"{field} must be")
+
+
+def test_config_out_of_range_stops_explore_before_the_twin(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("safety: {max_force_N: -1}\n")
+    argv = ["explore", *TINY, "--config", str(cfg), "--report", str(tmp_path / "r")]
+    refused(argv, capsys, str(cfg), "safety.max_force_N")
+
+
+def test_a_valid_config_still_loads(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    cfg = tmp_path / "good.yaml"
+    cfg.write_text(
+        "policy: {confident_below: 0.0, ask_above: 0.0, ask_when_person: false}\n"
+        "budget: {max_pushes: 3, max_seconds: 60}\n"
+        "timeouts: {push_s: 1e2, retries: 0}\n"  # YAML reads 1e2 as text: still a number
+        "safety: {max_force_N: 60}\n"
+        "workspace: {min_world: [0.3, -0.4, 0.6], max_world: [0.9, 0.4, 1.0]}\n"
+        "robot: lab-2\n"
+    )
+    assert main(["tree", "--config", str(cfg)]) == 0
+    assert "Ask or push" in capsys.readouterr().out
+
+
+# ----------------------------------------------------------------------------- the bus flags
+
+
+@pytest.mark.parametrize("command", ["explore", "session"])
+def test_connect_and_zenoh_config_are_not_ignored_in_embedded_mode(  # type: ignore[no-untyped-def]
+    command: str, tmp_path: Path, capsys
+) -> None:
+    garbage = tmp_path / "zenoh.json5"
+    garbage.write_text("{garbage\n")
+    argv = [command, *TINY, "--report", str(tmp_path / "r")]
+    refused([*argv, "--connect", "tcp/10.0.0.2:7447"], capsys, "--connect", "--no-embedded")
+    refused([*argv, "--zenoh-config", str(garbage)], capsys, "--zenoh-config", "--no-embedded")
+
+
+@pytest.mark.parametrize("command", [["explore", *TINY], ["viewer"], ["serve", "perception"]])
+def test_a_garbage_endpoint_is_refused(command: list[str], capsys) -> None:  # type: ignore[no-untyped-def]
+    refused([*command, "--connect", "garbage"], capsys, "--connect", "garbage")
+    refused([*command, "--listen", "127.0.0.1"], capsys, "--listen")
+
+
+def test_a_garbage_zenoh_config_is_one_line_naming_the_file(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    garbage = tmp_path / "zenoh.json5"
+    garbage.write_text("{garbage\n")
+    refused(["viewer", "--zenoh-config", str(garbage)], capsys, str(garbage))
