@@ -129,7 +129,9 @@ class BudgetConfig:
         pushes_per_segment: pushes each segment may need (two verify an object and extend
             it; the push paper's 2–3).
         push_cap: the most pushes of a run whose budget follows the scene.
-        max_seconds: wall time of the exploration (the report is written after it), seconds.
+        max_seconds: wall time of the exploration (the report is written after it), seconds;
+            a backstop (the push budget ends a run first): 600 s holds the largest push
+            budget (24) at the ~20 s a push takes on a loaded two-core machine.
         max_rounds: rounds of ask-or-push (a backstop for rounds that change nothing).
     """
 
@@ -137,7 +139,7 @@ class BudgetConfig:
     max_pushes: int | None = None
     pushes_per_segment: int = 2
     push_cap: int = 24
-    max_seconds: float = 170.0
+    max_seconds: float = 600.0
     max_rounds: int = 60
 
     def __post_init__(self) -> None:

@@ -42,7 +42,7 @@ def add_run_args(p: argparse.ArgumentParser, default_report: str) -> None:
         help="push budget (default from the config: two per segment seen, at most 24)",
     )
     p.add_argument("--questions", type=nonnegative_int, help="question budget (default 6)")
-    p.add_argument("--seconds", type=positive_seconds, help="time budget, seconds (default 170)")
+    p.add_argument("--seconds", type=positive_seconds, help="time budget, seconds (default 600)")
     p.add_argument(
         "--no-embedded",
         action="store_true",
