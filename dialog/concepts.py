@@ -63,9 +63,11 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         "Split": "Action",
         "Merge": "Action",
         "Explore": "Action",
+        "Separate": "Action",
         "Correct": "Action",
         # discourse
         "Editing": "Concept",
+        "Not": "Concept",
         # robot acts (generation, also understood when the person echoes them)
         "RobotAct": "Concept",
         "CheckScene": "RobotAct",

@@ -52,6 +52,7 @@ class _Parts:
     number: int | None
     relation: Relation | None
     action: Concept | None
+    pair: list[ObjectRef]
 
 
 def _parts(concepts: tuple[Concept, ...]) -> _Parts:
@@ -61,8 +62,11 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
     num: int | None = None
     relation: Relation | None = None
     action: Concept | None = None
+    pair: list[ObjectRef] = []
     for c in concepts:
-        if c.isa("Feedback"):
+        if c.kind == "Objects":  # "the red and the blue (are the same object)"
+            pair = [concept_to_ref(as_object(x)) for x in (c.arg("a"), c.arg("b")) if x]
+        elif c.isa("Feedback"):
             # the first yes/no answers the robot ("no, that one is fine"); a corrected
             # one ("yes, I mean no") was already replaced by the interpreter's repair
             feedback = feedback if feedback is not None else c.kind
@@ -77,7 +81,16 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
             relation = CONCEPT_RELATION[c.kind]
         elif c.isa("Action"):
             action = c
-    return _Parts(feedback, objects, count, num, relation, action)
+    bare = action is None and relation is None and count is None and num is None
+    if objects and bare and all(o.ref == ANAPHORA for o in objects):
+        objects = []  # a bare "that" / "it" says nothing ("just like that")
+    return _Parts(feedback, objects, count, num, relation, action, pair)
+
+
+def _fits(named: ObjectRef, seg: ObjectRef) -> bool:
+    """Whether what ``named`` says (colour, place, size) is true of ``seg``."""
+    said = [(named.color, seg.color), (named.place, seg.place), (named.size, seg.size)]
+    return any(a is not None for a, _ in said) and all(a is None or a == b for a, b in said)
 
 
 class Contextualizer:
@@ -145,6 +158,18 @@ class Contextualizer:
         return act
 
     def _decide(self, p: _Parts) -> DialogAct | None:
+        act = self._decide_act(p)
+        if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and act.nobjects == 1:
+            # "it is one (object)": the segment is a single object, nothing to split
+            return DialogAct(ActKind.NEG_FEEDBACK)
+        if act is not None and act.kind == ActKind.ASSERT_MERGE:
+            ids = [o.id for o in act.objects if o.id is not None]
+            if len(act.objects) < 2 or len(set(ids)) < len(ids):
+                # a merge needs two different segments: never one segment with itself
+                return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
+        return act
+
+    def _decide_act(self, p: _Parts) -> DialogAct | None:
         turn = self.last_robot
         R = turn.act if turn is not None else None
         complete = turn.complete if turn is not None else False
@@ -167,6 +192,31 @@ class Contextualizer:
 
         if p.action is not None and p.action.kind == "Explore":
             return DialogAct(ActKind.EXPLORE)
+        if R is not None and R.kind == ActKind.REQUEST_MERGE:
+            got = self._after_merge(R, complete, p)
+            if got is not None:
+                return got
+        if p.action is not None and p.action.kind == "Separate":
+            if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.object is not None:
+                # "yes, two separate objects": the segment asked about holds several
+                return DialogAct(
+                    ActKind.ASSERT_RESEGMENT,
+                    object=copy.copy(R.object),
+                    nobjects=R.nobjects if R.nobjects is not None else 2,
+                    relation=p.relation if p.relation is not None else R.relation,
+                )
+            return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
+        if (
+            p.action is not None
+            and p.action.kind == "Merge"
+            and p.action.arg("objects") is None
+            and p.action.arg("color") is None
+        ):
+            if len(p.pair) == 2:  # "the red and the green are the same object"
+                return DialogAct(ActKind.ASSERT_MERGE, objects=[self._resolve(o) for o in p.pair])
+            if R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
+                # "it is one object" to "should I split …?": do not split
+                return DialogAct(ActKind.NEG_FEEDBACK)
         if p.action is not None and p.action.kind == "Merge":
             objs = p.action.arg("objects")
             if objs is not None:
@@ -179,6 +229,9 @@ class Contextualizer:
             col = p.action.arg("color")
             if col is not None:  # "merge the two yellow ones"
                 cref = concept_to_ref(col)
+                other = [o for o in p.objects if o.color is not None and o.color != cref.color]
+                if other:  # "the red and the blue segments are one object": two colours
+                    return DialogAct(ActKind.ASSERT_MERGE, objects=[other[-1], cref])
                 return DialogAct(ActKind.ASSERT_MERGE, objects=[cref, copy.copy(cref)])
             if R is not None and R.kind == ActKind.REQUEST_MERGE:
                 return DialogAct(ActKind.ASSERT_MERGE, objects=[copy.copy(o) for o in R.objects])
@@ -188,9 +241,16 @@ class Contextualizer:
             )
         if p.action is not None and p.action.kind == "Split":
             o = p.action.arg("object")
-            ref = self._resolve(concept_to_ref(as_object(o))) if o is not None else obj
-            if ref is not None and ref.ref == ANAPHORA and R is not None and R.object is not None:
-                ref = self._resolve(ref)
+            named = [x for x in p.objects if x.ref != ANAPHORA]
+            ref = concept_to_ref(as_object(o)) if o is not None else obj
+            if ref is not None and ref.ref == ANAPHORA and named:
+                ref = named[-1]  # "the yellow one, it is two boxes": the one just named
+            ref = self._resolve(ref) if ref is not None else None
+            if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.objects:
+                if named and (ref is None or ref.ref == ANAPHORA):
+                    ref = named[-1]
+                if ref is not None:  # "the left one is two objects" to "which one …?"
+                    ref = self._within_which(R, ref)
             n_c = p.action.arg("nobjects")
             n = n_c.value() if n_c is not None else None
             if n is None and R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
@@ -204,13 +264,6 @@ class Contextualizer:
 
         if R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
             return self._after_resegment(R, complete, p, obj)
-        if R is not None and R.kind == ActKind.REQUEST_MERGE:
-            if p.count is not None:
-                return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)
-            if p.feedback == "Yes" and complete:
-                return DialogAct(ActKind.ASSERT_MERGE, objects=[copy.copy(o) for o in R.objects])
-            if p.feedback == "No" and obj is None:
-                return DialogAct(ActKind.NEG_FEEDBACK)
         if p.count is not None:
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)
         if R is not None and R.kind == ActKind.CHECK_SCENE:
@@ -238,6 +291,59 @@ class Contextualizer:
             return DialogAct(ActKind.NEG_FEEDBACK)
         return None
 
+    @staticmethod
+    def _within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef:
+        """``obj`` as one of the candidates of "which one do you mean, …?" (their colour)."""
+        merged = copy.copy(obj)
+        colors = {o.color for o in R.objects}
+        if merged.color is None and len(colors) == 1:
+            merged.color = next(iter(colors))
+        return merged
+
+    def _after_merge(self, R: DialogAct, complete: bool, p: _Parts) -> DialogAct | None:
+        """The answer to "are the X and the Y one object?"; None: decided elsewhere.
+
+        "One object" is a merge; "it is two objects", "the red and the blue are two objects"
+        say they are separate; "there are three objects" counts the scene. A pair the person
+        names is the pair they mean ("no, the red and the green are"); a "no" is never turned
+        into a merge of the pair asked about.
+        """
+        asked = [copy.copy(o) for o in R.objects]
+        if p.count is not None and p.count != 1 and not p.pair:
+            return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)  # "there are two objects"
+        n = p.count
+        if n is None and p.action is not None and p.action.kind == "Split":
+            about = p.action.arg("object")
+            if about is None or about.kind == "Anaphora":
+                n_c = p.action.arg("nobjects")  # "no, it is two objects"
+                n = n_c.value() if n_c is not None else 2
+        if n is None and not p.objects and p.action is None and p.pair == []:
+            n = p.number
+        if p.action is not None and p.action.kind == "Separate":
+            return DialogAct(ActKind.NEG_FEEDBACK)
+        if n is not None and not p.objects:
+            if n == 1:
+                return DialogAct(ActKind.ASSERT_MERGE, objects=asked)
+            if n == len(asked):
+                return DialogAct(ActKind.NEG_FEEDBACK)
+            return DialogAct(ActKind.ASSERT_SCENE, nobjects=n)
+        if len(p.pair) == 2:
+            named = [self._resolve(o) for o in p.pair]
+            same = all(any(_fits(x, a) for a in asked) for x in named)
+            if same:
+                if p.feedback == "No" and (p.action is None or p.action.kind != "Merge"):
+                    return DialogAct(ActKind.NEG_FEEDBACK)
+                return DialogAct(ActKind.ASSERT_MERGE, objects=asked)
+            if p.action is None or p.action.kind == "Merge":
+                return DialogAct(ActKind.ASSERT_MERGE, objects=named)
+        if p.action is not None:
+            return None
+        if p.feedback == "Yes" and complete and not p.objects:
+            return DialogAct(ActKind.ASSERT_MERGE, objects=asked)
+        if p.feedback == "No" and not p.objects:
+            return DialogAct(ActKind.NEG_FEEDBACK)
+        return None
+
     def _focus_ref(self) -> ObjectRef | None:
         if self.focus is None:
             return None
@@ -251,13 +357,9 @@ class Contextualizer:
         asked = copy.copy(R.object) if R.object is not None else None
         if R.objects and obj is not None:
             # answer to "which one do you mean, the left green one or the right one?"
-            merged = copy.copy(obj)
-            colors = {o.color for o in R.objects}
-            if merged.color is None and len(colors) == 1:
-                merged.color = next(iter(colors))
             return DialogAct(
                 ActKind.ASSERT_RESEGMENT,
-                object=merged,
+                object=self._within_which(R, obj),
                 nobjects=R.nobjects,
                 relation=p.relation if p.relation is not None else R.relation,
             )

@@ -182,6 +182,19 @@ _NUMBER_WORDS = ("one", "two", "three", "four", "five", "six", "seven", "eight",
 
 _OBJ_HEAD = "segment | one | object | thing | box | part | item | piece | objects | ones"
 
+# Relation phrases: the part that is the subject ("one", "one of them", "the smaller one"),
+# how it is placed ("is", "sits", "is resting", "stacked") and the other part.
+_PART_SUBJECT = (
+    "one [of them | box | object | thing | part | piece]"
+    " | the (smaller | bigger | little | big | upper | top | lower | small | large) one"
+)
+_POSTURE = "is | are | sits | rests | lies | stands | was"
+_PLACED = "sitting | resting | lying | standing | placed | stacked | piled | put | set | located"
+_OTHER = (
+    "(each other | one another | the other [one | box | object | thing | part | piece]"
+    " | another [one | box | object] | it | them)"
+)
+
 DOMAIN_PHRASES: tuple[Phrase, ...] = (
     # ---- colours
     _p("Red", "red"),
@@ -245,6 +258,29 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | one above the other | above each other | one is on the other)",
     ),
     _p(
+        "TopOf",
+        f"[they are | those are | these are | it is | {_PART_SUBJECT}] [{_POSTURE}]"
+        f" [{_PLACED}] [up] [right | just | directly] (on top [of {_OTHER}]"
+        f" | (on | upon | onto | above | over) {_OTHER})",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "NextTo",
+        f"[they are | those are | these are | it is | {_PART_SUBJECT}] [{_POSTURE}]"
+        f" [{_PLACED}] [right | just | directly] (next to | beside | by | alongside"
+        f" | to the (left | right) of | at the side of) {_OTHER}",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "InFrontOf",
+        f"[they are | those are | these are | it is | {_PART_SUBJECT}] [{_POSTURE}]"
+        f" [{_PLACED}] [right | just | directly] (in front of | behind) {_OTHER}",
+        generate=False,
+        speech=False,
+    ),
+    _p(
         "NextTo",
         "[they are | those are | these are | it is] (next to each other | next to one another"
         " | side by side | beside each other"
@@ -283,6 +319,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " table | there] | nothing [is] on it | (it | the table) is (clear | bare))",
         fixed={"nobjects": number(0)},
         generate=False,
+        speech=False,
     ),
     _p("Count", "no objects", fixed={"nobjects": number(0)}, user=False),
     _p(
@@ -308,8 +345,26 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "(no | nope | wrong | that is wrong | nah | incorrect | not really | not quite"
         " | negative | that is not right | that is not correct | not correct"
         " | that's wrong | you are wrong | not at all | no it is not | no they are not"
-        " | they are not | it is not | don't | do not | no way)",
+        " | they are not | it is not | no way)",
         generate=False,
+    ),
+    # negation of what follows ("don't merge them", "not the green one", "not on top")
+    _p("Not", "(not | don't | do not | never | no need to)", generate=False, speech=False),
+    # the two segments asked about are separate objects (the answer "no" to a merge question)
+    _p(
+        "Separate",
+        "[they are | those are | these are | it is | they form | both are | are | is]"
+        " [two | 2] [completely | totally | really] (separate | different | distinct"
+        " | individual | independent) [objects | things | items | boxes | ones]",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Separate",
+        "(not | never) (the same | one | a single) [object | thing | item | box]"
+        " | (keep them | they are) (apart | separate) | each is its own (object | thing)",
+        generate=False,
+        speech=False,
     ),
     # ---- actions
     _p(
@@ -326,7 +381,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Split",
-        "{object:Object} (is | contains | has | holds) {nobjects:Number}"
+        "{object:Object} (is | contains | has | holds) [actually | really | in fact]"
+        " {nobjects:Number}"
         " (objects | things | items | boxes) [in it]",
         generate=False,
         weight=0.5,
@@ -368,9 +424,16 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Merge",
         "(they are | those are | these are | that is | it is | they form | both are"
-        " | it's) (one | a single | the same | one single) (object | thing | item | box)",
+        " | it's | are | is | form | are both | are all) [both] [part of] (one | a single"
+        " | the same | one single) [single] (object | thing | item | box)",
         generate=False,
         weight=0.5,
+    ),
+    _p(
+        "Merge",
+        "[+the] same (object | thing | item | box) | one and the same",
+        generate=False,
+        speech=False,
     ),
     _p(
         "Merge",
@@ -690,6 +753,7 @@ _CONTRACTIONS: Mapping[str, str] = MappingProxyType(
         "that's": "that is",
         "it's": "it is",
         "they're": "they are",
+        "one's": "one is",
         "there's": "there is",
         "what's": "what is",
         "i'm": "i am",
@@ -704,7 +768,8 @@ _CONTRACTIONS: Mapping[str, str] = MappingProxyType(
         "thats": "that is",
         "its": "it is",
         "theyre": "they are",
-        "dont": "do not",
+        "dont": "don't",
+        "i'd": "i would",
     }
 )
 

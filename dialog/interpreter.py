@@ -58,6 +58,46 @@ FREE_WORDS = frozenset(
         "okay so",
         "um",
         "alright",
+        "would",
+        "say",
+        "surely",
+    }
+)
+# Restrictive adverbs: "only two", "just the yellow one", "exactly one object" say the same
+# as the phrase they modify, so they are left out when a word follows them ("exactly" alone
+# is a yes).
+RESTRICTIVE = frozenset({"only", "just", "exactly", "merely", "simply", "solely"})
+# "one" is a pronoun, not the number, after these words ("the one on the left", "the other
+# one") and before these ("one is on the other", "one of them", "one sitting on …").
+_PRONOUN_BEFORE = frozenset({"the", "this", "that", "which", "other", "each", "another", "every"})
+_PRONOUN_AFTER = frozenset(
+    {
+        "is",
+        "was",
+        "of",
+        "sits",
+        "sitting",
+        "rests",
+        "resting",
+        "lies",
+        "lying",
+        "stands",
+        "standing",
+        "on",
+        "in",
+        "behind",
+        "next",
+        "beside",
+        "above",
+        "to",
+        "at",
+        "that",
+        "which",
+        "placed",
+        "stacked",
+        "box",
+        "part",
+        "piece",
     }
 )
 SKIP_COST = 0.8
@@ -150,6 +190,8 @@ class _Chart:
         if i >= self.n:
             return []
         for ph in phrases:
+            if ph.kind == "Number" and self.pronoun_one(i):
+                continue
             for end, binds, weight in self.seq(ph.elems, i):
                 if end == i:
                     continue
@@ -159,6 +201,14 @@ class _Chart:
                 if k not in best or best[k] < w:
                     best[k] = w
         return [(e, c, w) for (e, c), w in best.items()]
+
+    def pronoun_one(self, i: int) -> bool:
+        """Whether the word at ``i`` is "one" used as a pronoun ("one is on the other")."""
+        if self.w[i] != "one":
+            return False
+        before = self.w[i - 1] if i > 0 else ""
+        after = self.w[i + 1] if i + 1 < self.n else ""
+        return before in _PRONOUN_BEFORE or after in _PRONOUN_AFTER
 
     def seq(self, elems: Sequence[Elem], i: int) -> list[_Match]:
         key = (id(elems), i)
@@ -211,7 +261,11 @@ class Interpreter:
         Args:
             words: lower-case words, as from :func:`dialog.grammar.tokenize`.
         """
-        keep = [k for k, w in enumerate(words) if w not in FILLERS]
+        keep = [
+            k
+            for k, w in enumerate(words)
+            if w not in FILLERS and not (w in RESTRICTIVE and k + 1 < len(words))
+        ]
         ws = [words[k] for k in keep]
         n = len(ws)
         chart = _Chart(self.grammar, ws)
@@ -263,7 +317,7 @@ def repair(
     "No" between two phrases of one category (objects, counts, relations) is an editing term,
     not feedback: "the green no the yellow one" is one object, the yellow one.
     """
-    items = list(seq)
+    items = scope_negation(seq)
     # "No" sandwiched between two phrases of one repairable category is an editing term.
     for k in range(1, len(items) - 1):
         c = items[k][0]
@@ -284,6 +338,10 @@ def repair(
         if out:
             prev, pspan = out[-1]
             cat = repair_category(c)
+            if cat == "Feedback" and repair_category(prev) == cat and not edit:
+                # "no, they are …": the answer is the first yes / no; only an editing term
+                # ("yes, I mean no") takes it back
+                continue
             if cat == repair_category(prev) and cat in ("Object", "Count", "Relation", "Feedback"):
                 out[-1] = (_replace(prev, c), (pspan[0], span[1]))
                 edit = False
@@ -303,6 +361,43 @@ def repair(
                     continue
         out.append((c, span))
         edit = False
+    return out
+
+
+_NEGATABLE = ("Object", "Count", "Relation", "Feedback")
+
+
+def scope_negation(
+    seq: Sequence[tuple[Concept, tuple[int, int]]],
+) -> list[tuple[Concept, tuple[int, int]]]:
+    """Let "not" / "don't" negate the phrase that follows it.
+
+    A negated object, count or relation followed later by another of its category is what
+    the person does not mean, and is dropped ("not the green, the yellow one", "not on top,
+    next to each other"); otherwise the negated phrase becomes a "No" ("don't merge them",
+    "not on top of each other", "three, not two" keeps the three). A "not" with nothing
+    after it is a "No".
+    """
+    items = list(seq)
+    out: list[tuple[Concept, tuple[int, int]]] = []
+    k = 0
+    while k < len(items):
+        c, span = items[k]
+        if c.kind != "Not":
+            out.append((c, span))
+            k += 1
+            continue
+        if k + 1 >= len(items):
+            out.append((Concept("No"), span))
+            break
+        neg, nspan = items[k + 1]
+        cat = repair_category(neg)
+        corrected = cat in _NEGATABLE and any(
+            repair_category(later) == cat for later, _ in items[k + 2 :]
+        )
+        if not corrected:
+            out.append((Concept("No"), (span[0], nspan[1])))
+        k += 2
     return out
 
 
