@@ -1,0 +1,137 @@
+"""Scoring the blind paraphrases: the contextualized act against the act the person meant.
+
+Run as a script to print the accuracy per context and the dangerous errors of each half::
+
+    .venv/bin/python tests/dialog/blind_scoring.py [--show] [--held]
+
+``--show`` lists the development half's wrong cases; the held-out half is only ever
+summarised (``--held``), never listed, so nothing is tuned on it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from blind_paraphrases import CASES, Meant, split
+from dialog_paraphrases import CONTEXTS
+
+from bus.acts import ActKind, DialogAct, ObjectRef
+from dialog.contextualizer import Contextualizer
+from dialog.grammar import tokenize
+from dialog.interpreter import Interpreter
+
+#: Acts that change the segmentation (or end the dialog with it as it is).
+CHANGING = frozenset({ActKind.ASSERT_RESEGMENT, ActKind.ASSERT_MERGE, ActKind.CONFIRM_SCENE})
+
+
+@dataclass(frozen=True)
+class Scored:
+    """One case's outcome.
+
+    Attributes:
+        context: the question context.
+        text: the utterance.
+        meant: the act the person meant.
+        got: the contextualized act (None: not understood).
+        right: whether it is the meant act.
+        dangerous: whether it changes the segmentation against what the person meant.
+    """
+
+    context: str
+    text: str
+    meant: Meant
+    got: DialogAct | None
+    right: bool
+    dangerous: bool
+
+
+def _asked(ctx: str) -> ObjectRef | None:
+    return CONTEXTS[ctx].object
+
+
+def _same_object(got: ObjectRef, color: str | None, place: str | None, ctx: str) -> bool:
+    if color is None and place is None:
+        asked = _asked(ctx)
+        return asked is not None and got.id == asked.id
+    if got.place != place:
+        return False
+    if color is None:
+        return True
+    return got.color == color
+
+
+def matches(ctx: str, meant: Meant, got: DialogAct | None) -> bool:
+    """Whether ``got`` is the act ``meant`` in context ``ctx`` (objects by colour and place)."""
+    if got is None or got.kind.value != meant.kind:
+        return False
+    if meant.kind == "AssertScene":
+        return got.nobjects == meant.nobjects
+    if meant.kind == "AssertResegment":
+        (color, place) = meant.objects[0]
+        return (
+            got.object is not None
+            and _same_object(got.object, color, place, ctx)
+            and got.nobjects == meant.nobjects
+            and (got.relation.value if got.relation is not None else None) == meant.relation
+        )
+    if meant.kind == "AssertMerge":
+        return sorted(str(o.color) for o in got.objects) == sorted(str(c) for c, _ in meant.objects)
+    return True
+
+
+def score(ctx: str, text: str, meant: Meant, interp: Interpreter | None = None) -> Scored:
+    """Interpret ``text`` after the robot's question ``ctx`` and score it."""
+    interp = interp or Interpreter()
+    c = Contextualizer()
+    c.robot_said(CONTEXTS[ctx], 8, 8, 8)
+    got = c.contextualize(interp.interpret(tokenize(text)), text)
+    right = matches(ctx, meant, got)
+    dangerous = not right and got is not None and got.kind in CHANGING
+    return Scored(ctx, text, meant, got, right, dangerous)
+
+
+def score_all(cases: list[tuple[str, str, Meant]]) -> list[Scored]:
+    """Score every case with one interpreter."""
+    interp = Interpreter()
+    return [score(ctx, text, meant, interp) for ctx, text, meant in cases]
+
+
+def summary(scored: list[Scored]) -> tuple[float, dict[str, float], int]:
+    """(accuracy, accuracy per context, dangerous errors)."""
+    n = Counter(s.context for s in scored)
+    ok = Counter(s.context for s in scored if s.right)
+    per = {ctx: ok[ctx] / n[ctx] for ctx in n}
+    acc = sum(ok.values()) / len(scored) if scored else 0.0
+    return acc, per, sum(s.dangerous for s in scored)
+
+
+def main() -> None:
+    """Print the figures of the development (and held-out) half."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--show", action="store_true", help="list the development half's errors")
+    ap.add_argument("--held", action="store_true", help="also summarise the held-out half")
+    args = ap.parse_args()
+    dev, held = split()
+    print(f"{len(CASES)} cases: {len(dev)} development, {len(held)} held out")
+    halves = [("dev", dev)] + ([("held", held)] if args.held else [])
+    for name, half in halves:
+        scored = score_all(half)
+        acc, per, bad = summary(scored)
+        parts = ", ".join(f"{k} {v:.0%}" for k, v in per.items())
+        print(f"{name}: {acc:.1%} right ({parts}); dangerous errors {bad}")
+        if args.show and name == "dev":
+            for s in scored:
+                if not s.right:
+                    got = f"{s.got.kind.value} {s.got.args()}" if s.got else None
+                    flag = "DANGEROUS " if s.dangerous else ""
+                    print(f"  {flag}[{s.context}] {s.text!r}: meant {s.meant}, got {got}")
+
+
+if __name__ == "__main__":
+    main()
