@@ -164,7 +164,7 @@ class Contextualizer:
             return DialogAct(ActKind.NEG_FEEDBACK)
         if act is not None and act.kind == ActKind.ASSERT_MERGE:
             ids = [o.id for o in act.objects if o.id is not None]
-            if len(act.objects) < 2 or len(set(ids)) < len(ids):
+            if len(set(ids)) < len(ids):
                 # a merge needs two different segments: never one segment with itself
                 return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
         return act
