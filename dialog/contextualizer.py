@@ -4,7 +4,9 @@ It resolves ellipsis ("the yellow one!" after "should I split the green segment?
 ``AssertResegment(object: yellow, nobjects: 2)``; "no, next to each other" after "are the
 objects on top of each other?" is ``AssertResegment(relation: NextTo)``), anaphora ("it",
 "the segment", "those", "them" → the object in focus, carried as its id), and reads yes / no
-as feedback on the robot's last act. It monitors what the robot said, and how much of it was
+as feedback on the robot's last act. To a merge question a "no" is never a merge: "they are
+separate", "it is two objects" are a NegFeedback, and a pair the person names ("no, the red
+and the green are") is the pair they mean. It monitors what the robot said, and how much of it was
 delivered before a barge-in: an act cut off before its content is not answered by "yes".
 """
 

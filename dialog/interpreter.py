@@ -3,8 +3,11 @@
 Robust parsing in the spirit of Jindigo's interpreter: every phrase of the grammar may start at
 any word; a dynamic programme over word positions picks the sequence of phrases that covers the
 most words, skipping what it cannot use (fillers and discourse markers for free, other words at
-a cost). Self-corrections are then repaired: "the green — I mean the yellow one", "two, uh,
-three objects" or "on top, no, next to each other" keep what the person said last.
+a cost). Restrictive adverbs before a phrase ("only two", "just the yellow one") are left out,
+and "one" is not read as the number where it is a pronoun ("one is on the other", "the one on
+the left"). Then "not" / "don't" negate the phrase after them (:func:`scope_negation`), and
+self-corrections are repaired: "the green — I mean the yellow one", "two, uh, three objects" or
+"on top, no, next to each other" keep what the person said last.
 """
 
 from __future__ import annotations
