@@ -25,7 +25,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from bus.messages import RgbdFrame
-from perception.attention import AttentionConfig, fixate, rgb_to_lab
+from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
 from perception.mrf import MrfConfig, run_mrf
@@ -227,7 +227,9 @@ def impose_known(
     its own, the rest of every segment it overlapped kept as it was.
 
     Objects verified by pushing are authoritative: a fresh segmentation that merged one with a
-    neighbour gives the neighbour back as what is left of the merged segment. What is left of
+    neighbour gives the neighbour back as what is left of the merged segment. A known mask of
+    separate 3-D parts (gaps over ``touch_m``) keeps only its largest part; each other part is
+    a segment of its own. What is left of
     a segment that has the object's colour and either was mostly the object (under
     ``absorb_below`` of it) or touches it is the object's own unverified part (verification
     keeps only points a push confirmed) and joins it; one of another colour is another
@@ -260,17 +262,29 @@ def impose_known(
         own[hit] = k + 1
     base = int(labels.max(initial=0)) + 1
     out = labels.copy()
+    extra = base + len(known)
+    detached = np.zeros(len(labels), dtype=bool)
     for k in range(len(known)):
-        members = own == k + 1
-        if not members.any():
+        members = np.flatnonzero(own == k + 1)
+        if not len(members):
             continue
         out[members] = base + k
+        # separate 3-D parts are separate objects (several that moved together): the largest
+        # keeps the known object's label, the others become segments of their own
+        parts = connected_parts(cloud.points_world[members], touch_m)
+        sizes = np.bincount(parts)
+        for j in np.argsort(-sizes)[1:]:
+            piece = members[parts == j]
+            own[piece] = 0
+            detached[piece] = True
+            out[piece] = extra
+            extra += 1
     # remnants: what a known object left of a segment it overlapped
     for sid in np.unique(labels[own > 0]):
         if sid <= 0:
             continue
         whole = labels == sid
-        rest = whole & (own == 0)
+        rest = whole & (own == 0) & ~detached
         if not rest.any():
             continue
         objs, counts = np.unique(own[whole & (own > 0)], return_counts=True)

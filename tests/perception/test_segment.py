@@ -184,3 +184,13 @@ def test_impose_known_with_nothing_known_changes_nothing() -> None:
     assert impose_known(seg, [], min_points=3) is seg
     with pytest.raises(ValueError, match="fewer than the frame"):
         impose_known(seg, [np.ones((1, 5), bool)], min_points=3)
+
+
+def test_impose_known_keeps_separate_parts_of_a_known_mask_apart() -> None:
+    from perception.segment import impose_known, make_segmentation
+
+    cloud, _ = _strip_cloud()
+    cloud.points_world[15:, 0] += 0.05  # pixels 0-14 and 15-29: two parts 6 cm apart
+    seg = make_segmentation(cloud, np.ones(30, np.int32))
+    out = impose_known(seg, [np.ones((1, 30), bool)], min_points=3)
+    assert out.n_segments == 2 and out.labels[0] != out.labels[20]
