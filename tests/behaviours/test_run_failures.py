@@ -293,10 +293,14 @@ def test_in_the_twin_an_arm_left_mid_push_by_a_dead_manipulation_node_goes_home(
             stack.enter_context(serve_manip(man_s, cfg=cfg))
 
             def kill_mid_push() -> None:
+                # kill it once the push has the arm moving away from home (not after a fixed
+                # delay: on a loaded machine the arm may still be at home then)
                 end = time.monotonic() + 50.0
-                while not twin.arm.state().moving and time.monotonic() < end:
+                while time.monotonic() < end:
+                    st = twin.arm.state()
+                    if st.moving and not np.allclose(st.q, HOME_Q, atol=0.1):
+                        break
                     time.sleep(0.01)
-                time.sleep(0.25)  # the push takes about 1 s
                 seen["q"] = twin.arm.state().q.copy()
                 man_s.close()
 
