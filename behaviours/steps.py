@@ -170,6 +170,18 @@ class PushedObject:
         }
 
 
+def holding_segment(labels: np.ndarray, mask: np.ndarray) -> tuple[int, int] | None:
+    """The segment of ``labels`` (H, W) holding most of ``mask``'s (H, W) bool pixels, and how
+    many of them it holds; ``None`` when no segment holds any."""
+    on = labels[mask]
+    on = on[on > 0]
+    if not len(on):
+        return None
+    cand, counts = np.unique(on, return_counts=True)
+    best = int(np.argmax(counts))
+    return int(cand[best]), int(counts[best])
+
+
 def verified_segments(st: SceneState, verified: dict[str, PushedObject]) -> dict[int, str]:
     """The segments of ``st`` that hold an object verified by pushing: ``{segment id: session
     id}``, a segment holding at least half of the object's pixels whose mask is of the same
@@ -178,14 +190,9 @@ def verified_segments(st: SceneState, verified: dict[str, PushedObject]) -> dict
     for sid, obj in verified.items():
         if obj.frame is not st.frame or obj.mask.shape != st.labels.shape:
             continue
-        on = st.labels[obj.mask]
-        on = on[on > 0]
-        if not len(on):
-            continue
-        cand, counts = np.unique(on, return_counts=True)
-        best = int(np.argmax(counts))
-        if 2 * int(counts[best]) >= int(np.count_nonzero(obj.mask)):
-            out[int(cand[best])] = sid
+        held = holding_segment(st.labels, obj.mask)
+        if held is not None and 2 * held[1] >= int(np.count_nonzero(obj.mask)):
+            out[held[0]] = sid
     return out
 
 
@@ -363,12 +370,12 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
     verified by pushing that the frame still shows (:func:`known_objects`) are segments of
     their own, and confident ("pushed")."""
 
-    def known(bb: Board) -> list[tuple[str, np.ndarray]]:
-        verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
-        return known_objects(_frame(bb), verified, _get(bb, bbk.PUSH_SESSION))
+    sent: list[tuple[str, np.ndarray]] = []  # the known objects of the request under way
 
     def request(bb: Board) -> SegmentRequest:
-        masks = [m for _, m in known(bb)]
+        verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
+        sent[:] = known_objects(_frame(bb), verified, _get(bb, bbk.PUSH_SESSION))
+        masks = [m for _, m in sent]
         stack = np.stack(masks).astype(np.uint8) if masks else None
         return SegmentRequest(_frame(bb), rank=False, known_masks=stack)
 
@@ -378,13 +385,11 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         confident = dict(_get(bb, bbk.CONFIDENT, {}) or {})
         verified = dict(_get(bb, bbk.VERIFIED, {}) or {})
         n = 0
-        for session, mask in known(bb):
-            on = st.labels[mask]
-            on = on[on > 0]
-            if not len(on):
+        for session, mask in sent:
+            held = holding_segment(st.labels, mask)
+            if held is None:
                 continue
-            cand, counts = np.unique(on, return_counts=True)
-            seg = int(cand[int(np.argmax(counts))])
+            seg = held[0]
             confident[seg] = "pushed"
             obj = verified.get(session)
             if isinstance(obj, PushedObject):
@@ -430,8 +435,7 @@ def rank_call(cfg: AppConfig) -> Call:
             if why != "ranker" and i in st.ids
         }
         trust = cfg.policy.trust_below(cfg.person)
-        calibrated = bool(getattr(reply, "calibration_shown", False))
-        trusted = cfg.policy.ranker_trusted(cfg.person, calibrated)
+        trusted = cfg.policy.ranker_trusted(cfg.person, reply.calibration_shown)
         bb.set(bbk.RANKER_TRUSTED, trusted, overwrite=True)
         if trusted:
             for i, p in ranking:
@@ -1034,16 +1038,11 @@ def _ranker_trusted(bb: Board) -> bool:
 def _moved_segment(st: SceneState, analysis: PushTrackReply) -> tuple[int, float]:
     """The segment holding most of the tracked object's pixels, and the share of it they
     cover."""
-    moved = analysis.mask.astype(bool) & (st.labels > 0)
-    if not moved.any():
+    held = holding_segment(st.labels, analysis.mask.astype(bool))
+    if held is None:
         raise StepFailed("the moved object is not in the new segmentation")
-    cand, counts = np.unique(st.labels[moved], return_counts=True)
-    sid = int(cand[int(np.argmax(counts))])
-    seg_mask = st.labels == sid
-    share = float(np.count_nonzero(moved & seg_mask)) / float(
-        max(int(np.count_nonzero(seg_mask)), 1)
-    )
-    return sid, share
+    sid, n = held
+    return sid, float(n) / float(max(int(np.count_nonzero(st.labels == sid)), 1))
 
 
 def _note_segment(bb: Board, analysis: PushTrackReply, sid: int) -> None:
