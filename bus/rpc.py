@@ -73,7 +73,8 @@ def _declared_timeout(query: zenoh.Query) -> float | None:
         parts = [float(v) for v in raw.decode("ascii").split(";")]
     except (ValueError, UnicodeDecodeError):
         return MAX_DECLARED_TIMEOUT_S
-    except Exception:
+    except Exception:  # no readable attachment: the request has no deadline
+        log.debug("query attachment unreadable", exc_info=True)
         return None
     if len(parts) > 1:
         parts[1] -= time.time()

@@ -167,7 +167,8 @@ class DriverNode:
     def _not_moved(self, arm: Arm, reason: str) -> MoveOutcome:
         try:
             T = arm.state().T_world_ee
-        except Exception:
+        except Exception:  # the refusal still goes out; the pose is only informative
+            log.debug("arm %s: no state for the refusal", arm.arm_id, exc_info=True)
             T = np.eye(4)
         return MoveOutcome(MoveStatus.STOPPED, reason, None, np.asarray(T, dtype=np.float64))
 
