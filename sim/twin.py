@@ -318,6 +318,30 @@ def _is_untextured(urdf: Path) -> bool:
 MAX_MOVE_S = 120.0
 
 
+def _trapezoid_times(cum: np.ndarray, speed: float, accel: float) -> np.ndarray:
+    """Time (s) at which a trapezoidal profile (speed m/s, accel m/s^2) reaches each arc length."""
+    length = float(cum[-1])
+    t_acc = speed / accel
+    if speed * t_acc >= length:  # triangular: never reaches the cruise speed
+        t_acc = math.sqrt(length / accel)
+        v_peak = accel * t_acc
+        total = 2 * t_acc
+    else:
+        v_peak = speed
+        total = 2 * t_acc + (length - speed * t_acc) / speed
+    s_acc = 0.5 * v_peak * t_acc
+    s = np.clip(cum, 0.0, length)
+    return np.where(
+        s < s_acc,
+        np.sqrt(2.0 * s * t_acc / v_peak),
+        np.where(
+            s > length - s_acc,
+            total - np.sqrt(np.maximum(2.0 * (length - s) * t_acc / v_peak, 0.0)),
+            t_acc + (s - s_acc) / v_peak,
+        ),
+    )
+
+
 @dataclass
 class _Motion:
     """An arm move being executed by the physics thread."""
@@ -1226,45 +1250,21 @@ class TwinArm:
             q = q_new
         qs = np.asarray(q_samples)
         cum_arr = np.asarray(cum)
-        # Trapezoidal profile over the path length; joint speed limits respected.
+        # Trapezoidal profile over the path length, slowed locally where a joint would pass
+        # half its rated speed (a wrist turning over a short stretch slows that stretch only).
         length = float(cum_arr[-1])
         if length < 1e-6:
             return qs[-1:].copy(), [1] * len(request.waypoints_world)
-        a = cfg.acceleration_mps2
-        t_acc = speed / a
-        if speed * t_acc >= length:  # triangular
-            t_acc = math.sqrt(length / a)
-            v_peak = a * t_acc
-            total = 2 * t_acc
-        else:
-            v_peak = speed
-            total = 2 * t_acc + (length - speed * t_acc) / speed
-        ds = np.diff(cum_arr)
-        dq = np.abs(np.diff(qs, axis=0)) / np.asarray(ARM_MAX_SPEED_RADPS)[None, :]
-        moving = ds > 1e-9
-        # peak joint speed, as a fraction of the rated one, at the Cartesian peak speed
-        qdot_peak = (
-            float(np.max(np.max(dq[moving], axis=1) / ds[moving])) * v_peak if moving.any() else 0.0
-        )
-        if qdot_peak > 0.5:  # keep joints below half their rated speed
-            total *= qdot_peak / 0.5
-            t_acc *= qdot_peak / 0.5
-            v_peak /= qdot_peak / 0.5
+        t_path = _trapezoid_times(cum_arr, speed, cfg.acceleration_mps2)
+        dq_t = np.max(np.abs(np.diff(qs, axis=0)) / (0.5 * np.asarray(ARM_MAX_SPEED_RADPS)), axis=1)
+        t_cum = np.concatenate([[0.0], np.cumsum(np.maximum(np.diff(t_path), dq_t))])
+        total = float(t_cum[-1])
         if total > MAX_MOVE_S:
             return f"the move would take {total:.0f} s (over {MAX_MOVE_S:.0f} s): speed_mps too low"
         n_steps = max(1, math.ceil(total / twin.dt_s))
         t = np.arange(1, n_steps + 1) * (total / n_steps)
-        s_path = np.where(
-            t < t_acc,
-            0.5 * (v_peak / t_acc) * t**2,
-            np.where(
-                t > total - t_acc,
-                length - 0.5 * (v_peak / t_acc) * (total - t) ** 2,
-                0.5 * v_peak * t_acc + v_peak * (t - t_acc),
-            ),
-        )
-        s_path = np.clip(s_path, 0.0, length)
-        targets = np.stack([np.interp(s_path, cum_arr, qs[:, j]) for j in range(7)], axis=1)
+        s_path = np.clip(np.interp(t, t_cum, cum_arr), 0.0, length)
+        targets = np.stack([np.interp(t, t_cum, qs[:, j]) for j in range(7)], axis=1)
         wp_len = [
             cum_arr[max(i for i, k in enumerate(seg_of) if k == w)] for w in range(len(seg_len))
         ]

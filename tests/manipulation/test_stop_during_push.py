@@ -3,6 +3,7 @@ the arm holds within a control period, and a move that outlived its caller never
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections.abc import Callable
@@ -22,6 +23,7 @@ from manipulation.service import ManipulationServiceConfig, run_manipulation_ser
 pytestmark = pytest.mark.sim
 
 STAGES = ("approach", "lower", "push", "retreat")
+CRAWL_MPS = 0.01  # the stopped move's speed: seconds of motion for the stop to land in
 
 
 def _push_request(twin: object, centre: np.ndarray) -> PushRequest:
@@ -54,9 +56,12 @@ def rig():  # type: ignore[no-untyped-def]
     twin = Twin(scene)
     twin.start()
     started: list[tuple[float, CartesianMove | None]] = []
+    slow_move = [0]  # the move (1-based) that runs at a crawl, so the stop meets it in motion
     move, home = twin.arm.move, twin.arm.home
 
     def recording_move(req: CartesianMove) -> MoveOutcome:
+        if len(started) + 1 == slow_move[0]:
+            req = dataclasses.replace(req, speed_mps=CRAWL_MPS)
         started.append((time.monotonic(), req))
         return move(req)
 
@@ -74,7 +79,7 @@ def rig():  # type: ignore[no-untyped-def]
     run_manipulation_service(handle, ManipulationServiceConfig(push=slow))
     wait_for(cli, [Node.ARM, Node.FT, Node.MANIPULATION], 10.0)
     try:
-        yield twin, cli, started, scene
+        yield twin, cli, started, scene, slow_move
     finally:
         handle.close()
         node.close()
@@ -99,17 +104,27 @@ def _stop_when(
     threading.Thread(target=watch, daemon=True).start()
 
 
+def _moves(started: list[tuple[float, CartesianMove | None]]) -> list[str]:
+    return [
+        "home"
+        if m is None
+        else f"{len(m.waypoints_world)} wp at {m.speed_mps} m/s" + " guarded" * m.guarded
+        for _, m in started
+    ]
+
+
 @pytest.mark.parametrize("n", [1, 2, 3, 5])
 def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) -> None:  # type: ignore[no-untyped-def]
     """The stop is sent while the n-th move of the push is in motion (on an empty table a push
     is approach, lower, push, lift, retreat; the planner may fold the lowering into the
     approach, so the stage is read from the outcome, not assumed from n)."""
-    twin, cli, started, scene = rig
+    twin, cli, started, scene, slow_move = rig
     twin.reset(scene)
     twin.arm.home()
     twin.run_for(0.3)
     T0 = twin.ground_truth().objects[0].T_world_obj
     started.clear()
+    slow_move[0] = n
     stopped_at: list[np.ndarray] = []
 
     def stop() -> None:
@@ -122,7 +137,7 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
     )
     assert out.status is PushStatus.STOPPED, out
     assert out.stage in STAGES or out.stage == "lift", out
-    assert len(started) == n, "a move was sent after the stop"
+    assert len(started) == n, f"a move was sent after the stop: {out}, moves {_moves(started)}"
     # the arm holds: once the stop is answered it moves less than one physics step (the
     # control period) at its speed, settling included
     twin.run_for(0.5)
@@ -139,12 +154,13 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
 
 
 def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  # type: ignore[no-untyped-def]
-    twin, cli, started, scene = rig
+    twin, cli, started, scene, slow_move = rig
     twin.reset(scene)
     twin.arm.home()
     twin.run_for(0.3)
     T0 = twin.ground_truth().objects[0].T_world_obj
     started.clear()
+    slow_move[0] = 1
     _stop_when(
         twin,
         started,
@@ -162,7 +178,8 @@ def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  
 
 
 def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignore[no-untyped-def]
-    twin, _, _, scene = rig
+    twin, _, _, scene, slow_move = rig
+    slow_move[0] = 0
     twin.reset(scene)
     twin.arm.home()
     plan = twin.arm._plan
