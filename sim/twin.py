@@ -331,7 +331,7 @@ def _trapezoid_times(cum: np.ndarray, speed: float, accel: float) -> np.ndarray:
         total = 2 * t_acc + (length - speed * t_acc) / speed
     s_acc = 0.5 * v_peak * t_acc
     s = np.clip(cum, 0.0, length)
-    return np.where(
+    t: np.ndarray = np.where(
         s < s_acc,
         np.sqrt(2.0 * s * t_acc / v_peak),
         np.where(
@@ -340,6 +340,7 @@ def _trapezoid_times(cum: np.ndarray, speed: float, accel: float) -> np.ndarray:
             t_acc + (s - s_acc) / v_peak,
         ),
     )
+    return t
 
 
 @dataclass
