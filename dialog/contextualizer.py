@@ -13,7 +13,7 @@ delivered before a barge-in: an act cut off before its content is not answered b
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.concepts import Concept
@@ -22,6 +22,8 @@ from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_descrip
 
 # Robot acts after which the person is expected to answer.
 QUESTION_KINDS = frozenset({ActKind.CHECK_SCENE, ActKind.REQUEST_RESEGMENT, ActKind.REQUEST_MERGE})
+#: The person's acts that change the segmentation (or end the dialog keeping it as it is).
+CHANGING = frozenset({ActKind.ASSERT_RESEGMENT, ActKind.ASSERT_MERGE, ActKind.CONFIRM_SCENE})
 
 
 @dataclass
@@ -55,6 +57,7 @@ class _Parts:
     relation: Relation | None
     action: Concept | None
     pair: list[ObjectRef]
+    fine: list[ObjectRef] = field(default_factory=list)
 
 
 def _parts(concepts: tuple[Concept, ...]) -> _Parts:
@@ -65,8 +68,12 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
     relation: Relation | None = None
     action: Concept | None = None
     pair: list[ObjectRef] = []
+    fine: list[ObjectRef] = []
     for c in concepts:
-        if c.kind == "Objects":  # "the red and the blue (are the same object)"
+        said_fine = c.arg("object") if c.kind == "Correct" else None
+        if said_fine is not None:  # "the green one is fine": not to be changed
+            fine.append(concept_to_ref(as_object(said_fine)))
+        elif c.kind == "Objects":  # "the red and the blue (are the same object)"
             pair = [concept_to_ref(as_object(x)) for x in (c.arg("a"), c.arg("b")) if x]
         elif c.isa("Feedback"):
             # the first yes/no answers the robot ("no, that one is fine"); a corrected
@@ -86,7 +93,32 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
     bare = action is None and relation is None and count is None and num is None
     if objects and bare and all(o.ref == ANAPHORA for o in objects):
         objects = []  # a bare "that" / "it" says nothing ("just like that")
-    return _Parts(feedback, objects, count, num, relation, action, pair)
+    return _Parts(feedback, objects, count, num, relation, action, pair, fine)
+
+
+def _key(o: ObjectRef) -> tuple[object, ...]:
+    return (o.id, o.color) if o.id is not None else (None, o.color)
+
+
+def _partial(interp: Interpretation) -> bool:
+    """Whether words no phrase used may change what the answer means: a "not", "other",
+    "except" … left over, or any open-class word beside more than a plain yes / no."""
+    if interp.reversing:
+        return True
+    only_feedback = all(c.isa("Feedback") for c in interp.concepts)
+    return bool(interp.unparsed) and not only_feedback
+
+
+def _unnamed(o: ObjectRef) -> bool:
+    """Whether a reference names no segment: no id and no description (a bare "it")."""
+    return o.id is None and o.color is None and o.place is None and o.size is None
+
+
+def _same_object(a: ObjectRef, b: ObjectRef) -> bool:
+    """Whether two references name the same segment (same id, or the same description)."""
+    if a.id is not None and b.id is not None:
+        return a.id == b.id
+    return same_description(a, b) or _fits(a, b) or _fits(b, a)
 
 
 def _fits(named: ObjectRef, seg: ObjectRef) -> bool:
@@ -152,6 +184,10 @@ class Contextualizer:
         act = self._decide(_parts(interp.concepts))
         if act is None:
             return None
+        if act.kind in CHANGING and _partial(interp):
+            # only partly understood: an act that changes the segmentation is not taken on
+            # a partial reading (the robot asks again)
+            return None
         act.speaker = "user"
         act.text = text
         self.history.append(("user", act))
@@ -161,6 +197,27 @@ class Contextualizer:
 
     def _decide(self, p: _Parts) -> DialogAct | None:
         act = self._decide_act(p)
+        if act is not None and p.feedback == "No" and self._is_yes(act):
+            # "no, they are not the same object", "no, they're not stacked": a no never
+            # does what the robot proposed
+            return DialogAct(ActKind.NEG_FEEDBACK)
+        if p.fine:
+            return self._with_fine(act, p)
+        R = self.last_robot.act if self.last_robot is not None else None
+        if (
+            act is not None
+            and act.kind == ActKind.ASSERT_RESEGMENT
+            and (act.object is None or _unnamed(act.object))
+            and not (R is not None and R.kind == ActKind.REQUEST_RESEGMENT)
+        ):
+            # "one of them is two" with no segment in focus: which segment is not known
+            return None
+        if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.action is None:
+            named = {(o.color, o.place, o.size) for o in p.objects if o.ref != ANAPHORA}
+            if len(named) >= 2:
+                # two different objects named and neither corrects the other ("the red one
+                # is a cup and the blue one …"): which one is meant is not known
+                return None
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and act.nobjects == 1:
             # "it is one (object)": the segment is a single object, nothing to split
             return DialogAct(ActKind.NEG_FEEDBACK)
@@ -198,6 +255,10 @@ class Contextualizer:
             got = self._after_merge(R, complete, p)
             if got is not None:
                 return got
+            if p.action is None:
+                # an object or relation alone to "are the X and the Y one object?" ("no, the
+                # blue is part of the yellow"): not a request to split anything
+                return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
         if p.action is not None and p.action.kind == "Separate":
             if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.object is not None:
                 # "yes, two separate objects": the segment asked about holds several
@@ -219,6 +280,9 @@ class Contextualizer:
             if R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
                 # "it is one object" to "should I split …?": do not split
                 return DialogAct(ActKind.NEG_FEEDBACK)
+            if R is not None and R.kind == ActKind.CHECK_SCENE and not p.objects:
+                # "no, it's one object" to "I think there are two objects": a count
+                return DialogAct(ActKind.ASSERT_SCENE, nobjects=1)
         if p.action is not None and p.action.kind == "Merge":
             objs = p.action.arg("objects")
             if objs is not None:
@@ -253,6 +317,8 @@ class Contextualizer:
                     ref = named[-1]
                 if ref is not None:  # "the left one is two objects" to "which one …?"
                     ref = self._within_which(R, ref)
+                    if ref is None:
+                        return None
             n_c = p.action.arg("nobjects")
             n = n_c.value() if n_c is not None else None
             if n is None and R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
@@ -293,14 +359,69 @@ class Contextualizer:
             return DialogAct(ActKind.NEG_FEEDBACK)
         return None
 
+    def _with_fine(self, act: DialogAct | None, p: _Parts) -> DialogAct | None:
+        """The act when the person said an object is fine as it is ("the green one is fine",
+        "the green one is fine, split the yellow one"): that object is never changed; said of
+        the segment the robot asked to split, it is a no."""
+        R = self.last_robot.act if self.last_robot is not None else None
+        fine = [self._resolve(o) for o in p.fine]
+        if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and act.object is not None:
+            touched = act.object
+            if any(_same_object(f, touched) for f in fine):
+                return None
+            return act
+        if act is not None and act.kind in CHANGING:
+            return None
+        if act is not None:
+            return act
+        if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and not R.objects:
+            asked = R.object
+            if asked is not None and any(f.ref == ANAPHORA or _same_object(f, asked) for f in fine):
+                return DialogAct(ActKind.NEG_FEEDBACK)
+        return None
+
+    def _is_yes(self, act: DialogAct) -> bool:
+        """Whether ``act`` is what a plain "yes" to the robot's last question would do."""
+        R = self.last_robot.act if self.last_robot is not None else None
+        if R is None:
+            return False
+        if R.kind == ActKind.CHECK_SCENE:
+            return act.kind == ActKind.CONFIRM_SCENE
+        if R.kind == ActKind.REQUEST_MERGE:
+            if act.kind != ActKind.ASSERT_MERGE:
+                return False
+            return sorted(_key(o) for o in act.objects) == sorted(_key(o) for o in R.objects)
+        if R.kind == ActKind.REQUEST_RESEGMENT and not R.objects and R.object is not None:
+            if act.kind != ActKind.ASSERT_RESEGMENT or act.object is None:
+                return False
+            same = (act.object.id is not None and act.object.id == R.object.id) or (
+                same_description(act.object, R.object)
+            )
+            return (
+                same
+                and act.nobjects in (None, R.nobjects if R.nobjects is not None else 2)
+                and act.relation == R.relation
+            )
+        return False
+
     @staticmethod
-    def _within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef:
-        """``obj`` as one of the candidates of "which one do you mean, …?" (their colour)."""
+    def _within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
+        """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
+
+        None when it does not single one out: it fits both ("the green one"), or none while
+        it names nothing else ("the one in the middle" of a left and a right one). A colour
+        no candidate has names another segment, kept as said.
+        """
         merged = copy.copy(obj)
         colors = {o.color for o in R.objects}
         if merged.color is None and len(colors) == 1:
             merged.color = next(iter(colors))
-        return merged
+        fit = [c for c in R.objects if _fits(merged, c)]
+        if len(fit) == 1:
+            return merged
+        if not fit and merged.color is not None and merged.color not in colors:
+            return merged
+        return None
 
     def _after_merge(self, R: DialogAct, complete: bool, p: _Parts) -> DialogAct | None:
         """The answer to "are the X and the Y one object?"; None: decided elsewhere.
@@ -359,10 +480,13 @@ class Contextualizer:
         asked = copy.copy(R.object) if R.object is not None else None
         if R.objects and obj is not None:
             # answer to "which one do you mean, the left green one or the right one?"
+            which = self._within_which(R, obj)
+            if which is None:
+                return None
             return DialogAct(
                 ActKind.ASSERT_RESEGMENT,
-                object=self._within_which(R, obj),
-                nobjects=R.nobjects,
+                object=which,
+                nobjects=p.number if p.number is not None else R.nobjects,
                 relation=p.relation if p.relation is not None else R.relation,
             )
         if p.count is not None and obj is None:
@@ -389,6 +513,9 @@ class Contextualizer:
                     nobjects=p.number if p.number is not None else R.nobjects,
                     relation=p.relation if p.relation is not None else R.relation,
                 )
+            if p.feedback == "Yes" and p.action is None:
+                # "yes, the top one is smaller": a yes to one segment, another one named
+                return None
             return DialogAct(
                 ActKind.ASSERT_RESEGMENT,
                 object=obj,

@@ -184,15 +184,21 @@ _OBJ_HEAD = "segment | one | object | thing | box | part | item | piece | object
 
 # Relation phrases: the part that is the subject ("one", "one of them", "the smaller one"),
 # how it is placed ("is", "sits", "is resting", "stacked") and the other part.
-_PART_SUBJECT = (
-    "one [of them | box | object | thing | part | piece]"
-    " | the (smaller | bigger | little | big | upper | top | lower | small | large) one"
+# The parts of a segment as the person tells them apart ("the small one", "the left box").
+_PART_WORD = (
+    "smaller | bigger | little | big | upper | top | lower | small | large | larger | bottom"
+    " | left | right | leftmost | rightmost | first | second | front | back | higher | taller"
+    " | shorter"
 )
-_POSTURE = "is | are | sits | rests | lies | stands | was"
+_PART_HEAD = "one | box | object | thing | part | piece | block"
+_PART_SUBJECT = (
+    f"one [of them | box | object | thing | part | piece] | the ({_PART_WORD}) ({_PART_HEAD})"
+)
+_POSTURE = "is | are | sits | rests | lies | stands | was | leans | leaning | touches"
 _PLACED = "sitting | resting | lying | standing | placed | stacked | piled | put | set | located"
 _OTHER = (
     "(each other | one another | the other [one | box | object | thing | part | piece]"
-    " | another [one | box | object] | it | them)"
+    f" | the ({_PART_WORD}) ({_PART_HEAD}) | another [one | box | object] | it | them)"
 )
 
 DOMAIN_PHRASES: tuple[Phrase, ...] = (
@@ -269,7 +275,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "NextTo",
         f"[they are | those are | these are | it is | {_PART_SUBJECT}] [{_POSTURE}]"
         f" [{_PLACED}] [right | just | directly] (next to | beside | by | alongside"
-        f" | to the (left | right) of | at the side of) {_OTHER}",
+        f" | to the (left | right) of | at the side of | against | touching) {_OTHER}",
         generate=False,
         speech=False,
     ),
@@ -293,6 +299,13 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | in front of one another | one in front of the other"
         " | one behind the other | behind each other | behind one another | in front"
         " | one behind another | behind it | in front of it)",
+    ),
+    _p(
+        "NextTo",
+        "(they | those | these | the two | both) [are] (touch | touching) [each other"
+        " | one another]",
+        generate=False,
+        speech=False,
     ),
     # ---- counts
     _p(
@@ -332,13 +345,21 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Yes",
         "(yes | yeah | correct | that is correct | that is right | right | yep | yup | sure"
         " | exactly | indeed | okay | ok | absolutely | of course | perfect | true | fine"
-        " | good | great | affirmative"
+        " | good | great | affirmative | precisely"
         " | uhhuh | mhm | that is true | this is correct"
         " | it is correct | that is it | you are right | looks good | looks right"
         " | all good | yes please | please do | go ahead | do it | split it | that is fine"
         " | it is fine | sounds good | all correct | everything is correct | yes it is"
         " | it is | they are | that's right | that's correct | right you are)",
         generate=False,
+    ),
+    # a hedged or praising yes ("I think so", "well done")
+    _p(
+        "Yes",
+        "((i | i'd) (think | guess | believe | suppose | say) so | think so | i would say so"
+        " | well done | good job | nice | definitely | certainly)",
+        generate=False,
+        speech=False,
     ),
     _p(
         "No",
@@ -348,6 +369,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | they are not | it is not | no way)",
         generate=False,
     ),
+    _p("No", "(neither | none) [of them | of those | of the two]", generate=False, speech=False),
     # negation of what follows ("don't merge them", "not the green one", "not on top")
     _p("Not", "(not | don't | do not | never | no need to)", generate=False, speech=False),
     # the two segments asked about are separate objects (the answer "no" to a merge question)
@@ -367,10 +389,29 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     # ---- actions
+    # an object the person says is right as it is ("the green one is fine", "leave the
+    # green one"): read as a refusal to change it
+    _p(
+        "Correct",
+        "{object:Object} (is | looks | seems) [+quite | really | totally | perfectly]"
+        " (fine | ok | okay | good | correct | right | alright | all right | one object"
+        " | one thing | a single object | a single thing | okay as it is | fine as it is)"
+        " | leave {object:Object} [alone | as it is | like that]",
+        generate=False,
+        weight=-0.1,
+        speech=False,
+    ),
     _p(
         "Split",
         "(split | divide | separate | cut | segment | break up) {object:Object}"
         " [+into {nobjects:Number} [objects | parts | pieces | things]]",
+    ),
+    _p(
+        "Split",
+        "(split | divide | separate | cut | break up) {object:Object} in {nobjects:Number}"
+        " [objects | parts | pieces | things]",
+        generate=False,
+        speech=False,
     ),
     _p(
         "Split",
@@ -425,13 +466,28 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Merge",
         "(they are | those are | these are | that is | it is | they form | both are"
         " | it's | are | is | form | are both | are all) [both] [part of] (one | a single"
-        " | the same | one single) [single] (object | thing | item | box)",
+        " | the same | one single) [single] (object | thing | item | box | piece | block)",
         generate=False,
         weight=0.5,
     ),
     _p(
         "Merge",
+        "(they are | those are | these are | are | is | it is) [both] (parts | pieces)"
+        " of (one | a single | the same) [single] (object | thing | item | box)"
+        " | (are | is) [both] [+the] same [one | thing] | belong (together | to the same"
+        " (object | thing | box)) | go together",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Merge",
         "[+the] same (object | thing | item | box) | one and the same",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Merge",
+        "put (them | those | these | both | it) together",
         generate=False,
         speech=False,
     ),
@@ -555,6 +611,10 @@ class Grammar:
     @cached_property
     def vocabulary(self) -> frozenset[str]:
         """Every word of every pattern (punctuation excluded)."""
+        return self.words_of(self.phrases)
+
+    def words_of(self, phrases: Iterable[Phrase]) -> frozenset[str]:
+        """Every word of these phrases' patterns (punctuation excluded)."""
         words: set[str] = set()
 
         def walk(elems: Iterable[Elem]) -> None:
@@ -568,7 +628,7 @@ class Grammar:
                     for o in e.body.options:
                         walk(o)
 
-        for p in self.phrases:
+        for p in phrases:
             walk(p.elems)
         return frozenset(words)
 
@@ -804,11 +864,16 @@ def tokenize(text: str) -> list[str]:
     >>> tokenize("No, the yel- yellow one!")
     ['no', 'the', 'yellow', 'one']
     """
-    raw = re.findall(r"[a-z0-9']+-?", text.lower().replace("’", "'"))
+    # a hyphen inside a word joins a compound ("right-hand", "side-by-side"): its parts
+    # are words; a hyphen before a space or the end cuts a word off ("yel- yellow")
+    joined = re.sub(r"(?<=[a-z0-9])-(?=[a-z0-9])", " ", text.lower().replace("’", "'"))
+    raw = re.findall(r"[a-z0-9']+-?", joined)
     out: list[str] = []
     for w in raw:
         if w.endswith("-"):
             continue
+        if w == "hand" and out and out[-1] in ("left", "right"):
+            continue  # "the right-hand one", "on the left hand side"
         w = w.strip("'")
         if not w:
             continue

@@ -70,6 +70,142 @@ FREE_WORDS = frozenset(
 # as the phrase they modify, so they are left out when a word follows them ("exactly" alone
 # is a yes).
 RESTRICTIVE = frozenset({"only", "just", "exactly", "merely", "simply", "solely"})
+# Intensifiers and hedges before a phrase ("is still two objects", "definitely not one
+# object", "probably three") leave its meaning as it is; alone they are left to the grammar
+# ("definitely" is a yes, "maybe" is not understood).
+INTENSIFIERS = frozenset(
+    {
+        "still",
+        "definitely",
+        "certainly",
+        "clearly",
+        "obviously",
+        "surely",
+        "basically",
+        "honestly",
+        "probably",
+        "perhaps",
+        "maybe",
+        "totally",
+        "completely",
+        "literally",
+        "also",
+    }
+)
+# Verbs of posture before a relation ("they are standing side by side", "one sits on the
+# other") say no more than "is": left out when a word follows them.
+POSTURE = frozenset(
+    {
+        "stand",
+        "stands",
+        "standing",
+        "sit",
+        "sits",
+        "sitting",
+        "lie",
+        "lies",
+        "lying",
+        "rest",
+        "rests",
+        "resting",
+        "placed",
+        "positioned",
+        "located",
+        "set",
+    }
+)
+_DROPPED_BEFORE_A_WORD = RESTRICTIVE | INTENSIFIERS | POSTURE
+# Hedges of two words, dropped together ("it is kind of two objects").
+_HEDGE_PAIRS = frozenset({("kind", "of"), ("sort", "of")})
+# Closed-class words: unparsed, they do not make an answer partly understood; any other
+# unparsed word between two phrases stops the later one from correcting the earlier
+# ("the red one is a cup and the blue one is a box" names two objects, not a correction).
+FUNCTION_WORDS = frozenset(
+    {
+        "the",
+        "a",
+        "an",
+        "is",
+        "are",
+        "was",
+        "were",
+        "be",
+        "been",
+        "of",
+        "on",
+        "in",
+        "into",
+        "to",
+        "at",
+        "it",
+        "that",
+        "this",
+        "these",
+        "those",
+        "they",
+        "them",
+        "there",
+        "here",
+        "with",
+        "for",
+        "by",
+        "as",
+        "do",
+        "does",
+        "one",
+        "ones",
+        "segment",
+        "segments",
+        "object",
+        "objects",
+        "thing",
+        "things",
+        "table",
+        "piece",
+        "pieces",
+        "box",
+        "boxes",
+        "item",
+        "items",
+    }
+)
+# Words that change what an answer means where they stand (polarity, contrast). One left
+# unparsed leaves the answer only partly understood (see :attr:`Interpretation.reversing`).
+REVERSING = frozenset(
+    {
+        "not",
+        "no",
+        "never",
+        "nor",
+        "neither",
+        "none",
+        "without",
+        "except",
+        "unless",
+        "instead",
+        "separate",
+        "separately",
+        "apart",
+        "different",
+        "distinct",
+        "wrong",
+        "incorrect",
+        "don't",
+        "didn't",
+        "can't",
+        "cannot",
+        "won't",
+        "wouldn't",
+        "shouldn't",
+        "nothing",
+        "other",
+        "another",
+        "more",
+        "less",
+        "fewer",
+        "than",
+    }
+)
 # "one" is a pronoun, not the number, after these words ("the one on the left", "the other
 # one") and before these ("one is on the other", "one of them", "one sitting on …").
 _PRONOUN_BEFORE = frozenset({"the", "this", "that", "which", "other", "each", "another", "every"})
@@ -156,6 +292,16 @@ class Interpretation:
     score: float = 0.0
 
     @property
+    def reversing(self) -> tuple[str, ...]:
+        """Skipped words that may reverse or redirect what the phrases say ("not", "other")."""
+        return tuple(w for w in self.skipped if w in REVERSING)
+
+    @property
+    def unparsed(self) -> tuple[str, ...]:
+        """Skipped open-class words: what the answer says that no phrase understood."""
+        return tuple(w for w in self.skipped if w not in FUNCTION_WORDS)
+
+    @property
     def understood(self) -> bool:
         """Whether phrases were found and cover at least as many words as were skipped."""
         covered = sum(b - a for a, b in self.spans)
@@ -171,8 +317,11 @@ _Match = tuple[int, dict[str, Concept | int], float]
 class _Chart:
     """Memoised matching of phrases over one word string."""
 
-    def __init__(self, grammar: Grammar, words: Sequence[str]) -> None:
+    def __init__(
+        self, grammar: Grammar, words: Sequence[str], adjectives: frozenset[str] = frozenset()
+    ) -> None:
         self.g = grammar
+        self.adjectives = adjectives
         self.w = words
         self.n = len(words)
         self.types: dict[tuple[str, int], list[tuple[int, Concept, float]]] = {}
@@ -211,7 +360,7 @@ class _Chart:
             return False
         before = self.w[i - 1] if i > 0 else ""
         after = self.w[i + 1] if i + 1 < self.n else ""
-        return before in _PRONOUN_BEFORE or after in _PRONOUN_AFTER
+        return before in _PRONOUN_BEFORE or before in self.adjectives or after in _PRONOUN_AFTER
 
     def seq(self, elems: Sequence[Elem], i: int) -> list[_Match]:
         key = (id(elems), i)
@@ -248,6 +397,32 @@ class _Chart:
         return [(i, {}, 0.0), *self.elem(e.body, i)]
 
 
+def _dropped(words: Sequence[str], k: int) -> bool:
+    """Whether word ``k`` is left out before parsing: a filler, or a restrictive adverb,
+    intensifier or two-word hedge with a word after it."""
+    w = words[k]
+    if w in FILLERS:
+        return True
+    nxt = words[k + 1] if k + 1 < len(words) else None
+    if nxt is None:
+        return False
+    if w in _DROPPED_BEFORE_A_WORD:
+        return True
+    if (w, nxt) in _HEDGE_PAIRS and k + 2 < len(words):
+        return True
+    prev = words[k - 1] if k > 0 else None
+    return prev is not None and (prev, w) in _HEDGE_PAIRS
+
+
+def _unparsed_between(words: Sequence[str], a: int, b: int) -> bool:
+    """Whether a word no phrase used (not a filler, discourse marker or dropped adverb) lies
+    in ``words[a:b]``: "the blue is part of the yellow" predicates, it does not correct."""
+    return any(
+        w not in FREE_WORDS and w not in PUNCTUATION and not _dropped(words, a + k)
+        for k, w in enumerate(words[a:b])
+    )
+
+
 class Interpreter:
     """Words → :class:`Interpretation`, against a domain grammar.
 
@@ -257,6 +432,10 @@ class Interpreter:
 
     def __init__(self, grammar: Grammar = DEFAULT_GRAMMAR) -> None:
         self.grammar = grammar
+        # "one" after a colour, place or size word is a pronoun ("the right one", "red one")
+        self.adjectives = grammar.words_of(
+            p for k in ("Color", "Place", "Size") for p in grammar.phrases_of(k)
+        )
 
     def interpret(self, words: Sequence[str]) -> Interpretation:
         """Interpret a (possibly partial) utterance.
@@ -264,14 +443,10 @@ class Interpreter:
         Args:
             words: lower-case words, as from :func:`dialog.grammar.tokenize`.
         """
-        keep = [
-            k
-            for k, w in enumerate(words)
-            if w not in FILLERS and not (w in RESTRICTIVE and k + 1 < len(words))
-        ]
+        keep = [k for k in range(len(words)) if not _dropped(words, k)]
         ws = [words[k] for k in keep]
         n = len(ws)
-        chart = _Chart(self.grammar, ws)
+        chart = _Chart(self.grammar, ws, self.adjectives)
         user = self.grammar.user_phrases
         NEG = float("-inf")
         best: list[float] = [NEG] * (n + 1)
@@ -302,7 +477,7 @@ class Interpreter:
             j = i
         seq.reverse()
         skipped.reverse()
-        repaired = repair(seq)
+        repaired = repair(seq, words)
         return Interpretation(
             concepts=tuple(c for c, _ in repaired),
             spans=tuple(s for _, s in repaired),
@@ -314,13 +489,16 @@ class Interpreter:
 
 def repair(
     seq: Sequence[tuple[Concept, tuple[int, int]]],
+    words: Sequence[str] = (),
 ) -> list[tuple[Concept, tuple[int, int]]]:
     """Apply self-corrections: a later phrase of the same category replaces an earlier one.
 
     "No" between two phrases of one category (objects, counts, relations) is an editing term,
-    not feedback: "the green no the yellow one" is one object, the yellow one.
+    not feedback: "the green no the yellow one" is one object, the yellow one. A phrase with
+    an unparsed open-class word before it (in ``words``, the input the spans index) corrects
+    nothing: "the red one is a cup and the blue one …" names two objects.
     """
-    items = scope_negation(seq)
+    items = scope_negation(seq, words)
     # "No" sandwiched between two phrases of one repairable category is an editing term.
     for k in range(1, len(items) - 1):
         c = items[k][0]
@@ -345,6 +523,9 @@ def repair(
                 # "no, they are …": the answer is the first yes / no; only an editing term
                 # ("yes, I mean no") takes it back
                 continue
+            if not edit and _unparsed_between(words, pspan[1], span[0]):
+                out.append((c, span))
+                continue
             if cat == repair_category(prev) and cat in ("Object", "Count", "Relation", "Feedback"):
                 out[-1] = (_replace(prev, c), (pspan[0], span[1]))
                 edit = False
@@ -368,10 +549,31 @@ def repair(
 
 
 _NEGATABLE = ("Object", "Count", "Relation", "Feedback")
+# Words that negate what follows them within the phrase that holds them ("no, they are not
+# stacked": the No phrase "no they are not" ends in the negation of "stacked").
+_NEGATORS = frozenset({"not", "never", "don't"})
+
+
+def _negates_next(
+    items: Sequence[tuple[Concept, tuple[int, int]]], k: int, words: Sequence[str]
+) -> bool:
+    """Whether item ``k`` negates the phrase right after it: a "not" phrase, or a "No" phrase
+    whose last word is a negator with nothing but free words or fillers before the next."""
+    c, span = items[k]
+    if c.kind == "Not":
+        return True
+    if c.kind != "No" or k + 1 >= len(items) or not words or span[1] > len(words):
+        return False
+    if words[span[1] - 1] not in _NEGATORS:
+        return False
+    nxt = items[k + 1][1][0]
+    between = words[span[1] : nxt]
+    return all(w in FREE_WORDS or w in FILLERS or w in PUNCTUATION for w in between)
 
 
 def scope_negation(
     seq: Sequence[tuple[Concept, tuple[int, int]]],
+    words: Sequence[str] = (),
 ) -> list[tuple[Concept, tuple[int, int]]]:
     """Let "not" / "don't" negate the phrase that follows it.
 
@@ -379,14 +581,15 @@ def scope_negation(
     the person does not mean, and is dropped ("not the green, the yellow one", "not on top,
     next to each other"); otherwise the negated phrase becomes a "No" ("don't merge them",
     "not on top of each other", "three, not two" keeps the three). A "not" with nothing
-    after it is a "No".
+    after it is a "No". A "No" phrase ending in "not" ("no, they are not stacked", "it is
+    not one object") negates the phrase after it the same way, and stays a "No".
     """
     items = list(seq)
     out: list[tuple[Concept, tuple[int, int]]] = []
     k = 0
     while k < len(items):
         c, span = items[k]
-        if c.kind != "Not":
+        if not _negates_next(items, k, words):
             out.append((c, span))
             k += 1
             continue
@@ -398,7 +601,9 @@ def scope_negation(
         corrected = cat in _NEGATABLE and any(
             repair_category(later) == cat for later, _ in items[k + 2 :]
         )
-        if not corrected:
+        if c.kind == "No":
+            out.append((c, span))
+        elif not corrected:
             out.append((Concept("No"), (span[0], nspan[1])))
         k += 2
     return out

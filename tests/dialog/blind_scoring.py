@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+# the checkout this file is in, before any installed copy of the project
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from blind_paraphrases import CASES, Meant, split
 from dialog_paraphrases import CONTEXTS
