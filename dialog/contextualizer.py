@@ -247,6 +247,18 @@ class Contextualizer:
         ):
             # the robot's own count said back ("yes, only two", "exactly two"): a confirmation
             return DialogAct(ActKind.CONFIRM_SCENE)
+        if (
+            R is not None
+            and R.kind == ActKind.CHECK_SCENE
+            and R.nobjects is not None
+            and p.feedback == "No"
+            and p.count is None
+            and R.nobjects == p.number
+            and not p.objects
+            and p.action is None
+        ):
+            # "two is wrong", "two? no": the robot's own count denied
+            return DialogAct(ActKind.NEG_FEEDBACK)
         obj = self._resolve(p.objects[-1]) if p.objects else None
 
         if p.action is not None and p.action.kind == "Explore":

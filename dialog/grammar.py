@@ -300,6 +300,14 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | one behind the other | behind each other | behind one another | in front"
         " | one behind another | behind it | in front of it)",
     ),
+    _p("NextTo", "(beside | alongside | adjacent)", generate=False, speech=False),
+    _p(
+        "TopOf",
+        f"[{_PART_SUBJECT}] [{_POSTURE}] [right | just | directly] (under | below | beneath"
+        f" | underneath) {_OTHER}",
+        generate=False,
+        speech=False,
+    ),
     _p(
         "NextTo",
         "(they | those | these | the two | both) [are] (touch | touching) [each other"
@@ -371,7 +379,12 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p("No", "(neither | none) [of them | of those | of the two]", generate=False, speech=False),
     # negation of what follows ("don't merge them", "not the green one", "not on top")
-    _p("Not", "(not | don't | do not | never | no need to)", generate=False, speech=False),
+    _p(
+        "Not",
+        "(not | don't | do not | never | no need to | instead of | rather than)",
+        generate=False,
+        speech=False,
+    ),
     # the two segments asked about are separate objects (the answer "no" to a merge question)
     _p(
         "Separate",

@@ -163,6 +163,8 @@ FUNCTION_WORDS = frozenset(
         "table",
         "piece",
         "pieces",
+        "part",
+        "parts",
         "box",
         "boxes",
         "item",
@@ -182,7 +184,6 @@ REVERSING = frozenset(
         "without",
         "except",
         "unless",
-        "instead",
         "separate",
         "separately",
         "apart",
@@ -404,6 +405,8 @@ def _dropped(words: Sequence[str], k: int) -> bool:
     if w in FILLERS:
         return True
     nxt = words[k + 1] if k + 1 < len(words) else None
+    if w == "instead" and nxt != "of":
+        return True  # "split the yellow one instead": "instead of" negates what follows
     if nxt is None:
         return False
     if w in _DROPPED_BEFORE_A_WORD:
@@ -594,7 +597,13 @@ def scope_negation(
             k += 1
             continue
         if k + 1 >= len(items):
-            out.append((Concept("No"), span))
+            if c.kind == "Not" and out and out[-1][0].kind == "Yes":
+                # "of course not", "absolutely not": the yes is negated
+                out[-1] = (Concept("No"), (out[-1][1][0], span[1]))
+            elif c.kind == "Not":
+                out.append((Concept("No"), span))
+            else:
+                out.append((c, span))
             break
         neg, nspan = items[k + 1]
         cat = repair_category(neg)

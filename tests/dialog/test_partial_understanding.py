@@ -58,7 +58,6 @@ def test_a_negated_relation_inside_a_no_phrase_is_corrected_by_the_next() -> Non
         ("merge", "no, the blue is part of the yellow"),
         ("merge", "no, the blue one sits on the red one"),
         ("check", "yes, except the yellow one"),
-        ("split_green", "the yellow one instead of the green"),
         ("split_green", "no, the other one"),
         ("count2", "yes, two, but one of them is really two"),
         ("rel_top", "yes, the top one is smaller"),
@@ -209,3 +208,32 @@ def test_a_partial_answer_makes_the_robot_ask_again() -> None:
         "Sorry, I did not understand —",
         "Are the red segment and the blue segment one object?",
     ]
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("merge", "of course not"),
+        ("merge", "absolutely not"),
+        ("split_green", "certainly not"),
+        ("count2", "definitely not"),
+    ],
+)
+def test_a_yes_word_negated_is_a_no(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+
+
+@pytest.mark.parametrize("text", ["two is wrong", "two is not right", "two? no"])
+def test_the_robots_count_denied_is_a_no(text: str) -> None:
+    act = answer("count2", text)
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+
+
+@pytest.mark.parametrize(
+    "text", ["no, split the yellow one instead", "split the yellow one instead of the green one"]
+)
+def test_instead(text: str) -> None:
+    act = answer("split_green", text)
+    assert act is not None and act.kind == ActKind.ASSERT_RESEGMENT, act
+    assert act.object is not None and act.object.color == "yellow"
