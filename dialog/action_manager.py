@@ -209,6 +209,9 @@ class ActionManager:
             if len(ids) < 2 and vague and self.pending is not None:
                 # "they are one object" / "merge them": the pair the robot asked about
                 ids = [o.id for o in self.pending.objects if o.id is not None]
+            unseen = [r for r in refs if self._unseen(r)]
+            if len(ids) < 2 and unseen:  # "the red and the purple are one object"
+                return self._not_seen(unseen[0], act, suggest=False)
             if len(ids) < 2:  # cannot tell which: let the analysis resolve the words
                 fwd = copy.copy(act)
                 fwd.objects = [copy.copy(r) for r in refs]
@@ -240,13 +243,56 @@ class ActionManager:
             return False
         return not self.resolve(ref)
 
-    def _not_seen(self, ref: ObjectRef) -> Decision:
-        """ "Sorry, I do not see the green segment", then the question again (counted as a
-        failure, so repeated misses end in a graceful give-up)."""
+    def _not_seen(self, ref: ObjectRef, act: DialogAct, suggest: bool = True) -> Decision:
+        """A description that fits no segment: a clarifying question.
+
+        The segments it could mean are those its place and size fit (its colour is the part
+        the robot does not see), the one the robot asked about left out when others remain.
+        One: "I don't see the purple segment — do you mean the yellow segment?"; two: "which
+        one do you mean, …?"; more or none: "Sorry, I do not see the purple segment", then
+        the question again (always, without ``suggest``: a merge's pair is not a split's
+        segment). Counted as a failure, so repeated misses end in a give-up.
+        """
         self.failures += 1
         if self.failures > self.config.max_failures:
             return self._not_understood()
         said = ObjectRef(color=ref.color, place=ref.place, size=ref.size)
+        rest = ObjectRef(place=ref.place, size=ref.size)
+        pool = [
+            s.id
+            for s in self.segments
+            if s.id is not None and (rest.is_empty() or describes(rest, s))
+        ]
+        asked = self.pending.object if self.pending is not None else None
+        if asked is not None and asked.id in pool and len(pool) > 1:
+            pool.remove(asked.id)
+        if not suggest:
+            pool = []
+        if len(pool) == 1:
+            cand = self.describe(pool[0])
+            ask = DialogAct(
+                ActKind.REQUEST_RESEGMENT,
+                object=cand,
+                objects=[said],
+                nobjects=act.nobjects,
+                relation=act.relation,
+            )
+            self.which = None
+            self.last_question = ask
+            return Decision(to_say=[ask])
+        if len(pool) == 2:
+            among = [s for s in self.segments if s.id in pool]
+            refs = [self.describe(i, among) for i in pool]
+            if not _same(refs[0], refs[1]):
+                ask = DialogAct(
+                    ActKind.REQUEST_RESEGMENT,
+                    objects=refs,
+                    nobjects=act.nobjects,
+                    relation=act.relation,
+                )
+                self.which = (act, pool)
+                self.last_question = ask
+                return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
         again = [self.last_question] if self.last_question is not None else []
         return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *again])
 
@@ -301,7 +347,7 @@ class ActionManager:
                 return Decision(to_say=[ask])
         if not cands and self._unseen(ref):
             assert ref is not None
-            return self._not_seen(ref)
+            return self._not_seen(ref, act)
         # cannot be told apart: let the analysis decide
         fwd = copy.copy(act)
         fwd.object = copy.copy(ref)

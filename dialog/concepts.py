@@ -82,6 +82,7 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         "Acknowledge": "RobotAct",
         "NotUnderstood": "RobotAct",
         "NotSeen": "RobotAct",
+        "AskMean": "RobotAct",
         "GiveUp": "RobotAct",
     }
 )

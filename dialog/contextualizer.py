@@ -160,7 +160,7 @@ class Contextualizer:
             self.last_robot = turn
         if act.kind == ActKind.SCENE:
             self.focus = None
-        if turn.complete and act.object is not None and not act.objects:
+        if turn.complete and act.object is not None and len(act.objects) < 2:
             self.focus = copy.copy(act.object)
 
     # ------------------------------------------------------------------ interpretation
@@ -324,7 +324,7 @@ class Contextualizer:
             if ref is not None and ref.ref == ANAPHORA and named:
                 ref = named[-1]  # "the yellow one, it is two boxes": the one just named
             ref = self._resolve(ref) if ref is not None else None
-            if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.objects:
+            if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) >= 2:
                 if named and (ref is None or ref.ref == ANAPHORA):
                     ref = named[-1]
                 if ref is not None:  # "the left one is two objects" to "which one …?"
@@ -386,7 +386,7 @@ class Contextualizer:
             return None
         if act is not None:
             return act
-        if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and not R.objects:
+        if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2:
             asked = R.object
             if asked is not None and any(f.ref == ANAPHORA or _same_object(f, asked) for f in fine):
                 return DialogAct(ActKind.NEG_FEEDBACK)
@@ -403,7 +403,7 @@ class Contextualizer:
             if act.kind != ActKind.ASSERT_MERGE:
                 return False
             return sorted(_key(o) for o in act.objects) == sorted(_key(o) for o in R.objects)
-        if R.kind == ActKind.REQUEST_RESEGMENT and not R.objects and R.object is not None:
+        if R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2 and R.object is not None:
             if act.kind != ActKind.ASSERT_RESEGMENT or act.object is None:
                 return False
             same = (act.object.id is not None and act.object.id == R.object.id) or (
@@ -490,7 +490,7 @@ class Contextualizer:
         self, R: DialogAct, complete: bool, p: _Parts, obj: ObjectRef | None
     ) -> DialogAct | None:
         asked = copy.copy(R.object) if R.object is not None else None
-        if R.objects and obj is not None:
+        if len(R.objects) >= 2 and obj is not None:
             # answer to "which one do you mean, the left green one or the right one?"
             which = self._within_which(R, obj)
             if which is None:

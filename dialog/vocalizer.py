@@ -16,7 +16,7 @@ from dialog.grammar import DEFAULT_GRAMMAR, PUNCTUATION, Grammar
 from dialog.refs import ANAPHORA, RELATION_CONCEPT, ref_to_concept
 
 QUESTIONS = frozenset(
-    {"CheckScene", "CheckEmpty", "AskSplit", "AskRelation", "AskWhich", "AskMerge"}
+    {"CheckScene", "CheckEmpty", "AskSplit", "AskRelation", "AskWhich", "AskMerge", "AskMean"}
 )
 
 
@@ -61,6 +61,12 @@ def act_to_concept(act: DialogAct) -> Concept:
             return Concept(
                 "AskWhich",
                 {"a": ref_to_concept(act.objects[0]), "b": ref_to_concept(act.objects[1])},
+            )
+        if len(act.objects) == 1 and act.object is not None:
+            # a description the robot does not see, and the segment it may mean
+            return Concept(
+                "AskMean",
+                {"a": ref_to_concept(act.objects[0]), "object": ref_to_concept(act.object)},
             )
         obj = act.object if act.object is not None else ObjectRef(ref=ANAPHORA)
         if act.relation is not None:

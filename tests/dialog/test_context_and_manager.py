@@ -190,8 +190,11 @@ def test_merge_two_segments_named_by_their_shared_colour() -> None:
     t = s.hear_text("no, merge the two yellow ones")
     assert t.to_analysis[0].kind == ActKind.ASSERT_MERGE
     assert [o.id for o in t.to_analysis[0].objects] == [4, 5]
-    t = s.hear_text("merge the brown one and the blue one")  # no blue: the words go on
-    assert [o.color for o in t.to_analysis[0].objects] == ["brown", "blue"]
+    # no blue: a question, not the words sent on (the analysis would merge the pair it
+    # asked about when it cannot resolve them)
+    t = s.hear_text("merge the brown one and the blue one")
+    assert not t.to_analysis
+    assert t.utterances[0].text == "Sorry, I do not see the blue segment."
 
 
 def test_a_description_that_fits_no_segment_is_answered_and_the_question_repeated() -> None:
@@ -207,8 +210,7 @@ def test_a_description_that_fits_no_segment_is_answered_and_the_question_repeate
     t = s.hear_text("no, the green one")
     assert not t.to_analysis and not t.gave_up
     assert [u.text for u in t.utterances] == [
-        "Sorry, I do not see the green segment.",
-        "So, should I split the red segment?",
+        "I don't see the green segment — do you mean the blue segment?"
     ]
     for u in t.utterances:
         s.delivered(u)
@@ -230,3 +232,87 @@ def test_repeated_unseen_descriptions_end_in_a_give_up() -> None:
         s.hear_text(text).gave_up for text in ("the green one", "the purple one", "the pink one")
     ]
     assert gave_up == [False, False, True]
+
+
+def _session(segs: list[ObjectRef], question: DialogAct) -> DialogSession:
+    s = DialogSession()
+    for u in s.from_analysis([DialogAct(ActKind.SCENE, objects=segs), question]):
+        s.delivered(u)
+    return s
+
+
+def _hear(s: DialogSession, text: str) -> tuple[list[str], list[DialogAct]]:
+    t = s.hear_text(text)
+    for u in t.utterances:
+        s.delivered(u)
+    return [u.text for u in t.utterances], t.to_analysis
+
+
+GREEN_L = ObjectRef(id=32, color="green", place="leftmost")
+YELLOW_R = ObjectRef(id=47, color="yellow", place="rightmost")
+ASK_32 = DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=32), nobjects=2)
+
+
+def test_an_unseen_colour_is_a_question_about_the_segment_it_may_mean() -> None:
+    s = _session([GREEN_L, YELLOW_R], ASK_32)
+    said, sent = _hear(s, "no, the purple one")
+    assert said == ["I don't see the purple segment — do you mean the yellow segment?"]
+    assert not sent
+    said, sent = _hear(s, "yes")
+    assert [(a.kind, a.object) for a in sent] == [(ActKind.ASSERT_RESEGMENT, ObjectRef(id=47))]
+
+
+def test_a_no_to_the_clarifying_question_can_name_the_segment_meant() -> None:
+    s = _session([GREEN_L, YELLOW_R], ASK_32)
+    _hear(s, "the purple one")
+    _, sent = _hear(s, "no, the left one")
+    assert [(a.kind, a.object) for a in sent] == [(ActKind.ASSERT_RESEGMENT, ObjectRef(id=32))]
+    s = _session([GREEN_L, YELLOW_R], ASK_32)
+    _hear(s, "the purple one")
+    _, sent = _hear(s, "no")
+    assert [a.kind for a in sent] == [ActKind.NEG_FEEDBACK]
+
+
+def test_an_unseen_colour_with_a_place_asks_about_the_segment_there() -> None:
+    b1 = ObjectRef(id=1, color="blue", place="leftmost")
+    b2 = ObjectRef(id=2, color="blue", place="rightmost")
+    red = ObjectRef(id=3, color="red", place="middle")
+    ask = DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=3), nobjects=2)
+    s = _session([b1, b2, red], ask)
+    said, _ = _hear(s, "no, the purple one on the right")
+    assert said == [
+        "I don't see the rightmost purple segment — do you mean the rightmost blue segment?"
+    ]
+    s = _session([b1, b2, red], ask)
+    said, _ = _hear(s, "no, the purple one")  # two it may mean: which one
+    assert said == [
+        "Sorry, I do not see the purple segment.",
+        "Which one do you mean, the leftmost blue segment or the rightmost blue segment?",
+    ]
+    said, sent = _hear(s, "the left one")
+    assert [(a.kind, a.object) for a in sent] == [(ActKind.ASSERT_RESEGMENT, ObjectRef(id=1))]
+
+
+def test_an_ambiguous_reference_is_a_which_question() -> None:
+    b1 = ObjectRef(id=1, color="blue", place="leftmost")
+    b2 = ObjectRef(id=2, color="blue", place="rightmost")
+    red = ObjectRef(id=3, color="red", place="middle")
+    s = _session([b1, b2, red], DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=3)))
+    said, sent = _hear(s, "no, the blue one")
+    assert said == [
+        "Which one do you mean, the leftmost blue segment or the rightmost blue segment?"
+    ]
+    assert not sent
+
+
+def test_an_unseen_colour_in_a_merge_answer_repeats_the_merge_question() -> None:
+    red = ObjectRef(id=1, color="red", place="leftmost")
+    blue = ObjectRef(id=2, color="blue", place="rightmost")
+    ask = DialogAct(ActKind.REQUEST_MERGE, objects=[ObjectRef(id=1), ObjectRef(id=2)])
+    s = _session([red, blue], ask)
+    said, sent = _hear(s, "no, the red and the purple are one object")
+    assert said == [
+        "Sorry, I do not see the purple segment.",
+        "Are the red segment and the blue segment one object?",
+    ]
+    assert not sent
