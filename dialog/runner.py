@@ -456,10 +456,12 @@ def converse(
         silences = 0
         turns += 1
         _speak(session, channel, got.utterances)
+        if got.gave_up:
+            # "sorry, I will leave it as it is": the scene stays as it is, unconfirmed, and
+            # the analysis is not told a confirmation (it would thank the person)
+            return ConversationResult(False, "gave_up", turns)
         for act in got.to_analysis:
             _speak(session, channel, session.from_analysis(analysis.handle(act)))
-        if got.gave_up:
-            return ConversationResult(analysis.done, "gave_up", turns)
     if analysis.done:
         return ConversationResult(True, "confirmed", turns)
     return ConversationResult(False, "stalled", turns)

@@ -169,7 +169,10 @@ def run(args: argparse.Namespace) -> int:
                 adapted = enrol_speaker(channel, ENROL_PROMPTS, args.timeout)
         else:
             delay = args.word_delay if args.word_delay is not None else (0.06 if tty else 0.0)
-            channel = TextChannel(sys.stdout, LineSource(sys.stdin), word_delay_s=delay)
+            # piped answers are echoed as "user: …" lines, as `session` does
+            channel = TextChannel(
+                sys.stdout, LineSource(sys.stdin), word_delay_s=delay, echo_user=not tty
+            )
         result = converse(session, analysis, channel, answer_timeout_s=args.timeout)
     finally:
         if log_fh is not None:
@@ -182,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
         cv2.imwrite(str(out / "labels.png"), labels)
         info = segments_json(final, seconds, str(args.input))
         info["dialog"] = {
-            "confirmed": analysis.done,
+            "confirmed": bool(result is not None and result.confirmed and analysis.done),
             "ended": result.reason if result is not None else "error",
             "turns": result.turns if result is not None else None,
             "operations": [op.kind for op in analysis.operations],

@@ -42,6 +42,32 @@ def test_ask_scripted_session(
     assert (tmp_path / "out" / "overlay.png").exists()
 
 
+@pytest.mark.slow
+def test_ask_echoes_piped_answers_and_a_give_up_is_not_a_confirmation(
+    data_root: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    frame = data_root / "mosd-learn" / "learn20.pcd"
+    if not frame.exists():
+        pytest.skip(f"{frame} not found")
+    script = "blah\nqwerty uiop\nzzz\n"
+    monkeypatch.setattr("sys.stdin", io.StringIO(script))
+    assert main(["ask", str(frame), "--out", str(tmp_path / "out")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [ln for ln in lines if ln.startswith("user: ")] == [
+        "user: blah",
+        "user: qwerty uiop",
+        "user: zzz",
+    ]
+    robot = [ln for ln in lines if ln.startswith("robot: ")]
+    assert robot[-1] == "robot: Sorry, I will leave it as it is."
+    assert not any("thank" in ln.lower() for ln in robot)
+    info = json.loads((tmp_path / "out" / "segments.json").read_text())
+    assert info["dialog"]["confirmed"] is False and info["dialog"]["ended"] == "gave_up"
+
+
 def test_ask_is_registered() -> None:
     from behaviours.cli import build_parser
 

@@ -129,4 +129,7 @@ def test_bad_input_reprompts_then_gives_up_with_results() -> None:
     ch = ScriptChannel(["blah", "qwerty uiop", "zzz"])
     res = converse(DialogSession(), sa, ch)
     assert ch.said[1].startswith("Sorry, I did not understand —")
-    assert res.reason == "gave_up" and sa.done
+    # the scene is left as it is: not confirmed, and the person is not thanked
+    assert res.reason == "gave_up" and not res.confirmed and not sa.done
+    assert ch.said[-1] == "Sorry, I will leave it as it is."
+    assert not any("thank" in line.lower() for line in ch.said)
