@@ -365,7 +365,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Yes",
         "((i | i'd) (think | guess | believe | suppose | say) so | think so | i would say so"
-        " | well done | good job | nice | definitely | certainly)",
+        " | well done | good job | nice | definitely)",
         generate=False,
         speech=False,
     ),
