@@ -1,28 +1,45 @@
-"""Pictures of a segmentation: coloured segments over the frame, ids at their centres."""
+"""Pictures of a segmentation: each segment tinted in the colour the robot calls it, outlined,
+and labelled with its number and that name beside it.
+
+One palette for every picture a person sees (``interseg segment``'s overlay, the report, the
+viewer): a segment's tint is :data:`NAME_RGB` of its colour name — the name perception gives
+it (:func:`perception.attributes.dominant_color`) and the dialog speaks — so the segment the
+robot calls "red" is tinted red. A segment without a name is outlined in a neutral grey.
+"""
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
 
-#: Distinct colours (RGB) for segment ids 1, 2, … (cycled).
-PALETTE: tuple[tuple[int, int, int], ...] = (
-    (230, 25, 75),
-    (60, 180, 75),
-    (255, 225, 25),
-    (0, 130, 200),
-    (245, 130, 48),
-    (145, 30, 180),
-    (70, 240, 240),
-    (240, 50, 230),
-    (210, 245, 60),
-    (250, 190, 212),
-    (0, 128, 128),
-    (220, 190, 255),
-    (170, 110, 40),
-    (255, 250, 200),
-    (128, 0, 0),
-)
+#: The tint (RGB) of each colour name of :data:`perception.types.COLOR_NAMES`.
+NAME_RGB: dict[str, tuple[int, int, int]] = {
+    "red": (220, 30, 40),
+    "orange": (245, 130, 20),
+    "yellow": (250, 220, 20),
+    "green": (40, 170, 60),
+    "blue": (30, 90, 220),
+    "purple": (140, 40, 180),
+    "pink": (245, 120, 190),
+    "brown": (140, 85, 40),
+    "white": (250, 250, 250),
+    "grey": (140, 140, 140),
+    "black": (25, 25, 25),
+}
+#: The outline of a segment without a colour name.
+NEUTRAL_RGB = (160, 160, 160)
+#: Frames narrower than this are enlarged (whole times) so labels stay legible.
+MIN_WIDTH = 560
+
+
+def tint_of(name: str | None) -> tuple[int, int, int]:
+    """The RGB tint of a colour name (neutral grey for none or an unknown one)."""
+    return NAME_RGB.get(name or "", NEUTRAL_RGB)
+
+
+def scale_for(width: int) -> int:
+    """How many times a frame ``width`` pixels wide is enlarged for a picture."""
+    return max(1, -(-MIN_WIDTH // max(width, 1)))
 
 
 def overlay(
@@ -30,45 +47,82 @@ def overlay(
     labels: np.ndarray,
     confident: dict[int, str] | None = None,
     moved: np.ndarray | None = None,
-    alpha: float = 0.55,
+    names: dict[int, str] | None = None,
+    alpha: float = 0.45,
 ) -> np.ndarray:
-    """The frame with each segment tinted and numbered.
+    """The frame with each segment tinted in its colour name's tint and labelled.
 
     Args:
         rgb: (H, W, 3) uint8 colour image.
         labels: (H, W) integer segment labels, 0 = none.
-        confident: segment id → why it is trusted; trusted segments get a solid outline,
-            doubtful ones a thin one.
-        moved: optional (H, W) bool pixels that moved in the last push (drawn in white).
-        alpha: weight of the segment colour.
+        confident: segment id → why it is trusted; trusted segments get a thick outline and
+            a ``*`` after their number.
+        moved: optional (H, W) bool pixels that moved in the last push (dashed white outline).
+        names: segment id → colour name (:data:`NAME_RGB`); a segment without one is
+            outlined in neutral grey and not tinted.
+        alpha: weight of the tint.
 
     Returns:
-        (H, W, 3) uint8 RGB image.
+        RGB uint8 image, the frame enlarged :func:`scale_for` times.
     """
-    img = rgb.astype(np.float32).copy()
     lab = np.asarray(labels)
+    k = scale_for(lab.shape[1])
+    base: np.ndarray = np.asarray(rgb, np.uint8)
+    if k > 1:
+        base = cv2.resize(base, None, fx=k, fy=k, interpolation=cv2.INTER_NEAREST)
+        lab = cv2.resize(lab.astype(np.int32), None, fx=k, fy=k, interpolation=cv2.INTER_NEAREST)
+        if moved is not None:
+            moved = cv2.resize(
+                moved.astype(np.uint8), None, fx=k, fy=k, interpolation=cv2.INTER_NEAREST
+            ).astype(bool)
+    img = base.astype(np.float32)
     confident = confident or {}
-    for sid in [int(i) for i in np.unique(lab) if i > 0]:
-        m = lab == sid
-        colour = np.asarray(PALETTE[(sid - 1) % len(PALETTE)], np.float32)
-        img[m] = (1 - alpha) * img[m] + alpha * colour
-    out = np.clip(img, 0, 255).astype(np.uint8)
-    for sid in [int(i) for i in np.unique(lab) if i > 0]:
+    names = names or {}
+    ids = [int(i) for i in np.unique(lab) if i > 0]
+    for sid in ids:
+        if sid in names:
+            m = lab == sid
+            img[m] = (1 - alpha) * img[m] + alpha * np.asarray(tint_of(names[sid]), np.float32)
+    out = np.ascontiguousarray(np.clip(img, 0, 255).astype(np.uint8))
+    for sid in ids:
         m = (lab == sid).astype(np.uint8)
         contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        edge = tuple(float(c) for c in PALETTE[(sid - 1) % len(PALETTE)])
-        cv2.drawContours(out, contours, -1, edge, 3 if sid in confident else 1)
-        rows, cols = np.nonzero(m)
-        org = (int(cols.mean()) - 6, int(rows.mean()) + 6)
-        text = f"{sid}" + ("*" if sid in confident else "")
-        cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+        width = 3 if sid in confident else 1
+        cv2.drawContours(out, contours, -1, (0, 0, 0), width + 2)
+        cv2.drawContours(out, contours, -1, tint_of(names.get(sid)), width)
     if moved is not None and moved.any():
         contours, _ = cv2.findContours(
             moved.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
         )
+        cv2.drawContours(out, contours, -1, (0, 0, 0), 4)
         cv2.drawContours(out, contours, -1, (255, 255, 255), 2)
+    for sid in ids:
+        rows, cols = np.nonzero(lab == sid)
+        text = f"{sid}{'*' if sid in confident else ''} {names.get(sid, '')}".strip()
+        _label(out, text, int(cols.max()) + 4, int(rows.mean()), tint_of(names.get(sid)))
     return out
+
+
+def _label(img: np.ndarray, text: str, x: int, y: int, swatch: tuple[int, int, int]) -> None:
+    """``text`` on a dark box at (x, y) (moved inside the image), a swatch of the tint first."""
+    font, scale, thick = cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1
+    (tw, th), base = cv2.getTextSize(text, font, scale, thick)
+    h, w = img.shape[:2]
+    box_w, box_h = tw + th + 10, th + base + 6
+    if x + box_w > w:
+        x = max(0, x - box_w - 8)
+    y = min(max(0, y - box_h // 2), max(0, h - box_h))
+    cv2.rectangle(img, (x, y), (x + box_w, y + box_h), (20, 20, 20), -1)
+    cv2.rectangle(img, (x + 3, y + 3), (x + 3 + th, y + box_h - 3), swatch, -1)
+    org = (x + th + 7, y + box_h - base - 3)
+    cv2.putText(img, text, org, font, scale, (255, 255, 255), thick, cv2.LINE_AA)
+
+
+def frame_picture(rgb: np.ndarray, moved: np.ndarray | None = None) -> np.ndarray:
+    """The camera frame as seen (enlarged like :func:`overlay`), with what moved in the last
+    push outlined in white when ``moved`` (H, W) bool is given."""
+    empty = np.zeros(np.asarray(rgb).shape[:2], np.int32)
+    return overlay(rgb, empty, moved=moved)
 
 
 def png_bytes(rgb: np.ndarray) -> bytes:

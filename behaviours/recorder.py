@@ -3,7 +3,11 @@
 File layout of a run folder::
 
     run.jsonl               the records (below)
-    images/step_03.png      the segmentation after step 3 (overlay)
+    images/step_03_02.png   the segmentation after step 3 (overlay: tint = the segment's
+                            colour name, see behaviours.images)
+    images/frame_004.png    a new look at the world before it is segmented (after a push)
+    images/push_02_before.png, push_02_after.png
+                            the frames before and after push 2 (what moved outlined)
     .lock                   held by the run writing the folder (:class:`RunFolderLock`)
 
 One run at a time writes a folder: a second run given a folder in use is refused
@@ -15,13 +19,16 @@ Records (one JSON object a line, ``"kind"`` says which):
   first: the tree's structure (ids are positions in ``root.iterate()`` order, stable);
 * ``{"kind": "tick", "tick": n, "t": unix s, "elapsed_s", "tick_ms", "status": {id: [S|F|R|I,
   feedback]}, "tip": id, "bb": {key: summary} (changed keys only), "links": {"image",
-  "question", "answer", "push"} (what happened at this tick)}``;
+  "question", "answer", "push", "push_images", "turns"} (what happened at this tick:
+  ``image`` the picture of the world now, ``push_images`` {"push", "before", "after",
+  "target", "moved", "motion_m"} when a push was analysed, ``turns`` the dialog turns added
+  — each {"t", "speaker", "text", "act", "args"} as the dialog wrote it)}``;
 * ``{"kind": "end", "verdict", "metrics"}`` last.
 
 The same tick dictionaries are published as :class:`bus.messages.TreeSnapshot` on
 ``tree/snapshot`` (changed ticks, and every ``snapshot_every``-th tick) — serialised once, as
 JSON text in ``data["json"]`` (read it with :func:`snapshot_data`) — with the current
-segmentation image inlined as a data URL when it changes (``image_data``) and the tree's
+images saved at that tick inlined as data URLs (``images_data``: {name: URL}) and the tree's
 structure (``nodes``) in the first and every ``snapshot_every``-th one, so a live viewer needs
 no files.
 """
@@ -47,7 +54,7 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
-from behaviours.images import overlay, png_bytes
+from behaviours.images import frame_picture, overlay, png_bytes
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame, TreeSnapshot
@@ -217,7 +224,12 @@ class Recorder:
         self.ticks = 0
         self.records = 0
         self.images: list[dict[str, Any]] = []
-        self._image_data_url = ""
+        #: the before/after pictures of each push: {"push", "before", "after", "target",
+        #: "moved", "motion_m"}
+        self.pushes: list[dict[str, Any]] = []
+        self._saved: list[str] = []
+        self._new_images: dict[str, str] = {}
+        self._turns = 0
         self._published = 0
         self._started = time.monotonic()
         self._tick_started = 0.0
@@ -295,8 +307,8 @@ class Recorder:
                 self.on_change(rec)
         if self.publish is not None and (changed or tick % self.snapshot_every == 0):
             extra: dict[str, Any] = {}
-            if links.get("image"):
-                extra["image_data"] = self._image_data_url
+            if self._new_images:
+                extra["images_data"] = self._new_images
             if self._published == 0 or tick % self.snapshot_every == 0:
                 extra["nodes"] = self.structure
             self._published += 1
@@ -306,6 +318,7 @@ class Recorder:
                 self.publish(TreeSnapshot(int(tick), {"json": line}, time.time()))
             except Exception:
                 log.debug("snapshot publication failed", exc_info=True)
+        self._new_images = {}
         return rec if changed else None
 
     def _blackboard_changes(self) -> dict[str, Any]:
@@ -328,16 +341,37 @@ class Recorder:
     def _links(self, changes: dict[str, Any]) -> dict[str, Any]:
         links: dict[str, Any] = {}
         bb = py_trees.blackboard.Blackboard.storage
+        state = bb.get(bbk.SEGMENTATION)
+        frame = bb.get(bbk.FRAME)
         if bbk.SEGMENTATION in changes or (bbk.CONFIDENT in changes and bbk.SEGMENTATION in bb):
             links["image"] = self._save_image(
-                bb[bbk.SEGMENTATION], bb.get(bbk.CONFIDENT) or {}, bb.get(bbk.PUSH_ANALYSIS)
+                state, bb.get(bbk.CONFIDENT) or {}, bb.get(bbk.PUSH_ANALYSIS)
             )
+        elif (
+            bbk.FRAME in changes
+            and isinstance(frame, RgbdFrame)
+            and getattr(state, "frame", None) is not frame
+        ):
+            # a new look (after a push): show the world as it is now, not the segmentation
+            # of the frame before it, until the new view is segmented
+            links["image"] = self._save_frame(frame, None, f"frame_{len(self._saved):03d}")
+        if bbk.PUSH_ANALYSIS in changes:
+            pair = self._save_push_pair(bb.get(bbk.FRAME_BEFORE_PUSH), frame, bb)
+            if pair:
+                links["push_images"] = pair
+                links.setdefault("image", pair["after"])
         if changes.get(bbk.QUESTION):
             links["question"] = changes[bbk.QUESTION]
         if changes.get(bbk.ANSWER):
             links["answer"] = changes[bbk.ANSWER]
         if changes.get(bbk.PUSH_EVENTS):
             links["push"] = changes[bbk.PUSH_EVENTS][-1]
+        if changes.get(bbk.TRANSCRIPT):
+            said = changes[bbk.TRANSCRIPT]
+            new = said[self._turns :] if isinstance(said, list) else []
+            self._turns = len(said) if isinstance(said, list) else self._turns
+            if new:
+                links["turns"] = new
         return {k: v for k, v in links.items() if v}
 
     def _save_image(self, state: Any, confident: dict[int, str], analysis: Any) -> str:
@@ -347,19 +381,15 @@ class Recorder:
                 mm = getattr(analysis, "mask", None)
                 if isinstance(mm, np.ndarray) and mm.shape == state.labels.shape:
                     moved = mm.astype(bool)
-            img = overlay(state.frame.rgb, state.labels, confident, moved)
+            names = {int(s.id): str(s.color) for s in state.segments}
+            img = overlay(state.frame.rgb, state.labels, confident, moved, names)
             data = png_bytes(img)
         except Exception:
             log.warning("could not draw the segmentation", exc_info=True)
             return ""
-        name = f"images/step_{int(state.step):02d}_{len(self.images):02d}.png"
-        self._image_data_url = "data:image/png;base64," + base64.b64encode(data).decode()
-        if self.run_dir is not None:
-            try:
-                (self.run_dir / name).write_bytes(data)
-            except OSError:  # a full disk or a removed folder must not stop the run
-                log.warning("could not write %s", self.run_dir / name, exc_info=True)
-                return ""
+        name = self._store(data, f"step_{int(state.step):02d}_{len(self.images):02d}")
+        if not name:
+            return ""
         self.images.append(
             {
                 "path": name,
@@ -367,8 +397,60 @@ class Recorder:
                 "source": state.source,
                 "segments": len(state.segments),
                 "confident": sorted(int(i) for i in confident),
+                "names": {str(k): v for k, v in sorted(names.items())},
             }
         )
+        return name
+
+    def _save_frame(self, frame: RgbdFrame, moved: np.ndarray | None, stem: str) -> str:
+        """The camera frame as seen (what moved outlined), as ``images/STEM.png``."""
+        try:
+            if moved is not None and moved.shape != frame.shape:
+                moved = None
+            data = png_bytes(frame_picture(frame.rgb, moved))
+        except Exception:
+            log.warning("could not draw the frame", exc_info=True)
+            return ""
+        return self._store(data, stem)
+
+    def _save_push_pair(self, before: Any, after: Any, bb: Any) -> dict[str, Any]:
+        """The frames before and after the push just analysed (what moved outlined in the
+        second); ``{}`` when either is missing."""
+        if not isinstance(before, RgbdFrame) or not isinstance(after, RgbdFrame):
+            return {}
+        n = int(bb.get(bbk.PUSHES) or len(self.pushes) + 1)
+        analysis = bb.get(bbk.PUSH_ANALYSIS)
+        mm = getattr(analysis, "mask", None)
+        moved = mm.astype(bool) if isinstance(mm, np.ndarray) else None
+        b = self._save_frame(before, None, f"push_{n:02d}_before")
+        a = self._save_frame(after, moved, f"push_{n:02d}_after")
+        if not (a and b):
+            return {}
+        events = bb.get(bbk.PUSH_EVENTS) or []
+        last = events[-1] if isinstance(events, list) and events else {}
+        pair = {
+            "push": n,
+            "before": b,
+            "after": a,
+            "target": str(last.get("target_name", "")) if isinstance(last, dict) else "",
+            "moved": bool(getattr(analysis, "moved", False)),
+            "motion_m": _number_or_none(getattr(analysis, "motion_m", None)),
+        }
+        self.pushes.append(pair)
+        return pair
+
+    def _store(self, data: bytes, stem: str) -> str:
+        """Keep ``data`` as ``images/STEM.png``: in the run folder and, for the live
+        snapshot, as a data URL; returns the name ("" when it could not be written)."""
+        name = f"images/{stem}.png"
+        if self.run_dir is not None:
+            try:
+                (self.run_dir / name).write_bytes(data)
+            except OSError:  # a full disk or a removed folder must not stop the run
+                log.warning("could not write %s", self.run_dir / name, exc_info=True)
+                return ""
+        self._saved.append(name)
+        self._new_images[name] = "data:image/png;base64," + base64.b64encode(data).decode()
         return name
 
     def _write(self, rec: dict[str, Any]) -> str:
@@ -395,6 +477,11 @@ class Recorder:
             self._folder_lock.release()
 
 
+def _number_or_none(v: Any) -> float | None:
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+    return round(float(v), 4) if ok else None
+
+
 def _dumps(rec: dict[str, Any]) -> str:
     return json.dumps(rec, default=str, ensure_ascii=False, separators=(",", ":"))
 
@@ -415,23 +502,42 @@ def snapshot_data(snap: TreeSnapshot) -> dict[str, Any]:
 
 
 def load_run(path: Path) -> list[dict[str, Any]]:
-    """Every record of a ``run.jsonl`` (a truncated last line is skipped).
+    """Every record of a ``run.jsonl`` (unreadable lines after the tree record — a truncated
+    last line — are skipped, with one warning saying how many).
 
     Raises:
-        bus.errors.InputError: the file is missing or holds no tree record.
+        bus.errors.InputError: the file is missing, unreadable, or does not start with a tree
+            record (it is not a run file).
     """
     if not path.is_file():
         raise InputError(f"{path}: no such run file")
     out: list[dict[str, Any]] = []
-    with path.open(encoding="utf-8") as f:
-        for n, line in enumerate(f, start=1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
-                log.warning("%s:%d: unreadable record skipped", path, n)
-    if not out or out[0].get("kind") != "tree":
-        raise InputError(f"{path}: not a run file (no tree record first)")
+    skipped: list[int] = []
+    try:
+        with path.open(encoding="utf-8") as f:
+            for n, line in enumerate(f, start=1):
+                line = line.strip()
+                if not line:
+                    continue
+                try:
+                    rec = json.loads(line)
+                except json.JSONDecodeError:
+                    rec = None
+                if not out and not (isinstance(rec, dict) and rec.get("kind") == "tree"):
+                    raise InputError(
+                        f"{path}: not a run file (line {n} is not the tree record a run of "
+                        "`interseg explore` or `session` starts with)"
+                    )
+                if isinstance(rec, dict):
+                    out.append(rec)
+                else:
+                    skipped.append(n)
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a run file (not UTF-8 text)") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    if not out:
+        raise InputError(f"{path}: not a run file (empty)")
+    if skipped:
+        log.warning("%s: %d unreadable records skipped (line %d…)", path, len(skipped), skipped[0])
     return out

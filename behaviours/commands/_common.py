@@ -5,6 +5,7 @@ any work is done."""
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
 import re
@@ -12,10 +13,14 @@ import signal
 import threading
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
 from bus.errors import InputError
 from bus.keys import DEFAULT_ROBOT, Node, key
 from bus.session import DEFAULT_RENDEZVOUS, BusConfig
+
+if TYPE_CHECKING:
+    from behaviours.viewer import ViewerServer, ViewerState
 
 # a zenoh endpoint: <protocol>/<address>[?<metadata>][#<config>]
 _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S.*$")
@@ -211,3 +216,22 @@ def wait_for_interrupt() -> None:
     finally:
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
+
+
+def serve_viewer(view: ViewerState, port_: int, flag: str) -> ViewerServer:
+    """A :class:`behaviours.viewer.ViewerServer` on ``port_``.
+
+    Raises:
+        InputError: naming ``flag``: the port is in use or cannot be bound.
+    """
+    from behaviours.viewer import ViewerServer
+
+    try:
+        return ViewerServer(view, port_)
+    except OSError as exc:
+        why = (
+            "is in use (another viewer?); give another port"
+            if exc.errno == errno.EADDRINUSE
+            else (f"cannot be served: {exc.strerror or exc}")
+        )
+        raise InputError(f"{flag} {port_}: port {port_} on 127.0.0.1 {why}") from None

@@ -18,8 +18,10 @@ from behaviours.commands._common import (
     output_dir,
     port,
     positive_seconds,
+    serve_viewer,
+    wait_for_interrupt,
 )
-from behaviours.config import AppConfig, load_config
+from behaviours.config import AppConfig, BudgetConfig, load_config
 from bus.errors import ConfigError
 from bus.session import open_session
 
@@ -27,8 +29,11 @@ if TYPE_CHECKING:
     from behaviours.wiring import Embedded, RunResult
 
 
-def add_run_args(p: argparse.ArgumentParser, default_report: str) -> None:
-    """Options shared by ``explore`` and ``session``."""
+def add_run_args(
+    p: argparse.ArgumentParser, default_report: str, seconds_default: float | None = None
+) -> None:
+    """Options shared by ``explore`` and ``session`` (``seconds_default``: the time budget
+    when neither --seconds nor the config gives one; ``None``: the config's default)."""
     p.add_argument("--config", type=Path, help="YAML file of behaviours.config.AppConfig")
     p.add_argument(
         "--report",
@@ -42,7 +47,12 @@ def add_run_args(p: argparse.ArgumentParser, default_report: str) -> None:
         help="push budget (default from the config: two per segment seen, at most 24)",
     )
     p.add_argument("--questions", type=nonnegative_int, help="question budget (default 6)")
-    p.add_argument("--seconds", type=positive_seconds, help="time budget, seconds (default 600)")
+    default_s = BudgetConfig.max_seconds if seconds_default is None else seconds_default
+    p.add_argument(
+        "--seconds",
+        type=positive_seconds,
+        help=f"time budget, seconds (default: the config's budget.max_seconds, else {default_s:g})",
+    )
     p.add_argument(
         "--no-embedded",
         action="store_true",
@@ -145,25 +155,42 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
     output_dir(args.report, "--report")
     progress = None if args.quiet else say
     t0 = time.monotonic()
-    with ExitStack() as stack:
-        view = None
+    with ExitStack() as viewing:
+        view = server = None
         if args.viewer is not None:
-            from behaviours.viewer import ViewerServer, ViewerState
+            from behaviours.viewer import ViewerState
 
             view = ViewerState(run_dir=args.report)
-            server = stack.enter_context(ViewerServer(view, args.viewer))
+            server = viewing.enter_context(serve_viewer(view, args.viewer, "--viewer"))
             say(f"live viewer at {server.url}")
-        if args.no_embedded:
-            session = stack.enter_context(open_session(bus_config(args)))
-            say(f"waiting for the services ({', '.join(wiring.required_nodes(cfg))})")
-            wiring.wait_for_services(session, cfg, args.wait)
-        else:
-            say("starting the twin and the services in this process …")
-            system, cfg = start_embedded(stack, cfg, args.robot, tuple(args.listen), **embedded)
-            assert system.tree_session is not None
-            session = system.tree_session
-            say(f"up in {time.monotonic() - t0:.1f} s: {', '.join(system.nodes)}")
-        result = wiring.run_tree(session, cfg, args.report, progress, title=title, viewer=view)
+        with ExitStack() as stack:
+            if args.no_embedded:
+                session = stack.enter_context(open_session(bus_config(args)))
+                say(f"waiting for the services ({', '.join(wiring.required_nodes(cfg))})")
+                wiring.wait_for_services(session, cfg, args.wait)
+            else:
+                say("starting the twin and the services in this process …")
+                system, cfg = start_embedded(stack, cfg, args.robot, tuple(args.listen), **embedded)
+                assert system.tree_session is not None
+                session = system.tree_session
+                say(f"up in {time.monotonic() - t0:.1f} s: {', '.join(system.nodes)}")
+            result = wiring.run_tree(session, cfg, args.report, progress, title=title, viewer=view)
+        print_outcome(result)
+        if view is not None and server is not None and not result.interrupted:
+            if result.run_file is not None and result.run_file.is_file():
+                view.finish(result.run_file)
+            else:
+                view.end_live(result.verdict or result.status)
+            say(
+                f"the run is over; the viewer stays at {server.url} as a recorded run — "
+                "Ctrl-C stops it"
+            )
+            wait_for_interrupt()
+    return exit_status(result)
+
+
+def print_outcome(result: RunResult) -> None:
+    """The run's verdict, metrics, report and run file on stdout."""
     m = result.metrics
     print(f"verdict: {result.verdict or result.status}")
     if m.get("ground_truth"):
@@ -178,7 +205,7 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
         print(f"report: {result.report}")
     if result.run_file is not None:
         print(f"run: {result.run_file} (replay: interseg viewer --run {result.run_file})")
-    return exit_status(result)
+    sys.stdout.flush()
 
 
 def exit_status(result: RunResult) -> int:

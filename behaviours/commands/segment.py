@@ -7,37 +7,17 @@ import json
 import logging
 import time
 from pathlib import Path
-from typing import Any
-
-import cv2
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from behaviours.commands._common import intrinsics_text, output_dir
 from bus.errors import IntersegError
-from hw.replay import Intrinsics, load_frame
-from perception.segment import segment_frame
-from perception.types import Segmentation
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from perception.types import Segmentation
 
 log = logging.getLogger(__name__)
-
-#: BGR colours of the overlay, cycled by segment id
-_PALETTE = np.array(
-    [
-        (60, 180, 75),
-        (230, 25, 75),
-        (255, 225, 25),
-        (0, 130, 200),
-        (245, 130, 48),
-        (145, 30, 180),
-        (70, 240, 240),
-        (240, 50, 230),
-        (210, 245, 60),
-        (250, 190, 212),
-        (0, 128, 128),
-        (170, 110, 40),
-    ],
-    dtype=np.uint8,
-)[:, ::-1]
 
 
 def register(sub: Any) -> None:
@@ -106,36 +86,27 @@ def segments_json(seg: Segmentation, seconds: float, source: str) -> dict[str, A
     }
 
 
-def overlay(rgb: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """(H, W, 3) uint8 BGR image: segments tinted and outlined over the frame, ids drawn."""
-    bgr = np.ascontiguousarray(rgb[..., ::-1]).copy()
-    if not bgr.any():  # no colour: draw on grey
-        bgr[:] = 96
-    out = bgr.copy()
-    for sid in [int(i) for i in np.unique(labels) if i > 0]:
-        mask = labels == sid
-        colour = _PALETTE[(sid - 1) % len(_PALETTE)]
-        out[mask] = (0.45 * bgr[mask] + 0.55 * colour).astype(np.uint8)
-        contours, _ = cv2.findContours(
-            mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
-        )
-        cv2.drawContours(out, contours, -1, tuple(int(c) for c in colour), 2)
-        ys, xs = np.nonzero(mask)
-        cv2.putText(
-            out,
-            str(sid),
-            (int(xs.mean()), int(ys.mean())),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.7,
-            (255, 255, 255),
-            2,
-            cv2.LINE_AA,
-        )
-    return out
+def overlay(rgb: np.ndarray, labels: np.ndarray, names: dict[int, str] | None = None) -> np.ndarray:
+    """(H, W, 3) uint8 BGR image (for ``cv2.imwrite``): :func:`behaviours.images.overlay`, each
+    segment tinted in the colour ``names`` gives it (the robot's name for it; neutral without
+    one), numbered and named; a frame without colour is drawn on grey."""
+    import numpy as np
+
+    from behaviours.images import overlay as picture
+
+    shown = np.asarray(rgb, np.uint8)
+    if not shown.any():
+        shown = np.full_like(shown, 96)
+    return np.ascontiguousarray(picture(shown, labels, names=names)[..., ::-1])
 
 
 def run(args: argparse.Namespace) -> int:
     """Segment ``args.input`` and write the three files into ``args.out``."""
+    import cv2
+
+    from hw.replay import Intrinsics, load_frame
+    from perception.segment import segment_frame
+
     out = output_dir(args.out, "--out")
     intr = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
     frame = load_frame(args.input, intr)
@@ -147,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
     (out / "segments.json").write_text(
         json.dumps(segments_json(seg, seconds, str(args.input)), indent=2) + "\n"
     )
-    cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels))
+    names = {s.id: s.color for s in seg.segments}
+    cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels, names))
     print(
         f"{args.input}: {seg.n_segments} segments in {seconds:.2f} s → "
         f"{out / 'labels.png'}, {out / 'segments.json'}, {out / 'overlay.png'}"

@@ -10,6 +10,22 @@ from typing import Any
 from behaviours.commands.explore import add_run_args, app_config, execute
 from bus.errors import ConfigError
 
+#: A session's time budget when neither --seconds nor the config file gives one, seconds
+#: (longer than an exploration's: a person takes time to answer).
+SESSION_SECONDS = 900.0
+
+
+def _config_sets(path: Path | None, section: str, field: str) -> bool:
+    """Whether the config file ``path`` gives ``section.field`` (it has been read and checked
+    by :func:`behaviours.config.load_config` already)."""
+    if path is None:
+        return False
+    import yaml
+
+    data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    part = data.get(section) if isinstance(data, dict) else None
+    return isinstance(part, dict) and field in part
+
 
 def register(sub: Any) -> None:
     """Add the ``session`` command."""
@@ -28,7 +44,7 @@ def register(sub: Any) -> None:
         "--replay", type=Path, help="recorded frames instead of the twin (.pcd or RGB-D folder)"
     )
     p.add_argument("--voice", action="store_true", help="speak (espeak-ng) and listen (mic)")
-    add_run_args(p, "interseg-session")
+    add_run_args(p, "interseg-session", seconds_default=SESSION_SECONDS)
     p.set_defaults(func=run)
 
 
@@ -36,8 +52,8 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``interseg session``."""
     cfg = app_config(args, person=True)
     budget = cfg.budget
-    if args.seconds is None:
-        budget = dataclasses.replace(budget, max_seconds=900.0)
+    if args.seconds is None and not _config_sets(args.config, "budget", "max_seconds"):
+        budget = dataclasses.replace(budget, max_seconds=SESSION_SECONDS)
     if args.replay is not None:
         if not args.replay.exists():
             raise ConfigError(f"{args.replay}: no such recording")

@@ -8,8 +8,14 @@ import webbrowser
 from pathlib import Path
 from typing import Any
 
-from behaviours.commands._common import add_bus_args, bus_config, port, wait_for_interrupt
-from behaviours.viewer import ViewerServer, ViewerState
+from behaviours.commands._common import (
+    add_bus_args,
+    bus_config,
+    port,
+    serve_viewer,
+    wait_for_interrupt,
+)
+from behaviours.viewer import ViewerState
 from bus.keys import Node, key
 from bus.messages import TreeSnapshot
 from bus.node import Subscription
@@ -38,8 +44,8 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``interseg viewer``."""
     if args.run is not None:
         path = args.run / "run.jsonl" if args.run.is_dir() else args.run
-        state = ViewerState.from_run(path)
-        with ViewerServer(state, args.port) as server:
+        state = ViewerState.from_run(path)  # InputError: one line naming the file
+        with serve_viewer(state, args.port, "--port") as server:
             n = len(state.records or [])
             print(
                 f"interseg viewer: {path} ({n} ticks) at {server.url}; Ctrl-C stops",
@@ -58,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
             lambda snap: state.feed(snap.data),
         )
         try:
-            with ViewerServer(state, args.port) as server:
+            with serve_viewer(state, args.port, "--port") as server:
                 print(
                     f"interseg viewer: live at {server.url} (tree/snapshot of robot "
                     f"{args.robot!r}); Ctrl-C stops",

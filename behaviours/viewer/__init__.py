@@ -20,9 +20,11 @@ through a name of its own that resolves to 127.0.0.1 (DNS rebinding).
 
 from __future__ import annotations
 
+import base64
 import json
 import logging
 import math
+import re
 import threading
 import time
 from http import HTTPStatus
@@ -53,6 +55,9 @@ STATIC_TYPES = {
 FILE_TYPES = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
 #: How a live snapshot's inlined image must start (what :class:`Recorder` publishes).
 IMAGE_DATA_PREFIX = "data:image/png;base64,"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+#: The names a live snapshot's images may have (the recorder's ``images/…png``).
+_IMAGE_NAME = re.compile(r"^images/[A-Za-z0-9_.-]{1,80}\.png$")
 
 
 class ViewerState:
@@ -75,6 +80,10 @@ class ViewerState:
         self.run_dir = run_dir
         self.mode = "run" if records is not None else "live"
         self.current: dict[str, Any] = {"tick": -1, "status": {}, "bb": {}, "image": ""}
+        #: live: every tick record fed so far (what the page's timeline steps through)
+        self.history: list[dict[str, Any]] = []
+        #: live: the images snapshots carried, by name (served as ``/files/NAME``)
+        self.images: dict[str, bytes] = {}
         self.seq = 0
         self._cond = threading.Condition()
 
@@ -90,6 +99,39 @@ class ViewerState:
         if end is not None:
             st.current["end"] = end
         return st
+
+    def ticks(self) -> list[dict[str, Any]]:
+        """The tick records the timeline holds: the recorded run's, or those fed so far."""
+        with self._cond:
+            return list(self.records if self.records is not None else self.history)
+
+    def finish(self, path: Path) -> None:
+        """The live run has ended and is recorded in ``path`` (``run.jsonl``): from now on the
+        page shows it as a recorded run (the pages open switch to it)."""
+        run = ViewerState.from_run(path)
+        with self._cond:
+            self.records = run.records
+            self.structure = run.structure or self.structure
+            self.run_dir = run.run_dir
+            if "end" in run.current:
+                self.current["end"] = run.current["end"]
+            self.mode = "run"
+            self.seq += 1
+            self._cond.notify_all()
+
+    def end_live(self, verdict: str) -> None:
+        """The live run has ended without a run file: keep what was fed as the run."""
+        with self._cond:
+            self.records = list(self.history)
+            self.current["end"] = {"kind": "end", "verdict": verdict}
+            self.mode = "run"
+            self.seq += 1
+            self._cond.notify_all()
+
+    def image(self, name: str) -> bytes | None:
+        """A live snapshot's image by name (``None``: none such)."""
+        with self._cond:
+            return self.images.get(name)
 
     def feed_tree(self, structure: list[dict[str, Any]]) -> None:
         """Set the tree's structure."""
@@ -126,19 +168,51 @@ class ViewerState:
             cur["tip"] = data.get("tip") if isinstance(data.get("tip"), int) else None
             bb = data.get("bb")
             cur["bb"] = {**cur["bb"], **(bb if isinstance(bb, dict) else {})}
+            self._take_images(data.get("images_data"))
             image = data.get("image_data")
             links = data.get("links")
-            link = links.get("image") if isinstance(links, dict) else None
+            links = links if isinstance(links, dict) else {}
+            link = links.get("image")
             if isinstance(image, str) and image.startswith(IMAGE_DATA_PREFIX):
                 cur["image"] = image
-            elif isinstance(link, str) and link and self.run_dir is not None:
+            elif (
+                isinstance(link, str) and link and (self.run_dir is not None or link in self.images)
+            ):
                 cur["image"] = "/files/" + link
+            if isinstance(tick, int) and not isinstance(tick, bool):
+                self.history.append(
+                    {
+                        "kind": "tick",
+                        "tick": tick,
+                        "t": cur["t"],
+                        "elapsed_s": cur["elapsed_s"],
+                        "status": cur["status"],
+                        "tip": cur["tip"],
+                        "bb": bb if isinstance(bb, dict) else {},
+                        "links": links,
+                    }
+                )
             nodes = data.get("nodes")
             if isinstance(nodes, list) and all(isinstance(n, dict) for n in nodes):
                 self.structure = nodes
             cur["received"] = time.time()
             self.seq += 1
             self._cond.notify_all()
+
+    def _take_images(self, images: Any) -> None:
+        """Keep the PNG data URLs of a snapshot's ``images_data`` ({name: URL}) by name."""
+        if not isinstance(images, dict):
+            return
+        for name, url in images.items():
+            if not (isinstance(name, str) and _IMAGE_NAME.match(name)):
+                continue
+            if isinstance(url, str) and url.startswith(IMAGE_DATA_PREFIX):
+                try:
+                    data = base64.b64decode(url[len(IMAGE_DATA_PREFIX) :], validate=True)
+                except ValueError:
+                    continue
+                if data.startswith(PNG_MAGIC):
+                    self.images[name] = data
 
     def snapshot(self) -> dict[str, Any]:
         """The current state as JSON-friendly data."""
@@ -219,19 +293,22 @@ class _Handler(BaseHTTPRequestHandler):
                         "mode": state.mode,
                         "structure": state.structure,
                         "state": state.snapshot(),
-                        "ticks": len(state.records) if state.records is not None else None,
+                        "ticks": len(state.ticks()),
                     }
                 )
             elif path == "/api/run":
                 self._json(
                     {
+                        "mode": state.mode,
                         "structure": state.structure,
-                        "ticks": state.records or [],
+                        "ticks": state.ticks(),
                         "end": state.current.get("end"),
                     }
                 )
             elif path == "/api/events":
                 self._events()
+            elif path.startswith("/files/") and state.image(path[len("/files/") :]):
+                self._send(HTTPStatus.OK, state.image(path[len("/files/") :]) or b"", "image/png")
             elif path.startswith("/files/") and state.run_dir is not None:
                 self._file(state.run_dir, path[len("/files/") :])
             else:
@@ -255,7 +332,7 @@ class _Handler(BaseHTTPRequestHandler):
         self._headers(HTTPStatus.OK, "text/event-stream")
         self.send_header("Connection", "keep-alive")
         self.end_headers()
-        seq = -1
+        seq, sent = -1, 0
         while not self.server.closing.is_set():
             new = state.wait(seq, 1.0)
             if new == seq:
@@ -264,7 +341,12 @@ class _Handler(BaseHTTPRequestHandler):
                 continue
             seq = new
             snap = state.snapshot()
+            ticks = state.ticks()
             snap["structure_len"] = len(state.structure)
+            snap["mode"] = state.mode
+            snap["first"] = min(sent, len(ticks))
+            snap["records"] = ticks[snap["first"] :]
+            sent = len(ticks)
             self.wfile.write(b"data: " + json_bytes(snap) + b"\n\n")
             self.wfile.flush()
 

@@ -282,3 +282,66 @@ def test_a_garbage_zenoh_config_is_one_line_naming_the_file(tmp_path: Path, caps
     garbage = tmp_path / "zenoh.json5"
     garbage.write_text("{garbage\n")
     refused(["viewer", "--zenoh-config", str(garbage)], capsys, str(garbage))
+
+
+@pytest.mark.parametrize(
+    ("config", "flags", "seconds"),
+    [
+        ("budget: {max_seconds: 1800}\n", [], 1800.0),  # the config's budget is kept
+        ("budget: {max_seconds: 1800}\n", ["--seconds", "42"], 42.0),  # the flag wins
+        ("policy: {ask_above: 0.5}\n", [], 900.0),  # neither: a session's own default
+    ],
+)
+def test_session_keeps_the_configured_time_budget(  # type: ignore[no-untyped-def]
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, config: str, flags: list[str], seconds: float
+) -> None:
+    seen: list[float] = []
+
+    def execute(args, cfg, title, **embedded) -> int:  # type: ignore[no-untyped-def]
+        seen.append(cfg.budget.max_seconds)
+        return 0
+
+    monkeypatch.setattr("behaviours.commands.session.execute", execute)
+    path = tmp_path / "c.yaml"
+    path.write_text(config)
+    scene = ["--scene", str(HERE / "tiny_scene.yaml"), "--quiet"]
+    assert main(["session", *scene, "--config", str(path), *flags]) == 0
+    assert seen == [seconds]
+
+
+def test_viewer_of_a_file_that_is_not_a_run_is_one_line() -> None:
+    """`interseg viewer --run README.md`: one line naming the file, not a warning a line."""
+    import subprocess
+    import sys
+
+    readme = HERE.parents[1] / "README.md"
+    done = subprocess.run(
+        [sys.executable, "-m", "behaviours.cli", "viewer", "--run", str(readme)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert "README.md" in lines[0] and "not a run file" in lines[0]
+
+
+@pytest.fixture
+def busy_port() -> object:
+    import socket
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(1)
+    yield s.getsockname()[1]
+    s.close()
+
+
+def test_a_viewer_port_in_use_is_one_line(tmp_path: Path, busy_port: int, capsys) -> None:  # type: ignore[no-untyped-def]
+    run = tmp_path / "run.jsonl"
+    run.write_text('{"kind": "tree", "nodes": [], "keys": []}\n')
+    line = refused(["viewer", "--run", str(run), "--port", str(busy_port)], capsys, "--port")
+    assert "in use" in line
+    line = refused(["explore", *TINY, "--viewer", str(busy_port)], capsys, "--viewer")
+    assert "in use" in line

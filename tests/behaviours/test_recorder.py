@@ -188,3 +188,127 @@ def test_a_run_folder_locked_by_another_process_is_refused_before_anything_is_wr
         holder.wait(timeout=10)
     # the holder is gone, however it ended: the folder is free
     Recorder(_tree()[1], tmp_path, None).close()
+
+
+# ------------------------------------------------------------------ pictures a person sees
+
+
+def _dominant(img: np.ndarray, mask: np.ndarray) -> str:
+    """The channel (r, g or b) strongest on average over ``mask``."""
+    mean = img[mask].reshape(-1, 3).mean(axis=0)
+    return "rgb"[int(np.argmax(mean))]
+
+
+def _writer(*keys: str) -> py_trees.blackboard.Client:
+    writer = py_trees.blackboard.Client(name="w")
+    for k in keys:
+        writer.register_key(k, access=py_trees.common.Access.WRITE)
+    return writer
+
+
+def test_each_segment_is_tinted_in_the_colour_the_robot_calls_it(tmp_path: Path) -> None:
+    """The segment perception (and so the dialog) calls "blue" is tinted blue in the run's
+    pictures and in `interseg segment`'s overlay, whatever its number; the label beside it
+    says the name."""
+    import cv2
+    from bh_fakes import seg_msg
+
+    from behaviours.commands.segment import overlay as segment_overlay
+    from behaviours.images import NAME_RGB, overlay
+    from behaviours.steps import SceneState
+    from perception.types import COLOR_NAMES
+
+    assert set(NAME_RGB) == set(COLOR_NAMES)  # every name the robot can say has its tint
+    frame = synthetic_frame(160, 120)
+    frame.rgb[:] = 128  # a grey world: what is seen of a segment is its tint
+    labels = frame.labels.copy()
+    names = {1: "blue", 2: "red"}  # 1 is called blue although the first palette colour is red
+    img = overlay(frame.rgb, labels, names=names)
+    k = img.shape[1] // labels.shape[1]
+    big = cv2.resize(labels, None, fx=k, fy=k, interpolation=cv2.INTER_NEAREST)
+    inner = {sid: cv2.erode((big == sid).astype(np.uint8), np.ones((7, 7))) > 0 for sid in names}
+    assert _dominant(img, inner[1]) == "b" and _dominant(img, inner[2]) == "r"
+    bgr = segment_overlay(frame.rgb, labels, names)
+    assert _dominant(bgr[..., ::-1], inner[1]) == "b" and _dominant(bgr[..., ::-1], inner[2]) == "r"
+    # the recorder names them from the segmentation (seg_msg: 1 red, 2 blue)
+    root = py_trees.behaviours.Running(name="Idle")
+    tree = py_trees.trees.BehaviourTree(root)
+    rec = Recorder(root, tmp_path, None)
+    rec.attach(tree)
+    state = SceneState.of(frame, seg_msg(labels, "s"), "segment")  # type: ignore[arg-type]
+    _writer(bbk.SEGMENTATION).set(bbk.SEGMENTATION, state)
+    tree.tick()
+    rec.close()
+    drawn = cv2.imread(str(tmp_path / rec.images[0]["path"]))[..., ::-1]
+    assert _dominant(drawn, inner[1]) == "r" and _dominant(drawn, inner[2]) == "b"
+    assert rec.images[0]["names"] == {"1": "red", "2": "blue"}
+
+
+def test_after_a_push_the_picture_is_the_world_now_and_each_push_has_before_and_after(
+    tmp_path: Path,
+) -> None:
+    """A new look after a push is shown at once (not the segmentation of the frame before
+    it), and the push's analysis links the frames before and after it."""
+    from types import SimpleNamespace
+
+    from bh_fakes import seg_msg
+
+    from behaviours.steps import SceneState
+
+    root = py_trees.behaviours.Running(name="Idle")
+    tree = py_trees.trees.BehaviourTree(root)
+    published: list[TreeSnapshot] = []
+    rec = Recorder(root, tmp_path, published.append)
+    rec.attach(tree)
+    w = _writer(
+        bbk.FRAME,
+        bbk.SEGMENTATION,
+        bbk.FRAME_BEFORE_PUSH,
+        bbk.PUSH_ANALYSIS,
+        bbk.PUSHES,
+        bbk.PUSH_EVENTS,
+    )
+    before = synthetic_frame(seed=1)
+    w.set(bbk.FRAME, before)
+    w.set(bbk.SEGMENTATION, SceneState.of(before, seg_msg(before.labels, "s"), "segment"))  # type: ignore[arg-type]
+    tree.tick()
+    # the push: the frame before it kept, then a new look
+    after = synthetic_frame(seed=2)
+    after.rgb[:] = 10  # another world
+    w.set(bbk.FRAME_BEFORE_PUSH, before)
+    w.set(bbk.PUSHES, 1)
+    w.set(bbk.PUSH_EVENTS, [{"target_name": "segment 1 (red)", "status": "pushed"}])
+    tree.tick()
+    w.set(bbk.FRAME, after)
+    tree.tick()
+    mask = (after.labels == 1).astype(np.uint8)
+    w.set(bbk.PUSH_ANALYSIS, SimpleNamespace(mask=mask, moved=True, motion_m=0.04, summary=dict))
+    tree.tick()
+    rec.close()
+    ticks = [r for r in load_run(tmp_path / "run.jsonl") if r["kind"] == "tick"]
+    look = next(r for r in ticks if bbk.FRAME in r["bb"] and r["tick"] > 0)
+    import cv2
+
+    shown = cv2.imread(str(tmp_path / look["links"]["image"]))
+    assert shown is not None and shown.mean() < 40  # the dark new world, not the old frame
+    pair = next(r["links"]["push_images"] for r in ticks if "push_images" in r["links"])
+    assert pair["push"] == 1 and pair["moved"] is True and pair["motion_m"] == 0.04
+    assert pair["target"] == "segment 1 (red)"
+    b = cv2.imread(str(tmp_path / pair["before"]))
+    a = cv2.imread(str(tmp_path / pair["after"]))
+    assert b.mean() > 100 and a.mean() < 60  # before: the bright old world; after: the new
+    assert (a == 255).all(axis=2).any()  # what moved is outlined in white
+    assert rec.pushes == [pair]
+    # the live snapshots carry every picture saved, by name
+    carried = {n for s in published for n in snapshot_data(s).get("images_data", {})}
+    assert {look["links"]["image"], pair["before"], pair["after"]} <= carried
+
+
+def test_a_file_that_is_not_a_run_is_one_error_not_a_warning_a_line(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    path = tmp_path / "README.md"
+    path.write_text("# a title\n\nsome prose\n" * 50)
+    with pytest.raises(InputError, match="not a run file"):
+        load_run(path)
+    assert not caplog.records

@@ -275,3 +275,103 @@ def test_a_snapshot_as_published_on_the_bus_is_shown() -> None:
     with ViewerServer(state) as server, urllib.request.urlopen(server.url + "api/state") as r:
         data = json.loads(r.read(), parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
     assert data["state"]["tick"] == 7 and data["state"]["bb"] == {"/run/round": None}
+
+
+# ------------------------------------------------------------------ the live viewer of a run
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class _Lines:
+    """A process's stderr lines, read as they come."""
+
+    def __init__(self, proc: Any) -> None:
+        import threading
+
+        self.lines: list[str] = []
+        self._cond = threading.Condition()
+        self._thread = threading.Thread(target=self._read, args=(proc.stderr,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream: Any) -> None:
+        for line in stream:
+            with self._cond:
+                self.lines.append(line)
+                self._cond.notify_all()
+
+    def wait_for(self, text: str, timeout_s: float) -> str:
+        with self._cond:
+            ok = self._cond.wait_for(lambda: any(text in x for x in self.lines), timeout=timeout_s)
+            assert ok, f"no line with {text!r} in {timeout_s} s:\n{''.join(self.lines)}"
+            return next(x for x in self.lines if text in x)
+
+
+def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """`interseg explore --viewer PORT`: while the run goes the timeline grows and can be
+    stepped back; the event log, the picture and each push's before/after pictures follow the
+    run; when it ends the page stays, as the recorded run, until Ctrl-C."""
+    import signal
+    import subprocess
+    import sys
+
+    here = Path(__file__).resolve().parent
+    port = _free_port()
+    cmd = [sys.executable, "-m", "behaviours.cli", "explore", "--scene"]
+    cmd += [str(here / "tiny_scene.yaml"), "--report", str(tmp_path), "--viewer", str(port), "-q"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        err = _Lines(proc)
+        err.wait_for("live viewer at", 60)
+        browser.get(f"http://127.0.0.1:{port}/")
+        _wait(browser, "document.body.dataset.ready === '1'", 30)
+        assert browser.find_element("id", "mode").text.startswith("live")
+        # the run goes on: ticks arrive, the world's picture and the event log follow it
+        _wait(browser, "document.querySelector('#events tr.push') !== null", 240)
+        first_src = browser.find_element("id", "image").get_attribute("src")
+        assert first_src and "/files/images/" in first_src
+        assert browser.execute_script("return Number(document.getElementById('timeline').max)") > 5
+        # step back while live: an earlier tick is shown and stays while newer ones arrive
+        browser.find_element("id", "prev").click()
+        browser.find_element("id", "prev").click()
+        held = browser.execute_script("return Number(document.body.dataset.index)")
+        _wait(
+            browser,
+            f"Number(document.getElementById('timeline').max) > {held + 3} && "
+            f"Number(document.body.dataset.index) === {held}",
+            120,
+        )
+        assert browser.find_element("id", "follow").is_displayed()
+        browser.find_element("id", "follow").click()
+        _wait(browser, "document.getElementById('follow').hidden")
+        # each push: a before and an after picture, both served
+        _wait(browser, "document.querySelectorAll('#pairs img').length >= 2", 240)
+        _wait(
+            browser,
+            "[...document.querySelectorAll('#pairs img')].every((i) => i.naturalWidth > 0)",
+        )
+        # the run ends: the page stays, now the recorded run, and still steps
+        err.wait_for("the viewer stays at", 300)
+        _wait(browser, "document.body.dataset.mode === 'run'", 30)
+        assert "recorded run" in browser.find_element("id", "mode").text
+        assert browser.find_element("id", "verdict").text.startswith("verdict:")
+        last_src = browser.find_element("id", "image").get_attribute("src")
+        assert last_src != first_src  # the picture changed as the run went
+        browser.execute_script(
+            "const t = document.getElementById('timeline'); t.value = 0;"
+            "t.dispatchEvent(new Event('input'));"
+        )
+        _wait(browser, "document.body.dataset.index === '0'")
+        browser.find_element("id", "next").click()
+        _wait(browser, "document.body.dataset.index === '1'")
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -1,4 +1,6 @@
-// interseg viewer: live (server-sent events) or a recorded run (timeline).
+// interseg viewer: a timeline of the run's ticks — a recorded run, or a live one growing as
+// its snapshots arrive (server-sent events); step, play and scrub in both. When a live run
+// ends the page stays, showing it as a recorded run.
 //
 // Everything shown comes from a run file or from any peer publishing tree/snapshot: it is
 // written as text only (textContent, never innerHTML), and an image is shown only from this
@@ -7,9 +9,11 @@
 
 const $ = (id) => document.getElementById(id);
 let structure = [];
-let runTicks = null;   // recorded run: the tick records
-let runStates = null;  // recorded run: the merged state after each tick
+let ticks = [];    // the tick records
+let states = [];   // the merged state after each tick
+let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
+let mode = "live";
 
 function text(v) {
   return v === undefined || v === null ? "" : String(v);
@@ -29,12 +33,20 @@ function el(tag, content, className) {
   return e;
 }
 
+function seconds(v) {
+  return typeof v === "number" && isFinite(v) ? `${v.toFixed(1)} s` : "";
+}
+
+// A condition that answers "no" is not an error: drawn as "no", not as a failure.
+const CONDITIONS = ["Check"];
+
 function renderTree(status, tip) {
   const ul = $("tree");
   if (ul.children.length !== structure.length) {
     ul.replaceChildren(...structure.map((n) => {
       const li = el("li", [el("span", n.name, "name"), el("span", "", "fb")]);
       li.dataset.id = text(n.id);
+      li.dataset.kind = CONDITIONS.includes(n.type) ? "condition" : "action";
       li.style.paddingLeft = (4 + 14 * (Number(n.depth) || 0)) + "px";
       return li;
     }));
@@ -42,16 +54,31 @@ function renderTree(status, tip) {
   const all = status && typeof status === "object" ? status : {};
   for (const li of ul.children) {
     const st = Array.isArray(all[li.dataset.id]) ? all[li.dataset.id] : ["I", ""];
-    const letter = ["S", "F", "R", "I"].includes(st[0]) ? st[0] : "I";
+    let letter = ["S", "F", "R", "I"].includes(st[0]) ? st[0] : "I";
+    if (li.dataset.kind === "condition" && letter === "F") letter = "F no";
     li.className = letter + (String(tip) === li.dataset.id ? " tip" : "");
     li.querySelector(".fb").textContent = text(st[1]);
     li.title = text(st[1]);
   }
 }
 
-function renderBlackboard(bb) {
-  $("blackboard").replaceChildren(...Object.keys(bb || {}).map((k) =>
-    el("tr", [el("td", k), el("td", [el("pre", JSON.stringify(bb[k], null, 1))])])));
+function renderBlackboard(bb, changed) {
+  $("blackboard").replaceChildren(...Object.keys(bb || {}).sort().map((k) =>
+    el("tr", [el("td", k), el("td", [el("pre", JSON.stringify(bb[k], null, 1))])],
+      changed && k in changed ? "changed" : "")));
+}
+
+// What a turn says: its words when the dialog recorded them, else its act and arguments.
+function words(t) {
+  const said = text(t.text).trim();
+  if (said) return said;
+  const args = t.args && typeof t.args === "object" ? JSON.stringify(t.args) : "";
+  return `[${text(t.act)}${args && args !== "{}" ? " " + args : ""}]`;
+}
+
+function notUnderstood(t) {
+  return text(t.act) === "NotUnderstood" || text(t.act) === "" ||
+    (t.args && typeof t.args === "object" && t.args.understood === false);
 }
 
 function renderTranscript(lines) {
@@ -60,8 +87,10 @@ function renderTranscript(lines) {
   $("transcript").replaceChildren(...items.map((t) => {
     t = t && typeof t === "object" ? t : {};
     const speaker = text(t.speaker);
-    return el("p", [el("b", speaker + ":"), " " + text(t.text) + " ", el("i", t.act)],
-      ["robot", "user"].includes(speaker) ? speaker : "");
+    const parts = [el("b", speaker + ":"), " " + words(t) + " "];
+    if (notUnderstood(t)) parts.push(el("i", "(not understood)", "nu"));
+    else if (text(t.text).trim()) parts.push(el("i", t.act));
+    return el("p", parts, ["robot", "user"].includes(speaker) ? speaker : "");
   }));
 }
 
@@ -82,15 +111,98 @@ function safeImage(src) {
     (src.startsWith("/files/") || src.startsWith("data:image/png;base64,"));
 }
 
-function render(state) {
+function fileUrl(name) {
+  return typeof name === "string" && /^images\/[A-Za-z0-9_.-]+\.png$/.test(name)
+    ? "/files/" + name : "";
+}
+
+function image(src, alt) {
+  const img = el("img", "");
+  if (safeImage(src)) img.setAttribute("src", src);
+  img.setAttribute("alt", alt);
+  return img;
+}
+
+function renderPairs(pairs) {
+  if (!pairs.length) { $("pairs").replaceChildren(el("p", "no push yet")); return; }
+  $("pairs").replaceChildren(...pairs.slice().reverse().map((p) => el("figure", [
+    el("div", [image(fileUrl(p.before), "before"), image(fileUrl(p.after), "after")], "pair"),
+    el("figcaption", `push ${text(p.push)} (${text(p.target)}): before | after — ` +
+      (p.moved ? `moved ${text(p.motion_m)} m` : "nothing moved")),
+  ])));
+}
+
+// ------------------------------------------------------------------ the event log
+function eventsOf(r, prevVerdict) {
+  const out = [];
+  const links = r.links && typeof r.links === "object" ? r.links : {};
+  for (const t of Array.isArray(links.turns) ? links.turns : []) {
+    if (!t || typeof t !== "object") continue;
+    const nu = notUnderstood(t) ? " (not understood)" : "";
+    out.push({kind: text(t.speaker) === "user" ? "answer" : "question",
+      text: `${text(t.speaker)}: ${words(t)}${nu}`});
+  }
+  const push = links.push && typeof links.push === "object" ? links.push : null;
+  if (push) {
+    out.push({kind: "push", text: `push ${text(push.target_name)}: ${text(push.status)}` +
+      (push.reason ? ` — ${text(push.reason)}` : "")});
+  }
+  const pair = links.push_images && typeof links.push_images === "object" ? links.push_images : null;
+  if (pair) {
+    out.push({kind: "push", text: `push ${text(pair.push)} analysed: ` +
+      (pair.moved ? `moved ${text(pair.motion_m)} m` : "nothing moved")});
+  }
+  const bb = r.bb && typeof r.bb === "object" ? r.bb : {};
+  const verdict = text(bb["/loop/verdict"]);
+  if (verdict && verdict !== prevVerdict) {
+    out.push({kind: verdict.startsWith("failed") ? "failure" : "verdict", text: "verdict: " + verdict});
+  }
+  return out;
+}
+
+function renderEvents(upto) {
+  const rows = [];
+  for (let i = 0; i <= upto && i < states.length; i++) {
+    for (const e of states[i].events) {
+      const tr = el("tr", [el("td", seconds(states[i].elapsed_s)), el("td", e.kind), el("td", e.text)],
+        e.kind + (i === upto ? " now" : ""));
+      tr.dataset.index = String(i);
+      tr.addEventListener("click", () => { follow = false; show(i); });
+      rows.push(tr);
+    }
+  }
+  if (!rows.length) rows.push(el("tr", [el("td", "nothing yet")]));
+  $("events").replaceChildren(...rows);
+}
+
+// ------------------------------------------------------------------ the timeline
+function append(records) {
+  for (const r of records) {
+    if (!r || typeof r !== "object") continue;
+    const prev = states.length ? states[states.length - 1] : {bb: {}, image: "", pairs: []};
+    const bb = Object.assign({}, prev.bb, r.bb && typeof r.bb === "object" ? r.bb : {});
+    const links = r.links && typeof r.links === "object" ? r.links : {};
+    const img = fileUrl(links.image) || prev.image;
+    const pairs = links.push_images && typeof links.push_images === "object"
+      ? prev.pairs.concat([links.push_images]) : prev.pairs;
+    ticks.push(r);
+    states.push({tick: r.tick, elapsed_s: r.elapsed_s, status: r.status, tip: r.tip, bb,
+      changed: r.bb || {}, image: img, pairs,
+      events: eventsOf(r, text(prev.bb["/loop/verdict"]))});
+  }
+  $("timeline").max = Math.max(0, states.length - 1);
+}
+
+function render(state, i) {
   $("tick").textContent = text(state.tick);
-  $("elapsed").textContent = state.elapsed_s !== undefined && state.elapsed_s !== null
-    ? `${Number(state.elapsed_s).toFixed(1)} s` : "";
+  $("elapsed").textContent = seconds(state.elapsed_s);
   renderTree(state.status, state.tip);
   const bb = state.bb && typeof state.bb === "object" ? state.bb : {};
-  renderBlackboard(bb);
+  renderBlackboard(bb, state.changed);
   renderTranscript(bb["/ask/transcript"]);
   renderPushes(bb["/push/events"]);
+  renderPairs(state.pairs || []);
+  renderEvents(i);
   if (safeImage(state.image) && $("image").getAttribute("src") !== state.image) {
     $("image").setAttribute("src", state.image);
   }
@@ -98,76 +210,107 @@ function render(state) {
   document.body.dataset.tick = text(state.tick);
 }
 
-// ------------------------------------------------------------------ recorded run
-function buildRunStates(ticks) {
-  const states = [];
-  let bb = {}, image = "";
-  for (const r of ticks) {
-    bb = Object.assign({}, bb, r.bb || {});
-    if (r.links && typeof r.links.image === "string" && r.links.image) {
-      image = "/files/" + r.links.image;
-    }
-    states.push({tick: r.tick, elapsed_s: r.elapsed_s, status: r.status, tip: r.tip, bb, image});
-  }
-  return states;
-}
-
 function show(i) {
-  const n = runStates.length;
+  const n = states.length;
   if (!n) return;
   i = Math.max(0, Math.min(n - 1, i));
   $("timeline").value = i;
-  $("position").textContent = `${i + 1} / ${n}`;
-  render(runStates[i]);
+  $("position").textContent = `${i + 1} / ${n}` +
+    (states[i].elapsed_s !== undefined ? ` · ${seconds(states[i].elapsed_s)}` : "");
+  $("follow").hidden = mode !== "live" || i === n - 1;
+  render(states[i], i);
+  document.body.dataset.index = String(i);
 }
 
-async function startRun() {
-  const run = await (await fetch("/api/run")).json();
-  structure = nodesOf(run.structure);
-  runTicks = Array.isArray(run.ticks) ? run.ticks : [];
-  runStates = buildRunStates(runTicks);
-  $("timeline-bar").hidden = false;
-  $("timeline").max = Math.max(0, runStates.length - 1);
-  $("timeline").addEventListener("input", (e) => show(Number(e.target.value)));
-  $("prev").addEventListener("click", () => show(Number($("timeline").value) - 1));
-  $("next").addEventListener("click", () => show(Number($("timeline").value) + 1));
+function step(d) {
+  follow = false;
+  const i = Number($("timeline").value) + d;
+  show(i);
+  if (i >= states.length - 1) follow = true;
+}
+
+function bindTimeline() {
+  $("timeline").addEventListener("input", (e) => {
+    const i = Number(e.target.value);
+    follow = i >= states.length - 1;
+    show(i);
+  });
+  $("prev").addEventListener("click", () => step(-1));
+  $("next").addEventListener("click", () => step(1));
+  $("follow").addEventListener("click", () => { follow = true; show(states.length - 1); });
   $("play").addEventListener("click", () => {
-    if (playing) { clearInterval(playing); playing = null; return; }
+    if (playing) { clearInterval(playing); playing = null; $("play").textContent = "play"; return; }
+    if (Number($("timeline").value) >= states.length - 1) show(0);
+    follow = false;
+    $("play").textContent = "pause";
     playing = setInterval(() => {
       const i = Number($("timeline").value);
-      if (i >= runStates.length - 1) { clearInterval(playing); playing = null; return; }
+      if (i >= states.length - 1) {
+        if (mode === "live") { follow = true; return; }
+        clearInterval(playing); playing = null; $("play").textContent = "play"; return;
+      }
       show(i + 1);
     }, 150);
   });
   document.addEventListener("keydown", (e) => {
-    if (e.key === "ArrowLeft") show(Number($("timeline").value) - 1);
-    if (e.key === "ArrowRight") show(Number($("timeline").value) + 1);
+    if (e.key === "ArrowLeft") step(-1);
+    if (e.key === "ArrowRight") step(1);
   });
-  show(0);
+}
+
+function setMode(m) {
+  mode = m;
+  document.body.dataset.mode = m;
+  $("mode").textContent = m === "run" ? "recorded run" : "live";
+}
+
+// ------------------------------------------------------------------ recorded run
+async function loadRun(keepPlace) {
+  const run = await (await fetch("/api/run")).json();
+  const at = Number($("timeline").value);
+  structure = nodesOf(run.structure);
+  ticks = [];
+  states = [];
+  append(Array.isArray(run.ticks) ? run.ticks : []);
+  setMode("run");
+  show(keepPlace && !follow ? at : (keepPlace ? states.length - 1 : 0));
   if (run.end && run.end.verdict) $("verdict").textContent = "verdict: " + text(run.end.verdict);
 }
 
 // ------------------------------------------------------------------ live
-function startLive(first) {
-  if (first && first.tick >= 0) render(first);
+async function startLive() {
+  const run = await (await fetch("/api/run")).json();
+  structure = nodesOf(run.structure);
+  append(Array.isArray(run.ticks) ? run.ticks : []);
+  if (states.length) show(states.length - 1);
   const source = new EventSource("/api/events");
   source.onmessage = async (e) => {
-    const state = JSON.parse(e.data);
-    if (state.structure_len !== structure.length) {
+    const msg = JSON.parse(e.data);
+    if (msg.mode === "run") {  // the run has ended: it stays, as a recorded run
+      source.close();
+      await loadRun(true);
+      $("mode").textContent = "recorded run (the run has ended)";
+      return;
+    }
+    if (msg.structure_len !== structure.length) {
       structure = nodesOf((await (await fetch("/api/state")).json()).structure);
     }
-    render(state);
+    const recs = Array.isArray(msg.records) ? msg.records : [];
+    const first = Number(msg.first) || 0;
+    append(recs.slice(Math.max(0, ticks.length - first)));
+    if (follow && states.length) show(states.length - 1);
+    else $("position").textContent = `${Number($("timeline").value) + 1} / ${states.length}`;
     window.lastReceived = performance.now();
   };
-  source.onerror = () => { $("mode").textContent = "live (reconnecting…)"; };
-  source.onopen = () => { $("mode").textContent = "live"; };
+  source.onerror = () => { if (mode === "live") $("mode").textContent = "live (reconnecting…)"; };
+  source.onopen = () => { if (mode === "live") $("mode").textContent = "live"; };
 }
 
 (async function main() {
   const info = await (await fetch("/api/state")).json();
   structure = nodesOf(info.structure);
-  $("mode").textContent = info.mode === "run" ? "recorded run" : "live";
-  document.body.dataset.mode = info.mode;
-  if (info.mode === "run") await startRun(); else startLive(info.state);
+  setMode(info.mode === "run" ? "run" : "live");
+  bindTimeline();
+  if (info.mode === "run") await loadRun(false); else await startLive();
   document.body.dataset.ready = "1";
 })();
