@@ -1,8 +1,9 @@
 """The ``interseg`` command line.
 
 Each sub-command lives in a module of :mod:`behaviours.commands` that exposes
-``register(subparsers)``; this module only collects them, so parts of the product can add
-commands without touching each other.
+``register(subparsers)``; this module lists them in :data:`COMMANDS` (name, module, one-line
+help) and imports only the module of the command being run, so ``interseg --help`` and the
+light commands start without loading what the heavy ones need (scipy, scikit-learn, Open3D).
 """
 
 from __future__ import annotations
@@ -10,13 +11,20 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
-import pkgutil
 import sys
 from collections.abc import Sequence
 
 from bus.errors import IntersegError
 
 log = logging.getLogger(__name__)
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: looks the version up only when asked (importlib.metadata is slow)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object, **kw: object) -> None:
+        print(f"interseg {_version()}")
+        parser.exit()
 
 
 def _version() -> str:
@@ -28,31 +36,83 @@ def _version() -> str:
         return "0.0.0+checkout"
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser, every registered command included."""
+#: Every command: name → (its module in behaviours.commands, its one-line help, as the module
+#: registers it — tests/behaviours/test_cli_platform.py checks the two agree).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "ask": ("ask", "segment a recorded frame by talking with a person (typed or --voice)"),
+    "capture": (
+        "capture",
+        "capture one frame (twin or recording) as rgb.png, depth.png, cloud.ply …",
+    ),
+    "eval": (
+        "eval",
+        "score segmentation (before/after questions, DBSCAN baseline) on labelled data",
+    ),
+    "eval-explore": (
+        "eval_explore",
+        "measure the exploration run (interseg explore) over many twin scenes",
+    ),
+    "eval-push": (
+        "eval_push",
+        "measure segmentation by pushing in the twin (paper Fig. 6 and Table I)",
+    ),
+    "explore": (
+        "explore",
+        "autonomous exploration run on the twin: push until every object is segmented",
+    ),
+    "ranker": ("ranker", "train or evaluate the segment-uncertainty ranker"),
+    "scene": ("scene", "make twin scene files"),
+    "segment": (
+        "segment",
+        "segment a .pcd or an RGB-D frame: labels.png, segments.json, overlay.png",
+    ),
+    "serve": ("serve", "run one node (driver, twin or service) on the bus"),
+    "session": (
+        "session",
+        "human-in-the-loop session: the robot asks you about what it is unsure of",
+    ),
+    "tree": ("tree", "draw the behaviour tree (ascii, unicode, dot, svg, png)"),
+    "viewer": ("viewer", "watch the tree live, or step through a recorded run, in a browser"),
+}
+
+
+def build_parser(command: str | None = "") -> argparse.ArgumentParser:
+    """The argument parser: every command's full options when ``command`` is ``""``;
+    otherwise only ``command``'s (the others listed by name and help, their modules not
+    imported; ``None``: none's)."""
     parser = argparse.ArgumentParser(
         prog="interseg",
         description="Find and segment unknown objects on a table; ask a person or push to "
         "resolve what the camera alone cannot.",
     )
-    parser.add_argument("--version", action="version", version=f"interseg {_version()}")
+    parser.add_argument(
+        "--version", action=_VersionAction, nargs=0, help="show the version and exit"
+    )
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    import behaviours.commands as commands
-
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
+    for name, (module_name, help_text) in COMMANDS.items():
+        if command not in ("", name):
+            sub.add_parser(name, help=help_text, add_help=False)
             continue
         try:
-            module = importlib.import_module(f"behaviours.commands.{info.name}")
+            module = importlib.import_module(f"behaviours.commands.{module_name}")
         except Exception as exc:
-            print(f"interseg: command module {info.name!r} failed to load: {exc}", file=sys.stderr)
+            print(
+                f"interseg: command module {module_name!r} failed to load: {exc}", file=sys.stderr
+            )
+            sub.add_parser(name, help=help_text, add_help=False)
             continue
         register = getattr(module, "register", None)
         if register is not None:
             register(sub)
     return parser
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The command word of ``argv`` (the first word not an option), if it names one."""
+    word = next((w for w in argv if not w.startswith("-")), None)
+    return word if word in COMMANDS else None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -70,7 +130,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if word == "eval" and argv[i + 1 : i + 2] in (["push"], ["explore"]):
                 argv[i : i + 2] = [f"eval-{argv[i + 1]}"]
             break
-    parser = build_parser()
+    parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(int(args.verbose), 2)
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")

@@ -50,7 +50,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from behaviours.commands._common import output_file
 from bus.errors import InputError
+
+#: Where ``ranker train`` writes its model unless told (the shipped one is replaced only with
+#: ``--replace-shipped``).
+TRAIN_OUT = "ranker.json"
 
 if TYPE_CHECKING:
     from perception.ranker import Ranker
@@ -496,6 +501,10 @@ def run_train(args: argparse.Namespace) -> int:
         held_out_figures,
     )
 
+    if args.replace_shipped and args.out:
+        raise InputError("--replace-shipped writes the shipped model: give it or --out, not both")
+    out = DEFAULT_MODEL_PATH if args.replace_shipped else Path(args.out or TRAIN_OUT)
+    output_file(out, "--out")  # before the training, not after it
     real, frames = _split_real(args)
     scenes = {
         "train": args.twin,
@@ -540,7 +549,6 @@ def run_train(args: argparse.Namespace) -> int:
         "calibration_examples": len(yc),
         "held_out": held,
     }
-    out = Path(args.out) if args.out else DEFAULT_MODEL_PATH
     ranker.save(out)
     print(
         f"ranker trained on {len(y)} segments ({int(y.sum())} wrong) of "
@@ -720,8 +728,8 @@ def register(subparsers: Any) -> None:
     sub.required = True
     t = sub.add_parser(
         "train",
-        help="fit, calibrate and measure the ranker on held-out data, and save it (default: "
-        "the shipped model)",
+        help="fit, calibrate and measure the ranker on held-out data, and save it "
+        f"(default ./{TRAIN_OUT}; --replace-shipped to replace the shipped model)",
     )
     t.add_argument(
         "data",
@@ -730,8 +738,11 @@ def register(subparsers: Any) -> None:
         help="labelled frames / folders, split by scene: of every 5, 3 train, 1 calibrates, "
         "1 is held out (default $INTERSEG_DATA/mosd-learn)",
     )
+    t.add_argument("--out", metavar="FILE", help=f"model file (default ./{TRAIN_OUT})")
     t.add_argument(
-        "--out", metavar="FILE", help="model file (default perception/models/ranker.json)"
+        "--replace-shipped",
+        action="store_true",
+        help="write the model over the shipped one (perception/models/ranker.json)",
     )
     t.add_argument(
         "--held-out", nargs="+", metavar="DATA", help="more labelled frames, held out only"

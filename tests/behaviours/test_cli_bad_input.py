@@ -345,3 +345,28 @@ def test_a_viewer_port_in_use_is_one_line(tmp_path: Path, busy_port: int, capsys
     assert "in use" in line
     line = refused(["explore", *TINY, "--viewer", str(busy_port)], capsys, "--viewer")
     assert "in use" in line
+
+
+def test_ranker_train_leaves_the_shipped_model_alone_by_default(  # type: ignore[no-untyped-def]
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """Without --out the model goes to ./ranker.json; the shipped one only with
+    --replace-shipped; an --out that cannot be written is refused before any training."""
+    from behaviours.commands import ranker
+
+    wanted: list[Path] = []
+
+    def stop(path: Path, flag: str) -> Path:  # where the model would go, then no training
+        wanted.append(path)
+        raise ranker.InputError(f"{flag} {path}: stop here")
+
+    monkeypatch.setattr(ranker, "output_file", stop)
+    monkeypatch.chdir(tmp_path)
+    refused(["ranker", "train"], capsys, "--out")
+    refused(["ranker", "train", "--replace-shipped"], capsys, "--out")
+    from perception.ranker import DEFAULT_MODEL_PATH
+
+    assert wanted == [Path("ranker.json"), DEFAULT_MODEL_PATH]
+    refused(["ranker", "train", "--replace-shipped", "--out", "x.json"], capsys, "--out")
+    monkeypatch.undo()
+    refused(["ranker", "train", "--out", str(tmp_path)], capsys, "--out", "folder")

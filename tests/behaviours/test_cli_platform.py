@@ -120,3 +120,43 @@ def test_serve_replay_answers_captures(tmp_path: Path) -> None:
         proc.terminate()
         proc.wait(10)
     assert proc.returncode == 0, proc.stderr.read() if proc.stderr else ""
+
+
+def test_the_command_table_is_what_the_modules_register() -> None:
+    """`interseg --help` lists COMMANDS without importing the command modules; each name and
+    help there is what its module registers, and every module is listed."""
+    import argparse
+    import importlib
+    import pkgutil
+
+    import behaviours.commands as package
+    from behaviours.cli import COMMANDS
+
+    modules = {m.name for m in pkgutil.iter_modules(package.__path__)} - {"_common"}
+    assert {module for module, _ in COMMANDS.values()} == modules
+    for name, (module, help_text) in COMMANDS.items():
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(f"behaviours.commands.{module}").register(sub)
+        assert name in sub.choices, (module, list(sub.choices))
+        registered = {a.dest: a.help for a in sub._choices_actions}
+        assert registered[name] == help_text, name
+
+
+def test_help_imports_no_command_module() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, runpy\n"
+        "sys.argv = ['interseg', '--help']\n"
+        "try:\n"
+        "    runpy.run_module('behaviours.cli', run_name='__main__')\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "heavy = [m for m in ('numpy', 'scipy', 'sklearn', 'py_trees', 'zenoh')\n"
+        "         if m in sys.modules]\n"
+        "loaded = [m for m in sys.modules if m.startswith('behaviours.commands.')]\n"
+        "print('HEAVY', heavy, loaded, file=sys.stderr)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert "HEAVY [] []" in done.stderr, done.stderr

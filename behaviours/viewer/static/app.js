@@ -46,7 +46,8 @@ function renderTree(status, tip) {
     ul.replaceChildren(...structure.map((n) => {
       const li = el("li", [el("span", n.name, "name"), el("span", "", "fb")]);
       li.dataset.id = text(n.id);
-      li.dataset.kind = CONDITIONS.includes(n.type) ? "condition" : "action";
+      li.dataset.kind = CONDITIONS.includes(n.type) || text(n.name).trim().endsWith("?")
+        ? "condition" : "action";
       li.style.paddingLeft = (4 + 14 * (Number(n.depth) || 0)) + "px";
       return li;
     }));
