@@ -1,6 +1,7 @@
 """Scoring the blind paraphrases: the contextualized act against the act the person meant.
 
-Run as a script to print the accuracy per context and the dangerous errors of each half::
+Run as a script to print the accuracy per context and the dangerous errors of each half
+(``--set 2``: the second blind set, :mod:`blind_paraphrases_2`)::
 
     .venv/bin/python tests/dialog/blind_scoring.py [--show] [--held]
 
@@ -118,9 +119,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--show", action="store_true", help="list the development half's errors")
     ap.add_argument("--held", action="store_true", help="also summarise the held-out half")
+    ap.add_argument("--set", type=int, choices=(1, 2), default=1, help="which blind set")
     args = ap.parse_args()
-    dev, held = split()
-    print(f"{len(CASES)} cases: {len(dev)} development, {len(held)} held out")
+    if args.set == 2:
+        import blind_paraphrases_2 as second
+
+        cases, (dev, held) = second.CASES, second.split()
+    else:
+        cases, (dev, held) = CASES, split()
+    print(f"{len(cases)} cases: {len(dev)} development, {len(held)} held out")
     halves = [("dev", dev)] + ([("held", held)] if args.held else [])
     for name, half in halves:
         scored = score_all(half)
