@@ -1,33 +1,29 @@
 """From an RGB-D frame to the coloured point cloud of what stands on the table.
 
 Steps: back-project the valid depth pixels, move them to the world frame with the frame's
-``T_world_cam``; find the supporting plane with RANSAC (vectorised numpy; a parallel plane
-nearer the camera with large support is preferred, so a table wins over the floor below it);
-keep the points between ``min_height_m`` and ``max_height_m`` above it whose projection falls
-inside the table's extent (convex hull of the largest connected patch of plane inliers);
-downsample them on a voxel grid, keeping for every voxel the mean position and colour, the
-pixel of one member, the majority ground-truth label and the map from every member pixel to
-its voxel point (so label images can be written densely on the input grid).
+``T_world_cam``; find the table's plane among the scene's planes (:mod:`perception.table`:
+not the floor, a wall or the top of a pile of books); keep the points between
+``min_height_m`` and ``max_height_m`` above it whose projection falls inside the table's
+extent (convex hull of its patches of plane inliers); downsample them on a voxel grid,
+keeping for every voxel the mean position and colour, the pixel of one member, the majority
+ground-truth label and the map from every member pixel to its voxel point (so label images
+can be written densely on the input grid).
 
 Frames: points stay in the frame's world frame (camera frame for bare recordings whose
 ``T_world_cam`` is identity). "Up" is the plane's unit normal, oriented towards the camera;
 :meth:`perception.types.SceneCloud.table_axes` gives the table frame built from it.
-
-Open3D's voxel grid and RANSAC are not used because Open3D does not import on the
-development machine (its ``libusb-1.0`` dependency is missing); the numpy versions here are
-as fast for these sizes.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from perception.table import TableConfig, find_table, table_extent_mask, table_pixels
 from perception.types import SceneCloud
 
 log = logging.getLogger(__name__)
@@ -40,23 +36,17 @@ class CloudConfig:
     Attributes:
         voxel_size_m: edge of the downsampling voxels, metres.
         max_depth_m: depth beyond which pixels are ignored, metres.
-        plane_distance_m: RANSAC inlier distance to the plane, metres.
-        ransac_iterations: plane hypotheses tried.
-        ransac_sample: points the hypotheses are scored on.
         min_height_m: points lower than this above the table are table, metres.
         max_height_m: points higher than this above the table are ignored, metres.
-        table_cell_m: grid cell used to find the table's extent, metres.
-        seed: random seed of RANSAC (results are deterministic).
+        table: how the table's plane and extent are found.
+        seed: random seed of the table-colour sample (results are deterministic).
     """
 
     voxel_size_m: float = 0.005
     max_depth_m: float = 3.0
-    plane_distance_m: float = 0.01
-    ransac_iterations: int = 256
-    ransac_sample: int = 6000
     min_height_m: float = 0.012
     max_height_m: float = 0.6
-    table_cell_m: float = 0.01
+    table: TableConfig = field(default_factory=TableConfig)
     seed: int = 0
 
 
@@ -92,98 +82,6 @@ def backproject(frame: RgbdFrame, max_depth_m: float = 3.0) -> tuple[np.ndarray,
     T = frame.T_world_cam
     pts_world = pts_cam @ T[:3, :3].T + T[:3, 3]
     return pts_world, pix.astype(np.int64)
-
-
-def _ransac_plane(
-    pts: np.ndarray, dist_m: float, iterations: int, rng: np.random.Generator
-) -> tuple[np.ndarray, int]:
-    """Best plane of ``pts`` (M, 3): ((4,) unit-normal plane, inlier count on ``pts``)."""
-    m = len(pts)
-    tri = rng.integers(0, m, size=(iterations, 3))
-    a, b, c = pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]]
-    n = np.cross(b - a, c - a)
-    norm = np.linalg.norm(n, axis=1)
-    ok = norm > 1e-9
-    if not np.any(ok):
-        return np.array([0.0, 0.0, 1.0, -float(pts[:, 2].mean())]), 0
-    n = n[ok] / norm[ok, None]
-    d = -np.einsum("ij,ij->i", n, a[ok])
-    counts = (np.abs(pts @ n.T + d) < dist_m).sum(axis=0)
-    best = int(np.argmax(counts))
-    plane = np.append(n[best], d[best])
-    # least-squares refinement on the inliers
-    inl = pts[np.abs(pts @ plane[:3] + plane[3]) < dist_m]
-    if len(inl) >= 3:
-        centre = inl.mean(axis=0)
-        _, _, vt = np.linalg.svd(inl - centre, full_matrices=False)
-        normal = vt[2]
-        if normal @ plane[:3] < 0:
-            normal = -normal
-        plane = np.append(normal, -normal @ centre)
-    count = int((np.abs(pts @ plane[:3] + plane[3]) < dist_m).sum())
-    return plane, count
-
-
-def find_table_plane(
-    points_world: np.ndarray, camera_world: np.ndarray, cfg: CloudConfig
-) -> np.ndarray:
-    """The supporting plane, (4,) float64, unit normal pointing towards the camera.
-
-    The largest plane is found first; if a second plane, parallel to it (within 20°) and on
-    the camera's side of it, holds at least 30 % as many points, it is the table standing
-    above the floor and wins.
-    """
-    rng = np.random.default_rng(cfg.seed)
-    m = len(points_world)
-    sample = points_world[rng.choice(m, size=min(m, cfg.ransac_sample), replace=False)]
-
-    def oriented(plane: np.ndarray) -> np.ndarray:
-        if plane[:3] @ camera_world + plane[3] < 0:
-            plane = -plane
-        return plane
-
-    plane1, count1 = _ransac_plane(sample, cfg.plane_distance_m, cfg.ransac_iterations, rng)
-    plane1 = oriented(plane1)
-    rest = sample[np.abs(sample @ plane1[:3] + plane1[3]) >= cfg.plane_distance_m]
-    if len(rest) >= 3:
-        plane2, count2 = _ransac_plane(rest, cfg.plane_distance_m, cfg.ransac_iterations, rng)
-        plane2 = oriented(plane2)
-        parallel = abs(float(plane1[:3] @ plane2[:3])) > np.cos(np.deg2rad(20.0))
-        centre2 = rest[np.abs(rest @ plane2[:3] + plane2[3]) < cfg.plane_distance_m].mean(axis=0)
-        above = float(plane1[:3] @ centre2 + plane1[3]) > 5 * cfg.plane_distance_m
-        if parallel and above and count2 >= 0.3 * count1:
-            return plane2
-    return plane1
-
-
-def _table_mask(
-    uv: np.ndarray, table_uv: np.ndarray, cell_m: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Which of ``uv`` (M, 2) fall inside the extent of the table points ``table_uv``.
-
-    The extent is the convex hull of the largest 8-connected patch of grid cells holding
-    table points (after closing small gaps). Returns ((M,) bool, (K, 2) hull in uv).
-    """
-    lo = table_uv.min(axis=0) - 2 * cell_m
-    ij = np.floor((table_uv - lo) / cell_m).astype(np.int64)
-    shape = ij.max(axis=0) + 3
-    grid: np.ndarray = np.zeros((int(shape[1]), int(shape[0])), dtype=np.uint8)
-    grid[ij[:, 1], ij[:, 0]] = 1
-    grid = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
-    n, comp, stats, _ = cv2.connectedComponentsWithStats(grid, connectivity=8)
-    if n <= 1:
-        return np.zeros(len(uv), dtype=bool), np.zeros((0, 2))
-    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    ys, xs = np.nonzero(comp == biggest)
-    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
-    filled = np.zeros_like(grid)
-    cv2.fillConvexPoly(filled, hull, 1)
-    q = np.floor((uv - lo) / cell_m).astype(np.int64)
-    inside = (q[:, 0] >= 0) & (q[:, 1] >= 0) & (q[:, 0] < grid.shape[1]) & (q[:, 1] < grid.shape[0])
-    out = np.zeros(len(uv), dtype=bool)
-    out[inside] = filled[q[inside, 1], q[inside, 0]] > 0
-    hull_uv = hull.reshape(-1, 2).astype(np.float64) * cell_m + lo
-    return out, hull_uv
 
 
 def _table_colors(
@@ -226,8 +124,8 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
     """
     cfg = cfg or CloudConfig()
     pts, pix = backproject(frame, cfg.max_depth_m)
-    cam = frame.T_world_cam[:3, 3]
-    plane = find_table_plane(pts, cam, cfg)
+    fit = find_table(pts, frame.T_world_cam, cfg.max_height_m, cfg.table)
+    plane = fit.plane
     height = pts @ plane[:3] + plane[3]
     shell = SceneCloud(
         points_world=np.zeros((0, 3)),
@@ -239,10 +137,13 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
     )
     R = shell.table_axes()
     uv = pts @ R[:2].T
-    on_table = np.abs(height) < cfg.plane_distance_m
+    on_table = table_pixels(height, pix, frame.shape, cfg.max_height_m, cfg.table)
     keep = (height > cfg.min_height_m) & (height < cfg.max_height_m)
+    if len(fit.walls):
+        near_wall = np.abs(pts @ fit.walls[:, :3].T + fit.walls[:, 3]) < cfg.table.plane_distance_m
+        keep &= ~near_wall.any(axis=1)
     if np.count_nonzero(on_table) >= 3 and np.any(keep):
-        inside, _ = _table_mask(uv[keep], uv[on_table], cfg.table_cell_m)
+        inside = table_extent_mask(uv[keep], uv[on_table], cfg.table)
         idx = np.flatnonzero(keep)[inside]
     else:
         idx = np.zeros(0, dtype=np.int64)

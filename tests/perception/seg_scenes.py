@@ -64,16 +64,21 @@ def render(
     table_half_m: float = 0.35,
     step: float = 0.0015,
     with_color: bool = True,
+    surroundings: list[Box] | None = None,
 ) -> RgbdFrame:
-    """Render the boxes on a square table (z-buffer over densely sampled surfaces)."""
+    """Render the boxes on a square table (z-buffer over densely sampled surfaces).
+
+    ``surroundings`` (a floor, a wall: thin boxes) are sampled every 3 mm, enough for
+    320 × 240 pixels from 0.8 m on.
+    """
     T = look_at(np.asarray(eye, float), np.asarray(target, float))
     g = np.arange(-table_half_m, table_half_m + 1e-9, step * 2)
     tx, ty = np.meshgrid(g, g + 0.45, indexing="ij")
     pts = [np.stack([tx.ravel(), ty.ravel(), np.zeros(tx.size)], axis=1)]
     cols = [np.tile(table_color, (tx.size, 1))]
     labs = [np.full(tx.size, 1)]
-    for b in boxes:
-        p = _face_samples(b, step)
+    for b, b_step in [(b, step) for b in boxes] + [(b, 0.003) for b in surroundings or []]:
+        p = _face_samples(b, b_step)
         pts.append(p)
         cols.append(np.tile(b.color, (len(p), 1)))
         labs.append(np.full(len(p), b.label))
@@ -147,3 +152,79 @@ def two_apart_boxes() -> RgbdFrame:
 def empty_table() -> RgbdFrame:
     """Just the table."""
     return render([])
+
+
+FLOOR_Z = -0.72  # a desk's height below its top
+
+
+def floor(label: int = 9) -> Box:
+    """The floor, 72 cm below the table top, 2 m × 2 m around it."""
+    return Box((-1.0, -0.5, FLOOR_Z - 0.001), (2.0, 2.0, 0.001), (0.5, 0.5, 0.55), label)
+
+
+def wall(y_m: float = 0.9, label: int = 8) -> Box:
+    """A wall facing the camera at ``y_m``, from the floor to 0.8 m above the table top."""
+    return Box((-1.0, y_m, FLOOR_Z), (2.0, 0.001, 1.52), (0.85, 0.85, 0.8), label)
+
+
+def books_on_table() -> RgbdFrame:
+    """Flat books and DVD cases (2–3 cm thick) covering much of the table, a box on them.
+
+    Three of the books are 3 cm thick: their tops are one plane above the table holding
+    nearly as many points as the visible table.
+    """
+    thin = (0.2, 0.3, 0.6)
+    return render(
+        [
+            Box((-0.30, 0.20, 0.0), (0.22, 0.28, 0.03), thin, 2),
+            Box((-0.06, 0.20, 0.0), (0.22, 0.28, 0.03), (0.6, 0.2, 0.2), 3),
+            Box((0.18, 0.20, 0.0), (0.14, 0.20, 0.02), (0.2, 0.6, 0.3), 4),
+            Box((-0.25, 0.52, 0.0), (0.30, 0.22, 0.03), (0.7, 0.6, 0.2), 5),
+            Box((-0.02, 0.26, 0.03), (0.10, 0.08, 0.08), YELLOW, 6),
+        ],
+        surroundings=[floor()],
+        step=0.001,
+    )
+
+
+def box_on_table_with_floor() -> RgbdFrame:
+    """A box on the table, the floor in view below and around it (a camera farther back)."""
+    return render(
+        [Box((-0.05, 0.40, 0.0), (0.10, 0.10, 0.10), RED, 2)],
+        eye=(0.0, -0.6, 0.7),
+        surroundings=[floor()],
+        step=0.001,
+    )
+
+
+def wall_behind_table() -> RgbdFrame:
+    """A box on the table seen from the side, a wall (more pixels than the table) behind it."""
+    return render(
+        [Box((-0.05, 0.40, 0.0), (0.10, 0.10, 0.10), RED, 2)],
+        eye=(0.35, -0.15, 0.45),
+        target=(-0.05, 0.6, 0.1),
+        surroundings=[floor(), wall(0.8)],
+        step=0.001,
+    )
+
+
+def bar_across_table() -> RgbdFrame:
+    """A long bar across the whole table cuts it in two; a box stands on the far piece."""
+    return render(
+        [
+            Box((-0.40, 0.50, 0.0), (0.80, 0.10, 0.06), GREEN, 2),
+            Box((-0.04, 0.66, 0.0), (0.08, 0.08, 0.08), BLUE, 3),
+        ],
+    )
+
+
+def as_bare_recording(frame: RgbdFrame) -> RgbdFrame:
+    """The same frame with identity ``T_world_cam``: points in the camera frame, no gravity."""
+    return RgbdFrame(
+        rgb=frame.rgb,
+        depth=frame.depth,
+        K=frame.K,
+        T_world_cam=np.eye(4),
+        labels=frame.labels,
+        frame_id=frame.frame_id,
+    )
