@@ -162,7 +162,7 @@ def _inside(uv: np.ndarray, grid: np.ndarray, lo: np.ndarray, cell_m: float) -> 
 def _lies_on(top: _Plane, base: _Plane, cfg: TableConfig) -> bool:
     """Whether ``top``'s inliers stand on ``base``: low above it and inside its extent."""
     height = float(np.median(top.inliers @ base.plane[:3] + base.plane[3]))
-    if not 2 * cfg.plane_distance_m < height < cfg.object_top_max_m:
+    if not 0.0 < height < cfg.object_top_max_m:
         return False
     axes = _plane_axes(base.plane[:3])
     cell = 2 * cfg.plane_voxel_m

@@ -197,6 +197,23 @@ def box_on_table_with_floor() -> RgbdFrame:
     )
 
 
+def thin_pads_with_floor() -> RgbdFrame:
+    """Sponge-like pads 1.5 cm thick beside a box, the floor in view (a camera farther back).
+
+    The pads' tops are a plane barely above the table, the floor one far below it.
+    """
+    return render(
+        [
+            Box((-0.30, 0.30, 0.0), (0.20, 0.20, 0.015), (0.8, 0.7, 0.1), 2),
+            Box((0.05, 0.30, 0.0), (0.20, 0.20, 0.015), (0.1, 0.6, 0.7), 3),
+            Box((-0.10, 0.55, 0.0), (0.10, 0.10, 0.10), RED, 4),
+        ],
+        eye=(0.0, -0.6, 0.7),
+        surroundings=[floor()],
+        step=0.001,
+    )
+
+
 def wall_behind_table() -> RgbdFrame:
     """A box on the table seen from the side, a wall (more pixels than the table) behind it."""
     return render(

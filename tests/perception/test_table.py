@@ -62,6 +62,16 @@ def test_the_table_above_the_floor_wins() -> None:
     assert _object_share(frame, 2) > 0.85
 
 
+def test_thin_objects_just_above_the_table_are_not_the_table() -> None:
+    # their tops are a level plane 1.5 cm up, inside the table's extent: they lie on it, and
+    # the highest plane standing on nothing (the table, above the floor) is the table
+    frame = sc.thin_pads_with_floor()
+    cloud = frame_to_cloud(frame)
+    _assert_table_plane(frame, cloud.plane)
+    for pad in (2, 3, 4):
+        assert _object_share(frame, pad) > 0.8, pad
+
+
 @pytest.mark.parametrize("view", POSED_AND_BARE, ids=["posed", "bare"])
 def test_a_wall_behind_the_table_is_neither_table_nor_object(
     view: Callable[[RgbdFrame], RgbdFrame],
