@@ -46,6 +46,8 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         "Object": "Concept",
         "Anaphora": "Object",
         "Objects": "Concept",
+        # a segment told by where it is from another one ("the one next to the red")
+        "Located": "Concept",
         # spatial relations
         "Relation": "Concept",
         "TopOf": "Relation",
@@ -54,6 +56,9 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         # numbers and counts
         "Number": "Concept",
         "Count": "Concept",
+        # a count told from the robot's ("one more", "you missed one", "one too many")
+        "More": "Concept",
+        "Fewer": "Concept",
         # feedback
         "Feedback": "Concept",
         "Yes": "Feedback",

@@ -58,6 +58,8 @@ class _Parts:
     action: Concept | None
     pair: list[ObjectRef]
     fine: list[ObjectRef] = field(default_factory=list)
+    count_of_them: bool = False
+    delta: int | None = None
 
 
 def _parts(concepts: tuple[Concept, ...]) -> _Parts:
@@ -69,6 +71,8 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
     action: Concept | None = None
     pair: list[ObjectRef] = []
     fine: list[ObjectRef] = []
+    of_them = False
+    delta: int | None = None
     for c in concepts:
         said_fine = c.arg("object") if c.kind == "Correct" else None
         if said_fine is not None:  # "the green one is fine": not to be changed
@@ -84,6 +88,12 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
         elif c.kind == "Count":
             n = c.arg("nobjects")
             count = n.value() if n is not None else None
+            of_them = c.arg("of") is not None  # "they are two objects", not "there are"
+        elif c.kind in ("More", "Fewer"):
+            by = c.arg("by")
+            v = by.value() if by is not None else None
+            if v is not None:  # "one more", "one too many": from the robot's count
+                delta = v if c.kind == "More" else -v
         elif c.kind == "Number":
             num = c.value()
         elif c.isa("Relation"):
@@ -93,7 +103,7 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
     bare = action is None and relation is None and count is None and num is None
     if objects and bare and all(o.ref == ANAPHORA for o in objects):
         objects = []  # a bare "that" / "it" says nothing ("just like that")
-    return _Parts(feedback, objects, count, num, relation, action, pair, fine)
+    return _Parts(feedback, objects, count, num, relation, action, pair, fine, of_them, delta)
 
 
 def _key(o: ObjectRef) -> tuple[object, ...]:
@@ -102,9 +112,12 @@ def _key(o: ObjectRef) -> tuple[object, ...]:
 
 def _partial(interp: Interpretation) -> bool:
     """Whether words no phrase used may change what the answer means: a "not", "other",
-    "except" … left over, or any open-class word beside more than a plain yes / no."""
-    if interp.reversing:
+    "except" … left over, a yes and a no, a bare "it is" before a word not understood, or
+    any open-class word beside more than a plain yes / no."""
+    if interp.reversing or interp.conflicting or interp.dangling_copula:
         return True
+    if any(c.kind == "Located" for c in interp.concepts):
+        return True  # "the one next to the red": which segment that is, is not known
     only_feedback = all(c.isa("Feedback") for c in interp.concepts)
     return bool(interp.unparsed) and not only_feedback
 
@@ -259,6 +272,15 @@ class Contextualizer:
         ):
             # "two is wrong", "two? no": the robot's own count denied
             return DialogAct(ActKind.NEG_FEEDBACK)
+        if p.delta is not None:
+            # "you missed one", "one too many": only the robot's own count tells how many
+            said = R.nobjects if R is not None and R.kind == ActKind.CHECK_SCENE else None
+            if said is None or p.objects:
+                return None
+            total = said + p.delta
+            if any(n is not None and n != total for n in (p.count, p.number)):
+                return None  # "three, you missed one" agrees; "four, one more" does not
+            return DialogAct(ActKind.ASSERT_SCENE, nobjects=total) if total > 0 else None
         obj = self._resolve(p.objects[-1]) if p.objects else None
 
         if p.action is not None and p.action.kind == "Explore":
@@ -382,6 +404,19 @@ class Contextualizer:
             if any(_same_object(f, touched) for f in fine):
                 return None
             return act
+        if (
+            R is not None
+            and R.kind == ActKind.CHECK_SCENE
+            and self.last_robot is not None
+            and self.last_robot.complete
+            and p.feedback != "No"
+            and all(_unnamed(f) or (f.ref == ANAPHORA and f.id is None) for f in fine)
+            and not p.objects
+            and p.count is None
+            and p.number is None
+        ):
+            # "it looks fine", "(yes,) that is fine" to "is this correct?": the scene is
+            return DialogAct(ActKind.CONFIRM_SCENE)
         if act is not None and act.kind in CHANGING:
             return None
         if act is not None:
@@ -444,6 +479,10 @@ class Contextualizer:
         into a merge of the pair asked about.
         """
         asked = [copy.copy(o) for o in R.objects]
+        named = [o for o in p.objects if o.ref != ANAPHORA]
+        if p.count_of_them and p.count == len(asked) and not named and not p.pair:
+            # "(no,) those are two things": the segments asked about are that many objects
+            return DialogAct(ActKind.NEG_FEEDBACK)
         if p.count is not None and p.count != 1 and not p.pair:
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)  # "there are two objects"
         n = p.count
@@ -490,6 +529,9 @@ class Contextualizer:
         self, R: DialogAct, complete: bool, p: _Parts, obj: ObjectRef | None
     ) -> DialogAct | None:
         asked = copy.copy(R.object) if R.object is not None else None
+        if len(R.objects) >= 2 and obj is None:
+            # "yes", "two", "stacked" to "which one do you mean, …?" names no candidate
+            return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
         if len(R.objects) >= 2 and obj is not None:
             # answer to "which one do you mean, the left green one or the right one?"
             which = self._within_which(R, obj)
@@ -524,6 +566,24 @@ class Contextualizer:
                     object=asked if asked is not None else obj,
                     nobjects=p.number if p.number is not None else R.nobjects,
                     relation=p.relation if p.relation is not None else R.relation,
+                )
+            if (
+                p.feedback == "Yes"
+                and p.action is None
+                and p.relation is not None
+                and asked is not None
+                and asked.color is None
+                and asked.place is None
+                and asked.size is None
+                and obj.color is not None
+            ):
+                # "yes, the yellow boxes are stacked" to "are the objects on top of each
+                # other?": the segment asked about, named by its colour
+                return DialogAct(
+                    ActKind.ASSERT_RESEGMENT,
+                    object=obj,
+                    nobjects=p.number if p.number is not None else R.nobjects,
+                    relation=p.relation,
                 )
             if p.feedback == "Yes" and p.action is None:
                 # "yes, the top one is smaller": a yes to one segment, another one named

@@ -217,6 +217,9 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     # ---- places and sizes
     _p("Leftmost", "(leftmost | left most | left)", weight=-0.1),
     _p("Rightmost", "(rightmost | right most | right)", weight=-0.2),
+    # "right side", "the left-hand side": a place, not a yes
+    _p("Leftmost", "(left | leftmost) side", generate=False, speech=False),
+    _p("Rightmost", "(right | rightmost) side", generate=False, speech=False),
     _p("Front", "(front | nearest | closest | front most)", weight=-0.1),
     _p("Back", "(back | rear | farthest | furthest | back most)", weight=-0.1),
     _p("Middle", "(middle | center | centre)", weight=-0.1),
@@ -247,6 +250,24 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "the (one | segment | object | thing) (on | to | at | in) the {place:Place} [side]",
         generate=False,
     ),
+    _p(
+        "Object",
+        "[the (one | segment | object | thing | ones)] (over | out | off | [all the] way [over"
+        " | out | off])"
+        " (on | to | at | in) the {place:Place} [side]",
+        generate=False,
+        speech=False,
+    ),
+    _p("Object", "(on | to | at) the {place:Place} [side]", generate=False, speech=False),
+    # "the other one, the yellow (one)": the contrast named by the words after it
+    _p(
+        "Object",
+        f"the other (one | segment | object | thing | box) [the] {{color:Color}} [+{_OBJ_HEAD}]"
+        f" | the other (one | segment | object | thing | box) [the] {{place:Place}}"
+        f" [+{_OBJ_HEAD}]",
+        generate=False,
+        speech=False,
+    ),
     _p("Object", f"[+the | this | that] {{size:Size}} [+{_OBJ_HEAD}]"),
     _p(
         "Anaphora",
@@ -255,6 +276,18 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p("Anaphora", "(the objects | them | those | these | they | those two | these two)"),
     _p("Objects", "{a:Object} and {b:Object}", speech=False),
+    # the object after "next to" is where the one meant is, not the one meant
+    _p(
+        "Located",
+        f"(the | that) (one | segment | object | thing | box | piece) [that is | which is]"
+        f" [{_POSTURE}] [{_PLACED}] [right | just | directly] (next to | beside | by | near"
+        " | behind | in front of | on | upon | under | above | below | underneath | beneath"
+        " | to the left of | to the right of | left of | right of | closest to | nearest to"
+        " | close to) {landmark:Object}",
+        generate=False,
+        weight=-0.04,
+        speech=False,
+    ),
     # ---- relations
     _p(
         "TopOf",
@@ -267,7 +300,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "TopOf",
         f"[they are | those are | these are | it is | {_PART_SUBJECT}] [{_POSTURE}]"
         f" [{_PLACED}] [up] [right | just | directly] (on top [of {_OTHER}]"
-        f" | (on | upon | onto | above | over) {_OTHER})",
+        f" | (on | upon | onto | above | over | atop) {_OTHER})",
         generate=False,
         speech=False,
     ),
@@ -302,6 +335,21 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p("NextTo", "(beside | alongside | adjacent)", generate=False, speech=False),
     _p(
+        "NextTo",
+        "[they are | those are | these are | it is] [all] (in a row | in one row"
+        " | in a single row)",
+        generate=False,
+        speech=False,
+    ),
+    # "it's a stack of two", "a pile": the count after "of" is its own phrase
+    _p(
+        "TopOf",
+        "[they are | those are | these are | it is | that is] (a | one) (stack | pile | tower)"
+        " [of]",
+        generate=False,
+        speech=False,
+    ),
+    _p(
         "TopOf",
         f"[{_PART_SUBJECT}] [{_POSTURE}] [right | just | directly] (under | below | beneath"
         f" | underneath) {_OTHER}",
@@ -310,7 +358,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "NextTo",
-        "(they | those | these | the two | both) [are] (touch | touching) [each other"
+        "(they | those | these | the two | both | that | which) [are] (touch | touching)"
+        " [each other"
         " | one another]",
         generate=False,
         speech=False,
@@ -343,9 +392,37 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     _p("Count", "no objects", fixed={"nobjects": number(0)}, user=False),
+    # a count told from the robot's
+    _p(
+        "More",
+        "[there (is | are)] {by:Number} more [objects | things | items | boxes | of them]"
+        " | (you | you have) (missed | forgot | overlooked) {by:Number} [objects | things"
+        " | items | boxes] | you are missing {by:Number} [objects | things | items | boxes]"
+        " | {by:Number} too few",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "More",
+        "(one | another | an extra | a) (is | was) missing | there is (another | an extra)"
+        " [one | object | thing | box] | (you | you have) (missed | forgot | overlooked)"
+        " (one | another | an object | a box | a thing) | you are missing (one | an object"
+        " | a box | a thing)",
+        fixed={"by": number(1)},
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Fewer",
+        "{by:Number} (less | fewer) [objects | things | items | boxes]"
+        " | [you counted] {by:Number} [object | thing | box | objects | things | boxes] too many",
+        generate=False,
+        speech=False,
+    ),
     _p(
         "Count",
         "(they are | those are | these are) {nobjects:Number} (objects | things | items | boxes)",
+        fixed={"of": Concept("Anaphora")},
         weight=0.5,
     ),
     # ---- feedback
@@ -376,6 +453,37 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | that's wrong | you are wrong | not at all | no it is not | no they are not"
         " | they are not | it is not | no way)",
         generate=False,
+    ),
+    # idioms of agreement, and "right" / "fine" said of the answer
+    _p(
+        "Yes",
+        "((you | you have) got it | got it | spot on | nailed it | you nailed it | bingo"
+        " | [that | it | this | everything | all] sounds [+quite | really | totally | perfectly]"
+        " (right | good | fine | correct | ok | okay | alright | all right)"
+        " | (everything | all) (looks | seems | is) [+quite | really | totally | perfectly]"
+        " (right | good | fine | correct | ok | okay | alright | all right)"
+        " | [that is | it is | this is] [the] (right | correct) (segmentation | answer | number"
+        " | count))",
+        generate=False,
+        speech=False,
+    ),
+    # nothing to correct is a yes ("nothing's wrong", "no mistakes"), and agreement
+    _p(
+        "Yes",
+        "([there is] nothing [is] (wrong | missing | to (change | fix | correct)) | none [of them]"
+        " [is | are] wrong | no (mistake | mistakes | problem | problems | error | errors"
+        " | complaints) | i agree | agreed)",
+        generate=False,
+        speech=False,
+    ),
+    # an almost-right answer is not right
+    _p(
+        "No",
+        "((almost | nearly) [right | correct | there] | not exactly [right | correct]"
+        " | not entirely [right | correct] | not completely [right | correct]"
+        " | (partly | partially) (right | correct))",
+        generate=False,
+        speech=False,
     ),
     _p("No", "(neither | none) [of them | of those | of the two]", generate=False, speech=False),
     # negation of what follows ("don't merge them", "not the green one", "not on top")
@@ -415,6 +523,22 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     _p(
+        "Correct",
+        "[there is] nothing [is] wrong with {object:Object} | {object:Object} (has | shows)"
+        " nothing wrong",
+        generate=False,
+        speech=False,
+    ),
+    # how an object looks is said of it, not of the robot's proposal ("the green one looks
+    # fine", "it seems okay"): it wins over a bare "looks good" after the object
+    _p(
+        "Correct",
+        "{object:Object} (looks | seems | appears) [+quite | really | totally | perfectly]"
+        " (fine | ok | okay | good | correct | right | alright | all right)",
+        generate=False,
+        speech=False,
+    ),
+    _p(
         "Split",
         "(split | divide | separate | cut | segment | break up) {object:Object}"
         " [+into {nobjects:Number} [objects | parts | pieces | things]]",
@@ -438,6 +562,14 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "{object:Object} (is | contains | has | holds) [actually | really | in fact]"
         " {nobjects:Number}"
         " (objects | things | items | boxes) [in it]",
+        generate=False,
+        weight=0.5,
+        speech=False,
+    ),
+    _p(
+        "Split",
+        "there (are | is | were | should be | must be) {nobjects:Number} [objects | things"
+        " | items | boxes | pieces | parts] (in | inside | within) {object:Object}",
         generate=False,
         weight=0.5,
         speech=False,
@@ -478,7 +610,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Merge",
         "(they are | those are | these are | that is | it is | they form | both are"
-        " | it's | are | is | form | are both | are all) [both] [part of] (one | a single"
+        " | it's | are | is | form | are both | are all | make | makes | together (make | form)"
+        " | forms) [both | all | together] [part of] (one | a single"
         " | the same | one single) [single] (object | thing | item | box | piece | block)",
         generate=False,
         weight=0.5,
@@ -521,6 +654,18 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | you tell me | push it | try pushing | push them | dunno | i can't tell"
         " | i cannot tell | explore | you decide)",
         generate=False,
+    ),
+    # not knowing, and handing the question back
+    _p(
+        "Explore",
+        "(beats me | no clue | not a clue | (i have | i've) no (idea | clue) | hard to (say | tell)"
+        " | difficult to (say | tell) | [i] (can't | cannot) say | who knows"
+        " | unsure | i am unsure | (check | check it | check them"
+        " | check it out) | (have | take) a [closer] look | look closer | look again"
+        " | investigate | find out | see for yourself | [you] figure it out | your call"
+        " | up to you | it is up to you)",
+        generate=False,
+        speech=False,
     ),
     # ---- editing terms (self-corrections)
     _p(
@@ -844,6 +989,10 @@ _CONTRACTIONS: Mapping[str, str] = MappingProxyType(
         "theyre": "they are",
         "dont": "don't",
         "i'd": "i would",
+        "you'd": "you would",
+        "you'll": "you will",
+        "i'll": "i will",
+        "we'd": "we would",
     }
 )
 
@@ -880,7 +1029,10 @@ def tokenize(text: str) -> list[str]:
     """
     # a hyphen inside a word joins a compound ("right-hand", "side-by-side"): its parts
     # are words; a hyphen before a space or the end cuts a word off ("yel- yellow")
-    joined = re.sub(r"(?<=[a-z0-9])-(?=[a-z0-9])", " ", text.lower().replace("’", "'"))
+    lowered = text.lower().replace("’", "'")
+    # "mm-hmm", "mmhmm", "m-hm": the murmured yes (a bare "hmm" is a hesitation)
+    lowered = re.sub(r"\bm+-?h+m+\b", "mhm", lowered)
+    joined = re.sub(r"(?<=[a-z0-9])-(?=[a-z0-9])", " ", lowered)
     raw = re.findall(r"[a-z0-9']+-?", joined)
     out: list[str] = []
     for w in raw:
@@ -893,6 +1045,9 @@ def tokenize(text: str) -> list[str]:
             continue
         if w == "huh" and out and out[-1] == "uh":
             out[-1] = "uhhuh"
+            continue
+        if w not in _CONTRACTIONS and w.endswith("'s") and len(w) > 2:
+            out.extend([w[:-2], "is"])  # "the green's fine", "the left one's wrong"
             continue
         out.extend(_CONTRACTIONS.get(w, w).split())
     return out

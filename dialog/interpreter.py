@@ -47,6 +47,7 @@ FREE_WORDS = frozenset(
         "guess",
         "believe",
         "i",
+        "me",
         "really",
         "see",
         "look",
@@ -90,6 +91,7 @@ INTENSIFIERS = frozenset(
         "completely",
         "literally",
         "also",
+        "really",
     }
 )
 # Verbs of posture before a relation ("they are standing side by side", "one sits on the
@@ -115,8 +117,65 @@ POSTURE = frozenset(
     }
 )
 _DROPPED_BEFORE_A_WORD = RESTRICTIVE | INTENSIFIERS | POSTURE
-# Hedges of two words, dropped together ("it is kind of two objects").
-_HEDGE_PAIRS = frozenset({("kind", "of"), ("sort", "of")})
+# Modal and request frames before an action ("you should split it", "you need to merge them",
+# "can you check", "go ahead and split it", "I want you to push it") ask for the action and
+# say no more than it: their words are left out when the frame ends in an action verb.
+MODAL_FRAME = frozenset(
+    {
+        "should",
+        "need",
+        "needs",
+        "have",
+        "has",
+        "must",
+        "can",
+        "could",
+        "will",
+        "would",
+        "want",
+        "go",
+        "try",
+        "let",
+        "gotta",
+        "ought",
+        "ahead",
+        "to",
+        "and",
+        "better",
+        "had",
+        "may",
+        "might",
+    }
+)
+# words a frame may hold that are kept ("you", "me", "please" are free; "not" negates the verb)
+_FRAME_PASS = frozenset({"you", "me", "us", "please", "not", "don't", "just", "i", "we"})
+ACTION_VERBS = frozenset(
+    {
+        "split",
+        "divide",
+        "separate",
+        "cut",
+        "break",
+        "segment",
+        "merge",
+        "join",
+        "combine",
+        "fuse",
+        "unite",
+        "put",
+        "check",
+        "explore",
+        "push",
+        "figure",
+        "find",
+        "investigate",
+        "leave",
+        "keep",
+    }
+)
+# Hedges of two words, dropped together ("it is kind of two objects"), and postures of two
+# words before a relation ("they are lined up one behind the other").
+_HEDGE_PAIRS = frozenset({("kind", "of"), ("sort", "of"), ("lined", "up"), ("set", "up")})
 # Closed-class words: unparsed, they do not make an answer partly understood; any other
 # unparsed word between two phrases stops the later one from correcting the earlier
 # ("the red one is a cup and the blue one is a box" names two objects, not a correction).
@@ -284,6 +343,9 @@ class Interpretation:
         words: the input words.
         skipped: words no phrase used (fillers excluded).
         score: the parse score (words covered minus costs).
+        conflicting: a yes and a no that neither corrects nor states ("yes and no",
+            "yes… no"): the answer is not known.
+        parsed: indices of the words some phrase used, before repairs dropped any.
     """
 
     concepts: tuple[Concept, ...]
@@ -291,6 +353,8 @@ class Interpretation:
     words: tuple[str, ...]
     skipped: tuple[str, ...] = field(default_factory=tuple)
     score: float = 0.0
+    conflicting: bool = False
+    parsed: frozenset[int] = frozenset()
 
     @property
     def reversing(self) -> tuple[str, ...]:
@@ -301,6 +365,23 @@ class Interpretation:
     def unparsed(self) -> tuple[str, ...]:
         """Skipped open-class words: what the answer says that no phrase understood."""
         return tuple(w for w in self.skipped if w not in FUNCTION_WORDS)
+
+    @property
+    def dangling_copula(self) -> bool:
+        """Whether a yes that is only "it is" / "they are" is followed by a word no phrase used
+        ("it's whole", "they're stuck together"): the predicate, not a yes, was said."""
+        covered = self.parsed | {k for a, b in self.spans for k in range(a, b)}
+        for c, (a, b) in zip(self.concepts, self.spans, strict=True):
+            if c.kind != "Yes" or self.words[b - 1] not in ("is", "are") or b - a > 2:
+                continue
+            rest = [
+                w
+                for k, w in enumerate(self.words[b:], start=b)
+                if k not in covered and w not in FREE_WORDS and w not in FILLERS
+            ]
+            if any(w not in FUNCTION_WORDS and w not in PUNCTUATION for w in rest[:1]):
+                return True
+        return False
 
     @property
     def understood(self) -> bool:
@@ -410,11 +491,36 @@ def _dropped(words: Sequence[str], k: int) -> bool:
     if nxt is None:
         return False
     if w in _DROPPED_BEFORE_A_WORD:
+        return w != "really" or k == 0 or words[k - 1] != "not"  # "not really" is a no
+    if w in MODAL_FRAME and _frames_an_action(words, k):
         return True
     if (w, nxt) in _HEDGE_PAIRS and k + 2 < len(words):
         return True
     prev = words[k - 1] if k > 0 else None
     return prev is not None and (prev, w) in _HEDGE_PAIRS
+
+
+def _frames_an_action(words: Sequence[str], k: int) -> bool:
+    """Whether ``words[k]`` opens (or continues) a modal or request frame that ends in an
+    action verb: "you (should | need to | have to) split", "can you check", "go and push".
+    A frame after "no" is the negation "no need to split", and kept."""
+    j = k
+    while j > 0 and (words[j - 1] in MODAL_FRAME or words[j - 1] in _FRAME_PASS):
+        j -= 1
+    if j > 0 and words[j - 1] == "no" and words[j] == "need":
+        return False
+    for w in words[k:]:
+        if w in ACTION_VERBS:
+            return True
+        if w not in MODAL_FRAME and w not in _FRAME_PASS:
+            return False
+    return False
+
+
+def _negates_in_place(words: Sequence[str], before: tuple[int, int], span: tuple[int, int]) -> bool:
+    """Whether the phrase at ``span`` starts with a negator right after the one at ``before``
+    ("it is" + "not correct"): one predicate, negated."""
+    return bool(words) and before[1] == span[0] < len(words) and words[span[0]] in _NEGATORS
 
 
 def _unparsed_between(words: Sequence[str], a: int, b: int) -> bool:
@@ -480,26 +586,32 @@ class Interpreter:
             j = i
         seq.reverse()
         skipped.reverse()
-        repaired = repair(seq, words)
+        conflicts: list[bool] = []
+        repaired = repair(seq, words, conflicts)
         return Interpretation(
             concepts=tuple(c for c, _ in repaired),
             spans=tuple(s for _, s in repaired),
             words=tuple(words),
             skipped=tuple(skipped),
             score=best[n] if n else 0.0,
+            conflicting=any(conflicts),
+            parsed=frozenset(k for _, (a, b) in seq for k in range(a, b)),
         )
 
 
 def repair(
     seq: Sequence[tuple[Concept, tuple[int, int]]],
     words: Sequence[str] = (),
+    conflicts: list[bool] | None = None,
 ) -> list[tuple[Concept, tuple[int, int]]]:
     """Apply self-corrections: a later phrase of the same category replaces an earlier one.
 
     "No" between two phrases of one category (objects, counts, relations) is an editing term,
     not feedback: "the green no the yellow one" is one object, the yellow one. A phrase with
     an unparsed open-class word before it (in ``words``, the input the spans index) corrects
-    nothing: "the red one is a cup and the blue one …" names two objects.
+    nothing: "the red one is a cup and the blue one …" names two objects. A later yes / no of
+    the other polarity that is not a statement ("yes and no", not "no, they are …") is
+    recorded in ``conflicts``.
     """
     items = scope_negation(seq, words)
     # "No" sandwiched between two phrases of one repairable category is an editing term.
@@ -518,11 +630,24 @@ def repair(
     for c, span in items:
         if c.kind == "Editing":
             edit = True
+            if conflicts is not None:
+                conflicts.clear()  # "yes, no, I mean yes": the correction settles it
             continue
         if out:
             prev, pspan = out[-1]
             cat = repair_category(c)
             if cat == "Feedback" and repair_category(prev) == cat and not edit:
+                if prev.kind == "Yes" and c.kind == "No" and _negates_in_place(words, pspan, span):
+                    # "it is not correct", "that's not right": the "not" negates the words
+                    # right before it, and the answer is a no
+                    out[-1] = (c, (pspan[0], span[1]))
+                elif (
+                    conflicts is not None
+                    and c.kind != prev.kind
+                    and words
+                    and words[span[0]] not in _STATEMENT_SUBJECTS
+                ):
+                    conflicts.append(True)
                 # "no, they are …": the answer is the first yes / no; only an editing term
                 # ("yes, I mean no") takes it back
                 continue
@@ -552,6 +677,9 @@ def repair(
 
 
 _NEGATABLE = ("Object", "Count", "Relation", "Feedback")
+# A yes / no phrase that starts with one of these is a statement ("no, they are …", "yes,
+# it is not …"), not a second answer.
+_STATEMENT_SUBJECTS = frozenset({"it", "they", "that", "this", "those", "these", "there"})
 # Words that negate what follows them within the phrase that holds them ("no, they are not
 # stacked": the No phrase "no they are not" ends in the negation of "stacked").
 _NEGATORS = frozenset({"not", "never", "don't"})
