@@ -227,6 +227,8 @@ class Recorder:
         #: the before/after pictures of each push: {"push", "before", "after", "target",
         #: "moved", "motion_m"}
         self.pushes: list[dict[str, Any]] = []
+        #: the camera frames shown as they came, before they were segmented
+        self.frames: list[str] = []
         self._saved: list[str] = []
         self._new_images: dict[str, str] = {}
         self._turns = 0
@@ -355,6 +357,8 @@ class Recorder:
             # a new look (after a push): show the world as it is now, not the segmentation
             # of the frame before it, until the new view is segmented
             links["image"] = self._save_frame(frame, None, f"frame_{len(self._saved):03d}")
+            if links["image"]:
+                self.frames.append(links["image"])
         if bbk.PUSH_ANALYSIS in changes:
             pair = self._save_push_pair(bb.get(bbk.FRAME_BEFORE_PUSH), frame, bb)
             if pair:

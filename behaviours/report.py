@@ -139,6 +139,11 @@ def _table(rows: list[dict[str, Any]], cols: list[str]) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+def _metres(value: Any) -> str:
+    """`` 0.123 m`` for a number, nothing for ``None``."""
+    return "" if value is None else f" {float(value):.3f} m"
+
+
 def write_report(
     out_dir: Path,
     root: py_trees.behaviour.Behaviour,
@@ -148,6 +153,8 @@ def write_report(
     transcript: list[dict[str, Any]],
     verdict: str,
     title: str = "interseg exploration",
+    push_pictures: list[dict[str, Any]] | None = None,
+    frames: list[str] | None = None,
 ) -> Path:
     """Write ``report.html`` and ``metrics.json`` into ``out_dir``; returns the html path."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -160,6 +167,21 @@ def write_report(
         f"<figcaption>step {im['step']} ({html.escape(str(im['source']))}): "
         f"{im['segments']} segments, confident {im['confident']}</figcaption></figure>"
         for im in images
+    )
+    pairs = "".join(
+        f'<div><figure><img src="{html.escape(str(p["before"]))}" width="400">'
+        f"<figcaption>push {p['push']} before</figcaption></figure>"
+        f'<figure><img src="{html.escape(str(p["after"]))}" width="400">'
+        f"<figcaption>after: {html.escape(str(p.get('target', '')))}"
+        f"{' moved' if p.get('moved') else ' did not move'}"
+        f"{_metres(p.get('motion_m'))}"
+        "</figcaption></figure></div>"
+        for p in push_pictures or []
+    )
+    looks = "".join(
+        f'<figure><img src="{html.escape(f)}" width="320"><figcaption>{html.escape(f)}'
+        "</figcaption></figure>"
+        for f in frames or []
     )
     per_obj = metrics.get("per_object_f") or {}
     obj_rows = [{"object": k, "F": v, "segmented": v >= 0.75} for k, v in per_obj.items()]
@@ -191,6 +213,8 @@ outline what moved in the last push.</p>{steps or "<p>no segmentation</p>"}
         if pushes
         else "<p>no push</p>"
     }
+{pairs}
+{f"<h2>Camera frames as they came</h2>{looks}" if looks else ""}
 <h2>Dialog</h2>{talk or "<p>no dialog</p>"}
 <h2>The tree</h2>{tree_html}
 <details><summary>final status</summary><pre>{html.escape(ascii_tree)}</pre></details>

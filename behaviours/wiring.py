@@ -497,6 +497,8 @@ def _write_report(
         list(get(bbk.TRANSCRIPT, [])),
         str(get(bbk.VERDICT, "")),
         title,
+        push_pictures=rec.pushes,
+        frames=rec.frames,
     )
     result["report"] = path
     return f"report written to {path}"
