@@ -11,7 +11,8 @@ the reply — so one class serves every key (capture, segment, rank, push, ask, 
 * ``update()`` only polls: RUNNING until the reply, FAILURE with a readable
   ``feedback_message`` naming the service on an error reply, timeout, malformed reply or a
   reply the step cannot use;
-* ``terminate()`` cancels a request still in flight.
+* ``terminate()`` cancels a request still in flight (one whose call has an ``on_cancel``,
+  a push, is kept in ``abandoned`` instead: its service may still be acting on it).
 """
 
 from __future__ import annotations
@@ -161,7 +162,12 @@ class Call:
         reads: blackboard keys ``request``/``on_reply`` read.
         writes: blackboard keys ``on_reply`` writes.
         on_cancel: called with the bus context when a request in flight is cancelled (e.g.
-            stop the arm when a push is abandoned); must not block.
+            stop the arm when a push is abandoned); must not block. A call that has one is a
+            command the service may still be carrying out: its request is not dropped but
+            kept in :attr:`ServiceCall.abandoned` (no longer re-sent), so the run can learn
+            when the service has finished with it (:mod:`behaviours.run_watch`).
+        waits_for: other nodes the service needs (a push needs the arm's driver): like its
+            own node, the leaf waits for them to be on the bus before sending.
     """
 
     node: Node | str
@@ -173,6 +179,12 @@ class Call:
     reads: tuple[str, ...] = ()
     writes: tuple[str, ...] = ()
     on_cancel: Callable[[BusContext], None] | None = None
+    waits_for: tuple[Node | str, ...] = ()
+
+    @property
+    def nodes(self) -> tuple[str, ...]:
+        """The node serving the call, then the others it needs (``waits_for``)."""
+        return tuple(n.value if isinstance(n, Node) else n for n in (self.node, *self.waits_for))
 
     @property
     def node_name(self) -> str:
@@ -207,6 +219,9 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
         self._waiting_since = 0.0
         self.calls = 0
         self.last_reply: Any = None
+        #: (the request's number, its pending reply) of the last request given up in flight
+        #: whose call has an ``on_cancel``; its reply is still taken, never handled here
+        self.abandoned: tuple[int, Pending[Any]] | None = None
 
     # ------------------------------------------------------------------ lifecycle
     def setup(self, **kwargs: Any) -> None:
@@ -229,10 +244,16 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
         if self._client is None or self._bus is None:
             self._error = f"{self.call.service}: not set up (tree.setup(bus=...) was not called)"
             return
-        if self._bus.is_alive(self.call.node):
+        missing = self._missing()
+        if not missing:
             self._send()
         else:
-            self.feedback_message = f"waiting for the {self.call.node_name} node to come back"
+            self.feedback_message = f"waiting for the {missing} node to come back"
+
+    def _missing(self) -> str:
+        """The first node the call needs that is off the bus (``""``: none)."""
+        assert self._bus is not None
+        return next((n for n in self.call.nodes if not self._bus.is_alive(n)), "")
 
     def _send(self) -> None:
         assert self._client is not None
@@ -257,7 +278,8 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
         if self._pending is None:
             assert self._bus is not None
             waited = time.monotonic() - self._waiting_since
-            if self._bus.is_alive(self.call.node):
+            missing = self._missing()
+            if not missing:
                 self._send()
                 if self._error is not None:
                     self.feedback_message = self._error
@@ -265,13 +287,12 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
                 return Status.RUNNING
             if waited > self.service_wait_s:
                 self.feedback_message = (
-                    f"{self.call.service}: the {self.call.node_name} node is not on the bus "
+                    f"{self.call.service}: the {missing} node is not on the bus "
                     f"(waited {waited:.0f} s)"
                 )
                 return Status.FAILURE
             self.feedback_message = (
-                f"{self.call.service}: waiting for the {self.call.node_name} node to come "
-                f"back ({waited:.0f} s)"
+                f"{self.call.service}: waiting for the {missing} node to come back ({waited:.0f} s)"
             )
             return Status.RUNNING
         if not self._pending.poll():
@@ -315,15 +336,19 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
         return Status.SUCCESS
 
     def terminate(self, new_status: Status) -> None:
-        """Cancel a request still in flight."""
+        """Cancel a request still in flight (one with an ``on_cancel`` is kept in
+        :attr:`abandoned`: the reply it may still get says when the service was done)."""
         if self._pending is not None and not self._pending.poll():
-            self._pending.cancel()
             self.feedback_message = f"{self.call.service}: cancelled"
             if self.call.on_cancel is not None and self._bus is not None:
+                self._pending.stop_resending()
+                self.abandoned = (self.calls, self._pending)
                 try:
                     self.call.on_cancel(self._bus)
                 except Exception:
                     log.exception("%s: on_cancel failed", self.name)
+            else:
+                self._pending.cancel()
         self._pending = None
 
 

@@ -648,8 +648,18 @@ def push_call(cfg: AppConfig) -> Call:
             bbk.MOST_SEGMENTS,
             bbk.PUSH_EVENTS,
         ),
-        writes=(bbk.FRAME_BEFORE_PUSH, bbk.PUSHES, bbk.PUSH_OUTCOME, bbk.PUSH_EVENTS),
+        # (the verdict: a stopped push ends the run)
+        writes=(
+            bbk.FRAME_BEFORE_PUSH,
+            bbk.PUSHES,
+            bbk.PUSH_OUTCOME,
+            bbk.PUSH_EVENTS,
+            bbk.VERDICT,
+        ),
         on_cancel=stop_arms,
+        # the arm's driver (the arm and its force-torque sensor): a push sent while it is
+        # away would fail at once; the leaf waits for it to come back
+        waits_for=(Node.ARM, Node.FT),
     )
 
 
@@ -1153,7 +1163,11 @@ def give_up(bb: Board) -> str:
 
 
 def take_stock(bb: Board) -> str:
-    """Decide whether the run is done → ``/loop/verdict`` ("" = go on)."""
+    """Decide whether the run is done → ``/loop/verdict`` ("" = go on); a ``stopped`` verdict
+    (a push someone stopped) stands: nothing after it may turn the run back on."""
+    stopped = str(bbk.get(bbk.VERDICT, "") or "")
+    if stopped.startswith("stopped"):
+        return stopped
     cfg = _cfg(bb)
     st = _get(bb, bbk.SEGMENTATION)
     verdict = ""

@@ -7,8 +7,9 @@
   (:func:`bus.session.open_loopback_group`); its ``tree_session`` is for the tree.
 * :func:`run_tree`: builds the tree, records it, publishes its snapshots, ticks it to the end;
   Ctrl-C stops the arm and still saves the run and the report. A node the tree calls that
-  leaves the bus for good fails the run, and an arm whose push lost the manipulation node is
-  sent home (:mod:`behaviours.run_watch`).
+  leaves the bus for good fails the run; an arm whose push lost the manipulation node or its
+  driver is sent home, and so is one whose push the tree gave up in flight (the time budget,
+  a lost node), once the manipulation service has ended it (:mod:`behaviours.run_watch`).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from behaviours.config import AppConfig, WorkspaceConfig
 from behaviours.leaves import Board, BusContext, WrenchMonitor
 from behaviours.recorder import Recorder, snapshot_data, tree_structure
 from behaviours.report import compute_metrics, write_report
-from behaviours.run_watch import RunWatch, send_arm_home
+from behaviours.run_watch import RunWatch, end_abandoned_pushes, send_arm_home
 from behaviours.steps import SceneState
 from behaviours.trees import create_root
 from bus.errors import IntersegError
@@ -335,9 +336,33 @@ def run_tree(
     recorder_box: list[Recorder] = []
     result: dict[str, Any] = {}
     failure = ""
+    interrupted = False
+
+    def tell(line: str) -> None:
+        """A line for the person at the console: the progress lines, else the log."""
+        if progress is not None:
+            log.info("%s", line)
+            progress(line)
+        else:
+            log.warning("%s", line)
+
+    def settle_pushes() -> str:
+        """End a push the tree gave up in flight; the arm home unless Ctrl-C or the guard."""
+        done = end_abandoned_pushes(
+            session,
+            cfg,
+            watch,
+            monitor,
+            sorted(arms) or _pushing_arms(),
+            send_home=not interrupted and monitor.ok(),
+        )
+        if done:
+            tell(done)
+        return done
 
     def report(bb: Board) -> str:
         nonlocal failure
+        settled = settle_pushes()
         lost = watch.lost_now()
         if lost and not failure:  # the tree ended while a node it calls is gone
             ended = str(bbk.get(bbk.VERDICT, "") or "")
@@ -346,6 +371,9 @@ def run_tree(
             else:
                 failure, verdict = lost, f"failed: {lost} (the tree ended: {ended})"
             writer.set(bbk.VERDICT, verdict, overwrite=True)
+        if settled:  # what became of the push the tree gave up, in the verdict too
+            ended = str(bbk.get(bbk.VERDICT, "") or "")
+            writer.set(bbk.VERDICT, f"{ended}; {settled}" if ended else settled, overwrite=True)
         rec = recorder_box[0]
         return _write_report(bb, rec, root, cfg, bus, report_dir, started, result, title)
 
@@ -381,11 +409,12 @@ def run_tree(
         writer.register_key(k, access=py_trees.common.Access.WRITE)
     writer.set(bbk.CONFIG, cfg)
     tick_ms: list[float] = []
-    interrupted = False
 
-    def end_early(verdict: str) -> None:
-        """Stop every arm and the tree; write the report with ``verdict``."""
-        _stop_arms(session, cfg)
+    def end_early(verdict: str, stop_arms: bool = True) -> None:
+        """Stop every arm (unless ``stop_arms`` is false: done already) and the tree; write
+        the report with ``verdict``."""
+        if stop_arms:
+            _stop_arms(session, cfg)
         root.stop(Status.INVALID)
         if "metrics" not in result:
             writer.set(bbk.VERDICT, verdict, overwrite=True)
@@ -394,17 +423,21 @@ def run_tree(
             except Exception:
                 log.exception("report after %s failed", verdict)
 
+    def bring_arm_home_if_needed() -> None:
+        why = watch.after_tick()
+        if why:
+            done = send_arm_home(session, cfg, monitor, sorted(arms) or _pushing_arms())
+            tell(f"{why}: {done}")
+
     try:
         tree.setup(timeout=15.0, bus=bus)
         while root.status not in (Status.SUCCESS, Status.FAILURE):
             t0 = time.perf_counter()
+            # before the tick: an arm to bring home goes home before a push leaf that sees
+            # the same bus can send a new push
+            bring_arm_home_if_needed()
             tree.tick()
             tick_ms.append(recorder.last_tick_ms)
-            if watch.after_tick():
-                done = send_arm_home(session, cfg, monitor, sorted(arms) or _pushing_arms())
-                log.warning("the manipulation node left the bus during a push: %s", done)
-                if progress is not None:
-                    progress(f"the manipulation node left the bus during a push: {done}")
             lost = watch.lost_for_good()
             if lost and root.status is Status.RUNNING:
                 failure = lost
@@ -414,10 +447,14 @@ def run_tree(
             if max_ticks is not None and tree.count >= max_ticks:
                 break
             time.sleep(max(0.0, cfg.tick_period_s - (time.perf_counter() - t0)))
+        else:
+            bring_arm_home_if_needed()  # after the last tick too
     except KeyboardInterrupt:
         interrupted = True
-        log.warning("interrupted: stopping every arm")
-        end_early("interrupted (Ctrl-C)")
+        problem = _stop_arms(session, cfg)  # first: the arm stops before anything else
+        stopped = f"{problem}: the arm may still move" if problem else "every arm stopped"
+        tell(f"interrupted (Ctrl-C): {stopped}")
+        end_early(f"interrupted (Ctrl-C): {stopped}", stop_arms=False)
     finally:
         verdict = str(bbk.get(bbk.VERDICT, "") or "")
         recorder.close(verdict, result.get("metrics"))
@@ -443,11 +480,16 @@ def _pushing_arms() -> list[str]:
     return sorted({str(e["arm"]) for e in events if e.get("arm")}) or ["arm0"]
 
 
-def _stop_arms(session: zenoh.Session, cfg: AppConfig) -> None:
+def _stop_arms(session: zenoh.Session, cfg: AppConfig) -> str:
+    """``arm/stop`` of every arm; what went wrong (``""``: every arm stopped)."""
     try:
-        call(session, key(Node.ARM, "stop", cfg.robot), ArmRequest("*"), Ack, cfg.timeouts.stop_s)
+        ack = call(
+            session, key(Node.ARM, "stop", cfg.robot), ArmRequest("*"), Ack, cfg.timeouts.stop_s
+        )
     except IntersegError as exc:
         log.warning("arm/stop failed: %s", exc)
+        return f"arm/stop failed: {exc}"
+    return "" if ack.ok else f"arm/stop: {ack.message}"
 
 
 def _write_report(

@@ -275,6 +275,13 @@ class Pending(Generic[Rep]):
         assert self._value is not None
         return self._value
 
+    def stop_resending(self) -> None:
+        """Send the request no more: a re-send the discovery window would still make is not
+        made. Unlike :meth:`cancel`, the reply to what was sent is still taken (a caller that
+        gave up on a command can still learn when its service finished with it)."""
+        with self._lock:
+            self._resend = None
+
     def cancel(self) -> None:
         """Give up on the request; a reply arriving later is ignored."""
         with self._lock:
@@ -314,7 +321,7 @@ class Client(Generic[Rep]):
         payload = encode(msg)
 
         def send() -> None:
-            if pending._done.is_set():
+            if pending._done.is_set() or pending._resend is None:  # finished, or not re-sent
                 return
             try:
                 self.session.get(

@@ -7,6 +7,8 @@ links every pair. Peers that only connect to a loopback endpoint also listen on 
 loopback port, so the peers meeting there can reach each other. Multi-machine runs connect
 through a zenoh router (or give every node a ``--listen`` endpoint), with ``--connect`` /
 ``--listen`` endpoints or a zenoh config file (JSON5), whose settings the flags override.
+The mode is the config file's when it sets one (``client`` nodes behind a ``router``: the
+TLS and access-control set-up of ``docs/zenoh/``, see ``docs/safety.md``), else ``peer``.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from bus.keys import DEFAULT_ROBOT
 log = logging.getLogger(__name__)
 
 DEFAULT_RENDEZVOUS = "tcp/127.0.0.1:7447"
+MODES = ("peer", "client", "router")
 
 
 @dataclass(frozen=True)
@@ -37,7 +40,9 @@ class BusConfig:
         config_file: a zenoh JSON5 config file; ``connect``/``listen``/``mode`` override it.
         robot: the ``<robot>`` segment of every key expression.
         scouting: enable multicast scouting (off by default: nothing leaves the machine).
-        mode: zenoh mode, ``peer`` (default) or ``client``.
+        mode: zenoh mode, ``peer``, ``client`` or ``router``; ``None`` (default): the config
+            file's, ``peer`` without one (a file's ``client`` mode is not turned into a peer
+            that would open plain links to the other peers around its router).
         rendezvous: loopback endpoint used when neither connect nor listen is given.
     """
 
@@ -46,7 +51,7 @@ class BusConfig:
     config_file: str | None = None
     robot: str = DEFAULT_ROBOT
     scouting: bool = False
-    mode: str = "peer"
+    mode: str | None = None
     rendezvous: str = DEFAULT_RENDEZVOUS
     extra: dict[str, str] = field(default_factory=dict)
 
@@ -70,10 +75,12 @@ def _config(cfg: BusConfig, connect: list[str], listen: list[str]) -> zenoh.Conf
             raise ConfigError(f"{path}: invalid zenoh config: {exc}") from exc
     else:
         conf = zenoh.Config()
-    if cfg.mode not in ("peer", "client"):
-        raise ConfigError(f"bus mode must be 'peer' or 'client', got {cfg.mode!r}")
+    mode = cfg.mode if cfg.mode is not None else (None if cfg.config_file else "peer")
+    if mode is not None and mode not in MODES:
+        raise ConfigError(f"bus mode must be one of {', '.join(MODES)}, got {mode!r}")
     try:
-        conf.insert_json5("mode", json.dumps(cfg.mode))
+        if mode is not None:
+            conf.insert_json5("mode", json.dumps(mode))
         conf.insert_json5("scouting/multicast/enabled", json.dumps(cfg.scouting))
         if connect or not cfg.config_file:
             conf.insert_json5("connect/endpoints", json.dumps(connect))

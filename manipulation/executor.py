@@ -13,7 +13,8 @@ started after a contact on the way down); ``unreachable`` (refused before any mo
 once, in whatever stage, and nothing more is sent — no retry, no lift, no home). An
 approach that fails (the arm's path from where it stands is blocked, e.g. by a joint limit)
 is tried once more from the home pose; a retreat that fails after the push falls back to the
-home pose (out of view too).
+home pose (out of view too). A callable that raises :class:`MovesUnavailable` (nothing can be
+sent any more: its node is shutting down) ends the push at once, and the error propagates.
 """
 
 from __future__ import annotations
@@ -80,9 +81,17 @@ def validate_plan(plan: PushPlan, workspace: Workspace) -> str | None:
     return None
 
 
+class MovesUnavailable(IntersegError):
+    """Raised by a ``move`` or ``home`` callable when nothing can be sent to the arm any more
+    (the node running the push is shutting down): the push ends at once, nothing is tried
+    again, and :func:`execute_plan` raises it (there is no outcome to report)."""
+
+
 def _call(fn: Callable[[], MoveOutcome], what: str) -> MoveOutcome:
     try:
         return fn()
+    except MovesUnavailable:
+        raise
     except IntersegError as exc:
         return MoveOutcome(MoveStatus.FAILED, reason=f"{what}: {exc}")
 
@@ -107,6 +116,9 @@ def execute_plan(
 
     Returns:
         The :class:`ExecReport`.
+
+    Raises:
+        MovesUnavailable: from ``move`` or ``home``: nothing more can be sent to the arm.
     """
     bad = validate_plan(plan, workspace)
     if bad is not None:

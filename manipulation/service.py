@@ -13,8 +13,11 @@ a contact. Refused and contact-stopped pushes are tried again by the push retry 
 (:func:`manipulation.retry.push_with_retries`, the one ``interseg eval push`` uses too):
 towards the next central point after a refusal, from another side after a contact; the
 outcome is the last attempt's.
-A push ended by ``arm/stop`` comes back ``STOPPED`` and is never planned again. Each push
-request first releases (``arm/resume``) a stop that held the arms from before it.
+A push ended by ``arm/stop`` comes back ``STOPPED`` and is never planned again. A push whose
+next request to the arm cannot be sent because this node is shutting down (its session
+closed, e.g. after Ctrl-C) ends at once without an outcome (an error reply, if any can still
+leave): nothing is tried again. Each push request first releases (``arm/resume``) a stop that
+held the arms from before it.
 A malformed request gets an error reply and the service keeps serving.
 """
 
@@ -52,7 +55,7 @@ from bus.node import NodeHandle
 from bus.rpc import Client, Server
 from manipulation.choice import ChoiceConfig, Hypothesis, choose_push
 from manipulation.clearance import ObstacleMap
-from manipulation.executor import ExecReport, ExecStatus, execute_plan
+from manipulation.executor import ExecReport, ExecStatus, MovesUnavailable, execute_plan
 from manipulation.kinematics import ArmModel, PandaKinematics
 from manipulation.planner import (
     CameraModel,
@@ -195,8 +198,27 @@ class PushService:
                         ArmModel.from_state(arm_id, st.q[:7], st.T_world_ee, self._kinematics)
                     )
             except IntersegError as exc:
+                if self._closing():
+                    raise MovesUnavailable(
+                        "arm/state not asked: the manipulation node is shutting down"
+                    ) from exc
                 problems.append(f"{arm_id}: {exc}")
         return arms, problems
+
+    def _closing(self) -> bool:
+        """Whether this node's session is closed (the node is shutting down, e.g. its
+        process was interrupted): nothing more can be sent to the arm."""
+        try:
+            return bool(self._move.session.is_closed())
+        except Exception:  # a client without a zenoh session (tests' fakes)
+            return False
+
+    def _unavailable(self, what: str, exc: IntersegError) -> IntersegError:
+        """The error to raise for ``what`` that failed with ``exc``: :class:`MovesUnavailable`
+        (the push ends at once, without an outcome) when this node is shutting down."""
+        if self._closing():
+            return MovesUnavailable(f"{what} not sent: the manipulation node is shutting down")
+        return exc
 
     def _send_move(self, move: CartesianMove) -> MoveOutcome:
         try:
@@ -208,6 +230,14 @@ class PushService:
                 except IntersegError:
                     logger.exception("arm/stop after a move timeout failed")
             raise
+        except IntersegError as exc:
+            raise self._unavailable("arm/move", exc) from exc
+
+    def _send_home(self, arm_id: str) -> MoveOutcome:
+        try:
+            return self._home.call(ArmRequest(arm_id), self.cfg.move_timeout_s)
+        except IntersegError as exc:
+            raise self._unavailable("arm/home", exc) from exc
 
     def _release(self, arm_ids: list[str]) -> None:
         if self._resume is None:
@@ -292,7 +322,7 @@ class PushService:
 
         def execute(plan: PushPlan) -> ExecReport:
             def home(arm_id: str = plan.arm_id) -> MoveOutcome:
-                return self._home.call(ArmRequest(arm_id), self.cfg.move_timeout_s)
+                return self._send_home(arm_id)
 
             return execute_plan(
                 plan,

@@ -433,7 +433,8 @@ def test_the_push_leaf_tells_the_retry_policy_what_the_objects_pushes_so_far_wer
             tries=1,
         )
 
-    with NodeHandle(a, Node.MANIPULATION) as node:
+    # (a push waits for the arm's driver: its arm and force-torque nodes are on the bus)
+    with NodeHandle(a, Node.MANIPULATION) as node, NodeHandle(a, Node.ARM), NodeHandle(a, Node.FT):
         node.serve("push", push, PushRequest)
         time.sleep(0.3)
         for _ in range(3):

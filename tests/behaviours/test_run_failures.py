@@ -236,6 +236,37 @@ def test_a_run_that_ends_while_a_service_is_gone_fails(tmp_path) -> None:  # typ
     assert exit_status(result) == 1
 
 
+def test_a_push_stopped_by_someone_else_ends_the_run_and_nothing_pushes_again(
+    tmp_path: Path,
+) -> None:
+    """An operator's ``arm/stop`` ends a push ``STOPPED``: the run ends there, with a verdict
+    saying so (before: the verdict could not be written, the push counted as failed and the
+    tree pushed the next segment, its request releasing the operator's stop)."""
+    bus = Bus()
+    arm = Arm()
+    world = FakeWorld(p_wrong=[[0.9, 0.8]])
+    pushes: list[PushRequest] = []
+
+    def stopped_push(req: PushRequest) -> PushOutcome:
+        pushes.append(req)
+        return PushOutcome(
+            PushStatus.STOPPED, "stopped during push", np.zeros(3), np.zeros(3), "arm0", "push"
+        )
+
+    try:
+        with world_without_manipulation(bus.hub, world, arm):
+            man = serve_manipulation(bus.hub, stopped_push)
+            result = run_tree(bus.peer(), _cfg(5.0), tmp_path)
+            man.close()
+    finally:
+        bus.close()
+    assert len(pushes) == 1
+    assert result.verdict.startswith("stopped: push of segment"), result.verdict
+    assert "stopped during push" in result.verdict
+    assert exit_status(result) == 1
+    assert load_run(tmp_path / "run.jsonl")[-1]["verdict"] == result.verdict
+
+
 def test_send_arm_home_after_a_trip_only_stops(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     arm = Arm()
@@ -317,3 +348,342 @@ def test_in_the_twin_an_arm_left_mid_push_by_a_dead_manipulation_node_goes_home(
     np.testing.assert_allclose(q_end, HOME_Q, atol=0.02)  # and is home now
     assert "manipulation node left the bus" in result.failure, result
     assert exit_status(result) == 1
+
+
+# ------------------------------------------------------------------ every node, on the twin
+
+
+class TwinRig:
+    """The twin behind the real driver node, perception, manipulation and (with ``person``)
+    the dialog service with a scripted person, each node on its own session so that a test
+    can kill one (close its session: its process died) and start it again."""
+
+    def __init__(self, cfg: AppConfig, person: bool = False) -> None:
+        from sim.scene import load_scene
+        from sim.twin import Twin
+
+        self.twin = Twin(load_scene(Path(__file__).parent / "tiny_scene.yaml"))
+        self.twin.start()
+        self.bus = Bus()
+        self.cfg = dataclasses.replace(
+            cfg,
+            person=person,
+            workspace=cfg.workspace.on_table(float(self.twin.config.table_top_z_m)),
+        )
+        self._stack = ExitStack()
+        self.drivers: list[Any] = []
+        self.driver_session: Any = None
+        self.people: list[Person] = []
+        self.dialog_session: Any = None
+        self.start_driver()
+        from behaviours.wiring import serve_manipulation as serve_manip
+        from behaviours.wiring import serve_perception
+
+        self._stack.enter_context(serve_perception(self.bus.peer(), cfg=self.cfg))
+        if self.cfg.budget.may_push():
+            self._stack.enter_context(serve_manip(self.bus.peer(), cfg=self.cfg))
+        if person:
+            self.start_dialog(Person())
+
+    def start_driver(self) -> Any:
+        """The driver node (head, arm, force-torque sensor of the twin) on a new session."""
+        from hw.node import DriverNode
+
+        self.driver_session = self.bus.peer()
+        twin = self.twin
+        node = DriverNode(self.driver_session, twin.head, [twin.arm], twin.ft)
+        self.drivers.append(node)
+        return node
+
+    def kill_driver(self) -> None:
+        """The driver's process dies: its session drops (no reply leaves it any more) and the
+        arm halts where it is, as a Panda does when its controller is gone."""
+        self.driver_session.close()
+        self.twin.arm.stop()
+        self.drivers[-1].close()
+
+    def start_dialog(self, person: Person) -> None:
+        """The dialog service, typed, with ``person`` at its terminal, on a new session."""
+        from behaviours.wiring import serve_dialog
+
+        self.people.append(person)
+        self.dialog_session = self.bus.peer()
+        self._stack.enter_context(
+            serve_dialog(
+                self.dialog_session, self.cfg.robot, stdin=person.keys, stdout=person.screen
+            )
+        )
+
+    def run(self, report_dir: Path, lines: list[str] | None = None) -> RunResult:
+        return run_tree(
+            self.bus.peer(), self.cfg, report_dir, None if lines is None else lines.append
+        )
+
+    def close(self) -> None:
+        try:
+            self._stack.close()
+            for d in self.drivers:
+                d.close()
+            for p in self.people:
+                p.close()
+        finally:
+            self.bus.close()
+            self.twin.close()
+
+
+class Person:
+    """A scripted person at a terminal: what they type (``type``), what the robot printed."""
+
+    def __init__(self, *lines: str) -> None:
+        import io
+        import os
+
+        r, w = os.pipe()
+        self.keys = os.fdopen(r, "r")
+        self._typing = os.fdopen(w, "w")
+        self.screen = io.StringIO()
+        for line in lines:
+            self.type(line)
+
+    def type(self, line: str) -> None:
+        self._typing.write(line + "\n")
+        self._typing.flush()
+
+    def asked(self) -> bool:
+        """Whether the robot has asked something."""
+        return "robot: " in self.screen.getvalue()
+
+    def close(self) -> None:
+        for f in (self._typing, self.keys):
+            try:
+                f.close()
+            except OSError:
+                pass
+
+
+def _wait(condition: Callable[[], bool], timeout_s: float = 60.0, what: str = "") -> None:
+    end = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out waiting for {what or condition}")
+        time.sleep(0.01)
+
+
+def _session_cfg(service_wait_s: float) -> AppConfig:
+    """A session that asks the person at once (every segment doubtful), with no pushes."""
+    return AppConfig(
+        budget=BudgetConfig(max_seconds=90.0, max_pushes=0, max_questions=4),
+        policy=PolicyConfig(confident_below=0.0, ask_above=0.0),
+        timeouts=TimeoutConfig(service_wait_s=service_wait_s),
+        tick_period_s=0.01,
+    )
+
+
+def _run_killing_dialog(
+    tmp_path: Path, restart: bool, service_wait_s: float
+) -> tuple[RunResult, TwinRig, list[str]]:
+    """A session whose dialog node dies while it waits for the person's answer (and, with
+    ``restart``, comes back with a person who says "yes")."""
+    rig = TwinRig(_session_cfg(service_wait_s), person=True)
+    first = rig.people[0]
+    lines: list[str] = []
+
+    def kill() -> None:
+        _wait(first.asked, what="the first question")  # asked: the ask is in flight
+        rig.dialog_session.close()  # the dialog process dies while the person thinks
+        if restart:
+            time.sleep(1.0)
+            rig.start_dialog(Person("yes"))
+
+    t = threading.Thread(target=kill)
+    t.start()
+    try:
+        result = rig.run(tmp_path, lines)
+    finally:
+        t.join()
+    return result, rig, lines
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_a_session_whose_dialog_node_comes_back_asks_again_and_ends_well(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    result, rig, lines = _run_killing_dialog(tmp_path, restart=True, service_wait_s=30.0)
+    try:
+        second = rig.people[1]
+        assert second.asked(), lines  # the new dialog node asked the question again
+        assert "user: yes" in second.screen.getvalue()
+        assert any("FAIL Ask" in ln and "dialog/ask" in ln for ln in lines), lines
+        assert any("the person confirmed the scene" in ln for ln in lines), lines
+        assert result.verdict == "every segment is confident", (result, lines)
+        assert not result.failure and exit_status(result) == 0
+        assert result.metrics["questions"] >= 1
+    finally:
+        rig.close()
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_a_session_whose_dialog_node_dies_for_good_fails_with_the_arm_stopped(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    result, rig, lines = _run_killing_dialog(tmp_path, restart=False, service_wait_s=2.0)
+    try:
+        assert "the dialog node left the bus" in result.failure, (result, lines)
+        assert "dialog node" in result.verdict and result.verdict.startswith("failed"), result
+        assert exit_status(result) == 1
+        # the run stopped every arm on its way out: the driver holds it stopped, not moving
+        assert rig.drivers[-1].stopped("arm0")
+        assert not rig.twin.arm.state().moving
+        end = load_run(tmp_path / "run.jsonl")[-1]
+        assert end["kind"] == "end" and "dialog node" in end["verdict"]
+    finally:
+        rig.close()
+
+
+def _push_cfg(service_wait_s: float, max_pushes: int = 2) -> AppConfig:
+    base = _cfg(service_wait_s=service_wait_s, max_seconds=120.0)
+    return dataclasses.replace(
+        base,
+        budget=BudgetConfig(max_seconds=120.0, max_pushes=max_pushes),
+        policy=PolicyConfig(),  # the ranker alone is not trusted: every box is pushed
+    )
+
+
+def _away_and_moving(twin: Any) -> bool:
+    from sim.twin import HOME_Q
+
+    st = twin.arm.state()
+    return bool(st.moving and not np.allclose(st.q, HOME_Q, atol=0.1))
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_a_driver_node_back_after_dying_mid_push_gets_the_arm_home_and_the_run_goes_on(
+    tmp_path: Path,
+) -> None:
+    """The driver node dies while a push moves the arm (the arm halts above the table, the
+    push fails) and comes back 3 s later: the tree sends the arm home, the next push waits
+    for the driver, and the run ends well."""
+    from sim.twin import HOME_Q
+
+    rig = TwinRig(_push_cfg(service_wait_s=30.0))
+    seen: dict[str, Any] = {}
+    homes: list[float] = []
+    home = rig.twin.arm.home
+
+    def counted_home() -> MoveOutcome:
+        homes.append(time.monotonic())
+        return home()
+
+    rig.twin.arm.home = counted_home  # type: ignore[method-assign]
+    lines: list[str] = []
+
+    def kill() -> None:
+        _wait(lambda: _away_and_moving(rig.twin), what="the arm moving in a push")
+        rig.kill_driver()
+        _wait(lambda: not rig.twin.arm.state().moving, what="the arm to halt")
+        seen["halted"] = rig.twin.arm.state().T_world_ee[:3, 3].copy()
+        seen["q_halted"] = rig.twin.arm.state().q.copy()
+        time.sleep(3.0)
+        seen["before_restart"] = rig.twin.arm.state().T_world_ee[:3, 3].copy()
+        seen["restart"] = time.monotonic()
+        rig.start_driver()
+
+    t = threading.Thread(target=kill)
+    t.start()
+    try:
+        result = rig.run(tmp_path, lines)
+        t.join()
+        q_end = rig.twin.arm.state().q
+    finally:
+        t.join()
+        rig.close()
+    # nothing moved the arm while its driver was away
+    np.testing.assert_allclose(seen["before_restart"], seen["halted"], atol=1e-3)
+    assert not np.allclose(seen["q_halted"], HOME_Q, atol=0.05)  # it halted away from home
+    assert any("FAIL Push" in ln for ln in lines), lines
+    # back: the tree sent the arm home (before any new push moved it)
+    assert any("driver node is back" in ln and "sent arm0 home" in ln for ln in lines), "\n".join(
+        lines
+    )
+    assert [h for h in homes if h > seen["restart"]], "the arm was never sent home"
+    assert not result.failure and exit_status(result) == 0, (result, lines)
+    np.testing.assert_allclose(q_end, HOME_Q, atol=0.02)
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_a_driver_node_dead_for_good_mid_push_fails_the_run_naming_it(tmp_path: Path) -> None:
+    """The driver node dies while a push moves the arm and stays away: the run fails, exit 1,
+    the verdict names its nodes; the arm halted where it was and nothing moved it since."""
+    rig = TwinRig(_push_cfg(service_wait_s=2.0))
+    seen: dict[str, Any] = {}
+    lines: list[str] = []
+
+    def kill() -> None:
+        _wait(lambda: _away_and_moving(rig.twin), what="the arm moving in a push")
+        rig.kill_driver()
+        _wait(lambda: not rig.twin.arm.state().moving, what="the arm to halt")
+        seen["halted"] = rig.twin.arm.state().T_world_ee[:3, 3].copy()
+
+    t = threading.Thread(target=kill)
+    t.start()
+    try:
+        result = rig.run(tmp_path, lines)
+        t.join()
+        rig.twin.run_for(0.5)  # time passes: nothing moves it
+        at_end = rig.twin.arm.state()
+    finally:
+        t.join()
+        rig.close()
+    assert "head, arm and ft nodes left the bus" in result.failure, (result, lines)
+    assert "were not back within 2 s" in result.failure
+    assert result.verdict.startswith("failed: the head, arm and ft nodes"), result.verdict
+    assert exit_status(result) == 1
+    assert not at_end.moving
+    np.testing.assert_allclose(at_end.T_world_ee[:3, 3], seen["halted"], atol=1e-3)
+    end = load_run(tmp_path / "run.jsonl")[-1]
+    assert end["kind"] == "end" and "arm" in end["verdict"]
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_a_time_budget_that_ends_mid_push_sends_the_arm_home(tmp_path: Path) -> None:
+    """The run's time runs out while a push moves the arm: the push leaf's cancel stops the
+    arm (the stop latches), the tree waits for manipulation to end the push, releases its own
+    stop and sends the arm home (before: the arm was left where the stop caught it, above the
+    table, held stopped)."""
+    import py_trees as pt
+
+    from behaviours import blackboard as bbk
+    from sim.twin import HOME_Q
+
+    rig = TwinRig(_push_cfg(service_wait_s=30.0))
+    seen: dict[str, Any] = {}
+    lines: list[str] = []
+
+    def spend_the_budget() -> None:
+        _wait(lambda: _away_and_moving(rig.twin), what="the arm moving in a push")
+        seen["q"] = rig.twin.arm.state().q.copy()
+        # the run started long enough ago for its time to be up at the next tick
+        pt.blackboard.Blackboard.set(
+            bbk.STARTED_S, time.monotonic() - rig.cfg.budget.max_seconds - 1.0
+        )
+
+    t = threading.Thread(target=spend_the_budget)
+    t.start()
+    try:
+        result = rig.run(tmp_path, lines)
+        t.join()
+        q_end = rig.twin.arm.state().q
+        latched = rig.drivers[-1].stopped("arm0")
+    finally:
+        t.join()
+        rig.close()
+    assert not np.allclose(seen["q"], HOME_Q, atol=0.05)  # the push had the arm away
+    np.testing.assert_allclose(q_end, HOME_Q, atol=0.02)  # and it is home, out of view
+    assert not latched  # the tree released its own stop
+    assert result.verdict.startswith("out of time"), result.verdict
+    assert "the push under way was stopped during its" in result.verdict, result.verdict
+    assert "sent arm0 home" in result.verdict
+    assert not result.failure and exit_status(result) == 0
+    end = load_run(tmp_path / "run.jsonl")[-1]
+    assert end["verdict"] == result.verdict == end["metrics"]["verdict"]
