@@ -9,6 +9,7 @@ service answers with an error reply and keeps serving.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
@@ -361,12 +362,23 @@ class MoveOutcome:
 @message(version=1)
 @dataclass
 class ArmRequest:
-    """A request naming an arm (stop, home, state); ``"*"`` is every arm (stop)."""
+    """A request naming an arm (stop, resume, home, state); ``"*"`` is every arm.
+
+    Attributes:
+        arm_id: which arm.
+        stops_before_unix_s: ``arm/resume`` only: release only a stop that came before this
+            wall-clock time (seconds since the epoch; a stop after it keeps holding the arm);
+            0 releases any stop.
+    """
 
     arm_id: str = "arm0"
+    stops_before_unix_s: float = 0.0
 
     def __post_init__(self) -> None:
         _check_arm_id(self.arm_id)
+        t = float(self.stops_before_unix_s)
+        if not (math.isfinite(t) and t >= 0.0):
+            raise ValueError(f"stops_before_unix_s must be finite and >= 0, got {t}")
 
 
 @message(version=1)

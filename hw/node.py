@@ -79,6 +79,8 @@ class DriverNode:
         self._threads: list[threading.Thread] = []
         #: arm_id → monotonic time of the stop that holds it (absent: free to move)
         self._latched: dict[str, float] = {}
+        #: arm_id → wall-clock time of the latest stop that holds it
+        self._last_stop_unix: dict[str, float] = {}
         self._latch_lock = threading.Lock()
         self._nodes: list[NodeHandle] = []
         # one worker per arm: its moves run one after another, in the order they came
@@ -211,19 +213,32 @@ class DriverNode:
 
     def _arm_stop(self, req: ArmRequest) -> Ack:
         arms = list(self.arms.values()) if req.arm_id == "*" else [self._arm(req.arm_id)]
-        now = time.monotonic()
+        now, wall = time.monotonic(), time.time()
         with self._latch_lock:
             for arm in arms:
                 self._latched.setdefault(arm.arm_id, now)
+                self._last_stop_unix[arm.arm_id] = wall
         for arm in arms:
             arm.stop()
         return Ack(True, "stopped")
 
     def _arm_resume(self, req: ArmRequest) -> Ack:
+        """Release the stop holding each arm named, unless it came after
+        ``req.stops_before_unix_s`` (a stop sent after the command that asks to resume)."""
         arms = list(self.arms.values()) if req.arm_id == "*" else [self._arm(req.arm_id)]
+        before = float(req.stops_before_unix_s)
+        kept: list[str] = []
         with self._latch_lock:
             for arm in arms:
+                last = self._last_stop_unix.get(arm.arm_id)
+                if before > 0.0 and last is not None and last >= before:
+                    kept.append(arm.arm_id)
+                    continue
                 self._latched.pop(arm.arm_id, None)
+                self._last_stop_unix.pop(arm.arm_id, None)
+        if kept:
+            log.warning("arm/resume: %s stay stopped (a stop came after the command)", kept)
+            return Ack(False, f"{', '.join(kept)} stay stopped: a stop came after the command")
         return Ack(True, "resumed")
 
     def stopped(self, arm_id: str) -> bool:

@@ -52,7 +52,7 @@ from bus.messages import (
     Wrench,
 )
 from bus.node import NodeHandle
-from bus.rpc import Client, Server
+from bus.rpc import Client, Server, request_sent_unix
 from manipulation.choice import ChoiceConfig, Hypothesis, choose_push
 from manipulation.clearance import ObstacleMap
 from manipulation.executor import ExecReport, ExecStatus, MovesUnavailable, execute_plan
@@ -239,12 +239,13 @@ class PushService:
         except IntersegError as exc:
             raise self._unavailable("arm/home", exc) from exc
 
-    def _release(self, arm_ids: list[str]) -> None:
+    def _release(self, arm_ids: list[str], sent_unix: float) -> None:
+        """Release the arms' stops that came before ``sent_unix`` (when the push was sent)."""
         if self._resume is None:
             return
         for arm_id in arm_ids:
             try:
-                self._resume.call(ArmRequest(arm_id), self.cfg.state_timeout_s)
+                self._resume.call(ArmRequest(arm_id, sent_unix), self.cfg.state_timeout_s)
             except IntersegError as exc:  # a driver without arm/resume has no latch
                 logger.debug("arm/resume %s: %s", arm_id, exc)
 
@@ -298,7 +299,12 @@ class PushService:
         try:
             # A new push request is a new command: it releases a stop that held the arms
             # (a stop that comes from here on ends this push, and nothing in it retries).
-            self._release(req.arm_ids or list(self.cfg.arm_ids))
+            # (only the stops from before the request was sent: one sent after it, before this
+            # resume arrives, still holds)
+            sent = request_sent_unix()
+            self._release(
+                req.arm_ids or list(self.cfg.arm_ids), time.time() if sent is None else sent
+            )
             return self._handle(req, target, workspace, camera, push_cfg, obstacles, ask)
         finally:
             self._busy.release()

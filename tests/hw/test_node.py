@@ -87,6 +87,29 @@ def test_a_stop_latches_until_resume_and_refuses_queued_moves(sessions) -> None:
         assert again.status is MoveStatus.REACHED and len(arm.moves) == 2
 
 
+def test_a_resume_releases_only_the_stops_from_before_its_command(sessions) -> None:  # type: ignore[no-untyped-def]
+    a, b = sessions
+    arm = FakeArm(time_scale=1.0)
+    with DriverNode(a, None, [arm], None) as node:
+        wait_for(b, [Node.ARM], timeout_s=5.0)
+        resume = Client(b, key(Node.ARM, "resume"), Ack)
+        assert Client(b, key(Node.ARM, "stop"), Ack).call(ArmRequest(), 5.0).ok
+        # a command sent before the stop: its resume leaves the stop holding
+        held = resume.call(ArmRequest("arm0", time.time() - 5.0), 5.0)
+        assert not held.ok and "stay stopped" in held.message and node.stopped("arm0")
+        out = Client(b, key(Node.ARM, "move"), MoveOutcome).call(
+            CartesianMove(np.array([[0.3, 0.0, 0.5]])), 5.0
+        )
+        assert out.status is MoveStatus.STOPPED and not arm.moves
+        # one sent after it releases it; so does a resume without a time
+        assert resume.call(ArmRequest("arm0", time.time() + 1.0), 5.0).ok
+        assert not node.stopped("arm0")
+        assert Client(b, key(Node.ARM, "stop"), Ack).call(ArmRequest(), 5.0).ok
+        assert resume.call(ArmRequest(), 5.0).ok and not node.stopped("arm0")
+    with pytest.raises(ValueError, match="stops_before_unix_s"):
+        ArmRequest("arm0", float("nan"))
+
+
 def test_no_move_outlives_its_caller_in_100_seeded_trials(sessions) -> None:  # type: ignore[no-untyped-def]
     """A move queued behind another, whose caller gives up (timeout, then ``arm/stop`` as the
     manipulation service does) or whose deadline passes while it waits, never runs."""

@@ -79,7 +79,7 @@ def rig():  # type: ignore[no-untyped-def]
     run_manipulation_service(handle, ManipulationServiceConfig(push=slow))
     wait_for(cli, [Node.ARM, Node.FT, Node.MANIPULATION], 10.0)
     try:
-        yield twin, cli, started, scene, slow_move
+        yield twin, cli, started, scene, slow_move, node
     finally:
         handle.close()
         node.close()
@@ -118,7 +118,7 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
     """The stop is sent while the n-th move of the push is in motion (on an empty table a push
     is approach, lower, push, lift, retreat; the planner may fold the lowering into the
     approach, so the stage is read from the outcome, not assumed from n)."""
-    twin, cli, started, scene, slow_move = rig
+    twin, cli, started, scene, slow_move, _ = rig
     twin.reset(scene)
     twin.arm.home()
     twin.run_for(0.3)
@@ -154,7 +154,7 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
 
 
 def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  # type: ignore[no-untyped-def]
-    twin, cli, started, scene, slow_move = rig
+    twin, cli, started, scene, slow_move, _ = rig
     twin.reset(scene)
     twin.arm.home()
     twin.run_for(0.3)
@@ -178,7 +178,7 @@ def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  
 
 
 def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignore[no-untyped-def]
-    twin, _, _, scene, slow_move = rig
+    twin, _, _, scene, slow_move, _ = rig
     slow_move[0] = 0
     twin.reset(scene)
     twin.arm.home()
