@@ -29,6 +29,7 @@ from types import ModuleType, TracebackType
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from bus.errors import ConfigError, DeviceError
 from bus.messages import ArmState, CartesianMove, MoveOutcome, MoveStatus, Wrench
@@ -38,39 +39,6 @@ log = logging.getLogger(__name__)
 
 #: Gripper pointing down in the Panda base frame (rotation of pi about x), quaternion xyzw.
 DOWN_XYZW = np.array([1.0, 0.0, 0.0, 0.0])
-
-
-def quat_to_matrix(q_xyzw: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation of a unit quaternion ``(x, y, z, w)``."""
-    x, y, z, w = np.asarray(q_xyzw, dtype=np.float64) / np.linalg.norm(q_xyzw)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``(x, y, z, w)`` of a (3, 3) rotation (w >= 0)."""
-    m = np.asarray(R, dtype=np.float64)
-    tr = float(np.trace(m))
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    out = np.array(q)
-    out /= np.linalg.norm(out)
-    return out if out[3] >= 0 else -out
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
@@ -306,7 +274,9 @@ class PandaArm:
             q = request.orientations_xyzw[i]
             if not np.linalg.norm(q) > 1e-9:
                 return self._failed(f"orientation {i} is not a unit quaternion: {q.tolist()}")
-            orientations.append(matrix_to_quat(R_base_world @ quat_to_matrix(q)))
+            R_base = R_base_world @ Rotation.from_quat(q).as_matrix()
+            q_base = Rotation.from_matrix(R_base).as_quat()
+            orientations.append(q_base if q_base[3] >= 0.0 else -q_base)  # w >= 0
         return [p.copy() for p in pts_base], orientations
 
     def _speed_factor(self, speed_mps: float) -> float:

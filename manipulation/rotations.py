@@ -1,12 +1,13 @@
 """The one rotation convention of the manipulation package, and the pushing hand's orientation.
 
 Quaternions are ``(x, y, z, w)`` (scalar last), as :class:`bus.messages.CartesianMove` carries
-them.
+them; conversions go through :class:`scipy.spatial.transform.Rotation`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from manipulation.kinematics import ArmModel
 
@@ -31,34 +32,15 @@ def tool_axis_world(direction_world: np.ndarray, tilt_rad: float) -> np.ndarray:
 
 
 def quat_xyzw_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (4,) x, y, z, w of a (3, 3) rotation matrix."""
-    m = np.asarray(R, dtype=np.float64)
-    tr = float(np.trace(m))
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
-        q[i] = s / 4
-        q[j] = (m[j, i] + m[i, j]) / s
-        q[k] = (m[k, i] + m[i, k]) / s
-    out = np.asarray(q, dtype=np.float64)
-    return out / np.linalg.norm(out)
+    """Unit quaternion (4,) x, y, z, w of a (3, 3) rotation matrix, w >= 0 (of q and -q, which
+    are the same rotation, the one the Panda driver and scipy's canonical form choose)."""
+    q = np.asarray(Rotation.from_matrix(R).as_quat(), dtype=np.float64)
+    return q if q[3] >= 0.0 else -q
 
 
 def matrix_from_quat_xyzw(q: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation of a quaternion (4,) x, y, z, w (normalised here)."""
-    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    """(3, 3) rotation of a quaternion (4,) x, y, z, w (normalised here; q and -q alike)."""
+    return np.asarray(Rotation.from_quat(q).as_matrix(), dtype=np.float64)
 
 
 def push_rotation(

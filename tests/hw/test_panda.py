@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from bus.errors import DeviceError
 from bus.messages import MAX_FORCE_LIMIT_N, CartesianMove, MoveStatus, Wrench
@@ -29,9 +30,7 @@ from hw.panda import (
     DOWN_XYZW,
     PandaArm,
     PandaConfig,
-    matrix_to_quat,
     open_panda,
-    quat_to_matrix,
     slerp,
 )
 
@@ -262,15 +261,16 @@ def to_world(T: np.ndarray, p_base: np.ndarray) -> np.ndarray:
     return out
 
 
-def test_quaternion_helpers_round_trip() -> None:
-    rng = np.random.default_rng(1)
-    for _ in range(20):
-        q = rng.normal(size=4)
-        q /= np.linalg.norm(q)
-        R = quat_to_matrix(q)
-        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
-        back = matrix_to_quat(R)
-        assert min(np.linalg.norm(back - q), np.linalg.norm(back + q)) < 1e-9
+def quat_to_matrix(q_xyzw: np.ndarray) -> np.ndarray:
+    return np.asarray(Rotation.from_quat(q_xyzw).as_matrix())
+
+
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    q = np.asarray(Rotation.from_matrix(R).as_quat())
+    return q if q[3] >= 0 else -q
+
+
+def test_slerp_and_the_gripper_pointing_down() -> None:
     a, b = np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0, 0.0])
     mid = slerp(a, b, 0.5)
     np.testing.assert_allclose(mid, [0.0, 0.0, np.sqrt(0.5), np.sqrt(0.5)], atol=1e-12)
