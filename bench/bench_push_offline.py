@@ -38,11 +38,11 @@ from typing import Any
 import numpy as np
 
 from behaviours.commands.eval_push import (
-    _recognised,
     hidden_pixels,
     learning_pushes,
     out_of_reach,
     ratio_fp,
+    recognised,
     relocalisation_ok,
 )
 from bus.messages import RgbdFrame
@@ -259,7 +259,7 @@ def replay_recognition(
     refused or stopped on contact) and a model learned from the segmentations of the pushes
     made (from the first when the second did not verify the object moving, as the eval does)
     is looked for in
-    the dumped Table I frames (scored by the eval's own ``_recognised``); a trial without a
+    the dumped Table I frames (scored by the eval's own ``recognised``); a trial without a
     model counts as a miss where the object is in view. Returns the outcomes per condition,
     the number of trials skipped (a model but no Table I frames: the eval had none) and, with
     the eval's JSON, ``(stem, condition, eval, replay)`` per outcome both have."""
@@ -320,7 +320,7 @@ def replay_recognition(
                     print(f"{stem} {cond:15s} left out: not visible ({shown} pixels)")
                 continue
             detail: dict[str, Any] = {}
-            ok = _recognised(model, frame, labels, dconfig, detail)
+            ok = recognised(model, frame, labels, dconfig, detail)
             res[cond].append(ok)
             if ev is not None and cond in ev:
                 pairs.append((stem, cond, bool(ev[cond]), ok))

@@ -54,8 +54,9 @@ import numpy as np
 from bench_push_offline import configure_descriptor  # type: ignore[import-not-found]
 
 from behaviours.commands.eval_push import (
+    Episode,
+    EvalPushConfig,
     PushSetup,
-    _Episode,
     landed_on,
     pin_colours,
     same_look,
@@ -160,7 +161,7 @@ BAD_MASK_FP = 0.2
 
 
 def _tracked_model(
-    ep: _Episode, scene: Any, label: int
+    ep: Episode, scene: Any, label: int
 ) -> tuple[ObjectModel | None, str, float | None]:
     """Learn as the eval does: push the hypothesis most on the object twice, then learn.
 
@@ -208,13 +209,13 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     recall: dict[str, list[bool]] = {m: [] for m in names}
     cases: list[dict[str, Any]] = []
     scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
-    ep_args = argparse.Namespace(scene_camera=False, full_res=False, fixed_height=False, pushes=3)
+    ep_args = EvalPushConfig(scene_camera=False, full_res=False, fixed_height=False, pushes=3)
     with Twin(scenes[0]) as twin:
         setup = PushSetup.of(AppConfig(), ep_args, float(twin.config.table_top_z_m))
         setup = dataclasses.replace(
             setup, tracking=dataclasses.replace(setup.tracking, learn=False)
         )
-        ep = _Episode(twin, ep_args, setup)
+        ep = Episode(twin, ep_args, setup)
         for scene in scenes:
             for i_obj in range(len(scene.objects)):
                 label = i_obj + 1

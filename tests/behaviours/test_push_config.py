@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from behaviours import wiring
-from behaviours.commands.eval_push import PushSetup
+from behaviours.commands.eval_push import EvalPushConfig, PushSetup
 from behaviours.config import AppConfig, load_config
 from bus.errors import ConfigError
 
@@ -50,13 +50,13 @@ def test_eval_push_and_the_services_take_the_same_sections(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     cfg = _config(tmp_path)
-    setup = PushSetup.of(cfg, SimpleNamespace(), 0.62)  # type: ignore[arg-type]
+    setup = PushSetup.of(cfg, EvalPushConfig(), 0.62)
     assert setup.tracking is cfg.push.tracking and setup.retry is cfg.push.retry
     assert setup.planner.push_distance_m == 0.12
     assert setup.workspace.table_z_m == 0.62
     assert list(setup.workspace.max_world[:2]) == list(cfg.workspace.max_world[:2])
-    flags = SimpleNamespace(no_recognition=True, full_res=False, fixed_height=True)
-    changed = PushSetup.of(cfg, flags, 0.62)  # type: ignore[arg-type]
+    flags = EvalPushConfig(no_recognition=True, full_res=False, fixed_height=True)
+    changed = PushSetup.of(cfg, flags, 0.62)
     assert not changed.tracking.learn and changed.planner.tip_height_fraction is None
 
     import manipulation.service

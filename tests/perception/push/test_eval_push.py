@@ -13,7 +13,11 @@ import numpy as np
 import pytest
 
 from behaviours.commands.eval_push import (
-    empty_rows,
+    Collected,
+    EvalPushConfig,
+    Fig6Point,
+    ObjectTrial,
+    PushRow,
     halve,
     hidden_pixels,
     learned_view,
@@ -86,10 +90,7 @@ def test_relocalisation_check_judges_only_points_still_in_view() -> None:
 
 
 def test_fig6_plot_is_written(tmp_path: Path) -> None:
-    rows = [
-        {"push": 1, "segmentation_ratio": 0.7, "false_positive_rate": 0.02},
-        {"push": 2, "segmentation_ratio": 0.9, "false_positive_rate": 0.04},
-    ]
+    rows = [Fig6Point(1, 0.7, 0.02), Fig6Point(2, 0.9, 0.04)]
     out = tmp_path / "fig6.png"
     plot_fig6(rows, out)
     img = cv2.imread(str(out))
@@ -216,9 +217,9 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
     an object beside it stays, and the dumped frames carry the object's label in them."""
     from behaviours.commands.eval_push import (
         OPPOSITE_CAMERA,
+        Episode,
         PushSetup,
-        _Episode,
-        _recognition_trials,
+        recognition_trials,
     )
     from behaviours.config import AppConfig
     from perception.push.descriptor import learn
@@ -230,10 +231,10 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
     block = ObjectSpec(cube, (0.68, 0.0), 0.0, 3.0, (0.2, 0.3, 0.8, 1.0))
     beside = ObjectSpec(cube, (0.55, 0.2), 0.0, 1.5, (0.2, 0.7, 0.3, 1.0))
     scene = Scene(objects=(block, me, beside), name="blocked")
-    args = SimpleNamespace(scene_camera=False, full_res=False)
+    args = EvalPushConfig(scene_camera=False, full_res=False)
     with Twin(scene, config=TwinConfig(idle_speed_factor=0.0)) as twin:
-        setup = PushSetup.of(AppConfig(), args, float(twin.config.table_top_z_m))  # type: ignore[arg-type]
-        ep = _Episode(twin, args, setup)
+        setup = PushSetup.of(AppConfig(), args, float(twin.config.table_top_z_m))
+        ep = Episode(twin, args, setup)
         seen = ep.reset(Scene(objects=(me,), name="alone"))
         assert seen.labels is not None and seen.T_world_cam[0, 3] == pytest.approx(
             OPPOSITE_CAMERA[0][0]
@@ -244,10 +245,10 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
         hid = occluders(seen.labels == 1, blocked.labels, 2)
         assert hid == [1]  # the block hides part of it where the scene puts it
         ep.reset(scene)
-        rec, _, cleared = _recognition_trials(ep, scene, 1, model, None, tmp_path / "t")
+        rec, _, cleared = recognition_trials(ep, scene, 1, model, None, tmp_path / "t")
         # nothing hides the object beside: its views keep every object
         ep.reset(scene)
-        _, _, none = _recognition_trials(ep, scene, 2, model, None, tmp_path / "u")
+        _, _, none = recognition_trials(ep, scene, 2, model, None, tmp_path / "u")
     assert none == {}
     z = np.load(tmp_path / "u_similar_view.npz")
     assert int(z["label"]) == 3 and {1, 3} <= set(np.unique(z["labels"]))
@@ -345,17 +346,15 @@ def test_eval_push_replays_exactly_in_lockstep(tmp_path: Path) -> None:
 
 
 def test_objects_out_of_reach_are_no_pushed_objects_and_are_listed() -> None:
-    def trial(label: int, ratio: float, far: bool) -> dict[str, Any]:
-        row = {"segmentation_ratio": ratio, "false_positive_rate": 0.1 * ratio}
-        pushes = [{**row, "push": k + 1, "status": "x", "out_of_reach": far} for k in range(2)]
-        return {"scene": "s", "label": label, "name": "box", "per_push": pushes}
+    def trial(label: int, ratio: float, far: bool) -> ObjectTrial:
+        pushes = [PushRow(k + 1, ratio, 0.1 * ratio, "x", out_of_reach=far) for k in range(2)]
+        return ObjectTrial("s", label, pushes, name="box")
 
-    rows = empty_rows()
+    rows = Collected()
     # out of reach at both pushes; at one push only (it was pushed once); never
-    rows["objects"] = [trial(1, 0.0, True), trial(2, 0.8, False), trial(3, 0.6, False)]
-    rows["objects"][1]["per_push"][1]["out_of_reach"] = True
-    args = SimpleNamespace(pushes=2, free_running=False)
-    out = summarise(rows, args, 0.0)  # type: ignore[arg-type]
+    rows.objects = [trial(1, 0.0, True), trial(2, 0.8, False), trial(3, 0.6, False)]
+    rows.objects[1].per_push[1].out_of_reach = True
+    out = summarise(rows, 2, 0.0, free_running=False).to_json()
     assert [p["segmentation_ratio"] for p in out["per_push"]] == pytest.approx([0.7, 0.7])
     assert out["per_push"][0]["false_positive_rate"] == pytest.approx(0.07)
     assert out["details"]["out_of_reach"] == ["s/1 box"]
@@ -364,7 +363,7 @@ def test_objects_out_of_reach_are_no_pushed_objects_and_are_listed() -> None:
 
 
 def test_an_object_showing_fewer_pixels_than_the_smallest_hypothesis_is_skipped() -> None:
-    from behaviours.commands.eval_push import _trial
+    from behaviours.commands.eval_push import run_trial
 
     frame = ps.scene()
     labels = ps.lab(frame).copy()
@@ -374,9 +373,27 @@ def test_an_object_showing_fewer_pixels_than_the_smallest_hypothesis_is_skipped(
     from behaviours.commands.eval_push import PushSetup
     from behaviours.config import AppConfig
 
-    setup = PushSetup.of(AppConfig(), SimpleNamespace(), 0.62)  # type: ignore[arg-type]
+    setup = PushSetup.of(AppConfig(), EvalPushConfig(), 0.62)
     ep = SimpleNamespace(reset=lambda scene: shown, setup=setup)
-    rows = empty_rows()
+    rows = Collected()
     scene = SimpleNamespace(name="s")
-    _trial(ep, scene, 0, SimpleNamespace(pushes=3), rows)  # type: ignore[arg-type]
-    assert rows["skipped"] == ["s/1: not visible (39 pixels)"] and not rows["objects"]
+    run_trial(ep, scene, 0, EvalPushConfig(pushes=3), rows)  # type: ignore[arg-type]
+    assert rows.skipped == ["s/1: not visible (39 pixels)"] and not rows.objects
+
+
+def test_the_help_is_plain_text_with_every_default_shown() -> None:
+    import argparse
+    import re
+
+    from behaviours.commands.eval_push import register
+
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    cmd = sub.choices["eval-push"]
+    text = cmd.format_help()
+    assert "``" not in text and not re.search(r":(class|func|mod|data):", text)
+    assert not re.search(r"seeds? \d{2,}", text)
+    for action in cmd._actions:
+        if action.option_strings and action.dest != "help":
+            assert action.help is not None and "default" in action.help, action.dest
