@@ -23,8 +23,8 @@ class PushRefusedError(IntersegError):
     ``beyond_reach`` whether every way to push it failed only because the hand would have to
     go beyond the arms' reach (the object is out of reach, not in the way of anything): to a
     point farther than an arm reaches, or to one that no joint configuration reaches with
-    the hand turned as the push needs (seeds 863, 864, 872 and 891: objects at x 0.72-0.76 m,
-    pushed toward the centre from beyond 0.8 m, where the few nearer tries failed only so)."""
+    the hand turned as the push needs (an object near the far edge of the table, whose
+    pushes would all start beyond the arm)."""
 
     def __init__(
         self, message: str, reasons: Sequence[str] = (), beyond_reach: bool = False
@@ -230,49 +230,55 @@ class PushTarget:
 
 @dataclass(frozen=True)
 class PushConfig:
-    """Settings of the push planner.
+    """Settings of the push planner. Lengths in metres, angles in radians, forces in newtons,
+    speeds in metres per second; the planner checks the ranges marked (checked).
 
     Attributes:
-        push_distance_m: how far the object is to move (10–20 cm).
+        push_distance_m: how far the object is pushed, 0.10–0.20 (checked): the paper's
+            10–20 cm; 0.15 is the middle of that range.
         central_point_world: (3,) where pushes head (only x, y count); ``None`` = the centre
-            of the table workspace.
-        approach_clearance_m: the hand passes this far above the object's top.
-        standoff_m: gap between the fingers and the object when lowered beside it.
-        push_overshoot_m: the hand travels this much beyond the nominal contact, for the
-            slack of the contact (the hand's true outline is slimmer than its bounds).
+            of the table workspace, which keeps the object on the table and in view.
+        approach_clearance_m: the hand passes this far above the object's top (and, with an
+            obstacle map, above its neighbours' tops), >= 0.
+        standoff_m: gap between the fingers and the object when lowered beside it, >= 0.
+        push_overshoot_m: the hand travels this much beyond the nominal contact, >= 0, for
+            the slack of the contact (the hand's true outline is slimmer than its boxes).
         hand_boxes: the pushing hand as boxes ``(half depth, z_min, z_max)`` in the tool
-            frame, metres: half depth along the push (the hand's long axis lies across it),
-            z along the tool axis from the TCP, positive towards the finger tips — the closed
+            frame: half depth along the push (the hand's long axis lies across it), z along
+            the tool axis from the TCP, positive towards the finger tips — the closed
             fingers, the hand body and the wrist of a Panda with ``panda_grasptarget`` as TCP.
             The parts below the object's top set how far behind it the hand is lowered.
         tilt_rad: an object that reaches up to the hand body is pushed with the tool tilted
-            this much forward, so the finger tips lead and touch it low (a tall object pushed
-            by the hand body topples) …
+            this much forward, 0–π/2, so the finger tips lead and touch it low (pushed by the
+            upright hand body or wrist, a tall object topples) …
         tilt_above_m: … when its top is more than this above the TCP.
-        push_height_fraction: the TCP pushes at this fraction of the object's height …
+        push_height_fraction: the TCP pushes at this fraction of the object's height, 0–1 …
         min_push_height_m: … but at least this far above the table …
-        max_push_height_m: … and at most this far (the TCP height; pushed lower, the hand
-            body and wrist of an upright push met tall objects high and toppled them) …
+        max_push_height_m: … and at most this far (pushed higher, the hand body and wrist of
+            an upright push meet tall objects high and topple them) …
         tip_height_fraction: … while the finger tips stay no higher than this fraction of
-            the object's height, so a low object (a banana, a tuna can) is met about its
-            middle rather than passed over …
+            the object's height, 0–1, so a low object (a banana, a tuna can) is met about
+            its middle rather than passed over …
         tip_engagement_m: … or, when that is higher, this far below its top (an object of
             middle height is not pushed lower than it needs: lowered deeper, the hand meets
             its neighbours more often); never lower than the workspace's clearance
             (``tip_height_fraction=None``: the TCP at 5–8 cm whatever the object's height).
-        approach_force_limit_N: contact limit of the approach well above the objects (the
-            arm's own accelerations show on the wrist sensor).
-        lower_force_limit_N: contact limit while lowering beside the object.
-        push_force_limit_N: contact limit while pushing.
+        approach_force_limit_N: contact limit of the approach well above the objects, > 0
+            (checked); higher than the lowering's, as the arm's own accelerations show on the
+            wrist sensor.
+        lower_force_limit_N: contact limit while lowering beside the object, > 0 and below
+            the push limit (checked): an unexpected contact stops the hand.
+        push_force_limit_N: contact limit while pushing (higher: the push itself is a
+            contact).
         approach_speed_mps: speed above the objects.
         guarded_speed_mps: speed of the lowering and the push.
-        table_margin_m: the pushed object must stay this far inside the table edge.
-        image_margin_px: the pushed object must stay this far inside the image.
-        direction_step_rad: alternatives to the preferred direction, in steps of this …
-        max_deviation_rad: … up to this far from it (π: all the way round the object).
-        straight_line_checks: intermediate points of the push checked by IK.
+        table_margin_m: the pushed object must stay this far inside the table edge, >= 0.
+        image_margin_px: the pushed object must stay this far inside the image, pixels.
+        direction_step_rad: alternatives to the preferred direction, in steps of this, > 0 …
+        max_deviation_rad: … up to this far from it, 0–π (π: all the way round the object).
+        straight_line_checks: intermediate points of the push checked by IK, >= 0.
         hand_half_widths_m: the half widths of ``hand_boxes`` across the push (along the
-            hand's long axis), metres.
+            hand's long axis), one per box (checked).
         obstacle_clearance_m: with an obstacle map, the hand keeps this far (horizontally)
             from other objects where it is lowered and along its push …
         obstacle_margin_m: … and passes this far above their tops.
@@ -284,47 +290,35 @@ class PushConfig:
             within the push distance plus this of the target (when the arm reaches so high).
         keep_pushable: … so that the object can be pushed again (``False``: the last push);
         pushable_step_m: … and of those, the ones that leave it less far out of reach first,
-            in steps of this (an object already near the edge of reach is pushed along it
-            rather than away from the arm);
-        short_push_m: with an obstacle map, pushes this long are tried too, for when the full
-            distance would leave the object out of reach.
+            in steps of this, > 0 (an object already near the edge of reach is pushed along
+            it rather than away from the arm);
+        short_push_m: with an obstacle map, pushes this long are tried too, 0.10–0.20
+            (checked), for when the full distance would leave the object out of reach.
         raised_push_heights_m: with an obstacle map, each direction is also tried this much
             higher (the hand body then passes over low neighbours) …
-        max_push_height_fraction: … but no higher than this fraction of the object's height
-            (nor than ``max_push_height_m``) …
+        max_push_height_fraction: … but no higher than this fraction of the object's height,
+            0–1 (nor than ``max_push_height_m``) …
         min_engagement_m: … and with the finger tips at least this far below its top.
         avoid_directions_world: (x, y) push directions that did not move the object before;
             directions within ``avoid_within_rad`` of one of them come after all others
             (even those that leave the object out of reach).
+        avoid_within_rad: see ``avoid_directions_world``, 0–π; π/6 also avoids the
+            neighbouring directions of a 22.5° step.
         turn_when_boxed_in: with an obstacle map, when the upright hand would be lowered onto
             another object in every direction, the hand turned 90° about the tool axis is
             tried too (untilted): its narrow side (the 7 cm hand body, the 2.8 cm finger
             pads) leads and its 21 cm long axis lies along the push, so it fits a gap behind
-            an object boxed in by its neighbours; an upright push comes first where both
-            are lowered equally freely. Twin runs, lockstep, before -> after: seed 103 obj 4
-            and seed 82's boxed-in cubes pushed on push 3 instead of three contacts (0.96 ->
-            0.97, 0.95 -> 0.97); seeds 90 and 92 identical; seed 80 first-try contacts 4 ->
-            1, push 1 / 2 / 3 ratio 0.958 / 0.963 / 0.986 -> 0.981 / 0.964 / 0.980.
+            an object boxed in by its neighbours; an upright push comes first where both are
+            lowered equally freely. On by default: boxed-in objects are then pushed instead
+            of stopping on contacts (evidence: ``docs/tuning.md``).
         max_hidden_share: with an obstacle map and a camera, directions after which more
-            than this share of the object would be hidden behind other objects
-            (:func:`hidden_share`) come after all others but the directions to avoid: after
-            those that leave the object less pushable or lower the hand onto another object
-            too (an object out of sight is lost to the analysis; a hand lowered onto a
-            neighbour stops at the contact, and the push is planned again). They came after
-            only those as free of obstacles until seed 893's apple, pushed behind a tall box
-            in both trials, was lost. Paired lockstep evals of seeds 860-894 (152 trials,
-            before -> after): 893 obj 1 push 3 0.00 / 1.00 -> 0.95 / 0.00 and its second
-            trial's push 2 0.00 -> 0.95, 880 obj 1 push 2 0.00 -> 0.96 and 0.99, 893 obj 2
-            push 2 0.00 / 1.00 -> 0.98 / 0.01; but 891 obj 2's push 2 met a neighbour three
-            times (0.97 -> 0.87, and Table I learned from a 44-pixel view after push 3 lost
-            its similar, different and occluded finds) and 890 obj 4's push 3 went 0.97 ->
-            0.88. 1: off. Predicted from the
-            frame before each push of the eval-push dumps of seeds 190-204 (240 pushes,
-            the object's true box and shift): the 7 pushes after which under 30 % of the
-            object's pixels were left all predict more than 0.59 hidden; of the 7
-            predicting more than 0.85, 5 left under 15 % (4 none), while lower thresholds
-            mostly flag objects that stayed in view (the occluder was pushed along too:
-            0.84 predicted, 85 % of the pixels left).
+            than this share (0–1) of the object would be hidden behind other objects
+            (:func:`manipulation.visibility.hidden_share`) come after all others but the
+            directions to avoid: after those that leave the object less pushable or lower the
+            hand onto another object too (an object out of sight is lost to the analysis; a
+            hand lowered onto a neighbour stops at the contact, and the push is planned
+            again). 1: off. 0.85 flags the pushes that hide most of the object while sparing
+            those whose occluder is pushed along with it (evidence: ``docs/tuning.md``).
     """
 
     push_distance_m: float = 0.15
