@@ -186,6 +186,42 @@ def standing_target(points_world: np.ndarray, table_z_m: float) -> PushTarget:
     return PushTarget.from_points(np.vstack([pts, low]))
 
 
+def _central_points(ask: PushAsk, retry: RetryConfig, table_z_m: float) -> list[np.ndarray]:
+    """The central point (3,) of each try: the caller's own first, then the configured ones
+    from the one for this push index on, on the table."""
+    centres = [] if ask.central_point_world is None else [np.asarray(ask.central_point_world)]
+    n = len(retry.central_points_xy)
+    for i in range(retry.tries):
+        x, y = retry.central_points_xy[(ask.push_index + i) % n]
+        centres.append(np.array([x, y, table_z_m]))
+    return centres
+
+
+def _try_config(
+    base: PushConfig,
+    ask: PushAsk,
+    retry: RetryConfig,
+    centre: np.ndarray,
+    avoid: tuple[Direction, ...],
+) -> PushConfig:
+    """The planner's settings of one try: heading for ``centre``, avoiding ``avoid``, and on a
+    repeat the finger tips lower on the object, never raised over neighbours."""
+    cfg = dataclasses.replace(
+        base,
+        central_point_world=centre,
+        keep_pushable=ask.keep_pushable,
+        avoid_directions_world=avoid,
+    )
+    if ask.repeat and base.tip_height_fraction is not None:
+        cfg = dataclasses.replace(
+            cfg,
+            tip_height_fraction=retry.repeat_tip_height_fraction,
+            tip_engagement_m=retry.repeat_tip_engagement_m,
+            raised_push_heights_m=(),
+        )
+    return cfg
+
+
 def push_with_retries(
     target: PushTarget,
     workspace: Workspace,
@@ -214,12 +250,7 @@ def push_with_retries(
         execute: executes a plan (:func:`~manipulation.executor.execute_plan` with the arm's
             moves) and returns its report.
     """
-    table_z = workspace.table_z_m
-    centres = [] if ask.central_point_world is None else [np.asarray(ask.central_point_world)]
-    n = len(retry.central_points_xy)
-    for i in range(retry.tries):
-        x, y = retry.central_points_xy[(ask.push_index + i) % n]
-        centres.append(np.array([x, y, table_z]))
+    centres = _central_points(ask, retry, workspace.table_z_m)
     avoid = tuple(ask.avoid_directions_world) if ask.repeat else ()
     tried: list[Direction] = list(avoid)
     planned: list[Direction] = []
@@ -229,20 +260,7 @@ def push_with_retries(
     plan: PushPlan | None = None
     report: ExecReport | None = None
     for i in range(retry.tries):
-        cfg = dataclasses.replace(
-            base,
-            central_point_world=centres[i],
-            keep_pushable=ask.keep_pushable,
-            avoid_directions_world=avoid,
-        )
-        if ask.repeat and base.tip_height_fraction is not None:
-            # the finger tips lower on the object, never raised over neighbours
-            cfg = dataclasses.replace(
-                cfg,
-                tip_height_fraction=retry.repeat_tip_height_fraction,
-                tip_engagement_m=retry.repeat_tip_engagement_m,
-                raised_push_heights_m=(),
-            )
+        cfg = _try_config(base, ask, retry, centres[i], avoid)
         models = arms()
         if not models:
             notes.append("no arm to push with")
