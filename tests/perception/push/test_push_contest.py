@@ -13,6 +13,8 @@ from perception.push.cloud import fit_support_plane, organise
 from perception.push.hypotheses import hypothesis_from_pixels
 from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.tracking.contest import moved_elsewhere, occupant, resolve_contest
+from perception.push.tracking.state import TrackerState
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
 from . import push_scenes as ps
@@ -103,15 +105,15 @@ def test_what_stood_where_the_followed_object_landed_is_its_occupant() -> None:
     lab = ps.lab(frame).reshape(-1)
     own = hypothesis_from_pixels(cloud, np.flatnonzero((lab == 1) & cloud.valid), "test", 1)
     on_twin = hypothesis_from_pixels(cloud, np.flatnonzero((lab == 2) & cloud.valid), "test", 1)
-    tracker = PushTracker()
-    occ = tracker._occupant([_landed(own, on_twin)], 1, cloud, above)
+    cfg, ids = TrackerConfig(), TrackerState().new_id
+    occ = occupant([_landed(own, on_twin)], 1, cloud, above, cfg, ids)
     assert occ is not None and occ.source == "occupant"
     assert (lab[occ.pixel_index] == 2).mean() > 0.95
     assert len(occ) >= 0.9 * len(on_twin)
     # landed on its own old place and on bare table: nothing else stood there
     table = np.flatnonzero(cloud.valid & ~above)[: len(own)]
     back = hypothesis_from_pixels(cloud, np.concatenate([own.pixel_index, table]), "test", 1)
-    assert tracker._occupant([_landed(own, back)], 1, cloud, above) is None
+    assert occupant([_landed(own, back)], 1, cloud, above, cfg, ids) is None
 
 
 def test_while_following_an_object_what_else_moved_becomes_a_rival() -> None:
@@ -123,12 +125,10 @@ def test_while_following_an_object_what_else_moved_becomes_a_rival() -> None:
     plane = fit_support_plane(cb)
     above = cb.valid & (np.nan_to_num(cb.points_world @ plane[:3] + plane[3]) > 0.008)
     lab = ps.lab(before).reshape(-1)
-    tracker = PushTracker()
-    tracker._tracked = [
-        hypothesis_from_pixels(cb, np.flatnonzero((lab == 1) & cb.valid), "test", 1)
-    ]
-    rivals = tracker._moved_elsewhere(cb, detect_change(cb, ca), above)
-    assert 1 <= len(rivals) <= tracker.config.tracking_rivals
+    followed = hypothesis_from_pixels(cb, np.flatnonzero((lab == 1) & cb.valid), "test", 1)
+    cfg = TrackerConfig()
+    rivals = moved_elsewhere(followed, cb, detect_change(cb, ca), above, cfg, TrackerState().new_id)
+    assert 1 <= len(rivals) <= cfg.tracking_rivals
     for r in rivals:  # on the other box that moved, none on the followed one
         assert (lab[r.pixel_index] == 2).mean() > 0.9
 
@@ -171,11 +171,13 @@ def test_when_no_pair_of_places_matches_closely_the_acceptable_pair_with_less_mo
     p_new = outcome(pushed, 0.11, 0.0077, hyp(1, 0.0, np.arange(300, 364, dtype=np.int64)))
     o_new = outcome(twin, 0.03, 0.01, None)
     for fallback, follows in ((True, p_new), (False, p)):
-        tracker = PushTracker(TrackerConfig(contest_fallback=fallback))
-        tracker._elsewhere = lambda x, gone, s, pushed=False: p_new if x is p else o_new  # type: ignore[method-assign]
+        cfg = TrackerConfig(contest_fallback=fallback)
         outcomes = [p, o]
         unknown_push = SimpleNamespace(push_shift=None)  # the rest is not consulted
-        tracker._resolve_contest(outcomes, 1, unknown_push)  # type: ignore[arg-type]
+        resolve_contest(
+            outcomes, 1, unknown_push, cfg,  # type: ignore[arg-type]
+            relocate=lambda x, gone, pushed: p_new if x is p else o_new,
+        )  # fmt: skip
         assert outcomes[0] is follows, fallback
 
 
@@ -193,9 +195,11 @@ def test_a_neighbour_the_push_moved_contests_the_place_even_when_it_matches_a_li
     p_new = outcome(banana, 0.105, 0.0061, hyp(1, 0.0, np.arange(300, 364, dtype=np.int64)))
     o_new = outcome(box, 0.077, 0.0065, hyp(2, 0.0, np.arange(400, 464, dtype=np.int64)))
     for limit, follows in ((0.007, p_new), (0.005, p)):
-        tracker = PushTracker(TrackerConfig(contest_max_score_m=limit))
-        tracker._elsewhere = lambda x, gone, s, pushed=False: p_new if x is p else o_new  # type: ignore[method-assign]
+        cfg = TrackerConfig(contest_max_score_m=limit)
         outcomes = [p, o]
-        tracker._resolve_contest(outcomes, 1, SimpleNamespace(push_shift=None))  # type: ignore[arg-type]
+        resolve_contest(
+            outcomes, 1, SimpleNamespace(push_shift=None), cfg,  # type: ignore[arg-type]
+            relocate=lambda x, gone, pushed: p_new if x is p else o_new,
+        )  # fmt: skip
         assert outcomes[0] is follows, limit
     assert TrackerConfig().contest_max_score_m == 0.007

@@ -11,7 +11,10 @@ import numpy as np
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.hypotheses import HypothesisConfig, generate_hypotheses
 from perception.push.synthetic import SyntheticBox, render
-from perception.push.tracker import PushTracker, TrackerConfig, _sharing
+from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.tracking.claims import cut_claimed
+from perception.push.tracking.grouping import carve, representative, sharing
+from perception.push.tracking.relocalisation import colour_regions
 from perception.push.types import Hypothesis, HypothesisOutcome
 from perception.push.verify import _unenclosed_foreign
 
@@ -60,10 +63,10 @@ def test_the_proxy_of_an_unverified_pushed_hypothesis_is_the_one_on_its_object()
     # holds all of the pushed points too, but spans two neighbours besides
     spanning = _outcome(_hyp(3, np.vstack([_grid(0.0, 0.0, 8, 8), _grid(0.05, 0.0, 16, 8)])))
     for order in ([on_object, spanning], [spanning, on_object]):
-        assert _sharing(pushed, order, 0.012) == 2
+        assert sharing(pushed, order, 0.012) == 2
     # one holding too little of it is no proxy
     far = _outcome(_hyp(4, _grid(0.2, 0.2, 8, 8)))
-    assert _sharing(pushed, [far], 0.012) is None
+    assert sharing(pushed, [far], 0.012) is None
 
 
 def test_a_poorly_matched_pushed_hypothesis_is_followed_through_its_better_part() -> None:
@@ -73,17 +76,17 @@ def test_a_poorly_matched_pushed_hypothesis_is_followed_through_its_better_part(
     part_result = _hyp(2, _grid(0.0, 0.0, 8, 8), np.arange(64, dtype=np.int64))
     pushed = _outcome(_hyp(1, span_pts), score_m=0.008, result=span_result)
     part = _outcome(_hyp(2, _grid(0.0, 0.0, 8, 8)), score_m=0.003, result=part_result)
-    assert tracker._representative(pushed, [pushed, part]) is part
+    assert representative(pushed, [pushed, part], tracker.config) is part
     # a pushed hypothesis that matched well stays followed itself
     good = _outcome(_hyp(1, span_pts), score_m=0.004, result=span_result)
-    assert tracker._representative(good, [good, part]) is good
+    assert representative(good, [good, part], tracker.config) is good
     # a part that ended up elsewhere after the push is not the pushed object
     away = _outcome(
         _hyp(2, _grid(0.0, 0.0, 8, 8)),
         score_m=0.003,
         result=_hyp(2, _grid(0.0, 0.0, 8, 8), np.arange(500, 564, dtype=np.int64)),
     )
-    assert tracker._representative(pushed, [pushed, away]) is pushed
+    assert representative(pushed, [pushed, away], tracker.config) is pushed
     # one as large holding the same points that ended up elsewhere matched better: the
     # pushed hypothesis' own place is the doubtful one (it was placed on a moved twin)
     same = _outcome(
@@ -91,9 +94,9 @@ def test_a_poorly_matched_pushed_hypothesis_is_followed_through_its_better_part(
         score_m=0.003,
         result=_hyp(3, _grid(0.0, 0.0, 18, 8), np.arange(500, 644, dtype=np.int64)),
     )
-    assert tracker._representative(pushed, [pushed, same]) is same
+    assert representative(pushed, [pushed, same], tracker.config) is same
     within = PushTracker(TrackerConfig(rep_elsewhere=False))
-    assert within._representative(pushed, [pushed, same]) is pushed
+    assert representative(pushed, [pushed, same], within.config) is pushed
 
 
 def _moved(outcome: HypothesisOutcome, shift: tuple[float, float, float]) -> HypothesisOutcome:
@@ -119,15 +122,15 @@ def test_a_pushed_hypothesis_that_went_where_the_push_sent_it_keeps_being_follow
     )
     up = np.array([0.0, 0.0, 1.0])
     push = SimpleNamespace(push_shift=np.array([0.15, 0.0, 0.0]), up=up)
-    assert tracker._representative(pushed, [pushed, larger], push) is pushed  # type: ignore[arg-type]
+    assert representative(pushed, [pushed, larger], tracker.config, push) is pushed  # type: ignore[arg-type]
     # without the push it is given up as before, and for one that went the push's way too
-    assert tracker._representative(pushed, [pushed, larger]) is larger
+    assert representative(pushed, [pushed, larger], tracker.config) is larger
     _moved(larger, (0.13, 0.01, 0.0))
-    assert tracker._representative(pushed, [pushed, larger], push) is larger  # type: ignore[arg-type]
+    assert representative(pushed, [pushed, larger], tracker.config, push) is larger  # type: ignore[arg-type]
     # a pushed hypothesis that went elsewhere than the push sent it is no reason to keep it
     _moved(pushed, (0.0, 0.14, 0.0))
     _moved(larger, (0.2, 0.15, 0.0))
-    assert tracker._representative(pushed, [pushed, larger], push) is larger  # type: ignore[arg-type]
+    assert representative(pushed, [pushed, larger], tracker.config, push) is larger  # type: ignore[arg-type]
 
 
 def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> None:
@@ -141,7 +144,7 @@ def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> No
     plane = tracker.plane
     assert plane is not None
     above = cloud.valid & (np.nan_to_num(cloud.points_world @ plane[:3] + plane[3]) > 0.01)
-    regions = tracker._colour_regions(red, cloud, above)
+    regions = colour_regions(red, cloud, above, tracker.config)
     assert regions
     lab_a = ps.lab(after).reshape(-1)
     red_after = cloud.points_world[(lab_a == 1) & cloud.valid].mean(axis=0)
@@ -151,9 +154,7 @@ def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> No
     for other in (2, 3):
         centre = cloud.points_world[(lab_a == other) & cloud.valid].mean(axis=0)
         assert all(np.linalg.norm(p.mean(axis=0) - centre) > 0.03 for p, _ in regions)
-    assert (
-        tracker.__class__(TrackerConfig(colour_regions=0))._colour_regions(red, cloud, above) == []
-    )
+    assert colour_regions(red, cloud, above, TrackerConfig(colour_regions=0)) == []
 
 
 def _two_part_graph() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -223,7 +224,7 @@ def test_a_better_matched_part_that_moved_differently_is_cut_out_of_a_poor_match
         other.T_motion = np.eye(4)
         other.T_motion[0, 3] = shift_m  # moved differently (or alike when 0)
         rep = pushed(score_m)
-        tracker._carve(rep, [rep, other])
+        carve(rep, [rep, other], tracker.config)
         assert rep.result is not None
         expect = np.arange(64) if cut else span_pix
         assert np.array_equal(rep.result.pixel_index, expect), (shift_m, score_m)
@@ -268,9 +269,9 @@ def _pushed_and_neighbour(
 def test_candidates_that_a_neighbour_moving_differently_verified_are_cut_off() -> None:
     tracker = PushTracker(TrackerConfig(cut_claimed=True))
     pushed, res, nb = _pushed_and_neighbour(np.arange(64, 128))
-    out = tracker._cut_claimed(res, [pushed, nb])
+    out = cut_claimed(res, [pushed, nb], tracker.config)
     assert len(out) == 64 and (out.confirmations > 0).all()
     # moving alike, it is left alone
     pushed.result = res
     nb.T_motion = pushed.T_motion
-    assert len(tracker._cut_claimed(res, [pushed, nb])) == 128
+    assert len(cut_claimed(res, [pushed, nb], tracker.config)) == 128

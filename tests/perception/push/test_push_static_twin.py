@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-import perception.push.tracker as tracker_module
+import perception.push.tracking.relocalisation as tracker_module
 from bus.messages import RgbdFrame
 from perception.push.change import detect_change
 from perception.push.cloud import organise

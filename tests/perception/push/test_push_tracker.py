@@ -14,6 +14,7 @@ from perception.push.cloud import organise
 from perception.push.colour_icp import IcpConfig, transform
 from perception.push.synthetic import SyntheticBox
 from perception.push.tracker import PushTracker, TrackerConfig, analyse_push, pushed_hypothesis
+from perception.push.tracking.relocalisation import agrees_with_push
 from perception.push.types import Hypothesis
 from perception.push.verify import VerifyConfig
 
@@ -203,8 +204,10 @@ def test_a_motion_agrees_with_the_push_when_it_went_along_it_about_as_far() -> N
         return T
 
     s = SimpleNamespace(push_shift=np.array([0.15, 0.0, 0.02]), up=up)
-    tracker = PushTracker()
-    agrees = tracker._agrees_with_push
+
+    def agrees(hyp: Hypothesis, T: np.ndarray, s: object, cfg: TrackerConfig | None = None) -> bool:
+        return agrees_with_push(hyp, T, s, cfg or TrackerConfig())  # type: ignore[arg-type]
+
     assert agrees(hyp, moved(0.13, 0.02, 0.01), s)  # type: ignore[arg-type]
     assert agrees(hyp, moved(0.07, 0.0), s)  # type: ignore[arg-type]
     assert not agrees(hyp, moved(0.23, 0.0), s)  # type: ignore[arg-type]  # far beyond
@@ -213,8 +216,7 @@ def test_a_motion_agrees_with_the_push_when_it_went_along_it_about_as_far() -> N
     assert not agrees(hyp, np.eye(4), s)  # type: ignore[arg-type]  # stayed
     unknown = SimpleNamespace(push_shift=None, up=up)
     assert not agrees(hyp, moved(0.13, 0.0), unknown)  # type: ignore[arg-type]
-    off = PushTracker(TrackerConfig(push_across=0.0))
-    assert not off._agrees_with_push(hyp, moved(0.13, 0.0), s)  # type: ignore[arg-type]
+    assert not agrees(hyp, moved(0.13, 0.0), s, TrackerConfig(push_across=0.0))
 
 
 def test_the_one_shot_analysis_follows_the_pushed_segment_when_told_it() -> None:

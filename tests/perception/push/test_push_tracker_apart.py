@@ -51,7 +51,7 @@ APART = ((0.0, 0.13, 0.0), (0.0, 0.04, 0.0))
 def test_a_neighbour_the_first_push_moved_differently_is_not_grown_into_on_the_second() -> None:
     first, second, tracker = _two_pushes(TrackerConfig(), SMALL, LARGE, APART, (0.10, 0.0, 0.0))
     assert first[0] > 0.8 and first[1] < 0.05
-    assert tracker._apart  # the first push told them apart
+    assert tracker.apart  # the first push told them apart
     # without the rule the second push's segment grows over the flush top of the neighbour
     _, second0, _ = _two_pushes(
         TrackerConfig(cut_apart=False), SMALL, LARGE, APART, (0.10, 0.0, 0.0)
@@ -68,5 +68,5 @@ def test_a_neighbour_that_always_moved_alike_is_not_told_apart() -> None:
     small = SyntheticBox((0.0, 0.035), (0.05, 0.05, 0.06), 0.0, (40, 60, 200), striped=True)
     on = _two_pushes(TrackerConfig(), small, LARGE, together, (0.0, 0.07, 0.0))
     off = _two_pushes(TrackerConfig(cut_apart=False), small, LARGE, together, (0.0, 0.07, 0.0))
-    assert not on[2]._apart
+    assert not on[2].apart
     np.testing.assert_allclose(on[1], off[1])

@@ -7,7 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import perception.push.tracker as tracker_module
 from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.tracking.claims import cut_claimed
+from perception.push.tracking.config import TrackerConfig as Config
 from perception.push.types import Hypothesis, HypothesisOutcome
 
 from . import push_scenes as ps
@@ -21,11 +24,11 @@ def test_a_claim_verified_onto_the_objects_own_points_is_ignored() -> None:
     for overlap, kept in ((1.0, 96), (0.2, 128)):
         tracker = PushTracker(TrackerConfig(cut_claimed=True, claim_overlap=overlap))
         pushed, res, nb = _pushed_and_neighbour(pixels)
-        assert len(tracker._cut_claimed(res, [pushed, nb])) == kept, overlap
+        assert len(cut_claimed(res, [pushed, nb], tracker.config)) == kept, overlap
     # a neighbour that verified only the candidates is still cut off
     tracker = PushTracker(TrackerConfig(cut_claimed=True, claim_overlap=0.2))
     pushed, res, nb = _pushed_and_neighbour(np.arange(64, 128))
-    assert len(tracker._cut_claimed(res, [pushed, nb])) == 64
+    assert len(cut_claimed(res, [pushed, nb], tracker.config)) == 64
 
 
 def test_a_poorly_matched_hypothesis_claims_nothing() -> None:
@@ -33,17 +36,17 @@ def test_a_poorly_matched_hypothesis_claims_nothing() -> None:
         tracker = PushTracker(TrackerConfig(cut_claimed=True, claim_max_score_m=max_score_m))
         pushed, res, nb = _pushed_and_neighbour(np.arange(64, 128))
         nb.score_m = 0.004  # matched at 4 mm
-        assert len(tracker._cut_claimed(res, [pushed, nb])) == kept, max_score_m
+        assert len(cut_claimed(res, [pushed, nb], tracker.config)) == kept, max_score_m
 
 
 def test_claims_are_cut_only_while_following_an_object(monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[int] = []
 
-    def record(self: PushTracker, obj: Hypothesis, outcomes: list[HypothesisOutcome]) -> Hypothesis:
-        calls.append(self.pushes)
+    def record(obj: Hypothesis, outcomes: list[HypothesisOutcome], cfg: Config) -> Hypothesis:
+        calls.append(tracker.pushes)
         return obj
 
-    monkeypatch.setattr(PushTracker, "_cut_claimed", record)
+    monkeypatch.setattr(tracker_module, "cut_claimed", record)
     tracker = PushTracker(TrackerConfig(cut_claimed=True))
     box = ps.RED
     frames = [ps.scene()]
