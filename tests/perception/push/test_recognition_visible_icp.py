@@ -13,10 +13,10 @@ from perception.push.descriptor import (
     Check,
     DescriptorConfig,
     Recognition,
-    _icp,
     accepted,
     choose,
     clean,
+    icp_fit,
     learn,
     recognise,
     retry_accepted,
@@ -42,7 +42,7 @@ def test_icp_from_the_true_pose_of_a_turned_box_stays_there_on_its_visible_point
 
     def error_m(visible_icp: bool) -> float:
         c = replace(cfg, visible_icp=visible_icp)
-        T = _icp(model.points_world, model.chroma, tree, T_true, icp, seen, c)
+        T = icp_fit(model.points_world, model.chroma, tree, T_true, icp, seen, c)
         return float(np.linalg.norm(transform(T, model.points_world) - truth, axis=1).mean())
 
     assert error_m(True) < 0.01
