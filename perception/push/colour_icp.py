@@ -42,31 +42,6 @@ class IcpConfig:
         visibility_aware: candidates are scored without the points the motion turned out of
             the camera's view (when the after cloud is given).
         min_visible: a candidate must leave at least this share of points visible.
-        visible_icp: with the after cloud, a continued start whose ICP result leaves more
-            than ``visible_icp_hidden`` of the points out of the camera's sight is also
-            iterated pairing only the points the camera can see under the current motion
-            (:func:`seen_by`), and the better scored of the two counts — unless that run
-            hid more than ``visible_icp_margin`` more of the points; the final refinement of
-            such a result pairs the visible points too. A side the push turned away
-            otherwise pulls the pose onto the visible surfaces (a tall textured box turned
-            50°: ICP from the true pose drifted from 2.1 to 5.7 mm, and the search settled
-            on the half-turned pose). bench_push_offline DIR -v, seeds 90-94: push 1 ratio
-            0.925 -> 0.931, push 3 0.920 / 0.026 unchanged, relocalisation 0.945 -> 0.954,
-            no row worse. Tried: visible pairing in every run (old pose and the short
-            search runs too) lost the pushed object at push 1 on seeds 92 and 84 (a small
-            apple fitted tighter onto a same-coloured object); in the continued runs alone,
-            ungated, seed 84's apple was still lost (80-84 push 3 0.948 / 0.013 -> 0.921 /
-            0.055); without the margin, bench_push's touching pairs that moved differently
-            fell 0.936 / 0.020 -> 0.865 / 0.120 (the run hid the half that did not fit;
-            with the margin 0.938 / 0.027). Off: a trade. On the seen dumps it helped
-            (90-94 reloc 0.945 -> 0.954, 100-104 0.925 -> 0.934) or changed nothing (70-74,
-            80-84), but on the held-out seeds' pushes (110-114, 120-124 dumps, replayed
-            both ways) relocalisation was unchanged (0.990, 0.966) and two trials lost:
-            seed 110's cube at push 2 0.992 -> 0.711, seed 121's cube at push 3 0.868 ->
-            0.000 (120-124 push 3 0.931 / 0.026 -> 0.910 / 0.051).
-        visible_icp_hidden: see ``visible_icp``.
-        visible_icp_margin: the visible-point run counts only when it leaves at most this
-            much more of the points hidden than the plain run did.
         tolerance: stop when the relative decrease of the mean distance is below this.
         max_correspondence_m: pairs farther than this (6-D) are ignored, metres.
         search_points: points of the hypothesis used in each multi-start run.
@@ -86,27 +61,13 @@ class IcpConfig:
             object pushed against a same-coloured larger one onto the larger one's corner,
             which the short runs can score best (see :func:`push_starts`). Empty: no push
             starts.
-        push_start_yaws_rad: see ``push_start_fractions``. Not half a turn: a push seldom
-            turns an object that far, and a symmetric box fits half-turned about as well
-            (bench_push, the push's displacement given: push 1 0.962 with none of these
-            starts, 0.925 with the half turn among them (one box of 8 fitted half-turned,
-            0.89 -> 0.60), 0.973 without it; the failure trials of seeds 152-172 replay the
-            same with and without it; turned by only ±45° seed 160's cube took in more of
-            the sugar box, FP 0.06 -> 0.16).
+        push_start_yaws_rad: see ``push_start_fractions``, radians. Not half a turn: a push
+            seldom turns an object that far, and a symmetric box fits half-turned about as
+            well.
         push_backward: given the push's intended displacement, a moved pose of the pushed
             hypothesis whose centre went back against the push by more than this fraction of
-            the push's length is not taken (the old pose always can be). The hand only
-            pushes forward: in the eval-push dumps of seeds 520-620 and 630-894 (3865
-            pushes, the pushed object's true motion) 7 went back by more than 0.2 of the
-            push, 3 by more than 0.4 (two of them fell off the table, 0.31 and 0.79 m; seed
-            542 obj 1 went back 0.61), the 4 others by 0.21-0.29 (toppled, or knocked by
-            the hand coming down). Seed 881's apple, pushed 14.7 cm, was placed on its
-            twin 16 cm away, 9.4 cm back against the push (matched 0.44 mm there, 0.71 mm
-            where the push had sent it). Push 1 replayed on the eval-push dumps of seeds
-            780-833 and 860-894 (360 trials): at 0.2 that apple 0.00 / 1.00 -> 0.97 / 0.00
-            and seed 784 obj 2 (toppled back 0.29) 0.93 -> 0.85, no other; at 0.4 784 is
-            unchanged; the paired lockstep evals of seeds 860-894 fixed that apple as
-            replayed. 1: off.
+            the push's length is not taken (the old pose always can be; 1: off). The hand
+            only pushes forward; 0.4 leaves the objects a push toppled back a little.
     """
 
     colour_weight_m: float = 0.10
@@ -118,9 +79,6 @@ class IcpConfig:
     tie_margin_m: float = 0.00025
     visibility_aware: bool = True
     min_visible: float = 0.3
-    visible_icp: bool = False
-    visible_icp_hidden: float = 0.2
-    visible_icp_margin: float = 0.05
     tolerance: float = 1e-3
     max_correspondence_m: float = 0.04
     search_points: int = 300
@@ -442,14 +400,6 @@ def seen_by(view: OrganisedCloud, tolerance_m: float) -> Callable[[np.ndarray], 
     return lambda moved: ~hidden_from(view, moved, tolerance_m)
 
 
-def _hidden_share(view: OrganisedCloud | None, moved: np.ndarray, cfg: IcpConfig) -> float:
-    """Share of ``moved`` the camera of ``view`` cannot see (0 without a view or with
-    ``visible_icp`` off)."""
-    if view is None or not cfg.visible_icp:
-        return 0.0
-    return float(np.mean(hidden_from(view, moved, cfg.inlier_m)))
-
-
 def along_push(
     points: np.ndarray, T: np.ndarray, push_shift: np.ndarray, up: np.ndarray
 ) -> tuple[float, float, float]:
@@ -548,21 +498,10 @@ def relocalise(
     for _score, name, T in go_on:
         if name == "old_pose":
             continue
-        res = colour_icp(ps, cs, full_target, T, cfg)
-        runs = [(name, res.T)]
-        hidden = _hidden_share(view, transform(res.T, ps), cfg)
-        if view is not None and hidden > cfg.visible_icp_hidden:
-            # many points turned away: ICP on the visible ones competes (it is not pulled
-            # onto the visible surfaces by the hidden side) — unless it got there by hiding
-            # more of them (a hypothesis of two objects that moved differently hides the one
-            # that does not fit behind the other)
-            T_vis = colour_icp(ps, cs, full_target, T, cfg, pairable=seen_by(view, cfg.inlier_m)).T
-            if _hidden_share(view, transform(T_vis, ps), cfg) <= hidden + cfg.visible_icp_margin:
-                runs.append((name + "/visible", T_vis))
-        for run_name, T_run in runs:
-            motion = float(np.mean(np.linalg.norm(transform(T_run, ps) - ps, axis=1)))
-            score = visible_score(ps, cs, full_target, T_run, cfg, view)
-            finals.append((score, motion, run_name, T_run))
+        T_run = colour_icp(ps, cs, full_target, T, cfg).T
+        motion = float(np.mean(np.linalg.norm(transform(T_run, ps) - ps, axis=1)))
+        score = visible_score(ps, cs, full_target, T_run, cfg, view)
+        finals.append((score, motion, name, T_run))
     if push_shift is not None:
         # the hand pushes forward: a pose far back against the push is another object
         finals = [
@@ -581,15 +520,7 @@ def relocalise(
     d, _ = full_target.query(transform(best_T, pr), cr, cfg.max_correspondence_m)
     keep = d < 2.0 * cfg.inlier_m
     if keep.sum() >= 10:
-        seen = None
-        if (
-            view is not None
-            and _hidden_share(view, transform(best_T, pr), cfg) > cfg.visible_icp_hidden
-        ):
-            seen = seen_by(view, cfg.inlier_m)
-        refined = colour_icp(
-            pr[keep], cr[keep], full_target, best_T, cfg, 2.0 * cfg.inlier_m, pairable=seen
-        )
+        refined = colour_icp(pr[keep], cr[keep], full_target, best_T, cfg, 2.0 * cfg.inlier_m)
         best_T = refined.T
     final = evaluate(pr, cr, full_target, best_T, cfg)
     return Relocalisation(final, best_name, len(candidates), time.perf_counter() - t0, tried)

@@ -32,7 +32,7 @@ from perception.push.change import ChangeResult, detect_change
 from perception.push.cloud import OrganisedCloud, fit_support_plane, organise
 from perception.push.colour_icp import evaluate
 from perception.push.hypotheses import generate_hypotheses
-from perception.push.tracking.claims import cut_apart, cut_claimed, moved_apart
+from perception.push.tracking.claims import cut_apart, moved_apart
 from perception.push.tracking.config import TrackerConfig
 from perception.push.tracking.contest import moved_elsewhere, occupant, resolve_contest
 from perception.push.tracking.grouping import group, pushed_moved, stayed_or_proxy
@@ -305,8 +305,6 @@ class PushTracker:
         if tracking and objects:
             # after the first push only the best-confirmed moving object is followed
             objects = objects[:1] if st.pushes >= 2 else objects
-        if cfg.cut_claimed and objects and tracking:
-            objects[0] = cut_claimed(objects[0], outcomes, cfg)
         if cfg.cut_apart and objects and tracking:
             objects[0] = cut_apart(objects[0], outcomes, st.apart, cfg)
         if cfg.cut_apart:
@@ -440,11 +438,7 @@ def pushed_hypothesis(
 
     A hypothesis barely half on the segment holds much of a neighbour too (feature groups on
     a plane two touching objects share): pushed at its middle it pushes both, and it is
-    relocalised as neither. ``interseg eval push`` on seeds 420-434 (80 trials, lockstep
-    twin), half against ``mostly`` 0.75: the four trials whose hypothesis was 53-64 % on its
-    object (an apple, a Rubik's cube, twice each) went from push-3 ratio / false-positive
-    rate 0.82/0.00, 0/1.00, 0/1.00, 0/1.00 to 0.98/0.00, 1.00/0.00, 0.96/0.00, 0.98/0.00,
-    and their three similar-view misses to finds; no other trial got worse.
+    relocalised as neither (measurements: ``docs/tuning.md``).
 
     Args:
         hyps: hypotheses of the frame before the push.

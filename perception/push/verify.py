@@ -23,14 +23,12 @@ class VerifyConfig:
         max_foreign_unchanged: a pushed or followed hypothesis whose moved points land in
             unchanged space away from its own old place (farther than ``extend_step_m`` from
             every point it had before the push) for more than this share is searched for once
-            more elsewhere (``PushTracker._relocalise_and_verify``): where nothing changed,
-            whatever stood there stayed, so it matched a static neighbour (a same-coloured
-            twin), not itself; a large object pushed a little lands in unchanged space only on
-            its own old place (1: never, and the share is not computed). 0.25 (against 1) on
-            the replays of seeds 70-74 / 80-84 makes push 3 ratio/FP 0.820/0.132 -> 0.846/0.121 and
-            0.900/0.025 -> 0.925/0.002 (seed 72 obj 4, seed 82 obj 2, seed 84 obj 2 trial 1
-            had each landed on a static same-coloured neighbour; seed 80 obj 1 loses a little,
-            push 1 ratio 0.982 -> 0.951) and leaves seeds 50-54 / 40-44 as they were.
+            more elsewhere
+            (:func:`~perception.push.tracking.relocalisation.relocalise_and_verify`): where
+            nothing changed, whatever stood there stayed, so it matched a static neighbour (a
+            same-coloured twin), not itself; a large object pushed a little lands in unchanged
+            space only on its own old place (0–1; 1: never, and the share is not computed).
+            0.25 caught the pushed objects that landed on a static same-coloured neighbour.
         point_distance_m: a point is verified when its nearest neighbour (position + colour)
             after the motion is closer than this, metres …
         extend_step_m: … and candidates are changed points within this of the object, metres,
@@ -59,27 +57,9 @@ class VerifyConfig:
             colours belongs to the object's appearance.
         min_core_points: when fewer verified points than this descend from the first core
             (the faces the object was first verified by turned away or hid), every verified
-            point becomes the core, and their colours join the core's (0: never). Seed 894's
-            Rubik's cube, first verified by 30 points of one face, kept 2 of them after push
-            2 and its segment shrank to those 2 of its 268 pixels, though 247 of its 281
-            points verified; seed 870's Rubik's cube lost a third of itself at push 3 so.
-            Pushes 1-3 replayed on the eval-push dumps of seeds 780-793 and 860-894 (214
-            trials; push 2 exact): four trials changed, none for the worse: 894 obj 3 push 2
-            / 3 0.007 / 0.000 -> 0.903 / 0.925, 780 obj 3 0.039 / 0.000 -> 0.938 / 0.918,
-            870 obj 1 push 3 0.684 -> 0.905 and 0.651 -> 0.898; the paired lockstep evals of
-            seeds 860-894 gave the same three of them.
-        core_colour_support: a colour of the verified points becomes one of the core's only
-            when at least this share of them lies within ``core_colour_distance`` of it: a few
-            pixels of a neighbour's colour along the object's outline (or a dark object's
-            noisy chroma reaching a neighbour's) would make the neighbour own-coloured, joined
-            across every surface but a valley (0: every colour). Off: a trade. 0.05 on the
-            replays (bench_push_offline -v, push 1/2/3 ratio/FP): seeds 120-124 0.935/0.026
-            0.936/0.024 -> 0.933/0.024 0.948/0.022 (seed 120 obj 2 push 2 0.248 -> 0.759, seed
-            123 obj 3 push 1 0.873 -> 0.833), 70-74 push 2/3 FP 0.098/0.150 -> 0.079/0.132,
-            90-94 push 3 ratio 0.920 -> 0.924, reloc 0.945 -> 0.954, 100-104 push 2 FP 0.075 ->
-            0.058, reloc 0.925 -> 0.934, but 80-84 push 1/2 ratio 0.912/0.921 -> 0.911/0.920
-            (seed 81 obj 2 push 2 0.510 -> 0.463) and 100-104 push 1 0.943 -> 0.942: colours
-            of the object's own that cover under 5 % of it (a small face) are lost too.
+            point becomes the core, and their colours join the core's (0: never). Without it
+            an object first verified by one face shrinks to the few points of that face
+            still in view. 30: ``min_points``.
         cut_concave: neighbouring pixels on a concave crease (a valley seen from the camera,
             sharper than ``max_normal_deg``) are not joined, whatever their colours: where two
             convex objects touch in view they meet in such a valley, while the edges between
@@ -95,32 +75,17 @@ class VerifyConfig:
         ridge_majority: a foreign part joined to the own colours across a convex crease counts
             as the object's differently coloured face only when its seam with them holds at
             least as many pairs on a convex crease as on a concave one: where two touching
-            objects meet in a valley a few pairs along it bend the other way by noise (seed
-            121's orange cube and the dark brick beside it: 2 ridge, 15 valley pairs of 45).
-            With ``max_seam_jump`` 0.5, replaying the dumps of seeds 120-124 / 110-114 / 70-74 /
-            80-84 / 90-94 / 100-104 (bench_push_offline -v, all pushes, push 1/2/3 ratio/FP):
-            0.935/0.051 0.936/0.050 0.931/0.026 -> 0.935/0.026 0.936/0.024 0.934/0.026 (reloc
-            0.966 -> 0.974); 0.910/0.031 -> 0.910/0.029 at push 1; 0.898/0.094 -> 0.898/0.066
-            at push 1; 80-84 unchanged; 0.925/0.048 0.926/0.046 0.920/0.026 -> 0.925/0.026
-            0.926/0.022 0.920/0.015; 100-104 unchanged (seeds 121 obj 2, 123 obj 4, 72 obj 3,
-            94 obj 4 lose a neighbour of 40-55 % FP). Table I from the same dumps
-            (``--json EVAL --recognition``, similar/different/occluded/FP): seeds 120-124
-            0.950/0.825/0.750/0.025 -> 0.975/0.875/0.800/0.025, 90-94 0.850/0.825/0.875/0.000
-            -> 0.875/0.825/0.875/0.000.
+            objects meet in a valley a few pairs along it bend the other way by noise.
         max_seam_jump: a part of colours foreign to the core is cut off when more than this
             share of the neighbouring pixel pairs between it and the object's own colours
             (depth jumps included) are depth jumps (farther apart than ``max_jump_m``): a
             neighbour seen beside the object meets it mostly at an occluding edge, touching it
             in a few pairs, while an object's own faces and prints continue its surface
-            (1: never); parts of fewer than ``min_points`` pixels are left to the other tests
-            (seed 82's box lost 8 pixels of its outline to this test). Measured together with
-            ``ridge_majority``: see there.
+            (0–1; 1: never); parts of fewer than ``min_points`` pixels are left to the other
+            tests (a box's small outline parts were lost to it).
         min_part_share: a connected part is kept when it holds at least this share of the core
-            points of the part holding most (0: every part holding a core point). 0.3 (a
-            trade, not taken) drops a neighbour whose few points the first hypothesis held
-            (seed 103 obj 1: push 2 0.705/0.621 -> 0.987/0.000) but on the replay of seeds
-            120-124 push 1 FP 0.026 -> 0.016, reloc 0.974 -> 0.983, push 2 ratio 0.936 ->
-            0.929 (seed 120 obj 1 0.986 -> 0.954); 110-114 unchanged.
+            points of the part holding most (0–1; 0: every part holding a core point). 0.3
+            was a trade and not taken.
         crease_min_bend: a crease is convex / concave when the normalised bend
             ``(n_a − n_b)·(p_a − p_b)/|p_a − p_b|`` is above this / below its negative …
         crease_max_along: … and, for a convex one, the pair crosses it: the cosine between the
@@ -143,7 +108,6 @@ class VerifyConfig:
     max_jump_m: float = 0.01
     max_normal_deg: float = 30.0
     core_colour_distance: float = 0.04
-    core_colour_support: float = 0.0
     min_core_points: int = 30
     cut_concave: bool = True
     join_convex: bool = True

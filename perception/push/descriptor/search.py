@@ -204,17 +204,13 @@ def _scan(
         if inter[j] < cfg.min_intersection or len(scanned) >= cfg.max_candidates:
             break
         r, c = int(R[j]), int(C[j])
-        if near(r, c, scanned) or (cfg.colour_first and near(r, c, colour)):
-            continue  # non-maximum suppression; a colour region's window covers it
+        if near(r, c, scanned):
+            continue  # non-maximum suppression
         win = np.zeros((h, w), dtype=bool)
         win[r : r + wh, c : c + ww] = True
         pix = np.flatnonzero(win.reshape(-1) & of_object)
         scanned.append(Candidate((r, c, wh, ww), float(inter[j]), pix, "descriptor"))
-    if cfg.colour_first:
-        merged = sorted(colour + scanned, key=lambda x: -x.intersection)
-    else:
-        merged = scanned + colour
-    return _Scan(merged, best, usable_flat, (wh, ww))
+    return _Scan(scanned + colour, best, usable_flat, (wh, ww))
 
 
 def candidate_windows(
@@ -236,11 +232,12 @@ def icp_fit(
     cloud: OrganisedCloud,
     cfg: DescriptorConfig,
     max_correspondence_m: float | None = None,
+    visible: bool = False,
 ) -> np.ndarray:
-    """Colour ICP of the learned points from ``T``; with ``cfg.visible_icp`` each iteration
-    pairs only the points the camera can see under the current motion (seen, or in front
-    of the seen surface; all of them while fewer than ``min_visible`` are)."""
-    if not cfg.visible_icp:
+    """Colour ICP of the learned points from ``T``; with ``visible`` each iteration pairs
+    only the points the camera can see under the current motion (seen, or in front of the
+    seen surface; all of them while fewer than ``cfg.min_visible`` are)."""
+    if not visible:
         return colour_icp(points, chroma, tree, T, icp, max_correspondence_m).T
     step = replace(icp, max_iterations=1)
     prev = np.inf
@@ -282,8 +279,8 @@ def choose(attempts: Iterable[Recognition], config: DescriptorConfig) -> Recogni
 @dataclass(frozen=True)
 class _Fit:
     """Registration of the (subsampled) learned points ``mp``, ``mc`` in one frame: colour
-    ICP from a start (again on the visible points ``visible_refinements`` times), refined on
-    the pairs that fit, and measured by :func:`~.check.check_match`."""
+    ICP from a start (on every point, or with ``visible`` on those the camera can see),
+    refined on the pairs that fit, and measured by :func:`~.check.check_match`."""
 
     mp: np.ndarray
     mc: np.ndarray
@@ -294,21 +291,17 @@ class _Fit:
     view: LearnedView | None
     plane: np.ndarray
 
-    def __call__(self, T0: np.ndarray, c: DescriptorConfig) -> tuple[np.ndarray, Check]:
+    def __call__(
+        self, T0: np.ndarray, c: DescriptorConfig, visible: bool = False
+    ) -> tuple[np.ndarray, Check]:
         mp, mc, tree, search, cloud = self.mp, self.mc, self.tree, self.icp, self.cloud
-        T = icp_fit(mp, mc, tree, T0, search, cloud, c)
-        for _ in range(c.visible_refinements):
-            # again on the points the camera can see there: hidden ones pull the fit off
-            _, seen, violation = visibility(transform(T, mp), cloud, c.depth_tolerance_m)
-            vis = seen | violation
-            if vis.sum() < 10:
-                break
-            T = icp_fit(mp[vis], mc[vis], tree, T, search, cloud, c)
+        T = icp_fit(mp, mc, tree, T0, search, cloud, c, visible=visible)
         # refine on the pairs that fit (the rest may be hidden or occluded)
         d, _ = tree.query(transform(T, mp), mc, search.max_correspondence_m)
         keep = d < 2.0 * search.inlier_m
         if keep.sum() >= 10:
-            T = icp_fit(mp[keep], mc[keep], tree, T, search, cloud, c, 2.0 * search.inlier_m)
+            inlier = 2.0 * search.inlier_m
+            T = icp_fit(mp[keep], mc[keep], tree, T, search, cloud, c, inlier, visible=visible)
         chk = check_match(mp, mc, T, cloud, tree, self.usable, c, search, self.view, self.plane)
         return T, chk
 
@@ -326,8 +319,7 @@ def recognise(
     their RFCH with the model's; the best (non-overlapping) ones and, after them, those
     centred on regions of the object's colours (:func:`colour_regions`) are candidates
     (:func:`candidate_windows`). In each the learned points are registered by colour ICP
-    from several turns (each result optionally registered again on its visible points,
-    ``visible_refinements``), refined on its inliers and measured by
+    from several turns, refined on its inliers and measured by
     :func:`check_match`; the first that passes :func:`accepted` is the object, or with
     ``prefer_clean`` the first :func:`clean` one that passes (see :func:`choose`).
 
@@ -372,8 +364,6 @@ def recognise(
 
     fit = _Fit(mp, mc, tree, search, cloud, usable_flat, model.view, plane)
 
-    retry = replace(cfg, visible_icp=True)
-
     def attempts() -> Iterator[Recognition]:
         """Each window's fits from each start, lazily (a Recognition per fit, ``found``: it
         passed)."""
@@ -386,12 +376,8 @@ def recognise(
                 T, chk = fit(T0, cfg)
                 passed = accepted(chk, cfg, model.outside_learned)
                 loose = passed and cfg.prefer_clean and not clean(chk, cfg)
-                if (
-                    (loose or not passed)
-                    and not cfg.visible_icp
-                    and cfg.visible_retry_violations >= 0.0
-                ):
-                    Tv, chk_v = fit(T0, retry)
+                if (loose or not passed) and cfg.visible_retry_violations >= 0.0:
+                    Tv, chk_v = fit(T0, cfg, visible=True)
                     if retry_accepted(chk_v, cfg, model.outside_learned):
                         T, chk, passed = Tv, chk_v, True
                 yield Recognition(passed, cand.intersection, chk.score_m, T, cand.window, chk)

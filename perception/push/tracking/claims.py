@@ -18,45 +18,10 @@ from scipy.spatial import cKDTree
 
 from perception.push.colour_icp import transform
 from perception.push.tracking.config import TrackerConfig
-from perception.push.tracking.geometry import motion_gap, near_share, subset
+from perception.push.tracking.geometry import motion_gap, subset
 from perception.push.types import Hypothesis, HypothesisOutcome
 
 log = logging.getLogger(__name__)
-
-
-def cut_claimed(
-    obj: Hypothesis, outcomes: list[HypothesisOutcome], cfg: TrackerConfig
-) -> Hypothesis:
-    """The followed result without its candidates (unconfirmed points) that another
-    accepted hypothesis verified: one from elsewhere before the push (sharing at most
-    ``contest_shared`` of the points either way) that moved differently (by more than
-    ``same_motion_m``), matched within ``claim_max_score_m`` and verified at most
-    ``claim_overlap`` of its points on the result's confirmed ones. Growth through a
-    touching same-coloured neighbour reaches the points that the neighbour's own
-    hypothesis verified where it went."""
-    p = next((o for o in outcomes if o.result is obj and o.before is not None), None)
-    if p is None or p.before is None or len(p.before) == 0:
-        return obj
-    step = cfg.verify.extend_step_m
-    p_tree = cKDTree(p.before.points_world)
-    drop = np.zeros(len(obj), dtype=bool)
-    cand = obj.confirmations == 0
-    own = obj.pixel_index[~cand]
-    for o, claimed in claimants(p, own, outcomes, cfg):
-        assert o.before is not None
-        pts = o.before.points_world
-        if motion_gap(p.T_motion, o.T_motion, pts) <= cfg.same_motion_m:
-            continue
-        if near_share(p_tree, pts, step) > cfg.contest_shared:
-            continue
-        if near_share(cKDTree(pts), p.before.points_world, step) > cfg.contest_shared:
-            continue
-        drop |= cand & np.isin(obj.pixel_index, claimed)
-    if not drop.any():
-        return obj
-    out = subset(obj, ~drop)
-    p.result = out
-    return out
 
 
 def claimants(

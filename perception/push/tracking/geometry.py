@@ -50,20 +50,13 @@ def subset(hyp: Hypothesis, keep: np.ndarray) -> Hypothesis:
     )
 
 
-def colour_set(
-    chroma: np.ndarray, step: float = 0.01, radius: float = 0.0, min_share: float = 0.0
-) -> np.ndarray:
-    """(K, 3) float32 the distinct colours of (N, 3) normalised RGB, on a ``step`` grid; with
-    ``min_share`` > 0 only those with at least that share of the N colours within ``radius``."""
+def colour_set(chroma: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """(K, 3) float32 the distinct colours of (N, 3) normalised RGB, on a ``step`` grid."""
     if len(chroma) == 0:
         return np.zeros((0, 3), dtype=np.float32)
     c = np.asarray(chroma, dtype=np.float64)
     q = np.unique(np.round(c / step).astype(np.int64), axis=0)
-    out = q * step
-    if min_share > 0:
-        near = cKDTree(c).query_ball_point(out, radius, return_length=True)
-        out = out[np.asarray(near) >= min_share * len(c)]
-    return np.asarray(out, dtype=np.float32)
+    return np.asarray(q * step, dtype=np.float32)
 
 
 def width_m(points: np.ndarray) -> float:

@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 from perception.push.colour_icp import ColourTree, evaluate, transform
 from perception.push.tracking.config import TrackerConfig
-from perception.push.tracking.geometry import motion_gap, near_share, subset
+from perception.push.tracking.geometry import near_share
 from perception.push.tracking.relocalisation import Search, agrees_with_push
 from perception.push.types import Hypothesis, HypothesisOutcome
 
@@ -103,8 +103,6 @@ def group(
         if rep is not pushed:
             pushed = rep
             pushed_group = next(gi for gi, m in enumerate(members) if rep in m)
-        if cfg.carve:
-            carve(pushed, acc, cfg)
         groups.pop(pushed_group)
         groups.insert(
             0,
@@ -114,30 +112,6 @@ def group(
             ),
         )
     return [g.result for g, _ in groups if g.result is not None]
-
-
-def carve(rep: HypothesisOutcome, accepted: list[HypothesisOutcome], cfg: TrackerConfig) -> None:
-    """Cut out of a poorly matched followed hypothesis' result the results of clearly
-    better matched hypotheses lying within it that moved differently (paper §IV-B: objects
-    that moved differently are separated by their motions); in place."""
-    res = rep.result
-    if res is None or rep.score_m <= cfg.poor_match_m:
-        return
-    drop = np.zeros(len(res), dtype=bool)
-    for o in accepted:
-        if o is rep or o.result is None or o.before is None or len(o.before) == 0:
-            continue
-        if o.score_m >= cfg.better_match * rep.score_m:
-            continue
-        pts = o.before.points_world
-        if motion_gap(o.T_motion, rep.T_motion, pts) < cfg.same_motion_m:
-            continue
-        inside = np.isin(o.result.pixel_index, res.pixel_index)
-        if inside.mean() >= cfg.sub_share:
-            drop |= np.isin(res.pixel_index, o.result.pixel_index)
-    keep = ~drop
-    if drop.any() and int(np.count_nonzero(res.confirmations[keep])) >= cfg.verify.min_points:
-        rep.result = subset(res, keep)
 
 
 def representative(

@@ -350,7 +350,7 @@ def grow(
     if cfg.verify.continuous_extension:
         if hyp.core is None or hyp.core_chroma is None:  # first accepted push
             core_idx = uniq
-            core_chroma = core_colours(after, uniq, cfg)
+            core_chroma = colour_set(after.chroma[uniq])
         else:
             core_idx = np.unique(seeds[hyp.core[verified]])
             core_chroma = hyp.core_chroma
@@ -359,7 +359,7 @@ def grow(
                 # the object's core now, its colours the core's too
                 core_idx = uniq
                 core_chroma = np.unique(
-                    np.vstack([core_chroma, core_colours(after, uniq, cfg)]), axis=0
+                    np.vstack([core_chroma, colour_set(after.chroma[uniq])]), axis=0
                 )
         if s.normals.value is None:
             s.normals.value = pixel_normals(after)
@@ -379,14 +379,6 @@ def grow(
     result.core = np.isin(pix, core_idx)
     result.core_chroma = core_chroma
     return result
-
-
-def core_colours(after: OrganisedCloud, pixels: np.ndarray, cfg: TrackerConfig) -> np.ndarray:
-    """The colours of a core made of these after pixels (:func:`colour_set`)."""
-    vc = cfg.verify
-    return colour_set(
-        after.chroma[pixels], radius=vc.core_colour_distance, min_share=vc.core_colour_support
-    )
 
 
 def elsewhere(

@@ -12,8 +12,7 @@ from perception.push.cloud import fit_support_plane, organise
 from perception.push.hypotheses import HypothesisConfig, generate_hypotheses
 from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker, TrackerConfig
-from perception.push.tracking.claims import cut_claimed
-from perception.push.tracking.grouping import carve, representative, sharing
+from perception.push.tracking.grouping import representative, sharing
 from perception.push.tracking.relocalisation import colour_regions
 from perception.push.types import Hypothesis, HypothesisOutcome
 from perception.push.verify import _unenclosed_foreign
@@ -210,26 +209,6 @@ def test_a_low_object_between_taller_ones_keeps_its_hypothesis() -> None:
         assert bool(on_low) is found, rim_share
 
 
-def test_a_better_matched_part_that_moved_differently_is_cut_out_of_a_poor_match() -> None:
-    tracker = PushTracker()
-    span_pts = np.vstack([_grid(0.0, 0.0, 8, 8), _grid(0.04, 0.0, 8, 8)])
-    span_pix = np.arange(128, dtype=np.int64)
-
-    def pushed(score_m: float) -> HypothesisOutcome:
-        return _outcome(_hyp(1, span_pts), score_m=score_m, result=_hyp(1, span_pts, span_pix))
-
-    neighbour_result = _hyp(2, _grid(0.04, 0.0, 8, 8), np.arange(64, 128, dtype=np.int64))
-    for shift_m, score_m, cut in ((0.05, 0.008, True), (0.0, 0.008, False), (0.05, 0.004, False)):
-        other = _outcome(_hyp(2, _grid(0.04, 0.0, 8, 8)), score_m=0.003, result=neighbour_result)
-        other.T_motion = np.eye(4)
-        other.T_motion[0, 3] = shift_m  # moved differently (or alike when 0)
-        rep = pushed(score_m)
-        carve(rep, [rep, other], tracker.config)
-        assert rep.result is not None
-        expect = np.arange(64) if cut else span_pix
-        assert np.array_equal(rep.result.pixel_index, expect), (shift_m, score_m)
-
-
 def test_the_rest_of_its_own_surface_does_not_hide_that_a_region_rises_from_the_table() -> None:
     from perception.push.hypotheses import _rises_from_table
 
@@ -264,14 +243,3 @@ def _pushed_and_neighbour(
     nb.T_motion = np.eye(4)
     nb.T_motion[0, 3] = -0.06
     return pushed, res, nb
-
-
-def test_candidates_that_a_neighbour_moving_differently_verified_are_cut_off() -> None:
-    tracker = PushTracker(TrackerConfig(cut_claimed=True))
-    pushed, res, nb = _pushed_and_neighbour(np.arange(64, 128))
-    out = cut_claimed(res, [pushed, nb], tracker.config)
-    assert len(out) == 64 and (out.confirmations > 0).all()
-    # moving alike, it is left alone
-    pushed.result = res
-    nb.T_motion = pushed.T_motion
-    assert len(cut_claimed(res, [pushed, nb], tracker.config)) == 128

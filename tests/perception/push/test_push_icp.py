@@ -183,33 +183,6 @@ def test_visible_icp_ignores_the_sides_the_motion_turned_away() -> None:
     assert plain > 3 * visible, f"plain {plain * 1000:.1f} mm, visible {visible * 1000:.1f} mm"
 
 
-def test_relocalise_with_visible_icp_finds_a_turned_two_sided_box() -> None:
-    """IcpConfig.visible_icp: the continued start and the refinement of a result with many
-    points turned away pair the visible ones (plain: ~6 mm off)."""
-    pts, chroma = _two_sided(TALL)
-    moved = TALL.moved(0.08, -0.02, 0.8)
-    frame = render([moved])
-    after = organise(frame)
-    v = np.flatnonzero(after.valid)
-    full = ColourTree(after.points_world[v], after.chroma[v], 0.1)
-    assert frame.labels is not None
-    m = np.flatnonzero((frame.labels.reshape(-1) == 1) & after.valid)
-    search = ColourTree(after.points_world[m], after.chroma[m], 0.1)
-    regions = [(after.points_world[m], after.chroma[m])]
-    T_true = moved.pose() @ np.linalg.inv(TALL.pose())
-    up = np.array([0.0, 0.0, 1.0])
-
-    def error_m(visible: bool) -> float:
-        cfg = IcpConfig(visible_icp=visible)
-        r = relocalise(pts, chroma, full, search, regions, up, cfg, view=after)
-        moved_pts = transform(r.result.T, pts)
-        return float(np.linalg.norm(moved_pts - transform(T_true, pts), axis=1).mean())
-
-    plain, visible = error_m(False), error_m(True)
-    assert visible < 3e-3, f"visible ICP off by {visible * 1000:.1f} mm"
-    assert plain > 2 * visible, f"plain {plain * 1000:.1f} mm, visible {visible * 1000:.1f} mm"
-
-
 def test_push_starts_slide_the_hypothesis_along_the_push_and_turn_it() -> None:
     pts = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.0, 0.02, 0.04]])
     c = pts.mean(axis=0)

@@ -47,17 +47,3 @@ def test_a_foreign_part_meeting_the_object_mostly_at_a_depth_jump_is_cut() -> No
             (jumps[0][:n_jumps], jumps[1][:n_jumps]), limit, min_part,
         )  # fmt: skip
         assert bool(drop[foreign].all()) is dropped and not drop[own].any(), (n_jumps, min_part)
-
-
-def test_core_colours_held_by_a_few_outline_pixels_are_not_the_objects() -> None:
-    from perception.push.tracking.geometry import colour_set
-
-    rng = np.random.default_rng(0)
-    own = np.array([0.64, 0.21, 0.15]) + rng.normal(0.0, 0.01, (95, 3))  # a dark, noisy object
-    neighbour = np.tile([0.76, 0.13, 0.11], (3, 1))  # three pixels of a red neighbour's colour
-    chroma = np.vstack([own, neighbour])
-    for min_share, red in ((0.05, False), (0.0, True)):
-        colours = colour_set(chroma, radius=0.04, min_share=min_share)
-        has_red = bool((np.linalg.norm(colours - neighbour[0], axis=1) < 0.04).any())
-        assert has_red is red, min_share
-        assert (np.linalg.norm(colours - [0.64, 0.21, 0.15], axis=1) < 0.02).any()

@@ -1,4 +1,4 @@
-"""Recognition's ICP on the learned points the camera can see (DescriptorConfig.visible_icp)."""
+"""Recognition's ICP on the learned points the camera can see (the visible-points retry)."""
 
 from __future__ import annotations
 
@@ -40,9 +40,8 @@ def test_icp_from_the_true_pose_of_a_turned_box_stays_there_on_its_visible_point
     T_true = ps.gt_motion(tall, 0.02, -0.02, np.pi / 2)
     truth = transform(T_true, model.points_world)
 
-    def error_m(visible_icp: bool) -> float:
-        c = replace(cfg, visible_icp=visible_icp)
-        T = icp_fit(model.points_world, model.chroma, tree, T_true, icp, seen, c)
+    def error_m(visible: bool) -> float:
+        T = icp_fit(model.points_world, model.chroma, tree, T_true, icp, seen, cfg, visible=visible)
         return float(np.linalg.norm(transform(T, model.points_world) - truth, axis=1).mean())
 
     assert error_m(True) < 0.01
