@@ -432,6 +432,25 @@ def went_back(
     return length > 0.0 and along < -fraction * length
 
 
+def _to_continue(
+    scored: list[tuple[float, str, np.ndarray]], cfg: IcpConfig
+) -> list[tuple[float, str, np.ndarray]]:
+    """The starts (sorted best first) that are iterated to convergence: the ``n_continue``
+    best, the best that turned the hypothesis by at most ``small_turn_rad`` and the best
+    push start."""
+    go_on = scored[: cfg.n_continue]
+    # the best start that turned the hypothesis little goes on too: seen from one side, a
+    # symmetric object turned half-way round hides the sides that disagree and can look best
+    # after the short search runs, but pushes rarely turn objects that far
+    little = [s for s in scored if _turn_rad(s[2]) <= cfg.small_turn_rad]
+    # and so does the best start from the push
+    pushed = [s for s in scored if s[1].startswith(PUSH_START)]
+    for extra in (little, pushed):
+        if extra and all(extra[0] is not s for s in go_on):
+            go_on.append(extra[0])
+    return go_on
+
+
 def relocalise(
     points: np.ndarray,
     chroma: np.ndarray,
@@ -485,17 +504,7 @@ def relocalise(
             tried.append(name)
     scored.sort(key=lambda s: s[0])
     finals: list[tuple[float, float, str, np.ndarray]] = [(old_score, moved_m, "old_pose", old.T)]
-    go_on = scored[: cfg.n_continue]
-    # the best start that turned the hypothesis little goes on too: seen from one side, a
-    # symmetric object turned half-way round hides the sides that disagree and can look best
-    # after the short search runs, but pushes rarely turn objects that far
-    little = [s for s in scored if _turn_rad(s[2]) <= cfg.small_turn_rad]
-    # and so does the best start from the push
-    pushed = [s for s in scored if s[1].startswith(PUSH_START)]
-    for extra in (little, pushed):
-        if extra and all(extra[0] is not s for s in go_on):
-            go_on.append(extra[0])
-    for _score, name, T in go_on:
+    for _score, name, T in _to_continue(scored, cfg):
         if name == "old_pose":
             continue
         T_run = colour_icp(ps, cs, full_target, T, cfg).T

@@ -444,6 +444,91 @@ def _unenclosed_foreign(
     return drop
 
 
+@dataclass(frozen=True)
+class _PixelPairs:
+    """Neighbouring node pairs of :func:`connected_extension` (node ids).
+
+    Attributes:
+        join: (i, j) the pairs joined (one surface of the object).
+        ridge: per joined pair, whether it crosses a convex crease.
+        seam: (i, j, valley) pairs without a depth jump between own and foreign colours, and
+            whether each lies on a concave crease.
+        seam_ridge: per seam pair, whether it lies on a convex crease.
+        jump: (i, j) pairs between own and foreign colours across a depth jump.
+    """
+
+    join: tuple[np.ndarray, np.ndarray]
+    ridge: np.ndarray
+    seam: tuple[np.ndarray, np.ndarray, np.ndarray]
+    seam_ridge: np.ndarray
+    jump: tuple[np.ndarray, np.ndarray]
+
+
+def _pixel_pairs(
+    nodes: np.ndarray,
+    node_id: np.ndarray,
+    own: np.ndarray,
+    normals: np.ndarray,
+    pts: np.ndarray,
+    shape: tuple[int, int],
+    config: VerifyConfig,
+) -> _PixelPairs:
+    """The 8-neighbourhood pairs of ``nodes`` (flat pixels; ``node_id`` maps a pixel to its
+    node), classified: joined when closer than ``max_jump_m`` and of the core's colours
+    (``own``; not across a concave crease with ``cut_concave``) or smooth (or convex with
+    ``join_convex``); and the seams and jumps between own and foreign colours."""
+    h, w = shape
+    cos_max = np.cos(np.deg2rad(config.max_normal_deg))
+    rows, cols = np.divmod(nodes, w)
+    src: list[np.ndarray] = []
+    dst: list[np.ndarray] = []
+    ridge: list[np.ndarray] = []
+    c_src: list[np.ndarray] = []
+    c_dst: list[np.ndarray] = []
+    c_valley: list[np.ndarray] = []
+    c_ridge: list[np.ndarray] = []
+    j_src: list[np.ndarray] = []
+    j_dst: list[np.ndarray] = []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        r2, c2 = rows + dr, cols + dc
+        ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
+        a = nodes[ok]
+        b = r2[ok] * w + c2[ok]
+        ok2 = node_id[b] >= 0
+        a, b = a[ok2], b[ok2]
+        dp = pts[a] - pts[b]
+        near = np.linalg.norm(dp, axis=1) < config.max_jump_m
+        cos = np.einsum("ij,ij->i", normals[a], normals[b])
+        known = np.isfinite(cos)
+        smooth = known & (np.nan_to_num(cos, nan=0.0) >= cos_max)
+        convex, concave = _creases(normals[a], normals[b], dp, config)
+        convex &= known & ~smooth
+        concave &= known & ~smooth
+        same = own[a] & own[b]
+        if config.cut_concave:
+            same &= ~concave
+        across = smooth | convex if config.join_convex else smooth
+        join = near & (same | across)
+        seam = near & (own[a] != own[b])
+        c_src.append(node_id[a[seam]])
+        c_dst.append(node_id[b[seam]])
+        c_valley.append(concave[seam])
+        c_ridge.append(convex[seam])
+        jump = ~near & (own[a] != own[b])
+        j_src.append(node_id[a[jump]])
+        j_dst.append(node_id[b[jump]])
+        src.append(node_id[a[join]])
+        dst.append(node_id[b[join]])
+        ridge.append(convex[join])
+    return _PixelPairs(
+        (np.concatenate(src), np.concatenate(dst)),
+        np.concatenate(ridge),
+        (np.concatenate(c_src), np.concatenate(c_dst), np.concatenate(c_valley)),
+        np.concatenate(c_ridge),
+        (np.concatenate(j_src), np.concatenate(j_dst)),
+    )
+
+
 def connected_extension(
     seed_index: np.ndarray,
     core_index: np.ndarray,
@@ -496,63 +581,21 @@ def connected_extension(
         own = np.ones(h * w, dtype=bool)
     if normals is None:
         normals = pixel_normals(after)
-    cos_max = np.cos(np.deg2rad(config.max_normal_deg))
-    rows, cols = np.divmod(nodes, w)
-    src: list[np.ndarray] = []
-    dst: list[np.ndarray] = []
-    ridge: list[np.ndarray] = []
-    c_src: list[np.ndarray] = []
-    c_dst: list[np.ndarray] = []
-    c_valley: list[np.ndarray] = []
-    c_ridge: list[np.ndarray] = []
-    j_src: list[np.ndarray] = []
-    j_dst: list[np.ndarray] = []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        r2, c2 = rows + dr, cols + dc
-        ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
-        a = nodes[ok]
-        b = r2[ok] * w + c2[ok]
-        ok2 = node_id[b] >= 0
-        a, b = a[ok2], b[ok2]
-        dp = pts[a] - pts[b]
-        near = np.linalg.norm(dp, axis=1) < config.max_jump_m
-        cos = np.einsum("ij,ij->i", normals[a], normals[b])
-        known = np.isfinite(cos)
-        smooth = known & (np.nan_to_num(cos, nan=0.0) >= cos_max)
-        convex, concave = _creases(normals[a], normals[b], dp, config)
-        convex &= known & ~smooth
-        concave &= known & ~smooth
-        same = own[a] & own[b]
-        if config.cut_concave:
-            same &= ~concave
-        across = smooth | convex if config.join_convex else smooth
-        join = near & (same | across)
-        seam = near & (own[a] != own[b])
-        c_src.append(node_id[a[seam]])
-        c_dst.append(node_id[b[seam]])
-        c_valley.append(concave[seam])
-        c_ridge.append(convex[seam])
-        jump = ~near & (own[a] != own[b])
-        j_src.append(node_id[a[jump]])
-        j_dst.append(node_id[b[jump]])
-        src.append(node_id[a[join]])
-        dst.append(node_id[b[join]])
-        ridge.append(convex[join])
-    i = np.concatenate(src)
-    j = np.concatenate(dst)
+    pairs = _pixel_pairs(nodes, node_id, own, normals, pts, (h, w), config)
+    i, j = pairs.join
     if config.min_foreign_enclosure > 0 and len(core_chroma):
         drop = _unenclosed_foreign(
             nodes,
             i,
             j,
-            np.concatenate(ridge),
+            pairs.ridge,
             own,
             (h, w),
             config.min_foreign_enclosure,
-            (np.concatenate(c_src), np.concatenate(c_dst), np.concatenate(c_valley)),
+            pairs.seam,
             config.max_seam_valley,
-            np.concatenate(c_ridge) if config.ridge_majority else None,
-            (np.concatenate(j_src), np.concatenate(j_dst)),
+            pairs.seam_ridge if config.ridge_majority else None,
+            pairs.jump,
             config.max_seam_jump,
             config.min_points,
         )
