@@ -5,6 +5,12 @@ verification and accumulation, and a colour co-occurrence descriptor for recogni
 (the perception service keeps one per object, ``interseg eval push`` drives it too); it runs a
 :class:`perception.push.tracker.PushTracker` across the object's pushes and learns its
 descriptor. :func:`analyse_push` is the one-shot form of a single push.
+
+Where each step is computed: ``hypotheses`` (before the push), ``change``, ``colour_icp``
+(relocalisation by colour ICP), ``verify`` (per-point verification and extension),
+``tracker`` with its stages in ``tracking/`` (state, relocalisation, contest, grouping, claims
+between neighbours), and ``descriptor/`` (the RFCH model, its learning and the search for it).
+The measurements behind the parameters' defaults are in ``docs/tuning.md``.
 """
 
 from perception.push.session import PushSession, PushStep, PushTrackingConfig
