@@ -156,9 +156,8 @@ class TwinConfig:
             compliant controller give a few N/mm).
         pad_damping_Ns_per_m: contact damping of the hand and finger pads, N·s/m.
         ik_finish: when pybullet's IK stalls outside ``IK_TOLERANCE`` of a reachable pose,
-            finish it by damped least squares (off: such a move fails, e.g. seed 90's approach
-            from home, 'IK misses (0.28, -0.37, 0.83) by 0.6 cm'); a move whose every sample
-            pybullet reaches follows the same joint path either way.
+            finish it by damped least squares (off: such a move fails, 'IK misses … by 0.6 cm');
+            a move whose every sample pybullet reaches follows the same joint path either way.
     """
 
     physics_hz: float = 240.0
@@ -425,9 +424,9 @@ class _Kinematics:
                 break
         if not self.finish or (pos_err <= IK_TOLERANCE[0] and rot_err <= IK_TOLERANCE[1]):
             return q, pos_err, rot_err
-        # pybullet's null-space IK can stall short of a reachable pose (0.5-1 cm off, e.g. at
-        # (0.28, -0.37, 0.83) pointing down, seed 90): finish with damped least squares (only
-        # then, so that every move that passed before follows the same joint path).
+        # pybullet's null-space IK can stall short of a reachable pose (0.5-1 cm off): finish
+        # with damped least squares (only then, so that every move that passed before follows
+        # the same joint path).
         best = (q, pos_err, rot_err)
         T = self.fk(q)
         for _ in range(30):
@@ -619,10 +618,8 @@ class Twin:
         The time is counted from the end of the physics step in progress: a move ends during
         the step that reached its last target, before that step has advanced the world, so
         a caller returning from the move could otherwise read the clock either side of that
-        step's advance and, on a loaded machine, wait one step less (probably why paired
-        lockstep evals of seeds 784 and 790 differed by micrometres before a push, which
-        later pushes grew to centimetres; since, paired runs of seeds 860-874 agree to the
-        bit)."""
+        step's advance and, on a loaded machine, wait one step less (paired lockstep runs
+        then drift apart; counted this way they agree to the bit)."""
         self.check_alive()
         with self.locked():
             target = self._sim_time_s + duration_s
