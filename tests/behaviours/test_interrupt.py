@@ -3,8 +3,10 @@ the arm stopped, the push ended there, and nothing reads as a failure of the pus
 
 from __future__ import annotations
 
-import _thread
+import dataclasses
 import logging
+import os
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -19,6 +21,7 @@ from behaviours.cli import main
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 HERE = Path(__file__).parent
+CRAWL_MPS = 0.03  # the moves' speed in these runs, m/s
 MISLEADING = ("failed", "session closed", "no service answered", "going home")
 
 
@@ -35,7 +38,7 @@ def _explore_interrupted(
     log) and stdout alone. ``planning_s``: the push's planning takes this much longer."""
     import manipulation.retry as retry
     import manipulation.service as service
-    from sim.twin import Twin
+    from sim.twin import Twin, TwinArm
 
     twins: list[Twin] = []
     start = Twin.start
@@ -45,6 +48,14 @@ def _explore_interrupted(
         start(self)
 
     monkeypatch.setattr(Twin, "start", start_and_keep)
+    move = TwinArm.move
+
+    def crawling(self: TwinArm, req: Any) -> Any:
+        # every move at a crawl, so the arm is still moving away from home when the signal
+        # lands, however late a loaded machine runs the thread that sends it
+        return move(self, dataclasses.replace(req, speed_mps=min(req.speed_mps, CRAWL_MPS)))
+
+    monkeypatch.setattr(TwinArm, "move", crawling)
     push_started, push_done = threading.Event(), threading.Event()
     push, plan = service.push_with_retries, retry.plan_push
 
@@ -66,7 +77,7 @@ def _explore_interrupted(
         end = time.monotonic() + 120.0
         while time.monotonic() < end and not (twins and when(twins[0], push_started)):
             time.sleep(0.005)
-        _thread.interrupt_main()
+        os.kill(os.getpid(), signal.SIGINT)  # a real signal: it also wakes a blocked wait
 
     caplog.set_level(logging.INFO)
     t = threading.Thread(target=interrupt, daemon=True)

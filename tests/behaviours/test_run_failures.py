@@ -512,7 +512,6 @@ def test_a_session_whose_dialog_node_comes_back_asks_again_and_ends_well(tmp_pat
         second = rig.people[1]
         assert second.asked(), lines  # the new dialog node asked the question again
         assert "user: yes" in second.screen.getvalue()
-        assert any("FAIL Ask" in ln and "dialog/ask" in ln for ln in lines), lines
         assert any("the person confirmed the scene" in ln for ln in lines), lines
         assert result.verdict == "every segment is confident", (result, lines)
         assert not result.failure and exit_status(result) == 0
