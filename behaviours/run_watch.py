@@ -209,6 +209,13 @@ def _arm_call(session: zenoh.Session, cfg: AppConfig, name: str, arm: str = "*")
     return "" if ack.ok else f"arm/{name}: {ack.message}"
 
 
+def release_stops_at_start(session: zenoh.Session, cfg: AppConfig) -> str:
+    """A run begins: the operator's new command releases a stop that held the arms from
+    before it (the manipulation node never releases a stop it did not send); what went
+    wrong, or ``""``."""
+    return _arm_call(session, cfg, "resume")
+
+
 def send_arm_home(
     session: zenoh.Session,
     cfg: AppConfig,

@@ -33,7 +33,12 @@ from behaviours.config import AppConfig, WorkspaceConfig
 from behaviours.leaves import Board, BusContext, WrenchMonitor
 from behaviours.recorder import Recorder, snapshot_data, tree_structure
 from behaviours.report import compute_metrics, write_report
-from behaviours.run_watch import RunWatch, end_abandoned_pushes, send_arm_home
+from behaviours.run_watch import (
+    RunWatch,
+    end_abandoned_pushes,
+    release_stops_at_start,
+    send_arm_home,
+)
 from behaviours.steps import SceneState
 from behaviours.trees import create_root
 from bus.errors import IntersegError
@@ -400,6 +405,10 @@ def run_tree(
     node.subscribe(Node.ARM, "state", ArmState, lambda st: arms.add(st.arm_id))
     snapshots = node.publisher("snapshot")
     watch = RunWatch(root, bus, required_nodes(cfg), cfg.timeouts.service_wait_s)
+    if bus.is_alive(Node.ARM):  # a stop from before this run is released by starting it
+        problem = release_stops_at_start(session, cfg)
+        if problem:
+            log.warning("%s", problem)
     if viewer is not None:
         viewer.feed_tree(recorder.structure)
     tree = py_trees.trees.BehaviourTree(root)

@@ -16,8 +16,9 @@ outcome is the last attempt's.
 A push ended by ``arm/stop`` comes back ``STOPPED`` and is never planned again. A push whose
 next request to the arm cannot be sent because this node is shutting down (its session
 closed, e.g. after Ctrl-C) ends at once without an outcome (an error reply, if any can still
-leave): nothing is tried again. Each push request first releases (``arm/resume``) a stop that
-held the arms from before it.
+leave): nothing is tried again. A push request releases (``arm/resume``) only a stop this node
+sent itself (after a move timeout), and only if no stop came after it: a stop from anyone
+else holds until whoever stopped the arm releases it (the tree does when a run begins).
 A malformed request gets an error reply and the service keeps serving.
 """
 
@@ -176,6 +177,8 @@ class PushService:
         self._resume = resume
         self.wrench = _LatestWrench()
         self._busy = threading.Lock()
+        #: arm_id → wall-clock time just after this node stopped it itself (a move timeout)
+        self._own_stops: dict[str, float] = {}
         self._kinematics = PandaKinematics(tool_offset_m=cfg.tool_offset_m)
 
     def _arms(self, arm_ids: list[str]) -> tuple[list[ArmModel], list[str]]:
@@ -227,6 +230,7 @@ class PushService:
             if self._stop is not None:
                 try:
                     self._stop.call(ArmRequest(move.arm_id), self.cfg.state_timeout_s)
+                    self._own_stops[move.arm_id] = time.time()
                 except IntersegError:
                     logger.exception("arm/stop after a move timeout failed")
             raise
@@ -239,13 +243,18 @@ class PushService:
         except IntersegError as exc:
             raise self._unavailable("arm/home", exc) from exc
 
-    def _release(self, arm_ids: list[str], sent_unix: float) -> None:
-        """Release the arms' stops that came before ``sent_unix`` (when the push was sent)."""
+    def _release_own_stops(self, arm_ids: list[str], sent_unix: float) -> None:
+        """Release the stops this node sent itself, unless a stop came after them (or after
+        ``sent_unix``, when the push was sent)."""
         if self._resume is None:
             return
         for arm_id in arm_ids:
+            own = self._own_stops.pop(arm_id, None)
+            if own is None:
+                continue
             try:
-                self._resume.call(ArmRequest(arm_id, sent_unix), self.cfg.state_timeout_s)
+                before = min(own, sent_unix)
+                self._resume.call(ArmRequest(arm_id, before), self.cfg.state_timeout_s)
             except IntersegError as exc:  # a driver without arm/resume has no latch
                 logger.debug("arm/resume %s: %s", arm_id, exc)
 
@@ -297,12 +306,10 @@ class PushService:
         if not self._busy.acquire(blocking=False):
             return PushOutcome(PushStatus.FAILED, reason="another push is in progress")
         try:
-            # A new push request is a new command: it releases a stop that held the arms
-            # (a stop that comes from here on ends this push, and nothing in it retries).
-            # (only the stops from before the request was sent: one sent after it, before this
-            # resume arrives, still holds)
+            # A stop from anyone else holds: the push's moves come back STOPPED. This node's
+            # own stop (after a move timeout) is released, unless another came after it.
             sent = request_sent_unix()
-            self._release(
+            self._release_own_stops(
                 req.arm_ids or list(self.cfg.arm_ids), time.time() if sent is None else sent
             )
             return self._handle(req, target, workspace, camera, push_cfg, obstacles, ask)

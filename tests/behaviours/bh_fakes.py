@@ -99,6 +99,10 @@ class FakeWorld:
         self.stops += 1
         return Ack(True, "stopped")
 
+    def resume(self, req: ArmRequest) -> Ack:
+        self._count("resume")
+        return Ack(True, "resumed")
+
     def home(self, req: ArmRequest) -> MoveOutcome:
         self._count("home")
         return MoveOutcome(MoveStatus.REACHED)
@@ -169,6 +173,7 @@ def serve_world(
         head.serve("capture", world.capture, CaptureRequest)
         arm = stack.enter_context(NodeHandle(session, Node.ARM))
         arm.serve("stop", world.stop, ArmRequest)
+        arm.serve("resume", world.resume, ArmRequest)
         arm.serve("home", world.home, ArmRequest)
         if with_perception:
             perc = stack.enter_context(NodeHandle(session, Node.PERCEPTION))

@@ -120,6 +120,7 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
     approach, so the stage is read from the outcome, not assumed from n)."""
     twin, cli, started, scene, slow_move, _ = rig
     twin.reset(scene)
+    Client(cli, key(Node.ARM, "resume"), Ack).call(ArmRequest("*"), 5.0)  # the last test's stop
     twin.arm.home()
     twin.run_for(0.3)
     T0 = twin.ground_truth().objects[0].T_world_obj
@@ -156,6 +157,7 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
 def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  # type: ignore[no-untyped-def]
     twin, cli, started, scene, slow_move, _ = rig
     twin.reset(scene)
+    Client(cli, key(Node.ARM, "resume"), Ack).call(ArmRequest("*"), 5.0)  # the last test's stop
     twin.arm.home()
     twin.run_for(0.3)
     T0 = twin.ground_truth().objects[0].T_world_obj
@@ -206,3 +208,24 @@ def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignor
     assert out[0].status is MoveStatus.STOPPED
     twin.run_for(0.3)
     assert np.linalg.norm(twin.arm.state().T_world_ee[:3, 3] - T0[:3, 3]) < 1e-3
+
+
+def test_a_stop_between_pushes_holds_the_next_push(rig) -> None:  # type: ignore[no-untyped-def]
+    """Someone stops the arm while no push is under way: the next push does not release it;
+    it comes back STOPPED without a move, until whoever stopped the arm resumes it."""
+    twin, cli, started, scene, slow_move, node = rig
+    twin.reset(scene)
+    Client(cli, key(Node.ARM, "resume"), Ack).call(ArmRequest("*"), 5.0)
+    twin.arm.home()
+    twin.run_for(0.3)
+    T0 = twin.ground_truth().objects[0].T_world_obj
+    started.clear()
+    slow_move[0] = 0
+    assert Client(cli, key(Node.ARM, "stop"), Ack).call(ArmRequest("*"), 5.0).ok
+    out = Client(cli, key(Node.MANIPULATION, "push"), PushOutcome).call(
+        _push_request(twin, T0[:3, 3].copy()), 120.0
+    )
+    assert out.status is PushStatus.STOPPED, out
+    assert started == [] and node.stopped("arm0")
+    twin.run_for(0.3)
+    assert np.linalg.norm(twin.ground_truth().objects[0].T_world_obj[:3, 3] - T0[:3, 3]) < 0.002
