@@ -14,6 +14,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
+from behaviours.signals import sigterm_interrupts, what_interrupted
 from bus.errors import IntersegError
 
 log = logging.getLogger(__name__)
@@ -135,7 +136,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = logging.WARNING - 10 * min(int(args.verbose), 2)
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     try:
-        code = args.func(args)
+        with sigterm_interrupts():
+            code = args.func(args)
     except IntersegError as exc:
         print(f"interseg {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
@@ -143,8 +145,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         log.debug("%s failed", args.command, exc_info=True)
         print(f"interseg {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"interseg {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"interseg {args.command}: interrupted ({what_interrupted(exc)})", file=sys.stderr)
         return 130
     return int(code or 0)
 

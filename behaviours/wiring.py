@@ -39,6 +39,7 @@ from behaviours.run_watch import (
     release_stops_at_start,
     send_arm_home,
 )
+from behaviours.signals import what_interrupted
 from behaviours.steps import SceneState
 from behaviours.trees import create_root
 from bus.errors import IntersegError
@@ -458,12 +459,13 @@ def run_tree(
             time.sleep(max(0.0, cfg.tick_period_s - (time.perf_counter() - t0)))
         else:
             bring_arm_home_if_needed()  # after the last tick too
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         interrupted = True
         problem = _stop_arms(session, cfg)  # first: the arm stops before anything else
         stopped = f"{problem}: the arm may still move" if problem else "every arm stopped"
-        tell(f"interrupted (Ctrl-C): {stopped}")
-        end_early(f"interrupted (Ctrl-C): {stopped}", stop_arms=False)
+        how = what_interrupted(exc)
+        tell(f"interrupted ({how}): {stopped}")
+        end_early(f"interrupted ({how}): {stopped}", stop_arms=False)
     finally:
         verdict = str(bbk.get(bbk.VERDICT, "") or "")
         recorder.close(verdict, result.get("metrics"))

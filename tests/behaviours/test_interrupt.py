@@ -32,6 +32,7 @@ def _explore_interrupted(
     monkeypatch: Any,
     when: Callable[[Any, threading.Event], bool],
     planning_s: float = 0.0,
+    sig: int = signal.SIGINT,
 ) -> tuple[int, str, str]:
     """Run ``interseg explore`` on the tiny scene; Ctrl-C (SIGINT in the main thread) once
     ``when(twin, push_started)`` holds; the exit code, the console (stdout, stderr and the
@@ -77,7 +78,7 @@ def _explore_interrupted(
         end = time.monotonic() + 120.0
         while time.monotonic() < end and not (twins and when(twins[0], push_started)):
             time.sleep(0.005)
-        os.kill(os.getpid(), signal.SIGINT)  # a real signal: it also wakes a blocked wait
+        os.kill(os.getpid(), sig)  # a real signal: it also wakes a blocked wait
 
     caplog.set_level(logging.INFO)
     t = threading.Thread(target=interrupt, daemon=True)
@@ -143,3 +144,17 @@ def test_ctrl_c_while_the_push_is_planned_says_interrupted_and_stopped(
     assert "verdict: interrupted (Ctrl-C): every arm stopped" in stdout, stdout
     bad = [ln for ln in console.splitlines() if any(w in ln.lower() for w in MISLEADING)]
     assert not bad, console
+
+
+def test_sigterm_while_the_push_moves_the_arm_ends_the_run_as_ctrl_c_does(
+    tmp_path, capsys, caplog, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    """``kill`` (a service manager's stop, a closed terminal) during a push: before, the tree
+    died at once without stopping the arm, and manipulation finished the push."""
+    code, console, _ = _explore_interrupted(
+        tmp_path, capsys, caplog, monkeypatch, _moving_away, sig=signal.SIGTERM
+    )
+    assert code == 130, console
+    assert "interrupted (SIGTERM): every arm stopped" in console, console
+    assert "the push under way was stopped during its" in console, console
+    assert (tmp_path / "report" / "report.html").is_file()
