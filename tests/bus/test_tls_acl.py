@@ -155,6 +155,14 @@ def test_rpc_over_tls_and_the_arm_keys_only_for_the_nodes_allowed(network: Netwo
         with pytest.raises(IntersegError):
             call(perception, key(Node.ARM, "stop"), ArmRequest("*"), Ack, 3.0)
         assert arm.moves == []
+        # ...nor through the manipulation node: its push request never reaches it
+        pushes: list[object] = []
+        with NodeHandle(manipulation, Node.MANIPULATION) as man:
+            man.serve("push", lambda r: pushes.append(r) or Ack(True, "pushed"), ArmRequest)
+            assert call(tree, key(Node.MANIPULATION, "push"), ArmRequest(), Ack, 5.0).ok
+            with pytest.raises(IntersegError):
+                call(perception, key(Node.MANIPULATION, "push"), ArmRequest(), Ack, 3.0)
+        assert len(pushes) == 1  # the tree's
         # ...nor pose as the arm: a stop the tree sends is answered by the driver alone
         impostor: list[ArmRequest] = []
         with NodeHandle(perception, Node.ARM) as fake_arm:
