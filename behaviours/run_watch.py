@@ -175,6 +175,8 @@ class RunWatch:
 
     def _gone(self, names: list[str]) -> str:
         at = min(self._gone_at[n] for n in names) - self._started
+        order = {n: i for i, n in enumerate(self._nodes)}  # as configured, not as noticed
+        names = sorted(names, key=lambda n: order.get(n, len(order)))
         if len(names) == 1:
             return f"the {names[0]} node left the bus {at:.1f} s into the run"
         listed = f"{', '.join(names[:-1])} and {names[-1]}"

@@ -170,7 +170,19 @@ def create_round(cfg: AppConfig) -> Behaviour:
             writes=(bbk.ROUND, bbk.TARGET),
         ),
         ask_or_push,
-        _call("Rank again", steps.rank_call(cfg), cfg, retry=True),
+        py_trees.composites.Selector(
+            name="Ranked again",
+            memory=True,
+            children=[
+                _call("Rank again", steps.rank_call(cfg), cfg, retry=True),
+                # a perception node that came back has lost the scene: segment the view again
+                _seq(
+                    "Segment the view again",
+                    _call("Segment again", steps.segment_call(cfg, "again"), cfg, retry=True),
+                    _call("Rank the new segments", steps.rank_call(cfg), cfg, retry=True),
+                ),
+            ],
+        ),
         _take_stock("Take stock of the round"),
     )
 

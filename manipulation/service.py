@@ -53,7 +53,7 @@ from bus.messages import (
     Wrench,
 )
 from bus.node import NodeHandle
-from bus.rpc import Client, Server, request_sent_unix
+from bus.rpc import Client, Server
 from manipulation.choice import ChoiceConfig, Hypothesis, choose_push
 from manipulation.clearance import ObstacleMap
 from manipulation.executor import ExecReport, ExecStatus, MovesUnavailable, execute_plan
@@ -69,6 +69,8 @@ from manipulation.planner import (
 )
 from manipulation.retry import PushAsk, RetryConfig, push_with_retries, standing_target
 
+#: how long after its call a stop this node sent may still reach the driver, seconds
+OWN_STOP_TRANSIT_S = 0.5
 logger = logging.getLogger(__name__)
 
 
@@ -230,9 +232,11 @@ class PushService:
             if self._stop is not None:
                 try:
                     self._stop.call(ArmRequest(move.arm_id), self.cfg.state_timeout_s)
-                    self._own_stops[move.arm_id] = time.time()
                 except IntersegError:
                     logger.exception("arm/stop after a move timeout failed")
+                # answered or not, the stop lands by then if ever (its re-sends end at its
+                # timeout), give or take its transit
+                self._own_stops[move.arm_id] = time.time() + OWN_STOP_TRANSIT_S
             raise
         except IntersegError as exc:
             raise self._unavailable("arm/move", exc) from exc
@@ -243,9 +247,8 @@ class PushService:
         except IntersegError as exc:
             raise self._unavailable("arm/home", exc) from exc
 
-    def _release_own_stops(self, arm_ids: list[str], sent_unix: float) -> None:
-        """Release the stops this node sent itself, unless a stop came after them (or after
-        ``sent_unix``, when the push was sent)."""
+    def _release_own_stops(self, arm_ids: list[str]) -> None:
+        """Release the stops this node sent itself, unless a stop came after them."""
         if self._resume is None:
             return
         for arm_id in arm_ids:
@@ -253,8 +256,7 @@ class PushService:
             if own is None:
                 continue
             try:
-                before = min(own, sent_unix)
-                self._resume.call(ArmRequest(arm_id, before), self.cfg.state_timeout_s)
+                self._resume.call(ArmRequest(arm_id, own), self.cfg.state_timeout_s)
             except IntersegError as exc:  # a driver without arm/resume has no latch
                 logger.debug("arm/resume %s: %s", arm_id, exc)
 
@@ -308,10 +310,7 @@ class PushService:
         try:
             # A stop from anyone else holds: the push's moves come back STOPPED. This node's
             # own stop (after a move timeout) is released, unless another came after it.
-            sent = request_sent_unix()
-            self._release_own_stops(
-                req.arm_ids or list(self.cfg.arm_ids), time.time() if sent is None else sent
-            )
+            self._release_own_stops(req.arm_ids or list(self.cfg.arm_ids))
             return self._handle(req, target, workspace, camera, push_cfg, obstacles, ask)
         finally:
             self._busy.release()

@@ -24,7 +24,7 @@ from behaviours.run_watch import send_arm_home
 from behaviours.wiring import RunResult, run_tree
 from bus.keys import Node
 from bus.manipulation_msgs import PushOutcome, PushRequest, PushStatus
-from bus.messages import Ack, ArmRequest, CaptureRequest, MoveOutcome, MoveStatus
+from bus.messages import Ack, ArmRequest, CaptureRequest, CartesianMove, MoveOutcome, MoveStatus
 from bus.node import NodeHandle
 from bus.perception_msgs import PushTrackRequest, RankRequest, ResegmentCommand, SegmentRequest
 from bus.session import BusConfig, free_loopback_endpoint, open_session
@@ -546,11 +546,29 @@ def _push_cfg(service_wait_s: float, max_pushes: int = 2) -> AppConfig:
     )
 
 
+def _crawl(twin: Any, mps: float = 0.03) -> None:
+    """Every move of ``twin``'s arm at ``mps`` at most, so that the arm is still moving away
+    when a test's thread acts on it, however late a loaded machine runs that thread."""
+    move = twin.arm.move
+    twin.in_move = threading.Event()  # set while a (crawling) Cartesian move runs
+
+    def crawling(req: CartesianMove) -> MoveOutcome:
+        twin.in_move.set()
+        try:
+            return move(dataclasses.replace(req, speed_mps=min(req.speed_mps, mps)))
+        finally:
+            twin.in_move.clear()
+
+    twin.arm.move = crawling
+
+
 def _away_and_moving(twin: Any) -> bool:
     from sim.twin import HOME_Q
 
     st = twin.arm.state()
-    return bool(st.moving and not np.allclose(st.q, HOME_Q, atol=0.1))
+    in_move = getattr(twin, "in_move", None)  # with _crawl: in a Cartesian move, not going home
+    crawling = in_move is None or in_move.is_set()
+    return bool(crawling and st.moving and not np.allclose(st.q, HOME_Q, atol=0.1))
 
 
 @pytest.mark.sim
@@ -564,6 +582,7 @@ def test_a_driver_node_back_after_dying_mid_push_gets_the_arm_home_and_the_run_g
     from sim.twin import HOME_Q
 
     rig = TwinRig(_push_cfg(service_wait_s=30.0))
+    _crawl(rig.twin)
     seen: dict[str, Any] = {}
     homes: list[float] = []
     home = rig.twin.arm.home
@@ -614,6 +633,7 @@ def test_a_driver_node_dead_for_good_mid_push_fails_the_run_naming_it(tmp_path: 
     """The driver node dies while a push moves the arm and stays away: the run fails, exit 1,
     the verdict names its nodes; the arm halted where it was and nothing moved it since."""
     rig = TwinRig(_push_cfg(service_wait_s=2.0))
+    _crawl(rig.twin)
     seen: dict[str, Any] = {}
     lines: list[str] = []
 
@@ -656,6 +676,7 @@ def test_a_time_budget_that_ends_mid_push_sends_the_arm_home(tmp_path: Path) -> 
     from sim.twin import HOME_Q
 
     rig = TwinRig(_push_cfg(service_wait_s=30.0))
+    _crawl(rig.twin)
     seen: dict[str, Any] = {}
     lines: list[str] = []
 
