@@ -81,23 +81,29 @@ def _explore_interrupted(
         os.kill(os.getpid(), sig)  # a real signal: it also wakes a blocked wait
 
     caplog.set_level(logging.INFO)
+    # Python's own Ctrl-C handler, whatever this process inherited: started in the background
+    # without job control (nohup, CI), SIGINT is ignored and Python installs no handler
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     t = threading.Thread(target=interrupt, daemon=True)
     t.start()
-    code = main(
-        [
-            "explore",
-            "--scene",
-            str(HERE / "tiny_scene.yaml"),
-            "--pushes",
-            "1",
-            "--seconds",
-            "90",
-            "--report",
-            str(tmp_path / "report"),
-            "--quiet",
-        ]
-    )
-    t.join()
+    try:
+        code = main(
+            [
+                "explore",
+                "--scene",
+                str(HERE / "tiny_scene.yaml"),
+                "--pushes",
+                "1",
+                "--seconds",
+                "90",
+                "--report",
+                str(tmp_path / "report"),
+                "--quiet",
+            ]
+        )
+        t.join()
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert push_done.wait(20.0)  # the manipulation node has ended the push
     out = capsys.readouterr()
     console = "\n".join(
