@@ -8,7 +8,7 @@ the plane's height error at the table centre against the twin's table top, the s
 object pixels kept and how many objects keep any point. A plane more than 1 cm off is a
 failure.
 
-    .venv/bin/python bench/bench_table_twin.py --models DIR --seed 9800 --scenes 13 --objects 8
+    .venv/bin/python bench/bench_table_twin.py --models DIR --seed K --scenes N --objects 8
 """
 
 from __future__ import annotations

@@ -53,13 +53,6 @@ MAX_DECLARED_TIMEOUT_S = 3600.0
 _handling = threading.local()
 
 
-def request_sent_unix() -> float | None:
-    """The wall-clock time (s since the epoch, the caller's clock) at which the request this
-    thread is handling was sent, or ``None`` (not in a handler, or no deadline declared)."""
-    sent = getattr(_handling, "sent_unix", None)
-    return sent if isinstance(sent, float) else None
-
-
 def request_deadline() -> float | None:
     """The ``time.monotonic()`` deadline of the request this thread is handling, or ``None``
     (not in a handler, or the caller declared no timeout)."""
@@ -89,23 +82,6 @@ def _declared_timeout(query: zenoh.Query) -> float | None:
     if value != value or value <= 0.0:  # NaN or not positive: already expired
         return 0.0
     return min(value, MAX_DECLARED_TIMEOUT_S)
-
-
-def _declared_sent(query: zenoh.Query) -> float | None:
-    """When the caller sent the query, from its attachment (its wall-clock deadline less the
-    time it had left), seconds since the epoch; ``None`` when absent or unreadable."""
-    try:
-        att = query.attachment
-        raw = b"" if att is None else att.to_bytes()
-        if not raw or len(raw) > 64:
-            return None
-        parts = [float(v) for v in raw.decode("ascii").split(";")]
-    except Exception:  # no readable attachment: nothing is known of its sending
-        log.debug("query attachment unreadable", exc_info=True)
-        return None
-    if len(parts) != 2 or not all(p == p and abs(p) < 1e12 for p in parts):
-        return None
-    return parts[1] - parts[0]
 
 
 def _attachment(remaining_s: float) -> bytes:
@@ -143,12 +119,10 @@ class Server:
                 request = decode(payload.to_bytes(), self._request_type)
                 timeout = _declared_timeout(query)
                 _handling.deadline = None if timeout is None else time.monotonic() + timeout
-                _handling.sent_unix = _declared_sent(query)
                 try:
                     reply = self._handler(request)
                 finally:
                     _handling.deadline = None
-                    _handling.sent_unix = None
                 body = encode(reply)
             except CodecError as exc:
                 self.errors += 1

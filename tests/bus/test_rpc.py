@@ -11,7 +11,7 @@ from bus.errors import RemoteError, RequestCancelled, RequestTimeout, ServiceUna
 from bus.keys import Node, key
 from bus.messages import Ack, CaptureRequest, Empty, RgbdFrame, Wrench
 from bus.node import LivelinessWatch, NodeHandle, alive_nodes, wait_for
-from bus.rpc import Client, request_sent_unix, serve
+from bus.rpc import Client, serve
 
 
 def _frame() -> RgbdFrame:
@@ -37,24 +37,6 @@ def test_request_reply(sessions) -> None:  # type: ignore[no-untyped-def]
         frame = pending.wait()
         assert frame.depth.shape == (4, 5)
         assert pending.poll()
-
-
-def test_a_handler_knows_when_its_request_was_sent(sessions) -> None:  # type: ignore[no-untyped-def]
-    a, b = sessions
-    seen: list[float | None] = []
-
-    def handler(req: Empty) -> Ack:
-        seen.append(request_sent_unix())
-        return Ack(True, "")
-
-    with serve(a, "interseg/twin/x/sent", handler, Empty):
-        time.sleep(0.2)
-        before = time.time()
-        Client(b, "interseg/twin/x/sent", Ack).call(Empty(), 3.0)
-        after = time.time()
-    (sent,) = seen
-    assert sent is not None and before - 0.01 <= sent <= after + 0.01
-    assert request_sent_unix() is None  # outside a handler
 
 
 def test_malformed_payload_gets_error_reply_and_service_keeps_serving(sessions) -> None:  # type: ignore[no-untyped-def]
