@@ -17,6 +17,7 @@ from bh_fakes import FakeWorld, publish_wrench, serve_world
 from behaviours import blackboard as bbk
 from behaviours import steps
 from behaviours.config import AppConfig, BudgetConfig, PolicyConfig, TimeoutConfig
+from behaviours.leaves import StepFailed
 from behaviours.recorder import load_run
 from behaviours.trees import create_root
 from behaviours.wiring import run_tree
@@ -182,7 +183,7 @@ def test_pick_target_skips_confident_and_given_up() -> None:
     steps.pick_target(bb)
     assert bb.get(bbk.TARGET) == 2
     bb.set(bbk.CONFIDENT, {2: "pushed"}, overwrite=True)
-    with pytest.raises(steps.StepFailed):
+    with pytest.raises(StepFailed):
         steps.pick_target(bb)
 
 

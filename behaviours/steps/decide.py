@@ -1,0 +1,138 @@
+"""The steps that decide, between the service calls: start the run, pick the target, whether
+to ask or push."""
+
+from __future__ import annotations
+
+import time
+
+from behaviours import blackboard as bbk
+from behaviours.leaves import Board, StepFailed
+from behaviours.steps.state import board_cfg, board_get, board_scene
+from bus.acts import ActKind, DialogAct
+
+
+def start_run(bb: Board) -> str:
+    """Reset the counters and start the clock."""
+    bb.set(bbk.STARTED_S, time.monotonic(), overwrite=True)
+    for k, v in (
+        (bbk.ROUND, 0),
+        (bbk.QUESTIONS, 0),
+        (bbk.PUSHES, 0),
+        (bbk.MOST_SEGMENTS, 0),
+        (bbk.RANKER_TRUSTED, False),
+        (bbk.VERDICT, ""),
+        (bbk.CONFIDENT, {}),
+        (bbk.GIVEN_UP, []),
+        (bbk.PUSH_EVENTS, []),
+        (bbk.TRANSCRIPT, []),
+        (bbk.TARGET, None),
+        (bbk.QUESTION, None),
+        (bbk.STEP, 0),
+    ):
+        bb.set(k, v, overwrite=True)
+    cfg = board_cfg(bb)
+    who = "with a person" if cfg.person else "autonomously"
+    b = cfg.budget
+    pushes = (
+        f"≤ {b.max_pushes} pushes"
+        if b.max_pushes is not None
+        else f"≤ {b.pushes_per_segment} pushes a segment (≤ {b.push_cap})"
+    )
+    return (
+        f"exploring {who}: {pushes}, "
+        f"≤ {cfg.budget.max_questions} questions, ≤ {cfg.budget.max_seconds:.0f} s"
+    )
+
+
+def uncertain(bb: Board) -> list[tuple[int, float]]:
+    """Ranked segments that are neither confident nor given up."""
+    confident = board_get(bb, bbk.CONFIDENT, {}) or {}
+    given_up = set(board_get(bb, bbk.GIVEN_UP, []) or [])
+    return [
+        (i, p)
+        for i, p in (board_get(bb, bbk.RANKING, []) or [])
+        if i not in confident and i not in given_up
+    ]
+
+
+def pick_target(bb: Board) -> str:
+    """The most doubtful segment that is neither confident nor given up → ``/rank/target``."""
+    bb.set(bbk.ROUND, int(board_get(bb, bbk.ROUND, 0) or 0) + 1, overwrite=True)
+    left = uncertain(bb)
+    if not left:
+        raise StepFailed("no uncertain segment left")
+    sid, p = left[0]
+    bb.set(bbk.TARGET, sid, overwrite=True)
+    return f"{board_scene(bb).describe(sid)}, p(wrong) = {p:.2f}"
+
+
+def _target_p(bb: Board) -> float:
+    sid = board_get(bb, bbk.TARGET)
+    for i, p in board_get(bb, bbk.RANKING, []) or []:
+        if i == sid:
+            return float(p)
+    return 0.0
+
+
+def can_ask(bb: Board) -> tuple[bool, str]:
+    """A person is in the loop and the target is doubtful enough to ask about."""
+    cfg = board_cfg(bb)
+    if not cfg.person or not cfg.policy.ask_when_person:
+        return False, "nobody to ask"
+    p = _target_p(bb)
+    if p < cfg.policy.ask_above:
+        return False, f"p(wrong) {p:.2f} < {cfg.policy.ask_above:.2f}: not worth a question"
+    return True, f"p(wrong) {p:.2f} ≥ {cfg.policy.ask_above:.2f}"
+
+
+def questions_left(bb: Board) -> tuple[bool, str]:
+    """The question budget is not spent."""
+    cfg = board_cfg(bb)
+    n = int(board_get(bb, bbk.QUESTIONS, 0) or 0)
+    return n < cfg.budget.max_questions, f"{n} of {cfg.budget.max_questions} questions asked"
+
+
+def has_question(bb: Board) -> tuple[bool, str]:
+    """A question of the scene analysis is pending."""
+    q = board_get(bb, bbk.QUESTION)
+    return (q is not None, f"pending: {q.kind.value}" if q is not None else "no question pending")
+
+
+def answered(bb: Board) -> tuple[bool, str]:
+    """Whether to use the answer: not after silence (push instead); not after "find out
+    yourself" while a push is possible (push instead) — without pushes left the scene
+    analysis finds out itself (it splits the doubtful segment)."""
+    a = board_get(bb, bbk.ANSWER)
+    if not isinstance(a, DialogAct) or a.kind is ActKind.NO_ANSWER:
+        return False, "nobody answered in time: push instead"
+    if a.kind is ActKind.EXPLORE:
+        if can_push(bb)[0]:
+            return False, "the person said to find out by pushing"
+        return True, "find out yourself, but no push is possible: the analysis splits it"
+    return True, f"answer: {a.kind.value}"
+
+
+def push_budget(bb: Board) -> int:
+    """The run's push budget now (:meth:`BudgetConfig.pushes_allowed` of the most segments
+    seen at once)."""
+    return board_cfg(bb).budget.pushes_allowed(int(board_get(bb, bbk.MOST_SEGMENTS, 0) or 0))
+
+
+def can_push(bb: Board) -> tuple[bool, str]:
+    """Pushes are left and the target needs one: doubtful enough, or, when the ranker may not
+    call a segment confident alone, any segment not yet confident."""
+    cfg = board_cfg(bb)
+    n = int(board_get(bb, bbk.PUSHES, 0) or 0)
+    budget = push_budget(bb)
+    if n >= budget:
+        return False, f"push budget spent ({n} of {budget})"
+    p = _target_p(bb)
+    if _ranker_trusted(bb) and p < cfg.policy.push_above:
+        return False, f"p(wrong) {p:.2f} < {cfg.policy.push_above:.2f}: not worth a push"
+    why = f"p(wrong) {p:.2f}" if _ranker_trusted(bb) else "not verified yet"
+    return True, f"push {n + 1} of {budget} so far ({why})"
+
+
+def _ranker_trusted(bb: Board) -> bool:
+    """Whether the last ranking's word alone counts (see ``PolicyConfig.ranker_trusted``)."""
+    return bool(board_get(bb, bbk.RANKER_TRUSTED, False))

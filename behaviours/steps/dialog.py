@@ -1,0 +1,137 @@
+"""The leaves that talk: start the dialog, ask the person, take the answer."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from behaviours import blackboard as bbk
+from behaviours.config import AppConfig
+from behaviours.leaves import Board, Call, StepFailed
+from behaviours.services import question_of
+from behaviours.steps.state import SEG_WRITES, SceneState, adopt, board_get, board_scene
+from bus.acts import ActKind, DialogAct, ObjectRef
+from bus.dialog_msgs import AskRequest
+from bus.keys import Node
+from bus.perception_msgs import (
+    AnalyseReply,
+    AnalyseRequest,
+)
+
+
+def _transcript(bb: Board, acts: list[DialogAct]) -> None:
+    lines = list(board_get(bb, bbk.TRANSCRIPT, []) or [])
+    for a in acts:
+        lines.append(
+            {
+                "t": time.time(),
+                "speaker": a.speaker,
+                "text": a.text,
+                "act": a.kind.value,
+                "args": a.args(),
+            }
+        )
+    bb.set(bbk.TRANSCRIPT, lines, overwrite=True)
+
+
+def _analysis_reply(bb: Board, reply: AnalyseReply) -> str:
+    st = board_scene(bb)
+    _transcript(bb, [a for a in reply.acts if a.speaker == "robot"])
+    msg = ""
+    seg = reply.segmentation
+    changed = seg.labels.shape != st.labels.shape or not np.array_equal(
+        seg.labels.astype(np.int32), st.labels
+    )
+    if changed:
+        msg = adopt(bb, SceneState.of(st.frame, seg, "answer")) + "; "
+    q = question_of(list(reply.acts))
+    bb.set(bbk.QUESTION, q, overwrite=True)
+    if reply.done:
+        cur = board_scene(bb)
+        bb.set(bbk.CONFIDENT, {i: "person" for i in cur.ids}, overwrite=True)
+        return msg + "the person confirmed the scene"
+    return msg + (f"next question: {q.kind.value}" if q is not None else "nothing to ask")
+
+
+def start_dialog_call(cfg: AppConfig) -> Call:
+    """``perception/analyse`` opening on the current scene → ``/ask/question``."""
+
+    def request(bb: Board) -> AnalyseRequest:
+        return AnalyseRequest(board_scene(bb).scene_id, None)
+
+    def on_reply(bb: Board, reply: AnalyseReply) -> str:
+        out = _analysis_reply(bb, reply)
+        if board_get(bb, bbk.QUESTION) is None:
+            raise StepFailed("the scene analysis has nothing to ask")
+        return out
+
+    return Call(
+        Node.PERCEPTION,
+        "analyse",
+        AnalyseReply,
+        request,
+        on_reply,
+        cfg.timeouts.analyse_s,
+        reads=(bbk.TRANSCRIPT, *SEG_WRITES),
+        writes=(bbk.QUESTION, bbk.TRANSCRIPT, *SEG_WRITES),
+    )
+
+
+def answer_call(cfg: AppConfig) -> Call:
+    """``perception/analyse`` with the person's answer: re-segments, asks the next question."""
+
+    def request(bb: Board) -> AnalyseRequest:
+        ans = board_get(bb, bbk.ANSWER)
+        if not isinstance(ans, DialogAct):
+            raise StepFailed("no answer to use")
+        return AnalyseRequest(board_scene(bb).scene_id, ans)
+
+    return Call(
+        Node.PERCEPTION,
+        "analyse",
+        AnalyseReply,
+        request,
+        _analysis_reply,
+        cfg.timeouts.analyse_s,
+        reads=(bbk.ANSWER, bbk.TRANSCRIPT, *SEG_WRITES),
+        writes=(bbk.QUESTION, bbk.TRANSCRIPT, *SEG_WRITES),
+    )
+
+
+def ask_call(cfg: AppConfig) -> Call:
+    """``dialog/ask`` the pending question → ``/ask/answer``; counts the question."""
+
+    def request(bb: Board) -> AskRequest:
+        q = board_get(bb, bbk.QUESTION)
+        if not isinstance(q, DialogAct):
+            raise StepFailed("no question to ask")
+        st = board_scene(bb)
+        scene = [
+            ObjectRef(id=s.id, color=s.color, place=s.place[0] if s.place else None)
+            for s in st.segments
+        ]
+        return AskRequest(q, scene, cfg.timeouts.answer_s)
+
+    def on_reply(bb: Board, act: DialogAct) -> str:
+        bb.set(bbk.ANSWER, act, overwrite=True)
+        bb.set(bbk.QUESTIONS, int(board_get(bb, bbk.QUESTIONS, 0) or 0) + 1, overwrite=True)
+        if act.kind is not ActKind.NO_ANSWER:
+            _transcript(bb, [replace(act, speaker="user")])
+        text = f" “{act.text}”" if act.text else ""
+        return f"the person answered {act.kind.value}{text}"
+
+    return Call(
+        Node.DIALOG,
+        "ask",
+        DialogAct,
+        request,
+        on_reply,
+        cfg.timeouts.ask_s,
+        reads=(bbk.QUESTION, bbk.QUESTIONS, bbk.TRANSCRIPT, bbk.SEGMENTATION),
+        writes=(bbk.ANSWER, bbk.QUESTIONS, bbk.TRANSCRIPT),
+    )
+
+
+# ------------------------------------------------------------------------------ pure steps

@@ -1,0 +1,185 @@
+"""The leaves that look: capture a frame, segment it (or recognise objects verified before),
+rank the segments."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from behaviours import blackboard as bbk
+from behaviours.config import AppConfig
+from behaviours.leaves import Board, Call, StepFailed
+from behaviours.steps.state import (
+    SEG_WRITES,
+    PushedObject,
+    SceneState,
+    adopt,
+    board_frame,
+    board_get,
+    board_scene,
+    holding_segment,
+)
+from bus.keys import Node
+from bus.messages import CaptureRequest, RgbdFrame
+from bus.perception_msgs import (
+    RankReply,
+    RankRequest,
+    SegmentationMsg,
+    SegmentRequest,
+)
+
+
+def capture_call(cfg: AppConfig) -> Call:
+    """``head/capture`` → ``/look/frame``."""
+
+    def on_reply(bb: Board, frame: RgbdFrame) -> str:
+        bb.set(bbk.FRAME, frame, overwrite=True)
+        h, w = frame.shape
+        return f"frame {w}×{h} from {frame.frame_id or 'the head'}"
+
+    return Call(
+        Node.HEAD,
+        "capture",
+        RgbdFrame,
+        lambda bb: CaptureRequest(True),
+        on_reply,
+        cfg.timeouts.capture_s,
+        writes=(bbk.FRAME,),
+    )
+
+
+#: Depth change, metres, under which a pixel of a verified object still shows it.
+STILL_THERE_M = 0.01
+#: Share of a verified object's pixels that must still show it for it to be known in a frame.
+STILL_THERE_SHARE = 0.6
+
+
+def known_objects(
+    frame: RgbdFrame, verified: dict[str, PushedObject], first: str | None = None
+) -> list[tuple[str, np.ndarray]]:
+    """The objects verified by pushing that ``frame`` shows where they were: ``(session id,
+    (H, W) bool mask)``, ``first`` first, then the most verified points first; no pixel in two.
+
+    An object whose mask is of ``frame`` itself is known there. One of an earlier frame, from
+    the same camera pose, is known by the pixels whose depth changed less than
+    :data:`STILL_THERE_M`, when they are at least :data:`STILL_THERE_SHARE` of it (otherwise
+    it moved or is hidden, and the next segmentation finds it again).
+    """
+    order = sorted(verified.items(), key=lambda kv: (kv[0] != first, -kv[1].n_verified, kv[0]))
+    taken = np.zeros(frame.shape, dtype=bool)
+    out: list[tuple[str, np.ndarray]] = []
+    for sid, obj in order:
+        if not obj.verified or obj.mask.shape != frame.shape:
+            continue
+        mask = np.asarray(obj.mask, dtype=bool)
+        if obj.frame is not frame:
+            if not np.allclose(obj.frame.T_world_cam, frame.T_world_cam, atol=1e-4):
+                continue
+            now, then = frame.depth, obj.frame.depth
+            with np.errstate(invalid="ignore"):
+                still = (now > 0) & (then > 0) & (np.abs(now - then) < STILL_THERE_M)
+            kept = mask & still
+            if np.count_nonzero(kept) < STILL_THERE_SHARE * np.count_nonzero(mask):
+                continue
+            mask = kept
+        mask = mask & ~taken
+        if mask.any():
+            taken |= mask
+            out.append((sid, mask))
+    return out
+
+
+def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
+    """``perception/segment`` of ``/look/frame`` → ``/segment/segmentation``; the objects
+    verified by pushing that the frame still shows (:func:`known_objects`) are segments of
+    their own, and confident ("pushed")."""
+
+    sent: list[tuple[str, np.ndarray]] = []  # the known objects of the request under way
+
+    def request(bb: Board) -> SegmentRequest:
+        verified = dict(board_get(bb, bbk.VERIFIED, {}) or {})
+        sent[:] = known_objects(board_frame(bb), verified, board_get(bb, bbk.PUSH_SESSION))
+        masks = [m for _, m in sent]
+        stack = np.stack(masks).astype(np.uint8) if masks else None
+        return SegmentRequest(board_frame(bb), rank=False, known_masks=stack)
+
+    def on_reply(bb: Board, reply: SegmentationMsg) -> str:
+        msg = adopt(bb, SceneState.of(board_frame(bb), reply, source)) + f" ({reply.scene_id})"
+        st = board_scene(bb)
+        confident = dict(board_get(bb, bbk.CONFIDENT, {}) or {})
+        verified = dict(board_get(bb, bbk.VERIFIED, {}) or {})
+        n = 0
+        for session, mask in sent:
+            held = holding_segment(st.labels, mask)
+            if held is None:
+                continue
+            seg = held[0]
+            confident[seg] = "pushed"
+            obj = verified.get(session)
+            if isinstance(obj, PushedObject):
+                verified[session] = replace(obj, segment=seg)
+            n += 1
+        bb.set(bbk.CONFIDENT, confident, overwrite=True)
+        bb.set(bbk.VERIFIED, verified, overwrite=True)
+        return msg + (f"; {n} verified objects kept" if n else "")
+
+    return Call(
+        Node.PERCEPTION,
+        "segment",
+        SegmentationMsg,
+        request,
+        on_reply,
+        cfg.timeouts.segment_s,
+        reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
+        writes=(*SEG_WRITES, bbk.VERIFIED),
+    )
+
+
+def rank_call(cfg: AppConfig) -> Call:
+    """``perception/rank`` of the segmentation → ``/rank/ranking`` and ``/rank/confident``."""
+
+    def request(bb: Board) -> RankRequest:
+        return RankRequest(board_scene(bb).scene_id)
+
+    def on_reply(bb: Board, reply: RankReply) -> str:
+        st = board_scene(bb)
+        if reply.scene_id != st.scene_id:
+            raise StepFailed(f"perception/rank ranked {reply.scene_id}, not {st.scene_id}")
+        ranking = [
+            (int(i), float(p)) for i, p in zip(reply.segment_ids, reply.p_wrong, strict=True)
+        ]
+        unknown = {i for i, _ in ranking} - set(st.ids)
+        if unknown:
+            raise StepFailed(
+                f"perception/rank: ranked segments {sorted(unknown)} that do not exist"
+            )
+        confident = {
+            i: why
+            for i, why in (board_get(bb, bbk.CONFIDENT, {}) or {}).items()
+            if why != "ranker" and i in st.ids
+        }
+        trust = cfg.policy.trust_below(cfg.person)
+        trusted = cfg.policy.ranker_trusted(cfg.person, reply.calibration_shown)
+        bb.set(bbk.RANKER_TRUSTED, trusted, overwrite=True)
+        if trusted:
+            for i, p in ranking:
+                if p < trust and i not in confident:
+                    confident[i] = "ranker"
+        bb.set(bbk.RANKING, ranking, overwrite=True)
+        bb.set(bbk.CONFIDENT, confident, overwrite=True)
+        if not ranking:
+            return "no segment to rank"
+        i, p = ranking[0]
+        return f"most doubtful: {st.describe(i)}, p(wrong) = {p:.2f}; {len(confident)} confident"
+
+    return Call(
+        Node.PERCEPTION,
+        "rank",
+        RankReply,
+        request,
+        on_reply,
+        cfg.timeouts.rank_s,
+        reads=(bbk.SEGMENTATION, bbk.CONFIDENT),
+        writes=(bbk.RANKING, bbk.CONFIDENT, bbk.RANKER_TRUSTED),
+    )

@@ -1,0 +1,289 @@
+"""What the leaves keep on the board between steps: the scene (:class:`SceneState`), the
+objects pushed (:class:`PushedObject`), and typed reads of the board."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from behaviours import blackboard as bbk
+from behaviours.config import AppConfig
+from behaviours.leaves import Board, StepFailed
+from bus.messages import RgbdFrame
+from bus.perception_msgs import (
+    PushTrackReply,
+    SegmentationMsg,
+    SegmentInfo,
+)
+from manipulation.retry import PushMemory
+
+
+@dataclass
+class SceneState:
+    """The current segmentation, on the grid of the frame it was made from.
+
+    Attributes:
+        frame: the frame that was segmented.
+        labels: (H, W) int32, 0 = not an object, 1…n = segments.
+        segments: attributes of the segments (``perception/segment``).
+        scene_id: the perception service's name for the scene.
+        source: what made it (``segment``, ``push``, ``answer``, ``split``).
+        step: its index in the run (report images are numbered by it).
+    """
+
+    frame: RgbdFrame
+    labels: np.ndarray
+    segments: list[SegmentInfo]
+    scene_id: str = ""
+    source: str = "segment"
+    step: int = 0
+
+    @classmethod
+    def of(cls, frame: RgbdFrame, msg: SegmentationMsg, source: str) -> SceneState:
+        """The state of a perception reply on ``frame``.
+
+        Raises:
+            StepFailed: the label image does not fit the frame.
+        """
+        if msg.labels.shape != frame.shape:
+            raise StepFailed(
+                f"perception: labels {msg.labels.shape} do not fit the frame {frame.shape}"
+            )
+        return cls(frame, msg.labels.astype(np.int32), list(msg.segments), msg.scene_id, source)
+
+    @property
+    def ids(self) -> list[int]:
+        """Segment ids."""
+        return [s.id for s in self.segments]
+
+    def describe(self, sid: int) -> str:
+        """``segment 2 (red)``."""
+        for s in self.segments:
+            if s.id == sid:
+                return f"segment {sid} ({s.color})"
+        return f"segment {sid}"
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly summary (recorder, viewer)."""
+        return {
+            "step": self.step,
+            "source": self.source,
+            "segments": [
+                {"id": s.id, "color": s.color, "n_points": s.n_points, "place": s.place}
+                for s in self.segments
+            ],
+        }
+
+
+@dataclass
+class PushedObject:
+    """An object a push tracking session of the perception service follows
+    (``perception/push_track``), as the tree knows it after the session's last reply.
+
+    Attributes:
+        session_id: the session.
+        mask: (H, W) bool, its pixels in ``frame``.
+        frame: the frame ``mask`` is of: the frame after its last push (before any push, the
+            frame it was chosen in).
+        points_world: (N, 3) float64 its points, world frame: what is pushed next.
+        verified: a push accepted its motion as one rigid object and the tracker follows it.
+        n_verified: its points verified by at least one push.
+        pushes: pushes of it analysed.
+        moved: its last push moved it (motion accepted).
+        motion_m: its accepted motion at that push, metres.
+        segment: its segment in the segmentation of ``frame`` when it was last verified
+            (None: none held it).
+        memory: what its pushes so far tell the next one (the push retry policy's).
+    """
+
+    session_id: str
+    mask: np.ndarray
+    frame: RgbdFrame
+    points_world: np.ndarray
+    verified: bool = False
+    n_verified: int = 0
+    pushes: int = 0
+    moved: bool = False
+    motion_m: float = 0.0
+    segment: int | None = None
+    memory: PushMemory = field(default_factory=PushMemory)
+
+    @classmethod
+    def of(cls, reply: PushTrackReply, frame: RgbdFrame) -> PushedObject:
+        """The object a ``perception/push_track`` reply describes, its mask on ``frame``.
+
+        Raises:
+            StepFailed: the mask does not fit the frame.
+        """
+        if reply.mask.shape != frame.shape:
+            raise StepFailed(
+                f"perception/push_track: mask {reply.mask.shape} does not fit the frame "
+                f"{frame.shape}"
+            )
+        return cls(
+            reply.session_id,
+            reply.mask.astype(bool),
+            frame,
+            np.asarray(reply.points_world, np.float64),
+            reply.verified,
+            reply.n_verified,
+            reply.pushes,
+            reply.moved,
+            reply.motion_m,
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly summary (recorder, viewer)."""
+        return {
+            "session": self.session_id,
+            "verified": self.verified,
+            "n_verified": self.n_verified,
+            "pushes": self.pushes,
+            "moved": self.moved,
+            "motion_m": round(self.motion_m, 3),
+            "segment": self.segment,
+            "pixels": int(np.count_nonzero(self.mask)),
+        }
+
+
+def holding_segment(labels: np.ndarray, mask: np.ndarray) -> tuple[int, int] | None:
+    """The segment of ``labels`` (H, W) holding most of ``mask``'s (H, W) bool pixels, and how
+    many of them it holds; ``None`` when no segment holds any."""
+    on = labels[mask]
+    on = on[on > 0]
+    if not len(on):
+        return None
+    cand, counts = np.unique(on, return_counts=True)
+    best = int(np.argmax(counts))
+    return int(cand[best]), int(counts[best])
+
+
+def verified_segments(st: SceneState, verified: dict[str, PushedObject]) -> dict[int, str]:
+    """The segments of ``st`` that hold an object verified by pushing: ``{segment id: session
+    id}``, a segment holding at least half of the object's pixels whose mask is of the same
+    frame as the segmentation (an object whose frame has been replaced is left out)."""
+    out: dict[int, str] = {}
+    for sid, obj in verified.items():
+        if obj.frame is not st.frame or obj.mask.shape != st.labels.shape:
+            continue
+        held = holding_segment(st.labels, obj.mask)
+        if held is not None and 2 * held[1] >= int(np.count_nonzero(obj.mask)):
+            out[held[0]] = sid
+    return out
+
+
+def board_get(bb: Board, key: str, default: Any = None) -> Any:
+    try:
+        return bb.get(key)
+    except (KeyError, AttributeError):
+        return default
+
+
+def board_scene(bb: Board) -> SceneState:
+    st = board_get(bb, bbk.SEGMENTATION)
+    if not isinstance(st, SceneState):
+        raise StepFailed("no segmentation yet")
+    return st
+
+
+def board_frame(bb: Board) -> RgbdFrame:
+    f = board_get(bb, bbk.FRAME)
+    if not isinstance(f, RgbdFrame):
+        raise StepFailed("no frame yet")
+    return f
+
+
+def board_cfg(bb: Board) -> AppConfig:
+    cfg = board_get(bb, bbk.CONFIG)
+    return cfg if isinstance(cfg, AppConfig) else AppConfig()
+
+
+def points_of(frame: RgbdFrame, mask: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 world points of the pixels of ``mask`` (H, W) with valid depth."""
+    rows, cols = np.nonzero(mask & np.isfinite(frame.depth) & (frame.depth > 0))
+    z = frame.depth[rows, cols].astype(np.float64)
+    K_ = frame.K
+    x = (cols - K_[0, 2]) * z / K_[0, 0]
+    y = (rows - K_[1, 2]) * z / K_[1, 1]
+    cam = np.stack([x, y, z, np.ones_like(z)], axis=1)
+    return np.asarray((cam @ frame.T_world_cam.T)[:, :3], np.float64)
+
+
+def carry_over(old: SceneState, new: SceneState, ids: list[int]) -> dict[int, int]:
+    """Map segments of ``old`` to the segment of ``new`` covering the same pixels.
+
+    A segment maps when its best-matching new segment has intersection over union ≥ 0.5.
+
+    Returns:
+        ``{old id: new id}`` for the ids in ``ids`` that map.
+    """
+    out: dict[int, int] = {}
+    if old.labels.shape != new.labels.shape:
+        return out
+    for sid in ids:
+        m = old.labels == sid
+        if not m.any():
+            continue
+        cand, counts = np.unique(new.labels[m], return_counts=True)
+        best, best_iou = 0, 0.0
+        for c, n in zip(cand, counts, strict=True):
+            if c == 0:
+                continue
+            union = np.count_nonzero(m | (new.labels == c))
+            iou = float(n) / float(max(int(union), 1))
+            if iou > best_iou:
+                best, best_iou = int(c), iou
+        if best and best_iou >= 0.5:
+            out[sid] = best
+    return out
+
+
+def adopt(bb: Board, new: SceneState) -> str:
+    """Make ``new`` the current segmentation, carrying trust, give-ups and the target over."""
+    old = board_get(bb, bbk.SEGMENTATION)
+    step = int(board_get(bb, bbk.STEP, 0) or 0) + 1
+    new = replace(new, step=step)
+    confident: dict[int, str] = dict(board_get(bb, bbk.CONFIDENT, {}) or {})
+    given_up: list[int] = list(board_get(bb, bbk.GIVEN_UP, []) or [])
+    target = board_get(bb, bbk.TARGET)
+    if isinstance(old, SceneState):
+        keep = [i for i, why in confident.items() if why != "ranker"]
+        mapping = carry_over(old, new, [*keep, *given_up, *([target] if target else [])])
+        confident = {mapping[i]: confident[i] for i in keep if i in mapping}
+        given_up = [mapping[i] for i in given_up if i in mapping]
+        target = mapping.get(target) if target else None
+    else:
+        confident = {}
+        given_up = []
+    bb.set(bbk.SEGMENTATION, new, overwrite=True)
+    most = int(board_get(bb, bbk.MOST_SEGMENTS, 0) or 0)
+    bb.set(bbk.MOST_SEGMENTS, max(most, len(new.segments)), overwrite=True)
+    bb.set(bbk.STEP, step, overwrite=True)
+    bb.set(bbk.CONFIDENT, confident, overwrite=True)
+    bb.set(bbk.GIVEN_UP, given_up, overwrite=True)
+    bb.set(bbk.TARGET, target, overwrite=True)
+    if isinstance(old, SceneState) and old.scene_id != new.scene_id:
+        bb.set(bbk.QUESTION, None, overwrite=True)  # a new scene: the dialog starts over
+    colours = ", ".join(s.color for s in new.segments) or "none"
+    return f"{len(new.segments)} segments ({colours})"
+
+
+SEG_WRITES = (
+    bbk.SEGMENTATION,
+    bbk.MOST_SEGMENTS,
+    bbk.STEP,
+    bbk.CONFIDENT,
+    bbk.GIVEN_UP,
+    bbk.TARGET,
+    bbk.QUESTION,
+)
+
+
+def pushed_object(bb: Board) -> PushedObject | None:
+    """The object the current tracking session follows (None: no session)."""
+    sid = board_get(bb, bbk.PUSH_SESSION)
+    tracked = board_get(bb, bbk.PUSH_TRACKED, {}) or {}
+    obj = tracked.get(sid) if sid else None
+    return obj if isinstance(obj, PushedObject) else None
