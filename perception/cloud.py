@@ -2,8 +2,9 @@
 
 Steps: back-project the valid depth pixels, move them to the world frame with the frame's
 ``T_world_cam``; find the table's plane among the scene's planes (:mod:`perception.table`:
-not the floor, a wall or the top of a pile of books); keep the points between
-``min_height_m`` and ``max_height_m`` above it whose projection falls inside the table's
+not the floor, a wall or the top of a pile of books); keep the points higher above it than a
+margin over the table's depth noise (``min_height_floor_m`` … ``min_height_m``) and lower than
+``max_height_m`` whose projection falls inside the table's
 extent (convex hull of its patches of plane inliers); downsample them on a voxel grid,
 keeping for every voxel the mean position and colour, the pixel of one member, the majority
 ground-truth label and the map from every member pixel to its voxel point (so label images
@@ -23,7 +24,13 @@ import numpy as np
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
-from perception.table import TableConfig, find_table, table_extent_mask, table_pixels
+from perception.table import (
+    TableConfig,
+    find_table,
+    noise_height_threshold,
+    table_extent_mask,
+    table_pixels,
+)
 from perception.types import SceneCloud
 
 log = logging.getLogger(__name__)
@@ -36,7 +43,11 @@ class CloudConfig:
     Attributes:
         voxel_size_m: edge of the downsampling voxels, metres.
         max_depth_m: depth beyond which pixels are ignored, metres.
-        min_height_m: points lower than this above the table are table, metres.
+        min_height_m: points lower than this above the table are table when the depth is
+            noisy, metres; 12 mm is four times a depth camera's noise at 1 m.
+        min_height_floor_m: the least margin when the depth is clean, metres (the margin is
+            ``height_noise_factor`` × the table's measured noise, between the two).
+        height_noise_factor: margin in units of the table's depth noise.
         max_height_m: points higher than this above the table are ignored, metres.
         table: how the table's plane and extent are found.
         seed: random seed of the table-colour sample (results are deterministic).
@@ -45,6 +56,8 @@ class CloudConfig:
     voxel_size_m: float = 0.005
     max_depth_m: float = 3.0
     min_height_m: float = 0.012
+    min_height_floor_m: float = 0.004
+    height_noise_factor: float = 4.0
     max_height_m: float = 0.6
     table: TableConfig = field(default_factory=TableConfig)
     seed: int = 0
@@ -138,7 +151,10 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
     R = shell.table_axes()
     uv = pts @ R[:2].T
     on_table = table_pixels(height, pix, frame.shape, cfg.max_height_m, cfg.table)
-    keep = (height > cfg.min_height_m) & (height < cfg.max_height_m)
+    min_h = noise_height_threshold(
+        height[on_table], cfg.min_height_m, cfg.min_height_floor_m, cfg.height_noise_factor
+    )
+    keep = (height > min_h) & (height < cfg.max_height_m)
     if len(fit.walls):
         near_wall = np.abs(pts @ fit.walls[:, :3].T + fit.walls[:, 3]) < cfg.table.plane_distance_m
         keep &= ~near_wall.any(axis=1)

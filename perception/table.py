@@ -296,3 +296,29 @@ def table_extent_mask(uv: np.ndarray, table_uv: np.ndarray, cfg: TableConfig) ->
     if extent is None:
         return np.zeros(len(uv), dtype=bool)
     return _inside(uv, extent[0], extent[1], cfg.table_cell_m)
+
+
+def noise_height_threshold(
+    heights_m: np.ndarray, ceiling_m: float, floor_m: float, noise_factor: float
+) -> float:
+    """Height above the table (metres) a point needs to be an object's rather than the table's.
+
+    ``noise_factor`` × the table's depth noise, estimated robustly as 1.4826 × the median
+    absolute height of the points within ``ceiling_m`` of the plane, kept within
+    ``floor_m`` … ``ceiling_m``: noisy depth keeps the full margin, clean depth keeps the
+    lowest millimetres of the objects (the blades of scissors, the inside of a bowl, the
+    bottom of every object's side). Fewer than 100 points near the plane: ``ceiling_m``.
+
+    Args:
+        heights_m: (N,) signed heights of the valid points above the table's plane, metres.
+        ceiling_m: the margin noisy depth needs, metres.
+        floor_m: the least margin, metres.
+        noise_factor: margin in units of the noise's standard deviation.
+    """
+    h = np.asarray(heights_m, dtype=np.float64)
+    near = np.abs(h[np.isfinite(h)])
+    near = near[near < ceiling_m]
+    if len(near) < 100:
+        return float(ceiling_m)
+    sigma = 1.4826 * float(np.median(near))
+    return float(np.clip(noise_factor * sigma, floor_m, ceiling_m))

@@ -10,6 +10,7 @@ from scipy.spatial import cKDTree
 from perception.push.cloud import OrganisedCloud, axis_depth
 from perception.push.colour_icp import ColourTree, IcpConfig, transform
 from perception.push.types import Hypothesis
+from perception.table import noise_height_threshold
 
 
 @dataclass(frozen=True)
@@ -121,25 +122,16 @@ class VerifyConfig:
 
 
 def height_threshold(heights_m: np.ndarray, config: VerifyConfig) -> float:
-    """Height above the table (metres) a point needs to count as part of an object.
-
-    ``height_noise_factor`` × the table's noise (1.4826 × the median absolute height of the
-    points within ``min_height_m`` of the plane), kept within ``min_height_floor_m`` …
-    ``min_height_m``: noisy depth keeps the full margin, clean depth keeps the objects' lowest
-    millimetres.
+    """Height above the table (metres) a point needs to count as part of an object:
+    :func:`perception.table.noise_height_threshold` with ``min_height_m`` as the ceiling,
+    ``min_height_floor_m`` as the floor and ``height_noise_factor``.
 
     Args:
         heights_m: (N,) signed heights above the supporting plane of the valid points, metres.
         config: thresholds.
     """
-    h = np.asarray(heights_m, dtype=np.float64)
-    near = np.abs(h[np.isfinite(h)])
-    near = near[near < config.min_height_m]
-    if len(near) < 100:
-        return config.min_height_m
-    sigma = 1.4826 * float(np.median(near))
-    return float(
-        np.clip(config.height_noise_factor * sigma, config.min_height_floor_m, config.min_height_m)
+    return noise_height_threshold(
+        heights_m, config.min_height_m, config.min_height_floor_m, config.height_noise_factor
     )
 
 

@@ -10,6 +10,7 @@ import seg_scenes as sc
 from conftest import data_dir
 
 from bus.errors import InputError
+from bus.messages import RgbdFrame
 from perception.cloud import CloudConfig, frame_to_cloud
 
 
@@ -34,7 +35,7 @@ def test_boxes_kept_table_removed_plane_up() -> None:
     np.testing.assert_allclose(cloud.plane[:3], [0, 0, 1], atol=0.02)
     assert cloud.plane[3] == pytest.approx(0.0, abs=0.005)
     h = cloud.height_above_plane()
-    assert h.min() > CloudConfig().min_height_m - 1e-9
+    assert h.min() > CloudConfig().min_height_floor_m - 1e-9
     assert cloud.gt_labels is not None
     assert set(np.unique(cloud.gt_labels)) <= {2, 3}
     # every object pixel seen above the table comes back on the grid
@@ -91,3 +92,37 @@ def test_mosd_scene_plane_and_objects() -> None:
     assert (img & objects).sum() / img.sum() > 0.97
     # camera frame, y down: the table normal points up, i.e. towards -y and the camera
     assert cloud.plane[1] < -0.5
+
+
+def _flat_pad() -> RgbdFrame:
+    """A 7 mm thin red pad (a sponge cloth, scissors' blades) beside a 6 cm box."""
+    return sc.render(
+        [
+            sc.Box((-0.12, 0.40, 0.0), (0.10, 0.08, 0.007), sc.RED, 2),
+            sc.Box((0.04, 0.40, 0.0), (0.06, 0.06, 0.06), sc.BLUE, 3),
+        ]
+    )
+
+
+def test_low_object_kept_on_clean_depth() -> None:
+    frame = _flat_pad()
+    cloud = frame_to_cloud(frame)
+    assert cloud.gt_labels is not None
+    img = cloud.label_image(np.ones(len(cloud), np.int32))
+    assert frame.labels is not None
+    pad = frame.labels == 2
+    assert np.count_nonzero(pad & (img > 0)) > 0.8 * np.count_nonzero(pad)
+    assert np.count_nonzero((frame.labels == 1) & (img > 0)) == 0  # no table point
+
+
+def test_noisy_depth_keeps_the_full_margin() -> None:
+    frame = _flat_pad()
+    rng = np.random.default_rng(3)
+    valid = frame.depth > 0
+    depth = frame.depth.copy()
+    depth[valid] += rng.normal(0.0, 0.004, np.count_nonzero(valid)).astype(np.float32)
+    cloud = frame_to_cloud(dataclasses.replace(frame, depth=depth))
+    assert cloud.gt_labels is not None
+    # the 7 mm pad is within the noise's margin: (nearly) all of it is left to the table
+    assert np.count_nonzero(cloud.gt_labels == 2) < 0.1 * np.count_nonzero(cloud.gt_labels == 3)
+    assert cloud.height_above_plane().min() > CloudConfig().min_height_m - 0.003

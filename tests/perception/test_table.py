@@ -11,7 +11,7 @@ from conftest import data_dir
 
 from bus.messages import RgbdFrame
 from perception.cloud import backproject, frame_to_cloud
-from perception.table import TableConfig, find_table, table_pixels
+from perception.table import TableConfig, find_table, noise_height_threshold, table_pixels
 
 # world frame of the synthetic scenes: the table top is z = 0, z up
 TABLE = np.array([0.0, 0.0, 1.0, 0.0])
@@ -140,3 +140,14 @@ def test_mosd_cluttered_desk_plane_is_the_desk() -> None:
         desk = (lab >= 1) & (lab <= 9)
         assert np.mean(desk[on]) > 0.9, path.name
         assert np.mean(on[desk]) > 0.9, path.name
+
+
+def test_noise_height_threshold_follows_the_table_noise() -> None:
+    rng = np.random.default_rng(0)
+    clean = rng.normal(0.0, 0.0002, 5000)
+    noisy = rng.normal(0.0, 0.004, 5000)
+    mid = rng.normal(0.0, 0.0012, 5000)
+    assert noise_height_threshold(clean, 0.012, 0.004, 4.0) == 0.004
+    assert noise_height_threshold(noisy, 0.012, 0.004, 4.0) == 0.012
+    assert 0.004 < noise_height_threshold(mid, 0.012, 0.004, 4.0) < 0.006
+    assert noise_height_threshold(clean[:50], 0.012, 0.004, 4.0) == 0.012  # too few points
