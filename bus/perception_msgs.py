@@ -58,7 +58,7 @@ class SegmentInfo:
             raise ValueError(f"segment id must be ≥ 1, got {self.id}")
 
 
-@message(version=1)
+@message(version=2)
 @dataclass
 class SegmentationMsg:
     """A segmentation of one frame.
@@ -70,6 +70,9 @@ class SegmentationMsg:
         view_dir_world: (3,) float64 unit viewing direction, world frame.
         plane: (4,) float64 table plane ``a x + b y + c z + d = 0`` (unit normal up).
         frame_id: the frame it came from.
+        followed_sessions: the push tracking sessions of the request's ``follow_sessions``
+            whose objects were found in the frame (each is a segment of its own).
+        followed_masks: (K, H, W) uint8 their pixels in the frame, same order (None: none).
     """
 
     scene_id: str
@@ -78,9 +81,17 @@ class SegmentationMsg:
     view_dir_world: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     plane: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0, 0.0]))
     frame_id: str = ""
+    followed_sessions: list[str] = field(default_factory=list)
+    followed_masks: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         check_array("labels", self.labels, (None, None), np.uint16)
+        n = len(self.followed_sessions)
+        if self.followed_masks is not None or n:
+            h, w = self.labels.shape
+            if self.followed_masks is None:
+                raise ValueError(f"{n} followed sessions without their masks")
+            check_array("followed_masks", self.followed_masks, (n, h, w), np.uint8)
         check_array("view_dir_world", self.view_dir_world, (3,), np.float64)
         check_array("plane", self.plane, (4,), np.float64)
         ids = [s.id for s in self.segments]
@@ -93,7 +104,11 @@ class SegmentationMsg:
         return len(self.segments)
 
 
-@message(version=1)
+#: The most push tracking sessions one segmentation request may ask to follow.
+MAX_FOLLOW = 64
+
+
+@message(version=2)
 @dataclass
 class SegmentRequest:
     """Segment a frame (``perception/segment`` → :class:`SegmentationMsg`).
@@ -103,13 +118,22 @@ class SegmentRequest:
         rank: rank the segments in the reply.
         known_masks: optional (K, H, W) uint8 masks (nonzero = the object) of objects already
             verified in this frame (by pushing): each becomes a segment of its own, in order.
+        follow_sessions: push tracking sessions (``perception/push_track``) whose verified
+            objects are no longer where they were (a later push moved or hid them): each is
+            looked for in the frame as its session would after a push, and where found it is
+            a segment of its own too (after the known masks).
     """
 
     frame: RgbdFrame
     rank: bool = True
     known_masks: np.ndarray | None = None
+    follow_sessions: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
+        if len(self.follow_sessions) > MAX_FOLLOW:
+            raise ValueError(
+                f"follow_sessions: at most {MAX_FOLLOW} sessions, got {len(self.follow_sessions)}"
+            )
         if self.known_masks is not None:
             h, w = self.frame.shape
             check_array("known_masks", self.known_masks, (None, h, w), np.uint8)

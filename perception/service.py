@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bus.errors import InputError
+from bus.messages import RgbdFrame
 from bus.node import NodeHandle
 from bus.perception_msgs import (
     AnalyseReply,
@@ -115,8 +116,8 @@ class PerceptionService:
         rank: segmentation → ranking (default: the shipped ranker, loaded on first use).
         max_scenes: scenes kept for later requests.
         push: how pushed objects are tracked, verified and learned.
-        max_push_sessions: push tracking sessions kept open; a new one ends the oldest (8:
-            more objects than a table scene holds).
+        max_push_sessions: push tracking sessions kept open; a new one ends the oldest (32:
+            above a run's push cap, so no verified object of a run loses its session).
         max_learned: descriptors of pushed objects kept; a new one drops the oldest.
     """
 
@@ -126,7 +127,7 @@ class PerceptionService:
         rank: RankFn | None = None,
         max_scenes: int = 8,
         push: PushTrackingConfig | None = None,
-        max_push_sessions: int = 8,
+        max_push_sessions: int = 32,
         max_learned: int = 32,
     ) -> None:
         self._segment = segment
@@ -176,25 +177,51 @@ class PerceptionService:
     # ------------------------------------------------------------------ handlers
 
     def segment(self, req: SegmentRequest) -> SegmentationMsg:
-        """``perception/segment``: segment a frame, remember it as a new scene."""
+        """``perception/segment``: segment a frame, remember it as a new scene; the known
+        objects and the followed sessions' objects found in the frame are segments of their
+        own."""
         if self._segment is None:
             from perception.segment import segment_frame
 
             self._segment = segment_frame
         seg = self._segment(req.frame)
-        if req.known_masks is not None and len(req.known_masks):
+        known = [m > 0 for m in req.known_masks] if req.known_masks is not None else []
+        followed = [
+            (sid, m)
+            for sid in req.follow_sessions
+            if (m := self._follow(sid, req.frame)) is not None
+        ]
+        known += [m for _, m in followed]
+        if known:
             from perception.segment import SegmentConfig, impose_known
 
-            seg = impose_known(
-                seg, [m > 0 for m in req.known_masks], SegmentConfig().min_segment_points
-            )
+            seg = impose_known(seg, known, SegmentConfig().min_segment_points)
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"
             self._scenes[scene_id] = _Scene(seg, req.frame.frame_id)
             while len(self._scenes) > self._max:
                 self._scenes.popitem(last=False)
-            return self._reply(scene_id, self._scenes[scene_id], rank=req.rank)
+            reply = self._reply(scene_id, self._scenes[scene_id], rank=req.rank)
+        if followed:
+            reply.followed_sessions = [sid for sid, _ in followed]
+            reply.followed_masks = np.stack([m for _, m in followed]).astype(np.uint8)
+        return reply
+
+    def _follow(self, sid: str, frame: RgbdFrame) -> np.ndarray | None:
+        """(H, W) bool pixels of the verified object of session ``sid`` in ``frame``, looked
+        for as the session looks after a push (its last frame against this one; the hand did
+        not push it); None when the session is unknown, not verified or does not find it."""
+        with self._lock:
+            tracking = self._tracking.get(sid)
+        if tracking is None or frame.shape != tracking.shape or not tracking.session.verified:
+            return None
+        stride = self.push_config.pixel_stride
+        with tracking.lock:
+            step = tracking.session.after_push(subsample(frame, stride), None, pushed=False)
+        if not step.verified or not step.mask.any():
+            return None
+        return np.asarray(upsample_mask(step.mask, stride, tracking.shape), dtype=bool)
 
     def rank(self, req: RankRequest) -> RankReply:
         """``perception/rank``: the scene's segments, most doubtful first, and whether the

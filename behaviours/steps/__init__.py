@@ -32,6 +32,7 @@ from behaviours.steps.look import (
     STILL_THERE_SHARE,
     capture_call,
     known_objects,
+    lost_objects,
     rank_call,
     segment_call,
 )
@@ -81,6 +82,7 @@ __all__ = [
     "holding_segment",
     "home_call",
     "known_objects",
+    "lost_objects",
     "nothing_to_split",
     "pick_target",
     "points_of",

@@ -19,6 +19,7 @@ from behaviours.steps.state import (
     board_get,
     board_scene,
     holding_segment,
+    points_of,
 )
 from bus.keys import Node
 from bus.messages import CaptureRequest, RgbdFrame
@@ -90,19 +91,38 @@ def known_objects(
     return out
 
 
+def lost_objects(frame: RgbdFrame, verified: dict[str, PushedObject], known: set[str]) -> list[str]:
+    """The sessions of the objects verified by pushing that ``frame`` no longer shows where
+    they were (not in ``known``, seen from the same camera pose): a later push moved or hid
+    them. Most verified points first."""
+    out = [
+        (sid, obj)
+        for sid, obj in verified.items()
+        if obj.verified
+        and sid not in known
+        and obj.mask.shape == frame.shape
+        and np.allclose(obj.frame.T_world_cam, frame.T_world_cam, atol=1e-4)
+    ]
+    return [sid for sid, _ in sorted(out, key=lambda kv: (-kv[1].n_verified, kv[0]))]
+
+
 def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
     """``perception/segment`` of ``/look/frame`` → ``/segment/segmentation``; the objects
     verified by pushing that the frame still shows (:func:`known_objects`) are segments of
-    their own, and confident ("pushed")."""
+    their own, and confident ("pushed"); those it no longer shows where they were
+    (:func:`lost_objects`) are followed by their tracking sessions, and where found are
+    segments of their own and confident too."""
 
     sent: list[tuple[str, np.ndarray]] = []  # the known objects of the request under way
 
     def request(bb: Board) -> SegmentRequest:
         verified = dict(board_get(bb, bbk.VERIFIED, {}) or {})
-        sent[:] = known_objects(board_frame(bb), verified, board_get(bb, bbk.PUSH_SESSION))
+        frame = board_frame(bb)
+        sent[:] = known_objects(frame, verified, board_get(bb, bbk.PUSH_SESSION))
         masks = [m for _, m in sent]
         stack = np.stack(masks).astype(np.uint8) if masks else None
-        return SegmentRequest(board_frame(bb), rank=False, known_masks=stack)
+        lost = lost_objects(frame, verified, {sid for sid, _ in sent})
+        return SegmentRequest(frame, rank=False, known_masks=stack, follow_sessions=lost)
 
     def on_reply(bb: Board, reply: SegmentationMsg) -> str:
         msg = adopt(bb, SceneState.of(board_frame(bb), reply, source)) + f" ({reply.scene_id})"
@@ -120,9 +140,28 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             if isinstance(obj, PushedObject):
                 verified[session] = replace(obj, segment=seg)
             n += 1
+        followed = 0
+        masks = list(reply.followed_masks) if reply.followed_masks is not None else []
+        for session, m in zip(reply.followed_sessions, masks, strict=True):
+            obj = verified.get(session)
+            mask = np.asarray(m, dtype=bool)
+            held = holding_segment(st.labels, mask)
+            if not isinstance(obj, PushedObject) or held is None:
+                continue
+            confident[held[0]] = "pushed"
+            verified[session] = replace(
+                obj,
+                mask=mask,
+                frame=st.frame,
+                points_world=points_of(st.frame, mask),
+                segment=held[0],
+            )
+            followed += 1
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, verified, overwrite=True)
-        return msg + (f"; {n} verified objects kept" if n else "")
+        kept = f"; {n} verified objects kept" if n else ""
+        found = f"; {followed} followed to where a push moved them" if followed else ""
+        return msg + kept + found
 
     return Call(
         Node.PERCEPTION,

@@ -127,6 +127,24 @@ def test_a_verified_object_is_known_where_the_depth_did_not_change() -> None:
     assert steps.known_objects(frame, {"s1": unverified}) == []
 
 
+def test_a_verified_object_no_longer_where_it_was_is_followed() -> None:
+    frame = synthetic_frame()
+    mask = frame.labels == 1
+    obj = steps.PushedObject("s1", mask, frame, np.zeros((0, 3)), verified=True, n_verified=50)
+    other = dataclasses.replace(obj, session_id="s2", n_verified=80)
+    moved = dataclasses.replace(frame, depth=np.where(mask, frame.depth + 0.05, frame.depth))
+    both = {"s1": obj, "s2": other}
+    known = {s for s, _ in steps.known_objects(moved, both)}
+    assert known == set()
+    assert steps.lost_objects(moved, both, known) == ["s2", "s1"]  # most verified first
+    assert steps.lost_objects(frame, both, {"s1", "s2"}) == []
+    turned = np.eye(4)
+    turned[:3, 3] = (0.1, 0.0, 0.0)
+    elsewhere = dataclasses.replace(moved, T_world_cam=frame.T_world_cam @ turned)
+    assert steps.lost_objects(elsewhere, both, set()) == []  # another view: not comparable
+    assert steps.lost_objects(moved, {"s1": dataclasses.replace(obj, verified=False)}, set()) == []
+
+
 def test_silence_or_find_out_yourself_hand_over_to_pushing() -> None:
     cfg = AppConfig(person=True)
     for kind in (ActKind.NO_ANSWER, ActKind.EXPLORE):

@@ -269,3 +269,37 @@ def test_push_tracking_refuses_bad_requests_and_keeps_a_bounded_number_of_sessio
     ended = svc.push_track(PushTrackRequest(PushTrackPhase.END, "push-3"))
     assert ended.ended and ended.descriptor is None and ended.pushes == 0
     assert svc.learned_objects() == {}
+
+
+def test_segment_follows_a_verified_object_a_later_push_moved() -> None:
+    from perception.push.session import PushTrackingConfig
+
+    svc = PerceptionService(push=PushTrackingConfig(pixel_stride=1))
+    frames = _pushes()
+    red = (frames[0].labels == 1).astype(np.uint8)  # type: ignore[union-attr]
+    sid = svc.push_track(
+        PushTrackRequest(PushTrackPhase.BEGIN, frame=frames[0], target_mask=red)
+    ).session_id
+    first = svc.push_track(
+        PushTrackRequest(PushTrackPhase.AFTER, sid, frames[1], None, np.array([0.07, 0.03, 0.0]))
+    )
+    assert first.verified
+    # the red box moves again without a push of its own (a neighbour's push bumped it)
+    reply = svc.segment(SegmentRequest(frames[2], rank=False, follow_sessions=[sid, "push-99"]))
+    assert reply.followed_sessions == [sid]
+    assert reply.followed_masks is not None and reply.followed_masks.shape == (1, *frames[2].shape)
+    found = reply.followed_masks[0].astype(bool)
+    truth = frames[2].labels == 1  # type: ignore[operator]
+    assert (found & truth).sum() > 0.8 * truth.sum() and (found & ~truth).sum() < 0.1 * truth.sum()
+    held = np.bincount(reply.labels[found].astype(np.int64)).argmax()
+    assert held > 0 and (reply.labels == held).sum() <= 1.2 * truth.sum()
+    back = decode(encode(reply), SegmentationMsg)
+    assert back.followed_sessions == [sid]
+    # nothing to follow: the reply says so
+    plain = svc.segment(SegmentRequest(frames[2], rank=False))
+    assert plain.followed_sessions == [] and plain.followed_masks is None
+
+
+def test_segment_request_bounds_the_sessions_to_follow() -> None:
+    with pytest.raises(ValueError, match="follow_sessions"):
+        SegmentRequest(_pushes()[0], follow_sessions=[f"push-{i}" for i in range(65)])
