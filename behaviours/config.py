@@ -11,9 +11,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Generic, TypeVar, cast, overload
 
 import numpy as np
 import yaml
@@ -23,7 +24,7 @@ from bus.keys import Node, key
 from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
 
 if TYPE_CHECKING:
-    from manipulation.retry import RetryConfig
+    from manipulation.push_ask import RetryConfig
     from perception.push.session import PushTrackingConfig
 
 #: Longest push, metres: more than twice the paper's longest (0.20), well short of a table's
@@ -291,6 +292,51 @@ class WorkspaceConfig:
         )
 
 
+_T = TypeVar("_T")
+
+
+class _Unset:
+    """The value of a :class:`_BuiltWhenRead` field not given to the constructor."""
+
+    def __repr__(self) -> str:
+        return "<default>"
+
+
+_UNSET = _Unset()
+
+
+class _BuiltWhenRead(Generic[_T]):
+    """A frozen dataclass field whose default is built the first time it is read.
+
+    The push pipeline's defaults live beside the code they configure, which imports scipy,
+    scikit-learn and OpenCV; built when read, a configuration is loaded (``interseg tree``,
+    ``--help``) without importing them.
+    """
+
+    def __init__(self, make: Callable[[], _T]) -> None:
+        self._make = make
+        self._name = ""
+
+    def __set_name__(self, owner: type[Any], name: str) -> None:
+        self._name = "_" + name
+
+    @overload
+    def __get__(self, obj: None, owner: type[Any]) -> _Unset: ...
+    @overload
+    def __get__(self, obj: object, owner: type[Any]) -> _T: ...
+    def __get__(self, obj: object | None, owner: type[Any]) -> _T | _Unset:
+        if obj is None:  # the dataclass asks for the field's default
+            return _UNSET
+        value = obj.__dict__.get(self._name, _UNSET)
+        if isinstance(value, _Unset):
+            value = self._make()
+            obj.__dict__[self._name] = value
+        return cast(_T, value)
+
+    def __set__(self, obj: object, value: _T | _Unset) -> None:
+        obj.__dict__[self._name] = value
+
+
 def _tracking() -> PushTrackingConfig:
     from perception.push.session import PushTrackingConfig
 
@@ -298,15 +344,15 @@ def _tracking() -> PushTrackingConfig:
 
 
 def _retry() -> RetryConfig:
-    from manipulation.retry import RetryConfig
+    from manipulation.push_ask import RetryConfig
 
     return RetryConfig()
 
 
 @dataclass(frozen=True)
 class PushPipelineConfig:
-    """The push pipeline the tree's services and ``interseg eval push`` both run (its classes
-    are imported when a configuration is first built).
+    """The push pipeline the tree's services and ``interseg eval push`` both run (each default
+    is built when it is first read, so loading a configuration imports no push code).
 
     Attributes:
         tracking: how pushed objects are tracked, verified and learned (the perception
@@ -316,8 +362,8 @@ class PushPipelineConfig:
             :class:`manipulation.retry.RetryConfig`).
     """
 
-    tracking: PushTrackingConfig = field(default_factory=_tracking)
-    retry: RetryConfig = field(default_factory=_retry)
+    tracking: _BuiltWhenRead[PushTrackingConfig] = _BuiltWhenRead(_tracking)
+    retry: _BuiltWhenRead[RetryConfig] = _BuiltWhenRead(_retry)
 
 
 @dataclass(frozen=True)

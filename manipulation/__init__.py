@@ -18,5 +18,6 @@
 - :mod:`manipulation.kinematics` — Panda kinematics and IK (``ArmModel``).
 - :mod:`manipulation.executor` — running a plan on an arm through callables.
 - :mod:`manipulation.retry` — the push retry policy, the service's and ``eval push``'s.
+- :mod:`manipulation.push_ask` — what a push asks that policy for (``RetryConfig``, ``PushMemory``).
 - :mod:`manipulation.service` — ``manipulation/push`` and ``manipulation/choose`` on the bus.
 """
