@@ -50,7 +50,6 @@ from behaviours.commands.eval_push.results import (
     PushRow,
     learning_pushes,
     out_of_reach,
-    plot_fig6,
     summarise,
 )
 from behaviours.commands.eval_push.table_one import (
@@ -93,7 +92,6 @@ __all__ = [
     "occluders",
     "out_of_reach",
     "pin_colours",
-    "plot_fig6",
     "ratio_fp",
     "recognised",
     "recognition_trials",
@@ -148,6 +146,8 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
     rows = Collected()
     t0 = time.perf_counter()
     n_done = 0
+    n_all = sum(len(s.objects) for s in todo)
+    n_todo = min(n_all, options.max_objects) if options.max_objects else n_all
     app = load_config(options.config)
     with Twin(todo[0], config=cfg) as twin:
         ep = Episode(twin, options, PushSetup.of(app, options, float(twin.config.table_top_z_m)))
@@ -161,8 +161,7 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
                 if options.json is not None:  # partial results survive an interrupted run
                     _write(options, _summary(rows, options, t0))
                 print(
-                    f"object {n_done}: {scene.name} #{i_obj + 1} done "
-                    f"({time.perf_counter() - t0:.0f} s)",
+                    progress_line(n_done, n_todo, time.perf_counter() - t0, scene.name, i_obj),
                     flush=True,
                 )
     result = _summary(rows, options, t0)
@@ -171,9 +170,29 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
         _write(options, result)
     plot = options.plot or (options.json.with_suffix(".png") if options.json is not None else None)
     if plot is not None:
+        from behaviours.plotting import plot_fig6
+
         plot_fig6(result.per_push, plot)
         print(f"Fig. 6 written to {plot}")
     return result
+
+
+def progress_line(done: int, total: int, elapsed_s: float, scene: str, i_obj: int) -> str:
+    """``object i of N`` done, the time so far and an estimate of the time left (the mean
+    time per object so far, times the objects left)."""
+    left = max(0, total - done)
+    eta = f", about {_duration(elapsed_s / done * left)} left" if done and left else ""
+    return f"object {done} of {total} done: {scene} #{i_obj + 1} ({_duration(elapsed_s)}{eta})"
+
+
+def _duration(seconds: float) -> str:
+    """``42 s``, ``3 min 05 s`` or ``1 h 02 min``."""
+    s = round(seconds)
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
 
 
 def _summary(rows: Collected, options: EvalPushConfig, t0: float) -> EvalPushResult:
@@ -202,20 +221,34 @@ def _print(result: EvalPushResult) -> None:
             f"{last['push']} would be {last['segmentation_ratio']:.3f} / "
             f"{last['false_positive_rate']:.3f}"
         )
+    reloc = (
+        f"relocalisation success {result.relocalisation_success:.3f} (n={d['n_relocalisations']})"
+        if d["n_relocalisations"]
+        else "relocalisation success: skipped (no relocalisation measured)"
+    )
+    if d["n_open3d_comparisons"]:
+        print(
+            f"{reloc}; on the {d['n_open3d_comparisons']} pushes compared: "
+            f"ours {d['ours_success_on_open3d_pushes']:.3f}, Open3D coloured ICP "
+            f"{d['open3d_coloured_icp_success']:.3f}"
+        )
+        print(
+            f"relocalisation time per hypothesis: ours {d['ours_median_s_per_hypothesis']:.3f}"
+            f" s, Open3D {d['open3d_coloured_icp_median_s']:.3f} s (medians)"
+        )
+    else:
+        print(f"{reloc}; Open3D coloured-ICP comparison: skipped")
     print(
-        f"relocalisation success {result.relocalisation_success:.3f} "
-        f"(n={d['n_relocalisations']}); on the {d['n_open3d_comparisons']} pushes compared: "
-        f"ours {d['ours_success_on_open3d_pushes']:.3f}, Open3D coloured ICP "
-        f"{d['open3d_coloured_icp_success']:.3f}"
+        f"analysis per push: median {result.seconds_per_analysis:.3f} s"
+        if d["mean_seconds_per_analysis"]
+        else "analysis per push: skipped (no push analysed)"
     )
     print(
-        f"relocalisation time per hypothesis: ours {d['ours_median_s_per_hypothesis']:.3f} s, "
-        f"Open3D {d['open3d_coloured_icp_median_s']:.3f} s (medians)"
-    )
-    print(f"analysis per push: median {result.seconds_per_analysis:.3f} s")
-    print(
-        "recognition: "
+        "recognition (Table I): "
         + ", ".join(
-            f"{k} {v:.3f} (n={d['recognition_counts'][k]})" for k, v in result.recognition.items()
+            f"{k} {v:.3f} (n={d['recognition_counts'][k]})"
+            if d["recognition_counts"][k]
+            else f"{k} skipped"
+            for k, v in result.recognition.items()
         )
     )

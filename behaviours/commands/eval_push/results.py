@@ -1,16 +1,13 @@
 """What an evaluation collects (:class:`Collected`, of :class:`ObjectTrial` and :class:`PushRow`)
 and its summary (:func:`summarise`, :class:`EvalPushResult`), written as JSON with the keys
-earlier runs wrote; Fig. 6 drawn from it (:func:`plot_fig6`)."""
+earlier runs wrote (Fig. 6 is drawn from it by :func:`behaviours.plotting.plot_fig6`)."""
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 #: Table I's conditions, in the order the JSON lists them
@@ -144,11 +141,13 @@ class Collected:
 
 @dataclass(frozen=True)
 class Fig6Point:
-    """Mean segmentation ratio and false-positive rate after push ``push`` (from 1)."""
+    """Mean segmentation ratio and false-positive rate after push ``push`` (from 1) over the
+    ``n`` objects pushed that many times."""
 
     push: int
     segmentation_ratio: float
     false_positive_rate: float
+    n: int = 0
 
     def to_json(self) -> dict[str, Any]:
         """The point as JSON."""
@@ -156,6 +155,7 @@ class Fig6Point:
             "push": self.push,
             "segmentation_ratio": self.segmentation_ratio,
             "false_positive_rate": self.false_positive_rate,
+            "n": self.n,
         }
 
 
@@ -209,6 +209,7 @@ def _fig6(objects: Sequence[ObjectTrial], pushes: int) -> list[Fig6Point]:
                 k + 1,
                 _mean([r.segmentation_ratio for r in rs]),
                 _mean([r.false_positive_rate for r in rs]),
+                len(rs),
             )
         )
     return out
@@ -259,43 +260,3 @@ def summarise(rows: Collected, pushes: int, wall_s: float, free_running: bool) -
         recognition={k: _mean(v) for k, v in rec.items()},
         details=details,
     )
-
-
-def plot_fig6(per_push: Sequence[Fig6Point], path: Path) -> None:
-    """Draw the segmentation ratio (red) and false-positive rate (green, dashed) per push."""
-    w, h, m = 640, 420, 60
-    img = np.full((h, w, 3), 255, np.uint8)
-    n = max(1, len(per_push))
-
-    def xy(i: int, v: float) -> tuple[int, int]:
-        x = m + int((w - 2 * m) * (i / max(1, n - 1) if n > 1 else 0.5))
-        return x, h - m - int((h - 2 * m) * v)
-
-    font = cv2.FONT_HERSHEY_SIMPLEX
-    cv2.line(img, (m, h - m), (w - m, h - m), (0, 0, 0), 1)
-    cv2.line(img, (m, m), (m, h - m), (0, 0, 0), 1)
-    for t in range(0, 11, 2):
-        _, y = xy(0, t / 10)
-        cv2.line(img, (m - 4, y), (w - m, y), (225, 225, 225), 1)
-        cv2.putText(img, f"{t / 10:.1f}", (10, y + 4), font, 0.4, (0, 0, 0))
-    for i, row in enumerate(per_push):
-        x, _ = xy(i, 0)
-        cv2.putText(img, str(row.push), (x - 4, h - m + 18), font, 0.45, (0, 0, 0))
-    pts_r = [xy(i, r.segmentation_ratio) for i, r in enumerate(per_push)]
-    pts_f = [xy(i, r.false_positive_rate) for i, r in enumerate(per_push)]
-    for a, b in itertools.pairwise(pts_r):
-        cv2.line(img, a, b, (0, 0, 220), 2, cv2.LINE_AA)
-    for a, b in itertools.pairwise(pts_f):
-        for s in range(0, 10, 2):  # dashed
-            p0 = (a[0] + (b[0] - a[0]) * s // 10, a[1] + (b[1] - a[1]) * s // 10)
-            p1 = (a[0] + (b[0] - a[0]) * (s + 1) // 10, a[1] + (b[1] - a[1]) * (s + 1) // 10)
-            cv2.line(img, p0, p1, (0, 160, 0), 2, cv2.LINE_AA)
-    for p in pts_r:
-        cv2.circle(img, p, 4, (0, 0, 220), -1)
-    for p in pts_f:
-        cv2.circle(img, p, 4, (0, 160, 0), -1)
-    cv2.putText(img, "segmentation ratio", (w - 230, 30), font, 0.5, (0, 0, 220))
-    cv2.putText(img, "false positive rate", (w - 230, 50), font, 0.5, (0, 160, 0))
-    cv2.putText(img, "push", (w // 2 - 15, h - 15), font, 0.5, (0, 0, 0))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), img)

@@ -25,13 +25,13 @@ from behaviours.commands.eval_push import (
     learned_view_yaw_deg,
     learning_pushes,
     occluders,
-    plot_fig6,
     ratio_fp,
     relocalisation_ok,
     summarise,
     table_one_scenes,
     without_objects,
 )
+from behaviours.plotting import plot_fig6
 from bus.errors import InputError
 from perception.push.cloud import organise
 from perception.push.hypotheses import hypothesis_from_pixels
@@ -90,12 +90,29 @@ def test_relocalisation_check_judges_only_points_still_in_view() -> None:
 
 
 def test_fig6_plot_is_written(tmp_path: Path) -> None:
-    rows = [Fig6Point(1, 0.7, 0.02), Fig6Point(2, 0.9, 0.04)]
+    rows = [Fig6Point(1, 0.7, 0.02, 5), Fig6Point(2, 0.9, 0.04, 4)]
     out = tmp_path / "fig6.png"
     plot_fig6(rows, out)
     img = cv2.imread(str(out))
-    assert img is not None and img.shape == (420, 640, 3)
-    assert (img[:, :, 2] > 180).any()  # the red line
+    assert img is not None and img.shape[0] > 300 and img.shape[1] > 500
+    b, g, r = (img[:, :, c].astype(int) for c in range(3))
+    assert ((r > 180) & (g < 90) & (b < 90)).any()  # the red line: segmentation ratio
+    assert ((g > 100) & (r < 90) & (b < 90)).any()  # the green line: false positives
+
+
+def test_fig6_counts_the_objects_behind_each_mean() -> None:
+    from behaviours.commands.eval_push.results import _fig6
+
+    def trial(ratios: list[float]) -> object:
+        rows = [
+            type("Row", (), {"segmentation_ratio": r, "false_positive_rate": 0.0})() for r in ratios
+        ]
+        return type("Trial", (), {"per_push": rows})()
+
+    points = _fig6([trial([0.5, 1.0]), trial([0.7])], 2)  # type: ignore[list-item]
+    assert [(p.push, p.n) for p in points] == [(1, 2), (2, 1)]
+    assert points[0].segmentation_ratio == pytest.approx(0.6)
+    assert points[1].to_json()["n"] == 1
 
 
 def _pose(x: float, y: float, yaw_deg: float, tilt_deg: float = 0.0) -> np.ndarray:
@@ -397,3 +414,23 @@ def test_the_help_is_plain_text_with_every_default_shown() -> None:
     for action in cmd._actions:
         if action.option_strings and action.dest != "help":
             assert action.help is not None and "default" in action.help, action.dest
+
+
+def test_progress_says_object_i_of_n_and_the_time_left() -> None:
+    from behaviours.commands.eval_push import progress_line
+
+    line = progress_line(2, 5, 120.0, "clutter", 0)
+    assert line.startswith("object 2 of 5 done: clutter #1")
+    assert "2 min 00 s" in line and "about 3 min 00 s left" in line  # 60 s an object, 3 left
+    assert "left" not in progress_line(5, 5, 300.0, "clutter", 4)
+
+
+def test_a_skipped_part_prints_skipped_not_zeros(capsys: pytest.CaptureFixture[str]) -> None:
+    from behaviours.commands.eval_push import _print
+    from behaviours.commands.eval_push.results import Collected, summarise
+
+    _print(summarise(Collected(), 2, 1.0, False))
+    out = capsys.readouterr().out
+    assert "Open3D coloured-ICP comparison: skipped" in out
+    assert "analysis per push: skipped" in out
+    assert "recognition (Table I):" in out and "0.000" not in out.split("recognition")[1]

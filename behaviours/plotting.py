@@ -1,0 +1,200 @@
+"""Plots of runs and evaluations, drawn with matplotlib (Agg, no display needed).
+
+Every plot has labelled axes with units, a legend and its sample counts. matplotlib is
+imported when a plot is drawn, so that importing this module (and the command line) stays
+fast.
+
+- :func:`plot_fig6` — ``interseg eval push``: segmentation ratio and false-positive rate
+  after each push (the paper's Fig. 6).
+- :func:`plot_roc` — ``interseg ranker eval``: ROC curves of held-out sets.
+- :func:`confident_over_time` — the report: segments and confident segments after each step.
+- :func:`wrench_over_time` — the report: the measured force during the run, pushes marked.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+
+def new_figure(width_in: float, height_in: float) -> Figure:
+    """A matplotlib figure on the Agg canvas (no display, no global pyplot state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_in, height_in), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save(fig: Figure, path: Path, dpi: int = 120) -> None:
+    """Write ``fig`` to ``path`` (its format from the suffix), making the folder."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+
+
+def png_bytes(fig: Figure, dpi: int = 110) -> bytes:
+    """``fig`` as PNG bytes."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def plot_fig6(per_push: Sequence[Any], path: Path, title: str = "") -> None:
+    """The paper's Fig. 6: mean segmentation ratio and false-positive rate after each push.
+
+    Args:
+        per_push: points with ``push`` (from 1), ``segmentation_ratio``,
+            ``false_positive_rate`` (0–1) and ``n`` (objects that had that many pushes).
+        path: the image file (``.png``, ``.svg``…).
+        title: above the plot (default: the objects counted).
+    """
+    fig = new_figure(6.4, 4.2)
+    ax = fig.subplots()
+    ks = [int(p.push) for p in per_push]
+    ns = [int(getattr(p, "n", 0)) for p in per_push]
+    ax.plot(
+        ks,
+        [p.segmentation_ratio for p in per_push],
+        "o-",
+        color="tab:red",
+        label="segmentation ratio (share of the object's points found)",
+    )
+    ax.plot(
+        ks,
+        [p.false_positive_rate for p in per_push],
+        "s--",
+        color="tab:green",
+        label="false-positive rate (share of the segment not on the object)",
+    )
+    ax.set_xlabel("push (count); n: objects pushed that many times")
+    ax.set_ylabel("mean over objects (0–1)")
+    ax.set_ylim(-0.02, 1.02)
+    if ks:
+        ax.set_xticks(ks, [f"{k}\nn={n}" for k, n in zip(ks, ns, strict=True)])
+    ax.grid(alpha=0.3)
+    ax.legend(loc="center right", fontsize=8)
+    most = max(ns, default=0)
+    ax.set_title(title or f"interseg eval push: Fig. 6 over {most} pushed objects", fontsize=10)
+    save(fig, path)
+
+
+def plot_roc(
+    sets: Mapping[str, tuple[np.ndarray, np.ndarray]], path: Path, title: str = ""
+) -> None:
+    """ROC curves: the true-positive rate (wrong segments caught) against the false-positive
+    rate (correct segments flagged), one curve per set, its AUC and counts in the legend.
+
+    Args:
+        sets: name → ``(y, p)``: (S,) labels (1 = wrong) and (S,) predicted ``p_wrong``.
+        path: the image file.
+        title: above the plot.
+    """
+    from sklearn.metrics import roc_auc_score, roc_curve
+
+    fig = new_figure(5.2, 5.0)
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1], ":", color="grey", label="chance (AUC 0.5)")
+    for name, (y, p) in sets.items():
+        y = np.asarray(y).astype(int)
+        n_wrong = int(y.sum())
+        counts = f"{len(y)} segments, {n_wrong} wrong"
+        if n_wrong == 0 or n_wrong == len(y):
+            ax.plot([], [], " ", label=f"{name}: {counts} (no curve: one class only)")
+            continue
+        fpr, tpr, _ = roc_curve(y, np.asarray(p, dtype=float))
+        auc = float(roc_auc_score(y, p))
+        ax.plot(fpr, tpr, "-", drawstyle="steps-post", label=f"{name}: AUC {auc:.3f} ({counts})")
+    ax.set_xlabel("false-positive rate: correct segments flagged as wrong (0–1)")
+    ax.set_ylabel("true-positive rate: wrong segments caught (0–1)")
+    ax.set_xlim(-0.01, 1.01)
+    ax.set_ylim(-0.01, 1.01)
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(title or "ranker ROC", fontsize=10)
+    save(fig, path)
+
+
+def confident_over_time(steps: Sequence[Mapping[str, Any]], pushes_s: Sequence[float]) -> bytes:
+    """Segments and confident segments after each segmentation step of a run, against the
+    run's time, pushes marked; a PNG.
+
+    Args:
+        steps: one per segmentation picture: ``at_s`` (seconds since the run began),
+            ``segments`` (count) and ``confident`` (the confident segments' ids).
+        pushes_s: when each push was analysed, seconds since the run began.
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    fig = new_figure(6.4, 3.4)
+    ax = fig.subplots()
+    t = [float(s.get("at_s", 0.0)) for s in steps]
+    ax.step(
+        t,
+        [int(s["segments"]) for s in steps],
+        "-",
+        where="post",
+        color="tab:grey",
+        label="segments",
+    )
+    ax.step(
+        t,
+        [len(s["confident"]) for s in steps],
+        "-",
+        where="post",
+        color="tab:blue",
+        linewidth=2,
+        label="confident segments",
+    )
+    ax.plot(t, [len(s["confident"]) for s in steps], "o", color="tab:blue", markersize=4)
+    for k, ts in enumerate(pushes_s):
+        ax.axvline(
+            ts,
+            color="tab:orange",
+            alpha=0.6,
+            linestyle="--",
+            label="push analysed" if k == 0 else None,
+        )
+    ax.set_xlabel(f"time since the run began (s); {len(steps)} steps, {len(pushes_s)} pushes")
+    ax.set_ylabel("segments (count)")
+    ax.set_ylim(bottom=0)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title("segments confident over time", fontsize=10)
+    return png_bytes(fig)
+
+
+def wrench_over_time(
+    samples: Sequence[tuple[float, float]], pushes: Sequence[tuple[float, float]], limit_N: float
+) -> bytes:
+    """The force the wrist sensor measured during a run, pushes shaded; a PNG.
+
+    Args:
+        samples: ``(seconds since the run began, |force| in newtons)``.
+        pushes: ``(start, end)`` of each push, seconds since the run began.
+        limit_N: the guard's limit, drawn as a line.
+    """
+    fig = new_figure(6.4, 3.0)
+    ax = fig.subplots()
+    if samples:
+        ts, fs = zip(*samples, strict=True)
+        ax.plot(ts, fs, "-", color="tab:purple", linewidth=1, label="|force| measured")
+    for k, (a, b) in enumerate(pushes):
+        ax.axvspan(a, b, color="tab:orange", alpha=0.15, label="push" if k == 0 else None)
+    ax.axhline(limit_N, color="tab:red", linestyle=":", label=f"guard limit {limit_N:g} N")
+    ax.set_xlabel(f"time since the run began (s); {len(samples)} readings, {len(pushes)} pushes")
+    ax.set_ylabel("|force| (N)")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title("wrench during the run", fontsize=10)
+    return png_bytes(fig)
