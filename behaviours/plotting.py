@@ -88,7 +88,7 @@ def plot_fig6(per_push: Sequence[Any], path: Path, title: str = "") -> None:
 
 def plot_roc(
     sets: Mapping[str, tuple[np.ndarray, np.ndarray]], path: Path, title: str = ""
-) -> None:
+) -> dict[str, float | None]:
     """ROC curves: the true-positive rate (wrong segments caught) against the false-positive
     rate (correct segments flagged), one curve per set, its AUC and counts in the legend.
 
@@ -96,9 +96,13 @@ def plot_roc(
         sets: name → ``(y, p)``: (S,) labels (1 = wrong) and (S,) predicted ``p_wrong``.
         path: the image file.
         title: above the plot.
+
+    Returns:
+        each set's AUC (None: one class only, no curve).
     """
     from sklearn.metrics import roc_auc_score, roc_curve
 
+    aucs: dict[str, float | None] = {}
     fig = new_figure(5.2, 5.0)
     ax = fig.subplots()
     ax.plot([0, 1], [0, 1], ":", color="grey", label="chance (AUC 0.5)")
@@ -108,9 +112,10 @@ def plot_roc(
         counts = f"{len(y)} segments, {n_wrong} wrong"
         if n_wrong == 0 or n_wrong == len(y):
             ax.plot([], [], " ", label=f"{name}: {counts} (no curve: one class only)")
+            aucs[name] = None
             continue
         fpr, tpr, _ = roc_curve(y, np.asarray(p, dtype=float))
-        auc = float(roc_auc_score(y, p))
+        auc = aucs[name] = float(roc_auc_score(y, p))
         ax.plot(fpr, tpr, "-", drawstyle="steps-post", label=f"{name}: AUC {auc:.3f} ({counts})")
     ax.set_xlabel("false-positive rate: correct segments flagged as wrong (0–1)")
     ax.set_ylabel("true-positive rate: wrong segments caught (0–1)")
@@ -121,6 +126,7 @@ def plot_roc(
     ax.legend(loc="lower right", fontsize=8)
     ax.set_title(title or "ranker ROC", fontsize=10)
     save(fig, path)
+    return aucs
 
 
 def confident_over_time(steps: Sequence[Mapping[str, Any]], pushes_s: Sequence[float]) -> bytes:

@@ -578,6 +578,7 @@ def held_out_of_model(
     twin_seed: int | None,
     cache: str | None,
     render: Callable[[int, int, str | None], tuple[np.ndarray, np.ndarray]] = twin_examples,
+    scores: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Held-out figures of a model: real frames it never used, twin scenes from a fresh range.
 
@@ -590,6 +591,8 @@ def held_out_of_model(
             default held-out range).
         cache: twin examples' cache (see :func:`twin_examples`).
         render: ``(n_scenes, seed, cache) → (X, y)`` (the twin; tests pass a fake).
+        scores: filled with each set's ``(y, decision)``, the labels and the ranker's
+            decision values (its ROC curve).
 
     Raises:
         InputError: a twin seed range the model was trained or calibrated on.
@@ -601,6 +604,8 @@ def held_out_of_model(
     fresh = [f for f in real.frames if f not in keys and f.split("/", 1)[0] not in folders]
     Xr, yr = real.of_frames(set(fresh))
     if len(yr):
+        if scores is not None:
+            scores["real"] = (yr, ranker.decision_function(Xr))
         out["real"] = {
             **held_out_figures(ranker, Xr, yr),
             "data": {"frames": fresh, "left_out": len(real.frames) - len(fresh)},
@@ -618,6 +623,8 @@ def held_out_of_model(
                 f"(used: {sorted(used_twin_ranges(ranker))})"
             )
         Xt, yt = render(twin_scenes, seed, cache)
+        if scores is not None:
+            scores["twin"] = (yt, ranker.decision_function(Xt))
         out["twin"] = {
             **held_out_figures(ranker, Xt, yt),
             "data": {"twin": {"seed": seed, "scenes": twin_scenes}},
@@ -691,12 +698,14 @@ def run_eval(args: argparse.Namespace) -> int:
         result["twin"] = _twin_to_real(args, real.X, real.y)
     model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
     ranker = Ranker.load(model_path)
+    scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     held = held_out_of_model(
         ranker,
         real,
         args.held_out_twin,
         args.held_out_twin_seed,
         _twin_cache(args.cache, "held_out"),
+        scores=scores,
     )
     result["held_out"] = held
     result["model"] = {"path": str(model_path), "calibration_shown": ranker.calibration_shown()}
@@ -715,6 +724,12 @@ def run_eval(args: argparse.Namespace) -> int:
         plot_reliability(held, Path(plot), f"ranker model {model_path.name}: held-out reliability")
         result["plot"] = plot
         print(f"reliability diagram → {plot}")
+        from behaviours.plotting import plot_roc
+
+        roc = Path(plot).with_suffix(".roc.png")
+        plot_roc({f"held-out {k}": v for k, v in scores.items()}, roc, f"{model_path.name}: ROC")
+        result["roc_plot"] = str(roc)
+        print(f"ROC → {roc}")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=1))

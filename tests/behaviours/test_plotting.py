@@ -1,0 +1,69 @@
+"""The plots: each is written, readable, and shows what it is given."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from behaviours.plotting import confident_over_time, plot_roc, wrench_over_time
+
+
+def _decode(png: bytes) -> np.ndarray:
+    img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
+    assert img is not None
+    return img
+
+
+def test_roc_gives_each_sets_auc_and_marks_a_one_class_set(tmp_path: Path) -> None:
+    y = np.array([0, 0, 0, 1, 1, 1])
+    perfect = np.array([0.1, 0.2, 0.3, 0.7, 0.8, 0.9])
+    reversed_ = perfect[::-1].copy()
+    half = np.array([0.1, 0.8, 0.3, 0.7, 0.2, 0.9])  # 6 of 9 pairs in order
+    aucs = plot_roc(
+        {
+            "perfect": (y, perfect),
+            "reversed": (y, reversed_),
+            "half": (y, half),
+            "one class": (np.zeros(4), np.arange(4.0)),
+        },
+        tmp_path / "roc.png",
+    )
+    assert aucs["perfect"] == 1.0 and aucs["reversed"] == 0.0
+    assert aucs["half"] == pytest.approx(6 / 9)
+    assert aucs["one class"] is None
+    assert _decode((tmp_path / "roc.png").read_bytes()).shape[0] > 400
+
+
+def test_roc_of_a_models_held_out_sets(tmp_path: Path) -> None:
+    from behaviours.commands.ranker import Examples, held_out_of_model
+    from perception.features import FEATURE_NAMES
+    from perception.ranker import Ranker
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(160, len(FEATURE_NAMES)))
+    y = (X[:, 0] + 0.3 * rng.normal(size=160) > 0).astype(np.int64)
+    r = Ranker().fit(X[:80], y[:80])
+    r.meta = {"train": {"frames": ["s/0.pcd"]}}
+    real = Examples(X[80:], y[80:], np.arange(80) % 2, ["s/0.pcd", "s/1.pcd"])
+    scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    held = held_out_of_model(r, real, 0, None, None, scores=scores)
+    assert list(scores) == ["real"] and len(scores["real"][0]) == held["real"]["n"] == 40
+    aucs = plot_roc(scores, tmp_path / "roc.png")
+    assert aucs["real"] == pytest.approx(held["real"]["auc"])  # the ranking's AUC, as reported
+
+
+def test_confident_over_time_and_wrench_plots_are_pngs() -> None:
+    steps = [
+        {"at_s": 1.0, "segments": 3, "confident": []},
+        {"at_s": 9.0, "segments": 4, "confident": [1, 2]},
+        {"at_s": 20.0, "segments": 4, "confident": [1, 2, 3, 4]},
+    ]
+    img = _decode(confident_over_time(steps, [7.5, 18.0]))
+    b, g, r = (img[:, :, c].astype(int) for c in range(3))
+    assert ((r > 200) & (g > 100) & (g < 190) & (b < 80)).any()  # the orange push markers
+    img = _decode(wrench_over_time([(0.0, 1.0), (8.0, 12.0), (9.0, 2.0)], [(7.0, 10.0)], 40.0))
+    assert img.shape[1] > 500
+    _decode(confident_over_time([], []))  # a run with no segmentation still gets a plot
