@@ -137,12 +137,13 @@ def create_push(cfg: AppConfig) -> Behaviour:
 
 
 def create_round(cfg: AppConfig) -> Behaviour:
-    """One round: pick the most doubtful segment, ask or push, rank again, take stock."""
+    """One round: pick the most doubtful segment, ask (only with a person in the loop) or push,
+    rank again, take stock."""
     ask_or_push = py_trees.composites.Selector(
-        name="Ask or push",
+        name="Ask or push" if cfg.person else "Push or give up",
         memory=True,
         children=[
-            create_ask(cfg),
+            *([create_ask(cfg)] if cfg.person else []),
             create_push(cfg),
             Compute(
                 "Give up on the segment",

@@ -10,10 +10,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import py_trees
-
 from behaviours.commands._common import output_file
 from behaviours.config import load_config
+from behaviours.tree_drawing import dot_tree, text_legend, text_tree
 from behaviours.trees import create_root
 from bus.errors import ConfigError, InputError
 
@@ -35,6 +34,12 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+def tree_title(person: bool) -> str:
+    """The drawing's title."""
+    run = "interseg session (with a person)" if person else "interseg explore (no person)"
+    return f"interseg: the behaviour tree of {run}"
+
+
 def render(fmt: str, person: bool = False, config: Path | None = None) -> bytes:
     """The tree in ``fmt``.
 
@@ -43,15 +48,14 @@ def render(fmt: str, person: bool = False, config: Path | None = None) -> bytes:
     """
     cfg = dataclasses.replace(load_config(config), person=person)
     root = create_root(cfg)
-    if fmt == "ascii":
-        return (py_trees.display.ascii_tree(root) + "\n").encode()
-    if fmt == "unicode":
-        return (py_trees.display.unicode_tree(root) + "\n").encode()
+    if fmt in ("ascii", "unicode"):
+        uni = fmt == "unicode"
+        return (text_tree(root, uni) + "\n\n" + text_legend(uni) + "\n").encode()
     if fmt not in FORMATS:
         raise ConfigError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
-    dot = py_trees.display.dot_tree(root).to_string()
+    dot = dot_tree(root, tree_title(person))
     if fmt == "dot":
-        return str(dot).encode()
+        return dot.encode()
     exe = shutil.which("dot")
     if exe is None:
         raise ConfigError(
@@ -60,7 +64,7 @@ def render(fmt: str, person: bool = False, config: Path | None = None) -> bytes:
         )
     try:
         done = subprocess.run(
-            [exe, f"-T{fmt}"], input=str(dot).encode(), capture_output=True, check=True, timeout=60
+            [exe, f"-T{fmt}"], input=dot.encode(), capture_output=True, check=True, timeout=60
         )
     except subprocess.CalledProcessError as exc:
         raise ConfigError(f"graphviz failed: {exc.stderr.decode(errors='replace')}") from exc

@@ -16,7 +16,7 @@ HERE = Path(__file__).parent
 def test_tree_ascii_and_dot_need_no_services(capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["tree"]) == 0
     out = capsys.readouterr().out
-    assert "Ask or push" in out and "While no unexpected wrench" in out
+    assert "Push or give up" in out and "While no unexpected wrench" in out
     assert main(["tree", "--format", "dot"]) == 0
     assert capsys.readouterr().out.startswith("digraph")
 

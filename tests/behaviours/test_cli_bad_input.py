@@ -255,7 +255,7 @@ def test_a_valid_config_still_loads(tmp_path: Path, capsys) -> None:  # type: ig
         "robot: lab-2\n"
     )
     assert main(["tree", "--config", str(cfg)]) == 0
-    assert "Ask or push" in capsys.readouterr().out
+    assert "Push or give up" in capsys.readouterr().out
 
 
 # ----------------------------------------------------------------------------- the bus flags

@@ -1,0 +1,213 @@
+"""The behaviour tree drawn for people: text (ASCII or Unicode) and graphviz, with a legend.
+
+py_trees' own drawings use the same symbols for ``ascii`` and ``unicode``, a memory glyph
+(Ⓜ) that Debian's DejaVu fonts lack, and a graph named "pastafarianism"; these name every
+node's kind in characters every font has, title the graph after the product, and can colour
+each node by its status (the report's tree after the run).
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+
+import py_trees
+from py_trees.common import Status
+
+#: Node kinds, in the legend's order.
+KINDS = ("sequence", "selector", "parallel", "decorator", "condition", "action")
+
+#: What each kind does, for the legends.
+MEANING = {
+    "sequence": "sequence: its children in turn, until one does not succeed",
+    "selector": "selector: its children in turn, until one does not fail",
+    "parallel": "parallel: all its children at once",
+    "decorator": "decorator: changes its one child's result (retry, guard, repeat)",
+    "condition": "condition: a question; 'no' is an answer, not an error",
+    "action": "action: does something (a service call, a computation)",
+}
+
+#: Text symbols of each kind in py_trees' ASCII drawing (which draws conditions as actions).
+ASCII_SYMBOLS = {
+    "sequence": "{-}",
+    "selector": "{o}",
+    "parallel": "/_/",
+    "decorator": "-^-",
+    "condition": "-->",
+    "action": "-->",
+}
+UNICODE_SYMBOLS = {
+    "sequence": "→",
+    "selector": "?",
+    "parallel": "⇉",
+    "decorator": "◇",
+    "condition": "◆",
+    "action": "▸",
+}
+#: Graphviz shape and fill of each kind.
+DOT_STYLE = {
+    "sequence": ("box", "#f5b041"),
+    "selector": ("octagon", "#76d7c4"),
+    "parallel": ("parallelogram", "#f7dc6f"),
+    "decorator": ("ellipse", "#eaecee"),
+    "condition": ("diamond", "#d6eaf8"),
+    "action": ("box", "#d5d8dc"),
+}
+#: Fill of a node by its final status (the report), and what each means.
+STATUS_FILL = {
+    Status.SUCCESS: ("#82e0aa", "succeeded"),
+    Status.FAILURE: ("#f1948a", "failed"),
+    Status.RUNNING: ("#85c1e9", "still running"),
+    Status.INVALID: ("#ffffff", "not run (or reset)"),
+}
+#: A condition that answered "no".
+CONDITION_NO_FILL = ("#f9e79f", "condition answered no")
+
+
+@dataclass(frozen=True)
+class Drawn:
+    """One node as drawn: its depth, kind, name and whether its composite remembers."""
+
+    node: py_trees.behaviour.Behaviour
+    depth: int
+    kind: str
+    memory: bool
+    last: bool
+
+
+def kind_of(node: py_trees.behaviour.Behaviour) -> str:
+    """The node's kind (one of :data:`KINDS`); a leaf whose name ends in '?' or whose class
+    is a check is a condition."""
+    if isinstance(node, py_trees.composites.Sequence):
+        return "sequence"
+    if isinstance(node, py_trees.composites.Selector):
+        return "selector"
+    if isinstance(node, py_trees.composites.Parallel):
+        return "parallel"
+    if isinstance(node, py_trees.decorators.Decorator):
+        return "decorator"
+    if type(node).__name__ == "Check" or node.name.strip().endswith("?"):
+        return "condition"
+    return "action"
+
+
+def walk(root: py_trees.behaviour.Behaviour) -> Iterator[Drawn]:
+    """Every node depth first, as the drawings list them."""
+
+    def go(n: py_trees.behaviour.Behaviour, depth: int, last: bool) -> Iterator[Drawn]:
+        yield Drawn(n, depth, kind_of(n), bool(getattr(n, "memory", False)), last)
+        for i, c in enumerate(n.children):
+            yield from go(c, depth + 1, i == len(n.children) - 1)
+
+    yield from go(root, 0, True)
+
+
+def text_tree(root: py_trees.behaviour.Behaviour, unicode: bool = False) -> str:
+    """The tree as indented text, each node's kind as a symbol (:func:`text_legend`).
+
+    ASCII is py_trees' :func:`~py_trees.display.ascii_tree` (what the golden test pins);
+    Unicode draws the branches with box-drawing lines.
+    """
+    if not unicode:
+        return str(py_trees.display.ascii_tree(root))
+    lines = []
+    open_levels: list[bool] = []  # per depth: whether more siblings follow below
+    for d in walk(root):
+        del open_levels[d.depth :]
+        prefix = "".join("│   " if more else "    " for more in open_levels[1:])
+        branch = "" if d.depth == 0 else ("└── " if d.last else "├── ")
+        mark = UNICODE_SYMBOLS[d.kind] + ("ᵐ" if d.memory else "")
+        lines.append(f"{prefix}{branch}{mark} {d.node.name}")
+        open_levels.append(not d.last)
+    return "\n".join(lines)
+
+
+def text_legend(unicode: bool = False) -> str:
+    """What the text symbols mean."""
+    if unicode:
+        rows = [f"  {UNICODE_SYMBOLS[k]:4s} {MEANING[k]}" for k in KINDS]
+        rows.append("  ᵐ    with memory: goes on from the child that was running")
+    else:
+        rows = [f"  {ASCII_SYMBOLS[k]:4s} {MEANING[k]}" for k in KINDS[:4]]
+        rows.append("  -->  a leaf: an action, or a condition (a question; 'no' is no error)")
+        rows.append("  {-}  braces: with memory, goes on from the child that was running;")
+        rows.append("  [-]  brackets: starts again from the first child every tick")
+    return "legend:\n" + "\n".join(rows)
+
+
+def dot_tree(
+    root: py_trees.behaviour.Behaviour,
+    title: str,
+    status: Mapping[int, Status] | None = None,
+) -> str:
+    """The tree as graphviz source, titled ``title``, with a legend of the node kinds (and of
+    the status colours when ``status`` is given: node index in :func:`walk` order → its
+    status, each node then filled by it).
+
+    Labels use only characters DejaVu Sans has; the font is asked for by name.
+    """
+    font = 'fontname="DejaVu Sans"'
+    out = [
+        "digraph interseg {",
+        f'graph [{font}, label="{_esc(title)}", labelloc=t, fontsize=14, ordering=out];',
+        f"node [{font}, fontsize=10, style=filled];",
+        f"edge [{font}];",
+    ]
+    parents: list[int] = []
+    for i, d in enumerate(walk(root)):
+        del parents[d.depth :]
+        shape, fill = DOT_STYLE[d.kind]
+        pen = "black"
+        if status is not None:
+            st = status.get(i, Status.INVALID)
+            fill = STATUS_FILL[st][0]
+            if d.kind == "condition" and st == Status.FAILURE:
+                fill = CONDITION_NO_FILL[0]
+            pen = DOT_STYLE[d.kind][1] if st != Status.INVALID else "#aab7b8"
+        label = d.node.name + (
+            "\\n" + d.kind + (", with memory" if d.memory else "")
+            if d.kind in ("sequence", "selector", "parallel")
+            else ""
+        )
+        style = "filled,rounded" if d.kind == "action" else "filled"
+        out.append(
+            f'n{i} [label="{_esc(label, keep_newlines=True)}", shape={shape}, style="{style}", '
+            f'fillcolor="{fill}", color="{pen}", penwidth={2 if status is not None else 1}];'
+        )
+        if parents:
+            out.append(f"n{parents[-1]} -> n{i};")
+        parents.append(i)
+    out.append(_dot_legend(status is not None))
+    out.append("}")
+    return "\n".join(out) + "\n"
+
+
+def _dot_legend(with_status: bool) -> str:
+    rows = []
+    for k in KINDS:
+        shape, fill = DOT_STYLE[k]
+        rows.append(
+            f'<tr><td bgcolor="{fill}">{"rounded box" if k == "action" else shape}</td>'
+            f'<td align="left">{html.escape(MEANING[k])}</td></tr>'
+        )
+    if with_status:
+        fills = [*STATUS_FILL.values(), CONDITION_NO_FILL]
+        rows += [
+            f'<tr><td bgcolor="{fill}"> </td><td align="left">fill: {html.escape(what)}</td></tr>'
+            for fill, what in fills
+        ]
+        rows.append('<tr><td> </td><td align="left">outline: the node\'s kind</td></tr>')
+    table = (
+        '<table border="0" cellborder="1" cellspacing="0" cellpadding="3">'
+        '<tr><td colspan="2"><b>legend</b></td></tr>' + "".join(rows) + "</table>"
+    )
+    return (
+        'subgraph cluster_legend { label=""; color="#aab7b8"; '
+        f"legend [shape=plain, style=solid, label=<{table}>]; }}"
+    )
+
+
+def _esc(text: str, keep_newlines: bool = False) -> str:
+    s = text.replace("\\", "\\\\").replace('"', '\\"')
+    return s.replace("\\\\n", "\\n") if keep_newlines else s

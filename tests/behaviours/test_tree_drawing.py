@@ -1,0 +1,108 @@
+"""The tree drawings: ASCII, Unicode and graphviz, with legends, titles and status colours."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import py_trees
+from py_trees.common import Status
+
+from behaviours.commands.tree import render
+from behaviours.config import AppConfig
+from behaviours.tree_drawing import (
+    CONDITION_NO_FILL,
+    STATUS_FILL,
+    dot_tree,
+    kind_of,
+    text_tree,
+    walk,
+)
+from behaviours.trees import create_root
+
+
+def _dejavu_sans() -> set[int]:
+    """The code points DejaVu Sans (Debian's default font, which matplotlib ships) covers."""
+    from matplotlib import font_manager, ft2font
+
+    path = font_manager.findfont(font_manager.FontProperties(family="DejaVu Sans"))
+    return set(ft2font.FT2Font(path).get_charmap())
+
+
+def _small() -> py_trees.behaviour.Behaviour:
+    ok = py_trees.behaviours.Success(name="Do it")
+    ask = py_trees.behaviours.Failure(name="Ready?")
+    sel = py_trees.composites.Selector("Either", memory=False, children=[ask, ok])
+    return py_trees.composites.Sequence(
+        "Root",
+        memory=True,
+        children=[
+            sel,
+            py_trees.decorators.Inverter("Not", child=py_trees.behaviours.Failure(name="Other")),
+        ],
+    )
+
+
+def test_unicode_differs_from_ascii_and_each_has_a_legend() -> None:
+    a, u = render("ascii").decode(), render("unicode").decode()
+    assert a != u
+    assert a.startswith(py_trees.display.ascii_tree(create_root()).rstrip("\n"))
+    assert "legend:" in a and "legend:" in u
+    assert "├── " in u and "→ᵐ interseg" in u
+    a.encode("ascii")  # the ASCII drawing is ASCII
+
+
+def test_unicode_tree_draws_each_nodes_kind_and_branches() -> None:
+    lines = text_tree(_small(), unicode=True).splitlines()
+    assert lines == [
+        "→ᵐ Root",
+        "├── ? Either",
+        "│   ├── ◆ Ready?",
+        "│   └── ▸ Do it",
+        "└── ◇ Not",
+        "    └── ▸ Other",
+    ]
+
+
+def test_drawings_use_only_characters_debians_fonts_have() -> None:
+    have = _dejavu_sans()
+    for fmt in ("unicode", "dot"):
+        text = render(fmt).decode()
+        missing = {c for c in text if ord(c) > 127 and ord(c) not in have}
+        assert not missing, (fmt, missing)
+    assert "Ⓜ" not in render("dot").decode()  # py_trees' memory glyph, missing in DejaVu
+
+
+def test_the_graph_is_titled_after_the_product_with_a_legend() -> None:
+    dot = render("dot").decode()
+    assert dot.startswith("digraph interseg {") and "pastafarianism" not in dot
+    assert 'label="interseg: the behaviour tree of interseg explore' in dot
+    assert "cluster_legend" in dot and "selector: its children in turn" in dot
+    assert "interseg session (with a person)" in render("dot", person=True).decode()
+
+
+def test_status_colours_and_a_condition_answering_no() -> None:
+    root = _small()
+    nodes = list(walk(root))
+    assert [kind_of(d.node) for d in nodes] == [
+        "sequence",
+        "selector",
+        "condition",
+        "action",
+        "decorator",
+        "action",
+    ]
+    status = {0: Status.SUCCESS, 1: Status.SUCCESS, 2: Status.FAILURE, 3: Status.SUCCESS}
+    dot = dot_tree(root, "t", status)
+    fill = dict(re.findall(r'(n\d+) \[label=.*?fillcolor="(#[0-9a-f]+)"', dot))
+    assert fill["n0"] == STATUS_FILL[Status.SUCCESS][0]
+    assert fill["n2"] == CONDITION_NO_FILL[0]  # a "no", not drawn as an error
+    assert fill["n5"] == STATUS_FILL[Status.INVALID][0]  # never ran
+    assert "fill: condition answered no" in dot
+
+
+def test_person_changes_the_tree() -> None:
+    explore = text_tree(create_root(AppConfig()))
+    session = text_tree(create_root(dataclasses.replace(AppConfig(), person=True)))
+    assert explore != session
+    assert render("ascii") != render("ascii", person=True)
