@@ -336,6 +336,10 @@ class _BuiltWhenRead(Generic[_T]):
     def __set__(self, obj: object, value: _T | _Unset) -> None:
         obj.__dict__[self._name] = value
 
+    def built(self, obj: object) -> bool:
+        """Whether ``obj``'s value was given or has been built."""
+        return not isinstance(obj.__dict__.get(self._name, _UNSET), _Unset)
+
 
 def _tracking() -> PushTrackingConfig:
     from perception.push.session import PushTrackingConfig
@@ -364,6 +368,16 @@ class PushPipelineConfig:
 
     tracking: _BuiltWhenRead[PushTrackingConfig] = _BuiltWhenRead(_tracking)
     retry: _BuiltWhenRead[RetryConfig] = _BuiltWhenRead(_retry)
+
+    def summary(self) -> dict[str, Any]:
+        """The sections given or built so far (the others: ``"defaults"``), without building
+        any (what a recorded run shows; building imports the push pipeline)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            lazy = type(self).__dict__[f.name]
+            value = getattr(self, f.name) if lazy.built(self) else None
+            out[f.name] = "defaults" if value is None else dataclasses.asdict(value)
+        return out
 
 
 @dataclass(frozen=True)

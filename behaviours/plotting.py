@@ -129,7 +129,9 @@ def plot_roc(
     return aucs
 
 
-def confident_over_time(steps: Sequence[Mapping[str, Any]], pushes_s: Sequence[float]) -> bytes:
+def confident_over_time(
+    steps: Sequence[Mapping[str, Any]], pushes_s: Sequence[float], run_s: float | None = None
+) -> bytes:
     """Segments and confident segments after each segmentation step of a run, against the
     run's time, pushes marked; a PNG.
 
@@ -137,6 +139,7 @@ def confident_over_time(steps: Sequence[Mapping[str, Any]], pushes_s: Sequence[f
         steps: one per segmentation picture: ``at_s`` (seconds since the run began),
             ``segments`` (count) and ``confident`` (the confident segments' ids).
         pushes_s: when each push was analysed, seconds since the run began.
+        run_s: how long the run took (the time axis' end; default: the last step).
     """
     from matplotlib.ticker import MaxNLocator
 
@@ -171,6 +174,7 @@ def confident_over_time(steps: Sequence[Mapping[str, Any]], pushes_s: Sequence[f
         )
     ax.set_xlabel(f"time since the run began (s); {len(steps)} steps, {len(pushes_s)} pushes")
     ax.set_ylabel("segments (count)")
+    ax.set_xlim(0, run_s or max(t, default=1.0) * 1.02)
     ax.set_ylim(bottom=0)
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.grid(alpha=0.3)
@@ -180,7 +184,10 @@ def confident_over_time(steps: Sequence[Mapping[str, Any]], pushes_s: Sequence[f
 
 
 def wrench_over_time(
-    samples: Sequence[tuple[float, float]], pushes: Sequence[tuple[float, float]], limit_N: float
+    samples: Sequence[tuple[float, float]],
+    pushes: Sequence[tuple[float, float]],
+    limit_N: float,
+    run_s: float | None = None,
 ) -> bytes:
     """The force the wrist sensor measured during a run, pushes shaded; a PNG.
 
@@ -188,6 +195,7 @@ def wrench_over_time(
         samples: ``(seconds since the run began, |force| in newtons)``.
         pushes: ``(start, end)`` of each push, seconds since the run began.
         limit_N: the guard's limit, drawn as a line.
+        run_s: how long the run took (the time axis' end; default: the last reading).
     """
     fig = new_figure(6.4, 3.0)
     ax = fig.subplots()
@@ -199,6 +207,8 @@ def wrench_over_time(
     ax.axhline(limit_N, color="tab:red", linestyle=":", label=f"guard limit {limit_N:g} N")
     ax.set_xlabel(f"time since the run began (s); {len(samples)} readings, {len(pushes)} pushes")
     ax.set_ylabel("|force| (N)")
+    last = max([t for t, _ in samples] + [b for _, b in pushes], default=1.0)
+    ax.set_xlim(0, run_s or last * 1.02)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=8)

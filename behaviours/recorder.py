@@ -55,6 +55,7 @@ from py_trees.common import Status
 
 from behaviours import blackboard as bbk
 from behaviours.images import frame_picture, overlay, png_bytes
+from behaviours.segment_links import Tracks
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame, TreeSnapshot
@@ -207,8 +208,10 @@ class Recorder:
         publish: Callable[[TreeSnapshot], None] | None = None,
         snapshot_every: int = 10,
         on_change: Callable[[dict[str, Any]], None] | None = None,
+        force: Callable[[], float | None] | None = None,
     ) -> None:
         self.root = root
+        self.force = force
         self.run_dir = run_dir
         self.publish = publish
         self.snapshot_every = max(1, snapshot_every)
@@ -233,6 +236,14 @@ class Recorder:
         self._new_images: dict[str, str] = {}
         self._turns = 0
         self._published = 0
+        #: the wrist's |force| in newtons as it changed: ``(seconds since the start, N)``
+        self.forces: list[tuple[float, float]] = []
+        #: each leaf that ran over ticks: node index → how long each run took, seconds
+        self.step_seconds: dict[int, list[float]] = {}
+        self._running_since: dict[int, float] = {}
+        #: every run of such a leaf: ``(its name, start, end)``, seconds since the start
+        self.step_spans: list[tuple[str, float, float]] = []
+        self._tracks = Tracks()
         self._started = time.monotonic()
         self._tick_started = 0.0
         self.last_tick_ms = 0.0
@@ -280,6 +291,7 @@ class Recorder:
         changed_nodes = False
         tip = self.root.tip()
         tip_id = -1
+        now_s = time.monotonic() - self._started
         for i, n in enumerate(self._order):
             entry = [STATUS_LETTER.get(n.status, "I"), str(n.feedback_message or "")]
             status[i] = entry
@@ -287,6 +299,7 @@ class Recorder:
                 changed_nodes = True
             if n is tip:
                 tip_id = i
+            self._time_step(i, n, entry[0], now_s)
         self._last_status = status
         bb_changes = self._blackboard_changes()
         links = self._links(bb_changes)
@@ -301,6 +314,9 @@ class Recorder:
             "bb": bb_changes,
             "links": links,
         }
+        force = self._force(now_s)
+        if force is not None:
+            rec["force_N"] = force
         changed = changed_nodes or bool(bb_changes)
         line = ""
         if changed:
@@ -322,6 +338,55 @@ class Recorder:
                 log.debug("snapshot publication failed", exc_info=True)
         self._new_images = {}
         return rec if changed else None
+
+    def _time_step(
+        self, i: int, n: py_trees.behaviour.Behaviour, letter: str, now_s: float
+    ) -> None:
+        """Time the runs of leaf ``i``: from the tick it was first seen running to the tick
+        it finished."""
+        if n.children:
+            return
+        if letter == "R":
+            self._running_since.setdefault(i, now_s)
+        elif i in self._running_since:
+            since = self._running_since.pop(i)
+            self.step_seconds.setdefault(i, []).append(now_s - since)
+            self.step_spans.append((str(n.name), round(since, 3), round(now_s, 3)))
+
+    def step_timing(self) -> list[dict[str, Any]]:
+        """Each leaf that ran over ticks, in tree order: ``{"step", "runs", "total_s",
+        "mean_s", "max_s"}``."""
+        out = []
+        for i, n in enumerate(self._order):
+            runs = self.step_seconds.get(i)
+            if runs:
+                out.append(
+                    {
+                        "step": n.name,
+                        "runs": len(runs),
+                        "total_s": round(sum(runs), 2),
+                        "mean_s": round(sum(runs) / len(runs), 2),
+                        "max_s": round(max(runs), 2),
+                    }
+                )
+        return out
+
+    def _force(self, now_s: float) -> float | None:
+        """The wrist's |force| now (N, None without a fresh reading), kept in
+        :attr:`forces` when it changed by 0.05 N or more."""
+        if self.force is None:
+            return None
+        try:
+            f = self.force()
+        except Exception:
+            log.debug("no force reading", exc_info=True)
+            return None
+        if f is None or not np.isfinite(f):
+            return None
+        f = round(float(f), 2)
+        if not self.forces or abs(self.forces[-1][1] - f) >= 0.05:
+            self.forces.append((round(now_s, 3), f))
+        return f
 
     def _blackboard_changes(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -349,6 +414,8 @@ class Recorder:
             links["image"] = self._save_image(
                 state, bb.get(bbk.CONFIDENT) or {}, bb.get(bbk.PUSH_ANALYSIS)
             )
+            if links["image"] and self.images:
+                links["tracks"] = self.images[-1]["tracks"]
         elif (
             bbk.FRAME in changes
             and isinstance(frame, RgbdFrame)
@@ -394,8 +461,15 @@ class Recorder:
         name = self._store(data, f"step_{int(state.step):02d}_{len(self.images):02d}")
         if not name:
             return ""
+        try:
+            tracks = self._tracks.add(state.labels, names)
+        except Exception:
+            log.warning("could not link the segments to the step before", exc_info=True)
+            tracks = {}
         self.images.append(
             {
+                "at_s": round(time.monotonic() - self._started, 2),
+                "tracks": {str(k): list(v) for k, v in sorted(tracks.items())},
                 "path": name,
                 "step": int(state.step),
                 "source": state.source,
@@ -433,6 +507,7 @@ class Recorder:
         events = bb.get(bbk.PUSH_EVENTS) or []
         last = events[-1] if isinstance(events, list) and events else {}
         pair = {
+            "at_s": round(time.monotonic() - self._started, 2),
             "push": n,
             "before": b,
             "after": a,

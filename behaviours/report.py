@@ -9,11 +9,16 @@ frame's ground-truth labels.
 
 from __future__ import annotations
 
+import datetime
 import html
+import importlib.metadata
 import json
 import logging
+import shlex
 import shutil
 import subprocess
+import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -110,15 +115,69 @@ def compute_metrics(
     return out
 
 
-def tree_image(root: py_trees.behaviour.Behaviour, out_dir: Path) -> str:
-    """Draw the tree as ``tree.svg`` (graphviz); returns its name, or "" without graphviz."""
+def version() -> str:
+    """interseg's version, and the commit of a git checkout (``+changes`` when it has
+    uncommitted changes)."""
+    try:
+        v = importlib.metadata.version("interseg")
+    except importlib.metadata.PackageNotFoundError:
+        v = "unknown"
+    repo = Path(__file__).resolve().parents[1]
+    if not (repo / ".git").exists():
+        return v
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return v
+    return f"{v} (commit {head}{' +changes' if dirty else ''})"
+
+
+def describe_run(
+    cfg: Any, scene: str | None = None, seed: int | None = None, argv: list[str] | None = None
+) -> dict[str, Any]:
+    """What the report says the run was: the command, scene, seed, version, date (UTC) and
+    the whole configuration (``cfg``, a dataclass; push defaults not yet built are shown as
+    ``"defaults"``)."""
+    from behaviours.recorder import summarise
+
+    args = sys.argv[1:] if argv is None else argv
+    return {
+        "command": "interseg " + " ".join(shlex.quote(a) for a in args),
+        "scene": scene if scene is not None else "not known to this process (--no-embedded)",
+        "seed": seed if seed is not None else "",
+        "version": version(),
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
+        "config": summarise(cfg),
+    }
+
+
+def tree_image(
+    root: py_trees.behaviour.Behaviour, out_dir: Path, title: str = "interseg: the behaviour tree"
+) -> str:
+    """Draw the tree as ``tree.svg`` (graphviz), each node filled by its status now; returns
+    its name, or "" without graphviz."""
+    from behaviours.tree_drawing import dot_tree, walk
+
     if shutil.which("dot") is None:
         return ""
+    status = {i: d.node.status for i, d in enumerate(walk(root))}
     try:
-        dot = py_trees.display.dot_tree(root)
         svg = subprocess.run(
             ["dot", "-Tsvg"],
-            input=dot.to_string().encode(),
+            input=dot_tree(root, title, status, left_to_right=True).encode(),
             capture_output=True,
             check=True,
             timeout=30,
@@ -144,6 +203,109 @@ def _metres(value: Any) -> str:
     return "" if value is None else f" {float(value):.3f} m"
 
 
+def _seconds(value: Any) -> str:
+    """``12.3 s`` for a number, nothing otherwise."""
+    return f"{float(value):.1f} s" if isinstance(value, (int, float)) else ""
+
+
+def _run_section(run_info: Mapping[str, Any]) -> str:
+    """What the run was: scene, seed, command, version, date…, and its configuration."""
+    if not run_info:
+        return ""
+    config = run_info.get("config")
+    rows = [{"": k, "value": v} for k, v in run_info.items() if k != "config"]
+    cfg_html = (
+        "<details><summary>configuration</summary><pre>"
+        f"{html.escape(json.dumps(config, indent=1, default=str))}</pre></details>"
+        if config is not None
+        else ""
+    )
+    return f"<h2>The run</h2>{_table(rows, ['', 'value'])}{cfg_html}"
+
+
+def _tracks_table(images: list[dict[str, Any]]) -> str:
+    """One row per segment as it went through the steps (its number and colour name at each
+    step), so a segment renumbered by a later step can be followed."""
+    rows: dict[int, dict[str, Any]] = {}
+    cols = ["segment"]
+    for k, im in enumerate(images):
+        col = f"step {im['step']}"
+        if col in cols:  # a step drawn twice (its segments became confident)
+            col = f"{col} ({k + 1})"
+        cols.append(col)
+        names = im.get("names", {})
+        for sid, (track, how) in (im.get("tracks") or {}).items():
+            row = rows.setdefault(int(track), {"segment": f"#{track}"})
+            star = "*" if int(sid) in im.get("confident", []) else ""
+            note = " (by colour)" if how == "colour" else ""
+            row[col] = f"{sid}{star} {names.get(str(sid), '')}{note}".strip()
+    if not rows:
+        return ""
+    return (
+        "<p>Each row is one segment through the run: its number (and colour name) at each "
+        "step; * confident; a segment that moved is followed by its colour.</p>"
+        + _table([rows[t] for t in sorted(rows)], cols)
+    )
+
+
+def _plots(
+    out_dir: Path,
+    images: list[dict[str, Any]],
+    push_pictures: list[dict[str, Any]],
+    forces: list[tuple[float, float]],
+    push_spans: list[tuple[float, float]],
+    force_limit_N: float | None,
+    metrics_s: float | None = None,
+) -> str:
+    """The report's plots as files beside it: confident segments and the wrench over time."""
+    from behaviours import plotting
+
+    parts = []
+    try:
+        times = [float(p["at_s"]) for p in push_pictures if "at_s" in p]
+        run_s = metrics_s if metrics_s else None
+        data = plotting.confident_over_time([im for im in images if "at_s" in im], times, run_s)
+        (out_dir / "images" / "confident_over_time.png").write_bytes(data)
+        parts.append(
+            '<img src="images/confident_over_time.png" alt="segments confident over time">'
+        )
+        if forces or force_limit_N is not None:
+            data = plotting.wrench_over_time(forces, push_spans, force_limit_N or 0.0, run_s)
+            (out_dir / "images" / "wrench.png").write_bytes(data)
+            parts.append('<img src="images/wrench.png" alt="the wrench during the run">')
+    except Exception:
+        log.warning("could not draw the report's plots", exc_info=True)
+    return f"<h2>Over the run</h2>{''.join(parts)}" if parts else ""
+
+
+def _final_pictures(out_dir: Path, final: Mapping[str, Any] | None, result: str) -> str:
+    """The last frame as the camera saw it, its ground truth and the result side by side."""
+    from behaviours.images import frame_picture, overlay, png_bytes
+
+    if not final or final.get("rgb") is None:
+        return ""
+    figs = []
+    try:
+        (out_dir / "images" / "final_raw.png").write_bytes(png_bytes(frame_picture(final["rgb"])))
+        figs.append(("images/final_raw.png", "the last frame, as the camera saw it"))
+        if final.get("gt") is not None:
+            gt = np.asarray(final["gt"])
+            (out_dir / "images" / "final_ground_truth.png").write_bytes(
+                png_bytes(overlay(final["rgb"], gt, names={}))
+            )
+            figs.append(("images/final_ground_truth.png", "the twin's ground truth (objects)"))
+    except Exception:
+        log.warning("could not draw the last frame", exc_info=True)
+        return ""
+    if result:
+        figs.append((result, "the result: the last segmentation"))
+    return "<h2>The result beside the frame and the ground truth</h2>" + "".join(
+        f'<figure><img src="{html.escape(p)}" width="400"><figcaption>{html.escape(c)}'
+        "</figcaption></figure>"
+        for p, c in figs
+    )
+
+
 def write_report(
     out_dir: Path,
     root: py_trees.behaviour.Behaviour,
@@ -155,16 +317,43 @@ def write_report(
     title: str = "interseg exploration",
     push_pictures: list[dict[str, Any]] | None = None,
     frames: list[str] | None = None,
+    run_info: Mapping[str, Any] | None = None,
+    step_timing: list[dict[str, Any]] | None = None,
+    forces: list[tuple[float, float]] | None = None,
+    push_spans: list[tuple[float, float]] | None = None,
+    force_limit_N: float | None = None,
+    final: Mapping[str, Any] | None = None,
 ) -> Path:
-    """Write ``report.html`` and ``metrics.json`` into ``out_dir``; returns the html path."""
+    """Write ``report.html`` and ``metrics.json`` into ``out_dir``; returns the html path.
+
+    Args:
+        out_dir: the run's folder (its ``images/`` hold the recorder's pictures).
+        root: the tree, drawn with each node's status now.
+        metrics: :func:`compute_metrics`.
+        images: the recorder's segmentation pictures (``path``, ``step``, ``at_s``,
+            ``tracks``…).
+        pushes: the push events; ``push_pictures``: their before/after pictures.
+        transcript: the dialog's turns.
+        verdict: why the run ended.
+        title: the page's title.
+        frames: the camera frames as they came.
+        run_info: scene, seed, command, version, date… and ``config``.
+        step_timing: :meth:`behaviours.recorder.Recorder.step_timing`.
+        forces: ``(seconds since the start, |force| N)``; ``push_spans`` when each push ran;
+            ``force_limit_N`` the guard's limit.
+        final: ``{"rgb", "gt"}`` of the last frame: (H, W, 3) uint8 and (H, W) int labels
+            (``gt`` None without ground truth).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "images").mkdir(exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-    tree_svg = tree_image(root, out_dir)
+    tree_svg = tree_image(root, out_dir, f"interseg: the behaviour tree of this run ({title})")
     ascii_tree = py_trees.display.ascii_tree(root, show_status=True)
     m_rows = [{"metric": k, "value": v} for k, v in metrics.items() if k != "per_object_f"]
     steps = "".join(
         f'<figure><img src="{html.escape(im["path"])}" width="480">'
-        f"<figcaption>step {im['step']} ({html.escape(str(im['source']))}): "
+        f"<figcaption>step {im['step']} ({html.escape(str(im['source']))})"
+        f"{', at ' + _seconds(im.get('at_s')) if 'at_s' in im else ''}: "
         f"{im['segments']} segments, confident {im['confident']}</figcaption></figure>"
         for im in images
     )
@@ -190,20 +379,49 @@ def write_report(
         f" <i>{html.escape(str(t.get('act')))} {html.escape(json.dumps(t.get('args', {})))}</i></p>"
         for t in transcript
     )
-    tree_html = f'<img src="{tree_svg}" style="max-width:100%">' if tree_svg else ""
+    timing = (
+        "<h2>Time per step</h2><p>Each step that ran over ticks: from the tick it started "
+        "to the tick it ended.</p>"
+        + _table(step_timing, ["step", "runs", "total_s", "mean_s", "max_s"])
+        if step_timing
+        else ""
+    )
+    tree_html = (
+        f'<div class="tree"><img src="{tree_svg}" alt="the behaviour tree, coloured by each '
+        "node's final status\"></div>"
+        if tree_svg
+        else ""
+    )
+    result = images[-1]["path"] if images else ""
+    seconds = metrics.get("seconds")
+    plots = _plots(
+        out_dir,
+        images,
+        push_pictures or [],
+        forces or [],
+        push_spans or [],
+        force_limit_N,
+        float(seconds) if isinstance(seconds, (int, float)) else None,
+    )
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
-<style>body{{font-family:sans-serif;margin:2em;max-width:1200px}}
+<style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}
 table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 8px}}
-figure{{display:inline-block;margin:4px}}pre{{background:#f4f4f4;padding:8px}}</style>
+figure{{display:inline-block;margin:4px}}pre{{background:#f4f4f4;padding:8px}}
+.tree{{overflow-x:auto;border:1px solid #ccc}}.tree img{{max-width:none}}</style>
 </head><body>
 <h1>{html.escape(title)}</h1>
 <p><b>Verdict:</b> {html.escape(verdict or "finished")}</p>
+{_run_section(run_info or {})}
 <h2>Metrics against the twin's ground truth</h2>{_table(m_rows, ["metric", "value"])}
 {_table(obj_rows, ["object", "F", "segmented"]) if obj_rows else ""}
+{_final_pictures(out_dir, final, result)}
+{plots}
+{timing}
 <h2>Segmentation after each step</h2>
 <p>Segments are tinted and numbered; * and a thick outline mark confident segments, a white
 outline what moved in the last push.</p>{steps or "<p>no segmentation</p>"}
+{_tracks_table(images)}
 <h2>Pushes</h2>
 {
         _table(
@@ -216,8 +434,8 @@ outline what moved in the last push.</p>{steps or "<p>no segmentation</p>"}
 {pairs}
 {f"<h2>Camera frames as they came</h2>{looks}" if looks else ""}
 <h2>Dialog</h2>{talk or "<p>no dialog</p>"}
-<h2>The tree</h2>{tree_html}
-<details><summary>final status</summary><pre>{html.escape(ascii_tree)}</pre></details>
+<h2>The tree, coloured by each node's final status</h2>{tree_html}
+<details><summary>final status as text</summary><pre>{html.escape(ascii_tree)}</pre></details>
 </body></html>
 """
     path = out_dir / "report.html"

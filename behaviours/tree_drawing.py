@@ -140,17 +140,21 @@ def dot_tree(
     root: py_trees.behaviour.Behaviour,
     title: str,
     status: Mapping[int, Status] | None = None,
+    left_to_right: bool = False,
 ) -> str:
     """The tree as graphviz source, titled ``title``, with a legend of the node kinds (and of
     the status colours when ``status`` is given: node index in :func:`walk` order → its
-    status, each node then filled by it).
+    status, each node then filled by it). ``left_to_right`` lays the root out on the left,
+    as the text drawings do (a page scrolls down the tree rather than across it).
 
     Labels use only characters DejaVu Sans has; the font is asked for by name.
     """
     font = 'fontname="DejaVu Sans"'
     out = [
         "digraph interseg {",
-        f'graph [{font}, label="{_esc(title)}", labelloc=t, fontsize=14, ordering=out];',
+        f'graph [{font}, label="{_esc(title)}", labelloc=t, fontsize=14, ordering=out'
+        + (", rankdir=LR, nodesep=0.12, ranksep=0.3" if left_to_right else "")
+        + "];",
         f"node [{font}, fontsize=10, style=filled];",
         f"edge [{font}];",
     ]

@@ -23,6 +23,10 @@ from behaviours.leaves import Board, Call, Check, Compute, SafetyGuard, ServiceC
 Behaviour = py_trees.behaviour.Behaviour
 
 
+#: The name of the leaf that pushes (the report times the pushes by it).
+PUSH_NAME = "Push"
+
+
 def _call(name: str, call: Call, cfg: AppConfig, retry: bool = False) -> Behaviour:
     leaf = ServiceCall(name, call, service_wait_s=cfg.timeouts.service_wait_s)
     if not retry or cfg.timeouts.retries <= 0:
@@ -106,7 +110,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
             ),
         ),
         track,
-        _call("Push", steps.push_call(cfg), cfg),
+        _call(PUSH_NAME, steps.push_call(cfg), cfg),
         py_trees.composites.Selector(
             name="Arm out of view",
             memory=True,

@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +41,7 @@ from behaviours.run_watch import (
 )
 from behaviours.signals import what_interrupted
 from behaviours.steps import SceneState
-from behaviours.trees import create_root
+from behaviours.trees import PUSH_NAME, create_root
 from bus.errors import IntersegError
 from bus.keys import DEFAULT_ROBOT, Node, key
 from bus.messages import Ack, ArmRequest, ArmState, Empty, GroundTruth, TreeSnapshot, Wrench
@@ -321,6 +321,7 @@ def run_tree(
     max_ticks: int | None = None,
     title: str = "interseg exploration",
     viewer: Any = None,
+    run_info: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Build, record and tick the tree to its end (see the module docstring).
 
@@ -332,6 +333,7 @@ def run_tree(
         max_ticks: stop after this many ticks (tests).
         title: the report's title.
         viewer: a :class:`behaviours.viewer.ViewerState` fed with every snapshot.
+        run_info: what the report says the run was (scene, seed, command, version, date…).
 
     Raises:
         behaviours.recorder.RunFolderInUse: another run is writing ``report_dir``.
@@ -381,7 +383,7 @@ def run_tree(
             ended = str(bbk.get(bbk.VERDICT, "") or "")
             writer.set(bbk.VERDICT, f"{ended}; {settled}" if ended else settled, overwrite=True)
         rec = recorder_box[0]
-        return _write_report(bb, rec, root, cfg, bus, report_dir, started, result, title)
+        return _write_report(bb, rec, root, cfg, bus, report_dir, started, result, title, run_info)
 
     root = create_root(cfg, monitor, report)
 
@@ -397,6 +399,9 @@ def run_tree(
         publish,
         cfg.snapshot_every,
         _progress_printer(progress, root) if progress else None,
+        force=lambda: (
+            monitor.force_N if time.monotonic() - monitor.at_s <= monitor.max_age_s else None
+        ),
     )
     recorder_box.append(recorder)
     bus = BusContext.open(session, cfg.robot)
@@ -513,6 +518,7 @@ def _write_report(
     started: float,
     result: dict[str, Any],
     title: str,
+    run_info: Mapping[str, Any] | None,
 ) -> str:
     def get(k: str, default: Any = None) -> Any:
         v = bbk.get(k, default)
@@ -552,6 +558,12 @@ def _write_report(
         title,
         push_pictures=rec.pushes,
         frames=rec.frames,
+        run_info=dict(run_info or {}),
+        step_timing=rec.step_timing(),
+        forces=rec.forces,
+        push_spans=[(a, b) for name, a, b in rec.step_spans if name == PUSH_NAME],
+        force_limit_N=cfg.safety.max_force_N,
+        final=None if not isinstance(st, SceneState) else {"rgb": st.frame.rgb, "gt": gt},
     )
     result["report"] = path
     return f"report written to {path}"

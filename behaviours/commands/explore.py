@@ -174,7 +174,10 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
                 assert system.tree_session is not None
                 session = system.tree_session
                 say(f"up in {time.monotonic() - t0:.1f} s: {', '.join(system.nodes)}")
-            result = wiring.run_tree(session, cfg, args.report, progress, title=title, viewer=view)
+            info = _describe(cfg, None if args.no_embedded else system)
+            result = wiring.run_tree(
+                session, cfg, args.report, progress, title=title, viewer=view, run_info=info
+            )
         print_outcome(result)
         if view is not None and server is not None and not result.interrupted:
             if result.run_file is not None and result.run_file.is_file():
@@ -187,6 +190,17 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
             )
             wait_for_interrupt()
     return exit_status(result)
+
+
+def _describe(cfg: AppConfig, system: Any) -> dict[str, Any]:
+    """The report's account of the run: the twin's scene and seed when it runs here."""
+    from behaviours.report import describe_run
+
+    scene = getattr(getattr(system, "twin", None), "scene", None)
+    if scene is None:
+        replay = getattr(system, "replay", None)
+        return describe_run(cfg, None if replay is None else f"replay of {replay}")
+    return describe_run(cfg, str(getattr(scene, "name", "")), getattr(scene, "seed", None))
 
 
 def print_outcome(result: RunResult) -> None:

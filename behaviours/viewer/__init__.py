@@ -186,6 +186,7 @@ class ViewerState:
                         "tick": tick,
                         "t": cur["t"],
                         "elapsed_s": cur["elapsed_s"],
+                        "force_N": _number(data.get("force_N")),
                         "status": cur["status"],
                         "tip": cur["tip"],
                         "bb": bb if isinstance(bb, dict) else {},

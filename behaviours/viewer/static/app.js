@@ -63,12 +63,134 @@ function renderTree(status, tip) {
   }
 }
 
-function renderBlackboard(bb, changed) {
-  $("blackboard").replaceChildren(...Object.keys(bb || {}).sort().map((k) =>
-    el("tr", [el("td", k), el("td", [el("pre", JSON.stringify(bb[k], null, 1))])],
-      changed && k in changed ? "changed" : "")));
+// A blackboard value in one short line: arrays by their shape, long lists by their length
+// (the whole value in a collapsed block when it is long) — never a raw dump of numbers.
+function shortValue(v, depth) {
+  if (v === null || v === undefined) return "none";
+  if (typeof v === "number") return Number.isInteger(v) ? String(v) : v.toPrecision(4);
+  if (typeof v !== "object") return text(v);
+  if (Array.isArray(v.array)) return `array ${v.array.join("×")}${v.dtype ? " " + v.dtype : ""}`;
+  if (Array.isArray(v)) {
+    if (depth > 0 || v.length > 6) return `list of ${v.length}`;
+    return "[" + v.map((x) => shortValue(x, depth + 1)).join(", ") + "]";
+  }
+  const keys = Object.keys(v);
+  if (depth > 0) return `{${keys.length} fields}`;
+  const shown = keys.slice(0, 6).map((k) => `${k}: ${shortValue(v[k], depth + 1)}`);
+  return "{" + shown.join(", ") + (keys.length > 6 ? `, … ${keys.length - 6} more` : "") + "}";
 }
 
+function renderBlackboard(bb, changed) {
+  $("blackboard").replaceChildren(...Object.keys(bb || {}).sort().map((k) => {
+    const line = shortValue(bb[k], 0);
+    const full = JSON.stringify(bb[k], null, 1) || "";
+    const cell = full.length > line.length + 40
+      ? [el("details", [el("summary", line), el("pre", full.slice(0, 4000))])]
+      : [el("span", line)];
+    const isChanged = changed && k in changed;
+    return el("tr", [el("td", (isChanged ? "● " : "") + k), el("td", cell)],
+      isChanged ? "changed" : "");
+  }));
+}
+
+// ------------------------------------------------------------------ plots (inline SVG)
+const SVG = "http://www.w3.org/2000/svg";
+const COLOURS = ["#1565c0", "#c62828", "#2e7d32", "#ef6c00", "#6a1b9a", "#00838f", "#ad1457",
+  "#4e342e", "#9e9d24", "#37474f"];
+
+function svgEl(tag, attrs, content) {
+  const e = document.createElementNS(SVG, tag);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, String(v));
+  if (content !== undefined) e.textContent = text(content);
+  return e;
+}
+
+// A line chart: `series` [{name, colour, points: [[x, y], ...]}], `spans` [[x0, x1]] shaded,
+// `cursor` x of the tick shown; axes labelled with units.
+function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note}) {
+  const W = 420, H = 170, L = 42, R = 8, T = 8, B = 34;
+  const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, width: "100%", role: "img"});
+  const xm = Math.max(xMax || 0, 1), ym = Math.max(yMax || 0, 1e-9);
+  const X = (x) => L + (W - L - R) * Math.min(1, Math.max(0, x / xm));
+  const Y = (y) => H - B - (H - T - B) * Math.min(1, Math.max(0, y / ym));
+  for (const [a, b] of spans || []) {
+    svg.append(svgEl("rect", {x: X(a), y: T, width: Math.max(1, X(b) - X(a)), height: H - T - B,
+      fill: "#ffe0b2", class: "span"}));
+  }
+  for (let k = 0; k <= 4; k++) {
+    const y = ym * k / 4, x = xm * k / 4;
+    svg.append(svgEl("line", {x1: L, x2: W - R, y1: Y(y), y2: Y(y), stroke: "#eee"}));
+    svg.append(svgEl("text", {x: L - 4, y: Y(y) + 3, "text-anchor": "end", "font-size": 9},
+      ym >= 10 ? y.toFixed(0) : y.toFixed(2)));
+    svg.append(svgEl("text", {x: X(x), y: H - B + 11, "text-anchor": "middle", "font-size": 9},
+      x.toFixed(0)));
+  }
+  svg.append(svgEl("line", {x1: L, x2: L, y1: T, y2: H - B, stroke: "#555"}));
+  svg.append(svgEl("line", {x1: L, x2: W - R, y1: H - B, y2: H - B, stroke: "#555"}));
+  svg.append(svgEl("text", {x: (L + W - R) / 2, y: H - 4, "text-anchor": "middle",
+    "font-size": 10}, xLabel));
+  svg.append(svgEl("text", {x: 10, y: (T + H - B) / 2, "text-anchor": "middle", "font-size": 10,
+    transform: `rotate(-90 10 ${(T + H - B) / 2})`}, yLabel));
+  for (const s of series) {
+    if (!s.points.length) continue;
+    const pts = s.points.map(([x, y]) => `${X(x).toFixed(1)},${Y(y).toFixed(1)}`).join(" ");
+    svg.append(svgEl("polyline", {points: pts, fill: "none", stroke: s.colour,
+      "stroke-width": 1.5, class: "series"}));
+  }
+  if (typeof cursor === "number") {
+    svg.append(svgEl("line", {x1: X(cursor), x2: X(cursor), y1: T, y2: H - B, stroke: "#263238",
+      "stroke-dasharray": "3 2"}));
+  }
+  const legend = el("p", series.map((s) => {
+    const sw = el("span", "■ " + s.name + (s.points.length ? ` (${s.points.length})` : ""));
+    sw.style.color = s.colour;
+    return sw;
+  }), "legend");
+  $(id).replaceChildren(svg, legend, el("p", note || "", "legend"));
+  $(id).dataset.points = String(series.reduce((n, s) => n + s.points.length, 0));
+}
+
+// When the push leaf ran, as [start, end] seconds, up to state `upto`.
+function pushSpans(upto) {
+  const push = structure.findIndex((n) => text(n.name) === "Push");
+  const spans = [];
+  let start = null;
+  for (let i = 0; i <= upto && i < states.length; i++) {
+    const st = (states[i].status || {})[String(push)];
+    const running = Array.isArray(st) && st[0] === "R";
+    const t = Number(states[i].elapsed_s) || 0;
+    if (running && start === null) start = t;
+    if (!running && start !== null) { spans.push([start, t]); start = null; }
+  }
+  if (start !== null) spans.push([start, Number(states[Math.min(upto, states.length - 1)].elapsed_s) || start]);
+  return spans;
+}
+
+function renderPlots(upto) {
+  const last = states.length ? Number(states[states.length - 1].elapsed_s) || 0 : 0;
+  const now = states[upto] ? Number(states[upto].elapsed_s) || 0 : 0;
+  const spans = pushSpans(upto);
+  const force = [];
+  const unc = new Map();
+  for (let i = 0; i <= upto && i < states.length; i++) {
+    const s = states[i];
+    if (typeof s.force_N === "number") force.push([Number(s.elapsed_s) || 0, s.force_N]);
+    for (const [seg, p] of s.ranking || []) {
+      if (!unc.has(seg)) unc.set(seg, []);
+      unc.get(seg).push([Number(s.elapsed_s) || 0, p]);
+    }
+  }
+  const fMax = Math.max(10, ...force.map((p) => p[1]));
+  chart("wrench", {series: [{name: "|force| measured, N", colour: "#6a1b9a", points: force}],
+    spans, cursor: now, xMax: last, yMax: fMax * 1.1, xLabel: "time since the start (s)",
+    yLabel: "|force| (N)", note: `shaded: pushes (${spans.length}); ${force.length} readings`});
+  const series = [...unc.entries()].sort().map(([seg, pts], k) =>
+    ({name: seg, colour: COLOURS[k % COLOURS.length], points: pts}));
+  chart("uncertainty", {series, spans, cursor: now, xMax: last, yMax: 1,
+    xLabel: "time since the start (s)", yLabel: "p(wrong)",
+    note: "each segment's probability of being wrong at each ranking; #n: the segment " +
+      "followed across re-segmentations (the report's table)"});
+}
 // What a turn says: its words when the dialog recorded them, else its act and arguments.
 function words(t) {
   const said = text(t.text).trim();
@@ -186,9 +308,17 @@ function append(records) {
     const img = fileUrl(links.image) || prev.image;
     const pairs = links.push_images && typeof links.push_images === "object"
       ? prev.pairs.concat([links.push_images]) : prev.pairs;
+    const tracks = links.tracks && typeof links.tracks === "object" ? links.tracks : prev.tracks || {};
+    const rk = r.bb && Array.isArray(r.bb["/rank/ranking"]) ? r.bb["/rank/ranking"] : null;
+    const ranking = rk ? rk.filter((e) => Array.isArray(e) && typeof e[1] === "number")
+      .map(([id, p]) => {
+        const t = tracks[String(id)];
+        return [Array.isArray(t) ? `#${t[0]}` : `segment ${id}`, p];
+      }) : null;
     ticks.push(r);
     states.push({tick: r.tick, elapsed_s: r.elapsed_s, status: r.status, tip: r.tip, bb,
-      changed: r.bb || {}, image: img, pairs,
+      changed: r.bb || {}, image: img, pairs, tracks, ranking,
+      force_N: typeof r.force_N === "number" && isFinite(r.force_N) ? r.force_N : undefined,
       events: eventsOf(r, text(prev.bb["/loop/verdict"]))});
   }
   $("timeline").max = Math.max(0, states.length - 1);
@@ -204,6 +334,7 @@ function render(state, i) {
   renderPushes(bb["/push/events"]);
   renderPairs(state.pairs || []);
   renderEvents(i);
+  renderPlots(i);
   if (safeImage(state.image) && $("image").getAttribute("src") !== state.image) {
     $("image").setAttribute("src", state.image);
   }
