@@ -54,7 +54,6 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
-from behaviours.images import frame_picture, overlay, png_bytes
 from behaviours.segment_links import Tracks
 from bus.acts import DialogAct
 from bus.errors import InputError
@@ -453,6 +452,8 @@ class Recorder:
                 if isinstance(mm, np.ndarray) and mm.shape == state.labels.shape:
                     moved = mm.astype(bool)
             names = {int(s.id): str(s.color) for s in state.segments}
+            from behaviours.images import overlay, png_bytes  # OpenCV: not for `viewer --help`
+
             img = overlay(state.frame.rgb, state.labels, confident, moved, names)
             data = png_bytes(img)
         except Exception:
@@ -485,6 +486,8 @@ class Recorder:
         try:
             if moved is not None and moved.shape != frame.shape:
                 moved = None
+            from behaviours.images import frame_picture, png_bytes
+
             data = png_bytes(frame_picture(frame.rgb, moved))
         except Exception:
             log.warning("could not draw the frame", exc_info=True)

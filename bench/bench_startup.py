@@ -5,12 +5,16 @@
 Each command is run ``--runs`` times as its own process, ``python -m behaviours.cli ARGS``
 from the repository root (so this checkout's modules are the ones imported), stdout
 discarded; the wall time of each run is measured and the median, minimum and maximum
-printed. Targets (issue 34): ``--help`` and ``tree`` ≤ 0.3 s median.
+printed, with the median CPU time (user + system) of the process, which a loaded machine
+inflates less than the wall time (the load average is printed too). Targets (issue 34):
+``--help`` and ``tree`` ≤ 0.3 s median.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -21,10 +25,11 @@ REPO = Path(__file__).resolve().parents[1]
 COMMANDS = (["--help"], ["tree"], ["explore", "--help"], ["viewer", "--help"])
 
 
-def time_runs(args: list[str], runs: int) -> list[float]:
-    """Wall seconds of ``runs`` runs of ``python -m behaviours.cli ARGS``."""
-    out = []
+def time_runs(args: list[str], runs: int) -> tuple[list[float], list[float]]:
+    """Wall and CPU seconds of ``runs`` runs of ``python -m behaviours.cli ARGS``."""
+    wall, cpu = [], []
     for _ in range(runs):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(
             [sys.executable, "-m", "behaviours.cli", *args],
@@ -33,8 +38,10 @@ def time_runs(args: list[str], runs: int) -> list[float]:
             stderr=subprocess.DEVNULL,
             check=True,
         )
-        out.append(time.perf_counter() - t0)
-    return out
+        wall.append(time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
 def main() -> None:
@@ -47,14 +54,17 @@ def main() -> None:
     subprocess.run([sys.executable, "-c", "pass"], check=True)
     bare = time.perf_counter() - t0
     print(f"python -c pass: {bare:.3f} s (one run, for scale)")
-    print(f"{'command':28s} {'median':>8s} {'min':>8s} {'max':>8s}  runs")
+    print("load average (1, 5, 15 min): " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
+    print(f"{'command':28s} {'median':>8s} {'min':>8s} {'max':>8s} {'cpu':>8s}  runs")
     for cmd in COMMANDS:
-        t = time_runs(cmd, args.runs)
+        t, c = time_runs(cmd, args.runs)
         name = "interseg " + " ".join(cmd)
         print(
-            f"{name:28s} {statistics.median(t):7.3f}s {min(t):7.3f}s {max(t):7.3f}s  {len(t)}",
+            f"{name:28s} {statistics.median(t):7.3f}s {min(t):7.3f}s {max(t):7.3f}s "
+            f"{statistics.median(c):7.3f}s  {len(t)}",
             flush=True,
         )
+    print("load average (1, 5, 15 min): " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from bus.perception_msgs import (
     PushTrackReply,
     PushTrackRequest,
 )
-from manipulation.retry import PushMemory
+from manipulation.push_ask import PushMemory
 
 
 def free_destination(

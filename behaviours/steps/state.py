@@ -17,7 +17,7 @@ from bus.perception_msgs import (
     SegmentationMsg,
     SegmentInfo,
 )
-from manipulation.retry import PushMemory
+from manipulation.push_ask import PushMemory
 
 
 @dataclass

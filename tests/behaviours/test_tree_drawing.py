@@ -106,3 +106,23 @@ def test_person_changes_the_tree() -> None:
     session = text_tree(create_root(dataclasses.replace(AppConfig(), person=True)))
     assert explore != session
     assert render("ascii") != render("ascii", person=True)
+
+
+def test_drawing_the_tree_imports_no_heavy_library() -> None:
+    """`interseg tree` builds the tree and its configuration without scipy, scikit-learn,
+    OpenCV, Open3D, pybullet or matplotlib (what made it take seconds; bench_startup.py
+    times it)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from behaviours.cli import main\n"
+        "assert main(['tree']) == 0 and main(['tree', '--person', '--format', 'dot']) == 0\n"
+        "heavy = ('scipy', 'sklearn', 'cv2', 'open3d', 'pybullet', 'matplotlib')\n"
+        "print('HEAVY', sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    ).stdout
+    assert "HEAVY []" in out, out.splitlines()[-1]
