@@ -65,6 +65,15 @@ def _wait(driver: Any, js_condition: str, timeout_s: float = 10.0) -> Any:
     )
 
 
+_SEEN = (
+    "({tick: Number(document.body.dataset.tick || -1), trees: document.querySelectorAll('#tree li')"
+    ".length, events: document.querySelectorAll('#events tr[data-index]').length,"
+    " image: document.getElementById('image').getAttribute('src') || '',"
+    " wrench: Number(document.getElementById('wrench').dataset.points || 0),"
+    " uncertainty: Number(document.getElementById('uncertainty').dataset.points || 0)})"
+)
+
+
 @pytest.fixture
 def recorded_run(sessions, tmp_path) -> Path:  # type: ignore[no-untyped-def]
     py_trees.blackboard.Blackboard.clear()
@@ -86,6 +95,7 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
         n_nodes = browser.execute_script("return document.querySelectorAll('#tree li').length")
         assert n_nodes == len(state.structure)
         assert browser.find_element("id", "tick").text == str(ticks[0]["tick"])
+        first = browser.execute_script(f"return {_SEEN}")
         browser.find_element("id", "next").click()
         _wait(browser, f"document.getElementById('tick').textContent === '{ticks[1]['tick']}'")
         browser.find_element("id", "prev").click()
@@ -102,6 +112,13 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
         assert src and "/files/images/" in src
         with urllib.request.urlopen(src) as resp:  # the image link works
             assert resp.read(8) == b"\x89PNG\r\n\x1a\n"
+        # the event log and each segment's uncertainty grew along the timeline
+        last = browser.execute_script(f"return {_SEEN}")
+        assert last["events"] > first["events"] and last["uncertainty"] > first["uncertainty"]
+        # the blackboard shows no raw numbers: arrays by their shape, long lists folded
+        board = browser.find_element("id", "blackboard").text
+        assert "array " in board or "list of" in board
+        assert not any(len(line) > 400 for line in board.splitlines())
         # the root's status colour is the last record's
         root_class = browser.execute_script(
             "return document.querySelector('#tree li[data-id=\"0\"]').className"
@@ -313,24 +330,39 @@ class _Lines:
 
 
 def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    """`interseg explore --viewer PORT`: while the run goes the timeline grows and can be
-    stepped back; the event log, the picture and each push's before/after pictures follow the
-    run; when it ends the page stays, as the recorded run, until Ctrl-C."""
+    """`interseg explore --viewer PORT --listen EP` and `interseg viewer --connect EP`, one
+    run watched in both modes: while the run goes the timeline grows and can be stepped back;
+    the tree, the event log, the picture, the wrench and uncertainty plots and each push's
+    before/after pictures follow the run; when it ends the embedded page stays, as the
+    recorded run, until Ctrl-C; the connected page shows the same run from its snapshots."""
     import signal
     import subprocess
     import sys
 
     here = Path(__file__).resolve().parent
-    port = _free_port()
+    port, vport = _free_port(), _free_port()
+    listen = f"tcp/127.0.0.1:{_free_port()}"
     cmd = [sys.executable, "-m", "behaviours.cli", "explore", "--scene"]
     cmd += [str(here / "tiny_scene.yaml"), "--report", str(tmp_path), "--viewer", str(port), "-q"]
+    cmd += ["--listen", listen]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    viewer = None
     try:
         err = _Lines(proc)
         err.wait_for("live viewer at", 60)
+        vcmd = [sys.executable, "-m", "behaviours.cli", "viewer", "--connect", listen]
+        vcmd += ["--port", str(vport)]
+        viewer = subprocess.Popen(vcmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        _Lines(viewer).wait_for("interseg viewer: live at", 60)
         browser.get(f"http://127.0.0.1:{port}/")
         _wait(browser, "document.body.dataset.ready === '1'", 30)
         assert browser.find_element("id", "mode").text.startswith("live")
+        embedded_tab = browser.current_window_handle
+        browser.switch_to.new_window("tab")
+        browser.get(f"http://127.0.0.1:{vport}/")
+        _wait(browser, "document.body.dataset.ready === '1'", 30)
+        connected_first = browser.execute_script(f"return {_SEEN}")
+        browser.switch_to.window(embedded_tab)
         # the run goes on: ticks arrive, the world's picture and the event log follow it
         _wait(browser, "document.querySelector('#events tr.push') !== null", 240)
         first_src = browser.find_element("id", "image").get_attribute("src")
@@ -355,6 +387,21 @@ def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp
             browser,
             "[...document.querySelectorAll('#pairs img')].every((i) => i.naturalWidth > 0)",
         )
+        # the plots: the wrench measured during the push, each segment's p(wrong)
+        _wait(browser, "Number(document.getElementById('wrench').dataset.points) > 0", 60)
+        assert browser.execute_script(f"return {_SEEN}")["uncertainty"] > 0
+        # the connected viewer (its own process, fed by tree/snapshot) follows the same run
+        browser.switch_to.window(next(h for h in browser.window_handles if h != embedded_tab))
+        _wait(browser, "document.querySelectorAll('#events tr.push').length > 0", 120)
+        _wait(browser, "Number(document.getElementById('wrench').dataset.points) > 0", 60)
+        later = browser.execute_script(f"return {_SEEN}")
+        assert later["tick"] > connected_first["tick"], (connected_first, later)
+        assert later["trees"] > 0 and later["events"] > connected_first["events"]
+        assert later["image"] and later["image"] != connected_first["image"]
+        assert later["uncertainty"] > 0
+        assert browser.find_element("id", "mode").text.startswith("live")
+        browser.close()
+        browser.switch_to.window(embedded_tab)
         # the run ends: the page stays, now the recorded run, and still steps
         err.wait_for("the viewer stays at", 300)
         _wait(browser, "document.body.dataset.mode === 'run'", 30)
@@ -372,6 +419,7 @@ def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        for p in (proc, viewer):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
