@@ -47,7 +47,12 @@ def png_bytes(fig: Figure, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
-def plot_fig6(per_push: Sequence[Any], path: Path, title: str = "") -> None:
+def plot_fig6(
+    per_push: Sequence[Any],
+    path: Path,
+    title: str = "",
+    x_label: str = "push (count); n: objects pushed that many times",
+) -> None:
     """The paper's Fig. 6: mean segmentation ratio and false-positive rate after each push.
 
     Args:
@@ -55,6 +60,7 @@ def plot_fig6(per_push: Sequence[Any], path: Path, title: str = "") -> None:
             ``false_positive_rate`` (0–1) and ``n`` (objects that had that many pushes).
         path: the image file (``.png``, ``.svg``…).
         title: above the plot (default: the objects counted).
+        x_label: the x axis' label.
     """
     fig = new_figure(6.4, 4.2)
     ax = fig.subplots()
@@ -74,11 +80,12 @@ def plot_fig6(per_push: Sequence[Any], path: Path, title: str = "") -> None:
         color="tab:green",
         label="false-positive rate (share of the segment not on the object)",
     )
-    ax.set_xlabel("push (count); n: objects pushed that many times")
+    ax.set_xlabel(x_label)
     ax.set_ylabel("mean over objects (0–1)")
     ax.set_ylim(-0.02, 1.02)
     if ks:
-        ax.set_xticks(ks, [f"{k}\nn={n}" for k, n in zip(ks, ns, strict=True)])
+        ticks = dict(zip(ks, ns, strict=True))  # a push drawn twice: its last count
+        ax.set_xticks(list(ticks), [f"{k}\nn={n}" for k, n in ticks.items()])
     ax.grid(alpha=0.3)
     ax.legend(loc="center right", fontsize=8)
     most = max(ns, default=0)

@@ -195,6 +195,9 @@ class Recorder:
         publish: called with each :class:`TreeSnapshot` (e.g. a publisher's ``put``).
         snapshot_every: publish at least every n-th tick.
         on_change: called with each recorded tick dictionary (the progress display).
+        force: the wrist's |force| now (N), None without a fresh reading.
+        ground_truth: a frame's (H, W) object labels, None without (each segmentation is
+            then measured as Fig. 6 measures it).
 
     Raises:
         RunFolderInUse: another run is writing ``run_dir``.
@@ -208,9 +211,11 @@ class Recorder:
         snapshot_every: int = 10,
         on_change: Callable[[dict[str, Any]], None] | None = None,
         force: Callable[[], float | None] | None = None,
+        ground_truth: Callable[[Any], np.ndarray | None] | None = None,
     ) -> None:
         self.root = root
         self.force = force
+        self.ground_truth = ground_truth
         self.run_dir = run_dir
         self.publish = publish
         self.snapshot_every = max(1, snapshot_every)
@@ -470,6 +475,8 @@ class Recorder:
         self.images.append(
             {
                 "at_s": round(time.monotonic() - self._started, 2),
+                "pushes": int(py_trees.blackboard.Blackboard.storage.get(bbk.PUSHES) or 0),
+                "fig6": self._fig6(state),
                 "tracks": {str(k): list(v) for k, v in sorted(tracks.items())},
                 "path": name,
                 "step": int(state.step),
@@ -480,6 +487,21 @@ class Recorder:
             }
         )
         return name
+
+    def _fig6(self, state: Any) -> dict[str, Any] | None:
+        """The Fig. 6 measures of ``state``'s segmentation, when its frame has ground truth."""
+        if self.ground_truth is None:
+            return None
+        try:
+            gt = self.ground_truth(state.frame)
+            if gt is None or np.shape(gt) != np.shape(state.labels):
+                return None
+            from behaviours.report import fig6_point
+
+            return fig6_point(np.asarray(state.labels), np.asarray(gt))
+        except Exception:
+            log.warning("could not measure the segmentation", exc_info=True)
+            return None
 
     def _save_frame(self, frame: RgbdFrame, moved: np.ndarray | None, stem: str) -> str:
         """The camera frame as seen (what moved outlined), as ``images/STEM.png``."""

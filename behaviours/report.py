@@ -20,6 +20,7 @@ import subprocess
 import sys
 from collections.abc import Mapping
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -56,6 +57,43 @@ def object_scores(pred: np.ndarray, gt: np.ndarray, min_pixels: int = 50) -> dic
         j = int(np.searchsorted(pred_ids, s))
         out[int(g)] = float(2.0 * table[i, j] / (g_size[i] + p_size[j]))
     return out
+
+
+def fig6_point(pred: np.ndarray, gt: np.ndarray, min_pixels: int = 50) -> dict[str, Any]:
+    """The paper's Fig. 6 measures of one segmentation against the ground truth, averaged
+    over the visible objects: the segmentation ratio (share of an object's pixels in the
+    segment matched to it, 0 when none is) and the false-positive rate (share of that
+    segment's pixels not on the object; objects without a segment left out).
+
+    Args:
+        pred: (H, W) integer segments, 0 = none.
+        gt: (H, W) integer objects, 0 = none, same shape.
+        min_pixels: objects with fewer visible pixels are left out (hidden objects).
+
+    Returns:
+        ``{"segmentation_ratio", "false_positive_rate", "n"}`` (``n``: objects counted;
+        the rates are None when it is 0).
+    """
+    table, gt_ids, pred_ids = contingency(pred, gt)
+    pairs = match(pred, gt)
+    g_size = table.sum(axis=1)
+    p_size = table.sum(axis=0)
+    ratios, fps = [], []
+    for i, g in enumerate(gt_ids):
+        if g == 0 or g_size[i] < min_pixels:
+            continue
+        s = pairs.get(int(g))
+        if s is None:
+            ratios.append(0.0)
+            continue
+        j = int(np.searchsorted(pred_ids, s))
+        ratios.append(float(table[i, j] / g_size[i]))
+        fps.append(float(1.0 - table[i, j] / p_size[j]))
+    return {
+        "segmentation_ratio": round(float(np.mean(ratios)), 4) if ratios else None,
+        "false_positive_rate": round(float(np.mean(fps)), 4) if fps else None,
+        "n": len(ratios),
+    }
 
 
 def compute_metrics(
@@ -269,6 +307,24 @@ def _plots(
         parts.append(
             '<img src="images/confident_over_time.png" alt="segments confident over time">'
         )
+        fig6 = [
+            SimpleNamespace(
+                push=int(im.get("pushes", 0)),
+                n=im["fig6"]["n"],
+                segmentation_ratio=im["fig6"]["segmentation_ratio"],
+                false_positive_rate=im["fig6"]["false_positive_rate"] or 0.0,
+            )
+            for im in images
+            if im.get("fig6") and im["fig6"]["segmentation_ratio"] is not None
+        ]
+        if fig6:
+            plotting.plot_fig6(
+                fig6,
+                out_dir / "images" / "fig6.png",
+                "this run: Fig. 6 measures of each segmentation step against the ground truth",
+                x_label="pushes made before the step (count); n: objects seen",
+            )
+            parts.append('<img src="images/fig6.png" alt="Fig. 6 measures after each push">')
         if forces or force_limit_N is not None:
             data = plotting.wrench_over_time(forces, push_spans, force_limit_N or 0.0, run_s)
             (out_dir / "images" / "wrench.png").write_bytes(data)

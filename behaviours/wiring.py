@@ -402,6 +402,7 @@ def run_tree(
         force=lambda: (
             monitor.force_N if time.monotonic() - monitor.at_s <= monitor.max_age_s else None
         ),
+        ground_truth=ground_truth_objects,
     )
     recorder_box.append(recorder)
     bus = BusContext.open(session, cfg.robot)

@@ -54,7 +54,7 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
     timing = page.split("Time per step", 1)[1].split("</table>", 1)[0]
     assert "<td>Push</td>" in timing and "<td>Segment</td>" in timing
     # the plots, drawn beside the report
-    for name in ("confident_over_time.png", "wrench.png"):
+    for name in ("confident_over_time.png", "wrench.png", "fig6.png"):
         assert f"images/{name}" in page
         assert (tmp_path / "images" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the segments followed across the steps: one row per segment, one column per step
@@ -73,3 +73,22 @@ def test_describe_run_names_the_command_and_leaves_push_defaults_unbuilt() -> No
     assert info["command"] == "interseg explore --pushes 2"
     assert "not known" in info["scene"]
     assert info["config"]["push"] == {"tracking": "defaults", "retry": "defaults"}
+
+
+def test_fig6_point_measures_each_objects_matched_segment() -> None:
+    from behaviours.report import fig6_point
+
+    gt = np.zeros((10, 20), np.int32)
+    gt[:, :10] = 1  # 100 pixels
+    gt[:, 10:] = 2  # 100 pixels
+    pred = np.zeros_like(gt)
+    pred[:, :8] = 5  # 80 of object 1, nothing else
+    pred[:, 8:] = 6  # 20 of object 1 and all 100 of object 2
+    got = fig6_point(pred, gt)
+    # object 1 → segment 5: ratio 0.8, no false positives; object 2 → segment 6: ratio 1.0,
+    # 20 of its 120 pixels are not on the object
+    assert got["n"] == 2
+    assert got["segmentation_ratio"] == pytest.approx((0.8 + 1.0) / 2)
+    assert got["false_positive_rate"] == pytest.approx((0.0 + 20 / 120) / 2, abs=1e-4)
+    none = fig6_point(np.zeros_like(gt), gt)
+    assert none == {"segmentation_ratio": 0.0, "false_positive_rate": None, "n": 2}
