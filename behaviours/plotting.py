@@ -6,6 +6,8 @@ fast.
 
 - :func:`plot_fig6` — ``interseg eval push``: segmentation ratio and false-positive rate
   after each push (the paper's Fig. 6).
+- :func:`plot_after_push` — ``interseg eval explore``: objects segmented and overlap F
+  against pushes spent.
 - :func:`plot_roc` — ``interseg ranker eval``: ROC curves of held-out sets.
 - :func:`confident_over_time` — the report: segments and confident segments after each step.
 - :func:`wrench_over_time` — the report: the measured force during the run, pushes marked.
@@ -221,3 +223,71 @@ def wrench_over_time(
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("wrench during the run", fontsize=10)
     return png_bytes(fig)
+
+
+def plot_after_push(
+    scenes: list[dict[str, Any]], total: dict[str, Any], path: Path, segmented_f: float = 0.75
+) -> None:
+    """Objects segmented (%, left axis) and mean overlap F (right axis) against pushes spent:
+    lines for the scenes' means after each push, dots for each scene's end; ``segmented_f``
+    is the F an object needed (for the legend)."""
+    done = [s for s in scenes if s.get("error") is None]
+    rows = total["after_push"]
+    fig = new_figure(7.5, 4.8)
+    ax = fig.subplots()
+    ax_f = ax.twinx()
+    ks = [r["pushes"] for r in rows]
+    h: list[Any] = [
+        *ax.plot(
+            ks,
+            [100 * r["segmented_share"] for r in rows],
+            "o-",
+            color="tab:blue",
+            label=f"objects segmented (F ≥ {segmented_f:g}), all scenes",
+        ),
+        *ax_f.plot(
+            ks,
+            [r["overlap_f"] for r in rows],
+            "s--",
+            color="tab:orange",
+            label="mean overlap F, all scenes",
+        ),
+    ]
+    if done:
+        jitter = np.linspace(-0.08, 0.08, len(done)) if len(done) > 1 else np.zeros(1)
+        h.append(
+            ax.scatter(
+                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
+                [100 * s["segmented"] / s["objects"] if s["objects"] else 0 for s in done],
+                marker="o",
+                facecolors="none",
+                edgecolors="tab:blue",
+                alpha=0.6,
+                label="one scene at its end: segmented",
+            )
+        )
+        h.append(
+            ax_f.scatter(
+                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
+                [s["overlap_f"] for s in done],
+                marker="x",
+                color="tab:orange",
+                alpha=0.6,
+                label="one scene at its end: overlap F",
+            )
+        )
+    ax.set_xlabel("pushes spent (count); n: scenes that spent at least that many")
+    ax.set_ylabel(f"objects segmented (% of {total['objects']})")
+    ax_f.set_ylabel("overlap F (0–1)")
+    ax.set_ylim(0, 105)
+    ax_f.set_ylim(0, 1.05)
+    ax.set_xticks(ks or [0], [f"{r['pushes']}\nn={r['scenes_pushing']}" for r in rows] or ["0"])
+    ax.grid(alpha=0.3)
+    ax.set_title(
+        f"interseg eval explore: {total['scenes']} scenes "
+        f"({total['scenes_failed']} failed), {total['objects']} objects",
+        fontsize=10,
+    )
+    fig.legend(handles=h, loc="outside lower center", ncol=2, fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)

@@ -346,81 +346,6 @@ def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-# ----------------------------------------------------------------------------- the plot
-
-
-def plot_after_push(
-    scenes: list[dict[str, Any]], total: dict[str, Any], path: Path, segmented_f: float = 0.75
-) -> None:
-    """Objects segmented (%, left axis) and mean overlap F (right axis) against pushes spent:
-    lines for the scenes' means after each push, dots for each scene's end; ``segmented_f``
-    is the F an object needed (for the legend)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    done = [s for s in scenes if s.get("error") is None]
-    rows = total["after_push"]
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
-    ax_f = ax.twinx()
-    ks = [r["pushes"] for r in rows]
-    h: list[Any] = [
-        *ax.plot(
-            ks,
-            [100 * r["segmented_share"] for r in rows],
-            "o-",
-            color="tab:blue",
-            label=f"objects segmented (F ≥ {segmented_f:g}), all scenes",
-        ),
-        *ax_f.plot(
-            ks,
-            [r["overlap_f"] for r in rows],
-            "s--",
-            color="tab:orange",
-            label="mean overlap F, all scenes",
-        ),
-    ]
-    if done:
-        jitter = np.linspace(-0.08, 0.08, len(done)) if len(done) > 1 else np.zeros(1)
-        h.append(
-            ax.scatter(
-                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
-                [100 * s["segmented"] / s["objects"] if s["objects"] else 0 for s in done],
-                marker="o",
-                facecolors="none",
-                edgecolors="tab:blue",
-                alpha=0.6,
-                label="one scene at its end: segmented",
-            )
-        )
-        h.append(
-            ax_f.scatter(
-                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
-                [s["overlap_f"] for s in done],
-                marker="x",
-                color="tab:orange",
-                alpha=0.6,
-                label="one scene at its end: overlap F",
-            )
-        )
-    ax.set_xlabel("pushes spent (count); n: scenes that spent at least that many")
-    ax.set_ylabel(f"objects segmented (% of {total['objects']})")
-    ax_f.set_ylabel("overlap F (0–1)")
-    ax.set_ylim(0, 105)
-    ax_f.set_ylim(0, 1.05)
-    ax.set_xticks(ks or [0], [f"{r['pushes']}\nn={r['scenes_pushing']}" for r in rows] or ["0"])
-    ax.grid(alpha=0.3)
-    ax.set_title(
-        f"interseg eval explore: {total['scenes']} scenes "
-        f"({total['scenes_failed']} failed), {total['objects']} objects",
-        fontsize=10,
-    )
-    fig.legend(handles=h, loc="outside lower center", ncol=2, fontsize=8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-
-
 # ----------------------------------------------------------------------------- the command
 
 
@@ -508,6 +433,8 @@ def run(args: argparse.Namespace) -> int:
                 break
     total = result["total"]
     plot = args.plot or args.json.with_suffix(".png")
+    from behaviours.plotting import plot_after_push
+
     plot_after_push(scenes, total, plot, cfg.segmented_f)
     share = total["segmented_share"]
     f_mean = total["overlap_f_mean"]
