@@ -117,7 +117,10 @@ class RunFolderLock:
 
 
 def tree_structure(root: py_trees.behaviour.Behaviour) -> list[dict[str, Any]]:
-    """Every node of the tree: id (iterate order), name, type, parent id, depth."""
+    """Every node of the tree: id (depth-first order), name, type (its class), kind
+    (:func:`behaviours.tree_drawing.kind_of`), memory, parent id, depth."""
+    from behaviours.tree_drawing import kind_of
+
     nodes = list(root.iterate())
     # iterate() is post-order; sort into a pre-order by building it ourselves
     order: list[py_trees.behaviour.Behaviour] = []
@@ -140,6 +143,8 @@ def tree_structure(root: py_trees.behaviour.Behaviour) -> list[dict[str, Any]]:
                 "id": i,
                 "name": n.name,
                 "type": type(n).__name__,
+                "kind": kind_of(n),
+                "memory": bool(getattr(n, "memory", False)),
                 "parent": index.get(id(n.parent)) if n.parent is not None else None,
                 "depth": depth,
             }

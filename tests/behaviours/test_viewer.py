@@ -96,6 +96,16 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
         assert n_nodes == len(state.structure)
         assert browser.find_element("id", "tick").text == str(ticks[0]["tick"])
         first = browser.execute_script(f"return {_SEEN}")
+        # the tree as a tree: each node's kind, subtrees fold and unfold
+        kinds = browser.execute_script(
+            "return [...document.querySelectorAll('#tree li .kind')].map((k) => k.textContent)"
+        )
+        assert kinds[0] == "→ᵐ" and "◆" in kinds and "◇" in kinds and "?ᵐ" in kinds
+        hidden = "document.querySelectorAll('#tree li[hidden]').length"
+        browser.execute_script("document.querySelector('#tree li[data-id=\"1\"] .toggle').click()")
+        assert browser.execute_script(f"return {hidden}") == len(state.structure) - 3
+        browser.execute_script("document.querySelector('#tree li[data-id=\"1\"] .toggle').click()")
+        assert browser.execute_script(f"return {hidden}") == 0
         browser.find_element("id", "next").click()
         _wait(browser, f"document.getElementById('tick').textContent === '{ticks[1]['tick']}'")
         browser.find_element("id", "prev").click()

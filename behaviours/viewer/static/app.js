@@ -39,18 +39,57 @@ function seconds(v) {
 
 // A condition that answers "no" is not an error: drawn as "no", not as a failure.
 const CONDITIONS = ["Check"];
+// Each node kind's symbol (as `interseg tree --format unicode` draws them).
+const SYMBOLS = {sequence: "→", selector: "?", parallel: "⇉", decorator: "◇", condition: "◆",
+  action: "▸"};
+const collapsed = new Set();  // ids of the subtrees folded away
+
+function kindOf(n) {
+  if (typeof n.kind === "string" && n.kind in SYMBOLS) return n.kind;
+  return CONDITIONS.includes(n.type) || text(n.name).trim().endsWith("?") ? "condition" : "action";
+}
+
+// Hide the nodes under a folded subtree.
+function applyCollapse() {
+  const hiddenUnder = new Set();
+  for (const li of $("tree").children) {
+    const parent = li.dataset.parent;
+    const hidden = parent !== "" && (collapsed.has(parent) || hiddenUnder.has(parent));
+    if (hidden) hiddenUnder.add(li.dataset.id);
+    li.hidden = hidden;
+    const t = li.querySelector(".toggle");
+    if (t) t.textContent = collapsed.has(li.dataset.id) ? "⊞" : "⊟";
+  }
+}
 
 function renderTree(status, tip) {
   const ul = $("tree");
   if (ul.children.length !== structure.length) {
+    const parents = new Set(structure.map((n) => text(n.parent)));
     ul.replaceChildren(...structure.map((n) => {
-      const li = el("li", [el("span", n.name, "name"), el("span", "", "fb")]);
-      li.dataset.id = text(n.id);
-      li.dataset.kind = CONDITIONS.includes(n.type) || text(n.name).trim().endsWith("?")
-        ? "condition" : "action";
+      const kind = kindOf(n);
+      const id = text(n.id);
+      const parts = [];
+      if (parents.has(id)) {
+        const t = el("span", "⊟", "toggle");
+        t.title = "fold / unfold this subtree";
+        t.addEventListener("click", () => {
+          if (collapsed.has(id)) collapsed.delete(id); else collapsed.add(id);
+          applyCollapse();
+        });
+        parts.push(t);
+      }
+      const sym = el("span", SYMBOLS[kind] + (n.memory ? "ᵐ" : ""), "kind");
+      sym.title = kind + (n.memory ? ", with memory" : "");
+      parts.push(sym, el("span", n.name, "name"), el("span", "", "fb"));
+      const li = el("li", parts);
+      li.dataset.id = id;
+      li.dataset.parent = text(n.parent);
+      li.dataset.kind = kind;
       li.style.paddingLeft = (4 + 14 * (Number(n.depth) || 0)) + "px";
       return li;
     }));
+    applyCollapse();
   }
   const all = status && typeof status === "object" ? status : {};
   for (const li of ul.children) {
