@@ -125,6 +125,12 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
         # the event log and each segment's uncertainty grew along the timeline
         last = browser.execute_script(f"return {_SEEN}")
         assert last["events"] > first["events"] and last["uncertainty"] > first["uncertainty"]
+        # the timeline's axis: seconds, and a marker for every event of the run
+        marks = browser.execute_script(
+            "return Number(document.getElementById('axis').dataset.marks)"
+        )
+        assert marks == last["events"] > 0
+        assert browser.find_element("id", "axis").text.endswith(" s")
         # the blackboard shows no raw numbers: arrays by their shape, long lists folded
         board = browser.find_element("id", "blackboard").text
         assert "array " in board or "list of" in board

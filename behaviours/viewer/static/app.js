@@ -44,9 +44,15 @@ const SYMBOLS = {sequence: "→", selector: "?", parallel: "⇉", decorator: "�
   action: "▸"};
 const collapsed = new Set();  // ids of the subtrees folded away
 
-function kindOf(n) {
+// A node's kind: as recorded, or (runs recorded before kinds were) from its class name.
+function kindOf(n, isParent) {
   if (typeof n.kind === "string" && n.kind in SYMBOLS) return n.kind;
-  return CONDITIONS.includes(n.type) || text(n.name).trim().endsWith("?") ? "condition" : "action";
+  const type = text(n.type);
+  if (isParent) {
+    for (const k of ["Sequence", "Selector", "Parallel"]) if (type.includes(k)) return k.toLowerCase();
+    return "decorator";
+  }
+  return CONDITIONS.includes(type) || text(n.name).trim().endsWith("?") ? "condition" : "action";
 }
 
 // Hide the nodes under a folded subtree.
@@ -67,8 +73,8 @@ function renderTree(status, tip) {
   if (ul.children.length !== structure.length) {
     const parents = new Set(structure.map((n) => text(n.parent)));
     ul.replaceChildren(...structure.map((n) => {
-      const kind = kindOf(n);
       const id = text(n.id);
+      const kind = kindOf(n, parents.has(id));
       const parts = [];
       if (parents.has(id)) {
         const t = el("span", "⊟", "toggle");
@@ -361,6 +367,33 @@ function append(records) {
       events: eventsOf(r, text(prev.bb["/loop/verdict"]))});
   }
   $("timeline").max = Math.max(0, states.length - 1);
+  renderAxis();
+}
+
+// Under the timeline: seconds at a few ticks, and a marker for each event (push, question,
+// answer, failure, verdict) where it happened; a marker click shows that tick.
+function renderAxis() {
+  const n = states.length;
+  const at = (i) => (n > 1 ? (100 * i) / (n - 1) : 0) + "%";
+  const parts = [];
+  const labels = Math.min(n, 7);
+  for (let k = 0; k < labels; k++) {
+    const i = labels > 1 ? Math.round((k * (n - 1)) / (labels - 1)) : 0;
+    const lab = el("span", seconds(states[i].elapsed_s), "sec");
+    lab.style.left = at(i);
+    parts.push(lab);
+  }
+  states.forEach((st, i) => {
+    for (const e of st.events) {
+      const m = el("span", "", "mark " + e.kind);
+      m.style.left = at(i);
+      m.title = `${seconds(st.elapsed_s)} ${e.kind}: ${e.text}`;
+      m.addEventListener("click", () => { follow = false; show(i); });
+      parts.push(m);
+    }
+  });
+  $("axis").replaceChildren(...parts);
+  $("axis").dataset.marks = String(parts.filter((p) => p.classList.contains("mark")).length);
 }
 
 function render(state, i) {
