@@ -151,8 +151,8 @@ function svgEl(tag, attrs, content) {
 }
 
 // A line chart: `series` [{name, colour, points: [[x, y], ...]}], `spans` [[x0, x1]] shaded,
-// `cursor` x of the tick shown; axes labelled with units.
-function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note}) {
+// `cursor` x of the tick shown; axes labelled with units; `steps`: a value holds until the next.
+function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, steps}) {
   const W = 420, H = 170, L = 42, R = 8, T = 8, B = 34;
   const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, width: "100%", role: "img"});
   const xm = Math.max(xMax || 0, 1), ym = Math.max(yMax || 0, 1e-9);
@@ -178,7 +178,9 @@ function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note}) {
     transform: `rotate(-90 10 ${(T + H - B) / 2})`}, yLabel));
   for (const s of series) {
     if (!s.points.length) continue;
-    const pts = s.points.map(([x, y]) => `${X(x).toFixed(1)},${Y(y).toFixed(1)}`).join(" ");
+    const held = steps ? s.points.flatMap(([x, y], k) =>
+      (k ? [[x, s.points[k - 1][1]], [x, y]] : [[x, y]])) : s.points;
+    const pts = held.map(([x, y]) => `${X(x).toFixed(1)},${Y(y).toFixed(1)}`).join(" ");
     svg.append(svgEl("polyline", {points: pts, fill: "none", stroke: s.colour,
       "stroke-width": 1.5, class: "series"}));
   }
@@ -231,7 +233,7 @@ function renderPlots(upto) {
     yLabel: "|force| (N)", note: `shaded: pushes (${spans.length}); ${force.length} readings`});
   const series = [...unc.entries()].sort().map(([seg, pts], k) =>
     ({name: seg, colour: COLOURS[k % COLOURS.length], points: pts}));
-  chart("uncertainty", {series, spans, cursor: now, xMax: last, yMax: 1,
+  chart("uncertainty", {series, spans, cursor: now, xMax: last, yMax: 1, steps: true,
     xLabel: "time since the start (s)", yLabel: "p(wrong)",
     note: "each segment's probability of being wrong at each ranking; #n: the segment " +
       "followed across re-segmentations (the report's table)"});
