@@ -54,7 +54,7 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
-from behaviours.images import frame_picture, overlay, png_bytes
+from behaviours.segment_links import Tracks
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame, TreeSnapshot
@@ -117,7 +117,10 @@ class RunFolderLock:
 
 
 def tree_structure(root: py_trees.behaviour.Behaviour) -> list[dict[str, Any]]:
-    """Every node of the tree: id (iterate order), name, type, parent id, depth."""
+    """Every node of the tree: id (depth-first order), name, type (its class), kind
+    (:func:`behaviours.tree_drawing.kind_of`), memory, parent id, depth."""
+    from behaviours.tree_drawing import kind_of
+
     nodes = list(root.iterate())
     # iterate() is post-order; sort into a pre-order by building it ourselves
     order: list[py_trees.behaviour.Behaviour] = []
@@ -140,6 +143,8 @@ def tree_structure(root: py_trees.behaviour.Behaviour) -> list[dict[str, Any]]:
                 "id": i,
                 "name": n.name,
                 "type": type(n).__name__,
+                "kind": kind_of(n),
+                "memory": bool(getattr(n, "memory", False)),
                 "parent": index.get(id(n.parent)) if n.parent is not None else None,
                 "depth": depth,
             }
@@ -195,6 +200,9 @@ class Recorder:
         publish: called with each :class:`TreeSnapshot` (e.g. a publisher's ``put``).
         snapshot_every: publish at least every n-th tick.
         on_change: called with each recorded tick dictionary (the progress display).
+        force: the wrist's |force| now (N), None without a fresh reading.
+        ground_truth: a frame's (H, W) object labels, None without (each segmentation is
+            then measured as Fig. 6 measures it).
 
     Raises:
         RunFolderInUse: another run is writing ``run_dir``.
@@ -207,8 +215,12 @@ class Recorder:
         publish: Callable[[TreeSnapshot], None] | None = None,
         snapshot_every: int = 10,
         on_change: Callable[[dict[str, Any]], None] | None = None,
+        force: Callable[[], float | None] | None = None,
+        ground_truth: Callable[[Any], np.ndarray | None] | None = None,
     ) -> None:
         self.root = root
+        self.force = force
+        self.ground_truth = ground_truth
         self.run_dir = run_dir
         self.publish = publish
         self.snapshot_every = max(1, snapshot_every)
@@ -233,6 +245,14 @@ class Recorder:
         self._new_images: dict[str, str] = {}
         self._turns = 0
         self._published = 0
+        #: the wrist's |force| in newtons as it changed: ``(seconds since the start, N)``
+        self.forces: list[tuple[float, float]] = []
+        #: each leaf that ran over ticks: node index → how long each run took, seconds
+        self.step_seconds: dict[int, list[float]] = {}
+        self._running_since: dict[int, float] = {}
+        #: every run of such a leaf: ``(its name, start, end)``, seconds since the start
+        self.step_spans: list[tuple[str, float, float]] = []
+        self._tracks = Tracks()
         self._started = time.monotonic()
         self._tick_started = 0.0
         self.last_tick_ms = 0.0
@@ -280,6 +300,7 @@ class Recorder:
         changed_nodes = False
         tip = self.root.tip()
         tip_id = -1
+        now_s = time.monotonic() - self._started
         for i, n in enumerate(self._order):
             entry = [STATUS_LETTER.get(n.status, "I"), str(n.feedback_message or "")]
             status[i] = entry
@@ -287,6 +308,7 @@ class Recorder:
                 changed_nodes = True
             if n is tip:
                 tip_id = i
+            self._time_step(i, n, entry[0], now_s)
         self._last_status = status
         bb_changes = self._blackboard_changes()
         links = self._links(bb_changes)
@@ -301,6 +323,9 @@ class Recorder:
             "bb": bb_changes,
             "links": links,
         }
+        force = self._force(now_s)
+        if force is not None:
+            rec["force_N"] = force
         changed = changed_nodes or bool(bb_changes)
         line = ""
         if changed:
@@ -322,6 +347,55 @@ class Recorder:
                 log.debug("snapshot publication failed", exc_info=True)
         self._new_images = {}
         return rec if changed else None
+
+    def _time_step(
+        self, i: int, n: py_trees.behaviour.Behaviour, letter: str, now_s: float
+    ) -> None:
+        """Time the runs of leaf ``i``: from the tick it was first seen running to the tick
+        it finished."""
+        if n.children:
+            return
+        if letter == "R":
+            self._running_since.setdefault(i, now_s)
+        elif i in self._running_since:
+            since = self._running_since.pop(i)
+            self.step_seconds.setdefault(i, []).append(now_s - since)
+            self.step_spans.append((str(n.name), round(since, 3), round(now_s, 3)))
+
+    def step_timing(self) -> list[dict[str, Any]]:
+        """Each leaf that ran over ticks, in tree order: ``{"step", "runs", "total_s",
+        "mean_s", "max_s"}``."""
+        out = []
+        for i, n in enumerate(self._order):
+            runs = self.step_seconds.get(i)
+            if runs:
+                out.append(
+                    {
+                        "step": n.name,
+                        "runs": len(runs),
+                        "total_s": round(sum(runs), 2),
+                        "mean_s": round(sum(runs) / len(runs), 2),
+                        "max_s": round(max(runs), 2),
+                    }
+                )
+        return out
+
+    def _force(self, now_s: float) -> float | None:
+        """The wrist's |force| now (N, None without a fresh reading), kept in
+        :attr:`forces` when it changed by 0.05 N or more."""
+        if self.force is None:
+            return None
+        try:
+            f = self.force()
+        except Exception:
+            log.debug("no force reading", exc_info=True)
+            return None
+        if f is None or not np.isfinite(f):
+            return None
+        f = round(float(f), 2)
+        if not self.forces or abs(self.forces[-1][1] - f) >= 0.05:
+            self.forces.append((round(now_s, 3), f))
+        return f
 
     def _blackboard_changes(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -349,6 +423,8 @@ class Recorder:
             links["image"] = self._save_image(
                 state, bb.get(bbk.CONFIDENT) or {}, bb.get(bbk.PUSH_ANALYSIS)
             )
+            if links["image"] and self.images:
+                links["tracks"] = self.images[-1]["tracks"]
         elif (
             bbk.FRAME in changes
             and isinstance(frame, RgbdFrame)
@@ -386,6 +462,8 @@ class Recorder:
                 if isinstance(mm, np.ndarray) and mm.shape == state.labels.shape:
                     moved = mm.astype(bool)
             names = {int(s.id): str(s.color) for s in state.segments}
+            from behaviours.images import overlay, png_bytes  # OpenCV: not for `viewer --help`
+
             img = overlay(state.frame.rgb, state.labels, confident, moved, names)
             data = png_bytes(img)
         except Exception:
@@ -394,8 +472,17 @@ class Recorder:
         name = self._store(data, f"step_{int(state.step):02d}_{len(self.images):02d}")
         if not name:
             return ""
+        try:
+            tracks = self._tracks.add(state.labels, names)
+        except Exception:
+            log.warning("could not link the segments to the step before", exc_info=True)
+            tracks = {}
         self.images.append(
             {
+                "at_s": round(time.monotonic() - self._started, 2),
+                "pushes": int(py_trees.blackboard.Blackboard.storage.get(bbk.PUSHES) or 0),
+                "fig6": self._fig6(state),
+                "tracks": {str(k): list(v) for k, v in sorted(tracks.items())},
                 "path": name,
                 "step": int(state.step),
                 "source": state.source,
@@ -406,11 +493,28 @@ class Recorder:
         )
         return name
 
+    def _fig6(self, state: Any) -> dict[str, Any] | None:
+        """The Fig. 6 measures of ``state``'s segmentation, when its frame has ground truth."""
+        if self.ground_truth is None:
+            return None
+        try:
+            gt = self.ground_truth(state.frame)
+            if gt is None or np.shape(gt) != np.shape(state.labels):
+                return None
+            from behaviours.report import fig6_point
+
+            return fig6_point(np.asarray(state.labels), np.asarray(gt))
+        except Exception:
+            log.warning("could not measure the segmentation", exc_info=True)
+            return None
+
     def _save_frame(self, frame: RgbdFrame, moved: np.ndarray | None, stem: str) -> str:
         """The camera frame as seen (what moved outlined), as ``images/STEM.png``."""
         try:
             if moved is not None and moved.shape != frame.shape:
                 moved = None
+            from behaviours.images import frame_picture, png_bytes
+
             data = png_bytes(frame_picture(frame.rgb, moved))
         except Exception:
             log.warning("could not draw the frame", exc_info=True)
@@ -433,6 +537,7 @@ class Recorder:
         events = bb.get(bbk.PUSH_EVENTS) or []
         last = events[-1] if isinstance(events, list) and events else {}
         pair = {
+            "at_s": round(time.monotonic() - self._started, 2),
             "push": n,
             "before": b,
             "after": a,
