@@ -8,7 +8,8 @@ and their number follows from the scene:
 
 1. 3-D cue (``use_components``): every connected component of the above-table cloud
    (Euclidean clustering, radius ``cluster_radius_m``; components smaller than
-   ``min_component_points`` are noise) gets one fixation at its most salient point.
+   ``min_component_points`` are noise) — or every convex part of one — gets one fixation
+   at its most salient point.
 2. Then, repeatedly, the most salient point not yet explained. Inhibition of return: a
    fixation explains the points within ``ior_radius_m`` of it and the points of its
    component whose colour is within ``color_radius`` (Lab) of the colour around it. The
@@ -18,18 +19,19 @@ and their number follows from the scene:
    inhibited. This stops when the best remaining saliency drops below ``stop_ratio`` of the
    first fixation's, too few points are unexplained, or ``max_fixations`` is reached.
 
-Measured on mOSD-learn (``bench/bench_segment.py --ablations``): saliency fixations alone
-(the paper's seeding) miss most objects of these scenes; one seed per component is the
-Euclidean-clustering baseline; the gated further seeds add what colour can separate inside a
-component (stacked and touching objects) without cutting single textured boxes. The locally
-convex parts (``use_convexity``) were tried as a finer 3-D cue and did not change the
-result at 5 mm voxels (normals too noisy), so they are off by default.
+3-D parts (``use_convexity``): every locally convex part of a component
+(:mod:`perception.convexity`, cut at concave creases) gets a seed of its own, so objects
+standing on or against one another in one component start as separate labels.
+
+What each cue is worth is measured by ``bench/bench_segment.py --ablations``; the figures
+are in ``docs/tuning.md``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -37,6 +39,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from perception.convexity import ConvexityConfig, convex_parts
 from perception.types import SceneCloud
 
 log = logging.getLogger(__name__)
@@ -66,10 +69,9 @@ class AttentionConfig:
             (points × the area of one voxel face) is at least this, m² — more than most
             single household objects show from one side; 0 allows them everywhere.
         point_area_m2: surface one cloud point stands for (voxel edge²), m².
-        use_convexity: the 3-D parts are locally convex parts (cut at concave creases)
-            rather than plain connected components.
-        flat_deg: neighbours whose normals differ less than this are always joined.
-        convex_tol_m: tolerance of the convexity test, metres.
+        use_convexity: every locally convex part of a component (cut at concave creases,
+            :mod:`perception.convexity`) gets a seed, not only every component.
+        convexity: the convex partition (its ``point_area_m2`` follows this one's).
     """
 
     sigma1_px: float = 80.0
@@ -87,9 +89,8 @@ class AttentionConfig:
     novelty: float = 35.0
     min_split_area_m2: float = 0.0625
     point_area_m2: float = 0.005**2
-    use_convexity: bool = False
-    flat_deg: float = 12.0
-    convex_tol_m: float = 0.0005
+    use_convexity: bool = True
+    convexity: ConvexityConfig = field(default_factory=ConvexityConfig)
 
 
 def saliency_map(rgb: np.ndarray, cfg: AttentionConfig | None = None) -> np.ndarray:
@@ -132,54 +133,6 @@ def connected_parts(points: np.ndarray, radius_m: float) -> np.ndarray:
     return np.asarray(comp, dtype=np.int64)
 
 
-def estimate_normals(points: np.ndarray, k: int, viewpoint: np.ndarray) -> np.ndarray:
-    """(N, 3) float64 unit normals from the k nearest neighbours, oriented to ``viewpoint``."""
-    n = len(points)
-    if n < 3:
-        return np.tile(np.array([0.0, 0.0, 1.0]), (n, 1))
-    _, nbr = cKDTree(points).query(points, k=min(k, n))
-    nb = points[nbr]  # (N, k, 3)
-    d = nb - nb.mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", d, d)
-    _, vec = np.linalg.eigh(cov)
-    normals = vec[:, :, 0]
-    flip = np.einsum("ij,ij->i", normals, viewpoint - points) < 0
-    normals[flip] *= -1
-    return np.asarray(normals, dtype=np.float64)
-
-
-def convex_parts(
-    points: np.ndarray,
-    viewpoint: np.ndarray,
-    radius_m: float,
-    k: int = 10,
-    flat_deg: float = 12.0,
-    convex_tol_m: float = 0.0005,
-) -> np.ndarray:
-    """(N,) int64 index of the locally convex part each point belongs to.
-
-    Neighbours closer than ``radius_m`` are joined when their normals are nearly parallel
-    (within ``flat_deg``) or the connection is convex, ``(n_i − n_j)·(x_i − x_j) > −tol``;
-    concave creases — where an object stands on or leans against another — cut. Objects
-    that are themselves convex (boxes, cans) come out as one part each.
-    """
-    n = len(points)
-    if n == 0:
-        return np.zeros(0, dtype=np.int64)
-    normals = estimate_normals(points, k, viewpoint)
-    pairs = cKDTree(points).query_pairs(radius_m, output_type="ndarray")
-    if len(pairs) == 0:
-        return np.arange(n, dtype=np.int64)
-    i, j = pairs[:, 0], pairs[:, 1]
-    cos = np.einsum("ij,ij->i", normals[i], normals[j])
-    dx = points[i] - points[j]
-    convex = np.einsum("ij,ij->i", normals[i] - normals[j], dx) > -convex_tol_m
-    keep = (cos > np.cos(np.deg2rad(flat_deg))) | convex
-    graph = coo_matrix((np.ones(int(keep.sum())), (i[keep], j[keep])), shape=(n, n))
-    _, comp = connected_components(graph, directed=False)
-    return np.asarray(comp, dtype=np.int64)
-
-
 @dataclass
 class Fixations:
     """The result of attention on one cloud.
@@ -214,19 +167,14 @@ def fixate(cloud: SceneCloud, rgb: np.ndarray, cfg: AttentionConfig | None = Non
         z = np.zeros(0, np.int64)
         return Fixations(z, np.zeros(0, np.float32), z, np.zeros(0, np.float32))
     sal = saliency_map(rgb, cfg).reshape(-1)[cloud.pixel_index].astype(np.float32)
-    if cfg.use_convexity:
-        comp = convex_parts(
-            cloud.points_world,
-            cloud.camera_world,
-            cfg.cluster_radius_m,
-            flat_deg=cfg.flat_deg,
-            convex_tol_m=cfg.convex_tol_m,
-        )
-    else:
-        comp = connected_parts(cloud.points_world, cfg.cluster_radius_m)
+    comp = connected_parts(cloud.points_world, cfg.cluster_radius_m)
     sizes = np.bincount(comp)
     comp = np.where(sizes[comp] >= cfg.min_component_points, comp, -1)
     sizes = np.bincount(comp[comp >= 0], minlength=len(sizes))
+    whole = comp  # the connected components; ``comp`` becomes their convex parts
+    if cfg.use_convexity:
+        conv = dataclasses.replace(cfg.convexity, point_area_m2=cfg.point_area_m2)
+        comp = convex_parts(cloud.points_world, cloud.camera_world, comp, conv)
     lab = rgb_to_lab(cloud.colors)
     tree = cKDTree(cloud.points_world)
     unexplained = comp >= 0
@@ -267,8 +215,8 @@ def fixate(cloud: SceneCloud, rgb: np.ndarray, cfg: AttentionConfig | None = Non
         if len(idx) < cfg.min_unexplained:
             break
         best = int(idx[np.argmax(sal[idx])])
-        if comp[best] >= 0 and sizes[comp[best]] * cfg.point_area_m2 < cfg.min_split_area_m2:
-            unexplained[comp == comp[best]] = False  # too small to hold two objects
+        if whole[best] >= 0 and sizes[whole[best]] * cfg.point_area_m2 < cfg.min_split_area_m2:
+            unexplained[whole == whole[best]] = False  # too small to hold two objects
             continue
         if first is None:
             first = float(sal[best])

@@ -143,6 +143,7 @@ class SceneResult:
     acts: list[dict[str, Any]] = field(default_factory=list)
     error: str | None = None
     confusion: dict[str, Any] = field(default_factory=dict)
+    group: str = ""
 
 
 def _confusion_json(pred: np.ndarray, gt: np.ndarray) -> dict[str, Any]:
@@ -289,8 +290,25 @@ def _mean(rows: list[dict[str, float]]) -> dict[str, float]:
     return {k: float(np.mean([r[k] for r in rows])) for k in METRIC_NAMES}
 
 
-def summarise(results: list[SceneResult], interact: str, max_questions: int) -> dict[str, Any]:
-    """The ``--json`` document."""
+def by_group(results: list[SceneResult]) -> dict[str, dict[str, Any]]:
+    """Per group (``SceneResult.group``, in order of first appearance): scenes and means."""
+    out: dict[str, dict[str, Any]] = {}
+    for g in dict.fromkeys(r.group for r in results):
+        rows = [r for r in results if r.group == g and r.error is None]
+        out[g] = {
+            "n_scenes": len(rows),
+            "before": _mean([r.before for r in rows]),
+            "after": _mean([r.after for r in rows]),
+            "baseline": _mean([r.baseline for r in rows]),
+            "questions_per_scene": float(np.mean([r.questions for r in rows])) if rows else 0.0,
+        }
+    return out
+
+
+def summarise(
+    results: list[SceneResult], interact: str, max_questions: int, by: str | None = None
+) -> dict[str, Any]:
+    """The ``--json`` document (with ``"by"`` and ``"groups"`` when grouped)."""
     ok = [r for r in results if r.error is None]
     stages = ["cloud", "segment", "rank", "interact", "baseline"]
     per_stage = {
@@ -314,8 +332,19 @@ def summarise(results: list[SceneResult], interact: str, max_questions: int) -> 
         "max_questions": max_questions,
         "n_scenes": len(ok),
         "n_failed": len(results) - len(ok),
+        **({"by": by, "groups": by_group(results)} if by else {}),
         "scenes": [vars(r) for r in results],
     }
+
+
+def print_groups(summary: dict[str, Any]) -> None:
+    """The per-group table of a grouped summary: overlap F before / after / DBSCAN."""
+    print(f"by {summary['by']}: {'scenes':>6s} {'F before':>9s} {'F after':>9s} {'dbscan':>9s}")
+    for g, row in summary["groups"].items():
+        print(
+            f"  {g:14s} {row['n_scenes']:4d} {row['before']['overlap_f']:9.3f} "
+            f"{row['after']['overlap_f']:9.3f} {row['baseline']['overlap_f']:9.3f}"
+        )
 
 
 # ----------------------------------------------------------------------------- command
@@ -323,6 +352,7 @@ def summarise(results: list[SceneResult], interact: str, max_questions: int) -> 
 
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``interseg eval``."""
+    from perception.categories import group_of
     from perception.ranker import Ranker, load_default
 
     if args.interact not in interactor_names():
@@ -353,7 +383,11 @@ def run_eval(args: argparse.Namespace) -> int:
             results.append(
                 SceneResult(name, {}, {}, {}, 0, False, 0, 0, 0, 0, {}, [], None, None, [], error)
             )
+            if args.by:
+                results[-1].group = group_of(path, args.by)
             continue
+        if args.by:
+            res.group = group_of(path, args.by)
         results.append(res)
         print(
             f"[{k}/{len(paths)}] {name}: objects {res.n_objects}, segments "
@@ -364,7 +398,7 @@ def run_eval(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
-    summary = summarise(results, args.interact, args.max_questions)
+    summary = summarise(results, args.interact, args.max_questions, args.by)
     m = summary["mean"]
     print(f"scenes: {summary['n_scenes']} ({summary['n_failed']} failed)")
     print(f"{'':10s} " + " ".join(f"{k:>14s}" for k in m["before"]))
@@ -374,6 +408,8 @@ def run_eval(args: argparse.Namespace) -> int:
         ("dbscan", summary["baseline"]),
     ):
         print(f"{label:10s} " + " ".join(f"{v:14.3f}" for v in row.values()))
+    if args.by:
+        print_groups(summary)
     hp = summary["helped_point_accuracy"]
     if hp["scenes"]:
         print(
@@ -413,6 +449,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
     p.add_argument("--images", metavar="DIR", help="write before/after/DBSCAN overlays")
     p.add_argument("--model", metavar="FILE", help="ranker model (default: the shipped one)")
+    p.add_argument(
+        "--by",
+        choices=("category", "split"),
+        help="also report per scene category (mOSD boxes, stacked, occluded, cylinders, "
+        "cluttered; other data by its folder) or per named split (the data folder)",
+    )
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,

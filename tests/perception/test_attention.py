@@ -61,15 +61,12 @@ def test_lab_of_white_and_black() -> None:
     np.testing.assert_allclose(lab[:, 0], [100.0, 0.0], atol=0.5)
 
 
-def test_convex_parts_cut_the_crease_of_a_stacked_pair() -> None:
-    from perception.attention import convex_parts
-
-    cloud = frame_to_cloud(sc.stacked_boxes())
+def test_a_box_on_a_box_gets_a_seed_each_from_their_convex_parts() -> None:
+    frame = sc.stacked_boxes()
+    cloud = frame_to_cloud(frame)
     assert len(np.unique(connected_parts(cloud.points_world, 0.01))) == 1
-    comp = convex_parts(cloud.points_world, cloud.camera_world, 0.01)
-    sizes = np.bincount(comp)
-    big = np.flatnonzero(sizes >= 25)
-    assert len(big) == 2
     assert cloud.gt_labels is not None
-    majority = {int(np.bincount(cloud.gt_labels[comp == b]).argmax()) for b in big}
-    assert majority == {2, 3}
+    fx = fixate(cloud, frame.rgb, AttentionConfig(novelty=1e9))  # no colour seeds
+    assert sorted(cloud.gt_labels[fx.seeds].tolist()) == [2, 3]
+    one = fixate(cloud, frame.rgb, AttentionConfig(novelty=1e9, use_convexity=False))
+    assert len(one.seeds) == 1

@@ -1,0 +1,285 @@
+"""Locally convex parts of a cloud: supervoxels, convex / concave adjacency, concave cuts.
+
+Follows LCCP (Stein et al., "Object Partitioning using Local Convexity", CVPR 2014):
+
+1. :func:`supervoxels`: an over-segmentation into patches of about ``patch_size_m``
+   (seeds on a voxel grid, then a few rounds of assigning every point to the nearest seed
+   in position and surface normal, SLIC-style); patches never span two 3-D connected
+   components.
+2. :func:`patch_adjacency`: patches are adjacent where their points are closer than
+   ``adjacency_m``; every adjacency is classified from the patches' mean normals and the
+   direction between their centroids: convex when ``(n_i − n_j)·(x_i − x_j) > 0`` (a ridge,
+   as between a box's faces), concave otherwise (a valley, as where a box stands on
+   another). A concave edge whose normals differ by less than ``concave_deg`` counts as
+   smooth, as does a convex one that fails LCCP's sanity criterion (the centroids' direction
+   nearly along the crease) only when its normals are nearly parallel.
+3. :func:`convex_parts`: the connected components of the patch graph without the concave
+   edges; parts smaller than ``min_part_area_m2`` join the neighbour they share most contact
+   with, so noise does not make parts of its own.
+
+Normals come from Open3D (hybrid radius search, oriented towards the camera). The batch
+nearest-neighbour queries use scipy's ``cKDTree``: Open3D's ``KDTreeFlann`` answers one
+query per Python call, which is measurably slower for the 10⁴–10⁵ queries needed here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class ConvexityConfig:
+    """Parameters of the locally convex partition.
+
+    Attributes:
+        patch_size_m: spacing of the supervoxel seeds, metres; about three times the cloud's
+            voxel, so a patch's mean normal averages out the sensor noise of a 5 mm cloud.
+        normal_radius_m: radius of the per-point normal estimate, metres.
+        normal_weight: weight of the normal difference ``1 − n·m`` against the distance in
+            patch sizes when a point picks its supervoxel.
+        iterations: supervoxel assignment rounds.
+        adjacency_m: points of two patches closer than this make the patches adjacent, metres.
+        concave_deg: a concave edge is cut only when the patches' normals differ by more than
+            this, degrees; a crease where one object meets another is near 90°, the gentle
+            curvature between neighbouring patches of a bowl far less.
+        sanity_deg: a convex edge is cut when the direction between the centroids is within
+            ``sanity_deg · sigmoid((θ − concave_deg) / 4°)`` of the crease line, θ the angle
+            between the normals (LCCP's sanity criterion against singular configurations;
+            60° as in LCCP), degrees.
+        min_part_area_m2: smaller parts join their most connected neighbour, m².
+        point_area_m2: surface one cloud point stands for (voxel edge²), m².
+    """
+
+    patch_size_m: float = 0.025
+    normal_radius_m: float = 0.01
+    normal_weight: float = 2.0
+    iterations: int = 3
+    adjacency_m: float = 0.01
+    concave_deg: float = 25.0
+    sanity_deg: float = 60.0
+    min_part_area_m2: float = 0.002
+    point_area_m2: float = 0.005**2
+
+
+def point_normals(points: np.ndarray, viewpoint: np.ndarray, radius_m: float) -> np.ndarray:
+    """(N, 3) float64 unit normals (Open3D, hybrid radius search), oriented to ``viewpoint``."""
+    n = len(points)
+    if n < 3:
+        return np.tile(np.array([0.0, 0.0, 1.0]), (n, 1))
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, np.float64)))
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius_m, max_nn=30))
+    normals = np.asarray(pcd.normals, dtype=np.float64).copy()
+    flip = np.einsum("ij,ij->i", normals, np.asarray(viewpoint, np.float64) - points) < 0
+    normals[flip] *= -1
+    return normals
+
+
+def _group_means(index: np.ndarray, values: np.ndarray, n_groups: int) -> np.ndarray:
+    """(G, D) mean of ``values`` (N, D) per group ``index`` (N,); empty groups are 0."""
+    counts = np.bincount(index, minlength=n_groups).astype(np.float64)
+    sums = np.stack(
+        [
+            np.bincount(index, weights=values[:, d], minlength=n_groups)
+            for d in range(values.shape[1])
+        ],
+        axis=1,
+    )
+    return np.asarray(sums / np.maximum(counts, 1.0)[:, None])
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return np.asarray(v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12))
+
+
+def supervoxels(
+    points: np.ndarray,
+    normals: np.ndarray,
+    components: np.ndarray,
+    cfg: ConvexityConfig,
+) -> np.ndarray:
+    """(N,) int64 patch index 0…P−1 of every point.
+
+    Args:
+        points: (N, 3) positions, metres.
+        normals: (N, 3) unit normals.
+        components: (N,) int 3-D connected component of every point (a patch stays in one).
+        cfg: parameters.
+    """
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    s = cfg.patch_size_m
+    cells = np.floor(points / s).astype(np.int64)
+    key = np.concatenate([cells, np.asarray(components, np.int64)[:, None]], axis=1)
+    _, assign = np.unique(key, axis=0, return_inverse=True)
+    assign = assign.reshape(-1).astype(np.int64)
+    k = 8
+    for _ in range(cfg.iterations):
+        n_seeds = int(assign.max()) + 1
+        centre = _group_means(assign, points, n_seeds)
+        normal = _unit(_group_means(assign, normals, n_seeds))
+        seed_comp = np.zeros(n_seeds, dtype=np.int64)
+        seed_comp[assign] = components
+        kk = min(k, n_seeds)
+        dist, cand = cKDTree(centre).query(points, k=kk)
+        dist = dist.reshape(n, kk)
+        cand = cand.reshape(n, kk)
+        cost = dist / s + cfg.normal_weight * (1.0 - np.einsum("nkd,nd->nk", normal[cand], normals))
+        cost[seed_comp[cand] != np.asarray(components)[:, None]] = np.inf
+        best = cand[np.arange(n), np.argmin(cost, axis=1)]
+        # a point whose own seed was not among the candidates keeps it
+        stuck = ~np.isfinite(cost.min(axis=1))
+        best[stuck] = assign[stuck]
+        _, assign = np.unique(best, return_inverse=True)
+        assign = assign.reshape(-1).astype(np.int64)
+    return assign
+
+
+@dataclass
+class PatchGraph:
+    """The supervoxels and their adjacency.
+
+    Attributes:
+        centroid: (P, 3) patch centroids, metres.
+        normal: (P, 3) unit mean normals.
+        size: (P,) points per patch.
+        edges: (E, 2) int64 adjacent patch pairs, i < j.
+        contact: (E,) point pairs closer than ``adjacency_m`` across the edge.
+        concave: (E,) bool, the edge is cut (a concave crease, or a singular convex one).
+    """
+
+    centroid: np.ndarray
+    normal: np.ndarray
+    size: np.ndarray
+    edges: np.ndarray
+    contact: np.ndarray
+    concave: np.ndarray
+
+
+def classify_edges(
+    c_i: np.ndarray, c_j: np.ndarray, n_i: np.ndarray, n_j: np.ndarray, cfg: ConvexityConfig
+) -> np.ndarray:
+    """(E,) bool: the edges to cut (LCCP's extended convexity criterion with sanity check).
+
+    Args:
+        c_i, c_j: (E, 3) centroids of the two patches of each edge.
+        n_i, n_j: (E, 3) their unit normals.
+        cfg: parameters.
+    """
+    d = _unit(c_i - c_j)
+    cos_n = np.clip(np.einsum("ij,ij->i", n_i, n_j), -1.0, 1.0)
+    angle = np.degrees(np.arccos(cos_n))
+    convex = np.einsum("ij,ij->i", n_i - n_j, d) > 0.0
+    concave = ~convex & (angle > cfg.concave_deg)
+    # sanity criterion: a "convex" edge whose centroids lie along the crease line is not
+    # evidence of convexity (two surfaces meeting at a step seen edge-on)
+    crease = np.cross(n_i, n_j)
+    has_crease = np.linalg.norm(crease, axis=1) > 1e-6
+    cos_dc = np.abs(np.einsum("ij,ij->i", _unit(crease), d))
+    along = np.degrees(np.arccos(np.clip(cos_dc, 0.0, 1.0)))
+    limit = cfg.sanity_deg / (1.0 + np.exp(-0.25 * (angle - cfg.concave_deg)))
+    singular = convex & has_crease & (along < limit)
+    return np.asarray(concave | singular)
+
+
+def patch_adjacency(
+    points: np.ndarray, normals: np.ndarray, patches: np.ndarray, cfg: ConvexityConfig
+) -> PatchGraph:
+    """The patch graph of a supervoxel labelling, its edges classified."""
+    n_p = int(patches.max(initial=-1)) + 1
+    centroid = _group_means(patches, points, n_p)
+    normal = _unit(_group_means(patches, normals, n_p))
+    size = np.bincount(patches, minlength=n_p)
+    empty2 = np.zeros((0, 2), dtype=np.int64)
+    if n_p < 2:
+        z = np.zeros(0, dtype=np.int64)
+        return PatchGraph(centroid, normal, size, empty2, z, z.astype(bool))
+    pairs = cKDTree(points).query_pairs(cfg.adjacency_m, output_type="ndarray")
+    a, b = patches[pairs[:, 0]], patches[pairs[:, 1]]
+    cross = a != b
+    lo, hi = np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])
+    if not len(lo):
+        z = np.zeros(0, dtype=np.int64)
+        return PatchGraph(centroid, normal, size, empty2, z, z.astype(bool))
+    edges, contact = np.unique(np.stack([lo, hi], axis=1), axis=0, return_counts=True)
+    edges, contact = edges.astype(np.int64), contact.astype(np.int64)
+    i, j = edges[:, 0], edges[:, 1]
+    concave = classify_edges(centroid[i], centroid[j], normal[i], normal[j], cfg)
+    return PatchGraph(centroid, normal, size, edges, contact, concave)
+
+
+def _components(n: int, edges: np.ndarray) -> np.ndarray:
+    if not len(edges):
+        return np.arange(n, dtype=np.int64)
+    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return np.asarray(connected_components(g, directed=False)[1], dtype=np.int64)
+
+
+def merge_small(graph: PatchGraph, parts: np.ndarray, min_points: int) -> np.ndarray:
+    """(P,) part of every patch after parts under ``min_points`` joined a neighbour.
+
+    The smallest part goes first, into the adjacent part with the most contact across any
+    edge (convex or not); a part with no neighbour stays.
+    """
+    parts = parts.copy()
+    if not len(graph.edges):
+        return parts
+    while True:
+        sizes = np.bincount(parts, weights=graph.size, minlength=int(parts.max()) + 1)
+        pa, pb = parts[graph.edges[:, 0]], parts[graph.edges[:, 1]]
+        between = pa != pb
+        if not between.any():
+            return parts
+        small = [int(p) for p in np.argsort(sizes, kind="stable") if 0 < sizes[p] < min_points]
+        for p in small:
+            touch = between & ((pa == p) | (pb == p))
+            if touch.any():
+                other = np.where(pa[touch] == p, pb[touch], pa[touch])
+                weight = np.bincount(other, weights=graph.contact[touch])
+                parts[parts == p] = int(np.argmax(weight))
+                break
+        else:
+            return parts
+
+
+def convex_parts(
+    points: np.ndarray,
+    viewpoint: np.ndarray,
+    components: np.ndarray,
+    cfg: ConvexityConfig | None = None,
+) -> np.ndarray:
+    """(N,) int64 locally convex part of every point, numbered 0…K−1.
+
+    Args:
+        points: (N, 3) positions, metres.
+        viewpoint: (3,) the camera's position in the same frame, metres (orients normals).
+        components: (N,) int 3-D connected component of every point; −1 = noise, whose
+            points are returned as −1.
+        cfg: parameters.
+
+    Returns:
+        Parts never span two components; a convex object (box, can) is one part.
+    """
+    cfg = cfg or ConvexityConfig()
+    components = np.asarray(components, dtype=np.int64)
+    out = np.full(len(points), -1, dtype=np.int64)
+    ok = components >= 0
+    if not ok.any():
+        return out
+    pts = np.asarray(points, np.float64)[ok]
+    normals = point_normals(pts, viewpoint, cfg.normal_radius_m)
+    patches = supervoxels(pts, normals, components[ok], cfg)
+    graph = patch_adjacency(pts, normals, patches, cfg)
+    joined = graph.edges[~graph.concave]
+    parts = _components(len(graph.size), joined)
+    min_points = int(np.ceil(cfg.min_part_area_m2 / cfg.point_area_m2))
+    parts = merge_small(graph, parts, min_points)
+    _, dense = np.unique(parts[patches], return_inverse=True)
+    out[ok] = dense.reshape(-1)
+    return out
