@@ -22,19 +22,8 @@ frames and seeds of each role, and the ROC AUC and expected calibration error (1
 equal-count bins, :mod:`perception.calibration`) on the held-out real and twin examples,
 before and after calibration: what :meth:`~perception.ranker.Ranker.calibration_shown` reads.
 
-``ranker eval`` reports the ROC AUC as in the paper: 5 random splits, 50 training examples
-(25 wrong and 25 correct, as in the paper; ``--unbalanced`` draws them at random), the
-rest for testing; ``C`` and ``gamma`` are chosen by cross-validation on the 50 alone
-(``--no-tune``: the defaults). With ``--twin N`` also train on the segments of N random
-twin scenes and test on the real ones; the twin features are first given the real ones'
-per-feature mean and spread (:func:`perception.ranker.align_moments`, no labels used),
-because the twin's flat colours and small objects put its hue entropy and sizes far outside
-the real range. Then it measures a model (``--model``, default the shipped one) on held-out
-sets: the frames of DATA the model was neither trained nor calibrated on (real), and
-``--held-out-twin N`` twin scenes from a seed range the model never used (twin): ROC AUC,
-ECE and reliability bins (cases per bin) of each, and a reliability diagram
-(``--plot FILE.png``). ``--json FILE`` writes ``{"auc": a, "splits": [...], "held_out":
-{"real": {...}, "twin": {...}}, ...}`` (``"twin": {...}`` with ``--twin``).
+``ranker eval`` (:mod:`behaviours.commands.ranker_eval`) measures rankers: the paper's
+protocol, leave-category-out, and a model's held-out AUC, ECE and reliability diagram.
 """
 
 from __future__ import annotations
@@ -43,7 +32,6 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -267,68 +255,6 @@ def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndar
     return np.concatenate(Xs), np.concatenate(ys)
 
 
-def split_aucs(
-    X: np.ndarray,
-    y: np.ndarray,
-    n_splits: int = 5,
-    n_train: int = 50,
-    seed: int = 0,
-    balanced: bool = True,
-    tune: bool = True,
-) -> list[dict[str, Any]]:
-    """ROC AUC over random splits: ``n_train`` examples to train, the rest to test.
-
-    Args:
-        X: (S, F) features; y: (S,) labels, 1 = wrong.
-        n_splits: number of random splits.
-        n_train: training examples per split.
-        seed: random seed of the splits.
-        balanced: draw half the training examples from each class (the paper's 25 + 25);
-            otherwise at random (redrawn until both classes are in train and test).
-        tune: choose ``C`` and ``gamma`` by cross-validation on each training set alone.
-    """
-    from sklearn.metrics import roc_auc_score
-
-    from perception.ranker import Ranker
-
-    half = n_train // 2
-    if len(y) <= n_train or len(np.unique(y)) < 2:
-        raise InputError(f"need more than {n_train} examples of both classes, got {len(y)}")
-    if balanced and min(int(y.sum()), int(len(y) - y.sum())) <= half:
-        raise InputError(
-            f"need more than {half} examples of each class, got {int(y.sum())} wrong and "
-            f"{int(len(y) - y.sum())} correct"
-        )
-    rng = np.random.default_rng(seed)
-    out: list[dict[str, Any]] = []
-    while len(out) < n_splits:
-        if balanced:
-            tr = np.concatenate(
-                [
-                    rng.choice(np.flatnonzero(y == 1), half, replace=False),
-                    rng.choice(np.flatnonzero(y == 0), n_train - half, replace=False),
-                ]
-            )
-        else:
-            tr = rng.permutation(len(y))[:n_train]
-        te = np.setdiff1d(np.arange(len(y)), tr)
-        if len(np.unique(y[tr])) < 2 or len(np.unique(y[te])) < 2:
-            continue
-        ranker = Ranker(tune=tune).fit(X[tr], y[tr])
-        p = ranker.decision_function(X[te])
-        out.append(
-            {
-                "auc": float(roc_auc_score(y[te], p)),
-                "n_train": len(tr),
-                "n_test": len(te),
-                "n_wrong_test": int(y[te].sum()),
-                "C": float(ranker.C),
-                "gamma": ranker.gamma,
-            }
-        )
-    return out
-
-
 def _twin_cache(cache: str | None, role: str) -> str | None:
     """The twin examples' cache file beside the real ones' (``X.npz`` → ``X.twin-ROLE.npz``)."""
     if not cache:
@@ -340,25 +266,6 @@ def _twin_cache(cache: str | None, role: str) -> str | None:
 def frame_roles(frames: list[str]) -> dict[str, str]:
     """``{frame key: role}`` by position in ``frames``: :data:`ROLE_CYCLE` over and over."""
     return {f: ROLE_CYCLE[k % len(ROLE_CYCLE)] for k, f in enumerate(frames)}
-
-
-# ----------------------------------------------------------------------------- held-out sets
-
-
-def _held_out_line(name: str, fig: dict[str, Any]) -> str:
-    auc = "n/a" if fig["auc"] is None else format(fig["auc"], ".3f")
-    counts = sorted({b["n"] for b in fig["bins"]})
-    per_bin = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
-    others = ", ".join(
-        f"{k} {v['ece']:.3f}" for k, v in fig["candidates"].items() if k != fig["sigmoid"]
-    )
-    return (
-        f"held-out {name}: {fig['n']} segments ({fig['n_wrong']} wrong), ROC AUC {auc}, "
-        f"ECE {fig['ece']:.3f} ({fig['sigmoid']} sigmoid"
-        + (f"; other sigmoid: {others}" if others else "")
-        + f"; a perfectly calibrated ranker would show {fig['ece_floor']:.3f} on as many), "
-        f"{len(fig['bins'])} {fig['binning']} bins of {per_bin} segments"
-    )
 
 
 def used_frames(ranker: Ranker) -> tuple[set[str], set[str]]:
@@ -384,67 +291,6 @@ def used_twin_ranges(ranker: Ranker) -> set[int]:
     if int(ranker.meta.get("twin_scenes", 0)) > 0:  # models that trained on range 0 only
         out.add(TWIN_SEED_RANGE["train"])
     return out
-
-
-def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) -> None:
-    """Reliability diagram of each held-out set (a column each), every sigmoid of the model.
-
-    Top: observed fraction of wrong segments against mean predicted ``p_wrong`` per bin, with
-    the diagonal of perfect calibration; bottom: how many segments each bin holds.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    names = list(sets) or ["none"]
-    fig = Figure(figsize=(5.2 * len(names), 7.2), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(2, len(names), squeeze=False, height_ratios=[3, 1], sharex="col")
-    styles = {"training-cv": ("s--", "tab:orange"), "calibration-split": ("o-", "tab:blue")}
-    for col, name in enumerate(names):
-        ax, ax_n = axes[0][col], axes[1][col]
-        if name not in sets:
-            ax.text(0.5, 0.5, "no held-out set", ha="center", va="center")
-            continue
-        s = sets[name]
-        ax.plot([0, 1], [0, 1], ":", color="grey", label="perfect calibration")
-        width = 0.8 / max(len(s["candidates"]), 1) / max(s["n_bins"], 1)
-        for k, (sig, cand) in enumerate(s["candidates"].items()):
-            style, colour = styles.get(sig, ("^-", "tab:green"))
-            bins = cand["bins"]
-            mark = " (ranks with it)" if sig == s["sigmoid"] else ""
-            ax.plot(
-                [b["mean_predicted"] for b in bins],
-                [b["observed"] for b in bins],
-                style,
-                color=colour,
-                label=f"{sig} sigmoid{mark}: ECE {cand['ece']:.3f}",
-            )
-            ax_n.bar(
-                [b["mean_predicted"] + (k - 0.5) * width for b in bins],
-                [b["n"] for b in bins],
-                width=width,
-                color=colour,
-                alpha=0.7,
-                label=f"{sig}",
-            )
-        auc = "n/a" if s["auc"] is None else format(s["auc"], ".3f")
-        ax.set_title(
-            f"held-out {name}: {s['n']} segments ({s['n_wrong']} wrong), ROC AUC {auc}\n"
-            f"{s['n_bins']} {s['binning']} bins; a perfectly calibrated ranker would "
-            f"show ECE {s['ece_floor']:.3f}",
-            fontsize=9,
-        )
-        ax.set_ylabel("observed fraction of wrong segments in the bin (0–1)")
-        ax.set_xlim(-0.02, 1.02)
-        ax.set_ylim(-0.02, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", fontsize=8)
-        ax_n.set_xlabel("predicted probability of a wrong segment, p_wrong (0–1)")
-        ax_n.set_ylabel("segments per bin (count)")
-        ax_n.grid(alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
 
 
 # ----------------------------------------------------------------------------- train
@@ -556,6 +402,8 @@ def run_train(args: argparse.Namespace) -> int:
         f"calibrated on {len(yc)} segments ({len(frames['calibration'])} frames + "
         f"{args.twin_calibration} twin scenes)"
     )
+    from behaviours.commands.ranker_eval import _held_out_line, plot_reliability
+
     for name, fig in held.items():
         print(_held_out_line(name, fig))
     print(
@@ -568,161 +416,10 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
-# ----------------------------------------------------------------------------- eval
-
-
-def held_out_of_model(
-    ranker: Ranker,
-    real: Examples,
-    twin_scenes: int,
-    twin_seed: int | None,
-    cache: str | None,
-    render: Callable[[int, int, str | None], tuple[np.ndarray, np.ndarray]] = twin_examples,
-) -> dict[str, dict[str, Any]]:
-    """Held-out figures of a model: real frames it never used, twin scenes from a fresh range.
-
-    Args:
-        ranker: the model.
-        real: labelled real examples; those of frames the model was trained or calibrated
-            on (:func:`used_frames`) are left out.
-        twin_scenes: twin scenes to render (0: no twin set).
-        twin_seed: their seed range (None: the model's recorded held-out range, or the
-            default held-out range).
-        cache: twin examples' cache (see :func:`twin_examples`).
-        render: ``(n_scenes, seed, cache) → (X, y)`` (the twin; tests pass a fake).
-
-    Raises:
-        InputError: a twin seed range the model was trained or calibrated on.
-    """
-    from perception.ranker import held_out_figures
-
-    out: dict[str, dict[str, Any]] = {}
-    keys, folders = used_frames(ranker)
-    fresh = [f for f in real.frames if f not in keys and f.split("/", 1)[0] not in folders]
-    Xr, yr = real.of_frames(set(fresh))
-    if len(yr):
-        out["real"] = {
-            **held_out_figures(ranker, Xr, yr),
-            "data": {"frames": fresh, "left_out": len(real.frames) - len(fresh)},
-        }
-    if twin_scenes:
-        recorded = ranker.meta.get("held_out", {}).get("twin", {}).get("data", {}).get("twin", {})
-        seed = (
-            twin_seed
-            if twin_seed is not None
-            else int(recorded.get("seed", TWIN_SEED_RANGE["held_out"]))
-        )
-        if seed in used_twin_ranges(ranker):
-            raise InputError(
-                f"twin seed range {seed} trained or calibrated this model; pick another "
-                f"(used: {sorted(used_twin_ranges(ranker))})"
-            )
-        Xt, yt = render(twin_scenes, seed, cache)
-        out["twin"] = {
-            **held_out_figures(ranker, Xt, yt),
-            "data": {"twin": {"seed": seed, "scenes": twin_scenes}},
-        }
-    return out
-
-
-def _paper_protocol(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dict[str, Any]:
-    """The paper's ROC AUC over random splits of DATA (``{}`` when DATA holds too few)."""
-    need = args.train if args.unbalanced else args.train // 2
-    if len(y) <= args.train or min(int(y.sum()), int(len(y) - y.sum())) <= need:
-        print(
-            f"{len(y)} segments ({int(y.sum())} wrong): too few for the paper's protocol "
-            f"({args.train} to train and more to test), skipped"
-        )
-        return {}
-    splits = split_aucs(
-        X,
-        y,
-        n_splits=args.splits,
-        n_train=args.train,
-        balanced=not args.unbalanced,
-        tune=args.tune,
-    )
-    auc = float(np.mean([sp["auc"] for sp in splits]))
-    print(
-        f"{len(y)} segments ({int(y.sum())} wrong); ROC AUC over {len(splits)} splits of "
-        f"{args.train} training examples: {auc:.3f} "
-        f"({', '.join(format(sp['auc'], '.3f') for sp in splits)})"
-    )
-    return {"auc": auc, "splits": splits}
-
-
-def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dict[str, Any]:
-    """ROC AUC on DATA of rankers trained on ``--twin N`` twin scenes alone."""
-    from sklearn.metrics import roc_auc_score
-
-    from perception.ranker import Ranker, align_moments
-
-    Xt, yt = twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
-    raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
-    p = Ranker(tune=args.tune).fit(align_moments(Xt, X), yt).decision_function(X)
-    out = {
-        "auc": float(roc_auc_score(y, p)),
-        "auc_unaligned": float(roc_auc_score(y, raw)),
-        "n_train": len(yt),
-        "n_wrong_train": int(yt.sum()),
-        "n_test": len(y),
-        "scenes": int(args.twin),
-    }
-    print(
-        f"train on {len(yt)} twin segments ({args.twin} scenes), test on {len(y)} real: "
-        f"ROC AUC {out['auc']:.3f} (features aligned to the real ones' moments; "
-        f"unaligned {out['auc_unaligned']:.3f})"
-    )
-    return out
-
-
-def run_eval(args: argparse.Namespace) -> int:
-    """Handler of ``interseg ranker eval``."""
-    from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, Ranker
-
-    real = collect_examples(args.data, args.source, args.cache, args.intrinsics)
-    result: dict[str, Any] = {
-        **_paper_protocol(args, real.X, real.y),
-        "n_examples": len(real.y),
-        "n_wrong": int(real.y.sum()),
-        "source": args.source,
-    }
-    if args.twin:
-        result["twin"] = _twin_to_real(args, real.X, real.y)
-    model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
-    ranker = Ranker.load(model_path)
-    held = held_out_of_model(
-        ranker,
-        real,
-        args.held_out_twin,
-        args.held_out_twin_seed,
-        _twin_cache(args.cache, "held_out"),
-    )
-    result["held_out"] = held
-    result["model"] = {"path": str(model_path), "calibration_shown": ranker.calibration_shown()}
-    if "real" not in held:
-        print(f"held-out real: none (every frame of DATA trained or calibrated {model_path.name})")
-    for name, fig in held.items():
-        print(_held_out_line(name, fig))
-    print(
-        f"{model_path.name}: calibration shown by its recorded figures (held-out ECE <= "
-        f"{MAX_ECE} on real and twin): {result['model']['calibration_shown']}"
-    )
-    plot = args.plot or (
-        str(Path(args.json).with_suffix(".reliability.png")) if args.json else None
-    )
-    if plot:
-        plot_reliability(held, Path(plot), f"ranker model {model_path.name}: held-out reliability")
-        result["plot"] = plot
-        print(f"reliability diagram → {plot}")
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=1))
-    return 0
-
-
 def register(subparsers: Any) -> None:
     """Add ``interseg ranker train|eval``."""
+    from behaviours.commands.ranker_eval import run_eval
+
     p = subparsers.add_parser("ranker", help="train or evaluate the segment-uncertainty ranker")
     sub = p.add_subparsers(dest="ranker_command", metavar="ACTION")
     sub.required = True
@@ -790,7 +487,14 @@ def register(subparsers: Any) -> None:
         type=int,
         default=0,
         metavar="N",
-        help="also train on N random twin scenes and test on the real data",
+        help="also train on N random twin scenes and test on the real data (and, with "
+        "--by category, train every leave-category-out ranker on them too)",
+    )
+    e.add_argument(
+        "--by",
+        choices=("category",),
+        help="leave-category-out: per scene category of DATA, train on the others and report "
+        "ROC AUC and ECE on it",
     )
     e.add_argument(
         "--model", metavar="FILE", help="model measured on held-out data (default: shipped)"

@@ -1,0 +1,423 @@
+"""``interseg ranker eval``: how well the segment-uncertainty ranker ranks and is calibrated.
+
+Three measurements (see :mod:`behaviours.commands.ranker` for where the examples come from):
+
+- the paper's protocol: ROC AUC over 5 random splits (``--splits``) of DATA, 50 training
+  examples (``--train``; 25 wrong and 25 correct as in the paper, ``--unbalanced`` draws
+  them at random), the rest for testing; ``C`` and ``gamma`` chosen by cross-validation on
+  the 50 alone (``--no-tune``: the defaults). With ``--twin N`` also train on the segments
+  of N random twin scenes and test on the real ones, the twin features first given the
+  real ones' per-feature mean and spread (:func:`perception.ranker.align_moments`, no
+  labels used): the twin's flat colours and small objects put its hue entropy and sizes
+  far outside the real range;
+- leave-category-out (``--by category``): for every scene category of DATA
+  (:func:`perception.categories.scene_category`: mOSD boxes, stacked, occluded, cylinders,
+  cluttered; other data by its folder) a ranker trained on the other categories (and
+  ``--twin N`` twin scenes) and calibrated on a fifth of their frames, tested on the held-out
+  category: ROC AUC and expected calibration error per category;
+- a model's held-out figures (``--model``, default the shipped one): ROC AUC, ECE and
+  reliability bins on the frames of DATA it never used and on twin scenes from a seed range
+  it never used, with a reliability diagram (``--plot FILE.png``).
+
+``--json FILE`` writes ``{"auc": a, "splits": [...], "held_out": {"real": {...}, "twin":
+{...}}, ...}`` (``"twin": {...}`` with ``--twin``, ``"by_category": {...}`` with ``--by``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from behaviours.commands.ranker import (
+    TWIN_SEED_RANGE,
+    Examples,
+    _twin_cache,
+    collect_examples,
+    twin_examples,
+    used_frames,
+    used_twin_ranges,
+)
+from bus.errors import InputError
+
+if TYPE_CHECKING:
+    from perception.ranker import Ranker
+
+
+def split_aucs(
+    X: np.ndarray,
+    y: np.ndarray,
+    n_splits: int = 5,
+    n_train: int = 50,
+    seed: int = 0,
+    balanced: bool = True,
+    tune: bool = True,
+) -> list[dict[str, Any]]:
+    """ROC AUC over random splits: ``n_train`` examples to train, the rest to test.
+
+    Args:
+        X: (S, F) features; y: (S,) labels, 1 = wrong.
+        n_splits: number of random splits.
+        n_train: training examples per split.
+        seed: random seed of the splits.
+        balanced: draw half the training examples from each class (the paper's 25 + 25);
+            otherwise at random (redrawn until both classes are in train and test).
+        tune: choose ``C`` and ``gamma`` by cross-validation on each training set alone.
+    """
+    from sklearn.metrics import roc_auc_score
+
+    from perception.ranker import Ranker
+
+    half = n_train // 2
+    if len(y) <= n_train or len(np.unique(y)) < 2:
+        raise InputError(f"need more than {n_train} examples of both classes, got {len(y)}")
+    if balanced and min(int(y.sum()), int(len(y) - y.sum())) <= half:
+        raise InputError(
+            f"need more than {half} examples of each class, got {int(y.sum())} wrong and "
+            f"{int(len(y) - y.sum())} correct"
+        )
+    rng = np.random.default_rng(seed)
+    out: list[dict[str, Any]] = []
+    while len(out) < n_splits:
+        if balanced:
+            tr = np.concatenate(
+                [
+                    rng.choice(np.flatnonzero(y == 1), half, replace=False),
+                    rng.choice(np.flatnonzero(y == 0), n_train - half, replace=False),
+                ]
+            )
+        else:
+            tr = rng.permutation(len(y))[:n_train]
+        te = np.setdiff1d(np.arange(len(y)), tr)
+        if len(np.unique(y[tr])) < 2 or len(np.unique(y[te])) < 2:
+            continue
+        ranker = Ranker(tune=tune).fit(X[tr], y[tr])
+        p = ranker.decision_function(X[te])
+        out.append(
+            {
+                "auc": float(roc_auc_score(y[te], p)),
+                "n_train": len(tr),
+                "n_test": len(te),
+                "n_wrong_test": int(y[te].sum()),
+                "C": float(ranker.C),
+                "gamma": ranker.gamma,
+            }
+        )
+    return out
+
+
+def _held_out_line(name: str, fig: dict[str, Any]) -> str:
+    auc = "n/a" if fig["auc"] is None else format(fig["auc"], ".3f")
+    counts = sorted({b["n"] for b in fig["bins"]})
+    per_bin = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
+    others = ", ".join(
+        f"{k} {v['ece']:.3f}" for k, v in fig["candidates"].items() if k != fig["sigmoid"]
+    )
+    return (
+        f"held-out {name}: {fig['n']} segments ({fig['n_wrong']} wrong), ROC AUC {auc}, "
+        f"ECE {fig['ece']:.3f} ({fig['sigmoid']} sigmoid"
+        + (f"; other sigmoid: {others}" if others else "")
+        + f"; a perfectly calibrated ranker would show {fig['ece_floor']:.3f} on as many), "
+        f"{len(fig['bins'])} {fig['binning']} bins of {per_bin} segments"
+    )
+
+
+def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) -> None:
+    """Reliability diagram of each held-out set (a column each), every sigmoid of the model.
+
+    Top: observed fraction of wrong segments against mean predicted ``p_wrong`` per bin, with
+    the diagonal of perfect calibration; bottom: how many segments each bin holds.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    names = list(sets) or ["none"]
+    fig = Figure(figsize=(5.2 * len(names), 7.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, len(names), squeeze=False, height_ratios=[3, 1], sharex="col")
+    styles = {"training-cv": ("s--", "tab:orange"), "calibration-split": ("o-", "tab:blue")}
+    for col, name in enumerate(names):
+        ax, ax_n = axes[0][col], axes[1][col]
+        if name not in sets:
+            ax.text(0.5, 0.5, "no held-out set", ha="center", va="center")
+            continue
+        s = sets[name]
+        ax.plot([0, 1], [0, 1], ":", color="grey", label="perfect calibration")
+        width = 0.8 / max(len(s["candidates"]), 1) / max(s["n_bins"], 1)
+        for k, (sig, cand) in enumerate(s["candidates"].items()):
+            style, colour = styles.get(sig, ("^-", "tab:green"))
+            bins = cand["bins"]
+            mark = " (ranks with it)" if sig == s["sigmoid"] else ""
+            ax.plot(
+                [b["mean_predicted"] for b in bins],
+                [b["observed"] for b in bins],
+                style,
+                color=colour,
+                label=f"{sig} sigmoid{mark}: ECE {cand['ece']:.3f}",
+            )
+            ax_n.bar(
+                [b["mean_predicted"] + (k - 0.5) * width for b in bins],
+                [b["n"] for b in bins],
+                width=width,
+                color=colour,
+                alpha=0.7,
+                label=f"{sig}",
+            )
+        auc = "n/a" if s["auc"] is None else format(s["auc"], ".3f")
+        ax.set_title(
+            f"held-out {name}: {s['n']} segments ({s['n_wrong']} wrong), ROC AUC {auc}\n"
+            f"{s['n_bins']} {s['binning']} bins; a perfectly calibrated ranker would "
+            f"show ECE {s['ece_floor']:.3f}",
+            fontsize=9,
+        )
+        ax.set_ylabel("observed fraction of wrong segments in the bin (0–1)")
+        ax.set_xlim(-0.02, 1.02)
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8)
+        ax_n.set_xlabel("predicted probability of a wrong segment, p_wrong (0–1)")
+        ax_n.set_ylabel("segments per bin (count)")
+        ax_n.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+
+
+def held_out_of_model(
+    ranker: Ranker,
+    real: Examples,
+    twin_scenes: int,
+    twin_seed: int | None,
+    cache: str | None,
+    render: Callable[[int, int, str | None], tuple[np.ndarray, np.ndarray]] = twin_examples,
+) -> dict[str, dict[str, Any]]:
+    """Held-out figures of a model: real frames it never used, twin scenes from a fresh range.
+
+    Args:
+        ranker: the model.
+        real: labelled real examples; those of frames the model was trained or calibrated
+            on (:func:`used_frames`) are left out.
+        twin_scenes: twin scenes to render (0: no twin set).
+        twin_seed: their seed range (None: the model's recorded held-out range, or the
+            default held-out range).
+        cache: twin examples' cache (see :func:`twin_examples`).
+        render: ``(n_scenes, seed, cache) → (X, y)`` (the twin; tests pass a fake).
+
+    Raises:
+        InputError: a twin seed range the model was trained or calibrated on.
+    """
+    from perception.ranker import held_out_figures
+
+    out: dict[str, dict[str, Any]] = {}
+    keys, folders = used_frames(ranker)
+    fresh = [f for f in real.frames if f not in keys and f.split("/", 1)[0] not in folders]
+    Xr, yr = real.of_frames(set(fresh))
+    if len(yr):
+        out["real"] = {
+            **held_out_figures(ranker, Xr, yr),
+            "data": {"frames": fresh, "left_out": len(real.frames) - len(fresh)},
+        }
+    if twin_scenes:
+        recorded = ranker.meta.get("held_out", {}).get("twin", {}).get("data", {}).get("twin", {})
+        seed = (
+            twin_seed
+            if twin_seed is not None
+            else int(recorded.get("seed", TWIN_SEED_RANGE["held_out"]))
+        )
+        if seed in used_twin_ranges(ranker):
+            raise InputError(
+                f"twin seed range {seed} trained or calibrated this model; pick another "
+                f"(used: {sorted(used_twin_ranges(ranker))})"
+            )
+        Xt, yt = render(twin_scenes, seed, cache)
+        out["twin"] = {
+            **held_out_figures(ranker, Xt, yt),
+            "data": {"twin": {"seed": seed, "scenes": twin_scenes}},
+        }
+    return out
+
+
+def _paper_protocol(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dict[str, Any]:
+    """The paper's ROC AUC over random splits of DATA (``{}`` when DATA holds too few)."""
+    need = args.train if args.unbalanced else args.train // 2
+    if len(y) <= args.train or min(int(y.sum()), int(len(y) - y.sum())) <= need:
+        print(
+            f"{len(y)} segments ({int(y.sum())} wrong): too few for the paper's protocol "
+            f"({args.train} to train and more to test), skipped"
+        )
+        return {}
+    splits = split_aucs(
+        X,
+        y,
+        n_splits=args.splits,
+        n_train=args.train,
+        balanced=not args.unbalanced,
+        tune=args.tune,
+    )
+    auc = float(np.mean([sp["auc"] for sp in splits]))
+    print(
+        f"{len(y)} segments ({int(y.sum())} wrong); ROC AUC over {len(splits)} splits of "
+        f"{args.train} training examples: {auc:.3f} "
+        f"({', '.join(format(sp['auc'], '.3f') for sp in splits)})"
+    )
+    return {"auc": auc, "splits": splits}
+
+
+def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dict[str, Any]:
+    """ROC AUC on DATA of rankers trained on ``--twin N`` twin scenes alone."""
+    from sklearn.metrics import roc_auc_score
+
+    from perception.ranker import Ranker, align_moments
+
+    Xt, yt = twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
+    raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
+    p = Ranker(tune=args.tune).fit(align_moments(Xt, X), yt).decision_function(X)
+    out = {
+        "auc": float(roc_auc_score(y, p)),
+        "auc_unaligned": float(roc_auc_score(y, raw)),
+        "n_train": len(yt),
+        "n_wrong_train": int(yt.sum()),
+        "n_test": len(y),
+        "scenes": int(args.twin),
+    }
+    print(
+        f"train on {len(yt)} twin segments ({args.twin} scenes), test on {len(y)} real: "
+        f"ROC AUC {out['auc']:.3f} (features aligned to the real ones' moments; "
+        f"unaligned {out['auc_unaligned']:.3f})"
+    )
+    return out
+
+
+def leave_category_out(
+    real: Examples,
+    twin: tuple[np.ndarray, np.ndarray] | None,
+    tune: bool = True,
+    calibrate_every: int = 5,
+) -> dict[str, dict[str, Any]]:
+    """ROC AUC and ECE per held-out scene category, the ranker trained on the others.
+
+    For each category of ``real.frames`` with wrong and correct segments: the frames of the
+    other categories (every ``calibrate_every``-th of them calibrates, the rest train) and
+    the twin examples (always training) fit and calibrate a ranker, real and twin weighing
+    the same in total (:func:`perception.ranker.domain_weights`); it is scored on the held-out
+    category's segments.
+
+    Args:
+        real: labelled real examples with their frames.
+        twin: twin ``(X, y)`` to train on too, or None.
+        tune: choose ``C`` and ``gamma`` by cross-validation on each training set.
+        calibrate_every: one training frame in this many calibrates instead.
+
+    Returns:
+        ``{category: {"n", "n_wrong", "auc", "ece", "calibrated", "n_train", "n_frames"}}``;
+        a category whose segments are all of one class gets ``"auc": None``; ``calibrated``
+        is False when the calibration frames would invert the ranking (the training-CV
+        sigmoid gives the ECE then).
+    """
+    from sklearn.metrics import roc_auc_score
+
+    from perception.calibration import expected_calibration_error
+    from perception.categories import scene_category
+    from perception.ranker import Ranker, RankerModelError, domain_weights
+
+    cats = {f: scene_category(f) for f in real.frames}
+    out: dict[str, dict[str, Any]] = {}
+    for cat in dict.fromkeys(cats.values()):
+        held = {f for f, c in cats.items() if c == cat}
+        others = [f for f in real.frames if f not in held]
+        cal = set(others[calibrate_every - 1 :: calibrate_every])
+        Xh, yh = real.of_frames(held)
+        row: dict[str, Any] = {"n": len(yh), "n_wrong": int(yh.sum()), "n_frames": len(held)}
+        Xtr, ytr = real.of_frames(set(others) - cal)
+        Xc, yc = real.of_frames(cal)
+        if len(np.unique(yh)) < 2 or len(np.unique(ytr)) < 2 or len(np.unique(yc)) < 2:
+            out[cat] = {**row, "auc": None, "ece": None, "n_train": len(ytr)}
+            continue
+        parts = [(Xtr, ytr, "real")] + ([(twin[0], twin[1], "twin")] if twin else [])
+        X = np.concatenate([p[0] for p in parts])
+        y = np.concatenate([p[1] for p in parts])
+        dom = np.concatenate([np.full(len(p[1]), p[2]) for p in parts])
+        ranker = Ranker(tune=tune).fit(X, y, domain_weights(dom))
+        try:
+            ranker.calibrate(Xc, yc)
+            calibrated = True
+        except RankerModelError:  # the calibration frames would invert the ranking
+            calibrated = False
+        p = ranker.predict_proba(Xh)
+        out[cat] = {
+            **row,
+            "auc": float(roc_auc_score(yh, ranker.decision_function(Xh))),
+            "ece": float(expected_calibration_error(p, yh)),
+            "calibrated": calibrated,
+            "n_train": len(y),
+        }
+    return out
+
+
+def _category_lines(table: dict[str, dict[str, Any]]) -> list[str]:
+    lines = [f"leave-category-out: {'segments':>8s} {'wrong':>6s} {'ROC AUC':>8s} {'ECE':>6s}"]
+    for cat, r in table.items():
+        auc = "n/a" if r["auc"] is None else format(r["auc"], ".3f")
+        ece = "n/a" if r["ece"] is None else format(r["ece"], ".3f")
+        if r.get("calibrated") is False:
+            ece += " (training-CV sigmoid)"
+        lines.append(f"  {cat:16s} {r['n']:8d} {r['n_wrong']:6d} {auc:>8s} {ece:>6s}")
+    return lines
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    """Handler of ``interseg ranker eval``."""
+    from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, Ranker
+
+    real = collect_examples(args.data, args.source, args.cache, args.intrinsics)
+    result: dict[str, Any] = {
+        **_paper_protocol(args, real.X, real.y),
+        "n_examples": len(real.y),
+        "n_wrong": int(real.y.sum()),
+        "source": args.source,
+    }
+    if args.twin:
+        result["twin"] = _twin_to_real(args, real.X, real.y)
+    if args.by == "category":
+        twin = (
+            twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
+            if args.twin
+            else None
+        )
+        result["by_category"] = leave_category_out(real, twin, tune=args.tune)
+        for line in _category_lines(result["by_category"]):
+            print(line)
+    model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
+    ranker = Ranker.load(model_path)
+    held = held_out_of_model(
+        ranker,
+        real,
+        args.held_out_twin,
+        args.held_out_twin_seed,
+        _twin_cache(args.cache, "held_out"),
+    )
+    result["held_out"] = held
+    result["model"] = {"path": str(model_path), "calibration_shown": ranker.calibration_shown()}
+    if "real" not in held:
+        print(f"held-out real: none (every frame of DATA trained or calibrated {model_path.name})")
+    for name, fig in held.items():
+        print(_held_out_line(name, fig))
+    print(
+        f"{model_path.name}: calibration shown by its recorded figures (held-out ECE <= "
+        f"{MAX_ECE} on real and twin): {result['model']['calibration_shown']}"
+    )
+    plot = args.plot or (
+        str(Path(args.json).with_suffix(".reliability.png")) if args.json else None
+    )
+    if plot:
+        plot_reliability(held, Path(plot), f"ranker model {model_path.name}: held-out reliability")
+        result["plot"] = plot
+        print(f"reliability diagram → {plot}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(result, indent=1))
+    return 0

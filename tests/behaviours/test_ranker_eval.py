@@ -1,0 +1,56 @@
+"""Leave-category-out ranking figures (``interseg ranker eval --by category``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from behaviours.commands.ranker import Examples
+from behaviours.commands.ranker_eval import _category_lines, leave_category_out
+from perception.features import FEATURE_NAMES
+
+
+def _examples(per_frame: int = 12, flip: str | None = None) -> Examples:
+    """Frames of three mOSD categories; wrong segments have larger first features.
+
+    ``flip``: the category whose labels are inverted (what a ranker trained on the others
+    cannot rank).
+    """
+    rng = np.random.default_rng(0)
+    frames = [f"mosd-learn/learn{k}.pcd" for k in (*range(0, 8), *range(17, 25))] + [
+        f"mosd-complex/complex{k}.pcd" for k in range(55, 63)
+    ]
+    X, y, scene = [], [], []
+    for i, f in enumerate(frames):
+        lab = np.arange(per_frame) % 2
+        x = rng.normal(0.0, 1.0, (per_frame, len(FEATURE_NAMES)))
+        x[:, :3] += 2.0 * lab[:, None]
+        if flip and f.startswith(flip):
+            lab = 1 - lab
+        X.append(x)
+        y.append(lab)
+        scene.append(np.full(per_frame, i))
+    return Examples(np.concatenate(X), np.concatenate(y), np.concatenate(scene), frames)
+
+
+def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
+    ex = _examples()
+    table = leave_category_out(ex, None, tune=False)
+    assert list(table) == ["boxes", "stacked", "cluttered"]
+    for row in table.values():
+        assert row["n"] == 8 * 12
+        assert row["n_train"] < 16 * 12  # the held-out category's frames are not in it
+        assert row["auc"] > 0.9
+        assert 0.0 <= row["ece"] <= 1.0
+    lines = _category_lines(table)
+    assert any(line.strip().startswith("cluttered") for line in lines)
+
+
+def test_a_category_unlike_the_others_shows_in_its_own_row() -> None:
+    table = leave_category_out(_examples(flip="mosd-complex"), None, tune=False)
+    assert table["cluttered"]["auc"] < 0.2
+    twin = (np.random.default_rng(1).normal(0, 1, (40, len(FEATURE_NAMES))), np.arange(40) % 2)
+    with_twin = leave_category_out(_examples(), twin, tune=False)
+    assert (
+        with_twin["boxes"]["n_train"]
+        > leave_category_out(_examples(), None, tune=False)["boxes"]["n_train"]
+    )
