@@ -10,16 +10,16 @@ Follows LCCP (Stein et al., "Object Partitioning using Local Convexity", CVPR 20
    ``adjacency_m``; every adjacency is classified from the patches' mean normals and the
    direction between their centroids: convex when ``(n_i − n_j)·(x_i − x_j) > 0`` (a ridge,
    as between a box's faces), concave otherwise (a valley, as where a box stands on
-   another). A concave edge whose normals differ by less than ``concave_deg`` counts as
-   smooth, as does a convex one that fails LCCP's sanity criterion (the centroids' direction
-   nearly along the crease) only when its normals are nearly parallel.
+   another). An edge is cut when it is concave and its normals differ by more than
+   ``concave_deg`` (a gentler concave bend is smooth surface), or when it is convex but
+   fails LCCP's sanity criterion (the centroids' direction nearly along the crease line).
 3. :func:`convex_parts`: the connected components of the patch graph without the concave
    edges; parts smaller than ``min_part_area_m2`` join the neighbour they share most contact
    with, so noise does not make parts of its own.
 
-Normals come from Open3D (hybrid radius search, oriented towards the camera). The batch
-nearest-neighbour queries use scipy's ``cKDTree``: Open3D's ``KDTreeFlann`` answers one
-query per Python call, which is measurably slower for the 10⁴–10⁵ queries needed here.
+Normals come from Open3D (hybrid radius search, oriented towards the camera). The
+nearest-neighbour queries of every point at once use scipy's ``cKDTree``, which answers a
+whole array in one call; Open3D's ``KDTreeFlann`` takes one query point per Python call.
 """
 
 from __future__ import annotations
@@ -38,9 +38,10 @@ class ConvexityConfig:
     """Parameters of the locally convex partition.
 
     Attributes:
-        patch_size_m: spacing of the supervoxel seeds, metres; about three times the cloud's
-            voxel, so a patch's mean normal averages out the sensor noise of a 5 mm cloud.
-        normal_radius_m: radius of the per-point normal estimate, metres.
+        patch_size_m: spacing of the supervoxel seeds, metres; five times the cloud's 5 mm
+            voxel, so a patch's mean normal averages out the sensor noise.
+        normal_radius_m: radius of the per-point normal estimate, metres (two voxels: wider
+            blends the two faces of a crease into the normals near it).
         normal_weight: weight of the normal difference ``1 − n·m`` against the distance in
             patch sizes when a point picks its supervoxel.
         iterations: supervoxel assignment rounds.
