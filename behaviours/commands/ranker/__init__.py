@@ -22,7 +22,7 @@ frames and seeds of each role, and the ROC AUC and expected calibration error (1
 equal-count bins, :mod:`perception.calibration`) on the held-out real and twin examples,
 before and after calibration: what :meth:`~perception.ranker.Ranker.calibration_shown` reads.
 
-``ranker eval`` (:mod:`behaviours.commands.ranker_eval`) measures rankers: the paper's
+``ranker eval`` (:mod:`behaviours.commands.ranker.evaluate`) measures rankers: the paper's
 protocol, leave-category-out, and a model's held-out AUC, ECE and reliability diagram.
 """
 
@@ -402,7 +402,7 @@ def run_train(args: argparse.Namespace) -> int:
         f"calibrated on {len(yc)} segments ({len(frames['calibration'])} frames + "
         f"{args.twin_calibration} twin scenes)"
     )
-    from behaviours.commands.ranker_eval import _held_out_line, plot_reliability
+    from behaviours.commands.ranker.evaluate import _held_out_line, plot_reliability
 
     for name, fig in held.items():
         print(_held_out_line(name, fig))
@@ -418,7 +418,7 @@ def run_train(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     """Add ``interseg ranker train|eval``."""
-    from behaviours.commands.ranker_eval import run_eval
+    from behaviours.commands.ranker.evaluate import run_eval
 
     p = subparsers.add_parser("ranker", help="train or evaluate the segment-uncertainty ranker")
     sub = p.add_subparsers(dest="ranker_command", metavar="ACTION")
