@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from behaviours.commands.ranker import Examples
-from behaviours.commands.ranker_eval import _category_lines, leave_category_out
+from behaviours.commands.ranker.evaluate import _category_lines, leave_category_out
 from perception.features import FEATURE_NAMES
 
 

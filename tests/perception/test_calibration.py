@@ -259,7 +259,7 @@ def test_frame_roles_and_keys() -> None:
 
 def test_held_out_of_model_leaves_out_what_the_model_used(tmp_path: Path) -> None:
     from behaviours.commands.ranker import Examples
-    from behaviours.commands.ranker_eval import held_out_of_model, plot_reliability
+    from behaviours.commands.ranker.evaluate import held_out_of_model, plot_reliability
     from bus.errors import InputError
 
     r = _calibrated_ranker()

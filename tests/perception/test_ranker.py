@@ -139,7 +139,7 @@ def test_shipped_model_loads_and_ranks() -> None:
 
 
 def test_split_aucs_as_in_the_paper() -> None:
-    from behaviours.commands.ranker_eval import split_aucs
+    from behaviours.commands.ranker.evaluate import split_aucs
     from bus.errors import InputError
 
     rng = np.random.default_rng(0)
