@@ -43,6 +43,7 @@ PUSH_ANALYSIS = "/push/analysis"  # bus.perception_msgs.PushTrackReply of the la
 VERIFIED = "/push/verified"  # dict[str, steps.PushedObject]: objects verified by pushing
 SPLIT = "/push/split"  # int | None: a segment that held more than the object that moved
 PUSH_EVENTS = "/push/events"  # list[dict]: one per push (target, status, motion, moved)
+PUSH_ATTEMPTS = "/push/attempts"  # dict[int, int]: segment id → pushes aimed at it so far
 PUSHES = "/budget/pushes"  # int, pushes made
 MOST_SEGMENTS = "/budget/most_segments"  # int, the most segments of any segmentation so far
 
@@ -75,6 +76,7 @@ ALL_KEYS: tuple[str, ...] = (
     VERIFIED,
     SPLIT,
     PUSH_EVENTS,
+    PUSH_ATTEMPTS,
     PUSHES,
     MOST_SEGMENTS,
     VERDICT,

@@ -23,6 +23,7 @@ def start_run(bb: Board) -> str:
         (bbk.VERDICT, ""),
         (bbk.CONFIDENT, {}),
         (bbk.GIVEN_UP, []),
+        (bbk.PUSH_ATTEMPTS, {}),
         (bbk.PUSH_EVENTS, []),
         (bbk.TRANSCRIPT, []),
         (bbk.TARGET, None),
@@ -45,13 +46,19 @@ def start_run(bb: Board) -> str:
 
 
 def uncertain(bb: Board) -> list[tuple[int, float]]:
-    """Ranked segments that are neither confident nor given up."""
+    """Ranked segments that are neither confident nor given up, nor — with nobody to ask —
+    pushed ``budget.pushes_per_segment`` times already (pushes aimed at a segment that moved
+    something else, a neighbour, each count: an object too small or too boxed in to push is
+    not pushed on and on)."""
     confident = board_get(bb, bbk.CONFIDENT, {}) or {}
     given_up = set(board_get(bb, bbk.GIVEN_UP, []) or [])
+    cfg = board_cfg(bb)
+    attempts = {} if cfg.person else dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
+    most = cfg.budget.pushes_per_segment
     return [
         (i, p)
         for i, p in (board_get(bb, bbk.RANKING, []) or [])
-        if i not in confident and i not in given_up
+        if i not in confident and i not in given_up and attempts.get(i, 0) < most
     ]
 
 

@@ -162,6 +162,10 @@ def push_call(cfg: AppConfig) -> Call:
         moved_arm = pushed or out.status in (PushStatus.CONTACT, PushStatus.STOPPED)
         pushes = int(board_get(bb, bbk.PUSHES, 0) or 0) + (1 if moved_arm else 0)
         bb.set(bbk.PUSHES, pushes, overwrite=True)
+        if moved_arm:
+            attempts = dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
+            attempts[target] = attempts.get(target, 0) + 1
+            bb.set(bbk.PUSH_ATTEMPTS, attempts, overwrite=True)
         bb.set(bbk.PUSH_OUTCOME, out, overwrite=True)
         events = list(board_get(bb, bbk.PUSH_EVENTS, []) or [])
         events.append(
@@ -209,10 +213,12 @@ def push_call(cfg: AppConfig) -> Call:
             bbk.PUSHES,
             bbk.MOST_SEGMENTS,
             bbk.PUSH_EVENTS,
+            bbk.PUSH_ATTEMPTS,
         ),
         # (the verdict: a stopped push ends the run)
         writes=(
             bbk.FRAME_BEFORE_PUSH,
+            bbk.PUSH_ATTEMPTS,
             bbk.PUSHES,
             bbk.PUSH_OUTCOME,
             bbk.PUSH_EVENTS,

@@ -241,28 +241,38 @@ def carry_over(old: SceneState, new: SceneState, ids: list[int]) -> dict[int, in
 
 
 def adopt(bb: Board, new: SceneState) -> str:
-    """Make ``new`` the current segmentation, carrying trust, give-ups and the target over."""
+    """Make ``new`` the current segmentation, carrying trust, give-ups, the pushes aimed at
+    each segment and the target over (to the new segment covering the same pixels)."""
     old = board_get(bb, bbk.SEGMENTATION)
     step = int(board_get(bb, bbk.STEP, 0) or 0) + 1
     new = replace(new, step=step)
     confident: dict[int, str] = dict(board_get(bb, bbk.CONFIDENT, {}) or {})
     given_up: list[int] = list(board_get(bb, bbk.GIVEN_UP, []) or [])
+    attempts: dict[int, int] = dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
     target = board_get(bb, bbk.TARGET)
     if isinstance(old, SceneState):
         keep = [i for i, why in confident.items() if why != "ranker"]
-        mapping = carry_over(old, new, [*keep, *given_up, *([target] if target else [])])
+        ids = [*keep, *given_up, *attempts, *([target] if target else [])]
+        mapping = carry_over(old, new, list(dict.fromkeys(ids)))
         confident = {mapping[i]: confident[i] for i in keep if i in mapping}
         given_up = [mapping[i] for i in given_up if i in mapping]
+        moved: dict[int, int] = {}
+        for i, n in attempts.items():
+            if i in mapping:
+                moved[mapping[i]] = max(moved.get(mapping[i], 0), n)
+        attempts = moved
         target = mapping.get(target) if target else None
     else:
         confident = {}
         given_up = []
+        attempts = {}
     bb.set(bbk.SEGMENTATION, new, overwrite=True)
     most = int(board_get(bb, bbk.MOST_SEGMENTS, 0) or 0)
     bb.set(bbk.MOST_SEGMENTS, max(most, len(new.segments)), overwrite=True)
     bb.set(bbk.STEP, step, overwrite=True)
     bb.set(bbk.CONFIDENT, confident, overwrite=True)
     bb.set(bbk.GIVEN_UP, given_up, overwrite=True)
+    bb.set(bbk.PUSH_ATTEMPTS, attempts, overwrite=True)
     bb.set(bbk.TARGET, target, overwrite=True)
     if isinstance(old, SceneState) and old.scene_id != new.scene_id:
         bb.set(bbk.QUESTION, None, overwrite=True)  # a new scene: the dialog starts over
@@ -276,6 +286,7 @@ SEG_WRITES = (
     bbk.STEP,
     bbk.CONFIDENT,
     bbk.GIVEN_UP,
+    bbk.PUSH_ATTEMPTS,
     bbk.TARGET,
     bbk.QUESTION,
 )

@@ -89,6 +89,42 @@ def test_push_needs_budget_and_doubt() -> None:
     assert steps.can_push(bb)[0]
 
 
+def test_a_segment_pushed_its_share_without_being_verified_is_left() -> None:
+    budget = BudgetConfig(pushes_per_segment=2)
+    ranking = [(1, 0.9), (2, 0.8)]
+    bb = _board(AppConfig(person=False, budget=budget))
+    _scene(bb)
+    bb.set(bbk.RANKING, ranking, overwrite=True)
+    bb.set(bbk.PUSH_ATTEMPTS, {1: 1}, overwrite=True)
+    steps.pick_target(bb)
+    assert bb.get(bbk.TARGET) == 1  # one push aimed at it so far: it may have another
+    bb.set(bbk.PUSH_ATTEMPTS, {1: 2}, overwrite=True)
+    steps.pick_target(bb)
+    assert bb.get(bbk.TARGET) == 2  # two pushes moved something else: leave it
+    bb.set(bbk.PUSH_ATTEMPTS, {1: 2, 2: 2}, overwrite=True)
+    assert steps.take_stock(bb) == "nothing left to try"
+    # with a person in the loop it can still be asked about
+    bb = _board(AppConfig(person=True, budget=budget))
+    _scene(bb)
+    bb.set(bbk.RANKING, ranking, overwrite=True)
+    bb.set(bbk.PUSH_ATTEMPTS, {1: 2}, overwrite=True)
+    steps.pick_target(bb)
+    assert bb.get(bbk.TARGET) == 1
+
+
+def test_pushes_aimed_at_a_segment_follow_it_to_the_next_segmentation() -> None:
+    bb = _board(AppConfig())
+    _scene(bb)
+    first = bb.get(bbk.SEGMENTATION)
+    bb.set(bbk.PUSH_ATTEMPTS, {first.ids[0]: 1}, overwrite=True)
+    again = dataclasses.replace(first, labels=first.labels.copy(), scene_id="later")
+    steps.adopt(bb, again)
+    assert bb.get(bbk.PUSH_ATTEMPTS) == {first.ids[0]: 1}
+    gone = dataclasses.replace(first, labels=np.zeros_like(first.labels), scene_id="empty")
+    steps.adopt(bb, gone)
+    assert bb.get(bbk.PUSH_ATTEMPTS) == {}
+
+
 def test_the_push_budget_follows_the_segments_seen() -> None:
     auto = BudgetConfig(max_pushes=None, pushes_per_segment=2, push_cap=10)
     assert [auto.pushes_allowed(n) for n in (0, 1, 3, 8)] == [2, 2, 6, 10]
