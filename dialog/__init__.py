@@ -2,7 +2,9 @@
 
 - :mod:`dialog.concepts` — typed concepts with inheritance (Red ⊂ Color ⊂ Concept).
 - :mod:`dialog.grammar` — the domain grammar: phrases → concepts, shared by the interpreter,
-  the vocalizer and the JSGF grammar of the speech recogniser.
+  the vocalizer and the JSGF grammar of the speech recogniser; its parts are
+  :mod:`dialog.patterns` (the pattern syntax and :class:`~dialog.patterns.Phrase`),
+  :mod:`dialog.phrases` (the domain phrases) and :mod:`dialog.tokens` (tokenizing).
 - :mod:`dialog.interpreter` — best phrase sequence in the words; fillers, repairs.
 - :mod:`dialog.contextualizer` — ellipsis, anaphora, yes/no, barge-in awareness.
 - :mod:`dialog.action_manager` — dialog state, referring expressions, disambiguation.

@@ -1,0 +1,92 @@
+"""Tokenizing typed or recognised text into the grammar's words."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from types import MappingProxyType
+
+_CONTRACTIONS: Mapping[str, str] = MappingProxyType(
+    {
+        "that's": "that is",
+        "it's": "it is",
+        "they're": "they are",
+        "one's": "one is",
+        "there's": "there is",
+        "what's": "what is",
+        "i'm": "i am",
+        "you're": "you are",
+        "let's": "let us",
+        "isn't": "is not",
+        "aren't": "are not",
+        "doesn't": "does not",
+        "shouldn't": "should not",
+        "there're": "there are",
+        "those're": "those are",
+        "thats": "that is",
+        "its": "it is",
+        "theyre": "they are",
+        "dont": "don't",
+        "i'd": "i would",
+        "you'd": "you would",
+        "you'll": "you will",
+        "i'll": "i will",
+        "we'd": "we would",
+    }
+)
+
+FILLERS = frozenset(
+    {
+        "uh",
+        "um",
+        "uhm",
+        "umm",
+        "er",
+        "erm",
+        "hmm",
+        "hm",
+        "ah",
+        "eh",
+        "mm",
+        "oh",
+        "uhh",
+        "ehm",
+        "mmm",
+        "ahh",
+    }
+)
+
+
+def tokenize(text: str) -> list[str]:
+    """Split typed or recognised text into words.
+
+    Lower case, punctuation dropped, contractions expanded ("that's" → "that is"), cut-off
+    words ("gr-") dropped.
+
+    >>> tokenize("No, the yel- yellow one!")
+    ['no', 'the', 'yellow', 'one']
+    """
+    # a hyphen inside a word joins a compound ("right-hand", "side-by-side"): its parts
+    # are words; a hyphen before a space or the end cuts a word off ("yel- yellow")
+    lowered = text.lower().replace("’", "'")
+    # "mm-hmm", "mmhmm", "m-hm": the murmured yes (a bare "hmm" is a hesitation)
+    lowered = re.sub(r"\bm+-?h+m+\b", "mhm", lowered)
+    joined = re.sub(r"(?<=[a-z0-9])-(?=[a-z0-9])", " ", lowered)
+    raw = re.findall(r"[a-z0-9']+-?", joined)
+    out: list[str] = []
+    for w in raw:
+        if w.endswith("-"):
+            continue
+        if w == "hand" and out and out[-1] in ("left", "right"):
+            continue  # "the right-hand one", "on the left hand side"
+        w = w.strip("'")
+        if not w:
+            continue
+        if w == "huh" and out and out[-1] == "uh":
+            out[-1] = "uhhuh"
+            continue
+        if w not in _CONTRACTIONS and w.endswith("'s") and len(w) > 2:
+            out.extend([w[:-2], "is"])  # "the green's fine", "the left one's wrong"
+            continue
+        out.extend(_CONTRACTIONS.get(w, w).split())
+    return out
