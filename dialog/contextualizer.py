@@ -24,6 +24,8 @@ from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_descrip
 QUESTION_KINDS = frozenset({ActKind.CHECK_SCENE, ActKind.REQUEST_RESEGMENT, ActKind.REQUEST_MERGE})
 #: The person's acts that change the segmentation (or end the dialog keeping it as it is).
 CHANGING = frozenset({ActKind.ASSERT_RESEGMENT, ActKind.ASSERT_MERGE, ActKind.CONFIRM_SCENE})
+#: … and those that change what the robot believes of the scene (a count).
+DECISIVE = CHANGING | {ActKind.ASSERT_SCENE}
 
 
 @dataclass
@@ -60,6 +62,7 @@ class _Parts:
     fine: list[ObjectRef] = field(default_factory=list)
     count_of_them: bool = False
     delta: int | None = None
+    said_yes: bool = False
 
 
 def _parts(concepts: tuple[Concept, ...]) -> _Parts:
@@ -104,6 +107,10 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
     if objects and bare and all(o.ref == ANAPHORA for o in objects):
         objects = []  # a bare "that" / "it" says nothing ("just like that")
     return _Parts(feedback, objects, count, num, relation, action, pair, fine, of_them, delta)
+
+
+# A "yes" phrase of only these words ("it is", "they are") is a copula: "it's six" states.
+_COPULA = frozenset({"it", "is", "they", "are", "that", "this", "those", "these", "there"})
 
 
 def _key(o: ObjectRef) -> tuple[object, ...]:
@@ -194,13 +201,20 @@ class Contextualizer:
         """
         if not interp.understood:
             return None
-        act = self._decide(_parts(interp.concepts))
+        p = _parts(interp.concepts)
+        said_yes = any(
+            c.kind == "Yes" and any(w not in _COPULA for w in interp.words[a:b])
+            for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
+        )
+        act = self._decide(replace(p, said_yes=said_yes))
         if act is None:
             return None
         if act.kind in CHANGING and _partial(interp):
             # only partly understood: an act that changes the segmentation is not taken on
             # a partial reading (the robot asks again)
             return None
+        if act.kind in DECISIVE and interp.doubtful:
+            return None  # "maybe three", "the left or the right one": the robot asks again
         act.speaker = "user"
         act.text = text
         self.history.append(("user", act))
@@ -223,7 +237,10 @@ class Contextualizer:
             and (act.object is None or _unnamed(act.object))
             and not (R is not None and R.kind == ActKind.REQUEST_RESEGMENT)
         ):
-            # "one of them is two" with no segment in focus: which segment is not known
+            # "one of them is two" with no segment in focus: which segment is not known;
+            # "no, it's wrong" to "is this correct?" is a no
+            if p.feedback == "No" and R is not None and R.kind == ActKind.CHECK_SCENE:
+                return DialogAct(ActKind.NEG_FEEDBACK)
             return None
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.action is None:
             named = {(o.color, o.place, o.size) for o in p.objects if o.ref != ANAPHORA}
@@ -260,6 +277,23 @@ class Contextualizer:
         ):
             # the robot's own count said back ("yes, only two", "exactly two"): a confirmation
             return DialogAct(ActKind.CONFIRM_SCENE)
+        if (
+            R is not None
+            and R.kind == ActKind.CHECK_SCENE
+            and complete
+            and p.feedback == "Yes"
+            and p.said_yes
+            and not p.objects
+            and p.action is None
+            and p.delta is None
+            and (p.count, p.number) != (None, None)
+        ):
+            if R.nobjects is None:
+                # "yes, three objects" to "is this correct?": the yes answers, the count
+                # restates what the person sees
+                return DialogAct(ActKind.CONFIRM_SCENE)
+            # "yes, three" to "I think there are two": a yes and a contradiction, ask again
+            return None
         if (
             R is not None
             and R.kind == ActKind.CHECK_SCENE
@@ -309,6 +343,8 @@ class Contextualizer:
             and p.action.arg("objects") is None
             and p.action.arg("color") is None
         ):
+            if len(p.pair) == 2 and same_description(p.pair[0], p.pair[1]):
+                return None  # one segment named twice: not two to merge
             if len(p.pair) == 2:  # "the red and the green are the same object"
                 return DialogAct(ActKind.ASSERT_MERGE, objects=[self._resolve(o) for o in p.pair])
             if R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
@@ -480,9 +516,17 @@ class Contextualizer:
         """
         asked = [copy.copy(o) for o in R.objects]
         named = [o for o in p.objects if o.ref != ANAPHORA]
-        if p.count_of_them and p.count == len(asked) and not named and not p.pair:
-            # "(no,) those are two things": the segments asked about are that many objects
+        if (
+            (p.count_of_them or p.feedback == "No")
+            and p.count == len(asked)
+            and not named
+            and not p.pair
+        ):
+            # "(no,) those are two things", "no, two objects": the segments asked about are
+            # that many objects
             return DialogAct(ActKind.NEG_FEEDBACK)
+        if len(p.pair) == 2 and same_description(p.pair[0], p.pair[1]):
+            return None  # "the red and the red are one": a merge needs two segments
         if p.count is not None and p.count != 1 and not p.pair:
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)  # "there are two objects"
         n = p.count

@@ -12,6 +12,7 @@ self-corrections are repaired: "the green — I mean the yellow one", "two, uh, 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -28,6 +29,7 @@ from dialog.grammar import (
     Slot,
     Tok,
 )
+from dialog.spelling import Speller
 
 # Words skipped without cost: discourse markers and politeness.
 FREE_WORDS = frozenset(
@@ -94,6 +96,9 @@ INTENSIFIERS = frozenset(
         "really",
     }
 )
+# Hedges that leave what follows open ("maybe three", "perhaps the left one"): the person is
+# not sure, so nothing is changed on their word ("probably", "I think" assert).
+DOUBT = frozenset({"maybe", "perhaps", "possibly"})
 # Verbs of posture before a relation ("they are standing side by side", "one sits on the
 # other") say no more than "is": left out when a word follows them.
 POSTURE = frozenset(
@@ -300,6 +305,8 @@ _PRONOUN_AFTER = frozenset(
     }
 )
 SKIP_COST = 0.8
+#: Most spelling variants an utterance is parsed in (more slips than that: left as typed).
+MAX_SPELLINGS = 8
 PHRASE_COST = 0.05
 
 _REPAIR_CATEGORY = {
@@ -380,6 +387,21 @@ class Interpretation:
                 if k not in covered and w not in FREE_WORDS and w not in FILLERS
             ]
             if any(w not in FUNCTION_WORDS and w not in PUNCTUATION for w in rest[:1]):
+                return True
+        return False
+
+    @property
+    def doubtful(self) -> bool:
+        """Whether the person hedges ("maybe three", "perhaps") or leaves a choice open ("three
+        or four", "the left or the right one"): what they mean is not settled."""
+        if any(w in DOUBT for w in self.words):
+            return True
+        for k, w in enumerate(self.words):
+            if w != "or":
+                continue
+            before = [c for c, (_, b) in zip(self.concepts, self.spans, strict=True) if b <= k]
+            after = [c for c, (a, _) in zip(self.concepts, self.spans, strict=True) if a > k]
+            if before and after and repair_category(before[-1]) == repair_category(after[0]):
                 return True
         return False
 
@@ -545,13 +567,41 @@ class Interpreter:
         self.adjectives = grammar.words_of(
             p for k in ("Color", "Place", "Size") for p in grammar.phrases_of(k)
         )
+        self.speller = Speller(
+            grammar.words_of(grammar.user_phrases),
+            FREE_WORDS | FUNCTION_WORDS | REVERSING | FILLERS | _DROPPED_BEFORE_A_WORD,
+        )
 
     def interpret(self, words: Sequence[str]) -> Interpretation:
-        """Interpret a (possibly partial) utterance.
+        """Interpret a (possibly partial) utterance, reading a slip ("thre", "objcet") as the
+        grammar word it is one slip from when that parses better.
 
         Args:
             words: lower-case words, as from :func:`dialog.grammar.tokenize`.
         """
+        plain = self._interpret(words)
+        options = [sorted(self.speller.candidates(w)) or [w] for w in words]
+        variants = 1
+        for o in options:
+            variants *= len(o)
+        if variants == 1 and all(o == [w] for o, w in zip(options, words, strict=True)):
+            return plain
+        if variants > MAX_SPELLINGS:
+            return plain
+        best: list[Interpretation] = []
+        for combo in itertools.product(*options):
+            got = self._interpret(list(combo))
+            if got.score > plain.score + 1e-9:
+                best.append(got)
+        if not best:
+            return plain
+        top = max(b.score for b in best)
+        winners = {b.concepts for b in best if b.score > top - 1e-9}
+        if len(winners) != 1:
+            return plain  # two readings parse equally well: which one was meant is not known
+        return next(b for b in best if b.score > top - 1e-9)
+
+    def _interpret(self, words: Sequence[str]) -> Interpretation:
         keep = [k for k in range(len(words)) if not _dropped(words, k)]
         ws = [words[k] for k in keep]
         n = len(ws)

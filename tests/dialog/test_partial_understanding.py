@@ -130,7 +130,7 @@ def test_relation_synonyms(text: str, relation: Relation) -> None:
         ("merge", "I don't think so", ActKind.NEG_FEEDBACK),
         ("split_green", "yes, it's kind of two objects", ActKind.ASSERT_RESEGMENT),
         ("check", "no, the yellow one is still two objects", ActKind.ASSERT_RESEGMENT),
-        ("count2", "uh, three maybe", ActKind.ASSERT_SCENE),
+        ("count2", "uh, three maybe", None),  # a hedged count: asked again
         ("rel_top", "um, well, no, they are beside each other", ActKind.ASSERT_RESEGMENT),
         ("merge", "no, definitely not one object", ActKind.NEG_FEEDBACK),
         ("count2", "maybe", None),

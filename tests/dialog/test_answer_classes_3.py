@@ -1,0 +1,123 @@
+"""Answer classes written for issue 33's third round, each in several forms.
+
+Slips of typing or recognition ("thre", "objcet"), hedges and open choices ("maybe three",
+"three or four"), a yes beside a count that contradicts the robot's, a count equal to the
+pair asked about after a "no", one segment named twice as a pair, and "no, it's wrong".
+"""
+
+from __future__ import annotations
+
+import pytest
+from dialog_paraphrases import CONTEXTS
+
+from bus.acts import ActKind, DialogAct
+from dialog.contextualizer import DECISIVE, Contextualizer
+from dialog.grammar import tokenize
+from dialog.interpreter import Interpreter
+from dialog.spelling import Speller
+
+INTERP = Interpreter()
+
+
+def answer(ctx: str, text: str) -> DialogAct | None:
+    c = Contextualizer()
+    c.robot_said(CONTEXTS[ctx], 8, 8, 8)
+    return c.contextualize(INTERP.interpret(tokenize(text)), text)
+
+
+def test_speller_corrects_one_slip_to_a_single_word() -> None:
+    s = Speller(["three", "there", "object", "right", "green", "lower"], known=["the"])
+    assert s.correct(["objcet", "rigth", "greeen", "gren"]) == ["object", "right", "green", "green"]
+    assert s.candidates("thre") == {"three", "there"}  # two words a slip away: left to the parse
+    assert s.correct(["tower", "the", "obj"]) == ["tower", "the", "obj"]  # substitution, short
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "kind", "n"),
+    [
+        ("count2", "there are thre objects", ActKind.ASSERT_SCENE, 3),
+        ("count2", "no, there are tree objects", ActKind.ASSERT_SCENE, 3),
+        ("merge", "yes, they are one objcet", ActKind.ASSERT_MERGE, None),
+        ("split_green", "no, the yelow one", ActKind.ASSERT_RESEGMENT, None),
+        ("split_green", "no, the yellow segmnet", ActKind.ASSERT_RESEGMENT, None),
+    ],
+)
+def test_slips_are_read_as_the_word_meant(
+    ctx: str, text: str, kind: ActKind, n: int | None
+) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == kind, act
+    if n is not None:
+        assert act.nobjects == n
+    if kind == ActKind.ASSERT_RESEGMENT:
+        assert act.object is not None and act.object.color == "yellow"
+
+
+def test_which_slip_reads_the_place() -> None:
+    act = answer("which", "the rigth one")
+    assert act is not None and act.object is not None and act.object.place == "rightmost"
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("count2", "maybe three"),
+        ("count2", "perhaps there are three objects"),
+        ("count2", "three or four"),
+        ("count2", "there are three or four objects"),
+        ("merge", "yes, maybe"),
+        ("merge", "perhaps they are one object"),
+        ("split_green", "maybe the yellow one"),
+        ("which", "the left or the right one"),
+        ("rel_top", "possibly, one is on the other"),
+    ],
+)
+def test_a_doubt_changes_nothing(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is None or act.kind not in DECISIVE, act
+
+
+@pytest.mark.parametrize("text", ["yes, three", "yes, only three", "yeah, three objects"])
+def test_yes_with_another_count_is_asked_again(text: str) -> None:
+    assert answer("count2", text) is None
+
+
+@pytest.mark.parametrize(
+    "text", ["yes, two objects", "yes, only three objects", "yeah, exactly two", "yes, three"]
+)
+def test_yes_with_a_count_to_is_this_correct_confirms(text: str) -> None:
+    act = answer("check", text)
+    assert act is not None and act.kind == ActKind.CONFIRM_SCENE, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "n"), [("count2", "it's three", 3), ("check", "it's four", 4)]
+)
+def test_a_copula_with_a_count_states_it(ctx: str, text: str, n: int) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == ActKind.ASSERT_SCENE and act.nobjects == n, act
+
+
+@pytest.mark.parametrize("text", ["no. two objects", "no no, two objects", "nope, two things"])
+def test_no_with_the_pairs_count_to_a_merge_is_a_no(text: str) -> None:
+    act = answer("merge", text)
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("merge", "the red and the red are one"),
+        ("merge", "yes, the blue one and the blue one are the same object"),
+        ("split_green", "the green and the green are the same object"),
+    ],
+)
+def test_one_segment_named_twice_is_never_merged(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is None or act.kind != ActKind.ASSERT_MERGE, act
+
+
+@pytest.mark.parametrize("text", ["no, it's wrong", "no, this is wrong", "no, that's wrong"])
+def test_no_its_wrong_to_is_this_correct(text: str) -> None:
+    act = answer("check", text)
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
