@@ -63,6 +63,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         _p("Number", f"({w} | {i + 1})", fixed={"value": i + 1})
         for i, w in enumerate(_NUMBER_WORDS)
     ),
+    _p("Number", "a single", fixed={"value": 1}, generate=False, speech=False),
     # ---- objects
     _p(
         "Object", f"[+the | this | that] {{size:Size}} {{color:Color}} [+{_OBJ_HEAD}]", speech=False

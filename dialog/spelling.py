@@ -11,6 +11,18 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
+#: Words a recogniser (or a hurried typist) puts for a grammar word that sounds the same; like
+#: a slip, one is read as the grammar word only when that parses better. Function words
+#: ("to", "for") are not here: they are right too often.
+HOMOPHONES: dict[str, tuple[str, ...]] = {
+    "blew": ("blue",),
+    "won": ("one",),
+    "write": ("right",),
+    "rite": ("right",),
+    "wright": ("right",),
+    "tree": ("three",),
+}
+
 #: Shortest word that is corrected: shorter ones are a slip away from too many words.
 MIN_LENGTH = 4
 
@@ -42,8 +54,14 @@ class Speller:
                     self._missing.setdefault(d, set()).add(v)
 
     def candidates(self, word: str) -> set[str]:
-        """The vocabulary words one slip from ``word`` (empty for a known or short word)."""
-        if word in self.known or len(word) < MIN_LENGTH or not word.isalpha():
+        """The vocabulary words one slip (or one homophone) from ``word``; empty for a known
+        word."""
+        if word in self.known or not word.isalpha():
+            return set()
+        sounds = {w for w in HOMOPHONES.get(word, ()) if w in self.vocabulary}
+        if sounds:
+            return sounds
+        if len(word) < MIN_LENGTH:
             return set()
         got = set(self._missing.get(word, ()))  # a letter left out: "thre" → "three"
         got |= {d for d in _deletions(word) if d in self.vocabulary}  # one added: "greeen"

@@ -121,3 +121,24 @@ def test_one_segment_named_twice_is_never_merged(ctx: str, text: str) -> None:
 def test_no_its_wrong_to_is_this_correct(text: str) -> None:
     act = answer("check", text)
     assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "kind"),
+    [
+        ("merge", "yes, the red and the blew are one object", ActKind.ASSERT_MERGE),
+        ("split_green", "no, the write one", ActKind.ASSERT_RESEGMENT),
+        ("count2", "no, there are actually three", ActKind.ASSERT_SCENE),
+        ("count2", "three actually", ActKind.ASSERT_SCENE),
+        ("merge", "a single object", ActKind.ASSERT_MERGE),
+        ("count2", "no, only a single object", ActKind.ASSERT_SCENE),
+        ("split_green", "no, it is a single object", ActKind.NEG_FEEDBACK),
+    ],
+)
+def test_homophones_actually_and_a_single(ctx: str, text: str, kind: ActKind) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == kind, act
+    if kind == ActKind.ASSERT_MERGE:
+        assert sorted(str(o.color) for o in act.objects) == ["blue", "red"]
+    if kind == ActKind.ASSERT_SCENE:
+        assert act.nobjects in (1, 3)

@@ -1,0 +1,278 @@
+"""The interpreter's word classes: words it skips, drops or reads as changing a meaning."""
+
+from __future__ import annotations
+
+# Words skipped without cost: discourse markers and politeness.
+FREE_WORDS = frozenset(
+    {
+        "well",
+        "so",
+        "like",
+        "just",
+        "please",
+        "then",
+        "and",
+        "but",
+        "hey",
+        "robot",
+        "now",
+        "think",
+        "guess",
+        "believe",
+        "i",
+        "me",
+        "really",
+        "see",
+        "look",
+        "oh",
+        "thanks",
+        "thank",
+        "you",
+        "hmm",
+        "maybe",
+        "probably",
+        "anyway",
+        "okay so",
+        "um",
+        "alright",
+        "would",
+        "say",
+        "surely",
+    }
+)
+# Restrictive adverbs: "only two", "just the yellow one", "exactly one object" say the same
+# as the phrase they modify, so they are left out when a word follows them ("exactly" alone
+# is a yes).
+RESTRICTIVE = frozenset({"only", "just", "exactly", "merely", "simply", "solely"})
+# Intensifiers and hedges before a phrase ("is still two objects", "definitely not one
+# object", "probably three") leave its meaning as it is; alone they are left to the grammar
+# ("definitely" is a yes, "maybe" is not understood).
+INTENSIFIERS = frozenset(
+    {
+        "still",
+        "definitely",
+        "certainly",
+        "clearly",
+        "obviously",
+        "surely",
+        "basically",
+        "honestly",
+        "probably",
+        "perhaps",
+        "maybe",
+        "totally",
+        "completely",
+        "literally",
+        "also",
+        "really",
+        "actually",
+    }
+)
+# Hedges that leave what follows open ("maybe three", "perhaps the left one"): the person is
+# not sure, so nothing is changed on their word ("probably", "I think" assert).
+DOUBT = frozenset({"maybe", "perhaps", "possibly"})
+# Verbs of posture before a relation ("they are standing side by side", "one sits on the
+# other") say no more than "is": left out when a word follows them.
+POSTURE = frozenset(
+    {
+        "stand",
+        "stands",
+        "standing",
+        "sit",
+        "sits",
+        "sitting",
+        "lie",
+        "lies",
+        "lying",
+        "rest",
+        "rests",
+        "resting",
+        "placed",
+        "positioned",
+        "located",
+        "set",
+    }
+)
+DROPPED_BEFORE_A_WORD = RESTRICTIVE | INTENSIFIERS | POSTURE
+# Modal and request frames before an action ("you should split it", "you need to merge them",
+# "can you check", "go ahead and split it", "I want you to push it") ask for the action and
+# say no more than it: their words are left out when the frame ends in an action verb.
+MODAL_FRAME = frozenset(
+    {
+        "should",
+        "need",
+        "needs",
+        "have",
+        "has",
+        "must",
+        "can",
+        "could",
+        "will",
+        "would",
+        "want",
+        "go",
+        "try",
+        "let",
+        "gotta",
+        "ought",
+        "ahead",
+        "to",
+        "and",
+        "better",
+        "had",
+        "may",
+        "might",
+    }
+)
+# words a frame may hold that are kept ("you", "me", "please" are free; "not" negates the verb)
+FRAME_PASS = frozenset({"you", "me", "us", "please", "not", "don't", "just", "i", "we"})
+ACTION_VERBS = frozenset(
+    {
+        "split",
+        "divide",
+        "separate",
+        "cut",
+        "break",
+        "segment",
+        "merge",
+        "join",
+        "combine",
+        "fuse",
+        "unite",
+        "put",
+        "check",
+        "explore",
+        "push",
+        "figure",
+        "find",
+        "investigate",
+        "leave",
+        "keep",
+    }
+)
+# Hedges of two words, dropped together ("it is kind of two objects"), and postures of two
+# words before a relation ("they are lined up one behind the other").
+HEDGE_PAIRS = frozenset({("kind", "of"), ("sort", "of"), ("lined", "up"), ("set", "up")})
+# Closed-class words: unparsed, they do not make an answer partly understood; any other
+# unparsed word between two phrases stops the later one from correcting the earlier
+# ("the red one is a cup and the blue one is a box" names two objects, not a correction).
+FUNCTION_WORDS = frozenset(
+    {
+        "the",
+        "a",
+        "an",
+        "is",
+        "are",
+        "was",
+        "were",
+        "be",
+        "been",
+        "of",
+        "on",
+        "in",
+        "into",
+        "to",
+        "at",
+        "it",
+        "that",
+        "this",
+        "these",
+        "those",
+        "they",
+        "them",
+        "there",
+        "here",
+        "with",
+        "for",
+        "by",
+        "as",
+        "do",
+        "does",
+        "one",
+        "ones",
+        "segment",
+        "segments",
+        "object",
+        "objects",
+        "thing",
+        "things",
+        "table",
+        "piece",
+        "pieces",
+        "part",
+        "parts",
+        "box",
+        "boxes",
+        "item",
+        "items",
+    }
+)
+# Words that change what an answer means where they stand (polarity, contrast). One left
+# unparsed leaves the answer only partly understood (see :attr:`Interpretation.reversing`).
+REVERSING = frozenset(
+    {
+        "not",
+        "no",
+        "never",
+        "nor",
+        "neither",
+        "none",
+        "without",
+        "except",
+        "unless",
+        "separate",
+        "separately",
+        "apart",
+        "different",
+        "distinct",
+        "wrong",
+        "incorrect",
+        "don't",
+        "didn't",
+        "can't",
+        "cannot",
+        "won't",
+        "wouldn't",
+        "shouldn't",
+        "nothing",
+        "other",
+        "another",
+        "more",
+        "less",
+        "fewer",
+        "than",
+    }
+)
+# "one" is a pronoun, not the number, after these words ("the one on the left", "the other
+# one") and before these ("one is on the other", "one of them", "one sitting on …").
+PRONOUN_BEFORE = frozenset({"the", "this", "that", "which", "other", "each", "another", "every"})
+PRONOUN_AFTER = frozenset(
+    {
+        "is",
+        "was",
+        "of",
+        "sits",
+        "sitting",
+        "rests",
+        "resting",
+        "lies",
+        "lying",
+        "stands",
+        "standing",
+        "on",
+        "in",
+        "behind",
+        "next",
+        "beside",
+        "above",
+        "to",
+        "at",
+        "that",
+        "which",
+        "placed",
+        "stacked",
+        "box",
+        "part",
+        "piece",
+    }
+)
