@@ -63,6 +63,7 @@ class _Parts:
     count_of_them: bool = False
     delta: int | None = None
     said_yes: bool = False
+    denied: bool = False
 
 
 def _parts(concepts: tuple[Concept, ...]) -> _Parts:
@@ -111,6 +112,27 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
 
 # A "yes" phrase of only these words ("it is", "they are") is a copula: "it's six" states.
 _COPULA = frozenset({"it", "is", "they", "are", "that", "this", "those", "these", "there"})
+
+
+def _denied(interp: Interpretation) -> bool:
+    """Whether a denial follows the object named with no claim after it ("the left one isn't
+    two objects", "the yellow one is not a single object"); a negated reference ("the yellow
+    one, not the green one") is not one."""
+    denied = False
+    named = False
+    for c, (a, b) in zip(interp.concepts, interp.spans, strict=True):
+        words = interp.words[a:b]
+        if c.isa("Object") or c.isa("Color") or c.isa("Place") or c.isa("Size"):
+            named = True
+        elif c.kind in ("No", "Separate") and named:
+            reference = len(words) > 1 and words[0] in ("not", "never") and words[1] in _DET
+            denied = denied or not reference
+        elif c.kind in ("Count", "Number", "Split") or c.isa("Relation"):
+            denied = False  # "… isn't one object, it's three": a claim follows
+    return denied
+
+
+_DET = frozenset({"the", "this", "that", "those", "these"})
 
 
 def _key(o: ObjectRef) -> tuple[object, ...]:
@@ -206,13 +228,15 @@ class Contextualizer:
             c.kind == "Yes" and any(w not in _COPULA for w in interp.words[a:b])
             for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
         )
-        act = self._decide(replace(p, said_yes=said_yes))
+        act = self._decide(replace(p, said_yes=said_yes, denied=_denied(interp)))
         if act is None:
             return None
         if act.kind in CHANGING and _partial(interp):
             # only partly understood: an act that changes the segmentation is not taken on
             # a partial reading (the robot asks again)
             return None
+        if act.kind == ActKind.ASSERT_SCENE and (interp.reversing or interp.conflicting):
+            return None  # "two plus one", "three, no other": a word that changes the count
         if act.kind in DECISIVE and interp.doubtful:
             return None  # "maybe three", "the left or the right one": the robot asks again
         act.speaker = "user"
@@ -231,6 +255,14 @@ class Contextualizer:
         if p.fine:
             return self._with_fine(act, p)
         R = self.last_robot.act if self.last_robot is not None else None
+        if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.denied:
+            # a denial said of the object named, with no claim after it ("the left one
+            # isn't two objects"): nothing to split on it; of the segment asked about, a no
+            asked = R.object if R is not None and len(R.objects) < 2 else None
+            named = [o for o in p.objects if o.ref != ANAPHORA]
+            if asked is not None and all(_same_object(o, asked) for o in named):
+                return DialogAct(ActKind.NEG_FEEDBACK)
+            return None
         if (
             act is not None
             and act.kind == ActKind.ASSERT_RESEGMENT
@@ -243,8 +275,8 @@ class Contextualizer:
                 return DialogAct(ActKind.NEG_FEEDBACK)
             return None
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.action is None:
-            named = {(o.color, o.place, o.size) for o in p.objects if o.ref != ANAPHORA}
-            if len(named) >= 2:
+            described = {(o.color, o.place, o.size) for o in p.objects if o.ref != ANAPHORA}
+            if len(described) >= 2:
                 # two different objects named and neither corrects the other ("the red one
                 # is a cup and the blue one …"): which one is meant is not known
                 return None
@@ -328,6 +360,15 @@ class Contextualizer:
                 # blue is part of the yellow"): not a request to split anything
                 return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
         if p.action is not None and p.action.kind == "Separate":
+            named = [o for o in p.objects if o.ref != ANAPHORA]
+            if (
+                R is not None
+                and R.object is not None
+                and any(not _same_object(o, R.object) for o in named)
+            ):
+                # "the yellow one is separate" to "should I split the green one?": another
+                # object said to be apart, nothing asked of it is settled
+                return None
             if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.object is not None:
                 # "yes, two separate objects": the segment asked about holds several
                 return DialogAct(
@@ -516,14 +557,9 @@ class Contextualizer:
         """
         asked = [copy.copy(o) for o in R.objects]
         named = [o for o in p.objects if o.ref != ANAPHORA]
-        if (
-            (p.count_of_them or p.feedback == "No")
-            and p.count == len(asked)
-            and not named
-            and not p.pair
-        ):
-            # "(no,) those are two things", "no, two objects": the segments asked about are
-            # that many objects
+        if p.count == len(asked) and not named and not p.pair and p.feedback != "Yes":
+            # "(no,) those are two things", "one object? no, two": the segments asked about
+            # are that many objects
             return DialogAct(ActKind.NEG_FEEDBACK)
         if len(p.pair) == 2 and same_description(p.pair[0], p.pair[1]):
             return None  # "the red and the red are one": a merge needs two segments

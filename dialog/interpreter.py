@@ -32,6 +32,8 @@ from dialog.grammar import (
 from dialog.spelling import Speller
 from dialog.wordlists import (
     ACTION_VERBS,
+    COUNT_NOUNS,
+    DISTINCT,
     DOUBT,
     DROPPED_BEFORE_A_WORD,
     FRAME_PASS,
@@ -39,6 +41,7 @@ from dialog.wordlists import (
     FUNCTION_WORDS,
     HEDGE_PAIRS,
     MODAL_FRAME,
+    NUMBERS,
     PRONOUN_AFTER,
     PRONOUN_BEFORE,
     REVERSING,
@@ -250,6 +253,8 @@ def _dropped(words: Sequence[str], k: int) -> bool:
     nxt = words[k + 1] if k + 1 < len(words) else None
     if w == "instead" and nxt != "of":
         return True  # "split the yellow one instead": "instead of" negates what follows
+    if w in DISTINCT and k > 0 and words[k - 1] in NUMBERS and nxt in COUNT_NOUNS:
+        return True  # "two separate boxes" counts two boxes
     if nxt is None:
         return False
     if w in DROPPED_BEFORE_A_WORD:

@@ -241,6 +241,9 @@ REVERSING = frozenset(
         "less",
         "fewer",
         "than",
+        "plus",
+        "minus",
+        "times",
     }
 )
 # "one" is a pronoun, not the number, after these words ("the one on the left", "the other
@@ -275,4 +278,14 @@ PRONOUN_AFTER = frozenset(
         "part",
         "piece",
     }
+)
+# Words of distinctness between a number and what it counts ("two separate boxes", "three
+# different objects") say no more than the count: left out there (elsewhere they reverse).
+DISTINCT = frozenset({"separate", "distinct", "different", "individual", "independent"})
+NUMBERS = frozenset(
+    {"two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"}
+    | {str(n) for n in range(2, 11)}
+)
+COUNT_NOUNS = frozenset(
+    {"objects", "things", "items", "boxes", "pieces", "parts", "segments", "blocks", "ones"}
 )

@@ -142,3 +142,70 @@ def test_homophones_actually_and_a_single(ctx: str, text: str, kind: ActKind) ->
         assert sorted(str(o.color) for o in act.objects) == ["blue", "red"]
     if kind == ActKind.ASSERT_SCENE:
         assert act.nobjects in (1, 3)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("which", "the left one isn't two objects"),
+        ("which", "the right one is not two things"),
+        ("split_green", "the yellow one is not a single object"),
+        ("split_green", "the yellow one is separate"),
+        ("count2", "the yellow one isn't two objects"),
+    ],
+)
+def test_a_denial_said_of_an_object_splits_nothing(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is None or act.kind not in DECISIVE, act
+
+
+@pytest.mark.parametrize(
+    "text", ["the green one isn't two objects", "the green segment is not two things"]
+)
+def test_a_denial_of_the_segment_asked_about_is_a_no(text: str) -> None:
+    act = answer("split_green", text)
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "color"),
+    [
+        ("split_green", "the yellow segment, not the green one", "yellow"),
+        ("split_green", "no, the yellow one isn't one object, it is two", "yellow"),
+        ("which", "the right one, not the left", "green"),
+    ],
+)
+def test_a_negated_reference_or_a_claim_after_the_denial_still_splits(
+    ctx: str, text: str, color: str
+) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == ActKind.ASSERT_RESEGMENT, act
+    assert act.object is not None and act.object.color == color
+
+
+@pytest.mark.parametrize("text", ["one object? no, two", "two", "two objects", "two things"])
+def test_the_pairs_own_count_to_a_merge_is_a_no(text: str) -> None:
+    act = answer("merge", text)
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+
+
+@pytest.mark.parametrize("text", ["two plus one", "three minus one", "three or so objects"])
+def test_a_count_beside_words_not_understood_is_asked_again(text: str) -> None:
+    act = answer("count2", text)
+    assert act is None or act.kind not in DECISIVE, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "kind"),
+    [
+        ("count2", "the yellow one is two separate objects", ActKind.ASSERT_RESEGMENT),
+        ("check", "no, the yellow one is two separate things", ActKind.ASSERT_RESEGMENT),
+        ("count2", "nope, there are three separate objects", ActKind.ASSERT_SCENE),
+        ("count2", "three different objects", ActKind.ASSERT_SCENE),
+        ("merge", "no, they are two distinct objects", ActKind.NEG_FEEDBACK),
+        ("merge", "they are separate", ActKind.NEG_FEEDBACK),
+    ],
+)
+def test_distinctness_beside_a_count_only_counts(ctx: str, text: str, kind: ActKind) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == kind, act
