@@ -2,9 +2,11 @@
 
 The scene analysis (or a behaviour tree leaf) sends an :class:`~bus.dialog_msgs.AskRequest`
 holding one of its acts; the service says it to the person through a channel (typed or
-spoken) and replies with the person's contextualized act, segments named by id — or
-``NoAnswer`` when nobody answers in time, or at once for acts that need no answer
-(``RequestHold``, ``ConfirmScene``, ``Scene``).
+spoken) and replies (:class:`~bus.dialog_msgs.AskReply`) with the person's contextualized act,
+segments named by id — or ``NoAnswer`` when nobody answers in time, when the dialog gives up,
+or at once for acts that need no answer (``RequestHold``, ``ConfirmScene``, ``Scene``) — and
+every line said on the way: the robot's words, the turns it did not understand, its
+clarifying questions.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import threading
 import zenoh
 
 from bus.acts import ActKind, DialogAct
-from bus.dialog_msgs import AskRequest
+from bus.dialog_msgs import AskReply, AskRequest, SaidTurn
 from bus.keys import DEFAULT_ROBOT, Node
 from bus.node import NodeHandle
 from dialog.runner import Channel
@@ -52,25 +54,38 @@ class DialogService:
             if n < len(u.words):
                 break
 
-    def handle(self, req: AskRequest) -> DialogAct:
-        """Say ``req.act``; return the person's act (or ``NoAnswer``)."""
+    def handle(self, req: AskRequest) -> AskReply:
+        """Say ``req.act``; reply with the person's act (or ``NoAnswer``) and what was said."""
         with self._lock:
-            if req.scene:
-                self.session.from_analysis([DialogAct(ActKind.SCENE, objects=req.scene)])
-            self._say(self.session.from_analysis([req.act]))
-            if req.act.kind not in QUESTION_KINDS:
-                return DialogAct(ActKind.NO_ANSWER, speaker="user")
-            for _ in range(self.max_exchanges):
-                got = self.channel.listen(self.session, req.answer_timeout_s)
-                if not isinstance(got, Turn):  # silence or end of input
-                    self.session.no_answer()
-                    return DialogAct(ActKind.NO_ANSWER, speaker="user")
-                self._say(got.utterances)
-                if got.to_analysis:
-                    act = got.to_analysis[0]
-                    act.speaker = "user"
-                    return act
-            return DialogAct(ActKind.NO_ANSWER, speaker="user")
+            start = len(self.session.log)
+            answer, gave_up = self._exchange(req)
+            said = [
+                SaidTurn(e.speaker, e.text, e.dialog_act, e.t_unix)
+                for e in self.session.log[start:]
+            ]
+            return AskReply(answer, said, gave_up)
+
+    def _exchange(self, req: AskRequest) -> tuple[DialogAct, bool]:
+        none = DialogAct(ActKind.NO_ANSWER, speaker="user")
+        if req.scene:
+            self.session.from_analysis([DialogAct(ActKind.SCENE, objects=req.scene)])
+        self._say(self.session.from_analysis([req.act]))
+        if req.act.kind not in QUESTION_KINDS:
+            return none, False
+        for _ in range(self.max_exchanges):
+            got = self.channel.listen(self.session, req.answer_timeout_s)
+            if not isinstance(got, Turn):  # silence or end of input
+                self.session.no_answer()
+                return none, False
+            self._say(got.utterances)
+            if got.gave_up:
+                # "sorry, I will leave it as it is": the question is closed, unanswered
+                return none, True
+            if got.to_analysis:
+                act = got.to_analysis[0]
+                act.speaker = "user"
+                return act, False
+        return none, False
 
     def serve(self, session: zenoh.Session, robot: str = DEFAULT_ROBOT) -> NodeHandle:
         """Declare the dialog node and serve ``ask`` on it; close the handle to stop."""

@@ -56,6 +56,8 @@ class LogEntry:
     text: str
     act: str
     args: dict[str, Any]
+    dialog_act: DialogAct | None = field(default=None, repr=False, compare=False)
+    t_unix: float = field(default=0.0, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of the log line."""
@@ -133,6 +135,8 @@ class DialogSession:
             text=text,
             act=act.kind.value if act is not None else "NotUnderstood",
             args=act.args() if act is not None else {},
+            dialog_act=act,
+            t_unix=time.time(),
         )
         self.log.append(entry)
         for f in self.listeners:

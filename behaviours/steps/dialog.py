@@ -13,7 +13,7 @@ from behaviours.leaves import Board, Call, StepFailed
 from behaviours.services import question_of
 from behaviours.steps.state import SEG_WRITES, SceneState, adopt, board_get, board_scene
 from bus.acts import ActKind, DialogAct, ObjectRef
-from bus.dialog_msgs import AskRequest
+from bus.dialog_msgs import AskReply, AskRequest
 from bus.keys import Node
 from bus.perception_msgs import (
     AnalyseReply,
@@ -36,9 +36,24 @@ def _transcript(bb: Board, acts: list[DialogAct]) -> None:
     bb.set(bbk.TRANSCRIPT, lines, overwrite=True)
 
 
+def _said(bb: Board, reply: AskReply) -> None:
+    """The lines of one ``dialog/ask`` exchange into the transcript, as they were said."""
+    lines = list(board_get(bb, bbk.TRANSCRIPT, []) or [])
+    for s in reply.said:
+        lines.append(
+            {
+                "t": s.t_unix,
+                "speaker": s.speaker,
+                "text": s.text,
+                "act": s.act.kind.value if s.act is not None else "NotUnderstood",
+                "args": s.act.args() if s.act is not None else {},
+            }
+        )
+    bb.set(bbk.TRANSCRIPT, lines, overwrite=True)
+
+
 def _analysis_reply(bb: Board, reply: AnalyseReply) -> str:
     st = board_scene(bb)
-    _transcript(bb, [a for a in reply.acts if a.speaker == "robot"])
     msg = ""
     seg = reply.segmentation
     changed = seg.labels.shape != st.labels.shape or not np.array_equal(
@@ -114,18 +129,23 @@ def ask_call(cfg: AppConfig) -> Call:
         ]
         return AskRequest(q, scene, cfg.timeouts.answer_s)
 
-    def on_reply(bb: Board, act: DialogAct) -> str:
+    def on_reply(bb: Board, reply: AskReply) -> str:
+        act = reply.answer
         bb.set(bbk.ANSWER, act, overwrite=True)
         bb.set(bbk.QUESTIONS, int(board_get(bb, bbk.QUESTIONS, 0) or 0) + 1, overwrite=True)
-        if act.kind is not ActKind.NO_ANSWER:
+        if reply.said:
+            _said(bb, reply)  # the robot's words and every turn, understood or not
+        elif act.kind is not ActKind.NO_ANSWER:
             _transcript(bb, [replace(act, speaker="user")])
+        if reply.gave_up:
+            return "the dialog gave up on the question"
         text = f" “{act.text}”" if act.text else ""
         return f"the person answered {act.kind.value}{text}"
 
     return Call(
         Node.DIALOG,
         "ask",
-        DialogAct,
+        AskReply,
         request,
         on_reply,
         cfg.timeouts.ask_s,

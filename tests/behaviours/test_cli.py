@@ -63,7 +63,7 @@ def test_session_scripted_from_stdin(tmp_path, capsys, monkeypatch) -> None:  # 
     import io
     import sys
 
-    monkeypatch.setattr(sys, "stdin", io.StringIO("yes\n"))
+    monkeypatch.setattr(sys, "stdin", io.StringIO("flibber jabber\nyes\n"))
     report = tmp_path / "session"
     cfg = tmp_path / "ask_always.yaml"
     cfg.write_text("policy: {confident_below: 0.0, ask_above: 0.0}\n")
@@ -89,3 +89,8 @@ def test_session_scripted_from_stdin(tmp_path, capsys, monkeypatch) -> None:  # 
     assert "the person confirmed the scene" in (report / "run.jsonl").read_text()
     page = (report / "report.html").read_text()
     assert "<b>user:</b> yes" in page
+    # the robot's words and the turn it did not understand, with the person's words
+    assert "<b>user:</b> flibber jabber <i>NotUnderstood" in page
+    assert "<b>robot:</b> Sorry, I did not understand" in page
+    run = (report / "run.jsonl").read_text()
+    assert "flibber jabber" in run and "NotUnderstood" in run

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from bus.acts import ActKind, DialogAct, ObjectRef
-from bus.dialog_msgs import AskRequest
+from bus.dialog_msgs import AskReply, AskRequest
 from bus.keys import Node, key
 from bus.node import wait_for
 from bus.rpc import call
@@ -23,32 +23,37 @@ def test_ask_over_the_bus(sessions) -> None:  # type: ignore[no-untyped-def]
         wait_for(b, [Node.DIALOG], timeout_s=5.0)
         time.sleep(0.2)
         ask = key(Node.DIALOG, "ask")
-        got = call(
+        reply = call(
             b,
             ask,
             AskRequest(DialogAct(ActKind.CHECK_SCENE, nobjects=2), SCENE),
-            DialogAct,
+            AskReply,
             timeout_s=20.0,
         )
+        got = reply.answer
         assert (got.kind, got.nobjects, got.speaker) == (ActKind.ASSERT_SCENE, 3, "user")
+        assert [(s.speaker, s.text) for s in reply.said] == [
+            ("robot", "I think there are two objects."),
+            ("user", "no there are three objects"),
+        ]
         got = call(
             b,
             ask,
             AskRequest(DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=1), nobjects=2)),
-            DialogAct,
+            AskReply,
             timeout_s=20.0,
-        )
+        ).answer
         assert got.kind == ActKind.ASSERT_RESEGMENT and got.object == ObjectRef(id=2)
         assert got.text == "No, the yellow one!"
-        got = call(b, ask, AskRequest(DialogAct(ActKind.REQUEST_HOLD)), DialogAct, 20.0)
+        got = call(b, ask, AskRequest(DialogAct(ActKind.REQUEST_HOLD)), AskReply, 20.0).answer
         assert got.kind == ActKind.NO_ANSWER  # nothing to answer
         got = call(
             b,
             ask,
             AskRequest(DialogAct(ActKind.CHECK_SCENE, nobjects=3), answer_timeout_s=0.05),
-            DialogAct,
+            AskReply,
             20.0,
-        )
+        ).answer
         assert got.kind == ActKind.NO_ANSWER  # silence
     assert channel.said == [
         "I think there are two objects.",
@@ -56,3 +61,34 @@ def test_ask_over_the_bus(sessions) -> None:  # type: ignore[no-untyped-def]
         "Okay, just wait a moment.",
         "Is this correct?",
     ]
+
+
+def test_the_reply_holds_every_line_and_a_give_up_is_no_answer() -> None:
+    """Turns not understood and the robot's words come back; after giving up, no answer."""
+    gibberish = ["flibber jabber wocky", "zorp quux blat", "glorp frob nitz", "no, three"]
+    service = DialogService(ScriptChannel(gibberish))
+    reply = service.handle(AskRequest(DialogAct(ActKind.CHECK_SCENE, nobjects=2), SCENE))
+    assert reply.gave_up and reply.answer.kind == ActKind.NO_ANSWER
+    users = [s for s in reply.said if s.speaker == "user"]
+    assert [s.text for s in users] == gibberish[:3]
+    assert all(s.act is None for s in users)  # not understood, with the person's words
+    robot = [s.text for s in reply.said if s.speaker == "robot"]
+    assert robot[0] == "I think there are two objects." and len(robot) >= 4
+    assert all(s.t_unix > 0 for s in reply.said)
+    assert not any("thank" in t.lower() for t in robot)
+
+
+def test_ask_reply_round_trips_with_a_turn_not_understood() -> None:
+    from bus.codec import decode, encode
+    from bus.dialog_msgs import SaidTurn
+
+    reply = AskReply(
+        DialogAct(ActKind.NO_ANSWER, speaker="user"),
+        [
+            SaidTurn("robot", "Is this correct?", DialogAct(ActKind.CHECK_SCENE), 1.0),
+            SaidTurn("user", "zorp", None, 2.0),
+        ],
+        gave_up=True,
+    )
+    back = decode(encode(reply), AskReply)
+    assert back == reply and back.said[1].act is None
