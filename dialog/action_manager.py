@@ -210,7 +210,9 @@ class ActionManager:
                 # "they are one object" / "merge them": the pair the robot asked about
                 ids = [o.id for o in self.pending.objects if o.id is not None]
             unseen = [r for r in refs if self._unseen(r)]
-            if len(ids) < 2 and unseen:  # "the red and the purple are one object"
+            if len(ids) == 1 and unseen:  # "the red and the purple are one object"
+                return self._not_seen_pair(ids[0], unseen[0], act)
+            if len(ids) < 2 and unseen:
                 return self._not_seen(unseen[0], act, suggest=False)
             if len(ids) < 2:  # cannot tell which: let the analysis resolve the words
                 fwd = copy.copy(act)
@@ -295,6 +297,29 @@ class ActionManager:
                 return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
         again = [self.last_question] if self.last_question is not None else []
         return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *again])
+
+    def _not_seen_pair(self, known: int, ref: ObjectRef, act: DialogAct) -> Decision:
+        """A merge pair with one description that fits no segment: "Sorry, I do not see the
+        purple segment." and, when one other segment fits the rest of it (its place, size),
+        the merge question about that one ("Are the red segment and the yellow segment one
+        object?"), whose yes merges what the robot named; otherwise the question again."""
+        rest = ObjectRef(place=ref.place, size=ref.size)
+        pool = [
+            s.id
+            for s in self.segments
+            if s.id is not None and s.id != known and (rest.is_empty() or describes(rest, s))
+        ]
+        if len(pool) != 1 or self.failures + 1 > self.config.max_failures:
+            return self._not_seen(ref, act, suggest=False)
+        self.failures += 1
+        said = ObjectRef(color=ref.color, place=ref.place, size=ref.size)
+        pair = DialogAct(
+            ActKind.REQUEST_MERGE, objects=[ObjectRef(id=known), ObjectRef(id=pool[0])]
+        )
+        self.which = None
+        ask = self._surface(pair)
+        assert ask is not None
+        return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
 
     def _not_understood(self) -> Decision:
         self.failures += 1

@@ -92,3 +92,43 @@ def test_ask_reply_round_trips_with_a_turn_not_understood() -> None:
     )
     back = decode(encode(reply), AskReply)
     assert back == reply and back.said[1].act is None
+
+
+def test_a_merge_with_a_colour_not_seen_asks_about_the_segment_it_does_see() -> None:
+    scene = [ObjectRef(id=1, color="green", place="leftmost"), ObjectRef(id=2, color="yellow")]
+    for line in ("the purple and the green are one object", "merge the green and the purple"):
+        service = DialogService(ScriptChannel([line, "yes"]))
+        reply = service.handle(
+            AskRequest(DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=1)), scene)
+        )
+        robot = [s.text for s in reply.said if s.speaker == "robot"]
+        assert robot[1:] == [
+            "Sorry, I do not see the purple segment.",
+            "Are the green segment and the yellow segment one object?",
+        ]
+        assert reply.answer.kind == ActKind.ASSERT_MERGE
+        assert sorted(o.id for o in reply.answer.objects if o.id is not None) == [1, 2]
+
+
+def test_a_colour_not_seen_and_two_of_a_colour_are_clarifying_questions() -> None:
+    scene = [ObjectRef(id=1, color="green", place="leftmost"), ObjectRef(id=2, color="yellow")]
+    service = DialogService(ScriptChannel(["no, the purple one", "yes"]))
+    reply = service.handle(
+        AskRequest(DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=1)), scene)
+    )
+    assert "I don't see the purple segment — do you mean the yellow segment?" in [
+        s.text for s in reply.said
+    ]
+    two = [
+        ObjectRef(id=1, color="blue", place="leftmost"),
+        ObjectRef(id=2, color="blue", place="rightmost"),
+        ObjectRef(id=3, color="green", place="middle"),
+    ]
+    service = DialogService(ScriptChannel(["no, the blue one", "the left one"]))
+    reply = service.handle(
+        AskRequest(DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=3)), two)
+    )
+    assert "Which one do you mean, the leftmost blue segment or the rightmost blue segment?" in [
+        s.text for s in reply.said
+    ]
+    assert reply.answer.kind == ActKind.ASSERT_RESEGMENT and reply.answer.object == ObjectRef(id=1)
