@@ -39,6 +39,8 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         # places and sizes
         "Place": "Concept",
         **{p: "Place" for p in ("Leftmost", "Rightmost", "Front", "Back", "Middle", "OnTop")},
+        # "the first one", "the second one": the order the robot named the candidates in
+        **{p: "Place" for p in ("First", "Second")},
         "Size": "Concept",
         "Biggest": "Size",
         "Smallest": "Size",
@@ -104,6 +106,8 @@ PLACE_NAMES: Mapping[str, str] = MappingProxyType(
         "Back": "back",
         "Middle": "middle",
         "OnTop": "on top",
+        "First": "first",
+        "Second": "second",
     }
 )
 SIZE_NAMES: Mapping[str, str] = MappingProxyType({"Biggest": "biggest", "Smallest": "smallest"})

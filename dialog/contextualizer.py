@@ -133,6 +133,7 @@ def _denied(interp: Interpretation) -> bool:
 
 
 _DET = frozenset({"the", "this", "that", "those", "these"})
+_ORDINALS = frozenset({"first", "second"})
 
 
 def _key(o: ObjectRef) -> tuple[object, ...]:
@@ -248,6 +249,10 @@ class Contextualizer:
 
     def _decide(self, p: _Parts) -> DialogAct | None:
         act = self._decide_act(p)
+        if act is not None and any(
+            o is not None and o.place in _ORDINALS for o in [act.object, *act.objects]
+        ):
+            return None  # "the first one" with no list of candidates to count in
         if act is not None and p.feedback == "No" and self._is_yes(act):
             # "no, they are not the same object", "no, they're not stacked": a no never
             # does what the robot proposed
@@ -534,9 +539,17 @@ class Contextualizer:
 
         None when it does not single one out: it fits both ("the green one"), or none while
         it names nothing else ("the one in the middle" of a left and a right one). A colour
-        no candidate has names another segment, kept as said.
+        no candidate has names another segment, kept as said. "The first / second one" is
+        the candidate the robot named first / second.
         """
         merged = copy.copy(obj)
+        order = {"first": 0, "second": 1}.get(str(merged.place))
+        if order is not None and order < len(R.objects):
+            # "the first one": the candidate the robot named first
+            named = R.objects[order]
+            if merged.color is not None and merged.color != named.color:
+                return None
+            return ObjectRef(color=named.color, place=named.place, size=named.size)
         colors = {o.color for o in R.objects}
         if merged.color is None and len(colors) == 1:
             merged.color = next(iter(colors))

@@ -55,6 +55,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("Front", "(front | nearest | closest | front most)", weight=-0.1),
     _p("Back", "(back | rear | farthest | furthest | back most)", weight=-0.1),
     _p("Middle", "(middle | center | centre)", weight=-0.1),
+    _p("First", "(first | former)", weight=-0.1, generate=False, speech=False),
+    _p("Second", "(second | latter)", weight=-0.1, generate=False, speech=False),
     _p("OnTop", "(upper | top)", weight=-0.1, speech=False),
     _p("Biggest", "(biggest | largest | big | large | bigger | larger)", weight=-0.1),
     _p("Smallest", "(smallest | small | little | smaller | tiny)", weight=-0.1),
@@ -64,6 +66,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         for i, w in enumerate(_NUMBER_WORDS)
     ),
     _p("Number", "a single", fixed={"value": 1}, generate=False, speech=False),
+    _p("Number", "a pair [of]", fixed={"value": 2}, generate=False, speech=False),
     # ---- objects
     _p(
         "Object", f"[+the | this | that] {{size:Size}} {{color:Color}} [+{_OBJ_HEAD}]", speech=False
@@ -141,7 +144,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "NextTo",
         f"[they are | those are | these are | it is | {_PART_SUBJECT}] [{_POSTURE}]"
         f" [{_PLACED}] [right | just | directly] (next to | beside | by | alongside"
-        f" | to the (left | right) of | at the side of | against | touching) {_OTHER}",
+        f" | to the (left | right) of | at the side of | against | touching | adjacent to)"
+        f" {_OTHER}",
         generate=False,
         speech=False,
     ),
@@ -431,6 +435,13 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Merge",
         "(merge | join | combine | fuse | unite | put together) {objects:Objects}",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Merge",
+        "(they | those | these | the two | both | it) (should | must | can | need to | have to)"
+        " be (merged | joined | combined | put together) [together | into one]",
         generate=False,
         speech=False,
     ),

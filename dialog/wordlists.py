@@ -38,6 +38,8 @@ FREE_WORDS = frozenset(
         "would",
         "say",
         "surely",
+        "very",
+        "much",
     }
 )
 # Restrictive adverbs: "only two", "just the yellow one", "exactly one object" say the same
@@ -91,6 +93,8 @@ POSTURE = frozenset(
         "positioned",
         "located",
         "set",
+        "balanced",
+        "perched",
     }
 )
 DROPPED_BEFORE_A_WORD = RESTRICTIVE | INTENSIFIERS | POSTURE

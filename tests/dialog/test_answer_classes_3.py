@@ -209,3 +209,49 @@ def test_a_count_beside_words_not_understood_is_asked_again(text: str) -> None:
 def test_distinctness_beside_a_count_only_counts(ctx: str, text: str, kind: ActKind) -> None:
     act = answer(ctx, text)
     assert act is not None and act.kind == kind, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "kind"),
+    [
+        ("count2", "yes, thank you very much", ActKind.CONFIRM_SCENE),
+        ("count2", "yes, a pair of objects", ActKind.CONFIRM_SCENE),
+        ("rel_top", "yes, one box is balanced on the other", ActKind.ASSERT_RESEGMENT),
+        ("rel_top", "no, they're adjacent to each other", ActKind.ASSERT_RESEGMENT),
+        ("merge", "correct, they should be merged", ActKind.ASSERT_MERGE),
+        ("merge", "yes, the two must be joined together", ActKind.ASSERT_MERGE),
+    ],
+)
+def test_politeness_pairs_postures_and_passive_merges(ctx: str, text: str, kind: ActKind) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == kind, act
+
+
+@pytest.mark.parametrize("text", ["no, there are a couple more", "a few more"])
+def test_a_vague_amount_changes_no_count(text: str) -> None:
+    act = answer("count2", text)
+    assert act is None or act.kind not in DECISIVE, act
+
+
+@pytest.mark.parametrize(
+    ("text", "place"),
+    [
+        ("the first one", "leftmost"),
+        ("the second one", "rightmost"),
+        ("the latter", "rightmost"),
+        ("um, the first green segment", "leftmost"),
+    ],
+)
+def test_an_ordinal_answers_which_one_by_the_order_named(text: str, place: str) -> None:
+    act = answer("which", text)
+    assert act is not None and act.kind == ActKind.ASSERT_RESEGMENT, act
+    assert act.object is not None and act.object.place == place
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [("split_green", "no, the first one"), ("merge", "the first and the second are one object")],
+)
+def test_an_ordinal_with_nothing_listed_changes_nothing(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is None or act.kind not in DECISIVE, act
