@@ -275,9 +275,13 @@ class Contextualizer:
             and not (R is not None and R.kind == ActKind.REQUEST_RESEGMENT)
         ):
             # "one of them is two" with no segment in focus: which segment is not known;
-            # "no, it's wrong" to "is this correct?" is a no
-            if p.feedback == "No" and R is not None and R.kind == ActKind.CHECK_SCENE:
-                return DialogAct(ActKind.NEG_FEEDBACK)
+            # "no, it's wrong" to "is this correct?" is a no, "it's wrong, there are four"
+            # the count said
+            checked = R is not None and R.kind == ActKind.CHECK_SCENE
+            if checked and p.count is not None and p.count > 0 and not p.objects:
+                return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)
+            if checked and (p.feedback == "No" or (not p.objects and p.relation is None)):
+                return DialogAct(ActKind.NEG_FEEDBACK)  # "(no,) it's wrong"
             return None
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.action is None:
             described = {(o.color, o.place, o.size) for o in p.objects if o.ref != ANAPHORA}
@@ -570,6 +574,8 @@ class Contextualizer:
         """
         asked = [copy.copy(o) for o in R.objects]
         named = [o for o in p.objects if o.ref != ANAPHORA]
+        if p.count == len(asked) and not named and not p.pair and p.said_yes:
+            return None  # "yes, they are two objects": a yes and a no at once, ask again
         if p.count == len(asked) and not named and not p.pair and p.feedback != "Yes":
             # "(no,) those are two things", "one object? no, two": the segments asked about
             # are that many objects

@@ -255,3 +255,30 @@ def test_an_ordinal_answers_which_one_by_the_order_named(text: str, place: str) 
 def test_an_ordinal_with_nothing_listed_changes_nothing(ctx: str, text: str) -> None:
     act = answer(ctx, text)
     assert act is None or act.kind not in DECISIVE, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "kind", "n"),
+    [
+        ("check", "it's wrong, there are four", ActKind.ASSERT_SCENE, 4),
+        ("count2", "that is wrong, there are three objects", ActKind.ASSERT_SCENE, 3),
+        ("check", "it's wrong", ActKind.NEG_FEEDBACK, None),
+        ("check", "this is not right", ActKind.NEG_FEEDBACK, None),
+    ],
+)
+def test_wrong_to_a_scene_check_is_a_no_or_the_count_said(
+    ctx: str, text: str, kind: ActKind, n: int | None
+) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == kind and act.nobjects == n, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("merge", "yes, they are two objects"),
+        ("merge", "yeah, those are two things"),
+    ],
+)
+def test_a_yes_or_no_that_its_own_words_contradict_is_asked_again(ctx: str, text: str) -> None:
+    assert answer(ctx, text) is None
