@@ -24,6 +24,8 @@ from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_descrip
 QUESTION_KINDS = frozenset({ActKind.CHECK_SCENE, ActKind.REQUEST_RESEGMENT, ActKind.REQUEST_MERGE})
 #: The person's acts that change the segmentation (or end the dialog keeping it as it is).
 CHANGING = frozenset({ActKind.ASSERT_RESEGMENT, ActKind.ASSERT_MERGE, ActKind.CONFIRM_SCENE})
+#: … and those that change what the robot believes of the scene (a count).
+DECISIVE = CHANGING | {ActKind.ASSERT_SCENE}
 
 
 @dataclass
@@ -60,6 +62,8 @@ class _Parts:
     fine: list[ObjectRef] = field(default_factory=list)
     count_of_them: bool = False
     delta: int | None = None
+    said_yes: bool = False
+    denied: bool = False
 
 
 def _parts(concepts: tuple[Concept, ...]) -> _Parts:
@@ -104,6 +108,32 @@ def _parts(concepts: tuple[Concept, ...]) -> _Parts:
     if objects and bare and all(o.ref == ANAPHORA for o in objects):
         objects = []  # a bare "that" / "it" says nothing ("just like that")
     return _Parts(feedback, objects, count, num, relation, action, pair, fine, of_them, delta)
+
+
+# A "yes" phrase of only these words ("it is", "they are") is a copula: "it's six" states.
+_COPULA = frozenset({"it", "is", "they", "are", "that", "this", "those", "these", "there"})
+
+
+def _denied(interp: Interpretation) -> bool:
+    """Whether a denial follows the object named with no claim after it ("the left one isn't
+    two objects", "the yellow one is not a single object"); a negated reference ("the yellow
+    one, not the green one") is not one."""
+    denied = False
+    named = False
+    for c, (a, b) in zip(interp.concepts, interp.spans, strict=True):
+        words = interp.words[a:b]
+        if c.isa("Object") or c.isa("Color") or c.isa("Place") or c.isa("Size"):
+            named = True
+        elif c.kind in ("No", "Separate") and named:
+            reference = len(words) > 1 and words[0] in ("not", "never") and words[1] in _DET
+            denied = denied or not reference
+        elif c.kind in ("Count", "Number", "Split") or c.isa("Relation"):
+            denied = False  # "… isn't one object, it's three": a claim follows
+    return denied
+
+
+_DET = frozenset({"the", "this", "that", "those", "these"})
+_ORDINALS = frozenset({"first", "second"})
 
 
 def _key(o: ObjectRef) -> tuple[object, ...]:
@@ -194,13 +224,22 @@ class Contextualizer:
         """
         if not interp.understood:
             return None
-        act = self._decide(_parts(interp.concepts))
+        p = _parts(interp.concepts)
+        said_yes = any(
+            c.kind == "Yes" and any(w not in _COPULA for w in interp.words[a:b])
+            for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
+        )
+        act = self._decide(replace(p, said_yes=said_yes, denied=_denied(interp)))
         if act is None:
             return None
         if act.kind in CHANGING and _partial(interp):
             # only partly understood: an act that changes the segmentation is not taken on
             # a partial reading (the robot asks again)
             return None
+        if act.kind == ActKind.ASSERT_SCENE and (interp.reversing or interp.conflicting):
+            return None  # "two plus one", "three, no other": a word that changes the count
+        if act.kind in DECISIVE and interp.doubtful:
+            return None  # "maybe three", "the left or the right one": the robot asks again
         act.speaker = "user"
         act.text = text
         self.history.append(("user", act))
@@ -210,6 +249,10 @@ class Contextualizer:
 
     def _decide(self, p: _Parts) -> DialogAct | None:
         act = self._decide_act(p)
+        if act is not None and any(
+            o is not None and o.place in _ORDINALS for o in [act.object, *act.objects]
+        ):
+            return None  # "the first one" with no list of candidates to count in
         if act is not None and p.feedback == "No" and self._is_yes(act):
             # "no, they are not the same object", "no, they're not stacked": a no never
             # does what the robot proposed
@@ -217,17 +260,32 @@ class Contextualizer:
         if p.fine:
             return self._with_fine(act, p)
         R = self.last_robot.act if self.last_robot is not None else None
+        if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.denied:
+            # a denial said of the object named, with no claim after it ("the left one
+            # isn't two objects"): nothing to split on it; of the segment asked about, a no
+            asked = R.object if R is not None and len(R.objects) < 2 else None
+            named = [o for o in p.objects if o.ref != ANAPHORA]
+            if asked is not None and all(_same_object(o, asked) for o in named):
+                return DialogAct(ActKind.NEG_FEEDBACK)
+            return None
         if (
             act is not None
             and act.kind == ActKind.ASSERT_RESEGMENT
             and (act.object is None or _unnamed(act.object))
             and not (R is not None and R.kind == ActKind.REQUEST_RESEGMENT)
         ):
-            # "one of them is two" with no segment in focus: which segment is not known
+            # "one of them is two" with no segment in focus: which segment is not known;
+            # "no, it's wrong" to "is this correct?" is a no, "it's wrong, there are four"
+            # the count said
+            checked = R is not None and R.kind == ActKind.CHECK_SCENE
+            if checked and p.count is not None and p.count > 0 and not p.objects:
+                return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)
+            if checked and (p.feedback == "No" or (not p.objects and p.relation is None)):
+                return DialogAct(ActKind.NEG_FEEDBACK)  # "(no,) it's wrong"
             return None
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.action is None:
-            named = {(o.color, o.place, o.size) for o in p.objects if o.ref != ANAPHORA}
-            if len(named) >= 2:
+            described = {(o.color, o.place, o.size) for o in p.objects if o.ref != ANAPHORA}
+            if len(described) >= 2:
                 # two different objects named and neither corrects the other ("the red one
                 # is a cup and the blue one …"): which one is meant is not known
                 return None
@@ -263,6 +321,23 @@ class Contextualizer:
         if (
             R is not None
             and R.kind == ActKind.CHECK_SCENE
+            and complete
+            and p.feedback == "Yes"
+            and p.said_yes
+            and not p.objects
+            and p.action is None
+            and p.delta is None
+            and (p.count, p.number) != (None, None)
+        ):
+            if R.nobjects is None:
+                # "yes, three objects" to "is this correct?": the yes answers, the count
+                # restates what the person sees
+                return DialogAct(ActKind.CONFIRM_SCENE)
+            # "yes, three" to "I think there are two": a yes and a contradiction, ask again
+            return None
+        if (
+            R is not None
+            and R.kind == ActKind.CHECK_SCENE
             and R.nobjects is not None
             and p.feedback == "No"
             and p.count is None
@@ -294,6 +369,15 @@ class Contextualizer:
                 # blue is part of the yellow"): not a request to split anything
                 return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
         if p.action is not None and p.action.kind == "Separate":
+            named = [o for o in p.objects if o.ref != ANAPHORA]
+            if (
+                R is not None
+                and R.object is not None
+                and any(not _same_object(o, R.object) for o in named)
+            ):
+                # "the yellow one is separate" to "should I split the green one?": another
+                # object said to be apart, nothing asked of it is settled
+                return None
             if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.object is not None:
                 # "yes, two separate objects": the segment asked about holds several
                 return DialogAct(
@@ -309,6 +393,8 @@ class Contextualizer:
             and p.action.arg("objects") is None
             and p.action.arg("color") is None
         ):
+            if len(p.pair) == 2 and same_description(p.pair[0], p.pair[1]):
+                return None  # one segment named twice: not two to merge
             if len(p.pair) == 2:  # "the red and the green are the same object"
                 return DialogAct(ActKind.ASSERT_MERGE, objects=[self._resolve(o) for o in p.pair])
             if R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
@@ -457,9 +543,17 @@ class Contextualizer:
 
         None when it does not single one out: it fits both ("the green one"), or none while
         it names nothing else ("the one in the middle" of a left and a right one). A colour
-        no candidate has names another segment, kept as said.
+        no candidate has names another segment, kept as said. "The first / second one" is
+        the candidate the robot named first / second.
         """
         merged = copy.copy(obj)
+        order = {"first": 0, "second": 1}.get(str(merged.place))
+        if order is not None and order < len(R.objects):
+            # "the first one": the candidate the robot named first
+            named = R.objects[order]
+            if merged.color is not None and merged.color != named.color:
+                return None
+            return ObjectRef(color=named.color, place=named.place, size=named.size)
         colors = {o.color for o in R.objects}
         if merged.color is None and len(colors) == 1:
             merged.color = next(iter(colors))
@@ -480,9 +574,14 @@ class Contextualizer:
         """
         asked = [copy.copy(o) for o in R.objects]
         named = [o for o in p.objects if o.ref != ANAPHORA]
-        if p.count_of_them and p.count == len(asked) and not named and not p.pair:
-            # "(no,) those are two things": the segments asked about are that many objects
+        if p.count == len(asked) and not named and not p.pair and p.said_yes:
+            return None  # "yes, they are two objects": a yes and a no at once, ask again
+        if p.count == len(asked) and not named and not p.pair and p.feedback != "Yes":
+            # "(no,) those are two things", "one object? no, two": the segments asked about
+            # are that many objects
             return DialogAct(ActKind.NEG_FEEDBACK)
+        if len(p.pair) == 2 and same_description(p.pair[0], p.pair[1]):
+            return None  # "the red and the red are one": a merge needs two segments
         if p.count is not None and p.count != 1 and not p.pair:
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)  # "there are two objects"
         n = p.count
