@@ -204,7 +204,7 @@ class Embedded:
             self.nodes = [Node.HEAD.value]
         else:
             from sim.node import serve_sim
-            from sim.scene import load_scene
+            from sim.scene_file import load_scene
             from sim.twin import Twin
 
             path = self.scene_path or str(

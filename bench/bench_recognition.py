@@ -1,8 +1,8 @@
 """Benchmark of object recognition from the learned RFCH descriptor (paper §V-D, Table I).
 
-In the pybullet twin, for every object of random scenes (``sim.scene.random_scene``, the head
-camera opposite the arm and the images halved, as ``interseg eval push`` does), a descriptor
-is learned from a mask of the object and the object is looked for in four new frames:
+In the pybullet twin, for every object of random scenes (``sim.random_scenes.random_scene``,
+the head camera opposite the arm and the images halved, as ``interseg eval push`` does), a
+descriptor is learned from a mask of the object and the object is looked for in four new frames:
 
 - similar view: the object moved to a free spot 8–20 cm away and turned by up to ±20°
   (about what three pushes do);
@@ -93,7 +93,8 @@ def _seeds(text: str) -> list[int]:
 
 
 def _radius(spec: Any) -> float:
-    from sim.scene import model_half_extents_xy, resolve_model
+    from sim.models import model_half_extents_xy
+    from sim.scene import resolve_model
 
     hx, hy = model_half_extents_xy(resolve_model(spec.urdf, "", None), spec.scale)
     return float(math.hypot(hx, hy))
@@ -195,7 +196,7 @@ def _tracked_model(
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    from sim.scene import random_scene
+    from sim.random_scenes import random_scene
     from sim.twin import Twin
 
     masks = ["gt", "tracked"] if args.mask == "both" else [args.mask]

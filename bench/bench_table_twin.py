@@ -1,6 +1,6 @@
 """The table plane on twin frames: random scenes, before and after objects are disturbed.
 
-For each random scene (:func:`sim.scene.random_scene`) the twin renders a frame, then, three
+For each random scene (:func:`sim.random_scenes.random_scene`) the twin renders a frame, then, three
 times, moves about half of the objects a few centimetres (a quarter of those are also tipped
 over by 90 degrees), lets them settle and renders again — the frames an exploration sees after
 its pushes. Each frame goes through :func:`perception.cloud.frame_to_cloud`; printed per frame:
@@ -20,7 +20,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from perception.cloud import frame_to_cloud
-from sim.scene import NoLayout, random_scene
+from sim.random_scenes import NoLayout, random_scene
 from sim.twin import Twin
 
 CENTRE_XY = (0.55, 0.0)  # the table centre the plane's height is read at, metres

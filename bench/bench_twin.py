@@ -16,8 +16,10 @@ import time
 import numpy as np
 
 from bus.messages import CartesianMove, MoveStatus
-from sim.scene import TABLE_TOP_Z_M, default_scene_path, load_scene
-from sim.twin import DepthSource, Renderer, Twin, TwinConfig
+from sim.scene import TABLE_TOP_Z_M, default_scene_path
+from sim.scene_file import load_scene
+from sim.twin import Twin
+from sim.twin_config import DepthSource, Renderer, TwinConfig
 
 
 def bench_capture(twin: Twin, repeats: int) -> tuple[list[float], list[float]]:

@@ -13,7 +13,7 @@ from bus.errors import ConfigError
 from bus.messages import Ack, Empty, GroundTruth, ResetRequest
 from bus.node import NodeHandle
 from bus.rpc import Server
-from sim.scene import scene_from_yaml
+from sim.scene_file import scene_from_yaml
 from sim.twin import Twin
 
 log = logging.getLogger(__name__)

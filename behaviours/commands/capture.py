@@ -107,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
         frame = load_frame(args.replay, intr)
     else:
         try:
-            from sim.scene import default_scene_path, load_scene
+            from sim.scene import default_scene_path
+            from sim.scene_file import load_scene
             from sim.twin import Twin
         except ImportError as exc:
             raise InputError(f"the twin is not available: {exc}") from exc

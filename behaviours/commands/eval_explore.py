@@ -5,7 +5,7 @@ Each scene is explored as ``interseg explore --scene FILE`` explores it: the sam
 :func:`behaviours.commands.explore.app_config`), the twin and every service started in this
 process (:func:`behaviours.commands.explore.start_embedded`), and the tree built, ticked and
 scored by :func:`behaviours.wiring.run_tree`. Scenes are random (``--random N``: seeds K,
-K+1, …, see :func:`sim.scene.random_scene`) or scene files (``--scenes``).
+K+1, …, see :func:`sim.random_scenes.random_scene`) or scene files (``--scenes``).
 
 Per scene it reports the run's own metrics (``metrics.json``): objects, segmented (the final
 segment matched to an object has overlap F ≥ ``segmented_f``, 0.75), overlap F, pushes,
@@ -122,7 +122,7 @@ def scene_jobs(
         if not files:
             raise ConfigError(f"eval explore: no scene YAML files in {folder}")
         return [SceneJob(f.stem, str(f), path=f) for f in files]
-    from sim.scene import NoLayout, random_scene
+    from sim.random_scenes import NoLayout, random_scene
 
     if args.random < 1:
         raise InputError(f"eval explore: --random must be at least 1, got {args.random}")
@@ -214,7 +214,7 @@ def explore_scene(
     """
     from behaviours import wiring
     from behaviours.commands.explore import start_embedded
-    from sim.scene import load_scene, scene_to_yaml
+    from sim.scene_file import load_scene, scene_to_yaml
 
     path = job.path
     if path is None:
@@ -265,7 +265,7 @@ def failed_scene(job: SceneJob, exc: BaseException, wall_s: float) -> dict[str, 
     n_objects = None if job.scene is None else len(job.scene.objects)
     if n_objects is None and job.path is not None:
         try:
-            from sim.scene import load_scene
+            from sim.scene_file import load_scene
 
             n_objects = len(load_scene(job.path).objects)
         except Exception:

@@ -223,7 +223,7 @@ def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndar
     from perception.cloud import frame_to_cloud
     from perception.ranker import ground_truth_hypotheses, training_examples
     from perception.segment import SegmentConfig, segment_cloud
-    from sim.scene import random_scene
+    from sim.random_scenes import random_scene
     from sim.twin import Twin
 
     rng = np.random.default_rng(seed)

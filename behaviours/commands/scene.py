@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.errors import ConfigError
-from sim.scene import DEFAULT_GAP_M
+from sim.random_scenes import DEFAULT_GAP_M
 
 
 def register(sub: Any) -> None:
@@ -64,7 +64,8 @@ def gap_m(args: argparse.Namespace) -> tuple[float, float]:
 
 def run_random(args: argparse.Namespace) -> int:
     """Write (or print) a random scene."""
-    from sim.scene import random_scene, scene_to_yaml
+    from sim.random_scenes import random_scene
+    from sim.scene_file import scene_to_yaml
 
     scene = random_scene(args.objects, args.seed, models_dir=args.models, gap_m=gap_m(args))
     text = scene_to_yaml(scene)

@@ -189,7 +189,8 @@ def run(args: argparse.Namespace) -> int:
             from bus.node import NodeHandle
             from hw.node import DriverNode
             from sim.node import serve_sim
-            from sim.scene import default_scene_path, load_scene
+            from sim.scene import default_scene_path
+            from sim.scene_file import load_scene
             from sim.twin import Twin
 
             scene = load_scene(args.scene if args.scene is not None else default_scene_path())

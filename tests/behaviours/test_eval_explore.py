@@ -138,16 +138,17 @@ def test_eval_explore_runs_the_exploration_on_unseen_models(
 def test_a_random_seed_without_a_layout_is_left_out_and_listed(monkeypatch) -> None:  # type: ignore[no-untyped-def]
     import argparse
 
-    import sim.scene
+    import sim.random_scenes
     from behaviours.commands.eval_explore import scene_jobs
-    from sim.scene import NoLayout, Scene
+    from sim.random_scenes import NoLayout
+    from sim.scene import Scene
 
     def fake(n: int, seed: int, models: object, gap_m: object) -> Scene:
         if seed == 11:
             raise NoLayout(f"random scene: no free place for object {n} of {n} (seed {seed})")
         return Scene((), name=f"s{seed}", seed=seed)
 
-    monkeypatch.setattr(sim.scene, "random_scene", fake)
+    monkeypatch.setattr(sim.random_scenes, "random_scene", fake)
     args = argparse.Namespace(
         scenes=None, random=3, seed=10, objects=8, models=None, gap_cm=(0.0, 1.0)
     )

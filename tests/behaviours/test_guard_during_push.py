@@ -48,7 +48,7 @@ def _trip_during_move(tmp_path: Path, n: int) -> dict[str, Any]:
     """A run on the tiny scene whose guard is tripped (a spoofed reading) once the n-th
     move of the first push is in motion; what was seen."""
     from hw.node import DriverNode
-    from sim.scene import load_scene
+    from sim.scene_file import load_scene
     from sim.twin import Twin
 
     twin = Twin(load_scene(HERE / "tiny_scene.yaml"))

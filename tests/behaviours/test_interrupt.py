@@ -39,7 +39,8 @@ def _explore_interrupted(
     log) and stdout alone. ``planning_s``: the push's planning takes this much longer."""
     import manipulation.retry as retry
     import manipulation.service as service
-    from sim.twin import Twin, TwinArm
+    from sim.arm import TwinArm
+    from sim.twin import Twin
 
     twins: list[Twin] = []
     start = Twin.start
@@ -117,7 +118,7 @@ def _explore_interrupted(
 
 
 def _moving_away(twin: Any, push_started: threading.Event) -> bool:
-    from sim.twin import HOME_Q
+    from sim.panda import HOME_Q
 
     st = twin.arm.state()
     return bool(push_started.is_set() and st.moving and not np.allclose(st.q, HOME_Q, atol=0.1))

@@ -302,8 +302,9 @@ def test_in_the_twin_an_arm_left_mid_push_by_a_dead_manipulation_node_goes_home(
     from behaviours.wiring import serve_manipulation as serve_manip
     from behaviours.wiring import serve_perception
     from hw.node import DriverNode
-    from sim.scene import load_scene
-    from sim.twin import HOME_Q, Twin
+    from sim.panda import HOME_Q
+    from sim.scene_file import load_scene
+    from sim.twin import Twin
 
     twin = Twin(load_scene(Path(__file__).parent / "tiny_scene.yaml"))
     twin.start()
@@ -359,7 +360,7 @@ class TwinRig:
     can kill one (close its session: its process died) and start it again."""
 
     def __init__(self, cfg: AppConfig, person: bool = False) -> None:
-        from sim.scene import load_scene
+        from sim.scene_file import load_scene
         from sim.twin import Twin
 
         self.twin = Twin(load_scene(Path(__file__).parent / "tiny_scene.yaml"))
@@ -563,7 +564,7 @@ def _crawl(twin: Any, mps: float = 0.03) -> None:
 
 
 def _away_and_moving(twin: Any) -> bool:
-    from sim.twin import HOME_Q
+    from sim.panda import HOME_Q
 
     st = twin.arm.state()
     in_move = getattr(twin, "in_move", None)  # with _crawl: in a Cartesian move, not going home
@@ -579,7 +580,7 @@ def test_a_driver_node_back_after_dying_mid_push_gets_the_arm_home_and_the_run_g
     """The driver node dies while a push moves the arm (the arm halts above the table, the
     push fails) and comes back 3 s later: the tree sends the arm home, the next push waits
     for the driver, and the run ends well."""
-    from sim.twin import HOME_Q
+    from sim.panda import HOME_Q
 
     rig = TwinRig(_push_cfg(service_wait_s=30.0))
     _crawl(rig.twin)
@@ -673,7 +674,7 @@ def test_a_time_budget_that_ends_mid_push_sends_the_arm_home(tmp_path: Path) -> 
     import py_trees as pt
 
     from behaviours import blackboard as bbk
-    from sim.twin import HOME_Q
+    from sim.panda import HOME_Q
 
     rig = TwinRig(_push_cfg(service_wait_s=30.0))
     _crawl(rig.twin)

@@ -26,7 +26,7 @@ HAVE_TWIN = importlib.util.find_spec("sim.twin") is not None
 
 @contextmanager
 def _twin() -> Iterator[Any]:
-    from sim.scene import load_scene
+    from sim.scene_file import load_scene
     from sim.twin import Twin
 
     scene_path = Path(__file__).resolve().parents[2] / "sim" / "scenes" / "default.yaml"
@@ -112,7 +112,7 @@ def _fake_arm(tmp: Path) -> Iterator[tuple[Arm, ForceTorque, float, tuple[float,
 
 @contextmanager
 def _twin_arm(tmp: Path) -> Iterator[tuple[Arm, ForceTorque, float, tuple[float, float]]]:
-    from sim.twin import ARM_BASE_XY
+    from sim.panda import ARM_BASE_XY
 
     with _twin() as twin:
         probe = (ARM_BASE_XY[0] + 0.45, ARM_BASE_XY[1] + 0.25)

@@ -352,7 +352,7 @@ def test_twin_stereo_pair_through_the_device_path(tmp_path: Path) -> None:
     cross-check of the baseline sign, intrinsics and pose conventions against the renderer.
     """
     twin_mod = pytest.importorskip("sim.twin")
-    from sim.scene import load_scene
+    from sim.scene_file import load_scene
 
     scene = Path(__file__).resolve().parents[2] / "sim" / "scenes" / "default.yaml"
     with twin_mod.Twin(load_scene(scene)) as twin:

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from bus.errors import ConfigError, InputError
-from sim.scene import CAMERA_MAX_DISTANCE_M, CameraSpec
-from sim.twin import Twin, TwinHead
+from sim.head import TwinHead
+from sim.scene import CameraSpec
+from sim.scene_file import CAMERA_MAX_DISTANCE_M
+from sim.twin import Twin
 
 
 def _head() -> TwinHead:

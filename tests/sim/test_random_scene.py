@@ -10,17 +10,10 @@ import pytest
 
 from behaviours.cli import main
 from bus.errors import ConfigError
-from sim.scene import (
-    VISIBLE_REGION_XY_M,
-    ObjectSpec,
-    _rect_corners,
-    _rects_overlap,
-    inspect_model,
-    load_scene,
-    random_scene,
-    scene_from_yaml,
-    scene_to_yaml,
-)
+from sim.models import inspect_model
+from sim.random_scenes import _rect_corners, _rects_overlap, random_scene
+from sim.scene import VISIBLE_REGION_XY_M, ObjectSpec
+from sim.scene_file import load_scene, scene_from_yaml, scene_to_yaml
 
 _INERTIAL = (
     '<inertial><mass value="{m}"/>'

@@ -8,17 +8,9 @@ from pathlib import Path
 import pytest
 
 from bus.errors import ConfigError
-from sim.scene import (
-    CameraSpec,
-    ObjectSpec,
-    Scene,
-    default_scene_path,
-    load_scene,
-    random_scene,
-    resolve_model,
-    scene_from_yaml,
-    scene_to_yaml,
-)
+from sim.random_scenes import random_scene
+from sim.scene import CameraSpec, ObjectSpec, Scene, default_scene_path, resolve_model
+from sim.scene_file import load_scene, scene_from_yaml, scene_to_yaml
 
 ISSUE_EXAMPLE = """
 name: two-boxes
@@ -157,7 +149,7 @@ def test_random_scene_is_seeded_in_view_close_and_round_trips(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
     monkeypatch.setenv("INTERSEG_DATA", str(tmp_path / "no-data"))  # pybullet_data only
-    with caplog.at_level(logging.WARNING, logger="sim.scene"):
+    with caplog.at_level(logging.WARNING, logger="sim.random_scenes"):
         a = random_scene(4, seed=11)
     assert "no YCB models at" in caplog.text and "no-data" in caplog.text
     assert a == random_scene(4, seed=11)
@@ -258,7 +250,7 @@ def test_deeply_nested_yaml_is_a_config_error() -> None:
 def test_scenes_built_in_code_are_checked_too() -> None:
     from dataclasses import replace
 
-    from sim.scene import validate_scene
+    from sim.scene_file import validate_scene
 
     good = load_scene(default_scene_path())
     validate_scene(good)

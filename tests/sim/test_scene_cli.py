@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from behaviours.cli import main
-from sim.scene import load_scene, scene_from_yaml
+from sim.scene_file import load_scene, scene_from_yaml
 
 
 def test_scene_random_prints_yaml(

@@ -14,7 +14,8 @@ from bus.messages import Ack, Empty, GroundTruth, ResetRequest
 from bus.node import NodeHandle, wait_for
 from bus.rpc import call
 from sim.node import serve_sim
-from sim.scene import default_scene_path, load_scene
+from sim.scene import default_scene_path
+from sim.scene_file import load_scene
 from sim.twin import Twin
 
 pytestmark = pytest.mark.sim

@@ -11,8 +11,11 @@ import pytest
 from bus.errors import ConfigError
 from bus.messages import CartesianMove, MoveStatus
 from hw.interfaces import Arm, ForceTorque, Head
-from sim.scene import TABLE_TOP_Z_M, ObjectSpec, Scene, default_scene_path, load_scene
-from sim.twin import DOWN_XYZW, HOME_Q, DepthSource, Twin, TwinConfig
+from sim.panda import DOWN_XYZW, HOME_Q
+from sim.scene import TABLE_TOP_Z_M, ObjectSpec, Scene, default_scene_path
+from sim.scene_file import load_scene
+from sim.twin import Twin
+from sim.twin_config import DepthSource, TwinConfig
 
 pytestmark = pytest.mark.sim
 
@@ -335,7 +338,7 @@ def test_a_move_with_a_given_orientation_ends_in_it(twin: Twin) -> None:
 
 
 def test_mesh_volume_of_convex_parts(tmp_path: Path) -> None:
-    from sim.twin import _mesh_volume_m3
+    from sim.bodies import mesh_volume_m3
 
     def cube(offset: float) -> str:
         corners = [(x + offset, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
@@ -345,7 +348,7 @@ def test_mesh_volume_of_convex_parts(tmp_path: Path) -> None:
     text = "o a\n" + cube(0.0) + "\n" + faces.format(*range(1, 9)) + "\n"
     text += "o b\n" + cube(3.0) + "\n" + faces.format(*range(9, 17)) + "\n"
     (tmp_path / "m.obj").write_text(text)
-    vol = _mesh_volume_m3(tmp_path / "m.obj", np.array([0.1, 0.1, 0.1]))
+    vol = mesh_volume_m3(tmp_path / "m.obj", np.array([0.1, 0.1, 0.1]))
     assert vol == pytest.approx(2 * 0.001)  # two 10 cm cubes, not their 40 cm-long hull
 
 

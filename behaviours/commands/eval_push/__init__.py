@@ -129,7 +129,8 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
     Raises:
         InputError: fewer than one push or trial, or an output path that cannot be written.
     """
-    from sim.twin import Twin, TwinConfig
+    from sim.twin import Twin
+    from sim.twin_config import TwinConfig
 
     if options.pushes < 1 or options.trials < 1:
         raise InputError("eval push: --pushes and --trials must be at least 1")

@@ -100,7 +100,8 @@ class Episode:
 
 def scenes(options: EvalPushConfig) -> list[Any]:
     """The scenes of ``options``: its scene files, or its random scenes."""
-    from sim.scene import load_scene, random_scene
+    from sim.random_scenes import random_scene
+    from sim.scene_file import load_scene
 
     if options.scenes is not None:
         files = (

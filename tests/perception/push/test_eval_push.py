@@ -198,7 +198,7 @@ def test_occluders_are_the_objects_hiding_part_of_what_the_camera_sees_alone() -
 
 
 def test_objects_left_out_of_a_view_renumber_the_labels() -> None:
-    from sim.scene import random_scene
+    from sim.random_scenes import random_scene
 
     scene = random_scene(4, 5)
     out, label, copies = without_objects(scene, 2, [1, 4], {3, 4})
@@ -224,7 +224,8 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
     from behaviours.config import AppConfig
     from perception.push.descriptor import learn
     from sim.scene import ObjectSpec, Scene
-    from sim.twin import Twin, TwinConfig
+    from sim.twin import Twin
+    from sim.twin_config import TwinConfig
 
     cube = "pybullet_data:cube_small.urdf"
     me = ObjectSpec(cube, (0.55, 0.0), 10.0, 1.5, (0.85, 0.15, 0.15, 1.0))
@@ -263,7 +264,7 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
 
 
 def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:
-    from sim.scene import random_scene
+    from sim.random_scenes import random_scene
 
     scene = random_scene(3, 5)
     out = table_one_scenes(scene, 1, yaw_deg=33.0)
