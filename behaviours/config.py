@@ -1,14 +1,18 @@
-"""Configuration of the application: budgets, the ask-or-push policy, timeouts, safety.
+"""Configuration of the application and of every node: budgets, the ask-or-push policy,
+timeouts, safety, and one section per package whose node has tunables (``perception``,
+``manipulation``, ``dialog``, ``sim``).
 
 Frozen dataclasses; :func:`load_config` reads a YAML file (keys as the field names, nested
-sections as nested mappings) and the CLI overrides single fields with
-:func:`dataclasses.replace`. Each section checks the range of every field when it is made, and
-an error names the section and the field (and the file, when one was read).
+sections as nested mappings; ``docs/config.md`` shows the format) and the CLI overrides single
+fields with :func:`dataclasses.replace`. Each section checks the range of every field when it
+is made, and an error names the section and the field (and the file, when one was read). The
+same file configures ``interseg explore``, every ``interseg serve`` node and the eval commands.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -18,13 +22,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from bus.errors import ConfigError
+from bus.errors import ConfigError, IntersegError
 from bus.keys import Node, key
 from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
 
 if TYPE_CHECKING:
+    from manipulation.push_types import PushConfig
     from manipulation.retry import RetryConfig
+    from manipulation.service import ManipulationServiceConfig
     from perception.push.session import PushTrackingConfig
+    from perception.segment import SegmentConfig
+    from sim.twin_config import TwinConfig
 
 #: Longest push, metres: more than twice the paper's longest (0.20), well short of a table's
 #: width; a longer one only sweeps objects off the table.
@@ -240,7 +248,7 @@ class WorkspaceConfig:
         push_distance_m: how far a push moves an object (0.10–0.20, the paper's range); 0.15
             moves an object clearly more than the tracker's 3 cm and keeps it on the table.
         push_into_free_space: aim each push where no other segment is in the way first
-            (then the central points of ``push.retry``).
+            (then the central points of ``manipulation.retry``).
     """
 
     min_world: tuple[float, float, float] = (0.25, -0.5, 0.62)
@@ -297,27 +305,123 @@ def _tracking() -> PushTrackingConfig:
     return PushTrackingConfig()
 
 
+def _segment() -> SegmentConfig:
+    from perception.segment import SegmentConfig
+
+    return SegmentConfig()
+
+
 def _retry() -> RetryConfig:
     from manipulation.retry import RetryConfig
 
     return RetryConfig()
 
 
+def _planner() -> PushConfig:
+    from manipulation.push_types import PushConfig
+
+    return PushConfig()
+
+
+def _twin() -> TwinConfig:
+    from sim.twin_config import TwinConfig
+
+    return TwinConfig()
+
+
 @dataclass(frozen=True)
-class PushPipelineConfig:
-    """The push pipeline the tree's services and ``interseg eval push`` both run (its classes
-    are imported when a configuration is first built).
+class PerceptionSection:
+    """The perception node's tunables (``interseg serve perception`` and the node ``interseg
+    explore`` starts; its classes are imported when a configuration is first built).
 
     Attributes:
-        tracking: how pushed objects are tracked, verified and learned (the perception
-            service's ``perception/push_track``,
-            :class:`perception.push.session.PushTrackingConfig`).
-        retry: how a push is tried again (the manipulation service's ``manipulation/push``,
-            :class:`manipulation.retry.RetryConfig`).
+        segment: how a frame is segmented (``perception/segment``,
+            :class:`perception.segment.SegmentConfig`).
+        tracking: how pushed objects are tracked, verified and learned
+            (``perception/push_track``, :class:`perception.push.session.PushTrackingConfig`;
+            ``interseg eval push`` uses it too).
     """
 
+    segment: SegmentConfig = field(default_factory=_segment)
     tracking: PushTrackingConfig = field(default_factory=_tracking)
+
+
+@dataclass(frozen=True)
+class ManipulationSection:
+    """The manipulation node's tunables (``interseg serve manipulation``; ``interseg eval
+    push`` uses the planner and the retry policy too).
+
+    Attributes:
+        planner: the push planner (:class:`manipulation.push_types.PushConfig`); a request's
+            push distance (``workspace.push_distance_m``) overrides its ``push_distance_m``.
+        retry: how a refused or contact-stopped push is tried again
+            (:class:`manipulation.retry.RetryConfig`).
+        tool_offset_m: the tool centre point beyond the flange, metres (the twin's and the
+            Panda's pusher: 0.105).
+        move_timeout_s: the longest one stage of a push may take, seconds.
+        state_timeout_s: the longest ``arm/state`` may take, seconds.
+    """
+
+    planner: PushConfig = field(default_factory=_planner)
     retry: RetryConfig = field(default_factory=_retry)
+    tool_offset_m: float = 0.105
+    move_timeout_s: float = 30.0
+    state_timeout_s: float = 3.0
+
+    def __post_init__(self) -> None:
+        off = self.tool_offset_m
+        _require(
+            _number(off) and 0 <= off <= 0.5,
+            "manipulation.tool_offset_m",
+            "metres in [0, 0.5]",
+            off,
+        )
+        for name in ("move_timeout_s", "state_timeout_s"):
+            v = getattr(self, name)
+            _require(_number(v) and v > 0, f"manipulation.{name}", "seconds > 0", v)
+
+    def service_config(self, wrench_max_age_s: float = 1.0) -> ManipulationServiceConfig:
+        """The manipulation service's configuration of this section (arms and base poses
+        from the driver node)."""
+        from manipulation.service import ManipulationServiceConfig
+
+        return ManipulationServiceConfig(
+            tool_offset_m=self.tool_offset_m,
+            push=self.planner,
+            move_timeout_s=self.move_timeout_s,
+            state_timeout_s=self.state_timeout_s,
+            wrench_max_age_s=wrench_max_age_s,
+            retry=self.retry,
+        )
+
+
+#: Slowest typing of the robot's lines, seconds per word.
+MAX_WORD_DELAY_S = 1.0
+
+
+@dataclass(frozen=True)
+class DialogSection:
+    """The dialog node's settings (``interseg serve dialog``, and the one ``interseg session``
+    starts).
+
+    Attributes:
+        voice: speak and listen (espeak-ng and pocketsphinx) instead of typing.
+        word_delay_s: on a terminal the robot's lines appear word by word, this many seconds
+            apart (0.04: about reading speed); scripted input gets them at once.
+    """
+
+    voice: bool = False
+    word_delay_s: float = 0.04
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.voice, bool), "dialog.voice", "true or false", self.voice)
+        d = self.word_delay_s
+        _require(
+            _number(d) and 0 <= d <= MAX_WORD_DELAY_S,
+            "dialog.word_delay_s",
+            f"seconds in [0, {MAX_WORD_DELAY_S:g}]",
+            d,
+        )
 
 
 @dataclass(frozen=True)
@@ -330,7 +434,11 @@ class AppConfig:
         timeouts: per-service timeouts.
         safety: the arm guard.
         workspace: the push workspace and distance.
-        push: the push pipeline (tracking, retries).
+        perception: the perception node (segmentation, push tracking).
+        manipulation: the manipulation node (planner, retries).
+        dialog: the dialog node.
+        sim: the twin (:class:`sim.twin_config.TwinConfig`): ``interseg serve sim``, the twin
+            ``interseg explore`` starts and the eval commands' twins.
         person: whether a person is in the loop (session) or not (exploration).
         robot: the ``<robot>`` key segment.
         tick_period_s: time between ticks, seconds.
@@ -344,7 +452,10 @@ class AppConfig:
     timeouts: TimeoutConfig = field(default_factory=TimeoutConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     workspace: WorkspaceConfig = field(default_factory=WorkspaceConfig)
-    push: PushPipelineConfig = field(default_factory=PushPipelineConfig)
+    perception: PerceptionSection = field(default_factory=PerceptionSection)
+    manipulation: ManipulationSection = field(default_factory=ManipulationSection)
+    dialog: DialogSection = field(default_factory=DialogSection)
+    sim: TwinConfig = field(default_factory=_twin)
     person: bool = False
     robot: str = "twin"
     tick_period_s: float = 0.02
@@ -379,39 +490,70 @@ def _tuples(value: Any) -> Any:
     return value
 
 
+#: Sections that moved, and where to: a file that still has them gets told.
+_MOVED = {
+    "push": "push.tracking is now perception.tracking, push.retry manipulation.retry",
+}
+
+
+def _optional_kind(annotation: Any) -> type[Any] | None:
+    """The type of a field whose default is ``None`` (``float | None`` → float), from its
+    annotation (a string under ``from __future__ import annotations``); None: not a scalar."""
+    text = str(annotation).replace("Optional[", "").replace("]", "")
+    first = text.split("|")[0].strip()
+    kinds: dict[str, type[Any]] = {"float": float, "int": int, "str": str, "bool": bool}
+    return kinds.get(first)
+
+
 def _build(cls: type[Any], data: Any, source: str, where: str) -> Any:
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: {where or 'top level'} must be a mapping, got {data!r}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
+        path = f"{where}.{name}".strip(".")
         if name not in fields:
+            moved = _MOVED.get(path)
             raise ConfigError(
-                f"{source}: unknown field {where + '.' if where else ''}{name}; "
-                f"known: {', '.join(sorted(fields))}"
+                f"{source}: unknown field {path}"
+                + (f" ({moved})" if moved else f"; known: {', '.join(sorted(fields))}")
             )
         default = getattr(cls(), name)
-        path = f"{where}.{name}".strip(".")
-        if dataclasses.is_dataclass(default):
+        if value is None and "None" in str(fields[name].type):
+            kwargs[name] = None  # a field that may be null (``float | None``)
+        elif dataclasses.is_dataclass(default):
             kwargs[name] = _build(type(default), value, source, path)
         elif isinstance(default, tuple):
             kwargs[name] = _tuples(value)
         elif default is None:
-            kwargs[name] = value
+            kind = _optional_kind(fields[name].type)
+            if value is None or kind is None:
+                kwargs[name] = _tuples(value)
+            else:
+                kwargs[name] = _scalar(kind, value, source, path)
+        elif isinstance(default, dict):
+            raise ConfigError(f"{source}: {path} cannot be set in a file")
         else:
             kwargs[name] = _scalar(type(default), value, source, path)
     try:
         return cls(**kwargs)
     except ConfigError as exc:  # the section's own check, which names the field
         raise ConfigError(f"{source}: {exc}") from exc
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, IntersegError) as exc:
         raise ConfigError(f"{source}: {where or 'top level'}: {exc}") from exc
 
 
 def _scalar(kind: type[Any], value: Any, source: str, where: str) -> Any:
     """A YAML scalar as the type of its field's default (``kind``); numbers written as text
     are read (YAML takes ``1e-3`` for a string), a bool is only ``true``/``false``, a whole
-    number is not given as a fraction."""
+    number is not given as a fraction, a number is finite, a choice is one of its values."""
+    if issubclass(kind, enum.Enum):
+        choices = [str(m.value) for m in kind]
+        if not isinstance(value, str) or value not in choices:
+            raise ConfigError(
+                f"{source}: {where} must be one of {', '.join(choices)}, got {value!r}"
+            )
+        return kind(value)
     want = {bool: "true or false", int: "a whole number", float: "a number"}.get(kind, "text")
     if kind is bool or isinstance(value, bool):
         if kind is bool and isinstance(value, bool):
@@ -424,9 +566,12 @@ def _scalar(kind: type[Any], value: Any, source: str, where: str) -> Any:
     ):
         raise ConfigError(f"{source}: {where} must be {want}, got {value!r}")
     try:
-        return kind(value)
+        out = kind(value)
     except (TypeError, ValueError):
         raise ConfigError(f"{source}: {where} must be {want}, got {value!r}") from None
+    if kind is float and not math.isfinite(out):
+        raise ConfigError(f"{source}: {where} must be a finite number, got {value!r}")
+    return out
 
 
 def load_config(path: str | Path | None) -> AppConfig:

@@ -84,13 +84,15 @@ def serve_perception(
     session: zenoh.Session, robot: str = DEFAULT_ROBOT, cfg: AppConfig | None = None
 ) -> Services:
     """Serve the perception the tree uses: ``perception/*`` (segment, rank, resegment,
-    analyse, push_track), its push tracking as ``cfg.push.tracking`` says."""
+    analyse, push_track), segmenting and tracking pushes as ``cfg.perception`` says."""
     from perception.service import PerceptionService, run_perception_service
 
     out = Services()
     node = out.add(NodeHandle(session, Node.PERCEPTION, robot), Node.PERCEPTION.value)
-    push = None if cfg is None else cfg.push.tracking
-    run_perception_service(node, PerceptionService(push=push))
+    section = (cfg or AppConfig()).perception
+    run_perception_service(
+        node, PerceptionService(push=section.tracking, segment_config=section.segment)
+    )
     return out
 
 
@@ -98,14 +100,14 @@ def serve_manipulation(
     session: zenoh.Session, robot: str = DEFAULT_ROBOT, cfg: AppConfig | None = None
 ) -> Services:
     """Serve ``manipulation/push`` (through the driver node's ``arm/*`` and ``ft/wrench``),
-    pushes tried again as ``cfg.push.retry`` says."""
-    from manipulation.service import ManipulationServiceConfig, run_manipulation_service
+    planned, timed and tried again as ``cfg.manipulation`` says (a wrench older than
+    ``cfg.safety.wrench_max_age_s`` is not reported)."""
+    from manipulation.service import run_manipulation_service
 
     out = Services()
     node = out.add(NodeHandle(session, Node.MANIPULATION, robot), Node.MANIPULATION.value)
-    run_manipulation_service(
-        node, None if cfg is None else ManipulationServiceConfig(retry=cfg.push.retry)
-    )
+    app = cfg or AppConfig()
+    run_manipulation_service(node, app.manipulation.service_config(app.safety.wrench_max_age_s))
     return out
 
 
@@ -115,10 +117,12 @@ def serve_dialog(
     voice: bool = False,
     stdin: TextIO | None = None,
     stdout: TextIO | None = None,
+    cfg: AppConfig | None = None,
 ) -> Services:
     """Serve ``dialog/ask`` with the dialog system: typed on ``stdin``/``stdout`` (robot lines
-    printed as ``robot: …``; scripted input is echoed as ``user: …`` when stdin is not a
-    terminal), or spoken with ``voice`` (espeak-ng and pocketsphinx)."""
+    printed as ``robot: …``, word by word ``cfg.dialog.word_delay_s`` apart on a terminal;
+    scripted input is echoed as ``user: …`` when stdin is not a terminal), or spoken with
+    ``voice`` or ``cfg.dialog.voice`` (espeak-ng and pocketsphinx)."""
     from dialog.runner import LineSource, TextChannel, VoiceChannel
     from dialog.service import DialogService
     from dialog.session import DialogSession
@@ -126,7 +130,8 @@ def serve_dialog(
     inp = stdin or sys.stdin
     out = stdout or sys.stdout
     channel: Any
-    if voice:
+    section = (cfg or AppConfig()).dialog
+    if voice or section.voice:
         from dialog.recognizer import SpeechRecognizer
         from dialog.speech import Microphone, SpeechOutput, Voice
 
@@ -137,7 +142,10 @@ def serve_dialog(
         tty = bool(getattr(inp, "isatty", lambda: False)())
         dsession = DialogSession()
         channel = TextChannel(
-            out, LineSource(inp), word_delay_s=0.04 if tty else 0.0, echo_user=not tty
+            out,
+            LineSource(inp),
+            word_delay_s=section.word_delay_s if tty else 0.0,
+            echo_user=not tty,
         )
     services = Services()
     services.add(DialogService(channel, dsession).serve(session, robot), Node.DIALOG.value)
@@ -161,8 +169,9 @@ class Embedded:
         stdin, stdout: the person's terminal (default: this process's).
         listen: extra endpoints the in-process bus listens on (so `interseg viewer
             --connect …` or other nodes can join it).
-        config: the application's configuration; the services take their sections of it
-            (the push pipeline: tracking, retries). None: the defaults.
+        config: the application's configuration; the twin and the services take their
+            sections of it (``sim``, ``perception``, ``manipulation``, ``dialog``). None: the
+            defaults.
     """
 
     scene_path: str | None = None
@@ -210,7 +219,7 @@ class Embedded:
             path = self.scene_path or str(
                 Path(__file__).resolve().parent.parent / "sim" / "scenes" / "default.yaml"
             )
-            twin = Twin(load_scene(path))
+            twin = Twin(load_scene(path), config=(self.config or AppConfig()).sim)
             self._stack.callback(twin.close)
             twin.start()
             self.twin = twin
@@ -231,7 +240,7 @@ class Embedded:
         self.nodes += perc.nodes
         if self.person:
             self._stack.enter_context(
-                serve_dialog(s_dialog, self.robot, self.voice, self.stdin, self.stdout)
+                serve_dialog(s_dialog, self.robot, self.voice, self.stdin, self.stdout, self.config)
             )
             self.nodes.append(Node.DIALOG.value)
         self.tree_session = s_tree

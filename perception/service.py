@@ -13,12 +13,14 @@ error replies.
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -51,6 +53,9 @@ from perception.push.session import (
     upsample_mask,
 )
 from perception.types import Segmentation
+
+if TYPE_CHECKING:
+    from perception.segment import SegmentConfig
 
 log = logging.getLogger(__name__)
 
@@ -115,6 +120,8 @@ class PerceptionService:
         rank: segmentation → ranking (default: the shipped ranker, loaded on first use).
         max_scenes: scenes kept for later requests.
         push: how pushed objects are tracked, verified and learned.
+        segment_config: how the default ``segment`` segments, and the smallest segment kept
+            when known objects are imposed on it.
         max_push_sessions: push tracking sessions kept open; a new one ends the oldest (8:
             more objects than a table scene holds).
         max_learned: descriptors of pushed objects kept; a new one drops the oldest.
@@ -126,6 +133,7 @@ class PerceptionService:
         rank: RankFn | None = None,
         max_scenes: int = 8,
         push: PushTrackingConfig | None = None,
+        segment_config: SegmentConfig | None = None,
         max_push_sessions: int = 8,
         max_learned: int = 32,
     ) -> None:
@@ -136,6 +144,11 @@ class PerceptionService:
         self._max = max_scenes
         self._lock = threading.RLock()
         self.push_config = push or PushTrackingConfig()
+        if segment_config is None:
+            from perception.segment import SegmentConfig
+
+            segment_config = SegmentConfig()
+        self.segment_config = segment_config
         self._tracking: OrderedDict[str, _Tracking] = OrderedDict()
         self._learned: OrderedDict[str, tuple[ObjectModel, LearnedObjectInfo]] = OrderedDict()
         self._push_counter = 0
@@ -180,13 +193,13 @@ class PerceptionService:
         if self._segment is None:
             from perception.segment import segment_frame
 
-            self._segment = segment_frame
+            self._segment = functools.partial(segment_frame, cfg=self.segment_config)
         seg = self._segment(req.frame)
         if req.known_masks is not None and len(req.known_masks):
-            from perception.segment import SegmentConfig, impose_known
+            from perception.segment import impose_known
 
             seg = impose_known(
-                seg, [m > 0 for m in req.known_masks], SegmentConfig().min_segment_points
+                seg, [m > 0 for m in req.known_masks], self.segment_config.min_segment_points
             )
         with self._lock:
             self._counter += 1

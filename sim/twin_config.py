@@ -3,9 +3,12 @@ the arm's contact pads."""
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 from enum import Enum
 
+from bus.errors import ConfigError
 from sim.scene import TABLE_TOP_Z_M
 
 
@@ -75,3 +78,55 @@ class TwinConfig:
     pad_stiffness_N_per_m: float = 4000.0
     pad_damping_Ns_per_m: float = 80.0
     ik_finish: bool = True
+
+    def __post_init__(self) -> None:
+        positive = (
+            "physics_hz",
+            "default_density_kg_m3",
+            "stereo_baseline_m",
+            "near_m",
+            "max_speed_mps",
+            "acceleration_mps2",
+            "pad_stiffness_N_per_m",
+        )
+        nonnegative = ("table_friction", "object_friction", "settle_s", "pad_damping_Ns_per_m")
+        for name in positive:
+            _check(_number(getattr(self, name)) and getattr(self, name) > 0, name, "> 0", self)
+        for name in nonnegative:
+            _check(_number(getattr(self, name)) and getattr(self, name) >= 0, name, "≥ 0", self)
+        z = self.table_top_z_m
+        _check(
+            _number(z) and 0 <= z <= MAX_TABLE_TOP_Z_M,
+            "table_top_z_m",
+            f"metres in [0, {MAX_TABLE_TOP_Z_M:g}]",
+            self,
+        )
+        _check(_number(self.far_m) and self.far_m > self.near_m, "far_m", "> near_m", self)
+        s = self.speed_factor
+        _check(s is None or (_number(s) and s > 0), "speed_factor", "> 0 or null", self)
+        s = self.idle_speed_factor
+        _check(s is None or (_number(s) and s >= 0), "idle_speed_factor", "≥ 0 or null", self)
+        _check(
+            self.models_dir is None or isinstance(self.models_dir, str),
+            "models_dir",
+            "a folder or null",
+            self,
+        )
+        _check(isinstance(self.ik_finish, bool), "ik_finish", "true or false", self)
+        for name, kind in (("depth_source", DepthSource), ("renderer", Renderer)):
+            _check(isinstance(getattr(self, name), kind), name, f"a {kind.__name__}", self)
+
+
+#: Highest table top, metres: a table, not a shelf.
+MAX_TABLE_TOP_Z_M = 2.0
+
+
+def _number(value: object) -> bool:
+    """A finite real number (not a bool)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check(ok: bool, name: str, rule: str, cfg: TwinConfig) -> None:
+    """Raise a ConfigError naming the field ``sim.<name>`` unless ``ok``."""
+    if not ok:
+        raise ConfigError(f"sim.{name} must be {rule}, got {getattr(cfg, name)!r}")

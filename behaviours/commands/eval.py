@@ -24,15 +24,19 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from behaviours.commands._common import intrinsics_text, output_dir, output_file
+from behaviours.config import load_config
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.types import Segmentation
+
+if TYPE_CHECKING:
+    from perception.segment import SegmentConfig
 
 log = logging.getLogger(__name__)
 
@@ -167,15 +171,17 @@ def evaluate_scene(
     interact: str,
     max_questions: int,
     images: Path | None = None,
+    segment: SegmentConfig | None = None,
 ) -> SceneResult:
-    """Segment, score, interact, score again, and run the baseline on one frame."""
+    """Segment (as ``segment`` says; None: the defaults), score, interact, score again, and
+    run the baseline on one frame."""
     from perception.analysis import SceneAnalysis, run_dialog
     from perception.baseline import euclidean_clusters
     from perception.cloud import frame_to_cloud
     from perception.metrics import evaluate, point_accuracy
     from perception.segment import SegmentConfig, segment_cloud
 
-    cfg = SegmentConfig()
+    cfg = segment or SegmentConfig()
     sec: dict[str, float] = {}
     t = time.perf_counter()
     cloud = frame_to_cloud(scene.frame, cfg.cloud)
@@ -335,6 +341,7 @@ def run_eval(args: argparse.Namespace) -> int:
         output_file(Path(args.json), "--json")
     if args.images:
         output_dir(Path(args.images), "--images")
+    segment = load_config(args.config).perception.segment
     ranker = Ranker.load(args.model) if args.model else load_default()
     paths = list_scenes(args.data)
     images = Path(args.images) if args.images else None
@@ -343,7 +350,9 @@ def run_eval(args: argparse.Namespace) -> int:
         name = Path(path).name
         try:
             scene = load_scene(path, args.intrinsics)
-            res = evaluate_scene(scene, ranker.rank, args.interact, args.max_questions, images)
+            res = evaluate_scene(
+                scene, ranker.rank, args.interact, args.max_questions, images, segment
+            )
         except Exception as exc:  # one scene's failure is recorded; the evaluation goes on
             what = "skipped" if isinstance(exc, InputError) else "failed"
             error = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
@@ -418,5 +427,11 @@ def register(subparsers: Any) -> None:
         type=intrinsics_text,
         metavar="FX,FY,CX,CY",
         help="for RGB-D recordings without intrinsics.json (OCID: 615,615,320,240)",
+    )
+    p.add_argument(
+        "--config",
+        type=Path,
+        help="the application's YAML configuration: its perception.segment section "
+        "(default: the built-in defaults)",
     )
     p.set_defaults(func=run_eval)

@@ -73,8 +73,9 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--config",
         type=Path,
-        help="perception, manipulation: YAML file of behaviours.config.AppConfig (its push "
-        "section: tracking, retry)",
+        help="the application's YAML configuration (behaviours.config.AppConfig, docs/config.md): "
+        "sim, perception, manipulation and dialog take their section of it (default: the "
+        "built-in defaults)",
     )
     add_bus_args(p)
     p.set_defaults(func=run)
@@ -180,6 +181,9 @@ def _open_head(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run the node until interrupted."""
+    from behaviours.config import load_config
+
+    app = load_config(args.config)  # checked first: a bad file starts nothing
     cfg = bus_config(args)
     with contextlib.ExitStack() as stack:
         session = open_session(cfg)
@@ -194,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
             from sim.twin import Twin
 
             scene = load_scene(args.scene if args.scene is not None else default_scene_path())
-            twin = stack.enter_context(Twin(scene, gui=args.gui))
+            twin = stack.enter_context(Twin(scene, gui=args.gui, config=app.sim))
             stack.enter_context(
                 DriverNode(session, twin.head, [twin.arm], twin.ft, robot=args.robot)
             )
@@ -203,12 +207,7 @@ def run(args: argparse.Namespace) -> int:
         elif args.node in ("perception", "manipulation", "dialog"):
             from behaviours import wiring
 
-            kwargs: dict[str, Any] = {}
-            if args.node in ("perception", "manipulation"):
-                from behaviours.config import load_config
-
-                kwargs["cfg"] = load_config(args.config)
-            served = getattr(wiring, f"serve_{args.node}")(session, robot=args.robot, **kwargs)
+            served = getattr(wiring, f"serve_{args.node}")(session, robot=args.robot, cfg=app)
             if hasattr(served, "close"):
                 stack.callback(served.close)
         else:

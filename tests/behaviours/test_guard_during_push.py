@@ -91,7 +91,9 @@ def _trip_during_move(tmp_path: Path, n: int) -> dict[str, Any]:
             stack.enter_context(DriverNode(drv, twin.head, [twin.arm], twin.ft))
             stack.enter_context(serve_perception(perc, cfg=cfg))
             handle = stack.enter_context(NodeHandle(man, Node.MANIPULATION))
-            run_manipulation_service(handle, ManipulationServiceConfig(retry=cfg.push.retry))
+            run_manipulation_service(
+                handle, ManipulationServiceConfig(retry=cfg.manipulation.retry)
+            )
             liar = Publisher(spoof, key(Node.FT, "wrench"))
             stack.callback(liar.close)
 

@@ -1,5 +1,6 @@
-"""One push configuration: the --config file's workspace and push sections reach the
-perception and manipulation services and ``interseg eval push``."""
+"""One push configuration: the --config file's workspace, perception.tracking and
+manipulation sections reach the perception and manipulation services and ``interseg eval
+push``."""
 
 from __future__ import annotations
 
@@ -17,12 +18,13 @@ from bus.errors import ConfigError
 YAML = """
 workspace:
   push_distance_m: 0.12
-push:
+perception:
   tracking:
     pixel_stride: 1
     tracker:
       hypotheses:
         min_points: 50
+manipulation:
   retry:
     tries: 2
     central_points_xy: [[0.6, 0.0], [0.5, 0.1]]
@@ -38,12 +40,14 @@ def _config(tmp_path: Path, text: str = YAML) -> AppConfig:
 def test_the_push_sections_load_from_the_config_file(tmp_path: Path) -> None:
     cfg = _config(tmp_path)
     assert cfg.workspace.push_distance_m == 0.12
-    assert cfg.push.tracking.pixel_stride == 1
-    assert cfg.push.tracking.tracker.hypotheses.min_points == 50
-    assert cfg.push.retry.tries == 2
-    assert cfg.push.retry.central_points_xy == ((0.6, 0.0), (0.5, 0.1))
-    with pytest.raises(ConfigError, match=r"unknown field push\.retry\.triez"):
-        _config(tmp_path, "push:\n  retry:\n    triez: 2\n")
+    assert cfg.perception.tracking.pixel_stride == 1
+    assert cfg.perception.tracking.tracker.hypotheses.min_points == 50
+    assert cfg.manipulation.retry.tries == 2
+    assert cfg.manipulation.retry.central_points_xy == ((0.6, 0.0), (0.5, 0.1))
+    with pytest.raises(ConfigError, match=r"unknown field manipulation\.retry\.triez"):
+        _config(tmp_path, "manipulation:\n  retry:\n    triez: 2\n")
+    with pytest.raises(ConfigError, match=r"unknown field push \(push\.tracking is now"):
+        _config(tmp_path, "push:\n  retry:\n    tries: 2\n")
 
 
 def test_eval_push_and_the_services_take_the_same_sections(
@@ -51,7 +55,7 @@ def test_eval_push_and_the_services_take_the_same_sections(
 ) -> None:
     cfg = _config(tmp_path)
     setup = PushSetup.of(cfg, EvalPushConfig(), 0.62)
-    assert setup.tracking is cfg.push.tracking and setup.retry is cfg.push.retry
+    assert setup.tracking is cfg.perception.tracking and setup.retry is cfg.manipulation.retry
     assert setup.planner.push_distance_m == 0.12
     assert setup.workspace.table_z_m == 0.62
     assert list(setup.workspace.max_world[:2]) == list(cfg.workspace.max_world[:2])
@@ -72,5 +76,5 @@ def test_eval_push_and_the_services_take_the_same_sections(
     monkeypatch.setattr(wiring, "NodeHandle", lambda *a, **k: SimpleNamespace(close=lambda: None))
     wiring.serve_perception(None, cfg=cfg)  # type: ignore[arg-type]
     wiring.serve_manipulation(None, cfg=cfg)  # type: ignore[arg-type]
-    assert seen["p"].push_config is cfg.push.tracking
-    assert seen["m"].retry is cfg.push.retry
+    assert seen["p"].push_config is cfg.perception.tracking
+    assert seen["m"].retry is cfg.manipulation.retry

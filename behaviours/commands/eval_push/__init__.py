@@ -20,6 +20,7 @@ command's ``--help`` says what is measured; the modules:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from typing import Any
@@ -130,7 +131,6 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
         InputError: fewer than one push or trial, or an output path that cannot be written.
     """
     from sim.twin import Twin
-    from sim.twin_config import TwinConfig
 
     if options.pushes < 1 or options.trials < 1:
         raise InputError("eval push: --pushes and --trials must be at least 1")
@@ -139,9 +139,11 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
             output_file(path, flag)
     if options.dump is not None:
         output_dir(options.dump, "--dump")
+    app = load_config(options.config)
     todo = scenes(options)
-    cfg = TwinConfig(
-        models_dir=None if options.models is None else str(options.models),
+    cfg = dataclasses.replace(
+        app.sim,
+        models_dir=app.sim.models_dir if options.models is None else str(options.models),
         # lockstep: between moves the world only changes in run_for, so what the camera sees
         # does not depend on how long the analysis took on a loaded machine
         idle_speed_factor=1.0 if options.free_running else 0.0,
@@ -149,7 +151,6 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
     rows = Collected()
     t0 = time.perf_counter()
     n_done = 0
-    app = load_config(options.config)
     with Twin(todo[0], config=cfg) as twin:
         ep = Episode(twin, options, PushSetup.of(app, options, float(twin.config.table_top_z_m)))
         for scene in todo:

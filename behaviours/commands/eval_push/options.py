@@ -20,8 +20,8 @@ Segmentation by pushing, measured in the twin (the paper's Fig. 6 and Table I).
 For each object of each scene (and each trial) the twin is reset, the head camera captures a
 frame and a push tracking session generates hypotheses. The hypothesis lying most on the
 object is pushed with the manipulation service's retry policy (later pushes push the tracked
-hypothesis), with the workspace, push distance, tracking and retry settings of the
-application's configuration (--config, as 'interseg explore' uses them). After each push the
+hypothesis), with the workspace, push distance, tracking, planner, retry and twin settings of
+the application's configuration (--config, as 'interseg explore' uses them). After each push the
 new frame is analysed and scored against the twin's ground-truth labels: the segmentation
 ratio (share of the object covered) and the false-positive rate (share of the segmentation
 not on it). The relocalisation of the tracked hypothesis is checked against the object's
@@ -139,8 +139,9 @@ def register(sub: Any, run: Any) -> None:
     p.add_argument(
         "--config",
         type=Path,
-        help="the application's YAML configuration: its push workspace and distance, tracking "
-        "and retry policy, the ones 'interseg explore' uses (default: the built-in defaults)",
+        help="the application's YAML configuration (docs/config.md): its workspace, "
+        "perception.tracking, manipulation.planner and .retry and sim sections, the ones "
+        "'interseg explore' uses (default: the built-in defaults)",
     )
     p.add_argument("--json", type=Path, help="write the results as JSON here (default: not)")
     p.add_argument("--plot", type=Path, help="draw Fig. 6 as a PNG here (default: next to --json)")
@@ -198,13 +199,15 @@ class PushSetup:
     @classmethod
     def of(cls, cfg: AppConfig, options: EvalPushConfig, table_top_z_m: float) -> PushSetup:
         """The setup of ``cfg`` as ``options`` change it, on a table at ``table_top_z_m``."""
-        tracking = cfg.push.tracking
+        tracking = cfg.perception.tracking
         if options.no_recognition:
             tracking = dataclasses.replace(tracking, learn=False)
         if options.full_res:
             tracking = dataclasses.replace(tracking, pixel_stride=1)
         lo, hi = cfg.workspace.on_table(table_top_z_m).arrays()
-        planner = PushConfig(push_distance_m=cfg.workspace.push_distance_m)
+        planner = dataclasses.replace(
+            cfg.manipulation.planner, push_distance_m=cfg.workspace.push_distance_m
+        )
         if options.fixed_height:
             planner = dataclasses.replace(planner, tip_height_fraction=None)
-        return cls(tracking, cfg.push.retry, Workspace(lo, hi), planner)
+        return cls(tracking, cfg.manipulation.retry, Workspace(lo, hi), planner)
