@@ -1,1 +1,37 @@
-"""interseg: behaviours package."""
+"""interseg: behaviours package — the application: the py_trees tree that runs the loop, the
+configuration, the wiring of the nodes, the run's record and report, and the command line.
+
+- :mod:`behaviours.trees` — the tree: look → segment → rank → ask or push → re-segment →
+  verify → again; :mod:`behaviours.leaves` — its generic service-call leaf;
+  :mod:`behaviours.steps` — what each leaf does (the one place knowing the services'
+  messages); :mod:`behaviours.blackboard` — every blackboard key; :mod:`behaviours.services`
+  — helpers about the services' replies.
+- :mod:`behaviours.config` — the configuration file, one section per node (``docs/config.md``).
+- :mod:`behaviours.wiring` — the one place that picks sim or real drivers, starts the services
+  and runs the tree; :mod:`behaviours.run_watch` — nodes that leave, arms left mid-push;
+  :mod:`behaviours.signals` — SIGTERM as Ctrl-C.
+- :mod:`behaviours.recorder`, :mod:`behaviours.report`, :mod:`behaviours.images` — the run
+  file, its HTML report and pictures; :mod:`behaviours.viewer` — the live viewer.
+- :mod:`behaviours.cli` — the ``interseg`` command; :mod:`behaviours.commands` — its
+  sub-commands.
+
+The modules are imported by their own names; the package exports them, nothing else.
+"""
+
+__all__ = [
+    "blackboard",
+    "cli",
+    "commands",
+    "config",
+    "images",
+    "leaves",
+    "recorder",
+    "report",
+    "run_watch",
+    "services",
+    "signals",
+    "steps",
+    "trees",
+    "viewer",
+    "wiring",
+]

@@ -19,4 +19,22 @@
 - :mod:`manipulation.executor` — running a plan on an arm through callables.
 - :mod:`manipulation.retry` — the push retry policy, the service's and ``eval push``'s.
 - :mod:`manipulation.service` — ``manipulation/push`` and ``manipulation/choose`` on the bus.
+
+The modules are imported by their own names; the package exports them, nothing else.
 """
+
+__all__ = [
+    "candidates",
+    "choice",
+    "clearance",
+    "executor",
+    "hand",
+    "kinematics",
+    "planner",
+    "push_types",
+    "ranking",
+    "retry",
+    "rotations",
+    "service",
+    "visibility",
+]

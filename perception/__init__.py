@@ -1,1 +1,43 @@
-"""interseg: perception package."""
+"""interseg: perception package — from a frame to segments, what to ask about them, and what a
+push showed (the algorithms are pure: numpy in, numpy out; only :mod:`perception.service`
+talks to the bus).
+
+Segmentation (dialog paper §IV): :mod:`perception.cloud` (frame → table-top cloud),
+:mod:`perception.table` (the supporting plane), :mod:`perception.attention` (saliency,
+fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.segment` (the
+pipeline: ``segment_frame``, ``SegmentConfig``), :mod:`perception.baseline` (Euclidean
+clustering, for comparison).
+
+The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
+:mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),
+:mod:`perception.calibration` (reliability of its probabilities), :mod:`perception.analysis`
+(the scene model, what to ask, answers → re-segmentation), :mod:`perception.resegment`,
+:mod:`perception.oracle` (a simulated person).
+
+:mod:`perception.push` — segmentation by pushing (push paper): tracking what moved,
+verification, the descriptor of a pushed object. :mod:`perception.metrics` — the scores;
+:mod:`perception.types` — the data the algorithms share; :mod:`perception.service` — the
+perception node (``perception/*``).
+
+The modules are imported by their own names; the package exports them, nothing else.
+"""
+
+__all__ = [
+    "analysis",
+    "attention",
+    "attributes",
+    "baseline",
+    "calibration",
+    "cloud",
+    "features",
+    "metrics",
+    "mrf",
+    "oracle",
+    "push",
+    "ranker",
+    "resegment",
+    "segment",
+    "service",
+    "table",
+    "types",
+]

@@ -13,7 +13,20 @@
 - :mod:`sim.node`: the twin's own bus services (``sim/ground_truth``, ``sim/reset``).
 
 Importing this package imports nothing heavy; pybullet loads with :mod:`sim.twin`. The
-modules are imported by their own names; this package exports nothing itself.
+modules are imported by their own names; the package exports them, nothing else.
 """
 
-__all__: list[str] = []
+__all__ = [
+    "arm",
+    "bodies",
+    "head",
+    "models",
+    "node",
+    "panda",
+    "random_scenes",
+    "scene",
+    "scene_file",
+    "stereo",
+    "twin",
+    "twin_config",
+]
