@@ -51,14 +51,16 @@ _YCB_POOL: tuple[str, ...] = (
 )
 
 
-def _rect_corners(cx: float, cy: float, hx: float, hy: float, yaw: float) -> np.ndarray:
+def rect_corners(cx: float, cy: float, hx: float, hy: float, yaw: float) -> np.ndarray:
+    """(4, 2) corners of a rectangle centred at ``cx``, ``cy`` with half sides ``hx``, ``hy``
+    (metres), turned by ``yaw`` (radians)."""
     c, s = math.cos(yaw), math.sin(yaw)
     local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
     rot = np.array([[c, -s], [s, c]])
     return np.asarray(local @ rot.T + np.array([cx, cy]))
 
 
-def _rects_overlap(a: np.ndarray, b: np.ndarray, margin_m: float) -> bool:
+def rects_overlap(a: np.ndarray, b: np.ndarray, margin_m: float) -> bool:
     """Separating-axis test of two convex quads (4, 2); True when closer than margin."""
     for poly in (a, b):
         for i in range(4):
@@ -262,8 +264,8 @@ def _place(
                 cy = acy + s * local[0] + c * local[1]
             if not (x0 <= cx <= x1 and y0 <= cy <= y1):
                 continue
-            corners = _rect_corners(cx, cy, hx, hy, yaw)
-            if any(_rects_overlap(corners, other, 0.001) for _, other, _, _ in placed):
+            corners = rect_corners(cx, cy, hx, hy, yaw)
+            if any(rects_overlap(corners, other, 0.001) for _, other, _, _ in placed):
                 continue
             # the model's origin, from the centre of its footprint
             ox, oy = (o * scale for o in cand.info.centre_xy)

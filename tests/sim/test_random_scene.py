@@ -11,7 +11,7 @@ import pytest
 from behaviours.cli import main
 from bus.errors import ConfigError
 from sim.models import inspect_model
-from sim.random_scenes import _rect_corners, _rects_overlap, random_scene
+from sim.random_scenes import random_scene, rect_corners, rects_overlap
 from sim.scene import VISIBLE_REGION_XY_M, ObjectSpec
 from sim.scene_file import load_scene, scene_from_yaml, scene_to_yaml
 
@@ -51,7 +51,7 @@ def footprint(o: ObjectSpec) -> np.ndarray:
     (ox, oy), (hx, hy) = info.centre_xy, info.half_extents_xy
     c, s = math.cos(yaw), math.sin(yaw)
     px, py = o.position
-    return _rect_corners(px + c * ox - s * oy, py + s * ox + c * oy, hx, hy, yaw)
+    return rect_corners(px + c * ox - s * oy, py + s * ox + c * oy, hx, hy, yaw)
 
 
 def test_models_are_read_from_the_files(tmp_path: Path) -> None:
@@ -82,7 +82,7 @@ def test_a_folder_it_has_never_seen_gives_scenes_of_its_models(tmp_path: Path) -
             centre = ck.mean(axis=0)
             assert x0 <= centre[0] <= x1 and y0 <= centre[1] <= y1
             for cj in corners[:k]:  # real footprints (off-centre one included) are apart
-                assert not _rects_overlap(ck, cj, 0.0005)
+                assert not rects_overlap(ck, cj, 0.0005)
         again = scene_from_yaml(scene_to_yaml(scene))
         assert again.objects == scene.objects
 
@@ -95,8 +95,8 @@ def test_the_gap_sets_how_far_apart_objects_are(tmp_path: Path) -> None:
         for k in range(1, len(corners)):
             others = corners[:k]
             # put against an earlier one 2-4 cm (+ 2 mm clearance) away, no closer to any
-            assert any(_rects_overlap(corners[k], c, 0.046) for c in others)
-            assert not any(_rects_overlap(corners[k], c, 0.019) for c in others)
+            assert any(rects_overlap(corners[k], c, 0.046) for c in others)
+            assert not any(rects_overlap(corners[k], c, 0.019) for c in others)
     with pytest.raises(ConfigError, match="gap"):
         random_scene(2, 1, folder, gap_m=(0.03, 0.01))
 

@@ -11,7 +11,7 @@ import pytest
 from bus.errors import ConfigError
 from bus.messages import CartesianMove, MoveStatus
 from hw.interfaces import Arm, ForceTorque, Head
-from sim.panda import DOWN_XYZW, HOME_Q
+from sim.panda import ARM_BASE_XY, DOWN_XYZW, HOME_Q, Kinematics
 from sim.scene import TABLE_TOP_Z_M, ObjectSpec, Scene, default_scene_path
 from sim.scene_file import load_scene
 from sim.twin import Twin
@@ -127,9 +127,8 @@ def test_a_guarded_move_onto_an_obstacle_stops_on_contact(twin: Twin) -> None:
     assert TOP + 0.055 < tip_z < TOP + 0.07
     # and backed off: the arm is not left pressing with more than the limit
     twin.run_for(0.2)
-    with twin.locked():
-        raw = twin._ft_filtered()[:3]
-    assert np.linalg.norm(raw - out.wrench.force_N) < 2 * limit
+    now = twin.ft.read().force_N
+    assert np.linalg.norm(now - out.wrench.force_N) < 2 * limit
 
 
 def test_an_unguarded_move_through_free_space_reaches_every_waypoint(twin: Twin) -> None:
@@ -145,7 +144,11 @@ def test_a_move_from_home_reaches_a_pose_where_pybullet_ik_stalls(twin: Twin) ->
     # pybullet's null-space IK stops 1.2 cm short of this reachable pose pointing down (seed 90's
     # approach failed on it even from home); ik_finish (on) finishes it by damped least squares
     point = (0.281, -0.367, TOP + 0.206)
-    _, pos_err, rot_err = twin._kin.ik(np.array(point), np.array(DOWN_XYZW), np.array(HOME_Q))
+    kin = Kinematics((ARM_BASE_XY[0], ARM_BASE_XY[1], twin.config.table_top_z_m), finish=True)
+    try:
+        _, pos_err, rot_err = kin.ik(np.array(point), np.array(DOWN_XYZW), np.array(HOME_Q))
+    finally:
+        kin.close()
     assert pos_err < 5e-4 and rot_err < 5e-3
     assert twin.arm.home().status is MoveStatus.REACHED
     out = twin.arm.move(CartesianMove(np.array([point]), speed_mps=0.2))
