@@ -1,10 +1,10 @@
-"""bench_push_offline --recognition: the model learned as the eval does, and what it came from."""
+"""The Table I replay (``eval_push.replay``): the model learned as the eval does, and its source."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from bench.bench_push_offline import learn_as_eval
+from behaviours.commands.eval_push.replay import learn_as_eval
 from perception.push.cloud import organise
 from perception.push.descriptor import DescriptorConfig, learn
 from perception.push.types import Hypothesis, PushAnalysis

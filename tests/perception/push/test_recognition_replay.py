@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from behaviours.commands.eval_push import recognised, save_frame, table_one
-from bench.bench_push_offline import load_table_one, replay_recognition
+from behaviours.commands.eval_push.replay import load_table_one, replay_recognition
 from perception.push.cloud import organise
 from perception.push.descriptor import DescriptorConfig, Recognition, learn
 from perception.push.synthetic import SyntheticBox
