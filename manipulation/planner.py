@@ -201,7 +201,7 @@ def _plan_with_best_arm(
     for index, arm in enumerate(arms):
         for flip in hand_flips(geo.direction, arm, geo.turned):
             R = push_rotation(geo.direction, geo.tilt_rad, flip, geo.turned)
-            ok, margin, why = _ik_chain(
+            ok, margin, why = ik_chain(
                 arm, [geo.pre_world, geo.start_world, *line, geo.end_world, lifted], R
             )
             if ok:
@@ -211,7 +211,7 @@ def _plan_with_best_arm(
     for margin, _, arm, R in sorted(passing, key=lambda t: (-t[0], t[1])):
         for neutral in (True, False):
             plan = _assemble(arm, geo, R, margin, workspace, camera, cfg, safe_z, neutral)
-            problem = _verify_path(arm, plan)
+            problem = verify_path(arm, plan)
             if problem is None:
                 logger.info(
                     "push planned with %s: vector %s, deviation %.0f°, tilt %.0f°, %s",
@@ -226,7 +226,7 @@ def _plan_with_best_arm(
     return None
 
 
-def _ik_chain(
+def ik_chain(
     arm: ArmModel, points: Sequence[np.ndarray], R_world: np.ndarray | None = None
 ) -> tuple[bool, float, str]:
     """IK every point in order with the full hand orientation ``R_world`` (3, 3) (``None``:
@@ -278,7 +278,7 @@ def _retreat_point(
         return None
     order = np.argsort(np.linalg.norm(grid[:, :2] - arm.base_world[:2], axis=1))
     for i in order[:3]:
-        if _ik_chain(arm, [from_world, grid[i]], R_world)[0]:
+        if ik_chain(arm, [from_world, grid[i]], R_world)[0]:
             return np.asarray(grid[i])
     return None
 
@@ -386,7 +386,7 @@ def _approach(
     return approach, orientations
 
 
-def _verify_path(
+def verify_path(
     arm: ArmModel,
     plan: PushPlan,
     step_m: float = 0.02,

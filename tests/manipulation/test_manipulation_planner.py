@@ -113,13 +113,13 @@ def test_a_pose_no_joint_configuration_reaches_is_beyond_reach() -> None:
     ``beyond_reach``), unlike an obstacle or the view."""
     from types import SimpleNamespace
 
-    from manipulation.planner import BEYOND_REACH, _ik_chain
+    from manipulation.planner import BEYOND_REACH, ik_chain
 
     failed = SimpleNamespace(success=False, position_error_m=0.0004, q=None, limit_margin=0.0)
     arm = SimpleNamespace(
         q_seed=np.zeros(7), roughly_reachable=lambda p: True, ik_world=lambda *a, **k: failed
     )
-    ok, _, why = _ik_chain(arm, [np.array([0.7, -0.15, 0.64])])  # type: ignore[arg-type]
+    ok, _, why = ik_chain(arm, [np.array([0.7, -0.15, 0.64])])  # type: ignore[arg-type]
     assert not ok and why.startswith("no IK for (0.70, -0.15, 0.64)")
     assert why.endswith(BEYOND_REACH)
 
@@ -250,18 +250,18 @@ def test_quaternion_and_matrix_round_trip(v: list[float]) -> None:
 def test_path_verification_rejects_a_stage_the_arm_cannot_follow() -> None:
     import dataclasses
 
-    from manipulation.planner import _verify_path
+    from manipulation.planner import verify_path
 
     arm = manip_scene.arm()
     plan = plan_push(cube(0.45, 0.2), [arm], WS, CAM)
-    assert _verify_path(arm, plan) is None
+    assert verify_path(arm, plan) is None
     push = plan.moves[2].move
     assert push is not None
     far = dataclasses.replace(push, waypoints_world=np.array([[1.4, 0.0, 0.05]]))
     moves = tuple(
         dataclasses.replace(m, move=far) if m.stage is Stage.PUSH else m for m in plan.moves
     )
-    why = _verify_path(arm, dataclasses.replace(plan, moves=moves))
+    why = verify_path(arm, dataclasses.replace(plan, moves=moves))
     assert why is not None and why.startswith("push")
 
 
