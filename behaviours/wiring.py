@@ -29,7 +29,13 @@ import zenoh
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
-from behaviours.config import AppConfig, WorkspaceConfig
+from behaviours.config import (
+    AppConfig,
+    DialogSection,
+    ManipulationSection,
+    PerceptionSection,
+    WorkspaceConfig,
+)
 from behaviours.leaves import Board, BusContext, WrenchMonitor
 from behaviours.recorder import Recorder, snapshot_data, tree_structure
 from behaviours.report import compute_metrics, write_report
@@ -89,7 +95,7 @@ def serve_perception(
 
     out = Services()
     node = out.add(NodeHandle(session, Node.PERCEPTION, robot), Node.PERCEPTION.value)
-    section = (cfg or AppConfig()).perception
+    section = PerceptionSection() if cfg is None else cfg.perception
     run_perception_service(
         node, PerceptionService(push=section.tracking, segment_config=section.segment)
     )
@@ -106,8 +112,12 @@ def serve_manipulation(
 
     out = Services()
     node = out.add(NodeHandle(session, Node.MANIPULATION, robot), Node.MANIPULATION.value)
-    app = cfg or AppConfig()
-    run_manipulation_service(node, app.manipulation.service_config(app.safety.wrench_max_age_s))
+    config = (
+        ManipulationSection().service_config()
+        if cfg is None
+        else cfg.manipulation.service_config(cfg.safety.wrench_max_age_s)
+    )
+    run_manipulation_service(node, config)
     return out
 
 
@@ -130,7 +140,7 @@ def serve_dialog(
     inp = stdin or sys.stdin
     out = stdout or sys.stdout
     channel: Any
-    section = (cfg or AppConfig()).dialog
+    section = DialogSection() if cfg is None else cfg.dialog
     if voice or section.voice:
         from dialog.recognizer import SpeechRecognizer
         from dialog.speech import Microphone, SpeechOutput, Voice
@@ -219,7 +229,7 @@ class Embedded:
             path = self.scene_path or str(
                 Path(__file__).resolve().parent.parent / "sim" / "scenes" / "default.yaml"
             )
-            twin = Twin(load_scene(path), config=(self.config or AppConfig()).sim)
+            twin = Twin(load_scene(path), config=None if self.config is None else self.config.sim)
             self._stack.callback(twin.close)
             twin.start()
             self.twin = twin

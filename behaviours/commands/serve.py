@@ -183,7 +183,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the node until interrupted."""
     from behaviours.config import load_config
 
-    app = load_config(args.config)  # checked first: a bad file starts nothing
+    # checked first: a bad file starts nothing (without one, each node its own defaults)
+    app = None if args.config is None else load_config(args.config)
     cfg = bus_config(args)
     with contextlib.ExitStack() as stack:
         session = open_session(cfg)
@@ -198,7 +199,9 @@ def run(args: argparse.Namespace) -> int:
             from sim.twin import Twin
 
             scene = load_scene(args.scene if args.scene is not None else default_scene_path())
-            twin = stack.enter_context(Twin(scene, gui=args.gui, config=app.sim))
+            twin = stack.enter_context(
+                Twin(scene, gui=args.gui, config=None if app is None else app.sim)
+            )
             stack.enter_context(
                 DriverNode(session, twin.head, [twin.arm], twin.ft, robot=args.robot)
             )
