@@ -309,6 +309,7 @@ def test_session_keeps_the_configured_time_budget(  # type: ignore[no-untyped-de
     assert seen == [seconds]
 
 
+@pytest.mark.slow
 def test_viewer_of_a_file_that_is_not_a_run_is_one_line() -> None:
     """`interseg viewer --run README.md`: one line naming the file, not a warning a line."""
     import subprocess

@@ -81,6 +81,7 @@ def test_capture_of_a_missing_file_is_a_clear_error(
     assert "nope.pcd" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_serve_replay_answers_captures(tmp_path: Path) -> None:
     from bus.keys import Node, key
     from bus.messages import CaptureRequest, RgbdFrame

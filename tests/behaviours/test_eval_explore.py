@@ -53,6 +53,7 @@ def test_totals_count_a_failed_scenes_objects_as_not_segmented() -> None:
     assert curve[2]["overlap_f"] == pytest.approx((0.95 + 0.8) / 2)
 
 
+@pytest.mark.slow
 def test_a_scene_that_raises_is_recorded_and_the_rest_still_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
 ) -> None:
@@ -100,6 +101,7 @@ _BOX = (
 )
 
 
+@pytest.mark.slow
 @pytest.mark.sim
 def test_eval_explore_runs_the_exploration_on_unseen_models(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]

@@ -308,6 +308,7 @@ def _pushed_red() -> list[RgbdFrame]:
     return [render([b, blue, green], 240, 180) for b in (red, b1, b1.moved(-0.05, 0.06, -0.3))]
 
 
+@pytest.mark.slow
 def test_the_track_leaves_follow_the_pushed_segment_in_one_session_and_mark_it_verified(
     sessions,  # type: ignore[no-untyped-def]
 ) -> None:

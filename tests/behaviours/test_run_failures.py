@@ -208,6 +208,7 @@ def test_after_a_guard_trip_the_arm_stays_stopped_even_when_manipulation_dies(
     assert exit_status(result) == 1
 
 
+@pytest.mark.slow
 def test_a_run_that_ends_while_a_service_is_gone_fails(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Perception dies during a push and does not come back; the time budget ends the tree
     (before a leaf gives up waiting for it), so the tree's own verdict is "out of time"."""

@@ -292,6 +292,7 @@ def _serve_perception(session, world: FakeWorld) -> NodeHandle:  # type: ignore[
     return perc
 
 
+@pytest.mark.slow
 def test_perception_killed_mid_run_the_tree_waits_and_carries_on(tmp_path) -> None:  # type: ignore[no-untyped-def]
     from bus.session import BusConfig, free_loopback_endpoint, open_session
 
@@ -358,6 +359,7 @@ def test_interrupt_stops_the_arm_and_saves_the_run(sessions, tmp_path, monkeypat
     assert np.isfinite(records[-1]["metrics"]["seconds"])
 
 
+@pytest.mark.slow
 def test_time_budget_preempts_a_push_and_stops_the_arm(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     world = FakeWorld(p_wrong=[[0.9, 0.2]])

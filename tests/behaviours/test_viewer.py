@@ -76,6 +76,7 @@ def recorded_run(sessions, tmp_path) -> Path:  # type: ignore[no-untyped-def]
     return tmp_path / "run.jsonl"
 
 
+@pytest.mark.slow
 def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> None:  # type: ignore[no-untyped-def]
     state = ViewerState.from_run(recorded_run)
     ticks = [r for r in load_run(recorded_run) if r["kind"] == "tick"]
@@ -109,6 +110,7 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
         assert root_class.startswith(ticks[-1]["status"]["0"][0])
 
 
+@pytest.mark.slow
 def test_live_updates_arrive(browser) -> None:  # type: ignore[no-untyped-def]
     state = ViewerState()
     root = create_root()
@@ -191,6 +193,7 @@ def _assert_shown_as_text(browser: Any) -> None:
         assert all(p in shown for p in PAYLOADS[:2]), (box, shown)
 
 
+@pytest.mark.slow
 def test_a_hostile_run_file_is_shown_as_text_and_runs_no_script(browser, tmp_path) -> None:  # type: ignore[no-untyped-def]
     path = tmp_path / "run.jsonl"
     path.write_text("".join(json.dumps(r) + "\n" for r in _hostile_records()), encoding="utf-8")
@@ -201,6 +204,7 @@ def test_a_hostile_run_file_is_shown_as_text_and_runs_no_script(browser, tmp_pat
         assert PAYLOADS[1] in browser.find_element("id", "verdict").text
 
 
+@pytest.mark.slow
 def test_a_hostile_live_snapshot_is_shown_as_text_and_runs_no_script(browser) -> None:  # type: ignore[no-untyped-def]
     tree, tick, _ = _hostile_records()
     state = ViewerState()
@@ -312,6 +316,7 @@ class _Lines:
             return next(x for x in self.lines if text in x)
 
 
+@pytest.mark.slow
 def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """`interseg explore --viewer PORT`: while the run goes the timeline grows and can be
     stepped back; the event log, the picture and each push's before/after pictures follow the

@@ -36,6 +36,7 @@ def test_any_array_round_trips_with_dtype_and_shape(arr: np.ndarray) -> None:
     np.testing.assert_array_equal(out, arr)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(
     h=st.integers(1, 8),

@@ -136,6 +136,7 @@ def test_the_shipped_files_keep_their_modes() -> None:
         _config(BusConfig(mode="bridge"), [], [])
 
 
+@pytest.mark.slow
 def test_rpc_over_tls_and_the_arm_keys_only_for_the_nodes_allowed(network: Network) -> None:
     arm = FakeArm(ft=FakeForceTorque(), time_scale=50.0)
     with DriverNode(network.node("driver"), FakeHead(), [arm], arm.ft):

@@ -29,22 +29,26 @@ def test_the_halves_are_fixed_and_cover_every_context() -> None:
     assert split() == (dev, held)
 
 
+@pytest.mark.slow
 def test_development_half() -> None:
     acc, _, dangerous = summary(score_all(split()[0]))
     assert acc >= 0.97 and dangerous == 0
 
 
+@pytest.mark.slow
 def test_held_out_half_does_not_regress() -> None:
     acc, per, dangerous = summary(score_all(split()[1]))
     assert acc >= HELD_OUT_ACCURACY, per
     assert dangerous <= HELD_OUT_DANGEROUS
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="held out: 1 dangerous error remains; the target is 0")
 def test_held_out_half_has_no_dangerous_error() -> None:
     assert summary(score_all(split()[1]))[2] == 0
 
 
+@pytest.mark.slow
 def test_scoring_catches_a_contextualizer_that_merges_everything(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -61,11 +65,13 @@ SECOND_HELD_OUT_ACCURACY = 0.92
 SECOND_HELD_OUT_DANGEROUS = 1
 
 
+@pytest.mark.slow
 def test_second_set_development_half() -> None:
     acc, _, dangerous = summary(score_all(second.split()[0]))
     assert acc >= 0.97 and dangerous == 0
 
 
+@pytest.mark.slow
 def test_second_set_held_out_half_does_not_regress() -> None:
     acc, per, dangerous = summary(score_all(second.split()[1]))
     assert acc >= SECOND_HELD_OUT_ACCURACY, per

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from dialog_paraphrases import CASES, CONTEXTS
 
 from dialog.contextualizer import Contextualizer
@@ -9,6 +10,7 @@ from dialog.grammar import tokenize
 from dialog.interpreter import Interpreter
 
 
+@pytest.mark.slow
 def test_paraphrase_set_accuracy() -> None:
     assert len(CASES) >= 200
     interp = Interpreter()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.session import DialogSession
 from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
@@ -48,6 +50,7 @@ QUESTIONS = [
 ]
 
 
+@pytest.mark.slow
 def test_varied_wordings_come_back_as_the_intended_act() -> None:
     texts: set[str] = set()
     wrong = []

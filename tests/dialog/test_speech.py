@@ -141,6 +141,7 @@ def test_espeak_phonemes_map_to_arpabet() -> None:
     assert espeak_to_arpabet("k3r'Ekt") == ["K", "ER", "EH", "K", "T"]
 
 
+@pytest.mark.slow
 @needs_espeak
 def test_pronunciation_file_is_what_espeak_says() -> None:
     import re
@@ -201,6 +202,7 @@ def test_session_listens_for_the_answers_to_the_question_just_asked() -> None:
     assert rec.expected == [ActKind.CHECK_SCENE, None]
 
 
+@pytest.mark.slow
 def test_endpointing_feeds_the_speech_and_a_margin_of_quiet() -> None:
     from dialog.recognizer import SpeechConfig
 

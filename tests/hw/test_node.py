@@ -110,6 +110,7 @@ def test_a_resume_releases_only_the_stops_from_before_its_command(sessions) -> N
         ArmRequest("arm0", float("nan"))
 
 
+@pytest.mark.slow
 def test_no_move_outlives_its_caller_in_100_seeded_trials(sessions) -> None:  # type: ignore[no-untyped-def]
     """A move queued behind another, whose caller gives up (timeout, then ``arm/stop`` as the
     manipulation service does) or whose deadline passes while it waits, never runs."""

@@ -204,6 +204,7 @@ def test_hand_widths_must_match_the_boxes() -> None:
         PushConfig(hand_half_widths_m=(0.03,))
 
 
+@pytest.mark.slow
 @settings(
     max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )

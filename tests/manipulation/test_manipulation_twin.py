@@ -73,6 +73,7 @@ def test_push_on_the_twin_moves_the_object_without_toppling_it() -> None:
     assert T1[2, 2] > 0.98 and abs(T1[2, 3] - T0[2, 3]) < 0.01
 
 
+@pytest.mark.slow
 def test_lowering_onto_an_unseen_object_stops_on_contact_on_the_twin() -> None:
     from sim.scene import ObjectSpec
 

@@ -113,6 +113,7 @@ def _moves(started: list[tuple[float, CartesianMove | None]]) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [1, 2, 3, 5])
 def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) -> None:  # type: ignore[no-untyped-def]
     """The stop is sent while the n-th move of the push is in motion (on an empty table a push

@@ -138,6 +138,7 @@ def test_shipped_model_loads_and_ranks() -> None:
     assert all(0.0 <= p <= 1.0 for _, p in ranking)
 
 
+@pytest.mark.slow
 def test_split_aucs_as_in_the_paper() -> None:
     from behaviours.commands.ranker import split_aucs
     from bus.errors import InputError

@@ -7,6 +7,7 @@ import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from perception.push.change import detect_change
 from perception.push.cloud import fit_support_plane, organise
@@ -64,6 +65,7 @@ def test_a_twin_that_stayed_apart_keeps_the_pushed_copy_where_it_went() -> None:
     assert ratio > 0.8 and fp < 0.05, analysis.message
 
 
+@pytest.mark.slow
 def test_a_large_object_pushed_a_little_did_not_stay() -> None:
     # a 20 cm box moved 3.5 cm keeps two thirds of its points in unchanged space: its own
     # relocalisation finds the motion but fails the changed-space test, while in place it

@@ -72,6 +72,7 @@ def test_descriptor_recognises_the_object_and_not_its_absence() -> None:
         learn(cloud, np.zeros(frame.shape, dtype=bool))
 
 
+@pytest.mark.slow
 def test_descriptor_rejects_a_larger_box_of_the_same_colour_and_finds_a_covered_one() -> None:
     small = SyntheticBox((0.0, 0.0), (0.05, 0.05, 0.06), 0.3, (200, 40, 40))
     frame = ps.scene([small, ps.BLUE, ps.GREEN])

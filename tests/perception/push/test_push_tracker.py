@@ -158,6 +158,7 @@ def _pushed_red(before: RgbdFrame, tracker: PushTracker) -> int:
     return max(hyps, key=lambda h: int((labels[h.pixel_index] == 1).sum())).id
 
 
+@pytest.mark.slow
 def test_a_touching_neighbour_that_moved_alike_is_not_merged() -> None:
     red = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
     blue = SyntheticBox((0.07, -0.012), (0.06, 0.06, 0.06), 0.0, (40, 60, 200))
@@ -177,6 +178,7 @@ def test_a_touching_neighbour_that_moved_alike_is_not_merged() -> None:
     assert fps[False] > 0.2, fps  # the paper's growth takes the neighbour along
 
 
+@pytest.mark.slow
 def test_another_object_moving_while_the_pushed_one_stays_is_not_followed() -> None:
     before = ps.scene()
     after = ps.scene([ps.RED, ps.BLUE.moved(0.06, 0.05, 0.4), ps.GREEN])
@@ -219,6 +221,7 @@ def test_a_motion_agrees_with_the_push_when_it_went_along_it_about_as_far() -> N
     assert not agrees(hyp, moved(0.13, 0.0), s, TrackerConfig(push_across=0.0))
 
 
+@pytest.mark.slow
 def test_the_one_shot_analysis_follows_the_pushed_segment_when_told_it() -> None:
     before = ps.scene()
     after = ps.scene([ps.RED, ps.BLUE.moved(0.06, 0.05, 0.4), ps.GREEN])
@@ -277,6 +280,7 @@ def _blue_sided(frame: RgbdFrame, label: int, top_z: float) -> RgbdFrame:
     return dataclasses.replace(frame, rgb=rgb.reshape(frame.rgb.shape))
 
 
+@pytest.mark.slow
 def test_a_core_whose_faces_turned_away_gives_way_to_the_verified_points() -> None:
     # a red-topped box with blue sides, pushed twice; after the first push 20 points are
     # left of its core (the blue sides, by which it was first verified), as when the faces

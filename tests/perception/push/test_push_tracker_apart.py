@@ -5,6 +5,7 @@ push on is not grown into."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker, TrackerConfig
@@ -48,6 +49,7 @@ LARGE = SyntheticBox((0.0, 0.125), (0.08, 0.06, 0.06), 0.0, (40, 60, 200), strip
 APART = ((0.0, 0.13, 0.0), (0.0, 0.04, 0.0))
 
 
+@pytest.mark.slow
 def test_a_neighbour_the_first_push_moved_differently_is_not_grown_into_on_the_second() -> None:
     first, second, tracker = _two_pushes(TrackerConfig(), SMALL, LARGE, APART, (0.10, 0.0, 0.0))
     assert first[0] > 0.8 and first[1] < 0.05

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.descriptor import (
@@ -21,6 +22,7 @@ from perception.push.synthetic import SyntheticBox
 from . import push_scenes as ps
 
 
+@pytest.mark.slow
 def test_a_few_pixels_of_a_touching_neighbour_in_the_mask_do_not_join_it_to_the_match() -> None:
     blue = SyntheticBox((0.0, 0.0), (0.06, 0.06, 0.06), 0.0, (40, 60, 200))
     red = SyntheticBox((0.06, 0.0), (0.06, 0.06, 0.06), 0.0, (200, 40, 40))  # touching it
@@ -49,6 +51,7 @@ BLUE = SyntheticBox((0.0, 0.05), (0.07, 0.07, 0.07), 0.3, (40, 60, 200))
 GREY = SyntheticBox((-0.02, -0.05), (0.07, 0.04, 0.16), 0.0, (128, 128, 128))  # in front
 
 
+@pytest.mark.slow
 def test_an_object_learned_mostly_hidden_is_found_with_its_hidden_part_in_view() -> None:
     frame = ps.scene([BLUE, GREY])
     model = learn(organise(frame), ps.lab(frame) == 1)  # a quarter of the box is in sight
@@ -66,6 +69,7 @@ def test_an_object_learned_mostly_hidden_is_found_with_its_hidden_part_in_view()
         assert r.found and r.check is not None and r.check.outside <= cfg.max_outside
 
 
+@pytest.mark.slow
 def test_what_the_learned_view_saw_still_bounds_the_object() -> None:
     frame = ps.scene([BLUE])
     model = learn(organise(frame), ps.lab(frame) == 1)
@@ -94,6 +98,7 @@ def test_the_learned_view_tells_what_the_camera_could_not_see() -> None:
     assert not view.hidden(outside, 0.01).any()
 
 
+@pytest.mark.slow
 def test_a_model_learned_from_part_of_the_object_allows_for_the_rest_of_it() -> None:
     long = SyntheticBox((0.0, 0.05), (0.16, 0.06, 0.06), 0.3, (40, 60, 200))
     frame = ps.scene([long])
@@ -135,6 +140,7 @@ def test_the_learned_extent_allows_only_a_clean_fit_resting_as_the_object_did() 
     assert not accepted(fit, replace(cfg, box_learned_extent=0.0), outside_learned=0.38)
 
 
+@pytest.mark.slow
 def test_an_object_whose_foot_was_hidden_when_learned_may_reach_down_to_the_table() -> None:
     tall = SyntheticBox((0.0, 0.05), (0.06, 0.06, 0.16), 0.0, (40, 60, 200))
     low = SyntheticBox((0.0, -0.05), (0.16, 0.04, 0.11), 0.0, (128, 128, 128))  # its foot
@@ -157,6 +163,7 @@ def test_an_object_whose_foot_was_hidden_when_learned_may_reach_down_to_the_tabl
         assert r.found and r.check is not None and r.check.outside <= cfg.max_outside
 
 
+@pytest.mark.slow
 def test_a_neighbour_of_one_of_its_colours_touching_another_of_its_faces_is_not_joined() -> None:
     # a two-coloured object (a red and a yellow box glued side by side) ...
     red = SyntheticBox((0.0, 0.0), (0.06, 0.06, 0.06), 0.0, (200, 40, 40))
@@ -175,6 +182,7 @@ def test_a_neighbour_of_one_of_its_colours_touching_another_of_its_faces_is_not_
     assert not old.found and old.check is not None and old.check.outside > cfg.max_outside
 
 
+@pytest.mark.slow
 def test_a_same_coloured_box_the_object_touches_is_cut_off_at_the_crease() -> None:
     cube = SyntheticBox((0.0, 0.0), (0.06, 0.06, 0.06), 0.0, (40, 60, 200))
     tall = SyntheticBox((0.0, 0.06), (0.08, 0.06, 0.16), 0.0, (40, 60, 200))  # behind it
