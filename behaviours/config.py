@@ -7,6 +7,10 @@ sections as nested mappings; ``docs/config.md`` shows the format) and the CLI ov
 fields with :func:`dataclasses.replace`. Each section checks the range of every field when it
 is made, and an error names the section and the field (and the file, when one was read). The
 same file configures ``interseg explore``, every ``interseg serve`` node and the eval commands.
+
+Over 500 lines because the whole file format is read and checked in this one module: the
+application's sections, the node sections that gather each package's own classes, and the
+loader.
 """
 
 from __future__ import annotations
