@@ -20,4 +20,22 @@
 - :mod:`manipulation.retry` — the push retry policy, the service's and ``eval push``'s.
 - :mod:`manipulation.push_ask` — what a push asks that policy for (``RetryConfig``, ``PushMemory``).
 - :mod:`manipulation.service` — ``manipulation/push`` and ``manipulation/choose`` on the bus.
+
+The modules are imported by their own names; the package exports them, nothing else.
 """
+
+__all__ = [
+    "candidates",
+    "choice",
+    "clearance",
+    "executor",
+    "hand",
+    "kinematics",
+    "planner",
+    "push_types",
+    "ranking",
+    "retry",
+    "rotations",
+    "service",
+    "visibility",
+]

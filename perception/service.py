@@ -13,12 +13,14 @@ error replies.
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -52,6 +54,9 @@ from perception.push.session import (
     upsample_mask,
 )
 from perception.types import Segmentation
+
+if TYPE_CHECKING:
+    from perception.segment import SegmentConfig
 
 log = logging.getLogger(__name__)
 
@@ -116,6 +121,8 @@ class PerceptionService:
         rank: segmentation → ranking (default: the shipped ranker, loaded on first use).
         max_scenes: scenes kept for later requests.
         push: how pushed objects are tracked, verified and learned.
+        segment_config: how the default ``segment`` segments, and the smallest segment kept
+            when known objects are imposed on it.
         max_push_sessions: push tracking sessions kept open; a new one ends the oldest (32:
             above a run's push cap, so no verified object of a run loses its session).
         max_learned: descriptors of pushed objects kept; a new one drops the oldest.
@@ -127,6 +134,7 @@ class PerceptionService:
         rank: RankFn | None = None,
         max_scenes: int = 8,
         push: PushTrackingConfig | None = None,
+        segment_config: SegmentConfig | None = None,
         max_push_sessions: int = 32,
         max_learned: int = 32,
     ) -> None:
@@ -137,6 +145,11 @@ class PerceptionService:
         self._max = max_scenes
         self._lock = threading.RLock()
         self.push_config = push or PushTrackingConfig()
+        if segment_config is None:
+            from perception.segment import SegmentConfig
+
+            segment_config = SegmentConfig()
+        self.segment_config = segment_config
         self._tracking: OrderedDict[str, _Tracking] = OrderedDict()
         self._learned: OrderedDict[str, tuple[ObjectModel, LearnedObjectInfo]] = OrderedDict()
         self._push_counter = 0
@@ -183,7 +196,7 @@ class PerceptionService:
         if self._segment is None:
             from perception.segment import segment_frame
 
-            self._segment = segment_frame
+            self._segment = functools.partial(segment_frame, cfg=self.segment_config)
         seg = self._segment(req.frame)
         known = [m > 0 for m in req.known_masks] if req.known_masks is not None else []
         followed = [
@@ -193,9 +206,9 @@ class PerceptionService:
         ]
         known += [m for _, m in followed]
         if known:
-            from perception.segment import SegmentConfig, impose_known
+            from perception.segment import impose_known
 
-            seg = impose_known(seg, known, SegmentConfig().min_segment_points)
+            seg = impose_known(seg, known, self.segment_config.min_segment_points)
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"

@@ -53,6 +53,7 @@ def test_totals_count_a_failed_scenes_objects_as_not_segmented() -> None:
     assert curve[2]["overlap_f"] == pytest.approx((0.95 + 0.8) / 2)
 
 
+@pytest.mark.slow
 def test_a_scene_that_raises_is_recorded_and_the_rest_still_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
 ) -> None:
@@ -100,6 +101,7 @@ _BOX = (
 )
 
 
+@pytest.mark.slow
 @pytest.mark.sim
 def test_eval_explore_runs_the_exploration_on_unseen_models(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
@@ -138,16 +140,17 @@ def test_eval_explore_runs_the_exploration_on_unseen_models(
 def test_a_random_seed_without_a_layout_is_left_out_and_listed(monkeypatch) -> None:  # type: ignore[no-untyped-def]
     import argparse
 
-    import sim.scene
+    import sim.random_scenes
     from behaviours.commands.eval_explore import scene_jobs
-    from sim.scene import NoLayout, Scene
+    from sim.random_scenes import NoLayout
+    from sim.scene import Scene
 
     def fake(n: int, seed: int, models: object, gap_m: object) -> Scene:
         if seed == 11:
             raise NoLayout(f"random scene: no free place for object {n} of {n} (seed {seed})")
         return Scene((), name=f"s{seed}", seed=seed)
 
-    monkeypatch.setattr(sim.scene, "random_scene", fake)
+    monkeypatch.setattr(sim.random_scenes, "random_scene", fake)
     args = argparse.Namespace(
         scenes=None, random=3, seed=10, objects=8, models=None, gap_cm=(0.0, 1.0)
     )

@@ -20,6 +20,7 @@ command's ``--help`` says what is measured; the modules:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from typing import Any
@@ -127,7 +128,7 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
     Raises:
         InputError: fewer than one push or trial, or an output path that cannot be written.
     """
-    from sim.twin import Twin, TwinConfig
+    from sim.twin import Twin
 
     if options.pushes < 1 or options.trials < 1:
         raise InputError("eval push: --pushes and --trials must be at least 1")
@@ -136,9 +137,11 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
             output_file(path, flag)
     if options.dump is not None:
         output_dir(options.dump, "--dump")
+    app = load_config(options.config)
     todo = scenes(options)
-    cfg = TwinConfig(
-        models_dir=None if options.models is None else str(options.models),
+    cfg = dataclasses.replace(
+        app.sim,
+        models_dir=app.sim.models_dir if options.models is None else str(options.models),
         # lockstep: between moves the world only changes in run_for, so what the camera sees
         # does not depend on how long the analysis took on a loaded machine
         idle_speed_factor=1.0 if options.free_running else 0.0,
@@ -148,7 +151,6 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
     n_done = 0
     n_all = sum(len(s.objects) for s in todo)
     n_todo = min(n_all, options.max_objects) if options.max_objects else n_all
-    app = load_config(options.config)
     with Twin(todo[0], config=cfg) as twin:
         ep = Episode(twin, options, PushSetup.of(app, options, float(twin.config.table_top_z_m)))
         for scene in todo:
