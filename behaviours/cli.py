@@ -49,11 +49,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "eval",
         "score segmentation (before/after questions, DBSCAN baseline) on labelled data",
     ),
-    "eval-explore": (
+    "eval explore": (
         "eval_explore",
         "measure the exploration run (interseg explore) over many twin scenes",
     ),
-    "eval-push": (
+    "eval push": (
         "eval_push",
         "measure segmentation by pushing in the twin (paper Fig. 6 and Table I)",
     ),
@@ -125,11 +125,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     # `interseg eval push …` and `eval explore …` are commands of their own (different
-    # options from `eval DATA`).
+    # options from `eval DATA`), named by two words.
     for i, word in enumerate(argv):
         if not word.startswith("-"):
             if word == "eval" and argv[i + 1 : i + 2] in (["push"], ["explore"]):
-                argv[i : i + 2] = [f"eval-{argv[i + 1]}"]
+                argv[i : i + 2] = [f"eval {argv[i + 1]}"]
             break
     parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)

@@ -1,6 +1,6 @@
 """Replay dumped pushes through the push tracker (seconds instead of a twin run).
 
-``interseg eval-push --dump DIR --json FILE`` saves, per object trial, the frame before the
+``interseg eval push --dump DIR --json FILE`` saves, per object trial, the frame before the
 first push (``<stem>_push0.npz``, with the id of the pushed hypothesis) and the frame after
 each push (``<stem>_push<k>.npz``), all with ground-truth labels. This script feeds them to a
 fresh :class:`~perception.push.tracker.PushTracker` exactly as the evaluation does (the pushed
@@ -13,7 +13,7 @@ relocalisation success of the tracked hypothesis (judged as the evaluation does;
 still in view when the poses were saved) and the analysis time.
 
 With ``--recognition`` it replays Table I instead: a descriptor learned as the evaluation
-learns it (after the second push the hand made) is looked for in the frames ``eval-push
+learns it (after the second push the hand made) is looked for in the frames ``eval push
 --dump`` saved for Table I (``<stem>_<condition>.npz``, the conditions of ``CONDITIONS``)
 and scored by the evaluation's own rule; ``-v`` says per trial why a recognition failed,
 ``--json`` compares with the evaluation's outcomes, ``--dset`` overrides descriptor
@@ -80,7 +80,7 @@ def label_shift_m(before: RgbdFrame, after: RgbdFrame, label: int) -> float:
 
 
 def choose(hyps: list[Hypothesis], labels: np.ndarray | None, label: int) -> int | None:
-    """Id of the hypothesis eval-push pushes: most points on the object, at least half on it."""
+    """Id of the hypothesis eval push pushes: most points on the object, at least half on it."""
     if labels is None:
         return None
     return pushed_hypothesis(hyps, labels.reshape(-1) == label)

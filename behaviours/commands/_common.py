@@ -11,6 +11,7 @@ import os
 import re
 import signal
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
@@ -45,19 +46,19 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         metavar="ENDPOINT",
         help="zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
     )
-    g.add_argument("--zenoh-config", metavar="FILE", help="zenoh JSON5 config file")
+    g.add_argument("--zenoh-config", type=path_arg, metavar="FILE", help="zenoh JSON5 config file")
     g.add_argument(
         "--robot",
         default=DEFAULT_ROBOT,
         type=robot_name,
-        help="robot name in the key expressions (letters, digits, '_', '-')",
+        help="robot name in the key expressions: letters, digits, '_', '-' (default: %(default)s)",
     )
     g.add_argument("--scouting", action="store_true", help="enable multicast scouting")
     g.add_argument(
         "--rendezvous",
         default=DEFAULT_RENDEZVOUS,
         type=endpoint,
-        help="loopback meeting point when no endpoint is given (default %(default)s)",
+        help="loopback meeting point when no endpoint is given (default: %(default)s)",
     )
 
 
@@ -135,6 +136,55 @@ def intrinsics_text(text: str) -> str:
     return text
 
 
+def whole(low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse type: a whole number in [``low``, ``high``] (``None``: no upper bound)."""
+
+    def parse(text: str) -> int:
+        value = _int(text)
+        if value < low or (high is not None and value > high):
+            where = f"≥ {low}" if high is None else f"{low}-{high}"
+            raise argparse.ArgumentTypeError(f"must be a whole number {where}, got {value}")
+        return value
+
+    parse.__name__ = f"whole number ≥ {low}"
+    return parse
+
+
+def number(
+    low: float, high: float, *, low_open: bool = False, unit: str = ""
+) -> Callable[[str], float]:
+    """An argparse type: a finite number in [``low``, ``high``] (``(low, high]`` with
+    ``low_open``); ``unit`` is named in the message."""
+
+    def parse(text: str) -> float:
+        value = _float(text)
+        above = value > low if low_open else value >= low
+        if not (math.isfinite(value) and above and value <= high):
+            interval = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+            what = f"{unit} " if unit else ""
+            raise argparse.ArgumentTypeError(f"must be {what}in {interval}, got {text}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
+
+
+#: ``--seed``: numpy's seed range.
+seed = whole(0, 2**32 - 1)
+
+
+def path_arg(text: str) -> Path:
+    """A file or folder flag: not empty (``""`` would mean the current folder)."""
+    return Path(path_text(text))
+
+
+def path_text(text: str) -> str:
+    """:func:`path_arg` for a command that keeps the path as text."""
+    if not text.strip() or "\0" in text:
+        raise argparse.ArgumentTypeError(f"must be a file or folder path, got {text!r}")
+    return text
+
+
 def _int(text: str) -> int:
     try:
         return int(text)
@@ -194,7 +244,7 @@ def bus_config(args: argparse.Namespace) -> BusConfig:
     return BusConfig(
         connect=tuple(args.connect),
         listen=tuple(args.listen),
-        config_file=args.zenoh_config,
+        config_file=None if args.zenoh_config is None else str(args.zenoh_config),
         robot=args.robot,
         scouting=bool(args.scouting),
         rendezvous=args.rendezvous,

@@ -24,7 +24,15 @@ from typing import IO, Any
 
 import numpy as np
 
-from behaviours.commands._common import intrinsics_text, output_dir, output_file, positive_seconds
+from behaviours.commands._common import (
+    intrinsics_text,
+    number,
+    output_dir,
+    output_file,
+    path_arg,
+    positive_seconds,
+    whole,
+)
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.errors import InputError
 from dialog.session import DialogSession, LogEntry
@@ -254,8 +262,10 @@ def register(sub: Any) -> None:
         "person until they confirm the scene; writes labels.png, segments.json, overlay.png. "
         "Without a terminal on stdin, one utterance is read per line.",
     )
-    p.add_argument("input", type=Path, help="a .pcd file or an RGB-D frame")
-    p.add_argument("--out", type=Path, default=Path("ask-out"), help="output folder")
+    p.add_argument("input", type=path_arg, help="a .pcd file or an RGB-D frame")
+    p.add_argument(
+        "--out", type=path_arg, default=Path("ask-out"), help="output folder (default: %(default)s)"
+    )
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,
@@ -270,7 +280,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--audio-in",
-        type=Path,
+        type=path_arg,
         nargs="+",
         metavar="WAV",
         help="the person's answers as recordings, one per turn, instead of the microphone "
@@ -278,7 +288,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--barge-in",
-        type=int,
+        type=whole(1),
         nargs="+",
         default=[],
         metavar="K",
@@ -286,7 +296,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--speech-out",
-        type=Path,
+        type=path_arg,
         metavar="DIR",
         help="write the robot's speech as WAV files here instead of playing it",
     )
@@ -298,14 +308,17 @@ def register(sub: Any) -> None:
         "pocketsphinx; with --audio-in the first 3 recordings are the readings); an answer "
         "the dialog did not expect is then also decoded against the whole grammar",
     )
-    p.add_argument("--log", type=Path, help="write every act as JSON lines to this file")
+    p.add_argument("--log", type=path_arg, help="write every act as JSON lines to this file")
     p.add_argument(
-        "--timeout", type=positive_seconds, default=60.0, help="seconds to wait for an answer"
+        "--timeout",
+        type=positive_seconds,
+        default=60.0,
+        help="seconds to wait for an answer (default: %(default)s)",
     )
     p.add_argument(
         "--word-delay",
-        type=float,
+        type=number(0, 5, unit="seconds"),
         default=None,
-        help="seconds between streamed robot words (default 0.06 on a terminal)",
+        help="seconds between streamed robot words (default: 0.06 on a terminal, else 0)",
     )
     p.set_defaults(func=run)

@@ -11,7 +11,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from behaviours.commands._common import intrinsics_text, output_dir
+from behaviours.commands._common import intrinsics_text, output_dir, path_arg
 from bus.errors import InputError
 from bus.messages import RgbdFrame
 
@@ -23,19 +23,19 @@ def register(sub: Any) -> None:
     p: argparse.ArgumentParser = sub.add_parser(
         "capture",
         help="capture one frame (twin or recording) as rgb.png, depth.png, cloud.ply …",
-        description="Capture one RGB-D frame from the pybullet twin (default scene unless "
+        description="Capture one RGB-D frame from the pybullet twin (default: scene unless "
         "--scene) or from a recording (--replay) and write rgb.png, depth.png (uint16 mm), "
         "intrinsics.json, cloud.ply and, when ground truth exists, labels.png.",
     )
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--scene", type=Path, help="scene YAML for the twin")
-    src.add_argument("--replay", type=Path, help="a .pcd file or an RGB-D frame/folder")
+    src.add_argument("--scene", type=path_arg, help="scene YAML for the twin")
+    src.add_argument("--replay", type=path_arg, help="a .pcd file or an RGB-D frame/folder")
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,
         help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
     )
-    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--out", type=path_arg, required=True, help="output folder")
     p.set_defaults(func=run)
 
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from behaviours.commands._common import intrinsics_text, output_dir, output_file
+from behaviours.commands._common import intrinsics_text, output_dir, output_file, path_text, whole
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame
@@ -396,7 +396,11 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "eval",
         help="score segmentation (before/after questions, DBSCAN baseline) on labelled data",
-        description=__doc__.split("\n\n")[0] if __doc__ else None,
+        description="Segmentation quality on labelled real data, with and without help: each "
+        "frame of DATA (labelled mOSD .pcd files, or an RGB-D folder with label/ as in OCID) is "
+        "segmented and scored (overlap and boundary P/R/F, objects with F ≥ 0.75, point "
+        "accuracy), an interactor answers the scene analysis' questions, the result is scored "
+        "again, and the DBSCAN baseline runs on the same cloud.",
     )
     p.add_argument(
         "data",
@@ -407,12 +411,19 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--interact",
         default="oracle",
-        help="who answers the questions: none, oracle, or a registered interactor (default oracle)",
+        help="who answers the questions: none, oracle, or a registered interactor "
+        "(default: oracle)",
     )
-    p.add_argument("--max-questions", type=int, default=3, help="questions per scene (3)")
-    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
-    p.add_argument("--images", metavar="DIR", help="write before/after/DBSCAN overlays")
-    p.add_argument("--model", metavar="FILE", help="ranker model (default: the shipped one)")
+    p.add_argument(
+        "--max-questions", type=whole(0, 100), default=3, help="questions per scene (default: 3)"
+    )
+    p.add_argument("--json", type=path_text, metavar="FILE", help="write the results as JSON")
+    p.add_argument(
+        "--images", type=path_text, metavar="DIR", help="write before/after/DBSCAN overlays"
+    )
+    p.add_argument(
+        "--model", type=path_text, metavar="FILE", help="ranker model (default: the shipped one)"
+    )
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,

@@ -1,4 +1,4 @@
-"""``interseg eval-explore`` (``interseg eval explore``): the exploration run over many twin scenes.
+"""``interseg eval explore``: the exploration run over many twin scenes.
 
 Each scene is explored as ``interseg explore --scene FILE`` explores it: the same configuration
 (``--config``, ``--pushes``, ``--questions``, ``--seconds``, read by
@@ -43,7 +43,9 @@ from behaviours.commands._common import (
     nonnegative_int,
     output_dir,
     output_file,
+    path_arg,
     positive_seconds,
+    whole,
 )
 from behaviours.commands.scene import add_random_args, gap_m
 from behaviours.config import AppConfig
@@ -54,30 +56,39 @@ log = logging.getLogger(__name__)
 
 
 def register(sub: Any) -> None:
-    """Add the ``eval-explore`` command (``interseg eval explore``)."""
+    """Add the ``eval explore`` command."""
     p: argparse.ArgumentParser = sub.add_parser(
-        "eval-explore",
-        prog="interseg eval explore",
+        "eval explore",
         help="measure the exploration run (interseg explore) over many twin scenes",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Explore each scene as 'interseg explore --scene FILE' does (the same "
+        "--config, --pushes, --questions, --seconds; the twin and every service in this "
+        "process) and score it: objects, segmented (final overlap F ≥ the config's "
+        "segmented_f), overlap F, pushes, questions, seconds, verdict, and the same scores "
+        "after each push spent. A scene that fails is recorded with its error and the others "
+        "still run. --json gets the scenes and the totals after every scene; --plot draws the "
+        "objects segmented and F against the pushes spent.",
     )
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--random", type=int, metavar="N", help="N random scenes")
-    src.add_argument("--scenes", type=Path, metavar="DIR", help="folder of scene YAML files")
+    src.add_argument("--random", type=whole(1), metavar="N", help="N random scenes")
+    src.add_argument("--scenes", type=path_arg, metavar="DIR", help="folder of scene YAML files")
     g = p.add_argument_group("random scenes (with --random; scene i has seed K + i)")
     add_random_args(g, objects=4)
-    p.add_argument("--json", type=Path, required=True, metavar="FILE", help="results as JSON")
-    p.add_argument("--plot", type=Path, metavar="FILE", help="PNG (default: FILE.png of --json)")
+    p.add_argument("--json", type=path_arg, required=True, metavar="FILE", help="results as JSON")
     p.add_argument(
-        "--report", type=Path, metavar="DIR", help="each scene's report and scene file in DIR/NAME/"
-    )
-    p.add_argument("--config", type=Path, help="YAML file of behaviours.config.AppConfig")
-    p.add_argument(
-        "--pushes", type=nonnegative_int, help="push budget per scene (default from the config)"
+        "--plot", type=path_arg, metavar="FILE", help="PNG (default: FILE.png of --json)"
     )
     p.add_argument(
-        "--questions", type=nonnegative_int, help="question budget (default from the config)"
+        "--report",
+        type=path_arg,
+        metavar="DIR",
+        help="each scene's report and scene file in DIR/NAME/",
+    )
+    p.add_argument("--config", type=path_arg, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument(
+        "--pushes", type=nonnegative_int, help="push budget per scene (default: from the config)"
+    )
+    p.add_argument(
+        "--questions", type=nonnegative_int, help="question budget (default: from the config)"
     )
     p.add_argument(
         "--seconds", type=positive_seconds, help="time budget per scene, seconds (config)"

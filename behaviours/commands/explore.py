@@ -16,6 +16,7 @@ from behaviours.commands._common import (
     nonnegative_int,
     nonnegative_seconds,
     output_dir,
+    path_arg,
     port,
     positive_seconds,
     serve_viewer,
@@ -34,19 +35,19 @@ def add_run_args(
 ) -> None:
     """Options shared by ``explore`` and ``session`` (``seconds_default``: the time budget
     when neither --seconds nor the config gives one; ``None``: the config's default)."""
-    p.add_argument("--config", type=Path, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument("--config", type=path_arg, help="YAML file of behaviours.config.AppConfig")
     p.add_argument(
         "--report",
-        type=Path,
+        type=path_arg,
         default=Path(default_report),
-        help="folder for the report, run.jsonl and images (default %(default)s)",
+        help="folder for the report, run.jsonl and images (default: %(default)s)",
     )
     p.add_argument(
         "--pushes",
         type=nonnegative_int,
-        help="push budget (default from the config: two per segment seen, at most 24)",
+        help="push budget (default: from the config: two per segment seen, at most 24)",
     )
-    p.add_argument("--questions", type=nonnegative_int, help="question budget (default 6)")
+    p.add_argument("--questions", type=nonnegative_int, help="question budget (default: 6)")
     default_s = BudgetConfig.max_seconds if seconds_default is None else seconds_default
     p.add_argument(
         "--seconds",
@@ -62,7 +63,7 @@ def add_run_args(
         "--wait",
         type=nonnegative_seconds,
         default=60.0,
-        help="seconds to wait for the services' liveliness",
+        help="seconds to wait for the services' liveliness (default: %(default)s)",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.add_argument(
@@ -84,7 +85,9 @@ def register(sub: Any) -> None:
         "Writes report.html, metrics.json and run.jsonl into --report. Everything runs in "
         "this process unless --no-embedded.",
     )
-    p.add_argument("--scene", type=Path, help="twin scene YAML (default sim/scenes/default.yaml)")
+    p.add_argument(
+        "--scene", type=path_arg, help="twin scene YAML (default: sim/scenes/default.yaml)"
+    )
     add_run_args(p, "interseg-report")
     p.set_defaults(func=run)
 

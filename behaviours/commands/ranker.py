@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from behaviours.commands._common import output_file
+from behaviours.commands._common import intrinsics_text, output_file, path_text, seed, whole
 from bus.errors import InputError
 
 #: Where ``ranker train`` writes its model unless told (the shipped one is replaced only with
@@ -729,16 +729,18 @@ def register(subparsers: Any) -> None:
     t = sub.add_parser(
         "train",
         help="fit, calibrate and measure the ranker on held-out data, and save it "
-        f"(default ./{TRAIN_OUT}; --replace-shipped to replace the shipped model)",
+        f"(default: ./{TRAIN_OUT}; --replace-shipped to replace the shipped model)",
     )
     t.add_argument(
         "data",
         nargs="*",
         metavar="DATA",
         help="labelled frames / folders, split by scene: of every 5, 3 train, 1 calibrates, "
-        "1 is held out (default $INTERSEG_DATA/mosd-learn)",
+        "1 is held out (default: $INTERSEG_DATA/mosd-learn)",
     )
-    t.add_argument("--out", metavar="FILE", help=f"model file (default ./{TRAIN_OUT})")
+    t.add_argument(
+        "--out", type=path_text, metavar="FILE", help=f"model file (default: ./{TRAIN_OUT})"
+    )
     t.add_argument(
         "--replace-shipped",
         action="store_true",
@@ -749,37 +751,41 @@ def register(subparsers: Any) -> None:
     )
     t.add_argument(
         "--twin",
-        type=int,
+        type=whole(0),
         default=60,
         metavar="N",
-        help="random twin scenes to train on (60: some 440 segments, more than the real training "
-        "frames give; the two weigh the same in total)",
+        help="random twin scenes to train on; the twin and the real frames weigh the same in "
+        "total (default: 60)",
     )
     t.add_argument(
         "--twin-calibration",
-        type=int,
+        type=whole(0),
         default=60,
         metavar="N",
-        help="random twin scenes to calibrate on (60: as many as to train)",
+        help="random twin scenes to calibrate on (default: 60)",
     )
     t.add_argument(
         "--twin-held-out",
-        type=int,
+        type=whole(0),
         default=150,
         metavar="N",
-        help="random twin scenes held out (150: about 1000 segments, on which a calibrated "
-        "ranker shows an ECE of about 0.01)",
+        help="random twin scenes held out to measure the calibration on (default: 150)",
     )
-    t.add_argument("--plot", metavar="FILE.png", help="write the held-out reliability diagram")
+    t.add_argument(
+        "--plot", type=path_text, metavar="FILE.png", help="write the held-out reliability diagram"
+    )
     e = sub.add_parser(
         "eval",
-        help="ROC AUC over 5 random splits (50 to train, rest to test); a model's held-out "
-        "AUC, ECE and reliability diagram",
+        help="ROC AUC over random splits; a model's held-out AUC, ECE and reliability diagram",
     )
     e.add_argument("data", nargs="+", metavar="DATA", help="labelled frames / folders")
-    e.add_argument("--json", metavar="FILE", help="write {'auc': a, 'splits': [...]} here")
-    e.add_argument("--splits", type=int, default=5, help="random splits (5)")
-    e.add_argument("--train", type=int, default=50, help="training examples per split (50)")
+    e.add_argument(
+        "--json", type=path_text, metavar="FILE", help="write {'auc': a, 'splits': [...]} here"
+    )
+    e.add_argument("--splits", type=whole(1), default=5, help="random splits (default: 5)")
+    e.add_argument(
+        "--train", type=whole(1), default=50, help="training examples per split (default: 50)"
+    )
     e.add_argument(
         "--unbalanced",
         action="store_true",
@@ -787,44 +793,50 @@ def register(subparsers: Any) -> None:
     )
     e.add_argument(
         "--twin",
-        type=int,
+        type=whole(0),
         default=0,
         metavar="N",
-        help="also train on N random twin scenes and test on the real data",
+        help="also train on N random twin scenes and test on the real data (default: 0)",
     )
     e.add_argument(
-        "--model", metavar="FILE", help="model measured on held-out data (default: shipped)"
+        "--model",
+        type=path_text,
+        metavar="FILE",
+        help="model measured on held-out data (default: the shipped one)",
     )
     e.add_argument(
         "--held-out-twin",
-        type=int,
+        type=whole(0),
         default=150,
         metavar="N",
-        help="twin scenes the model never saw to measure it on (150, as many as ranker train "
-        "holds out; 0: none)",
+        help="twin scenes the model never saw to measure it on; 0: none (default: 150)",
     )
     e.add_argument(
         "--held-out-twin-seed",
-        type=int,
+        type=seed,
         metavar="RANGE",
         help="their seed range (default: the model's recorded held-out range)",
     )
     e.add_argument(
         "--plot",
+        type=path_text,
         metavar="FILE.png",
-        help="reliability diagram of the held-out sets (default with --json: beside it)",
+        help="reliability diagram of the held-out sets (default: beside --json, when given)",
     )
     for q in (t, e):
         q.add_argument(
             "--source",
             choices=SOURCES,
             default="both",
-            help="segments to learn from: the segmenter's, ground-truth "
-            "hypotheses, or both (default)",
+            help="segments to learn from: the segmenter's, ground-truth hypotheses, or both "
+            "(default: both)",
         )
-        q.add_argument("--cache", metavar="FILE.npz", help="reuse / store computed examples")
+        q.add_argument(
+            "--cache", type=path_text, metavar="FILE.npz", help="reuse / store computed examples"
+        )
         q.add_argument(
             "--intrinsics",
+            type=intrinsics_text,
             metavar="FX,FY,CX,CY",
             help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240)",
         )
@@ -832,8 +844,8 @@ def register(subparsers: Any) -> None:
             "--no-tune",
             dest="tune",
             action="store_false",
-            help="keep the default C and gamma (default: chosen by 5-fold cross-validation "
-            "on the training examples)",
+            help="keep the default C and gamma (default: chosen by cross-validation on the "
+            "training examples)",
         )
     t.set_defaults(func=run_train)
     e.set_defaults(func=run_eval)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import Any
 
+from behaviours.commands._common import number, path_arg, seed, whole
 from bus.errors import ConfigError
 from sim.scene import DEFAULT_GAP_M
 
@@ -31,7 +31,7 @@ def register(sub: Any) -> None:
         "some of its boxes and cans.",
     )
     add_random_args(r)
-    r.add_argument("--out", type=Path, metavar="FILE", help="write here instead of stdout")
+    r.add_argument("--out", type=path_arg, metavar="FILE", help="write here instead of stdout")
     r.set_defaults(func=run_random)
 
 
@@ -39,20 +39,27 @@ def add_random_args(p: argparse.ArgumentParser | argparse._ArgumentGroup, object
     """Add the options of a random scene: ``--objects``, ``--seed``, ``--models``,
     ``--gap-cm``."""
     p.add_argument(
-        "--objects", type=int, default=objects, metavar="N", help=f"how many (default {objects})"
+        "--objects",
+        type=whole(1, 12),
+        default=objects,
+        metavar="N",
+        help=f"how many (default: {objects})",
     )
-    p.add_argument("--seed", type=int, default=0, metavar="K", help="random seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, metavar="K", help="random seed (default: 0)")
     p.add_argument(
-        "--models", type=Path, metavar="DIR", help="folder of URDFs: every *.urdf directly in it"
+        "--models",
+        type=path_arg,
+        metavar="DIR",
+        help="folder of URDFs: every *.urdf directly in it",
     )
     p.add_argument(
         "--gap-cm",
-        type=float,
+        type=number(0, 50, unit="centimetres"),
         nargs=2,
         default=[100 * g for g in DEFAULT_GAP_M],
         metavar=("MIN", "MAX"),
         help="gap between an object and the one it is put against, centimetres, drawn "
-        "uniformly (default %(default)s)",
+        "uniformly (default: %(default)s)",
     )
 
 

@@ -6,10 +6,9 @@ import argparse
 import json
 import logging
 import time
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from behaviours.commands._common import intrinsics_text, output_dir
+from behaviours.commands._common import intrinsics_text, output_dir, path_arg
 from bus.errors import IntersegError
 
 if TYPE_CHECKING:
@@ -30,8 +29,8 @@ def register(sub: Any) -> None:
         "grid: 0 = not an object, 1…n = segments), segments.json (id, colour, centroid, box, "
         "volume, place, uncertainty) and overlay.png.",
     )
-    p.add_argument("input", type=Path, help="a .pcd file or an RGB-D frame")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("input", type=path_arg, help="a .pcd file or an RGB-D frame")
+    p.add_argument("--out", type=path_arg, required=True, help="output folder")
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,

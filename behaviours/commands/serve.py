@@ -13,20 +13,21 @@ from behaviours.commands._common import (
     add_bus_args,
     bus_config,
     intrinsics_text,
+    number,
+    path_arg,
     port,
     positive_seconds,
     wait_for_interrupt,
+    whole,
 )
 from bus.errors import ConfigError, InputError
 from bus.session import open_session
 
 log = logging.getLogger(__name__)
 
-NODES = ("sim", "replay", "head", "arm", "ft", "perception", "manipulation", "dialog")
-
 
 def register(sub: Any) -> None:
-    """Add the ``serve`` command."""
+    """Add the ``serve`` command: one sub-command per node, each with only its own flags."""
     p: argparse.ArgumentParser = sub.add_parser(
         "serve",
         help="run one node (driver, twin or service) on the bus",
@@ -34,50 +35,109 @@ def register(sub: Any) -> None:
         "real head/arm/force-torque driver, or the perception, manipulation or dialog "
         "service. Nodes find each other on the bus (see --connect/--listen).",
     )
-    p.add_argument("node", choices=NODES, help="which node to run")
-    p.add_argument("paths", nargs="*", type=Path, help="recordings for `serve replay`")
-    p.add_argument("--scene", type=Path, help="scene YAML for `serve sim`")
-    p.add_argument("--gui", action="store_true", help="show the pybullet GUI (`serve sim`)")
-    p.add_argument(
+    nodes = p.add_subparsers(dest="node", metavar="NODE")
+    nodes.required = True
+
+    def node(name: str, help_text: str) -> argparse.ArgumentParser:
+        q: argparse.ArgumentParser = nodes.add_parser(name, help=help_text, description=help_text)
+        q.set_defaults(func=run)
+        return q
+
+    q = node("sim", "the pybullet twin: head, arm, force-torque sensor and sim/reset")
+    q.add_argument("--scene", type=path_arg, help="scene YAML (default: sim/scenes/default.yaml)")
+    q.add_argument("--gui", action="store_true", help="show the pybullet GUI")
+    add_bus_args(q)
+
+    q = node("replay", "a head that replays recorded frames (.pcd files or RGB-D folders)")
+    _add_replay_args(q)
+    add_bus_args(q)
+
+    q = node("head", "a camera head driver: stereo, realsense or replay")
+    q.add_argument(
+        "--driver", choices=("stereo", "realsense", "replay"), required=True, help="the driver"
+    )
+    _add_replay_args(q)
+    g = q.add_argument_group("stereo")
+    g.add_argument("--calibration", type=path_arg, help="stereo calibration file")
+    g.add_argument("--left", help="left camera: device index, video file or image pattern")
+    g.add_argument("--right", help="right camera (omit with --side-by-side)")
+    g.add_argument("--side-by-side", action="store_true", help="one stream holding both views")
+    g.add_argument("--loop", action="store_true", help="recordings: start over at the end")
+    g.add_argument(
+        "--num-disparities",
+        type=whole(1, 32),
+        help="SGBM disparity range, in multiples of 16 (default: the stereo config's)",
+    )
+    g = q.add_argument_group("realsense")
+    g.add_argument("--serial", default="", help="camera serial number (default: the first)")
+    g.add_argument("--width", type=whole(1, 4096), default=640, help="image width (default: 640)")
+    g.add_argument("--height", type=whole(1, 4096), default=480, help="image height (default: 480)")
+    g.add_argument("--fps", type=whole(1, 300), default=30, help="frame rate (default: 30)")
+    q.add_argument(
+        "--timeout",
+        type=positive_seconds,
+        help="seconds before a silent camera is an error (default: the driver's)",
+    )
+    add_bus_args(q)
+
+    q = node("arm", "an arm driver (Franka Panda)")
+    q.add_argument("--driver", choices=("panda",), required=True, help="the driver")
+    q.add_argument("--host", required=True, help="the arm's address")
+    q.add_argument("--arm-id", default="arm0", help="the arm's name on the bus (default: arm0)")
+    q.add_argument(
+        "--base-pose",
+        help="T_world_base as 16 comma-separated numbers (row-major) or a .json/.npy file "
+        "(default: identity)",
+    )
+    q.add_argument("--ft-host", help="a Net F/T wrist sensor for guarded moves (default: none)")
+    add_bus_args(q)
+
+    q = node("ft", "a force-torque sensor driver (ATI Net F/T)")
+    q.add_argument("--driver", choices=("netft",), required=True, help="the driver")
+    q.add_argument("--host", required=True, help="the sensor's address")
+    q.add_argument("--port", type=port, help="the sensor's UDP port (default: 49152)")
+    q.add_argument(
+        "--counts-per-force",
+        type=number(0, 1e9, low_open=True),
+        help="counts per newton (default: the driver's)",
+    )
+    q.add_argument(
+        "--counts-per-torque",
+        type=number(0, 1e9, low_open=True),
+        help="counts per newton-metre (default: the driver's)",
+    )
+    q.add_argument(
+        "--timeout",
+        type=positive_seconds,
+        help="seconds before a silent sensor is an error (default: the driver's)",
+    )
+    q.add_argument("--device-bias", action="store_true", help="bias on the box")
+    add_bus_args(q)
+
+    for name, what in (
+        ("perception", "the perception service: segment, rank, analyse, push tracking"),
+        ("manipulation", "the manipulation service: pushes with retries"),
+    ):
+        q = node(name, what)
+        q.add_argument(
+            "--config",
+            type=path_arg,
+            help="YAML file of behaviours.config.AppConfig; its push section (tracking, retry) "
+            "is used (default: the built-in defaults)",
+        )
+        add_bus_args(q)
+
+    q = node("dialog", "the dialog service: asks the person about segments")
+    add_bus_args(q)
+
+
+def _add_replay_args(q: argparse.ArgumentParser) -> None:
+    q.add_argument("paths", nargs="*", type=path_arg, help="recordings (.pcd or RGB-D folders)")
+    q.add_argument(
         "--intrinsics",
         type=intrinsics_text,
-        help="fx,fy,cx,cy for RGB-D recordings (`serve replay`)",
+        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
     )
-    p.add_argument(
-        "--driver", help="device driver: head: stereo|realsense|replay, ft: netft, arm: panda"
-    )
-    p.add_argument("--calibration", type=Path, help="stereo calibration file (head stereo)")
-    p.add_argument("--left", help="left camera: device index, video file or image pattern")
-    p.add_argument("--right", help="right camera (omit with --side-by-side)")
-    p.add_argument("--side-by-side", action="store_true", help="one stream holding both views")
-    p.add_argument("--host", help="device address (netft, panda)")
-    p.add_argument("--port", type=port, help="device port (netft; default 49152)")
-    p.add_argument("--counts-per-force", type=float, help="Net F/T counts per newton")
-    p.add_argument("--counts-per-torque", type=float, help="Net F/T counts per newton-metre")
-    p.add_argument(
-        "--timeout", type=positive_seconds, help="seconds before a silent device is an error"
-    )
-    p.add_argument("--device-bias", action="store_true", help="Net F/T: bias on the box")
-    p.add_argument("--loop", action="store_true", help="stereo recordings: start over at the end")
-    p.add_argument("--num-disparities", type=int, help="stereo: SGBM disparity range (x16)")
-    p.add_argument("--serial", default="", help="realsense: camera serial number")
-    p.add_argument("--width", type=int, default=640, help="realsense: image width")
-    p.add_argument("--height", type=int, default=480, help="realsense: image height")
-    p.add_argument("--fps", type=int, default=30, help="realsense: frame rate")
-    p.add_argument("--arm-id", default="arm0", help="panda: the arm's name on the bus")
-    p.add_argument(
-        "--base-pose",
-        help="panda: T_world_base as 16 comma-separated numbers (row-major) or a .json/.npy file",
-    )
-    p.add_argument("--ft-host", help="panda: a Net F/T wrist sensor for guarded moves")
-    p.add_argument(
-        "--config",
-        type=Path,
-        help="perception, manipulation: YAML file of behaviours.config.AppConfig (its push "
-        "section: tracking, retry)",
-    )
-    add_bus_args(p)
-    p.set_defaults(func=run)
 
 
 def _device_node(args: argparse.Namespace, session: Any) -> Any:
@@ -93,8 +153,6 @@ def _device_node(args: argparse.Namespace, session: Any) -> Any:
     if args.node == "head":
         return DriverNode(session, head=_open_head(args), robot=args.robot)
     if args.node == "ft":
-        if args.driver != "netft":
-            raise ConfigError("serve ft needs --driver netft")
         from hw import netft
 
         kwargs: dict[str, Any] = {}
@@ -107,14 +165,8 @@ def _device_node(args: argparse.Namespace, session: Any) -> Any:
         if args.timeout:
             kwargs["timeout_s"] = args.timeout
         kwargs["device_bias"] = bool(args.device_bias)
-        if not args.host:
-            raise ConfigError("serve ft --driver netft needs --host")
         return DriverNode(session, ft=netft.open_netft(args.host, **kwargs), robot=args.robot)
     if args.node == "arm":
-        if args.driver != "panda":
-            raise ConfigError("serve arm needs --driver panda")
-        if not args.host:
-            raise ConfigError("serve arm --driver panda needs --host")
         from hw import netft, panda
 
         ft = netft.open_netft(args.ft_host) if args.ft_host else None

@@ -12,7 +12,7 @@ from typing import Any
 
 import py_trees
 
-from behaviours.commands._common import output_file
+from behaviours.commands._common import output_file, path_arg
 from behaviours.config import load_config
 from behaviours.trees import create_root
 from bus.errors import ConfigError, InputError
@@ -28,9 +28,13 @@ def register(sub: Any) -> None:
         description="Print or draw the tree that `interseg explore` and `interseg session` run. "
         "svg and png need graphviz's `dot`.",
     )
-    p.add_argument("--format", choices=FORMATS, default="ascii", help="output format")
-    p.add_argument("--out", type=Path, help="write to this file (default: stdout; png needs it)")
-    p.add_argument("--config", type=Path, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument(
+        "--format", choices=FORMATS, default="ascii", help="output format (default: %(default)s)"
+    )
+    p.add_argument(
+        "--out", type=path_arg, help="write to this file (default: stdout; png needs it)"
+    )
+    p.add_argument("--config", type=path_arg, help="YAML file of behaviours.config.AppConfig")
     p.add_argument("--person", action="store_true", help="the tree of a session with a person")
     p.set_defaults(func=run)
 

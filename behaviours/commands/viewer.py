@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 import webbrowser
-from pathlib import Path
 from typing import Any
 
 from behaviours.commands._common import (
     add_bus_args,
     bus_config,
+    path_arg,
     port,
     serve_viewer,
     wait_for_interrupt,
@@ -33,8 +33,8 @@ def register(sub: Any) -> None:
         "Otherwise live from the tree's `tree/snapshot` publications (use --connect to reach "
         "the tree's session, e.g. one started with `interseg explore --listen …`).",
     )
-    p.add_argument("--run", type=Path, help="a recorded run.jsonl (or its folder)")
-    p.add_argument("--port", type=port, default=8765, help="HTTP port (default %(default)s)")
+    p.add_argument("--run", type=path_arg, help="a recorded run.jsonl (or its folder)")
+    p.add_argument("--port", type=port, default=8765, help="HTTP port (default: %(default)s)")
     p.add_argument("--open", action="store_true", help="open the page in a web browser")
     add_bus_args(p)
     p.set_defaults(func=run)

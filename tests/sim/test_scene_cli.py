@@ -30,8 +30,10 @@ def test_scene_random_writes_a_file(tmp_path: Path, capfd: pytest.CaptureFixture
 def test_scene_random_bad_arguments_fail_cleanly(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["scene", "random", "--objects", "40"]) == 2
-    assert "n_objects" in capfd.readouterr().err
+    with pytest.raises(SystemExit) as info:  # refused when parsed
+        main(["scene", "random", "--objects", "40"])
+    assert info.value.code == 2
+    assert "--objects" in capfd.readouterr().err
     assert main(["scene", "random", "--models", str(tmp_path / "absent")]) == 2
     assert "does not exist" in capfd.readouterr().err
     with pytest.raises(SystemExit):

@@ -1,4 +1,4 @@
-"""``interseg eval push`` (``interseg eval-push``): segmentation by pushing, measured in the twin.
+"""``interseg eval push``: segmentation by pushing, measured in the twin.
 
 For each object of each scene (and each trial) the twin is reset, the head captures a frame,
 and a push tracking session (:class:`~perception.push.session.PushSession`, the one the
@@ -112,7 +112,7 @@ __all__ = [
 
 
 def register(sub: Any) -> None:
-    """Add the ``eval-push`` command."""
+    """Add the ``eval push`` command."""
     _register(sub, run)
 
 

@@ -9,41 +9,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from behaviours.commands._common import path_arg, seed, whole
 from behaviours.config import AppConfig
 from manipulation.planner import PushConfig, Workspace
 from manipulation.retry import RetryConfig
 from perception.push.session import PushTrackingConfig
 
-HELP = """\
-Segmentation by pushing, measured in the twin (the paper's Fig. 6 and Table I).
-
-For each object of each scene (and each trial) the twin is reset, the head camera captures a
-frame and a push tracking session generates hypotheses. The hypothesis lying most on the
-object is pushed with the manipulation service's retry policy (later pushes push the tracked
-hypothesis), with the workspace, push distance, tracking and retry settings of the
-application's configuration (--config, as 'interseg explore' uses them). After each push the
-new frame is analysed and scored against the twin's ground-truth labels: the segmentation
-ratio (share of the object covered) and the false-positive rate (share of the segmentation
-not on it). The relocalisation of the tracked hypothesis is checked against the object's
-true motion and compared with Open3D's coloured ICP run from the same starts.
-
-Table I: after the second push a descriptor is learned from the segmentation (from the first
-push's when the second did not show the object moving), and the object is looked for back at
-its place before the pushes: seen as when it was learned (similar view), turned 90 degrees
-(different view), with a block in front of it (occluded), and in the scene without it (false
-positives). Other objects that would hide part of it in the similar and different views are
-left out of those views. The frame after the third push is scored too (after_push_3).
-
-The ground truth only chooses which object a trial is about and scores the results; the
-perception pipeline never sees it. An object that shows fewer pixels than the smallest
-hypothesis cannot be pushed on purpose: its trials are skipped and listed (details.skipped
-in the JSON), and so is a Table I view in which it shows so little.
-
-The twin runs in lockstep by default: simulated time passes only while the arm moves and in
-the settling waits, so a run gives the same figures on a quiet or a loaded machine.
---free-running lets physics run in real time between moves instead, as the robot's world
-does.
-"""
+HELP = (
+    "Segmentation by pushing, measured in the twin (the paper's Fig. 6 and Table I). Each "
+    "object of each scene is pushed, with the push pipeline and --config that 'interseg "
+    "explore' uses, and each frame after a push is scored against the twin's ground truth "
+    "(segmentation ratio, false-positive rate, relocalisation, and Open3D's coloured ICP from "
+    "the same starts). Table I: a descriptor learned after the second push looks for the "
+    "object in a similar view, a different view, occluded, and in a scene without it. The "
+    "ground truth only picks each trial's object and scores the results. Objects too small to "
+    "push on purpose are skipped and listed. The twin runs in lockstep unless --free-running."
+)
 
 
 @dataclass(frozen=True)
@@ -101,49 +82,57 @@ class EvalPushConfig:
 
 
 def register(sub: Any, run: Any) -> None:
-    """Add the ``eval-push`` command, handled by ``run``."""
+    """Add the ``eval push`` command, handled by ``run``."""
     p: argparse.ArgumentParser = sub.add_parser(
-        "eval-push",
+        "eval push",
         help="measure segmentation by pushing in the twin (paper Fig. 6 and Table I)",
         description=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     d = EvalPushConfig()
     src = p.add_mutually_exclusive_group()
     src.add_argument(
-        "--scenes", type=Path, help="folder of scene YAML files, or one file (default: random)"
+        "--scenes", type=path_arg, help="folder of scene YAML files, or one file (default: random)"
     )
     src.add_argument(
-        "--random", type=int, metavar="N", help="N random scenes (default: 5 without --scenes)"
+        "--random", type=whole(1), metavar="N", help="N random scenes (default: 5 without --scenes)"
     )
     p.add_argument(
-        "--seed", type=int, default=d.seed, help="seed of the first random scene (default: 0)"
+        "--seed", type=seed, default=d.seed, help="seed of the first random scene (default: 0)"
     )
     p.add_argument(
-        "--objects", type=int, default=d.objects, help="objects per random scene (default: 4)"
+        "--objects",
+        type=whole(1, 12),
+        default=d.objects,
+        help="objects per random scene (default: 4)",
     )
-    p.add_argument("--pushes", type=int, default=d.pushes, help="pushes per object (default: 3)")
-    p.add_argument("--trials", type=int, default=d.trials, help="trials per object (default: 2)")
+    p.add_argument(
+        "--pushes", type=whole(1), default=d.pushes, help="pushes per object (default: 3)"
+    )
+    p.add_argument(
+        "--trials", type=whole(1), default=d.trials, help="trials per object (default: 2)"
+    )
     p.add_argument(
         "--max-objects",
-        type=int,
+        type=whole(0),
         default=d.max_objects,
         help="stop after this many objects (default: 0, no limit)",
     )
     p.add_argument(
         "--models",
-        type=Path,
+        type=path_arg,
         help="folder of URDF models, YCB layout (default: ycb/ in $INTERSEG_DATA, else in "
         "../shared/data beside the repository, when it exists)",
     )
     p.add_argument(
         "--config",
-        type=Path,
+        type=path_arg,
         help="the application's YAML configuration: its push workspace and distance, tracking "
         "and retry policy, the ones 'interseg explore' uses (default: the built-in defaults)",
     )
-    p.add_argument("--json", type=Path, help="write the results as JSON here (default: not)")
-    p.add_argument("--plot", type=Path, help="draw Fig. 6 as a PNG here (default: next to --json)")
+    p.add_argument("--json", type=path_arg, help="write the results as JSON here (default: not)")
+    p.add_argument(
+        "--plot", type=path_arg, help="draw Fig. 6 as a PNG here (default: next to --json)"
+    )
     flags = (
         ("--scene-camera", "use the scenes' own camera (default: the camera opposite the arm)"),
         ("--full-res", "analyse every pixel (default: every second one in x and y)"),
@@ -163,7 +152,7 @@ def register(sub: Any, run: Any) -> None:
         p.add_argument(flag, action="store_true", help=text)
     p.add_argument(
         "--dump",
-        type=Path,
+        type=path_arg,
         help="write overlay images and frames of every push here (default: not)",
     )
     p.add_argument(

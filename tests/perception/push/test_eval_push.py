@@ -294,7 +294,7 @@ def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> N
 def _one_push(out: Path) -> list[str]:
     """eval-push arguments: one object of a random scene, one trial, one push."""
     return [
-        "eval-push", "--random", "1", "--objects", "2", "--max-objects", "1",
+        "eval", "push", "--random", "1", "--objects", "2", "--max-objects", "1",
         "--trials", "1", "--pushes", "1", "--no-open3d", "--no-recognition",
         "--json", str(out),
     ]  # fmt: skip
@@ -390,7 +390,7 @@ def test_the_help_is_plain_text_with_every_default_shown() -> None:
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    cmd = sub.choices["eval-push"]
+    cmd = sub.choices["eval push"]
     text = cmd.format_help()
     assert "``" not in text and not re.search(r":(class|func|mod|data):", text)
     assert not re.search(r"seeds? \d{2,}", text)
