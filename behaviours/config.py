@@ -2,8 +2,10 @@
 
 Frozen dataclasses; :func:`load_config` reads a YAML file (keys as the field names, nested
 sections as nested mappings) and the CLI overrides single fields with
-:func:`dataclasses.replace`. Each section checks the range of every field when it is made, and
-an error names the section and the field (and the file, when one was read).
+:func:`dataclasses.replace`. Every number has a range: :data:`RANGES` by dotted field name,
+else the rule of :func:`default_range` (finite, and not below zero or one where its default
+is not). The sections here check their fields against it when they are made; the loader checks
+every field of every section, and its errors name the file and the dotted field.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from bus.errors import ConfigError
+from bus.errors import ConfigError, IntersegError
 from bus.keys import Node, key
 from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
 
@@ -31,6 +33,121 @@ if TYPE_CHECKING:
 MAX_PUSH_DISTANCE_M = 0.5
 #: Slowest tick, seconds: the tree looks at the wrench guard once a tick.
 MAX_TICK_PERIOD_S = 1.0
+
+
+@dataclass(frozen=True)
+class Range:
+    """The values a numeric field may take: finite, in [``low``, ``high``] (``(low, high]``
+    with ``low_open``), a whole number with ``whole``; ``unit`` is named in messages."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    whole: bool = False
+    unit: str = ""
+
+    def allows(self, value: Any) -> bool:
+        """Whether ``value`` is a number (not a bool) in the range."""
+        if not (_whole(value) if self.whole else _number(value)):
+            return False
+        above = value > self.low if self.low_open else value >= self.low
+        return bool(above and value <= self.high)
+
+    def rule(self) -> str:
+        """The range in words, e.g. ``seconds in (0, 3600]``."""
+        kind = "a whole number" if self.whole else (self.unit or "a finite number")
+        if math.isinf(self.high):
+            bound = f"> {self.low:g}" if self.low_open else f"≥ {self.low:g}"
+            return kind if math.isinf(self.low) else f"{kind} {bound}"
+        return f"{kind} in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}]"
+
+
+def _seconds(high: float) -> Range:
+    return Range(0.0, high, low_open=True, unit="seconds")
+
+
+def _count(low: int, high: int) -> Range:
+    return Range(low, high, whole=True)
+
+
+_UNIT = Range(0.0, 1.0)
+#: Longest timeout or budget, seconds (a day).
+MAX_SECONDS = 86400.0
+
+#: The range of each number of the configuration, by dotted field name.
+RANGES: dict[str, Range] = {
+    **{
+        f"policy.{n}": _UNIT
+        for n in ("confident_below", "confident_below_alone", "ask_above", "push_above")
+    },
+    "budget.max_questions": _count(0, 1000),
+    "budget.max_pushes": _count(0, 1000),
+    "budget.pushes_per_segment": _count(0, 100),
+    "budget.push_cap": _count(0, 1000),
+    "budget.max_seconds": _seconds(MAX_SECONDS),
+    "budget.max_rounds": _count(1, 100_000),
+    **{
+        f"timeouts.{n}": _seconds(3600.0)
+        for n in (
+            "capture_s",
+            "segment_s",
+            "rank_s",
+            "analyse_s",
+            "track_s",
+            "push_s",
+            "ask_s",
+            "answer_s",
+            "stop_s",
+            "service_wait_s",
+        )
+    },
+    "timeouts.retries": _count(0, 10),
+    "safety.max_force_N": Range(0.0, MAX_FORCE_LIMIT_N, low_open=True, unit="newtons"),
+    "safety.wrench_max_age_s": _seconds(10.0),
+    "workspace.push_distance_m": Range(0.0, MAX_PUSH_DISTANCE_M, low_open=True, unit="metres"),
+    "push.tracking.pixel_stride": _count(1, 8),
+    "push.tracking.learn_pushes": _count(1, 100),
+    "push.retry.tries": _count(1, 10),
+    "push.retry.repeat_tip_height_fraction": _UNIT,
+    "push.retry.repeat_tip_engagement_m": Range(0.0, 0.2, unit="metres"),
+    "tick_period_s": _seconds(MAX_TICK_PERIOD_S),
+    "snapshot_every": _count(1, 10_000),
+    "segmented_f": _UNIT,
+}
+
+
+def default_range(default: float) -> Range:
+    """The range of a number :data:`RANGES` does not list (a tuning parameter): finite, of
+    its default's kind (whole or not), ≥ 1 where its default is a count ≥ 1, else ≥ 0 where
+    its default is (a size, a share, a count)."""
+    whole = _whole(default)
+    if whole and default >= 1:
+        return Range(1, whole=True)
+    return Range(0.0 if default >= 0 else -math.inf, whole=whole)
+
+
+def range_of(path: str, default: Any) -> Range:
+    """The range of the number at dotted ``path`` whose default is ``default``."""
+    return RANGES.get(path) or default_range(default)
+
+
+def _check_numbers(section: Any, prefix: str) -> None:
+    """Raise a ConfigError naming the first number of ``section`` (at dotted ``prefix``) out
+    of its range (a field whose default is ``None`` may be ``None``)."""
+    for f in dataclasses.fields(section):
+        if f.default is dataclasses.MISSING:
+            continue  # a section (default_factory), checked when made
+        value, default = getattr(section, f.name), f.default
+        path = f"{prefix}.{f.name}".strip(".")
+        if default is None and value is None:
+            continue
+        if default is None or _numeric(default):
+            rng = range_of(path, default)
+            _require(rng.allows(value), path, rng.rule(), value)
+
+
+def _numeric(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def _number(value: Any) -> bool:
@@ -92,9 +209,7 @@ class PolicyConfig:
     ranker_alone: str = "calibrated"
 
     def __post_init__(self) -> None:
-        for name in ("confident_below", "confident_below_alone", "ask_above", "push_above"):
-            value = getattr(self, name)
-            _require(_number(value) and 0 <= value <= 1, f"policy.{name}", "in [0, 1]", value)
+        _check_numbers(self, "policy")
         _require(
             isinstance(self.ask_when_person, bool),
             "policy.ask_when_person",
@@ -143,14 +258,7 @@ class BudgetConfig:
     max_rounds: int = 60
 
     def __post_init__(self) -> None:
-        mp = self.max_pushes
-        if mp is not None and (isinstance(mp, bool) or not isinstance(mp, int) or mp < 0):
-            raise ConfigError(f"budget.max_pushes must be a whole number ≥ 0 or null, got {mp!r}")
-        for name in ("pushes_per_segment", "push_cap", "max_rounds", "max_questions"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"budget.{name} must be ≥ 0, got {getattr(self, name)}")
-        if not self.max_seconds >= 0:  # NaN too
-            raise ConfigError(f"budget.max_seconds must be ≥ 0, got {self.max_seconds}")
+        _check_numbers(self, "budget")
 
     def pushes_allowed(self, segments: int) -> int:
         """The push budget of a run that has seen at most ``segments`` segments at once."""
@@ -194,14 +302,7 @@ class TimeoutConfig:
     retries: int = 2
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name == "retries":
-                _require(
-                    _whole(value) and value >= 0, "timeouts.retries", "a whole number ≥ 0", value
-                )
-            else:
-                _require(_number(value) and value > 0, f"timeouts.{f.name}", "seconds > 0", value)
+        _check_numbers(self, "timeouts")
 
 
 @dataclass(frozen=True)
@@ -218,15 +319,7 @@ class SafetyConfig:
     wrench_max_age_s: float = 1.0
 
     def __post_init__(self) -> None:
-        force = self.max_force_N
-        _require(
-            _number(force) and 0 < force <= MAX_FORCE_LIMIT_N,
-            "safety.max_force_N",
-            f"newtons in (0, {MAX_FORCE_LIMIT_N:g}] (the bus's largest move force limit)",
-            force,
-        )
-        age = self.wrench_max_age_s
-        _require(_number(age) and age > 0, "safety.wrench_max_age_s", "seconds > 0", age)
+        _check_numbers(self, "safety")  # max_force_N: at most the bus's largest move limit
 
 
 @dataclass(frozen=True)
@@ -263,13 +356,7 @@ class WorkspaceConfig:
             "above workspace.min_world on every axis",
             self.max_world,
         )
-        d = self.push_distance_m
-        _require(
-            _number(d) and 0 < d <= MAX_PUSH_DISTANCE_M,
-            "workspace.push_distance_m",
-            f"metres in (0, {MAX_PUSH_DISTANCE_M:g}]",
-            d,
-        )
+        _check_numbers(self, "workspace")
         _require(
             isinstance(self.push_into_free_space, bool),
             "workspace.push_into_free_space",
@@ -359,17 +446,7 @@ class AppConfig:
             raise ConfigError(
                 f"robot must be letters, digits, '_' or '-', got {self.robot!r}"
             ) from None
-        tick = self.tick_period_s
-        _require(
-            _number(tick) and 0 < tick <= MAX_TICK_PERIOD_S,
-            "tick_period_s",
-            f"seconds in (0, {MAX_TICK_PERIOD_S:g}]",
-            tick,
-        )
-        every = self.snapshot_every
-        _require(_whole(every) and every >= 1, "snapshot_every", "a whole number ≥ 1", every)
-        f = self.segmented_f
-        _require(_number(f) and 0 <= f <= 1, "segmented_f", "in [0, 1]", f)
+        _check_numbers(self, "")
 
 
 def _tuples(value: Any) -> Any:
@@ -394,18 +471,57 @@ def _build(cls: type[Any], data: Any, source: str, where: str) -> Any:
         path = f"{where}.{name}".strip(".")
         if dataclasses.is_dataclass(default):
             kwargs[name] = _build(type(default), value, source, path)
-        elif isinstance(default, tuple):
+            continue
+        if isinstance(default, tuple):
             kwargs[name] = _tuples(value)
+            _check_like(default, kwargs[name], source, path)
         elif default is None:
             kwargs[name] = value
         else:
             kwargs[name] = _scalar(type(default), value, source, path)
+        if default is None and value is None:
+            continue
+        if default is None or _numeric(default):
+            rng = range_of(path, default)
+            if not rng.allows(kwargs[name]):
+                raise ConfigError(f"{source}: {path} must be {rng.rule()}, got {value!r}")
     try:
         return cls(**kwargs)
-    except ConfigError as exc:  # the section's own check, which names the field
+    except ConfigError as exc:  # a section's own check, which names the field
         raise ConfigError(f"{source}: {exc}") from exc
-    except (TypeError, ValueError) as exc:
+    except (IntersegError, TypeError, ValueError) as exc:  # another package's section
         raise ConfigError(f"{source}: {where or 'top level'}: {exc}") from exc
+
+
+def _check_like(default: tuple[Any, ...], value: Any, source: str, where: str) -> None:
+    """A list read for the tuple field at ``where`` must be shaped like its ``default``:
+    finite numbers (or text, where the default holds text), as deep, pairs where the default
+    holds pairs, and as long as a default of two or three (a range, a point)."""
+
+    def like(d: Any, v: Any) -> bool:
+        if isinstance(d, tuple):
+            if not isinstance(v, tuple) or not v:
+                return False
+            if len(d) in (2, 3) and not any(isinstance(x, tuple) for x in d) and len(v) != len(d):
+                return False
+            return all(like(d[min(i, len(d) - 1)], x) for i, x in enumerate(v))
+        if isinstance(d, str):
+            return isinstance(v, str)
+        return _number(v) and (_whole(v) or not _whole(d))
+
+    if not default or like(default, value):
+        return
+    raise ConfigError(
+        f"{source}: {where} must be a list shaped like its default {_lists(default)} "
+        f"(finite numbers), got {_lists(value)}"
+    )
+
+
+def _lists(value: Any) -> str:
+    """A tuple (of tuples) written as the YAML list it came from."""
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_lists(v) for v in value) + "]"
+    return repr(value)
 
 
 def _scalar(kind: type[Any], value: Any, source: str, where: str) -> Any:

@@ -168,7 +168,7 @@ def test_take_stock_stops_when_confident_or_spent() -> None:
 
 
 def test_out_of_time_is_done_at_any_tick() -> None:
-    cfg = AppConfig(budget=BudgetConfig(max_seconds=0.0))
+    cfg = AppConfig(budget=BudgetConfig(max_seconds=1e-9))
     bb = _board(cfg)
     ok, why = steps.done(bb)
     assert ok and why.startswith("out of time")
