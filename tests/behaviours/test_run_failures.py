@@ -22,11 +22,18 @@ from behaviours.leaves import WrenchMonitor
 from behaviours.recorder import load_run
 from behaviours.run_watch import send_arm_home
 from behaviours.wiring import RunResult, run_tree
+from bus.errors import InputError
 from bus.keys import Node
 from bus.manipulation_msgs import PushOutcome, PushRequest, PushStatus
 from bus.messages import Ack, ArmRequest, CaptureRequest, CartesianMove, MoveOutcome, MoveStatus
 from bus.node import NodeHandle
-from bus.perception_msgs import PushTrackRequest, RankRequest, ResegmentCommand, SegmentRequest
+from bus.perception_msgs import (
+    PushTrackPhase,
+    PushTrackRequest,
+    RankRequest,
+    ResegmentCommand,
+    SegmentRequest,
+)
 from bus.session import BusConfig, free_loopback_endpoint, open_session
 
 
@@ -707,3 +714,105 @@ def test_a_time_budget_that_ends_mid_push_sends_the_arm_home(tmp_path: Path) -> 
     assert not result.failure and exit_status(result) == 0
     end = load_run(tmp_path / "run.jsonl")[-1]
     assert end["verdict"] == result.verdict == end["metrics"]["verdict"]
+
+
+class Perception:
+    """One perception process: it knows only the scenes and push sessions it made itself, as
+    the real service does (a process that comes back has lost them)."""
+
+    def __init__(self, world: FakeWorld) -> None:
+        self.world, self.known, self.calls = world, set[str](), list[str]()
+
+    def segment(self, req: SegmentRequest) -> Any:
+        msg = self.world.segment(req)
+        self.known.add(msg.scene_id)
+        self.calls.append(f"segment {msg.scene_id}")
+        return msg
+
+    def rank(self, req: RankRequest) -> Any:
+        self.calls.append(f"rank {req.scene_id}")
+        if req.scene_id not in self.known:
+            raise InputError(f"unknown scene_id {req.scene_id!r}; known: {sorted(self.known)}")
+        return self.world.rank(req)
+
+    def resegment(self, cmd: ResegmentCommand) -> Any:
+        if cmd.scene_id not in self.known:
+            raise InputError(f"unknown scene_id {cmd.scene_id!r}")
+        return self.world.resegment(cmd)
+
+    def track(self, req: PushTrackRequest) -> Any:
+        self.calls.append(f"track {req.phase.value}")
+        reply = self.world.track(req)
+        if req.phase is PushTrackPhase.BEGIN:
+            self.known.add(reply.session_id)
+        elif req.session_id not in self.known:
+            raise InputError(f"unknown push session {req.session_id!r}")
+        return reply
+
+    def serve(self, session: Any) -> NodeHandle:
+        node = NodeHandle(session, Node.PERCEPTION)
+        node.serve("segment", self.segment, SegmentRequest)
+        node.serve("rank", self.rank, RankRequest)
+        node.serve("resegment", self.resegment, ResegmentCommand)
+        node.serve("push_track", self.track, PushTrackRequest)
+        return node
+
+
+def test_a_perception_node_that_comes_back_mid_run_has_the_view_segmented_again(
+    tmp_path: Path,
+) -> None:
+    """Perception dies while the arm pushes and a new process takes its place before the push
+    ends (no timing race: the push itself waits for the new node). The new node knows none of
+    the old scenes: the round's 'Rank again' fails on the old scene, 'Segment the view again'
+    segments and ranks a new one, and the run ends well on it."""
+    bus = Bus()
+    world = FakeWorld(p_wrong=[[0.9, 0.2], [0.1, 0.1]])
+    first = Perception(world)
+    first_s = bus.peer()
+    nodes = [first.serve(first_s)]
+    second = Perception(world)
+    try:
+        with ExitStack() as stack:
+            head = stack.enter_context(NodeHandle(bus.hub, Node.HEAD))
+            head.serve("capture", world.capture, CaptureRequest)
+            arm = stack.enter_context(NodeHandle(bus.hub, Node.ARM))
+            for name, fn in (("stop", world.stop), ("resume", world.resume), ("home", world.home)):
+                arm.serve(name, fn, ArmRequest)
+            stack.enter_context(NodeHandle(bus.hub, Node.FT)).publisher("wrench")
+
+            def push(req: PushRequest) -> PushOutcome:
+                first_s.close()  # the perception process dies while the arm moves …
+                nodes.append(second.serve(bus.peer()))  # … and another takes its place
+                return world.push(req)
+
+            stack.enter_context(serve_manipulation(bus.hub, push))
+            time.sleep(0.3)
+            cfg = dataclasses.replace(
+                _cfg(service_wait_s=10.0), budget=BudgetConfig(max_seconds=30.0, max_pushes=1)
+            )
+            result = run_tree(bus.peer(), cfg, tmp_path)
+    finally:
+        for n in nodes:
+            n.close()
+        bus.close()
+
+    assert len(world.pushes) == 1
+    assert first.calls == ["segment scene-1", "rank scene-1", "track begin"], first.calls
+    # the new node: the push's tracking session is lost, then the round ranks the old scene
+    # (tried again, as every perception call is), then segments the view and ranks that
+    tries = TimeoutConfig().retries + 1
+    assert second.calls == [
+        "track after",
+        *["rank scene-1"] * tries,
+        "segment scene-2",
+        "rank scene-2",
+    ], second.calls
+    assert not result.failure and not result.verdict.startswith("failed"), result
+    names = {n["id"]: n["name"] for n in load_run(tmp_path / "run.jsonl")[0]["nodes"]}
+    ended = {}  # last status of each node that finished
+    for rec in load_run(tmp_path / "run.jsonl"):
+        for node_id, (status, _) in rec.get("status", {}).items():
+            if status in ("S", "F"):
+                ended[names[int(node_id)]] = status
+    assert ended["Rank again"] == "F" and ended["Segment again"] == "S"
+    assert ended["Rank the new segments"] == "S" and ended["Ranked again"] == "S"
