@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 import socket
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -126,7 +127,13 @@ def _open(conf: zenoh.Config) -> zenoh.Session:
     try:
         return zenoh.open(conf)
     except Exception as exc:
-        raise ConfigError(f"cannot open a zenoh session: {exc}") from exc
+        text = re.sub(r"\s+at /\S+", "", " ".join(str(exc).split()))  # zenoh's source paths
+        busy = re.search(r"listener bound to (\S+?):? \[", text)
+        if busy and "Address already in use" in text:
+            raise ConfigError(
+                f"cannot listen on {busy.group(1)}: the address is in use (another node?)"
+            ) from exc
+        raise ConfigError(f"cannot open a zenoh session: {text}") from exc
 
 
 def open_loopback_group(n: int, robot: str = DEFAULT_ROBOT) -> list[zenoh.Session]:

@@ -178,6 +178,33 @@ def path_arg(text: str) -> Path:
     return Path(path_text(text))
 
 
+def existing_file(text: str) -> Path:
+    """An input file flag (a scene, a config): the file exists."""
+    path = path_arg(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a folder, not a file")
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{text}: no such file")
+    return path
+
+
+def existing_dir(text: str) -> Path:
+    """An input folder flag (models, scenes): the folder exists."""
+    path = path_arg(text)
+    if not path.is_dir():
+        why = "is not a folder" if path.exists() else "no such folder"
+        raise argparse.ArgumentTypeError(f"{text}: {why}")
+    return path
+
+
+def existing_path(text: str) -> Path:
+    """An input flag that takes a file or a folder (a recording, a run): it exists."""
+    path = path_arg(text)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{text}: no such file or folder")
+    return path
+
+
 def path_text(text: str) -> str:
     """:func:`path_arg` for a command that keeps the path as text."""
     if not text.strip() or "\0" in text:

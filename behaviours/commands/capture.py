@@ -11,7 +11,13 @@ from typing import Any
 import cv2
 import numpy as np
 
-from behaviours.commands._common import intrinsics_text, output_dir, path_arg
+from behaviours.commands._common import (
+    existing_file,
+    existing_path,
+    intrinsics_text,
+    output_dir,
+    path_arg,
+)
 from bus.errors import InputError
 from bus.messages import RgbdFrame
 
@@ -28,8 +34,8 @@ def register(sub: Any) -> None:
         "intrinsics.json, cloud.ply and, when ground truth exists, labels.png.",
     )
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--scene", type=path_arg, help="scene YAML for the twin")
-    src.add_argument("--replay", type=path_arg, help="a .pcd file or an RGB-D frame/folder")
+    src.add_argument("--scene", type=existing_file, help="scene YAML for the twin")
+    src.add_argument("--replay", type=existing_path, help="a .pcd file or an RGB-D frame/folder")
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,

@@ -40,6 +40,8 @@ from typing import Any
 import numpy as np
 
 from behaviours.commands._common import (
+    existing_dir,
+    existing_file,
     nonnegative_int,
     output_dir,
     output_file,
@@ -70,7 +72,9 @@ def register(sub: Any) -> None:
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--random", type=whole(1), metavar="N", help="N random scenes")
-    src.add_argument("--scenes", type=path_arg, metavar="DIR", help="folder of scene YAML files")
+    src.add_argument(
+        "--scenes", type=existing_dir, metavar="DIR", help="folder of scene YAML files"
+    )
     g = p.add_argument_group("random scenes (with --random; scene i has seed K + i)")
     add_random_args(g, objects=4)
     p.add_argument("--json", type=path_arg, required=True, metavar="FILE", help="results as JSON")
@@ -83,7 +87,7 @@ def register(sub: Any) -> None:
         metavar="DIR",
         help="each scene's report and scene file in DIR/NAME/",
     )
-    p.add_argument("--config", type=path_arg, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument("--config", type=existing_file, help="YAML file of behaviours.config.AppConfig")
     p.add_argument(
         "--pushes", type=nonnegative_int, help="push budget per scene (default: from the config)"
     )

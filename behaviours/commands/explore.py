@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 from behaviours.commands._common import (
     add_bus_args,
     bus_config,
+    existing_file,
     nonnegative_int,
     nonnegative_seconds,
     output_dir,
@@ -35,7 +36,7 @@ def add_run_args(
 ) -> None:
     """Options shared by ``explore`` and ``session`` (``seconds_default``: the time budget
     when neither --seconds nor the config gives one; ``None``: the config's default)."""
-    p.add_argument("--config", type=path_arg, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument("--config", type=existing_file, help="YAML file of behaviours.config.AppConfig")
     p.add_argument(
         "--report",
         type=path_arg,
@@ -86,7 +87,7 @@ def register(sub: Any) -> None:
         "this process unless --no-embedded.",
     )
     p.add_argument(
-        "--scene", type=path_arg, help="twin scene YAML (default: sim/scenes/default.yaml)"
+        "--scene", type=existing_file, help="twin scene YAML (default: sim/scenes/default.yaml)"
     )
     add_run_args(p, "interseg-report")
     p.set_defaults(func=run)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from behaviours.commands._common import number, path_arg, seed, whole
+from behaviours.commands._common import existing_dir, number, path_arg, seed, whole
 from bus.errors import ConfigError
 from sim.scene import DEFAULT_GAP_M
 
@@ -48,7 +48,7 @@ def add_random_args(p: argparse.ArgumentParser | argparse._ArgumentGroup, object
     p.add_argument("--seed", type=seed, default=0, metavar="K", help="random seed (default: 0)")
     p.add_argument(
         "--models",
-        type=path_arg,
+        type=existing_dir,
         metavar="DIR",
         help="folder of URDFs: every *.urdf directly in it",
     )

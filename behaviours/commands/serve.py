@@ -12,6 +12,7 @@ from typing import Any
 from behaviours.commands._common import (
     add_bus_args,
     bus_config,
+    existing_file,
     intrinsics_text,
     number,
     path_arg,
@@ -44,7 +45,9 @@ def register(sub: Any) -> None:
         return q
 
     q = node("sim", "the pybullet twin: head, arm, force-torque sensor and sim/reset")
-    q.add_argument("--scene", type=path_arg, help="scene YAML (default: sim/scenes/default.yaml)")
+    q.add_argument(
+        "--scene", type=existing_file, help="scene YAML (default: sim/scenes/default.yaml)"
+    )
     q.add_argument("--gui", action="store_true", help="show the pybullet GUI")
     add_bus_args(q)
 
@@ -58,7 +61,7 @@ def register(sub: Any) -> None:
     )
     _add_replay_args(q)
     g = q.add_argument_group("stereo")
-    g.add_argument("--calibration", type=path_arg, help="stereo calibration file")
+    g.add_argument("--calibration", type=existing_file, help="stereo calibration file")
     g.add_argument("--left", help="left camera: device index, video file or image pattern")
     g.add_argument("--right", help="right camera (omit with --side-by-side)")
     g.add_argument("--side-by-side", action="store_true", help="one stream holding both views")
@@ -121,7 +124,7 @@ def register(sub: Any) -> None:
         q = node(name, what)
         q.add_argument(
             "--config",
-            type=path_arg,
+            type=existing_file,
             help="YAML file of behaviours.config.AppConfig; its push section (tracking, retry) "
             "is used (default: the built-in defaults)",
         )

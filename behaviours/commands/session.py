@@ -7,7 +7,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from behaviours.commands._common import path_arg
+from behaviours.commands._common import existing_file, existing_path
 from behaviours.commands.explore import add_run_args, app_config, execute
 from bus.errors import ConfigError
 
@@ -41,10 +41,12 @@ def register(sub: Any) -> None:
     )
     src = p.add_mutually_exclusive_group()
     src.add_argument(
-        "--scene", type=path_arg, help="twin scene YAML (default: sim/scenes/default.yaml)"
+        "--scene", type=existing_file, help="twin scene YAML (default: sim/scenes/default.yaml)"
     )
     src.add_argument(
-        "--replay", type=path_arg, help="recorded frames instead of the twin (.pcd or RGB-D folder)"
+        "--replay",
+        type=existing_path,
+        help="recorded frames instead of the twin (.pcd or RGB-D folder)",
     )
     p.add_argument("--voice", action="store_true", help="speak (espeak-ng) and listen (mic)")
     add_run_args(p, "interseg-session", seconds_default=SESSION_SECONDS)

@@ -12,7 +12,7 @@ from typing import Any
 
 import py_trees
 
-from behaviours.commands._common import output_file, path_arg
+from behaviours.commands._common import existing_file, output_file, path_arg
 from behaviours.config import load_config
 from behaviours.trees import create_root
 from bus.errors import ConfigError, InputError
@@ -34,7 +34,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--out", type=path_arg, help="write to this file (default: stdout; png needs it)"
     )
-    p.add_argument("--config", type=path_arg, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument("--config", type=existing_file, help="YAML file of behaviours.config.AppConfig")
     p.add_argument("--person", action="store_true", help="the tree of a session with a person")
     p.set_defaults(func=run)
 

@@ -77,8 +77,10 @@ def test_capture_replay_writes_files(tmp_path: Path) -> None:
 def test_capture_of_a_missing_file_is_a_clear_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["capture", "--replay", str(tmp_path / "nope.pcd"), "--out", str(tmp_path)]) == 2
-    assert "nope.pcd" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:  # refused when parsed
+        main(["capture", "--replay", str(tmp_path / "nope.pcd"), "--out", str(tmp_path)])
+    assert info.value.code == 2
+    assert "--replay" in (err := capsys.readouterr().err) and "nope.pcd" in err
 
 
 def test_serve_replay_answers_captures(tmp_path: Path) -> None:

@@ -15,13 +15,14 @@ from pathlib import Path
 import pytest
 from test_cli_bad_input import refused
 
-from behaviours.cli import build_parser
+from behaviours.cli import build_parser, main
 
 HERE = Path(__file__).parent
 SCENE = str(HERE / "tiny_scene.yaml")
 RUN = ["--scene", SCENE, "--quiet"]
 EE = ["eval", "explore", "--random", "1", "--json", "{tmp}/r.json"]
 FT = ["serve", "ft", "--driver", "netft", "--host", "h"]
+STEREO = ["serve", "head", "--driver", "stereo"]
 
 #: (argv, what the error line must name); {tmp} is a fresh folder, {file} a file in it.
 CASES: list[tuple[list[str], str]] = [
@@ -124,6 +125,20 @@ CASES: list[tuple[list[str], str]] = [
     (["serve", "perception", "--config", ""], "--config"),
     (["serve", "perception", "--scene", SCENE], "--scene"),  # not this node's flag
     (["serve", "dialog", "--robot", "a b"], "--robot"),
+    # input files and folders that are not there, or not of their kind
+    (["explore", "--scene", "{tmp}/absent.yaml", "--quiet"], "--scene"),
+    (["explore", *RUN, "--config", "{tmp}"], "--config"),
+    (["session", "--replay", "{tmp}/absent", "--quiet"], "--replay"),
+    (["tree", "--config", "{tmp}/absent.yaml"], "--config"),
+    (["scene", "random", "--models", "{file}"], "--models"),
+    (["eval", "push", "--models", "{tmp}/absent"], "--models"),
+    (["eval", "push", "--scenes", "{tmp}/absent"], "--scenes"),
+    (["eval", "push", "--config", "{tmp}/absent.yaml"], "--config"),
+    (["eval", "explore", "--scenes", "{file}", "--json", "{tmp}/r.json"], "--scenes"),
+    (["capture", "--scene", "{tmp}/absent.yaml", "--out", "{tmp}/o"], "--scene"),
+    (["serve", "sim", "--scene", "{tmp}/absent.yaml"], "--scene"),
+    ([*STEREO, "--calibration", "{tmp}/absent.yaml"], "--calibration"),
+    (["serve", "manipulation", "--config", "{tmp}"], "--config"),
 ]  # fmt: skip
 
 
@@ -151,6 +166,32 @@ def test_a_negative_seed_in_a_process_of_its_own() -> None:
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
     assert done.stderr.strip().splitlines()[-1].startswith("interseg scene random: error:")
     assert "--seed" in done.stderr and not done.stdout
+
+
+@pytest.fixture
+def busy_port() -> Iterator[int]:
+    import socket
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(1)
+    yield s.getsockname()[1]
+    s.close()
+
+
+@pytest.mark.parametrize("command", [["serve", "perception"], ["explore", *RUN]])
+def test_a_listen_endpoint_in_use_is_one_line_naming_it(  # type: ignore[no-untyped-def]
+    command: list[str], busy_port: int, tmp_path: Path, capsys
+) -> None:
+    endpoint = f"tcp/127.0.0.1:{busy_port}"
+    argv = [*command, "--listen", endpoint]
+    if command[0] == "explore":  # after its start-up line
+        argv += ["--report", str(tmp_path / "r")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    line = err.strip().splitlines()[-1]
+    assert "Traceback" not in err and ": error: " in line and endpoint in line, err
+    assert "in use" in line and ".rs" not in line  # no zenoh source paths
 
 
 def _parsers() -> Iterator[tuple[str, argparse.ArgumentParser]]:

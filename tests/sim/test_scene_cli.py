@@ -34,8 +34,10 @@ def test_scene_random_bad_arguments_fail_cleanly(
         main(["scene", "random", "--objects", "40"])
     assert info.value.code == 2
     assert "--objects" in capfd.readouterr().err
-    assert main(["scene", "random", "--models", str(tmp_path / "absent")]) == 2
-    assert "does not exist" in capfd.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main(["scene", "random", "--models", str(tmp_path / "absent")])
+    assert info.value.code == 2
+    assert "--models" in capfd.readouterr().err
     with pytest.raises(SystemExit):
         main(["scene", "random", "--objects", "many"])
 

@@ -9,7 +9,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from behaviours.commands._common import path_arg, seed, whole
+from behaviours.commands._common import (
+    existing_dir,
+    existing_file,
+    existing_path,
+    path_arg,
+    seed,
+    whole,
+)
 from behaviours.config import AppConfig
 from manipulation.planner import PushConfig, Workspace
 from manipulation.retry import RetryConfig
@@ -91,7 +98,9 @@ def register(sub: Any, run: Any) -> None:
     d = EvalPushConfig()
     src = p.add_mutually_exclusive_group()
     src.add_argument(
-        "--scenes", type=path_arg, help="folder of scene YAML files, or one file (default: random)"
+        "--scenes",
+        type=existing_path,
+        help="folder of scene YAML files, or one file (default: random)",
     )
     src.add_argument(
         "--random", type=whole(1), metavar="N", help="N random scenes (default: 5 without --scenes)"
@@ -119,13 +128,13 @@ def register(sub: Any, run: Any) -> None:
     )
     p.add_argument(
         "--models",
-        type=path_arg,
+        type=existing_dir,
         help="folder of URDF models, YCB layout (default: ycb/ in $INTERSEG_DATA, else in "
         "../shared/data beside the repository, when it exists)",
     )
     p.add_argument(
         "--config",
-        type=path_arg,
+        type=existing_file,
         help="the application's YAML configuration: its push workspace and distance, tracking "
         "and retry policy, the ones 'interseg explore' uses (default: the built-in defaults)",
     )
