@@ -54,7 +54,7 @@ def add_random_args(p: argparse.ArgumentParser | argparse._ArgumentGroup, object
     )
     p.add_argument(
         "--gap-cm",
-        type=number(0, 50, unit="centimetres"),
+        type=number(0, 10, unit="centimetres"),
         nargs=2,
         default=[100 * g for g in DEFAULT_GAP_M],
         metavar=("MIN", "MAX"),

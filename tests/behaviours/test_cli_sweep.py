@@ -32,6 +32,7 @@ CASES: list[tuple[list[str], str]] = [
     (["scene", "random", "--objects", "0"], "--objects"),
     (["scene", "random", "--gap-cm", "nan", "1"], "--gap-cm"),
     (["scene", "random", "--gap-cm", "-1", "1"], "--gap-cm"),
+    (["scene", "random", "--gap-cm", "0", "12"], "--gap-cm"),  # the twin's widest gap is 10
     (["scene", "random", "--out", ""], "--out"),
     (["scene", "random", "--models", ""], "--models"),
     # explore and session
