@@ -94,7 +94,7 @@ def test_the_eval_commands_refuse_a_bad_section_too(
 
 def test_a_number_out_of_its_sections_range_names_the_nested_field(tmp_path: Path) -> None:
     path = _write(tmp_path, "perception:\n  tracking:\n    pixel_stride: 0\n")
-    with pytest.raises(ConfigError, match=r"interseg\.yaml: perception\.tracking: pixel_stride"):
+    with pytest.raises(ConfigError, match=r"interseg\.yaml: perception\.tracking\.pixel_stride"):
         load_config(path)
     path = _write(tmp_path, "sim:\n  speed_factor: fast\n")
     with pytest.raises(ConfigError, match=r"sim\.speed_factor must be a number, got 'fast'"):
