@@ -6,12 +6,16 @@ configuration, the wiring of the nodes, the run's record and report, and the com
   :mod:`behaviours.steps` — what each leaf does (the one place knowing the services'
   messages); :mod:`behaviours.blackboard` — every blackboard key; :mod:`behaviours.services`
   — helpers about the services' replies.
-- :mod:`behaviours.config` — the configuration file, one section per node (``docs/config.md``).
+- :mod:`behaviours.config` — the configuration file, one section per node (``docs/config.md``);
+  :mod:`behaviours.lazy_fields` — section defaults built when first read.
 - :mod:`behaviours.wiring` — the one place that picks sim or real drivers, starts the services
   and runs the tree; :mod:`behaviours.run_watch` — nodes that leave, arms left mid-push;
   :mod:`behaviours.signals` — SIGTERM as Ctrl-C.
 - :mod:`behaviours.recorder`, :mod:`behaviours.report`, :mod:`behaviours.images` — the run
-  file, its HTML report and pictures; :mod:`behaviours.viewer` — the live viewer.
+  file, its HTML report and pictures; :mod:`behaviours.plotting` — the plots (matplotlib);
+  :mod:`behaviours.segment_links` — segments followed across steps;
+  :mod:`behaviours.tree_drawing` — the tree as text and graph; :mod:`behaviours.viewer` — the
+  live viewer.
 - :mod:`behaviours.cli` — the ``interseg`` command; :mod:`behaviours.commands` — its
   sub-commands.
 
@@ -24,13 +28,17 @@ __all__ = [
     "commands",
     "config",
     "images",
+    "lazy_fields",
     "leaves",
+    "plotting",
     "recorder",
     "report",
     "run_watch",
+    "segment_links",
     "services",
     "signals",
     "steps",
+    "tree_drawing",
     "trees",
     "viewer",
     "wiring",

@@ -21,14 +21,14 @@ import dataclasses
 import enum
 import math
 import numbers
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Generic, TypeVar, cast, overload
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
+from behaviours.lazy_fields import BuiltWhenRead, section_summary
 from bus.errors import ConfigError, IntersegError
 from bus.keys import Node, key
 from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
@@ -418,70 +418,6 @@ class WorkspaceConfig:
         )
 
 
-_T = TypeVar("_T")
-
-
-class _Unset:
-    """The value of a :class:`_BuiltWhenRead` field not given to the constructor."""
-
-    def __repr__(self) -> str:
-        return "<default>"
-
-
-_UNSET = _Unset()
-
-
-class _BuiltWhenRead(Generic[_T]):
-    """A frozen dataclass field whose default is built the first time it is read.
-
-    The push pipeline's defaults live beside the code they configure, which imports scipy,
-    scikit-learn and OpenCV; built when read, a configuration is loaded (``interseg tree``,
-    ``--help``) without importing them.
-    """
-
-    def __init__(self, make: Callable[[], _T]) -> None:
-        self._make = make
-        self._name = ""
-
-    def __set_name__(self, owner: type[Any], name: str) -> None:
-        self._name = "_" + name
-
-    @overload
-    def __get__(self, obj: None, owner: type[Any]) -> _Unset: ...
-    @overload
-    def __get__(self, obj: object, owner: type[Any]) -> _T: ...
-    def __get__(self, obj: object | None, owner: type[Any]) -> _T | _Unset:
-        if obj is None:  # the dataclass asks for the field's default
-            return _UNSET
-        value = obj.__dict__.get(self._name, _UNSET)
-        if isinstance(value, _Unset):
-            value = self._make()
-            obj.__dict__[self._name] = value
-        return cast(_T, value)
-
-    def __set__(self, obj: object, value: _T | _Unset) -> None:
-        obj.__dict__[self._name] = value
-
-    def built(self, obj: object) -> bool:
-        """Whether ``obj``'s value was given or has been built."""
-        return not isinstance(obj.__dict__.get(self._name, _UNSET), _Unset)
-
-
-def _summary(section: Any) -> dict[str, Any]:
-    """A section's fields as JSON-friendly values; a :class:`_BuiltWhenRead` field not given
-    nor read yet is ``"defaults"`` (reading it would import the code it configures)."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(section):
-        lazy = type(section).__dict__.get(f.name)
-        if isinstance(lazy, _BuiltWhenRead) and not lazy.built(section):
-            out[f.name] = "defaults"
-            continue
-        value = getattr(section, f.name)
-        is_instance = dataclasses.is_dataclass(value) and not isinstance(value, type)
-        out[f.name] = dataclasses.asdict(value) if is_instance else value
-    return out
-
-
 def _tracking() -> PushTrackingConfig:
     from perception.push.session import PushTrackingConfig
 
@@ -525,13 +461,13 @@ class PerceptionSection:
             ``interseg eval push`` uses it too).
     """
 
-    segment: _BuiltWhenRead[SegmentConfig] = _BuiltWhenRead(_segment)
-    tracking: _BuiltWhenRead[PushTrackingConfig] = _BuiltWhenRead(_tracking)
+    segment: BuiltWhenRead[SegmentConfig] = BuiltWhenRead(_segment)
+    tracking: BuiltWhenRead[PushTrackingConfig] = BuiltWhenRead(_tracking)
 
     def summary(self) -> dict[str, Any]:
         """The sections given or built so far (the others: ``"defaults"``), without building
         any (what a recorded run shows; building imports the perception code)."""
-        return _summary(self)
+        return section_summary(self)
 
 
 @dataclass(frozen=True)
@@ -550,8 +486,8 @@ class ManipulationSection:
         state_timeout_s: the longest ``arm/state`` may take, seconds.
     """
 
-    planner: _BuiltWhenRead[PushConfig] = _BuiltWhenRead(_planner)
-    retry: _BuiltWhenRead[RetryConfig] = _BuiltWhenRead(_retry)
+    planner: BuiltWhenRead[PushConfig] = BuiltWhenRead(_planner)
+    retry: BuiltWhenRead[RetryConfig] = BuiltWhenRead(_retry)
     tool_offset_m: float = 0.105
     move_timeout_s: float = 30.0
     state_timeout_s: float = 3.0
@@ -571,7 +507,7 @@ class ManipulationSection:
     def summary(self) -> dict[str, Any]:
         """The values given or built so far (unbuilt defaults: ``"defaults"``), without
         building any (what a recorded run shows)."""
-        return _summary(self)
+        return section_summary(self)
 
     def service_config(self, wrench_max_age_s: float = 1.0) -> ManipulationServiceConfig:
         """The manipulation service's configuration of this section (arms and base poses
