@@ -38,7 +38,8 @@ def test_roc_gives_each_sets_auc_and_marks_a_one_class_set(tmp_path: Path) -> No
 
 
 def test_roc_of_a_models_held_out_sets(tmp_path: Path) -> None:
-    from behaviours.commands.ranker import Examples, held_out_of_model
+    from behaviours.commands.ranker import Examples
+    from behaviours.commands.ranker.evaluate import held_out_of_model
     from perception.features import FEATURE_NAMES
     from perception.ranker import Ranker
 

@@ -72,7 +72,9 @@ def test_describe_run_names_the_command_and_leaves_push_defaults_unbuilt() -> No
     info = describe_run(AppConfig(), None, None, ["explore", "--pushes", "2"])
     assert info["command"] == "interseg explore --pushes 2"
     assert "not known" in info["scene"]
-    assert info["config"]["push"] == {"tracking": "defaults", "retry": "defaults"}
+    assert info["config"]["perception"] == {"segment": "defaults", "tracking": "defaults"}
+    manipulation = info["config"]["manipulation"]
+    assert manipulation["planner"] == "defaults" and manipulation["retry"] == "defaults"
 
 
 def test_fig6_point_measures_each_objects_matched_segment() -> None:

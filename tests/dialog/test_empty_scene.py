@@ -83,6 +83,7 @@ def test_one_failing_scene_does_not_stop_the_evaluation(
         model=None,
         intrinsics=None,
         config=None,
+        by=None,
     )
     assert ev.run_eval(args) == 0
     err = capsys.readouterr().err
