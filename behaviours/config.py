@@ -86,6 +86,8 @@ def _count(low: int, high: int) -> Range:
 _UNIT = Range(0.0, 1.0)
 #: Slowest typing of the robot's lines, seconds per word.
 MAX_WORD_DELAY_S = 1.0
+#: Longest config file, characters (the full file with every section is about 10 000).
+MAX_CONFIG_CHARS = 1_000_000
 #: Longest timeout or budget, seconds (a day).
 MAX_SECONDS = 86400.0
 
@@ -739,10 +741,23 @@ def load_config(path: str | Path | None) -> AppConfig:
         return AppConfig()
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
+        text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read the config file: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not a text file (not UTF-8 at byte {exc.start})") from exc
+    if len(text) > MAX_CONFIG_CHARS:
+        raise ConfigError(
+            f"{p}: a config file must be at most {MAX_CONFIG_CHARS} characters, got {len(text)}"
+        )
+    try:
+        data = yaml.safe_load(text) or {}
     except yaml.YAMLError as exc:
         raise ConfigError(f"{p}: not valid YAML: {exc}") from exc
-    cfg: AppConfig = _build(AppConfig, data, str(p), "")
+    except RecursionError as exc:
+        raise ConfigError(f"{p}: nested too deeply to be a config file") from exc
+    try:
+        cfg: AppConfig = _build(AppConfig, data, str(p), "")
+    except RecursionError as exc:
+        raise ConfigError(f"{p}: nested too deeply to be a config file") from exc
     return cfg

@@ -603,7 +603,10 @@ def snapshot_data(snap: TreeSnapshot) -> dict[str, Any]:
     """
     raw = snap.data.get("json")
     if isinstance(raw, str):
-        data = json.loads(raw)
+        try:
+            data = json.loads(raw)
+        except RecursionError:
+            raise ValueError("snapshot json is nested too deeply") from None
         if not isinstance(data, dict):
             raise ValueError("snapshot json is not an object")
         return data
@@ -630,7 +633,7 @@ def load_run(path: Path) -> list[dict[str, Any]]:
                     continue
                 try:
                     rec = json.loads(line)
-                except json.JSONDecodeError:
+                except (json.JSONDecodeError, RecursionError):  # broken, or nested too deeply
                     rec = None
                 if not out and not (isinstance(rec, dict) and rec.get("kind") == "tree"):
                     raise InputError(

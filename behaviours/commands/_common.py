@@ -242,6 +242,23 @@ def output_dir(path: Path, flag: str) -> Path:
     return path
 
 
+def run_folder_free(path: Path, flag: str) -> Path:
+    """Check, before the command's work, that no other run is writing the run folder ``path``
+    of option ``flag`` (the recorder locks it for the run itself).
+
+    Raises:
+        InputError: naming the flag: another run holds the folder (its pid), or it cannot be
+            locked.
+    """
+    from behaviours.recorder import RunFolderLock
+
+    try:
+        RunFolderLock(path).release()
+    except InputError as exc:
+        raise InputError(f"{flag} {exc}") from None
+    return path
+
+
 def output_file(path: Path, flag: str) -> Path:
     """Check that the output file ``path`` of option ``flag`` can be written (its folder is
     made now), before the command's work.

@@ -334,7 +334,10 @@ def after_push_totals(done: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     """The totals over every scene; a failed scene's objects count as not segmented, and it
-    is left out of the means."""
+    is left out of the means; a scene someone interrupted (Ctrl-C, SIGTERM) did not run to
+    its end and is left out altogether (counted in ``scenes_interrupted``)."""
+    stopped = [s for s in scenes if s.get("interrupted")]
+    scenes = [s for s in scenes if not s.get("interrupted")]
     done = [s for s in scenes if s.get("error") is None]
     objects = sum(int(s["objects"] or 0) for s in scenes)
     segmented = sum(int(s["segmented"] or 0) for s in scenes)
@@ -342,6 +345,7 @@ def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     pushes = sum(s["pushes"] for s in done)
     return {
         "scenes": len(scenes),
+        "scenes_interrupted": len(stopped),
         "scenes_failed": len(scenes) - len(done),
         "scenes_whole": sum(1 for s in done if s["segmented"] == s["objects"]),
         "objects": objects,
@@ -435,6 +439,7 @@ def run(args: argparse.Namespace) -> int:
             except KeyboardInterrupt as exc:
                 record = failed_scene(job, exc, time.monotonic() - t0)
                 record["verdict"] = "interrupted (Ctrl-C)"
+                record["interrupted"] = True
                 interrupted = True
             except Exception as exc:
                 log.debug("scene %s failed", job.name, exc_info=True)
@@ -456,7 +461,13 @@ def run(args: argparse.Namespace) -> int:
     per_obj = total["pushes_per_object"]
     print(
         f"{total['scenes']} scenes ({total['scenes_failed']} failed, {total['scenes_whole']} "
-        f"whole): {total['segmented']} of {total['objects']} objects segmented"
+        "whole"
+        + (
+            f"; {total['scenes_interrupted']} interrupted, left out"
+            if total["scenes_interrupted"]
+            else ""
+        )
+        + f"): {total['segmented']} of {total['objects']} objects segmented"
         + (f" ({100 * share:.0f} %)" if share is not None else "")
         + (f", mean overlap F {f_mean:.3f}" if f_mean is not None else "")
         + (f", {per_obj:.2f} pushes per object" if per_obj is not None else "")

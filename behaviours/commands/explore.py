@@ -20,6 +20,7 @@ from behaviours.commands._common import (
     path_arg,
     port,
     positive_seconds,
+    run_folder_free,
     serve_viewer,
     wait_for_interrupt,
 )
@@ -157,6 +158,7 @@ def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: An
     if not args.no_embedded:
         _refuse_remote_flags(args)
     output_dir(args.report, "--report")
+    run_folder_free(args.report, "--report")
     progress = None if args.quiet else say
     t0 = time.monotonic()
     with ExitStack() as viewing:

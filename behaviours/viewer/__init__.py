@@ -153,7 +153,10 @@ class ViewerState:
         """
         raw = data.get("json")
         if isinstance(raw, str):
-            data = json.loads(raw)
+            try:
+                data = json.loads(raw)
+            except RecursionError:
+                raise ValueError("a tick record nested too deeply") from None
         if not isinstance(data, dict):
             raise ValueError(f"a tick record is a JSON object, not {type(data).__name__}")
         with self._cond:

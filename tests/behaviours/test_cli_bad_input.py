@@ -389,3 +389,39 @@ def test_ranker_train_leaves_the_shipped_model_alone_by_default(  # type: ignore
     refused(["ranker", "train", "--replace-shipped", "--out", "x.json"], capsys, "--out")
     monkeypatch.undo()
     refused(["ranker", "train", "--out", str(tmp_path)], capsys, "--out", "folder")
+
+
+@pytest.mark.parametrize(
+    ("content", "why"),
+    [
+        (b"[" * 3000, "nested too deeply"),
+        (b"\xff\xfe\x00garbage", "not a text file"),
+        (b"budget: {max_pushes: 3}\n\xff\n", "not a text file"),
+    ],
+)
+def test_a_broken_config_file_is_one_line_naming_it(  # type: ignore[no-untyped-def]
+    content: bytes, why: str, tmp_path: Path, capsys
+) -> None:
+    cfg = tmp_path / "broken.yaml"
+    cfg.write_bytes(content)
+    refused(["tree", "--config", str(cfg)], capsys, str(cfg), why)
+
+
+def test_a_run_file_nested_too_deeply_is_one_line(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    run = tmp_path / "run.jsonl"
+    run.write_text('{"kind":"tree","nodes":' + "[" * 5000 + "\n")
+    refused(["viewer", "--run", str(run), "--port", "18731"], capsys, str(run), "not a run file")
+
+
+def test_a_busy_report_folder_is_refused_before_the_twin_starts(  # type: ignore[no-untyped-def]
+    tmp_path: Path, capsys
+) -> None:
+    from behaviours.recorder import RunFolderLock
+
+    folder = tmp_path / "r"
+    lock = RunFolderLock(folder)  # another run (this process) writes it
+    try:
+        line = refused(["explore", *TINY, "--report", str(folder)], capsys, "--report", "pid")
+        assert "another run" in line
+    finally:
+        lock.release()

@@ -53,6 +53,14 @@ def test_totals_count_a_failed_scenes_objects_as_not_segmented() -> None:
     assert curve[2]["overlap_f"] == pytest.approx((0.95 + 0.8) / 2)
 
 
+def test_an_interrupted_scene_is_left_out_of_the_totals() -> None:
+    a = _record("a", 4, [(4, 0.95)])
+    cut = _record("b", 4, [(4, 0.9)], interrupted=True, verdict="interrupted (SIGTERM)")
+    t = totals([a, cut])
+    assert (t["scenes"], t["scenes_interrupted"], t["objects"], t["segmented"]) == (1, 1, 4, 4)
+    assert t["verdicts"] == {"push budget spent": 1}
+
+
 @pytest.mark.slow
 def test_a_scene_that_raises_is_recorded_and_the_rest_still_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
