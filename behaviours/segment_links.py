@@ -5,8 +5,9 @@ every step.
 A segment continues the earlier segment it overlaps most (intersection over union at least
 ``min_iou``; each earlier segment continues at most once, the best overlaps first). A pushed
 object has moved, so it overlaps nothing: a segment left over then continues a left-over
-earlier segment of the same colour name, when exactly one has that name. Anything else
-starts a new track.
+earlier segment of the same colour name, when exactly one has that name. A segment never
+continues an earlier one of another colour name (that is another object, however much they
+overlap), so a track never switches objects. Anything else starts a new track.
 """
 
 from __future__ import annotations
@@ -53,8 +54,13 @@ def link(
     segments that continue none are left out (see the module docstring)."""
     out: dict[int, tuple[int, str]] = {}
     taken: set[int] = set()
+
+    def same_object(a: int, b: int) -> bool:
+        na, nb = prev_names.get(a), cur_names.get(b)
+        return na is None or nb is None or na == nb
+
     for (a, b), iou in sorted(overlaps(prev, cur).items(), key=lambda kv: -kv[1]):
-        if iou >= min_iou and a not in taken and b not in out:
+        if iou >= min_iou and a not in taken and b not in out and same_object(a, b):
             out[b] = (a, "overlap")
             taken.add(a)
     left_prev = {a: n for a, n in prev_names.items() if a not in taken}

@@ -56,3 +56,16 @@ def test_links_do_not_depend_on_segment_numbers() -> None:
     a = link(prev, cur, {}, {})
     b = link(prev, relabel[cur], {}, {})
     assert {k: v[0] for k, v in a.items()} == {int(relabel[k]): v[0] for k, v in b.items()}
+
+
+def test_a_track_never_switches_to_a_segment_of_another_colour() -> None:
+    t = Tracks()
+    t.add(_scene((3, 0, 10, 0, 10), (2, 0, 10, 20, 30)), {3: "red", 2: "purple"})
+    # red was pushed away; purple moved onto where red was (overlapping it well)
+    after = _scene((2, 0, 10, 1, 11), (4, 12, 20, 20, 30))
+    got = t.add(after, {2: "purple", 4: "red"})
+    assert got[2] == (1, "colour")  # purple stays on purple's row
+    assert got[4] == (2, "colour")  # red stays on red's row
+    # a segment of a new colour over red's old place starts its own row
+    again = t.add(_scene((7, 0, 10, 1, 11)), {7: "green"})
+    assert again[7] == (3, "new")
