@@ -425,6 +425,7 @@ class Recorder:
             )
             if links["image"] and self.images:
                 links["tracks"] = self.images[-1]["tracks"]
+                links["names"] = self.images[-1]["names"]
         elif (
             bbk.FRAME in changes
             and isinstance(frame, RgbdFrame)

@@ -109,6 +109,9 @@ def test_segmentation_changes_are_drawn_and_linked(tmp_path: Path) -> None:
     assert (tmp_path / first["links"]["image"]).read_bytes()[:4] == b"\x89PNG"
     assert ticks[1]["links"]["image"] != first["links"]["image"]  # redrawn with the trust mark
     assert [im["confident"] for im in rec.images] == [[], [1]]
+    # the viewer names and colours each segment's uncertainty line by these
+    assert first["links"]["names"]["1"] == "red"
+    assert first["links"]["tracks"] == rec.images[0]["tracks"]
 
 
 def test_summaries_are_small_and_json_friendly() -> None:

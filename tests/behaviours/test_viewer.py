@@ -444,3 +444,45 @@ def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp
             if p is not None and p.poll() is None:
                 p.kill()
                 p.wait()
+
+
+def test_the_viewer_palette_is_the_pictures_palette() -> None:
+    """app.js draws a segment in the tint its pictures give its colour name."""
+    import re
+
+    from behaviours.images import NAME_RGB, NEUTRAL_RGB
+
+    js = (Path(__file__).parents[2] / "behaviours/viewer/static/app.js").read_text()
+    block = re.search(r"const NAME_RGB = \{(.*?)\};", js, re.S)
+    assert block is not None
+    got = {
+        k: tuple(int(x) for x in v.split(","))
+        for k, v in re.findall(r"(\w+): \[([\d, ]+)\]", block.group(1))
+    }
+    assert got == NAME_RGB
+    neutral = re.search(r"const NEUTRAL_RGB = \[([\d, ]+)\];", js)
+    assert neutral is not None
+    assert tuple(int(x) for x in neutral.group(1).split(",")) == NEUTRAL_RGB
+
+
+@pytest.mark.slow
+def test_each_segment_is_drawn_in_its_colour_and_a_single_ranking_shows(browser) -> None:  # type: ignore[no-untyped-def]
+    state = ViewerState()
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        links = {"tracks": {"1": [1, "new"], "2": [2, "new"]}, "names": {"1": "red", "2": "green"}}
+        state.feed({"tick": 1, "elapsed_s": 1.0, "status": {}, "bb": {}, "links": links})
+        state.feed({"tick": 2, "elapsed_s": 2.0, "bb": {"/rank/ranking": [[2, 0.6], [1, 0.1]]}})
+        state.feed({"tick": 3, "elapsed_s": 4.0, "bb": {"/budget/pushes": 0}})
+        _wait(browser, "document.body.dataset.tick === '3'")
+        lines = browser.execute_script(
+            "return [...document.querySelectorAll('#uncertainty polyline.series')].map("
+            "(p) => [p.getAttribute('stroke'), p.getAttribute('points').split(' ').length])"
+        )
+        legend = browser.find_element("css selector", "#uncertainty .legend").text
+    # ranked once, each segment still shows: a line from its ranking to the tick shown
+    assert sorted(c for c, _ in lines) == ["rgb(220,30,40)", "rgb(40,170,60)"]
+    assert all(n >= 2 for _, n in lines), lines
+    assert "#1 red (1)" in legend and "#2 green (1)" in legend

@@ -140,6 +140,12 @@ function renderBlackboard(bb, changed) {
 
 // ------------------------------------------------------------------ plots (inline SVG)
 const SVG = "http://www.w3.org/2000/svg";
+// The colour of each spoken colour name: behaviours/images.py NAME_RGB (a test keeps them equal).
+const NAME_RGB = {red: [220, 30, 40], orange: [245, 130, 20], yellow: [250, 220, 20],
+  green: [40, 170, 60], blue: [30, 90, 220], purple: [140, 40, 180], pink: [245, 120, 190],
+  brown: [140, 85, 40], white: [250, 250, 250], grey: [140, 140, 140], black: [25, 25, 25]};
+const NEUTRAL_RGB = [160, 160, 160];
+const rgbOf = (name) => `rgb(${(NAME_RGB[name] || NEUTRAL_RGB).join(",")})`;
 const COLOURS = ["#1565c0", "#c62828", "#2e7d32", "#ef6c00", "#6a1b9a", "#00838f", "#ad1457",
   "#4e342e", "#9e9d24", "#37474f"];
 
@@ -189,7 +195,8 @@ function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, ste
       "stroke-dasharray": "3 2"}));
   }
   const legend = el("p", series.map((s) => {
-    const sw = el("span", "■ " + s.name + (s.points.length ? ` (${s.points.length})` : ""));
+    const n = s.count === undefined ? s.points.length : s.count;
+    const sw = el("span", "■ " + s.name + (n ? ` (${n})` : ""));
     sw.style.color = s.colour;
     return sw;
   }), "legend");
@@ -218,21 +225,37 @@ function renderPlots(upto) {
   const now = states[upto] ? Number(states[upto].elapsed_s) || 0 : 0;
   const spans = pushSpans(upto);
   const force = [];
+  // each segment's p(wrong) holds from one ranking until the next (to the tick shown while
+  // it is still ranked), so a segment ranked once is drawn as a line, not as nothing
   const unc = new Map();
+  let ranked = [];
+  const hold = (t) => { for (const seg of ranked) { const u = unc.get(seg);
+    u.points.push([t, u.points[u.points.length - 1][1]]); } };
   for (let i = 0; i <= upto && i < states.length; i++) {
     const s = states[i];
-    if (typeof s.force_N === "number") force.push([Number(s.elapsed_s) || 0, s.force_N]);
-    for (const [seg, p] of s.ranking || []) {
-      if (!unc.has(seg)) unc.set(seg, []);
-      unc.get(seg).push([Number(s.elapsed_s) || 0, p]);
+    const t = Number(s.elapsed_s) || 0;
+    if (typeof s.force_N === "number") force.push([t, s.force_N]);
+    if (!s.ranking) continue;
+    hold(t);
+    ranked = [];
+    for (const [seg, p, name] of s.ranking) {
+      if (!unc.has(seg)) unc.set(seg, {name, points: [], count: 0});
+      const u = unc.get(seg);
+      if (name) u.name = name;
+      u.points.push([t, p]);
+      u.count += 1;
+      ranked.push(seg);
     }
   }
+  hold(now);
   const fMax = Math.max(10, ...force.map((p) => p[1]));
   chart("wrench", {series: [{name: "|force| measured, N", colour: "#6a1b9a", points: force}],
     spans, cursor: now, xMax: last, yMax: fMax * 1.1, xLabel: "time since the start (s)",
     yLabel: "|force| (N)", note: `shaded: pushes (${spans.length}); ${force.length} readings`});
-  const series = [...unc.entries()].sort().map(([seg, pts], k) =>
-    ({name: seg, colour: COLOURS[k % COLOURS.length], points: pts}));
+  const series = [...unc.entries()].sort().map(([seg, u], k) => ({
+    name: u.name ? `${seg} ${u.name}` : seg,
+    colour: u.name ? rgbOf(u.name) : COLOURS[k % COLOURS.length], points: u.points,
+    count: u.count}));
   chart("uncertainty", {series, spans, cursor: now, xMax: last, yMax: 1, steps: true,
     xLabel: "time since the start (s)", yLabel: "p(wrong)",
     note: "each segment's probability of being wrong at each ranking; #n: the segment " +
@@ -356,15 +379,16 @@ function append(records) {
     const pairs = links.push_images && typeof links.push_images === "object"
       ? prev.pairs.concat([links.push_images]) : prev.pairs;
     const tracks = links.tracks && typeof links.tracks === "object" ? links.tracks : prev.tracks || {};
+    const names = links.names && typeof links.names === "object" ? links.names : prev.names || {};
     const rk = r.bb && Array.isArray(r.bb["/rank/ranking"]) ? r.bb["/rank/ranking"] : null;
     const ranking = rk ? rk.filter((e) => Array.isArray(e) && typeof e[1] === "number")
       .map(([id, p]) => {
         const t = tracks[String(id)];
-        return [Array.isArray(t) ? `#${t[0]}` : `segment ${id}`, p];
+        return [Array.isArray(t) ? `#${t[0]}` : `segment ${id}`, p, text(names[String(id)])];
       }) : null;
     ticks.push(r);
     states.push({tick: r.tick, elapsed_s: r.elapsed_s, status: r.status, tip: r.tip, bb,
-      changed: r.bb || {}, image: img, pairs, tracks, ranking,
+      changed: r.bb || {}, image: img, pairs, tracks, names, ranking,
       force_N: typeof r.force_N === "number" && isFinite(r.force_N) ? r.force_N : undefined,
       events: eventsOf(r, text(prev.bb["/loop/verdict"]))});
   }
