@@ -23,6 +23,7 @@ from typing import Protocol, TextIO
 import numpy as np
 
 from bus.acts import ActKind, DialogAct
+from dialog.console import CONSOLE
 from dialog.iu import Edit, Module
 from dialog.recognizer import SAMPLE_RATE_HZ, SpeechRecognizer
 from dialog.session import DialogSession, Turn
@@ -124,22 +125,22 @@ class TextChannel:
         """See :class:`Channel`."""
         t0 = time.monotonic()
         if self.word_delay_s <= 0:
-            self.out.write(f"robot: {utterance.text}\n")
-            self.out.flush()
+            CONSOLE.line(self.out, f"robot: {utterance.text}")
             return len(utterance.words)
-        self.out.write("robot:")
-        said = 0
-        for w in utterance.words:
-            if self.source.arrived_after(t0):
-                self.out.write(" …\n")
+        with CONSOLE.streaming():  # progress lines wait until the line is out
+            self.out.write("robot:")
+            said = 0
+            for w in utterance.words:
+                if self.source.arrived_after(t0):
+                    self.out.write(" …\n")
+                    self.out.flush()
+                    return said
+                self.out.write(" " + ("I" if w == "i" else w))
                 self.out.flush()
-                return said
-            self.out.write(" " + ("I" if w == "i" else w))
+                said += 1
+                time.sleep(self.word_delay_s)
+            self.out.write("\n")
             self.out.flush()
-            said += 1
-            time.sleep(self.word_delay_s)
-        self.out.write("\n")
-        self.out.flush()
         return said
 
     def listen(self, session: DialogSession, timeout_s: float) -> Turn | _Eof | None:
@@ -148,7 +149,7 @@ class TextChannel:
         if line is None or isinstance(line, _Eof):
             return line
         if self.echo_user:
-            self.out.write(f"user: {line}\n")
+            CONSOLE.line(self.out, f"user: {line}")
         return session.hear_text(line)
 
 
@@ -200,8 +201,7 @@ class VoiceChannel:
 
     def say(self, utterance: Utterance) -> int:
         """See :class:`Channel`."""
-        self.out.write(f"robot: {utterance.text}\n")
-        self.out.flush()
+        CONSOLE.line(self.out, f"robot: {utterance.text}")
         self.output.start(utterance.text, len(utterance.words))
         loud = 0
         recent: list[bytes] = []  # the onset of a barge-in, kept for the decoder
@@ -225,13 +225,12 @@ class VoiceChannel:
         if not isinstance(got, list):
             return got
         turn = session.hear_audio(got)
-        self.out.write(f"user: {turn.text}\n")
+        CONSOLE.line(self.out, f"user: {turn.text}")
         return turn
 
     def prompt(self, text: str) -> None:
         """Say a line that is no dialog act (an enrolment prompt) and let it finish."""
-        self.out.write(f"robot: {text}\n")
-        self.out.flush()
+        CONSOLE.line(self.out, f"robot: {text}")
         self.output.start(text, len(text.split()))
         while self.output.playing():
             try:

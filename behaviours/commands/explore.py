@@ -150,9 +150,10 @@ def _refuse_remote_flags(args: argparse.Namespace) -> None:
 def execute(args: argparse.Namespace, cfg: AppConfig, title: str, **embedded: Any) -> int:
     """Run the tree embedded or distributed; print the outcome; its :func:`exit_status`."""
     from behaviours import wiring
+    from dialog.console import CONSOLE
 
-    def say(line: str) -> None:
-        print(line, file=sys.stderr, flush=True)
+    def say(line: str) -> None:  # never inside a robot line the dialog is streaming
+        CONSOLE.line(sys.stderr, line)
 
     if not args.no_embedded:
         _refuse_remote_flags(args)

@@ -133,3 +133,35 @@ def test_bad_input_reprompts_then_gives_up_with_results() -> None:
     assert res.reason == "gave_up" and not res.confirmed and not sa.done
     assert ch.said[-1] == "Sorry, I will leave it as it is."
     assert not any("thank" in line.lower() for line in ch.said)
+
+
+class _LogsMidLine:
+    """A line source that never has a line; at the second word another thread (the tree's
+    progress printer) writes a whole line to the same terminal."""
+
+    def __init__(self, out: io.StringIO) -> None:
+        self.out = out
+        self.checks = 0
+
+    def arrived_after(self, t: float) -> bool:
+        import threading
+
+        from dialog.console import CONSOLE
+
+        self.checks += 1
+        if self.checks == 2:
+            th = threading.Thread(target=CONSOLE.line, args=(self.out, "[   3.2 s] ok   Start"))
+            th.start()
+            th.join(1.0)
+        return False
+
+
+def test_a_progress_line_never_lands_inside_a_streamed_robot_line() -> None:
+    s = DialogSession()
+    (u,) = s.from_analysis([DialogAct(ActKind.CHECK_SCENE, nobjects=3)])
+    out = io.StringIO()
+    channel = TextChannel(out, _LogsMidLine(out), word_delay_s=1e-4)  # type: ignore[arg-type]
+    assert channel.say(u) == len(u.words)
+    lines = out.getvalue().splitlines()
+    assert lines == [f"robot: {' '.join('I' if w == 'i' else w for w in u.words)}", lines[1]]
+    assert lines[1] == "[   3.2 s] ok   Start"
