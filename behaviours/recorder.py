@@ -253,6 +253,7 @@ class Recorder:
         #: every run of such a leaf: ``(its name, start, end)``, seconds since the start
         self.step_spans: list[tuple[str, float, float]] = []
         self._tracks = Tracks()
+        self._vocalizer: Any = None
         self._started = time.monotonic()
         self._tick_started = 0.0
         self.last_tick_ms = 0.0
@@ -442,6 +443,7 @@ class Recorder:
                 links["push_images"] = pair
                 links.setdefault("image", pair["after"])
         if changes.get(bbk.QUESTION):
+            changes[bbk.QUESTION] = self._worded(changes[bbk.QUESTION], bb.get(bbk.QUESTION))
             links["question"] = changes[bbk.QUESTION]
         if changes.get(bbk.ANSWER):
             links["answer"] = changes[bbk.ANSWER]
@@ -454,6 +456,22 @@ class Recorder:
             if new:
                 links["turns"] = new
         return {k: v for k, v in links.items() if v}
+
+    def _worded(self, summary: Any, act: Any) -> Any:
+        """The question's summary with the words the robot says for it (the dialog node
+        words it only as it asks, and they come back with the answer), so the viewer shows
+        the question when it is asked."""
+        if not isinstance(summary, dict) or summary.get("text") or not isinstance(act, DialogAct):
+            return summary
+        try:
+            if self._vocalizer is None:
+                from dialog.vocalizer import Vocalizer
+
+                self._vocalizer = Vocalizer()
+            return {**summary, "text": self._vocalizer.say(act).text}
+        except Exception:
+            log.warning("could not word the question", exc_info=True)
+            return summary
 
     def _save_image(self, state: Any, confident: dict[int, str], analysis: Any) -> str:
         try:

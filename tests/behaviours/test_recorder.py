@@ -315,3 +315,19 @@ def test_a_file_that_is_not_a_run_is_one_error_not_a_warning_a_line(
     with pytest.raises(InputError, match="not a run file"):
         load_run(path)
     assert not caplog.records
+
+
+def test_a_question_is_recorded_with_its_words_when_it_is_set(tmp_path: Path) -> None:
+    root = py_trees.behaviours.Running(name="Idle")
+    tree = py_trees.trees.BehaviourTree(root)
+    rec = Recorder(root, tmp_path, None)
+    rec.attach(tree)
+    writer = py_trees.blackboard.Client(name="w")
+    writer.register_key(bbk.QUESTION, access=py_trees.common.Access.WRITE)
+    writer.set(bbk.QUESTION, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    tree.tick()
+    rec.close()
+    (tick,) = [r for r in load_run(tmp_path / "run.jsonl") if r["kind"] == "tick"]
+    # the dialog node words it only as it asks; the viewer shows it now
+    assert tick["bb"][bbk.QUESTION]["text"] == "I think there are three objects."
+    assert tick["links"]["question"]["text"] == "I think there are three objects."

@@ -486,3 +486,46 @@ def test_each_segment_is_drawn_in_its_colour_and_a_single_ranking_shows(browser)
     assert sorted(c for c, _ in lines) == ["rgb(220,30,40)", "rgb(40,170,60)"]
     assert all(n >= 2 for _, n in lines), lines
     assert "#1 red (1)" in legend and "#2 green (1)" in legend
+
+
+@pytest.mark.slow
+def test_a_question_shows_when_asked_and_turns_when_said(browser) -> None:  # type: ignore[no-untyped-def]
+    state = ViewerState()
+    q = {"act": "CheckScene", "speaker": "robot", "text": "I think there are three objects."}
+    t0 = 1.8e9
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        state.feed(
+            {
+                "tick": 1,
+                "t": t0 + 4.0,
+                "elapsed_s": 4.0,
+                "status": {},
+                "bb": {},
+                "links": {"question": q},
+            }
+        )
+        _wait(browser, "document.body.dataset.tick === '1'")
+        asking = browser.find_element("id", "transcript").text
+        turns = [
+            {"t": t0 + 4.1, "speaker": "robot", "text": q["text"], "act": "CheckScene"},
+            {"t": t0 + 25.0, "speaker": "user", "text": "yes", "act": "PosFeedback"},
+        ]
+        bb = {"/ask/transcript": turns}
+        state.feed(
+            {"tick": 2, "t": t0 + 25.5, "elapsed_s": 25.5, "bb": bb, "links": {"turns": turns}}
+        )
+        _wait(browser, "document.body.dataset.tick === '2'")
+        rows = browser.execute_script(
+            "return [...document.querySelectorAll('#events tr[data-index]')].map("
+            "(r) => [...r.cells].map((c) => c.textContent))"
+        )
+        after = browser.find_element("id", "transcript").text
+    assert "robot: I think there are three objects." in asking and "asking now" in asking
+    assert rows == [
+        ["4.0 s", "question", "robot asks: I think there are three objects."],
+        ["25.0 s", "answer", "user: yes"],
+    ]
+    assert "asking now" not in after and "user: yes" in after

@@ -11,6 +11,7 @@ const $ = (id) => document.getElementById(id);
 let structure = [];
 let ticks = [];    // the tick records
 let states = [];   // the merged state after each tick
+let asked = new Set(); // words of questions shown when asked, until the transcript repeats them
 let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
 let mode = "live";
@@ -274,14 +275,17 @@ function notUnderstood(t) {
     (t.args && typeof t.args === "object" && t.args.understood === false);
 }
 
-function renderTranscript(lines) {
-  const items = Array.isArray(lines) ? lines : [];
+// The dialog so far, and the question being asked (`asking`) until its answer comes.
+function renderTranscript(lines, asking) {
+  const items = Array.isArray(lines) ? lines.slice() : [];
+  if (asking) items.push(Object.assign({}, asking, {speaker: "robot", pending: true}));
   if (!items.length) { $("transcript").replaceChildren(el("p", "no dialog")); return; }
   $("transcript").replaceChildren(...items.map((t) => {
     t = t && typeof t === "object" ? t : {};
     const speaker = text(t.speaker);
     const parts = [el("b", speaker + ":"), " " + words(t) + " "];
-    if (notUnderstood(t)) parts.push(el("i", "(not understood)", "nu"));
+    if (t.pending) parts.push(el("i", "(asking now)", "asking"));
+    else if (notUnderstood(t)) parts.push(el("i", "(not understood)", "nu"));
     else if (text(t.text).trim()) parts.push(el("i", t.act));
     return el("p", parts, ["robot", "user"].includes(speaker) ? speaker : "");
   }));
@@ -326,14 +330,25 @@ function renderPairs(pairs) {
 }
 
 // ------------------------------------------------------------------ the event log
-function eventsOf(r, prevVerdict) {
+// A record's events; `asked` holds the words of questions already shown when asked (the
+// dialog's transcript repeats them with the answer). A turn is stamped with when it was said
+// (its clock time against the record's), not when the transcript arrived.
+function eventsOf(r, prevVerdict, asked) {
   const out = [];
   const links = r.links && typeof r.links === "object" ? r.links : {};
+  const t0 = typeof r.t === "number" && typeof r.elapsed_s === "number" ? r.t - r.elapsed_s : null;
   for (const t of Array.isArray(links.turns) ? links.turns : []) {
     if (!t || typeof t !== "object") continue;
+    const user = text(t.speaker) === "user";
+    if (!user && asked.delete(words(t))) continue;
     const nu = notUnderstood(t) ? " (not understood)" : "";
-    out.push({kind: text(t.speaker) === "user" ? "answer" : "question",
-      text: `${text(t.speaker)}: ${words(t)}${nu}`});
+    const at = t0 !== null && typeof t.t === "number" ? t.t - t0 : undefined;
+    out.push({kind: user ? "answer" : "question", text: `${text(t.speaker)}: ${words(t)}${nu}`, at});
+  }
+  const q = links.question && typeof links.question === "object" ? links.question : null;
+  if (q) {
+    asked.add(words(q));
+    out.push({kind: "question", text: `robot asks: ${words(q)}`});
   }
   const push = links.push && typeof links.push === "object" ? links.push : null;
   if (push) {
@@ -357,7 +372,8 @@ function renderEvents(upto) {
   const rows = [];
   for (let i = 0; i <= upto && i < states.length; i++) {
     for (const e of states[i].events) {
-      const tr = el("tr", [el("td", seconds(states[i].elapsed_s)), el("td", e.kind), el("td", e.text)],
+      const when = e.at === undefined ? states[i].elapsed_s : e.at;
+      const tr = el("tr", [el("td", seconds(when)), el("td", e.kind), el("td", e.text)],
         e.kind + (i === upto ? " now" : ""));
       tr.dataset.index = String(i);
       tr.addEventListener("click", () => { follow = false; show(i); });
@@ -390,7 +406,9 @@ function append(records) {
     states.push({tick: r.tick, elapsed_s: r.elapsed_s, status: r.status, tip: r.tip, bb,
       changed: r.bb || {}, image: img, pairs, tracks, names, ranking,
       force_N: typeof r.force_N === "number" && isFinite(r.force_N) ? r.force_N : undefined,
-      events: eventsOf(r, text(prev.bb["/loop/verdict"]))});
+      asking: links.question && typeof links.question === "object" ? links.question
+        : (Array.isArray(links.turns) && links.turns.length ? null : prev.asking || null),
+      events: eventsOf(r, text(prev.bb["/loop/verdict"]), asked)});
   }
   $("timeline").max = Math.max(0, states.length - 1);
   renderAxis();
@@ -413,7 +431,7 @@ function renderAxis() {
     for (const e of st.events) {
       const m = el("span", "", "mark " + e.kind);
       m.style.left = at(i);
-      m.title = `${seconds(st.elapsed_s)} ${e.kind}: ${e.text}`;
+      m.title = `${seconds(e.at === undefined ? st.elapsed_s : e.at)} ${e.kind}: ${e.text}`;
       m.addEventListener("click", () => { follow = false; show(i); });
       parts.push(m);
     }
@@ -428,7 +446,7 @@ function render(state, i) {
   renderTree(state.status, state.tip);
   const bb = state.bb && typeof state.bb === "object" ? state.bb : {};
   renderBlackboard(bb, state.changed);
-  renderTranscript(bb["/ask/transcript"]);
+  renderTranscript(bb["/ask/transcript"], state.asking);
   renderPushes(bb["/push/events"]);
   renderPairs(state.pairs || []);
   renderEvents(i);
@@ -501,6 +519,7 @@ async function loadRun(keepPlace) {
   structure = nodesOf(run.structure);
   ticks = [];
   states = [];
+  asked = new Set();
   append(Array.isArray(run.ticks) ? run.ticks : []);
   setMode("run");
   show(keepPlace && !follow ? at : (keepPlace ? states.length - 1 : 0));
