@@ -202,6 +202,19 @@ def describe_run(
     }
 
 
+def tree_title(title: str, final: bool) -> str:
+    """The tree drawing's title: ``final`` once the run has ended, else what it is."""
+    when = "final status" if final else "status while the report was written"
+    return f"interseg: the behaviour tree of this run ({title}), {when}"
+
+
+def redraw_final_tree(root: py_trees.behaviour.Behaviour, out_dir: Path, title: str) -> None:
+    """Redraw ``tree.svg`` with each node's status after the run ended (the report drew it
+    from inside the run, while its own step ran)."""
+    if (out_dir / "tree.svg").exists():
+        tree_image(root, out_dir, tree_title(title, final=True))
+
+
 def tree_image(
     root: py_trees.behaviour.Behaviour, out_dir: Path, title: str = "interseg: the behaviour tree"
 ) -> str:
@@ -403,7 +416,9 @@ def write_report(
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "images").mkdir(exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-    tree_svg = tree_image(root, out_dir, f"interseg: the behaviour tree of this run ({title})")
+    # drawn from inside the run (the root still running, this step writing); the run redraws
+    # it when it has ended (redraw_final_tree)
+    tree_svg = tree_image(root, out_dir, tree_title(title, final=False))
     ascii_tree = py_trees.display.ascii_tree(root, show_status=True)
     m_rows = [{"metric": k, "value": v} for k, v in metrics.items() if k != "per_object_f"]
     steps = "".join(

@@ -190,9 +190,11 @@ def dot_tree(
 def _dot_legend(with_status: bool) -> str:
     rows = []
     for k in KINDS:
-        shape, fill = DOT_STYLE[k]
+        shape, colour = DOT_STYLE[k]
+        # with status, fill means status and the kind is the shape and its outline colour
+        cell = f'color="{colour}" border="3"' if with_status else f'bgcolor="{colour}"'
         rows.append(
-            f'<tr><td bgcolor="{fill}">{"rounded box" if k == "action" else shape}</td>'
+            f"<tr><td {cell}>{'rounded box' if k == 'action' else shape}</td>"
             f'<td align="left">{html.escape(MEANING[k])}</td></tr>'
         )
     if with_status:
@@ -201,7 +203,9 @@ def _dot_legend(with_status: bool) -> str:
             f'<tr><td bgcolor="{fill}"> </td><td align="left">fill: {html.escape(what)}</td></tr>'
             for fill, what in fills
         ]
-        rows.append('<tr><td> </td><td align="left">outline: the node\'s kind</td></tr>')
+        rows.append(
+            '<tr><td> </td><td align="left">shape and outline colour: the node\'s kind</td></tr>'
+        )
     table = (
         '<table border="0" cellborder="1" cellspacing="0" cellpadding="3">'
         '<tr><td colspan="2"><b>legend</b></td></tr>' + "".join(rows) + "</table>"

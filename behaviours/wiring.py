@@ -484,6 +484,10 @@ def run_tree(
             time.sleep(max(0.0, cfg.tick_period_s - (time.perf_counter() - t0)))
         else:
             bring_arm_home_if_needed()  # after the last tick too
+            if report_dir is not None and "report" in result:
+                from behaviours.report import redraw_final_tree
+
+                redraw_final_tree(root, report_dir, title)
     except KeyboardInterrupt as exc:
         interrupted = True
         problem = _stop_arms(session, cfg)  # first: the arm stops before anything else

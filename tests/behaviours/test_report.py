@@ -66,6 +66,20 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
     svg = (tmp_path / "tree.svg").read_text(encoding="utf-8")
     assert "#82e0aa" in svg  # nodes that succeeded are filled green
     assert 'class="tree"' in page  # at its own size, scrolled, not shrunk to the page
+    # drawn after the run ended: the root and the report step finished, titled so
+    fills = {
+        name: fill
+        for fill, name in re.findall(
+            r'<g id="node\d+" class="node">.*?fill="([^"]+)".*?<text[^>]*>([^<]+)</text>', svg, re.S
+        )
+    }
+    assert fills["interseg"] == fills["Write the report"] == "#82e0aa", fills
+    assert "final status" in svg
+    # the legend: kinds as outlines (no fill of theirs), status as fills
+    from behaviours.tree_drawing import DOT_STYLE
+
+    for _, colour in DOT_STYLE.values():
+        assert f'fill="{colour}"' not in svg.split("legend", 1)[-1]
 
 
 def test_describe_run_names_the_command_and_leaves_push_defaults_unbuilt() -> None:
