@@ -190,6 +190,13 @@ def summarise(value: Any) -> Any:
     return repr(value)[:200]
 
 
+def _clock_time(monotonic_s: float) -> str:
+    """A ``time.monotonic()`` instant as the UTC time of day it was (a person cannot read
+    the raw clock)."""
+    at = time.time() - (time.monotonic() - monotonic_s)
+    return time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime(at))
+
+
 class Recorder:
     """Records a running tree (use :meth:`attach` on a ``BehaviourTree``).
 
@@ -410,6 +417,8 @@ class Recorder:
                 continue
             self._last_ids[k] = id(v)
             s = summarise(v)
+            if k == bbk.STARTED_S and isinstance(v, (int, float)) and not isinstance(v, bool):
+                s = _clock_time(float(v))
             if self._last_summary.get(k, object()) != s:
                 self._last_summary[k] = s
                 out[k] = s

@@ -73,7 +73,8 @@ def take_stock(bb: Board) -> str:
     elif int(board_get(bb, bbk.ROUND, 0) or 0) >= cfg.budget.max_rounds:
         verdict = f"{cfg.budget.max_rounds} rounds done"
     bb.set(bbk.VERDICT, verdict, overwrite=True)
-    return verdict or f"{len(left)} uncertain segments left"
+    n = len(left)
+    return verdict or f"{n} uncertain segment{'' if n == 1 else 's'} left"
 
 
 def done(bb: Board) -> tuple[bool, str]:

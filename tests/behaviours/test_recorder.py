@@ -331,3 +331,20 @@ def test_a_question_is_recorded_with_its_words_when_it_is_set(tmp_path: Path) ->
     # the dialog node words it only as it asks; the viewer shows it now
     assert tick["bb"][bbk.QUESTION]["text"] == "I think there are three objects."
     assert tick["links"]["question"]["text"] == "I think there are three objects."
+
+
+def test_the_run_start_is_recorded_as_a_time_of_day(tmp_path: Path) -> None:
+    import re
+    import time
+
+    root = py_trees.behaviours.Running(name="Idle")
+    tree = py_trees.trees.BehaviourTree(root)
+    rec = Recorder(root, tmp_path, None)
+    rec.attach(tree)
+    writer = py_trees.blackboard.Client(name="w")
+    writer.register_key(bbk.STARTED_S, access=py_trees.common.Access.WRITE)
+    writer.set(bbk.STARTED_S, time.monotonic())
+    tree.tick()
+    rec.close()
+    (tick,) = [r for r in load_run(tmp_path / "run.jsonl") if r["kind"] == "tick"]
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC", tick["bb"][bbk.STARTED_S])

@@ -211,7 +211,7 @@ def test_take_stock_stops_when_confident_or_spent() -> None:
     _scene(bb)
     bb.set(bbk.RANKING, [(1, 0.9), (2, 0.1)], overwrite=True)
     bb.set(bbk.CONFIDENT, {2: "ranker"}, overwrite=True)
-    assert steps.take_stock(bb) == "1 uncertain segments left"
+    assert steps.take_stock(bb) == "1 uncertain segment left"
     bb.set(bbk.PUSHES, 1, overwrite=True)
     assert steps.take_stock(bb).startswith("budget spent")
     bb.set(bbk.PUSHES, 0, overwrite=True)
