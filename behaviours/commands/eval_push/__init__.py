@@ -157,6 +157,9 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
             for i_obj in range(len(scene.objects)):
                 if options.max_objects and n_done >= options.max_objects:
                     break
+                print(
+                    started_line(n_done + 1, n_todo, scene.name, i_obj, options.trials), flush=True
+                )
                 for trial in range(options.trials):
                     run_trial(ep, jitter(scene, trial), i_obj, options, rows)
                 n_done += 1
@@ -177,6 +180,12 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
         plot_fig6(result.per_push, plot)
         print(f"Fig. 6 written to {plot}")
     return result
+
+
+def started_line(k: int, total: int, scene: str, i_obj: int, trials: int) -> str:
+    """``object k of N: started`` before its trials run (one object can take minutes, so the
+    first line does not wait for the first object to finish)."""
+    return f"object {k} of {total}: started ({scene} #{i_obj + 1}, {trials} trial(s))"
 
 
 def progress_line(done: int, total: int, elapsed_s: float, scene: str, i_obj: int) -> str:

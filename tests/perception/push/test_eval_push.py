@@ -426,6 +426,12 @@ def test_progress_says_object_i_of_n_and_the_time_left() -> None:
     assert "left" not in progress_line(5, 5, 300.0, "clutter", 4)
 
 
+def test_each_object_says_when_it_starts() -> None:
+    from behaviours.commands.eval_push import started_line
+
+    assert started_line(1, 5, "clutter", 0, 2) == "object 1 of 5: started (clutter #1, 2 trial(s))"
+
+
 def test_a_skipped_part_prints_skipped_not_zeros(capsys: pytest.CaptureFixture[str]) -> None:
     from behaviours.commands.eval_push import _print
     from behaviours.commands.eval_push.results import Collected, summarise
