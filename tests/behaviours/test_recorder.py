@@ -109,6 +109,9 @@ def test_segmentation_changes_are_drawn_and_linked(tmp_path: Path) -> None:
     assert (tmp_path / first["links"]["image"]).read_bytes()[:4] == b"\x89PNG"
     assert ticks[1]["links"]["image"] != first["links"]["image"]  # redrawn with the trust mark
     assert [im["confident"] for im in rec.images] == [[], [1]]
+    # the viewer names and colours each segment's uncertainty line by these
+    assert first["links"]["names"]["1"] == "red"
+    assert first["links"]["tracks"] == rec.images[0]["tracks"]
 
 
 def test_summaries_are_small_and_json_friendly() -> None:
@@ -312,3 +315,36 @@ def test_a_file_that_is_not_a_run_is_one_error_not_a_warning_a_line(
     with pytest.raises(InputError, match="not a run file"):
         load_run(path)
     assert not caplog.records
+
+
+def test_a_question_is_recorded_with_its_words_when_it_is_set(tmp_path: Path) -> None:
+    root = py_trees.behaviours.Running(name="Idle")
+    tree = py_trees.trees.BehaviourTree(root)
+    rec = Recorder(root, tmp_path, None)
+    rec.attach(tree)
+    writer = py_trees.blackboard.Client(name="w")
+    writer.register_key(bbk.QUESTION, access=py_trees.common.Access.WRITE)
+    writer.set(bbk.QUESTION, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    tree.tick()
+    rec.close()
+    (tick,) = [r for r in load_run(tmp_path / "run.jsonl") if r["kind"] == "tick"]
+    # the dialog node words it only as it asks; the viewer shows it now
+    assert tick["bb"][bbk.QUESTION]["text"] == "I think there are three objects."
+    assert tick["links"]["question"]["text"] == "I think there are three objects."
+
+
+def test_the_run_start_is_recorded_as_a_time_of_day(tmp_path: Path) -> None:
+    import re
+    import time
+
+    root = py_trees.behaviours.Running(name="Idle")
+    tree = py_trees.trees.BehaviourTree(root)
+    rec = Recorder(root, tmp_path, None)
+    rec.attach(tree)
+    writer = py_trees.blackboard.Client(name="w")
+    writer.register_key(bbk.STARTED_S, access=py_trees.common.Access.WRITE)
+    writer.set(bbk.STARTED_S, time.monotonic())
+    tree.tick()
+    rec.close()
+    (tick,) = [r for r in load_run(tmp_path / "run.jsonl") if r["kind"] == "tick"]
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC", tick["bb"][bbk.STARTED_S])

@@ -11,6 +11,7 @@ const $ = (id) => document.getElementById(id);
 let structure = [];
 let ticks = [];    // the tick records
 let states = [];   // the merged state after each tick
+let asked = new Set(); // words of questions shown when asked, until the transcript repeats them
 let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
 let mode = "live";
@@ -140,6 +141,12 @@ function renderBlackboard(bb, changed) {
 
 // ------------------------------------------------------------------ plots (inline SVG)
 const SVG = "http://www.w3.org/2000/svg";
+// The colour of each spoken colour name: behaviours/images.py NAME_RGB (a test keeps them equal).
+const NAME_RGB = {red: [220, 30, 40], orange: [245, 130, 20], yellow: [250, 220, 20],
+  green: [40, 170, 60], blue: [30, 90, 220], purple: [140, 40, 180], pink: [245, 120, 190],
+  brown: [140, 85, 40], white: [250, 250, 250], grey: [140, 140, 140], black: [25, 25, 25]};
+const NEUTRAL_RGB = [160, 160, 160];
+const rgbOf = (name) => `rgb(${(NAME_RGB[name] || NEUTRAL_RGB).join(",")})`;
 const COLOURS = ["#1565c0", "#c62828", "#2e7d32", "#ef6c00", "#6a1b9a", "#00838f", "#ad1457",
   "#4e342e", "#9e9d24", "#37474f"];
 
@@ -189,7 +196,8 @@ function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, ste
       "stroke-dasharray": "3 2"}));
   }
   const legend = el("p", series.map((s) => {
-    const sw = el("span", "■ " + s.name + (s.points.length ? ` (${s.points.length})` : ""));
+    const n = s.count === undefined ? s.points.length : s.count;
+    const sw = el("span", "■ " + s.name + (n ? ` (${n})` : ""));
     sw.style.color = s.colour;
     return sw;
   }), "legend");
@@ -218,21 +226,37 @@ function renderPlots(upto) {
   const now = states[upto] ? Number(states[upto].elapsed_s) || 0 : 0;
   const spans = pushSpans(upto);
   const force = [];
+  // each segment's p(wrong) holds from one ranking until the next (to the tick shown while
+  // it is still ranked), so a segment ranked once is drawn as a line, not as nothing
   const unc = new Map();
+  let ranked = [];
+  const hold = (t) => { for (const seg of ranked) { const u = unc.get(seg);
+    u.points.push([t, u.points[u.points.length - 1][1]]); } };
   for (let i = 0; i <= upto && i < states.length; i++) {
     const s = states[i];
-    if (typeof s.force_N === "number") force.push([Number(s.elapsed_s) || 0, s.force_N]);
-    for (const [seg, p] of s.ranking || []) {
-      if (!unc.has(seg)) unc.set(seg, []);
-      unc.get(seg).push([Number(s.elapsed_s) || 0, p]);
+    const t = Number(s.elapsed_s) || 0;
+    if (typeof s.force_N === "number") force.push([t, s.force_N]);
+    if (!s.ranking) continue;
+    hold(t);
+    ranked = [];
+    for (const [seg, p, name] of s.ranking) {
+      if (!unc.has(seg)) unc.set(seg, {name, points: [], count: 0});
+      const u = unc.get(seg);
+      if (name) u.name = name;
+      u.points.push([t, p]);
+      u.count += 1;
+      ranked.push(seg);
     }
   }
+  hold(now);
   const fMax = Math.max(10, ...force.map((p) => p[1]));
   chart("wrench", {series: [{name: "|force| measured, N", colour: "#6a1b9a", points: force}],
     spans, cursor: now, xMax: last, yMax: fMax * 1.1, xLabel: "time since the start (s)",
     yLabel: "|force| (N)", note: `shaded: pushes (${spans.length}); ${force.length} readings`});
-  const series = [...unc.entries()].sort().map(([seg, pts], k) =>
-    ({name: seg, colour: COLOURS[k % COLOURS.length], points: pts}));
+  const series = [...unc.entries()].sort().map(([seg, u], k) => ({
+    name: u.name ? `${seg} ${u.name}` : seg,
+    colour: u.name ? rgbOf(u.name) : COLOURS[k % COLOURS.length], points: u.points,
+    count: u.count}));
   chart("uncertainty", {series, spans, cursor: now, xMax: last, yMax: 1, steps: true,
     xLabel: "time since the start (s)", yLabel: "p(wrong)",
     note: "each segment's probability of being wrong at each ranking; #n: the segment " +
@@ -251,14 +275,17 @@ function notUnderstood(t) {
     (t.args && typeof t.args === "object" && t.args.understood === false);
 }
 
-function renderTranscript(lines) {
-  const items = Array.isArray(lines) ? lines : [];
+// The dialog so far, and the question being asked (`asking`) until its answer comes.
+function renderTranscript(lines, asking) {
+  const items = Array.isArray(lines) ? lines.slice() : [];
+  if (asking) items.push(Object.assign({}, asking, {speaker: "robot", pending: true}));
   if (!items.length) { $("transcript").replaceChildren(el("p", "no dialog")); return; }
   $("transcript").replaceChildren(...items.map((t) => {
     t = t && typeof t === "object" ? t : {};
     const speaker = text(t.speaker);
     const parts = [el("b", speaker + ":"), " " + words(t) + " "];
-    if (notUnderstood(t)) parts.push(el("i", "(not understood)", "nu"));
+    if (t.pending) parts.push(el("i", "(asking now)", "asking"));
+    else if (notUnderstood(t)) parts.push(el("i", "(not understood)", "nu"));
     else if (text(t.text).trim()) parts.push(el("i", t.act));
     return el("p", parts, ["robot", "user"].includes(speaker) ? speaker : "");
   }));
@@ -303,14 +330,25 @@ function renderPairs(pairs) {
 }
 
 // ------------------------------------------------------------------ the event log
-function eventsOf(r, prevVerdict) {
+// A record's events; `asked` holds the words of questions already shown when asked (the
+// dialog's transcript repeats them with the answer). A turn is stamped with when it was said
+// (its clock time against the record's), not when the transcript arrived.
+function eventsOf(r, prevVerdict, asked) {
   const out = [];
   const links = r.links && typeof r.links === "object" ? r.links : {};
+  const t0 = typeof r.t === "number" && typeof r.elapsed_s === "number" ? r.t - r.elapsed_s : null;
   for (const t of Array.isArray(links.turns) ? links.turns : []) {
     if (!t || typeof t !== "object") continue;
+    const user = text(t.speaker) === "user";
+    if (!user && asked.delete(words(t))) continue;
     const nu = notUnderstood(t) ? " (not understood)" : "";
-    out.push({kind: text(t.speaker) === "user" ? "answer" : "question",
-      text: `${text(t.speaker)}: ${words(t)}${nu}`});
+    const at = t0 !== null && typeof t.t === "number" ? t.t - t0 : undefined;
+    out.push({kind: user ? "answer" : "question", text: `${text(t.speaker)}: ${words(t)}${nu}`, at});
+  }
+  const q = links.question && typeof links.question === "object" ? links.question : null;
+  if (q) {
+    asked.add(words(q));
+    out.push({kind: "question", text: `robot asks: ${words(q)}`});
   }
   const push = links.push && typeof links.push === "object" ? links.push : null;
   if (push) {
@@ -334,7 +372,8 @@ function renderEvents(upto) {
   const rows = [];
   for (let i = 0; i <= upto && i < states.length; i++) {
     for (const e of states[i].events) {
-      const tr = el("tr", [el("td", seconds(states[i].elapsed_s)), el("td", e.kind), el("td", e.text)],
+      const when = e.at === undefined ? states[i].elapsed_s : e.at;
+      const tr = el("tr", [el("td", seconds(when)), el("td", e.kind), el("td", e.text)],
         e.kind + (i === upto ? " now" : ""));
       tr.dataset.index = String(i);
       tr.addEventListener("click", () => { follow = false; show(i); });
@@ -356,17 +395,20 @@ function append(records) {
     const pairs = links.push_images && typeof links.push_images === "object"
       ? prev.pairs.concat([links.push_images]) : prev.pairs;
     const tracks = links.tracks && typeof links.tracks === "object" ? links.tracks : prev.tracks || {};
+    const names = links.names && typeof links.names === "object" ? links.names : prev.names || {};
     const rk = r.bb && Array.isArray(r.bb["/rank/ranking"]) ? r.bb["/rank/ranking"] : null;
     const ranking = rk ? rk.filter((e) => Array.isArray(e) && typeof e[1] === "number")
       .map(([id, p]) => {
         const t = tracks[String(id)];
-        return [Array.isArray(t) ? `#${t[0]}` : `segment ${id}`, p];
+        return [Array.isArray(t) ? `#${t[0]}` : `segment ${id}`, p, text(names[String(id)])];
       }) : null;
     ticks.push(r);
     states.push({tick: r.tick, elapsed_s: r.elapsed_s, status: r.status, tip: r.tip, bb,
-      changed: r.bb || {}, image: img, pairs, tracks, ranking,
+      changed: r.bb || {}, image: img, pairs, tracks, names, ranking,
       force_N: typeof r.force_N === "number" && isFinite(r.force_N) ? r.force_N : undefined,
-      events: eventsOf(r, text(prev.bb["/loop/verdict"]))});
+      asking: links.question && typeof links.question === "object" ? links.question
+        : (Array.isArray(links.turns) && links.turns.length ? null : prev.asking || null),
+      events: eventsOf(r, text(prev.bb["/loop/verdict"]), asked)});
   }
   $("timeline").max = Math.max(0, states.length - 1);
   renderAxis();
@@ -389,7 +431,7 @@ function renderAxis() {
     for (const e of st.events) {
       const m = el("span", "", "mark " + e.kind);
       m.style.left = at(i);
-      m.title = `${seconds(st.elapsed_s)} ${e.kind}: ${e.text}`;
+      m.title = `${seconds(e.at === undefined ? st.elapsed_s : e.at)} ${e.kind}: ${e.text}`;
       m.addEventListener("click", () => { follow = false; show(i); });
       parts.push(m);
     }
@@ -404,7 +446,7 @@ function render(state, i) {
   renderTree(state.status, state.tip);
   const bb = state.bb && typeof state.bb === "object" ? state.bb : {};
   renderBlackboard(bb, state.changed);
-  renderTranscript(bb["/ask/transcript"]);
+  renderTranscript(bb["/ask/transcript"], state.asking);
   renderPushes(bb["/push/events"]);
   renderPairs(state.pairs || []);
   renderEvents(i);
@@ -477,6 +519,7 @@ async function loadRun(keepPlace) {
   structure = nodesOf(run.structure);
   ticks = [];
   states = [];
+  asked = new Set();
   append(Array.isArray(run.ticks) ? run.ticks : []);
   setMode("run");
   show(keepPlace && !follow ? at : (keepPlace ? states.length - 1 : 0));
