@@ -82,6 +82,13 @@ def endpoint(text: str) -> str:
         raise argparse.ArgumentTypeError(
             f"a zenoh endpoint is <protocol>/<address>, e.g. tcp/10.0.0.2:7447; got {text!r}"
         )
+    proto, _, address = text.partition("/")
+    if proto in ("tcp", "udp", "tls", "quic") and ":" in address:
+        tail = address.rsplit(":", 1)[1].split("#", 1)[0]
+        if not (tail.isdigit() and 1 <= int(tail) <= 65535):
+            raise argparse.ArgumentTypeError(
+                f"the port of a {proto} endpoint is 1-65535, got {tail!r} in {text!r}"
+            )
     return text
 
 

@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from behaviours.commands._common import existing_dir, number, path_arg, seed, whole
-from bus.errors import ConfigError
+from bus.errors import ConfigError, InputError
 from sim.random_scenes import DEFAULT_GAP_M
 
 
@@ -64,8 +64,14 @@ def add_random_args(p: argparse.ArgumentParser | argparse._ArgumentGroup, object
 
 
 def gap_m(args: argparse.Namespace) -> tuple[float, float]:
-    """``--gap-cm`` in metres."""
+    """``--gap-cm`` in metres.
+
+    Raises:
+        InputError: MIN is above MAX (naming the flag).
+    """
     lo, hi = args.gap_cm
+    if lo > hi:
+        raise InputError(f"--gap-cm {lo:g} {hi:g}: MIN must not be above MAX")
     return (float(lo) / 100.0, float(hi) / 100.0)
 
 

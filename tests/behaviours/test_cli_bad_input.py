@@ -425,3 +425,12 @@ def test_a_busy_report_folder_is_refused_before_the_twin_starts(  # type: ignore
         assert "another run" in line
     finally:
         lock.release()
+
+
+@pytest.mark.parametrize("bad", ["tcp/127.0.0.1:99999", "tcp/127.0.0.1:0x1", "udp/10.0.0.2:0"])
+def test_a_listen_port_out_of_range_names_the_flag(bad: str, capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["explore", "--listen", bad], capsys, "--listen", "1-65535")
+
+
+def test_a_gap_range_upside_down_names_the_flag(capsys) -> None:  # type: ignore[no-untyped-def]
+    refused(["scene", "random", "--objects", "3", "--gap-cm", "5", "1"], capsys, "--gap-cm")
