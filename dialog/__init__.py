@@ -16,4 +16,32 @@
   barge-in, the threaded module runner, the conversation loop.
 - :mod:`dialog.service` — ``dialog/ask`` on the bus.
 - :mod:`dialog.simulated_speaker` — the simulated person's wordings (``oracle-speech``).
+
+The modules are imported by their own names; the package exports them, nothing else.
 """
+
+__all__ = [
+    "action_manager",
+    "adapt",
+    "concepts",
+    "contextualizer",
+    "grammar",
+    "interpreter",
+    "iu",
+    "modules",
+    "patterns",
+    "payloads",
+    "phrases",
+    "recognizer",
+    "recorded",
+    "refs",
+    "runner",
+    "service",
+    "session",
+    "simulated_speaker",
+    "speech",
+    "spelling",
+    "tokens",
+    "vocalizer",
+    "wordlists",
+]

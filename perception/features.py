@@ -13,42 +13,24 @@ first two are the principal directions of the points projected on the plane, the
 The scene grid is aligned with the table frame (:meth:`SceneCloud.table_axes`), so it is the
 same for camera-frame recordings (mOSD) and the twin's z-up world.
 
-The others were added because they raised the ranker's ROC AUC, measured by greedy forward
-selection (10 random splits, 50 training examples, the rest for testing) on the segments the
-segmenter made of the 45 mosd-learn scenes (150 segments, mostly over-segmented fragments)
-— eq. (2) alone 0.68 → 0.92 — and on those plus ground-truth hypotheses (439 segments;
-0.62 → 0.91). In the order they were picked:
+The others, each for what it tells apart (the ROC AUC evidence is in docs/tuning.md):
 
-- ``adjacency`` (seg. 0.68 → 0.80): share of the points within 10 mm of another segment;
-- ``log_points`` (→ 0.86): natural log of the number of points;
-- ``planarity`` (→ 0.89): smallest eigenvalue of the point covariance over their sum (a
-  single face of a box is flat);
-- ``neighbour_color_dist`` (→ 0.90): CIE Lab distance between the mean colours of the
-  segment and of the segment it borders most (100 when it borders none);
-- ``top_height_m`` (→ 0.91): 95th percentile of the height above the table, metres;
-- ``elongation`` (→ 0.92): middle over largest covariance eigenvalue.
-
-Version 4 added three more, measured the same way (20 splits of 25 wrong + 25 correct
-training examples, SVM decision values; segmenter segments / de-duplicated segmenter + GT
-hypothesis segments): 0.937 / 0.906 with the twelve above →
-
+- ``adjacency``: share of the points within 10 mm of another segment (fragments touch others);
+- ``log_points``: natural log of the number of points (fragments are small);
+- ``planarity``: smallest eigenvalue of the point covariance over their sum (a single face of
+  a box is flat);
+- ``neighbour_color_dist``: CIE Lab distance between the mean colours of the segment and of
+  the segment it borders most (100 when it borders none; a like-coloured neighbour is likely
+  the same object);
+- ``top_height_m``: 95th percentile of the height above the table, metres;
+- ``elongation``: middle over largest covariance eigenvalue (a sliver of an object is thin);
 - ``near_color_dist``: Lab distance between the mean colours of the segment and of the most
   similar segment whose closest point is within 5 cm (100 if none) — the parts of an object
   split by a gap in the depth (cylinders, occlusions) are not adjacent but close and alike;
 - ``top_spread``: spread of the per-cell top heights over the segment's height (two objects
   of different heights in one segment), see :func:`footprint_features`;
-- ``footprint_solidity``: occupied share of the convex hull of the footprint on the table;
-
-together 0.955 / 0.930.
-
-Tried and left out (no gain): the box's longer side, a two-way colour/position split ratio,
-the bottom height, the border share with the main neighbour, the relative neighbour size;
-in version 4 also a colour 2-means split gain (and its spatial coherence), the share of
-concave k-NN edges (normals), the share of points off the largest connected component,
-depth jumps between neighbouring pixels of a segment, a saturation-weighted hue entropy,
-the gap to the nearest segment, the Lab distance across the boundary, and the normals'
-agreement across the boundary (it raised the ground-truth hypotheses' AUC only with one
-arbitrary value for segments without a boundary, and never the segmenter's segments).
+- ``footprint_solidity``: occupied share of the convex hull of the footprint on the table
+  (two objects in one segment leave a hollow hull).
 """
 
 from __future__ import annotations

@@ -16,6 +16,10 @@ every response carries a Content-Security-Policy that allows no inline script an
 from elsewhere (:data:`CSP`), and a request whose ``Host`` header is not this server's
 loopback address is refused (403), so a web page the browser visits cannot reach the viewer
 through a name of its own that resolves to 127.0.0.1 (DNS rebinding).
+
+The module holds the state, the server and their constants (the page's own files are in
+``static/``): :class:`ViewerState`, :class:`ViewerServer`, :func:`allowed_hosts`,
+:func:`json_bytes` and the header, type and image constants.
 """
 
 from __future__ import annotations
@@ -33,6 +37,19 @@ from pathlib import Path
 from typing import Any
 
 from behaviours.recorder import load_run
+
+__all__ = [
+    "CSP",
+    "FILE_TYPES",
+    "IMAGE_DATA_PREFIX",
+    "PNG_MAGIC",
+    "STATIC",
+    "STATIC_TYPES",
+    "ViewerServer",
+    "ViewerState",
+    "allowed_hosts",
+    "json_bytes",
+]
 
 log = logging.getLogger(__name__)
 

@@ -24,6 +24,12 @@ before and after calibration: what :meth:`~perception.ranker.Ranker.calibration_
 
 ``ranker eval`` (:mod:`behaviours.commands.ranker.evaluate`) measures rankers: the paper's
 protocol, leave-category-out, and a model's held-out AUC, ECE and reliability diagram.
+
+This module holds the training side: the examples (:class:`Examples`,
+:func:`collect_examples`, :func:`twin_examples`), the split of frames and twin seeds into
+roles (:func:`frame_roles`, :data:`TWIN_SEED_RANGE`), what a model was trained on
+(:func:`used_frames`, :func:`used_twin_ranges`), ``ranker train`` (:func:`run_train`) and the
+subcommand's arguments (:func:`register`).
 """
 
 from __future__ import annotations
@@ -40,6 +46,23 @@ import numpy as np
 
 from behaviours.commands._common import intrinsics_text, output_file, path_text, seed, whole
 from bus.errors import InputError
+
+__all__ = [
+    "ROLE_CYCLE",
+    "SOURCES",
+    "TRAIN_OUT",
+    "TWIN_RANGE_SIZE",
+    "TWIN_SEED_RANGE",
+    "Examples",
+    "collect_examples",
+    "frame_key",
+    "frame_roles",
+    "register",
+    "run_train",
+    "twin_examples",
+    "used_frames",
+    "used_twin_ranges",
+]
 
 #: Where ``ranker train`` writes its model unless told (the shipped one is replaced only with
 #: ``--replace-shipped``).
