@@ -5,10 +5,12 @@ timeouts, safety, and one section per package whose node has tunables (``percept
 Frozen dataclasses; :func:`load_config` reads a YAML file (keys as the field names, nested
 sections as nested mappings; ``docs/config.md`` shows the format) and the CLI overrides single
 fields with :func:`dataclasses.replace`. Every number has a range: :data:`RANGES` by dotted
-field name, else the rule of :func:`default_range` (finite, and not below zero or one where its
-default is not). The sections check their fields against it when they are made; the loader
-checks every field of every section, and its errors name the file and the dotted field. The
-same file configures ``interseg explore``, every ``interseg serve`` node and the eval commands.
+field name, else 0…1 for a share of a whole (a name with ``share``, ``fraction`` or
+``overlap``, :func:`is_share`), else the rule of :func:`default_range` (finite, and not below
+zero or one where its default is not). The sections check their fields against it when they
+are made; the loader checks every field of every section, and its errors name the file and
+the dotted field. The same file configures ``interseg explore``, every ``interseg serve``
+node and the eval commands.
 
 Over 500 lines because the whole file format is read and checked in this one module: the
 application's sections, the node sections that gather each package's own classes, the ranges
@@ -166,9 +168,30 @@ def default_range(default: float) -> Range:
     return Range(0.0 if default >= 0 else -math.inf, whole=whole)
 
 
+#: Words that, in a number's name, make it a share of a whole: 0…1 (:func:`range_of`).
+SHARE_WORDS = frozenset({"share", "shared", "fraction", "overlap"})
+#: Numbers named with a share word that are not shares of a whole, by dotted field name.
+NOT_SHARES = frozenset(
+    {
+        # a multiple of the learned points' pixel count ("at most this multiple of it")
+        "perception.tracking.descriptor.region_max_share",
+    }
+)
+
+
+def is_share(path: str) -> bool:
+    """Whether the number at dotted ``path`` is a share of a whole by its name: one of the
+    words of its last part is in :data:`SHARE_WORDS`, and it is not in :data:`NOT_SHARES`."""
+    words = path.rsplit(".", 1)[-1].split("_")
+    return path not in NOT_SHARES and not SHARE_WORDS.isdisjoint(words)
+
+
 def range_of(path: str, default: Any) -> Range:
-    """The range of the number at dotted ``path`` whose default is ``default``."""
-    return RANGES.get(path) or default_range(default)
+    """The range of the number at dotted ``path`` whose default is ``default``: listed in
+    :data:`RANGES`, else 0…1 for a share (:func:`is_share`), else :func:`default_range`."""
+    if path in RANGES:
+        return RANGES[path]
+    return _UNIT if is_share(path) else default_range(default)
 
 
 def _check_numbers(section: Any, prefix: str) -> None:

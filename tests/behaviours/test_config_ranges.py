@@ -12,7 +12,15 @@ from typing import Any
 
 import pytest
 
-from behaviours.config import RANGES, AppConfig, BudgetConfig, load_config, range_of
+from behaviours.config import (
+    NOT_SHARES,
+    RANGES,
+    AppConfig,
+    BudgetConfig,
+    is_share,
+    load_config,
+    range_of,
+)
 from bus.errors import ConfigError
 
 
@@ -96,3 +104,35 @@ def test_code_that_builds_a_section_meets_the_same_ranges() -> None:
     with pytest.raises(ConfigError, match=r"budget\.max_seconds"):
         BudgetConfig(max_seconds=0.0)
     assert BudgetConfig(max_pushes=None).max_pushes is None
+
+
+def test_a_share_is_told_by_a_whole_word_of_its_name() -> None:
+    assert is_share("a.b.max_overlap") and is_share("x.tip_height_fraction")
+    assert is_share("contest_shared") and is_share("a.min_part_share")
+    assert not is_share("a.stop_ratio") and not is_share("a.shares_m")
+    assert not is_share("a.sharefraction") and not is_share("overlap.width_m")
+
+
+def test_shares_of_a_whole_are_0_to_1_and_their_exceptions_are_not(tmp_path: Path) -> None:
+    """Every number named as a share is refused above 1 (5.0 was taken before); the listed
+    exceptions and ratios that may exceed 1 still take a value above 1."""
+    shares = [p for p, _ in NUMBERS if is_share(p) and p not in RANGES]
+    expected = {
+        "manipulation.planner.tip_height_fraction",
+        "manipulation.planner.max_hidden_share",
+        "perception.tracking.tracker.max_overlap",
+        "perception.tracking.tracker.claim_overlap",
+        "perception.tracking.tracker.contest_overlap",
+        "perception.tracking.descriptor.merge_min_share",
+        "perception.tracking.descriptor.merge_max_share",
+    }
+    assert expected <= set(shares)
+    assert {p for p, _ in NUMBERS} >= NOT_SHARES  # no exception for a field that is gone
+    cfg = tmp_path / "c.yaml"
+    for path in shares:
+        cfg.write_text(_yaml(path, "5.0"))
+        with pytest.raises(ConfigError, match="^" + re.escape(f"{cfg}: {path} must be ")):
+            load_config(cfg)
+    for path in (*NOT_SHARES, "perception.segment.attention.stop_ratio"):
+        cfg.write_text(_yaml(path, "5.0"))
+        load_config(cfg)
