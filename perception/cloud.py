@@ -88,13 +88,28 @@ def backproject(frame: RgbdFrame, max_depth_m: float = 3.0) -> tuple[np.ndarray,
     w = depth.shape[1]
     rows, cols = np.divmod(pix, w)
     z = depth.reshape(-1)[pix].astype(np.float64)
-    K = frame.K
+    return pixels_to_world(rows, cols, z, frame.K, frame.T_world_cam), pix.astype(np.int64)
+
+
+def pixels_to_world(
+    rows: np.ndarray, cols: np.ndarray, z: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray
+) -> np.ndarray:
+    """Pixels at their depths as world points: the pinhole back-projection every cloud uses.
+
+    Args:
+        rows, cols: pixel coordinates, any one shape (broadcast with ``z``).
+        z: depth along the optical axis, metres (NaN stays NaN).
+        K: (3, 3) pinhole intrinsics, pixels.
+        T_world_cam: (4, 4) camera pose in the world.
+
+    Returns:
+        (N, 3) float64 world points, metres, in the flattened order of ``z``.
+    """
     x = (cols - K[0, 2]) * z / K[0, 0]
     y = (rows - K[1, 2]) * z / K[1, 1]
-    pts_cam = np.stack([x, y, z], axis=1)
-    T = frame.T_world_cam
-    pts_world = pts_cam @ T[:3, :3].T + T[:3, 3]
-    return pts_world, pix.astype(np.int64)
+    pts_cam = np.stack([x, y, z], axis=-1).reshape(-1, 3)
+    pts_world: np.ndarray = pts_cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
+    return pts_world
 
 
 def _table_colors(

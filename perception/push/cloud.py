@@ -1,8 +1,16 @@
 """Organised coloured clouds built from one :class:`~bus.messages.RgbdFrame`.
 
 Pure numpy: the frame's pixels are back-projected with its pinhole intrinsics and moved into
-the world with ``T_world_cam``; the grid structure is kept so image-space operations (change
-masks, regions) and 3-D operations (ICP, distances) address the same points.
+the world with ``T_world_cam`` (:func:`perception.cloud.pixels_to_world`, the back-projection
+the segmentation's clouds use too); the grid structure is kept so image-space operations
+(change masks, regions) and 3-D operations (ICP, distances) address the same points.
+
+The push pipeline keeps its own supporting plane (:func:`fit_support_plane`) rather than
+:func:`perception.table.find_table`: it needs one plane per frame, fitted by seeded RANSAC on
+at most 20 000 valid points, for the heights of the initial hypotheses and the descriptor's
+usable pixels; ``find_table`` searches several planes, tells the table from walls by the camera's
+up and refines by least squares — another result, and the push pipeline's figures were
+measured with this one.
 """
 
 from __future__ import annotations
@@ -13,6 +21,7 @@ import numpy as np
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from perception.cloud import pixels_to_world
 
 #: Largest Euclidean distance between two normalised-RGB vectors (r+g+b = 1): sqrt(2).
 MAX_CHROMA_DISTANCE = float(np.sqrt(2.0))
@@ -113,14 +122,9 @@ def organise(frame: RgbdFrame, max_depth_m: float = 5.0) -> OrganisedCloud:
         raise InputError(
             f"frame {frame.frame_id or '<unnamed>'} ({h}x{w}) has no valid depth pixel"
         )
-    K = frame.K
+    K, T = frame.K, frame.T_world_cam
     cols, rows = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    z = np.where(valid, depth, np.nan)
-    x = (cols - K[0, 2]) * z / K[0, 0]
-    y = (rows - K[1, 2]) * z / K[1, 1]
-    p_cam = np.stack([x, y, z], axis=-1).reshape(-1, 3)
-    T = frame.T_world_cam
-    p_world = p_cam @ T[:3, :3].T + T[:3, 3]
+    p_world = pixels_to_world(rows, cols, np.where(valid, depth, np.nan), K, T)
     rgb = frame.rgb.reshape(-1, 3).astype(np.float32) / 255.0
     labels = None if frame.labels is None else frame.labels.reshape(-1).astype(np.int32)
     return OrganisedCloud(

@@ -7,6 +7,7 @@ import pytest
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from perception.cloud import backproject, pixels_to_world
 from perception.push.change import ChangeConfig, ChangeMethod, _shift, detect_change
 from perception.push.cloud import fit_support_plane, organise
 
@@ -22,6 +23,24 @@ def test_organise_back_projects_onto_the_pixels() -> None:
     np.testing.assert_array_equal(pix, idx)
     plane = fit_support_plane(cloud)
     np.testing.assert_allclose(plane, [0, 0, 1, 0], atol=2e-3)
+
+
+def test_a_pixel_goes_along_its_ray_by_its_depth_into_the_world() -> None:
+    K = np.array([[500.0, 0.0, 320.0], [0.0, 400.0, 240.0], [0.0, 0.0, 1.0]])
+    T = np.eye(4)
+    T[:3, :3] = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]  # looking down
+    T[:3, 3] = [0.1, 0.2, 1.5]
+    rows, cols, z = np.array([240.0, 440.0]), np.array([320.0, 820.0]), np.array([2.0, 1.0])
+    pts = pixels_to_world(rows, cols, z, K, T)
+    np.testing.assert_allclose(pts, [[0.1, 0.2, -0.5], [1.1, -0.3, 0.5]])
+
+
+def test_the_push_and_the_segmentation_clouds_are_the_same_points() -> None:
+    frame = ps.scene()
+    cloud = organise(frame)
+    pts, pix = backproject(frame)
+    np.testing.assert_array_equal(pix, np.flatnonzero(cloud.valid))
+    np.testing.assert_array_equal(pts, cloud.points_world[pix])
 
 
 def test_frame_without_depth_is_refused() -> None:
