@@ -65,7 +65,13 @@ def free_loopback_endpoint() -> str:
     return f"tcp/127.0.0.1:{port}"
 
 
-def _config(cfg: BusConfig, connect: list[str], listen: list[str]) -> zenoh.Config:
+def zenoh_config(cfg: BusConfig, connect: list[str], listen: list[str]) -> zenoh.Config:
+    """The zenoh configuration of ``cfg``: its file (if any), its mode (``peer`` without a
+    file), multicast scouting, the ``connect``/``listen`` endpoints and its extra keys.
+
+    Raises:
+        ConfigError: the file is missing or invalid, the mode unknown, or a setting refused.
+    """
     if cfg.config_file:
         path = Path(cfg.config_file)
         if not path.is_file():
@@ -108,14 +114,14 @@ def open_session(cfg: BusConfig | None = None) -> zenoh.Session:
         and all(_is_loopback(ep) for ep in cfg.connect)
     ):
         # peers meeting at a loopback endpoint must also be reachable by each other
-        return _open(_config(cfg, list(cfg.connect), ["tcp/127.0.0.1:0"]))
+        return _open(zenoh_config(cfg, list(cfg.connect), ["tcp/127.0.0.1:0"]))
     if cfg.connect or cfg.listen or cfg.config_file:
-        return _open(_config(cfg, list(cfg.connect), list(cfg.listen)))
+        return _open(zenoh_config(cfg, list(cfg.connect), list(cfg.listen)))
     try:
-        return _open(_config(cfg, [], [cfg.rendezvous]))
+        return _open(zenoh_config(cfg, [], [cfg.rendezvous]))
     except ConfigError:
         log.debug("rendezvous %s taken; connecting to it", cfg.rendezvous)
-        return _open(_config(cfg, [cfg.rendezvous], ["tcp/127.0.0.1:0"]))
+        return _open(zenoh_config(cfg, [cfg.rendezvous], ["tcp/127.0.0.1:0"]))
 
 
 def _is_loopback(endpoint: str) -> bool:

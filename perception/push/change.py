@@ -73,7 +73,7 @@ class ChangeResult:
     any_change: bool
 
 
-def _shift(img: np.ndarray, dy: int, dx: int) -> np.ndarray:
+def shift_image(img: np.ndarray, dy: int, dx: int) -> np.ndarray:
     """``out[r, c] = img[r + dy, c + dx]`` (edges repeated)."""
     h, w = img.shape[:2]
     rows = np.clip(np.arange(h) + dy, 0, h - 1)
@@ -135,15 +135,15 @@ def detect_change(
             if cost < best_cost:
                 best, best_cost = (dy, dx), cost
     dy, dx = best
-    a_al = _shift(img_a, dy, dx)
+    a_al = shift_image(img_a, dy, dx)
     diff = np.abs(img_b - a_al).max(axis=2) > cfg.colour_threshold
     depth_b = before.points_world.reshape(h, w, 3)
     valid_b = before.valid.reshape(h, w)
-    valid_a = _shift(after.valid.reshape(h, w), dy, dx)
+    valid_a = shift_image(after.valid.reshape(h, w), dy, dx)
     # depth along each camera's optical axis (what an image shift leaves unchanged)
     Tb, Ta = before.T_world_cam, after.T_world_cam
     rng_b = (depth_b - Tb[:3, 3]) @ Tb[:3, 2]
-    rng_a = _shift((after.points_world.reshape(h, w, 3) - Ta[:3, 3]) @ Ta[:3, 2], dy, dx)
+    rng_a = shift_image((after.points_world.reshape(h, w, 3) - Ta[:3, 3]) @ Ta[:3, 2], dy, dx)
     both = valid_b & valid_a
     with np.errstate(invalid="ignore"):
         ddiff = np.zeros((h, w), dtype=bool)
@@ -157,7 +157,7 @@ def detect_change(
             False,
         )
     # the same content at after-pixel (r, c) sits at before-pixel (r - dy, c - dx)
-    changed_a = _shift(changed_b, -dy, -dx)
+    changed_a = shift_image(changed_b, -dy, -dx)
     n_valid = max(1, before.n_valid)
     frac = float(changed_b.sum()) / n_valid
     any_change = frac >= cfg.min_changed_fraction and int(changed_b.sum()) >= cfg.min_changed_pixels

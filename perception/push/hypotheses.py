@@ -297,7 +297,7 @@ def _salient_regions(
     return out
 
 
-def _rises_from_table(
+def rises_from_table(
     pix: np.ndarray,
     height_m: np.ndarray,
     valid: np.ndarray,
@@ -381,7 +381,7 @@ def generate_hypotheses(
             kept.append(("saliency", pix))
     out = []
     for src, pix in kept:
-        if float(rel[pix].mean()) <= cfg.min_relative_height_m and not _rises_from_table(
+        if float(rel[pix].mean()) <= cfg.min_relative_height_m and not rises_from_table(
             pix, height, cloud.valid, (h, w), cfg
         ):
             continue

@@ -301,7 +301,7 @@ def pixel_normals(cloud: OrganisedCloud) -> np.ndarray:
     return np.asarray(n)
 
 
-def _creases(
+def creases(
     n_a: np.ndarray, n_b: np.ndarray, dp: np.ndarray, config: VerifyConfig
 ) -> tuple[np.ndarray, np.ndarray]:
     """(E,) bool each: the pairs on a convex (ridge) and on a concave (valley) crease.
@@ -323,7 +323,7 @@ def _creases(
     return convex, concave
 
 
-def _unenclosed_foreign(
+def unenclosed_foreign(
     nodes: np.ndarray,
     i: np.ndarray,
     j: np.ndarray,
@@ -493,7 +493,7 @@ def _pixel_pairs(
         cos = np.einsum("ij,ij->i", normals[a], normals[b])
         known = np.isfinite(cos)
         smooth = known & (np.nan_to_num(cos, nan=0.0) >= cos_max)
-        convex, concave = _creases(normals[a], normals[b], dp, config)
+        convex, concave = creases(normals[a], normals[b], dp, config)
         convex &= known & ~smooth
         concave &= known & ~smooth
         same = own[a] & own[b]
@@ -576,7 +576,7 @@ def connected_extension(
     pairs = _pixel_pairs(nodes, node_id, own, normals, pts, (h, w), config)
     i, j = pairs.join
     if config.min_foreign_enclosure > 0 and len(core_chroma):
-        drop = _unenclosed_foreign(
+        drop = unenclosed_foreign(
             nodes,
             i,
             j,

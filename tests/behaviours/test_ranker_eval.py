@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from behaviours.commands.ranker import Examples
-from behaviours.commands.ranker.evaluate import _category_lines, leave_category_out
+from behaviours.commands.ranker.evaluate import category_lines, leave_category_out
 from perception.features import FEATURE_NAMES
 
 
@@ -41,7 +41,7 @@ def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
         assert row["n_train"] < 16 * 12  # the held-out category's frames are not in it
         assert row["auc"] > 0.9
         assert 0.0 <= row["ece"] <= 1.0
-    lines = _category_lines(table)
+    lines = category_lines(table)
     assert any(line.strip().startswith("cluttered") for line in lines)
 
 

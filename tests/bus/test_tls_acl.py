@@ -27,7 +27,7 @@ from bus.messages import (
 )
 from bus.node import NodeHandle, wait_for
 from bus.rpc import call
-from bus.session import BusConfig, _config, free_loopback_endpoint, open_session
+from bus.session import BusConfig, free_loopback_endpoint, open_session, zenoh_config
 from hw.fakes import FakeArm, FakeForceTorque, FakeHead
 from hw.node import DriverNode
 
@@ -127,13 +127,13 @@ def network(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Network
 def test_the_shipped_files_keep_their_modes() -> None:
     """A config file's mode is kept (a ``client`` made a peer would open plain links to the
     other peers, around the router's TLS and rules); without a file, a peer."""
-    assert _config(BusConfig(config_file=str(NODE)), [], []).get_json("mode") == '"client"'
-    assert _config(BusConfig(config_file=str(ROUTER)), [], []).get_json("mode") == '"router"'
-    assert _config(BusConfig(), [], []).get_json("mode") == '"peer"'
+    assert zenoh_config(BusConfig(config_file=str(NODE)), [], []).get_json("mode") == '"client"'
+    assert zenoh_config(BusConfig(config_file=str(ROUTER)), [], []).get_json("mode") == '"router"'
+    assert zenoh_config(BusConfig(), [], []).get_json("mode") == '"peer"'
     forced = BusConfig(config_file=str(NODE), mode="peer")
-    assert _config(forced, [], []).get_json("mode") == '"peer"'
+    assert zenoh_config(forced, [], []).get_json("mode") == '"peer"'
     with pytest.raises(ConfigError, match="bus mode"):
-        _config(BusConfig(mode="bridge"), [], [])
+        zenoh_config(BusConfig(mode="bridge"), [], [])
 
 
 @pytest.mark.slow

@@ -93,6 +93,7 @@ __all__ = [
     "occluders",
     "out_of_reach",
     "pin_colours",
+    "print_summary",
     "ratio_fp",
     "recognised",
     "recognition_trials",
@@ -167,7 +168,7 @@ def evaluate(options: EvalPushConfig) -> EvalPushResult:
                     flush=True,
                 )
     result = _summary(rows, options, t0)
-    _print(result)
+    print_summary(result)
     if options.json is not None:
         _write(options, result)
     plot = options.plot or (options.json.with_suffix(".png") if options.json is not None else None)
@@ -207,7 +208,7 @@ def _write(options: EvalPushConfig, result: EvalPushResult) -> None:
     options.json.write_text(json.dumps(result.to_json(), indent=2, default=float))
 
 
-def _print(result: EvalPushResult) -> None:
+def print_summary(result: EvalPushResult) -> None:
     """The summary on stdout."""
     for r in result.per_push:
         print(

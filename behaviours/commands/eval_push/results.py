@@ -199,7 +199,7 @@ def out_of_reach(per_push: Sequence[Mapping[str, Any]]) -> bool:
     return bool(per_push) and all(r.get("out_of_reach", False) for r in per_push)
 
 
-def _fig6(objects: Sequence[ObjectTrial], pushes: int) -> list[Fig6Point]:
+def fig6_points(objects: Sequence[ObjectTrial], pushes: int) -> list[Fig6Point]:
     """Mean segmentation ratio and false-positive rate after each push over ``objects``."""
     out = []
     for k in range(pushes):
@@ -247,14 +247,14 @@ def summarise(rows: Collected, pushes: int, wall_s: float, free_running: bool) -
         "out_of_reach": [
             f"{o.scene}/{o.label} {o.name or ''}".strip() for o in rows.objects if o.out_of_reach
         ],
-        "per_push_all_objects": [p.to_json() for p in _fig6(rows.objects, pushes)],
+        "per_push_all_objects": [p.to_json() for p in fig6_points(rows.objects, pushes)],
         "skipped": rows.skipped,
         "objects": [o.to_json() for o in rows.objects],
         "wall_s": wall_s,
         "twin": "free-running" if free_running else "lockstep",
     }
     return EvalPushResult(
-        per_push=_fig6(reached, pushes),
+        per_push=fig6_points(reached, pushes),
         relocalisation_success=_mean(rows.reloc),
         seconds_per_analysis=_median(rows.analysis_s),
         recognition={k: _mean(v) for k, v in rec.items()},

@@ -425,10 +425,10 @@ def run_train(args: argparse.Namespace) -> int:
         f"calibrated on {len(yc)} segments ({len(frames['calibration'])} frames + "
         f"{args.twin_calibration} twin scenes)"
     )
-    from behaviours.commands.ranker.evaluate import _held_out_line, plot_reliability
+    from behaviours.commands.ranker.evaluate import held_out_line, plot_reliability
 
     for name, fig in held.items():
-        print(_held_out_line(name, fig))
+        print(held_out_line(name, fig))
     print(
         f"calibration shown (held-out ECE <= {MAX_ECE} on real and twin): "
         f"{ranker.calibration_shown()}"

@@ -110,7 +110,10 @@ def split_aucs(
     return out
 
 
-def _held_out_line(name: str, fig: dict[str, Any]) -> str:
+def held_out_line(name: str, fig: dict[str, Any]) -> str:
+    """One held-out set's figures (:func:`perception.ranker.held_out_figures`) as a printed
+    line: segments, ROC AUC, ECE with its sigmoid and the others, the perfect ranker's floor
+    and the bins (shared by ``ranker train`` and ``ranker eval``)."""
     auc = "n/a" if fig["auc"] is None else format(fig["auc"], ".3f")
     counts = sorted({b["n"] for b in fig["bins"]})
     per_bin = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
@@ -365,7 +368,10 @@ def leave_category_out(
     return out
 
 
-def _category_lines(table: dict[str, dict[str, Any]]) -> list[str]:
+def category_lines(table: dict[str, dict[str, Any]]) -> list[str]:
+    """The leave-category-out table as printed lines: a header, then per category its
+    segments, wrong ones, ROC AUC and ECE (``n/a`` where unmeasured; the ECE marked when it
+    comes from a training-CV sigmoid rather than a calibration set)."""
     lines = [f"leave-category-out: {'segments':>8s} {'wrong':>6s} {'ROC AUC':>8s} {'ECE':>6s}"]
     for cat, r in table.items():
         auc = "n/a" if r["auc"] is None else format(r["auc"], ".3f")
@@ -396,7 +402,7 @@ def run_eval(args: argparse.Namespace) -> int:
             else None
         )
         result["by_category"] = leave_category_out(real, twin, tune=args.tune)
-        for line in _category_lines(result["by_category"]):
+        for line in category_lines(result["by_category"]):
             print(line)
     model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
     ranker = Ranker.load(model_path)
@@ -414,7 +420,7 @@ def run_eval(args: argparse.Namespace) -> int:
     if "real" not in held:
         print(f"held-out real: none (every frame of DATA trained or calibrated {model_path.name})")
     for name, fig in held.items():
-        print(_held_out_line(name, fig))
+        print(held_out_line(name, fig))
     print(
         f"{model_path.name}: calibration shown by its recorded figures (held-out ECE <= "
         f"{MAX_ECE} on real and twin): {result['model']['calibration_shown']}"

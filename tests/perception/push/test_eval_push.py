@@ -101,7 +101,7 @@ def test_fig6_plot_is_written(tmp_path: Path) -> None:
 
 
 def test_fig6_counts_the_objects_behind_each_mean() -> None:
-    from behaviours.commands.eval_push.results import _fig6
+    from behaviours.commands.eval_push.results import fig6_points
 
     def trial(ratios: list[float]) -> object:
         rows = [
@@ -109,7 +109,7 @@ def test_fig6_counts_the_objects_behind_each_mean() -> None:
         ]
         return type("Trial", (), {"per_push": rows})()
 
-    points = _fig6([trial([0.5, 1.0]), trial([0.7])], 2)  # type: ignore[list-item]
+    points = fig6_points([trial([0.5, 1.0]), trial([0.7])], 2)  # type: ignore[list-item]
     assert [(p.push, p.n) for p in points] == [(1, 2), (2, 1)]
     assert points[0].segmentation_ratio == pytest.approx(0.6)
     assert points[1].to_json()["n"] == 1
@@ -427,10 +427,10 @@ def test_progress_says_object_i_of_n_and_the_time_left() -> None:
 
 
 def test_a_skipped_part_prints_skipped_not_zeros(capsys: pytest.CaptureFixture[str]) -> None:
-    from behaviours.commands.eval_push import _print
+    from behaviours.commands.eval_push import print_summary
     from behaviours.commands.eval_push.results import Collected, summarise
 
-    _print(summarise(Collected(), 2, 1.0, False))
+    print_summary(summarise(Collected(), 2, 1.0, False))
     out = capsys.readouterr().out
     assert "Open3D coloured-ICP comparison: skipped" in out
     assert "analysis per push: skipped" in out

@@ -8,7 +8,7 @@ import pytest
 from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.cloud import backproject, pixels_to_world
-from perception.push.change import ChangeConfig, ChangeMethod, _shift, detect_change
+from perception.push.change import ChangeConfig, ChangeMethod, detect_change, shift_image
 from perception.push.cloud import fit_support_plane, organise
 
 from . import push_scenes as ps
@@ -74,8 +74,8 @@ def test_nothing_moved_means_no_change() -> None:
 def test_image_shift_is_found_and_not_mistaken_for_change(dy: int, dx: int) -> None:
     f = ps.scene()
     shifted = RgbdFrame(
-        np.ascontiguousarray(_shift(f.rgb, -dy, -dx)),
-        np.ascontiguousarray(_shift(f.depth, -dy, -dx)),
+        np.ascontiguousarray(shift_image(f.rgb, -dy, -dx)),
+        np.ascontiguousarray(shift_image(f.depth, -dy, -dx)),
         f.K,
         f.T_world_cam,
     )

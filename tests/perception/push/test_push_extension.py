@@ -11,8 +11,8 @@ from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker
 from perception.push.verify import (
     VerifyConfig,
-    _creases,
     connected_extension,
+    creases,
     height_threshold,
     pixel_normals,
 )
@@ -69,13 +69,13 @@ def test_creases_are_told_apart_by_how_the_surface_bends() -> None:
     ridge_dp = np.array([[0.0, 0.003, 0.0]]) - np.array([[0.0, 0.0, -0.003]])
     # a low box's top meeting a taller box's front face: top point in front, face point above
     valley_dp = np.array([[0.0, -0.003, 0.0]]) - np.array([[0.0, 0.0, 0.003]])
-    convex, concave = _creases(up, front, ridge_dp, cfg)
+    convex, concave = creases(up, front, ridge_dp, cfg)
     assert convex[0] and not concave[0]
-    convex, concave = _creases(up, front, valley_dp, cfg)
+    convex, concave = creases(up, front, valley_dp, cfg)
     assert concave[0] and not convex[0]
     # a pair running along the crease line (where two objects meet at a point) is no ridge
     along_dp = np.array([[0.004, 0.001, -0.001]])
-    convex, _ = _creases(up, front, along_dp, cfg)
+    convex, _ = creases(up, front, along_dp, cfg)
     assert not convex[0]
 
 

@@ -15,7 +15,7 @@ from perception.push.tracker import PushTracker, TrackerConfig
 from perception.push.tracking.grouping import representative, sharing
 from perception.push.tracking.relocalisation import colour_regions
 from perception.push.types import Hypothesis, HypothesisOutcome
-from perception.push.verify import _unenclosed_foreign
+from perception.push.verify import unenclosed_foreign
 
 from . import push_scenes as ps
 
@@ -181,7 +181,7 @@ def test_a_foreign_part_meeting_the_object_in_a_valley_is_cut() -> None:
         ([False, False, False, False], 0.4, False),  # another face of the object: a ridge
         ([True, True, True, False], 1.0, False),  # the rule off
     ):
-        drop = _unenclosed_foreign(
+        drop = unenclosed_foreign(
             nodes,
             i,
             j,
@@ -210,7 +210,7 @@ def test_a_low_object_between_taller_ones_keeps_its_hypothesis() -> None:
 
 
 def test_the_rest_of_its_own_surface_does_not_hide_that_a_region_rises_from_the_table() -> None:
-    from perception.push.hypotheses import _rises_from_table
+    from perception.push.hypotheses import rises_from_table
 
     h, w = 20, 20
     height = np.full((h, w), 0.02)  # the region (rows 8-11, cols 8-11) and its own surface
@@ -221,11 +221,11 @@ def test_the_rest_of_its_own_surface_does_not_hide_that_a_region_rises_from_the_
     valid = np.ones(h * w, dtype=bool)
     flat = height.reshape(-1)
     whole_ring = HypothesisConfig(rim_level_out=False)
-    assert not _rises_from_table(pix, flat, valid, (h, w), whole_ring)  # table under 30 %
+    assert not rises_from_table(pix, flat, valid, (h, w), whole_ring)  # table under 30 %
     level_out = HypothesisConfig()
-    assert _rises_from_table(pix, flat, valid, (h, w), level_out)
+    assert rises_from_table(pix, flat, valid, (h, w), level_out)
     # on the table (nothing lower around it) it still does not rise
-    assert not _rises_from_table(pix, np.zeros(h * w), valid, (h, w), level_out)
+    assert not rises_from_table(pix, np.zeros(h * w), valid, (h, w), level_out)
 
 
 def _pushed_and_neighbour(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.push.verify import _unenclosed_foreign
+from perception.push.verify import unenclosed_foreign
 
 from .test_push_follow import _two_part_graph
 
@@ -22,7 +22,7 @@ def test_a_foreign_part_joined_at_a_ridge_but_meeting_the_object_in_a_valley_is_
         (np.array([True, True, False, True]), False),  # 3 ridge, 2 valley: another face
         (None, False),  # the rule off: any ridge pair joins
     ):
-        drop = _unenclosed_foreign(
+        drop = unenclosed_foreign(
             nodes, i, j, ridge, own, (4, 8), 0.5, (seam_i, seam_i + 1, valley), 1.0, seam_ridge
         )
         assert bool(drop[foreign].all()) is dropped and not drop[own].any(), seam_ridge
@@ -42,7 +42,7 @@ def test_a_foreign_part_meeting_the_object_mostly_at_a_depth_jump_is_cut() -> No
         (5, 1.0, 0, False),  # the rule off
         (5, 0.5, 17, False),  # the part (16 pixels) too small to tell
     ):
-        drop = _unenclosed_foreign(
+        drop = unenclosed_foreign(
             nodes, i, j, ridge, own, (4, 8), 0.5, seam, 0.4, None,
             (jumps[0][:n_jumps], jumps[1][:n_jumps]), limit, min_part,
         )  # fmt: skip
