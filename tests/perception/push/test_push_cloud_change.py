@@ -7,7 +7,8 @@ import pytest
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
-from perception.push.change import ChangeConfig, ChangeMethod, _shift, detect_change
+from perception.cloud import backproject, pixels_to_world
+from perception.push.change import ChangeConfig, ChangeMethod, detect_change, shift_image
 from perception.push.cloud import fit_support_plane, organise
 
 from . import push_scenes as ps
@@ -22,6 +23,24 @@ def test_organise_back_projects_onto_the_pixels() -> None:
     np.testing.assert_array_equal(pix, idx)
     plane = fit_support_plane(cloud)
     np.testing.assert_allclose(plane, [0, 0, 1, 0], atol=2e-3)
+
+
+def test_a_pixel_goes_along_its_ray_by_its_depth_into_the_world() -> None:
+    K = np.array([[500.0, 0.0, 320.0], [0.0, 400.0, 240.0], [0.0, 0.0, 1.0]])
+    T = np.eye(4)
+    T[:3, :3] = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]  # looking down
+    T[:3, 3] = [0.1, 0.2, 1.5]
+    rows, cols, z = np.array([240.0, 440.0]), np.array([320.0, 820.0]), np.array([2.0, 1.0])
+    pts = pixels_to_world(rows, cols, z, K, T)
+    np.testing.assert_allclose(pts, [[0.1, 0.2, -0.5], [1.1, -0.3, 0.5]])
+
+
+def test_the_push_and_the_segmentation_clouds_are_the_same_points() -> None:
+    frame = ps.scene()
+    cloud = organise(frame)
+    pts, pix = backproject(frame)
+    np.testing.assert_array_equal(pix, np.flatnonzero(cloud.valid))
+    np.testing.assert_array_equal(pts, cloud.points_world[pix])
 
 
 def test_frame_without_depth_is_refused() -> None:
@@ -55,8 +74,8 @@ def test_nothing_moved_means_no_change() -> None:
 def test_image_shift_is_found_and_not_mistaken_for_change(dy: int, dx: int) -> None:
     f = ps.scene()
     shifted = RgbdFrame(
-        np.ascontiguousarray(_shift(f.rgb, -dy, -dx)),
-        np.ascontiguousarray(_shift(f.depth, -dy, -dx)),
+        np.ascontiguousarray(shift_image(f.rgb, -dy, -dx)),
+        np.ascontiguousarray(shift_image(f.depth, -dy, -dx)),
         f.K,
         f.T_world_cam,
     )
