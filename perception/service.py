@@ -231,7 +231,9 @@ class PerceptionService:
             return None
         stride = self.push_config.pixel_stride
         with tracking.lock:
-            step = tracking.session.after_push(subsample(frame, stride), None, pushed=False)
+            step = tracking.session.after_push(
+                subsample(frame, stride), None, pushed=False, counted=False
+            )
         if not step.verified or not step.mask.any():
             return None
         return np.asarray(upsample_mask(step.mask, stride, tracking.shape), dtype=bool)

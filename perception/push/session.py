@@ -198,7 +198,11 @@ class PushSession:
         return bool(tracked) and tracked[0].n_confirmed > 0
 
     def after_push(
-        self, after: RgbdFrame, push_vector_world: np.ndarray | None = None, pushed: bool = True
+        self,
+        after: RgbdFrame,
+        push_vector_world: np.ndarray | None = None,
+        pushed: bool = True,
+        counted: bool = True,
     ) -> PushStep:
         """Analyse the frame after a push of the object.
 
@@ -208,6 +212,8 @@ class PushSession:
                 world frame (None or zeros: unknown); the object is also looked for there.
             pushed: whether the hand made the push; a push refused or stopped on its way
                 teaches the descriptor nothing.
+            counted: whether it counts as one of the object's pushes (False: a look after
+                another object's push, to follow this one where that push moved it).
 
         Raises:
             InputError: a frame of another size than the one before, without valid depth,
@@ -220,7 +226,7 @@ class PushSession:
             )
         first = None if self.tracker.tracked or self.target is None else self.target.id
         a = self.tracker.observe_after(after, first, push_vector=push_vector_world)
-        self.pushes += 1
+        self.pushes += 1 if counted else 0
         learned = False
         if pushed:
             self.pushes_made += 1

@@ -287,6 +287,7 @@ def test_segment_follows_a_verified_object_a_later_push_moved() -> None:
     # the red box moves again without a push of its own (a neighbour's push bumped it)
     reply = svc.segment(SegmentRequest(frames[2], rank=False, follow_sessions=[sid, "push-99"]))
     assert reply.followed_sessions == [sid]
+    assert svc.push_track(PushTrackRequest(PushTrackPhase.END, sid)).pushes == 1  # not a push
     assert reply.followed_masks is not None and reply.followed_masks.shape == (1, *frames[2].shape)
     found = reply.followed_masks[0].astype(bool)
     truth = frames[2].labels == 1  # type: ignore[operator]
