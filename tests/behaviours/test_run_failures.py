@@ -560,13 +560,18 @@ def _crawl(twin: Any, mps: float = 0.03) -> None:
     when a test's thread acts on it, however late a loaded machine runs that thread."""
     move = twin.arm.move
     twin.in_move = threading.Event()  # set while a (crawling) Cartesian move runs
+    twin.near_table = threading.Event()  # set while that move's waypoints are all near the table
+    top = twin.config.table_top_z_m
 
     def crawling(req: CartesianMove) -> MoveOutcome:
         twin.in_move.set()
+        if float(np.max(req.waypoints_world[:, 2])) < top + 0.10:  # a push's lower or push stage
+            twin.near_table.set()
         try:
             return move(dataclasses.replace(req, speed_mps=min(req.speed_mps, mps)))
         finally:
             twin.in_move.clear()
+            twin.near_table.clear()
 
     twin.arm.move = crawling
 
@@ -604,7 +609,12 @@ def test_a_driver_node_back_after_dying_mid_push_gets_the_arm_home_and_the_run_g
     lines: list[str] = []
 
     def kill() -> None:
-        _wait(lambda: _away_and_moving(rig.twin), what="the arm moving in a push")
+        # in the push's lower or push stage: a kill during the lift or retreat comes after
+        # the objects moved, and the push is then done, not failed
+        _wait(
+            lambda: rig.twin.near_table.is_set() and _away_and_moving(rig.twin),
+            what="the arm moving near the table in a push",
+        )
         rig.kill_driver()
         _wait(lambda: not rig.twin.arm.state().moving, what="the arm to halt")
         seen["halted"] = rig.twin.arm.state().T_world_ee[:3, 3].copy()
