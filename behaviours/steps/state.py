@@ -240,9 +240,19 @@ def carry_over(old: SceneState, new: SceneState, ids: list[int]) -> dict[int, in
     return out
 
 
+#: Why a segment is confident when it holds an object verified by pushing.
+PUSHED = "pushed"
+
+
 def adopt(bb: Board, new: SceneState) -> str:
     """Make ``new`` the current segmentation, carrying trust, give-ups, the pushes aimed at
-    each segment and the target over (to the new segment covering the same pixels)."""
+    each segment and the target over (to the new segment covering the same pixels).
+
+    Trust earned by a push (:data:`PUSHED`) follows the verified object, not the pixels: it
+    is carried by pixels only to a segmentation of the same frame; in a new frame a pushed
+    object may have left its pixels to another, so it goes to the segment holding the object
+    its session verified (:func:`verified_segments` here; the segment leaf adds the objects it
+    found again by their masks and sessions)."""
     old = board_get(bb, bbk.SEGMENTATION)
     step = int(board_get(bb, bbk.STEP, 0) or 0) + 1
     new = replace(new, step=step)
@@ -251,7 +261,10 @@ def adopt(bb: Board, new: SceneState) -> str:
     attempts: dict[int, int] = dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
     target = board_get(bb, bbk.TARGET)
     if isinstance(old, SceneState):
-        keep = [i for i, why in confident.items() if why != "ranker"]
+        same_view = old.frame is new.frame
+        keep = [
+            i for i, why in confident.items() if why != "ranker" and (same_view or why != PUSHED)
+        ]
         ids = [*keep, *given_up, *attempts, *([target] if target else [])]
         mapping = carry_over(old, new, list(dict.fromkeys(ids)))
         confident = {mapping[i]: confident[i] for i in keep if i in mapping}
@@ -266,6 +279,9 @@ def adopt(bb: Board, new: SceneState) -> str:
         confident = {}
         given_up = []
         attempts = {}
+    verified = board_get(bb, bbk.VERIFIED, {}) or {}
+    for seg, _ in verified_segments(new, verified).items():
+        confident[seg] = PUSHED
     bb.set(bbk.SEGMENTATION, new, overwrite=True)
     most = int(board_get(bb, bbk.MOST_SEGMENTS, 0) or 0)
     bb.set(bbk.MOST_SEGMENTS, max(most, len(new.segments)), overwrite=True)

@@ -1,0 +1,87 @@
+"""Trust earned by a push follows the verified object across re-segmentations, not its pixels."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import py_trees
+import pytest
+from bh_fakes import seg_msg
+
+from behaviours import blackboard as bbk
+from behaviours import steps
+from behaviours.config import AppConfig
+from hw.fakes import synthetic_frame
+
+
+@pytest.fixture(autouse=True)
+def _clean_blackboard() -> Iterator[None]:
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def _board() -> py_trees.blackboard.Client:
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, AppConfig())
+    steps.start_run(bb)
+    return bb
+
+
+def _labels(*regions: tuple[int, int]) -> np.ndarray:
+    """(48, 64) labels: segment k+1 on columns regions[k] of rows 10…30."""
+    out = np.zeros((48, 64), np.int32)
+    for k, (c0, c1) in enumerate(regions, start=1):
+        out[10:30, c0:c1] = k
+    return out
+
+
+def _verified(mask: np.ndarray, frame: object) -> steps.PushedObject:
+    return steps.PushedObject("push-1", mask, frame, np.zeros((0, 3)), verified=True)  # type: ignore[arg-type]
+
+
+def _scene() -> py_trees.blackboard.Client:
+    """A board whose segment 1 (columns 5…20) holds the object verified by push-1 and is
+    trusted; segment 2 (columns 30…45) is another object."""
+    bb = _board()
+    frame0 = synthetic_frame(seed=0)
+    before = _labels((5, 20), (30, 45))
+    steps.adopt(bb, steps.SceneState.of(frame0, seg_msg(before, "scene-1"), "segment"))
+    bb.set(bbk.VERIFIED, {"push-1": _verified(before == 1, frame0)}, overwrite=True)
+    bb.set(bbk.CONFIDENT, {1: "pushed"}, overwrite=True)
+    return bb
+
+
+def test_a_pushed_objects_trust_does_not_stay_on_the_pixels_another_object_took() -> None:
+    """The verified object was pushed away (columns 45…60) and the other one slid into its
+    old place: the segment on the old pixels is not trusted, the object's new segment is."""
+    bb = _scene()
+    frame1 = synthetic_frame(seed=1)
+    after = _labels((5, 20), (45, 60))  # 1: the other object, now where the verified one was
+    verified = dict(bb.get(bbk.VERIFIED))
+    verified["push-1"] = _verified(after == 2, frame1)  # the session followed it there
+    bb.set(bbk.VERIFIED, verified, overwrite=True)
+    steps.adopt(bb, steps.SceneState.of(frame1, seg_msg(after, "scene-2"), "push"))
+    assert bb.get(bbk.CONFIDENT) == {2: "pushed"}
+
+
+def test_trust_of_an_object_not_found_in_a_new_frame_goes_to_no_segment() -> None:
+    """The session's object is still of the old frame (not found again yet): no segment of the
+    new frame is trusted on its behalf, least of all the one on its old pixels."""
+    bb = _scene()
+    after = _labels((5, 20), (45, 60))
+    steps.adopt(bb, steps.SceneState.of(synthetic_frame(seed=1), seg_msg(after, "s2"), "push"))
+    assert bb.get(bbk.CONFIDENT) == {}
+
+
+def test_a_resegmentation_of_the_same_frame_keeps_the_trust_on_the_same_pixels() -> None:
+    """A split of the same frame renumbers the segments: the trust goes with the pixels (and
+    the object's session agrees)."""
+    bb = _scene()
+    st = bb.get(bbk.SEGMENTATION)
+    split = _labels((0, 3), (5, 20), (30, 37), (37, 45))  # a new segment left of the object
+    steps.adopt(bb, steps.SceneState.of(st.frame, seg_msg(split, "scene-1"), "split"))
+    assert bb.get(bbk.CONFIDENT) == {2: "pushed"}
