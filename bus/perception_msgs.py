@@ -108,7 +108,7 @@ class SegmentationMsg:
 MAX_FOLLOW = 64
 
 
-@message(version=2)
+@message(version=3)
 @dataclass
 class SegmentRequest:
     """Segment a frame (``perception/segment`` → :class:`SegmentationMsg`).
@@ -122,12 +122,15 @@ class SegmentRequest:
             objects are no longer where they were (a later push moved or hid them): each is
             looked for in the frame as its session would after a push, and where found it is
             a segment of its own too (after the known masks).
+        known_sessions: the push tracking session of each known mask, in order (empty: not
+            given); what moved with a session's object under its last push joins it.
     """
 
     frame: RgbdFrame
     rank: bool = True
     known_masks: np.ndarray | None = None
     follow_sessions: list[str] = field(default_factory=list)
+    known_sessions: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if len(self.follow_sessions) > MAX_FOLLOW:
@@ -137,6 +140,11 @@ class SegmentRequest:
         if self.known_masks is not None:
             h, w = self.frame.shape
             check_array("known_masks", self.known_masks, (None, h, w), np.uint8)
+        n_known = 0 if self.known_masks is None else len(self.known_masks)
+        if self.known_sessions and len(self.known_sessions) != n_known:
+            raise ValueError(
+                f"known_sessions: one per known mask ({n_known}), got {len(self.known_sessions)}"
+            )
 
 
 @message(version=1)

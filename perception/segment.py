@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +29,7 @@ from bus.messages import RgbdFrame
 from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
+from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving
 from perception.mrf import MrfConfig, run_mrf
 from perception.types import SceneCloud, Segmentation
 
@@ -222,6 +224,7 @@ def impose_known(
     absorb_below: float = 0.25,
     absorb_delta_e: float = 20.0,
     touch_m: float = 0.015,
+    motions: Sequence[MotionEvidence | None] | None = None,
 ) -> Segmentation:
     """The segmentation with each known object (a pixel mask of the frame) as one segment of
     its own, the rest of every segment it overlapped kept as it was.
@@ -229,11 +232,13 @@ def impose_known(
     Objects verified by pushing are authoritative: a fresh segmentation that merged one with a
     neighbour gives the neighbour back as what is left of the merged segment. A known mask of
     separate 3-D parts (gaps over ``touch_m``) keeps only its largest part; each other part is
-    a segment of its own. What is left of
-    a segment that has the object's colour and either was mostly the object (under
-    ``absorb_below`` of it) or touches it is the object's own unverified part (verification
-    keeps only points a push confirmed) and joins it; one of another colour is another
-    object.
+    a segment of its own. What is left of a segment the object overlapped (a remnant) joins
+    the object when it moved rigidly with it under its last push (``motions``, see
+    :mod:`perception.comoving`), whatever its colour, and stays another object when it stood
+    still while the object moved. When the motion tells neither, a remnant that has the
+    object's colour and either was mostly the object (under ``absorb_below`` of it) or touches
+    it is the object's own unverified part (verification keeps only points a push confirmed)
+    and joins it; one of another colour is another object.
 
     Args:
         seg: a segmentation of a frame.
@@ -245,41 +250,20 @@ def impose_known(
             a remnant and the object for it to join; 20 is clearly different colours.
         touch_m: a remnant with a point this close to the object's points touches it, metres
             (a few point spacings of the cloud).
+        motions: per known object, its last accepted motion and the scene before it (None,
+            or a shorter list: unknown).
 
     Returns:
         A new segmentation of the same cloud.
     """
     if not known:
         return seg
-    cloud = seg.cloud
-    labels = np.asarray(seg.labels, dtype=np.int64).copy()
-    own = np.zeros(len(labels), dtype=np.int64)  # 0 = no known object; k+1 = known[k]
-    for k, mask in enumerate(known):
-        flat = np.asarray(mask, dtype=bool).ravel()
-        if flat.size <= int(cloud.pixel_index.max(initial=0)):
-            raise ValueError(f"known mask {k} has {flat.size} pixels, fewer than the frame's")
-        hit = flat[cloud.pixel_index] & (own == 0)
-        own[hit] = k + 1
+    labels = np.asarray(seg.labels, dtype=np.int64)
+    own = _owners(seg.cloud, known)
     base = int(labels.max(initial=0)) + 1
     out = labels.copy()
-    extra = base + len(known)
-    detached = np.zeros(len(labels), dtype=bool)
-    for k in range(len(known)):
-        members = np.flatnonzero(own == k + 1)
-        if not len(members):
-            continue
-        out[members] = base + k
-        # separate 3-D parts are separate objects (several that moved together): the largest
-        # keeps the known object's label, the others become segments of their own
-        parts = connected_parts(cloud.points_world[members], touch_m)
-        sizes = np.bincount(parts)
-        for j in np.argsort(-sizes)[1:]:
-            piece = members[parts == j]
-            own[piece] = 0
-            detached[piece] = True
-            out[piece] = extra
-            extra += 1
-    # remnants: what a known object left of a segment it overlapped
+    detached = _place_known(seg.cloud, own, out, base, len(known), touch_m)
+    evidence = list(motions or [])
     for sid in np.unique(labels[own > 0]):
         if sid <= 0:
             continue
@@ -289,14 +273,74 @@ def impose_known(
             continue
         objs, counts = np.unique(own[whole & (own > 0)], return_counts=True)
         k = int(objs[int(np.argmax(counts))])
-        lab_rest = rgb_to_lab(cloud.colors[rest]).mean(axis=0)
-        lab_obj = rgb_to_lab(cloud.colors[own == k]).mean(axis=0)
-        if float(np.linalg.norm(lab_rest - lab_obj)) > absorb_delta_e:
-            continue  # another colour: another object
-        small = np.count_nonzero(rest) < absorb_below * np.count_nonzero(whole)
-        if small or _touches(cloud.points_world[rest], cloud.points_world[own == k], touch_m):
+        ev = evidence[k - 1] if k - 1 < len(evidence) else None
+        joins = _remnant_joins(
+            seg.cloud, rest, own == k, whole, ev, absorb_below, absorb_delta_e, touch_m
+        )
+        if joins:
             out[rest] = base + k - 1
-    return make_segmentation(cloud, relabel(cloud, out, min_points))
+    return make_segmentation(seg.cloud, relabel(seg.cloud, out, min_points))
+
+
+def _owners(cloud: SceneCloud, known: list[np.ndarray]) -> np.ndarray:
+    """(N,) int64 per point: 0 = no known object, k+1 = ``known[k]`` (the first mask wins)."""
+    own = np.zeros(len(cloud), dtype=np.int64)
+    for k, mask in enumerate(known):
+        flat = np.asarray(mask, dtype=bool).ravel()
+        if flat.size <= int(cloud.pixel_index.max(initial=0)):
+            raise ValueError(f"known mask {k} has {flat.size} pixels, fewer than the frame's")
+        hit = flat[cloud.pixel_index] & (own == 0)
+        own[hit] = k + 1
+    return own
+
+
+def _place_known(
+    cloud: SceneCloud, own: np.ndarray, out: np.ndarray, base: int, n_known: int, touch_m: float
+) -> np.ndarray:
+    """Label each known object ``base + k`` in ``out``; of a known object of separate 3-D parts
+    (several that moved together) the largest keeps the label and the others become segments
+    of their own (``own`` cleared there). Returns (N,) bool, the points so detached."""
+    detached = np.zeros(len(out), dtype=bool)
+    extra = base + n_known
+    for k in range(n_known):
+        members = np.flatnonzero(own == k + 1)
+        if not len(members):
+            continue
+        out[members] = base + k
+        parts = connected_parts(cloud.points_world[members], touch_m)
+        sizes = np.bincount(parts)
+        for j in np.argsort(-sizes)[1:]:
+            piece = members[parts == j]
+            own[piece] = 0
+            detached[piece] = True
+            out[piece] = extra
+            extra += 1
+    return detached
+
+
+def _remnant_joins(
+    cloud: SceneCloud,
+    rest: np.ndarray,
+    obj: np.ndarray,
+    whole: np.ndarray,
+    ev: MotionEvidence | None,
+    absorb_below: float,
+    absorb_delta_e: float,
+    touch_m: float,
+) -> bool:
+    """Whether the remnant ``rest`` (N,) bool of the segment ``whole`` joins the known object
+    ``obj``: by what moved with it, else by colour and contact (see :func:`impose_known`)."""
+    pts = cloud.points_world
+    said = comoving(pts[rest], chromaticity(cloud.colors[rest]), ev)
+    if said is not Comoving.UNKNOWN:
+        log.debug("remnant of %d points %s", int(np.count_nonzero(rest)), said.value)
+        return said is Comoving.MOVED
+    lab_rest = rgb_to_lab(cloud.colors[rest]).mean(axis=0)
+    lab_obj = rgb_to_lab(cloud.colors[obj]).mean(axis=0)
+    if float(np.linalg.norm(lab_rest - lab_obj)) > absorb_delta_e:
+        return False  # another colour: another object
+    small = np.count_nonzero(rest) < absorb_below * np.count_nonzero(whole)
+    return bool(small or _touches(pts[rest], pts[obj], touch_m))
 
 
 def _touches(a: np.ndarray, b: np.ndarray, within_m: float) -> bool:

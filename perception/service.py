@@ -44,6 +44,7 @@ from bus.perception_msgs import (
 )
 from bus.rpc import Server
 from perception.analysis import SceneAnalysis, guess_relation
+from perception.comoving import MotionEvidence
 from perception.push.descriptor import ObjectModel
 from perception.push.session import (
     PushSession,
@@ -199,16 +200,19 @@ class PerceptionService:
             self._segment = functools.partial(segment_frame, cfg=self.segment_config)
         seg = self._segment(req.frame)
         known = [m > 0 for m in req.known_masks] if req.known_masks is not None else []
+        sessions = list(req.known_sessions) or [""] * len(known)
         followed = [
             (sid, m)
             for sid in req.follow_sessions
             if (m := self._follow(sid, req.frame)) is not None
         ]
         known += [m for _, m in followed]
+        sessions += [sid for sid, _ in followed]
         if known:
             from perception.segment import impose_known
 
-            seg = impose_known(seg, known, self.segment_config.min_segment_points)
+            motions = [self._motion(sid) for sid in sessions]
+            seg = impose_known(seg, known, self.segment_config.min_segment_points, motions=motions)
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"
@@ -220,6 +224,13 @@ class PerceptionService:
             reply.followed_sessions = [sid for sid, _ in followed]
             reply.followed_masks = np.stack([m for _, m in followed]).astype(np.uint8)
         return reply
+
+    def _motion(self, sid: str) -> MotionEvidence | None:
+        """The last accepted motion of session ``sid``'s object and the scene before it (None:
+        no such session, or no motion accepted yet)."""
+        with self._lock:
+            tracking = self._tracking.get(sid)
+        return None if tracking is None else tracking.session.motion
 
     def _follow(self, sid: str, frame: RgbdFrame) -> np.ndarray | None:
         """(H, W) bool pixels of the verified object of session ``sid`` in ``frame``, looked

@@ -122,7 +122,13 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         masks = [m for _, m in sent]
         stack = np.stack(masks).astype(np.uint8) if masks else None
         lost = lost_objects(frame, verified, {sid for sid, _ in sent})
-        return SegmentRequest(frame, rank=False, known_masks=stack, follow_sessions=lost)
+        return SegmentRequest(
+            frame,
+            rank=False,
+            known_masks=stack,
+            follow_sessions=lost,
+            known_sessions=[sid for sid, _ in sent],
+        )
 
     def on_reply(bb: Board, reply: SegmentationMsg) -> str:
         msg = adopt(bb, SceneState.of(board_frame(bb), reply, source)) + f" ({reply.scene_id})"

@@ -25,7 +25,8 @@ import numpy as np
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
-from perception.push.cloud import organise
+from perception.comoving import MotionEvidence
+from perception.push.cloud import OrganisedCloud, organise
 from perception.push.descriptor import DescriptorConfig, ObjectModel, learn_after_push
 from perception.push.tracker import PushTracker, TrackerConfig, pushed_hypothesis
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
@@ -168,6 +169,8 @@ class PushSession:
         self.pushes = 0
         self.pushes_made = 0
         self.last: PushStep | None = None
+        #: the object's last accepted motion and the scene before it (None: none yet)
+        self.motion: MotionEvidence | None = None
 
     @property
     def plane(self) -> np.ndarray | None:
@@ -225,6 +228,7 @@ class PushSession:
                 f"{self.shape}"
             )
         first = None if self.tracker.tracked or self.target is None else self.target.id
+        before, plane = self.tracker.state.before, self.tracker.plane
         a = self.tracker.observe_after(after, first, push_vector=push_vector_world)
         self.pushes += 1 if counted else 0
         learned = False
@@ -236,6 +240,8 @@ class PushSession:
                 self.model = model
         tracked = self.tracker.tracked
         outcome = tracked_outcome(a)
+        if outcome is not None and before is not None and plane is not None:
+            self.motion = motion_evidence(before, plane, outcome.T_motion, self.config.tracker)
         mask = (
             np.zeros(self.shape, bool)
             if a.segment_mask is None
@@ -261,3 +267,21 @@ def tracked_outcome(analysis: PushAnalysis) -> HypothesisOutcome | None:
         return None
     tid = analysis.objects[0].id
     return next((o for o in analysis.outcomes if o.accepted and o.hypothesis_id == tid), None)
+
+
+def motion_evidence(
+    before: OrganisedCloud, plane: np.ndarray, T_motion: np.ndarray, config: TrackerConfig
+) -> MotionEvidence:
+    """The evidence of an accepted motion: the points of ``before`` above its table
+    (``plane``, (4,) world frame; the verification's minimum height) and the motion, matched
+    with the tracker's verification distance and colour weight."""
+    up = np.asarray(plane[:3], np.float64)
+    height = np.nan_to_num(before.points_world @ up + float(plane[3]), nan=-1.0)
+    keep = before.valid & (height > config.verify.min_height_m)
+    return MotionEvidence(
+        np.asarray(before.points_world[keep], np.float64),
+        np.asarray(before.chroma[keep], np.float64),
+        np.asarray(T_motion, np.float64),
+        distance_m=config.verify.point_distance_m,
+        colour_weight_m=config.icp.colour_weight_m,
+    )

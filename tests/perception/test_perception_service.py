@@ -304,3 +304,45 @@ def test_segment_follows_a_verified_object_a_later_push_moved() -> None:
 def test_segment_request_bounds_the_sessions_to_follow() -> None:
     with pytest.raises(ValueError, match="follow_sessions"):
         SegmentRequest(_pushes()[0], follow_sessions=[f"push-{i}" for i in range(65)])
+
+
+def test_segment_joins_what_moved_with_a_known_object_whatever_its_colour() -> None:
+    """A red box striped yellow is pushed; a segmentation holding the whole box comes back
+    with only its red pixels known: the yellow stripes moved with the box under the
+    session's push and join it; without the session they are another object (colour)."""
+    from perception.cloud import frame_to_cloud
+    from perception.push.session import PushTrackingConfig
+    from perception.push.synthetic import SyntheticBox, render
+    from perception.segment import SegmentConfig
+
+    box = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40), striped=True)
+    green = SyntheticBox((-0.12, 0.07), (0.05, 0.09, 0.05), 0.2, (40, 180, 60))
+    frames = [render([b, green], 240, 180) for b in (box, box.moved(0.07, 0.03, 0.4))]
+
+    def by_truth(frame: RgbdFrame) -> Segmentation:
+        cloud = frame_to_cloud(frame, SegmentConfig().cloud)
+        assert cloud.gt_labels is not None
+        return make_segmentation(cloud, cloud.gt_labels.astype(np.int32))
+
+    svc = PerceptionService(segment=by_truth, push=PushTrackingConfig(pixel_stride=1))
+    whole = frames[0].labels == 1  # type: ignore[operator]
+    sid = svc.push_track(
+        PushTrackRequest(PushTrackPhase.BEGIN, frame=frames[0], target_mask=whole.astype(np.uint8))
+    ).session_id
+    after = svc.push_track(
+        PushTrackRequest(PushTrackPhase.AFTER, sid, frames[1], None, np.array([0.07, 0.03, 0.0]))
+    )
+    assert after.verified and after.moved
+    f = frames[1]
+    on_box = f.labels == 1  # type: ignore[operator]
+    red = on_box & (f.rgb[..., 0].astype(int) > 2 * f.rgb[..., 1].astype(int))
+    assert 0.2 < red.sum() / on_box.sum() < 0.8  # two colours, each a good part of the box
+    known = red[None].astype(np.uint8)
+    joined = svc.segment(SegmentRequest(f, rank=False, known_masks=known, known_sessions=[sid]))
+    held = np.unique(joined.labels[on_box & (joined.labels > 0)])
+    assert len(held) == 1, held  # the box is one segment
+    assert joined.n_segments == 2  # the box and the green one
+    apart = svc.segment(SegmentRequest(f, rank=False, known_masks=known))
+    assert len(np.unique(apart.labels[on_box & (apart.labels > 0)])) > 1
+    with pytest.raises(ValueError, match="one per known mask"):
+        SegmentRequest(f, known_masks=known, known_sessions=[sid, sid])

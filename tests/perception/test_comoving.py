@@ -1,0 +1,123 @@
+"""Remnants joined to a verified object by what moved with it (perception.comoving,
+perception.segment.impose_known with motions)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving, moved_shares
+from perception.segment import impose_known, make_segmentation
+from perception.types import SceneCloud
+
+RED = (0.8, 0.15, 0.1)
+GREEN = (0.1, 0.7, 0.2)
+BLUE = (0.1, 0.2, 0.8)
+
+
+def _box(x0: float, y0: float, w: float, d: float, colour: tuple[float, float, float]) -> tuple:
+    """The top face (5 mm grid, 5 cm up) of a box with its corner at (x0, y0): points, rgb."""
+    xs, ys = np.meshgrid(np.arange(x0, x0 + w - 1e-9, 0.005), np.arange(y0, y0 + d - 1e-9, 0.005))
+    pts = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.05)], axis=1)
+    return pts, np.tile(np.asarray(colour, np.float32), (len(pts), 1))
+
+
+def _scene(*parts: tuple) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    pts = np.vstack([p for p, _ in parts])
+    rgb = np.vstack([c for _, c in parts])
+    return pts, rgb, [len(p) for p, _ in parts]
+
+
+def _cloud(pts: np.ndarray, rgb: np.ndarray) -> SceneCloud:
+    n = len(pts)
+    return SceneCloud(
+        points_world=pts,
+        colors=rgb.astype(np.float32),
+        pixel_index=np.arange(n, dtype=np.int64),
+        image_shape=(1, n),
+    )
+
+
+def _shift(dx: float, dy: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:2, 3] = (dx, dy)
+    return T
+
+
+def _evidence(before: tuple[np.ndarray, np.ndarray, list[int]], T: np.ndarray) -> MotionEvidence:
+    pts, rgb, _ = before
+    return MotionEvidence(pts, chromaticity(rgb), T)
+
+
+def test_a_two_coloured_box_pushed_is_one_object_whatever_its_colours() -> None:
+    """A box half red, half green, pushed 5 cm: the push verified its red half; the green half
+    (a remnant of the segment that held the whole box) moved with it and joins it."""
+    before = _scene(_box(0.0, 0.0, 0.03, 0.04, RED), _box(0.03, 0.0, 0.03, 0.04, GREEN))
+    T = _shift(0.05, 0.0)
+    pts = before[0] @ T[:3, :3].T + T[:3, 3]
+    cloud = _cloud(pts, before[1])
+    n_red = before[2][0]
+    seg = make_segmentation(cloud, np.ones(len(pts), np.int32))  # the box as one segment
+    known = np.zeros((1, len(pts)), bool)
+    known[0, :n_red] = True
+    assert comoving(pts[n_red:], chromaticity(before[1][n_red:]), _evidence(before, T)) is (
+        Comoving.MOVED
+    )
+    joined = impose_known(seg, [known], min_points=3, motions=[_evidence(before, T)])
+    assert joined.n_segments == 1
+    # without the motion, a remnant of another colour is another object (the colour rule)
+    apart = impose_known(seg, [known], min_points=3)
+    assert apart.n_segments == 2
+
+
+def test_a_touching_box_that_stayed_is_another_object_even_of_the_same_colour() -> None:
+    """Two touching boxes, one pushed 5 cm along their common side: the one that stayed is
+    another object, of another colour or of the same one (which contact alone would join)."""
+    for colour, n_without in ((BLUE, 2), (RED, 1)):
+        a_before = _box(0.0, 0.0, 0.04, 0.06, RED)
+        b = _box(0.04, 0.0, 0.04, 0.06, colour)
+        before = _scene(a_before, b)
+        T = _shift(0.0, 0.05)
+        a_after = (a_before[0] @ T[:3, :3].T + T[:3, 3], a_before[1])
+        pts, rgb, sizes = _scene(a_after, b)
+        seg = make_segmentation(_cloud(pts, rgb), np.ones(len(pts), np.int32))
+        known = np.zeros((1, len(pts)), bool)
+        known[0, : sizes[0]] = True
+        ev = _evidence(before, T)
+        moved, stayed = moved_shares(pts[sizes[0] :], chromaticity(rgb[sizes[0] :]), ev)
+        assert stayed == pytest.approx(1.0) and moved < 0.5
+        out = impose_known(seg, [known], min_points=3, motions=[ev])
+        assert out.n_segments == 2, colour
+        assert impose_known(seg, [known], min_points=3).n_segments == n_without
+
+
+def test_a_motion_too_small_to_tell_leaves_the_colour_rule() -> None:
+    """A push of 1 cm (under twice the match distance) tells nothing: the colour rule
+    decides (a green remnant stays apart)."""
+    before = _scene(_box(0.0, 0.0, 0.03, 0.04, RED), _box(0.03, 0.0, 0.03, 0.04, GREEN))
+    T = _shift(0.01, 0.0)
+    pts = before[0] @ T[:3, :3].T + T[:3, 3]
+    ev = _evidence(before, T)
+    assert comoving(pts, chromaticity(before[1]), ev) is Comoving.UNKNOWN
+    assert comoving(pts, chromaticity(before[1]), None) is Comoving.UNKNOWN
+    seg = make_segmentation(_cloud(pts, before[1]), np.ones(len(pts), np.int32))
+    known = np.zeros((1, len(pts)), bool)
+    known[0, : before[2][0]] = True
+    assert impose_known(seg, [known], min_points=3, motions=[ev]).n_segments == 2
+
+
+def test_a_rotated_object_is_explained_by_its_motion() -> None:
+    """A 30° turn about the box's centre and a shift: the motion, not the place, explains it."""
+    before = _scene(_box(0.0, 0.0, 0.06, 0.04, GREEN))
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    T = _shift(0.04, 0.03)
+    T[:2, :2] = [[c, -s], [s, c]]
+    pts = before[0] @ T[:3, :3].T + T[:3, 3]
+    assert comoving(pts, chromaticity(before[1]), _evidence(before, T)) is Comoving.MOVED
+
+
+def test_motion_evidence_refuses_arrays_of_the_wrong_shape() -> None:
+    with pytest.raises(ValueError, match=r"must both be \(M, 3\)"):
+        MotionEvidence(np.zeros((4, 3)), np.zeros((3, 3)), np.eye(4))
+    with pytest.raises(ValueError, match="T_motion"):
+        MotionEvidence(np.zeros((4, 3)), np.zeros((4, 3)), np.eye(3))
