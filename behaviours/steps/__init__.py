@@ -31,10 +31,12 @@ from behaviours.steps.look import (
     STILL_THERE_M,
     STILL_THERE_SHARE,
     capture_call,
+    distinct_objects,
     known_objects,
     lost_objects,
     rank_call,
     segment_call,
+    still_there,
 )
 from behaviours.steps.push import (
     PUSHED_STAGES,
@@ -75,6 +77,7 @@ __all__ = [
     "capture_call",
     "carry_over",
     "check_done",
+    "distinct_objects",
     "done",
     "free_destination",
     "give_up",
@@ -95,6 +98,7 @@ __all__ = [
     "split_call",
     "start_dialog_call",
     "start_run",
+    "still_there",
     "stop_call",
     "take_stock",
     "track_call",

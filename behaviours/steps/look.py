@@ -71,19 +71,9 @@ def known_objects(
     taken = np.zeros(frame.shape, dtype=bool)
     out: list[tuple[str, np.ndarray]] = []
     for sid, obj in order:
-        if not obj.verified or obj.mask.shape != frame.shape:
+        mask = still_there(frame, obj)
+        if mask is None:
             continue
-        mask = np.asarray(obj.mask, dtype=bool)
-        if obj.frame is not frame:
-            if not np.allclose(obj.frame.T_world_cam, frame.T_world_cam, atol=1e-4):
-                continue
-            now, then = frame.depth, obj.frame.depth
-            with np.errstate(invalid="ignore"):
-                still = (now > 0) & (then > 0) & (np.abs(now - then) < STILL_THERE_M)
-            kept = mask & still
-            if np.count_nonzero(kept) < STILL_THERE_SHARE * np.count_nonzero(mask):
-                continue
-            mask = kept
         mask = mask & ~taken
         if mask.any():
             taken |= mask
@@ -91,10 +81,59 @@ def known_objects(
     return out
 
 
+def still_there(frame: RgbdFrame, obj: PushedObject) -> np.ndarray | None:
+    """(H, W) bool pixels of ``frame`` that still show the verified object ``obj`` (see
+    :func:`known_objects`); None when it is not verified, of another view, or moved or hid."""
+    if not obj.verified or obj.mask.shape != frame.shape:
+        return None
+    mask = np.asarray(obj.mask, dtype=bool)
+    if obj.frame is frame:
+        return mask
+    if not np.allclose(obj.frame.T_world_cam, frame.T_world_cam, atol=1e-4):
+        return None
+    now, then = frame.depth, obj.frame.depth
+    with np.errstate(invalid="ignore"):
+        still = (now > 0) & (then > 0) & (np.abs(now - then) < STILL_THERE_M)
+    kept: np.ndarray = mask & still
+    if np.count_nonzero(kept) < STILL_THERE_SHARE * np.count_nonzero(mask):
+        return None
+    return kept
+
+
+#: Intersection over union of two verified objects' masks (of one frame) over which they are
+#: one object verified by two sessions.
+SAME_OBJECT_IOU = 0.5
+
+
+def distinct_objects(verified: dict[str, PushedObject]) -> dict[str, PushedObject]:
+    """``verified`` with one session per object: of two verified objects whose masks are of the
+    same frame and overlap with intersection over union ≥ :data:`SAME_OBJECT_IOU`, the one
+    with fewer verified points is left out (two sessions that verified the same object; both
+    would be followed, each with a tracker analysis, after every push that moved it)."""
+    order = sorted(verified.items(), key=lambda kv: (-kv[1].n_verified, kv[0]))
+    kept: dict[str, PushedObject] = {}
+    for sid, obj in order:
+        twin = any(
+            other.frame is obj.frame
+            and other.mask.shape == obj.mask.shape
+            and _iou(other.mask, obj.mask) >= SAME_OBJECT_IOU
+            for other in kept.values()
+            if other.verified and obj.verified
+        )
+        if not twin:
+            kept[sid] = obj
+    return {sid: verified[sid] for sid in verified if sid in kept}
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = int(np.count_nonzero(a | b))
+    return float(np.count_nonzero(a & b)) / float(max(union, 1))
+
+
 def lost_objects(frame: RgbdFrame, verified: dict[str, PushedObject], known: set[str]) -> list[str]:
     """The sessions of the objects verified by pushing that ``frame`` no longer shows where
-    they were (not in ``known``, seen from the same camera pose): a later push moved or hid
-    them. Most verified points first."""
+    they were (not in ``known`` nor still there, :func:`still_there`; seen from the same
+    camera pose): a later push moved or hid them. Most verified points first."""
     out = [
         (sid, obj)
         for sid, obj in verified.items()
@@ -102,6 +141,7 @@ def lost_objects(frame: RgbdFrame, verified: dict[str, PushedObject], known: set
         and sid not in known
         and obj.mask.shape == frame.shape
         and np.allclose(obj.frame.T_world_cam, frame.T_world_cam, atol=1e-4)
+        and still_there(frame, obj) is None
     ]
     return [sid for sid, _ in sorted(out, key=lambda kv: (-kv[1].n_verified, kv[0]))]
 
@@ -116,7 +156,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
     sent: list[tuple[str, np.ndarray]] = []  # the known objects of the request under way
 
     def request(bb: Board) -> SegmentRequest:
-        verified = dict(board_get(bb, bbk.VERIFIED, {}) or {})
+        verified = distinct_objects(dict(board_get(bb, bbk.VERIFIED, {}) or {}))
         frame = board_frame(bb)
         sent[:] = known_objects(frame, verified, board_get(bb, bbk.PUSH_SESSION))
         masks = [m for _, m in sent]
@@ -164,7 +204,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             )
             followed += 1
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
-        bb.set(bbk.VERIFIED, verified, overwrite=True)
+        bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {n} verified objects kept" if n else ""
         found = f"; {followed} followed to where a push moved them" if followed else ""
         return msg + kept + found

@@ -85,3 +85,23 @@ def test_a_resegmentation_of_the_same_frame_keeps_the_trust_on_the_same_pixels()
     split = _labels((0, 3), (5, 20), (30, 37), (37, 45))  # a new segment left of the object
     steps.adopt(bb, steps.SceneState.of(st.frame, seg_msg(split, "scene-1"), "split"))
     assert bb.get(bbk.CONFIDENT) == {2: "pushed"}
+
+
+def test_two_sessions_of_one_object_count_once_and_neither_is_followed_while_it_stays() -> None:
+    """Two sessions verified the same object (masks of one frame, IoU ≥ 0.5): one of them —
+    the more verified — is kept; a session whose object is still there is not lost even when
+    another session's mask took all its pixels (it would be followed after every push)."""
+    frame = synthetic_frame()
+    mask = frame.labels == 1  # type: ignore[operator]
+    a = steps.PushedObject("push-1", mask, frame, np.zeros((0, 3)), verified=True, n_verified=40)
+    b = steps.PushedObject("push-2", mask, frame, np.zeros((0, 3)), verified=True, n_verified=90)
+    other = steps.PushedObject(
+        "push-3", frame.labels == 2, frame, np.zeros((0, 3)), verified=True, n_verified=10
+    )
+    both = {"push-1": a, "push-2": b, "push-3": other}
+    assert list(steps.distinct_objects(both)) == ["push-2", "push-3"]
+    later = synthetic_frame(seed=1)  # the same view, nothing moved
+    known = {sid for sid, _ in steps.known_objects(later, both)}
+    assert known == {"push-2", "push-3"}  # push-1's pixels all went to push-2
+    assert steps.lost_objects(later, both, known) == []
+    assert steps.still_there(later, a) is not None
