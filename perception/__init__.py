@@ -5,8 +5,9 @@ talks to the bus).
 Segmentation (dialog paper §IV): :mod:`perception.cloud` (frame → table-top cloud),
 :mod:`perception.table` (the supporting plane), :mod:`perception.attention` (saliency,
 fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.segment` (the
-pipeline: ``segment_frame``, ``SegmentConfig``), :mod:`perception.baseline` (Euclidean
-clustering, for comparison).
+pipeline: ``segment_frame``, ``SegmentConfig``; ``impose_known`` for objects verified by
+pushing), :mod:`perception.comoving` (what moved with a pushed object),
+:mod:`perception.baseline` (Euclidean clustering, for comparison).
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
 :mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),
@@ -29,6 +30,7 @@ __all__ = [
     "baseline",
     "calibration",
     "cloud",
+    "comoving",
     "features",
     "metrics",
     "mrf",

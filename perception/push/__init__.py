@@ -7,7 +7,8 @@ verification and accumulation, and a colour co-occurrence descriptor for recogni
 descriptor. :func:`analyse_push` is the one-shot form of a single push.
 
 Where each step is computed: ``hypotheses`` (before the push), ``change``, ``colour_icp``
-(relocalisation by colour ICP), ``verify`` (per-point verification and extension),
+(relocalisation by colour ICP), ``verify`` (per-point verification and extension through
+3-D balls), ``surface`` (extension through continuous surface),
 ``tracker`` with its stages in ``tracking/`` (state, relocalisation, contest, grouping, claims
 between neighbours), and ``descriptor/`` (the RFCH model, its learning and the search for it).
 The measurements behind the parameters' defaults are in ``docs/tuning.md``.

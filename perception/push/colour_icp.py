@@ -9,6 +9,11 @@ bulk), the rigid motion from the correspondences by the SVD (Kabsch) solution.
 :func:`relocalise` starts ICP at the old pose, then at several poses where the colour
 histogram of changed regions resembles the hypothesis, keeps the best and refines it on the
 inliers. :func:`relocalise_open3d` does the same with Open3D's coloured ICP for comparison.
+
+Why one module of over 500 lines: it is one concept, the colour ICP relocalisation — its
+parameters, the 6-D tree, the ICP step, the starts and the visibility-aware score — whose
+parts the multi-start search uses together (the descriptor's search and verification reuse
+the tree, the ICP step and the histograms).
 """
 
 from __future__ import annotations
@@ -511,6 +516,22 @@ def relocalise(
         motion = float(np.mean(np.linalg.norm(transform(T_run, ps) - ps, axis=1)))
         score = visible_score(ps, cs, full_target, T_run, cfg, view)
         finals.append((score, motion, name, T_run))
+    best_name, best_T = _best_final(finals, points, push_shift, up, cfg)
+    final = _refined(points, chroma, full_target, best_T, cfg, rng)
+    return Relocalisation(final, best_name, len(scored), time.perf_counter() - t0, tried)
+
+
+def _best_final(
+    finals: list[tuple[float, float, str, np.ndarray]],
+    points: np.ndarray,
+    push_shift: np.ndarray | None,
+    up: np.ndarray,
+    cfg: IcpConfig,
+) -> tuple[str, np.ndarray]:
+    """The winning start of ``(score, motion, name, T)`` finals: none far back against the
+    push (``push_backward``; the old pose always stays), and of the (nearly, ``tie_margin_m``)
+    equally good the smallest motion — a symmetric object turned half-way round fits as well,
+    but the push did not turn it."""
     if push_shift is not None:
         # the hand pushes forward: a pose far back against the push is another object
         finals = [
@@ -518,21 +539,29 @@ def relocalise(
             for f in finals
             if f[2] == "old_pose" or not went_back(points, f[3], push_shift, up, cfg.push_backward)
         ]
-    # of the (nearly) equally good matches take the smallest motion: a symmetric object
-    # turned half-way round fits as well, but the push did not turn it
     best_score = min(f[0] for f in finals)
     ties = [f for f in finals if f[0] <= best_score + cfg.tie_margin_m]
     _s, _m, best_name, best_T = min(ties, key=lambda f: f[1])
-    candidates = scored
+    return best_name, best_T
+
+
+def _refined(
+    points: np.ndarray,
+    chroma: np.ndarray,
+    full_target: ColourTree,
+    T: np.ndarray,
+    cfg: IcpConfig,
+    rng: np.random.Generator,
+) -> IcpResult:
+    """The motion ``T`` refined by ICP on its inliers (``refine_points`` of the points, within
+    twice ``inlier_m``; unrefined with fewer than 10), evaluated."""
     r = _subsample(len(points), cfg.refine_points, rng)
     pr, cr = points[r], chroma[r]
-    d, _ = full_target.query(transform(best_T, pr), cr, cfg.max_correspondence_m)
+    d, _ = full_target.query(transform(T, pr), cr, cfg.max_correspondence_m)
     keep = d < 2.0 * cfg.inlier_m
     if keep.sum() >= 10:
-        refined = colour_icp(pr[keep], cr[keep], full_target, best_T, cfg, 2.0 * cfg.inlier_m)
-        best_T = refined.T
-    final = evaluate(pr, cr, full_target, best_T, cfg)
-    return Relocalisation(final, best_name, len(candidates), time.perf_counter() - t0, tried)
+        T = colour_icp(pr[keep], cr[keep], full_target, T, cfg, 2.0 * cfg.inlier_m).T
+    return evaluate(pr, cr, full_target, T, cfg)
 
 
 def relocalise_open3d(

@@ -80,6 +80,49 @@ def _table_colour(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.asarray(out, dtype=np.float64)
 
 
+#: Direction of the light the boxes' faces are shaded by (world frame).
+_LIGHT = np.array([0.3, -0.4, 0.87])
+
+
+def _cast_box(
+    box: SyntheticBox,
+    label_id: int,
+    origin: np.ndarray,
+    d_world: np.ndarray,
+    t_best: np.ndarray,
+    label: np.ndarray,
+    rgb: np.ndarray,
+) -> None:
+    """Ray-cast one box (slab test in its own frame) into the rays ``origin + t·d_world``
+    (N, 3): where it is the nearest hit so far, ``t_best``, ``label`` and the shaded (striped)
+    colour ``rgb`` are updated in place."""
+    Tb = box.pose()
+    R, c = Tb[:3, :3], Tb[:3, 3]
+    ob = (origin - c) @ R
+    db = d_world @ R
+    half = np.asarray(box.size_m) / 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (-half[None, :] - ob[None, :]) / db
+        t2 = (half[None, :] - ob[None, :]) / db
+    tmin = np.nanmax(np.minimum(t1, t2), axis=1)
+    tmax = np.nanmin(np.maximum(t1, t2), axis=1)
+    ok = (tmax >= tmin) & (tmin > 0) & (tmin < t_best)
+    if not ok.any():
+        return
+    t_best[ok] = tmin[ok]
+    label[ok] = label_id
+    q = ob[None, :] + tmin[ok, None] * db[ok]
+    axis = np.argmax(np.abs(q) / half[None, :], axis=1)
+    normal_b = np.zeros_like(q)
+    normal_b[np.arange(len(q)), axis] = np.sign(q[np.arange(len(q)), axis])
+    shade = 0.55 + 0.45 * np.clip((normal_b @ R.T) @ _LIGHT, 0.0, 1.0)
+    col = np.tile(np.asarray(box.colour, dtype=np.float64), (len(q), 1))
+    if box.striped:
+        stripe = (np.floor((q[:, 0] + q[:, 1] + q[:, 2]) / 0.02) % 2) == 1
+        col[stripe] = box.stripe_colour
+    rgb[ok] = col * shade[:, None]
+
+
 def render(
     boxes: list[SyntheticBox],
     width: int = 320,
@@ -120,33 +163,8 @@ def render(
     t_best[hit] = t_tab[hit]
     p = o + t_tab[:, None] * d_world
     rgb[hit] = _table_colour(p[hit, 0], p[hit, 1])
-    light = np.array([0.3, -0.4, 0.87])
     for i, box in enumerate(boxes):
-        Tb = box.pose()
-        R, c = Tb[:3, :3], Tb[:3, 3]
-        ob = (o - c) @ R
-        db = d_world @ R
-        half = np.asarray(box.size_m) / 2.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t1 = (-half[None, :] - ob[None, :]) / db
-            t2 = (half[None, :] - ob[None, :]) / db
-        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
-        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
-        ok = (tmax >= tmin) & (tmin > 0) & (tmin < t_best)
-        if not ok.any():
-            continue
-        t_best[ok] = tmin[ok]
-        label[ok] = i + 1
-        q = ob[None, :] + tmin[ok, None] * db[ok]
-        axis = np.argmax(np.abs(q) / half[None, :], axis=1)
-        normal_b = np.zeros_like(q)
-        normal_b[np.arange(len(q)), axis] = np.sign(q[np.arange(len(q)), axis])
-        shade = 0.55 + 0.45 * np.clip((normal_b @ R.T) @ light, 0.0, 1.0)
-        col = np.tile(np.asarray(box.colour, dtype=np.float64), (len(q), 1))
-        if box.striped:
-            stripe = (np.floor((q[:, 0] + q[:, 1] + q[:, 2]) / 0.02) % 2) == 1
-            col[stripe] = box.stripe_colour
-        rgb[ok] = col * shade[:, None]
+        _cast_box(box, i + 1, o, d_world, t_best, label, rgb)
     depth = np.zeros(n, dtype=np.float64)
     finite = np.isfinite(t_best)
     depth[finite] = t_best[finite]  # d_cam has z = 1, so t is the depth

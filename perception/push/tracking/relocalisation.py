@@ -26,15 +26,14 @@ from perception.push.colour_icp import (
     transform,
 )
 from perception.push.hypotheses import hypothesis_from_pixels
+from perception.push.surface import connected_extension, pixel_normals
 from perception.push.tracking.config import TrackerConfig
 from perception.push.tracking.geometry import colour_set, near_pixels
 from perception.push.types import Hypothesis, HypothesisOutcome
 from perception.push.verify import (
-    connected_extension,
     extend,
     mean_displacement,
     motion_consistent,
-    pixel_normals,
     verify_points,
 )
 from perception.push.xmeans import xmeans

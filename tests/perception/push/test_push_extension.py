@@ -7,15 +7,10 @@ import dataclasses
 import numpy as np
 
 from perception.push.cloud import fit_support_plane, organise
+from perception.push.surface import connected_extension, creases, pixel_normals
 from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker
-from perception.push.verify import (
-    VerifyConfig,
-    connected_extension,
-    creases,
-    height_threshold,
-    pixel_normals,
-)
+from perception.push.verify import VerifyConfig, height_threshold
 
 from . import push_scenes as ps
 

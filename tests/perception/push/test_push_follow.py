@@ -10,12 +10,12 @@ import numpy as np
 
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.hypotheses import HypothesisConfig, generate_hypotheses
+from perception.push.surface import unenclosed_foreign
 from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker, TrackerConfig
 from perception.push.tracking.grouping import representative, sharing
 from perception.push.tracking.relocalisation import colour_regions
 from perception.push.types import Hypothesis, HypothesisOutcome
-from perception.push.verify import unenclosed_foreign
 
 from . import push_scenes as ps
 

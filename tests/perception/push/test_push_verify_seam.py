@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.push.verify import unenclosed_foreign
+from perception.push.surface import unenclosed_foreign
 
 from .test_push_follow import _two_part_graph
 
