@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
-from perception.ranker import segment_correctness
+from perception.ranker_examples import segment_correctness
 from perception.types import Segmentation
 
 

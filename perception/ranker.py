@@ -8,23 +8,26 @@ with the slope kept positive, so the ranking always follows the decision value (
 own fit inverted it on some 50-example training sets, giving a ROC AUC below 0.5).
 ``C`` and ``gamma`` are either given or chosen by a 5-fold cross-validation on the training
 set alone (``tune=True``; the chosen values are saved, a loaded model is not re-tuned).
-Training examples may carry weights (:func:`domain_weights`: twin and real scenes count
-alike however many of each there are).
+Training examples may carry weights (:func:`perception.ranker_examples.domain_weights`: twin
+and real scenes count alike however many of each there are).
 
-Calibration stage (:meth:`Ranker.calibrate`): the sigmoid is refitted on the decision values
-of a calibration set disjoint from the training set and gives the probabilities from then on
-(the training-CV sigmoid is kept, to compare the two on held-out data). Whether the
+Calibration stage: a map of decision values to probabilities (:mod:`perception.recalibration`:
+Platt's sigmoid or isotonic regression) fitted where the SVM was not, and used from then on
+(the training-CV sigmoid is kept, to compare on held-out data): either on a calibration set
+disjoint from the training set (:meth:`Ranker.calibrate`), or on the out-of-fold decision
+values of the training set itself with folds that leave whole groups out, e.g. scene
+categories (:meth:`Ranker.calibrate_out_of_fold`), the map chosen by its ECE on the groups it
+was not fitted on. Grouped folds show the map how the SVM's scores degrade on a kind of scene
+it never saw, which a calibration set drawn from the training kinds cannot. Whether the
 probabilities were *shown* calibrated is recorded in the model's metadata: the ECE
 (:mod:`perception.calibration`) on held-out real and twin scenes, with the data it was
 measured on (:func:`held_out_figures`), read back by :meth:`Ranker.calibration_shown`.
 
-Labelling rule ("correct"): a segment is **correct** when at least 80 % of its points lie on
-one ground-truth object *and* at least 80 % of that object's points lie in the segment;
-every other segment (two objects in one, a fragment of an object, mostly background) is
-**wrong** (label 1, the positive class).
+Training examples and their labels (which segment is wrong) are built in
+:mod:`perception.ranker_examples`.
 
 Model files are JSON (no pickle): the feature names, feature version, package version,
-SVM hyper-parameters, the training set itself with its weights, the calibration sigmoid and
+SVM hyper-parameters, the training set itself with its weights, the calibration map and
 the metadata; loading refits the SVM on that set with a fixed random seed (well under a
 second for several hundred examples), so the same file gives the same model on every
 machine and scikit-learn version. A file whose feature definition or format does not match
@@ -36,12 +39,10 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from sklearn.linear_model import LogisticRegression
 from sklearn.metrics import roc_auc_score
 from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_predict
 from sklearn.pipeline import Pipeline
@@ -62,19 +63,29 @@ from perception.features import (
     LabelledCloud,
     all_segment_features,
 )
-from perception.types import SceneCloud
+from perception.recalibration import (
+    METHODS,
+    IsotonicMap,
+    SigmoidMap,
+    choose_map,
+    fit_map,
+    fit_sigmoid,
+    map_from_json,
+)
 
 log = logging.getLogger(__name__)
 
 MODEL_FORMAT = "interseg-ranker"
-MODEL_FORMAT_VERSION = 2
-#: Older format versions still read: 1 (no example weights, no calibration stage).
-READ_FORMAT_VERSIONS = (1, 2)
+MODEL_FORMAT_VERSION = 3
+#: Older format versions still read: 1 (no example weights, no calibration stage), 2 (a
+#: calibration sigmoid only).
+READ_FORMAT_VERSIONS = (1, 2, 3)
+#: How a calibration map was fitted (:attr:`Ranker.calibration_fit`).
+CALIBRATION_SPLIT = "calibration-split"
+OUT_OF_FOLD = "out-of-fold"
+TRAINING_CV = "training-cv"
 #: The model shipped with the package.
 DEFAULT_MODEL_PATH = Path(__file__).resolve().parent / "models" / "ranker.json"
-#: Thresholds of the labelling rule.
-PURITY_MIN = 0.8
-COVERAGE_MIN = 0.8
 #: Grid of the inner cross-validation (``Ranker(tune=True)``), on standardised features.
 TUNE_C: tuple[float, ...] = (0.3, 1.0, 3.0, 10.0)
 TUNE_GAMMA: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2)
@@ -102,196 +113,6 @@ def package_version() -> str:
         return "0.0.0+checkout"
 
 
-def segment_correctness(labels: np.ndarray, gt: np.ndarray) -> dict[int, bool]:
-    """Apply the labelling rule to every segment.
-
-    Args:
-        labels: (N,) int segment labels, 0 = background.
-        gt: (N,) int ground-truth object ids of the same points, 0 = no object.
-
-    Returns:
-        ``{segment id: True if correct}`` (see the module docstring for the rule).
-    """
-    lab = np.asarray(labels).astype(np.int64)
-    g = np.asarray(gt).astype(np.int64)
-    if lab.shape != g.shape:
-        raise ValueError(f"labels {lab.shape} and gt {g.shape} differ in shape")
-    obj_size = np.bincount(g, minlength=int(g.max(initial=0)) + 1)
-    out: dict[int, bool] = {}
-    for sid in np.unique(lab):
-        if sid <= 0:
-            continue
-        inside = g[lab == sid]
-        counts = np.bincount(inside, minlength=len(obj_size))
-        counts[0] = 0  # background is never "the object"
-        best = int(np.argmax(counts))
-        purity = counts[best] / max(len(inside), 1)
-        coverage = counts[best] / max(int(obj_size[best]), 1) if best > 0 else 0.0
-        out[int(sid)] = bool(best > 0 and purity >= PURITY_MIN and coverage >= COVERAGE_MIN)
-    return out
-
-
-def _contiguous(labels: np.ndarray) -> np.ndarray:
-    """Relabel so the segment ids are 1…n (0 stays background)."""
-    lab = np.asarray(labels)
-    ids = np.unique(lab[lab > 0])
-    lut = np.zeros(int(lab.max(initial=0)) + 1, dtype=np.int32)
-    lut[ids] = np.arange(1, len(ids) + 1, dtype=np.int32)
-    return np.asarray(lut[lab], dtype=np.int32)
-
-
-@dataclass
-class _Labelled:
-    cloud: SceneCloud
-    labels: np.ndarray
-
-
-def training_examples(
-    seg: LabelledCloud, gt: np.ndarray, seen: set[bytes] | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Features and wrong-labels of every segment of a segmentation.
-
-    Args:
-        seg: the segmentation (cloud and labels).
-        gt: (N,) int ground-truth object per cloud point, 0 = none.
-        seen: point sets already used (several hypotheses of one scene share most of their
-            segments: every object of the ground truth is in each merged-pair hypothesis);
-            segments whose point set is in it are left out, the others are added to it.
-            ``None``: keep every segment.
-
-    Returns:
-        ``(X, y)``: (S, F) float64 features and (S,) int64, 1 = wrong, 0 = correct.
-    """
-    ids, X = all_segment_features(seg)
-    correct = segment_correctness(seg.labels, gt)
-    y = np.array([0 if correct[i] else 1 for i in ids], dtype=np.int64)
-    if seen is not None and ids:
-        lab = np.asarray(seg.labels)
-        keep = []
-        for k, i in enumerate(ids):
-            key = np.flatnonzero(lab == i).astype(np.int64).tobytes()
-            if key not in seen:
-                seen.add(key)
-                keep.append(k)
-        X, y = X[keep], y[keep]
-    return X, y
-
-
-def align_moments(X_source: np.ndarray, X_reference: np.ndarray) -> np.ndarray:
-    """Give each feature of ``X_source`` the mean and standard deviation it has in the reference.
-
-    Unsupervised domain alignment (no labels used): the twin renders objects in flat
-    colours, so the hue entropy of a single twin object is about 0 where a real textured
-    one has 0.35–0.8, and twin objects are smaller (fewer points, lower tops). A scaler fit
-    on twin examples puts every real segment several standard deviations away from all
-    support vectors; matching the first two moments per feature keeps each domain's order.
-
-    Args:
-        X_source: (S, F) float64 features of one domain (e.g. twin segments).
-        X_reference: (R, F) float64 features of the domain to match (e.g. real segments).
-
-    Returns:
-        (S, F) float64 aligned copy of ``X_source``.
-    """
-    src = np.asarray(X_source, dtype=np.float64)
-    ref = np.asarray(X_reference, dtype=np.float64)
-    if src.ndim != 2 or ref.ndim != 2 or src.shape[1] != ref.shape[1]:
-        raise ValueError(f"feature arrays {src.shape} and {ref.shape} do not match")
-    if len(src) == 0 or len(ref) == 0:
-        return src.copy()
-    s_std = src.std(axis=0)
-    z = (src - src.mean(axis=0)) / np.where(s_std > 1e-12, s_std, 1.0)
-    return np.asarray(z * ref.std(axis=0) + ref.mean(axis=0), dtype=np.float64)
-
-
-def ground_truth_hypotheses(
-    cloud: SceneCloud, gt: np.ndarray, touch_m: float = 0.02, seed: int = 0
-) -> list[LabelledCloud]:
-    """Hypotheses made from the ground truth, for training: right ones and typical errors.
-
-    One labelling with every object as its own segment (all correct), one per pair of
-    touching objects merged into one segment (that segment wrong: under-segmentation), and
-    one with the largest object cut in two halves across its longest horizontal axis (both
-    halves wrong: over-segmentation).
-
-    Args:
-        cloud: the scene's above-table cloud.
-        gt: (N,) int object per point, 0 = none.
-        touch_m: two objects touch when some of their points are this close, metres.
-        seed: random seed of the subsampling used for the touch test.
-    """
-    from scipy.spatial import cKDTree
-
-    from perception.features import gravity_box_axes
-
-    g = np.asarray(gt).astype(np.int64)
-    objs = [int(o) for o in np.unique(g) if o > 0 and np.count_nonzero(g == o) >= 30]
-    out: list[LabelledCloud] = []
-    if not objs:
-        return out
-    base = np.zeros(len(g), dtype=np.int32)
-    for k, o in enumerate(objs, start=1):
-        base[g == o] = k
-    out.append(_Labelled(cloud, base))
-    rng = np.random.default_rng(seed)
-    pts = np.asarray(cloud.points_world)
-    trees = {}
-    for o in objs:
-        p = pts[g == o]
-        if len(p) > 2000:
-            p = p[rng.choice(len(p), 2000, replace=False)]
-        trees[o] = (cKDTree(p), p)
-    for i, a in enumerate(objs):
-        for b in objs[i + 1 :]:
-            d, _ = trees[a][0].query(trees[b][1], k=1, distance_upper_bound=touch_m)
-            if np.isfinite(d).any():
-                merged = base.copy()
-                merged[g == b] = objs.index(a) + 1
-                out.append(_Labelled(cloud, _contiguous(merged)))
-    biggest = max(objs, key=lambda o: int(np.count_nonzero(g == o)))
-    m = g == biggest
-    axes = gravity_box_axes(pts[m], np.asarray(cloud.plane[:3]))
-    t = pts[m] @ axes[0]
-    split = base.copy()
-    idx = np.flatnonzero(m)
-    split[idx[t > np.median(t)]] = len(objs) + 1
-    out.append(_Labelled(cloud, split))
-    return out
-
-
-def domain_weights(domain: np.ndarray) -> np.ndarray:
-    """Example weights that give every domain the same total weight, 1 on average.
-
-    Without them a training set of many twin segments and fewer real ones is fitted mostly
-    to the twin.
-
-    Args:
-        domain: (S,) labels of each example's domain (any hashable values, e.g. "real", "twin").
-
-    Returns:
-        (S,) float64 weights: ``S / (D · count of the example's domain)`` for ``D`` domains.
-    """
-    dom = np.asarray(domain)
-    if dom.ndim != 1:
-        raise ValueError(f"domain must be an (S,) array, got {dom.shape}")
-    if len(dom) == 0:
-        return np.zeros(0, dtype=np.float64)
-    _, inverse, counts = np.unique(dom, return_inverse=True, return_counts=True)
-    return np.asarray(len(dom) / (len(counts) * counts[inverse]), dtype=np.float64)
-
-
-def _sigmoid(a: float, b: float, d: np.ndarray) -> np.ndarray:
-    return np.asarray(1.0 / (1.0 + np.exp(-(a * d + b))), dtype=np.float64)
-
-
-def _fit_sigmoid(
-    d: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None
-) -> tuple[float, float]:
-    """``(a, b)`` of ``p = 1 / (1 + exp(-(a d + b)))`` by weighted logistic regression on ``d``."""
-    lr = LogisticRegression(C=100.0).fit(d.reshape(-1, 1), y, sample_weight=sample_weight)
-    return float(lr.coef_[0, 0]), float(lr.intercept_[0])
-
-
 class Ranker:
     """Scaler + RBF SVM with probability estimates: features → probability of being wrong.
 
@@ -315,11 +136,17 @@ class Ranker:
         self.gamma = gamma
         self.random_state = random_state
         self.tune = tune
-        self.platt = (1.0, 0.0)
-        #: ``(a, b)`` of the sigmoid fitted on a calibration set (:meth:`calibrate`), or None.
-        self.calibration: tuple[float, float] | None = None
-        #: Examples of that calibration set.
+        #: The sigmoid fitted on the training set's 5-fold cross-validated decision values.
+        self.platt = SigmoidMap(1.0, 0.0)
+        #: The map fitted where the SVM was not (:meth:`calibrate`,
+        #: :meth:`calibrate_out_of_fold`), or None.
+        self.calibration: SigmoidMap | IsotonicMap | None = None
+        #: How it was fitted: :data:`CALIBRATION_SPLIT` or :data:`OUT_OF_FOLD`.
+        self.calibration_fit = ""
+        #: Examples it was fitted on.
         self.calibration_n = 0
+        #: Each candidate method's ECE on the groups it was not fitted on (out-of-fold only).
+        self.calibration_choice: dict[str, float] = {}
         self.feature_names: tuple[str, ...] = FEATURE_NAMES
         self.feature_version = FEATURE_VERSION
         self.meta: dict[str, Any] = {}
@@ -360,7 +187,7 @@ class Ranker:
         Args:
             X: (S, F) float64 features.
             y: (S,) int labels, 1 = wrong.
-            sample_weight: optional (S,) positive example weights (e.g. :func:`domain_weights`),
+            sample_weight: optional (S,) positive example weights (e.g. ``domain_weights``),
                 used by the SVM, the tuning and the training-CV sigmoid.
 
         Raises:
@@ -374,18 +201,33 @@ class Ranker:
         model.fit(X, y, svm__sample_weight=w)
         self.platt = self._platt(X, y, w)
         self._model, self._X, self._y, self._w = model, X, y, w
-        self.calibration, self.calibration_n = None, 0
+        self._set_calibration(None, "", 0, {})
         return self
 
+    def _set_calibration(
+        self,
+        cal: SigmoidMap | IsotonicMap | None,
+        fit: str,
+        n: int,
+        choice: dict[str, float],
+    ) -> None:
+        self.calibration, self.calibration_fit = cal, fit
+        self.calibration_n, self.calibration_choice = n, choice
+
     def calibrate(
-        self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None
+        self,
+        X: np.ndarray,
+        y: np.ndarray,
+        sample_weight: np.ndarray | None = None,
+        method: str = "sigmoid",
     ) -> Ranker:
-        """Refit the probability sigmoid on a calibration set the SVM was not trained on.
+        """Fit the probability map on a calibration set the SVM was not trained on.
 
         Args:
             X: (S, F) float64 features of the calibration set.
             y: (S,) int labels, 1 = wrong.
-            sample_weight: optional (S,) positive weights (e.g. :func:`domain_weights`).
+            sample_weight: optional (S,) positive weights (e.g. ``domain_weights``).
+            method: ``"sigmoid"`` or ``"isotonic"`` (:func:`perception.recalibration.fit_map`).
 
         Raises:
             RankerModelError: an untrained ranker, wrong shapes, a single class, or a set on
@@ -393,13 +235,68 @@ class Ranker:
                 invert the ranking).
         """
         X, y, w = self._checked(X, y, sample_weight, "calibration set")
-        a, b = _fit_sigmoid(self.decision_function(X), y, w)
-        if not a > 1e-6:
+        try:
+            cal = fit_map(method, self.decision_function(X), y, w)
+        except ValueError as exc:
+            raise RankerModelError(f"calibration set: {exc}; not calibrating on it") from exc
+        self._set_calibration(cal, CALIBRATION_SPLIT, len(y), {})
+        return self
+
+    def out_of_fold_decisions(self, groups: np.ndarray) -> np.ndarray:
+        """(S,) decision values of each training example by an SVM fitted (same ``C``,
+        ``gamma`` and weights) on the examples of the other groups only.
+
+        Args:
+            groups: (S,) group of each training example (e.g. its scene category).
+
+        Raises:
+            RankerModelError: an untrained ranker, groups not matching the training set, fewer
+                than two groups, or a group whose complement holds a single class.
+        """
+        if self._X is None or self._y is None:
+            raise RankerModelError("the ranker is not trained: fit() or load() it first")
+        g = np.asarray(groups)
+        if g.shape != self._y.shape:
             raise RankerModelError(
-                f"calibration set of {len(y)} examples: wrong segments do not have larger "
-                f"decision values (slope {a:.3g}); not calibrating on it"
+                f"groups must be one per training example, {self._y.shape}, got {g.shape}"
             )
-        self.calibration, self.calibration_n = (a, b), len(y)
+        if len(np.unique(g)) < 2:
+            raise RankerModelError("out-of-fold calibration needs at least two groups")
+        d = np.zeros(len(g), dtype=np.float64)
+        for grp in np.unique(g):
+            held, rest = g == grp, g != grp
+            if len(np.unique(self._y[rest])) < 2:
+                raise RankerModelError(f"without group {grp!r} the training set has one class")
+            w = None if self._w is None else self._w[rest]
+            model = self._pipeline(self.C, self.gamma).fit(
+                self._X[rest], self._y[rest], svm__sample_weight=w
+            )
+            sign = 1.0 if int(model.classes_[1]) == 1 else -1.0
+            d[held] = sign * np.asarray(model.decision_function(self._X[held]))
+        return d
+
+    def calibrate_out_of_fold(
+        self, groups: np.ndarray, methods: tuple[str, ...] = METHODS
+    ) -> Ranker:
+        """Fit the probability map on the training set's out-of-fold decision values, folds
+        leaving one group out (:meth:`out_of_fold_decisions`), the method chosen among
+        ``methods`` by its ECE on groups it was not fitted on
+        (:func:`perception.recalibration.choose_map`).
+
+        Args:
+            groups: (S,) group of each training example; at least two.
+            methods: candidate maps (``"sigmoid"``, ``"isotonic"``).
+
+        Raises:
+            RankerModelError: as :meth:`out_of_fold_decisions`, or no map fits.
+        """
+        d = self.out_of_fold_decisions(groups)
+        assert self._y is not None
+        try:
+            cal, eces = choose_map(d, self._y, np.asarray(groups), self._w, methods)
+        except ValueError as exc:
+            raise RankerModelError(f"out-of-fold calibration: {exc}") from exc
+        self._set_calibration(cal, OUT_OF_FOLD, len(self._y), eces)
         return self
 
     def _pipeline(self, C: float, gamma: float | str) -> Pipeline:
@@ -424,10 +321,10 @@ class Ranker:
         log.info("ranker: C=%g gamma=%g by cross-validation", best["svm__C"], best["svm__gamma"])
         return float(best["svm__C"]), float(best["svm__gamma"])
 
-    def _platt(self, X: np.ndarray, y: np.ndarray, w: np.ndarray | None) -> tuple[float, float]:
+    def _platt(self, X: np.ndarray, y: np.ndarray, w: np.ndarray | None) -> SigmoidMap:
         """Sigmoid ``p = 1 / (1 + exp(-(a d + b)))`` of the decision value ``d``, ``a`` > 0."""
         if int(np.bincount(y).min()) < 2:
-            return 1.0, 0.0
+            return SigmoidMap(1.0, 0.0)
         d = cross_val_predict(
             self._pipeline(self.C, self.gamma),
             X,
@@ -436,10 +333,10 @@ class Ranker:
             method="decision_function",
             params={"svm__sample_weight": w},
         )
-        a, b = _fit_sigmoid(d, y, w)
-        if not a > 1e-6:  # the folds disagree with the full fit: plain logistic of d
-            return 1.0, 0.0
-        return a, b
+        try:
+            return fit_sigmoid(d, y, w)
+        except ValueError:  # the folds disagree with the full fit: plain logistic of d
+            return SigmoidMap(1.0, 0.0)
 
     def decision_function(self, X: np.ndarray) -> np.ndarray:
         """(S,) float64 SVM decision values of (S, F) feature rows (larger = more doubtful)."""
@@ -461,22 +358,24 @@ class Ranker:
 
         Args:
             X: (S, F) float64 features.
-            calibrated: use the calibration-set sigmoid when there is one (as :meth:`rank`
-                does); False: the training-CV sigmoid, to compare the two.
+            calibrated: use the calibration map when there is one (as :meth:`rank` does);
+                False: the training-CV sigmoid, to compare the two.
         """
         d = self.decision_function(X)
-        a, b = self.calibration if calibrated and self.calibration is not None else self.platt
-        return _sigmoid(a, b, d)
+        use = self.calibration if calibrated and self.calibration is not None else self.platt
+        return use(d)
 
     def rank(self, seg: LabelledCloud) -> list[tuple[int, float]]:
         """Every segment with its probability of being wrong, the most doubtful first.
 
-        Ties are broken by segment id, so the result does not depend on segment order.
+        Equal probabilities (an isotonic map's steps) are ordered by decision value, then by
+        segment id, so the result does not depend on segment order.
         """
         ids, X = all_segment_features(seg)
+        d = self.decision_function(X)
         p = self.predict_proba(X)
-        pairs = [(int(i), float(v)) for i, v in zip(ids, p, strict=True)]
-        return sorted(pairs, key=lambda t: (-round(t[1], 12), t[0]))
+        order = sorted(range(len(ids)), key=lambda k: (-round(p[k], 12), -d[k], ids[k]))
+        return [(int(ids[k]), float(p[k])) for k in order]
 
     def calibration_shown(self, max_ece: float = MAX_ECE, min_samples: int = MIN_HELD_OUT) -> bool:
         """Whether the metadata records a held-out ECE ≤ ``max_ece`` on every set of
@@ -515,10 +414,10 @@ class Ranker:
             "calibration": None
             if self.calibration is None
             else {
-                "method": "platt",
-                "a": self.calibration[0],
-                "b": self.calibration[1],
+                "fit": self.calibration_fit,
                 "n": self.calibration_n,
+                "choice": self.calibration_choice,
+                "map": self.calibration.to_json(),
             },
             "meta": self.meta,
             "X": [[float(v) for v in row] for row in self._X],
@@ -574,16 +473,20 @@ class Ranker:
             raw_w = data.get("sample_weight")
             w = None if raw_w is None else np.asarray(raw_w, dtype=np.float64)
             cal = data.get("calibration")
-            calibration = None if cal is None else (float(cal["a"]), float(cal["b"]))
-            calibration_n = 0 if cal is None else int(cal["n"])
-        except (KeyError, TypeError, ValueError) as exc:
+            calibration = None
+            if cal is not None:  # format 2 holds the sigmoid's fields at the top
+                calibration = map_from_json(cal.get("map", cal))
+                fit = str(cal.get("fit", CALIBRATION_SPLIT))
+                choice = {str(k): float(v) for k, v in dict(cal.get("choice", {})).items()}
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise RankerModelError(f"{source}: malformed model: {exc}") from exc
         try:
             ranker.fit(X, y, w)
         except RankerModelError as exc:
             raise RankerModelError(f"{source}: {exc}") from exc
         ranker.meta = dict(data.get("meta", {}))
-        ranker.calibration, ranker.calibration_n = calibration, calibration_n
+        if cal is not None:
+            ranker._set_calibration(calibration, fit, int(cal["n"]), choice)
         return ranker
 
     @classmethod
@@ -616,25 +519,25 @@ def held_out_figures(
 
     Returns:
         ``{"n", "n_wrong", "auc"`` (None with one class)``, "ece", "bins", "ece_floor",
-        "sigmoid", "candidates", "binning", "n_bins"}``: ``ece`` and ``bins`` of the
-        probabilities the ranker ranks with (``sigmoid``: ``"training-cv"`` or
-        ``"calibration-split"``); ``candidates`` the ECE and bins of each sigmoid it has;
-        ``ece_floor`` what a perfectly calibrated predictor would show on as many cases
-        (:func:`perception.calibration.ece_noise_floor`).
+        "map", "candidates", "binning", "n_bins"}``: ``ece`` and ``bins`` of the
+        probabilities the ranker ranks with (``map``: :func:`map_name` of the map in use);
+        ``candidates`` the ECE and bins of each map it has (the training-CV sigmoid and the
+        calibration map); ``ece_floor`` what a perfectly calibrated predictor would show on
+        as many cases (:func:`perception.calibration.ece_noise_floor`).
     """
     lab = np.asarray(y).astype(np.int64)
     d = ranker.decision_function(X)
-    sigmoids = {"training-cv": ranker.platt}
+    maps: dict[str, SigmoidMap | IsotonicMap] = {map_name(TRAINING_CV, ranker.platt): ranker.platt}
     if ranker.calibration is not None:
-        sigmoids["calibration-split"] = ranker.calibration
+        maps[map_name(ranker.calibration_fit, ranker.calibration)] = ranker.calibration
     candidates = {}
-    for name, (a, b) in sigmoids.items():
-        p = _sigmoid(a, b, d)
+    for name, m in maps.items():
+        p = m(d)
         candidates[name] = {
             "ece": expected_calibration_error(p, lab, n_bins),
             "bins": [bin_.to_json() for bin_ in reliability_bins(p, lab, n_bins)],
         }
-    used = "training-cv" if ranker.calibration is None else "calibration-split"
+    used = list(maps)[-1]
     return {
         "n": len(lab),
         "n_wrong": int(lab.sum()),
@@ -642,11 +545,49 @@ def held_out_figures(
         "ece": candidates[used]["ece"],
         "bins": candidates[used]["bins"],
         "ece_floor": ece_noise_floor(ranker.predict_proba(X), n_bins),
-        "sigmoid": used,
+        "map": used,
         "candidates": candidates,
         "binning": BINNING,
         "n_bins": n_bins,
     }
+
+
+def pooled_figures(
+    sets: Sequence[tuple[np.ndarray, np.ndarray]], n_bins: int = N_BINS
+) -> dict[str, Any]:
+    """The figures of :func:`held_out_figures` for the probabilities of several held-out sets
+    taken together, each set's from its own ranker (e.g. one per left-out category).
+
+    Args:
+        sets: ``(y, p)`` pairs: (S,) int labels, 1 = wrong, and (S,) probabilities of wrong.
+        n_bins: equal-count bins.
+
+    Returns:
+        As :func:`held_out_figures`, with ``map`` ``"pooled"`` its only candidate; ``auc`` ranks
+        the probabilities of different rankers against each other.
+    """
+    y = np.concatenate([np.asarray(t).astype(np.int64) for t, _ in sets])
+    p = np.concatenate([np.asarray(q, dtype=np.float64) for _, q in sets])
+    bins = [bin_.to_json() for bin_ in reliability_bins(p, y, n_bins)]
+    ece = expected_calibration_error(p, y, n_bins)
+    return {
+        "n": len(y),
+        "n_wrong": int(y.sum()),
+        "auc": float(roc_auc_score(y, p)) if 0 < y.sum() < len(y) else None,
+        "ece": ece,
+        "bins": bins,
+        "ece_floor": ece_noise_floor(p, n_bins),
+        "map": "pooled",
+        "candidates": {"pooled": {"ece": ece, "bins": bins}},
+        "binning": BINNING,
+        "n_bins": n_bins,
+    }
+
+
+def map_name(fit: str, m: SigmoidMap | IsotonicMap) -> str:
+    """A calibration map's name in figures: how it was fitted and its method, e.g.
+    ``"out-of-fold isotonic"``."""
+    return f"{fit} {m.method}"
 
 
 _DEFAULT: Ranker | None = None

@@ -35,14 +35,30 @@ def _examples(per_frame: int = 12, flip: str | None = None) -> Examples:
 def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
     ex = _examples()
     table = leave_category_out(ex, None, tune=False)
-    assert list(table) == ["boxes", "stacked", "cluttered"]
-    for row in table.values():
+    assert list(table) == ["boxes", "stacked", "cluttered", "pooled"]
+    for cat in ("boxes", "stacked", "cluttered"):
+        row = table[cat]
         assert row["n"] == 8 * 12
-        assert row["n_train"] < 16 * 12  # the held-out category's frames are not in it
+        assert row["n_train"] == 16 * 12  # the held-out category's frames are not in it
         assert row["auc"] > 0.9
         assert 0.0 <= row["ece"] <= 1.0
+        assert row["map"].startswith("out-of-fold ")
+        assert set(row["choice"]) == {"sigmoid", "isotonic"}
+        assert sum(b["n"] for b in row["bins"]) == row["n"]
+    assert table["pooled"]["n"] == 3 * 8 * 12 and table["pooled"]["ece_floor"] > 0
     lines = category_lines(table)
     assert any(line.strip().startswith("cluttered") for line in lines)
+    assert any(line.strip().startswith("pooled") for line in lines)
+
+
+def test_held_out_twin_scenes_get_their_own_row() -> None:
+    rng = np.random.default_rng(2)
+    lab = np.arange(80) % 2
+    X = rng.normal(0.0, 1.0, (80, len(FEATURE_NAMES)))
+    X[:, :3] += 2.0 * lab[:, None]
+    table = leave_category_out(_examples(), None, tune=False, held_out_twin=(X, lab))
+    row = table["twin held-out"]
+    assert row["n"] == 80 and row["auc"] > 0.9 and row["n_train"] == 24 * 12
 
 
 def test_a_category_unlike_the_others_shows_in_its_own_row() -> None:

@@ -25,9 +25,10 @@ from perception.ranker import (
     MAX_ECE,
     Ranker,
     RankerModelError,
-    domain_weights,
     held_out_figures,
 )
+from perception.ranker_examples import domain_weights
+from perception.recalibration import SigmoidMap
 
 F = len(FEATURE_NAMES)
 
@@ -140,12 +141,13 @@ def test_domain_weights() -> None:
 
 def test_calibration_stage_keeps_the_order_and_the_training_cv_sigmoid() -> None:
     r = _calibrated_ranker()
-    assert r.calibration is not None and r.calibration[0] > 0 and r.calibration_n == 60
+    assert isinstance(r.calibration, SigmoidMap) and r.calibration.a > 0
+    assert r.calibration_n == 60 and r.calibration_fit == "calibration-split"
     X, _ = _data(40, 2, shift=0.5)
     d = r.decision_function(X)
     p1, p0 = r.predict_proba(X), r.predict_proba(X, calibrated=False)
     np.testing.assert_array_equal(np.argsort(d), np.argsort(p1))
-    a, b = r.platt
+    a, b = r.platt.a, r.platt.b
     np.testing.assert_allclose(p0, 1.0 / (1.0 + np.exp(-(a * d + b))))
     assert not np.allclose(p0, p1)
     with pytest.raises(RankerModelError, match="do not have larger"):
@@ -161,10 +163,10 @@ def test_held_out_figures_report_both_sigmoids() -> None:
     X, y = _data(100, 4)
     fig = held_out_figures(r, X, y)
     assert fig["n"] == 100 and fig["n_wrong"] == 50 and fig["auc"] > 0.9
-    assert fig["sigmoid"] == "calibration-split" and fig["binning"] == "equal-count"
-    assert set(fig["candidates"]) == {"training-cv", "calibration-split"}
+    assert fig["map"] == "calibration-split sigmoid" and fig["binning"] == "equal-count"
+    assert set(fig["candidates"]) == {"training-cv sigmoid", "calibration-split sigmoid"}
     assert fig["ece"] == pytest.approx(expected_calibration_error(r.predict_proba(X), y))
-    assert fig["candidates"]["training-cv"]["ece"] == pytest.approx(
+    assert fig["candidates"]["training-cv sigmoid"]["ece"] == pytest.approx(
         expected_calibration_error(r.predict_proba(X, calibrated=False), y)
     )
     assert [b["n"] for b in fig["bins"]] == [10] * 10

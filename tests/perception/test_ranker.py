@@ -15,8 +15,10 @@ from perception.features import FEATURE_NAMES
 from perception.ranker import (
     Ranker,
     RankerModelError,
-    ground_truth_hypotheses,
     load_default,
+)
+from perception.ranker_examples import (
+    ground_truth_hypotheses,
     segment_correctness,
     training_examples,
 )
@@ -181,7 +183,7 @@ def test_probability_follows_the_decision_value() -> None:
     r = Ranker().fit(X, y)
     Xq = rng.normal(size=(40, len(FEATURE_NAMES))) + 0.4
     d, p = r.decision_function(Xq), r.predict_proba(Xq)
-    assert r.platt[0] > 0
+    assert r.platt.a > 0
     np.testing.assert_array_equal(np.argsort(d, kind="stable"), np.argsort(p, kind="stable"))
     assert np.all((p > 0) & (p < 1))
     assert d[np.argmax(p)] == d.max()
@@ -202,7 +204,7 @@ def test_tuning_picks_from_the_grid_and_is_saved(tmp_path: Path) -> None:
 
 
 def test_align_moments() -> None:
-    from perception.ranker import align_moments
+    from perception.ranker_examples import align_moments
 
     rng = np.random.default_rng(3)
     src = rng.normal(size=(80, 3)) * [0.01, 2.0, 1.0] + [0.0, 5.0, -1.0]

@@ -17,7 +17,7 @@ consecutive frames the first three train the SVM, the fourth calibrates its prob
 ``--held-out`` are held out too. Twin scenes are drawn from three disjoint seed ranges, one
 each for training (``--twin N``), calibration (``--twin-calibration N``) and held-out
 (``--twin-held-out N``). Real and twin examples weigh the same in total, in training and in
-calibration (:func:`perception.ranker.domain_weights`). The model's metadata records the
+calibration (:func:`perception.ranker_examples.domain_weights`). The model's metadata records the
 frames and seeds of each role, and the ROC AUC and expected calibration error (10
 equal-count bins, :mod:`perception.calibration`) on the held-out real and twin examples,
 before and after calibration: what :meth:`~perception.ranker.Ranker.calibration_shown` reads.
@@ -145,7 +145,7 @@ def _all_examples(
     from behaviours.commands.eval import list_scenes, load_scene, object_ids
     from perception.cloud import frame_to_cloud
     from perception.features import FEATURE_NAMES, FEATURE_VERSION
-    from perception.ranker import ground_truth_hypotheses, training_examples
+    from perception.ranker_examples import ground_truth_hypotheses, training_examples
     from perception.segment import SegmentConfig, segment_cloud
 
     frames = list_scenes(paths)
@@ -232,7 +232,7 @@ def twin_examples(
 
 def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     from perception.cloud import frame_to_cloud
-    from perception.ranker import ground_truth_hypotheses, training_examples
+    from perception.ranker_examples import ground_truth_hypotheses, training_examples
     from perception.segment import SegmentConfig, segment_cloud
     from sim.random_scenes import random_scene
     from sim.twin import Twin
@@ -366,9 +366,9 @@ def run_train(args: argparse.Namespace) -> int:
         DEFAULT_MODEL_PATH,
         MAX_ECE,
         Ranker,
-        domain_weights,
         held_out_figures,
     )
+    from perception.ranker_examples import domain_weights
 
     if args.replace_shipped and args.out:
         raise InputError("--replace-shipped writes the shipped model: give it or --out, not both")

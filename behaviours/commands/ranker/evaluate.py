@@ -7,14 +7,17 @@ Three measurements (see :mod:`behaviours.commands.ranker` for where the examples
   them at random), the rest for testing; ``C`` and ``gamma`` chosen by cross-validation on
   the 50 alone (``--no-tune``: the defaults). With ``--twin N`` also train on the segments
   of N random twin scenes and test on the real ones, the twin features first given the
-  real ones' per-feature mean and spread (:func:`perception.ranker.align_moments`, no
+  real ones' per-feature mean and spread (:func:`perception.ranker_examples.align_moments`, no
   labels used): the twin's flat colours and small objects put its hue entropy and sizes
   far outside the real range;
 - leave-category-out (``--by category``): for every scene category of DATA
   (:func:`perception.categories.scene_category`: mOSD boxes, stacked, occluded, cylinders,
   cluttered; other data by its folder) a ranker trained on the other categories (and
-  ``--twin N`` twin scenes) and calibrated on a fifth of their frames, tested on the held-out
-  category: ROC AUC and expected calibration error per category;
+  ``--twin N`` twin scenes) and calibrated on its out-of-fold decision values with each of
+  those categories left out in turn, tested on the held-out category: ROC AUC, expected
+  calibration error and reliability bins per category, for all held-out categories pooled,
+  and (``--held-out-twin N``) on twin scenes no ranker trained on; the reliability diagrams
+  go to ``FILE.by-category.png`` beside ``--plot`` / ``--json``;
 - a model's held-out figures (``--model``, default the shipped one): ROC AUC, ECE and
   reliability bins on the frames of DATA it never used and on twin scenes from a seed range
   it never used, with a reliability diagram (``--plot FILE.png``).
@@ -112,25 +115,25 @@ def split_aucs(
 
 def held_out_line(name: str, fig: dict[str, Any]) -> str:
     """One held-out set's figures (:func:`perception.ranker.held_out_figures`) as a printed
-    line: segments, ROC AUC, ECE with its sigmoid and the others, the perfect ranker's floor
+    line: segments, ROC AUC, ECE with its map and the others, the perfect ranker's floor
     and the bins (shared by ``ranker train`` and ``ranker eval``)."""
     auc = "n/a" if fig["auc"] is None else format(fig["auc"], ".3f")
     counts = sorted({b["n"] for b in fig["bins"]})
     per_bin = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
     others = ", ".join(
-        f"{k} {v['ece']:.3f}" for k, v in fig["candidates"].items() if k != fig["sigmoid"]
+        f"{k} {v['ece']:.3f}" for k, v in fig["candidates"].items() if k != fig["map"]
     )
     return (
         f"held-out {name}: {fig['n']} segments ({fig['n_wrong']} wrong), ROC AUC {auc}, "
-        f"ECE {fig['ece']:.3f} ({fig['sigmoid']} sigmoid"
-        + (f"; other sigmoid: {others}" if others else "")
+        f"ECE {fig['ece']:.3f} ({fig['map']} map"
+        + (f"; other map: {others}" if others else "")
         + f"; a perfectly calibrated ranker would show {fig['ece_floor']:.3f} on as many), "
         f"{len(fig['bins'])} {fig['binning']} bins of {per_bin} segments"
     )
 
 
 def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) -> None:
-    """Reliability diagram of each held-out set (a column each), every sigmoid of the model.
+    """Reliability diagram of each held-out set (a column each), every map of the model.
 
     Top: observed fraction of wrong segments against mean predicted ``p_wrong`` per bin, with
     the diagonal of perfect calibration; bottom: how many segments each bin holds.
@@ -142,7 +145,11 @@ def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) ->
     fig = Figure(figsize=(5.2 * len(names), 7.2), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, len(names), squeeze=False, height_ratios=[3, 1], sharex="col")
-    styles = {"training-cv": ("s--", "tab:orange"), "calibration-split": ("o-", "tab:blue")}
+    styles = {
+        "training-cv": ("s--", "tab:orange"),
+        "calibration-split": ("o-", "tab:blue"),
+        "out-of-fold": ("o-", "tab:blue"),
+    }
     for col, name in enumerate(names):
         ax, ax_n = axes[0][col], axes[1][col]
         if name not in sets:
@@ -152,15 +159,15 @@ def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) ->
         ax.plot([0, 1], [0, 1], ":", color="grey", label="perfect calibration")
         width = 0.8 / max(len(s["candidates"]), 1) / max(s["n_bins"], 1)
         for k, (sig, cand) in enumerate(s["candidates"].items()):
-            style, colour = styles.get(sig, ("^-", "tab:green"))
+            style, colour = styles.get(sig.split(" ")[0], ("^-", "tab:green"))
             bins = cand["bins"]
-            mark = " (ranks with it)" if sig == s["sigmoid"] else ""
+            mark = " (ranks with it)" if sig == s["map"] else ""
             ax.plot(
                 [b["mean_predicted"] for b in bins],
                 [b["observed"] for b in bins],
                 style,
                 color=colour,
-                label=f"{sig} sigmoid{mark}: ECE {cand['ece']:.3f}",
+                label=f"{sig}{mark}: ECE {cand['ece']:.3f}",
             )
             ax_n.bar(
                 [b["mean_predicted"] + (k - 0.5) * width for b in bins],
@@ -281,7 +288,8 @@ def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dic
     """ROC AUC on DATA of rankers trained on ``--twin N`` twin scenes alone."""
     from sklearn.metrics import roc_auc_score
 
-    from perception.ranker import Ranker, align_moments
+    from perception.ranker import Ranker
+    from perception.ranker_examples import align_moments
 
     Xt, yt = twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
     raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
@@ -302,83 +310,126 @@ def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dic
     return out
 
 
+def _category_ranker(
+    real: Examples,
+    train_cats: np.ndarray,
+    keep: np.ndarray,
+    twin: tuple[np.ndarray, np.ndarray] | None,
+    tune: bool,
+) -> Ranker:
+    """A ranker fitted on the real examples ``keep`` (and the twin's), real and twin weighing
+    the same, and calibrated out of fold, each category (the twin one group) left out in
+    turn (:meth:`perception.ranker.Ranker.calibrate_out_of_fold`)."""
+    from perception.ranker import Ranker
+    from perception.ranker_examples import domain_weights
+
+    parts = [(real.X[keep], real.y[keep], "real")] + ([(twin[0], twin[1], "twin")] if twin else [])
+    X = np.concatenate([p[0] for p in parts])
+    y = np.concatenate([p[1] for p in parts])
+    dom = np.concatenate([np.full(len(p[1]), p[2]) for p in parts])
+    groups = np.concatenate([train_cats[keep], np.full(len(y) - int(keep.sum()), "twin")])
+    ranker = Ranker(tune=tune).fit(X, y, domain_weights(dom))
+    return ranker.calibrate_out_of_fold(groups)
+
+
 def leave_category_out(
     real: Examples,
     twin: tuple[np.ndarray, np.ndarray] | None,
     tune: bool = True,
-    calibrate_every: int = 5,
+    held_out_twin: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """ROC AUC and ECE per held-out scene category, the ranker trained on the others.
+    """ROC AUC, ECE and reliability bins per held-out scene category, the ranker trained on
+    the others.
 
-    For each category of ``real.frames`` with wrong and correct segments: the frames of the
-    other categories (every ``calibrate_every``-th of them calibrates, the rest train) and
-    the twin examples (always training) fit and calibrate a ranker, real and twin weighing
-    the same in total (:func:`perception.ranker.domain_weights`); it is scored on the held-out
-    category's segments.
+    For each category of ``real.frames``: a ranker fitted on every frame of the other
+    categories and the twin examples, real and twin weighing the same in total
+    (:func:`perception.ranker_examples.domain_weights`), its probabilities calibrated on its own
+    out-of-fold decision values with each of those categories (and the twin) left out in turn,
+    sigmoid or isotonic by the ECE on the left-out groups
+    (:meth:`perception.ranker.Ranker.calibrate_out_of_fold`); it is scored on the held-out
+    category. ``"pooled"`` scores every held-out category's probabilities together (each from
+    its own ranker): the one set large enough for an ECE near 0.05 to be told from sampling
+    noise. With ``held_out_twin`` a ranker fitted the same way on all the real categories
+    is scored on those twin scenes (``"twin held-out"``).
 
     Args:
         real: labelled real examples with their frames.
         twin: twin ``(X, y)`` to train on too, or None.
         tune: choose ``C`` and ``gamma`` by cross-validation on each training set.
-        calibrate_every: one training frame in this many calibrates instead.
+        held_out_twin: twin ``(X, y)`` of scenes no ranker trains on, or None.
 
     Returns:
-        ``{category: {"n", "n_wrong", "auc", "ece", "calibrated", "n_train", "n_frames"}}``;
-        a category whose segments are all of one class gets ``"auc": None``; ``calibrated``
-        is False when the calibration frames would invert the ranking (the training-CV
-        sigmoid gives the ECE then).
+        ``{set: figures}``, the figures of :func:`perception.ranker.held_out_figures` plus
+        ``"n_train"``, ``"n_frames"`` and ``"choice"`` (each candidate map's ECE on the
+        groups it was not fitted on); a category whose held-out or training segments are all
+        of one class gets ``"auc": None, "ece": None``.
     """
-    from sklearn.metrics import roc_auc_score
-
-    from perception.calibration import expected_calibration_error
+    from perception.calibration import N_BINS
     from perception.categories import scene_category
-    from perception.ranker import Ranker, RankerModelError, domain_weights
+    from perception.ranker import RankerModelError, held_out_figures, pooled_figures
 
-    cats = {f: scene_category(f) for f in real.frames}
+    cats = np.array([scene_category(f) for f in real.frames])
+    ex_cat = cats[real.scene] if len(real.scene) else np.zeros(0, dtype=cats.dtype)
     out: dict[str, dict[str, Any]] = {}
-    for cat in dict.fromkeys(cats.values()):
-        held = {f for f, c in cats.items() if c == cat}
-        others = [f for f in real.frames if f not in held]
-        cal = set(others[calibrate_every - 1 :: calibrate_every])
-        Xh, yh = real.of_frames(held)
-        row: dict[str, Any] = {"n": len(yh), "n_wrong": int(yh.sum()), "n_frames": len(held)}
-        Xtr, ytr = real.of_frames(set(others) - cal)
-        Xc, yc = real.of_frames(cal)
-        if len(np.unique(yh)) < 2 or len(np.unique(ytr)) < 2 or len(np.unique(yc)) < 2:
-            out[cat] = {**row, "auc": None, "ece": None, "n_train": len(ytr)}
-            continue
-        parts = [(Xtr, ytr, "real")] + ([(twin[0], twin[1], "twin")] if twin else [])
-        X = np.concatenate([p[0] for p in parts])
-        y = np.concatenate([p[1] for p in parts])
-        dom = np.concatenate([np.full(len(p[1]), p[2]) for p in parts])
-        ranker = Ranker(tune=tune).fit(X, y, domain_weights(dom))
-        try:
-            ranker.calibrate(Xc, yc)
-            calibrated = True
-        except RankerModelError:  # the calibration frames would invert the ranking
-            calibrated = False
-        p = ranker.predict_proba(Xh)
-        out[cat] = {
-            **row,
-            "auc": float(roc_auc_score(yh, ranker.decision_function(Xh))),
-            "ece": float(expected_calibration_error(p, yh)),
-            "calibrated": calibrated,
-            "n_train": len(y),
+    pooled: list[tuple[np.ndarray, np.ndarray, str]] = []
+    for cat in dict.fromkeys(cats.tolist()):
+        held = ex_cat == cat
+        row: dict[str, Any] = {
+            "n": int(held.sum()),
+            "n_wrong": int(real.y[held].sum()),
+            "n_frames": int(np.count_nonzero(cats == cat)),
+            "n_train": int((~held).sum()) + (len(twin[1]) if twin else 0),
         }
+        try:
+            if len(np.unique(real.y[held])) < 2:
+                raise RankerModelError(f"held-out {cat} has one class")
+            ranker = _category_ranker(real, ex_cat, ~held, twin, tune)
+        except RankerModelError as exc:
+            out[cat] = {**row, "auc": None, "ece": None, "why": str(exc)}
+            continue
+        Xh, yh = real.X[held], real.y[held]
+        out[cat] = {**row, **held_out_figures(ranker, Xh, yh), "choice": ranker.calibration_choice}
+        pooled.append((yh, ranker.predict_proba(Xh), cat))
+    if pooled:
+        out["pooled"] = {
+            **pooled_figures([(y, p) for y, p, _ in pooled], N_BINS),
+            "n_frames": len(real.frames),
+            "categories": [c for _, _, c in pooled],
+        }
+    if held_out_twin is not None and len(held_out_twin[1]):
+        try:
+            ranker = _category_ranker(real, ex_cat, np.ones(len(real.y), bool), twin, tune)
+            out["twin held-out"] = {
+                **held_out_figures(ranker, *held_out_twin),
+                "n_train": len(real.y) + (len(twin[1]) if twin else 0),
+                "choice": ranker.calibration_choice,
+            }
+        except RankerModelError as exc:
+            n = len(held_out_twin[1])
+            out["twin held-out"] = {"n": n, "auc": None, "ece": None, "why": str(exc)}
     return out
 
 
 def category_lines(table: dict[str, dict[str, Any]]) -> list[str]:
-    """The leave-category-out table as printed lines: a header, then per category its
-    segments, wrong ones, ROC AUC and ECE (``n/a`` where unmeasured; the ECE marked when it
-    comes from a training-CV sigmoid rather than a calibration set)."""
-    lines = [f"leave-category-out: {'segments':>8s} {'wrong':>6s} {'ROC AUC':>8s} {'ECE':>6s}"]
+    """The leave-category-out table as printed lines: a header, then per held-out set its
+    segments, wrong ones, ROC AUC, ECE, the ECE a perfectly calibrated ranker would show on as
+    many (the floor) and the calibration map used (``n/a`` where unmeasured)."""
+    lines = [
+        f"leave-category-out: {'segments':>8s} {'wrong':>6s} {'ROC AUC':>8s} {'ECE':>6s} "
+        f"{'floor':>6s}  map (held-out ECE of each candidate)"
+    ]
     for cat, r in table.items():
-        auc = "n/a" if r["auc"] is None else format(r["auc"], ".3f")
-        ece = "n/a" if r["ece"] is None else format(r["ece"], ".3f")
-        if r.get("calibrated") is False:
-            ece += " (training-CV sigmoid)"
-        lines.append(f"  {cat:16s} {r['n']:8d} {r['n_wrong']:6d} {auc:>8s} {ece:>6s}")
+        auc = "n/a" if r.get("auc") is None else format(r["auc"], ".3f")
+        ece = "n/a" if r.get("ece") is None else format(r["ece"], ".3f")
+        floor = "n/a" if r.get("ece_floor") is None else format(r["ece_floor"], ".3f")
+        choice = ", ".join(f"{k} {v:.3f}" for k, v in r.get("choice", {}).items())
+        how = r.get("map", "") + (f" ({choice})" if choice else "")
+        if cat == "pooled":
+            how = f"each category's own ranker, {len(r.get('categories', []))} categories"
+        lines.append(
+            f"  {cat:16s} {r['n']:8d} {r.get('n_wrong', 0):6d} {auc:>8s} {ece:>6s} {floor:>6s}"
+            f"  {how}"
+        )
     return lines
 
 
@@ -401,9 +452,26 @@ def run_eval(args: argparse.Namespace) -> int:
             if args.twin
             else None
         )
-        result["by_category"] = leave_category_out(real, twin, tune=args.tune)
+        held_twin = (
+            twin_examples(
+                args.held_out_twin,
+                TWIN_SEED_RANGE["held_out"],
+                _twin_cache(args.cache, "held_out"),
+            )
+            if args.held_out_twin
+            else None
+        )
+        result["by_category"] = leave_category_out(real, twin, args.tune, held_twin)
         for line in category_lines(result["by_category"]):
             print(line)
+        if args.plot or args.json:
+            by_plot = Path(args.plot or str(Path(args.json).with_suffix(".png"))).with_suffix(
+                ".by-category.png"
+            )
+            sets = {k: v for k, v in result["by_category"].items() if v.get("bins")}
+            plot_reliability(sets, by_plot, "leave-category-out: reliability per held-out set")
+            result["by_category_plot"] = str(by_plot)
+            print(f"reliability per held-out category → {by_plot}")
     model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
     ranker = Ranker.load(model_path)
     scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
