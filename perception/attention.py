@@ -150,6 +150,80 @@ class Fixations:
     point_saliency: np.ndarray
 
 
+class _SeedPicker:
+    """The seeds of :func:`fixate` and the points they do not explain yet (inhibition of
+    return: a seed explains the points near it and those of its part in its colour)."""
+
+    def __init__(
+        self, cloud: SceneCloud, sal: np.ndarray, comp: np.ndarray, cfg: AttentionConfig
+    ) -> None:
+        self.cloud, self.sal, self.comp, self.cfg = cloud, sal, comp, cfg
+        self.lab = rgb_to_lab(cloud.colors)
+        self.tree = cKDTree(cloud.points_world)
+        self.unexplained = comp >= 0
+        self.seeds: list[int] = []
+        self.seed_sal: list[float] = []
+        self.seed_lab: list[np.ndarray] = []
+
+    def local_lab(self, i: int) -> np.ndarray:
+        """Mean Lab colour within half the inhibition radius of point ``i``."""
+        pts = self.cloud.points_world
+        near = np.asarray(self.tree.query_ball_point(pts[i], self.cfg.ior_radius_m / 2))
+        return np.asarray(self.lab[near].mean(axis=0) if len(near) else self.lab[i])
+
+    def inhibit(self, i: int, colour: np.ndarray) -> None:
+        """Mark explained the points near ``i`` and those of its part close to ``colour``."""
+        pts = self.cloud.points_world
+        near = np.asarray(self.tree.query_ball_point(pts[i], self.cfg.ior_radius_m))
+        if len(near):
+            self.unexplained[near.astype(np.int64)] = False
+        close = np.linalg.norm(self.lab - colour, axis=1) < self.cfg.color_radius
+        self.unexplained[(self.comp == self.comp[i]) & close] = False
+
+    def add_seed(self, i: int) -> None:
+        """Make point ``i`` a seed and inhibit around it."""
+        colour = self.local_lab(i)
+        self.seeds.append(i)
+        self.seed_sal.append(float(self.sal[i]))
+        self.seed_lab.append(colour)
+        self.inhibit(i, colour)
+
+    def salient_seeds(self, whole: np.ndarray, sizes: np.ndarray) -> None:
+        """Further seeds at the most salient unexplained point while saliency stays high,
+        points remain unexplained and the seeds are fewer than ``max_fixations``; a point
+        becomes a seed only far from and unlike the seeds of its part."""
+        cfg, sal, comp, pts = self.cfg, self.sal, self.comp, self.cloud.points_world
+        first = max(self.seed_sal) if self.seed_sal else None
+        for _ in range(4 * cfg.max_fixations):
+            if len(self.seeds) >= cfg.max_fixations:
+                break
+            idx = np.flatnonzero(self.unexplained)
+            if len(idx) < cfg.min_unexplained:
+                break
+            best = int(idx[np.argmax(sal[idx])])
+            if whole[best] >= 0 and sizes[whole[best]] * cfg.point_area_m2 < cfg.min_split_area_m2:
+                self.unexplained[whole == whole[best]] = False  # too small to hold two objects
+                continue
+            if first is None:
+                first = float(sal[best])
+            if float(sal[best]) < cfg.stop_ratio * first:
+                break
+            colour = self.local_lab(best)
+            mates = [k for k, s_ in enumerate(self.seeds) if comp[s_] == comp[best]]
+            far = all(
+                np.linalg.norm(pts[self.seeds[k]] - pts[best]) >= cfg.min_seed_distance_m
+                for k in mates
+            )
+            novel = all(np.linalg.norm(self.seed_lab[k] - colour) >= cfg.novelty for k in mates)
+            if far and novel:
+                self.add_seed(best)
+            else:
+                self.inhibit(best, colour)
+            left = self.unexplained & (comp == comp[best])
+            if np.count_nonzero(left) < cfg.min_unexplained:
+                self.unexplained[left] = False
+
+
 def fixate(cloud: SceneCloud, rgb: np.ndarray, cfg: AttentionConfig | None = None) -> Fixations:
     """Fixation points on the above-table cloud, with inhibition of return.
 
@@ -175,68 +249,15 @@ def fixate(cloud: SceneCloud, rgb: np.ndarray, cfg: AttentionConfig | None = Non
     if cfg.use_convexity:
         conv = dataclasses.replace(cfg.convexity, point_area_m2=cfg.point_area_m2)
         comp = convex_parts(cloud.points_world, cloud.camera_world, comp, conv)
-    lab = rgb_to_lab(cloud.colors)
-    tree = cKDTree(cloud.points_world)
-    unexplained = comp >= 0
-    seeds: list[int] = []
-    seed_sal: list[float] = []
-    seed_lab: list[np.ndarray] = []
-
-    def local_lab(i: int) -> np.ndarray:
-        near = np.asarray(tree.query_ball_point(cloud.points_world[i], cfg.ior_radius_m / 2))
-        return np.asarray(lab[near].mean(axis=0) if len(near) else lab[i])
-
-    def inhibit(i: int, colour: np.ndarray) -> None:
-        near = np.asarray(tree.query_ball_point(cloud.points_world[i], cfg.ior_radius_m))
-        if len(near):
-            unexplained[near.astype(np.int64)] = False
-        same = (comp == comp[i]) & (np.linalg.norm(lab - colour, axis=1) < cfg.color_radius)
-        unexplained[same] = False
-
-    def add_seed(i: int) -> None:
-        colour = local_lab(i)
-        seeds.append(i)
-        seed_sal.append(float(sal[i]))
-        seed_lab.append(colour)
-        inhibit(i, colour)
-
+    picker = _SeedPicker(cloud, sal, comp, cfg)
     # 3-D cue: the most salient point of every component (most salient component first)
     if cfg.use_components:
         comps = [c for c in np.unique(comp) if c >= 0]
         best_of = [int(np.flatnonzero(comp == c)[np.argmax(sal[comp == c])]) for c in comps]
         for i in sorted(best_of, key=lambda j: (-float(sal[j]), j))[: cfg.max_fixations]:
-            add_seed(i)
-    # saliency: further fixations while saliency stays high and points remain unexplained
-    first = max(seed_sal) if seed_sal else None
-    for _ in range(4 * cfg.max_fixations):
-        if len(seeds) >= cfg.max_fixations:
-            break
-        idx = np.flatnonzero(unexplained)
-        if len(idx) < cfg.min_unexplained:
-            break
-        best = int(idx[np.argmax(sal[idx])])
-        if whole[best] >= 0 and sizes[whole[best]] * cfg.point_area_m2 < cfg.min_split_area_m2:
-            unexplained[whole == whole[best]] = False  # too small to hold two objects
-            continue
-        if first is None:
-            first = float(sal[best])
-        if float(sal[best]) < cfg.stop_ratio * first:
-            break
-        colour = local_lab(best)
-        mates = [k for k, s_ in enumerate(seeds) if comp[s_] == comp[best]]
-        far = all(
-            np.linalg.norm(cloud.points_world[seeds[k]] - cloud.points_world[best])
-            >= cfg.min_seed_distance_m
-            for k in mates
-        )
-        novel = all(np.linalg.norm(seed_lab[k] - colour) >= cfg.novelty for k in mates)
-        if far and novel:
-            add_seed(best)
-        else:
-            inhibit(best, colour)
-        left = unexplained & (comp == comp[best])
-        if np.count_nonzero(left) < cfg.min_unexplained:
-            unexplained[left] = False
+            picker.add_seed(i)
+    picker.salient_seeds(whole, sizes)
+    seeds, seed_sal = picker.seeds, picker.seed_sal
     log.debug("%d fixations", len(seeds))
     return Fixations(
         seeds=np.asarray(seeds, dtype=np.int64),

@@ -26,6 +26,7 @@ from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.table import (
     TableConfig,
+    TableFit,
     find_table,
     noise_height_threshold,
     table_extent_mask,
@@ -135,6 +136,75 @@ def _table_colors(
     return np.asarray(rgb, dtype=np.float32)
 
 
+def _above_table(
+    pts: np.ndarray,
+    pix: np.ndarray,
+    shape: tuple[int, int],
+    fit: TableFit,
+    R: np.ndarray,
+    cfg: CloudConfig,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the points that stand on the table (above the noise margin, below
+    ``max_height_m``, off the walls, inside the table's extent) and the table's own points
+    (a mask), of (N, 3) world points ``pts`` from pixels ``pix``."""
+    plane = fit.plane
+    height = pts @ plane[:3] + plane[3]
+    uv = pts @ R[:2].T
+    on_table = table_pixels(height, pix, shape, cfg.max_height_m, cfg.table)
+    min_h = noise_height_threshold(
+        height[on_table], cfg.min_height_m, cfg.min_height_floor_m, cfg.height_noise_factor
+    )
+    keep = (height > min_h) & (height < cfg.max_height_m)
+    if len(fit.walls):
+        near_wall = np.abs(pts @ fit.walls[:, :3].T + fit.walls[:, 3]) < cfg.table.plane_distance_m
+        keep &= ~near_wall.any(axis=1)
+    if np.count_nonzero(on_table) >= 3 and np.any(keep):
+        inside = table_extent_mask(uv[keep], uv[on_table], cfg.table)
+        return np.flatnonzero(keep)[inside], on_table
+    return np.zeros(0, dtype=np.int64), on_table
+
+
+def _voxel_means(
+    sel: np.ndarray, rgb: np.ndarray, R: np.ndarray, voxel_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Mean position and colour per voxel of a grid aligned with the table frame ``R``.
+
+    Returns:
+        ``(points, colors, first, inverse)``: (V, 3) float64 metres, (V, 3) float32 0–1, the
+        index of one member per voxel and each point's voxel.
+    """
+    key3 = np.floor((sel @ R.T) / voxel_m).astype(np.int64)
+    key3 -= key3.min(axis=0)
+    span = key3.max(axis=0) + 1
+    key = (key3[:, 0] * span[1] + key3[:, 1]) * span[2] + key3[:, 2]
+    _, first, inverse, counts = np.unique(
+        key, return_index=True, return_inverse=True, return_counts=True
+    )
+    inverse = inverse.reshape(-1)
+    nv = len(first)
+    sums = np.stack([np.bincount(inverse, sel[:, k], minlength=nv) for k in range(3)], axis=1)
+    csum = np.stack([np.bincount(inverse, rgb[:, k], minlength=nv) for k in range(3)], axis=1)
+    return sums / counts[:, None], (csum / counts[:, None]).astype(np.float32), first, inverse
+
+
+def _majority_labels(lab: np.ndarray, inverse: np.ndarray, nv: int) -> np.ndarray:
+    """(V,) int32 majority of the (N,) labels ``lab`` per voxel ``inverse`` (sort by (voxel,
+    label) and count runs)."""
+    order = np.lexsort((lab, inverse))
+    v_sorted, l_sorted = inverse[order], lab[order]
+    change = np.ones(len(order), dtype=bool)
+    change[1:] = (v_sorted[1:] != v_sorted[:-1]) | (l_sorted[1:] != l_sorted[:-1])
+    starts = np.flatnonzero(change)
+    run_len = np.diff(np.append(starts, len(order)))
+    run_v, run_l = v_sorted[starts], l_sorted[starts]
+    best = np.lexsort((-run_len, run_v))
+    first_of_v = np.ones(len(best), dtype=bool)
+    first_of_v[1:] = run_v[best][1:] != run_v[best][:-1]
+    gt = np.zeros(nv, dtype=np.int32)
+    gt[run_v[best][first_of_v]] = run_l[best][first_of_v].astype(np.int32)
+    return gt
+
+
 def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneCloud:
     """The voxel-downsampled coloured cloud of the points above the table.
 
@@ -154,7 +224,6 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
     pts, pix = backproject(frame, cfg.max_depth_m)
     fit = find_table(pts, frame.T_world_cam, cfg.max_height_m, cfg.table)
     plane = fit.plane
-    height = pts @ plane[:3] + plane[3]
     shell = SceneCloud(
         points_world=np.zeros((0, 3)),
         colors=np.zeros((0, 3), np.float32),
@@ -164,20 +233,7 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
         T_world_cam=frame.T_world_cam.copy(),
     )
     R = shell.table_axes()
-    uv = pts @ R[:2].T
-    on_table = table_pixels(height, pix, frame.shape, cfg.max_height_m, cfg.table)
-    min_h = noise_height_threshold(
-        height[on_table], cfg.min_height_m, cfg.min_height_floor_m, cfg.height_noise_factor
-    )
-    keep = (height > min_h) & (height < cfg.max_height_m)
-    if len(fit.walls):
-        near_wall = np.abs(pts @ fit.walls[:, :3].T + fit.walls[:, 3]) < cfg.table.plane_distance_m
-        keep &= ~near_wall.any(axis=1)
-    if np.count_nonzero(on_table) >= 3 and np.any(keep):
-        inside = table_extent_mask(uv[keep], uv[on_table], cfg.table)
-        idx = np.flatnonzero(keep)[inside]
-    else:
-        idx = np.zeros(0, dtype=np.int64)
+    idx, on_table = _above_table(pts, pix, frame.shape, fit, R, cfg)
     labels_img = None if frame.labels is None else frame.labels.reshape(-1)
     shell.background_colors = _table_colors(frame, pix[on_table], pts[on_table], pts[idx], cfg)
     if len(idx) == 0:
@@ -189,36 +245,10 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
     sel = pts[idx]
     sel_pix = pix[idx]
     rgb = frame.rgb.reshape(-1, 3)[sel_pix].astype(np.float64) / 255.0
-    # voxel grid in the table frame (so voxels are aligned with the table)
-    key3 = np.floor((sel @ R.T) / cfg.voxel_size_m).astype(np.int64)
-    key3 -= key3.min(axis=0)
-    span = key3.max(axis=0) + 1
-    key = (key3[:, 0] * span[1] + key3[:, 1]) * span[2] + key3[:, 2]
-    _, first, inverse, counts = np.unique(
-        key, return_index=True, return_inverse=True, return_counts=True
-    )
-    inverse = inverse.reshape(-1)
-    nv = len(first)
-    sums = np.stack([np.bincount(inverse, sel[:, k], minlength=nv) for k in range(3)], axis=1)
-    csum = np.stack([np.bincount(inverse, rgb[:, k], minlength=nv) for k in range(3)], axis=1)
-    points = sums / counts[:, None]
-    colors = (csum / counts[:, None]).astype(np.float32)
+    points, colors, first, inverse = _voxel_means(sel, rgb, R, cfg.voxel_size_m)
     gt = None
     if labels_img is not None:
-        lab = labels_img[sel_pix].astype(np.int64)
-        # majority label per voxel: sort by (voxel, label) and count runs
-        order = np.lexsort((lab, inverse))
-        v_sorted, l_sorted = inverse[order], lab[order]
-        change = np.ones(len(order), dtype=bool)
-        change[1:] = (v_sorted[1:] != v_sorted[:-1]) | (l_sorted[1:] != l_sorted[:-1])
-        starts = np.flatnonzero(change)
-        run_len = np.diff(np.append(starts, len(order)))
-        run_v, run_l = v_sorted[starts], l_sorted[starts]
-        best = np.lexsort((-run_len, run_v))
-        first_of_v = np.ones(len(best), dtype=bool)
-        first_of_v[1:] = run_v[best][1:] != run_v[best][:-1]
-        gt = np.zeros(nv, dtype=np.int32)
-        gt[run_v[best][first_of_v]] = run_l[best][first_of_v].astype(np.int32)
+        gt = _majority_labels(labels_img[sel_pix].astype(np.int64), inverse, len(first))
     return SceneCloud(
         points_world=points,
         colors=colors,

@@ -173,6 +173,47 @@ def _act_json(act: DialogAct) -> dict[str, Any]:
     return {"speaker": act.speaker, "kind": act.kind.value, **act.args()}
 
 
+@dataclass
+class _Talk:
+    """What the dialog of :func:`_interact` did: the final segmentation, the questions
+    asked, whether it ended confirmed, its acts and the objects its operations touched."""
+
+    final: Segmentation
+    questions: int = 0
+    confirmed: bool = False
+    acts: list[dict[str, Any]] = field(default_factory=list)
+    helped: list[int] = field(default_factory=list)
+
+
+def _interact(
+    seg: Segmentation,
+    ranking: list[tuple[int, float]],
+    rank: Callable[[Segmentation], list[tuple[int, float]]],
+    interact: str,
+    max_questions: int,
+    gt_pts: np.ndarray,
+) -> _Talk:
+    """The dialog on ``seg`` with the ``interact`` interactor (``"none"``: no dialog); an
+    object is helped when its operations touched at least half of its (N,) points of
+    ``gt_pts``."""
+    from perception.analysis import SceneAnalysis, run_dialog
+
+    if interact == "none":
+        return _Talk(seg)
+    analysis = SceneAnalysis(seg, lambda s: ranking if s is seg else rank(s))
+    outcome = run_dialog(analysis, _INTERACTORS[interact](gt_pts), max_questions=max_questions)
+    touched = np.zeros(len(gt_pts), dtype=bool)
+    for op in analysis.operations:
+        touched |= op.points
+    helped = [
+        int(o)
+        for o in np.unique(gt_pts[gt_pts > 0])
+        if np.count_nonzero(touched & (gt_pts == o)) >= 0.5 * np.count_nonzero(gt_pts == o)
+    ]
+    acts = [_act_json(a) for a in outcome.acts]
+    return _Talk(analysis.seg, outcome.questions, outcome.confirmed, acts, helped)
+
+
 def evaluate_scene(
     scene: Scene,
     rank: Callable[[Segmentation], list[tuple[int, float]]],
@@ -183,7 +224,6 @@ def evaluate_scene(
 ) -> SceneResult:
     """Segment (as ``segment`` says; None: the defaults), score, interact, score again, and
     run the baseline on one frame."""
-    from perception.analysis import SceneAnalysis, run_dialog
     from perception.baseline import euclidean_clusters
     from perception.cloud import frame_to_cloud
     from perception.metrics import evaluate, point_accuracy
@@ -209,27 +249,9 @@ def evaluate_scene(
         if cloud.gt_labels is not None
         else np.zeros(len(cloud), np.int32)
     )
-    after_img = before_img
-    questions, confirmed = 0, False
-    acts: list[dict[str, Any]] = []
-    helped: list[int] = []
     t = time.perf_counter()
-    final = seg
-    if interact != "none":
-        factory = _INTERACTORS[interact]
-        analysis = SceneAnalysis(seg, lambda s: ranking if s is seg else rank(s))
-        outcome = run_dialog(analysis, factory(gt_pts), max_questions=max_questions)
-        final = analysis.seg
-        after_img = final.label_image()
-        questions, confirmed = outcome.questions, outcome.confirmed
-        acts = [_act_json(a) for a in outcome.acts]
-        touched = np.zeros(len(cloud), dtype=bool)
-        for op in analysis.operations:
-            touched |= op.points
-        for o in np.unique(gt_pts[gt_pts > 0]):
-            m = gt_pts == o
-            if np.count_nonzero(touched & m) >= 0.5 * np.count_nonzero(m):
-                helped.append(int(o))
+    talk = _interact(seg, ranking, rank, interact, max_questions, gt_pts)
+    final, after_img = talk.final, talk.final.label_image()
     sec["interact"] = time.perf_counter() - t
     after = evaluate(after_img, gt_img)
 
@@ -246,17 +268,21 @@ def evaluate_scene(
         before=before.as_dict(),
         after=after.as_dict(),
         baseline=baseline.as_dict(),
-        questions=questions,
-        confirmed=confirmed,
+        questions=talk.questions,
+        confirmed=talk.confirmed,
         n_objects=len([o for o in np.unique(gt_img) if o > 0]),
         n_segments_before=seg.n_segments,
         n_segments_after=final.n_segments,
         n_segments_baseline=int(base_labels.max(initial=0)),
         seconds=sec,
-        helped_objects=helped,
-        helped_accuracy_before=point_accuracy(before_img, gt_img, helped) if helped else None,
-        helped_accuracy_after=point_accuracy(after_img, gt_img, helped) if helped else None,
-        acts=acts,
+        helped_objects=talk.helped,
+        helped_accuracy_before=point_accuracy(before_img, gt_img, talk.helped)
+        if talk.helped
+        else None,
+        helped_accuracy_after=point_accuracy(after_img, gt_img, talk.helped)
+        if talk.helped
+        else None,
+        acts=talk.acts,
         confusion={
             "before": _confusion_json(before_img, gt_img),
             "after": _confusion_json(after_img, gt_img),
