@@ -21,6 +21,7 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
@@ -220,7 +221,13 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
     Raises:
         InputError: the frame has no valid depth.
     """
-    cfg = cfg or CloudConfig()
+    # one BLAS/OpenMP thread: on a shared 2-core machine the threads' spinning over these
+    # (N, 3) products costs more CPU than they save
+    with threadpool_limits(1):
+        return _frame_to_cloud(frame, cfg or CloudConfig())
+
+
+def _frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig) -> SceneCloud:
     pts, pix = backproject(frame, cfg.max_depth_m)
     fit = find_table(pts, frame.T_world_cam, cfg.max_height_m, cfg.table)
     plane = fit.plane

@@ -13,6 +13,12 @@ Pairwise: Potts over the k-nearest-neighbour graph (neighbours closer than
 ``max_edge_m``), weight ``λ · exp(−β ‖Lab_i − Lab_j‖²)`` with ``β = 1 / (2 ⟨‖ΔLab‖²⟩)``.
 α-expansion with float costs; refit and cut again until fewer than ``change_tol`` of the
 points change label or ``max_iterations`` are done.
+
+Where a label's spatial term alone exceeds ``spatial_gate`` it costs ``max_cost`` without its
+colour being scored, and the cut runs on each connected part of the graph separately with only
+the labels that are possible somewhere in it (Potts terms never cross parts, so a label that
+costs ``max_cost`` at every point of a part cannot win there): the cost of the cut grows with
+the points times the labels *near* them, not times every label of the scene.
 """
 
 from __future__ import annotations
@@ -23,6 +29,8 @@ from dataclasses import dataclass
 
 import gco
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
@@ -48,6 +56,9 @@ class MrfConfig:
         spatial_floor_m: standard deviation floor of the spatial Gaussians, metres.
         spatial_free: squared Mahalanobis distance under which the spatial term is zero
             (6.25: the 90 % ellipsoid; 0: a plain Gaussian, as re-segmentation uses).
+        spatial_gate: a label is impossible where its weighted spatial term exceeds this
+            (50: some 10 standard deviations beyond the ellipsoid, far more than the colour
+            terms of two labels ever differ by).
         bg_bias: added to the background's unary cost.
         bg_height_m: the background costs more above this height over the table, metres.
         bg_height_weight: cost per centimetre above ``bg_height_m``.
@@ -67,6 +78,7 @@ class MrfConfig:
     spatial_weight: float = 1.0
     spatial_floor_m: float = 0.01
     spatial_free: float = _CHI2_3_90
+    spatial_gate: float = 50.0
     bg_bias: float = 2.0
     bg_height_m: float = 0.025
     bg_height_weight: float = 2.0
@@ -210,7 +222,7 @@ def _run_mrf(
         return np.zeros(n, dtype=np.int32)
     if graph is None:
         graph = knn_graph(points, lab, cfg)
-    pairwise = 1.0 - np.eye(n_labels)
+    parts = graph_parts(graph, n)
     models = [LabelModel(cfg) for _ in range(n_labels)]
     bg_fixed = False
     if use_background and bg_lab is not None and len(bg_lab) >= 10:
@@ -234,12 +246,14 @@ def _run_mrf(
             if np.count_nonzero(sel) < cfg.min_label_points:
                 continue
             models[lbl].fit(lab[sel], points[sel])
-            cost = models[lbl].color_cost(lab)
             if lbl == 0:
-                cost = cost + cfg.bg_bias + bg_extra
+                unary[:, 0] = models[0].color_cost(lab) + cfg.bg_bias + bg_extra
             elif cfg.spatial_weight > 0:
-                cost = cost + cfg.spatial_weight * models[lbl].spatial_cost(points)
-            unary[:, lbl] = cost
+                spatial = cfg.spatial_weight * models[lbl].spatial_cost(points)
+                near = spatial <= cfg.spatial_gate
+                unary[near, lbl] = models[lbl].color_cost(lab[near]) + spatial[near]
+            else:
+                unary[:, lbl] = models[lbl].color_cost(lab)
             alive.append(lbl)
         if not alive:
             break
@@ -247,23 +261,74 @@ def _run_mrf(
         np.clip(unary, 0.0, cfg.max_cost, out=unary)
         dead = np.setdiff1d(np.arange(n_labels), alive)
         unary[:, dead] = cfg.max_cost
-        if len(graph.edges):
-            new = gco.cut_general_graph(
-                graph.edges,
-                graph.weights,
-                unary,
-                pairwise,
-                n_iter=-1,
-                algorithm="expansion",
-                # no init_labels: GCO sets them one site at a time from Python (slow), and
-                # expansion from its default start reaches the same labelling here
-            )
-        else:
-            new = np.argmin(unary, axis=1)
-        new = np.asarray(new, dtype=np.int64)
+        new = cut_by_part(graph, parts, unary, cfg.max_cost)
         changed = float(np.mean(new != labels))
         labels = new
         log.debug("mrf iteration %d: %.4f changed, %d labels", it, changed, len(alive))
         if changed < cfg.change_tol:
             break
     return labels.astype(np.int32)
+
+
+def graph_parts(graph: Graph, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The connected parts of the graph over ``n`` points: per part its points and the
+    indices of its edges (edges never join two parts)."""
+    if not len(graph.edges):
+        return [(np.arange(n), np.zeros(0, dtype=np.int64))]
+    e = graph.edges
+    adj = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    k, comp = connected_components(adj, directed=False)
+    by_point = np.argsort(comp, kind="stable")
+    point_starts = np.searchsorted(comp[by_point], np.arange(k + 1))
+    edge_comp = comp[e[:, 0]]
+    by_edge = np.argsort(edge_comp, kind="stable")
+    edge_starts = np.searchsorted(edge_comp[by_edge], np.arange(k + 1))
+    return [
+        (
+            by_point[point_starts[c] : point_starts[c + 1]],
+            by_edge[edge_starts[c] : edge_starts[c + 1]],
+        )
+        for c in range(k)
+    ]
+
+
+def cut_by_part(
+    graph: Graph,
+    parts: list[tuple[np.ndarray, np.ndarray]],
+    unary: np.ndarray,
+    max_cost: float,
+) -> np.ndarray:
+    """α-expansion (GCO, Potts) on each part of the graph with the labels possible in it.
+
+    Args:
+        graph: the pairwise graph.
+        parts: :func:`graph_parts` of it.
+        unary: (N, L) float64 costs; ``max_cost`` marks a label impossible at a point.
+        max_cost: that mark.
+
+    Returns:
+        (N,) int64 labels in 0…L−1.
+    """
+    labels: np.ndarray = np.argmin(unary, axis=1).astype(np.int64)
+    local = np.zeros(len(unary), dtype=np.int64)
+    for members, edge_idx in parts:
+        if len(members) < 2 or not len(edge_idx):
+            continue
+        sub = unary[members]
+        allowed = np.flatnonzero(sub.min(axis=0) < max_cost)
+        if len(allowed) < 2:
+            continue
+        local[members] = np.arange(len(members))
+        e = local[graph.edges[edge_idx]].astype(np.int32)
+        cut = gco.cut_general_graph(
+            e,
+            graph.weights[edge_idx],
+            np.ascontiguousarray(sub[:, allowed]),
+            1.0 - np.eye(len(allowed)),
+            n_iter=-1,
+            algorithm="expansion",
+            # no init_labels: GCO sets them one site at a time from Python (slow), and
+            # expansion from its default start reaches the same labelling here
+        )
+        labels[members] = allowed[np.asarray(cut, dtype=np.int64)]
+    return labels

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
+from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from bus.messages import RgbdFrame
 from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
@@ -163,7 +164,13 @@ def segment_cloud(
     Returns:
         The segmentation (zero segments for an empty cloud).
     """
-    cfg = cfg or SegmentConfig()
+    # one BLAS/OpenMP thread: the arrays are small, and on a shared 2-core machine the
+    # threads' spinning costs more CPU than they save
+    with threadpool_limits(1):
+        return _segment_cloud(cloud, cfg or SegmentConfig(), rgb)
+
+
+def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None) -> Segmentation:
     n = len(cloud)
     if n == 0:
         return make_segmentation(cloud, np.zeros(0, np.int32))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from perception.attention import rgb_to_lab
-from perception.mrf import MrfConfig, knn_graph, run_mrf
+from perception.mrf import MrfConfig, cut_by_part, graph_parts, knn_graph, run_mrf
 
 
 def _two_blobs(n: int = 300) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -60,3 +60,44 @@ def test_huge_colour_differences_do_not_abort_gco() -> None:
     lab = lab * 50.0  # absurd colours: likelihoods far beyond the clamp
     out = run_mrf(pts, lab, truth, 3, MrfConfig(), use_background=False)
     assert out.shape == truth.shape
+
+
+def _apart_blobs(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two separate 3 × 3 cm blobs 20 cm apart, Lab colours noisy around two values."""
+    rng = np.random.default_rng(seed)
+    pts = np.concatenate([rng.uniform(0, 0.03, (150, 3)), rng.uniform(0, 0.03, (150, 3)) + 0.2])
+    lab = rng.normal(50.0, 5.0, (300, 3))
+    return pts, lab
+
+
+def test_graph_parts_split_the_points_and_edges() -> None:
+    pts, lab = _apart_blobs(0)
+    g = knn_graph(pts, lab, MrfConfig())
+    parts = graph_parts(g, len(pts))
+    assert sorted(len(m) for m, _ in parts) == [150, 150]
+    for members, edges in parts:
+        assert set(g.edges[edges].ravel()) <= set(members.tolist())
+    assert sum(len(e) for _, e in parts) == len(g.edges)
+
+
+def test_the_cut_by_part_equals_the_whole_cut() -> None:
+    import gco
+
+    pts, lab = _apart_blobs(1)
+    g = knn_graph(pts, lab, MrfConfig())
+    rng = np.random.default_rng(2)
+    unary = rng.uniform(0.0, 5.0, (300, 4))
+    unary[:150, 3] = 1000.0  # label 3 impossible on the first blob, label 2 on the second
+    unary[150:, 2] = 1000.0
+    whole = gco.cut_general_graph(
+        g.edges, g.weights, unary, 1.0 - np.eye(4), n_iter=-1, algorithm="expansion"
+    )
+    parts = cut_by_part(g, graph_parts(g, 300), unary, 1000.0)
+    assert not np.any(parts[:150] == 3) and not np.any(parts[150:] == 2)
+    energy = [
+        unary[np.arange(300), lab_].sum()
+        + g.weights[lab_[g.edges[:, 0]] != lab_[g.edges[:, 1]]].sum()
+        for lab_ in (np.asarray(whole), parts)
+    ]
+    # α-expansion is a local optimum: the parts' cut is as good as the whole one's
+    assert energy[1] <= energy[0] * 1.02
