@@ -5,9 +5,10 @@ timeouts, safety, and one section per package whose node has tunables (``percept
 Frozen dataclasses; :func:`load_config` reads a YAML file (keys as the field names, nested
 sections as nested mappings; ``docs/config.md`` shows the format) and the CLI overrides single
 fields with :func:`dataclasses.replace`. Every number has a range: :data:`RANGES` by dotted
-field name, else 0…1 for a share of a whole (a name with ``share``, ``fraction`` or
-``overlap``, :func:`is_share`), else the rule of :func:`default_range` (finite, and not below
-zero or one where its default is not). The sections check their fields against it when they
+field name (with the shares of a whole that their names do not tell, :data:`SHARES_BY_DOC`),
+else 0…1 for a share of a whole (a name with ``share``, ``fraction`` or ``overlap``,
+:func:`is_share`), else the rule of :func:`default_range` (finite, and not below zero or one
+where its default is not). The sections check their fields against it when they
 are made; the loader checks every field of every section, and its errors name the file and
 the dotted field. The same file configures ``interseg explore``, every ``interseg serve``
 node and the eval commands.
@@ -93,6 +94,35 @@ MAX_CONFIG_CHARS = 1_000_000
 #: Longest timeout or budget, seconds (a day).
 MAX_SECONDS = 86400.0
 
+#: Shares of a whole (0…1) whose names do not say so (:func:`is_share` reads names): their
+#: docstrings do ("this share of", "this fraction of", "a multiple (0–1)").
+SHARES_BY_DOC = (
+    "perception.segment.mrf.change_tol",
+    "perception.tracking.tracker.change.colour_threshold",
+    "perception.tracking.tracker.icp.min_visible",
+    "perception.tracking.tracker.icp.push_backward",
+    "perception.tracking.tracker.verify.max_foreign_unchanged",
+    "perception.tracking.tracker.verify.min_foreign_enclosure",
+    "perception.tracking.tracker.verify.max_seam_valley",
+    "perception.tracking.tracker.verify.max_seam_jump",
+    "perception.tracking.tracker.better_match",
+    "perception.tracking.tracker.colour_region_min",
+    "perception.tracking.tracker.moved_better",
+    "perception.tracking.tracker.apart_nearer",
+    "perception.tracking.tracker.push_across",
+    "perception.tracking.descriptor.min_intersection",
+    "perception.tracking.descriptor.min_visible",
+    "perception.tracking.descriptor.min_inliers",
+    "perception.tracking.descriptor.max_outside",
+    "perception.tracking.descriptor.box_learned_extent",
+    "perception.tracking.descriptor.box_colour_mass",
+    "perception.tracking.descriptor.colour_mass",
+    "perception.tracking.descriptor.region_min_similarity",
+    "perception.tracking.descriptor.merge_max_conflict",
+    "perception.tracking.descriptor.max_colour_violations",
+    "perception.tracking.descriptor.max_sunk",
+)
+
 #: The range of each number of the configuration, by dotted field name.
 RANGES: dict[str, Range] = {
     **{
@@ -155,6 +185,9 @@ RANGES: dict[str, Range] = {
     "tick_period_s": _seconds(MAX_TICK_PERIOD_S),
     "snapshot_every": _count(1, 10_000),
     "segmented_f": _UNIT,
+    **{p: _UNIT for p in SHARES_BY_DOC},
+    # a share of the visible points, or negative: no visible-points retry
+    "perception.tracking.descriptor.visible_retry_violations": Range(-1.0, 1.0),
 }
 
 

@@ -5,6 +5,7 @@ the dotted field."""
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -15,6 +16,7 @@ import pytest
 from behaviours.config import (
     NOT_SHARES,
     RANGES,
+    SHARES_BY_DOC,
     AppConfig,
     BudgetConfig,
     is_share,
@@ -36,6 +38,39 @@ def _numbers(section: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
 
 
 NUMBERS = list(_numbers(AppConfig()))
+
+#: How a field's docstring says it is a share of a whole.
+SHARE_TEXT = re.compile(
+    r"this (share|fraction)|\bshare of\b|fraction of|\(0\s*[–…-]\s*1\)|0\s*[–…]\s*1\b"
+)
+
+
+def _field_docs(cls: type[Any]) -> dict[str, str]:
+    """Field name → its text in the ``Attributes:`` section of ``cls``'s docstring."""
+    doc = inspect.getdoc(cls) or ""
+    block = re.search(r"^Attributes:\n(.*?)(?:^\S|\Z)", doc, re.S | re.M)
+    out: dict[str, str] = {}
+    names: list[str] = []
+    for line in block.group(1).splitlines() if block else []:
+        entry = re.match(r"^    (\w+(?:, \w+)*): ?(.*)", line)
+        if entry:
+            names = entry.group(1).split(", ")
+            out.update({n: entry.group(2) for n in names})
+        elif line.startswith("        "):
+            out.update({n: f"{out[n]} {line.strip()}" for n in names})
+    return out
+
+
+def _documented(section: Any, prefix: str = "") -> Iterator[tuple[str, Any, str]]:
+    """(dotted name, default, docstring text) of every number of ``section``."""
+    docs = _field_docs(type(section))
+    for f in dataclasses.fields(section):
+        value = getattr(section, f.name)
+        path = f"{prefix}.{f.name}".strip(".")
+        if dataclasses.is_dataclass(value):
+            yield from _documented(value, path)
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield path, value, docs.get(f.name, "")
 
 
 def _yaml(path: str, value: str) -> str:
@@ -136,3 +171,51 @@ def test_shares_of_a_whole_are_0_to_1_and_their_exceptions_are_not(tmp_path: Pat
     for path in (*NOT_SHARES, "perception.segment.attention.stop_ratio"):
         cfg.write_text(_yaml(path, "5.0"))
         load_config(cfg)
+
+
+def test_the_field_docs_are_read_as_written() -> None:
+    class Example:
+        """Doc.
+
+        Attributes:
+            a, b: shared text
+                continued.
+            c: this share of it.
+        """
+
+    assert _field_docs(Example) == {
+        "a": "shared text continued.",
+        "b": "shared text continued.",
+        "c": "this share of it.",
+    }
+
+
+def test_a_number_documented_as_a_share_of_a_whole_is_ranged_0_to_1(tmp_path: Path) -> None:
+    """What the docstrings call a share, a fraction or a 0–1 multiple has a range within
+    0…1 (a negative end only where the docstring gives negative values a meaning), and a
+    file with 1.5 is refused naming the file and the field."""
+    documented = [(p, d) for p, d, doc in _documented(AppConfig()) if SHARE_TEXT.search(doc)]
+    paths = {p for p, _ in documented}
+    assert {
+        "perception.tracking.tracker.moved_better",
+        "perception.tracking.tracker.apart_nearer",
+        "perception.tracking.tracker.better_match",
+        "perception.tracking.descriptor.colour_mass",
+        "perception.tracking.descriptor.merge_max_conflict",
+    } <= paths
+    assert set(SHARES_BY_DOC) <= {p for p, _ in NUMBERS}  # no entry for a field that is gone
+    cfg = tmp_path / "c.yaml"
+    for path, default in documented:
+        rng = range_of(path, default)
+        assert rng.high <= 1.0, f"{path}: {rng.rule()}"
+        assert rng.low >= 0.0 or path == "perception.tracking.descriptor.visible_retry_violations"
+        cfg.write_text(_yaml(path, "1.5"))
+        with pytest.raises(ConfigError, match="^" + re.escape(f"{cfg}: {path} must be ")):
+            load_config(cfg)
+
+
+def test_the_visible_points_retry_can_be_switched_off_as_documented(tmp_path: Path) -> None:
+    path = "perception.tracking.descriptor.visible_retry_violations"
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(_yaml(path, "-1.0"))
+    assert load_config(cfg).perception.tracking.descriptor.visible_retry_violations == -1.0
