@@ -7,9 +7,11 @@ configuration, the wiring of the nodes, the run's record and report, and the com
   messages); :mod:`behaviours.blackboard` — every blackboard key; :mod:`behaviours.services`
   — helpers about the services' replies.
 - :mod:`behaviours.config` — the configuration file, one section per node (``docs/config.md``);
+  :mod:`behaviours.config_ranges` — the range of each of its numbers;
   :mod:`behaviours.lazy_fields` — section defaults built when first read.
-- :mod:`behaviours.wiring` — the one place that picks sim or real drivers, starts the services
-  and runs the tree; :mod:`behaviours.run_watch` — nodes that leave, arms left mid-push;
+- :mod:`behaviours.wiring` — the one place that picks sim or real drivers and starts the
+  services; :mod:`behaviours.tree_run` — one run of the tree: ticked to its end, recorded,
+  reported; :mod:`behaviours.run_watch` — nodes that leave, arms left mid-push;
   :mod:`behaviours.signals` — SIGTERM as Ctrl-C.
 - :mod:`behaviours.recorder`, :mod:`behaviours.report`, :mod:`behaviours.images` — the run
   file, its HTML report and pictures; :mod:`behaviours.plotting` — the plots (matplotlib);
@@ -27,6 +29,7 @@ __all__ = [
     "cli",
     "commands",
     "config",
+    "config_ranges",
     "images",
     "lazy_fields",
     "leaves",
@@ -39,6 +42,7 @@ __all__ = [
     "signals",
     "steps",
     "tree_drawing",
+    "tree_run",
     "trees",
     "viewer",
     "wiring",

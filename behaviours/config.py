@@ -4,18 +4,16 @@ timeouts, safety, and one section per package whose node has tunables (``percept
 
 Frozen dataclasses; :func:`load_config` reads a YAML file (keys as the field names, nested
 sections as nested mappings; ``docs/config.md`` shows the format) and the CLI overrides single
-fields with :func:`dataclasses.replace`. Every number has a range: :data:`RANGES` by dotted
-field name (with the shares of a whole that their names do not tell, :data:`SHARES_BY_DOC`),
-else 0…1 for a share of a whole (a name with ``share``, ``fraction`` or ``overlap``,
-:func:`is_share`), else the rule of :func:`default_range` (finite, and not below zero or one
-where its default is not). The sections check their fields against it when they
-are made; the loader checks every field of every section, and its errors name the file and
+fields with :func:`dataclasses.replace`. Every number has a range
+(:mod:`behaviours.config_ranges`: listed by dotted field name, else the rule for shares of a
+whole, else the rule for tuning parameters). The sections check their fields against it when
+they are made; the loader checks every field of every section, and its errors name the file and
 the dotted field. The same file configures ``interseg explore``, every ``interseg serve``
 node and the eval commands.
 
-Over 500 lines because the whole file format is read and checked in this one module: the
-application's sections, the node sections that gather each package's own classes, the ranges
-and the loader.
+Over 500 lines because the whole file format is read in this one module: the application's
+sections, the node sections that gather each package's own classes, and the loader that builds
+and checks them from a file.
 """
 
 from __future__ import annotations
@@ -23,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,10 +28,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
+from behaviours.config_ranges import (
+    MAX_CONFIG_CHARS,
+    MAX_WORD_DELAY_S,
+    check_numbers,
+    is_number,
+    is_numeric,
+    is_point,
+    is_whole,
+    range_of,
+    require,
+)
 from behaviours.lazy_fields import BuiltWhenRead, section_summary
 from bus.errors import ConfigError, IntersegError
 from bus.keys import Node, key
-from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
+from bus.messages import MAX_WORLD_COORD_M
 
 if TYPE_CHECKING:
     from manipulation.push_ask import RetryConfig
@@ -43,238 +51,6 @@ if TYPE_CHECKING:
     from perception.push.session import PushTrackingConfig
     from perception.segment import SegmentConfig
     from sim.twin_config import TwinConfig
-
-#: Longest push, metres: more than twice the paper's longest (0.20), well short of a table's
-#: width; a longer one only sweeps objects off the table.
-MAX_PUSH_DISTANCE_M = 0.5
-#: Slowest tick, seconds: the tree looks at the wrench guard once a tick.
-MAX_TICK_PERIOD_S = 1.0
-
-
-@dataclass(frozen=True)
-class Range:
-    """The values a numeric field may take: finite, in [``low``, ``high``] (``(low, high]``
-    with ``low_open``), a whole number with ``whole``; ``unit`` is named in messages."""
-
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = False
-    whole: bool = False
-    unit: str = ""
-
-    def allows(self, value: Any) -> bool:
-        """Whether ``value`` is a number (not a bool) in the range."""
-        if not (_whole(value) if self.whole else _number(value)):
-            return False
-        above = value > self.low if self.low_open else value >= self.low
-        return bool(above and value <= self.high)
-
-    def rule(self) -> str:
-        """The range in words, e.g. ``seconds in (0, 3600]``."""
-        kind = "a whole number" if self.whole else (self.unit or "a finite number")
-        if math.isinf(self.high):
-            bound = f"> {self.low:g}" if self.low_open else f"≥ {self.low:g}"
-            return kind if math.isinf(self.low) else f"{kind} {bound}"
-        return f"{kind} in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}]"
-
-
-def _seconds(high: float) -> Range:
-    return Range(0.0, high, low_open=True, unit="seconds")
-
-
-def _count(low: int, high: int) -> Range:
-    return Range(low, high, whole=True)
-
-
-_UNIT = Range(0.0, 1.0)
-#: Slowest typing of the robot's lines, seconds per word.
-MAX_WORD_DELAY_S = 1.0
-#: Longest config file, characters (the full file with every section is about 10 000).
-MAX_CONFIG_CHARS = 1_000_000
-#: Longest timeout or budget, seconds (a day).
-MAX_SECONDS = 86400.0
-
-#: Shares of a whole (0…1) whose names do not say so (:func:`is_share` reads names): their
-#: docstrings do ("this share of", "this fraction of", "a multiple (0–1)").
-SHARES_BY_DOC = (
-    "perception.segment.mrf.change_tol",
-    "perception.tracking.tracker.change.colour_threshold",
-    "perception.tracking.tracker.icp.min_visible",
-    "perception.tracking.tracker.icp.push_backward",
-    "perception.tracking.tracker.verify.max_foreign_unchanged",
-    "perception.tracking.tracker.verify.min_foreign_enclosure",
-    "perception.tracking.tracker.verify.max_seam_valley",
-    "perception.tracking.tracker.verify.max_seam_jump",
-    "perception.tracking.tracker.better_match",
-    "perception.tracking.tracker.colour_region_min",
-    "perception.tracking.tracker.moved_better",
-    "perception.tracking.tracker.apart_nearer",
-    "perception.tracking.tracker.push_across",
-    "perception.tracking.descriptor.min_intersection",
-    "perception.tracking.descriptor.min_visible",
-    "perception.tracking.descriptor.min_inliers",
-    "perception.tracking.descriptor.max_outside",
-    "perception.tracking.descriptor.box_learned_extent",
-    "perception.tracking.descriptor.box_colour_mass",
-    "perception.tracking.descriptor.colour_mass",
-    "perception.tracking.descriptor.region_min_similarity",
-    "perception.tracking.descriptor.merge_max_conflict",
-    "perception.tracking.descriptor.max_colour_violations",
-    "perception.tracking.descriptor.max_sunk",
-)
-
-#: The range of each number of the configuration, by dotted field name.
-RANGES: dict[str, Range] = {
-    **{
-        f"policy.{n}": _UNIT
-        for n in ("confident_below", "confident_below_alone", "ask_above", "push_above")
-    },
-    "budget.max_questions": _count(0, 1000),
-    "budget.max_pushes": _count(0, 1000),
-    "budget.pushes_per_segment": _count(0, 100),
-    "budget.push_cap": _count(0, 1000),
-    "budget.max_seconds": _seconds(MAX_SECONDS),
-    "budget.max_rounds": _count(1, 100_000),
-    **{
-        f"timeouts.{n}": _seconds(3600.0)
-        for n in (
-            "capture_s",
-            "segment_s",
-            "rank_s",
-            "analyse_s",
-            "track_s",
-            "push_s",
-            "ask_s",
-            "answer_s",
-            "stop_s",
-            "service_wait_s",
-        )
-    },
-    "timeouts.retries": _count(0, 10),
-    "safety.max_force_N": Range(0.0, MAX_FORCE_LIMIT_N, low_open=True, unit="newtons"),
-    "safety.wrench_max_age_s": _seconds(10.0),
-    "workspace.push_distance_m": Range(0.0, MAX_PUSH_DISTANCE_M, low_open=True, unit="metres"),
-    "perception.tracking.pixel_stride": _count(1, 8),
-    "perception.tracking.learn_pushes": _count(1, 100),
-    "manipulation.retry.tries": _count(1, 10),
-    "manipulation.retry.repeat_tip_height_fraction": _UNIT,
-    "manipulation.retry.repeat_tip_engagement_m": Range(0.0, 0.2, unit="metres"),
-    "manipulation.tool_offset_m": Range(0.0, 0.5, unit="metres"),
-    "manipulation.move_timeout_s": _seconds(3600.0),
-    "manipulation.state_timeout_s": _seconds(3600.0),
-    "dialog.word_delay_s": Range(0.0, MAX_WORD_DELAY_S, unit="seconds"),
-    # the planner's and the twin's own checks, in the same words
-    **{
-        f"manipulation.planner.{n}": Range(0.10, 0.20, unit="metres")
-        for n in ("push_distance_m", "short_push_m")
-    },
-    **{
-        f"manipulation.planner.{n}_force_limit_N": Range(
-            0.0, MAX_FORCE_LIMIT_N, low_open=True, unit="newtons"
-        )
-        for n in ("approach", "lower", "push")
-    },
-    "sim.physics_hz": Range(0.0, 10_000.0, low_open=True, unit="hertz"),
-    "sim.default_density_kg_m3": Range(0.0, 50_000.0, low_open=True, unit="kg/m³"),
-    "sim.stereo_baseline_m": Range(0.0, 1.0, low_open=True, unit="metres"),
-    "sim.near_m": Range(0.0, 10.0, low_open=True, unit="metres"),
-    "sim.far_m": Range(0.0, 100.0, low_open=True, unit="metres"),
-    "sim.max_speed_mps": Range(0.0, 5.0, low_open=True, unit="metres per second"),
-    "sim.acceleration_mps2": Range(0.0, 50.0, low_open=True, unit="metres per second²"),
-    "sim.pad_stiffness_N_per_m": Range(0.0, 1e6, low_open=True, unit="newtons per metre"),
-    "tick_period_s": _seconds(MAX_TICK_PERIOD_S),
-    "snapshot_every": _count(1, 10_000),
-    "segmented_f": _UNIT,
-    **{p: _UNIT for p in SHARES_BY_DOC},
-    # a share of the visible points, or negative: no visible-points retry
-    "perception.tracking.descriptor.visible_retry_violations": Range(-1.0, 1.0),
-}
-
-
-def default_range(default: float) -> Range:
-    """The range of a number :data:`RANGES` does not list (a tuning parameter): finite, of
-    its default's kind (whole or not), ≥ 1 where its default is a count ≥ 1, else ≥ 0 where
-    its default is (a size, a share, a count)."""
-    if default is None:  # a number that may be left out: finite, any sign
-        return Range(-math.inf)
-    whole = _whole(default)
-    if whole and default >= 1:
-        return Range(1, whole=True)
-    return Range(0.0 if default >= 0 else -math.inf, whole=whole)
-
-
-#: Words that, in a number's name, make it a share of a whole: 0…1 (:func:`range_of`).
-SHARE_WORDS = frozenset({"share", "shared", "fraction", "overlap"})
-#: Numbers named with a share word that are not shares of a whole, by dotted field name.
-NOT_SHARES = frozenset(
-    {
-        # a multiple of the learned points' pixel count ("at most this multiple of it")
-        "perception.tracking.descriptor.region_max_share",
-    }
-)
-
-
-def is_share(path: str) -> bool:
-    """Whether the number at dotted ``path`` is a share of a whole by its name: one of the
-    words of its last part is in :data:`SHARE_WORDS`, and it is not in :data:`NOT_SHARES`."""
-    words = path.rsplit(".", 1)[-1].split("_")
-    return path not in NOT_SHARES and not SHARE_WORDS.isdisjoint(words)
-
-
-def range_of(path: str, default: Any) -> Range:
-    """The range of the number at dotted ``path`` whose default is ``default``: listed in
-    :data:`RANGES`, else 0…1 for a share (:func:`is_share`), else :func:`default_range`."""
-    if path in RANGES:
-        return RANGES[path]
-    return _UNIT if is_share(path) else default_range(default)
-
-
-def _check_numbers(section: Any, prefix: str) -> None:
-    """Raise a ConfigError naming the first number of ``section`` (at dotted ``prefix``) out
-    of its range (a field whose default is ``None`` may be ``None``)."""
-    for f in dataclasses.fields(section):
-        if f.default is dataclasses.MISSING:
-            continue  # a section (default_factory), checked when made
-        value, default = getattr(section, f.name), f.default
-        path = f"{prefix}.{f.name}".strip(".")
-        if default is None and value is None:
-            continue
-        if default is None or _numeric(default):
-            rng = range_of(path, default)
-            _require(rng.allows(value), path, rng.rule(), value)
-
-
-def _numeric(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _number(value: Any) -> bool:
-    """A finite real number (not a bool)."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _whole(value: Any) -> bool:
-    """A whole number (not a bool)."""
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def _point(value: Any) -> bool:
-    """Three finite coordinates within :data:`~bus.messages.MAX_WORLD_COORD_M`, metres."""
-    try:
-        coords = list(value)
-    except TypeError:
-        return False
-    return (
-        not isinstance(value, str)
-        and len(coords) == 3
-        and all(_number(c) and abs(c) <= MAX_WORLD_COORD_M for c in coords)
-    )
-
-
-def _require(ok: bool, where: str, rule: str, value: Any) -> None:
-    """Raise a ConfigError naming the field ``where`` unless ``ok``."""
-    if not ok:
-        raise ConfigError(f"{where} must be {rule}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -307,8 +83,8 @@ class PolicyConfig:
     ranker_alone: str = "calibrated"
 
     def __post_init__(self) -> None:
-        _check_numbers(self, "policy")
-        _require(
+        check_numbers(self, "policy")
+        require(
             isinstance(self.ask_when_person, bool),
             "policy.ask_when_person",
             "true or false",
@@ -356,7 +132,7 @@ class BudgetConfig:
     max_rounds: int = 60
 
     def __post_init__(self) -> None:
-        _check_numbers(self, "budget")
+        check_numbers(self, "budget")
 
     def pushes_allowed(self, segments: int) -> int:
         """The push budget of a run that has seen at most ``segments`` segments at once."""
@@ -400,7 +176,7 @@ class TimeoutConfig:
     retries: int = 2
 
     def __post_init__(self) -> None:
-        _check_numbers(self, "timeouts")
+        check_numbers(self, "timeouts")
 
 
 @dataclass(frozen=True)
@@ -417,7 +193,7 @@ class SafetyConfig:
     wrench_max_age_s: float = 1.0
 
     def __post_init__(self) -> None:
-        _check_numbers(self, "safety")  # max_force_N: at most the bus's largest move limit
+        check_numbers(self, "safety")  # max_force_N: at most the bus's largest move limit
 
 
 @dataclass(frozen=True)
@@ -442,20 +218,20 @@ class WorkspaceConfig:
     def __post_init__(self) -> None:
         for name in ("min_world", "max_world"):
             corner = getattr(self, name)
-            _require(
-                _point(corner),
+            require(
+                is_point(corner),
                 f"workspace.{name}",
                 f"[x, y, z], metres, each within {MAX_WORLD_COORD_M:g} of the origin",
                 corner,
             )
-        _require(
+        require(
             all(lo < hi for lo, hi in zip(self.min_world, self.max_world, strict=True)),
             "workspace.max_world",
             "above workspace.min_world on every axis",
             self.max_world,
         )
-        _check_numbers(self, "workspace")
-        _require(
+        check_numbers(self, "workspace")
+        require(
             isinstance(self.push_into_free_space, bool),
             "workspace.push_into_free_space",
             "true or false",
@@ -552,15 +328,15 @@ class ManipulationSection:
 
     def __post_init__(self) -> None:
         off = self.tool_offset_m
-        _require(
-            _number(off) and 0 <= off <= 0.5,
+        require(
+            is_number(off) and 0 <= off <= 0.5,
             "manipulation.tool_offset_m",
             "metres in [0, 0.5]",
             off,
         )
         for name in ("move_timeout_s", "state_timeout_s"):
             v = getattr(self, name)
-            _require(_number(v) and v > 0, f"manipulation.{name}", "seconds > 0", v)
+            require(is_number(v) and v > 0, f"manipulation.{name}", "seconds > 0", v)
 
     def summary(self) -> dict[str, Any]:
         """The values given or built so far (unbuilt defaults: ``"defaults"``), without
@@ -597,10 +373,10 @@ class DialogSection:
     word_delay_s: float = 0.04
 
     def __post_init__(self) -> None:
-        _require(isinstance(self.voice, bool), "dialog.voice", "true or false", self.voice)
+        require(isinstance(self.voice, bool), "dialog.voice", "true or false", self.voice)
         d = self.word_delay_s
-        _require(
-            _number(d) and 0 <= d <= MAX_WORD_DELAY_S,
+        require(
+            is_number(d) and 0 <= d <= MAX_WORD_DELAY_S,
             "dialog.word_delay_s",
             f"seconds in [0, {MAX_WORD_DELAY_S:g}]",
             d,
@@ -646,14 +422,14 @@ class AppConfig:
     segmented_f: float = 0.75
 
     def __post_init__(self) -> None:
-        _require(isinstance(self.person, bool), "person", "true or false", self.person)
+        require(isinstance(self.person, bool), "person", "true or false", self.person)
         try:
             key(Node.TREE, "alive", self.robot)  # the robot is a key expression segment
         except (TypeError, ValueError, AttributeError):
             raise ConfigError(
                 f"robot must be letters, digits, '_' or '-', got {self.robot!r}"
             ) from None
-        _check_numbers(self, "")
+        check_numbers(self, "")
 
 
 def _tuples(value: Any) -> Any:
@@ -712,7 +488,7 @@ def _build(cls: type[Any], data: Any, source: str, where: str) -> Any:
             kwargs[name] = _scalar(type(default), value, source, path)
         if default is None and value is None:
             continue
-        if default is None or _numeric(default):
+        if default is None or is_numeric(default):
             rng = range_of(path, default)
             if not rng.allows(kwargs[name]):
                 raise ConfigError(f"{source}: {path} must be {rng.rule()}, got {value!r}")
@@ -738,7 +514,7 @@ def _check_like(default: tuple[Any, ...], value: Any, source: str, where: str) -
             return all(like(d[min(i, len(d) - 1)], x) for i, x in enumerate(v))
         if isinstance(d, str):
             return isinstance(v, str)
-        return _number(v) and (_whole(v) or not _whole(d))
+        return is_number(v) and (is_whole(v) or not is_whole(d))
 
     if not default or like(default, value):
         return

@@ -4,7 +4,7 @@ back, a push left under way by a manipulation node that left, a push the driver 
 death ended above the table, and a push the tree gave up in flight.
 
 The tree carries on around a service that is gone — a push that fails is given up, the time
-budget still ends the run with a verdict — so :func:`behaviours.wiring.run_tree` checks a
+budget still ends the run with a verdict — so :func:`behaviours.tree_run.run_tree` checks a
 :class:`RunWatch` after every tick:
 
 * a node the tree calls that has been off the bus for longer than a leaf waits for it

@@ -17,12 +17,15 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from bus.messages import RgbdFrame
 from perception.push.colour_icp import initial_poses, relocalise_open3d, transform
 from perception.push.synthetic import SyntheticBox, render
 from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.types import PushAnalysis
 from perception.push.verify import VerifyConfig
 
 COLOURS = [(200, 40, 40), (40, 60, 200), (40, 170, 60), (230, 200, 40), (150, 60, 170)]
@@ -95,6 +98,28 @@ def touching(n: int) -> None:
         )
 
 
+@dataclass
+class Tally:
+    """What the trials measured: times (s), points, segmentation per tracker and push, and
+    relocalisation outcomes (ours on every push, Open3D's on the pushes compared)."""
+
+    pushes: int
+    configs: dict[str, TrackerConfig]
+    t_after: list[float] = field(default_factory=list)
+    c_after: list[float] = field(default_factory=list)
+    t_before: list[float] = field(default_factory=list)
+    n_points: list[int] = field(default_factory=list)
+    seg: dict[str, list[list[tuple[float, float]]]] = field(default_factory=dict)
+    ours_ok: list[bool] = field(default_factory=list)
+    o3d_ok: list[bool] = field(default_factory=list)
+    ours_s: list[float] = field(default_factory=list)
+    o3d_s: list[float] = field(default_factory=list)
+    pair_ok: list[bool] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.seg = {k: [[] for _ in range(self.pushes)] for k in self.configs}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--trials", type=int, default=8)
@@ -109,115 +134,149 @@ def main() -> None:
             verify=VerifyConfig(consistent_extension=False, continuous_extension=False)
         ),
     }
-    t_after: list[float] = []
-    c_after: list[float] = []
-    t_before: list[float] = []
-    n_points: list[int] = []
-    seg: dict[str, list[list[tuple[float, float]]]] = {
-        k: [[] for _ in range(args.pushes)] for k in configs
-    }
-    ours_ok: list[bool] = []
-    o3d_ok: list[bool] = []
-    ours_s: list[float] = []
-    o3d_s: list[float] = []
-    pair_ok: list[bool] = []
+    tally = Tally(args.pushes, configs)
     for trial in range(args.trials):
-        rng = np.random.default_rng(trial)
-        boxes = random_boxes(rng)
-        moves = []
-        for _ in range(args.pushes):
-            ang = rng.uniform(-np.pi, np.pi)
-            dist = rng.uniform(0.05, 0.15)
-            moves.append((dist * np.cos(ang), dist * np.sin(ang), float(rng.uniform(-0.6, 0.6))))
-        frames, states = [render(boxes)], [boxes[0]]
-        box = boxes[0]
-        for m in moves:
-            box = box.moved(*m)
-            states.append(box)
-            frames.append(render([box, *boxes[1:]]))
+        frames, states, moves = pushed_scene(np.random.default_rng(trial), args.pushes)
         for name, cfg in configs.items():
-            tracker = PushTracker(cfg)
-            t0 = time.perf_counter()
-            hyps = tracker.observe_before(frames[0])
-            if name == "improved":
-                t_before.append(time.perf_counter() - t0)
-                n_points.append(int((frames[0].depth > 0).sum()))
-            assert frames[0].labels is not None
-            lab0 = frames[0].labels.reshape(-1)
-            pushed = max(hyps, key=lambda h: int((lab0[h.pixel_index] == 1).sum()))
-            for k in range(args.pushes):
-                t0 = time.perf_counter()
-                c0 = time.process_time()
-                # the push's intended displacement, as the eval passes the plan's
-                push = np.array([moves[k][0], moves[k][1], 0.0])
-                a = tracker.observe_after(frames[k + 1], None if k else pushed.id, push_vector=push)
-                dt = time.perf_counter() - t0
-                dc = time.process_time() - c0
-                segm = (
-                    a.segment_mask.reshape(-1) if a.segment_mask is not None else np.zeros(1, bool)
-                )
-                labels = frames[k + 1].labels
-                assert labels is not None
-                gt = labels.reshape(-1) == 1
-                ratio = float((segm & gt).sum() / max(1, gt.sum()))
-                fp = float((segm & ~gt).sum() / segm.sum()) if segm.any() else 0.0
-                seg[name][k].append((ratio, fp))
-                if name != "improved":
-                    continue
-                t_after.append(dt)
-                c_after.append(dc)
-                tid = a.objects[0].id if a.objects else None
-                o = next((o for o in a.outcomes if o.accepted and o.hypothesis_id == tid), None)
-                ctx = tracker.last_context
-                if o is None or o.before is None or ctx is None:
-                    continue
-                pts = o.before.points_world
-                ours_ok.append(on_object(o.T_motion, pts, states[k + 1]) > 0.8)
-                ours_s.append(o.seconds)
-                if args.no_open3d or (k > 0 and not args.open3d_all):
-                    continue  # Open3D is slow: compare on the first push of each trial
-                pair_ok.append(ours_ok[-1])
-                starts = [
-                    ("old_pose", np.eye(4)),
-                    *initial_poses(pts, o.before.chroma, ctx.regions, ctx.up, cfg.icp),
-                ]
-                v = ctx.after.valid
-                T3, _f, s3 = relocalise_open3d(
-                    pts, o.before.rgb, ctx.after.points_world[v], ctx.after.rgb[v], starts
-                )
-                o3d_ok.append(on_object(T3, pts, states[k + 1]) > 0.8)
-                o3d_s.append(s3)
+            track_trial(tally, name, cfg, frames, states, moves, args)
     touching(args.touching)
+    report(tally)
+
+
+def pushed_scene(
+    rng: np.random.Generator, pushes: int
+) -> tuple[list[RgbdFrame], list[SyntheticBox], list[tuple[float, float, float]]]:
+    """Five random boxes, the first moved ``pushes`` times: the frames before and after each
+    move, the first box's state in each, and the moves (dx, dy metres, yaw radians)."""
+    boxes = random_boxes(rng)
+    moves = []
+    for _ in range(pushes):
+        ang = rng.uniform(-np.pi, np.pi)
+        dist = rng.uniform(0.05, 0.15)
+        moves.append((dist * np.cos(ang), dist * np.sin(ang), float(rng.uniform(-0.6, 0.6))))
+    frames, states = [render(boxes)], [boxes[0]]
+    box = boxes[0]
+    for m in moves:
+        box = box.moved(*m)
+        states.append(box)
+        frames.append(render([box, *boxes[1:]]))
+    return frames, states, moves
+
+
+def track_trial(
+    tally: Tally,
+    name: str,
+    cfg: TrackerConfig,
+    frames: list[RgbdFrame],
+    states: list[SyntheticBox],
+    moves: list[tuple[float, float, float]],
+    args: argparse.Namespace,
+) -> None:
+    """Track the pushes of one trial with tracker ``name``; its figures into ``tally`` (the
+    times and relocalisations of the improved tracker only)."""
+    tracker = PushTracker(cfg)
+    t0 = time.perf_counter()
+    hyps = tracker.observe_before(frames[0])
+    if name == "improved":
+        tally.t_before.append(time.perf_counter() - t0)
+        tally.n_points.append(int((frames[0].depth > 0).sum()))
+    assert frames[0].labels is not None
+    lab0 = frames[0].labels.reshape(-1)
+    pushed = max(hyps, key=lambda h: int((lab0[h.pixel_index] == 1).sum()))
+    for k in range(args.pushes):
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        # the push's intended displacement, as the eval passes the plan's
+        push = np.array([moves[k][0], moves[k][1], 0.0])
+        a = tracker.observe_after(frames[k + 1], None if k else pushed.id, push_vector=push)
+        dt = time.perf_counter() - t0
+        dc = time.process_time() - c0
+        segm = a.segment_mask.reshape(-1) if a.segment_mask is not None else np.zeros(1, bool)
+        labels = frames[k + 1].labels
+        assert labels is not None
+        gt = labels.reshape(-1) == 1
+        ratio = float((segm & gt).sum() / max(1, gt.sum()))
+        fp = float((segm & ~gt).sum() / segm.sum()) if segm.any() else 0.0
+        tally.seg[name][k].append((ratio, fp))
+        if name != "improved":
+            continue
+        tally.t_after.append(dt)
+        tally.c_after.append(dc)
+        relocalisation(
+            tally,
+            tracker,
+            a,
+            states[k + 1],
+            cfg,
+            compare=not args.no_open3d and (k == 0 or args.open3d_all),
+        )
+
+
+def relocalisation(
+    tally: Tally,
+    tracker: PushTracker,
+    a: PushAnalysis,
+    state: SyntheticBox,
+    cfg: TrackerConfig,
+    compare: bool,
+) -> None:
+    """Whether the tracked object's accepted motion lands on the box's true place (and, with
+    ``compare``, Open3D's coloured ICP from the same starts), and how long each took."""
+    tid = a.objects[0].id if a.objects else None
+    o = next((o for o in a.outcomes if o.accepted and o.hypothesis_id == tid), None)
+    ctx = tracker.last_context
+    if o is None or o.before is None or ctx is None:
+        return
+    pts = o.before.points_world
+    tally.ours_ok.append(on_object(o.T_motion, pts, state) > 0.8)
+    tally.ours_s.append(o.seconds)
+    if not compare:
+        return  # Open3D is slow: compare on the first push of each trial
+    tally.pair_ok.append(tally.ours_ok[-1])
+    starts = [
+        ("old_pose", np.eye(4)),
+        *initial_poses(pts, o.before.chroma, ctx.regions, ctx.up, cfg.icp),
+    ]
+    v = ctx.after.valid
+    T3, _f, s3 = relocalise_open3d(
+        pts, o.before.rgb, ctx.after.points_world[v], ctx.after.rgb[v], starts
+    )
+    tally.o3d_ok.append(on_object(T3, pts, state) > 0.8)
+    tally.o3d_s.append(s3)
+
+
+def report(t: Tally) -> None:
+    """Print the medians and means of ``t``."""
     med = statistics.median
-    print(f"points per frame: median {med(n_points)}")
+    print(f"points per frame: median {med(t.n_points)}")
     print(
-        f"analysis after a push (observe_after): median {med(t_after):.3f} s, "
-        f"max {max(t_after):.3f} s (n={len(t_after)})"
+        f"analysis after a push (observe_after): median {med(t.t_after):.3f} s, "
+        f"max {max(t.t_after):.3f} s (n={len(t.t_after)})"
     )
     print(
-        f"analysis CPU time (process_time, all threads): median {med(c_after):.3f} s — "
+        f"analysis CPU time (process_time, all threads): median {med(t.c_after):.3f} s — "
         "wall time above depends on how loaded the machine is (see uptime)"
     )
-    print(f"hypothesis generation (observe_before): median {med(t_before):.3f} s")
-    for name in configs:
-        for k in range(args.pushes):
-            r = [x[0] for x in seg[name][k]]
-            f = [x[1] for x in seg[name][k]]
+    print(f"hypothesis generation (observe_before): median {med(t.t_before):.3f} s")
+    for name in t.configs:
+        for k in range(t.pushes):
+            r = [x[0] for x in t.seg[name][k]]
+            f = [x[1] for x in t.seg[name][k]]
             print(
                 f"{name:9s} push {k + 1}: segmentation ratio mean {np.mean(r):.3f} "
                 f"(median {med(r):.3f}), false positive rate mean {np.mean(f):.3f}"
             )
-    if not o3d_ok:
-        print(f"relocalisation success: ours {np.mean(ours_ok):.3f} (n={len(ours_ok)})")
+    if not t.o3d_ok:
+        print(f"relocalisation success: ours {np.mean(t.ours_ok):.3f} (n={len(t.ours_ok)})")
         return
     print(
-        f"relocalisation success: ours {np.mean(ours_ok):.3f} (n={len(ours_ok)}); on the "
-        f"{len(o3d_ok)} pushes compared: ours {np.mean(pair_ok):.3f}, "
-        f"Open3D coloured ICP {np.mean(o3d_ok):.3f}"
+        f"relocalisation success: ours {np.mean(t.ours_ok):.3f} (n={len(t.ours_ok)}); on the "
+        f"{len(t.o3d_ok)} pushes compared: ours {np.mean(t.pair_ok):.3f}, "
+        f"Open3D coloured ICP {np.mean(t.o3d_ok):.3f}"
     )
     print(
-        f"relocalisation time per hypothesis: ours median {med(ours_s):.3f} s, "
-        f"Open3D coloured ICP median {med(o3d_s):.3f} s (same starts)"
+        f"relocalisation time per hypothesis: ours median {med(t.ours_s):.3f} s, "
+        f"Open3D coloured ICP median {med(t.o3d_s):.3f} s (same starts)"
     )
 
 

@@ -7,7 +7,8 @@ real drivers, and the driver node that serves them on the bus (it imports only :
   :mod:`hw.realsense` (Intel RealSense), :mod:`hw.panda` (Franka Panda through panda-python),
   :mod:`hw.netft` (ATI Net F/T), :mod:`hw.replay` (recorded frames as a head).
 - :mod:`hw.pcd` — PCL ``.pcd`` files with every field; :mod:`hw.fakes` — in-memory devices
-  for tests and dry runs.
+  for tests and dry runs; :mod:`hw.stereo_synthetic` — a rendered stereo recording that the
+  stereo head opens like a camera's.
 
 The modules are imported by their own names (the drivers load their vendor libraries
 lazily); the package exports them, nothing else.
@@ -24,4 +25,5 @@ __all__ = [
     "realsense",
     "replay",
     "stereo",
+    "stereo_synthetic",
 ]

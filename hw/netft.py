@@ -15,6 +15,10 @@ The protocol, as the Net F/T box speaks it on UDP port 49152 (all fields big-end
 accounting from ``rdt_sequence`` gaps and a measured rate; :meth:`NetFT.read` raises
 :class:`bus.errors.DeviceError` when no data arrived within the timeout. :class:`Responder` is
 a small fake box on loopback that follows the same protocol, for tests and the benchmark.
+
+Over 500 lines because both ends of the RDT protocol live here: the request and record codecs,
+the driver that sends requests and decodes records, and the responder that does the reverse.
+Kept together, a change of the wire format is made, read and tested in one place.
 """
 
 from __future__ import annotations

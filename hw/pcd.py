@@ -76,6 +76,20 @@ def _fail(path: Path, problem: str) -> InputError:
     return InputError(f"{path}: {problem}")
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """What a PCD header says of the data after it."""
+
+    names: list[str]
+    dtypes: list[np.dtype]
+    counts: list[int]
+    width: int
+    height: int
+    n: int
+    viewpoint: tuple[float, ...]
+    kind: str
+
+
 def read_pcd(path: str | Path) -> PcdCloud:
     """Read a PCD file, keeping every field.
 
@@ -87,6 +101,25 @@ def read_pcd(path: str | Path) -> PcdCloud:
         raw = path.read_bytes()
     except OSError as exc:
         raise _fail(path, f"cannot read: {exc.strerror or exc}") from exc
+    header, pos = _read_header(raw, path)
+    lay = _layout(header, path)
+    body = raw[pos:]
+    if lay.kind == "ascii":
+        fields = _ascii_fields(body, lay, path)
+    elif lay.kind == "binary":
+        fields = _binary_fields(body, lay, path)
+    elif lay.kind == "binary_compressed":
+        fields = _compressed_fields(body, lay, path)
+    else:
+        raise _fail(path, f"unknown DATA kind {lay.kind!r}")
+    return PcdCloud(
+        fields, lay.width, lay.height, lay.viewpoint or PcdCloud.viewpoint, str(path), lay.kind
+    )
+
+
+def _read_header(raw: bytes, path: Path) -> tuple[dict[str, list[str]], int]:
+    """The header's lines up to DATA (key upper-cased → its values) and where the data
+    starts, in bytes."""
     header: dict[str, list[str]] = {}
     pos = 0
     while True:
@@ -100,7 +133,11 @@ def read_pcd(path: str | Path) -> PcdCloud:
         key, *values = line.split()
         header[key.upper()] = values
         if key.upper() == "DATA":
-            break
+            return header, pos
+
+
+def _layout(header: dict[str, list[str]], path: Path) -> _Layout:
+    """The fields, their types and counts, the size and the data kind a header gives."""
     for needed in ("FIELDS", "SIZE", "TYPE", "WIDTH", "HEIGHT", "DATA"):
         if needed not in header:
             raise _fail(path, f"header lacks {needed}")
@@ -124,51 +161,66 @@ def read_pcd(path: str | Path) -> PcdCloud:
             raise _fail(path, f"field {name!r} has unsupported TYPE {t} SIZE {s}")
         dtypes.append(np.dtype(_TYPES[(t.upper(), s)]))
     kind = header["DATA"][0].lower()
-    body = raw[pos:]
+    return _Layout(names, dtypes, counts, width, height, n, viewpoint, kind)
+
+
+def _ascii_fields(body: bytes, lay: _Layout, path: Path) -> dict[str, np.ndarray]:
+    """``DATA ascii``: whitespace-separated values, one point a line."""
+    n = lay.n
+    rows = body.decode("ascii", "replace").split()
+    total = sum(lay.counts)
+    if len(rows) < n * total:
+        raise _fail(path, f"ascii data holds {len(rows)} values, {n * total} expected")
+    table = np.array(rows[: n * total], dtype=object).reshape(n, total)
     fields: dict[str, np.ndarray] = {}
-    if kind == "ascii":
-        rows = body.decode("ascii", "replace").split()
-        total = sum(counts)
-        if len(rows) < n * total:
-            raise _fail(path, f"ascii data holds {len(rows)} values, {n * total} expected")
-        table = np.array(rows[: n * total], dtype=object).reshape(n, total)
-        col = 0
-        for name, dt, c in zip(names, dtypes, counts, strict=True):
-            vals = table[:, col : col + c]
-            if dt.kind == "f":
-                arr = vals.astype(np.float64).astype(dt)
-            else:
-                arr = vals.astype(np.float64).astype(np.int64).astype(dt)
-            fields[name] = arr[:, 0] if c == 1 else arr
-            col += c
-    elif kind == "binary":
-        rec = np.dtype(
-            [(f"f{i}", dt, (c,)) for i, (dt, c) in enumerate(zip(dtypes, counts, strict=True))]
-        )
-        if len(body) < n * rec.itemsize:
-            raise _fail(path, f"binary data is {len(body)} bytes, {n * rec.itemsize} expected")
-        table = np.frombuffer(body[: n * rec.itemsize], dtype=rec)
-        for i, (name, c) in enumerate(zip(names, counts, strict=True)):
-            arr = table[f"f{i}"].copy()
-            fields[name] = arr[:, 0] if c == 1 else arr
-    elif kind == "binary_compressed":
-        if len(body) < 8:
-            raise _fail(path, "binary_compressed data lacks its size header")
-        csize, usize = struct.unpack_from("<II", body)
-        if len(body) < 8 + csize:
-            raise _fail(path, f"compressed block of {csize} bytes is truncated")
-        data = _lzf_decompress(body[8 : 8 + csize], usize, path)
-        off = 0
-        for name, dt, c in zip(names, dtypes, counts, strict=True):
-            nbytes = n * c * dt.itemsize
-            if off + nbytes > len(data):
-                raise _fail(path, f"field {name!r} runs past the decompressed data")
-            arr = np.frombuffer(data[off : off + nbytes], dtype=dt).reshape(n, c).copy()
-            fields[name] = arr[:, 0] if c == 1 else arr
-            off += nbytes
-    else:
-        raise _fail(path, f"unknown DATA kind {kind!r}")
-    return PcdCloud(fields, width, height, viewpoint or PcdCloud.viewpoint, str(path), kind)
+    col = 0
+    for name, dt, c in zip(lay.names, lay.dtypes, lay.counts, strict=True):
+        vals = table[:, col : col + c]
+        if dt.kind == "f":
+            arr = vals.astype(np.float64).astype(dt)
+        else:
+            arr = vals.astype(np.float64).astype(np.int64).astype(dt)
+        fields[name] = arr[:, 0] if c == 1 else arr
+        col += c
+    return fields
+
+
+def _binary_fields(body: bytes, lay: _Layout, path: Path) -> dict[str, np.ndarray]:
+    """``DATA binary``: one packed record per point."""
+    n = lay.n
+    rec = np.dtype(
+        [(f"f{i}", dt, (c,)) for i, (dt, c) in enumerate(zip(lay.dtypes, lay.counts, strict=True))]
+    )
+    if len(body) < n * rec.itemsize:
+        raise _fail(path, f"binary data is {len(body)} bytes, {n * rec.itemsize} expected")
+    table = np.frombuffer(body[: n * rec.itemsize], dtype=rec)
+    fields: dict[str, np.ndarray] = {}
+    for i, (name, c) in enumerate(zip(lay.names, lay.counts, strict=True)):
+        arr = table[f"f{i}"].copy()
+        fields[name] = arr[:, 0] if c == 1 else arr
+    return fields
+
+
+def _compressed_fields(body: bytes, lay: _Layout, path: Path) -> dict[str, np.ndarray]:
+    """``DATA binary_compressed``: sizes, then one LZF block holding the fields one after
+    another."""
+    n = lay.n
+    if len(body) < 8:
+        raise _fail(path, "binary_compressed data lacks its size header")
+    csize, usize = struct.unpack_from("<II", body)
+    if len(body) < 8 + csize:
+        raise _fail(path, f"compressed block of {csize} bytes is truncated")
+    data = _lzf_decompress(body[8 : 8 + csize], usize, path)
+    fields: dict[str, np.ndarray] = {}
+    off = 0
+    for name, dt, c in zip(lay.names, lay.dtypes, lay.counts, strict=True):
+        nbytes = n * c * dt.itemsize
+        if off + nbytes > len(data):
+            raise _fail(path, f"field {name!r} runs past the decompressed data")
+        arr = np.frombuffer(data[off : off + nbytes], dtype=dt).reshape(n, c).copy()
+        fields[name] = arr[:, 0] if c == 1 else arr
+        off += nbytes
+    return fields
 
 
 def _lzf_decompress(data: bytes, size: int, path: Path) -> bytes:

@@ -4,7 +4,7 @@ Each scene is explored as ``interseg explore --scene FILE`` explores it: the sam
 (``--config``, ``--pushes``, ``--questions``, ``--seconds``, read by
 :func:`behaviours.commands.explore.app_config`), the twin and every service started in this
 process (:func:`behaviours.commands.explore.start_embedded`), and the tree built, ticked and
-scored by :func:`behaviours.wiring.run_tree`. Scenes are random (``--random N``: seeds K,
+scored by :func:`behaviours.tree_run.run_tree`. Scenes are random (``--random N``: seeds K,
 K+1, …, see :func:`sim.random_scenes.random_scene`) or scene files (``--scenes``).
 
 Per scene it reports the run's own metrics (``metrics.json``): objects, segmented (the final
@@ -19,6 +19,9 @@ Progress goes to stderr, one line as each scene starts and ends; the totals to s
 ``--json FILE`` gets ``{"scenes": [...], "total": {...}, "config": {...}}`` after every scene,
 and a PNG (``--plot``, default the JSON's name with ``.png``) shows the objects segmented and
 the overlap F against the pushes spent.
+
+A little over 500 lines because it is one command read top to bottom: its flags, the scenes,
+one scene's run and record, the totals and the loop over the scenes.
 """
 
 from __future__ import annotations
@@ -161,7 +164,7 @@ def scene_jobs(
 class SegmentationLog:
     """The segmentation the tree held last with each number of pushes spent.
 
-    Fed like the live viewer (``viewer`` of :func:`behaviours.wiring.run_tree`): after every
+    Fed like the live viewer (``viewer`` of :func:`behaviours.tree_run.run_tree`): after every
     tick that changed something it looks at the blackboard and keeps a reference; scoring
     waits until the run is over, so it costs the run no time.
     """
@@ -187,7 +190,7 @@ class SegmentationLog:
         last; the last is the run's final metrics, each earlier one the segmentation held
         last with that many pushes (the one before when none was made then)."""
         from behaviours.report import compute_metrics
-        from behaviours.wiring import ground_truth_objects
+        from behaviours.tree_run import ground_truth_objects
 
         n_pushes = int(final.get("pushes") or 0)
         out: list[dict[str, Any]] = []
@@ -399,6 +402,35 @@ def run(args: argparse.Namespace) -> int:
     not_generated: list[dict[str, Any]] = []
     jobs = scene_jobs(args, not_generated)
     scenes: list[dict[str, Any]] = []
+    result = _result(args, cfg, scenes)
+    if not_generated:
+        result["not_generated"] = not_generated
+        for ng in not_generated:
+            _say(f"seed {ng['seed']}: not generated ({ng['why']}); left out")
+    if not jobs:
+        raise ConfigError("eval explore: no random scene could be generated")
+    interrupted = _explore_all(jobs, args, cfg, result, scenes)
+    total = result["total"]
+    plot = args.plot or args.json.with_suffix(".png")
+    from behaviours.plotting import plot_after_push
+
+    plot_after_push(scenes, total, plot, cfg.segmented_f)
+    print(_total_line(total))
+    print(f"results: {args.json}; plot: {plot}")
+    if interrupted:
+        return 130
+    return 1 if total["scenes_failed"] else 0
+
+
+def _say(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _result(
+    args: argparse.Namespace, cfg: AppConfig, scenes: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """The ``--json`` record before any scene ran: the command, its source and configuration;
+    ``scenes`` is its list of scene records, filled as they run."""
     result: dict[str, Any] = {
         "command": "eval explore",
         "source": str(args.scenes) if args.scenes is not None else f"random {args.random}",
@@ -415,22 +447,24 @@ def run(args: argparse.Namespace) -> int:
             "models": None if args.models is None else str(args.models),
             "gap_m": list(gap_m(args)),
         }
+    return result
 
-    def say(line: str) -> None:
-        print(line, file=sys.stderr, flush=True)
 
-    if not_generated:
-        result["not_generated"] = not_generated
-        for ng in not_generated:
-            say(f"seed {ng['seed']}: not generated ({ng['why']}); left out")
-    if not jobs:
-        raise ConfigError("eval explore: no random scene could be generated")
-
+def _explore_all(
+    jobs: list[SceneJob],
+    args: argparse.Namespace,
+    cfg: AppConfig,
+    result: dict[str, Any],
+    scenes: list[dict[str, Any]],
+) -> bool:
+    """Explore the scenes one after another, adding each record to ``scenes`` and writing
+    ``--json`` after each; a scene that raised is recorded as failed. Returns whether Ctrl-C
+    stopped it (the scenes after it are not run)."""
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="interseg-eval-explore-") as tmp:
         for i, job in enumerate(jobs):
             tag = f"[{i + 1}/{len(jobs)}] {job.name}"
-            say(f"{tag}: exploring ({job.source}) …")
+            _say(f"{tag}: exploring ({job.source}) …")
             base = Path(tmp) if args.report is None else args.report
             report = None if args.report is None else args.report / job.name
             t0 = time.monotonic()
@@ -446,20 +480,20 @@ def run(args: argparse.Namespace) -> int:
                 record = failed_scene(job, exc, time.monotonic() - t0)
             scenes.append(record)
             interrupted = interrupted or bool(record.get("interrupted"))
-            say(f"{tag}: {_line(record)}")
+            _say(f"{tag}: {_line(record)}")
             result["total"] = totals(scenes)
             _write(args.json, result)
             if interrupted:
                 break
-    total = result["total"]
-    plot = args.plot or args.json.with_suffix(".png")
-    from behaviours.plotting import plot_after_push
+    return interrupted
 
-    plot_after_push(scenes, total, plot, cfg.segmented_f)
+
+def _total_line(total: dict[str, Any]) -> str:
+    """The totals in one line (what the command prints last but one)."""
     share = total["segmented_share"]
     f_mean = total["overlap_f_mean"]
     per_obj = total["pushes_per_object"]
-    print(
+    return (
         f"{total['scenes']} scenes ({total['scenes_failed']} failed, {total['scenes_whole']} "
         "whole"
         + (
@@ -479,7 +513,3 @@ def run(args: argparse.Namespace) -> int:
         )
         + f", wall {total['wall_seconds_total']:.0f} s in all"
     )
-    print(f"results: {args.json}; plot: {plot}")
-    if interrupted:
-        return 130
-    return 1 if total["scenes_failed"] else 0

@@ -61,7 +61,23 @@ def register(sub: Any) -> None:
     _add_replay_args(q)
     add_bus_args(q)
 
-    q = node("head", "a camera head driver: stereo, realsense or replay")
+    _add_head_args(node("head", "a camera head driver: stereo, realsense or replay"))
+    _add_arm_args(node("arm", "an arm driver (Franka Panda)"))
+    _add_ft_args(node("ft", "a force-torque sensor driver (ATI Net F/T)"))
+
+    for name, what in (
+        ("perception", "the perception service: segment, rank, analyse, push tracking"),
+        ("manipulation", "the manipulation service: pushes with retries"),
+    ):
+        q = node(name, what)
+        add_bus_args(q)
+
+    q = node("dialog", "the dialog service: asks the person about segments")
+    add_bus_args(q)
+
+
+def _add_head_args(q: argparse.ArgumentParser) -> None:
+    """``serve head``'s flags: the driver, replay's, stereo's and realsense's."""
     q.add_argument(
         "--driver", choices=("stereo", "realsense", "replay"), required=True, help="the driver"
     )
@@ -89,7 +105,9 @@ def register(sub: Any) -> None:
     )
     add_bus_args(q)
 
-    q = node("arm", "an arm driver (Franka Panda)")
+
+def _add_arm_args(q: argparse.ArgumentParser) -> None:
+    """``serve arm``'s flags: the Panda, its pose and its wrist sensor."""
     q.add_argument("--driver", choices=("panda",), required=True, help="the driver")
     q.add_argument("--host", required=True, help="the arm's address")
     q.add_argument("--arm-id", default="arm0", help="the arm's name on the bus (default: arm0)")
@@ -101,7 +119,9 @@ def register(sub: Any) -> None:
     q.add_argument("--ft-host", help="a Net F/T wrist sensor for guarded moves (default: none)")
     add_bus_args(q)
 
-    q = node("ft", "a force-torque sensor driver (ATI Net F/T)")
+
+def _add_ft_args(q: argparse.ArgumentParser) -> None:
+    """``serve ft``'s flags: the Net F/T's address, scale and timeout."""
     q.add_argument("--driver", choices=("netft",), required=True, help="the driver")
     q.add_argument("--host", required=True, help="the sensor's address")
     q.add_argument("--port", type=port, help="the sensor's UDP port (default: 49152)")
@@ -121,16 +141,6 @@ def register(sub: Any) -> None:
         help="seconds before a silent sensor is an error (default: the driver's)",
     )
     q.add_argument("--device-bias", action="store_true", help="bias on the box")
-    add_bus_args(q)
-
-    for name, what in (
-        ("perception", "the perception service: segment, rank, analyse, push tracking"),
-        ("manipulation", "the manipulation service: pushes with retries"),
-    ):
-        q = node(name, what)
-        add_bus_args(q)
-
-    q = node("dialog", "the dialog service: asks the person about segments")
     add_bus_args(q)
 
 

@@ -13,16 +13,8 @@ from typing import Any
 
 import pytest
 
-from behaviours.config import (
-    NOT_SHARES,
-    RANGES,
-    SHARES_BY_DOC,
-    AppConfig,
-    BudgetConfig,
-    is_share,
-    load_config,
-    range_of,
-)
+from behaviours.config import AppConfig, BudgetConfig, load_config
+from behaviours.config_ranges import NOT_SHARES, RANGES, SHARES_BY_DOC, is_share, range_of
 from bus.errors import ConfigError
 
 

@@ -401,11 +401,11 @@ def test_interrupt_stops_the_arm_and_saves_the_run(sessions, tmp_path, monkeypat
         real_sleep(s)
 
     with serve_world(a, world):
-        import behaviours.wiring as wiring
+        import behaviours.tree_run as tree_run
 
-        monkeypatch.setattr(wiring.time, "sleep", sleepy)
+        monkeypatch.setattr(tree_run.time, "sleep", sleepy)
         result = run_tree(b, _cfg(), tmp_path)
-        monkeypatch.setattr(wiring.time, "sleep", real_sleep)
+        monkeypatch.setattr(tree_run.time, "sleep", real_sleep)
     assert result.interrupted and world.stops == 1
     assert (tmp_path / "report.html").is_file() and (tmp_path / "metrics.json").is_file()
     records = load_run(tmp_path / "run.jsonl")

@@ -68,7 +68,8 @@ def _twin_head(tmp: Path) -> Iterator[Head]:
 
 @contextmanager
 def _stereo_head(tmp: Path) -> Iterator[Head]:
-    from hw.stereo import open_stereo_head, write_synthetic_recording
+    from hw.stereo import open_stereo_head
+    from hw.stereo_synthetic import write_synthetic_recording
 
     rec = write_synthetic_recording(tmp / "stereo")
     with open_stereo_head(rec.calibration_path, rec.left_pattern, rec.right_pattern) as head:

@@ -18,11 +18,10 @@ from hw.stereo import (
     Rectifier,
     StereoConfig,
     StereoHead,
-    SyntheticRecording,
     VideoCaptureSource,
     open_stereo_head,
-    write_synthetic_recording,
 )
+from hw.stereo_synthetic import SyntheticRecording, write_synthetic_recording
 
 CFG = StereoConfig(num_disparities=96, read_timeout_s=10.0)
 

@@ -95,6 +95,14 @@ def register(sub: Any, run: Any) -> None:
         help="measure segmentation by pushing in the twin (paper Fig. 6 and Table I)",
         description=HELP,
     )
+    _add_scene_args(p)
+    _add_config_and_output_args(p)
+    _add_switches(p)
+    p.set_defaults(func=run)
+
+
+def _add_scene_args(p: argparse.ArgumentParser) -> None:
+    """Which scenes, objects, pushes and trials (defaults: :class:`EvalPushConfig`'s)."""
     d = EvalPushConfig()
     src = p.add_mutually_exclusive_group()
     src.add_argument(
@@ -132,6 +140,10 @@ def register(sub: Any, run: Any) -> None:
         help="folder of URDF models, YCB layout (default: ycb/ in $INTERSEG_DATA, else in "
         "../shared/data beside the repository, when it exists)",
     )
+
+
+def _add_config_and_output_args(p: argparse.ArgumentParser) -> None:
+    """The configuration file and where the results and the plot go."""
     p.add_argument(
         "--config",
         type=existing_file,
@@ -143,6 +155,10 @@ def register(sub: Any, run: Any) -> None:
     p.add_argument(
         "--plot", type=path_arg, help="draw Fig. 6 as a PNG here (default: next to --json)"
     )
+
+
+def _add_switches(p: argparse.ArgumentParser) -> None:
+    """What is measured and how the twin runs (each off by default)."""
     flags = (
         ("--scene-camera", "use the scenes' own camera (default: the camera opposite the arm)"),
         ("--full-res", "analyse every pixel (default: every second one in x and y)"),
@@ -172,7 +188,6 @@ def register(sub: Any, run: Any) -> None:
         "lockstep, simulated time passes only during moves and settling, so a run replays "
         "exactly whatever the machine's load)",
     )
-    p.set_defaults(func=run)
 
 
 @dataclass(frozen=True)

@@ -253,21 +253,11 @@ def replay_recognition(
             if verbose:
                 print(f"{stem} left out: every push refused, out of reach")
             continue
-        tracker, pushed_id, _, _ = start(p0, label, config)
-        pushes: list[tuple[RgbdFrame, PushAnalysis]] = []
         # the eval learns from the first two pushes the hand made (from the JSON's statuses;
         # without it every push counts as made)
         statuses = [str(r["status"]) for r in per_push]
         made = [k + 1 for k in learning_pushes(statuses or ["pushed", "pushed"])]
-        for k in range(1, made[-1] + 1 if made else 1):
-            pk = dump / f"{stem}_push{k}.npz"
-            if not pk.exists():
-                break
-            after, _, _, push = load(pk)
-            pid = None if tracker.tracked else pushed_id
-            a = tracker.observe_after(after, pid, push_vector=push)
-            if k in made:
-                pushes.append((after, a))
+        pushes = _replayed_pushes(dump, stem, p0, label, config, made)
         if not pushes and made:  # no push frames dumped
             continue
         # (no push made: no model, a miss as in the eval)
@@ -287,18 +277,59 @@ def replay_recognition(
             if verbose:
                 print(f"{stem} skipped: a model but no Table I frames; {mask_note}")
             continue
-        for cond, (frame, labels, own) in tests.items():
-            shown = None if labels is None else hidden_pixels(frame.labels, own)
-            if shown is not None:  # no test, as in the eval
-                if verbose:
-                    print(f"{stem} {cond:15s} left out: not visible ({shown} pixels)")
-                continue
-            detail: dict[str, Any] = {}
-            ok = recognised(model, frame, labels, dconfig, detail)
-            res[cond].append(ok)
-            if ev is not None and cond in ev:
-                pairs.append((stem, cond, bool(ev[cond]), ok))
-            if verbose:
-                mark = "miss" if ok == (cond == "false_positive") else "ok  "
-                print(f"{stem} {cond:15s} {mark}: {why_missed(ok, cond, detail)}; {mask_note}")
+        pairs += _score_table_one(stem, model, tests, ev, dconfig, res, verbose, mask_note)
     return res, skipped, pairs
+
+
+def _replayed_pushes(
+    dump: Path,
+    stem: str,
+    p0: Path,
+    label: int,
+    config: TrackerConfig,
+    made: list[int],
+) -> list[tuple[RgbdFrame, PushAnalysis]]:
+    """The tracker replayed on the trial's dumped push frames up to the last of ``made`` (the
+    pushes the hand made, 1-based); the frames and analyses of those pushes."""
+    tracker, pushed_id, _, _ = start(p0, label, config)
+    pushes: list[tuple[RgbdFrame, PushAnalysis]] = []
+    for k in range(1, made[-1] + 1 if made else 1):
+        pk = dump / f"{stem}_push{k}.npz"
+        if not pk.exists():
+            break
+        after, _, _, push = load(pk)
+        pid = None if tracker.tracked else pushed_id
+        a = tracker.observe_after(after, pid, push_vector=push)
+        if k in made:
+            pushes.append((after, a))
+    return pushes
+
+
+def _score_table_one(
+    stem: str,
+    model: ObjectModel,
+    tests: dict[str, tuple[RgbdFrame, set[int] | None, int]],
+    ev: dict[str, Any] | None,
+    dconfig: DescriptorConfig,
+    res: dict[str, list[bool]],
+    verbose: bool,
+    mask_note: str,
+) -> list[tuple[str, str, bool, bool]]:
+    """Look for ``model`` in each visible Table I frame of the trial, appending each outcome
+    to ``res``; ``(stem, condition, eval, replay)`` where the eval's record ``ev`` has one."""
+    pairs: list[tuple[str, str, bool, bool]] = []
+    for cond, (frame, labels, own) in tests.items():
+        shown = None if labels is None else hidden_pixels(frame.labels, own)
+        if shown is not None:  # no test, as in the eval
+            if verbose:
+                print(f"{stem} {cond:15s} left out: not visible ({shown} pixels)")
+            continue
+        detail: dict[str, Any] = {}
+        ok = recognised(model, frame, labels, dconfig, detail)
+        res[cond].append(ok)
+        if ev is not None and cond in ev:
+            pairs.append((stem, cond, bool(ev[cond]), ok))
+        if verbose:
+            mark = "miss" if ok == (cond == "false_positive") else "ok  "
+            print(f"{stem} {cond:15s} {mark}: {why_missed(ok, cond, detail)}; {mask_note}")
+    return pairs

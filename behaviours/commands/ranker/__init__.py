@@ -446,7 +446,17 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser("ranker", help="train or evaluate the segment-uncertainty ranker")
     sub = p.add_subparsers(dest="ranker_command", metavar="ACTION")
     sub.required = True
-    t = sub.add_parser(
+    t = _add_train(sub)
+    e = _add_eval(sub)
+    for q in (t, e):
+        _add_example_args(q)
+    t.set_defaults(func=run_train)
+    e.set_defaults(func=run_eval)
+
+
+def _add_train(sub: Any) -> argparse.ArgumentParser:
+    """``ranker train`` and its own flags."""
+    t: argparse.ArgumentParser = sub.add_parser(
         "train",
         help="fit, calibrate and measure the ranker on held-out data, and save it "
         f"(default: ./{TRAIN_OUT}; --replace-shipped to replace the shipped model)",
@@ -494,7 +504,12 @@ def register(subparsers: Any) -> None:
     t.add_argument(
         "--plot", type=path_text, metavar="FILE.png", help="write the held-out reliability diagram"
     )
-    e = sub.add_parser(
+    return t
+
+
+def _add_eval(sub: Any) -> argparse.ArgumentParser:
+    """``ranker eval`` and its own flags."""
+    e: argparse.ArgumentParser = sub.add_parser(
         "eval",
         help="ROC AUC over random splits; a model's held-out AUC, ECE and reliability diagram",
     )
@@ -550,29 +565,31 @@ def register(subparsers: Any) -> None:
         metavar="FILE.png",
         help="reliability diagram of the held-out sets (default: beside --json, when given)",
     )
-    for q in (t, e):
-        q.add_argument(
-            "--source",
-            choices=SOURCES,
-            default="both",
-            help="segments to learn from: the segmenter's, ground-truth hypotheses, or both "
-            "(default: both)",
-        )
-        q.add_argument(
-            "--cache", type=path_text, metavar="FILE.npz", help="reuse / store computed examples"
-        )
-        q.add_argument(
-            "--intrinsics",
-            type=intrinsics_text,
-            metavar="FX,FY,CX,CY",
-            help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240)",
-        )
-        q.add_argument(
-            "--no-tune",
-            dest="tune",
-            action="store_false",
-            help="keep the default C and gamma (default: chosen by cross-validation on the "
-            "training examples)",
-        )
-    t.set_defaults(func=run_train)
-    e.set_defaults(func=run_eval)
+    return e
+
+
+def _add_example_args(q: argparse.ArgumentParser) -> None:
+    """The flags of both: which segments, the example cache, intrinsics, tuning."""
+    q.add_argument(
+        "--source",
+        choices=SOURCES,
+        default="both",
+        help="segments to learn from: the segmenter's, ground-truth hypotheses, or both "
+        "(default: both)",
+    )
+    q.add_argument(
+        "--cache", type=path_text, metavar="FILE.npz", help="reuse / store computed examples"
+    )
+    q.add_argument(
+        "--intrinsics",
+        type=intrinsics_text,
+        metavar="FX,FY,CX,CY",
+        help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240)",
+    )
+    q.add_argument(
+        "--no-tune",
+        dest="tune",
+        action="store_false",
+        help="keep the default C and gamma (default: chosen by cross-validation on the "
+        "training examples)",
+    )
