@@ -195,6 +195,22 @@ def _tracked_model(
         return None, str(exc), float(fp)
 
 
+@dataclasses.dataclass
+class Tally:
+    """Outcomes per mask name and condition, recognition times (s), whether a candidate window
+    lay on the object (per mask name), and one record per trial and condition."""
+
+    names: list[str]
+    res: dict[str, dict[str, list[bool]]] = dataclasses.field(default_factory=dict)
+    times: list[float] = dataclasses.field(default_factory=list)
+    recall: dict[str, list[bool]] = dataclasses.field(default_factory=dict)
+    cases: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.res = {m: {c: [] for c in CONDITIONS} for m in self.names}
+        self.recall = {m: [] for m in self.names}
+
+
 def run(args: argparse.Namespace) -> dict[str, Any]:
     from sim.random_scenes import random_scene
     from sim.twin import Twin
@@ -204,11 +220,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     configs: dict[str, DescriptorConfig | None] = {m: None for m in masks}
     if args.dset:
         configs.update({f"{m}+dset": configure_descriptor(args.dset) for m in masks})
-    names = list(configs)
-    res: dict[str, dict[str, list[bool]]] = {m: {c: [] for c in CONDITIONS} for m in names}
-    times: list[float] = []
-    recall: dict[str, list[bool]] = {m: [] for m in names}
-    cases: list[dict[str, Any]] = []
+    tally = Tally(list(configs))
     scenes = [random_scene(args.objects, s) for s in _seeds(args.seeds)]
     ep_args = EvalPushConfig(scene_camera=False, full_res=False, fixed_height=False, pushes=3)
     with Twin(scenes[0]) as twin:
@@ -225,90 +237,142 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 assert frame.labels is not None
                 if (frame.labels == label).sum() < 50:
                     continue
-                models: dict[str, ObjectModel | None] = {}
-                notes: dict[str, str] = {}
-                if "gt" in masks:
-                    models["gt"] = learn(organise(frame), frame.labels == label)
-                mask_fp: float | None = None
-                if "tracked" in masks:
-                    models["tracked"], notes["tracked"], mask_fp = _tracked_model(ep, scene, label)
-                for m in masks:
-                    if f"{m}+dset" in configs:
-                        models[f"{m}+dset"], notes[f"{m}+dset"] = models[m], notes.get(m, "")
+                trial = _learn_models(ep, scene, frame, label, masks, configs)
                 rng = np.random.default_rng(1000 * scene.seed + i_obj)
                 for cond, sc in _test_scenes(scene, i_obj, rng).items():
                     f = ep.reset(sc)
                     cloud = organise(f)
                     plane = fit_support_plane(cloud)
-                    for m, model in models.items():
-                        if model is None:
-                            if cond != "false_positive":
-                                res[m][cond].append(False)
-                                cases.append(
-                                    {
-                                        "seed": scene.seed,
-                                        "object": label,
-                                        "mask": m,
-                                        "condition": cond,
-                                        "ok": False,
-                                        "mask_fp": mask_fp,
-                                        "note": notes.get(m, ""),
-                                    }
-                                )
-                            continue
-                        t0 = time.perf_counter()
-                        rec = recognise(model, cloud, plane, configs[m])
-                        times.append(time.perf_counter() - t0)
-                        landed = _landed_on(model, rec, f) if rec.found else -1
-                        on = "-" if landed < 1 else sc.objects[landed - 1].urdf
-                        if cond == "false_positive":
-                            ok = rec.found
-                        else:
-                            ok = landed >= 1 and same_look(
-                                sc.objects[landed - 1], scene.objects[i_obj]
-                            )
-                        res[m][cond].append(ok)
-                        good_window: bool | None = None
-                        if cond != "false_positive":
-                            copies = {
-                                j + 1
-                                for j, o in enumerate(sc.objects)
-                                if same_look(o, scene.objects[i_obj])
-                            }
-                            good_window = any(
-                                _on_object(c, f, copies)
-                                for c in candidate_windows(model, cloud, plane, configs[m])
-                            )
-                            recall[m].append(good_window)
-                        cases.append(
-                            {
-                                "seed": scene.seed,
-                                "object": label,
-                                "urdf": scene.objects[i_obj].urdf,
-                                "mask": m,
-                                "condition": cond,
-                                "ok": ok,
-                                "found": rec.found,
-                                "distance_m": rec.distance_m,
-                                "intersection": rec.intersection,
-                                "landed_on": on,
-                                "good_window": good_window,
-                                "check": None
-                                if rec.check is None
-                                else dataclasses.asdict(rec.check),
-                                "mask_fp": mask_fp if m.startswith("tracked") else 0.0,
-                                "note": notes.get(m, ""),
-                            }
-                        )
-                        if args.verbose:
-                            print(
-                                f"seed {scene.seed} obj {label} {scene.objects[i_obj].urdf:35s} "
-                                f"{m:7s} {cond:15s} ok={ok!s:5s} found={rec.found!s:5s} "
-                                f"d={rec.distance_m:.4f} inter={rec.intersection:.2f} on={on} "
-                                f"{getattr(rec, 'check', '')} "
-                                f"{notes.get(m, '')}",
-                                flush=True,
-                            )
+                    for m, model in trial.models.items():
+                        look = Look(cond, sc, f, cloud, plane)
+                        _look_for(tally, trial, m, model, look, configs[m], args.verbose)
+    return _summary(tally, masks, args.json)
+
+
+@dataclasses.dataclass
+class Trial:
+    """One object of one scene: its learned models and notes by mask name, and the share of
+    the tracked mask off the object (``None``: no tracked model)."""
+
+    scene: Any
+    i_obj: int
+    models: dict[str, ObjectModel | None]
+    notes: dict[str, str]
+    mask_fp: float | None
+
+
+def _learn_models(
+    ep: Episode,
+    scene: Any,
+    frame: RgbdFrame,
+    label: int,
+    masks: list[str],
+    configs: dict[str, DescriptorConfig | None],
+) -> Trial:
+    """The object's models from each mask (the ``+dset`` names share their mask's model)."""
+    models: dict[str, ObjectModel | None] = {}
+    notes: dict[str, str] = {}
+    assert frame.labels is not None
+    if "gt" in masks:
+        models["gt"] = learn(organise(frame), frame.labels == label)
+    mask_fp: float | None = None
+    if "tracked" in masks:
+        models["tracked"], notes["tracked"], mask_fp = _tracked_model(ep, scene, label)
+    for m in masks:
+        if f"{m}+dset" in configs:
+            models[f"{m}+dset"], notes[f"{m}+dset"] = models[m], notes.get(m, "")
+    return Trial(scene, label - 1, models, notes, mask_fp)
+
+
+@dataclasses.dataclass(frozen=True)
+class Look:
+    """One test frame: its condition, scene, frame, cloud and support plane."""
+
+    cond: str
+    sc: Any
+    f: RgbdFrame
+    cloud: Any
+    plane: Any
+
+
+def _look_for(
+    tally: Tally,
+    trial: Trial,
+    m: str,
+    model: ObjectModel | None,
+    look: Look,
+    config: DescriptorConfig | None,
+    verbose: bool,
+) -> None:
+    """Look for the model of mask ``m`` in a test frame; the outcome into ``tally`` (no
+    model: a miss where the object is in view)."""
+    scene, i_obj, label = trial.scene, trial.i_obj, trial.i_obj + 1
+    cond, sc, f, cloud, plane = look.cond, look.sc, look.f, look.cloud, look.plane
+    if model is None:
+        if cond != "false_positive":
+            tally.res[m][cond].append(False)
+            tally.cases.append(
+                {
+                    "seed": scene.seed,
+                    "object": label,
+                    "mask": m,
+                    "condition": cond,
+                    "ok": False,
+                    "mask_fp": trial.mask_fp,
+                    "note": trial.notes.get(m, ""),
+                }
+            )
+        return
+    t0 = time.perf_counter()
+    rec = recognise(model, cloud, plane, config)
+    tally.times.append(time.perf_counter() - t0)
+    landed = _landed_on(model, rec, f) if rec.found else -1
+    on = "-" if landed < 1 else sc.objects[landed - 1].urdf
+    if cond == "false_positive":
+        ok = rec.found
+    else:
+        ok = landed >= 1 and same_look(sc.objects[landed - 1], scene.objects[i_obj])
+    tally.res[m][cond].append(ok)
+    good_window: bool | None = None
+    if cond != "false_positive":
+        copies = {j + 1 for j, o in enumerate(sc.objects) if same_look(o, scene.objects[i_obj])}
+        good_window = any(
+            _on_object(c, f, copies) for c in candidate_windows(model, cloud, plane, config)
+        )
+        tally.recall[m].append(good_window)
+    tally.cases.append(
+        {
+            "seed": scene.seed,
+            "object": label,
+            "urdf": scene.objects[i_obj].urdf,
+            "mask": m,
+            "condition": cond,
+            "ok": ok,
+            "found": rec.found,
+            "distance_m": rec.distance_m,
+            "intersection": rec.intersection,
+            "landed_on": on,
+            "good_window": good_window,
+            "check": None if rec.check is None else dataclasses.asdict(rec.check),
+            "mask_fp": trial.mask_fp if m.startswith("tracked") else 0.0,
+            "note": trial.notes.get(m, ""),
+        }
+    )
+    if verbose:
+        print(
+            f"seed {scene.seed} obj {label} {scene.objects[i_obj].urdf:35s} "
+            f"{m:7s} {cond:15s} ok={ok!s:5s} found={rec.found!s:5s} "
+            f"d={rec.distance_m:.4f} inter={rec.intersection:.2f} on={on} "
+            f"{getattr(rec, 'check', '')} "
+            f"{trial.notes.get(m, '')}",
+            flush=True,
+        )
+
+
+def _summary(tally: Tally, masks: list[str], json_path: Path | None) -> dict[str, Any]:
+    """Print the rates, the tracked mask's failures, the window recall and the times; write
+    ``json_path`` (with every case) when given; return the rates and the median time."""
+    res, cases, times = tally.res, tally.cases, tally.times
     summary: dict[str, Any] = {
         m: {c: float(np.mean(v)) if v else 0.0 for c, v in r.items()} for m, r in res.items()
     }
@@ -334,7 +398,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 f"mask > {BAD_MASK_FP:.0%} off the object {bad}, "
                 f"recognition {len(failed) - none - bad})"
             )
-    for m, v in recall.items():
+    for m, v in tally.recall.items():
         if v:
             print(
                 f"{m:7s}: a window on the object among the candidates in {np.mean(v):.3f} "
@@ -346,8 +410,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             f"90th percentile {np.percentile(times, 90):.3f} s (n={len(times)})"
         )
     out = {"recognition": summary, "median_s": float(np.median(times)) if times else 0.0}
-    if args.json is not None:
-        args.json.write_text(json.dumps({**out, "cases": cases}, indent=2, default=float))
+    if json_path is not None:
+        json_path.write_text(json.dumps({**out, "cases": cases}, indent=2, default=float))
     return out
 
 

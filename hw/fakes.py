@@ -111,6 +111,8 @@ class FakeArm:
         workspace_min, workspace_max: (3,) metres; waypoints outside are refused.
         contact_z: a virtual surface; a guarded move that goes below it stops there.
         contact_stiffness_N_per_m: force per metre of penetration on the sensor.
+        (:meth:`contact_force` is the contact model: a subclass overrides it for other
+        obstacles.)
         ft: the sensor that reads contact forces.
         time_scale: simulated seconds per wall second (moves sleep ``duration / time_scale``).
     """
@@ -198,7 +200,7 @@ class FakeArm:
                         self.position = (
                             target.copy() if dist <= step else (self.position + delta / dist * step)
                         )
-                    force = self._contact_force()
+                    force = self.contact_force(self.position.copy())
                     self.ft.set_raw(force)
                     wrench = self.ft.read()
                     peak = max(peak, wrench.force_magnitude_N)
@@ -218,10 +220,12 @@ class FakeArm:
         finally:
             self._moving = False
 
-    def _contact_force(self) -> np.ndarray:
-        if self.contact_z is None or self.position[2] >= self.contact_z:
+    def contact_force(self, position_world: np.ndarray) -> np.ndarray:
+        """(3,) force in newtons, world frame, on the hand at ``position_world`` (3,) metres:
+        the surface at ``contact_z`` pushing up in proportion to the depth below it."""
+        if self.contact_z is None or position_world[2] >= self.contact_z:
             return np.zeros(3)
-        return np.array([0.0, 0.0, self.stiffness * (self.contact_z - self.position[2])])
+        return np.array([0.0, 0.0, self.stiffness * (self.contact_z - position_world[2])])
 
     def __enter__(self) -> FakeArm:
         return self

@@ -239,6 +239,14 @@ class Twin:
                     raise DeviceError(f"twin did not advance {duration_s} s in {timeout_s} s")
                 self._tick.wait(0.05)
 
+    def step(self, n: int = 1) -> None:
+        """Advance the world ``n`` physics steps now, in the calling thread, as the physics
+        thread advances it (the arm's controller, the world, the wrench, the clock); with the
+        pybullet lock held (taken here, so a caller may hold :meth:`locked` already)."""
+        with self.locked():
+            for _ in range(n):
+                self._step_locked()
+
     def reset(self, scene: Scene | None = None) -> None:
         """Reload the scene (``scene`` replaces it when given); the arm goes home.
 

@@ -94,7 +94,7 @@ class CartesianImpedance:
     def set_control(self, position: np.ndarray, orientation: np.ndarray, *args: Any) -> None:
         self.references.append(np.asarray(position, float).copy())
         if self.panda is not None and self.panda.controller is self:
-            self.panda._track(np.asarray(position, float), np.asarray(orientation, float))
+            self.panda.follow(np.asarray(position, float), np.asarray(orientation, float))
 
 
 class FakePanda:
@@ -129,7 +129,7 @@ class FakePanda:
         f[2] = self.k_table * max(0.0, self.surface_z - self.position[2])
         return f
 
-    def _track(self, ref: np.ndarray, orientation: np.ndarray) -> None:
+    def follow(self, ref: np.ndarray, orientation: np.ndarray) -> None:
         pos = ref.copy()
         if ref[2] < self.surface_z:
             assert self.controller is not None

@@ -118,10 +118,10 @@ class _PostArm(FakeArm):
         self.post_xy = np.asarray(post_xy, dtype=np.float64)
         self.radius_m = radius_m
 
-    def _contact_force(self) -> np.ndarray:
-        if np.linalg.norm(self.position[:2] - self.post_xy) > self.radius_m:
+    def contact_force(self, position_world: np.ndarray) -> np.ndarray:
+        if np.linalg.norm(position_world[:2] - self.post_xy) > self.radius_m:
             return np.zeros(3)
-        return super()._contact_force()
+        return super().contact_force(position_world)
 
 
 def test_after_a_contact_the_push_is_planned_again_from_another_side(rig: Rig) -> None:

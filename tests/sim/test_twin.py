@@ -303,7 +303,7 @@ def test_run_for_counts_from_the_end_of_the_step_in_progress(twin: Twin) -> None
         with twin.locked():  # as the physics thread holds the lock while it steps
             inside.set()
             time.sleep(0.2)
-            twin._step_locked()
+            twin.step()
 
     th = threading.Thread(target=step_in_progress)
     th.start()
