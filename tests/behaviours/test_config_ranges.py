@@ -97,6 +97,7 @@ def test_every_number_of_the_application_and_the_push_policy_has_a_listed_range(
 
 
 @pytest.mark.parametrize("bad", [".nan", ".inf", "-.inf"])
+@pytest.mark.slow
 def test_nan_and_infinity_are_refused_everywhere(bad: str, tmp_path: Path) -> None:
     cfg = tmp_path / "c.yaml"
     for path, _ in NUMBERS:
@@ -107,6 +108,7 @@ def test_nan_and_infinity_are_refused_everywhere(bad: str, tmp_path: Path) -> No
         assert message.startswith(f"{cfg}: {path} must be "), message
 
 
+@pytest.mark.slow
 def test_every_default_is_in_its_range_and_each_end_is_enforced(tmp_path: Path) -> None:
     cfg = tmp_path / "c.yaml"
     for path, default in NUMBERS:

@@ -56,6 +56,7 @@ def test_roc_of_a_models_held_out_sets(tmp_path: Path) -> None:
     assert aucs["real"] == pytest.approx(held["real"]["auc"])  # the ranking's AUC, as reported
 
 
+@pytest.mark.slow
 def test_confident_over_time_and_wrench_plots_are_pngs() -> None:
     steps = [
         {"at_s": 1.0, "segments": 3, "confident": []},

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from behaviours.commands.ranker import Examples
 from behaviours.commands.ranker.evaluate import category_lines, leave_category_out
@@ -45,6 +46,7 @@ def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
     assert any(line.strip().startswith("cluttered") for line in lines)
 
 
+@pytest.mark.slow
 def test_a_category_unlike_the_others_shows_in_its_own_row() -> None:
     table = leave_category_out(_examples(flip="mosd-complex"), None, tune=False)
     assert table["cluttered"]["auc"] < 0.2

@@ -18,6 +18,7 @@ from behaviours.report import describe_run
 from behaviours.wiring import run_tree
 
 
+@pytest.mark.slow
 def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]
     py_trees.blackboard.Blackboard.clear()
     a, b = sessions

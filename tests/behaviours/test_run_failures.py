@@ -177,6 +177,7 @@ def _run_killing_manipulation(
     return result, arm.log[marks["log"] :], ended - marks["t"]
 
 
+@pytest.mark.slow
 def test_manipulation_dead_mid_push_sends_the_arm_home_and_fails_the_run(tmp_path) -> None:  # type: ignore[no-untyped-def]
     # both segments doubtful: after the first push is lost the tree waits to push the second
     result, after, seconds = _run_killing_manipulation(tmp_path, False, 1.5, p_wrong=(0.9, 0.8))
@@ -194,6 +195,7 @@ def test_manipulation_dead_mid_push_sends_the_arm_home_and_fails_the_run(tmp_pat
     assert end["metrics"]["verdict"] == result.verdict  # the report says so too
 
 
+@pytest.mark.slow
 def test_manipulation_back_after_dying_mid_push_the_arm_went_home_and_the_run_goes_on(
     tmp_path: Path,
 ) -> None:
@@ -205,6 +207,7 @@ def test_manipulation_back_after_dying_mid_push_the_arm_went_home_and_the_run_go
     assert exit_status(result) == 0
 
 
+@pytest.mark.slow
 def test_after_a_guard_trip_the_arm_stays_stopped_even_when_manipulation_dies(
     tmp_path: Path,
 ) -> None:
@@ -770,6 +773,7 @@ class Perception:
         return node
 
 
+@pytest.mark.slow
 def test_a_perception_node_that_comes_back_mid_run_has_the_view_segmented_again(
     tmp_path: Path,
 ) -> None:

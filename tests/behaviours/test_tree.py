@@ -388,6 +388,7 @@ def test_perception_killed_mid_run_the_tree_waits_and_carries_on(tmp_path) -> No
     assert world.calls["segment"] >= 2
 
 
+@pytest.mark.slow
 def test_interrupt_stops_the_arm_and_saves_the_run(sessions, tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     world = FakeWorld(segment_delay_s=2.0)

@@ -6,6 +6,7 @@ import dataclasses
 import re
 
 import py_trees
+import pytest
 from py_trees.common import Status
 
 from behaviours.commands.tree import render
@@ -108,6 +109,7 @@ def test_person_changes_the_tree() -> None:
     assert render("ascii") != render("ascii", person=True)
 
 
+@pytest.mark.slow
 def test_drawing_the_tree_imports_no_heavy_library() -> None:
     """`interseg tree` builds the tree and its configuration without scipy, scikit-learn,
     OpenCV, Open3D, pybullet or matplotlib (what made it take seconds; bench_startup.py

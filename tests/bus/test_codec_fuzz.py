@@ -373,6 +373,7 @@ def test_every_registered_type_has_a_sample_that_round_trips() -> None:
         assert type(back) is cls, name
 
 
+@pytest.mark.slow
 def test_fuzzed_payloads_raise_codec_error_and_nothing_else() -> None:
     start = time.monotonic()
     outcomes: Counter[str] = Counter()

@@ -343,6 +343,7 @@ def test_a_device_that_stops_answering_raises_instead_of_hanging(
 
 
 @pytest.mark.sim
+@pytest.mark.slow
 def test_twin_stereo_pair_through_the_device_path(tmp_path: Path) -> None:
     """The twin's stereo renderer, recorded as image files and read back like a camera.
 

@@ -90,6 +90,7 @@ def test_the_hand_is_not_lowered_onto_a_neighbour() -> None:
     assert not np.any(near & (hand[:, 2] < 0.12))
 
 
+@pytest.mark.slow
 def test_the_object_is_not_pushed_into_a_neighbour_when_another_way_is_free() -> None:
     target = cube(0.45, 0.2)
     free = plan_push(target, [manip_scene.arm()], WS, CAM)

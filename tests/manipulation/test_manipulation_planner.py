@@ -74,6 +74,7 @@ def test_push_near_the_table_edge_keeps_the_object_on_the_table() -> None:
     distance=st.floats(0.10, 0.20),
     base_y=st.floats(-0.3, 0.3),
 )
+@pytest.mark.slow
 def test_plans_never_leave_the_workspace_and_keep_the_object_in_view(
     x: float, y: float, size: float, height: float, distance: float, base_y: float
 ) -> None:

@@ -89,6 +89,7 @@ def test_points_target_works_too(rig: Rig) -> None:
     assert out.status is PushStatus.PUSHED, out.reason
 
 
+@pytest.mark.slow
 def test_contact_while_lowering_is_reported_and_the_push_never_starts() -> None:
     # an unseen surface 7 cm above the table (the 8 cm object is pushed at 5 cm): the guarded
     # lowering meets it
@@ -124,6 +125,7 @@ class _PostArm(FakeArm):
         return super().contact_force(position_world)
 
 
+@pytest.mark.slow
 def test_after_a_contact_the_push_is_planned_again_from_another_side(rig: Rig) -> None:
     plain = rig.push.call(request(), timeout_s=20.0)
     assert plain.status is PushStatus.PUSHED, plain.reason
@@ -186,6 +188,7 @@ def _lowering_xy(moves: list[CartesianMove]) -> np.ndarray:
     return np.asarray(lower[0].waypoints_world[0, :2])
 
 
+@pytest.mark.slow
 def test_scene_points_make_the_push_keep_clear_of_the_other_objects(rig: Rig) -> None:
     # without the scene, the hand is lowered behind the target, towards the table's corner
     plain = rig.push.call(request(), timeout_s=20.0)

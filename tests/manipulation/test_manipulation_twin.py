@@ -58,6 +58,7 @@ def _push_on_twin(
     return out, T0, T1
 
 
+@pytest.mark.slow
 def test_push_on_the_twin_moves_the_object_without_toppling_it() -> None:
     from sim.scene import ObjectSpec
 

@@ -155,6 +155,7 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
     assert len(started) == n
 
 
+@pytest.mark.slow
 def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  # type: ignore[no-untyped-def]
     twin, cli, started, scene, slow_move, _ = rig
     twin.reset(scene)

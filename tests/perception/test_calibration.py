@@ -257,6 +257,7 @@ def test_frame_roles_and_keys() -> None:
     assert list(roles.values())[5:] == list(roles.values())[:5]
 
 
+@pytest.mark.slow
 def test_held_out_of_model_leaves_out_what_the_model_used(tmp_path: Path) -> None:
     from behaviours.commands.ranker import Examples
     from behaviours.commands.ranker.evaluate import held_out_of_model, plot_reliability

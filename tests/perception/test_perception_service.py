@@ -208,6 +208,7 @@ def _pushes() -> list[RgbdFrame]:
     return [render([b, blue, green], 240, 180) for b in (red, b1, b2)]
 
 
+@pytest.mark.slow
 def test_push_tracking_follows_one_object_across_pushes_and_keeps_its_descriptor() -> None:
     from perception.push.session import PushTrackingConfig
 
@@ -271,6 +272,7 @@ def test_push_tracking_refuses_bad_requests_and_keeps_a_bounded_number_of_sessio
     assert svc.learned_objects() == {}
 
 
+@pytest.mark.slow
 def test_segment_follows_a_verified_object_a_later_push_moved() -> None:
     from perception.push.session import PushTrackingConfig
 

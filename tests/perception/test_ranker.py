@@ -187,6 +187,7 @@ def test_probability_follows_the_decision_value() -> None:
     assert d[np.argmax(p)] == d.max()
 
 
+@pytest.mark.slow
 def test_tuning_picks_from_the_grid_and_is_saved(tmp_path: Path) -> None:
     from perception.ranker import TUNE_C, TUNE_GAMMA
 

@@ -42,6 +42,7 @@ POSED_AND_BARE: list[Callable[[RgbdFrame], RgbdFrame]] = [lambda f: f, sc.as_bar
 
 
 @pytest.mark.parametrize("view", POSED_AND_BARE, ids=["posed", "bare"])
+@pytest.mark.slow
 def test_a_pile_of_flat_books_is_not_the_table(view: Callable[[RgbdFrame], RgbdFrame]) -> None:
     # the 3 cm books' tops are a plane parallel to and above the table, with nearly as many
     # points as the visible table: they lie on it, inside its extent, so they are not it
@@ -73,6 +74,7 @@ def test_thin_objects_just_above_the_table_are_not_the_table() -> None:
 
 
 @pytest.mark.parametrize("view", POSED_AND_BARE, ids=["posed", "bare"])
+@pytest.mark.slow
 def test_a_wall_behind_the_table_is_neither_table_nor_object(
     view: Callable[[RgbdFrame], RgbdFrame],
 ) -> None:

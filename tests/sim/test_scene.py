@@ -242,6 +242,7 @@ def test_a_huge_tilt_is_normalised_not_turned_to_zero() -> None:
     assert obj.tilt_xyzw == pytest.approx((2**-0.5, 0.0, 0.0, 2**-0.5))
 
 
+@pytest.mark.slow
 def test_deeply_nested_yaml_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="<string>: "):
         scene_from_yaml("objects: " + "[" * 100_000 + "]" * 100_000)

@@ -174,6 +174,7 @@ def test_unreachable_waypoints_fail_before_moving(
     np.testing.assert_allclose(twin.arm.state().q, q0, atol=1e-3)
 
 
+@pytest.mark.slow
 def test_home_leaves_the_camera_view(twin: Twin) -> None:
     empty = twin.head.capture().depth
     assert _move(twin, (0.45, -0.25, TOP + 0.2), speed_mps=0.4) is MoveStatus.REACHED
@@ -212,6 +213,7 @@ def test_stop_ends_a_move(twin: Twin) -> None:
     assert not twin.arm.state().moving
 
 
+@pytest.mark.slow
 def test_reset_loads_a_new_scene_and_keeps_the_old_on_error(twin: Twin, tmp_path: Path) -> None:
     one = Scene((ObjectSpec("pybullet_data:cube_small.urdf", (0.6, 0.0), scale=1.4),), name="one")
     twin.reset(one)
@@ -266,6 +268,7 @@ def test_ycb_models_get_real_masses_and_colours(data_root: Path) -> None:
         assert colour[:3] != (1.0, 1.0, 1.0)  # untextured: recoloured
 
 
+@pytest.mark.slow
 def test_stereo_pair_depth_from_sgbm() -> None:
     cfg = TwinConfig(depth_source=DepthSource.STEREO)
     with Twin(load_scene(default_scene_path()), config=cfg) as twin:
@@ -279,6 +282,7 @@ def test_stereo_pair_depth_from_sgbm() -> None:
     assert np.median(rel) < 0.02
 
 
+@pytest.mark.slow
 def test_the_same_scene_and_moves_give_the_same_result(twin: Twin) -> None:
     def episode() -> np.ndarray:
         twin.reset()

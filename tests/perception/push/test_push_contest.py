@@ -38,6 +38,7 @@ def _push(
     return analysis, ps.ratio_fp(analysis.segment_mask, ps.lab(after), 1)
 
 
+@pytest.mark.slow
 def test_the_pushed_copy_is_not_placed_where_its_nudged_twin_went() -> None:
     # two identical boxes; the push moves the first 16 cm and nudges its twin 6 cm to a place
     # only 10 cm from the first one's old place: colour and shape fit there as well, and the
@@ -54,6 +55,7 @@ def test_the_pushed_copy_is_not_placed_where_its_nudged_twin_went() -> None:
     assert ratio0 < 0.1 and fp0 > 0.9
 
 
+@pytest.mark.slow
 def test_a_twin_that_stayed_apart_keeps_the_pushed_copy_where_it_went() -> None:
     # the twin's new place is farther from the first box's old place than its own: nothing
     # to settle, the pushed copy is found where it went

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.synthetic import SyntheticBox, render
@@ -124,6 +125,7 @@ def test_height_threshold_follows_the_table_noise() -> None:
     assert height_threshold(h, dataclasses.replace(cfg)) == cfg.min_height_floor_m
 
 
+@pytest.mark.slow
 def test_a_followed_hypothesis_holding_two_objects_follows_one_when_they_separate() -> None:
     # two touching red boxes pushed together (one segment), then apart
     a = SyntheticBox((0.0, 0.0), (0.06, 0.06, 0.08), 0.0, (200, 40, 40))

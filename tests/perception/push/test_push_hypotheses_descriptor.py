@@ -58,6 +58,7 @@ def test_hypotheses_cover_every_box_and_no_table() -> None:
         assert best > 0.9, lab
 
 
+@pytest.mark.slow
 def test_descriptor_recognises_the_object_and_not_its_absence() -> None:
     red = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40), striped=True)
     frame = ps.scene([red, ps.BLUE, ps.GREEN])

@@ -6,6 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import open3d as o3d
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -109,6 +110,7 @@ def _far_push() -> SimpleNamespace:
     )  # fmt: skip
 
 
+@pytest.mark.slow
 def test_relocalise_finds_a_far_moved_box_from_a_colour_region() -> None:
     f = _far_push()
     reloc = relocalise(f.pts, f.chroma, f.full, f.search, f.regions, np.array([0.0, 0.0, 1.0]))
@@ -152,6 +154,7 @@ def _two_sided(box: SyntheticBox) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack([p for p, _ in parts]), np.vstack([c for _, c in parts])
 
 
+@pytest.mark.slow
 def test_visible_icp_ignores_the_sides_the_motion_turned_away() -> None:
     """Points of a box seen from two sides, matched to one view of it moved and turned:
     plain ICP is pulled by the far side (nothing to pair with but the near faces), the

@@ -30,6 +30,7 @@ def _three_pushes() -> list:  # type: ignore[type-arg]
     return frames
 
 
+@pytest.mark.slow
 def test_a_session_follows_verifies_and_learns_the_pushed_segment_over_three_pushes() -> None:
     frames = _three_pushes()
     red = ps.lab(frames[0]) == 1
@@ -50,6 +51,7 @@ def test_a_session_follows_verifies_and_learns_the_pushed_segment_over_three_pus
     np.testing.assert_array_equal(session.target_points, steps[-1].points_world)
 
 
+@pytest.mark.slow
 def test_a_push_the_hand_did_not_make_teaches_nothing_and_a_miss_keeps_the_object() -> None:
     frames = _three_pushes()
     session = PushSession(frames[0], ps.lab(frames[0]) == 1, FULL)
@@ -62,6 +64,7 @@ def test_a_push_the_hand_did_not_make_teaches_nothing_and_a_miss_keeps_the_objec
     assert not missed.moved and missed.verified and missed.mask.any()
 
 
+@pytest.mark.slow
 def test_without_a_target_the_first_push_chooses_and_learning_can_be_off() -> None:
     before, after = ps.push_pair()
     session = PushSession(before, None, PushTrackingConfig(pixel_stride=1, learn=False))

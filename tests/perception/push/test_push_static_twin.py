@@ -59,6 +59,7 @@ def test_points_landing_on_a_twin_that_stayed_are_foreign_unchanged() -> None:
 
 
 @pytest.mark.parametrize("limit", [1.0, 0.25])
+@pytest.mark.slow
 def test_a_pushed_box_placed_on_its_static_twin_is_searched_for_elsewhere(
     monkeypatch: pytest.MonkeyPatch, limit: float
 ) -> None:

@@ -42,6 +42,7 @@ def test_one_push_segments_the_moved_box_and_recovers_its_motion() -> None:
     assert not np.isin(lab, [2, 3]).any()
 
 
+@pytest.mark.slow
 def test_three_pushes_accumulate_and_keep_one_object() -> None:
     moves = [(0.07, 0.03, 0.4), (-0.05, 0.06, -0.3), (0.04, -0.07, 0.5)]
     tracker = PushTracker()
@@ -75,6 +76,7 @@ def test_nothing_moved_is_a_clear_outcome_and_keeps_the_object() -> None:
     assert tracker.tracked
 
 
+@pytest.mark.slow
 def test_a_followed_object_that_slid_too_little_to_verify_is_followed_where_it_went() -> None:
     b1 = ps.RED.moved(0.07, 0.03, 0.4)
     b2 = b1.moved(0.02, 0.0, 0.1)  # about 2 cm: under the 3 cm an object must move
@@ -115,6 +117,7 @@ def test_bad_input_is_refused_clearly() -> None:
             tracker.observe_after(f, push_vector=bad)
 
 
+@pytest.mark.slow
 def test_the_push_vector_leads_the_pushed_hypothesis_where_the_push_sent_it() -> None:
     # the red box pushed 13 cm and turned 1 rad; without colour-region starts the search
     # has only the old pose, and finds it only from where the push sent it
@@ -131,6 +134,7 @@ def test_the_push_vector_leads_the_pushed_hypothesis_where_the_push_sent_it() ->
     assert found[2][0] > 0.5 and found[2][1] < 0.05, found
 
 
+@pytest.mark.slow
 def test_objects_that_moved_differently_are_separated() -> None:
     red2 = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
     blue2 = SyntheticBox((0.13, 0.0), (0.06, 0.06, 0.06), 0.3, (40, 60, 200), striped=True)

@@ -64,6 +64,7 @@ def test_a_neighbour_the_first_push_moved_differently_is_not_grown_into_on_the_s
     assert second[0] > 0.9 and second[1] < 0.3
 
 
+@pytest.mark.slow
 def test_a_neighbour_that_always_moved_alike_is_not_told_apart() -> None:
     # the two move as one on both pushes: nothing separates them, the rule changes nothing
     together = ((0.06, 0.0, 0.0), (0.06, 0.0, 0.0))
