@@ -50,6 +50,11 @@ from hw.interfaces import Arm, ForceTorque, Head
 
 log = logging.getLogger(__name__)
 
+#: How far (s) an ``arm/resume``'s ``stops_before_unix_s`` may lie ahead of this node's clock: two
+#: machines' clocks on one robot agree to well under that; a later time would release stops sent
+#: after the command.
+RESUME_CLOCK_SLACK_S = 5.0
+
 
 class DriverNode:
     """Serves devices on the bus until closed.
@@ -227,6 +232,14 @@ class DriverNode:
         ``req.stops_before_unix_s`` (a stop sent after the command that asks to resume)."""
         arms = list(self.arms.values()) if req.arm_id == "*" else [self._arm(req.arm_id)]
         before = float(req.stops_before_unix_s)
+        ahead = before - time.time()
+        if ahead > RESUME_CLOCK_SLACK_S:  # from a future command: a stop sent after it would go
+            log.warning("arm/resume refused: stops_before_unix_s %.1f s ahead of this clock", ahead)
+            return Ack(
+                False,
+                f"stops_before_unix_s is {ahead:.1f} s ahead of this node's clock "
+                f"(at most {RESUME_CLOCK_SLACK_S:.0f} s): resume refused, the arm stays stopped",
+            )
         kept: list[str] = []
         with self._latch_lock:
             for arm in arms:

@@ -106,6 +106,11 @@ def test_a_resume_releases_only_the_stops_from_before_its_command(sessions) -> N
         assert not node.stopped("arm0")
         assert Client(b, key(Node.ARM, "stop"), Ack).call(ArmRequest(), 5.0).ok
         assert resume.call(ArmRequest(), 5.0).ok and not node.stopped("arm0")
+        # a resume from a command dated far ahead of this clock is refused: the stop holds
+        assert Client(b, key(Node.ARM, "stop"), Ack).call(ArmRequest(), 5.0).ok
+        future = resume.call(ArmRequest("arm0", time.time() + 3600.0), 5.0)
+        assert not future.ok and "ahead of this node's clock" in future.message
+        assert node.stopped("arm0")
     with pytest.raises(ValueError, match="stops_before_unix_s"):
         ArmRequest("arm0", float("nan"))
 
