@@ -188,7 +188,9 @@ def test_manipulation_dead_mid_push_sends_the_arm_home_and_fails_the_run(tmp_pat
     assert "manipulation node left the bus" in result.failure, result
     assert "not back within 1.5 s" in result.failure
     assert result.verdict.startswith("failed: the manipulation node")
-    assert seconds < 1.5 + 3.0  # it fails once the node has been away service_wait_s
+    # it failed on the lost node, not at the end of the time budget (a wall-clock bound
+    # closer than that fails at load: 6.5 s against 4.5 at load 19 on 2 cores)
+    assert seconds < _cfg(1.5).budget.max_seconds
     assert exit_status(result) == 1
     end = load_run(tmp_path / "run.jsonl")[-1]
     assert end["kind"] == "end" and end["verdict"] == result.verdict
