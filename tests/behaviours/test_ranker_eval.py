@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from behaviours.commands.ranker import Examples
 from behaviours.commands.ranker.evaluate import category_lines, leave_category_out
@@ -61,6 +62,7 @@ def test_held_out_twin_scenes_get_their_own_row() -> None:
     assert row["n"] == 80 and row["auc"] > 0.9 and row["n_train"] == 24 * 12
 
 
+@pytest.mark.slow
 def test_a_category_unlike_the_others_shows_in_its_own_row() -> None:
     table = leave_category_out(_examples(flip="mosd-complex"), None, tune=False)
     assert table["cluttered"]["auc"] < 0.2

@@ -18,11 +18,10 @@ from hw.stereo import (
     Rectifier,
     StereoConfig,
     StereoHead,
-    SyntheticRecording,
     VideoCaptureSource,
     open_stereo_head,
-    write_synthetic_recording,
 )
+from hw.stereo_synthetic import SyntheticRecording, write_synthetic_recording
 
 CFG = StereoConfig(num_disparities=96, read_timeout_s=10.0)
 
@@ -344,6 +343,7 @@ def test_a_device_that_stops_answering_raises_instead_of_hanging(
 
 
 @pytest.mark.sim
+@pytest.mark.slow
 def test_twin_stereo_pair_through_the_device_path(tmp_path: Path) -> None:
     """The twin's stereo renderer, recorded as image files and read back like a camera.
 
