@@ -27,15 +27,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import yaml
-
 from behaviours.lazy_fields import BuiltWhenRead, section_summary
 from bus.errors import ConfigError, IntersegError
 from bus.keys import Node, key
-from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
+from bus.limits import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from manipulation.push_ask import RetryConfig
     from manipulation.push_types import PushConfig
     from manipulation.service import ManipulationServiceConfig
@@ -226,7 +225,7 @@ def _whole(value: Any) -> bool:
 
 
 def _point(value: Any) -> bool:
-    """Three finite coordinates within :data:`~bus.messages.MAX_WORLD_COORD_M`, metres."""
+    """Three finite coordinates within :data:`~bus.limits.MAX_WORLD_COORD_M`, metres."""
     try:
         coords = list(value)
     except TypeError:
@@ -431,6 +430,8 @@ class WorkspaceConfig:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(3,) float64 lower and upper corners."""
+        import numpy as np
+
         return np.asarray(self.min_world, np.float64), np.asarray(self.max_world, np.float64)
 
     def on_table(self, table_top_z_m: float, height_m: float = 0.48) -> WorkspaceConfig:
@@ -773,6 +774,8 @@ def load_config(path: str | Path | None) -> AppConfig:
         raise ConfigError(
             f"{p}: a config file must be at most {MAX_CONFIG_CHARS} characters, got {len(text)}"
         )
+    import yaml  # only a file needs the parser
+
     try:
         data = yaml.safe_load(text) or {}
     except yaml.YAMLError as exc:

@@ -22,10 +22,9 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import py_trees
-import zenoh
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
@@ -38,8 +37,14 @@ from bus.errors import (
     ServiceUnavailable,
 )
 from bus.keys import DEFAULT_ROBOT, Node, key, liveliness_pattern, node_of
-from bus.node import LivelinessWatch, alive_nodes
-from bus.rpc import Client, Pending
+
+if TYPE_CHECKING:
+    # the bus's transport (zenoh, and the message classes through bus.rpc) is imported when
+    # the tree is set up to run, not when it is built or drawn
+    import zenoh
+
+    from bus.node import LivelinessWatch
+    from bus.rpc import Client, Pending
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +67,8 @@ class NodeWatch:
     """
 
     def __init__(self, session: zenoh.Session, robot: str = DEFAULT_ROBOT, refresh_s: float = 2.0):
+        import zenoh
+
         self._session = session
         self._robot = robot
         self._lock = threading.Lock()
@@ -77,6 +84,8 @@ class NodeWatch:
         self._thread.start()
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
+        import zenoh
+
         try:
             name = node_of(str(sample.key_expr))
             with self._lock:
@@ -89,6 +98,8 @@ class NodeWatch:
             log.debug("liveliness sample ignored", exc_info=True)
 
     def _refresh(self, period_s: float) -> None:
+        from bus.node import alive_nodes
+
         while not self._stop.wait(period_s):
             t0 = time.monotonic()
             found = alive_nodes(self._session, self._robot, timeout_s=1.0)
@@ -138,6 +149,8 @@ class BusContext:
 
     def client(self, node: Node | str, name: str, reply_type: type[Any]) -> Client[Any]:
         """A request client for ``<node>/<name>``."""
+        from bus.rpc import Client
+
         return Client(self.session, key(node, name, self.robot), reply_type)
 
     def close(self) -> None:
@@ -202,16 +215,22 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
 
     Args:
         name: the node's human name.
-        call: what to call and how.
+        call: what to call and how, or a function that makes it, called when the leaf is set
+            up or :attr:`call` is first read (a tree built only to be drawn then loads no
+            message class).
         service_wait_s: how long to wait for the service's node to come back on the bus.
     """
 
-    def __init__(self, name: str, call: Call, service_wait_s: float = 60.0) -> None:
+    def __init__(
+        self, name: str, call: Call | Callable[[], Call], service_wait_s: float = 60.0
+    ) -> None:
         super().__init__(name=name)
-        self.call = call
+        self._call: Call | None = None
+        self._make_call = call
         self.service_wait_s = service_wait_s
         self.bb = self.attach_blackboard_client(name=name)
-        bbk.register(self.bb, reads=call.reads, writes=call.writes)
+        if isinstance(call, Call):
+            self._take(call)
         self._bus: BusContext | None = None
         self._client: Client[Any] | None = None
         self._pending: Pending[Any] | None = None
@@ -222,6 +241,19 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
         #: (the request's number, its pending reply) of the last request given up in flight
         #: whose call has an ``on_cancel``; its reply is still taken, never handled here
         self.abandoned: tuple[int, Pending[Any]] | None = None
+
+    @property
+    def call(self) -> Call:
+        """What the leaf calls (made, and its blackboard keys registered, when first read)."""
+        if self._call is None:
+            made = self._make_call
+            self._take(made if isinstance(made, Call) else made())
+        assert self._call is not None
+        return self._call
+
+    def _take(self, call: Call) -> None:
+        self._call = call
+        bbk.register(self.bb, reads=call.reads, writes=call.writes)
 
     # ------------------------------------------------------------------ lifecycle
     def setup(self, **kwargs: Any) -> None:

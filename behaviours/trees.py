@@ -10,25 +10,62 @@ stops every arm on an unexpected wrench or any failure.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
-from behaviours import steps
 from behaviours.config import AppConfig
 from behaviours.leaves import Board, Call, Check, Compute, SafetyGuard, ServiceCall, WrenchMonitor
 
 Behaviour = py_trees.behaviour.Behaviour
 
 
+class StepRef:
+    """``behaviours.steps.<name>``, imported when first called: the steps load the services'
+    message classes (numpy), which building and drawing the tree do not need."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    @property
+    def target(self) -> Callable[..., Any]:
+        """The step itself (imports :mod:`behaviours.steps`)."""
+        fn: Callable[..., Any] = getattr(importlib.import_module("behaviours.steps"), self.name)
+        return fn
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.target(*args, **kwargs)
+
+    def __repr__(self) -> str:
+        return f"behaviours.steps.{self.name}"
+
+
+class _Steps:
+    def __getattr__(self, name: str) -> StepRef:
+        return StepRef(name)
+
+
+if TYPE_CHECKING:
+    from behaviours import steps
+else:
+    #: the steps, each referred to by name until the tree runs it
+    steps = _Steps()
+
+
 #: The name of the leaf that pushes (the report times the pushes by it).
 PUSH_NAME = "Push"
 
 
-def _call(name: str, call: Call, cfg: AppConfig, retry: bool = False) -> Behaviour:
-    leaf = ServiceCall(name, call, service_wait_s=cfg.timeouts.service_wait_s)
+def _call(
+    name: str, make: Callable[..., Call], cfg: AppConfig, *args: str, retry: bool = False
+) -> Behaviour:
+    """The leaf that calls the service ``make(cfg, *args)`` describes (made when the leaf is
+    set up), retried when ``retry`` and the configuration allows retries."""
+    leaf = ServiceCall(name, lambda: make(cfg, *args), service_wait_s=cfg.timeouts.service_wait_s)
     if not retry or cfg.timeouts.retries <= 0:
         return leaf
     return py_trees.decorators.Retry(
@@ -57,7 +94,7 @@ def create_ask(cfg: AppConfig) -> Behaviour:
         memory=True,
         children=[
             Check("A question pending?", steps.has_question, reads=(bbk.QUESTION,)),
-            _call("Start the dialog about the scene", steps.start_dialog_call(cfg), cfg),
+            _call("Start the dialog about the scene", steps.start_dialog_call, cfg),
         ],
     )
     return _seq(
@@ -69,13 +106,13 @@ def create_ask(cfg: AppConfig) -> Behaviour:
         ),
         Check("Questions left?", steps.questions_left, reads=(bbk.CONFIG, bbk.QUESTIONS)),
         question,
-        _call("Ask", steps.ask_call(cfg), cfg),
+        _call("Ask", steps.ask_call, cfg),
         Check(
             "Use the answer?",
             steps.answered,
             reads=(bbk.ANSWER, bbk.CONFIG, bbk.PUSHES, bbk.TARGET, bbk.RANKING),
         ),
-        _call("Re-segment with the answer", steps.answer_call(cfg), cfg, retry=True),
+        _call("Re-segment with the answer", steps.answer_call, cfg, retry=True),
     )
 
 
@@ -92,7 +129,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
                 reads=(bbk.SEGMENTATION, bbk.TARGET, bbk.PUSH_TRACKED),
                 writes=(bbk.PUSH_SESSION,),
             ),
-            _call("Start tracking it", steps.begin_track_call(cfg), cfg, retry=True),
+            _call("Start tracking it", steps.begin_track_call, cfg, retry=True),
         ],
     )
     return _seq(
@@ -110,19 +147,19 @@ def create_push(cfg: AppConfig) -> Behaviour:
             ),
         ),
         track,
-        _call(PUSH_NAME, steps.push_call(cfg), cfg),
+        _call(PUSH_NAME, steps.push_call, cfg),
         py_trees.composites.Selector(
             name="Arm out of view",
             memory=True,
             children=[
-                _call("Send the arm home", steps.home_call(cfg), cfg),
+                _call("Send the arm home", steps.home_call, cfg),
                 Check("Look anyway", lambda bb: (True, "the arm did not go home")),
             ],
         ),
-        _call("Look again", steps.capture_call(cfg), cfg, retry=True),
+        _call("Look again", steps.capture_call, cfg, retry=True),
         # not retried: each request is one more push of the session's object
-        _call("Track what moved", steps.track_call(cfg), cfg),
-        _call("Re-segment the new view", steps.segment_call(cfg, "push"), cfg, retry=True),
+        _call("Track what moved", steps.track_call, cfg),
+        _call("Re-segment the new view", steps.segment_call, cfg, "push", retry=True),
         Compute(
             "Verify the moved object",
             steps.verify_push,
@@ -134,7 +171,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
             memory=True,
             children=[
                 Check("Nothing to split?", steps.nothing_to_split, reads=(bbk.SPLIT,)),
-                _call("Split the segment", steps.split_call(cfg), cfg),
+                _call("Split the segment", steps.split_call, cfg),
             ],
         ),
     )
@@ -187,12 +224,12 @@ def create_round(cfg: AppConfig) -> Behaviour:
             name="Ranked again",
             memory=True,
             children=[
-                _call("Rank again", steps.rank_call(cfg), cfg, retry=True),
+                _call("Rank again", steps.rank_call, cfg, retry=True),
                 # a perception node that came back has lost the scene: segment the view again
                 _seq(
                     "Segment the view again",
-                    _call("Segment again", steps.segment_call(cfg, "again"), cfg, retry=True),
-                    _call("Rank the new segments", steps.rank_call(cfg), cfg, retry=True),
+                    _call("Segment again", steps.segment_call, cfg, "again", retry=True),
+                    _call("Rank the new segments", steps.rank_call, cfg, retry=True),
                 ),
             ],
         ),
@@ -260,9 +297,9 @@ def create_explore(cfg: AppConfig) -> Behaviour:
                 bbk.STEP,
             ),
         ),
-        _call("Look", steps.capture_call(cfg), cfg, retry=True),
-        _call("Segment", steps.segment_call(cfg), cfg, retry=True),
-        _call("Rank", steps.rank_call(cfg), cfg, retry=True),
+        _call("Look", steps.capture_call, cfg, retry=True),
+        _call("Segment", steps.segment_call, cfg, retry=True),
+        _call("Rank", steps.rank_call, cfg, retry=True),
         _take_stock(),
         until,
     )
@@ -303,7 +340,7 @@ def create_root(
                 Compute("Note why", note_stop, writes=(bbk.VERDICT,)),
                 py_trees.decorators.FailureIsSuccess(
                     name="Even if it does not answer",
-                    child=_call("Stop every arm", steps.stop_call(cfg), cfg),
+                    child=_call("Stop every arm", steps.stop_call, cfg),
                 ),
             ),
         ],

@@ -17,10 +17,9 @@ from typing import Any
 import numpy as np
 
 from bus.codec import message
+from bus.limits import MAX_FORCE_LIMIT_N as MAX_FORCE_LIMIT_N
+from bus.limits import MAX_WORLD_COORD_M as MAX_WORLD_COORD_M
 
-#: Largest |coordinate| of a world point in a request, metres: a robot cell spans a few metres
-#: around its world origin, so a larger value is garbage (1e308, millimetres sent as metres).
-MAX_WORLD_COORD_M = 10.0
 #: Most waypoints in one CartesianMove: a push stage has one or two; 256 holds a densely sampled
 #: path and bounds what one request can make an arm plan.
 MAX_WAYPOINTS = 256
@@ -29,9 +28,6 @@ MIN_SPEED_MPS = 0.001
 #: Fastest CartesianMove.speed_mps, m/s: below the Panda's 1.7 m/s Cartesian limit, above any
 #: approach or push here (0.2 m/s at most).
 MAX_SPEED_MPS = 1.0
-#: Largest CartesianMove.force_limit_N, newtons: five times the hardest push here (30 N), about
-#: the contact force ISO/TS 15066 allows on a hand; a guard set higher protects nothing.
-MAX_FORCE_LIMIT_N = 150.0
 #: Shortest quaternion taken (and normalised): a shorter one is a zero quaternion plus rounding,
 #: its direction no rotation the sender meant.
 MIN_QUATERNION_NORM = 1e-3

@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 
 from bus.errors import InputError
 from bus.keys import DEFAULT_ROBOT, Node, key
-from bus.session import DEFAULT_RENDEZVOUS, BusConfig
 
 if TYPE_CHECKING:
     from behaviours.viewer import ViewerServer, ViewerState
+    from bus.session import BusConfig
 
 # a zenoh endpoint: <protocol>/<address>[?<metadata>][#<config>]
 _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S.*$")
@@ -29,6 +29,8 @@ _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S.*$")
 
 def add_bus_args(p: argparse.ArgumentParser) -> None:
     """Add ``--connect``, ``--listen``, ``--zenoh-config``, ``--robot``, ``--scouting``."""
+    from bus.session import DEFAULT_RENDEZVOUS  # zenoh: only the commands on the bus need it
+
     g = p.add_argument_group("bus")
     g.add_argument(
         "--connect",
@@ -292,6 +294,8 @@ def _make_folder(folder: Path, flag: str, shown: Path) -> None:
 
 def bus_config(args: argparse.Namespace) -> BusConfig:
     """The BusConfig the bus options describe."""
+    from bus.session import BusConfig
+
     return BusConfig(
         connect=tuple(args.connect),
         listen=tuple(args.listen),

@@ -35,6 +35,7 @@ from behaviours.commands._common import (
 )
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.errors import InputError
+from dialog.console import CONSOLE
 from dialog.session import DialogSession, LogEntry
 from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
 from perception.types import Segmentation
@@ -203,9 +204,10 @@ def run(args: argparse.Namespace) -> int:
         (out / "segments.json").write_text(json.dumps(info, indent=2) + "\n")
         cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels))
     assert result is not None
-    print(
+    CONSOLE.line(
+        sys.stdout,
         f"{args.input}: {final.n_segments} segments ({result.reason}) → "
-        f"{out / 'labels.png'}, {out / 'segments.json'}, {out / 'overlay.png'}"
+        f"{out / 'labels.png'}, {out / 'segments.json'}, {out / 'overlay.png'}",
     )
     return 0
 
@@ -217,7 +219,7 @@ def _empty_table(args: argparse.Namespace, frame: Any, seg: Segmentation, second
     from behaviours.commands.segment import overlay, segments_json
 
     text = "I do not see any object on the table."
-    print(f"robot: {text}")
+    CONSOLE.line(sys.stdout, f"robot: {text}")  # the one writer of the terminal, as in a dialog
     if args.log is not None:
         entry = {"t": 0.0, "speaker": "robot", "text": text, "act": "Scene"}
         args.log.write_text(json.dumps({**entry, "args": {"nobjects": 0}}) + "\n")
@@ -229,7 +231,7 @@ def _empty_table(args: argparse.Namespace, frame: Any, seg: Segmentation, second
     info["dialog"] = {"confirmed": False, "ended": "empty table", "turns": 0, "operations": []}
     (out / "segments.json").write_text(json.dumps(info, indent=2) + "\n")
     cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels))
-    print(f"{args.input}: no object on the table → {out / 'segments.json'}")
+    CONSOLE.line(sys.stdout, f"{args.input}: no object on the table → {out / 'segments.json'}")
     return 0
 
 

@@ -15,11 +15,7 @@ from behaviours.commands._common import (
     serve_viewer,
     wait_for_interrupt,
 )
-from behaviours.viewer import ViewerState
 from bus.keys import Node, key
-from bus.messages import TreeSnapshot
-from bus.node import Subscription
-from bus.session import open_session
 
 
 def register(sub: Any) -> None:
@@ -42,6 +38,12 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``interseg viewer``."""
+    # the viewer, the recorder and the bus load numpy and zenoh: not for `viewer --help`
+    from behaviours.viewer import ViewerState
+    from bus.messages import TreeSnapshot
+    from bus.node import Subscription
+    from bus.session import open_session
+
     if args.run is not None:
         path = args.run / "run.jsonl" if args.run.is_dir() else args.run
         state = ViewerState.from_run(path)  # InputError: one line naming the file

@@ -109,9 +109,9 @@ def test_person_changes_the_tree() -> None:
 
 
 def test_drawing_the_tree_imports_no_heavy_library() -> None:
-    """`interseg tree` builds the tree and its configuration without scipy, scikit-learn,
-    OpenCV, Open3D, pybullet or matplotlib (what made it take seconds; bench_startup.py
-    times it)."""
+    """`interseg tree` builds the tree and its configuration without numpy, zenoh, YAML or
+    anything heavier (the steps and the bus are imported when the tree runs; what made it
+    take seconds; bench_startup.py times it)."""
     import subprocess
     import sys
 
@@ -119,10 +119,36 @@ def test_drawing_the_tree_imports_no_heavy_library() -> None:
         "import sys\n"
         "from behaviours.cli import main\n"
         "assert main(['tree']) == 0 and main(['tree', '--person', '--format', 'dot']) == 0\n"
-        "heavy = ('scipy', 'sklearn', 'cv2', 'open3d', 'pybullet', 'matplotlib')\n"
+        "heavy = ('numpy', 'zenoh', 'yaml', 'scipy', 'sklearn', 'cv2', 'open3d', 'pybullet',\n"
+        "         'matplotlib', 'behaviours.steps', 'bus.messages', 'bus.session')\n"
         "print('HEAVY', sorted(m for m in heavy if m in sys.modules))\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
     ).stdout
     assert "HEAVY []" in out, out.splitlines()[-1]
+
+
+def test_the_drawn_tree_is_the_tree_the_run_sets_up() -> None:
+    """The tree `interseg tree` draws, its leaves' work made only when set up, is the run's:
+    every leaf's service call and step resolves to the one in behaviours.steps, and making
+    them changes no node."""
+    from behaviours import steps
+    from behaviours.leaves import Check, Compute, ServiceCall
+    from behaviours.trees import StepRef
+
+    for person in (False, True):
+        cfg = dataclasses.replace(AppConfig(), person=person)
+        root = create_root(cfg)
+        drawn = text_tree(root)
+        services = set()
+        for node in root.iterate():
+            if isinstance(node, ServiceCall):
+                services.add(node.call.service)  # made now, as setup() makes it
+            fn = getattr(node, "predicate", None) if isinstance(node, Check) else None
+            fn = node.fn if isinstance(node, Compute) else fn
+            if isinstance(fn, StepRef):
+                assert fn.target is getattr(steps, fn.name)
+        assert text_tree(root) == drawn
+        assert {"head/capture", "perception/segment", "manipulation/push"} <= services
+        assert ("dialog/ask" in services) == person

@@ -10,6 +10,20 @@ import cv2
 import pytest
 
 from behaviours.cli import main
+from dialog.console import CONSOLE
+
+
+def _console_lines(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """The lines written through the terminal's one writer from now on."""
+    lines: list[str] = []
+    write = CONSOLE.line
+
+    def line(out: object, text: str) -> None:
+        lines.append(text)
+        write(out, text)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(CONSOLE, "line", line)
+    return lines
 
 
 @pytest.mark.slow
@@ -54,8 +68,10 @@ def test_ask_echoes_piped_answers_and_a_give_up_is_not_a_confirmation(
         pytest.skip(f"{frame} not found")
     script = "blah\nqwerty uiop\nzzz\n"
     monkeypatch.setattr("sys.stdin", io.StringIO(script))
+    through_console = _console_lines(monkeypatch)
     assert main(["ask", str(frame), "--out", str(tmp_path / "out")]) == 0
     lines = capsys.readouterr().out.splitlines()
+    assert lines == through_console  # every line, the robot's and the echoed answers
     assert [ln for ln in lines if ln.startswith("user: ")] == [
         "user: blah",
         "user: qwerty uiop",
@@ -85,10 +101,12 @@ def test_ask_on_an_empty_table_says_so_and_writes_empty_results(
     if not frame.exists():
         pytest.skip(f"{frame} not found")
     monkeypatch.setattr("sys.stdin", io.StringIO(""))
+    through_console = _console_lines(monkeypatch)
     out = tmp_path / "out"
     argv = ["ask", str(frame), "--intrinsics", "615,615,320,240", "--out", str(out)]
     assert main(argv) == 0
     assert "robot: I do not see any object on the table." in capsys.readouterr().out
+    assert through_console[0] == "robot: I do not see any object on the table."
     info = json.loads((out / "segments.json").read_text())
     assert info["n_segments"] == 0 and info["dialog"]["ended"] == "empty table"
     labels = cv2.imread(str(out / "labels.png"), cv2.IMREAD_UNCHANGED)
