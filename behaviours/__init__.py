@@ -12,7 +12,8 @@ configuration, the wiring of the nodes, the run's record and report, and the com
   and runs the tree; :mod:`behaviours.run_watch` — nodes that leave, arms left mid-push;
   :mod:`behaviours.signals` — SIGTERM as Ctrl-C.
 - :mod:`behaviours.recorder`, :mod:`behaviours.report`, :mod:`behaviours.images` — the run
-  file, its HTML report and pictures; :mod:`behaviours.plotting` — the plots (matplotlib);
+  file, its HTML report and pictures; :mod:`behaviours.run_metrics` — what a run scored;
+  :mod:`behaviours.plotting` — the plots (matplotlib);
   :mod:`behaviours.segment_links` — segments followed across steps;
   :mod:`behaviours.tree_drawing` — the tree as text and graph; :mod:`behaviours.viewer` — the
   live viewer.
@@ -33,6 +34,7 @@ __all__ = [
     "plotting",
     "recorder",
     "report",
+    "run_metrics",
     "run_watch",
     "segment_links",
     "services",

@@ -31,6 +31,12 @@ JSON text in ``data["json"]`` (read it with :func:`snapshot_data`) — with the 
 images saved at that tick inlined as data URLs (``images_data``: {name: URL}) and the tree's
 structure (``nodes``) in the first and every ``snapshot_every``-th one, so a live viewer needs
 no files.
+
+Over 500 lines because it is one concept, the run file: its format (above), the folder lock,
+the blackboard summaries its records hold, the recorder that writes them (with the pictures
+and the report's timings it keeps on the way) and the readers (:func:`load_run`,
+:func:`snapshot_data`), so the format is written and read in one module. The metrics are in
+:mod:`behaviours.run_metrics`, the pictures in :mod:`behaviours.images`.
 """
 
 from __future__ import annotations
@@ -283,6 +289,13 @@ class Recorder:
         for c in n.children:
             self._walk(c)
 
+    def last_status(self) -> dict[int, Status]:
+        """Each node's status at the last recorded tick, by its id (its position in
+        :func:`behaviours.tree_drawing.walk`): how a tree stopped early (every node then
+        reset to INVALID) stood when it was stopped."""
+        status_of = {letter: st for st, letter in STATUS_LETTER.items()}
+        return {i: status_of[entry[0]] for i, entry in self._last_status.items()}
+
     @property
     def path(self) -> Path | None:
         """``run.jsonl``, when recording to a folder."""
@@ -529,7 +542,7 @@ class Recorder:
             gt = self.ground_truth(state.frame)
             if gt is None or np.shape(gt) != np.shape(state.labels):
                 return None
-            from behaviours.report import fig6_point
+            from behaviours.run_metrics import fig6_point
 
             return fig6_point(np.asarray(state.labels), np.asarray(gt))
         except Exception:

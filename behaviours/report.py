@@ -1,10 +1,9 @@
-"""The report of a run: ``report.html`` (segmentation after each step, pushes, dialog, the tree,
-metrics) and ``metrics.json``.
+"""The report of a run: ``report.html`` (what the run was, how it ended, the metrics, the
+result beside the frame and the ground truth, plots, the segmentation after each step, the
+pushes, the dialog, the tree) and ``metrics.json`` (:mod:`behaviours.run_metrics` computes it).
 
-``metrics.json`` holds at least ``{"objects": n, "segmented": k, "overlap_f": f, "pushes": p,
-"questions": q, "seconds": s}``: an object counts as segmented when the segment matched to it
-(Hungarian matching on overlap F, :mod:`perception.metrics`) has overlap F ≥ 0.75 on the final
-frame's ground-truth labels.
+One HTML page: one function per section (``_…_section``, ``_plots``, ``_final_pictures``),
+which :func:`write_report` puts in order.
 """
 
 from __future__ import annotations
@@ -25,132 +24,9 @@ from typing import Any
 
 import numpy as np
 import py_trees
-
-from perception.metrics import contingency, evaluate, match
+from py_trees.common import Status
 
 log = logging.getLogger(__name__)
-
-
-def object_scores(pred: np.ndarray, gt: np.ndarray, min_pixels: int = 50) -> dict[int, float]:
-    """Overlap F of every ground-truth object with its matched segment.
-
-    Args:
-        pred: (H, W) integer segments, 0 = none.
-        gt: (H, W) integer objects, 0 = none.
-        min_pixels: objects with fewer visible pixels are left out (hidden objects).
-
-    Returns:
-        ``{object id: F}`` (0 for an object no segment was matched to).
-    """
-    table, gt_ids, pred_ids = contingency(pred, gt)
-    pairs = match(pred, gt)
-    g_size = table.sum(axis=1)
-    p_size = table.sum(axis=0)
-    out: dict[int, float] = {}
-    for i, g in enumerate(gt_ids):
-        if g == 0 or g_size[i] < min_pixels:
-            continue
-        s = pairs.get(int(g))
-        if s is None:
-            out[int(g)] = 0.0
-            continue
-        j = int(np.searchsorted(pred_ids, s))
-        out[int(g)] = float(2.0 * table[i, j] / (g_size[i] + p_size[j]))
-    return out
-
-
-def fig6_point(pred: np.ndarray, gt: np.ndarray, min_pixels: int = 50) -> dict[str, Any]:
-    """The paper's Fig. 6 measures of one segmentation against the ground truth, averaged
-    over the visible objects: the segmentation ratio (share of an object's pixels in the
-    segment matched to it, 0 when none is) and the false-positive rate (share of that
-    segment's pixels not on the object; objects without a segment left out).
-
-    Args:
-        pred: (H, W) integer segments, 0 = none.
-        gt: (H, W) integer objects, 0 = none, same shape.
-        min_pixels: objects with fewer visible pixels are left out (hidden objects).
-
-    Returns:
-        ``{"segmentation_ratio", "false_positive_rate", "n"}`` (``n``: objects counted;
-        the rates are None when it is 0).
-    """
-    table, gt_ids, pred_ids = contingency(pred, gt)
-    pairs = match(pred, gt)
-    g_size = table.sum(axis=1)
-    p_size = table.sum(axis=0)
-    ratios, fps = [], []
-    for i, g in enumerate(gt_ids):
-        if g == 0 or g_size[i] < min_pixels:
-            continue
-        s = pairs.get(int(g))
-        if s is None:
-            ratios.append(0.0)
-            continue
-        j = int(np.searchsorted(pred_ids, s))
-        ratios.append(float(table[i, j] / g_size[i]))
-        fps.append(float(1.0 - table[i, j] / p_size[j]))
-    return {
-        "segmentation_ratio": round(float(np.mean(ratios)), 4) if ratios else None,
-        "false_positive_rate": round(float(np.mean(fps)), 4) if fps else None,
-        "n": len(ratios),
-    }
-
-
-def compute_metrics(
-    labels: np.ndarray | None,
-    gt: np.ndarray | None,
-    pushes: int,
-    questions: int,
-    seconds: float,
-    n_objects: int | None = None,
-    segmented_f: float = 0.75,
-) -> dict[str, Any]:
-    """The run's metrics (see the module docstring); ground truth may be missing (real runs).
-
-    Args:
-        labels: (H, W) final segmentation.
-        gt: (H, W) ground-truth object labels of the same frame (``None``: unknown).
-        pushes, questions, seconds: what the run spent.
-        n_objects: objects in the scene (default: those visible in ``gt``); invisible ones
-            count as not segmented.
-        segmented_f: the F an object's segment needs.
-    """
-    out: dict[str, Any] = {
-        "pushes": int(pushes),
-        "questions": int(questions),
-        "seconds": round(float(seconds), 2),
-    }
-    if labels is None or gt is None or labels.shape != gt.shape:
-        out.update(
-            {
-                "objects": n_objects,
-                "segmented": None,
-                "overlap_f": None,
-                "ground_truth": False,
-                "segments": None if labels is None else int(len(np.unique(labels)) - 1),
-            }
-        )
-        return out
-    gt = np.asarray(gt).astype(np.int64)
-    pred = np.asarray(labels).astype(np.int64)
-    scores = object_scores(pred, gt)
-    m = evaluate(pred, np.where(np.isin(gt, list(scores)), gt, 0))
-    n = len(scores) if n_objects is None else max(int(n_objects), len(scores))
-    out.update(
-        {
-            "objects": n,
-            "segmented": int(sum(1 for f in scores.values() if f >= segmented_f)),
-            "overlap_f": round(m.overlap_f, 4),
-            "overlap_p": round(m.overlap_p, 4),
-            "overlap_r": round(m.overlap_r, 4),
-            "boundary_f": round(m.boundary_f, 4),
-            "point_accuracy": round(m.point_accuracy, 4),
-            "per_object_f": {str(k): round(v, 4) for k, v in sorted(scores.items())},
-            "segments": len([i for i in np.unique(pred) if i > 0]),
-            "ground_truth": True,
-        }
-    )
-    return out
 
 
 def version() -> str:
@@ -202,29 +78,57 @@ def describe_run(
     }
 
 
-def tree_title(title: str, final: bool) -> str:
-    """The tree drawing's title: ``final`` once the run has ended, else what it is."""
-    when = "final status" if final else "status while the report was written"
+#: How a verdict begins when the run ended before its tree had done its work (stopped by the
+#: guard, a node lost, Ctrl-C, the time budget spent).
+EARLY_ENDINGS = ("stopped", "failed", "interrupted", "out of time")
+
+
+def ended_early(verdict: str) -> bool:
+    """Whether ``verdict`` says the run ended early (:data:`EARLY_ENDINGS`; no verdict: the
+    tree never finished)."""
+    return not verdict or verdict.startswith(EARLY_ENDINGS)
+
+
+def how_it_ended(verdict: str) -> str:
+    """How the run ended, in words for a heading: ``ended early: …`` or ``finished: …``."""
+    if not verdict:
+        return "ended early: the tree did not finish"
+    return f"{'ended early' if ended_early(verdict) else 'finished'}: {verdict}"
+
+
+def tree_title(title: str, when: str) -> str:
+    """The tree drawing's title: the run's ``title`` and ``when`` its statuses are from."""
     return f"interseg: the behaviour tree of this run ({title}), {when}"
 
 
 def redraw_final_tree(root: py_trees.behaviour.Behaviour, out_dir: Path, title: str) -> None:
     """Redraw ``tree.svg`` with each node's status after the run ended (the report drew it
-    from inside the run, while its own step ran)."""
-    if (out_dir / "tree.svg").exists():
-        tree_image(root, out_dir, tree_title(title, final=True))
+    from inside the run, while its own step ran), titled with how the run ended (the verdict
+    the report wrote to ``metrics.json``)."""
+    if not (out_dir / "tree.svg").exists():
+        return
+    try:
+        verdict = str(json.loads((out_dir / "metrics.json").read_text("utf-8")).get("verdict"))
+    except (OSError, ValueError, AttributeError):
+        verdict = ""
+    tree_image(root, out_dir, tree_title(title, f"status when the run {how_it_ended(verdict)}"))
 
 
 def tree_image(
-    root: py_trees.behaviour.Behaviour, out_dir: Path, title: str = "interseg: the behaviour tree"
+    root: py_trees.behaviour.Behaviour,
+    out_dir: Path,
+    title: str = "interseg: the behaviour tree",
+    status: Mapping[int, Status] | None = None,
 ) -> str:
-    """Draw the tree as ``tree.svg`` (graphviz), each node filled by its status now; returns
+    """Draw the tree as ``tree.svg`` (graphviz), each node filled by its status (``status``:
+    by position in :func:`behaviours.tree_drawing.walk`; default: each node's now); returns
     its name, or "" without graphviz."""
     from behaviours.tree_drawing import dot_tree, walk
 
     if shutil.which("dot") is None:
         return ""
-    status = {i: d.node.status for i, d in enumerate(walk(root))}
+    if status is None:
+        status = {i: d.node.status for i, d in enumerate(walk(root))}
     try:
         svg = subprocess.run(
             ["dot", "-Tsvg"],
@@ -375,6 +279,122 @@ def _final_pictures(out_dir: Path, final: Mapping[str, Any] | None, result: str)
     )
 
 
+def _steps_section(images: list[dict[str, Any]]) -> str:
+    """The segmentation after each step, one figure each, then the table that follows each
+    segment through the steps."""
+    steps = "".join(
+        f'<figure><img src="{html.escape(im["path"])}" width="480">'
+        f"<figcaption>step {im['step']} ({html.escape(str(im['source']))})"
+        f"{', at ' + _seconds(im.get('at_s')) if 'at_s' in im else ''}: "
+        f"{im['segments']} segments, confident {im['confident']}</figcaption></figure>"
+        for im in images
+    )
+    return (
+        "<h2>Segmentation after each step</h2>\n<p>Segments are tinted and numbered; * and a "
+        "thick outline mark confident segments, a white outline what moved in the last "
+        f"push.</p>{steps or '<p>no segmentation</p>'}\n{_tracks_table(images)}"
+    )
+
+
+def _pushes_section(pushes: list[dict[str, Any]], push_pictures: list[dict[str, Any]]) -> str:
+    """The push events as a table, then each push's before/after pair."""
+    cols = ["target_name", "status", "reason", "arm", "vector_m", "moved", "motion_m", "analysis"]
+    pairs = "".join(
+        f'<div><figure><img src="{html.escape(str(p["before"]))}" width="400">'
+        f"<figcaption>push {p['push']} before</figcaption></figure>"
+        f'<figure><img src="{html.escape(str(p["after"]))}" width="400">'
+        f"<figcaption>after: {html.escape(str(p.get('target', '')))}"
+        f"{' moved' if p.get('moved') else ' did not move'}"
+        f"{_metres(p.get('motion_m'))}"
+        "</figcaption></figure></div>"
+        for p in push_pictures
+    )
+    return f"<h2>Pushes</h2>\n{_table(pushes, cols) if pushes else '<p>no push</p>'}\n{pairs}"
+
+
+def _frames_section(frames: list[str]) -> str:
+    """The camera frames as they came, before they were segmented."""
+    looks = "".join(
+        f'<figure><img src="{html.escape(f)}" width="320"><figcaption>{html.escape(f)}'
+        "</figcaption></figure>"
+        for f in frames
+    )
+    return f"<h2>Camera frames as they came</h2>{looks}" if looks else ""
+
+
+def _dialog_section(transcript: list[dict[str, Any]]) -> str:
+    """The dialog's turns: who said what, and the act it was read as."""
+    talk = "".join(
+        f"<p><b>{html.escape(str(t.get('speaker')))}:</b> {html.escape(str(t.get('text') or ''))}"
+        f" <i>{html.escape(str(t.get('act')))} {html.escape(json.dumps(t.get('args', {})))}</i></p>"
+        for t in transcript
+    )
+    return f"<h2>Dialog</h2>{talk or '<p>no dialog</p>'}"
+
+
+def _metrics_section(metrics: Mapping[str, Any]) -> str:
+    """The metrics against the ground truth, and each object's overlap F."""
+    m_rows = [{"metric": k, "value": v} for k, v in metrics.items() if k != "per_object_f"]
+    per_obj = metrics.get("per_object_f") or {}
+    obj_rows = [{"object": k, "F": v, "segmented": v >= 0.75} for k, v in per_obj.items()]
+    return (
+        f"<h2>Metrics against the twin's ground truth</h2>{_table(m_rows, ['metric', 'value'])}"
+        + (_table(obj_rows, ["object", "F", "segmented"]) if obj_rows else "")
+    )
+
+
+def _timing_section(step_timing: list[dict[str, Any]]) -> str:
+    """How long each step that ran over ticks took."""
+    if not step_timing:
+        return ""
+    return (
+        "<h2>Time per step</h2><p>Each step that ran over ticks: from the tick it started "
+        "to the tick it ended.</p>"
+        + _table(step_timing, ["step", "runs", "total_s", "mean_s", "max_s"])
+    )
+
+
+def _tree_section(
+    out_dir: Path,
+    root: py_trees.behaviour.Behaviour,
+    title: str,
+    verdict: str,
+    last_status: Mapping[int, Status] | None,
+) -> str:
+    """The tree coloured by status, as a drawing (graphviz) and as text, headed by how the run
+    ended. A run stopped early has had its tree reset (every node INVALID): it is drawn with
+    ``last_status``, each node's status at the last tick before the stop. Otherwise this is
+    drawn from inside the run, while the report's step runs; the run redraws the picture when
+    it has ended (:func:`redraw_final_tree`)."""
+    from behaviours.tree_drawing import status_text, walk
+
+    ending = how_it_ended(verdict)
+    if root.status == Status.INVALID and last_status:
+        status: Mapping[int, Status] = last_status
+        when = f"status at the last tick before the run {ending}"
+    else:
+        status = {i: d.node.status for i, d in enumerate(walk(root))}
+        when = "status while the report was written"
+    tree_svg = tree_image(root, out_dir, tree_title(title, when), status)
+    picture = (
+        f'<div class="tree"><img src="{tree_svg}" alt="the behaviour tree, each node coloured '
+        'by its status"></div>'
+        if tree_svg
+        else ""
+    )
+    return (
+        f"<h2>The tree when the run {html.escape(ending)}</h2>{picture}"
+        f"<details><summary>each node's {html.escape(when)}, as text</summary>"
+        f"<pre>{html.escape(status_text(root, status))}</pre></details>"
+    )
+
+
+_STYLE = """body{font-family:sans-serif;margin:2em;max-width:1400px}
+table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 8px}
+figure{display:inline-block;margin:4px}pre{background:#f4f4f4;padding:8px}
+.tree{overflow-x:auto;border:1px solid #ccc}.tree img{max-width:none}"""
+
+
 def write_report(
     out_dir: Path,
     root: py_trees.behaviour.Behaviour,
@@ -392,6 +412,7 @@ def write_report(
     push_spans: list[tuple[float, float]] | None = None,
     force_limit_N: float | None = None,
     final: Mapping[str, Any] | None = None,
+    last_status: Mapping[int, Status] | None = None,
 ) -> Path:
     """Write ``report.html`` and ``metrics.json`` into ``out_dir``; returns the html path.
 
@@ -412,57 +433,13 @@ def write_report(
             ``force_limit_N`` the guard's limit.
         final: ``{"rgb", "gt"}`` of the last frame: (H, W, 3) uint8 and (H, W) int labels
             (``gt`` None without ground truth).
+        last_status: each node's status at the last recorded tick
+            (:meth:`behaviours.recorder.Recorder.last_status`), drawn when the tree was
+            stopped (reset) before the report.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "images").mkdir(exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-    # drawn from inside the run (the root still running, this step writing); the run redraws
-    # it when it has ended (redraw_final_tree)
-    tree_svg = tree_image(root, out_dir, tree_title(title, final=False))
-    ascii_tree = py_trees.display.ascii_tree(root, show_status=True)
-    m_rows = [{"metric": k, "value": v} for k, v in metrics.items() if k != "per_object_f"]
-    steps = "".join(
-        f'<figure><img src="{html.escape(im["path"])}" width="480">'
-        f"<figcaption>step {im['step']} ({html.escape(str(im['source']))})"
-        f"{', at ' + _seconds(im.get('at_s')) if 'at_s' in im else ''}: "
-        f"{im['segments']} segments, confident {im['confident']}</figcaption></figure>"
-        for im in images
-    )
-    pairs = "".join(
-        f'<div><figure><img src="{html.escape(str(p["before"]))}" width="400">'
-        f"<figcaption>push {p['push']} before</figcaption></figure>"
-        f'<figure><img src="{html.escape(str(p["after"]))}" width="400">'
-        f"<figcaption>after: {html.escape(str(p.get('target', '')))}"
-        f"{' moved' if p.get('moved') else ' did not move'}"
-        f"{_metres(p.get('motion_m'))}"
-        "</figcaption></figure></div>"
-        for p in push_pictures or []
-    )
-    looks = "".join(
-        f'<figure><img src="{html.escape(f)}" width="320"><figcaption>{html.escape(f)}'
-        "</figcaption></figure>"
-        for f in frames or []
-    )
-    per_obj = metrics.get("per_object_f") or {}
-    obj_rows = [{"object": k, "F": v, "segmented": v >= 0.75} for k, v in per_obj.items()]
-    talk = "".join(
-        f"<p><b>{html.escape(str(t.get('speaker')))}:</b> {html.escape(str(t.get('text') or ''))}"
-        f" <i>{html.escape(str(t.get('act')))} {html.escape(json.dumps(t.get('args', {})))}</i></p>"
-        for t in transcript
-    )
-    timing = (
-        "<h2>Time per step</h2><p>Each step that ran over ticks: from the tick it started "
-        "to the tick it ended.</p>"
-        + _table(step_timing, ["step", "runs", "total_s", "mean_s", "max_s"])
-        if step_timing
-        else ""
-    )
-    tree_html = (
-        f'<div class="tree"><img src="{tree_svg}" alt="the behaviour tree, coloured by each '
-        "node's final status\"></div>"
-        if tree_svg
-        else ""
-    )
     result = images[-1]["path"] if images else ""
     seconds = metrics.get("seconds")
     plots = _plots(
@@ -474,41 +451,26 @@ def write_report(
         force_limit_N,
         float(seconds) if isinstance(seconds, (int, float)) else None,
     )
-    page = f"""<!doctype html>
-<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
-<style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}
-table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 8px}}
-figure{{display:inline-block;margin:4px}}pre{{background:#f4f4f4;padding:8px}}
-.tree{{overflow-x:auto;border:1px solid #ccc}}.tree img{{max-width:none}}</style>
-</head><body>
-<h1>{html.escape(title)}</h1>
-<p><b>Verdict:</b> {html.escape(verdict or "finished")}</p>
-{_run_section(run_info or {})}
-<h2>Metrics against the twin's ground truth</h2>{_table(m_rows, ["metric", "value"])}
-{_table(obj_rows, ["object", "F", "segmented"]) if obj_rows else ""}
-{_final_pictures(out_dir, final, result)}
-{plots}
-{timing}
-<h2>Segmentation after each step</h2>
-<p>Segments are tinted and numbered; * and a thick outline mark confident segments, a white
-outline what moved in the last push.</p>{steps or "<p>no segmentation</p>"}
-{_tracks_table(images)}
-<h2>Pushes</h2>
-{
-        _table(
-            pushes,
-            ["target_name", "status", "reason", "arm", "vector_m", "moved", "motion_m", "analysis"],
-        )
-        if pushes
-        else "<p>no push</p>"
-    }
-{pairs}
-{f"<h2>Camera frames as they came</h2>{looks}" if looks else ""}
-<h2>Dialog</h2>{talk or "<p>no dialog</p>"}
-<h2>The tree, coloured by each node's final status</h2>{tree_html}
-<details><summary>final status as text</summary><pre>{html.escape(ascii_tree)}</pre></details>
-</body></html>
-"""
+    sections = [
+        f"<h1>{html.escape(title)}</h1>",
+        f"<p><b>How the run ended:</b> {html.escape(how_it_ended(verdict))}</p>",
+        _run_section(run_info or {}),
+        _metrics_section(metrics),
+        _final_pictures(out_dir, final, result),
+        plots,
+        _timing_section(step_timing or []),
+        _steps_section(images),
+        _pushes_section(pushes, push_pictures or []),
+        _frames_section(frames or []),
+        _dialog_section(transcript),
+        _tree_section(out_dir, root, title, verdict, last_status),
+    ]
+    page = (
+        f'<!doctype html>\n<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+        f"\n<style>{_STYLE}</style>\n</head><body>\n"
+        + "\n".join(part for part in sections if part)
+        + "\n</body></html>\n"
+    )
     path = out_dir / "report.html"
     path.write_text(page, encoding="utf-8")
     return path

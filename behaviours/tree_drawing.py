@@ -219,3 +219,28 @@ def _dot_legend(with_status: bool) -> str:
 def _esc(text: str, keep_newlines: bool = False) -> str:
     s = text.replace("\\", "\\\\").replace('"', '\\"')
     return s.replace("\\\\n", "\\n") if keep_newlines else s
+
+
+#: How each status reads in the text drawing of a run's tree.
+STATUS_WORD = {
+    Status.SUCCESS: "succeeded",
+    Status.FAILURE: "failed",
+    Status.RUNNING: "running",
+    Status.INVALID: "not run",
+}
+
+
+def status_text(root: py_trees.behaviour.Behaviour, status: Mapping[int, Status]) -> str:
+    """The tree as indented ASCII text with each node's status (``status``: by position in
+    :func:`walk`; a missing one is "not run") and its last feedback message; a condition
+    that failed reads "answered no"."""
+    lines = []
+    for i, d in enumerate(walk(root)):
+        st = status.get(i, Status.INVALID)
+        word = "answered no" if d.kind == "condition" and st == Status.FAILURE else STATUS_WORD[st]
+        feedback = str(d.node.feedback_message or "")
+        lines.append(
+            f"{'    ' * d.depth}{ASCII_SYMBOLS[d.kind]} {d.node.name} [{word}]"
+            + (f" -- {feedback}" if feedback and st != Status.INVALID else "")
+        )
+    return "\n".join(lines)

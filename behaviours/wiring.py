@@ -38,7 +38,8 @@ from behaviours.config import (
 )
 from behaviours.leaves import Board, BusContext, WrenchMonitor
 from behaviours.recorder import Recorder, snapshot_data, tree_structure
-from behaviours.report import compute_metrics, write_report
+from behaviours.report import write_report
+from behaviours.run_metrics import compute_metrics
 from behaviours.run_watch import (
     RunWatch,
     end_abandoned_pushes,
@@ -588,6 +589,7 @@ def _write_report(
         push_spans=[(a, b) for name, a, b in rec.step_spans if name == PUSH_NAME],
         force_limit_N=cfg.safety.max_force_N,
         final=None if not isinstance(st, SceneState) else {"rgb": st.frame.rgb, "gt": gt},
+        last_status=rec.last_status(),  # a tree stopped early is drawn as it stood
     )
     result["report"] = path
     return f"report written to {path}"

@@ -186,7 +186,7 @@ class SegmentationLog:
         """``{"pushes", "segmented", "overlap_f"}`` after 0, 1, … pushes up to the run's
         last; the last is the run's final metrics, each earlier one the segmentation held
         last with that many pushes (the one before when none was made then)."""
-        from behaviours.report import compute_metrics
+        from behaviours.run_metrics import compute_metrics
         from behaviours.wiring import ground_truth_objects
 
         n_pushes = int(final.get("pushes") or 0)

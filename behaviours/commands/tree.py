@@ -31,10 +31,23 @@ def register(sub: Any) -> None:
         "--format", choices=FORMATS, default="ascii", help="output format (default: %(default)s)"
     )
     p.add_argument(
-        "--out", type=path_arg, help="write to this file (default: stdout; png needs it)"
+        "--out",
+        type=path_arg,
+        metavar="FILE",
+        help="write to this file (default: stdout; png needs it)",
     )
-    p.add_argument("--config", type=existing_file, help="YAML file of behaviours.config.AppConfig")
-    p.add_argument("--person", action="store_true", help="the tree of a session with a person")
+    p.add_argument(
+        "--config",
+        type=existing_file,
+        metavar="FILE",
+        help="the YAML configuration `explore` and `session` take (docs/config.md); its "
+        "timeouts.retries changes the tree (default: the built-in defaults)",
+    )
+    p.add_argument(
+        "--person",
+        action="store_true",
+        help="the tree of `interseg session`, with a person to ask (default: `explore`'s)",
+    )
     p.set_defaults(func=run)
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import py_trees
 import pytest
 from bh_fakes import FakeWorld, publish_wrench, serve_world
+from py_trees.common import Status
 
 from behaviours.config import AppConfig, BudgetConfig, PolicyConfig
 from behaviours.report import describe_run
@@ -28,6 +29,13 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
     )
     info = describe_run(cfg, "tiny", 7, ["explore", "--scene", "tiny scene.yaml"])
     world = FakeWorld(p_wrong=[[0.9, 0.2], [0.9, 0.2]])
+    real_push = world.push
+
+    def push(req):  # type: ignore[no-untyped-def]
+        time.sleep(0.1)  # a push takes ticks (an instant one could end within its first tick)
+        return real_push(req)
+
+    world.push = push  # type: ignore[method-assign]
     stop = threading.Event()
     with serve_world(a, world) as nodes:
 
@@ -74,12 +82,93 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
         )
     }
     assert fills["interseg"] == fills["Write the report"] == "#82e0aa", fills
-    assert "final status" in svg
+    assert "status when the run finished: every segment is confident" in svg
+    assert "The tree when the run finished: every segment is confident</h2>" in page
     # the legend: kinds as outlines (no fill of theirs), status as fills
     from behaviours.tree_drawing import DOT_STYLE
 
     for _, colour in DOT_STYLE.values():
         assert f'fill="{colour}"' not in svg.split("legend", 1)[-1]
+
+
+def test_a_run_interrupted_says_it_ended_early_and_draws_the_tree_as_it_stood(
+    sessions, tmp_path, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    """Ctrl-C resets the tree (every node INVALID) before the report: the report still draws
+    each node as it stood at the last tick, and says the run ended early, not "final"."""
+    import behaviours.wiring as wiring
+
+    py_trees.blackboard.Blackboard.clear()
+    a, b = sessions
+    cfg = AppConfig(budget=BudgetConfig(max_seconds=30.0), tick_period_s=0.005)
+    calls = {"n": 0}
+    real_sleep = time.sleep
+
+    def sleepy(s: float) -> None:
+        calls["n"] += 1
+        if calls["n"] == 40:
+            raise KeyboardInterrupt
+        real_sleep(s)
+
+    with serve_world(a, FakeWorld(segment_delay_s=2.0)):
+        monkeypatch.setattr(wiring.time, "sleep", sleepy)
+        result = run_tree(b, cfg, tmp_path)
+        monkeypatch.setattr(wiring.time, "sleep", real_sleep)
+    py_trees.blackboard.Blackboard.clear()
+    assert result.interrupted
+    page = (tmp_path / "report.html").read_text(encoding="utf-8")
+    assert "<b>How the run ended:</b> ended early: interrupted (Ctrl-C)" in page
+    assert "The tree when the run ended early: interrupted" in page
+    assert "final status" not in page
+    text = page.split("as text</summary><pre>", 1)[1].split("</pre>", 1)[0]
+    assert "Start the clock [succeeded]" in text and "Segment [running]" in text, text
+    if shutil.which("dot") is None:
+        pytest.skip("graphviz is not installed: no tree drawing")
+    svg = (tmp_path / "tree.svg").read_text(encoding="utf-8")
+    assert "status at the last tick before the run ended early: interrupted" in svg
+    fills = {
+        name: fill
+        for fill, name in re.findall(
+            r'<g id="node\d+" class="node">.*?fill="([^"]+)".*?<text[^>]*>([^<]+)</text>', svg, re.S
+        )
+    }
+    assert fills["Start the clock"] == "#82e0aa", fills  # what had succeeded is drawn so
+
+
+def test_how_a_run_ended_reads_early_for_a_stop_a_failure_ctrl_c_or_no_time() -> None:
+    from behaviours.report import ended_early, how_it_ended
+
+    for verdict in (
+        "stopped: unexpected wrench: |F| = 55.0 N > 40 N",
+        "failed: the perception node left the bus",
+        "interrupted (Ctrl-C): every arm stopped",
+        "out of time (900 s)",
+        "",
+    ):
+        assert ended_early(verdict) and how_it_ended(verdict).startswith("ended early"), verdict
+    for verdict in (
+        "every segment is confident",
+        "nothing left to try",
+        "budget spent: 4 pushes, 0 questions",
+        "nothing on the table",
+    ):
+        assert how_it_ended(verdict) == f"finished: {verdict}"
+
+
+def test_the_text_tree_names_each_status_and_a_no_is_an_answer() -> None:
+    from behaviours.tree_drawing import status_text
+
+    ready = py_trees.behaviours.Failure(name="Ready?")
+    root = py_trees.composites.Selector(
+        "Either", memory=False, children=[ready, py_trees.behaviours.Success(name="Do it")]
+    )
+    text = status_text(root, {0: Status.SUCCESS, 1: Status.FAILURE, 2: Status.SUCCESS})
+    assert text.splitlines() == [
+        "{o} Either [succeeded]",
+        "    --> Ready? [answered no]",
+        "    --> Do it [succeeded]",
+    ]
+    assert status_text(root, {}).splitlines()[0] == "{o} Either [not run]"
 
 
 def test_describe_run_names_the_command_and_leaves_push_defaults_unbuilt() -> None:
@@ -92,7 +181,7 @@ def test_describe_run_names_the_command_and_leaves_push_defaults_unbuilt() -> No
 
 
 def test_fig6_point_measures_each_objects_matched_segment() -> None:
-    from behaviours.report import fig6_point
+    from behaviours.run_metrics import fig6_point
 
     gt = np.zeros((10, 20), np.int32)
     gt[:, :10] = 1  # 100 pixels
