@@ -26,6 +26,13 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
+def counted(n: int, noun: str) -> str:
+    """``n`` and the noun, plural unless one: "1 push", "3 pushes"."""
+    if n == 1:
+        return f"1 {noun}"
+    return f"{n} {noun}{'es' if noun.endswith(('s', 'sh', 'ch', 'x')) else 's'}"
+
+
 def new_figure(width_in: float, height_in: float) -> Figure:
     """A matplotlib figure on the Agg canvas (no display, no global pyplot state)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -181,10 +188,14 @@ def confident_over_time(
             linestyle="--",
             label="push analysed" if k == 0 else None,
         )
-    ax.set_xlabel(f"time since the run began (s); {len(steps)} steps, {len(pushes_s)} pushes")
+    ax.set_xlabel(
+        f"time since the run began (s); {counted(len(steps), 'step')}, "
+        f"{counted(len(pushes_s), 'push')}"
+    )
     ax.set_ylabel("segments (count)")
     ax.set_xlim(0, run_s or max(t, default=1.0) * 1.02)
-    ax.set_ylim(bottom=0)
+    # whole counts from 0: at least 0–1, so a run with no segment draws no fractional ticks
+    ax.set_ylim(0, max([1, *(int(s["segments"]) for s in steps)]) + 0.5)
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=8)
@@ -214,7 +225,10 @@ def wrench_over_time(
     for k, (a, b) in enumerate(pushes):
         ax.axvspan(a, b, color="tab:orange", alpha=0.15, label="push" if k == 0 else None)
     ax.axhline(limit_N, color="tab:red", linestyle=":", label=f"guard limit {limit_N:g} N")
-    ax.set_xlabel(f"time since the run began (s); {len(samples)} readings, {len(pushes)} pushes")
+    ax.set_xlabel(
+        f"time since the run began (s); {counted(len(samples), 'reading')}, "
+        f"{counted(len(pushes), 'push')}"
+    )
     ax.set_ylabel("|force| (N)")
     last = max([t for t, _ in samples] + [b for _, b in pushes], default=1.0)
     ax.set_xlim(0, run_s or last * 1.02)
@@ -284,8 +298,8 @@ def plot_after_push(
     ax.set_xticks(ks or [0], [f"{r['pushes']}\nn={r['scenes_pushing']}" for r in rows] or ["0"])
     ax.grid(alpha=0.3)
     ax.set_title(
-        f"interseg eval explore: {total['scenes']} scenes "
-        f"({total['scenes_failed']} failed), {total['objects']} objects",
+        f"interseg eval explore: {counted(int(total['scenes']), 'scene')} "
+        f"({total['scenes_failed']} failed), {counted(int(total['objects']), 'object')}",
         fontsize=10,
     )
     fig.legend(handles=h, loc="outside lower center", ncol=2, fontsize=8)

@@ -219,11 +219,15 @@ def _plots(
     try:
         times = [float(p["at_s"]) for p in push_pictures if "at_s" in p]
         run_s = metrics_s if metrics_s else None
-        data = plotting.confident_over_time([im for im in images if "at_s" in im], times, run_s)
-        (out_dir / "images" / "confident_over_time.png").write_bytes(data)
-        parts.append(
-            '<img src="images/confident_over_time.png" alt="segments confident over time">'
-        )
+        timed = [im for im in images if "at_s" in im]
+        if timed:
+            data = plotting.confident_over_time(timed, times, run_s)
+            (out_dir / "images" / "confident_over_time.png").write_bytes(data)
+            parts.append(
+                '<img src="images/confident_over_time.png" alt="segments confident over time">'
+            )
+        else:
+            parts.append("<p>No segmentation in this run: no plot of segments over time.</p>")
         fig6 = [
             SimpleNamespace(
                 push=int(im.get("pushes", 0)),
@@ -242,10 +246,13 @@ def _plots(
                 x_label="pushes made before the step (count); n: objects seen",
             )
             parts.append('<img src="images/fig6.png" alt="Fig. 6 measures after each push">')
-        if forces or force_limit_N is not None:
+        if forces:
             data = plotting.wrench_over_time(forces, push_spans, force_limit_N or 0.0, run_s)
             (out_dir / "images" / "wrench.png").write_bytes(data)
             parts.append('<img src="images/wrench.png" alt="the wrench during the run">')
+        else:
+            limit = f" (the guard's limit: {force_limit_N:g} N)" if force_limit_N else ""
+            parts.append(f"<p>No wrench reading in this run{limit}: no plot of the force.</p>")
     except Exception:
         log.warning("could not draw the report's plots", exc_info=True)
     return f"<h2>Over the run</h2>{''.join(parts)}" if parts else ""
@@ -286,7 +293,8 @@ def _steps_section(images: list[dict[str, Any]]) -> str:
         f'<figure><img src="{html.escape(im["path"])}" width="480">'
         f"<figcaption>step {im['step']} ({html.escape(str(im['source']))})"
         f"{', at ' + _seconds(im.get('at_s')) if 'at_s' in im else ''}: "
-        f"{im['segments']} segments, confident {im['confident']}</figcaption></figure>"
+        f"{im['segments']} segments, confident: "
+        f"{', '.join(str(c) for c in im['confident']) or 'none'}</figcaption></figure>"
         for im in images
     )
     return (
@@ -298,7 +306,18 @@ def _steps_section(images: list[dict[str, Any]]) -> str:
 
 def _pushes_section(pushes: list[dict[str, Any]], push_pictures: list[dict[str, Any]]) -> str:
     """The push events as a table, then each push's before/after pair."""
-    cols = ["target_name", "status", "reason", "arm", "vector_m", "moved", "motion_m", "analysis"]
+    # the push events' fields, as the table's headings name them
+    cols = {
+        "target_name": "target",
+        "status": "status",
+        "reason": "why",
+        "arm": "arm",
+        "vector_m": "push vector (m)",
+        "moved": "moved",
+        "motion_m": "motion (m)",
+        "analysis": "analysis",
+    }
+    rows = [{cols[k]: _shown(p.get(k, "")) for k in cols} for p in pushes]
     pairs = "".join(
         f'<div><figure><img src="{html.escape(str(p["before"]))}" width="400">'
         f"<figcaption>push {p['push']} before</figcaption></figure>"
@@ -309,7 +328,8 @@ def _pushes_section(pushes: list[dict[str, Any]], push_pictures: list[dict[str, 
         "</figcaption></figure></div>"
         for p in push_pictures
     )
-    return f"<h2>Pushes</h2>\n{_table(pushes, cols) if pushes else '<p>no push</p>'}\n{pairs}"
+    table = _table(rows, list(cols.values())) if rows else "<p>no push</p>"
+    return f"<h2>Pushes</h2>\n{table}\n{pairs}"
 
 
 def _frames_section(frames: list[str]) -> str:
@@ -334,13 +354,26 @@ def _dialog_section(transcript: list[dict[str, Any]]) -> str:
 
 def _metrics_section(metrics: Mapping[str, Any]) -> str:
     """The metrics against the ground truth, and each object's overlap F."""
-    m_rows = [{"metric": k, "value": v} for k, v in metrics.items() if k != "per_object_f"]
+    m_rows = [{"metric": k, "value": _shown(v)} for k, v in metrics.items() if k != "per_object_f"]
     per_obj = metrics.get("per_object_f") or {}
-    obj_rows = [{"object": k, "F": v, "segmented": v >= 0.75} for k, v in per_obj.items()]
-    return (
-        f"<h2>Metrics against the twin's ground truth</h2>{_table(m_rows, ['metric', 'value'])}"
-        + (_table(obj_rows, ["object", "F", "segmented"]) if obj_rows else "")
+    obj_rows = [{"object": k, "F": v, "segmented": _shown(v >= 0.75)} for k, v in per_obj.items()]
+    heading = (
+        "Metrics against the twin's ground truth"
+        if metrics.get("ground_truth")
+        else "Metrics (no ground truth for this frame: the segmentation is not scored)"
     )
+    return f"<h2>{heading}</h2>{_table(m_rows, ['metric', 'value'])}" + (
+        _table(obj_rows, ["object", "F", "segmented"]) if obj_rows else ""
+    )
+
+
+def _shown(value: Any) -> Any:
+    """A metric as a reader reads it: yes/no, "not measured" for a missing one."""
+    if value is None:
+        return "not measured"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return value
 
 
 def _timing_section(step_timing: list[dict[str, Any]]) -> str:
@@ -350,7 +383,19 @@ def _timing_section(step_timing: list[dict[str, Any]]) -> str:
     return (
         "<h2>Time per step</h2><p>Each step that ran over ticks: from the tick it started "
         "to the tick it ended.</p>"
-        + _table(step_timing, ["step", "runs", "total_s", "mean_s", "max_s"])
+        + _table(
+            [
+                {
+                    "step": t["step"],
+                    "runs": t["runs"],
+                    "total (s)": t["total_s"],
+                    "mean (s)": t["mean_s"],
+                    "longest (s)": t["max_s"],
+                }
+                for t in step_timing
+            ],
+            ["step", "runs", "total (s)", "mean (s)", "longest (s)"],
+        )
     )
 
 

@@ -152,7 +152,7 @@ def dot_tree(
     font = 'fontname="DejaVu Sans"'
     out = [
         "digraph interseg {",
-        f'graph [{font}, label="{_esc(title)}", labelloc=t, fontsize=14, ordering=out'
+        f'graph [{font}, label="{_esc(title)}", labelloc=t, labeljust=l, fontsize=14, ordering=out'
         + (", rankdir=LR, nodesep=0.12, ranksep=0.3" if left_to_right else "")
         + "];",
         f"node [{font}, fontsize=10, style=filled];",

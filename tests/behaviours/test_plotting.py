@@ -68,3 +68,14 @@ def test_confident_over_time_and_wrench_plots_are_pngs() -> None:
     img = _decode(wrench_over_time([(0.0, 1.0), (8.0, 12.0), (9.0, 2.0)], [(7.0, 10.0)], 40.0))
     assert img.shape[1] > 500
     _decode(confident_over_time([], []))  # a run with no segmentation still gets a plot
+
+
+def test_counts_in_labels_read_as_words() -> None:
+    from behaviours.plotting import counted
+
+    assert [counted(1, "push"), counted(3, "push"), counted(0, "step")] == [
+        "1 push",
+        "3 pushes",
+        "0 steps",
+    ]
+    assert counted(2, "reading") == "2 readings" and counted(1, "scene") == "1 scene"

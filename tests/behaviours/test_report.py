@@ -120,6 +120,9 @@ def test_a_run_interrupted_says_it_ended_early_and_draws_the_tree_as_it_stood(
     assert "<b>How the run ended:</b> ended early: interrupted (Ctrl-C)" in page
     assert "The tree when the run ended early: interrupted" in page
     assert "final status" not in page
+    # stopped before its first segmentation, with no force sensor: said, not drawn empty
+    assert "No segmentation in this run" in page and "No wrench reading in this run" in page
+    assert "<td>not measured</td>" in page and "<td>None</td>" not in page
     text = page.split("as text</summary><pre>", 1)[1].split("</pre>", 1)[0]
     assert "Start the clock [succeeded]" in text and "Segment [running]" in text, text
     if shutil.which("dot") is None:
