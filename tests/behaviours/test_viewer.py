@@ -141,6 +141,24 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
             "return document.querySelector('#tree li[data-id=\"0\"]').className"
         )
         assert root_class.startswith(ticks[-1]["status"]["0"][0])
+        # the plots' axes at round steps, each label once (a short run: tenths of a second)
+        xticks = browser.execute_script(
+            "return [...document.querySelectorAll('#wrench .xtick')].map((t) => t.textContent)"
+        )
+        assert len(xticks) == len(set(xticks)) >= 2 and xticks[0] in ("0", "0.0", "0.00"), xticks
+        labels = browser.execute_script(
+            "return [...document.querySelectorAll('#axis .sec')].map((t) => t.textContent)"
+        )
+        assert len(labels) == len(set(labels)), labels
+        # scrubbed back before the first picture: no picture, said so (not the later one)
+        browser.execute_script(
+            "const t = document.getElementById('timeline'); t.value = 0;"
+            "t.dispatchEvent(new Event('input'));"
+        )
+        _wait(browser, f"document.getElementById('tick').textContent === '{ticks[0]['tick']}'")
+        assert not ticks[0].get("links", {}).get("image")
+        assert browser.find_element("id", "image").get_attribute("src") in (None, "")
+        assert browser.find_element("id", "noimage").is_displayed()
 
 
 @pytest.mark.slow

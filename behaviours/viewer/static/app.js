@@ -159,23 +159,37 @@ function svgEl(tag, attrs, content) {
 
 // A line chart: `series` [{name, colour, points: [[x, y], ...]}], `spans` [[x0, x1]] shaded,
 // `cursor` x of the tick shown; axes labelled with units; `steps`: a value holds until the next.
+// Axis ticks at a round step (1, 2, 2.5 or 5 × 10^k), about four, from 0 to past `max`:
+// {top, ticks: [[value, label]]}, each label with as many decimals as the step needs.
+function niceTicks(max) {
+  const m = max > 0 && isFinite(max) ? max : 1;
+  const mag = 10 ** Math.floor(Math.log10(m / 4));
+  const step = [1, 2, 2.5, 5, 10].map((f) => f * mag).find((v) => v >= m / 4 - 1e-12);
+  const digits = (String(Number(step.toPrecision(2))).split(".")[1] || "").length;
+  const n = Math.max(1, Math.ceil(m / step - 1e-9));
+  return {top: n * step, ticks: Array.from({length: n + 1}, (_, k) => [k * step,
+    (k * step).toFixed(digits)])};
+}
+
 function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, steps}) {
   const W = 420, H = 170, L = 42, R = 8, T = 8, B = 34;
   const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, width: "100%", role: "img"});
-  const xm = Math.max(xMax || 0, 1), ym = Math.max(yMax || 0, 1e-9);
+  const xt = niceTicks(xMax), yt = niceTicks(yMax);
+  const xm = xt.top, ym = yt.top;
   const X = (x) => L + (W - L - R) * Math.min(1, Math.max(0, x / xm));
   const Y = (y) => H - B - (H - T - B) * Math.min(1, Math.max(0, y / ym));
   for (const [a, b] of spans || []) {
     svg.append(svgEl("rect", {x: X(a), y: T, width: Math.max(1, X(b) - X(a)), height: H - T - B,
       fill: "#ffe0b2", class: "span"}));
   }
-  for (let k = 0; k <= 4; k++) {
-    const y = ym * k / 4, x = xm * k / 4;
+  for (const [y, label] of yt.ticks) {
     svg.append(svgEl("line", {x1: L, x2: W - R, y1: Y(y), y2: Y(y), stroke: "#eee"}));
     svg.append(svgEl("text", {x: L - 4, y: Y(y) + 3, "text-anchor": "end", "font-size": 9},
-      ym >= 10 ? y.toFixed(0) : y.toFixed(2)));
-    svg.append(svgEl("text", {x: X(x), y: H - B + 11, "text-anchor": "middle", "font-size": 9},
-      x.toFixed(0)));
+      label));
+  }
+  for (const [x, label] of xt.ticks) {
+    svg.append(svgEl("text", {x: X(x), y: H - B + 11, "text-anchor": "middle", "font-size": 9,
+      class: "xtick"}, label));
   }
   svg.append(svgEl("line", {x1: L, x2: L, y1: T, y2: H - B, stroke: "#555"}));
   svg.append(svgEl("line", {x1: L, x2: W - R, y1: H - B, y2: H - B, stroke: "#555"}));
@@ -421,9 +435,13 @@ function renderAxis() {
   const at = (i) => (n > 1 ? (100 * i) / (n - 1) : 0) + "%";
   const parts = [];
   const labels = Math.min(n, 7);
+  let shown = "";
   for (let k = 0; k < labels; k++) {
     const i = labels > 1 ? Math.round((k * (n - 1)) / (labels - 1)) : 0;
-    const lab = el("span", seconds(states[i].elapsed_s), "sec");
+    const said = seconds(states[i].elapsed_s);
+    if (said === shown) continue;  // ticks within the same tenth of a second: one label
+    shown = said;
+    const lab = el("span", said, "sec");
     lab.style.left = at(i);
     parts.push(lab);
   }
@@ -451,9 +469,12 @@ function render(state, i) {
   renderPairs(state.pairs || []);
   renderEvents(i);
   renderPlots(i);
-  if (safeImage(state.image) && $("image").getAttribute("src") !== state.image) {
-    $("image").setAttribute("src", state.image);
-  }
+  // the picture of this tick: none before the first (scrubbed back, the later one goes)
+  const pictured = safeImage(state.image);
+  if (!pictured) $("image").removeAttribute("src");
+  else if ($("image").getAttribute("src") !== state.image) $("image").setAttribute("src", state.image);
+  $("image").hidden = !pictured;
+  $("noimage").hidden = pictured;
   $("verdict").textContent = bb["/loop/verdict"] ? "verdict: " + text(bb["/loop/verdict"]) : "";
   document.body.dataset.tick = text(state.tick);
 }
