@@ -38,7 +38,8 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         default=[],
         type=endpoint,
         metavar="ENDPOINT",
-        help="zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable)",
+        help="zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable; default: "
+        "none, the loopback --rendezvous)",
     )
     g.add_argument(
         "--listen",
@@ -46,16 +47,23 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         default=[],
         type=endpoint,
         metavar="ENDPOINT",
-        help="zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
+        help="zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable; default: none)",
     )
-    g.add_argument("--zenoh-config", type=path_arg, metavar="FILE", help="zenoh JSON5 config file")
+    g.add_argument(
+        "--zenoh-config",
+        type=path_arg,
+        metavar="FILE",
+        help="zenoh JSON5 config file (default: none, zenoh's defaults)",
+    )
     g.add_argument(
         "--robot",
         default=DEFAULT_ROBOT,
         type=robot_name,
         help="robot name in the key expressions: letters, digits, '_', '-' (default: %(default)s)",
     )
-    g.add_argument("--scouting", action="store_true", help="enable multicast scouting")
+    g.add_argument(
+        "--scouting", action="store_true", help="enable multicast scouting (default: off)"
+    )
     g.add_argument(
         "--rendezvous",
         default=DEFAULT_RENDEZVOUS,

@@ -87,7 +87,12 @@ def register(sub: Any) -> None:
         metavar="DIR",
         help="each scene's report and scene file in DIR/NAME/",
     )
-    p.add_argument("--config", type=existing_file, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument(
+        "--config",
+        type=existing_file,
+        metavar="FILE",
+        help="the YAML configuration (docs/config.md; default: the built-in defaults)",
+    )
     p.add_argument(
         "--pushes", type=nonnegative_int, help="push budget per scene (default: from the config)"
     )

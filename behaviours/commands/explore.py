@@ -37,7 +37,12 @@ def add_run_args(
 ) -> None:
     """Options shared by ``explore`` and ``session`` (``seconds_default``: the time budget
     when neither --seconds nor the config gives one; ``None``: the config's default)."""
-    p.add_argument("--config", type=existing_file, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument(
+        "--config",
+        type=existing_file,
+        metavar="FILE",
+        help="the YAML configuration (docs/config.md; default: the built-in defaults)",
+    )
     p.add_argument(
         "--report",
         type=path_arg,
@@ -72,7 +77,8 @@ def add_run_args(
         "--viewer",
         type=port,
         metavar="PORT",
-        help="serve the live viewer on http://127.0.0.1:PORT/ while the tree runs",
+        help="serve the live viewer on http://127.0.0.1:PORT/ while the tree runs "
+        "(default: no viewer)",
     )
     add_bus_args(p)
 

@@ -46,7 +46,7 @@ def register(sub: Any) -> None:
     src.add_argument(
         "--replay",
         type=existing_path,
-        help="recorded frames instead of the twin (.pcd or RGB-D folder)",
+        help="recorded frames instead of the twin (.pcd or RGB-D folder; default: the twin)",
     )
     p.add_argument("--voice", action="store_true", help="speak (espeak-ng) and listen (mic)")
     add_run_args(p, "interseg-session", seconds_default=SESSION_SECONDS)

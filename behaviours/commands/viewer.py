@@ -29,7 +29,12 @@ def register(sub: Any) -> None:
         "Otherwise live from the tree's `tree/snapshot` publications (use --connect to reach "
         "the tree's session, e.g. one started with `interseg explore --listen …`).",
     )
-    p.add_argument("--run", type=existing_path, help="a recorded run.jsonl (or its folder)")
+    p.add_argument(
+        "--run",
+        type=existing_path,
+        metavar="RUN",
+        help="a recorded run.jsonl, or its folder (default: live, from tree/snapshot)",
+    )
     p.add_argument("--port", type=port, default=8765, help="HTTP port (default: %(default)s)")
     p.add_argument("--open", action="store_true", help="open the page in a web browser")
     add_bus_args(p)
