@@ -19,6 +19,7 @@ from behaviours.report import describe_run
 from behaviours.wiring import run_tree
 
 
+@pytest.mark.slow
 def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]
     py_trees.blackboard.Blackboard.clear()
     a, b = sessions
@@ -96,7 +97,7 @@ def test_a_run_interrupted_says_it_ended_early_and_draws_the_tree_as_it_stood(
 ) -> None:  # type: ignore[no-untyped-def]
     """Ctrl-C resets the tree (every node INVALID) before the report: the report still draws
     each node as it stood at the last tick, and says the run ended early, not "final"."""
-    import behaviours.wiring as wiring
+    import behaviours.tree_run as tree_run
 
     py_trees.blackboard.Blackboard.clear()
     a, b = sessions
@@ -111,9 +112,9 @@ def test_a_run_interrupted_says_it_ended_early_and_draws_the_tree_as_it_stood(
         real_sleep(s)
 
     with serve_world(a, FakeWorld(segment_delay_s=2.0)):
-        monkeypatch.setattr(wiring.time, "sleep", sleepy)
+        monkeypatch.setattr(tree_run.time, "sleep", sleepy)
         result = run_tree(b, cfg, tmp_path)
-        monkeypatch.setattr(wiring.time, "sleep", real_sleep)
+        monkeypatch.setattr(tree_run.time, "sleep", real_sleep)
     py_trees.blackboard.Blackboard.clear()
     assert result.interrupted
     page = (tmp_path / "report.html").read_text(encoding="utf-8")
