@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from bus.errors import ConfigError
-from bus.messages import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
+from bus.limits import MAX_FORCE_LIMIT_N, MAX_WORLD_COORD_M
 
 __all__ = [
     "MAX_CONFIG_CHARS",
@@ -259,7 +259,7 @@ def is_whole(value: Any) -> bool:
 
 
 def is_point(value: Any) -> bool:
-    """Three finite coordinates within :data:`~bus.messages.MAX_WORLD_COORD_M`, metres."""
+    """Three finite coordinates within :data:`~bus.limits.MAX_WORLD_COORD_M`, metres."""
     try:
         coords = list(value)
     except TypeError:

@@ -90,7 +90,12 @@ def register(sub: Any) -> None:
         metavar="DIR",
         help="each scene's report and scene file in DIR/NAME/",
     )
-    p.add_argument("--config", type=existing_file, help="YAML file of behaviours.config.AppConfig")
+    p.add_argument(
+        "--config",
+        type=existing_file,
+        metavar="FILE",
+        help="the YAML configuration (docs/config.md; default: the built-in defaults)",
+    )
     p.add_argument(
         "--pushes", type=nonnegative_int, help="push budget per scene (default: from the config)"
     )
@@ -189,7 +194,7 @@ class SegmentationLog:
         """``{"pushes", "segmented", "overlap_f"}`` after 0, 1, … pushes up to the run's
         last; the last is the run's final metrics, each earlier one the segmentation held
         last with that many pushes (the one before when none was made then)."""
-        from behaviours.report import compute_metrics
+        from behaviours.run_metrics import compute_metrics
         from behaviours.tree_run import ground_truth_objects
 
         n_pushes = int(final.get("pushes") or 0)
