@@ -133,6 +133,17 @@ def _denied(interp: Interpretation) -> bool:
 
 
 _DET = frozenset({"the", "this", "that", "those", "these"})
+
+
+def _names_its_split(p: _Parts) -> bool:
+    """Whether the answer says positively, of a segment it names, that it needs splitting
+    ("the green one is wrong", "split the green one"), not only "it" or "them"."""
+    if p.action is None or p.action.kind != "Split":
+        return False
+    about = p.action.arg("object")
+    return about is not None and about.kind != "Anaphora"
+
+
 _ORDINALS = frozenset({"first", "second"})
 
 
@@ -224,6 +235,7 @@ class Contextualizer:
         """
         if not interp.understood:
             return None
+        interp = self._places_for_which(interp)
         p = _parts(interp.concepts)
         said_yes = any(
             c.kind == "Yes" and any(w not in _COPULA for w in interp.words[a:b])
@@ -247,6 +259,22 @@ class Contextualizer:
             self.focus = copy.copy(act.object)
         return act
 
+    def _places_for_which(self, interp: Interpretation) -> Interpretation:
+        """A bare "right" to "which one do you mean, the left … or the right …?" is the place,
+        not a yes (a which-question is not answered by yes); elsewhere it is left as read."""
+        R = self.last_robot.act if self.last_robot is not None else None
+        if R is None or R.kind != ActKind.REQUEST_RESEGMENT or len(R.objects) < 2:
+            return interp
+        if any(c.isa("Object") or c.isa("Place") for c in interp.concepts):
+            return interp  # "right, the left one": the place is said
+        places = {o.place for o in R.objects}
+        concepts = list(interp.concepts)
+        for k, (c, (a, b)) in enumerate(zip(interp.concepts, interp.spans, strict=True)):
+            said = interp.words[a:b]
+            if c.kind == "Yes" and said in (("right",), ("the", "right")) and "rightmost" in places:
+                concepts[k] = Concept("Object", {"place": Concept("Rightmost")})
+        return replace(interp, concepts=tuple(concepts))
+
     def _decide(self, p: _Parts) -> DialogAct | None:
         act = self._decide_act(p)
         if act is not None and any(
@@ -254,6 +282,10 @@ class Contextualizer:
         ):
             return None  # "the first one" with no list of candidates to count in
         if act is not None and p.feedback == "No" and self._is_yes(act):
+            if _names_its_split(p):
+                # "no, the green one is wrong" to "should I split the green one?": the no and
+                # the claim contradict each other, the robot asks again
+                return None
             # "no, they are not the same object", "no, they're not stacked": a no never
             # does what the robot proposed
             return DialogAct(ActKind.NEG_FEEDBACK)

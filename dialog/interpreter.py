@@ -45,6 +45,7 @@ from dialog.wordlists import (
     PRONOUN_AFTER,
     PRONOUN_BEFORE,
     REVERSING,
+    TIME_PAIRS,
 )
 
 SKIP_COST = 0.8
@@ -172,6 +173,7 @@ class _Chart:
         self.w = words
         self.n = len(words)
         self.types: dict[tuple[str, int], list[tuple[int, Concept, float]]] = {}
+        self.correlative = correlative_ones(words)
         self.seqs: dict[tuple[int, int], list[_Match]] = {}
 
     def parse_type(self, kind: str, i: int) -> list[tuple[int, Concept, float]]:
@@ -194,6 +196,8 @@ class _Chart:
             for end, binds, weight in self.seq(ph.elems, i):
                 if end == i:
                     continue
+                if ph.kind in _COUNTING and any(k in self.correlative for k in range(i, end)):
+                    continue  # "one box on another": two parts, not one object
                 c = Concept(ph.kind, {**ph.fixed, **binds})
                 w = weight + ph.weight
                 k = (end, c)
@@ -244,6 +248,31 @@ class _Chart:
         return [(i, {}, 0.0), *self.elem(e.body, i)]
 
 
+# Phrases that count: a correlative "one" ("one … another") is not their "one".
+_COUNTING = frozenset({"Number", "Merge", "Count"})
+# What answers a correlative "one": "one box sitting on another", "one is on top of the other".
+_CORRELATES = frozenset({"another", "other"})
+#: Most words between a correlative "one" and its "another" / "the other".
+CORRELATIVE_SPAN = 6
+
+
+def correlative_ones(words: Sequence[str]) -> frozenset[int]:
+    """Indices of each "one" that a later "another" / "the other" answers within a few words
+    ("one box sitting on another", "one on top of the other"): a pronoun for one of two parts,
+    never the number one."""
+    out: set[int] = set()
+    for i, w in enumerate(words):
+        if w != "one":
+            continue
+        for j in range(i + 1, min(len(words), i + 1 + CORRELATIVE_SPAN)):
+            if words[j] == "one":
+                break  # "one, or rather one more": the next "one" starts its own phrase
+            if words[j] in _CORRELATES:
+                out.add(i)
+                break
+    return frozenset(out)
+
+
 def _dropped(words: Sequence[str], k: int) -> bool:
     """Whether word ``k`` is left out before parsing: a filler, or a restrictive adverb,
     intensifier or two-word hedge with a word after it."""
@@ -253,6 +282,11 @@ def _dropped(words: Sequence[str], k: int) -> bool:
     nxt = words[k + 1] if k + 1 < len(words) else None
     if w == "instead" and nxt != "of":
         return True  # "split the yellow one instead": "instead of" negates what follows
+    prev = words[k - 1] if k > 0 else None
+    if _suggestion(words, k):
+        return True  # "why don't you split it" asks for the split, it does not negate it
+    if (prev, w) in TIME_PAIRS or (w, nxt) in TIME_PAIRS:
+        return True  # "you got it right this time"
     if w in DISTINCT and k > 0 and words[k - 1] in NUMBERS and nxt in COUNT_NOUNS:
         return True  # "two separate boxes" counts two boxes
     if nxt is None:
@@ -263,8 +297,24 @@ def _dropped(words: Sequence[str], k: int) -> bool:
         return True
     if (w, nxt) in HEDGE_PAIRS and k + 2 < len(words):
         return True
-    prev = words[k - 1] if k > 0 else None
     return prev is not None and (prev, w) in HEDGE_PAIRS
+
+
+def _suggestion(words: Sequence[str], k: int) -> bool:
+    """Whether ``words[k]`` is part of "why don't you" / "why not" with a word after it: a
+    suggestion of what follows, not its negation."""
+    for j in range(max(0, k - 3), k + 1):
+        if words[j] != "why":
+            continue
+        for tail in _SUGGESTION_TAILS:
+            n = 1 + len(tail)
+            if tuple(words[j + 1 : j + n]) == tail and j <= k < j + n and j + n < len(words):
+                return True
+    return False
+
+
+# what follows "why" in a suggestion ("why don't you check", "why not push it")
+_SUGGESTION_TAILS = (("don't", "you"), ("do", "not", "you"), ("don't", "we"), ("not",))
 
 
 def _frames_an_action(words: Sequence[str], k: int) -> bool:

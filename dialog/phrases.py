@@ -24,7 +24,9 @@ _PART_WORD = (
 )
 _PART_HEAD = "one | box | object | thing | part | piece | block"
 _PART_SUBJECT = (
-    f"one [of them | box | object | thing | part | piece] | the ({_PART_WORD}) ({_PART_HEAD})"
+    f"one [of them | box | object | thing | part | piece | block]"
+    f" | the ({_PART_WORD}) ({_PART_HEAD})"
+    f" | the ({_PART_HEAD}) (on | at | to) the ({_PART_WORD}) [side]"
 )
 _POSTURE = "is | are | sits | rests | lies | stands | was | leans | leaning | touches"
 _PLACED = "sitting | resting | lying | standing | placed | stacked | piled | put | set | located"
@@ -88,6 +90,13 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Object",
+        "(that | this) (one | segment | object | thing) (on | to | at | in) the {place:Place}"
+        " [side]",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Object",
         "[the (one | segment | object | thing | ones)] (over | out | off | [all the] way [over"
         " | out | off])"
         " (on | to | at | in) the {place:Place} [side]",
@@ -99,8 +108,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Object",
         f"the other (one | segment | object | thing | box) [the] {{color:Color}} [+{_OBJ_HEAD}]"
-        f" | the other (one | segment | object | thing | box) [the] {{place:Place}}"
-        f" [+{_OBJ_HEAD}]",
+        f" | the other (one | segment | object | thing | box) [(on | to | at | in)] [the]"
+        f" {{place:Place}} [+{_OBJ_HEAD} | side]",
         generate=False,
         speech=False,
     ),
@@ -178,6 +187,23 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         generate=False,
         speech=False,
     ),
+    # "a box with another (box) on it / on top": one part told by the other
+    _p(
+        "TopOf",
+        f"[it is | that is | this is] (a | one) ({_PART_HEAD}) with (another | a second | one more"
+        f" | a | a smaller | a bigger) [{_PART_HEAD}] [{_PLACED}] (on (it | top [of it]) | above it"
+        " | under it | below it | underneath it | beneath it | atop it)",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "NextTo",
+        f"[it is | that is | this is] (a | one) ({_PART_HEAD}) with (another | a second | one more"
+        f" | a | a smaller | a bigger) [{_PART_HEAD}] [{_PLACED}] (next to | beside | behind"
+        " | in front of) it",
+        generate=False,
+        speech=False,
+    ),
     # "it's a stack of two", "a pile": the count after "of" is its own phrase
     _p(
         "TopOf",
@@ -219,6 +245,31 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     _p("Count", "{nobjects:Number} (objects | things | items | boxes | of them)"),
+    # an enumeration counts what it names ("one green and one yellow", "a red one, a blue one
+    # and a green one")
+    _p(
+        "Count",
+        "(one | a) {a:Object} and (one | a) {b:Object}",
+        fixed={"nobjects": number(2)},
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Count",
+        "(one | a) {a:Object} [and] (one | a) {b:Object} and (one | a) {c:Object}",
+        fixed={"nobjects": number(3)},
+        generate=False,
+        speech=False,
+    ),
+    # a total said as a conclusion ("…, so three", "that makes four", "three in total")
+    _p(
+        "Count",
+        "(so | that makes | which makes | making | makes) {nobjects:Number} [+objects | things"
+        " | items | boxes] [in total | altogether | overall]"
+        " | {nobjects:Number} [objects | things | items | boxes] (in total | altogether | overall)",
+        generate=False,
+        speech=False,
+    ),
     # an empty table: the answer to "is the table empty?" (read only after that question)
     _p(
         "Count",
@@ -291,10 +342,28 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | they are not | it is not | no way)",
         generate=False,
     ),
+    # the robot picked the wrong segment: a no, and the segment meant may follow
+    _p(
+        "No",
+        "[that is | it is | you have | you got | you picked] [the] wrong (one | segment | object"
+        " | thing | box)",
+        generate=False,
+        speech=False,
+    ),
+    # a count said to be beside the robot's ("there are more than that"): a no; the count
+    # meant may follow
+    _p(
+        "No",
+        "[there (are | is)] (more | fewer | less) than (that | this | two | you (said | think"
+        " | see | counted))",
+        generate=False,
+        speech=False,
+    ),
     # idioms of agreement, and "right" / "fine" said of the answer
     _p(
         "Yes",
-        "((you | you have) got it | got it | spot on | nailed it | you nailed it | bingo"
+        "((you | you have) got it [right | correct] | got it [right | correct] | spot on"
+        " | nailed it | you nailed it | bingo"
         " | [that | it | this | everything | all] sounds [+quite | really | totally | perfectly]"
         " (right | good | fine | correct | ok | okay | alright | all right)"
         " | (everything | all) (looks | seems | is) [+quite | really | totally | perfectly]"
@@ -342,7 +411,11 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Separate",
         "(not | never) (the same | one | a single) [object | thing | item | box]"
-        " | (keep them | they are) (apart | separate) | each is its own (object | thing)",
+        " | (keep them | they are) (apart | separate)"
+        " | each (is | one is) (its | it is) own (object | thing | item | box)"
+        " | (each | they) (is | are) (its | it is | their) own (object | thing | item | box"
+        " | objects | things | items | boxes)"
+        " | each [one] (stands | is) on its own",
         generate=False,
         speech=False,
     ),
@@ -396,7 +469,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Split",
-        "{object:Object} (is | contains | has | holds) [actually | really | in fact]"
+        "{object:Object} (is | contains | has | holds | should be | must be | ought to be"
+        " | has to be | needs to be) [actually | really | in fact]"
         " {nobjects:Number}"
         " (objects | things | items | boxes) [in it]",
         generate=False,
@@ -507,7 +581,11 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | unsure | i am unsure | (check | check it | check them"
         " | check it out) | (have | take) a [closer] look | look closer | look again"
         " | investigate | find out | see for yourself | [you] figure it out | your call"
-        " | up to you | it is up to you)",
+        " | up to you | it is up to you"
+        " | [you] (choose | pick | decide) [one | yourself | for yourself]"
+        " | either [one | of them | is fine | will do | works | way]"
+        " | (look | check) [more] (closely | carefully | closer) [yourself]"
+        " | [you] figure (that | this | it) out [yourself | by yourself | on your own])",
         generate=False,
         speech=False,
     ),

@@ -157,6 +157,8 @@ ACTION_VERBS = frozenset(
 # Hedges of two words, dropped together ("it is kind of two objects"), and postures of two
 # words before a relation ("they are lined up one behind the other").
 HEDGE_PAIRS = frozenset({("kind", "of"), ("sort", "of"), ("lined", "up"), ("set", "up")})
+# Time adverbials of two words ("you got it right this time") say nothing of the scene.
+TIME_PAIRS = frozenset({("this", "time"), ("that", "time"), ("now", "then")})
 # Closed-class words: unparsed, they do not make an answer partly understood; any other
 # unparsed word between two phrases stops the later one from correcting the earlier
 # ("the red one is a cup and the blue one is a box" names two objects, not a correction).
@@ -252,7 +254,9 @@ REVERSING = frozenset(
 )
 # "one" is a pronoun, not the number, after these words ("the one on the left", "the other
 # one") and before these ("one is on the other", "one of them", "one sitting on …").
-PRONOUN_BEFORE = frozenset({"the", "this", "that", "which", "other", "each", "another", "every"})
+PRONOUN_BEFORE = frozenset(
+    {"the", "this", "that", "which", "other", "each", "another", "every", "wrong"}
+)
 PRONOUN_AFTER = frozenset(
     {
         "is",

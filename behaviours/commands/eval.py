@@ -59,8 +59,19 @@ def register_interactor(name: str, factory: InteractorFactory) -> None:
     _INTERACTORS[name] = factory
 
 
+#: Modules that register interactors when imported (``oracle-speech``: the dialog side).
+_INTERACTOR_MODULES = ("behaviours.commands.ask",)
+
+
 def interactor_names() -> list[str]:
-    """``none`` and every registered interactor."""
+    """``none`` and every registered interactor (the registering modules imported first)."""
+    import importlib
+
+    for name in _INTERACTOR_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError as exc:  # a build without the dialog: its interactor is not offered
+            log.debug("interactors of %s not registered: %s", name, exc)
     return ["none", *sorted(_INTERACTORS)]
 
 

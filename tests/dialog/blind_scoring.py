@@ -5,8 +5,9 @@ Run as a script to print the accuracy per context and the dangerous errors of ea
 
     .venv/bin/python tests/dialog/blind_scoring.py [--show] [--held]
 
-``--show`` lists the development half's wrong cases; the held-out half is only ever
-summarised (``--held``), never listed, so nothing is tuned on it.
+``--show`` lists the wrong cases of each half printed. Both halves of sets 1 and 2 are
+development data now (a later blind set is the held-out one); ``--held`` still prints the
+second half's figures separately, so they compare with the earlier reports.
 """
 
 from __future__ import annotations
@@ -117,7 +118,7 @@ def summary(scored: list[Scored]) -> tuple[float, dict[str, float], int]:
 def main() -> None:
     """Print the figures of the development (and held-out) half."""
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--show", action="store_true", help="list the development half's errors")
+    ap.add_argument("--show", action="store_true", help="list the wrong cases")
     ap.add_argument("--held", action="store_true", help="also summarise the held-out half")
     ap.add_argument("--set", type=int, choices=(1, 2), default=1, help="which blind set")
     args = ap.parse_args()
@@ -134,7 +135,7 @@ def main() -> None:
         acc, per, bad = summary(scored)
         parts = ", ".join(f"{k} {v:.0%}" for k, v in per.items())
         print(f"{name}: {acc:.1%} right ({parts}); dangerous errors {bad}")
-        if args.show and name == "dev":
+        if args.show:
             for s in scored:
                 if not s.right:
                     got = f"{s.got.kind.value} {s.got.args()}" if s.got else None

@@ -89,3 +89,19 @@ def test_one_failing_scene_does_not_stop_the_evaluation(
     err = capsys.readouterr().err
     assert "bad: failed: ConfigError: the grammar has no phrase" in err
     assert "good:" in err
+
+
+def test_eval_offers_oracle_speech_without_the_ask_command_imported() -> None:
+    # `interseg eval --interact oracle-speech` runs in a process where only the eval command
+    # was imported: the interactor must be registered there too
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (
+        "import sys; from behaviours.commands.eval import interactor_names; "
+        "sys.exit(0 if 'oracle-speech' in interactor_names() else 1)"
+    )
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run([sys.executable, "-c", code], cwd=root, timeout=60, check=False)
+    assert done.returncode == 0
