@@ -250,6 +250,8 @@ class Contextualizer:
             return None
         if act.kind == ActKind.ASSERT_SCENE and (interp.reversing or interp.conflicting):
             return None  # "two plus one", "three, no other": a word that changes the count
+        if act.kind in DECISIVE and interp.only_respelled:
+            return None  # "stop" read as "top": a slip alone does not change the scene
         if act.kind in DECISIVE and interp.doubtful:
             return None  # "maybe three", "the left or the right one": the robot asks again
         act.speaker = "user"
@@ -635,9 +637,14 @@ class Contextualizer:
         if len(p.pair) == 2:
             named = [self._resolve(o) for o in p.pair]
             same = all(any(_fits(x, a) for a in asked) for x in named)
+            merged = p.action is not None and p.action.kind == "Merge"
             if same:
-                if p.feedback == "No" and (p.action is None or p.action.kind != "Merge"):
+                if p.feedback == "No" and not merged:
                     return DialogAct(ActKind.NEG_FEEDBACK)
+                if p.number is not None and p.number > 1:
+                    return DialogAct(ActKind.NEG_FEEDBACK)  # "the red and the blue are two"
+                if not (merged or p.number == 1 or (p.feedback == "Yes" and complete)):
+                    return None  # the pair named, nothing said of it: ask again
                 return DialogAct(ActKind.ASSERT_MERGE, objects=asked)
             if p.action is None or p.action.kind == "Merge":
                 return DialogAct(ActKind.ASSERT_MERGE, objects=named)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from dialog.concepts import Concept
 from dialog.grammar import (
@@ -41,6 +41,7 @@ from dialog.wordlists import (
     FUNCTION_WORDS,
     HEDGE_PAIRS,
     MODAL_FRAME,
+    NOT_KNOWING,
     NUMBERS,
     PRONOUN_AFTER,
     PRONOUN_BEFORE,
@@ -97,6 +98,7 @@ class Interpretation:
         conflicting: a yes and a no that neither corrects nor states ("yes and no",
             "yes… no"): the answer is not known.
         parsed: indices of the words some phrase used, before repairs dropped any.
+        respelled: indices of the words read as the grammar word a slip away ("thre").
     """
 
     concepts: tuple[Concept, ...]
@@ -106,6 +108,14 @@ class Interpretation:
     score: float = 0.0
     conflicting: bool = False
     parsed: frozenset[int] = frozenset()
+    respelled: frozenset[int] = frozenset()
+
+    @property
+    def only_respelled(self) -> bool:
+        """Whether every word the phrases used was a slip read as another word ("stop" read
+        as "top"): nothing the person said as typed supports the reading."""
+        used = {k for a, b in self.spans for k in range(a, b)}
+        return bool(self.respelled) and used <= self.respelled
 
     @property
     def reversing(self) -> tuple[str, ...]:
@@ -136,10 +146,16 @@ class Interpretation:
 
     @property
     def doubtful(self) -> bool:
-        """Whether the person hedges ("maybe three", "perhaps") or leaves a choice open ("three
-        or four", "the left or the right one"): what they mean is not settled."""
+        """Whether the person hedges ("maybe three", "perhaps"), says they do not know beside a
+        claim ("I'm not sure it is two objects") or leaves a choice open ("three or four", "the
+        left or the right one"): what they mean is not settled."""
         if any(w in DOUBT for w in self.words):
             return True
+        for c, (a, b) in zip(self.concepts, self.spans, strict=True):
+            if c.kind == "Explore" and any(w in NOT_KNOWING for w in self.words[a:b]):
+                return True
+            if c.kind == "Yes" and a >= 2 and tuple(self.words[a - 2 : a]) in HEDGE_PAIRS:
+                return True  # "sort of right", "kind of correct": partly right
         for k, w in enumerate(self.words):
             if w != "or":
                 continue
@@ -394,7 +410,11 @@ class Interpreter:
         winners = {b.concepts for b in best if b.score > top - 1e-9}
         if len(winners) != 1:
             return plain  # two readings parse equally well: which one was meant is not known
-        return next(b for b in best if b.score > top - 1e-9)
+        won = next(b for b in best if b.score > top - 1e-9)
+        changed = frozenset(
+            k for k, (a, b) in enumerate(zip(won.words, words, strict=True)) if a != b
+        )
+        return replace(won, respelled=changed)
 
     def _interpret(self, words: Sequence[str]) -> Interpretation:
         keep = [k for k in range(len(words)) if not _dropped(words, k)]
@@ -579,16 +599,37 @@ def scope_negation(
                 out.append((c, span))
             break
         neg, nspan = items[k + 1]
+        named = _last_named(out)
+        if c.kind == "Not" and neg.kind == "Anaphora" and named is not None:
+            # "the left one, no wait, not that one": the object just named is taken back
+            start = out[named][1][0]
+            del out[named:]
+            out.append((Concept("No"), (start, nspan[1])))
+            k += 2
+            continue
         cat = repair_category(neg)
         corrected = cat in _NEGATABLE and any(
             repair_category(later) == cat for later, _ in items[k + 2 :]
         )
+        # "the green one, not the yellow one": the contrast with the object just named
+        corrected = corrected or (cat == "Object" and named is not None)
         if c.kind == "No":
             out.append((c, span))
         elif not corrected:
             out.append((Concept("No"), (span[0], nspan[1])))
         k += 2
     return out
+
+
+def _last_named(out: Sequence[tuple[Concept, tuple[int, int]]]) -> int | None:
+    """The index of the last phrase in ``out`` if it names an object (editing terms after it
+    passed over), else None."""
+    k = len(out) - 1
+    while k >= 0 and out[k][0].kind == "Editing":
+        k -= 1
+    if k >= 0 and repair_category(out[k][0]) == "Object" and out[k][0].kind != "Anaphora":
+        return k
+    return None
 
 
 def _replace(prev: Concept, new: Concept) -> Concept:

@@ -72,7 +72,12 @@ INTENSIFIERS = frozenset(
 )
 # Hedges that leave what follows open ("maybe three", "perhaps the left one"): the person is
 # not sure, so nothing is changed on their word ("probably", "I think" assert).
-DOUBT = frozenset({"maybe", "perhaps", "possibly"})
+DOUBT = frozenset({"maybe", "perhaps", "possibly", "roughly", "approximately"})
+# Words of not knowing in a phrase that hands the question back ("I'm not sure", "no idea",
+# "I can't tell"): beside a claim they leave it open.
+NOT_KNOWING = frozenset(
+    {"know", "sure", "unsure", "idea", "clue", "tell", "say", "knows", "dunno", "beats"}
+)
 # Verbs of posture before a relation ("they are standing side by side", "one sits on the
 # other") say no more than "is": left out when a word follows them.
 POSTURE = frozenset(
@@ -255,7 +260,7 @@ REVERSING = frozenset(
 # "one" is a pronoun, not the number, after these words ("the one on the left", "the other
 # one") and before these ("one is on the other", "one of them", "one sitting on …").
 PRONOUN_BEFORE = frozenset(
-    {"the", "this", "that", "which", "other", "each", "another", "every", "wrong"}
+    {"the", "this", "that", "which", "other", "each", "another", "every", "wrong", "single"}
 )
 PRONOUN_AFTER = frozenset(
     {

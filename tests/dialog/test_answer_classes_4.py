@@ -15,7 +15,7 @@ import pytest
 from dialog_paraphrases import CONTEXTS
 
 from bus.acts import ActKind, DialogAct, Relation
-from dialog.contextualizer import Contextualizer
+from dialog.contextualizer import DECISIVE, Contextualizer
 from dialog.grammar import tokenize
 from dialog.interpreter import Interpreter, correlative_ones
 
@@ -250,3 +250,76 @@ def test_x_is_wrong_means_x_needs_splitting_in_every_context(ctx: str, form: str
             assert act.object.place == f"{x}most" and act.object.color == "green", text
         else:
             assert act.object.color == x, (text, act.object)
+
+
+# ---- changes to the segmentation only on what the person positively said
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("split_green", "i'm not sure it is two objects"),
+        ("merge", "I'm not sure they are one object"),
+        ("count2", "no idea, there are three"),
+        ("check", "sort of right"),
+        ("check", "kind of correct"),
+        ("count2", "roughly three"),
+    ],
+)
+def test_not_knowing_and_hedges_beside_a_claim_change_nothing(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is None or act.kind not in DECISIVE, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "kind"),
+    [
+        ("which", "the left one, no wait, not that one", NEG),
+        ("split_green", "the yellow one, not that one", NEG),
+        ("split_green", "the green one, not the yellow one", SPLIT),
+        ("split_green", "yes, the green one, not the yellow", SPLIT),
+        ("which", "the left one, not the right one", SPLIT),
+    ],
+)
+def test_a_negated_reference_takes_back_or_contrasts(ctx: str, text: str, kind: ActKind) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == kind, act
+    if kind == SPLIT:
+        assert act.object is not None
+        assert act.object.color == "green"
+        assert ctx != "which" or act.object.place == "leftmost"
+
+
+@pytest.mark.parametrize(
+    ("text", "kind"),
+    [
+        ("the red and the blue", None),
+        ("red and blue are two", NEG),
+        ("the red and the blue are two", NEG),
+        ("the red and the blue are one", MERGE),
+        ("yes, the red and the blue", MERGE),
+        ("the red and the blue, yes", MERGE),
+    ],
+)
+def test_the_pair_asked_about_is_merged_only_when_said_to_be_one(
+    text: str, kind: ActKind | None
+) -> None:
+    act = answer("merge", text)
+    assert (act.kind if act is not None else None) == kind, act
+
+
+@pytest.mark.parametrize(("ctx", "text"), [("split_green", "stop"), ("which", "rigth")])
+def test_a_slip_alone_changes_nothing(ctx: str, text: str) -> None:
+    assert answer(ctx, text) is None
+
+
+def test_a_slip_with_words_around_it_is_read() -> None:
+    act = answer("split_green", "the yelow one")
+    assert act is not None and act.object is not None and act.object.color == "yellow"
+    act = answer("count2", "there are thre objects")
+    assert act is not None and act.nobjects == 3
+
+
+def test_a_single_one_is_one_object() -> None:
+    act = answer("split_green", "a single one")
+    assert act is not None and act.kind == NEG
