@@ -8,17 +8,35 @@ as feedback on the robot's last act. To a merge question a "no" is never a merge
 separate", "it is two objects" are a NegFeedback, and a pair the person names ("no, the red
 and the green are") is the pair they mean. It monitors what the robot said, and how much of it was
 delivered before a barge-in: an act cut off before its content is not answered by "yes".
+
+Why one module of this size: the steps of the decision (the robot's count, an action said,
+the answer to each question kind) read the same dialog state and fall through to each other
+in order; split over modules, that order would have to be followed across files. The parts
+an answer's phrases say are in :mod:`dialog.answer_parts`.
 """
 
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
-from bus.acts import ActKind, DialogAct, ObjectRef, Relation
+from bus.acts import ActKind, DialogAct, ObjectRef
+from dialog.answer_parts import (
+    COPULA,
+    ORDINALS,
+    Parts,
+    denied_after_naming,
+    fits,
+    names_its_split,
+    partly_understood,
+    parts_of,
+    ref_key,
+    same_object,
+    unnamed,
+)
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
-from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_description
+from dialog.refs import ANAPHORA, concept_to_ref, same_description
 
 # Robot acts after which the person is expected to answer.
 QUESTION_KINDS = frozenset({ActKind.CHECK_SCENE, ActKind.REQUEST_RESEGMENT, ActKind.REQUEST_MERGE})
@@ -50,135 +68,11 @@ class RobotTurn:
         return self.words_delivered >= self.content_end
 
 
-@dataclass(frozen=True)
-class _Parts:
-    feedback: str | None
-    objects: list[ObjectRef]
-    count: int | None
-    number: int | None
-    relation: Relation | None
-    action: Concept | None
-    pair: list[ObjectRef]
-    fine: list[ObjectRef] = field(default_factory=list)
-    count_of_them: bool = False
-    delta: int | None = None
-    said_yes: bool = False
-    denied: bool = False
+class _Undecided:
+    """A step of the decision that leaves the act to the next step."""
 
 
-def _parts(concepts: tuple[Concept, ...]) -> _Parts:
-    feedback: str | None = None
-    objects: list[ObjectRef] = []
-    count: int | None = None
-    num: int | None = None
-    relation: Relation | None = None
-    action: Concept | None = None
-    pair: list[ObjectRef] = []
-    fine: list[ObjectRef] = []
-    of_them = False
-    delta: int | None = None
-    for c in concepts:
-        said_fine = c.arg("object") if c.kind == "Correct" else None
-        if said_fine is not None:  # "the green one is fine": not to be changed
-            fine.append(concept_to_ref(as_object(said_fine)))
-        elif c.kind == "Objects":  # "the red and the blue (are the same object)"
-            pair = [concept_to_ref(as_object(x)) for x in (c.arg("a"), c.arg("b")) if x]
-        elif c.isa("Feedback"):
-            # the first yes/no answers the robot ("no, that one is fine"); a corrected
-            # one ("yes, I mean no") was already replaced by the interpreter's repair
-            feedback = feedback if feedback is not None else c.kind
-        elif c.isa("Object") or c.isa("Color") or c.isa("Place") or c.isa("Size"):
-            objects.append(concept_to_ref(as_object(c)))
-        elif c.kind == "Count":
-            n = c.arg("nobjects")
-            count = n.value() if n is not None else None
-            of_them = c.arg("of") is not None  # "they are two objects", not "there are"
-        elif c.kind in ("More", "Fewer"):
-            by = c.arg("by")
-            v = by.value() if by is not None else None
-            if v is not None:  # "one more", "one too many": from the robot's count
-                delta = v if c.kind == "More" else -v
-        elif c.kind == "Number":
-            num = c.value()
-        elif c.isa("Relation"):
-            relation = CONCEPT_RELATION[c.kind]
-        elif c.isa("Action"):
-            action = c
-    bare = action is None and relation is None and count is None and num is None
-    if objects and bare and all(o.ref == ANAPHORA for o in objects):
-        objects = []  # a bare "that" / "it" says nothing ("just like that")
-    return _Parts(feedback, objects, count, num, relation, action, pair, fine, of_them, delta)
-
-
-# A "yes" phrase of only these words ("it is", "they are") is a copula: "it's six" states.
-_COPULA = frozenset({"it", "is", "they", "are", "that", "this", "those", "these", "there"})
-
-
-def _denied(interp: Interpretation) -> bool:
-    """Whether a denial follows the object named with no claim after it ("the left one isn't
-    two objects", "the yellow one is not a single object"); a negated reference ("the yellow
-    one, not the green one") is not one."""
-    denied = False
-    named = False
-    for c, (a, b) in zip(interp.concepts, interp.spans, strict=True):
-        words = interp.words[a:b]
-        if c.isa("Object") or c.isa("Color") or c.isa("Place") or c.isa("Size"):
-            named = True
-        elif c.kind in ("No", "Separate") and named:
-            reference = len(words) > 1 and words[0] in ("not", "never") and words[1] in _DET
-            denied = denied or not reference
-        elif c.kind in ("Count", "Number", "Split") or c.isa("Relation"):
-            denied = False  # "… isn't one object, it's three": a claim follows
-    return denied
-
-
-_DET = frozenset({"the", "this", "that", "those", "these"})
-
-
-def _names_its_split(p: _Parts) -> bool:
-    """Whether the answer says positively, of a segment it names, that it needs splitting
-    ("the green one is wrong", "split the green one"), not only "it" or "them"."""
-    if p.action is None or p.action.kind != "Split":
-        return False
-    about = p.action.arg("object")
-    return about is not None and about.kind != "Anaphora"
-
-
-_ORDINALS = frozenset({"first", "second"})
-
-
-def _key(o: ObjectRef) -> tuple[object, ...]:
-    return (o.id, o.color) if o.id is not None else (None, o.color)
-
-
-def _partial(interp: Interpretation) -> bool:
-    """Whether words no phrase used may change what the answer means: a "not", "other",
-    "except" … left over, a yes and a no, a bare "it is" before a word not understood, or
-    any open-class word beside more than a plain yes / no."""
-    if interp.reversing or interp.conflicting or interp.dangling_copula:
-        return True
-    if any(c.kind == "Located" for c in interp.concepts):
-        return True  # "the one next to the red": which segment that is, is not known
-    only_feedback = all(c.isa("Feedback") for c in interp.concepts)
-    return bool(interp.unparsed) and not only_feedback
-
-
-def _unnamed(o: ObjectRef) -> bool:
-    """Whether a reference names no segment: no id and no description (a bare "it")."""
-    return o.id is None and o.color is None and o.place is None and o.size is None
-
-
-def _same_object(a: ObjectRef, b: ObjectRef) -> bool:
-    """Whether two references name the same segment (same id, or the same description)."""
-    if a.id is not None and b.id is not None:
-        return a.id == b.id
-    return same_description(a, b) or _fits(a, b) or _fits(b, a)
-
-
-def _fits(named: ObjectRef, seg: ObjectRef) -> bool:
-    """Whether what ``named`` says (colour, place, size) is true of ``seg``."""
-    said = [(named.color, seg.color), (named.place, seg.place), (named.size, seg.size)]
-    return any(a is not None for a, _ in said) and all(a is None or a == b for a, b in said)
+UNDECIDED = _Undecided()
 
 
 class Contextualizer:
@@ -236,15 +130,15 @@ class Contextualizer:
         if not interp.understood:
             return None
         interp = self._places_for_which(interp)
-        p = _parts(interp.concepts)
+        p = parts_of(interp.concepts)
         said_yes = any(
-            c.kind == "Yes" and any(w not in _COPULA for w in interp.words[a:b])
+            c.kind == "Yes" and any(w not in COPULA for w in interp.words[a:b])
             for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
         )
-        act = self._decide(replace(p, said_yes=said_yes, denied=_denied(interp)))
+        act = self._decide(replace(p, said_yes=said_yes, denied=denied_after_naming(interp)))
         if act is None:
             return None
-        if act.kind in CHANGING and _partial(interp):
+        if act.kind in CHANGING and partly_understood(interp):
             # only partly understood: an act that changes the segmentation is not taken on
             # a partial reading (the robot asks again)
             return None
@@ -277,14 +171,14 @@ class Contextualizer:
                 concepts[k] = Concept("Object", {"place": Concept("Rightmost")})
         return replace(interp, concepts=tuple(concepts))
 
-    def _decide(self, p: _Parts) -> DialogAct | None:
+    def _decide(self, p: Parts) -> DialogAct | None:
         act = self._decide_act(p)
         if act is not None and any(
-            o is not None and o.place in _ORDINALS for o in [act.object, *act.objects]
+            o is not None and o.place in ORDINALS for o in [act.object, *act.objects]
         ):
             return None  # "the first one" with no list of candidates to count in
         if act is not None and p.feedback == "No" and self._is_yes(act):
-            if _names_its_split(p):
+            if names_its_split(p):
                 # "no, the green one is wrong" to "should I split the green one?": the no and
                 # the claim contradict each other, the robot asks again
                 return None
@@ -299,13 +193,13 @@ class Contextualizer:
             # isn't two objects"): nothing to split on it; of the segment asked about, a no
             asked = R.object if R is not None and len(R.objects) < 2 else None
             named = [o for o in p.objects if o.ref != ANAPHORA]
-            if asked is not None and all(_same_object(o, asked) for o in named):
+            if asked is not None and all(same_object(o, asked) for o in named):
                 return DialogAct(ActKind.NEG_FEEDBACK)
             return None
         if (
             act is not None
             and act.kind == ActKind.ASSERT_RESEGMENT
-            and (act.object is None or _unnamed(act.object))
+            and (act.object is None or unnamed(act.object))
             and not (R is not None and R.kind == ActKind.REQUEST_RESEGMENT)
         ):
             # "one of them is two" with no segment in focus: which segment is not known;
@@ -333,13 +227,29 @@ class Contextualizer:
                 return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
         return act
 
-    def _decide_act(self, p: _Parts) -> DialogAct | None:
+    def _decide_act(self, p: Parts) -> DialogAct | None:
+        """The act, in steps: the robot's own count said back or told from, what the person
+        asked to do (explore, merge, split, keep apart), then the answer to the question."""
         turn = self.last_robot
         R = turn.act if turn is not None else None
         complete = turn.complete if turn is not None else False
         if p.count == 0 and not (R is not None and R.kind == ActKind.CHECK_SCENE):
             # "there is nothing …" only answers "is the table empty?"
             p = replace(p, count=None)
+        got = self._about_the_count(R, complete, p)
+        if not isinstance(got, _Undecided):
+            return got
+        obj = self._resolve(p.objects[-1]) if p.objects else None
+        got = self._by_action(R, complete, p, obj)
+        if not isinstance(got, _Undecided):
+            return got
+        return self._by_question(R, complete, p, obj)
+
+    def _about_the_count(
+        self, R: DialogAct | None, complete: bool, p: Parts
+    ) -> DialogAct | _Undecided | None:
+        """The robot's own count said back, denied, contradicted or told from ("you missed
+        one"); undecided when the answer is not about it."""
         if (
             R is not None
             and R.kind == ActKind.CHECK_SCENE
@@ -390,8 +300,13 @@ class Contextualizer:
             if any(n is not None and n != total for n in (p.count, p.number)):
                 return None  # "three, you missed one" agrees; "four, one more" does not
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=total) if total > 0 else None
-        obj = self._resolve(p.objects[-1]) if p.objects else None
+        return UNDECIDED
 
+    def _by_action(
+        self, R: DialogAct | None, complete: bool, p: Parts, obj: ObjectRef | None
+    ) -> DialogAct | _Undecided | None:
+        """What the person asked for or said of the segments (explore, keep apart, merge,
+        split), and any answer to a merge question; undecided when nothing was."""
         if p.action is not None and p.action.kind == "Explore":
             return DialogAct(ActKind.EXPLORE)
         if R is not None and R.kind == ActKind.REQUEST_MERGE:
@@ -402,31 +317,44 @@ class Contextualizer:
                 # an object or relation alone to "are the X and the Y one object?" ("no, the
                 # blue is part of the yellow"): not a request to split anything
                 return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
-        if p.action is not None and p.action.kind == "Separate":
-            named = [o for o in p.objects if o.ref != ANAPHORA]
-            if (
-                R is not None
-                and R.object is not None
-                and any(not _same_object(o, R.object) for o in named)
-            ):
-                # "the yellow one is separate" to "should I split the green one?": another
-                # object said to be apart, nothing asked of it is settled
-                return None
-            if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.object is not None:
-                # "yes, two separate objects": the segment asked about holds several
-                return DialogAct(
-                    ActKind.ASSERT_RESEGMENT,
-                    object=copy.copy(R.object),
-                    nobjects=R.nobjects if R.nobjects is not None else 2,
-                    relation=p.relation if p.relation is not None else R.relation,
-                )
-            return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
+        if p.action is None:
+            return UNDECIDED
+        if p.action.kind == "Separate":
+            return self._said_separate(R, p)
+        if p.action.kind == "Merge":
+            return self._said_merge(R, p, p.action)
+        if p.action.kind == "Split":
+            return self._said_split(R, p, p.action, obj)
+        return UNDECIDED
+
+    def _said_separate(self, R: DialogAct | None, p: Parts) -> DialogAct | None:
+        """ "(they are) separate (objects)": of the segment asked to split, that it holds
+        several; otherwise a no, or nothing settled."""
+        named = [o for o in p.objects if o.ref != ANAPHORA]
         if (
-            p.action is not None
-            and p.action.kind == "Merge"
-            and p.action.arg("objects") is None
-            and p.action.arg("color") is None
+            R is not None
+            and R.object is not None
+            and any(not same_object(o, R.object) for o in named)
         ):
+            # "the yellow one is separate" to "should I split the green one?": another
+            # object said to be apart, nothing asked of it is settled
+            return None
+        if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and R.object is not None:
+            # "yes, two separate objects": the segment asked about holds several
+            return DialogAct(
+                ActKind.ASSERT_RESEGMENT,
+                object=copy.copy(R.object),
+                nobjects=R.nobjects if R.nobjects is not None else 2,
+                relation=p.relation if p.relation is not None else R.relation,
+            )
+        return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
+
+    def _said_merge(self, R: DialogAct | None, p: Parts, action: Concept) -> DialogAct | None:
+        """ "Merge …", "… are one object": the pair named, the colour's two segments, the
+        pair asked about, or the segment in focus; "it is one object" to a split question
+        is a no."""
+        objs, col = action.arg("objects"), action.arg("color")
+        if objs is None and col is None:
             if len(p.pair) == 2 and same_description(p.pair[0], p.pair[1]):
                 return None  # one segment named twice: not two to merge
             if len(p.pair) == 2:  # "the red and the green are the same object"
@@ -437,53 +365,59 @@ class Contextualizer:
             if R is not None and R.kind == ActKind.CHECK_SCENE and not p.objects:
                 # "no, it's one object" to "I think there are two objects": a count
                 return DialogAct(ActKind.ASSERT_SCENE, nobjects=1)
-        if p.action is not None and p.action.kind == "Merge":
-            objs = p.action.arg("objects")
-            if objs is not None:
-                pair = [
-                    self._resolve(concept_to_ref(as_object(x)))
-                    for x in (objs.arg("a"), objs.arg("b"))
-                    if x is not None
-                ]
-                return DialogAct(ActKind.ASSERT_MERGE, objects=pair)
-            col = p.action.arg("color")
-            if col is not None:  # "merge the two yellow ones"
-                cref = concept_to_ref(col)
-                other = [o for o in p.objects if o.color is not None and o.color != cref.color]
-                if other:  # "the red and the blue segments are one object": two colours
-                    return DialogAct(ActKind.ASSERT_MERGE, objects=[other[-1], cref])
-                return DialogAct(ActKind.ASSERT_MERGE, objects=[cref, copy.copy(cref)])
-            if R is not None and R.kind == ActKind.REQUEST_MERGE:
-                return DialogAct(ActKind.ASSERT_MERGE, objects=[copy.copy(o) for o in R.objects])
-            return DialogAct(
-                ActKind.ASSERT_MERGE,
-                objects=[copy.copy(self.focus)] if self.focus is not None else [],
-            )
-        if p.action is not None and p.action.kind == "Split":
-            o = p.action.arg("object")
-            named = [x for x in p.objects if x.ref != ANAPHORA]
-            ref = concept_to_ref(as_object(o)) if o is not None else obj
-            if ref is not None and ref.ref == ANAPHORA and named:
-                ref = named[-1]  # "the yellow one, it is two boxes": the one just named
-            ref = self._resolve(ref) if ref is not None else None
-            if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) >= 2:
-                if named and (ref is None or ref.ref == ANAPHORA):
-                    ref = named[-1]
-                if ref is not None:  # "the left one is two objects" to "which one …?"
-                    ref = self._within_which(R, ref)
-                    if ref is None:
-                        return None
-            n_c = p.action.arg("nobjects")
-            n = n_c.value() if n_c is not None else None
-            if n is None and R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
-                n = R.nobjects
-            return DialogAct(
-                ActKind.ASSERT_RESEGMENT,
-                object=ref,
-                nobjects=n if n is not None else 2,
-                relation=p.relation,
-            )
+        if objs is not None:
+            pair = [
+                self._resolve(concept_to_ref(as_object(x)))
+                for x in (objs.arg("a"), objs.arg("b"))
+                if x is not None
+            ]
+            return DialogAct(ActKind.ASSERT_MERGE, objects=pair)
+        if col is not None:  # "merge the two yellow ones"
+            cref = concept_to_ref(col)
+            other = [o for o in p.objects if o.color is not None and o.color != cref.color]
+            if other:  # "the red and the blue segments are one object": two colours
+                return DialogAct(ActKind.ASSERT_MERGE, objects=[other[-1], cref])
+            return DialogAct(ActKind.ASSERT_MERGE, objects=[cref, copy.copy(cref)])
+        if R is not None and R.kind == ActKind.REQUEST_MERGE:
+            return DialogAct(ActKind.ASSERT_MERGE, objects=[copy.copy(o) for o in R.objects])
+        return DialogAct(
+            ActKind.ASSERT_MERGE,
+            objects=[copy.copy(self.focus)] if self.focus is not None else [],
+        )
 
+    def _said_split(
+        self, R: DialogAct | None, p: Parts, action: Concept, obj: ObjectRef | None
+    ) -> DialogAct | None:
+        """ "Split …", "… is two objects", "… is wrong": the segment said (or just named), as
+        one of the candidates of a which-question."""
+        o = action.arg("object")
+        named = [x for x in p.objects if x.ref != ANAPHORA]
+        ref = concept_to_ref(as_object(o)) if o is not None else obj
+        if ref is not None and ref.ref == ANAPHORA and named:
+            ref = named[-1]  # "the yellow one, it is two boxes": the one just named
+        ref = self._resolve(ref) if ref is not None else None
+        if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) >= 2:
+            if named and (ref is None or ref.ref == ANAPHORA):
+                ref = named[-1]
+            if ref is not None:  # "the left one is two objects" to "which one …?"
+                ref = self._within_which(R, ref)
+                if ref is None:
+                    return None
+        n_c = action.arg("nobjects")
+        n = n_c.value() if n_c is not None else None
+        if n is None and R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
+            n = R.nobjects
+        return DialogAct(
+            ActKind.ASSERT_RESEGMENT,
+            object=ref,
+            nobjects=n if n is not None else 2,
+            relation=p.relation,
+        )
+
+    def _by_question(
+        self, R: DialogAct | None, complete: bool, p: Parts, obj: ObjectRef | None
+    ) -> DialogAct | None:
+        """The answer read against the robot's question, with no action said."""
         if R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
             return self._after_resegment(R, complete, p, obj)
         if p.count is not None:
@@ -513,7 +447,7 @@ class Contextualizer:
             return DialogAct(ActKind.NEG_FEEDBACK)
         return None
 
-    def _with_fine(self, act: DialogAct | None, p: _Parts) -> DialogAct | None:
+    def _with_fine(self, act: DialogAct | None, p: Parts) -> DialogAct | None:
         """The act when the person said an object is fine as it is ("the green one is fine",
         "the green one is fine, split the yellow one"): that object is never changed; said of
         the segment the robot asked to split, it is a no."""
@@ -521,7 +455,7 @@ class Contextualizer:
         fine = [self._resolve(o) for o in p.fine]
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and act.object is not None:
             touched = act.object
-            if any(_same_object(f, touched) for f in fine):
+            if any(same_object(f, touched) for f in fine):
                 return None
             return act
         if (
@@ -530,7 +464,7 @@ class Contextualizer:
             and self.last_robot is not None
             and self.last_robot.complete
             and p.feedback != "No"
-            and all(_unnamed(f) or (f.ref == ANAPHORA and f.id is None) for f in fine)
+            and all(unnamed(f) or (f.ref == ANAPHORA and f.id is None) for f in fine)
             and not p.objects
             and p.count is None
             and p.number is None
@@ -543,7 +477,7 @@ class Contextualizer:
             return act
         if R is not None and R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2:
             asked = R.object
-            if asked is not None and any(f.ref == ANAPHORA or _same_object(f, asked) for f in fine):
+            if asked is not None and any(f.ref == ANAPHORA or same_object(f, asked) for f in fine):
                 return DialogAct(ActKind.NEG_FEEDBACK)
         return None
 
@@ -557,7 +491,7 @@ class Contextualizer:
         if R.kind == ActKind.REQUEST_MERGE:
             if act.kind != ActKind.ASSERT_MERGE:
                 return False
-            return sorted(_key(o) for o in act.objects) == sorted(_key(o) for o in R.objects)
+            return sorted(ref_key(o) for o in act.objects) == sorted(ref_key(o) for o in R.objects)
         if R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2 and R.object is not None:
             if act.kind != ActKind.ASSERT_RESEGMENT or act.object is None:
                 return False
@@ -591,14 +525,14 @@ class Contextualizer:
         colors = {o.color for o in R.objects}
         if merged.color is None and len(colors) == 1:
             merged.color = next(iter(colors))
-        fit = [c for c in R.objects if _fits(merged, c)]
+        fit = [c for c in R.objects if fits(merged, c)]
         if len(fit) == 1:
             return merged
         if not fit and merged.color is not None and merged.color not in colors:
             return merged
         return None
 
-    def _after_merge(self, R: DialogAct, complete: bool, p: _Parts) -> DialogAct | None:
+    def _after_merge(self, R: DialogAct, complete: bool, p: Parts) -> DialogAct | None:
         """The answer to "are the X and the Y one object?"; None: decided elsewhere.
 
         "One object" is a merge; "it is two objects", "the red and the blue are two objects"
@@ -636,7 +570,7 @@ class Contextualizer:
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=n)
         if len(p.pair) == 2:
             named = [self._resolve(o) for o in p.pair]
-            same = all(any(_fits(x, a) for a in asked) for x in named)
+            same = all(any(fits(x, a) for a in asked) for x in named)
             merged = p.action is not None and p.action.kind == "Merge"
             if same:
                 if p.feedback == "No" and not merged:
@@ -664,8 +598,10 @@ class Contextualizer:
         return out
 
     def _after_resegment(
-        self, R: DialogAct, complete: bool, p: _Parts, obj: ObjectRef | None
+        self, R: DialogAct, complete: bool, p: Parts, obj: ObjectRef | None
     ) -> DialogAct | None:
+        """The answer to "should I split X?", "are the objects on top of each other?" or
+        "which one do you mean, A or B?" with no action said."""
         asked = copy.copy(R.object) if R.object is not None else None
         if len(R.objects) >= 2 and obj is None:
             # "yes", "two", "stacked" to "which one do you mean, …?" names no candidate
@@ -692,46 +628,7 @@ class Contextualizer:
                 )
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)
         if obj is not None:
-            same = obj.ref == ANAPHORA or (
-                asked is not None
-                and (same_description(obj, asked) or (obj.id is not None and obj.id == asked.id))
-            )
-            if same:
-                if p.feedback == "No" and p.relation is None:
-                    return DialogAct(ActKind.NEG_FEEDBACK)
-                return DialogAct(
-                    ActKind.ASSERT_RESEGMENT,
-                    object=asked if asked is not None else obj,
-                    nobjects=p.number if p.number is not None else R.nobjects,
-                    relation=p.relation if p.relation is not None else R.relation,
-                )
-            if (
-                p.feedback == "Yes"
-                and p.action is None
-                and p.relation is not None
-                and asked is not None
-                and asked.color is None
-                and asked.place is None
-                and asked.size is None
-                and obj.color is not None
-            ):
-                # "yes, the yellow boxes are stacked" to "are the objects on top of each
-                # other?": the segment asked about, named by its colour
-                return DialogAct(
-                    ActKind.ASSERT_RESEGMENT,
-                    object=obj,
-                    nobjects=p.number if p.number is not None else R.nobjects,
-                    relation=p.relation,
-                )
-            if p.feedback == "Yes" and p.action is None:
-                # "yes, the top one is smaller": a yes to one segment, another one named
-                return None
-            return DialogAct(
-                ActKind.ASSERT_RESEGMENT,
-                object=obj,
-                nobjects=p.number if p.number is not None else R.nobjects,
-                relation=p.relation,
-            )
+            return self._named_after_resegment(R, p, obj, asked)
         if p.relation is not None:
             return DialogAct(
                 ActKind.ASSERT_RESEGMENT,
@@ -752,3 +649,49 @@ class Contextualizer:
         if p.feedback == "No":
             return DialogAct(ActKind.NEG_FEEDBACK)
         return None
+
+    def _named_after_resegment(
+        self, R: DialogAct, p: Parts, obj: ObjectRef, asked: ObjectRef | None
+    ) -> DialogAct | None:
+        """A segment named in the answer to "should I split X?": X itself (a yes or a no to
+        it), or another one (the one meant)."""
+        same = obj.ref == ANAPHORA or (
+            asked is not None
+            and (same_description(obj, asked) or (obj.id is not None and obj.id == asked.id))
+        )
+        if same:
+            if p.feedback == "No" and p.relation is None:
+                return DialogAct(ActKind.NEG_FEEDBACK)
+            return DialogAct(
+                ActKind.ASSERT_RESEGMENT,
+                object=asked if asked is not None else obj,
+                nobjects=p.number if p.number is not None else R.nobjects,
+                relation=p.relation if p.relation is not None else R.relation,
+            )
+        if (
+            p.feedback == "Yes"
+            and p.action is None
+            and p.relation is not None
+            and asked is not None
+            and asked.color is None
+            and asked.place is None
+            and asked.size is None
+            and obj.color is not None
+        ):
+            # "yes, the yellow boxes are stacked" to "are the objects on top of each
+            # other?": the segment asked about, named by its colour
+            return DialogAct(
+                ActKind.ASSERT_RESEGMENT,
+                object=obj,
+                nobjects=p.number if p.number is not None else R.nobjects,
+                relation=p.relation,
+            )
+        if p.feedback == "Yes" and p.action is None:
+            # "yes, the top one is smaller": a yes to one segment, another one named
+            return None
+        return DialogAct(
+            ActKind.ASSERT_RESEGMENT,
+            object=obj,
+            nobjects=p.number if p.number is not None else R.nobjects,
+            relation=p.relation,
+        )

@@ -196,69 +196,21 @@ class Grammar:
                 the dialog state are preferred, an unexpected one can still be heard.
                 None leaves the others out.
         """
-        known = set(known_words) if known_words is not None else None
-        dropped = frozenset(exclude)
-
-        def ok(word: str) -> bool:
-            if word in PUNCTUATION or not re.fullmatch(r"[a-z']+", word):
-                return False
-            return known is None or word in known
-
-        used_types: set[str] = set()
-
-        def ex_seq(elems: Sequence[Elem]) -> str | None:
-            parts: list[str] = []
-            for e in elems:
-                if isinstance(e, Tok):
-                    if e.word in PUNCTUATION:
-                        continue
-                    if not ok(e.word):
-                        return None
-                    parts.append(e.word)
-                elif isinstance(e, Slot):
-                    used_types.add(e.type)
-                    parts.append(f"<{e.type.lower()}>")
-                elif isinstance(e, Alt):
-                    got = ex_alt(e)
-                    if got is None:
-                        return None
-                    parts.append(got)
-                else:
-                    got = ex_alt(e.body)
-                    if got is not None:
-                        parts.append(f"[ {got} ]")
-            return " ".join(parts) if parts else None
-
-        def ex_alt(alt: Alt) -> str | None:
-            opts = [s for s in (ex_seq(o) for o in alt.options) if s and s not in dropped]
-            if max_alternatives is not None:
-                opts = opts[:max_alternatives]
-            if not opts:
-                return None
-            return opts[0] if len(opts) == 1 else "( " + " | ".join(opts) + " )"
-
-        def alts_of(phrases: Iterable[Phrase]) -> list[str]:
-            out: list[str] = []
-            for p in phrases:
-                got = ex_seq(p.elems)
-                if got and got not in out:
-                    out.append(got)
-            return out
-
+        w = _JsgfWriter(known_words, exclude, max_alternatives)
         wanted = tuple(kinds) if kinds is not None else None
         spoken = [p for p in self.user_phrases if p.speech]
         contents = [p for p in spoken if not isa(p.kind, "Feedback") and p.kind != "Editing"]
-        content = alts_of(
+        content = w.alts(
             p for p in contents if wanted is None or any(isa(p.kind, k) for k in wanted)
         )
         content_rule = " | ".join(content)
         if wanted is not None and others_weight is not None:
-            others = [a for a in alts_of(contents) if a not in content]
+            others = [a for a in w.alts(contents) if a not in content]
             content_rule = " | ".join(
                 [f"/1/ {a}" for a in content] + [f"/{others_weight:g}/ {a}" for a in others]
             )
             content += others
-        feedback = alts_of(p for p in spoken if isa(p.kind, "Feedback"))
+        feedback = w.alts(p for p in spoken if isa(p.kind, "Feedback"))
         top = "<feedback> | [ <feedback> ] <content>" if content else "<feedback>"
         rules = [
             f"public <utterance> = {top} ;",
@@ -266,12 +218,82 @@ class Grammar:
             f"<feedback> = {' | '.join(feedback)} ;",
         ]
         done: set[str] = set()
-        while used_types - done:
-            t = sorted(used_types - done)[0]
+        while w.used_types - done:
+            t = sorted(w.used_types - done)[0]
             done.add(t)
-            body = alts_of(p for p in self.phrases_of(t) if p.speech)
+            body = w.alts(p for p in self.phrases_of(t) if p.speech)
             rules.append(f"<{t.lower()}> = {' | '.join(body) if body else '<VOID>'} ;")
         return f"#JSGF V1.0;\ngrammar {name};\n" + "\n".join(rules) + "\n"
+
+
+class _JsgfWriter:
+    """Phrase patterns → JSGF rule bodies, with the words the recogniser knows.
+
+    Args:
+        known_words: the recogniser's dictionary (None: every alphabetic word).
+        exclude: alternatives (words joined by spaces) left out.
+        max_alternatives: keep only the first alternatives of each choice (None: all).
+    """
+
+    def __init__(
+        self,
+        known_words: Iterable[str] | None,
+        exclude: Iterable[str],
+        max_alternatives: int | None,
+    ) -> None:
+        self.known = set(known_words) if known_words is not None else None
+        self.dropped = frozenset(exclude)
+        self.max_alternatives = max_alternatives
+        #: the slot types the rules written so far refer to (each needs a rule of its own)
+        self.used_types: set[str] = set()
+
+    def ok(self, word: str) -> bool:
+        """Whether ``word`` can be in the speech grammar."""
+        if word in PUNCTUATION or not re.fullmatch(r"[a-z']+", word):
+            return False
+        return self.known is None or word in self.known
+
+    def seq(self, elems: Sequence[Elem]) -> str | None:
+        """A sequence of pattern elements; None when a required word cannot be said."""
+        parts: list[str] = []
+        for e in elems:
+            if isinstance(e, Tok):
+                if e.word in PUNCTUATION:
+                    continue
+                if not self.ok(e.word):
+                    return None
+                parts.append(e.word)
+            elif isinstance(e, Slot):
+                self.used_types.add(e.type)
+                parts.append(f"<{e.type.lower()}>")
+            elif isinstance(e, Alt):
+                got = self.alt(e)
+                if got is None:
+                    return None
+                parts.append(got)
+            else:
+                got = self.alt(e.body)
+                if got is not None:
+                    parts.append(f"[ {got} ]")
+        return " ".join(parts) if parts else None
+
+    def alt(self, alt: Alt) -> str | None:
+        """A choice: its alternatives that can be said and are not excluded."""
+        opts = [s for s in (self.seq(o) for o in alt.options) if s and s not in self.dropped]
+        if self.max_alternatives is not None:
+            opts = opts[: self.max_alternatives]
+        if not opts:
+            return None
+        return opts[0] if len(opts) == 1 else "( " + " | ".join(opts) + " )"
+
+    def alts(self, phrases: Iterable[Phrase]) -> list[str]:
+        """Each phrase's rule body, without repeats, in order."""
+        out: list[str] = []
+        for p in phrases:
+            got = self.seq(p.elems)
+            if got and got not in out:
+                out.append(got)
+        return out
 
 
 def say_number(n: int) -> Concept:

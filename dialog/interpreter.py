@@ -8,6 +8,10 @@ and "one" is not read as the number where it is a pronoun ("one is on the other"
 the left"). Then "not" / "don't" negate the phrase after them (:func:`scope_negation`), and
 self-corrections are repaired: "the green — I mean the yellow one", "two, uh, three objects" or
 "on top, no, next to each other" keep what the person said last.
+
+Why one module of this size: the chart parser, the words left out before it, negation scope
+and self-repair are one pass over the same word positions (spans index the input words
+throughout); the word classes they use are in :mod:`dialog.wordlists`.
 """
 
 from __future__ import annotations

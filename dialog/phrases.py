@@ -1,4 +1,9 @@
-"""The domain phrases: every wording the interpreter parses and the vocalizer says."""
+"""The domain phrases: every wording the interpreter parses and the vocalizer says.
+
+Why one module of this size: it is data, one table of phrases that the interpreter, the
+vocalizer and the speech grammar all read; split by concept, a wording's alternatives and the
+phrases that compete with it (a place word that is also a yes) would sit in different files.
+"""
 
 from __future__ import annotations
 

@@ -3,6 +3,10 @@
 The speech recogniser decodes 16 kHz mono int16 PCM against a JSGF grammar generated from the
 domain grammar (:meth:`dialog.grammar.Grammar.to_jsgf`); partial hypotheses come out while
 audio is still arriving, so the interpreter can work word by word as in Jindigo.
+
+Why one module of this size: the speech recogniser's state (the decoders, the search in use,
+endpointing, the speaker's warp and transform) is one object fed audio frame by frame; the
+typed recogniser beside it shares its interface. Speaker adaptation is in :mod:`dialog.adapt`.
 """
 
 from __future__ import annotations
@@ -234,6 +238,50 @@ PRONUNCIATIONS_FILE = Path(__file__).with_name("pronunciations.dict")
 _FULL = "full"
 
 
+def _domain_pronunciations(grammar: Grammar, model_dir: Path, espeak: bool) -> dict[str, list[str]]:
+    """Word → pronunciations of the grammar's words: the standard dictionary's, and with
+    ``espeak`` the espeak-ng voices' (:data:`PRONUNCIATIONS_FILE`) added."""
+    words = sorted(w for w in grammar.vocabulary if re.fullmatch(r"[a-z]+", w))
+    prons = read_dictionary(model_dir / "en-us" / "cmudict-en-us.dict", words)
+    if espeak and PRONUNCIATIONS_FILE.exists():
+        for w, extra in read_dictionary(PRONUNCIATIONS_FILE, words).items():
+            have = prons.setdefault(w, [])
+            have.extend(p for p in extra if p not in have)
+    return prons
+
+
+def _decoder_settings(c: SpeechConfig, dict_path: Path) -> dict[str, object]:
+    """The pocketsphinx decoder settings of ``c`` with the domain dictionary."""
+    return {
+        "lm": None,
+        "dict": str(dict_path),
+        "logfn": "/dev/null",
+        "beam": c.beam,
+        "wbeam": c.wbeam,
+        "pbeam": c.pbeam,
+        "wip": c.wip,
+        "fsgusefiller": c.fsgusefiller,
+        "topn": c.topn,
+        "ds": c.ds,
+        "warp_type": "inverse_linear",
+        "warp_params": f"{c.warp:g}",
+    }
+
+
+def _speech_grammars(grammar: Grammar, known: list[str], c: SpeechConfig) -> dict[str, str]:
+    """The JSGF grammars by search name: the full one, and with ``c.state_grammars`` one per
+    question kind (its expected answers). Contractions ("don't") are left to their
+    expansions: ``known`` holds only dictionary words."""
+    out = {_FULL: grammar.to_jsgf(known, exclude=c.exclude)}
+    if c.state_grammars:
+        others = c.unexpected_weight if c.unexpected_weight > 0 else None
+        for act, kinds in EXPECTED_KINDS.items():
+            out[act.value] = grammar.to_jsgf(
+                known, exclude=c.exclude, kinds=kinds, others_weight=others
+            )
+    return out
+
+
 def read_dictionary(path: Path, words: Iterable[str]) -> dict[str, list[str]]:
     """The pronunciations of ``words`` in a CMU-format dictionary file (``word(2) PH ...``).
 
@@ -285,31 +333,13 @@ class SpeechRecognizer:
         except ImportError as exc:  # pragma: no cover - pocketsphinx is a dependency
             raise DeviceError("pocketsphinx is not installed") from exc
         c = self.config
-        words = sorted(w for w in grammar.vocabulary if re.fullmatch(r"[a-z]+", w))
-        prons = read_dictionary(Path(get_model_path()) / "en-us" / "cmudict-en-us.dict", words)
-        if c.espeak_pronunciations and PRONUNCIATIONS_FILE.exists():
-            for w, extra in read_dictionary(PRONUNCIATIONS_FILE, words).items():
-                have = prons.setdefault(w, [])
-                have.extend(p for p in extra if p not in have)
+        prons = _domain_pronunciations(grammar, Path(get_model_path()), c.espeak_pronunciations)
         # the dictionary stays for the recogniser's lifetime: a decoder with a speaker's
         # transform (config.mllr) is built from the same settings later
         self._tmp = tempfile.TemporaryDirectory(prefix="interseg-asr-")
         dict_path = Path(self._tmp.name) / "domain.dict"
         write_dictionary(dict_path, prons)
-        settings: dict[str, object] = {
-            "lm": None,
-            "dict": str(dict_path),
-            "logfn": "/dev/null",
-            "beam": c.beam,
-            "wbeam": c.wbeam,
-            "pbeam": c.pbeam,
-            "wip": c.wip,
-            "fsgusefiller": c.fsgusefiller,
-            "topn": c.topn,
-            "ds": c.ds,
-            "warp_type": "inverse_linear",
-            "warp_params": f"{c.warp:g}",
-        }
+        settings = _decoder_settings(c, dict_path)
         self._settings = dict(settings)
         # the chooser's second search over the whole grammar, fed alongside
         self._full_settings: dict[str, object] | None = None
@@ -317,17 +347,11 @@ class SpeechRecognizer:
             if c.choose_beam > 0:
                 settings.update(beam=c.choose_beam, pbeam=c.choose_beam)
             self._full_settings = dict(settings)
-        known = sorted(prons)  # contractions ("don't") are left to their expansions
-        self.jsgf = grammar.to_jsgf(known, exclude=c.exclude)
-        self._grammars: dict[str, str] = {_FULL: self.jsgf}
-        self._states: dict[ActKind, str] = {}
-        if c.state_grammars:
-            for act, kinds in EXPECTED_KINDS.items():
-                others = c.unexpected_weight if c.unexpected_weight > 0 else None
-                self._grammars[act.value] = grammar.to_jsgf(
-                    known, exclude=c.exclude, kinds=kinds, others_weight=others
-                )
-                self._states[act] = act.value
+        self._grammars = _speech_grammars(grammar, sorted(prons), c)
+        self.jsgf = self._grammars[_FULL]
+        self._states: dict[ActKind, str] = {
+            act: act.value for act in EXPECTED_KINDS if act.value in self._grammars
+        }
         self._decoder, self._full = self._new_decoders(None)
         self._base = (self._decoder, self._full)  # the speaker-independent model
         self._search = _FULL

@@ -179,148 +179,219 @@ class SimulatedSpeaker:
     def _content(
         self, intended: DialogAct, robot_act: DialogAct | None, segs: list[ObjectRef], plain: bool
     ) -> str:
-        k = intended.kind
+        """The words for the intended act by its kind, before disfluencies (``frag``: a
+        fragment where one fits, drawn for every act so the random stream stays the same)."""
         frag = not plain and self.rng.random() < self.config.p_fragment
-        if k == ActKind.POS_FEEDBACK:
+        say = {
+            ActKind.POS_FEEDBACK: self._say_yes,
+            ActKind.CONFIRM_SCENE: self._say_confirm,
+            ActKind.EXPLORE: self._say_explore,
+            ActKind.NEG_FEEDBACK: self._say_no,
+            ActKind.ASSERT_SCENE: self._say_count,
+            ActKind.ASSERT_RESEGMENT: self._say_split,
+            ActKind.ASSERT_MERGE: self._say_merge,
+        }.get(intended.kind)
+        return say(intended, robot_act, segs, plain, frag) if say is not None else "yes"
+
+    def _say_yes(
+        self,
+        intended: DialogAct,
+        robot_act: DialogAct | None,
+        segs: list[ObjectRef],
+        plain: bool,
+        frag: bool,
+    ) -> str:
+        """A yes."""
+        return (
+            "yes"
+            if plain
+            else self._pick(
+                (
+                    "yes",
+                    "yeah",
+                    "yes, that is right",
+                    "correct",
+                    "yep",
+                    "that's right",
+                    "right",
+                    "sure",
+                    "yes, exactly",
+                    "yes it is",
+                )
+            )
+        )
+
+    def _say_confirm(
+        self,
+        intended: DialogAct,
+        robot_act: DialogAct | None,
+        segs: list[ObjectRef],
+        plain: bool,
+        frag: bool,
+    ) -> str:
+        """The scene confirmed."""
+        return "yes" if plain else self._pick(("yes", "that is correct", "looks good"))
+
+    def _say_explore(
+        self,
+        intended: DialogAct,
+        robot_act: DialogAct | None,
+        segs: list[ObjectRef],
+        plain: bool,
+        frag: bool,
+    ) -> str:
+        """Handing the question back."""
+        return (
+            "find out yourself"
+            if plain
+            else self._pick(("I don't know", "find out yourself", "no idea", "you figure it out"))
+        )
+
+    def _say_no(
+        self,
+        intended: DialogAct,
+        robot_act: DialogAct | None,
+        segs: list[ObjectRef],
+        plain: bool,
+        frag: bool,
+    ) -> str:
+        """A no, with the relation or the segment meant when the act carries one."""
+        if intended.relation is not None:
+            rel = self._relation(intended.relation)
+            if plain:
+                return f"no, {rel}"
+            return self._pick(
+                (
+                    f"no, {rel}",
+                    f"no, they are {rel}",
+                    f"nope, {rel}",
+                    rel,
+                    f"no no, {rel}",
+                    f"not really, {rel}",
+                )
+            )
+        if intended.object is not None and intended.object.id is not None:
+            obj = self.describe(intended.object.id, segs, robot_act, correction=not plain)
+            n = intended.nobjects
+            asked_n = robot_act.nobjects if robot_act is not None else None
+            if n is not None and asked_n is not None and n != asked_n:
+                return f"no, split {obj} into {self._number(n)}"
+            if plain:
+                return f"no, {obj}"
+            return self._pick(
+                (
+                    f"no, {obj}",
+                    f"no, {obj}!",
+                    f"not that one, {obj}",
+                    f"no, split {obj}",
+                    obj,
+                    f"no, {obj} should be split",
+                )
+            )
+        return (
+            "no"
+            if plain
+            else self._pick(
+                ("no", "nope", "no, that's wrong", "not really", "no, wrong", "no, it is not")
+            )
+        )
+
+    def _say_count(
+        self,
+        intended: DialogAct,
+        robot_act: DialogAct | None,
+        segs: list[ObjectRef],
+        plain: bool,
+        frag: bool,
+    ) -> str:
+        """The number of objects on the table."""
+        ns = self._number(intended.nobjects or 0)
+        if plain:
+            return f"there are {ns} objects"
+        if frag:
+            return self._pick((ns, f"no, {ns}", f"{ns} objects"))
+        return self._pick(
+            (
+                f"no, there are {ns} objects",
+                f"there are {ns} objects",
+                f"I see {ns} objects",
+                f"actually there are {ns}",
+                f"no, there are {ns} of them",
+                f"well there should be {ns}",
+            )
+        )
+
+    def _say_split(
+        self,
+        intended: DialogAct,
+        robot_act: DialogAct | None,
+        segs: list[ObjectRef],
+        plain: bool,
+        frag: bool,
+    ) -> str:
+        """A segment to split, and into how many."""
+        ns = self._number(intended.nobjects or 2)
+        obj_id = intended.object.id if intended.object is not None else None
+        robot_obj = robot_act.object if robot_act is not None else None
+        if robot_obj is not None and robot_obj.id == obj_id:
+            if plain:
+                return f"split it into {ns}"
+            return self._pick(
+                (
+                    f"yes, into {ns}",
+                    f"it is {ns} objects",
+                    f"split it into {ns}",
+                    f"yes, {ns} objects",
+                    f"{ns}",
+                )
+            )
+        obj = self.describe(obj_id, segs, robot_act, correction=not plain)
+        return f"split {obj} into {ns}"
+
+    def _say_merge(
+        self,
+        intended: DialogAct,
+        robot_act: DialogAct | None,
+        segs: list[ObjectRef],
+        plain: bool,
+        frag: bool,
+    ) -> str:
+        """Two segments that are one object."""
+        ids = [o.id for o in intended.objects]
+        asked = [o.id for o in robot_act.objects] if robot_act is not None else []
+        if set(ids) == set(asked) and ids:
             return (
                 "yes"
                 if plain
                 else self._pick(
                     (
+                        "yes, they are one object",
                         "yes",
-                        "yeah",
-                        "yes, that is right",
-                        "correct",
-                        "yep",
-                        "that's right",
-                        "right",
-                        "sure",
-                        "yes, exactly",
-                        "yes it is",
+                        "they are the same object",
+                        "yes, merge them",
+                        "they belong together",
                     )
                 )
             )
-        if k == ActKind.CONFIRM_SCENE:
-            return "yes" if plain else self._pick(("yes", "that is correct", "looks good"))
-        if k == ActKind.EXPLORE:
-            return (
-                "find out yourself"
-                if plain
-                else self._pick(
-                    ("I don't know", "find out yourself", "no idea", "you figure it out")
-                )
-            )
-        if k == ActKind.NEG_FEEDBACK:
-            if intended.relation is not None:
-                rel = self._relation(intended.relation)
-                if plain:
-                    return f"no, {rel}"
+        if len(ids) >= 2:
+            sa = next((o for o in segs if o.id == ids[0]), None)
+            sb = next((o for o in segs if o.id == ids[1]), None)
+            if (
+                sa is not None
+                and sb is not None
+                and sa.color is not None
+                and norm_color(sa.color) == norm_color(sb.color)
+                and len([o for o in segs if norm_color(o.color) == norm_color(sa.color)]) == 2
+            ):
+                c = norm_color(sa.color)
                 return self._pick(
                     (
-                        f"no, {rel}",
-                        f"no, they are {rel}",
-                        f"nope, {rel}",
-                        rel,
-                        f"no no, {rel}",
-                        f"not really, {rel}",
+                        f"merge the two {c} ones",
+                        f"the two {c} segments are one object",
+                        f"combine both {c} ones",
                     )
                 )
-            if intended.object is not None and intended.object.id is not None:
-                obj = self.describe(intended.object.id, segs, robot_act, correction=not plain)
-                n = intended.nobjects
-                asked_n = robot_act.nobjects if robot_act is not None else None
-                if n is not None and asked_n is not None and n != asked_n:
-                    return f"no, split {obj} into {self._number(n)}"
-                if plain:
-                    return f"no, {obj}"
-                return self._pick(
-                    (
-                        f"no, {obj}",
-                        f"no, {obj}!",
-                        f"not that one, {obj}",
-                        f"no, split {obj}",
-                        obj,
-                        f"no, {obj} should be split",
-                    )
-                )
-            return (
-                "no"
-                if plain
-                else self._pick(
-                    ("no", "nope", "no, that's wrong", "not really", "no, wrong", "no, it is not")
-                )
-            )
-        if k == ActKind.ASSERT_SCENE:
-            ns = self._number(intended.nobjects or 0)
-            if plain:
-                return f"there are {ns} objects"
-            if frag:
-                return self._pick((ns, f"no, {ns}", f"{ns} objects"))
-            return self._pick(
-                (
-                    f"no, there are {ns} objects",
-                    f"there are {ns} objects",
-                    f"I see {ns} objects",
-                    f"actually there are {ns}",
-                    f"no, there are {ns} of them",
-                    f"well there should be {ns}",
-                )
-            )
-        if k == ActKind.ASSERT_RESEGMENT:
-            ns = self._number(intended.nobjects or 2)
-            obj_id = intended.object.id if intended.object is not None else None
-            robot_obj = robot_act.object if robot_act is not None else None
-            if robot_obj is not None and robot_obj.id == obj_id:
-                if plain:
-                    return f"split it into {ns}"
-                return self._pick(
-                    (
-                        f"yes, into {ns}",
-                        f"it is {ns} objects",
-                        f"split it into {ns}",
-                        f"yes, {ns} objects",
-                        f"{ns}",
-                    )
-                )
-            obj = self.describe(obj_id, segs, robot_act, correction=not plain)
-            return f"split {obj} into {ns}"
-        if k == ActKind.ASSERT_MERGE:
-            ids = [o.id for o in intended.objects]
-            asked = [o.id for o in robot_act.objects] if robot_act is not None else []
-            if set(ids) == set(asked) and ids:
-                return (
-                    "yes"
-                    if plain
-                    else self._pick(
-                        (
-                            "yes, they are one object",
-                            "yes",
-                            "they are the same object",
-                            "yes, merge them",
-                            "they belong together",
-                        )
-                    )
-                )
-            if len(ids) >= 2:
-                sa = next((o for o in segs if o.id == ids[0]), None)
-                sb = next((o for o in segs if o.id == ids[1]), None)
-                if (
-                    sa is not None
-                    and sb is not None
-                    and sa.color is not None
-                    and norm_color(sa.color) == norm_color(sb.color)
-                    and len([o for o in segs if norm_color(o.color) == norm_color(sa.color)]) == 2
-                ):
-                    c = norm_color(sa.color)
-                    return self._pick(
-                        (
-                            f"merge the two {c} ones",
-                            f"the two {c} segments are one object",
-                            f"combine both {c} ones",
-                        )
-                    )
-                a = self.describe(ids[0], segs, None, correction=False)
-                b = self.describe(ids[1], segs, None, correction=False)
-                return f"merge {a} and {b}"
-            return "they are one object"
-        return "yes"
+            a = self.describe(ids[0], segs, None, correction=False)
+            b = self.describe(ids[1], segs, None, correction=False)
+            return f"merge {a} and {b}"
+        return "they are one object"

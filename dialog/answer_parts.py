@@ -1,0 +1,161 @@
+"""What an answer's phrases say, part by part, and how references compare.
+
+The contextualizer (:mod:`dialog.contextualizer`) reads these parts against the robot's
+question: the yes / no, the objects and pair named, the count or number, the relation, the
+action, and whether the words were only partly understood or deny what they name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from bus.acts import ObjectRef, Relation
+from dialog.concepts import Concept
+from dialog.interpreter import Interpretation, as_object
+from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_description
+
+__all__ = [
+    "COPULA",
+    "DETERMINERS",
+    "ORDINALS",
+    "Parts",
+    "denied_after_naming",
+    "fits",
+    "names_its_split",
+    "partly_understood",
+    "parts_of",
+    "ref_key",
+    "same_object",
+    "unnamed",
+]
+
+
+@dataclass(frozen=True)
+class Parts:
+    feedback: str | None
+    objects: list[ObjectRef]
+    count: int | None
+    number: int | None
+    relation: Relation | None
+    action: Concept | None
+    pair: list[ObjectRef]
+    fine: list[ObjectRef] = field(default_factory=list)
+    count_of_them: bool = False
+    delta: int | None = None
+    said_yes: bool = False
+    denied: bool = False
+
+
+def parts_of(concepts: tuple[Concept, ...]) -> Parts:
+    feedback: str | None = None
+    objects: list[ObjectRef] = []
+    count: int | None = None
+    num: int | None = None
+    relation: Relation | None = None
+    action: Concept | None = None
+    pair: list[ObjectRef] = []
+    fine: list[ObjectRef] = []
+    of_them = False
+    delta: int | None = None
+    for c in concepts:
+        said_fine = c.arg("object") if c.kind == "Correct" else None
+        if said_fine is not None:  # "the green one is fine": not to be changed
+            fine.append(concept_to_ref(as_object(said_fine)))
+        elif c.kind == "Objects":  # "the red and the blue (are the same object)"
+            pair = [concept_to_ref(as_object(x)) for x in (c.arg("a"), c.arg("b")) if x]
+        elif c.isa("Feedback"):
+            # the first yes/no answers the robot ("no, that one is fine"); a corrected
+            # one ("yes, I mean no") was already replaced by the interpreter's repair
+            feedback = feedback if feedback is not None else c.kind
+        elif c.isa("Object") or c.isa("Color") or c.isa("Place") or c.isa("Size"):
+            objects.append(concept_to_ref(as_object(c)))
+        elif c.kind == "Count":
+            n = c.arg("nobjects")
+            count = n.value() if n is not None else None
+            of_them = c.arg("of") is not None  # "they are two objects", not "there are"
+        elif c.kind in ("More", "Fewer"):
+            by = c.arg("by")
+            v = by.value() if by is not None else None
+            if v is not None:  # "one more", "one too many": from the robot's count
+                delta = v if c.kind == "More" else -v
+        elif c.kind == "Number":
+            num = c.value()
+        elif c.isa("Relation"):
+            relation = CONCEPT_RELATION[c.kind]
+        elif c.isa("Action"):
+            action = c
+    bare = action is None and relation is None and count is None and num is None
+    if objects and bare and all(o.ref == ANAPHORA for o in objects):
+        objects = []  # a bare "that" / "it" says nothing ("just like that")
+    return Parts(feedback, objects, count, num, relation, action, pair, fine, of_them, delta)
+
+
+# A "yes" phrase of only these words ("it is", "they are") is a copula: "it's six" states.
+COPULA = frozenset({"it", "is", "they", "are", "that", "this", "those", "these", "there"})
+
+
+def denied_after_naming(interp: Interpretation) -> bool:
+    """Whether a denial follows the object named with no claim after it ("the left one isn't
+    two objects", "the yellow one is not a single object"); a negated reference ("the yellow
+    one, not the green one") is not one."""
+    denied = False
+    named = False
+    for c, (a, b) in zip(interp.concepts, interp.spans, strict=True):
+        words = interp.words[a:b]
+        if c.isa("Object") or c.isa("Color") or c.isa("Place") or c.isa("Size"):
+            named = True
+        elif c.kind in ("No", "Separate") and named:
+            reference = len(words) > 1 and words[0] in ("not", "never") and words[1] in DETERMINERS
+            denied = denied or not reference
+        elif c.kind in ("Count", "Number", "Split") or c.isa("Relation"):
+            denied = False  # "… isn't one object, it's three": a claim follows
+    return denied
+
+
+DETERMINERS = frozenset({"the", "this", "that", "those", "these"})
+
+
+def names_its_split(p: Parts) -> bool:
+    """Whether the answer says positively, of a segment it names, that it needs splitting
+    ("the green one is wrong", "split the green one"), not only "it" or "them"."""
+    if p.action is None or p.action.kind != "Split":
+        return False
+    about = p.action.arg("object")
+    return about is not None and about.kind != "Anaphora"
+
+
+ORDINALS = frozenset({"first", "second"})
+
+
+def ref_key(o: ObjectRef) -> tuple[object, ...]:
+    return (o.id, o.color) if o.id is not None else (None, o.color)
+
+
+def partly_understood(interp: Interpretation) -> bool:
+    """Whether words no phrase used may change what the answer means: a "not", "other",
+    "except" … left over, a yes and a no, a bare "it is" before a word not understood, or
+    any open-class word beside more than a plain yes / no."""
+    if interp.reversing or interp.conflicting or interp.dangling_copula:
+        return True
+    if any(c.kind == "Located" for c in interp.concepts):
+        return True  # "the one next to the red": which segment that is, is not known
+    only_feedback = all(c.isa("Feedback") for c in interp.concepts)
+    return bool(interp.unparsed) and not only_feedback
+
+
+def unnamed(o: ObjectRef) -> bool:
+    """Whether a reference names no segment: no id and no description (a bare "it")."""
+    return o.id is None and o.color is None and o.place is None and o.size is None
+
+
+def same_object(a: ObjectRef, b: ObjectRef) -> bool:
+    """Whether two references name the same segment (same id, or the same description)."""
+    if a.id is not None and b.id is not None:
+        return a.id == b.id
+    return same_description(a, b) or fits(a, b) or fits(b, a)
+
+
+def fits(named: ObjectRef, seg: ObjectRef) -> bool:
+    """Whether what ``named`` says (colour, place, size) is true of ``seg``."""
+    said = [(named.color, seg.color), (named.place, seg.place), (named.size, seg.size)]
+    return any(a is not None for a, _ in said) and all(a is None or a == b for a, b in said)
