@@ -538,6 +538,17 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | the same | one single) [single] (object | thing | item | box | piece | block)",
         generate=False,
         weight=0.5,
+        speech=False,
+    ),
+    # the same said with its subject, for speech: a bare "are one object" lets the
+    # recogniser hear "they are one object" as "right, are one object"
+    _p(
+        "Merge",
+        "(they are | those are | these are | that is | it is | they form | both are)"
+        " [both | all | together] [part of] (one | a single | the same | one single) [single]"
+        " (object | thing | item | box | piece | block)",
+        generate=False,
+        weight=0.5,
     ),
     _p(
         "Merge",
