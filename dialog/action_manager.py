@@ -214,10 +214,10 @@ class ActionManager:
                 return self._not_seen_pair(ids[0], unseen[0], act)
             if len(ids) < 2 and unseen:
                 return self._not_seen(unseen[0], act, suggest=False)
-            if len(ids) < 2:  # cannot tell which: let the analysis resolve the words
-                fwd = copy.copy(act)
-                fwd.objects = [copy.copy(r) for r in refs]
-                return Decision(to_analysis=[fwd])
+            if len(ids) < 2:
+                # which two segments is not known ("that blue one and that blue one" among
+                # several blue ones): a merge is never guessed, the robot asks again
+                return self._not_understood()
             out = DialogAct(
                 ActKind.ASSERT_MERGE,
                 objects=[ObjectRef(id=i) for i in ids],

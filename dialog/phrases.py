@@ -16,6 +16,29 @@ def _p(kind: str, pattern: str, **kw: object) -> Phrase:
 
 
 _NUMBER_WORDS = ("one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+_TEENS = (
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+)
+_TENS = ("twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety")
+#: The largest count the robot can say (an over-segmented cluttered scene has tens of segments).
+MAX_SAID_NUMBER = 99
+
+
+def _in_words(n: int) -> str:
+    """``n`` (11 ≤ n ≤ 99) in words: "seventeen", "twenty one"."""
+    if n < 20:
+        return _TEENS[n - 11]
+    tens, unit = divmod(n, 10)
+    return _TENS[tens - 2] + (f" {_NUMBER_WORDS[unit - 1]}" if unit else "")
+
 
 _OBJ_HEAD = "segment | one | object | thing | box | part | item | piece | objects | ones"
 
@@ -71,6 +94,11 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     *(
         _p("Number", f"({w} | {i + 1})", fixed={"value": i + 1})
         for i, w in enumerate(_NUMBER_WORDS)
+    ),
+    # counts above ten: said by the robot and understood typed, not in the speech grammar
+    *(
+        _p("Number", f"({_in_words(n)} | {n})", fixed={"value": n}, speech=False)
+        for n in range(11, MAX_SAID_NUMBER + 1)
     ),
     _p("Number", "a single", fixed={"value": 1}, generate=False, speech=False),
     _p("Number", "a pair [of]", fixed={"value": 2}, generate=False, speech=False),

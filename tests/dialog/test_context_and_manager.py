@@ -316,3 +316,21 @@ def test_an_unseen_colour_in_a_merge_answer_repeats_the_merge_question() -> None
         "Are the red segment and the blue segment one object?",
     ]
     assert not sent
+
+
+def test_a_merge_of_segments_the_words_do_not_single_out_is_never_guessed() -> None:
+    # "that blue one and that blue one" among three blue segments: which two is not known
+    am = ActionManager()
+    blue = [ObjectRef(id=i, color="blue") for i in (1, 2, 3)]
+    am.from_analysis([DialogAct(ActKind.SCENE, objects=blue)])
+    asked = am.from_analysis(
+        [DialogAct(ActKind.REQUEST_MERGE, objects=[ObjectRef(id=1), ObjectRef(id=2)])]
+    )
+    for a in asked:
+        am.delivered(a, True)
+    said = DialogAct(
+        ActKind.ASSERT_MERGE, objects=[ObjectRef(color="blue"), ObjectRef(color="blue")]
+    )
+    got = am.from_user(said)
+    assert not got.to_analysis  # nothing merged on a guess
+    assert [a.kind for a in got.to_say][:1] == [ActKind.NEG_FEEDBACK]

@@ -105,3 +105,20 @@ def test_eval_offers_oracle_speech_without_the_ask_command_imported() -> None:
     root = Path(__file__).resolve().parents[2]
     done = subprocess.run([sys.executable, "-c", code], cwd=root, timeout=60, check=False)
     assert done.returncode == 0
+
+
+def test_robot_says_every_count_it_may_see_and_reads_it_back() -> None:
+    # a cluttered, over-segmented scene has tens of segments (mOSD complex: 17-20): the
+    # robot must say the count, and the person's answer with it must be understood
+    from dialog.phrases import MAX_SAID_NUMBER
+
+    interp = Interpreter()
+    voc = Vocalizer()
+    for n in range(1, MAX_SAID_NUMBER + 1):
+        text = voc.say(DialogAct(ActKind.CHECK_SCENE, nobjects=n)).text
+        said = text.removeprefix("I think ").rstrip(".")
+        for answer in (f"no, {said}", f"no, there are {n} objects"):
+            c = Contextualizer()
+            c.robot_said(DialogAct(ActKind.CHECK_SCENE, nobjects=n + 1), 9, 9, 9)
+            act = c.contextualize(interp.interpret(tokenize(answer)), answer)
+            assert act is not None and (act.kind, act.nobjects) == (ActKind.ASSERT_SCENE, n), answer
