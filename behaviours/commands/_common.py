@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 
 from bus.errors import InputError
 from bus.keys import DEFAULT_ROBOT, Node, key
-from bus.session import DEFAULT_RENDEZVOUS, BusConfig
 
 if TYPE_CHECKING:
     from behaviours.viewer import ViewerServer, ViewerState
+    from bus.session import BusConfig
 
 # a zenoh endpoint: <protocol>/<address>[?<metadata>][#<config>]
 _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S.*$")
@@ -29,6 +29,8 @@ _ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/\S.*$")
 
 def add_bus_args(p: argparse.ArgumentParser) -> None:
     """Add ``--connect``, ``--listen``, ``--zenoh-config``, ``--robot``, ``--scouting``."""
+    from bus.session import DEFAULT_RENDEZVOUS  # zenoh: only the commands on the bus need it
+
     g = p.add_argument_group("bus")
     g.add_argument(
         "--connect",
@@ -36,7 +38,8 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         default=[],
         type=endpoint,
         metavar="ENDPOINT",
-        help="zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable)",
+        help="zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable; default: "
+        "none, the loopback --rendezvous)",
     )
     g.add_argument(
         "--listen",
@@ -44,16 +47,23 @@ def add_bus_args(p: argparse.ArgumentParser) -> None:
         default=[],
         type=endpoint,
         metavar="ENDPOINT",
-        help="zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
+        help="zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable; default: none)",
     )
-    g.add_argument("--zenoh-config", type=path_arg, metavar="FILE", help="zenoh JSON5 config file")
+    g.add_argument(
+        "--zenoh-config",
+        type=path_arg,
+        metavar="FILE",
+        help="zenoh JSON5 config file (default: none, zenoh's defaults)",
+    )
     g.add_argument(
         "--robot",
         default=DEFAULT_ROBOT,
         type=robot_name,
         help="robot name in the key expressions: letters, digits, '_', '-' (default: %(default)s)",
     )
-    g.add_argument("--scouting", action="store_true", help="enable multicast scouting")
+    g.add_argument(
+        "--scouting", action="store_true", help="enable multicast scouting (default: off)"
+    )
     g.add_argument(
         "--rendezvous",
         default=DEFAULT_RENDEZVOUS,
@@ -292,6 +302,8 @@ def _make_folder(folder: Path, flag: str, shown: Path) -> None:
 
 def bus_config(args: argparse.Namespace) -> BusConfig:
     """The BusConfig the bus options describe."""
+    from bus.session import BusConfig
+
     return BusConfig(
         connect=tuple(args.connect),
         listen=tuple(args.listen),
