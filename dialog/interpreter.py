@@ -8,13 +8,17 @@ and "one" is not read as the number where it is a pronoun ("one is on the other"
 the left"). Then "not" / "don't" negate the phrase after them (:func:`scope_negation`), and
 self-corrections are repaired: "the green — I mean the yellow one", "two, uh, three objects" or
 "on top, no, next to each other" keep what the person said last.
+
+Why one module of this size: the chart parser, the words left out before it, negation scope
+and self-repair are one pass over the same word positions (spans index the input words
+throughout); the word classes they use are in :mod:`dialog.wordlists`.
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from dialog.concepts import Concept
 from dialog.grammar import (
@@ -41,10 +45,12 @@ from dialog.wordlists import (
     FUNCTION_WORDS,
     HEDGE_PAIRS,
     MODAL_FRAME,
+    NOT_KNOWING,
     NUMBERS,
     PRONOUN_AFTER,
     PRONOUN_BEFORE,
     REVERSING,
+    TIME_PAIRS,
 )
 
 SKIP_COST = 0.8
@@ -96,6 +102,7 @@ class Interpretation:
         conflicting: a yes and a no that neither corrects nor states ("yes and no",
             "yes… no"): the answer is not known.
         parsed: indices of the words some phrase used, before repairs dropped any.
+        respelled: indices of the words read as the grammar word a slip away ("thre").
     """
 
     concepts: tuple[Concept, ...]
@@ -105,6 +112,14 @@ class Interpretation:
     score: float = 0.0
     conflicting: bool = False
     parsed: frozenset[int] = frozenset()
+    respelled: frozenset[int] = frozenset()
+
+    @property
+    def only_respelled(self) -> bool:
+        """Whether every word the phrases used was a slip read as another word ("stop" read
+        as "top"): nothing the person said as typed supports the reading."""
+        used = {k for a, b in self.spans for k in range(a, b)}
+        return bool(self.respelled) and used <= self.respelled
 
     @property
     def reversing(self) -> tuple[str, ...]:
@@ -135,10 +150,16 @@ class Interpretation:
 
     @property
     def doubtful(self) -> bool:
-        """Whether the person hedges ("maybe three", "perhaps") or leaves a choice open ("three
-        or four", "the left or the right one"): what they mean is not settled."""
+        """Whether the person hedges ("maybe three", "perhaps"), says they do not know beside a
+        claim ("I'm not sure it is two objects") or leaves a choice open ("three or four", "the
+        left or the right one"): what they mean is not settled."""
         if any(w in DOUBT for w in self.words):
             return True
+        for c, (a, b) in zip(self.concepts, self.spans, strict=True):
+            if c.kind == "Explore" and any(w in NOT_KNOWING for w in self.words[a:b]):
+                return True
+            if c.kind == "Yes" and a >= 2 and tuple(self.words[a - 2 : a]) in HEDGE_PAIRS:
+                return True  # "sort of right", "kind of correct": partly right
         for k, w in enumerate(self.words):
             if w != "or":
                 continue
@@ -172,6 +193,7 @@ class _Chart:
         self.w = words
         self.n = len(words)
         self.types: dict[tuple[str, int], list[tuple[int, Concept, float]]] = {}
+        self.correlative = correlative_ones(words)
         self.seqs: dict[tuple[int, int], list[_Match]] = {}
 
     def parse_type(self, kind: str, i: int) -> list[tuple[int, Concept, float]]:
@@ -194,6 +216,8 @@ class _Chart:
             for end, binds, weight in self.seq(ph.elems, i):
                 if end == i:
                     continue
+                if ph.kind in _COUNTING and any(k in self.correlative for k in range(i, end)):
+                    continue  # "one box on another": two parts, not one object
                 c = Concept(ph.kind, {**ph.fixed, **binds})
                 w = weight + ph.weight
                 k = (end, c)
@@ -244,6 +268,31 @@ class _Chart:
         return [(i, {}, 0.0), *self.elem(e.body, i)]
 
 
+# Phrases that count: a correlative "one" ("one … another") is not their "one".
+_COUNTING = frozenset({"Number", "Merge", "Count"})
+# What answers a correlative "one": "one box sitting on another", "one is on top of the other".
+_CORRELATES = frozenset({"another", "other"})
+#: Most words between a correlative "one" and its "another" / "the other".
+CORRELATIVE_SPAN = 6
+
+
+def correlative_ones(words: Sequence[str]) -> frozenset[int]:
+    """Indices of each "one" that a later "another" / "the other" answers within a few words
+    ("one box sitting on another", "one on top of the other"): a pronoun for one of two parts,
+    never the number one."""
+    out: set[int] = set()
+    for i, w in enumerate(words):
+        if w != "one":
+            continue
+        for j in range(i + 1, min(len(words), i + 1 + CORRELATIVE_SPAN)):
+            if words[j] == "one":
+                break  # "one, or rather one more": the next "one" starts its own phrase
+            if words[j] in _CORRELATES:
+                out.add(i)
+                break
+    return frozenset(out)
+
+
 def _dropped(words: Sequence[str], k: int) -> bool:
     """Whether word ``k`` is left out before parsing: a filler, or a restrictive adverb,
     intensifier or two-word hedge with a word after it."""
@@ -253,6 +302,11 @@ def _dropped(words: Sequence[str], k: int) -> bool:
     nxt = words[k + 1] if k + 1 < len(words) else None
     if w == "instead" and nxt != "of":
         return True  # "split the yellow one instead": "instead of" negates what follows
+    prev = words[k - 1] if k > 0 else None
+    if _suggestion(words, k):
+        return True  # "why don't you split it" asks for the split, it does not negate it
+    if (prev, w) in TIME_PAIRS or (w, nxt) in TIME_PAIRS:
+        return True  # "you got it right this time"
     if w in DISTINCT and k > 0 and words[k - 1] in NUMBERS and nxt in COUNT_NOUNS:
         return True  # "two separate boxes" counts two boxes
     if nxt is None:
@@ -263,8 +317,24 @@ def _dropped(words: Sequence[str], k: int) -> bool:
         return True
     if (w, nxt) in HEDGE_PAIRS and k + 2 < len(words):
         return True
-    prev = words[k - 1] if k > 0 else None
     return prev is not None and (prev, w) in HEDGE_PAIRS
+
+
+def _suggestion(words: Sequence[str], k: int) -> bool:
+    """Whether ``words[k]`` is part of "why don't you" / "why not" with a word after it: a
+    suggestion of what follows, not its negation."""
+    for j in range(max(0, k - 3), k + 1):
+        if words[j] != "why":
+            continue
+        for tail in _SUGGESTION_TAILS:
+            n = 1 + len(tail)
+            if tuple(words[j + 1 : j + n]) == tail and j <= k < j + n and j + n < len(words):
+                return True
+    return False
+
+
+# what follows "why" in a suggestion ("why don't you check", "why not push it")
+_SUGGESTION_TAILS = (("don't", "you"), ("do", "not", "you"), ("don't", "we"), ("not",))
 
 
 def _frames_an_action(words: Sequence[str], k: int) -> bool:
@@ -344,7 +414,11 @@ class Interpreter:
         winners = {b.concepts for b in best if b.score > top - 1e-9}
         if len(winners) != 1:
             return plain  # two readings parse equally well: which one was meant is not known
-        return next(b for b in best if b.score > top - 1e-9)
+        won = next(b for b in best if b.score > top - 1e-9)
+        changed = frozenset(
+            k for k, (a, b) in enumerate(zip(won.words, words, strict=True)) if a != b
+        )
+        return replace(won, respelled=changed)
 
     def _interpret(self, words: Sequence[str]) -> Interpretation:
         keep = [k for k in range(len(words)) if not _dropped(words, k)]
@@ -529,16 +603,37 @@ def scope_negation(
                 out.append((c, span))
             break
         neg, nspan = items[k + 1]
+        named = _last_named(out)
+        if c.kind == "Not" and neg.kind == "Anaphora" and named is not None:
+            # "the left one, no wait, not that one": the object just named is taken back
+            start = out[named][1][0]
+            del out[named:]
+            out.append((Concept("No"), (start, nspan[1])))
+            k += 2
+            continue
         cat = repair_category(neg)
         corrected = cat in _NEGATABLE and any(
             repair_category(later) == cat for later, _ in items[k + 2 :]
         )
+        # "the green one, not the yellow one": the contrast with the object just named
+        corrected = corrected or (cat == "Object" and named is not None)
         if c.kind == "No":
             out.append((c, span))
         elif not corrected:
             out.append((Concept("No"), (span[0], nspan[1])))
         k += 2
     return out
+
+
+def _last_named(out: Sequence[tuple[Concept, tuple[int, int]]]) -> int | None:
+    """The index of the last phrase in ``out`` if it names an object (editing terms after it
+    passed over), else None."""
+    k = len(out) - 1
+    while k >= 0 and out[k][0].kind == "Editing":
+        k -= 1
+    if k >= 0 and repair_category(out[k][0]) == "Object" and out[k][0].kind != "Anaphora":
+        return k
+    return None
 
 
 def _replace(prev: Concept, new: Concept) -> Concept:
