@@ -120,9 +120,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--show", action="store_true", help="list the wrong cases")
     ap.add_argument("--held", action="store_true", help="also summarise the held-out half")
-    ap.add_argument("--set", type=int, choices=(1, 2), default=1, help="which blind set")
+    ap.add_argument("--set", type=int, choices=(1, 2, 3), default=1, help="which blind set")
     args = ap.parse_args()
-    if args.set == 2:
+    if args.set == 3:
+        import blind_paraphrases_3 as third
+
+        cases, (dev, held) = third.CASES, third.split()
+    elif args.set == 2:
         import blind_paraphrases_2 as second
 
         cases, (dev, held) = second.CASES, second.split()
@@ -135,7 +139,7 @@ def main() -> None:
         acc, per, bad = summary(scored)
         parts = ", ".join(f"{k} {v:.0%}" for k, v in per.items())
         print(f"{name}: {acc:.1%} right ({parts}); dangerous errors {bad}")
-        if args.show:
+        if args.show and (name == "dev" or args.set != 3):  # set 3's held half: summary only
             for s in scored:
                 if not s.right:
                     got = f"{s.got.kind.value} {s.got.args()}" if s.got else None
