@@ -14,7 +14,8 @@ A move runs in its own worker so ``arm/stop`` is answered while the arm moves.
 A stop latches: ``arm/stop`` stops the move under way (planning included) and every move or
 home that arrives, or waits in the arm's queue, is answered ``STOPPED`` without moving, until
 ``arm/resume``. A move or home whose caller's deadline (:func:`bus.rpc.request_deadline`) has
-passed before it starts is dropped, and one still running at its deadline is stopped.
+passed before it starts is dropped, and one still running at its deadline is stopped; both
+are answered ``FAILED`` (``STOPPED`` is for a stop someone sent).
 """
 
 from __future__ import annotations
@@ -163,16 +164,24 @@ class DriverNode:
                 arm, f"the arm is stopped (arm/stop {ago:.1f} s ago); arm/resume releases it"
             )
         if deadline is not None and time.monotonic() >= deadline:
-            return self._not_moved(arm, "dropped: its caller's deadline passed before it started")
+            return self._not_moved(
+                arm,
+                "dropped: its caller's deadline passed before it started",
+                MoveStatus.FAILED,
+            )
         return None
 
-    def _not_moved(self, arm: Arm, reason: str) -> MoveOutcome:
+    def _not_moved(
+        self, arm: Arm, reason: str, status: MoveStatus = MoveStatus.STOPPED
+    ) -> MoveOutcome:
+        """A move refused without moving: ``STOPPED`` (a stop holds the arm) or ``FAILED``
+        (its caller's deadline passed: no one stopped it)."""
         try:
             T = arm.state().T_world_ee
         except Exception:  # the refusal still goes out; the pose is only informative
             log.debug("arm %s: no state for the refusal", arm.arm_id, exc_info=True)
             T = np.eye(4)
-        return MoveOutcome(MoveStatus.STOPPED, reason, None, np.asarray(T, dtype=np.float64))
+        return MoveOutcome(status, reason, None, np.asarray(T, dtype=np.float64))
 
     def _run(self, arm: Arm, fn: Callable[[], MoveOutcome], what: str) -> MoveOutcome:
         """Run ``fn`` in the arm's worker unless refused; stop it at the caller's deadline."""
@@ -199,7 +208,9 @@ class DriverNode:
             return future.result(timeout=max(0.0, deadline - time.monotonic()))
         except FutureTimeout:
             if future.cancel():  # still queued behind another move: it never starts
-                return self._not_moved(arm, "dropped: its caller's deadline passed in the queue")
+                return self._not_moved(
+                    arm, "dropped: its caller's deadline passed in the queue", MoveStatus.FAILED
+                )
             if not started.wait(0.0):  # refused in the worker just now
                 return future.result()
             log.warning(
@@ -207,8 +218,11 @@ class DriverNode:
             )
             arm.stop()
             out = future.result()
-            if out.status is MoveStatus.STOPPED:
-                out = dataclasses.replace(out, reason="stopped at its caller's deadline")
+            if out.status is MoveStatus.STOPPED and not self.stopped(arm.arm_id):
+                # the arm's own time-out, not an operator's stop (which latches)
+                out = dataclasses.replace(
+                    out, status=MoveStatus.FAILED, reason="stopped at its caller's deadline"
+                )
             return out
 
     def _arm_stop(self, req: ArmRequest) -> Ack:

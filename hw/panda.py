@@ -243,9 +243,13 @@ class PandaArm:
             try:
                 ok = bool(self._panda.move_to_start())
             except RuntimeError as exc:
+                if self._stop.is_set():  # Robot.stop() preempts the motion with an error
+                    return self._failed("stopped", recover=True, stopped=True)
                 return self._failed(f"robot error while homing: {exc}", recover=True)
             finally:
                 self._moving = False
+        if self._stop.is_set():
+            return self._failed("stopped", stopped=True)
         if not ok:
             return self._failed("move_to_start did not reach the start pose")
         return self._outcome(MoveStatus.REACHED, "", waypoints_done=1)

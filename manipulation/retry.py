@@ -10,7 +10,9 @@ The manipulation service's ``manipulation/push`` and ``interseg eval push`` push
   tried towards the next central point;
 * a push stopped by a contact is planned again with the spot the hand met marked as taken
   and its direction ranked last (:func:`~manipulation.planner.after_contact`), so it comes
-  from another side; any other failure, or a stop, ends the push;
+  from another side; so is one the arm could not begin (a failure it reported in the
+  approach or the lowering: its path, its IK), once the hand is back up; a stop, a move
+  that got no answer, or a failure after the push stage (the object moved) ends the push;
 * before the last push of an object, the object is kept where it can be pushed again
   (:attr:`PushAsk.keep_pushable`);
 * a repeat — the last push moved nothing the tracker saw, and the same points are pushed
@@ -42,6 +44,7 @@ from manipulation.planner import (
     PushPlan,
     PushRefusedError,
     PushTarget,
+    Stage,
     Workspace,
     after_contact,
     obstacle_map,
@@ -60,6 +63,9 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+#: The stages before the push itself: a failure there has not moved the object.
+BEFORE_PUSH = frozenset({Stage.APPROACH, Stage.LOWER})
 
 
 @dataclass
@@ -164,68 +170,113 @@ def push_with_retries(
         execute: executes a plan (:func:`~manipulation.executor.execute_plan` with the arm's
             moves) and returns its report.
     """
+    tries = _Tries(target, workspace, obstacles, ask)
     centres = _central_points(ask, retry, workspace.table_z_m)
-    avoid = tuple(ask.avoid_directions_world) if ask.repeat else ()
-    tried: list[Direction] = list(avoid)
-    planned: list[Direction] = []
-    notes: list[str] = []
-    far = True  # every try refused as beyond the arms' reach
-    planning_s = 0.0
-    plan: PushPlan | None = None
-    report: ExecReport | None = None
     for i in range(retry.tries):
-        cfg = _try_config(base, ask, retry, centres[i], avoid)
+        cfg = _try_config(base, ask, retry, centres[i], tries.avoid)
         models = arms()
         if not models:
-            notes.append("no arm to push with")
-            far = False
+            tries.notes.append("no arm to push with")
+            tries.far = False
             break
+        plan = tries.plan(models, camera, cfg)
+        if plan is None:
+            continue
+        report = tries.run(plan, execute)
+        if report.status is ExecStatus.PUSHED:
+            reason = "pushed" if i == 0 else f"pushed (try {i + 1})"
+            return tries.result(ExecStatus.PUSHED, reason, i + 1)
+        tries.notes.append(f"{report.status.value}: {report.reason}")
+        if not tries.again(report, cfg):
+            break
+    status = ExecStatus.UNREACHABLE if tries.report is None else tries.report.status
+    return tries.result(status, "; ".join(tries.notes), len(tries.notes))
+
+
+@dataclass
+class _Tries:
+    """The tries of one push: what was planned and executed, and what to avoid next."""
+
+    target: PushTarget
+    workspace: Workspace
+    obstacles: ObstacleMap | None
+    ask: PushAsk
+    avoid: tuple[Direction, ...] = ()
+    tried: list[Direction] = dataclasses.field(default_factory=list)
+    planned: list[Direction] = dataclasses.field(default_factory=list)
+    notes: list[str] = dataclasses.field(default_factory=list)
+    far: bool = True  # every try refused as beyond the arms' reach
+    planning_s: float = 0.0
+    last_plan: PushPlan | None = None
+    report: ExecReport | None = None
+
+    def __post_init__(self) -> None:
+        self.avoid = tuple(self.ask.avoid_directions_world) if self.ask.repeat else ()
+        self.tried = list(self.avoid)
+
+    def plan(
+        self, models: list[ArmModel], camera: CameraModel | None, cfg: PushConfig
+    ) -> PushPlan | None:
+        """The plan of this try, or ``None`` (refused: the reason noted)."""
         t0 = time.perf_counter()
         try:
-            new = plan_push(target, models, workspace, camera, cfg, obstacles)
+            new = plan_push(self.target, models, self.workspace, camera, cfg, self.obstacles)
         except IntersegError as exc:
-            planning_s += time.perf_counter() - t0
-            far = far and isinstance(exc, PushRefusedError) and exc.beyond_reach
-            notes.append(f"refused: {exc}")
-            continue
-        planning_s += time.perf_counter() - t0
-        far = False
-        plan = new
+            self.far = self.far and isinstance(exc, PushRefusedError) and exc.beyond_reach
+            self.notes.append(f"refused: {exc}")
+            return None
+        finally:
+            self.planning_s += time.perf_counter() - t0
+        self.far = False
+        return new
+
+    def run(self, plan: PushPlan, execute: Callable[[PushPlan], ExecReport]) -> ExecReport:
+        self.last_plan = plan
         d = plan.push_vector_world
-        planned.append((float(d[0]), float(d[1])))
-        tried.append((float(d[0]), float(d[1])))
-        report = execute(plan)
-        if report.status is ExecStatus.PUSHED:
-            reason = "pushed" if not notes else f"pushed (try {i + 1})"
-            return PushResult(
-                ExecStatus.PUSHED,
-                reason,
-                plan,
-                report,
-                tuple(planned),
-                tuple(tried),
-                False,
-                i + 1,
-                planning_s,
-            )
-        notes.append(f"{report.status.value}: {report.reason}")
-        hit = next((o for _, o in report.outcomes if o.status is MoveStatus.CONTACT), None)
-        if report.status is not ExecStatus.CONTACT or hit is None or not report.recovered:
-            break  # failed, stopped, or the hand did not get away from what it met
-        logger.info("contact (%s); planning the push again from another side", report.reason)
-        if obstacles is None:
-            obstacles = obstacle_map(np.zeros((0, 3)), workspace, target)
-        obstacles, cfg = after_contact(obstacles, hit.T_world_ee, d, cfg)
-        avoid = cfg.avoid_directions_world
-    status = ExecStatus.UNREACHABLE if report is None else report.status
-    return PushResult(
-        status,
-        "; ".join(notes),
-        plan,
-        report,
-        tuple(planned),
-        tuple(tried),
-        far,
-        len(notes),
-        planning_s,
-    )
+        self.planned.append((float(d[0]), float(d[1])))
+        self.tried.append((float(d[0]), float(d[1])))
+        self.report = execute(plan)
+        return self.report
+
+    def again(self, report: ExecReport, cfg: PushConfig) -> bool:
+        """Whether the push is tried again after ``report`` (and from where): after a contact
+        the hand got away from, with the spot it met marked as taken; after a failure the
+        arm reported before the push began (its path, its IK), once the hand is back, from
+        another side. Not after a stop, a failure on the way (no answer), or one after the
+        push stage (the object moved)."""
+        assert self.last_plan is not None
+        d = self.last_plan.push_vector_world
+        if report.status is ExecStatus.CONTACT:
+            hit = next((o for _, o in report.outcomes if o.status is MoveStatus.CONTACT), None)
+            if hit is None or not report.recovered:
+                return False
+            logger.info("contact (%s); planning the push again from another side", report.reason)
+            if self.obstacles is None:
+                self.obstacles = obstacle_map(np.zeros((0, 3)), self.workspace, self.target)
+            self.obstacles, cfg = after_contact(self.obstacles, hit.T_world_ee, d, cfg)
+            self.avoid = cfg.avoid_directions_world
+            return True
+        if (
+            report.status is ExecStatus.FAILED
+            and report.stage in BEFORE_PUSH
+            and report.recovered
+            and not report.unanswered
+        ):
+            logger.info("%s; planning the push again from another side", report.reason)
+            self.avoid = (*self.avoid, (float(d[0]), float(d[1])))
+            return True
+        return False
+
+    def result(self, status: ExecStatus, reason: str, n_tries: int) -> PushResult:
+        pushed = status is ExecStatus.PUSHED
+        return PushResult(
+            status,
+            reason,
+            self.last_plan,
+            self.report,
+            tuple(self.planned),
+            tuple(self.tried),
+            False if pushed else self.far,
+            n_tries,
+            self.planning_s,
+        )

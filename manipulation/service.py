@@ -13,12 +13,16 @@ a contact. Refused and contact-stopped pushes are tried again by the push retry 
 (:func:`manipulation.retry.push_with_retries`, the one ``interseg eval push`` uses too):
 towards the next central point after a refusal, from another side after a contact; the
 outcome is the last attempt's.
-A push ended by ``arm/stop`` comes back ``STOPPED`` and is never planned again. A push whose
+A push ended by ``arm/stop`` comes back ``STOPPED`` and is never planned again; only a stop
+does (an operator's, the tree's): a move that gets no reply within ``move_timeout_s`` is
+stopped by this node, which releases its own stop once the driver answered it, and the push
+ends ``FAILED`` (after the hand's recovery). A push whose
 next request to the arm cannot be sent because this node is shutting down (its session
 closed, e.g. after Ctrl-C) ends at once without an outcome (an error reply, if any can still
-leave): nothing is tried again. A push request releases (``arm/resume``) only a stop this node
-sent itself (after a move timeout), and only if no stop came after it: a stop from anyone
-else holds until whoever stopped the arm releases it (the tree does when a run begins).
+leave): nothing is tried again. This node releases (``arm/resume``) only a stop it sent
+itself, and only if no stop came after it: a stop from anyone else holds until whoever
+stopped the arm releases it (the tree does when a run begins); one of its own that the driver
+did not answer is released by the next push request.
 A malformed request gets an error reply and the service keeps serving.
 """
 
@@ -230,16 +234,27 @@ class PushService:
             return self._move.call(move, self.cfg.move_timeout_s)
         except RequestTimeout:
             if self._stop is not None:
-                try:
-                    self._stop.call(ArmRequest(move.arm_id), self.cfg.state_timeout_s)
-                except IntersegError:
-                    logger.exception("arm/stop after a move timeout failed")
-                # answered or not, the stop lands by then if ever (its re-sends end at its
-                # timeout), give or take its transit
-                self._own_stops[move.arm_id] = time.time() + OWN_STOP_TRANSIT_S
+                self._stop_after_timeout(move.arm_id)
             raise
         except IntersegError as exc:
             raise self._unavailable("arm/move", exc) from exc
+
+    def _stop_after_timeout(self, arm_id: str) -> None:
+        """Stop the arm whose move got no reply in time. An answered stop has landed: it is
+        released at once (unless a stop came after it), so that the push's recovery, and the
+        tree after it, can move the arm — a move it then refuses as stopped was stopped by
+        someone else. An unanswered one is released by the next push request."""
+        assert self._stop is not None
+        try:
+            self._stop.call(ArmRequest(arm_id), self.cfg.state_timeout_s)
+        except IntersegError:
+            logger.exception("arm/stop after a move timeout failed")
+            # the stop lands by then if ever (its re-sends end at its timeout), give or
+            # take its transit
+            self._own_stops[arm_id] = time.time() + OWN_STOP_TRANSIT_S
+            return
+        self._own_stops[arm_id] = time.time()
+        self._release_own_stops([arm_id])
 
     def _send_home(self, arm_id: str) -> MoveOutcome:
         try:

@@ -459,6 +459,38 @@ def test_failed_retreat_counts_as_a_push_and_sends_the_arm_home(sessions) -> Non
     assert result.verdict == "every segment is confident"
 
 
+@pytest.mark.parametrize(
+    ("stage", "reason"),
+    [
+        ("approach", "approach failed: arm/move: no reply within 30 s"),  # the arm's time-out
+        ("lower", "lower failed: waypoint 0 unreachable: IK misses it by 2.1 cm"),
+        ("", "no arm answered arm/state: arm0: no reply within 3 s"),  # a lost driver reply
+    ],
+)
+def test_a_push_that_failed_inside_manipulation_does_not_end_the_run(  # type: ignore[no-untyped-def]
+    sessions, stage: str, reason: str
+) -> None:
+    """A failed push (a time-out, the arm's IK, a lost reply) is FAILED, not a stop: the run
+    goes on to the next push and ends with a verdict of its own, not ``stopped``."""
+    from bus.manipulation_msgs import PushOutcome, PushStatus
+
+    a, b = sessions
+    world = FakeWorld(p_wrong=[[0.9, 0.8], [0.9, 0.8], [0.1, 0.8], [0.1, 0.1]])
+    pushed = world.push
+
+    def first_fails(req):  # type: ignore[no-untyped-def]
+        if not world.pushes:
+            world.pushes.append(req)
+            return PushOutcome(PushStatus.FAILED, reason, np.zeros(3), np.zeros(3), "", stage)
+        return pushed(req)
+
+    world.push = first_fails  # type: ignore[method-assign]
+    with serve_world(a, world):
+        result = run_tree(b, _cfg(max_pushes=3), None)
+    assert not result.verdict.startswith("stopped"), result.verdict
+    assert len(world.pushes) >= 2 and world.stops == 0, result.verdict
+
+
 def test_a_segment_pushed_once_without_verification_is_pushed_again_then_given_up() -> None:
     bb = _board(AppConfig(budget=BudgetConfig(pushes_per_segment=2)))
     _scene(bb)

@@ -501,3 +501,21 @@ def test_real_panda_state_and_home() -> None:
     with open_panda(host) as arm:
         assert arm.home().status is MoveStatus.REACHED
         assert arm.state().q.shape == (7,)
+
+
+def test_a_stop_during_home_is_stopped_and_a_robot_error_is_failed() -> None:
+    arm, robot = make_fake_panda_arm()
+
+    def stopped_on_the_way(speed_factor: float = 0.2, **kwargs: Any) -> bool:
+        arm.stop()  # arm/stop while the arm homes: Robot.stop() preempts the motion
+        raise RuntimeError("libfranka: Move command aborted: User stopped")
+
+    robot.move_to_start = stopped_on_the_way  # type: ignore[method-assign]
+    assert arm.home().status is MoveStatus.STOPPED
+
+    def reflex(speed_factor: float = 0.2, **kwargs: Any) -> bool:
+        raise RuntimeError("libfranka: motion aborted by reflex")
+
+    robot.move_to_start = reflex  # type: ignore[method-assign]
+    out = arm.home()
+    assert out.status is MoveStatus.FAILED and "reflex" in out.reason

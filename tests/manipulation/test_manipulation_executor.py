@@ -185,3 +185,39 @@ def test_an_approach_that_failed_is_not_retried_once_the_arm_is_stopped() -> Non
     assert report.status is ExecStatus.STOPPED and report.stage is Stage.APPROACH
     assert len(arm.moves) == 1 and arm.homes == 1
     assert "joint limit" in report.reason
+
+
+def test_a_move_that_got_no_answer_fails_the_push_and_the_hand_still_recovers() -> None:
+    """A time-out or a lost driver reply is a failure, not a stop: the approach is not tried
+    again from home (the arm never said its path is blocked), and the hand is lifted and sent
+    home as after any failure."""
+    arm = ScriptedArm()
+    sent: list[CartesianMove] = []
+
+    def first_times_out(req: CartesianMove) -> MoveOutcome:
+        sent.append(req)
+        if len(sent) == 1:
+            raise RequestTimeout("arm/move: no reply within 30 s")
+        return arm.move(req)
+
+    report = execute_plan(plan(), WS, first_times_out, arm.home)
+    assert report.status is ExecStatus.FAILED and report.stage is Stage.APPROACH
+    assert report.unanswered and "no reply" in report.reason
+    # (where the hand is is unknown: no lift; home)
+    assert [s for s, _ in report.outcomes] == [Stage.APPROACH, Stage.RETREAT]
+    assert arm.homes == 1 and report.recovered
+    # a failure the arm reported is tried again from home, and is not "unanswered"
+    answered = execute_plan(plan(), WS, ScriptedArm({0: MoveStatus.FAILED}).move, arm.home)
+    assert answered.status is ExecStatus.PUSHED and not answered.unanswered
+
+
+def test_a_failure_in_every_stage_is_failed_never_stopped() -> None:
+    """Whatever stage the arm fails in (its IK, its own time-out), the push ends FAILED; the
+    hand recovers; only a STOPPED move makes a stopped push."""
+    p = plan()
+    n = sum(1 for m in p.moves if m.move is not None)
+    for i in range(n):
+        arm = ScriptedArm({j: MoveStatus.FAILED for j in range(i, i + 3)})
+        report = execute_plan(p, WS, arm.move, arm.home)
+        assert report.status in (ExecStatus.FAILED, ExecStatus.PUSHED), i
+        assert report.status is not ExecStatus.STOPPED

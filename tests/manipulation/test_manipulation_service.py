@@ -261,7 +261,10 @@ def test_choose_ranks_hypotheses_over_the_bus(rig: Rig) -> None:
     assert rig.arm.moves == []
 
 
-def test_a_move_that_overruns_its_timeout_is_stopped_and_reported() -> None:
+def test_a_move_that_overruns_its_timeout_fails_the_push_and_leaves_the_arm_free() -> None:
+    """The arm's own time-out is a failure, never a stop: the push ends FAILED (the tree goes
+    on), the approach is not tried again, and this node's own stop is released at once, so the
+    arm is not held stopped for the tree's next move."""
     slow = FakeArm(ft=FakeForceTorque(), time_scale=0.2)  # 5× slower than real time
     rig = Rig(slow)
     try:
@@ -273,11 +276,14 @@ def test_a_move_that_overruns_its_timeout_is_stopped_and_reported() -> None:
         time.sleep(0.2)
         out = rig.push.call(request(), timeout_s=20.0)
         # the driver stops the move at its caller's deadline, or the caller's timeout comes
-        # first (then it sends arm/stop): either way the push ends in its approach
-        assert out.status in (PushStatus.STOPPED, PushStatus.FAILED)
+        # first (then it sends arm/stop): either way the push fails in its approach
+        assert out.status is PushStatus.FAILED, out.reason
         assert "approach" in out.reason
         assert "deadline" in out.reason or "no reply" in out.reason
-        assert len(slow.moves) == 1  # nothing was sent after the approach: no home, no retry
+        # the approach is not tried again; the recovery sends the arm home
+        assert len(slow.moves) == 2
+        np.testing.assert_allclose(slow.moves[1].waypoints_world[-1], slow.home_world)
+        assert not rig.driver.stopped("arm0")  # this node's own stop was released
         deadline = time.monotonic() + 5.0
         while slow.state().moving and time.monotonic() < deadline:
             time.sleep(0.05)

@@ -54,7 +54,8 @@ def _executor(*statuses: ExecStatus) -> tuple[list[Any], Any]:
         done.append(plan)
         hit = MoveOutcome(MoveStatus.CONTACT, "contact", T_world_ee=np.eye(4))
         outcomes = ((Stage.LOWER, hit),) if status is ExecStatus.CONTACT else ()
-        return ExecReport(status, status.value, Stage.LOWER, None, outcomes, True)
+        stage = Stage.LOWER if status is ExecStatus.CONTACT else Stage.PUSH
+        return ExecReport(status, status.value, stage, None, outcomes, True)
 
     return done, execute
 
@@ -187,3 +188,52 @@ def test_the_policy_pushes_a_box_on_the_planner_and_a_fake_arm() -> None:
     )
     assert out.status is ExecStatus.PUSHED and out.plan is done[0]
     assert np.linalg.norm(out.plan.push_vector_world) == pytest.approx(0.15, abs=0.06)
+
+
+def _failing(stage: Stage, recovered: bool = True, unanswered: bool = False) -> Any:
+    done: list[Any] = []
+
+    def execute(plan: Any) -> ExecReport:
+        done.append(plan)
+        if len(done) > 1:
+            return ExecReport(ExecStatus.PUSHED, "pushed", Stage.RETREAT, None, (), True)
+        return ExecReport(
+            ExecStatus.FAILED, f"{stage.value} failed", stage, None, (), recovered, unanswered
+        )
+
+    return done, execute
+
+
+@pytest.mark.parametrize(
+    ("stage", "recovered", "unanswered", "again"),
+    [
+        (Stage.APPROACH, True, False, True),  # the arm's IK or path: another side
+        (Stage.LOWER, True, False, True),
+        (Stage.LOWER, False, False, False),  # the hand did not get back up
+        (Stage.APPROACH, True, True, False),  # no answer (a time-out): not again
+        (Stage.PUSH, True, False, False),  # the object may have moved
+        (Stage.LIFT, True, False, False),
+    ],
+)
+def test_a_failure_before_the_push_is_tried_again_from_another_side(
+    monkeypatch: pytest.MonkeyPatch, stage: Stage, recovered: bool, unanswered: bool, again: bool
+) -> None:
+    planner = _Planner()
+    monkeypatch.setattr(retry, "plan_push", planner)
+    done, execute = _failing(stage, recovered, unanswered)
+    out = push_with_retries(
+        _target(),
+        ms.table(),
+        None,
+        None,
+        PushConfig(push_distance_m=0.15),
+        PushAsk(),
+        RetryConfig(),
+        lambda: [ms.arm()],
+        execute,
+    )
+    if again:
+        assert out.status is ExecStatus.PUSHED and out.reason == "pushed (try 2)"
+        assert planner.cfgs[1].avoid_directions_world == (out.planned_directions[0],)
+    else:
+        assert out.status is ExecStatus.FAILED and len(done) == 1
