@@ -120,6 +120,18 @@ class _Stopped(Exception):
     pass
 
 
+@dataclass
+class _GuardState:
+    """A guarded move under way: the impedance reference, the waypoints reached, the peak
+    and the last wrench."""
+
+    wrench: Wrench
+    p_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    q_ref: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+    done: int = 0
+    peak: float = 0.0
+
+
 class PandaArm:
     """A Franka Panda as a :class:`hw.interfaces.Arm`.
 
@@ -327,96 +339,105 @@ class PandaArm:
         self, positions: list[np.ndarray], orientations: list[np.ndarray], request: CartesianMove
     ) -> MoveOutcome:
         cfg = self.config
-        dt = 1.0 / cfg.guard_rate_hz
-        step_m = request.speed_mps * dt
-        settle_ticks = max(1, round(cfg.settle_s * cfg.guard_rate_hz))
-        peak = 0.0
-        last = Wrench.zero()
-        done = 0
+        g = _GuardState(wrench=Wrench.zero())
         try:
             self._bias_force()
             impedance = np.diag([cfg.stiffness_N_per_m] * 3 + [cfg.stiffness_Nm_per_rad] * 3)
             controller = self._controllers.CartesianImpedance(impedance=impedance)
-            p_ref = np.asarray(self._panda.get_position(), dtype=np.float64).ravel()
-            q_ref = np.asarray(self._panda.get_orientation(), dtype=np.float64).ravel()
-            controller.set_control(p_ref, q_ref)
+            g.p_ref = np.asarray(self._panda.get_position(), dtype=np.float64).ravel()
+            g.q_ref = np.asarray(self._panda.get_orientation(), dtype=np.float64).ravel()
+            controller.set_control(g.p_ref, g.q_ref)
             self._panda.start_controller(controller)
             with self._panda.create_context(
                 frequency=cfg.guard_rate_hz, max_runtime=cfg.move_timeout_s
             ) as ctx:
                 for target, q_target in zip(positions, orientations, strict=True):
-                    start, q_start = p_ref.copy(), q_ref.copy()
-                    n_steps = max(1, math.ceil(float(np.linalg.norm(target - start)) / step_m))
-                    tick = 0
-                    while True:
-                        if not ctx.ok():
-                            return self._failed(
-                                f"guarded move timed out after {cfg.move_timeout_s:g} s",
-                                waypoints_done=done,
-                                peak=peak,
-                                wrench=last,
-                            )
-                        if self._stop.is_set():
-                            raise _Stopped
-                        last = self._contact_wrench()
-                        peak = max(peak, last.force_magnitude_N)
-                        if last.force_magnitude_N > request.force_limit_N:
-                            here = np.asarray(self._panda.get_position(), dtype=np.float64).ravel()
-                            controller.set_control(here, q_ref)  # hold where the contact is
-                            return self._outcome(
-                                MoveStatus.CONTACT,
-                                f"|F| = {last.force_magnitude_N:.1f} N > "
-                                f"{request.force_limit_N:g} N",
-                                wrench=last,
-                                waypoints_done=done,
-                                peak=peak,
-                            )
-                        tick += 1
-                        s = min(1.0, tick / n_steps)
-                        p_ref = start + s * (target - start)
-                        q_ref = slerp(q_start, q_target, s)
-                        controller.set_control(p_ref, q_ref)
-                        if tick >= n_steps:
-                            pos = np.asarray(self._panda.get_position(), dtype=np.float64).ravel()
-                            if np.linalg.norm(pos - target) <= cfg.position_tolerance_m:
-                                break
-                            if tick >= n_steps + settle_ticks:
-                                return self._failed(
-                                    f"waypoint {done} not reached: "
-                                    f"{np.linalg.norm(pos - target) * 1e3:.1f} mm away after "
-                                    f"{cfg.settle_s:g} s",
-                                    waypoints_done=done,
-                                    peak=peak,
-                                    wrench=last,
-                                )
-                    done += 1
+                    ended = self._guarded_segment(ctx, controller, target, q_target, request, g)
+                    if ended is not None:
+                        return ended
+                    g.done += 1
         except _Stopped:
             return self._failed(
-                "stopped", waypoints_done=done, peak=peak, wrench=last, stopped=True
+                "stopped", waypoints_done=g.done, peak=g.peak, wrench=g.wrench, stopped=True
             )
         except RuntimeError as exc:
-            if self._stop.is_set():  # Robot.stop() preempts the control loop with an error
-                return self._failed(
-                    "stopped",
-                    recover=True,
-                    waypoints_done=done,
-                    peak=peak,
-                    wrench=last,
-                    stopped=True,
-                )
+            stopped = self._stop.is_set()  # Robot.stop() preempts the control loop with an error
             return self._failed(
-                f"robot error during the guarded move: {exc}",
+                "stopped" if stopped else f"robot error during the guarded move: {exc}",
                 recover=True,
-                waypoints_done=done,
-                peak=peak,
-                wrench=last,
+                waypoints_done=g.done,
+                peak=g.peak,
+                wrench=g.wrench,
+                stopped=stopped,
             )
         finally:
             try:
                 self._panda.stop_controller()
             except RuntimeError as exc:
                 log.warning("panda %s: stop_controller: %s", cfg.host, exc)
-        return self._outcome(MoveStatus.REACHED, "", wrench=last, waypoints_done=done, peak=peak)
+        return self._outcome(
+            MoveStatus.REACHED, "", wrench=g.wrench, waypoints_done=g.done, peak=g.peak
+        )
+
+    def _guarded_segment(
+        self,
+        ctx: Any,
+        controller: Any,
+        target: np.ndarray,
+        q_target: np.ndarray,
+        request: CartesianMove,
+        g: _GuardState,
+    ) -> MoveOutcome | None:
+        """Drive the impedance reference from where it is to waypoint ``target`` at the
+        request's speed, watching the wrench; ``None`` when the waypoint is reached, else the
+        outcome that ends the move (time-out, contact, not reached). Raises :class:`_Stopped`
+        on a stop."""
+        cfg = self.config
+        step_m = request.speed_mps / cfg.guard_rate_hz
+        settle_ticks = max(1, round(cfg.settle_s * cfg.guard_rate_hz))
+        start, q_start = g.p_ref.copy(), g.q_ref.copy()
+        n_steps = max(1, math.ceil(float(np.linalg.norm(target - start)) / step_m))
+        tick = 0
+        while True:
+            if not ctx.ok():
+                return self._failed(
+                    f"guarded move timed out after {cfg.move_timeout_s:g} s",
+                    waypoints_done=g.done,
+                    peak=g.peak,
+                    wrench=g.wrench,
+                )
+            if self._stop.is_set():
+                raise _Stopped
+            g.wrench = self._contact_wrench()
+            g.peak = max(g.peak, g.wrench.force_magnitude_N)
+            if g.wrench.force_magnitude_N > request.force_limit_N:
+                here = np.asarray(self._panda.get_position(), dtype=np.float64).ravel()
+                controller.set_control(here, g.q_ref)  # hold where the contact is
+                return self._outcome(
+                    MoveStatus.CONTACT,
+                    f"|F| = {g.wrench.force_magnitude_N:.1f} N > {request.force_limit_N:g} N",
+                    wrench=g.wrench,
+                    waypoints_done=g.done,
+                    peak=g.peak,
+                )
+            tick += 1
+            s = min(1.0, tick / n_steps)
+            g.p_ref = start + s * (target - start)
+            g.q_ref = slerp(q_start, q_target, s)
+            controller.set_control(g.p_ref, g.q_ref)
+            if tick >= n_steps:
+                pos = np.asarray(self._panda.get_position(), dtype=np.float64).ravel()
+                if np.linalg.norm(pos - target) <= cfg.position_tolerance_m:
+                    return None
+                if tick >= n_steps + settle_ticks:
+                    return self._failed(
+                        f"waypoint {g.done} not reached: "
+                        f"{np.linalg.norm(pos - target) * 1e3:.1f} mm away after "
+                        f"{cfg.settle_s:g} s",
+                        waypoints_done=g.done,
+                        peak=g.peak,
+                        wrench=g.wrench,
+                    )
 
     # outcomes --------------------------------------------------------------------------------
     def _pose_world(self) -> np.ndarray:

@@ -10,6 +10,8 @@
   - :mod:`manipulation.hand` — the pushing hand's shape and the push height;
   - :mod:`manipulation.candidates` — every push that keeps the object on the table and in view,
     checked against the obstacles;
+  - :mod:`manipulation.footprint` — where a pushed object may end up, and the longest push
+    that keeps it on the table and in view;
   - :mod:`manipulation.visibility` — whether a push would leave the object hidden;
   - :mod:`manipulation.ranking` — the order the candidates are tried in (``PushRank``);
   - :mod:`manipulation.rotations` — the hand's orientation and the one quaternion convention
@@ -29,6 +31,7 @@ __all__ = [
     "choice",
     "clearance",
     "executor",
+    "footprint",
     "hand",
     "kinematics",
     "planner",

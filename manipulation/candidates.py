@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from manipulation.clearance import ObstacleMap
+from manipulation.footprint import fitting_push
 from manipulation.hand import hand_outline, hand_samples, push_height_m, turned_hand
 from manipulation.kinematics import ArmModel
 from manipulation.push_types import (
@@ -171,20 +172,18 @@ def _geometry(
     below_top = hand[:, 1] < float(target.max_world[2]) - push_z + 0.005
     radius = max(float(hand[below_top, 0].max()) if below_top.any() else 0.0, 0.0)
     back = support + cfg.standoff_m + radius
+    # The object, as far as it may slide, must stay on the table and in view: the push is
+    # shortened until it does (down to the short push), or this direction is not taken.
+    floor = min(cfg.short_push_m, distance_m)
+    fit, why = fitting_push(target, direction, distance_m, floor, workspace, camera, cfg)
+    if fit is None:
+        return None, why
+    distance_m = fit
     shift = direction * distance_m
     start = np.array([c[0] - direction[0] * back, c[1] - direction[1] * back, push_z])
     travel = distance_m + cfg.standoff_m + cfg.push_overshoot_m
     end = start + direction * travel
     pre = np.array([start[0], start[1], safe_z])
-    # The object must stay on the table …
-    corners = target.corners(shift)
-    lo = workspace.min_world[:2] + cfg.table_margin_m
-    hi = workspace.max_world[:2] - cfg.table_margin_m
-    if np.any(corners[:, :2] < lo) or np.any(corners[:, :2] > hi):
-        return None, "object would leave the table"
-    # … and in view.
-    if camera is not None and not np.all(camera.in_view(corners, cfg.image_margin_px)):
-        return None, "object would leave the camera's view"
     for p in (pre, start, end):
         bad = workspace.violation(p)
         if bad is not None:

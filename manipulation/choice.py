@@ -154,67 +154,70 @@ def choose_push(
     good_xy = np.asarray(config.good_location_world, dtype=np.float64)[:2]
     if scene_world is None and hypotheses:
         scene_world = np.vstack([h.points_world for h in hypotheses])
-    out: list[Candidate] = []
-    for index, hyp in enumerate(hypotheses):
-        pts = hyp.points_world
-        reasons: list[str] = []
-        finite = pts[np.all(np.isfinite(pts), axis=1)]
-        if len(finite) < max(config.min_points, 1):
-            reasons.append(f"too few points ({len(finite)} < {config.min_points})")
-        if len(finite) == 0:
-            out.append(
-                Candidate(
-                    hyp.hypothesis_id,
-                    index,
-                    False,
-                    tuple(reasons),
-                    float("inf"),
-                    np.full(3, np.nan),
-                    np.zeros(3),
-                    float("nan"),
-                )
-            )
-            continue
-        centroid = finite.mean(axis=0)
-        extent = finite.max(axis=0) - finite.min(axis=0)
-        size = float(np.max(extent[:2]))
-        if size < config.min_extent_m:
-            reasons.append(f"too small ({size * 100:.1f} cm < {config.min_extent_m * 100:.1f} cm)")
-        if size > config.max_extent_m:
-            reasons.append(f"too large ({size * 100:.1f} cm > {config.max_extent_m * 100:.1f} cm)")
-        top = float(finite[:, 2].max()) - config.table_z_m
-        if top < config.min_height_m:
-            reasons.append(f"too flat (top {top * 100:.1f} cm above the table)")
-        if hyp.relative_height is not None:
-            rel = float(hyp.relative_height)
-        else:
-            assert scene_world is not None
-            rel = relative_height(finite, scene_world, config.surround_ring_m, config.table_z_m)
-        if not rel > config.min_relative_height_m:
-            reasons.append(f"not higher than its surroundings (relative height {rel:.3f})")
-        off_table = (
-            config.table_min_xy is not None and np.any(centroid[:2] < config.table_min_xy)
-        ) or (config.table_max_xy is not None and np.any(centroid[:2] > config.table_max_xy))
-        if off_table:
-            reasons.append("not on the table")
-        elif not reachable(centroid):
-            reasons.append("unreachable")
-        distance = float(np.linalg.norm(centroid[:2] - good_xy))
-        out.append(
-            Candidate(
-                hyp.hypothesis_id,
-                index,
-                not reasons,
-                tuple(reasons),
-                distance,
-                centroid,
-                extent,
-                rel,
-            )
-        )
+    surroundings = np.zeros((0, 3)) if scene_world is None else scene_world
+    out = [
+        _judge(hyp, index, config, reachable, surroundings, good_xy)
+        for index, hyp in enumerate(hypotheses)
+    ]
     out.sort(key=lambda c: (not c.accepted, c.distance_m, c.index))
     for cand in out:
         logger.debug(
             "hypothesis %d: %s", cand.hypothesis_id, "ok" if cand.accepted else cand.reasons
         )
     return out
+
+
+def _judge(
+    hyp: Hypothesis,
+    index: int,
+    config: ChoiceConfig,
+    reachable: Callable[[np.ndarray], bool],
+    scene_world: np.ndarray,
+    good_xy: np.ndarray,
+) -> Candidate:
+    """One hypothesis as a :class:`Candidate`: accepted, or rejected with its reasons."""
+    pts = hyp.points_world
+    finite = pts[np.all(np.isfinite(pts), axis=1)]
+    reasons: list[str] = []
+    if len(finite) < max(config.min_points, 1):
+        reasons.append(f"too few points ({len(finite)} < {config.min_points})")
+    if len(finite) == 0:
+        nan = float("nan")
+        return Candidate(
+            hyp.hypothesis_id, index, False, tuple(reasons), float("inf"),
+            np.full(3, np.nan), np.zeros(3), nan,
+        )  # fmt: skip
+    centroid = finite.mean(axis=0)
+    extent = finite.max(axis=0) - finite.min(axis=0)
+    reasons += _shape_reasons(finite, extent, config)
+    if hyp.relative_height is not None:
+        rel = float(hyp.relative_height)
+    else:
+        rel = relative_height(finite, scene_world, config.surround_ring_m, config.table_z_m)
+    if not rel > config.min_relative_height_m:
+        reasons.append(f"not higher than its surroundings (relative height {rel:.3f})")
+    off_table = (
+        config.table_min_xy is not None and np.any(centroid[:2] < config.table_min_xy)
+    ) or (config.table_max_xy is not None and np.any(centroid[:2] > config.table_max_xy))
+    if off_table:
+        reasons.append("not on the table")
+    elif not reachable(centroid):
+        reasons.append("unreachable")
+    distance = float(np.linalg.norm(centroid[:2] - good_xy))
+    return Candidate(
+        hyp.hypothesis_id, index, not reasons, tuple(reasons), distance, centroid, extent, rel
+    )
+
+
+def _shape_reasons(finite: np.ndarray, extent: np.ndarray, config: ChoiceConfig) -> list[str]:
+    """Why the hypothesis' size or height rules it out (none: ``[]``)."""
+    reasons: list[str] = []
+    size = float(np.max(extent[:2]))
+    if size < config.min_extent_m:
+        reasons.append(f"too small ({size * 100:.1f} cm < {config.min_extent_m * 100:.1f} cm)")
+    if size > config.max_extent_m:
+        reasons.append(f"too large ({size * 100:.1f} cm > {config.max_extent_m * 100:.1f} cm)")
+    top = float(finite[:, 2].max()) - config.table_z_m
+    if top < config.min_height_m:
+        reasons.append(f"too flat (top {top * 100:.1f} cm above the table)")
+    return reasons

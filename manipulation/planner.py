@@ -87,6 +87,7 @@ __all__ = [
     "Stage",
     "Workspace",
     "after_contact",
+    "free_lowering",
     "hand_orientation_xyzw",
     "hand_points_world",
     "hidden_share",
@@ -165,10 +166,8 @@ def _plan_push(
     found = candidates(target, frame, workspace, camera, cfg, obstacles)
     # A tall object is better pushed tilted in another direction than upright in the preferred
     # one (upright, the hand body or the wrist would hit it high and topple it).
-    order = ranked(found, target, arms, cfg, frame.tilts[0])
-    if order[0].clearance.lowering:
-        logger.info("every push direction lowers the hand onto another object; trying anyway")
-    elif order[0].turned:
+    order = free_lowering(ranked(found, target, arms, cfg, frame.tilts[0]))
+    if order[0].turned:
         logger.info("every upright push lowers the hand onto another object; turning the hand")
     arm_reasons: list[str] = []
     for geo in order:
@@ -178,6 +177,28 @@ def _plan_push(
     shown = arm_reasons[:3] + ([f"… {len(arm_reasons) - 3} more"] if len(arm_reasons) > 3 else [])
     beyond = bool(arm_reasons) and all(r.endswith(BEYOND_REACH) for r in arm_reasons)
     raise PushRefusedError("the target is not reachable by any arm", shown, beyond)
+
+
+def free_lowering(order: Sequence[Candidate]) -> list[Candidate]:
+    """The ranked candidates whose hand is lowered onto free table, clear of every other
+    object's points by the obstacle margins (``PushConfig.obstacle_clearance_m`` beside,
+    ``obstacle_margin_m`` above): a hand lowered onto a neighbour stops on the contact, and
+    presses on it, so such a push is never chosen.
+
+    Raises:
+        PushRefusedError: every push would lower the hand onto another object, or every one
+            that does not would leave the object hidden while one in sight would lower it
+            onto another (neither is chosen: the push is left for when a neighbour moved).
+    """
+    free = [g for g in order if not g.clearance.lowering]
+    if not free:
+        raise PushRefusedError("every push would lower the hand onto another object")
+    if free[0].clearance.hidden and any(not g.clearance.hidden for g in order):
+        raise PushRefusedError(
+            "every push that keeps the object in sight would lower the hand onto another "
+            "object; the others would hide it"
+        )
+    return free
 
 
 def _plan_with_best_arm(

@@ -274,6 +274,11 @@ class PushConfig:
         guarded_speed_mps: speed of the lowering and the push.
         table_margin_m: the pushed object must stay this far inside the table edge, >= 0.
         image_margin_px: the pushed object must stay this far inside the image, pixels.
+        slide_margin_m: the pushed object may slide or roll this much past the hand's
+            overshoot, >= 0; its footprint, this much longer, must stay on the table and in
+            view (a push that would not is shortened, down to ``short_push_m``, or another
+            direction taken); 0.03 is the standoff's length, an object's slide after the
+            hand stops.
         direction_step_rad: alternatives to the preferred direction, in steps of this, > 0 …
         max_deviation_rad: … up to this far from it, 0–π (π: all the way round the object).
         straight_line_checks: intermediate points of the push checked by IK, >= 0.
@@ -345,6 +350,7 @@ class PushConfig:
     guarded_speed_mps: float = 0.05
     table_margin_m: float = 0.02
     image_margin_px: float = 8.0
+    slide_margin_m: float = 0.03
     direction_step_rad: float = np.pi / 8
     max_deviation_rad: float = np.pi
     straight_line_checks: int = 2
@@ -374,6 +380,8 @@ class PushConfig:
             raise InputError(
                 f"approach_force_limit_N must be > 0, got {self.approach_force_limit_N}"
             )
+        if not self.slide_margin_m >= 0.0:
+            raise InputError(f"slide_margin_m must be >= 0, got {self.slide_margin_m}")
         if not 0.10 <= self.short_push_m <= 0.20:
             raise InputError(f"short_push_m must be within 0.10–0.20, got {self.short_push_m}")
         if len(self.hand_half_widths_m) != len(self.hand_boxes):

@@ -100,6 +100,112 @@ def _push_points(bb: Board, st: SceneState, target: int) -> np.ndarray:
     return points_of(st.frame, st.labels == target)
 
 
+def _push_request(cfg: AppConfig, bb: Board) -> PushRequest:
+    """The ``manipulation/push`` request of the target (see :func:`push_call`)."""
+    st = board_scene(bb)
+    target = board_get(bb, bbk.TARGET)
+    if target is None:
+        raise StepFailed("nothing to push: no target segment")
+    pts = _push_points(bb, st, int(target))
+    if len(pts) < 10:
+        raise StepFailed(f"{st.describe(target)} has too few points to push ({len(pts)})")
+    lo, hi = cfg.workspace.arrays()
+    h, w = st.frame.shape
+    bb.set(bbk.FRAME_BEFORE_PUSH, st.frame, overwrite=True)
+    dest = None
+    if cfg.workspace.push_into_free_space:
+        dest = free_destination(st, int(target), cfg.workspace.push_distance_m, lo, hi)
+    obj = pushed_object(bb)
+    memory = obj.memory if obj is not None else PushMemory()
+    pushes = int(board_get(bb, bbk.PUSHES, 0) or 0)
+    ask = memory.ask(pts, keep_pushable=pushes + 1 < push_budget(bb))
+    avoid = np.array(ask.avoid_directions_world, np.float64).reshape(-1, 2)
+    return PushRequest(
+        lo,
+        hi,
+        target_points_world=pts,
+        K=st.frame.K,
+        T_world_cam=st.frame.T_world_cam,
+        image_width=w,
+        image_height=h,
+        push_distance_m=cfg.workspace.push_distance_m,
+        central_point_world=dest,
+        scene_points_world=scene_points(st.frame, lo, hi),
+        push_index=ask.push_index,
+        keep_pushable=ask.keep_pushable,
+        repeat=ask.repeat,
+        avoid_directions_world=avoid if ask.repeat else None,
+    )
+
+
+def has_pushed(out: PushOutcome) -> bool:
+    """Whether the push moved the object: it pushed, or it failed after the push stage itself
+    (lift, retreat)."""
+    return out.status is PushStatus.PUSHED or (
+        out.status is PushStatus.FAILED and out.stage in PUSHED_STAGES
+    )
+
+
+def _count_push(bb: Board, target: int, out: PushOutcome) -> None:
+    """Count a push that moved the arm (pushed, met something, or was stopped) in the
+    budget's pushes and in the target's push attempts; a failed one is not counted."""
+    moved_arm = has_pushed(out) or out.status in (PushStatus.CONTACT, PushStatus.STOPPED)
+    pushes = int(board_get(bb, bbk.PUSHES, 0) or 0) + (1 if moved_arm else 0)
+    bb.set(bbk.PUSHES, pushes, overwrite=True)
+    if not moved_arm:
+        return
+    attempts = dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
+    attempts[target] = attempts.get(target, 0) + 1
+    bb.set(bbk.PUSH_ATTEMPTS, attempts, overwrite=True)
+
+
+def _log_push(bb: Board, st: SceneState, target: int, out: PushOutcome) -> None:
+    """Append the push to ``/push/events``."""
+    events = list(board_get(bb, bbk.PUSH_EVENTS, []) or [])
+    events.append(
+        {
+            "t": time.time(),
+            "target": target,
+            "target_name": st.describe(target),
+            "status": out.status.value,
+            "reason": out.reason,
+            "arm": out.arm_id,
+            "stage": out.stage,
+            "vector_m": [round(float(v), 3) for v in out.push_vector_world],
+            "step": st.step,
+            "round": int(board_get(bb, bbk.ROUND, 0) or 0),
+        }
+    )
+    bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
+
+
+def _push_reply(bb: Board, out: PushOutcome) -> str:
+    """Take the push's outcome (see :func:`push_call`); fails when it did not push."""
+    st = board_scene(bb)
+    target = int(board_get(bb, bbk.TARGET) or 0)
+    obj = pushed_object(bb)
+    if obj is not None:  # what the next push of the object must know of this one
+        obj.memory.record(
+            _push_points(bb, st, target),
+            tuple((float(x), float(y)) for x, y in out.planned_directions_world),
+            tuple((float(x), float(y)) for x, y in out.tried_directions_world),
+        )
+    _count_push(bb, target, out)
+    bb.set(bbk.PUSH_OUTCOME, out, overwrite=True)
+    _log_push(bb, st, target, out)
+    why = f": {out.reason}" if out.reason else ""
+    if out.status is PushStatus.STOPPED:
+        # Someone stopped the arm (Ctrl-C, the wrench guard, an operator's arm/stop): the
+        # run ends here; nothing pushes again. A push that failed inside manipulation (a
+        # time-out, the arm's IK, a lost reply) is FAILED and the tree goes on.
+        bb.set(bbk.VERDICT, f"stopped: push of {st.describe(target)}{why}", overwrite=True)
+    if not has_pushed(out):
+        raise StepFailed(f"push of {st.describe(target)}: {out.status.value}{why}")
+    d = float(np.linalg.norm(out.push_vector_world))
+    done = f"pushed {st.describe(target)} by {d * 100:.0f} cm with {out.arm_id}"
+    return done if out.status is PushStatus.PUSHED else f"{done}, then {out.reason}"
+
+
 def push_call(cfg: AppConfig) -> Call:
     """``manipulation/push`` of the target: the points of the object its tracking session
     follows (the hypothesis standing for the segment, or the object verified so far; the
@@ -107,92 +213,8 @@ def push_call(cfg: AppConfig) -> Call:
     :func:`scene_points`) so the service plans around the other objects, and what the
     session's earlier pushes tell the service's retry policy (``manipulation.retry``: which
     push of the object it is, whether it is the last the budget allows, whether it repeats a
-    push that moved nothing); counts the push and logs the event."""
-
-    def request(bb: Board) -> PushRequest:
-        st = board_scene(bb)
-        target = board_get(bb, bbk.TARGET)
-        if target is None:
-            raise StepFailed("nothing to push: no target segment")
-        pts = _push_points(bb, st, int(target))
-        if len(pts) < 10:
-            raise StepFailed(f"{st.describe(target)} has too few points to push ({len(pts)})")
-        lo, hi = cfg.workspace.arrays()
-        h, w = st.frame.shape
-        bb.set(bbk.FRAME_BEFORE_PUSH, st.frame, overwrite=True)
-        dest = None
-        if cfg.workspace.push_into_free_space:
-            dest = free_destination(st, int(target), cfg.workspace.push_distance_m, lo, hi)
-        obj = pushed_object(bb)
-        memory = obj.memory if obj is not None else PushMemory()
-        pushes = int(board_get(bb, bbk.PUSHES, 0) or 0)
-        ask = memory.ask(pts, keep_pushable=pushes + 1 < push_budget(bb))
-        avoid = np.array(ask.avoid_directions_world, np.float64).reshape(-1, 2)
-        return PushRequest(
-            lo,
-            hi,
-            target_points_world=pts,
-            K=st.frame.K,
-            T_world_cam=st.frame.T_world_cam,
-            image_width=w,
-            image_height=h,
-            push_distance_m=cfg.workspace.push_distance_m,
-            central_point_world=dest,
-            scene_points_world=scene_points(st.frame, lo, hi),
-            push_index=ask.push_index,
-            keep_pushable=ask.keep_pushable,
-            repeat=ask.repeat,
-            avoid_directions_world=avoid if ask.repeat else None,
-        )
-
-    def on_reply(bb: Board, out: PushOutcome) -> str:
-        st = board_scene(bb)
-        target = int(board_get(bb, bbk.TARGET) or 0)
-        obj = pushed_object(bb)
-        if obj is not None:  # what the next push of the object must know of this one
-            obj.memory.record(
-                _push_points(bb, st, target),
-                tuple((float(x), float(y)) for x, y in out.planned_directions_world),
-                tuple((float(x), float(y)) for x, y in out.tried_directions_world),
-            )
-        # a push that failed after the push stage itself (lift, retreat) has moved the object
-        pushed = out.status is PushStatus.PUSHED or (
-            out.status is PushStatus.FAILED and out.stage in PUSHED_STAGES
-        )
-        moved_arm = pushed or out.status in (PushStatus.CONTACT, PushStatus.STOPPED)
-        pushes = int(board_get(bb, bbk.PUSHES, 0) or 0) + (1 if moved_arm else 0)
-        bb.set(bbk.PUSHES, pushes, overwrite=True)
-        if moved_arm:
-            attempts = dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
-            attempts[target] = attempts.get(target, 0) + 1
-            bb.set(bbk.PUSH_ATTEMPTS, attempts, overwrite=True)
-        bb.set(bbk.PUSH_OUTCOME, out, overwrite=True)
-        events = list(board_get(bb, bbk.PUSH_EVENTS, []) or [])
-        events.append(
-            {
-                "t": time.time(),
-                "target": target,
-                "target_name": st.describe(target),
-                "status": out.status.value,
-                "reason": out.reason,
-                "arm": out.arm_id,
-                "stage": out.stage,
-                "vector_m": [round(float(v), 3) for v in out.push_vector_world],
-                "step": st.step,
-                "round": int(board_get(bb, bbk.ROUND, 0) or 0),
-            }
-        )
-        bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
-        why = f": {out.reason}" if out.reason else ""
-        if out.status is PushStatus.STOPPED:
-            # Someone stopped the arm (Ctrl-C, the wrench guard, an operator's arm/stop): the
-            # run ends here; nothing pushes again.
-            bb.set(bbk.VERDICT, f"stopped: push of {st.describe(target)}{why}", overwrite=True)
-        if not pushed:
-            raise StepFailed(f"push of {st.describe(target)}: {out.status.value}{why}")
-        d = float(np.linalg.norm(out.push_vector_world))
-        done = f"pushed {st.describe(target)} by {d * 100:.0f} cm with {out.arm_id}"
-        return done if out.status is PushStatus.PUSHED else f"{done}, then {out.reason}"
+    push that moved nothing); counts the push and logs the event. Only a ``stopped`` push
+    ends the run."""
 
     def stop_arms(bus: BusContext) -> None:
         bus.client(Node.ARM, "stop", Ack).request(ArmRequest("*"), cfg.timeouts.stop_s)
@@ -201,8 +223,8 @@ def push_call(cfg: AppConfig) -> Call:
         Node.MANIPULATION,
         "push",
         PushOutcome,
-        request,
-        on_reply,
+        lambda bb: _push_request(cfg, bb),
+        _push_reply,
         cfg.timeouts.push_s,
         reads=(
             bbk.CONFIG,

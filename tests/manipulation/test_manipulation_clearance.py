@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bus.errors import InputError
+from manipulation.candidates import Candidate, Clearance
 from manipulation.clearance import ObstacleMap
 from manipulation.planner import (
     PushConfig,
@@ -17,6 +18,7 @@ from manipulation.planner import (
     PushTarget,
     Stage,
     after_contact,
+    free_lowering,
     hand_points_world,
     hidden_share,
     mark_contact,
@@ -309,15 +311,13 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
     T[:3, :3], T[:3, 3] = R, start_of(plan)
     hand = hand_points_world(T)
     assert np.all((np.abs(hand[:, 1]) < 0.07) | (hand[:, 2] > 0.12))  # clear of the walls
+    # upright only, every push would lower the hand onto a wall: none is chosen
     upright_only = PushConfig(turn_when_boxed_in=False)
-    upright = plan_push(target, [arm], WS, CAM, upright_only, obstacles=obstacles)
-    lower = upright.moves[1].move
-    assert lower is not None and lower.orientations_xyzw is not None
-    d = upright.push_vector_world / np.linalg.norm(upright.push_vector_world)
-    assert abs(float(matrix_from_quat_xyzw(lower.orientations_xyzw[0])[:, 0] @ d)) > 0.99
+    with pytest.raises(PushRefusedError, match="lower the hand onto another object"):
+        plan_push(target, [arm], WS, CAM, upright_only, obstacles=obstacles)
 
 
-def test_keeping_the_object_in_sight_comes_before_a_free_way_down() -> None:
+def test_a_push_in_sight_only_onto_a_neighbour_or_hidden_by_the_free_way_is_refused() -> None:
     target = cube(0.45, 0.2, size=0.05, height=0.04)
     arm = manip_scene.arm()
     free = plan_push(target, [arm], WS, CAM)
@@ -346,8 +346,31 @@ def test_keeping_the_object_in_sight_comes_before_a_free_way_down() -> None:
     hidden = plan_push(target, [arm], WS, CAM, blind, obstacles)
     np.testing.assert_allclose(hidden.push_vector_world, down.push_vector_world)
     assert hidden_share(target, hidden.push_vector_world, obstacles, CAM) > 0.85
-    # in sight, the hand lowered beside a post, rather than out of sight by the free way down
-    plan = plan_push(target, [arm], WS, CAM, obstacles=obstacles)
-    assert hidden_share(target, plan.push_vector_world, obstacles, CAM) <= 0.85
-    start = start_of(plan)
-    assert min(np.linalg.norm(p[:, :2].mean(axis=0) - start[:2]) for p in posts) < 0.08
+    # in sight only with the hand lowered onto a post, out of sight by the free way down:
+    # neither is chosen (a hand lowered onto a neighbour presses on it; an object out of
+    # sight is lost to the analysis) — the push is refused, saying why
+    with pytest.raises(PushRefusedError, match="in sight would lower the hand"):
+        plan_push(target, [arm], WS, CAM, obstacles=obstacles)
+
+
+def test_a_push_that_would_lower_the_hand_onto_a_neighbour_is_never_chosen() -> None:
+    """Boxed in by tall blocks all round (closer than the hand can fit, upright or turned),
+    no push is planned — none lowers the hand onto a block; with one side opened, the push
+    is lowered there, onto free table, whatever the preferred direction."""
+    target = cube(0.5, 0.0)
+    ring = [(0.5 + 0.09 * np.cos(a), 0.09 * np.sin(a)) for a in np.linspace(0, 2 * np.pi, 24)]
+    blocks = [box_top(c, 0.04, 0.15) for c in ring]
+    boxed = obstacle_map(np.vstack([table_points(), *blocks]), WS, target)
+    with pytest.raises(PushRefusedError, match="lower the hand onto another object"):
+        plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=boxed)
+    # the ranked order is kept, the lowering ones left out
+
+    def cand(lowering: bool, hidden: bool, k: int) -> Candidate:
+        z = np.zeros(3)
+        return Candidate(z, float(k), z, z, z, z, 0.0, 0.15, Clearance(lowering, hidden=hidden))
+
+    order = [cand(True, False, 0), cand(False, False, 1), cand(True, True, 2), cand(False, True, 3)]
+    assert [g.deviation_rad for g in free_lowering(order)] == [1.0, 3.0]
+    with pytest.raises(PushRefusedError, match="every push would lower"):
+        free_lowering([cand(True, False, 0)])
+    assert [g.deviation_rad for g in free_lowering([cand(False, True, 0)])] == [0.0]
