@@ -38,8 +38,11 @@ class Clearance:
     """What a push would run into, by the obstacle map (all ``False`` without one).
 
     Attributes:
-        lowering: the hand lowered beside the object would land on another object …
+        lowering: the hand lowered beside the object would come within the obstacle
+            clearances of another object …
         lowering_depth_m: … this far below that object's top (plus the margin).
+        touching: … and would land on another object's own points (the obstacle map
+            undilated, no margin): such a push is never chosen.
         sweep: the hand pushing would run into another object.
         path: the pushed object would be pushed into another object.
         hidden: the pushed object would end behind another, out of the camera's sight
@@ -51,6 +54,7 @@ class Clearance:
     path: bool = False
     lowering_depth_m: float = 0.0
     hidden: bool = False
+    touching: bool = False
 
     def describe(self) -> str:
         parts = [
@@ -117,9 +121,11 @@ def _clearance(
     near: ObstacleMap,
     touching: ObstacleMap,
     cfg: PushConfig,
+    raw: ObstacleMap | None = None,
 ) -> Clearance:
     """Check a push against the obstacle map: ``near`` dilated by the hand's clearance,
-    ``touching`` by the object's."""
+    ``touching`` by the object's, ``raw`` (the map itself) for where the hand would land on
+    another object's points."""
     d = geo.direction[:2]
     n = np.array([-d[1], d[0]])
     hand_xy = hand[:, 0:1] * d + hand[:, 1:2] * n
@@ -135,6 +141,8 @@ def _clearance(
 
     # Lowered straight down: the hand's volume at the start covers every column it passed.
     lowering_depth = depth(np.zeros(2), margin)
+    xy0 = geo.start_world[:2] + hand_xy
+    touch = raw is not None and bool(np.any(raw.top_at(xy0) > z))
     travel = float(np.linalg.norm(geo.end_world[:2] - geo.start_world[:2]))
     steps = np.linspace(0.0, travel, max(2, int(np.ceil(travel / 0.01)) + 1))[1:]
     sweep = any(hits(t * d, 0.0) for t in steps)
@@ -147,7 +155,7 @@ def _clearance(
     path_steps = np.linspace(0.0, 1.0, max(2, int(np.ceil(np.linalg.norm(shift) / 0.01)) + 1))
     swept = np.vstack([foot + u * shift for u in path_steps])
     path = bool(np.any(touching.top_at(swept) > touching.table_z_m + cfg.obstacle_margin_m))
-    return Clearance(lowering_depth > 0.0, sweep, path, lowering_depth)
+    return Clearance(lowering_depth > 0.0, sweep, path, lowering_depth, touching=touch)
 
 
 def _geometry(
@@ -365,7 +373,15 @@ class _Search:
             dataclasses.replace(
                 g,
                 clearance=dataclasses.replace(
-                    _clearance(g, self.target, samples[g.tilt_rad], self.near, self.touching, cfg),
+                    _clearance(
+                        g,
+                        self.target,
+                        samples[g.tilt_rad],
+                        self.near,
+                        self.touching,
+                        cfg,
+                        self.obstacles,
+                    ),
                     hidden=self.hidden(g),
                 ),
             )

@@ -180,17 +180,17 @@ def _plan_push(
 
 
 def free_lowering(order: Sequence[Candidate]) -> list[Candidate]:
-    """The ranked candidates whose hand is lowered onto free table, clear of every other
-    object's points by the obstacle margins (``PushConfig.obstacle_clearance_m`` beside,
-    ``obstacle_margin_m`` above): a hand lowered onto a neighbour stops on the contact, and
-    presses on it, so such a push is never chosen.
+    """The ranked candidates whose lowered hand would not land on another object's points
+    (``Clearance.touching``: a hand lowered onto a neighbour stops on the contact, and presses
+    on it, so such a push is never chosen); those that only come within the obstacle
+    clearances stay, in the ranking's order (shallowest first).
 
     Raises:
         PushRefusedError: every push would lower the hand onto another object, or every one
             that does not would leave the object hidden while one in sight would lower it
             onto another (neither is chosen: the push is left for when a neighbour moved).
     """
-    free = [g for g in order if not g.clearance.lowering]
+    free = [g for g in order if not g.clearance.touching]
     if not free:
         raise PushRefusedError("every push would lower the hand onto another object")
     if free[0].clearance.hidden and any(not g.clearance.hidden for g in order):

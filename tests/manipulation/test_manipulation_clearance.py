@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import manip_scene
 import numpy as np
 import pytest
@@ -317,7 +319,7 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
         plan_push(target, [arm], WS, CAM, upright_only, obstacles=obstacles)
 
 
-def test_a_push_in_sight_only_onto_a_neighbour_or_hidden_by_the_free_way_is_refused() -> None:
+def test_keeping_the_object_in_sight_comes_before_a_free_way_down() -> None:
     target = cube(0.45, 0.2, size=0.05, height=0.04)
     arm = manip_scene.arm()
     free = plan_push(target, [arm], WS, CAM)
@@ -346,11 +348,12 @@ def test_a_push_in_sight_only_onto_a_neighbour_or_hidden_by_the_free_way_is_refu
     hidden = plan_push(target, [arm], WS, CAM, blind, obstacles)
     np.testing.assert_allclose(hidden.push_vector_world, down.push_vector_world)
     assert hidden_share(target, hidden.push_vector_world, obstacles, CAM) > 0.85
-    # in sight only with the hand lowered onto a post, out of sight by the free way down:
-    # neither is chosen (a hand lowered onto a neighbour presses on it; an object out of
-    # sight is lost to the analysis) — the push is refused, saying why
-    with pytest.raises(PushRefusedError, match="in sight would lower the hand"):
-        plan_push(target, [arm], WS, CAM, obstacles=obstacles)
+    # in sight, the hand lowered beside a post (within its clearance, not on it), rather
+    # than out of sight by the free way down
+    plan = plan_push(target, [arm], WS, CAM, obstacles=obstacles)
+    assert hidden_share(target, plan.push_vector_world, obstacles, CAM) <= 0.85
+    start = start_of(plan)
+    assert min(np.linalg.norm(p[:, :2].mean(axis=0) - start[:2]) for p in posts) < 0.08
 
 
 def test_a_push_that_would_lower_the_hand_onto_a_neighbour_is_never_chosen() -> None:
@@ -367,10 +370,14 @@ def test_a_push_that_would_lower_the_hand_onto_a_neighbour_is_never_chosen() -> 
 
     def cand(lowering: bool, hidden: bool, k: int) -> Candidate:
         z = np.zeros(3)
-        return Candidate(z, float(k), z, z, z, z, 0.0, 0.15, Clearance(lowering, hidden=hidden))
+        clear = Clearance(lowering, hidden=hidden, touching=lowering)
+        return Candidate(z, float(k), z, z, z, z, 0.0, 0.15, clear)
 
     order = [cand(True, False, 0), cand(False, False, 1), cand(True, True, 2), cand(False, True, 3)]
     assert [g.deviation_rad for g in free_lowering(order)] == [1.0, 3.0]
+    # within the clearances but not on the neighbour's points: kept
+    near = dataclasses.replace(order[1], clearance=Clearance(True, lowering_depth_m=0.01))
+    assert free_lowering([near]) == [near]
     with pytest.raises(PushRefusedError, match="every push would lower"):
         free_lowering([cand(True, False, 0)])
     assert [g.deviation_rad for g in free_lowering([cand(False, True, 0)])] == [0.0]
