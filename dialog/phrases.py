@@ -1,4 +1,9 @@
-"""The domain phrases: every wording the interpreter parses and the vocalizer says."""
+"""The domain phrases: every wording the interpreter parses and the vocalizer says.
+
+Why one module of this size: it is data, one table of phrases that the interpreter, the
+vocalizer and the speech grammar all read; split by concept, a wording's alternatives and the
+phrases that compete with it (a place word that is also a yes) would sit in different files.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +16,29 @@ def _p(kind: str, pattern: str, **kw: object) -> Phrase:
 
 
 _NUMBER_WORDS = ("one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+_TEENS = (
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+)
+_TENS = ("twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety")
+#: The largest count the robot can say (an over-segmented cluttered scene has tens of segments).
+MAX_SAID_NUMBER = 99
+
+
+def _in_words(n: int) -> str:
+    """``n`` (11 ≤ n ≤ 99) in words: "seventeen", "twenty one"."""
+    if n < 20:
+        return _TEENS[n - 11]
+    tens, unit = divmod(n, 10)
+    return _TENS[tens - 2] + (f" {_NUMBER_WORDS[unit - 1]}" if unit else "")
+
 
 _OBJ_HEAD = "segment | one | object | thing | box | part | item | piece | objects | ones"
 
@@ -24,7 +52,9 @@ _PART_WORD = (
 )
 _PART_HEAD = "one | box | object | thing | part | piece | block"
 _PART_SUBJECT = (
-    f"one [of them | box | object | thing | part | piece] | the ({_PART_WORD}) ({_PART_HEAD})"
+    f"one [of them | box | object | thing | part | piece | block]"
+    f" | the ({_PART_WORD}) ({_PART_HEAD})"
+    f" | the ({_PART_HEAD}) (on | at | to) the ({_PART_WORD}) [side]"
 )
 _POSTURE = "is | are | sits | rests | lies | stands | was | leans | leaning | touches"
 _PLACED = "sitting | resting | lying | standing | placed | stacked | piled | put | set | located"
@@ -65,6 +95,11 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         _p("Number", f"({w} | {i + 1})", fixed={"value": i + 1})
         for i, w in enumerate(_NUMBER_WORDS)
     ),
+    # counts above ten: said by the robot and understood typed, not in the speech grammar
+    *(
+        _p("Number", f"({_in_words(n)} | {n})", fixed={"value": n}, speech=False)
+        for n in range(11, MAX_SAID_NUMBER + 1)
+    ),
     _p("Number", "a single", fixed={"value": 1}, generate=False, speech=False),
     _p("Number", "a pair [of]", fixed={"value": 2}, generate=False, speech=False),
     # ---- objects
@@ -88,6 +123,13 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Object",
+        "(that | this) (one | segment | object | thing) (on | to | at | in) the {place:Place}"
+        " [side]",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Object",
         "[the (one | segment | object | thing | ones)] (over | out | off | [all the] way [over"
         " | out | off])"
         " (on | to | at | in) the {place:Place} [side]",
@@ -99,8 +141,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Object",
         f"the other (one | segment | object | thing | box) [the] {{color:Color}} [+{_OBJ_HEAD}]"
-        f" | the other (one | segment | object | thing | box) [the] {{place:Place}}"
-        f" [+{_OBJ_HEAD}]",
+        f" | the other (one | segment | object | thing | box) [(on | to | at | in)] [the]"
+        f" {{place:Place}} [+{_OBJ_HEAD} | side]",
         generate=False,
         speech=False,
     ),
@@ -178,6 +220,23 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         generate=False,
         speech=False,
     ),
+    # "a box with another (box) on it / on top": one part told by the other
+    _p(
+        "TopOf",
+        f"[it is | that is | this is] (a | one) ({_PART_HEAD}) with (another | a second | one more"
+        f" | a | a smaller | a bigger) [{_PART_HEAD}] [{_PLACED}] (on (it | top [of it]) | above it"
+        " | under it | below it | underneath it | beneath it | atop it)",
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "NextTo",
+        f"[it is | that is | this is] (a | one) ({_PART_HEAD}) with (another | a second | one more"
+        f" | a | a smaller | a bigger) [{_PART_HEAD}] [{_PLACED}] (next to | beside | behind"
+        " | in front of) it",
+        generate=False,
+        speech=False,
+    ),
     # "it's a stack of two", "a pile": the count after "of" is its own phrase
     _p(
         "TopOf",
@@ -219,6 +278,31 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     _p("Count", "{nobjects:Number} (objects | things | items | boxes | of them)"),
+    # an enumeration counts what it names ("one green and one yellow", "a red one, a blue one
+    # and a green one")
+    _p(
+        "Count",
+        "(one | a) {a:Object} and (one | a) {b:Object}",
+        fixed={"nobjects": number(2)},
+        generate=False,
+        speech=False,
+    ),
+    _p(
+        "Count",
+        "(one | a) {a:Object} [and] (one | a) {b:Object} and (one | a) {c:Object}",
+        fixed={"nobjects": number(3)},
+        generate=False,
+        speech=False,
+    ),
+    # a total said as a conclusion ("…, so three", "that makes four", "three in total")
+    _p(
+        "Count",
+        "(so | that makes | which makes | making | makes) {nobjects:Number} [+objects | things"
+        " | items | boxes] [in total | altogether | overall]"
+        " | {nobjects:Number} [objects | things | items | boxes] (in total | altogether | overall)",
+        generate=False,
+        speech=False,
+    ),
     # an empty table: the answer to "is the table empty?" (read only after that question)
     _p(
         "Count",
@@ -291,10 +375,28 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | they are not | it is not | no way)",
         generate=False,
     ),
+    # the robot picked the wrong segment: a no, and the segment meant may follow
+    _p(
+        "No",
+        "[that is | it is | you have | you got | you picked] [the] wrong (one | segment | object"
+        " | thing | box)",
+        generate=False,
+        speech=False,
+    ),
+    # a count said to be beside the robot's ("there are more than that"): a no; the count
+    # meant may follow
+    _p(
+        "No",
+        "[there (are | is)] (more | fewer | less) than (that | this | two | you (said | think"
+        " | see | counted))",
+        generate=False,
+        speech=False,
+    ),
     # idioms of agreement, and "right" / "fine" said of the answer
     _p(
         "Yes",
-        "((you | you have) got it | got it | spot on | nailed it | you nailed it | bingo"
+        "((you | you have) got it [right | correct] | got it [right | correct] | spot on"
+        " | nailed it | you nailed it | bingo"
         " | [that | it | this | everything | all] sounds [+quite | really | totally | perfectly]"
         " (right | good | fine | correct | ok | okay | alright | all right)"
         " | (everything | all) (looks | seems | is) [+quite | really | totally | perfectly]"
@@ -342,7 +444,11 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Separate",
         "(not | never) (the same | one | a single) [object | thing | item | box]"
-        " | (keep them | they are) (apart | separate) | each is its own (object | thing)",
+        " | (keep them | they are) (apart | separate)"
+        " | each (is | one is) (its | it is) own (object | thing | item | box)"
+        " | (each | they) (is | are) (its | it is | their) own (object | thing | item | box"
+        " | objects | things | items | boxes)"
+        " | each [one] (stands | is) on its own",
         generate=False,
         speech=False,
     ),
@@ -396,7 +502,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Split",
-        "{object:Object} (is | contains | has | holds) [actually | really | in fact]"
+        "{object:Object} (is | contains | has | holds | should be | must be | ought to be"
+        " | has to be | needs to be) [actually | really | in fact]"
         " {nobjects:Number}"
         " (objects | things | items | boxes) [in it]",
         generate=False,
@@ -459,6 +566,17 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | the same | one single) [single] (object | thing | item | box | piece | block)",
         generate=False,
         weight=0.5,
+        speech=False,
+    ),
+    # the same said with its subject, for speech: a bare "are one object" lets the
+    # recogniser hear "they are one object" as "right, are one object"
+    _p(
+        "Merge",
+        "(they are | those are | these are | that is | it is | they form | both are)"
+        " [both | all | together] [part of] (one | a single | the same | one single) [single]"
+        " (object | thing | item | box | piece | block)",
+        generate=False,
+        weight=0.5,
     ),
     _p(
         "Merge",
@@ -507,7 +625,11 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | unsure | i am unsure | (check | check it | check them"
         " | check it out) | (have | take) a [closer] look | look closer | look again"
         " | investigate | find out | see for yourself | [you] figure it out | your call"
-        " | up to you | it is up to you)",
+        " | up to you | it is up to you"
+        " | [you] (choose | pick | decide) [one | yourself | for yourself]"
+        " | either [one | of them | is fine | will do | works | way]"
+        " | (look | check) [more] (closely | carefully | closer) [yourself]"
+        " | [you] figure (that | this | it) out [yourself | by yourself | on your own])",
         generate=False,
         speech=False,
     ),

@@ -72,7 +72,12 @@ INTENSIFIERS = frozenset(
 )
 # Hedges that leave what follows open ("maybe three", "perhaps the left one"): the person is
 # not sure, so nothing is changed on their word ("probably", "I think" assert).
-DOUBT = frozenset({"maybe", "perhaps", "possibly"})
+DOUBT = frozenset({"maybe", "perhaps", "possibly", "roughly", "approximately"})
+# Words of not knowing in a phrase that hands the question back ("I'm not sure", "no idea",
+# "I can't tell"): beside a claim they leave it open.
+NOT_KNOWING = frozenset(
+    {"know", "sure", "unsure", "idea", "clue", "tell", "say", "knows", "dunno", "beats"}
+)
 # Verbs of posture before a relation ("they are standing side by side", "one sits on the
 # other") say no more than "is": left out when a word follows them.
 POSTURE = frozenset(
@@ -157,6 +162,8 @@ ACTION_VERBS = frozenset(
 # Hedges of two words, dropped together ("it is kind of two objects"), and postures of two
 # words before a relation ("they are lined up one behind the other").
 HEDGE_PAIRS = frozenset({("kind", "of"), ("sort", "of"), ("lined", "up"), ("set", "up")})
+# Time adverbials of two words ("you got it right this time") say nothing of the scene.
+TIME_PAIRS = frozenset({("this", "time"), ("that", "time"), ("now", "then")})
 # Closed-class words: unparsed, they do not make an answer partly understood; any other
 # unparsed word between two phrases stops the later one from correcting the earlier
 # ("the red one is a cup and the blue one is a box" names two objects, not a correction).
@@ -252,7 +259,9 @@ REVERSING = frozenset(
 )
 # "one" is a pronoun, not the number, after these words ("the one on the left", "the other
 # one") and before these ("one is on the other", "one of them", "one sitting on …").
-PRONOUN_BEFORE = frozenset({"the", "this", "that", "which", "other", "each", "another", "every"})
+PRONOUN_BEFORE = frozenset(
+    {"the", "this", "that", "which", "other", "each", "another", "every", "wrong", "single"}
+)
 PRONOUN_AFTER = frozenset(
     {
         "is",

@@ -15,11 +15,7 @@ from behaviours.commands._common import (
     serve_viewer,
     wait_for_interrupt,
 )
-from behaviours.viewer import ViewerState
 from bus.keys import Node, key
-from bus.messages import TreeSnapshot
-from bus.node import Subscription
-from bus.session import open_session
 
 
 def register(sub: Any) -> None:
@@ -33,7 +29,12 @@ def register(sub: Any) -> None:
         "Otherwise live from the tree's `tree/snapshot` publications (use --connect to reach "
         "the tree's session, e.g. one started with `interseg explore --listen …`).",
     )
-    p.add_argument("--run", type=existing_path, help="a recorded run.jsonl (or its folder)")
+    p.add_argument(
+        "--run",
+        type=existing_path,
+        metavar="RUN",
+        help="a recorded run.jsonl, or its folder (default: live, from tree/snapshot)",
+    )
     p.add_argument("--port", type=port, default=8765, help="HTTP port (default: %(default)s)")
     p.add_argument("--open", action="store_true", help="open the page in a web browser")
     add_bus_args(p)
@@ -42,6 +43,12 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``interseg viewer``."""
+    # the viewer, the recorder and the bus load numpy and zenoh: not for `viewer --help`
+    from behaviours.viewer import ViewerState
+    from bus.messages import TreeSnapshot
+    from bus.node import Subscription
+    from bus.session import open_session
+
     if args.run is not None:
         path = args.run / "run.jsonl" if args.run.is_dir() else args.run
         state = ViewerState.from_run(path)  # InputError: one line naming the file

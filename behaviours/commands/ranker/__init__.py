@@ -17,7 +17,7 @@ consecutive frames the first three train the SVM, the fourth calibrates its prob
 ``--held-out`` are held out too. Twin scenes are drawn from three disjoint seed ranges, one
 each for training (``--twin N``), calibration (``--twin-calibration N``) and held-out
 (``--twin-held-out N``). Real and twin examples weigh the same in total, in training and in
-calibration (:func:`perception.ranker.domain_weights`). The model's metadata records the
+calibration (:func:`perception.ranker_examples.domain_weights`). The model's metadata records the
 frames and seeds of each role, and the ROC AUC and expected calibration error (10
 equal-count bins, :mod:`perception.calibration`) on the held-out real and twin examples,
 before and after calibration: what :meth:`~perception.ranker.Ranker.calibration_shown` reads.
@@ -145,7 +145,7 @@ def _all_examples(
     from behaviours.commands.eval import list_scenes, load_scene, object_ids
     from perception.cloud import frame_to_cloud
     from perception.features import FEATURE_NAMES, FEATURE_VERSION
-    from perception.ranker import ground_truth_hypotheses, training_examples
+    from perception.ranker_examples import ground_truth_hypotheses, training_examples
     from perception.segment import SegmentConfig, segment_cloud
 
     frames = list_scenes(paths)
@@ -232,7 +232,7 @@ def twin_examples(
 
 def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     from perception.cloud import frame_to_cloud
-    from perception.ranker import ground_truth_hypotheses, training_examples
+    from perception.ranker_examples import ground_truth_hypotheses, training_examples
     from perception.segment import SegmentConfig, segment_cloud
     from sim.random_scenes import random_scene
     from sim.twin import Twin
@@ -366,9 +366,9 @@ def run_train(args: argparse.Namespace) -> int:
         DEFAULT_MODEL_PATH,
         MAX_ECE,
         Ranker,
-        domain_weights,
         held_out_figures,
     )
+    from perception.ranker_examples import domain_weights
 
     if args.replace_shipped and args.out:
         raise InputError("--replace-shipped writes the shipped model: give it or --out, not both")
@@ -446,7 +446,17 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser("ranker", help="train or evaluate the segment-uncertainty ranker")
     sub = p.add_subparsers(dest="ranker_command", metavar="ACTION")
     sub.required = True
-    t = sub.add_parser(
+    t = _add_train(sub)
+    e = _add_eval(sub)
+    for q in (t, e):
+        _add_example_args(q)
+    t.set_defaults(func=run_train)
+    e.set_defaults(func=run_eval)
+
+
+def _add_train(sub: Any) -> argparse.ArgumentParser:
+    """``ranker train`` and its own flags."""
+    t: argparse.ArgumentParser = sub.add_parser(
         "train",
         help="fit, calibrate and measure the ranker on held-out data, and save it "
         f"(default: ./{TRAIN_OUT}; --replace-shipped to replace the shipped model)",
@@ -494,7 +504,12 @@ def register(subparsers: Any) -> None:
     t.add_argument(
         "--plot", type=path_text, metavar="FILE.png", help="write the held-out reliability diagram"
     )
-    e = sub.add_parser(
+    return t
+
+
+def _add_eval(sub: Any) -> argparse.ArgumentParser:
+    """``ranker eval`` and its own flags."""
+    e: argparse.ArgumentParser = sub.add_parser(
         "eval",
         help="ROC AUC over random splits; a model's held-out AUC, ECE and reliability diagram",
     )
@@ -550,29 +565,31 @@ def register(subparsers: Any) -> None:
         metavar="FILE.png",
         help="reliability diagram of the held-out sets (default: beside --json, when given)",
     )
-    for q in (t, e):
-        q.add_argument(
-            "--source",
-            choices=SOURCES,
-            default="both",
-            help="segments to learn from: the segmenter's, ground-truth hypotheses, or both "
-            "(default: both)",
-        )
-        q.add_argument(
-            "--cache", type=path_text, metavar="FILE.npz", help="reuse / store computed examples"
-        )
-        q.add_argument(
-            "--intrinsics",
-            type=intrinsics_text,
-            metavar="FX,FY,CX,CY",
-            help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240)",
-        )
-        q.add_argument(
-            "--no-tune",
-            dest="tune",
-            action="store_false",
-            help="keep the default C and gamma (default: chosen by cross-validation on the "
-            "training examples)",
-        )
-    t.set_defaults(func=run_train)
-    e.set_defaults(func=run_eval)
+    return e
+
+
+def _add_example_args(q: argparse.ArgumentParser) -> None:
+    """The flags of both: which segments, the example cache, intrinsics, tuning."""
+    q.add_argument(
+        "--source",
+        choices=SOURCES,
+        default="both",
+        help="segments to learn from: the segmenter's, ground-truth hypotheses, or both "
+        "(default: both)",
+    )
+    q.add_argument(
+        "--cache", type=path_text, metavar="FILE.npz", help="reuse / store computed examples"
+    )
+    q.add_argument(
+        "--intrinsics",
+        type=intrinsics_text,
+        metavar="FX,FY,CX,CY",
+        help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240)",
+    )
+    q.add_argument(
+        "--no-tune",
+        dest="tune",
+        action="store_false",
+        help="keep the default C and gamma (default: chosen by cross-validation on the "
+        "training examples)",
+    )
