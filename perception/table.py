@@ -18,6 +18,8 @@ largest patch: objects split a cluttered desk into many pieces.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import cv2
@@ -93,8 +95,31 @@ def up_direction(T_world_cam: np.ndarray) -> np.ndarray:
     return np.array([0.0, 0.0, 1.0])
 
 
+@contextmanager
+def open3d_single_thread() -> Iterator[None]:
+    """Open3D limited to one thread inside the block, its previous limit restored after.
+
+    Open3D's RANSAC draws its hypotheses from one seeded generator shared by its TBB
+    threads, so which thread draws which sample, and the plane it returns, change run to
+    run; on one thread the seed fixes the result.
+    """
+    import open3d as o3d
+
+    before = int(o3d.utility.get_max_threads())
+    o3d.utility.set_max_threads(1)
+    try:
+        yield
+    finally:
+        o3d.utility.set_max_threads(before)
+
+
 def _fit_planes(points: np.ndarray, camera: np.ndarray, cfg: TableConfig) -> list[_Plane]:
-    """Planes of ``points`` (M, 3) found one after another, largest first."""
+    """Planes of ``points`` (M, 3) found one after another, largest first (deterministic)."""
+    with open3d_single_thread():
+        return _fit_planes_seeded(points, camera, cfg)
+
+
+def _fit_planes_seeded(points: np.ndarray, camera: np.ndarray, cfg: TableConfig) -> list[_Plane]:
     import open3d as o3d
 
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))

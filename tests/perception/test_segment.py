@@ -194,3 +194,13 @@ def test_impose_known_keeps_separate_parts_of_a_known_mask_apart() -> None:
     seg = make_segmentation(cloud, np.ones(30, np.int32))
     out = impose_known(seg, [np.ones((1, 30), bool)], min_points=3)
     assert out.n_segments == 2 and out.labels[0] != out.labels[20]
+
+
+def test_frame_to_labels_is_deterministic() -> None:
+    # every random step (RANSAC, table-colour sample, GMM init) is seeded: same frame, same labels
+    frame = sc.stacked_boxes()
+    first = segment_frame(frame)
+    second = segment_frame(frame)
+    assert first.n_segments >= 2
+    np.testing.assert_array_equal(first.cloud.points_world, second.cloud.points_world)
+    np.testing.assert_array_equal(first.labels, second.labels)

@@ -153,3 +153,24 @@ def test_noise_height_threshold_follows_the_table_noise() -> None:
     assert noise_height_threshold(noisy, 0.012, 0.004, 4.0) == 0.012
     assert 0.004 < noise_height_threshold(mid, 0.012, 0.004, 4.0) < 0.006
     assert noise_height_threshold(clean[:50], 0.012, 0.004, 4.0) == 0.012  # too few points
+
+
+def test_ransac_runs_on_one_open3d_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Open3D's RANSAC shares one seeded generator between its threads: only on one thread
+    # does the seed fix the plane (on mOSD two runs gave tables of 3629 and 3627 points)
+    import open3d as o3d
+
+    seen: list[int] = []
+    real = o3d.geometry.PointCloud.segment_plane
+
+    def spy(self: o3d.geometry.PointCloud, *args: object, **kwargs: object) -> object:
+        seen.append(int(o3d.utility.get_max_threads()))
+        return real(self, *args, **kwargs)
+
+    before = int(o3d.utility.get_max_threads())
+    monkeypatch.setattr(o3d.geometry.PointCloud, "segment_plane", spy)
+    frame = sc.books_on_table()
+    pts, _ = backproject(frame, 3.0)
+    find_table(pts, frame.T_world_cam, 0.5)
+    assert seen and set(seen) == {1}
+    assert int(o3d.utility.get_max_threads()) == before
