@@ -4,9 +4,10 @@ talks to the bus).
 
 Segmentation (dialog paper §IV): :mod:`perception.cloud` (frame → table-top cloud),
 :mod:`perception.table` (the supporting plane), :mod:`perception.attention` (saliency,
-fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.segment` (the
-pipeline: ``segment_frame``, ``SegmentConfig``), :mod:`perception.baseline` (Euclidean
-clustering, for comparison).
+fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.merge`
+(neighbours joined by a convex seam of one colour merged after the MRF),
+:mod:`perception.segment` (the pipeline: ``segment_frame``, ``SegmentConfig``),
+:mod:`perception.baseline` (Euclidean clustering, for comparison).
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
 :mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),
@@ -30,6 +31,7 @@ __all__ = [
     "calibration",
     "cloud",
     "features",
+    "merge",
     "metrics",
     "mrf",
     "oracle",

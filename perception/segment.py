@@ -8,7 +8,10 @@
    seeds; noise points start as background.
 4. :func:`perception.mrf.run_mrf`: GrabCut-style refit of one colour GMM per seed (plus the
    table-coloured background) + α-expansion, until the labels settle.
-5. Clean-up: labels smaller than ``min_segment_points`` go to the background, segments are
+5. :func:`perception.merge.merge_segments`: neighbours joined by a convex or flat seam without
+   a clear colour change become one segment (the MRF splits objects where their print
+   changes colour).
+6. Clean-up: labels smaller than ``min_segment_points`` go to the background, segments are
    renumbered 1…n from left to right (table frame), attributes computed.
 
 The result does not depend on the order of the cloud's points: the cloud is put into a
@@ -29,6 +32,7 @@ from bus.messages import RgbdFrame
 from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
+from perception.merge import MergeConfig, merge_segments
 from perception.mrf import MrfConfig, run_mrf
 from perception.types import SceneCloud, Segmentation
 
@@ -43,6 +47,7 @@ class SegmentConfig:
         cloud: cloud extraction.
         attention: saliency and fixations.
         mrf: the MRF.
+        merge: merging of over-segmented objects after the MRF.
         min_segment_points: smaller segments are background.
         use_background: whether the MRF has a background label.
     """
@@ -50,6 +55,7 @@ class SegmentConfig:
     cloud: CloudConfig = field(default_factory=CloudConfig)
     attention: AttentionConfig = field(default_factory=AttentionConfig)
     mrf: MrfConfig = field(default_factory=MrfConfig)
+    merge: MergeConfig = field(default_factory=MergeConfig)
     min_segment_points: int = 25
     use_background: bool = True
 
@@ -198,6 +204,16 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
             height_m=work.height_above_plane(),
             use_background=cfg.use_background,
         )
+        if cfg.merge.enabled:
+            merge = dataclasses.replace(
+                cfg.merge,
+                convexity=dataclasses.replace(
+                    cfg.merge.convexity, point_area_m2=cfg.cloud.voxel_size_m**2
+                ),
+            )
+            labels_w = merge_segments(
+                work.points_world, lab, labels_w, work.camera_world, merge
+            ).astype(np.int32)
     labels_w = relabel(work, labels_w, cfg.min_segment_points)
     labels = np.empty(n, dtype=np.int32)
     labels[order] = labels_w
