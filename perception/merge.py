@@ -8,7 +8,7 @@ Convexity", CVPR 2014) on the MRF's segments instead of on supervoxel clusters:
    concave as in :mod:`perception.convexity`. Patch edges between two segments are the
    segments' seam; each carries its contact (point pairs closer than ``adjacency_m``),
    whether it is a valley, and the colour difference of its two patches.
-2. :func:`merge_segments`: two segments merge when they share a boundary (at least
+2. :func:`merge_neighbours`: two segments merge when they share a boundary (at least
    ``min_contact`` point pairs across their seam and ``min_seam_ratio`` × √(points of the
    smaller one): a real part of its outline, not a corner), their seam is convex or flat
    (valley contact at most ``max_concave_share`` of it) and there is no clear colour change
@@ -39,7 +39,7 @@ from perception.convexity import (
 
 @dataclass(frozen=True)
 class MergeConfig:
-    """Parameters of :func:`merge_segments`.
+    """Parameters of :func:`merge_neighbours`.
 
     Attributes:
         enabled: whether the MRF's segments are merged at all.
@@ -174,7 +174,7 @@ def _best_pair(
     return None if best is None else (best[1], best[2])
 
 
-def merge_segments(
+def merge_neighbours(
     points: np.ndarray,
     lab: np.ndarray,
     labels: np.ndarray,
@@ -223,12 +223,12 @@ def merge_segments(
     return out
 
 
-def merge_labels(
+def merge_neighbours_rgb(
     points: np.ndarray,
     colors: np.ndarray,
     labels: np.ndarray,
     viewpoint: np.ndarray,
     cfg: MergeConfig | None = None,
 ) -> np.ndarray:
-    """:func:`merge_segments` on (N, 3) RGB colours in 0…1."""
-    return merge_segments(points, rgb_to_lab(colors), labels, viewpoint, cfg)
+    """:func:`merge_neighbours` on (N, 3) RGB colours in 0…1."""
+    return merge_neighbours(points, rgb_to_lab(colors), labels, viewpoint, cfg)

@@ -8,7 +8,7 @@
    seeds; noise points start as background.
 4. :func:`perception.mrf.run_mrf`: GrabCut-style refit of one colour GMM per seed (plus the
    table-coloured background) + α-expansion, until the labels settle.
-5. :func:`perception.merge.merge_segments`: neighbours joined by a convex or flat seam without
+5. :func:`perception.merge.merge_neighbours`: neighbours joined by a convex or flat seam without
    a clear colour change become one segment (the MRF splits objects where their print
    changes colour).
 6. Clean-up: labels smaller than ``min_segment_points`` go to the background, segments are
@@ -32,7 +32,7 @@ from bus.messages import RgbdFrame
 from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
-from perception.merge import MergeConfig, merge_segments
+from perception.merge import MergeConfig, merge_neighbours
 from perception.mrf import MrfConfig, run_mrf
 from perception.types import SceneCloud, Segmentation
 
@@ -211,7 +211,7 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
                     cfg.merge.convexity, point_area_m2=cfg.cloud.voxel_size_m**2
                 ),
             )
-            labels_w = merge_segments(
+            labels_w = merge_neighbours(
                 work.points_world, lab, labels_w, work.camera_world, merge
             ).astype(np.int32)
     labels_w = relabel(work, labels_w, cfg.min_segment_points)

@@ -1,4 +1,4 @@
-"""merge_segments on small inline clouds: box faces, touching boxes, a box on a box."""
+"""merge_neighbours on small inline clouds: box faces, touching boxes, a box on a box."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from perception.attention import rgb_to_lab
-from perception.merge import MergeConfig, merge_labels, merge_segments
+from perception.merge import MergeConfig, merge_neighbours, merge_neighbours_rgb
 
 STEP_M = 0.005
 CAMERA = np.array([0.35, -0.9, 0.9])
@@ -58,7 +58,7 @@ def test_a_box_split_into_faces_becomes_one(seed: int) -> None:
         ],
         seed,
     )
-    out = merge_labels(pts, col, lab, CAMERA)
+    out = merge_neighbours_rgb(pts, col, lab, CAMERA)
     assert _n_segments(out) == 1
 
 
@@ -74,7 +74,7 @@ def test_a_face_split_by_its_print_becomes_one() -> None:
             (np.concatenate([box["front"], box["right"]]), 2, (0.70, 0.52, 0.40)),
         ]
     )
-    assert _n_segments(merge_labels(pts, col, lab, CAMERA)) == 1
+    assert _n_segments(merge_neighbours_rgb(pts, col, lab, CAMERA)) == 1
 
 
 def test_touching_boxes_of_different_colours_stay_two() -> None:
@@ -86,7 +86,7 @@ def test_touching_boxes_of_different_colours_stay_two() -> None:
             (np.concatenate([b["top"], b["front"], b["right"]]), 2, (0.10, 0.25, 0.85)),
         ]
     )
-    out = merge_labels(pts, col, lab, CAMERA)
+    out = merge_neighbours_rgb(pts, col, lab, CAMERA)
     np.testing.assert_array_equal(out, lab)
 
 
@@ -103,7 +103,7 @@ def test_a_box_on_a_box_stays_two() -> None:
             (np.concatenate([high["top"], high["front"], high["right"]]), 2, colour),
         ]
     )
-    out = merge_labels(pts, col, lab, CAMERA)
+    out = merge_neighbours_rgb(pts, col, lab, CAMERA)
     np.testing.assert_array_equal(out, lab)
 
 
@@ -113,10 +113,10 @@ def test_flat_objects_touching_along_a_sliver_stay_two() -> None:
     b = _box((0.005, 0.12, 0.0), (0.20, 0.27, 0.02))
     colour = (0.6, 0.6, 0.55)
     pts, col, lab = _cloud([(a["top"], 1, colour), (b["top"], 2, colour)])
-    np.testing.assert_array_equal(merge_labels(pts, col, lab, CAMERA), lab)
+    np.testing.assert_array_equal(merge_neighbours_rgb(pts, col, lab, CAMERA), lab)
     # what keeps them apart is the seam's length against their size
     loose = MergeConfig(min_seam_ratio=0.0)
-    assert _n_segments(merge_labels(pts, col, lab, CAMERA, loose)) == 1
+    assert _n_segments(merge_neighbours_rgb(pts, col, lab, CAMERA, loose)) == 1
 
 
 def test_segments_apart_in_3d_are_never_merged() -> None:
@@ -129,7 +129,7 @@ def test_segments_apart_in_3d_are_never_merged() -> None:
             (np.concatenate(list(b.values())), 2, colour),
         ]
     )
-    np.testing.assert_array_equal(merge_labels(pts, col, lab, CAMERA), lab)
+    np.testing.assert_array_equal(merge_neighbours_rgb(pts, col, lab, CAMERA), lab)
 
 
 def test_background_is_kept_and_a_disabled_merge_changes_nothing() -> None:
@@ -141,14 +141,14 @@ def test_background_is_kept_and_a_disabled_merge_changes_nothing() -> None:
             (box["right"], 0, (0.7, 0.25, 0.18)),
         ]
     )
-    out = merge_labels(pts, col, lab, CAMERA)
+    out = merge_neighbours_rgb(pts, col, lab, CAMERA)
     np.testing.assert_array_equal(out == 0, lab == 0)
     assert _n_segments(out) == 1
-    same = merge_labels(pts, col, lab, CAMERA, MergeConfig(enabled=False))
+    same = merge_neighbours_rgb(pts, col, lab, CAMERA, MergeConfig(enabled=False))
     np.testing.assert_array_equal(same, lab)
 
 
 def test_rows_must_match() -> None:
     pts = np.zeros((4, 3))
     with pytest.raises(ValueError, match="one row per point"):
-        merge_segments(pts, rgb_to_lab(np.zeros((3, 3))), np.ones(4, int), CAMERA)
+        merge_neighbours(pts, rgb_to_lab(np.zeros((3, 3))), np.ones(4, int), CAMERA)
