@@ -4,9 +4,10 @@ talks to the bus).
 
 Segmentation (dialog paper §IV): :mod:`perception.cloud` (frame → table-top cloud),
 :mod:`perception.table` (the supporting plane), :mod:`perception.attention` (saliency,
-fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.segment` (the
-pipeline: ``segment_frame``, ``SegmentConfig``; ``impose_known`` for objects verified by
-pushing), :mod:`perception.comoving` (what moved with a pushed object),
+fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.merge`
+(neighbours joined by a convex seam of one colour merged after the MRF),
+:mod:`perception.segment` (the pipeline: ``segment_frame``, ``SegmentConfig``; ``impose_known``
+for objects verified by pushing), :mod:`perception.comoving` (what moved with a pushed object),
 :mod:`perception.baseline` (Euclidean clustering, for comparison).
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
@@ -32,6 +33,7 @@ __all__ = [
     "cloud",
     "comoving",
     "features",
+    "merge",
     "metrics",
     "mrf",
     "oracle",
