@@ -44,6 +44,7 @@ class Parts:
     delta: int | None = None
     said_yes: bool = False
     denied: bool = False
+    in_actions: list[ObjectRef] = field(default_factory=list)
 
 
 def parts_of(concepts: tuple[Concept, ...]) -> Parts:
@@ -57,6 +58,7 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
     fine: list[ObjectRef] = []
     of_them = False
     delta: int | None = None
+    in_actions: list[ObjectRef] = []
     for c in concepts:
         said_fine = c.arg("object") if c.kind == "Correct" else None
         if said_fine is not None:  # "the green one is fine": not to be changed
@@ -84,10 +86,26 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
             relation = CONCEPT_RELATION[c.kind]
         elif c.isa("Action"):
             action = c
+            about = c.arg("object")
+            if about is not None and about.kind != "Anaphora":
+                # "the yellow one is wrong, it is two boxes": the "it" after it is this one
+                in_actions.append(concept_to_ref(as_object(about)))
     bare = action is None and relation is None and count is None and num is None
     if objects and bare and all(o.ref == ANAPHORA for o in objects):
         objects = []  # a bare "that" / "it" says nothing ("just like that")
-    return Parts(feedback, objects, count, num, relation, action, pair, fine, of_them, delta)
+    return Parts(
+        feedback,
+        objects,
+        count,
+        num,
+        relation,
+        action,
+        pair,
+        fine,
+        of_them,
+        delta,
+        in_actions=in_actions,
+    )
 
 
 # A "yes" phrase of only these words ("it is", "they are") is a copula: "it's six" states.

@@ -68,6 +68,21 @@ class RobotTurn:
         return self.words_delivered >= self.content_end
 
 
+def _said_of_it(p: Parts) -> int | None:
+    """The count of "it is N objects" (a split of a bare "it"), else None."""
+    a = p.action
+    if a is None or a.kind != "Split" or p.in_actions:
+        return None
+    about, n = a.arg("object"), a.arg("nobjects")
+    if about is None or about.kind != "Anaphora" or n is None:
+        return None
+    return n.value()
+
+
+#: Verbs of appearance: a yes said with them judges how something looks.
+APPEARANCE = frozenset({"looks", "look", "seems", "seem", "appears", "appear"})
+
+
 class _Undecided:
     """A step of the decision that leaves the act to the next step."""
 
@@ -148,12 +163,35 @@ class Contextualizer:
             return None  # "stop" read as "top": a slip alone does not change the scene
         if act.kind in DECISIVE and interp.doubtful:
             return None  # "maybe three", "the left or the right one": the robot asks again
+        if act.kind in CHANGING and self._judged_by_looks(interp):
+            return None  # "it looks fine" to "should I split it?": of the segment, not a yes
         act.speaker = "user"
         act.text = text
         self.history.append(("user", act))
         if act.object is not None and not act.object.is_empty():
             self.focus = copy.copy(act.object)
         return act
+
+    def _judged_by_looks(self, interp: Interpretation) -> bool:
+        """Whether a yes said how something looks ("looks fine", "it seems okay") answers a
+        question that proposes a change: it judges the segment as it is, so it is no consent
+        to change it (to "is this correct?" it is a yes)."""
+        R = self.last_robot.act if self.last_robot is not None else None
+        if R is None or R.kind == ActKind.CHECK_SCENE:
+            return False
+        if not any(c.kind == "Yes" for c in interp.concepts):
+            return False
+        other = {
+            k
+            for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
+            if not c.isa("Feedback")
+            for k in range(a, b)
+        }
+        # a yes phrase the repair folded into the first yes still counts ("yes, looks good")
+        return any(
+            interp.words[k] in APPEARANCE and k not in other
+            for k in interp.parsed | {k for a, b in interp.spans for k in range(a, b)}
+        )
 
     def _places_for_which(self, interp: Interpretation) -> Interpretation:
         """A bare "right" to "which one do you mean, the left … or the right …?" is the place,
@@ -208,6 +246,11 @@ class Contextualizer:
             checked = R is not None and R.kind == ActKind.CHECK_SCENE
             if checked and p.count is not None and p.count > 0 and not p.objects:
                 return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)
+            said_n = _said_of_it(p)
+            if checked and said_n is not None and said_n > 1 and not p.objects and not p.pair:
+                # "no, it's three objects" to "is this correct?": with no segment named or
+                # in focus, "it" is the scene
+                return DialogAct(ActKind.ASSERT_SCENE, nobjects=said_n)
             if checked and (p.feedback == "No" or (not p.objects and p.relation is None)):
                 return DialogAct(ActKind.NEG_FEEDBACK)  # "(no,) it's wrong"
             return None
@@ -391,7 +434,9 @@ class Contextualizer:
         """ "Split …", "… is two objects", "… is wrong": the segment said (or just named), as
         one of the candidates of a which-question."""
         o = action.arg("object")
-        named = [x for x in p.objects if x.ref != ANAPHORA]
+        # objects named before, as such or in an earlier action ("the yellow one is wrong,
+        # it is two boxes")
+        named = [*p.in_actions, *(x for x in p.objects if x.ref != ANAPHORA)]
         ref = concept_to_ref(as_object(o)) if o is not None else obj
         if ref is not None and ref.ref == ANAPHORA and named:
             ref = named[-1]  # "the yellow one, it is two boxes": the one just named

@@ -36,6 +36,8 @@ from dialog.grammar import (
 from dialog.spelling import Speller
 from dialog.wordlists import (
     ACTION_VERBS,
+    ATTRIBUTE_LEAD,
+    ATTRIBUTE_NOUNS,
     COUNT_NOUNS,
     DISTINCT,
     DOUBT,
@@ -320,6 +322,21 @@ def _dropped(words: Sequence[str], k: int) -> bool:
     return prev is not None and (prev, w) in HEDGE_PAIRS
 
 
+def attribute_words(words: Sequence[str]) -> frozenset[int]:
+    """Indices of each phrase that says how an object looks ("with two colours", "it just
+    has different labels"): its number counts no objects, so the phrase is left out."""
+    out: set[int] = set()
+    for j, w in enumerate(words):
+        if w not in ATTRIBUTE_NOUNS:
+            continue
+        out.add(j)
+        k = j - 1
+        while k >= 0 and words[k] in ATTRIBUTE_LEAD and j - k <= 4:
+            out.add(k)
+            k -= 1
+    return frozenset(out)
+
+
 def _suggestion(words: Sequence[str], k: int) -> bool:
     """Whether ``words[k]`` is part of "why don't you" / "why not" with a word after it: a
     suggestion of what follows, not its negation."""
@@ -421,7 +438,8 @@ class Interpreter:
         return replace(won, respelled=changed)
 
     def _interpret(self, words: Sequence[str]) -> Interpretation:
-        keep = [k for k in range(len(words)) if not _dropped(words, k)]
+        looks = attribute_words(words)
+        keep = [k for k in range(len(words)) if k not in looks and not _dropped(words, k)]
         ws = [words[k] for k in keep]
         n = len(ws)
         chart = _Chart(self.grammar, ws, self.adjectives)
@@ -487,7 +505,11 @@ def repair(
     for k in range(1, len(items) - 1):
         c = items[k][0]
         if c.kind == "No":
-            before, after = items[k - 1][0], items[k + 1][0]
+            # "the left one, no, sorry, the right one": editing terms after the no are one run
+            j = k + 1
+            while j < len(items) - 1 and items[j][0].kind == "Editing":
+                j += 1
+            before, after = items[k - 1][0], items[j][0]
             cat = repair_category(after)
             split_fix = before.kind == "Split" and cat == "Object"  # "split the red, no, …"
             if split_fix or (

@@ -50,6 +50,11 @@ _PART_WORD = (
     " | left | right | leftmost | rightmost | first | second | front | back | higher | taller"
     " | shorter"
 )
+# What a part of an object is called ("the lid of it", "the handle of the other one").
+_PART_NOUN = (
+    "lid | cap | top | handle | base | bottom | label | cover | part | piece | bit | end"
+    " | stand | rim | knob | spout | sticker | wrapper | side"
+)
 _PART_HEAD = "one | box | object | thing | part | piece | block"
 _PART_SUBJECT = (
     f"one [of them | box | object | thing | part | piece | block]"
@@ -125,6 +130,16 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Object",
         "(that | this) (one | segment | object | thing) (on | to | at | in) the {place:Place}"
         " [side]",
+        generate=False,
+        speech=False,
+    ),
+    # a relative clause of place ("the one that's on the left", "the green ones which are
+    # sitting on the right"): the place, not an object beside a landmark
+    _p(
+        "Object",
+        "(the | that | this) [{color:Color}] (one | segment | object | thing | box | ones)"
+        f" (that | which) (is | are) [{_POSTURE}] [{_PLACED}] [over | out | off]"
+        " (on | to | at | in) the {place:Place} [side]",
         generate=False,
         speech=False,
     ),
@@ -399,6 +414,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | nailed it | you nailed it | bingo"
         " | [that | it | this | everything | all] sounds [+quite | really | totally | perfectly]"
         " (right | good | fine | correct | ok | okay | alright | all right)"
+        " | (looks | seems | appears) [+quite | really | totally | perfectly]"
+        " (right | good | fine | correct | ok | okay | alright | all right)"
         " | (everything | all) (looks | seems | is) [+quite | really | totally | perfectly]"
         " (right | good | fine | correct | ok | okay | alright | all right)"
         " | [that is | it is | this is] [the] (right | correct) (segmentation | answer | number"
@@ -590,6 +607,15 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Merge",
         "[+the] same (object | thing | item | box) | one and the same",
+        generate=False,
+        speech=False,
+    ),
+    # one segment said to be a part of the other ("the blue bit is just the lid of it"):
+    # one object; the other named only by a pronoun (a colour named there is another segment)
+    _p(
+        "Merge",
+        f"(is | are) (the | a | an) ({_PART_NOUN}) of (it | that | this | them"
+        " | the other [one | segment | part | bit] | the same (object | thing))",
         generate=False,
         speech=False,
     ),

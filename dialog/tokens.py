@@ -35,6 +35,80 @@ _CONTRACTIONS: Mapping[str, str] = MappingProxyType(
     }
 )
 
+# Informal and chat spellings of grammar words, one word each ("eachother", "pls", "ya"):
+# read as the word they spell, so the grammar needs no variant of its own.
+_INFORMAL: Mapping[str, str] = MappingProxyType(
+    {
+        "eachother": "each other",
+        "eachothers": "each other",
+        "oneanother": "one another",
+        "ontop": "on top",
+        "sidebyside": "side by side",
+        "nextto": "next to",
+        "ya": "yeah",
+        "yah": "yeah",
+        "yea": "yeah",
+        "yeh": "yeah",
+        "yass": "yes",
+        "yess": "yes",
+        "yesss": "yes",
+        "noo": "no",
+        "nooo": "no",
+        "pls": "please",
+        "plz": "please",
+        "plis": "please",
+        "thx": "thanks",
+        "ty": "thanks",
+        "u": "you",
+        "cuz": "because",
+        "cos": "because",
+        "coz": "because",
+        "cause": "because",
+        "bc": "because",
+        "obj": "object",
+        "objs": "objects",
+        "colors": "colours",
+        "color": "colour",
+    }
+)
+# Verbs of appearance with "like" / "to be" say no more than the copula ("seems like two
+# objects", "appears to be stacked"; a bare "looks" is the grammar's own: "looks good"), and
+# verbs of composition no more than "contains" ("consists of three objects", "is made up of
+# two boxes"): each sequence is read as the word it means. Longest first; whole words.
+_SAME_AS: tuple[tuple[tuple[str, ...], tuple[str, ...]], ...] = (
+    (("looks", "like"), ("is",)),
+    (("seems", "to", "be"), ("is",)),
+    (("seems", "like"), ("is",)),
+    (("appears", "to", "be"), ("is",)),
+    (("look", "to", "be"), ("are",)),
+    (("seem", "to", "be"), ("are",)),
+    (("appear", "to", "be"), ("are",)),
+    (("seem", "like"), ("are",)),
+    (("consists", "of"), ("contains",)),
+    (("consist", "of"), ("contain",)),
+    (("is", "made", "up", "of"), ("contains",)),
+    (("is", "made", "of"), ("contains",)),
+    (("is", "composed", "of"), ("contains",)),
+    (("comprises",), ("contains",)),
+    (("includes",), ("contains",)),
+)
+
+
+def _same_as(words: list[str]) -> list[str]:
+    out: list[str] = []
+    k = 0
+    while k < len(words):
+        for seq, means in _SAME_AS:
+            if tuple(words[k : k + len(seq)]) == seq:
+                out.extend(means)
+                k += len(seq)
+                break
+        else:
+            out.append(words[k])
+            k += 1
+    return out
+
+
 FILLERS = frozenset(
     {
         "uh",
@@ -60,8 +134,9 @@ FILLERS = frozenset(
 def tokenize(text: str) -> list[str]:
     """Split typed or recognised text into words.
 
-    Lower case, punctuation dropped, contractions expanded ("that's" → "that is"), cut-off
-    words ("gr-") dropped.
+    Lower case, punctuation dropped, contractions expanded ("that's" → "that is"), informal
+    spellings read as the word they spell ("eachother", "pls"), verbs of appearance and
+    composition read as the copula and "contains", cut-off words ("gr-") dropped.
 
     >>> tokenize("No, the yel- yellow one!")
     ['no', 'the', 'yellow', 'one']
@@ -88,5 +163,6 @@ def tokenize(text: str) -> list[str]:
         if w not in _CONTRACTIONS and w.endswith("'s") and len(w) > 2:
             out.extend([w[:-2], "is"])  # "the green's fine", "the left one's wrong"
             continue
+        w = _INFORMAL.get(w, w)
         out.extend(_CONTRACTIONS.get(w, w).split())
-    return out
+    return _same_as(out)

@@ -40,6 +40,13 @@ FREE_WORDS = frozenset(
         "surely",
         "very",
         "much",
+        # clause links before a reason or a description of what was just named ("the left
+        # one, because it is two boxes", "the yellow one, where one sits on the other")
+        "because",
+        "since",
+        "where",
+        "which",
+        "whereas",
     }
 )
 # Restrictive adverbs: "only two", "just the yellow one", "exactly one object" say the same
@@ -216,6 +223,8 @@ FUNCTION_WORDS = frozenset(
         "boxes",
         "item",
         "items",
+        "bit",
+        "bits",
     }
 )
 # Words that change what an answer means where they stand (polarity, contrast). One left
@@ -301,4 +310,34 @@ NUMBERS = frozenset(
 )
 COUNT_NOUNS = frozenset(
     {"objects", "things", "items", "boxes", "pieces", "parts", "segments", "blocks", "ones"}
+)
+# Nouns of how an object looks, not what it is ("two colours", "different labels"): a
+# number before them counts no objects, so the phrase is left out ("it's one object with
+# two colours", "it just has two colours").
+ATTRIBUTE_NOUNS = frozenset(
+    {
+        "colour",
+        "colours",
+        "shade",
+        "shades",
+        "tone",
+        "tones",
+        "pattern",
+        "patterns",
+        "label",
+        "labels",
+        "stripe",
+        "stripes",
+        "texture",
+        "textures",
+        "print",
+        "prints",
+    }
+)
+# What may stand before such a noun in the phrase left out with it: a quantifier, a verb of
+# having or a preposition, and the pronoun it is said of.
+ATTRIBUTE_LEAD = frozenset(
+    NUMBERS
+    | {"one", "a", "an", "different", "several", "multiple", "many", "both", "its", "their"}
+    | {"has", "have", "got", "with", "in", "of", "it", "they", "that", "this", "just", "only"}
 )
