@@ -113,3 +113,68 @@ def same_description(a: ObjectRef | None, b: ObjectRef | None) -> bool:
     if a is None or b is None:
         return a is b
     return (a.color, a.place, a.size, a.ref) == (b.color, b.place, b.size, b.ref)
+
+
+#: Least distance (metres) between two segments of one colour for a place word to tell them
+#: apart; the scene's own place words use the same gap.
+GROUP_PLACE_GAP_M = 0.03
+#: Least volume ratio for "the biggest" / "the smallest" to tell segments of one colour apart.
+GROUP_SIZE_RATIO = 1.5
+
+
+def distinguishing_refs(
+    segments: list[tuple[int, str | None, list[str], tuple[float, float], float]],
+) -> list[ObjectRef]:
+    """How to name each segment so that segments that share a colour are told apart.
+
+    Args:
+        segments: per segment (id, colour, place words in the scene, (x, y) position on the
+            table in metres — x to the right, y away from the camera — and volume in m³).
+
+    Returns:
+        One reference per segment, in order: id, colour and a place word. A colour no other
+        segment has keeps its first scene place word. Among segments of one colour, a scene
+        place word only one of them has tells it; else the place within the group (leftmost /
+        rightmost, then front / back, then the middle one of three) when the gap is at least
+        :data:`GROUP_PLACE_GAP_M`; else the size, when the volumes differ by
+        :data:`GROUP_SIZE_RATIO`. A segment nothing tells apart keeps its first place word.
+    """
+    refs = [
+        ObjectRef(id=sid, color=color, place=places[0] if places else None)
+        for sid, color, places, _, _ in segments
+    ]
+    groups: dict[str | None, list[int]] = {}
+    for k, (_, color, _, _, _) in enumerate(segments):
+        groups.setdefault(norm_color(color), []).append(k)
+    for color, ks in groups.items():
+        if color is None or len(ks) < 2:
+            continue
+        words: dict[int, str] = {}
+        for k in ks:  # a scene place word only this one of its colour has
+            others = {w for j in ks if j != k for w in segments[j][2]}
+            own = [w for w in segments[k][2] if w not in others]
+            if own:
+                words[k] = own[0]
+        for axis, low, high in ((0, "leftmost", "rightmost"), (1, "front", "back")):
+            order = sorted(ks, key=lambda j: segments[j][3][axis])
+            v = [segments[j][3][axis] for j in order]
+            used = set(words.values())
+            if v[1] - v[0] >= GROUP_PLACE_GAP_M and order[0] not in words and low not in used:
+                words[order[0]] = low
+            used = set(words.values())
+            if v[-1] - v[-2] >= GROUP_PLACE_GAP_M and order[-1] not in words and high not in used:
+                words[order[-1]] = high
+        left = [k for k in ks if k not in words]
+        if len(ks) == 3 and len(left) == 1 and "middle" not in words.values():
+            words[left[0]] = "middle"
+        for k, w in words.items():
+            refs[k].place = w
+        left = [k for k in ks if k not in words]
+        if len(left) >= 2:
+            vols = sorted(left, key=lambda j: segments[j][4])
+            small, big = vols[0], vols[-1]
+            if segments[vols[1]][4] >= GROUP_SIZE_RATIO * segments[small][4]:
+                refs[small].size = "smallest"
+            if segments[big][4] >= GROUP_SIZE_RATIO * segments[vols[-2]][4]:
+                refs[big].size = "biggest"
+    return refs

@@ -36,6 +36,7 @@ from behaviours.commands._common import (
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.errors import InputError
 from dialog.console import CONSOLE
+from dialog.refs import distinguishing_refs
 from dialog.session import DialogSession, LogEntry
 from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
 from perception.types import Segmentation
@@ -44,11 +45,21 @@ log = logging.getLogger(__name__)
 
 
 def scene_refs(seg: Segmentation) -> list[ObjectRef]:
-    """The segments as the dialog sees them: id, colour, first place word."""
-    return [
-        ObjectRef(id=s.id, color=s.color, place=s.place[0] if s.place else None)
-        for s in seg.segments
-    ]
+    """The segments as the dialog sees them: id, colour, and the place (or size) word that
+    tells segments of one colour apart (:func:`dialog.refs.distinguishing_refs`)."""
+    R = seg.cloud.table_axes()
+    return distinguishing_refs(
+        [
+            (
+                s.id,
+                s.color,
+                list(s.place),
+                (float(s.centroid_world @ R[0]), float(s.centroid_world @ R[1])),
+                float(s.volume_m3),
+            )
+            for s in seg.segments
+        ]
+    )
 
 
 class SpeakingOracle:
@@ -95,6 +106,9 @@ class SpeakingOracle:
             turn = self.session.hear_text(text)
             for u in turn.utterances:
                 self.session.delivered(u)
+            if turn.gave_up:
+                # "sorry, I will leave it as it is": this question is closed, not the dialog
+                return left_as_it_is(act)
             if turn.to_analysis:
                 out = turn.to_analysis[0]
                 out.speaker = "user"
@@ -102,7 +116,17 @@ class SpeakingOracle:
             questions = [u.act for u in turn.utterances if u.act.kind != ActKind.NEG_FEEDBACK]
             if questions:
                 robot = questions[-1]
-        return None
+        return left_as_it_is(act)
+
+
+def left_as_it_is(question: DialogAct) -> DialogAct | None:
+    """What the scene analysis is told when the dialog gave up on ``question``: a split or
+    merge proposal is left as it is (the segment or pair is not asked about again and the
+    next one is), as a refusal would; any other question ends the dialog (None)."""
+    single = question.kind == ActKind.REQUEST_RESEGMENT and len(question.objects) < 2
+    if (single and question.relation is None) or question.kind == ActKind.REQUEST_MERGE:
+        return DialogAct(ActKind.NEG_FEEDBACK, speaker="user", text="(given up: left as it is)")
+    return None
 
 
 def _speaking_factory(gt: np.ndarray) -> Any:
