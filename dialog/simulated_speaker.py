@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.concepts import COLOR_NAMES
-from dialog.refs import norm_color, norm_place
+from dialog.refs import norm_color, norm_place, norm_size
 
 _NUM = ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
 _REL = {
@@ -36,6 +36,11 @@ _REL = {
         "one in front of the other",
         "behind each other",
     ),
+}
+# how the person says a size the robot's reference gives ("the big blue one")
+_SIZE_WORDS = {
+    "biggest": ("big", "biggest", "large", "bigger"),
+    "smallest": ("small", "smallest", "little", "smaller"),
 }
 _PLACE_WORDS = {
     "leftmost": ("leftmost", "left"),
@@ -88,7 +93,8 @@ class SimulatedSpeaker:
         robot_act: DialogAct | None,
         correction: bool = True,
     ) -> str:
-        """How the person names segment ``sid``: anaphora, colour, colour + place, place."""
+        """How the person names segment ``sid``: anaphora, colour, colour + place, place, or
+        colour + size when no place tells it from the others of its colour."""
         if sid is None:
             return self._pick(("it", "that one", "the segment"))
         robot_obj = robot_act.object if robot_act is not None else None
@@ -113,6 +119,11 @@ class SimulatedSpeaker:
                     else f"the {pw} {color} {head}",
                 )
             )
+        size = norm_size(seg.size)
+        if shared and size is not None:
+            # no place word tells it from the others of its colour: its size does
+            sw = self._pick(_SIZE_WORDS[size])
+            return f"the {sw} {color} {head}" if color is not None else f"the {sw} {head}"
         if color is None:
             return "that one"
         form = self.rng.random()

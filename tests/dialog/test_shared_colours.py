@@ -69,3 +69,14 @@ def test_a_given_up_proposal_is_left_as_it_is_and_other_questions_end() -> None:
     )
     assert left_as_it_is(relation) is None
     assert left_as_it_is(DialogAct(ActKind.CHECK_SCENE, nobjects=3)) is None
+
+
+def test_the_person_names_a_same_coloured_segment_by_its_size() -> None:
+    from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
+
+    refs = distinguishing_refs(
+        [(1, "blue", [], (0.0, 0.0), 4e-3), (2, "blue", [], (0.01, 0.01), 1e-3)]
+    )
+    for seed in range(5):
+        said = SimulatedSpeaker(SpeakerConfig(seed=seed)).describe(2, refs, None)
+        assert "blue" in said and any(w in said for w in ("small", "little")), said
