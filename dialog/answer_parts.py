@@ -87,7 +87,7 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
         elif c.isa("Action"):
             action = c
             about = c.arg("object")
-            if about is not None and about.kind != "Anaphora":
+            if c.kind == "Split" and about is not None and about.kind != "Anaphora":
                 # "the yellow one is wrong, it is two boxes": the "it" after it is this one
                 in_actions.append(concept_to_ref(as_object(about)))
     bare = action is None and relation is None and count is None and num is None

@@ -500,6 +500,8 @@ class Contextualizer:
         fine = [self._resolve(o) for o in p.fine]
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and act.object is not None:
             touched = act.object
+            if unnamed(touched):
+                return None  # "the yellow one is fine, it's two boxes": which one is not known
             if any(same_object(f, touched) for f in fine):
                 return None
             return act

@@ -335,9 +335,11 @@ ATTRIBUTE_NOUNS = frozenset(
     }
 )
 # What may stand before such a noun in the phrase left out with it: a quantifier, a verb of
-# having or a preposition, and the pronoun it is said of.
+# having or a preposition, the pronoun it is said of, and "the same" ("they are the same
+# colour" says nothing of being one object).
 ATTRIBUTE_LEAD = frozenset(
     NUMBERS
     | {"one", "a", "an", "different", "several", "multiple", "many", "both", "its", "their"}
     | {"has", "have", "got", "with", "in", "of", "it", "they", "that", "this", "just", "only"}
+    | {"the", "same", "similar", "matching"}
 )

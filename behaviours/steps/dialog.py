@@ -19,6 +19,32 @@ from bus.perception_msgs import (
     AnalyseReply,
     AnalyseRequest,
 )
+from dialog.refs import distinguishing_refs
+
+
+def scene_refs_of(st: SceneState) -> list[ObjectRef]:
+    """The segments as the dialog names them: segments that share a colour told apart by
+    their place among them or their size (:func:`dialog.refs.distinguishing_refs`), on the
+    table plane as the camera sees it (world z up)."""
+    T = np.asarray(st.frame.T_world_cam, dtype=np.float64)
+    up = np.array([0.0, 0.0, 1.0])
+    axes = []
+    for v in (T[:3, 0], T[:3, 2]):  # the camera's right, and its view direction
+        h = v - (v @ up) * up
+        n = float(np.linalg.norm(h))
+        axes.append(h / n if n > 1e-6 else h)
+    return distinguishing_refs(
+        [
+            (
+                s.id,
+                s.color,
+                list(s.place),
+                (float(s.centroid_world @ axes[0]), float(s.centroid_world @ axes[1])),
+                float(s.volume_m3),
+            )
+            for s in st.segments
+        ]
+    )
 
 
 def _transcript(bb: Board, acts: list[DialogAct]) -> None:
@@ -123,11 +149,7 @@ def ask_call(cfg: AppConfig) -> Call:
         if not isinstance(q, DialogAct):
             raise StepFailed("no question to ask")
         st = board_scene(bb)
-        scene = [
-            ObjectRef(id=s.id, color=s.color, place=s.place[0] if s.place else None)
-            for s in st.segments
-        ]
-        return AskRequest(q, scene, cfg.timeouts.answer_s)
+        return AskRequest(q, scene_refs_of(st), cfg.timeouts.answer_s)
 
     def on_reply(bb: Board, reply: AskReply) -> str:
         act = reply.answer

@@ -204,3 +204,18 @@ def test_how_it_looks_is_no_consent_to_a_change(ctx: str, text: str) -> None:
 def test_a_proposal_that_sounds_good_is_a_yes() -> None:
     act = answer("split_green", "sounds good")
     assert act is not None and act.kind == SPLIT, act
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("merge", "yes they're the same colour but two objects"),
+        ("merge", "it's the same colour, but not the same object"),
+        ("merge", "they have the same colour, but they are two things"),
+        ("check", "the yellow one is fine, it's two boxes"),
+        ("merge", "no, the red one is the lid of a different box"),
+    ],
+)
+def test_the_same_colour_is_not_the_same_object(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is None or act.kind not in CHANGING, act
