@@ -59,10 +59,39 @@ def _asked(ctx: str) -> ObjectRef | None:
     return CONTEXTS[ctx].object
 
 
+#: The scene each question is asked in, as (segment id, colour, place), from the sets' docstring.
+SCENES: dict[str, tuple[tuple[int, str, str], ...]] = {
+    **{
+        c: ((32, "green", "leftmost"), (47, "yellow", "rightmost"))
+        for c in ("count2", "check", "split_green", "rel_top")
+    },
+    "merge": ((1, "red", "leftmost"), (2, "blue", "rightmost")),
+    "which": ((2, "green", "leftmost"), (3, "green", "rightmost")),
+}
+
+
+def _segments(ctx: str, color: str | None, place: str | None) -> set[int]:
+    """The ids of the scene's segments a reference by ``color`` and ``place`` fits."""
+    return {
+        i
+        for i, c, p in SCENES[ctx]
+        if (color is None or c == color) and (place is None or p == place)
+    }
+
+
 def _same_object(got: ObjectRef, color: str | None, place: str | None, ctx: str) -> bool:
+    """Whether ``got`` names the segment meant: both resolved to the one segment of the scene
+    they fit (a reference may name it by colour, by place or by both); a meant reference that
+    fits no segment of the scene is compared word for word."""
     if color is None and place is None:
         asked = _asked(ctx)
         return asked is not None and got.id == asked.id
+    meant = _segments(ctx, color, place)
+    if len(meant) == 1:
+        if got.id is not None and got.id in {i for i, _, _ in SCENES[ctx]}:
+            return {got.id} == meant
+        named = _segments(ctx, got.color, got.place)
+        return (got.color is not None or got.place is not None) and named == meant
     if got.place != place:
         return False
     if color is None:

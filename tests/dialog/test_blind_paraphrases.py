@@ -49,3 +49,19 @@ def test_scoring_catches_a_contextualizer_that_merges_everything(
     monkeypatch.setattr(Contextualizer, "contextualize", always_merge)
     acc, _, dangerous = summary(score_all(split()[1]))
     assert acc < MERGE_EVERYTHING_ACCURACY and dangerous > 10
+
+
+def test_the_scorer_resolves_references_to_the_scene_s_segments() -> None:
+    """A reference is right when it names the segment meant, by colour, place or both; a
+    reference to another segment, or to none, is wrong."""
+    from blind_scoring import _same_object
+
+    from bus.acts import ObjectRef
+
+    assert _same_object(ObjectRef(color="yellow"), "yellow", "rightmost", "split_green")
+    assert _same_object(ObjectRef(place="rightmost"), "yellow", "rightmost", "split_green")
+    assert not _same_object(ObjectRef(color="green"), "yellow", "rightmost", "split_green")
+    assert not _same_object(ObjectRef(), "yellow", "rightmost", "split_green")
+    # two green segments: the colour alone does not say which
+    assert not _same_object(ObjectRef(color="green"), "green", "leftmost", "which")
+    assert _same_object(ObjectRef(color="green", place="leftmost"), "green", "leftmost", "which")
