@@ -257,6 +257,7 @@ class Recorder:
         self._saved: list[str] = []
         self._new_images: dict[str, str] = {}
         self._turns = 0
+        self._pushes_logged = 0  # push events already linked: an update is not a new push
         self._published = 0
         #: the wrist's |force| in newtons as it changed: ``(seconds since the start, N)``
         self.forces: list[tuple[float, float]] = []
@@ -469,8 +470,11 @@ class Recorder:
             links["question"] = changes[bbk.QUESTION]
         if changes.get(bbk.ANSWER):
             links["answer"] = changes[bbk.ANSWER]
-        if changes.get(bbk.PUSH_EVENTS):
-            links["push"] = changes[bbk.PUSH_EVENTS][-1]
+        events = changes.get(bbk.PUSH_EVENTS)
+        if isinstance(events, list) and len(events) > self._pushes_logged:
+            # a push made; its analysis later updates the same event (not a second push)
+            links["push"] = events[-1]
+            self._pushes_logged = len(events)
         if changes.get(bbk.TRANSCRIPT):
             said = changes[bbk.TRANSCRIPT]
             new = said[self._turns :] if isinstance(said, list) else []

@@ -547,3 +547,52 @@ def test_a_question_shows_when_asked_and_turns_when_said(browser) -> None:  # ty
         ["25.0 s", "answer", "user: yes"],
     ]
     assert "asking now" not in after and "user: yes" in after
+
+
+@pytest.mark.slow
+def test_each_push_and_question_is_one_event_worded_once(browser) -> None:  # type: ignore[no-untyped-def]
+    """A push updated by its analysis, and a question the dialog words differently from the
+    recorder, each give one event (the analysis its own "analysed" one), on the log and the
+    timeline alike."""
+    state = ViewerState()
+    t0 = 1.8e9
+    push = {"t": t0 + 2.0, "target": 5, "target_name": "segment 5 (red)", "step": 1}
+    push |= {"round": 0, "status": "pushed", "reason": "pushed"}
+    analysed = {**push, "moved": True, "verified": True, "motion_m": 0.135}
+    pair = {"push": 1, "before": "", "after": "", "target": "segment 5 (red)", "moved": True}
+    pair |= {"motion_m": 0.135}
+    args = {"object": {"id": 10}, "nobjects": 2, "relation": "InFrontOf"}
+    q = {"act": "RequestResegment", "speaker": "robot", "args": args}
+    q |= {"text": "Are the objects in it in front of each other?"}
+    said = {"t": t0 + 6.1, "speaker": "robot", "act": "RequestResegment"}
+    said |= {"args": {**args, "object": {"id": 10, "color": "yellow"}}}
+    said |= {"text": "Are the objects in the yellow segment in front of each other?"}
+    answer = {"t": t0 + 9.0, "speaker": "user", "act": "AssertResegment"}
+    answer |= {"text": "they are next to each other"}
+    records: list[dict[str, Any]] = [
+        {"tick": 1, "t": t0 + 2.0, "elapsed_s": 2.0, "status": {}, "bb": {}},
+        {"tick": 2, "t": t0 + 2.5, "elapsed_s": 2.5, "links": {"push": push}},
+        {"tick": 3, "t": t0 + 4.0, "elapsed_s": 4.0, "links": {"push": analysed}},
+        {"tick": 4, "t": t0 + 4.0, "elapsed_s": 4.0, "links": {"push_images": pair}},
+        {"tick": 5, "t": t0 + 6.0, "elapsed_s": 6.0, "links": {"question": q}},
+        {"tick": 6, "t": t0 + 9.1, "elapsed_s": 9.1, "links": {"turns": [said, answer]}},
+    ]
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        for r in records:
+            state.feed(r)
+        _wait(browser, "document.body.dataset.tick === '6'")
+        rows = browser.execute_script(
+            "return [...document.querySelectorAll('#events tr[data-index]')].map("
+            "(r) => [...r.cells].map((c) => c.textContent))"
+        )
+        marks = browser.execute_script("return document.getElementById('axis').dataset.marks")
+    assert rows == [
+        ["2.5 s", "push", "push segment 5 (red): pushed"],
+        ["4.0 s", "analysis", "push 1 (segment 5 (red)) analysed: moved 0.135 m"],
+        ["6.0 s", "question", "robot asks: " + said["text"]],
+        ["9.0 s", "answer", "user: they are next to each other"],
+    ]
+    assert marks == "4"

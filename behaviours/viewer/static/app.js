@@ -11,7 +11,10 @@ const $ = (id) => document.getElementById(id);
 let structure = [];
 let ticks = [];    // the tick records
 let states = [];   // the merged state after each tick
-let asked = new Set(); // words of questions shown when asked, until the transcript repeats them
+// Questions shown when asked (by what they ask), until the transcript repeats them; and
+// the pushes logged (by when they were made): one event each, however often they are updated.
+let asked = new Map();
+let pushed = new Map();
 let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
 let mode = "live";
@@ -344,34 +347,64 @@ function renderPairs(pairs) {
 }
 
 // ------------------------------------------------------------------ the event log
-// A record's events; `asked` holds the words of questions already shown when asked (the
-// dialog's transcript repeats them with the answer). A turn is stamped with when it was said
-// (its clock time against the record's), not when the transcript arrived.
-function eventsOf(r, prevVerdict, asked) {
+// A record's events. `asked` maps what a question asks (its act and the segment it is
+// about, not its words: the recorder and the dialog node word it apart) to the event shown
+// when it was asked; the dialog's transcript then words that event as it was said instead of
+// adding a second one. `pushed` maps each push (when it was made and its target) to its
+// event, so the push's analysis updates nothing and is logged once as "analysed". A turn is
+// stamped with when it was said (its clock time against the record's).
+function askedKey(t) {
+  const args = t && typeof t.args === "object" && t.args ? t.args : {};
+  const obj = args.object && typeof args.object === "object" ? args.object : {};
+  return [text(t.act), text(obj.id), text(args.relation), text(args.nobjects)].join("|");
+}
+
+function pushKey(p) {
+  return [text(p.t), text(p.target), text(p.step), text(p.round)].join("|");
+}
+
+// "pushed", or "failed — out of reach": the reason only when it says more than the status.
+function pushWords(p) {
+  const status = text(p.status);
+  const reason = text(p.reason);
+  return reason && reason !== status ? `${status} — ${reason}` : status;
+}
+
+function eventsOf(r, prevVerdict, asked, pushed) {
   const out = [];
   const links = r.links && typeof r.links === "object" ? r.links : {};
   const t0 = typeof r.t === "number" && typeof r.elapsed_s === "number" ? r.t - r.elapsed_s : null;
   for (const t of Array.isArray(links.turns) ? links.turns : []) {
     if (!t || typeof t !== "object") continue;
     const user = text(t.speaker) === "user";
-    if (!user && asked.delete(words(t))) continue;
+    const shown = user ? undefined : asked.get(askedKey(t)) || asked.get("words|" + words(t));
+    if (shown) {
+      asked.delete(askedKey(t));
+      asked.delete("words|" + words(t));
+      shown.text = `robot asks: ${words(t)}`;  // as it was said
+      continue;
+    }
     const nu = notUnderstood(t) ? " (not understood)" : "";
     const at = t0 !== null && typeof t.t === "number" ? t.t - t0 : undefined;
     out.push({kind: user ? "answer" : "question", text: `${text(t.speaker)}: ${words(t)}${nu}`, at});
   }
   const q = links.question && typeof links.question === "object" ? links.question : null;
   if (q) {
-    asked.add(words(q));
-    out.push({kind: "question", text: `robot asks: ${words(q)}`});
+    const e = {kind: "question", text: `robot asks: ${words(q)}`};
+    asked.set(askedKey(q), e);
+    asked.set("words|" + words(q), e);
+    out.push(e);
   }
   const push = links.push && typeof links.push === "object" ? links.push : null;
-  if (push) {
-    out.push({kind: "push", text: `push ${text(push.target_name)}: ${text(push.status)}` +
-      (push.reason ? ` — ${text(push.reason)}` : "")});
+  if (push && !pushed.has(pushKey(push))) {
+    const e = {kind: "push", text: `push ${text(push.target_name)}: ${pushWords(push)}`};
+    pushed.set(pushKey(push), e);
+    out.push(e);
   }
   const pair = links.push_images && typeof links.push_images === "object" ? links.push_images : null;
   if (pair) {
-    out.push({kind: "push", text: `push ${text(pair.push)} analysed: ` +
+    const target = pair.target ? ` (${text(pair.target)})` : "";
+    out.push({kind: "analysis", text: `push ${text(pair.push)}${target} analysed: ` +
       (pair.moved ? `moved ${text(pair.motion_m)} m` : "nothing moved")});
   }
   const bb = r.bb && typeof r.bb === "object" ? r.bb : {};
@@ -422,7 +455,7 @@ function append(records) {
       force_N: typeof r.force_N === "number" && isFinite(r.force_N) ? r.force_N : undefined,
       asking: links.question && typeof links.question === "object" ? links.question
         : (Array.isArray(links.turns) && links.turns.length ? null : prev.asking || null),
-      events: eventsOf(r, text(prev.bb["/loop/verdict"]), asked)});
+      events: eventsOf(r, text(prev.bb["/loop/verdict"]), asked, pushed)});
   }
   $("timeline").max = Math.max(0, states.length - 1);
   renderAxis();
@@ -540,7 +573,8 @@ async function loadRun(keepPlace) {
   structure = nodesOf(run.structure);
   ticks = [];
   states = [];
-  asked = new Set();
+  asked = new Map();
+  pushed = new Map();
   append(Array.isArray(run.ticks) ? run.ticks : []);
   setMode("run");
   show(keepPlace && !follow ? at : (keepPlace ? states.length - 1 : 0));
