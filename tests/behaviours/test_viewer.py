@@ -596,3 +596,39 @@ def test_each_push_and_question_is_one_event_worded_once(browser) -> None:  # ty
         ["9.0 s", "answer", "user: they are next to each other"],
     ]
     assert marks == "4"
+
+
+@pytest.mark.slow
+def test_segments_of_one_colour_are_told_apart_in_the_uncertainty_plot(browser) -> None:  # type: ignore[no-untyped-def]
+    """Six red segments: six red lines, each in its own line style with its number at its end,
+    and a legend that names each (its number and its colour name) with that style."""
+    state = ViewerState()
+    ids = [str(i) for i in range(1, 7)]
+    links = {"tracks": {i: [int(i), "new"] for i in ids}, "names": dict.fromkeys(ids, "red")}
+    ranking = [[int(i), 0.1 * int(i)] for i in ids]
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        state.feed({"tick": 1, "elapsed_s": 1.0, "status": {}, "bb": {}, "links": links})
+        state.feed({"tick": 2, "elapsed_s": 2.0, "bb": {"/rank/ranking": ranking}})
+        state.feed({"tick": 3, "elapsed_s": 4.0, "bb": {"/budget/pushes": 0}})
+        _wait(browser, "document.body.dataset.tick === '3'")
+        lines = browser.execute_script(
+            "return [...document.querySelectorAll('#uncertainty polyline.series')].map("
+            "(p) => [p.getAttribute('stroke'), p.getAttribute('stroke-dasharray') || ''])"
+        )
+        tags = browser.execute_script(
+            "return [...document.querySelectorAll('#uncertainty text.endtag')]"
+            ".map((t) => t.textContent)"
+        )
+        keys = browser.execute_script(
+            "return [...document.querySelectorAll('#uncertainty .legend svg.key line')]"
+            ".map((l) => l.getAttribute('stroke-dasharray') || '')"
+        )
+        legend = browser.find_element("css selector", "#uncertainty .legend").text
+    assert len(lines) == 6 and {c for c, _ in lines} == {"rgb(220,30,40)"}
+    assert len({d for _, d in lines}) == 6, lines  # six line styles
+    assert sorted(tags) == [f"#{i}" for i in ids]
+    assert keys == [d for _, d in lines]  # the legend shows each line's style
+    assert all(f"#{i} red" in legend for i in ids), legend

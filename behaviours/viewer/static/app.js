@@ -152,6 +152,9 @@ const NEUTRAL_RGB = [160, 160, 160];
 const rgbOf = (name) => `rgb(${(NAME_RGB[name] || NEUTRAL_RGB).join(",")})`;
 const COLOURS = ["#1565c0", "#c62828", "#2e7d32", "#ef6c00", "#6a1b9a", "#00838f", "#ad1457",
   "#4e342e", "#9e9d24", "#37474f"];
+// Line styles told apart when two segments share a colour name (six "red" segments): one
+// per series, with the segment's number written at the line's end.
+const DASHES = ["", "6 3", "2 2", "8 3 2 3", "1 3", "12 3", "4 1 1 1", "8 2 2 2 2 2"];
 
 function svgEl(tag, attrs, content) {
   const e = document.createElementNS(SVG, tag);
@@ -160,7 +163,8 @@ function svgEl(tag, attrs, content) {
   return e;
 }
 
-// A line chart: `series` [{name, colour, points: [[x, y], ...]}], `spans` [[x0, x1]] shaded,
+// A line chart: `series` [{name, colour, points: [[x, y], ...], dash?, tag?}] (`dash`: an SVG
+// dash pattern; `tag`: written at the line's end), `spans` [[x0, x1]] shaded,
 // `cursor` x of the tick shown; axes labelled with units; `steps`: a value holds until the next.
 // Axis ticks at a round step (1, 2, 2.5 or 5 × 10^k), about four, from 0 to past `max`:
 // {top, ticks: [[value, label]]}, each label with as many decimals as the step needs.
@@ -205,8 +209,15 @@ function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, ste
     const held = steps ? s.points.flatMap(([x, y], k) =>
       (k ? [[x, s.points[k - 1][1]], [x, y]] : [[x, y]])) : s.points;
     const pts = held.map(([x, y]) => `${X(x).toFixed(1)},${Y(y).toFixed(1)}`).join(" ");
-    svg.append(svgEl("polyline", {points: pts, fill: "none", stroke: s.colour,
-      "stroke-width": 1.5, class: "series"}));
+    const line = {points: pts, fill: "none", stroke: s.colour, "stroke-width": 1.5,
+      class: "series"};
+    if (s.dash) line["stroke-dasharray"] = s.dash;
+    svg.append(svgEl("polyline", line));
+    if (s.tag) {
+      const [x, y] = held[held.length - 1];
+      svg.append(svgEl("text", {x: Math.min(X(x) + 2, W - R - 14), y: Y(y) - 2, "font-size": 8,
+        fill: "#263238", class: "endtag"}, s.tag));
+    }
   }
   if (typeof cursor === "number") {
     svg.append(svgEl("line", {x1: X(cursor), x2: X(cursor), y1: T, y2: H - B, stroke: "#263238",
@@ -214,8 +225,12 @@ function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, ste
   }
   const legend = el("p", series.map((s) => {
     const n = s.count === undefined ? s.points.length : s.count;
-    const sw = el("span", "■ " + s.name + (n ? ` (${n})` : ""));
-    sw.style.color = s.colour;
+    const sw = el("span", " " + s.name + (n ? ` (${n})` : ""));
+    const key = svgEl("svg", {width: 22, height: 8, class: "key"});
+    const stroke = {x1: 0, x2: 22, y1: 4, y2: 4, stroke: s.colour, "stroke-width": 2};
+    if (s.dash) stroke["stroke-dasharray"] = s.dash;
+    key.append(svgEl("line", stroke));
+    sw.prepend(key);
     return sw;
   }), "legend");
   $(id).replaceChildren(svg, legend, el("p", note || "", "legend"));
@@ -270,10 +285,12 @@ function renderPlots(upto) {
   chart("wrench", {series: [{name: "|force| measured, N", colour: "#6a1b9a", points: force}],
     spans, cursor: now, xMax: last, yMax: fMax * 1.1, xLabel: "time since the start (s)",
     yLabel: "|force| (N)", note: `shaded: pushes (${spans.length}); ${force.length} readings`});
+  // the colour says the segment's colour name; the line style and the number at the end of
+  // the line tell segments of one colour apart
   const series = [...unc.entries()].sort().map(([seg, u], k) => ({
     name: u.name ? `${seg} ${u.name}` : seg,
     colour: u.name ? rgbOf(u.name) : COLOURS[k % COLOURS.length], points: u.points,
-    count: u.count}));
+    count: u.count, dash: DASHES[k % DASHES.length], tag: String(seg).replace(/^segment /, "")}));
   chart("uncertainty", {series, spans, cursor: now, xMax: last, yMax: 1, steps: true,
     xLabel: "time since the start (s)", yLabel: "p(wrong)",
     note: "each segment's probability of being wrong at each ranking; #n: the segment " +
