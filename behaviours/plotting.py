@@ -43,6 +43,13 @@ def new_figure(width_in: float, height_in: float) -> Figure:
     return fig
 
 
+def legend_outside(fig: Figure, handles: Sequence[Any] | None = None, ncol: int = 2) -> None:
+    """The figure's legend under its axes, outside them, so that it hides no data (the
+    figure's constrained layout makes room for it)."""
+    kw: dict[str, Any] = {} if handles is None else {"handles": list(handles)}
+    fig.legend(loc="outside lower center", ncol=ncol, fontsize=8, **kw)
+
+
 def save(fig: Figure, path: Path, dpi: int = 120) -> None:
     """Write ``fig`` to ``path`` (its format from the suffix), making the folder."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -96,7 +103,7 @@ def plot_fig6(
         ticks = dict(zip(ks, ns, strict=True))  # a push drawn twice: its last count
         ax.set_xticks(list(ticks), [f"{k}\nn={n}" for k, n in ticks.items()])
     ax.grid(alpha=0.3)
-    ax.legend(loc="center right", fontsize=8)
+    legend_outside(fig)
     most = max(ns, default=0)
     ax.set_title(title or f"interseg eval push: Fig. 6 over {most} pushed objects", fontsize=10)
     save(fig, path)
@@ -139,7 +146,7 @@ def plot_roc(
     ax.set_ylim(-0.01, 1.01)
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
+    legend_outside(fig)
     ax.set_title(title or "ranker ROC", fontsize=10)
     save(fig, path)
     return aucs
@@ -198,7 +205,7 @@ def confident_over_time(
     ax.set_ylim(0, max([1, *(int(s["segments"]) for s in steps)]) + 0.5)
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    legend_outside(fig)
     ax.set_title("segments confident over time", fontsize=10)
     return png_bytes(fig)
 
@@ -234,7 +241,7 @@ def wrench_over_time(
     ax.set_xlim(0, run_s or last * 1.02)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    legend_outside(fig)
     ax.set_title("wrench during the run", fontsize=10)
     return png_bytes(fig)
 
@@ -302,6 +309,5 @@ def plot_after_push(
         f"({total['scenes_failed']} failed), {counted(int(total['objects']), 'object')}",
         fontsize=10,
     )
-    fig.legend(handles=h, loc="outside lower center", ncol=2, fontsize=8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    legend_outside(fig, h)
+    save(fig, path)

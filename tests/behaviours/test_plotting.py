@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -80,3 +81,59 @@ def test_counts_in_labels_read_as_words() -> None:
         "0 steps",
     ]
     assert counted(2, "reading") == "2 readings" and counted(1, "scene") == "1 scene"
+
+
+def _legends_hide_no_axes(monkeypatch: pytest.MonkeyPatch, draw: Any) -> int:
+    """Draw with ``draw()``; every legend of every figure saved lies outside every axes.
+    Returns the number of legends checked."""
+    from matplotlib.figure import Figure
+
+    saved: list[Figure] = []
+    original = Figure.savefig
+
+    def keep(self: Figure, *args: Any, **kwargs: Any) -> Any:
+        saved.append(self)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    draw()
+    checked = 0
+    for fig in saved:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+        legends = [*fig.legends, *(a.get_legend() for a in fig.axes if a.get_legend())]
+        for leg in legends:
+            box = leg.get_window_extent(renderer)
+            for ax in fig.axes:
+                inner = ax.get_window_extent(renderer).shrunk(0.999, 0.999)
+                assert not box.overlaps(inner), (leg.get_texts()[0].get_text(), ax.get_title())
+            checked += 1
+    return checked
+
+
+@pytest.mark.slow
+def test_no_legend_hides_data(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    from types import SimpleNamespace
+
+    from behaviours.plotting import plot_after_push, plot_fig6
+
+    steps = [{"at_s": float(t), "segments": 6, "confident": list(range(t % 7))} for t in range(9)]
+    per_push = [
+        SimpleNamespace(push=k, segmentation_ratio=0.9, false_positive_rate=0.5, n=4)
+        for k in (1, 2, 3)
+    ]
+    rows = [
+        {"pushes": k, "segmented_share": 0.5, "overlap_f": 0.6, "scenes_pushing": 2} for k in (0, 1)
+    ]
+    total = {"after_push": rows, "objects": 6, "scenes": 2, "scenes_failed": 0}
+    scene = {"error": None, "pushes": 1, "segmented": 2, "objects": 3, "overlap_f": 0.7}
+    y = np.array([0, 1, 0, 1])
+
+    def draw() -> None:
+        confident_over_time(steps, [2.0, 5.0])
+        wrench_over_time([(0.0, 1.0), (3.0, 30.0)], [(2.0, 4.0)], 40.0)
+        plot_roc({"a": (y, np.array([0.1, 0.9, 0.2, 0.8]))}, tmp_path / "roc.png")
+        plot_fig6(per_push, tmp_path / "fig6.png")
+        plot_after_push([scene, dict(scene)], total, tmp_path / "after.png")
+
+    assert _legends_hide_no_axes(monkeypatch, draw) == 5

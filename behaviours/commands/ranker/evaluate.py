@@ -188,7 +188,8 @@ def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) ->
         ax.set_xlim(-0.02, 1.02)
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", fontsize=8)
+        # beside the axes (the constrained layout makes room): it hides no bin
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
         ax_n.set_xlabel("predicted probability of a wrong segment, p_wrong (0–1)")
         ax_n.set_ylabel("segments per bin (count)")
         ax_n.grid(alpha=0.3)
