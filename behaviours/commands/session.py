@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from behaviours.commands._common import existing_file, existing_path
 from behaviours.commands.explore import add_run_args, app_config, execute
 from bus.errors import ConfigError
+
+if TYPE_CHECKING:
+    from behaviours.config import AppConfig
 
 #: A session's time budget when neither --seconds nor the config file gives one, seconds
 #: (longer than an exploration's: a person takes time to answer).
@@ -53,8 +56,14 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Handler of ``interseg session``."""
+def session_config(args: argparse.Namespace) -> AppConfig:
+    """The session's configuration: the file and flags as for ``explore``, with a person, a
+    time budget of ``SESSION_SECONDS`` unless the file or ``--seconds`` gives one (a person
+    answers slower than the arm pushes), and no push on a replay (it has no arm).
+
+    Raises:
+        ConfigError: the replay is missing, or ``--pushes`` is given with it.
+    """
     cfg = app_config(args, person=True)
     budget = cfg.budget
     if args.seconds is None and not _config_sets(args.config, "budget", "max_seconds"):
@@ -65,7 +74,12 @@ def run(args: argparse.Namespace) -> int:
         if args.pushes:
             raise ConfigError("--replay has no arm: --pushes cannot be used with it")
         budget = dataclasses.replace(budget, max_pushes=0)
-    cfg = dataclasses.replace(cfg, budget=budget)
+    return dataclasses.replace(cfg, budget=budget)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``interseg session``."""
+    cfg = session_config(args)
     return execute(
         args,
         cfg,

@@ -190,3 +190,46 @@ def test_the_documented_example_loads_as_the_defaults(tmp_path: Path) -> None:
     doc = (HERE.parents[1] / "docs" / "config.md").read_text(encoding="utf-8")
     example = doc.split("## Example", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
     assert load_config(_write(tmp_path, example)) == AppConfig()
+
+
+def _doc_value(cell: str) -> Any:
+    """A table cell's leading value: ``null`` → None, else the number."""
+    word = cell.strip().split()[0].rstrip(";")
+    return None if word == "null" else float(word)
+
+
+def test_the_documented_per_command_defaults_are_the_commands(tmp_path: Path) -> None:
+    """docs/config.md's 'Defaults that depend on the command' table, and the numbers its
+    example's comments give, are what the commands use."""
+    import re
+
+    from behaviours.cli import build_parser
+    from behaviours.commands.explore import app_config
+    from behaviours.commands.session import session_config
+    from behaviours.config import AppConfig
+
+    doc = (HERE.parents[1] / "docs" / "config.md").read_text(encoding="utf-8")
+    table = doc.split("## Defaults that depend on the command", 1)[1]
+    rows = [r.split("|")[1:-1] for r in table.splitlines() if r.startswith("| `")]
+    assert {r[0].strip() for r in rows} == {"`budget.max_seconds`", "`budget.max_pushes`"}
+    parser = build_parser()
+    explore = app_config(parser.parse_args(["explore"]), person=False)
+    session = session_config(parser.parse_args(["session"]))
+    replay = tmp_path / "frames"
+    replay.mkdir()
+    on_replay = session_config(parser.parse_args(["session", "--replay", str(replay)]))
+    for field, builtin, in_session, _flag in rows:
+        section, name = field.strip().strip("`").split(".")
+        assert getattr(getattr(AppConfig(), section), name) == _doc_value(builtin), field
+        assert getattr(getattr(explore, section), name) == _doc_value(builtin), field
+        assert getattr(getattr(session, section), name) == _doc_value(in_session), field
+        if "--replay" in in_session:
+            said = re.search(r"(\d+) with `--replay`", in_session)
+            assert said is not None
+            assert getattr(getattr(on_replay, section), name) == float(said.group(1))
+    budget = AppConfig().budget
+    for text in (table, doc.split("## Example", 1)[1]):
+        for per in re.findall(r"(\d+) per segment", text):
+            assert int(per) == budget.pushes_per_segment
+        for cap in re.findall(r"at most (?:push_cap \()?(\d+)", text):
+            assert int(cap) == budget.push_cap
