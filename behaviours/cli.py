@@ -37,6 +37,41 @@ def _version() -> str:
         return "0.0.0+checkout"
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors name the full sub-command they belong to: the deepest
+    parser that parsed the arguments is kept in the namespace (``_interseg_parser``), and an
+    argument none of them knew is refused by it, with its usage, not by the top level's."""
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        ns, extras = super().parse_known_args(args, namespace)
+        if getattr(ns, PARSER_ATTR, None) is None:  # the innermost sub-command returns first
+            setattr(ns, PARSER_ATTR, self)
+        return ns, extras
+
+    def parse_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> argparse.Namespace:
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            getattr(ns, PARSER_ATTR, self).error(f"unrecognized arguments: {' '.join(extras)}")
+        return ns
+
+
+#: The namespace attribute holding the parser of the sub-command run.
+PARSER_ATTR = "_interseg_parser"
+
+
+def command_name(args: argparse.Namespace) -> str:
+    """The full sub-command ``args`` were parsed for, as its errors name it:
+    ``interseg scene random``."""
+    parser = getattr(args, PARSER_ATTR, None)
+    if isinstance(parser, argparse.ArgumentParser):
+        return parser.prog
+    return f"interseg {getattr(args, 'command', '')}".strip()
+
+
 #: Every command: name → (its module in behaviours.commands, its one-line help, as the module
 #: registers it — tests/behaviours/test_cli_platform.py checks the two agree).
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -81,7 +116,7 @@ def build_parser(command: str | None = "") -> argparse.ArgumentParser:
     """The argument parser: every command's full options when ``command`` is ``""``;
     otherwise only ``command``'s (the others listed by name and help, their modules not
     imported; ``None``: none's)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="interseg",
         description="Find and segment unknown objects on a table; ask a person or push to "
         "resolve what the camera alone cannot.",
@@ -139,14 +174,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         with sigterm_interrupts():
             code = args.func(args)
     except IntersegError as exc:
-        print(f"interseg {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{command_name(args)}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:  # a file or socket the checks before the work could not foresee
         log.debug("%s failed", args.command, exc_info=True)
-        print(f"interseg {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{command_name(args)}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
-        print(f"interseg {args.command}: interrupted ({what_interrupted(exc)})", file=sys.stderr)
+        print(f"{command_name(args)}: interrupted ({what_interrupted(exc)})", file=sys.stderr)
         return 130
     return int(code or 0)
 

@@ -434,3 +434,33 @@ def test_a_listen_port_out_of_range_names_the_flag(bad: str, capsys) -> None:  #
 
 def test_a_gap_range_upside_down_names_the_flag(capsys) -> None:  # type: ignore[no-untyped-def]
     refused(["scene", "random", "--objects", "3", "--gap-cm", "5", "1"], capsys, "--gap-cm")
+
+
+@pytest.mark.parametrize(
+    ("argv", "command", "named"),
+    [
+        (
+            ["eval", "explore", "--random", "1", "--json", "x.json", "--rendezvous", "X"],
+            "interseg eval explore",
+            "unrecognized arguments: --rendezvous X",
+        ),
+        (["serve", "perception", "--bogus"], "interseg serve perception", "--bogus"),
+        (["tree", "extra"], "interseg tree", "unrecognized arguments: extra"),
+        (["scene", "random", "--gap-cm", "3", "1"], "interseg scene random", "--gap-cm"),
+    ],
+)
+def test_an_error_names_the_full_sub_command(
+    argv: list[str], command: str, named: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Argument errors (argparse's and the handlers') name the sub-command they belong to,
+    with its usage, not the top level's."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.strip().splitlines()[-1].startswith(f"{command}: error: "), err
+    assert named in err
+    if err.startswith("usage:"):
+        assert err.startswith(f"usage: {command} "), err
