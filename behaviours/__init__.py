@@ -17,7 +17,8 @@ configuration, the wiring of the nodes, the run's record and report, and the com
   file, its HTML report and pictures; :mod:`behaviours.run_metrics` — what a run scored;
   :mod:`behaviours.plotting` — the plots (matplotlib);
   :mod:`behaviours.segment_links` — segments followed across steps;
-  :mod:`behaviours.tree_drawing` — the tree as text and graph; :mod:`behaviours.viewer` — the
+  :mod:`behaviours.tree_drawing` — the tree as text and graph; :mod:`behaviours.feedback_words`
+  — py_trees' decorators' feedback in words; :mod:`behaviours.viewer` — the
   live viewer.
 - :mod:`behaviours.cli` — the ``interseg`` command; :mod:`behaviours.commands` — its
   sub-commands.
@@ -31,6 +32,7 @@ __all__ = [
     "commands",
     "config",
     "config_ranges",
+    "feedback_words",
     "images",
     "lazy_fields",
     "leaves",

@@ -60,6 +60,7 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
+from behaviours.feedback_words import feedback_words
 from behaviours.segment_links import Tracks
 from bus.acts import DialogAct
 from bus.errors import InputError
@@ -324,7 +325,10 @@ class Recorder:
         tip_id = -1
         now_s = time.monotonic() - self._started
         for i, n in enumerate(self._order):
-            entry = [STATUS_LETTER.get(n.status, "I"), str(n.feedback_message or "")]
+            entry = [
+                STATUS_LETTER.get(n.status, "I"),
+                feedback_words(str(n.feedback_message or "")),
+            ]
             status[i] = entry
             if self._last_status.get(i) != entry:
                 changed_nodes = True

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import py_trees
 from py_trees.common import Status
 
+from behaviours.feedback_words import feedback_words
+
 #: Node kinds, in the legend's order.
 KINDS = ("sequence", "selector", "parallel", "decorator", "condition", "action")
 
@@ -238,7 +240,7 @@ def status_text(root: py_trees.behaviour.Behaviour, status: Mapping[int, Status]
     for i, d in enumerate(walk(root)):
         st = status.get(i, Status.INVALID)
         word = "answered no" if d.kind == "condition" and st == Status.FAILURE else STATUS_WORD[st]
-        feedback = str(d.node.feedback_message or "")
+        feedback = feedback_words(str(d.node.feedback_message or ""))
         lines.append(
             f"{'    ' * d.depth}{ASCII_SYMBOLS[d.kind]} {d.node.name} [{word}]"
             + (f" -- {feedback}" if feedback and st != Status.INVALID else "")

@@ -563,7 +563,9 @@ def _add_eval(sub: Any) -> argparse.ArgumentParser:
         "--plot",
         type=path_text,
         metavar="FILE.png",
-        help="reliability diagram of the held-out sets (default: beside --json, when given)",
+        help="reliability diagram of the held-out sets; two more go beside it: their ROC "
+        "curves as FILE.roc.png and, with --by category, FILE.by-category.png (default: "
+        "beside --json, when given)",
     )
     return e
 

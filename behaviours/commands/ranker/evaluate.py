@@ -506,7 +506,7 @@ def run_eval(args: argparse.Namespace) -> int:
         roc = Path(plot).with_suffix(".roc.png")
         plot_roc({f"held-out {k}": v for k, v in scores.items()}, roc, f"{model_path.name}: ROC")
         result["roc_plot"] = str(roc)
-        print(f"ROC → {roc}")
+        print(f"ROC curves → {roc} (beside --plot)")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=1))
