@@ -17,7 +17,7 @@ import shlex
 import shutil
 import subprocess
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -60,18 +60,27 @@ def version() -> str:
 
 
 def describe_run(
-    cfg: Any, scene: str | None = None, seed: int | None = None, argv: list[str] | None = None
+    cfg: Any,
+    scene: str | None = None,
+    seed: int | None = None,
+    argv: list[str] | None = None,
+    replay: str | None = None,
 ) -> dict[str, Any]:
     """What the report says the run was: the command, scene, seed, version, date (UTC) and
     the whole configuration (``cfg``, a dataclass; push defaults not yet built are shown as
-    ``"defaults"``)."""
+    ``"defaults"``); a ``replay`` (its file) has no scene seed and says so."""
     from behaviours.recorder import summarise
+
+    if replay is not None:
+        scene = scene if scene is not None else f"replay of {replay}"
 
     args = sys.argv[1:] if argv is None else argv
     return {
         "command": "interseg " + " ".join(shlex.quote(a) for a in args),
         "scene": scene if scene is not None else "not known to this process (--no-embedded)",
-        "seed": seed if seed is not None else "",
+        "seed": seed
+        if seed is not None
+        else (f"none (replay of {replay})" if replay is not None else "none"),
         "version": version(),
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
         "config": summarise(cfg),
@@ -96,6 +105,21 @@ def how_it_ended(verdict: str) -> str:
     return f"{'ended early' if ended_early(verdict) else 'finished'}: {verdict}"
 
 
+#: The verdict of a run whose every segment became confident, and the act by which the
+#: person says the scene is right: a run they ended so is said to end by their word.
+ALL_CONFIDENT = "every segment is confident"
+CONFIRMED_ACT = "ConfirmScene"
+
+
+def worded_verdict(verdict: str, transcript: Sequence[Mapping[str, Any]]) -> str:
+    """``verdict`` as the report says it: a run whose last answer confirmed the scene ended
+    because the person said so, not because the ranker trusted every segment."""
+    said = [t for t in transcript if isinstance(t, Mapping) and t.get("speaker") == "user"]
+    if verdict == ALL_CONFIDENT and said and said[-1].get("act") == CONFIRMED_ACT:
+        return f"the person confirmed the scene ({verdict})"
+    return verdict
+
+
 def tree_title(title: str, when: str) -> str:
     """The tree drawing's title: the run's ``title`` and ``when`` its statuses are from."""
     return f"interseg: the behaviour tree of this run ({title}), {when}"
@@ -104,11 +128,12 @@ def tree_title(title: str, when: str) -> str:
 def redraw_final_tree(root: py_trees.behaviour.Behaviour, out_dir: Path, title: str) -> None:
     """Redraw ``tree.svg`` with each node's status after the run ended (the report drew it
     from inside the run, while its own step ran), titled with how the run ended (the verdict
-    the report wrote to ``metrics.json``)."""
+    the report wrote to ``metrics.json``, in its words)."""
     if not (out_dir / "tree.svg").exists():
         return
     try:
-        verdict = str(json.loads((out_dir / "metrics.json").read_text("utf-8")).get("verdict"))
+        written = json.loads((out_dir / "metrics.json").read_text("utf-8"))
+        verdict = str(written.get("ended") or written.get("verdict") or "")
     except (OSError, ValueError, AttributeError):
         verdict = ""
     tree_image(root, out_dir, tree_title(title, f"status when the run {how_it_ended(verdict)}"))
@@ -482,9 +507,11 @@ def write_report(
             (:meth:`behaviours.recorder.Recorder.last_status`), drawn when the tree was
             stopped (reset) before the report.
     """
+    verdict = worded_verdict(verdict, transcript)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "images").mkdir(exist_ok=True)
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    written = {**metrics, "ended": verdict} if verdict else metrics  # the verdict in words
+    (out_dir / "metrics.json").write_text(json.dumps(written, indent=2) + "\n", encoding="utf-8")
     result = images[-1]["path"] if images else ""
     seconds = metrics.get("seconds")
     plots = _plots(

@@ -212,7 +212,7 @@ def _describe(cfg: AppConfig, system: Any) -> dict[str, Any]:
     scene = getattr(getattr(system, "twin", None), "scene", None)
     if scene is None:
         replay = getattr(system, "replay", None)
-        return describe_run(cfg, None if replay is None else f"replay of {replay}")
+        return describe_run(cfg, replay=None if replay is None else str(replay))
     return describe_run(cfg, str(getattr(scene, "name", "")), getattr(scene, "seed", None))
 
 

@@ -201,3 +201,17 @@ def test_fig6_point_measures_each_objects_matched_segment() -> None:
     assert got["false_positive_rate"] == pytest.approx((0.0 + 20 / 120) / 2, abs=1e-4)
     none = fig6_point(np.zeros_like(gt), gt)
     assert none == {"segmentation_ratio": 0.0, "false_positive_rate": None, "n": 2}
+
+
+def test_a_confirmed_scene_and_a_replay_are_said_so() -> None:
+    from behaviours.report import worded_verdict
+
+    yes = [{"speaker": "robot", "act": "CheckScene"}, {"speaker": "user", "act": "ConfirmScene"}]
+    no = [*yes, {"speaker": "robot", "act": "CheckScene"}, {"speaker": "user", "act": "Neg"}]
+    said = "every segment is confident"
+    assert worded_verdict(said, yes) == f"the person confirmed the scene ({said})"
+    assert worded_verdict(said, no) == said and worded_verdict(said, []) == said
+    assert worded_verdict("nothing left to try", yes) == "nothing left to try"
+    info = describe_run(AppConfig(), argv=["session", "--replay", "f.pcd"], replay="f.pcd")
+    assert info["seed"] == "none (replay of f.pcd)" and info["scene"] == "replay of f.pcd"
+    assert describe_run(AppConfig(), "tiny", None, ["explore"])["seed"] == "none"

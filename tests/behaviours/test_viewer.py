@@ -632,3 +632,30 @@ def test_segments_of_one_colour_are_told_apart_in_the_uncertainty_plot(browser) 
     assert sorted(tags) == [f"#{i}" for i in ids]
     assert keys == [d for _, d in lines]  # the legend shows each line's style
     assert all(f"#{i} red" in legend for i in ids), legend
+
+
+@pytest.mark.slow
+def test_a_confirmed_scene_is_said_so_and_a_scrubbed_live_position_has_seconds(browser) -> None:  # type: ignore[no-untyped-def]
+    state = ViewerState()
+    t0 = 1.8e9
+    yes = {"t": t0 + 3.0, "speaker": "user", "text": "yes", "act": "ConfirmScene"}
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        state.feed({"tick": 1, "t": t0 + 1.0, "elapsed_s": 1.0, "status": {}, "bb": {}})
+        state.feed({"tick": 2, "t": t0 + 3.1, "elapsed_s": 3.1, "links": {"turns": [yes]}})
+        bb = {"/loop/verdict": "every segment is confident"}
+        state.feed({"tick": 3, "t": t0 + 3.2, "elapsed_s": 3.2, "bb": bb})
+        _wait(browser, "document.body.dataset.tick === '3'")
+        rows = browser.execute_script(
+            "return [...document.querySelectorAll('#events tr[data-index]')].map("
+            "(r) => r.cells[2].textContent)"
+        )
+        browser.find_element("id", "prev").click()  # scrubbed back while the run goes on
+        _wait(browser, "document.body.dataset.index === '1'")
+        state.feed({"tick": 4, "t": t0 + 5.0, "elapsed_s": 5.0, "bb": {"/budget/pushes": 0}})
+        _wait(browser, "document.getElementById('position').textContent.startsWith('2 / 4')")
+        position = browser.find_element("id", "position").text
+    assert rows[-1] == "verdict: the person confirmed the scene (every segment is confident)"
+    assert position == "2 / 4 · 3.1 s (latest 5.0 s)"

@@ -15,6 +15,7 @@ let states = [];   // the merged state after each tick
 // the pushes logged (by when they were made): one event each, however often they are updated.
 let asked = new Map();
 let pushed = new Map();
+let lastAnswer = "";  // the act of the person's last answer (a confirmed scene ends the run)
 let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
 let mode = "live";
@@ -394,6 +395,7 @@ function eventsOf(r, prevVerdict, asked, pushed) {
   for (const t of Array.isArray(links.turns) ? links.turns : []) {
     if (!t || typeof t !== "object") continue;
     const user = text(t.speaker) === "user";
+    if (user) lastAnswer = text(t.act);
     const shown = user ? undefined : asked.get(askedKey(t)) || asked.get("words|" + words(t));
     if (shown) {
       asked.delete(askedKey(t));
@@ -427,7 +429,11 @@ function eventsOf(r, prevVerdict, asked, pushed) {
   const bb = r.bb && typeof r.bb === "object" ? r.bb : {};
   const verdict = text(bb["/loop/verdict"]);
   if (verdict && verdict !== prevVerdict) {
-    out.push({kind: verdict.startsWith("failed") ? "failure" : "verdict", text: "verdict: " + verdict});
+    // as the report words it (report.worded_verdict): a scene the person confirmed ended by
+    // their word, not because the ranker trusted every segment
+    const said = verdict === "every segment is confident" && lastAnswer === "ConfirmScene"
+      ? `the person confirmed the scene (${verdict})` : verdict;
+    out.push({kind: verdict.startsWith("failed") ? "failure" : "verdict", text: "verdict: " + said});
   }
   return out;
 }
@@ -529,13 +535,20 @@ function render(state, i) {
   document.body.dataset.tick = text(state.tick);
 }
 
+// "209 / 280 · 41.2 s", and while scrubbed back from a run that goes on, how far it has got.
+function positionText(i) {
+  const n = states.length;
+  const at = states[i] ? seconds(states[i].elapsed_s) : "";
+  const latest = n && i < n - 1 ? seconds(states[n - 1].elapsed_s) : "";
+  return `${i + 1} / ${n}` + (at ? ` · ${at}` : "") + (latest ? ` (latest ${latest})` : "");
+}
+
 function show(i) {
   const n = states.length;
   if (!n) return;
   i = Math.max(0, Math.min(n - 1, i));
   $("timeline").value = i;
-  $("position").textContent = `${i + 1} / ${n}` +
-    (states[i].elapsed_s !== undefined ? ` · ${seconds(states[i].elapsed_s)}` : "");
+  $("position").textContent = positionText(i);
   $("follow").hidden = mode !== "live" || i === n - 1;
   render(states[i], i);
   document.body.dataset.index = String(i);
@@ -592,6 +605,7 @@ async function loadRun(keepPlace) {
   states = [];
   asked = new Map();
   pushed = new Map();
+  lastAnswer = "";
   append(Array.isArray(run.ticks) ? run.ticks : []);
   setMode("run");
   show(keepPlace && !follow ? at : (keepPlace ? states.length - 1 : 0));
@@ -620,7 +634,7 @@ async function startLive() {
     const first = Number(msg.first) || 0;
     append(recs.slice(Math.max(0, ticks.length - first)));
     if (follow && states.length) show(states.length - 1);
-    else $("position").textContent = `${Number($("timeline").value) + 1} / ${states.length}`;
+    else $("position").textContent = positionText(Number($("timeline").value));
     window.lastReceived = performance.now();
   };
   source.onerror = () => { if (mode === "live") $("mode").textContent = "live (reconnecting…)"; };
