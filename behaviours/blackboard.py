@@ -8,8 +8,10 @@ them in this order.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
-import py_trees
+if TYPE_CHECKING:  # py_trees is imported when a key is used: listing keys needs none
+    import py_trees
 
 # --- the run --------------------------------------------------------------------------
 CONFIG = "/config"  # behaviours.config.AppConfig
@@ -94,6 +96,8 @@ def register(
     Raises:
         KeyError: a key is not declared in this module.
     """
+    import py_trees
+
     for k in (*reads, *writes):
         if k not in ALL_KEYS:
             raise KeyError(f"blackboard key {k!r} is not declared in behaviours.blackboard")
@@ -105,6 +109,8 @@ def register(
 
 def get(key: str, default: object = None) -> object:
     """The value of ``key`` on the global blackboard, or ``default`` when unset."""
+    import py_trees
+
     try:
         return py_trees.blackboard.Blackboard.get(key)
     except KeyError:
@@ -113,4 +119,6 @@ def get(key: str, default: object = None) -> object:
 
 def clear() -> None:
     """Forget every value (a new run starts from an empty blackboard)."""
+    import py_trees
+
     py_trees.blackboard.Blackboard.clear()

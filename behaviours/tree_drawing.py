@@ -11,14 +11,18 @@ from __future__ import annotations
 import html
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-
-import py_trees
-from py_trees.common import Status
+from typing import TYPE_CHECKING, Any
 
 from behaviours.feedback_words import feedback_words
+from behaviours.tree_parts import KINDS
+from behaviours.tree_parts import Drawn as Plain
 
-#: Node kinds, in the legend's order.
-KINDS = ("sequence", "selector", "parallel", "decorator", "condition", "action")
+if TYPE_CHECKING:
+    from py_trees.common import Status
+
+#: A node as the drawings take it: a py_trees behaviour (the run's tree) or a plain
+#: :class:`behaviours.tree_parts.Drawn` node (``interseg tree``: py_trees not imported).
+Node = Any
 
 #: What each kind does, for the legends.
 MEANING = {
@@ -56,12 +60,13 @@ DOT_STYLE = {
     "condition": ("diamond", "#d6eaf8"),
     "action": ("box", "#d5d8dc"),
 }
-#: Fill of a node by its final status (the report), and what each means.
+#: Fill of a node by its final status (the report; keyed by ``Status.value``), and what each
+#: means.
 STATUS_FILL = {
-    Status.SUCCESS: ("#82e0aa", "succeeded"),
-    Status.FAILURE: ("#f1948a", "failed"),
-    Status.RUNNING: ("#85c1e9", "still running"),
-    Status.INVALID: ("#ffffff", "not run (or reset)"),
+    "SUCCESS": ("#82e0aa", "succeeded"),
+    "FAILURE": ("#f1948a", "failed"),
+    "RUNNING": ("#85c1e9", "still running"),
+    "INVALID": ("#ffffff", "not run (or reset)"),
 }
 #: A condition that answered "no".
 CONDITION_NO_FILL = ("#f9e79f", "condition answered no")
@@ -71,16 +76,20 @@ CONDITION_NO_FILL = ("#f9e79f", "condition answered no")
 class Drawn:
     """One node as drawn: its depth, kind, name and whether its composite remembers."""
 
-    node: py_trees.behaviour.Behaviour
+    node: Node
     depth: int
     kind: str
     memory: bool
     last: bool
 
 
-def kind_of(node: py_trees.behaviour.Behaviour) -> str:
+def kind_of(node: Node) -> str:
     """The node's kind (one of :data:`KINDS`); a leaf whose name ends in '?' or whose class
     is a check is a condition."""
+    if isinstance(node, Plain):
+        return node.kind
+    import py_trees
+
     if isinstance(node, py_trees.composites.Sequence):
         return "sequence"
     if isinstance(node, py_trees.composites.Selector):
@@ -94,10 +103,10 @@ def kind_of(node: py_trees.behaviour.Behaviour) -> str:
     return "action"
 
 
-def walk(root: py_trees.behaviour.Behaviour) -> Iterator[Drawn]:
+def walk(root: Node) -> Iterator[Drawn]:
     """Every node depth first, as the drawings list them."""
 
-    def go(n: py_trees.behaviour.Behaviour, depth: int, last: bool) -> Iterator[Drawn]:
+    def go(n: Node, depth: int, last: bool) -> Iterator[Drawn]:
         yield Drawn(n, depth, kind_of(n), bool(getattr(n, "memory", False)), last)
         for i, c in enumerate(n.children):
             yield from go(c, depth + 1, i == len(n.children) - 1)
@@ -105,13 +114,35 @@ def walk(root: py_trees.behaviour.Behaviour) -> Iterator[Drawn]:
     yield from go(root, 0, True)
 
 
-def text_tree(root: py_trees.behaviour.Behaviour, unicode: bool = False) -> str:
+#: py_trees' ASCII symbols of a composite without memory (it restarts every tick).
+_NO_MEMORY = {"sequence": "[-]", "selector": "[o]"}
+
+
+def _ascii_tree(root: Node) -> str:
+    """py_trees' :func:`~py_trees.display.ascii_tree`, line for line, from any node."""
+    lines = []
+    for d in walk(root):
+        mark = ASCII_SYMBOLS[d.kind]
+        if d.kind in _NO_MEMORY and not d.memory:
+            mark = _NO_MEMORY[d.kind]
+        elif d.kind == "condition":
+            mark = "-->"
+        lines.append(f"{'    ' * d.depth}{mark} {d.node.name}\n")
+    return "".join(lines)
+
+
+def text_tree(root: Node, unicode: bool = False) -> str:
     """The tree as indented text, each node's kind as a symbol (:func:`text_legend`).
 
-    ASCII is py_trees' :func:`~py_trees.display.ascii_tree` (what the golden test pins);
-    Unicode draws the branches with box-drawing lines.
+    ASCII is py_trees' :func:`~py_trees.display.ascii_tree` (what the golden test pins; a
+    plain node's tree is drawn the same way without py_trees); Unicode draws the branches
+    with box-drawing lines.
     """
     if not unicode:
+        if isinstance(root, Plain):
+            return _ascii_tree(root)
+        import py_trees
+
         return str(py_trees.display.ascii_tree(root))
     lines = []
     open_levels: list[bool] = []  # per depth: whether more siblings follow below
@@ -139,7 +170,7 @@ def text_legend(unicode: bool = False) -> str:
 
 
 def dot_tree(
-    root: py_trees.behaviour.Behaviour,
+    root: Node,
     title: str,
     status: Mapping[int, Status] | None = None,
     left_to_right: bool = False,
@@ -166,11 +197,11 @@ def dot_tree(
         shape, fill = DOT_STYLE[d.kind]
         pen = "black"
         if status is not None:
-            st = status.get(i, Status.INVALID)
+            st = _value(status.get(i))
             fill = STATUS_FILL[st][0]
-            if d.kind == "condition" and st == Status.FAILURE:
+            if d.kind == "condition" and st == "FAILURE":
                 fill = CONDITION_NO_FILL[0]
-            pen = DOT_STYLE[d.kind][1] if st != Status.INVALID else "#aab7b8"
+            pen = DOT_STYLE[d.kind][1] if st != "INVALID" else "#aab7b8"
         label = d.node.name + (
             "\\n" + d.kind + (", with memory" if d.memory else "")
             if d.kind in ("sequence", "selector", "parallel")
@@ -223,26 +254,31 @@ def _esc(text: str, keep_newlines: bool = False) -> str:
     return s.replace("\\\\n", "\\n") if keep_newlines else s
 
 
-#: How each status reads in the text drawing of a run's tree.
+#: How each status reads in the text drawing of a run's tree (keyed by ``Status.value``).
 STATUS_WORD = {
-    Status.SUCCESS: "succeeded",
-    Status.FAILURE: "failed",
-    Status.RUNNING: "running",
-    Status.INVALID: "not run",
+    "SUCCESS": "succeeded",
+    "FAILURE": "failed",
+    "RUNNING": "running",
+    "INVALID": "not run",
 }
 
 
-def status_text(root: py_trees.behaviour.Behaviour, status: Mapping[int, Status]) -> str:
+def _value(status: Status | None) -> str:
+    """A status' name ("SUCCESS"…); none is "INVALID" (not run)."""
+    return "INVALID" if status is None else str(status.value)
+
+
+def status_text(root: Node, status: Mapping[int, Status]) -> str:
     """The tree as indented ASCII text with each node's status (``status``: by position in
     :func:`walk`; a missing one is "not run") and its last feedback message; a condition
     that failed reads "answered no"."""
     lines = []
     for i, d in enumerate(walk(root)):
-        st = status.get(i, Status.INVALID)
-        word = "answered no" if d.kind == "condition" and st == Status.FAILURE else STATUS_WORD[st]
+        st = _value(status.get(i))
+        word = "answered no" if d.kind == "condition" and st == "FAILURE" else STATUS_WORD[st]
         feedback = feedback_words(str(d.node.feedback_message or ""))
         lines.append(
             f"{'    ' * d.depth}{ASCII_SYMBOLS[d.kind]} {d.node.name} [{word}]"
-            + (f" -- {feedback}" if feedback and st != Status.INVALID else "")
+            + (f" -- {feedback}" if feedback and st != "INVALID" else "")
         )
     return "\n".join(lines)

@@ -14,14 +14,15 @@ import importlib
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-import py_trees
-from py_trees.common import Status
-
 from behaviours import blackboard as bbk
-from behaviours.config import AppConfig
-from behaviours.leaves import Board, Call, Check, Compute, SafetyGuard, ServiceCall, WrenchMonitor
+from behaviours.tree_parts import drawing, parts
 
-Behaviour = py_trees.behaviour.Behaviour
+if TYPE_CHECKING:
+    from behaviours.config import AppConfig
+    from behaviours.leaves import Board, Call, WrenchMonitor
+
+#: A node: a py_trees behaviour, or a plain drawn node (:func:`draw_root`).
+Behaviour = Any
 
 
 class StepRef:
@@ -65,49 +66,41 @@ def _call(
 ) -> Behaviour:
     """The leaf that calls the service ``make(cfg, *args)`` describes (made when the leaf is
     set up), retried when ``retry`` and the configuration allows retries."""
-    leaf = ServiceCall(name, lambda: make(cfg, *args), service_wait_s=cfg.timeouts.service_wait_s)
+    leaf = parts().ServiceCall(
+        name, lambda: make(cfg, *args), service_wait_s=cfg.timeouts.service_wait_s
+    )
     if not retry or cfg.timeouts.retries <= 0:
         return leaf
-    return py_trees.decorators.Retry(
-        name=f"{name} (retry)", child=leaf, num_failures=cfg.timeouts.retries + 1
+    return parts().decorator(
+        "Retry", f"{name} (retry)", leaf, num_failures=cfg.timeouts.retries + 1
     )
 
 
-def _seq(name: str, *children: Behaviour) -> py_trees.composites.Sequence:
-    return py_trees.composites.Sequence(name=name, memory=True, children=list(children))
-
-
-def _first_failure(root: Behaviour) -> Callable[[], str]:
-    def why() -> str:
-        for node in root.iterate():
-            if node.status == Status.FAILURE and not node.children and node.feedback_message:
-                return f"{node.name}: {node.feedback_message}"
-        return ""
-
-    return why
+def _seq(name: str, *children: Behaviour) -> Behaviour:
+    return parts().Sequence(name=name, memory=True, children=list(children))
 
 
 def create_ask(cfg: AppConfig) -> Behaviour:
     """Ask the person about the target and re-segment with the answer."""
-    question = py_trees.composites.Selector(
+    question = parts().Selector(
         name="Question ready",
         memory=True,
         children=[
-            Check("A question pending?", steps.has_question, reads=(bbk.QUESTION,)),
+            parts().Check("A question pending?", steps.has_question, reads=(bbk.QUESTION,)),
             _call("Start the dialog about the scene", steps.start_dialog_call, cfg),
         ],
     )
     return _seq(
         "Ask the person",
-        Check(
+        parts().Check(
             "Person here and segment doubtful enough?",
             steps.can_ask,
             reads=(bbk.CONFIG, bbk.TARGET, bbk.RANKING),
         ),
-        Check("Questions left?", steps.questions_left, reads=(bbk.CONFIG, bbk.QUESTIONS)),
+        parts().Check("Questions left?", steps.questions_left, reads=(bbk.CONFIG, bbk.QUESTIONS)),
         question,
         _call("Ask", steps.ask_call, cfg),
-        Check(
+        parts().Check(
             "Use the answer?",
             steps.answered,
             reads=(bbk.ANSWER, bbk.CONFIG, bbk.PUSHES, bbk.TARGET, bbk.RANKING),
@@ -119,11 +112,11 @@ def create_ask(cfg: AppConfig) -> Behaviour:
 def create_push(cfg: AppConfig) -> Behaviour:
     """Track the target (a session of the perception service per pushed object), push it,
     look again, track what moved, re-segment, verify."""
-    track = py_trees.composites.Selector(
+    track = parts().Selector(
         name="Track the target",
         memory=True,
         children=[
-            Compute(
+            parts().Compute(
                 "Tracking it already?",
                 steps.track_target,
                 reads=(bbk.SEGMENTATION, bbk.TARGET, bbk.PUSH_TRACKED),
@@ -134,7 +127,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
     )
     return _seq(
         "Push it",
-        Check(
+        parts().Check(
             "Pushes left and segment in doubt?",
             steps.can_push,
             reads=(
@@ -148,29 +141,29 @@ def create_push(cfg: AppConfig) -> Behaviour:
         ),
         track,
         _call(PUSH_NAME, steps.push_call, cfg),
-        py_trees.composites.Selector(
+        parts().Selector(
             name="Arm out of view",
             memory=True,
             children=[
                 _call("Send the arm home", steps.home_call, cfg),
-                Check("Look anyway", lambda bb: (True, "the arm did not go home")),
+                parts().Check("Look anyway", lambda bb: (True, "the arm did not go home")),
             ],
         ),
         _call("Look again", steps.capture_call, cfg, retry=True),
         # not retried: each request is one more push of the session's object
         _call("Track what moved", steps.track_call, cfg),
         _call("Re-segment the new view", steps.segment_call, cfg, "push", retry=True),
-        Compute(
+        parts().Compute(
             "Verify the moved object",
             steps.verify_push,
             reads=(bbk.PUSH_ANALYSIS, bbk.CONFIDENT, bbk.SEGMENTATION, bbk.VERIFIED),
             writes=(bbk.CONFIDENT, bbk.SPLIT, bbk.VERIFIED),
         ),
-        py_trees.composites.Selector(
+        parts().Selector(
             name="Split what did not move with it",
             memory=True,
             children=[
-                Check("Nothing to split?", steps.nothing_to_split, reads=(bbk.SPLIT,)),
+                parts().Check("Nothing to split?", steps.nothing_to_split, reads=(bbk.SPLIT,)),
                 _call("Split the segment", steps.split_call, cfg),
             ],
         ),
@@ -180,13 +173,13 @@ def create_push(cfg: AppConfig) -> Behaviour:
 def create_round(cfg: AppConfig) -> Behaviour:
     """One round: pick the most doubtful segment, ask (only with a person in the loop) or push,
     rank again, take stock."""
-    ask_or_push = py_trees.composites.Selector(
+    ask_or_push = parts().Selector(
         name="Ask or push" if cfg.person else "Push or give up",
         memory=True,
         children=[
             *([create_ask(cfg)] if cfg.person else []),
             create_push(cfg),
-            Compute(
+            parts().Compute(
                 "Give up on the segment",
                 steps.give_up,
                 reads=(
@@ -205,7 +198,7 @@ def create_round(cfg: AppConfig) -> Behaviour:
     )
     return _seq(
         "Round",
-        Compute(
+        parts().Compute(
             "Pick the most doubtful segment",
             steps.pick_target,
             reads=(
@@ -220,7 +213,7 @@ def create_round(cfg: AppConfig) -> Behaviour:
             writes=(bbk.ROUND, bbk.TARGET),
         ),
         ask_or_push,
-        py_trees.composites.Selector(
+        parts().Selector(
             name="Ranked again",
             memory=True,
             children=[
@@ -238,7 +231,7 @@ def create_round(cfg: AppConfig) -> Behaviour:
 
 
 def _take_stock(name: str = "Take stock") -> Behaviour:
-    return Compute(
+    return parts().Compute(
         name,
         steps.take_stock,
         reads=(
@@ -260,22 +253,22 @@ def _take_stock(name: str = "Take stock") -> Behaviour:
 
 def create_explore(cfg: AppConfig) -> Behaviour:
     """Look, segment, rank; then rounds until done."""
-    until = py_trees.composites.Selector(
+    until = parts().Selector(
         name="Until every segment is confident or the budget is spent",
         memory=False,
         children=[
-            Compute(
+            parts().Compute(
                 "Done?",
                 steps.check_done,
                 reads=(bbk.VERDICT, bbk.CONFIG, bbk.STARTED_S),
                 writes=(bbk.VERDICT,),
             ),
-            py_trees.decorators.SuccessIsRunning(name="Again", child=create_round(cfg)),
+            parts().decorator("SuccessIsRunning", "Again", create_round(cfg)),
         ],
     )
     return _seq(
         "Explore",
-        Compute(
+        parts().Compute(
             "Start the clock",
             steps.start_run,
             reads=(bbk.CONFIG,),
@@ -320,27 +313,31 @@ def create_root(
     Returns:
         The root behaviour; nothing is connected until ``setup(bus=...)``.
     """
-    cfg = cfg or AppConfig()
-    monitor = monitor or WrenchMonitor(cfg.safety.max_force_N, cfg.safety.wrench_max_age_s)
+    if cfg is None:
+        from behaviours.config import AppConfig
+
+        cfg = AppConfig()
+    monitor = monitor or parts().WrenchMonitor(cfg.safety.max_force_N, cfg.safety.wrench_max_age_s)
     explore = create_explore(cfg)
-    why = _first_failure(explore)
+    why = parts().first_failure(explore)
 
     def note_stop(bb: Board) -> str:
         reason = (monitor.tripped and f"unexpected wrench: {monitor.tripped}") or why()
         bb.set(bbk.VERDICT, f"stopped: {reason or 'the exploration failed'}", overwrite=True)
         return str(bb.get(bbk.VERDICT))
 
-    safely = py_trees.composites.Selector(
+    safely = parts().Selector(
         name="Explore safely",
         memory=True,
         children=[
-            SafetyGuard("While no unexpected wrench", explore, monitor),
+            parts().SafetyGuard("While no unexpected wrench", explore, monitor),
             _seq(
                 "Stop the arm",
-                Compute("Note why", note_stop, writes=(bbk.VERDICT,)),
-                py_trees.decorators.FailureIsSuccess(
-                    name="Even if it does not answer",
-                    child=_call("Stop every arm", steps.stop_call, cfg),
+                parts().Compute("Note why", note_stop, writes=(bbk.VERDICT,)),
+                parts().decorator(
+                    "FailureIsSuccess",
+                    "Even if it does not answer",
+                    _call("Stop every arm", steps.stop_call, cfg),
                 ),
             ),
         ],
@@ -348,10 +345,17 @@ def create_root(
     return _seq(
         "interseg",
         safely,
-        Compute(
+        parts().Compute(
             "Write the report",
             report or (lambda bb: "no report asked for"),
             reads=bbk.ALL_KEYS,
             writes=(bbk.METRICS,),
         ),
     )
+
+
+def draw_root(cfg: AppConfig | None = None) -> Any:
+    """The tree :func:`create_root` builds, as plain :class:`behaviours.tree_parts.Drawn`
+    nodes (same names, kinds and shape; nothing to run), without importing py_trees."""
+    with drawing():
+        return create_root(cfg)

@@ -13,7 +13,7 @@ from typing import Any
 from behaviours.commands._common import existing_file, output_file, path_arg
 from behaviours.config import load_config
 from behaviours.tree_drawing import dot_tree, text_legend, text_tree
-from behaviours.trees import create_root
+from behaviours.trees import draw_root
 from bus.errors import ConfigError, InputError
 
 FORMATS = ("ascii", "unicode", "dot", "svg", "png")
@@ -64,7 +64,7 @@ def render(fmt: str, person: bool = False, config: Path | None = None) -> bytes:
         ConfigError: an unknown format, or graphviz is missing for svg/png.
     """
     cfg = dataclasses.replace(load_config(config), person=person)
-    root = create_root(cfg)
+    root = draw_root(cfg)  # the run's tree, as plain nodes: py_trees is not imported
     if fmt in ("ascii", "unicode"):
         uni = fmt == "unicode"
         return (text_tree(root, uni) + "\n\n" + text_legend(uni) + "\n").encode()

@@ -96,9 +96,9 @@ def test_status_colours_and_a_condition_answering_no() -> None:
     status = {0: Status.SUCCESS, 1: Status.SUCCESS, 2: Status.FAILURE, 3: Status.SUCCESS}
     dot = dot_tree(root, "t", status)
     fill = dict(re.findall(r'(n\d+) \[label=.*?fillcolor="(#[0-9a-f]+)"', dot))
-    assert fill["n0"] == STATUS_FILL[Status.SUCCESS][0]
+    assert fill["n0"] == STATUS_FILL["SUCCESS"][0]
     assert fill["n2"] == CONDITION_NO_FILL[0]  # a "no", not drawn as an error
-    assert fill["n5"] == STATUS_FILL[Status.INVALID][0]  # never ran
+    assert fill["n5"] == STATUS_FILL["INVALID"][0]  # never ran
     assert "fill: condition answered no" in dot
 
 
@@ -154,3 +154,33 @@ def test_the_drawn_tree_is_the_tree_the_run_sets_up() -> None:
         assert text_tree(root) == drawn
         assert {"head/capture", "perception/segment", "manipulation/push"} <= services
         assert ("dialog/ask" in services) == person
+
+
+@pytest.mark.parametrize("retries", [0, 2])
+@pytest.mark.parametrize("person", [False, True])
+def test_interseg_tree_draws_the_run_tree_without_py_trees(person: bool, retries: int) -> None:
+    """`interseg tree` builds the tree from plain nodes (tree_parts.DRAW): every drawing of
+    it is the drawing of the tree the run builds from py_trees' parts."""
+    from behaviours.trees import draw_root
+
+    cfg = dataclasses.replace(AppConfig(), person=person)
+    cfg = dataclasses.replace(cfg, timeouts=dataclasses.replace(cfg.timeouts, retries=retries))
+    plain, run = draw_root(cfg), create_root(cfg)
+    assert text_tree(plain) == text_tree(run) == str(py_trees.display.ascii_tree(run))
+    assert text_tree(plain, unicode=True) == text_tree(run, unicode=True)
+    assert dot_tree(plain, "t") == dot_tree(run, "t")
+    statuses = {i: Status.SUCCESS for i in range(0, 60, 3)}
+    assert dot_tree(plain, "t", statuses) == dot_tree(run, "t", statuses)
+
+
+def test_the_tree_command_imports_no_py_trees() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from behaviours.commands.tree import render; render('ascii'); "
+        "render('dot', person=True); print(sorted(m for m in sys.modules if m.startswith("
+        "('py_trees', 'pydot', 'multiprocessing'))))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]", done.stdout
