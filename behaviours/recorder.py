@@ -60,6 +60,7 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
+from behaviours.feedback_words import feedback_words
 from behaviours.segment_links import Tracks
 from bus.acts import DialogAct
 from bus.errors import InputError
@@ -257,6 +258,7 @@ class Recorder:
         self._saved: list[str] = []
         self._new_images: dict[str, str] = {}
         self._turns = 0
+        self._pushes_logged = 0  # push events already linked: an update is not a new push
         self._published = 0
         #: the wrist's |force| in newtons as it changed: ``(seconds since the start, N)``
         self.forces: list[tuple[float, float]] = []
@@ -323,7 +325,10 @@ class Recorder:
         tip_id = -1
         now_s = time.monotonic() - self._started
         for i, n in enumerate(self._order):
-            entry = [STATUS_LETTER.get(n.status, "I"), str(n.feedback_message or "")]
+            entry = [
+                STATUS_LETTER.get(n.status, "I"),
+                feedback_words(str(n.feedback_message or "")),
+            ]
             status[i] = entry
             if self._last_status.get(i) != entry:
                 changed_nodes = True
@@ -469,8 +474,11 @@ class Recorder:
             links["question"] = changes[bbk.QUESTION]
         if changes.get(bbk.ANSWER):
             links["answer"] = changes[bbk.ANSWER]
-        if changes.get(bbk.PUSH_EVENTS):
-            links["push"] = changes[bbk.PUSH_EVENTS][-1]
+        events = changes.get(bbk.PUSH_EVENTS)
+        if isinstance(events, list) and len(events) > self._pushes_logged:
+            # a push made; its analysis later updates the same event (not a second push)
+            links["push"] = events[-1]
+            self._pushes_logged = len(events)
         if changes.get(bbk.TRANSCRIPT):
             said = changes[bbk.TRANSCRIPT]
             new = said[self._turns :] if isinstance(said, list) else []

@@ -547,3 +547,115 @@ def test_a_question_shows_when_asked_and_turns_when_said(browser) -> None:  # ty
         ["25.0 s", "answer", "user: yes"],
     ]
     assert "asking now" not in after and "user: yes" in after
+
+
+@pytest.mark.slow
+def test_each_push_and_question_is_one_event_worded_once(browser) -> None:  # type: ignore[no-untyped-def]
+    """A push updated by its analysis, and a question the dialog words differently from the
+    recorder, each give one event (the analysis its own "analysed" one), on the log and the
+    timeline alike."""
+    state = ViewerState()
+    t0 = 1.8e9
+    push = {"t": t0 + 2.0, "target": 5, "target_name": "segment 5 (red)", "step": 1}
+    push |= {"round": 0, "status": "pushed", "reason": "pushed"}
+    analysed = {**push, "moved": True, "verified": True, "motion_m": 0.135}
+    pair = {"push": 1, "before": "", "after": "", "target": "segment 5 (red)", "moved": True}
+    pair |= {"motion_m": 0.135}
+    args = {"object": {"id": 10}, "nobjects": 2, "relation": "InFrontOf"}
+    q = {"act": "RequestResegment", "speaker": "robot", "args": args}
+    q |= {"text": "Are the objects in it in front of each other?"}
+    said = {"t": t0 + 6.1, "speaker": "robot", "act": "RequestResegment"}
+    said |= {"args": {**args, "object": {"id": 10, "color": "yellow"}}}
+    said |= {"text": "Are the objects in the yellow segment in front of each other?"}
+    answer = {"t": t0 + 9.0, "speaker": "user", "act": "AssertResegment"}
+    answer |= {"text": "they are next to each other"}
+    records: list[dict[str, Any]] = [
+        {"tick": 1, "t": t0 + 2.0, "elapsed_s": 2.0, "status": {}, "bb": {}},
+        {"tick": 2, "t": t0 + 2.5, "elapsed_s": 2.5, "links": {"push": push}},
+        {"tick": 3, "t": t0 + 4.0, "elapsed_s": 4.0, "links": {"push": analysed}},
+        {"tick": 4, "t": t0 + 4.0, "elapsed_s": 4.0, "links": {"push_images": pair}},
+        {"tick": 5, "t": t0 + 6.0, "elapsed_s": 6.0, "links": {"question": q}},
+        {"tick": 6, "t": t0 + 9.1, "elapsed_s": 9.1, "links": {"turns": [said, answer]}},
+    ]
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        for r in records:
+            state.feed(r)
+        _wait(browser, "document.body.dataset.tick === '6'")
+        rows = browser.execute_script(
+            "return [...document.querySelectorAll('#events tr[data-index]')].map("
+            "(r) => [...r.cells].map((c) => c.textContent))"
+        )
+        marks = browser.execute_script("return document.getElementById('axis').dataset.marks")
+    assert rows == [
+        ["2.5 s", "push", "push segment 5 (red): pushed"],
+        ["4.0 s", "analysis", "push 1 (segment 5 (red)) analysed: moved 0.135 m"],
+        ["6.0 s", "question", "robot asks: " + said["text"]],
+        ["9.0 s", "answer", "user: they are next to each other"],
+    ]
+    assert marks == "4"
+
+
+@pytest.mark.slow
+def test_segments_of_one_colour_are_told_apart_in_the_uncertainty_plot(browser) -> None:  # type: ignore[no-untyped-def]
+    """Six red segments: six red lines, each in its own line style with its number at its end,
+    and a legend that names each (its number and its colour name) with that style."""
+    state = ViewerState()
+    ids = [str(i) for i in range(1, 7)]
+    links = {"tracks": {i: [int(i), "new"] for i in ids}, "names": dict.fromkeys(ids, "red")}
+    ranking = [[int(i), 0.1 * int(i)] for i in ids]
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        state.feed({"tick": 1, "elapsed_s": 1.0, "status": {}, "bb": {}, "links": links})
+        state.feed({"tick": 2, "elapsed_s": 2.0, "bb": {"/rank/ranking": ranking}})
+        state.feed({"tick": 3, "elapsed_s": 4.0, "bb": {"/budget/pushes": 0}})
+        _wait(browser, "document.body.dataset.tick === '3'")
+        lines = browser.execute_script(
+            "return [...document.querySelectorAll('#uncertainty polyline.series')].map("
+            "(p) => [p.getAttribute('stroke'), p.getAttribute('stroke-dasharray') || ''])"
+        )
+        tags = browser.execute_script(
+            "return [...document.querySelectorAll('#uncertainty text.endtag')]"
+            ".map((t) => t.textContent)"
+        )
+        keys = browser.execute_script(
+            "return [...document.querySelectorAll('#uncertainty .legend svg.key line')]"
+            ".map((l) => l.getAttribute('stroke-dasharray') || '')"
+        )
+        legend = browser.find_element("css selector", "#uncertainty .legend").text
+    assert len(lines) == 6 and {c for c, _ in lines} == {"rgb(220,30,40)"}
+    assert len({d for _, d in lines}) == 6, lines  # six line styles
+    assert sorted(tags) == [f"#{i}" for i in ids]
+    assert keys == [d for _, d in lines]  # the legend shows each line's style
+    assert all(f"#{i} red" in legend for i in ids), legend
+
+
+@pytest.mark.slow
+def test_a_confirmed_scene_is_said_so_and_a_scrubbed_live_position_has_seconds(browser) -> None:  # type: ignore[no-untyped-def]
+    state = ViewerState()
+    t0 = 1.8e9
+    yes = {"t": t0 + 3.0, "speaker": "user", "text": "yes", "act": "ConfirmScene"}
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        state.feed_tree(tree_structure(create_root()))
+        state.feed({"tick": 1, "t": t0 + 1.0, "elapsed_s": 1.0, "status": {}, "bb": {}})
+        state.feed({"tick": 2, "t": t0 + 3.1, "elapsed_s": 3.1, "links": {"turns": [yes]}})
+        bb = {"/loop/verdict": "every segment is confident"}
+        state.feed({"tick": 3, "t": t0 + 3.2, "elapsed_s": 3.2, "bb": bb})
+        _wait(browser, "document.body.dataset.tick === '3'")
+        rows = browser.execute_script(
+            "return [...document.querySelectorAll('#events tr[data-index]')].map("
+            "(r) => r.cells[2].textContent)"
+        )
+        browser.find_element("id", "prev").click()  # scrubbed back while the run goes on
+        _wait(browser, "document.body.dataset.index === '1'")
+        state.feed({"tick": 4, "t": t0 + 5.0, "elapsed_s": 5.0, "bb": {"/budget/pushes": 0}})
+        _wait(browser, "document.getElementById('position').textContent.startsWith('2 / 4')")
+        position = browser.find_element("id", "position").text
+    assert rows[-1] == "verdict: the person confirmed the scene (every segment is confident)"
+    assert position == "2 / 4 · 3.1 s (latest 5.0 s)"

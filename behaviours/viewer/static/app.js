@@ -11,7 +11,11 @@ const $ = (id) => document.getElementById(id);
 let structure = [];
 let ticks = [];    // the tick records
 let states = [];   // the merged state after each tick
-let asked = new Set(); // words of questions shown when asked, until the transcript repeats them
+// Questions shown when asked (by what they ask), until the transcript repeats them; and
+// the pushes logged (by when they were made): one event each, however often they are updated.
+let asked = new Map();
+let pushed = new Map();
+let lastAnswer = "";  // the act of the person's last answer (a confirmed scene ends the run)
 let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
 let mode = "live";
@@ -149,6 +153,9 @@ const NEUTRAL_RGB = [160, 160, 160];
 const rgbOf = (name) => `rgb(${(NAME_RGB[name] || NEUTRAL_RGB).join(",")})`;
 const COLOURS = ["#1565c0", "#c62828", "#2e7d32", "#ef6c00", "#6a1b9a", "#00838f", "#ad1457",
   "#4e342e", "#9e9d24", "#37474f"];
+// Line styles told apart when two segments share a colour name (six "red" segments): one
+// per series, with the segment's number written at the line's end.
+const DASHES = ["", "6 3", "2 2", "8 3 2 3", "1 3", "12 3", "4 1 1 1", "8 2 2 2 2 2"];
 
 function svgEl(tag, attrs, content) {
   const e = document.createElementNS(SVG, tag);
@@ -157,7 +164,8 @@ function svgEl(tag, attrs, content) {
   return e;
 }
 
-// A line chart: `series` [{name, colour, points: [[x, y], ...]}], `spans` [[x0, x1]] shaded,
+// A line chart: `series` [{name, colour, points: [[x, y], ...], dash?, tag?}] (`dash`: an SVG
+// dash pattern; `tag`: written at the line's end), `spans` [[x0, x1]] shaded,
 // `cursor` x of the tick shown; axes labelled with units; `steps`: a value holds until the next.
 // Axis ticks at a round step (1, 2, 2.5 or 5 × 10^k), about four, from 0 to past `max`:
 // {top, ticks: [[value, label]]}, each label with as many decimals as the step needs.
@@ -202,8 +210,15 @@ function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, ste
     const held = steps ? s.points.flatMap(([x, y], k) =>
       (k ? [[x, s.points[k - 1][1]], [x, y]] : [[x, y]])) : s.points;
     const pts = held.map(([x, y]) => `${X(x).toFixed(1)},${Y(y).toFixed(1)}`).join(" ");
-    svg.append(svgEl("polyline", {points: pts, fill: "none", stroke: s.colour,
-      "stroke-width": 1.5, class: "series"}));
+    const line = {points: pts, fill: "none", stroke: s.colour, "stroke-width": 1.5,
+      class: "series"};
+    if (s.dash) line["stroke-dasharray"] = s.dash;
+    svg.append(svgEl("polyline", line));
+    if (s.tag) {
+      const [x, y] = held[held.length - 1];
+      svg.append(svgEl("text", {x: Math.min(X(x) + 2, W - R - 14), y: Y(y) - 2, "font-size": 8,
+        fill: "#263238", class: "endtag"}, s.tag));
+    }
   }
   if (typeof cursor === "number") {
     svg.append(svgEl("line", {x1: X(cursor), x2: X(cursor), y1: T, y2: H - B, stroke: "#263238",
@@ -211,8 +226,12 @@ function chart(id, {series, spans, cursor, xMax, yMax, xLabel, yLabel, note, ste
   }
   const legend = el("p", series.map((s) => {
     const n = s.count === undefined ? s.points.length : s.count;
-    const sw = el("span", "■ " + s.name + (n ? ` (${n})` : ""));
-    sw.style.color = s.colour;
+    const sw = el("span", " " + s.name + (n ? ` (${n})` : ""));
+    const key = svgEl("svg", {width: 22, height: 8, class: "key"});
+    const stroke = {x1: 0, x2: 22, y1: 4, y2: 4, stroke: s.colour, "stroke-width": 2};
+    if (s.dash) stroke["stroke-dasharray"] = s.dash;
+    key.append(svgEl("line", stroke));
+    sw.prepend(key);
     return sw;
   }), "legend");
   $(id).replaceChildren(svg, legend, el("p", note || "", "legend"));
@@ -267,10 +286,12 @@ function renderPlots(upto) {
   chart("wrench", {series: [{name: "|force| measured, N", colour: "#6a1b9a", points: force}],
     spans, cursor: now, xMax: last, yMax: fMax * 1.1, xLabel: "time since the start (s)",
     yLabel: "|force| (N)", note: `shaded: pushes (${spans.length}); ${force.length} readings`});
+  // the colour says the segment's colour name; the line style and the number at the end of
+  // the line tell segments of one colour apart
   const series = [...unc.entries()].sort().map(([seg, u], k) => ({
     name: u.name ? `${seg} ${u.name}` : seg,
     colour: u.name ? rgbOf(u.name) : COLOURS[k % COLOURS.length], points: u.points,
-    count: u.count}));
+    count: u.count, dash: DASHES[k % DASHES.length], tag: String(seg).replace(/^segment /, "")}));
   chart("uncertainty", {series, spans, cursor: now, xMax: last, yMax: 1, steps: true,
     xLabel: "time since the start (s)", yLabel: "p(wrong)",
     note: "each segment's probability of being wrong at each ranking; #n: the segment " +
@@ -344,40 +365,75 @@ function renderPairs(pairs) {
 }
 
 // ------------------------------------------------------------------ the event log
-// A record's events; `asked` holds the words of questions already shown when asked (the
-// dialog's transcript repeats them with the answer). A turn is stamped with when it was said
-// (its clock time against the record's), not when the transcript arrived.
-function eventsOf(r, prevVerdict, asked) {
+// A record's events. `asked` maps what a question asks (its act and the segment it is
+// about, not its words: the recorder and the dialog node word it apart) to the event shown
+// when it was asked; the dialog's transcript then words that event as it was said instead of
+// adding a second one. `pushed` maps each push (when it was made and its target) to its
+// event, so the push's analysis updates nothing and is logged once as "analysed". A turn is
+// stamped with when it was said (its clock time against the record's).
+function askedKey(t) {
+  const args = t && typeof t.args === "object" && t.args ? t.args : {};
+  const obj = args.object && typeof args.object === "object" ? args.object : {};
+  return [text(t.act), text(obj.id), text(args.relation), text(args.nobjects)].join("|");
+}
+
+function pushKey(p) {
+  return [text(p.t), text(p.target), text(p.step), text(p.round)].join("|");
+}
+
+// "pushed", or "failed — out of reach": the reason only when it says more than the status.
+function pushWords(p) {
+  const status = text(p.status);
+  const reason = text(p.reason);
+  return reason && reason !== status ? `${status} — ${reason}` : status;
+}
+
+function eventsOf(r, prevVerdict, asked, pushed) {
   const out = [];
   const links = r.links && typeof r.links === "object" ? r.links : {};
   const t0 = typeof r.t === "number" && typeof r.elapsed_s === "number" ? r.t - r.elapsed_s : null;
   for (const t of Array.isArray(links.turns) ? links.turns : []) {
     if (!t || typeof t !== "object") continue;
     const user = text(t.speaker) === "user";
-    if (!user && asked.delete(words(t))) continue;
+    if (user) lastAnswer = text(t.act);
+    const shown = user ? undefined : asked.get(askedKey(t)) || asked.get("words|" + words(t));
+    if (shown) {
+      asked.delete(askedKey(t));
+      asked.delete("words|" + words(t));
+      shown.text = `robot asks: ${words(t)}`;  // as it was said
+      continue;
+    }
     const nu = notUnderstood(t) ? " (not understood)" : "";
     const at = t0 !== null && typeof t.t === "number" ? t.t - t0 : undefined;
     out.push({kind: user ? "answer" : "question", text: `${text(t.speaker)}: ${words(t)}${nu}`, at});
   }
   const q = links.question && typeof links.question === "object" ? links.question : null;
   if (q) {
-    asked.add(words(q));
-    out.push({kind: "question", text: `robot asks: ${words(q)}`});
+    const e = {kind: "question", text: `robot asks: ${words(q)}`};
+    asked.set(askedKey(q), e);
+    asked.set("words|" + words(q), e);
+    out.push(e);
   }
   const push = links.push && typeof links.push === "object" ? links.push : null;
-  if (push) {
-    out.push({kind: "push", text: `push ${text(push.target_name)}: ${text(push.status)}` +
-      (push.reason ? ` — ${text(push.reason)}` : "")});
+  if (push && !pushed.has(pushKey(push))) {
+    const e = {kind: "push", text: `push ${text(push.target_name)}: ${pushWords(push)}`};
+    pushed.set(pushKey(push), e);
+    out.push(e);
   }
   const pair = links.push_images && typeof links.push_images === "object" ? links.push_images : null;
   if (pair) {
-    out.push({kind: "push", text: `push ${text(pair.push)} analysed: ` +
+    const target = pair.target ? ` (${text(pair.target)})` : "";
+    out.push({kind: "analysis", text: `push ${text(pair.push)}${target} analysed: ` +
       (pair.moved ? `moved ${text(pair.motion_m)} m` : "nothing moved")});
   }
   const bb = r.bb && typeof r.bb === "object" ? r.bb : {};
   const verdict = text(bb["/loop/verdict"]);
   if (verdict && verdict !== prevVerdict) {
-    out.push({kind: verdict.startsWith("failed") ? "failure" : "verdict", text: "verdict: " + verdict});
+    // as the report words it (report.worded_verdict): a scene the person confirmed ended by
+    // their word, not because the ranker trusted every segment
+    const said = verdict === "every segment is confident" && lastAnswer === "ConfirmScene"
+      ? `the person confirmed the scene (${verdict})` : verdict;
+    out.push({kind: verdict.startsWith("failed") ? "failure" : "verdict", text: "verdict: " + said});
   }
   return out;
 }
@@ -422,7 +478,7 @@ function append(records) {
       force_N: typeof r.force_N === "number" && isFinite(r.force_N) ? r.force_N : undefined,
       asking: links.question && typeof links.question === "object" ? links.question
         : (Array.isArray(links.turns) && links.turns.length ? null : prev.asking || null),
-      events: eventsOf(r, text(prev.bb["/loop/verdict"]), asked)});
+      events: eventsOf(r, text(prev.bb["/loop/verdict"]), asked, pushed)});
   }
   $("timeline").max = Math.max(0, states.length - 1);
   renderAxis();
@@ -479,13 +535,20 @@ function render(state, i) {
   document.body.dataset.tick = text(state.tick);
 }
 
+// "209 / 280 · 41.2 s", and while scrubbed back from a run that goes on, how far it has got.
+function positionText(i) {
+  const n = states.length;
+  const at = states[i] ? seconds(states[i].elapsed_s) : "";
+  const latest = n && i < n - 1 ? seconds(states[n - 1].elapsed_s) : "";
+  return `${i + 1} / ${n}` + (at ? ` · ${at}` : "") + (latest ? ` (latest ${latest})` : "");
+}
+
 function show(i) {
   const n = states.length;
   if (!n) return;
   i = Math.max(0, Math.min(n - 1, i));
   $("timeline").value = i;
-  $("position").textContent = `${i + 1} / ${n}` +
-    (states[i].elapsed_s !== undefined ? ` · ${seconds(states[i].elapsed_s)}` : "");
+  $("position").textContent = positionText(i);
   $("follow").hidden = mode !== "live" || i === n - 1;
   render(states[i], i);
   document.body.dataset.index = String(i);
@@ -540,7 +603,9 @@ async function loadRun(keepPlace) {
   structure = nodesOf(run.structure);
   ticks = [];
   states = [];
-  asked = new Set();
+  asked = new Map();
+  pushed = new Map();
+  lastAnswer = "";
   append(Array.isArray(run.ticks) ? run.ticks : []);
   setMode("run");
   show(keepPlace && !follow ? at : (keepPlace ? states.length - 1 : 0));
@@ -569,7 +634,7 @@ async function startLive() {
     const first = Number(msg.first) || 0;
     append(recs.slice(Math.max(0, ticks.length - first)));
     if (follow && states.length) show(states.length - 1);
-    else $("position").textContent = `${Number($("timeline").value) + 1} / ${states.length}`;
+    else $("position").textContent = positionText(Number($("timeline").value));
     window.lastReceived = performance.now();
   };
   source.onerror = () => { if (mode === "live") $("mode").textContent = "live (reconnecting…)"; };
