@@ -211,10 +211,18 @@ def points_of(frame: RgbdFrame, mask: np.ndarray) -> np.ndarray:
     return np.asarray((cam @ frame.T_world_cam.T)[:, :3], np.float64)
 
 
+#: A segment of fewer pixels than this (about 25 × 25) is small: its outline's jitter from frame
+#: to frame is a large part of it, so its intersection over union is no test of identity.
+SMALL_SEGMENT_PX = 625
+
+
 def carry_over(old: SceneState, new: SceneState, ids: list[int]) -> dict[int, int]:
     """Map segments of ``old`` to the segment of ``new`` covering the same pixels.
 
-    A segment maps when its best-matching new segment has intersection over union ≥ 0.5.
+    A segment maps when its best-matching new segment has intersection over union ≥ 0.5. A
+    small segment (:data:`SMALL_SEGMENT_PX`) that none matches so maps to the nearest new
+    segment of 0.5–2 × its size whose centroid lies within one of its diameters (at least
+    4 px) of its own, when no other old segment is nearer to that one.
 
     Returns:
         ``{old id: new id}`` for the ids in ``ids`` that map.
@@ -237,7 +245,39 @@ def carry_over(old: SceneState, new: SceneState, ids: list[int]) -> dict[int, in
                 best, best_iou = int(c), iou
         if best and best_iou >= 0.5:
             out[sid] = best
+        elif int(m.sum()) < SMALL_SEGMENT_PX:
+            near = _nearest_like(old, new, sid)
+            if near:
+                out[sid] = near
     return out
+
+
+def _centroids(labels: np.ndarray) -> dict[int, tuple[np.ndarray, int]]:
+    """{segment id: ((row, col) centroid, pixels)} of the labelled segments."""
+    out: dict[int, tuple[np.ndarray, int]] = {}
+    for i in np.unique(labels):
+        if i == 0:
+            continue
+        rc = np.argwhere(labels == i)
+        out[int(i)] = (rc.mean(axis=0), len(rc))
+    return out
+
+
+def _nearest_like(old: SceneState, new: SceneState, sid: int) -> int:
+    """The new segment a small old segment ``sid`` became (0: none): see :func:`carry_over`."""
+    olds, news = _centroids(old.labels), _centroids(new.labels)
+    c0, n0 = olds[sid]
+    reach = max(4.0, 2.0 * float(np.sqrt(n0 / np.pi)))
+    best, best_d = 0, np.inf
+    for j, (c, n) in news.items():
+        d = float(np.linalg.norm(c - c0))
+        if 0.5 * n0 <= n <= 2.0 * n0 and d <= reach and d < best_d:
+            best, best_d = j, d
+    if not best:
+        return 0
+    cb = news[best][0]
+    rivals = (float(np.linalg.norm(c - cb)) for i, (c, _) in olds.items() if i != sid)
+    return best if all(d > best_d for d in rivals) else 0
 
 
 #: Why a segment is confident when it holds an object verified by pushing.

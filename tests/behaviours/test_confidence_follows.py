@@ -105,3 +105,33 @@ def test_two_sessions_of_one_object_count_once_and_neither_is_followed_while_it_
     assert known == {"push-2", "push-3"}  # push-1's pixels all went to push-2
     assert steps.lost_objects(later, both, known) == []
     assert steps.still_there(later, a) is not None
+
+
+def test_a_small_segment_s_pushes_follow_it_when_its_outline_jitters() -> None:
+    """A 6 × 6 px segment whose outline moved by 3 px (intersection over union 0.33) keeps the
+    pushes aimed at it; a large one moved as far keeps them by overlap; a small segment whose
+    nearest new segment is another object's, or far off, does not take its count."""
+    frame = synthetic_frame(seed=0)
+    before = np.zeros((48, 64), np.int32)
+    before[10:16, 10:16] = 1  # small
+    before[20:44, 30:60] = 2  # large
+    after = np.zeros_like(before)
+    after[13:19, 13:19] = 1  # the small one, jittered
+    after[23:47, 33:63] = 2
+    old = steps.SceneState.of(frame, seg_msg(before, "s1"), "segment")
+    new = steps.SceneState.of(frame, seg_msg(after, "s2"), "push")
+    assert steps.carry_over(old, new, [1, 2]) == {1: 1, 2: 2}
+    far = np.zeros_like(before)
+    far[30:36, 2:8] = 1  # a small segment 20 px away: not the same one
+    far[23:47, 33:63] = 2
+    moved = steps.SceneState.of(frame, seg_msg(far, "s3"), "push")
+    assert steps.carry_over(old, moved, [1, 2]) == {2: 2}
+    # a small new segment nearer another old small segment than to this one: not taken
+    two = np.zeros_like(before)
+    two[10:16, 10:16] = 1
+    two[10:16, 18:24] = 2
+    between = np.zeros_like(before)
+    between[10:16, 15:21] = 1  # 5 px from 1, 3 px from 2
+    o2 = steps.SceneState.of(frame, seg_msg(two, "s4"), "segment")
+    n2 = steps.SceneState.of(frame, seg_msg(between, "s5"), "push")
+    assert 1 not in steps.carry_over(o2, n2, [1])
