@@ -13,6 +13,10 @@ the reply — so one class serves every key (capture, segment, rank, push, ask, 
   reply the step cannot use;
 * ``terminate()`` cancels a request still in flight (one whose call has an ``on_cancel``,
   a push, is kept in ``abandoned`` instead: its service may still be acting on it).
+
+Over 500 lines because every leaf class of the tree is here, with the node watch and bus
+context the service call needs; they are small classes read side by side (a new leaf follows
+the ones beside it).
 """
 
 from __future__ import annotations

@@ -4,6 +4,9 @@ pushes, the dialog, the tree) and ``metrics.json`` (:mod:`behaviours.run_metrics
 
 One HTML page: one function per section (``_…_section``, ``_plots``, ``_final_pictures``),
 which :func:`write_report` puts in order.
+
+Over 500 lines because the page is written here section by section, one small function each,
+in the order a reader meets them; the metrics are computed in :mod:`behaviours.run_metrics`.
 """
 
 from __future__ import annotations
@@ -490,8 +493,7 @@ def write_report(
         out_dir: the run's folder (its ``images/`` hold the recorder's pictures).
         root: the tree, drawn with each node's status now.
         metrics: :func:`compute_metrics`.
-        images: the recorder's segmentation pictures (``path``, ``step``, ``at_s``,
-            ``tracks``…).
+        images: the recorder's segmentation pictures (``path``, ``step``, ``at_s``, ``tracks``…).
         pushes: the push events; ``push_pictures``: their before/after pictures.
         transcript: the dialog's turns.
         verdict: why the run ended.

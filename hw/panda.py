@@ -16,6 +16,10 @@ on the control PC). The translation to ``panda_py``:
 
 Waypoints arrive in the world frame and are converted with ``T_world_base``; a waypoint outside
 the workspace box fails the move before the arm moves.
+
+Over 500 lines because one driver's translation of every arm call to ``panda_py`` — moves,
+the guarded move with its wrench watch, stops and state — is read and changed together when
+the robot's library changes.
 """
 
 from __future__ import annotations

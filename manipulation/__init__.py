@@ -35,6 +35,7 @@ __all__ = [
     "hand",
     "kinematics",
     "planner",
+    "push_ask",
     "push_types",
     "ranking",
     "retry",

@@ -8,16 +8,21 @@ fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.m
 (neighbours joined by a convex seam of one colour merged after the MRF),
 :mod:`perception.segment` (the pipeline: ``segment_frame``, ``SegmentConfig``; ``impose_known``
 for objects verified by pushing), :mod:`perception.comoving` (what moved with a pushed object),
+:mod:`perception.convexity` (convex-part seeds between touching and stacked objects),
 :mod:`perception.baseline` (Euclidean clustering, for comparison).
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
 :mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),
-:mod:`perception.calibration` (reliability of its probabilities), :mod:`perception.analysis`
+:mod:`perception.ranker_examples` (its training examples and labelling rule),
+:mod:`perception.calibration` (reliability of its probabilities),
+:mod:`perception.recalibration` (calibration maps chosen on held-out folds),
+:mod:`perception.analysis`
 (the scene model, what to ask, answers → re-segmentation), :mod:`perception.resegment`,
 :mod:`perception.oracle` (a simulated person).
 
 :mod:`perception.push` — segmentation by pushing (push paper): tracking what moved,
 verification, the descriptor of a pushed object. :mod:`perception.metrics` — the scores;
+:mod:`perception.categories` — the scene categories of the labelled data;
 :mod:`perception.types` — the data the algorithms share; :mod:`perception.service` — the
 perception node (``perception/*``).
 
@@ -30,8 +35,10 @@ __all__ = [
     "attributes",
     "baseline",
     "calibration",
+    "categories",
     "cloud",
     "comoving",
+    "convexity",
     "features",
     "merge",
     "metrics",
@@ -39,6 +46,8 @@ __all__ = [
     "oracle",
     "push",
     "ranker",
+    "ranker_examples",
+    "recalibration",
     "resegment",
     "segment",
     "service",

@@ -14,6 +14,9 @@ re-segmentation functions. Driven by the user acts of Fig. 4 it emits the robot 
 Elliptical answers (``NegFeedback`` with an object or a relation, bare ``PosFeedback``) are
 resolved against the pending question, so the module works with or without a dialog
 contextualiser in front of it. The module is pure: no bus, no threads.
+
+Over 500 lines because it is one state machine, the dialog paper's scene analysis: the scene
+model, the choice of question and each answer's re-segmentation change the same state.
 """
 
 from __future__ import annotations

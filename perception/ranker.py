@@ -32,6 +32,10 @@ the metadata; loading refits the SVM on that set with a fixed random seed (well 
 second for several hundred examples), so the same file gives the same model on every
 machine and scikit-learn version. A file whose feature definition or format does not match
 this code is refused with :class:`RankerModelError`.
+
+Over 500 lines because the model file is one format read and written here: the SVM, its
+calibration, the held-out figures that say whether the calibration was shown, and loading the
+shipped model with its version checks.
 """
 
 from __future__ import annotations

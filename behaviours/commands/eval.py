@@ -12,6 +12,10 @@ on the same above-table cloud. Progress goes to stderr; ``--json`` writes::
 Interactors are pluggable: :func:`register_interactor` maps a name (``--interact NAME``) to
 a factory that gets the ground-truth object of every cloud point and returns an answer
 function (robot act, current segmentation) → user act.
+
+Over 500 lines because the whole real-data evaluation is here: reading both data layouts, the
+interactors that answer questions (none, oracle, oracle-speech), scoring each scene and the
+summaries by category or split; each part is small and only this command uses them.
 """
 
 from __future__ import annotations

@@ -11,6 +11,9 @@ Where each step is computed: ``hypotheses`` (before the push), ``change``, ``col
 3-D balls), ``surface`` (extension through continuous surface),
 ``tracker`` with its stages in ``tracking/`` (state, relocalisation, contest, grouping, claims
 between neighbours), and ``descriptor/`` (the RFCH model, its learning and the search for it).
+Beside them: ``cloud`` (the organised cloud of a frame and its support plane), ``heightmap``,
+``xmeans`` (clustering what changed), ``types`` (the data they share) and ``synthetic``
+(rendered frames for the tests and benchmarks).
 The measurements behind the parameters' defaults are in ``docs/tuning.md``.
 """
 

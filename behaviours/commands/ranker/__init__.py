@@ -30,6 +30,10 @@ This module holds the training side: the examples (:class:`Examples`,
 roles (:func:`frame_roles`, :data:`TWIN_SEED_RANGE`), what a model was trained on
 (:func:`used_frames`, :func:`used_twin_ranges`), ``ranker train`` (:func:`run_train`) and the
 subcommand's arguments (:func:`register`).
+
+Over 500 lines because the examples both sub-commands share live here — which frames and twin
+scenes each role (train, held out) uses, their caches, and the parsers — so that training and
+evaluation cannot drift apart on what is held out; the measurements are in ``evaluate``.
 """
 
 from __future__ import annotations

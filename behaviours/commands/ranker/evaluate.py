@@ -24,6 +24,10 @@ Three measurements (see :mod:`behaviours.commands.ranker` for where the examples
 
 ``--json FILE`` writes ``{"auc": a, "splits": [...], "held_out": {"real": {...}, "twin":
 {...}}, ...}`` (``"twin": {...}`` with ``--twin``, ``"by_category": {...}`` with ``--by``).
+
+Over 500 lines because its three measurements (the paper's protocol, twin to real, leave one
+category out) and the reliability diagram are read together in one report and share their
+splits and figures.
 """
 
 from __future__ import annotations
