@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import tomllib
-from setuptools import find_packages
+
+find_packages = pytest.importorskip("setuptools").find_packages
 
 ROOT = Path(__file__).resolve().parents[1]
 
