@@ -118,17 +118,22 @@ def walk(root: Node) -> Iterator[Drawn]:
 _NO_MEMORY = {"sequence": "[-]", "selector": "[o]"}
 
 
+def symbol(kind: str, memory: bool, unicode: bool = False) -> str:
+    """The text symbol drawn for a node of ``kind`` (with ``memory`` for a composite)."""
+    if unicode:
+        if kind in _NO_MEMORY:
+            return UNICODE_SYMBOLS[kind] + ("ᵐ" if memory else "")
+        return UNICODE_SYMBOLS[kind]
+    if kind in _NO_MEMORY and not memory:
+        return _NO_MEMORY[kind]
+    return ASCII_SYMBOLS[kind]
+
+
 def _ascii_tree(root: Node) -> str:
     """py_trees' :func:`~py_trees.display.ascii_tree`, line for line, from any node."""
-    lines = []
-    for d in walk(root):
-        mark = ASCII_SYMBOLS[d.kind]
-        if d.kind in _NO_MEMORY and not d.memory:
-            mark = _NO_MEMORY[d.kind]
-        elif d.kind == "condition":
-            mark = "-->"
-        lines.append(f"{'    ' * d.depth}{mark} {d.node.name}\n")
-    return "".join(lines)
+    return "".join(
+        f"{'    ' * d.depth}{symbol(d.kind, d.memory)} {d.node.name}\n" for d in walk(root)
+    )
 
 
 def text_tree(root: Node, unicode: bool = False) -> str:
@@ -150,22 +155,30 @@ def text_tree(root: Node, unicode: bool = False) -> str:
         del open_levels[d.depth :]
         prefix = "".join("│   " if more else "    " for more in open_levels[1:])
         branch = "" if d.depth == 0 else ("└── " if d.last else "├── ")
-        mark = UNICODE_SYMBOLS[d.kind] + ("ᵐ" if d.memory else "")
-        lines.append(f"{prefix}{branch}{mark} {d.node.name}")
+        lines.append(f"{prefix}{branch}{symbol(d.kind, d.memory, True)} {d.node.name}")
         open_levels.append(not d.last)
     return "\n".join(lines)
 
 
+_WITH_MEMORY = "with memory (goes on from the running child)"
+_WITHOUT_MEMORY = "without memory (starts again from the first child every tick)"
+
+
 def text_legend(unicode: bool = False) -> str:
-    """What the text symbols mean."""
-    if unicode:
-        rows = [f"  {UNICODE_SYMBOLS[k]:4s} {MEANING[k]}" for k in KINDS]
-        rows.append("  ᵐ    with memory: goes on from the child that was running")
-    else:
-        rows = [f"  {ASCII_SYMBOLS[k]:4s} {MEANING[k]}" for k in KINDS[:4]]
-        rows.append("  -->  a leaf: an action, or a condition (a question; 'no' is no error)")
-        rows.append("  {-}  braces: with memory, goes on from the child that was running;")
-        rows.append("  [-]  brackets: starts again from the first child every tick")
+    """What the text symbols mean: one row per symbol :func:`text_tree` can draw."""
+    rows = []
+    leaf = "  -->  a leaf: an action, or a condition (a question; 'no' is no error)"
+    for k in KINDS:
+        if k in _NO_MEMORY:
+            rows.append(f"  {symbol(k, True, unicode):4s} {MEANING[k]}")
+            rows.append(f"  {'':4s}   {_WITH_MEMORY}")
+            rows.append(f"  {symbol(k, False, unicode):4s} {k} {_WITHOUT_MEMORY}")
+        elif unicode:
+            rows.append(f"  {symbol(k, False, True):4s} {MEANING[k]}")
+        elif k in ("parallel", "decorator"):
+            rows.append(f"  {symbol(k, False):4s} {MEANING[k]}")
+    if not unicode:
+        rows.append(leaf)
     return "legend:\n" + "\n".join(rows)
 
 

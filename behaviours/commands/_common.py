@@ -276,9 +276,9 @@ def run_folder_free(path: Path, flag: str) -> Path:
     return path
 
 
-def output_file(path: Path, flag: str) -> Path:
+def output_file(path: Path, flag: str, make_folder: bool = True) -> Path:
     """Check that the output file ``path`` of option ``flag`` can be written (its folder is
-    made now), before the command's work.
+    made now, or must exist unless ``make_folder``), before the command's work.
 
     Raises:
         InputError: naming the flag and the file: it is a folder, or its folder cannot be made
@@ -286,6 +286,9 @@ def output_file(path: Path, flag: str) -> Path:
     """
     if path.is_dir():
         raise InputError(f"{flag} {path}: is a folder, not a file")
+    if not make_folder and not path.parent.is_dir():
+        why = "is not a folder" if path.parent.exists() else "no such folder"
+        raise InputError(f"{flag} {path}: {path.parent} {why}")
     _make_folder(path.parent, flag, path)
     return path
 

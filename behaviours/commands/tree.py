@@ -91,7 +91,7 @@ def render(fmt: str, person: bool = False, config: Path | None = None) -> bytes:
 def run(args: argparse.Namespace) -> int:
     """Handler of ``interseg tree``."""
     if args.out is not None:
-        output_file(args.out, "--out")
+        output_file(args.out, "--out", make_folder=False)
     data = render(args.format, args.person, args.config)
     if args.out is not None:
         try:

@@ -98,6 +98,12 @@ def test_tree_out_under_a_file(a_file: Path, capsys) -> None:  # type: ignore[no
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_tree_out_in_a_missing_folder(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    missing = tmp_path / "nonexist"
+    refused(["tree", "--out", str(missing / "x.txt")], capsys, "--out", "no such folder")
+    assert not missing.exists()
+
+
 def test_tree_out_a_write_that_fails(capsys) -> None:  # type: ignore[no-untyped-def]
     refused(["tree", "--out", "/dev/full"], capsys, "--out", "/dev/full")
 

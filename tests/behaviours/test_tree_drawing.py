@@ -16,6 +16,7 @@ from behaviours.tree_drawing import (
     STATUS_FILL,
     dot_tree,
     kind_of,
+    text_legend,
     text_tree,
     walk,
 )
@@ -184,3 +185,32 @@ def test_the_tree_command_imports_no_py_trees() -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]", done.stdout
+
+
+def _every_kind() -> py_trees.behaviour.Behaviour:
+    """A tree with each node kind, composites with and without memory."""
+    B = py_trees.behaviours
+
+    def leaves(tag: str) -> list[py_trees.behaviour.Behaviour]:
+        return [B.Success(name=f"Act {tag}"), B.Failure(name=f"Ready {tag}?")]
+
+    comps: list[py_trees.behaviour.Behaviour] = []
+    for memory in (True, False):
+        comps.append(py_trees.composites.Sequence(f"Seq {memory}", memory, leaves(f"s{memory}")))
+        comps.append(py_trees.composites.Selector(f"Sel {memory}", memory, leaves(f"o{memory}")))
+    comps.append(
+        py_trees.composites.Parallel(
+            "Par", py_trees.common.ParallelPolicy.SuccessOnAll(), children=leaves("p")
+        )
+    )
+    comps.append(py_trees.decorators.Inverter("Not", child=B.Success(name="Inner")))
+    return py_trees.composites.Sequence("Root", memory=True, children=comps)
+
+
+@pytest.mark.parametrize("unicode", [False, True])
+def test_the_legend_names_every_symbol_drawn(unicode: bool) -> None:
+    drawn = text_tree(_every_kind(), unicode)
+    symbols = {re.sub(r"^[\s│├└─]*", "", line).split(" ")[0] for line in drawn.splitlines()}
+    legend = {row.split()[0] for row in text_legend(unicode).splitlines()[1:] if row[2] != " "}
+    assert len(symbols) == (8 if unicode else 7)  # memory told apart for both composites
+    assert symbols <= legend, f"not in the legend: {symbols - legend}"
