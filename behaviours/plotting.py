@@ -45,9 +45,18 @@ def new_figure(width_in: float, height_in: float) -> Figure:
 
 def legend_outside(fig: Figure, handles: Sequence[Any] | None = None, ncol: int = 2) -> None:
     """The figure's legend under its axes, outside them, so that it hides no data (the
-    figure's constrained layout makes room for it)."""
+    figure's constrained layout makes room for it), in at most ``ncol`` columns: fewer when
+    the labels would not fit the figure's width (a legend cut off at the edges)."""
     kw: dict[str, Any] = {} if handles is None else {"handles": list(handles)}
-    fig.legend(loc="outside lower center", ncol=ncol, fontsize=8, **kw)
+    for n in range(max(1, ncol), 0, -1):
+        leg = fig.legend(loc="outside lower center", ncol=n, fontsize=8, **kw)
+        if n == 1:
+            return
+        fig.canvas.draw()  # lays the figure out: the legend's extent is where it is saved
+        box, whole = leg.get_window_extent(), fig.bbox
+        if box.x0 >= whole.x0 and box.x1 <= whole.x1:
+            return
+        leg.remove()
 
 
 def save(fig: Figure, path: Path, dpi: int = 120) -> None:

@@ -20,7 +20,7 @@ import shlex
 import shutil
 import subprocess
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 import py_trees
 from py_trees.common import Status
+
+from behaviours.steps.finish import worded_verdict
 
 log = logging.getLogger(__name__)
 
@@ -106,21 +108,6 @@ def how_it_ended(verdict: str) -> str:
     if not verdict:
         return "ended early: the tree did not finish"
     return f"{'ended early' if ended_early(verdict) else 'finished'}: {verdict}"
-
-
-#: The verdict of a run whose every segment became confident, and the act by which the
-#: person says the scene is right: a run they ended so is said to end by their word.
-ALL_CONFIDENT = "every segment is confident"
-CONFIRMED_ACT = "ConfirmScene"
-
-
-def worded_verdict(verdict: str, transcript: Sequence[Mapping[str, Any]]) -> str:
-    """``verdict`` as the report says it: a run whose last answer confirmed the scene ended
-    because the person said so, not because the ranker trusted every segment."""
-    said = [t for t in transcript if isinstance(t, Mapping) and t.get("speaker") == "user"]
-    if verdict == ALL_CONFIDENT and said and said[-1].get("act") == CONFIRMED_ACT:
-        return f"the person confirmed the scene ({verdict})"
-    return verdict
 
 
 def tree_title(title: str, when: str) -> str:

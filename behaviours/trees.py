@@ -242,6 +242,7 @@ def _take_stock(name: str = "Take stock") -> Behaviour:
             bbk.MOST_SEGMENTS,
             bbk.QUESTIONS,
             bbk.RANKING,
+            bbk.TRANSCRIPT,  # a scene the person confirmed: the verdict says so
             bbk.CONFIDENT,
             bbk.GIVEN_UP,
             bbk.PUSH_ATTEMPTS,

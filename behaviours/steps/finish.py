@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from behaviours import blackboard as bbk
 from behaviours.config import AppConfig
@@ -42,6 +44,22 @@ def give_up(bb: Board) -> str:
     return f"left {name} as it is"
 
 
+#: The verdict of a run whose every segment became confident, and the act by which the
+#: person says the scene is right: a run they ended so is said to end by their word.
+ALL_CONFIDENT = "every segment is confident"
+CONFIRMED_ACT = "ConfirmScene"
+
+
+def worded_verdict(verdict: str, transcript: Sequence[Mapping[str, Any]]) -> str:
+    """``verdict`` in the words the terminal, viewer, metrics and report all use: a run whose
+    last answer confirmed the scene ended because the person said so, not because the ranker
+    trusted every segment."""
+    said = [t for t in transcript if isinstance(t, Mapping) and t.get("speaker") == "user"]
+    if verdict == ALL_CONFIDENT and said and said[-1].get("act") == CONFIRMED_ACT:
+        return f"the person confirmed the scene ({verdict})"
+    return verdict
+
+
 def take_stock(bb: Board) -> str:
     """Decide whether the run is done → ``/loop/verdict`` ("" = go on); a ``stopped`` verdict
     (a push someone stopped) stands: nothing after it may turn the run back on."""
@@ -63,7 +81,7 @@ def take_stock(bb: Board) -> str:
         for i, _ in (board_get(bb, bbk.RANKING, []) or [])
         if i not in (board_get(bb, bbk.CONFIDENT, {}) or {})
     ]:
-        verdict = "every segment is confident"
+        verdict = worded_verdict(ALL_CONFIDENT, board_get(bb, bbk.TRANSCRIPT, []) or [])
     elif not left:
         verdict = "nothing left to try"
     elif pushes >= push_budget(bb) and not can_still_ask:

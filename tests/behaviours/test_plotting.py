@@ -84,8 +84,8 @@ def test_counts_in_labels_read_as_words() -> None:
 
 
 def _legends_hide_no_axes(monkeypatch: pytest.MonkeyPatch, draw: Any) -> int:
-    """Draw with ``draw()``; every legend of every figure saved lies outside every axes.
-    Returns the number of legends checked."""
+    """Draw with ``draw()``; every legend of every figure saved lies outside every axes and
+    inside the figure (none cut off at its edges). Returns the number of legends checked."""
     from matplotlib.figure import Figure
 
     saved: list[Figure] = []
@@ -104,6 +104,9 @@ def _legends_hide_no_axes(monkeypatch: pytest.MonkeyPatch, draw: Any) -> int:
         legends = [*fig.legends, *(a.get_legend() for a in fig.axes if a.get_legend())]
         for leg in legends:
             box = leg.get_window_extent(renderer)
+            whole = fig.bbox
+            inside = box.x0 >= whole.x0 and box.x1 <= whole.x1 and box.y0 >= whole.y0
+            assert inside and box.y1 <= whole.y1, (leg.get_texts()[0].get_text(), box, whole)
             for ax in fig.axes:
                 inner = ax.get_window_extent(renderer).shrunk(0.999, 0.999)
                 assert not box.overlaps(inner), (leg.get_texts()[0].get_text(), ax.get_title())

@@ -527,7 +527,9 @@ def test_a_session_whose_dialog_node_comes_back_asks_again_and_ends_well(tmp_pat
         assert second.asked(), lines  # the new dialog node asked the question again
         assert "user: yes" in second.screen.getvalue()
         assert any("the person confirmed the scene" in ln for ln in lines), lines
-        assert result.verdict == "every segment is confident", (result, lines)
+        said = "the person confirmed the scene (every segment is confident)"
+        assert result.verdict == said, (result, lines)  # the terminal's last line prints it
+        assert result.metrics["verdict"] == said  # metrics.json: the same words
         assert not result.failure and exit_status(result) == 0
         assert result.metrics["questions"] >= 1
     finally:

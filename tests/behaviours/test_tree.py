@@ -217,6 +217,12 @@ def test_take_stock_stops_when_confident_or_spent() -> None:
     bb.set(bbk.PUSHES, 0, overwrite=True)
     bb.set(bbk.CONFIDENT, {1: "pushed", 2: "ranker"}, overwrite=True)
     assert steps.take_stock(bb) == "every segment is confident"
+    # a person who ended the run with "yes": the one verdict every output shows says so
+    yes = [{"speaker": "user", "text": "yes", "act": "ConfirmScene"}]
+    bb.set(bbk.TRANSCRIPT, yes, overwrite=True)
+    assert steps.take_stock(bb) == "the person confirmed the scene (every segment is confident)"
+    assert bbk.get(bbk.VERDICT) == steps.take_stock(bb)
+    bb.set(bbk.TRANSCRIPT, [], overwrite=True)
     bb.set(bbk.CONFIDENT, {2: "ranker"}, overwrite=True)
     bb.set(bbk.GIVEN_UP, [1], overwrite=True)
     assert steps.take_stock(bb) == "nothing left to try"

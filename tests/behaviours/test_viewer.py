@@ -158,6 +158,8 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
         _wait(browser, f"document.getElementById('tick').textContent === '{ticks[0]['tick']}'")
         assert not ticks[0].get("links", {}).get("image")
         assert browser.find_element("id", "image").get_attribute("src") in (None, "")
+        assert not ticks[0].get("bb", {}).get("/loop/verdict")
+        assert browser.find_element("id", "verdict").text == ""  # not yet set at tick 0
         assert browser.find_element("id", "noimage").is_displayed()
 
 
@@ -589,6 +591,25 @@ def test_each_push_and_question_is_one_event_worded_once(browser) -> None:  # ty
             "(r) => [...r.cells].map((c) => c.textContent))"
         )
         marks = browser.execute_script("return document.getElementById('axis').dataset.marks")
+        # the axis and its markers by time (0 to the last tick's 9.1 s, as the plots are),
+        # not by tick number; every marker's kind is in the legend
+        placed = browser.execute_script(
+            "return [...document.querySelectorAll('#axis > span')].map("
+            "(m) => [m.className, Number(m.dataset.s), m.offsetLeft / m.parentNode.clientWidth])"
+        )
+        legend = browser.execute_script(
+            "return [...document.querySelectorAll('#axis-bar .legend .mark')].map("
+            "(m) => m.className.replace('mark ', ''))"
+        )
+        header = browser.find_element("id", "verdict").text
+    assert header == ""  # no verdict set in these ticks: none shown
+    kinds = [c.split()[1] for c, _, _ in placed if c.startswith("mark")]
+    assert kinds == ["push", "analysis", "question", "answer"] and set(kinds) <= set(legend)
+    assert [s for c, s, _ in placed if c.startswith("mark")] == [2.5, 4.0, 6.0, 9.0]
+    secs = [s for c, s, _ in placed if c == "sec"]
+    assert secs == [0, 2, 4, 6, 8], secs  # round steps of seconds
+    for c, s, x in placed:  # each at its seconds' share of the axis
+        assert x == pytest.approx(s / 9.1, abs=0.01), (c, s, x)
     assert rows == [
         ["2.5 s", "push", "push segment 5 (red): pushed"],
         ["4.0 s", "analysis", "push 1 (segment 5 (red)) analysed: moved 0.135 m"],
@@ -652,10 +673,13 @@ def test_a_confirmed_scene_is_said_so_and_a_scrubbed_live_position_has_seconds(b
             "return [...document.querySelectorAll('#events tr[data-index]')].map("
             "(r) => r.cells[2].textContent)"
         )
+        header = browser.find_element("id", "verdict").text  # the header: the log's words
         browser.find_element("id", "prev").click()  # scrubbed back while the run goes on
         _wait(browser, "document.body.dataset.index === '1'")
+        before = browser.find_element("id", "verdict").text  # before the verdict was set
         state.feed({"tick": 4, "t": t0 + 5.0, "elapsed_s": 5.0, "bb": {"/budget/pushes": 0}})
         _wait(browser, "document.getElementById('position').textContent.startsWith('2 / 4')")
         position = browser.find_element("id", "position").text
     assert rows[-1] == "verdict: the person confirmed the scene (every segment is confident)"
+    assert header == rows[-1] and before == ""
     assert position == "2 / 4 · 3.1 s (latest 5.0 s)"

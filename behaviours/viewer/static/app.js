@@ -15,6 +15,7 @@ let states = [];   // the merged state after each tick
 // the pushes logged (by when they were made): one event each, however often they are updated.
 let asked = new Map();
 let pushed = new Map();
+let runEnd = "";  // the recorded run's closing verdict (shown at its last tick)
 let lastAnswer = "";  // the act of the person's last answer (a confirmed scene ends the run)
 let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
@@ -429,7 +430,7 @@ function eventsOf(r, prevVerdict, asked, pushed) {
   const bb = r.bb && typeof r.bb === "object" ? r.bb : {};
   const verdict = text(bb["/loop/verdict"]);
   if (verdict && verdict !== prevVerdict) {
-    // as the report words it (report.worded_verdict): a scene the person confirmed ended by
+    // as take_stock words it (steps.finish.worded_verdict; older recordings hold the bare one): a scene the person confirmed ended by
     // their word, not because the ranker trusted every segment
     const said = verdict === "every segment is confident" && lastAnswer === "ConfirmScene"
       ? `the person confirmed the scene (${verdict})` : verdict;
@@ -479,39 +480,45 @@ function append(records) {
       asking: links.question && typeof links.question === "object" ? links.question
         : (Array.isArray(links.turns) && links.turns.length ? null : prev.asking || null),
       events: eventsOf(r, text(prev.bb["/loop/verdict"]), asked, pushed)});
+    // the header's verdict: in the event log's words, from the tick it was set
+    const said = states[states.length - 1].events.find((e) => e.text.startsWith("verdict: "));
+    states[states.length - 1].verdict = said ? said.text : (bb["/loop/verdict"] ? prev.verdict : "");
   }
   $("timeline").max = Math.max(0, states.length - 1);
   renderAxis();
 }
 
-// Under the timeline: seconds at a few ticks, and a marker for each event (push, question,
-// answer, failure, verdict) where it happened; a marker click shows that tick.
+// Under the timeline: seconds at round steps and a marker for each event (push, question,
+// answer, analysis, failure, verdict), placed by time on the wrench and uncertainty plots'
+// axis (0 to the last tick's seconds); a marker click shows that event's tick.
 function renderAxis() {
   const n = states.length;
-  const at = (i) => (n > 1 ? (100 * i) / (n - 1) : 0) + "%";
+  const tMax = n ? Number(states[n - 1].elapsed_s) || 0 : 0;
+  const at = (t) => (tMax > 0 ? Math.max(0, Math.min(100, (100 * t) / tMax)) : 0) + "%";
   const parts = [];
-  const labels = Math.min(n, 7);
-  let shown = "";
-  for (let k = 0; k < labels; k++) {
-    const i = labels > 1 ? Math.round((k * (n - 1)) / (labels - 1)) : 0;
-    const said = seconds(states[i].elapsed_s);
-    if (said === shown) continue;  // ticks within the same tenth of a second: one label
-    shown = said;
-    const lab = el("span", said, "sec");
-    lab.style.left = at(i);
+  const rough = tMax / 6;
+  const mag = rough > 0 ? 10 ** Math.floor(Math.log10(rough)) : 1;
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((v) => v >= rough) || mag;
+  for (let k = 0; n && k * step <= tMax * (1 + 1e-9); k++) {
+    const lab = el("span", seconds(k * step), "sec");
+    lab.style.left = at(k * step);
+    lab.dataset.s = String(k * step);
     parts.push(lab);
   }
   states.forEach((st, i) => {
     for (const e of st.events) {
+      const when = typeof e.at === "number" && isFinite(e.at) ? e.at : Number(st.elapsed_s) || 0;
       const m = el("span", "", "mark " + e.kind);
-      m.style.left = at(i);
-      m.title = `${seconds(e.at === undefined ? st.elapsed_s : e.at)} ${e.kind}: ${e.text}`;
+      m.style.left = at(when);
+      m.dataset.s = String(when);
+      m.title = `${seconds(when)} ${e.kind}: ${e.text}`;
       m.addEventListener("click", () => { follow = false; show(i); });
       parts.push(m);
     }
   });
   $("axis").replaceChildren(...parts);
   $("axis").dataset.marks = String(parts.filter((p) => p.classList.contains("mark")).length);
+  $("axis").dataset.seconds = String(tMax);
 }
 
 function render(state, i) {
@@ -531,7 +538,9 @@ function render(state, i) {
   else if ($("image").getAttribute("src") !== state.image) $("image").setAttribute("src", state.image);
   $("image").hidden = !pictured;
   $("noimage").hidden = pictured;
-  $("verdict").textContent = bb["/loop/verdict"] ? "verdict: " + text(bb["/loop/verdict"]) : "";
+  const ended = i === states.length - 1 && runEnd && runEnd !== text(bb["/loop/verdict"])
+    ? "verdict: " + runEnd : "";  // a verdict the run closed with (Ctrl-C) but never ticked
+  $("verdict").textContent = ended || state.verdict || "";
   document.body.dataset.tick = text(state.tick);
 }
 
@@ -609,7 +618,8 @@ async function loadRun(keepPlace) {
   append(Array.isArray(run.ticks) ? run.ticks : []);
   setMode("run");
   show(keepPlace && !follow ? at : (keepPlace ? states.length - 1 : 0));
-  if (run.end && run.end.verdict) $("verdict").textContent = "verdict: " + text(run.end.verdict);
+  runEnd = run.end && run.end.verdict ? text(run.end.verdict) : "";
+  if (runEnd) show(Number($("timeline").value));
 }
 
 // ------------------------------------------------------------------ live
