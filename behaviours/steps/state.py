@@ -161,15 +161,19 @@ def holding_segment(labels: np.ndarray, mask: np.ndarray) -> tuple[int, int] | N
 
 
 def verified_segments(st: SceneState, verified: dict[str, PushedObject]) -> dict[int, str]:
-    """The segments of ``st`` that hold an object verified by pushing: ``{segment id: session
-    id}``, a segment holding at least half of the object's pixels whose mask is of the same
-    frame as the segmentation (an object whose frame has been replaced is left out)."""
+    """The segments of ``st`` that are an object verified by pushing: ``{segment id: session
+    id}``, a segment holding at least half of the object's pixels, of which the object is at
+    least half, whose mask is of the same frame as the segmentation (an object whose frame has
+    been replaced is left out). A segment the object is less than half of holds something else
+    besides it, which the push did not verify."""
     out: dict[int, str] = {}
     for sid, obj in verified.items():
         if obj.frame is not st.frame or obj.mask.shape != st.labels.shape:
             continue
         held = holding_segment(st.labels, obj.mask)
-        if held is not None and 2 * held[1] >= int(np.count_nonzero(obj.mask)):
+        if held is None or 2 * held[1] < int(np.count_nonzero(obj.mask)):
+            continue
+        if 2 * held[1] >= int(np.count_nonzero(st.labels == held[0])):
             out[held[0]] = sid
     return out
 

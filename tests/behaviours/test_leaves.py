@@ -394,6 +394,11 @@ def test_verification_needs_a_verified_object_and_verified_segments_need_its_fra
     assert steps.verified_segments(st, {"push-1": obj}) == {2: "push-1"}
     other = steps.PushedObject("push-1", mask, synthetic_frame(), np.zeros((0, 3)), verified=True)
     assert steps.verified_segments(st, {"push-1": other}) == {}  # a mask of another frame
+    # a segment the verified object is less than half of holds something the push did not verify
+    part = mask & (np.cumsum(mask, axis=1) <= np.maximum(mask.sum(axis=1, keepdims=True) // 3, 1))
+    small = steps.PushedObject("push-1", part, frame, np.zeros((0, 3)), verified=True)
+    assert part.any() and 3 * part.sum() < mask.sum()
+    assert steps.verified_segments(st, {"push-1": small}) == {}
     with pytest.raises(StepFailed, match="does not fit"):
         steps.PushedObject.of(lost, synthetic_frame(32, 24))
 
