@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
 from bus.acts import ObjectRef, Relation
 from dialog.concepts import COLOR_NAMES, PLACE_NAMES, SIZE_NAMES, Concept
 
@@ -178,3 +183,38 @@ def distinguishing_refs(
             if segments[big][4] >= GROUP_SIZE_RATIO * segments[vols[-2]][4]:
                 refs[big].size = "biggest"
     return refs
+
+
+class PlacedSegment(Protocol):
+    """What :func:`refs_on_table` reads of a segment (perception's and the bus's both have it)."""
+
+    @property
+    def id(self) -> int: ...
+    @property
+    def color(self) -> str: ...
+    @property
+    def place(self) -> Sequence[str]: ...
+    @property
+    def centroid_world(self) -> np.ndarray: ...
+    @property
+    def volume_m3(self) -> float: ...
+
+
+def refs_on_table(
+    segments: Sequence[PlacedSegment], right: np.ndarray, away: np.ndarray
+) -> list[ObjectRef]:
+    """:func:`distinguishing_refs` of ``segments``, placed on the table by their centroids
+    along ``right`` and ``away`` ((3,) world unit vectors: to the right, away from the
+    camera)."""
+    return distinguishing_refs(
+        [
+            (
+                s.id,
+                s.color,
+                list(s.place),
+                (float(s.centroid_world @ right), float(s.centroid_world @ away)),
+                float(s.volume_m3),
+            )
+            for s in segments
+        ]
+    )

@@ -36,7 +36,7 @@ from behaviours.commands._common import (
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.errors import InputError
 from dialog.console import CONSOLE
-from dialog.refs import distinguishing_refs
+from dialog.refs import refs_on_table
 from dialog.session import DialogSession, LogEntry
 from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
 from perception.types import Segmentation
@@ -46,20 +46,9 @@ log = logging.getLogger(__name__)
 
 def scene_refs(seg: Segmentation) -> list[ObjectRef]:
     """The segments as the dialog sees them: id, colour, and the place (or size) word that
-    tells segments of one colour apart (:func:`dialog.refs.distinguishing_refs`)."""
+    tells segments of one colour apart (:func:`dialog.refs.refs_on_table`)."""
     R = seg.cloud.table_axes()
-    return distinguishing_refs(
-        [
-            (
-                s.id,
-                s.color,
-                list(s.place),
-                (float(s.centroid_world @ R[0]), float(s.centroid_world @ R[1])),
-                float(s.volume_m3),
-            )
-            for s in seg.segments
-        ]
-    )
+    return refs_on_table(seg.segments, R[0], R[1])
 
 
 class SpeakingOracle:

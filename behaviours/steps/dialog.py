@@ -19,7 +19,7 @@ from bus.perception_msgs import (
     AnalyseReply,
     AnalyseRequest,
 )
-from dialog.refs import distinguishing_refs
+from dialog.refs import refs_on_table
 
 
 def scene_refs_of(st: SceneState) -> list[ObjectRef]:
@@ -33,18 +33,7 @@ def scene_refs_of(st: SceneState) -> list[ObjectRef]:
         h = v - (v @ up) * up
         n = float(np.linalg.norm(h))
         axes.append(h / n if n > 1e-6 else h)
-    return distinguishing_refs(
-        [
-            (
-                s.id,
-                s.color,
-                list(s.place),
-                (float(s.centroid_world @ axes[0]), float(s.centroid_world @ axes[1])),
-                float(s.volume_m3),
-            )
-            for s in st.segments
-        ]
-    )
+    return refs_on_table(st.segments, axes[0], axes[1])
 
 
 def _transcript(bb: Board, acts: list[DialogAct]) -> None:
