@@ -234,6 +234,7 @@ def carry_over(old: SceneState, new: SceneState, ids: list[int]) -> dict[int, in
     out: dict[int, int] = {}
     if old.labels.shape != new.labels.shape:
         return out
+    centroids: tuple[Centroids, Centroids] | None = None
     for sid in ids:
         m = old.labels == sid
         if not m.any():
@@ -250,15 +251,21 @@ def carry_over(old: SceneState, new: SceneState, ids: list[int]) -> dict[int, in
         if best and best_iou >= 0.5:
             out[sid] = best
         elif int(m.sum()) < SMALL_SEGMENT_PX:
-            near = _nearest_like(old, new, sid)
+            if centroids is None:  # computed once, only when a small segment needs them
+                centroids = (_centroids(old.labels), _centroids(new.labels))
+            near = _nearest_like(*centroids, sid)
             if near:
                 out[sid] = near
     return out
 
 
-def _centroids(labels: np.ndarray) -> dict[int, tuple[np.ndarray, int]]:
-    """{segment id: ((row, col) centroid, pixels)} of the labelled segments."""
-    out: dict[int, tuple[np.ndarray, int]] = {}
+#: {segment id: ((row, col) centroid, pixels)} of a label image's segments.
+Centroids = dict[int, tuple[np.ndarray, int]]
+
+
+def _centroids(labels: np.ndarray) -> Centroids:
+    """The centroid and size of each labelled segment of ``labels``."""
+    out: Centroids = {}
     for i in np.unique(labels):
         if i == 0:
             continue
@@ -267,9 +274,8 @@ def _centroids(labels: np.ndarray) -> dict[int, tuple[np.ndarray, int]]:
     return out
 
 
-def _nearest_like(old: SceneState, new: SceneState, sid: int) -> int:
+def _nearest_like(olds: Centroids, news: Centroids, sid: int) -> int:
     """The new segment a small old segment ``sid`` became (0: none): see :func:`carry_over`."""
-    olds, news = _centroids(old.labels), _centroids(new.labels)
     c0, n0 = olds[sid]
     reach = max(4.0, 2.0 * float(np.sqrt(n0 / np.pi)))
     best, best_d = 0, np.inf
