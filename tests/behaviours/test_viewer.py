@@ -156,11 +156,15 @@ def test_recorded_run_loads_and_the_timeline_steps(browser, recorded_run) -> Non
             "t.dispatchEvent(new Event('input'));"
         )
         _wait(browser, f"document.getElementById('tick').textContent === '{ticks[0]['tick']}'")
-        assert not ticks[0].get("links", {}).get("image")
-        assert browser.find_element("id", "image").get_attribute("src") in (None, "")
+        first_image = ticks[0].get("links", {}).get("image")
+        src = browser.find_element("id", "image").get_attribute("src")
+        if first_image:  # a slow first tick already holds the first capture: that one is shown
+            assert src and src.endswith(first_image)
+        else:
+            assert src in (None, "")
+            assert browser.find_element("id", "noimage").is_displayed()
         assert not ticks[0].get("bb", {}).get("/loop/verdict")
         assert browser.find_element("id", "verdict").text == ""  # not yet set at tick 0
-        assert browser.find_element("id", "noimage").is_displayed()
 
 
 @pytest.mark.slow

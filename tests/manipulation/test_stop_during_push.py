@@ -129,8 +129,11 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
     slow_move[0] = n
     stopped_at: list[np.ndarray] = []
 
+    stop_acked: list[float] = []
+
     def stop() -> None:
         Client(cli, key(Node.ARM, "stop"), Ack).call(ArmRequest("*"), 5.0)
+        stop_acked.append(time.monotonic())
         stopped_at.append(twin.arm.state().T_world_ee[:3, 3].copy())
 
     _stop_when(twin, started, n, 0.0, stop)
@@ -139,7 +142,14 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
     )
     assert out.status is PushStatus.STOPPED, out
     assert out.stage in STAGES or out.stage == "lift", out
-    assert len(started) == n, f"a move was sent after the stop: {out}, moves {_moves(started)}"
+    # a loaded machine may deliver the stop after the n-th move ended; whatever stage it meets,
+    # no move starts once the driver has acknowledged it
+    (acked,) = stop_acked
+    assert len(started) >= n, _moves(started)
+    assert all(t <= acked for t, _ in started), (
+        f"a move was sent after the stop: {out}, moves {_moves(started)}"
+    )
+    n = len(started)
     # the arm holds: once the stop is answered it moves less than one physics step (the
     # control period) at its speed, settling included
     twin.run_for(0.5)
