@@ -13,16 +13,11 @@ the reply — so one class serves every key (capture, segment, rank, push, ask, 
   reply the step cannot use;
 * ``terminate()`` cancels a request still in flight (one whose call has an ``on_cancel``,
   a push, is kept in ``abandoned`` instead: its service may still be acting on it).
-
-Over 500 lines because every leaf class of the tree is here, with the node watch and bus
-context the service call needs; they are small classes read side by side (a new leaf follows
-the ones beside it).
 """
 
 from __future__ import annotations
 
 import logging
-import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -40,7 +35,7 @@ from bus.errors import (
     RequestTimeout,
     ServiceUnavailable,
 )
-from bus.keys import DEFAULT_ROBOT, Node, key, liveliness_pattern, node_of
+from bus.keys import DEFAULT_ROBOT, Node, key
 
 if TYPE_CHECKING:
     # the bus's transport (zenoh, and the message classes through bus.rpc) is imported when
@@ -59,75 +54,6 @@ class StepFailed(IntersegError):
     """A step cannot go on (a domain failure): the leaf fails with this message."""
 
 
-class NodeWatch:
-    """Which nodes are on the bus: liveliness put/delete events (existing tokens included,
-    ``history=True``), plus a liveliness query every ``refresh_s`` on a background thread in
-    case an event was missed (a busy peer, a slow start).
-
-    Args:
-        session: the session to watch from.
-        robot: the ``<robot>`` key segment.
-        refresh_s: seconds between the background queries.
-    """
-
-    def __init__(self, session: zenoh.Session, robot: str = DEFAULT_ROBOT, refresh_s: float = 2.0):
-        import zenoh
-
-        self._session = session
-        self._robot = robot
-        self._lock = threading.Lock()
-        self._alive: set[str] = set()
-        self._gone_at: dict[str, float] = {}
-        self._stop = threading.Event()
-        self._sub = session.liveliness().declare_subscriber(
-            liveliness_pattern(robot), zenoh.handlers.Callback(self._on_sample), history=True
-        )
-        self._thread = threading.Thread(
-            target=self._refresh, args=(refresh_s,), name="node-watch", daemon=True
-        )
-        self._thread.start()
-
-    def _on_sample(self, sample: zenoh.Sample) -> None:
-        import zenoh
-
-        try:
-            name = node_of(str(sample.key_expr))
-            with self._lock:
-                if sample.kind == zenoh.SampleKind.PUT:
-                    self._alive.add(name)
-                else:
-                    self._alive.discard(name)
-                    self._gone_at[name] = time.monotonic()
-        except Exception:
-            log.debug("liveliness sample ignored", exc_info=True)
-
-    def _refresh(self, period_s: float) -> None:
-        from bus.node import alive_nodes
-
-        while not self._stop.wait(period_s):
-            t0 = time.monotonic()
-            found = alive_nodes(self._session, self._robot, timeout_s=1.0)
-            with self._lock:
-                # a node that left while the query ran is not brought back by it
-                self._alive |= {n for n in found if self._gone_at.get(n, 0.0) < t0}
-
-    def is_alive(self, node: Node | str) -> bool:
-        """Whether ``node`` is on the bus now."""
-        name = node.value if isinstance(node, Node) else node
-        with self._lock:
-            return name in self._alive
-
-    def close(self) -> None:
-        """Stop watching (waits for the background query to finish)."""
-        self._stop.set()
-        if self._thread.is_alive() and self._thread is not threading.current_thread():
-            self._thread.join(timeout=3.0)
-        try:
-            self._sub.undeclare()  # type: ignore[no-untyped-call]
-        except Exception:
-            log.debug("undeclare failed", exc_info=True)
-
-
 @dataclass
 class BusContext:
     """What the leaves need from the bus: a session, the robot name, who is alive.
@@ -140,12 +66,14 @@ class BusContext:
 
     session: zenoh.Session
     robot: str = DEFAULT_ROBOT
-    watch: NodeWatch | LivelinessWatch | None = None
+    watch: LivelinessWatch | None = None
 
     @classmethod
     def open(cls, session: zenoh.Session, robot: str = DEFAULT_ROBOT) -> BusContext:
         """A context that watches liveliness on ``session``."""
-        return cls(session, robot, NodeWatch(session, robot))
+        from bus.node import LivelinessWatch
+
+        return cls(session, robot, LivelinessWatch(session, robot))
 
     def is_alive(self, node: Node | str) -> bool:
         """Whether ``node`` has a liveliness token on the bus."""
@@ -254,6 +182,11 @@ class ServiceCall(py_trees.behaviour.Behaviour):  # type: ignore[misc]
             self._take(made if isinstance(made, Call) else made())
         assert self._call is not None
         return self._call
+
+    @property
+    def in_flight(self) -> Pending[Any] | None:
+        """The request sent and not yet answered, cancelled or given up (``None``: none)."""
+        return self._pending
 
     def _take(self, call: Call) -> None:
         self._call = call

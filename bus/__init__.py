@@ -3,7 +3,8 @@ binary codec and every message type. It imports no other interseg package.
 
 - :mod:`bus.keys` — key expressions ``interseg/<robot>/<node>/<name>``, built in one place.
 - :mod:`bus.session` — opening zenoh sessions (peer mode on loopback by default).
-- :mod:`bus.node` — a node on the bus: liveliness token, services, publishers, subscriptions.
+- :mod:`bus.node` — a node on the bus: liveliness token, services, publishers, subscriptions,
+  and the one watcher of which nodes are on the bus (``LivelinessWatch``).
 - :mod:`bus.rpc` — request/reply over zenoh queryables.
 - :mod:`bus.codec` — the versioned binary codec of dataclass messages with numpy arrays.
 - :mod:`bus.messages` — platform messages: frames, arm, wrench, moves, ground truth, replies.

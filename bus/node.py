@@ -187,36 +187,65 @@ def wait_for(
 
 
 class LivelinessWatch:
-    """Tracks which nodes are alive from liveliness put/delete events."""
+    """Which nodes are on the bus: liveliness put/delete events (tokens declared before the
+    watch included, ``history=True``), plus a liveliness query every ``refresh_s`` on a
+    background thread in case an event was missed (a busy peer, a slow start).
 
-    def __init__(self, session: zenoh.Session, robot: str = DEFAULT_ROBOT) -> None:
+    Args:
+        session: the session to watch from.
+        robot: the ``<robot>`` key segment.
+        refresh_s: seconds between the background queries (2: a missed event is mended
+            well within a service's wait for its node).
+    """
+
+    def __init__(
+        self, session: zenoh.Session, robot: str = DEFAULT_ROBOT, refresh_s: float = 2.0
+    ) -> None:
+        self._session = session
+        self._robot = robot
         self._lock = threading.Lock()
-        self.alive: set[str] = set()
-        # history=True: tokens declared before this watch are reported too
+        self._alive: set[str] = set()
+        self._gone_at: dict[str, float] = {}
+        self._stop = threading.Event()
         self._sub = session.liveliness().declare_subscriber(
             liveliness_pattern(robot), zenoh.handlers.Callback(self._on_sample), history=True
         )
-        self.alive |= alive_nodes(session, robot)
+        self._thread = threading.Thread(
+            target=self._refresh, args=(refresh_s,), name="liveliness-watch", daemon=True
+        )
+        self._thread.start()
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         try:
             name = node_of(str(sample.key_expr))
             with self._lock:
                 if sample.kind == zenoh.SampleKind.PUT:
-                    self.alive.add(name)
+                    self._alive.add(name)
                 else:
-                    self.alive.discard(name)
+                    self._alive.discard(name)
+                    self._gone_at[name] = time.monotonic()
         except Exception:
             log.debug("liveliness sample ignored", exc_info=True)
+
+    def _refresh(self, period_s: float) -> None:
+        while not self._stop.wait(period_s):
+            t0 = time.monotonic()
+            found = alive_nodes(self._session, self._robot, timeout_s=1.0)
+            with self._lock:
+                # a node that left while the query ran is not brought back by it
+                self._alive |= {n for n in found if self._gone_at.get(n, 0.0) < t0}
 
     def is_alive(self, node: Node | str) -> bool:
         """Whether ``node`` is on the bus now."""
         name = node.value if isinstance(node, Node) else node
         with self._lock:
-            return name in self.alive
+            return name in self._alive
 
     def close(self) -> None:
-        """Stop watching."""
+        """Stop watching (waits for the background query to finish)."""
+        self._stop.set()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join(timeout=3.0)
         try:
             self._sub.undeclare()
         except Exception:
