@@ -19,10 +19,11 @@ synchronised (NTP); a skewed clock makes requests expire early, never late.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, Generic, TypeVar
 
 import zenoh
@@ -58,6 +59,18 @@ def request_deadline() -> float | None:
     (not in a handler, or the caller declared no timeout)."""
     deadline = getattr(_handling, "deadline", None)
     return deadline if isinstance(deadline, float) else None
+
+
+@contextlib.contextmanager
+def handling(timeout_s: float | None) -> Iterator[None]:
+    """Run the block as the handler of a request whose caller has ``timeout_s`` seconds left
+    (``None``: no deadline; 0 or less: already passed), as :func:`request_deadline` reads it.
+    Every :class:`Server` runs its handler in it; a node's handlers called in process can be."""
+    _handling.deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    try:
+        yield
+    finally:
+        _handling.deadline = None
 
 
 def _declared_timeout(query: zenoh.Query) -> float | None:
@@ -117,12 +130,8 @@ class Server:
                 if payload is None:
                     raise CodecError("request has no payload")
                 request = decode(payload.to_bytes(), self._request_type)
-                timeout = _declared_timeout(query)
-                _handling.deadline = None if timeout is None else time.monotonic() + timeout
-                try:
+                with handling(_declared_timeout(query)):
                     reply = self._handler(request)
-                finally:
-                    _handling.deadline = None
                 body = encode(reply)
             except CodecError as exc:
                 self.errors += 1

@@ -103,11 +103,11 @@ class DriverNode:
             self._nodes.append(n)
         if self.arms:
             n = NodeHandle(session, Node.ARM, robot)
-            n.serve("state", self._state, ArmRequest)
-            n.serve("move", self._move, CartesianMove)
-            n.serve("stop", self._arm_stop, ArmRequest)
-            n.serve("resume", self._arm_resume, ArmRequest)
-            n.serve("home", self._home, ArmRequest)
+            n.serve("state", self.arm_state, ArmRequest)
+            n.serve("move", self.arm_move, CartesianMove)
+            n.serve("stop", self.arm_stop, ArmRequest)
+            n.serve("resume", self.arm_resume, ArmRequest)
+            n.serve("home", self.arm_home, ArmRequest)
             self._start(self._publish_states, n.publisher("state"), state_rate_hz, "arm-state")
             self._nodes.append(n)
         if ft is not None:
@@ -148,14 +148,18 @@ class DriverNode:
         except KeyError:
             raise DeviceError(f"no arm {arm_id!r}; this node has {sorted(self.arms)}") from None
 
-    def _state(self, req: ArmRequest) -> ArmState:
+    def arm_state(self, req: ArmRequest) -> ArmState:
+        """``arm/state``: the named arm's state."""
         return self._arm(req.arm_id).state()
 
-    def _move(self, req: CartesianMove) -> MoveOutcome:
+    def arm_move(self, req: CartesianMove) -> MoveOutcome:
+        """``arm/move``: run the move on its arm's worker unless a stop holds the arm or its
+        caller's deadline (:func:`bus.rpc.request_deadline`) passed; stopped at that deadline."""
         arm = self._arm(req.arm_id)
         return self._run(arm, lambda: arm.move(req), "move")
 
-    def _home(self, req: ArmRequest) -> MoveOutcome:
+    def arm_home(self, req: ArmRequest) -> MoveOutcome:
+        """``arm/home``: as :meth:`arm_move`, to the arm's home pose."""
         arm = self._arm(req.arm_id)
         return self._run(arm, arm.home, "home")
 
@@ -230,7 +234,9 @@ class DriverNode:
                 )
             return out
 
-    def _arm_stop(self, req: ArmRequest) -> Ack:
+    def arm_stop(self, req: ArmRequest) -> Ack:
+        """``arm/stop``: stop the named arm (``"*"``: every arm) and hold it until
+        :meth:`arm_resume`."""
         arms = list(self.arms.values()) if req.arm_id == "*" else [self._arm(req.arm_id)]
         now, wall = time.monotonic(), time.time()
         with self._latch_lock:
@@ -241,7 +247,7 @@ class DriverNode:
             arm.stop()
         return Ack(True, "stopped")
 
-    def _arm_resume(self, req: ArmRequest) -> Ack:
+    def arm_resume(self, req: ArmRequest) -> Ack:
         """Release the stop holding each arm named, unless it came after
         ``req.stops_before_unix_s`` (a stop sent after the command that asks to resume)."""
         arms = list(self.arms.values()) if req.arm_id == "*" else [self._arm(req.arm_id)]

@@ -129,10 +129,13 @@ class TwinArm:
             return f"waypoint {i} {np.round(pos, 3).tolist()} is outside the workspace box"
         return ""
 
-    def _plan(
+    def plan(
         self, request: CartesianMove, q0: np.ndarray, T0: np.ndarray
     ) -> tuple[np.ndarray, list[int]] | str:
-        """Per-step joint targets (M, 7) and waypoint step indices, or a failure reason."""
+        """What :meth:`move` would run from joints ``q0`` (7,) rad and end-effector pose
+        ``T0`` (4, 4): per-physics-step joint targets (M, 7) rad and each waypoint's step
+        index, or why the move is refused (nothing moves; not thread-safe: :meth:`move`
+        plans under a lock)."""
         twin = self._twin
         cfg = twin.config
         speed = min(float(request.speed_mps), cfg.max_speed_mps)
@@ -217,7 +220,7 @@ class TwinArm:
         if busy:
             return self._fail("another move is in progress", T0)
         with self._plan_lock:
-            plan = self._plan(request, q0, T0)
+            plan = self.plan(request, q0, T0)
         if isinstance(plan, str):
             return self._fail(plan, T0)
         targets, wp_steps = plan

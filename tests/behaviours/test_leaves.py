@@ -105,12 +105,12 @@ def test_terminate_cancels_and_late_reply_is_ignored(sessions) -> None:  # type:
         # on a loaded machine the head node's liveliness can reach the leaf a few ticks late:
         # it waits for the node (RUNNING, nothing asked yet) and asks as soon as it is seen
         seen_by = time.monotonic() + 3.0
-        while leaf._pending is None and time.monotonic() < seen_by:
+        while leaf.in_flight is None and time.monotonic() < seen_by:
             assert leaf.status == Status.RUNNING, leaf.feedback_message
             time.sleep(0.01)
             leaf.tick_once()
         assert leaf.status == Status.RUNNING
-        pending = leaf._pending
+        pending = leaf.in_flight
         assert pending is not None
         leaf.stop(Status.INVALID)
         assert "cancelled" in leaf.feedback_message

@@ -154,23 +154,22 @@ def test_a_move_stopped_at_its_callers_deadline_is_failed_and_a_stop_is_stopped(
     """The driver's own stop at its caller's deadline is the arm's time-out (FAILED), and so
     is a move dropped because its deadline passed; a move someone stops with ``arm/stop``
     (the latch) is STOPPED."""
-    from bus import rpc
+    from bus.rpc import handling
 
     a, _b = sessions
     arm = FakeArm(time_scale=0.5)  # a 20 cm move takes about 2 s
     with DriverNode(a, None, [arm], None) as node:
         far = CartesianMove((arm.home_world + np.array([0.0, 0.2, 0.0]))[None, :])
         try:
-            rpc._handling.deadline = time.monotonic() + 0.4  # as a handler of a 0.4 s call
-            out = node._run(arm, lambda: arm.move(far), "move")
+            with handling(0.4):  # as a handler of a 0.4 s call
+                out = node.arm_move(far)
             assert out.status is MoveStatus.FAILED and "deadline" in out.reason, out
-            rpc._handling.deadline = time.monotonic() - 0.1
-            out = node._run(arm, lambda: arm.move(far), "move")
+            with handling(-0.1):
+                out = node.arm_move(far)
             assert out.status is MoveStatus.FAILED and "dropped" in out.reason, out
-            rpc._handling.deadline = time.monotonic() + 0.6
-            node._arm_stop(ArmRequest())  # the latch holds: refused as stopped
-            out = node._run(arm, lambda: arm.move(far), "move")
+            with handling(0.6):
+                node.arm_stop(ArmRequest())  # the latch holds: refused as stopped
+                out = node.arm_move(far)
             assert out.status is MoveStatus.STOPPED, out
         finally:
-            rpc._handling.deadline = None
-            node._arm_resume(ArmRequest())
+            node.arm_resume(ArmRequest())

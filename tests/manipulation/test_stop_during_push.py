@@ -196,7 +196,7 @@ def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignor
     slow_move[0] = 0
     twin.reset(scene)
     twin.arm.home()
-    plan = twin.arm._plan
+    plan = twin.arm.plan
     planning = threading.Event()
 
     def slow_plan(*args: object) -> object:
@@ -204,7 +204,7 @@ def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignor
         time.sleep(0.3)
         return plan(*args)
 
-    twin.arm._plan = slow_plan
+    twin.arm.plan = slow_plan  # type: ignore[method-assign]
     try:
         T0 = twin.arm.state().T_world_ee.copy()
         out: list[MoveOutcome] = []
@@ -216,7 +216,7 @@ def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignor
         twin.arm.stop()
         t.join()
     finally:
-        twin.arm._plan = plan
+        twin.arm.plan = plan  # type: ignore[method-assign]
     assert out[0].status is MoveStatus.STOPPED
     twin.run_for(0.3)
     assert np.linalg.norm(twin.arm.state().T_world_ee[:3, 3] - T0[:3, 3]) < 1e-3
