@@ -205,6 +205,18 @@ def existing_file(text: str) -> Path:
     return path
 
 
+def add_config_arg(p: argparse.ArgumentParser, reads: str) -> None:
+    """Add ``--config FILE``: the application's YAML configuration (docs/config.md), checked
+    before any work; ``reads`` says which of its sections the command takes."""
+    p.add_argument(
+        "--config",
+        type=existing_file,
+        metavar="FILE",
+        help=f"the application's YAML configuration (docs/config.md): {reads} "
+        "(default: the built-in defaults)",
+    )
+
+
 def existing_dir(text: str) -> Path:
     """An input folder flag (models, scenes): the folder exists."""
     path = path_arg(text)

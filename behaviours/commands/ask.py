@@ -25,6 +25,7 @@ from typing import IO, Any
 import numpy as np
 
 from behaviours.commands._common import (
+    add_config_arg,
     intrinsics_text,
     number,
     output_dir,
@@ -148,12 +149,15 @@ def run(args: argparse.Namespace) -> int:
     import cv2
 
     from behaviours.commands.segment import overlay, segments_json
-    from dialog.runner import LineSource, TextChannel, converse
+    from behaviours.config import load_config
+    from dialog.runner import converse
     from hw.replay import Intrinsics, load_frame
     from perception.analysis import SceneAnalysis
     from perception.ranker import load_default
     from perception.segment import segment_frame
 
+    cfg = load_config(args.config)  # checked before anything is read or written
+    args.voice = bool(args.voice or cfg.dialog.voice)
     if args.enrol and not (args.voice or args.audio_in or args.speech_out is not None):
         raise InputError("--enrol adapts the speech recognizer: use it with --voice or --audio-in")
     output_dir(args.out, "--out")
@@ -161,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
         output_file(args.log, "--log")
     frame = load_frame(args.input, Intrinsics.parse(args.intrinsics) if args.intrinsics else None)
     t0 = time.perf_counter()
-    seg = segment_frame(frame)
+    seg = segment_frame(frame, cfg.perception.segment)
     seconds = time.perf_counter() - t0
     if seg.n_segments == 0:
         return _empty_table(args, frame, seg, seconds)
@@ -178,23 +182,9 @@ def run(args: argparse.Namespace) -> int:
     log_fh = open(args.log, "w", encoding="utf-8") if args.log else None  # noqa: SIM115
     if log_fh is not None:
         session.listeners.append(_JsonLog(log_fh))
-    tty = sys.stdin.isatty()
     result = None
     try:
-        if args.voice:
-            assert speech is not None
-            channel: Any = _voice_channel(args, speech)
-            if args.enrol:
-                from dialog.adapt import ENROL_PROMPTS
-                from dialog.runner import enrol_speaker
-
-                adapted = enrol_speaker(channel, ENROL_PROMPTS, args.timeout)
-        else:
-            delay = args.word_delay if args.word_delay is not None else (0.06 if tty else 0.0)
-            # piped answers are echoed as "user: …" lines, as `session` does
-            channel = TextChannel(
-                sys.stdout, LineSource(sys.stdin), word_delay_s=delay, echo_user=not tty
-            )
+        channel, adapted = _channel(args, speech, cfg.dialog.word_delay_s)
         result = converse(session, analysis, channel, answer_timeout_s=args.timeout)
     finally:
         if log_fh is not None:
@@ -246,6 +236,28 @@ def _empty_table(args: argparse.Namespace, frame: Any, seg: Segmentation, second
     cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels))
     CONSOLE.line(sys.stdout, f"{args.input}: no object on the table → {out / 'segments.json'}")
     return 0
+
+
+def _channel(args: argparse.Namespace, speech: Any, word_delay_s: float) -> tuple[Any, bool]:
+    """The channel to the person — voice (after the enrolment, with ``--enrol``) or text,
+    the robot's words ``--word-delay`` (else ``word_delay_s``) apart on a terminal — and
+    whether the recognizer adapted to the speaker."""
+    from dialog.runner import LineSource, TextChannel
+
+    if args.voice:
+        assert speech is not None
+        channel: Any = _voice_channel(args, speech)
+        if not args.enrol:
+            return channel, False
+        from dialog.adapt import ENROL_PROMPTS
+        from dialog.runner import enrol_speaker
+
+        return channel, enrol_speaker(channel, ENROL_PROMPTS, args.timeout)
+    tty = sys.stdin.isatty()
+    delay = args.word_delay if args.word_delay is not None else (word_delay_s if tty else 0.0)
+    # piped answers are echoed as "user: …" lines, as `session` does
+    text = TextChannel(sys.stdout, LineSource(sys.stdin), word_delay_s=delay, echo_user=not tty)
+    return text, False
 
 
 def _voice_channel(args: argparse.Namespace, speech: Any) -> Any:
@@ -334,6 +346,10 @@ def register(sub: Any) -> None:
         "--word-delay",
         type=number(0, 5, unit="seconds"),
         default=None,
-        help="seconds between streamed robot words (default: 0.06 on a terminal, else 0)",
+        help="seconds between streamed robot words (default: the config's dialog.word_delay_s, "
+        "0.04, on a terminal, else 0)",
+    )
+    add_config_arg(
+        p, "its perception.segment and dialog (voice, word_delay_s) sections, as session's"
     )
     p.set_defaults(func=run)

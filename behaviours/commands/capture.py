@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from behaviours.commands._common import (
+    add_config_arg,
     existing_file,
     existing_path,
     intrinsics_text,
@@ -42,6 +43,7 @@ def register(sub: Any) -> None:
         help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
     )
     p.add_argument("--out", type=path_arg, required=True, help="output folder")
+    add_config_arg(p, "its sim section (the twin; a recording takes nothing from it)")
     p.set_defaults(func=run)
 
 
@@ -105,6 +107,9 @@ def _write_ply(frame: RgbdFrame, path: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Capture and write one frame."""
+    from behaviours.config import load_config
+
+    app = None if args.config is None else load_config(args.config)  # checked first
     output_dir(args.out, "--out")
     if args.replay is not None:
         from hw.replay import Intrinsics, load_frame
@@ -119,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         except ImportError as exc:
             raise InputError(f"the twin is not available: {exc}") from exc
         scene = load_scene(args.scene if args.scene is not None else default_scene_path())
-        with Twin(scene) as twin:
+        with Twin(scene, config=None if app is None else app.sim) as twin:
             frame = twin.head.capture()
     for path in write_frame(frame, args.out):
         print(path)

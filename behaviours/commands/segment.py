@@ -8,7 +8,7 @@ import logging
 import time
 from typing import TYPE_CHECKING, Any
 
-from behaviours.commands._common import intrinsics_text, output_dir, path_arg
+from behaviours.commands._common import add_config_arg, intrinsics_text, output_dir, path_arg
 from bus.errors import IntersegError
 
 if TYPE_CHECKING:
@@ -36,6 +36,7 @@ def register(sub: Any) -> None:
         type=intrinsics_text,
         help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
     )
+    add_config_arg(p, "its perception.segment section")
     p.set_defaults(func=run)
 
 
@@ -103,14 +104,16 @@ def run(args: argparse.Namespace) -> int:
     """Segment ``args.input`` and write the three files into ``args.out``."""
     import cv2
 
+    from behaviours.config import load_config
     from hw.replay import Intrinsics, load_frame
     from perception.segment import segment_frame
 
+    segment = load_config(args.config).perception.segment  # a bad file: nothing is read
     out = output_dir(args.out, "--out")
     intr = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
     frame = load_frame(args.input, intr)
     t0 = time.perf_counter()
-    seg = segment_frame(frame)
+    seg = segment_frame(frame, segment)
     seconds = time.perf_counter() - t0
     labels = seg.label_image()
     cv2.imwrite(str(out / "labels.png"), labels)

@@ -1,6 +1,7 @@
-"""One config story: every ``interseg serve`` node and the eval commands take ``--config``, the
-application's YAML file; each node takes its section, and a bad value is one error line naming
-the file and the field, before anything starts."""
+"""One config story: every ``interseg serve`` node, the eval commands, ``segment``, ``ask``,
+``capture`` and ``ranker`` take ``--config``, the application's YAML file; each node takes its
+section, and a bad value is one error line naming the file and the field, before anything
+starts."""
 
 from __future__ import annotations
 
@@ -233,3 +234,83 @@ def test_the_documented_per_command_defaults_are_the_commands(tmp_path: Path) ->
             assert int(per) == budget.pushes_per_segment
         for cap in re.findall(r"at most (?:push_cap \()?(\d+)", text):
             assert int(cap) == budget.push_cap
+
+
+@pytest.mark.parametrize(
+    ("command", "text", "field"),
+    [
+        (["segment", "f.pcd", "--out", "o"], "perception:\n  segment:\n    mrf: 3\n", "mrf"),
+        (["ask", "f.pcd", "--out", "o"], "dialog:\n  voice: maybe\n", "dialog.voice"),
+        (["capture", "--out", "o"], "sim:\n  renderer: opengl\n", "sim.renderer"),
+        (["ranker", "train", "d", "--out", "m.json"], "sim:\n  physics_hz: 0\n", "physics_hz"),
+        (["ranker", "eval", "d"], "perception:\n  segment:\n    min_segment_points: x\n", "min"),
+    ],
+)
+def test_segment_ask_capture_and_ranker_refuse_a_bad_section_before_any_work(
+    command: list[str], text: str, field: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The file is checked before the input is read (``f.pcd`` and ``d`` do not exist)."""
+    path = _write(tmp_path, text)
+    argv = [str(tmp_path / a) if a in ("f.pcd", "o", "d", "m.json") else a for a in command]
+    _refused([*argv, "--config", str(path)], capsys, str(path), field)
+    assert not (tmp_path / "o").exists() and not (tmp_path / "m.json").exists()
+
+
+class _Stop(Exception):
+    """Raised by a stand-in to end a command once it has shown what it was given."""
+
+
+@pytest.mark.parametrize("command", ["segment", "ask"])
+def test_segment_and_ask_segment_with_the_files_section(
+    command: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hw.replay
+    import perception.segment
+
+    given: list[Any] = []
+
+    def segment_frame(frame: object, cfg: object = None) -> None:
+        given.append(cfg)
+        raise _Stop
+
+    monkeypatch.setattr(hw.replay, "load_frame", lambda path, intr=None: object())
+    monkeypatch.setattr(perception.segment, "segment_frame", segment_frame)
+    path = _write(tmp_path, "perception:\n  segment:\n    min_segment_points: 40\n")
+    argv = [command, str(tmp_path / "f.pcd"), "--out", str(tmp_path / "o"), "--config", str(path)]
+    with pytest.raises(_Stop):
+        main(argv)
+    assert [c.min_segment_points for c in given] == [40]  # type: ignore[attr-defined]
+
+
+def test_capture_runs_the_twin_of_the_files_sim_section(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sim.twin
+
+    given: list[Any] = []
+
+    def twin(scene: object, gui: bool = False, config: object = None) -> None:
+        given.append(config)
+        raise _Stop
+
+    monkeypatch.setattr(sim.twin, "Twin", twin)
+    path = _write(tmp_path, "sim:\n  object_friction: 0.7\n")
+    with pytest.raises(_Stop):
+        main(["capture", "--out", str(tmp_path / "o"), "--config", str(path)])
+    assert [c.object_friction for c in given] == [0.7]  # type: ignore[attr-defined]
+
+
+def test_the_rankers_examples_follow_the_files_sections(tmp_path: Path) -> None:
+    """``ranker train|eval --config``: the examples come from its segmenter and twin, and a
+    cache made with other settings is not reused (the defaults keep the old caches' key)."""
+    from behaviours.cli import build_parser
+    from behaviours.commands.ranker import Settings
+
+    path = _write(tmp_path, "perception:\n  segment:\n    min_segment_points: 40\n")
+    for action in ("train", "eval"):
+        args = build_parser("ranker").parse_args(["ranker", action, "d", "--config", str(path)])
+        settings = Settings.of(args)
+        assert settings.segment is not None and settings.segment.min_segment_points == 40
+        assert set(settings.cache_key()) == {"segment"}
+    plain = build_parser("ranker").parse_args(["ranker", "eval", "d"])
+    assert Settings.of(plain).cache_key() == {}

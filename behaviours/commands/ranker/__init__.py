@@ -48,7 +48,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from behaviours.commands._common import intrinsics_text, output_file, path_text, seed, whole
+from behaviours.commands._common import (
+    add_config_arg,
+    intrinsics_text,
+    output_file,
+    path_text,
+    seed,
+    whole,
+)
 from bus.errors import InputError
 
 __all__ = [
@@ -58,6 +65,7 @@ __all__ = [
     "TWIN_RANGE_SIZE",
     "TWIN_SEED_RANGE",
     "Examples",
+    "Settings",
     "collect_examples",
     "frame_key",
     "frame_roles",
@@ -74,6 +82,8 @@ TRAIN_OUT = "ranker.json"
 
 if TYPE_CHECKING:
     from perception.ranker import Ranker
+    from perception.segment import SegmentConfig
+    from sim.twin_config import TwinConfig
 
 SOURCES = ("segmenter", "gt", "both")
 #: Roles of the frames of DATA in ``ranker train``, by position modulo the cycle's length.
@@ -118,8 +128,55 @@ class Examples:
         return self.X[m], self.y[m]
 
 
+@dataclass(frozen=True)
+class Settings:
+    """How the examples are made: the segmentation and the twin of the configuration file
+    (``--config``: ``perception.segment``, ``sim``); ``None``: their defaults.
+
+    Attributes:
+        segment: the segmenter (and the cloud it builds) the examples come from.
+        sim: the twin that renders the twin scenes.
+    """
+
+    segment: SegmentConfig | None = None
+    sim: TwinConfig | None = None
+
+    @classmethod
+    def of(cls, args: argparse.Namespace) -> Settings:
+        """The settings of ``--config`` (checked: a bad file names the file and the field)."""
+        if getattr(args, "config", None) is None:
+            return cls()
+        from behaviours.config import load_config
+
+        app = load_config(args.config)
+        return cls(app.perception.segment, app.sim)
+
+    def cache_key(self) -> dict[str, str]:
+        """What a cache of examples must have been made with beyond the defaults (an
+        empty key for the defaults, so caches made before the settings existed still fit)."""
+        from perception.segment import SegmentConfig
+        from sim.twin_config import TwinConfig
+
+        key = {}
+        if self.segment is not None and self.segment != SegmentConfig():
+            key["segment"] = repr(self.segment)
+        if self.sim is not None and self.sim != TwinConfig():
+            key["sim"] = repr(self.sim)
+        return key
+
+    def render(
+        self, n_scenes: int, seed: int = 0, cache: str | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`twin_examples` with these settings."""
+        return twin_examples(n_scenes, seed, cache, self)
+
+
 def collect_examples(
-    paths: list[str], source: str, cache: str | None = None, intrinsics: str | None = None
+    paths: list[str],
+    source: str,
+    cache: str | None = None,
+    intrinsics: str | None = None,
+    settings: Settings | None = None,
 ) -> Examples:
     """Features and labels of every training segment of the given frames.
 
@@ -131,8 +188,9 @@ def collect_examples(
         cache: ``.npz`` file to reuse / store the examples.
         intrinsics: ``"fx,fy,cx,cy"`` for RGB-D frames without ``intrinsics.json``
             (``.pcd`` frames always use their own).
+        settings: the segmentation of the examples (``None``: the defaults).
     """
-    X, y, s, kind, frames = _all_examples(paths, cache, intrinsics)
+    X, y, s, kind, frames = _all_examples(paths, cache, intrinsics, settings or Settings())
     keep = np.ones(len(y), dtype=bool)
     if source == "segmenter":
         keep = kind == 0
@@ -144,7 +202,7 @@ def collect_examples(
 
 
 def _all_examples(
-    paths: list[str], cache: str | None, intrinsics: str | None
+    paths: list[str], cache: str | None, intrinsics: str | None, settings: Settings
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     from behaviours.commands.eval import list_scenes, load_scene, object_ids
     from perception.cloud import frame_to_cloud
@@ -158,6 +216,7 @@ def _all_examples(
         "features": list(FEATURE_NAMES),
         "version": FEATURE_VERSION,
         "intrinsics": intrinsics,
+        **settings.cache_key(),
     }
     if cache and Path(cache).is_file():
         with np.load(cache, allow_pickle=False) as d:
@@ -165,7 +224,7 @@ def _all_examples(
                 print(f"examples from cache {cache}", file=sys.stderr)
                 return d["X"], d["y"], d["scene"], d["kind"], frames
     Xs, ys, ss, ks = [], [], [], []
-    cfg = SegmentConfig()
+    cfg = settings.segment or SegmentConfig()
     for k, path in enumerate(frames):
         t = time.perf_counter()
         scene = load_scene(path, None if path.lower().endswith(".pcd") else intrinsics)
@@ -200,7 +259,7 @@ def _all_examples(
 
 
 def twin_examples(
-    n_scenes: int, seed: int = 0, cache: str | None = None
+    n_scenes: int, seed: int = 0, cache: str | None = None, settings: Settings | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Examples (segmenter + ground-truth hypotheses) of ``n_scenes`` random twin scenes.
 
@@ -213,6 +272,7 @@ def twin_examples(
         cache: ``.npz`` file to reuse / store the examples (keyed by the seed, the number
             of scenes and the feature version; the scenes themselves depend on the twin's
             code too, so drop the cache when that changes).
+        settings: the segmentation and the twin (``None``: the defaults).
 
     Returns:
         ``(X, y)``: (S, F) float64 features and (S,) int64 labels, 1 = wrong.
@@ -221,20 +281,24 @@ def twin_examples(
 
     if not 0 <= n_scenes <= TWIN_RANGE_SIZE:
         raise InputError(f"twin scenes must be 0..{TWIN_RANGE_SIZE}, got {n_scenes}")
-    key = {"seed": seed, "scenes": n_scenes, "features": list(FEATURE_NAMES)}
+    settings = settings or Settings()
+    key: dict[str, Any] = {"seed": seed, "scenes": n_scenes, "features": list(FEATURE_NAMES)}
     key["version"] = FEATURE_VERSION
+    key.update(settings.cache_key())
     if cache and Path(cache).is_file():
         with np.load(cache, allow_pickle=False) as d:
             if json.loads(str(d["key"])) == key:
                 print(f"twin examples from cache {cache}", file=sys.stderr)
                 return d["X"], d["y"]
-    X, y = _render_twin_examples(n_scenes, seed)
+    X, y = _render_twin_examples(n_scenes, seed, settings)
     if cache:
         np.savez(cache, X=X, y=y, key=np.array(json.dumps(key)))
     return X, y
 
 
-def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def _render_twin_examples(
+    n_scenes: int, seed: int, settings: Settings
+) -> tuple[np.ndarray, np.ndarray]:
     from perception.cloud import frame_to_cloud
     from perception.ranker_examples import ground_truth_hypotheses, training_examples
     from perception.segment import SegmentConfig, segment_cloud
@@ -242,7 +306,7 @@ def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndar
     from sim.twin import Twin
 
     rng = np.random.default_rng(seed)
-    cfg = SegmentConfig()
+    cfg = settings.segment or SegmentConfig()
     Xs, ys = [], []
     twin: Twin | None = None
     try:
@@ -250,7 +314,7 @@ def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndar
             t = time.perf_counter()
             scene = random_scene(int(rng.integers(2, 6)), seed=seed * TWIN_RANGE_SIZE + k)
             if twin is None:
-                twin = Twin(scene)
+                twin = Twin(scene, config=settings.sim)
                 twin.start()
             else:
                 twin.reset(scene)
@@ -341,7 +405,9 @@ def _split_real(args: argparse.Namespace) -> tuple[Examples, dict[str, list[str]
 
     data = args.data or _default_data()
     extra = list(args.held_out or [])
-    real = collect_examples(data + extra, args.source, args.cache, args.intrinsics)
+    real = collect_examples(
+        data + extra, args.source, args.cache, args.intrinsics, Settings.of(args)
+    )
     extra_keys = {frame_key(f) for f in list_scenes(extra)} if extra else set()
     roles = frame_roles([f for f in real.frames if f not in extra_keys])
     roles.update(dict.fromkeys(extra_keys, "held_out"))
@@ -378,6 +444,7 @@ def run_train(args: argparse.Namespace) -> int:
         raise InputError("--replace-shipped writes the shipped model: give it or --out, not both")
     out = DEFAULT_MODEL_PATH if args.replace_shipped else Path(args.out or TRAIN_OUT)
     output_file(out, "--out")  # before the training, not after it
+    settings = Settings.of(args)
     real, frames = _split_real(args)
     scenes = {
         "train": args.twin,
@@ -385,7 +452,9 @@ def run_train(args: argparse.Namespace) -> int:
         "held_out": args.twin_held_out,
     }
     twin = {
-        role: twin_examples(n, TWIN_SEED_RANGE[role], _twin_cache(args.cache, role)) if n else None
+        role: settings.render(n, TWIN_SEED_RANGE[role], _twin_cache(args.cache, role))
+        if n
+        else None
         for role, n in scenes.items()
     }
     X, y, dom = _role_examples(real, frames, twin, "train")
@@ -598,4 +667,7 @@ def _add_example_args(q: argparse.ArgumentParser) -> None:
         action="store_false",
         help="keep the default C and gamma (default: chosen by cross-validation on the "
         "training examples)",
+    )
+    add_config_arg(
+        q, "its perception.segment (the segmenter the examples come from) and sim sections"
     )

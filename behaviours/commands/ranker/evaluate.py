@@ -43,6 +43,7 @@ import numpy as np
 from behaviours.commands.ranker import (
     TWIN_SEED_RANGE,
     Examples,
+    Settings,
     _twin_cache,
     collect_examples,
     twin_examples,
@@ -296,7 +297,8 @@ def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dic
     from perception.ranker import Ranker
     from perception.ranker_examples import align_moments
 
-    Xt, yt = twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
+    render = Settings.of(args).render
+    Xt, yt = render(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
     raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
     p = Ranker(tune=args.tune).fit(align_moments(Xt, X), yt).decision_function(X)
     out = {
@@ -442,7 +444,8 @@ def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``interseg ranker eval``."""
     from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, Ranker
 
-    real = collect_examples(args.data, args.source, args.cache, args.intrinsics)
+    settings = Settings.of(args)
+    real = collect_examples(args.data, args.source, args.cache, args.intrinsics, settings)
     result: dict[str, Any] = {
         **_paper_protocol(args, real.X, real.y),
         "n_examples": len(real.y),
@@ -453,12 +456,12 @@ def run_eval(args: argparse.Namespace) -> int:
         result["twin"] = _twin_to_real(args, real.X, real.y)
     if args.by == "category":
         twin = (
-            twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
+            settings.render(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
             if args.twin
             else None
         )
         held_twin = (
-            twin_examples(
+            settings.render(
                 args.held_out_twin,
                 TWIN_SEED_RANGE["held_out"],
                 _twin_cache(args.cache, "held_out"),
@@ -486,6 +489,7 @@ def run_eval(args: argparse.Namespace) -> int:
         args.held_out_twin,
         args.held_out_twin_seed,
         _twin_cache(args.cache, "held_out"),
+        render=settings.render,
         scores=scores,
     )
     result["held_out"] = held
