@@ -1,10 +1,13 @@
-"""The house rules of docs/architecture.md, checked: module and function sizes."""
+"""The house rules of docs/architecture.md, checked: module and function sizes, and which
+modules may import the bus's transport."""
 
 from __future__ import annotations
 
 import ast
 import re
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("bus", "hw", "sim", "perception", "manipulation", "dialog", "behaviours")
@@ -39,3 +42,56 @@ def test_no_function_over_80_lines() -> None:
         and f.end_lineno - f.lineno + 1 > 80
     ]
     assert not long, long
+
+
+#: The bus's transport and the frameworks the algorithm modules may not import: only each
+#: service package's ``service`` module talks to the bus (docs/architecture.md).
+TRANSPORT = ("zenoh", "py_trees", "pybullet", "bus.session", "bus.rpc", "bus.node")
+SERVICE_PACKAGES = ("perception", "manipulation", "dialog")
+
+
+def _imported(tree: ast.AST) -> set[str]:
+    """Every module an ``import`` or ``from … import`` names, at any depth (lazy ones too)."""
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
+    return out
+
+
+def _is_in(name: str, modules: tuple[str, ...]) -> bool:
+    return any(name == m or name.startswith(f"{m}.") for m in modules)
+
+
+def test_only_the_service_modules_import_the_bus_transport() -> None:
+    """Algorithm modules use the bus's message and error types only (``bus.messages``,
+    ``bus.errors``, …); the transport is the service modules'."""
+    offenders, services_on_the_bus = [], set()
+    for pkg in SERVICE_PACKAGES:
+        for p in sorted((ROOT / pkg).rglob("*.py")):
+            module = ".".join(p.relative_to(ROOT).with_suffix("").parts)
+            found = sorted(n for n in _imported(ast.parse(p.read_text())) if _is_in(n, TRANSPORT))
+            if module == f"{pkg}.service":
+                if found:
+                    services_on_the_bus.add(module)
+            elif found:
+                offenders.append(f"{module}: {', '.join(found)}")
+    assert not offenders, offenders
+    assert services_on_the_bus == {f"{pkg}.service" for pkg in SERVICE_PACKAGES}
+
+
+def test_the_import_linter_contract_says_the_same() -> None:
+    """pyproject.toml's "algorithm modules are pure" contract forbids :data:`TRANSPORT` to
+    the three service packages and lets only their ``service`` modules through."""
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11 on
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]
+    (pure,) = [c for c in config["contracts"] if c["name"].startswith("algorithm modules")]
+    assert sorted(pure["source_modules"]) == sorted(SERVICE_PACKAGES)
+    assert sorted(pure["forbidden_modules"]) == sorted(TRANSPORT)
+    rules = pure.get("ignored_imports", pure.get("ignore_imports", []))
+    let_through = {rule.split(" -> ")[0] for rule in rules}
+    assert let_through == {f"{pkg}.service" for pkg in SERVICE_PACKAGES}
