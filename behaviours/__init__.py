@@ -2,7 +2,8 @@
 configuration, the wiring of the nodes, the run's record and report, and the command line.
 
 - :mod:`behaviours.trees` — the tree: look → segment → rank → ask or push → re-segment →
-  verify → again; :mod:`behaviours.leaves` — its generic service-call leaf;
+  verify → again, built from :mod:`behaviours.tree_parts` (py_trees' parts to run it, plain
+  ones to draw it); :mod:`behaviours.leaves` — its generic service-call leaf;
   :mod:`behaviours.steps` — what each leaf does (the one place knowing the services'
   messages); :mod:`behaviours.blackboard` — every blackboard key; :mod:`behaviours.services`
   — helpers about the services' replies.
@@ -46,6 +47,7 @@ __all__ = [
     "signals",
     "steps",
     "tree_drawing",
+    "tree_parts",
     "tree_run",
     "trees",
     "viewer",

@@ -10,6 +10,7 @@ binary codec and every message type. It imports no other interseg package.
 - :mod:`bus.messages` — platform messages: frames, arm, wrench, moves, ground truth, replies.
 - :mod:`bus.perception_msgs`, :mod:`bus.manipulation_msgs`, :mod:`bus.dialog_msgs` — the
   services' requests and replies; :mod:`bus.acts` — dialog acts.
+- :mod:`bus.limits` — the physical bounds messages and the configuration share.
 - :mod:`bus.errors` — the one error hierarchy (``IntersegError``: ``ConfigError``,
   ``InputError``, ``DeviceError``, …).
 
@@ -22,6 +23,7 @@ __all__ = [
     "dialog_msgs",
     "errors",
     "keys",
+    "limits",
     "manipulation_msgs",
     "messages",
     "node",

@@ -5,15 +5,24 @@
   the vocalizer and the JSGF grammar of the speech recogniser; its parts are
   :mod:`dialog.patterns` (the pattern syntax and :class:`~dialog.patterns.Phrase`),
   :mod:`dialog.phrases` (the domain phrases) and :mod:`dialog.tokens` (tokenizing).
-- :mod:`dialog.interpreter` — best phrase sequence in the words; fillers, repairs.
+- :mod:`dialog.interpreter` — best phrase sequence in the words; fillers, repairs;
+  :mod:`dialog.wordlists` — the words it skips, drops or reads as changing a meaning;
+  :mod:`dialog.spelling` — typing and recognition slips; :mod:`dialog.answer_parts` — what
+  an answer's phrases say, part by part.
 - :mod:`dialog.contextualizer` — ellipsis, anaphora, yes/no, barge-in awareness.
 - :mod:`dialog.action_manager` — dialog state, referring expressions, disambiguation.
 - :mod:`dialog.vocalizer` — robot acts → words.
-- :mod:`dialog.recognizer`, :mod:`dialog.speech` — typed words, pocketsphinx, espeak-ng.
+- :mod:`dialog.recognizer`, :mod:`dialog.speech` — typed words, pocketsphinx, espeak-ng;
+  :mod:`dialog.adapt` — per-speaker adaptation of the acoustic model (sphinxtrain);
+  :mod:`dialog.recorded` — recorded audio in place of a microphone and a loudspeaker.
 - :mod:`dialog.iu`, :mod:`dialog.modules`, :mod:`dialog.payloads` — incremental units
   (ADD/REVOKE/COMMIT, grounded_in) and the modules; :mod:`dialog.session` wires them.
 - :mod:`dialog.runner` — the only place with threads: input, streaming output with
   barge-in, the threaded module runner, the conversation loop.
+- :mod:`dialog.console` — the person's terminal, shared by the robot's lines and the
+  tree's progress lines.
+- :mod:`dialog.refs` — object concepts ↔ the dialog acts' ``ObjectRef``, and the segments
+  placed on the table for their names.
 - :mod:`dialog.service` — ``dialog/ask`` on the bus.
 - :mod:`dialog.simulated_speaker` — the simulated person's wordings (``oracle-speech``).
 
@@ -23,7 +32,9 @@ The modules are imported by their own names; the package exports them, nothing e
 __all__ = [
     "action_manager",
     "adapt",
+    "answer_parts",
     "concepts",
+    "console",
     "contextualizer",
     "grammar",
     "interpreter",

@@ -95,3 +95,50 @@ def test_the_import_linter_contract_says_the_same() -> None:
     rules = pure.get("ignored_imports", pure.get("ignore_imports", []))
     let_through = {rule.split(" -> ")[0] for rule in rules}
     assert let_through == {f"{pkg}.service" for pkg in SERVICE_PACKAGES}
+
+
+def _package_modules(pkg: Path) -> set[str]:
+    """The public modules and sub-packages of the package ``pkg``."""
+    files = {p.stem for p in pkg.glob("*.py") if not p.stem.startswith("_")}
+    return files | {d.name for d in pkg.iterdir() if (d / "__init__.py").is_file()}
+
+
+def _all_of(tree: ast.Module) -> list[str]:
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
+        ):
+            return list(ast.literal_eval(node.value))
+    return []
+
+
+def test_every_package_init_says_what_it_holds_and_exports_it() -> None:
+    """Each package's ``__init__`` names every module of it in its docstring and has an
+    ``__all__``; a top-level package exports its modules, each of them (docs/architecture.md:
+    "Each package's ``__init__.py`` lists its modules")."""
+    unnamed, wrong_all = [], []
+    for pkg in PACKAGES:
+        for init in sorted((ROOT / pkg).rglob("__init__.py")):
+            tree = ast.parse(init.read_text())
+            doc = ast.get_docstring(tree) or ""
+            modules = _package_modules(init.parent)
+            where = str(init.relative_to(ROOT))
+            unnamed += [f"{where}: {m}" for m in sorted(modules) if not re.search(rf"\b{m}\b", doc)]
+            exported = _all_of(tree)
+            if not exported or (init.parent == ROOT / pkg and sorted(exported) != sorted(modules)):
+                wrong_all.append(f"{where}: __all__ {sorted(exported)} vs {sorted(modules)}")
+    assert not unnamed, f"modules the package docstring does not name: {unnamed}"
+    assert not wrong_all, wrong_all
+
+
+def test_the_architecture_names_every_module() -> None:
+    """docs/architecture.md's layout names each module and sub-package of the packages, so a
+    newcomer finds from it where each is (a new module goes into the layout too)."""
+    doc = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    missing = [
+        str(p.relative_to(ROOT))
+        for p in _modules()
+        if not (name := p.parent.name if p.stem == "__init__" else p.stem).startswith("_")
+        and not re.search(rf"\b{name}\b", doc)
+    ]
+    assert not missing, f"modules docs/architecture.md does not name: {missing}"
