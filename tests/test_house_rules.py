@@ -18,6 +18,7 @@ def _modules() -> list[Path]:
     return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
 
 
+@pytest.mark.slow
 def test_no_module_over_800_lines_and_a_reason_at_the_top_of_those_over_500() -> None:
     over, unexplained = [], []
     for p in _modules():
@@ -32,6 +33,7 @@ def test_no_module_over_800_lines_and_a_reason_at_the_top_of_those_over_500() ->
     assert not unexplained, f"over 500 lines without the reason in the docstring: {unexplained}"
 
 
+@pytest.mark.slow
 def test_no_function_over_80_lines() -> None:
     long = [
         f"{p.relative_to(ROOT)}:{f.lineno} {f.name} ({f.end_lineno - f.lineno + 1})"
@@ -66,6 +68,7 @@ def _is_in(name: str, modules: tuple[str, ...]) -> bool:
     return any(name == m or name.startswith(f"{m}.") for m in modules)
 
 
+@pytest.mark.slow
 def test_only_the_service_modules_import_the_bus_transport() -> None:
     """Algorithm modules use the bus's message and error types only (``bus.messages``,
     ``bus.errors``, …); the transport is the service modules'."""

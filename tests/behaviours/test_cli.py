@@ -21,6 +21,7 @@ def test_tree_ascii_and_dot_need_no_services(capsys) -> None:  # type: ignore[no
     assert capsys.readouterr().out.startswith("digraph")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("dot") is None, reason="graphviz is not installed")
 def test_tree_png(tmp_path) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "tree.png"

@@ -161,6 +161,7 @@ def test_explore_viewer_port_out_of_range(capsys) -> None:  # type: ignore[no-un
 # ----------------------------------------------------------------------------- numbers
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "value", ["nan,615,320,240", "0,615,320,240", "615,-615,320,240", "615,615,inf,240", "1,2,3"]
 )
@@ -211,6 +212,7 @@ def test_ask_timeout_nan(pcd: Path, tmp_path: Path, capsys) -> None:  # type: ig
 # ----------------------------------------------------------------------------- config files
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("yaml_text", "field"),
     [
@@ -397,6 +399,7 @@ def test_ranker_train_leaves_the_shipped_model_alone_by_default(  # type: ignore
     refused(["ranker", "train", "--out", str(tmp_path)], capsys, "--out", "folder")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("content", "why"),
     [

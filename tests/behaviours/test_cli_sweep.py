@@ -149,6 +149,7 @@ def _argv(argv: list[str], tmp_path: Path) -> list[str]:
     return [w.replace("{tmp}", str(tmp_path)).replace("{file}", str(a_file)) for w in argv]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("argv", "named"), CASES, ids=[" ".join(c[0]) for c in CASES])
 def test_bad_input_is_one_line_naming_the_flag(  # type: ignore[no-untyped-def]
     argv: list[str], named: str, tmp_path: Path, capsys
@@ -156,6 +157,7 @@ def test_bad_input_is_one_line_naming_the_flag(  # type: ignore[no-untyped-def]
     refused(_argv(argv, tmp_path), capsys, named)
 
 
+@pytest.mark.slow
 def test_a_negative_seed_in_a_process_of_its_own() -> None:
     """The blind tester's case, as a user runs it: exit 2, one line, no traceback."""
     done = subprocess.run(

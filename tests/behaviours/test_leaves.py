@@ -96,6 +96,7 @@ def test_timeout_fails_with_the_service_named(sessions) -> None:  # type: ignore
     assert bbk.get(bbk.FRAME) is None
 
 
+@pytest.mark.slow
 def test_terminate_cancels_and_late_reply_is_ignored(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     served: list[float] = []
@@ -178,6 +179,7 @@ def test_unusable_reply_fails_the_leaf(sessions) -> None:  # type: ignore[no-unt
         assert "head/capture: unusable reply: division by zero" in leaf.feedback_message
 
 
+@pytest.mark.slow
 def test_missing_service_waits_then_carries_on_when_it_comes_back(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     leaf = _capture_leaf(b)
@@ -207,6 +209,7 @@ def test_missing_service_fails_naming_the_node_after_the_wait(sessions) -> None:
     assert "the head node is not on the bus" in leaf.feedback_message
 
 
+@pytest.mark.slow
 def test_service_killed_mid_request_fails_naming_the_service(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     node = _slow_head(a, 0.8, [])

@@ -162,6 +162,7 @@ def test_serve_dialog_takes_its_section(
     assert [c.word_delay_s for c in channels] == [0.2]
 
 
+@pytest.mark.slow
 def test_serve_sim_takes_its_section(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -18,6 +18,7 @@ def _decode(png: bytes) -> np.ndarray:
     return img
 
 
+@pytest.mark.slow
 def test_roc_gives_each_sets_auc_and_marks_a_one_class_set(tmp_path: Path) -> None:
     y = np.array([0, 0, 0, 1, 1, 1])
     perfect = np.array([0.1, 0.2, 0.3, 0.7, 0.8, 0.9])
@@ -38,6 +39,7 @@ def test_roc_gives_each_sets_auc_and_marks_a_one_class_set(tmp_path: Path) -> No
     assert _decode((tmp_path / "roc.png").read_bytes()).shape[0] > 400
 
 
+@pytest.mark.slow
 def test_roc_of_a_models_held_out_sets(tmp_path: Path) -> None:
     from behaviours.commands.ranker import Examples
     from behaviours.commands.ranker.evaluate import held_out_of_model

@@ -33,6 +33,7 @@ def _examples(per_frame: int = 12, flip: str | None = None) -> Examples:
     return Examples(np.concatenate(X), np.concatenate(y), np.concatenate(scene), frames)
 
 
+@pytest.mark.slow
 def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
     ex = _examples()
     table = leave_category_out(ex, None, tune=False)
@@ -52,6 +53,7 @@ def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
     assert any(line.strip().startswith("pooled") for line in lines)
 
 
+@pytest.mark.slow
 def test_held_out_twin_scenes_get_their_own_row() -> None:
     rng = np.random.default_rng(2)
     lab = np.arange(80) % 2

@@ -159,6 +159,7 @@ def test_a_run_folder_in_use_is_refused_and_left_as_its_run_writes_it(tmp_path: 
     Recorder(root, tmp_path, None).close()  # free again once the run ended
 
 
+@pytest.mark.slow
 def test_a_run_folder_locked_by_another_process_is_refused_before_anything_is_written(
     tmp_path: Path, sessions: list[Any]
 ) -> None:

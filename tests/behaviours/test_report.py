@@ -92,6 +92,7 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
         assert f'fill="{colour}"' not in svg.split("legend", 1)[-1]
 
 
+@pytest.mark.slow
 def test_a_run_interrupted_says_it_ended_early_and_draws_the_tree_as_it_stood(
     sessions, tmp_path, monkeypatch
 ) -> None:  # type: ignore[no-untyped-def]

@@ -249,6 +249,7 @@ def test_a_run_that_ends_while_a_service_is_gone_fails(tmp_path) -> None:  # typ
     assert exit_status(result) == 1
 
 
+@pytest.mark.slow
 def test_a_push_stopped_by_someone_else_ends_the_run_and_nothing_pushes_again(
     tmp_path: Path,
 ) -> None:

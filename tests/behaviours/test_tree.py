@@ -257,6 +257,7 @@ def _cfg(ranker_alone: str = "always", **budget: float) -> AppConfig:
     return AppConfig(budget=b, policy=policy, tick_period_s=0.005)
 
 
+@pytest.mark.slow
 def test_exploration_pushes_the_doubtful_segment_and_trusts_what_moved(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     world = FakeWorld(p_wrong=[[0.9, 0.2], [0.9, 0.2]])
@@ -300,6 +301,7 @@ def test_exploration_pushes_the_doubtful_segment_and_trusts_what_moved(sessions,
     assert (tmp_path / "report.html").read_text().count("<img") >= len(images)
 
 
+@pytest.mark.slow
 def test_an_uncalibrated_ranker_makes_nothing_confident_every_segment_is_pushed(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     world = FakeWorld(p_wrong=[[0.9, 0.2], [0.9, 0.2], [0.9, 0.2]])
@@ -313,6 +315,7 @@ def test_an_uncalibrated_ranker_makes_nothing_confident_every_segment_is_pushed(
     assert any("≤ 2 pushes a segment" in ln for ln in lines)
 
 
+@pytest.mark.slow
 def test_under_segmented_push_splits_what_did_not_move(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     world = FakeWorld(p_wrong=[[0.9], [0.1, 0.1]], merged_scenes=2)
@@ -323,6 +326,7 @@ def test_under_segmented_push_splits_what_did_not_move(sessions, tmp_path) -> No
     assert result.metrics["segmented"] == 2
 
 
+@pytest.mark.slow
 def test_unexpected_wrench_stops_the_arm_and_still_reports(sessions, tmp_path) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     world = FakeWorld(segment_delay_s=1.5)
@@ -439,6 +443,7 @@ def test_time_budget_preempts_a_push_and_stops_the_arm(sessions, tmp_path) -> No
     assert world.stops >= 1  # the abandoned push stopped the arm
 
 
+@pytest.mark.slow
 def test_failed_retreat_counts_as_a_push_and_sends_the_arm_home(sessions) -> None:  # type: ignore[no-untyped-def]
     from bus.manipulation_msgs import PushOutcome, PushStatus
 
@@ -466,6 +471,7 @@ def test_failed_retreat_counts_as_a_push_and_sends_the_arm_home(sessions) -> Non
     assert result.verdict == "every segment is confident"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("stage", "reason"),
     [

@@ -174,6 +174,7 @@ def test_interseg_tree_draws_the_run_tree_without_py_trees(person: bool, retries
     assert dot_tree(plain, "t", statuses) == dot_tree(run, "t", statuses)
 
 
+@pytest.mark.slow
 def test_the_tree_command_imports_no_py_trees() -> None:
     import subprocess
     import sys

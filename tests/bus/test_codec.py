@@ -23,6 +23,7 @@ from bus.messages import (
 dtypes = st.sampled_from(["<f4", ">f4", "<f8", "<i4", ">i2", "|u1", "<u2", "?"])
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(
     arr=dtypes.flatmap(lambda d: hnp.arrays(np.dtype(d), hnp.array_shapes(max_dims=3, max_side=6)))

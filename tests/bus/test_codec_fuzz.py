@@ -462,6 +462,7 @@ def _cases_of(name: str, n: int) -> list[bytes]:
     return [data for t, _, data in fuzz_cases(SEED + 1) if t == name][:n]
 
 
+@pytest.mark.slow
 def test_fuzzed_requests_to_a_live_server_get_malformed_replies(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     moves = _cases_of("CartesianMove", 100)
@@ -486,6 +487,7 @@ def test_fuzzed_requests_to_a_live_server_get_malformed_replies(sessions) -> Non
             Client(b, "interseg/twin/arm/move", Ack).call(Wrench.zero(), 5.0)
 
 
+@pytest.mark.slow
 def test_fuzzed_samples_are_counted_by_a_live_subscription(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     wrenches = _cases_of("Wrench", 100)

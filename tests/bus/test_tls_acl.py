@@ -176,6 +176,7 @@ def test_rpc_over_tls_and_the_arm_keys_only_for_the_nodes_allowed(network: Netwo
         assert out.status.value == "reached" and len(arm.moves) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("cert", "trusts"),
     [
@@ -188,6 +189,7 @@ def test_a_node_outside_the_ca_cannot_connect(network: Network, cert: str, trust
         network.node(cert, ca=trusts)
 
 
+@pytest.mark.slow
 def test_a_plain_tcp_client_cannot_connect(network: Network) -> None:
     port = network.endpoint.rsplit(":", 1)[1]
     with pytest.raises(ConfigError, match="cannot open a zenoh session"):

@@ -23,6 +23,7 @@ def answer(ctx: str, text: str) -> DialogAct | None:
     return c.contextualize(INTERP.interpret(tokenize(text)), text)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text",
     [
@@ -45,6 +46,7 @@ def test_a_no_to_a_merge_question_is_never_a_merge(text: str) -> None:
     assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "kind"),
     [
@@ -80,6 +82,7 @@ def test_a_refused_split_is_not_a_split(text: str) -> None:
     assert act is not None and act.kind == ActKind.NEG_FEEDBACK
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "relation"),
     [
@@ -106,6 +109,7 @@ def test_one_as_a_pronoun_in_a_count_answer() -> None:
     assert act is not None and act.object is not None and act.object.place == "leftmost"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text",
     ["yes, only two", "just two, yes", "there are just two", "there's only two", "yep, two"],
@@ -115,6 +119,7 @@ def test_restrictive_words_confirm_the_robot_count(text: str) -> None:
     assert act is not None and act.kind == ActKind.CONFIRM_SCENE
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind", "n"),
     [
@@ -135,6 +140,7 @@ def test_restrictive_words_keep_the_phrase_they_modify(
     assert act is not None and (act.kind, act.nobjects) == (kind, n)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "colors"),
     [
@@ -166,6 +172,7 @@ def test_never_the_same_segment_twice() -> None:
     assert act is None or act.kind != ActKind.ASSERT_MERGE
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text",
     [

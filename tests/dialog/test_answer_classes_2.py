@@ -30,6 +30,7 @@ def kind(ctx: str, text: str) -> ActKind | None:
     return act.kind if act is not None else None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["split_green", "count2", "check"])
 @pytest.mark.parametrize(
     "text",
@@ -63,6 +64,7 @@ def test_a_negated_modal_frame_refuses(text: str) -> None:
     assert kind("split_green", text) == ActKind.NEG_FEEDBACK
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["check", "count2"])
 @pytest.mark.parametrize(
     "text",
@@ -82,6 +84,7 @@ def test_a_hesitation_is_not_a_yes() -> None:
     assert kind("check", "hmm, mm") is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["check", "count2"])
 @pytest.mark.parametrize(
     "text",
@@ -133,6 +136,7 @@ def test_almost_right_is_not_right(text: str, want: ActKind) -> None:
     assert kind("check", text) == want
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["count2", "check", "split_green", "rel_top", "merge", "which"])
 @pytest.mark.parametrize(
     "text",
@@ -157,6 +161,7 @@ def test_an_answer_to_which_that_names_no_candidate_changes_nothing(text: str) -
     assert act is None or act.kind not in CHANGING, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "place"),
     [
@@ -175,6 +180,7 @@ def test_an_answer_to_which_by_side(text: str, place: str) -> None:
     assert act.object.color == "green"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "relation", "n"),
     [
@@ -247,6 +253,7 @@ def test_a_count_inside_a_segment_splits_it(ctx: str, text: str, color: str, n: 
     assert act.object is not None and act.object.color == color and act.nobjects == n
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "color", "place"),
     [
@@ -291,6 +298,7 @@ def test_a_count_told_from_none_is_not_understood(ctx: str) -> None:
     assert answer("count2", "four, you missed one") is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["split_green", "rel_top", "merge", "check"])
 @pytest.mark.parametrize(
     "text", ["it's whole", "they're stuck together", "it is glued", "they are wobbly"]
@@ -300,6 +308,7 @@ def test_it_is_before_a_word_not_understood_is_no_yes(ctx: str, text: str) -> No
     assert act is None or act.kind not in CHANGING, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["split_green", "rel_top", "merge"])
 def test_a_plain_it_is_is_still_a_yes(ctx: str) -> None:
     for text in ("it is", "yes it is", "yes, they are", "it is, thanks"):
@@ -307,6 +316,7 @@ def test_a_plain_it_is_is_still_a_yes(ctx: str) -> None:
         assert act is not None and act.kind in CHANGING, (text, act)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["split_green", "rel_top", "merge", "check"])
 @pytest.mark.parametrize("text", ["yes and no", "yes... no", "yeah, nope"])
 def test_a_yes_and_a_no_is_not_known(ctx: str, text: str) -> None:
@@ -320,6 +330,7 @@ def test_a_corrected_yes_and_no_is_the_correction() -> None:
     assert kind("rel_top", "yes, no, wait, no") == ActKind.NEG_FEEDBACK
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", ["which", "split_green", "check"])
 @pytest.mark.parametrize(
     "text",

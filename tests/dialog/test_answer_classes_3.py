@@ -32,6 +32,7 @@ def test_speller_corrects_one_slip_to_a_single_word() -> None:
     assert s.correct(["tower", "the", "obj"]) == ["tower", "the", "obj"]  # substitution, short
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind", "n"),
     [
@@ -58,6 +59,7 @@ def test_which_slip_reads_the_place() -> None:
     assert act is not None and act.object is not None and act.object.place == "rightmost"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text"),
     [
@@ -104,6 +106,7 @@ def test_no_with_the_pairs_count_to_a_merge_is_a_no(text: str) -> None:
     assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text"),
     [
@@ -123,6 +126,7 @@ def test_no_its_wrong_to_is_this_correct(text: str) -> None:
     assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind"),
     [
@@ -144,6 +148,7 @@ def test_homophones_actually_and_a_single(ctx: str, text: str, kind: ActKind) ->
         assert act.nobjects in (1, 3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text"),
     [
@@ -195,6 +200,7 @@ def test_a_count_beside_words_not_understood_is_asked_again(text: str) -> None:
     assert act is None or act.kind not in DECISIVE, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind"),
     [
@@ -211,6 +217,7 @@ def test_distinctness_beside_a_count_only_counts(ctx: str, text: str, kind: ActK
     assert act is not None and act.kind == kind, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind"),
     [

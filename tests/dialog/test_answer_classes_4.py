@@ -39,6 +39,7 @@ def test_correlative_one_is_found_only_with_its_partner() -> None:
     assert correlative_ones(tokenize("one and one more than the other")) == {2}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "color"),
     [
@@ -127,6 +128,7 @@ def test_handing_the_choice_back_is_explore(ctx: str, text: str) -> None:
     assert act is not None and act.kind == EXPLORE, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "kind", "n"),
     [
@@ -162,6 +164,7 @@ def test_a_part_told_by_the_other(ctx: str, text: str, relation: Relation) -> No
     assert act.relation == relation and act.nobjects == 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text",
     ["no, each is its own object", "each one is its own thing", "they are their own objects"],
@@ -233,6 +236,7 @@ _NAMED = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ctx", sorted(_NAMED))
 @pytest.mark.parametrize("form", _WRONG_FORMS)
 def test_x_is_wrong_means_x_needs_splitting_in_every_context(ctx: str, form: str) -> None:
@@ -255,6 +259,7 @@ def test_x_is_wrong_means_x_needs_splitting_in_every_context(ctx: str, form: str
 # ---- changes to the segmentation only on what the person positively said
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text"),
     [
@@ -271,6 +276,7 @@ def test_not_knowing_and_hedges_beside_a_claim_change_nothing(ctx: str, text: st
     assert act is None or act.kind not in DECISIVE, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind"),
     [
@@ -290,6 +296,7 @@ def test_a_negated_reference_takes_back_or_contrasts(ctx: str, text: str, kind: 
         assert ctx != "which" or act.object.place == "leftmost"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "kind"),
     [
@@ -313,6 +320,7 @@ def test_a_slip_alone_changes_nothing(ctx: str, text: str) -> None:
     assert answer(ctx, text) is None
 
 
+@pytest.mark.slow
 def test_a_slip_with_words_around_it_is_read() -> None:
     act = answer("split_green", "the yelow one")
     assert act is not None and act.object is not None and act.object.color == "yellow"

@@ -56,6 +56,7 @@ def test_informal_yes_no_and_relations(ctx: str, text: str, kind: ActKind) -> No
     assert act is not None and act.kind == kind, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "color", "place", "relation"),
     [
@@ -78,6 +79,7 @@ def test_a_reason_after_the_object_named(
     assert act.relation == want
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "color", "n"),
     [
@@ -108,6 +110,7 @@ def test_it_is_the_scene_when_nothing_is_named(ctx: str, text: str, n: int) -> N
     assert act is not None and act.kind == SCENE and act.nobjects == n, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "place"),
     [
@@ -136,6 +139,7 @@ def test_how_an_object_looks_is_left_out() -> None:
     assert attribute_words(tokenize("it is two objects")) == frozenset()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind"),
     [
@@ -172,6 +176,7 @@ def test_a_part_of_the_other_is_one_object(text: str) -> None:
     assert sorted(str(o.color) for o in act.objects) == ["blue", "red"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text",
     [

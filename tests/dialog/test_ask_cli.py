@@ -91,6 +91,7 @@ def test_ask_is_registered() -> None:
     assert args.voice and str(args.log) == "l.jsonl"
 
 
+@pytest.mark.slow
 def test_ask_on_an_empty_table_says_so_and_writes_empty_results(
     data_root: Path,
     tmp_path: Path,

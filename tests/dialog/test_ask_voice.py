@@ -96,6 +96,7 @@ def test_ask_enrols_the_speaker_from_the_first_recordings(data_root: Path, tmp_p
     assert user[0]["act"] == "AssertScene" and user[0]["args"] == {"nobjects": 3}
 
 
+@pytest.mark.slow
 @needs_espeak
 def test_enrolment_stops_on_silence_and_the_session_goes_on_unadapted() -> None:
     import io

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.action_manager import ActionManager
 from dialog.contextualizer import Contextualizer
@@ -124,6 +126,7 @@ def test_referring_expressions_colour_place_anaphora() -> None:
     )
 
 
+@pytest.mark.slow
 def test_disambiguation_when_two_segments_share_a_colour() -> None:
     s = DialogSession()
     segs = [
@@ -173,6 +176,7 @@ def test_not_understood_reprompts_then_gives_up() -> None:
     assert [e.act for e in s.log if e.speaker == "user"][-1] == "NotUnderstood"
 
 
+@pytest.mark.slow
 def test_merge_two_segments_named_by_their_shared_colour() -> None:
     s = DialogSession()
     segs = [
@@ -273,6 +277,7 @@ def test_a_no_to_the_clarifying_question_can_name_the_segment_meant() -> None:
     assert [a.kind for a in sent] == [ActKind.NEG_FEEDBACK]
 
 
+@pytest.mark.slow
 def test_an_unseen_colour_with_a_place_asks_about_the_segment_there() -> None:
     b1 = ObjectRef(id=1, color="blue", place="leftmost")
     b2 = ObjectRef(id=2, color="blue", place="rightmost")
@@ -305,6 +310,7 @@ def test_an_ambiguous_reference_is_a_which_question() -> None:
     assert not sent
 
 
+@pytest.mark.slow
 def test_an_unseen_colour_in_a_merge_answer_repeats_the_merge_question() -> None:
     red = ObjectRef(id=1, color="red", place="leftmost")
     blue = ObjectRef(id=2, color="blue", place="rightmost")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.dialog_msgs import AskReply, AskRequest
 from bus.keys import Node, key
@@ -94,6 +96,7 @@ def test_ask_reply_round_trips_with_a_turn_not_understood() -> None:
     assert back == reply and back.said[1].act is None
 
 
+@pytest.mark.slow
 def test_a_merge_with_a_colour_not_seen_asks_about_the_segment_it_does_see() -> None:
     scene = [ObjectRef(id=1, color="green", place="leftmost"), ObjectRef(id=2, color="yellow")]
     for line in ("the purple and the green are one object", "merge the green and the purple"):

@@ -91,6 +91,7 @@ def test_one_failing_scene_does_not_stop_the_evaluation(
     assert "good:" in err
 
 
+@pytest.mark.slow
 def test_eval_offers_oracle_speech_without_the_ask_command_imported() -> None:
     # `interseg eval --interact oracle-speech` runs in a process where only the eval command
     # was imported: the interactor must be registered there too
@@ -107,6 +108,7 @@ def test_eval_offers_oracle_speech_without_the_ask_command_imported() -> None:
     assert done.returncode == 0
 
 
+@pytest.mark.slow
 def test_robot_says_every_count_it_may_see_and_reads_it_back() -> None:
     # a cluttered, over-segmented scene has tens of segments (mOSD complex: 17-20): the
     # robot must say the count, and the person's answer with it must be understood

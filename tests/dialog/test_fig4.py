@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.session import DialogSession
@@ -112,6 +113,7 @@ def test_fig4_turn_for_turn() -> None:
     assert ("user", "AssertResegment") in kinds and kinds[-1] == ("robot", "ConfirmScene")
 
 
+@pytest.mark.slow
 def test_fig4_against_the_real_scene_analysis() -> None:
     """The same answers drive perception.analysis (fake re-segmentation) to a confirmation."""
     from dialog_helpers import FakeOps, fake_segmentation

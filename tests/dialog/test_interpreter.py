@@ -38,6 +38,7 @@ def test_slot_accepts_subtypes_of_its_type() -> None:
     assert got.concepts == (Concept("Object", {"color": Concept("Blue")}),)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "want"),
     [

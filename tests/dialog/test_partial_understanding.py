@@ -27,6 +27,7 @@ def answer(ctx: str, text: str) -> DialogAct | None:
     return c.contextualize(INTERP.interpret(tokenize(text)), text)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text"),
     [
@@ -51,6 +52,7 @@ def test_a_negated_relation_inside_a_no_phrase_is_corrected_by_the_next() -> Non
     assert act.relation == Relation.NEXT_TO
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text"),
     [
@@ -97,6 +99,7 @@ def test_an_object_said_to_be_fine_is_not_the_one_chosen() -> None:
     assert act.object is not None and act.object.place == "rightmost"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "relation"),
     [
@@ -121,6 +124,7 @@ def test_relation_synonyms(text: str, relation: Relation) -> None:
     assert act.object is not None and act.object.id == 47
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ctx", "text", "kind"),
     [
@@ -141,6 +145,7 @@ def test_hedges_and_fillers(ctx: str, text: str, kind: ActKind | None) -> None:
     assert (act.kind if act is not None else None) == kind, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "place"),
     [
@@ -158,6 +163,7 @@ def test_one_after_a_place_word_is_a_pronoun(text: str, place: str) -> None:
     assert act.nobjects == (3 if "three" in text else 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "pair"),
     [
@@ -230,6 +236,7 @@ def test_the_robots_count_denied_is_a_no(text: str) -> None:
     assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text", ["no, split the yellow one instead", "split the yellow one instead of the green one"]
 )

@@ -471,6 +471,7 @@ def test_the_recogniser_adapts_to_a_speaker_and_starts_again_for_the_next() -> N
     assert rec.mllr_path is None
 
 
+@pytest.mark.slow
 def test_without_the_tools_adaptation_is_off_with_a_clear_message(
     monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:

@@ -81,6 +81,7 @@ if HAVE_TWIN:
     HEADS.append(pytest.param(_twin_head, marks=pytest.mark.sim))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make", HEADS)
 def test_head_contract(
     make: Callable[[Path], AbstractContextManager[Head]], tmp_path: Path
@@ -134,6 +135,7 @@ if HAVE_TWIN:
     ARMS.append(pytest.param(_twin_arm, marks=pytest.mark.sim))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make", ARMS)
 def test_arm_contract(
     make: Callable[
@@ -195,6 +197,7 @@ if HAVE_TWIN:
     FTS.append(pytest.param(_twin_ft, marks=pytest.mark.sim))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make", FTS)
 def test_ft_contract(make: Callable[[], AbstractContextManager[ForceTorque]]) -> None:
     with make() as ft:

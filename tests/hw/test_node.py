@@ -25,6 +25,7 @@ from hw.fakes import FakeArm, FakeForceTorque, FakeHead
 from hw.node import DriverNode
 
 
+@pytest.mark.slow
 def test_driver_node_serves_devices(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     ft = FakeForceTorque()

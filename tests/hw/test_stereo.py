@@ -68,6 +68,7 @@ def test_side_by_side_stream_matches_two_streams(recording: SyntheticRecording) 
     _check_depth(frame, recording.depth_m)
 
 
+@pytest.mark.slow
 def test_side_by_side_video_file(recording: SyntheticRecording, tmp_path: Path) -> None:
     left, right = _imread(recording.left_pattern % 0), _imread(recording.right_pattern % 0)
     h, w = left.shape[:2]
@@ -88,6 +89,7 @@ def test_side_by_side_video_file(recording: SyntheticRecording, tmp_path: Path) 
         _check_depth(frame, recording.depth_m)
 
 
+@pytest.mark.slow
 def test_recording_ends_with_device_error_or_loops(recording: SyntheticRecording) -> None:
     with open_stereo_head(
         recording.calibration_path, recording.left_pattern, recording.right_pattern, config=CFG

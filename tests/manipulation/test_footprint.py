@@ -66,6 +66,7 @@ def test_a_push_out_of_the_cameras_view_is_shortened_until_it_stays_in_view() ->
     assert dist is None and why == "object would leave the camera's view"
 
 
+@pytest.mark.slow
 def test_the_planner_keeps_the_slid_footprint_on_the_table_and_in_view() -> None:
     """Pushed towards a central point by the edge, the planned push leaves the object, slid
     on by the margin, on the table and in view — shortened, or turned."""

@@ -75,6 +75,7 @@ def test_the_map_keeps_obstacle_tops_and_leaves_out_the_target_and_the_table() -
         ObstacleMap.from_points(pts, np.array([0.5, 0.5]), np.array([0.4, 0.6]), 0.0)
 
 
+@pytest.mark.slow
 def test_the_hand_is_not_lowered_onto_a_neighbour() -> None:
     target = cube(0.45, 0.2)
     free = plan_push(target, [manip_scene.arm()], WS, CAM)
@@ -106,6 +107,7 @@ def test_the_object_is_not_pushed_into_a_neighbour_when_another_way_is_free() ->
     assert float(d2 @ d) < np.cos(np.radians(30))
 
 
+@pytest.mark.slow
 def test_the_approach_passes_above_the_obstacles_around_the_target() -> None:
     target = cube(0.45, 0.2, height=0.04)
     pts = np.vstack([table_points(), box_top((0.6, 0.05), 0.06, 0.3)])
@@ -121,6 +123,7 @@ def test_the_approach_passes_above_the_obstacles_around_the_target() -> None:
     assert low.safe_z_m == pytest.approx(0.14)
 
 
+@pytest.mark.slow
 def test_a_contact_marks_the_spot_and_the_new_plan_lowers_elsewhere() -> None:
     target = cube(0.45, 0.2)
     empty = obstacle_map(table_points(), WS, target)
@@ -179,6 +182,7 @@ def test_hidden_share_counts_what_stands_between_the_object_and_the_camera() -> 
         hidden_share(target, np.zeros(2), walled, CAM)
 
 
+@pytest.mark.slow
 def test_the_object_is_not_pushed_behind_a_tall_neighbour_when_another_way_keeps_it_in_sight() -> (
     None
 ):
@@ -240,6 +244,7 @@ def test_plans_with_obstacles_stay_in_the_workspace_and_prefer_free_lowering(
     assert CAM.in_view(target.corners(plan.push_vector_world), 8.0).all()
 
 
+@pytest.mark.slow
 def test_the_object_is_kept_where_the_arm_can_push_it_again() -> None:
     arm = manip_scene.arm()
     target = cube(0.55, 0.0)
@@ -263,6 +268,7 @@ def test_the_object_is_kept_where_the_arm_can_push_it_again() -> None:
     assert not arm.roughly_reachable(np.array([0.70 + 0.11, 0.0, probe[2]]))
 
 
+@pytest.mark.slow
 def test_an_object_at_the_edge_of_reach_is_not_pushed_farther_out() -> None:
     # no push keeps this cube where it can be pushed from behind again; of those that leave
     # it out of reach, the one that leaves it least far out wins, not the nearest turn from
@@ -294,6 +300,7 @@ def test_reach_excess_is_the_sphere_test_as_a_distance() -> None:
     assert far - near == pytest.approx(0.1, abs=0.02)
 
 
+@pytest.mark.slow
 def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> None:
     # Tall walls 7 cm either side of a small cube: lowered upright, the 21 cm hand body lies
     # across the push and meets a wall in every direction; turned, its 7 cm side fits between.
@@ -320,6 +327,7 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
         plan_push(target, [arm], WS, CAM, upright_only, obstacles=obstacles)
 
 
+@pytest.mark.slow
 def test_keeping_the_object_in_sight_comes_before_a_free_way_down() -> None:
     target = cube(0.45, 0.2, size=0.05, height=0.04)
     arm = manip_scene.arm()
@@ -357,6 +365,7 @@ def test_keeping_the_object_in_sight_comes_before_a_free_way_down() -> None:
     assert min(np.linalg.norm(p[:, :2].mean(axis=0) - start[:2]) for p in posts) < 0.08
 
 
+@pytest.mark.slow
 def test_a_push_that_would_lower_the_hand_onto_a_neighbour_is_never_chosen() -> None:
     """Boxed in by tall blocks all round (closer than the hand can fit, upright or turned),
     no push is planned — none lowers the hand onto a block; with one side opened, the push

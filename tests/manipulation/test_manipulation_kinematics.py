@@ -110,6 +110,7 @@ def test_base_pose_is_recovered_from_reported_state() -> None:
     np.testing.assert_allclose(arm.fk_world(res.q)[:3, 3], target, atol=1e-3)
 
 
+@pytest.mark.slow
 @settings(max_examples=20, deadline=None, derandomize=True)
 @given(st.lists(st.floats(0.2, 0.8), min_size=7, max_size=7))
 def test_full_orientation_ik_recovers_random_poses(fractions: list[float]) -> None:

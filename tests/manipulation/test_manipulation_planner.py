@@ -93,6 +93,7 @@ def test_plans_never_leave_the_workspace_and_keep_the_object_in_view(
     assert np.linalg.norm(plan.push_vector_world) == pytest.approx(distance)
 
 
+@pytest.mark.slow
 def test_best_placed_arm_is_chosen() -> None:
     left = manip_scene.arm("left", x=0.0, y=0.5, yaw=-0.6)
     right = manip_scene.arm("right", x=0.0, y=-0.5, yaw=0.6)
@@ -189,6 +190,7 @@ def test_hand_orientation_points_down_with_its_long_axis_across_the_push() -> No
     assert float(R[:, 0] @ [1.0, 0.0, 0.0]) > 0  # the turn nearer the arm's forward axis
 
 
+@pytest.mark.slow
 def test_tall_objects_are_pushed_with_the_finger_tips_leading() -> None:
     from manipulation.planner import tool_axis_world
 
@@ -205,6 +207,7 @@ def test_tall_objects_are_pushed_with_the_finger_tips_leading() -> None:
     assert flat.tilt_rad == 0.0
 
 
+@pytest.mark.slow
 def test_the_push_height_follows_the_objects_height() -> None:
     from manipulation.planner import push_height_m
 
@@ -280,6 +283,7 @@ def test_a_few_stray_points_far_from_the_object_do_not_make_its_box() -> None:
     assert both.max_world[1] == pytest.approx(far_part[:, 1].max())
 
 
+@pytest.mark.slow
 def test_directions_that_did_not_move_the_object_come_after_the_others() -> None:
     target = cube(0.45, 0.2)
     first = plan_push(target, [manip_scene.arm()], WS, CAM)

@@ -66,6 +66,7 @@ def request(centroid: tuple[float, float, float] = (0.45, 0.2, 0.04)) -> PushReq
     )
 
 
+@pytest.mark.slow
 def test_push_is_planned_and_executed_through_the_driver(rig: Rig) -> None:
     out = rig.push.call(request(), timeout_s=20.0)
     assert out.status is PushStatus.PUSHED, out.reason
@@ -78,6 +79,7 @@ def test_push_is_planned_and_executed_through_the_driver(rig: Rig) -> None:
     assert {m.force_limit_N for m in guarded} == {20.0, 8.0, 30.0}  # approach, lower, push
 
 
+@pytest.mark.slow
 def test_points_target_works_too(rig: Rig) -> None:
     rng = np.random.default_rng(0)
     pts = np.array([0.55, -0.2, 0.0]) + rng.random((300, 3)) * [0.05, 0.05, 0.07]
@@ -159,6 +161,7 @@ def test_unreachable_target_is_refused_before_the_arm_moves() -> None:
         rig.close()
 
 
+@pytest.mark.slow
 def test_malformed_requests_get_error_replies_and_the_service_keeps_serving(rig: Rig) -> None:
     bad_cam = request()
     bad_cam.image_width = 0  # a camera without an image size is malformed
@@ -214,6 +217,7 @@ def test_scene_points_make_the_push_keep_clear_of_the_other_objects(rig: Rig) ->
     assert np.linalg.norm(out.push_vector_world) == pytest.approx(0.15, abs=0.051)
 
 
+@pytest.mark.slow
 def test_bad_scene_points_get_an_error_reply_and_the_service_keeps_serving(rig: Rig) -> None:
     bad = request()
     bad.scene_points_world = np.zeros((20, 2), np.float32)
@@ -264,6 +268,7 @@ def test_choose_ranks_hypotheses_over_the_bus(rig: Rig) -> None:
     assert rig.arm.moves == []
 
 
+@pytest.mark.slow
 def test_a_move_that_overruns_its_timeout_fails_the_push_and_leaves_the_arm_free() -> None:
     """The arm's own time-out is a failure, never a stop: the push ends FAILED (the tree goes
     on), the approach is not tried again, and this node's own stop is released at once, so the

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -49,6 +50,7 @@ def _shepperd_w_positive(m: np.ndarray) -> np.ndarray:
 quaternions = st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).map(np.asarray)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(quaternions)
 def test_matrix_of_a_quaternion_is_the_textbook_rotation(q: np.ndarray) -> None:
@@ -58,6 +60,7 @@ def test_matrix_of_a_quaternion_is_the_textbook_rotation(q: np.ndarray) -> None:
     np.testing.assert_allclose(matrix_from_quat_xyzw(-q), _textbook_matrix(q), atol=1e-12)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(quaternions)
 def test_quaternion_of_a_matrix_has_w_non_negative_and_the_same_rotation(q: np.ndarray) -> None:

@@ -191,6 +191,7 @@ def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  
     assert np.linalg.norm(T1[:3, 3] - T0[:3, 3]) < 0.002  # the box did not move
 
 
+@pytest.mark.slow
 def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignore[no-untyped-def]
     twin, _, _, scene, slow_move, _ = rig
     slow_move[0] = 0
@@ -222,6 +223,7 @@ def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignor
     assert np.linalg.norm(twin.arm.state().T_world_ee[:3, 3] - T0[:3, 3]) < 1e-3
 
 
+@pytest.mark.slow
 def test_a_stop_between_pushes_holds_the_next_push(rig) -> None:  # type: ignore[no-untyped-def]
     """Someone stops the arm while no push is under way: the next push does not release it;
     it comes back STOPPED without a move, until whoever stopped the arm resumes it."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import seg_scenes as sc
 
 from perception.attention import (
@@ -37,6 +38,7 @@ def test_connected_parts_separates_apart_clusters() -> None:
     assert comp[200] != comp[0]
 
 
+@pytest.mark.slow
 def test_fixations_one_per_separate_object_and_none_on_empty() -> None:
     frame = sc.two_apart_boxes()
     cloud = frame_to_cloud(frame)
@@ -48,6 +50,7 @@ def test_fixations_one_per_separate_object_and_none_on_empty() -> None:
     assert len(fixate(empty, frame.rgb).seeds) == 0
 
 
+@pytest.mark.slow
 def test_touching_boxes_of_different_colour_get_a_seed_each() -> None:
     frame = sc.two_touching_boxes()
     cloud = frame_to_cloud(frame)

@@ -85,6 +85,7 @@ def test_equal_count_bins_and_reference() -> None:
     assert len(reliability_bins(p[:4], y[:4], n_bins=10)) == 4  # fewer cases than bins
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None)
 @given(
     st.lists(st.floats(0.0, 1.0), min_size=1, max_size=60, unique=True),
@@ -139,6 +140,7 @@ def test_domain_weights() -> None:
     assert len(domain_weights(np.array([], dtype=str))) == 0
 
 
+@pytest.mark.slow
 def test_calibration_stage_keeps_the_order_and_the_training_cv_sigmoid() -> None:
     r = _calibrated_ranker()
     assert isinstance(r.calibration, SigmoidMap) and r.calibration.a > 0
@@ -158,6 +160,7 @@ def test_calibration_stage_keeps_the_order_and_the_training_cv_sigmoid() -> None
     assert Ranker().fit(*_data(30, 3)).calibration is None
 
 
+@pytest.mark.slow
 def test_held_out_figures_report_both_sigmoids() -> None:
     r = _calibrated_ranker()
     X, y = _data(100, 4)
@@ -175,6 +178,7 @@ def test_held_out_figures_report_both_sigmoids() -> None:
     assert one_class["auc"] is None
 
 
+@pytest.mark.slow
 def test_model_metadata_round_trip(tmp_path: Path) -> None:
     r = _calibrated_ranker()
     X, y = _data(100, 5)
@@ -193,6 +197,7 @@ def test_model_metadata_round_trip(tmp_path: Path) -> None:
     assert back.calibration_shown() == r.calibration_shown()
 
 
+@pytest.mark.slow
 def test_format_1_models_still_load(tmp_path: Path) -> None:
     data = Ranker().fit(*_data(40, 6)).to_json()
     data["format_version"] = 1
@@ -202,6 +207,7 @@ def test_format_1_models_still_load(tmp_path: Path) -> None:
     assert back.calibration is None and not back.calibration_shown()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("held", "kwargs", "shown"),
     [
@@ -224,6 +230,7 @@ def test_calibration_shown(
     assert MAX_ECE == 0.05
 
 
+@pytest.mark.slow
 def test_shipped_model_records_its_held_out_figures() -> None:
     from perception.ranker import HELD_OUT_SETS, calibration_shown, load_default
 
@@ -306,6 +313,7 @@ def test_rank_reply_carries_calibration_shown_through_the_codec() -> None:
         decode(old, RankReply)
 
 
+@pytest.mark.slow
 def test_the_service_says_whether_its_ranker_showed_calibration() -> None:
     from bus.messages import RgbdFrame
     from bus.perception_msgs import RankRequest, SegmentRequest

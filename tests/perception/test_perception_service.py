@@ -250,6 +250,7 @@ def test_push_tracking_masks_come_back_on_the_frames_grid_when_subsampled() -> N
     assert share > 0.75
 
 
+@pytest.mark.slow
 def test_push_tracking_refuses_bad_requests_and_keeps_a_bounded_number_of_sessions() -> None:
     svc = PerceptionService(max_push_sessions=2)
     f = _pushes()[0]
@@ -308,6 +309,7 @@ def test_segment_request_bounds_the_sessions_to_follow() -> None:
         SegmentRequest(_pushes()[0], follow_sessions=[f"push-{i}" for i in range(65)])
 
 
+@pytest.mark.slow
 def test_segment_joins_what_moved_with_a_known_object_whatever_its_colour() -> None:
     """A red box striped yellow is pushed; a segmentation holding the whole box comes back
     with only its red pixels known: the yellow stripes moved with the box under the

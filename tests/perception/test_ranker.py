@@ -88,6 +88,7 @@ def test_ground_truth_hypotheses() -> None:
 RANKER = _fitted()
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None)
 @given(st.permutations([1, 2, 3, 4]))
 def test_rank_does_not_depend_on_segment_order(perm: list[int]) -> None:
@@ -102,6 +103,7 @@ def test_rank_does_not_depend_on_segment_order(perm: list[int]) -> None:
     assert [p for _, p in a] == sorted((p for _, p in a), reverse=True)
 
 
+@pytest.mark.slow
 def test_save_load_roundtrip(tmp_path: Path) -> None:
     cloud, gt = four_boxes()
     path = tmp_path / "m.json"

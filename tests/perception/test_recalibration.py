@@ -53,6 +53,7 @@ def test_bad_fits_and_files_are_refused() -> None:
     assert map_from_json({"method": "platt", "a": 2.0, "b": 0.0}) == SigmoidMap(2.0, 0.0)
 
 
+@pytest.mark.slow
 def test_held_out_predictions_never_see_their_own_group() -> None:
     d, y = _scores(300, 2)
     groups = np.arange(300) % 3
@@ -63,6 +64,7 @@ def test_held_out_predictions_never_see_their_own_group() -> None:
         np.testing.assert_allclose(p[groups == g], expect)
 
 
+@pytest.mark.slow
 def test_choice_is_by_held_out_ece_not_by_fit() -> None:
     # Outcomes follow a sigmoid; the isotonic map fits its own cases better but its steps do
     # not carry over to the groups it was not fitted on as well as two parameters do.
@@ -83,6 +85,7 @@ def _examples(n: int, seed: int, shift: float = 0.0) -> tuple[np.ndarray, np.nda
     return X, y
 
 
+@pytest.mark.slow
 def test_out_of_fold_calibration_is_fitted_on_scores_of_models_without_the_group() -> None:
     X, y = _examples(120, 4)
     groups = np.repeat(np.array(["a", "b", "c"]), 40)
@@ -103,6 +106,7 @@ def test_out_of_fold_calibration_is_fitted_on_scores_of_models_without_the_group
         r.calibrate_out_of_fold(np.zeros(120))
 
 
+@pytest.mark.slow
 def test_an_isotonic_calibration_survives_a_save(tmp_path) -> None:  # type: ignore[no-untyped-def]
     X, y = _examples(120, 6)
     r = Ranker().fit(X, y).calibrate_out_of_fold(np.arange(120) % 3, methods=("isotonic",))

@@ -27,6 +27,7 @@ def _pure(seg: Segmentation) -> list[float]:
     return out
 
 
+@pytest.mark.slow
 def test_split_on_top_of_separates_a_stacked_pair() -> None:
     one = _as_one(segment_frame(sc.stacked_boxes()))
     assert one.n_segments == 1
@@ -39,6 +40,7 @@ def test_split_on_top_of_separates_a_stacked_pair() -> None:
     assert "on top" in two.segment(2).place
 
 
+@pytest.mark.slow
 def test_split_next_to_separates_a_side_by_side_pair() -> None:
     one = _as_one(segment_frame(sc.two_touching_boxes()))
     axis = split_axis(one, 1, Relation.NEXT_TO)
@@ -48,12 +50,14 @@ def test_split_next_to_separates_a_side_by_side_pair() -> None:
     assert min(_pure(two)) > 0.9
 
 
+@pytest.mark.slow
 def test_in_front_of_axis_is_along_the_view() -> None:
     one = _as_one(segment_frame(sc.two_touching_boxes()))
     axis = split_axis(one, 1, Relation.IN_FRONT_OF)
     assert abs(axis @ one.cloud.table_axes()[1]) > 0.9
 
 
+@pytest.mark.slow
 def test_merge_merges_and_keeps_ids_contiguous() -> None:
     seg = segment_frame(sc.two_touching_boxes())
     merged = merge_segments(seg, 2, 1)
@@ -66,6 +70,7 @@ def test_merge_merges_and_keeps_ids_contiguous() -> None:
         merge_segments(seg, 1, 7)
 
 
+@pytest.mark.slow
 def test_add_object_splits_when_the_count_is_too_low() -> None:
     one = _as_one(segment_frame(sc.two_touching_boxes()))
     two = add_object(one, 2)
@@ -74,6 +79,7 @@ def test_add_object_splits_when_the_count_is_too_low() -> None:
     assert add_object(two, 2) is two
 
 
+@pytest.mark.slow
 def test_add_object_takes_unexplained_points_first() -> None:
     seg = segment_frame(sc.two_apart_boxes())
     labels = seg.labels.copy()
@@ -85,6 +91,7 @@ def test_add_object_takes_unexplained_points_first() -> None:
     assert min(_pure(back)) > 0.95
 
 
+@pytest.mark.slow
 def test_bad_requests_are_input_errors() -> None:
     seg = segment_frame(sc.two_touching_boxes())
     with pytest.raises(InputError):

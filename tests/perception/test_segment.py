@@ -28,6 +28,7 @@ def _purity(seg: Segmentation) -> list[tuple[int, float]]:
     return out
 
 
+@pytest.mark.slow
 def test_touching_boxes_of_different_colour_are_separated() -> None:
     seg = segment_frame(sc.two_touching_boxes())
     assert seg.n_segments == 2
@@ -41,6 +42,7 @@ def test_touching_boxes_of_different_colour_are_separated() -> None:
     assert set(np.unique(img)) == {0, 1, 2}
 
 
+@pytest.mark.slow
 def test_same_colour_boxes_apart_are_two_segments() -> None:
     seg = segment_frame(sc.two_apart_boxes())
     assert seg.n_segments == 2
@@ -62,6 +64,7 @@ def test_no_valid_depth_is_an_input_error() -> None:
         segment_frame(dataclasses.replace(frame, depth=np.zeros_like(frame.depth)))
 
 
+@pytest.mark.slow
 def test_frame_without_colour_segments_by_geometry() -> None:
     frame = sc.render(
         [
@@ -82,6 +85,7 @@ def _reference() -> tuple[SceneCloud, np.ndarray, np.ndarray]:
     return cloud, frame.rgb, segment_cloud(cloud, rgb=frame.rgb).labels
 
 
+@pytest.mark.slow
 @settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(min_value=0, max_value=2**32 - 1))
 def test_labels_do_not_depend_on_point_order(seed: int) -> None:
@@ -92,6 +96,7 @@ def test_labels_do_not_depend_on_point_order(seed: int) -> None:
     np.testing.assert_array_equal(labels, ref[order])
 
 
+@pytest.mark.slow
 def test_mosd_scene_is_segmented_well() -> None:
     root = data_dir() / "mosd-learn"
     if not (root / "learn3.pcd").is_file():
@@ -106,6 +111,7 @@ def test_mosd_scene_is_segmented_well() -> None:
     assert m.overlap_f > 0.9
 
 
+@pytest.mark.slow
 def test_ocid_empty_table_has_no_segments() -> None:
     rgb = data_dir() / "ocid-easy" / "rgb" / "result_2018-08-24-13-22-52.png"
     if not rgb.is_file():
@@ -196,6 +202,7 @@ def test_impose_known_keeps_separate_parts_of_a_known_mask_apart() -> None:
     assert out.n_segments == 2 and out.labels[0] != out.labels[20]
 
 
+@pytest.mark.slow
 def test_frame_to_labels_is_deterministic() -> None:
     # every random step (RANSAC, table-colour sample, GMM init) is seeded: same frame, same labels
     frame = sc.stacked_boxes()

@@ -54,6 +54,7 @@ def test_a_pile_of_flat_books_is_not_the_table(view: Callable[[RgbdFrame], RgbdF
         assert _object_share(frame, book) > 0.8, book
 
 
+@pytest.mark.slow
 def test_the_table_above_the_floor_wins() -> None:
     frame = sc.box_on_table_with_floor()
     cloud = frame_to_cloud(frame)
@@ -63,6 +64,7 @@ def test_the_table_above_the_floor_wins() -> None:
     assert _object_share(frame, 2) > 0.85
 
 
+@pytest.mark.slow
 def test_thin_objects_just_above_the_table_are_not_the_table() -> None:
     # their tops are a level plane 1.5 cm up, inside the table's extent: they lie on it, and
     # the highest plane standing on nothing (the table, above the floor) is the table
@@ -91,6 +93,7 @@ def test_a_wall_behind_the_table_is_neither_table_nor_object(
     assert _object_share(frame, 2) > 0.85
 
 
+@pytest.mark.slow
 def test_objects_on_every_piece_of_a_split_table_are_kept() -> None:
     # the bar cuts the table in two; the box stands on the smaller, far piece
     frame = sc.bar_across_table()
@@ -114,6 +117,7 @@ def test_plane_pixels_apart_from_the_table_are_not_table() -> None:
     assert not on_img[:20].any()
 
 
+@pytest.mark.slow
 def test_table_fit_is_deterministic_and_ignores_point_order() -> None:
     frame = sc.books_on_table()
     pts, _ = backproject(frame)
@@ -125,6 +129,7 @@ def test_table_fit_is_deterministic_and_ignores_point_order() -> None:
     np.testing.assert_allclose(c.plane, a.plane, atol=2e-3)
 
 
+@pytest.mark.slow
 def test_mosd_cluttered_desk_plane_is_the_desk() -> None:
     root = data_dir() / "mosd-complex"
     paths = sorted(root.glob("complex*.pcd"))
@@ -155,6 +160,7 @@ def test_noise_height_threshold_follows_the_table_noise() -> None:
     assert noise_height_threshold(clean[:50], 0.012, 0.004, 4.0) == 0.012  # too few points
 
 
+@pytest.mark.slow
 def test_ransac_runs_on_one_open3d_thread(monkeypatch: pytest.MonkeyPatch) -> None:
     # Open3D's RANSAC shares one seeded generator between its threads: only on one thread
     # does the seed fix the plane (on mOSD two runs gave tables of 3629 and 3627 points)

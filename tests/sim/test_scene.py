@@ -163,6 +163,7 @@ def test_random_scene_is_seeded_in_view_close_and_round_trips(
     assert scene_from_yaml(scene_to_yaml(a)).objects == a.objects
 
 
+@pytest.mark.slow
 def test_random_scene_uses_ycb_models_when_given(data_root: Path) -> None:
     scene = random_scene(6, seed=5, models_dir=data_root / "ycb")
     assert any(not o.urdf.startswith("pybullet_data:") for o in scene.objects)

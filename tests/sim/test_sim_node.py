@@ -40,6 +40,7 @@ objects:
 """
 
 
+@pytest.mark.slow
 def test_ground_truth_and_reset_over_the_bus(sessions: list[zenoh.Session]) -> None:
     server, client = sessions
     with Twin(load_scene(default_scene_path())) as twin, NodeHandle(server, Node.SIM) as node:
@@ -71,6 +72,7 @@ objects:
 """
 
 
+@pytest.mark.slow
 def test_a_reset_out_of_bounds_is_refused_and_the_node_keeps_serving(
     sessions: list[zenoh.Session],
 ) -> None:

@@ -42,12 +42,14 @@ def _move(twin: Twin, *pts: tuple[float, float, float], **kw: object) -> MoveSta
     return out.status
 
 
+@pytest.mark.slow
 def test_devices_implement_the_hw_protocols(twin: Twin) -> None:
     assert isinstance(twin.head, Head)
     assert isinstance(twin.arm, Arm)
     assert isinstance(twin.ft, ForceTorque)
 
 
+@pytest.mark.slow
 def test_capture_shapes_dtypes_and_labels_match_the_objects(twin: Twin) -> None:
     frame = twin.head.capture()
     assert frame.rgb.shape == (480, 640, 3) and frame.rgb.dtype == np.uint8
@@ -71,6 +73,7 @@ def test_capture_shapes_dtypes_and_labels_match_the_objects(twin: Twin) -> None:
     assert red[0] > 1.5 * red[1] and red[0] > 1.5 * red[2]
 
 
+@pytest.mark.slow
 def test_depth_matches_the_table_plane(twin: Twin) -> None:
     frame = twin.head.capture()
     assert frame.labels is not None
@@ -88,6 +91,7 @@ def test_depth_matches_the_table_plane(twin: Twin) -> None:
     np.testing.assert_allclose(measured, t[sel], atol=0.004)
 
 
+@pytest.mark.slow
 def test_a_cartesian_push_slides_an_object_10cm_without_toppling_it(twin: Twin) -> None:
     before = twin.ground_truth().objects
     assert _move(twin, (0.5, 0.09, TOP + 0.15), (0.5, 0.09, TOP + 0.035), speed_mps=0.3) is (
@@ -107,6 +111,7 @@ def test_a_cartesian_push_slides_an_object_10cm_without_toppling_it(twin: Twin) 
     assert np.linalg.norm(blue_moved) < 0.02  # its neighbour stayed
 
 
+@pytest.mark.slow
 def test_a_guarded_move_onto_an_obstacle_stops_on_contact(twin: Twin) -> None:
     blue = twin.ground_truth().objects[1].T_world_obj[:3, 3]
     assert _move(twin, (blue[0], blue[1], TOP + 0.2), speed_mps=0.3) is MoveStatus.REACHED
@@ -131,6 +136,7 @@ def test_a_guarded_move_onto_an_obstacle_stops_on_contact(twin: Twin) -> None:
     assert np.linalg.norm(now - out.wrench.force_N) < 2 * limit
 
 
+@pytest.mark.slow
 def test_an_unguarded_move_through_free_space_reaches_every_waypoint(twin: Twin) -> None:
     # (a repeated waypoint included: it must neither stall nor fail the move)
     pts = np.array([[0.4, -0.25, TOP + 0.3], [0.4, -0.25, TOP + 0.3], [0.45, 0.25, TOP + 0.25]])
@@ -140,6 +146,7 @@ def test_an_unguarded_move_through_free_space_reaches_every_waypoint(twin: Twin)
     assert out.T_world_ee[2, 2] < -0.99  # pointing down
 
 
+@pytest.mark.slow
 def test_a_move_from_home_reaches_a_pose_where_pybullet_ik_stalls(twin: Twin) -> None:
     # pybullet's null-space IK stops 1.2 cm short of this reachable pose pointing down (seed 90's
     # approach failed on it even from home); ik_finish (on) finishes it by damped least squares
@@ -161,6 +168,7 @@ def test_a_move_from_home_reaches_a_pose_where_pybullet_ik_stalls(twin: Twin) ->
         assert out.status is MoveStatus.FAILED and "IK misses" in out.reason
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("point", "why"),
     [((1.3, 0.0, TOP + 0.2), "out of reach"), ((0.5, 0.0, TOP - 0.1), "below the workspace")],
@@ -195,6 +203,7 @@ def test_force_torque_bias_and_rate(twin: Twin) -> None:
     assert w1.force_magnitude_N < 0.5  # the arm at rest
 
 
+@pytest.mark.slow
 def test_stop_ends_a_move(twin: Twin) -> None:
     import threading
 
@@ -228,6 +237,7 @@ def test_reset_loads_a_new_scene_and_keeps_the_old_on_error(twin: Twin, tmp_path
     assert twin.scene.name == "one" and len(twin.ground_truth().objects) == 1
 
 
+@pytest.mark.slow
 def test_a_tilted_object_is_laid_on_the_table_as_tilted(twin: Twin) -> None:
     from scipy.spatial.transform import Rotation
 
@@ -251,6 +261,7 @@ def test_a_tilted_object_is_laid_on_the_table_as_tilted(twin: Twin) -> None:
     assert twin.object_pose(2)[2, 3] == pytest.approx(twin.object_pose(1)[2, 3], abs=0.003)
 
 
+@pytest.mark.slow
 def test_ycb_models_get_real_masses_and_colours(data_root: Path) -> None:
     scene = Scene(
         (
@@ -317,6 +328,7 @@ def test_run_for_counts_from_the_end_of_the_step_in_progress(twin: Twin) -> None
     assert round((twin.sim_time_s - t0) / twin.dt_s) == 1 + (n + 1)  # that step, then 25
 
 
+@pytest.mark.slow
 def test_look_at_turns_the_camera(twin: Twin) -> None:
     target = np.array([0.7, 0.2, TOP])
     twin.head.look_at(target)
@@ -331,6 +343,7 @@ def test_look_at_turns_the_camera(twin: Twin) -> None:
         twin.head.look_at(np.array(twin.scene.camera.target, dtype=np.float64))
 
 
+@pytest.mark.slow
 def test_a_move_with_a_given_orientation_ends_in_it(twin: Twin) -> None:
     from scipy.spatial.transform import Rotation
 
@@ -359,6 +372,7 @@ def test_mesh_volume_of_convex_parts(tmp_path: Path) -> None:
     assert vol == pytest.approx(2 * 0.001)  # two 10 cm cubes, not their 40 cm-long hull
 
 
+@pytest.mark.slow
 def test_unknown_masses_come_from_volume_and_density(tmp_path: Path) -> None:
     # a 10 cm box URDF with an exporter's 1 kg / unit-inertia placeholder
     (tmp_path / "box.urdf").write_text(
@@ -383,6 +397,7 @@ def test_unknown_masses_come_from_volume_and_density(tmp_path: Path) -> None:
         np.testing.assert_allclose(inertia, [0.3 * 0.02 / 12] * 3, rtol=0.05)
 
 
+@pytest.mark.slow
 def test_an_empty_table(tmp_path: Path) -> None:
     with Twin(Scene(()), config=TwinConfig(idle_speed_factor=0.0)) as twin:
         frame = twin.head.capture()
@@ -390,6 +405,7 @@ def test_an_empty_table(tmp_path: Path) -> None:
         assert twin.ground_truth().objects == []
 
 
+@pytest.mark.slow
 def test_a_scene_with_a_missing_model_fails_cleanly_and_close_is_idempotent() -> None:
     with pytest.raises(ConfigError, match=r"objects\[0\].urdf: model 'pybullet_data:nope.urdf'"):
         Twin(Scene((ObjectSpec("pybullet_data:nope.urdf", (0.5, 0.0)),)))

@@ -89,6 +89,7 @@ def test_relocalisation_check_judges_only_points_still_in_view() -> None:
     assert not relocalisation_ok(off, hyp, before.labels, seen, 1, T_true=T_gt)
 
 
+@pytest.mark.slow
 def test_fig6_plot_is_written(tmp_path: Path) -> None:
     rows = [Fig6Point(1, 0.7, 0.02, 5), Fig6Point(2, 0.9, 0.04, 4)]
     out = tmp_path / "fig6.png"
@@ -214,6 +215,7 @@ def test_occluders_are_the_objects_hiding_part_of_what_the_camera_sees_alone() -
     assert occluders(np.zeros_like(alone), labels, 2) == []
 
 
+@pytest.mark.slow
 def test_objects_left_out_of_a_view_renumber_the_labels() -> None:
     from sim.random_scenes import random_scene
 

@@ -70,6 +70,7 @@ def test_nothing_moved_means_no_change() -> None:
     assert res.changed_fraction == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dy,dx", [(3, -2), (-4, 4), (1, 0)])
 def test_image_shift_is_found_and_not_mistaken_for_change(dy: int, dx: int) -> None:
     f = ps.scene()
@@ -84,6 +85,7 @@ def test_image_shift_is_found_and_not_mistaken_for_change(dy: int, dx: int) -> N
     assert not res.any_change
 
 
+@pytest.mark.slow
 def test_cloud_alignment_method_finds_the_moved_box() -> None:
     before, after = ps.push_pair()
     res = detect_change(organise(before), organise(after), ChangeConfig(method=ChangeMethod.CLOUD))

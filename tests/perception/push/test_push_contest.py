@@ -120,6 +120,7 @@ def test_what_stood_where_the_followed_object_landed_is_its_occupant() -> None:
     assert occupant([_landed(own, back)], 1, cloud, above, cfg, ids) is None
 
 
+@pytest.mark.slow
 def test_while_following_an_object_what_else_moved_becomes_a_rival() -> None:
     a = SyntheticBox((0.0, 0.0), (0.05, 0.05, 0.06), 0.0, (200, 40, 40), striped=True)
     other = SyntheticBox((0.1, 0.08), (0.05, 0.05, 0.06), 0.0, (40, 60, 200))

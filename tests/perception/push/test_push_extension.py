@@ -75,6 +75,7 @@ def test_creases_are_told_apart_by_how_the_surface_bends() -> None:
     assert not convex[0]
 
 
+@pytest.mark.slow
 def test_a_coplanar_neighbour_of_another_colour_is_cut_but_a_print_is_kept() -> None:
     red = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.08), 0.0, (200, 40, 40))
     yellow = SyntheticBox((0.08, 0.0), (0.08, 0.06, 0.08), 0.0, (230, 200, 40))

@@ -7,6 +7,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.hypotheses import HypothesisConfig, generate_hypotheses
@@ -132,6 +133,7 @@ def test_a_pushed_hypothesis_that_went_where_the_push_sent_it_keeps_being_follow
     assert representative(pushed, [pushed, larger], tracker.config, push) is larger  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_colour_regions_seed_the_search_where_the_hypothesis_colours_are() -> None:
     before, after = ps.push_pair(0.07, 0.03, 0.4)
     tracker = PushTracker()
@@ -195,6 +197,7 @@ def test_a_foreign_part_meeting_the_object_in_a_valley_is_cut() -> None:
         assert bool(drop[foreign].all()) is dropped and not drop[own].any(), (valley, limit)
 
 
+@pytest.mark.slow
 def test_a_low_object_between_taller_ones_keeps_its_hypothesis() -> None:
     low = SyntheticBox((0.0, -0.05), (0.06, 0.05, 0.02), 0.0, (40, 180, 60))
     tall = SyntheticBox((0.0, 0.0), (0.14, 0.05, 0.15), 0.0, (200, 40, 40))

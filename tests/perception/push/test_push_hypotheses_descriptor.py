@@ -44,6 +44,7 @@ def test_saliency_peaks_on_a_coloured_blob() -> None:
     assert s[60, 80] > 3 * s[5, 5]
 
 
+@pytest.mark.slow
 def test_hypotheses_cover_every_box_and_no_table() -> None:
     frame = ps.scene()
     cloud = organise(frame)
@@ -96,6 +97,7 @@ def test_descriptor_rejects_a_larger_box_of_the_same_colour_and_finds_a_covered_
     assert r.found and r.check is not None and r.check.score_m < 0.01
 
 
+@pytest.mark.slow
 def test_colour_regions_seed_a_window_on_the_object_of_its_colours_only() -> None:
     red = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40), striped=True)
     frame = ps.scene([red, ps.BLUE, ps.GREEN])
@@ -170,6 +172,7 @@ def test_an_object_seen_behind_another_of_its_colour_is_a_hypothesis_of_its_own(
     assert _best_share(generate_hypotheses(cloud, plane, joined), labels, 1) < 0.5
 
 
+@pytest.mark.slow
 def test_an_object_of_many_colour_bins_is_found_as_a_surface() -> None:
     # a box painted with a smooth two-way colour gradient of constant brightness (no
     # corners for ORB): each colour bin holds a small patch of it, too small for a region

@@ -57,6 +57,7 @@ def test_rigid_fit_matches_open3d() -> None:
     np.testing.assert_allclose(ours, np.asarray(theirs), atol=1e-9)
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None)
 @given(
     yaw=st.floats(-0.25, 0.25),
@@ -201,6 +202,7 @@ def test_push_starts_slide_the_hypothesis_along_the_push_and_turn_it() -> None:
     assert push_starts(pts, np.array([0.1, 0.0, 0.0]), up, IcpConfig(push_start_fractions=())) == []
 
 
+@pytest.mark.slow
 def test_relocalise_finds_a_pushed_box_from_the_push_without_colour_regions() -> None:
     f = _far_push()
     up = np.array([0.0, 0.0, 1.0])
@@ -234,6 +236,7 @@ def test_went_back_measures_the_motion_along_the_table_against_the_push() -> Non
     np.testing.assert_allclose([along, across, length], [0.06, 0.08, 0.10], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_relocalise_does_not_take_a_place_back_against_the_push() -> None:
     f = _far_push()
     up = np.array([0.0, 0.0, 1.0])

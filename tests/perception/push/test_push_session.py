@@ -76,6 +76,7 @@ def test_without_a_target_the_first_push_chooses_and_learning_can_be_off() -> No
     assert ratio > 0.85
 
 
+@pytest.mark.slow
 def test_a_target_no_hypothesis_stands_for_and_frames_that_do_not_fit() -> None:
     before, after = ps.push_pair()
     nowhere = np.zeros(before.shape, bool)

@@ -21,6 +21,7 @@ from perception.push.verify import VerifyConfig
 from . import push_scenes as ps
 
 
+@pytest.mark.slow
 def test_one_push_segments_the_moved_box_and_recovers_its_motion() -> None:
     before, after = ps.push_pair(0.07, 0.03, 0.4)
     a = analyse_push(before, after)
@@ -64,6 +65,7 @@ def test_three_pushes_accumulate_and_keep_one_object() -> None:
     assert (tracker.tracked[0].confirmations >= 2).sum() > 100
 
 
+@pytest.mark.slow
 def test_nothing_moved_is_a_clear_outcome_and_keeps_the_object() -> None:
     before, after = ps.push_pair()
     tracker = PushTracker()
@@ -94,6 +96,7 @@ def test_a_followed_object_that_slid_too_little_to_verify_is_followed_where_it_w
     assert got[False][1] > 0.1, got  # kept where it was, it reaches onto the table
 
 
+@pytest.mark.slow
 def test_nothing_moved_on_the_first_push() -> None:
     f = ps.scene()
     a = analyse_push(f, ps.scene())
@@ -101,6 +104,7 @@ def test_nothing_moved_on_the_first_push() -> None:
     assert a.segment_mask is not None and not a.segment_mask.any()
 
 
+@pytest.mark.slow
 def test_bad_input_is_refused_clearly() -> None:
     tracker = PushTracker()
     with pytest.raises(InputError, match="before"):
@@ -147,6 +151,7 @@ def test_objects_that_moved_differently_are_separated() -> None:
     assert majority == [1, 2]
 
 
+@pytest.mark.slow
 def test_small_motion_is_not_accepted() -> None:
     before, after = ps.push_pair(0.015, 0.0, 0.0)
     a = analyse_push(before, after)

@@ -46,6 +46,7 @@ def test_a_neighbour_never_told_apart_claims_nothing() -> None:
     assert len(cut_apart(res, [pushed, nb], set(), TrackerConfig())) == 128
 
 
+@pytest.mark.slow
 def test_claims_are_cut_only_while_following_an_object(monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[int] = []
 

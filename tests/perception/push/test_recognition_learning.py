@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from perception.push.cloud import organise
 from perception.push.descriptor import learn, learn_after_push
@@ -26,6 +27,7 @@ def _analysis(mask: np.ndarray, moved: bool) -> PushAnalysis:
     return PushAnalysis(True, "", None, objects=[hyp] if moved else [], segment_mask=mask)
 
 
+@pytest.mark.slow
 def test_a_push_that_did_not_verify_the_object_moving_keeps_the_earlier_model() -> None:
     frame = ps.scene()
     cloud = organise(frame)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from behaviours.commands.eval_push.replay import learn_as_eval
 from perception.push.cloud import organise
@@ -21,6 +22,7 @@ def _analysis(mask: np.ndarray, moved: bool) -> PushAnalysis:
     return PushAnalysis(True, "", None, objects=[hyp] if moved else [], segment_mask=mask)
 
 
+@pytest.mark.slow
 def test_the_note_gives_each_push_mask_and_the_push_learned_from() -> None:
     frame = ps.scene()
     red = ps.lab(frame) == 1

@@ -37,6 +37,7 @@ def test_table_one_frames_load_with_the_labels_that_count(tmp_path: Path) -> Non
         load_table_one(tmp_path, stem, 2)
 
 
+@pytest.mark.slow
 def test_recognition_counts_only_on_the_labels_given_and_reports_where_it_landed() -> None:
     red = ps.RED
     frame = ps.scene([red, ps.BLUE, ps.GREEN])
@@ -52,6 +53,7 @@ def test_recognition_counts_only_on_the_labels_given_and_reports_where_it_landed
     assert detail["landed"] is None
 
 
+@pytest.mark.slow
 def test_a_match_on_an_object_mostly_hidden_is_scored_on_the_points_in_sight(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

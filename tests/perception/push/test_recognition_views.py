@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from perception.push.cloud import organise
 from perception.push.descriptor import DescriptorConfig, learn, learn_after_push
@@ -30,6 +31,7 @@ def _analysis(mask: np.ndarray, T: np.ndarray) -> PushAnalysis:
     return PushAnalysis(True, "", None, outcomes=[out], objects=[hyp], segment_mask=mask)
 
 
+@pytest.mark.slow
 def test_the_part_a_later_mask_missed_comes_from_the_earlier_view() -> None:
     move = (0.07, 0.03, 0.4)
     before, after = ps.push_pair(*move)
@@ -61,6 +63,7 @@ def test_the_part_a_later_mask_missed_comes_from_the_earlier_view() -> None:
     np.testing.assert_allclose(whole.points_world, learn(ca, red_a).points_world)
 
 
+@pytest.mark.slow
 def test_an_earlier_mask_that_held_a_neighbour_adds_nothing() -> None:
     move = (0.07, 0.03, 0.4)
     before, after = ps.push_pair(*move)

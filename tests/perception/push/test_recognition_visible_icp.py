@@ -6,6 +6,7 @@ from collections.abc import Iterator
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from perception.push.cloud import fit_support_plane, organise
 from perception.push.colour_icp import ColourTree, IcpConfig, transform
@@ -49,6 +50,7 @@ def test_icp_from_the_true_pose_of_a_turned_box_stays_there_on_its_visible_point
     assert error_m(False) > 0.02
 
 
+@pytest.mark.slow
 def test_a_turned_box_missed_by_icp_on_every_point_is_found_by_the_visible_retry() -> None:
     flat = SyntheticBox((0.0, 0.0), (0.06, 0.03, 0.10), 0.0, (200, 40, 40))
     frame = ps.scene([flat, ps.BLUE, ps.GREEN])
