@@ -350,9 +350,9 @@ class Recorder:
             "links": links,
         }
         force = self._force(now_s)
-        if force is not None:
+        if force is not None:  # a new reading is a change: the file holds every one kept
             rec["force_N"] = force
-        changed = changed_nodes or bool(bb_changes)
+        changed = changed_nodes or bool(bb_changes) or force is not None
         line = ""
         if changed:
             line = self._write(rec)
@@ -407,8 +407,9 @@ class Recorder:
         return out
 
     def _force(self, now_s: float) -> float | None:
-        """The wrist's |force| now (N, None without a fresh reading), kept in
-        :attr:`forces` when it changed by 0.05 N or more."""
+        """The wrist's |force| now (N) when it changed by 0.05 N or more since the last one
+        kept (then also kept in :attr:`forces`), else ``None``: the report's wrench plot and
+        the viewer's (the ticks carrying ``force_N``) count the same readings."""
         if self.force is None:
             return None
         try:
@@ -419,8 +420,9 @@ class Recorder:
         if f is None or not np.isfinite(f):
             return None
         f = round(float(f), 2)
-        if not self.forces or abs(self.forces[-1][1] - f) >= 0.05:
-            self.forces.append((round(now_s, 3), f))
+        if self.forces and abs(self.forces[-1][1] - f) < 0.05:
+            return None
+        self.forces.append((round(now_s, 3), f))
         return f
 
     def _blackboard_changes(self) -> dict[str, Any]:
@@ -626,7 +628,14 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
-        self._write({"kind": "end", "verdict": verdict, "metrics": metrics or {}, "t": time.time()})
+        line = self._write(
+            {"kind": "end", "verdict": verdict, "metrics": metrics or {}, "t": time.time()}
+        )
+        if self.publish is not None:  # a viewer on the bus learns the run is over
+            try:
+                self.publish(TreeSnapshot(max(0, self.ticks), {"json": line}, time.time()))
+            except Exception:
+                log.debug("end snapshot publication failed", exc_info=True)
         with self._lock:
             if self._file is not None:
                 self._file.close()

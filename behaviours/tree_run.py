@@ -241,8 +241,10 @@ class _TreeRun:
     def publish(self, snap: TreeSnapshot) -> None:
         """Publish a tree snapshot (and feed it to the viewer)."""
         self.snapshots.put(snap)
-        if self.viewer is not None:
-            self.viewer.feed(snapshot_data(snap))
+        data = snapshot_data(snap)
+        # the run's end: the command hands its viewer the run file (ViewerState.finish)
+        if self.viewer is not None and data.get("kind") != "end":
+            self.viewer.feed(data)
 
     def settle_pushes(self) -> str:
         """End a push the tree gave up in flight; the arm home unless Ctrl-C or the guard."""

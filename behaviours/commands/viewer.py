@@ -63,15 +63,25 @@ def run(args: argparse.Namespace) -> int:
             wait_for_interrupt()
         return 0
     state = ViewerState()
+    url = ""
+
+    def on_snapshot(snap: TreeSnapshot) -> None:
+        was_live = state.mode == "live"
+        state.feed(snap.data)
+        if was_live and state.mode == "run":
+            print(
+                f"interseg viewer: the run is over ({len(state.ticks())} ticks received); the "
+                f"page stays at {url} as a recorded run — Ctrl-C stops it",
+                file=sys.stderr,
+            )
+
     with open_session(bus_config(args)) as session:
         sub = Subscription(
-            session,
-            key(Node.TREE, "snapshot", args.robot),
-            TreeSnapshot,
-            lambda snap: state.feed(snap.data),
+            session, key(Node.TREE, "snapshot", args.robot), TreeSnapshot, on_snapshot
         )
         try:
             with serve_viewer(state, args.port, "--port") as server:
+                url = server.url
                 print(
                     f"interseg viewer: live at {server.url} (tree/snapshot of robot "
                     f"{args.robot!r}); Ctrl-C stops",

@@ -137,8 +137,11 @@ class ViewerState:
             self._cond.notify_all()
 
     def end_live(self, verdict: str) -> None:
-        """The live run has ended without a run file: keep what was fed as the run."""
+        """The live run has ended without a run file here (its end record arrived on the bus,
+        or it was not recorded): keep what was fed as the run, closed with ``verdict``."""
         with self._cond:
+            if self.mode == "run":  # already a recorded run (its file, or an end before)
+                return
             self.records = list(self.history)
             self.current["end"] = {"kind": "end", "verdict": verdict}
             self.mode = "run"
@@ -176,6 +179,10 @@ class ViewerState:
                 raise ValueError("a tick record nested too deeply") from None
         if not isinstance(data, dict):
             raise ValueError(f"a tick record is a JSON object, not {type(data).__name__}")
+        if data.get("kind") == "end":  # the run's last publication: it is over
+            verdict = data.get("verdict")
+            self.end_live(verdict if isinstance(verdict, str) else "")
+            return
         with self._cond:
             cur = self.current
             tick = data.get("tick")

@@ -76,8 +76,38 @@ def test_only_ticks_that_change_something_are_written(tmp_path: Path) -> None:
     assert records[-1] == {**records[-1], "kind": "end", "verdict": "done"}
     # every changed tick was published, as JSON text, with the structure in the first one
     datas = [snapshot_data(decode(encode(s), TreeSnapshot)) for s in published]
-    assert [d["tick"] for d in datas] == [0, 3, 4, 5]
+    assert [d["tick"] for d in datas[:-1]] == [0, 3, 4, 5]
     assert "nodes" in datas[0] and "nodes" not in datas[1]
+    # and last the end record, so a viewer on the bus learns the run is over and its verdict
+    assert datas[-1]["kind"] == "end" and datas[-1]["verdict"] == "done"
+
+
+def test_the_wrench_readings_are_the_same_in_the_file_the_snapshots_and_the_report(
+    tmp_path: Path,
+) -> None:
+    """The report plots :attr:`Recorder.forces`; the viewer the ticks carrying ``force_N``
+    (from the file or the snapshots): each reading kept is one such tick, no more."""
+    from behaviours.viewer import ViewerState
+
+    root = py_trees.behaviours.StatusQueue("Wait", queue=[Status.RUNNING] * 20, eventually=None)
+    tree = py_trees.trees.BehaviourTree(root)
+    readings = iter([1.0, 1.01, 1.04, 1.2, 1.2, 2.0, None, 2.02, float("nan"), 0.5, 0.5, 0.5])
+    published: list[TreeSnapshot] = []
+    rec = Recorder(root, tmp_path, published.append, snapshot_every=4, force=lambda: next(readings))
+    rec.attach(tree)
+    for _ in range(12):
+        tree.tick()
+    rec.close("done")
+    assert [f for _, f in rec.forces] == [1.0, 1.2, 2.0, 0.5]
+    in_file = [r["force_N"] for r in load_run(tmp_path / "run.jsonl") if "force_N" in r]
+    assert in_file == [1.0, 1.2, 2.0, 0.5]
+    live = ViewerState()
+    for snap in published:
+        live.feed(snapshot_data(snap))
+    assert [r["force_N"] for r in live.ticks() if r["force_N"] is not None] == in_file
+    assert live.mode == "run" and live.current["end"]["verdict"] == "done"
+    replayed = ViewerState.from_run(tmp_path / "run.jsonl")
+    assert [r["force_N"] for r in replayed.ticks() if "force_N" in r] == in_file
 
 
 def test_segmentation_changes_are_drawn_and_linked(tmp_path: Path) -> None:

@@ -374,12 +374,14 @@ class _Lines:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(600)  # a twin run watched from two pages: minutes on a loaded machine
 def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """`interseg explore --viewer PORT --listen EP` and `interseg viewer --connect EP`, one
     run watched in both modes: while the run goes the timeline grows and can be stepped back;
     the tree, the event log, the picture, the wrench and uncertainty plots and each push's
     before/after pictures follow the run; when it ends the embedded page stays, as the
-    recorded run, until Ctrl-C; the connected page shows the same run from its snapshots."""
+    recorded run, until Ctrl-C; the connected page shows the same run from its snapshots and,
+    when the run's end record arrives on the bus, its verdict, as a recorded run to scrub."""
     import signal
     import subprocess
     import sys
@@ -398,7 +400,8 @@ def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp
         vcmd = [sys.executable, "-m", "behaviours.cli", "viewer", "--connect", listen]
         vcmd += ["--port", str(vport)]
         viewer = subprocess.Popen(vcmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        _Lines(viewer).wait_for("interseg viewer: live at", 60)
+        verr = _Lines(viewer)
+        verr.wait_for("interseg viewer: live at", 60)
         browser.get(f"http://127.0.0.1:{port}/")
         _wait(browser, "document.body.dataset.ready === '1'", 30)
         assert browser.find_element("id", "mode").text.startswith("live")
@@ -445,13 +448,14 @@ def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp
         assert later["image"] and later["image"] != connected_first["image"]
         assert later["uncertainty"] > 0
         assert browser.find_element("id", "mode").text.startswith("live")
-        browser.close()
+        connected_tab = browser.current_window_handle
         browser.switch_to.window(embedded_tab)
         # the run ends: the page stays, now the recorded run, and still steps
         err.wait_for("the viewer stays at", 300)
         _wait(browser, "document.body.dataset.mode === 'run'", 30)
         assert "recorded run" in browser.find_element("id", "mode").text
-        assert browser.find_element("id", "verdict").text.startswith("verdict:")
+        verdict = browser.find_element("id", "verdict").text
+        assert verdict.startswith("verdict:")
         last_src = browser.find_element("id", "image").get_attribute("src")
         assert last_src != first_src  # the picture changed as the run went
         browser.execute_script(
@@ -461,6 +465,29 @@ def test_explore_viewer_steps_back_live_and_stays_as_a_recorded_run(browser, tmp
         _wait(browser, "document.body.dataset.index === '0'")
         browser.find_element("id", "next").click()
         _wait(browser, "document.body.dataset.index === '1'")
+        # the connected page: the run's end arrived on the bus; it shows the verdict and is
+        # now a recorded run of the snapshots it received, scrubbable
+        verr.wait_for("the run is over", 60)
+        browser.switch_to.window(connected_tab)
+        _wait(browser, "document.body.dataset.mode === 'run'", 30)
+        assert "recorded run" in browser.find_element("id", "mode").text
+        _wait(browser, "document.getElementById('verdict').textContent.startsWith('verdict:')")
+        ended = browser.execute_script(f"return {_SEEN}")
+        assert ended["tick"] >= later["tick"] and ended["events"] >= later["events"]
+        n = browser.execute_script("return Number(document.getElementById('timeline').max)")
+        assert n > 5
+        browser.execute_script(
+            "const t = document.getElementById('timeline'); t.value = 0;"
+            "t.dispatchEvent(new Event('input'));"
+        )
+        _wait(browser, "document.body.dataset.index === '0'")
+        assert browser.execute_script(f"return {_SEEN}")["image"] != ended["image"]
+        browser.execute_script(
+            f"const t = document.getElementById('timeline'); t.value = {n};"
+            "t.dispatchEvent(new Event('input'));"
+        )
+        _wait(browser, f"document.body.dataset.index === '{n}'")
+        assert browser.find_element("id", "verdict").text == verdict
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:
