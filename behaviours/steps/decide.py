@@ -4,11 +4,15 @@ to ask or push."""
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 from behaviours import blackboard as bbk
 from behaviours.leaves import Board, StepFailed
 from behaviours.steps.state import board_cfg, board_get, board_scene
 from bus.acts import ActKind, DialogAct
+
+if TYPE_CHECKING:
+    from behaviours.config import BudgetConfig
 
 
 def start_run(bb: Board) -> str:
@@ -33,16 +37,20 @@ def start_run(bb: Board) -> str:
         bb.set(k, v, overwrite=True)
     cfg = board_cfg(bb)
     who = "with a person" if cfg.person else "autonomously"
-    b = cfg.budget
-    pushes = (
-        f"≤ {b.max_pushes} pushes"
-        if b.max_pushes is not None
-        else f"≤ {b.pushes_per_segment} pushes a segment (≤ {b.push_cap})"
-    )
     return (
-        f"exploring {who}: {pushes}, "
+        f"exploring {who}: {push_budget_words(cfg.budget)}, "
         f"≤ {cfg.budget.max_questions} questions, ≤ {cfg.budget.max_seconds:.0f} s"
     )
+
+
+def push_budget_words(b: BudgetConfig) -> str:
+    """The push budget as the tree's feedback says it: "no pushes" for a run that may not
+    push (a replay has no arm), else its bound."""
+    if not b.may_push():
+        return "no pushes"
+    if b.max_pushes is not None:
+        return f"≤ {b.max_pushes} pushes"
+    return f"≤ {b.pushes_per_segment} pushes a segment (≤ {b.push_cap})"
 
 
 def uncertain(bb: Board) -> list[tuple[int, float]]:
@@ -131,6 +139,8 @@ def can_push(bb: Board) -> tuple[bool, str]:
     cfg = board_cfg(bb)
     n = int(board_get(bb, bbk.PUSHES, 0) or 0)
     budget = push_budget(bb)
+    if not cfg.budget.may_push():
+        return False, "this run may not push"
     if n >= budget:
         return False, f"push budget spent ({n} of {budget})"
     p = _target_p(bb)

@@ -89,6 +89,24 @@ def test_push_needs_budget_and_doubt() -> None:
     assert steps.can_push(bb)[0]
 
 
+def test_a_run_that_may_not_push_says_so_not_a_zero_budget() -> None:
+    """A replay (``session --replay``: no arm) runs with ``max_pushes=0``: its tree says
+    "no pushes", not "≤ 0 pushes", and why no push is tried."""
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, AppConfig(person=True, budget=BudgetConfig(max_pushes=0)))
+    said = steps.start_run(bb)
+    assert "no pushes" in said and "≤ 0" not in said, said
+    bb.set(bbk.TARGET, 1, overwrite=True)
+    bb.set(bbk.RANKING, [(1, 0.9)], overwrite=True)
+    assert steps.can_push(bb) == (False, "this run may not push")
+    bb.set(bbk.CONFIG, AppConfig(budget=BudgetConfig(max_pushes=3)), overwrite=True)
+    assert "≤ 3 pushes" in steps.start_run(bb)
+    bb.set(bbk.CONFIG, AppConfig(budget=BudgetConfig(pushes_per_segment=2)), overwrite=True)
+    assert "≤ 2 pushes a segment (≤ 24)" in steps.start_run(bb)
+
+
 def test_a_segment_pushed_its_share_without_being_verified_is_left() -> None:
     budget = BudgetConfig(pushes_per_segment=2)
     ranking = [(1, 0.9), (2, 0.8)]
