@@ -324,15 +324,16 @@ def _pushes_section(pushes: list[dict[str, Any]], push_pictures: list[dict[str, 
     # the push events' fields, as the table's headings name them
     cols = {
         "target_name": "target",
-        "status": "status",
-        "reason": "why",
+        "outcome": "outcome",
         "arm": "arm",
         "vector_m": "push vector (m)",
         "moved": "moved",
         "motion_m": "motion (m)",
         "analysis": "analysis",
     }
-    rows = [{cols[k]: _shown(p.get(k, "")) for k in cols} for p in pushes]
+    rows = [
+        {cols[k]: _shown(p.get(k, "")) for k in cols} | {"outcome": _outcome(p)} for p in pushes
+    ]
     pairs = "".join(
         f'<div><figure><img src="{html.escape(str(p["before"]))}" width="400">'
         f"<figcaption>push {p['push']} before</figcaption></figure>"
@@ -345,6 +346,16 @@ def _pushes_section(pushes: list[dict[str, Any]], push_pictures: list[dict[str, 
     )
     table = _table(rows, list(cols.values())) if rows else "<p>no push</p>"
     return f"<h2>Pushes</h2>\n{table}\n{pairs}"
+
+
+def _outcome(push: dict[str, Any]) -> str:
+    """A push event's status, with its reason when that says more ("failed — out of reach",
+    not "pushed — pushed"; the viewer's words, ``pushWords`` in its app.js)."""
+    status = str(push.get("status", "") or "")
+    reason = str(push.get("reason", "") or "").strip()
+    if not reason or reason.lower() == status.lower():
+        return status
+    return f"{status} — {reason}" if status else reason
 
 
 def _frames_section(frames: list[str]) -> str:

@@ -68,6 +68,11 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
         assert (tmp_path / "images" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the segments followed across the steps: one row per segment, one column per step
     assert "Each row is one segment through the run" in page
+    # the pushes: one outcome column (the status, and its reason only when that says more)
+    pushes = page.split("<h2>Pushes</h2>", 1)[1].split("</table>", 1)[0]
+    heads = re.findall(r"<th>([^<]*)</th>", pushes)
+    assert heads[:2] == ["target", "outcome"] and "why" not in heads and "status" not in heads
+    assert "<td>pushed</td>" in pushes and "pushed — pushed" not in pushes
     # the raw frame beside the result
     assert "images/final_raw.png" in page and (tmp_path / "images" / "final_raw.png").is_file()
     if shutil.which("dot") is None:

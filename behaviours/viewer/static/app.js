@@ -332,10 +332,16 @@ function renderPushes(events) {
     $("pushes").replaceChildren(el("tr", [el("td", "no push")]));
     return;
   }
-  const cols = ["target_name", "status", "moved", "motion_m", "reason"];
+  // as the report's table heads them; the outcome is the status with its reason, once
+  const cols = [
+    ["target", (e) => text(e.target_name)],
+    ["outcome", pushWords],
+    ["moved", (e) => (typeof e.moved === "boolean" ? (e.moved ? "yes" : "no") : text(e.moved))],
+    ["motion (m)", (e) => text(e.motion_m)],
+  ];
   $("pushes").replaceChildren(
-    el("tr", cols.map((c) => el("th", c))),
-    ...events.map((e) => el("tr", cols.map((c) => el("td", (e || {})[c])))));
+    el("tr", cols.map(([head]) => el("th", head))),
+    ...events.map((e) => el("tr", cols.map(([, cell]) => el("td", cell(e || {}))))));
 }
 
 // Only this server's files and inlined PNGs are shown as images.
