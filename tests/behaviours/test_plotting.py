@@ -132,11 +132,31 @@ def test_no_legend_hides_data(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -
     scene = {"error": None, "pushes": 1, "segmented": 2, "objects": 3, "overlap_f": 0.7}
     y = np.array([0, 1, 0, 1])
 
+    from behaviours.commands.ranker.evaluate import plot_reliability
+
+    def held_out(auc: float | None) -> dict[str, Any]:  # as held_out_of_model gives it
+        bins = [{"mean_predicted": m, "observed": o, "n": 5} for m, o in ((0.2, 0.1), (0.8, 0.9))]
+        cands = {
+            "isotonic": {"bins": bins, "ece": 0.1},
+            "training-cv platt": {"bins": bins, "ece": 0.2},
+        }
+        return {
+            "candidates": cands,
+            "map": "isotonic",
+            "n_bins": 2,
+            "binning": "equal-count",
+            "auc": auc,
+            "n": 10,
+            "n_wrong": 5,
+            "ece_floor": 0.05,
+        }
+
     def draw() -> None:
+        plot_reliability({"twin": held_out(0.9), "real": held_out(None)}, tmp_path / "rel.png", "t")
         confident_over_time(steps, [2.0, 5.0])
         wrench_over_time([(0.0, 1.0), (3.0, 30.0)], [(2.0, 4.0)], 40.0)
         plot_roc({"a": (y, np.array([0.1, 0.9, 0.2, 0.8]))}, tmp_path / "roc.png")
         plot_fig6(per_push, tmp_path / "fig6.png")
         plot_after_push([scene, dict(scene)], total, tmp_path / "after.png")
 
-    assert _legends_hide_no_axes(monkeypatch, draw) == 5
+    assert _legends_hide_no_axes(monkeypatch, draw) == 7  # the reliability diagram's two
