@@ -72,3 +72,37 @@ def test_a_category_unlike_the_others_shows_in_its_own_row() -> None:
         with_twin["boxes"]["n_train"]
         > leave_category_out(_examples(), None, tune=False)["boxes"]["n_train"]
     )
+
+
+def test_twin_scenes_say_what_they_are_for_and_are_rendered_once(
+    monkeypatch: pytest.MonkeyPatch, tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:  # type: ignore[no-untyped-def]
+    """``ranker eval`` renders its held-out twin scenes once: it says so first, and keeps
+    them in the user's cache; a changed twin or perception renders them again."""
+    import behaviours.commands.ranker as rk
+
+    rendered: list[tuple[int, int]] = []
+
+    def render(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        rendered.append((n, seed))
+        return np.ones((n, len(FEATURE_NAMES))), np.arange(n) % 2
+
+    monkeypatch.setattr(rk, "_render_twin_examples", render)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    cache = rk._twin_cache(None, "held_out")
+    assert cache == str(tmp_path / "interseg" / "twin-held_out.npz")
+    X, y = rk.twin_examples(4, 2, cache, "the held-out figures")
+    err = capsys.readouterr().err
+    said = f"rendering 4 twin scenes (seed range 2) for the held-out figures; kept in {cache}"
+    assert said in err
+    X2, y2 = rk.twin_examples(4, 2, cache, "the held-out figures")
+    assert rendered == [(4, 2)] and "from cache" in capsys.readouterr().err
+    np.testing.assert_array_equal(X, X2)
+    np.testing.assert_array_equal(y, y2)
+    rk.twin_examples(5, 2, cache)  # another number of scenes: not the cached ones
+    monkeypatch.setattr(rk, "code_digest", lambda: "changed")
+    rk.twin_examples(5, 2, cache)
+    assert rendered == [(4, 2), (5, 2), (5, 2)]
+    (tmp_path / "interseg" / "twin-held_out.npz").write_bytes(b"not a cache")
+    rk.twin_examples(5, 2, cache)
+    assert "not a cache of twin examples" in capsys.readouterr().err and len(rendered) == 4

@@ -200,19 +200,21 @@ def _all_examples(
 
 
 def twin_examples(
-    n_scenes: int, seed: int = 0, cache: str | None = None
+    n_scenes: int, seed: int = 0, cache: str | None = None, purpose: str = ""
 ) -> tuple[np.ndarray, np.ndarray]:
     """Examples (segmenter + ground-truth hypotheses) of ``n_scenes`` random twin scenes.
 
     Scene ``k`` has the random seed ``seed * 1000 + k`` (and 2–5 objects, drawn from
-    ``seed``), so different ``seed`` values give disjoint sets of scenes.
+    ``seed``), so different ``seed`` values give disjoint sets of scenes. Before rendering,
+    one line on stderr says how many scenes, what for (``purpose``) and where they are kept.
 
     Args:
         n_scenes: scenes to render, at most 1000.
         seed: the seed range.
-        cache: ``.npz`` file to reuse / store the examples (keyed by the seed, the number
-            of scenes and the feature version; the scenes themselves depend on the twin's
-            code too, so drop the cache when that changes).
+        cache: ``.npz`` file to reuse / store the examples, keyed by the seed, the number of
+            scenes, the features and a digest of the twin's and perception's code
+            (:func:`code_digest`), so a changed twin renders them again.
+        purpose: what the scenes are for, as the line says it.
 
     Returns:
         ``(X, y)``: (S, F) float64 features and (S,) int64 labels, 1 = wrong.
@@ -223,15 +225,44 @@ def twin_examples(
         raise InputError(f"twin scenes must be 0..{TWIN_RANGE_SIZE}, got {n_scenes}")
     key = {"seed": seed, "scenes": n_scenes, "features": list(FEATURE_NAMES)}
     key["version"] = FEATURE_VERSION
+    key["code"] = code_digest()
     if cache and Path(cache).is_file():
-        with np.load(cache, allow_pickle=False) as d:
-            if json.loads(str(d["key"])) == key:
-                print(f"twin examples from cache {cache}", file=sys.stderr)
-                return d["X"], d["y"]
+        try:
+            with np.load(cache, allow_pickle=False) as d:
+                if json.loads(str(d["key"])) == key:
+                    print(f"twin examples from cache {cache}", file=sys.stderr)
+                    return d["X"], d["y"]
+        except (OSError, ValueError, KeyError):
+            print(f"{cache}: not a cache of twin examples, rendering again", file=sys.stderr)
+    print(
+        f"rendering {n_scenes} twin scenes (seed range {seed})"
+        + (f" for {purpose}" if purpose else "")
+        + (f"; kept in {cache} for the next run" if cache else ""),
+        file=sys.stderr,
+        flush=True,
+    )
     X, y = _render_twin_examples(n_scenes, seed)
     if cache:
-        np.savez(cache, X=X, y=y, key=np.array(json.dumps(key)))
+        try:
+            Path(cache).parent.mkdir(parents=True, exist_ok=True)
+            np.savez(cache, X=X, y=y, key=np.array(json.dumps(key)))
+        except OSError as exc:
+            print(f"{cache}: could not keep the twin examples ({exc})", file=sys.stderr)
     return X, y
+
+
+def code_digest() -> str:
+    """A digest of the source of ``sim`` and ``perception``: what renders and segments the
+    twin scenes (a cache of their examples is stale when it changes)."""
+    import hashlib
+
+    root = Path(__file__).resolve().parents[3]
+    h = hashlib.sha256()
+    for pkg in ("sim", "perception"):
+        for f in sorted((root / pkg).rglob("*.py")):
+            h.update(f.relative_to(root).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -282,10 +313,16 @@ def _render_twin_examples(n_scenes: int, seed: int) -> tuple[np.ndarray, np.ndar
     return np.concatenate(Xs), np.concatenate(ys)
 
 
-def _twin_cache(cache: str | None, role: str) -> str | None:
-    """The twin examples' cache file beside the real ones' (``X.npz`` → ``X.twin-ROLE.npz``)."""
+def _twin_cache(cache: str | None, role: str) -> str:
+    """The twin examples' cache file beside the real ones' (``X.npz`` → ``X.twin-ROLE.npz``);
+    without ``--cache``, ``twin-ROLE.npz`` in the user's cache folder
+    (``$XDG_CACHE_HOME/interseg``, else ``~/.cache/interseg``): rendering the twin scenes
+    takes minutes, reading them back a second."""
     if not cache:
-        return None
+        import os
+
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        return str(Path(base) / "interseg" / f"twin-{role}.npz")
     p = Path(cache)
     return str(p.with_name(f"{p.stem}.twin-{role}.npz"))
 
@@ -385,7 +422,9 @@ def run_train(args: argparse.Namespace) -> int:
         "held_out": args.twin_held_out,
     }
     twin = {
-        role: twin_examples(n, TWIN_SEED_RANGE[role], _twin_cache(args.cache, role)) if n else None
+        role: twin_examples(n, TWIN_SEED_RANGE[role], _twin_cache(args.cache, role), role)
+        if n
+        else None
         for role, n in scenes.items()
     }
     X, y, dom = _role_examples(real, frames, twin, "train")
@@ -584,7 +623,11 @@ def _add_example_args(q: argparse.ArgumentParser) -> None:
         "(default: both)",
     )
     q.add_argument(
-        "--cache", type=path_text, metavar="FILE.npz", help="reuse / store computed examples"
+        "--cache",
+        type=path_text,
+        metavar="FILE.npz",
+        help="reuse / store computed examples, the twin's beside it as FILE.twin-ROLE.npz "
+        "(default: real examples computed again, twin ones kept in ~/.cache/interseg)",
     )
     q.add_argument(
         "--intrinsics",

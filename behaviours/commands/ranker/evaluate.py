@@ -296,7 +296,9 @@ def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dic
     from perception.ranker import Ranker
     from perception.ranker_examples import align_moments
 
-    Xt, yt = twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
+    Xt, yt = twin_examples(
+        args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"), "training (--twin)"
+    )
     raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
     p = Ranker(tune=args.tune).fit(align_moments(Xt, X), yt).decision_function(X)
     out = {
@@ -453,7 +455,12 @@ def run_eval(args: argparse.Namespace) -> int:
         result["twin"] = _twin_to_real(args, real.X, real.y)
     if args.by == "category":
         twin = (
-            twin_examples(args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"))
+            twin_examples(
+                args.twin,
+                TWIN_SEED_RANGE["train"],
+                _twin_cache(args.cache, "train"),
+                "training (--twin)",
+            )
             if args.twin
             else None
         )
@@ -462,6 +469,7 @@ def run_eval(args: argparse.Namespace) -> int:
                 args.held_out_twin,
                 TWIN_SEED_RANGE["held_out"],
                 _twin_cache(args.cache, "held_out"),
+                "the held-out twin set (--held-out-twin; 0: none)",
             )
             if args.held_out_twin
             else None
@@ -486,6 +494,9 @@ def run_eval(args: argparse.Namespace) -> int:
         args.held_out_twin,
         args.held_out_twin_seed,
         _twin_cache(args.cache, "held_out"),
+        render=lambda n, seed, cache: twin_examples(
+            n, seed, cache, f"{model_path.name}'s held-out figures (--held-out-twin; 0: none)"
+        ),
         scores=scores,
     )
     result["held_out"] = held
