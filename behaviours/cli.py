@@ -13,6 +13,7 @@ import importlib
 import logging
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from behaviours.signals import sigterm_interrupts, what_interrupted
 from bus.errors import IntersegError
@@ -37,10 +38,62 @@ def _version() -> str:
         return "0.0.0+checkout"
 
 
+#: The one way each kind of value is written in the help and usage lines, by the option's
+#: name (its ``dest``): an option that names no metavar of its own gets this one, not
+#: argparse's upper-cased name (``--config CONFIG`` in one command, ``--config FILE`` in another).
+METAVARS: dict[str, str] = {
+    **dict.fromkeys(("config", "json", "log", "zenoh_config", "scene", "calibration"), "FILE"),
+    **dict.fromkeys(("plot",), "FILE.png"),
+    **dict.fromkeys(("scenes", "replay", "run", "out", "base_pose"), "PATH"),
+    **dict.fromkeys(("report", "models", "dump", "images", "speech_out"), "DIR"),
+    **dict.fromkeys(
+        ("pushes", "questions", "trials", "objects", "max_objects", "splits", "train"), "N"
+    ),
+    **dict.fromkeys(("max_questions", "random", "num_disparities", "width", "height"), "N"),
+    **dict.fromkeys(("seconds", "timeout", "wait", "word_delay"), "SECONDS"),
+    **dict.fromkeys(("seed",), "K"),
+    **dict.fromkeys(("port", "viewer"), "PORT"),
+    **dict.fromkeys(("fps",), "HZ"),
+    **dict.fromkeys(("robot", "interact", "arm_id"), "NAME"),
+    **dict.fromkeys(("rendezvous", "connect", "listen"), "ENDPOINT"),
+    **dict.fromkeys(("host", "ft_host"), "HOST"),
+    **dict.fromkeys(("intrinsics",), "FX,FY,CX,CY"),
+    **dict.fromkeys(("left", "right"), "SOURCE"),
+    **dict.fromkeys(("serial",), "SERIAL"),
+    **dict.fromkeys(("counts_per_force", "counts_per_torque"), "COUNTS"),
+}
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help in one style: each option's value written as :data:`METAVARS` says, and its
+    default shown — ``(default: X)`` added to a help text that names none, for an option
+    whose default is a value (an option without one says in its own words what happens)."""
+
+    def _get_default_metavar_for_optional(self, action: argparse.Action) -> str:
+        return METAVARS.get(action.dest, action.dest.upper())
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        takes_value = action.nargs != 0 and action.option_strings
+        default = action.default
+        if (
+            takes_value
+            and "default" not in text
+            and default not in (None, argparse.SUPPRESS, "", [])
+            and "%(default)" not in text
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors name the full sub-command they belong to: the deepest
     parser that parsed the arguments is kept in the namespace (``_interseg_parser``), and an
     argument none of them knew is refused by it, with its usage, not by the top level's."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def parse_known_args(  # type: ignore[override]
         self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None

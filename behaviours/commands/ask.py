@@ -279,19 +279,25 @@ def register(sub: Any) -> None:
     )
     p.add_argument("input", type=path_arg, help="a .pcd file or an RGB-D frame")
     p.add_argument(
-        "--out", type=path_arg, default=Path("ask-out"), help="output folder (default: %(default)s)"
+        "--out",
+        type=path_arg,
+        default=Path("ask-out"),
+        metavar="DIR",
+        help="output folder (default: %(default)s)",
     )
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,
         metavar="FX,FY,CX,CY",
-        help="camera intrinsics of an RGB-D frame without intrinsics.json (OCID: 615,615,320,240)",
+        help="camera intrinsics of an RGB-D frame without intrinsics.json (OCID: 615,615,320,240; "
+        "default: the frame's intrinsics.json)",
     )
     p.add_argument("--voice", action="store_true", help="speak (espeak-ng) and listen (mic)")
     p.add_argument(
         "--mic",
         metavar="DEVICE",
-        help="ALSA capture device for --voice (arecord -D, e.g. plughw:1; `arecord -L` lists them)",
+        help="ALSA capture device for --voice (arecord -D, e.g. plughw:1; `arecord -L` lists them; "
+        "default: ALSA's default device)",
     )
     p.add_argument(
         "--audio-in",
@@ -299,7 +305,7 @@ def register(sub: Any) -> None:
         nargs="+",
         metavar="WAV",
         help="the person's answers as recordings, one per turn, instead of the microphone "
-        "(implies --voice; each starts after the robot stops talking)",
+        "(implies --voice; each starts after the robot stops talking; default: the microphone)",
     )
     p.add_argument(
         "--barge-in",
@@ -307,13 +313,14 @@ def register(sub: Any) -> None:
         nargs="+",
         default=[],
         metavar="K",
-        help="with --audio-in: the K-th recordings (1-based) start while the robot talks",
+        help="with --audio-in: the K-th recordings (1-based) start while the robot talks "
+        "(default: none, each after the robot stops)",
     )
     p.add_argument(
         "--speech-out",
         type=path_arg,
         metavar="DIR",
-        help="write the robot's speech as WAV files here instead of playing it",
+        help="write the robot's speech as WAV files here instead of playing it (default: played)",
     )
     p.add_argument(
         "--enrol",
@@ -323,7 +330,9 @@ def register(sub: Any) -> None:
         "pocketsphinx; with --audio-in the first 3 recordings are the readings); an answer "
         "the dialog did not expect is then also decoded against the whole grammar",
     )
-    p.add_argument("--log", type=path_arg, help="write every act as JSON lines to this file")
+    p.add_argument(
+        "--log", type=path_arg, help="write every act as JSON lines to this file (default: not)"
+    )
     p.add_argument(
         "--timeout",
         type=positive_seconds,

@@ -8,7 +8,6 @@ import logging
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from behaviours.commands._common import (
@@ -34,14 +33,23 @@ def register(sub: Any) -> None:
         "intrinsics.json, cloud.ply and, when ground truth exists, labels.png.",
     )
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--scene", type=existing_file, help="scene YAML for the twin")
-    src.add_argument("--replay", type=existing_path, help="a .pcd file or an RGB-D frame/folder")
+    src.add_argument(
+        "--scene",
+        type=existing_file,
+        help="scene YAML for the twin (default: sim/scenes/default.yaml)",
+    )
+    src.add_argument(
+        "--replay",
+        type=existing_path,
+        help="a .pcd file or an RGB-D frame/folder (default: the twin)",
+    )
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,
-        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
+        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json (default: the "
+        "recording's intrinsics.json)",
     )
-    p.add_argument("--out", type=path_arg, required=True, help="output folder")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="output folder")
     p.set_defaults(func=run)
 
 
@@ -49,6 +57,8 @@ def write_frame(frame: RgbdFrame, out: Path) -> list[Path]:
     """Write a frame as rgb.png, depth.png, intrinsics.json, cloud.ply (+ labels.png)."""
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "rgb.png", out / "depth.png", out / "intrinsics.json", out / "cloud.ply"]
+    import cv2  # OpenCV only when a frame is written, not for `capture --help`
+
     cv2.imwrite(str(written[0]), np.ascontiguousarray(frame.rgb[..., ::-1]))
     depth_mm = np.clip(np.nan_to_num(frame.depth) * 1000.0, 0, 65535).round().astype(np.uint16)
     cv2.imwrite(str(written[1]), depth_mm)

@@ -510,9 +510,14 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--max-questions", type=whole(0, 100), default=3, help="questions per scene (default: 3)"
     )
-    p.add_argument("--json", type=path_text, metavar="FILE", help="write the results as JSON")
     p.add_argument(
-        "--images", type=path_text, metavar="DIR", help="write before/after/DBSCAN overlays"
+        "--json", type=path_text, metavar="FILE", help="write the results as JSON (default: not)"
+    )
+    p.add_argument(
+        "--images",
+        type=path_text,
+        metavar="DIR",
+        help="write before/after/DBSCAN overlays (default: not)",
     )
     p.add_argument(
         "--model", type=path_text, metavar="FILE", help="ranker model (default: the shipped one)"
@@ -521,13 +526,15 @@ def register(subparsers: Any) -> None:
         "--by",
         choices=("category", "split"),
         help="also report per scene category (mOSD boxes, stacked, occluded, cylinders, "
-        "cluttered; other data by its folder) or per named split (the data folder)",
+        "cluttered; other data by its folder) or per named split (the data folder; default: "
+        "overall only)",
     )
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,
         metavar="FX,FY,CX,CY",
-        help="for RGB-D recordings without intrinsics.json (OCID: 615,615,320,240)",
+        help="for RGB-D recordings without intrinsics.json (OCID: 615,615,320,240; default: "
+        "the recording's intrinsics.json)",
     )
     p.add_argument(
         "--config",

@@ -74,9 +74,14 @@ def register(sub: Any) -> None:
         "objects segmented and F against the pushes spent.",
     )
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--random", type=whole(1), metavar="N", help="N random scenes")
     src.add_argument(
-        "--scenes", type=existing_dir, metavar="DIR", help="folder of scene YAML files"
+        "--random", type=whole(1), metavar="N", help="N random scenes (default: 5 without --scenes)"
+    )
+    src.add_argument(
+        "--scenes",
+        type=existing_dir,
+        metavar="DIR",
+        help="folder of scene YAML files (default: random)",
     )
     g = p.add_argument_group("random scenes (with --random; scene i has seed K + i)")
     add_random_args(g, objects=4)
@@ -88,7 +93,7 @@ def register(sub: Any) -> None:
         "--report",
         type=path_arg,
         metavar="DIR",
-        help="each scene's report and scene file in DIR/NAME/",
+        help="each scene's report and scene file in DIR/NAME/ (default: none)",
     )
     p.add_argument(
         "--config",
@@ -103,7 +108,9 @@ def register(sub: Any) -> None:
         "--questions", type=nonnegative_int, help="question budget (default: from the config)"
     )
     p.add_argument(
-        "--seconds", type=positive_seconds, help="time budget per scene, seconds (config)"
+        "--seconds",
+        type=positive_seconds,
+        help="time budget per scene, seconds (default: the config's budget.max_seconds)",
     )
     p.set_defaults(func=run, robot=DEFAULT_ROBOT)
 

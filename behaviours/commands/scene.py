@@ -31,7 +31,12 @@ def register(sub: Any) -> None:
         "some of its boxes and cans.",
     )
     add_random_args(r)
-    r.add_argument("--out", type=path_arg, metavar="FILE", help="write here instead of stdout")
+    r.add_argument(
+        "--out",
+        type=path_arg,
+        metavar="FILE",
+        help="write here instead of stdout (default: stdout)",
+    )
     r.set_defaults(func=run_random)
 
 
@@ -50,7 +55,8 @@ def add_random_args(p: argparse.ArgumentParser | argparse._ArgumentGroup, object
         "--models",
         type=existing_dir,
         metavar="DIR",
-        help="folder of URDFs: every *.urdf directly in it",
+        help="folder of URDFs: every *.urdf directly in it (default: pybullet_data cubes and, "
+        "when $INTERSEG_DATA/ycb exists, YCB models)",
     )
     p.add_argument(
         "--gap-cm",

@@ -30,11 +30,12 @@ def register(sub: Any) -> None:
         "volume, place, uncertainty) and overlay.png.",
     )
     p.add_argument("input", type=path_arg, help="a .pcd file or an RGB-D frame")
-    p.add_argument("--out", type=path_arg, required=True, help="output folder")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="output folder")
     p.add_argument(
         "--intrinsics",
         type=intrinsics_text,
-        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
+        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json (default: the "
+        "recording's intrinsics.json)",
     )
     p.set_defaults(func=run)
 

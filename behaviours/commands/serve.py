@@ -83,9 +83,17 @@ def _add_head_args(q: argparse.ArgumentParser) -> None:
     )
     _add_replay_args(q)
     g = q.add_argument_group("stereo")
-    g.add_argument("--calibration", type=existing_file, help="stereo calibration file")
-    g.add_argument("--left", help="left camera: device index, video file or image pattern")
-    g.add_argument("--right", help="right camera (omit with --side-by-side)")
+    g.add_argument(
+        "--calibration",
+        type=existing_file,
+        help="stereo calibration file (needed with --driver stereo; no default)",
+    )
+    g.add_argument(
+        "--left",
+        help="left camera: device index, video file or image pattern (needed with --driver "
+        "stereo; no default)",
+    )
+    g.add_argument("--right", help="right camera (omit with --side-by-side; default: none)")
     g.add_argument("--side-by-side", action="store_true", help="one stream holding both views")
     g.add_argument("--loop", action="store_true", help="recordings: start over at the end")
     g.add_argument(
@@ -149,7 +157,8 @@ def _add_replay_args(q: argparse.ArgumentParser) -> None:
     q.add_argument(
         "--intrinsics",
         type=intrinsics_text,
-        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json",
+        help="fx,fy,cx,cy for RGB-D recordings without intrinsics.json (default: the "
+        "recording's intrinsics.json)",
     )
 
 

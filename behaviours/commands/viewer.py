@@ -32,7 +32,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--run",
         type=existing_path,
-        metavar="RUN",
+        metavar="PATH",
         help="a recorded run.jsonl, or its folder (default: live, from tree/snapshot)",
     )
     p.add_argument("--port", type=port, default=8765, help="HTTP port (default: %(default)s)")

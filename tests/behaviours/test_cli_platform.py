@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -163,3 +164,68 @@ def test_help_imports_no_command_module() -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert "HEAVY [] []" in done.stderr, done.stderr
+
+
+def test_no_commands_help_loads_the_twin_or_the_push_pipeline() -> None:
+    """``interseg COMMAND --help`` for every command: none loads pybullet or the twin, and
+    none the libraries of the push pipeline and its measurement (SciPy, scikit-learn, OpenCV,
+    Open3D, matplotlib) — a help text takes a fraction of a second."""
+    import subprocess
+    import sys
+
+    from behaviours.cli import COMMANDS
+
+    code = (
+        "import sys, runpy\n"
+        "sys.argv = ['interseg', *sys.argv[1:], '--help']\n"
+        "try:\n"
+        "    runpy.run_module('behaviours.cli', run_name='__main__')\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "heavy = ('pybullet', 'sim.twin', 'scipy', 'sklearn', 'cv2', 'open3d', 'matplotlib')\n"
+        "print('HEAVY', sorted(m for m in heavy if m in sys.modules), file=sys.stderr)\n"
+    )
+    loaded = {}
+    for name in COMMANDS:
+        done = subprocess.run(
+            [sys.executable, "-c", code, *name.split()], capture_output=True, text=True, timeout=120
+        )
+        assert "usage:" in done.stdout, (name, done.stdout, done.stderr)
+        loaded[name] = done.stderr.rsplit("HEAVY ", 1)[-1].strip()
+    assert {k: v for k, v in loaded.items() if v != "[]"} == {}
+
+
+def test_every_option_writes_its_value_one_way_and_shows_its_default() -> None:
+    """Across every command: an option's value is written with a name of one vocabulary
+    (:data:`behaviours.cli.METAVARS`; never argparse's upper-cased option name, so
+    ``--config`` is ``FILE`` everywhere), and its help shows its default (an option that is
+    required or a switch has none to show)."""
+    import argparse
+
+    from behaviours.cli import METAVARS, build_parser
+
+    vocabulary = {*METAVARS.values(), "DATA", "WAV", "DEVICE", "MIN", "MAX", "FILE.npz", "RANGE"}
+
+    def options(parser: argparse.ArgumentParser, name: str) -> Any:
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for sub, p in a.choices.items():
+                    yield from options(p, f"{name} {sub}")
+            elif a.option_strings and a.nargs != 0 and a.help != argparse.SUPPRESS:
+                yield name, parser, a
+
+    unnamed, undefaulted = [], []
+    for name, parser, a in options(build_parser(""), "interseg"):
+        f = parser._get_formatter()
+        if not a.choices:
+            written = f._format_args(a, f._get_default_metavar_for_optional(a))  # type: ignore[attr-defined]
+            words = written.replace("[", " ").replace("]", " ").replace("...", " ").split()
+            if any(w not in vocabulary for w in words):
+                unnamed.append(f"{name} {a.option_strings[-1]} {written}")
+        if not a.required and "default" not in (f._get_help_string(a) or ""):  # type: ignore[attr-defined]
+            undefaulted.append(f"{name} {a.option_strings[-1]}")
+    assert unnamed == [] and undefaulted == []
+    # and the help shows a default that only the parser knew
+    text = build_parser("viewer")._subparsers._group_actions[0].choices["viewer"].format_help()  # type: ignore[union-attr]
+    assert "--port PORT" in text and "(default: 8765)" in text
+    assert "--robot NAME" in text and "--rendezvous ENDPOINT" in text

@@ -7,7 +7,7 @@ import argparse
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from behaviours.commands._common import (
     existing_dir,
@@ -17,10 +17,12 @@ from behaviours.commands._common import (
     seed,
     whole,
 )
-from behaviours.config import AppConfig
-from manipulation.planner import PushConfig, Workspace
-from manipulation.retry import RetryConfig
-from perception.push.session import PushTrackingConfig
+
+if TYPE_CHECKING:  # the parser is built for --help without the push pipeline's libraries
+    from behaviours.config import AppConfig
+    from manipulation.planner import PushConfig, Workspace
+    from manipulation.retry import RetryConfig
+    from perception.push.session import PushTrackingConfig
 
 HELP = (
     "Segmentation by pushing, measured in the twin (the paper's Fig. 6 and Table I). Each "
@@ -212,6 +214,8 @@ class PushSetup:
     @classmethod
     def of(cls, cfg: AppConfig, options: EvalPushConfig, table_top_z_m: float) -> PushSetup:
         """The setup of ``cfg`` as ``options`` change it, on a table at ``table_top_z_m``."""
+        from manipulation.planner import Workspace
+
         tracking = cfg.perception.tracking
         if options.no_recognition:
             tracking = dataclasses.replace(tracking, learn=False)

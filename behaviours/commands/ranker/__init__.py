@@ -520,7 +520,10 @@ def _add_train(sub: Any) -> argparse.ArgumentParser:
         help="write the model over the shipped one (perception/models/ranker.json)",
     )
     t.add_argument(
-        "--held-out", nargs="+", metavar="DATA", help="more labelled frames, held out only"
+        "--held-out",
+        nargs="+",
+        metavar="DATA",
+        help="more labelled frames, held out only (default: none)",
     )
     t.add_argument(
         "--twin",
@@ -545,7 +548,10 @@ def _add_train(sub: Any) -> argparse.ArgumentParser:
         help="random twin scenes held out to measure the calibration on (default: 150)",
     )
     t.add_argument(
-        "--plot", type=path_text, metavar="FILE.png", help="write the held-out reliability diagram"
+        "--plot",
+        type=path_text,
+        metavar="FILE.png",
+        help="write the held-out reliability diagram (default: not)",
     )
     return t
 
@@ -558,7 +564,10 @@ def _add_eval(sub: Any) -> argparse.ArgumentParser:
     )
     e.add_argument("data", nargs="+", metavar="DATA", help="labelled frames / folders")
     e.add_argument(
-        "--json", type=path_text, metavar="FILE", help="write {'auc': a, 'splits': [...]} here"
+        "--json",
+        type=path_text,
+        metavar="FILE",
+        help="write {'auc': a, 'splits': [...]} here (default: not)",
     )
     e.add_argument("--splits", type=whole(1), default=5, help="random splits (default: 5)")
     e.add_argument(
@@ -633,7 +642,8 @@ def _add_example_args(q: argparse.ArgumentParser) -> None:
         "--intrinsics",
         type=intrinsics_text,
         metavar="FX,FY,CX,CY",
-        help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240)",
+        help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240; default: the "
+        "frame's intrinsics.json)",
     )
     q.add_argument(
         "--no-tune",

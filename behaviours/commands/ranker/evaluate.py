@@ -440,6 +440,43 @@ def category_lines(table: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _by_category(args: argparse.Namespace, real: Examples) -> dict[str, Any]:
+    """``--by category``: the leave-category-out figures, printed, and their diagrams."""
+    out: dict[str, Any] = {}
+    twin = (
+        twin_examples(
+            args.twin,
+            TWIN_SEED_RANGE["train"],
+            _twin_cache(args.cache, "train"),
+            "training (--twin)",
+        )
+        if args.twin
+        else None
+    )
+    held_twin = (
+        twin_examples(
+            args.held_out_twin,
+            TWIN_SEED_RANGE["held_out"],
+            _twin_cache(args.cache, "held_out"),
+            "the held-out twin set (--held-out-twin; 0: none)",
+        )
+        if args.held_out_twin
+        else None
+    )
+    out["by_category"] = leave_category_out(real, twin, args.tune, held_twin)
+    for line in category_lines(out["by_category"]):
+        print(line)
+    if args.plot or args.json:
+        by_plot = Path(args.plot or str(Path(args.json).with_suffix(".png"))).with_suffix(
+            ".by-category.png"
+        )
+        sets = {k: v for k, v in out["by_category"].items() if v.get("bins")}
+        plot_reliability(sets, by_plot, "leave-category-out: reliability per held-out set")
+        out["by_category_plot"] = str(by_plot)
+        print(f"reliability per held-out category → {by_plot}")
+    return out
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``interseg ranker eval``."""
     from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, Ranker
@@ -454,37 +491,7 @@ def run_eval(args: argparse.Namespace) -> int:
     if args.twin:
         result["twin"] = _twin_to_real(args, real.X, real.y)
     if args.by == "category":
-        twin = (
-            twin_examples(
-                args.twin,
-                TWIN_SEED_RANGE["train"],
-                _twin_cache(args.cache, "train"),
-                "training (--twin)",
-            )
-            if args.twin
-            else None
-        )
-        held_twin = (
-            twin_examples(
-                args.held_out_twin,
-                TWIN_SEED_RANGE["held_out"],
-                _twin_cache(args.cache, "held_out"),
-                "the held-out twin set (--held-out-twin; 0: none)",
-            )
-            if args.held_out_twin
-            else None
-        )
-        result["by_category"] = leave_category_out(real, twin, args.tune, held_twin)
-        for line in category_lines(result["by_category"]):
-            print(line)
-        if args.plot or args.json:
-            by_plot = Path(args.plot or str(Path(args.json).with_suffix(".png"))).with_suffix(
-                ".by-category.png"
-            )
-            sets = {k: v for k, v in result["by_category"].items() if v.get("bins")}
-            plot_reliability(sets, by_plot, "leave-category-out: reliability per held-out set")
-            result["by_category_plot"] = str(by_plot)
-            print(f"reliability per held-out category → {by_plot}")
+        result.update(_by_category(args, real))
     model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
     ranker = Ranker.load(model_path)
     scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
