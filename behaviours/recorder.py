@@ -364,6 +364,8 @@ class Recorder:
                 extra["images_data"] = self._new_images
             if self._published == 0 or tick % self.snapshot_every == 0:
                 extra["nodes"] = self.structure
+            if not changed:  # a heartbeat for a viewer that joins late: not in the run file
+                extra["unchanged"] = True
             self._published += 1
             if extra or not line:
                 line = _dumps({**rec, **extra})

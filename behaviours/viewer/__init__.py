@@ -206,7 +206,9 @@ class ViewerState:
                 isinstance(link, str) and link and (self.run_dir is not None or link in self.images)
             ):
                 cur["image"] = "/files/" + link
-            if isinstance(tick, int) and not isinstance(tick, bool):
+            # a heartbeat (nothing changed) updates the state shown, not the timeline, which
+            # then holds the ticks the run file holds
+            if isinstance(tick, int) and not isinstance(tick, bool) and not data.get("unchanged"):
                 self.history.append(
                     {
                         "kind": "tick",

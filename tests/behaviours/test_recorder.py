@@ -108,6 +108,9 @@ def test_the_wrench_readings_are_the_same_in_the_file_the_snapshots_and_the_repo
     assert live.mode == "run" and live.current["end"]["verdict"] == "done"
     replayed = ViewerState.from_run(tmp_path / "run.jsonl")
     assert [r["force_N"] for r in replayed.ticks() if "force_N" in r] == in_file
+    # the timeline fed from the bus holds the file's ticks, not the heartbeats between them
+    assert any(snapshot_data(s).get("unchanged") for s in published)
+    assert [r["tick"] for r in live.ticks()] == [r["tick"] for r in replayed.ticks()]
 
 
 def test_segmentation_changes_are_drawn_and_linked(tmp_path: Path) -> None:
