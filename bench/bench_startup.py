@@ -22,7 +22,13 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-COMMANDS = (["--help"], ["tree"], ["explore", "--help"], ["viewer", "--help"])
+COMMANDS = (
+    ["--help"],
+    ["tree"],
+    ["explore", "--help"],
+    ["viewer", "--help"],
+    ["eval", "push", "--help"],
+)
 
 
 def time_runs(args: list[str], runs: int) -> tuple[list[float], list[float]]:
