@@ -603,7 +603,8 @@ def _add_eval(sub: Any) -> argparse.ArgumentParser:
         type=whole(0),
         default=150,
         metavar="N",
-        help="twin scenes the model never saw to measure it on; 0: none (default: 150)",
+        help="twin scenes the model never saw to measure it on, rendered once (seconds each) "
+        "and kept for the next run (see --cache); 0: none (default: 150)",
     )
     e.add_argument(
         "--held-out-twin-seed",
