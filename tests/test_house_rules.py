@@ -135,9 +135,11 @@ def test_every_package_init_says_what_it_holds_and_exports_it() -> None:
 
 
 def test_the_architecture_names_every_module() -> None:
-    """docs/architecture.md's layout names each module and sub-package of the packages, so a
-    newcomer finds from it where each is (a new module goes into the layout too)."""
-    doc = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    """docs/architecture.md's layout block names each module and sub-package of the packages,
+    so a newcomer finds from it where each is (a new module goes into the layout too)."""
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    start = text.index("```\nbus/")  # the layout: one block, a package a paragraph
+    doc = text[start : text.index("```", start + 3)]
     missing = [
         str(p.relative_to(ROOT))
         for p in _modules()
