@@ -85,13 +85,13 @@ def test_twin_scenes_say_what_they_are_for_and_are_rendered_once(
 
     rendered: list[tuple[int, int]] = []
 
-    def render(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    def render(n: int, seed: int, *settings: object) -> tuple[np.ndarray, np.ndarray]:
         rendered.append((n, seed))
         return np.ones((n, len(FEATURE_NAMES))), np.arange(n) % 2
 
-    monkeypatch.setattr(rk, "_render_twin_examples", render)
+    monkeypatch.setattr(rk, "render_twin_examples", render)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    cache = rk._twin_cache(None, "held_out")
+    cache = rk.twin_cache(None, "held_out")
     assert cache == str(tmp_path / "interseg" / "twin-held_out.npz")
     X, y = rk.twin_examples(4, 2, cache, "the held-out figures")
     err = capsys.readouterr().err

@@ -70,7 +70,9 @@ __all__ = [
     "frame_key",
     "frame_roles",
     "register",
+    "render_twin_examples",
     "run_train",
+    "twin_cache",
     "twin_examples",
     "used_frames",
     "used_twin_ranges",
@@ -308,7 +310,7 @@ def twin_examples(
         file=sys.stderr,
         flush=True,
     )
-    X, y = _render_twin_examples(n_scenes, seed, settings)
+    X, y = render_twin_examples(n_scenes, seed, settings)
     if cache:
         try:
             Path(cache).parent.mkdir(parents=True, exist_ok=True)
@@ -332,9 +334,12 @@ def code_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def _render_twin_examples(
-    n_scenes: int, seed: int, settings: Settings
+def render_twin_examples(
+    n_scenes: int, seed: int, settings: Settings | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
+    """Render ``n_scenes`` random twin scenes of the seed range ``seed`` and return their
+    examples ``(X, y)`` as :func:`twin_examples` does, without its cache."""
+    settings = settings or Settings()
     from perception.cloud import frame_to_cloud
     from perception.ranker_examples import ground_truth_hypotheses, training_examples
     from perception.segment import SegmentConfig, segment_cloud
@@ -382,7 +387,7 @@ def _render_twin_examples(
     return np.concatenate(Xs), np.concatenate(ys)
 
 
-def _twin_cache(cache: str | None, role: str) -> str:
+def twin_cache(cache: str | None, role: str) -> str:
     """The twin examples' cache file beside the real ones' (``X.npz`` → ``X.twin-ROLE.npz``);
     without ``--cache``, ``twin-ROLE.npz`` in the user's cache folder
     (``$XDG_CACHE_HOME/interseg``, else ``~/.cache/interseg``): rendering the twin scenes
@@ -494,7 +499,7 @@ def run_train(args: argparse.Namespace) -> int:
         "held_out": args.twin_held_out,
     }
     twin = {
-        role: settings.render(n, TWIN_SEED_RANGE[role], _twin_cache(args.cache, role), role)
+        role: settings.render(n, TWIN_SEED_RANGE[role], twin_cache(args.cache, role), role)
         if n
         else None
         for role, n in scenes.items()

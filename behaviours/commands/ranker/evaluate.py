@@ -44,8 +44,8 @@ from behaviours.commands.ranker import (
     TWIN_SEED_RANGE,
     Examples,
     Settings,
-    _twin_cache,
     collect_examples,
+    twin_cache,
     twin_examples,
     used_frames,
     used_twin_ranges,
@@ -298,7 +298,7 @@ def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dic
     from perception.ranker_examples import align_moments
 
     Xt, yt = Settings.of(args).render(
-        args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"), "training (--twin)"
+        args.twin, TWIN_SEED_RANGE["train"], twin_cache(args.cache, "train"), "training (--twin)"
     )
     raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
     p = Ranker(tune=args.tune).fit(align_moments(Xt, X), yt).decision_function(X)
@@ -449,7 +449,7 @@ def _by_category(args: argparse.Namespace, real: Examples) -> dict[str, Any]:
         render(
             args.twin,
             TWIN_SEED_RANGE["train"],
-            _twin_cache(args.cache, "train"),
+            twin_cache(args.cache, "train"),
             "training (--twin)",
         )
         if args.twin
@@ -459,7 +459,7 @@ def _by_category(args: argparse.Namespace, real: Examples) -> dict[str, Any]:
         render(
             args.held_out_twin,
             TWIN_SEED_RANGE["held_out"],
-            _twin_cache(args.cache, "held_out"),
+            twin_cache(args.cache, "held_out"),
             "the held-out twin set (--held-out-twin; 0: none)",
         )
         if args.held_out_twin
@@ -503,7 +503,7 @@ def run_eval(args: argparse.Namespace) -> int:
         real,
         args.held_out_twin,
         args.held_out_twin_seed,
-        _twin_cache(args.cache, "held_out"),
+        twin_cache(args.cache, "held_out"),
         render=lambda n, seed, cache: settings.render(
             n, seed, cache, f"{model_path.name}'s held-out figures (--held-out-twin; 0: none)"
         ),
