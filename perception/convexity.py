@@ -32,6 +32,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from perception.rows import unique_rows
+
 
 @dataclass(frozen=True)
 class ConvexityConfig:
@@ -118,8 +120,7 @@ def supervoxels(
     s = cfg.patch_size_m
     cells = np.floor(points / s).astype(np.int64)
     key = np.concatenate([cells, np.asarray(components, np.int64)[:, None]], axis=1)
-    _, assign = np.unique(key, axis=0, return_inverse=True)
-    assign = assign.reshape(-1).astype(np.int64)
+    _, assign, _ = unique_rows(key)
     k = 8
     for _ in range(cfg.iterations):
         n_seeds = int(assign.max()) + 1
@@ -208,8 +209,7 @@ def patch_adjacency(
     if not len(lo):
         z = np.zeros(0, dtype=np.int64)
         return PatchGraph(centroid, normal, size, empty2, z, z.astype(bool))
-    edges, contact = np.unique(np.stack([lo, hi], axis=1), axis=0, return_counts=True)
-    edges, contact = edges.astype(np.int64), contact.astype(np.int64)
+    edges, _, contact = unique_rows(np.stack([lo, hi], axis=1))
     i, j = edges[:, 0], edges[:, 1]
     concave = classify_edges(centroid[i], centroid[j], normal[i], normal[j], cfg)
     return PatchGraph(centroid, normal, size, edges, contact, concave)

@@ -35,6 +35,7 @@ from perception.convexity import (
     point_normals,
     supervoxels,
 )
+from perception.rows import unique_rows
 
 
 @dataclass(frozen=True)
@@ -156,7 +157,7 @@ def _best_pair(
     lo, hi = np.minimum(ga, gb), np.maximum(ga, gb)
     live = lo != hi
     best: tuple[float, int, int] | None = None
-    pairs = np.unique(np.stack([lo[live], hi[live]], axis=1), axis=0)
+    pairs, _, _ = unique_rows(np.stack([lo[live], hi[live]], axis=1))
     for a, b in pairs:
         on = live & (lo == a) & (hi == b)
         contact = seams.contact[on]

@@ -2,10 +2,11 @@
 
 Labels: 0 is the background (its colour model is fitted to the table's colours, and it is
 only plausible close to the table), 1…L−1 are object hypotheses. Every object label has a
-colour GMM (sklearn ``GaussianMixture`` over CIE Lab) refitted from the current labelling
-GrabCut-style, and a 3-D Gaussian of its points giving a spatial term that is zero inside
-the label's 90 % ellipsoid and grows outside it (so a same-coloured object elsewhere on the
-table is not pulled into the label; measured in ``bench/bench_segment.py``).
+colour GMM over CIE Lab (:class:`perception.gmm.ColourGmm`, EM warm-started from the previous
+round) refitted from the current labelling GrabCut-style, and a 3-D Gaussian of its points
+giving a spatial term that is zero inside the label's 90 % ellipsoid and grows outside it (so
+a same-coloured object elsewhere on the table is not pulled into the label; measured in
+``bench/bench_segment.py``).
 
 Unary cost of label l at point i: ``−log p_l(colour_i) + w_s · spatial_l(x_i)``, shifted so
 the best label costs 0 and clamped to ``max_cost`` (GCO aborts on costs above 1e7).
@@ -24,7 +25,6 @@ the points times the labels *near* them, not times every label of the scene.
 from __future__ import annotations
 
 import logging
-import warnings
 from dataclasses import dataclass
 
 import gco
@@ -32,9 +32,10 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+
+from perception.gmm import ColourGmm
+from perception.rows import unique_rows
 
 log = logging.getLogger(__name__)
 
@@ -115,7 +116,7 @@ def knn_graph(points: np.ndarray, lab: np.ndarray, cfg: MrfConfig) -> Graph:
     d = dist[:, 1:].reshape(-1)
     ok = np.isfinite(d) & (d < cfg.max_edge_m) & (j < n)
     a, b = np.minimum(i[ok], j[ok]), np.maximum(i[ok], j[ok])
-    e = np.unique(np.stack([a, b], axis=1), axis=0)
+    e, _, _ = unique_rows(np.stack([a, b], axis=1))
     e = e[e[:, 0] != e[:, 1]]
     diff2 = np.sum((lab[e[:, 0]] - lab[e[:, 1]]) ** 2, axis=1)
     beta = 1.0 / (2.0 * max(float(diff2.mean()) if len(diff2) else 1.0, 1e-6))
@@ -128,7 +129,7 @@ class LabelModel:
 
     def __init__(self, cfg: MrfConfig) -> None:
         self.cfg = cfg
-        self.gmm: GaussianMixture | None = None
+        self.gmm: ColourGmm | None = None
         self.mean: np.ndarray = np.zeros(3)
         self.prec: np.ndarray = np.eye(3)
 
@@ -140,17 +141,8 @@ class LabelModel:
         x = lab[::step].astype(np.float64)
         nc = max(1, min(cfg.n_components, len(x) // 10))
         if self.gmm is None or self.gmm.n_components != nc:
-            self.gmm = GaussianMixture(
-                n_components=nc,
-                covariance_type="full",
-                reg_covar=4.0,
-                max_iter=cfg.gmm_iterations,
-                random_state=cfg.seed,
-                warm_start=True,
-            )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            self.gmm.fit(x)
+            self.gmm = ColourGmm(nc, reg_covar=4.0, max_iter=cfg.gmm_iterations, seed=cfg.seed)
+        self.gmm.fit(x)
         if points is not None and len(points):
             self.mean = points.mean(axis=0)
             cov = np.cov(points.T) if len(points) > 3 else np.zeros((3, 3))
@@ -232,6 +224,8 @@ def _run_mrf(
     if height_m is not None:
         excess_cm = np.maximum(height_m - cfg.bg_height_m, 0.0) * 100.0
         bg_extra = cfg.bg_height_weight * excess_cm
+    # the fixed background's costs are the same every round
+    bg_cost = models[0].color_cost(lab) + cfg.bg_bias + bg_extra if bg_fixed else None
     for it in range(cfg.max_iterations):
         unary = np.full((n, n_labels), cfg.max_cost)
         alive = []
@@ -239,8 +233,8 @@ def _run_mrf(
             if lbl == 0 and not use_background:
                 continue
             sel = labels == lbl
-            if lbl == 0 and bg_fixed:
-                unary[:, 0] = models[0].color_cost(lab) + cfg.bg_bias + bg_extra
+            if lbl == 0 and bg_cost is not None:
+                unary[:, 0] = bg_cost
                 alive.append(0)
                 continue
             if np.count_nonzero(sel) < cfg.min_label_points:

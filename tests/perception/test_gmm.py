@@ -1,0 +1,68 @@
+"""The numpy colour GMM against sklearn's GaussianMixture, and integer unique rows."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.mixture import GaussianMixture
+
+from perception.gmm import ColourGmm
+from perception.rows import row_keys, unique_rows
+
+
+def _blobs(rng: np.random.Generator, shift: float) -> np.ndarray:
+    parts = [rng.normal(c, s, (150, 3)) for c, s in [(0.0, 3.0), (25.0, 5.0), (60.0, 2.0)]]
+    return np.concatenate(parts) + shift
+
+
+@pytest.mark.parametrize("n_components", [1, 2, 3])
+def test_warm_started_fits_match_sklearn(n_components: int) -> None:
+    rng = np.random.default_rng(5)
+    ref = GaussianMixture(
+        n_components,
+        covariance_type="full",
+        reg_covar=4.0,
+        max_iter=20,
+        random_state=0,
+        warm_start=True,
+    )
+    ours = ColourGmm(n_components, reg_covar=4.0, max_iter=20, seed=0)
+    query = rng.normal(30.0, 30.0, (2000, 3))
+    for shift in (0.0, 2.0, 5.0):  # the MRF refits on a changed point set every round
+        x = _blobs(rng, shift)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            ref.fit(x)
+        ours.fit(x)
+        np.testing.assert_allclose(ours.score_samples(query), ref.score_samples(query), atol=1e-8)
+        assert ours.lower_bound == pytest.approx(ref.lower_bound_, abs=1e-9)
+
+
+def test_far_colours_score_lower_than_the_fitted_ones() -> None:
+    gmm = ColourGmm(2, reg_covar=4.0, max_iter=20, seed=0)
+    gmm.fit(_blobs(np.random.default_rng(1), 0.0))
+    near, far = gmm.score_samples(np.array([[0.0, 0.0, 0.0], [200.0, -200.0, 90.0]]))
+    assert near > far + 100.0
+
+
+def test_unique_rows_is_numpys_unique_over_rows() -> None:
+    rng = np.random.default_rng(2)
+    rows = rng.integers(-5, 6, size=(400, 4))
+    want, want_inv, want_counts = np.unique(rows, axis=0, return_inverse=True, return_counts=True)
+    got, inv, counts = unique_rows(rows)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(inv, want_inv.reshape(-1))
+    np.testing.assert_array_equal(counts, want_counts)
+
+
+def test_unique_rows_of_no_rows() -> None:
+    got, inv, counts = unique_rows(np.zeros((0, 2), dtype=np.int64))
+    assert got.shape == (0, 2) and len(inv) == 0 and len(counts) == 0
+
+
+def test_row_keys_refuse_ranges_beyond_int64() -> None:
+    with pytest.raises(ValueError, match="too large"):
+        row_keys(np.array([[0, 0, 0], [2**21, 2**21, 2**21]]))
