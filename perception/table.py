@@ -96,8 +96,9 @@ def up_direction(T_world_cam: np.ndarray) -> np.ndarray:
 
 
 @contextmanager
-def open3d_single_thread() -> Iterator[None]:
-    """Open3D limited to one thread inside the block, its previous limit restored after.
+def open3d_seeded(seed: int) -> Iterator[None]:
+    """Open3D on one thread with its random generator seeded inside the block, its previous
+    thread limit restored after.
 
     Open3D's RANSAC draws its hypotheses from one seeded generator shared by its TBB
     threads, so which thread draws which sample, and the plane it returns, change run to
@@ -107,42 +108,61 @@ def open3d_single_thread() -> Iterator[None]:
 
     before = int(o3d.utility.get_max_threads())
     o3d.utility.set_max_threads(1)
+    o3d.utility.random.seed(seed)
     try:
         yield
     finally:
         o3d.utility.set_max_threads(before)
 
 
-def _fit_planes(points: np.ndarray, camera: np.ndarray, cfg: TableConfig) -> list[_Plane]:
-    """Planes of ``points`` (M, 3) found one after another, largest first (deterministic)."""
-    with open3d_single_thread():
-        return _fit_planes_seeded(points, camera, cfg)
+def ransac_plane(
+    points: np.ndarray, distance_m: float, iterations: int, camera: np.ndarray
+) -> np.ndarray:
+    """The plane with the most inliers among ``points`` (M, 3), by Open3D's RANSAC
+    (``segment_plane``, three-point hypotheses): the one plane fitter of the perception.
 
+    Call it inside :func:`open3d_seeded` for a result fixed by the seed.
 
-def _fit_planes_seeded(points: np.ndarray, camera: np.ndarray, cfg: TableConfig) -> list[_Plane]:
+    Args:
+        points: (M, 3) float64 points, metres, M ≥ 3.
+        distance_m: inlier distance, metres.
+        iterations: hypotheses.
+        camera: (3,) the camera's position; the normal points towards it.
+
+    Returns:
+        (4,) float64 ``a, b, c, d`` with a unit normal.
+    """
     import open3d as o3d
 
-    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    rest = np.asarray(pcd.voxel_down_sample(cfg.plane_voxel_m).points)
-    min_inliers = max(3, int(cfg.min_table_area_m2 / cfg.plane_voxel_m**2))
-    planes: list[_Plane] = []
-    rng = np.random.default_rng(cfg.seed)
-    o3d.utility.random.seed(cfg.seed)
-    while len(planes) < cfg.max_planes and len(rest) >= min_inliers:
-        sample = rest
-        if len(rest) > cfg.ransac_points:
-            sample = rest[rng.choice(len(rest), cfg.ransac_points, replace=False)]
-        sub = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sample))
-        model, _ = sub.segment_plane(cfg.fit_distance_m, 3, cfg.ransac_iterations)
-        plane = np.asarray(model, dtype=np.float64)
-        plane /= np.linalg.norm(plane[:3])
-        if plane[:3] @ camera + plane[3] < 0:
-            plane = -plane
-        on = np.abs(rest @ plane[:3] + plane[3]) < cfg.plane_distance_m
-        if np.count_nonzero(on) < min_inliers:
-            break
-        planes.append(_Plane(plane, rest[on]))
-        rest = rest[~on]
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, np.float64)))
+    model, _ = pcd.segment_plane(distance_m, 3, iterations)
+    plane = np.asarray(model, dtype=np.float64)
+    plane /= np.linalg.norm(plane[:3])
+    if plane[:3] @ camera + plane[3] < 0:
+        plane = -plane
+    return plane
+
+
+def _fit_planes(points: np.ndarray, camera: np.ndarray, cfg: TableConfig) -> list[_Plane]:
+    """Planes of ``points`` (M, 3) found one after another, largest first (deterministic)."""
+    import open3d as o3d
+
+    with open3d_seeded(cfg.seed):
+        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+        rest = np.asarray(pcd.voxel_down_sample(cfg.plane_voxel_m).points)
+        min_inliers = max(3, int(cfg.min_table_area_m2 / cfg.plane_voxel_m**2))
+        planes: list[_Plane] = []
+        rng = np.random.default_rng(cfg.seed)
+        while len(planes) < cfg.max_planes and len(rest) >= min_inliers:
+            sample = rest
+            if len(rest) > cfg.ransac_points:
+                sample = rest[rng.choice(len(rest), cfg.ransac_points, replace=False)]
+            plane = ransac_plane(sample, cfg.fit_distance_m, cfg.ransac_iterations, camera)
+            on = np.abs(rest @ plane[:3] + plane[3]) < cfg.plane_distance_m
+            if np.count_nonzero(on) < min_inliers:
+                break
+            planes.append(_Plane(plane, rest[on]))
+            rest = rest[~on]
     return planes
 
 

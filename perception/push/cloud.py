@@ -5,12 +5,13 @@ the world with ``T_world_cam`` (:func:`perception.cloud.pixels_to_world`, the ba
 the segmentation's clouds use too); the grid structure is kept so image-space operations
 (change masks, regions) and 3-D operations (ICP, distances) address the same points.
 
-The push pipeline keeps its own supporting plane (:func:`fit_support_plane`) rather than
-:func:`perception.table.find_table`: it needs one plane per frame, fitted by seeded RANSAC on
-at most 20 000 valid points, for the heights of the initial hypotheses and the descriptor's
-usable pixels; ``find_table`` searches several planes, tells the table from walls by the camera's
-up and refines by least squares — another result, and the push pipeline's figures were
-measured with this one.
+Both pipelines fit planes with one function, :func:`perception.table.ransac_plane` (Open3D's
+RANSAC on one seeded thread). The push pipeline's supporting plane (:func:`fit_support_plane`)
+is the dominant plane of the whole frame, one call on at most 20 000 valid points, for the
+heights of the initial hypotheses and the descriptor's usable pixels;
+:func:`perception.table.find_table` searches several planes, tells the table from the floor,
+walls and the tops of flat objects, and refines by least squares — several times the work,
+another result, and the push pipeline's figures were measured with the dominant plane.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.cloud import pixels_to_world
+from perception.table import open3d_seeded, ransac_plane
 
 #: Largest Euclidean distance between two normalised-RGB vectors (r+g+b = 1): sqrt(2).
 MAX_CHROMA_DISTANCE = float(np.sqrt(2.0))
@@ -142,25 +144,20 @@ def organise(frame: RgbdFrame, max_depth_m: float = 5.0) -> OrganisedCloud:
 def fit_support_plane(
     cloud: OrganisedCloud, distance_m: float = 0.008, seed: int = 0
 ) -> np.ndarray:
-    """Fit the dominant supporting plane with RANSAC (Open3D), normal pointing to the camera.
+    """The dominant plane of the frame (:func:`perception.table.ransac_plane` on at most
+    20 000 valid points, 200 hypotheses), normal pointing to the camera; deterministic.
 
     Returns:
         (4,) float64 ``a, b, c, d`` with unit normal, world frame.
-    """
-    import open3d as o3d
 
+    Raises:
+        InputError: fewer than 10 valid points.
+    """
     pts = cloud.points_world[cloud.valid]
     rng = np.random.default_rng(seed)
     if len(pts) > 20000:
         pts = pts[rng.choice(len(pts), 20000, replace=False)]
     if len(pts) < 10:
         raise InputError(f"only {len(pts)} valid points: cannot fit a supporting plane")
-    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    o3d.utility.random.seed(seed)
-    model, _ = pcd.segment_plane(distance_m, 3, 200)
-    plane = np.asarray(model, dtype=np.float64)
-    plane /= np.linalg.norm(plane[:3])
-    cam = cloud.T_world_cam[:3, 3]
-    if plane[:3] @ cam + plane[3] < 0:
-        plane = -plane
-    return plane
+    with open3d_seeded(seed):
+        return ransac_plane(pts, distance_m, 200, cloud.T_world_cam[:3, 3])

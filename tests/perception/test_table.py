@@ -174,3 +174,26 @@ def test_ransac_runs_on_one_open3d_thread(monkeypatch: pytest.MonkeyPatch) -> No
     find_table(pts, frame.T_world_cam, 0.5)
     assert seen and set(seen) == {1}
     assert int(o3d.utility.get_max_threads()) == before
+
+
+def test_the_push_support_plane_is_fitted_on_one_seeded_thread(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # the push pipeline's plane goes through the same fitter as the table's
+    import open3d as o3d
+
+    from perception.push.cloud import fit_support_plane, organise
+
+    seen: list[int] = []
+    real = o3d.geometry.PointCloud.segment_plane
+
+    def spy(self: o3d.geometry.PointCloud, *args: object, **kwargs: object) -> object:
+        seen.append(int(o3d.utility.get_max_threads()))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(o3d.geometry.PointCloud, "segment_plane", spy)
+    cloud = organise(sc.books_on_table())
+    first, again = fit_support_plane(cloud), fit_support_plane(cloud)
+    assert seen and set(seen) == {1}
+    np.testing.assert_array_equal(first, again)
+    assert abs(first[2]) > 0.99  # the desk of this scene is level in the world frame
