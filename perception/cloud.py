@@ -21,7 +21,6 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
@@ -33,6 +32,7 @@ from perception.table import (
     table_extent_mask,
     table_pixels,
 )
+from perception.threads import one_thread
 from perception.types import SceneCloud
 
 log = logging.getLogger(__name__)
@@ -223,7 +223,7 @@ def frame_to_cloud(frame: RgbdFrame, cfg: CloudConfig | None = None) -> SceneClo
     """
     # one BLAS/OpenMP thread: on a shared 2-core machine the threads' spinning over these
     # (N, 3) products costs more CPU than they save
-    with threadpool_limits(1):
+    with one_thread():
         return _frame_to_cloud(frame, cfg or CloudConfig())
 
 

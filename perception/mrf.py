@@ -32,10 +32,10 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
-from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from perception.gmm import ColourGmm
 from perception.rows import unique_rows
+from perception.threads import one_thread
 
 log = logging.getLogger(__name__)
 
@@ -191,7 +191,7 @@ def run_mrf(
         (N,) int32 labels in 0…n_labels−1; a label that loses all its points stays unused.
     """
     # BLAS threads on tiny 3×3 problems only contend (16× slower on a busy 2-core machine)
-    with threadpool_limits(1):
+    with one_thread():
         return _run_mrf(
             points, lab, init_labels, n_labels, cfg, graph, bg_lab, height_m, use_background
         )

@@ -27,7 +27,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
-from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from bus.messages import RgbdFrame
 from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
@@ -36,6 +35,7 @@ from perception.cloud import CloudConfig, frame_to_cloud
 from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving
 from perception.merge import MergeConfig, merge_neighbours
 from perception.mrf import MrfConfig, run_mrf
+from perception.threads import one_thread
 from perception.types import SceneCloud, Segmentation
 
 log = logging.getLogger(__name__)
@@ -174,7 +174,7 @@ def segment_cloud(
     """
     # one BLAS/OpenMP thread: the arrays are small, and on a shared 2-core machine the
     # threads' spinning costs more CPU than they save
-    with threadpool_limits(1):
+    with one_thread():
         return _segment_cloud(cloud, cfg or SegmentConfig(), rgb)
 
 
