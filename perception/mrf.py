@@ -157,7 +157,7 @@ class LabelModel:
     def spatial_cost(self, points: np.ndarray) -> np.ndarray:
         """(N,) float64: 0 inside the ``spatial_free`` ellipsoid, half the excess Mahalanobis²."""
         d = points - self.mean
-        m2 = np.einsum("ij,jk,ik->i", d, self.prec, d)
+        m2 = np.einsum("ij,ij->i", d @ self.prec, d)
         return np.asarray(0.5 * np.maximum(m2 - self.cfg.spatial_free, 0.0), dtype=np.float64)
 
 
