@@ -9,7 +9,9 @@ fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.m
 :mod:`perception.segment` (the pipeline: ``segment_frame``, ``SegmentConfig``; ``impose_known``
 for objects verified by pushing), :mod:`perception.comoving` (what moved with a pushed object),
 :mod:`perception.convexity` (convex-part seeds between touching and stacked objects),
-:mod:`perception.baseline` (Euclidean clustering, for comparison).
+:mod:`perception.baseline` (Euclidean clustering, for comparison); their helpers
+:mod:`perception.gmm` (the MRF's colour mixtures), :mod:`perception.rows` (unique integer
+rows) and :mod:`perception.threads` (one BLAS/OpenMP thread inside a block).
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
 :mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),
@@ -40,6 +42,7 @@ __all__ = [
     "comoving",
     "convexity",
     "features",
+    "gmm",
     "merge",
     "metrics",
     "mrf",
@@ -49,8 +52,10 @@ __all__ = [
     "ranker_examples",
     "recalibration",
     "resegment",
+    "rows",
     "segment",
     "service",
     "table",
+    "threads",
     "types",
 ]
