@@ -224,13 +224,20 @@ class _SeedPicker:
                 self.unexplained[left] = False
 
 
-def fixate(cloud: SceneCloud, rgb: np.ndarray, cfg: AttentionConfig | None = None) -> Fixations:
+def fixate(
+    cloud: SceneCloud,
+    rgb: np.ndarray,
+    cfg: AttentionConfig | None = None,
+    normals: np.ndarray | None = None,
+) -> Fixations:
     """Fixation points on the above-table cloud, with inhibition of return.
 
     Args:
         cloud: the above-table cloud.
         rgb: (H, W, 3) uint8 image on the cloud's input grid.
         cfg: parameters.
+        normals: (N, 3) unit normals of the cloud's points for the convex parts (estimated
+            there when omitted).
 
     Returns:
         The fixations (their number follows from the scene, not fixed in advance).
@@ -248,7 +255,7 @@ def fixate(cloud: SceneCloud, rgb: np.ndarray, cfg: AttentionConfig | None = Non
     whole = comp  # the connected components; ``comp`` becomes their convex parts
     if cfg.use_convexity:
         conv = dataclasses.replace(cfg.convexity, point_area_m2=cfg.point_area_m2)
-        comp = convex_parts(cloud.points_world, cloud.camera_world, comp, conv)
+        comp = convex_parts(cloud.points_world, cloud.camera_world, comp, conv, normals)
     picker = _SeedPicker(cloud, sal, comp, cfg)
     # 3-D cue: the most salient point of every component (most salient component first)
     if cfg.use_components:

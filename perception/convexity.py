@@ -254,6 +254,7 @@ def convex_parts(
     viewpoint: np.ndarray,
     components: np.ndarray,
     cfg: ConvexityConfig | None = None,
+    normals: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N,) int64 locally convex part of every point, numbered 0…K−1.
 
@@ -263,6 +264,8 @@ def convex_parts(
         components: (N,) int 3-D connected component of every point; −1 = noise, whose
             points are returned as −1.
         cfg: parameters.
+        normals: (N, 3) unit normals of every point, oriented to ``viewpoint``; estimated
+            from the component points (``normal_radius_m``) when omitted.
 
     Returns:
         Parts never span two components; a convex object (box, can) is one part.
@@ -274,9 +277,12 @@ def convex_parts(
     if not ok.any():
         return out
     pts = np.asarray(points, np.float64)[ok]
-    normals = point_normals(pts, viewpoint, cfg.normal_radius_m)
-    patches = supervoxels(pts, normals, components[ok], cfg)
-    graph = patch_adjacency(pts, normals, patches, cfg)
+    if normals is None:
+        nrm = point_normals(pts, viewpoint, cfg.normal_radius_m)
+    else:
+        nrm = np.asarray(normals, np.float64)[ok]
+    patches = supervoxels(pts, nrm, components[ok], cfg)
+    graph = patch_adjacency(pts, nrm, patches, cfg)
     joined = graph.edges[~graph.concave]
     parts = _components(len(graph.size), joined)
     min_points = int(np.ceil(cfg.min_part_area_m2 / cfg.point_area_m2))

@@ -94,6 +94,7 @@ def seam_graph(
     labels: np.ndarray,
     viewpoint: np.ndarray,
     cfg: ConvexityConfig,
+    normals: np.ndarray | None = None,
 ) -> SeamGraph:
     """The seams between the segments of ``labels`` (background 0 left out).
 
@@ -103,6 +104,8 @@ def seam_graph(
         labels: (N,) int segment of every point, 0 = background.
         viewpoint: (3,) the camera's position, metres (orients the normals).
         cfg: supervoxel and convexity parameters.
+        normals: (N, 3) unit normals of every point, oriented to ``viewpoint``; estimated
+            from the segments' points when omitted.
     """
     labels = np.asarray(labels, dtype=np.int64)
     fg = np.flatnonzero(labels > 0)
@@ -110,9 +113,12 @@ def seam_graph(
     if len(fg) < 2:
         return SeamGraph(empty, np.zeros((0, 2), np.int64), empty, empty.astype(bool), empty * 1.0)
     pts = np.asarray(points, np.float64)[fg]
-    normals = point_normals(pts, viewpoint, cfg.normal_radius_m)
-    patches = supervoxels(pts, normals, labels[fg], cfg)
-    graph = patch_adjacency(pts, normals, patches, cfg)
+    if normals is None:
+        nrm = point_normals(pts, viewpoint, cfg.normal_radius_m)
+    else:
+        nrm = np.asarray(normals, np.float64)[fg]
+    patches = supervoxels(pts, nrm, labels[fg], cfg)
+    graph = patch_adjacency(pts, nrm, patches, cfg)
     n_p = len(graph.size)
     patch_label = np.zeros(n_p, dtype=np.int64)
     patch_label[patches] = labels[fg]
@@ -181,6 +187,7 @@ def merge_neighbours(
     labels: np.ndarray,
     viewpoint: np.ndarray,
     cfg: MergeConfig | None = None,
+    normals: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N,) int64 labels after merging neighbours joined by a convex seam of one colour.
 
@@ -190,6 +197,7 @@ def merge_neighbours(
         labels: (N,) int segment of every point, 0 = background (kept as it is).
         viewpoint: (3,) the camera's position in the points' frame, metres.
         cfg: parameters.
+        normals: (N, 3) unit normals of every point (see :func:`seam_graph`).
 
     Returns:
         The labels with every merged group under its smallest member's id; ids are not
@@ -205,7 +213,7 @@ def merge_neighbours(
     ids = [int(i) for i in np.unique(labels) if i > 0]
     if not cfg.enabled or len(ids) < 2:
         return labels.copy()
-    seams = seam_graph(points, lab, labels, viewpoint, cfg.convexity)
+    seams = seam_graph(points, lab, labels, viewpoint, cfg.convexity, normals)
     group = {i: i for i in ids}
     size = {i: int(np.count_nonzero(labels == i)) for i in ids}
     while len(seams.edges):

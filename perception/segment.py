@@ -33,6 +33,7 @@ from perception.attention import AttentionConfig, connected_parts, fixate, rgb_t
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
 from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving
+from perception.convexity import point_normals
 from perception.merge import MergeConfig, merge_neighbours
 from perception.mrf import MrfConfig, run_mrf
 from perception.threads import one_thread
@@ -186,7 +187,13 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
     work = permute(cloud, order)
     image = rgb if rgb is not None else render_image(work)
     att = dataclasses.replace(cfg.attention, point_area_m2=cfg.cloud.voxel_size_m**2)
-    fx = fixate(work, image, att)
+    # one normal estimate over the whole cloud for the seeds' and the merge's convexity
+    radius = cfg.attention.convexity.normal_radius_m
+    normals = None
+    shared = cfg.merge.convexity.normal_radius_m == radius
+    if cfg.attention.use_convexity and cfg.merge.enabled and shared:
+        normals = point_normals(work.points_world, work.camera_world, radius)
+    fx = fixate(work, image, att, normals)
     seeds = fx.seeds
     if len(seeds) == 0:
         labels_w = np.zeros(n, dtype=np.int32)
@@ -214,7 +221,7 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
                 ),
             )
             labels_w = merge_neighbours(
-                work.points_world, lab, labels_w, work.camera_world, merge
+                work.points_world, lab, labels_w, work.camera_world, merge, normals
             ).astype(np.int32)
     labels_w = relabel(work, labels_w, cfg.min_segment_points)
     labels = np.empty(n, dtype=np.int32)

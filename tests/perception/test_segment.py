@@ -204,3 +204,22 @@ def test_frame_to_labels_is_deterministic() -> None:
     assert first.n_segments >= 2
     np.testing.assert_array_equal(first.cloud.points_world, second.cloud.points_world)
     np.testing.assert_array_equal(first.labels, second.labels)
+
+
+def test_the_seeds_and_the_merge_share_one_normal_estimate(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import open3d as o3d
+
+    calls: list[int] = []
+    real = o3d.geometry.PointCloud.estimate_normals
+
+    def spy(self: o3d.geometry.PointCloud, *args: object, **kwargs: object) -> object:
+        calls.append(len(self.points))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(o3d.geometry.PointCloud, "estimate_normals", spy)
+    frame = sc.books_on_table()
+    seg = segment_frame(frame)
+    assert seg.n_segments >= 2  # seeds found and the merge ran over several segments
+    assert calls == [len(seg.cloud)]
