@@ -13,6 +13,8 @@ for objects verified by pushing), :mod:`perception.comoving` (what moved with a 
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
 :mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),
+:mod:`perception.crease_features` (its features from the creases inside a segment and along
+its seams),
 :mod:`perception.ranker_examples` (its training examples and labelling rule),
 :mod:`perception.calibration` (reliability of its probabilities),
 :mod:`perception.recalibration` (calibration maps chosen on held-out folds),
@@ -39,6 +41,7 @@ __all__ = [
     "cloud",
     "comoving",
     "convexity",
+    "crease_features",
     "features",
     "merge",
     "metrics",
