@@ -30,7 +30,10 @@ The others, each for what it tells apart (the ROC AUC evidence is in docs/tuning
 - ``top_spread``: spread of the per-cell top heights over the segment's height (two objects
   of different heights in one segment), see :func:`footprint_features`;
 - ``footprint_solidity``: occupied share of the convex hull of the footprint on the table
-  (two objects in one segment leave a hollow hull).
+  (two objects in one segment leave a hollow hull);
+- ``inner_valley_share``, ``convex_share``, ``smooth_seam_share``, ``valley_seam_share``: the
+  creases inside the segment and along its seams (:mod:`perception.crease_features`): two
+  objects in one segment meet in a valley, a fragment continues smoothly into its neighbour.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from perception.crease_features import CREASE_FEATURES, crease_features
 from perception.types import SceneCloud
 
 #: Names of the entries of :func:`segment_features`, in order.
@@ -61,9 +65,10 @@ FEATURE_NAMES: tuple[str, ...] = (
     "near_color_dist",
     "top_spread",
     "footprint_solidity",
+    *CREASE_FEATURES,
 )
 #: Bumped whenever a feature changes meaning; saved models of another version are refused.
-FEATURE_VERSION = 4
+FEATURE_VERSION = 5
 #: The entries of eq. (2); the others were added because they raised the AUC (module doc).
 PAPER_FEATURES: tuple[str, ...] = FEATURE_NAMES[:6]
 
@@ -319,6 +324,7 @@ class _Context:
     neighbours: np.ndarray
     mean_lab: dict[int, np.ndarray]
     gaps: dict[tuple[int, int], float]
+    creases: dict[int, np.ndarray]
 
 
 def _context(seg: LabelledCloud) -> _Context:
@@ -328,6 +334,9 @@ def _context(seg: LabelledCloud) -> _Context:
     mean_lab = {int(i): lab[labels == i].mean(axis=0) for i in np.unique(labels) if i > 0}
     axes = seg.cloud.table_axes()
     in_table = pts @ axes.T
+    # the creases' supervoxel grid in the table frame from just below the cloud's corner:
+    # the same for any frame the cloud comes in
+    corner = (in_table.min(axis=0) if len(pts) else np.zeros(3)) - 1e-6
     return _Context(
         scene_min=in_table.min(axis=0) if len(pts) else np.zeros(3),
         scene_max=in_table.max(axis=0) if len(pts) else np.zeros(3),
@@ -338,6 +347,12 @@ def _context(seg: LabelledCloud) -> _Context:
         neighbours=neighbour_labels(pts, labels),
         mean_lab=mean_lab,
         gaps=segment_gaps(pts, labels),
+        creases=crease_features(
+            in_table - corner,
+            np.asarray(seg.cloud.colors),
+            labels,
+            seg.cloud.camera_world @ axes.T - corner,
+        ),
     )
 
 
@@ -386,6 +401,7 @@ def _features(seg: LabelledCloud, segment_id: int, ctx: _Context) -> np.ndarray:
             near_dist,
             spread,
             solidity,
+            *ctx.creases[segment_id],
         ],
         dtype=np.float64,
     )

@@ -20,6 +20,8 @@ from perception.features import (
 )
 from perception.types import SceneCloud
 
+CREASE_AT = FEATURE_NAMES.index("inner_valley_share")
+
 
 @dataclass
 class Labelled:
@@ -161,4 +163,6 @@ def test_features_do_not_depend_on_the_world_frame() -> None:
     )
     _, X0 = all_segment_features(s)
     _, X1 = all_segment_features(Labelled(moved, s.labels))
-    np.testing.assert_allclose(X1, X0, atol=1e-6)
+    # the crease features: test_crease_features_do_not_depend_on_the_world_frame (a lattice
+    # of points ties supervoxel seeds)
+    np.testing.assert_allclose(X1[:, :CREASE_AT], X0[:, :CREASE_AT], atol=1e-6)
