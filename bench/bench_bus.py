@@ -8,6 +8,12 @@ is the real driver node serving a fake head. Prints medians; target ≤ 5 ms.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import statistics
 import time

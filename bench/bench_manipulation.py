@@ -14,6 +14,12 @@ the median displacement and how many toppled.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import time
 

@@ -7,6 +7,12 @@ the responder's send to the driver's receive (same machine, same clock).
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import threading
 import time

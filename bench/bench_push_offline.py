@@ -25,12 +25,17 @@ Run: ``.venv/bin/python bench/bench_push_offline.py DIR [--json FILE] [--set KEY
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import dataclasses
 import json
 import statistics
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np

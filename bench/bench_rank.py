@@ -7,11 +7,16 @@ feature extraction + SVM ranking per frame, and per segment, over the frames of
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import argparse
 import os
 import statistics
-import sys
 import time
-from pathlib import Path
 
 
 def main() -> int:
@@ -27,7 +32,9 @@ def main() -> int:
     if not folder.is_dir():
         print(f"no data at {folder}", file=sys.stderr)
         return 1
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10
+    ap = argparse.ArgumentParser(description="Time feature extraction + SVM ranking per frame.")
+    ap.add_argument("n_frames", nargs="?", type=int, default=10, help="frames (default: 10)")
+    n = max(1, ap.parse_args().n_frames)
     frames = list_frames(folder)[:: max(1, 45 // n)][:n]
     ranker = load_default()
     rank_s, feat_s, per_seg, sizes = [], [], [], []

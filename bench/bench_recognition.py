@@ -41,13 +41,18 @@ Run: ``.venv/bin/python bench/bench_recognition.py --seeds 0-5 [--mask gt|tracke
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import dataclasses
 import json
 import logging
 import math
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np

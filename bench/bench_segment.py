@@ -13,12 +13,17 @@ method switched off to show what each is worth.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import dataclasses
 import os
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 

@@ -12,14 +12,18 @@ inflates less than the wall time (the load average is printed too). Targets (iss
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import os
 import resource
 import statistics
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 COMMANDS = (

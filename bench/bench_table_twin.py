@@ -13,8 +13,13 @@ failure.
 
 from __future__ import annotations
 
-import argparse
 import sys
+from pathlib import Path
+
+# this checkout's code, not whichever copy is installed in the environment
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import argparse
 
 import numpy as np
 from scipy.spatial.transform import Rotation
