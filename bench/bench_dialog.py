@@ -6,7 +6,7 @@
         [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
         [--no-cmn-redecode] [--unexpected-weight W] [--noise-floor RMS] [--wip W]
         [--choose-full [--choose-margin M] [--choose-redecode] [--choose-gate S]]
-        [--no-filler] [--topn N]
+        [--no-filler] [--topn N] [--complete-nbest N]
         [--ds N] [--batch-cmn] [--vtln [--warp-utterances K] [--warp-grid W,W,…]] [--warp W]
         [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
          [--mllr-weight W] [--mllr-max-utterances M]
@@ -400,6 +400,12 @@ def main() -> int:
     )
     ap.add_argument("--no-filler", action="store_true", help="speech: fsgusefiller=no")
     ap.add_argument("--topn", type=int, default=SpeechConfig.topn)
+    ap.add_argument(
+        "--complete-nbest",
+        type=int,
+        default=SpeechConfig.complete_nbest,
+        help="speech: N-best entries searched for a whole sentence when the best path is not one",
+    )
     ap.add_argument("--ds", type=int, default=SpeechConfig.ds, help="speech: frame downsampling")
     ap.add_argument(
         "--batch-cmn",
@@ -473,6 +479,7 @@ def main() -> int:
                 choose_gate=args.choose_gate,
                 fsgusefiller=not args.no_filler,
                 topn=args.topn,
+                complete_nbest=args.complete_nbest,
                 ds=args.ds,
                 batch_cmn=args.batch_cmn,
                 vtln=args.vtln,

@@ -169,6 +169,7 @@ class Grammar:
         kinds: Iterable[str] | None = None,
         exclude: Iterable[str] = (),
         others_weight: float | None = None,
+        prefix_weight: float | None = None,
     ) -> str:
         """The user phrases as a JSGF grammar for speech recognition.
 
@@ -195,6 +196,9 @@ class Grammar:
                 weighted by this against 1 for an expected one: the answers expected in
                 the dialog state are preferred, an unexpected one can still be heard.
                 None leaves the others out.
+            prefix_weight: weight (JSGF) of a yes / no said before a content phrase,
+                against 1 for the yes / no alone and for the content phrase alone. None:
+                an unweighted optional prefix.
         """
         w = _JsgfWriter(known_words, exclude, max_alternatives)
         wanted = tuple(kinds) if kinds is not None else None
@@ -212,6 +216,8 @@ class Grammar:
             content += others
         feedback = w.alts(p for p in spoken if isa(p.kind, "Feedback"))
         top = "<feedback> | [ <feedback> ] <content>" if content else "<feedback>"
+        if content and prefix_weight is not None:
+            top = f"/1/ <feedback> | /{prefix_weight:g}/ <feedback> <content> | /1/ <content>"
         rules = [
             f"public <utterance> = {top} ;",
             *([f"<content> = {content_rule} ;"] if content else []),

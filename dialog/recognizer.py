@@ -12,6 +12,7 @@ typed recogniser beside it shares its interface. Speaker adaptation is in :mod:`
 from __future__ import annotations
 
 import io
+import itertools
 import logging
 import re
 import tempfile
@@ -175,6 +176,12 @@ class SpeechConfig:
             ``mllr_utterances`` more, up to this many (``mllr_utterances``: only once).
         mllr_wait: the next utterance waits for a running estimate (off: it is decoded
             without the transform when the estimate has not finished yet).
+        complete_nbest: when the best path ends inside a phrase (its words are no whole
+            sentence of the grammar searched: the search ran out of audio, or a noise
+            took the last word), the first of this many N-best entries that is a whole
+            sentence replaces it. 0 turns it off.
+        prefix_weight: grammar weight of a yes / no said before a content phrase against
+            1 for either alone (:meth:`dialog.grammar.Grammar.to_jsgf`); 0: unweighted.
     """
 
     beam: float = 1e-48
@@ -211,6 +218,8 @@ class SpeechConfig:
     mllr_weight: float = 1.0
     mllr_max_utterances: int = 3
     mllr_wait: bool = True
+    complete_nbest: int = 0
+    prefix_weight: float = 0.0
 
     @classmethod
     def enrolled(cls) -> SpeechConfig:
@@ -272,12 +281,13 @@ def _speech_grammars(grammar: Grammar, known: list[str], c: SpeechConfig) -> dic
     """The JSGF grammars by search name: the full one, and with ``c.state_grammars`` one per
     question kind (its expected answers). Contractions ("don't") are left to their
     expansions: ``known`` holds only dictionary words."""
-    out = {_FULL: grammar.to_jsgf(known, exclude=c.exclude)}
+    prefix = c.prefix_weight if c.prefix_weight > 0 else None
+    out = {_FULL: grammar.to_jsgf(known, exclude=c.exclude, prefix_weight=prefix)}
     if c.state_grammars:
         others = c.unexpected_weight if c.unexpected_weight > 0 else None
         for act, kinds in EXPECTED_KINDS.items():
             out[act.value] = grammar.to_jsgf(
-                known, exclude=c.exclude, kinds=kinds, others_weight=others
+                known, exclude=c.exclude, kinds=kinds, others_weight=others, prefix_weight=prefix
             )
     return out
 
@@ -613,6 +623,8 @@ class SpeechRecognizer:
                     used_cmn = self._decoder.get_cmn(False)
                     words, score = self._redecode(self._decoder, self._search)
                     redecoded = True
+        if self.config.complete_nbest > 0 and words and self._audio:
+            words = self._complete(words)
         if self._search != _FULL and self._audio:
             gate = self.config.choose_gate
             frames = max(self._decoder.n_frames(), 1)
@@ -624,6 +636,23 @@ class SpeechRecognizer:
         self._last_audio = b"".join(self._audio)
         self._adapt(words, score, new_speaker)
         self._audio = []
+        return words
+
+    def _complete(self, words: list[str]) -> list[str]:
+        """``words``, or the best N-best entry that is a whole sentence of the search's
+        grammar when ``words`` is not (:attr:`SpeechConfig.complete_nbest`)."""
+        fsg = self._decoder.get_fsg(self._search)
+        if fsg is None or fsg.accept(" ".join(words)):
+            return words
+        try:
+            entries = itertools.islice(self._decoder.nbest(), self.config.complete_nbest)
+            for h in entries:
+                got = _words_of(h.hypstr)
+                if got and got != words and fsg.accept(" ".join(got)):
+                    log.debug("best path %s ends inside a phrase: %s", words, got)
+                    return got
+        except RuntimeError as exc:  # pragma: no cover - no lattice for this utterance
+            log.debug("no n-best list: %s", exc)
         return words
 
     def _choose(self, words: list[str], score: int, cmn: str, redecoded: bool) -> list[str]:
@@ -726,9 +755,14 @@ def _result(decoder: Decoder) -> tuple[list[str], int]:
     h = decoder.hyp()
     if h is None or not h.hypstr:
         return [], 0
-    words = [w for w in h.hypstr.split() if not w.startswith("<") and not w.startswith("[")]
+    words = _words_of(h.hypstr)
     # the binding gives the score as a probability; back to the decoder's log units
     return words, int(decoder.get_logmath().log(h.best_score))
+
+
+def _words_of(hypstr: str) -> list[str]:
+    """The words of a hypothesis string without silences and fillers."""
+    return [w for w in hypstr.split() if not w.startswith("<") and not w.startswith("[")]
 
 
 def _cmn(text: str) -> np.ndarray:

@@ -503,3 +503,23 @@ def test_enrolment_adapts_to_the_prompts_read_and_keeps_the_transform() -> None:
     assert rec.decode(x) == ["the", "green", "one"]
     rec.decode(np.clip(6.0 * x, -32768, 32767).astype(np.int16))  # a jump of the mean
     assert rec.mllr_path == path  # the enrolled speaker's transform stays
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_a_best_path_ending_inside_a_phrase_gives_way_to_a_whole_sentence() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    audio = read_wav(synthesize("merge them", Voice("en-us", 150)))
+    loud = np.flatnonzero(np.abs(audio.astype(np.int32)) > 300)
+    # the last word's end clipped: the best path stops inside "merge them"
+    cut = audio[: int(loud[0] + 0.9 * (loud[-1] - loud[0]))]
+    heard = {}
+    for n in (0, 50):
+        rec = SpeechRecognizer(config=SpeechConfig(complete_nbest=n))
+        rec.expect(ActKind.REQUEST_MERGE)
+        words = rec.decode(cut)
+        fsg = rec._decoder.get_fsg(ActKind.REQUEST_MERGE.value)
+        heard[n] = (words, fsg.accept(" ".join(words)))
+    assert heard[0][1] is False  # without: a partial path ("merge the")
+    assert heard[50] == (["merge", "them"], True)
