@@ -6,7 +6,7 @@
         [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
         [--no-cmn-redecode] [--unexpected-weight W] [--noise-floor RMS] [--wip W]
         [--choose-full [--choose-margin M] [--choose-redecode] [--choose-gate S]]
-        [--no-filler] [--topn N] [--complete-nbest N]
+        [--no-filler] [--topn N] [--complete-nbest N] [--lw W]
         [--ds N] [--batch-cmn] [--vtln [--warp-utterances K] [--warp-grid W,W,…]] [--warp W]
         [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
          [--mllr-weight W] [--mllr-max-utterances M]
@@ -456,6 +456,7 @@ def main() -> int:
     )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
+    ap.add_argument("--lw", type=float, default=SpeechConfig.lw, help="speech: language weight")
     args = ap.parse_args()
     if not args.speech_only:
         bench_interpreter(args.repeats)
@@ -473,6 +474,7 @@ def main() -> int:
                 cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
                 wip=args.wip,
+                lw=args.lw,
                 choose_full=args.choose_full,
                 choose_margin=args.choose_margin,
                 choose_parallel=not args.choose_redecode,

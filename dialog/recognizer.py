@@ -90,6 +90,8 @@ class SpeechConfig:
         wbeam: word-exit beam.
         pbeam: phone-transition beam.
         wip: word insertion penalty (lower: fewer spurious short words at the ends).
+        lw: language weight, the grammar's log probabilities scaled by it against the
+            acoustic scores (6.5: pocketsphinx's default).
         chunk_samples: samples fed per step when decoding a buffer.
         noise_floor_rms: RMS (int16 units) of a seeded Gaussian noise floor added to the
             audio. Synthesised speech has stretches of exact digital zeros, which the
@@ -179,7 +181,8 @@ class SpeechConfig:
         complete_nbest: when the best path ends inside a phrase (its words are no whole
             sentence of the grammar searched: the search ran out of audio, or a noise
             took the last word), the first of this many N-best entries that is a whole
-            sentence replaces it. 0 turns it off.
+            sentence replaces it (the N-best list repeats a sentence in several word
+            timings, so a few dozen entries hold only a few sentences). 0 turns it off.
         prefix_weight: grammar weight of a yes / no said before a content phrase against
             1 for either alone (:meth:`dialog.grammar.Grammar.to_jsgf`); 0: unweighted.
     """
@@ -188,6 +191,7 @@ class SpeechConfig:
     wbeam: float = 7e-29
     pbeam: float = 1e-48
     wip: float = 0.1
+    lw: float = 6.5
     chunk_samples: int = 1600
     noise_floor_rms: float = 50.0
     exclude: tuple[str, ...] = SPEECH_EXCLUDED
@@ -218,7 +222,7 @@ class SpeechConfig:
     mllr_weight: float = 1.0
     mllr_max_utterances: int = 3
     mllr_wait: bool = True
-    complete_nbest: int = 0
+    complete_nbest: int = 50
     prefix_weight: float = 0.0
 
     @classmethod
@@ -269,6 +273,7 @@ def _decoder_settings(c: SpeechConfig, dict_path: Path) -> dict[str, object]:
         "wbeam": c.wbeam,
         "pbeam": c.pbeam,
         "wip": c.wip,
+        "lw": c.lw,
         "fsgusefiller": c.fsgusefiller,
         "topn": c.topn,
         "ds": c.ds,
