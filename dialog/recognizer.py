@@ -643,17 +643,22 @@ class SpeechRecognizer:
         self._audio = []
         return words
 
+    def is_sentence(self, words: Sequence[str]) -> bool:
+        """Whether ``words`` are a whole sentence of the grammar searched now
+        (:meth:`expect`), not only the start of one."""
+        fsg = self._decoder.get_fsg(self._search)
+        return fsg is not None and bool(fsg.accept(" ".join(words)))
+
     def _complete(self, words: list[str]) -> list[str]:
         """``words``, or the best N-best entry that is a whole sentence of the search's
         grammar when ``words`` is not (:attr:`SpeechConfig.complete_nbest`)."""
-        fsg = self._decoder.get_fsg(self._search)
-        if fsg is None or fsg.accept(" ".join(words)):
+        if self._decoder.get_fsg(self._search) is None or self.is_sentence(words):
             return words
         try:
             entries = itertools.islice(self._decoder.nbest(), self.config.complete_nbest)
             for h in entries:
                 got = _words_of(h.hypstr)
-                if got and got != words and fsg.accept(" ".join(got)):
+                if got and got != words and self.is_sentence(got):
                     log.debug("best path %s ends inside a phrase: %s", words, got)
                     return got
         except RuntimeError as exc:  # pragma: no cover - no lattice for this utterance

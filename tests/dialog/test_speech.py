@@ -519,7 +519,30 @@ def test_a_best_path_ending_inside_a_phrase_gives_way_to_a_whole_sentence() -> N
         rec = SpeechRecognizer(config=SpeechConfig(complete_nbest=n))
         rec.expect(ActKind.REQUEST_MERGE)
         words = rec.decode(cut)
-        fsg = rec._decoder.get_fsg(ActKind.REQUEST_MERGE.value)
-        heard[n] = (words, fsg.accept(" ".join(words)))
+        heard[n] = (words, rec.is_sentence(words))
     assert heard[0][1] is False  # without: a partial path ("merge the")
     assert heard[50] == (["merge", "them"], True)
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_a_weighted_yes_no_prefix_keeps_every_shape_of_answer() -> None:
+    from dialog.grammar import DEFAULT_GRAMMAR
+    from dialog.recognizer import SpeechConfig
+
+    plain = DEFAULT_GRAMMAR.to_jsgf()
+    assert "[ <feedback> ] <content>" in plain
+    weighted = DEFAULT_GRAMMAR.to_jsgf(prefix_weight=0.3)
+    assert "/1/ <feedback> | /0.3/ <feedback> <content> | /1/ <content>" in weighted
+    rec = SpeechRecognizer(config=SpeechConfig(prefix_weight=0.3))
+    assert "/0.3/ <feedback> <content>" in rec.jsgf
+    # the weighted grammar still holds the three shapes of answer, and no partial one
+    for words in ("no", "no the yellow one", "the yellow one"):
+        assert rec.is_sentence(words.split())
+    assert not rec.is_sentence(["no", "the", "one", "at"])
+    assert rec.decode(read_wav(synthesize("no the yellow one", Voice("en-us", 150)))) == [
+        "no",
+        "the",
+        "yellow",
+        "one",
+    ]
