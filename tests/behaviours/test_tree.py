@@ -89,6 +89,24 @@ def test_push_needs_budget_and_doubt() -> None:
     assert steps.can_push(bb)[0]
 
 
+def test_a_run_that_may_not_push_says_so_not_a_zero_budget() -> None:
+    """A replay (``session --replay``: no arm) runs with ``max_pushes=0``: its tree says
+    "no pushes", not "≤ 0 pushes", and why no push is tried."""
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, AppConfig(person=True, budget=BudgetConfig(max_pushes=0)))
+    said = steps.start_run(bb)
+    assert "no pushes" in said and "≤ 0" not in said, said
+    bb.set(bbk.TARGET, 1, overwrite=True)
+    bb.set(bbk.RANKING, [(1, 0.9)], overwrite=True)
+    assert steps.can_push(bb) == (False, "this run may not push")
+    bb.set(bbk.CONFIG, AppConfig(budget=BudgetConfig(max_pushes=3)), overwrite=True)
+    assert "≤ 3 pushes" in steps.start_run(bb)
+    bb.set(bbk.CONFIG, AppConfig(budget=BudgetConfig(pushes_per_segment=2)), overwrite=True)
+    assert "≤ 2 pushes a segment (≤ 24)" in steps.start_run(bb)
+
+
 def test_a_segment_pushed_its_share_without_being_verified_is_left() -> None:
     budget = BudgetConfig(pushes_per_segment=2)
     ranking = [(1, 0.9), (2, 0.8)]
@@ -372,7 +390,12 @@ def test_perception_killed_mid_run_the_tree_waits_and_carries_on(tmp_path) -> No
             later.append(_serve_perception(perc_s, world))
 
             def kill_and_restart() -> None:
-                time.sleep(0.6)  # the first segment request is in flight
+                # the first segment request is in flight (its handler takes 0.8 s), however
+                # late a loaded machine sends it
+                deadline = time.monotonic() + 60.0
+                while not world.calls.get("segment") and time.monotonic() < deadline:
+                    time.sleep(0.005)
+                time.sleep(0.2)
                 perc_s.close()  # the perception process dies
                 time.sleep(0.8)
                 s2 = peer()
