@@ -9,10 +9,14 @@ fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.m
 :mod:`perception.segment` (the pipeline: ``segment_frame``, ``SegmentConfig``; ``impose_known``
 for objects verified by pushing), :mod:`perception.comoving` (what moved with a pushed object),
 :mod:`perception.convexity` (convex-part seeds between touching and stacked objects),
-:mod:`perception.baseline` (Euclidean clustering, for comparison).
+:mod:`perception.baseline` (Euclidean clustering, for comparison); their helpers
+:mod:`perception.gmm` (the MRF's colour mixtures), :mod:`perception.rows` (unique integer
+rows) and :mod:`perception.threads` (one BLAS/OpenMP thread inside a block).
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
 :mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),
+:mod:`perception.crease_features` (its features from the creases inside a segment and along
+its seams),
 :mod:`perception.ranker_examples` (its training examples and labelling rule),
 :mod:`perception.calibration` (reliability of its probabilities),
 :mod:`perception.recalibration` (calibration maps chosen on held-out folds),
@@ -39,7 +43,9 @@ __all__ = [
     "cloud",
     "comoving",
     "convexity",
+    "crease_features",
     "features",
+    "gmm",
     "merge",
     "metrics",
     "mrf",
@@ -49,8 +55,10 @@ __all__ = [
     "ranker_examples",
     "recalibration",
     "resegment",
+    "rows",
     "segment",
     "service",
     "table",
+    "threads",
     "types",
 ]

@@ -32,6 +32,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from perception.rows import unique_rows
+
 
 @dataclass(frozen=True)
 class ConvexityConfig:
@@ -118,8 +120,7 @@ def supervoxels(
     s = cfg.patch_size_m
     cells = np.floor(points / s).astype(np.int64)
     key = np.concatenate([cells, np.asarray(components, np.int64)[:, None]], axis=1)
-    _, assign = np.unique(key, axis=0, return_inverse=True)
-    assign = assign.reshape(-1).astype(np.int64)
+    _, assign, _ = unique_rows(key)
     k = 8
     for _ in range(cfg.iterations):
         n_seeds = int(assign.max()) + 1
@@ -208,8 +209,7 @@ def patch_adjacency(
     if not len(lo):
         z = np.zeros(0, dtype=np.int64)
         return PatchGraph(centroid, normal, size, empty2, z, z.astype(bool))
-    edges, contact = np.unique(np.stack([lo, hi], axis=1), axis=0, return_counts=True)
-    edges, contact = edges.astype(np.int64), contact.astype(np.int64)
+    edges, _, contact = unique_rows(np.stack([lo, hi], axis=1))
     i, j = edges[:, 0], edges[:, 1]
     concave = classify_edges(centroid[i], centroid[j], normal[i], normal[j], cfg)
     return PatchGraph(centroid, normal, size, edges, contact, concave)
@@ -254,6 +254,7 @@ def convex_parts(
     viewpoint: np.ndarray,
     components: np.ndarray,
     cfg: ConvexityConfig | None = None,
+    normals: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N,) int64 locally convex part of every point, numbered 0…K−1.
 
@@ -263,6 +264,8 @@ def convex_parts(
         components: (N,) int 3-D connected component of every point; −1 = noise, whose
             points are returned as −1.
         cfg: parameters.
+        normals: (N, 3) unit normals of every point, oriented to ``viewpoint``; estimated
+            from the component points (``normal_radius_m``) when omitted.
 
     Returns:
         Parts never span two components; a convex object (box, can) is one part.
@@ -274,9 +277,12 @@ def convex_parts(
     if not ok.any():
         return out
     pts = np.asarray(points, np.float64)[ok]
-    normals = point_normals(pts, viewpoint, cfg.normal_radius_m)
-    patches = supervoxels(pts, normals, components[ok], cfg)
-    graph = patch_adjacency(pts, normals, patches, cfg)
+    if normals is None:
+        nrm = point_normals(pts, viewpoint, cfg.normal_radius_m)
+    else:
+        nrm = np.asarray(normals, np.float64)[ok]
+    patches = supervoxels(pts, nrm, components[ok], cfg)
+    graph = patch_adjacency(pts, nrm, patches, cfg)
     joined = graph.edges[~graph.concave]
     parts = _components(len(graph.size), joined)
     min_points = int(np.ceil(cfg.min_part_area_m2 / cfg.point_area_m2))
