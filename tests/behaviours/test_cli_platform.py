@@ -166,6 +166,7 @@ def test_help_imports_no_command_module() -> None:
     assert "HEAVY [] []" in done.stderr, done.stderr
 
 
+@pytest.mark.slow
 def test_no_commands_help_loads_the_twin_or_the_push_pipeline() -> None:
     """``interseg COMMAND --help`` for every command: none loads pybullet or the twin, and
     none the libraries of the push pipeline and its measurement (SciPy, scikit-learn, OpenCV,

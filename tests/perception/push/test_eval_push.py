@@ -282,6 +282,7 @@ def test_the_similar_and_different_views_leave_out_what_hides_the_object(tmp_pat
     assert int(z["label"]) == 2  # the occluded view keeps every object
 
 
+@pytest.mark.slow
 def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> None:
     from sim.random_scenes import random_scene
 
