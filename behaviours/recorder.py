@@ -264,7 +264,10 @@ class Recorder:
         self.forces: list[tuple[float, float]] = []
         #: each leaf that ran over ticks: node index → how long each run took, seconds
         self.step_seconds: dict[int, list[float]] = {}
-        self._running_since: dict[int, float] = {}
+        #: the same runs' CPU seconds of this process (every thread: the services and the twin
+        #: embedded in it work while the leaf waits for them)
+        self.step_cpu_s: dict[int, list[float]] = {}
+        self._running_since: dict[int, tuple[float, float]] = {}
         #: every run of such a leaf: ``(its name, start, end)``, seconds since the start
         self.step_spans: list[tuple[str, float, float]] = []
         self._tracks = Tracks()
@@ -382,15 +385,18 @@ class Recorder:
         if n.children:
             return
         if letter == "R":
-            self._running_since.setdefault(i, now_s)
+            if i not in self._running_since:
+                self._running_since[i] = (now_s, time.process_time())
         elif i in self._running_since:
-            since = self._running_since.pop(i)
+            since, cpu_since = self._running_since.pop(i)
             self.step_seconds.setdefault(i, []).append(now_s - since)
+            self.step_cpu_s.setdefault(i, []).append(time.process_time() - cpu_since)
             self.step_spans.append((str(n.name), round(since, 3), round(now_s, 3)))
 
     def step_timing(self) -> list[dict[str, Any]]:
         """Each leaf that ran over ticks, in tree order: ``{"step", "runs", "total_s",
-        "mean_s", "max_s"}``."""
+        "mean_s", "max_s", "cpu_s"}`` (wall seconds from the tick it was first seen running
+        to the tick it finished; ``cpu_s``: this process's CPU seconds over those runs)."""
         out = []
         for i, n in enumerate(self._order):
             runs = self.step_seconds.get(i)
@@ -402,6 +408,7 @@ class Recorder:
                         "total_s": round(sum(runs), 2),
                         "mean_s": round(sum(runs) / len(runs), 2),
                         "max_s": round(max(runs), 2),
+                        "cpu_s": round(sum(self.step_cpu_s.get(i, [])), 2),
                     }
                 )
         return out

@@ -397,7 +397,7 @@ def _timing_section(step_timing: list[dict[str, Any]]) -> str:
         return ""
     return (
         "<h2>Time per step</h2><p>Each step that ran over ticks: from the tick it started "
-        "to the tick it ended.</p>"
+        "to the tick it ended; CPU: this process's (every thread) over those runs.</p>"
         + _table(
             [
                 {
@@ -406,10 +406,11 @@ def _timing_section(step_timing: list[dict[str, Any]]) -> str:
                     "total (s)": t["total_s"],
                     "mean (s)": t["mean_s"],
                     "longest (s)": t["max_s"],
+                    "CPU (s)": t.get("cpu_s", ""),
                 }
                 for t in step_timing
             ],
-            ["step", "runs", "total (s)", "mean (s)", "longest (s)"],
+            ["step", "runs", "total (s)", "mean (s)", "longest (s)", "CPU (s)"],
         )
     )
 

@@ -62,6 +62,8 @@ class RunResult:
         interrupted: Ctrl-C ended it.
         failure: why the run failed (a node it calls left the bus and is not back, or the
             tree stopped: a failure, a wrench, an ``arm/stop``); ``""`` when it did not.
+        step_timing: each leaf that ran over ticks, its wall and CPU seconds
+            (:meth:`behaviours.recorder.Recorder.step_timing`).
     """
 
     verdict: str
@@ -72,6 +74,7 @@ class RunResult:
     interrupted: bool = False
     tick_ms: list[float] = field(default_factory=list)
     failure: str = ""
+    step_timing: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _ground_truth_count(session: zenoh.Session, robot: str) -> int | None:
@@ -228,6 +231,7 @@ class _TreeRun:
             interrupted=self.interrupted,
             tick_ms=self.tick_ms,
             failure=self.failure or (verdict if verdict.startswith("stopped") else ""),
+            step_timing=self.recorder.step_timing(),
         )
 
     def tell(self, line: str) -> None:

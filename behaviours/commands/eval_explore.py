@@ -277,6 +277,7 @@ def explore_scene(
         "segments": m.get("segments"),
         "per_object_f": m.get("per_object_f", {}),
         "after_push": log_.after_push(m, cfg.segmented_f),
+        "steps": result.step_timing,
         "report": None if result.report is None else str(result.report),
         "interrupted": result.interrupted,
         "error": None,
@@ -340,6 +341,37 @@ def after_push_totals(done: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def step_totals(done: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Over the scenes that ran, each step of the tree in the order first met: its runs,
+    wall and CPU seconds in all, per scene and per object (``seconds_per_object``,
+    ``cpu_s_per_object``: the sums over the scenes divided by their objects)."""
+    objects = sum(int(s["objects"] or 0) for s in done)
+    rows: dict[str, dict[str, Any]] = {}
+    for s in done:
+        for t in s.get("steps") or []:
+            row = rows.setdefault(
+                t["step"], {"step": t["step"], "runs": 0, "seconds": 0.0, "cpu_s": 0.0}
+            )
+            row["runs"] += int(t["runs"])
+            row["seconds"] += float(t["total_s"])
+            row["cpu_s"] += float(t.get("cpu_s", 0.0))
+    out = []
+    for row in rows.values():
+        n = max(len(done), 1)
+        out.append(
+            {
+                **row,
+                "seconds": round(row["seconds"], 2),
+                "cpu_s": round(row["cpu_s"], 2),
+                "runs_per_object": round(row["runs"] / objects, 3) if objects else None,
+                "seconds_per_scene": round(row["seconds"] / n, 2),
+                "seconds_per_object": round(row["seconds"] / objects, 3) if objects else None,
+                "cpu_s_per_object": round(row["cpu_s"] / objects, 3) if objects else None,
+            }
+        )
+    return out
+
+
 def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     """The totals over every scene; a failed scene's objects count as not segmented, and it
     is left out of the means; a scene someone interrupted (Ctrl-C, SIGTERM) did not run to
@@ -370,6 +402,10 @@ def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
         "wall_seconds_total": round(sum(s["wall_seconds"] for s in scenes), 2),
         "verdicts": dict(Counter(str(s["verdict"]) for s in scenes)),
         "after_push": after_push_totals(done),
+        "seconds_per_object": (
+            sum(s["seconds"] for s in done) / done_objects if done_objects else None
+        ),
+        "steps": step_totals(done),
     }
 
 
@@ -421,6 +457,8 @@ def run(args: argparse.Namespace) -> int:
 
     plot_after_push(scenes, total, plot, cfg.segmented_f)
     print(_total_line(total))
+    for line in _step_lines(total["steps"]):
+        print(line)
     print(f"results: {args.json}; plot: {plot}")
     if interrupted:
         return 130
@@ -512,9 +550,31 @@ def _total_line(total: dict[str, Any]) -> str:
         + (f", {per_obj:.2f} pushes per object" if per_obj is not None else "")
         + f", {total['questions']} questions"
         + (
-            f", {total['seconds_mean']:.1f} s per run (max {total['seconds_max']:.1f})"
-            if total["seconds_mean"] is not None
+            f", {total['seconds_mean']:.1f} s per run (max {total['seconds_max']:.1f}; "
+            f"{total['seconds_per_object']:.1f} s per object)"
+            if total["seconds_mean"] is not None and total["seconds_per_object"] is not None
             else ""
         )
         + f", wall {total['wall_seconds_total']:.0f} s in all"
     )
+
+
+def _step_lines(steps: list[dict[str, Any]]) -> list[str]:
+    """The time per step as a table: runs, wall seconds per scene and per object, this
+    process's CPU seconds per object; the longest steps first."""
+    if not steps:
+        return []
+    rows = sorted(steps, key=lambda r: -r["seconds"])
+    width = max(len(r["step"]) for r in rows)
+    head = f"{'time per step':{width}s}  runs  s/scene  s/object  CPU s/object"
+    lines = [head]
+    for r in rows:
+        per_obj = r["seconds_per_object"]
+        cpu_obj = r["cpu_s_per_object"]
+        lines.append(
+            f"{r['step']:{width}s}  {r['runs']:4d}  {r['seconds_per_scene']:7.1f}  "
+            + (f"{per_obj:8.2f}" if per_obj is not None else f"{'-':>8s}")
+            + "  "
+            + (f"{cpu_obj:12.2f}" if cpu_obj is not None else f"{'-':>12s}")
+        )
+    return lines

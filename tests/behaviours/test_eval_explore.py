@@ -11,7 +11,7 @@ import pytest
 
 from behaviours.cli import main
 from behaviours.commands import eval_explore
-from behaviours.commands.eval_explore import SceneJob, after_push_totals, totals
+from behaviours.commands.eval_explore import SceneJob, after_push_totals, step_totals, totals
 
 FIELDS = {"objects", "segmented", "overlap_f", "pushes", "questions", "seconds", "verdict"}
 
@@ -51,6 +51,28 @@ def test_totals_count_a_failed_scenes_objects_as_not_segmented() -> None:
     assert [r["segmented"] for r in curve] == [4, 5, 7]
     assert [r["scenes_pushing"] for r in curve] == [2, 1, 1]
     assert curve[2]["overlap_f"] == pytest.approx((0.95 + 0.8) / 2)
+
+
+def _steps(*rows: tuple[str, int, float, float]) -> list[dict[str, Any]]:
+    return [{"step": n, "runs": r, "total_s": w, "cpu_s": c} for n, r, w, c in rows]
+
+
+def test_time_per_step_is_summed_over_scenes_and_divided_by_their_objects() -> None:
+    a = _record("a", 4, [(4, 0.9)], steps=_steps(("Segment", 1, 2.0, 1.5), ("Push", 3, 30.0, 6.0)))
+    b = _record("b", 8, [(8, 0.9)], steps=_steps(("Push", 5, 60.0, 9.0)))
+    rows = {r["step"]: r for r in step_totals([a, b])}
+    assert list(rows) == ["Segment", "Push"]  # in the order first met
+    push = rows["Push"]
+    assert (push["runs"], push["seconds"], push["cpu_s"]) == (8, 90.0, 15.0)
+    assert push["seconds_per_scene"] == pytest.approx(45.0)
+    assert push["seconds_per_object"] == pytest.approx(90.0 / 12, abs=1e-3)
+    assert push["cpu_s_per_object"] == pytest.approx(15.0 / 12, abs=1e-3)
+    assert rows["Segment"]["seconds_per_object"] == pytest.approx(2.0 / 12, abs=1e-3)
+    t = totals([a, b])
+    assert t["steps"] == step_totals([a, b])
+    assert t["seconds_per_object"] == pytest.approx(20.0 / 12)
+    lines = eval_explore._step_lines(t["steps"])
+    assert lines[1].startswith("Push") and "7.50" in lines[1] and "1.25" in lines[1]
 
 
 def test_an_interrupted_scene_is_left_out_of_the_totals() -> None:
@@ -132,6 +154,10 @@ def test_eval_explore_runs_the_exploration_on_unseen_models(
     assert 0.0 <= scene["overlap_f"] <= 1.0 and scene["pushes"] <= 1 and scene["questions"] == 0
     assert scene["after_push"][-1]["segmented"] == scene["segmented"]
     assert len(scene["after_push"]) == scene["pushes"] + 1
+    # the time per step: the first segmentation ran over ticks, with CPU seconds of its own
+    steps = {t["step"]: t for t in scene["steps"]}
+    assert steps["Segment"]["runs"] == 1 and steps["Segment"]["cpu_s"] > 0.0
+    assert {r["step"] for r in result["total"]["steps"]} == set(steps)
     # the run's own report says the same
     metrics = json.loads((tmp_path / "rep" / scene["scene"] / "metrics.json").read_text())
     assert {k: metrics[k] for k in ("segmented", "overlap_f", "pushes")} == {

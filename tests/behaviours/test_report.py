@@ -62,6 +62,7 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
     # per-step timing: the push leaf ran over ticks
     timing = page.split("Time per step", 1)[1].split("</table>", 1)[0]
     assert "<td>Push</td>" in timing and "<td>Segment</td>" in timing
+    assert "CPU (s)" in timing
     # the plots, drawn beside the report
     for name in ("confident_over_time.png", "wrench.png", "fig6.png"):
         assert f"images/{name}" in page

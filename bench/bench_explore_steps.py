@@ -1,0 +1,158 @@
+"""Where an exploration run's time goes: wall and CPU seconds of every service call, with a profile.
+
+Runs ``interseg eval explore`` with the given arguments (everything after ``--``) in this
+process and wraps, before the services start, the handlers the tree calls: the perception
+node's ``segment``, ``rank``, ``push_track`` (and, inside them, the segmentation itself, the
+known objects imposed on it, the followed sessions and each session's analysis of a frame),
+the manipulation node's ``push`` (its planning and each arm move), and the twin's camera.
+Each call's wall seconds and the CPU seconds of the thread that served it are summed per
+handler; every handler call runs under :mod:`cProfile` and the top functions by cumulative
+time are printed. The process's CPU seconds over the whole run are printed too (the twin's
+physics thread runs beside the handlers).
+
+Run::
+
+    .venv/bin/python bench/bench_explore_steps.py [--top 25] [--out FILE.json] -- \\
+        --random 2 --seed K --models DIR --objects 8 --json RESULTS.json
+
+Counts and seconds are per run of the command (divide by its scenes and objects).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import functools
+import io
+import json
+import pstats
+import sys
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+_lock = threading.Lock()
+_wall: dict[str, float] = defaultdict(float)
+_cpu: dict[str, float] = defaultdict(float)
+_calls: dict[str, int] = defaultdict(int)
+_stats: pstats.Stats | None = None
+_active = threading.local()
+
+
+def _add_profile(prof: cProfile.Profile) -> None:
+    global _stats
+    with _lock:
+        if _stats is None:
+            _stats = pstats.Stats(prof, stream=io.StringIO())
+        else:
+            _stats.add(prof)
+
+
+def _timed(name: str, fn: Callable[..., Any], profile: bool) -> Callable[..., Any]:
+    """``fn`` with its wall and thread-CPU seconds summed under ``name``; a handler
+    (``profile``) also runs under cProfile (not nested: one profiler per thread)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        t0, c0 = time.perf_counter(), time.thread_time()
+        prof = None
+        if profile and not getattr(_active, "on", False):
+            prof = cProfile.Profile()
+            _active.on = True
+            prof.enable()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            if prof is not None:
+                prof.disable()
+                _active.on = False
+                _add_profile(prof)
+            with _lock:
+                _wall[name] += time.perf_counter() - t0
+                _cpu[name] += time.thread_time() - c0
+                _calls[name] += 1
+
+    return wrapper
+
+
+def _patch() -> None:
+    """Wrap the handlers and the functions inside them (before any service starts)."""
+    import manipulation.retry as retry
+    import manipulation.service as msvc
+    import perception.segment as pseg
+    import perception.service as psvc
+    import sim.arm as sarm
+    import sim.head as shead
+    from perception.push import session as psession
+
+    svc = psvc.PerceptionService
+    for meth in ("segment", "rank", "push_track", "resegment"):
+        setattr(svc, meth, _timed(f"perception/{meth}", getattr(svc, meth), True))
+    svc._follow = _timed("  segment: follow a lost object", svc._follow, False)  # type: ignore[method-assign]
+    pseg.segment_frame = _timed("  segment: segment_frame", pseg.segment_frame, False)  # type: ignore[assignment]
+    pseg.impose_known = _timed("  segment: impose_known", pseg.impose_known, False)  # type: ignore[assignment]
+    ps = psession.PushSession
+    ps.after_push = _timed("  PushSession.after_push", ps.after_push, False)  # type: ignore[method-assign]
+    ps.__init__ = _timed("  PushSession.__init__ (hypotheses)", ps.__init__, False)  # type: ignore[method-assign]
+    msvc.PushService.handle = _timed("manipulation/push", msvc.PushService.handle, True)  # type: ignore[method-assign]
+    msvc.push_with_retries = _timed("  push: push_with_retries", retry.push_with_retries, False)  # type: ignore[attr-defined]
+    for name in ("plan_push", "plan_pushes", "obstacle_map"):
+        if hasattr(retry, name):
+            setattr(retry, name, _timed(f"  push: {name}", getattr(retry, name), False))
+    msvc.execute_plan = _timed("  push: execute_plan", msvc.execute_plan, False)  # type: ignore[attr-defined]
+    sarm.TwinArm.move = _timed("  arm: move (twin)", sarm.TwinArm.move, False)  # type: ignore[method-assign]
+    sarm.TwinArm.home = _timed("  arm: home (twin)", sarm.TwinArm.home, False)  # type: ignore[method-assign]
+    for cls_name in dir(shead):
+        cls = getattr(shead, cls_name)
+        if isinstance(cls, type) and hasattr(cls, "capture") and cls.__module__ == shead.__name__:
+            cls.capture = _timed(f"head/capture ({cls_name})", cls.capture, False)
+
+
+def main() -> int:
+    """Run the command with the handlers wrapped; print the table and the profile."""
+    argv = sys.argv[1:]
+    ours, rest = (
+        (argv[: argv.index("--")], argv[argv.index("--") + 1 :]) if "--" in argv else (argv, [])
+    )
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--top", type=int, default=25, help="functions of the profile printed")
+    p.add_argument("--out", help="the table as JSON")
+    args = p.parse_args(ours)
+    _patch()
+    from behaviours.cli import main as cli_main
+
+    c0, t0 = time.process_time(), time.perf_counter()
+    code = cli_main(["eval", "explore", *rest])
+    cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+    print(f"\nprocess: {wall:.1f} s wall, {cpu:.1f} s CPU (every thread)")
+    print(f"{'call':45s} {'calls':>6s} {'wall s':>8s} {'CPU s':>8s}")
+    rows = []
+    for name in sorted(_wall, key=lambda n: (n.startswith("  "), -_wall[n])):
+        print(f"{name:45s} {_calls[name]:6d} {_wall[name]:8.1f} {_cpu[name]:8.1f}")
+        rows.append(
+            {
+                "call": name.strip(),
+                "calls": _calls[name],
+                "wall_s": _wall[name],
+                "cpu_s": _cpu[name],
+            }
+        )
+    if _stats is not None:
+        out = io.StringIO()
+        _stats.stream = out  # type: ignore[attr-defined]
+        _stats.sort_stats("cumulative").print_stats(args.top)
+        print(out.getvalue())
+        out = io.StringIO()
+        _stats.stream = out  # type: ignore[attr-defined]
+        _stats.sort_stats("tottime").print_stats(args.top)
+        print(out.getvalue())
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as f:
+            json.dump({"wall_s": wall, "cpu_s": cpu, "calls": rows}, f, indent=1)
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
