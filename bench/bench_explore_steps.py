@@ -25,6 +25,7 @@ import cProfile
 import functools
 import io
 import json
+import os
 import pstats
 import sys
 import threading
@@ -77,7 +78,54 @@ def _timed(name: str, fn: Callable[..., Any], profile: bool) -> Callable[..., An
     return wrapper
 
 
-def _patch() -> None:
+class ThreadCpu:
+    """CPU seconds of every OS thread of this process (``/proc/self/task``), sampled every
+    ``period_s`` so threads that end are counted too; named by their Python thread where
+    there is one (the rest are native: zenoh, OpenMP, BLAS)."""
+
+    def __init__(self, period_s: float = 1.0) -> None:
+        self.period_s = period_s
+        self.cpu: dict[int, float] = {}
+        self.names: dict[int, str] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="bench-thread-cpu", daemon=True)
+        self._tick = os.sysconf("SC_CLK_TCK")
+
+    def _sample(self) -> None:
+        for t in threading.enumerate():
+            if t.native_id is not None:
+                self.names[t.native_id] = t.name
+        for tid_s in os.listdir("/proc/self/task"):
+            try:
+                with open(f"/proc/self/task/{tid_s}/stat", encoding="ascii") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            self.cpu[int(tid_s)] = (int(fields[11]) + int(fields[12])) / self._tick
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period_s):
+            self._sample()
+
+    def __enter__(self) -> ThreadCpu:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self._sample()
+
+    def by_name(self) -> dict[str, float]:
+        """CPU seconds summed by thread name (digits dropped: one row per kind of thread)."""
+        out: dict[str, float] = defaultdict(float)
+        for tid, cpu in self.cpu.items():
+            name = self.names.get(tid, "(native)")
+            out["".join(c for c in name if not c.isdigit()).rstrip("-_ ")] += cpu
+        return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
+def _patch(profile: bool = True) -> None:
     """Wrap the handlers and the functions inside them (before any service starts)."""
     import manipulation.retry as retry
     import manipulation.service as msvc
@@ -89,14 +137,14 @@ def _patch() -> None:
 
     svc = psvc.PerceptionService
     for meth in ("segment", "rank", "push_track", "resegment"):
-        setattr(svc, meth, _timed(f"perception/{meth}", getattr(svc, meth), True))
+        setattr(svc, meth, _timed(f"perception/{meth}", getattr(svc, meth), profile))
     svc._follow = _timed("  segment: follow a lost object", svc._follow, False)  # type: ignore[method-assign]
     pseg.segment_frame = _timed("  segment: segment_frame", pseg.segment_frame, False)  # type: ignore[assignment]
     pseg.impose_known = _timed("  segment: impose_known", pseg.impose_known, False)  # type: ignore[assignment]
     ps = psession.PushSession
     ps.after_push = _timed("  PushSession.after_push", ps.after_push, False)  # type: ignore[method-assign]
     ps.__init__ = _timed("  PushSession.__init__ (hypotheses)", ps.__init__, False)  # type: ignore[method-assign]
-    msvc.PushService.handle = _timed("manipulation/push", msvc.PushService.handle, True)  # type: ignore[method-assign]
+    msvc.PushService.handle = _timed("manipulation/push", msvc.PushService.handle, profile)  # type: ignore[method-assign]
     msvc.push_with_retries = _timed("  push: push_with_retries", retry.push_with_retries, False)  # type: ignore[attr-defined]
     for name in ("plan_push", "plan_pushes", "obstacle_map"):
         if hasattr(retry, name):
@@ -119,14 +167,20 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--top", type=int, default=25, help="functions of the profile printed")
     p.add_argument("--out", help="the table as JSON")
+    p.add_argument("--no-profile", action="store_true", help="time the calls without cProfile")
     args = p.parse_args(ours)
-    _patch()
+    _patch(profile=not args.no_profile)
     from behaviours.cli import main as cli_main
 
     c0, t0 = time.process_time(), time.perf_counter()
-    code = cli_main(["eval", "explore", *rest])
+    with ThreadCpu() as threads:
+        code = cli_main(["eval", "explore", *rest])
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     print(f"\nprocess: {wall:.1f} s wall, {cpu:.1f} s CPU (every thread)")
+    print("CPU s by thread:")
+    for name, secs in threads.by_name().items():
+        if secs >= 0.5:
+            print(f"  {name:43s} {secs:8.1f}")
     print(f"{'call':45s} {'calls':>6s} {'wall s':>8s} {'CPU s':>8s}")
     rows = []
     for name in sorted(_wall, key=lambda n: (n.startswith("  "), -_wall[n])):
@@ -150,7 +204,11 @@ def main() -> int:
         print(out.getvalue())
     if args.out:
         with open(args.out, "w", encoding="utf-8") as f:
-            json.dump({"wall_s": wall, "cpu_s": cpu, "calls": rows}, f, indent=1)
+            json.dump(
+                {"wall_s": wall, "cpu_s": cpu, "calls": rows, "threads": threads.by_name()},
+                f,
+                indent=1,
+            )
     return code
 
 

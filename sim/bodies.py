@@ -176,6 +176,9 @@ def load_object(
         spinningFriction=0.002,
         rollingFriction=0.0005,
         restitution=0.0,
+        # an object at rest sleeps until something touches it: it then costs the physics
+        # step nothing, so a step costs what the objects in motion cost, not all of them
+        activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
     )
     rgba = spec.rgba
     if rgba is None and is_untextured(path):
