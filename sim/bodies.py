@@ -176,8 +176,7 @@ def load_object(
         spinningFriction=0.002,
         rollingFriction=0.0005,
         restitution=0.0,
-        # an object at rest sleeps until something touches it: it then costs the physics
-        # step nothing, so a step costs what the objects in motion cost, not all of them
+        # at rest it sleeps until touched: a step costs the objects in motion, not all
         activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
     )
     rgba = spec.rgba
