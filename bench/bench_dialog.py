@@ -173,12 +173,21 @@ ADAPT_DEV_VOICES = [
     Voice("en-us+m7", 170, pitch=35),
     Voice("en-gb-x-gbclan+f1", 150, pitch=70),
 ]
+# The held-out sentences in voices no set had used before (added 2026-12-25 to choose between
+# two settings whose held-out figures had both been seen): validation only.
+FRESH_VOICES = [
+    Voice("en-gb+m2", 155, pitch=50),
+    Voice("en-us+f1", 160, pitch=55),
+    Voice("en-gb-x-rp+f3", 145, pitch=45),
+    Voice("en-us+m5", 185, pitch=40),
+]
 SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),
     "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
     "new-held-out": (NEW_HELD_OUT_SENTENCES, NEW_HELD_OUT_VOICES),
     "unexpected": (UNEXPECTED_SENTENCES, TUNE_VOICES),
     "adapt-dev": (TUNE_SENTENCES, ADAPT_DEV_VOICES),
+    "fresh-voices": (HELD_OUT_SENTENCES, FRESH_VOICES),
 }
 
 
