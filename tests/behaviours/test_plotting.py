@@ -111,7 +111,33 @@ def _legends_hide_no_axes(monkeypatch: pytest.MonkeyPatch, draw: Any) -> int:
                 inner = ax.get_window_extent(renderer).shrunk(0.999, 0.999)
                 assert not box.overlaps(inner), (leg.get_texts()[0].get_text(), ax.get_title())
             checked += 1
+        _no_text_cut_nor_fractional_count(fig, renderer)
     return checked
+
+
+def _no_text_cut_nor_fractional_count(fig: Any, renderer: Any) -> None:
+    """Every title, suptitle and axis label of ``fig`` lies inside the figure; an axis
+    labelled "(count)" has whole-number ticks; every axes spans at least half its column."""
+    whole = fig.bbox
+    texts = [fig._suptitle] if fig._suptitle is not None else []
+    for ax in fig.axes:
+        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+    for t in texts:
+        if not t.get_text():
+            continue
+        box = t.get_window_extent(renderer)
+        assert box.x0 >= whole.x0 - 1 and box.x1 <= whole.x1 + 1, ("cut", t.get_text())
+        assert box.y0 >= whole.y0 - 1 and box.y1 <= whole.y1 + 1, ("cut", t.get_text())
+    columns = max(len({round(a.get_position().x0, 2) for a in fig.axes}), 1)
+    for ax in fig.axes:
+        for axis, lo_hi in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+            if "(count)" not in axis.label.get_text():
+                continue
+            lo, hi = sorted(lo_hi)
+            ticks = [v for v in axis.get_ticklocs() if lo <= v <= hi]
+            assert ticks and all(float(v).is_integer() for v in ticks), (axis.label, ticks)
+        width = ax.get_window_extent(renderer).width
+        assert width >= 0.5 * whole.width / columns, ("squeezed", ax.get_title(), width)
 
 
 @pytest.mark.slow

@@ -142,12 +142,14 @@ def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) ->
     Top: observed fraction of wrong segments against mean predicted ``p_wrong`` per bin, with
     the diagonal of perfect calibration; bottom: how many segments each bin holds.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    import textwrap
+
+    from matplotlib.ticker import MaxNLocator
+
+    from behaviours.plotting import new_figure, save
 
     names = list(sets) or ["none"]
-    fig = Figure(figsize=(5.2 * len(names), 7.2), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure(5.6 * len(names), 8.4)
     axes = fig.subplots(2, len(names), squeeze=False, height_ratios=[3, 1], sharex="col")
     styles = {
         "training-cv": ("s--", "tab:orange"),
@@ -182,24 +184,34 @@ def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) ->
                 label=f"{sig}",
             )
         auc = "n/a" if s["auc"] is None else format(s["auc"], ".3f")
-        ax.set_title(
-            f"held-out {name}: {s['n']} segments ({s['n_wrong']} wrong), ROC AUC {auc}\n"
+        head = f"held-out {name}: {s['n']} segments ({s['n_wrong']} wrong), ROC AUC {auc}"
+        floor = (
             f"{s['n_bins']} {s['binning']} bins; a perfectly calibrated ranker would "
-            f"show ECE {s['ece_floor']:.3f}",
-            fontsize=9,
+            f"show ECE {s['ece_floor']:.3f}"
         )
-        ax.set_ylabel("observed fraction of wrong segments in the bin (0–1)")
+        # wrapped to the column's width (about 60 characters at 9 pt): never cut at its edges
+        ax.set_title("\n".join(textwrap.wrap(head, 60) + textwrap.wrap(floor, 60)), fontsize=9)
+        ax.set_ylabel("observed fraction wrong in the bin (0–1)")
         ax.set_xlim(-0.02, 1.02)
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-        # beside the axes (the constrained layout makes room): it hides no bin
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
         ax_n.set_xlabel("predicted probability of a wrong segment, p_wrong (0–1)")
         ax_n.set_ylabel("segments per bin (count)")
+        ax_n.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts: whole ticks
         ax_n.grid(alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+        # under the column's axes, one entry a line (the constrained layout makes room): it
+        # hides no bin and leaves the axes the column's width
+        handles, labels = ax.get_legend_handles_labels()
+        ax_n.legend(
+            handles,
+            labels,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.32),
+            fontsize=8,
+            ncol=1,
+        )
+    fig.suptitle("\n".join(textwrap.wrap(title, int(70 * len(names)))), fontsize=10)
+    save(fig, path)
 
 
 def held_out_of_model(
