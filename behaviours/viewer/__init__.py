@@ -317,6 +317,8 @@ class _Handler(BaseHTTPRequestHandler):
                 self._static("index.html")
             elif path in ("/app.js", "/style.css"):
                 self._static(path[1:])
+            elif path == "/favicon.ico":  # asked for by browsers that skip the page's icon
+                self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
             elif path == "/api/state":
                 self._json(
                     {

@@ -714,3 +714,12 @@ def test_a_confirmed_scene_is_said_so_and_a_scrubbed_live_position_has_seconds(b
     assert rows[-1] == "verdict: the person confirmed the scene (every segment is confident)"
     assert header == rows[-1] and before == ""
     assert position == "2 / 4 · 3.1 s (latest 5.0 s)"
+
+
+def test_the_page_has_an_icon_and_favicon_is_not_a_404() -> None:
+    state = ViewerState(tree_structure(create_root()))
+    with ViewerServer(state) as server:
+        host = server.url.split("//")[1].rstrip("/")
+        assert _raw_get(server.url, host, "/favicon.ico")[0] == 204
+        with urllib.request.urlopen(server.url) as r:
+            assert '<link rel="icon" href="data:,">' in r.read().decode()
