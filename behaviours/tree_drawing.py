@@ -1,9 +1,10 @@
 """The behaviour tree drawn for people: text (ASCII or Unicode) and graphviz, with a legend.
 
-py_trees' own drawings use the same symbols for ``ascii`` and ``unicode``, a memory glyph
-(Ⓜ) that Debian's DejaVu fonts lack, and a graph named "pastafarianism"; these name every
-node's kind in characters every font has, title the graph after the product, and can colour
-each node by its status (the report's tree after the run).
+py_trees' own drawings use the same symbols for ``ascii`` and ``unicode``, draw conditions
+as actions, use a memory glyph (Ⓜ) that Debian's DejaVu fonts lack, and name the graph
+"pastafarianism"; these give every node kind its own mark in characters every font has,
+title the graph after the product, and can colour each node by its status (the report's
+tree after the run).
 """
 
 from __future__ import annotations
@@ -34,13 +35,14 @@ MEANING = {
     "action": "action: does something (a service call, a computation)",
 }
 
-#: Text symbols of each kind in py_trees' ASCII drawing (which draws conditions as actions).
+#: Text symbols of each kind in the ASCII drawing: py_trees' own, but a condition gets its own
+#: mark (py_trees draws it as an action, ``-->``): a question, with a '?' like its name.
 ASCII_SYMBOLS = {
     "sequence": "{-}",
     "selector": "{o}",
     "parallel": "/_/",
     "decorator": "-^-",
-    "condition": "-->",
+    "condition": "<?>",
     "action": "-->",
 }
 UNICODE_SYMBOLS = {
@@ -130,7 +132,8 @@ def symbol(kind: str, memory: bool, unicode: bool = False) -> str:
 
 
 def _ascii_tree(root: Node) -> str:
-    """py_trees' :func:`~py_trees.display.ascii_tree`, line for line, from any node."""
+    """The ASCII drawing: py_trees' :func:`~py_trees.display.ascii_tree` line for line, from
+    any node, with :data:`ASCII_SYMBOLS` (a condition's own mark)."""
     return "".join(
         f"{'    ' * d.depth}{symbol(d.kind, d.memory)} {d.node.name}\n" for d in walk(root)
     )
@@ -139,16 +142,12 @@ def _ascii_tree(root: Node) -> str:
 def text_tree(root: Node, unicode: bool = False) -> str:
     """The tree as indented text, each node's kind as a symbol (:func:`text_legend`).
 
-    ASCII is py_trees' :func:`~py_trees.display.ascii_tree` (what the golden test pins; a
-    plain node's tree is drawn the same way without py_trees); Unicode draws the branches
-    with box-drawing lines.
+    ASCII is laid out as py_trees' :func:`~py_trees.display.ascii_tree` (indented by four
+    spaces a level), each kind with its own mark; Unicode draws the branches with box-drawing
+    lines.
     """
     if not unicode:
-        if isinstance(root, Plain):
-            return _ascii_tree(root)
-        import py_trees
-
-        return str(py_trees.display.ascii_tree(root))
+        return _ascii_tree(root)
     lines = []
     open_levels: list[bool] = []  # per depth: whether more siblings follow below
     for d in walk(root):
@@ -167,18 +166,13 @@ _WITHOUT_MEMORY = "without memory (starts again from the first child every tick)
 def text_legend(unicode: bool = False) -> str:
     """What the text symbols mean: one row per symbol :func:`text_tree` can draw."""
     rows = []
-    leaf = "  -->  a leaf: an action, or a condition (a question; 'no' is no error)"
     for k in KINDS:
         if k in _NO_MEMORY:
             rows.append(f"  {symbol(k, True, unicode):4s} {MEANING[k]}")
             rows.append(f"  {'':4s}   {_WITH_MEMORY}")
             rows.append(f"  {symbol(k, False, unicode):4s} {k} {_WITHOUT_MEMORY}")
-        elif unicode:
-            rows.append(f"  {symbol(k, False, True):4s} {MEANING[k]}")
-        elif k in ("parallel", "decorator"):
-            rows.append(f"  {symbol(k, False):4s} {MEANING[k]}")
-    if not unicode:
-        rows.append(leaf)
+        else:
+            rows.append(f"  {symbol(k, False, unicode):4s} {MEANING[k]}")
     return "legend:\n" + "\n".join(rows)
 
 

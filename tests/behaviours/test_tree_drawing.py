@@ -13,13 +13,16 @@ from behaviours.commands.tree import render
 from behaviours.config import AppConfig
 from behaviours.tree_drawing import (
     CONDITION_NO_FILL,
+    MEANING,
     STATUS_FILL,
     dot_tree,
     kind_of,
+    symbol,
     text_legend,
     text_tree,
     walk,
 )
+from behaviours.tree_parts import KINDS
 from behaviours.trees import create_root
 
 
@@ -48,7 +51,9 @@ def _small() -> py_trees.behaviour.Behaviour:
 def test_unicode_differs_from_ascii_and_each_has_a_legend() -> None:
     a, u = render("ascii").decode(), render("unicode").decode()
     assert a != u
-    assert a.startswith(py_trees.display.ascii_tree(create_root()).rstrip("\n"))
+    # py_trees' layout, line for line; its marks but a condition's own
+    ours = a.replace("<?> ", "--> ")
+    assert ours.startswith(py_trees.display.ascii_tree(create_root()).rstrip("\n"))
     assert "legend:" in a and "legend:" in u
     assert "├── " in u and "→ᵐ interseg" in u
     a.encode("ascii")  # the ASCII drawing is ASCII
@@ -167,7 +172,8 @@ def test_interseg_tree_draws_the_run_tree_without_py_trees(person: bool, retries
     cfg = dataclasses.replace(AppConfig(), person=person)
     cfg = dataclasses.replace(cfg, timeouts=dataclasses.replace(cfg.timeouts, retries=retries))
     plain, run = draw_root(cfg), create_root(cfg)
-    assert text_tree(plain) == text_tree(run) == str(py_trees.display.ascii_tree(run))
+    assert text_tree(plain) == text_tree(run)
+    assert text_tree(run).replace("<?> ", "--> ") == str(py_trees.display.ascii_tree(run))
     assert text_tree(plain, unicode=True) == text_tree(run, unicode=True)
     assert dot_tree(plain, "t") == dot_tree(run, "t")
     statuses = {i: Status.SUCCESS for i in range(0, 60, 3)}
@@ -212,5 +218,21 @@ def test_the_legend_names_every_symbol_drawn(unicode: bool) -> None:
     drawn = text_tree(_every_kind(), unicode)
     symbols = {re.sub(r"^[\s│├└─]*", "", line).split(" ")[0] for line in drawn.splitlines()}
     legend = {row.split()[0] for row in text_legend(unicode).splitlines()[1:] if row[2] != " "}
-    assert len(symbols) == (8 if unicode else 7)  # memory told apart for both composites
+    assert len(symbols) == 8  # memory told apart for both composites, conditions from actions
     assert symbols <= legend, f"not in the legend: {symbols - legend}"
+
+
+def test_ascii_gives_each_kind_its_own_mark() -> None:
+    assert text_tree(_small()).splitlines() == [
+        "{-} Root",
+        "    [o] Either",
+        "        <?> Ready?",
+        "        --> Do it",
+        "    -^- Not",
+        "        --> Other",
+    ]
+    marks = {symbol(k, memory) for k in KINDS for memory in (True, False)}
+    assert len(marks) == len(KINDS) + 2  # one a kind; sequence and selector: with/without memory
+    legend = text_legend()
+    for k in KINDS:
+        assert f"  {symbol(k, True):4s} {MEANING[k]}" in legend, k
