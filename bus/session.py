@@ -124,6 +124,13 @@ def open_session(cfg: BusConfig | None = None) -> zenoh.Session:
         return _open(zenoh_config(cfg, [cfg.rendezvous], ["tcp/127.0.0.1:0"]))
 
 
+def linked(session: zenoh.Session) -> bool:
+    """Whether ``session`` has a link to any other peer or router right now (a session whose
+    ``connect`` endpoints nothing answers has none; zenoh keeps trying them)."""
+    info = session.info
+    return bool(list(info.peers_zid()) or list(info.routers_zid()))
+
+
 def _is_loopback(endpoint: str) -> bool:
     host = endpoint.split("/", 1)[-1].rsplit(":", 1)[0].strip("[]")
     return host in ("127.0.0.1", "localhost", "::1")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
+import time
 import webbrowser
 from typing import Any
 
@@ -64,10 +66,16 @@ def run(args: argparse.Namespace) -> int:
         return 0
     state = ViewerState()
     url = ""
+    where = ", ".join(args.connect) or args.rendezvous
+    waiting = f"waiting for a tree at {where} (nothing received yet)"
+    state.set_waiting(waiting)
 
     def on_snapshot(snap: TreeSnapshot) -> None:
+        first = state.waiting != ""
         was_live = state.mode == "live"
         state.feed(snap.data)
+        if first:
+            print(f"interseg viewer: receiving the tree from {where}", file=sys.stderr)
         if was_live and state.mode == "run":
             print(
                 f"interseg viewer: the run is over ({len(state.ticks())} ticks received); the "
@@ -79,17 +87,57 @@ def run(args: argparse.Namespace) -> int:
         sub = Subscription(
             session, key(Node.TREE, "snapshot", args.robot), TreeSnapshot, on_snapshot
         )
+        stop = threading.Event()
+        watch = threading.Thread(
+            target=_watch_link,
+            args=(session, state, args.connect, waiting, stop),
+            name="viewer-link",
+            daemon=True,
+        )
         try:
             with serve_viewer(state, args.port, "--port") as server:
                 url = server.url
                 print(
                     f"interseg viewer: live at {server.url} (tree/snapshot of robot "
-                    f"{args.robot!r}); Ctrl-C stops",
+                    f"{args.robot!r}); {waiting}; Ctrl-C stops",
                     file=sys.stderr,
                 )
+                watch.start()
                 if args.open:
                     webbrowser.open(server.url)
                 wait_for_interrupt()
         finally:
+            stop.set()
             sub.close()
     return 0
+
+
+#: How long a --connect endpoint may take to answer before the viewer says it cannot reach
+#: it (a loopback or LAN link comes up in well under a second).
+REACH_S = 2.0
+
+
+def _watch_link(
+    session: Any, state: Any, connect: list[str], waiting: str, stop: threading.Event
+) -> None:
+    """Until a tick comes: say (terminal and page) when the ``connect`` endpoints have not
+    answered after :data:`REACH_S`, and again when they do."""
+    from bus.session import linked
+
+    if not connect:  # at the rendezvous (or listening): nobody may have come yet, no fault
+        return
+    t0, unreachable = time.monotonic(), False
+    while not stop.wait(0.25) and state.waiting:
+        up = linked(session)
+        if not up and not unreachable and time.monotonic() - t0 >= REACH_S:
+            unreachable = True
+            text = (
+                f"cannot reach {', '.join(connect)}: zenoh has no link to a peer or router "
+                f"there (nothing listening?); still trying — {waiting}"
+            )
+            print(f"interseg viewer: {text}", file=sys.stderr)
+            state.set_waiting(text)
+        elif up and unreachable:
+            unreachable = False
+            print(f"interseg viewer: reached {', '.join(connect)}; {waiting}", file=sys.stderr)
+            state.set_waiting(waiting)

@@ -101,6 +101,9 @@ class ViewerState:
         self.history: list[dict[str, Any]] = []
         #: live: the images snapshots carried, by name (served as ``/files/NAME``)
         self.images: dict[str, bytes] = {}
+        #: live, before the first tick: what the page shows instead of a position (where it
+        #: waits, whether the endpoint answers); "" once a tick has come
+        self.waiting = ""
         self.seq = 0
         self._cond = threading.Condition()
 
@@ -157,6 +160,16 @@ class ViewerState:
         """Set the tree's structure."""
         with self._cond:
             self.structure = structure
+            self.seq += 1
+            self._cond.notify_all()
+
+    def set_waiting(self, text: str) -> None:
+        """What the page says while no tick has come (``""``: nothing to say; ignored once
+        one has)."""
+        with self._cond:
+            if "received" in self.current:
+                return
+            self.waiting = text
             self.seq += 1
             self._cond.notify_all()
 
@@ -226,6 +239,7 @@ class ViewerState:
             if isinstance(nodes, list) and all(isinstance(n, dict) for n in nodes):
                 self.structure = nodes
             cur["received"] = time.time()
+            self.waiting = ""
             self.seq += 1
             self._cond.notify_all()
 
@@ -247,7 +261,7 @@ class ViewerState:
     def snapshot(self) -> dict[str, Any]:
         """The current state as JSON-friendly data."""
         with self._cond:
-            return {"seq": self.seq, **self.current}
+            return {"seq": self.seq, **self.current, "waiting": self.waiting}
 
     def wait(self, seq: int, timeout_s: float) -> int:
         """Block until the state is newer than ``seq`` (or ``timeout_s``); the new seq."""

@@ -723,3 +723,45 @@ def test_the_page_has_an_icon_and_favicon_is_not_a_404() -> None:
         assert _raw_get(server.url, host, "/favicon.ico")[0] == 204
         with urllib.request.urlopen(server.url) as r:
             assert '<link rel="icon" href="data:,">' in r.read().decode()
+
+
+def test_a_live_page_with_no_tick_says_where_it_waits(browser) -> None:  # type: ignore[no-untyped-def]
+    state = ViewerState()
+    with ViewerServer(state) as server:
+        browser.get(server.url)
+        _wait(browser, "document.body.dataset.ready === '1'")
+        _wait(browser, "document.getElementById('position').textContent.startsWith('waiting')")
+        state.set_waiting("waiting for a tree at tcp/127.0.0.1:9 (nothing received yet)")
+        _wait(browser, "document.getElementById('position').textContent.includes(':9 (')")
+        assert "1 / 0" not in browser.find_element("tag name", "body").text
+        state.feed({"tick": 2, "status": {}, "bb": {}})
+        _wait(browser, "document.getElementById('position').textContent.startsWith('1 / 1')")
+        state.set_waiting("late")  # a tick has come: nothing to wait for
+        assert state.snapshot()["waiting"] == ""
+
+
+def test_viewer_connect_to_nothing_says_it_waits_and_cannot_reach(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """`viewer --connect` an endpoint nobody listens on: the terminal and /api/state say where
+    it waits and that the endpoint does not answer; once something listens there, reached."""
+    import subprocess
+    import sys
+
+    from bus.session import BusConfig, free_loopback_endpoint, open_session
+
+    ep, port = free_loopback_endpoint(), _free_port()
+    cmd = [sys.executable, "-m", "behaviours.cli", "viewer", "--connect", ep, "--port", str(port)]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    try:
+        first = proc.stderr.readline()
+        assert f"waiting for a tree at {ep} (nothing received yet)" in first, first
+        second = proc.stderr.readline()
+        assert f"cannot reach {ep}" in second, second
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/state") as r:
+            assert f"cannot reach {ep}" in json.loads(r.read())["state"]["waiting"]
+        with open_session(BusConfig(listen=(ep,))):
+            third = proc.stderr.readline()
+            assert f"reached {ep}" in third, third
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)

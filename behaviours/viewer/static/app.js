@@ -20,6 +20,7 @@ let lastAnswer = "";  // the act of the person's last answer (a confirmed scene 
 let follow = true; // live: the timeline stays at the newest tick
 let playing = null;
 let mode = "live";
+let waiting = "";  // live, before the first tick: where the viewer waits (from the server)
 
 function text(v) {
   return v === undefined || v === null ? "" : String(v);
@@ -553,6 +554,7 @@ function render(state, i) {
 // "209 / 280 · 41.2 s", and while scrubbed back from a run that goes on, how far it has got.
 function positionText(i) {
   const n = states.length;
+  if (!n) return waiting || (mode === "live" ? "waiting for a tree (nothing received yet)" : "no ticks");
   const at = states[i] ? seconds(states[i].elapsed_s) : "";
   const latest = n && i < n - 1 ? seconds(states[n - 1].elapsed_s) : "";
   return `${i + 1} / ${n}` + (at ? ` · ${at}` : "") + (latest ? ` (latest ${latest})` : "");
@@ -634,6 +636,7 @@ async function startLive() {
   structure = nodesOf(run.structure);
   append(Array.isArray(run.ticks) ? run.ticks : []);
   if (states.length) show(states.length - 1);
+  else $("position").textContent = positionText(0);
   const source = new EventSource("/api/events");
   source.onmessage = async (e) => {
     const msg = JSON.parse(e.data);
@@ -646,6 +649,7 @@ async function startLive() {
     if (msg.structure_len !== structure.length) {
       structure = nodesOf((await (await fetch("/api/state")).json()).structure);
     }
+    waiting = typeof msg.waiting === "string" ? msg.waiting : "";
     const recs = Array.isArray(msg.records) ? msg.records : [];
     const first = Number(msg.first) || 0;
     append(recs.slice(Math.max(0, ticks.length - first)));
@@ -660,6 +664,7 @@ async function startLive() {
 (async function main() {
   const info = await (await fetch("/api/state")).json();
   structure = nodesOf(info.structure);
+  waiting = info.state && typeof info.state.waiting === "string" ? info.state.waiting : "";
   setMode(info.mode === "run" ? "run" : "live");
   bindTimeline();
   if (info.mode === "run") await loadRun(false); else await startLive();
