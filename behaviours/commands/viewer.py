@@ -135,9 +135,9 @@ def _watch_link(
                 f"cannot reach {', '.join(connect)}: zenoh has no link to a peer or router "
                 f"there (nothing listening?); still trying — {waiting}"
             )
+            state.set_waiting(text)  # the page first: who reads the line finds it there
             print(f"interseg viewer: {text}", file=sys.stderr)
-            state.set_waiting(text)
         elif up and unreachable:
             unreachable = False
-            print(f"interseg viewer: reached {', '.join(connect)}; {waiting}", file=sys.stderr)
             state.set_waiting(waiting)
+            print(f"interseg viewer: reached {', '.join(connect)}; {waiting}", file=sys.stderr)
