@@ -503,3 +503,46 @@ def test_enrolment_adapts_to_the_prompts_read_and_keeps_the_transform() -> None:
     assert rec.decode(x) == ["the", "green", "one"]
     rec.decode(np.clip(6.0 * x, -32768, 32767).astype(np.int16))  # a jump of the mean
     assert rec.mllr_path == path  # the enrolled speaker's transform stays
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_a_best_path_ending_inside_a_phrase_gives_way_to_a_whole_sentence() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    audio = read_wav(synthesize("merge them", Voice("en-us", 150)))
+    loud = np.flatnonzero(np.abs(audio.astype(np.int32)) > 300)
+    # the last word's end clipped: the best path stops inside "merge them"
+    cut = audio[: int(loud[0] + 0.9 * (loud[-1] - loud[0]))]
+    heard = {}
+    for n in (0, 50):
+        rec = SpeechRecognizer(config=SpeechConfig(complete_nbest=n))
+        rec.expect(ActKind.REQUEST_MERGE)
+        words = rec.decode(cut)
+        heard[n] = (words, rec.is_sentence(words))
+    assert heard[0][1] is False  # without: a partial path ("merge the")
+    assert heard[50] == (["merge", "them"], True)
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_a_weighted_yes_no_prefix_keeps_every_shape_of_answer() -> None:
+    from dialog.grammar import DEFAULT_GRAMMAR
+    from dialog.recognizer import SpeechConfig
+
+    plain = DEFAULT_GRAMMAR.to_jsgf()
+    assert "[ <feedback> ] <content>" in plain
+    weighted = DEFAULT_GRAMMAR.to_jsgf(prefix_weight=0.3)
+    assert "/1/ <feedback> | /0.3/ <feedback> <content> | /1/ <content>" in weighted
+    rec = SpeechRecognizer(config=SpeechConfig(prefix_weight=0.3))
+    assert "/0.3/ <feedback> <content>" in rec.jsgf
+    # the weighted grammar still holds the three shapes of answer, and no partial one
+    for words in ("no", "no the yellow one", "the yellow one"):
+        assert rec.is_sentence(words.split())
+    assert not rec.is_sentence(["no", "the", "one", "at"])
+    assert rec.decode(read_wav(synthesize("no the yellow one", Voice("en-us", 150)))) == [
+        "no",
+        "the",
+        "yellow",
+        "one",
+    ]
