@@ -1,8 +1,11 @@
 """Attributes of segments for the dialog: colour name, centroid, oriented box, place.
 
 - Colour: every point is named from its HSV value (black when dark, white/grey when
-  unsaturated, else by hue; dark orange/red is brown, light unsaturated red is pink); the
-  segment's colour is the most frequent name.
+  unsaturated, else by hue; dark orange/red is brown, light unsaturated red is pink). A
+  segment whose clearly chromatic points (saturation at least ``CHROMATIC_MIN_SAT``) are at
+  least ``CHROMATIC_SHARE`` of all is named by its most frequent chromatic name, so the white
+  and grey parts of a label or a shadow do not wash a coloured box out to "grey"; otherwise
+  by its most frequent achromatic name (white, grey, black).
 - Box: oriented bounding box standing upright on the table — its third axis is the table
   normal and the two horizontal axes are the principal axes of the points' footprint.
 - Place, seen from the camera in the table frame (x right, y away, z up): leftmost /
@@ -22,6 +25,15 @@ from perception.types import SceneCloud, SegmentAttributes
 
 #: an extreme segment must stand this far beyond the next one to be "leftmost" etc., metres
 PLACE_GAP_M = 0.03
+
+#: least share of chromatic points for a segment to be named by a colour rather than white,
+#: grey or black; under half because labels, highlights and shadows are achromatic
+CHROMATIC_SHARE = 0.4
+#: least HSV saturation (0…1) of a clearly chromatic point; above the grey bound because a
+#: camera's colour cast makes white surfaces faintly blue or yellow
+CHROMATIC_MIN_SAT = 0.25
+#: the names that are no colour a person would pick an object out by when it has one
+ACHROMATIC: frozenset[str] = frozenset({"white", "grey", "black"})
 
 #: hue upper bounds (degrees, exclusive) of the saturated colour names
 _HUES: tuple[tuple[float, str], ...] = (
@@ -67,12 +79,26 @@ def color_names(colors: np.ndarray) -> np.ndarray:
 
 
 def dominant_color(colors: np.ndarray) -> str:
-    """The most frequent colour name of (N, 3) RGB 0…1 colours ("grey" when empty)."""
-    names = color_names(colors)
+    """The colour name a person would give (N, 3) RGB 0…1 colours ("grey" when empty).
+
+    The most frequent chromatic name when at least :data:`CHROMATIC_SHARE` of the points are
+    chromatic with saturation at least :data:`CHROMATIC_MIN_SAT`, else the most frequent
+    achromatic name.
+    """
+    names = color_names(colors).astype(str)
     if len(names) == 0:
         return "grey"
-    vals, counts = np.unique(names.astype(str), return_counts=True)
+    chromatic = ~np.isin(names, sorted(ACHROMATIC))
+    clear = chromatic & (_saturation(colors) >= CHROMATIC_MIN_SAT)
+    pool = names[chromatic] if clear.sum() >= CHROMATIC_SHARE * len(names) else names[~chromatic]
+    vals, counts = np.unique(pool, return_counts=True)
     return str(vals[int(np.argmax(counts))])
+
+
+def _saturation(colors: np.ndarray) -> np.ndarray:
+    """(N,) HSV saturation 0…1 of (N, 3) RGB 0…1 colours."""
+    c = np.clip(colors, 0, 1).astype(np.float32).reshape(-1, 1, 3)
+    return np.asarray(cv2.cvtColor(c, cv2.COLOR_RGB2HSV).reshape(-1, 3)[:, 1])
 
 
 def upright_box(

@@ -75,3 +75,21 @@ def test_places_left_right_front_back_middle_on_top() -> None:
     s = seg.segment(2)
     assert s.volume_m3 == pytest.approx(float(np.prod(s.box_extent)))
     assert s.n_points == len(mid)
+
+
+def test_a_coloured_box_with_a_white_and_grey_label_is_named_by_its_colour() -> None:
+    red, white, grey = [0.8, 0.1, 0.1], [0.95, 0.95, 0.95], [0.5, 0.5, 0.5]
+    box = np.array([red] * 45 + [white] * 25 + [grey] * 30)
+    assert dominant_color(box) == "red"
+    assert dominant_color(np.array([red] * 30 + [white] * 35 + [grey] * 35)) == "grey"
+
+
+def test_a_faint_colour_cast_leaves_a_white_object_white() -> None:
+    bluish_white = [0.76, 0.79, 0.95]  # saturation 0.2: named blue point by point
+    assert color_names(np.array([bluish_white]))[0] == "blue"
+    assert dominant_color(np.array([bluish_white] * 60 + [[0.95, 0.95, 0.95]] * 40)) == "white"
+
+
+def test_the_most_frequent_chromatic_name_wins_over_other_hues() -> None:
+    mix = np.array([[0.9, 0.8, 0.1]] * 30 + [[0.1, 0.2, 0.9]] * 20 + [[0.5, 0.5, 0.5]] * 50)
+    assert dominant_color(mix) == "yellow"
