@@ -176,6 +176,8 @@ def load_object(
         spinningFriction=0.002,
         rollingFriction=0.0005,
         restitution=0.0,
+        # at rest it sleeps until touched: a step costs the objects in motion, not all
+        activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
     )
     rgba = spec.rgba
     if rgba is None and is_untextured(path):

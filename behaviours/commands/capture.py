@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from behaviours.commands._common import (
+    add_config_arg,
     existing_file,
     existing_path,
     intrinsics_text,
@@ -50,6 +51,7 @@ def register(sub: Any) -> None:
         "recording's intrinsics.json)",
     )
     p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="output folder")
+    add_config_arg(p, "its sim section (the twin; a recording takes nothing from it)")
     p.set_defaults(func=run)
 
 
@@ -115,6 +117,9 @@ def _write_ply(frame: RgbdFrame, path: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Capture and write one frame."""
+    from behaviours.config import load_config
+
+    app = None if args.config is None else load_config(args.config)  # checked first
     output_dir(args.out, "--out")
     if args.replay is not None:
         from hw.replay import Intrinsics, load_frame
@@ -129,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
         except ImportError as exc:
             raise InputError(f"the twin is not available: {exc}") from exc
         scene = load_scene(args.scene if args.scene is not None else default_scene_path())
-        with Twin(scene) as twin:
+        with Twin(scene, config=None if app is None else app.sim) as twin:
             frame = twin.head.capture()
     for path in write_frame(frame, args.out):
         print(path)

@@ -33,6 +33,7 @@ def _examples(per_frame: int = 12, flip: str | None = None) -> Examples:
     return Examples(np.concatenate(X), np.concatenate(y), np.concatenate(scene), frames)
 
 
+@pytest.mark.slow
 def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
     ex = _examples()
     table = leave_category_out(ex, None, tune=False)
@@ -52,6 +53,7 @@ def test_each_category_is_scored_by_a_ranker_that_never_saw_it() -> None:
     assert any(line.strip().startswith("pooled") for line in lines)
 
 
+@pytest.mark.slow
 def test_held_out_twin_scenes_get_their_own_row() -> None:
     rng = np.random.default_rng(2)
     lab = np.arange(80) % 2
@@ -83,13 +85,13 @@ def test_twin_scenes_say_what_they_are_for_and_are_rendered_once(
 
     rendered: list[tuple[int, int]] = []
 
-    def render(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    def render(n: int, seed: int, *settings: object) -> tuple[np.ndarray, np.ndarray]:
         rendered.append((n, seed))
         return np.ones((n, len(FEATURE_NAMES))), np.arange(n) % 2
 
-    monkeypatch.setattr(rk, "_render_twin_examples", render)
+    monkeypatch.setattr(rk, "render_twin_examples", render)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    cache = rk._twin_cache(None, "held_out")
+    cache = rk.twin_cache(None, "held_out")
     assert cache == str(tmp_path / "interseg" / "twin-held_out.npz")
     X, y = rk.twin_examples(4, 2, cache, "the held-out figures")
     err = capsys.readouterr().err

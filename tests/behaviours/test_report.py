@@ -62,6 +62,7 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
     # per-step timing: the push leaf ran over ticks
     timing = page.split("Time per step", 1)[1].split("</table>", 1)[0]
     assert "<td>Push</td>" in timing and "<td>Segment</td>" in timing
+    assert "CPU (s)" in timing
     # the plots, drawn beside the report
     for name in ("confident_over_time.png", "wrench.png", "fig6.png"):
         assert f"images/{name}" in page
@@ -97,6 +98,7 @@ def test_the_report_says_what_the_run_was_and_how_it_went(sessions, tmp_path) ->
         assert f'fill="{colour}"' not in svg.split("legend", 1)[-1]
 
 
+@pytest.mark.slow
 def test_a_run_interrupted_says_it_ended_early_and_draws_the_tree_as_it_stood(
     sessions, tmp_path, monkeypatch
 ) -> None:  # type: ignore[no-untyped-def]
