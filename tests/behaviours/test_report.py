@@ -176,7 +176,7 @@ def test_the_text_tree_names_each_status_and_a_no_is_an_answer() -> None:
     text = status_text(root, {0: Status.SUCCESS, 1: Status.FAILURE, 2: Status.SUCCESS})
     assert text.splitlines() == [
         "{o} Either [succeeded]",
-        "    --> Ready? [answered no]",
+        "    <?> Ready? [answered no]",
         "    --> Do it [succeeded]",
     ]
     assert status_text(root, {}).splitlines()[0] == "{o} Either [not run]"
