@@ -156,7 +156,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
         parts().Compute(
             "Verify the moved object",
             steps.verify_push,
-            reads=(bbk.PUSH_ANALYSIS, bbk.CONFIDENT, bbk.SEGMENTATION, bbk.VERIFIED),
+            reads=(bbk.PUSH_ANALYSIS, bbk.CONFIDENT, bbk.SEGMENTATION, bbk.VERIFIED, bbk.SHARED),
             writes=(bbk.CONFIDENT, bbk.SPLIT, bbk.VERIFIED),
         ),
         parts().Selector(
@@ -284,6 +284,7 @@ def create_explore(cfg: AppConfig) -> Behaviour:
                 bbk.CONFIDENT,
                 bbk.GIVEN_UP,
                 bbk.PUSH_ATTEMPTS,
+                bbk.SHARED,
                 bbk.PUSH_EVENTS,
                 bbk.TRANSCRIPT,
                 bbk.TARGET,

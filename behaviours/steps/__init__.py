@@ -56,6 +56,7 @@ from behaviours.steps.state import (
     carry_over,
     holding_segment,
     points_of,
+    shared_segments,
     verified_segments,
 )
 from behaviours.steps.verify import nothing_to_split, split_call, verify_push
@@ -95,6 +96,7 @@ __all__ = [
     "rank_call",
     "scene_points",
     "segment_call",
+    "shared_segments",
     "split_call",
     "start_dialog_call",
     "start_run",

@@ -24,6 +24,7 @@ def start_run(bb: Board) -> str:
         (bbk.CONFIDENT, {}),
         (bbk.GIVEN_UP, []),
         (bbk.PUSH_ATTEMPTS, {}),
+        (bbk.SHARED, {}),
         (bbk.PUSH_EVENTS, []),
         (bbk.TRANSCRIPT, []),
         (bbk.TARGET, None),

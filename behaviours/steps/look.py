@@ -11,6 +11,7 @@ from behaviours import blackboard as bbk
 from behaviours.config import AppConfig
 from behaviours.leaves import Board, Call, StepFailed
 from behaviours.steps.state import (
+    PUSHED,
     SEG_WRITES,
     PushedObject,
     SceneState,
@@ -20,6 +21,7 @@ from behaviours.steps.state import (
     board_scene,
     holding_segment,
     points_of,
+    shared_segments,
 )
 from bus.keys import Node
 from bus.messages import CaptureRequest, RgbdFrame
@@ -154,11 +156,17 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
     segments of their own and confident too."""
 
     sent: list[tuple[str, np.ndarray]] = []  # the known objects of the request under way
+    seen: dict[str, np.ndarray] = {}  # their whole masks in the frame (before "no pixel in two")
 
     def request(bb: Board) -> SegmentRequest:
         verified = distinct_objects(dict(board_get(bb, bbk.VERIFIED, {}) or {}))
         frame = board_frame(bb)
         sent[:] = known_objects(frame, verified, board_get(bb, bbk.PUSH_SESSION))
+        seen.clear()
+        for sid, _ in sent:
+            whole = still_there(frame, verified[sid])
+            if whole is not None:
+                seen[sid] = whole
         masks = [m for _, m in sent]
         stack = np.stack(masks).astype(np.uint8) if masks else None
         lost = lost_objects(frame, verified, {sid for sid, _ in sent})
@@ -181,7 +189,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             if held is None:
                 continue
             seg = held[0]
-            confident[seg] = "pushed"
+            confident[seg] = PUSHED
             obj = verified.get(session)
             if isinstance(obj, PushedObject):
                 verified[session] = replace(obj, segment=seg)
@@ -194,7 +202,8 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             held = holding_segment(st.labels, mask)
             if not isinstance(obj, PushedObject) or held is None:
                 continue
-            confident[held[0]] = "pushed"
+            seen[session] = mask
+            confident[held[0]] = PUSHED
             verified[session] = replace(
                 obj,
                 mask=mask,
@@ -203,11 +212,20 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
                 segment=held[0],
             )
             followed += 1
+        shared = shared_segments(st.labels, seen)
+        for seg in shared:
+            if confident.get(seg) == PUSHED:
+                del confident[seg]
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
+        bb.set(bbk.SHARED, shared, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {n} verified objects kept" if n else ""
         found = f"; {followed} followed to where a push moved them" if followed else ""
-        return msg + kept + found
+        two = "".join(
+            f"; segment {seg} holds {len(sids)} verified objects ({', '.join(sids)}): not trusted"
+            for seg, sids in shared.items()
+        )
+        return msg + kept + found + two
 
     return Call(
         Node.PERCEPTION,
@@ -217,7 +235,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         on_reply,
         cfg.timeouts.segment_s,
         reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
-        writes=(*SEG_WRITES, bbk.VERIFIED),
+        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED),
     )
 
 

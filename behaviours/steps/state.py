@@ -178,6 +178,42 @@ def verified_segments(st: SceneState, verified: dict[str, PushedObject]) -> dict
     return out
 
 
+def shared_segments(labels: np.ndarray, masks: dict[str, np.ndarray]) -> dict[int, list[str]]:
+    """The segments of ``labels`` (H, W) that hold two or more distinct objects verified by
+    pushing: ``{segment id: their session ids}``, in the order of ``masks``.
+
+    ``masks`` holds each object's (H, W) bool pixels in the frame of ``labels``. An object is
+    held by the segment holding at least half of its pixels. Two objects are distinct when they
+    share less than half of the smaller one's pixels (two sessions of one object, or one that
+    verified a fragment of the other's object, share most): a segment holding two distinct
+    verified objects is not one object, whatever either push verified.
+    """
+    held: dict[int, list[str]] = {}
+    for sid, mask in masks.items():
+        m = np.asarray(mask, dtype=bool)
+        if m.shape != labels.shape:
+            continue
+        h = holding_segment(labels, m)
+        if h is not None and 2 * h[1] >= int(np.count_nonzero(m)):
+            held.setdefault(h[0], []).append(sid)
+    out: dict[int, list[str]] = {}
+    for seg, sids in held.items():
+        distinct: list[str] = []
+        for sid in sids:
+            m = np.asarray(masks[sid], dtype=bool)
+            if all(not _same_object(m, np.asarray(masks[o], dtype=bool)) for o in distinct):
+                distinct.append(sid)
+        if len(distinct) >= 2:
+            out[seg] = distinct
+    return out
+
+
+def _same_object(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two masks share at least half of the smaller one's pixels."""
+    smaller = min(int(np.count_nonzero(a)), int(np.count_nonzero(b)))
+    return 2 * int(np.count_nonzero(a & b)) >= max(smaller, 1)
+
+
 def board_get(bb: Board, key: str, default: Any = None) -> Any:
     try:
         return bb.get(key)

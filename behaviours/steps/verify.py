@@ -52,9 +52,9 @@ def verify_push(bb: Board) -> str:
 
     The object's pixels after the push (its tracking session: verified by this push or an
     earlier one, ``/push/verified``) are compared with the new segmentation: the segment
-    that holds most of them becomes confident ("pushed") when they cover at least half of it;
-    when they cover less, the segment held more than the object and is marked for a split
-    (``/push/split``).
+    that holds most of them becomes confident ("pushed") when they cover at least half of it
+    and it holds no other verified object (``/segment/shared``); otherwise the segment held
+    more than the object and is marked for a split (``/push/split``).
     """
     analysis = board_get(bb, bbk.PUSH_ANALYSIS)
     st = board_scene(bb)
@@ -64,6 +64,15 @@ def verify_push(bb: Board) -> str:
         raise StepFailed(f"nothing verified: {why}")
     sid, share = _moved_segment(st, analysis)
     how = "moved as one object" if analysis.moved else "is the object an earlier push verified"
+    others = [
+        o for o in (board_get(bb, bbk.SHARED, {}) or {}).get(sid, []) if o != analysis.session_id
+    ]
+    if others:
+        bb.set(bbk.SPLIT, sid, overwrite=True)
+        return (
+            f"{st.describe(sid)} {how} but also holds the object verified by "
+            f"{', '.join(others)}: it holds more than one object"
+        )
     if share >= 0.5:
         confident = dict(board_get(bb, bbk.CONFIDENT, {}) or {})
         confident[sid] = "pushed"
@@ -83,13 +92,17 @@ def nothing_to_split(bb: Board) -> tuple[bool, str]:
 
 
 def split_call(cfg: AppConfig) -> Call:
-    """``perception/resegment`` split of ``/push/split``; the part that moved is trusted."""
+    """``perception/resegment`` split of ``/push/split`` (into as many parts as the verified
+    objects it holds, at least two); the part that moved is trusted."""
 
     def request(bb: Board) -> ResegmentCommand:
         sid = board_get(bb, bbk.SPLIT)
         if sid is None:
             raise StepFailed("no segment to split")
-        return ResegmentCommand(ResegmentKind.SPLIT, board_scene(bb).scene_id, int(sid), 0, 2, None)
+        held = len((board_get(bb, bbk.SHARED, {}) or {}).get(sid, []))
+        return ResegmentCommand(
+            ResegmentKind.SPLIT, board_scene(bb).scene_id, int(sid), 0, max(2, held), None
+        )
 
     def on_reply(bb: Board, reply: SegmentationMsg) -> str:
         st = board_scene(bb)
@@ -103,6 +116,7 @@ def split_call(cfg: AppConfig) -> Call:
             _note_segment(bb, analysis, new_sid)
             msg += f"; segment {new_sid} is the moved object ({share:.0%} moved)"
         bb.set(bbk.SPLIT, None, overwrite=True)
+        bb.set(bbk.SHARED, {}, overwrite=True)
         return msg
 
     return Call(
@@ -112,6 +126,6 @@ def split_call(cfg: AppConfig) -> Call:
         request,
         on_reply,
         cfg.timeouts.segment_s,
-        reads=(bbk.SPLIT, bbk.PUSH_ANALYSIS, bbk.VERIFIED, *SEG_WRITES),
-        writes=(bbk.SPLIT, bbk.VERIFIED, *SEG_WRITES),
+        reads=(bbk.SPLIT, bbk.SHARED, bbk.PUSH_ANALYSIS, bbk.VERIFIED, *SEG_WRITES),
+        writes=(bbk.SPLIT, bbk.SHARED, bbk.VERIFIED, *SEG_WRITES),
     )

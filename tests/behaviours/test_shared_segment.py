@@ -1,0 +1,118 @@
+"""A segment holding two distinct objects verified by pushing is not one object: never trusted
+for either, and split when the push that verified one of them lands it there."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import py_trees
+import pytest
+from bh_fakes import seg_msg
+
+from behaviours import blackboard as bbk
+from behaviours import steps
+from behaviours.config import AppConfig
+from bus.perception_msgs import PushTrackPhase, PushTrackReply
+from hw.fakes import synthetic_frame
+
+
+@pytest.fixture(autouse=True)
+def _clean_blackboard() -> Iterator[None]:
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def _board() -> py_trees.blackboard.Client:
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, AppConfig())
+    steps.start_run(bb)
+    return bb
+
+
+def _box(r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+    m = np.zeros((48, 64), bool)
+    m[r0:r1, c0:c1] = True
+    return m
+
+
+#: One segment (1) over columns 5…40 of rows 10…30, another (2) over columns 45…60.
+LABELS = (_box(10, 30, 5, 40).astype(np.int32) + 2 * _box(10, 30, 45, 60)).astype(np.int32)
+BANANA = _box(10, 30, 5, 28)  # a verified object in segment 1 …
+LEMON = _box(12, 24, 30, 38)  # … and another, pushed into it: disjoint from the first
+
+
+def test_two_disjoint_verified_objects_in_one_segment_are_found() -> None:
+    got = steps.shared_segments(LABELS, {"push-4": BANANA, "push-3": LEMON})
+    assert got == {1: ["push-4", "push-3"]}
+
+
+def test_objects_in_segments_of_their_own_or_one_inside_the_other_are_not() -> None:
+    other = _box(10, 30, 46, 58)  # in segment 2
+    assert steps.shared_segments(LABELS, {"a": BANANA, "b": other}) == {}
+    fragment = _box(12, 20, 8, 16)  # a session that verified a fragment of the banana
+    assert steps.shared_segments(LABELS, {"a": BANANA, "b": fragment}) == {}
+    # an object mostly outside segment 1 is not held by it
+    straddling = _box(10, 30, 36, 52)  # 4 of its 16 columns in segment 1, 7 in segment 2
+    assert steps.shared_segments(LABELS, {"a": BANANA, "b": straddling}) == {}
+
+
+def _reply(session: str, mask: np.ndarray) -> PushTrackReply:
+    return PushTrackReply(
+        session, PushTrackPhase.AFTER, "moved", mask.astype(np.uint8), np.zeros((5, 3)),
+        True, True, True, 0.1, 40, 1, 3, 1, 1,
+    )  # fmt: skip
+
+
+def _pushed_into_the_lemon() -> py_trees.blackboard.Client:
+    """The board after push-4 moved the banana into the lemon push-3 verified, both seen in
+    the new frame, and its re-segmentation made one segment of the two."""
+    bb = _board()
+    frame = synthetic_frame(seed=3)
+    bb.set(bbk.FRAME, frame, overwrite=True)
+    steps.adopt(bb, steps.SceneState.of(frame, seg_msg(LABELS, "scene-1"), "push"))
+    verified = {
+        "push-3": steps.PushedObject("push-3", LEMON, frame, np.zeros((0, 3)), True, 30),
+        "push-4": steps.PushedObject("push-4", BANANA, frame, np.zeros((0, 3)), True, 40),
+    }
+    bb.set(bbk.VERIFIED, verified, overwrite=True)
+    bb.set(bbk.PUSH_SESSION, "push-4", overwrite=True)
+    call = steps.segment_call(AppConfig(), "push")
+    call.request(bb)
+    note = call.on_reply(bb, seg_msg(LABELS, "scene-2"))
+    assert "segment 1 holds 2 verified objects" in note
+    bb.set(bbk.PUSH_ANALYSIS, _reply("push-4", BANANA), overwrite=True)
+    return bb
+
+
+def test_the_segment_of_two_verified_objects_is_not_trusted_but_split() -> None:
+    bb = _pushed_into_the_lemon()
+    assert 1 not in bb.get(bbk.CONFIDENT)
+    assert bb.get(bbk.SHARED) == {1: ["push-4", "push-3"]}
+    note = steps.verify_push(bb)
+    assert "also holds the object verified by push-3" in note
+    assert bb.get(bbk.SPLIT) == 1
+    assert 1 not in bb.get(bbk.CONFIDENT)
+    req = steps.split_call(AppConfig()).request(bb)
+    assert (req.segment_id, req.nobjects) == (1, 2)
+
+
+def test_one_verified_object_in_its_segment_is_trusted_as_before() -> None:
+    bb = _board()
+    frame = synthetic_frame(seed=3)
+    bb.set(bbk.FRAME, frame, overwrite=True)
+    steps.adopt(bb, steps.SceneState.of(frame, seg_msg(LABELS, "scene-1"), "push"))
+    obj = steps.PushedObject("push-4", BANANA, frame, np.zeros((0, 3)), True, 40)
+    bb.set(bbk.VERIFIED, {"push-4": obj}, overwrite=True)
+    bb.set(bbk.PUSH_SESSION, "push-4", overwrite=True)
+    call = steps.segment_call(AppConfig(), "push")
+    call.request(bb)
+    call.on_reply(bb, seg_msg(LABELS, "scene-2"))
+    bb.set(bbk.PUSH_ANALYSIS, _reply("push-4", BANANA), overwrite=True)
+    assert bb.get(bbk.SHARED) == {}
+    steps.verify_push(bb)
+    assert bb.get(bbk.CONFIDENT).get(1) == "pushed"
+    assert bb.get(bbk.SPLIT) is None
