@@ -162,11 +162,9 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         verified = distinct_objects(dict(board_get(bb, bbk.VERIFIED, {}) or {}))
         frame = board_frame(bb)
         sent[:] = known_objects(frame, verified, board_get(bb, bbk.PUSH_SESSION))
+        whole = {sid: still_there(frame, verified[sid]) for sid, _ in sent}
         seen.clear()
-        for sid, _ in sent:
-            whole = still_there(frame, verified[sid])
-            if whole is not None:
-                seen[sid] = whole
+        seen.update({sid: m for sid, m in whole.items() if m is not None})
         masks = [m for _, m in sent]
         stack = np.stack(masks).astype(np.uint8) if masks else None
         lost = lost_objects(frame, verified, {sid for sid, _ in sent})
@@ -212,19 +210,11 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
                 segment=held[0],
             )
             followed += 1
-        shared = shared_segments(st.labels, seen)
-        for seg in shared:
-            if confident.get(seg) == PUSHED:
-                del confident[seg]
+        two = _untrust_shared(bb, st.labels, seen, confident)
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
-        bb.set(bbk.SHARED, shared, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {n} verified objects kept" if n else ""
         found = f"; {followed} followed to where a push moved them" if followed else ""
-        two = "".join(
-            f"; segment {seg} holds {len(sids)} verified objects ({', '.join(sids)}): not trusted"
-            for seg, sids in shared.items()
-        )
         return msg + kept + found + two
 
     return Call(
@@ -236,6 +226,23 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         cfg.timeouts.segment_s,
         reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
         writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED),
+    )
+
+
+def _untrust_shared(
+    bb: Board, labels: np.ndarray, seen: dict[str, np.ndarray], confident: dict[int, str]
+) -> str:
+    """Withdraw the push's trust (in ``confident``) from every segment holding two distinct
+    verified objects (:func:`~behaviours.steps.state.shared_segments` of ``seen``, their
+    pixels in the frame of ``labels``), write them to ``/segment/shared``, and say so."""
+    shared = shared_segments(labels, seen)
+    for seg in shared:
+        if confident.get(seg) == PUSHED:
+            del confident[seg]
+    bb.set(bbk.SHARED, shared, overwrite=True)
+    return "".join(
+        f"; segment {seg} holds {len(sids)} verified objects ({', '.join(sids)}): not trusted"
+        for seg, sids in shared.items()
     )
 
 
