@@ -6,7 +6,7 @@
         [--no-state] [--no-espeak-dict] [--no-exclude] [--exclude-that-is] [--no-endpoint]
         [--no-cmn-redecode] [--unexpected-weight W] [--noise-floor RMS] [--wip W]
         [--choose-full [--choose-margin M] [--choose-redecode] [--choose-gate S]]
-        [--no-filler] [--topn N]
+        [--no-filler] [--topn N] [--complete-nbest N] [--lw W]
         [--ds N] [--batch-cmn] [--vtln [--warp-utterances K] [--warp-grid W,W,…]] [--warp W]
         [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
          [--mllr-weight W] [--mllr-max-utterances M]
@@ -173,12 +173,21 @@ ADAPT_DEV_VOICES = [
     Voice("en-us+m7", 170, pitch=35),
     Voice("en-gb-x-gbclan+f1", 150, pitch=70),
 ]
+# The held-out sentences in voices no set had used before (added 2026-12-25 to choose between
+# two settings whose held-out figures had both been seen): validation only.
+FRESH_VOICES = [
+    Voice("en-gb+m2", 155, pitch=50),
+    Voice("en-us+f1", 160, pitch=55),
+    Voice("en-gb-x-rp+f3", 145, pitch=45),
+    Voice("en-us+m5", 185, pitch=40),
+]
 SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),
     "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
     "new-held-out": (NEW_HELD_OUT_SENTENCES, NEW_HELD_OUT_VOICES),
     "unexpected": (UNEXPECTED_SENTENCES, TUNE_VOICES),
     "adapt-dev": (TUNE_SENTENCES, ADAPT_DEV_VOICES),
+    "fresh-voices": (HELD_OUT_SENTENCES, FRESH_VOICES),
 }
 
 
@@ -400,6 +409,12 @@ def main() -> int:
     )
     ap.add_argument("--no-filler", action="store_true", help="speech: fsgusefiller=no")
     ap.add_argument("--topn", type=int, default=SpeechConfig.topn)
+    ap.add_argument(
+        "--complete-nbest",
+        type=int,
+        default=SpeechConfig.complete_nbest,
+        help="speech: N-best entries searched for a whole sentence when the best path is not one",
+    )
     ap.add_argument("--ds", type=int, default=SpeechConfig.ds, help="speech: frame downsampling")
     ap.add_argument(
         "--batch-cmn",
@@ -450,6 +465,7 @@ def main() -> int:
     )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
+    ap.add_argument("--lw", type=float, default=SpeechConfig.lw, help="speech: language weight")
     args = ap.parse_args()
     if not args.speech_only:
         bench_interpreter(args.repeats)
@@ -467,12 +483,14 @@ def main() -> int:
                 cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
                 wip=args.wip,
+                lw=args.lw,
                 choose_full=args.choose_full,
                 choose_margin=args.choose_margin,
                 choose_parallel=not args.choose_redecode,
                 choose_gate=args.choose_gate,
                 fsgusefiller=not args.no_filler,
                 topn=args.topn,
+                complete_nbest=args.complete_nbest,
                 ds=args.ds,
                 batch_cmn=args.batch_cmn,
                 vtln=args.vtln,

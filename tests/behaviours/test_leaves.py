@@ -96,6 +96,7 @@ def test_timeout_fails_with_the_service_named(sessions) -> None:  # type: ignore
     assert bbk.get(bbk.FRAME) is None
 
 
+@pytest.mark.slow
 def test_terminate_cancels_and_late_reply_is_ignored(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     served: list[float] = []
@@ -105,12 +106,12 @@ def test_terminate_cancels_and_late_reply_is_ignored(sessions) -> None:  # type:
         # on a loaded machine the head node's liveliness can reach the leaf a few ticks late:
         # it waits for the node (RUNNING, nothing asked yet) and asks as soon as it is seen
         seen_by = time.monotonic() + 3.0
-        while leaf._pending is None and time.monotonic() < seen_by:
+        while leaf.in_flight is None and time.monotonic() < seen_by:
             assert leaf.status == Status.RUNNING, leaf.feedback_message
             time.sleep(0.01)
             leaf.tick_once()
         assert leaf.status == Status.RUNNING
-        pending = leaf._pending
+        pending = leaf.in_flight
         assert pending is not None
         leaf.stop(Status.INVALID)
         assert "cancelled" in leaf.feedback_message
@@ -178,6 +179,7 @@ def test_unusable_reply_fails_the_leaf(sessions) -> None:  # type: ignore[no-unt
         assert "head/capture: unusable reply: division by zero" in leaf.feedback_message
 
 
+@pytest.mark.slow
 def test_missing_service_waits_then_carries_on_when_it_comes_back(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     leaf = _capture_leaf(b)
@@ -207,6 +209,7 @@ def test_missing_service_fails_naming_the_node_after_the_wait(sessions) -> None:
     assert "the head node is not on the bus" in leaf.feedback_message
 
 
+@pytest.mark.slow
 def test_service_killed_mid_request_fails_naming_the_service(sessions) -> None:  # type: ignore[no-untyped-def]
     a, b = sessions
     node = _slow_head(a, 0.8, [])

@@ -191,12 +191,13 @@ def test_a_push_stopped_in_its_approach_never_reaches_the_object(rig) -> None:  
     assert np.linalg.norm(T1[:3, 3] - T0[:3, 3]) < 0.002  # the box did not move
 
 
+@pytest.mark.slow
 def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignore[no-untyped-def]
     twin, _, _, scene, slow_move, _ = rig
     slow_move[0] = 0
     twin.reset(scene)
     twin.arm.home()
-    plan = twin.arm._plan
+    plan = twin.arm.plan
     planning = threading.Event()
 
     def slow_plan(*args: object) -> object:
@@ -204,7 +205,7 @@ def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignor
         time.sleep(0.3)
         return plan(*args)
 
-    twin.arm._plan = slow_plan
+    twin.arm.plan = slow_plan  # type: ignore[method-assign]
     try:
         T0 = twin.arm.state().T_world_ee.copy()
         out: list[MoveOutcome] = []
@@ -216,12 +217,13 @@ def test_a_stop_while_a_move_is_planned_preempts_it(rig) -> None:  # type: ignor
         twin.arm.stop()
         t.join()
     finally:
-        twin.arm._plan = plan
+        twin.arm.plan = plan  # type: ignore[method-assign]
     assert out[0].status is MoveStatus.STOPPED
     twin.run_for(0.3)
     assert np.linalg.norm(twin.arm.state().T_world_ee[:3, 3] - T0[:3, 3]) < 1e-3
 
 
+@pytest.mark.slow
 def test_a_stop_between_pushes_holds_the_next_push(rig) -> None:  # type: ignore[no-untyped-def]
     """Someone stops the arm while no push is under way: the next push does not release it;
     it comes back STOPPED without a move, until whoever stopped the arm resumes it."""

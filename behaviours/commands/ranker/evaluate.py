@@ -43,8 +43,9 @@ import numpy as np
 from behaviours.commands.ranker import (
     TWIN_SEED_RANGE,
     Examples,
-    _twin_cache,
+    Settings,
     collect_examples,
+    twin_cache,
     twin_examples,
     used_frames,
     used_twin_ranges,
@@ -296,8 +297,8 @@ def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dic
     from perception.ranker import Ranker
     from perception.ranker_examples import align_moments
 
-    Xt, yt = twin_examples(
-        args.twin, TWIN_SEED_RANGE["train"], _twin_cache(args.cache, "train"), "training (--twin)"
+    Xt, yt = Settings.of(args).render(
+        args.twin, TWIN_SEED_RANGE["train"], twin_cache(args.cache, "train"), "training (--twin)"
     )
     raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
     p = Ranker(tune=args.tune).fit(align_moments(Xt, X), yt).decision_function(X)
@@ -443,21 +444,22 @@ def category_lines(table: dict[str, dict[str, Any]]) -> list[str]:
 def _by_category(args: argparse.Namespace, real: Examples) -> dict[str, Any]:
     """``--by category``: the leave-category-out figures, printed, and their diagrams."""
     out: dict[str, Any] = {}
+    render = Settings.of(args).render
     twin = (
-        twin_examples(
+        render(
             args.twin,
             TWIN_SEED_RANGE["train"],
-            _twin_cache(args.cache, "train"),
+            twin_cache(args.cache, "train"),
             "training (--twin)",
         )
         if args.twin
         else None
     )
     held_twin = (
-        twin_examples(
+        render(
             args.held_out_twin,
             TWIN_SEED_RANGE["held_out"],
-            _twin_cache(args.cache, "held_out"),
+            twin_cache(args.cache, "held_out"),
             "the held-out twin set (--held-out-twin; 0: none)",
         )
         if args.held_out_twin
@@ -481,7 +483,8 @@ def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``interseg ranker eval``."""
     from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, Ranker
 
-    real = collect_examples(args.data, args.source, args.cache, args.intrinsics)
+    settings = Settings.of(args)
+    real = collect_examples(args.data, args.source, args.cache, args.intrinsics, settings)
     result: dict[str, Any] = {
         **_paper_protocol(args, real.X, real.y),
         "n_examples": len(real.y),
@@ -500,8 +503,8 @@ def run_eval(args: argparse.Namespace) -> int:
         real,
         args.held_out_twin,
         args.held_out_twin_seed,
-        _twin_cache(args.cache, "held_out"),
-        render=lambda n, seed, cache: twin_examples(
+        twin_cache(args.cache, "held_out"),
+        render=lambda n, seed, cache: settings.render(
             n, seed, cache, f"{model_path.name}'s held-out figures (--held-out-twin; 0: none)"
         ),
         scores=scores,
