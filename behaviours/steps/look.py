@@ -11,6 +11,7 @@ from behaviours import blackboard as bbk
 from behaviours.config import AppConfig
 from behaviours.leaves import Board, Call, StepFailed
 from behaviours.steps.state import (
+    PUSHED,
     SEG_WRITES,
     PushedObject,
     SceneState,
@@ -20,6 +21,7 @@ from behaviours.steps.state import (
     board_scene,
     holding_segment,
     points_of,
+    shared_segments,
 )
 from bus.keys import Node
 from bus.messages import CaptureRequest, RgbdFrame
@@ -154,11 +156,15 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
     segments of their own and confident too."""
 
     sent: list[tuple[str, np.ndarray]] = []  # the known objects of the request under way
+    seen: dict[str, np.ndarray] = {}  # their whole masks in the frame (before "no pixel in two")
 
     def request(bb: Board) -> SegmentRequest:
         verified = distinct_objects(dict(board_get(bb, bbk.VERIFIED, {}) or {}))
         frame = board_frame(bb)
         sent[:] = known_objects(frame, verified, board_get(bb, bbk.PUSH_SESSION))
+        whole = {sid: still_there(frame, verified[sid]) for sid, _ in sent}
+        seen.clear()
+        seen.update({sid: m for sid, m in whole.items() if m is not None})
         masks = [m for _, m in sent]
         stack = np.stack(masks).astype(np.uint8) if masks else None
         lost = lost_objects(frame, verified, {sid for sid, _ in sent})
@@ -181,7 +187,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             if held is None:
                 continue
             seg = held[0]
-            confident[seg] = "pushed"
+            confident[seg] = PUSHED
             obj = verified.get(session)
             if isinstance(obj, PushedObject):
                 verified[session] = replace(obj, segment=seg)
@@ -194,7 +200,8 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             held = holding_segment(st.labels, mask)
             if not isinstance(obj, PushedObject) or held is None:
                 continue
-            confident[held[0]] = "pushed"
+            seen[session] = mask
+            confident[held[0]] = PUSHED
             verified[session] = replace(
                 obj,
                 mask=mask,
@@ -203,11 +210,12 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
                 segment=held[0],
             )
             followed += 1
+        two = _untrust_shared(bb, st.labels, seen, confident)
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {n} verified objects kept" if n else ""
         found = f"; {followed} followed to where a push moved them" if followed else ""
-        return msg + kept + found
+        return msg + kept + found + two
 
     return Call(
         Node.PERCEPTION,
@@ -217,7 +225,24 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         on_reply,
         cfg.timeouts.segment_s,
         reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
-        writes=(*SEG_WRITES, bbk.VERIFIED),
+        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED),
+    )
+
+
+def _untrust_shared(
+    bb: Board, labels: np.ndarray, seen: dict[str, np.ndarray], confident: dict[int, str]
+) -> str:
+    """Withdraw the push's trust (in ``confident``) from every segment holding two distinct
+    verified objects (:func:`~behaviours.steps.state.shared_segments` of ``seen``, their
+    pixels in the frame of ``labels``), write them to ``/segment/shared``, and say so."""
+    shared = shared_segments(labels, seen)
+    for seg in shared:
+        if confident.get(seg) == PUSHED:
+            del confident[seg]
+    bb.set(bbk.SHARED, shared, overwrite=True)
+    return "".join(
+        f"; segment {seg} holds {len(sids)} verified objects ({', '.join(sids)}): not trusted"
+        for seg, sids in shared.items()
     )
 
 
