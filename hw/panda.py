@@ -33,7 +33,7 @@ from types import ModuleType, TracebackType
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from bus.errors import ConfigError, DeviceError
 from bus.messages import ArmState, CartesianMove, MoveOutcome, MoveStatus, Wrench
@@ -46,18 +46,12 @@ DOWN_XYZW = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
-    """Spherical interpolation between unit quaternions (xyzw), ``t`` in [0, 1]."""
+    """Spherical interpolation between unit quaternions (xyzw), ``t`` in [0, 1], along the
+    shorter arc (scipy's ``Slerp``), signed to stay on ``q0``'s side for a smooth reference."""
     a = np.asarray(q0, dtype=np.float64) / np.linalg.norm(q0)
-    b = np.asarray(q1, dtype=np.float64) / np.linalg.norm(q1)
-    dot = float(a @ b)
-    if dot < 0:
-        b, dot = -b, -dot
-    if dot > 0.9995:
-        out = a + t * (b - a)
-        return np.asarray(out / np.linalg.norm(out))
-    theta = math.acos(dot)
-    out = (math.sin((1 - t) * theta) * a + math.sin(t * theta) * b) / math.sin(theta)
-    return out / np.linalg.norm(out)
+    key = Rotation.from_quat(np.stack([a, np.asarray(q1, dtype=np.float64)]))
+    out: np.ndarray = Slerp([0.0, 1.0], key)([float(t)]).as_quat()[0]
+    return -out if float(out @ a) < 0 else out
 
 
 @dataclass(frozen=True)

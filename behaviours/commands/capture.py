@@ -89,16 +89,12 @@ def write_frame(frame: RgbdFrame, out: Path) -> list[Path]:
 
 def frame_points_world(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray]:
     """(N, 3) float64 world points of the valid pixels and their (N, 3) uint8 colours."""
-    h, w = frame.shape
-    v, u = np.mgrid[0:h, 0:w]
+    from perception.cloud import pixels_to_world  # lazily: `capture --help` stays light
+
     z = np.nan_to_num(frame.depth.astype(np.float64))
-    ok = z > 0
-    K = frame.K
-    x = (u[ok] - K[0, 2]) * z[ok] / K[0, 0]
-    y = (v[ok] - K[1, 2]) * z[ok] / K[1, 1]
-    pts_cam = np.stack([x, y, z[ok]], axis=1)
-    pts_world = pts_cam @ frame.T_world_cam[:3, :3].T + frame.T_world_cam[:3, 3]
-    return pts_world, frame.rgb[ok]
+    rows, cols = np.nonzero(z > 0)
+    pts_world = pixels_to_world(rows, cols, z[rows, cols], frame.K, frame.T_world_cam)
+    return pts_world, frame.rgb[rows, cols]
 
 
 def _write_ply(frame: RgbdFrame, path: Path) -> None:

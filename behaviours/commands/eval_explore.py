@@ -464,7 +464,7 @@ def run(args: argparse.Namespace) -> int:
 
     plot_after_push(scenes, total, plot, cfg.segmented_f)
     print(_total_line(total))
-    for line in _step_lines(total["steps"]):
+    for line in step_lines(total["steps"]):
         print(line)
     print(f"results: {args.json}; plot: {plot}")
     if interrupted:
@@ -566,7 +566,7 @@ def _total_line(total: dict[str, Any]) -> str:
     )
 
 
-def _step_lines(steps: list[dict[str, Any]]) -> list[str]:
+def step_lines(steps: list[dict[str, Any]]) -> list[str]:
     """The time per step as a table: runs, wall seconds per scene and per object, this
     process's CPU seconds per object; the longest steps first."""
     if not steps:

@@ -71,7 +71,7 @@ def test_time_per_step_is_summed_over_scenes_and_divided_by_their_objects() -> N
     t = totals([a, b])
     assert t["steps"] == step_totals([a, b])
     assert t["seconds_per_object"] == pytest.approx(20.0 / 12)
-    lines = eval_explore._step_lines(t["steps"])
+    lines = eval_explore.step_lines(t["steps"])
     assert lines[1].startswith("Push") and "7.50" in lines[1] and "1.25" in lines[1]
 
 
