@@ -122,7 +122,11 @@ def models_in(models_dir: str | os.PathLike[str]) -> list[ModelInfo]:
     folder = Path(models_dir)
     if not folder.is_dir():
         raise ConfigError(f"random scene: models dir {folder} does not exist")
-    files = sorted(f for f in folder.glob("*.urdf") if f.is_file())
+    files = sorted(folder.glob("*.urdf"))
+    for f in files:
+        if not f.is_file():  # a dangling link or a folder named *.urdf is a broken model
+            what = "a link to nothing" if f.is_symlink() else "not a file"
+            raise ConfigError(f"random scene: model {f} is {what}")
     if not files:
         raise ConfigError(f"random scene: no URDF models (*.urdf) in {folder}")
     usable: list[ModelInfo] = []

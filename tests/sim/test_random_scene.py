@@ -122,6 +122,11 @@ def test_a_urdf_that_fails_to_load_is_an_error_naming_it(tmp_path: Path) -> None
     broken.write_text("<robot name='x'><link name='a'><visual><geometry><mesh filename='no.obj'/>")
     with pytest.raises(ConfigError, match=f"{broken}.*failed to load"):
         random_scene(2, 1, folder)
+    broken.unlink()
+    dangling = folder / "zz_dangling.urdf"
+    dangling.symlink_to(tmp_path / "nowhere.urdf")
+    with pytest.raises(ConfigError, match=f"{dangling} is a link to nothing"):
+        random_scene(2, 1, folder)
 
 
 def test_the_cli_takes_a_folder_and_a_gap(
