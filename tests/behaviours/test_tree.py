@@ -394,12 +394,7 @@ def test_perception_killed_mid_run_the_tree_waits_and_carries_on(tmp_path) -> No
             later.append(_serve_perception(perc_s, world))
 
             def kill_and_restart() -> None:
-                # the first segment request is in flight (its handler takes 0.8 s), however
-                # late a loaded machine sends it
-                deadline = time.monotonic() + 60.0
-                while not world.calls.get("segment") and time.monotonic() < deadline:
-                    time.sleep(0.005)
-                time.sleep(0.2)
+                time.sleep(0.6)  # the first segment request is in flight
                 perc_s.close()  # the perception process dies
                 time.sleep(0.8)
                 s2 = peer()
