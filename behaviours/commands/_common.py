@@ -302,7 +302,21 @@ def output_file(path: Path, flag: str, make_folder: bool = True) -> Path:
         why = "is not a folder" if path.parent.exists() else "no such folder"
         raise InputError(f"{flag} {path}: {path.parent} {why}")
     _make_folder(path.parent, flag, path)
+    _try_write(path, flag)
     return path
+
+
+def _try_write(path: Path, flag: str) -> None:
+    """Open ``path`` for appending (nothing written) and remove it again if this made it: a
+    folder's permission bits do not tell (root, read-only mounts, /proc)."""
+    existed = path.exists()
+    try:
+        with path.open("a"):
+            pass
+    except OSError as exc:
+        raise InputError(f"{flag} {path}: cannot be written: {exc.strerror or exc}") from exc
+    if not existed:
+        path.unlink(missing_ok=True)
 
 
 def _make_folder(folder: Path, flag: str, shown: Path) -> None:

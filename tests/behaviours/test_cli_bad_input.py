@@ -473,3 +473,27 @@ def test_an_error_names_the_full_sub_command(
     assert named in err
     if err.startswith("usage:"):
         assert err.startswith(f"usage: {command} "), err
+
+
+@pytest.mark.skipif(
+    not Path("/proc/self").is_dir(), reason="needs /proc (a folder nothing can be created in)"
+)
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["eval", "explore", "--random", "1", "--seed", "3", "--json", "/proc/x.json"],
+        ["eval", "push", "--random", "1", "--seed", "4", "--json", "/proc/x.json"],
+    ],
+)
+def test_an_output_nothing_can_create_is_refused_before_the_work(argv: list[str], capsys) -> None:  # type: ignore[no-untyped-def]
+    """/proc's permission bits say writable to root; the check tries the file itself."""
+    refused(argv, capsys, "--json", "/proc/x.json")
+
+
+def test_ask_log_nothing_can_create_is_refused_before_the_work(
+    pcd: Path, capsys, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    if not Path("/proc/self").is_dir():
+        pytest.skip("needs /proc")
+    monkeypatch.setattr("sys.stdin", open(os.devnull))  # noqa: SIM115
+    refused(["ask", str(pcd), "--log", "/proc/x.jsonl"], capsys, "--log", "/proc/x.jsonl")
