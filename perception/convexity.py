@@ -215,6 +215,32 @@ def patch_adjacency(
     return PatchGraph(centroid, normal, size, edges, contact, concave)
 
 
+def patch_graph(
+    points: np.ndarray,
+    groups: np.ndarray,
+    viewpoint: np.ndarray,
+    cfg: ConvexityConfig,
+    normals: np.ndarray | None = None,
+) -> tuple[np.ndarray, PatchGraph]:
+    """Supervoxel patches of ``points`` (never across ``groups``) and their classified graph.
+
+    Args:
+        points: (M, 3) positions of the points to partition, metres.
+        groups: (M,) int group (component or segment) of every point.
+        viewpoint: (3,) the camera's position, metres (orients the normals).
+        cfg: supervoxel and convexity parameters.
+        normals: (M, 3) unit normals of ``points``; estimated (``normal_radius_m``) when omitted.
+
+    Returns:
+        (M,) int patch of every point, and the patch graph.
+    """
+    pts = np.asarray(points, np.float64)
+    if normals is None:
+        normals = point_normals(pts, np.asarray(viewpoint, np.float64), cfg.normal_radius_m)
+    patches = supervoxels(pts, normals, groups, cfg)
+    return patches, patch_adjacency(pts, normals, patches, cfg)
+
+
 def _components(n: int, edges: np.ndarray) -> np.ndarray:
     if not len(edges):
         return np.arange(n, dtype=np.int64)
@@ -277,12 +303,8 @@ def convex_parts(
     if not ok.any():
         return out
     pts = np.asarray(points, np.float64)[ok]
-    if normals is None:
-        nrm = point_normals(pts, viewpoint, cfg.normal_radius_m)
-    else:
-        nrm = np.asarray(normals, np.float64)[ok]
-    patches = supervoxels(pts, nrm, components[ok], cfg)
-    graph = patch_adjacency(pts, nrm, patches, cfg)
+    nrm = None if normals is None else np.asarray(normals, np.float64)[ok]
+    patches, graph = patch_graph(pts, components[ok], viewpoint, cfg, nrm)
     joined = graph.edges[~graph.concave]
     parts = _components(len(graph.size), joined)
     min_points = int(np.ceil(cfg.min_part_area_m2 / cfg.point_area_m2))

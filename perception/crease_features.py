@@ -34,9 +34,7 @@ from perception.attention import rgb_to_lab
 from perception.convexity import (
     ConvexityConfig,
     _group_means,
-    patch_adjacency,
-    point_normals,
-    supervoxels,
+    patch_graph,
 )
 from perception.merge import MergeConfig, _valleys
 
@@ -86,9 +84,7 @@ def crease_features(
     if len(fg) < 2:
         return out
     pts = np.asarray(points, np.float64)[fg]
-    normals = point_normals(pts, np.asarray(viewpoint, np.float64), cfg.normal_radius_m)
-    patches = supervoxels(pts, normals, labels[fg], cfg)
-    graph = patch_adjacency(pts, normals, patches, cfg)
+    patches, graph = patch_graph(pts, labels[fg], viewpoint, cfg)
     if not len(graph.edges):
         return out
     n_p = len(graph.size)

@@ -31,9 +31,7 @@ from perception.convexity import (
     ConvexityConfig,
     _group_means,
     _unit,
-    patch_adjacency,
-    point_normals,
-    supervoxels,
+    patch_graph,
 )
 from perception.rows import unique_rows
 
@@ -113,12 +111,8 @@ def seam_graph(
     if len(fg) < 2:
         return SeamGraph(empty, np.zeros((0, 2), np.int64), empty, empty.astype(bool), empty * 1.0)
     pts = np.asarray(points, np.float64)[fg]
-    if normals is None:
-        nrm = point_normals(pts, viewpoint, cfg.normal_radius_m)
-    else:
-        nrm = np.asarray(normals, np.float64)[fg]
-    patches = supervoxels(pts, nrm, labels[fg], cfg)
-    graph = patch_adjacency(pts, nrm, patches, cfg)
+    nrm = None if normals is None else np.asarray(normals, np.float64)[fg]
+    patches, graph = patch_graph(pts, labels[fg], viewpoint, cfg, nrm)
     n_p = len(graph.size)
     patch_label = np.zeros(n_p, dtype=np.int64)
     patch_label[patches] = labels[fg]
