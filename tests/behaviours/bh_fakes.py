@@ -216,3 +216,20 @@ def tick_until_done(
             break
         time.sleep(period_s)
     return seen
+
+
+def run_board(cfg: Any = None, **values: object) -> py_trees.blackboard.Client:
+    """A blackboard client that may write every key, with ``cfg`` (default: ``AppConfig()``)
+    and a started run, and the given keys (by their ``behaviours.blackboard`` names) set."""
+    from behaviours import blackboard as bbk
+    from behaviours import steps
+    from behaviours.config import AppConfig
+
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, AppConfig() if cfg is None else cfg)
+    steps.start_run(bb)
+    for k, v in values.items():
+        bb.set(getattr(bbk, k), v, overwrite=True)
+    return bb

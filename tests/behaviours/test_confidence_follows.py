@@ -7,11 +7,10 @@ from collections.abc import Iterator
 import numpy as np
 import py_trees
 import pytest
-from bh_fakes import seg_msg
+from bh_fakes import run_board, seg_msg
 
 from behaviours import blackboard as bbk
 from behaviours import steps
-from behaviours.config import AppConfig
 from hw.fakes import synthetic_frame
 
 
@@ -20,15 +19,6 @@ def _clean_blackboard() -> Iterator[None]:
     py_trees.blackboard.Blackboard.clear()
     yield
     py_trees.blackboard.Blackboard.clear()
-
-
-def _board() -> py_trees.blackboard.Client:
-    bb = py_trees.blackboard.Client(name="test")
-    for k in bbk.ALL_KEYS:
-        bb.register_key(k, access=py_trees.common.Access.WRITE)
-    bb.set(bbk.CONFIG, AppConfig())
-    steps.start_run(bb)
-    return bb
 
 
 def _labels(*regions: tuple[int, int]) -> np.ndarray:
@@ -46,7 +36,7 @@ def _verified(mask: np.ndarray, frame: object) -> steps.PushedObject:
 def _scene() -> py_trees.blackboard.Client:
     """A board whose segment 1 (columns 5…20) holds the object verified by push-1 and is
     trusted; segment 2 (columns 30…45) is another object."""
-    bb = _board()
+    bb = run_board()
     frame0 = synthetic_frame(seed=0)
     before = _labels((5, 20), (30, 45))
     steps.adopt(bb, steps.SceneState.of(frame0, seg_msg(before, "scene-1"), "segment"))

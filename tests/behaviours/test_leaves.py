@@ -11,7 +11,7 @@ import numpy as np
 import py_trees
 import pytest
 import zenoh
-from bh_fakes import bus_context, tick_until_done
+from bh_fakes import bus_context, run_board, tick_until_done
 from py_trees.common import Status
 
 from behaviours import blackboard as bbk
@@ -289,17 +289,6 @@ def test_the_push_step_sends_the_scene_points_for_an_obstacle_aware_push(session
     assert len(scene) < len(whole) / 4
 
 
-def _board_with(cfg: AppConfig) -> py_trees.blackboard.Client:
-    from behaviours import steps
-
-    bb = py_trees.blackboard.Client(name="test")
-    for k in bbk.ALL_KEYS:
-        bb.register_key(k, access=py_trees.common.Access.WRITE)
-    bb.set(bbk.CONFIG, cfg)
-    steps.start_run(bb)
-    return bb
-
-
 def _pushed_red() -> list[RgbdFrame]:
     """A red box pushed twice beside two others (frames before, after 1, after 2; 240×180)."""
     from perception.push.synthetic import SyntheticBox, render
@@ -327,7 +316,7 @@ def test_the_track_leaves_follow_the_pushed_segment_in_one_session_and_mark_it_v
     a, b = sessions
     cfg = AppConfig()
     frames = _pushed_red()
-    bb = _board_with(cfg)
+    bb = run_board(cfg)
 
     def segmented(frame: RgbdFrame, source: str) -> None:
         assert frame.labels is not None
@@ -382,7 +371,7 @@ def test_verification_needs_a_verified_object_and_verified_segments_need_its_fra
     from bus.perception_msgs import PushTrackPhase, PushTrackReply
 
     cfg = AppConfig()
-    bb = _board_with(cfg)
+    bb = run_board(cfg)
     frame = synthetic_frame()
     assert frame.labels is not None
     st = steps.SceneState.of(frame, seg_msg(frame.labels, "s"), "push")
@@ -419,7 +408,7 @@ def test_the_push_leaf_tells_the_retry_policy_what_the_objects_pushes_so_far_wer
 
     a, b = sessions
     cfg = AppConfig(budget=BudgetConfig(max_pushes=3))
-    bb = _board_with(cfg)
+    bb = run_board(cfg)
     frame = synthetic_frame()
     assert frame.labels is not None
     steps.adopt(bb, steps.SceneState.of(frame, seg_msg(frame.labels, "s"), "segment"))

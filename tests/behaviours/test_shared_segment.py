@@ -8,7 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 import py_trees
 import pytest
-from bh_fakes import seg_msg
+from bh_fakes import run_board, seg_msg
 
 from behaviours import blackboard as bbk
 from behaviours import steps
@@ -22,15 +22,6 @@ def _clean_blackboard() -> Iterator[None]:
     py_trees.blackboard.Blackboard.clear()
     yield
     py_trees.blackboard.Blackboard.clear()
-
-
-def _board() -> py_trees.blackboard.Client:
-    bb = py_trees.blackboard.Client(name="test")
-    for k in bbk.ALL_KEYS:
-        bb.register_key(k, access=py_trees.common.Access.WRITE)
-    bb.set(bbk.CONFIG, AppConfig())
-    steps.start_run(bb)
-    return bb
 
 
 def _box(r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
@@ -70,7 +61,7 @@ def _reply(session: str, mask: np.ndarray) -> PushTrackReply:
 def _pushed_into_the_lemon() -> py_trees.blackboard.Client:
     """The board after push-4 moved the banana into the lemon push-3 verified, both seen in
     the new frame, and its re-segmentation made one segment of the two."""
-    bb = _board()
+    bb = run_board()
     frame = synthetic_frame(seed=3)
     bb.set(bbk.FRAME, frame, overwrite=True)
     steps.adopt(bb, steps.SceneState.of(frame, seg_msg(LABELS, "scene-1"), "push"))
@@ -101,7 +92,7 @@ def test_the_segment_of_two_verified_objects_is_not_trusted_but_split() -> None:
 
 
 def test_one_verified_object_in_its_segment_is_trusted_as_before() -> None:
-    bb = _board()
+    bb = run_board()
     frame = synthetic_frame(seed=3)
     bb.set(bbk.FRAME, frame, overwrite=True)
     steps.adopt(bb, steps.SceneState.of(frame, seg_msg(LABELS, "scene-1"), "push"))

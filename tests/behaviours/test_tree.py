@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import py_trees
 import pytest
-from bh_fakes import FakeWorld, publish_wrench, serve_world
+from bh_fakes import FakeWorld, publish_wrench, run_board, serve_world
 
 from behaviours import blackboard as bbk
 from behaviours import steps
@@ -53,39 +53,28 @@ def test_every_node_has_a_human_name_and_builds_without_a_bus() -> None:
 # ------------------------------------------------------------------------------ policy
 
 
-def _board(cfg: AppConfig, **values: object) -> py_trees.blackboard.Client:
-    bb = py_trees.blackboard.Client(name="test")
-    for k in bbk.ALL_KEYS:
-        bb.register_key(k, access=py_trees.common.Access.WRITE)
-    bb.set(bbk.CONFIG, cfg)
-    steps.start_run(bb)
-    for k, v in values.items():
-        bb.set(getattr(bbk, k), v, overwrite=True)
-    return bb
-
-
 def test_ask_only_with_a_person_and_a_doubtful_enough_segment() -> None:
     policy = PolicyConfig(ask_above=0.6)
-    bb = _board(AppConfig(person=False, policy=policy), TARGET=1, RANKING=[(1, 0.9)])
+    bb = run_board(AppConfig(person=False, policy=policy), TARGET=1, RANKING=[(1, 0.9)])
     assert steps.can_ask(bb) == (False, "nobody to ask")
-    bb = _board(AppConfig(person=True, policy=policy), TARGET=1, RANKING=[(1, 0.9)])
+    bb = run_board(AppConfig(person=True, policy=policy), TARGET=1, RANKING=[(1, 0.9)])
     assert steps.can_ask(bb)[0]
-    bb = _board(AppConfig(person=True, policy=policy), TARGET=1, RANKING=[(1, 0.55)])
+    bb = run_board(AppConfig(person=True, policy=policy), TARGET=1, RANKING=[(1, 0.55)])
     ok, why = steps.can_ask(bb)
     assert not ok and "0.55 < 0.60" in why
 
 
 def test_push_needs_budget_and_doubt() -> None:
     cfg = AppConfig(budget=BudgetConfig(max_pushes=2), policy=PolicyConfig(push_above=0.5))
-    bb = _board(cfg, TARGET=2, RANKING=[(2, 0.7)])
+    bb = run_board(cfg, TARGET=2, RANKING=[(2, 0.7)])
     assert steps.can_push(bb)[0]
     bb.set(bbk.PUSHES, 2, overwrite=True)
     ok, why = steps.can_push(bb)
     assert not ok and "budget spent" in why
     # a segment the ranker is sure of is not worth a push only when the ranker is trusted
-    bb = _board(cfg, TARGET=2, RANKING=[(2, 0.3)], RANKER_TRUSTED=True)
+    bb = run_board(cfg, TARGET=2, RANKING=[(2, 0.3)], RANKER_TRUSTED=True)
     assert not steps.can_push(bb)[0]
-    bb = _board(cfg, TARGET=2, RANKING=[(2, 0.3)], RANKER_TRUSTED=False)
+    bb = run_board(cfg, TARGET=2, RANKING=[(2, 0.3)], RANKER_TRUSTED=False)
     assert steps.can_push(bb)[0]
 
 
@@ -110,7 +99,7 @@ def test_a_run_that_may_not_push_says_so_not_a_zero_budget() -> None:
 def test_a_segment_pushed_its_share_without_being_verified_is_left() -> None:
     budget = BudgetConfig(pushes_per_segment=2)
     ranking = [(1, 0.9), (2, 0.8)]
-    bb = _board(AppConfig(person=False, budget=budget))
+    bb = run_board(AppConfig(person=False, budget=budget))
     _scene(bb)
     bb.set(bbk.RANKING, ranking, overwrite=True)
     bb.set(bbk.PUSH_ATTEMPTS, {1: 1}, overwrite=True)
@@ -122,7 +111,7 @@ def test_a_segment_pushed_its_share_without_being_verified_is_left() -> None:
     bb.set(bbk.PUSH_ATTEMPTS, {1: 2, 2: 2}, overwrite=True)
     assert steps.take_stock(bb) == "nothing left to try"
     # with a person in the loop it can still be asked about
-    bb = _board(AppConfig(person=True, budget=budget))
+    bb = run_board(AppConfig(person=True, budget=budget))
     _scene(bb)
     bb.set(bbk.RANKING, ranking, overwrite=True)
     bb.set(bbk.PUSH_ATTEMPTS, {1: 2}, overwrite=True)
@@ -131,7 +120,7 @@ def test_a_segment_pushed_its_share_without_being_verified_is_left() -> None:
 
 
 def test_pushes_aimed_at_a_segment_follow_it_to_the_next_segmentation() -> None:
-    bb = _board(AppConfig())
+    bb = run_board(AppConfig())
     _scene(bb)
     first = bb.get(bbk.SEGMENTATION)
     bb.set(bbk.PUSH_ATTEMPTS, {first.ids[0]: 1}, overwrite=True)
@@ -147,7 +136,7 @@ def test_the_push_budget_follows_the_segments_seen() -> None:
     auto = BudgetConfig(max_pushes=None, pushes_per_segment=2, push_cap=10)
     assert [auto.pushes_allowed(n) for n in (0, 1, 3, 8)] == [2, 2, 6, 10]
     assert BudgetConfig(max_pushes=3).pushes_allowed(8) == 3
-    bb = _board(AppConfig(budget=auto), TARGET=1, RANKING=[(1, 0.9)])
+    bb = run_board(AppConfig(budget=auto), TARGET=1, RANKING=[(1, 0.9)])
     _scene(bb)  # two segments
     bb.set(bbk.PUSHES, 3, overwrite=True)
     assert steps.can_push(bb)[0]
@@ -202,15 +191,15 @@ def test_a_verified_object_no_longer_where_it_was_is_followed() -> None:
 def test_silence_or_find_out_yourself_hand_over_to_pushing() -> None:
     cfg = AppConfig(person=True)
     for kind in (ActKind.NO_ANSWER, ActKind.EXPLORE):
-        bb = _board(cfg, ANSWER=DialogAct(kind, speaker="user"), TARGET=1, RANKING=[(1, 0.9)])
+        bb = run_board(cfg, ANSWER=DialogAct(kind, speaker="user"), TARGET=1, RANKING=[(1, 0.9)])
         assert not steps.answered(bb)[0]
     # without pushes, "find out yourself" goes to the scene analysis
     cfg = AppConfig(person=True, budget=BudgetConfig(max_pushes=0))
-    bb = _board(
+    bb = run_board(
         cfg, ANSWER=DialogAct(ActKind.EXPLORE, speaker="user"), TARGET=1, RANKING=[(1, 0.9)]
     )
     assert steps.answered(bb)[0]
-    bb = _board(cfg, ANSWER=DialogAct(ActKind.ASSERT_SCENE, nobjects=3, speaker="user"))
+    bb = run_board(cfg, ANSWER=DialogAct(ActKind.ASSERT_SCENE, nobjects=3, speaker="user"))
     assert steps.answered(bb)[0]
 
 
@@ -225,7 +214,7 @@ def _scene(bb: py_trees.blackboard.Client, n: int = 2) -> None:
 
 def test_take_stock_stops_when_confident_or_spent() -> None:
     cfg = AppConfig(budget=BudgetConfig(max_pushes=1), policy=PolicyConfig(confident_below=0.5))
-    bb = _board(cfg)
+    bb = run_board(cfg)
     _scene(bb)
     bb.set(bbk.RANKING, [(1, 0.9), (2, 0.1)], overwrite=True)
     bb.set(bbk.CONFIDENT, {2: "ranker"}, overwrite=True)
@@ -248,13 +237,13 @@ def test_take_stock_stops_when_confident_or_spent() -> None:
 
 def test_out_of_time_is_done_at_any_tick() -> None:
     cfg = AppConfig(budget=BudgetConfig(max_seconds=1e-9))
-    bb = _board(cfg)
+    bb = run_board(cfg)
     ok, why = steps.done(bb)
     assert ok and why.startswith("out of time")
 
 
 def test_pick_target_skips_confident_and_given_up() -> None:
-    bb = _board(AppConfig())
+    bb = run_board(AppConfig())
     _scene(bb)
     bb.set(bbk.RANKING, [(1, 0.9), (2, 0.8)], overwrite=True)
     bb.set(bbk.GIVEN_UP, [1], overwrite=True)
@@ -523,7 +512,7 @@ def test_a_push_that_failed_inside_manipulation_does_not_end_the_run(  # type: i
 
 
 def test_a_segment_pushed_once_without_verification_is_pushed_again_then_given_up() -> None:
-    bb = _board(AppConfig(budget=BudgetConfig(pushes_per_segment=2)))
+    bb = run_board(AppConfig(budget=BudgetConfig(pushes_per_segment=2)))
     _scene(bb)
     frame = bbk.get(bbk.SEGMENTATION).frame  # type: ignore[attr-defined]
     obj = steps.PushedObject("s1", frame.labels == 1, frame, np.zeros((0, 3)), pushes=1)
