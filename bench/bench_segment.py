@@ -9,6 +9,10 @@ above-table cloud, for reference. Optional ablations (``--ablations``) rerun wit
 method switched off to show what each is worth.
 
     .venv/bin/python bench/bench_segment.py [--data DIR] [--limit N] [--ablations]
+        [--intrinsics FX,FY,CX,CY]
+
+RGB-D folders without an ``intrinsics.json`` (OCID) need ``--intrinsics``; their labels are
+scored as OCID's (:func:`perception.metrics.ocid_objects`), ``.pcd`` frames as mOSD's.
 """
 
 from __future__ import annotations
@@ -28,9 +32,10 @@ import time
 import numpy as np
 
 from bus.acts import Relation
-from hw.replay import list_frames, load_frame
+from bus.errors import InputError
+from hw.replay import Intrinsics, list_frames, load_frame
 from perception.baseline import euclidean_clusters
-from perception.metrics import evaluate, mosd_objects
+from perception.metrics import evaluate, mosd_objects, ocid_objects
 from perception.resegment import merge_segments, split_segment
 from perception.segment import SegmentConfig, segment_frame
 
@@ -44,7 +49,9 @@ def _default_data() -> Path:
     return root / "mosd-learn"
 
 
-def run(cfg: SegmentConfig, paths: list[str], resegment: bool) -> dict[str, float]:
+def run(
+    cfg: SegmentConfig, paths: list[str], resegment: bool, intrinsics: Intrinsics | None = None
+) -> dict[str, float]:
     """Segment every scene; return the medians / means."""
     seg_s: list[float] = []
     seg_cpu_s: list[float] = []
@@ -57,9 +64,10 @@ def run(cfg: SegmentConfig, paths: list[str], resegment: bool) -> dict[str, floa
     f_base: list[float] = []
     count_err: list[int] = []
     for path in paths:
-        frame = load_frame(path)
-        assert frame.labels is not None
-        gt = mosd_objects(frame.labels)
+        frame = load_frame(path, intrinsics)
+        if frame.labels is None:
+            raise InputError(f"{path}: no ground-truth labels to score against")
+        gt = mosd_objects(frame.labels) if path.endswith(".pcd") else ocid_objects(frame.labels)
         t0, c0 = time.perf_counter(), time.process_time()
         seg = segment_frame(frame, cfg)
         seg_s.append(time.perf_counter() - t0)
@@ -106,8 +114,17 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=_default_data())
     ap.add_argument("--limit", type=int, default=0, help="only the first N scenes")
     ap.add_argument("--ablations", action="store_true")
+    ap.add_argument(
+        "--intrinsics", help="FX,FY,CX,CY in pixels, for RGB-D frames without intrinsics.json"
+    )
     args = ap.parse_args()
-    paths = list_frames(args.data)
+    try:
+        intrinsics = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
+        paths = list_frames(args.data)
+        if intrinsics is None and not paths[0].endswith(".pcd"):
+            load_frame(paths[0])  # fails at once, naming the missing intrinsics
+    except InputError as exc:
+        sys.exit(f"bench_segment: {exc}")
     if args.limit:
         paths = paths[: args.limit]
     print(f"{len(paths)} scenes from {args.data}; load average {os.getloadavg()[0]:.1f}")
@@ -134,7 +151,10 @@ def main() -> None:
             }
         )
     for name, cfg in configs.items():
-        res = run(cfg, paths, resegment=name == "full method")
+        try:
+            res = run(cfg, paths, name == "full method", intrinsics)
+        except InputError as exc:
+            sys.exit(f"bench_segment: {exc}")
         print(f"== {name}")
         for k, v in res.items():
             print(f"  {k:24s} {v:.3f}")

@@ -20,6 +20,12 @@ colour being scored, and the cut runs on each connected part of the graph separa
 the labels that are possible somewhere in it (Potts terms never cross parts, so a label that
 costs ``max_cost`` at every point of a part cannot win there): the cost of the cut grows with
 the points times the labels *near* them, not times every label of the scene.
+
+With ``nodes`` (:func:`grid_nodes`: the points grouped into cells of ``node_size_m`` that never
+span two 3-D components) the cut runs on the nodes: the same energy restricted to labellings
+that are constant on a node, i.e. a node's unary cost is the sum of its points' and the Potts
+weight between two nodes the sum of the point edges joining them. The GMMs are still fitted to
+and score the points; only α-expansion sees a few times fewer sites.
 """
 
 from __future__ import annotations
@@ -68,6 +74,9 @@ class MrfConfig:
         max_cost: unary costs are clamped to this.
         min_label_points: a label with fewer points is dropped.
         seed: random state of the GMMs.
+        node_size_m: edge of the grid cells the cut's nodes are (:func:`grid_nodes`), metres;
+            twice the cloud's 5 mm voxel, so a boundary moves by at most one voxel; 0 = one
+            node per point.
     """
 
     n_components: int = 3
@@ -88,6 +97,7 @@ class MrfConfig:
     max_cost: float = 1000.0
     min_label_points: int = 15
     seed: int = 0
+    node_size_m: float = 0.01
 
 
 @dataclass
@@ -122,6 +132,30 @@ def knn_graph(points: np.ndarray, lab: np.ndarray, cfg: MrfConfig) -> Graph:
     beta = 1.0 / (2.0 * max(float(diff2.mean()) if len(diff2) else 1.0, 1e-6))
     w = cfg.smoothness * np.exp(-beta * diff2)
     return Graph(e.astype(np.int32), w.astype(np.float64))
+
+
+def grid_nodes(points: np.ndarray, groups: np.ndarray, size_m: float) -> np.ndarray:
+    """(N,) int64 node of every point: its cell of edge ``size_m`` on the world grid, split by
+    ``groups`` (N,) int (3-D components; a node never spans two); ``size_m`` 0: one per point."""
+    n = len(points)
+    if size_m <= 0 or n == 0:
+        return np.arange(n, dtype=np.int64)
+    cell = np.floor(np.asarray(points, np.float64) / size_m).astype(np.int64)
+    _, nodes, _ = unique_rows(np.column_stack([cell, np.asarray(groups, np.int64)]))
+    return nodes
+
+
+def contract(graph: Graph, nodes: np.ndarray) -> Graph:
+    """The graph between ``nodes`` (N,) int of its points: one edge per pair of nodes joined by
+    a point edge, weighted by the sum of those edges' weights; edges inside a node vanish."""
+    a, b = nodes[graph.edges[:, 0]], nodes[graph.edges[:, 1]]
+    cross = a != b
+    if not cross.any():
+        return Graph(np.zeros((0, 2), np.int32), np.zeros(0))
+    pairs = np.stack([np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])], axis=1)
+    e, inverse, _ = unique_rows(pairs)
+    w = np.bincount(inverse, weights=graph.weights[cross], minlength=len(e))
+    return Graph(e.astype(np.int32), np.asarray(w, np.float64))
 
 
 class LabelModel:
@@ -171,6 +205,7 @@ def run_mrf(
     bg_lab: np.ndarray | None = None,
     height_m: np.ndarray | None = None,
     use_background: bool = True,
+    nodes: np.ndarray | None = None,
 ) -> np.ndarray:
     """Iterate GMM refit + α-expansion from an initial labelling.
 
@@ -186,6 +221,8 @@ def run_mrf(
             model is fitted to the points labelled 0.
         height_m: (N,) height above the table (for the background's height cost).
         use_background: whether label 0 may be used (False: only labels 1…n_labels−1).
+        nodes: (N,) int node 0…K−1 of every point (:func:`grid_nodes`); the cut labels
+            nodes, every point of a node alike. Omitted: one node per point.
 
     Returns:
         (N,) int32 labels in 0…n_labels−1; a label that loses all its points stays unused.
@@ -193,7 +230,7 @@ def run_mrf(
     # BLAS threads on tiny 3×3 problems only contend (16× slower on a busy 2-core machine)
     with one_thread():
         return _run_mrf(
-            points, lab, init_labels, n_labels, cfg, graph, bg_lab, height_m, use_background
+            points, lab, init_labels, n_labels, cfg, graph, bg_lab, height_m, use_background, nodes
         )
 
 
@@ -207,6 +244,7 @@ def _run_mrf(
     bg_lab: np.ndarray | None,
     height_m: np.ndarray | None,
     use_background: bool,
+    nodes: np.ndarray | None,
 ) -> np.ndarray:
     n = len(points)
     labels = np.asarray(init_labels, dtype=np.int64).copy()
@@ -214,7 +252,7 @@ def _run_mrf(
         return np.zeros(n, dtype=np.int32)
     if graph is None:
         graph = knn_graph(points, lab, cfg)
-    parts = graph_parts(graph, n)
+    sites = _Sites(graph, n, nodes)
     models = [LabelModel(cfg) for _ in range(n_labels)]
     bg_fixed = False
     if use_background and bg_lab is not None and len(bg_lab) >= 10:
@@ -255,13 +293,38 @@ def _run_mrf(
         np.clip(unary, 0.0, cfg.max_cost, out=unary)
         dead = np.setdiff1d(np.arange(n_labels), alive)
         unary[:, dead] = cfg.max_cost
-        new = cut_by_part(graph, parts, unary, cfg.max_cost)
+        new = sites.cut(unary, cfg.max_cost)
         changed = float(np.mean(new != labels))
         labels = new
         log.debug("mrf iteration %d: %.4f changed, %d labels", it, changed, len(alive))
         if changed < cfg.change_tol:
             break
     return labels.astype(np.int32)
+
+
+class _Sites:
+    """The cut's sites: the points, or the nodes they are grouped into, with their graph."""
+
+    def __init__(self, graph: Graph, n: int, nodes: np.ndarray | None) -> None:
+        self.nodes = None if nodes is None else np.asarray(nodes, dtype=np.int64)
+        if self.nodes is None:
+            self.graph = graph
+            self.parts = graph_parts(graph, n)
+            return
+        n_nodes = int(self.nodes.max(initial=-1)) + 1
+        self.graph = contract(graph, self.nodes)
+        self.parts = graph_parts(self.graph, n_nodes)
+        self.order = np.argsort(self.nodes, kind="stable")
+        self.starts = np.searchsorted(self.nodes[self.order], np.arange(n_nodes))
+        self.size = np.bincount(self.nodes, minlength=n_nodes).astype(np.float64)
+
+    def cut(self, unary: np.ndarray, max_cost: float) -> np.ndarray:
+        """(N,) int64 labels of the points from their (N, L) costs."""
+        if self.nodes is None:
+            return cut_by_part(self.graph, self.parts, unary, max_cost)
+        node_unary = np.add.reduceat(unary[self.order], self.starts, axis=0)
+        node_labels = cut_by_part(self.graph, self.parts, node_unary, max_cost, self.size)
+        return node_labels[self.nodes]
 
 
 def graph_parts(graph: Graph, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -291,6 +354,7 @@ def cut_by_part(
     parts: list[tuple[np.ndarray, np.ndarray]],
     unary: np.ndarray,
     max_cost: float,
+    size: np.ndarray | None = None,
 ) -> np.ndarray:
     """α-expansion (GCO, Potts) on each part of the graph with the labels possible in it.
 
@@ -299,6 +363,8 @@ def cut_by_part(
         parts: :func:`graph_parts` of it.
         unary: (N, L) float64 costs; ``max_cost`` marks a label impossible at a point.
         max_cost: that mark.
+        size: (N,) points per site when a site is a node whose cost sums its points' (a
+            label is impossible there at ``size · max_cost``); omitted: 1.
 
     Returns:
         (N,) int64 labels in 0…L−1.
@@ -309,7 +375,8 @@ def cut_by_part(
         if len(members) < 2 or not len(edge_idx):
             continue
         sub = unary[members]
-        allowed = np.flatnonzero(sub.min(axis=0) < max_cost)
+        limit = max_cost if size is None else size[members, None] * max_cost
+        allowed = np.flatnonzero((sub < limit).any(axis=0))
         if len(allowed) < 2:
             continue
         local[members] = np.arange(len(members))

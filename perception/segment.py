@@ -7,7 +7,8 @@
 3. Initial labelling: every point of a component takes the nearest of that component's
    seeds; noise points start as background.
 4. :func:`perception.mrf.run_mrf`: GrabCut-style refit of one colour GMM per seed (plus the
-   table-coloured background) + α-expansion, until the labels settle.
+   table-coloured background) + α-expansion on 1 cm cells of the cloud, until the labels
+   settle.
 5. :func:`perception.merge.merge_neighbours`: neighbours joined by a convex or flat seam without
    a clear colour change become one segment (the MRF splits objects where their print
    changes colour).
@@ -35,7 +36,7 @@ from perception.cloud import CloudConfig, frame_to_cloud
 from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving
 from perception.convexity import point_normals
 from perception.merge import MergeConfig, merge_neighbours
-from perception.mrf import MrfConfig, run_mrf
+from perception.mrf import MrfConfig, grid_nodes, run_mrf
 from perception.threads import one_thread
 from perception.types import SceneCloud, Segmentation
 
@@ -212,6 +213,7 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
             bg_lab=bg_lab,
             height_m=work.height_above_plane(),
             use_background=cfg.use_background,
+            nodes=grid_nodes(work.points_world, fx.components, cfg.mrf.node_size_m),
         )
         if cfg.merge.enabled:
             merge = dataclasses.replace(

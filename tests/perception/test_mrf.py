@@ -5,7 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from perception.attention import rgb_to_lab
-from perception.mrf import MrfConfig, cut_by_part, graph_parts, knn_graph, run_mrf
+from perception.mrf import (
+    Graph,
+    MrfConfig,
+    contract,
+    cut_by_part,
+    graph_parts,
+    grid_nodes,
+    knn_graph,
+    run_mrf,
+)
 
 
 def _two_blobs(n: int = 300) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -101,3 +110,46 @@ def test_the_cut_by_part_equals_the_whole_cut() -> None:
     ]
     # α-expansion is a local optimum: the parts' cut is as good as the whole one's
     assert energy[1] <= energy[0] * 1.02
+
+
+def _energy(g: Graph, unary: np.ndarray, labels: np.ndarray) -> float:
+    cut = labels[g.edges[:, 0]] != labels[g.edges[:, 1]]
+    return float(unary[np.arange(len(unary)), labels].sum() + g.weights[cut].sum())
+
+
+def test_grid_nodes_are_cells_that_never_span_two_groups() -> None:
+    pts = np.array([[0.001, 0, 0], [0.009, 0.009, 0], [0.011, 0, 0], [0.002, 0, 0]])
+    nodes = grid_nodes(pts, np.array([0, 0, 0, 1]), 0.01)
+    assert nodes[0] == nodes[1]  # one cell, one group
+    assert len({int(nodes[0]), int(nodes[2]), int(nodes[3])}) == 3  # next cell; other group
+    assert np.array_equal(grid_nodes(pts, np.zeros(4, int), 0.0), np.arange(4))
+
+
+def test_a_node_labelling_costs_the_same_on_the_contracted_graph() -> None:
+    pts, lab = _apart_blobs(3)
+    g = knn_graph(pts, lab, MrfConfig())
+    nodes = grid_nodes(pts, np.zeros(len(pts), int), 0.01)
+    k = int(nodes.max()) + 1
+    small = contract(g, nodes)
+    assert np.all(small.edges[:, 0] < small.edges[:, 1])
+    rng = np.random.default_rng(4)
+    unary = rng.uniform(0.0, 5.0, (len(pts), 3))
+    node_unary = np.stack([np.bincount(nodes, unary[:, c], k) for c in range(3)], axis=1)
+    within = g.weights[nodes[g.edges[:, 0]] == nodes[g.edges[:, 1]]].sum()
+    for _ in range(3):
+        node_labels = rng.integers(0, 3, k)
+        point_cost = _energy(g, unary, node_labels[nodes])
+        node_cost = _energy(small, node_unary, node_labels)
+        assert abs(point_cost - node_cost) < 1e-9  # edges inside a node are never cut
+    assert within > 0 and abs(small.weights.sum() + within - g.weights.sum()) < 1e-9
+
+
+def test_mrf_on_nodes_recovers_two_colours_and_labels_whole_nodes() -> None:
+    pts, lab, truth = _two_blobs()
+    init = np.where(pts[:, 1] < 0.03, 1, 2)
+    nodes = grid_nodes(pts, np.zeros(len(pts), int), 0.01)
+    out = run_mrf(pts, lab, init, 3, MrfConfig(), use_background=False, nodes=nodes)
+    agree = max(np.mean(out == truth), np.mean(out == 3 - truth))
+    assert agree > 0.9
+    for node in np.unique(nodes):
+        assert len(np.unique(out[nodes == node])) == 1
