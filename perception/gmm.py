@@ -4,16 +4,18 @@ The MRF refits one colour model per label every round, each on at most a few hun
 points of 3-D colour; ``sklearn.mixture.GaussianMixture`` spends most of such a fit in its
 per-call and per-iteration bookkeeping (input validation, array-API dispatch, one scipy call
 per component for the Cholesky factors), not in the arithmetic. :class:`ColourGmm` runs the
-same algorithm step for step — k-means initialisation on the first fit (sklearn's ``KMeans``,
-as ``GaussianMixture(init_params="kmeans")`` does), then EM from the previous parameters on
-every later fit, stopping when the mean log-likelihood changes by less than ``tol`` — with
-every component handled in one batched numpy operation.
+same algorithm step for step — k-means initialisation on the first fit (as
+``GaussianMixture(init_params="kmeans")`` does with sklearn's ``KMeans``), then EM from the
+previous parameters on every later fit, stopping when the mean log-likelihood changes by less
+than ``tol`` — with every component handled in one batched numpy operation. The k-means is
+:func:`kmeans_labels`, sklearn's ``KMeans(n_init=1)`` (greedy k-means++ from the same
+``RandomState`` draws, then Lloyd) in numpy: on a few hundred points sklearn's per-call
+overhead was most of a first fit's time.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
@@ -26,6 +28,56 @@ def _logsumexp(a: np.ndarray) -> np.ndarray:
     shift = np.where(np.isfinite(m), m, 0.0)
     with np.errstate(divide="ignore"):
         return np.asarray(np.log(np.exp(a - shift[:, None]).sum(axis=1)) + shift)
+
+
+def kmeans_labels(x: np.ndarray, k: int, seed: int, max_iter: int = 300) -> np.ndarray:
+    """(M,) int64 cluster of each of the (M, D) samples: sklearn's ``KMeans(k, n_init=1,
+    random_state=seed)`` — data centred, greedy k-means++ (2 + ⌊ln k⌋ trials per centre),
+    Lloyd until the labels repeat or the centres move less than 1e-4 of the mean variance."""
+    x = np.asarray(x, dtype=np.float64)
+    x = x - x.mean(axis=0)
+    m = len(x)
+    rs = np.random.RandomState(seed)
+    sq = np.einsum("ij,ij->i", x, x)
+
+    def dist2(c: np.ndarray) -> np.ndarray:  # (C, M) squared distances, as sklearn's
+        d = sq[None, :] - 2.0 * (c @ x.T) + np.einsum("ij,ij->i", c, c)[:, None]
+        return np.asarray(np.maximum(d, 0.0))
+
+    weights = np.ones(m)
+    centres = np.empty((k, x.shape[1]))
+    centres[0] = x[rs.choice(m, p=weights / weights.sum())]
+    closest = dist2(centres[:1])[0]
+    pot = float(closest.sum())
+    trials = 2 + int(np.log(k))
+    for c in range(1, k):
+        ids = np.searchsorted(np.cumsum(closest), rs.uniform(size=trials) * pot)
+        ids = np.minimum(ids, m - 1)
+        cand = np.minimum(closest, dist2(x[ids]))
+        pots = cand.sum(axis=1)
+        best = int(np.argmin(pots))
+        pot, closest = float(pots[best]), cand[best]
+        centres[c] = x[ids[best]]
+    tol = float(np.mean(np.var(x, axis=0))) * 1e-4
+    labels = np.full(m, -1, dtype=np.int64)
+    strict = False
+    for _ in range(max_iter):
+        new = np.argmin(dist2(centres), axis=0)
+        counts = np.bincount(new, minlength=k)
+        moved = np.stack([np.bincount(new, x[:, d], k) for d in range(x.shape[1])], axis=1)
+        moved[counts > 0] /= counts[counts > 0, None]
+        moved[counts == 0] = centres[counts == 0]  # an empty cluster keeps its centre
+        shift = float(((moved - centres) ** 2).sum())
+        centres = moved
+        if np.array_equal(new, labels):
+            strict = True
+            break
+        labels = new
+        if shift <= tol:
+            break
+    if not strict:
+        labels = np.argmin(dist2(centres), axis=0)
+    return np.asarray(labels, dtype=np.int64)
 
 
 class ColourGmm:
@@ -86,14 +138,7 @@ class ColourGmm:
         if self.n_components == 1:
             resp[:, 0] = 1.0
             return resp
-        from sklearn.cluster import KMeans
-        from sklearn.exceptions import ConvergenceWarning
-
-        with warnings.catch_warnings():
-            # fewer distinct colours than clusters: k-means still labels every sample
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            km = KMeans(n_clusters=self.n_components, n_init=1, random_state=self.seed).fit(x)
-        resp[np.arange(len(x)), km.labels_] = 1.0
+        resp[np.arange(len(x)), kmeans_labels(x, self.n_components, self.seed)] = 1.0
         return resp
 
     def _m_step(self, x: np.ndarray, resp: np.ndarray, init: bool) -> None:

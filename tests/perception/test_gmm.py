@@ -6,10 +6,11 @@ import warnings
 
 import numpy as np
 import pytest
+from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 
-from perception.gmm import ColourGmm
+from perception.gmm import ColourGmm, kmeans_labels
 from perception.rows import row_keys, unique_rows
 
 
@@ -39,6 +40,17 @@ def test_warm_started_fits_match_sklearn(n_components: int) -> None:
         ours.fit(x)
         np.testing.assert_allclose(ours.score_samples(query), ref.score_samples(query), atol=1e-8)
         assert ours.lower_bound == pytest.approx(ref.lower_bound_, abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_kmeans_labels_are_sklearns_kmeans(seed: int) -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        m, k = int(rng.integers(30, 700)), int(rng.integers(2, 4))
+        spread = rng.normal(0.0, 1.0, (m, 3)) * rng.uniform(1.0, 30.0, 3)
+        x = spread + rng.integers(0, 3, m)[:, None] * rng.uniform(0.0, 40.0)
+        want = KMeans(k, n_init=1, random_state=seed).fit(x).labels_
+        np.testing.assert_array_equal(kmeans_labels(x, k, seed), want)
 
 
 def test_far_colours_score_lower_than_the_fitted_ones() -> None:
