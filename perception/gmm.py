@@ -64,9 +64,10 @@ def kmeans_labels(x: np.ndarray, k: int, seed: int, max_iter: int = 300) -> np.n
     for _ in range(max_iter):
         new = np.argmin(dist2(centres), axis=0)
         counts = np.bincount(new, minlength=k)
-        moved = np.stack([np.bincount(new, x[:, d], k) for d in range(x.shape[1])], axis=1)
-        moved[counts > 0] /= counts[counts > 0, None]
-        moved[counts == 0] = centres[counts == 0]  # an empty cluster keeps its centre
+        sums = np.stack([np.bincount(new, x[:, d], k) for d in range(x.shape[1])], axis=1)
+        full = counts[:, None] > 0
+        # an empty cluster keeps its centre
+        moved = np.where(full, sums / np.maximum(counts, 1)[:, None], centres)
         shift = float(((moved - centres) ** 2).sum())
         centres = moved
         if np.array_equal(new, labels):
