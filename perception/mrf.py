@@ -253,6 +253,7 @@ def _run_mrf(
     if graph is None:
         graph = knn_graph(points, lab, cfg)
     sites = _Sites(graph, n, nodes)
+    last_unary: np.ndarray | None = None
     models = [LabelModel(cfg) for _ in range(n_labels)]
     bg_fixed = False
     if use_background and bg_lab is not None and len(bg_lab) >= 10:
@@ -294,11 +295,14 @@ def _run_mrf(
         dead = np.setdiff1d(np.arange(n_labels), alive)
         unary[:, dead] = cfg.max_cost
         new = sites.cut(unary, cfg.max_cost)
+        last_unary = unary
         changed = float(np.mean(new != labels))
         labels = new
         log.debug("mrf iteration %d: %.4f changed, %d labels", it, changed, len(alive))
         if changed < cfg.change_tol:
             break
+    if sites.nodes is not None and last_unary is not None:
+        labels = sites.refine(labels, last_unary, cfg.max_cost)
     return labels.astype(np.int32)
 
 
@@ -306,6 +310,7 @@ class _Sites:
     """The cut's sites: the points, or the nodes they are grouped into, with their graph."""
 
     def __init__(self, graph: Graph, n: int, nodes: np.ndarray | None) -> None:
+        self.points = graph
         self.nodes = None if nodes is None else np.asarray(nodes, dtype=np.int64)
         if self.nodes is None:
             self.graph = graph
@@ -325,6 +330,39 @@ class _Sites:
         node_unary = np.add.reduceat(unary[self.order], self.starts, axis=0)
         node_labels = cut_by_part(self.graph, self.parts, node_unary, max_cost, self.size)
         return node_labels[self.nodes]
+
+    def refine(self, labels: np.ndarray, unary: np.ndarray, max_cost: float) -> np.ndarray:
+        """Point labels after one more cut of the points of the nodes on a label boundary
+        (a node with a neighbour of another label), the rest held: the boundary at the
+        points' resolution. A held neighbour's Potts weight enters the cut as a cost of
+        every label but the neighbour's."""
+        assert self.nodes is not None
+        e = self.graph.edges
+        node_labels = np.zeros(len(self.size), dtype=np.int64)
+        node_labels[self.nodes] = labels
+        across = node_labels[e[:, 0]] != node_labels[e[:, 1]]
+        on_edge = np.zeros(len(self.size), dtype=bool)
+        on_edge[e[across].ravel()] = True
+        band = on_edge[self.nodes]
+        if not band.any():
+            return labels
+        idx = np.flatnonzero(band)
+        local = np.full(len(labels), -1, dtype=np.int64)
+        local[idx] = np.arange(len(idx))
+        pe, pw = self.points.edges, self.points.weights
+        ia, ib = local[pe[:, 0]], local[pe[:, 1]]
+        cost = unary[idx].copy()
+        for mine, other, lbl_end in ((ia, ib, pe[:, 1]), (ib, ia, pe[:, 0])):
+            held = (mine >= 0) & (other < 0)
+            w, at, lbl = pw[held], mine[held], labels[lbl_end[held]]
+            cost += np.bincount(at, weights=w, minlength=len(idx))[:, None]
+            np.subtract.at(cost, (at, lbl), w)
+        cost = np.where(unary[idx] >= max_cost, max_cost, np.minimum(cost, max_cost))
+        inner = (ia >= 0) & (ib >= 0)
+        sub = Graph(np.stack([ia[inner], ib[inner]], axis=1).astype(np.int32), pw[inner])
+        out = labels.copy()
+        out[idx] = cut_by_part(sub, graph_parts(sub, len(idx)), cost, max_cost)
+        return out
 
 
 def graph_parts(graph: Graph, n: int) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -144,12 +144,16 @@ def test_a_node_labelling_costs_the_same_on_the_contracted_graph() -> None:
     assert within > 0 and abs(small.weights.sum() + within - g.weights.sum()) < 1e-9
 
 
-def test_mrf_on_nodes_recovers_two_colours_and_labels_whole_nodes() -> None:
-    pts, lab, truth = _two_blobs()
-    init = np.where(pts[:, 1] < 0.03, 1, 2)
+def test_mrf_on_nodes_puts_the_boundary_between_points_not_cells() -> None:
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0, 0.06, (1200, 3))
+    truth = np.where(pts[:, 0] < 0.035, 1, 2)  # the colour edge halfway through a 1 cm cell
+    cols = np.where(truth[:, None] == 1, [0.9, 0.1, 0.1], [0.1, 0.2, 0.9])
+    lab = rgb_to_lab(np.clip(cols + rng.normal(0, 0.03, (1200, 3)), 0, 1))
+    init = np.where(pts[:, 0] < 0.03, 1, 2)  # the edge 5 mm off, on a cell boundary
     nodes = grid_nodes(pts, np.zeros(len(pts), int), 0.01)
     out = run_mrf(pts, lab, init, 3, MrfConfig(), use_background=False, nodes=nodes)
     agree = max(np.mean(out == truth), np.mean(out == 3 - truth))
-    assert agree > 0.9
-    for node in np.unique(nodes):
-        assert len(np.unique(out[nodes == node])) == 1
+    assert agree > 0.98  # labelling whole cells could reach at most ~0.92 here
+    straddle = nodes[(pts[:, 0] > 0.03) & (pts[:, 0] < 0.04)]
+    assert any(len(np.unique(out[nodes == k])) == 2 for k in np.unique(straddle))
