@@ -22,10 +22,12 @@ costs ``max_cost`` at every point of a part cannot win there): the cost of the c
 the points times the labels *near* them, not times every label of the scene.
 
 With ``nodes`` (:func:`grid_nodes`: the points grouped into cells of ``node_size_m`` that never
-span two 3-D components) the cut runs on the nodes: the same energy restricted to labellings
-that are constant on a node, i.e. a node's unary cost is the sum of its points' and the Potts
-weight between two nodes the sum of the point edges joining them. The GMMs are still fitted to
-and score the points; only α-expansion sees a few times fewer sites.
+span two 3-D components) each round's cut runs first on the nodes: the same energy restricted
+to labellings that are constant on a node, i.e. a node's unary cost is the sum of its points'
+and the Potts weight between two nodes the sum of the point edges joining them; then once more
+on the points of the nodes on a label boundary, the rest held, so the boundary the GMMs are
+refitted from is at the points' resolution. The GMMs are still fitted to and score the
+points; α-expansion sees a few times fewer sites.
 """
 
 from __future__ import annotations
@@ -253,7 +255,6 @@ def _run_mrf(
     if graph is None:
         graph = knn_graph(points, lab, cfg)
     sites = _Sites(graph, n, nodes)
-    last_unary: np.ndarray | None = None
     models = [LabelModel(cfg) for _ in range(n_labels)]
     bg_fixed = False
     if use_background and bg_lab is not None and len(bg_lab) >= 10:
@@ -295,14 +296,13 @@ def _run_mrf(
         dead = np.setdiff1d(np.arange(n_labels), alive)
         unary[:, dead] = cfg.max_cost
         new = sites.cut(unary, cfg.max_cost)
-        last_unary = unary
+        if sites.nodes is not None:
+            new = sites.refine(new, unary, cfg.max_cost)
         changed = float(np.mean(new != labels))
         labels = new
         log.debug("mrf iteration %d: %.4f changed, %d labels", it, changed, len(alive))
         if changed < cfg.change_tol:
             break
-    if sites.nodes is not None and last_unary is not None:
-        labels = sites.refine(labels, last_unary, cfg.max_cost)
     return labels.astype(np.int32)
 
 
