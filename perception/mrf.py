@@ -77,8 +77,8 @@ class MrfConfig:
         min_label_points: a label with fewer points is dropped.
         seed: random state of the GMMs.
         node_size_m: edge of the grid cells the cut's nodes are (:func:`grid_nodes`), metres;
-            twice the cloud's 5 mm voxel, so a boundary moves by at most one voxel; 0 = one
-            node per point.
+            0 = one node per point, the default: 1 cm cells (twice the cloud's voxel) are
+            faster on cluttered scenes but cost stacked scenes' F (docs/tuning.md).
     """
 
     n_components: int = 3
@@ -99,7 +99,7 @@ class MrfConfig:
     max_cost: float = 1000.0
     min_label_points: int = 15
     seed: int = 0
-    node_size_m: float = 0.01
+    node_size_m: float = 0.0
 
 
 @dataclass

@@ -7,8 +7,8 @@
 3. Initial labelling: every point of a component takes the nearest of that component's
    seeds; noise points start as background.
 4. :func:`perception.mrf.run_mrf`: GrabCut-style refit of one colour GMM per seed (plus the
-   table-coloured background) + α-expansion on 1 cm cells of the cloud, until the labels
-   settle.
+   table-coloured background) + α-expansion (optionally on grid cells of the cloud,
+   ``MrfConfig.node_size_m``), until the labels settle.
 5. :func:`perception.merge.merge_neighbours`: neighbours joined by a convex or flat seam without
    a clear colour change become one segment (the MRF splits objects where their print
    changes colour).
