@@ -1,5 +1,6 @@
 """Pictures of a segmentation: each segment tinted in the colour the robot calls it, outlined,
-and labelled with its number and that name beside it.
+and labelled with its number and that name on the segment itself (centred on its pixel
+farthest from its boundary, inside the image).
 
 One palette for every picture a person sees (``interseg segment``'s overlay, the report, the
 viewer): a segment's tint is :data:`NAME_RGB` of its colour name — the name perception gives
@@ -49,6 +50,7 @@ def overlay(
     moved: np.ndarray | None = None,
     names: dict[int, str] | None = None,
     alpha: float = 0.45,
+    said: dict[int, str] | None = None,
 ) -> np.ndarray:
     """The frame with each segment tinted in its colour name's tint and labelled.
 
@@ -61,6 +63,8 @@ def overlay(
         names: segment id → colour name (:data:`NAME_RGB`); a segment without one is
             outlined in neutral grey and not tinted.
         alpha: weight of the tint.
+        said: segment id → the words of its label after the number (default: its colour
+            name), e.g. the robot's name for it ("front yellow").
 
     Returns:
         RGB uint8 image, the frame enlarged :func:`scale_for` times.
@@ -96,22 +100,65 @@ def overlay(
         )
         cv2.drawContours(out, contours, -1, (0, 0, 0), 4)
         cv2.drawContours(out, contours, -1, (255, 255, 255), 2)
+    said = said or {}
+    placed: list[tuple[int, int, int, int]] = []
     for sid in ids:
-        rows, cols = np.nonzero(lab == sid)
-        text = f"{sid}{'*' if sid in confident else ''} {names.get(sid, '')}".strip()
-        _label(out, text, int(cols.max()) + 4, int(rows.mean()), tint_of(names.get(sid)))
+        words = said.get(sid, names.get(sid, ""))
+        text = f"{sid}{'*' if sid in confident else ''} {words}".strip()
+        x, y = _free_spot(text, *label_anchor(lab == sid), out.shape, placed)
+        placed.append(label_box(text, x, y, out.shape))
+        _label(out, text, x, y, tint_of(names.get(sid)))
     return out
 
 
-def _label(img: np.ndarray, text: str, x: int, y: int, swatch: tuple[int, int, int]) -> None:
-    """``text`` on a dark box at (x, y) (moved inside the image), a swatch of the tint first."""
-    font, scale, thick = cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1
-    (tw, th), base = cv2.getTextSize(text, font, scale, thick)
-    h, w = img.shape[:2]
+def _free_spot(
+    text: str, x: int, y: int, shape: tuple[int, ...], placed: list[tuple[int, int, int, int]]
+) -> tuple[int, int]:
+    """(x, y) or a point one or two label heights above or below it where the label does not
+    cover a label already drawn; (x, y) when every one does."""
+    _, y0, _, y1 = label_box(text, x, y, shape)
+    step = y1 - y0 + 2
+    for dy in (0, step, -step, 2 * step, -2 * step):
+        a0, b0, a1, b1 = label_box(text, x, y + dy, shape)
+        if all(a1 <= p0 or p1 <= a0 or b1 <= q0 or q1 <= b0 for p0, q0, p1, q1 in placed):
+            return x, y + dy
+    return x, y
+
+
+def label_anchor(mask: np.ndarray) -> tuple[int, int]:
+    """(x, y) pixel of ``mask`` ((H, W) bool, not empty) farthest from its boundary: inside
+    the segment even when it is concave, thin or in pieces (then in its widest piece), where
+    its label is centred. The image's edge counts as boundary, so the point stays in view.
+    Of the pixels (nearly) that far in — a bar's whole midline — the one nearest their
+    middle, so a long segment's label is at its middle, not at one end."""
+    m = np.pad(np.asarray(mask, np.uint8), 1)
+    d = cv2.distanceTransform(m, cv2.DIST_L2, 3)[1:-1, 1:-1]
+    rows, cols = np.nonzero(d >= float(d.max()) - 0.5)
+    k = int(np.argmin((rows - rows.mean()) ** 2 + (cols - cols.mean()) ** 2))
+    return int(cols[k]), int(rows[k])
+
+
+def label_box(text: str, x: int, y: int, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) of the label ``text`` centred on (x, y), shifted to lie inside an
+    image of ``shape`` (a label wider than the image starts at its left edge)."""
+    (tw, th), base = cv2.getTextSize(text, *_FONT)
+    h, w = shape[:2]
     box_w, box_h = tw + th + 10, th + base + 6
-    if x + box_w > w:
-        x = max(0, x - box_w - 8)
-    y = min(max(0, y - box_h // 2), max(0, h - box_h))
+    x0 = min(max(0, x - box_w // 2), max(0, w - box_w))
+    y0 = min(max(0, y - box_h // 2), max(0, h - box_h))
+    return x0, y0, x0 + box_w, y0 + box_h
+
+
+_FONT = (cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+
+
+def _label(img: np.ndarray, text: str, x: int, y: int, swatch: tuple[int, int, int]) -> None:
+    """``text`` on a dark box centred on (x, y) (moved inside the image), a swatch of the
+    tint first."""
+    font, scale, thick = _FONT
+    (_, th), base = cv2.getTextSize(text, font, scale, thick)
+    x, y, x1, y1 = label_box(text, x, y, img.shape)
+    box_w, box_h = x1 - x, y1 - y
     cv2.rectangle(img, (x, y), (x + box_w, y + box_h), (20, 20, 20), -1)
     cv2.rectangle(img, (x + 3, y + 3), (x + 3 + th, y + box_h - 3), swatch, -1)
     org = (x + th + 7, y + box_h - base - 3)

@@ -22,15 +22,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bus.wording import counted
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
-
-
-def counted(n: int, noun: str) -> str:
-    """``n`` and the noun, plural unless one: "1 push", "3 pushes"."""
-    if n == 1:
-        return f"1 {noun}"
-    return f"{n} {noun}{'es' if noun.endswith(('s', 'sh', 'ch', 'x')) else 's'}"
 
 
 def new_figure(width_in: float, height_in: float) -> Figure:
@@ -141,7 +136,7 @@ def plot_roc(
     for name, (y, p) in sets.items():
         y = np.asarray(y).astype(int)
         n_wrong = int(y.sum())
-        counts = f"{len(y)} segments, {n_wrong} wrong"
+        counts = f"{counted(len(y), 'segment')}, {n_wrong} wrong"
         if n_wrong == 0 or n_wrong == len(y):
             ax.plot([], [], " ", label=f"{name}: {counts} (no curve: one class only)")
             aucs[name] = None

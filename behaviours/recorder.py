@@ -524,7 +524,7 @@ class Recorder:
             names = {int(s.id): str(s.color) for s in state.segments}
             from behaviours.images import overlay, png_bytes  # OpenCV: not for `viewer --help`
 
-            img = overlay(state.frame.rgb, state.labels, confident, moved, names)
+            img = overlay(state.frame.rgb, state.labels, confident, moved, names, said=_said(state))
             data = png_bytes(img)
         except Exception:
             log.warning("could not draw the segmentation", exc_info=True)
@@ -720,3 +720,16 @@ def load_run(path: Path) -> list[dict[str, Any]]:
     if skipped:
         log.warning("%s: %d unreadable records skipped (line %d…)", path, len(skipped), skipped[0])
     return out
+
+
+def _said(state: Any) -> dict[int, str]:
+    """Each segment's label words as the robot names it ("front yellow"); ``{}`` (the colour
+    names) when the state cannot be placed on the table."""
+    try:
+        from behaviours.steps.dialog import scene_refs_of
+        from perception.attributes import short_name
+
+        return {int(r.id): short_name(r) for r in scene_refs_of(state) if r.id is not None}
+    except Exception:
+        log.debug("segment names not drawn", exc_info=True)
+        return {}

@@ -30,6 +30,7 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours.steps.finish import worded_verdict
+from bus.wording import counted
 
 log = logging.getLogger(__name__)
 
@@ -308,7 +309,7 @@ def _steps_section(images: list[dict[str, Any]]) -> str:
         f'<figure><img src="{html.escape(im["path"])}" width="480">'
         f"<figcaption>step {im['step']} ({html.escape(str(im['source']))})"
         f"{', at ' + _seconds(im.get('at_s')) if 'at_s' in im else ''}: "
-        f"{im['segments']} segments, confident: "
+        f"{counted(im['segments'], 'segment')}, confident: "
         f"{', '.join(str(c) for c in im['confident']) or 'none'}</figcaption></figure>"
         for im in images
     )

@@ -44,6 +44,7 @@ from bus.keys import Node, key
 from bus.manipulation_msgs import PushOutcome, PushStatus
 from bus.messages import Ack, ArmRequest, MoveOutcome, MoveStatus
 from bus.rpc import Client, Pending, call
+from bus.wording import prefixed
 
 log = logging.getLogger(__name__)
 
@@ -264,7 +265,7 @@ def send_arm_home(
             return f"arm/home {arm} failed ({exc}): every arm stopped"
         if out.status is not MoveStatus.REACHED:
             _arm_call(session, cfg, "stop")
-            return f"arm/home {arm}: {out.status.value}: {out.reason}: every arm stopped"
+            return f"arm/home {arm}: {prefixed(out.status.value, out.reason)}: every arm stopped"
         done.append(arm)
     return f"the tree stopped the arm, released its own stop and sent {', '.join(done)} home"
 

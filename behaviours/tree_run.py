@@ -43,6 +43,7 @@ from bus.keys import Node, key
 from bus.messages import Ack, ArmRequest, ArmState, Empty, GroundTruth, TreeSnapshot, Wrench
 from bus.node import NodeHandle
 from bus.rpc import call
+from bus.wording import prefixed
 
 __all__ = ["RunResult", "ground_truth_objects", "required_nodes", "run_tree"]
 
@@ -195,7 +196,7 @@ class _TreeRun:
                 if lost and root.status is Status.RUNNING:
                     self.failure = lost
                     log.warning("the run failed: %s", self.failure)
-                    self.end_early(f"failed: {self.failure}")
+                    self.end_early(prefixed("failed", self.failure))
                     break
                 if max_ticks is not None and tree.count >= max_ticks:
                     break
@@ -275,7 +276,10 @@ class _TreeRun:
             if ended.startswith("stopped"):  # why the tree stopped comes first
                 self.failure = verdict = f"{ended} (and {lost})"
             else:
-                self.failure, verdict = lost, f"failed: {lost} (the tree ended: {ended})"
+                self.failure, verdict = (
+                    lost,
+                    f"{prefixed('failed', lost)} (the tree ended: {ended})",
+                )
             writer.set(bbk.VERDICT, verdict, overwrite=True)
         if settled:  # what became of the push the tree gave up, in the verdict too
             ended = str(bbk.get(bbk.VERDICT, "") or "")

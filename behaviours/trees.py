@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from behaviours import blackboard as bbk
 from behaviours.tree_parts import drawing, parts
+from bus.wording import prefixed
 
 if TYPE_CHECKING:
     from behaviours.config import AppConfig
@@ -324,8 +325,17 @@ def create_root(
     why = parts().first_failure(explore)
 
     def note_stop(bb: Board) -> str:
-        reason = (monitor.tripped and f"unexpected wrench: {monitor.tripped}") or why()
-        bb.set(bbk.VERDICT, f"stopped: {reason or 'the exploration failed'}", overwrite=True)
+        try:
+            said = str(bb.get(bbk.VERDICT) or "")
+        except (KeyError, AttributeError):  # nothing said yet
+            said = ""
+        if monitor.tripped:
+            reason = f"unexpected wrench: {monitor.tripped}"
+        elif said.startswith("stopped"):  # a leaf said why already (a push someone stopped)
+            reason = said
+        else:
+            reason = why() or "the exploration failed"
+        bb.set(bbk.VERDICT, prefixed("stopped", reason), overwrite=True)
         return str(bb.get(bbk.VERDICT))
 
     safely = parts().Selector(

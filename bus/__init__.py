@@ -13,6 +13,8 @@ binary codec and every message type. It imports no other interseg package.
 - :mod:`bus.limits` — the physical bounds messages and the configuration share.
 - :mod:`bus.errors` — the one error hierarchy (``IntersegError``: ``ConfigError``,
   ``InputError``, ``DeviceError``, …).
+- :mod:`bus.wording` — words every node's messages share: counts in the right number, a
+  reason's prefix said once.
 
 The modules are imported by their own names; the package exports them, nothing else.
 """
@@ -30,4 +32,5 @@ __all__ = [
     "perception_msgs",
     "rpc",
     "session",
+    "wording",
 ]

@@ -35,6 +35,7 @@ import numpy as np
 
 from bus.errors import InputError, IntersegError
 from bus.messages import MoveStatus
+from bus.wording import prefixed
 from manipulation.clearance import ObstacleMap
 from manipulation.executor import ExecReport, ExecStatus
 from manipulation.kinematics import ArmModel
@@ -186,7 +187,7 @@ def push_with_retries(
         if report.status is ExecStatus.PUSHED:
             reason = "pushed" if i == 0 else f"pushed (try {i + 1})"
             return tries.result(ExecStatus.PUSHED, reason, i + 1)
-        tries.notes.append(f"{report.status.value}: {report.reason}")
+        tries.notes.append(prefixed(report.status.value, report.reason))
         if not tries.again(report, cfg):
             break
     status = ExecStatus.UNREACHABLE if tries.report is None else tries.report.status
@@ -223,7 +224,7 @@ class _Tries:
             new = plan_push(self.target, models, self.workspace, camera, cfg, self.obstacles)
         except IntersegError as exc:
             self.far = self.far and isinstance(exc, PushRefusedError) and exc.beyond_reach
-            self.notes.append(f"refused: {exc}")
+            self.notes.append(prefixed("refused", str(exc)))
             return None
         finally:
             self.planning_s += time.perf_counter() - t0

@@ -21,6 +21,7 @@ model, the choice of question and each answer's re-segmentation change the same 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ from typing import Protocol
 import numpy as np
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
+from perception.attributes import scene_refs
 from perception.types import Segmentation
 
 log = logging.getLogger(__name__)
@@ -147,6 +149,8 @@ class SceneAnalysis:
         self.history: list[DialogAct] = []
         self._s = _State()
         self._ranking: list[tuple[int, float]] | None = None
+        self._names: dict[int, ObjectRef] = {}
+        self._names_of: Segmentation | None = None  # the segmentation _names are of
 
     # ------------------------------------------------------------------ queries
 
@@ -207,6 +211,13 @@ class SceneAnalysis:
     # ------------------------------------------------------------------ acts out
 
     def _ref(self, segment_id: int) -> ObjectRef:
+        """The segment as the robot names it: segments that share a colour told apart."""
+        if self._names_of is not self.seg:
+            self._names = {r.id: r for r in scene_refs(self.seg) if r.id is not None}
+            self._names_of = self.seg
+        named = self._names.get(segment_id)
+        if named is not None:
+            return dataclasses.replace(named)
         s = self.seg.segment(segment_id)
         return ObjectRef(id=s.id, color=s.color, place=s.place[0] if s.place else None)
 

@@ -14,14 +14,20 @@
   middle for the segment nearest the centre of the others (three or more segments), on top
   for a segment whose bottom is clearly above the table and whose footprint overlaps a
   segment lower than it.
+- Names: how the robot refers to each segment (:func:`scene_refs`): its colour, and among
+  segments of one colour the place or size word that tells it apart from the others.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Protocol
+
 import cv2
 import numpy as np
 
-from perception.types import SceneCloud, SegmentAttributes
+from bus.acts import ObjectRef
+from perception.types import SceneCloud, Segmentation, SegmentAttributes
 
 #: an extreme segment must stand this far beyond the next one to be "leftmost" etc., metres
 PLACE_GAP_M = 0.03
@@ -216,3 +222,116 @@ def assign_places(cloud: SceneCloud, labels: np.ndarray, segments: list[SegmentA
             if overlap and float(np.percentile(height[tsel], 95)) <= bottom + 0.02:
                 s.place.append("on top")
                 break
+
+
+#: Least distance (metres) between two segments of one colour for a place word to tell them
+#: apart; the scene's own place words use the same gap.
+GROUP_PLACE_GAP_M = 0.03
+#: Least volume ratio for "the biggest" / "the smallest" to tell segments of one colour apart.
+GROUP_SIZE_RATIO = 1.5
+
+
+def distinguishing_refs(
+    segments: list[tuple[int, str | None, list[str], tuple[float, float], float]],
+) -> list[ObjectRef]:
+    """How to name each segment so that segments that share a colour are told apart.
+
+    Args:
+        segments: per segment (id, colour, place words in the scene, (x, y) position on the
+            table in metres — x to the right, y away from the camera — and volume in m³).
+
+    Returns:
+        One reference per segment, in order: id, colour and a place word. A colour no other
+        segment has keeps its first scene place word. Among segments of one colour, a scene
+        place word only one of them has tells it; else the place within the group (leftmost /
+        rightmost, then front / back, then the middle one of three) when the gap is at least
+        :data:`GROUP_PLACE_GAP_M`; else the size, when the volumes differ by
+        :data:`GROUP_SIZE_RATIO`. A segment nothing tells apart keeps its first place word.
+    """
+    refs = [
+        ObjectRef(id=sid, color=color, place=places[0] if places else None)
+        for sid, color, places, _, _ in segments
+    ]
+    groups: dict[str | None, list[int]] = {}
+    for k, (_, color, _, _, _) in enumerate(segments):
+        groups.setdefault(color.lower() if color else None, []).append(k)
+    for color, ks in groups.items():
+        if color is None or len(ks) < 2:
+            continue
+        words: dict[int, str] = {}
+        for k in ks:  # a scene place word only this one of its colour has
+            others = {w for j in ks if j != k for w in segments[j][2]}
+            own = [w for w in segments[k][2] if w not in others]
+            if own:
+                words[k] = own[0]
+        for axis, low, high in ((0, "leftmost", "rightmost"), (1, "front", "back")):
+            order = sorted(ks, key=lambda j: segments[j][3][axis])
+            v = [segments[j][3][axis] for j in order]
+            used = set(words.values())
+            if v[1] - v[0] >= GROUP_PLACE_GAP_M and order[0] not in words and low not in used:
+                words[order[0]] = low
+            used = set(words.values())
+            if v[-1] - v[-2] >= GROUP_PLACE_GAP_M and order[-1] not in words and high not in used:
+                words[order[-1]] = high
+        left = [k for k in ks if k not in words]
+        if len(ks) == 3 and len(left) == 1 and "middle" not in words.values():
+            words[left[0]] = "middle"
+        for k, w in words.items():
+            refs[k].place = w
+        left = [k for k in ks if k not in words]
+        if len(left) >= 2:
+            vols = sorted(left, key=lambda j: segments[j][4])
+            small, big = vols[0], vols[-1]
+            if segments[vols[1]][4] >= GROUP_SIZE_RATIO * segments[small][4]:
+                refs[small].size = "smallest"
+            if segments[big][4] >= GROUP_SIZE_RATIO * segments[vols[-2]][4]:
+                refs[big].size = "biggest"
+    return refs
+
+
+class PlacedSegment(Protocol):
+    """What :func:`refs_on_table` reads of a segment (perception's and the bus's both have it)."""
+
+    @property
+    def id(self) -> int: ...
+    @property
+    def color(self) -> str: ...
+    @property
+    def place(self) -> Sequence[str]: ...
+    @property
+    def centroid_world(self) -> np.ndarray: ...
+    @property
+    def volume_m3(self) -> float: ...
+
+
+def refs_on_table(
+    segments: Sequence[PlacedSegment], right: np.ndarray, away: np.ndarray
+) -> list[ObjectRef]:
+    """:func:`distinguishing_refs` of ``segments``, placed on the table by their centroids
+    along ``right`` and ``away`` ((3,) world unit vectors: to the right, away from the
+    camera)."""
+    return distinguishing_refs(
+        [
+            (
+                s.id,
+                s.color,
+                list(s.place),
+                (float(s.centroid_world @ right), float(s.centroid_world @ away)),
+                float(s.volume_m3),
+            )
+            for s in segments
+        ]
+    )
+
+
+def short_name(ref: ObjectRef) -> str:
+    """The words of a segment's name for a picture's label: "front yellow", "red"."""
+    return " ".join(w for w in (ref.size, ref.place, ref.color) if w)
+
+
+def scene_refs(seg: Segmentation) -> list[ObjectRef]:
+    """How the robot names each segment of ``seg`` (:func:`refs_on_table` on the table frame
+    of its cloud): no two segments of one colour share a name when their place or size tells
+    them apart."""
+    R = seg.cloud.table_axes()
+    return refs_on_table(seg.segments, R[0], R[1])

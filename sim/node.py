@@ -13,6 +13,7 @@ from bus.errors import ConfigError
 from bus.messages import Ack, Empty, GroundTruth, ResetRequest
 from bus.node import NodeHandle
 from bus.rpc import Server
+from bus.wording import counted
 from sim.scene_file import scene_from_yaml
 from sim.twin import Twin
 
@@ -52,7 +53,9 @@ def serve_sim(node: NodeHandle, twin: Twin) -> list[Server]:
             return Ack(ok=False, message=str(exc))
         name = twin.scene.name
         log.info("sim/reset: scene %r with %d objects", name, len(twin.scene.objects))
-        return Ack(ok=True, message=f"scene {name!r} loaded ({len(twin.scene.objects)} objects)")
+        return Ack(
+            ok=True, message=f"scene {name!r} loaded ({counted(len(twin.scene.objects), 'object')})"
+        )
 
     return [
         node.serve("ground_truth", ground_truth, Empty),

@@ -34,22 +34,16 @@ from behaviours.commands._common import (
     positive_seconds,
     whole,
 )
-from bus.acts import ActKind, DialogAct, ObjectRef
+from bus.acts import ActKind, DialogAct
 from bus.errors import InputError
+from bus.wording import counted
 from dialog.console import CONSOLE
-from dialog.refs import refs_on_table
 from dialog.session import DialogSession, LogEntry
 from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
+from perception.attributes import scene_refs
 from perception.types import Segmentation
 
 log = logging.getLogger(__name__)
-
-
-def scene_refs(seg: Segmentation) -> list[ObjectRef]:
-    """The segments as the dialog sees them: id, colour, and the place (or size) word that
-    tells segments of one colour apart (:func:`dialog.refs.refs_on_table`)."""
-    R = seg.cloud.table_axes()
-    return refs_on_table(seg.segments, R[0], R[1])
 
 
 class SpeakingOracle:
@@ -209,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     assert result is not None
     CONSOLE.line(
         sys.stdout,
-        f"{args.input}: {final.n_segments} segments ({result.reason}) → "
+        f"{args.input}: {counted(final.n_segments, 'segment')} ({result.reason}) → "
         f"{out / 'labels.png'}, {out / 'segments.json'}, {out / 'overlay.png'}",
     )
     return 0

@@ -44,6 +44,7 @@ from behaviours.config import load_config
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from bus.wording import counted
 from perception.types import Segmentation
 
 if TYPE_CHECKING:
@@ -470,7 +471,7 @@ def run_eval(args: argparse.Namespace) -> int:
     hp = summary["helped_point_accuracy"]
     if hp["scenes"]:
         print(
-            f"point accuracy of helped objects ({hp['scenes']} scenes): "
+            f"point accuracy of helped objects ({counted(hp['scenes'], 'scene')}): "
             f"{hp['before']:.3f} → {hp['after']:.3f} ({100 * hp['gain']:+.1f} points)"
         )
     print(

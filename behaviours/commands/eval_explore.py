@@ -56,6 +56,7 @@ from behaviours.commands.scene import add_random_args, gap_m
 from behaviours.config import AppConfig
 from bus.errors import ConfigError, InputError
 from bus.keys import DEFAULT_ROBOT
+from bus.wording import counted
 
 log = logging.getLogger(__name__)
 
@@ -424,7 +425,8 @@ def _line(s: dict[str, Any]) -> str:
         return f"FAILED after {s['wall_seconds']:.1f} s: {s['error']}"
     return (
         f"{s['segmented']} of {s['objects']} segmented, overlap F {s['overlap_f']:.3f}, "
-        f"{s['pushes']} pushes, {s['questions']} questions, {s['seconds']:.1f} s "
+        f"{counted(s['pushes'], 'push')}, {counted(s['questions'], 'question')}, "
+        f"{s['seconds']:.1f} s "
         f"(wall {s['wall_seconds']:.1f} s): {s['verdict']}"
     )
 
@@ -544,18 +546,18 @@ def _total_line(total: dict[str, Any]) -> str:
     f_mean = total["overlap_f_mean"]
     per_obj = total["pushes_per_object"]
     return (
-        f"{total['scenes']} scenes ({total['scenes_failed']} failed, {total['scenes_whole']} "
-        "whole"
+        f"{counted(total['scenes'], 'scene')} ({total['scenes_failed']} failed, "
+        f"{total['scenes_whole']} whole"
         + (
             f"; {total['scenes_interrupted']} interrupted, left out"
             if total["scenes_interrupted"]
             else ""
         )
-        + f"): {total['segmented']} of {total['objects']} objects segmented"
+        + f"): {total['segmented']} of {counted(total['objects'], 'object')} segmented"
         + (f" ({100 * share:.0f} %)" if share is not None else "")
         + (f", mean overlap F {f_mean:.3f}" if f_mean is not None else "")
         + (f", {per_obj:.2f} pushes per object" if per_obj is not None else "")
-        + f", {total['questions']} questions"
+        + f", {counted(total['questions'], 'question')}"
         + (
             f", {total['seconds_mean']:.1f} s per run (max {total['seconds_max']:.1f}; "
             f"{total['seconds_per_object']:.1f} s per object)"

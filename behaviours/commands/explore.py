@@ -27,6 +27,7 @@ from behaviours.commands._common import (
 from behaviours.config import AppConfig, BudgetConfig, load_config
 from bus.errors import ConfigError
 from bus.session import open_session
+from bus.wording import counted
 
 if TYPE_CHECKING:
     from behaviours.wiring import Embedded, RunResult
@@ -222,12 +223,13 @@ def print_outcome(result: RunResult) -> None:
     print(f"verdict: {result.verdict or result.status}")
     if m.get("ground_truth"):
         print(
-            f"segmented {m['segmented']} of {m['objects']} objects, "
-            f"overlap F {m['overlap_f']:.3f}, {m['pushes']} pushes, "
-            f"{m['questions']} questions, {m['seconds']:.1f} s"
+            f"segmented {m['segmented']} of {counted(m['objects'], 'object')}, "
+            f"overlap F {m['overlap_f']:.3f}, {counted(m['pushes'], 'push')}, "
+            f"{counted(m['questions'], 'question')}, {m['seconds']:.1f} s"
         )
     else:
-        print(f"{m.get('pushes', 0)} pushes, {m.get('questions', 0)} questions (no ground truth)")
+        pushes, questions = int(m.get("pushes", 0)), int(m.get("questions", 0))
+        print(f"{counted(pushes, 'push')}, {counted(questions, 'question')} (no ground truth)")
     if result.report is not None:
         print(f"report: {result.report}")
     if result.run_file is not None:

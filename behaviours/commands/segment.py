@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from behaviours.commands._common import add_config_arg, intrinsics_text, output_dir, path_arg
 from bus.errors import IntersegError
+from bus.wording import counted
 
 if TYPE_CHECKING:
     import numpy as np
@@ -87,10 +88,16 @@ def segments_json(seg: Segmentation, seconds: float, source: str) -> dict[str, A
     }
 
 
-def overlay(rgb: np.ndarray, labels: np.ndarray, names: dict[int, str] | None = None) -> np.ndarray:
+def overlay(
+    rgb: np.ndarray,
+    labels: np.ndarray,
+    names: dict[int, str] | None = None,
+    said: dict[int, str] | None = None,
+) -> np.ndarray:
     """(H, W, 3) uint8 BGR image (for ``cv2.imwrite``): :func:`behaviours.images.overlay`, each
     segment tinted in the colour ``names`` gives it (the robot's name for it; neutral without
-    one), numbered and named; a frame without colour is drawn on grey."""
+    one), numbered and labelled with ``said`` (default: the colour name) on the segment; a
+    frame without colour is drawn on grey."""
     import numpy as np
 
     from behaviours.images import overlay as picture
@@ -98,7 +105,7 @@ def overlay(rgb: np.ndarray, labels: np.ndarray, names: dict[int, str] | None = 
     shown = np.asarray(rgb, np.uint8)
     if not shown.any():
         shown = np.full_like(shown, 96)
-    return np.ascontiguousarray(picture(shown, labels, names=names)[..., ::-1])
+    return np.ascontiguousarray(picture(shown, labels, names=names, said=said)[..., ::-1])
 
 
 def run(args: argparse.Namespace) -> int:
@@ -107,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
     from behaviours.config import load_config
     from hw.replay import Intrinsics, load_frame
+    from perception.attributes import scene_refs, short_name
     from perception.segment import segment_frame
 
     segment = load_config(args.config).perception.segment  # a bad file: nothing is read
@@ -121,12 +129,15 @@ def run(args: argparse.Namespace) -> int:
     (out / "segments.json").write_text(
         json.dumps(segments_json(seg, seconds, str(args.input)), indent=2) + "\n"
     )
-    names = {s.id: s.color for s in seg.segments}
-    cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels, names))
+    # each segment as the robot names it: two of one colour told apart by place or size
+    said = {int(r.id or 0): short_name(r) for r in scene_refs(seg)}
+    colours = {s.id: s.color for s in seg.segments}
+    cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels, colours, said))
     print(
-        f"{args.input}: {seg.n_segments} segments in {seconds:.2f} s → "
+        f"{args.input}: {counted(seg.n_segments, 'segment')} in {seconds:.2f} s → "
         f"{out / 'labels.png'}, {out / 'segments.json'}, {out / 'overlay.png'}"
     )
     for s in seg.segments:
-        print(f"  {s.id}: {s.color:6s} {s.n_points:5d} points  {', '.join(s.place)}")
+        places = ", ".join(s.place)
+        print(f"  {s.id}: {s.color:6s} {s.n_points:5d} points  {places:20s} {said[s.id]}")
     return 0

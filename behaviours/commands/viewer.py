@@ -18,6 +18,7 @@ from behaviours.commands._common import (
     wait_for_interrupt,
 )
 from bus.keys import Node, key
+from bus.wording import counted
 
 
 def register(sub: Any) -> None:
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         with serve_viewer(state, args.port, "--port") as server:
             n = len(state.records or [])
             print(
-                f"interseg viewer: {path} ({n} ticks) at {server.url}; Ctrl-C stops",
+                f"interseg viewer: {path} ({counted(n, 'tick')}) at {server.url}; Ctrl-C stops",
                 file=sys.stderr,
             )
             if args.open:
@@ -78,8 +79,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"interseg viewer: receiving the tree from {where}", file=sys.stderr)
         if was_live and state.mode == "run":
             print(
-                f"interseg viewer: the run is over ({len(state.ticks())} ticks received); the "
-                f"page stays at {url} as a recorded run — Ctrl-C stops it",
+                f"interseg viewer: the run is over ({counted(len(state.ticks()), 'tick')} "
+                f"received); the page stays at {url} as a recorded run — Ctrl-C stops it",
                 file=sys.stderr,
             )
 

@@ -10,6 +10,7 @@ from behaviours import blackboard as bbk
 from behaviours.leaves import Board, StepFailed
 from behaviours.steps.state import board_cfg, board_get, board_scene
 from bus.acts import ActKind, DialogAct
+from bus.wording import counted
 
 if TYPE_CHECKING:
     from behaviours.config import BudgetConfig
@@ -40,7 +41,7 @@ def start_run(bb: Board) -> str:
     who = "with a person" if cfg.person else "autonomously"
     return (
         f"exploring {who}: {push_budget_words(cfg.budget)}, "
-        f"≤ {cfg.budget.max_questions} questions, ≤ {cfg.budget.max_seconds:.0f} s"
+        f"≤ {counted(cfg.budget.max_questions, 'question')}, ≤ {cfg.budget.max_seconds:.0f} s"
     )
 
 
@@ -50,8 +51,8 @@ def push_budget_words(b: BudgetConfig) -> str:
     if not b.may_push():
         return "no pushes"
     if b.max_pushes is not None:
-        return f"≤ {b.max_pushes} pushes"
-    return f"≤ {b.pushes_per_segment} pushes a segment (≤ {b.push_cap})"
+        return f"≤ {counted(b.max_pushes, 'push')}"
+    return f"≤ {counted(b.pushes_per_segment, 'push')} a segment (≤ {b.push_cap})"
 
 
 def uncertain(bb: Board) -> list[tuple[int, float]]:
@@ -105,7 +106,10 @@ def questions_left(bb: Board) -> tuple[bool, str]:
     """The question budget is not spent."""
     cfg = board_cfg(bb)
     n = int(board_get(bb, bbk.QUESTIONS, 0) or 0)
-    return n < cfg.budget.max_questions, f"{n} of {cfg.budget.max_questions} questions asked"
+    return (
+        n < cfg.budget.max_questions,
+        f"{n} of {counted(cfg.budget.max_questions, 'question')} asked",
+    )
 
 
 def has_question(bb: Board) -> tuple[bool, str]:

@@ -14,6 +14,7 @@ from behaviours.steps.state import SceneState, board_cfg, board_get, board_scene
 from bus.keys import Node
 from bus.manipulation_msgs import PushOutcome, PushStatus
 from bus.messages import ArmRequest, MoveOutcome, MoveStatus
+from bus.wording import counted, prefixed
 
 
 def give_up(bb: Board) -> str:
@@ -85,11 +86,11 @@ def take_stock(bb: Board) -> str:
     elif not left:
         verdict = "nothing left to try"
     elif pushes >= push_budget(bb) and not can_still_ask:
-        verdict = f"budget spent: {pushes} pushes, {questions} questions"
+        verdict = f"budget spent: {counted(pushes, 'push')}, {counted(questions, 'question')}"
     elif elapsed >= cfg.budget.max_seconds:
         verdict = f"out of time ({elapsed:.0f} s)"
     elif int(board_get(bb, bbk.ROUND, 0) or 0) >= cfg.budget.max_rounds:
-        verdict = f"{cfg.budget.max_rounds} rounds done"
+        verdict = f"{counted(cfg.budget.max_rounds, 'round')} done"
     bb.set(bbk.VERDICT, verdict, overwrite=True)
     n = len(left)
     return verdict or f"{n} uncertain segment{'' if n == 1 else 's'} left"
@@ -127,7 +128,7 @@ def home_call(cfg: AppConfig) -> Call:
 
     def on_reply(bb: Board, out: MoveOutcome) -> str:
         if out.status is not MoveStatus.REACHED:
-            raise StepFailed(f"arm/home: {out.status.value}: {out.reason}")
+            raise StepFailed(f"arm/home: {prefixed(out.status.value, out.reason)}")
         return "the arm is home, out of view"
 
     return Call(

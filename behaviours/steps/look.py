@@ -31,6 +31,7 @@ from bus.perception_msgs import (
     SegmentationMsg,
     SegmentRequest,
 )
+from bus.wording import counted
 
 
 def capture_call(cfg: AppConfig) -> Call:
@@ -213,7 +214,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         two = _untrust_shared(bb, st.labels, seen, confident)
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
-        kept = f"; {n} verified objects kept" if n else ""
+        kept = f"; {counted(n, 'verified object')} kept" if n else ""
         found = f"; {followed} followed to where a push moved them" if followed else ""
         return msg + kept + found + two
 

@@ -27,6 +27,7 @@ from bus.perception_msgs import (
     PushTrackReply,
     PushTrackRequest,
 )
+from bus.wording import prefixed
 from manipulation.push_ask import PushMemory
 
 
@@ -193,14 +194,14 @@ def _push_reply(bb: Board, out: PushOutcome) -> str:
     _count_push(bb, target, out)
     bb.set(bbk.PUSH_OUTCOME, out, overwrite=True)
     _log_push(bb, st, target, out)
-    why = f": {out.reason}" if out.reason else ""
+    what = f"push of {st.describe(target)}: {prefixed(out.status.value, out.reason)}"
     if out.status is PushStatus.STOPPED:
         # Someone stopped the arm (Ctrl-C, the wrench guard, an operator's arm/stop): the
         # run ends here; nothing pushes again. A push that failed inside manipulation (a
         # time-out, the arm's IK, a lost reply) is FAILED and the tree goes on.
-        bb.set(bbk.VERDICT, f"stopped: push of {st.describe(target)}{why}", overwrite=True)
+        bb.set(bbk.VERDICT, prefixed("stopped", what), overwrite=True)
     if not has_pushed(out):
-        raise StepFailed(f"push of {st.describe(target)}: {out.status.value}{why}")
+        raise StepFailed(what)
     d = float(np.linalg.norm(out.push_vector_world))
     done = f"pushed {st.describe(target)} by {d * 100:.0f} cm with {out.arm_id}"
     return done if out.status is PushStatus.PUSHED else f"{done}, then {out.reason}"

@@ -17,6 +17,7 @@ from bus.perception_msgs import (
     SegmentationMsg,
     SegmentInfo,
 )
+from bus.wording import counted
 from manipulation.push_ask import PushMemory
 
 
@@ -379,7 +380,7 @@ def adopt(bb: Board, new: SceneState) -> str:
     if isinstance(old, SceneState) and old.scene_id != new.scene_id:
         bb.set(bbk.QUESTION, None, overwrite=True)  # a new scene: the dialog starts over
     colours = ", ".join(s.color for s in new.segments) or "none"
-    return f"{len(new.segments)} segments ({colours})"
+    return f"{counted(len(new.segments), 'segment')} ({colours})"
 
 
 SEG_WRITES = (

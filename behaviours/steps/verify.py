@@ -26,6 +26,7 @@ from bus.perception_msgs import (
     ResegmentKind,
     SegmentationMsg,
 )
+from bus.wording import counted
 
 
 def _moved_segment(st: SceneState, analysis: PushTrackReply) -> tuple[int, float]:
@@ -78,9 +79,8 @@ def verify_push(bb: Board) -> str:
         confident[sid] = "pushed"
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         _note_segment(bb, analysis, sid)
-        return (
-            f"{st.describe(sid)} {how} ({share:.0%} of it, {analysis.n_verified} points verified)"
-        )
+        points = counted(analysis.n_verified, "point")
+        return f"{st.describe(sid)} {how} ({share:.0%} of it, {points} verified)"
     bb.set(bbk.SPLIT, sid, overwrite=True)
     return f"only {share:.0%} of {st.describe(sid)} moved: it holds more than one object"
 

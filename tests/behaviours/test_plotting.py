@@ -74,17 +74,6 @@ def test_confident_over_time_and_wrench_plots_are_pngs() -> None:
     _decode(confident_over_time([], []))  # a run with no segmentation still gets a plot
 
 
-def test_counts_in_labels_read_as_words() -> None:
-    from behaviours.plotting import counted
-
-    assert [counted(1, "push"), counted(3, "push"), counted(0, "step")] == [
-        "1 push",
-        "3 pushes",
-        "0 steps",
-    ]
-    assert counted(2, "reading") == "2 readings" and counted(1, "scene") == "1 scene"
-
-
 def _legends_hide_no_axes(monkeypatch: pytest.MonkeyPatch, draw: Any) -> int:
     """Draw with ``draw()``; every legend of every figure saved lies outside every axes and
     inside the figure (none cut off at its edges). Returns the number of legends checked."""

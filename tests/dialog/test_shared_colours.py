@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from behaviours.commands.ask import left_as_it_is
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
-from dialog.refs import distinguishing_refs
+from perception.attributes import distinguishing_refs
 
 
 def test_a_colour_of_its_own_keeps_its_scene_place() -> None:
@@ -80,3 +80,59 @@ def test_the_person_names_a_same_coloured_segment_by_its_size() -> None:
     for seed in range(5):
         said = SimulatedSpeaker(SpeakerConfig(seed=seed)).describe(2, refs, None)
         assert "blue" in said and any(w in said for w in ("small", "little")), said
+
+
+def _boxes_in_a_row(colours: list[tuple[float, float, float]], xs: list[float]):  # type: ignore[no-untyped-def]
+    """A segmentation of one 5 cm box per colour at table x ``xs`` (metres), one row."""
+    import numpy as np
+
+    from perception.segment import make_segmentation
+    from perception.types import SceneCloud
+
+    grid = np.arange(0.0, 0.05 + 1e-9, 0.01)
+    box = np.stack(np.meshgrid(grid, grid, grid, indexing="ij"), axis=-1).reshape(-1, 3)
+    pts = np.concatenate([box + np.array([x, 0.0, 0.0]) for x in xs])
+    colors = np.concatenate([np.tile(c, (len(box), 1)) for c in colours]).astype(np.float32)
+    labels = np.repeat(np.arange(1, len(xs) + 1), len(box)).astype(np.int32)
+    T = np.eye(4)
+    T[:3, :3] = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # camera looks along +y
+    T[:3, 3] = [0.0, -0.8, 0.5]
+    cloud = SceneCloud(
+        points_world=pts,
+        colors=colors,
+        pixel_index=np.arange(len(pts), dtype=np.int64),
+        image_shape=(1, len(pts)),
+        plane=np.array([0.0, 0.0, 1.0, 0.0]),
+        T_world_cam=T,
+    )
+    return make_segmentation(cloud, labels)
+
+
+def test_the_robot_names_two_segments_of_one_colour_apart_and_understands_its_names() -> None:
+    """Two yellow boxes between a green and a red one: the analysis' Scene names each yellow
+    segment with a place of its own, the robot's question about each says it, and an answer
+    naming the segment that way is about that segment (before: "the yellow segment" for
+    both, with no way to tell which)."""
+    from dialog.session import DialogSession
+    from perception.analysis import SceneAnalysis
+
+    green, yellow, red = (0.1, 0.7, 0.1), (0.95, 0.85, 0.1), (0.85, 0.1, 0.1)
+    seg = _boxes_in_a_row([green, yellow, yellow, red], [-0.30, -0.06, 0.06, 0.30])
+    assert [s.color for s in seg.segments] == ["green", "yellow", "yellow", "red"]
+    sa = SceneAnalysis(seg, lambda s: [(sid, 0.5) for sid in s.ids])
+    scene = sa.start()[0]
+    assert scene.kind is ActKind.SCENE
+    names = {r.id: (r.place, r.size) for r in scene.objects if r.color == "yellow"}
+    assert len(names) == 2 and len(set(names.values())) == 2, names
+    said = []
+    for sid in names:
+        session = DialogSession()
+        ask = DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=sid))
+        question = session.from_analysis([scene, ask])[-1]
+        session.delivered(question)
+        said.append(question.text)
+        name = question.text.split("split ", 1)[1].rstrip("?")  # "the <place> yellow segment"
+        assert "yellow" in name and name != "the yellow segment", question.text
+        turn = session.hear_text(f"{name} is two objects")
+        assert [a.object.id for a in turn.to_analysis if a.object is not None] == [sid], turn
+    assert said[0] != said[1], said

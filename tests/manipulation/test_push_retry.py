@@ -124,7 +124,8 @@ def test_a_contact_plans_again_from_another_side_and_a_failure_or_stop_ends_the_
     for end in (ExecStatus.FAILED, ExecStatus.STOPPED):
         planner = _Planner()
         out, done = _push(monkeypatch, planner, PushAsk(), end, ExecStatus.PUSHED)
-        assert out.status is end and len(done) == 1 and out.reason == f"{end.value}: {end.value}"
+        assert out.status is end and len(done) == 1
+        assert out.reason == end.value  # said once (was "stopped: stopped")
 
 
 def test_a_repeat_avoids_the_directions_tried_and_lowers_the_finger_tips(

@@ -142,6 +142,7 @@ def test_a_stop_ends_the_push_in_every_stage_and_nothing_retries(rig, n: int) ->
     )
     assert out.status is PushStatus.STOPPED, out
     assert out.stage in STAGES or out.stage == "lift", out
+    assert out.reason.startswith("stopped during") and "stopped: stopped" not in out.reason, out
     # a loaded machine may deliver the stop after the n-th move ended; whatever stage it meets,
     # no move starts once the driver has acknowledged it
     (acked,) = stop_acked

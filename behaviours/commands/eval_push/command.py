@@ -24,6 +24,7 @@ from behaviours.commands.eval_push.results import (
 from behaviours.commands.eval_push.trial import run_trial
 from behaviours.config import load_config
 from bus.errors import InputError
+from bus.wording import counted
 
 
 def run(args: argparse.Namespace) -> int:
@@ -150,7 +151,7 @@ def print_summary(result: EvalPushResult) -> None:
     )
     if d["n_open3d_comparisons"]:
         print(
-            f"{reloc}; on the {d['n_open3d_comparisons']} pushes compared: "
+            f"{reloc}; on the {counted(d['n_open3d_comparisons'], 'push')} compared: "
             f"ours {d['ours_success_on_open3d_pushes']:.3f}, Open3D coloured ICP "
             f"{d['open3d_coloured_icp_success']:.3f}"
         )
