@@ -79,7 +79,7 @@ def zenoh_config(cfg: BusConfig, connect: list[str], listen: list[str]) -> zenoh
         try:
             conf = zenoh.Config.from_file(str(path))
         except Exception as exc:
-            raise ConfigError(f"{path}: invalid zenoh config: {exc}") from exc
+            raise ConfigError(f"{path}: invalid zenoh config: {zenoh_reason(exc)}") from exc
     else:
         conf = zenoh.Config()
     mode = cfg.mode if cfg.mode is not None else (None if cfg.config_file else "peer")
@@ -96,7 +96,7 @@ def zenoh_config(cfg: BusConfig, connect: list[str], listen: list[str]) -> zenoh
         for key, value in cfg.extra.items():
             conf.insert_json5(key, value)
     except Exception as exc:
-        raise ConfigError(f"invalid bus setting: {exc}") from exc
+        raise ConfigError(f"invalid bus setting: {zenoh_reason(exc)}") from exc
     return conf
 
 
@@ -136,11 +136,32 @@ def _is_loopback(endpoint: str) -> bool:
     return host in ("127.0.0.1", "localhost", "::1")
 
 
+def zenoh_reason(exc: BaseException) -> str:
+    """What a zenoh error says, on one line, without the Rust source location zenoh appends
+    (``… at /root/.cargo/…/lib.rs:1486.``): that path means nothing to the user."""
+    text = " ".join(str(exc).split())
+    text = re.sub(r"\s+at (?:/|[A-Za-z]:\\)\S+\.rs(?::\d+)*\.?", "", text).strip()
+    # serde's debug print of its error, and the JSON5 parser's drawing of the line
+    serde = re.search(
+        r'Message \{ msg: "(.*?)", location: Some\(Location \{ line: (\d+), column: (\d+) \}\)',
+        text,
+    )
+    if serde:
+        return f"line {serde.group(2)}, column {serde.group(3)}: {serde.group(1)}"
+    serde = re.search(r'Message \{ msg: "(.*?)", location: None \}', text)
+    if serde:
+        return serde.group(1)
+    pest = re.search(r"--> (\d+):(\d+) .*?\| = (.+)$", text)
+    if pest:
+        return f"line {pest.group(1)}, column {pest.group(2)}: {pest.group(3)}"
+    return text
+
+
 def _open(conf: zenoh.Config) -> zenoh.Session:
     try:
         return zenoh.open(conf)
     except Exception as exc:
-        text = re.sub(r"\s+at /\S+", "", " ".join(str(exc).split()))  # zenoh's source paths
+        text = zenoh_reason(exc)
         busy = re.search(r"listener bound to (\S+?):? \[", text)
         if busy and "Address already in use" in text:
             raise ConfigError(

@@ -330,10 +330,12 @@ def _make_folder(folder: Path, flag: str, shown: Path) -> None:
 
 
 def bus_config(args: argparse.Namespace) -> BusConfig:
-    """The BusConfig the bus options describe."""
-    from bus.session import BusConfig
+    """The BusConfig the bus options describe; a ``--zenoh-config`` file zenoh cannot read
+    is refused here, naming the flag."""
+    from bus.errors import ConfigError
+    from bus.session import BusConfig, zenoh_config
 
-    return BusConfig(
+    cfg = BusConfig(
         connect=tuple(args.connect),
         listen=tuple(args.listen),
         config_file=None if args.zenoh_config is None else str(args.zenoh_config),
@@ -341,6 +343,12 @@ def bus_config(args: argparse.Namespace) -> BusConfig:
         scouting=bool(args.scouting),
         rendezvous=args.rendezvous,
     )
+    if cfg.config_file is not None:
+        try:
+            zenoh_config(cfg, list(cfg.connect), list(cfg.listen))
+        except ConfigError as exc:
+            raise InputError(f"--zenoh-config {exc}") from exc
+    return cfg
 
 
 def wait_for_interrupt() -> None:

@@ -6,8 +6,8 @@ import argparse
 import sys
 from typing import Any
 
-from behaviours.commands._common import existing_dir, number, path_arg, seed, whole
-from bus.errors import ConfigError, InputError
+from behaviours.commands._common import existing_dir, number, output_file, path_arg, seed, whole
+from bus.errors import InputError
 from sim.random_scenes import DEFAULT_GAP_M
 
 
@@ -86,15 +86,17 @@ def run_random(args: argparse.Namespace) -> int:
     from sim.random_scenes import random_scene
     from sim.scene_file import scene_to_yaml
 
-    scene = random_scene(args.objects, args.seed, models_dir=args.models, gap_m=gap_m(args))
+    gap = gap_m(args)
+    if args.out is not None:
+        output_file(args.out, "--out")  # before the work, naming the flag
+    scene = random_scene(args.objects, args.seed, models_dir=args.models, gap_m=gap)
     text = scene_to_yaml(scene)
     if args.out is None:
         sys.stdout.write(text)
         return 0
     try:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text, encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"cannot write scene to {args.out}: {exc}") from exc
+        raise InputError(f"--out {args.out}: cannot be written: {exc.strerror or exc}") from exc
     print(args.out)
     return 0

@@ -304,10 +304,24 @@ def test_a_garbage_endpoint_is_refused(command: list[str], capsys) -> None:  # t
     refused([*command, "--listen", "127.0.0.1"], capsys, "--listen")
 
 
-def test_a_garbage_zenoh_config_is_one_line_naming_the_file(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("{garbage\n", "line 1"),  # not JSON5
+        ('{mode: "bogus"}\n', "unknown variant `bogus`"),  # JSON5, not a zenoh config
+        ("{no_such_key: 3}\n", "unknown field `no_such_key`"),
+        ('{listen: {endpoints: ["garbage"]}}\n', "garbage"),
+    ],
+)
+@pytest.mark.parametrize("command", [["viewer"], ["serve", "dialog"], ["serve", "perception"]])
+def test_a_garbage_zenoh_config_is_one_line_naming_the_flag_and_file(  # type: ignore[no-untyped-def]
+    tmp_path: Path, capsys, command: list[str], text: str, says: str
+) -> None:
+    """What zenoh says is wrong, without the Rust source path zenoh appends to it."""
     garbage = tmp_path / "zenoh.json5"
-    garbage.write_text("{garbage\n")
-    refused(["viewer", "--zenoh-config", str(garbage)], capsys, str(garbage))
+    garbage.write_text(text)
+    line = refused([*command, "--zenoh-config", str(garbage)], capsys, "--zenoh-config", says)
+    assert str(garbage) in line and ".rs" not in line and "Message {" not in line, line
 
 
 @pytest.mark.parametrize(

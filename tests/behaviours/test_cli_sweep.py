@@ -34,6 +34,9 @@ CASES: list[tuple[list[str], str]] = [
     (["scene", "random", "--gap-cm", "-1", "1"], "--gap-cm"),
     (["scene", "random", "--gap-cm", "0", "12"], "--gap-cm"),  # the twin's widest gap is 10
     (["scene", "random", "--out", ""], "--out"),
+    (["scene", "random", "--out", "{tmp}"], "--out"),  # a folder
+    (["scene", "random", "--out", "{file}/scene.yaml"], "--out"),  # under a file
+    (["scene", "random", "--out", "/proc/scene.yaml"], "--out"),  # a folder nobody writes
     (["scene", "random", "--models", ""], "--models"),
     # explore and session
     *[
