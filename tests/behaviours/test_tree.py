@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -363,8 +366,26 @@ def _serve_perception(session, world: FakeWorld) -> NodeHandle:  # type: ignore[
     return perc
 
 
+def _perception_process(endpoint: str) -> subprocess.Popen[str]:
+    """The fake perception of ``perception_process.py`` in its own process, once it serves."""
+    here = Path(__file__).resolve().parent
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(here.parents[1]), str(here)])}
+    proc = subprocess.Popen(
+        [sys.executable, str(here / "perception_process.py"), endpoint],
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    return proc
+
+
 @pytest.mark.slow
 def test_perception_killed_mid_run_the_tree_waits_and_carries_on(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The perception process dies while it serves the run's first segment request (killed
+    when it says it has the request, so the request is in flight whatever the load): the leaf
+    fails naming perception/segment, the tree waits for the node, and once a new perception
+    node is on the bus (started only after that failure) the run carries on to its end."""
     from bus.session import BusConfig, free_loopback_endpoint, open_session
 
     hub_ep = free_loopback_endpoint()
@@ -373,36 +394,51 @@ def test_perception_killed_mid_run_the_tree_waits_and_carries_on(tmp_path) -> No
     def peer():  # type: ignore[no-untyped-def]
         return open_session(BusConfig(connect=(hub_ep,), listen=("tcp/127.0.0.1:0",)))
 
-    tree_s, perc_s = peer(), peer()
-    world = FakeWorld(segment_delay_s=0.8)
+    tree_s = peer()
+    world = FakeWorld()
     lines: list[str] = []
+    met_it = threading.Event()
     later: list = []  # type: ignore[type-arg]
-    cfg = dataclasses.replace(_cfg(max_pushes=2), timeouts=TimeoutConfig(service_wait_s=10.0))
+    killed: list[bool] = []
+    cfg = dataclasses.replace(_cfg(max_pushes=2), timeouts=TimeoutConfig(service_wait_s=30.0))
+
+    def progress(line: str) -> None:
+        lines.append(line)
+        if "FAIL Segment" in line:
+            met_it.set()
+
+    proc = _perception_process(hub_ep)
     try:
         with serve_world(hub, world, with_perception=False):
-            later.append(_serve_perception(perc_s, world))
 
             def kill_and_restart() -> None:
-                time.sleep(0.6)  # the first segment request is in flight
-                perc_s.close()  # the perception process dies
-                time.sleep(0.8)
-                s2 = peer()
-                later.append(s2)
-                later.append(_serve_perception(s2, world))
+                assert proc.stdout is not None
+                if proc.stdout.readline().strip() != "serving segment":
+                    return
+                proc.kill()  # the perception process dies with the request in flight
+                proc.wait()
+                killed.append(True)
+                if met_it.wait(60.0):  # only after the tree met perception gone
+                    s2 = peer()
+                    later.append(s2)
+                    later.append(_serve_perception(s2, world))
 
             t = threading.Thread(target=kill_and_restart)
             t.start()
-            result = run_tree(tree_s, cfg, tmp_path, lines.append)
+            result = run_tree(tree_s, cfg, tmp_path, progress)
             t.join()
     finally:
+        proc.kill()
+        proc.wait()
         for s in [*later, tree_s, hub]:
             s.close()  # sessions and node handles
+    assert killed, lines
     assert not [ln for ln in lines if "FAIL Done?" in ln]  # conditions say yes/no
     assert [ln for ln in lines if "no   Done?" in ln]
     fails = [ln for ln in lines if "FAIL Segment" in ln]
     assert fails and "perception/segment" in fails[0], lines
     assert result.verdict == "every segment is confident", lines
-    assert world.calls["segment"] >= 2
+    assert world.calls["segment"] >= 1  # the new perception node segmented
 
 
 @pytest.mark.slow
