@@ -263,8 +263,14 @@ def test_a_push_stopped_by_someone_else_ends_the_run_and_nothing_pushes_again(
 
     def stopped_push(req: PushRequest) -> PushOutcome:
         pushes.append(req)
+        # as the manipulation service's retry layer used to pass it on: the prefix stacked
         return PushOutcome(
-            PushStatus.STOPPED, "stopped during push", np.zeros(3), np.zeros(3), "arm0", "push"
+            PushStatus.STOPPED,
+            "stopped: stopped during push",
+            np.zeros(3),
+            np.zeros(3),
+            "arm0",
+            "push",
         )
 
     try:
@@ -277,6 +283,7 @@ def test_a_push_stopped_by_someone_else_ends_the_run_and_nothing_pushes_again(
     assert len(pushes) == 1
     assert result.verdict.startswith("stopped: push of segment"), result.verdict
     assert "stopped during push" in result.verdict
+    assert result.verdict.count("stopped:") == 1, result.verdict  # said once
     assert exit_status(result) == 1
     assert load_run(tmp_path / "run.jsonl")[-1]["verdict"] == result.verdict
 
