@@ -458,6 +458,11 @@ def run_eval(args: argparse.Namespace) -> int:
         )
     summary = summarise(results, args.interact, args.max_questions, args.by)
     m = summary["mean"]
+    if not summary["n_scenes"]:  # no table of zeros for scenes that were never scored
+        print(f"scenes: 0 ({summary['n_failed']} failed): nothing scored")
+        if args.json:
+            Path(args.json).write_text(json.dumps(summary, indent=1))
+        return 1
     print(f"scenes: {summary['n_scenes']} ({summary['n_failed']} failed)")
     print(f"{'':10s} " + " ".join(f"{k:>14s}" for k in m["before"]))
     for label, row in (

@@ -511,3 +511,12 @@ def test_ask_log_nothing_can_create_is_refused_before_the_work(
         pytest.skip("needs /proc")
     monkeypatch.setattr("sys.stdin", open(os.devnull))  # noqa: SIM115
     refused(["ask", str(pcd), "--log", "/proc/x.jsonl"], capsys, "--log", "/proc/x.jsonl")
+
+
+def test_eval_of_frames_that_all_fail_prints_no_table_of_zeros(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    bad = tmp_path / "scene.yaml"
+    bad.write_text("objects: []\n")
+    assert main(["eval", str(bad)]) == 1
+    out, err = capsys.readouterr()
+    assert "skipped" in err and "not a .pcd file" in err, err
+    assert out.strip() == "scenes: 0 (1 failed): nothing scored", out
