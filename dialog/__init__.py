@@ -21,8 +21,8 @@
   barge-in, the threaded module runner, the conversation loop.
 - :mod:`dialog.console` — the person's terminal, shared by the robot's lines and the
   tree's progress lines.
-- :mod:`dialog.refs` — object concepts ↔ the dialog acts' ``ObjectRef``, and the segments
-  placed on the table for their names.
+- :mod:`dialog.refs` — object concepts ↔ the dialog acts' ``ObjectRef`` (the names that tell
+  segments of one colour apart are made in :mod:`perception.attributes`).
 - :mod:`dialog.service` — ``dialog/ask`` on the bus.
 - :mod:`dialog.simulated_speaker` — the simulated person's wordings (``oracle-speech``).
 

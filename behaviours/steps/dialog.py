@@ -24,8 +24,8 @@ from perception.attributes import refs_on_table
 
 def scene_refs_of(st: SceneState) -> list[ObjectRef]:
     """The segments as the dialog names them: segments that share a colour told apart by
-    their place among them or their size (:func:`perception.attributes.distinguishing_refs`), on the
-    table plane as the camera sees it (world z up)."""
+    their place among them or their size (:func:`perception.attributes.distinguishing_refs`),
+    on the table plane as the camera sees it (world z up)."""
     T = np.asarray(st.frame.T_world_cam, dtype=np.float64)
     up = np.array([0.0, 0.0, 1.0])
     axes = []
