@@ -457,6 +457,12 @@ def run_eval(args: argparse.Namespace) -> int:
             flush=True,
         )
     summary = summarise(results, args.interact, args.max_questions, args.by)
+    return _report(summary, args)
+
+
+def _report(summary: dict[str, Any], args: argparse.Namespace) -> int:
+    """Print the summary's table and figures (none when no frame was scored), write --json;
+    the exit status (1: nothing scored)."""
     m = summary["mean"]
     if not summary["n_scenes"]:  # no table of zeros for scenes that were never scored
         print(f"scenes: 0 ({summary['n_failed']} failed): nothing scored")
