@@ -727,9 +727,9 @@ def _said(state: Any) -> dict[int, str]:
     names) when the state cannot be placed on the table."""
     try:
         from behaviours.steps.dialog import scene_refs_of
-        from perception.attributes import short_name
+        from perception.attributes import short_names
 
-        return {int(r.id): short_name(r) for r in scene_refs_of(state) if r.id is not None}
+        return short_names(scene_refs_of(state))
     except Exception:
         log.debug("segment names not drawn", exc_info=True)
         return {}

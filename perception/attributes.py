@@ -324,9 +324,18 @@ def refs_on_table(
     )
 
 
-def short_name(ref: ObjectRef) -> str:
-    """The words of a segment's name for a picture's label: "front yellow", "red"."""
-    return " ".join(w for w in (ref.size, ref.place, ref.color) if w)
+def short_names(refs: Sequence[ObjectRef]) -> dict[int, str]:
+    """Segment id → the words of its name for a picture's label, as the robot says it: the
+    colour alone when no other segment has it ("red"), else with the place or size that tells
+    it apart ("front yellow")."""
+    colours = [r.color for r in refs]
+    return {
+        int(r.id): " ".join(
+            w for w in ((r.size, r.place) if colours.count(r.color) > 1 else ()) + (r.color,) if w
+        )
+        for r in refs
+        if r.id is not None
+    }
 
 
 def scene_refs(seg: Segmentation) -> list[ObjectRef]:

@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
     from behaviours.config import load_config
     from hw.replay import Intrinsics, load_frame
-    from perception.attributes import scene_refs, short_name
+    from perception.attributes import scene_refs, short_names
     from perception.segment import segment_frame
 
     segment = load_config(args.config).perception.segment  # a bad file: nothing is read
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         json.dumps(segments_json(seg, seconds, str(args.input)), indent=2) + "\n"
     )
     # each segment as the robot names it: two of one colour told apart by place or size
-    said = {int(r.id or 0): short_name(r) for r in scene_refs(seg)}
+    said = short_names(scene_refs(seg))
     colours = {s.id: s.color for s in seg.segments}
     cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels, colours, said))
     print(

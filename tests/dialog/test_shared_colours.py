@@ -136,3 +136,15 @@ def test_the_robot_names_two_segments_of_one_colour_apart_and_understands_its_na
         turn = session.hear_text(f"{name} is two objects")
         assert [a.object.id for a in turn.to_analysis if a.object is not None] == [sid], turn
     assert said[0] != said[1], said
+
+
+def test_picture_labels_say_the_place_only_where_a_colour_is_shared() -> None:
+    from perception.attributes import short_names
+
+    refs = [
+        ObjectRef(id=1, color="brown", place="leftmost"),
+        ObjectRef(id=4, color="yellow", place="front"),
+        ObjectRef(id=5, color="yellow", place="back"),
+        ObjectRef(id=6, color="grey", size="biggest"),
+    ]
+    assert short_names(refs) == {1: "brown", 4: "front yellow", 5: "back yellow", 6: "grey"}
