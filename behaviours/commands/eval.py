@@ -4,9 +4,14 @@ For every frame of DATA (a folder of labelled mOSD ``.pcd`` files, or an RGB-D f
 ``label/`` in the OCID convention) this segments the frame, scores it (overlap / boundary
 P/R/F, share of objects with F ≥ 0.75, point accuracy), lets an interactor answer the scene
 analysis' questions (``--interact``), scores the result again, and runs the DBSCAN baseline
-on the same above-table cloud. Progress goes to stderr; ``--json`` writes::
+on the same above-table cloud. It also scores the *ceiling*: every cloud point labelled with
+its own ground-truth object, the best any re-segmentation of that cloud can reach (object
+pixels that never reach the cloud are lost to every answer). Each scene's ``steps`` list,
+per answered question, the question, the answer, the segment counts and overlap F before
+and after it. Progress goes to stderr; ``--json`` writes::
 
-    {"mean": {"before": M, "after": M}, "baseline": M, "questions_per_scene": q,
+    {"mean": {"before": M, "after": M}, "baseline": M, "ceiling": M,
+     "gain_per_question": [{"scenes": n, "gain": g}, ...], "questions_per_scene": q,
      "seconds_per_frame": s, "scenes": [...], ...}
 
 Interactors are pluggable: :func:`register_interactor` maps a name (``--interact NAME``) to
@@ -170,6 +175,8 @@ class SceneResult:
     error: str | None = None
     confusion: dict[str, Any] = field(default_factory=dict)
     group: str = ""
+    ceiling: dict[str, float] = field(default_factory=dict)
+    steps: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _confusion_json(pred: np.ndarray, gt: np.ndarray) -> dict[str, Any]:
@@ -191,13 +198,35 @@ def _act_json(act: DialogAct) -> dict[str, Any]:
 @dataclass
 class _Talk:
     """What the dialog of :func:`_interact` did: the final segmentation, the questions
-    asked, whether it ended confirmed, its acts and the objects its operations touched."""
+    asked, whether it ended confirmed, its acts, the objects its operations touched and,
+    per answered question, the question, the answer and the segmentation it was asked on."""
 
     final: Segmentation
     questions: int = 0
     confirmed: bool = False
     acts: list[dict[str, Any]] = field(default_factory=list)
     helped: list[int] = field(default_factory=list)
+    asked: list[tuple[DialogAct, DialogAct | None, Segmentation]] = field(default_factory=list)
+
+
+def question_steps(talk: _Talk, gt_img: np.ndarray) -> list[dict[str, Any]]:
+    """Per answered question: the question, the answer, the overlap F of the segmentation it
+    was asked on and of the one the answer left (the next question's, or the final one), the
+    segment counts, and the F gain the answer brought."""
+    from perception.metrics import evaluate
+
+    segs = [s for _, _, s in talk.asked] + [talk.final]
+    f = [evaluate(s.label_image(), gt_img).overlap_f for s in segs]
+    return [
+        {
+            "question": _act_json(q),
+            "answer": _act_json(a) if a is not None else None,
+            "segments": [segs[k].n_segments, segs[k + 1].n_segments],
+            "f": [round(f[k], 4), round(f[k + 1], 4)],
+            "gain": round(f[k + 1] - f[k], 4),
+        }
+        for k, (q, a, _) in enumerate(talk.asked)
+    ]
 
 
 def _interact(
@@ -216,7 +245,15 @@ def _interact(
     if interact == "none":
         return _Talk(seg)
     analysis = SceneAnalysis(seg, lambda s: ranking if s is seg else rank(s))
-    outcome = run_dialog(analysis, _INTERACTORS[interact](gt_pts), max_questions=max_questions)
+    person = _INTERACTORS[interact](gt_pts)
+    asked: list[tuple[DialogAct, DialogAct | None, Segmentation]] = []
+
+    def answer(act: DialogAct, now: Segmentation) -> DialogAct | None:
+        reply = person(act, now)
+        asked.append((act, reply, now))
+        return reply
+
+    outcome = run_dialog(analysis, answer, max_questions=max_questions)
     touched = np.zeros(len(gt_pts), dtype=bool)
     for op in analysis.operations:
         touched |= op.points
@@ -226,7 +263,7 @@ def _interact(
         if np.count_nonzero(touched & (gt_pts == o)) >= 0.5 * np.count_nonzero(gt_pts == o)
     ]
     acts = [_act_json(a) for a in outcome.acts]
-    return _Talk(analysis.seg, outcome.questions, outcome.confirmed, acts, helped)
+    return _Talk(analysis.seg, outcome.questions, outcome.confirmed, acts, helped, asked)
 
 
 def evaluate_scene(
@@ -270,6 +307,9 @@ def evaluate_scene(
     sec["interact"] = time.perf_counter() - t
     after = evaluate(after_img, gt_img)
 
+    steps = question_steps(talk, gt_img)
+    ceiling = evaluate(cloud.label_image(gt_pts), gt_img)
+
     t = time.perf_counter()
     base_labels = euclidean_clusters(cloud)
     sec["baseline"] = time.perf_counter() - t + sec["cloud"]
@@ -302,6 +342,8 @@ def evaluate_scene(
             "before": _confusion_json(before_img, gt_img),
             "after": _confusion_json(after_img, gt_img),
         },
+        ceiling=ceiling.as_dict(),
+        steps=steps,
     )
 
 
@@ -354,8 +396,20 @@ def by_group(results: list[SceneResult]) -> dict[str, dict[str, Any]]:
             "before": _mean([r.before for r in rows]),
             "after": _mean([r.after for r in rows]),
             "baseline": _mean([r.baseline for r in rows]),
+            "ceiling": _mean([r.ceiling for r in rows if r.ceiling]),
             "questions_per_scene": float(np.mean([r.questions for r in rows])) if rows else 0.0,
         }
+    return out
+
+
+def gain_per_question(results: list[SceneResult]) -> list[dict[str, float]]:
+    """Per question position (first, second, …): the scenes that got that many answers and
+    the mean overlap-F gain the answer brought there."""
+    longest = max((len(r.steps) for r in results), default=0)
+    out = []
+    for k in range(longest):
+        gains = [r.steps[k]["gain"] for r in results if len(r.steps) > k]
+        out.append({"scenes": len(gains), "gain": float(np.mean(gains))})
     return out
 
 
@@ -373,6 +427,8 @@ def summarise(
     return {
         "mean": {"before": _mean([r.before for r in ok]), "after": _mean([r.after for r in ok])},
         "baseline": _mean([r.baseline for r in ok]),
+        "ceiling": _mean([r.ceiling for r in ok if r.ceiling]),
+        "gain_per_question": gain_per_question(ok),
         "questions_per_scene": float(np.mean([r.questions for r in ok])) if ok else 0.0,
         "seconds_per_frame": per_stage["cloud"] + per_stage["segment"] + per_stage["rank"],
         "seconds_per_stage": per_stage,
@@ -392,12 +448,17 @@ def summarise(
 
 
 def print_groups(summary: dict[str, Any]) -> None:
-    """The per-group table of a grouped summary: overlap F before / after / DBSCAN."""
-    print(f"by {summary['by']}: {'scenes':>6s} {'F before':>9s} {'F after':>9s} {'dbscan':>9s}")
+    """The per-group table of a grouped summary: overlap F before / after / DBSCAN / the
+    cloud's ceiling."""
+    print(
+        f"by {summary['by']}: {'scenes':>6s} {'F before':>9s} {'F after':>9s} {'dbscan':>9s} "
+        f"{'ceiling':>9s}"
+    )
     for g, row in summary["groups"].items():
         print(
             f"  {g:14s} {row['n_scenes']:4d} {row['before']['overlap_f']:9.3f} "
-            f"{row['after']['overlap_f']:9.3f} {row['baseline']['overlap_f']:9.3f}"
+            f"{row['after']['overlap_f']:9.3f} {row['baseline']['overlap_f']:9.3f} "
+            f"{row['ceiling']['overlap_f']:9.3f}"
         )
 
 
@@ -463,10 +524,19 @@ def run_eval(args: argparse.Namespace) -> int:
         ("before", m["before"]),
         ("after", m["after"]),
         ("dbscan", summary["baseline"]),
+        ("ceiling", summary["ceiling"]),
     ):
         print(f"{label:10s} " + " ".join(f"{v:14.3f}" for v in row.values()))
     if args.by:
         print_groups(summary)
+    if summary["gain_per_question"]:
+        print(
+            "overlap F gain per question (scenes): "
+            + ", ".join(
+                f"q{k} {g['gain']:+.3f} ({g['scenes']})"
+                for k, g in enumerate(summary["gain_per_question"], start=1)
+            )
+        )
     hp = summary["helped_point_accuracy"]
     if hp["scenes"]:
         print(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -62,3 +63,26 @@ def test_eval_by_category_reports_each_category(tmp_path: Path, capsys) -> None:
     code = main(["eval", str(data), "--interact", "none", "--by", "split", "--json", str(out)])
     assert code == 0
     assert list(json.loads(out.read_text())["groups"]) == ["mosd-learn"]
+
+
+@pytest.mark.slow
+def test_eval_traces_each_question_and_scores_the_ceiling(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Each answered question's F before and after it chain from the scene's F before
+    questions to its F after them, and no answer scores above the cloud's ceiling."""
+    data = tmp_path / "mosd-learn"
+    data.mkdir()
+    write_mosd(data / "learn20.pcd", sc.stacked_boxes())
+    out = tmp_path / "r.json"
+    assert main(["eval", str(data), "--interact", "oracle", "--json", str(out)]) == 0
+    assert "ceiling" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    scene = doc["scenes"][0]
+    steps = scene["steps"]
+    assert len(steps) == scene["questions"] >= 1
+    assert steps[0]["question"]["kind"] == "CheckScene" and steps[0]["answer"] is not None
+    assert steps[0]["f"][0] == pytest.approx(scene["before"]["overlap_f"], abs=1e-4)
+    assert steps[-1]["f"][1] == pytest.approx(scene["after"]["overlap_f"], abs=1e-4)
+    for a, b in itertools.pairwise(steps):
+        assert a["f"][1] == b["f"][0]
+    assert scene["ceiling"]["overlap_f"] >= scene["after"]["overlap_f"] - 1e-9
+    assert doc["gain_per_question"][0]["scenes"] == 1
