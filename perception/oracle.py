@@ -12,8 +12,8 @@ these into sentences):
   when no segment holds several objects;
 - ``RequestResegment(object, relation)``: ``PosFeedback`` or ``NegFeedback(relation=true)``;
 - ``RequestMerge(objects=[a, b])``: ``PosFeedback`` when exactly these are the parts of one
-  object, else ``AssertMerge`` of all the parts of one object (the asked ones' if they are),
-  or bare ``NegFeedback``.
+  object, else ``AssertMerge`` of all the parts of one object (the asked ones' if they are,
+  else the object whose parts merging would join the most points), or bare ``NegFeedback``.
 
 Definitions: an object *is in* a segment when at least ``min_share`` of the object's points,
 or of the segment's points, belong to both; a segment is *correct* by the rule of
@@ -101,9 +101,12 @@ class Oracle:
         return [(sid, n) for sid, n, _ in sorted(out, key=lambda t: (-t[2], t[0]))]
 
     def same_object_groups(self, seg: Segmentation) -> list[list[int]]:
-        """Groups (≥ 2) of segments that are mostly parts of one object, biggest first."""
+        """Groups (≥ 2) of segments that are mostly parts of one object, the most
+        conspicuous first: the most points outside the group's largest part (what merging
+        it would join), as a person points at the biggest visible mistake, not at ids."""
         self._check(seg)
         owner: dict[int, int] = {}
+        size: dict[int, int] = {}
         for s in seg.segments:
             inside = self.gt[seg.labels == s.id]
             if len(inside) == 0:
@@ -113,11 +116,16 @@ class Oracle:
             best = int(np.argmax(counts))
             if best > 0 and counts[best] >= 0.6 * len(inside):
                 owner[s.id] = best
+                size[s.id] = len(inside)
         groups: dict[int, list[int]] = {}
         for sid in sorted(owner):
             groups.setdefault(owner[sid], []).append(sid)
         out = [g for g in groups.values() if len(g) >= 2]
-        return sorted(out, key=lambda g: (-len(g), g))
+
+        def joined(g: list[int]) -> int:
+            return sum(size[i] for i in g) - max(size[i] for i in g)
+
+        return sorted(out, key=lambda g: (-joined(g), g))
 
     def same_object_pairs(self, seg: Segmentation) -> list[tuple[int, int]]:
         """Pairs of segments that are mostly parts of one object."""

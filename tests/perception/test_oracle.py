@@ -108,3 +108,22 @@ def test_acts_without_a_question_get_no_answer() -> None:
     seg, gt = scene([1, 2, 3, 4])
     for kind in (ActKind.SCENE, ActKind.REQUEST_HOLD, ActKind.CONFIRM_SCENE):
         assert Oracle(gt).answer(ask(kind), seg) is None
+
+
+def test_the_merge_named_is_the_biggest_mistake_not_the_lowest_ids() -> None:
+    """Object 1 loses a corner (a few points) to one extra segment, object 3 half of itself
+    to another: asked about a wrong pair, the person names object 3's parts."""
+    seg, gt = scene([1, 2, 3, 4])
+    labels = seg.labels.copy()
+    one, three = np.flatnonzero(gt == 1), np.flatnonzero(gt == 3)
+    labels[one[:5]] = 5
+    labels[three[: len(three) // 2]] = 6
+    split = make_segmentation(seg.cloud, labels)
+    o = Oracle(gt)
+    groups = o.same_object_groups(split)
+    assert len(groups) == 2
+    parts_of_three = {int(split.labels[three[0]]), int(split.labels[three[-1]])}
+    assert set(groups[0]) == parts_of_three
+    a = o.answer(ask(ActKind.REQUEST_MERGE, objects=[ObjectRef(id=2), ObjectRef(id=4)]), split)
+    assert a is not None and a.kind == ActKind.ASSERT_MERGE
+    assert {r.id for r in a.objects} == parts_of_three
