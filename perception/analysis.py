@@ -118,12 +118,17 @@ class Operation:
     relation: Relation | None = None
 
 
+#: A segment by its points, not its id (ids shift when others merge or split): its first
+#: cloud point index and its number of points.
+Signature = tuple[int, int]
+
+
 @dataclass
 class _State:
     pending: DialogAct | None = None
     claimed_count: int | None = None
-    refused: set[int] = field(default_factory=set)
-    refused_pairs: set[tuple[int, int]] = field(default_factory=set)
+    refused: set[Signature] = field(default_factory=set)
+    refused_pairs: set[frozenset[Signature]] = field(default_factory=set)
     tried_relations: set[Relation] = field(default_factory=set)
     last_ref: int | None = None
 
@@ -237,9 +242,16 @@ class SceneAnalysis:
 
     # ------------------------------------------------------------------ policy
 
+    def _signature(self, segment_id: int) -> Signature:
+        idx = np.flatnonzero(self.seg.labels == segment_id)
+        return (int(idx[0]), len(idx)) if len(idx) else (-1, 0)
+
+    def _refuse_pair(self, a: int, b: int) -> None:
+        self._s.refused_pairs.add(frozenset((self._signature(a), self._signature(b))))
+
     def _next_split_candidate(self) -> int | None:
         for sid, _ in self.ranking():
-            if sid not in self._s.refused:
+            if self._signature(sid) not in self._s.refused:
                 return sid
         return None
 
@@ -253,9 +265,10 @@ class SceneAnalysis:
         )
 
     def _merge_candidates(self) -> list[tuple[int, int]]:
-        """Pairs of segments to propose merging: touching pairs first (the most doubtful
-        first), then the others (an occluded object can show as two separate parts),
-        nearest first."""
+        """Pairs of segments to propose merging, refused ones left out: touching pairs
+        first, by the points a yes would join (the smaller segment's) times the lower of the
+        two doubts, so a likely sliver waits behind a likely half of an object; then the
+        others (an occluded object can show as two separate parts), nearest first."""
         from scipy.spatial import cKDTree
 
         p = self.uncertainty()
@@ -271,11 +284,16 @@ class SceneAnalysis:
                 d, _ = trees[a].query(trees[b].data, k=1, distance_upper_bound=0.25)
                 gap = float(np.min(d)) if len(d) else np.inf
                 touching = gap <= 0.02
-                key = -(p.get(a, 0.0) + p.get(b, 0.0)) if touching else gap
+                joined = min(trees[a].n, trees[b].n) * min(p.get(a, 0.0), p.get(b, 0.0))
+                key = -joined if touching else gap
                 if np.isfinite(gap):
                     pairs.append((not touching, key, a, b))
         pairs.sort()
-        return [(a, b) for _, _, a, b in pairs if (a, b) not in self._s.refused_pairs]
+        return [
+            (a, b)
+            for _, _, a, b in pairs
+            if frozenset((self._signature(a), self._signature(b))) not in self._s.refused_pairs
+        ]
 
     def _ask_merge(self) -> list[DialogAct]:
         cands = self._merge_candidates()
@@ -308,8 +326,6 @@ class SceneAnalysis:
         self.operations.append(op)
         self.seg = new
         self._ranking = None
-        self._s.refused = set()
-        self._s.refused_pairs = set()
         self._s.tried_relations = set()
         self._s.last_ref = None
         return [DialogAct(ActKind.REQUEST_HOLD), self.scene_act(), *self._follow_up()]
@@ -415,6 +431,10 @@ class SceneAnalysis:
                 )
             if len(good) < 2:
                 return self._repeat()
+            if pk == ActKind.REQUEST_MERGE and pending is not None:
+                asked = [self.resolve(r) for r in pending.objects]
+                if len(asked) == 2 and None not in asked and not set(asked) <= set(good):
+                    self._refuse_pair(*(i for i in asked if i is not None))  # "no, merge those"
             return self._merge(*good)
         if kind == ActKind.EXPLORE:
             return self._explore()
@@ -461,7 +481,7 @@ class SceneAnalysis:
                         act.object, act.nobjects or pending.nobjects, None
                     )
                 if pending.object is not None and pending.object.id is not None:
-                    self._s.refused.add(pending.object.id)
+                    self._s.refused.add(self._signature(pending.object.id))
                 return self._ask_split(pending.nobjects or 2)
             # "are they on top of each other?" — "no, next to each other"
             sid = self.resolve(pending.object)
@@ -475,7 +495,7 @@ class SceneAnalysis:
                 return self._handle(DialogAct(ActKind.ASSERT_MERGE, objects=act.objects))
             ids = [self.resolve(r) for r in pending.objects]
             if len(ids) == 2 and ids[0] is not None and ids[1] is not None:
-                self._s.refused_pairs.add((min(ids[0], ids[1]), max(ids[0], ids[1])))
+                self._refuse_pair(ids[0], ids[1])
             cands = self._merge_candidates()
             if not cands:
                 return self._check()

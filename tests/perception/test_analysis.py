@@ -221,3 +221,53 @@ def test_over_segmentation_is_merged_in_one_question() -> None:
     assert ActKind.REQUEST_MERGE in kinds
     assert [c[0] for c in ops.calls] == ["merge", "merge"]  # three fragments → one
     assert sa.seg.n_segments == 3 and outcome.confirmed and outcome.questions == 3
+
+
+def fragmented_scene() -> tuple[Segmentation, dict[int, float]]:
+    """Green box in two halves (segments 1, 2), the first yellow box with a sliver of it
+    apart (segments 3, 4), the second yellow box whole (segment 5); and doubts that make the
+    sliver's pair the most doubtful one."""
+    seg, gt = two_segment_scene()
+    labels = np.zeros_like(seg.labels)
+    pts = seg.cloud.points_world
+    green = gt == 1
+    labels[green] = np.where(pts[green, 0] < np.median(pts[green, 0]), 1, 2)
+    yellow = np.flatnonzero(gt == 2)
+    labels[yellow] = 3
+    top = yellow[pts[yellow, 2] >= pts[yellow, 2].max() - 1e-9]
+    labels[top[:10]] = 4
+    labels[gt == 3] = 5
+    doubt = {1: 0.6, 2: 0.6, 3: 0.95, 4: 0.95, 5: 0.1}
+    return make_segmentation(seg.cloud, labels), doubt
+
+
+def test_merge_proposed_by_the_points_a_yes_would_join() -> None:
+    seg, doubt = fragmented_scene()
+    sa = SceneAnalysis(seg, lambda s: sorted(doubt.items(), key=lambda t: -t[1]), AxisOps())
+    sa.start()
+    out = sa.handle(user(ActKind.ASSERT_SCENE, nobjects=3))
+    # the most doubtful pair is the yellow box and its 10-point sliver; the green halves
+    # would join about 170 points
+    assert out[0].kind == ActKind.REQUEST_MERGE
+    assert [o.id for o in out[0].objects] == [1, 2]
+
+
+def test_a_pair_refused_stays_refused_when_ids_shift() -> None:
+    seg, _ = fragmented_scene()
+    green_x = float(seg.cloud.points_world[seg.labels == 2, 0].max())
+
+    def greens_doubtful(s: Segmentation) -> list[tuple[int, float]]:
+        x = s.cloud.points_world[:, 0]
+        p = {i.id: 0.9 if x[s.labels == i.id].max() <= green_x else 0.1 for i in s.segments}
+        return sorted(p.items(), key=lambda t: -t[1])
+
+    ops = AxisOps()
+    sa = SceneAnalysis(seg, greens_doubtful, ops)
+    sa.start()
+    out = sa.handle(user(ActKind.ASSERT_SCENE, nobjects=3))
+    assert [o.id for o in out[0].objects] == [1, 2]
+    # "no, merge 3 and 4": the green halves are refused, 3 and 4 merged (5 becomes 4)
+    out = sa.handle(user(ActKind.ASSERT_MERGE, objects=[ObjectRef(id=3), ObjectRef(id=4)]))
+    assert ops.calls == [("merge", 3, 4)]
+    asked = [a for a in out if a.kind == ActKind.REQUEST_MERGE]
+    assert asked and [o.id for o in asked[0].objects] != [1, 2]
