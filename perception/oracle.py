@@ -13,7 +13,8 @@ these into sentences):
 - ``RequestResegment(object, relation)``: ``PosFeedback`` or ``NegFeedback(relation=true)``;
 - ``RequestMerge(objects=[a, b])``: ``PosFeedback`` when exactly these are the parts of one
   object, else ``AssertMerge`` of all the parts of one object (the asked ones' if they are,
-  else the object whose parts merging would join the most points), or bare ``NegFeedback``.
+  else the object whose parts merging would join the most points, among those the person
+  can name first), or bare ``NegFeedback``.
 
 Definitions: an object *is in* a segment when at least ``min_share`` of the object's points,
 or of the segment's points, belong to both; a segment is *correct* by the rule of
@@ -24,6 +25,7 @@ NextTo, along it for InFrontOf) their centroids differ most along.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,11 +55,20 @@ class Oracle:
     Args:
         gt: (N,) int ground-truth object per point of the segmentations' cloud, 0 = none.
         cfg: thresholds.
+        nameable: segmentation → the ids of the segments this person can refer to (a
+            speaking person only the segments their words tell apart); the mistakes they
+            name are among those first. None: every segment (a person who points).
     """
 
-    def __init__(self, gt: np.ndarray, cfg: OracleConfig | None = None) -> None:
+    def __init__(
+        self,
+        gt: np.ndarray,
+        cfg: OracleConfig | None = None,
+        nameable: Callable[[Segmentation], set[int]] | None = None,
+    ) -> None:
         self.gt = np.asarray(gt).astype(np.int64)
         self.cfg = cfg or OracleConfig()
+        self.nameable = nameable
         ids, counts = np.unique(self.gt[self.gt > 0], return_counts=True)
         self.objects = [
             int(i) for i, c in zip(ids, counts, strict=True) if c >= self.cfg.min_object_points
@@ -125,7 +136,8 @@ class Oracle:
         def joined(g: list[int]) -> int:
             return sum(size[i] for i in g) - max(size[i] for i in g)
 
-        return sorted(out, key=lambda g: (-joined(g), g))
+        names = self.nameable(seg) if self.nameable is not None else None
+        return sorted(out, key=lambda g: (names is not None and not set(g) <= names, -joined(g), g))
 
     def same_object_pairs(self, seg: Segmentation) -> list[tuple[int, int]]:
         """Pairs of segments that are mostly parts of one object."""

@@ -52,8 +52,23 @@ def scene_refs(seg: Segmentation) -> list[ObjectRef]:
     return refs_on_table(seg.segments, R[0], R[1])
 
 
+def nameable_segments(seg: Segmentation) -> set[int]:
+    """The segments words can tell apart: a colour and no other segment with the same
+    colour, place and size words (:func:`scene_refs`)."""
+    refs = scene_refs(seg)
+    words = [(r.color, r.place, r.size) for r in refs]
+    return {
+        r.id
+        for r, w in zip(refs, words, strict=True)
+        if r.id is not None and r.color is not None and words.count(w) == 1
+    }
+
+
 class SpeakingOracle:
     """The eval's ground-truth oracle, speaking through the full dialog chain.
+
+    Asked about a wrong merge, it names a mistake among the segments its words can tell
+    apart (:func:`nameable_segments`) first, as a speaking person would.
 
     Args:
         gt: (N,) int32 ground-truth object of every cloud point (0 = none).
@@ -65,7 +80,7 @@ class SpeakingOracle:
     def __init__(self, gt: np.ndarray, seed: int = 0, max_attempts: int = 4) -> None:
         from perception.oracle import Oracle
 
-        self.oracle = Oracle(gt)
+        self.oracle = Oracle(gt, nameable=nameable_segments)
         self.speaker = SimulatedSpeaker(SpeakerConfig(seed=seed))
         self.session = DialogSession()
         self.max_attempts = max_attempts

@@ -124,3 +124,11 @@ def test_robot_says_every_count_it_may_see_and_reads_it_back() -> None:
             c.robot_said(DialogAct(ActKind.CHECK_SCENE, nobjects=n + 1), 9, 9, 9)
             act = c.contextualize(interp.interpret(tokenize(answer)), answer)
             assert act is not None and (act.kind, act.nobjects) == (ActKind.ASSERT_SCENE, n), answer
+
+
+def test_a_speaking_person_can_name_only_the_segments_words_tell_apart() -> None:
+    from behaviours.commands.ask import nameable_segments
+
+    seg = fake_segmentation(["red"] * 5 + ["green"])
+    # five reds in a row: leftmost, middle and rightmost have words, two have none
+    assert nameable_segments(seg) == {1, 4, 5, 6}

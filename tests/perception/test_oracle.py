@@ -127,3 +127,19 @@ def test_the_merge_named_is_the_biggest_mistake_not_the_lowest_ids() -> None:
     a = o.answer(ask(ActKind.REQUEST_MERGE, objects=[ObjectRef(id=2), ObjectRef(id=4)]), split)
     assert a is not None and a.kind == ActKind.ASSERT_MERGE
     assert {r.id for r in a.objects} == parts_of_three
+
+
+def test_a_speaking_person_names_the_mistake_their_words_can_tell_apart() -> None:
+    """The same two mistakes as above; when only object 1's parts can be named, those are
+    the ones named."""
+    seg, gt = scene([1, 2, 3, 4])
+    labels = seg.labels.copy()
+    one, three = np.flatnonzero(gt == 1), np.flatnonzero(gt == 3)
+    labels[one[:5]] = 5
+    labels[three[: len(three) // 2]] = 6
+    split = make_segmentation(seg.cloud, labels)
+    parts_of_one = {int(split.labels[one[0]]), int(split.labels[one[-1]])}
+    o = Oracle(gt, nameable=lambda s: parts_of_one | {2})
+    a = o.answer(ask(ActKind.REQUEST_MERGE, objects=[ObjectRef(id=2), ObjectRef(id=4)]), split)
+    assert a is not None and a.kind == ActKind.ASSERT_MERGE
+    assert {r.id for r in a.objects} == parts_of_one
