@@ -462,6 +462,42 @@ def print_groups(summary: dict[str, Any]) -> None:
         )
 
 
+def print_summary(summary: dict[str, Any]) -> None:
+    """The table of a summary: mean metrics before / after / DBSCAN / ceiling, the groups,
+    the gain per question, the helped objects and the time per stage."""
+    m = summary["mean"]
+    print(f"scenes: {summary['n_scenes']} ({summary['n_failed']} failed)")
+    print(f"{'':10s} " + " ".join(f"{k:>14s}" for k in m["before"]))
+    for label, row in (
+        ("before", m["before"]),
+        ("after", m["after"]),
+        ("dbscan", summary["baseline"]),
+        ("ceiling", summary["ceiling"]),
+    ):
+        print(f"{label:10s} " + " ".join(f"{v:14.3f}" for v in row.values()))
+    if "groups" in summary:
+        print_groups(summary)
+    if summary["gain_per_question"]:
+        print(
+            "overlap F gain per question (scenes): "
+            + ", ".join(
+                f"q{k} {g['gain']:+.3f} ({g['scenes']})"
+                for k, g in enumerate(summary["gain_per_question"], start=1)
+            )
+        )
+    hp = summary["helped_point_accuracy"]
+    if hp["scenes"]:
+        print(
+            f"point accuracy of helped objects ({hp['scenes']} scenes): "
+            f"{hp['before']:.3f} → {hp['after']:.3f} ({100 * hp['gain']:+.1f} points)"
+        )
+    print(
+        f"questions per scene: {summary['questions_per_scene']:.2f}; seconds per frame "
+        f"(frame → labels + rank): {summary['seconds_per_frame']:.2f}; per stage: "
+        + ", ".join(f"{k} {v:.3f}" for k, v in summary["seconds_per_stage"].items())
+    )
+
+
 # ----------------------------------------------------------------------------- command
 
 
@@ -517,37 +553,7 @@ def run_eval(args: argparse.Namespace) -> int:
             flush=True,
         )
     summary = summarise(results, args.interact, args.max_questions, args.by)
-    m = summary["mean"]
-    print(f"scenes: {summary['n_scenes']} ({summary['n_failed']} failed)")
-    print(f"{'':10s} " + " ".join(f"{k:>14s}" for k in m["before"]))
-    for label, row in (
-        ("before", m["before"]),
-        ("after", m["after"]),
-        ("dbscan", summary["baseline"]),
-        ("ceiling", summary["ceiling"]),
-    ):
-        print(f"{label:10s} " + " ".join(f"{v:14.3f}" for v in row.values()))
-    if args.by:
-        print_groups(summary)
-    if summary["gain_per_question"]:
-        print(
-            "overlap F gain per question (scenes): "
-            + ", ".join(
-                f"q{k} {g['gain']:+.3f} ({g['scenes']})"
-                for k, g in enumerate(summary["gain_per_question"], start=1)
-            )
-        )
-    hp = summary["helped_point_accuracy"]
-    if hp["scenes"]:
-        print(
-            f"point accuracy of helped objects ({hp['scenes']} scenes): "
-            f"{hp['before']:.3f} → {hp['after']:.3f} ({100 * hp['gain']:+.1f} points)"
-        )
-    print(
-        f"questions per scene: {summary['questions_per_scene']:.2f}; seconds per frame "
-        f"(frame → labels + rank): {summary['seconds_per_frame']:.2f}; per stage: "
-        + ", ".join(f"{k} {v:.3f}" for k, v in summary["seconds_per_stage"].items())
-    )
+    print_summary(summary)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(summary, indent=1))
