@@ -46,8 +46,23 @@ from perception.types import Segmentation
 log = logging.getLogger(__name__)
 
 
+def nameable_segments(seg: Segmentation) -> set[int]:
+    """The segments words can tell apart: a colour and no other segment with the same
+    colour, place and size words (:func:`perception.attributes.scene_refs`)."""
+    refs = scene_refs(seg)
+    words = [(r.color, r.place, r.size) for r in refs]
+    return {
+        r.id
+        for r, w in zip(refs, words, strict=True)
+        if r.id is not None and r.color is not None and words.count(w) == 1
+    }
+
+
 class SpeakingOracle:
     """The eval's ground-truth oracle, speaking through the full dialog chain.
+
+    Asked about a wrong merge, it names a mistake among the segments its words can tell
+    apart (:func:`nameable_segments`) first, as a speaking person would.
 
     Args:
         gt: (N,) int32 ground-truth object of every cloud point (0 = none).
@@ -59,7 +74,7 @@ class SpeakingOracle:
     def __init__(self, gt: np.ndarray, seed: int = 0, max_attempts: int = 4) -> None:
         from perception.oracle import Oracle
 
-        self.oracle = Oracle(gt)
+        self.oracle = Oracle(gt, nameable=nameable_segments)
         self.speaker = SimulatedSpeaker(SpeakerConfig(seed=seed))
         self.session = DialogSession()
         self.max_attempts = max_attempts
