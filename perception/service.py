@@ -213,7 +213,6 @@ class PerceptionService:
             for sid in req.follow_sessions
             if (m := self._follow(sid, req.frame)) is not None
         ]
-        self._seen_in_place([sid for sid in sessions if sid], req.frame)
         known += [m for _, m in followed]
         sessions += [sid for sid, _ in followed]
         if known:
@@ -256,22 +255,6 @@ class PerceptionService:
         with self._lock:
             self._last = (frame, seg)
         return seg
-
-    def _seen_in_place(self, sids: list[str], frame: RgbdFrame) -> None:
-        """The verified objects of sessions ``sids`` were seen where they were in ``frame``:
-        their sessions compare their next look with it (a later follow then weighs what one
-        push changed, not what every push since the session's last look changed)."""
-        with self._lock:
-            found = [self._tracking[sid] for sid in sids if sid in self._tracking]
-        found = [t for t in found if t.shape == frame.shape and t.session.verified]
-        if not found:
-            return
-        from perception.push.cloud import organise
-
-        cloud = organise(subsample(frame, self.push_config.pixel_stride))
-        for tracking in found:
-            with tracking.lock:
-                tracking.session.seen_in_place(cloud)
 
     def _motion(self, sid: str) -> MotionEvidence | None:
         """The last accepted motion of session ``sid``'s object and the scene before it (None:

@@ -200,23 +200,6 @@ class PushSession:
         tracked = self.tracker.tracked
         return bool(tracked) and tracked[0].n_confirmed > 0
 
-    def seen_in_place(self, cloud: OrganisedCloud) -> None:
-        """The followed object was seen where it was in ``cloud`` (a later frame of the same
-        view, organised from a frame subsampled as the session's): the next analysis compares
-        with it, so a later push of another object is judged by what that push changed alone,
-        not by everything every push changed since the session's last analysis.
-
-        Raises:
-            InputError: a cloud of another size than the session's frames.
-        """
-        if cloud.image_shape != self.shape:
-            raise InputError(
-                f"the frame the object was seen in {cloud.image_shape} is not the size of the "
-                f"session's frames {self.shape}"
-            )
-        if self.tracker.state.before is not None and self.verified:
-            self.tracker.state.before = cloud
-
     def after_push(
         self,
         after: RgbdFrame,

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from bus.errors import InputError
-from bus.messages import RgbdFrame
 from perception.push.cloud import organise
 from perception.push.session import (
     PushSession,
@@ -109,42 +108,3 @@ def test_subsampling_keeps_every_kept_pixel_in_place_and_masks_go_back_to_the_fu
     np.testing.assert_array_equal(back[::2, ::2], small)
     odd = upsample_mask(np.ones((3, 4), bool), 2, (5, 7))
     assert odd.shape == (5, 7) and odd.all()
-
-
-def _red_verified() -> tuple[PushSession, RgbdFrame]:
-    """A session whose red box one push moved and verified, and the frame after it."""
-    red = ps.RED.moved(0.07, 0.03, 0.4)
-    after = ps.scene([red, ps.BLUE, ps.GREEN])
-    session = PushSession(ps.scene(), ps.lab(ps.scene()) == 1, FULL)
-    step = session.after_push(after, np.array([0.07, 0.03, 0.0]))
-    assert step.verified, step.analysis.message
-    return session, after
-
-
-@pytest.mark.slow
-def test_a_look_after_the_object_was_seen_in_place_weighs_only_the_later_change() -> None:
-    session, after = _red_verified()
-    red = ps.RED.moved(0.07, 0.03, 0.4)
-    blue_moved = ps.scene([red, ps.BLUE.moved(0.0, 0.06, 0.0), ps.GREEN])
-    green_moved = ps.scene([red, ps.BLUE.moved(0.0, 0.06, 0.0), ps.GREEN.moved(-0.04, 0.0, 0.0)])
-    blue_then = (ps.lab(after) == 2) | (ps.lab(blue_moved) == 2)
-    session.seen_in_place(organise(blue_moved))  # the red box is where it was
-    step = session.after_push(green_moved, None, pushed=False, counted=False)
-    change = step.analysis.change
-    assert change is not None
-    changed = change.changed_before.reshape(after.shape) | change.changed_after.reshape(after.shape)
-    assert not changed[blue_then & (ps.lab(green_moved) != 3)].any()  # only the green box's
-    ratio, fp = ps.ratio_fp(step.mask, green_moved.labels, 1)
-    assert step.verified and ratio > 0.85 and fp < 0.05
-
-
-@pytest.mark.slow
-def test_only_a_verified_object_seen_in_place_of_the_sessions_size_moves_its_reference() -> None:
-    frame = ps.scene()
-    session = PushSession(frame, ps.lab(frame) == 1, FULL)
-    before = session.tracker.state.before
-    session.seen_in_place(organise(ps.scene([ps.RED, ps.BLUE.moved(0.0, 0.05, 0.0), ps.GREEN])))
-    assert session.tracker.state.before is before  # not verified: nothing changes
-    verified, _ = _red_verified()
-    with pytest.raises(InputError, match="not the size"):
-        verified.seen_in_place(organise(subsample(frame, 2)))
