@@ -11,12 +11,11 @@ Run::
 
     .venv/bin/python bench/bench_perception_replay.py record OUT.pkl -- \\
         --random 1 --seed K --models DIR --objects 8 --json RESULTS.json
-    .venv/bin/python bench/bench_perception_replay.py replay OUT.pkl [--whole] \\
+    .venv/bin/python bench/bench_perception_replay.py replay OUT.pkl [--profile N] \\
         [--save REPLIES.pkl] [--compare OTHER_REPLIES.pkl]
 
-``--whole`` segments every frame whole (:class:`~perception.incremental.IncrementalConfig`
-``enabled`` False), as before re-segmentation kept the unchanged segments. Each segmentation
-reply is scored against the request frame's ground-truth labels (objects with overlap F ≥ 0.75).
+Each segmentation reply is scored against the request frame's ground-truth labels (objects
+with overlap F ≥ 0.75). ``--profile N`` prints the N functions of most cumulative time.
 
 CPU seconds are the serving thread's (``time.thread_time``), robust to the machine's load.
 """
@@ -30,8 +29,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import argparse
+import cProfile
 import functools
 import pickle
+import pstats
 import threading
 import time
 from collections import defaultdict
@@ -114,13 +115,12 @@ def _same(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     return diff
 
 
-def replay(path: str, save: str | None, compare: str | None, whole: bool = False) -> int:
+def replay(path: str, save: str | None, compare: str | None, profile: int = 0) -> int:
     """Feed the recorded requests to fresh services; CPU per handler; optional comparison."""
     from behaviours.run_metrics import object_scores
-    from perception.incremental import IncrementalConfig
     from perception.service import PerceptionService
 
-    inc = IncrementalConfig(enabled=not whole)
+    prof = cProfile.Profile() if profile else None
 
     with open(path, "rb") as f:
         calls = pickle.load(f)
@@ -132,8 +132,10 @@ def replay(path: str, save: str | None, compare: str | None, whole: bool = False
     seg_objects: dict[str, int] = defaultdict(int)
     seg_f: dict[str, float] = defaultdict(float)
     for owner, name, req in calls:
-        svc = services.setdefault(owner, PerceptionService(rank=lambda seg: [], incremental=inc))
+        svc = services.setdefault(owner, PerceptionService(rank=lambda seg: []))
         c0 = time.thread_time()
+        if prof is not None:
+            prof.enable()
         try:
             reply = getattr(svc, name)(req)
             summary = _summary(reply)
@@ -144,6 +146,8 @@ def replay(path: str, save: str | None, compare: str | None, whole: bool = False
             key = f"push_track {req.phase.value}"
         elif req.follow_sessions:
             key = "segment (with follows)"
+        if prof is not None:
+            prof.disable()
         cpu[key] += time.thread_time() - c0
         if name == "segment" and "labels" in summary and req.frame.labels is not None:
             scores = object_scores(summary["labels"], req.frame.labels)
@@ -165,6 +169,8 @@ def replay(path: str, save: str | None, compare: str | None, whole: bool = False
             f"{key}: objects with F >= 0.75 {seg_good[key]} of {seg_objects[key]} "
             f"(over every reply), mean F {seg_f[key] / k:.3f}"
         )
+    if prof is not None:
+        pstats.Stats(prof, stream=sys.stdout).sort_stats("cumulative").print_stats(profile)
     if save:
         with open(save, "wb") as f:
             pickle.dump(replies, f)
@@ -196,11 +202,11 @@ def main() -> int:
     q.add_argument("path")
     q.add_argument("--save", help="the replies' summaries, for --compare by another checkout")
     q.add_argument("--compare", help="replies saved by another checkout's replay")
-    q.add_argument("--whole", action="store_true", help="segment every frame whole")
+    q.add_argument("--profile", type=int, default=0, help="print the N most costly functions")
     args = p.parse_args(ours)
     if args.cmd == "record":
         return record(args.out, rest)
-    return replay(args.path, args.save, args.compare, args.whole)
+    return replay(args.path, args.save, args.compare, args.profile)
 
 
 if __name__ == "__main__":

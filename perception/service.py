@@ -13,6 +13,7 @@ error replies.
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
@@ -56,7 +57,6 @@ from perception.push.session import (
 from perception.types import Segmentation
 
 if TYPE_CHECKING:
-    from perception.incremental import IncrementalConfig
     from perception.segment import SegmentConfig
 
 log = logging.getLogger(__name__)
@@ -127,8 +127,6 @@ class PerceptionService:
         max_push_sessions: push tracking sessions kept open; a new one ends the oldest (32:
             above a run's push cap, so no verified object of a run loses its session).
         max_learned: descriptors of pushed objects kept; a new one drops the oldest.
-        incremental: how the default ``segment`` re-segments a frame of the view it segmented
-            last: only where the frame changed (:mod:`perception.incremental`).
     """
 
     def __init__(
@@ -140,17 +138,8 @@ class PerceptionService:
         segment_config: SegmentConfig | None = None,
         max_push_sessions: int = 32,
         max_learned: int = 32,
-        incremental: IncrementalConfig | None = None,
     ) -> None:
         self._segment = segment
-        if incremental is None:
-            from perception.incremental import IncrementalConfig
-
-            incremental = IncrementalConfig()
-        self.incremental = incremental
-        #: the frame the default ``segment`` segmented last and its segmentation (before the
-        #: known objects were imposed): what the next frame of the view is compared with
-        self._last: tuple[RgbdFrame, Segmentation] | None = None
         self._rank = rank
         self._scenes: OrderedDict[str, _Scene] = OrderedDict()
         self._counter = 0
@@ -205,7 +194,11 @@ class PerceptionService:
         """``perception/segment``: segment a frame, remember it as a new scene; the known
         objects and the followed sessions' objects found in the frame are segments of their
         own."""
-        seg = self._segment(req.frame) if self._segment is not None else self._segmented(req.frame)
+        if self._segment is None:
+            from perception.segment import segment_frame
+
+            self._segment = functools.partial(segment_frame, cfg=self.segment_config)
+        seg = self._segment(req.frame)
         known = [m > 0 for m in req.known_masks] if req.known_masks is not None else []
         sessions = list(req.known_sessions) or [""] * len(known)
         followed = [
@@ -231,30 +224,6 @@ class PerceptionService:
             reply.followed_sessions = [sid for sid, _ in followed]
             reply.followed_masks = np.stack([m for _, m in followed]).astype(np.uint8)
         return reply
-
-    def _segmented(self, frame: RgbdFrame) -> Segmentation:
-        """The default segmentation of ``frame``: only where it differs from the frame segmented
-        last when that was of the same view (:func:`perception.incremental.segment_changed`)."""
-        from perception.incremental import segment_changed
-        from perception.segment import segment_frame
-
-        with self._lock:
-            last = self._last
-        if last is None:
-            seg = segment_frame(frame, self.segment_config)
-        else:
-            result = segment_changed(frame, *last, self.segment_config, self.incremental)
-            seg = result.seg
-            log.debug(
-                "re-segmented %s: kept %d segments, again %d%s",
-                frame.frame_id,
-                len(result.kept),
-                len(result.resegmented),
-                " (whole frame)" if result.whole else "",
-            )
-        with self._lock:
-            self._last = (frame, seg)
-        return seg
 
     def _motion(self, sid: str) -> MotionEvidence | None:
         """The last accepted motion of session ``sid``'s object and the scene before it (None:
