@@ -33,6 +33,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from perception.rows import unique_rows
+from perception.types import SceneCloud
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,17 @@ def point_normals(points: np.ndarray, viewpoint: np.ndarray, radius_m: float) ->
     flip = np.einsum("ij,ij->i", normals, np.asarray(viewpoint, np.float64) - points) < 0
     normals[flip] *= -1
     return normals
+
+
+def cloud_normals(cloud: SceneCloud, radius_m: float) -> np.ndarray:
+    """(N, 3) float64 unit normals of the cloud's points (:func:`point_normals`, oriented to
+    its camera), world frame: estimated once per radius and kept in ``cloud.normals_cache``."""
+    key = float(radius_m)
+    got = cloud.normals_cache.get(key)
+    if got is None or len(got) != len(cloud):
+        got = point_normals(cloud.points_world, cloud.camera_world, key)
+        cloud.normals_cache[key] = got
+    return got
 
 
 def _group_means(index: np.ndarray, values: np.ndarray, n_groups: int) -> np.ndarray:

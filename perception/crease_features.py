@@ -59,6 +59,7 @@ def crease_features(
     viewpoint: np.ndarray,
     cfg: ConvexityConfig | None = None,
     delta_e: float | None = None,
+    normals: np.ndarray | None = None,
 ) -> dict[int, np.ndarray]:
     """The :data:`CREASE_FEATURES` of every segment of ``labels``.
 
@@ -71,6 +72,9 @@ def crease_features(
             merge judge creases the same way, so the ranker does too).
         delta_e: a colour change across a seam, CIE76; default the merge's
             ``max_seam_delta_e`` (a change beyond an object's print).
+        normals: (N, 3) unit normals of ``points`` in their frame, e.g. the segmenter's
+            (:func:`perception.convexity.cloud_normals`); estimated from the segments' points
+            (``cfg.normal_radius_m``) when omitted.
 
     Returns:
         ``{segment id: (4,) float64}``, every entry in 0…1.
@@ -84,7 +88,8 @@ def crease_features(
     if len(fg) < 2:
         return out
     pts = np.asarray(points, np.float64)[fg]
-    patches, graph = patch_graph(pts, labels[fg], viewpoint, cfg)
+    nrm = None if normals is None else np.asarray(normals, np.float64)[fg]
+    patches, graph = patch_graph(pts, labels[fg], viewpoint, cfg, nrm)
     if not len(graph.edges):
         return out
     n_p = len(graph.size)

@@ -45,6 +45,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from perception.convexity import ConvexityConfig, cloud_normals
 from perception.crease_features import CREASE_FEATURES, crease_features
 from perception.types import SceneCloud
 
@@ -352,6 +353,7 @@ def _context(seg: LabelledCloud) -> _Context:
             np.asarray(seg.cloud.colors),
             labels,
             seg.cloud.camera_world @ axes.T - corner,
+            normals=cloud_normals(seg.cloud, ConvexityConfig().normal_radius_m) @ axes.T,
         ),
     )
 

@@ -193,6 +193,10 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
     shared = cfg.merge.convexity.normal_radius_m == radius
     if cfg.attention.use_convexity and cfg.merge.enabled and shared:
         normals = point_normals(work.points_world, work.camera_world, radius)
+        # kept on the cloud in its own order: the ranker's crease features reuse them
+        kept = np.empty_like(normals)
+        kept[order] = normals
+        cloud.normals_cache[float(radius)] = kept
     fx = fixate(work, image, att, normals)
     seeds = fx.seeds
     if len(seeds) == 0:

@@ -54,6 +54,9 @@ class SceneCloud:
             cloud point that represents it, so labels can be written densely on the grid.
         background_colors: optional (M, 3) float32 RGB 0…1 of a sample of the table
             plane's points next to the objects: the colour of the background label.
+        normals_cache: (N, 3) float64 unit normals of the points, world frame, by the radius
+            of their estimate in metres (:func:`perception.convexity.cloud_normals`): the
+            segmenter's estimate, reused by the ranker's features; not kept by :meth:`subset`.
     """
 
     points_world: np.ndarray
@@ -66,6 +69,7 @@ class SceneCloud:
     pixel_members: np.ndarray | None = None
     pixel_owner: np.ndarray | None = None
     background_colors: np.ndarray | None = None
+    normals_cache: dict[float, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     def __len__(self) -> int:
         return int(self.points_world.shape[0])

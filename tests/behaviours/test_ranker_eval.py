@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -108,3 +110,78 @@ def test_twin_scenes_say_what_they_are_for_and_are_rendered_once(
     (tmp_path / "interseg" / "twin-held_out.npz").write_bytes(b"not a cache")
     rk.twin_examples(5, 2, cache)
     assert "not a cache of twin examples" in capsys.readouterr().err and len(rendered) == 4
+    rk.twin_examples(5, 2, cache, first=666)  # a later block of the range: other scenes
+    assert "(seed range 2, from its scene 666)" in capsys.readouterr().err
+    assert len(rendered) == 5
+    with pytest.raises(rk.InputError, match=r"0\.\.334 from scene 666"):
+        rk.twin_examples(335, 2, cache, first=666)
+
+
+def test_twin_roles_take_disjoint_blocks_of_one_range() -> None:
+    from behaviours.commands.ranker import TWIN_RANGE_SIZE, TWIN_SEED_RANGE, twin_block
+
+    assert {r: twin_block(None, r) for r in TWIN_SEED_RANGE} == {
+        r: (s, 0) for r, s in TWIN_SEED_RANGE.items()
+    }
+    firsts = sorted(twin_block(34, r)[1] for r in TWIN_SEED_RANGE)
+    assert {twin_block(34, r)[0] for r in TWIN_SEED_RANGE} == {34}
+    assert firsts[0] == 0 and all(b - a >= 300 for a, b in itertools.pairwise(firsts))
+    assert TWIN_RANGE_SIZE - firsts[-1] >= 300
+
+
+def test_train_out_of_fold_fits_on_both_roles_and_leaves_categories_out(
+    monkeypatch: pytest.MonkeyPatch, tmp_path
+) -> None:  # type: ignore[no-untyped-def]
+    """``ranker train --calibration out-of-fold``: the SVM trains on the training and the
+    calibration frames and twin scenes, its map is fitted out of fold over the categories
+    and the twin, and the metadata says so; the held-out frames stay out."""
+    import behaviours.commands.ranker as rk
+    from behaviours.cli import build_parser
+    from perception.ranker import Ranker
+
+    ex = _examples()
+    monkeypatch.setattr(rk, "collect_examples", lambda *a, **k: ex)
+
+    def render(n: int, seed: int, cache: object, purpose: str, first: int = 0):  # type: ignore[no-untyped-def]
+        rng = np.random.default_rng(seed * 1000 + first)
+        lab = np.arange(n * 4) % 2
+        x = rng.normal(0.0, 1.0, (n * 4, len(FEATURE_NAMES)))
+        x[:, :3] += 2.0 * lab[:, None]
+        return x, lab
+
+    monkeypatch.setattr(rk.Settings, "render", lambda self, *a, **k: render(*a, **k))
+    out = tmp_path / "m.json"
+    argv = ["ranker", "train", "d", "--out", str(out), "--no-tune", "--twin-range", "34"]
+    argv += ["--twin", "5", "--twin-calibration", "5", "--twin-held-out", "30"]
+    args = build_parser("ranker").parse_args([*argv, "--calibration", "out-of-fold"])
+    assert args.func(args) == 0
+    m = Ranker.load(out)
+    assert m.calibration_fit == "out-of-fold" and set(m.calibration_choice) == {
+        "sigmoid",
+        "isotonic",
+    }
+    frames = rk.frame_roles(ex.frames)
+    fitted = [i for i, f in enumerate(ex.frames) if frames[f] != "held_out"]
+    assert len(m.to_json()["y"]) == int(np.isin(ex.scene, fitted).sum()) + 2 * 5 * 4
+    assert m.meta["calibration_fit"] == "out-of-fold"
+    assert m.meta["held_out"]["twin"]["data"]["twin"] == {"seed": 34, "first": 666, "scenes": 30}
+    assert m.meta["calibration"]["twin"] == {"seed": 34, "first": 333, "scenes": 5}
+    held = set(m.meta["held_out"]["real"]["data"]["frames"])
+    assert held == {f for f, r in frames.items() if r == "held_out"}
+
+
+def test_the_diagram_shows_every_set_the_run_evaluated() -> None:
+    """``ranker eval --plot``: the leave-category-out rankers' pooled and twin sets (when
+    measured) and the model's held-out sets, each named for what it is."""
+    from behaviours.commands.ranker.evaluate import evaluated_sets
+
+    fig = {"bins": [{"n": 1}]}
+    by_cat = {"boxes": fig, "pooled": fig, "twin held-out": fig, "stacked": {"auc": None}}
+    sets = evaluated_sets(by_cat, {"real": fig, "twin": fig}, "m.json")
+    assert list(sets) == [
+        "leave-category-out pooled",
+        "leave-category-out twin held-out",
+        "m.json real",
+        "m.json twin",
+    ]
+    assert list(evaluated_sets({}, {"twin": fig}, "m.json")) == ["m.json twin"]

@@ -240,10 +240,13 @@ def test_shipped_model_records_its_held_out_figures() -> None:
         assert held[name]["n"] >= 100 and held[name]["data"]
         assert 0.0 <= held[name]["ece"] <= 1.0
         assert held[name]["binning"] == "equal-count" and len(held[name]["bins"]) == 10
+    from behaviours.commands.ranker import TWIN_RANGE_SIZE, used_twin_seeds
+
     used = set(ranker.meta["train"]["frames"]) | set(ranker.meta["calibration"]["frames"])
     assert used.isdisjoint(held["real"]["data"]["frames"])
-    seeds = {ranker.meta[r]["twin"]["seed"] for r in ("train", "calibration")}
-    assert held["twin"]["data"]["twin"]["seed"] not in seeds
+    twin = held["twin"]["data"]["twin"]
+    lo = twin["seed"] * TWIN_RANGE_SIZE + twin.get("first", 0)
+    assert all(b <= lo or lo + twin["scenes"] <= a for a, b in used_twin_seeds(ranker))
     assert calibration_shown() is ranker.calibration_shown()
 
 
@@ -279,17 +282,28 @@ def test_held_out_of_model_leaves_out_what_the_model_used(tmp_path: Path) -> Non
     }
     X, y = _data(120, 8)
     real = Examples(X, y, np.arange(120) % 3, ["s/0.pcd", "s/1.pcd", "s/2.pcd"])
-    seeds: list[int] = []
+    seeds: list[tuple[int, int]] = []
 
-    def render(n: int, seed: int, cache: str | None) -> tuple[np.ndarray, np.ndarray]:
-        seeds.append(seed)
+    def render(
+        n: int, seed: int, cache: str | None, first: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        seeds.append((seed, first))
         return _data(n * 10, 9)
 
     held = held_out_of_model(r, real, 12, None, None, render)
     assert held["real"]["n"] == 40 and held["real"]["data"]["frames"] == ["s/2.pcd"]
-    assert held["twin"]["n"] == 120 and seeds == [2]
-    with pytest.raises(InputError, match="seed range 1"):
+    assert held["twin"]["n"] == 120 and seeds == [(2, 0)]
+    with pytest.raises(InputError, match="twin scenes 1000–1011 trained or calibrated"):
         held_out_of_model(r, real, 12, 1, None, render)
+    # blocks of one range: the scenes after the calibration's are fresh, those in it are not
+    r.meta["calibration"]["twin"] = {"seed": 34, "first": 333, "scenes": 40}
+    held_out_of_model(r, real, 12, 34, None, render, twin_first=666)
+    assert seeds[-1] == (34, 666)
+    with pytest.raises(InputError, match="twin scenes 34360–34371"):
+        held_out_of_model(r, real, 12, 34, None, render, twin_first=360)
+    r.meta["held_out"] = {"twin": {"data": {"twin": {"seed": 34, "first": 666, "scenes": 12}}}}
+    held_out_of_model(r, real, 12, None, None, render)  # the recorded block by default
+    assert seeds[-1] == (34, 666)
     # a model that names only the folders it was trained on
     r.meta = {"trained_on": ["s"]}
     assert "real" not in held_out_of_model(r, real, 0, None, None, render)

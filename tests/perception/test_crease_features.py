@@ -125,3 +125,46 @@ def test_crease_features_do_not_depend_on_the_world_frame() -> None:
     at = FEATURE_NAMES.index(CREASE_FEATURES[0])
     np.testing.assert_allclose(X1[:, at:], X0[:, at:], atol=1e-9)
     assert X0[1, at + VSEAM] > 0.2  # the small box's valley seam is seen in the table frame
+
+
+def test_given_normals_are_the_ones_used() -> None:
+    """The caller's normals replace the estimate: the same estimate gives the same row, normals
+    that all point up see no crease in a box on a box."""
+    from perception.convexity import ConvexityConfig, point_normals
+
+    pts, _ = box_on_box()
+    one = np.ones(len(pts), dtype=np.int64)
+    estimated = crease_features(pts, grey(len(pts)), one, VIEW)[1]
+    nrm = point_normals(pts, VIEW, ConvexityConfig().normal_radius_m)
+    np.testing.assert_array_equal(
+        crease_features(pts, grey(len(pts)), one, VIEW, normals=nrm)[1], estimated
+    )
+    up = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    flat = crease_features(pts, grey(len(pts)), one, VIEW, normals=up)[1]
+    assert estimated[VALLEY] > 0.01 and flat[VALLEY] == 0.0
+
+
+def test_the_segmenters_normals_are_kept_on_the_cloud_for_the_features() -> None:
+    """``segment_cloud`` leaves its normal estimate on the cloud (in the cloud's order) and the
+    features read it: the same features as a cloud that estimates them again."""
+    import dataclasses
+
+    import seg_scenes as sc
+
+    from perception.cloud import frame_to_cloud
+    from perception.convexity import ConvexityConfig, cloud_normals, point_normals
+    from perception.segment import segment_cloud
+
+    frame = sc.two_touching_boxes()
+    cloud = frame_to_cloud(frame)
+    seg = segment_cloud(cloud, rgb=frame.rgb)
+    radius = ConvexityConfig().normal_radius_m
+    kept = cloud.normals_cache[radius]
+    assert cloud_normals(cloud, radius) is kept
+    fresh = point_normals(cloud.points_world, cloud.camera_world, radius)
+    assert np.mean(np.einsum("ij,ij->i", kept, fresh) > 0.999) > 0.99
+    ids, X = all_segment_features(seg)
+    again = dataclasses.replace(seg, cloud=dataclasses.replace(cloud, normals_cache={}))
+    ids2, X2 = all_segment_features(again)
+    assert ids == ids2
+    np.testing.assert_allclose(X, X2, atol=1e-9)

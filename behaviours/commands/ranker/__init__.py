@@ -63,6 +63,7 @@ __all__ = [
     "SOURCES",
     "TRAIN_OUT",
     "TWIN_RANGE_SIZE",
+    "TWIN_ROLE_FIRST",
     "TWIN_SEED_RANGE",
     "Examples",
     "Settings",
@@ -72,10 +73,12 @@ __all__ = [
     "register",
     "render_twin_examples",
     "run_train",
+    "twin_block",
     "twin_cache",
     "twin_examples",
     "used_frames",
     "used_twin_ranges",
+    "used_twin_seeds",
 ]
 
 #: Where ``ranker train`` writes its model unless told (the shipped one is replaced only with
@@ -94,6 +97,18 @@ ROLE_CYCLE = ("train", "train", "train", "calibration", "held_out")
 TWIN_SEED_RANGE = {"train": 0, "calibration": 1, "held_out": 2}
 #: Twin scenes one seed range holds.
 TWIN_RANGE_SIZE = 1000
+#: With ``--twin-range R`` every role's scenes come from range R, from these scenes of it on
+#: (a third of the range each, so the roles never share a scene).
+TWIN_ROLE_FIRST = {"train": 0, "calibration": 333, "held_out": 666}
+
+
+def twin_block(twin_range: int | None, role: str) -> tuple[int, int]:
+    """``(seed range, first scene)`` of a role's twin scenes: range :data:`TWIN_SEED_RANGE`
+    of the role from its scene 0, or with ``twin_range`` that range from
+    :data:`TWIN_ROLE_FIRST` of the role."""
+    if twin_range is None:
+        return TWIN_SEED_RANGE[role], 0
+    return int(twin_range), TWIN_ROLE_FIRST[role]
 
 
 def _default_data() -> list[str]:
@@ -167,10 +182,15 @@ class Settings:
         return key
 
     def render(
-        self, n_scenes: int, seed: int = 0, cache: str | None = None, purpose: str = ""
+        self,
+        n_scenes: int,
+        seed: int = 0,
+        cache: str | None = None,
+        purpose: str = "",
+        first: int = 0,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:func:`twin_examples` with these settings."""
-        return twin_examples(n_scenes, seed, cache, purpose, self)
+        return twin_examples(n_scenes, seed, cache, purpose, self, first)
 
 
 def collect_examples(
@@ -266,11 +286,13 @@ def twin_examples(
     cache: str | None = None,
     purpose: str = "",
     settings: Settings | None = None,
+    first: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Examples (segmenter + ground-truth hypotheses) of ``n_scenes`` random twin scenes.
 
-    Scene ``k`` has the random seed ``seed * 1000 + k`` (and 2–5 objects, drawn from
-    ``seed``), so different ``seed`` values give disjoint sets of scenes. Before rendering,
+    Scene ``k`` has the random seed ``seed * 1000 + first + k`` (and 2–5 objects, drawn from
+    ``seed`` and ``first``), so different ``seed`` values, or blocks of one range that do not
+    overlap, give disjoint sets of scenes. Before rendering,
     one line on stderr says how many scenes, what for (``purpose``) and where they are kept.
 
     Args:
@@ -282,16 +304,22 @@ def twin_examples(
         purpose: what the scenes are for, as the line says it.
         settings: the segmentation and the twin (``None``: the defaults); a cache made
             with other settings is rendered again.
+        first: the range's first scene (``first + n_scenes`` at most 1000).
 
     Returns:
         ``(X, y)``: (S, F) float64 features and (S,) int64 labels, 1 = wrong.
     """
     from perception.features import FEATURE_NAMES, FEATURE_VERSION
 
-    if not 0 <= n_scenes <= TWIN_RANGE_SIZE:
-        raise InputError(f"twin scenes must be 0..{TWIN_RANGE_SIZE}, got {n_scenes}")
+    if not 0 <= n_scenes <= TWIN_RANGE_SIZE - first or first < 0:
+        raise InputError(
+            f"twin scenes must be 0..{TWIN_RANGE_SIZE - first} from scene {first} of a range, "
+            f"got {n_scenes}"
+        )
     settings = settings or Settings()
     key: dict[str, Any] = {"seed": seed, "scenes": n_scenes, "features": list(FEATURE_NAMES)}
+    if first:  # caches of a whole range's first scenes keep their key
+        key["first"] = first
     key["version"] = FEATURE_VERSION
     key["code"] = code_digest()
     key.update(settings.cache_key())
@@ -304,13 +332,14 @@ def twin_examples(
         except (OSError, ValueError, KeyError):
             print(f"{cache}: not a cache of twin examples, rendering again", file=sys.stderr)
     print(
-        f"rendering {n_scenes} twin scenes (seed range {seed})"
+        f"rendering {n_scenes} twin scenes (seed range {seed}"
+        + (f", from its scene {first})" if first else ")")
         + (f" for {purpose}" if purpose else "")
         + (f"; kept in {cache} for the next run" if cache else ""),
         file=sys.stderr,
         flush=True,
     )
-    X, y = render_twin_examples(n_scenes, seed, settings)
+    X, y = render_twin_examples(n_scenes, seed, settings, first)
     if cache:
         try:
             Path(cache).parent.mkdir(parents=True, exist_ok=True)
@@ -335,7 +364,7 @@ def code_digest() -> str:
 
 
 def render_twin_examples(
-    n_scenes: int, seed: int, settings: Settings | None = None
+    n_scenes: int, seed: int, settings: Settings | None = None, first: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Render ``n_scenes`` random twin scenes of the seed range ``seed`` and return their
     examples ``(X, y)`` as :func:`twin_examples` does, without its cache."""
@@ -346,14 +375,14 @@ def render_twin_examples(
     from sim.random_scenes import random_scene
     from sim.twin import Twin
 
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(seed if not first else (seed, first))
     cfg = settings.segment or SegmentConfig()
     Xs, ys = [], []
     twin: Twin | None = None
     try:
         for k in range(n_scenes):
             t = time.perf_counter()
-            scene = random_scene(int(rng.integers(2, 6)), seed=seed * TWIN_RANGE_SIZE + k)
+            scene = random_scene(int(rng.integers(2, 6)), seed=seed * TWIN_RANGE_SIZE + first + k)
             if twin is None:
                 twin = Twin(scene, config=settings.sim)
                 twin.start()
@@ -419,6 +448,21 @@ def used_frames(ranker: Ranker) -> tuple[set[str], set[str]]:
     return keys, folders
 
 
+def used_twin_seeds(ranker: Ranker) -> list[tuple[int, int]]:
+    """Twin scene seeds a model was trained or calibrated on, from its metadata: ``[lo, hi)``
+    intervals (a role's ``seed · 1000 + first`` and its scenes)."""
+    out: list[tuple[int, int]] = []
+    for role in ("train", "calibration"):
+        twin = ranker.meta.get(role, {}).get("twin", {})
+        if int(twin.get("scenes", 0)) > 0:
+            lo = int(twin["seed"]) * TWIN_RANGE_SIZE + int(twin.get("first", 0))
+            out.append((lo, lo + int(twin["scenes"])))
+    if int(ranker.meta.get("twin_scenes", 0)) > 0:  # models that trained on range 0 only
+        lo = TWIN_SEED_RANGE["train"] * TWIN_RANGE_SIZE
+        out.append((lo, lo + TWIN_RANGE_SIZE))
+    return out
+
+
 def used_twin_ranges(ranker: Ranker) -> set[int]:
     """Twin seed ranges a model was trained or calibrated on, from its metadata."""
     out: set[int] = set()
@@ -477,13 +521,50 @@ def _role_examples(
     return _stack(parts)
 
 
+def _out_of_fold_ranker(
+    args: argparse.Namespace,
+    real: Examples,
+    frames: dict[str, list[str]],
+    twin: dict[str, tuple[np.ndarray, np.ndarray] | None],
+) -> tuple[Ranker, np.ndarray]:
+    """``--calibration out-of-fold``: a ranker fitted on the training and calibration roles
+    together (real and twin weighing the same), its map fitted on its own out-of-fold
+    decision values with each scene category of the real frames and the twin left out in
+    turn, sigmoid or isotonic by the ECE on the left-out groups
+    (:meth:`perception.ranker.Ranker.calibrate_out_of_fold`): the map sees how the scores
+    degrade on a kind of scene the SVM never saw. Returns the ranker and its labels."""
+    from perception.categories import scene_category
+    from perception.ranker import OUT_OF_FOLD, Ranker, RankerModelError
+    from perception.ranker_examples import domain_weights
+
+    parts, groups = [], []
+    for role in ("train", "calibration"):
+        keys = set(frames[role])
+        m = np.isin(real.scene, [k for k, f in enumerate(real.frames) if f in keys])
+        parts.append((real.X[m], real.y[m], "real"))
+        groups.append(np.array([scene_category(real.frames[k]) for k in real.scene[m]], str))
+        t = twin[role]
+        if t is not None:
+            parts.append((t[0], t[1], "twin"))
+            groups.append(np.full(len(t[1]), "twin"))
+    X, y, dom = _stack(parts)
+    g = np.concatenate([a for a in groups if len(a)]) if len(y) else np.zeros(0, str)
+    try:
+        ranker = Ranker(tune=args.tune).fit(X, y, domain_weights(dom))
+        return ranker.calibrate_out_of_fold(g), y
+    except RankerModelError as exc:
+        raise InputError(f"--calibration {OUT_OF_FOLD}: {exc}") from exc
+
+
 def run_train(args: argparse.Namespace) -> int:
     """Handler of ``interseg ranker train``."""
     from perception.ranker import (
         DEFAULT_MODEL_PATH,
         MAX_ECE,
+        OUT_OF_FOLD,
         Ranker,
         held_out_figures,
+        map_name,
     )
     from perception.ranker_examples import domain_weights
 
@@ -498,27 +579,38 @@ def run_train(args: argparse.Namespace) -> int:
         "calibration": args.twin_calibration,
         "held_out": args.twin_held_out,
     }
+    blocks = {role: twin_block(args.twin_range, role) for role in scenes}
     twin = {
-        role: settings.render(n, TWIN_SEED_RANGE[role], twin_cache(args.cache, role), role)
+        role: settings.render(
+            n, blocks[role][0], twin_cache(args.cache, role), role, blocks[role][1]
+        )
         if n
         else None
         for role, n in scenes.items()
     }
     X, y, dom = _role_examples(real, frames, twin, "train")
-    ranker = Ranker(tune=args.tune).fit(X, y, domain_weights(dom))
     Xc, yc, dc = _role_examples(real, frames, twin, "calibration")
-    if len(np.unique(yc)) < 2:
-        raise InputError(
-            f"the calibration set ({len(yc)} segments) needs wrong and correct segments: give "
-            "more frames (every fifth from the fourth calibrates) or --twin-calibration N"
-        )
-    ranker.calibrate(Xc, yc, domain_weights(dc))
+    if args.calibration == OUT_OF_FOLD:
+        ranker, y = _out_of_fold_ranker(args, real, frames, twin)
+    else:
+        ranker = Ranker(tune=args.tune).fit(X, y, domain_weights(dom))
+        if len(np.unique(yc)) < 2:
+            raise InputError(
+                f"the calibration set ({len(yc)} segments) needs wrong and correct segments: "
+                "give more frames (every fifth from the fourth calibrates) or "
+                "--twin-calibration N"
+            )
+        ranker.calibrate(Xc, yc, domain_weights(dc))
     held: dict[str, dict[str, Any]] = {}
     Xr, yr = real.of_frames(set(frames["held_out"]))
     if len(yr):
         held["real"] = {**held_out_figures(ranker, Xr, yr), "data": {"frames": frames["held_out"]}}
     if twin["held_out"] is not None:
-        seeds = {"seed": TWIN_SEED_RANGE["held_out"], "scenes": scenes["held_out"]}
+        seeds = {
+            "seed": blocks["held_out"][0],
+            "first": blocks["held_out"][1],
+            "scenes": scenes["held_out"],
+        }
         held["twin"] = {**held_out_figures(ranker, *twin["held_out"]), "data": {"twin": seeds}}
     ranker.meta = {
         "trained_on": sorted({str(Path(d).name) for d in args.data or _default_data()}),
@@ -531,20 +623,35 @@ def run_train(args: argparse.Namespace) -> int:
         **{
             role: {
                 "frames": frames[role],
-                "twin": {"seed": TWIN_SEED_RANGE[role], "scenes": int(scenes[role])},
+                "twin": {
+                    "seed": blocks[role][0],
+                    "first": blocks[role][1],
+                    "scenes": int(scenes[role]),
+                },
             }
             for role in ("train", "calibration")
         },
         "calibration_examples": len(yc),
+        "calibration_fit": args.calibration,
         "held_out": held,
     }
     ranker.save(out)
-    print(
-        f"ranker trained on {len(y)} segments ({int(y.sum())} wrong) of "
-        f"{len(frames['train'])} frames + {args.twin} twin scenes → {out}\n"
-        f"calibrated on {len(yc)} segments ({len(frames['calibration'])} frames + "
-        f"{args.twin_calibration} twin scenes)"
-    )
+    if args.calibration == OUT_OF_FOLD and ranker.calibration is not None:
+        choice = ", ".join(f"{k} {v:.3f}" for k, v in ranker.calibration_choice.items())
+        print(
+            f"ranker trained on {len(y)} segments ({int(y.sum())} wrong) of "
+            f"{len(frames['train']) + len(frames['calibration'])} frames + "
+            f"{args.twin + args.twin_calibration} twin scenes → {out}\n"
+            f"calibrated out of fold, each scene category and the twin left out in turn: "
+            f"{map_name(OUT_OF_FOLD, ranker.calibration)} (left-out ECE {choice})"
+        )
+    else:
+        print(
+            f"ranker trained on {len(y)} segments ({int(y.sum())} wrong) of "
+            f"{len(frames['train'])} frames + {args.twin} twin scenes → {out}\n"
+            f"calibrated on {len(yc)} segments ({len(frames['calibration'])} frames + "
+            f"{args.twin_calibration} twin scenes)"
+        )
     from behaviours.commands.ranker.evaluate import held_out_line, plot_reliability
 
     for name, fig in held.items():
@@ -629,6 +736,14 @@ def _add_train(sub: Any) -> argparse.ArgumentParser:
         type=path_text,
         metavar="FILE.png",
         help="write the held-out reliability diagram (default: not)",
+    )
+    t.add_argument(
+        "--calibration",
+        choices=("calibration-split", "out-of-fold"),
+        default="calibration-split",
+        help="how the probabilities are calibrated: a sigmoid on the calibration frames and "
+        "twin scenes, or (out-of-fold) the SVM trained on those too and its map fitted on its "
+        "own decision values with each scene category left out (default: calibration-split)",
     )
     return t
 
@@ -729,6 +844,15 @@ def _add_example_args(q: argparse.ArgumentParser) -> None:
         action="store_false",
         help="keep the default C and gamma (default: chosen by cross-validation on the "
         "training examples)",
+    )
+    q.add_argument(
+        "--twin-range",
+        type=seed,
+        metavar="R",
+        help="take the twin scenes of every role from seed range R (seeds R·1000 + k): "
+        f"training from its scene {TWIN_ROLE_FIRST['train']}, calibration from "
+        f"{TWIN_ROLE_FIRST['calibration']}, held out from {TWIN_ROLE_FIRST['held_out']} "
+        "(default: ranges 0, 1 and 2, one a role)",
     )
     add_config_arg(
         q, "its perception.segment (the segmenter the examples come from) and sim sections"

@@ -41,14 +41,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from behaviours.commands.ranker import (
-    TWIN_SEED_RANGE,
+    TWIN_RANGE_SIZE,
     Examples,
     Settings,
     collect_examples,
+    twin_block,
     twin_cache,
     twin_examples,
     used_frames,
-    used_twin_ranges,
+    used_twin_seeds,
 )
 from bus.errors import InputError
 
@@ -137,6 +138,18 @@ def held_out_line(name: str, fig: dict[str, Any]) -> str:
     )
 
 
+def _source(fig: dict[str, Any]) -> str:
+    """Where a held-out set came from, for a diagram's title: its frames or twin seeds."""
+    data = fig.get("data", {})
+    if data.get("frames"):
+        return f" of {len(data['frames'])} frames"
+    twin = data.get("twin")
+    if twin:
+        lo = int(twin["seed"]) * TWIN_RANGE_SIZE + int(twin.get("first", 0))
+        return f" of twin scenes {lo}–{lo + int(twin['scenes']) - 1}"
+    return ""
+
+
 def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) -> None:
     """Reliability diagram of each held-out set (a column each), every map of the model.
 
@@ -185,7 +198,8 @@ def plot_reliability(sets: dict[str, dict[str, Any]], path: Path, title: str) ->
                 label=f"{sig}",
             )
         auc = "n/a" if s["auc"] is None else format(s["auc"], ".3f")
-        head = f"held-out {name}: {s['n']} segments ({s['n_wrong']} wrong), ROC AUC {auc}"
+        head = f"held-out {name}: {s['n']} segments ({s['n_wrong']} wrong){_source(s)}, "
+        head += f"ROC AUC {auc}"
         floor = (
             f"{s['n_bins']} {s['binning']} bins; a perfectly calibrated ranker would "
             f"show ECE {s['ece_floor']:.3f}"
@@ -221,8 +235,9 @@ def held_out_of_model(
     twin_scenes: int,
     twin_seed: int | None,
     cache: str | None,
-    render: Callable[[int, int, str | None], tuple[np.ndarray, np.ndarray]] = twin_examples,
+    render: Callable[..., tuple[np.ndarray, np.ndarray]] = twin_examples,
     scores: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    twin_first: int = 0,
 ) -> dict[str, dict[str, Any]]:
     """Held-out figures of a model: real frames it never used, twin scenes from a fresh range.
 
@@ -231,15 +246,16 @@ def held_out_of_model(
         real: labelled real examples; those of frames the model was trained or calibrated
             on (:func:`used_frames`) are left out.
         twin_scenes: twin scenes to render (0: no twin set).
-        twin_seed: their seed range (None: the model's recorded held-out range, or the
-            default held-out range).
+        twin_seed: their seed range (None: the model's recorded held-out range and first
+            scene, or the default held-out range).
         cache: twin examples' cache (see :func:`twin_examples`).
-        render: ``(n_scenes, seed, cache) → (X, y)`` (the twin; tests pass a fake).
+        render: ``(n_scenes, seed, cache, first=…) → (X, y)`` (the twin; tests pass a fake).
         scores: filled with each set's ``(y, decision)``, the labels and the ranker's
             decision values (its ROC curve).
+        twin_first: the first scene of ``twin_seed``'s range.
 
     Raises:
-        InputError: a twin seed range the model was trained or calibrated on.
+        InputError: twin scenes the model was trained or calibrated on.
     """
     from perception.ranker import held_out_figures
 
@@ -256,22 +272,26 @@ def held_out_of_model(
         }
     if twin_scenes:
         recorded = ranker.meta.get("held_out", {}).get("twin", {}).get("data", {}).get("twin", {})
-        seed = (
-            twin_seed
-            if twin_seed is not None
-            else int(recorded.get("seed", TWIN_SEED_RANGE["held_out"]))
-        )
-        if seed in used_twin_ranges(ranker):
+        seed, first = twin_seed, twin_first
+        if seed is None:
+            seed, first = twin_block(None, "held_out")
+            if "seed" in recorded:
+                seed, first = int(recorded["seed"]), int(recorded.get("first", 0))
+        lo = seed * TWIN_RANGE_SIZE + first
+        used = used_twin_seeds(ranker)
+        if any(a < lo + twin_scenes and lo < b for a, b in used):
             raise InputError(
-                f"twin seed range {seed} trained or calibrated this model; pick another "
-                f"(used: {sorted(used_twin_ranges(ranker))})"
+                f"twin scenes {lo}–{lo + twin_scenes - 1} trained or calibrated this model; "
+                "pick another range (used: "
+                + ", ".join(f"{a}–{b - 1}" for a, b in sorted(used))
+                + ")"
             )
-        Xt, yt = render(twin_scenes, seed, cache)
+        Xt, yt = render(twin_scenes, seed, cache, first=first)
         if scores is not None:
             scores["twin"] = (yt, ranker.decision_function(Xt))
         out["twin"] = {
             **held_out_figures(ranker, Xt, yt),
-            "data": {"twin": {"seed": seed, "scenes": twin_scenes}},
+            "data": {"twin": {"seed": seed, "first": first, "scenes": twin_scenes}},
         }
     return out
 
@@ -309,9 +329,7 @@ def _twin_to_real(args: argparse.Namespace, X: np.ndarray, y: np.ndarray) -> dic
     from perception.ranker import Ranker
     from perception.ranker_examples import align_moments
 
-    Xt, yt = Settings.of(args).render(
-        args.twin, TWIN_SEED_RANGE["train"], twin_cache(args.cache, "train"), "training (--twin)"
-    )
+    Xt, yt = _twin_role(args, "train", args.twin, "training (--twin)")
     raw = Ranker(tune=args.tune).fit(Xt, yt).decision_function(X)
     p = Ranker(tune=args.tune).fit(align_moments(Xt, X), yt).decision_function(X)
     out = {
@@ -453,25 +471,24 @@ def category_lines(table: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _twin_role(
+    args: argparse.Namespace, role: str, n: int, purpose: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``n`` twin scenes of a role (``train``, ``held_out``; :func:`twin_block` of
+    ``--twin-range``), through the role's cache."""
+    seed, first = twin_block(args.twin_range, role)
+    return Settings.of(args).render(n, seed, twin_cache(args.cache, role), purpose, first)
+
+
 def _by_category(args: argparse.Namespace, real: Examples) -> dict[str, Any]:
     """``--by category``: the leave-category-out figures, printed, and their diagrams."""
     out: dict[str, Any] = {}
-    render = Settings.of(args).render
-    twin = (
-        render(
-            args.twin,
-            TWIN_SEED_RANGE["train"],
-            twin_cache(args.cache, "train"),
-            "training (--twin)",
-        )
-        if args.twin
-        else None
-    )
+    twin = _twin_role(args, "train", args.twin, "training (--twin)") if args.twin else None
     held_twin = (
-        render(
+        _twin_role(
+            args,
+            "held_out",
             args.held_out_twin,
-            TWIN_SEED_RANGE["held_out"],
-            twin_cache(args.cache, "held_out"),
             "the held-out twin set (--held-out-twin; 0: none)",
         )
         if args.held_out_twin
@@ -489,6 +506,21 @@ def _by_category(args: argparse.Namespace, real: Examples) -> dict[str, Any]:
         out["by_category_plot"] = str(by_plot)
         print(f"reliability per held-out category → {by_plot}")
     return out
+
+
+def evaluated_sets(
+    by_category: dict[str, dict[str, Any]], held: dict[str, dict[str, Any]], model: str
+) -> dict[str, dict[str, Any]]:
+    """The held-out sets a run measured, named for the diagram: the leave-category-out
+    rankers' pooled real categories and twin scenes (``--by category``; each category's own
+    diagram is in ``FILE.by-category.png``), then the model's real frames and twin scenes."""
+    sets = {
+        f"leave-category-out {k}": v
+        for k, v in by_category.items()
+        if k in ("pooled", "twin held-out") and v.get("bins")
+    }
+    sets.update({f"{model} {k}": v for k, v in held.items() if v.get("bins")})
+    return sets
 
 
 def run_eval(args: argparse.Namespace) -> int:
@@ -510,16 +542,24 @@ def run_eval(args: argparse.Namespace) -> int:
     model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
     ranker = Ranker.load(model_path)
     scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    twin_seed, twin_first = args.held_out_twin_seed, 0
+    if twin_seed is None and args.twin_range is not None:
+        twin_seed, twin_first = twin_block(args.twin_range, "held_out")
     held = held_out_of_model(
         ranker,
         real,
         args.held_out_twin,
-        args.held_out_twin_seed,
+        twin_seed,
         twin_cache(args.cache, "held_out"),
-        render=lambda n, seed, cache: settings.render(
-            n, seed, cache, f"{model_path.name}'s held-out figures (--held-out-twin; 0: none)"
+        render=lambda n, seed, cache, first=0: settings.render(
+            n,
+            seed,
+            cache,
+            f"{model_path.name}'s held-out figures (--held-out-twin; 0: none)",
+            first,
         ),
         scores=scores,
+        twin_first=twin_first,
     )
     result["held_out"] = held
     result["model"] = {"path": str(model_path), "calibration_shown": ranker.calibration_shown()}
@@ -535,9 +575,10 @@ def run_eval(args: argparse.Namespace) -> int:
         str(Path(args.json).with_suffix(".reliability.png")) if args.json else None
     )
     if plot:
-        plot_reliability(held, Path(plot), f"ranker model {model_path.name}: held-out reliability")
+        sets = evaluated_sets(result.get("by_category", {}), held, model_path.name)
+        plot_reliability(sets, Path(plot), "reliability of every held-out set of this run")
         result["plot"] = plot
-        print(f"reliability diagram → {plot}")
+        print(f"reliability diagram ({', '.join(sets) or 'no held-out set'}) → {plot}")
         from behaviours.plotting import plot_roc
 
         roc = Path(plot).with_suffix(".roc.png")
