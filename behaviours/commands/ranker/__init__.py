@@ -14,13 +14,16 @@ twin gives them, as the perception service sees them when the twin runs.
 ``ranker train`` splits the frames of DATA by scene, in their listed order: of every five
 consecutive frames the first three train the SVM, the fourth calibrates its probabilities
 (:meth:`perception.ranker.Ranker.calibrate`) and the fifth is held out; frames given with
-``--held-out`` are held out too. Twin scenes are drawn from three disjoint seed ranges, one
-each for training (``--twin N``), calibration (``--twin-calibration N``) and held-out
-(``--twin-held-out N``). Real and twin examples weigh the same in total, in training and in
-calibration (:func:`perception.ranker_examples.domain_weights`). The model's metadata records the
-frames and seeds of each role, and the ROC AUC and expected calibration error (10
-equal-count bins, :mod:`perception.calibration`) on the held-out real and twin examples,
-before and after calibration: what :meth:`~perception.ranker.Ranker.calibration_shown` reads.
+``--held-out`` are held out too (``--calibration out-of-fold``: the calibration frames train
+too, and the map is fitted on the SVM's leave-category-out decision values). Twin scenes are
+drawn from three disjoint seed ranges, one each for training (``--twin N``), calibration
+(``--twin-calibration N``) and held-out (``--twin-held-out N``), or from three blocks of one
+range (``--twin-range R``, :func:`twin_block`). Real and twin examples weigh the same in total,
+in training and in calibration (:func:`perception.ranker_examples.domain_weights`). The model's
+metadata records the frames and seeds of each role, and the ROC AUC and expected calibration
+error (10 equal-count bins, :mod:`perception.calibration`) on the held-out real and twin
+examples, before and after calibration: what
+:meth:`~perception.ranker.Ranker.calibration_shown` reads.
 
 ``ranker eval`` (:mod:`behaviours.commands.ranker.evaluate`) measures rankers: the paper's
 protocol, leave-category-out, and a model's held-out AUC, ECE and reliability diagram.
