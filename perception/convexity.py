@@ -89,10 +89,11 @@ def cloud_normals(cloud: SceneCloud, radius_m: float) -> np.ndarray:
     its camera), world frame: estimated once per radius and kept in ``cloud.normals_cache``."""
     key = float(radius_m)
     got = cloud.normals_cache.get(key)
-    if got is None or len(got) != len(cloud):
-        got = point_normals(cloud.points_world, cloud.camera_world, key)
-        cloud.normals_cache[key] = got
-    return got
+    if got is not None and got[0] is cloud.points_world:
+        return got[1]
+    normals = point_normals(cloud.points_world, cloud.camera_world, key)
+    cloud.normals_cache[key] = (cloud.points_world, normals)
+    return normals
 
 
 def _group_means(index: np.ndarray, values: np.ndarray, n_groups: int) -> np.ndarray:

@@ -196,7 +196,7 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
         # kept on the cloud in its own order: the ranker's crease features reuse them
         kept = np.empty_like(normals)
         kept[order] = normals
-        cloud.normals_cache[float(radius)] = kept
+        cloud.normals_cache[float(radius)] = (cloud.points_world, kept)
     fx = fixate(work, image, att, normals)
     seeds = fx.seeds
     if len(seeds) == 0:

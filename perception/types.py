@@ -54,9 +54,11 @@ class SceneCloud:
             cloud point that represents it, so labels can be written densely on the grid.
         background_colors: optional (M, 3) float32 RGB 0…1 of a sample of the table
             plane's points next to the objects: the colour of the background label.
-        normals_cache: (N, 3) float64 unit normals of the points, world frame, by the radius
-            of their estimate in metres (:func:`perception.convexity.cloud_normals`): the
-            segmenter's estimate, reused by the ranker's features; not kept by :meth:`subset`.
+        normals_cache: by the radius of their estimate in metres, ``(points_world, normals)``:
+            the (N, 3) float64 unit normals of that very points array, world frame
+            (:func:`perception.convexity.cloud_normals`): the segmenter's estimate, reused by
+            the ranker's features; a cloud with other points (``dataclasses.replace``,
+            :meth:`subset`) estimates them again.
     """
 
     points_world: np.ndarray
@@ -69,7 +71,9 @@ class SceneCloud:
     pixel_members: np.ndarray | None = None
     pixel_owner: np.ndarray | None = None
     background_colors: np.ndarray | None = None
-    normals_cache: dict[float, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
+    normals_cache: dict[float, tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     def __len__(self) -> int:
         return int(self.points_world.shape[0])

@@ -159,8 +159,10 @@ def test_the_segmenters_normals_are_kept_on_the_cloud_for_the_features() -> None
     cloud = frame_to_cloud(frame)
     seg = segment_cloud(cloud, rgb=frame.rgb)
     radius = ConvexityConfig().normal_radius_m
-    kept = cloud.normals_cache[radius]
+    kept = cloud.normals_cache[radius][1]
     assert cloud_normals(cloud, radius) is kept
+    moved = dataclasses.replace(cloud, points_world=cloud.points_world + 0.1)
+    assert cloud_normals(moved, radius) is not kept  # other points: estimated again
     fresh = point_normals(cloud.points_world, cloud.camera_world, radius)
     assert np.mean(np.einsum("ij,ij->i", kept, fresh) > 0.999) > 0.99
     ids, X = all_segment_features(seg)
