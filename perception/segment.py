@@ -217,7 +217,11 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
             bg_lab=bg_lab,
             height_m=work.height_above_plane(),
             use_background=cfg.use_background,
-            nodes=grid_nodes(work.points_world, fx.components, cfg.mrf.node_size_m),
+            nodes=(
+                grid_nodes(work.points_world, fx.components, cfg.mrf.node_size_m)
+                if cfg.mrf.node_size_m > 0
+                else None
+            ),
         )
         if cfg.merge.enabled:
             merge = dataclasses.replace(
