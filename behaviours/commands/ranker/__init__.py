@@ -35,8 +35,9 @@ roles (:func:`frame_roles`, :data:`TWIN_SEED_RANGE`), what a model was trained o
 subcommand's arguments (:func:`register`).
 
 Over 500 lines because the examples both sub-commands share live here — which frames and twin
-scenes each role (train, held out) uses, their caches, and the parsers — so that training and
-evaluation cannot drift apart on what is held out; the measurements are in ``evaluate``.
+scenes each role (train, held out) uses and their caches — so that training and evaluation
+cannot drift apart on what is held out; the measurements are in ``evaluate``, the parsers in
+``args``.
 """
 
 from __future__ import annotations
@@ -51,14 +52,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from behaviours.commands._common import (
-    add_config_arg,
-    intrinsics_text,
-    output_file,
-    path_text,
-    seed,
-    whole,
-)
+from behaviours.commands._common import output_file
 from bus.errors import InputError
 
 __all__ = [
@@ -559,6 +553,72 @@ def _out_of_fold_ranker(
         raise InputError(f"--calibration {OUT_OF_FOLD}: {exc}") from exc
 
 
+def _model_meta(
+    args: argparse.Namespace,
+    n: int,
+    n_wrong: int,
+    n_calibration: int,
+    frames: dict[str, list[str]],
+    blocks: dict[str, tuple[int, int]],
+    scenes: dict[str, int],
+    held: dict[str, dict[str, Any]],
+) -> dict[str, Any]:
+    """What ``ranker train`` records in the model: data, rule, roles and held-out figures."""
+    return {
+        "trained_on": sorted({str(Path(d).name) for d in args.data or _default_data()}),
+        "source": args.source,
+        "n_examples": n,
+        "n_wrong": n_wrong,
+        "rule": "correct = >=80% of segment on one object and >=80% of that object in it",
+        "params_chosen_by": "5-fold CV" if args.tune else "defaults",
+        "weights": "real and twin examples weigh the same in total (training, calibration)",
+        **{
+            role: {
+                "frames": frames[role],
+                "twin": {
+                    "seed": blocks[role][0],
+                    "first": blocks[role][1],
+                    "scenes": int(scenes[role]),
+                },
+            }
+            for role in ("train", "calibration")
+        },
+        "calibration_examples": n_calibration,
+        "calibration_fit": args.calibration,
+        "held_out": held,
+    }
+
+
+def _print_trained(
+    args: argparse.Namespace,
+    ranker: Ranker,
+    out: Path,
+    n: int,
+    n_wrong: int,
+    n_calibration: int,
+    frames: dict[str, list[str]],
+) -> None:
+    """``ranker train``'s summary: what it trained on and how the map was calibrated."""
+    from perception.ranker import OUT_OF_FOLD, map_name
+
+    if args.calibration == OUT_OF_FOLD and ranker.calibration is not None:
+        choice = ", ".join(f"{k} {v:.3f}" for k, v in ranker.calibration_choice.items())
+        print(
+            f"ranker trained on {n} segments ({n_wrong} wrong) of "
+            f"{len(frames['train']) + len(frames['calibration'])} frames + "
+            f"{args.twin + args.twin_calibration} twin scenes → {out}\n"
+            f"calibrated out of fold, each scene category and the twin left out in turn: "
+            f"{map_name(OUT_OF_FOLD, ranker.calibration)} (left-out ECE {choice})"
+        )
+    else:
+        print(
+            f"ranker trained on {n} segments ({n_wrong} wrong) of "
+            f"{len(frames['train'])} frames + {args.twin} twin scenes → {out}\n"
+            f"calibrated on {n_calibration} segments ({len(frames['calibration'])} frames + "
+            f"{args.twin_calibration} twin scenes)"
+        )
+
+
 def run_train(args: argparse.Namespace) -> int:
     """Handler of ``interseg ranker train``."""
     from perception.ranker import (
@@ -567,7 +627,6 @@ def run_train(args: argparse.Namespace) -> int:
         OUT_OF_FOLD,
         Ranker,
         held_out_figures,
-        map_name,
     )
     from perception.ranker_examples import domain_weights
 
@@ -615,46 +674,9 @@ def run_train(args: argparse.Namespace) -> int:
             "scenes": scenes["held_out"],
         }
         held["twin"] = {**held_out_figures(ranker, *twin["held_out"]), "data": {"twin": seeds}}
-    ranker.meta = {
-        "trained_on": sorted({str(Path(d).name) for d in args.data or _default_data()}),
-        "source": args.source,
-        "n_examples": len(y),
-        "n_wrong": int(y.sum()),
-        "rule": "correct = >=80% of segment on one object and >=80% of that object in it",
-        "params_chosen_by": "5-fold CV" if args.tune else "defaults",
-        "weights": "real and twin examples weigh the same in total (training, calibration)",
-        **{
-            role: {
-                "frames": frames[role],
-                "twin": {
-                    "seed": blocks[role][0],
-                    "first": blocks[role][1],
-                    "scenes": int(scenes[role]),
-                },
-            }
-            for role in ("train", "calibration")
-        },
-        "calibration_examples": len(yc),
-        "calibration_fit": args.calibration,
-        "held_out": held,
-    }
+    ranker.meta = _model_meta(args, len(y), int(y.sum()), len(yc), frames, blocks, scenes, held)
     ranker.save(out)
-    if args.calibration == OUT_OF_FOLD and ranker.calibration is not None:
-        choice = ", ".join(f"{k} {v:.3f}" for k, v in ranker.calibration_choice.items())
-        print(
-            f"ranker trained on {len(y)} segments ({int(y.sum())} wrong) of "
-            f"{len(frames['train']) + len(frames['calibration'])} frames + "
-            f"{args.twin + args.twin_calibration} twin scenes → {out}\n"
-            f"calibrated out of fold, each scene category and the twin left out in turn: "
-            f"{map_name(OUT_OF_FOLD, ranker.calibration)} (left-out ECE {choice})"
-        )
-    else:
-        print(
-            f"ranker trained on {len(y)} segments ({int(y.sum())} wrong) of "
-            f"{len(frames['train'])} frames + {args.twin} twin scenes → {out}\n"
-            f"calibrated on {len(yc)} segments ({len(frames['calibration'])} frames + "
-            f"{args.twin_calibration} twin scenes)"
-        )
+    _print_trained(args, ranker, out, len(y), int(y.sum()), len(yc), frames)
     from behaviours.commands.ranker.evaluate import held_out_line, plot_reliability
 
     for name, fig in held.items():
@@ -671,192 +693,12 @@ def run_train(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     """Add ``interseg ranker train|eval``."""
+    from behaviours.commands.ranker.args import add_parsers
     from behaviours.commands.ranker.evaluate import run_eval
 
     p = subparsers.add_parser("ranker", help="train or evaluate the segment-uncertainty ranker")
     sub = p.add_subparsers(dest="ranker_command", metavar="ACTION")
     sub.required = True
-    t = _add_train(sub)
-    e = _add_eval(sub)
-    for q in (t, e):
-        _add_example_args(q)
+    t, e = add_parsers(sub)
     t.set_defaults(func=run_train)
     e.set_defaults(func=run_eval)
-
-
-def _add_train(sub: Any) -> argparse.ArgumentParser:
-    """``ranker train`` and its own flags."""
-    t: argparse.ArgumentParser = sub.add_parser(
-        "train",
-        help="fit, calibrate and measure the ranker on held-out data, and save it "
-        f"(default: ./{TRAIN_OUT}; --replace-shipped to replace the shipped model)",
-    )
-    t.add_argument(
-        "data",
-        nargs="*",
-        metavar="DATA",
-        help="labelled frames / folders, split by scene: of every 5, 3 train, 1 calibrates, "
-        "1 is held out (default: $INTERSEG_DATA/mosd-learn)",
-    )
-    t.add_argument(
-        "--out", type=path_text, metavar="FILE", help=f"model file (default: ./{TRAIN_OUT})"
-    )
-    t.add_argument(
-        "--replace-shipped",
-        action="store_true",
-        help="write the model over the shipped one (perception/models/ranker.json)",
-    )
-    t.add_argument(
-        "--held-out",
-        nargs="+",
-        metavar="DATA",
-        help="more labelled frames, held out only (default: none)",
-    )
-    t.add_argument(
-        "--twin",
-        type=whole(0),
-        default=60,
-        metavar="N",
-        help="random twin scenes to train on; the twin and the real frames weigh the same in "
-        "total (default: 60)",
-    )
-    t.add_argument(
-        "--twin-calibration",
-        type=whole(0),
-        default=60,
-        metavar="N",
-        help="random twin scenes to calibrate on (default: 60)",
-    )
-    t.add_argument(
-        "--twin-held-out",
-        type=whole(0),
-        default=150,
-        metavar="N",
-        help="random twin scenes held out to measure the calibration on (default: 150)",
-    )
-    t.add_argument(
-        "--plot",
-        type=path_text,
-        metavar="FILE.png",
-        help="write the held-out reliability diagram (default: not)",
-    )
-    t.add_argument(
-        "--calibration",
-        choices=("calibration-split", "out-of-fold"),
-        default="calibration-split",
-        help="how the probabilities are calibrated: a sigmoid on the calibration frames and "
-        "twin scenes, or (out-of-fold) the SVM trained on those too and its map fitted on its "
-        "own decision values with each scene category left out (default: calibration-split)",
-    )
-    return t
-
-
-def _add_eval(sub: Any) -> argparse.ArgumentParser:
-    """``ranker eval`` and its own flags."""
-    e: argparse.ArgumentParser = sub.add_parser(
-        "eval",
-        help="ROC AUC over random splits; a model's held-out AUC, ECE and reliability diagram",
-    )
-    e.add_argument("data", nargs="+", metavar="DATA", help="labelled frames / folders")
-    e.add_argument(
-        "--json",
-        type=path_text,
-        metavar="FILE",
-        help="write {'auc': a, 'splits': [...]} here (default: not)",
-    )
-    e.add_argument("--splits", type=whole(1), default=5, help="random splits (default: 5)")
-    e.add_argument(
-        "--train", type=whole(1), default=50, help="training examples per split (default: 50)"
-    )
-    e.add_argument(
-        "--unbalanced",
-        action="store_true",
-        help="draw the training examples at random (default: half wrong, half correct)",
-    )
-    e.add_argument(
-        "--twin",
-        type=whole(0),
-        default=0,
-        metavar="N",
-        help="also train on N random twin scenes and test on the real data (and, with "
-        "--by category, train every leave-category-out ranker on them too; default: 0)",
-    )
-    e.add_argument(
-        "--by",
-        choices=("category",),
-        help="leave-category-out: per scene category of DATA, train on the others and report "
-        "ROC AUC and ECE on it (default: off)",
-    )
-    e.add_argument(
-        "--model",
-        type=path_text,
-        metavar="FILE",
-        help="model measured on held-out data (default: the shipped one)",
-    )
-    e.add_argument(
-        "--held-out-twin",
-        type=whole(0),
-        default=150,
-        metavar="N",
-        help="twin scenes the model never saw to measure it on, rendered once (seconds each) "
-        "and kept for the next run (see --cache); 0: none (default: 150)",
-    )
-    e.add_argument(
-        "--held-out-twin-seed",
-        type=seed,
-        metavar="RANGE",
-        help="their seed range (default: the model's recorded held-out range)",
-    )
-    e.add_argument(
-        "--plot",
-        type=path_text,
-        metavar="FILE.png",
-        help="reliability diagram of the held-out sets; two more go beside it: their ROC "
-        "curves as FILE.roc.png and, with --by category, FILE.by-category.png (default: "
-        "beside --json, when given)",
-    )
-    return e
-
-
-def _add_example_args(q: argparse.ArgumentParser) -> None:
-    """The flags of both: which segments, the example cache, intrinsics, tuning."""
-    q.add_argument(
-        "--source",
-        choices=SOURCES,
-        default="both",
-        help="segments to learn from: the segmenter's, ground-truth hypotheses, or both "
-        "(default: both)",
-    )
-    q.add_argument(
-        "--cache",
-        type=path_text,
-        metavar="FILE.npz",
-        help="reuse / store computed examples, the twin's beside it as FILE.twin-ROLE.npz "
-        "(default: real examples computed again, twin ones kept in ~/.cache/interseg)",
-    )
-    q.add_argument(
-        "--intrinsics",
-        type=intrinsics_text,
-        metavar="FX,FY,CX,CY",
-        help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240; default: the "
-        "frame's intrinsics.json)",
-    )
-    q.add_argument(
-        "--no-tune",
-        dest="tune",
-        action="store_false",
-        help="keep the default C and gamma (default: chosen by cross-validation on the "
-        "training examples)",
-    )
-    q.add_argument(
-        "--twin-range",
-        type=seed,
-        metavar="R",
-        help="take the twin scenes of every role from seed range R (seeds R·1000 + k): "
-        f"training from its scene {TWIN_ROLE_FIRST['train']}, calibration from "
-        f"{TWIN_ROLE_FIRST['calibration']}, held out from {TWIN_ROLE_FIRST['held_out']} "
-        "(default: ranges 0, 1 and 2, one a role)",
-    )
-    add_config_arg(
-        q, "its perception.segment (the segmenter the examples come from) and sim sections"
-    )
