@@ -34,16 +34,23 @@ from behaviours.commands._common import (
     positive_seconds,
     whole,
 )
-from bus.acts import ActKind, DialogAct
+from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.errors import InputError
 from bus.wording import counted
 from dialog.console import CONSOLE
 from dialog.session import DialogSession, LogEntry
 from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
-from perception.attributes import scene_refs
 from perception.types import Segmentation
 
 log = logging.getLogger(__name__)
+
+
+def scene_refs(seg: Segmentation) -> list[ObjectRef]:
+    """:func:`perception.attributes.scene_refs`, imported when first called (it loads OpenCV,
+    which ``ask --help`` must not)."""
+    from perception.attributes import scene_refs as refs
+
+    return refs(seg)
 
 
 def nameable_segments(seg: Segmentation) -> set[int]:

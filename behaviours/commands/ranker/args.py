@@ -193,8 +193,8 @@ def _add_example_args(q: argparse.ArgumentParser) -> None:
     q.add_argument(
         "--twin-range",
         type=seed,
-        metavar="R",
-        help="take the twin scenes of every role from seed range R (seeds R·1000 + k): "
+        metavar="RANGE",
+        help="take the twin scenes of every role from seed range RANGE (seeds RANGE·1000 + k): "
         f"training from its scene {TWIN_ROLE_FIRST['train']}, calibration from "
         f"{TWIN_ROLE_FIRST['calibration']}, held out from {TWIN_ROLE_FIRST['held_out']} "
         "(default: ranges 0, 1 and 2, one a role)",
