@@ -11,8 +11,9 @@
         [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
          [--mllr-weight W] [--mllr-max-utterances M]
          [--mllr-enrol]]
+        [--endpoint-snr R]
         # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected,
-        # adapt-dev
+        # adapt-dev, fresh-voices, blind-noisy, tuning-noisy, adapt-dev-noisy
 
 Prints medians. The speech part synthesises the domain sentences with several espeak-ng voices
 and speeds, resamples to 16 kHz and decodes them in JSGF grammar mode against the grammar of
@@ -31,6 +32,8 @@ import statistics
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -181,6 +184,60 @@ FRESH_VOICES = [
     Voice("en-gb-x-rp+f3", 145, pitch=45),
     Voice("en-us+m5", 185, pitch=40),
 ]
+# Voices no set had used (added 2026-12-25, h-speech9), for the final validation of issue 33
+# item 5 on the blind held-out sentences (BLIND_HELD_SENTENCES) with noise (NOISY_SETS).
+BLIND_VOICES = [
+    Voice("en-us+m6", 150, pitch=42),
+    Voice("en-gb+f5", 165, pitch=62),
+    Voice("en-gb-x-gbclan+m4", 145, pitch=38),
+    Voice("en-us-nyc+f2", 175, pitch=58),
+]
+# Sets heard through a noisy channel: (SNR in dB of white noise against the speech's RMS,
+# seconds of that noise before and after the words, as a microphone records them).
+NOISY_SETS: dict[str, tuple[float, float]] = {"blind-noisy": (30.0, 0.3)}
+BLIND_SENTENCES_PER_SET = 30
+
+
+def blind_held_sentences() -> list[tuple[ActKind, str]]:
+    """The held-out half of the third blind paraphrase set (tests/dialog), those whose words
+    are a whole sentence of the speech grammar the robot's question listens with (the
+    recogniser can say no other), every k-th of them up to BLIND_SENTENCES_PER_SET."""
+    from dialog.recognizer import SpeechRecognizer
+
+    here = Path(__file__).resolve().parents[1] / "tests" / "dialog"
+    sys.path.insert(0, str(here))
+    from blind_paraphrases_3 import split
+    from dialog_paraphrases import CONTEXTS
+
+    rec = SpeechRecognizer()
+    fit: list[tuple[ActKind, str]] = []
+    for context, utterance, _ in split()[1]:
+        act = CONTEXTS[context].kind
+        words = tokenize(utterance)
+        rec.expect(act)
+        if words and rec.is_sentence(words) and (act, " ".join(words)) not in fit:
+            fit.append((act, " ".join(words)))
+    step = max(1, len(fit) // BLIND_SENTENCES_PER_SET)
+    return fit[::step][:BLIND_SENTENCES_PER_SET]
+
+
+def noisy(samples: np.ndarray, snr_db: float, pad_s: float, key: str) -> np.ndarray:
+    """``samples`` (int16, 16 kHz) with ``pad_s`` of quiet on each side and white Gaussian
+    noise at ``snr_db`` below the RMS of the speech's loud frames (those over a tenth of the
+    loudest); the noise is drawn from a generator keyed by ``key`` (the sentence and voice)."""
+    import zlib
+
+    x = np.asarray(samples, dtype=np.float64)
+    frames = x[: len(x) // 160 * 160].reshape(-1, 160)
+    rms = np.sqrt((frames**2).mean(axis=1))
+    speech_rms = float(np.sqrt(np.mean(rms[rms > 0.1 * rms.max()] ** 2)))
+    pad = np.zeros(round(pad_s * 16000))
+    x = np.concatenate([pad, x, pad])
+    rng = np.random.default_rng(zlib.crc32(key.encode()))
+    x += rng.normal(0.0, speech_rms / 10 ** (snr_db / 20), len(x))
+    return np.clip(np.round(x), -32768, 32767).astype(np.int16)
+
+
 SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "tuning": (TUNE_SENTENCES, TUNE_VOICES),
     "held-out": (HELD_OUT_SENTENCES, HELD_OUT_VOICES),
@@ -188,7 +245,12 @@ SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "unexpected": (UNEXPECTED_SENTENCES, TUNE_VOICES),
     "adapt-dev": (TUNE_SENTENCES, ADAPT_DEV_VOICES),
     "fresh-voices": (HELD_OUT_SENTENCES, FRESH_VOICES),
+    "blind-noisy": ([], BLIND_VOICES),  # sentences: blind_held_sentences()
+    # the tuning sentences and voices through the same channel: for development
+    "tuning-noisy": (TUNE_SENTENCES, TUNE_VOICES),
+    "adapt-dev-noisy": (TUNE_SENTENCES, ADAPT_DEV_VOICES),
 }
+NOISY_SETS.update({"tuning-noisy": (30.0, 0.3), "adapt-dev-noisy": (30.0, 0.3)})
 
 
 def bench_interpreter(repeats: int) -> None:
@@ -268,6 +330,9 @@ def bench_speech(config: SpeechConfig, sets: list[str], enrol: bool = False) -> 
     interp = Interpreter()
     for set_name in sets:
         sentences, voices = SPEECH_SETS[set_name]
+        if set_name == "blind-noisy":
+            sentences = blind_held_sentences()
+        channel = NOISY_SETS.get(set_name)
         # a recogniser of its own per set: the live cepstral mean carries over from one
         # utterance to the next, so a set's figure would depend on the sets run before it
         rec = SpeechRecognizer(config=config)
@@ -294,6 +359,8 @@ def bench_speech(config: SpeechConfig, sets: list[str], enrol: bool = False) -> 
                     print(f"  {label}: enrolment failed")
             for act, s in sentences:
                 audio = read_wav(synthesize(s, voice))
+                if channel is not None:
+                    audio = noisy(audio, *channel, key=f"{s}|{label}")
                 rec.expect(act)
                 load_s = rec.mllr_load_s
                 adapt_s = rec.mllr_adapt_s
@@ -330,8 +397,10 @@ def bench_speech(config: SpeechConfig, sets: list[str], enrol: bool = False) -> 
             extra = f" warp {rec.warp:g}" if config.vtln else ""
             extra += f" mllr {'yes' if rec.mllr_path else 'no'}" if config.mllr else ""
             per_voice.append(f"{label} {exact - voice_exact}/{len(sentences)}{extra}")
+        heard = f", noise {channel[0]:g} dB SNR, {channel[1]:g} s each side" if channel else ""
         print(
-            f"speech, {set_name} ({len(voices)} voices/speeds × {len(sentences)} sentences): "
+            f"speech, {set_name} ({len(voices)} voices/speeds × {len(sentences)} sentences"
+            f"{heard}): "
             f"sentence accuracy {100 * exact / n:.1f} %, meaning accuracy "
             f"{100 * meaning / n:.1f} %, real-time factor median {statistics.median(rtfs):.3f}"
             f" (CPU {statistics.median(cpu_rtfs):.3f}, mean {statistics.mean(cpu_rtfs):.3f}, "
@@ -463,6 +532,12 @@ def main() -> int:
     ap.add_argument(
         "--mllr-shift-only", action="store_true", help="speech: MLLR shift of the means only"
     )
+    ap.add_argument(
+        "--endpoint-snr",
+        type=float,
+        default=SpeechConfig.endpoint_snr,
+        help="speech: quiet below this many times the input's noise level too (0: off)",
+    )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     ap.add_argument("--lw", type=float, default=SpeechConfig.lw, help="speech: language weight")
@@ -482,6 +557,7 @@ def main() -> int:
                 unexpected_weight=args.unexpected_weight,
                 cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
+                endpoint_snr=args.endpoint_snr,
                 wip=args.wip,
                 lw=args.lw,
                 choose_full=args.choose_full,

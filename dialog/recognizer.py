@@ -116,6 +116,14 @@ class SpeechConfig:
         endpoint_rms: a 10 ms frame of input quieter than this RMS (int16 units, before
             the noise floor) counts as quiet.
         endpoint_margin_s: quiet kept before the first and after the last loud frame.
+        endpoint_snr: a frame is also quiet when its RMS is below this many times the
+            input's noise level (the ``endpoint_noise_quantile`` of the frame RMS over the
+            last ``endpoint_noise_window_s`` of earlier input, across utterances: a
+            microphone's floor stays; none before 0.2 s of input), so noise louder than
+            ``endpoint_rms`` is trimmed too instead of being decoded as fricatives ("fine",
+            "split") around the words. 0: off.
+        endpoint_noise_quantile: which quantile of the recent frame RMS is the noise level.
+        endpoint_noise_window_s: how much recent input the noise level is taken over.
         unexpected_weight: a state grammar holds the unexpected answers too, each weighted
             by this against 1 for an expected one (JSGF weights), so an answer the robot
             did not expect is heard as itself rather than forced into an expected one.
@@ -201,6 +209,9 @@ class SpeechConfig:
     endpointing: bool = True
     endpoint_rms: float = 100.0
     endpoint_margin_s: float = 0.1
+    endpoint_snr: float = 0.0
+    endpoint_noise_quantile: float = 0.1
+    endpoint_noise_window_s: float = 3.0
     unexpected_weight: float = 0.0
     choose_full: bool = False
     choose_margin: float = 400.0
@@ -239,6 +250,7 @@ class SpeechConfig:
 
 
 _FRAME_SAMPLES = SAMPLE_RATE_HZ // 100  # 10 ms
+_NOISE_MIN_FRAMES = 20  # input (10 ms frames) before a noise level is estimated from it
 
 # The answers expected after each robot act (content phrase types; yes / no always).
 EXPECTED_KINDS: dict[ActKind, tuple[str, ...]] = {
@@ -376,6 +388,7 @@ class SpeechRecognizer:
         self._quiet = b""  # input since the last loud frame, not yet fed (endpointing)
         self._fed_samples = 0
         self._heard = False  # a loud frame in this utterance (endpointing)
+        self._frame_rms = np.zeros(0)  # the recent input's frame RMS (noise level)
         self._cmn_start = ""
         self._full_in_utt = False
         self._warp = c.warp
@@ -541,7 +554,7 @@ class SpeechRecognizer:
         if len(n) and len(x) % _FRAME_SAMPLES:
             n[-1] = len(x) % _FRAME_SAMPLES
         rms = np.sqrt(frames.reshape(-1, _FRAME_SAMPLES).sum(axis=1) / np.maximum(n, 1.0))
-        loud = np.flatnonzero(rms >= c.endpoint_rms)
+        loud = np.flatnonzero(rms >= self._loud_rms(rms))
         buf = self._quiet + pcm[: 2 * len(x)]
         if not len(loud):
             self._quiet = buf if self._heard else buf[len(buf) - min(margin, len(buf)) :]
@@ -553,6 +566,22 @@ class SpeechRecognizer:
         self._heard = True
         self._quiet = buf[end:]
         return buf[start:end]
+
+    def _loud_rms(self, rms: np.ndarray) -> float:
+        """The RMS a frame needs to count as loud, after adding ``rms`` (this input's frame
+        RMS) to the recent input the noise level is taken over."""
+        c = self.config
+        if c.endpoint_snr <= 0:
+            return c.endpoint_rms
+        # the level from earlier input only, and only once there is enough of it: the first
+        # frames of a session may be speech, and their quantile is no noise level
+        before = self._frame_rms
+        keep = max(1, round(c.endpoint_noise_window_s * 100))
+        self._frame_rms = np.concatenate([before, rms])[-keep:]
+        if len(before) < _NOISE_MIN_FRAMES:
+            return c.endpoint_rms
+        noise = float(np.quantile(before, c.endpoint_noise_quantile))
+        return max(c.endpoint_rms, c.endpoint_snr * noise)
 
     def _process(self, pcm: bytes) -> None:
         if pcm:

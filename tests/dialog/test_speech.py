@@ -218,6 +218,56 @@ def test_endpointing_feeds_the_speech_and_a_margin_of_quiet() -> None:
     assert rec.fed_s == pytest.approx(len(audio) / rate)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("noise_rms", [300.0, 600.0])
+def test_endpointing_trims_noise_louder_than_the_quiet_threshold(noise_rms: float) -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rate = SAMPLE_RATE_HZ
+    rng = np.random.default_rng(1)
+    tone = 6000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)
+    clean = np.concatenate([np.zeros(rate // 2), tone, np.zeros(rate)])
+    audio = np.round(clean + rng.normal(0.0, noise_rms, len(clean))).astype(np.int16)
+    for chunk in (480, 1600, 7000):
+        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk, endpoint_snr=3.0))
+        rec.decode(audio[: rate // 2])  # the microphone's floor before the person speaks
+        rec.decode(audio)
+        assert rec.fed_s == pytest.approx(0.1 + 0.3 + 0.1, abs=0.021)
+    rec = SpeechRecognizer(config=SpeechConfig(endpoint_snr=0.0))
+    rec.decode(audio)
+    assert rec.fed_s == pytest.approx(len(audio) / rate, abs=0.011)  # all "loud"
+
+
+@pytest.mark.slow
+def test_noise_level_comes_from_earlier_input_when_an_utterance_starts_loud() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rate = SAMPLE_RATE_HZ
+    rng = np.random.default_rng(2)
+    tone = 6000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)
+    rec = SpeechRecognizer(config=SpeechConfig(endpoint_snr=3.0))
+    quiet = np.round(rng.normal(0.0, 400.0, rate)).astype(np.int16)
+    rec.decode(quiet)  # the microphone's floor before the person speaks
+    words = np.concatenate([tone, np.zeros(rate // 2)])
+    rec.decode(np.round(words + rng.normal(0.0, 400.0, len(words))).astype(np.int16))
+    assert rec.fed_s == pytest.approx(0.3 + 0.1, abs=0.021)
+
+
+@pytest.mark.slow
+def test_a_first_utterance_that_starts_loud_keeps_its_start() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rate = SAMPLE_RATE_HZ
+    # a weak onset (a fricative) then a loud vowel, with no input before it
+    onset = 400 * np.sin(np.arange(int(0.15 * rate)) * 2.5)
+    vowel = 8000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)
+    audio = np.concatenate([onset, vowel, np.zeros(rate)]).astype(np.int16)
+    for chunk in (480, 1600):
+        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk, endpoint_snr=3.0))
+        rec.decode(audio)
+        assert rec.fed_s == pytest.approx(0.15 + 0.3 + 0.1, abs=0.011)
+
+
 @needs_espeak
 @pytest.mark.slow
 @pytest.mark.parametrize(
