@@ -13,7 +13,7 @@
          [--mllr-enrol]]
         [--endpoint-snr R]
         # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected,
-        # adapt-dev, fresh-voices, blind-noisy, tuning-noisy, adapt-dev-noisy
+        # adapt-dev, fresh-voices, blind-noisy, blind-clean, tuning-noisy, adapt-dev-noisy
 
 Prints medians. The speech part synthesises the domain sentences with several espeak-ng voices
 and speeds, resamples to 16 kHz and decodes them in JSGF grammar mode against the grammar of
@@ -246,6 +246,7 @@ SPEECH_SETS: dict[str, tuple[list[tuple[ActKind, str]], list[Voice]]] = {
     "adapt-dev": (TUNE_SENTENCES, ADAPT_DEV_VOICES),
     "fresh-voices": (HELD_OUT_SENTENCES, FRESH_VOICES),
     "blind-noisy": ([], BLIND_VOICES),  # sentences: blind_held_sentences()
+    "blind-clean": ([], BLIND_VOICES),  # the same without the noisy channel
     # the tuning sentences and voices through the same channel: for development
     "tuning-noisy": (TUNE_SENTENCES, TUNE_VOICES),
     "adapt-dev-noisy": (TUNE_SENTENCES, ADAPT_DEV_VOICES),
@@ -330,7 +331,7 @@ def bench_speech(config: SpeechConfig, sets: list[str], enrol: bool = False) -> 
     interp = Interpreter()
     for set_name in sets:
         sentences, voices = SPEECH_SETS[set_name]
-        if set_name == "blind-noisy":
+        if set_name in ("blind-noisy", "blind-clean"):
             sentences = blind_held_sentences()
         channel = NOISY_SETS.get(set_name)
         # a recogniser of its own per set: the live cepstral mean carries over from one
