@@ -121,7 +121,8 @@ class SpeechConfig:
             last ``endpoint_noise_window_s`` of earlier input, across utterances: a
             microphone's floor stays; none before 0.2 s of input), so noise louder than
             ``endpoint_rms`` is trimmed too instead of being decoded as fricatives ("fine",
-            "split") around the words. 0: off.
+            "split") around the words. 0: off, the default (the weak onsets it trims cost
+            more words than the noise it removes).
         endpoint_noise_quantile: which quantile of the recent frame RMS is the noise level.
         endpoint_noise_window_s: how much recent input the noise level is taken over.
         unexpected_weight: a state grammar holds the unexpected answers too, each weighted
