@@ -49,6 +49,7 @@ from behaviours.config import load_config
 from bus.acts import DialogAct
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from bus.wording import counted
 from perception.types import Segmentation
 
 if TYPE_CHECKING:
@@ -488,7 +489,7 @@ def print_summary(summary: dict[str, Any]) -> None:
     hp = summary["helped_point_accuracy"]
     if hp["scenes"]:
         print(
-            f"point accuracy of helped objects ({hp['scenes']} scenes): "
+            f"point accuracy of helped objects ({counted(hp['scenes'], 'scene')}): "
             f"{hp['before']:.3f} → {hp['after']:.3f} ({100 * hp['gain']:+.1f} points)"
         )
     print(
@@ -553,7 +554,10 @@ def run_eval(args: argparse.Namespace) -> int:
             flush=True,
         )
     summary = summarise(results, args.interact, args.max_questions, args.by)
-    print_summary(summary)
+    if summary["n_scenes"]:
+        print_summary(summary)
+    else:  # no table of zeros for frames that were never scored
+        print(f"scenes: 0 ({summary['n_failed']} failed): nothing scored")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(summary, indent=1))
