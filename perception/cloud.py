@@ -31,6 +31,7 @@ from perception.table import (
     noise_height_threshold,
     table_extent_mask,
     table_pixels,
+    thin_layer_beyond,
 )
 from perception.threads import one_thread
 from perception.types import SceneCloud
@@ -146,8 +147,9 @@ def _above_table(
     cfg: CloudConfig,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Indices of the points that stand on the table (above the noise margin, below
-    ``max_height_m``, off the walls, inside the table's extent) and the table's own points
-    (a mask), of (N, 3) world points ``pts`` from pixels ``pix``."""
+    ``max_height_m``, off the walls, inside the table's extent or a thin layer lying on the
+    table beyond it) and the table's own points (a mask), of (N, 3) world points ``pts``
+    from pixels ``pix``."""
     plane = fit.plane
     height = pts @ plane[:3] + plane[3]
     uv = pts @ R[:2].T
@@ -160,8 +162,11 @@ def _above_table(
         near_wall = np.abs(pts @ fit.walls[:, :3].T + fit.walls[:, 3]) < cfg.table.plane_distance_m
         keep &= ~near_wall.any(axis=1)
     if np.count_nonzero(on_table) >= 3 and np.any(keep):
-        inside = table_extent_mask(uv[keep], uv[on_table], cfg.table)
-        return np.flatnonzero(keep)[inside], on_table
+        kept = np.flatnonzero(keep)
+        inside = table_extent_mask(uv[kept], uv[on_table], cfg.table)
+        out, anchors = kept[~inside], np.concatenate([np.flatnonzero(on_table), kept[inside]])
+        layer = thin_layer_beyond(uv[out], height[out], pts[out], pts[anchors], cfg.table)
+        return np.sort(np.concatenate([kept[inside], out[layer]])), on_table
     return np.zeros(0, dtype=np.int64), on_table
 
 

@@ -63,6 +63,13 @@ class TableConfig:
         gap_px: gaps in the image narrower than this between table and object pixels are
             bridged, pixels; 7 bridges the band of invalid depth a structured-light camera
             leaves along object edges.
+        thin_max_m: beyond the table's extent, points whose column over the table (the
+            points above one ``table_cell_m`` cell) spans less than this height are a thin
+            layer lying on the table, metres; 5 cm holds a book or DVD case lying flat and
+            no wall or object side standing up.
+        join_m: a thin layer beyond the extent is kept when it comes this near the table's
+            points or the objects inside its extent, metres; 2 cm bridges a slab's 15 mm
+            step down to the table and the sides the camera does not see.
         seed: random seed of RANSAC (results are deterministic).
     """
 
@@ -79,6 +86,8 @@ class TableConfig:
     table_cell_m: float = 0.01
     min_patch_cells: int = 4
     gap_px: int = 7
+    thin_max_m: float = 0.05
+    join_m: float = 0.02
     seed: int = 0
 
 
@@ -341,6 +350,84 @@ def table_extent_mask(uv: np.ndarray, table_uv: np.ndarray, cfg: TableConfig) ->
     if extent is None:
         return np.zeros(len(uv), dtype=bool)
     return _inside(uv, extent[0], extent[1], cfg.table_cell_m)
+
+
+def thin_layer_beyond(
+    beyond_uv: np.ndarray,
+    beyond_height_m: np.ndarray,
+    beyond_points: np.ndarray,
+    anchor_points: np.ndarray,
+    cfg: TableConfig,
+) -> np.ndarray:
+    """Which points beyond the table's extent are a thin layer lying on the table, (M,) bool.
+
+    The table's extent is the hull of the table that is *seen*; books and DVD cases lying
+    flat at the edge of the view or of a pile cover the table under them, so their footprint
+    reaches beyond it. A point beyond the extent is kept when the column of beyond points
+    over its ``table_cell_m`` cell spans less than ``thin_max_m`` in height (a level layer,
+    not a wall or an object's side standing up) and its layer joins, through points no
+    farther than ``join_m`` apart (Open3D's DBSCAN), the anchors: the table's points and
+    the objects inside its extent.
+
+    Args:
+        beyond_uv: (M, 2) float64 the beyond points projected on the table, metres.
+        beyond_height_m: (M,) float64 their heights above the table, metres.
+        beyond_points: (M, 3) float64 the same points, metres, world frame.
+        anchor_points: (A, 3) float64 the table's points and the objects inside its extent.
+        cfg: parameters (``table_cell_m``, ``thin_max_m``, ``join_m``).
+    """
+    m = len(beyond_points)
+    if m == 0 or len(anchor_points) == 0:
+        return np.zeros(m, dtype=bool)
+    _, col = np.unique(_cell_keys(beyond_uv, cfg.table_cell_m), return_inverse=True)
+    col = col.reshape(-1)
+    low = np.full(int(col.max()) + 1, np.inf)
+    high = np.full(int(col.max()) + 1, -np.inf)
+    np.minimum.at(low, col, beyond_height_m)
+    np.maximum.at(high, col, beyond_height_m)
+    thin: np.ndarray = (high - low)[col] < cfg.thin_max_m
+    layer = np.flatnonzero(thin)
+    near = (
+        np.all(
+            (anchor_points > beyond_points[layer].min(axis=0) - cfg.join_m)
+            & (anchor_points < beyond_points[layer].max(axis=0) + cfg.join_m),
+            axis=1,
+        )
+        if len(layer)
+        else np.zeros(0, dtype=bool)
+    )
+    if not np.any(near):
+        return np.zeros(m, dtype=bool)
+    import open3d as o3d
+
+    # the layer and the nearby anchors on a grid of half the joining distance: DBSCAN over
+    # the voxel centres; a cluster holding an anchor voxel is joined to the table
+    step = cfg.join_m / 2
+    both = np.concatenate([beyond_points[layer], anchor_points[near]])
+    uniq, first, vox = np.unique(_cell_keys(both, step), return_index=True, return_inverse=True)
+    vox = vox.reshape(-1)
+    is_anchor = np.zeros(len(uniq), dtype=bool)
+    is_anchor[vox[len(layer) :]] = True
+    centres = (np.floor(both[first] / step) + 0.5) * step
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centres))
+    with open3d_seeded(cfg.seed):
+        cluster = np.asarray(pcd.cluster_dbscan(eps=cfg.join_m, min_points=1))
+    joined = np.zeros(int(cluster.max()) + 1, dtype=bool)
+    joined[cluster[is_anchor]] = True
+    out = np.zeros(m, dtype=bool)
+    out[layer] = joined[cluster[vox[: len(layer)]]]
+    return out
+
+
+def _cell_keys(points: np.ndarray, cell_m: float) -> np.ndarray:
+    """(N,) int64 one key per grid cell of edge ``cell_m`` of ``points`` (N, D)."""
+    ij = np.floor(points / cell_m).astype(np.int64)
+    ij -= ij.min(axis=0)
+    span = ij.max(axis=0) + 1
+    key: np.ndarray = ij[:, 0]
+    for d in range(1, ij.shape[1]):
+        key = key * span[d] + ij[:, d]
+    return key
 
 
 def noise_height_threshold(

@@ -235,6 +235,39 @@ def bar_across_table() -> RgbdFrame:
     )
 
 
+def slab_at_the_edge_of_view() -> RgbdFrame:
+    """A 15 mm slab lying where the view's left edge cuts the table, a box and a second slab.
+
+    The table (1.6 m square) reaches beyond the view on every side; the first slab covers
+    the table at the left edge of the image, so much of its footprint lies beyond the hull
+    of the table that is seen.
+    """
+    return render(
+        [
+            Box((-0.60, 0.0, 0.0), (0.42, 0.30, 0.015), (0.2, 0.3, 0.6), 2),
+            Box((0.05, 0.35, 0.0), (0.08, 0.08, 0.08), RED, 3),
+            Box((0.02, 0.62, 0.0), (0.25, 0.18, 0.015), GREEN, 4),
+        ],
+        table_half_m=0.8,
+    )
+
+
+def with_depth_noise(frame: RgbdFrame, sigma_m: float, seed: int = 0) -> RgbdFrame:
+    """The same frame with Gaussian noise of ``sigma_m`` (metres) on every valid depth."""
+    rng = np.random.default_rng(seed)
+    depth = frame.depth.copy()
+    valid = depth > 0
+    depth[valid] += rng.normal(0.0, sigma_m, int(valid.sum())).astype(np.float32)
+    return RgbdFrame(
+        rgb=frame.rgb,
+        depth=depth,
+        K=frame.K,
+        T_world_cam=frame.T_world_cam,
+        labels=frame.labels,
+        frame_id=frame.frame_id,
+    )
+
+
 def as_bare_recording(frame: RgbdFrame) -> RgbdFrame:
     """The same frame with identity ``T_world_cam``: points in the camera frame, no gravity."""
     return RgbdFrame(

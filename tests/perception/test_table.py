@@ -11,7 +11,13 @@ from conftest import data_dir
 
 from bus.messages import RgbdFrame
 from perception.cloud import backproject, frame_to_cloud
-from perception.table import TableConfig, find_table, noise_height_threshold, table_pixels
+from perception.table import (
+    TableConfig,
+    find_table,
+    noise_height_threshold,
+    table_pixels,
+    thin_layer_beyond,
+)
 
 # world frame of the synthetic scenes: the table top is z = 0, z up
 TABLE = np.array([0.0, 0.0, 1.0, 0.0])
@@ -99,6 +105,44 @@ def test_objects_on_every_piece_of_a_split_table_are_kept() -> None:
     frame = sc.bar_across_table()
     assert _object_share(frame, 3) > 0.85
     assert _object_share(frame, 2) > 0.85
+
+
+@pytest.mark.parametrize("view", POSED_AND_BARE, ids=["posed", "bare"])
+@pytest.mark.slow
+def test_a_slab_beyond_the_seen_table_survives_depth_noise(
+    view: Callable[[RgbdFrame], RgbdFrame],
+) -> None:
+    # the 15 mm slab covers the table at the image's edge: half its footprint lies beyond
+    # the hull of the table that is seen, and it is a thin layer joined to the table
+    frame = view(sc.with_depth_noise(sc.slab_at_the_edge_of_view(), 0.0015))
+    assert _object_share(frame, 2) > 0.95
+    assert _object_share(frame, 3) > 0.9
+    assert _object_share(frame, 4) > 0.9
+
+
+def _layer_case() -> tuple[np.ndarray, np.ndarray]:
+    """Anchors (the seen table, z = 0, x < 0) and a grid of uv points beyond it (x ≥ 0)."""
+    g = np.arange(0.0, 0.2, 0.004)
+    table = np.array([(x, y, 0.0) for x in np.arange(-0.3, 0.0, 0.004) for y in g])
+    uv = np.array([(x, y) for x in np.arange(0.004, 0.2, 0.004) for y in g])
+    return table, uv
+
+
+def test_a_thin_layer_joined_to_the_table_is_kept_and_a_wall_is_not() -> None:
+    table, uv = _layer_case()
+    rng = np.random.default_rng(0)
+    slab_h = 0.015 + rng.normal(0.0, 0.002, len(uv))  # a 15 mm slab's top, noisy
+    slab = np.column_stack([uv, slab_h])
+    cfg = TableConfig()
+    assert thin_layer_beyond(uv, slab_h, slab, table, cfg).all()
+    # the same layer 10 cm from the seen table is nothing joined to it
+    far = slab + np.array([0.1, 0.0, 0.0])
+    assert not thin_layer_beyond(far[:, :2], slab_h, far, table, cfg).any()
+    # a wall rising from the table's seen edge: every column spans its height
+    z = np.arange(0.01, 0.4, 0.004)
+    wall = np.array([(0.002, y, h) for y in np.arange(0.0, 0.2, 0.004) for h in z])
+    assert not thin_layer_beyond(wall[:, :2], wall[:, 2], wall, table, cfg).any()
+    assert not thin_layer_beyond(uv, slab_h, slab, np.zeros((0, 3)), cfg).any()
 
 
 def test_plane_pixels_apart_from_the_table_are_not_table() -> None:
