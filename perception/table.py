@@ -13,7 +13,9 @@ table and are lower than ``object_max_m``): their points are not objects.
 "Up" is the world's +z for a posed frame and the camera's −y (the image's up) for a bare
 recording whose ``T_world_cam`` is identity. The table's extent is the convex hull of every
 patch of table points joined in the image by the pixels of the objects on it, not only the
-largest patch: objects split a cluttered desk into many pieces.
+largest patch: objects split a cluttered desk into many pieces. Beyond that extent, where the
+desk under books and DVD cases lying flat is not seen, a thin layer joined to the table or to
+the objects on it is kept too (:func:`thin_layer_beyond`).
 """
 
 from __future__ import annotations
