@@ -14,13 +14,16 @@ twin gives them, as the perception service sees them when the twin runs.
 ``ranker train`` splits the frames of DATA by scene, in their listed order: of every five
 consecutive frames the first three train the SVM, the fourth calibrates its probabilities
 (:meth:`perception.ranker.Ranker.calibrate`) and the fifth is held out; frames given with
-``--held-out`` are held out too. Twin scenes are drawn from three disjoint seed ranges, one
-each for training (``--twin N``), calibration (``--twin-calibration N``) and held-out
-(``--twin-held-out N``). Real and twin examples weigh the same in total, in training and in
-calibration (:func:`perception.ranker_examples.domain_weights`). The model's metadata records the
-frames and seeds of each role, and the ROC AUC and expected calibration error (10
-equal-count bins, :mod:`perception.calibration`) on the held-out real and twin examples,
-before and after calibration: what :meth:`~perception.ranker.Ranker.calibration_shown` reads.
+``--held-out`` are held out too (``--calibration out-of-fold``: the calibration frames train
+too, and the map is fitted on the SVM's leave-category-out decision values). Twin scenes are
+drawn from three disjoint seed ranges, one each for training (``--twin N``), calibration
+(``--twin-calibration N``) and held-out (``--twin-held-out N``), or from three blocks of one
+range (``--twin-range R``, :func:`twin_block`). Real and twin examples weigh the same in total,
+in training and in calibration (:func:`perception.ranker_examples.domain_weights`). The model's
+metadata records the frames and seeds of each role, and the ROC AUC and expected calibration
+error (10 equal-count bins, :mod:`perception.calibration`) on the held-out real and twin
+examples, before and after calibration: what
+:meth:`~perception.ranker.Ranker.calibration_shown` reads.
 
 ``ranker eval`` (:mod:`behaviours.commands.ranker.evaluate`) measures rankers: the paper's
 protocol, leave-category-out, and a model's held-out AUC, ECE and reliability diagram.
@@ -32,8 +35,9 @@ roles (:func:`frame_roles`, :data:`TWIN_SEED_RANGE`), what a model was trained o
 subcommand's arguments (:func:`register`).
 
 Over 500 lines because the examples both sub-commands share live here — which frames and twin
-scenes each role (train, held out) uses, their caches, and the parsers — so that training and
-evaluation cannot drift apart on what is held out; the measurements are in ``evaluate``.
+scenes each role (train, held out) uses and their caches — so that training and evaluation
+cannot drift apart on what is held out; the measurements are in ``evaluate``, the parsers in
+``args``.
 """
 
 from __future__ import annotations
@@ -48,14 +52,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from behaviours.commands._common import (
-    add_config_arg,
-    intrinsics_text,
-    output_file,
-    path_text,
-    seed,
-    whole,
-)
+from behaviours.commands._common import output_file
 from bus.errors import InputError
 
 __all__ = [
@@ -63,6 +60,7 @@ __all__ = [
     "SOURCES",
     "TRAIN_OUT",
     "TWIN_RANGE_SIZE",
+    "TWIN_ROLE_FIRST",
     "TWIN_SEED_RANGE",
     "Examples",
     "Settings",
@@ -72,10 +70,12 @@ __all__ = [
     "register",
     "render_twin_examples",
     "run_train",
+    "twin_block",
     "twin_cache",
     "twin_examples",
     "used_frames",
     "used_twin_ranges",
+    "used_twin_seeds",
 ]
 
 #: Where ``ranker train`` writes its model unless told (the shipped one is replaced only with
@@ -94,6 +94,18 @@ ROLE_CYCLE = ("train", "train", "train", "calibration", "held_out")
 TWIN_SEED_RANGE = {"train": 0, "calibration": 1, "held_out": 2}
 #: Twin scenes one seed range holds.
 TWIN_RANGE_SIZE = 1000
+#: With ``--twin-range R`` every role's scenes come from range R, from these scenes of it on
+#: (a third of the range each, so the roles never share a scene).
+TWIN_ROLE_FIRST = {"train": 0, "calibration": 333, "held_out": 666}
+
+
+def twin_block(twin_range: int | None, role: str) -> tuple[int, int]:
+    """``(seed range, first scene)`` of a role's twin scenes: range :data:`TWIN_SEED_RANGE`
+    of the role from its scene 0, or with ``twin_range`` that range from
+    :data:`TWIN_ROLE_FIRST` of the role."""
+    if twin_range is None:
+        return TWIN_SEED_RANGE[role], 0
+    return int(twin_range), TWIN_ROLE_FIRST[role]
 
 
 def _default_data() -> list[str]:
@@ -167,10 +179,15 @@ class Settings:
         return key
 
     def render(
-        self, n_scenes: int, seed: int = 0, cache: str | None = None, purpose: str = ""
+        self,
+        n_scenes: int,
+        seed: int = 0,
+        cache: str | None = None,
+        purpose: str = "",
+        first: int = 0,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:func:`twin_examples` with these settings."""
-        return twin_examples(n_scenes, seed, cache, purpose, self)
+        return twin_examples(n_scenes, seed, cache, purpose, self, first)
 
 
 def collect_examples(
@@ -266,11 +283,13 @@ def twin_examples(
     cache: str | None = None,
     purpose: str = "",
     settings: Settings | None = None,
+    first: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Examples (segmenter + ground-truth hypotheses) of ``n_scenes`` random twin scenes.
 
-    Scene ``k`` has the random seed ``seed * 1000 + k`` (and 2–5 objects, drawn from
-    ``seed``), so different ``seed`` values give disjoint sets of scenes. Before rendering,
+    Scene ``k`` has the random seed ``seed * 1000 + first + k`` (and 2–5 objects, drawn from
+    ``seed`` and ``first``), so different ``seed`` values, or blocks of one range that do not
+    overlap, give disjoint sets of scenes. Before rendering,
     one line on stderr says how many scenes, what for (``purpose``) and where they are kept.
 
     Args:
@@ -282,16 +301,22 @@ def twin_examples(
         purpose: what the scenes are for, as the line says it.
         settings: the segmentation and the twin (``None``: the defaults); a cache made
             with other settings is rendered again.
+        first: the range's first scene (``first + n_scenes`` at most 1000).
 
     Returns:
         ``(X, y)``: (S, F) float64 features and (S,) int64 labels, 1 = wrong.
     """
     from perception.features import FEATURE_NAMES, FEATURE_VERSION
 
-    if not 0 <= n_scenes <= TWIN_RANGE_SIZE:
-        raise InputError(f"twin scenes must be 0..{TWIN_RANGE_SIZE}, got {n_scenes}")
+    if not 0 <= n_scenes <= TWIN_RANGE_SIZE - first or first < 0:
+        raise InputError(
+            f"twin scenes must be 0..{TWIN_RANGE_SIZE - first} from scene {first} of a range, "
+            f"got {n_scenes}"
+        )
     settings = settings or Settings()
     key: dict[str, Any] = {"seed": seed, "scenes": n_scenes, "features": list(FEATURE_NAMES)}
+    if first:  # caches of a whole range's first scenes keep their key
+        key["first"] = first
     key["version"] = FEATURE_VERSION
     key["code"] = code_digest()
     key.update(settings.cache_key())
@@ -304,13 +329,14 @@ def twin_examples(
         except (OSError, ValueError, KeyError):
             print(f"{cache}: not a cache of twin examples, rendering again", file=sys.stderr)
     print(
-        f"rendering {n_scenes} twin scenes (seed range {seed})"
+        f"rendering {n_scenes} twin scenes (seed range {seed}"
+        + (f", from its scene {first})" if first else ")")
         + (f" for {purpose}" if purpose else "")
         + (f"; kept in {cache} for the next run" if cache else ""),
         file=sys.stderr,
         flush=True,
     )
-    X, y = render_twin_examples(n_scenes, seed, settings)
+    X, y = render_twin_examples(n_scenes, seed, settings, first)
     if cache:
         try:
             Path(cache).parent.mkdir(parents=True, exist_ok=True)
@@ -335,7 +361,7 @@ def code_digest() -> str:
 
 
 def render_twin_examples(
-    n_scenes: int, seed: int, settings: Settings | None = None
+    n_scenes: int, seed: int, settings: Settings | None = None, first: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Render ``n_scenes`` random twin scenes of the seed range ``seed`` and return their
     examples ``(X, y)`` as :func:`twin_examples` does, without its cache."""
@@ -346,14 +372,14 @@ def render_twin_examples(
     from sim.random_scenes import random_scene
     from sim.twin import Twin
 
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(seed if not first else (seed, first))
     cfg = settings.segment or SegmentConfig()
     Xs, ys = [], []
     twin: Twin | None = None
     try:
         for k in range(n_scenes):
             t = time.perf_counter()
-            scene = random_scene(int(rng.integers(2, 6)), seed=seed * TWIN_RANGE_SIZE + k)
+            scene = random_scene(int(rng.integers(2, 6)), seed=seed * TWIN_RANGE_SIZE + first + k)
             if twin is None:
                 twin = Twin(scene, config=settings.sim)
                 twin.start()
@@ -419,6 +445,21 @@ def used_frames(ranker: Ranker) -> tuple[set[str], set[str]]:
     return keys, folders
 
 
+def used_twin_seeds(ranker: Ranker) -> list[tuple[int, int]]:
+    """Twin scene seeds a model was trained or calibrated on, from its metadata: ``[lo, hi)``
+    intervals (a role's ``seed · 1000 + first`` and its scenes)."""
+    out: list[tuple[int, int]] = []
+    for role in ("train", "calibration"):
+        twin = ranker.meta.get(role, {}).get("twin", {})
+        if int(twin.get("scenes", 0)) > 0:
+            lo = int(twin["seed"]) * TWIN_RANGE_SIZE + int(twin.get("first", 0))
+            out.append((lo, lo + int(twin["scenes"])))
+    if int(ranker.meta.get("twin_scenes", 0)) > 0:  # models that trained on range 0 only
+        lo = TWIN_SEED_RANGE["train"] * TWIN_RANGE_SIZE
+        out.append((lo, lo + TWIN_RANGE_SIZE))
+    return out
+
+
 def used_twin_ranges(ranker: Ranker) -> set[int]:
     """Twin seed ranges a model was trained or calibrated on, from its metadata."""
     out: set[int] = set()
@@ -477,11 +518,113 @@ def _role_examples(
     return _stack(parts)
 
 
+def _out_of_fold_ranker(
+    args: argparse.Namespace,
+    real: Examples,
+    frames: dict[str, list[str]],
+    twin: dict[str, tuple[np.ndarray, np.ndarray] | None],
+) -> tuple[Ranker, np.ndarray]:
+    """``--calibration out-of-fold``: a ranker fitted on the training and calibration roles
+    together (real and twin weighing the same), its map fitted on its own out-of-fold
+    decision values with each scene category of the real frames and the twin left out in
+    turn, sigmoid or isotonic by the ECE on the left-out groups
+    (:meth:`perception.ranker.Ranker.calibrate_out_of_fold`): the map sees how the scores
+    degrade on a kind of scene the SVM never saw. Returns the ranker and its labels."""
+    from perception.categories import scene_category
+    from perception.ranker import OUT_OF_FOLD, Ranker, RankerModelError
+    from perception.ranker_examples import domain_weights
+
+    parts, groups = [], []
+    for role in ("train", "calibration"):
+        keys = set(frames[role])
+        m = np.isin(real.scene, [k for k, f in enumerate(real.frames) if f in keys])
+        parts.append((real.X[m], real.y[m], "real"))
+        groups.append(np.array([scene_category(real.frames[k]) for k in real.scene[m]], str))
+        t = twin[role]
+        if t is not None:
+            parts.append((t[0], t[1], "twin"))
+            groups.append(np.full(len(t[1]), "twin"))
+    X, y, dom = _stack(parts)
+    g = np.concatenate([a for a in groups if len(a)]) if len(y) else np.zeros(0, str)
+    try:
+        ranker = Ranker(tune=args.tune).fit(X, y, domain_weights(dom))
+        return ranker.calibrate_out_of_fold(g), y
+    except RankerModelError as exc:
+        raise InputError(f"--calibration {OUT_OF_FOLD}: {exc}") from exc
+
+
+def _model_meta(
+    args: argparse.Namespace,
+    n: int,
+    n_wrong: int,
+    n_calibration: int,
+    frames: dict[str, list[str]],
+    blocks: dict[str, tuple[int, int]],
+    scenes: dict[str, int],
+    held: dict[str, dict[str, Any]],
+) -> dict[str, Any]:
+    """What ``ranker train`` records in the model: data, rule, roles and held-out figures."""
+    return {
+        "trained_on": sorted({str(Path(d).name) for d in args.data or _default_data()}),
+        "source": args.source,
+        "n_examples": n,
+        "n_wrong": n_wrong,
+        "rule": "correct = >=80% of segment on one object and >=80% of that object in it",
+        "params_chosen_by": "5-fold CV" if args.tune else "defaults",
+        "weights": "real and twin examples weigh the same in total (training, calibration)",
+        **{
+            role: {
+                "frames": frames[role],
+                "twin": {
+                    "seed": blocks[role][0],
+                    "first": blocks[role][1],
+                    "scenes": int(scenes[role]),
+                },
+            }
+            for role in ("train", "calibration")
+        },
+        "calibration_examples": n_calibration,
+        "calibration_fit": args.calibration,
+        "held_out": held,
+    }
+
+
+def _print_trained(
+    args: argparse.Namespace,
+    ranker: Ranker,
+    out: Path,
+    n: int,
+    n_wrong: int,
+    n_calibration: int,
+    frames: dict[str, list[str]],
+) -> None:
+    """``ranker train``'s summary: what it trained on and how the map was calibrated."""
+    from perception.ranker import OUT_OF_FOLD, map_name
+
+    if args.calibration == OUT_OF_FOLD and ranker.calibration is not None:
+        choice = ", ".join(f"{k} {v:.3f}" for k, v in ranker.calibration_choice.items())
+        print(
+            f"ranker trained on {n} segments ({n_wrong} wrong) of "
+            f"{len(frames['train']) + len(frames['calibration'])} frames + "
+            f"{args.twin + args.twin_calibration} twin scenes → {out}\n"
+            f"calibrated out of fold, each scene category and the twin left out in turn: "
+            f"{map_name(OUT_OF_FOLD, ranker.calibration)} (left-out ECE {choice})"
+        )
+    else:
+        print(
+            f"ranker trained on {n} segments ({n_wrong} wrong) of "
+            f"{len(frames['train'])} frames + {args.twin} twin scenes → {out}\n"
+            f"calibrated on {n_calibration} segments ({len(frames['calibration'])} frames + "
+            f"{args.twin_calibration} twin scenes)"
+        )
+
+
 def run_train(args: argparse.Namespace) -> int:
     """Handler of ``interseg ranker train``."""
     from perception.ranker import (
         DEFAULT_MODEL_PATH,
         MAX_ECE,
+        OUT_OF_FOLD,
         Ranker,
         held_out_figures,
     )
@@ -498,53 +641,42 @@ def run_train(args: argparse.Namespace) -> int:
         "calibration": args.twin_calibration,
         "held_out": args.twin_held_out,
     }
+    blocks = {role: twin_block(args.twin_range, role) for role in scenes}
     twin = {
-        role: settings.render(n, TWIN_SEED_RANGE[role], twin_cache(args.cache, role), role)
+        role: settings.render(
+            n, blocks[role][0], twin_cache(args.cache, role), role, blocks[role][1]
+        )
         if n
         else None
         for role, n in scenes.items()
     }
     X, y, dom = _role_examples(real, frames, twin, "train")
-    ranker = Ranker(tune=args.tune).fit(X, y, domain_weights(dom))
     Xc, yc, dc = _role_examples(real, frames, twin, "calibration")
-    if len(np.unique(yc)) < 2:
-        raise InputError(
-            f"the calibration set ({len(yc)} segments) needs wrong and correct segments: give "
-            "more frames (every fifth from the fourth calibrates) or --twin-calibration N"
-        )
-    ranker.calibrate(Xc, yc, domain_weights(dc))
+    if args.calibration == OUT_OF_FOLD:
+        ranker, y = _out_of_fold_ranker(args, real, frames, twin)
+    else:
+        ranker = Ranker(tune=args.tune).fit(X, y, domain_weights(dom))
+        if len(np.unique(yc)) < 2:
+            raise InputError(
+                f"the calibration set ({len(yc)} segments) needs wrong and correct segments: "
+                "give more frames (every fifth from the fourth calibrates) or "
+                "--twin-calibration N"
+            )
+        ranker.calibrate(Xc, yc, domain_weights(dc))
     held: dict[str, dict[str, Any]] = {}
     Xr, yr = real.of_frames(set(frames["held_out"]))
     if len(yr):
         held["real"] = {**held_out_figures(ranker, Xr, yr), "data": {"frames": frames["held_out"]}}
     if twin["held_out"] is not None:
-        seeds = {"seed": TWIN_SEED_RANGE["held_out"], "scenes": scenes["held_out"]}
+        seeds = {
+            "seed": blocks["held_out"][0],
+            "first": blocks["held_out"][1],
+            "scenes": scenes["held_out"],
+        }
         held["twin"] = {**held_out_figures(ranker, *twin["held_out"]), "data": {"twin": seeds}}
-    ranker.meta = {
-        "trained_on": sorted({str(Path(d).name) for d in args.data or _default_data()}),
-        "source": args.source,
-        "n_examples": len(y),
-        "n_wrong": int(y.sum()),
-        "rule": "correct = >=80% of segment on one object and >=80% of that object in it",
-        "params_chosen_by": "5-fold CV" if args.tune else "defaults",
-        "weights": "real and twin examples weigh the same in total (training, calibration)",
-        **{
-            role: {
-                "frames": frames[role],
-                "twin": {"seed": TWIN_SEED_RANGE[role], "scenes": int(scenes[role])},
-            }
-            for role in ("train", "calibration")
-        },
-        "calibration_examples": len(yc),
-        "held_out": held,
-    }
+    ranker.meta = _model_meta(args, len(y), int(y.sum()), len(yc), frames, blocks, scenes, held)
     ranker.save(out)
-    print(
-        f"ranker trained on {len(y)} segments ({int(y.sum())} wrong) of "
-        f"{len(frames['train'])} frames + {args.twin} twin scenes → {out}\n"
-        f"calibrated on {len(yc)} segments ({len(frames['calibration'])} frames + "
-        f"{args.twin_calibration} twin scenes)"
-    )
+    _print_trained(args, ranker, out, len(y), int(y.sum()), len(yc), frames)
     from behaviours.commands.ranker.evaluate import held_out_line, plot_reliability
 
     for name, fig in held.items():
@@ -561,175 +693,12 @@ def run_train(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     """Add ``interseg ranker train|eval``."""
+    from behaviours.commands.ranker.args import add_parsers
     from behaviours.commands.ranker.evaluate import run_eval
 
     p = subparsers.add_parser("ranker", help="train or evaluate the segment-uncertainty ranker")
     sub = p.add_subparsers(dest="ranker_command", metavar="ACTION")
     sub.required = True
-    t = _add_train(sub)
-    e = _add_eval(sub)
-    for q in (t, e):
-        _add_example_args(q)
+    t, e = add_parsers(sub)
     t.set_defaults(func=run_train)
     e.set_defaults(func=run_eval)
-
-
-def _add_train(sub: Any) -> argparse.ArgumentParser:
-    """``ranker train`` and its own flags."""
-    t: argparse.ArgumentParser = sub.add_parser(
-        "train",
-        help="fit, calibrate and measure the ranker on held-out data, and save it "
-        f"(default: ./{TRAIN_OUT}; --replace-shipped to replace the shipped model)",
-    )
-    t.add_argument(
-        "data",
-        nargs="*",
-        metavar="DATA",
-        help="labelled frames / folders, split by scene: of every 5, 3 train, 1 calibrates, "
-        "1 is held out (default: $INTERSEG_DATA/mosd-learn)",
-    )
-    t.add_argument(
-        "--out", type=path_text, metavar="FILE", help=f"model file (default: ./{TRAIN_OUT})"
-    )
-    t.add_argument(
-        "--replace-shipped",
-        action="store_true",
-        help="write the model over the shipped one (perception/models/ranker.json)",
-    )
-    t.add_argument(
-        "--held-out",
-        nargs="+",
-        metavar="DATA",
-        help="more labelled frames, held out only (default: none)",
-    )
-    t.add_argument(
-        "--twin",
-        type=whole(0),
-        default=60,
-        metavar="N",
-        help="random twin scenes to train on; the twin and the real frames weigh the same in "
-        "total (default: 60)",
-    )
-    t.add_argument(
-        "--twin-calibration",
-        type=whole(0),
-        default=60,
-        metavar="N",
-        help="random twin scenes to calibrate on (default: 60)",
-    )
-    t.add_argument(
-        "--twin-held-out",
-        type=whole(0),
-        default=150,
-        metavar="N",
-        help="random twin scenes held out to measure the calibration on (default: 150)",
-    )
-    t.add_argument(
-        "--plot",
-        type=path_text,
-        metavar="FILE.png",
-        help="write the held-out reliability diagram (default: not)",
-    )
-    return t
-
-
-def _add_eval(sub: Any) -> argparse.ArgumentParser:
-    """``ranker eval`` and its own flags."""
-    e: argparse.ArgumentParser = sub.add_parser(
-        "eval",
-        help="ROC AUC over random splits; a model's held-out AUC, ECE and reliability diagram",
-    )
-    e.add_argument("data", nargs="+", metavar="DATA", help="labelled frames / folders")
-    e.add_argument(
-        "--json",
-        type=path_text,
-        metavar="FILE",
-        help="write {'auc': a, 'splits': [...]} here (default: not)",
-    )
-    e.add_argument("--splits", type=whole(1), default=5, help="random splits (default: 5)")
-    e.add_argument(
-        "--train", type=whole(1), default=50, help="training examples per split (default: 50)"
-    )
-    e.add_argument(
-        "--unbalanced",
-        action="store_true",
-        help="draw the training examples at random (default: half wrong, half correct)",
-    )
-    e.add_argument(
-        "--twin",
-        type=whole(0),
-        default=0,
-        metavar="N",
-        help="also train on N random twin scenes and test on the real data (and, with "
-        "--by category, train every leave-category-out ranker on them too; default: 0)",
-    )
-    e.add_argument(
-        "--by",
-        choices=("category",),
-        help="leave-category-out: per scene category of DATA, train on the others and report "
-        "ROC AUC and ECE on it (default: off)",
-    )
-    e.add_argument(
-        "--model",
-        type=path_text,
-        metavar="FILE",
-        help="model measured on held-out data (default: the shipped one)",
-    )
-    e.add_argument(
-        "--held-out-twin",
-        type=whole(0),
-        default=150,
-        metavar="N",
-        help="twin scenes the model never saw to measure it on, rendered once (seconds each) "
-        "and kept for the next run (see --cache); 0: none (default: 150)",
-    )
-    e.add_argument(
-        "--held-out-twin-seed",
-        type=seed,
-        metavar="RANGE",
-        help="their seed range (default: the model's recorded held-out range)",
-    )
-    e.add_argument(
-        "--plot",
-        type=path_text,
-        metavar="FILE.png",
-        help="reliability diagram of the held-out sets; two more go beside it: their ROC "
-        "curves as FILE.roc.png and, with --by category, FILE.by-category.png (default: "
-        "beside --json, when given)",
-    )
-    return e
-
-
-def _add_example_args(q: argparse.ArgumentParser) -> None:
-    """The flags of both: which segments, the example cache, intrinsics, tuning."""
-    q.add_argument(
-        "--source",
-        choices=SOURCES,
-        default="both",
-        help="segments to learn from: the segmenter's, ground-truth hypotheses, or both "
-        "(default: both)",
-    )
-    q.add_argument(
-        "--cache",
-        type=path_text,
-        metavar="FILE.npz",
-        help="reuse / store computed examples, the twin's beside it as FILE.twin-ROLE.npz "
-        "(default: real examples computed again, twin ones kept in ~/.cache/interseg)",
-    )
-    q.add_argument(
-        "--intrinsics",
-        type=intrinsics_text,
-        metavar="FX,FY,CX,CY",
-        help="for RGB-D frames without intrinsics.json (OCID: 615,615,320,240; default: the "
-        "frame's intrinsics.json)",
-    )
-    q.add_argument(
-        "--no-tune",
-        dest="tune",
-        action="store_false",
-        help="keep the default C and gamma (default: chosen by cross-validation on the "
-        "training examples)",
-    )
-    add_config_arg(
-        q, "its perception.segment (the segmenter the examples come from) and sim sections"
-    )
