@@ -25,6 +25,7 @@ FRAME_BEFORE_PUSH = "/look/frame_before_push"  # RgbdFrame seen before the last 
 # --- segment, rank --------------------------------------------------------------------
 SEGMENTATION = "/segment/segmentation"  # behaviours.steps.SceneState
 SHARED = "/segment/shared"  # dict[int, list[str]]: segment → the verified objects it holds
+JOINED = "/segment/joined"  # dict[int, list[str]]: segment → objects that took it by 1 push
 STEP = "/segment/step"  # int, how many segmentations were made (report image index)
 RANKING = "/rank/ranking"  # list[tuple[int, float]]: (segment id, p_wrong), doubtful first
 CONFIDENT = "/rank/confident"  # dict[int, str]: segment id → why it is trusted
@@ -63,6 +64,7 @@ ALL_KEYS: tuple[str, ...] = (
     FRAME_BEFORE_PUSH,
     SEGMENTATION,
     SHARED,
+    JOINED,
     STEP,
     RANKING,
     CONFIDENT,

@@ -156,7 +156,14 @@ def create_push(cfg: AppConfig) -> Behaviour:
         parts().Compute(
             "Verify the moved object",
             steps.verify_push,
-            reads=(bbk.PUSH_ANALYSIS, bbk.CONFIDENT, bbk.SEGMENTATION, bbk.VERIFIED, bbk.SHARED),
+            reads=(
+                bbk.PUSH_ANALYSIS,
+                bbk.CONFIDENT,
+                bbk.SEGMENTATION,
+                bbk.VERIFIED,
+                bbk.SHARED,
+                bbk.JOINED,
+            ),
             writes=(bbk.CONFIDENT, bbk.SPLIT, bbk.VERIFIED),
         ),
         parts().Selector(
@@ -285,6 +292,7 @@ def create_explore(cfg: AppConfig) -> Behaviour:
                 bbk.GIVEN_UP,
                 bbk.PUSH_ATTEMPTS,
                 bbk.SHARED,
+                bbk.JOINED,
                 bbk.PUSH_EVENTS,
                 bbk.TRANSCRIPT,
                 bbk.TARGET,

@@ -2,7 +2,9 @@
 
 A 4 cm yellow box is pushed 15 cm along -x; a yellow neighbour 1 cm beside it is pushed along
 and slides 0–4 cm less. Prints the shares ``moved_shares`` gives and the verdict for each
-slide. Run: ``python bench/probe_comoving_pushed_along.py``.
+slide, without and with the object's own points after the push (``object_after``: where the
+object was, no other point is explained by its motion).
+Run: ``PYTHONPATH=. python bench/probe_comoving_pushed_along.py``.
 """
 
 from __future__ import annotations
@@ -27,13 +29,17 @@ def main() -> None:
     T = np.eye(4)
     T[0, 3] = -0.15
     ev = MotionEvidence(np.vstack([obj, nb]), chromaticity(np.vstack([c_obj, c_nb])), T)
-    for lag in (0.0, 0.005, 0.01, 0.02, 0.04):
+    obj_after = obj @ T[:3, :3].T + T[:3, 3]
+    for lag in (0.0, 0.005, 0.01, 0.015, 0.02, 0.04):
         after = nb + np.array([-0.15 + 0.01 + lag, 0.0, 0.0])
-        shares = moved_shares(after, chromaticity(c_nb), ev)
-        said = comoving(after, chromaticity(c_nb), ev)
-        print(
-            f"neighbour slid {0.14 - lag:.3f} m (object 0.15 m): moved/stayed {shares}: {said.name}"
-        )
+        for own in (None, obj_after):
+            shares = moved_shares(after, chromaticity(c_nb), ev, own)
+            said = comoving(after, chromaticity(c_nb), ev, object_after=own)
+            print(
+                f"neighbour slid {0.14 - lag:.3f} m (object 0.15 m), object's points "
+                f"{'unknown' if own is None else 'known  '}: moved/stayed "
+                f"({shares[0]:.2f}, {shares[1]:.2f}): {said.name}"
+            )
 
 
 if __name__ == "__main__":

@@ -58,7 +58,7 @@ class SegmentInfo:
             raise ValueError(f"segment id must be ≥ 1, got {self.id}")
 
 
-@message(version=2)
+@message(version=3)
 @dataclass
 class SegmentationMsg:
     """A segmentation of one frame.
@@ -73,6 +73,9 @@ class SegmentationMsg:
         followed_sessions: the push tracking sessions of the request's ``follow_sessions``
             whose objects were found in the frame (each is a segment of its own).
         followed_masks: (K, H, W) uint8 their pixels in the frame, same order (None: none).
+        joined_sessions: the known or followed objects' sessions whose segment took another
+            segment by what moved with the object under one push direction only (a
+            hypothesis: a neighbour pushed along moves so too; not to be trusted yet).
     """
 
     scene_id: str
@@ -83,6 +86,7 @@ class SegmentationMsg:
     frame_id: str = ""
     followed_sessions: list[str] = field(default_factory=list)
     followed_masks: np.ndarray | None = None
+    joined_sessions: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         check_array("labels", self.labels, (None, None), np.uint16)

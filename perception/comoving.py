@@ -6,18 +6,30 @@ belongs to the object when it moved rigidly with it, whatever its colour: moved 
 object's motion it lands on matching points (position and colour) of the frame before that
 motion, where it did not stand still (at its own place the frame before showed something
 else). A part that stayed matches at its own place instead. Small motions, or a part that both
-explains, tell nothing.
+explains, tell nothing. Moved back, a part of the object cannot land where the object's own
+(known) points were: a neighbour pushed along that lands there is not explained by the motion.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["Comoving", "MotionEvidence", "chromaticity", "comoving", "moved_shares"]
+__all__ = [
+    "Comoving",
+    "JoinRecord",
+    "MotionEvidence",
+    "MotionMatch",
+    "chromaticity",
+    "comoving",
+    "join_hypotheses",
+    "motion_direction",
+    "moved_shares",
+]
 
 #: Largest Euclidean distance between two normalised-RGB vectors (r+g+b = 1): sqrt(2).
 _MAX_CHROMA = float(np.sqrt(2.0))
@@ -73,23 +85,60 @@ class MotionEvidence:
         return float(np.linalg.norm(p @ T[:3, :3].T + T[:3, 3] - p, axis=1).mean())
 
 
+class MotionMatch:
+    """The frame before a motion, ready to tell which points moved with the object (the
+    trees of :func:`moved_shares`, built once for many parts)."""
+
+    def __init__(self, ev: MotionEvidence, object_after: np.ndarray | None = None) -> None:
+        """``object_after`` (K, 3), metres: the object's own known points after the motion.
+        Moved back they mark where the object itself was; a before point within half the
+        match distance of one (about a point spacing) explains no other point by the motion,
+        since two points of one rigid body do not land on one place."""
+        self.ev = ev
+        self._scale = ev.colour_weight_m / _MAX_CHROMA
+        T = np.asarray(ev.T_motion, np.float64)
+        self._R, self._t = T[:3, :3], T[:3, 3]
+        before = np.asarray(ev.before_points_world, np.float64)
+        chroma = self._scale * np.asarray(ev.before_chroma, np.float64)
+        self._full = cKDTree(np.hstack([before, chroma])) if len(before) else None
+        free = np.ones(len(before), dtype=bool)
+        if object_after is not None and len(object_after) and len(before):
+            own_back = (np.asarray(object_after, np.float64) - self._t) @ self._R
+            d_own, _ = cKDTree(own_back).query(before, distance_upper_bound=0.5 * ev.distance_m)
+            free = ~np.isfinite(d_own)
+        if free.all():
+            self._moved = self._full
+        else:
+            self._moved = cKDTree(np.hstack([before[free], chroma[free]])) if free.any() else None
+
+    def shares(self, points_world: np.ndarray, chroma: np.ndarray) -> tuple[float, float]:
+        """See :func:`moved_shares`."""
+        if not len(points_world) or self._full is None:
+            return 0.0, 0.0
+        pts = np.asarray(points_world, np.float64)
+        col = self._scale * np.asarray(chroma, np.float64)
+        d = self.ev.distance_m
+        moved = 0.0
+        if self._moved is not None:
+            back = (pts - self._t) @ self._R  # R^T (p − t), row-wise
+            d_moved, _ = self._moved.query(np.hstack([back, col]), distance_upper_bound=d)
+            moved = float(np.isfinite(d_moved).mean())
+        d_stay, _ = self._full.query(np.hstack([pts, col]), distance_upper_bound=d)
+        return moved, float(np.isfinite(d_stay).mean())
+
+
 def moved_shares(
-    points_world: np.ndarray, chroma: np.ndarray, ev: MotionEvidence
+    points_world: np.ndarray,
+    chroma: np.ndarray,
+    ev: MotionEvidence,
+    object_after: np.ndarray | None = None,
 ) -> tuple[float, float]:
     """The shares of ``points_world`` (N, 3) with colours ``chroma`` (N, 3), seen after the
     motion, that the frame before explains by the object's motion (moved back, they match
-    there) and by standing still (they match at their own place); (0, 0) for no points."""
-    if not len(points_world) or not len(ev.before_points_world):
-        return 0.0, 0.0
-    scale = ev.colour_weight_m / _MAX_CHROMA
-    tree = cKDTree(np.hstack([ev.before_points_world, scale * ev.before_chroma]))
-    T = np.asarray(ev.T_motion, np.float64)
-    R, t = T[:3, :3], T[:3, 3]
-    back = (np.asarray(points_world, np.float64) - t) @ R  # R^T (p − t), row-wise
-    col = scale * np.asarray(chroma, np.float64)
-    d_moved, _ = tree.query(np.hstack([back, col]), distance_upper_bound=ev.distance_m)
-    d_stay, _ = tree.query(np.hstack([points_world, col]), distance_upper_bound=ev.distance_m)
-    return float(np.isfinite(d_moved).mean()), float(np.isfinite(d_stay).mean())
+    there, away from where the object's own points ``object_after`` were: see
+    :class:`MotionMatch`) and by standing still (they match at their own place); (0, 0) for
+    no points."""
+    return MotionMatch(ev, object_after).shares(points_world, chroma)
 
 
 class Comoving(Enum):
@@ -103,28 +152,108 @@ class Comoving(Enum):
 def comoving(
     points_world: np.ndarray,
     chroma: np.ndarray,
-    ev: MotionEvidence | None,
+    ev: MotionEvidence | MotionMatch | None,
     min_share: float = 0.5,
     margin: float = 0.3,
+    object_after: np.ndarray | None = None,
 ) -> Comoving:
     """Whether the points (N, 3) with colours (N, 3) moved rigidly with the object of ``ev``.
 
     Args:
         points_world: the part's points after the motion, metres, world frame.
         chroma: their normalised-RGB colours.
-        ev: the object's motion evidence (None: unknown).
+        ev: the object's motion evidence, or a :class:`MotionMatch` of it (None: unknown).
         min_share: the explanation that wins must hold at least this share of the points …
         margin: … and this much more than the other (both explaining alike tells nothing).
+        object_after: the object's own known points after the motion (see
+            :class:`MotionMatch`; None: unknown; ignored when ``ev`` is a match).
 
     Returns:
         MOVED, STAYED, or UNKNOWN (no evidence, a motion under twice the match distance, or
         no clear winner).
     """
-    if ev is None or ev.motion_m < 2.0 * ev.distance_m:
+    if ev is None:
         return Comoving.UNKNOWN
-    moved, stayed = moved_shares(points_world, chroma, ev)
+    evidence = ev.ev if isinstance(ev, MotionMatch) else ev
+    if evidence.motion_m < 2.0 * evidence.distance_m:
+        return Comoving.UNKNOWN
+    match = ev if isinstance(ev, MotionMatch) else MotionMatch(ev, object_after)
+    moved, stayed = match.shares(points_world, chroma)
     if moved >= min_share and moved >= stayed + margin:
         return Comoving.MOVED
     if stayed >= min_share and stayed >= moved + margin:
         return Comoving.STAYED
     return Comoving.UNKNOWN
+
+
+def motion_direction(ev: MotionEvidence, object_after: np.ndarray) -> np.ndarray | None:
+    """(2,) unit horizontal (world x–y) direction of the mean displacement of the object's
+    points ``object_after`` (K, 3, after the motion) under ``ev``'s motion; None when they
+    moved less than a millimetre across the table or there are none."""
+    if not len(object_after):
+        return None
+    T = np.asarray(ev.T_motion, np.float64)
+    after = np.asarray(object_after, np.float64)
+    back = (after - T[:3, 3]) @ T[:3, :3]
+    d = (after - back).mean(axis=0)[:2]
+    n = float(np.linalg.norm(d))
+    return None if n < 1e-3 else d / n
+
+
+@dataclass
+class JoinRecord:
+    """One tracked object's joins by motion (:func:`perception.segment.join_moved`) over its
+    pushes: a join under one push direction is a hypothesis (a neighbour pushed along moves
+    with the object too); one that held under two pushes at least ``other_direction_deg``
+    apart is confirmed. A push whose motion took no segment ends the hypothesis.
+
+    Attributes:
+        other_direction_deg: two push directions this far apart, degrees, are two different
+            pushes of the question (two steps of the planner's 22.5° directions).
+    """
+
+    other_direction_deg: float = 45.0
+    directions: list[np.ndarray] = field(default_factory=list)
+    seen: MotionEvidence | None = None
+
+    def update(self, ev: MotionEvidence, joined: bool, direction: np.ndarray | None) -> bool:
+        """Note a segmentation that used ``ev`` (the object's last motion; ``joined``: it took
+        a segment; ``direction``: :func:`motion_direction`). Returns whether the object's
+        join is a hypothesis still (joined, not confirmed)."""
+        new = ev is not self.seen
+        self.seen = ev
+        if not joined:
+            if new:
+                self.directions.clear()
+            return False
+        if direction is not None and (new or not self.directions):
+            self.directions.append(np.asarray(direction, np.float64))
+        return not self.confirmed
+
+    @property
+    def confirmed(self) -> bool:
+        """Two joins under push directions at least ``other_direction_deg`` apart."""
+        cos = float(np.cos(np.radians(self.other_direction_deg)))
+        d = self.directions
+        return any(float(a @ b) <= cos for i, a in enumerate(d) for b in d[i + 1 :])
+
+
+def join_hypotheses(
+    records: Sequence[JoinRecord | None],
+    motions: Sequence[MotionEvidence | None],
+    object_points: Sequence[np.ndarray],
+    took: Sequence[int],
+) -> list[int]:
+    """Of the known objects of one segmentation (per object: its :class:`JoinRecord`, its
+    last motion, its points (K, 3) in the frame, metres), those that took a segment by their
+    motion (``took``, :func:`perception.segment.join_moved`) under one push direction only;
+    every record with a motion notes the segmentation."""
+    out: list[int] = []
+    for k, (rec, ev, pts) in enumerate(zip(records, motions, object_points, strict=False)):
+        if (
+            rec is not None
+            and ev is not None
+            and rec.update(ev, k in took, motion_direction(ev, pts))
+        ):
+            out.append(k)
+    return out

@@ -32,7 +32,7 @@ from bus.messages import RgbdFrame
 from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
-from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving
+from perception.comoving import Comoving, MotionEvidence, MotionMatch, chromaticity, comoving
 from perception.convexity import point_normals
 from perception.merge import MergeConfig, merge_neighbours
 from perception.mrf import MrfConfig, run_mrf
@@ -312,6 +312,60 @@ def impose_known(
     return make_segmentation(seg.cloud, relabel(seg.cloud, out, min_points))
 
 
+def join_moved(
+    seg: Segmentation,
+    known: list[np.ndarray],
+    motions: Sequence[MotionEvidence | None],
+    min_points: int,
+) -> tuple[Segmentation, list[int]]:
+    """The segmentation with every segment that holds no known object's pixel and moved
+    rigidly with a known object under its last push (:func:`perception.comoving.comoving`,
+    the object's segment's own points marking where it was) joined to that object's segment;
+    and the indices into ``known`` of the objects that so took a segment.
+
+    One object seen as two pieces (a mug partly behind a box) moves as one; so does a
+    neighbour pushed along with it, which is why a join by one push's motion is a hypothesis
+    for the caller to confirm, not proof.
+
+    Args:
+        seg: a segmentation in which each known object is a segment of its own
+            (:func:`impose_known`).
+        known: (H, W) bool masks of the known objects on that frame's grid, in order.
+        motions: per known object, its last accepted motion and the scene before it (None,
+            or a shorter list: none).
+        min_points: as for :func:`impose_known`.
+    """
+    labels = np.asarray(seg.labels, dtype=np.int64)
+    if not known or not any(m is not None for m in motions):
+        return seg, []
+    own = _owners(seg.cloud, known)
+    pts, chroma = seg.cloud.points_world, chromaticity(seg.cloud.colors)
+    objects: list[tuple[int, int, MotionMatch]] = []  # (known index, its segment, the match)
+    for k, ev in enumerate(list(motions)[: len(known)]):
+        held = labels[(own == k + 1) & (labels > 0)]
+        if ev is None or not len(held):
+            continue
+        sid = int(np.bincount(held).argmax())
+        objects.append((k, sid, MotionMatch(ev, pts[labels == sid])))
+    taken = {sid for _, sid, _ in objects} | set(np.unique(labels[own > 0]).tolist())
+    out = labels.copy()
+    joined: list[int] = []
+    for sid in np.unique(labels):
+        if sid <= 0 or int(sid) in taken:
+            continue
+        part = labels == sid
+        for k, target, match in objects:
+            if comoving(pts[part], chroma[part], match) is Comoving.MOVED:
+                log.debug("segment %d moved with known object %d: joins it", sid, k)
+                out[part] = target
+                if k not in joined:
+                    joined.append(k)
+                break
+    if not joined:
+        return seg, []
+    return make_segmentation(seg.cloud, relabel(seg.cloud, out, min_points)), joined
+
+
 def _owners(cloud: SceneCloud, known: list[np.ndarray]) -> np.ndarray:
     """(N,) int64 per point: 0 = no known object, k+1 = ``known[k]`` (the first mask wins)."""
     own = np.zeros(len(cloud), dtype=np.int64)
@@ -361,7 +415,7 @@ def _remnant_joins(
     """Whether the remnant ``rest`` (N,) bool of the segment ``whole`` joins the known object
     ``obj``: by what moved with it, else by colour and contact (see :func:`impose_known`)."""
     pts = cloud.points_world
-    said = comoving(pts[rest], chromaticity(cloud.colors[rest]), ev)
+    said = comoving(pts[rest], chromaticity(cloud.colors[rest]), ev, object_after=pts[obj])
     if said is not Comoving.UNKNOWN:
         log.debug("remnant of %d points %s", int(np.count_nonzero(rest)), said.value)
         return said is Comoving.MOVED

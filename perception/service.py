@@ -44,7 +44,7 @@ from bus.perception_msgs import (
 )
 from bus.rpc import Server
 from perception.analysis import SceneAnalysis, guess_relation
-from perception.comoving import MotionEvidence
+from perception.comoving import JoinRecord, MotionEvidence, join_hypotheses
 from perception.push.descriptor import ObjectModel
 from perception.push.session import (
     PushSession,
@@ -104,6 +104,7 @@ class _Tracking:
     session: PushSession
     shape: tuple[int, int]
     lock: threading.Lock = field(default_factory=threading.Lock)
+    joins: JoinRecord = field(default_factory=JoinRecord)
 
 
 @dataclass
@@ -208,11 +209,18 @@ class PerceptionService:
         ]
         known += [m for _, m in followed]
         sessions += [sid for sid, _ in followed]
+        joined: list[str] = []
         if known:
-            from perception.segment import impose_known
+            from perception.segment import impose_known, join_moved
 
             motions = [self._motion(sid) for sid in sessions]
-            seg = impose_known(seg, known, self.segment_config.min_segment_points, motions=motions)
+            n_min = self.segment_config.min_segment_points
+            seg = impose_known(seg, known, n_min, motions=motions)
+            seg, took = join_moved(seg, known, motions, n_min)
+            with self._lock:
+                records = [t.joins if (t := self._tracking.get(i)) else None for i in sessions]
+            pts = [seg.cloud.points_world[m.ravel()[seg.cloud.pixel_index]] for m in known]
+            joined = [sessions[k] for k in join_hypotheses(records, motions, pts, took)]
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"
@@ -223,6 +231,7 @@ class PerceptionService:
         if followed:
             reply.followed_sessions = [sid for sid, _ in followed]
             reply.followed_masks = np.stack([m for _, m in followed]).astype(np.uint8)
+        reply.joined_sessions = joined
         return reply
 
     def _motion(self, sid: str) -> MotionEvidence | None:

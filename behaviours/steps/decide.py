@@ -29,6 +29,7 @@ def start_run(bb: Board) -> str:
         (bbk.GIVEN_UP, []),
         (bbk.PUSH_ATTEMPTS, {}),
         (bbk.SHARED, {}),
+        (bbk.JOINED, {}),
         (bbk.PUSH_EVENTS, []),
         (bbk.TRANSCRIPT, []),
         (bbk.TARGET, None),

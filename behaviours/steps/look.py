@@ -211,6 +211,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             )
             followed += 1
         two = _untrust_shared(bb, st.labels, seen, confident)
+        two += _untrust_joined(bb, st.labels, seen, reply.joined_sessions, confident)
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {n} verified objects kept" if n else ""
@@ -225,7 +226,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         on_reply,
         cfg.timeouts.segment_s,
         reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
-        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED),
+        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED, bbk.JOINED),
     )
 
 
@@ -243,6 +244,35 @@ def _untrust_shared(
     return "".join(
         f"; segment {seg} holds {len(sids)} verified objects ({', '.join(sids)}): not trusted"
         for seg, sids in shared.items()
+    )
+
+
+def _untrust_joined(
+    bb: Board,
+    labels: np.ndarray,
+    seen: dict[str, np.ndarray],
+    joined: list[str],
+    confident: dict[int, str],
+) -> str:
+    """Withdraw the push's trust (in ``confident``) from the segment of every verified object
+    that took another segment by its motion under one push direction only (``joined``, the
+    reply's ``joined_sessions``; ``seen``: their pixels in the frame of ``labels``): a
+    neighbour pushed along moves so too, so the segment waits for a push in another
+    direction. Writes them to ``/segment/joined`` and says so."""
+    held: dict[int, list[str]] = {}
+    for sid in joined:
+        mask = seen.get(sid)
+        found = holding_segment(labels, mask) if mask is not None else None
+        if found is not None:
+            held.setdefault(found[0], []).append(sid)
+    for seg in held:
+        if confident.get(seg) == PUSHED:
+            del confident[seg]
+    bb.set(bbk.JOINED, held, overwrite=True)
+    return "".join(
+        f"; segment {seg} took another segment moving with {', '.join(sids)} under one push "
+        "direction: not trusted until a push in another direction"
+        for seg, sids in held.items()
     )
 
 

@@ -52,9 +52,11 @@ def verify_push(bb: Board) -> str:
 
     The object's pixels after the push (its tracking session: verified by this push or an
     earlier one, ``/push/verified``) are compared with the new segmentation: the segment
-    that holds most of them becomes confident ("pushed") when they cover at least half of it
-    and it holds no other verified object (``/segment/shared``); otherwise the segment held
-    more than the object and is marked for a split (``/push/split``).
+    that holds most of them becomes confident ("pushed") when they cover at least half of it,
+    it holds no other verified object (``/segment/shared``) and it did not take another
+    segment by the object's motion under one push direction only (``/segment/joined``: kept
+    doubtful); otherwise the segment held more than the object and is marked for a split
+    (``/push/split``).
     """
     analysis = board_get(bb, bbk.PUSH_ANALYSIS)
     st = board_scene(bb)
@@ -67,6 +69,11 @@ def verify_push(bb: Board) -> str:
     others = [
         o for o in (board_get(bb, bbk.SHARED, {}) or {}).get(sid, []) if o != analysis.session_id
     ]
+    if analysis.session_id in (board_get(bb, bbk.JOINED, {}) or {}).get(sid, []):
+        return (
+            f"{st.describe(sid)} {how} with another segment that moved with it under one "
+            "push direction: kept doubtful until a push in another direction"
+        )
     if others:
         bb.set(bbk.SPLIT, sid, overwrite=True)
         return (

@@ -6,8 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving, moved_shares
-from perception.segment import impose_known, make_segmentation
+from perception.comoving import (
+    Comoving,
+    JoinRecord,
+    MotionEvidence,
+    chromaticity,
+    comoving,
+    motion_direction,
+    moved_shares,
+)
+from perception.segment import impose_known, join_moved, make_segmentation
 from perception.types import SceneCloud
 
 RED = (0.8, 0.15, 0.1)
@@ -121,3 +129,113 @@ def test_motion_evidence_refuses_arrays_of_the_wrong_shape() -> None:
         MotionEvidence(np.zeros((4, 3)), np.zeros((3, 3)), np.eye(4))
     with pytest.raises(ValueError, match="T_motion"):
         MotionEvidence(np.zeros((4, 3)), np.zeros((4, 3)), np.eye(3))
+
+
+YELLOW = (0.9, 0.75, 0.1)
+
+
+def test_a_neighbour_pushed_along_is_not_explained_by_where_the_object_was() -> None:
+    """A yellow box pushed 15 cm with a yellow neighbour in front pushed 5 cm less: moved back
+    by the box's motion, the neighbour lands on the box's own old place. Counted there it
+    "moved with" the box; with the box's own points marking that place it does not."""
+    box = _box(0.0, 0.0, 0.04, 0.04, YELLOW)
+    nb = _box(-0.04, 0.0, 0.03, 0.04, YELLOW)
+    T = _shift(-0.15, 0.0)
+    ev = _evidence(_scene(box, nb), T)
+    box_after = box[0] @ T[:3, :3].T + T[:3, 3]
+    nb_after = nb[0] + np.array([-0.10, 0.0, 0.0])
+    c = chromaticity(nb[1])
+    assert comoving(nb_after, c, ev) is Comoving.MOVED  # the old rule
+    moved, _ = moved_shares(nb_after, c, ev, box_after)
+    assert moved < 0.1
+    assert comoving(nb_after, c, ev, object_after=box_after) is not Comoving.MOVED
+
+
+def test_the_objects_own_points_do_not_hide_its_other_part() -> None:
+    """The two-coloured box pushed 5 cm: its green half, away from the red half's old place,
+    still moved with it when the red half's points are known."""
+    before = _scene(_box(0.0, 0.0, 0.03, 0.04, RED), _box(0.03, 0.0, 0.03, 0.04, GREEN))
+    T = _shift(0.05, 0.0)
+    pts = before[0] @ T[:3, :3].T + T[:3, 3]
+    n_red = before[2][0]
+    said = comoving(
+        pts[n_red:], chromaticity(before[1][n_red:]), _evidence(before, T), object_after=pts[:n_red]
+    )
+    assert said is Comoving.MOVED
+
+
+def _two_piece_scene(piece_motion: np.ndarray) -> tuple:
+    """A red mug seen as two pieces 3 cm apart (a box in front hides its middle), pushed
+    6 cm along y with its left piece verified; the right piece moves by ``piece_motion``; a
+    blue box stands still beside them. Returns the segmentation after (three segments), the
+    known mask and the motion evidence."""
+    left, right = _box(0.0, 0.0, 0.03, 0.04, RED), _box(0.06, 0.0, 0.02, 0.04, RED)
+    still = _box(0.15, 0.0, 0.04, 0.04, BLUE)
+    before = _scene(left, right, still)
+    T = _shift(0.0, 0.06)
+    l_after = left[0] @ T[:3, :3].T + T[:3, 3]
+    r_after = right[0] @ piece_motion[:3, :3].T + piece_motion[:3, 3]
+    pts, rgb, sizes = _scene((l_after, left[1]), (r_after, right[1]), still)
+    labels = np.repeat([1, 2, 3], sizes).astype(np.int32)
+    seg = make_segmentation(_cloud(pts, rgb), labels)
+    known = np.zeros((1, len(pts)), bool)
+    known[0, : sizes[0]] = True
+    return seg, known, _evidence(before, T)
+
+
+def test_a_piece_that_moved_by_the_objects_motion_joins_it() -> None:
+    """The mug's right piece, a segment of its own, moved by the mug's motion: it joins the
+    verified piece (and the join is reported); the box that stood still does not."""
+    seg, known, ev = _two_piece_scene(_shift(0.0, 0.06))
+    out, joined = join_moved(seg, [known[0]], [ev], min_points=3)
+    assert joined == [0]
+    assert out.n_segments == 2
+    n_still = 8 * 8  # the blue box's points, last
+    assert len(np.unique(out.labels[:-n_still])) == 1  # both pieces, one segment
+    assert out.labels[-1] != out.labels[0]
+
+
+def test_a_piece_that_moved_otherwise_or_without_evidence_stays_apart() -> None:
+    """Moved 6 cm the other way, or with no motion known, the right piece is not joined."""
+    seg, known, ev = _two_piece_scene(_shift(0.0, -0.06))
+    assert join_moved(seg, [known[0]], [ev], min_points=3) == (seg, [])
+    seg, known, _ = _two_piece_scene(_shift(0.0, 0.06))
+    assert join_moved(seg, [known[0]], [None], min_points=3) == (seg, [])
+
+
+def _evidence_along(dx: float, dy: float) -> tuple[MotionEvidence, np.ndarray]:
+    box = _box(0.0, 0.0, 0.04, 0.04, RED)
+    T = _shift(dx, dy)
+    return _evidence(_scene(box), T), box[0] @ T[:3, :3].T + T[:3, 3]
+
+
+def test_a_join_is_confirmed_only_by_a_push_in_another_direction() -> None:
+    """Joined under a push along x: a hypothesis; again under the same push's evidence (a
+    later segmentation) or a second push along x: still one; under a push along y (90°
+    away): confirmed."""
+    rec = JoinRecord()
+    ev1, after1 = _evidence_along(0.06, 0.0)
+    d1 = motion_direction(ev1, after1)
+    assert d1 is not None and np.allclose(d1, (1.0, 0.0))
+    assert rec.update(ev1, True, d1)
+    assert rec.update(ev1, True, d1)
+    ev2, after2 = _evidence_along(0.05, 0.01)  # 11° from the first: the same direction
+    assert rec.update(ev2, True, motion_direction(ev2, after2))
+    ev3, after3 = _evidence_along(0.0, 0.06)
+    assert not rec.update(ev3, True, motion_direction(ev3, after3))
+    assert rec.confirmed
+
+
+def test_a_push_that_took_nothing_ends_the_hypothesis() -> None:
+    """Joined under a push along x; the next push (along y) took no segment: the neighbour
+    stayed behind, and a later join along y is a new hypothesis, not a confirmation."""
+    rec = JoinRecord()
+    ev1, after1 = _evidence_along(0.06, 0.0)
+    assert rec.update(ev1, True, motion_direction(ev1, after1))
+    ev2, after2 = _evidence_along(0.0, 0.06)
+    assert not rec.update(ev2, False, motion_direction(ev2, after2))
+    assert rec.directions == []
+    ev3, after3 = _evidence_along(0.0, -0.06)
+    assert rec.update(ev3, True, motion_direction(ev3, after3))
+    assert not rec.confirmed
+    assert motion_direction(ev1, np.zeros((0, 3))) is None

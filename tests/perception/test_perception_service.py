@@ -350,3 +350,56 @@ def test_segment_joins_what_moved_with_a_known_object_whatever_its_colour() -> N
     assert len(np.unique(apart.labels[on_box & (apart.labels > 0)])) > 1
     with pytest.raises(ValueError, match="one per known mask"):
         SegmentRequest(f, known_masks=known, known_sessions=[sid, sid])
+
+
+@pytest.mark.slow
+def test_segment_joins_a_piece_that_moved_with_a_known_object_and_says_it_is_a_hypothesis() -> None:
+    """A red box seen as two segments (its left and right halves) is pushed; only its left
+    half is known: the right half's segment moved by the session's motion and joins it, the
+    reply naming the session as a hypothesis (one push direction); after a second push at
+    90° to the first it joins again, confirmed; the green box that stood still stays apart."""
+    from perception.cloud import frame_to_cloud
+    from perception.push.session import PushTrackingConfig
+    from perception.push.synthetic import SyntheticBox, render
+    from perception.segment import SegmentConfig
+
+    box = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
+    green = SyntheticBox((-0.12, 0.07), (0.05, 0.09, 0.05), 0.2, (40, 180, 60))
+    b1 = box.moved(0.07, 0.0, 0.0)
+    b2 = b1.moved(0.0, 0.07, 0.0)
+    frames = [render([b, green], 240, 180) for b in (box, b1, b2)]
+
+    def halves(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray]:
+        on_box = frame.labels == 1  # type: ignore[operator]
+        cols = np.flatnonzero(on_box.any(axis=0))
+        left = on_box.copy()
+        left[:, (cols[0] + cols[-1]) // 2 :] = False
+        return left, on_box & ~left
+
+    def by_halves(frame: RgbdFrame) -> Segmentation:
+        cloud = frame_to_cloud(frame, SegmentConfig().cloud)
+        assert cloud.gt_labels is not None
+        labels = cloud.gt_labels.astype(np.int32)
+        _, right = halves(frame)
+        labels[right.ravel()[cloud.pixel_index]] = 3
+        return make_segmentation(cloud, labels)
+
+    svc = PerceptionService(segment=by_halves, push=PushTrackingConfig(pixel_stride=1))
+    whole = frames[0].labels == 1  # type: ignore[operator]
+    sid = svc.push_track(
+        PushTrackRequest(PushTrackPhase.BEGIN, frame=frames[0], target_mask=whole.astype(np.uint8))
+    ).session_id
+    for k, (f, shift) in enumerate(zip(frames[1:], ((0.07, 0.0), (0.0, 0.07)), strict=True)):
+        after = svc.push_track(
+            PushTrackRequest(PushTrackPhase.AFTER, sid, f, None, np.array([*shift, 0.0]))
+        )
+        assert after.verified and after.moved
+        left, right = halves(f)
+        known = left[None].astype(np.uint8)
+        reply = svc.segment(SegmentRequest(f, rank=False, known_masks=known, known_sessions=[sid]))
+        on_box = left | right
+        assert len(np.unique(reply.labels[on_box & (reply.labels > 0)])) == 1  # one segment
+        assert reply.n_segments == 2  # the box and the green one
+        assert reply.joined_sessions == ([sid] if k == 0 else [])
+    back = decode(encode(reply), SegmentationMsg)
+    assert back.joined_sessions == []
