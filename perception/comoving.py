@@ -230,6 +230,12 @@ class JoinRecord:
             self.directions.append(np.asarray(direction, np.float64))
         return not self.confirmed
 
+    def may_join(self, ev: MotionEvidence) -> bool:
+        """Whether a segment may join the object by ``ev``: the motion is new (the push that
+        made it was just analysed), or a join by it already stands. An old motion whose
+        segmentation took nothing says nothing of a segment that a later push moved."""
+        return ev is not self.seen or bool(self.directions)
+
     @property
     def confirmed(self) -> bool:
         """Two joins under push directions at least ``other_direction_deg`` apart."""

@@ -216,9 +216,11 @@ class PerceptionService:
             motions = [self._motion(sid) for sid in sessions]
             n_min = self.segment_config.min_segment_points
             seg = impose_known(seg, known, n_min, motions=motions)
-            seg, took = join_moved(seg, known, motions, n_min)
             with self._lock:
                 records = [t.joins if (t := self._tracking.get(i)) else None for i in sessions]
+            pairs = zip(records, motions, strict=True)
+            fresh = [ev if r and ev and r.may_join(ev) else None for r, ev in pairs]
+            seg, took = join_moved(seg, known, fresh, n_min)
             pts = [seg.cloud.points_world[m.ravel()[seg.cloud.pixel_index]] for m in known]
             joined = [sessions[k] for k in join_hypotheses(records, motions, pts, took)]
         with self._lock:

@@ -239,3 +239,18 @@ def test_a_push_that_took_nothing_ends_the_hypothesis() -> None:
     assert rec.update(ev3, True, motion_direction(ev3, after3))
     assert not rec.confirmed
     assert motion_direction(ev1, np.zeros((0, 3))) is None
+
+
+def test_an_old_motion_that_took_nothing_joins_nothing_later() -> None:
+    """A new motion may join; once a segmentation by it took nothing, a later one (after
+    other pushes) may not; one whose join stands may join again (the piece is its own
+    segment in every segmentation)."""
+    rec = JoinRecord()
+    ev1, after1 = _evidence_along(0.06, 0.0)
+    assert rec.may_join(ev1)
+    rec.update(ev1, False, motion_direction(ev1, after1))
+    assert not rec.may_join(ev1)
+    ev2, after2 = _evidence_along(0.0, 0.06)
+    assert rec.may_join(ev2)
+    rec.update(ev2, True, motion_direction(ev2, after2))
+    assert rec.may_join(ev2)
