@@ -36,8 +36,8 @@ from behaviours.commands._common import (
 )
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.errors import InputError
+from bus.wording import counted
 from dialog.console import CONSOLE
-from dialog.refs import refs_on_table
 from dialog.session import DialogSession, LogEntry
 from dialog.simulated_speaker import SimulatedSpeaker, SpeakerConfig
 from perception.types import Segmentation
@@ -46,15 +46,16 @@ log = logging.getLogger(__name__)
 
 
 def scene_refs(seg: Segmentation) -> list[ObjectRef]:
-    """The segments as the dialog sees them: id, colour, and the place (or size) word that
-    tells segments of one colour apart (:func:`dialog.refs.refs_on_table`)."""
-    R = seg.cloud.table_axes()
-    return refs_on_table(seg.segments, R[0], R[1])
+    """:func:`perception.attributes.scene_refs`, imported when first called (it loads OpenCV,
+    which ``ask --help`` must not)."""
+    from perception.attributes import scene_refs as refs
+
+    return refs(seg)
 
 
 def nameable_segments(seg: Segmentation) -> set[int]:
     """The segments words can tell apart: a colour and no other segment with the same
-    colour, place and size words (:func:`scene_refs`)."""
+    colour, place and size words (:func:`perception.attributes.scene_refs`)."""
     refs = scene_refs(seg)
     words = [(r.color, r.place, r.size) for r in refs]
     return {
@@ -224,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
     assert result is not None
     CONSOLE.line(
         sys.stdout,
-        f"{args.input}: {final.n_segments} segments ({result.reason}) → "
+        f"{args.input}: {counted(final.n_segments, 'segment')} ({result.reason}) → "
         f"{out / 'labels.png'}, {out / 'segments.json'}, {out / 'overlay.png'}",
     )
     return 0
