@@ -225,11 +225,25 @@ class ActionManager:
                 text=act.text,
             )
             return Decision(to_analysis=[out])
+        if k == ActKind.ASSERT_SCENE and self._restates_checked_count(act.nobjects):
+            # "three" to "is this correct?" with three segments shown: a confirmation
+            return self.from_user(DialogAct(ActKind.CONFIRM_SCENE, speaker="user", text=act.text))
         if k == ActKind.ASSERT_SCENE:
             self.claimed_count = act.nobjects
         fwd = copy.copy(act)
         fwd.object = None if act.object is None else self._id_ref(act.object)
         return Decision(to_analysis=[fwd])
+
+    def _restates_checked_count(self, n: int | None) -> bool:
+        """Whether ``n`` is the count of the scene the robot is checking: said back, it
+        confirms the scene, it never changes it."""
+        p = self.pending
+        return (
+            p is not None
+            and p.kind == ActKind.CHECK_SCENE
+            and n is not None
+            and n == (p.nobjects if p.nobjects is not None else len(self.segments) or None)
+        )
 
     def _id_ref(self, ref: ObjectRef) -> ObjectRef:
         got = self.resolve(ref)

@@ -45,6 +45,7 @@ class Parts:
     said_yes: bool = False
     denied: bool = False
     in_actions: list[ObjectRef] = field(default_factory=list)
+    commanded: bool = False
 
 
 def parts_of(concepts: tuple[Concept, ...]) -> Parts:

@@ -37,6 +37,7 @@ from dialog.answer_parts import (
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
 from dialog.refs import ANAPHORA, concept_to_ref, same_description
+from dialog.wordlists import ACTION_VERBS
 
 # Robot acts after which the person is expected to answer.
 QUESTION_KINDS = frozenset({ActKind.CHECK_SCENE, ActKind.REQUEST_RESEGMENT, ActKind.REQUEST_MERGE})
@@ -88,6 +89,27 @@ class _Undecided:
 
 
 UNDECIDED = _Undecided()
+
+
+def _restated_count(p: Parts) -> int | None:
+    """The count an answer states of the scene or of "it"/"that" with no segment named, no
+    relation and no verb of action ("three", "that is three objects"); None otherwise."""
+    if p.objects or p.relation is not None or p.pair:
+        return None
+    if p.commanded:
+        return None
+    n: int | None = None
+    if p.action is not None:
+        about = p.action.arg("object")
+        said = p.action.arg("nobjects")
+        if p.action.kind != "Split" or about is None or about.kind != "Anaphora":
+            return None
+        if said is None or p.action.arg("relation") is not None:
+            return None
+        n = said.value()
+    said_n = [x for x in (n, p.count, p.number) if x is not None]
+    # one count said once: "yes, two, but one of them is two" says two things
+    return said_n[0] if len(said_n) == 1 else None
 
 
 class Contextualizer:
@@ -150,7 +172,10 @@ class Contextualizer:
             c.kind == "Yes" and any(w not in COPULA for w in interp.words[a:b])
             for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
         )
-        act = self._decide(replace(p, said_yes=said_yes, denied=denied_after_naming(interp)))
+        commanded = any(w in ACTION_VERBS for w in interp.words)
+        act = self._decide(
+            replace(p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded)
+        )
         if act is None:
             return None
         if act.kind in CHANGING and partly_understood(interp):
@@ -304,6 +329,22 @@ class Contextualizer:
             and R.nobjects in (p.count, p.number)
         ):
             # the robot's own count said back ("yes, only two", "exactly two"): a confirmation
+            return DialogAct(ActKind.CONFIRM_SCENE)
+        restated = _restated_count(p)
+        if (
+            R is not None
+            and R.kind == ActKind.CHECK_SCENE
+            and complete
+            and p.feedback == "Yes"
+            and p.said_yes
+            and p.delta is None
+            and restated is not None
+        ):
+            if R.nobjects is not None and restated != R.nobjects:
+                # "yes, three" to "I think there are two": a yes and a contradiction, ask again
+                return None
+            # "yes, three objects", "yes that is three objects" to "is this correct?": the
+            # yes answers, the count restates what the person sees; a yes never changes it
             return DialogAct(ActKind.CONFIRM_SCENE)
         if (
             R is not None

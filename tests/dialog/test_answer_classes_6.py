@@ -1,0 +1,48 @@
+"""Answer classes a blind tester found in issue 33's sixth round, each in several forms
+written for the test: a yes that restates the count confirms (never a new split), relative
+quantities ("one more than that") are computed from the robot's count or not understood,
+never read as the bare number.
+"""
+
+from __future__ import annotations
+
+import pytest
+from dialog_paraphrases import CONTEXTS
+
+from bus.acts import ActKind, DialogAct
+from dialog.contextualizer import CHANGING, Contextualizer
+from dialog.grammar import tokenize
+from dialog.interpreter import Interpreter
+
+INTERP = Interpreter()
+SCENE, CONFIRM = ActKind.ASSERT_SCENE, ActKind.CONFIRM_SCENE
+
+
+def answer(ctx: str, text: str) -> DialogAct | None:
+    c = Contextualizer()
+    c.robot_said(CONTEXTS[ctx], 8, 8, 8)
+    return c.contextualize(INTERP.interpret(tokenize(text)), text)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        ("check", "yes that is three objects"),
+        ("check", "yes it is three objects"),
+        ("check", "yeah, this is four things"),
+        ("check", "yes, they are three objects"),
+        ("count2", "yes that is two objects"),
+        ("count2", "yep it's two things"),
+    ],
+)
+def test_a_yes_restating_the_count_confirms(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == CONFIRM, act
+
+
+@pytest.mark.parametrize(
+    "text", ["yes that is three objects", "yes, it is four things", "yeah three"]
+)
+def test_a_yes_with_another_count_never_changes_the_scene(text: str) -> None:
+    act = answer("count2", text)  # "I think there are two objects."
+    assert act is None or act.kind not in CHANGING, act
