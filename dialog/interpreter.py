@@ -38,6 +38,7 @@ from dialog.wordlists import (
     ACTION_VERBS,
     ATTRIBUTE_LEAD,
     ATTRIBUTE_NOUNS,
+    COMPARATIVES,
     COUNT_NOUNS,
     DISTINCT,
     DOUBT,
@@ -456,6 +457,8 @@ class Interpreter:
                 best[i + 1] = best[i] - cost
                 back[i + 1] = (i, None)
             for end, c, w in chart.phrases_at(user, i):
+                if c.kind in _COUNTING and end < n and ws[end] in COMPARATIVES:
+                    continue  # "one more (than that)": relative to a count, never the number
                 s = best[i] + (end - i) + w - PHRASE_COST
                 if s > best[end] + 1e-9:
                     best[end] = s

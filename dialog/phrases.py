@@ -332,6 +332,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "More",
         "[there (is | are)] {by:Number} more [objects | things | items | boxes | of them]"
+        " [than (that | this | you said | you think | you counted | you see)]"
         " | (you | you have) (missed | forgot | overlooked) {by:Number} [objects | things"
         " | items | boxes] | you are missing {by:Number} [objects | things | items | boxes]"
         " | {by:Number} too few",
@@ -351,6 +352,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Fewer",
         "{by:Number} (less | fewer) [objects | things | items | boxes]"
+        " [than (that | this | you said | you think | you counted | you see)]"
         " | [you counted] {by:Number} [object | thing | box | objects | things | boxes] too many",
         generate=False,
         speech=False,

@@ -343,3 +343,6 @@ ATTRIBUTE_LEAD = frozenset(
     | {"has", "have", "got", "with", "in", "of", "it", "they", "that", "this", "just", "only"}
     | {"the", "same", "similar", "matching"}
 )
+
+#: Words after a number that make it relative to another count ("one more", "two fewer").
+COMPARATIVES = frozenset({"more", "less", "fewer"})

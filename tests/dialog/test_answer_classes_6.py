@@ -46,3 +46,27 @@ def test_a_yes_restating_the_count_confirms(ctx: str, text: str) -> None:
 def test_a_yes_with_another_count_never_changes_the_scene(text: str) -> None:
     act = answer("count2", text)  # "I think there are two objects."
     assert act is None or act.kind not in CHANGING, act
+
+
+@pytest.mark.parametrize(
+    ("text", "total"),
+    [
+        ("one more than that", 3),
+        ("two more than you said", 4),
+        ("there are one more than you think", 3),
+        ("one less than that", 1),
+        ("one fewer than you counted", 1),
+        ("one more", 3),
+    ],
+)
+def test_a_relative_quantity_is_computed_from_the_robots_count(text: str, total: int) -> None:
+    act = answer("count2", text)  # "I think there are two objects."
+    assert act is not None and act.kind == SCENE and act.nobjects == total, act
+
+
+@pytest.mark.parametrize(
+    "text", ["one more than that", "two fewer than that", "one more, I think", "two more"]
+)
+def test_a_relative_quantity_with_no_count_said_is_never_the_bare_number(text: str) -> None:
+    act = answer("check", text)  # "Is this correct?": no count to add to
+    assert act is None or act.kind not in CHANGING, act
