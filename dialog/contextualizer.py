@@ -204,6 +204,8 @@ class Contextualizer:
         R = self.last_robot.act if self.last_robot is not None else None
         if R is None or R.kind == ActKind.CHECK_SCENE:
             return False
+        if R.kind == ActKind.REQUEST_RESEGMENT and R.relation is not None:
+            return False  # to a relation question the split is agreed: looks judge the relation
         if not any(c.kind == "Yes" for c in interp.concepts):
             return False
         other = {
@@ -539,6 +541,18 @@ class Contextualizer:
         the segment the robot asked to split, it is a no."""
         R = self.last_robot.act if self.last_robot is not None else None
         fine = [self._resolve(o) for o in p.fine]
+        if (
+            R is not None
+            and R.kind == ActKind.REQUEST_RESEGMENT
+            and R.relation is not None
+            and p.feedback != "No"
+            and all(unnamed(f) or f.ref == ANAPHORA for f in p.fine)
+            and not p.objects
+            and (act is None or act.kind == ActKind.ASSERT_RESEGMENT)
+        ):
+            # "that looks right to me", "that's fine" to "are the objects on top of each
+            # other?": the split is agreed, the assessment is of the relation asked, a yes
+            return self._decide_act(replace(p, fine=[], feedback="Yes", said_yes=True))
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and act.object is not None:
             touched = act.object
             if unnamed(touched):

@@ -198,7 +198,6 @@ def test_a_part_of_another_segment_or_denied_never_merges(text: str) -> None:
         ("split_green", "yes, looks fine"),
         ("split_green", "it looks fine to me"),
         ("merge", "looks fine to me"),
-        ("rel_top", "seems right"),
     ],
 )
 def test_how_it_looks_is_no_consent_to_a_change(ctx: str, text: str) -> None:

@@ -70,3 +70,25 @@ def test_a_relative_quantity_is_computed_from_the_robots_count(text: str, total:
 def test_a_relative_quantity_with_no_count_said_is_never_the_bare_number(text: str) -> None:
     act = answer("check", text)  # "Is this correct?": no count to add to
     assert act is None or act.kind not in CHANGING, act
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["that looks right to me", "yes that looks correct", "that seems right", "looks good"],
+)
+def test_an_assessment_answers_a_relation_question_as_a_yes(text: str) -> None:
+    act = answer("rel_top", text)  # "Are the objects on top of each other?"
+    assert act is not None and act.kind == ActKind.ASSERT_RESEGMENT, act
+    assert act.relation is not None and act.relation.value == "TopOf"
+
+
+@pytest.mark.parametrize("ctx", ["check", "count2"])
+@pytest.mark.parametrize("text", ["that looks right to me", "that seems right"])
+def test_an_assessment_confirms_a_scene_check(ctx: str, text: str) -> None:
+    act = answer(ctx, text)
+    assert act is not None and act.kind == CONFIRM, act
+
+
+def test_no_and_an_assessment_is_no_to_a_relation_question() -> None:
+    act = answer("rel_top", "no that does not look right")
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
