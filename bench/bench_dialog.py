@@ -534,6 +534,12 @@ def main() -> int:
         "--mllr-shift-only", action="store_true", help="speech: MLLR shift of the means only"
     )
     ap.add_argument(
+        "--endpoint-lead",
+        type=float,
+        default=SpeechConfig.endpoint_lead_s,
+        help="speech: quiet kept before the first loud frame, s (below 0: the margin)",
+    )
+    ap.add_argument(
         "--endpoint-snr",
         type=float,
         default=SpeechConfig.endpoint_snr,
@@ -559,6 +565,7 @@ def main() -> int:
                 cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
                 endpoint_snr=args.endpoint_snr,
+                endpoint_lead_s=args.endpoint_lead,
                 wip=args.wip,
                 lw=args.lw,
                 choose_full=args.choose_full,

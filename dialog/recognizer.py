@@ -115,7 +115,11 @@ class SpeechConfig:
             "white", "ones"). Off, every sample is fed.
         endpoint_rms: a 10 ms frame of input quieter than this RMS (int16 units, before
             the noise floor) counts as quiet.
-        endpoint_margin_s: quiet kept before the first and after the last loud frame.
+        endpoint_margin_s: quiet kept after the last loud frame (and before the first one
+            when ``endpoint_lead_s`` is below 0).
+        endpoint_lead_s: quiet kept before the first loud frame (below 0: ``endpoint_margin_s``).
+            Quiet or noise fed before the words can be heard as a sound ("yes" as
+            "these"); -1 (the margin) because a shorter lead cost words on noisy input.
         endpoint_snr: a frame is also quiet when its RMS is below this many times the
             input's noise level (the ``endpoint_noise_quantile`` of the frame RMS over the
             last ``endpoint_noise_window_s`` of earlier input, across utterances: a
@@ -210,6 +214,7 @@ class SpeechConfig:
     endpointing: bool = True
     endpoint_rms: float = 100.0
     endpoint_margin_s: float = 0.1
+    endpoint_lead_s: float = -1.0
     endpoint_snr: float = 0.0
     endpoint_noise_quantile: float = 0.1
     endpoint_noise_window_s: float = 3.0
@@ -546,7 +551,8 @@ class SpeechRecognizer:
     def _endpoint(self, pcm: bytes) -> bytes:
         """The part of ``pcm`` to decode now; quiet after the last loud frame waits."""
         c = self.config
-        margin = 2 * round(c.endpoint_margin_s * SAMPLE_RATE_HZ)
+        lead_s = c.endpoint_lead_s if c.endpoint_lead_s >= 0 else c.endpoint_margin_s
+        margin = 2 * round(lead_s * SAMPLE_RATE_HZ)
         x = np.frombuffer(pcm[: len(pcm) // 2 * 2], dtype="<i2").astype(np.float64)
         frames = np.zeros(-(-len(x) // _FRAME_SAMPLES) * _FRAME_SAMPLES)
         frames[: len(x)] = x * x
@@ -687,6 +693,8 @@ class SpeechRecognizer:
         try:
             entries = itertools.islice(self._decoder.nbest(), self.config.complete_nbest)
             for h in entries:
+                if h is None:  # the binding ends a short N-best list with None
+                    break
                 got = _words_of(h.hypstr)
                 if got and got != words and self.is_sentence(got):
                     log.debug("best path %s ends inside a phrase: %s", words, got)

@@ -219,6 +219,19 @@ def test_endpointing_feeds_the_speech_and_a_margin_of_quiet() -> None:
 
 
 @pytest.mark.slow
+def test_endpointing_lead_limits_the_quiet_before_the_words_only() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rate = SAMPLE_RATE_HZ
+    tone = (3000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)).astype(np.int16)
+    audio = np.concatenate([np.zeros(rate // 2, np.int16), tone, np.zeros(rate, np.int16)])
+    for lead in (0.0, 0.03):
+        rec = SpeechRecognizer(config=SpeechConfig(endpoint_lead_s=lead))
+        rec.decode(audio)
+        assert rec.fed_s == pytest.approx(lead + 0.3 + 0.1, abs=0.011)  # the tail keeps 0.1 s
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("noise_rms", [300.0, 600.0])
 def test_endpointing_trims_noise_louder_than_the_quiet_threshold(noise_rms: float) -> None:
     from dialog.recognizer import SpeechConfig
