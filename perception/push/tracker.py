@@ -112,6 +112,7 @@ class PushTracker:
         st = self.state
         cloud = organise(frame)
         st.before = cloud
+        st.before_tree = None
         st.plane = fit_support_plane(cloud)
         if st.tracked:
             return self.tracked
@@ -166,7 +167,9 @@ class PushTracker:
         timings["hypotheses"] = time.perf_counter() - t1
 
         t2 = time.perf_counter()
-        search = build_search(before, after, change, up, above_a, push_shift, cfg)
+        search = build_search(
+            before, after, change, up, above_a, push_shift, cfg, before_tree=st.before_tree
+        )
         timings["trees"] = time.perf_counter() - t2
         self.last_context = search.context()
 
@@ -184,6 +187,7 @@ class PushTracker:
         objects, others_moved = self._objects(outcomes, pushed_id, search, tracking)
         analysis = self._follow(objects, outcomes, others_moved, search, tracking)
         st.before = after
+        st.before_tree = search.full_tree  # the next push's tree over its before points
         analysis.change = change
         analysis.seconds = time.perf_counter() - t0
         analysis.timings_s = timings
@@ -198,6 +202,7 @@ class PushTracker:
         h, w = after.image_shape
         empty = np.zeros((h, w), dtype=bool)
         self.state.before = after
+        self.state.before_tree = None
         if self.state.tracked:  # nothing moved: the tracked object is where it was
             idx, inside = after.project(self.state.tracked[0].points_world)
             empty.reshape(-1)[idx[inside]] = True

@@ -116,10 +116,14 @@ def build_search(
     above_a: np.ndarray,
     push_shift: np.ndarray | None,
     cfg: TrackerConfig,
+    before_tree: ColourTree | None = None,
 ) -> Search:
     """The search of one push: colour KD-trees over the valid after points, over the changed
     ones grown by ``search_dilate_px`` and (for consistent extension) over the valid before
-    points; the seed regions of the changed points above the table (``above_a``)."""
+    points; the seed regions of the changed points above the table (``above_a``).
+
+    ``before_tree``: the tree over the valid before points when already built (the last
+    push's ``full_tree``, its after cloud being this ``before``); built here when None."""
     h, w = after.image_shape
     valid_a = np.flatnonzero(after.valid)
     full_tree = ColourTree(
@@ -133,8 +137,9 @@ def build_search(
     search_tree = ColourTree(
         after.points_world[search_idx], after.chroma[search_idx], cfg.icp.colour_weight_m
     )
-    before_tree = None
-    if cfg.verify.consistent_extension:
+    if not cfg.verify.consistent_extension:
+        before_tree = None
+    elif before_tree is None:
         vb = np.flatnonzero(before.valid)
         before_tree = ColourTree(
             before.points_world[vb], before.chroma[vb], cfg.icp.colour_weight_m

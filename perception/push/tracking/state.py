@@ -16,7 +16,7 @@ import numpy as np
 
 from perception.push.change import ChangeResult
 from perception.push.cloud import OrganisedCloud
-from perception.push.colour_icp import colour_scale
+from perception.push.colour_icp import ColourTree, colour_scale
 from perception.push.hypotheses import hypothesis_from_pixels
 from perception.push.tracking.config import TrackerConfig
 from perception.push.tracking.geometry import dedupe, width_m
@@ -36,6 +36,8 @@ class TrackerState:
         apart: pairs of tracked hypothesis ids that an earlier push moved differently.
         pushes: pushes that changed something.
         next_id: the id the next new hypothesis gets.
+        before_tree: colour KD-tree over the valid points of ``before`` when the last push's
+            search built it (its after cloud is ``before``); None: built when needed.
     """
 
     before: OrganisedCloud | None = None
@@ -45,6 +47,7 @@ class TrackerState:
     apart: set[frozenset[int]] = field(default_factory=set)
     pushes: int = 0
     next_id: int = 1
+    before_tree: ColourTree | None = None
 
     def new_id(self) -> int:
         """A fresh hypothesis id."""
