@@ -54,6 +54,7 @@ from perception.push.session import (
     subsample_mask,
     upsample_mask,
 )
+from perception.push.tracking.relocalisation import AfterView, after_view
 from perception.types import Segmentation
 
 if TYPE_CHECKING:
@@ -104,6 +105,22 @@ class _Tracking:
     session: PushSession
     shape: tuple[int, int]
     lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+class _SharedFrame:
+    """A frame subsampled for the push tracking and organised with its colour tree, built
+    when first asked for and then shared by every follow of one segmentation request."""
+
+    def __init__(self, frame: RgbdFrame, config: PushTrackingConfig) -> None:
+        self._frame = frame
+        self._config = config
+        self._built: tuple[RgbdFrame, AfterView] | None = None
+
+    def get(self) -> tuple[RgbdFrame, AfterView]:
+        if self._built is None:
+            sub = subsample(self._frame, self._config.pixel_stride)
+            self._built = (sub, after_view(sub, self._config.tracker.icp.colour_weight_m))
+        return self._built
 
 
 @dataclass
@@ -201,10 +218,11 @@ class PerceptionService:
         seg = self._segment(req.frame)
         known = [m > 0 for m in req.known_masks] if req.known_masks is not None else []
         sessions = list(req.known_sessions) or [""] * len(known)
+        shared = _SharedFrame(req.frame, self.push_config)
         followed = [
             (sid, m)
             for sid in req.follow_sessions
-            if (m := self._follow(sid, req.frame)) is not None
+            if (m := self._follow(sid, req.frame, shared)) is not None
         ]
         known += [m for _, m in followed]
         sessions += [sid for sid, _ in followed]
@@ -232,21 +250,24 @@ class PerceptionService:
             tracking = self._tracking.get(sid)
         return None if tracking is None else tracking.session.motion
 
-    def _follow(self, sid: str, frame: RgbdFrame) -> np.ndarray | None:
+    def _follow(
+        self, sid: str, frame: RgbdFrame, shared: _SharedFrame | None = None
+    ) -> np.ndarray | None:
         """(H, W) bool pixels of the verified object of session ``sid`` in ``frame``, looked
         for as the session looks after a push (its last frame against this one; the hand did
-        not push it); None when the session is unknown, not verified or does not find it."""
+        not push it); None when the session is unknown, not verified or does not find it.
+        ``shared``: the frame subsampled and organised once for every follow of a request."""
         with self._lock:
             tracking = self._tracking.get(sid)
         if tracking is None or frame.shape != tracking.shape or not tracking.session.verified:
             return None
-        stride = self.push_config.pixel_stride
+        shared = shared or _SharedFrame(frame, self.push_config)
+        sub, view = shared.get()
         with tracking.lock:
-            step = tracking.session.after_push(
-                subsample(frame, stride), None, pushed=False, counted=False
-            )
+            step = tracking.session.after_push(sub, None, pushed=False, counted=False, view=view)
         if not step.verified or not step.mask.any():
             return None
+        stride = self.push_config.pixel_stride
         return np.asarray(upsample_mask(step.mask, stride, tracking.shape), dtype=bool)
 
     def rank(self, req: RankRequest) -> RankReply:

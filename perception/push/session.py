@@ -29,6 +29,7 @@ from perception.comoving import MotionEvidence
 from perception.push.cloud import OrganisedCloud, organise
 from perception.push.descriptor import DescriptorConfig, ObjectModel, learn_after_push
 from perception.push.tracker import PushTracker, TrackerConfig, pushed_hypothesis
+from perception.push.tracking.relocalisation import AfterView
 from perception.push.types import Hypothesis, HypothesisOutcome, PushAnalysis
 
 
@@ -206,6 +207,7 @@ class PushSession:
         push_vector_world: np.ndarray | None = None,
         pushed: bool = True,
         counted: bool = True,
+        view: AfterView | None = None,
     ) -> PushStep:
         """Analyse the frame after a push of the object.
 
@@ -217,6 +219,8 @@ class PushSession:
                 teaches the descriptor nothing.
             counted: whether it counts as one of the object's pushes (False: a look after
                 another object's push, to follow this one where that push moved it).
+            view: ``after`` organised with its colour tree, when already built (see
+                :meth:`~perception.push.tracker.PushTracker.observe_after`).
 
         Raises:
             InputError: a frame of another size than the one before, without valid depth,
@@ -229,7 +233,7 @@ class PushSession:
             )
         first = None if self.tracker.tracked or self.target is None else self.target.id
         before, plane = self.tracker.state.before, self.tracker.plane
-        a = self.tracker.observe_after(after, first, push_vector=push_vector_world)
+        a = self.tracker.observe_after(after, first, push_vector=push_vector_world, view=view)
         self.pushes += 1 if counted else 0
         learned = False
         if pushed:

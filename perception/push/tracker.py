@@ -30,13 +30,14 @@ from bus.errors import InputError
 from bus.messages import RgbdFrame
 from perception.push.change import ChangeResult, detect_change
 from perception.push.cloud import OrganisedCloud, fit_support_plane, organise
-from perception.push.colour_icp import evaluate
+from perception.push.colour_icp import colour_scale, evaluate
 from perception.push.hypotheses import generate_hypotheses
 from perception.push.tracking.claims import cut_apart, moved_apart
 from perception.push.tracking.config import TrackerConfig
 from perception.push.tracking.contest import moved_elsewhere, occupant, resolve_contest
 from perception.push.tracking.grouping import group, pushed_moved, stayed_or_proxy
 from perception.push.tracking.relocalisation import (
+    AfterView,
     Search,
     SearchContext,
     build_search,
@@ -126,6 +127,7 @@ class PushTracker:
         frame: RgbdFrame,
         pushed_id: int | None = None,
         push_vector: np.ndarray | None = None,
+        view: AfterView | None = None,
     ) -> PushAnalysis:
         """Analyse the frame after a push against the frame before it.
 
@@ -137,6 +139,9 @@ class PushTracker:
             push_vector: (3,) the push's intended displacement of the pushed (or followed)
                 hypothesis, metres, when known: its relocalisation also starts from there
                 (:func:`~perception.push.colour_icp.push_starts`). Zeros count as unknown.
+            view: ``frame`` organised with its colour tree, when already built (shared by
+                the trackers that look at one frame); built here when None, or when its
+                shape or colour weight do not fit.
 
         Raises:
             InputError: no before frame was observed, or the frame has no valid depth.
@@ -148,7 +153,12 @@ class PushTracker:
         t0 = time.perf_counter()
         cfg = self.config
         timings: dict[str, float] = {}
-        after = organise(frame)
+        if view is not None and (
+            tuple(view.cloud.image_shape) != tuple(st.before.image_shape)
+            or view.full_tree.scale != colour_scale(cfg.icp.colour_weight_m)
+        ):
+            view = None
+        after = organise(frame) if view is None else view.cloud
         before, plane = st.before, st.plane
         change = detect_change(before, after, cfg.change)
         timings["change"] = time.perf_counter() - t0
@@ -168,8 +178,9 @@ class PushTracker:
 
         t2 = time.perf_counter()
         search = build_search(
-            before, after, change, up, above_a, push_shift, cfg, before_tree=st.before_tree
-        )
+            before, after, change, up, above_a, push_shift, cfg, before_tree=st.before_tree,
+            full_tree=None if view is None else view.full_tree,
+        )  # fmt: skip
         timings["trees"] = time.perf_counter() - t2
         self.last_context = search.context()
 

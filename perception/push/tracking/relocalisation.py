@@ -16,8 +16,9 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
+from bus.messages import RgbdFrame
 from perception.push.change import ChangeResult
-from perception.push.cloud import OrganisedCloud
+from perception.push.cloud import OrganisedCloud, organise
 from perception.push.colour_icp import (
     ColourTree,
     along_push,
@@ -108,6 +109,27 @@ class Search:
         )
 
 
+@dataclass(frozen=True)
+class AfterView:
+    """A frame after a push, organised, and the colour KD-tree over its valid points: built
+    once when several trackers look at one frame (the follows of one segmentation).
+
+    Attributes:
+        cloud: the organised frame.
+        full_tree: colour KD-tree over ``cloud``'s valid points.
+    """
+
+    cloud: OrganisedCloud
+    full_tree: ColourTree
+
+
+def after_view(frame: RgbdFrame, colour_weight_m: float) -> AfterView:
+    """The :class:`AfterView` of ``frame`` with colour weighted as ``colour_weight_m``."""
+    cloud = organise(frame)
+    v = np.flatnonzero(cloud.valid)
+    return AfterView(cloud, ColourTree(cloud.points_world[v], cloud.chroma[v], colour_weight_m))
+
+
 def build_search(
     before: OrganisedCloud,
     after: OrganisedCloud,
@@ -117,18 +139,21 @@ def build_search(
     push_shift: np.ndarray | None,
     cfg: TrackerConfig,
     before_tree: ColourTree | None = None,
+    full_tree: ColourTree | None = None,
 ) -> Search:
     """The search of one push: colour KD-trees over the valid after points, over the changed
     ones grown by ``search_dilate_px`` and (for consistent extension) over the valid before
     points; the seed regions of the changed points above the table (``above_a``).
 
     ``before_tree``: the tree over the valid before points when already built (the last
-    push's ``full_tree``, its after cloud being this ``before``); built here when None."""
+    push's ``full_tree``, its after cloud being this ``before``); built here when None.
+    ``full_tree``: likewise the tree over the valid after points (an :class:`AfterView`'s)."""
     h, w = after.image_shape
     valid_a = np.flatnonzero(after.valid)
-    full_tree = ColourTree(
-        after.points_world[valid_a], after.chroma[valid_a], cfg.icp.colour_weight_m
-    )
+    if full_tree is None:
+        full_tree = ColourTree(
+            after.points_world[valid_a], after.chroma[valid_a], cfg.icp.colour_weight_m
+        )
     k = cv2.getStructuringElement(
         cv2.MORPH_ELLIPSE, (2 * cfg.search_dilate_px + 1, 2 * cfg.search_dilate_px + 1)
     )

@@ -9,6 +9,7 @@ from bus.messages import RgbdFrame
 from perception.push.colour_icp import ColourTree
 from perception.push.synthetic import render
 from perception.push.tracker import PushTracker, TrackerConfig
+from perception.push.tracking.relocalisation import after_view
 
 from . import push_scenes as ps
 
@@ -75,3 +76,24 @@ def test_a_new_before_frame_drops_the_kept_tree() -> None:
     tracker.observe_after(frames[1], _pushed(tracker, frames[1]))
     tracker.observe_after(frames[1])
     assert tracker.state.before_tree is None
+
+
+def test_a_shared_view_of_the_after_frame_gives_the_same_analysis() -> None:
+    frames = _frames()
+    cfg = TrackerConfig()
+    view = after_view(frames[1], cfg.icp.colour_weight_m)
+    odd = after_view(frames[1], 2 * cfg.icp.colour_weight_m)  # another colour weight: ignored
+    out = []
+    for v in (None, view, odd):
+        tracker = PushTracker(cfg)
+        out.append((tracker, tracker.observe_after(frames[1], _pushed(tracker, frames[0]), view=v)))
+    (_, plain), (shared, with_view), (_, with_odd) = out
+    assert shared.last_context is not None and shared.last_context.full_tree is view.full_tree
+    assert shared.state.before is view.cloud
+    assert plain.segment_mask is not None and plain.segment_mask.any()
+    for other in (with_view, with_odd):
+        assert other.segment_mask is not None
+        np.testing.assert_array_equal(plain.segment_mask, other.segment_mask)
+        for oa, ob in zip(plain.outcomes, other.outcomes, strict=True):
+            assert oa.accepted == ob.accepted
+            np.testing.assert_allclose(oa.T_motion, ob.T_motion)
