@@ -7,7 +7,8 @@
 3. Initial labelling: every point of a component takes the nearest of that component's
    seeds; noise points start as background.
 4. :func:`perception.mrf.run_mrf`: GrabCut-style refit of one colour GMM per seed (plus the
-   table-coloured background) + α-expansion, until the labels settle.
+   table-coloured background) + α-expansion (optionally on grid cells of the cloud,
+   ``MrfConfig.node_size_m``), until the labels settle.
 5. :func:`perception.merge.merge_neighbours`: neighbours joined by a convex or flat seam without
    a clear colour change become one segment (the MRF splits objects where their print
    changes colour).
@@ -32,10 +33,10 @@ from bus.messages import RgbdFrame
 from perception.attention import AttentionConfig, connected_parts, fixate, rgb_to_lab
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
-from perception.comoving import Comoving, MotionEvidence, chromaticity, comoving
+from perception.comoving import Comoving, MotionEvidence, MotionMatch, chromaticity, comoving
 from perception.convexity import point_normals
 from perception.merge import MergeConfig, merge_neighbours
-from perception.mrf import MrfConfig, run_mrf
+from perception.mrf import MrfConfig, grid_nodes, run_mrf
 from perception.threads import one_thread
 from perception.types import SceneCloud, Segmentation
 
@@ -216,6 +217,11 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
             bg_lab=bg_lab,
             height_m=work.height_above_plane(),
             use_background=cfg.use_background,
+            nodes=(
+                grid_nodes(work.points_world, fx.components, cfg.mrf.node_size_m)
+                if cfg.mrf.node_size_m > 0
+                else None
+            ),
         )
         if cfg.merge.enabled:
             merge = dataclasses.replace(
@@ -316,6 +322,60 @@ def impose_known(
     return make_segmentation(seg.cloud, relabel(seg.cloud, out, min_points))
 
 
+def join_moved(
+    seg: Segmentation,
+    known: list[np.ndarray],
+    motions: Sequence[MotionEvidence | None],
+    min_points: int,
+) -> tuple[Segmentation, list[int]]:
+    """The segmentation with every segment that holds no known object's pixel and moved
+    rigidly with a known object under its last push (:func:`perception.comoving.comoving`,
+    the object's segment's own points marking where it was) joined to that object's segment;
+    and the indices into ``known`` of the objects that so took a segment.
+
+    One object seen as two pieces (a mug partly behind a box) moves as one; so does a
+    neighbour pushed along with it, which is why a join by one push's motion is a hypothesis
+    for the caller to confirm, not proof.
+
+    Args:
+        seg: a segmentation in which each known object is a segment of its own
+            (:func:`impose_known`).
+        known: (H, W) bool masks of the known objects on that frame's grid, in order.
+        motions: per known object, its last accepted motion and the scene before it (None,
+            or a shorter list: none).
+        min_points: as for :func:`impose_known`.
+    """
+    labels = np.asarray(seg.labels, dtype=np.int64)
+    if not known or not any(m is not None for m in motions):
+        return seg, []
+    own = _owners(seg.cloud, known)
+    pts, chroma = seg.cloud.points_world, chromaticity(seg.cloud.colors)
+    objects: list[tuple[int, int, MotionMatch]] = []  # (known index, its segment, the match)
+    for k, ev in enumerate(list(motions)[: len(known)]):
+        held = labels[(own == k + 1) & (labels > 0)]
+        if ev is None or not len(held):
+            continue
+        sid = int(np.bincount(held).argmax())
+        objects.append((k, sid, MotionMatch(ev, pts[labels == sid])))
+    taken = {sid for _, sid, _ in objects} | set(np.unique(labels[own > 0]).tolist())
+    out = labels.copy()
+    joined: list[int] = []
+    for sid in np.unique(labels):
+        if sid <= 0 or int(sid) in taken:
+            continue
+        part = labels == sid
+        for k, target, match in objects:
+            if comoving(pts[part], chroma[part], match) is Comoving.MOVED:
+                log.debug("segment %d moved with known object %d: joins it", sid, k)
+                out[part] = target
+                if k not in joined:
+                    joined.append(k)
+                break
+    if not joined:
+        return seg, []
+    return make_segmentation(seg.cloud, relabel(seg.cloud, out, min_points)), joined
+
+
 def _owners(cloud: SceneCloud, known: list[np.ndarray]) -> np.ndarray:
     """(N,) int64 per point: 0 = no known object, k+1 = ``known[k]`` (the first mask wins)."""
     own = np.zeros(len(cloud), dtype=np.int64)
@@ -365,7 +425,7 @@ def _remnant_joins(
     """Whether the remnant ``rest`` (N,) bool of the segment ``whole`` joins the known object
     ``obj``: by what moved with it, else by colour and contact (see :func:`impose_known`)."""
     pts = cloud.points_world
-    said = comoving(pts[rest], chromaticity(cloud.colors[rest]), ev)
+    said = comoving(pts[rest], chromaticity(cloud.colors[rest]), ev, object_after=pts[obj])
     if said is not Comoving.UNKNOWN:
         log.debug("remnant of %d points %s", int(np.count_nonzero(rest)), said.value)
         return said is Comoving.MOVED
