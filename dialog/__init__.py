@@ -12,7 +12,8 @@
 - :mod:`dialog.contextualizer` — ellipsis, anaphora, yes/no, barge-in awareness.
 - :mod:`dialog.action_manager` — dialog state, referring expressions, disambiguation.
 - :mod:`dialog.vocalizer` — robot acts → words.
-- :mod:`dialog.recognizer`, :mod:`dialog.speech` — typed words, pocketsphinx, espeak-ng;
+- :mod:`dialog.recognizer`, :mod:`dialog.speech_config`, :mod:`dialog.speech` — typed words,
+  pocketsphinx and its settings, espeak-ng;
   :mod:`dialog.adapt` — per-speaker adaptation of the acoustic model (sphinxtrain);
   :mod:`dialog.recorded` — recorded audio in place of a microphone and a loudspeaker.
 - :mod:`dialog.iu`, :mod:`dialog.modules`, :mod:`dialog.payloads` — incremental units
@@ -51,6 +52,7 @@ __all__ = [
     "session",
     "simulated_speaker",
     "speech",
+    "speech_config",
     "spelling",
     "tokens",
     "vocalizer",

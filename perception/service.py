@@ -9,6 +9,10 @@ objects. :func:`run_perception_service` serves them on ``perception/segment``,
 ``perception/push_track`` of a :class:`bus.node.NodeHandle`. Handlers raise
 :class:`bus.errors.IntersegError` subclasses for bad requests, which the RPC layer turns into
 error replies.
+
+Over 500 lines because the handlers share the service's state (the scenes, the push sessions,
+their locks and the follows of verified objects across re-segmentations); the algorithms are
+in the modules they call.
 """
 
 from __future__ import annotations

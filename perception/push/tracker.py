@@ -153,11 +153,7 @@ class PushTracker:
         t0 = time.perf_counter()
         cfg = self.config
         timings: dict[str, float] = {}
-        if view is not None and (
-            tuple(view.cloud.image_shape) != tuple(st.before.image_shape)
-            or view.full_tree.scale != colour_scale(cfg.icp.colour_weight_m)
-        ):
-            view = None
+        view = _fitting_view(view, st.before, cfg)
         after = organise(frame) if view is None else view.cloud
         before, plane = st.before, st.plane
         change = detect_change(before, after, cfg.change)
@@ -471,3 +467,14 @@ def pushed_hypothesis(
         if best is None or key > best[0]:
             best = (key, h.id)
     return None if best is None else best[1]
+
+
+def _fitting_view(
+    view: AfterView | None, before: OrganisedCloud, cfg: TrackerConfig
+) -> AfterView | None:
+    """``view`` when it fits the frame before (its image shape) and the colour weight, else None."""
+    if view is None:
+        return None
+    if tuple(view.cloud.image_shape) != tuple(before.image_shape):
+        return None
+    return view if view.full_tree.scale == colour_scale(cfg.icp.colour_weight_m) else None
