@@ -168,7 +168,7 @@ def test_not_understood_reprompts_then_gives_up() -> None:
     assert t.user is None
     t = s.hear_text("blah blah")
     assert t.user is None and not t.gave_up
-    assert t.utterances[0].text.startswith("Sorry, I did not understand —")
+    assert t.utterances[0].text.startswith("Sorry, I did not understand.")
     assert t.utterances[1].text == "I think there is one object."
     t = s.hear_text("zzz")
     assert t.gave_up

@@ -211,7 +211,7 @@ def test_a_partial_answer_makes_the_robot_ask_again() -> None:
     t = s.hear_text("yes, apart from the handle")
     assert not t.to_analysis
     assert [u.text for u in t.utterances] == [
-        "Sorry, I did not understand —",
+        "Sorry, I did not understand.",
         "Are the red segment and the blue segment one object?",
     ]
 

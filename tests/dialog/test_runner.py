@@ -128,7 +128,7 @@ def test_bad_input_reprompts_then_gives_up_with_results() -> None:
     sa = _analysis(["green", "yellow"])
     ch = ScriptChannel(["blah", "qwerty uiop", "zzz"])
     res = converse(DialogSession(), sa, ch)
-    assert ch.said[1].startswith("Sorry, I did not understand —")
+    assert ch.said[1].startswith("Sorry, I did not understand.")
     # the scene is left as it is: not confirmed, and the person is not thanked
     assert res.reason == "gave_up" and not res.confirmed and not sa.done
     assert ch.said[-1] == "Sorry, I will leave it as it is."
