@@ -112,6 +112,29 @@ def _restated_count(p: Parts) -> int | None:
     return said_n[0] if len(said_n) == 1 else None
 
 
+def _denial_before_but(interp: Interpretation) -> Interpretation:
+    """A denial of the pair asked ("they are not one object") ends at "but": what follows is
+    a claim of its own ("… but the yellow and the red are"), read as after "no, but"."""
+    if "but" not in interp.words:
+        return interp
+    cut = interp.words.index("but")
+    before = [k for k, (_, b) in enumerate(interp.spans) if b <= cut]
+    after = [k for k, (a, _) in enumerate(interp.spans) if a > cut]
+    if not before or not after or len(before) + len(after) != len(interp.concepts):
+        return interp
+    kinds = {interp.concepts[k].kind for k in before}
+    if "Separate" not in kinds or not kinds <= {"Yes", "No", "Separate"}:
+        return interp
+    if not any(interp.concepts[k].kind in ("Objects", "Merge") for k in after):
+        return interp
+    start = interp.spans[before[0]][0]
+    end = interp.spans[before[-1]][1]
+    concepts = (Concept("No"), *(interp.concepts[k] for k in after))
+    spans = ((start, end), *(interp.spans[k] for k in after))
+    return replace(interp, concepts=concepts, spans=spans)
+    return interp
+
+
 class Contextualizer:
     """Keeps the dialog history and contextualizes the person's interpretations."""
 
@@ -167,6 +190,7 @@ class Contextualizer:
         if not interp.understood:
             return None
         interp = self._places_for_which(interp)
+        interp = _denial_before_but(interp)
         p = parts_of(interp.concepts)
         said_yes = any(
             c.kind == "Yes" and any(w not in COPULA for w in interp.words[a:b])

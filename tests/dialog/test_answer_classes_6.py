@@ -92,3 +92,25 @@ def test_an_assessment_confirms_a_scene_check(ctx: str, text: str) -> None:
 def test_no_and_an_assessment_is_no_to_a_relation_question() -> None:
     act = answer("rel_top", "no that does not look right")
     assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "they are not one object but the yellow and the green are",
+        "they are not the same object but the yellow and the green are one object",
+        "they are separate but the yellow and the green are the same object",
+    ],
+)
+def test_a_denial_ends_at_but_and_the_pair_after_it_is_kept(text: str) -> None:
+    act = answer("merge", text)  # "Are the red segment and the blue segment one object?"
+    assert act is not None and act.kind == ActKind.ASSERT_MERGE, act
+    assert {o.color for o in act.objects} == {"yellow", "green"}, act
+
+
+@pytest.mark.parametrize(
+    "text", ["they are not one object", "they are not one object but they are touching"]
+)
+def test_a_denial_with_no_pair_after_but_is_a_no(text: str) -> None:
+    act = answer("merge", text)
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
