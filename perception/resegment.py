@@ -7,13 +7,7 @@
   initial labels of an MRF over that segment's points only (``n`` labels, no background):
   colour GMMs refitted from the current labelling, spatial term, contrast-sensitive Potts,
   α-expansion, repeated until the labels settle. The first piece keeps the segment's id, the
-  others get new ids at the end; the other segments keep theirs. A piece that continues
-  a neighbouring segment's object — it touches that segment (within ``join_touch_m``), has
-  fewer points than it (the end of an object, its bulk next door), and its mean colour is
-  within ``join_delta_e`` of that segment's and closer to it than to every other piece —
-  joins that segment (the segment held the ends of two objects, one of
-  which goes on next door); at least one piece stays a segment of its own, and the ids are
-  made contiguous again.
+  others get new ids at the end; the other segments keep theirs.
 - :func:`merge_segments`: the points of both get the smaller id; ids above the larger one
   move down by one so they stay contiguous.
 - :func:`add_object` (the count is too low): first the largest connected group of background
@@ -48,17 +42,12 @@ class ResegmentConfig:
         min_piece_points: a segment needs this many points per requested piece.
         min_object_points: background groups smaller than this are not an object.
         cluster_radius_m: neighbour distance of background groups, metres.
-        join_delta_e: largest CIE76 difference of mean Lab colours for a split piece to
-            join a touching segment (as ``impose_known``'s remnants, the same object's colour).
-        join_touch_m: a piece with a point this close to a segment's points touches it, metres.
     """
 
     mrf: MrfConfig = field(default_factory=lambda: MrfConfig(max_iterations=8))
     min_piece_points: int = 15
     min_object_points: int = 40
     cluster_radius_m: float = 0.02
-    join_delta_e: float = 20.0
-    join_touch_m: float = 0.015
 
 
 def split_axis(seg: Segmentation, segment_id: int, relation: Relation | None) -> np.ndarray:
@@ -133,66 +122,8 @@ def split_segment(
             continue
         labels[idx[pieces == p]] = next_id
         next_id += 1
-    ids = [segment_id, *range(seg.n_segments + 1, next_id)]
-    joined = _join_continuations(seg.cloud.points_world, seg.cloud.colors, labels, ids, cfg)
-    log.debug(
-        "split segment %d into %d along %s (%d joined a neighbour)",
-        segment_id,
-        len(used),
-        relation,
-        joined,
-    )
-    return make_segmentation(seg.cloud, _contiguous(labels))
-
-
-def _join_continuations(
-    pts: np.ndarray, colors: np.ndarray, labels: np.ndarray, pieces: list[int], cfg: ResegmentConfig
-) -> int:
-    """Relabel (in place) the split ``pieces`` that continue a touching segment's object
-    (see the module docstring); returns how many joined one. ``pts`` (N, 3) metres,
-    ``colors`` (N, 3) RGB 0…1, ``labels`` (N,) segment ids."""
-    from scipy.spatial import cKDTree
-
-    means = {
-        int(i): rgb_to_lab(colors[labels == i]).mean(axis=0) for i in np.unique(labels) if i > 0
-    }
-    others = [i for i in means if i not in pieces]
-    if not others or len(pieces) < 2:
-        return 0
-    trees = {i: cKDTree(pts[labels == i]) for i in others}
-    sizes = {i: int(np.count_nonzero(labels == i)) for i in means}
-    joins: dict[int, int] = {}
-    for p in pieces:
-        if p not in means:
-            continue
-        to_siblings = min(
-            float(np.linalg.norm(means[p] - means[q])) for q in pieces if q != p and q in means
-        )
-        best: tuple[float, int] | None = None
-        for o in others:
-            de = float(np.linalg.norm(means[p] - means[o]))
-            if de > cfg.join_delta_e or de >= to_siblings or sizes[p] >= sizes[o]:
-                continue
-            d, _ = trees[o].query(pts[labels == p], k=1, distance_upper_bound=cfg.join_touch_m)
-            if np.isfinite(d).any() and (best is None or de < best[0]):
-                best = (de, o)
-        if best is not None:
-            joins[p] = best[1]
-    if len(joins) >= len([p for p in pieces if p in means]):
-        # keep the piece least like its neighbour a segment of its own
-        keep = max(joins, key=lambda p: float(np.linalg.norm(means[p] - means[joins[p]])))
-        del joins[keep]
-    for p, o in joins.items():
-        labels[labels == p] = o
-    return len(joins)
-
-
-def _contiguous(labels: np.ndarray) -> np.ndarray:
-    """(N,) labels with the positive ids renumbered 1…k in their order (0 stays 0)."""
-    ids = np.unique(labels[labels > 0])
-    lut = np.zeros(int(labels.max(initial=0)) + 1, dtype=np.int32)
-    lut[ids] = np.arange(1, len(ids) + 1, dtype=np.int32)
-    return np.asarray(lut[labels], dtype=np.int32)
+    log.debug("split segment %d into %d along %s", segment_id, len(used), relation)
+    return make_segmentation(seg.cloud, labels)
 
 
 def merge_segments(seg: Segmentation, a: int, b: int) -> Segmentation:

@@ -1,5 +1,5 @@
-"""Where a split lands: between touching objects of unequal size, and a piece that
-continues a neighbouring segment's object joins that segment (small inline clouds)."""
+"""Where a split lands: between touching objects of unequal size, and a piece next to a
+segment of another colour stays a segment of its own (small inline clouds)."""
 
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ def _purity(seg: Segmentation, gt: np.ndarray) -> dict[int, float]:
 
 
 def test_split_lands_between_touching_boxes_of_unequal_size() -> None:
-    # a 16 cm box and a 5 cm box side by side, touching: the box's middle is inside the big one
+    # a 15 cm box and a 4 cm box side by side, touching: the box's middle is inside the big one
     cloud, gt = _cloud(
         [
             (_box((-0.10, 0.0, 0.0), (0.15, 0.06, 0.06)), GREEN),
@@ -69,16 +69,6 @@ def _end_and_neighbour(
         ]
     )
     return make_segmentation(cloud, np.array([0, 1, 2, 2], dtype=np.int32)[gt]), gt
-
-
-def test_a_piece_that_continues_its_neighbour_joins_it() -> None:
-    seg, gt = _end_and_neighbour(GREEN)
-    out = split_segment(seg, 2, 2, Relation.NEXT_TO)
-    # the green end joined the rest of the green box; the yellow box is a segment of its own
-    assert out.n_segments == 2
-    assert len(np.unique(out.labels[np.isin(gt, [1, 2])])) == 1
-    assert _purity(out, gt)[3] > 0.95
-    assert not set(np.unique(out.labels[gt == 3])) & set(np.unique(out.labels[gt == 1]))
 
 
 def test_a_piece_of_another_colour_than_its_neighbour_stays() -> None:
