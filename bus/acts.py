@@ -53,6 +53,10 @@ class ObjectRef:
         place: leftmost, rightmost, front, back, middle, on top.
         size: biggest, smallest.
         ref: "anaphora" when the object is referred to as "it" / "the segment".
+        among: the place words (leftmost / rightmost, front / back) the segment has among
+            the segments of its own colour, None when its colour is its own: "the white one
+            on the left" is the left one of the white ones, not the leftmost of all. Not
+            part of the name (equality ignores it).
     """
 
     id: int | None = None
@@ -60,6 +64,7 @@ class ObjectRef:
     place: str | None = None
     size: str | None = None
     ref: str | None = None
+    among: list[str] | None = field(default=None, compare=False)
 
     def is_empty(self) -> bool:
         """Whether the reference says nothing."""

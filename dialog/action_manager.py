@@ -153,12 +153,11 @@ class ActionManager:
             return said
         if k == ActKind.REQUEST_MERGE:
             self.pending = act
+            # named among all segments, as the Scene act and the split and relation
+            # questions name them: "the white segment" of a pair is ambiguous when another
+            # white segment is on the table
             ids = [o.id for o in act.objects if o.id is not None]
-            pair = [self._segment(i) for i in ids]
-            among = [p for p in pair if p is not None]
-            refs = [self.describe(i, among if len(among) == 2 else None) for i in ids]
-            if len(refs) == 2 and _same(refs[0], refs[1]):
-                refs = [self.describe(i) for i in ids]
+            refs = [self.describe(i) for i in ids]
             said = DialogAct(k, objects=refs or [copy.copy(o) for o in act.objects])
             self._asked(said)
             return said

@@ -247,6 +247,8 @@ def distinguishing_refs(
         rightmost, then front / back, then the middle one of three) when the gap is at least
         :data:`GROUP_PLACE_GAP_M`; else the size, when the volumes differ by
         :data:`GROUP_SIZE_RATIO`. A segment nothing tells apart keeps its first place word.
+        Each segment of a shared colour also carries its place words within the group
+        (``among``), so a person's "the white one on the left" is understood.
     """
     refs = [
         ObjectRef(id=sid, color=color, place=places[0] if places else None)
@@ -267,6 +269,10 @@ def distinguishing_refs(
         for axis, low, high in ((0, "leftmost", "rightmost"), (1, "front", "back")):
             order = sorted(ks, key=lambda j: segments[j][3][axis])
             v = [segments[j][3][axis] for j in order]
+            if v[1] - v[0] >= GROUP_PLACE_GAP_M:
+                refs[order[0]].among = [*(refs[order[0]].among or []), low]
+            if v[-1] - v[-2] >= GROUP_PLACE_GAP_M:
+                refs[order[-1]].among = [*(refs[order[-1]].among or []), high]
             used = set(words.values())
             if v[1] - v[0] >= GROUP_PLACE_GAP_M and order[0] not in words and low not in used:
                 words[order[0]] = low
