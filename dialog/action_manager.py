@@ -191,6 +191,10 @@ class ActionManager:
             self.failures = 0
         if k == ActKind.POS_FEEDBACK and not self.last_complete and self.last_question:
             return Decision(to_say=[self.last_question])
+        if self.which is not None and self.which[0].kind == ActKind.ASSERT_MERGE:
+            completed = self._which_of_merge(act)
+            if completed is not None:
+                return completed
         if k == ActKind.ASSERT_RESEGMENT:
             return self._resegment(act)
         if k == ActKind.ASSERT_MERGE:
@@ -213,6 +217,11 @@ class ActionManager:
                 return self._not_seen_pair(ids[0], unseen[0], act)
             if len(ids) < 2 and unseen:
                 return self._not_seen(unseen[0], act, suggest=False)
+            vague_pair = [c for r in refs if len(c := self.resolve(r)) >= 2 and not pair_by_desc]
+            if len(ids) == 1 and vague_pair:  # "the white one and the yellow one", two white
+                asked = self._which_merge(act, ids[0], [c for c in vague_pair[0] if c != ids[0]])
+                if asked is not None:
+                    return asked
             if len(ids) < 2:
                 # which two segments is not known ("that blue one and that blue one" among
                 # several blue ones): a merge is never guessed, the robot asks again
@@ -232,6 +241,48 @@ class ActionManager:
         fwd = copy.copy(act)
         fwd.object = None if act.object is None else self._id_ref(act.object)
         return Decision(to_analysis=[fwd])
+
+    def _which_merge(self, act: DialogAct, known: int, cands: list[int]) -> Decision | None:
+        """A merge pair with one description that fits two segments: "Which one do you mean,
+        the back white segment or the front white segment?"; the answer completes the pair
+        (:meth:`_which_of_merge`). None when the two cannot be told apart in words."""
+        if len(cands) != 2:
+            return None
+        pool = [s for s in self.segments if s.id in cands]
+        refs = [self.describe(c) for c in cands]
+        if len(pool) != 2 or _same(refs[0], refs[1]):
+            return None
+        ask = DialogAct(ActKind.REQUEST_RESEGMENT, objects=refs)
+        merge = DialogAct(ActKind.ASSERT_MERGE, objects=[ObjectRef(id=known)], text=act.text)
+        self.which = (merge, cands)
+        self.last_question = ask
+        return Decision(to_say=[ask])
+
+    def _which_of_merge(self, act: DialogAct) -> Decision | None:
+        """The answer to a merge's "which one do you mean?": the candidate it names (its
+        colour taken as the candidates' when the answer says none, "the left one") merged
+        with the pair's other segment. None: not an answer naming one of them."""
+        assert self.which is not None
+        merge, cands = self.which
+        refs = [r for r in (act.object, *act.objects) if r is not None and not r.is_empty()]
+        colours = {s.color for s in self.segments if s.id in cands}
+        picked: set[int] = set()
+        for r in refs:
+            if r.color is None and len(colours) == 1:
+                r = ObjectRef(color=next(iter(colours)), place=r.place, size=r.size)
+            picked.update(i for i in self.resolve(r, cands))
+        if len(picked) != 1:
+            # a one-segment answer naming neither candidate is not a split of another one
+            return self._not_understood() if act.kind == ActKind.ASSERT_RESEGMENT else None
+        self.which = None
+        known = [o.id for o in merge.objects if o.id is not None]
+        out = DialogAct(
+            ActKind.ASSERT_MERGE,
+            objects=[ObjectRef(id=i) for i in (*known, *picked)],
+            speaker="user",
+            text=act.text,
+        )
+        return Decision(to_analysis=[out])
 
     def _restates_checked_count(self, n: int | None) -> bool:
         """Whether ``n`` is the count of the scene the robot is checking: said back, it

@@ -93,3 +93,28 @@ def test_group_places_are_carried_but_not_part_of_the_name() -> None:
         [(1, "blue", [], (0.0, 0.0), 1e-3), (2, "blue", [], (0.01, 0.01), 1e-3)]
     )
     assert [r.among for r in close] == [None, None]
+
+
+def test_an_ambiguous_reference_in_a_merge_answer_is_a_which_question() -> None:
+    for text in (
+        "no, the white one and the yellow one are",
+        "the yellow and the white are one object",
+        "no, the white segment and the yellow segment are the same object",
+    ):
+        s, _ = _session(_merge(2, 3))
+        said, sent = _hear(s, text)
+        assert said == ["Which one do you mean, the back white segment or the front white segment?"]
+        assert not sent, text  # nothing merged on a guess
+    for answer, ids in (("the back one", {2, 5}), ("the front white one", {4, 5})):
+        s, _ = _session(_merge(2, 3))
+        _hear(s, "no, the white one and the yellow one are")
+        assert _hear(s, answer)[1] == [ids], answer
+
+
+def test_a_which_answer_naming_neither_candidate_changes_nothing() -> None:
+    # "the red one" to "which white segment?" is not a split of the red segment
+    s, _ = _session(_merge(2, 3))
+    _hear(s, "no, the white one and the yellow one are")
+    said, sent = _hear(s, "the red one")
+    assert not sent
+    assert said[-1] == "Which one do you mean, the back white segment or the front white segment?"
