@@ -25,6 +25,8 @@ __all__ = [
     "partly_understood",
     "parts_of",
     "ref_key",
+    "restated_count",
+    "said_of_it",
     "same_object",
     "unnamed",
 ]
@@ -178,3 +180,35 @@ def fits(named: ObjectRef, seg: ObjectRef) -> bool:
     """Whether what ``named`` says (colour, place, size) is true of ``seg``."""
     said = [(named.color, seg.color), (named.place, seg.place), (named.size, seg.size)]
     return any(a is not None for a, _ in said) and all(a is None or a == b for a, b in said)
+
+
+def said_of_it(p: Parts) -> int | None:
+    """The count of "it is N objects" (a split of a bare "it"), else None."""
+    a = p.action
+    if a is None or a.kind != "Split" or p.in_actions:
+        return None
+    about, n = a.arg("object"), a.arg("nobjects")
+    if about is None or about.kind != "Anaphora" or n is None:
+        return None
+    return n.value()
+
+
+def restated_count(p: Parts) -> int | None:
+    """The count an answer states of the scene or of "it"/"that" with no segment named, no
+    relation and no verb of action ("three", "that is three objects"); None otherwise."""
+    if p.objects or p.relation is not None or p.pair:
+        return None
+    if p.commanded:
+        return None
+    n: int | None = None
+    if p.action is not None:
+        about = p.action.arg("object")
+        said = p.action.arg("nobjects")
+        if p.action.kind != "Split" or about is None or about.kind != "Anaphora":
+            return None
+        if said is None or p.action.arg("relation") is not None:
+            return None
+        n = said.value()
+    said_n = [x for x in (n, p.count, p.number) if x is not None]
+    # one count said once: "yes, two, but one of them is two" says two things
+    return said_n[0] if len(said_n) == 1 else None

@@ -31,6 +31,8 @@ from dialog.answer_parts import (
     partly_understood,
     parts_of,
     ref_key,
+    restated_count,
+    said_of_it,
     same_object,
     unnamed,
 )
@@ -69,17 +71,6 @@ class RobotTurn:
         return self.words_delivered >= self.content_end
 
 
-def _said_of_it(p: Parts) -> int | None:
-    """The count of "it is N objects" (a split of a bare "it"), else None."""
-    a = p.action
-    if a is None or a.kind != "Split" or p.in_actions:
-        return None
-    about, n = a.arg("object"), a.arg("nobjects")
-    if about is None or about.kind != "Anaphora" or n is None:
-        return None
-    return n.value()
-
-
 #: Verbs of appearance: a yes said with them judges how something looks.
 APPEARANCE = frozenset({"looks", "look", "seems", "seem", "appears", "appear"})
 
@@ -89,27 +80,6 @@ class _Undecided:
 
 
 UNDECIDED = _Undecided()
-
-
-def _restated_count(p: Parts) -> int | None:
-    """The count an answer states of the scene or of "it"/"that" with no segment named, no
-    relation and no verb of action ("three", "that is three objects"); None otherwise."""
-    if p.objects or p.relation is not None or p.pair:
-        return None
-    if p.commanded:
-        return None
-    n: int | None = None
-    if p.action is not None:
-        about = p.action.arg("object")
-        said = p.action.arg("nobjects")
-        if p.action.kind != "Split" or about is None or about.kind != "Anaphora":
-            return None
-        if said is None or p.action.arg("relation") is not None:
-            return None
-        n = said.value()
-    said_n = [x for x in (n, p.count, p.number) if x is not None]
-    # one count said once: "yes, two, but one of them is two" says two things
-    return said_n[0] if len(said_n) == 1 else None
 
 
 def _denial_before_but(interp: Interpretation) -> Interpretation:
@@ -132,7 +102,6 @@ def _denial_before_but(interp: Interpretation) -> Interpretation:
     concepts = (Concept("No"), *(interp.concepts[k] for k in after))
     spans = ((start, end), *(interp.spans[k] for k in after))
     return replace(interp, concepts=concepts, spans=spans)
-    return interp
 
 
 class Contextualizer:
@@ -297,7 +266,7 @@ class Contextualizer:
             checked = R is not None and R.kind == ActKind.CHECK_SCENE
             if checked and p.count is not None and p.count > 0 and not p.objects:
                 return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)
-            said_n = _said_of_it(p)
+            said_n = said_of_it(p)
             if checked and said_n is not None and said_n > 1 and not p.objects and not p.pair:
                 # "no, it's three objects" to "is this correct?": with no segment named or
                 # in focus, "it" is the scene
@@ -356,7 +325,7 @@ class Contextualizer:
         ):
             # the robot's own count said back ("yes, only two", "exactly two"): a confirmation
             return DialogAct(ActKind.CONFIRM_SCENE)
-        restated = _restated_count(p)
+        restated = restated_count(p)
         if (
             R is not None
             and R.kind == ActKind.CHECK_SCENE
