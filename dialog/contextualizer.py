@@ -325,16 +325,17 @@ class Contextualizer:
         ):
             # the robot's own count said back ("yes, only two", "exactly two"): a confirmation
             return DialogAct(ActKind.CONFIRM_SCENE)
-        restated = restated_count(p)
-        if (
+        # a yes, said outright, to the robot's count check
+        yes_at_check = (
             R is not None
             and R.kind == ActKind.CHECK_SCENE
             and complete
             and p.feedback == "Yes"
             and p.said_yes
             and p.delta is None
-            and restated is not None
-        ):
+        )
+        restated = restated_count(p)
+        if R is not None and yes_at_check and restated is not None:
             if R.nobjects is not None and restated != R.nobjects:
                 # "yes, three" to "I think there are two": a yes and a contradiction, ask again
                 return None
@@ -343,13 +344,9 @@ class Contextualizer:
             return DialogAct(ActKind.CONFIRM_SCENE)
         if (
             R is not None
-            and R.kind == ActKind.CHECK_SCENE
-            and complete
-            and p.feedback == "Yes"
-            and p.said_yes
+            and yes_at_check
             and not p.objects
             and p.action is None
-            and p.delta is None
             and (p.count, p.number) != (None, None)
         ):
             if R.nobjects is None:
