@@ -40,6 +40,13 @@ from bus.perception_msgs import (
 from hw.fakes import synthetic_frame
 
 
+def box_mask(r0: int, r1: int, c0: int, c1: int, shape: tuple[int, int] = (48, 64)) -> np.ndarray:
+    """A boolean image of ``shape`` true on rows ``r0:r1`` and columns ``c0:c1``."""
+    m = np.zeros(shape, bool)
+    m[r0:r1, c0:c1] = True
+    return m
+
+
 def seg_msg(labels: np.ndarray, scene_id: str) -> SegmentationMsg:
     """A SegmentationMsg of a label image (ids made contiguous)."""
     out = np.zeros(labels.shape, np.uint16)

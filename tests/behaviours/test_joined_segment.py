@@ -9,6 +9,7 @@ from collections.abc import Iterator
 import numpy as np
 import py_trees
 import pytest
+from bh_fakes import box_mask as _box
 from bh_fakes import run_board, seg_msg
 
 from behaviours import blackboard as bbk
@@ -24,12 +25,6 @@ def _clean_blackboard() -> Iterator[None]:
     py_trees.blackboard.Blackboard.clear()
     yield
     py_trees.blackboard.Blackboard.clear()
-
-
-def _box(r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
-    m = np.zeros((48, 64), bool)
-    m[r0:r1, c0:c1] = True
-    return m
 
 
 #: The pushed mug's segment (1: its verified piece and the piece that moved with it), a box (2).

@@ -8,6 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 import py_trees
 import pytest
+from bh_fakes import box_mask as _box
 from bh_fakes import run_board, seg_msg
 
 from behaviours import blackboard as bbk
@@ -22,12 +23,6 @@ def _clean_blackboard() -> Iterator[None]:
     py_trees.blackboard.Blackboard.clear()
     yield
     py_trees.blackboard.Blackboard.clear()
-
-
-def _box(r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
-    m = np.zeros((48, 64), bool)
-    m[r0:r1, c0:c1] = True
-    return m
 
 
 #: One segment (1) over columns 5…40 of rows 10…30, another (2) over columns 45…60.
