@@ -731,5 +731,5 @@ def _said(state: Any) -> dict[int, str]:
 
         return short_names(scene_refs_of(state))
     except Exception:
-        log.debug("segment names not drawn", exc_info=True)
+        log.warning("segment names not drawn (colour names instead)", exc_info=True)
         return {}
