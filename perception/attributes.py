@@ -201,25 +201,32 @@ def assign_places(cloud: SceneCloud, labels: np.ndarray, segments: list[SegmentA
             if not {"leftmost", "rightmost"} & set(segments[int(k)].place):
                 segments[int(k)].place.append("middle")
                 break
-    # on top: bottom clearly above the table and footprint over a lower segment
+    # on top: bottom clearly above the table and footprint over a lower segment; each
+    # segment's heights and footprint box computed once (the pairs only compare them)
     uv = cloud.points_world @ R[:2].T
+    stats: dict[int, tuple[float, float, np.ndarray, np.ndarray]] = {}
     for s in segments:
         sel = labels == s.id
-        if not np.any(sel):
+        if np.any(sel):
+            h = height[sel]
+            stats[s.id] = (
+                float(np.percentile(h, 5)),
+                float(np.percentile(h, 95)),
+                uv[sel].min(axis=0),
+                uv[sel].max(axis=0),
+            )
+    for s in segments:
+        if s.id not in stats:
             continue
-        bottom = float(np.percentile(height[sel], 5))
+        bottom, _, lo, hi = stats[s.id]
         if bottom < 0.03:
             continue
-        lo, hi = uv[sel].min(axis=0), uv[sel].max(axis=0)
         for t in segments:
-            if t.id == s.id:
+            if t.id == s.id or t.id not in stats:
                 continue
-            tsel = labels == t.id
-            if not np.any(tsel):
-                continue
-            tlo, thi = uv[tsel].min(axis=0), uv[tsel].max(axis=0)
+            _, t_top, tlo, thi = stats[t.id]
             overlap = np.all(np.minimum(hi, thi) - np.maximum(lo, tlo) > 0.01)
-            if overlap and float(np.percentile(height[tsel], 95)) <= bottom + 0.02:
+            if overlap and t_top <= bottom + 0.02:
                 s.place.append("on top")
                 break
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from bus.errors import InputError
 from bus.messages import RgbdFrame
+from perception.rows import column_max, column_min, in_box
 from perception.table import (
     TableConfig,
     TableFit,
@@ -108,10 +109,15 @@ def pixels_to_world(
     Returns:
         (N, 3) float64 world points, metres, in the flattened order of ``z``.
     """
-    x = (cols - K[0, 2]) * z / K[0, 0]
-    y = (rows - K[1, 2]) * z / K[1, 1]
-    pts_cam = np.stack([x, y, z], axis=-1).reshape(-1, 3)
-    pts_world: np.ndarray = pts_cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
+    rows, cols, z = (np.ravel(a) for a in np.broadcast_arrays(rows, cols, z))
+    # one (N, 3) array filled column by column and moved in place: fewer temporaries of a
+    # frame's size than a stack and a sum
+    pts_cam = np.empty((len(z), 3), dtype=np.float64)
+    pts_cam[:, 0] = (cols - K[0, 2]) * z / K[0, 0]
+    pts_cam[:, 1] = (rows - K[1, 2]) * z / K[1, 1]
+    pts_cam[:, 2] = z
+    pts_world: np.ndarray = pts_cam @ T_world_cam[:3, :3].T
+    pts_world += T_world_cam[:3, 3]
     return pts_world
 
 
@@ -128,9 +134,9 @@ def _table_colors(
     rng = np.random.default_rng(cfg.seed)
     pick = rng.choice(len(table_pix), size=min(len(table_pix), 8000), replace=False)
     if len(object_pts):
-        lo = object_pts.min(axis=0) - 0.1
-        hi = object_pts.max(axis=0) + 0.1
-        near = np.all((table_pts[pick] > lo) & (table_pts[pick] < hi), axis=1)
+        lo = column_min(object_pts) - 0.1
+        hi = column_max(object_pts) + 0.1
+        near = in_box(table_pts[pick], lo, hi)
         if np.count_nonzero(near) >= 200:
             pick = pick[near]
     pick = pick[:2000]
@@ -158,9 +164,8 @@ def _above_table(
         height[on_table], cfg.min_height_m, cfg.min_height_floor_m, cfg.height_noise_factor
     )
     keep = (height > min_h) & (height < cfg.max_height_m)
-    if len(fit.walls):
-        near_wall = np.abs(pts @ fit.walls[:, :3].T + fit.walls[:, 3]) < cfg.table.plane_distance_m
-        keep &= ~near_wall.any(axis=1)
+    for wall in fit.walls:
+        keep &= np.abs(pts @ wall[:3] + wall[3]) >= cfg.table.plane_distance_m
     if np.count_nonzero(on_table) >= 3 and np.any(keep):
         kept = np.flatnonzero(keep)
         inside = table_extent_mask(uv[kept], uv[on_table], cfg.table)
@@ -180,8 +185,8 @@ def _voxel_means(
         index of one member per voxel and each point's voxel.
     """
     key3 = np.floor((sel @ R.T) / voxel_m).astype(np.int64)
-    key3 -= key3.min(axis=0)
-    span = key3.max(axis=0) + 1
+    key3 -= column_min(key3)
+    span = column_max(key3) + 1
     key = (key3[:, 0] * span[1] + key3[:, 1]) * span[2] + key3[:, 2]
     _, first, inverse, counts = np.unique(
         key, return_index=True, return_inverse=True, return_counts=True

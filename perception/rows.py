@@ -1,9 +1,12 @@
-"""Unique rows of small non-negative integer arrays, by one scalar key per row.
+"""Row and column helpers for (N, K) arrays of few columns: unique rows, column extremes.
 
 ``np.unique(a, axis=0)`` sorts the rows as a structured array, several times slower than a
 sort of one int64 per row; for the grid cells and index pairs the segmentation deduplicates
 (a few columns of bounded integers) a mixed-radix key gives the same rows in the same
-(lexicographic) order.
+(lexicographic) order. Likewise numpy reduces an (N, K) array along axis 0 (``min``,
+``max``, ``all(axis=1)``) in a strided loop many times slower than K reductions of one
+column each: :func:`column_min`, :func:`column_max` and :func:`in_box` give the same
+results one column at a time.
 """
 
 from __future__ import annotations
@@ -22,8 +25,8 @@ def row_keys(rows: np.ndarray) -> np.ndarray:
         raise ValueError(f"rows must be 2-D, got shape {a.shape}")
     if not len(a):
         return np.zeros(0, dtype=np.int64)
-    a = a - a.min(axis=0)
-    span = a.max(axis=0) + 1
+    a = a - column_min(a)
+    span = column_max(a) + 1
     if float(np.prod(span.astype(np.float64))) >= 2.0**62:
         raise ValueError(f"rows span {span.tolist()}: too large for one int64 key")
     key = np.zeros(len(a), dtype=np.int64)
@@ -40,3 +43,23 @@ def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         row_keys(a), return_index=True, return_inverse=True, return_counts=True
     )
     return a[first], inverse.reshape(-1).astype(np.int64), counts.astype(np.int64)
+
+
+def column_min(a: np.ndarray) -> np.ndarray:
+    """(K,) minimum of every column of (N, K) ``a``, N ≥ 1: ``a.min(axis=0)``, exactly."""
+    return np.array([a[:, k].min() for k in range(a.shape[1])], dtype=a.dtype)
+
+
+def column_max(a: np.ndarray) -> np.ndarray:
+    """(K,) maximum of every column of (N, K) ``a``, N ≥ 1: ``a.max(axis=0)``, exactly."""
+    return np.array([a[:, k].max() for k in range(a.shape[1])], dtype=a.dtype)
+
+
+def in_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(N,) bool: the rows of (N, K) ``points`` strictly between ``lo`` and ``hi`` (K,) in
+    every column, ``np.all((points > lo) & (points < hi), axis=1)``."""
+    out = np.ones(len(points), dtype=bool)
+    for k in range(points.shape[1]):
+        col = points[:, k]
+        out &= (col > lo[k]) & (col < hi[k])
+    return out

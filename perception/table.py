@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from perception.rows import column_max, column_min, in_box
+
 
 @dataclass(frozen=True)
 class TableConfig:
@@ -189,9 +191,9 @@ def _patch_grid(
     uv: np.ndarray, cell_m: float, min_cells: int
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The filled convex hull of the patches of ``uv`` (K, 2): (grid, origin), or None."""
-    lo = uv.min(axis=0) - 2 * cell_m
+    lo = column_min(uv) - 2 * cell_m
     ij = np.floor((uv - lo) / cell_m).astype(np.int64)
-    shape = ij.max(axis=0) + 3
+    shape = column_max(ij) + 3
     grid: np.ndarray = np.zeros((int(shape[1]), int(shape[0])), dtype=np.uint8)
     grid[ij[:, 1], ij[:, 0]] = 1
     grid = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
@@ -390,10 +392,10 @@ def thin_layer_beyond(
     thin: np.ndarray = (high - low)[col] < cfg.thin_max_m
     layer = np.flatnonzero(thin)
     near = (
-        np.all(
-            (anchor_points > beyond_points[layer].min(axis=0) - cfg.join_m)
-            & (anchor_points < beyond_points[layer].max(axis=0) + cfg.join_m),
-            axis=1,
+        in_box(
+            anchor_points,
+            column_min(beyond_points[layer]) - cfg.join_m,
+            column_max(beyond_points[layer]) + cfg.join_m,
         )
         if len(layer)
         else np.zeros(0, dtype=bool)
@@ -424,8 +426,8 @@ def thin_layer_beyond(
 def _cell_keys(points: np.ndarray, cell_m: float) -> np.ndarray:
     """(N,) int64 one key per grid cell of edge ``cell_m`` of ``points`` (N, D)."""
     ij = np.floor(points / cell_m).astype(np.int64)
-    ij -= ij.min(axis=0)
-    span = ij.max(axis=0) + 1
+    ij -= column_min(ij)
+    span = column_max(ij) + 1
     key: np.ndarray = ij[:, 0]
     for d in range(1, ij.shape[1]):
         key = key * span[d] + ij[:, d]
