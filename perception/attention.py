@@ -39,7 +39,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from perception.convexity import ConvexityConfig, convex_parts
+from perception.convexity import ConvexityConfig, NearPairs, convex_parts, pairs_within
 from perception.types import SceneCloud
 
 log = logging.getLogger(__name__)
@@ -122,12 +122,15 @@ def rgb_to_lab(colors: np.ndarray) -> np.ndarray:
     return np.asarray(cv2.cvtColor(c, cv2.COLOR_RGB2Lab).reshape(-1, 3), dtype=np.float32)
 
 
-def connected_parts(points: np.ndarray, radius_m: float) -> np.ndarray:
-    """(N,) int64 connected-component index of each point (neighbours closer than radius)."""
+def connected_parts(
+    points: np.ndarray, radius_m: float, near: NearPairs | None = None
+) -> np.ndarray:
+    """(N,) int64 connected-component index of each point (neighbours closer than radius);
+    the pairs are taken from ``near`` when it holds the points' pairs within ``radius_m``."""
     n = len(points)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    pairs = cKDTree(points).query_pairs(radius_m, output_type="ndarray")
+    pairs = pairs_within(points, radius_m, near, None)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, comp = connected_components(graph, directed=False)
     return np.asarray(comp, dtype=np.int64)
@@ -229,6 +232,7 @@ def fixate(
     rgb: np.ndarray,
     cfg: AttentionConfig | None = None,
     normals: np.ndarray | None = None,
+    near: NearPairs | None = None,
 ) -> Fixations:
     """Fixation points on the above-table cloud, with inhibition of return.
 
@@ -238,6 +242,8 @@ def fixate(
         cfg: parameters.
         normals: (N, 3) unit normals of the cloud's points for the convex parts (estimated
             there when omitted).
+        near: the cloud's point pairs closer than some radius, searched once per frame; used
+            where that radius is the one needed (searched there otherwise).
 
     Returns:
         The fixations (their number follows from the scene, not fixed in advance).
@@ -248,14 +254,14 @@ def fixate(
         z = np.zeros(0, np.int64)
         return Fixations(z, np.zeros(0, np.float32), z, np.zeros(0, np.float32))
     sal = saliency_map(rgb, cfg).reshape(-1)[cloud.pixel_index].astype(np.float32)
-    comp = connected_parts(cloud.points_world, cfg.cluster_radius_m)
+    comp = connected_parts(cloud.points_world, cfg.cluster_radius_m, near)
     sizes = np.bincount(comp)
     comp = np.where(sizes[comp] >= cfg.min_component_points, comp, -1)
     sizes = np.bincount(comp[comp >= 0], minlength=len(sizes))
     whole = comp  # the connected components; ``comp`` becomes their convex parts
     if cfg.use_convexity:
         conv = dataclasses.replace(cfg.convexity, point_area_m2=cfg.point_area_m2)
-        comp = convex_parts(cloud.points_world, cloud.camera_world, comp, conv, normals)
+        comp = convex_parts(cloud.points_world, cloud.camera_world, comp, conv, normals, near)
     picker = _SeedPicker(cloud, sal, comp, cfg)
     # 3-D cue: the most salient point of every component (most salient component first)
     if cfg.use_components:

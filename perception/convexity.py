@@ -20,6 +20,9 @@ Follows LCCP (Stein et al., "Object Partitioning using Local Convexity", CVPR 20
 Normals come from Open3D (hybrid radius search, oriented towards the camera). The
 nearest-neighbour queries of every point at once use scipy's ``cKDTree``, which answers a
 whole array in one call; Open3D's ``KDTreeFlann`` takes one query point per Python call.
+:class:`NearPairs` holds a cloud's point pairs closer than one radius, searched once per
+frame: the connected components and both patch graphs (the seeds' and the merge's) use the
+same 1 cm and take their pairs from it.
 """
 
 from __future__ import annotations
@@ -69,6 +72,58 @@ class ConvexityConfig:
     sanity_deg: float = 60.0
     min_part_area_m2: float = 0.002
     point_area_m2: float = 0.005**2
+
+
+@dataclass(frozen=True)
+class NearPairs:
+    """Every pair of a cloud's points closer than ``radius_m`` (``cKDTree.query_pairs``).
+
+    Attributes:
+        radius_m: the search radius, metres.
+        pairs: (E, 2) int64 point indices, ``i < j``.
+        n_points: points of the cloud searched.
+    """
+
+    radius_m: float
+    pairs: np.ndarray
+    n_points: int
+
+    @classmethod
+    def of(cls, points: np.ndarray, radius_m: float) -> NearPairs:
+        """The pairs of (N, 3) ``points`` closer than ``radius_m`` metres."""
+        pts = np.asarray(points, np.float64)
+        if not len(pts):
+            return cls(float(radius_m), np.zeros((0, 2), np.int64), 0)
+        pairs = cKDTree(pts).query_pairs(radius_m, output_type="ndarray")
+        return cls(float(radius_m), np.asarray(pairs, np.int64).reshape(-1, 2), len(pts))
+
+    def among(self, keep: np.ndarray) -> np.ndarray:
+        """(E', 2) int64 the pairs of which both points are in ``keep`` ((N,) bool), as
+        indices into the kept points: the pairs a search over those points alone gives."""
+        keep = np.asarray(keep, dtype=bool)
+        if len(keep) != self.n_points:
+            raise ValueError(f"keep has {len(keep)} entries for a cloud of {self.n_points}")
+        new = np.cumsum(keep) - 1
+        both = keep[self.pairs[:, 0]] & keep[self.pairs[:, 1]]
+        return np.asarray(new[self.pairs[both]], dtype=np.int64).reshape(-1, 2)
+
+
+def pairs_within(
+    points: np.ndarray, radius_m: float, near: NearPairs | None, keep: np.ndarray | None
+) -> np.ndarray:
+    """(E, 2) int64 pairs of ``points`` (the kept points of a cloud) closer than
+    ``radius_m``: from ``near`` (the whole cloud's pairs, ``keep`` (N,) bool marking which of
+    its points ``points`` are, None = all) when it was searched with the same radius, else
+    searched here."""
+    covers = near is not None and near.n_points == (len(points) if keep is None else len(keep))
+    if near is not None and covers and near.radius_m == float(radius_m):
+        if keep is None:
+            return near.pairs
+        return near.among(keep)
+    if not len(points):
+        return np.zeros((0, 2), np.int64)
+    found = cKDTree(np.asarray(points, np.float64)).query_pairs(radius_m, output_type="ndarray")
+    return np.asarray(found, np.int64).reshape(-1, 2)
 
 
 def point_normals(points: np.ndarray, viewpoint: np.ndarray, radius_m: float) -> np.ndarray:
@@ -204,9 +259,14 @@ def classify_edges(
 
 
 def patch_adjacency(
-    points: np.ndarray, normals: np.ndarray, patches: np.ndarray, cfg: ConvexityConfig
+    points: np.ndarray,
+    normals: np.ndarray,
+    patches: np.ndarray,
+    cfg: ConvexityConfig,
+    pairs: np.ndarray | None = None,
 ) -> PatchGraph:
-    """The patch graph of a supervoxel labelling, its edges classified."""
+    """The patch graph of a supervoxel labelling, its edges classified; ``pairs`` (E, 2) are
+    the points' pairs closer than ``adjacency_m`` when already known (searched when None)."""
     n_p = int(patches.max(initial=-1)) + 1
     centroid = _group_means(patches, points, n_p)
     normal = _unit(_group_means(patches, normals, n_p))
@@ -215,7 +275,8 @@ def patch_adjacency(
     if n_p < 2:
         z = np.zeros(0, dtype=np.int64)
         return PatchGraph(centroid, normal, size, empty2, z, z.astype(bool))
-    pairs = cKDTree(points).query_pairs(cfg.adjacency_m, output_type="ndarray")
+    if pairs is None:
+        pairs = pairs_within(points, cfg.adjacency_m, None, None)
     a, b = patches[pairs[:, 0]], patches[pairs[:, 1]]
     cross = a != b
     lo, hi = np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])
@@ -234,6 +295,7 @@ def patch_graph(
     viewpoint: np.ndarray,
     cfg: ConvexityConfig,
     normals: np.ndarray | None = None,
+    pairs: np.ndarray | None = None,
 ) -> tuple[np.ndarray, PatchGraph]:
     """Supervoxel patches of ``points`` (never across ``groups``) and their classified graph.
 
@@ -243,6 +305,8 @@ def patch_graph(
         viewpoint: (3,) the camera's position, metres (orients the normals).
         cfg: supervoxel and convexity parameters.
         normals: (M, 3) unit normals of ``points``; estimated (``normal_radius_m``) when omitted.
+        pairs: (E, 2) int the pairs of ``points`` closer than ``adjacency_m``; searched when
+            omitted.
 
     Returns:
         (M,) int patch of every point, and the patch graph.
@@ -251,7 +315,7 @@ def patch_graph(
     if normals is None:
         normals = point_normals(pts, np.asarray(viewpoint, np.float64), cfg.normal_radius_m)
     patches = supervoxels(pts, normals, groups, cfg)
-    return patches, patch_adjacency(pts, normals, patches, cfg)
+    return patches, patch_adjacency(pts, normals, patches, cfg, pairs)
 
 
 def _components(n: int, edges: np.ndarray) -> np.ndarray:
@@ -294,6 +358,7 @@ def convex_parts(
     components: np.ndarray,
     cfg: ConvexityConfig | None = None,
     normals: np.ndarray | None = None,
+    near: NearPairs | None = None,
 ) -> np.ndarray:
     """(N,) int64 locally convex part of every point, numbered 0…K−1.
 
@@ -305,6 +370,8 @@ def convex_parts(
         cfg: parameters.
         normals: (N, 3) unit normals of every point, oriented to ``viewpoint``; estimated
             from the component points (``normal_radius_m``) when omitted.
+        near: the points' pairs closer than some radius; used for the patch adjacency when
+            that radius is ``adjacency_m`` (searched otherwise).
 
     Returns:
         Parts never span two components; a convex object (box, can) is one part.
@@ -317,7 +384,8 @@ def convex_parts(
         return out
     pts = np.asarray(points, np.float64)[ok]
     nrm = None if normals is None else np.asarray(normals, np.float64)[ok]
-    patches, graph = patch_graph(pts, components[ok], viewpoint, cfg, nrm)
+    pairs = pairs_within(pts, cfg.adjacency_m, near, ok)
+    patches, graph = patch_graph(pts, components[ok], viewpoint, cfg, nrm, pairs)
     joined = graph.edges[~graph.concave]
     parts = _components(len(graph.size), joined)
     min_points = int(np.ceil(cfg.min_part_area_m2 / cfg.point_area_m2))

@@ -29,8 +29,10 @@ import numpy as np
 from perception.attention import rgb_to_lab
 from perception.convexity import (
     ConvexityConfig,
+    NearPairs,
     _group_means,
     _unit,
+    pairs_within,
     patch_graph,
 )
 from perception.rows import unique_rows
@@ -93,6 +95,7 @@ def seam_graph(
     viewpoint: np.ndarray,
     cfg: ConvexityConfig,
     normals: np.ndarray | None = None,
+    near: NearPairs | None = None,
 ) -> SeamGraph:
     """The seams between the segments of ``labels`` (background 0 left out).
 
@@ -104,6 +107,8 @@ def seam_graph(
         cfg: supervoxel and convexity parameters.
         normals: (N, 3) unit normals of every point, oriented to ``viewpoint``; estimated
             from the segments' points when omitted.
+        near: the points' pairs closer than some radius; used for the patch adjacency when
+            that radius is ``cfg.adjacency_m`` (searched otherwise).
     """
     labels = np.asarray(labels, dtype=np.int64)
     fg = np.flatnonzero(labels > 0)
@@ -112,7 +117,8 @@ def seam_graph(
         return SeamGraph(empty, np.zeros((0, 2), np.int64), empty, empty.astype(bool), empty * 1.0)
     pts = np.asarray(points, np.float64)[fg]
     nrm = None if normals is None else np.asarray(normals, np.float64)[fg]
-    patches, graph = patch_graph(pts, labels[fg], viewpoint, cfg, nrm)
+    pairs = pairs_within(pts, cfg.adjacency_m, near, labels > 0)
+    patches, graph = patch_graph(pts, labels[fg], viewpoint, cfg, nrm, pairs)
     n_p = len(graph.size)
     patch_label = np.zeros(n_p, dtype=np.int64)
     patch_label[patches] = labels[fg]
@@ -182,6 +188,7 @@ def merge_neighbours(
     viewpoint: np.ndarray,
     cfg: MergeConfig | None = None,
     normals: np.ndarray | None = None,
+    near: NearPairs | None = None,
 ) -> np.ndarray:
     """(N,) int64 labels after merging neighbours joined by a convex seam of one colour.
 
@@ -192,6 +199,7 @@ def merge_neighbours(
         viewpoint: (3,) the camera's position in the points' frame, metres.
         cfg: parameters.
         normals: (N, 3) unit normals of every point (see :func:`seam_graph`).
+        near: the points' pairs closer than some radius (see :func:`seam_graph`).
 
     Returns:
         The labels with every merged group under its smallest member's id; ids are not
@@ -207,7 +215,7 @@ def merge_neighbours(
     ids = [int(i) for i in np.unique(labels) if i > 0]
     if not cfg.enabled or len(ids) < 2:
         return labels.copy()
-    seams = seam_graph(points, lab, labels, viewpoint, cfg.convexity, normals)
+    seams = seam_graph(points, lab, labels, viewpoint, cfg.convexity, normals, near)
     group = {i: i for i in ids}
     size = {i: int(np.count_nonzero(labels == i)) for i in ids}
     while len(seams.edges):

@@ -34,7 +34,7 @@ from perception.attention import AttentionConfig, connected_parts, fixate, rgb_t
 from perception.attributes import compute_attributes
 from perception.cloud import CloudConfig, frame_to_cloud
 from perception.comoving import Comoving, MotionEvidence, MotionMatch, chromaticity, comoving
-from perception.convexity import point_normals
+from perception.convexity import NearPairs, point_normals
 from perception.merge import MergeConfig, merge_neighbours
 from perception.mrf import MrfConfig, grid_nodes, run_mrf
 from perception.threads import one_thread
@@ -198,7 +198,10 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
         kept = np.empty_like(normals)
         kept[order] = normals
         cloud.normals_cache[float(radius)] = (cloud.points_world, kept)
-    fx = fixate(work, image, att, normals)
+    # the point pairs within the components' radius, searched once: the components and both
+    # patch graphs (seeds' and merge's) use them when their radius is the same
+    near = NearPairs.of(work.points_world, cfg.attention.cluster_radius_m)
+    fx = fixate(work, image, att, normals, near)
     seeds = fx.seeds
     if len(seeds) == 0:
         labels_w = np.zeros(n, dtype=np.int32)
@@ -231,7 +234,7 @@ def _segment_cloud(cloud: SceneCloud, cfg: SegmentConfig, rgb: np.ndarray | None
                 ),
             )
             labels_w = merge_neighbours(
-                work.points_world, lab, labels_w, work.camera_world, merge, normals
+                work.points_world, lab, labels_w, work.camera_world, merge, normals, near
             ).astype(np.int32)
     labels_w = relabel(work, labels_w, cfg.min_segment_points)
     labels = np.empty(n, dtype=np.int32)

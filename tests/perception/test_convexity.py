@@ -9,9 +9,10 @@ are left out.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from perception.attention import connected_parts
-from perception.convexity import ConvexityConfig, classify_edges, convex_parts
+from perception.convexity import ConvexityConfig, NearPairs, classify_edges, convex_parts
 
 EYE = np.array([0.25, -0.35, 0.6])
 STEP = 0.005
@@ -152,3 +153,22 @@ def test_edge_classification_ridge_valley_and_flat() -> None:
     assert list(ridge) == [False]
     assert list(valley) == [True]
     assert list(bend) == [False]
+
+
+def test_pairs_searched_once_give_the_same_parts_and_subsets() -> None:
+    points, _ = scene([box((-0.1, 0.3, 0), (0.1, 0.1, 0.14)), box((0, 0.27, 0), (0.1, 0.1, 0.08))])
+    near = NearPairs.of(points, 0.01)
+    comp = connected_parts(points, 0.01)
+    np.testing.assert_array_equal(connected_parts(points, 0.01, near), comp)
+    comp[::7] = -1  # some noise: the parts' pairs are a subset of the cloud's
+    np.testing.assert_array_equal(
+        convex_parts(points, EYE, comp, near=near), convex_parts(points, EYE, comp)
+    )
+    keep = comp >= 0
+    want = cKDTree(points[keep]).query_pairs(0.01, output_type="ndarray")
+    got = near.among(keep)
+    assert {tuple(p) for p in got.tolist()} == {tuple(p) for p in want.tolist()}
+    # another radius is searched, not taken from the pairs
+    tight = connected_parts(points, 0.003, near)
+    np.testing.assert_array_equal(tight, connected_parts(points, 0.003))
+    assert len(np.unique(tight)) > len(np.unique(connected_parts(points, 0.01, near)))

@@ -11,7 +11,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 
 from perception.gmm import ColourGmm, kmeans_labels
-from perception.rows import row_keys, unique_rows
+from perception.rows import column_max, column_min, in_box, row_keys, unique_rows
 
 
 def _blobs(rng: np.random.Generator, shift: float) -> np.ndarray:
@@ -78,3 +78,15 @@ def test_unique_rows_of_no_rows() -> None:
 def test_row_keys_refuse_ranges_beyond_int64() -> None:
     with pytest.raises(ValueError, match="too large"):
         row_keys(np.array([[0, 0, 0], [2**21, 2**21, 2**21]]))
+
+
+def test_column_extremes_and_box_are_numpys() -> None:
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(500, 3))
+    np.testing.assert_array_equal(column_min(a), a.min(axis=0))
+    np.testing.assert_array_equal(column_max(a), a.max(axis=0))
+    ints = rng.integers(-9, 9, size=(50, 2))
+    assert column_min(ints).dtype == ints.dtype
+    np.testing.assert_array_equal(column_min(ints), ints.min(axis=0))
+    lo, hi = np.array([-0.5, -1.0, 0.0]), np.array([0.5, 1.0, 2.0])
+    np.testing.assert_array_equal(in_box(a, lo, hi), np.all((a > lo) & (a < hi), axis=1))
