@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from bus.acts import ObjectRef
+from perception.rows import column_max, column_min
 from perception.types import SceneCloud, Segmentation, SegmentAttributes
 
 #: an extreme segment must stand this far beyond the next one to be "leftmost" etc., metres
@@ -136,7 +137,7 @@ def upright_box(
     b = np.array([-a[1], a[0]])
     axes_t = np.array([[a[0], a[1], 0.0], [b[0], b[1], 0.0], [0.0, 0.0, 1.0]])  # rows
     q = p @ axes_t.T
-    lo, hi = q.min(axis=0), q.max(axis=0)
+    lo, hi = column_min(q), column_max(q)
     center_t = axes_t.T @ ((lo + hi) / 2)
     R = table_R.T @ axes_t.T  # columns: box axes in world
     R[:, 2] = up
@@ -212,8 +213,8 @@ def assign_places(cloud: SceneCloud, labels: np.ndarray, segments: list[SegmentA
             stats[s.id] = (
                 float(np.percentile(h, 5)),
                 float(np.percentile(h, 95)),
-                uv[sel].min(axis=0),
-                uv[sel].max(axis=0),
+                column_min(uv[sel]),
+                column_max(uv[sel]),
             )
     for s in segments:
         if s.id not in stats:

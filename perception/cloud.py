@@ -169,7 +169,10 @@ def _above_table(
     if np.count_nonzero(on_table) >= 3 and np.any(keep):
         kept = np.flatnonzero(keep)
         inside = table_extent_mask(uv[kept], uv[on_table], cfg.table)
-        out, anchors = kept[~inside], np.concatenate([np.flatnonzero(on_table), kept[inside]])
+        out = kept[~inside]
+        if not len(out):
+            return kept[inside], on_table
+        anchors = np.concatenate([np.flatnonzero(on_table), kept[inside]])
         layer = thin_layer_beyond(uv[out], height[out], pts[out], pts[anchors], cfg.table)
         return np.sort(np.concatenate([kept[inside], out[layer]])), on_table
     return np.zeros(0, dtype=np.int64), on_table
