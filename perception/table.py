@@ -46,8 +46,9 @@ class TableConfig:
             a 640 × 480 frame to about 20 000 points.
         ransac_iterations: plane hypotheses per plane.
         ransac_points: grid points the hypotheses are scored on, at most (a random sample;
-            the inliers are then taken from every grid point); 5000 estimate a plane's share
-            to about 1 %.
+            the inliers are then taken from every grid point); 2000 estimate a plane's share
+            to about 1 %, as fine as the choice between planes needs (a larger sample costs
+            every fit in proportion).
         max_planes: planes fitted before the choice, at most; enough for a desk, its floor,
             a wall and the tops of the larger flat objects.
         up_cone_deg: a plane whose normal is farther than this from up is a wall or an
@@ -81,7 +82,7 @@ class TableConfig:
     fit_distance_m: float = 0.004
     plane_voxel_m: float = 0.01
     ransac_iterations: int = 500
-    ransac_points: int = 5000
+    ransac_points: int = 2000
     max_planes: int = 8
     up_cone_deg: float = 75.0
     min_table_area_m2: float = 0.04
