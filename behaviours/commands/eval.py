@@ -6,7 +6,9 @@ P/R/F, share of objects with F ≥ 0.75, point accuracy), lets an interactor ans
 analysis' questions (``--interact``), scores the result again, and runs the DBSCAN baseline
 on the same above-table cloud. It also scores the *ceiling*: every cloud point labelled with
 its own ground-truth object, the best any re-segmentation of that cloud can reach (object
-pixels that never reach the cloud are lost to every answer). Each scene's ``steps`` list,
+pixels that never reach the cloud are lost to every answer), and names the objects most of
+whose pixels never reach it (``out_of_cloud``: a room labelled as an object, an object off the
+table) on stderr and in the JSON. Each scene's ``steps`` list,
 per answered question, the question, the answer, the segment counts and overlap F before
 and after it. Progress goes to stderr; ``--json`` writes::
 
@@ -178,6 +180,32 @@ class SceneResult:
     group: str = ""
     ceiling: dict[str, float] = field(default_factory=dict)
     steps: list[dict[str, Any]] = field(default_factory=list)
+    out_of_cloud: list[dict[str, Any]] = field(default_factory=list)
+
+
+#: an object most of whose pixels never reach the cloud is flagged (share of its pixels)
+OUT_OF_CLOUD_SHARE = 0.5
+
+
+def objects_out_of_cloud(
+    gt_img: np.ndarray, reached_img: np.ndarray, share: float = OUT_OF_CLOUD_SHARE
+) -> list[dict[str, Any]]:
+    """The ground-truth objects of ``gt_img`` (H, W; 0 = none) of which at least ``share`` of
+    the pixels are not labelled with that object in ``reached_img`` (H, W: each cloud point's
+    own object, 0 where no point): objects off the table (a room labelled as an object) or lost
+    before the segmentation, which no answer can segment. Each: object id, pixels, share out."""
+    gt = np.asarray(gt_img)
+    reached = np.asarray(reached_img)
+    if gt.shape != reached.shape:
+        raise InputError(f"label images differ in shape: {gt.shape} and {reached.shape}")
+    out: list[dict[str, Any]] = []
+    for obj in np.unique(gt[gt > 0]):
+        mask = gt == obj
+        n = int(mask.sum())
+        lost = float(np.count_nonzero(reached[mask] != obj)) / n
+        if lost >= share:
+            out.append({"object": int(obj), "pixels": n, "out_of_cloud": round(lost, 3)})
+    return out
 
 
 def _confusion_json(pred: np.ndarray, gt: np.ndarray) -> dict[str, Any]:
@@ -309,7 +337,8 @@ def evaluate_scene(
     after = evaluate(after_img, gt_img)
 
     steps = question_steps(talk, gt_img)
-    ceiling = evaluate(cloud.label_image(gt_pts), gt_img)
+    reached_img = cloud.label_image(gt_pts)
+    ceiling = evaluate(reached_img, gt_img)
 
     t = time.perf_counter()
     base_labels = euclidean_clusters(cloud)
@@ -345,6 +374,7 @@ def evaluate_scene(
         },
         ceiling=ceiling.as_dict(),
         steps=steps,
+        out_of_cloud=objects_out_of_cloud(gt_img, reached_img),
     )
 
 
@@ -553,6 +583,13 @@ def run_eval(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
+        for o in res.out_of_cloud:
+            print(
+                f"    object {o['object']}: {100 * o['out_of_cloud']:.0f} % of its "
+                f"{o['pixels']} pixels never reach the cloud (off the table, or lost before "
+                "the segmentation): no answer can segment it",
+                file=sys.stderr,
+            )
     summary = summarise(results, args.interact, args.max_questions, args.by)
     if summary["n_scenes"]:
         print_summary(summary)
