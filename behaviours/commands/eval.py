@@ -338,7 +338,6 @@ def evaluate_scene(
 
     steps = question_steps(talk, gt_img)
     reached_img = cloud.label_image(gt_pts)
-    ceiling = evaluate(reached_img, gt_img)
 
     t = time.perf_counter()
     base_labels = euclidean_clusters(cloud)
@@ -372,7 +371,7 @@ def evaluate_scene(
             "before": _confusion_json(before_img, gt_img),
             "after": _confusion_json(after_img, gt_img),
         },
-        ceiling=ceiling.as_dict(),
+        ceiling=evaluate(reached_img, gt_img).as_dict(),
         steps=steps,
         out_of_cloud=objects_out_of_cloud(gt_img, reached_img),
     )
