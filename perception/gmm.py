@@ -16,6 +16,7 @@ overhead was most of a first fit's time.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -167,3 +168,81 @@ class ColourGmm:
         w = self._weighted_log_prob(x)
         norm = _logsumexp(w)
         return norm, w - norm[:, None]
+
+
+def fit_all(models: Sequence[ColourGmm], data: Sequence[np.ndarray]) -> None:
+    """Fit each model to its (M_i, D) samples as ``models[i].fit(data[i])`` does, the EM steps
+    of all models with the same number of components, dimension and ``max_iter`` run as one
+    batched operation (a model stops updating when its own stopping rule holds).
+
+    The MRF refits a GMM per label every round: one call per label spent most of its time in
+    numpy's per-call overhead on ~600 × 3 arrays, not in the arithmetic.
+    """
+    xs = [np.asarray(x, dtype=np.float64) for x in data]
+    lower = np.empty(len(models))
+    groups: dict[tuple[int, int, int], list[int]] = {}
+    for i, (g, x) in enumerate(zip(models, xs, strict=True)):
+        if g.weights is None:
+            g._m_step(x, g._kmeans_resp(x), init=True)
+            lower[i] = -math.inf
+        else:
+            lower[i] = g.lower_bound
+        groups.setdefault((g.n_components, x.shape[1], g.max_iter), []).append(i)
+    for (_, d, max_iter), idx in groups.items():
+        _em_batch([models[i] for i in idx], [xs[i] for i in idx], lower[idx], d, max_iter)
+
+
+def _em_batch(
+    models: list[ColourGmm], xs: list[np.ndarray], lower: np.ndarray, d: int, max_iter: int
+) -> None:
+    """EM on G models at once: samples padded to the longest set, padded rows weigh 0."""
+    g_n = len(models)
+    counts = np.array([len(x) for x in xs])
+    x = np.zeros((g_n, int(counts.max()), d))
+    valid = np.zeros(x.shape[:2])
+    for i, xi in enumerate(xs):
+        x[i, : len(xi)] = xi
+        valid[i, : len(xi)] = 1.0
+    means = np.stack([m.means for m in models])
+    prec_chol = np.stack([m.prec_chol for m in models])
+    weights = np.stack([np.asarray(m.weights) for m in models])
+    tols = np.array([m.tol for m in models])
+    reg = np.array([m.reg_covar for m in models])[:, None, None, None] * np.eye(d)
+    active = np.ones(g_n, dtype=bool)
+    for _ in range(max_iter):
+        a = np.flatnonzero(active)
+        if not len(a):
+            break
+        w = _batch_log_prob(x[a], means[a], prec_chol[a], weights[a])
+        m = w.max(axis=2, keepdims=True)
+        norm = np.log(np.exp(w - m).sum(axis=2)) + m[..., 0]
+        resp = np.exp(w - norm[..., None]) * valid[a][..., None]  # (A, M, K)
+        nk = resp.sum(axis=1) + 10 * _EPS  # (A, K)
+        mu = np.matmul(resp.transpose(0, 2, 1), x[a]) / nk[..., None]  # (A, K, D)
+        diff = x[a][:, None] - mu[:, :, None]  # (A, K, M, D)
+        wdiff = diff * resp.transpose(0, 2, 1)[..., None]
+        cov = np.matmul(wdiff.transpose(0, 1, 3, 2), diff) / nk[..., None, None] + reg[a]
+        chol = np.linalg.cholesky(cov)
+        prec_chol[a] = np.linalg.inv(chol).transpose(0, 1, 3, 2)
+        means[a] = mu
+        weights[a] = nk / nk.sum(axis=1, keepdims=True)
+        new = (norm * valid[a]).sum(axis=1) / counts[a]
+        done = np.abs(new - lower[a]) < tols[a]
+        lower[a] = new
+        active[a[done]] = False
+    for i, model in enumerate(models):
+        model.means, model.prec_chol, model.weights = means[i], prec_chol[i], weights[i]
+        model.lower_bound = float(lower[i])
+
+
+def _batch_log_prob(
+    x: np.ndarray, means: np.ndarray, prec_chol: np.ndarray, weights: np.ndarray
+) -> np.ndarray:
+    """(G, M, K) weighted log-densities of (G, M, D) samples under G mixtures."""
+    g_n, k, d = means.shape
+    p = prec_chol.transpose(0, 2, 1, 3).reshape(g_n, d, k * d)  # (G, D, K·D)
+    y = np.matmul(x, p).reshape(g_n, x.shape[1], k, d)
+    y -= np.einsum("gkd,gkde->gke", means, prec_chol)[:, None]
+    log_det = np.log(np.diagonal(prec_chol, axis1=2, axis2=3)).sum(axis=2)  # (G, K)
+    log_prob = -0.5 * (d * math.log(2 * math.pi) + (y * y).sum(axis=3))
+    return np.asarray(log_prob + (log_det + np.log(weights))[:, None, :])

@@ -41,7 +41,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from perception.gmm import ColourGmm
+from perception.gmm import ColourGmm, fit_all
 from perception.rows import unique_rows
 from perception.threads import one_thread
 
@@ -122,7 +122,8 @@ def knn_graph(points: np.ndarray, lab: np.ndarray, cfg: MrfConfig) -> Graph:
     k = min(cfg.k_neighbors + 1, n)
     if n < 2:
         return Graph(np.zeros((0, 2), np.int32), np.zeros(0))
-    dist, nbr = cKDTree(points).query(points, k=k)
+    # the bound prunes the search; neighbours beyond it come back at inf and are dropped
+    dist, nbr = cKDTree(points).query(points, k=k, distance_upper_bound=cfg.max_edge_m)
     i = np.repeat(np.arange(n), k - 1)
     j = nbr[:, 1:].reshape(-1)
     d = dist[:, 1:].reshape(-1)
@@ -171,18 +172,23 @@ class LabelModel:
 
     def fit(self, lab: np.ndarray, points: np.ndarray | None) -> None:
         """Refit from the (M, 3) Lab colours and (M, 3) positions of the label's points."""
+        fit_labels([self], [lab], [points])
+
+    def _colour_samples(self, lab: np.ndarray) -> np.ndarray:
+        """The evenly spread colours the GMM fits (its model made or remade to fit them)."""
         cfg = self.cfg
-        m = len(lab)
-        step = max(1, m // cfg.fit_points)
+        step = max(1, len(lab) // cfg.fit_points)
         x = lab[::step].astype(np.float64)
         nc = max(1, min(cfg.n_components, len(x) // 10))
         if self.gmm is None or self.gmm.n_components != nc:
             self.gmm = ColourGmm(nc, reg_covar=4.0, max_iter=cfg.gmm_iterations, seed=cfg.seed)
-        self.gmm.fit(x)
+        return x
+
+    def _fit_spatial(self, points: np.ndarray | None) -> None:
         if points is not None and len(points):
             self.mean = points.mean(axis=0)
             cov = np.cov(points.T) if len(points) > 3 else np.zeros((3, 3))
-            cov = cov + np.eye(3) * cfg.spatial_floor_m**2
+            cov = cov + np.eye(3) * self.cfg.spatial_floor_m**2
             self.prec = np.linalg.inv(cov)
 
     def color_cost(self, lab: np.ndarray) -> np.ndarray:
@@ -195,6 +201,17 @@ class LabelModel:
         d = points - self.mean
         m2 = np.einsum("ij,ij->i", d @ self.prec, d)
         return np.asarray(0.5 * np.maximum(m2 - self.cfg.spatial_free, 0.0), dtype=np.float64)
+
+
+def fit_labels(
+    models: list[LabelModel], labs: list[np.ndarray], points: list[np.ndarray | None]
+) -> None:
+    """Refit every model from its label's (M, 3) Lab colours and (M, 3) positions (or None:
+    colour only), the colour GMMs' EM in one batched run (:func:`perception.gmm.fit_all`)."""
+    xs = [m._colour_samples(lab) for m, lab in zip(models, labs, strict=True)]
+    fit_all([m.gmm for m in models if m.gmm is not None], xs)
+    for m, pts in zip(models, points, strict=True):
+        m._fit_spatial(pts)
 
 
 def run_mrf(
@@ -269,17 +286,21 @@ def _run_mrf(
     for it in range(cfg.max_iterations):
         unary = np.full((n, n_labels), cfg.max_cost)
         alive = []
-        for lbl in range(n_labels):
-            if lbl == 0 and not use_background:
-                continue
-            sel = labels == lbl
-            if lbl == 0 and bg_cost is not None:
-                unary[:, 0] = bg_cost
-                alive.append(0)
-                continue
-            if np.count_nonzero(sel) < cfg.min_label_points:
-                continue
-            models[lbl].fit(lab[sel], points[sel])
+        if bg_cost is not None:
+            unary[:, 0] = bg_cost
+            alive.append(0)
+        refit = [
+            lbl
+            for lbl in range(0 if use_background and bg_cost is None else 1, n_labels)
+            if np.count_nonzero(labels == lbl) >= cfg.min_label_points
+        ]
+        sels = [labels == lbl for lbl in refit]
+        fit_labels(
+            [models[lbl] for lbl in refit],
+            [lab[sel] for sel in sels],
+            [points[sel] for sel in sels],
+        )
+        for lbl in refit:
             if lbl == 0:
                 unary[:, 0] = models[0].color_cost(lab) + cfg.bg_bias + bg_extra
             elif cfg.spatial_weight > 0:
@@ -291,10 +312,12 @@ def _run_mrf(
             alive.append(lbl)
         if not alive:
             break
+        # gated, dead and unusable labels (and costs past the clamp) stay marked impossible
+        # after the shift, so that each part's cut sees only the labels possible in it
+        impossible = unary >= cfg.max_cost
         unary -= unary.min(axis=1, keepdims=True)
         np.clip(unary, 0.0, cfg.max_cost, out=unary)
-        dead = np.setdiff1d(np.arange(n_labels), alive)
-        unary[:, dead] = cfg.max_cost
+        unary[impossible] = cfg.max_cost
         new = sites.cut(unary, cfg.max_cost)
         if sites.nodes is not None:
             new = sites.refine(new, unary, cfg.max_cost)

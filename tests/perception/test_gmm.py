@@ -10,7 +10,7 @@ from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 
-from perception.gmm import ColourGmm, kmeans_labels
+from perception.gmm import ColourGmm, fit_all, kmeans_labels
 from perception.rows import row_keys, unique_rows
 
 
@@ -51,6 +51,27 @@ def test_kmeans_labels_are_sklearns_kmeans(seed: int) -> None:
         x = spread + rng.integers(0, 3, m)[:, None] * rng.uniform(0.0, 40.0)
         want = KMeans(k, n_init=1, random_state=seed).fit(x).labels_
         np.testing.assert_array_equal(kmeans_labels(x, k, seed), want)
+
+
+def test_batched_fits_are_the_fits_one_by_one() -> None:
+    rng = np.random.default_rng(11)
+    # different sample counts (padding), components (groups) and a 20-step cap on one set
+    specs = [(1, 40), (2, 450), (3, 450), (3, 120), (3, 600)]
+    alone = [ColourGmm(k, reg_covar=4.0, max_iter=20, seed=0) for k, _ in specs]
+    batched = [ColourGmm(k, reg_covar=4.0, max_iter=20, seed=0) for k, _ in specs]
+    query = rng.normal(30.0, 30.0, (500, 3))
+    for shift in (0.0, 3.0, 8.0):
+        xs = [
+            _blobs(rng, shift + i)[rng.permutation(450)[: min(m, 450)]]
+            for i, (_, m) in enumerate(specs)
+        ]
+        xs[-1] = np.concatenate([xs[-1], rng.normal(90.0, 4.0, (150, 3))])
+        for g, x in zip(alone, xs, strict=True):
+            g.fit(x)
+        fit_all(batched, xs)
+        for a, b in zip(alone, batched, strict=True):
+            np.testing.assert_allclose(b.score_samples(query), a.score_samples(query), rtol=1e-9)
+            assert b.lower_bound == pytest.approx(a.lower_bound, abs=1e-9)
 
 
 def test_far_colours_score_lower_than_the_fitted_ones() -> None:
