@@ -10,7 +10,8 @@ previous parameters on every later fit, stopping when the mean log-likelihood ch
 than ``tol`` — with every component handled in one batched numpy operation. The k-means is
 :func:`kmeans_labels`, sklearn's ``KMeans(n_init=1)`` (greedy k-means++ from the same
 ``RandomState`` draws, then Lloyd) in numpy: on a few hundred points sklearn's per-call
-overhead was most of a first fit's time.
+overhead was most of a first fit's time. :func:`fit_all` fits many models at once, as their
+own ``fit`` would, with the EM steps of all of them in one batched array operation.
 """
 
 from __future__ import annotations

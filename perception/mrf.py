@@ -3,7 +3,8 @@
 Labels: 0 is the background (its colour model is fitted to the table's colours, and it is
 only plausible close to the table), 1…L−1 are object hypotheses. Every object label has a
 colour GMM over CIE Lab (:class:`perception.gmm.ColourGmm`, EM warm-started from the previous
-round) refitted from the current labelling GrabCut-style, and a 3-D Gaussian of its points
+round; all labels' EM of a round in one batched run, :func:`fit_labels`) refitted from the
+current labelling GrabCut-style, and a 3-D Gaussian of its points
 giving a spatial term that is zero inside the label's 90 % ellipsoid and grows outside it (so
 a same-coloured object elsewhere on the table is not pulled into the label; measured in
 ``bench/bench_segment.py``).
