@@ -40,6 +40,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from perception.convexity import ConvexityConfig, NearPairs, convex_parts, pairs_within
+from perception.rows import last_sum
 from perception.types import SceneCloud
 
 log = logging.getLogger(__name__)
@@ -110,7 +111,7 @@ def saliency_map(rgb: np.ndarray, cfg: AttentionConfig | None = None) -> np.ndar
     img = small.astype(np.float32) / 255.0
     wide = cv2.GaussianBlur(img, (0, 0), cfg.sigma1_px / f, borderType=cv2.BORDER_REFLECT)
     narrow = cv2.GaussianBlur(img, (0, 0), cfg.sigma_n_px / f, borderType=cv2.BORDER_REFLECT)
-    sal = np.abs(wide - narrow).sum(axis=2)
+    sal = last_sum(np.abs(wide - narrow))
     return np.asarray(cv2.resize(sal, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.float32)
 
 

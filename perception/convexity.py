@@ -35,7 +35,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from perception.rows import unique_rows
+from perception.rows import last_min, unique_rows
 from perception.types import SceneCloud
 
 
@@ -204,7 +204,7 @@ def supervoxels(
         cost[seed_comp[cand] != np.asarray(components)[:, None]] = np.inf
         best = cand[np.arange(n), np.argmin(cost, axis=1)]
         # a point whose own seed was not among the candidates keeps it
-        stuck = ~np.isfinite(cost.min(axis=1))
+        stuck = ~np.isfinite(last_min(cost))
         best[stuck] = assign[stuck]
         _, assign = np.unique(best, return_inverse=True)
         assign = assign.reshape(-1).astype(np.int64)

@@ -21,15 +21,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from perception.rows import last_max, last_sum
+
 _EPS = float(np.finfo(np.float64).eps)
 
 
 def _logsumexp(a: np.ndarray) -> np.ndarray:
     """(N,) log Σ_k exp(a[:, k]) of (N, K) ``a``, stable."""
-    m = a.max(axis=1)
+    m = last_max(a)
     shift = np.where(np.isfinite(m), m, 0.0)
     with np.errstate(divide="ignore"):
-        return np.asarray(np.log(np.exp(a - shift[:, None]).sum(axis=1)) + shift)
+        return np.asarray(np.log(last_sum(np.exp(a - shift[:, None]))) + shift)
 
 
 def kmeans_labels(x: np.ndarray, k: int, seed: int, max_iter: int = 300) -> np.ndarray:
@@ -215,8 +217,8 @@ def _em_batch(
         if not len(a):
             break
         w = _batch_log_prob(x[a], means[a], prec_chol[a], weights[a])
-        m = w.max(axis=2, keepdims=True)
-        norm = np.log(np.exp(w - m).sum(axis=2)) + m[..., 0]
+        m = last_max(w)[..., None]
+        norm = np.log(last_sum(np.exp(w - m))) + m[..., 0]
         resp = np.exp(w - norm[..., None]) * valid[a][..., None]  # (A, M, K)
         nk = resp.sum(axis=1) + 10 * _EPS  # (A, K)
         mu = np.matmul(resp.transpose(0, 2, 1), x[a]) / nk[..., None]  # (A, K, D)
@@ -245,5 +247,5 @@ def _batch_log_prob(
     y = np.matmul(x, p).reshape(g_n, x.shape[1], k, d)
     y -= np.einsum("gkd,gkde->gke", means, prec_chol)[:, None]
     log_det = np.log(np.diagonal(prec_chol, axis1=2, axis2=3)).sum(axis=2)  # (G, K)
-    log_prob = -0.5 * (d * math.log(2 * math.pi) + (y * y).sum(axis=3))
+    log_prob = -0.5 * (d * math.log(2 * math.pi) + last_sum(y * y))
     return np.asarray(log_prob + (log_det + np.log(weights))[:, None, :])

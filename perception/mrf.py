@@ -43,7 +43,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from perception.gmm import ColourGmm, fit_all
-from perception.rows import unique_rows
+from perception.rows import last_min, last_sum, unique_rows
 from perception.threads import one_thread
 
 log = logging.getLogger(__name__)
@@ -132,7 +132,7 @@ def knn_graph(points: np.ndarray, lab: np.ndarray, cfg: MrfConfig) -> Graph:
     a, b = np.minimum(i[ok], j[ok]), np.maximum(i[ok], j[ok])
     e, _, _ = unique_rows(np.stack([a, b], axis=1))
     e = e[e[:, 0] != e[:, 1]]
-    diff2 = np.sum((lab[e[:, 0]] - lab[e[:, 1]]) ** 2, axis=1)
+    diff2 = last_sum((lab[e[:, 0]] - lab[e[:, 1]]) ** 2)
     beta = 1.0 / (2.0 * max(float(diff2.mean()) if len(diff2) else 1.0, 1e-6))
     w = cfg.smoothness * np.exp(-beta * diff2)
     return Graph(e.astype(np.int32), w.astype(np.float64))
@@ -316,7 +316,7 @@ def _run_mrf(
         # gated, dead and unusable labels (and costs past the clamp) stay marked impossible
         # after the shift, so that each part's cut sees only the labels possible in it
         impossible = unary >= cfg.max_cost
-        unary -= unary.min(axis=1, keepdims=True)
+        unary -= last_min(unary)[:, None]
         np.clip(unary, 0.0, cfg.max_cost, out=unary)
         unary[impossible] = cfg.max_cost
         new = sites.cut(unary, cfg.max_cost)

@@ -6,7 +6,10 @@ sort of one int64 per row; for the grid cells and index pairs the segmentation d
 (lexicographic) order. Likewise numpy reduces an (N, K) array along axis 0 (``min``,
 ``max``, ``all(axis=1)``) in a strided loop many times slower than K reductions of one
 column each: :func:`column_min`, :func:`column_max` and :func:`in_box` give the same
-results one column at a time.
+results one column at a time. The same holds for a reduction along a short last axis (the
+K = 3 components or colour channels of an (…, K) array): :func:`last_sum`, :func:`last_max`
+and :func:`last_min` add or compare the K slices one after another, as numpy itself adds
+fewer than eight entries, so the results are the same to the bit.
 """
 
 from __future__ import annotations
@@ -62,4 +65,29 @@ def in_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     for k in range(points.shape[1]):
         col = points[:, k]
         out &= (col > lo[k]) & (col < hi[k])
+    return out
+
+
+def last_sum(a: np.ndarray) -> np.ndarray:
+    """``a.sum(axis=-1)`` of (…, K) ``a``, K ≥ 1, the K slices added in order (bit for bit
+    numpy's sum for K < 8, which adds fewer than eight entries one after another)."""
+    out = np.array(a[..., 0], copy=True)
+    for k in range(1, a.shape[-1]):
+        out += a[..., k]
+    return out
+
+
+def last_max(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=-1)`` of (…, K) ``a``, K ≥ 1, one slice at a time."""
+    out = np.array(a[..., 0], copy=True)
+    for k in range(1, a.shape[-1]):
+        np.maximum(out, a[..., k], out=out)
+    return out
+
+
+def last_min(a: np.ndarray) -> np.ndarray:
+    """``a.min(axis=-1)`` of (…, K) ``a``, K ≥ 1, one slice at a time."""
+    out = np.array(a[..., 0], copy=True)
+    for k in range(1, a.shape[-1]):
+        np.minimum(out, a[..., k], out=out)
     return out

@@ -11,7 +11,16 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 
 from perception.gmm import ColourGmm, fit_all, kmeans_labels
-from perception.rows import column_max, column_min, in_box, row_keys, unique_rows
+from perception.rows import (
+    column_max,
+    column_min,
+    in_box,
+    last_max,
+    last_min,
+    last_sum,
+    row_keys,
+    unique_rows,
+)
 
 
 def _blobs(rng: np.random.Generator, shift: float) -> np.ndarray:
@@ -111,3 +120,18 @@ def test_column_extremes_and_box_are_numpys() -> None:
     np.testing.assert_array_equal(column_min(ints), ints.min(axis=0))
     lo, hi = np.array([-0.5, -1.0, 0.0]), np.array([0.5, 1.0, 2.0])
     np.testing.assert_array_equal(in_box(a, lo, hi), np.all((a > lo) & (a < hi), axis=1))
+
+
+@pytest.mark.parametrize("k", [1, 3, 7, 20])
+def test_last_axis_reductions_are_numpys_to_the_bit(k: int) -> None:
+    rng = np.random.default_rng(k)
+    a = rng.normal(size=(40, 30, k)) * 10.0 ** rng.integers(-8, 8, size=(40, 30, k))
+    a[0, 0, :] = -np.inf
+    np.testing.assert_array_equal(last_max(a), a.max(axis=-1))
+    np.testing.assert_array_equal(last_min(a), a.min(axis=-1))
+    if k < 8:  # numpy adds fewer than eight entries one after another
+        b = np.nan_to_num(a, neginf=0.0)
+        assert np.array_equal(last_sum(b), b.sum(axis=-1))
+        f32 = b.astype(np.float32)
+        assert last_sum(f32).dtype == np.float32
+        assert np.array_equal(last_sum(f32), f32.sum(axis=-1))
