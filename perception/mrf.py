@@ -21,6 +21,8 @@ colour being scored, and the cut runs on each connected part of the graph separa
 the labels that are possible somewhere in it (Potts terms never cross parts, so a label that
 costs ``max_cost`` at every point of a part cannot win there): the cost of the cut grows with
 the points times the labels *near* them, not times every label of the scene.
+Of those, a label that costs every site of the part more than the site's best label plus
+its edges' whole Potts energy is left out too: no minimum gives it to any of them.
 
 With ``nodes`` (:func:`grid_nodes`: the points grouped into cells of ``node_size_m`` that never
 span two 3-D components) each round's cut runs first on the nodes: the same energy restricted
@@ -420,6 +422,12 @@ def cut_by_part(
 ) -> np.ndarray:
     """α-expansion (GCO, Potts) on each part of the graph with the labels possible in it.
 
+    Of those, a label is left out of a part when at every site of the part it costs more
+    than the site's best label plus the Potts energy of all the site's edges (as GCO counts
+    it, :func:`_kept_labels`): moving the site to its best label would save more than any
+    edge costs, so neither a minimum nor a converged expansion gives it that label, and
+    every expansion move on it is wasted.
+
     Args:
         graph: the pairwise graph.
         parts: :func:`graph_parts` of it.
@@ -438,20 +446,54 @@ def cut_by_part(
             continue
         sub = unary[members]
         limit = max_cost if size is None else size[members, None] * max_cost
-        allowed = np.flatnonzero((sub < limit).any(axis=0))
+        possible = sub < limit
+        allowed = np.flatnonzero(possible.any(axis=0))
         if len(allowed) < 2:
             continue
         local[members] = np.arange(len(members))
         e = local[graph.edges[edge_idx]].astype(np.int32)
+        w = graph.weights[edge_idx]
+        # the scale pygco divides the part's costs and weights by before making them integers
+        scale = max(float(np.abs(sub[:, allowed]).max()), float(np.abs(w).max())) + 1e-10
+        kept = _kept_labels(sub, possible, e, w, scale)
+        if len(kept) < 2:
+            labels[members] = kept[0]
+            continue
         cut = gco.cut_general_graph(
             e,
-            graph.weights[edge_idx],
-            np.ascontiguousarray(sub[:, allowed]),
-            1.0 - np.eye(len(allowed)),
+            w,
+            np.ascontiguousarray(sub[:, kept]),
+            1.0 - np.eye(len(kept)),
             n_iter=-1,
             algorithm="expansion",
             # no init_labels: GCO sets them one site at a time from Python (slow), and
             # expansion from its default start reaches the same labelling here
+            down_weight_factor=scale,
         )
-        labels[members] = allowed[np.asarray(cut, dtype=np.int64)]
+        labels[members] = kept[np.asarray(cut, dtype=np.int64)]
     return labels
+
+
+def _kept_labels(
+    unary: np.ndarray, possible: np.ndarray, edges: np.ndarray, weights: np.ndarray, scale: float
+) -> np.ndarray:
+    """The labels of a part (``unary``, ``possible`` (M, L), its ``edges`` and ``weights``)
+    that some site may take in a minimum of GCO's integer energy, sorted.
+
+    pygco makes a cost ``⌊c / scale · 10⁵⌋`` and a Potts weight ``⌊w / scale · 10³⌋ · 10²`` in
+    the same units; a label is dropped at a site when it costs more than the best label plus
+    the site's edges' energy, with two units to spare for the truncation.
+    """
+    unit = scale / _UNARY_PRECISION
+    energy = (weights / scale * _PAIRWISE_PRECISION).astype(np.intc) * (unit * _SMOOTH_PRECISION)
+    reach = np.bincount(edges.ravel(), np.repeat(energy, 2), len(unary))
+    best = np.min(unary, axis=1)
+    kept = possible & (unary - best[:, None] <= (reach + 2 * unit)[:, None])
+    return np.flatnonzero(kept.any(axis=0))
+
+
+# pygco's integer precision of float costs: the costs over the scale times 10⁵, the Potts
+# weights over the scale times 10³, the smoothness (1 for Potts) times 10²
+_UNARY_PRECISION = 100000
+_PAIRWISE_PRECISION = 1000
+_SMOOTH_PRECISION = 100

@@ -157,3 +157,28 @@ def test_mrf_on_nodes_puts_the_boundary_between_points_not_cells() -> None:
     assert agree > 0.98  # labelling whole cells could reach at most ~0.92 here
     straddle = nodes[(pts[:, 0] > 0.03) & (pts[:, 0] < 0.04)]
     assert any(len(np.unique(out[nodes == k])) == 2 for k in np.unique(straddle))
+
+
+def test_labels_no_minimum_takes_are_left_out_of_the_cut() -> None:
+    from perception.mrf import _kept_labels
+
+    pts, lab = _apart_blobs(4)
+    g = knn_graph(pts[:150], lab[:150], MrfConfig())
+    rng = np.random.default_rng(5)
+    unary = rng.uniform(0.0, 2.0, (150, 4))
+    unary[:, 2] += 200.0  # far beyond what a site's edges can cost (≤ 3 each)
+    unary[0, 3] = 0.0  # label 3 dear everywhere but at one site, where it is the best
+    unary[1:, 3] += 200.0
+    unary[5, 1] = 1000.0  # impossible at one site
+    possible = unary < 1000.0
+    kept = _kept_labels(unary, possible, g.edges, g.weights, 1000.0 + 1e-10)
+    assert kept.tolist() == [0, 1, 3]
+    # the cut without the dropped label is the cut with it
+    import gco
+
+    whole = gco.cut_general_graph(
+        g.edges, g.weights, unary, 1.0 - np.eye(4), n_iter=-1, algorithm="expansion"
+    )
+    parts = cut_by_part(g, graph_parts(g, 150), unary, 1000.0)
+    assert not np.any(parts == 2)
+    np.testing.assert_array_equal(parts, np.asarray(whole))
