@@ -427,6 +427,7 @@ def cut_by_part(
     it, :func:`_kept_labels`): moving the site to its best label would save more than any
     edge costs, so neither a minimum nor a converged expansion gives it that label, and
     every expansion move on it is wasted.
+    A part whose sites' cheapest labels cut no edge of any (integer) energy is left at them.
 
     Args:
         graph: the pairwise graph.
@@ -459,6 +460,10 @@ def cut_by_part(
         if len(kept) < 2:
             labels[members] = kept[0]
             continue
+        best = labels[members]
+        joined = (w / scale * _PAIRWISE_PRECISION).astype(np.intc) > 0  # of some energy
+        if np.array_equal(best[e[joined, 0]], best[e[joined, 1]]):
+            continue  # every site at its cheapest label, no edge cut: the minimum
         cut = gco.cut_general_graph(
             e,
             w,

@@ -182,3 +182,28 @@ def test_labels_no_minimum_takes_are_left_out_of_the_cut() -> None:
     parts = cut_by_part(g, graph_parts(g, 150), unary, 1000.0)
     assert not np.any(parts == 2)
     np.testing.assert_array_equal(parts, np.asarray(whole))
+
+
+def test_a_part_at_its_cheapest_labels_cutting_no_edge_is_left_there(monkeypatch) -> None:
+    import perception.mrf as mrf
+
+    pts, lab = _apart_blobs(6)
+    g = knn_graph(pts, lab, MrfConfig())
+    unary = np.full((300, 3), 1000.0)
+    unary[:150, 0] = 0.0  # first blob: label 0 cheapest, label 1 a little dearer
+    unary[:150, 1] = 0.5
+    unary[150:, 1] = 0.0  # second blob: label 1, label 2 close, label 0 at the cut
+    unary[150:, 2] = 0.1
+    unary[150:155, 1] = 0.3  # a few sites prefer 2: an edge cut, the cut must run
+    calls: list[int] = []
+    real = mrf.gco.cut_general_graph
+
+    def counted(*args: object, **kwargs: object) -> np.ndarray:
+        calls.append(1)
+        return np.asarray(real(*args, **kwargs))
+
+    monkeypatch.setattr(mrf.gco, "cut_general_graph", counted)
+    out = cut_by_part(g, graph_parts(g, 300), unary, 1000.0)
+    assert len(calls) == 1  # only the second blob's part
+    assert np.all(out[:150] == 0)
+    assert np.all(out[155:] == 1)
