@@ -11,7 +11,8 @@ for objects verified by pushing), :mod:`perception.comoving` (what moved with a 
 :mod:`perception.convexity` (convex-part seeds between touching and stacked objects),
 :mod:`perception.baseline` (Euclidean clustering, for comparison); their helpers
 :mod:`perception.gmm` (the MRF's colour mixtures), :mod:`perception.rows` (unique integer
-rows) and :mod:`perception.threads` (one BLAS/OpenMP thread inside a block).
+rows, reductions along a short axis) and :mod:`perception.threads` (one BLAS/OpenMP thread
+inside a block).
 
 The dialog's side (§V): :mod:`perception.attributes` (colour names, places),
 :mod:`perception.features` and :mod:`perception.ranker` (which segments are probably wrong),

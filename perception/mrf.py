@@ -422,12 +422,10 @@ def cut_by_part(
 ) -> np.ndarray:
     """α-expansion (GCO, Potts) on each part of the graph with the labels possible in it.
 
-    Of those, a label is left out of a part when at every site of the part it costs more
-    than the site's best label plus the Potts energy of all the site's edges (as GCO counts
-    it, :func:`_kept_labels`): moving the site to its best label would save more than any
-    edge costs, so neither a minimum nor a converged expansion gives it that label, and
-    every expansion move on it is wasted.
-    A part whose sites' cheapest labels cut no edge of any (integer) energy is left at them.
+    Of those, a label is left out of a part when at every site it costs more than the site's
+    best label plus its edges' whole Potts energy (:func:`_kept_labels`): no minimum and no
+    converged expansion gives it there. A part whose sites' cheapest labels cut no edge of
+    any (integer) energy is left at them: that is its minimum.
 
     Args:
         graph: the pairwise graph.
@@ -483,12 +481,10 @@ def _kept_labels(
     unary: np.ndarray, possible: np.ndarray, edges: np.ndarray, weights: np.ndarray, scale: float
 ) -> np.ndarray:
     """The labels of a part (``unary``, ``possible`` (M, L), its ``edges`` and ``weights``)
-    that some site may take in a minimum of GCO's integer energy, sorted.
-
-    pygco makes a cost ``⌊c / scale · 10⁵⌋`` and a Potts weight ``⌊w / scale · 10³⌋ · 10²`` in
-    the same units; a label is dropped at a site when it costs more than the best label plus
-    the site's edges' energy, with two units to spare for the truncation.
-    """
+    that some site may take in a minimum of GCO's integer energy, sorted: pygco makes a cost
+    ``⌊c / scale · 10⁵⌋`` and a Potts weight ``⌊w / scale · 10³⌋ · 10²`` in the same units; a
+    label is dropped at a site costing more than the best label plus the site's edges' energy
+    (two units to spare for the truncation)."""
     unit = scale / _UNARY_PRECISION
     energy = (weights / scale * _PAIRWISE_PRECISION).astype(np.intc) * (unit * _SMOOTH_PRECISION)
     reach = np.bincount(edges.ravel(), np.repeat(energy, 2), len(unary))
@@ -497,8 +493,7 @@ def _kept_labels(
     return np.flatnonzero(kept.any(axis=0))
 
 
-# pygco's integer precision of float costs: the costs over the scale times 10⁵, the Potts
-# weights over the scale times 10³, the smoothness (1 for Potts) times 10²
+# pygco's integer precision: costs / scale · 10⁵, weights / scale · 10³, smoothness · 10²
 _UNARY_PRECISION = 100000
 _PAIRWISE_PRECISION = 1000
 _SMOOTH_PRECISION = 100
