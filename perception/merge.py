@@ -190,7 +190,8 @@ def merge_neighbours(
     normals: np.ndarray | None = None,
     near: NearPairs | None = None,
 ) -> np.ndarray:
-    """(N,) int64 labels after merging neighbours joined by a convex seam of one colour.
+    """(N,) int64 labels after merging neighbours joined by a convex seam of one colour (the
+    seam graph is not built when no two segments come within ``adjacency_m``: none can merge).
 
     Args:
         points: (N, 3) positions, metres.
@@ -213,7 +214,7 @@ def merge_neighbours(
             "must have one row per point"
         )
     ids = [int(i) for i in np.unique(labels) if i > 0]
-    if not cfg.enabled or len(ids) < 2:
+    if not cfg.enabled or len(ids) < 2 or not _touching(points, labels, cfg.convexity, near):
         return labels.copy()
     seams = seam_graph(points, lab, labels, viewpoint, cfg.convexity, normals, near)
     group = {i: i for i in ids}
@@ -232,6 +233,17 @@ def merge_neighbours(
         if g != k:
             out[labels == k] = g
     return out
+
+
+def _touching(
+    points: np.ndarray, labels: np.ndarray, cfg: ConvexityConfig, near: NearPairs | None
+) -> bool:
+    """Whether two segments of ``labels`` (N,) come within ``cfg.adjacency_m``: without that
+    no patch of one is adjacent to a patch of another, and nothing can merge."""
+    fg = labels > 0
+    pairs = pairs_within(np.asarray(points, np.float64)[fg], cfg.adjacency_m, near, fg)
+    own = labels[fg]
+    return bool(np.any(own[pairs[:, 0]] != own[pairs[:, 1]]))
 
 
 def merge_neighbours_rgb(

@@ -152,3 +152,32 @@ def test_rows_must_match() -> None:
     pts = np.zeros((4, 3))
     with pytest.raises(ValueError, match="one row per point"):
         merge_neighbours(pts, rgb_to_lab(np.zeros((3, 3))), np.ones(4, int), CAMERA)
+
+
+def test_segments_that_touch_nowhere_skip_the_seam_graph(monkeypatch: pytest.MonkeyPatch) -> None:
+    import perception.merge as merge
+
+    calls: list[int] = []
+    real = merge.seam_graph
+
+    def counted(*args: object, **kwargs: object) -> merge.SeamGraph:
+        calls.append(1)
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(merge, "seam_graph", counted)
+    a = _box((-0.10, -0.05, 0.0), (-0.02, 0.05, 0.1))
+    b = _box((0.02, -0.05, 0.0), (0.10, 0.05, 0.1))  # 4 cm apart
+    pts, col, lab = _cloud(
+        [(np.concatenate(list(a.values())), 1, (0.5, 0.5, 0.5)), (b["top"], 2, (0.5, 0.5, 0.5))]
+    )
+    np.testing.assert_array_equal(merge_neighbours_rgb(pts, col, lab, CAMERA), lab)
+    assert not calls
+    box = _box((-0.08, -0.05, 0.0), (0.08, 0.05, 0.1))  # one box in two segments: they touch
+    pts, col, lab = _cloud(
+        [
+            (box["top"], 1, (0.80, 0.30, 0.20)),
+            (np.concatenate([box["front"], box["right"]]), 2, (0.65, 0.24, 0.16)),
+        ]
+    )
+    assert _n_segments(merge_neighbours_rgb(pts, col, lab, CAMERA)) == 1
+    assert len(calls) == 1
