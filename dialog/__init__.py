@@ -8,7 +8,8 @@
 - :mod:`dialog.interpreter` — best phrase sequence in the words; fillers, repairs;
   :mod:`dialog.wordlists` — the words it skips, drops or reads as changing a meaning;
   :mod:`dialog.spelling` — typing and recognition slips; :mod:`dialog.answer_parts` — what
-  an answer's phrases say, part by part.
+  an answer's phrases say, part by part; :mod:`dialog.told_counts` — counts told from the
+  robot's ("one missing", "one of them is two objects").
 - :mod:`dialog.contextualizer` — ellipsis, anaphora, yes/no, barge-in awareness.
 - :mod:`dialog.action_manager` — dialog state, referring expressions, disambiguation.
 - :mod:`dialog.vocalizer` — robot acts → words.
@@ -55,6 +56,7 @@ __all__ = [
     "speech_config",
     "spelling",
     "tokens",
+    "told_counts",
     "vocalizer",
     "wordlists",
 ]

@@ -7,7 +7,7 @@ action, and whether the words were only partly understood or deny what they name
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from bus.acts import ObjectRef, Relation
 from dialog.concepts import Concept
@@ -19,6 +19,7 @@ __all__ = [
     "DETERMINERS",
     "ORDINALS",
     "Parts",
+    "denial_before_but",
     "denied_after_naming",
     "fits",
     "names_its_split",
@@ -212,3 +213,25 @@ def restated_count(p: Parts) -> int | None:
     said_n = [x for x in (n, p.count, p.number) if x is not None]
     # one count said once: "yes, two, but one of them is two" says two things
     return said_n[0] if len(said_n) == 1 else None
+
+
+def denial_before_but(interp: Interpretation) -> Interpretation:
+    """A denial of the pair asked ("they are not one object") ends at "but": what follows is
+    a claim of its own ("… but the yellow and the red are"), read as after "no, but"."""
+    if "but" not in interp.words:
+        return interp
+    cut = interp.words.index("but")
+    before = [k for k, (_, b) in enumerate(interp.spans) if b <= cut]
+    after = [k for k, (a, _) in enumerate(interp.spans) if a > cut]
+    if not before or not after or len(before) + len(after) != len(interp.concepts):
+        return interp
+    kinds = {interp.concepts[k].kind for k in before}
+    if "Separate" not in kinds or not kinds <= {"Yes", "No", "Separate"}:
+        return interp
+    if not any(interp.concepts[k].kind in ("Objects", "Merge") for k in after):
+        return interp
+    start = interp.spans[before[0]][0]
+    end = interp.spans[before[-1]][1]
+    concepts = (Concept("No"), *(interp.concepts[k] for k in after))
+    spans = ((start, end), *(interp.spans[k] for k in after))
+    return replace(interp, concepts=concepts, spans=spans)

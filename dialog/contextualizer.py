@@ -25,6 +25,7 @@ from dialog.answer_parts import (
     COPULA,
     ORDINALS,
     Parts,
+    denial_before_but,
     denied_after_naming,
     fits,
     names_its_split,
@@ -39,6 +40,7 @@ from dialog.answer_parts import (
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
 from dialog.refs import ANAPHORA, concept_to_ref, same_description
+from dialog.told_counts import one_of_them, told_by_one_of_them
 from dialog.wordlists import ACTION_VERBS
 
 # Robot acts after which the person is expected to answer.
@@ -82,28 +84,6 @@ class _Undecided:
 UNDECIDED = _Undecided()
 
 
-def _denial_before_but(interp: Interpretation) -> Interpretation:
-    """A denial of the pair asked ("they are not one object") ends at "but": what follows is
-    a claim of its own ("… but the yellow and the red are"), read as after "no, but"."""
-    if "but" not in interp.words:
-        return interp
-    cut = interp.words.index("but")
-    before = [k for k, (_, b) in enumerate(interp.spans) if b <= cut]
-    after = [k for k, (a, _) in enumerate(interp.spans) if a > cut]
-    if not before or not after or len(before) + len(after) != len(interp.concepts):
-        return interp
-    kinds = {interp.concepts[k].kind for k in before}
-    if "Separate" not in kinds or not kinds <= {"Yes", "No", "Separate"}:
-        return interp
-    if not any(interp.concepts[k].kind in ("Objects", "Merge") for k in after):
-        return interp
-    start = interp.spans[before[0]][0]
-    end = interp.spans[before[-1]][1]
-    concepts = (Concept("No"), *(interp.concepts[k] for k in after))
-    spans = ((start, end), *(interp.spans[k] for k in after))
-    return replace(interp, concepts=concepts, spans=spans)
-
-
 class Contextualizer:
     """Keeps the dialog history and contextualizes the person's interpretations."""
 
@@ -111,6 +91,24 @@ class Contextualizer:
         self.history: list[tuple[str, DialogAct]] = []
         self.last_robot: RobotTurn | None = None
         self.focus: ObjectRef | None = None
+        #: the count of the scene the analysis asks the person to check ("is this correct?"
+        #: says none): what "one missing" is told from
+        self.shown: int | None = None
+
+    def analysis_said(self, acts: tuple[DialogAct, ...]) -> None:
+        """Note the count of the scene the analysis shows or checks."""
+        for a in acts:
+            if a.kind == ActKind.SCENE:
+                self.shown = len(a.objects)
+            elif a.kind == ActKind.CHECK_SCENE and a.nobjects is not None:
+                self.shown = a.nobjects
+
+    def _stated(self) -> int | None:
+        """The count the robot's count check is about (said, or shown), else None."""
+        R = self.last_robot.act if self.last_robot is not None else None
+        if R is None or R.kind != ActKind.CHECK_SCENE:
+            return None
+        return R.nobjects if R.nobjects is not None else self.shown
 
     # ------------------------------------------------------------------ self-monitoring
 
@@ -159,16 +157,24 @@ class Contextualizer:
         if not interp.understood:
             return None
         interp = self._places_for_which(interp)
-        interp = _denial_before_but(interp)
+        interp = denial_before_but(interp)
         p = parts_of(interp.concepts)
         said_yes = any(
             c.kind == "Yes" and any(w not in COPULA for w in interp.words[a:b])
             for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
         )
         commanded = any(w in ACTION_VERBS for w in interp.words)
-        act = self._decide(
-            replace(p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded)
-        )
+        held = one_of_them(interp)  # "one of them is two objects": one segment, not the scene
+        if held is not None:
+            turn = self.last_robot
+            R = turn.act if turn is not None else None
+            act = told_by_one_of_them(R, turn is not None and turn.complete, self._stated(), held)
+        else:
+            act = self._decide(
+                replace(
+                    p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded
+                )
+            )
         if act is None:
             return None
         if act.kind in CHANGING and partly_understood(interp):
@@ -369,7 +375,7 @@ class Contextualizer:
             return DialogAct(ActKind.NEG_FEEDBACK)
         if p.delta is not None:
             # "you missed one", "one too many": only the robot's own count tells how many
-            said = R.nobjects if R is not None and R.kind == ActKind.CHECK_SCENE else None
+            said = self._stated()
             if said is None or p.objects:
                 return None
             total = said + p.delta

@@ -146,7 +146,7 @@ class ContextualizerModule(Module):
     """Committed hypotheses → the person's :class:`UserAct` in context; monitors delivery."""
 
     name = "contextualizer"
-    takes = (Hypothesis, Delivered)
+    takes = (Hypothesis, Delivered, AnalysisActs)
     gives = (UserAct,)
 
     def __init__(self, contextualizer: Contextualizer | None = None) -> None:
@@ -155,6 +155,9 @@ class ContextualizerModule(Module):
     def process(self, edit: Edit) -> list[Edit]:
         """See :class:`Module`."""
         p = edit.iu.payload
+        if isinstance(p, AnalysisActs):
+            self.ctx.analysis_said(p.acts)
+            return []
         if isinstance(p, Delivered):
             u = p.utterance
             self.ctx.robot_said(u.act, len(u.words), p.words_delivered, u.content_end)

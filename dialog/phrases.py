@@ -335,7 +335,10 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " [than (that | this | you said | you think | you counted | you see)]"
         " | (you | you have) (missed | forgot | overlooked) {by:Number} [objects | things"
         " | items | boxes] | you are missing {by:Number} [objects | things | items | boxes]"
-        " | {by:Number} too few",
+        " | {by:Number} too few"
+        # "there's still one missing", "two (objects) are missing", "one missing"
+        " | [there (is | are)] {by:Number} [object | objects | thing | things | item | items"
+        " | box | boxes] [(is | are | was | were)] missing",
         generate=False,
         speech=False,
     ),
@@ -353,7 +356,10 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Fewer",
         "{by:Number} (less | fewer) [objects | things | items | boxes]"
         " [than (that | this | you said | you think | you counted | you see)]"
-        " | [you counted] {by:Number} [object | thing | box | objects | things | boxes] too many",
+        " | [you counted] {by:Number} [object | thing | box | objects | things | boxes] too many"
+        # "one extra", "you have one extra (segment)": the robot counted that many too many
+        " | [you (have | counted | see | said)] {by:Number} extra [object | thing | box | objects"
+        " | things | boxes | segment | segments | one | ones]",
         generate=False,
         speech=False,
     ),
@@ -429,8 +435,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Yes",
         "([there is] nothing [is] (wrong | missing | to (change | fix | correct)) | none [of them]"
-        " [is | are] wrong | no (mistake | mistakes | problem | problems | error | errors"
-        " | complaints) | i agree | agreed)",
+        " [is | are] (wrong | missing) | no (mistake | mistakes | problem | problems | error"
+        " | errors | complaints) | i agree | agreed)",
         generate=False,
         speech=False,
     ),

@@ -344,5 +344,6 @@ ATTRIBUTE_LEAD = frozenset(
     | {"the", "same", "similar", "matching"}
 )
 
-#: Words after a number that make it relative to another count ("one more", "two fewer").
-COMPARATIVES = frozenset({"more", "less", "fewer"})
+#: Words after a number that make it relative to another count ("one more", "two fewer",
+#: "one missing", "one extra", "one too many"): the number is never a count of its own.
+COMPARATIVES = frozenset({"more", "less", "fewer", "missing", "extra", "too"})

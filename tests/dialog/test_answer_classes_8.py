@@ -1,0 +1,120 @@
+"""Classes two new people found typing their own answers (#33, blind rounds 633 / 733): a
+number said with "missing", "extra", "too few / many" is told from the robot's count (never
+a count of its own), and "one of them is two objects" is one segment holding two.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from bus.acts import ActKind, DialogAct
+from dialog.session import DialogSession
+from perception.attributes import distinguishing_refs
+
+#: a learn23-like table (x right, y away, metres): three segments, three colours
+THREE = [
+    (1, "yellow", ["leftmost"], (-0.20, 0.0), 1e-3),
+    (2, "red", ["middle"], (0.0, 0.0), 1e-3),
+    (3, "orange", ["rightmost"], (0.20, 0.0), 1e-3),
+]
+
+
+def _session(scene: list, question: DialogAct) -> DialogSession:
+    s = DialogSession()
+    for u in s.from_analysis(
+        [DialogAct(ActKind.SCENE, objects=distinguishing_refs(scene)), question]
+    ):
+        s.delivered(u)
+    return s
+
+
+def _act(s: DialogSession, text: str) -> DialogAct | None:
+    t = s.hear_text(text)
+    for u in t.utterances:
+        s.delivered(u)
+    return t.user
+
+
+def _count(act: DialogAct | None) -> int | None:
+    assert act is not None and act.kind == ActKind.ASSERT_SCENE, act
+    return act.nobjects
+
+
+# ---------------------------------------------------------------- 1 told from the robot's count
+
+
+@pytest.mark.parametrize(
+    ("text", "total"),
+    [
+        ("no, there's still one missing", 4),
+        ("one missing", 4),
+        ("there is one object missing", 4),
+        ("one is still missing", 4),
+        ("two are missing", 5),
+        ("one too few", 4),
+        ("you missed one", 4),
+        ("there's one more", 4),
+        ("one extra", 2),
+        ("you have one extra segment", 2),
+        ("one too many", 2),
+        ("you counted two too many", 1),
+    ],
+)
+def test_a_number_told_from_the_stated_count_is_never_a_count_of_its_own(
+    text: str, total: int
+) -> None:
+    s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    assert _count(_act(s, text)) == total
+
+
+@pytest.mark.parametrize(
+    ("text", "total"),
+    [("no, there's still one missing", 4), ("one too many", 2), ("one missing", 4)],
+)
+def test_is_this_correct_is_told_from_the_count_shown(text: str, total: int) -> None:
+    # "Is this correct?" says no count: the one shown (the analysis's check) is the base
+    s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    s.manager.claimed_count = 3  # the person said three before: the robot asks without it
+    for u in s.from_analysis([DialogAct(ActKind.CHECK_SCENE, nobjects=3)]):
+        assert u.text == "Is this correct?"
+        s.delivered(u)
+    assert _count(_act(s, text)) == total
+
+
+def test_with_no_count_known_a_relative_number_is_not_a_count() -> None:
+    s = DialogSession()  # no scene shown, a split question: nothing to count from
+    q = DialogAct(ActKind.REQUEST_RESEGMENT, object=None, nobjects=2)
+    for u in s.from_analysis([q]):
+        s.delivered(u)
+    for text in ("one missing", "one too many", "one extra"):
+        act = _act(s, text)
+        assert act is None or act.kind != ActKind.ASSERT_SCENE, (text, act)
+
+
+@pytest.mark.parametrize(
+    ("text", "total"),
+    [
+        ("no, one of them is two boxes", 4),
+        ("one of them is two objects", 4),
+        ("one of those is actually three things", 5),
+        ("no, one of these is two boxes", 4),
+        ("one segment is two objects", 4),
+    ],
+)
+def test_one_of_them_holding_two_adds_to_the_stated_count(text: str, total: int) -> None:
+    s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    assert _count(_act(s, text)) == total
+
+
+def test_one_of_them_at_a_split_question_is_asked_again() -> None:
+    # which segment "one of them" is, is not known at a question about one segment
+    s = _session(THREE, DialogAct(ActKind.REQUEST_RESEGMENT, object=None, nobjects=2))
+    assert _act(s, "one of them is two objects") is None
+
+
+def test_a_plain_count_and_a_pronoun_one_are_unchanged() -> None:
+    s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    assert _count(_act(s, "four")) == 4
+    s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    act = _act(s, "nothing is missing")
+    assert act is not None and act.kind == ActKind.CONFIRM_SCENE, act
