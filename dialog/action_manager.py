@@ -271,11 +271,16 @@ class ActionManager:
             if r.color is None and len(colours) == 1:
                 r = ObjectRef(color=next(iter(colours)), place=r.place, size=r.size)
             picked.update(i for i in self.resolve(r, cands))
+        known = [o.id for o in merge.objects if o.id is not None]
+        if len(picked) == 2 and len(cands) > 2 and len(known) == 1:
+            # "the white one" with two white segments among the candidates: which of those two
+            asked = self._which_merge(merge, known[0], sorted(picked))
+            if asked is not None:
+                return asked
         if len(picked) != 1:
             # a one-segment answer naming neither candidate is not a split of another one
             return self._not_understood() if act.kind == ActKind.ASSERT_RESEGMENT else None
         self.which = None
-        known = [o.id for o in merge.objects if o.id is not None]
         out = DialogAct(
             ActKind.ASSERT_MERGE,
             objects=[ObjectRef(id=i) for i in (*known, *picked)],
@@ -347,8 +352,9 @@ class ActionManager:
             self.last_question = ask
             return Decision(to_say=[ask])
         if len(pool) == 2:
-            among = [s for s in self.segments if s.id in pool]
-            refs = [self.describe(i, among) for i in pool]
+            # named among all segments, as the robot's other questions name them: "the yellow
+            # segment" of the two offered is ambiguous when another yellow one is on the table
+            refs = [self.describe(i) for i in pool]
             if not _same(refs[0], refs[1]):
                 ask = DialogAct(
                     ActKind.REQUEST_RESEGMENT,
@@ -373,10 +379,12 @@ class ActionManager:
             for s in self.segments
             if s.id is not None and s.id != known and (rest.is_empty() or describes(rest, s))
         ]
-        if len(pool) != 1 or self.failures + 1 > self.config.max_failures:
+        if not pool or self.failures + 1 > self.config.max_failures:
             return self._not_seen(ref, act, suggest=False)
         self.failures += 1
         said = ObjectRef(color=ref.color, place=ref.place, size=ref.size)
+        if len(pool) >= 2:
+            return self._which_unseen(act, known, pool, said)
         pair = DialogAct(
             ActKind.REQUEST_MERGE, objects=[ObjectRef(id=known), ObjectRef(id=pool[0])]
         )
@@ -384,6 +392,26 @@ class ActionManager:
         ask = self._surface(pair)
         assert ask is not None
         return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
+
+    def _which_unseen(
+        self, act: DialogAct, known: int, pool: list[int], said: ObjectRef
+    ) -> Decision:
+        """The other segment of a merge pair said in a colour the robot does not see, with
+        several segments it may be: "Sorry, I do not see the purple segment. Which one do you
+        mean, A or B?" for two, "I don't see the purple segment — which one do you mean?" for
+        more. Asked as a which question (never a merge question): a yes names no segment, so
+        it neither merges nor splits; the answer naming one completes the pair."""
+        if len(pool) == 2:
+            asked = self._which_merge(act, known, pool)
+            if asked is not None:
+                return Decision(
+                    to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *asked.to_say]
+                )
+        ask = DialogAct(ActKind.REQUEST_RESEGMENT, objects=[said])
+        merge = DialogAct(ActKind.ASSERT_MERGE, objects=[ObjectRef(id=known)], text=act.text)
+        self.which = (merge, pool)
+        self.last_question = ask
+        return Decision(to_say=[ask])
 
     def _not_understood(self) -> Decision:
         self.failures += 1
@@ -422,8 +450,7 @@ class ActionManager:
             )
             return Decision(to_analysis=[out])
         if len(cands) >= 2:
-            pool = [s for s in self.segments if s.id in cands]
-            refs = [self.describe(c, pool) for c in cands[:2]]
+            refs = [self.describe(c) for c in cands[:2]]
             if not _same(refs[0], refs[1]):
                 ask = DialogAct(
                     ActKind.REQUEST_RESEGMENT,

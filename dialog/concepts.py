@@ -90,6 +90,7 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         "NotUnderstood": "RobotAct",
         "NotSeen": "RobotAct",
         "AskMean": "RobotAct",
+        "AskWhichOf": "RobotAct",
         "GiveUp": "RobotAct",
     }
 )

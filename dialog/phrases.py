@@ -693,6 +693,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("NotUnderstood", "sorry , i did not understand", user=False),
     _p("NotSeen", "sorry , i do not see {object:Object}", user=False),
     _p("AskMean", "i don't see {a:Object} — do you mean {object:Object}", user=False),
+    _p("AskWhichOf", "i don't see {a:Object} — which one do you mean", user=False),
     _p("GiveUp", "sorry , i will leave it as it is", user=False),
 )
 

@@ -16,7 +16,16 @@ from dialog.grammar import DEFAULT_GRAMMAR, PUNCTUATION, Grammar
 from dialog.refs import ANAPHORA, RELATION_CONCEPT, ref_to_concept
 
 QUESTIONS = frozenset(
-    {"CheckScene", "CheckEmpty", "AskSplit", "AskRelation", "AskWhich", "AskMerge", "AskMean"}
+    {
+        "CheckScene",
+        "CheckEmpty",
+        "AskSplit",
+        "AskRelation",
+        "AskWhich",
+        "AskMerge",
+        "AskMean",
+        "AskWhichOf",
+    }
 )
 
 
@@ -68,6 +77,9 @@ def act_to_concept(act: DialogAct) -> Concept:
                 "AskMean",
                 {"a": ref_to_concept(act.objects[0]), "object": ref_to_concept(act.object)},
             )
+        if len(act.objects) == 1:
+            # a description the robot does not see, and too many segments it may mean to list
+            return Concept("AskWhichOf", {"a": ref_to_concept(act.objects[0])})
         obj = act.object if act.object is not None else ObjectRef(ref=ANAPHORA)
         if act.relation is not None:
             args: dict[str, Concept | int] = {"relation": Concept(RELATION_CONCEPT[act.relation])}

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from bus.acts import ActKind, DialogAct
+from bus.acts import ActKind, DialogAct, ObjectRef
 from dialog.session import DialogSession
 from perception.attributes import distinguishing_refs
 
@@ -118,3 +118,108 @@ def test_a_plain_count_and_a_pronoun_one_are_unchanged() -> None:
     s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
     act = _act(s, "nothing is missing")
     assert act is not None and act.kind == ActKind.CONFIRM_SCENE, act
+
+
+# ---------------------------------------------------------------- 2 a colour the robot does not see
+
+#: a learn30-like table: two yellow segments at the sides, a grey one between them
+YGY = [
+    (1, "yellow", ["leftmost"], (-0.20, 0.0), 1e-3),
+    (2, "grey", ["middle"], (0.0, 0.0), 1e-3),
+    (3, "yellow", ["rightmost"], (0.20, 0.0), 1e-3),
+]
+#: a learn36-like table: two white segments told apart by front / back
+FIVE = [
+    (1, "red", ["leftmost"], (-0.25, 0.0), 1e-3),
+    (2, "white", ["back"], (-0.17, 0.30), 1e-3),
+    (3, "grey", ["middle"], (-0.15, 0.20), 1e-3),
+    (4, "white", ["front"], (0.03, -0.05), 1e-3),
+    (5, "yellow", [], (0.05, 0.05), 1e-3),
+]
+
+
+def _split(sid: int) -> DialogAct:
+    return DialogAct(ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=sid), nobjects=2)
+
+
+def _merge(a: int, b: int) -> DialogAct:
+    return DialogAct(ActKind.REQUEST_MERGE, objects=[ObjectRef(id=a), ObjectRef(id=b)])
+
+
+def _turn(s: DialogSession, text: str) -> tuple[list[str], list[DialogAct]]:
+    t = s.hear_text(text)
+    for u in t.utterances:
+        s.delivered(u)
+    return [u.text for u in t.utterances], t.to_analysis
+
+
+def _ids(acts: list[DialogAct]) -> list[tuple[ActKind, set[int | None]]]:
+    return [(a.kind, {o.id for o in [*([a.object] if a.object else []), *a.objects]}) for a in acts]
+
+
+@pytest.mark.parametrize(
+    "unseen", ["no, split the green one", "the blue one", "no, the purple one"]
+)
+def test_the_candidates_for_an_unseen_colour_are_named_apart(unseen: str) -> None:
+    s = _session(YGY, _split(1))  # "So, should I split the leftmost yellow segment?"
+    said, _ = _turn(s, unseen)
+    assert said[-1] == "Which one do you mean, the grey segment or the rightmost yellow segment?"
+    said, acts = _turn(s, "the yellow one")  # the one offered, as the robot named it
+    assert _ids(acts) == [(ActKind.ASSERT_RESEGMENT, {3})]
+
+
+def test_an_answer_fitting_both_candidates_is_asked_again_never_picked() -> None:
+    s = _session(YGY, _split(2))  # about the grey one; the two yellow ones are the others
+    said, _ = _turn(s, "no, split the green one")
+    assert said[-1] == (
+        "Which one do you mean, the leftmost yellow segment or the rightmost yellow segment?"
+    )
+    for answer in ("the yellow one", "yes", "the yellow segment please"):
+        s = _session(YGY, _split(2))
+        _turn(s, "no, split the green one")
+        said, acts = _turn(s, answer)
+        assert acts == [], answer
+        assert said[-1].startswith("Which one do you mean"), (answer, said)
+        _, acts = _turn(s, "the one on the right")
+        assert _ids(acts) == [(ActKind.ASSERT_RESEGMENT, {3})]
+
+
+@pytest.mark.parametrize(
+    "answer",
+    [
+        "no, the purple one and the red one are one object",
+        "the red and the purple are the same object",
+        "no, but the purple one and the red one are",
+    ],
+)
+def test_an_unseen_colour_in_a_merge_answer_is_asked_about(answer: str) -> None:
+    s = _session(FIVE, _merge(2, 3))
+    said, acts = _turn(s, answer)
+    assert acts == [] and said == ["I don't see the purple segment — which one do you mean?"]
+    for no_segment in ("yes", "yes please", "sure"):  # a yes names no segment: nothing changes
+        said, acts = _turn(s, no_segment)
+        assert acts == [], no_segment
+    said, acts = _turn(s, "the white one")  # two white ones: which of those two
+    assert acts == []
+    assert said == ["Which one do you mean, the back white segment or the front white segment?"]
+    _, acts = _turn(s, "the front one")
+    assert _ids(acts) == [(ActKind.ASSERT_MERGE, {1, 4})]
+
+
+def test_an_unseen_colour_in_a_merge_answer_with_two_others_lists_them() -> None:
+    three = [
+        YGY[0],
+        (2, "grey", ["middle"], (0.0, 0.0), 1e-3),
+        (3, "red", ["rightmost"], (0.2, 0.0), 1e-3),
+    ]
+    s = _session(three, _merge(1, 2))
+    said, acts = _turn(s, "no, the purple one and the red one are one object")
+    assert acts == []
+    assert said == [
+        "Sorry, I do not see the purple segment.",
+        "Which one do you mean, the yellow segment or the grey segment?",
+    ]
+    said, acts = _turn(s, "yes")
+    assert acts == []
+    _, acts = _turn(s, "the grey one")
+    assert _ids(acts) == [(ActKind.ASSERT_MERGE, {2, 3})]

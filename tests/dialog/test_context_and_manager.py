@@ -198,7 +198,8 @@ def test_merge_two_segments_named_by_their_shared_colour() -> None:
     # asked about when it cannot resolve them)
     t = s.hear_text("merge the brown one and the blue one")
     assert not t.to_analysis
-    assert t.utterances[0].text == "Sorry, I do not see the blue segment."
+    # the two yellow ones (no place to tell them apart) are too many to list
+    assert t.utterances[0].text == "I don't see the blue segment — which one do you mean?"
 
 
 def test_a_description_that_fits_no_segment_is_answered_and_the_question_repeated() -> None:
