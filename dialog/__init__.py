@@ -9,7 +9,8 @@
   :mod:`dialog.wordlists` — the words it skips, drops or reads as changing a meaning;
   :mod:`dialog.spelling` — typing and recognition slips; :mod:`dialog.answer_parts` — what
   an answer's phrases say, part by part; :mod:`dialog.told_counts` — counts told from the
-  robot's ("one missing", "one of them is two objects").
+  robot's ("one missing", "one of them is two objects"); :mod:`dialog.assessments` — what
+  "looks good", "it looks fine" judge.
 - :mod:`dialog.contextualizer` — ellipsis, anaphora, yes/no, barge-in awareness.
 - :mod:`dialog.action_manager` — dialog state, referring expressions, disambiguation.
 - :mod:`dialog.vocalizer` — robot acts → words.
@@ -35,6 +36,7 @@ __all__ = [
     "action_manager",
     "adapt",
     "answer_parts",
+    "assessments",
     "concepts",
     "console",
     "contextualizer",

@@ -37,6 +37,7 @@ from dialog.answer_parts import (
     same_object,
     unnamed,
 )
+from dialog.assessments import assessed, consents_by_assessment
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
 from dialog.refs import ANAPHORA, concept_to_ref, same_description
@@ -71,10 +72,6 @@ class RobotTurn:
     def complete(self) -> bool:
         """Whether the act's content was delivered."""
         return self.words_delivered >= self.content_end
-
-
-#: Verbs of appearance: a yes said with them judges how something looks.
-APPEARANCE = frozenset({"looks", "look", "seems", "seem", "appears", "appear"})
 
 
 class _Undecided:
@@ -164,17 +161,18 @@ class Contextualizer:
             for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
         )
         commanded = any(w in ACTION_VERBS for w in interp.words)
+        turn = self.last_robot
+        R, complete = (turn.act, turn.complete) if turn is not None else (None, False)
         held = one_of_them(interp)  # "one of them is two objects": one segment, not the scene
         if held is not None:
-            turn = self.last_robot
-            R = turn.act if turn is not None else None
-            act = told_by_one_of_them(R, turn is not None and turn.complete, self._stated(), held)
+            act = told_by_one_of_them(R, complete, self._stated(), held)
         else:
-            act = self._decide(
-                replace(
-                    p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded
-                )
+            p = replace(
+                p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded
             )
+            # "that looks right" to "should I split X?": the proposal assessed, a yes
+            consent = consents_by_assessment(R, complete, interp, p)
+            act = self._decide(consent if consent is not None else p)
         if act is None:
             return None
         if act.kind in CHANGING and partly_understood(interp):
@@ -197,9 +195,10 @@ class Contextualizer:
         return act
 
     def _judged_by_looks(self, interp: Interpretation) -> bool:
-        """Whether a yes said how something looks ("looks fine", "it seems okay") answers a
-        question that proposes a change: it judges the segment as it is, so it is no consent
-        to change it (to "is this correct?" it is a yes)."""
+        """Whether a yes said how the segments look ("it seems okay", "yes, it looks fine")
+        answers a question that proposes a change: it judges them as they are, so it is no
+        consent to change them (to "is this correct?" it is a yes; "looks good", "that looks
+        right" assess the proposal: :mod:`dialog.assessments`)."""
         R = self.last_robot.act if self.last_robot is not None else None
         if R is None or R.kind == ActKind.CHECK_SCENE:
             return False
@@ -207,17 +206,7 @@ class Contextualizer:
             return False  # to a relation question the split is agreed: looks judge the relation
         if not any(c.kind == "Yes" for c in interp.concepts):
             return False
-        other = {
-            k
-            for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
-            if not c.isa("Feedback")
-            for k in range(a, b)
-        }
-        # a yes phrase the repair folded into the first yes still counts ("yes, looks good")
-        return any(
-            interp.words[k] in APPEARANCE and k not in other
-            for k in interp.parsed | {k for a, b in interp.spans for k in range(a, b)}
-        )
+        return assessed(interp) == "segment"
 
     def _places_for_which(self, interp: Interpretation) -> Interpretation:
         """A bare "right" to "which one do you mean, the left … or the right …?" is the place,
@@ -375,6 +364,8 @@ class Contextualizer:
             return DialogAct(ActKind.NEG_FEEDBACK)
         if p.delta is not None:
             # "you missed one", "one too many": only the robot's own count tells how many
+            if (R is None or R.kind != ActKind.CHECK_SCENE) and p.feedback == "No":
+                return UNDECIDED  # "no, another one" to "should I split X?": the no answers
             said = self._stated()
             if said is None or p.objects:
                 return None

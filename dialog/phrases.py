@@ -344,10 +344,10 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "More",
-        "(one | another | an extra | a) (is | was) missing | there is (another | an extra)"
-        " [one | object | thing | box] | (you | you have) (missed | forgot | overlooked)"
-        " (one | another | an object | a box | a thing) | you are missing (one | an object"
-        " | a box | a thing)",
+        "(one | another | an extra | a) (is | was) missing | [there is] (another | an extra)"
+        " (one | object | thing | box) | there is (another | an extra) | (you | you have)"
+        " (missed | forgot | overlooked) (one | another | an object | a box | a thing)"
+        " | you are missing (one | an object | a box | a thing)",
         fixed={"by": number(1)},
         generate=False,
         speech=False,

@@ -253,8 +253,9 @@ class SceneAnalysis:
 
     # ------------------------------------------------------------------ policy
 
-    def _signature(self, segment_id: int) -> Signature:
-        idx = np.flatnonzero(self.seg.labels == segment_id)
+    def _signature(self, segment_id: int, seg: Segmentation | None = None) -> Signature:
+        labels = (seg if seg is not None else self.seg).labels
+        idx = np.flatnonzero(labels == segment_id)
         return (int(idx[0]), len(idx)) if len(idx) else (-1, 0)
 
     def _refuse_pair(self, a: int, b: int) -> None:
@@ -367,6 +368,11 @@ class SceneAnalysis:
             b = int(np.bincount(seg.labels[m]).argmax())
             if a != b and a > 0 and b > 0:
                 seg = self.ops.merge(seg, a, b)
+        # the person just joined these: the joined segment is not proposed for a split in
+        # this dialog (chasing a count said earlier); the person may still ask for one
+        joined = int(np.bincount(seg.labels[masks[0]]).argmax())
+        if joined > 0:
+            self._s.refused.add(self._signature(joined, seg))
         return self._changed(op, seg)
 
     def _add_missing(self) -> list[DialogAct]:

@@ -194,13 +194,14 @@ def test_a_part_of_another_segment_or_denied_never_merges(text: str) -> None:
     ("ctx", "text"),
     [
         ("split_green", "it seems okay"),
-        ("split_green", "looks good"),
-        ("split_green", "yes, looks fine"),
+        ("split_green", "yes, it looks fine"),
         ("split_green", "it looks fine to me"),
-        ("merge", "looks fine to me"),
+        ("merge", "they look fine to me"),
     ],
 )
 def test_how_it_looks_is_no_consent_to_a_change(ctx: str, text: str) -> None:
+    # said of "it" / "they": the segments as they are; with no subject ("looks good") the
+    # proposal is assessed, a yes (test_answer_classes_8)
     act = answer(ctx, text)
     assert act is None or act.kind not in CHANGING, act
 

@@ -5,11 +5,15 @@ a count of its own), and "one of them is two objects" is one segment holding two
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+from dialog_helpers import FakeOps, fake_segmentation
 
-from bus.acts import ActKind, DialogAct, ObjectRef
+from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.session import DialogSession
+from perception.analysis import SceneAnalysis
 from perception.attributes import distinguishing_refs
+from perception.types import Segmentation
 
 #: a learn23-like table (x right, y away, metres): three segments, three colours
 THREE = [
@@ -223,3 +227,135 @@ def test_an_unseen_colour_in_a_merge_answer_with_two_others_lists_them() -> None
     assert acts == []
     _, acts = _turn(s, "the grey one")
     assert _ids(acts) == [(ActKind.ASSERT_MERGE, {2, 3})]
+
+
+# ---------------------------------------------------------------- 3 an assessment of a proposal
+
+ASSESSMENTS = [
+    "looks good to me",
+    "seems right",
+    "that looks right",
+    "looks fine",
+    "seems fine to me",
+    "yes, looks fine",
+    "this looks good",
+]
+
+
+@pytest.mark.parametrize("text", ASSESSMENTS)
+def test_an_assessment_of_a_split_question_is_consent(text: str) -> None:
+    s = _session(THREE, _split(2))  # "So, should I split the red segment?"
+    _, acts = _turn(s, text)
+    assert _ids(acts) == [(ActKind.ASSERT_RESEGMENT, {2})]
+
+
+@pytest.mark.parametrize("text", ASSESSMENTS)
+def test_an_assessment_of_a_merge_question_is_consent(text: str) -> None:
+    s = _session(THREE, _merge(1, 2))  # "Are the yellow segment and the red segment one object?"
+    _, acts = _turn(s, text)
+    assert _ids(acts) == [(ActKind.ASSERT_MERGE, {1, 2})]
+
+
+@pytest.mark.parametrize("text", ["that looks right", "looks good to me", "seems fine"])
+def test_an_assessment_at_a_check_confirms_and_at_a_relation_question_agrees(text: str) -> None:
+    s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    _, acts = _turn(s, text)
+    assert [a.kind for a in acts] == [ActKind.CONFIRM_SCENE]
+    rel = DialogAct(
+        ActKind.REQUEST_RESEGMENT, object=ObjectRef(id=2), nobjects=2, relation=Relation.TOP_OF
+    )
+    s = _session(THREE, rel)
+    _, acts = _turn(s, text)
+    assert _ids(acts) == [(ActKind.ASSERT_RESEGMENT, {2})] and acts[0].relation == Relation.TOP_OF
+
+
+@pytest.mark.parametrize(
+    ("question", "text"),
+    [
+        ("split", "it looks fine"),
+        ("split", "the red one looks fine"),
+        ("split", "yes, it looks alright"),
+        ("split", "no, that does not look right"),
+        ("merge", "they look fine"),
+        ("merge", "it seems okay"),
+        ("merge", "no, that doesn't look right"),
+    ],
+)
+def test_how_the_segments_look_or_a_denied_assessment_changes_nothing(
+    question: str, text: str
+) -> None:
+    s = _session(THREE, _split(2) if question == "split" else _merge(1, 2))
+    _, acts = _turn(s, text)
+    assert all(a.kind not in (ActKind.ASSERT_RESEGMENT, ActKind.ASSERT_MERGE) for a in acts), acts
+
+
+def test_an_assessment_of_a_which_question_names_no_segment() -> None:
+    s = _session(YGY, _split(2))
+    _turn(s, "no, split the green one")  # "Which one do you mean, the leftmost … or …?"
+    _, acts = _turn(s, "looks good to me")
+    assert acts == []
+
+
+# ---------------------------------------------------------------- 4 a segment just merged is kept
+
+
+def _by_id(seg: Segmentation) -> list[tuple[int, float]]:
+    """A ranking that doubts the lowest id most (the merged segment keeps the lowest)."""
+    return [(s.id, 0.9) for s in sorted(seg.segments, key=lambda s: s.id)]
+
+
+def _asked_to_split(out: list[DialogAct]) -> list[int | None]:
+    return [
+        a.object.id
+        for a in out
+        if a.kind == ActKind.REQUEST_RESEGMENT and a.object is not None and a.relation is None
+    ]
+
+
+@pytest.mark.parametrize("how", ["merge", "yes"])
+def test_a_segment_the_person_just_merged_is_not_proposed_for_a_split(how: str) -> None:
+    sa = SceneAnalysis(fake_segmentation(["green", "yellow", "red"]), _by_id, FakeOps())
+    sa.start()
+    sa.handle(DialogAct(ActKind.ASSERT_SCENE, nobjects=2, speaker="user"))  # a merge question
+    assert sa.pending is not None and sa.pending.kind == ActKind.REQUEST_MERGE
+    sa._s.claimed_count = 4  # a count said before (the person changed their mind)
+    pair = [ObjectRef(id=1), ObjectRef(id=2)]
+    if how == "merge":
+        out = sa.handle(DialogAct(ActKind.ASSERT_MERGE, objects=pair, speaker="user"))
+    else:
+        sa._s.pending = DialogAct(ActKind.REQUEST_MERGE, objects=pair)
+        out = sa.handle(DialogAct(ActKind.POS_FEEDBACK, speaker="user"))
+    assert sa.seg.n_segments == 2
+    merged = int(np.bincount(sa.seg.labels[sa.operations[-1].points]).argmax())
+    other = next(s.id for s in sa.seg.segments if s.id != merged)
+    # chasing the count said before: another segment, never the one just merged
+    assert _asked_to_split(out) == [other], out
+    # the person may still ask for it
+    out = sa.handle(
+        DialogAct(
+            ActKind.ASSERT_RESEGMENT,
+            object=ObjectRef(id=merged),
+            nobjects=2,
+            relation=Relation.NEXT_TO,
+            speaker="user",
+        )
+    )
+    assert sa.seg.n_segments == 3 and sa.operations[-1].kind == "split"
+
+
+# ---------------------------------------------------------------- 5 "another one"
+
+
+@pytest.mark.parametrize("text", ["another one", "there's another one", "another object"])
+def test_another_one_after_a_count_is_one_more(text: str) -> None:
+    s = _session(THREE, DialogAct(ActKind.CHECK_SCENE, nobjects=3))
+    assert _count(_act(s, text)) == 4
+
+
+@pytest.mark.parametrize("question", ["split", "merge"])
+def test_no_another_one_at_a_proposal_is_a_no_and_never_a_count(question: str) -> None:
+    s = _session(THREE, _split(2) if question == "split" else _merge(1, 2))
+    act = _act(s, "no, another one")
+    assert act is not None and act.kind == ActKind.NEG_FEEDBACK, act
+    s = _session(THREE, _split(2) if question == "split" else _merge(1, 2))
+    assert _act(s, "another one") is None
