@@ -90,6 +90,8 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
             relation = CONCEPT_RELATION[c.kind]
         elif c.isa("Action"):
             action = c
+            if c.arg("a") is not None:  # "the red one belongs with the green one"
+                pair = [concept_to_ref(as_object(x)) for x in (c.arg("a"), c.arg("b")) if x]
             about = c.arg("object")
             if c.kind == "Split" and about is not None and about.kind != "Anaphora":
                 # "the yellow one is wrong, it is two boxes": the "it" after it is this one
@@ -219,7 +221,7 @@ def denial_before_but(interp: Interpretation) -> Interpretation:
     """A denial of the pair asked ("they are not one object") ends at "but": what follows is
     a claim of its own ("… but the yellow and the red are"), read as after "no, but"."""
     if "but" not in interp.words:
-        return interp
+        return _denial_before_a_pair(interp)
     cut = interp.words.index("but")
     before = [k for k, (_, b) in enumerate(interp.spans) if b <= cut]
     after = [k for k, (a, _) in enumerate(interp.spans) if a > cut]
@@ -235,3 +237,23 @@ def denial_before_but(interp: Interpretation) -> Interpretation:
     concepts = (Concept("No"), *(interp.concepts[k] for k in after))
     spans = ((start, end), *(interp.spans[k] for k in after))
     return replace(interp, concepts=concepts, spans=spans)
+
+
+def _denial_before_a_pair(interp: Interpretation) -> Interpretation:
+    """ "They're not one object, the blue and the yellow are": with no "but", a denial of the
+    pair asked followed by another pair said to be one ("… are", "… belong together") is read
+    as "no, the blue and the yellow are"."""
+    kinds = [c.kind for c in interp.concepts]
+    if "Objects" not in kinds:
+        return interp
+    cut = kinds.index("Objects")
+    before, after = set(kinds[:cut]), set(kinds[cut:])
+    if "Separate" not in before or not before <= {"Yes", "No", "Separate"}:
+        return interp
+    if not after <= {"Objects", "Merge"}:
+        return interp
+    if "Merge" not in after and interp.words[-1] not in ("are", "is"):
+        return interp  # the pair named, nothing said of it
+    start, end = interp.spans[0][0], interp.spans[cut - 1][1]
+    concepts = (Concept("No"), *interp.concepts[cut:])
+    return replace(interp, concepts=concepts, spans=((start, end), *interp.spans[cut:]))

@@ -367,6 +367,8 @@ class Contextualizer:
             if (R is None or R.kind != ActKind.CHECK_SCENE) and p.feedback == "No":
                 return UNDECIDED  # "no, another one" to "should I split X?": the no answers
             said = self._stated()
+            if said is None and p.count is not None and p.count > 0 and not p.objects:
+                return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)  # "…, so three"
             if said is None or p.objects:
                 return None
             total = said + p.delta

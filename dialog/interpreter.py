@@ -38,8 +38,10 @@ from dialog.wordlists import (
     ACTION_VERBS,
     ATTRIBUTE_LEAD,
     ATTRIBUTE_NOUNS,
+    CLAUSE_SUBJECTS,
     COMPARATIVES,
     COUNT_NOUNS,
+    COUNTED,
     DISTINCT,
     DOUBT,
     DROPPED_BEFORE_A_WORD,
@@ -47,12 +49,15 @@ from dialog.wordlists import (
     FREE_WORDS,
     FUNCTION_WORDS,
     HEDGE_PAIRS,
+    KEPT_AFTER_NOT,
     MODAL_FRAME,
     NOT_KNOWING,
     NUMBERS,
     PRONOUN_AFTER,
     PRONOUN_BEFORE,
+    RESTRICTIVE,
     REVERSING,
+    SINGULAR_NOUNS,
     TIME_PAIRS,
 )
 
@@ -221,6 +226,8 @@ class _Chart:
                     continue
                 if ph.kind in _COUNTING and any(k in self.correlative for k in range(i, end)):
                     continue  # "one box on another": two parts, not one object
+                if ph.kind == "Object" and self.counted_one(end):
+                    continue  # "red and blue one object": the number, not "the blue one"
                 c = Concept(ph.kind, {**ph.fixed, **binds})
                 w = weight + ph.weight
                 k = (end, c)
@@ -228,12 +235,18 @@ class _Chart:
                     best[k] = w
         return [(e, c, w) for (e, c), w in best.items()]
 
+    def counted_one(self, end: int) -> bool:
+        """Whether a phrase ending at ``end`` ends in a "one" that the noun after it counts."""
+        return 0 < end < self.n and self.w[end - 1] == "one" and self.w[end] in SINGULAR_NOUNS
+
     def pronoun_one(self, i: int) -> bool:
         """Whether the word at ``i`` is "one" used as a pronoun ("one is on the other")."""
         if self.w[i] != "one":
             return False
         before = self.w[i - 1] if i > 0 else ""
         after = self.w[i + 1] if i + 1 < self.n else ""
+        if before in self.adjectives and after in SINGULAR_NOUNS and after not in PRONOUN_AFTER:
+            return False  # "red and blue one object": the count of the two
         return before in PRONOUN_BEFORE or before in self.adjectives or after in PRONOUN_AFTER
 
     def seq(self, elems: Sequence[Elem], i: int) -> list[_Match]:
@@ -312,15 +325,29 @@ def _dropped(words: Sequence[str], k: int) -> bool:
         return True  # "you got it right this time"
     if w in DISTINCT and k > 0 and words[k - 1] in NUMBERS and nxt in COUNT_NOUNS:
         return True  # "two separate boxes" counts two boxes
+    if w in NUMBERS and prev in ("other", "others"):
+        return True  # "one is behind the other two": the rest named, not a count
     if nxt is None:
-        return False
+        # "one object only", "two only": a restrictive adverb after the count it restricts
+        return w in RESTRICTIVE and w != "exactly" and prev is not None and prev in COUNTED
+    if w == "the" and prev in RESTRICTIVE and _bare_one(words, k + 1):
+        return True  # "just the one (object)": the number one, not the pronoun
     if w in DROPPED_BEFORE_A_WORD:
-        return w != "really" or k == 0 or words[k - 1] != "not"  # "not really" is a no
+        # "not really", "not exactly": the denial itself, never a negated "there are four"
+        return w not in KEPT_AFTER_NOT or prev != "not"
     if w in MODAL_FRAME and _frames_an_action(words, k):
         return True
     if (w, nxt) in HEDGE_PAIRS and k + 2 < len(words):
         return True
     return prev is not None and (prev, w) in HEDGE_PAIRS
+
+
+def _bare_one(words: Sequence[str], k: int) -> bool:
+    """Whether ``words[k]`` is a "one" that ends the answer or comes right before the noun
+    it counts ("just the one", "only the one object")."""
+    if words[k] != "one":
+        return False
+    return k + 1 == len(words) or words[k + 1] in SINGULAR_NOUNS
 
 
 def attribute_words(words: Sequence[str]) -> frozenset[int]:
@@ -503,7 +530,7 @@ def repair(
     the other polarity that is not a statement ("yes and no", not "no, they are …") is
     recorded in ``conflicts``.
     """
-    items = scope_negation(seq, words)
+    items = _places_after_editing(scope_negation(seq, words), words)
     # "No" sandwiched between two phrases of one repairable category is an editing term.
     for k in range(1, len(items) - 1):
         c = items[k][0]
@@ -570,6 +597,23 @@ def repair(
     return out
 
 
+def _places_after_editing(
+    items: list[tuple[Concept, tuple[int, int]]], words: Sequence[str]
+) -> list[tuple[Concept, tuple[int, int]]]:
+    """A "right" read as a yes after an editing term or "no" that follows a place ("left,
+    sorry, right", "the left one, no, the right"): the place corrected, not a yes."""
+    for k in range(2, len(items)):
+        c, (a, b) = items[k]
+        if c.kind != "Yes" or tuple(words[a:b]) not in (("right",), ("the", "right")):
+            continue
+        if items[k - 1][0].kind not in ("Editing", "No"):
+            continue
+        before = items[k - 2][0]
+        if before.isa("Place") or (before.kind == "Object" and before.arg("place") is not None):
+            items[k] = (Concept("Rightmost"), (a, b))
+    return items
+
+
 _NEGATABLE = ("Object", "Count", "Relation", "Feedback")
 # A yes / no phrase that starts with one of these is a statement ("no, they are …", "yes,
 # it is not …"), not a second answer.
@@ -592,6 +636,10 @@ def _negates_next(
     if words[span[1] - 1] not in _NEGATORS:
         return False
     nxt = items[k + 1][1][0]
+    if words[nxt] in CLAUSE_SUBJECTS or items[k + 1][0].arg("a") is not None:
+        # "no, they're not, they're side by side", "no, it's not, the red and the green
+        # are": a clause or a pair of its own
+        return False
     between = words[span[1] : nxt]
     return all(w in FREE_WORDS or w in FILLERS or w in PUNCTUATION for w in between)
 

@@ -168,7 +168,10 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | the thing | that thing | this thing | the object | this object | that object)",
     ),
     _p("Anaphora", "(the objects | them | those | these | they | those two | these two)"),
+    _p("Anaphora", "both of (them | those | these)", generate=False, speech=False),
     _p("Objects", "{a:Object} and {b:Object}", speech=False),
+    # "merge the red one with the blue one", "no, the red with the yellow"
+    _p("Objects", "{a:Object} [together] with {b:Object}", generate=False, speech=False),
     # the object after "next to" is where the one meant is, not the one meant
     _p(
         "Located",
@@ -226,6 +229,13 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | in front of one another | one in front of the other"
         " | one behind the other | behind each other | behind one another | in front"
         " | one behind another | behind it | in front of it)",
+    ),
+    # "no, one is behind", "one is further back": the other part is the one asked about
+    _p(
+        "InFrontOf",
+        "one [is] (behind | further (back | in front))",
+        generate=False,
+        speech=False,
     ),
     _p("NextTo", "(beside | alongside | adjacent)", generate=False, speech=False),
     _p(
@@ -444,7 +454,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "No",
         "((almost | nearly) [right | correct | there] | not exactly [right | correct]"
-        " | not entirely [right | correct] | not completely [right | correct]"
+        " | not (entirely | completely | totally) [right | correct]"
         " | (partly | partially) (right | correct))",
         generate=False,
         speech=False,
@@ -453,7 +463,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     # negation of what follows ("don't merge them", "not the green one", "not on top")
     _p(
         "Not",
-        "(not | don't | do not | never | no need to | instead of | rather than)",
+        "(not | don't | do not | never | no need [to] | there is no need [to] | instead of"
+        " | rather than)",
         generate=False,
         speech=False,
     ),
@@ -572,8 +583,9 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Merge",
-        "(they | those | these | the two | both | it) (should | must | can | need to | have to)"
-        " be (merged | joined | combined | put together) [together | into one]",
+        "[they | those | these | the two | both | it] [should | must | can | need to | needs to"
+        " | have to | has to | ought to] be (merged | joined | combined | put together)"
+        " [together | into one]",
         generate=False,
         speech=False,
     ),
@@ -607,7 +619,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Merge",
         "(they are | those are | these are | are | is | it is) [both] (parts | pieces)"
         " of (one | a single | the same) [single] (object | thing | item | box)"
-        " | (are | is) [both] [+the] same [one | thing] | belong (together | to the same"
+        " | (are | is) [both] [+the] same [one | thing] | are [both | all] one"
+        " | belong (together | to the same"
         " (object | thing | box)) | go together",
         generate=False,
         speech=False,
@@ -624,6 +637,14 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Merge",
         f"(is | are) (the | a | an) ({_PART_NOUN}) of (it | that | this | them"
         " | the other [one | segment | part | bit] | the same (object | thing))",
+        generate=False,
+        speech=False,
+    ),
+    # one of the pair said to belong with the other ("the red one belongs with the green")
+    _p(
+        "Merge",
+        "{a:Object} (belongs | goes) [together] with {b:Object} | {a:Object} is"
+        " (attached | stuck | joined) to {b:Object}",
         generate=False,
         speech=False,
     ),

@@ -110,6 +110,8 @@ POSTURE = frozenset(
     }
 )
 DROPPED_BEFORE_A_WORD = RESTRICTIVE | INTENSIFIERS | POSTURE
+# After "not" these are the denial ("not really", "not exactly, there are four"), kept.
+KEPT_AFTER_NOT = frozenset({"really", "exactly", "quite", "entirely", "completely", "totally"})
 # Modal and request frames before an action ("you should split it", "you need to merge them",
 # "can you check", "go ahead and split it", "I want you to push it") ask for the action and
 # say no more than it: their words are left out when the frame ends in an action verb.
@@ -301,6 +303,8 @@ PRONOUN_AFTER = frozenset(
         "piece",
     }
 )
+# Subjects that open a clause of their own: a "no, they're not" before one does not negate it.
+CLAUSE_SUBJECTS = frozenset({"there", "it", "they", "i", "we", "you"})
 # Words of distinctness between a number and what it counts ("two separate boxes", "three
 # different objects") say no more than the count: left out there (elsewhere they reverse).
 DISTINCT = frozenset({"separate", "distinct", "different", "individual", "independent"})
@@ -311,6 +315,9 @@ NUMBERS = frozenset(
 COUNT_NOUNS = frozenset(
     {"objects", "things", "items", "boxes", "pieces", "parts", "segments", "blocks", "ones"}
 )
+SINGULAR_NOUNS = frozenset({"object", "thing", "item", "box", "piece", "part", "segment", "block"})
+# What a restrictive adverb after it restricts ("one object only", "two only").
+COUNTED = NUMBERS | COUNT_NOUNS | SINGULAR_NOUNS | {"one"}
 # Nouns of how an object looks, not what it is ("two colours", "different labels"): a
 # number before them counts no objects, so the phrase is left out ("it's one object with
 # two colours", "it just has two colours").

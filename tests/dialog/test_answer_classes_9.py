@@ -1,0 +1,230 @@
+"""Answer classes of issue 33 found on a probe written for h-dialog11 (not a blind line),
+each in several forms: a degree word after "not" ("not exactly, there are four") is the
+denial and the count after it stands; "just the one" is the number one; a restrictive
+adverb after the count ("one object only"); "right" after an editing term that follows a
+place is the place; a named pair that "should be merged" or is said "with" the other; "both
+of them"; a total said after a relative count the robot never stated; "no, it's not" before a
+clause or a pair of its own negates neither; "the other two" counts nothing; "one" before the
+noun it counts; a pair that "belongs with" / "is attached to" the other; "one is behind";
+"wouldn't" / "won't" as "would not" / "will not".
+"""
+
+from __future__ import annotations
+
+import pytest
+from blind_paraphrases import (
+    CONFIRM,
+    FRONT,
+    LEFT,
+    NEG,
+    NEXT,
+    RIGHT,
+    YELLOW,
+    Meant,
+    merge,
+    reseg,
+    scene,
+)
+from blind_scoring import matches
+from dialog_paraphrases import CONTEXTS
+
+from bus.acts import DialogAct
+from dialog.contextualizer import Contextualizer
+from dialog.grammar import tokenize
+from dialog.interpreter import Interpreter
+
+INTERP = Interpreter()
+
+
+def answer(ctx: str, text: str) -> DialogAct | None:
+    c = Contextualizer()
+    c.robot_said(CONTEXTS[ctx], 8, 8, 8)
+    return c.contextualize(INTERP.interpret(tokenize(text)), text)
+
+
+def _check(ctx: str, text: str, meant: Meant) -> None:
+    got = answer(ctx, text)
+    assert matches(ctx, meant, got), (text, got)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("count2", "not exactly, there are four", scene(4)),
+        ("check", "not entirely, I count three", scene(3)),
+        ("count2", "not exactly, three objects", scene(3)),
+        ("count2", "not completely, there are five", scene(5)),
+        ("check", "not quite, there's one more, three altogether", scene(3)),
+        # the denial alone, or of the robot's own count, is still a no
+        ("count2", "not exactly two", NEG),
+        ("check", "not entirely", NEG),
+        ("count2", "not totally right", NEG),
+    ],
+)
+def test_a_degree_word_after_not_is_the_denial_and_the_count_after_it_stands(
+    ctx: str, text: str, meant: Meant
+) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("count2", "just the one", scene(1)),
+        ("count2", "there's only the one object", scene(1)),
+        ("check", "no, just the one", scene(1)),
+        ("merge", "only the one object", merge()),
+        # with a place after it "the one" is still the pronoun
+        ("which", "just the one on the left", LEFT),
+        ("split_green", "only the one on the right", reseg(None, "rightmost")),
+    ],
+)
+def test_just_the_one_is_the_number_one(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("count2", "two only", CONFIRM),
+        ("merge", "one object only", merge()),
+        ("count2", "three objects only", scene(3)),
+        ("count2", "two, exactly", CONFIRM),
+    ],
+)
+def test_a_restrictive_adverb_after_the_count(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("which", "left, sorry, right", RIGHT),
+        ("which", "the left one, no, right", RIGHT),
+        ("which", "left, I mean right", RIGHT),
+        ("split_green", "the one on the left, sorry, right", reseg(None, "rightmost")),
+        # a "right" before the place is the yes it was
+        ("which", "right, the left one", LEFT),
+    ],
+)
+def test_right_after_an_editing_term_corrects_the_place(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("check", "green and yellow should be merged", merge("green", "yellow")),
+        ("check", "the green one and the yellow one need to be joined", merge("green", "yellow")),
+        ("check", "no, the green and the yellow have to be combined", merge("green", "yellow")),
+        ("merge", "no, red and yellow should be merged", merge("red", "yellow")),
+        ("merge", "they must be merged", merge()),
+        ("merge", "they should not be merged", NEG),
+        ("merge", "they don't have to be merged", NEG),
+    ],
+)
+def test_a_named_pair_that_should_be_merged(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("merge", "no, merge the red one with the yellow one", merge("red", "yellow")),
+        ("merge", "no, the red one with the green one", merge("red", "green")),
+        ("merge", "join the blue with the yellow", merge("blue", "yellow")),
+        ("check", "combine the green one with the yellow one", merge("green", "yellow")),
+    ],
+)
+def test_a_pair_said_with_with(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("count2", "yes, both of them", CONFIRM),
+        ("merge", "yes, both of them are one object", merge()),
+        ("merge", "no, both of them are separate", NEG),
+        ("merge", "both of those are the same thing", merge()),
+    ],
+)
+def test_both_of_them_is_the_pair(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
+
+
+def test_a_total_after_a_relative_count_the_robot_never_stated() -> None:
+    _check("check", "no, one more, so four in total", scene(4))
+    # with no total, "one more" than a count never said is not understood
+    assert answer("check", "one more") is None
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("rel_top", "no, they're not, they're side by side", NEXT),
+        ("rel_top", "no, it is not, they are next to each other", NEXT),
+        ("check", "no, it isn't, there are three", scene(3)),
+        ("merge", "no it is not, the red and the green are", merge("red", "green")),
+        ("merge", "they're not one object, the blue and the yellow are", merge("blue", "yellow")),
+        ("merge", "they are separate, red and green belong together", merge("red", "green")),
+        # a predicate negated in place is still a no
+        ("rel_top", "no they are not stacked", NEG),
+        ("merge", "no they are not one object", NEG),
+        ("merge", "no it is not, it is two objects", NEG),
+        # the pair asked about named again after the denial: still a no
+        ("merge", "they are separate, the red and the blue are", NEG),
+    ],
+)
+def test_a_denial_does_not_scope_over_a_clause_of_its_own(
+    ctx: str, text: str, meant: Meant
+) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("count2", "three, one is behind the other two", scene(3)),
+        ("count2", "four: one is on top of the other three", scene(4)),
+        ("merge", "red and blue: one object", merge()),
+        ("merge", "the red and the blue, one thing", merge()),
+    ],
+)
+def test_one_and_numbers_that_count_nothing(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("merge", "no, it's not, the red one belongs with the green one", merge("red", "green")),
+        ("merge", "the red one is attached to the blue one", merge()),
+        ("check", "the green one goes with the yellow one", merge("green", "yellow")),
+        ("check", "no, the yellow and the green are one", merge("yellow", "green")),
+        # "no" to the pair asked, said to belong together: a no and a yes, never a merge
+        ("merge", "no, the red one belongs with the blue one", NEG),
+    ],
+)
+def test_one_of_a_pair_said_to_belong_with_the_other(ctx: str, text: str, meant: Meant) -> None:
+    got = answer(ctx, text)
+    if meant == NEG:
+        assert got is None or got.kind.value == "NegFeedback", got
+    else:
+        assert matches(ctx, meant, got), (text, got)
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        ("rel_top", "no, one is behind", FRONT),
+        ("rel_top", "no, one is further back", FRONT),
+        ("split_green", "I wouldn't split it", NEG),
+        ("split_green", "you won't need to split it", NEG),
+        ("split_green", "no, there's no need", NEG),
+        ("merge", "I wouldn't say they're one object", NEG),
+        ("split_green", "I wouldn't split the green one, split the yellow one", YELLOW),
+    ],
+)
+def test_bare_behind_and_negated_modals(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
