@@ -320,9 +320,10 @@ class ActionManager:
         The segments it could mean are those its place and size fit (its colour is the part
         the robot does not see), the one the robot asked about left out when others remain.
         One: "I don't see the purple segment — do you mean the yellow segment?"; two: "which
-        one do you mean, …?"; more or none: "Sorry, I do not see the purple segment", then
-        the question again (always, without ``suggest``: a merge's pair is not a split's
-        segment). Counted as a failure, so repeated misses end in a give-up.
+        one do you mean, …?"; more: "I don't see the purple segment — which one do you
+        mean?"; none (or two that cannot be told apart): "Sorry, I do not see the purple
+        segment", then the question again (always, without ``suggest``: a merge's pair is not
+        a split's segment). Counted as a failure, so repeated misses end in a give-up.
         """
         self.failures += 1
         if self.failures > self.config.max_failures:
@@ -365,6 +366,18 @@ class ActionManager:
                 self.which = (act, pool)
                 self.last_question = ask
                 return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
+        if len(pool) > 2:
+            # too many to list: "I don't see the purple segment — which one do you mean?";
+            # the answer is resolved among the segments it may mean
+            ask = DialogAct(
+                ActKind.REQUEST_RESEGMENT,
+                objects=[said],
+                nobjects=act.nobjects,
+                relation=act.relation,
+            )
+            self.which = (act, pool)
+            self.last_question = ask
+            return Decision(to_say=[ask])
         again = [self.last_question] if self.last_question is not None else []
         return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *again])
 
@@ -429,6 +442,8 @@ class ActionManager:
     def _resegment(self, act: DialogAct) -> Decision:
         within = self.which[1] if self.which is not None else None
         ref = act.object
+        if (ref is None or ref.is_empty()) and within is not None:
+            return self._not_understood()  # "yes" to "which one do you mean?" names none
         if ref is None or ref.is_empty():
             pend = self.pending.object if self.pending is not None else None
             cands = [pend.id] if pend is not None and pend.id is not None else []

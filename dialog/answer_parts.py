@@ -7,9 +7,10 @@ action, and whether the words were only partly understood or deny what they name
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, replace
 
-from bus.acts import ObjectRef, Relation
+from bus.acts import DialogAct, ObjectRef, Relation
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
 from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_description
@@ -30,6 +31,7 @@ __all__ = [
     "said_of_it",
     "same_object",
     "unnamed",
+    "within_which",
 ]
 
 
@@ -257,3 +259,33 @@ def _denial_before_a_pair(interp: Interpretation) -> Interpretation:
     start, end = interp.spans[0][0], interp.spans[cut - 1][1]
     concepts = (Concept("No"), *interp.concepts[cut:])
     return replace(interp, concepts=concepts, spans=((start, end), *interp.spans[cut:]))
+
+
+def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
+    """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
+
+    None when it does not single one out: it fits both ("the green one"), or none while
+    it names nothing else ("the one in the middle" of a left and a right one). A colour
+    no candidate has names another segment, kept as said. "The first / second one" is
+    the candidate the robot named first / second. Asked with one description the robot
+    does not see ("I don't see X — which one do you mean?"), any other reference is kept.
+    """
+    merged = copy.copy(obj)
+    if len(R.objects) == 1:  # "I don't see X — which one do you mean?": any segment but X
+        return None if same_description(merged, R.objects[0]) else merged
+    order = {"first": 0, "second": 1}.get(str(merged.place))
+    if order is not None and order < len(R.objects):
+        # "the first one": the candidate the robot named first
+        named = R.objects[order]
+        if merged.color is not None and merged.color != named.color:
+            return None
+        return ObjectRef(color=named.color, place=named.place, size=named.size)
+    colors = {o.color for o in R.objects}
+    if merged.color is None and len(colors) == 1:
+        merged.color = next(iter(colors))
+    fit = [c for c in R.objects if fits(merged, c)]
+    if len(fit) == 1:
+        return merged
+    if not fit and merged.color is not None and merged.color not in colors:
+        return merged
+    return None

@@ -36,6 +36,7 @@ from dialog.answer_parts import (
     said_of_it,
     same_object,
     unnamed,
+    within_which,
 )
 from dialog.assessments import assessed, consents_by_assessment
 from dialog.concepts import Concept
@@ -264,7 +265,10 @@ class Contextualizer:
             said_n = said_of_it(p)
             if checked and said_n is not None and said_n > 1 and not p.objects and not p.pair:
                 # "no, it's three objects" to "is this correct?": with no segment named or
-                # in focus, "it" is the scene
+                # in focus, "it" is the scene; "it's just two things" to "I think there are
+                # two objects" says the robot's count back
+                if R is not None and said_n == R.nobjects and p.feedback != "No":
+                    return DialogAct(ActKind.CONFIRM_SCENE)
                 return DialogAct(ActKind.ASSERT_SCENE, nobjects=said_n)
             if checked and (p.feedback == "No" or (not p.objects and p.relation is None)):
                 return DialogAct(ActKind.NEG_FEEDBACK)  # "(no,) it's wrong"
@@ -477,7 +481,7 @@ class Contextualizer:
             if named and (ref is None or ref.ref == ANAPHORA):
                 ref = named[-1]
             if ref is not None:  # "the left one is two objects" to "which one …?"
-                ref = self._within_which(R, ref)
+                ref = within_which(R, ref)
                 if ref is None:
                     return None
         n_c = action.arg("nobjects")
@@ -596,33 +600,6 @@ class Contextualizer:
             )
         return False
 
-    @staticmethod
-    def _within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
-        """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
-
-        None when it does not single one out: it fits both ("the green one"), or none while
-        it names nothing else ("the one in the middle" of a left and a right one). A colour
-        no candidate has names another segment, kept as said. "The first / second one" is
-        the candidate the robot named first / second.
-        """
-        merged = copy.copy(obj)
-        order = {"first": 0, "second": 1}.get(str(merged.place))
-        if order is not None and order < len(R.objects):
-            # "the first one": the candidate the robot named first
-            named = R.objects[order]
-            if merged.color is not None and merged.color != named.color:
-                return None
-            return ObjectRef(color=named.color, place=named.place, size=named.size)
-        colors = {o.color for o in R.objects}
-        if merged.color is None and len(colors) == 1:
-            merged.color = next(iter(colors))
-        fit = [c for c in R.objects if fits(merged, c)]
-        if len(fit) == 1:
-            return merged
-        if not fit and merged.color is not None and merged.color not in colors:
-            return merged
-        return None
-
     def _after_merge(self, R: DialogAct, complete: bool, p: Parts) -> DialogAct | None:
         """The answer to "are the X and the Y one object?"; None: decided elsewhere.
 
@@ -697,9 +674,10 @@ class Contextualizer:
         if len(R.objects) >= 2 and obj is None:
             # "yes", "two", "stacked" to "which one do you mean, …?" names no candidate
             return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
-        if len(R.objects) >= 2 and obj is not None:
+        # "which one do you mean, A or B?", "I don't see X — which one do you mean?"
+        if obj is not None and (len(R.objects) >= 2 or (len(R.objects) == 1 and R.object is None)):
             # answer to "which one do you mean, the left green one or the right one?"
-            which = self._within_which(R, obj)
+            which = within_which(R, obj)
             if which is None:
                 return None
             return DialogAct(

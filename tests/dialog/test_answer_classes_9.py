@@ -6,7 +6,8 @@ place is the place; a named pair that "should be merged" or is said "with" the o
 of them"; a total said after a relative count the robot never stated; "no, it's not" before a
 clause or a pair of its own negates neither; "the other two" counts nothing; "one" before the
 noun it counts; a pair that "belongs with" / "is attached to" the other; "one is behind";
-"wouldn't" / "won't" as "would not" / "will not".
+"wouldn't" / "won't" as "would not" / "will not". And a colour the robot does not see, with
+three or more segments it may mean, is a which question (item 3), not a refusal.
 """
 
 from __future__ import annotations
@@ -28,10 +29,12 @@ from blind_paraphrases import (
 from blind_scoring import matches
 from dialog_paraphrases import CONTEXTS
 
-from bus.acts import DialogAct
+from bus.acts import ActKind, DialogAct, Relation
 from dialog.contextualizer import Contextualizer
 from dialog.grammar import tokenize
 from dialog.interpreter import Interpreter
+from dialog.session import DialogSession
+from perception.attributes import distinguishing_refs
 
 INTERP = Interpreter()
 
@@ -90,6 +93,10 @@ def test_just_the_one_is_the_number_one(ctx: str, text: str, meant: Meant) -> No
         ("merge", "one object only", merge()),
         ("count2", "three objects only", scene(3)),
         ("count2", "two, exactly", CONFIRM),
+        # "it is N things" said of the scene with the robot's own count: said back
+        ("count2", "it's just two things", CONFIRM),
+        ("count2", "it is only two objects", CONFIRM),
+        ("count2", "it's three things", scene(3)),
     ],
 )
 def test_a_restrictive_adverb_after_the_count(ctx: str, text: str, meant: Meant) -> None:
@@ -228,3 +235,80 @@ def test_one_of_a_pair_said_to_belong_with_the_other(ctx: str, text: str, meant:
 )
 def test_bare_behind_and_negated_modals(ctx: str, text: str, meant: Meant) -> None:
     _check(ctx, text, meant)
+
+
+# ------------------------------------------------- an unseen colour among three or more segments
+
+#: three segments, three colours, left to right (x right, metres)
+THREE = [
+    (1, "yellow", ["leftmost"], (-0.20, 0.0), 1e-3),
+    (2, "red", ["middle"], (0.0, 0.0), 1e-3),
+    (3, "orange", ["rightmost"], (0.20, 0.0), 1e-3),
+]
+
+
+def _turns(question: DialogAct, answers: list[str]) -> list[tuple[list[str], list[DialogAct]]]:
+    """(what the robot said, what went to the analysis) after each answer."""
+    s = DialogSession()
+    acts = [DialogAct(ActKind.SCENE, objects=distinguishing_refs(THREE)), question]
+    for u in s.from_analysis(acts):
+        s.delivered(u)
+    out = []
+    for a in answers:
+        t = s.hear_text(a)
+        for u in t.utterances:
+            s.delivered(u)
+        out.append(([u.text for u in t.utterances], t.to_analysis))
+    return out
+
+
+ASK_PURPLE = "I don't see the purple segment — which one do you mean?"
+
+
+def test_an_unseen_colour_with_three_segments_it_may_mean_is_a_which_question() -> None:
+    count = DialogAct(ActKind.CHECK_SCENE, nobjects=3)
+    (said, sent), (again, none), (_, split) = _turns(
+        count, ["the purple one is two objects", "yes", "the one on the left"]
+    )
+    assert said == [ASK_PURPLE] and sent == []
+    assert none == [] and again[-1] == ASK_PURPLE  # a yes names no segment: asked again
+    assert [(a.kind, a.object.id if a.object else None) for a in split] == [
+        (ActKind.ASSERT_RESEGMENT, 1)
+    ]
+
+
+@pytest.mark.parametrize(
+    ("answer", "sid", "relation"),
+    [
+        ("the orange one, they are stacked", 3, Relation.TOP_OF),
+        ("I meant the red one", 2, None),
+        ("the one in the middle", 2, None),
+    ],
+)
+def test_the_answer_to_which_one_of_an_unseen_colour_is_split(
+    answer: str, sid: int, relation: Relation | None
+) -> None:
+    (said, _), (_, sent) = _turns(
+        DialogAct(ActKind.CHECK_SCENE), ["the blue one should be split", answer]
+    )
+    assert said == ["I don't see the blue segment — which one do you mean?"]
+    assert len(sent) == 1 and sent[0].kind == ActKind.ASSERT_RESEGMENT
+    assert sent[0].object is not None and sent[0].object.id == sid
+    assert sent[0].relation == relation
+
+
+def test_the_unseen_colour_said_again_changes_nothing() -> None:
+    (_, _), (said, sent) = _turns(
+        DialogAct(ActKind.CHECK_SCENE), ["the blue one should be split", "the blue one"]
+    )
+    assert sent == [] and said[-1] == "I don't see the blue segment — which one do you mean?"
+
+
+def test_two_segments_it_may_mean_are_still_listed() -> None:
+    refs = distinguishing_refs(THREE)
+    split = DialogAct(ActKind.REQUEST_RESEGMENT, object=refs[0], nobjects=2)
+    ((said, sent),) = _turns(split, ["no, the purple one"])
+    assert sent == [] and said == [
+        "Sorry, I do not see the purple segment.",
+        "Which one do you mean, the red segment or the orange segment?",
+    ]
