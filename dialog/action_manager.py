@@ -16,7 +16,7 @@ import logging
 from dataclasses import dataclass, field
 
 from bus.acts import ActKind, DialogAct, ObjectRef
-from dialog.refs import ANAPHORA, describes, norm_color, norm_place
+from dialog.refs import ANAPHORA, OTHER, describes, norm_color, norm_place
 
 log = logging.getLogger(__name__)
 
@@ -113,8 +113,20 @@ class ActionManager:
             return [ref.id] if ref.id in ids or not ids else []
         if ref.ref == ANAPHORA and ref.color is None and ref.place is None and ref.size is None:
             return [self.focus_id] if self.focus_id is not None else []
+        if ref.ref == OTHER:
+            return self._others(within)
         pool = [s for s in self.segments if within is None or s.id in within]
         return [s.id for s in pool if s.id is not None and describes(ref, s)]
+
+    def _others(self, within: list[int] | None) -> list[int]:
+        """The segments "the other one" may mean: all but the one a split question asked
+        about (none after any other question, or inside a which question)."""
+        p = self.pending
+        if within is not None or p is None or p.kind != ActKind.REQUEST_RESEGMENT:
+            return []
+        if p.object is None or p.object.id is None or p.objects:
+            return []
+        return [s.id for s in self.segments if s.id is not None and s.id != p.object.id]
 
     # ------------------------------------------------------------------ from the analysis
 
@@ -352,32 +364,23 @@ class ActionManager:
             self.which = None
             self.last_question = ask
             return Decision(to_say=[ask])
-        if len(pool) == 2:
-            # named among all segments, as the robot's other questions name them: "the yellow
-            # segment" of the two offered is ambiguous when another yellow one is on the table
-            refs = [self.describe(i) for i in pool]
-            if not _same(refs[0], refs[1]):
-                ask = DialogAct(
-                    ActKind.REQUEST_RESEGMENT,
-                    objects=refs,
-                    nobjects=act.nobjects,
-                    relation=act.relation,
-                )
-                self.which = (act, pool)
-                self.last_question = ask
-                return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
-        if len(pool) > 2:
-            # too many to list: "I don't see the purple segment — which one do you mean?";
-            # the answer is resolved among the segments it may mean
+        refs = [self.describe(i) for i in pool]
+        # two: named among all segments, as the robot's other questions name them ("the
+        # yellow segment" of the two is ambiguous when another yellow one is on the table);
+        # more: too many to list ("I don't see the purple segment — which one do you mean?")
+        listed = len(pool) == 2 and not _same(refs[0], refs[1])
+        if listed or len(pool) > 2:
+            offered = refs if listed else [said]
             ask = DialogAct(
                 ActKind.REQUEST_RESEGMENT,
-                objects=[said],
+                objects=offered,
                 nobjects=act.nobjects,
                 relation=act.relation,
             )
-            self.which = (act, pool)
+            self.which = (act, pool)  # the answer is resolved among them
             self.last_question = ask
-            return Decision(to_say=[ask])
+            sorry = [DialogAct(ActKind.NEG_FEEDBACK, object=said)] if listed else []
+            return Decision(to_say=[*sorry, ask])
         again = [self.last_question] if self.last_question is not None else []
         return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *again])
 
@@ -479,6 +482,8 @@ class ActionManager:
         if not cands and self._unseen(ref):
             assert ref is not None
             return self._not_seen(ref, act)
+        if not cands and ref is not None and ref.ref == OTHER:
+            return self._not_understood()  # "the other one" with no other segment known
         # cannot be told apart: let the analysis decide
         fwd = copy.copy(act)
         fwd.object = copy.copy(ref)

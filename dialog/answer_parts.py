@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 from bus.acts import DialogAct, ObjectRef, Relation
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
-from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_description
+from dialog.refs import ANAPHORA, CONCEPT_RELATION, OTHER, concept_to_ref, same_description
 
 __all__ = [
     "COPULA",
@@ -170,8 +170,11 @@ def partly_understood(interp: Interpretation) -> bool:
 
 
 def unnamed(o: ObjectRef) -> bool:
-    """Whether a reference names no segment: no id and no description (a bare "it")."""
-    return o.id is None and o.color is None and o.place is None and o.size is None
+    """Whether a reference names no segment: no id and no description (a bare "it"; "the
+    other one" names the segment besides the one asked about)."""
+    return (
+        o.id is None and o.color is None and o.place is None and o.size is None and o.ref != OTHER
+    )
 
 
 def same_object(a: ObjectRef, b: ObjectRef) -> bool:

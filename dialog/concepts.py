@@ -47,6 +47,8 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         # referring
         "Object": "Concept",
         "Anaphora": "Object",
+        # "the other one": the segment besides the one asked about
+        "Other": "Object",
         "Objects": "Concept",
         # a segment told by where it is from another one ("the one next to the red")
         "Located": "Concept",

@@ -41,7 +41,7 @@ from dialog.answer_parts import (
 from dialog.assessments import assessed, consents_by_assessment
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
-from dialog.refs import ANAPHORA, concept_to_ref, same_description
+from dialog.refs import ANAPHORA, OTHER, concept_to_ref, same_description
 from dialog.told_counts import one_of_them, told_by_one_of_them
 from dialog.wordlists import ACTION_VERBS
 
@@ -92,12 +92,15 @@ class Contextualizer:
         #: the count of the scene the analysis asks the person to check ("is this correct?"
         #: says none): what "one missing" is told from
         self.shown: int | None = None
+        #: whether the segments were told (only then can "the other one" be resolved)
+        self.scene_known = False
 
     def analysis_said(self, acts: tuple[DialogAct, ...]) -> None:
         """Note the count of the scene the analysis shows or checks."""
         for a in acts:
             if a.kind == ActKind.SCENE:
                 self.shown = len(a.objects)
+                self.scene_known = True
             elif a.kind == ActKind.CHECK_SCENE and a.nobjects is not None:
                 self.shown = a.nobjects
 
@@ -176,6 +179,8 @@ class Contextualizer:
             act = self._decide(consent if consent is not None else p)
         if act is None:
             return None
+        if not self.scene_known and any(o.ref == OTHER for o in (act.object, *act.objects) if o):
+            return None  # "the other one" with no segments told: which one is not known
         if act.kind in CHANGING and partly_understood(interp):
             # only partly understood: an act that changes the segmentation is not taken on
             # a partial reading (the robot asks again)
@@ -586,7 +591,11 @@ class Contextualizer:
         if R.kind == ActKind.REQUEST_MERGE:
             if act.kind != ActKind.ASSERT_MERGE:
                 return False
-            return sorted(ref_key(o) for o in act.objects) == sorted(ref_key(o) for o in R.objects)
+            # key=str: a reference with no colour ("the left one") sorts beside a colour
+            mine, asked = (
+                sorted((ref_key(o) for o in x), key=str) for x in (act.objects, R.objects)
+            )
+            return mine == asked
         if R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2 and R.object is not None:
             if act.kind != ActKind.ASSERT_RESEGMENT or act.object is None:
                 return False

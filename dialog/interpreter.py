@@ -228,6 +228,9 @@ class _Chart:
                     continue  # "one box on another": two parts, not one object
                 if ph.kind == "Object" and self.counted_one(end):
                     continue  # "red and blue one object": the number, not "the blue one"
+                landmark = binds.get("landmark")
+                if isinstance(landmark, Concept) and landmark.kind == "Other":
+                    continue  # "the one behind the other one": two parts, not a landmark
                 c = Concept(ph.kind, {**ph.fixed, **binds})
                 w = weight + ph.weight
                 k = (end, c)

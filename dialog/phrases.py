@@ -162,6 +162,13 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     _p("Object", f"[+the | this | that] {{size:Size}} [+{_OBJ_HEAD}]"),
+    # "no, the other one" to "should I split X?": the segment besides X
+    _p(
+        "Other",
+        "the other (one | segment | object | thing | box)",
+        generate=False,
+        speech=False,
+    ),
     _p(
         "Anaphora",
         "(it | that one | this one | that | this | the segment | this segment | that segment"

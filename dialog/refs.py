@@ -6,6 +6,8 @@ from bus.acts import ObjectRef, Relation
 from dialog.concepts import COLOR_NAMES, PLACE_NAMES, SIZE_NAMES, Concept
 
 ANAPHORA = "anaphora"
+#: "the other one": the segment besides the one asked about (resolved by the action manager)
+OTHER = "other"
 
 _COLOR_BY_NAME = {v: k for k, v in COLOR_NAMES.items()}
 _PLACE_BY_NAME = {v: k for k, v in PLACE_NAMES.items()}
@@ -63,6 +65,8 @@ def concept_to_ref(c: Concept) -> ObjectRef:
     """An Object (or a bare Color / Place / Size / Anaphora) concept as an ObjectRef."""
     if c.kind == "Anaphora":
         return ObjectRef(ref=ANAPHORA)
+    if c.kind == "Other":
+        return ObjectRef(ref=OTHER)
     if c.isa("Color"):
         return ObjectRef(color=COLOR_NAMES[c.kind])
     if c.isa("Place"):

@@ -7,7 +7,9 @@ of them"; a total said after a relative count the robot never stated; "no, it's 
 clause or a pair of its own negates neither; "the other two" counts nothing; "one" before the
 noun it counts; a pair that "belongs with" / "is attached to" the other; "one is behind";
 "wouldn't" / "won't" as "would not" / "will not". And a colour the robot does not see, with
-three or more segments it may mean, is a which question (item 3), not a refusal.
+three or more segments it may mean, is a which question (item 3), not a refusal; "the other
+one" to a split question is the segment besides the one asked about (a which question among
+several).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from blind_paraphrases import (
 from blind_scoring import matches
 from dialog_paraphrases import CONTEXTS
 
-from bus.acts import ActKind, DialogAct, Relation
+from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.contextualizer import Contextualizer
 from dialog.grammar import tokenize
 from dialog.interpreter import Interpreter
@@ -312,3 +314,84 @@ def test_two_segments_it_may_mean_are_still_listed() -> None:
         "Sorry, I do not see the purple segment.",
         "Which one do you mean, the red segment or the orange segment?",
     ]
+
+
+# ------------------------------------------------------------------------ "the other one"
+
+TWO = [
+    (1, "green", ["leftmost"], (-0.20, 0.0), 1e-3),
+    (2, "yellow", ["rightmost"], (0.20, 0.0), 1e-3),
+]
+
+
+def _talk(scene: list, question: DialogAct, answers: list[str]) -> list[tuple[list[str], list]]:
+    s = DialogSession()
+    for u in s.from_analysis(
+        [DialogAct(ActKind.SCENE, objects=distinguishing_refs(scene)), question]
+    ):
+        s.delivered(u)
+    out = []
+    for a in answers:
+        t = s.hear_text(a)
+        for u in t.utterances:
+            s.delivered(u)
+        out.append(([u.text for u in t.utterances], t.to_analysis))
+    return out
+
+
+def _split_of(sent: list) -> tuple[int | None, Relation | None]:
+    assert len(sent) == 1 and sent[0].kind == ActKind.ASSERT_RESEGMENT, sent
+    return sent[0].object.id, sent[0].relation
+
+
+@pytest.mark.parametrize(
+    ("answer", "relation"),
+    [
+        ("no, the other one", None),
+        ("not this one, the other one", None),
+        ("the other one, one is on the other", Relation.TOP_OF),
+        ("no, the other segment is two objects", None),
+    ],
+)
+def test_the_other_one_is_the_segment_besides_the_one_asked_about(
+    answer: str, relation: Relation | None
+) -> None:
+    split = DialogAct(ActKind.REQUEST_RESEGMENT, object=distinguishing_refs(TWO)[0], nobjects=2)
+    ((_, sent),) = _talk(TWO, split, [answer])
+    assert _split_of(sent) == (2, relation)
+
+
+def test_the_other_one_among_several_is_a_which_question() -> None:
+    split = DialogAct(ActKind.REQUEST_RESEGMENT, object=distinguishing_refs(THREE)[2], nobjects=2)
+    (said, sent), (_, split_sent) = _talk(THREE, split, ["no, the other one", "the red one"])
+    assert sent == [] and said == ["Which one do you mean, the yellow segment or the red segment?"]
+    assert _split_of(split_sent) == (2, None)
+
+
+@pytest.mark.parametrize(
+    "question",
+    [
+        DialogAct(ActKind.CHECK_SCENE, nobjects=2),
+        DialogAct(ActKind.REQUEST_MERGE, objects=[ObjectRef(id=1), ObjectRef(id=2)]),
+    ],
+    ids=["count", "merge"],
+)
+def test_the_other_one_after_another_question_changes_nothing(question: DialogAct) -> None:
+    ((_, sent),) = _talk(TWO, question, ["the other one is two objects"])
+    assert all(a.kind not in (ActKind.ASSERT_RESEGMENT, ActKind.ASSERT_MERGE) for a in sent)
+
+
+def test_the_other_one_with_no_segments_told_is_not_understood() -> None:
+    assert answer("split_green", "no, the other one") is None
+    assert answer("split_green", "the other one is two objects") is None
+
+
+@pytest.mark.parametrize(
+    "text", ["no, the red one and the left one", "no, the one on the right and the red one"]
+)
+def test_a_pair_with_a_place_only_reference_is_read_not_raised(text: str) -> None:
+    """A merge pair with a reference that has no colour used to raise TypeError (sorting
+    None beside a colour name) when the answer began with "no"."""
+    got = answer("merge", text)
+    assert got is not None and got.kind.value == "AssertMerge"
+    assert sorted(str(o.color) for o in got.objects) == ["None", "red"]
