@@ -16,7 +16,7 @@ import logging
 from dataclasses import dataclass, field
 
 from bus.acts import ActKind, DialogAct, ObjectRef
-from dialog.refs import ANAPHORA, describes, norm_color, norm_place
+from dialog.refs import ANAPHORA, OTHER, describes, norm_color, norm_place
 
 log = logging.getLogger(__name__)
 
@@ -113,8 +113,20 @@ class ActionManager:
             return [ref.id] if ref.id in ids or not ids else []
         if ref.ref == ANAPHORA and ref.color is None and ref.place is None and ref.size is None:
             return [self.focus_id] if self.focus_id is not None else []
+        if ref.ref == OTHER:
+            return self._others(within)
         pool = [s for s in self.segments if within is None or s.id in within]
         return [s.id for s in pool if s.id is not None and describes(ref, s)]
+
+    def _others(self, within: list[int] | None) -> list[int]:
+        """The segments "the other one" may mean: all but the one a split question asked
+        about (none after any other question, or inside a which question)."""
+        p = self.pending
+        if within is not None or p is None or p.kind != ActKind.REQUEST_RESEGMENT:
+            return []
+        if p.object is None or p.object.id is None or p.objects:
+            return []
+        return [s.id for s in self.segments if s.id is not None and s.id != p.object.id]
 
     # ------------------------------------------------------------------ from the analysis
 
@@ -271,11 +283,16 @@ class ActionManager:
             if r.color is None and len(colours) == 1:
                 r = ObjectRef(color=next(iter(colours)), place=r.place, size=r.size)
             picked.update(i for i in self.resolve(r, cands))
+        known = [o.id for o in merge.objects if o.id is not None]
+        if len(picked) == 2 and len(cands) > 2 and len(known) == 1:
+            # "the white one" with two white segments among the candidates: which of those two
+            asked = self._which_merge(merge, known[0], sorted(picked))
+            if asked is not None:
+                return asked
         if len(picked) != 1:
             # a one-segment answer naming neither candidate is not a split of another one
             return self._not_understood() if act.kind == ActKind.ASSERT_RESEGMENT else None
         self.which = None
-        known = [o.id for o in merge.objects if o.id is not None]
         out = DialogAct(
             ActKind.ASSERT_MERGE,
             objects=[ObjectRef(id=i) for i in (*known, *picked)],
@@ -315,9 +332,10 @@ class ActionManager:
         The segments it could mean are those its place and size fit (its colour is the part
         the robot does not see), the one the robot asked about left out when others remain.
         One: "I don't see the purple segment — do you mean the yellow segment?"; two: "which
-        one do you mean, …?"; more or none: "Sorry, I do not see the purple segment", then
-        the question again (always, without ``suggest``: a merge's pair is not a split's
-        segment). Counted as a failure, so repeated misses end in a give-up.
+        one do you mean, …?"; more: "I don't see the purple segment — which one do you
+        mean?"; none (or two that cannot be told apart): "Sorry, I do not see the purple
+        segment", then the question again (always, without ``suggest``: a merge's pair is not
+        a split's segment). Counted as a failure, so repeated misses end in a give-up.
         """
         self.failures += 1
         if self.failures > self.config.max_failures:
@@ -346,19 +364,23 @@ class ActionManager:
             self.which = None
             self.last_question = ask
             return Decision(to_say=[ask])
-        if len(pool) == 2:
-            among = [s for s in self.segments if s.id in pool]
-            refs = [self.describe(i, among) for i in pool]
-            if not _same(refs[0], refs[1]):
-                ask = DialogAct(
-                    ActKind.REQUEST_RESEGMENT,
-                    objects=refs,
-                    nobjects=act.nobjects,
-                    relation=act.relation,
-                )
-                self.which = (act, pool)
-                self.last_question = ask
-                return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
+        refs = [self.describe(i) for i in pool]
+        # two: named among all segments, as the robot's other questions name them ("the
+        # yellow segment" of the two is ambiguous when another yellow one is on the table);
+        # more: too many to list ("I don't see the purple segment — which one do you mean?")
+        listed = len(pool) == 2 and not _same(refs[0], refs[1])
+        if listed or len(pool) > 2:
+            offered = refs if listed else [said]
+            ask = DialogAct(
+                ActKind.REQUEST_RESEGMENT,
+                objects=offered,
+                nobjects=act.nobjects,
+                relation=act.relation,
+            )
+            self.which = (act, pool)  # the answer is resolved among them
+            self.last_question = ask
+            sorry = [DialogAct(ActKind.NEG_FEEDBACK, object=said)] if listed else []
+            return Decision(to_say=[*sorry, ask])
         again = [self.last_question] if self.last_question is not None else []
         return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *again])
 
@@ -373,10 +395,12 @@ class ActionManager:
             for s in self.segments
             if s.id is not None and s.id != known and (rest.is_empty() or describes(rest, s))
         ]
-        if len(pool) != 1 or self.failures + 1 > self.config.max_failures:
+        if not pool or self.failures + 1 > self.config.max_failures:
             return self._not_seen(ref, act, suggest=False)
         self.failures += 1
         said = ObjectRef(color=ref.color, place=ref.place, size=ref.size)
+        if len(pool) >= 2:
+            return self._which_unseen(act, known, pool, said)
         pair = DialogAct(
             ActKind.REQUEST_MERGE, objects=[ObjectRef(id=known), ObjectRef(id=pool[0])]
         )
@@ -384,6 +408,26 @@ class ActionManager:
         ask = self._surface(pair)
         assert ask is not None
         return Decision(to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), ask])
+
+    def _which_unseen(
+        self, act: DialogAct, known: int, pool: list[int], said: ObjectRef
+    ) -> Decision:
+        """The other segment of a merge pair said in a colour the robot does not see, with
+        several segments it may be: "Sorry, I do not see the purple segment. Which one do you
+        mean, A or B?" for two, "I don't see the purple segment — which one do you mean?" for
+        more. Asked as a which question (never a merge question): a yes names no segment, so
+        it neither merges nor splits; the answer naming one completes the pair."""
+        if len(pool) == 2:
+            asked = self._which_merge(act, known, pool)
+            if asked is not None:
+                return Decision(
+                    to_say=[DialogAct(ActKind.NEG_FEEDBACK, object=said), *asked.to_say]
+                )
+        ask = DialogAct(ActKind.REQUEST_RESEGMENT, objects=[said])
+        merge = DialogAct(ActKind.ASSERT_MERGE, objects=[ObjectRef(id=known)], text=act.text)
+        self.which = (merge, pool)
+        self.last_question = ask
+        return Decision(to_say=[ask])
 
     def _not_understood(self) -> Decision:
         self.failures += 1
@@ -401,6 +445,8 @@ class ActionManager:
     def _resegment(self, act: DialogAct) -> Decision:
         within = self.which[1] if self.which is not None else None
         ref = act.object
+        if (ref is None or ref.is_empty()) and within is not None:
+            return self._not_understood()  # "yes" to "which one do you mean?" names none
         if ref is None or ref.is_empty():
             pend = self.pending.object if self.pending is not None else None
             cands = [pend.id] if pend is not None and pend.id is not None else []
@@ -422,8 +468,7 @@ class ActionManager:
             )
             return Decision(to_analysis=[out])
         if len(cands) >= 2:
-            pool = [s for s in self.segments if s.id in cands]
-            refs = [self.describe(c, pool) for c in cands[:2]]
+            refs = [self.describe(c) for c in cands[:2]]
             if not _same(refs[0], refs[1]):
                 ask = DialogAct(
                     ActKind.REQUEST_RESEGMENT,
@@ -437,6 +482,8 @@ class ActionManager:
         if not cands and self._unseen(ref):
             assert ref is not None
             return self._not_seen(ref, act)
+        if not cands and ref is not None and ref.ref == OTHER:
+            return self._not_understood()  # "the other one" with no other segment known
         # cannot be told apart: let the analysis decide
         fwd = copy.copy(act)
         fwd.object = copy.copy(ref)

@@ -7,18 +7,20 @@ action, and whether the words were only partly understood or deny what they name
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import copy
+from dataclasses import dataclass, field, replace
 
-from bus.acts import ObjectRef, Relation
+from bus.acts import DialogAct, ObjectRef, Relation
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
-from dialog.refs import ANAPHORA, CONCEPT_RELATION, concept_to_ref, same_description
+from dialog.refs import ANAPHORA, CONCEPT_RELATION, OTHER, concept_to_ref, same_description
 
 __all__ = [
     "COPULA",
     "DETERMINERS",
     "ORDINALS",
     "Parts",
+    "denial_before_but",
     "denied_after_naming",
     "fits",
     "names_its_split",
@@ -29,6 +31,7 @@ __all__ = [
     "said_of_it",
     "same_object",
     "unnamed",
+    "within_which",
 ]
 
 
@@ -89,6 +92,8 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
             relation = CONCEPT_RELATION[c.kind]
         elif c.isa("Action"):
             action = c
+            if c.arg("a") is not None:  # "the red one belongs with the green one"
+                pair = [concept_to_ref(as_object(x)) for x in (c.arg("a"), c.arg("b")) if x]
             about = c.arg("object")
             if c.kind == "Split" and about is not None and about.kind != "Anaphora":
                 # "the yellow one is wrong, it is two boxes": the "it" after it is this one
@@ -165,8 +170,11 @@ def partly_understood(interp: Interpretation) -> bool:
 
 
 def unnamed(o: ObjectRef) -> bool:
-    """Whether a reference names no segment: no id and no description (a bare "it")."""
-    return o.id is None and o.color is None and o.place is None and o.size is None
+    """Whether a reference names no segment: no id and no description (a bare "it"; "the
+    other one" names the segment besides the one asked about)."""
+    return (
+        o.id is None and o.color is None and o.place is None and o.size is None and o.ref != OTHER
+    )
 
 
 def same_object(a: ObjectRef, b: ObjectRef) -> bool:
@@ -212,3 +220,75 @@ def restated_count(p: Parts) -> int | None:
     said_n = [x for x in (n, p.count, p.number) if x is not None]
     # one count said once: "yes, two, but one of them is two" says two things
     return said_n[0] if len(said_n) == 1 else None
+
+
+def denial_before_but(interp: Interpretation) -> Interpretation:
+    """A denial of the pair asked ("they are not one object") ends at "but": what follows is
+    a claim of its own ("… but the yellow and the red are"), read as after "no, but"."""
+    if "but" not in interp.words:
+        return _denial_before_a_pair(interp)
+    cut = interp.words.index("but")
+    before = [k for k, (_, b) in enumerate(interp.spans) if b <= cut]
+    after = [k for k, (a, _) in enumerate(interp.spans) if a > cut]
+    if not before or not after or len(before) + len(after) != len(interp.concepts):
+        return interp
+    kinds = {interp.concepts[k].kind for k in before}
+    if "Separate" not in kinds or not kinds <= {"Yes", "No", "Separate"}:
+        return interp
+    if not any(interp.concepts[k].kind in ("Objects", "Merge") for k in after):
+        return interp
+    start = interp.spans[before[0]][0]
+    end = interp.spans[before[-1]][1]
+    concepts = (Concept("No"), *(interp.concepts[k] for k in after))
+    spans = ((start, end), *(interp.spans[k] for k in after))
+    return replace(interp, concepts=concepts, spans=spans)
+
+
+def _denial_before_a_pair(interp: Interpretation) -> Interpretation:
+    """ "They're not one object, the blue and the yellow are": with no "but", a denial of the
+    pair asked followed by another pair said to be one ("… are", "… belong together") is read
+    as "no, the blue and the yellow are"."""
+    kinds = [c.kind for c in interp.concepts]
+    if "Objects" not in kinds:
+        return interp
+    cut = kinds.index("Objects")
+    before, after = set(kinds[:cut]), set(kinds[cut:])
+    if "Separate" not in before or not before <= {"Yes", "No", "Separate"}:
+        return interp
+    if not after <= {"Objects", "Merge"}:
+        return interp
+    if "Merge" not in after and interp.words[-1] not in ("are", "is"):
+        return interp  # the pair named, nothing said of it
+    start, end = interp.spans[0][0], interp.spans[cut - 1][1]
+    concepts = (Concept("No"), *interp.concepts[cut:])
+    return replace(interp, concepts=concepts, spans=((start, end), *interp.spans[cut:]))
+
+
+def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
+    """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
+
+    None when it does not single one out: it fits both ("the green one"), or none while
+    it names nothing else ("the one in the middle" of a left and a right one). A colour
+    no candidate has names another segment, kept as said. "The first / second one" is
+    the candidate the robot named first / second. Asked with one description the robot
+    does not see ("I don't see X — which one do you mean?"), any other reference is kept.
+    """
+    merged = copy.copy(obj)
+    if len(R.objects) == 1:  # "I don't see X — which one do you mean?": any segment but X
+        return None if same_description(merged, R.objects[0]) else merged
+    order = {"first": 0, "second": 1}.get(str(merged.place))
+    if order is not None and order < len(R.objects):
+        # "the first one": the candidate the robot named first
+        named = R.objects[order]
+        if merged.color is not None and merged.color != named.color:
+            return None
+        return ObjectRef(color=named.color, place=named.place, size=named.size)
+    colors = {o.color for o in R.objects}
+    if merged.color is None and len(colors) == 1:
+        merged.color = next(iter(colors))
+    fit = [c for c in R.objects if fits(merged, c)]
+    if len(fit) == 1:
+        return merged
+    if not fit and merged.color is not None and merged.color not in colors:
+        return merged
+    return None

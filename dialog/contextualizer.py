@@ -25,6 +25,7 @@ from dialog.answer_parts import (
     COPULA,
     ORDINALS,
     Parts,
+    denial_before_but,
     denied_after_naming,
     fits,
     names_its_split,
@@ -35,10 +36,13 @@ from dialog.answer_parts import (
     said_of_it,
     same_object,
     unnamed,
+    within_which,
 )
+from dialog.assessments import assessed, consents_by_assessment
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
-from dialog.refs import ANAPHORA, concept_to_ref, same_description
+from dialog.refs import ANAPHORA, OTHER, concept_to_ref, same_description
+from dialog.told_counts import one_of_them, told_by_one_of_them
 from dialog.wordlists import ACTION_VERBS
 
 # Robot acts after which the person is expected to answer.
@@ -71,37 +75,11 @@ class RobotTurn:
         return self.words_delivered >= self.content_end
 
 
-#: Verbs of appearance: a yes said with them judges how something looks.
-APPEARANCE = frozenset({"looks", "look", "seems", "seem", "appears", "appear"})
-
-
 class _Undecided:
     """A step of the decision that leaves the act to the next step."""
 
 
 UNDECIDED = _Undecided()
-
-
-def _denial_before_but(interp: Interpretation) -> Interpretation:
-    """A denial of the pair asked ("they are not one object") ends at "but": what follows is
-    a claim of its own ("… but the yellow and the red are"), read as after "no, but"."""
-    if "but" not in interp.words:
-        return interp
-    cut = interp.words.index("but")
-    before = [k for k, (_, b) in enumerate(interp.spans) if b <= cut]
-    after = [k for k, (a, _) in enumerate(interp.spans) if a > cut]
-    if not before or not after or len(before) + len(after) != len(interp.concepts):
-        return interp
-    kinds = {interp.concepts[k].kind for k in before}
-    if "Separate" not in kinds or not kinds <= {"Yes", "No", "Separate"}:
-        return interp
-    if not any(interp.concepts[k].kind in ("Objects", "Merge") for k in after):
-        return interp
-    start = interp.spans[before[0]][0]
-    end = interp.spans[before[-1]][1]
-    concepts = (Concept("No"), *(interp.concepts[k] for k in after))
-    spans = ((start, end), *(interp.spans[k] for k in after))
-    return replace(interp, concepts=concepts, spans=spans)
 
 
 class Contextualizer:
@@ -111,6 +89,27 @@ class Contextualizer:
         self.history: list[tuple[str, DialogAct]] = []
         self.last_robot: RobotTurn | None = None
         self.focus: ObjectRef | None = None
+        #: the count of the scene the analysis asks the person to check ("is this correct?"
+        #: says none): what "one missing" is told from
+        self.shown: int | None = None
+        #: whether the segments were told (only then can "the other one" be resolved)
+        self.scene_known = False
+
+    def analysis_said(self, acts: tuple[DialogAct, ...]) -> None:
+        """Note the count of the scene the analysis shows or checks."""
+        for a in acts:
+            if a.kind == ActKind.SCENE:
+                self.shown = len(a.objects)
+                self.scene_known = True
+            elif a.kind == ActKind.CHECK_SCENE and a.nobjects is not None:
+                self.shown = a.nobjects
+
+    def _stated(self) -> int | None:
+        """The count the robot's count check is about (said, or shown), else None."""
+        R = self.last_robot.act if self.last_robot is not None else None
+        if R is None or R.kind != ActKind.CHECK_SCENE:
+            return None
+        return R.nobjects if R.nobjects is not None else self.shown
 
     # ------------------------------------------------------------------ self-monitoring
 
@@ -159,18 +158,29 @@ class Contextualizer:
         if not interp.understood:
             return None
         interp = self._places_for_which(interp)
-        interp = _denial_before_but(interp)
+        interp = denial_before_but(interp)
         p = parts_of(interp.concepts)
         said_yes = any(
             c.kind == "Yes" and any(w not in COPULA for w in interp.words[a:b])
             for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
         )
         commanded = any(w in ACTION_VERBS for w in interp.words)
-        act = self._decide(
-            replace(p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded)
-        )
+        turn = self.last_robot
+        R, complete = (turn.act, turn.complete) if turn is not None else (None, False)
+        held = one_of_them(interp)  # "one of them is two objects": one segment, not the scene
+        if held is not None:
+            act = told_by_one_of_them(R, complete, self._stated(), held)
+        else:
+            p = replace(
+                p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded
+            )
+            # "that looks right" to "should I split X?": the proposal assessed, a yes
+            consent = consents_by_assessment(R, complete, interp, p)
+            act = self._decide(consent if consent is not None else p)
         if act is None:
             return None
+        if not self.scene_known and any(o.ref == OTHER for o in (act.object, *act.objects) if o):
+            return None  # "the other one" with no segments told: which one is not known
         if act.kind in CHANGING and partly_understood(interp):
             # only partly understood: an act that changes the segmentation is not taken on
             # a partial reading (the robot asks again)
@@ -191,9 +201,10 @@ class Contextualizer:
         return act
 
     def _judged_by_looks(self, interp: Interpretation) -> bool:
-        """Whether a yes said how something looks ("looks fine", "it seems okay") answers a
-        question that proposes a change: it judges the segment as it is, so it is no consent
-        to change it (to "is this correct?" it is a yes)."""
+        """Whether a yes said how the segments look ("it seems okay", "yes, it looks fine")
+        answers a question that proposes a change: it judges them as they are, so it is no
+        consent to change them (to "is this correct?" it is a yes; "looks good", "that looks
+        right" assess the proposal: :mod:`dialog.assessments`)."""
         R = self.last_robot.act if self.last_robot is not None else None
         if R is None or R.kind == ActKind.CHECK_SCENE:
             return False
@@ -201,17 +212,7 @@ class Contextualizer:
             return False  # to a relation question the split is agreed: looks judge the relation
         if not any(c.kind == "Yes" for c in interp.concepts):
             return False
-        other = {
-            k
-            for c, (a, b) in zip(interp.concepts, interp.spans, strict=True)
-            if not c.isa("Feedback")
-            for k in range(a, b)
-        }
-        # a yes phrase the repair folded into the first yes still counts ("yes, looks good")
-        return any(
-            interp.words[k] in APPEARANCE and k not in other
-            for k in interp.parsed | {k for a, b in interp.spans for k in range(a, b)}
-        )
+        return assessed(interp) == "segment"
 
     def _places_for_which(self, interp: Interpretation) -> Interpretation:
         """A bare "right" to "which one do you mean, the left … or the right …?" is the place,
@@ -269,7 +270,10 @@ class Contextualizer:
             said_n = said_of_it(p)
             if checked and said_n is not None and said_n > 1 and not p.objects and not p.pair:
                 # "no, it's three objects" to "is this correct?": with no segment named or
-                # in focus, "it" is the scene
+                # in focus, "it" is the scene; "it's just two things" to "I think there are
+                # two objects" says the robot's count back
+                if R is not None and said_n == R.nobjects and p.feedback != "No":
+                    return DialogAct(ActKind.CONFIRM_SCENE)
                 return DialogAct(ActKind.ASSERT_SCENE, nobjects=said_n)
             if checked and (p.feedback == "No" or (not p.objects and p.relation is None)):
                 return DialogAct(ActKind.NEG_FEEDBACK)  # "(no,) it's wrong"
@@ -369,7 +373,11 @@ class Contextualizer:
             return DialogAct(ActKind.NEG_FEEDBACK)
         if p.delta is not None:
             # "you missed one", "one too many": only the robot's own count tells how many
-            said = R.nobjects if R is not None and R.kind == ActKind.CHECK_SCENE else None
+            if (R is None or R.kind != ActKind.CHECK_SCENE) and p.feedback == "No":
+                return UNDECIDED  # "no, another one" to "should I split X?": the no answers
+            said = self._stated()
+            if said is None and p.count is not None and p.count > 0 and not p.objects:
+                return DialogAct(ActKind.ASSERT_SCENE, nobjects=p.count)  # "…, so three"
             if said is None or p.objects:
                 return None
             total = said + p.delta
@@ -478,7 +486,7 @@ class Contextualizer:
             if named and (ref is None or ref.ref == ANAPHORA):
                 ref = named[-1]
             if ref is not None:  # "the left one is two objects" to "which one …?"
-                ref = self._within_which(R, ref)
+                ref = within_which(R, ref)
                 if ref is None:
                     return None
         n_c = action.arg("nobjects")
@@ -583,7 +591,11 @@ class Contextualizer:
         if R.kind == ActKind.REQUEST_MERGE:
             if act.kind != ActKind.ASSERT_MERGE:
                 return False
-            return sorted(ref_key(o) for o in act.objects) == sorted(ref_key(o) for o in R.objects)
+            # key=str: a reference with no colour ("the left one") sorts beside a colour
+            mine, asked = (
+                sorted((ref_key(o) for o in x), key=str) for x in (act.objects, R.objects)
+            )
+            return mine == asked
         if R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2 and R.object is not None:
             if act.kind != ActKind.ASSERT_RESEGMENT or act.object is None:
                 return False
@@ -596,33 +608,6 @@ class Contextualizer:
                 and act.relation == R.relation
             )
         return False
-
-    @staticmethod
-    def _within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
-        """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
-
-        None when it does not single one out: it fits both ("the green one"), or none while
-        it names nothing else ("the one in the middle" of a left and a right one). A colour
-        no candidate has names another segment, kept as said. "The first / second one" is
-        the candidate the robot named first / second.
-        """
-        merged = copy.copy(obj)
-        order = {"first": 0, "second": 1}.get(str(merged.place))
-        if order is not None and order < len(R.objects):
-            # "the first one": the candidate the robot named first
-            named = R.objects[order]
-            if merged.color is not None and merged.color != named.color:
-                return None
-            return ObjectRef(color=named.color, place=named.place, size=named.size)
-        colors = {o.color for o in R.objects}
-        if merged.color is None and len(colors) == 1:
-            merged.color = next(iter(colors))
-        fit = [c for c in R.objects if fits(merged, c)]
-        if len(fit) == 1:
-            return merged
-        if not fit and merged.color is not None and merged.color not in colors:
-            return merged
-        return None
 
     def _after_merge(self, R: DialogAct, complete: bool, p: Parts) -> DialogAct | None:
         """The answer to "are the X and the Y one object?"; None: decided elsewhere.
@@ -698,9 +683,10 @@ class Contextualizer:
         if len(R.objects) >= 2 and obj is None:
             # "yes", "two", "stacked" to "which one do you mean, …?" names no candidate
             return DialogAct(ActKind.NEG_FEEDBACK) if p.feedback == "No" else None
-        if len(R.objects) >= 2 and obj is not None:
+        # "which one do you mean, A or B?", "I don't see X — which one do you mean?"
+        if obj is not None and (len(R.objects) >= 2 or (len(R.objects) == 1 and R.object is None)):
             # answer to "which one do you mean, the left green one or the right one?"
-            which = self._within_which(R, obj)
+            which = within_which(R, obj)
             if which is None:
                 return None
             return DialogAct(

@@ -162,13 +162,23 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         speech=False,
     ),
     _p("Object", f"[+the | this | that] {{size:Size}} [+{_OBJ_HEAD}]"),
+    # "no, the other one" to "should I split X?": the segment besides X
+    _p(
+        "Other",
+        "the other (one | segment | object | thing | box)",
+        generate=False,
+        speech=False,
+    ),
     _p(
         "Anaphora",
         "(it | that one | this one | that | this | the segment | this segment | that segment"
         " | the thing | that thing | this thing | the object | this object | that object)",
     ),
     _p("Anaphora", "(the objects | them | those | these | they | those two | these two)"),
+    _p("Anaphora", "both of (them | those | these)", generate=False, speech=False),
     _p("Objects", "{a:Object} and {b:Object}", speech=False),
+    # "merge the red one with the blue one", "no, the red with the yellow"
+    _p("Objects", "{a:Object} [together] with {b:Object}", generate=False, speech=False),
     # the object after "next to" is where the one meant is, not the one meant
     _p(
         "Located",
@@ -226,6 +236,13 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " | in front of one another | one in front of the other"
         " | one behind the other | behind each other | behind one another | in front"
         " | one behind another | behind it | in front of it)",
+    ),
+    # "no, one is behind", "one is further back": the other part is the one asked about
+    _p(
+        "InFrontOf",
+        "one [is] (behind | further (back | in front))",
+        generate=False,
+        speech=False,
     ),
     _p("NextTo", "(beside | alongside | adjacent)", generate=False, speech=False),
     _p(
@@ -335,16 +352,19 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         " [than (that | this | you said | you think | you counted | you see)]"
         " | (you | you have) (missed | forgot | overlooked) {by:Number} [objects | things"
         " | items | boxes] | you are missing {by:Number} [objects | things | items | boxes]"
-        " | {by:Number} too few",
+        " | {by:Number} too few"
+        # "there's still one missing", "two (objects) are missing", "one missing"
+        " | [there (is | are)] {by:Number} [object | objects | thing | things | item | items"
+        " | box | boxes] [(is | are | was | were)] missing",
         generate=False,
         speech=False,
     ),
     _p(
         "More",
-        "(one | another | an extra | a) (is | was) missing | there is (another | an extra)"
-        " [one | object | thing | box] | (you | you have) (missed | forgot | overlooked)"
-        " (one | another | an object | a box | a thing) | you are missing (one | an object"
-        " | a box | a thing)",
+        "(one | another | an extra | a) (is | was) missing | [there is] (another | an extra)"
+        " (one | object | thing | box) | there is (another | an extra) | (you | you have)"
+        " (missed | forgot | overlooked) (one | another | an object | a box | a thing)"
+        " | you are missing (one | an object | a box | a thing)",
         fixed={"by": number(1)},
         generate=False,
         speech=False,
@@ -353,7 +373,10 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Fewer",
         "{by:Number} (less | fewer) [objects | things | items | boxes]"
         " [than (that | this | you said | you think | you counted | you see)]"
-        " | [you counted] {by:Number} [object | thing | box | objects | things | boxes] too many",
+        " | [you counted] {by:Number} [object | thing | box | objects | things | boxes] too many"
+        # "one extra", "you have one extra (segment)": the robot counted that many too many
+        " | [you (have | counted | see | said)] {by:Number} extra [object | thing | box | objects"
+        " | things | boxes | segment | segments | one | ones]",
         generate=False,
         speech=False,
     ),
@@ -429,8 +452,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Yes",
         "([there is] nothing [is] (wrong | missing | to (change | fix | correct)) | none [of them]"
-        " [is | are] wrong | no (mistake | mistakes | problem | problems | error | errors"
-        " | complaints) | i agree | agreed)",
+        " [is | are] (wrong | missing) | no (mistake | mistakes | problem | problems | error"
+        " | errors | complaints) | i agree | agreed)",
         generate=False,
         speech=False,
     ),
@@ -438,7 +461,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "No",
         "((almost | nearly) [right | correct | there] | not exactly [right | correct]"
-        " | not entirely [right | correct] | not completely [right | correct]"
+        " | not (entirely | completely | totally) [right | correct]"
         " | (partly | partially) (right | correct))",
         generate=False,
         speech=False,
@@ -447,7 +470,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     # negation of what follows ("don't merge them", "not the green one", "not on top")
     _p(
         "Not",
-        "(not | don't | do not | never | no need to | instead of | rather than)",
+        "(not | don't | do not | never | no need [to] | there is no need [to] | instead of"
+        " | rather than)",
         generate=False,
         speech=False,
     ),
@@ -566,8 +590,9 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Merge",
-        "(they | those | these | the two | both | it) (should | must | can | need to | have to)"
-        " be (merged | joined | combined | put together) [together | into one]",
+        "[they | those | these | the two | both | it] [should | must | can | need to | needs to"
+        " | have to | has to | ought to] be (merged | joined | combined | put together)"
+        " [together | into one]",
         generate=False,
         speech=False,
     ),
@@ -601,7 +626,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Merge",
         "(they are | those are | these are | are | is | it is) [both] (parts | pieces)"
         " of (one | a single | the same) [single] (object | thing | item | box)"
-        " | (are | is) [both] [+the] same [one | thing] | belong (together | to the same"
+        " | (are | is) [both] [+the] same [one | thing] | are [both | all] one"
+        " | belong (together | to the same"
         " (object | thing | box)) | go together",
         generate=False,
         speech=False,
@@ -618,6 +644,14 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         "Merge",
         f"(is | are) (the | a | an) ({_PART_NOUN}) of (it | that | this | them"
         " | the other [one | segment | part | bit] | the same (object | thing))",
+        generate=False,
+        speech=False,
+    ),
+    # one of the pair said to belong with the other ("the red one belongs with the green")
+    _p(
+        "Merge",
+        "{a:Object} (belongs | goes) [together] with {b:Object} | {a:Object} is"
+        " (attached | stuck | joined) to {b:Object}",
         generate=False,
         speech=False,
     ),
@@ -687,6 +721,7 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("NotUnderstood", "sorry , i did not understand", user=False),
     _p("NotSeen", "sorry , i do not see {object:Object}", user=False),
     _p("AskMean", "i don't see {a:Object} — do you mean {object:Object}", user=False),
+    _p("AskWhichOf", "i don't see {a:Object} — which one do you mean", user=False),
     _p("GiveUp", "sorry , i will leave it as it is", user=False),
 )
 
