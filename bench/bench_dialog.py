@@ -420,6 +420,9 @@ def bench_speech(config: SpeechConfig, sets: list[str], enrol: bool = False) -> 
                 f"set {cpu_s / audio_s:.3f} without the child processes, "
                 f"{(cpu_s + child_s) / audio_s:.3f} with them"
             )
+        stages = ", ".join(f"{k} {v / audio_s:.3f}" for k, v in rec.cpu_s.items())
+        rest = (cpu_s - sum(rec.cpu_s.values())) / audio_s
+        print(f"  CPU seconds per second of audio, by stage: {stages}, the rest {rest:.3f}")
         print("  per voice: " + ", ".join(per_voice))
         for m in misses:
             print(m)

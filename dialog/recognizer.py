@@ -18,9 +18,10 @@ import re
 import tempfile
 import time
 import wave
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from functools import wraps
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 import numpy as np
 
@@ -36,6 +37,45 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 SAMPLE_RATE_HZ = 16000
+
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+#: The stages of a decode whose CPU time :attr:`SpeechRecognizer.cpu_s` adds up.
+CPU_STAGES = (
+    "endpointing",
+    "front end",
+    "search",
+    "partial hypothesis",
+    "final hypothesis",
+    "completion",
+    "second decode",
+    "warp estimate",
+)
+
+
+def _stage(name: str) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
+    """Add the CPU time of a :class:`SpeechRecognizer` method to its ``cpu_s[name]``,
+    less the time of the timed methods it calls (each second is counted in one stage)."""
+
+    def wrap(f: Callable[_P, _R]) -> Callable[_P, _R]:
+        @wraps(f)
+        def timed(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+            rec = args[0]
+            assert isinstance(rec, SpeechRecognizer)
+            outer, rec._nested_s = rec._nested_s, 0.0
+            t = time.process_time()
+            try:
+                return f(*args, **kwargs)
+            finally:
+                spent = time.process_time() - t
+                rec.cpu_s[name] += spent - rec._nested_s
+                rec._nested_s = outer + spent
+
+        return timed
+
+    return wrap
 
 
 def typed_words(text: str) -> list[str]:
@@ -119,6 +159,8 @@ def _decoder_settings(c: SpeechConfig, dict_path: Path) -> dict[str, object]:
         "wip": c.wip,
         "lw": c.lw,
         "fsgusefiller": c.fsgusefiller,
+        "bestpath": c.bestpath,
+        "maxwpf": c.maxwpf,
         "topn": c.topn,
         "ds": c.ds,
         "warp_type": "inverse_linear",
@@ -242,6 +284,9 @@ class SpeechRecognizer:
         self.mllr_load_s = 0.0  # wall time spent building adapted decoders
         self._enrolled = False  # a transform from prompted utterances (enrol)
         self._last_audio = b""  # what the decoder was fed in the last utterance
+        #: CPU seconds spent per stage of :data:`CPU_STAGES` since the recogniser was made
+        self.cpu_s = dict.fromkeys(CPU_STAGES, 0.0)
+        self._nested_s = 0.0  # CPU time of the timed calls inside the one running (_stage)
 
     def _new_decoders(self, mllr: Path | None) -> tuple[Decoder, Decoder | None]:
         """The decoder (every search) and the chooser's, with the MLLR transform ``mllr``."""
@@ -366,6 +411,7 @@ class SpeechRecognizer:
         self._heard = False
         self._fed_samples = 0
 
+    @_stage("front end")
     def _front_end(self, pcm: bytes) -> bytes:
         rms = self.config.noise_floor_rms
         if rms <= 0 or not pcm:
@@ -374,6 +420,7 @@ class SpeechRecognizer:
         x += self._rng.normal(0.0, rms, len(x))
         return np.clip(np.round(x), -32768, 32767).astype("<i2").tobytes()
 
+    @_stage("endpointing")
     def _endpoint(self, pcm: bytes) -> bytes:
         """The part of ``pcm`` to decode now; quiet after the last loud frame waits."""
         c = self.config
@@ -416,6 +463,7 @@ class SpeechRecognizer:
         noise = float(np.quantile(before, c.endpoint_noise_quantile))
         return max(c.endpoint_rms, c.endpoint_snr * noise)
 
+    @_stage("search")
     def _process(self, pcm: bytes) -> None:
         if pcm:
             data = self._front_end(pcm)
@@ -454,12 +502,7 @@ class SpeechRecognizer:
         margin = 2 * round(self.config.endpoint_margin_s * SAMPLE_RATE_HZ)
         self._process(self._quiet[:margin])
         self._quiet = b""
-        self._decoder.end_utt()
-        self._in_utt = False
-        if self._full is not None and self._full_in_utt:
-            self._full.end_utt()
-            self._full_in_utt = False
-        words, score = _result(self._decoder)
+        words, score = self._end_utt()
         used_cmn = self._cmn_start  # the mean this result was decoded with
         cmn = _cmn(self._decoder.get_cmn(True))
         start = _cmn(self._cmn_start)
@@ -505,12 +548,24 @@ class SpeechRecognizer:
         self._audio = []
         return words
 
+    @_stage("final hypothesis")
+    def _end_utt(self) -> tuple[list[str], int]:
+        """End the utterance in the decoder(s); the words and path score of its result."""
+        self._decoder.end_utt()
+        self._in_utt = False
+        if self._full is not None and self._full_in_utt:
+            self._full.end_utt()
+            self._full_in_utt = False
+        # with pocketsphinx's best-path search on, the final hypothesis builds the lattice
+        return _result(self._decoder)
+
     def is_sentence(self, words: Sequence[str]) -> bool:
         """Whether ``words`` are a whole sentence of the grammar searched now
         (:meth:`expect`), not only the start of one."""
         fsg = self._decoder.get_fsg(self._search)
         return fsg is not None and bool(fsg.accept(" ".join(words)))
 
+    @_stage("completion")
     def _complete(self, words: list[str]) -> list[str]:
         """``words``, or the best N-best entry that is a whole sentence of the search's
         grammar when ``words`` is not (:attr:`SpeechConfig.complete_nbest`)."""
@@ -555,6 +610,7 @@ class SpeechRecognizer:
                 decoder.set_cmn(cmn)
         self._warp = warp
 
+    @_stage("warp estimate")
     def _estimate_warp(self, words: list[str]) -> None:
         """Add this utterance's alignment scores per warp factor; keep the best factor.
 
@@ -585,6 +641,7 @@ class SpeechRecognizer:
         self._set_warp(best, kept)
         self._decoder.activate_search(self._search)
 
+    @_stage("second decode")
     def _decode_batch(self, search: str) -> tuple[list[str], int]:
         """Decode the buffered utterance again, its cepstra normalised by their own mean."""
         self._set_warp(self._warp, self._decoder.get_cmn(False))  # back to batch CMN
@@ -595,6 +652,7 @@ class SpeechRecognizer:
         self._decoder.end_utt()
         return _result(self._decoder)
 
+    @_stage("second decode")
     def _redecode(self, decoder: Decoder, search: str) -> tuple[list[str], int]:
         """Decode the buffered utterance again (same audio, the decoder's current mean)."""
         if decoder.current_search() != search:
@@ -607,6 +665,7 @@ class SpeechRecognizer:
         decoder.end_utt()
         return _result(decoder)
 
+    @_stage("partial hypothesis")
     def _words(self) -> list[str]:
         return _result(self._decoder)[0]
 

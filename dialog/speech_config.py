@@ -82,6 +82,11 @@ class SpeechConfig:
             expected ones fits them badly), by decoding the buffered utterance again (no
             second decoder); 0: every utterance.
         fsgusefiller: let the grammar search insert silence and fillers between words.
+        bestpath: pocketsphinx's best-path search over the word lattice at the end of every
+            utterance (off: the grammar search's own best path; the lattice is then built
+            only when the N-best list is read, :attr:`complete_nbest`).
+        maxwpf: word exits kept per frame, the best ones (-1: all within ``wbeam``). The
+            word lattice the best-path search and the N-best list read is built from them.
         topn: Gaussians per mixture scored in full (fewer: faster, coarser).
         ds: frame downsampling (2 scores every other frame: about half the search time).
         batch_cmn: when the cepstral mean jumped (``cmn_redecode``), decode the utterance
@@ -154,6 +159,8 @@ class SpeechConfig:
     choose_beam: float = 0.0
     choose_gate: float = 0.0
     fsgusefiller: bool = True
+    bestpath: bool = True
+    maxwpf: int = -1
     topn: int = 4
     ds: int = 1
     batch_cmn: bool = False

@@ -112,6 +112,14 @@ class SpeakingOracle:
             turn = self.session.hear_text(text)
             for u in turn.utterances:
                 self.session.delivered(u)
+            log.debug(
+                "oracle-speech: asked %s; meant %s; said %r; heard %s; robot %r",
+                _act_text(act),
+                _act_text(intended),
+                text,
+                [_act_text(a) for a in turn.to_analysis] or "nothing for the analysis",
+                [u.text for u in turn.utterances],
+            )
             if turn.gave_up:
                 # "sorry, I will leave it as it is": this question is closed, not the dialog
                 return left_as_it_is(act)
@@ -123,6 +131,11 @@ class SpeakingOracle:
             if questions:
                 robot = questions[-1]
         return left_as_it_is(act)
+
+
+def _act_text(act: DialogAct) -> str:
+    """An act and its arguments in one line (for the log)."""
+    return f"{act.kind.value} {act.args()}"
 
 
 def left_as_it_is(question: DialogAct) -> DialogAct | None:

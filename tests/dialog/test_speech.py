@@ -610,3 +610,55 @@ def test_a_weighted_yes_no_prefix_keeps_every_shape_of_answer() -> None:
         "yellow",
         "one",
     ]
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_the_cpu_time_of_a_decode_is_counted_once_by_stage() -> None:
+    import time
+
+    from dialog.recognizer import CPU_STAGES, SpeechConfig
+
+    audio = read_wav(synthesize("merge them", Voice("en-us", 150)))
+    rec = SpeechRecognizer(config=SpeechConfig(cmn_redecode=0.0, vtln=False))
+    rec.expect(ActKind.REQUEST_MERGE)
+    t = time.process_time()
+    rec.decode(audio)
+    spent = time.process_time() - t
+    assert set(rec.cpu_s) == set(CPU_STAGES)
+    assert rec.cpu_s["search"] > 0 and rec.cpu_s["final hypothesis"] > 0
+    # no jump of the mean looked for, no warp: nothing decoded twice
+    assert rec.cpu_s["second decode"] == 0 and rec.cpu_s["warp estimate"] == 0
+    # the front end runs inside the search's method: its time is not counted there too
+    assert sum(rec.cpu_s.values()) <= spent + 1e-3
+
+
+def test_a_timed_stage_inside_another_is_counted_in_its_own_stage_only() -> None:
+    import time
+
+    from dialog.recognizer import _stage
+
+    def busy(s: float) -> None:
+        t = time.process_time()
+        while time.process_time() - t < s:
+            pass
+
+    class Timed(SpeechRecognizer):
+        def __init__(self) -> None:  # no decoder: only the accounting
+            self.cpu_s = {"outer": 0.0, "inner": 0.0}
+            self._nested_s = 0.0
+
+        @_stage("inner")
+        def inner(self) -> None:
+            busy(0.03)
+
+        @_stage("outer")
+        def outer(self) -> None:
+            busy(0.02)
+            self.inner()
+            self.inner()
+
+    rec = Timed()
+    rec.outer()
+    assert 0.06 <= rec.cpu_s["inner"] < 0.08
+    assert 0.02 <= rec.cpu_s["outer"] < 0.04  # without the inner 0.06
