@@ -11,7 +11,7 @@
         [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
          [--mllr-weight W] [--mllr-max-utterances M]
          [--mllr-enrol]]
-        [--endpoint-snr R]
+        [--endpoint-snr R] [--endpoint-tail-snr R]
         # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected,
         # adapt-dev, fresh-voices, blind-noisy, blind-clean, tuning-noisy, adapt-dev-noisy
 
@@ -548,6 +548,12 @@ def main() -> int:
         default=SpeechConfig.endpoint_snr,
         help="speech: quiet below this many times the input's noise level too (0: off)",
     )
+    ap.add_argument(
+        "--endpoint-tail-snr",
+        type=float,
+        default=SpeechConfig.endpoint_tail_snr,
+        help="speech: after the words start, only this many times the noise level ends them",
+    )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     ap.add_argument("--lw", type=float, default=SpeechConfig.lw, help="speech: language weight")
@@ -568,6 +574,7 @@ def main() -> int:
                 cmn_redecode=0.0 if args.no_cmn_redecode else SpeechConfig.cmn_redecode,
                 noise_floor_rms=args.noise_floor,
                 endpoint_snr=args.endpoint_snr,
+                endpoint_tail_snr=args.endpoint_tail_snr,
                 endpoint_lead_s=args.endpoint_lead,
                 wip=args.wip,
                 lw=args.lw,

@@ -160,7 +160,6 @@ def _decoder_settings(c: SpeechConfig, dict_path: Path) -> dict[str, object]:
         "lw": c.lw,
         "fsgusefiller": c.fsgusefiller,
         "bestpath": c.bestpath,
-        "maxwpf": c.maxwpf,
         "topn": c.topn,
         "ds": c.ds,
         "warp_type": "inverse_linear",
@@ -180,6 +179,21 @@ def _speech_grammars(grammar: Grammar, known: list[str], c: SpeechConfig) -> dic
             out[act.value] = grammar.to_jsgf(
                 known, exclude=c.exclude, kinds=kinds, others_weight=others, prefix_weight=prefix
             )
+    return out
+
+
+def _filler_dictionary(folder: Path, fillers: Sequence[str]) -> Path:
+    """The acoustic model's noise dictionary with only ``fillers`` (and the utterance's start
+    and end), written to ``folder``."""
+    from pocketsphinx import get_model_path
+
+    keep = {"<s>", "</s>", *fillers}
+    model = Path(get_model_path()) / "en-us" / "en-us" / "noisedict"
+    lines = [
+        ln for ln in model.read_text().splitlines() if ln.split()[:1] and ln.split()[0] in keep
+    ]
+    out = folder / "noisedict"
+    out.write_text("\n".join(lines) + "\n")
     return out
 
 
@@ -241,6 +255,8 @@ class SpeechRecognizer:
         dict_path = Path(self._tmp.name) / "domain.dict"
         write_dictionary(dict_path, prons)
         settings = _decoder_settings(c, dict_path)
+        if c.fillers:
+            settings["fdict"] = str(_filler_dictionary(Path(self._tmp.name), c.fillers))
         self._settings = dict(settings)
         # the chooser's second search over the whole grammar, fed alongside
         self._full_settings: dict[str, object] | None = None
@@ -434,34 +450,44 @@ class SpeechRecognizer:
         if len(n) and len(x) % _FRAME_SAMPLES:
             n[-1] = len(x) % _FRAME_SAMPLES
         rms = np.sqrt(frames.reshape(-1, _FRAME_SAMPLES).sum(axis=1) / np.maximum(n, 1.0))
-        loud = np.flatnonzero(rms >= self._loud_rms(rms))
+        threshold, tail = self._loud_rms(rms)
+        loud = np.flatnonzero(rms >= threshold)
         buf = self._quiet + pcm[: 2 * len(x)]
         if not len(loud):
             self._quiet = buf if self._heard else buf[len(buf) - min(margin, len(buf)) :]
             return b""
+        # once the words have started (the first loud frame), only a frame above the tail
+        # threshold ends the part fed
+        later = loud if self._heard else loud[1:]
+        strong = np.concatenate([loud[: len(loud) - len(later)], later[rms[later] >= tail]])
         offset = len(self._quiet)
         first = offset + 2 * _FRAME_SAMPLES * int(loud[0])
-        end = offset + min(2 * len(x), 2 * _FRAME_SAMPLES * (int(loud[-1]) + 1))
+        if not len(strong):  # nothing above it in this input: all of it waits
+            self._quiet = buf
+            return b""
+        end = offset + min(2 * len(x), 2 * _FRAME_SAMPLES * (int(strong[-1]) + 1))
         start = 0 if self._heard else max(0, first - margin)
         self._heard = True
         self._quiet = buf[end:]
         return buf[start:end]
 
-    def _loud_rms(self, rms: np.ndarray) -> float:
-        """The RMS a frame needs to count as loud, after adding ``rms`` (this input's frame
-        RMS) to the recent input the noise level is taken over."""
+    def _loud_rms(self, rms: np.ndarray) -> tuple[float, float]:
+        """The RMS a frame needs to count as loud, and to end the part fed once the words
+        have started (:attr:`SpeechConfig.endpoint_tail_snr`), after adding ``rms`` (this
+        input's frame RMS) to the recent input the noise level is taken over."""
         c = self.config
-        if c.endpoint_snr <= 0:
-            return c.endpoint_rms
+        if c.endpoint_snr <= 0 and c.endpoint_tail_snr <= 0:
+            return c.endpoint_rms, c.endpoint_rms
         # the level from earlier input only, and only once there is enough of it: the first
         # frames of a session may be speech, and their quantile is no noise level
         before = self._frame_rms
         keep = max(1, round(c.endpoint_noise_window_s * 100))
         self._frame_rms = np.concatenate([before, rms])[-keep:]
         if len(before) < _NOISE_MIN_FRAMES:
-            return c.endpoint_rms
+            return c.endpoint_rms, c.endpoint_rms
         noise = float(np.quantile(before, c.endpoint_noise_quantile))
-        return max(c.endpoint_rms, c.endpoint_snr * noise)
+        loud = max(c.endpoint_rms, c.endpoint_snr * noise)
+        return loud, max(loud, c.endpoint_tail_snr * noise)
 
     @_stage("search")
     def _process(self, pcm: bytes) -> None:

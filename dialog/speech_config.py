@@ -56,6 +56,11 @@ class SpeechConfig:
             ``endpoint_rms`` is trimmed too instead of being decoded as fricatives ("fine",
             "split") around the words. 0: off, the default (the weak onsets it trims cost
             more words than the noise it removes).
+        endpoint_tail_snr: once the words have started, a frame ends the part fed only when
+            its RMS is at least this many times the noise level (as for ``endpoint_snr``):
+            noise after the last word waits, and only ``endpoint_margin_s`` of it is fed at
+            the end; the onsets stay judged by ``endpoint_rms``. 0: off; 3 because the noise
+            after the answer was decoded as words ("fine", "one") and 6 trimmed word ends.
         endpoint_noise_quantile: which quantile of the recent frame RMS is the noise level.
         endpoint_noise_window_s: how much recent input the noise level is taken over.
         unexpected_weight: a state grammar holds the unexpected answers too, each weighted
@@ -85,8 +90,8 @@ class SpeechConfig:
         bestpath: pocketsphinx's best-path search over the word lattice at the end of every
             utterance (off: the grammar search's own best path; the lattice is then built
             only when the N-best list is read, :attr:`complete_nbest`).
-        maxwpf: word exits kept per frame, the best ones (-1: all within ``wbeam``). The
-            word lattice the best-path search and the N-best list read is built from them.
+        fillers: the filler words of the acoustic model's noise dictionary the search may
+            insert (``fsgusefiller``), e.g. ``("<sil>", "[NOISE]")``; empty: all of them.
         topn: Gaussians per mixture scored in full (fewer: faster, coarser).
         ds: frame downsampling (2 scores every other frame: about half the search time).
         batch_cmn: when the cepstral mean jumped (``cmn_redecode``), decode the utterance
@@ -150,6 +155,7 @@ class SpeechConfig:
     endpoint_margin_s: float = 0.1
     endpoint_lead_s: float = -1.0
     endpoint_snr: float = 0.0
+    endpoint_tail_snr: float = 3.0
     endpoint_noise_quantile: float = 0.1
     endpoint_noise_window_s: float = 3.0
     unexpected_weight: float = 0.0
@@ -160,7 +166,7 @@ class SpeechConfig:
     choose_gate: float = 0.0
     fsgusefiller: bool = True
     bestpath: bool = True
-    maxwpf: int = -1
+    fillers: tuple[str, ...] = ()
     topn: int = 4
     ds: int = 1
     batch_cmn: bool = False

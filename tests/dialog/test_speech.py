@@ -246,9 +246,30 @@ def test_endpointing_trims_noise_louder_than_the_quiet_threshold(noise_rms: floa
         rec.decode(audio[: rate // 2])  # the microphone's floor before the person speaks
         rec.decode(audio)
         assert rec.fed_s == pytest.approx(0.1 + 0.3 + 0.1, abs=0.021)
-    rec = SpeechRecognizer(config=SpeechConfig(endpoint_snr=0.0))
+    rec = SpeechRecognizer(config=SpeechConfig(endpoint_snr=0.0, endpoint_tail_snr=0.0))
     rec.decode(audio)
     assert rec.fed_s == pytest.approx(len(audio) / rate, abs=0.011)  # all "loud"
+
+
+@pytest.mark.slow
+def test_the_tail_threshold_trims_the_noise_after_the_words_not_before() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rate = SAMPLE_RATE_HZ
+    rng = np.random.default_rng(3)
+    tone = 6000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)
+    clean = np.concatenate([np.zeros(rate // 2), tone, np.zeros(rate)])
+    audio = np.round(clean + rng.normal(0.0, 300.0, len(clean))).astype(np.int16)
+    for chunk in (480, 1600, 7000):
+        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk, endpoint_tail_snr=3.0))
+        rec.decode(audio[: rate // 2])  # the microphone's floor before the person speaks
+        rec.decode(audio)
+        # the noise before the words is "loud" (over endpoint_rms) and fed; after, 0.1 s
+        assert rec.fed_s == pytest.approx(0.5 + 0.3 + 0.1, abs=0.021)
+    rec = SpeechRecognizer(config=SpeechConfig(endpoint_tail_snr=0.0))
+    rec.decode(audio[: rate // 2])
+    rec.decode(audio)
+    assert rec.fed_s == pytest.approx(len(audio) / rate, abs=0.011)  # off: all of it
 
 
 @pytest.mark.slow
