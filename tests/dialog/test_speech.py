@@ -246,9 +246,30 @@ def test_endpointing_trims_noise_louder_than_the_quiet_threshold(noise_rms: floa
         rec.decode(audio[: rate // 2])  # the microphone's floor before the person speaks
         rec.decode(audio)
         assert rec.fed_s == pytest.approx(0.1 + 0.3 + 0.1, abs=0.021)
-    rec = SpeechRecognizer(config=SpeechConfig(endpoint_snr=0.0))
+    rec = SpeechRecognizer(config=SpeechConfig(endpoint_snr=0.0, endpoint_tail_snr=0.0))
     rec.decode(audio)
     assert rec.fed_s == pytest.approx(len(audio) / rate, abs=0.011)  # all "loud"
+
+
+@pytest.mark.slow
+def test_the_tail_threshold_trims_the_noise_after_the_words_not_before() -> None:
+    from dialog.recognizer import SpeechConfig
+
+    rate = SAMPLE_RATE_HZ
+    rng = np.random.default_rng(3)
+    tone = 6000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)
+    clean = np.concatenate([np.zeros(rate // 2), tone, np.zeros(rate)])
+    audio = np.round(clean + rng.normal(0.0, 300.0, len(clean))).astype(np.int16)
+    for chunk in (480, 1600, 7000):
+        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk, endpoint_tail_snr=3.0))
+        rec.decode(audio[: rate // 2])  # the microphone's floor before the person speaks
+        rec.decode(audio)
+        # the noise before the words is "loud" (over endpoint_rms) and fed; after, 0.1 s
+        assert rec.fed_s == pytest.approx(0.5 + 0.3 + 0.1, abs=0.021)
+    rec = SpeechRecognizer(config=SpeechConfig(endpoint_tail_snr=0.0))
+    rec.decode(audio[: rate // 2])
+    rec.decode(audio)
+    assert rec.fed_s == pytest.approx(len(audio) / rate, abs=0.011)  # off: all of it
 
 
 @pytest.mark.slow
@@ -610,3 +631,55 @@ def test_a_weighted_yes_no_prefix_keeps_every_shape_of_answer() -> None:
         "yellow",
         "one",
     ]
+
+
+@needs_espeak
+@pytest.mark.slow
+def test_the_cpu_time_of_a_decode_is_counted_once_by_stage() -> None:
+    import time
+
+    from dialog.recognizer import CPU_STAGES, SpeechConfig
+
+    audio = read_wav(synthesize("merge them", Voice("en-us", 150)))
+    rec = SpeechRecognizer(config=SpeechConfig(cmn_redecode=0.0, vtln=False))
+    rec.expect(ActKind.REQUEST_MERGE)
+    t = time.process_time()
+    rec.decode(audio)
+    spent = time.process_time() - t
+    assert set(rec.cpu_s) == set(CPU_STAGES)
+    assert rec.cpu_s["search"] > 0 and rec.cpu_s["final hypothesis"] > 0
+    # no jump of the mean looked for, no warp: nothing decoded twice
+    assert rec.cpu_s["second decode"] == 0 and rec.cpu_s["warp estimate"] == 0
+    # the front end runs inside the search's method: its time is not counted there too
+    assert sum(rec.cpu_s.values()) <= spent + 1e-3
+
+
+def test_a_timed_stage_inside_another_is_counted_in_its_own_stage_only() -> None:
+    import time
+
+    from dialog.recognizer import _stage
+
+    def busy(s: float) -> None:
+        t = time.process_time()
+        while time.process_time() - t < s:
+            pass
+
+    class Timed(SpeechRecognizer):
+        def __init__(self) -> None:  # no decoder: only the accounting
+            self.cpu_s = {"outer": 0.0, "inner": 0.0}
+            self._nested_s = 0.0
+
+        @_stage("inner")
+        def inner(self) -> None:
+            busy(0.03)
+
+        @_stage("outer")
+        def outer(self) -> None:
+            busy(0.02)
+            self.inner()
+            self.inner()
+
+    rec = Timed()
+    rec.outer()
+    assert 0.06 <= rec.cpu_s["inner"] < 0.08
+    assert 0.02 <= rec.cpu_s["outer"] < 0.04  # without the inner 0.06
