@@ -58,7 +58,7 @@ class SegmentInfo:
             raise ValueError(f"segment id must be ≥ 1, got {self.id}")
 
 
-@message(version=3)
+@message(version=4)
 @dataclass
 class SegmentationMsg:
     """A segmentation of one frame.
@@ -75,7 +75,11 @@ class SegmentationMsg:
         followed_masks: (K, H, W) uint8 their pixels in the frame, same order (None: none).
         joined_sessions: the known or followed objects' sessions whose segment took another
             segment by what moved with the object under one push direction only (a
-            hypothesis: a neighbour pushed along moves so too; not to be trusted yet).
+            hypothesis: a neighbour pushed along moves so too; not to be trusted yet), and
+            those of known objects merged as one under one push direction only.
+        merged_sessions: the known or followed objects' sessions merged into one object
+            (two verified objects that moved as one), each to the first session of its
+            object; their segment is one segment.
     """
 
     scene_id: str
@@ -87,6 +91,7 @@ class SegmentationMsg:
     followed_sessions: list[str] = field(default_factory=list)
     followed_masks: np.ndarray | None = None
     joined_sessions: list[str] = field(default_factory=list)
+    merged_sessions: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_array("labels", self.labels, (None, None), np.uint16)

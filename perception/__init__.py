@@ -8,6 +8,8 @@ fixations), :mod:`perception.mrf` (the MRF and α-expansion), :mod:`perception.m
 (neighbours joined by a convex seam of one colour merged after the MRF),
 :mod:`perception.segment` (the pipeline: ``segment_frame``, ``SegmentConfig``; ``impose_known``
 for objects verified by pushing), :mod:`perception.comoving` (what moved with a pushed object),
+:mod:`perception.known_objects` (verified objects that moved as one merged; a verified object
+extended over what a push uncovered),
 :mod:`perception.convexity` (convex-part seeds between touching and stacked objects),
 :mod:`perception.baseline` (Euclidean clustering, for comparison); their helpers
 :mod:`perception.gmm` (the MRF's colour mixtures), :mod:`perception.rows` (unique integer
@@ -46,6 +48,7 @@ __all__ = [
     "crease_features",
     "features",
     "gmm",
+    "known_objects",
     "merge",
     "metrics",
     "mrf",

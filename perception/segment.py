@@ -299,7 +299,7 @@ def impose_known(
     if not known:
         return seg
     labels = np.asarray(seg.labels, dtype=np.int64)
-    own = _owners(seg.cloud, known)
+    own = known_owners(seg.cloud, known)
     base = int(labels.max(initial=0)) + 1
     out = labels.copy()
     detached = _place_known(seg.cloud, own, out, base, len(known), touch_m)
@@ -348,7 +348,7 @@ def join_moved(
     labels = np.asarray(seg.labels, dtype=np.int64)
     if not known or not any(m is not None for m in motions):
         return seg, []
-    own = _owners(seg.cloud, known)
+    own = known_owners(seg.cloud, known)
     pts, chroma = seg.cloud.points_world, chromaticity(seg.cloud.colors)
     objects: list[tuple[int, int, MotionMatch]] = []  # (known index, its segment, the match)
     for k, ev in enumerate(list(motions)[: len(known)]):
@@ -376,7 +376,7 @@ def join_moved(
     return make_segmentation(seg.cloud, relabel(seg.cloud, out, min_points)), joined
 
 
-def _owners(cloud: SceneCloud, known: list[np.ndarray]) -> np.ndarray:
+def known_owners(cloud: SceneCloud, known: list[np.ndarray]) -> np.ndarray:
     """(N,) int64 per point: 0 = no known object, k+1 = ``known[k]`` (the first mask wins)."""
     own = np.zeros(len(cloud), dtype=np.int64)
     for k, mask in enumerate(known):

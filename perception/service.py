@@ -62,6 +62,7 @@ from perception.push.tracking.relocalisation import AfterView, after_view
 from perception.types import Segmentation
 
 if TYPE_CHECKING:
+    from perception.known_objects import MergeBook
     from perception.segment import SegmentConfig
 
 log = logging.getLogger(__name__)
@@ -110,6 +111,8 @@ class _Tracking:
     shape: tuple[int, int]
     lock: threading.Lock = field(default_factory=threading.Lock)
     joins: JoinRecord = field(default_factory=JoinRecord)
+    #: the last full-resolution frame the session saw the scene in (begin, after, follow)
+    seen: RgbdFrame | None = None
 
 
 class _SharedFrame:
@@ -176,6 +179,8 @@ class PerceptionService:
         self._tracking: OrderedDict[str, _Tracking] = OrderedDict()
         self._learned: OrderedDict[str, tuple[ObjectModel, LearnedObjectInfo]] = OrderedDict()
         self._push_counter = 0
+        self._merges: MergeBook | None = None  # built on first use (imports scipy)
+        self._merge_seen: dict[str, MotionEvidence] = {}
         self._max_push = max(1, max_push_sessions)
         self._max_learned = max(1, max_learned)
 
@@ -232,6 +237,7 @@ class PerceptionService:
         known += [m for _, m in followed]
         sessions += [sid for sid, _ in followed]
         joined: list[str] = []
+        merged: dict[str, str] = {}
         if known:
             from perception.segment import impose_known, join_moved
 
@@ -245,6 +251,9 @@ class PerceptionService:
             seg, took = join_moved(seg, known, fresh, n_min)
             pts = [seg.cloud.points_world[m.ravel()[seg.cloud.pixel_index]] for m in known]
             joined = [sessions[k] for k in join_hypotheses(records, motions, pts, took)]
+            seg, merged, doubtful = self._merge_known(seg, known, sessions, motions)
+            joined += [s for s in doubtful if s not in joined]
+            seg = self._extend_known(seg, known, sessions[: len(sessions) - len(followed)], req)
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"
@@ -256,7 +265,76 @@ class PerceptionService:
             reply.followed_sessions = [sid for sid, _ in followed]
             reply.followed_masks = np.stack([m for _, m in followed]).astype(np.uint8)
         reply.joined_sessions = joined
+        reply.merged_sessions = merged
         return reply
+
+    def _merge_known(
+        self,
+        seg: Segmentation,
+        known: list[np.ndarray],
+        sessions: list[str],
+        motions: list[MotionEvidence | None],
+    ) -> tuple[Segmentation, dict[str, str], list[str]]:
+        """Known objects that moved as one made one segment (:mod:`perception.known_objects`):
+        the segmentation, each merged session → the first of its object, and the sessions of
+        merges not confirmed by a second push direction. Only a motion not yet noted here
+        (the push that made it was just analysed) is evidence."""
+        from perception.known_objects import MergeBook, merge_known, moved_with
+
+        with self._lock:
+            book = self._merges = self._merges or MergeBook()
+            fresh = [
+                ev if ev is not None and sid and self._merge_seen.get(sid) is not ev else None
+                for sid, ev in zip(sessions, motions, strict=True)
+            ]
+            for sid, ev in zip(sessions, fresh, strict=True):
+                if ev is not None:
+                    self._merge_seen[sid] = ev
+        seen = moved_with(seg, known, fresh)
+        with self._lock:
+            for p in seen:
+                book.note(sessions[p.mover], sessions[p.other], p.said, p.direction)
+            groups = book.groups(sessions)
+            doubtful = [
+                sessions[i]
+                for g in groups
+                if not book.group_confirmed([sessions[i] for i in g])
+                for i in g
+            ]
+        merged = {sessions[i]: sessions[g[0]] for g in groups for i in g}
+        if groups:
+            log.info("known objects moved as one: %s", merged)
+        n_min = self.segment_config.min_segment_points
+        return merge_known(seg, known, groups, n_min), merged, doubtful
+
+    def _extend_known(
+        self, seg: Segmentation, known: list[np.ndarray], sessions: list[str], req: SegmentRequest
+    ) -> Segmentation:
+        """Each known object (``sessions``: theirs, the first of ``known``) extended over the
+        segments newly seen of it since its session last saw the scene
+        (:func:`perception.known_objects.extend_known`)."""
+        from perception.known_objects import extend_known, uncovered_pixels
+
+        frame = req.frame
+        uncovered: list[np.ndarray | None] = []
+        for sid in sessions:
+            with self._lock:
+                tracking = self._tracking.get(sid)
+            seen = None if tracking is None else tracking.seen
+            same = seen is not None and seen.shape == frame.shape
+            if (
+                seen is None
+                or not same
+                or not np.allclose(seen.T_world_cam, frame.T_world_cam, atol=1e-4)
+            ):
+                uncovered.append(None)
+                continue
+            uncovered.append(uncovered_pixels(frame.depth, seen.depth))
+        n_min = self.segment_config.min_segment_points
+        seg, extended = extend_known(seg, known, uncovered, n_min)
+        if extended:
+            log.info("extended over newly seen parts: %s", [sessions[k] for k in extended])
+        return seg
 
     def _motion(self, sid: str) -> MotionEvidence | None:
         """The last accepted motion of session ``sid``'s object and the scene before it (None:
@@ -280,6 +358,7 @@ class PerceptionService:
         sub, view = shared.get()
         with tracking.lock:
             step = tracking.session.after_push(sub, None, pushed=False, counted=False, view=view)
+            tracking.seen = frame
         if not step.verified or not step.mask.any():
             return None
         stride = self.push_config.pixel_stride
@@ -379,6 +458,7 @@ class PerceptionService:
             step = tracking.session.after_push(
                 subsample(req.frame, stride), req.push_vector_world, req.pushed
             )
+            tracking.seen = req.frame
             a = step.analysis
             if req.end:
                 return self._end(req.session_id, tracking, a.message, t0, step)
@@ -406,7 +486,7 @@ class PerceptionService:
                 )
             mask = subsample_mask(req.target_mask, stride).astype(bool)
         session = PushSession(subsample(req.frame, stride), mask, self.push_config)
-        tracking = _Tracking(session, req.frame.shape)
+        tracking = _Tracking(session, req.frame.shape, seen=req.frame)
         with self._lock:
             self._push_counter += 1
             sid = f"push-{self._push_counter}"

@@ -211,13 +211,13 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
                 segment=held[0],
             )
             followed += 1
-        two = _untrust_shared(bb, st.labels, seen, confident)
+        two = _untrust_shared(bb, st.labels, seen, confident, reply.merged_sessions)
         two += _untrust_joined(bb, st.labels, seen, reply.joined_sessions, confident)
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {counted(n, 'verified object')} kept" if n else ""
         found = f"; {followed} followed to where a push moved them" if followed else ""
-        return msg + kept + found + two
+        return msg + kept + _merged_note(reply.merged_sessions) + found + two
 
     return Call(
         Node.PERCEPTION,
@@ -231,13 +231,28 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
     )
 
 
+def _merged_note(merged: dict[str, str]) -> str:
+    """``; push-3 and push-4 moved as one object`` per object the perception service merged."""
+    groups: dict[str, list[str]] = {}
+    for sid, head in merged.items():
+        groups.setdefault(head, []).append(sid)
+    return "".join(
+        f"; {' and '.join(sorted(sids))} moved as one object" for sids in groups.values()
+    )
+
+
 def _untrust_shared(
-    bb: Board, labels: np.ndarray, seen: dict[str, np.ndarray], confident: dict[int, str]
+    bb: Board,
+    labels: np.ndarray,
+    seen: dict[str, np.ndarray],
+    confident: dict[int, str],
+    merged: dict[str, str],
 ) -> str:
     """Withdraw the push's trust (in ``confident``) from every segment holding two distinct
     verified objects (:func:`~behaviours.steps.state.shared_segments` of ``seen``, their
-    pixels in the frame of ``labels``), write them to ``/segment/shared``, and say so."""
-    shared = shared_segments(labels, seen)
+    pixels in the frame of ``labels``; ``merged``: the sessions the perception service made
+    one object), write them to ``/segment/shared``, and say so."""
+    shared = shared_segments(labels, seen, merged)
     for seg in shared:
         if confident.get(seg) == PUSHED:
             del confident[seg]

@@ -179,16 +179,21 @@ def verified_segments(st: SceneState, verified: dict[str, PushedObject]) -> dict
     return out
 
 
-def shared_segments(labels: np.ndarray, masks: dict[str, np.ndarray]) -> dict[int, list[str]]:
+def shared_segments(
+    labels: np.ndarray, masks: dict[str, np.ndarray], merged: dict[str, str] | None = None
+) -> dict[int, list[str]]:
     """The segments of ``labels`` (H, W) that hold two or more distinct objects verified by
     pushing: ``{segment id: their session ids}``, in the order of ``masks``.
 
     ``masks`` holds each object's (H, W) bool pixels in the frame of ``labels``. An object is
     held by the segment holding at least half of its pixels. Two objects are distinct when they
     share less than half of the smaller one's pixels (two sessions of one object, or one that
-    verified a fragment of the other's object, share most): a segment holding two distinct
+    verified a fragment of the other's object, share most) and the perception service did not
+    merge them as one object that moved as one (``merged``: session → the first session of
+    its object, the segmentation's ``merged_sessions``): a segment holding two distinct
     verified objects is not one object, whatever either push verified.
     """
+    one = merged or {}
     held: dict[int, list[str]] = {}
     for sid, mask in masks.items():
         m = np.asarray(mask, dtype=bool)
@@ -202,7 +207,11 @@ def shared_segments(labels: np.ndarray, masks: dict[str, np.ndarray]) -> dict[in
         distinct: list[str] = []
         for sid in sids:
             m = np.asarray(masks[sid], dtype=bool)
-            if all(not _same_object(m, np.asarray(masks[o], dtype=bool)) for o in distinct):
+            if all(
+                not _same_object(m, np.asarray(masks[o], dtype=bool))
+                and one.get(sid, sid) != one.get(o, o)
+                for o in distinct
+            ):
                 distinct.append(sid)
         if len(distinct) >= 2:
             out[seg] = distinct

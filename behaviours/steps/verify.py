@@ -48,6 +48,16 @@ def _note_segment(bb: Board, analysis: PushTrackReply, sid: int) -> None:
         bb.set(bbk.VERIFIED, verified, overwrite=True)
 
 
+def _named(bb: Board, st: SceneState, sid: int) -> str:
+    """``segment 6 (purple)``, and what it was pushed as when the re-segmentation numbered
+    the object's segment otherwise (segments are numbered anew, left to right, in every
+    segmentation): ``segment 6 (purple), pushed as segment 8 (pink)``."""
+    now = st.describe(sid)
+    events = board_get(bb, bbk.PUSH_EVENTS, []) or []
+    was = events[-1].get("target_name") if events and isinstance(events[-1], dict) else None
+    return now if not was or was == now else f"{now}, pushed as {was},"
+
+
 def verify_push(bb: Board) -> str:
     """Trust the segment holding the object the push verified; note one that held more.
 
@@ -66,19 +76,20 @@ def verify_push(bb: Board) -> str:
         why = analysis.message if isinstance(analysis, PushTrackReply) else "no analysis"
         raise StepFailed(f"nothing verified: {why}")
     sid, share = _moved_segment(st, analysis)
+    name = _named(bb, st, sid)
     how = "moved as one object" if analysis.moved else "is the object an earlier push verified"
     others = [
         o for o in (board_get(bb, bbk.SHARED, {}) or {}).get(sid, []) if o != analysis.session_id
     ]
     if analysis.session_id in (board_get(bb, bbk.JOINED, {}) or {}).get(sid, []):
         return (
-            f"{st.describe(sid)} {how} with another segment that moved with it under one "
+            f"{name} {how} with another segment that moved with it under one "
             "push direction: kept doubtful until a push in another direction"
         )
     if others:
         bb.set(bbk.SPLIT, sid, overwrite=True)
         return (
-            f"{st.describe(sid)} {how} but also holds the object verified by "
+            f"{name} {how} but also holds the object verified by "
             f"{', '.join(others)}: it holds more than one object"
         )
     if share >= 0.5:
@@ -87,9 +98,9 @@ def verify_push(bb: Board) -> str:
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         _note_segment(bb, analysis, sid)
         points = counted(analysis.n_verified, "point")
-        return f"{st.describe(sid)} {how} ({share:.0%} of it, {points} verified)"
+        return f"{name} {how} ({share:.0%} of it, {points} verified)"
     bb.set(bbk.SPLIT, sid, overwrite=True)
-    return f"only {share:.0%} of {st.describe(sid)} moved: it holds more than one object"
+    return f"only {share:.0%} of {name} moved: it holds more than one object"
 
 
 def nothing_to_split(bb: Board) -> tuple[bool, str]:

@@ -102,3 +102,54 @@ def test_one_verified_object_in_its_segment_is_trusted_as_before() -> None:
     steps.verify_push(bb)
     assert bb.get(bbk.CONFIDENT).get(1) == "pushed"
     assert bb.get(bbk.SPLIT) is None
+
+
+def _merged_halves(confirmed: bool) -> py_trees.blackboard.Client:
+    """The board after push-4's re-segmentation, in which the perception service merged the
+    banana push-4 verified with the lemon push-3 verified (two halves of one object that moved
+    as one): under one push direction (a hypothesis, joined) or confirmed by a second."""
+    bb = run_board()
+    frame = synthetic_frame(seed=3)
+    bb.set(bbk.FRAME, frame, overwrite=True)
+    steps.adopt(bb, steps.SceneState.of(frame, seg_msg(LABELS, "scene-1"), "push"))
+    verified = {
+        "push-3": steps.PushedObject("push-3", LEMON, frame, np.zeros((0, 3)), True, 30),
+        "push-4": steps.PushedObject("push-4", BANANA, frame, np.zeros((0, 3)), True, 40),
+    }
+    bb.set(bbk.VERIFIED, verified, overwrite=True)
+    bb.set(bbk.PUSH_SESSION, "push-4", overwrite=True)
+    call = steps.segment_call(AppConfig(), "push")
+    call.request(bb)
+    reply = seg_msg(LABELS, "scene-2")
+    reply.merged_sessions = {"push-4": "push-4", "push-3": "push-4"}
+    reply.joined_sessions = [] if confirmed else ["push-4", "push-3"]
+    note = call.on_reply(bb, reply)
+    assert "holds 2 verified objects" not in note
+    bb.set(bbk.PUSH_ANALYSIS, _reply("push-4", BANANA), overwrite=True)
+    return bb
+
+
+def test_two_verified_objects_merged_as_one_are_doubtful_until_confirmed_never_split() -> None:
+    bb = _merged_halves(confirmed=False)
+    assert bb.get(bbk.SHARED) == {}
+    assert 1 not in bb.get(bbk.CONFIDENT)
+    note = steps.verify_push(bb)
+    assert "kept doubtful" in note
+    assert bb.get(bbk.SPLIT) is None and 1 not in bb.get(bbk.CONFIDENT)
+    py_trees.blackboard.Blackboard.clear()
+    bb = _merged_halves(confirmed=True)
+    assert bb.get(bbk.SHARED) == {}
+    assert bb.get(bbk.CONFIDENT).get(1) == "pushed"
+    steps.verify_push(bb)
+    assert bb.get(bbk.SPLIT) is None and bb.get(bbk.CONFIDENT).get(1) == "pushed"
+
+
+def test_the_verify_step_names_the_segment_the_object_was_pushed_as() -> None:
+    """Segments are numbered anew in every segmentation: the verify step names the segment
+    holding the object now and the one it was pushed as, when they differ."""
+    bb = _merged_halves(confirmed=True)
+    bb.set(bbk.PUSH_EVENTS, [{"target_name": "segment 8 (pink)"}], overwrite=True)
+    note = steps.verify_push(bb)
+    assert note.startswith("segment 1 (red), pushed as segment 8 (pink), moved as one object")
+    bb.set(bbk.PUSH_EVENTS, [{"target_name": "segment 1 (red)"}], overwrite=True)
+    assert steps.verify_push(bb).startswith("segment 1 (red) moved as one object")

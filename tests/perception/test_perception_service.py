@@ -403,3 +403,116 @@ def test_segment_joins_a_piece_that_moved_with_a_known_object_and_says_it_is_a_h
         assert reply.joined_sessions == ([sid] if k == 0 else [])
     back = decode(encode(reply), SegmentationMsg)
     assert back.joined_sessions == []
+
+
+@pytest.mark.slow
+def test_segment_merges_two_verified_halves_that_moved_as_one_until_confirmed() -> None:
+    """A red box seen as two segments, each half verified by a push of its own session: the
+    second push moved the first half by the second's motion, so the reply makes them one
+    segment, merged and not trusted (one push direction); a third push at 90° confirms it;
+    the green box that stood still is never merged."""
+    from perception.cloud import frame_to_cloud
+    from perception.push.session import PushTrackingConfig
+    from perception.push.synthetic import SyntheticBox, render
+    from perception.segment import SegmentConfig
+
+    box = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
+    green = SyntheticBox((-0.14, 0.09), (0.05, 0.09, 0.05), 0.2, (40, 180, 60))
+    shifts = ((0.07, 0.0), (0.0, 0.07), (-0.07, 0.0))
+    boxes = [box]
+    for dx, dy in shifts:
+        boxes.append(boxes[-1].moved(dx, dy, 0.0))
+    frames = [render([b, green], 240, 180) for b in boxes]
+
+    def halves(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray]:
+        on_box = frame.labels == 1  # type: ignore[operator]
+        cols = np.flatnonzero(on_box.any(axis=0))
+        left = on_box.copy()
+        left[:, (cols[0] + cols[-1]) // 2 :] = False
+        return left, on_box & ~left
+
+    def by_halves(frame: RgbdFrame) -> Segmentation:
+        cloud = frame_to_cloud(frame, SegmentConfig().cloud)
+        assert cloud.gt_labels is not None
+        labels = cloud.gt_labels.astype(np.int32)
+        _, right = halves(frame)
+        labels[right.ravel()[cloud.pixel_index]] = 3
+        return make_segmentation(cloud, labels)
+
+    svc = PerceptionService(segment=by_halves, push=PushTrackingConfig(pixel_stride=1))
+
+    def push(sid: str, k: int) -> None:
+        vec = np.array([*shifts[k], 0.0])
+        reply = svc.push_track(
+            PushTrackRequest(PushTrackPhase.AFTER, sid, frames[k + 1], None, vec)
+        )
+        assert reply.verified and reply.moved
+
+    def begin(k: int, half: int) -> str:
+        mask = halves(frames[k])[half].astype(np.uint8)
+        return svc.push_track(
+            PushTrackRequest(PushTrackPhase.BEGIN, frame=frames[k], target_mask=mask)
+        ).session_id
+
+    def segment(k: int, sessions: list[str]) -> SegmentationMsg:
+        known = np.stack(halves(frames[k])).astype(np.uint8)
+        return svc.segment(
+            SegmentRequest(frames[k], rank=False, known_masks=known, known_sessions=sessions)
+        )
+
+    a = begin(0, 0)
+    push(a, 0)
+    first = segment(1, [a, ""])  # the right half not verified yet: no merge
+    assert first.merged_sessions == {} and first.n_segments == 3
+    b = begin(1, 1)
+    push(b, 1)
+    on_box = frames[2].labels == 1  # type: ignore[operator]
+    reply = segment(2, [a, b])
+    assert reply.merged_sessions == {a: a, b: a}
+    assert set(reply.joined_sessions) == {a, b}  # a hypothesis: not to be trusted
+    assert len(np.unique(reply.labels[on_box & (reply.labels > 0)])) == 1
+    assert reply.n_segments == 2  # the box and the green one
+    push(b, 2)
+    reply = segment(3, [a, b])
+    assert reply.merged_sessions == {a: a, b: a}
+    assert reply.joined_sessions == []  # confirmed by a push at 90°
+    back = decode(encode(reply), SegmentationMsg)
+    assert back.merged_sessions == {a: a, b: a}
+
+
+@pytest.mark.slow
+def test_segment_extends_a_known_object_over_what_a_push_uncovered() -> None:
+    """A red box whose right end a tall box in front hid when its session last saw it; the tall
+    box is pushed away: the newly seen end, a segment of its own, joins the known object; the
+    same request without the session (nothing known of what it saw) leaves it apart."""
+    from perception.cloud import frame_to_cloud
+    from perception.push.session import PushTrackingConfig
+    from perception.push.synthetic import SyntheticBox, render
+    from perception.segment import SegmentConfig
+
+    red = SyntheticBox((0.0, 0.0), (0.14, 0.06, 0.04), 0.0, (200, 40, 40))
+    tall = SyntheticBox((0.06, -0.08), (0.04, 0.03, 0.16), 0.0, (40, 60, 200))
+    before = render([red, tall], 240, 180)
+    after = render([red, tall.moved(0.16, 0.0, 0.0)], 240, 180)
+    seen_then = before.labels == 1  # type: ignore[operator]
+    on_red = after.labels == 1  # type: ignore[operator]
+    new = on_red & ~seen_then
+    assert new.sum() > 0.15 * on_red.sum()  # a good part of the box was hidden
+
+    def by_truth_with_new_end(frame: RgbdFrame) -> Segmentation:
+        cloud = frame_to_cloud(frame, SegmentConfig().cloud)
+        assert cloud.gt_labels is not None
+        labels = cloud.gt_labels.astype(np.int32)
+        labels[new.ravel()[cloud.pixel_index]] = 3
+        return make_segmentation(cloud, labels)
+
+    svc = PerceptionService(segment=by_truth_with_new_end, push=PushTrackingConfig(pixel_stride=1))
+    sid = svc.push_track(
+        PushTrackRequest(PushTrackPhase.BEGIN, frame=before, target_mask=seen_then.astype(np.uint8))
+    ).session_id
+    known = (on_red & seen_then)[None].astype(np.uint8)
+    reply = svc.segment(SegmentRequest(after, rank=False, known_masks=known, known_sessions=[sid]))
+    assert len(np.unique(reply.labels[on_red & (reply.labels > 0)])) == 1
+    assert reply.n_segments == 2  # the red box and the tall one
+    apart = svc.segment(SegmentRequest(after, rank=False, known_masks=known))
+    assert len(np.unique(apart.labels[on_red & (apart.labels > 0)])) == 2

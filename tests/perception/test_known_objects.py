@@ -1,0 +1,187 @@
+"""Known objects at a re-segmentation (perception.known_objects): two verified objects that
+moved as one merged under the join's hypothesis rule, and a verified object extended over what
+a push uncovered of it, on small inline clouds."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from perception.comoving import Comoving, MotionEvidence, chromaticity
+from perception.known_objects import (
+    MergeBook,
+    extend_known,
+    merge_known,
+    moved_with,
+    uncovered_pixels,
+)
+from perception.segment import make_segmentation
+from perception.types import SceneCloud, Segmentation
+
+RED = (0.8, 0.15, 0.1)
+GREEN = (0.1, 0.7, 0.2)
+BLUE = (0.1, 0.2, 0.8)
+Part = tuple[np.ndarray, np.ndarray]
+
+
+def _box(x0: float, y0: float, w: float, d: float, colour: tuple[float, float, float]) -> Part:
+    """The top face (5 mm grid, 5 cm up) of a box with its corner at (x0, y0): points, rgb."""
+    xs, ys = np.meshgrid(np.arange(x0, x0 + w - 1e-9, 0.005), np.arange(y0, y0 + d - 1e-9, 0.005))
+    pts = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.05)], axis=1)
+    return pts, np.tile(np.asarray(colour, np.float32), (len(pts), 1))
+
+
+def _moved(part: Part, T: np.ndarray) -> Part:
+    return part[0] @ T[:3, :3].T + T[:3, 3], part[1]
+
+
+def _shift(dx: float, dy: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:2, 3] = (dx, dy)
+    return T
+
+
+def _segmentation(*parts: Part) -> tuple[Segmentation, list[np.ndarray]]:
+    """One segment per part, in order (pixel i = point i), and each part's pixel mask."""
+    pts = np.vstack([p for p, _ in parts])
+    rgb = np.vstack([c for _, c in parts]).astype(np.float32)
+    n = len(pts)
+    cloud = SceneCloud(points_world=pts, colors=rgb, pixel_index=np.arange(n), image_shape=(1, n))
+    sizes = [len(p) for p, _ in parts]
+    labels = np.repeat(np.arange(1, len(parts) + 1), sizes).astype(np.int32)
+    ends = np.cumsum([0, *sizes])
+    masks = []
+    for a, b in itertools.pairwise(ends):
+        m = np.zeros((1, n), bool)
+        m[0, a:b] = True
+        masks.append(m)
+    return make_segmentation(cloud, labels), masks
+
+
+SESSIONS = ["push-1", "push-2", "push-3"]
+
+
+def _note(book: MergeBook, seen: list) -> None:
+    for p in seen:
+        book.note(SESSIONS[p.mover], SESSIONS[p.other], p.said, p.direction)
+
+
+def _evidence(before: list[Part], T: np.ndarray) -> MotionEvidence:
+    pts = np.vstack([p for p, _ in before])
+    rgb = np.vstack([c for _, c in before])
+    return MotionEvidence(pts, chromaticity(rgb), T)
+
+
+# a cube of two colours (red half, green half, touching) and a blue box 10 cm away
+HALF_A, HALF_B = _box(0.0, 0.0, 0.03, 0.04, RED), _box(0.03, 0.0, 0.03, 0.04, GREEN)
+STILL = _box(0.16, 0.0, 0.04, 0.04, BLUE)
+
+
+def _after_push_of_b(T: np.ndarray, a_too: bool) -> tuple[Segmentation, list, MotionEvidence]:
+    """The frame after half B was pushed by ``T`` (half A with it when ``a_too``): its
+    segmentation (A, B, the still box), masks, and B's motion evidence."""
+    a = _moved(HALF_A, T) if a_too else HALF_A
+    seg, masks = _segmentation(a, _moved(HALF_B, T), STILL)
+    return seg, masks, _evidence([HALF_A, HALF_B, STILL], T)
+
+
+def test_two_verified_halves_that_moved_as_one_are_merged_as_a_hypothesis() -> None:
+    """B's push moved A by B's motion: the pair is merged, one segment, not confirmed; the
+    still box is another object (apart for good)."""
+    seg, masks, ev = _after_push_of_b(_shift(0.0, 0.06), a_too=True)
+    seen = moved_with(seg, masks, [None, ev, None])
+    said = {(p.mover, p.other): p.said for p in seen}
+    assert said == {(1, 0): Comoving.MOVED, (1, 2): Comoving.STAYED}
+    book = MergeBook()
+    _note(book, seen)
+    groups = book.groups(SESSIONS)
+    assert groups == [[0, 1]]
+    assert not book.group_confirmed(["push-1", "push-2"])
+    out = merge_known(seg, masks, groups, min_points=3)
+    assert out.n_segments == 2
+    n_a = len(HALF_A[0])
+    assert len(np.unique(out.labels[: 2 * n_a])) == 1
+    assert out.labels[-1] != out.labels[0]
+
+
+def test_a_merge_is_confirmed_by_a_push_in_another_direction() -> None:
+    """Moved as one along y, then along y again (the same direction: still a hypothesis),
+    then along x (90° away): confirmed."""
+    book = MergeBook()
+    for dx, dy in ((0.0, 0.06), (0.01, 0.05)):
+        seg, masks, ev = _after_push_of_b(_shift(dx, dy), a_too=True)
+        _note(book, moved_with(seg, masks, [None, ev]))
+    assert book.merged("push-1", "push-2")
+    assert not book.confirmed("push-1", "push-2")
+    seg, masks, ev = _after_push_of_b(_shift(0.06, 0.0), a_too=True)
+    _note(book, moved_with(seg, masks, [None, ev]))
+    assert book.confirmed("push-1", "push-2")
+    assert book.group_confirmed(["push-1", "push-2"])
+
+
+def test_two_objects_each_moved_by_its_own_push_never_merge() -> None:
+    """B pushed while A stood still: apart; a later push that moves them as one (A pushed
+    along with B) does not merge them again."""
+    book = MergeBook()
+    seg, masks, ev = _after_push_of_b(_shift(0.0, 0.06), a_too=False)
+    seen = moved_with(seg, masks, [None, ev])
+    assert [(p.other, p.said) for p in seen] == [(0, Comoving.STAYED), (2, Comoving.STAYED)]
+    _note(book, seen)
+    seg, masks, ev = _after_push_of_b(_shift(0.06, 0.0), a_too=True)
+    _note(book, moved_with(seg, masks, [None, ev]))
+    assert not book.merged("push-1", "push-2")
+    assert book.groups(["push-1", "push-2"]) == []
+
+
+def test_no_motion_says_nothing_of_known_pairs() -> None:
+    seg, masks, _ = _after_push_of_b(_shift(0.0, 0.06), a_too=True)
+    assert moved_with(seg, masks, [None, None]) == []
+    assert merge_known(seg, masks, [], min_points=3) is seg
+
+
+def test_uncovered_pixels_are_those_something_nearer_hid_or_without_depth_then() -> None:
+    then = np.array([[0.5, 0.5, 0.0, 0.7]])
+    now = np.array([[0.7, 0.505, 0.6, 0.7]])
+    assert uncovered_pixels(now, then).tolist() == [[True, False, True, False]]
+    assert uncovered_pixels(np.zeros((1, 4)), then).tolist() == [[False] * 4]
+
+
+# a verified red sponge; what a push uncovered of it beyond its old edge; a red neighbour
+SPONGE = _box(0.0, 0.0, 0.04, 0.04, RED)
+NEW_PART = _box(0.04, 0.0, 0.03, 0.04, RED)
+NEIGHBOUR = _box(0.0, 0.04, 0.04, 0.03, RED)  # touching the sponge along its other side
+
+
+def test_a_verified_object_takes_its_newly_seen_part_not_a_touching_neighbour() -> None:
+    """The newly seen red part touching the sponge joins it; the red neighbour touching it,
+    in view all along, stays another segment."""
+    seg, masks = _segmentation(SPONGE, NEW_PART, NEIGHBOUR)
+    uncovered = masks[1].copy()
+    out, extended = extend_known(seg, [masks[0]], [uncovered], min_points=3)
+    assert extended == [0]
+    assert out.n_segments == 2
+    n, m = len(SPONGE[0]), len(NEW_PART[0])
+    assert len(np.unique(out.labels[: n + m])) == 1
+    assert out.labels[n + m] != out.labels[0]
+
+
+def test_a_newly_seen_part_of_another_colour_or_apart_stays_a_segment() -> None:
+    """Newly seen but green, or newly seen but 3 cm away: not the sponge's."""
+    green = _box(0.04, 0.0, 0.03, 0.04, GREEN)
+    seg, masks = _segmentation(SPONGE, green)
+    assert extend_known(seg, [masks[0]], [masks[1]], min_points=3) == (seg, [])
+    away = _box(0.07, 0.0, 0.03, 0.04, RED)
+    seg, masks = _segmentation(SPONGE, away)
+    assert extend_known(seg, [masks[0]], [masks[1]], min_points=3) == (seg, [])
+    seg, masks = _segmentation(SPONGE, NEW_PART)
+    assert extend_known(seg, [masks[0]], [None], min_points=3) == (seg, [])
+
+
+def test_a_segment_mostly_in_view_before_is_not_taken() -> None:
+    """A touching red segment of which only a sliver was hidden (under half) stays apart."""
+    seg, masks = _segmentation(SPONGE, NEIGHBOUR)
+    sliver = np.zeros_like(masks[1])
+    idx = np.flatnonzero(masks[1][0])
+    sliver[0, idx[: len(idx) // 4]] = True
+    assert extend_known(seg, [masks[0]], [sliver], min_points=3) == (seg, [])
