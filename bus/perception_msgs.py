@@ -80,6 +80,8 @@ class SegmentationMsg:
         merged_sessions: the known or followed objects' sessions merged into one object
             (two verified objects that moved as one), each to the first session of its
             object; their segment is one segment.
+        extended_sessions: the known objects' sessions whose segment took a segment newly
+            seen of the object (what a push uncovered of it).
     """
 
     scene_id: str
@@ -92,6 +94,7 @@ class SegmentationMsg:
     followed_masks: np.ndarray | None = None
     joined_sessions: list[str] = field(default_factory=list)
     merged_sessions: dict[str, str] = field(default_factory=dict)
+    extended_sessions: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         check_array("labels", self.labels, (None, None), np.uint16)

@@ -5,13 +5,13 @@ After :func:`perception.segment.impose_known` every known object is a segment of
 
 - **Moved as one** (:func:`moved_with`, :class:`MergeBook`, :func:`merge_known`): two known
   objects of which one moved by the other's last accepted motion (moved back by it, its points
-  land on matching points of the frame before that motion: the same rigid motion in the same
-  push, within the tracker's match distance) are one object seen as two (a two-coloured
-  object whose halves were verified by pushes of their own). As with
-  :func:`perception.segment.join_moved`, a neighbour pushed along moves so too: under one
-  push direction the merge is a hypothesis, confirmed when it held under a second push at
-  least 45° from the first; one that stood still while the other moved (either's push) is
-  another object for good.
+  land on matching points of the frame before that motion) and whose own motion of that push
+  moved the other so too (the same rigid motion, within the tracker's match distance) are
+  one object seen as two (a two-coloured object whose halves were verified by pushes of
+  their own). As with :func:`perception.segment.join_moved`, a neighbour pushed along moves
+  so too: under one push direction the merge is a hypothesis, confirmed when it held under a
+  second push at least 45° from the first; one that stood still while the other moved
+  (either's push) is another object for good.
 - **Extension** (:func:`uncovered_pixels`, :func:`extend_known`): a segment that holds no
   known object's pixel, was mostly hidden when the object's session last saw the scene
   (something nearer stood in front of it, or no depth), touches the object and has its
@@ -75,7 +75,10 @@ def moved_with(
     """Per known object ``k`` with a motion (``motions[k]``, the motions to use: None for an
     object whose motion says nothing new) and per other known object ``j`` in the frame:
     whether ``j``'s known points moved by ``k``'s motion (:func:`perception.comoving.comoving`,
-    the points of ``k``'s segment marking where ``k`` itself was).
+    the points of ``k``'s segment marking where ``k`` itself was). MOVED needs the motions to
+    agree both ways: ``j``'s own motion of the same push (``motions[j]``: its session's, found
+    where the push took it) moved ``k``'s segment too, within the tracker's match distance;
+    otherwise it is UNKNOWN.
 
     Args:
         seg: a segmentation in which each known object is a segment of its own.
@@ -91,15 +94,32 @@ def moved_with(
         held = labels[(own == k + 1) & (labels > 0)]
         if ev is None or not len(held):
             continue
-        mine = pts[labels == int(np.bincount(held).argmax())]
+        in_mine = labels == int(np.bincount(held).argmax())
+        mine = pts[in_mine]
         match = MotionMatch(ev, mine)
         direction = motion_direction(ev, mine)
         for j in present:
             if j != k:
                 part = own == j + 1
                 said = comoving(pts[part], chroma[part], match)
+                theirs = motions[j] if j < len(motions) else None
+                if said is Comoving.MOVED and not _explains(theirs, in_mine, part, seg):
+                    said = Comoving.UNKNOWN  # moved, but not by one rigid motion with it
                 out.append(PairSeen(k, j, said, direction))
     return out
+
+
+def _explains(
+    ev: MotionEvidence | None, mine: np.ndarray, theirs: np.ndarray, seg: Segmentation
+) -> bool:
+    """Whether the other object's motion ``ev`` of the same push (None: unknown) moved the
+    points ``mine`` (N,) bool of ``seg``'s cloud too (the other's points ``theirs`` (N,) bool
+    marking where it was)."""
+    if ev is None:
+        return False
+    pts, chroma = seg.cloud.points_world, chromaticity(seg.cloud.colors)
+    match = MotionMatch(ev, pts[theirs])
+    return comoving(pts[mine], chroma[mine], match) is Comoving.MOVED
 
 
 @dataclass

@@ -238,6 +238,7 @@ class PerceptionService:
         sessions += [sid for sid, _ in followed]
         joined: list[str] = []
         merged: dict[str, str] = {}
+        extended: list[str] = []
         if known:
             from perception.segment import impose_known, join_moved
 
@@ -253,7 +254,9 @@ class PerceptionService:
             joined = [sessions[k] for k in join_hypotheses(records, motions, pts, took)]
             seg, merged, doubtful = self._merge_known(seg, known, sessions, motions)
             joined += [s for s in doubtful if s not in joined]
-            seg = self._extend_known(seg, known, sessions[: len(sessions) - len(followed)], req)
+            seg, extended = self._extend_known(
+                seg, known, sessions[: len(sessions) - len(followed)], req
+            )
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"
@@ -266,6 +269,7 @@ class PerceptionService:
             reply.followed_masks = np.stack([m for _, m in followed]).astype(np.uint8)
         reply.joined_sessions = joined
         reply.merged_sessions = merged
+        reply.extended_sessions = extended
         return reply
 
     def _merge_known(
@@ -309,10 +313,10 @@ class PerceptionService:
 
     def _extend_known(
         self, seg: Segmentation, known: list[np.ndarray], sessions: list[str], req: SegmentRequest
-    ) -> Segmentation:
+    ) -> tuple[Segmentation, list[str]]:
         """Each known object (``sessions``: theirs, the first of ``known``) extended over the
         segments newly seen of it since its session last saw the scene
-        (:func:`perception.known_objects.extend_known`)."""
+        (:func:`perception.known_objects.extend_known`); and the sessions so extended."""
         from perception.known_objects import extend_known, uncovered_pixels
 
         frame = req.frame
@@ -332,9 +336,7 @@ class PerceptionService:
             uncovered.append(uncovered_pixels(frame.depth, seen.depth))
         n_min = self.segment_config.min_segment_points
         seg, extended = extend_known(seg, known, uncovered, n_min)
-        if extended:
-            log.info("extended over newly seen parts: %s", [sessions[k] for k in extended])
-        return seg
+        return seg, [sessions[k] for k in extended]
 
     def _motion(self, sid: str) -> MotionEvidence | None:
         """The last accepted motion of session ``sid``'s object and the scene before it (None:

@@ -187,11 +187,10 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             held = holding_segment(st.labels, mask)
             if held is None:
                 continue
-            seg = held[0]
-            confident[seg] = PUSHED
+            confident[held[0]] = PUSHED
             obj = verified.get(session)
             if isinstance(obj, PushedObject):
-                verified[session] = replace(obj, segment=seg)
+                verified[session] = replace(obj, segment=held[0])
             n += 1
         followed = 0
         masks = list(reply.followed_masks) if reply.followed_masks is not None else []
@@ -213,11 +212,12 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             followed += 1
         two = _untrust_shared(bb, st.labels, seen, confident, reply.merged_sessions)
         two += _untrust_joined(bb, st.labels, seen, reply.joined_sessions, confident)
+        found = f"; {followed} followed to where a push moved them" if followed else ""
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {counted(n, 'verified object')} kept" if n else ""
-        found = f"; {followed} followed to where a push moved them" if followed else ""
-        return msg + kept + _merged_note(reply.merged_sessions) + found + two
+        kept += _merged_note(reply.merged_sessions) + _extended_note(reply.extended_sessions)
+        return msg + kept + found + two
 
     return Call(
         Node.PERCEPTION,
@@ -239,6 +239,11 @@ def _merged_note(merged: dict[str, str]) -> str:
     return "".join(
         f"; {' and '.join(sorted(sids))} moved as one object" for sids in groups.values()
     )
+
+
+def _extended_note(extended: list[str]) -> str:
+    """``; push-3's object took what a push uncovered of it`` per extended session."""
+    return "".join(f"; {sid}'s object took what a push uncovered of it" for sid in extended)
 
 
 def _untrust_shared(

@@ -90,9 +90,14 @@ def test_two_verified_halves_that_moved_as_one_are_merged_as_a_hypothesis() -> N
     """B's push moved A by B's motion: the pair is merged, one segment, not confirmed; the
     still box is another object (apart for good)."""
     seg, masks, ev = _after_push_of_b(_shift(0.0, 0.06), a_too=True)
-    seen = moved_with(seg, masks, [None, ev, None])
+    seen = moved_with(seg, masks, [ev, ev, None])  # A found where the push took it: its motion
     said = {(p.mover, p.other): p.said for p in seen}
-    assert said == {(1, 0): Comoving.MOVED, (1, 2): Comoving.STAYED}
+    assert said == {
+        (0, 1): Comoving.MOVED,
+        (0, 2): Comoving.STAYED,
+        (1, 0): Comoving.MOVED,
+        (1, 2): Comoving.STAYED,
+    }
     book = MergeBook()
     _note(book, seen)
     groups = book.groups(SESSIONS)
@@ -111,11 +116,11 @@ def test_a_merge_is_confirmed_by_a_push_in_another_direction() -> None:
     book = MergeBook()
     for dx, dy in ((0.0, 0.06), (0.01, 0.05)):
         seg, masks, ev = _after_push_of_b(_shift(dx, dy), a_too=True)
-        _note(book, moved_with(seg, masks, [None, ev]))
+        _note(book, moved_with(seg, masks, [ev, ev]))
     assert book.merged("push-1", "push-2")
     assert not book.confirmed("push-1", "push-2")
     seg, masks, ev = _after_push_of_b(_shift(0.06, 0.0), a_too=True)
-    _note(book, moved_with(seg, masks, [None, ev]))
+    _note(book, moved_with(seg, masks, [ev, ev]))
     assert book.confirmed("push-1", "push-2")
     assert book.group_confirmed(["push-1", "push-2"])
 
@@ -129,9 +134,20 @@ def test_two_objects_each_moved_by_its_own_push_never_merge() -> None:
     assert [(p.other, p.said) for p in seen] == [(0, Comoving.STAYED), (2, Comoving.STAYED)]
     _note(book, seen)
     seg, masks, ev = _after_push_of_b(_shift(0.06, 0.0), a_too=True)
-    _note(book, moved_with(seg, masks, [None, ev]))
+    _note(book, moved_with(seg, masks, [ev, ev]))
     assert not book.merged("push-1", "push-2")
     assert book.groups(["push-1", "push-2"]) == []
+
+
+def test_moved_along_without_its_own_motion_or_by_another_is_not_merged() -> None:
+    """A moved by B's motion, but A's own motion of that push is unknown (not found) or
+    3 cm off: not one rigid motion, no merge (and not apart either)."""
+    seg, masks, ev = _after_push_of_b(_shift(0.0, 0.06), a_too=True)
+    seen = moved_with(seg, masks, [None, ev])
+    assert {(p.mover, p.other): p.said for p in seen}[(1, 0)] is Comoving.UNKNOWN
+    other = _evidence([HALF_A, HALF_B, STILL], _shift(0.03, 0.06))
+    seen = moved_with(seg, masks, [other, ev])
+    assert {(p.mover, p.other): p.said for p in seen}[(1, 0)] is Comoving.UNKNOWN
 
 
 def test_no_motion_says_nothing_of_known_pairs() -> None:

@@ -454,30 +454,38 @@ def test_segment_merges_two_verified_halves_that_moved_as_one_until_confirmed() 
             PushTrackRequest(PushTrackPhase.BEGIN, frame=frames[k], target_mask=mask)
         ).session_id
 
-    def segment(k: int, sessions: list[str]) -> SegmentationMsg:
-        known = np.stack(halves(frames[k])).astype(np.uint8)
+    def segment(k: int, known: list[str], follow: list[str] = []) -> SegmentationMsg:  # noqa: B006
+        right = halves(frames[k])[1][None].astype(np.uint8)
         return svc.segment(
-            SegmentRequest(frames[k], rank=False, known_masks=known, known_sessions=sessions)
+            SegmentRequest(
+                frames[k],
+                rank=False,
+                known_masks=right if known else None,
+                known_sessions=known,
+                follow_sessions=follow,
+            )
         )
 
     a = begin(0, 0)
     push(a, 0)
-    first = segment(1, [a, ""])  # the right half not verified yet: no merge
-    assert first.merged_sessions == {} and first.n_segments == 3
+    first = svc.segment(SegmentRequest(frames[1], rank=False, follow_sessions=[a]))
+    assert first.followed_sessions == [a] and first.merged_sessions == {}
     b = begin(1, 1)
     push(b, 1)
+    # b's push moved a (which the tree follows: it is not where it was) by b's motion
     on_box = frames[2].labels == 1  # type: ignore[operator]
-    reply = segment(2, [a, b])
-    assert reply.merged_sessions == {a: a, b: a}
+    reply = segment(2, [b], [a])
+    assert reply.followed_sessions == [a]
+    assert reply.merged_sessions == {b: b, a: b}
     assert set(reply.joined_sessions) == {a, b}  # a hypothesis: not to be trusted
     assert len(np.unique(reply.labels[on_box & (reply.labels > 0)])) == 1
     assert reply.n_segments == 2  # the box and the green one
     push(b, 2)
-    reply = segment(3, [a, b])
-    assert reply.merged_sessions == {a: a, b: a}
+    reply = segment(3, [b], [a])
+    assert reply.merged_sessions == {b: b, a: b}
     assert reply.joined_sessions == []  # confirmed by a push at 90°
     back = decode(encode(reply), SegmentationMsg)
-    assert back.merged_sessions == {a: a, b: a}
+    assert back.merged_sessions == {b: b, a: b}
 
 
 @pytest.mark.slow
@@ -514,5 +522,6 @@ def test_segment_extends_a_known_object_over_what_a_push_uncovered() -> None:
     reply = svc.segment(SegmentRequest(after, rank=False, known_masks=known, known_sessions=[sid]))
     assert len(np.unique(reply.labels[on_red & (reply.labels > 0)])) == 1
     assert reply.n_segments == 2  # the red box and the tall one
+    assert reply.extended_sessions == [sid]
     apart = svc.segment(SegmentRequest(after, rank=False, known_masks=known))
     assert len(np.unique(apart.labels[on_red & (apart.labels > 0)])) == 2
