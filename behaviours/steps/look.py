@@ -3,6 +3,7 @@ rank the segments."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -210,13 +211,14 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
                 segment=held[0],
             )
             followed += 1
-        two = _untrust_shared(bb, st.labels, seen, confident, reply.merged_sessions)
-        two += _untrust_joined(bb, st.labels, seen, reply.joined_sessions, confident)
+        two = _untrust_shared(bb, st, seen, confident, reply.merged_sessions)
+        two += _untrust_joined(bb, st, seen, reply.joined_sessions, confident)
         found = f"; {followed} followed to where a push moved them" if followed else ""
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {counted(n, 'verified object')} kept" if n else ""
-        kept += _merged_note(reply.merged_sessions) + _extended_note(reply.extended_sessions)
+        kept += _merged_note(st, seen, reply.merged_sessions)
+        kept += _extended_note(st, seen, reply.extended_sessions)
         return msg + kept + found + two
 
     return Call(
@@ -231,59 +233,79 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
     )
 
 
-def _merged_note(merged: dict[str, str]) -> str:
-    """``; push-3 and push-4 moved as one object`` per object the perception service merged."""
+def _holder(st: SceneState, seen: dict[str, np.ndarray], sids: Sequence[str]) -> str:
+    """The segment of ``st`` holding the first of the objects of ``sids`` that ``seen`` (their
+    pixels in its frame) has, as the step image names it (``segment 3 (red)``); ``the
+    object`` when none is held."""
+    for sid in sids:
+        mask = seen.get(sid)
+        held = holding_segment(st.labels, mask) if mask is not None else None
+        if held is not None:
+            return st.describe(held[0])
+    return "the object"
+
+
+def _merged_note(st: SceneState, seen: dict[str, np.ndarray], merged: dict[str, str]) -> str:
+    """``; segment 3 (red) is one object: push-3's and push-4's, which moved as one`` per
+    object the perception service merged (the sessions' begin lines name the segments they
+    were pushed as)."""
     groups: dict[str, list[str]] = {}
     for sid, head in merged.items():
         groups.setdefault(head, []).append(sid)
+    notes = []
+    for sids in groups.values():
+        whose = " and ".join(sid + "'s" for sid in sorted(sids))
+        notes.append(f"; {_holder(st, seen, sids)} is one object: {whose}, which moved as one")
+    return "".join(notes)
+
+
+def _extended_note(st: SceneState, seen: dict[str, np.ndarray], extended: list[str]) -> str:
+    """``; segment 3 (red), push-3's object, took what a push uncovered of it`` per extended
+    session."""
     return "".join(
-        f"; {' and '.join(sorted(sids))} moved as one object" for sids in groups.values()
+        f"; {_holder(st, seen, [sid])}, {sid}'s object, took what a push uncovered of it"
+        for sid in extended
     )
-
-
-def _extended_note(extended: list[str]) -> str:
-    """``; push-3's object took what a push uncovered of it`` per extended session."""
-    return "".join(f"; {sid}'s object took what a push uncovered of it" for sid in extended)
 
 
 def _untrust_shared(
     bb: Board,
-    labels: np.ndarray,
+    st: SceneState,
     seen: dict[str, np.ndarray],
     confident: dict[int, str],
     merged: dict[str, str],
 ) -> str:
     """Withdraw the push's trust (in ``confident``) from every segment holding two distinct
     verified objects (:func:`~behaviours.steps.state.shared_segments` of ``seen``, their
-    pixels in the frame of ``labels``; ``merged``: the sessions the perception service made
+    pixels in the frame of ``st``; ``merged``: the sessions the perception service made
     one object), write them to ``/segment/shared``, and say so."""
-    shared = shared_segments(labels, seen, merged)
+    shared = shared_segments(st.labels, seen, merged)
     for seg in shared:
         if confident.get(seg) == PUSHED:
             del confident[seg]
     bb.set(bbk.SHARED, shared, overwrite=True)
     return "".join(
-        f"; segment {seg} holds {len(sids)} verified objects ({', '.join(sids)}): not trusted"
+        f"; {st.describe(seg)} holds {len(sids)} verified objects ({', '.join(sids)}): not trusted"
         for seg, sids in shared.items()
     )
 
 
 def _untrust_joined(
     bb: Board,
-    labels: np.ndarray,
+    st: SceneState,
     seen: dict[str, np.ndarray],
     joined: list[str],
     confident: dict[int, str],
 ) -> str:
     """Withdraw the push's trust (in ``confident``) from the segment of every verified object
     that took another segment by its motion under one push direction only (``joined``, the
-    reply's ``joined_sessions``; ``seen``: their pixels in the frame of ``labels``): a
+    reply's ``joined_sessions``; ``seen``: their pixels in the frame of ``st``): a
     neighbour pushed along moves so too, so the segment waits for a push in another
     direction. Writes them to ``/segment/joined`` and says so."""
     held: dict[int, list[str]] = {}
     for sid in joined:
         mask = seen.get(sid)
-        found = holding_segment(labels, mask) if mask is not None else None
+        found = holding_segment(st.labels, mask) if mask is not None else None
         if found is not None:
             held.setdefault(found[0], []).append(sid)
     for seg in held:
@@ -291,7 +313,7 @@ def _untrust_joined(
             del confident[seg]
     bb.set(bbk.JOINED, held, overwrite=True)
     return "".join(
-        f"; segment {seg} took another segment moving with {', '.join(sids)} under one push "
+        f"; {st.describe(seg)} took another segment moving with {', '.join(sids)} under one push "
         "direction: not trusted until a push in another direction"
         for seg, sids in held.items()
     )

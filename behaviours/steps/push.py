@@ -297,7 +297,9 @@ def begin_track_call(cfg: AppConfig) -> Call:
         tracked[obj.session_id] = obj
         bb.set(bbk.PUSH_TRACKED, tracked, overwrite=True)
         bb.set(bbk.PUSH_SESSION, obj.session_id, overwrite=True)
-        return f"{reply.session_id}: {reply.message} ({reply.seconds:.1f} s)"
+        target = board_get(bb, bbk.TARGET)
+        on = f" on {st.describe(int(target))}" if target is not None else ""
+        return f"{reply.session_id}{on}: {reply.message} ({reply.seconds:.1f} s)"
 
     return Call(
         Node.PERCEPTION,

@@ -337,7 +337,8 @@ def test_the_track_leaves_follow_the_pushed_segment_in_one_session_and_mark_it_v
         bb.set(bbk.TARGET, 1, overwrite=True)
         with pytest.raises(StepFailed, match="no tracking session follows"):
             steps.track_target(bb)
-        run(steps.begin_track_call(cfg), "Start tracking it")
+        began = run(steps.begin_track_call(cfg), "Start tracking it")
+        assert began.startswith("push-1 on segment 1 (")  # the session named with its segment
         sid = bb.get(bbk.PUSH_SESSION)
         assert sid == "push-1" and list(bb.get(bbk.PUSH_TRACKED)) == [sid]
         for k, frame in enumerate(frames[1:]):

@@ -69,7 +69,7 @@ def _pushed_into_the_lemon() -> py_trees.blackboard.Client:
     call = steps.segment_call(AppConfig(), "push")
     call.request(bb)
     note = call.on_reply(bb, seg_msg(LABELS, "scene-2"))
-    assert "segment 1 holds 2 verified objects" in note
+    assert "segment 1 (red) holds 2 verified objects (push-4, push-3)" in note
     bb.set(bbk.PUSH_ANALYSIS, _reply("push-4", BANANA), overwrite=True)
     return bb
 
@@ -123,8 +123,12 @@ def _merged_halves(confirmed: bool) -> py_trees.blackboard.Client:
     reply = seg_msg(LABELS, "scene-2")
     reply.merged_sessions = {"push-4": "push-4", "push-3": "push-4"}
     reply.joined_sessions = [] if confirmed else ["push-4", "push-3"]
+    reply.extended_sessions = ["push-4"]
     note = call.on_reply(bb, reply)
     assert "holds 2 verified objects" not in note
+    # named by the segment the step image shows, not by the sessions alone
+    assert "; segment 1 (red) is one object: push-3's and push-4's, which moved as one" in note
+    assert "; segment 1 (red), push-4's object, took what a push uncovered of it" in note
     bb.set(bbk.PUSH_ANALYSIS, _reply("push-4", BANANA), overwrite=True)
     return bb
 
