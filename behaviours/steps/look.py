@@ -217,8 +217,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {counted(n, 'verified object')} kept" if n else ""
-        kept += _merged_note(st, seen, reply.merged_sessions)
-        kept += _extended_note(st, seen, reply.extended_sessions)
+        kept += _merged_note(st, seen, reply.merged_sessions) + _extended_note(st, seen, reply)
         return msg + kept + found + two
 
     return Call(
@@ -259,12 +258,12 @@ def _merged_note(st: SceneState, seen: dict[str, np.ndarray], merged: dict[str, 
     return "".join(notes)
 
 
-def _extended_note(st: SceneState, seen: dict[str, np.ndarray], extended: list[str]) -> str:
-    """``; segment 3 (red), push-3's object, took what a push uncovered of it`` per extended
-    session."""
+def _extended_note(st: SceneState, seen: dict[str, np.ndarray], reply: SegmentationMsg) -> str:
+    """``; segment 3 (red), push-3's object, took what a push uncovered of it`` per session
+    the reply extended (``extended_sessions``)."""
     return "".join(
         f"; {_holder(st, seen, [sid])}, {sid}'s object, took what a push uncovered of it"
-        for sid in extended
+        for sid in reply.extended_sessions
     )
 
 
