@@ -18,12 +18,13 @@ the central point cannot be reached, directions turned away from it (in 22.5° s
 way round) are tried.
 
 Given an :class:`~manipulation.clearance.ObstacleMap` of the other objects (the scene cloud
-without the target), the directions are ranked by what they would run into: the object must
-stay where the arm can push it again, the hand is lowered onto free table, the object's path
-and the hand's sweep should be free (a push a little higher lets the hand body pass over low
-neighbours; a 10 cm push may keep the object within reach; when no push keeps it within reach,
-the one that leaves it least far out); then the preferred tilt and the smallest turn from the
-central point win. A contact reported by a guarded move can be marked in the map
+without the target), the directions are ranked by what they would run into
+(:mod:`manipulation.ranking`): the object's path should be free and the push should slide it
+rather than tip it, the object must stay where the arm can push it again, the hand is lowered
+onto free table and its sweep should be free (a push a little higher lets the hand body pass
+over low neighbours; a 10 cm push may keep the object within reach; when no push keeps it
+within reach, the one that leaves it least far out); then the preferred tilt and the smallest
+turn from the central point win. A contact reported by a guarded move can be marked in the map
 (:func:`mark_contact`) before planning again.
 
 Pure: numpy in, :class:`bus.messages.CartesianMove` out. Every waypoint is checked against the
@@ -115,10 +116,10 @@ def plan_push(
 ) -> PushPlan:
     """Plan a guarded push of ``target`` with the best-placed of ``arms``.
 
-    With an obstacle map, the directions are ranked by what they would run into: first
-    those where the hand is lowered onto free table, then those whose push sweeps the hand
-    past the other objects, then those that push the object into free space; within each,
-    the preferred tilt and the smallest turn from the central point come first. The approach
+    With an obstacle map, the directions are ranked by what they would run into
+    (:mod:`manipulation.ranking`: a free path for the object and a push that slides it
+    rather than tips it first); within each, the preferred tilt and the smallest turn from
+    the central point come first. The approach
     passes above the obstacles around the target (or, where the arm cannot reach so high, at
     the target's own clearance).
 
@@ -167,6 +168,8 @@ def _plan_push(
     # A tall object is better pushed tilted in another direction than upright in the preferred
     # one (upright, the hand body or the wrist would hit it high and topple it).
     order = free_lowering(ranked(found, target, arms, cfg, frame.tilts[0]))
+    free = sum(not g.clearance.path for g in order)
+    logger.info("%d of %d candidate pushes have a free path for the object", free, len(order))
     if order[0].turned:
         logger.info("every upright push lowers the hand onto another object; turning the hand")
     arm_reasons: list[str] = []

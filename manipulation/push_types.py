@@ -316,6 +316,12 @@ class PushConfig:
             an object boxed in by its neighbours; an upright push comes first where both are
             lowered equally freely. On by default: boxed-in objects are then pushed instead
             of stopping on contacts (evidence: ``docs/tuning.md``).
+        tip_friction: the friction between an object and the table the planner assumes, >= 0:
+            a push whose TCP height above the object's base times this exceeds the object's
+            half depth along the push would tip it rather than slide it, and comes after the
+            pushes that would not (:meth:`manipulation.ranking.Ranking.tips`); 0.5, a
+            cardboard or plastic object on a wooden table (0.3–0.5), errs towards caution;
+            0: off.
         max_hidden_share: with an obstacle map and a camera, directions after which more
             than this share (0–1) of the object would be hidden behind other objects
             (:func:`manipulation.visibility.hidden_share`) come after all others but the
@@ -370,6 +376,7 @@ class PushConfig:
     avoid_within_rad: float = np.pi / 6
     turn_when_boxed_in: bool = True
     max_hidden_share: float = 0.85
+    tip_friction: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:
@@ -380,6 +387,8 @@ class PushConfig:
             raise InputError(
                 f"approach_force_limit_N must be > 0, got {self.approach_force_limit_N}"
             )
+        if not self.tip_friction >= 0.0:
+            raise InputError(f"tip_friction must be >= 0, got {self.tip_friction}")
         if not self.slide_margin_m >= 0.0:
             raise InputError(f"slide_margin_m must be >= 0, got {self.slide_margin_m}")
         if not 0.10 <= self.short_push_m <= 0.20:

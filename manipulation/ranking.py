@@ -6,19 +6,22 @@ A candidate is ranked by :class:`PushRank`, whose fields are compared in order, 
 1. a direction that did not move the object before comes after every other;
 2. then one that would leave the object hidden behind another object (an object out of sight
    is lost to the analysis of the push);
-3. then one that leaves the object farther out of every arm's reach (in steps), so that it
+3. then one that pushes the object into another object (the other moves or tips with it, and
+   what moved is no longer one object's motion);
+4. then one that would tip the object over rather than slide it (``PushConfig.tip_friction``:
+   pushed this high above its base, it is too shallow along the push);
+5. then one that leaves the object farther out of every arm's reach (in steps), so that it
    can be pushed again;
-4. then one whose hand, lowered beside the object, lands deeper on another object (in 2 cm
+6. then one whose hand, lowered beside the object, lands deeper on another object (in 2 cm
    steps; 0 where it lands on free table);
-5. the upright hand before the turned one;
-6. the preferred tilt first (a tall object pushed upright topples);
-7. a free path for the object before one into another object;
-8. a free sweep of the hand before one that runs into another object;
-9. the full push distance before the short one;
-10. the smallest turn from the direction towards the central point;
-11. the lowest push height.
+7. the upright hand before the turned one;
+8. the preferred tilt first (a tall object pushed upright topples);
+9. a free sweep of the hand before one that runs into another object;
+10. the full push distance before the short one;
+11. the smallest turn from the direction towards the central point;
+12. the lowest push height.
 
-Without an obstacle map every clearance field is clear, so the order is that of tilt,
+Without an obstacle map every clearance field is clear, so the order is that of tipping, tilt,
 distance, turn and height.
 """
 
@@ -46,6 +49,9 @@ class PushRank:
         avoided: within ``PushConfig.avoid_within_rad`` of a direction that did not move
             the object before.
         hidden: the object would end hidden behind another (``PushConfig.max_hidden_share``).
+        path_blocked: the object would be pushed into another.
+        tipping: the push would tip the object over its leading edge rather than slide it
+            (:meth:`Ranking.tips`).
         out_of_reach_steps: how far the object's far side is out of every arm's reach after
             the push, in ``PushConfig.pushable_step_m`` steps (0: it can be pushed again;
             always 0 when ``PushConfig.keep_pushable`` is off).
@@ -53,7 +59,6 @@ class PushRank:
             :data:`LOWERING_STEP_M` steps, rounded up (0: on free table).
         turned: the hand turned, its long axis along the push.
         tilt_rank: 0 for the preferred tilt, 1 for the other.
-        path_blocked: the object would be pushed into another.
         sweep_blocked: the pushing hand would run into another object.
         short: shorter than ``PushConfig.push_distance_m``.
         deviation_rad: the turn from the preferred direction, radians (rounded to 1e-6).
@@ -62,11 +67,12 @@ class PushRank:
 
     avoided: bool
     hidden: bool
+    path_blocked: bool
+    tipping: bool
     out_of_reach_steps: int
     lowering_steps: int
     turned: bool
     tilt_rank: int
-    path_blocked: bool
     sweep_blocked: bool
     short: bool
     deviation_rad: float
@@ -95,11 +101,12 @@ class Ranking:
         return PushRank(
             avoided=self.avoided(g),
             hidden=k.hidden,
+            path_blocked=k.path,
+            tipping=self.tips(g),
             out_of_reach_steps=self.out_of_reach_steps(g) if self.cfg.keep_pushable else 0,
             lowering_steps=int(np.ceil(k.lowering_depth_m / LOWERING_STEP_M)),
             turned=g.turned,
             tilt_rank=0 if g.tilt_rad == self.preferred_tilt_rad else 1,
-            path_blocked=k.path,
             sweep_blocked=k.sweep,
             short=g.distance_m < self.cfg.push_distance_m,
             deviation_rad=round(g.deviation_rad, 6),
@@ -112,6 +119,20 @@ class Ranking:
         avoid = (unit_xy(np.array([x, y, 0.0])) for x, y in cfg.avoid_directions_world)
         limit = np.cos(cfg.avoid_within_rad)
         return any(float(g.direction @ u) > limit for u in avoid if u is not None)
+
+    def tips(self, g: Candidate) -> bool:
+        """Whether ``g`` would tip the object over its leading edge rather than slide it:
+        quasi-statically the hand's force reaches the sliding friction ``tip_friction`` × its
+        weight, and tips it first when that force's moment about the leading edge (at the
+        TCP's height above the object's base) exceeds the weight's (its half depth along the
+        push, from its box): ``tip_friction × height > half depth``."""
+        mu = self.cfg.tip_friction
+        if mu <= 0.0:
+            return False
+        d, half = g.direction, self.target.half_extent_m
+        depth = abs(float(d[0])) * float(half[0]) + abs(float(d[1])) * float(half[1])
+        height = float(g.start_world[2]) - float(self.target.min_world[2])
+        return mu * height > depth
 
     def out_of_reach_steps(self, g: Candidate) -> int:
         """How far out of every arm's reach the object's far side (from the arm) is after
