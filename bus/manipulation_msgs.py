@@ -28,7 +28,7 @@ class PushStatus(str, Enum):
     STOPPED = "stopped"
 
 
-@message(version=2)
+@message(version=3)
 @dataclass
 class PushRequest:
     """Push one object (tried again as :mod:`manipulation.retry` says).
@@ -59,6 +59,10 @@ class PushRequest:
             go lower (:class:`manipulation.retry.PushMemory` says when).
         avoid_directions_world: optional (K, 2) float64 push directions (x, y) tried by that
             push.
+        turn_from_world: optional (K, 2) float64 push directions (x, y) under which the
+            object moved with another segment, a hypothesis only a push in another direction
+            settles: directions within ``PushConfig.turn_from_rad`` of them come after the
+            others (:attr:`manipulation.ranking.PushRank.unturned`).
     """
 
     workspace_min_world: np.ndarray
@@ -78,6 +82,7 @@ class PushRequest:
     keep_pushable: bool = True
     repeat: bool = False
     avoid_directions_world: np.ndarray | None = None
+    turn_from_world: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         check_array("workspace_min_world", self.workspace_min_world, (3,), np.float64)
@@ -86,6 +91,8 @@ class PushRequest:
             check_array(
                 "avoid_directions_world", self.avoid_directions_world, (None, 2), np.float64
             )
+        if self.turn_from_world is not None:
+            check_array("turn_from_world", self.turn_from_world, (None, 2), np.float64)
         if self.push_index < 0:
             raise ValueError(f"push_index must be >= 0, got {self.push_index}")
         if self.scene_points_world is not None:

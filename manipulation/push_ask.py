@@ -62,6 +62,7 @@ class PushAsk:
         avoid_directions_world: (x, y) directions tried then, ranked last on a repeat.
         central_point_world: (3,) the caller's own central point, tried first (None: the
             configured ones only).
+        turn_from_world: (x, y) directions to turn from (``PushConfig.turn_from_world``).
     """
 
     push_index: int = 0
@@ -69,6 +70,7 @@ class PushAsk:
     repeat: bool = False
     avoid_directions_world: tuple[Direction, ...] = ()
     central_point_world: np.ndarray | None = None
+    turn_from_world: tuple[Direction, ...] = ()
 
 
 @dataclass

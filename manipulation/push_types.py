@@ -309,6 +309,12 @@ class PushConfig:
             (even those that leave the object out of reach).
         avoid_within_rad: see ``avoid_directions_world``, 0–π; π/6 also avoids the
             neighbouring directions of a 22.5° step.
+        turn_from_world: (x, y) push directions under which the object moved with another
+            segment (a neighbour pushed along, or a piece of it: one direction cannot tell);
+            directions within ``turn_from_rad`` of one of them come after the others but the
+            directions to avoid and those that hide the object …
+        turn_from_rad: … 0–π; π/4, the 45° the perception service needs between two push
+            directions to settle such a hypothesis (``JoinRecord``, ``MergeBook``).
         turn_when_boxed_in: with an obstacle map, when the upright hand would be lowered onto
             another object in every direction, the hand turned 90° about the tool axis is
             tried too (untilted): its narrow side (the 7 cm hand body, the 2.8 cm finger
@@ -374,6 +380,8 @@ class PushConfig:
     path_clearance_m: float = 0.005
     avoid_directions_world: tuple[tuple[float, float], ...] = ()
     avoid_within_rad: float = np.pi / 6
+    turn_from_world: tuple[tuple[float, float], ...] = ()
+    turn_from_rad: float = np.pi / 4
     turn_when_boxed_in: bool = True
     max_hidden_share: float = 0.85
     tip_friction: float = 0.5

@@ -6,20 +6,23 @@ A candidate is ranked by :class:`PushRank`, whose fields are compared in order, 
 1. a direction that did not move the object before comes after every other;
 2. then one that would leave the object hidden behind another object (an object out of sight
    is lost to the analysis of the push);
-3. then one that pushes the object into another object (the other moves or tips with it, and
+3. then one within ``PushConfig.turn_from_rad`` of a direction under which the object moved
+   with another segment (only a push in another direction settles whether that was a piece
+   of it or a neighbour pushed along);
+4. then one that pushes the object into another object (the other moves or tips with it, and
    what moved is no longer one object's motion);
-4. then one that would tip the object over rather than slide it (``PushConfig.tip_friction``:
+5. then one that would tip the object over rather than slide it (``PushConfig.tip_friction``:
    pushed this high above its base, it is too shallow along the push);
-5. then one that leaves the object farther out of every arm's reach (in steps), so that it
+6. then one that leaves the object farther out of every arm's reach (in steps), so that it
    can be pushed again;
-6. then one whose hand, lowered beside the object, lands deeper on another object (in 2 cm
+7. then one whose hand, lowered beside the object, lands deeper on another object (in 2 cm
    steps; 0 where it lands on free table);
-7. the upright hand before the turned one;
-8. the preferred tilt first (a tall object pushed upright topples);
-9. a free sweep of the hand before one that runs into another object;
-10. the full push distance before the short one;
-11. the smallest turn from the direction towards the central point;
-12. the lowest push height.
+8. the upright hand before the turned one;
+9. the preferred tilt first (a tall object pushed upright topples);
+10. a free sweep of the hand before one that runs into another object;
+11. the full push distance before the short one;
+12. the smallest turn from the direction towards the central point;
+13. the lowest push height.
 
 Without an obstacle map every clearance field is clear, so the order is that of tipping, tilt,
 distance, turn and height.
@@ -49,6 +52,7 @@ class PushRank:
         avoided: within ``PushConfig.avoid_within_rad`` of a direction that did not move
             the object before.
         hidden: the object would end hidden behind another (``PushConfig.max_hidden_share``).
+        unturned: within ``PushConfig.turn_from_rad`` of a direction to turn from.
         path_blocked: the object would be pushed into another.
         tipping: the push would tip the object over its leading edge rather than slide it
             (:meth:`Ranking.tips`).
@@ -67,6 +71,7 @@ class PushRank:
 
     avoided: bool
     hidden: bool
+    unturned: bool
     path_blocked: bool
     tipping: bool
     out_of_reach_steps: int
@@ -101,6 +106,7 @@ class Ranking:
         return PushRank(
             avoided=self.avoided(g),
             hidden=k.hidden,
+            unturned=self.within(g, self.cfg.turn_from_world, self.cfg.turn_from_rad),
             path_blocked=k.path,
             tipping=self.tips(g),
             out_of_reach_steps=self.out_of_reach_steps(g) if self.cfg.keep_pushable else 0,
@@ -115,10 +121,14 @@ class Ranking:
 
     def avoided(self, g: Candidate) -> bool:
         """Whether ``g`` pushes within ``avoid_within_rad`` of a direction to avoid."""
-        cfg = self.cfg
-        avoid = (unit_xy(np.array([x, y, 0.0])) for x, y in cfg.avoid_directions_world)
-        limit = np.cos(cfg.avoid_within_rad)
-        return any(float(g.direction @ u) > limit for u in avoid if u is not None)
+        return self.within(g, self.cfg.avoid_directions_world, self.cfg.avoid_within_rad)
+
+    @staticmethod
+    def within(g: Candidate, directions: Sequence[tuple[float, float]], rad: float) -> bool:
+        """Whether ``g`` pushes less than ``rad`` from one of the (x, y) ``directions``."""
+        units = (unit_xy(np.array([x, y, 0.0])) for x, y in directions)
+        limit = np.cos(rad)
+        return any(float(g.direction @ u) > limit for u in units if u is not None)
 
     def tips(self, g: Candidate) -> bool:
         """Whether ``g`` would tip the object over its leading edge rather than slide it:

@@ -132,6 +132,7 @@ def _try_config(
         central_point_world=centre,
         keep_pushable=ask.keep_pushable,
         avoid_directions_world=avoid,
+        turn_from_world=ask.turn_from_world,
     )
     if ask.repeat and base.tip_height_fraction is not None:
         cfg = dataclasses.replace(

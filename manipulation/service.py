@@ -139,11 +139,13 @@ def _request_to_problem(
             camera = CameraModel(req.K, req.T_world_cam, req.image_width, req.image_height)
         push_cfg = dataclasses.replace(cfg.push, push_distance_m=float(req.push_distance_m))
         avoid = () if req.avoid_directions_world is None else req.avoid_directions_world
+        turn = () if req.turn_from_world is None else req.turn_from_world
         ask = PushAsk(
             push_index=int(req.push_index),
             keep_pushable=bool(req.keep_pushable),
             repeat=bool(req.repeat),
             avoid_directions_world=tuple((float(x), float(y)) for x, y in avoid),
+            turn_from_world=tuple((float(x), float(y)) for x, y in turn),
             central_point_world=(
                 req.central_point_world
                 if req.central_point_world is not None

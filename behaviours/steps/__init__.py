@@ -47,6 +47,7 @@ from behaviours.steps.push import (
     stop_call,
     track_call,
     track_target,
+    turn_from,
 )
 from behaviours.steps.state import (
     SEG_WRITES,
@@ -105,6 +106,7 @@ __all__ = [
     "take_stock",
     "track_call",
     "track_target",
+    "turn_from",
     "verified_segments",
     "verify_push",
 ]

@@ -121,6 +121,7 @@ def _push_request(cfg: AppConfig, bb: Board) -> PushRequest:
     pushes = int(board_get(bb, bbk.PUSHES, 0) or 0)
     ask = memory.ask(pts, keep_pushable=pushes + 1 < push_budget(bb))
     avoid = np.array(ask.avoid_directions_world, np.float64).reshape(-1, 2)
+    turn = turn_from(bb, int(target))
     return PushRequest(
         lo,
         hi,
@@ -136,7 +137,24 @@ def _push_request(cfg: AppConfig, bb: Board) -> PushRequest:
         keep_pushable=ask.keep_pushable,
         repeat=ask.repeat,
         avoid_directions_world=avoid if ask.repeat else None,
+        turn_from_world=turn,
     )
+
+
+def turn_from(bb: Board, target: int) -> np.ndarray | None:
+    """(1, 2) the direction (x, y) of the last push of an object whose segment ``target``
+    took another segment under that one push direction (``/segment/joined``: a neighbour
+    pushed along, or a piece of it; a join or merge the perception service holds as a
+    hypothesis until a push in another direction): the next push turns from it. None when
+    the segment holds no such object."""
+    sessions = set((board_get(bb, bbk.JOINED, {}) or {}).get(target, []))
+    for event in reversed(list(board_get(bb, bbk.PUSH_EVENTS, []) or [])):
+        if not isinstance(event, dict) or event.get("session") not in sessions:
+            continue
+        v = np.asarray(event.get("vector_m") or [0.0, 0.0], np.float64)[:2]
+        if np.linalg.norm(v) > 1e-6:
+            return (v / np.linalg.norm(v)).reshape(1, 2)
+    return None
 
 
 def has_pushed(out: PushOutcome) -> bool:
@@ -237,6 +255,7 @@ def push_call(cfg: AppConfig) -> Call:
             bbk.MOST_SEGMENTS,
             bbk.PUSH_EVENTS,
             bbk.PUSH_ATTEMPTS,
+            bbk.JOINED,
         ),
         # (the verdict: a stopped push ends the run)
         writes=(

@@ -287,6 +287,27 @@ def test_the_push_step_sends_the_scene_points_for_an_obstacle_aware_push(session
         near = np.min(np.linalg.norm(scene[:, None, :2] - on[None, :, :2], axis=2), axis=0)
         assert np.mean(near < 1e-4) == pytest.approx(0.25, abs=0.1)
     assert len(scene) < len(whole) / 4
+    assert world.pushes[0].turn_from_world is None  # no hypothesis open on the segment
+
+
+def test_a_segment_that_took_another_under_one_push_is_pushed_turning_from_it() -> None:
+    """``/segment/joined``: the object's last push direction is the one to turn from."""
+    from behaviours import steps
+
+    bb = py_trees.blackboard.Client(name="test")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    events = [
+        {"session": "push-5", "vector_m": [0.0, 0.15, 0.0]},
+        {"session": "push-2", "vector_m": [-0.059, 0.138, 0.0]},
+        {"session": "push-5", "vector_m": [0.0, 0.0, 0.0]},  # it met something at once
+    ]
+    bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
+    bb.set(bbk.JOINED, {3: ["push-2", "push-5"]}, overwrite=True)
+    np.testing.assert_allclose(steps.turn_from(bb, 3), [[-0.393, 0.920]], atol=1e-3)
+    assert steps.turn_from(bb, 1) is None
+    bb.set(bbk.JOINED, {}, overwrite=True)
+    assert steps.turn_from(bb, 3) is None
 
 
 def _pushed_red() -> list[RgbdFrame]:

@@ -238,3 +238,30 @@ def test_a_failure_before_the_push_is_tried_again_from_another_side(
         assert planner.cfgs[1].avoid_directions_world == (out.planned_directions[0],)
     else:
         assert out.status is ExecStatus.FAILED and len(done) == 1
+
+
+def test_every_try_turns_from_the_directions_of_an_open_hypothesis(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The directions to turn from (a segment that moved with another under one direction)
+    reach the planner on every try, the one after a contact too, repeat or not."""
+    planner = _Planner()
+    turn = ((0.0, 1.0),)
+    ask = PushAsk(push_index=1, turn_from_world=turn)
+    _push(monkeypatch, planner, ask, ExecStatus.CONTACT, ExecStatus.PUSHED)
+    assert len(planner.cfgs) == 2 and all(c.turn_from_world == turn for c in planner.cfgs)
+    planner = _Planner()
+    _push(monkeypatch, planner, PushAsk(push_index=1), ExecStatus.PUSHED)
+    assert planner.cfgs[0].turn_from_world == ()
+
+
+def test_the_service_reads_the_directions_to_turn_from_off_the_request() -> None:
+    from bus.manipulation_msgs import PushRequest
+    from manipulation.service import ManipulationServiceConfig, _request_to_problem
+
+    lo, hi = np.array([0.25, -0.5, 0.0]), np.array([0.95, 0.5, 0.5])
+    req = PushRequest(lo, hi, target_points_world=BOX, turn_from_world=np.array([[0.0, 1.0]]))
+    ask = _request_to_problem(req, ManipulationServiceConfig())[-1]
+    assert ask.turn_from_world == ((0.0, 1.0),)
+    req = PushRequest(lo, hi, target_points_world=BOX)
+    assert _request_to_problem(req, ManipulationServiceConfig())[-1].turn_from_world == ()

@@ -14,6 +14,7 @@ from manipulation.ranking import PushRank, Ranking, ranked
 ORDER = (
     "avoided",
     "hidden",
+    "unturned",
     "path_blocked",
     "tipping",
     "out_of_reach_steps",
@@ -26,7 +27,7 @@ ORDER = (
     "level",
 )
 
-BEST = PushRank(False, False, False, False, 0, 0, False, 0, False, False, 0.0, 0)
+BEST = PushRank(False, False, False, False, False, 0, 0, False, 0, False, False, 0.0, 0)
 
 
 def _worse(name: str) -> object:
@@ -83,3 +84,15 @@ def test_a_free_path_comes_before_a_shallower_lowering_or_the_preferred_tilt() -
         _candidate((0.0, -1.0), np.pi, 0.03), clearance=Clearance(lowering_depth_m=0.03)
     )
     assert _ranked([into, free]) == [free, into]
+
+
+def test_a_push_turns_from_a_direction_under_which_the_object_moved_with_another() -> None:
+    """The second push of a hypothesis turns at least 45° from the first: 22.5° from it is
+    ranked after 67.5°, though it turns less from the centre; 45° (not within) is not."""
+    near = _candidate((np.cos(np.pi / 8), np.sin(np.pi / 8)), 0.0, 0.03)
+    far = _candidate((np.cos(3 * np.pi / 8), np.sin(3 * np.pi / 8)), np.pi / 4, 0.03)
+    assert _ranked([near, far]) == [near, far]
+    assert _ranked([near, far], turn_from_world=((1.0, 0.0),)) == [far, near]
+    at45 = _candidate((np.cos(np.pi / 4), np.sin(np.pi / 4)), np.pi / 8, 0.03)
+    assert not Ranking.within(at45, ((1.0, 0.0),), np.pi / 4 - 1e-6)
+    assert Ranking.within(near, ((1.0, 0.0),), np.pi / 4)
