@@ -309,6 +309,12 @@ class PushConfig:
             (even those that leave the object out of reach).
         avoid_within_rad: see ``avoid_directions_world``, 0–π; π/6 also avoids the
             neighbouring directions of a 22.5° step.
+        turn_from_world: (x, y) push directions under which the object moved with another
+            segment (a neighbour pushed along, or a piece of it: one direction cannot tell);
+            directions within ``turn_from_rad`` of one of them come after the others but the
+            directions to avoid and those that hide the object …
+        turn_from_rad: … 0–π; π/4, the 45° the perception service needs between two push
+            directions to settle such a hypothesis (``JoinRecord``, ``MergeBook``).
         turn_when_boxed_in: with an obstacle map, when the upright hand would be lowered onto
             another object in every direction, the hand turned 90° about the tool axis is
             tried too (untilted): its narrow side (the 7 cm hand body, the 2.8 cm finger
@@ -316,6 +322,12 @@ class PushConfig:
             an object boxed in by its neighbours; an upright push comes first where both are
             lowered equally freely. On by default: boxed-in objects are then pushed instead
             of stopping on contacts (evidence: ``docs/tuning.md``).
+        tip_friction: the friction between an object and the table the planner assumes, >= 0:
+            a push whose TCP height above the object's base times this exceeds the object's
+            half depth along the push would tip it rather than slide it, and comes after the
+            pushes that would not (:meth:`manipulation.ranking.Ranking.tips`); 0.5, a
+            cardboard or plastic object on a wooden table (0.3–0.5), errs towards caution;
+            0: off.
         max_hidden_share: with an obstacle map and a camera, directions after which more
             than this share (0–1) of the object would be hidden behind other objects
             (:func:`manipulation.visibility.hidden_share`) come after all others but the
@@ -368,8 +380,11 @@ class PushConfig:
     path_clearance_m: float = 0.005
     avoid_directions_world: tuple[tuple[float, float], ...] = ()
     avoid_within_rad: float = np.pi / 6
+    turn_from_world: tuple[tuple[float, float], ...] = ()
+    turn_from_rad: float = np.pi / 4
     turn_when_boxed_in: bool = True
     max_hidden_share: float = 0.85
+    tip_friction: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0.10 <= self.push_distance_m <= 0.20:
@@ -380,6 +395,8 @@ class PushConfig:
             raise InputError(
                 f"approach_force_limit_N must be > 0, got {self.approach_force_limit_N}"
             )
+        if not self.tip_friction >= 0.0:
+            raise InputError(f"tip_friction must be >= 0, got {self.tip_friction}")
         if not self.slide_margin_m >= 0.0:
             raise InputError(f"slide_margin_m must be >= 0, got {self.slide_margin_m}")
         if not 0.10 <= self.short_push_m <= 0.20:

@@ -6,19 +6,25 @@ A candidate is ranked by :class:`PushRank`, whose fields are compared in order, 
 1. a direction that did not move the object before comes after every other;
 2. then one that would leave the object hidden behind another object (an object out of sight
    is lost to the analysis of the push);
-3. then one that leaves the object farther out of every arm's reach (in steps), so that it
+3. then one within ``PushConfig.turn_from_rad`` of a direction under which the object moved
+   with another segment (only a push in another direction settles whether that was a piece
+   of it or a neighbour pushed along);
+4. then one that pushes the object into another object (the other moves or tips with it, and
+   what moved is no longer one object's motion);
+5. then one that would tip the object over rather than slide it (``PushConfig.tip_friction``:
+   pushed this high above its base, it is too shallow along the push);
+6. then one that leaves the object farther out of every arm's reach (in steps), so that it
    can be pushed again;
-4. then one whose hand, lowered beside the object, lands deeper on another object (in 2 cm
+7. then one whose hand, lowered beside the object, lands deeper on another object (in 2 cm
    steps; 0 where it lands on free table);
-5. the upright hand before the turned one;
-6. the preferred tilt first (a tall object pushed upright topples);
-7. a free path for the object before one into another object;
-8. a free sweep of the hand before one that runs into another object;
-9. the full push distance before the short one;
-10. the smallest turn from the direction towards the central point;
-11. the lowest push height.
+8. the upright hand before the turned one;
+9. the preferred tilt first (a tall object pushed upright topples);
+10. a free sweep of the hand before one that runs into another object;
+11. the full push distance before the short one;
+12. the smallest turn from the direction towards the central point;
+13. the lowest push height.
 
-Without an obstacle map every clearance field is clear, so the order is that of tilt,
+Without an obstacle map every clearance field is clear, so the order is that of tipping, tilt,
 distance, turn and height.
 """
 
@@ -46,6 +52,10 @@ class PushRank:
         avoided: within ``PushConfig.avoid_within_rad`` of a direction that did not move
             the object before.
         hidden: the object would end hidden behind another (``PushConfig.max_hidden_share``).
+        unturned: within ``PushConfig.turn_from_rad`` of a direction to turn from.
+        path_blocked: the object would be pushed into another.
+        tipping: the push would tip the object over its leading edge rather than slide it
+            (:meth:`Ranking.tips`).
         out_of_reach_steps: how far the object's far side is out of every arm's reach after
             the push, in ``PushConfig.pushable_step_m`` steps (0: it can be pushed again;
             always 0 when ``PushConfig.keep_pushable`` is off).
@@ -53,7 +63,6 @@ class PushRank:
             :data:`LOWERING_STEP_M` steps, rounded up (0: on free table).
         turned: the hand turned, its long axis along the push.
         tilt_rank: 0 for the preferred tilt, 1 for the other.
-        path_blocked: the object would be pushed into another.
         sweep_blocked: the pushing hand would run into another object.
         short: shorter than ``PushConfig.push_distance_m``.
         deviation_rad: the turn from the preferred direction, radians (rounded to 1e-6).
@@ -62,11 +71,13 @@ class PushRank:
 
     avoided: bool
     hidden: bool
+    unturned: bool
+    path_blocked: bool
+    tipping: bool
     out_of_reach_steps: int
     lowering_steps: int
     turned: bool
     tilt_rank: int
-    path_blocked: bool
     sweep_blocked: bool
     short: bool
     deviation_rad: float
@@ -95,11 +106,13 @@ class Ranking:
         return PushRank(
             avoided=self.avoided(g),
             hidden=k.hidden,
+            unturned=self.within(g, self.cfg.turn_from_world, self.cfg.turn_from_rad),
+            path_blocked=k.path,
+            tipping=self.tips(g),
             out_of_reach_steps=self.out_of_reach_steps(g) if self.cfg.keep_pushable else 0,
             lowering_steps=int(np.ceil(k.lowering_depth_m / LOWERING_STEP_M)),
             turned=g.turned,
             tilt_rank=0 if g.tilt_rad == self.preferred_tilt_rad else 1,
-            path_blocked=k.path,
             sweep_blocked=k.sweep,
             short=g.distance_m < self.cfg.push_distance_m,
             deviation_rad=round(g.deviation_rad, 6),
@@ -108,10 +121,28 @@ class Ranking:
 
     def avoided(self, g: Candidate) -> bool:
         """Whether ``g`` pushes within ``avoid_within_rad`` of a direction to avoid."""
-        cfg = self.cfg
-        avoid = (unit_xy(np.array([x, y, 0.0])) for x, y in cfg.avoid_directions_world)
-        limit = np.cos(cfg.avoid_within_rad)
-        return any(float(g.direction @ u) > limit for u in avoid if u is not None)
+        return self.within(g, self.cfg.avoid_directions_world, self.cfg.avoid_within_rad)
+
+    @staticmethod
+    def within(g: Candidate, directions: Sequence[tuple[float, float]], rad: float) -> bool:
+        """Whether ``g`` pushes less than ``rad`` from one of the (x, y) ``directions``."""
+        units = (unit_xy(np.array([x, y, 0.0])) for x, y in directions)
+        limit = np.cos(rad)
+        return any(float(g.direction @ u) > limit for u in units if u is not None)
+
+    def tips(self, g: Candidate) -> bool:
+        """Whether ``g`` would tip the object over its leading edge rather than slide it:
+        quasi-statically the hand's force reaches the sliding friction ``tip_friction`` × its
+        weight, and tips it first when that force's moment about the leading edge (at the
+        TCP's height above the object's base) exceeds the weight's (its half depth along the
+        push, from its box): ``tip_friction × height > half depth``."""
+        mu = self.cfg.tip_friction
+        if mu <= 0.0:
+            return False
+        d, half = g.direction, self.target.half_extent_m
+        depth = abs(float(d[0])) * float(half[0]) + abs(float(d[1])) * float(half[1])
+        height = float(g.start_world[2]) - float(self.target.min_world[2])
+        return mu * height > depth
 
     def out_of_reach_steps(self, g: Candidate) -> int:
         """How far out of every arm's reach the object's far side (from the arm) is after
