@@ -43,13 +43,14 @@ def legend_outside(fig: Figure, handles: Sequence[Any] | None = None, ncol: int 
     figure's constrained layout makes room for it), in at most ``ncol`` columns: fewer when
     the labels would not fit the figure's width (a legend cut off at the edges)."""
     kw: dict[str, Any] = {} if handles is None else {"handles": list(handles)}
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # Agg's
     for n in range(max(1, ncol), 0, -1):
         leg = fig.legend(loc="outside lower center", ncol=n, fontsize=8, **kw)
         if n == 1:
             return
-        fig.canvas.draw()  # lays the figure out: the legend's extent is where it is saved
-        box, whole = leg.get_window_extent(), fig.bbox
-        if box.x0 >= whole.x0 and box.x1 <= whole.x1:
+        # centred under the axes, it fits when it is no wider than the figure: its width
+        # needs only its texts measured, not the whole figure drawn and laid out
+        if leg.get_window_extent(renderer).width <= fig.bbox.width:
             return
         leg.remove()
 

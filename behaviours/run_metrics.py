@@ -2,9 +2,11 @@
 measures of one segmentation.
 
 ``metrics.json`` holds at least ``{"objects": n, "segmented": k, "overlap_f": f, "pushes": p,
-"questions": q, "seconds": s}``: an object counts as segmented when the segment matched to it
-(Hungarian matching on overlap F, :mod:`perception.metrics`) has overlap F ≥ 0.75 on the final
-frame's ground-truth labels.
+"push_attempts": a, "questions": q, "seconds": s}`` (``pushes``: pushes that moved the object;
+``push_attempts``: pushes the arm began, the budget's count, which also holds those that met
+something on the way down or were stopped): an object counts as segmented when the segment
+matched to it (Hungarian matching on overlap F, :mod:`perception.metrics`) has overlap F ≥ 0.75
+on the final frame's ground-truth labels.
 """
 
 from __future__ import annotations
@@ -91,19 +93,23 @@ def compute_metrics(
     seconds: float,
     n_objects: int | None = None,
     segmented_f: float = 0.75,
+    push_attempts: int | None = None,
 ) -> dict[str, Any]:
     """The run's metrics (see the module docstring); ground truth may be missing (real runs).
 
     Args:
         labels: (H, W) final segmentation.
         gt: (H, W) ground-truth object labels of the same frame (``None``: unknown).
-        pushes, questions, seconds: what the run spent.
+        pushes, questions, seconds: what the run spent (``pushes``: those that moved the
+            object).
         n_objects: objects in the scene (default: those visible in ``gt``); invisible ones
             count as not segmented.
         segmented_f: the F an object's segment needs.
+        push_attempts: pushes the arm began (default: ``pushes``).
     """
     out: dict[str, Any] = {
         "pushes": int(pushes),
+        "push_attempts": int(pushes if push_attempts is None else push_attempts),
         "questions": int(questions),
         "seconds": round(float(seconds), 2),
     }

@@ -36,7 +36,7 @@ from behaviours.run_watch import (
     send_arm_home,
 )
 from behaviours.signals import what_interrupted
-from behaviours.steps import SceneState
+from behaviours.steps import SceneState, pushes_made
 from behaviours.trees import PUSH_NAME, create_root
 from bus.errors import IntersegError
 from bus.keys import Node, key
@@ -65,6 +65,9 @@ class RunResult:
             tree stopped: a failure, a wrench, an ``arm/stop``); ``""`` when it did not.
         step_timing: each leaf that ran over ticks, its wall and CPU seconds
             (:meth:`behaviours.recorder.Recorder.step_timing`).
+        report_s: wall seconds spent writing the report after the tree's last step (the
+            page, its plots and pictures, the tree redrawn): the person waits them too, after
+            the ``seconds`` of the metrics.
     """
 
     verdict: str
@@ -76,6 +79,7 @@ class RunResult:
     tick_ms: list[float] = field(default_factory=list)
     failure: str = ""
     step_timing: list[dict[str, Any]] = field(default_factory=list)
+    report_s: float = 0.0
 
 
 def _ground_truth_count(session: zenoh.Session, robot: str) -> int | None:
@@ -206,7 +210,11 @@ class _TreeRun:
                 if self.report_dir is not None and "report" in self.result:
                     from behaviours.report import redraw_final_tree
 
+                    t0 = time.monotonic()
                     redraw_final_tree(root, self.report_dir, self.title)
+                    self.result["report_s"] = self.result.get("report_s", 0.0) + (
+                        time.monotonic() - t0
+                    )
         except KeyboardInterrupt as exc:
             self.interrupted = True
             problem = _stop_arms(self.session, cfg)  # first: the arm stops before anything else
@@ -233,6 +241,7 @@ class _TreeRun:
             tick_ms=self.tick_ms,
             failure=self.failure or (verdict if verdict.startswith("stopped") else ""),
             step_timing=self.recorder.step_timing(),
+            report_s=round(float(self.result.get("report_s", 0.0)), 3),
         )
 
     def tell(self, line: str) -> None:
@@ -365,11 +374,12 @@ def _write_report(
     metrics = compute_metrics(
         labels,
         gt,
-        int(get(bbk.PUSHES, 0)),
+        pushes_made(list(get(bbk.PUSH_EVENTS, []))),
         int(get(bbk.QUESTIONS, 0)),
         time.monotonic() - started,
         n_objects,
         cfg.segmented_f,
+        push_attempts=int(get(bbk.PUSHES, 0)),
     )
     metrics["verdict"] = str(get(bbk.VERDICT, ""))
     try:
@@ -379,6 +389,7 @@ def _write_report(
     result["metrics"] = metrics
     if report_dir is None:
         return "no report folder"
+    t0 = time.monotonic()
     path = write_report(
         report_dir,
         root,
@@ -399,6 +410,7 @@ def _write_report(
         last_status=rec.last_status(),  # a tree stopped early is drawn as it stood
     )
     result["report"] = path
+    result["report_s"] = time.monotonic() - t0
     return f"report written to {path}"
 
 

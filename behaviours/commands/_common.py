@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 from bus.errors import InputError
 from bus.keys import DEFAULT_ROBOT, Node, key
+from bus.wording import counted
 
 if TYPE_CHECKING:
     from behaviours.viewer import ViewerServer, ViewerState
@@ -385,3 +386,12 @@ def serve_viewer(view: ViewerState, port_: int, flag: str) -> ViewerServer:
             else (f"cannot be served: {exc.strerror or exc}")
         )
         raise InputError(f"{flag} {port_}: port {port_} on 127.0.0.1 {why}") from None
+
+
+def pushes_words(pushes: int, attempts: int | None) -> str:
+    """``4 pushes (6 attempts)``: the pushes that moved the object, and the attempts when
+    some did not."""
+    made = counted(pushes, "push")
+    if attempts is None or attempts == pushes:
+        return made
+    return f"{made} ({counted(attempts, 'attempt')})"

@@ -8,10 +8,15 @@ scored by :func:`behaviours.tree_run.run_tree`. Scenes are random (``--random N`
 K+1, …, see :func:`sim.random_scenes.random_scene`) or scene files (``--scenes``).
 
 Per scene it reports the run's own metrics (``metrics.json``): objects, segmented (the final
-segment matched to an object has overlap F ≥ ``segmented_f``, 0.75), overlap F, pushes,
-questions, seconds (the tree's run), verdict; the wall time with start-up; and the same scores
-after each push spent (``after_push``: the segmentation the tree held last with that many
-pushes spent, scored against that frame's ground truth the way the final one is). A scene that
+segment matched to an object has overlap F ≥ ``segmented_f``, 0.75), overlap F, pushes (those
+that moved the object) and push attempts (the budget's count: also those that met something on
+the way down or were stopped), questions, verdict; ``seconds``: the wait from the tree's first
+step to its report written (``run_seconds`` before the report, ``report_seconds`` writing it;
+the report is always written, in a temporary folder without ``--report``, as ``interseg
+explore`` writes it), ``wall_seconds`` the whole command's wait for the scene with the start-up
+and shut-down of the twin and the services (``startup_seconds``); and the same scores after
+each push spent (``after_push``: the segmentation the tree held last with that many push
+attempts spent, scored against that frame's ground truth the way the final one is). A scene that
 raises is recorded with its error and the others still run; its objects count as not
 segmented in the totals.
 
@@ -50,6 +55,7 @@ from behaviours.commands._common import (
     output_file,
     path_arg,
     positive_seconds,
+    pushes_words,
     whole,
 )
 from behaviours.commands.scene import add_random_args, gap_m
@@ -94,7 +100,8 @@ def register(sub: Any) -> None:
         "--report",
         type=path_arg,
         metavar="DIR",
-        help="each scene's report and scene file in DIR/NAME/ (default: none)",
+        help="each scene's report and scene file in DIR/NAME/ (default: none kept; each is "
+        "still written, to a temporary folder, so that the seconds count it)",
     )
     p.add_argument(
         "--config",
@@ -205,7 +212,7 @@ class SegmentationLog:
         from behaviours.run_metrics import compute_metrics
         from behaviours.tree_run import ground_truth_objects
 
-        n_pushes = int(final.get("pushes") or 0)
+        n_pushes = int(final.get("push_attempts", final.get("pushes")) or 0)
         out: list[dict[str, Any]] = []
         state = None
         for k in range(n_pushes):
@@ -258,6 +265,7 @@ def explore_scene(
     with ExitStack() as stack:
         system, run_cfg = start_embedded(stack, cfg, cfg.robot, (), scene_path=str(path))
         assert system.tree_session is not None
+        startup_s = time.monotonic() - t0
         result = wiring.run_tree(
             system.tree_session,
             run_cfg,
@@ -278,8 +286,12 @@ def explore_scene(
         "segmented": int(m["segmented"]),
         "overlap_f": float(m["overlap_f"]),
         "pushes": int(m["pushes"]),
+        "push_attempts": int(m.get("push_attempts", m["pushes"])),
         "questions": int(m["questions"]),
-        "seconds": float(m["seconds"]),
+        "seconds": round(float(m["seconds"]) + result.report_s, 2),
+        "run_seconds": float(m["seconds"]),
+        "report_seconds": round(result.report_s, 2),
+        "startup_seconds": round(startup_s, 2),
         "wall_seconds": round(wall_s, 2),
         "verdict": result.verdict or result.status,
         "segments": m.get("segments"),
@@ -310,6 +322,7 @@ def failed_scene(job: SceneJob, exc: BaseException, wall_s: float) -> dict[str, 
         "segmented": 0,
         "overlap_f": None,
         "pushes": None,
+        "push_attempts": None,
         "questions": None,
         "seconds": None,
         "wall_seconds": round(wall_s, 2),
@@ -391,6 +404,7 @@ def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     segmented = sum(int(s["segmented"] or 0) for s in scenes)
     done_objects = sum(s["objects"] for s in done)
     pushes = sum(s["pushes"] for s in done)
+    attempts = sum(int(s.get("push_attempts", s["pushes"])) for s in done)
     return {
         "scenes": len(scenes),
         "scenes_interrupted": len(stopped),
@@ -402,9 +416,12 @@ def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
         "overlap_f_mean": _mean([s["overlap_f"] for s in done]),
         "pushes": pushes,
         "pushes_per_object": pushes / done_objects if done_objects else None,
+        "push_attempts": attempts,
+        "push_attempts_per_object": attempts / done_objects if done_objects else None,
         "questions": sum(s["questions"] for s in done),
         "seconds_mean": _mean([s["seconds"] for s in done]),
         "seconds_max": max((s["seconds"] for s in done), default=None),
+        "report_seconds_mean": _mean([float(s.get("report_seconds", 0.0)) for s in done]),
         "wall_seconds_mean": _mean([s["wall_seconds"] for s in scenes]),
         "wall_seconds_max": max((s["wall_seconds"] for s in scenes), default=None),
         "wall_seconds_total": round(sum(s["wall_seconds"] for s in scenes), 2),
@@ -425,9 +442,10 @@ def _line(s: dict[str, Any]) -> str:
         return f"FAILED after {s['wall_seconds']:.1f} s: {s['error']}"
     return (
         f"{s['segmented']} of {s['objects']} segmented, overlap F {s['overlap_f']:.3f}, "
-        f"{counted(s['pushes'], 'push')}, {counted(s['questions'], 'question')}, "
-        f"{s['seconds']:.1f} s "
-        f"(wall {s['wall_seconds']:.1f} s): {s['verdict']}"
+        f"{pushes_words(s['pushes'], s.get('push_attempts'))}, "
+        f"{counted(s['questions'], 'question')}, "
+        f"{s['seconds']:.1f} s (of which the report {s.get('report_seconds', 0.0):.1f}; "
+        f"wall {s['wall_seconds']:.1f} s with the start-up): {s['verdict']}"
     )
 
 
@@ -518,10 +536,12 @@ def _explore_all(
             tag = f"[{i + 1}/{len(jobs)}] {job.name}"
             _say(f"{tag}: exploring ({job.source}) …")
             base = Path(tmp) if args.report is None else args.report
-            report = None if args.report is None else args.report / job.name
+            report = base / job.name  # always written: the seconds count the report
             t0 = time.monotonic()
             try:
                 record = explore_scene(job, cfg, base / job.name, report)
+                if args.report is None:  # the temporary folder goes with the loop
+                    record["report"] = None
             except KeyboardInterrupt as exc:
                 record = failed_scene(job, exc, time.monotonic() - t0)
                 record["verdict"] = "interrupted (Ctrl-C)"
@@ -557,10 +577,17 @@ def _total_line(total: dict[str, Any]) -> str:
         + (f" ({100 * share:.0f} %)" if share is not None else "")
         + (f", mean overlap F {f_mean:.3f}" if f_mean is not None else "")
         + (f", {per_obj:.2f} pushes per object" if per_obj is not None else "")
+        + (
+            f" ({total['push_attempts_per_object']:.2f} attempts)"
+            if total.get("push_attempts_per_object") is not None
+            and total["push_attempts"] != total["pushes"]
+            else ""
+        )
         + f", {counted(total['questions'], 'question')}"
         + (
-            f", {total['seconds_mean']:.1f} s per run (max {total['seconds_max']:.1f}; "
-            f"{total['seconds_per_object']:.1f} s per object)"
+            f", {total['seconds_mean']:.1f} s per run with its report (max "
+            f"{total['seconds_max']:.1f}; {total['seconds_per_object']:.1f} s per object; "
+            f"the report {total['report_seconds_mean']:.1f} s per run)"
             if total["seconds_mean"] is not None and total["seconds_per_object"] is not None
             else ""
         )

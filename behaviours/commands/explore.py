@@ -20,6 +20,7 @@ from behaviours.commands._common import (
     path_arg,
     port,
     positive_seconds,
+    pushes_words,
     run_folder_free,
     serve_viewer,
     wait_for_interrupt,
@@ -224,8 +225,9 @@ def print_outcome(result: RunResult) -> None:
     if m.get("ground_truth"):
         print(
             f"segmented {m['segmented']} of {counted(m['objects'], 'object')}, "
-            f"overlap F {m['overlap_f']:.3f}, {counted(m['pushes'], 'push')}, "
+            f"overlap F {m['overlap_f']:.3f}, {pushes_words(m['pushes'], m.get('push_attempts'))}, "
             f"{counted(m['questions'], 'question')}, {m['seconds']:.1f} s"
+            + (f" and the report {result.report_s:.1f} s" if result.report_s else "")
         )
     else:
         pushes, questions = int(m.get("pushes", 0)), int(m.get("questions", 0))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -144,6 +145,21 @@ def has_pushed(out: PushOutcome) -> bool:
     (lift, retreat)."""
     return out.status is PushStatus.PUSHED or (
         out.status is PushStatus.FAILED and out.stage in PUSHED_STAGES
+    )
+
+
+def pushes_made(events: list[Any]) -> int:
+    """How many of the run's push events (``/push/events``) moved the object (as
+    :func:`has_pushed`); the budget's count (``/budget/pushes``) also holds the pushes that met
+    something on the way down or were stopped."""
+    return sum(
+        1
+        for e in events
+        if isinstance(e, dict)
+        and (
+            e.get("status") == PushStatus.PUSHED.value
+            or (e.get("status") == PushStatus.FAILED.value and e.get("stage") in PUSHED_STAGES)
+        )
     )
 
 

@@ -53,6 +53,23 @@ def test_totals_count_a_failed_scenes_objects_as_not_segmented() -> None:
     assert curve[2]["overlap_f"] == pytest.approx((0.95 + 0.8) / 2)
 
 
+def test_pushes_made_and_attempts_are_counted_and_said_apart() -> None:
+    """Six pushes begun, two of them stopped on contact on the way down: four made."""
+    from behaviours.steps import pushes_made
+
+    events: list[dict[str, Any]] = [{"status": "pushed"} for _ in range(3)]
+    events += [{"status": "contact", "stage": "lower"}, {"status": "contact", "stage": "lower"}]
+    events += [{"status": "failed", "stage": "retreat"}, {"status": "failed", "stage": "plan"}]
+    assert pushes_made(events) == 4
+    a = _record("a", 4, [(1, 0.5), (2, 0.7), (4, 0.95)], push_attempts=6)
+    a["pushes"] = 4
+    t = totals([a])
+    assert (t["pushes"], t["push_attempts"]) == (4, 6)
+    assert t["push_attempts_per_object"] == pytest.approx(6 / 4)
+    assert "4 pushes (6 attempts)" in eval_explore._line(a)
+    assert "(6 attempts)" not in eval_explore._line({**a, "push_attempts": 4})
+
+
 def _steps(*rows: tuple[str, int, float, float]) -> list[dict[str, Any]]:
     return [{"step": n, "runs": r, "total_s": w, "cpu_s": c} for n, r, w, c in rows]
 
@@ -153,16 +170,22 @@ def test_eval_explore_runs_the_exploration_on_unseen_models(
     assert scene["objects"] == 2 and 0 <= scene["segmented"] <= 2
     assert 0.0 <= scene["overlap_f"] <= 1.0 and scene["pushes"] <= 1 and scene["questions"] == 0
     assert scene["after_push"][-1]["segmented"] == scene["segmented"]
-    assert len(scene["after_push"]) == scene["pushes"] + 1
+    assert len(scene["after_push"]) == scene["push_attempts"] + 1
+    assert scene["pushes"] <= scene["push_attempts"]
+    # the seconds count the report's writing: the wait the person has before the command ends
+    assert scene["report_seconds"] > 0.0
+    assert scene["seconds"] == pytest.approx(
+        scene["run_seconds"] + scene["report_seconds"], abs=0.02
+    )
+    assert scene["startup_seconds"] + scene["seconds"] <= scene["wall_seconds"]
     # the time per step: the first segmentation ran over ticks, with CPU seconds of its own
     steps = {t["step"]: t for t in scene["steps"]}
     assert steps["Segment"]["runs"] == 1 and steps["Segment"]["cpu_s"] > 0.0
     assert {r["step"] for r in result["total"]["steps"]} == set(steps)
     # the run's own report says the same
     metrics = json.loads((tmp_path / "rep" / scene["scene"] / "metrics.json").read_text())
-    assert {k: metrics[k] for k in ("segmented", "overlap_f", "pushes")} == {
-        k: scene[k] for k in ("segmented", "overlap_f", "pushes")
-    }
+    same = ("segmented", "overlap_f", "pushes", "push_attempts")
+    assert {k: metrics[k] for k in same} == {k: scene[k] for k in same}
     t = result["total"]
     assert (t["scenes"], t["scenes_failed"], t["objects"]) == (1, 0, 2)
     assert result["config"]["budget"]["max_pushes"] == 1
