@@ -1,6 +1,7 @@
 """Pictures of a segmentation: each segment tinted in the colour the robot calls it, outlined,
 and labelled with its number and that name on the segment itself (centred on its pixel
-farthest from its boundary, inside the image).
+farthest from its boundary, inside the image; moved to the nearest free spot when it would
+cover another label, :func:`label_spots`).
 
 One palette for every picture a person sees (``interseg segment``'s overlay, the report, the
 viewer): a segment's tint is :data:`NAME_RGB` of its colour name — the name perception gives
@@ -101,28 +102,76 @@ def overlay(
         cv2.drawContours(out, contours, -1, (0, 0, 0), 4)
         cv2.drawContours(out, contours, -1, (255, 255, 255), 2)
     said = said or {}
+    texts = {
+        sid: f"{sid}{'*' if sid in confident else ''} {said.get(sid, names.get(sid, ''))}".strip()
+        for sid in ids
+    }
+    for sid, (x, y) in label_spots(lab, texts).items():
+        _label(out, texts[sid], x, y, tint_of(names.get(sid)))
+    return out
+
+
+def label_spots(labels: np.ndarray, texts: dict[int, str]) -> dict[int, tuple[int, int]]:
+    """Where each segment's label is centred: at its :func:`label_anchor` when the label
+    covers no label placed before it (in ``texts``' order), else at the nearest spot that
+    covers none — on the segment when one is free, else beside it — so that no two labels
+    overlap while the image has room for them (none left: the anchor).
+
+    Args:
+        labels: (H, W) integer segment labels, 0 = none (the picture's size).
+        texts: segment id → its label's text.
+    """
+    lab = np.asarray(labels)
     placed: list[tuple[int, int, int, int]] = []
-    for sid in ids:
-        words = said.get(sid, names.get(sid, ""))
-        text = f"{sid}{'*' if sid in confident else ''} {words}".strip()
-        x, y = _free_spot(text, *label_anchor(lab == sid), out.shape, placed)
-        placed.append(label_box(text, x, y, out.shape))
-        _label(out, text, x, y, tint_of(names.get(sid)))
+    out: dict[int, tuple[int, int]] = {}
+    for sid, text in texts.items():
+        mask = lab == sid
+        if not mask.any():
+            continue
+        x, y = _free_spot(text, *label_anchor(mask), mask, placed)
+        placed.append(label_box(text, x, y, lab.shape))
+        out[sid] = (x, y)
     return out
 
 
 def _free_spot(
-    text: str, x: int, y: int, shape: tuple[int, ...], placed: list[tuple[int, int, int, int]]
+    text: str, x: int, y: int, mask: np.ndarray, placed: list[tuple[int, int, int, int]]
 ) -> tuple[int, int]:
-    """(x, y) or a point one or two label heights above or below it where the label does not
-    cover a label already drawn; (x, y) when every one does."""
-    _, y0, _, y1 = label_box(text, x, y, shape)
-    step = y1 - y0 + 2
-    for dy in (0, step, -step, 2 * step, -2 * step):
-        a0, b0, a1, b1 = label_box(text, x, y + dy, shape)
-        if all(a1 <= p0 or p1 <= a0 or b1 <= q0 or q1 <= b0 for p0, q0, p1, q1 in placed):
-            return x, y + dy
-    return x, y
+    """The centre nearest (x, y) of a label ``text`` that covers no box of ``placed``, on a
+    grid of half a label height over the whole image; a centre on ``mask`` ((H, W) bool) is
+    preferred to one off it by three label heights (a label near its segment but on another
+    is read as the other's); (x, y) when every spot is taken."""
+    x0, y0, x1, y1 = label_box(text, x, y, mask.shape)
+    if not placed or _free(np.array([[x0, y0, x1, y1]]), placed)[0]:
+        return x, y
+    bw, bh = x1 - x0, y1 - y0
+    h, w = mask.shape[:2]
+    step = max(2, bh // 2)
+    gx, gy = np.meshgrid(
+        np.arange(0, max(1, w - bw + 1), step), np.arange(0, max(1, h - bh + 1), step)
+    )
+    boxes = np.stack([gx.ravel(), gy.ravel(), gx.ravel() + bw, gy.ravel() + bh], axis=1)
+    free = _free(boxes, placed)
+    if not free.any():
+        return x, y
+    boxes = boxes[free]
+    cx, cy = boxes[:, 0] + bw // 2, boxes[:, 1] + bh // 2
+    on = mask[np.clip(cy, 0, h - 1), np.clip(cx, 0, w - 1)]
+    cost = np.hypot(cx - x, cy - y) + np.where(on, 0.0, 3.0 * bh)
+    k = int(np.argmin(cost))
+    return int(cx[k]), int(cy[k])
+
+
+def _free(boxes: np.ndarray, placed: list[tuple[int, int, int, int]]) -> np.ndarray:
+    """(N,) bool: which of ``boxes`` ((N, 4) x0, y0, x1, y1) intersect none of ``placed``."""
+    p = np.asarray(placed, np.int64).reshape(-1, 4)
+    hit = (
+        (boxes[:, None, 0] < p[None, :, 2])
+        & (p[None, :, 0] < boxes[:, None, 2])
+        & (boxes[:, None, 1] < p[None, :, 3])
+        & (p[None, :, 1] < boxes[:, None, 3])
+    )
+    return np.asarray(~hit.any(axis=1))
 
 
 def label_anchor(mask: np.ndarray) -> tuple[int, int]:

@@ -70,3 +70,45 @@ def test_labels_of_neighbours_do_not_cover_each_other() -> None:
     _, _, stats, _ = cv2.connectedComponentsWithStats(dark)
     boxes = [tuple(b[:4]) for b in stats[1:] if b[4] > 500]  # not the letters' dark dots
     assert len(boxes) == 2, boxes  # two label boxes apart, not one drawn over the other
+
+
+def _intersect(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def test_eight_packed_segments_get_labels_that_do_not_overlap() -> None:
+    """Eight small segments in two touching rows of four, each narrower than its label
+    (an eight-object table seen from the camera): no two label boxes intersect, and each
+    label stays near its segment."""
+    from behaviours.images import label_box, label_spots
+
+    h, w = 480, 640
+    labels = np.zeros((h, w), np.int32)
+    for k in range(8):
+        y, x = 200 + 30 * (k // 4), 220 + 50 * (k % 4)
+        labels[y : y + 30, x : x + 50] = k + 1
+    texts = {k: f"{k}* back left light brown" for k in range(1, 9)}
+    spots = label_spots(labels, texts)
+    assert sorted(spots) == list(range(1, 9))
+    boxes = {k: label_box(texts[k], x, y, labels.shape) for k, (x, y) in spots.items()}
+    for a in boxes:
+        for b in boxes:
+            if a < b:
+                assert not _intersect(boxes[a], boxes[b]), (a, b, boxes[a], boxes[b])
+    for k, (x, y) in spots.items():
+        ys, xs = np.nonzero(labels == k)
+        assert np.hypot(x - xs.mean(), y - ys.mean()) < 200, (k, x, y)
+
+
+def test_a_free_label_stays_on_its_anchor_and_a_full_image_keeps_the_anchors() -> None:
+    from behaviours.images import label_anchor, label_spots
+
+    labels = np.zeros((60, 400), np.int32)
+    labels[10:50, 10:60] = 1
+    labels[10:50, 300:390] = 2
+    spots = label_spots(labels, {1: "1 red", 2: "2 blue"})
+    assert spots == {1: label_anchor(labels == 1), 2: label_anchor(labels == 2)}
+    tiny = np.zeros((20, 40), np.int32)  # no room for a second label anywhere
+    tiny[:, :20], tiny[:, 20:] = 1, 2
+    spots = label_spots(tiny, {1: "1 a long name", 2: "2 another long name"})
+    assert spots[2] == label_anchor(tiny == 2)
