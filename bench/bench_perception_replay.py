@@ -12,7 +12,7 @@ Run::
     .venv/bin/python bench/bench_perception_replay.py record OUT.pkl -- \\
         --random 1 --seed K --models DIR --objects 8 --json RESULTS.json
     .venv/bin/python bench/bench_perception_replay.py replay OUT.pkl [--profile N] \\
-        [--save REPLIES.pkl] [--compare OTHER_REPLIES.pkl]
+        [--save REPLIES.pkl] [--compare OTHER_REPLIES.pkl [--ignore message]]
 
 Each segmentation reply is scored against the request frame's ground-truth labels (objects
 with overlap F ≥ 0.75). ``--profile N`` prints the N functions of most cumulative time.
@@ -98,9 +98,9 @@ def _summary(reply: Any) -> dict[str, Any]:
     return out
 
 
-def _same(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
+def _same(a: dict[str, Any], b: dict[str, Any], ignore: tuple[str, ...] = ()) -> list[str]:
     diff = []
-    for key in sorted(set(a) | set(b)):
+    for key in sorted((set(a) | set(b)) - set(ignore)):
         x, y = a.get(key), b.get(key)
         if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
             if not (
@@ -115,7 +115,13 @@ def _same(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     return diff
 
 
-def replay(path: str, save: str | None, compare: str | None, profile: int = 0) -> int:
+def replay(
+    path: str,
+    save: str | None,
+    compare: str | None,
+    profile: int = 0,
+    ignore: tuple[str, ...] = (),
+) -> int:
     """Feed the recorded requests to fresh services; CPU per handler; optional comparison."""
     from behaviours.run_metrics import object_scores
     from perception.service import PerceptionService
@@ -181,8 +187,9 @@ def replay(path: str, save: str | None, compare: str | None, profile: int = 0) -
             print(f"compare: {len(other)} replies there, {len(replies)} here")
             return 1
         pairs = enumerate(zip(replies, other, strict=True))
-        bad = [(i, d) for i, (a, b) in pairs if (d := _same(a, b))]
-        print(f"compare: {len(replies) - len(bad)} of {len(replies)} replies the same")
+        bad = [(i, d) for i, (a, b) in pairs if (d := _same(a, b, ignore))]
+        but = f" (but their {', '.join(ignore)})" if ignore else ""
+        print(f"compare: {len(replies) - len(bad)} of {len(replies)} replies the same{but}")
         for i, d in bad[:20]:
             print(f"  request {i} ({calls[i][1]}): differs in {', '.join(d)}")
         return 1 if bad else 0
@@ -202,11 +209,18 @@ def main() -> int:
     q.add_argument("path")
     q.add_argument("--save", help="the replies' summaries, for --compare by another checkout")
     q.add_argument("--compare", help="replies saved by another checkout's replay")
+    q.add_argument(
+        "--ignore",
+        action="append",
+        default=[],
+        metavar="FIELD",
+        help="a reply field --compare leaves out, e.g. message (repeatable; default: none)",
+    )
     q.add_argument("--profile", type=int, default=0, help="print the N most costly functions")
     args = p.parse_args(ours)
     if args.cmd == "record":
         return record(args.out, rest)
-    return replay(args.path, args.save, args.compare, args.profile)
+    return replay(args.path, args.save, args.compare, args.profile, tuple(args.ignore))
 
 
 if __name__ == "__main__":

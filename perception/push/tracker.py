@@ -34,7 +34,13 @@ from perception.push.colour_icp import colour_scale, evaluate
 from perception.push.hypotheses import generate_hypotheses
 from perception.push.tracking.claims import cut_apart, moved_apart
 from perception.push.tracking.config import TrackerConfig
-from perception.push.tracking.contest import moved_elsewhere, occupant, resolve_contest
+from perception.push.tracking.contest import (
+    last_accepted,
+    moved_elsewhere,
+    occupant,
+    resolve_contest,
+    within_reach,
+)
 from perception.push.tracking.grouping import group, pushed_moved, stayed_or_proxy
 from perception.push.tracking.relocalisation import (
     AfterView,
@@ -272,13 +278,15 @@ class PushTracker:
         above_b: np.ndarray,
     ) -> None:
         """While following (no other hypotheses were analysed): what stood where the object
-        went, and what else the push moved, relocalised as rivals for its place."""
+        went, and what else the push moved within reach of it, relocalised as rivals for its
+        place (none of the latter when the object was not accepted)."""
         cfg = self.config
         st = self.state
         before = search.before
         rivals = [occupant(outcomes, focus, before, above_b, cfg, st.new_id)]
-        if cfg.tracking_rivals > 0:
-            rivals += moved_elsewhere(st.tracked[0], before, change, above_b, cfg, st.new_id)
+        if cfg.tracking_rivals > 0 and last_accepted(outcomes, focus) is not None:
+            moved = moved_elsewhere(st.tracked[0], before, change, above_b, cfg, st.new_id)
+            rivals += within_reach(moved, outcomes, focus, cfg)
         for occ in rivals:
             if occ is None:
                 continue

@@ -3,8 +3,9 @@
 An identical copy or a same-coloured neighbour the push moved too can fit where the pushed
 object went as well as the object does; colour and shape cannot tell them apart, but the
 motions can. While an object is followed, what stood where it landed (:func:`occupant`) and
-what else the push moved (:func:`moved_elsewhere`) are relocalised as rivals;
-:func:`resolve_contest` then settles the focus' place by the smaller total motion.
+what else the push moved within reach of it (:func:`moved_elsewhere`, :func:`within_reach`)
+are relocalised as rivals; :func:`resolve_contest` then settles the focus' place by the smaller
+total motion.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ log = logging.getLogger(__name__)
 Relocate = Callable[[HypothesisOutcome, np.ndarray, bool], HypothesisOutcome]
 
 
-def _last_accepted(outcomes: list[HypothesisOutcome], focus: int) -> int | None:
+def last_accepted(outcomes: list[HypothesisOutcome], focus: int) -> int | None:
     """Index of the last accepted outcome of hypothesis ``focus`` with a result."""
     return next(
         (
@@ -100,7 +101,7 @@ def resolve_contest(
         def relocate(o: HypothesisOutcome, gone: np.ndarray, pushed: bool) -> HypothesisOutcome:
             return elsewhere(o, gone, search, cfg, pushed=pushed)
 
-    pi = _last_accepted(outcomes, focus)
+    pi = last_accepted(outcomes, focus)
     if pi is None:
         return
     p = outcomes[pi]
@@ -178,6 +179,38 @@ def moved_elsewhere(
             out.append(hypothesis_from_pixels(before, pix, "rival", new_id()))
     out.sort(key=len, reverse=True)
     return out[: cfg.tracking_rivals]
+
+
+def within_reach(
+    rivals: list[Hypothesis],
+    outcomes: list[HypothesisOutcome],
+    focus: int,
+    cfg: TrackerConfig,
+) -> list[Hypothesis]:
+    """Of the :func:`moved_elsewhere` ``rivals``, those that can bear on the focus' place:
+    none when the focus was not accepted (a rival then decides nothing: no contest, and it
+    can hold none of the focus' points to stand in for it), else those with a point within
+    ``2 × motion + verify.extend_step_m`` of the focus' points before the push or of its
+    accepted result, ``motion`` its mean displacement (metres). A rival contests the place
+    only by landing on the focus' result with a smaller motion, and groups with the focus only
+    by overlapping its result; twice the motion bounds how far a rotated point moves further
+    than the mean. In a full scene the change since a followed object's last look holds
+    what other pushes moved across the table: those clusters are left out.
+    """
+    i = last_accepted(outcomes, focus)
+    if i is None or not rivals:
+        return []
+    p = outcomes[i]
+    assert p.result is not None and p.before is not None
+    reach = 2.0 * p.motion_m + cfg.verify.extend_step_m
+    place = np.concatenate([p.before.points_world, p.result.points_world])
+    tree = cKDTree(place)
+    kept = []
+    for r in rivals:
+        d, _ = tree.query(r.points_world, distance_upper_bound=reach)
+        if np.isfinite(d).any():
+            kept.append(r)
+    return kept
 
 
 def occupant(

@@ -208,3 +208,42 @@ def test_a_neighbour_the_push_moved_contests_the_place_even_when_it_matches_a_li
         )  # fmt: skip
         assert outcomes[0] is follows, limit
     assert TrackerConfig().contest_max_score_m == 0.007
+
+
+def _cloud(hid: int, centre: tuple[float, float], n: int = 60) -> Hypothesis:
+    """A 4 cm square patch of ``n`` points around ``centre`` (x, y), 3 cm above the table."""
+    rng = np.random.default_rng(hid)
+    xy = np.asarray(centre) + rng.uniform(-0.02, 0.02, (n, 2))
+    pts = np.column_stack([xy, np.full(n, 0.03)])
+    grey = np.full((n, 3), 0.5, np.float32)
+    zeros = np.zeros(n, np.int32)
+    return Hypothesis(hid, pts, grey, grey, np.arange(n, dtype=np.int64), zeros, "rival")
+
+
+def _outcome(before: Hypothesis, shift: tuple[float, float], accepted: bool) -> HypothesisOutcome:
+    T = np.eye(4)
+    T[:2, 3] = shift
+    result = dataclasses.replace(before, points_world=before.points_world + np.array([*shift, 0.0]))
+    return HypothesisOutcome(
+        before.id, before.source, T, float(np.hypot(*shift)), 0.003, 0.9, accepted, "",
+        np.ones(len(before), bool), result if accepted else None, before=before,
+    )  # fmt: skip
+
+
+def test_only_rivals_within_reach_of_the_focus_are_relocalised() -> None:
+    """A focus pushed 5 cm along x: a cluster beside its new place and one beside its old
+    place can bear on it; one 40 cm away (moved by another push since the last look) cannot,
+    and none can when the focus was not accepted."""
+    from perception.push.tracking.contest import within_reach
+
+    cfg = TrackerConfig()
+    focus = _cloud(1, (0.0, 0.0))
+    near_new = _cloud(2, (0.12, 0.0))  # 5 cm beyond the focus' new place (x 0.05)
+    near_old = _cloud(3, (0.0, -0.09))
+    far = _cloud(4, (0.0, 0.40))
+    outcomes = [_outcome(focus, (0.05, 0.0), accepted=True)]
+    kept = within_reach([near_new, near_old, far], outcomes, 1, cfg)
+    assert [r.id for r in kept] == [2, 3]
+    rejected = [_outcome(focus, (0.05, 0.0), accepted=False)]
+    assert within_reach([near_new, near_old, far], rejected, 1, cfg) == []
+    assert within_reach([], outcomes, 1, cfg) == []
