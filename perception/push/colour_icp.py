@@ -200,7 +200,25 @@ def colour_icp(
     max_correspondence_m: float | None = None,
     pairable: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> IcpResult:
-    """Register source points to a target in position + colour.
+    """Register source points to a target in position + colour (:func:`icp_motion`), and
+    score the motion found (:func:`evaluate`)."""
+    cfg = config or IcpConfig()
+    T, it = icp_motion(points, chroma, target, T_init, cfg, max_correspondence_m, pairable)
+    return evaluate(points, chroma, target, T, cfg, max_correspondence_m, it)
+
+
+def icp_motion(
+    points: np.ndarray,
+    chroma: np.ndarray,
+    target: ColourTree,
+    T_init: np.ndarray,
+    config: IcpConfig | None = None,
+    max_correspondence_m: float | None = None,
+    pairable: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> tuple[np.ndarray, int]:
+    """Register source points to a target in position + colour: the motion (4, 4) and the
+    iterations run, not scored (a caller that scores the motion its own way, or only uses
+    it, saves :func:`evaluate`'s query of the tree).
 
     Args:
         points: (N, 3) float64 source positions, metres, world frame.
@@ -235,7 +253,7 @@ def colour_icp(
         if prev < np.inf and (prev - mean) <= cfg.tolerance * prev:
             break
         prev = mean
-    return evaluate(points, chroma, target, T, cfg, dmax, it)
+    return T, it
 
 
 def evaluate(
@@ -504,15 +522,15 @@ def relocalise(
         if push_shift is not None:
             starts += push_starts(points, push_shift, up, cfg)
         for name, T0 in starts:
-            res = colour_icp(ps, cs, search_target, T0, search_cfg)
-            scored.append((visible_score(ps, cs, full_target, res.T, cfg, view), name, res.T))
+            T_s, _ = icp_motion(ps, cs, search_target, T0, search_cfg)
+            scored.append((visible_score(ps, cs, full_target, T_s, cfg, view), name, T_s))
             tried.append(name)
     scored.sort(key=lambda s: s[0])
     finals: list[tuple[float, float, str, np.ndarray]] = [(old_score, moved_m, "old_pose", old.T)]
     for _score, name, T in _to_continue(scored, cfg):
         if name == "old_pose":
             continue
-        T_run = colour_icp(ps, cs, full_target, T, cfg).T
+        T_run, _ = icp_motion(ps, cs, full_target, T, cfg)
         motion = float(np.mean(np.linalg.norm(transform(T_run, ps) - ps, axis=1)))
         score = visible_score(ps, cs, full_target, T_run, cfg, view)
         finals.append((score, motion, name, T_run))
@@ -560,7 +578,7 @@ def _refined(
     d, _ = full_target.query(transform(T, pr), cr, cfg.max_correspondence_m)
     keep = d < 2.0 * cfg.inlier_m
     if keep.sum() >= 10:
-        T = colour_icp(pr[keep], cr[keep], full_target, T, cfg, 2.0 * cfg.inlier_m).T
+        T, _ = icp_motion(pr[keep], cr[keep], full_target, T, cfg, 2.0 * cfg.inlier_m)
     return evaluate(pr, cr, full_target, T, cfg)
 
 

@@ -18,6 +18,7 @@ from perception.push.colour_icp import (
     bhattacharyya,
     chroma_histogram,
     colour_icp,
+    icp_motion,
     initial_poses,
     transform,
 )
@@ -238,7 +239,7 @@ def icp_fit(
     only the points the camera can see under the current motion (seen, or in front of the
     seen surface; all of them while fewer than ``cfg.min_visible`` are)."""
     if not visible:
-        return colour_icp(points, chroma, tree, T, icp, max_correspondence_m).T
+        return icp_motion(points, chroma, tree, T, icp, max_correspondence_m)[0]
     step = replace(icp, max_iterations=1)
     prev = np.inf
     for _ in range(icp.max_iterations):

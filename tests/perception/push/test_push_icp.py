@@ -80,6 +80,26 @@ def test_colour_icp_recovers_a_small_rigid_motion(
     assert err < 3e-3, f"mean point error {err * 1000:.2f} mm"
 
 
+def test_icp_motion_is_colour_icps_motion_and_iterations_unscored() -> None:
+    """The unscored ICP gives colour_icp's motion and iteration count; colour_icp then scores
+    that motion as evaluate does (a small turn and slide of a box)."""
+    from perception.push.colour_icp import evaluate, icp_motion
+
+    pts, chroma = _box_points()
+    c = pts.mean(axis=0)
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("z", 0.1).as_matrix()
+    T[:3, 3] = c + np.array([0.01, -0.005, 0.0]) - T[:3, :3] @ c
+    target = ColourTree(transform(T, pts), chroma, 0.1)
+    cfg = IcpConfig(max_iterations=40)
+    T_m, it = icp_motion(pts, chroma, target, np.eye(4), cfg)
+    res = colour_icp(pts, chroma, target, np.eye(4), cfg)
+    assert np.array_equal(T_m, res.T) and it == res.iterations > 1
+    scored = evaluate(pts, chroma, target, T_m, cfg, None, it)
+    assert (res.score_m, res.inlier_fraction) == (scored.score_m, scored.inlier_fraction)
+    assert not np.allclose(T_m, np.eye(4))
+
+
 def _far_push() -> SimpleNamespace:
     """The red box moved 13 cm and turned 1 rad (too far for ICP from the old pose): its
     points, chroma and RGB before, the after cloud (trees of it and of the box's changed
