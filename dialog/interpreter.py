@@ -330,6 +330,8 @@ def _dropped(words: Sequence[str], k: int) -> bool:
         return True  # "two separate boxes" counts two boxes
     if w in NUMBERS and prev in ("other", "others"):
         return True  # "one is behind the other two": the rest named, not a count
+    if w in NUMBERS and _partitive(words, k):
+        return True  # "four, two of them are stacked": some of the objects, not a count
     if nxt is None:
         # "one object only", "two only": a restrictive adverb after the count it restricts
         return w in RESTRICTIVE and w != "exactly" and prev is not None and prev in COUNTED
@@ -343,6 +345,15 @@ def _dropped(words: Sequence[str], k: int) -> bool:
     if (w, nxt) in HEDGE_PAIRS and k + 2 < len(words):
         return True
     return prev is not None and (prev, w) in HEDGE_PAIRS
+
+
+def _partitive(words: Sequence[str], k: int) -> bool:
+    """Whether the number at ``k`` opens "N of them are …" after another number was said
+    ("no, four, two of them are stacked"): it counts some of the objects, not the scene."""
+    tail = tuple(words[k + 1 : k + 4])
+    if len(tail) < 3 or tail[:2] not in (("of", "them"), ("of", "those"), ("of", "these")):
+        return False
+    return tail[2] in ("are", "is", "were", "sit", "stand") and any(w in NUMBERS for w in words[:k])
 
 
 def _bare_one(words: Sequence[str], k: int) -> bool:
@@ -693,12 +704,31 @@ def scope_negation(
         )
         # "the green one, not the yellow one": the contrast with the object just named
         corrected = corrected or (cat == "Object" and named is not None)
+        # "one object, not two", "next to each other, not on top": the claim just made
+        corrected = corrected or (c.kind == "Not" and _contrasted(out, cat))
         if c.kind == "No":
             out.append((c, span))
         elif not corrected:
             out.append((Concept("No"), (span[0], nspan[1])))
         k += 2
     return out
+
+
+# What a negated count or relation contrasts with when it follows it ("they're one object,
+# not two", "it is two objects, not one", "separate, not one"): a claim of the same kind.
+_CONTRASTED = {
+    "Count": frozenset({"Number", "Count", "Merge", "Split", "Separate"}),
+    "Relation": frozenset({"TopOf", "NextTo", "InFrontOf"}),
+}
+
+
+def _contrasted(out: Sequence[tuple[Concept, tuple[int, int]]], cat: str) -> bool:
+    """Whether the last phrase in ``out`` is a claim that a negated ``cat`` right after it
+    contrasts with: the claim stands and the negated phrase is dropped."""
+    k = len(out) - 1
+    while k >= 0 and out[k][0].kind == "Editing":
+        k -= 1
+    return k >= 0 and out[k][0].kind in _CONTRASTED.get(cat, frozenset())
 
 
 def _last_named(out: Sequence[tuple[Concept, tuple[int, int]]]) -> int | None:

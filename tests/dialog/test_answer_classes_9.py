@@ -9,7 +9,8 @@ noun it counts; a pair that "belongs with" / "is attached to" the other; "one is
 "wouldn't" / "won't" as "would not" / "will not". And a colour the robot does not see, with
 three or more segments it may mean, is a which question (item 3), not a refusal; "the other
 one" to a split question is the segment besides the one asked about (a which question among
-several).
+several); a negated count after a claim contrasts with it ("one object, not two"), and "N of
+them are …" after a count is a part of the scene, not its count.
 """
 
 from __future__ import annotations
@@ -395,3 +396,25 @@ def test_a_pair_with_a_place_only_reference_is_read_not_raised(text: str) -> Non
     got = answer("merge", text)
     assert got is not None and got.kind.value == "AssertMerge"
     assert sorted(str(o.color) for o in got.objects) == ["None", "red"]
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "meant"),
+    [
+        # a negated count right after a claim contrasts with it: the claim stands
+        ("merge", "one, not two", merge()),
+        ("merge", "they're one object, not two", merge()),
+        ("merge", "it is a single object, not two", merge()),
+        ("merge", "they are two objects, not one", NEG),
+        ("merge", "separate, not one", NEG),
+        ("count2", "two objects, not three", CONFIRM),
+        ("count2", "no, one, not two", scene(1)),
+        ("rel_top", "next to each other, not on top", NEXT),
+        # "N of them are …" after the count counts some of them, not the scene
+        ("count2", "no, four, two of them are stacked", scene(4)),
+        ("count2", "three, two of those are next to each other", scene(3)),
+        ("count2", "there are three of them", scene(3)),
+    ],
+)
+def test_a_contrast_after_a_claim_and_a_partitive_count(ctx: str, text: str, meant: Meant) -> None:
+    _check(ctx, text, meant)
