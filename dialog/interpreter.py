@@ -228,6 +228,8 @@ class _Chart:
                     continue  # "one box on another": two parts, not one object
                 if ph.kind == "Object" and self.counted_one(end):
                     continue  # "red and blue one object": the number, not "the blue one"
+                if ph.kind == "Objects" and "with" in self.w[i:end] and self.pronoun_pair(binds):
+                    continue  # "merge them with the green one": all three, not a pair
                 landmark = binds.get("landmark")
                 if isinstance(landmark, Concept) and landmark.kind == "Other":
                     continue  # "the one behind the other one": two parts, not a landmark
@@ -237,6 +239,13 @@ class _Chart:
                 if k not in best or best[k] < w:
                     best[k] = w
         return [(e, c, w) for (e, c), w in best.items()]
+
+    @staticmethod
+    def pronoun_pair(binds: dict[str, Concept | int]) -> bool:
+        """Whether a pair's part is a pronoun ("them", "the other one")."""
+        return any(
+            isinstance(c, Concept) and c.kind in ("Anaphora", "Other") for c in binds.values()
+        )
 
     def counted_one(self, end: int) -> bool:
         """Whether a phrase ending at ``end`` ends in a "one" that the noun after it counts."""

@@ -150,6 +150,15 @@ def test_a_pair_said_with_with(ctx: str, text: str, meant: Meant) -> None:
     _check(ctx, text, meant)
 
 
+@pytest.mark.parametrize("text", ["merge them with the green one", "merge it with the green one"])
+def test_a_pronoun_with_another_segment_is_no_pair_of_two(text: str) -> None:
+    """ "them with the green one" means all three: never the focus (whichever segment an
+    earlier question was about) merged with the green one."""
+    got = answer("merge", text)
+    assert got is None or all(o.ref is None for o in got.objects), got
+    assert got is None or "green" not in {o.color for o in got.objects}, got
+
+
 @pytest.mark.parametrize(
     ("ctx", "text", "meant"),
     [
