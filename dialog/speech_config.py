@@ -48,7 +48,8 @@ class SpeechConfig:
             when ``endpoint_lead_s`` is below 0).
         endpoint_lead_s: quiet kept before the first loud frame (below 0: ``endpoint_margin_s``).
             Quiet or noise fed before the words can be heard as a sound ("yes" as
-            "these"); -1 (the margin) because a shorter lead cost words on noisy input.
+            "these"); 0.03 s because with the trailing noise trimmed (``endpoint_tail_snr``)
+            the 0.1 s margin before the words cost sentences on noisy input and none on clean.
         endpoint_snr: a frame is also quiet when its RMS is below this many times the
             input's noise level (the ``endpoint_noise_quantile`` of the frame RMS over the
             last ``endpoint_noise_window_s`` of earlier input, across utterances: a
@@ -153,7 +154,7 @@ class SpeechConfig:
     endpointing: bool = True
     endpoint_rms: float = 100.0
     endpoint_margin_s: float = 0.1
-    endpoint_lead_s: float = -1.0
+    endpoint_lead_s: float = 0.03
     endpoint_snr: float = 0.0
     endpoint_tail_snr: float = 3.0
     endpoint_noise_quantile: float = 0.1

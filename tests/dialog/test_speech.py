@@ -210,9 +210,13 @@ def test_endpointing_feeds_the_speech_and_a_margin_of_quiet() -> None:
     tone = (3000 * np.sin(np.arange(int(0.3 * rate)) * 0.2)).astype(np.int16)
     audio = np.concatenate([np.zeros(rate // 2, np.int16), tone, np.zeros(rate, np.int16)])
     for chunk in (480, 1600, 7000):  # streaming chunk size must not matter
-        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk))
+        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk, endpoint_lead_s=-1.0))
         rec.decode(audio)
-        assert rec.fed_s == pytest.approx(0.1 + 0.3 + 0.1, abs=0.011)
+        assert rec.fed_s == pytest.approx(0.1 + 0.3 + 0.1, abs=0.011)  # the margin each side
+    rec = SpeechRecognizer(config=SpeechConfig())
+    rec.decode(audio)
+    lead = rec.config.endpoint_lead_s
+    assert rec.fed_s == pytest.approx(lead + 0.3 + 0.1, abs=0.011)  # the default lead before
     rec = SpeechRecognizer(config=SpeechConfig(endpointing=False))
     rec.decode(audio)
     assert rec.fed_s == pytest.approx(len(audio) / rate)
@@ -242,7 +246,9 @@ def test_endpointing_trims_noise_louder_than_the_quiet_threshold(noise_rms: floa
     clean = np.concatenate([np.zeros(rate // 2), tone, np.zeros(rate)])
     audio = np.round(clean + rng.normal(0.0, noise_rms, len(clean))).astype(np.int16)
     for chunk in (480, 1600, 7000):
-        rec = SpeechRecognizer(config=SpeechConfig(chunk_samples=chunk, endpoint_snr=3.0))
+        rec = SpeechRecognizer(
+            config=SpeechConfig(chunk_samples=chunk, endpoint_snr=3.0, endpoint_lead_s=-1.0)
+        )
         rec.decode(audio[: rate // 2])  # the microphone's floor before the person speaks
         rec.decode(audio)
         assert rec.fed_s == pytest.approx(0.1 + 0.3 + 0.1, abs=0.021)
