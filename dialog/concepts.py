@@ -14,6 +14,16 @@ from types import MappingProxyType
 
 from bus.errors import InputError
 
+#: the ordinal places (concept type → name): the k-th segment from the left or the right,
+#: k = 2…4 (the first is the leftmost / rightmost; a group of eight has a name for each)
+ORDINAL_PLACES: Mapping[str, str] = MappingProxyType(
+    {
+        f"{o.title()}{side.title()}": f"{o} from the {side}"
+        for side in ("left", "right")
+        for o in ("second", "third", "fourth")
+    }
+)
+
 # type -> parent type. The root is "Concept".
 ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
     {
@@ -41,6 +51,8 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         **{p: "Place" for p in ("Leftmost", "Rightmost", "Front", "Back", "Middle", "OnTop")},
         # "the first one", "the second one": the order the robot named the candidates in
         **{p: "Place" for p in ("First", "Second")},
+        # "the second blue one from the left": the place in the order of its colour's segments
+        **{p: "Place" for p in ORDINAL_PLACES},
         "Size": "Concept",
         "Biggest": "Size",
         "Smallest": "Size",
@@ -111,6 +123,7 @@ PLACE_NAMES: Mapping[str, str] = MappingProxyType(
         "OnTop": "on top",
         "First": "first",
         "Second": "second",
+        **ORDINAL_PLACES,
     }
 )
 SIZE_NAMES: Mapping[str, str] = MappingProxyType({"Biggest": "biggest", "Smallest": "smallest"})

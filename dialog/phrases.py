@@ -7,7 +7,7 @@ phrases that compete with it (a place word that is also a yes) would sit in diff
 
 from __future__ import annotations
 
-from dialog.concepts import Concept, number
+from dialog.concepts import ORDINAL_PLACES, Concept, number
 from dialog.patterns import Phrase
 
 
@@ -68,6 +68,40 @@ _OTHER = (
     f" | the ({_PART_WORD}) ({_PART_HEAD}) | another [one | box | object] | it | them)"
 )
 
+
+def _ordinal_objects() -> list[Phrase]:
+    """The phrases of a segment named by its order from the left or the right (before the
+    plain place phrase, so the vocalizer says the ordinal around the colour)."""
+    out: list[Phrase] = []
+    for kind, name in ORDINAL_PLACES.items():
+        ordinal, _, side = name.partition(" from the ")
+        fixed = {"place": Concept(kind)}
+        out += [
+            _p(
+                "Object",
+                f"[+the | this | that] {ordinal} {{color:Color}} [+{_OBJ_HEAD}] from the {side}"
+                " [side | end]",
+                fixed=fixed,
+            ),
+            _p(
+                "Object",
+                f"[+the | this | that] {{color:Color}} ({_OBJ_HEAD}) [that is | which is]"
+                f" {ordinal} from the {side}",
+                fixed=fixed,
+                generate=False,
+                speech=False,
+            ),
+            _p(
+                "Object",
+                f"[+the | this | that] {ordinal} (one | segment | object | thing | box) from the"
+                f" {side} [side | end]",
+                fixed=fixed,
+                speech=False,
+            ),
+        ]
+    return out
+
+
 DOMAIN_PHRASES: tuple[Phrase, ...] = (
     # ---- colours
     _p("Red", "red"),
@@ -111,6 +145,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Object", f"[+the | this | that] {{size:Size}} {{color:Color}} [+{_OBJ_HEAD}]", speech=False
     ),
+    # "the second blue one from the left", typed also "the blue one second from the left"
+    *_ordinal_objects(),
     _p("Object", f"[+the | this | that] {{place:Place}} {{color:Color}} [+{_OBJ_HEAD}]"),
     _p(
         "Object",

@@ -107,6 +107,16 @@ class SimulatedSpeaker:
         place = norm_place(seg.place)
         shared = color is None or any(norm_color(o.color) == color for o in segments if o.id != sid)
         head = self._pick(("one", "segment", "object", "one", "box"))
+        if shared and place is not None and " from the " in place:
+            ordinal, _, side = place.partition(" from the ")  # "second from the left"
+            return self._pick(
+                (
+                    f"the {ordinal} {color or ''} {head} from the {side}".replace("  ", " "),
+                    f"the {ordinal} {head} from the {side}"
+                    if color is None
+                    else f"the {color} {head} {ordinal} from the {side}",
+                )
+            )
         if shared and place is not None:
             pw = self._pick(_PLACE_WORDS[place])
             if color is None:
@@ -180,6 +190,11 @@ class SimulatedSpeaker:
         for cand in robot_act.objects:
             if cand.id == want:
                 place = norm_place(cand.place)
+                if place is not None and " from the " in place:
+                    ordinal, _, side = place.partition(" from the ")
+                    return f"the {ordinal} {cand.color or ''} one from the {side}".replace(
+                        "  ", " "
+                    )
                 if place is not None:
                     pw = self._pick(_PLACE_WORDS[place])
                     return self._pick((f"the {pw} one", f"the {pw} {cand.color} one", pw))

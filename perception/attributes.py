@@ -254,7 +254,9 @@ def distinguishing_refs(
         place word only one of them has tells it; else the place within the group (leftmost /
         rightmost, then front / back, then the middle one of three) when the gap is at least
         :data:`GROUP_PLACE_GAP_M`; else the size, when the volumes differ by
-        :data:`GROUP_SIZE_RATIO`. A segment nothing tells apart keeps its first place word.
+        :data:`GROUP_SIZE_RATIO`; else its order from the nearer end of the group
+        (:func:`_ordinal_places`, "second from the left"). A segment nothing tells apart keeps
+        its first place word.
         Each segment of a shared colour also carries its place words within the group
         (``among``), so a person's "the white one on the left" is understood.
     """
@@ -300,7 +302,38 @@ def distinguishing_refs(
                 refs[small].size = "smallest"
             if segments[big][4] >= GROUP_SIZE_RATIO * segments[vols[-2]][4]:
                 refs[big].size = "biggest"
+        _ordinal_places(segments, ks, refs, set(words))
     return refs
+
+
+#: the ordinal words of :func:`_ordinal_places` (the first is the leftmost / rightmost)
+ORDINALS = ("second", "third", "fourth")
+
+
+def _ordinal_places(
+    segments: list[tuple[int, str | None, list[str], tuple[float, float], float]],
+    ks: list[int],
+    refs: list[ObjectRef],
+    named: set[int],
+) -> None:
+    """Name by its order from the left or the right ("second from the left", the nearer
+    end) each segment of one colour group whose rank along table x is clear — at least
+    :data:`GROUP_PLACE_GAP_M` from its neighbours in the group on both sides. The place of a
+    segment no place or size word tells apart; every clear one's ``among`` words."""
+    order = sorted(ks, key=lambda j: segments[j][3][0])
+    v = [segments[j][3][0] for j in order]
+    n = len(order)
+    for i in range(1, n - 1):
+        if v[i] - v[i - 1] < GROUP_PLACE_GAP_M or v[i + 1] - v[i] < GROUP_PLACE_GAP_M:
+            continue
+        rank, side = (i, "left") if i <= n - 1 - i else (n - 1 - i, "right")
+        if rank > len(ORDINALS):
+            continue
+        word = f"{ORDINALS[rank - 1]} from the {side}"
+        k = order[i]
+        refs[k].among = [*(refs[k].among or []), word]
+        if k not in named and refs[k].size is None:
+            refs[k].place = word
 
 
 class PlacedSegment(Protocol):

@@ -130,5 +130,6 @@ def test_a_speaking_person_can_name_only_the_segments_words_tell_apart() -> None
     from behaviours.commands.ask import nameable_segments
 
     seg = fake_segmentation(["red"] * 5 + ["green"])
-    # five reds in a row: leftmost, middle and rightmost have words, two have none
-    assert nameable_segments(seg) == {1, 4, 5, 6}
+    # five reds in a row: leftmost, middle and rightmost have place words, the two between
+    # them their order ("the second red one from the left"); the green one its colour
+    assert nameable_segments(seg) == {1, 2, 3, 4, 5, 6}
