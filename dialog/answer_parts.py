@@ -13,7 +13,14 @@ from dataclasses import dataclass, field, replace
 from bus.acts import DialogAct, ObjectRef, Relation
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
-from dialog.refs import ANAPHORA, CONCEPT_RELATION, OTHER, concept_to_ref, same_description
+from dialog.refs import (
+    ANAPHORA,
+    CONCEPT_RELATION,
+    OTHER,
+    concept_to_ref,
+    members,
+    same_description,
+)
 
 __all__ = [
     "COPULA",
@@ -70,7 +77,7 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
         if said_fine is not None:  # "the green one is fine": not to be changed
             fine.append(concept_to_ref(as_object(said_fine)))
         elif c.kind == "Objects":  # "the red and the blue (are the same object)"
-            pair = [concept_to_ref(as_object(x)) for x in (c.arg("a"), c.arg("b")) if x]
+            pair = [concept_to_ref(as_object(x)) for x in members(c)]
         elif c.isa("Feedback"):
             # the first yes/no answers the robot ("no, that one is fine"); a corrected
             # one ("yes, I mean no") was already replaced by the interpreter's repair

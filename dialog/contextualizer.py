@@ -41,7 +41,7 @@ from dialog.answer_parts import (
 from dialog.assessments import assessed, consents_by_assessment
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
-from dialog.refs import ANAPHORA, OTHER, concept_to_ref, same_description
+from dialog.refs import ANAPHORA, OTHER, concept_to_ref, members, same_description
 from dialog.told_counts import one_of_them, told_by_one_of_them
 from dialog.wordlists import ACTION_VERBS
 
@@ -441,7 +441,7 @@ class Contextualizer:
         if objs is None and col is None:
             if len(p.pair) == 2 and same_description(p.pair[0], p.pair[1]):
                 return None  # one segment named twice: not two to merge
-            if len(p.pair) == 2:  # "the red and the green are the same object"
+            if len(p.pair) >= 2:  # "the red and the green (and the blue) are the same object"
                 return DialogAct(ActKind.ASSERT_MERGE, objects=[self._resolve(o) for o in p.pair])
             if R is not None and R.kind == ActKind.REQUEST_RESEGMENT:
                 # "it is one object" to "should I split …?": do not split
@@ -450,11 +450,7 @@ class Contextualizer:
                 # "no, it's one object" to "I think there are two objects": a count
                 return DialogAct(ActKind.ASSERT_SCENE, nobjects=1)
         if objs is not None:
-            pair = [
-                self._resolve(concept_to_ref(as_object(x)))
-                for x in (objs.arg("a"), objs.arg("b"))
-                if x is not None
-            ]
+            pair = [self._resolve(concept_to_ref(as_object(x))) for x in members(action)]
             return DialogAct(ActKind.ASSERT_MERGE, objects=pair)
         if col is not None:  # "merge the two yellow ones"
             cref = concept_to_ref(col)
@@ -645,7 +641,7 @@ class Contextualizer:
             if n == len(asked):
                 return DialogAct(ActKind.NEG_FEEDBACK)
             return DialogAct(ActKind.ASSERT_SCENE, nobjects=n)
-        if len(p.pair) == 2:
+        if len(p.pair) >= 2:  # "no, the red, the blue and the green one"
             named = [self._resolve(o) for o in p.pair]
             same = all(any(fits(x, a) for a in asked) for x in named)
             merged = p.action is not None and p.action.kind == "Merge"

@@ -33,6 +33,7 @@ from dialog.grammar import (
     Slot,
     Tok,
 )
+from dialog.refs import coordinate
 from dialog.spelling import Speller
 from dialog.wordlists import (
     ACTION_VERBS,
@@ -527,7 +528,7 @@ class Interpreter:
         seq.reverse()
         skipped.reverse()
         conflicts: list[bool] = []
-        repaired = repair(seq, words, conflicts)
+        repaired = repair(coordinate(seq, words), words, conflicts)
         return Interpretation(
             concepts=tuple(c for c, _ in repaired),
             spans=tuple(s for _, s in repaired),

@@ -213,6 +213,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("Anaphora", "(the objects | them | those | these | they | those two | these two)"),
     _p("Anaphora", "both of (them | those | these)", generate=False, speech=False),
     _p("Objects", "{a:Object} and {b:Object}", speech=False),
+    # three said together: one group ("A, B and C" with its comma lost: dialog.refs.coordinate)
+    _p("Objects", "{a:Object} and {b:Object} and {c:Object}", generate=False, speech=False),
     # "merge the red one with the blue one", "no, the red with the yellow"
     _p("Objects", "{a:Object} [together] with {b:Object}", generate=False, speech=False),
     # the object after "next to" is where the one meant is, not the one meant

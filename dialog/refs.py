@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from bus.acts import ObjectRef, Relation
 from dialog.concepts import COLOR_NAMES, PLACE_NAMES, SIZE_NAMES, Concept
+from dialog.tokens import FILLERS
 
 ANAPHORA = "anaphora"
 #: "the other one": the segment besides the one asked about (resolved by the action manager)
@@ -122,3 +125,43 @@ def same_description(a: ObjectRef | None, b: ObjectRef | None) -> bool:
     if a is None or b is None:
         return a is b
     return (a.color, a.place, a.size, a.ref) == (b.color, b.place, b.size, b.ref)
+
+
+def members(c: Concept | None) -> list[Concept]:
+    """The references of a group of them (``Objects``, or a merge of one), in the order said."""
+    group = c.arg("objects") if c is not None and c.isa("Action") else c
+    if group is None or group.kind != "Objects":
+        return []
+    return [x for _, x in sorted(group.args.items()) if isinstance(x, Concept)]
+
+
+def coordinate(
+    seq: Sequence[tuple[Concept, tuple[int, int]]], words: Sequence[str]
+) -> list[tuple[Concept, tuple[int, int]]]:
+    """Three or more references said together are one group: "A and B and C" (a group, then
+    "and" and a reference; also the objects of a merge) and "A, B and C" (a reference right
+    before a group: the comma is lost in tokenizing). Spans index ``words``."""
+    out: list[tuple[Concept, tuple[int, int]]] = []
+    for c, span in seq:
+        if out:
+            prev, pspan = out[-1]
+            gap = [w for w in words[pspan[1] : span[0]] if w not in FILLERS]
+            group = _joined(prev, c, gap)
+            if group is not None:
+                out[-1] = (group, (pspan[0], span[1]))
+                continue
+        out.append((c, span))
+    return out
+
+
+def _joined(prev: Concept, c: Concept, gap: list[str]) -> Concept | None:
+    """``prev`` and ``c`` as one group of references, or None when they are not one."""
+    before, after = members(prev), members(c)
+    if c.kind == "Objects" and prev.kind == "Object" and gap in ([], ["and"]):
+        refs = [prev, *after]
+    elif before and gap == ["and"] and (c.kind == "Object" or c.kind == "Objects"):
+        refs = [*before, *(after or [c])]
+    else:
+        return None
+    group = Concept("Objects", {chr(ord("a") + k): r for k, r in enumerate(refs)})
+    return Concept(prev.kind, {**prev.args, "objects": group}) if prev.isa("Action") else group

@@ -382,7 +382,7 @@ class SimulatedSpeaker:
         plain: bool,
         frag: bool,
     ) -> str:
-        """Two segments that are one object."""
+        """Two (or more) segments that are one object."""
         ids = [o.id for o in intended.objects]
         asked = [o.id for o in robot_act.objects] if robot_act is not None else []
         if set(ids) == set(asked) and ids:
@@ -417,7 +417,6 @@ class SimulatedSpeaker:
                         f"combine both {c} ones",
                     )
                 )
-            a = self.describe(ids[0], segs, None, correction=False)
-            b = self.describe(ids[1], segs, None, correction=False)
-            return f"merge {a} and {b}"
+            said = [self.describe(i, segs, None, correction=False) for i in ids]
+            return f"merge {' and '.join(said)}"
         return "they are one object"
