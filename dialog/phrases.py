@@ -73,32 +73,16 @@ def _ordinal_objects() -> list[Phrase]:
     """The phrases of a segment named by its order from the left or the right (before the
     plain place phrase, so the vocalizer says the ordinal around the colour)."""
     out: list[Phrase] = []
+    typed, quiet = {"generate": False, "speech": False}, {"speech": False}
     for kind, name in ORDINAL_PLACES.items():
-        ordinal, _, side = name.partition(" from the ")
-        fixed = {"place": Concept(kind)}
-        out += [
-            _p(
-                "Object",
-                f"[+the | this | that] {ordinal} {{color:Color}} [+{_OBJ_HEAD}] from the {side}"
-                " [side | end]",
-                fixed=fixed,
-            ),
-            _p(
-                "Object",
-                f"[+the | this | that] {{color:Color}} ({_OBJ_HEAD}) [that is | which is]"
-                f" {ordinal} from the {side}",
-                fixed=fixed,
-                generate=False,
-                speech=False,
-            ),
-            _p(
-                "Object",
-                f"[+the | this | that] {ordinal} (one | segment | object | thing | box) from the"
-                f" {side} [side | end]",
-                fixed=fixed,
-                speech=False,
-            ),
-        ]
+        o, _, side = name.partition(" from the ")
+        for pattern, kw in (
+            (f"{o} {{color:Color}} [+{_OBJ_HEAD}] from the {side} [side | end]", {}),
+            (f"{{color:Color}} ({_OBJ_HEAD}) [that is | which is] {o} from the {side}", typed),
+            (f"{o} (one | segment | object | thing | box) from the {side} [side | end]", quiet),
+        ):
+            fixed = {"place": Concept(kind)}
+            out.append(_p("Object", f"[+the | this | that] {pattern}", fixed=fixed, **kw))
     return out
 
 
