@@ -7,7 +7,7 @@ phrases that compete with it (a place word that is also a yes) would sit in diff
 
 from __future__ import annotations
 
-from dialog.concepts import Concept, number
+from dialog.concepts import ORDINAL_PLACES, Concept, number
 from dialog.patterns import Phrase
 
 
@@ -68,6 +68,24 @@ _OTHER = (
     f" | the ({_PART_WORD}) ({_PART_HEAD}) | another [one | box | object] | it | them)"
 )
 
+
+def _ordinal_objects() -> list[Phrase]:
+    """The phrases of a segment named by its order from the left or the right (before the
+    plain place phrase, so the vocalizer says the ordinal around the colour)."""
+    out: list[Phrase] = []
+    typed, quiet = {"generate": False, "speech": False}, {"speech": False}
+    for kind, name in ORDINAL_PLACES.items():
+        o, _, side = name.partition(" from the ")
+        for pattern, kw in (
+            (f"{o} {{color:Color}} [+{_OBJ_HEAD}] from the {side} [side | end]", {}),
+            (f"{{color:Color}} ({_OBJ_HEAD}) [that is | which is] {o} from the {side}", typed),
+            (f"{o} (one | segment | object | thing | box) from the {side} [side | end]", quiet),
+        ):
+            fixed = {"place": Concept(kind)}
+            out.append(_p("Object", f"[+the | this | that] {pattern}", fixed=fixed, **kw))
+    return out
+
+
 DOMAIN_PHRASES: tuple[Phrase, ...] = (
     # ---- colours
     _p("Red", "red"),
@@ -111,6 +129,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p(
         "Object", f"[+the | this | that] {{size:Size}} {{color:Color}} [+{_OBJ_HEAD}]", speech=False
     ),
+    # "the second blue one from the left", typed also "the blue one second from the left"
+    *_ordinal_objects(),
     _p("Object", f"[+the | this | that] {{place:Place}} {{color:Color}} [+{_OBJ_HEAD}]"),
     _p(
         "Object",
@@ -177,6 +197,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("Anaphora", "(the objects | them | those | these | they | those two | these two)"),
     _p("Anaphora", "both of (them | those | these)", generate=False, speech=False),
     _p("Objects", "{a:Object} and {b:Object}", speech=False),
+    # three said together: one group ("A, B and C" with its comma lost: dialog.refs.coordinate)
+    _p("Objects", "{a:Object} and {b:Object} and {c:Object}", generate=False, speech=False),
     # "merge the red one with the blue one", "no, the red with the yellow"
     _p("Objects", "{a:Object} [together] with {b:Object}", generate=False, speech=False),
     # the object after "next to" is where the one meant is, not the one meant

@@ -107,6 +107,16 @@ class SimulatedSpeaker:
         place = norm_place(seg.place)
         shared = color is None or any(norm_color(o.color) == color for o in segments if o.id != sid)
         head = self._pick(("one", "segment", "object", "one", "box"))
+        if shared and place is not None and " from the " in place:
+            ordinal, _, side = place.partition(" from the ")  # "second from the left"
+            return self._pick(
+                (
+                    f"the {ordinal} {color or ''} {head} from the {side}".replace("  ", " "),
+                    f"the {ordinal} {head} from the {side}"
+                    if color is None
+                    else f"the {color} {head} {ordinal} from the {side}",
+                )
+            )
         if shared and place is not None:
             pw = self._pick(_PLACE_WORDS[place])
             if color is None:
@@ -180,6 +190,11 @@ class SimulatedSpeaker:
         for cand in robot_act.objects:
             if cand.id == want:
                 place = norm_place(cand.place)
+                if place is not None and " from the " in place:
+                    ordinal, _, side = place.partition(" from the ")
+                    return f"the {ordinal} {cand.color or ''} one from the {side}".replace(
+                        "  ", " "
+                    )
                 if place is not None:
                     pw = self._pick(_PLACE_WORDS[place])
                     return self._pick((f"the {pw} one", f"the {pw} {cand.color} one", pw))
@@ -367,7 +382,7 @@ class SimulatedSpeaker:
         plain: bool,
         frag: bool,
     ) -> str:
-        """Two segments that are one object."""
+        """Two (or more) segments that are one object."""
         ids = [o.id for o in intended.objects]
         asked = [o.id for o in robot_act.objects] if robot_act is not None else []
         if set(ids) == set(asked) and ids:
@@ -402,7 +417,6 @@ class SimulatedSpeaker:
                         f"combine both {c} ones",
                     )
                 )
-            a = self.describe(ids[0], segs, None, correction=False)
-            b = self.describe(ids[1], segs, None, correction=False)
-            return f"merge {a} and {b}"
+            said = [self.describe(i, segs, None, correction=False) for i in ids]
+            return f"merge {' and '.join(said)}"
         return "they are one object"
