@@ -261,7 +261,8 @@ _RAW: list[tuple[str, str, tuple[str, dict[str, Any]]]] = [
     ("merge", "no", NEG),
     ("merge", "no, they are not", NEG),
     ("merge", "nope", NEG),
-    ("merge", "no, there are two objects", _scene(2)),
+    # the "no" denies the merge and "two objects" says the pair are two things (#33 negation scope)
+    ("merge", "no, there are two objects", NEG),
     (
         "merge",
         "merge the red one and the green one",
