@@ -185,3 +185,12 @@ def test_the_diagram_shows_every_set_the_run_evaluated() -> None:
         "m.json twin",
     ]
     assert list(evaluated_sets({}, {"twin": fig}, "m.json")) == ["m.json twin"]
+
+
+def test_recorded_calibration_says_each_sets_figure_or_none() -> None:
+    from behaviours.commands.ranker.evaluate import recorded_calibration
+
+    meta = {"held_out": {"twin": {"ece": 0.036, "n": 439}, "real": {"ece": 0.0634, "n": 143}}}
+    assert recorded_calibration(meta) == "real ECE 0.063 on 143, twin ECE 0.036 on 439"
+    assert recorded_calibration({}) == "none"
+    assert recorded_calibration({"held_out": {"real": {"ece": "x"}}}) == "real unreadable"

@@ -138,6 +138,19 @@ def held_out_line(name: str, fig: dict[str, Any]) -> str:
     )
 
 
+def recorded_calibration(meta: dict[str, Any]) -> str:
+    """The held-out ECE and case count a model's metadata records per set, or "none"."""
+    held = meta.get("held_out")
+    if not isinstance(held, dict) or not held:
+        return "none"
+    parts = []
+    for name, fig in sorted(held.items()):
+        ece, n = (fig.get("ece"), fig.get("n")) if isinstance(fig, dict) else (None, None)
+        ok = isinstance(ece, (int, float)) and isinstance(n, int)
+        parts.append(f"{name} ECE {ece:.3f} on {n}" if ok else f"{name} unreadable")
+    return ", ".join(parts)
+
+
 def _source(fig: dict[str, Any]) -> str:
     """Where a held-out set came from, for a diagram's title: its frames or twin seeds."""
     data = fig.get("data", {})
@@ -525,7 +538,7 @@ def evaluated_sets(
 
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``interseg ranker eval``."""
-    from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, Ranker
+    from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, MIN_HELD_OUT, Ranker
 
     settings = Settings.of(args)
     real = collect_examples(args.data, args.source, args.cache, args.intrinsics, settings)
@@ -568,8 +581,11 @@ def run_eval(args: argparse.Namespace) -> int:
     for name, fig in held.items():
         print(held_out_line(name, fig))
     print(
-        f"{model_path.name}: calibration shown by its recorded figures (held-out ECE <= "
-        f"{MAX_ECE} on real and twin): {result['model']['calibration_shown']}"
+        f"{model_path.name}: calibration shown by the figures recorded when it was trained "
+        f"(held-out ECE <= {MAX_ECE} on >= {MIN_HELD_OUT} cases of real and twin; recorded: "
+        f"{recorded_calibration(ranker.meta)}): {result['model']['calibration_shown']}"
+        " (this run's figures above are not written into the model; `interseg ranker train"
+        " --held-out …` records its own)"
     )
     plot = args.plot or (
         str(Path(args.json).with_suffix(".reliability.png")) if args.json else None
