@@ -21,7 +21,7 @@ import logging
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 from pathlib import Path
 
 import cv2
@@ -89,6 +89,35 @@ def intrinsics_from_organized(xyz: np.ndarray, width: int, height: int) -> Intri
     return Intrinsics(float(fx), float(fy), float(cx), float(cy))
 
 
+def _organized_intrinsics(cloud: PcdCloud, xyz: np.ndarray, given: Intrinsics | None) -> Intrinsics:
+    """An organized cloud's intrinsics: recovered from its points, which fix them; ``given``
+    only when they cannot be recovered (a warning when it disagrees with the points)."""
+    try:
+        own = intrinsics_from_organized(xyz, cloud.width, cloud.height)
+    except InputError:
+        if given is None:
+            raise
+        return given
+    mine, theirs = np.array(astuple(own)), None if given is None else np.array(astuple(given))
+    if theirs is not None and not np.allclose(mine, theirs, rtol=0.01, atol=1.0):
+        log.warning(
+            "%s: the given intrinsics %s are not used: an organized cloud's points fix its "
+            "own (fx %.1f, fy %.1f, cx %.1f, cy %.1f)",
+            cloud.path, given, own.fx, own.fy, own.cx, own.cy,
+        )  # fmt: skip
+    return own
+
+
+def check_principal_point(intr: Intrinsics, width: int, height: int, path: str | Path) -> None:
+    """An :class:`~bus.errors.InputError` naming ``path`` when the principal point lies
+    outside its ``width`` × ``height`` image (intrinsics of another camera)."""
+    if not (0 <= intr.cx < width and 0 <= intr.cy < height):
+        raise InputError(
+            f"{path}: the principal point (cx {intr.cx:g}, cy {intr.cy:g}) lies outside the "
+            f"{width}×{height} image: intrinsics of another camera?"
+        )
+
+
 def frame_from_pcd(
     cloud: PcdCloud, intrinsics: Intrinsics | None = None, size: tuple[int, int] = (480, 640)
 ) -> RgbdFrame:
@@ -101,7 +130,7 @@ def frame_from_pcd(
     labels = cloud.fields.get("label")
     if cloud.organized:
         h, w = cloud.height, cloud.width
-        K = (intrinsics or intrinsics_from_organized(xyz, w, h)).matrix()
+        K = _organized_intrinsics(cloud, xyz, intrinsics).matrix()
         depth = xyz[:, 2].astype(np.float32).reshape(h, w)
         depth[~np.isfinite(depth)] = 0.0
         lab = None if labels is None else labels.astype(np.int64).astype(np.int32).reshape(h, w)
@@ -115,6 +144,7 @@ def frame_from_pcd(
         a, b = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
         f = 0.95 * min((w / 2) / max(np.abs(a).max(), 1e-6), (h / 2) / max(np.abs(b).max(), 1e-6))
         intrinsics = Intrinsics(f, f, (w - 1) / 2, (h - 1) / 2)
+    check_principal_point(intrinsics, w, h, cloud.path)
     K = intrinsics.matrix()
     u = np.round(K[0, 0] * p[:, 0] / p[:, 2] + K[0, 2]).astype(int)
     v = np.round(K[1, 1] * p[:, 1] / p[:, 2] + K[1, 2]).astype(int)
@@ -171,6 +201,7 @@ def frame_from_rgbd(rgb_path: Path, intrinsics: Intrinsics | None = None) -> Rgb
             f"{rgb_path}: no intrinsics.json beside rgb/ and none given "
             "(use --intrinsics fx,fy,cx,cy)"
         )
+    check_principal_point(intr, bgr.shape[1], bgr.shape[0], rgb_path)
     labels = None
     label_path = root / "label" / name
     if label_path.is_file():

@@ -107,6 +107,26 @@ def test_rgbd_without_intrinsics_asks_for_them(tmp_path: Path) -> None:
     assert load_frame(root / "rgb" / "f0.png", Intrinsics.parse("5,5,2,1.5")).K[0, 2] == 2
 
 
+def test_rgbd_principal_point_outside_the_image_is_refused(tmp_path: Path) -> None:
+    root = _rgbd_folder(tmp_path / "seq", False)
+    for text in ("5,5,5,1.5", "5,5,2,4", "5,5,500,1.5"):  # the image is 5 wide, 4 high
+        with pytest.raises(InputError, match=r"f0\.png: the principal point .* outside the 5×4"):
+            load_frame(root / "rgb" / "f0.png", Intrinsics.parse(text))
+    assert load_frame(root / "rgb" / "f0.png", Intrinsics.parse("5,5,4.9,3.9")).K[1, 2] == 3.9
+
+
+def test_organized_pcd_keeps_its_own_intrinsics(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    write_pcd(tmp_path / "a.pcd", _organized_fields(), width=8, height=6)
+    frame = load_frame(tmp_path / "a.pcd", Intrinsics.parse("100,100,10,10"))
+    np.testing.assert_allclose(frame.K, [[10, 0, 3.5], [0, 10, 2.5], [0, 0, 1]], atol=1e-4)
+    assert "are not used" in caplog.text
+    caplog.clear()
+    load_frame(tmp_path / "a.pcd", Intrinsics.parse("10,10,3.5,2.5"))
+    assert "are not used" not in caplog.text
+
+
 def test_replay_head_loops(tmp_path: Path) -> None:
     write_pcd(tmp_path / "a.pcd", _organized_fields(), width=8, height=6)
     write_pcd(tmp_path / "b.pcd", _organized_fields(), width=8, height=6)
