@@ -563,7 +563,8 @@ def run_eval(args: argparse.Namespace) -> int:
         real,
         args.held_out_twin,
         twin_seed,
-        twin_cache(args.cache, "held_out"),
+        # not the leave-category-out held-out set's file: the model's range may be another
+        twin_cache(args.cache, "model-held_out"),
         render=lambda n, seed, cache, first=0: settings.render(
             n,
             seed,
