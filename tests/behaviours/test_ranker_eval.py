@@ -194,3 +194,20 @@ def test_recorded_calibration_says_each_sets_figure_or_none() -> None:
     assert recorded_calibration(meta) == "real ECE 0.063 on 143, twin ECE 0.036 on 439"
     assert recorded_calibration({}) == "none"
     assert recorded_calibration({"held_out": {"real": {"ece": "x"}}}) == "real unreadable"
+
+
+def test_a_model_that_cannot_be_read_fails_before_the_examples(
+    tmp_path, monkeypatch, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    import behaviours.commands.ranker.evaluate as ev
+    from behaviours.cli import main
+
+    def never(*a: object, **k: object) -> None:
+        raise AssertionError("examples collected before the model was read")
+
+    monkeypatch.setattr(ev, "collect_examples", never)
+    bad = tmp_path / "model.json"
+    bad.write_text("not json")
+    (tmp_path / "data").mkdir()
+    code = main(["ranker", "eval", str(tmp_path / "data"), "--model", str(bad)])
+    assert code != 0 and "model.json" in capsys.readouterr().err

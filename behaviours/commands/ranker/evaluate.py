@@ -541,6 +541,8 @@ def run_eval(args: argparse.Namespace) -> int:
     from perception.ranker import DEFAULT_MODEL_PATH, MAX_ECE, MIN_HELD_OUT, Ranker
 
     settings = Settings.of(args)
+    model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
+    ranker = Ranker.load(model_path)  # a model that cannot be read fails before minutes of work
     real = collect_examples(args.data, args.source, args.cache, args.intrinsics, settings)
     result: dict[str, Any] = {
         **_paper_protocol(args, real.X, real.y),
@@ -552,8 +554,6 @@ def run_eval(args: argparse.Namespace) -> int:
         result["twin"] = _twin_to_real(args, real.X, real.y)
     if args.by == "category":
         result.update(_by_category(args, real))
-    model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
-    ranker = Ranker.load(model_path)
     scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     twin_seed, twin_first = args.held_out_twin_seed, 0
     if twin_seed is None and args.twin_range is not None:
