@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, field, replace
 
-from bus.acts import DialogAct, ObjectRef, Relation
+from bus.acts import ActKind, DialogAct, ObjectRef, Relation
 from dialog.concepts import Concept
 from dialog.interpreter import Interpretation, as_object
 from dialog.refs import (
@@ -58,6 +58,8 @@ class Parts:
     denied: bool = False
     in_actions: list[ObjectRef] = field(default_factory=list)
     commanded: bool = False
+    #: a relation said of "it"/"that"/"this" ("the blue one is in front of it")
+    of_it: bool = False
 
 
 def parts_of(concepts: tuple[Concept, ...]) -> Parts:
@@ -146,6 +148,37 @@ def denied_after_naming(interp: Interpretation) -> bool:
 
 
 DETERMINERS = frozenset({"the", "this", "that", "those", "these"})
+
+
+PRONOUNS_OF_ONE = frozenset({"it", "that", "this"})
+
+
+def relation_of_it(interp: Interpretation) -> bool:
+    """Whether a relation is said with "it", "that" or "this" in the words ("the blue one is
+    in front of it", "it's on top of the blue one"): one object related to another."""
+    has_relation = any(c.isa("Relation") for c in interp.concepts)
+    return has_relation and any(w in PRONOUNS_OF_ONE for w in interp.words)
+
+
+def relates_to_it(p: Parts, act: DialogAct, R: DialogAct | None) -> bool:
+    """Whether ``act``, a split with a relation and no count said, answers the split proposal
+    ``R`` with a relation of the segment asked about: among its own parts ("they're stacked")
+    or to another object (:attr:`Parts.of_it`: "the blue one is in front of it")."""
+    if R is None or R.object is None:
+        return False
+    asked = R.object
+    return (
+        R.kind == ActKind.REQUEST_RESEGMENT
+        and len(R.objects) < 2
+        and R.relation is None
+        and act.kind == ActKind.ASSERT_RESEGMENT
+        and act.relation is not None
+        and p.count is None
+        and p.number in (None, 1)  # "one is on top of the other": a pronoun, no count
+        and said_of_it(p) is None  # "it is two objects, stacked": a count said of it
+        and act.nobjects in (None, 2)
+        and (p.of_it or act.object is None or same_object(act.object, asked))
+    )
 
 
 def names_its_split(p: Parts) -> bool:

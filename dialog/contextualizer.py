@@ -32,6 +32,8 @@ from dialog.answer_parts import (
     partly_understood,
     parts_of,
     ref_key,
+    relates_to_it,
+    relation_of_it,
     restated_count,
     said_of_it,
     same_object,
@@ -172,7 +174,11 @@ class Contextualizer:
             act = told_by_one_of_them(R, complete, self._stated(), held)
         else:
             p = replace(
-                p, said_yes=said_yes, denied=denied_after_naming(interp), commanded=commanded
+                p,
+                said_yes=said_yes,
+                denied=denied_after_naming(interp),
+                commanded=commanded,
+                of_it=relation_of_it(interp),
             )
             # "that looks right" to "should I split X?": the proposal assessed, a yes
             consent = consents_by_assessment(R, complete, interp, p)
@@ -244,9 +250,13 @@ class Contextualizer:
             # "no, they are not the same object", "no, they're not stacked": a no never
             # does what the robot proposed
             return DialogAct(ActKind.NEG_FEEDBACK)
+        R = self.last_robot.act if self.last_robot is not None else None
+        if act is not None and p.feedback == "No" and relates_to_it(p, act, R):
+            # "no, they're stacked", "no, the blue one is in front of it" to "should I split
+            # X?": the no denies the split, the relation describes X among its neighbours
+            return DialogAct(ActKind.NEG_FEEDBACK)
         if p.fine:
             return self._with_fine(act, p)
-        R = self.last_robot.act if self.last_robot is not None else None
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.denied:
             # a denial said of the object named, with no claim after it ("the left one
             # isn't two objects"): nothing to split on it; of the segment asked about, a no
