@@ -53,8 +53,9 @@ class ObjectRef:
         place: leftmost, rightmost, front, back, middle, on top.
         size: biggest, smallest.
         ref: "anaphora" when the object is referred to as "it" / "the segment".
-        among: the place words (leftmost / rightmost, front / back) the segment has among
-            the segments of its own colour, None when its colour is its own: "the white one
+        among: the place and size words (leftmost / rightmost, front / back, biggest /
+            smallest) the segment has among the segments of its own colour, None when its
+            colour is its own: "the white one
             on the left" is the left one of the white ones, not the leftmost of all. Not
             part of the name (equality ignores it).
     """

@@ -105,8 +105,9 @@ def ref_to_concept(ref: ObjectRef) -> Concept:
 
 def describes(ref: ObjectRef, segment: ObjectRef) -> bool:
     """Whether every attribute ``ref`` names matches the segment's. A place said with a
-    colour also matches the segment's place among the segments of that colour
-    (``segment.among``): "the white one on the left" is the left one of the white ones."""
+    colour also matches the segment's place or size among the segments of that colour
+    (``segment.among``): "the white one on the left" is the left one of the white ones, "the
+    biggest blue one" the biggest of the blue ones."""
     for mine, theirs, norm in (
         (ref.color, segment.color, norm_color),
         (ref.place, segment.place, norm_place),
@@ -114,8 +115,8 @@ def describes(ref: ObjectRef, segment: ObjectRef) -> bool:
     ):
         if mine is None or norm(mine) == norm(theirs):
             continue
-        group = {norm_place(w) for w in segment.among or ()}
-        if not (norm is norm_place and ref.color is not None and norm_place(mine) in group):
+        group = {norm(w) for w in segment.among or ()} - {None}
+        if not (norm is not norm_color and ref.color is not None and norm(mine) in group):
             return False
     return not (ref.id is not None and segment.id is not None and ref.id != segment.id)
 

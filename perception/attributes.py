@@ -302,8 +302,26 @@ def distinguishing_refs(
                 refs[small].size = "smallest"
             if segments[big][4] >= GROUP_SIZE_RATIO * segments[vols[-2]][4]:
                 refs[big].size = "biggest"
+        _group_sizes(segments, ks, refs)
         _ordinal_places(segments, ks, refs, set(words))
     return refs
+
+
+def _group_sizes(
+    segments: list[tuple[int, str | None, list[str], tuple[float, float], float]],
+    ks: list[int],
+    refs: list[ObjectRef],
+) -> None:
+    """Add "biggest" / "smallest" to the ``among`` words of a colour group's segment whose
+    volume is :data:`GROUP_SIZE_RATIO` × the next one's, even when a place word names it: a
+    person's "the biggest blue one" is understood whatever the robot calls it — unless the
+    robot names another of the group so (the biggest of those no place word tells apart)."""
+    vols = sorted(ks, key=lambda j: segments[j][4])
+    said = {refs[k].size for k in ks}
+    if "smallest" not in said and segments[vols[1]][4] >= GROUP_SIZE_RATIO * segments[vols[0]][4]:
+        refs[vols[0]].among = [*(refs[vols[0]].among or []), "smallest"]
+    if "biggest" not in said and segments[vols[-1]][4] >= GROUP_SIZE_RATIO * segments[vols[-2]][4]:
+        refs[vols[-1]].among = [*(refs[vols[-1]].among or []), "biggest"]
 
 
 #: the ordinal words of :func:`_ordinal_places` (the first is the leftmost / rightmost)

@@ -148,3 +148,43 @@ def test_picture_labels_say_the_place_only_where_a_colour_is_shared() -> None:
         ObjectRef(id=6, color="grey", size="biggest"),
     ]
     assert short_names(refs) == {1: "brown", 4: "front yellow", 5: "back yellow", 6: "grey"}
+
+
+def test_the_biggest_of_a_colour_is_understood_when_a_place_names_it() -> None:
+    from dialog.refs import describes
+
+    # three blues told apart by place; the leftmost is also 3× the volume of the next one
+    refs = distinguishing_refs(
+        [
+            (1, "blue", [], (0.0, 0.0), 6e-3),
+            (2, "blue", [], (0.1, 0.0), 2e-3),
+            (3, "blue", [], (0.2, 0.0), 0.5e-3),
+            (4, "red", [], (0.3, 0.0), 9e-3),
+        ]
+    )
+    assert [r.place for r in refs[:3]] == ["leftmost", "middle", "rightmost"]
+    big, small = ObjectRef(color="blue", size="biggest"), ObjectRef(color="blue", size="small")
+    assert [describes(big, r) for r in refs] == [True, False, False, False]
+    assert [describes(small, r) for r in refs] == [False, False, True, False]
+    # without the colour the size is of the whole scene: the red one is the biggest
+    assert not describes(ObjectRef(size="biggest"), refs[0])
+    # volumes within 1.5×: no size word among them
+    even = distinguishing_refs([(k, "blue", [], (0.1 * k, 0.0), 1e-3) for k in (1, 2)])
+    assert not any(describes(big, r) for r in even)
+
+
+def test_no_size_word_among_them_when_the_robot_names_another_so() -> None:
+    from dialog.refs import describes
+
+    # 1 is named by place (leftmost) and is the group's biggest; 2 and 3 have no place word
+    # between them, so the robot calls 2 "the biggest blue" (of those two): 1 must not match
+    refs = distinguishing_refs(
+        [
+            (1, "blue", [], (-0.3, 0.0), 9e-3),
+            (2, "blue", [], (0.0, 0.0), 3e-3),
+            (3, "blue", [], (0.01, 0.01), 1e-3),
+        ]
+    )
+    big = ObjectRef(color="blue", size="biggest")
+    assert refs[1].size == "biggest"
+    assert [describes(big, r) for r in refs] == [False, True, False]
