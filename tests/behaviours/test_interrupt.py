@@ -132,7 +132,10 @@ def test_ctrl_c_while_the_push_moves_the_arm_says_interrupted_and_stopped(
     )
     assert code == 130, console
     assert "interrupted (Ctrl-C): every arm stopped" in console, console
-    assert "the push under way was stopped during its" in console, console
+    # the stop's reply can reach the push leaf before the tree is torn down (a loaded
+    # machine): then no push is left under way and the executor's warning says it instead
+    said = ("the push under way was stopped during its", "push stopped during ")
+    assert any(s in console for s in said), console
     assert "verdict: interrupted (Ctrl-C): every arm stopped" in stdout, stdout
     bad = [ln for ln in console.splitlines() if any(w in ln.lower() for w in MISLEADING)]
     assert not bad, console
