@@ -4,6 +4,7 @@ for either, and split when the push that verified one of them lands it there."""
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import py_trees
@@ -53,9 +54,9 @@ def _reply(session: str, mask: np.ndarray) -> PushTrackReply:
     )  # fmt: skip
 
 
-def _pushed_into_the_lemon() -> py_trees.blackboard.Client:
-    """The board after push-4 moved the banana into the lemon push-3 verified, both seen in
-    the new frame, and its re-segmentation made one segment of the two."""
+def _after_push_4() -> tuple[py_trees.blackboard.Client, Any]:
+    """The board after push-4 (the banana) with push-3 (the lemon) verified, and the
+    re-segmentation's call with its request made."""
     bb = run_board()
     frame = synthetic_frame(seed=3)
     bb.set(bbk.FRAME, frame, overwrite=True)
@@ -68,6 +69,13 @@ def _pushed_into_the_lemon() -> py_trees.blackboard.Client:
     bb.set(bbk.PUSH_SESSION, "push-4", overwrite=True)
     call = steps.segment_call(AppConfig(), "push")
     call.request(bb)
+    return bb, call
+
+
+def _pushed_into_the_lemon() -> py_trees.blackboard.Client:
+    """The board after push-4 moved the banana into the lemon push-3 verified, both seen in
+    the new frame, and its re-segmentation made one segment of the two."""
+    bb, call = _after_push_4()
     note = call.on_reply(bb, seg_msg(LABELS, "scene-2"))
     assert "segment 1 (red) holds 2 verified objects (push-4, push-3)" in note
     bb.set(bbk.PUSH_ANALYSIS, _reply("push-4", BANANA), overwrite=True)
@@ -108,18 +116,7 @@ def _merged_halves(confirmed: bool) -> py_trees.blackboard.Client:
     """The board after push-4's re-segmentation, in which the perception service merged the
     banana push-4 verified with the lemon push-3 verified (two halves of one object that moved
     as one): under one push direction (a hypothesis, joined) or confirmed by a second."""
-    bb = run_board()
-    frame = synthetic_frame(seed=3)
-    bb.set(bbk.FRAME, frame, overwrite=True)
-    steps.adopt(bb, steps.SceneState.of(frame, seg_msg(LABELS, "scene-1"), "push"))
-    verified = {
-        "push-3": steps.PushedObject("push-3", LEMON, frame, np.zeros((0, 3)), True, 30),
-        "push-4": steps.PushedObject("push-4", BANANA, frame, np.zeros((0, 3)), True, 40),
-    }
-    bb.set(bbk.VERIFIED, verified, overwrite=True)
-    bb.set(bbk.PUSH_SESSION, "push-4", overwrite=True)
-    call = steps.segment_call(AppConfig(), "push")
-    call.request(bb)
+    bb, call = _after_push_4()
     reply = seg_msg(LABELS, "scene-2")
     reply.merged_sessions = {"push-4": "push-4", "push-3": "push-4"}
     reply.joined_sessions = [] if confirmed else ["push-4", "push-3"]

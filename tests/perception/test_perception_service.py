@@ -352,37 +352,42 @@ def test_segment_joins_what_moved_with_a_known_object_whatever_its_colour() -> N
         SegmentRequest(f, known_masks=known, known_sessions=[sid, sid])
 
 
+def halves(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The left and right halves (image columns) of ground-truth object 1's pixels."""
+    on_box = frame.labels == 1  # type: ignore[operator]
+    cols = np.flatnonzero(on_box.any(axis=0))
+    left = on_box.copy()
+    left[:, (cols[0] + cols[-1]) // 2 :] = False
+    return left, on_box & ~left
+
+
+def by_halves(frame: RgbdFrame) -> Segmentation:
+    """The ground truth as a segmentation, object 1's right half as a segment of its own (3)."""
+    from perception.cloud import frame_to_cloud
+    from perception.segment import SegmentConfig
+
+    cloud = frame_to_cloud(frame, SegmentConfig().cloud)
+    assert cloud.gt_labels is not None
+    labels = cloud.gt_labels.astype(np.int32)
+    _, right = halves(frame)
+    labels[right.ravel()[cloud.pixel_index]] = 3
+    return make_segmentation(cloud, labels)
+
+
 @pytest.mark.slow
 def test_segment_joins_a_piece_that_moved_with_a_known_object_and_says_it_is_a_hypothesis() -> None:
     """A red box seen as two segments (its left and right halves) is pushed; only its left
     half is known: the right half's segment moved by the session's motion and joins it, the
     reply naming the session as a hypothesis (one push direction); after a second push at
     90° to the first it joins again, confirmed; the green box that stood still stays apart."""
-    from perception.cloud import frame_to_cloud
     from perception.push.session import PushTrackingConfig
     from perception.push.synthetic import SyntheticBox, render
-    from perception.segment import SegmentConfig
 
     box = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
     green = SyntheticBox((-0.12, 0.07), (0.05, 0.09, 0.05), 0.2, (40, 180, 60))
     b1 = box.moved(0.07, 0.0, 0.0)
     b2 = b1.moved(0.0, 0.07, 0.0)
     frames = [render([b, green], 240, 180) for b in (box, b1, b2)]
-
-    def halves(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray]:
-        on_box = frame.labels == 1  # type: ignore[operator]
-        cols = np.flatnonzero(on_box.any(axis=0))
-        left = on_box.copy()
-        left[:, (cols[0] + cols[-1]) // 2 :] = False
-        return left, on_box & ~left
-
-    def by_halves(frame: RgbdFrame) -> Segmentation:
-        cloud = frame_to_cloud(frame, SegmentConfig().cloud)
-        assert cloud.gt_labels is not None
-        labels = cloud.gt_labels.astype(np.int32)
-        _, right = halves(frame)
-        labels[right.ravel()[cloud.pixel_index]] = 3
-        return make_segmentation(cloud, labels)
 
     svc = PerceptionService(segment=by_halves, push=PushTrackingConfig(pixel_stride=1))
     whole = frames[0].labels == 1  # type: ignore[operator]
@@ -411,10 +416,8 @@ def test_segment_merges_two_verified_halves_that_moved_as_one_until_confirmed() 
     second push moved the first half by the second's motion, so the reply makes them one
     segment, merged and not trusted (one push direction); a third push at 90° confirms it;
     the green box that stood still is never merged."""
-    from perception.cloud import frame_to_cloud
     from perception.push.session import PushTrackingConfig
     from perception.push.synthetic import SyntheticBox, render
-    from perception.segment import SegmentConfig
 
     box = SyntheticBox((0.0, 0.0), (0.08, 0.06, 0.10), 0.0, (200, 40, 40))
     green = SyntheticBox((-0.14, 0.09), (0.05, 0.09, 0.05), 0.2, (40, 180, 60))
@@ -423,21 +426,6 @@ def test_segment_merges_two_verified_halves_that_moved_as_one_until_confirmed() 
     for dx, dy in shifts:
         boxes.append(boxes[-1].moved(dx, dy, 0.0))
     frames = [render([b, green], 240, 180) for b in boxes]
-
-    def halves(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray]:
-        on_box = frame.labels == 1  # type: ignore[operator]
-        cols = np.flatnonzero(on_box.any(axis=0))
-        left = on_box.copy()
-        left[:, (cols[0] + cols[-1]) // 2 :] = False
-        return left, on_box & ~left
-
-    def by_halves(frame: RgbdFrame) -> Segmentation:
-        cloud = frame_to_cloud(frame, SegmentConfig().cloud)
-        assert cloud.gt_labels is not None
-        labels = cloud.gt_labels.astype(np.int32)
-        _, right = halves(frame)
-        labels[right.ravel()[cloud.pixel_index]] = 3
-        return make_segmentation(cloud, labels)
 
     svc = PerceptionService(segment=by_halves, push=PushTrackingConfig(pixel_stride=1))
 
