@@ -14,7 +14,12 @@ the best label costs 0 and clamped to ``max_cost`` (GCO aborts on costs above 1e
 Pairwise: Potts over the k-nearest-neighbour graph (neighbours closer than
 ``max_edge_m``), weight ``λ · exp(−β ‖Lab_i − Lab_j‖²)`` with ``β = 1 / (2 ⟨‖ΔLab‖²⟩)``.
 α-expansion with float costs; refit and cut again until fewer than ``change_tol`` of the
-points change label or ``max_iterations`` are done.
+points change label or ``max_iterations`` are done. After ``full_rounds`` rounds a round
+cuts only the sites near a label boundary (or preferring another label), the rest held
+(:func:`free_band`, :func:`cut_free`): by then a round moves boundaries by a few points.
+
+Over 500 lines: the energy, its graph parts and the cuts restricted to nodes or to a band
+share GCO's integer-precision rules and are kept in one module.
 
 Where a label's spatial term alone exceeds ``spatial_gate`` it costs ``max_cost`` without its
 colour being scored, and the cut runs on each connected part of the graph separately with only
@@ -82,6 +87,12 @@ class MrfConfig:
         node_size_m: edge of the grid cells the cut's nodes are (:func:`grid_nodes`), metres;
             0 = one node per point, the default: 1 cm cells (twice the cloud's voxel) are
             faster on cluttered scenes but cost stacked scenes' F (docs/tuning.md).
+        full_rounds: the first rounds cut every site; a later round (once the labels have
+            settled to a few boundary moves) cuts only the band (:func:`free_band`), the
+            rest held (:func:`cut_free`); 2: a region taken over by a neighbouring label
+            in the second round needs the whole cut (docs/tuning.md).
+        band_hops: the band is the sites within this many graph edges of a label boundary
+            (plus those whose cheapest label is not theirs); 0: every round cuts every site.
     """
 
     n_components: int = 3
@@ -103,6 +114,8 @@ class MrfConfig:
     min_label_points: int = 15
     seed: int = 0
     node_size_m: float = 0.0
+    full_rounds: int = 2
+    band_hops: int = 3
 
 
 @dataclass
@@ -321,9 +334,13 @@ def _run_mrf(
         unary -= last_min(unary)[:, None]
         np.clip(unary, 0.0, cfg.max_cost, out=unary)
         unary[impossible] = cfg.max_cost
-        new = sites.cut(unary, cfg.max_cost)
-        if sites.nodes is not None:
-            new = sites.refine(new, unary, cfg.max_cost)
+        if it >= cfg.full_rounds and cfg.band_hops > 0 and sites.nodes is None:
+            free = free_band(graph, labels, unary, cfg.band_hops)
+            new = cut_free(graph, labels, unary, free, cfg.max_cost)
+        else:
+            new = sites.cut(unary, cfg.max_cost)
+            if sites.nodes is not None:
+                new = sites.refine(new, unary, cfg.max_cost)
         changed = float(np.mean(new != labels))
         labels = new
         log.debug("mrf iteration %d: %.4f changed, %d labels", it, changed, len(alive))
@@ -372,23 +389,58 @@ class _Sites:
         band = on_edge[self.nodes]
         if not band.any():
             return labels
-        idx = np.flatnonzero(band)
-        local = np.full(len(labels), -1, dtype=np.int64)
-        local[idx] = np.arange(len(idx))
-        pe, pw = self.points.edges, self.points.weights
-        ia, ib = local[pe[:, 0]], local[pe[:, 1]]
-        cost = unary[idx].copy()
-        for mine, other, lbl_end in ((ia, ib, pe[:, 1]), (ib, ia, pe[:, 0])):
-            held = (mine >= 0) & (other < 0)
-            w, at, lbl = pw[held], mine[held], labels[lbl_end[held]]
-            cost += np.bincount(at, weights=w, minlength=len(idx))[:, None]
-            np.subtract.at(cost, (at, lbl), w)
-        cost = np.where(unary[idx] >= max_cost, max_cost, np.minimum(cost, max_cost))
-        inner = (ia >= 0) & (ib >= 0)
-        sub = Graph(np.stack([ia[inner], ib[inner]], axis=1).astype(np.int32), pw[inner])
-        out = labels.copy()
-        out[idx] = cut_by_part(sub, graph_parts(sub, len(idx)), cost, max_cost)
+        return cut_free(self.points, labels, unary, np.flatnonzero(band), max_cost)
+
+
+def cut_free(
+    graph: Graph, labels: np.ndarray, unary: np.ndarray, free: np.ndarray, max_cost: float
+) -> np.ndarray:
+    """(N,) int64 labels after α-expansion of the ``free`` sites only, every other site held
+    at its label in ``labels`` (N,): a held neighbour's Potts weight enters the cut as a cost
+    of every label but the neighbour's (the energy restricted to the free sites).
+
+    Args:
+        graph: the pairwise graph over all N sites.
+        labels: (N,) int current labels.
+        unary: (N, L) float64 costs (only the free sites' rows are read); ``max_cost`` marks
+            a label impossible.
+        free: (F,) int indices of the sites to relabel.
+        max_cost: that mark.
+    """
+    idx = np.asarray(free, dtype=np.int64)
+    out = np.asarray(labels, dtype=np.int64).copy()
+    if not len(idx):
         return out
+    local = np.full(len(out), -1, dtype=np.int64)
+    local[idx] = np.arange(len(idx))
+    pe, pw = graph.edges, graph.weights
+    ia, ib = local[pe[:, 0]], local[pe[:, 1]]
+    cost = unary[idx].copy()
+    for mine, other, lbl_end in ((ia, ib, pe[:, 1]), (ib, ia, pe[:, 0])):
+        held = (mine >= 0) & (other < 0)
+        w, at, lbl = pw[held], mine[held], out[lbl_end[held]]
+        cost += np.bincount(at, weights=w, minlength=len(idx))[:, None]
+        np.subtract.at(cost, (at, lbl), w)
+    cost = np.where(unary[idx] >= max_cost, max_cost, np.minimum(cost, max_cost))
+    inner = (ia >= 0) & (ib >= 0)
+    sub = Graph(np.stack([ia[inner], ib[inner]], axis=1).astype(np.int32), pw[inner])
+    out[idx] = cut_by_part(sub, graph_parts(sub, len(idx)), cost, max_cost)
+    return out
+
+
+def free_band(graph: Graph, labels: np.ndarray, unary: np.ndarray, hops: int) -> np.ndarray:
+    """(F,) int64 the sites a late round cuts again: those within ``hops`` edges of a label
+    boundary of ``labels`` (N,), and those whose cheapest label in ``unary`` (N, L) is not
+    their own (a region whose colour or place now fits another label better)."""
+    e = graph.edges
+    lab = np.asarray(labels, dtype=np.int64)
+    mark = np.zeros(len(lab), dtype=bool)
+    mark[e[lab[e[:, 0]] != lab[e[:, 1]]].ravel()] = True
+    for _ in range(hops):
+        reach = mark[e[:, 0]] | mark[e[:, 1]]
+        mark[e[reach].ravel()] = True
+    mark |= np.argmin(unary, axis=1) != lab
+    return np.flatnonzero(mark)
 
 
 def graph_parts(graph: Graph, n: int) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -10,6 +10,8 @@ from perception.mrf import (
     MrfConfig,
     contract,
     cut_by_part,
+    cut_free,
+    free_band,
     graph_parts,
     grid_nodes,
     knn_graph,
@@ -207,3 +209,46 @@ def test_a_part_at_its_cheapest_labels_cutting_no_edge_is_left_there(monkeypatch
     assert len(calls) == 1  # only the second blob's part
     assert np.all(out[:150] == 0)
     assert np.all(out[155:] == 1)
+
+
+def _strip(n: int = 12) -> Graph:
+    """A chain of ``n`` sites 0–1–…–(n−1), unit Potts weights."""
+    e = np.stack([np.arange(n - 1), np.arange(1, n)], axis=1).astype(np.int32)
+    return Graph(e, np.ones(n - 1))
+
+
+def test_the_band_is_the_sites_near_a_boundary_and_those_preferring_another_label() -> None:
+    g = _strip(12)
+    labels = np.repeat([1, 2], 6)  # boundary between sites 5 and 6
+    unary = np.zeros((12, 3))
+    unary[:, 0] = 5.0
+    unary[np.arange(12), 3 - labels] = 5.0  # every site prefers its own label …
+    unary[0, 1], unary[0, 0] = 5.0, 0.0  # … but site 0, far from the boundary, prefers 0
+    assert free_band(g, labels, unary, 0).tolist() == [0, 5, 6]
+    assert free_band(g, labels, unary, 2).tolist() == [0, 3, 4, 5, 6, 7, 8]
+
+
+def test_a_cut_of_the_free_sites_holds_the_rest_and_counts_their_potts_weights() -> None:
+    g = _strip(6)
+    labels = np.array([1, 1, 1, 1, 2, 2])
+    unary = np.zeros((6, 3))
+    unary[:, 0] = 1000.0  # label 0 impossible
+    unary[2] = [1000.0, 1.5, 0.0]  # site 2 alone would rather be 2 …
+    # … but as 2 its two held neighbours (label 1) cost it two Potts weights of 1
+    out = cut_free(g, labels, unary, np.array([2]), 1000.0)
+    assert out.tolist() == [1, 1, 1, 1, 2, 2]
+    unary[2, 1] = 2.5  # now label 2 is cheaper even with both edges cut
+    out = cut_free(g, labels, unary, np.array([2]), 1000.0)
+    assert out.tolist() == [1, 1, 2, 1, 2, 2]
+    # every site free: the plain cut
+    everything = cut_free(g, labels, unary, np.arange(6), 1000.0)
+    assert everything.tolist() == cut_by_part(g, graph_parts(g, 6), unary, 1000.0).tolist()
+
+
+def test_late_rounds_on_the_band_recover_the_two_colours_as_full_rounds_do() -> None:
+    pts, lab, truth = _two_blobs()
+    init = np.where(pts[:, 1] < 0.03, 1, 2)
+    full = run_mrf(pts, lab, init, 3, MrfConfig(band_hops=0), use_background=False)
+    band = run_mrf(pts, lab, init, 3, MrfConfig(full_rounds=1), use_background=False)
+    for out in (full, band):
+        assert max(np.mean(out == truth), np.mean(out == 3 - truth)) > 0.97
