@@ -90,7 +90,7 @@ def dominant_color(colors: np.ndarray) -> str:
 
     The most frequent chromatic name when at least :data:`CHROMATIC_SHARE` of the points are
     chromatic with saturation at least :data:`CHROMATIC_MIN_SAT`, else the most frequent
-    achromatic name.
+    achromatic name (the most frequent chromatic one when no point is achromatic).
     """
     names = color_names(colors).astype(str)
     if len(names) == 0:
@@ -98,6 +98,8 @@ def dominant_color(colors: np.ndarray) -> str:
     chromatic = ~np.isin(names, sorted(ACHROMATIC))
     clear = chromatic & (_saturation(colors) >= CHROMATIC_MIN_SAT)
     pool = names[chromatic] if clear.sum() >= CHROMATIC_SHARE * len(names) else names[~chromatic]
+    if len(pool) == 0:  # every point chromatic, too few clearly so: still its hue's name
+        pool = names
     vals, counts = np.unique(pool, return_counts=True)
     return str(vals[int(np.argmax(counts))])
 

@@ -93,3 +93,9 @@ def test_a_faint_colour_cast_leaves_a_white_object_white() -> None:
 def test_the_most_frequent_chromatic_name_wins_over_other_hues() -> None:
     mix = np.array([[0.9, 0.8, 0.1]] * 30 + [[0.1, 0.2, 0.9]] * 20 + [[0.5, 0.5, 0.5]] * 50)
     assert dominant_color(mix) == "yellow"
+
+
+def test_a_pale_segment_with_no_achromatic_point_is_named_by_its_hue() -> None:
+    # saturation 0.2: named by hue (not grey), yet not clearly chromatic
+    pale = np.tile([0.6, 0.48, 0.48], (10, 1))
+    assert dominant_color(pale) == str(color_names(pale)[0])
