@@ -24,6 +24,7 @@ import numpy as np
 
 from bus.acts import ActKind, DialogAct
 from dialog.console import CONSOLE
+from dialog.contextualizer import QUESTION_KINDS
 from dialog.iu import Edit, Module
 from dialog.recognizer import SAMPLE_RATE_HZ, SpeechRecognizer
 from dialog.session import DialogSession, Turn
@@ -431,7 +432,9 @@ def converse(
         max_silences: unanswered questions in a row before ending.
         max_turns: hard limit on user turns.
     """
-    _speak(session, channel, session.from_analysis(analysis.start()))
+    opening = analysis.start()
+    _speak(session, channel, session.from_analysis(opening))
+    question = _last_question(opening)
     silences = 0
     turns = 0
     while not analysis.done and turns < max_turns:
@@ -460,10 +463,28 @@ def converse(
             # the analysis is not told a confirmation (it would thank the person)
             return ConversationResult(False, "gave_up", turns)
         for act in got.to_analysis:
-            _speak(session, channel, session.from_analysis(analysis.handle(act)))
+            reply = analysis.handle(act)
+            if question is not None and _asks_again(reply, question):
+                # the question just answered, asked again with nothing changed: the analysis
+                # has nothing left to try (every split proposal refused, no object found to
+                # add); said again it would be answered the same way for ever
+                _speak(session, channel, session.say([DialogAct(ActKind.NO_ANSWER)]))
+                return ConversationResult(False, "gave_up", turns)
+            _speak(session, channel, session.from_analysis(reply))
+            question = _last_question(reply) or question
     if analysis.done:
         return ConversationResult(True, "confirmed", turns)
     return ConversationResult(False, "stalled", turns)
+
+
+def _last_question(acts: Sequence[DialogAct]) -> DialogAct | None:
+    """The last question among the analysis' acts, or None."""
+    return next((a for a in reversed(acts) if a.kind in QUESTION_KINDS), None)
+
+
+def _asks_again(reply: Sequence[DialogAct], question: DialogAct) -> bool:
+    """Whether ``reply`` is ``question`` alone, unchanged (no new scene, no other act)."""
+    return len(reply) == 1 and reply[0].kind == question.kind and reply[0].args() == question.args()
 
 
 class ScriptChannel:

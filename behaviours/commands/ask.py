@@ -230,6 +230,9 @@ def run(args: argparse.Namespace) -> int:
             "ended": result.reason if result is not None else "error",
             "turns": result.turns if result is not None else None,
             "operations": [op.kind for op in analysis.operations],
+            # every line of both sides: the robot's words, each answer as typed or heard
+            # (NotUnderstood when it was not understood)
+            "transcript": [e.to_json() for e in session.log],
         }
         if args.voice:
             info["dialog"]["speaker_adapted"] = adapted
@@ -252,15 +255,21 @@ def _empty_table(args: argparse.Namespace, frame: Any, seg: Segmentation, second
 
     text = "I do not see any object on the table."
     CONSOLE.line(sys.stdout, f"robot: {text}")  # the one writer of the terminal, as in a dialog
+    said = {"t": 0.0, "speaker": "robot", "text": text, "act": "Scene", "args": {"nobjects": 0}}
     if args.log is not None:
-        entry = {"t": 0.0, "speaker": "robot", "text": text, "act": "Scene"}
-        args.log.write_text(json.dumps({**entry, "args": {"nobjects": 0}}) + "\n")
+        args.log.write_text(json.dumps(said) + "\n")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     labels = seg.label_image()
     cv2.imwrite(str(out / "labels.png"), labels)
     info = segments_json(seg, seconds, str(args.input))
-    info["dialog"] = {"confirmed": False, "ended": "empty table", "turns": 0, "operations": []}
+    info["dialog"] = {
+        "confirmed": False,
+        "ended": "empty table",
+        "turns": 0,
+        "operations": [],
+        "transcript": [said],
+    }
     (out / "segments.json").write_text(json.dumps(info, indent=2) + "\n")
     cv2.imwrite(str(out / "overlay.png"), overlay(frame.rgb, labels))
     CONSOLE.line(sys.stdout, f"{args.input}: no object on the table → {out / 'segments.json'}")

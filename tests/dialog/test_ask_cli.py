@@ -82,6 +82,14 @@ def test_ask_echoes_piped_answers_and_a_give_up_is_not_a_confirmation(
     assert not any("thank" in ln.lower() for ln in robot)
     info = json.loads((tmp_path / "out" / "segments.json").read_text())
     assert info["dialog"]["confirmed"] is False and info["dialog"]["ended"] == "gave_up"
+    said = info["dialog"]["transcript"]
+    # the robot's words, and each answer not understood with the person's words
+    assert [e["text"] for e in said if e["speaker"] == "robot"] == [ln[7:] for ln in robot]
+    assert [(e["text"], e["act"]) for e in said if e["speaker"] == "user"] == [
+        ("blah", "NotUnderstood"),
+        ("qwerty uiop", "NotUnderstood"),
+        ("zzz", "NotUnderstood"),
+    ]
 
 
 def test_ask_is_registered() -> None:
@@ -110,5 +118,8 @@ def test_ask_on_an_empty_table_says_so_and_writes_empty_results(
     assert through_console[0] == "robot: I do not see any object on the table."
     info = json.loads((out / "segments.json").read_text())
     assert info["n_segments"] == 0 and info["dialog"]["ended"] == "empty table"
+    assert [e["text"] for e in info["dialog"]["transcript"]] == [
+        "I do not see any object on the table."
+    ]
     labels = cv2.imread(str(out / "labels.png"), cv2.IMREAD_UNCHANGED)
     assert labels is not None and not labels.any()
