@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 from bus.acts import ActKind, DialogAct, ObjectRef
 from dialog.refs import ANAPHORA, OTHER, describes, norm_color, norm_place
+from dialog.vocalizer import MAX_CANDIDATES
 
 log = logging.getLogger(__name__)
 
@@ -255,14 +256,13 @@ class ActionManager:
         return Decision(to_analysis=[fwd])
 
     def _which_merge(self, act: DialogAct, known: int, cands: list[int]) -> Decision | None:
-        """A merge pair with one description that fits two segments: "Which one do you mean,
-        the back white segment or the front white segment?"; the answer completes the pair
-        (:meth:`_which_of_merge`). None when the two cannot be told apart in words."""
-        if len(cands) != 2:
-            return None
+        """A merge pair with one description that fits two or more segments: "Which one do
+        you mean, the back white segment or the front white segment?" (each named); the
+        answer completes the pair (:meth:`_which_of_merge`). None when words cannot tell
+        them apart."""
         pool = [s for s in self.segments if s.id in cands]
         refs = [self.describe(c) for c in cands]
-        if len(pool) != 2 or _same(refs[0], refs[1]):
+        if len(cands) < 2 or len(pool) != len(cands) or not _apart(refs):
             return None
         ask = DialogAct(ActKind.REQUEST_RESEGMENT, objects=refs)
         merge = DialogAct(ActKind.ASSERT_MERGE, objects=[ObjectRef(id=known)], text=act.text)
@@ -331,10 +331,11 @@ class ActionManager:
 
         The segments it could mean are those its place and size fit (its colour is the part
         the robot does not see), the one the robot asked about left out when others remain.
-        One: "I don't see the purple segment — do you mean the yellow segment?"; two: "which
-        one do you mean, …?"; more: "I don't see the purple segment — which one do you
-        mean?"; none (or two that cannot be told apart): "Sorry, I do not see the purple
-        segment", then the question again (always, without ``suggest``: a merge's pair is not
+        One: "I don't see the purple segment — do you mean the yellow segment?"; two or more
+        (up to eight): "which one do you mean, A, B or C?"; more that words cannot tell
+        apart: "I don't see the purple segment — which one do you mean?"; none (or two that
+        cannot be told apart): "Sorry, I do not see the purple segment", then the question
+        again (always, without ``suggest``: a merge's pair is not
         a split's segment). Counted as a failure, so repeated misses end in a give-up.
         """
         self.failures += 1
@@ -365,10 +366,11 @@ class ActionManager:
             self.last_question = ask
             return Decision(to_say=[ask])
         refs = [self.describe(i) for i in pool]
-        # two: named among all segments, as the robot's other questions name them ("the
-        # yellow segment" of the two is ambiguous when another yellow one is on the table);
-        # more: too many to list ("I don't see the purple segment — which one do you mean?")
-        listed = len(pool) == 2 and not _same(refs[0], refs[1])
+        # two or more: each named among all segments, as the robot's other questions name
+        # them ("the yellow segment" of the two is ambiguous when another yellow one is on
+        # the table); when words cannot tell them apart: "I don't see the purple segment —
+        # which one do you mean?"
+        listed = len(pool) >= 2 and _apart(refs)
         if listed or len(pool) > 2:
             offered = refs if listed else [said]
             ask = DialogAct(
@@ -414,10 +416,10 @@ class ActionManager:
     ) -> Decision:
         """The other segment of a merge pair said in a colour the robot does not see, with
         several segments it may be: "Sorry, I do not see the purple segment. Which one do you
-        mean, A or B?" for two, "I don't see the purple segment — which one do you mean?" for
-        more. Asked as a which question (never a merge question): a yes names no segment, so
+        mean, A, B or C?" (each named), else "I don't see the purple segment — which one do
+        you mean?". Asked as a which question (never a merge question): a yes names no segment, so
         it neither merges nor splits; the answer naming one completes the pair."""
-        if len(pool) == 2:
+        if len(pool) >= 2:
             asked = self._which_merge(act, known, pool)
             if asked is not None:
                 return Decision(
@@ -468,8 +470,8 @@ class ActionManager:
             )
             return Decision(to_analysis=[out])
         if len(cands) >= 2:
-            refs = [self.describe(c) for c in cands[:2]]
-            if not _same(refs[0], refs[1]):
+            refs = [self.describe(c) for c in cands]
+            if _apart(refs):  # every candidate named ("which one do you mean, A, B or C?")
                 ask = DialogAct(
                     ActKind.REQUEST_RESEGMENT,
                     objects=refs,
@@ -492,3 +494,10 @@ class ActionManager:
 
 def _same(a: ObjectRef, b: ObjectRef) -> bool:
     return (a.color, a.place, a.size, a.ref) == (b.color, b.place, b.size, b.ref)
+
+
+def _apart(refs: list[ObjectRef]) -> bool:
+    """Whether a which question can name each of ``refs`` apart (and says no more of them
+    than it can list)."""
+    words = {(r.color, r.place, r.size, r.ref) for r in refs}
+    return len(words) == len(refs) <= MAX_CANDIDATES

@@ -190,7 +190,9 @@ def names_its_split(p: Parts) -> bool:
     return about is not None and about.kind != "Anaphora"
 
 
-ORDINALS = frozenset({"first", "second"})
+#: "the first one" … "the last one": the candidate of a which question in the order named
+ORDER_SAID = {"first": 0, "second": 1, "third": 2, "fourth": 3, "last": -1}
+ORDINALS = frozenset(ORDER_SAID)
 
 
 def ref_key(o: ObjectRef) -> tuple[object, ...]:
@@ -307,16 +309,17 @@ def _denial_before_a_pair(interp: Interpretation) -> Interpretation:
 def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
     """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
 
-    None when it does not single one out: it fits both ("the green one"), or none while
-    it names nothing else ("the one in the middle" of a left and a right one). A colour
-    no candidate has names another segment, kept as said. "The first / second one" is
-    the candidate the robot named first / second. Asked with one description the robot
+    None when it does not tell them apart: it fits all of them ("the green one"). One
+    that fits none names another segment, kept as said with the candidates' colour
+    ("neither, the one in the middle" of a left and a right green one: the middle green
+    one, which the action manager looks for among all segments). "The first / second … / last
+    one" is the candidate the robot named so. Asked with one description the robot
     does not see ("I don't see X — which one do you mean?"), any other reference is kept.
     """
     merged = copy.copy(obj)
     if len(R.objects) == 1:  # "I don't see X — which one do you mean?": any segment but X
         return None if same_description(merged, R.objects[0]) else merged
-    order = {"first": 0, "second": 1}.get(str(merged.place))
+    order = ORDER_SAID.get(str(merged.place))
     if order is not None and order < len(R.objects):
         # "the first one": the candidate the robot named first
         named = R.objects[order]
@@ -327,8 +330,8 @@ def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
     if merged.color is None and len(colors) == 1:
         merged.color = next(iter(colors))
     fit = [c for c in R.objects if fits(merged, c)]
-    if len(fit) == 1:
-        return merged
-    if not fit and merged.color is not None and merged.color not in colors:
-        return merged
+    if 0 < len(fit) < len(R.objects):
+        return merged  # one of them, or fewer to choose from (the action manager asks again)
+    if not fit and (merged.color not in colors or merged.place or merged.size):
+        return merged if not unnamed(merged) else None
     return None

@@ -49,8 +49,8 @@ ONTOLOGY: Mapping[str, str | None] = MappingProxyType(
         # places and sizes
         "Place": "Concept",
         **{p: "Place" for p in ("Leftmost", "Rightmost", "Front", "Back", "Middle", "OnTop")},
-        # "the first one", "the second one": the order the robot named the candidates in
-        **{p: "Place" for p in ("First", "Second")},
+        # "the first one", "the last one": the order the robot named the candidates in
+        **{p: "Place" for p in ("First", "Second", "Third", "Fourth", "Last")},
         # "the second blue one from the left": the place in the order of its colour's segments
         **{p: "Place" for p in ORDINAL_PLACES},
         "Size": "Concept",
@@ -123,6 +123,9 @@ PLACE_NAMES: Mapping[str, str] = MappingProxyType(
         "OnTop": "on top",
         "First": "first",
         "Second": "second",
+        "Third": "third",
+        "Fourth": "fourth",
+        "Last": "last",
         **ORDINAL_PLACES,
     }
 )

@@ -40,6 +40,7 @@ def _in_words(n: int) -> str:
     return _TENS[tens - 2] + (f" {_NUMBER_WORDS[unit - 1]}" if unit else "")
 
 
+_BETWEEN = " ".join(f"[, {{{k}:Object}}]" for k in "cdefgh")
 _OBJ_HEAD = "segment | one | object | thing | box | part | item | piece | objects | ones"
 
 # Relation phrases: the part that is the subject ("one", "one of them", "the smaller one"),
@@ -110,6 +111,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("Middle", "(middle | center | centre)", weight=-0.1),
     _p("First", "(first | former)", weight=-0.1, generate=False, speech=False),
     _p("Second", "(second | latter)", weight=-0.1, generate=False, speech=False),
+    *(_p(k, k.lower(), weight=-0.1, generate=False, speech=False) for k in ("Third", "Fourth")),
+    _p("Last", "(last | final)", weight=-0.1, generate=False, speech=False),
     _p("OnTop", "(upper | top)", weight=-0.1, speech=False),
     _p("Biggest", "(biggest | largest | big | large | bigger | larger)", weight=-0.1),
     _p("Smallest", "(smallest | small | little | smaller | tiny)", weight=-0.1),
@@ -734,7 +737,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         user=False,
     ),
     _p("AskRelation", "are the objects [+in {object:Object}] {relation:Relation}", user=False),
-    _p("AskWhich", "which one do you mean , {a:Object} or {b:Object}", user=False),
+    # up to eight candidates: the first (a), those between (c … h), the last (b)
+    _p("AskWhich", f"which one do you mean , {{a:Object}} {_BETWEEN} or {{b:Object}}", user=False),
     _p("AskMerge", "are {a:Object} and {b:Object} one object", user=False),
     _p("Hold", "okay , just wait a moment", user=False),
     _p("Thanks", "great , thank you", user=False),

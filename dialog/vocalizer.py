@@ -29,6 +29,12 @@ QUESTIONS = frozenset(
 )
 
 
+#: the AskWhich phrase's slots of the candidates before the last one ("b"), in order
+_WHICH_SLOTS = ("a", "c", "d", "e", "f", "g", "h")
+#: the segments a which question names ("which one do you mean, A, B, … or H?")
+MAX_CANDIDATES = len(_WHICH_SLOTS) + 1
+
+
 @dataclass(frozen=True)
 class Utterance:
     """What the robot says for one act.
@@ -67,10 +73,11 @@ def act_to_concept(act: DialogAct) -> Concept:
         return Concept("Describe", {"scene": _count(n)})
     if k == ActKind.REQUEST_RESEGMENT:
         if len(act.objects) >= 2:
-            return Concept(
-                "AskWhich",
-                {"a": ref_to_concept(act.objects[0]), "b": ref_to_concept(act.objects[1])},
-            )
+            if len(act.objects) > MAX_CANDIDATES:
+                raise InputError(f"a which question lists at most {MAX_CANDIDATES} segments")
+            *first, last = act.objects
+            said = {k: ref_to_concept(o) for k, o in zip(_WHICH_SLOTS, first, strict=False)}
+            return Concept("AskWhich", {**said, "b": ref_to_concept(last)})
         if len(act.objects) == 1 and act.object is not None:
             # a description the robot does not see, and the segment it may mean
             return Concept(

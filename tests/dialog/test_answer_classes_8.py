@@ -199,10 +199,16 @@ def test_an_answer_fitting_both_candidates_is_asked_again_never_picked() -> None
 def test_an_unseen_colour_in_a_merge_answer_is_asked_about(answer: str) -> None:
     s = _session(FIVE, _merge(2, 3))
     said, acts = _turn(s, answer)
-    assert acts == [] and said == ["I don't see the purple segment — which one do you mean?"]
+    assert acts == [] and said == [  # every segment it may be, named (#33, round 12 e)
+        "Sorry, I do not see the purple segment.",
+        "Which one do you mean, the back white segment, the grey segment, the front white "
+        "segment or the yellow segment?",
+    ]
     for no_segment in ("yes", "yes please", "sure"):  # a yes names no segment: nothing changes
-        said, acts = _turn(s, no_segment)
-        assert acts == [], no_segment
+        t = _session(FIVE, _merge(2, 3))
+        _turn(t, answer)
+        said, acts = _turn(t, no_segment)
+        assert acts == [] and said[-1].startswith("Which one do you mean"), no_segment
     said, acts = _turn(s, "the white one")  # two white ones: which of those two
     assert acts == []
     assert said == ["Which one do you mean, the back white segment or the front white segment?"]

@@ -274,7 +274,8 @@ def _turns(question: DialogAct, answers: list[str]) -> list[tuple[list[str], lis
     return out
 
 
-ASK_PURPLE = "I don't see the purple segment — which one do you mean?"
+# every segment it may be is named (#33, round 12 e: the robot listed none of three)
+ASK_THREE = "Which one do you mean, the yellow segment, the red segment or the orange segment?"
 
 
 def test_an_unseen_colour_with_three_segments_it_may_mean_is_a_which_question() -> None:
@@ -282,8 +283,8 @@ def test_an_unseen_colour_with_three_segments_it_may_mean_is_a_which_question() 
     (said, sent), (again, none), (_, split) = _turns(
         count, ["the purple one is two objects", "yes", "the one on the left"]
     )
-    assert said == [ASK_PURPLE] and sent == []
-    assert none == [] and again[-1] == ASK_PURPLE  # a yes names no segment: asked again
+    assert said == ["Sorry, I do not see the purple segment.", ASK_THREE] and sent == []
+    assert none == [] and again[-1] == ASK_THREE  # a yes names no segment: asked again
     assert [(a.kind, a.object.id if a.object else None) for a in split] == [
         (ActKind.ASSERT_RESEGMENT, 1)
     ]
@@ -303,7 +304,7 @@ def test_the_answer_to_which_one_of_an_unseen_colour_is_split(
     (said, _), (_, sent) = _turns(
         DialogAct(ActKind.CHECK_SCENE), ["the blue one should be split", answer]
     )
-    assert said == ["I don't see the blue segment — which one do you mean?"]
+    assert said == ["Sorry, I do not see the blue segment.", ASK_THREE]
     assert len(sent) == 1 and sent[0].kind == ActKind.ASSERT_RESEGMENT
     assert sent[0].object is not None and sent[0].object.id == sid
     assert sent[0].relation == relation
@@ -313,7 +314,7 @@ def test_the_unseen_colour_said_again_changes_nothing() -> None:
     (_, _), (said, sent) = _turns(
         DialogAct(ActKind.CHECK_SCENE), ["the blue one should be split", "the blue one"]
     )
-    assert sent == [] and said[-1] == "I don't see the blue segment — which one do you mean?"
+    assert sent == [] and said[-1] == ASK_THREE
 
 
 def test_two_segments_it_may_mean_are_still_listed() -> None:
