@@ -33,6 +33,7 @@ __all__ = [
     "names_its_split",
     "partly_understood",
     "parts_of",
+    "placed_apart",
     "ref_key",
     "restated_count",
     "said_of_it",
@@ -60,6 +61,8 @@ class Parts:
     commanded: bool = False
     #: a relation said of "it"/"that"/"this" ("the blue one is in front of it")
     of_it: bool = False
+    #: the segments a relation places the object by ("… is sitting on the blue one")
+    related: list[ObjectRef] = field(default_factory=list)
 
 
 def parts_of(concepts: tuple[Concept, ...]) -> Parts:
@@ -74,6 +77,7 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
     of_them = False
     delta: int | None = None
     in_actions: list[ObjectRef] = []
+    related: list[ObjectRef] = []
     for c in concepts:
         said_fine = c.arg("object") if c.kind == "Correct" else None
         if said_fine is not None:  # "the green one is fine": not to be changed
@@ -99,6 +103,9 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
             num = c.value()
         elif c.isa("Relation"):
             relation = CONCEPT_RELATION[c.kind]
+            landmark = c.arg("b")
+            if landmark is not None:
+                related.append(concept_to_ref(as_object(landmark)))
         elif c.isa("Action"):
             action = c
             if c.arg("a") is not None:  # "the red one belongs with the green one"
@@ -122,6 +129,7 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
         of_them,
         delta,
         in_actions=in_actions,
+        related=related,
     )
 
 
@@ -179,6 +187,33 @@ def relates_to_it(p: Parts, act: DialogAct, R: DialogAct | None) -> bool:
         and act.nobjects in (None, 2)
         and (p.of_it or act.object is None or same_object(act.object, asked))
     )
+
+
+def placed_apart(p: Parts, R: DialogAct | None) -> str | None:
+    """How an answer that places objects one by another answers ``R``: ``"no"`` (two objects
+    lie so: not one object, nor a split of the one asked), ``"ask"`` (what to change is not
+    known, or a yes contradicts it: the robot asks again) or None (no such answer, or a count
+    said decides it).
+
+    Two segments named ("the red one is sitting on the blue one") are a no to the merge of
+    those two, and with a no to a split proposal; anything else is asked again. To a merge
+    question a placement naming no other segment ("one is stacked on top of the other", "the
+    box is sitting on the can") is a no; with a yes or "one object", asked again.
+    """
+    if p.relation is None or p.count is not None or p.delta is not None or p.pair or R is None:
+        return None
+    action = p.action.kind if p.action is not None else None
+    merge_q = R.kind == ActKind.REQUEST_MERGE
+    if p.related:
+        named = [o for o in (*p.objects, *p.related) if o.ref != ANAPHORA]
+        pair = all(any(fits(o, a) for a in R.objects) for o in named)
+        if merge_q and pair and p.feedback != "Yes" and action in (None, "Separate"):
+            return "no"
+        split_q = R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2 and R.relation is None
+        return "no" if split_q and p.feedback == "No" and action is None else "ask"
+    if merge_q and action in (None, "Merge"):
+        return "ask" if p.feedback == "Yes" or action == "Merge" else "no"
+    return None
 
 
 def names_its_split(p: Parts) -> bool:

@@ -31,6 +31,7 @@ from dialog.answer_parts import (
     names_its_split,
     partly_understood,
     parts_of,
+    placed_apart,
     ref_key,
     relates_to_it,
     relation_of_it,
@@ -313,6 +314,9 @@ class Contextualizer:
         if p.count == 0 and not (R is not None and R.kind == ActKind.CHECK_SCENE):
             # "there is nothing …" only answers "is the table empty?"
             p = replace(p, count=None)
+        placed = placed_apart(p, R)  # "one is stacked on the other" to a merge question
+        if placed is not None:
+            return DialogAct(ActKind.NEG_FEEDBACK) if placed == "no" else None
         got = self._about_the_count(R, complete, p)
         if not isinstance(got, _Undecided):
             return got

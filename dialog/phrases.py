@@ -57,16 +57,19 @@ _PART_NOUN = (
     " | stand | rim | knob | spout | sticker | wrapper | side"
 )
 _PART_HEAD = "one | box | object | thing | part | piece | block"
+# What a person calls an object they see ("the box is sitting on the can").
+_THING = "can | cup | mug | bottle | bowl | jar | tin | glass | carton | packet | box | ball | lid"
 _PART_SUBJECT = (
     f"one [of them | box | object | thing | part | piece | block]"
     f" | the ({_PART_WORD}) ({_PART_HEAD})"
-    f" | the ({_PART_HEAD}) (on | at | to) the ({_PART_WORD}) [side]"
+    f" | the ({_PART_HEAD}) (on | at | to) the ({_PART_WORD}) [side] | (the | a) ({_THING})"
 )
 _POSTURE = "is | are | sits | rests | lies | stands | was | leans | leaning | touches"
 _PLACED = "sitting | resting | lying | standing | placed | stacked | piled | put | set | located"
 _OTHER = (
     "(each other | one another | the other [one | box | object | thing | part | piece]"
-    f" | the ({_PART_WORD}) ({_PART_HEAD}) | another [one | box | object] | it | them)"
+    f" | the ({_PART_WORD}) ({_PART_HEAD}) | another [one | box | object] | it | them"
+    f" | (the | a) ({_THING}) | {{b:Object}})"  # b: a segment named ("… on the blue one")
 )
 
 
@@ -556,8 +559,9 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Split",
-        "(split | divide | separate | cut | break up) {object:Object} in {nobjects:Number}"
-        " [objects | parts | pieces | things]",
+        "(split | divide | separate | cut | break up) {object:Object} (in {nobjects:Number}"
+        " [objects | parts | pieces | things] | in half | (along | down | through) the middle"
+        " | vertically | horizontally | lengthwise)",  # how to cut it: the split, in two
         generate=False,
         speech=False,
     ),

@@ -171,3 +171,123 @@ def test_which_answers_that_name_no_one_segment_change_nothing(text: str) -> Non
 @pytest.mark.parametrize("text", ["the last one", "the third one"])
 def test_an_order_with_no_list_to_count_in_is_not_understood(text: str) -> None:
     assert _act("split_green", text) is None
+
+
+# ------------------------------------------------ a. stacking said as an answer
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "one is stacked on top of the other",
+        "they're stacked",
+        "one sits on the other",
+        "one is behind the other",
+        "the red one is sitting on the blue one",
+        "the blue one sits on top of the red one",
+        "the box is sitting on the can",
+        "the cup is on top of the box",
+        "no, the cup is on the box",
+        "no, the red one is sitting on the blue one",
+    ],
+)
+def test_a_placement_to_a_merge_question_is_a_no(text: str) -> None:
+    assert _act("merge", text) == ("NegFeedback", {})
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        # a yes and two objects placed: the robot asks again, it never merges
+        "yes, one is on top of the other",
+        "yes, they are stacked",
+        "it's a box sitting on a can",
+        # another pair placed: nothing said of the pair asked
+        "the green one is on the yellow one",
+    ],
+)
+def test_a_placement_that_contradicts_or_misses_the_merge_changes_nothing(text: str) -> None:
+    assert _act("merge", text) is None
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        # one segment placed on another is never a split of either
+        ("split_green", "the yellow one is sitting on the green one"),
+        ("count2", "the yellow one is sitting on the green one"),
+        ("check", "the green one is stacked on the yellow one"),
+    ],
+)
+def test_two_segments_placed_one_on_the_other_split_neither(ctx: str, text: str) -> None:
+    assert _act(ctx, text) is None
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "expected"),
+    [
+        ("count2", "there are three, the box is sitting on the can", ("AssertScene", 3)),
+        ("count2", "no, three, the cup is on the box", ("AssertScene", 3)),
+        ("split_green", "no, the cup is on the box", ("NegFeedback", None)),
+        ("split_green", "no, the yellow one is sitting on the green one", ("NegFeedback", None)),
+        ("rel_top", "the box is sitting on the can", ("AssertResegment", "TopOf")),
+        ("rel_top", "yes, the cup is on the box", ("AssertResegment", "TopOf")),
+        ("rel_top", "no, the cup is next to the box", ("AssertResegment", "NextTo")),
+    ],
+)
+def test_stacking_with_object_words_in_other_answers(
+    ctx: str, text: str, expected: tuple[str, object]
+) -> None:
+    got = _act(ctx, text)
+    assert got is not None and got[0] == expected[0]
+    said = got[1].get("nobjects") if expected[0] == "AssertScene" else got[1].get("relation")
+    assert expected[1] is None or said == expected[1]
+
+
+# ------------------------------------------ b. a "no" keeps the claim after it
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "pair"),
+    [
+        ("merge", "no, the red and the yellow are one", ["red", "yellow"]),
+        ("merge", "no, the blue one and the green one are the same object", ["blue", "green"]),
+        ("check", "no, the green and the yellow are one object", ["green", "yellow"]),
+        ("count2", "no, the green and the yellow one are one", ["green", "yellow"]),
+    ],
+)
+def test_a_no_then_another_pair_merges_that_pair(ctx: str, text: str, pair: list[str]) -> None:
+    got = _act(ctx, text)
+    assert got is not None and got[0] == "AssertMerge"
+    assert sorted(o["color"] for o in got[1]["objects"]) == sorted(pair)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text", "colour"),
+    [
+        ("merge", "no, split the red one along the middle", "red"),
+        ("merge", "no, cut the blue one in half", "blue"),
+        ("count2", "no, split the yellow one down the middle", "yellow"),
+        ("check", "no, divide the green one vertically", "green"),
+        ("split_green", "no, split the yellow one through the middle", "yellow"),
+    ],
+)
+def test_a_no_then_a_split_said_with_how_to_cut_splits_that_segment(
+    ctx: str, text: str, colour: str
+) -> None:
+    assert _act(ctx, text) == ("AssertResegment", {"object": {"color": colour}, "nobjects": 2})
+
+
+@pytest.mark.parametrize(
+    ("ctx", "text"),
+    [
+        # the no answers the proposal; how to cut "it" is no consent to it
+        ("split_green", "no, split it along the middle"),
+        ("split_green", "no, split it in half"),
+        ("merge", "no, split it along the middle"),
+        ("merge", "no, the red and the blue are one"),
+    ],
+)
+def test_a_no_is_never_turned_into_consent(ctx: str, text: str) -> None:
+    got = _act(ctx, text)
+    assert got is None or got[0] == "NegFeedback"
