@@ -1,10 +1,11 @@
 """``interseg ask INPUT``: segment a recorded frame by talking with a person.
 
 The frame is segmented, the scene analysis asks about it, and the dialog system talks with
-the person — typed, or spoken with ``--voice`` — until they confirm the scene; then
-``labels.png``, ``segments.json`` and ``overlay.png`` are written. When stdin is not a
-terminal one utterance is read per line, so sessions can be scripted; robot lines are printed
-as ``robot: …``. ``--log FILE.jsonl`` writes every act of both sides, one JSON object a line.
+the person — typed, or spoken with ``--voice`` — until they confirm the scene, or the dialog
+gives up; then ``labels.png``, ``segments.json`` (with the dialog's transcript) and
+``overlay.png`` are written. When stdin is not a terminal one utterance is read per line, so
+sessions can be scripted; robot lines are printed as ``robot: …``. ``--log FILE.jsonl``
+writes every act of both sides, one JSON object a line.
 
 This module also registers the ``oracle-speech`` interactor of ``interseg eval``: the
 ground-truth oracle decides what the person means, :mod:`dialog.simulated_speaker` says it in
