@@ -341,13 +341,16 @@ def _denial_before_a_pair(interp: Interpretation) -> Interpretation:
     return replace(interp, concepts=concepts, spans=((start, end), *interp.spans[cut:]))
 
 
-def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
+def within_which(R: DialogAct, obj: ObjectRef, denied: bool = False) -> ObjectRef | None:
     """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
 
-    None when it does not tell them apart: it fits all of them ("the green one"). One
-    that fits none names another segment, kept as said with the candidates' colour
-    ("neither, the one in the middle" of a left and a right green one: the middle green
-    one, which the action manager looks for among all segments). "The first / second … / last
+    None when it does not tell them apart: it fits all of them ("the green one"), or none
+    while it names nothing else ("the bigger one" of a left and a right one). Said after a
+    no (``denied``), one that fits none names another segment, kept with the candidates'
+    colour ("neither, the one in the middle": the middle green one, which the action
+    manager looks for among all segments); so is a place or size said of candidates the
+    robot named by colour alone ("the one on the left" of the yellow, the red and the
+    orange one: the action manager knows where each is). "The first / second … / last
     one" is the candidate the robot named so. Asked with one description the robot
     does not see ("I don't see X — which one do you mean?"), any other reference is kept.
     """
@@ -367,6 +370,10 @@ def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
     fit = [c for c in R.objects if fits(merged, c)]
     if 0 < len(fit) < len(R.objects):
         return merged  # one of them, or fewer to choose from (the action manager asks again)
-    if not fit and (merged.color not in colors or merged.place or merged.size):
-        return merged if not unnamed(merged) else None
+    other = merged.color is not None and merged.color not in colors
+    said = bool(merged.place or merged.size)
+    # candidates named by colour alone: a place or size said is judged on the segments
+    by_colour = all(c.place is None and c.size is None for c in R.objects)
+    if not fit and (other or (said and (denied or by_colour))):
+        return merged
     return None

@@ -696,7 +696,7 @@ class Contextualizer:
         # "which one do you mean, A or B?", "I don't see X — which one do you mean?"
         if obj is not None and (len(R.objects) >= 2 or (len(R.objects) == 1 and R.object is None)):
             # answer to "which one do you mean, the left green one or the right one?"
-            which = within_which(R, obj)
+            which = within_which(R, obj, denied=p.feedback == "No")
             if which is None:
                 return None
             return DialogAct(
