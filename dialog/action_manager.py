@@ -7,6 +7,10 @@ anaphora ("it", "the objects") when the segment was just mentioned. Acts from th
 objects by description; it resolves them to ids, asks "which one do you mean?" when a
 description fits two segments, re-prompts after input it did not understand and gives up
 gracefully after a few failures.
+
+Over 500 lines because it is one dialog state: referring, resolving and the clarifying
+questions (which one, not seen) read and change the same pending question, candidates and
+failures.
 """
 
 from __future__ import annotations

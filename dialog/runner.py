@@ -8,6 +8,9 @@ and the conversation loop between a dialog session and a scene analysis.
   during playback stops it (voice barge-in).
 - :class:`ThreadedRunner` runs incremental modules each on its own thread.
 - :func:`converse` is the dialog loop of Fig. 3.
+
+Over 500 lines because it is the one module of the dialog with threads: the readers, the
+channels and the loop that drives them share that machinery, kept in one place.
 """
 
 from __future__ import annotations
