@@ -33,6 +33,7 @@ __all__ = [
     "names_its_split",
     "partly_understood",
     "parts_of",
+    "placed_apart",
     "ref_key",
     "restated_count",
     "said_of_it",
@@ -60,6 +61,8 @@ class Parts:
     commanded: bool = False
     #: a relation said of "it"/"that"/"this" ("the blue one is in front of it")
     of_it: bool = False
+    #: the segments a relation places the object by ("… is sitting on the blue one")
+    related: list[ObjectRef] = field(default_factory=list)
 
 
 def parts_of(concepts: tuple[Concept, ...]) -> Parts:
@@ -74,6 +77,7 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
     of_them = False
     delta: int | None = None
     in_actions: list[ObjectRef] = []
+    related: list[ObjectRef] = []
     for c in concepts:
         said_fine = c.arg("object") if c.kind == "Correct" else None
         if said_fine is not None:  # "the green one is fine": not to be changed
@@ -99,6 +103,9 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
             num = c.value()
         elif c.isa("Relation"):
             relation = CONCEPT_RELATION[c.kind]
+            landmark = c.arg("b")
+            if landmark is not None:
+                related.append(concept_to_ref(as_object(landmark)))
         elif c.isa("Action"):
             action = c
             if c.arg("a") is not None:  # "the red one belongs with the green one"
@@ -122,6 +129,7 @@ def parts_of(concepts: tuple[Concept, ...]) -> Parts:
         of_them,
         delta,
         in_actions=in_actions,
+        related=related,
     )
 
 
@@ -181,6 +189,33 @@ def relates_to_it(p: Parts, act: DialogAct, R: DialogAct | None) -> bool:
     )
 
 
+def placed_apart(p: Parts, R: DialogAct | None) -> str | None:
+    """How an answer that places objects one by another answers ``R``: ``"no"`` (two objects
+    lie so: not one object, nor a split of the one asked), ``"ask"`` (what to change is not
+    known, or a yes contradicts it: the robot asks again) or None (no such answer, or a count
+    said decides it).
+
+    Two segments named ("the red one is sitting on the blue one") are a no to the merge of
+    those two, and with a no to a split proposal; anything else is asked again. To a merge
+    question a placement naming no other segment ("one is stacked on top of the other", "the
+    box is sitting on the can") is a no; with a yes or "one object", asked again.
+    """
+    if p.relation is None or p.count is not None or p.delta is not None or p.pair or R is None:
+        return None
+    action = p.action.kind if p.action is not None else None
+    merge_q = R.kind == ActKind.REQUEST_MERGE
+    if p.related:
+        named = [o for o in (*p.objects, *p.related) if o.ref != ANAPHORA]
+        pair = all(any(fits(o, a) for a in R.objects) for o in named)
+        if merge_q and pair and p.feedback != "Yes" and action in (None, "Separate"):
+            return "no"
+        split_q = R.kind == ActKind.REQUEST_RESEGMENT and len(R.objects) < 2 and R.relation is None
+        return "no" if split_q and p.feedback == "No" and action is None else "ask"
+    if merge_q and action in (None, "Merge"):
+        return "ask" if p.feedback == "Yes" or action == "Merge" else "no"
+    return None
+
+
 def names_its_split(p: Parts) -> bool:
     """Whether the answer says positively, of a segment it names, that it needs splitting
     ("the green one is wrong", "split the green one"), not only "it" or "them"."""
@@ -190,7 +225,9 @@ def names_its_split(p: Parts) -> bool:
     return about is not None and about.kind != "Anaphora"
 
 
-ORDINALS = frozenset({"first", "second"})
+#: "the first one" … "the last one": the candidate of a which question in the order named
+ORDER_SAID = {"first": 0, "second": 1, "third": 2, "fourth": 3, "last": -1}
+ORDINALS = frozenset(ORDER_SAID)
 
 
 def ref_key(o: ObjectRef) -> tuple[object, ...]:
@@ -304,19 +341,23 @@ def _denial_before_a_pair(interp: Interpretation) -> Interpretation:
     return replace(interp, concepts=concepts, spans=((start, end), *interp.spans[cut:]))
 
 
-def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
+def within_which(R: DialogAct, obj: ObjectRef, denied: bool = False) -> ObjectRef | None:
     """``obj`` as one of the candidates of "which one do you mean, …?" (their colour).
 
-    None when it does not single one out: it fits both ("the green one"), or none while
-    it names nothing else ("the one in the middle" of a left and a right one). A colour
-    no candidate has names another segment, kept as said. "The first / second one" is
-    the candidate the robot named first / second. Asked with one description the robot
+    None when it does not tell them apart: it fits all of them ("the green one"), or none
+    while it names nothing else ("the bigger one" of a left and a right one). Said after a
+    no (``denied``), one that fits none names another segment, kept with the candidates'
+    colour ("neither, the one in the middle": the middle green one, which the action
+    manager looks for among all segments); so is a place or size said of candidates the
+    robot named by colour alone ("the one on the left" of the yellow, the red and the
+    orange one: the action manager knows where each is). "The first / second … / last
+    one" is the candidate the robot named so. Asked with one description the robot
     does not see ("I don't see X — which one do you mean?"), any other reference is kept.
     """
     merged = copy.copy(obj)
     if len(R.objects) == 1:  # "I don't see X — which one do you mean?": any segment but X
         return None if same_description(merged, R.objects[0]) else merged
-    order = {"first": 0, "second": 1}.get(str(merged.place))
+    order = ORDER_SAID.get(str(merged.place))
     if order is not None and order < len(R.objects):
         # "the first one": the candidate the robot named first
         named = R.objects[order]
@@ -327,8 +368,12 @@ def within_which(R: DialogAct, obj: ObjectRef) -> ObjectRef | None:
     if merged.color is None and len(colors) == 1:
         merged.color = next(iter(colors))
     fit = [c for c in R.objects if fits(merged, c)]
-    if len(fit) == 1:
-        return merged
-    if not fit and merged.color is not None and merged.color not in colors:
+    if 0 < len(fit) < len(R.objects):
+        return merged  # one of them, or fewer to choose from (the action manager asks again)
+    other = merged.color is not None and merged.color not in colors
+    said = bool(merged.place or merged.size)
+    # candidates named by colour alone: a place or size said is judged on the segments
+    by_colour = all(c.place is None and c.size is None for c in R.objects)
+    if not fit and (other or (said and (denied or by_colour))):
         return merged
     return None

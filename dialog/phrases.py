@@ -40,6 +40,7 @@ def _in_words(n: int) -> str:
     return _TENS[tens - 2] + (f" {_NUMBER_WORDS[unit - 1]}" if unit else "")
 
 
+_BETWEEN = " ".join(f"[, {{{k}:Object}}]" for k in "cdefgh")
 _OBJ_HEAD = "segment | one | object | thing | box | part | item | piece | objects | ones"
 
 # Relation phrases: the part that is the subject ("one", "one of them", "the smaller one"),
@@ -56,16 +57,19 @@ _PART_NOUN = (
     " | stand | rim | knob | spout | sticker | wrapper | side"
 )
 _PART_HEAD = "one | box | object | thing | part | piece | block"
+# What a person calls an object they see ("the box is sitting on the can").
+_THING = "can | cup | mug | bottle | bowl | jar | tin | glass | carton | packet | box | ball | lid"
 _PART_SUBJECT = (
     f"one [of them | box | object | thing | part | piece | block]"
     f" | the ({_PART_WORD}) ({_PART_HEAD})"
-    f" | the ({_PART_HEAD}) (on | at | to) the ({_PART_WORD}) [side]"
+    f" | the ({_PART_HEAD}) (on | at | to) the ({_PART_WORD}) [side] | (the | a) ({_THING})"
 )
 _POSTURE = "is | are | sits | rests | lies | stands | was | leans | leaning | touches"
 _PLACED = "sitting | resting | lying | standing | placed | stacked | piled | put | set | located"
 _OTHER = (
     "(each other | one another | the other [one | box | object | thing | part | piece]"
-    f" | the ({_PART_WORD}) ({_PART_HEAD}) | another [one | box | object] | it | them)"
+    f" | the ({_PART_WORD}) ({_PART_HEAD}) | another [one | box | object] | it | them"
+    f" | (the | a) ({_THING}) | {{b:Object}})"  # b: a segment named ("… on the blue one")
 )
 
 
@@ -110,6 +114,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     _p("Middle", "(middle | center | centre)", weight=-0.1),
     _p("First", "(first | former)", weight=-0.1, generate=False, speech=False),
     _p("Second", "(second | latter)", weight=-0.1, generate=False, speech=False),
+    *(_p(k, k.lower(), weight=-0.1, generate=False, speech=False) for k in ("Third", "Fourth")),
+    _p("Last", "(last | final)", weight=-0.1, generate=False, speech=False),
     _p("OnTop", "(upper | top)", weight=-0.1, speech=False),
     _p("Biggest", "(biggest | largest | big | large | bigger | larger)", weight=-0.1),
     _p("Smallest", "(smallest | small | little | smaller | tiny)", weight=-0.1),
@@ -553,8 +559,9 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
     ),
     _p(
         "Split",
-        "(split | divide | separate | cut | break up) {object:Object} in {nobjects:Number}"
-        " [objects | parts | pieces | things]",
+        "(split | divide | separate | cut | break up) {object:Object} (in {nobjects:Number}"
+        " [objects | parts | pieces | things] | in half | (along | down | through) the middle"
+        " | vertically | horizontally | lengthwise)",  # how to cut it: the split, in two
         generate=False,
         speech=False,
     ),
@@ -734,7 +741,8 @@ DOMAIN_PHRASES: tuple[Phrase, ...] = (
         user=False,
     ),
     _p("AskRelation", "are the objects [+in {object:Object}] {relation:Relation}", user=False),
-    _p("AskWhich", "which one do you mean , {a:Object} or {b:Object}", user=False),
+    # up to eight candidates: the first (a), those between (c … h), the last (b)
+    _p("AskWhich", f"which one do you mean , {{a:Object}} {_BETWEEN} or {{b:Object}}", user=False),
     _p("AskMerge", "are {a:Object} and {b:Object} one object", user=False),
     _p("Hold", "okay , just wait a moment", user=False),
     _p("Thanks", "great , thank you", user=False),
