@@ -15,7 +15,8 @@
 - :mod:`dialog.action_manager` — dialog state, referring expressions, disambiguation.
 - :mod:`dialog.vocalizer` — robot acts → words.
 - :mod:`dialog.recognizer`, :mod:`dialog.speech_config`, :mod:`dialog.speech` — typed words,
-  pocketsphinx and its settings, espeak-ng;
+  pocketsphinx and its settings, espeak-ng; :mod:`dialog.fsg` — the speech grammar's
+  search graph determinised and minimised;
   :mod:`dialog.adapt` — per-speaker adaptation of the acoustic model (sphinxtrain);
   :mod:`dialog.recorded` — recorded audio in place of a microphone and a loudspeaker.
 - :mod:`dialog.iu`, :mod:`dialog.modules`, :mod:`dialog.payloads` — incremental units
@@ -40,6 +41,7 @@ __all__ = [
     "concepts",
     "console",
     "contextualizer",
+    "fsg",
     "grammar",
     "interpreter",
     "iu",

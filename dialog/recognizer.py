@@ -14,6 +14,7 @@ from __future__ import annotations
 import io
 import itertools
 import logging
+import math
 import re
 import tempfile
 import time
@@ -28,6 +29,7 @@ import numpy as np
 from bus.acts import ActKind
 from bus.errors import DeviceError, InputError
 from dialog.adapt import MllrAdapter
+from dialog.fsg import Fsg, minimal_fsg, read_fsg
 from dialog.grammar import DEFAULT_GRAMMAR, Grammar, tokenize
 from dialog.speech_config import SpeechConfig as SpeechConfig
 
@@ -265,6 +267,7 @@ class SpeechRecognizer:
                 settings.update(beam=c.choose_beam, pbeam=c.choose_beam)
             self._full_settings = dict(settings)
         self._grammars = _speech_grammars(grammar, sorted(prons), c)
+        self._minimal: dict[str, Fsg] = {}  # each search's minimal graph, made once
         self.jsgf = self._grammars[_FULL]
         self._states: dict[ActKind, str] = {
             act: act.value for act in EXPECTED_KINDS if act.value in self._grammars
@@ -310,15 +313,34 @@ class SpeechRecognizer:
 
         extra = {"mllr": str(mllr)} if mllr is not None else {}
         decoder = Decoder(**self._settings, **extra)
-        for name, jsgf in self._grammars.items():
-            decoder.add_jsgf_string(name, jsgf)
+        for name in self._grammars:
+            self._add_search(decoder, name)
         decoder.activate_search(_FULL)
         full = None
         if self._full_settings is not None:
             full = Decoder(**self._full_settings, **extra)
-            full.add_jsgf_string(_FULL, self.jsgf)
+            self._add_search(full, _FULL)
             full.activate_search(_FULL)
         return decoder, full
+
+    def _add_search(self, decoder: Decoder, name: str) -> None:
+        """Add the grammar search ``name`` to ``decoder``: the JSGF grammar, or with
+        :attr:`SpeechConfig.minimise_grammar` its minimal graph (:mod:`dialog.fsg`)."""
+        if not self.config.minimise_grammar:
+            decoder.add_jsgf_string(name, self._grammars[name])
+            return
+        got = self._minimal.get(name)
+        if got is None:
+            with tempfile.TemporaryDirectory(prefix="interseg-fsg-") as tmp:
+                path = Path(tmp) / "g.fsg"
+                decoder.parse_jsgf(self._grammars[name]).writefile(str(path))
+                got = minimal_fsg(*read_fsg(path.read_text()), push=self.config.fsg_push)
+            self._minimal[name] = got
+        start, final, trans = got
+        # create_fsg takes the probabilities as the search uses them: scaled by lw
+        lw = self.config.lw
+        edges = [(a, b, math.exp(-c * lw), *([w] if w else [])) for a, b, c, w in trans]
+        decoder.add_fsg(name, decoder.create_fsg(name, start, final, edges))
 
     def _use_decoders(self, decoders: tuple[Decoder, Decoder | None]) -> None:
         """Switch to other decoders, keeping the live cepstral mean and the search."""

@@ -136,6 +136,10 @@ class SpeechConfig:
             took the last word), the first of this many N-best entries that is a whole
             sentence replaces it (the N-best list repeats a sentence in several word
             timings, so a few dozen entries hold only a few sentences). 0 turns it off.
+        minimise_grammar: search each grammar's minimal deterministic graph
+            (:func:`dialog.fsg.minimal_fsg`: the same sentences and best costs) instead of
+            pocketsphinx's conversion of the JSGF grammar, whose null transitions and
+            per-rule states multiply the words and filler loops the search enters.
         prefix_weight: grammar weight of a yes / no said before a content phrase against
             1 for either alone (:meth:`dialog.grammar.Grammar.to_jsgf`); 0: unweighted.
     """
@@ -184,6 +188,8 @@ class SpeechConfig:
     mllr_wait: bool = True
     complete_nbest: int = 50
     prefix_weight: float = 0.0
+    minimise_grammar: bool = False
+    fsg_push: bool = True
 
     @classmethod
     def enrolled(cls) -> SpeechConfig:
