@@ -11,7 +11,8 @@
         [--mllr [--mllr-utterances N] [--mllr-min-score S] [--mllr-shift-only]
          [--mllr-weight W] [--mllr-max-utterances M]
          [--mllr-enrol]]
-        [--endpoint-snr R] [--endpoint-tail-snr R]
+        [--endpoint-snr R] [--endpoint-tail-snr R] [--[no-]minimise-grammar]
+        [--beam B] [--pbeam B] [--wbeam B] [--silprob P]
         # speech only, with ablations; sets: tuning, held-out, new-held-out, unexpected,
         # adapt-dev, fresh-voices, blind-noisy, blind-clean, tuning-noisy, adapt-dev-noisy
 
@@ -555,6 +556,16 @@ def main() -> int:
         help="speech: after the words start, only this many times the noise level ends them",
     )
     ap.add_argument("--noise-floor", type=float, default=SpeechConfig.noise_floor_rms)
+    ap.add_argument(
+        "--minimise-grammar",
+        action=argparse.BooleanOptionalAction,
+        default=SpeechConfig.minimise_grammar,
+        help="speech: search the grammars' minimal graphs (dialog.fsg)",
+    )
+    ap.add_argument("--beam", type=float, default=SpeechConfig.beam)
+    ap.add_argument("--pbeam", type=float, default=SpeechConfig.pbeam)
+    ap.add_argument("--wbeam", type=float, default=SpeechConfig.wbeam)
+    ap.add_argument("--silprob", type=float, default=SpeechConfig.silprob)
     ap.add_argument("--wip", type=float, default=SpeechConfig.wip)
     ap.add_argument("--lw", type=float, default=SpeechConfig.lw, help="speech: language weight")
     args = ap.parse_args()
@@ -578,6 +589,11 @@ def main() -> int:
                 endpoint_lead_s=args.endpoint_lead,
                 wip=args.wip,
                 lw=args.lw,
+                minimise_grammar=args.minimise_grammar,
+                beam=args.beam,
+                pbeam=args.pbeam,
+                wbeam=args.wbeam,
+                silprob=args.silprob,
                 choose_full=args.choose_full,
                 choose_margin=args.choose_margin,
                 choose_parallel=not args.choose_redecode,

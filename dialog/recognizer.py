@@ -159,6 +159,7 @@ def _decoder_settings(c: SpeechConfig, dict_path: Path) -> dict[str, object]:
         "wbeam": c.wbeam,
         "pbeam": c.pbeam,
         "wip": c.wip,
+        "silprob": c.silprob,
         "lw": c.lw,
         "fsgusefiller": c.fsgusefiller,
         "bestpath": c.bestpath,
@@ -313,20 +314,22 @@ class SpeechRecognizer:
 
         extra = {"mllr": str(mllr)} if mllr is not None else {}
         decoder = Decoder(**self._settings, **extra)
+        # a speaker's transform keeps the JSGF graphs its settings were chosen with
+        minimal = self.config.minimise_grammar and mllr is None
         for name in self._grammars:
-            self._add_search(decoder, name)
+            self._add_search(decoder, name, minimal)
         decoder.activate_search(_FULL)
         full = None
         if self._full_settings is not None:
             full = Decoder(**self._full_settings, **extra)
-            self._add_search(full, _FULL)
+            self._add_search(full, _FULL, minimal)
             full.activate_search(_FULL)
         return decoder, full
 
-    def _add_search(self, decoder: Decoder, name: str) -> None:
-        """Add the grammar search ``name`` to ``decoder``: the JSGF grammar, or with
-        :attr:`SpeechConfig.minimise_grammar` its minimal graph (:mod:`dialog.fsg`)."""
-        if not self.config.minimise_grammar:
+    def _add_search(self, decoder: Decoder, name: str, minimal: bool) -> None:
+        """Add the grammar search ``name`` to ``decoder``: the JSGF grammar, or its minimal
+        graph (:mod:`dialog.fsg`, :attr:`SpeechConfig.minimise_grammar`)."""
+        if not minimal:
             decoder.add_jsgf_string(name, self._grammars[name])
             return
         got = self._minimal.get(name)

@@ -16,7 +16,8 @@ class SpeechConfig:
 
     Attributes:
         beam: main pruning beam (smaller is faster, less accurate).
-        wbeam: word-exit beam.
+        wbeam: word-exit beam (1e-34: chosen on the development voices with the minimal
+            grammar graphs, :attr:`minimise_grammar`; 7e-29 before them).
         pbeam: phone-transition beam.
         wip: word insertion penalty (lower: fewer spurious short words at the ends).
         lw: language weight, the grammar's log probabilities scaled by it against the
@@ -139,13 +140,23 @@ class SpeechConfig:
         minimise_grammar: search each grammar's minimal deterministic graph
             (:func:`dialog.fsg.minimal_fsg`: the same sentences and best costs) instead of
             pocketsphinx's conversion of the JSGF grammar, whose null transitions and
-            per-rule states multiply the words and filler loops the search enters.
+            per-rule states multiply the words and filler loops the search enters (on: the
+            real-time factor falls about threefold, clean and noisy). A speaker's MLLR
+            transform (:attr:`mllr`) is decoded with the JSGF graphs, as its settings were
+            chosen.
+        silprob: probability of the silence the grammar search may insert between words
+            and at the ends (pocketsphinx's ``-silprob``: 0.005). 0.1 because with the
+            minimal graphs the quiet after a short answer was heard as a word ("yes" as
+            "yes it").
+        fsg_push: with ``minimise_grammar``, move each sentence's grammar cost towards its
+            first words (:func:`dialog.fsg.minimal_fsg`); off, the costs stay where the
+            determinisation put them.
         prefix_weight: grammar weight of a yes / no said before a content phrase against
             1 for either alone (:meth:`dialog.grammar.Grammar.to_jsgf`); 0: unweighted.
     """
 
     beam: float = 1e-48
-    wbeam: float = 7e-29
+    wbeam: float = 1e-34
     pbeam: float = 1e-48
     wip: float = 0.1
     lw: float = 6.5
@@ -188,8 +199,9 @@ class SpeechConfig:
     mllr_wait: bool = True
     complete_nbest: int = 50
     prefix_weight: float = 0.0
-    minimise_grammar: bool = False
+    minimise_grammar: bool = True
     fsg_push: bool = True
+    silprob: float = 0.1
 
     @classmethod
     def enrolled(cls) -> SpeechConfig:
