@@ -251,6 +251,13 @@ def wrench_over_time(
     return png_bytes(fig)
 
 
+def _spent(scene: dict[str, Any]) -> int:
+    """The pushes a scene spent, as the after-push lines count them: its push attempts (the
+    budget's count; ``pushes`` in a record without them)."""
+    n = scene.get("push_attempts")
+    return int(scene["pushes"] if n is None else n)
+
+
 def plot_after_push(
     scenes: list[dict[str, Any]], total: dict[str, Any], path: Path, segmented_f: float = 0.75
 ) -> None:
@@ -283,7 +290,7 @@ def plot_after_push(
         jitter = np.linspace(-0.08, 0.08, len(done)) if len(done) > 1 else np.zeros(1)
         h.append(
             ax.scatter(
-                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
+                [_spent(s) + j for s, j in zip(done, jitter, strict=True)],
                 [100 * s["segmented"] / s["objects"] if s["objects"] else 0 for s in done],
                 marker="o",
                 facecolors="none",
@@ -294,7 +301,7 @@ def plot_after_push(
         )
         h.append(
             ax_f.scatter(
-                [s["pushes"] + j for s, j in zip(done, jitter, strict=True)],
+                [_spent(s) + j for s, j in zip(done, jitter, strict=True)],
                 [s["overlap_f"] for s in done],
                 marker="x",
                 color="tab:orange",

@@ -2,9 +2,11 @@
 measures of one segmentation.
 
 ``metrics.json`` holds at least ``{"objects": n, "segmented": k, "overlap_f": f, "pushes": p,
-"push_attempts": a, "questions": q, "seconds": s}`` (``pushes``: pushes that moved the object;
-``push_attempts``: pushes the arm began, the budget's count, which also holds those that met
-something on the way down or were stopped): an object counts as segmented when the segment
+"pushes_made": h, "push_attempts": a, "questions": q, "seconds": s}`` (``pushes``: pushes that
+moved something, their analysis accepted a motion of the pushed object or another;
+``pushes_made``: pushes the hand made, also those that moved nothing; ``push_attempts``: pushes
+the arm began, the budget's count, which also holds those that met something on the way down
+or were stopped): an object counts as segmented when the segment
 matched to it (Hungarian matching on overlap F, :mod:`perception.metrics`) has overlap F ≥ 0.75
 on the final frame's ground-truth labels.
 """
@@ -94,22 +96,26 @@ def compute_metrics(
     n_objects: int | None = None,
     segmented_f: float = 0.75,
     push_attempts: int | None = None,
+    pushes_made: int | None = None,
 ) -> dict[str, Any]:
     """The run's metrics (see the module docstring); ground truth may be missing (real runs).
 
     Args:
         labels: (H, W) final segmentation.
         gt: (H, W) ground-truth object labels of the same frame (``None``: unknown).
-        pushes, questions, seconds: what the run spent (``pushes``: those that moved the
-            object).
+        pushes, questions, seconds: what the run spent (``pushes``: those that moved
+            something).
         n_objects: objects in the scene (default: those visible in ``gt``); invisible ones
             count as not segmented.
         segmented_f: the F an object's segment needs.
-        push_attempts: pushes the arm began (default: ``pushes``).
+        push_attempts: pushes the arm began (default: ``pushes_made``).
+        pushes_made: pushes the hand made (default: ``pushes``).
     """
+    made = int(pushes if pushes_made is None else pushes_made)
     out: dict[str, Any] = {
         "pushes": int(pushes),
-        "push_attempts": int(pushes if push_attempts is None else push_attempts),
+        "pushes_made": made,
+        "push_attempts": int(made if push_attempts is None else push_attempts),
         "questions": int(questions),
         "seconds": round(float(seconds), 2),
     }

@@ -36,7 +36,7 @@ from behaviours.run_watch import (
     send_arm_home,
 )
 from behaviours.signals import what_interrupted
-from behaviours.steps import SceneState, pushes_made
+from behaviours.steps import SceneState, pushes_made, pushes_moved
 from behaviours.trees import PUSH_NAME, create_root
 from bus.errors import IntersegError
 from bus.keys import Node, key
@@ -374,12 +374,13 @@ def _write_report(
     metrics = compute_metrics(
         labels,
         gt,
-        pushes_made(list(get(bbk.PUSH_EVENTS, []))),
+        pushes_moved(list(get(bbk.PUSH_EVENTS, []))),
         int(get(bbk.QUESTIONS, 0)),
         time.monotonic() - started,
         n_objects,
         cfg.segmented_f,
         push_attempts=int(get(bbk.PUSHES, 0)),
+        pushes_made=pushes_made(list(get(bbk.PUSH_EVENTS, []))),
     )
     metrics["verdict"] = str(get(bbk.VERDICT, ""))
     try:

@@ -256,6 +256,7 @@ def _take_stock(name: str = "Take stock") -> Behaviour:
             bbk.GIVEN_UP,
             bbk.PUSH_ATTEMPTS,
             bbk.ROUND,
+            bbk.PUSH_EVENTS,  # the verdict says the push attempts that moved nothing
         ),
         writes=(bbk.VERDICT,),
     )

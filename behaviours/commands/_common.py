@@ -388,10 +388,14 @@ def serve_viewer(view: ViewerState, port_: int, flag: str) -> ViewerServer:
         raise InputError(f"{flag} {port_}: port {port_} on 127.0.0.1 {why}") from None
 
 
-def pushes_words(pushes: int, attempts: int | None) -> str:
-    """``4 pushes (6 attempts)``: the pushes that moved the object, and the attempts when
-    some did not."""
-    made = counted(pushes, "push")
-    if attempts is None or attempts == pushes:
-        return made
-    return f"{made} ({counted(attempts, 'attempt')})"
+def pushes_words(pushes: int, attempts: int | None, made: int | None = None) -> str:
+    """``4 pushes (1 more moved nothing; 6 attempts)``: the pushes that moved something, then
+    those the hand made that moved nothing (``made``: pushes made) and the attempts, when
+    there were more."""
+    out = counted(pushes, "push")
+    notes = []
+    if made is not None and made > pushes:
+        notes.append(f"{made - pushes} more moved nothing")
+    if attempts is not None and attempts != (pushes if made is None else max(made, pushes)):
+        notes.append(counted(attempts, "attempt"))
+    return out + (f" ({'; '.join(notes)})" if notes else "")

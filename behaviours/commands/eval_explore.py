@@ -9,8 +9,9 @@ K+1, …, see :func:`sim.random_scenes.random_scene`) or scene files (``--scenes
 
 Per scene it reports the run's own metrics (``metrics.json``): objects, segmented (the final
 segment matched to an object has overlap F ≥ ``segmented_f``, 0.75), overlap F, pushes (those
-that moved the object) and push attempts (the budget's count: also those that met something on
-the way down or were stopped), questions, verdict; ``seconds``: the wait from the tree's first
+that moved something: their analysis accepted a motion), pushes made (also those that moved
+nothing) and push attempts (the budget's count: also those that met something on the way down
+or were stopped), questions, verdict; ``seconds``: the wait from the tree's first
 step to its report written (``run_seconds`` before the report, ``report_seconds`` writing it;
 the report is always written, in a temporary folder without ``--report``, as ``interseg
 explore`` writes it), ``wall_seconds`` the whole command's wait for the scene with the start-up
@@ -286,6 +287,7 @@ def explore_scene(
         "segmented": int(m["segmented"]),
         "overlap_f": float(m["overlap_f"]),
         "pushes": int(m["pushes"]),
+        "pushes_made": int(m.get("pushes_made", m["pushes"])),
         "push_attempts": int(m.get("push_attempts", m["pushes"])),
         "questions": int(m["questions"]),
         "seconds": round(float(m["seconds"]) + result.report_s, 2),
@@ -322,6 +324,7 @@ def failed_scene(job: SceneJob, exc: BaseException, wall_s: float) -> dict[str, 
         "segmented": 0,
         "overlap_f": None,
         "pushes": None,
+        "pushes_made": None,
         "push_attempts": None,
         "questions": None,
         "seconds": None,
@@ -405,6 +408,7 @@ def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     done_objects = sum(s["objects"] for s in done)
     pushes = sum(s["pushes"] for s in done)
     attempts = sum(int(s.get("push_attempts", s["pushes"])) for s in done)
+    made = sum(int(s.get("pushes_made", s["pushes"])) for s in done)
     return {
         "scenes": len(scenes),
         "scenes_interrupted": len(stopped),
@@ -416,6 +420,8 @@ def totals(scenes: list[dict[str, Any]]) -> dict[str, Any]:
         "overlap_f_mean": _mean([s["overlap_f"] for s in done]),
         "pushes": pushes,
         "pushes_per_object": pushes / done_objects if done_objects else None,
+        "pushes_made": made,
+        "pushes_made_per_object": made / done_objects if done_objects else None,
         "push_attempts": attempts,
         "push_attempts_per_object": attempts / done_objects if done_objects else None,
         "questions": sum(s["questions"] for s in done),
@@ -442,7 +448,7 @@ def _line(s: dict[str, Any]) -> str:
         return f"FAILED after {s['wall_seconds']:.1f} s: {s['error']}"
     return (
         f"{s['segmented']} of {s['objects']} segmented, overlap F {s['overlap_f']:.3f}, "
-        f"{pushes_words(s['pushes'], s.get('push_attempts'))}, "
+        f"{pushes_words(s['pushes'], s.get('push_attempts'), s.get('pushes_made'))}, "
         f"{counted(s['questions'], 'question')}, "
         f"{s['seconds']:.1f} s (of which the report {s.get('report_seconds', 0.0):.1f}; "
         f"wall {s['wall_seconds']:.1f} s with the start-up): {s['verdict']}"
@@ -576,10 +582,12 @@ def _total_line(total: dict[str, Any]) -> str:
         + f"): {total['segmented']} of {counted(total['objects'], 'object')} segmented"
         + (f" ({100 * share:.0f} %)" if share is not None else "")
         + (f", mean overlap F {f_mean:.3f}" if f_mean is not None else "")
-        + (f", {per_obj:.2f} pushes per object" if per_obj is not None else "")
+        + (f", {per_obj:.2f} pushes per object that moved something" if per_obj is not None else "")
         + (
-            f" ({total['push_attempts_per_object']:.2f} attempts)"
+            f" ({total['pushes_made_per_object']:.2f} made, "
+            f"{total['push_attempts_per_object']:.2f} attempts)"
             if total.get("push_attempts_per_object") is not None
+            and total.get("pushes_made_per_object") is not None
             and total["push_attempts"] != total["pushes"]
             else ""
         )

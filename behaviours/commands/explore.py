@@ -225,7 +225,8 @@ def print_outcome(result: RunResult) -> None:
     if m.get("ground_truth"):
         print(
             f"segmented {m['segmented']} of {counted(m['objects'], 'object')}, "
-            f"overlap F {m['overlap_f']:.3f}, {pushes_words(m['pushes'], m.get('push_attempts'))}, "
+            f"overlap F {m['overlap_f']:.3f}, "
+            f"{pushes_words(m['pushes'], m.get('push_attempts'), m.get('pushes_made'))}, "
             f"{counted(m['questions'], 'question')}, {m['seconds']:.1f} s"
             + (f" and the report {result.report_s:.1f} s" if result.report_s else "")
         )

@@ -4,11 +4,12 @@ to ask or push."""
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 from behaviours import blackboard as bbk
 from behaviours.leaves import Board, StepFailed
-from behaviours.steps.state import board_cfg, board_get, board_scene
+from behaviours.steps.state import SceneState, board_cfg, board_get, board_scene
 from bus.acts import ActKind, DialogAct
 from bus.wording import counted
 
@@ -56,32 +57,116 @@ def push_budget_words(b: BudgetConfig) -> str:
     return f"≤ {counted(b.pushes_per_segment, 'push')} a segment (≤ {b.push_cap})"
 
 
+#: Why a segment is confident, as the log says it (``/rank/confident``'s values).
+CONFIDENT_WORDS = {
+    "pushed": "verified by a push",
+    "ranker": "trusted by the ranker",
+    "person": "confirmed by the person",
+}
+
+
+def set_aside(
+    sid: int,
+    confident: Mapping[int, str],
+    given_up: Iterable[int],
+    attempts: Mapping[int, int],
+    most: int,
+) -> str:
+    """Why segment ``sid`` is no longer in question ("" when it is): confident (and why),
+    given up, or aimed at by ``most`` pushes already (``attempts``: {segment: pushes aimed at
+    it}; ``most`` < 1: no such bound, as with a person in the loop)."""
+    if sid in confident:
+        why = confident[sid]
+        return CONFIDENT_WORDS.get(why, f"confident ({why})")
+    if sid in set(given_up):
+        return "given up"
+    n = int(attempts.get(sid, 0))
+    if most >= 1 and n >= most:
+        return f"aimed at by {counted(n, 'push')} already"
+    return ""
+
+
+def in_question(
+    ranking: Sequence[tuple[int, float]],
+    confident: Mapping[int, str],
+    given_up: Iterable[int],
+    attempts: Mapping[int, int],
+    most: int,
+) -> tuple[list[tuple[int, float]], list[tuple[int, float, str]]]:
+    """The ranked segments still in question, most doubtful first, and those set aside
+    (:func:`set_aside`) as ``(id, p_wrong, why)`` in the ranking's order: one rule for the
+    ranking's line, the target picked and the stock taken."""
+    given = list(given_up)
+    left: list[tuple[int, float]] = []
+    aside: list[tuple[int, float, str]] = []
+    for i, p in ranking:
+        why = set_aside(i, confident, given, attempts, most)
+        if why:
+            aside.append((i, p, why))
+        else:
+            left.append((i, p))
+    return left, aside
+
+
+def _question_board(
+    bb: Board,
+) -> tuple[list[tuple[int, float]], list[tuple[int, float, str]]]:
+    cfg = board_cfg(bb)
+    attempts = {} if cfg.person else dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
+    return in_question(
+        board_get(bb, bbk.RANKING, []) or [],
+        board_get(bb, bbk.CONFIDENT, {}) or {},
+        board_get(bb, bbk.GIVEN_UP, []) or [],
+        attempts,
+        0 if cfg.person else cfg.budget.pushes_per_segment,
+    )
+
+
 def uncertain(bb: Board) -> list[tuple[int, float]]:
     """Ranked segments that are neither confident nor given up, nor — with nobody to ask —
     pushed ``budget.pushes_per_segment`` times already (pushes aimed at a segment that moved
     something else, a neighbour, each count: an object too small or too boxed in to push is
     not pushed on and on)."""
-    confident = board_get(bb, bbk.CONFIDENT, {}) or {}
-    given_up = set(board_get(bb, bbk.GIVEN_UP, []) or [])
-    cfg = board_cfg(bb)
-    attempts = {} if cfg.person else dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
-    most = cfg.budget.pushes_per_segment
-    return [
-        (i, p)
-        for i, p in (board_get(bb, bbk.RANKING, []) or [])
-        if i not in confident and i not in given_up and attempts.get(i, 0) < most
-    ]
+    return _question_board(bb)[0]
+
+
+def _aside_words(st: SceneState, aside: list[tuple[int, float, str]], top: float) -> str:
+    """`` (more doubtful but set aside: segment 4 (blue) (0.62) verified by a push)`` for the
+    segments set aside that rank above ``top`` (at most three named); "" when none does."""
+    above = [(i, p, why) for i, p, why in aside if p > top]
+    if not above:
+        return ""
+    named = "; ".join(f"{st.describe(i)} ({p:.2f}) {why}" for i, p, why in above[:3])
+    if len(above) > 3:
+        named += f"; {counted(len(above) - 3, 'more segment')}"
+    return f" (more doubtful but set aside: {named})"
+
+
+def doubt_words(bb: Board) -> str:
+    """The ranking as the log says it: the most doubtful segment still in question (the one
+    the next round picks, :func:`pick_target`) and the more doubtful ones set aside, with
+    why; ``nothing in question`` when none is left."""
+    st = board_scene(bb)
+    left, aside = _question_board(bb)
+    if not left:
+        return "nothing in question" + _aside_words(st, aside, -1.0)
+    i, p = left[0]
+    return f"most doubtful in question: {st.describe(i)}, p(wrong) = {p:.2f}" + _aside_words(
+        st, aside, p
+    )
 
 
 def pick_target(bb: Board) -> str:
-    """The most doubtful segment that is neither confident nor given up → ``/rank/target``."""
+    """The most doubtful segment still in question (:func:`in_question`) → ``/rank/target``;
+    says the more doubtful ones set aside, and why."""
     bb.set(bbk.ROUND, int(board_get(bb, bbk.ROUND, 0) or 0) + 1, overwrite=True)
-    left = uncertain(bb)
+    left, aside = _question_board(bb)
     if not left:
         raise StepFailed("no uncertain segment left")
     sid, p = left[0]
     bb.set(bbk.TARGET, sid, overwrite=True)
-    return f"{board_scene(bb).describe(sid)}, p(wrong) = {p:.2f}"
+    st = board_scene(bb)
+    return f"{st.describe(sid)}, p(wrong) = {p:.2f}" + _aside_words(st, aside, p)
 
 
 def _target_p(bb: Board) -> float:

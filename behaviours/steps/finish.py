@@ -10,6 +10,7 @@ from behaviours import blackboard as bbk
 from behaviours.config import AppConfig
 from behaviours.leaves import Board, Call, StepFailed
 from behaviours.steps.decide import push_budget, uncertain
+from behaviours.steps.push import pushes_moved
 from behaviours.steps.state import SceneState, board_cfg, board_get, board_scene, pushed_object
 from bus.keys import Node
 from bus.manipulation_msgs import PushOutcome, PushStatus
@@ -86,7 +87,7 @@ def take_stock(bb: Board) -> str:
     elif not left:
         verdict = "nothing left to try"
     elif pushes >= push_budget(bb) and not can_still_ask:
-        verdict = f"budget spent: {counted(pushes, 'push')}, {counted(questions, 'question')}"
+        verdict = f"budget spent: {_spent_words(bb, pushes)}, {counted(questions, 'question')}"
     elif elapsed >= cfg.budget.max_seconds:
         verdict = f"out of time ({elapsed:.0f} s)"
     elif int(board_get(bb, bbk.ROUND, 0) or 0) >= cfg.budget.max_rounds:
@@ -94,6 +95,15 @@ def take_stock(bb: Board) -> str:
     bb.set(bbk.VERDICT, verdict, overwrite=True)
     n = len(left)
     return verdict or f"{n} uncertain segment{'' if n == 1 else 's'} left"
+
+
+def _spent_words(bb: Board, attempts: int) -> str:
+    """``6 pushes`` when every push attempt moved something, else ``6 push attempts, 4
+    of them moved something``."""
+    moved = pushes_moved(list(board_get(bb, bbk.PUSH_EVENTS, []) or []))
+    if moved == attempts:
+        return counted(attempts, "push")
+    return f"{counted(attempts, 'push attempt')}, {moved} of them moved something"
 
 
 def done(bb: Board) -> tuple[bool, str]:

@@ -11,6 +11,7 @@ import numpy as np
 from behaviours import blackboard as bbk
 from behaviours.config import AppConfig
 from behaviours.leaves import Board, Call, StepFailed
+from behaviours.steps.decide import doubt_words
 from behaviours.steps.state import (
     PUSHED,
     SEG_WRITES,
@@ -352,8 +353,7 @@ def rank_call(cfg: AppConfig) -> Call:
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         if not ranking:
             return "no segment to rank"
-        i, p = ranking[0]
-        return f"most doubtful: {st.describe(i)}, p(wrong) = {p:.2f}; {len(confident)} confident"
+        return f"{doubt_words(bb)}; {len(confident)} confident"
 
     return Call(
         Node.PERCEPTION,
@@ -362,6 +362,7 @@ def rank_call(cfg: AppConfig) -> Call:
         request,
         on_reply,
         cfg.timeouts.rank_s,
-        reads=(bbk.SEGMENTATION, bbk.CONFIDENT),
+        # (what is still in question: the round's pick, said in the same words)
+        reads=(bbk.SEGMENTATION, bbk.CONFIDENT, bbk.GIVEN_UP, bbk.PUSH_ATTEMPTS, bbk.CONFIG),
         writes=(bbk.RANKING, bbk.CONFIDENT, bbk.RANKER_TRUSTED),
     )

@@ -28,7 +28,7 @@ from bus.perception_msgs import (
     PushTrackReply,
     PushTrackRequest,
 )
-from bus.wording import prefixed
+from bus.wording import counted, prefixed
 from manipulation.push_ask import PushMemory
 
 
@@ -167,7 +167,7 @@ def has_pushed(out: PushOutcome) -> bool:
 
 
 def pushes_made(events: list[Any]) -> int:
-    """How many of the run's push events (``/push/events``) moved the object (as
+    """How many of the run's push events (``/push/events``) the hand made (as
     :func:`has_pushed`); the budget's count (``/budget/pushes``) also holds the pushes that met
     something on the way down or were stopped."""
     return sum(
@@ -179,6 +179,35 @@ def pushes_made(events: list[Any]) -> int:
             or (e.get("status") == PushStatus.FAILED.value and e.get("stage") in PUSHED_STAGES)
         )
     )
+
+
+def moved_something(event: Any) -> bool:
+    """Whether a push event's analysis accepted a motion: of the pushed object (``moved``) or
+    of another object (``accepted`` hypotheses); a push the hand made that moved nothing, or
+    one not analysed, did not."""
+    if not isinstance(event, dict):
+        return False
+    return bool(event.get("moved")) or int(event.get("accepted") or 0) > 0
+
+
+def pushes_moved(events: list[Any]) -> int:
+    """How many of the run's push events moved something (:func:`moved_something`): the
+    run's ``pushes``."""
+    return sum(1 for e in events if moved_something(e))
+
+
+def pushes_tally(events: list[Any], attempts: int) -> str:
+    """``2 of 3 pushes so far moved something (1 moved nothing; 4 attempts)``: the run's
+    pushes as the log says them, from its push events and the budget's count (``attempts``)."""
+    made = pushes_made(events)
+    moved = pushes_moved(events)
+    out = f"{moved} of {counted(made, 'push')} so far moved something"
+    notes = []
+    if made > moved:
+        notes.append(f"{made - moved} moved nothing")
+    if attempts > made:
+        notes.append(counted(attempts, "attempt"))
+    return out + (f" ({'; '.join(notes)})" if notes else "")
 
 
 def _count_push(bb: Board, target: int, out: PushOutcome) -> None:
@@ -391,10 +420,14 @@ def track_call(cfg: AppConfig) -> Call:
                 "verified": reply.verified,
                 "n_verified": reply.n_verified,
                 "motion_m": round(reply.motion_m, 3),
+                "changed": reply.changed,
+                "accepted": reply.accepted,
                 "analysis": reply.message,
             }
             bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
-        return f"{reply.message} ({reply.seconds:.1f} s)"
+        tally = pushes_tally(events, int(board_get(bb, bbk.PUSHES, 0) or 0))
+        nothing = "" if moved_something(events[-1] if events else None) else "moved nothing; "
+        return f"{reply.message} ({reply.seconds:.1f} s); {nothing}{tally}"
 
     return Call(
         Node.PERCEPTION,

@@ -54,6 +54,7 @@ __all__ = [
     "out_of_reach",
     "pin_colours",
     "print_summary",
+    "push_tally",
     "ratio_fp",
     "recognised",
     "recognition_trials",
@@ -67,6 +68,7 @@ __all__ = [
     "start_on_object",
     "summarise",
     "table_one_scenes",
+    "tally_line",
     "without_objects",
 ]
 
@@ -97,6 +99,7 @@ _WHERE = {
     "pin_colours": "table_one",
     "print_summary": "command",
     "progress_line": "command",
+    "push_tally": "results",
     "ratio_fp": "frames",
     "recognised": "table_one",
     "recognition_trials": "table_one",
@@ -109,6 +112,7 @@ _WHERE = {
     "started_line": "command",
     "summarise": "results",
     "table_one_scenes": "table_one",
+    "tally_line": "command",
     "without_objects": "table_one",
 }
 

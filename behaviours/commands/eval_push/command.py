@@ -8,6 +8,7 @@ import argparse
 import dataclasses
 import json
 import time
+from typing import Any
 
 from behaviours.commands._common import output_dir, output_file
 from behaviours.commands.eval_push.episode import (
@@ -128,21 +129,35 @@ def _write(options: EvalPushConfig, result: EvalPushResult) -> None:
     options.json.write_text(json.dumps(result.to_json(), indent=2, default=float))
 
 
+def tally_line(details: dict[str, Any]) -> str:
+    """``pushes: 30 made of 36 tried; 4 refused as out of reach (s/2 box push 2, …); 2 not
+    made otherwise (s/3 can push 3: contact …)``: what the figures above are of."""
+    out = f"pushes: {details['pushes_made']} made of {details['pushes_tried']} tried"
+    far, other = details["out_of_reach"], details["not_made"]
+    if far:
+        out += f"; {len(far)} refused as out of reach ({', '.join(far)})"
+    if other:
+        out += f"; {len(other)} not made otherwise ({'; '.join(other)})"
+    return out + ("; a push not made is not scored" if far or other else "")
+
+
 def print_summary(result: EvalPushResult) -> None:
     """The summary on stdout."""
     for r in result.per_push:
         print(
             f"push {r.push}: segmentation ratio {r.segmentation_ratio:.3f}, "
-            f"false positive rate {r.false_positive_rate:.3f}"
+            f"false positive rate {r.false_positive_rate:.3f} (n={r.n} objects pushed "
+            f"{counted(r.push, 'time')})"
         )
     d = result.details
-    if d["out_of_reach"]:
+    print(tally_line(d))
+    if d["out_of_reach_trials"]:
         last = d["per_push_all_objects"][-1]
         print(
-            f"{len(d['out_of_reach'])} object trial(s) out of every arm's reach, never pushed "
-            f"and left out above: {', '.join(d['out_of_reach'])}; counted as 0, push "
-            f"{last['push']} would be {last['segmentation_ratio']:.3f} / "
-            f"{last['false_positive_rate']:.3f}"
+            f"{len(d['out_of_reach_trials'])} object trial(s) out of every arm's reach, never "
+            f"pushed and left out above: {', '.join(d['out_of_reach_trials'])}; with every "
+            f"push not made counted as 0, push {last['push']} would be "
+            f"{last['segmentation_ratio']:.3f} / {last['false_positive_rate']:.3f}"
         )
     reloc = (
         f"relocalisation success {result.relocalisation_success:.3f} (n={d['n_relocalisations']})"

@@ -27,7 +27,7 @@ class PushRow:
         segmentation_ratio: share of the object's pixels the segmentation covers (0-1).
         false_positive_rate: share of the segmentation not on the object (0-1).
         status: the push's outcome (``pushed…``, refused, stopped on contact, no hypothesis).
-        out_of_reach: refused, every try, as beyond the arms' reach (``None``: no push made).
+        out_of_reach: refused, every try, as beyond the arms' reach (``None``: no push tried).
         changed: whether the analysis saw the scene change.
         seconds: how long the analysis took.
         object_moved_m: how far the object truly moved.
@@ -58,6 +58,7 @@ class PushRow:
                 ("false_positive_rate", self.false_positive_rate),
                 ("status", self.status),
                 ("out_of_reach", self.out_of_reach),
+                ("made", self.made),
                 ("changed", self.changed),
                 ("seconds", self.seconds),
                 ("object_moved_m", self.object_moved_m),
@@ -66,6 +67,12 @@ class PushRow:
                 ("relocalised_o3d", self.relocalised_o3d),
             ]
         )
+
+    @property
+    def made(self) -> bool:
+        """Whether the hand made the push (status ``pushed…``, and not refused as out of
+        reach): only such a push is scored as one of Fig. 6's pushes."""
+        return str(self.status).startswith("pushed") and not self.out_of_reach
 
 
 @dataclass
@@ -94,6 +101,12 @@ class ObjectTrial:
     def out_of_reach(self) -> bool:
         """Whether every push was refused as beyond the arms' reach (see :func:`out_of_reach`)."""
         return bool(self.per_push) and all(bool(r.out_of_reach) for r in self.per_push)
+
+    @property
+    def made(self) -> list[PushRow]:
+        """The pushes the hand made (:attr:`PushRow.made`), in order: its first, second, …
+        push of Fig. 6."""
+        return [r for r in self.per_push if r.made]
 
     def to_json(self) -> dict[str, Any]:
         """The trial as JSON (fields that are ``None`` left out)."""
@@ -199,20 +212,42 @@ def out_of_reach(per_push: Sequence[Mapping[str, Any]]) -> bool:
     return bool(per_push) and all(r.get("out_of_reach", False) for r in per_push)
 
 
-def fig6_points(objects: Sequence[ObjectTrial], pushes: int) -> list[Fig6Point]:
-    """Mean segmentation ratio and false-positive rate after each push over ``objects``."""
+def fig6_points(
+    objects: Sequence[ObjectTrial], pushes: int, missing_as_zero: bool = False
+) -> list[Fig6Point]:
+    """Mean segmentation ratio and false-positive rate after each push the hand made over
+    ``objects``: point k is each object's row after its k-th made push (a refused push is no
+    push and is not scored); an object made fewer is left out of it, or, with
+    ``missing_as_zero``, counted as ratio 0 and false-positive rate 0."""
     out = []
     for k in range(pushes):
-        rs = [o.per_push[k] for o in objects if len(o.per_push) > k]
-        out.append(
-            Fig6Point(
-                k + 1,
-                _mean([r.segmentation_ratio for r in rs]),
-                _mean([r.false_positive_rate for r in rs]),
-                len(rs),
-            )
-        )
+        rs = [o.made[k] for o in objects if len(o.made) > k]
+        n_zero = sum(1 for o in objects if len(o.made) <= k) if missing_as_zero else 0
+        ratios = [r.segmentation_ratio for r in rs] + [0.0] * n_zero
+        fps = [r.false_positive_rate for r in rs] + [0.0] * n_zero
+        out.append(Fig6Point(k + 1, _mean(ratios), _mean(fps), len(ratios)))
     return out
+
+
+def push_tally(objects: Sequence[ObjectTrial]) -> dict[str, Any]:
+    """How many pushes were tried (every row but those of a trial without a hypothesis),
+    made (:attr:`PushRow.made`) and not made; each push refused as beyond every arm's reach
+    (``out_of_reach``) and each other push not made, with its status (``not_made``), as
+    ``scene/label name push k``."""
+    tried = [(o, r) for o in objects for r in o.per_push if r.status != "no hypothesis"]
+
+    def name(o: ObjectTrial, r: PushRow) -> str:
+        return f"{o.scene}/{o.label} {o.name or ''}".strip() + f" push {r.push}"
+
+    return {
+        "pushes_tried": len(tried),
+        "pushes_made": sum(1 for _, r in tried if r.made),
+        "pushes_not_pushed": sum(1 for _, r in tried if not r.made),
+        "out_of_reach": [name(o, r) for o, r in tried if r.out_of_reach],
+        "not_made": [
+            f"{name(o, r)}: {r.status}" for o, r in tried if not r.made and not r.out_of_reach
+        ],
+    }
 
 
 def _mean(xs: Sequence[float | bool]) -> float:
@@ -225,8 +260,10 @@ def _median(xs: Sequence[float]) -> float:
 
 def summarise(rows: Collected, pushes: int, wall_s: float, free_running: bool) -> EvalPushResult:
     """The result from the rows collected so far, of ``pushes`` per trial, after ``wall_s``
-    seconds (objects out of the arms' reach are left out of the means and listed;
-    ``details.per_push_all_objects`` counts them as 0)."""
+    seconds: Fig. 6 over the pushes made (:func:`fig6_points`; objects out of the arms' reach
+    left out and listed in ``out_of_reach_trials``; ``details.per_push_all_objects`` counts
+    every trial, a push not made as 0) and the pushes tried, made and not made
+    (:func:`push_tally`)."""
     reached = [o for o in rows.objects if not o.out_of_reach]
     rec = rows.recognition
     every_push = [r for o in rows.objects for r in o.per_push]
@@ -239,15 +276,17 @@ def summarise(rows: Collected, pushes: int, wall_s: float, free_running: bool) -
         "open3d_coloured_icp_median_s": _median(rows.reloc_o3d_s),
         "ours_median_s_per_hypothesis": _median(rows.reloc_ours_s),
         "mean_seconds_per_analysis": _mean(rows.analysis_s),
-        "pushes_not_pushed": sum(not str(r.status).startswith("pushed") for r in every_push),
+        **push_tally(rows.objects),
         "pushes_toppled": sum((r.tilt_deg or 0.0) > 30.0 for r in every_push),
         "recognition_counts": {k: len(v) for k, v in rec.items()},
         "objects_without_hypothesis": rows.no_hypothesis,
         "views_without_occluders": sum(len(o.occluders_left_out or {}) for o in rows.objects),
-        "out_of_reach": [
+        "out_of_reach_trials": [
             f"{o.scene}/{o.label} {o.name or ''}".strip() for o in rows.objects if o.out_of_reach
         ],
-        "per_push_all_objects": [p.to_json() for p in fig6_points(rows.objects, pushes)],
+        "per_push_all_objects": [
+            p.to_json() for p in fig6_points(rows.objects, pushes, missing_as_zero=True)
+        ],
         "skipped": rows.skipped,
         "objects": [o.to_json() for o in rows.objects],
         "wall_s": wall_s,

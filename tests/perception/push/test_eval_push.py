@@ -368,19 +368,47 @@ def test_eval_push_replays_exactly_in_lockstep(tmp_path: Path) -> None:
 
 def test_objects_out_of_reach_are_no_pushed_objects_and_are_listed() -> None:
     def trial(label: int, ratio: float, far: bool) -> ObjectTrial:
-        pushes = [PushRow(k + 1, ratio, 0.1 * ratio, "x", out_of_reach=far) for k in range(2)]
+        status = "refused: beyond reach" if far else "pushed"
+        pushes = [PushRow(k + 1, ratio, 0.1 * ratio, status, out_of_reach=far) for k in range(2)]
         return ObjectTrial("s", label, pushes, name="box")
 
     rows = Collected()
-    # out of reach at both pushes; at one push only (it was pushed once); never
+    # out of reach at both pushes; at the second only (it was pushed once); never
     rows.objects = [trial(1, 0.0, True), trial(2, 0.8, False), trial(3, 0.6, False)]
-    rows.objects[1].per_push[1].out_of_reach = True
+    refused = rows.objects[1].per_push[1]
+    refused.out_of_reach, refused.status = True, "refused: beyond reach"
     out = summarise(rows, 2, 0.0, free_running=False).to_json()
-    assert [p["segmentation_ratio"] for p in out["per_push"]] == pytest.approx([0.7, 0.7])
+    # the second push of object 2 was refused: it is not scored as one (it was, as 0.8)
+    assert [p["segmentation_ratio"] for p in out["per_push"]] == pytest.approx([0.7, 0.6])
+    assert [p["n"] for p in out["per_push"]] == [2, 1]
     assert out["per_push"][0]["false_positive_rate"] == pytest.approx(0.07)
-    assert out["details"]["out_of_reach"] == ["s/1 box"]
+    assert out["details"]["out_of_reach_trials"] == ["s/1 box"]
+    assert out["details"]["out_of_reach"] == ["s/1 box push 1", "s/1 box push 2", "s/2 box push 2"]
+    d = out["details"]
+    assert (d["pushes_tried"], d["pushes_made"], d["pushes_not_pushed"]) == (6, 3, 3)
     every = out["details"]["per_push_all_objects"]
-    assert [p["segmentation_ratio"] for p in every] == pytest.approx([1.4 / 3, 1.4 / 3])
+    assert [p["segmentation_ratio"] for p in every] == pytest.approx([1.4 / 3, 0.6 / 3])
+
+
+def test_a_refused_push_between_made_ones_is_no_push_and_the_next_made_one_is_scored() -> None:
+    """Push 2 refused (not out of reach: stopped on contact), push 3 made: push 3 is the
+    object's second push of Fig. 6; the refusal is listed with its status."""
+    rows = Collected()
+    pushes = [
+        PushRow(1, 0.5, 0.2, "pushed"),
+        PushRow(2, 1.0, 0.0, "contact: |force| 9 N > 8 N", out_of_reach=False),
+        PushRow(3, 0.9, 0.05, "pushed (try 2)"),
+    ]
+    rows.objects = [ObjectTrial("s", 1, pushes, name="can")]
+    out = summarise(rows, 3, 0.0, free_running=False).to_json()
+    assert [p["segmentation_ratio"] for p in out["per_push"]] == pytest.approx([0.5, 0.9, 0.0])
+    assert [p["n"] for p in out["per_push"]] == [1, 1, 0]
+    assert out["details"]["not_made"] == ["s/1 can push 2: contact: |force| 9 N > 8 N"]
+    assert out["details"]["out_of_reach"] == []
+    from behaviours.commands.eval_push import tally_line
+
+    line = tally_line(out["details"])
+    assert line.startswith("pushes: 2 made of 3 tried; 1 not made otherwise (s/1 can push 2")
 
 
 def test_an_object_showing_fewer_pixels_than_the_smallest_hypothesis_is_skipped() -> None:

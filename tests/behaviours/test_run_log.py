@@ -1,0 +1,73 @@
+"""What the exploration's log and metrics say happened (issue 31's report defects): pushes
+that moved something counted apart from attempts, one rule for the ranking's line and the
+round's pick, refusals said once, one colour name per object, neighbours a push disturbed."""
+
+from __future__ import annotations
+
+from behaviours.commands._common import pushes_words
+from behaviours.run_metrics import compute_metrics
+from behaviours.steps.decide import in_question, set_aside
+from behaviours.steps.push import moved_something, pushes_made, pushes_moved, pushes_tally
+
+# ----------------------------------------------------------------------------- pushes
+
+
+def _event(status: str, moved: bool | None, accepted: int = 0) -> dict[str, object]:
+    e: dict[str, object] = {"status": status, "stage": ""}
+    if moved is not None:  # analysed by the push's tracking session
+        e |= {"moved": moved, "accepted": accepted, "motion_m": 0.05 if moved else 0.0}
+    return e
+
+
+EVENTS = [
+    _event("pushed", True, 2),  # moved the object
+    _event("pushed", False, 0),  # "moved: no, motion 0.0 m": moved nothing
+    _event("pushed", False, 1),  # the object stayed, a neighbour moved: moved something
+    _event("contact", None),  # met something on the way down: an attempt, not made
+]
+
+
+def test_a_push_that_moved_nothing_is_made_but_not_counted_in_pushes() -> None:
+    assert [moved_something(e) for e in EVENTS] == [True, False, True, False]
+    assert pushes_made(EVENTS) == 3
+    assert pushes_moved(EVENTS) == 2
+    assert pushes_tally(EVENTS, 4) == (
+        "2 of 3 pushes so far moved something (1 moved nothing; 4 attempts)"
+    )
+    assert pushes_tally(EVENTS[:1], 1) == "1 of 1 push so far moved something"
+
+
+def test_the_metrics_keep_pushes_made_and_attempts_apart() -> None:
+    m = compute_metrics(None, None, 2, 0, 1.0, push_attempts=4, pushes_made=3)
+    assert (m["pushes"], m["pushes_made"], m["push_attempts"]) == (2, 3, 4)
+    old = compute_metrics(None, None, 2, 0, 1.0)  # callers that know one count
+    assert (old["pushes"], old["pushes_made"], old["push_attempts"]) == (2, 2, 2)
+
+
+def test_pushes_words_say_the_pushes_that_moved_nothing_and_the_attempts() -> None:
+    assert pushes_words(2, 4, 3) == "2 pushes (1 more moved nothing; 4 attempts)"
+    assert pushes_words(2, 3, 3) == "2 pushes (1 more moved nothing)"
+    assert pushes_words(3, 3, 3) == "3 pushes"
+    assert pushes_words(4, 6) == "4 pushes (6 attempts)"  # a record without pushes_made
+
+
+# ----------------------------------------------------------------------------- ranking
+
+
+def test_the_ranking_line_and_the_pick_follow_one_rule() -> None:
+    """Segment 4 ranks most doubtful but was verified by a push; 1 was pushed twice already;
+    2 was given up: the segment in question is 3, and each set-aside one says why."""
+    ranking = [(4, 0.62), (1, 0.5), (2, 0.4), (3, 0.3), (5, 0.1)]
+    confident = {4: "pushed", 5: "ranker"}
+    left, aside = in_question(ranking, confident, [2], {1: 2, 3: 1}, 2)
+    assert left == [(3, 0.3)]
+    assert aside == [
+        (4, 0.62, "verified by a push"),
+        (1, 0.5, "aimed at by 2 pushes already"),
+        (2, 0.4, "given up"),
+        (5, 0.1, "trusted by the ranker"),
+    ]
+    # with a person in the loop (no bound on pushes at a segment) 1 is still in question
+    left, _ = in_question(ranking, confident, [2], {1: 2, 3: 1}, 0)
+    assert left == [(1, 0.5), (3, 0.3)]
+    assert set_aside(7, {7: "answer"}, [], {}, 2) == "confident (answer)"
