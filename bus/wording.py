@@ -1,9 +1,10 @@
-"""Words every node's messages share: a count with its noun in the right number, and a reason
-given a prefix once, however many layers pass it on."""
+"""Words every node's messages share: a count with its noun in the right number, a reason
+given a prefix once, however many layers pass it on, and a list of reasons each said once."""
 
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 
 _PLURAL_ES = ("s", "sh", "ch", "x", "z")
 
@@ -55,3 +56,30 @@ def collapse(text: str) -> str:
         if out == text:
             return out
         text = out
+
+
+#: A number, or a parenthesised tuple of numbers (a point, a force), not part of a name
+#: (``arm0``): what tells apart reasons that otherwise say the same thing.
+_NUMBERS = re.compile(r"\(\s*[-+]?\d[\d.,\s+-]*\)|(?<![\w.])[-+]?\d+(?:\.\d+)?(?![\w])")
+
+
+def said_once(items: Sequence[str], shown: int = 3, like: str = "more like it") -> list[str]:
+    """``items`` with each kind said once and counted: items that differ only in their
+    numbers (points, forces) are one kind, said as its first with how many more there were
+    (``arm0: (0.86, 0.28, 0.79) beyond the arm's reach (and 51 more like it)``); at most
+    ``shown`` kinds (0: every kind), then ``… 7 more`` for the items of the others.
+
+    Args:
+        items: the reasons, in the order they came.
+        shown: kinds said at most.
+        like: the words after the count of a kind's others.
+    """
+    kinds: dict[str, list[object]] = {}
+    for item in items:
+        kind = kinds.setdefault(_NUMBERS.sub("#", collapse(item.strip())), [item, 0])
+        kind[1] = int(str(kind[1])) + 1
+    groups = [(str(first), int(str(n))) for first, n in kinds.values()]
+    keep = groups if shown < 1 else groups[:shown]
+    out = [first + (f" (and {n - 1} {like})" if n > 1 else "") for first, n in keep]
+    rest = sum(n for _, n in groups[len(keep) :])
+    return out + ([f"… {rest} more"] if rest else [])

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bus.wording import said_once
 from manipulation.clearance import ObstacleMap
 from manipulation.footprint import fitting_push
 from manipulation.hand import hand_outline, hand_samples, push_height_m, turned_hand
@@ -423,7 +424,7 @@ def candidates(
     found = search.generate(frame.tilts, False)
     if not found:
         reasons = search.reasons
-        shown = reasons[:4] + ([f"… {len(reasons) - 4} more"] if len(reasons) > 4 else [])
+        shown = said_once(reasons, 4)
         raise PushRefusedError("no push direction keeps the object on the table and in view", shown)
     if (
         obstacles is not None

@@ -49,6 +49,7 @@ import numpy as np
 
 from bus.errors import InputError
 from bus.messages import CartesianMove
+from bus.wording import said_once
 from manipulation.candidates import Candidate, candidates, obstacle_map, push_frame
 from manipulation.clearance import ObstacleMap
 from manipulation.hand import after_contact, hand_points_world, mark_contact, push_height_m
@@ -177,7 +178,7 @@ def _plan_push(
         plan = _plan_with_best_arm(geo, arms, workspace, camera, cfg, frame.safe_z, arm_reasons)
         if plan is not None:
             return plan
-    shown = arm_reasons[:3] + ([f"… {len(arm_reasons) - 3} more"] if len(arm_reasons) > 3 else [])
+    shown = said_once(arm_reasons, 3)
     beyond = bool(arm_reasons) and all(r.endswith(BEYOND_REACH) for r in arm_reasons)
     raise PushRefusedError("the target is not reachable by any arm", shown, beyond)
 

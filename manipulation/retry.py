@@ -35,7 +35,7 @@ import numpy as np
 
 from bus.errors import InputError, IntersegError
 from bus.messages import MoveStatus
-from bus.wording import prefixed
+from bus.wording import prefixed, said_once
 from manipulation.clearance import ObstacleMap
 from manipulation.executor import ExecReport, ExecStatus
 from manipulation.kinematics import ArmModel
@@ -192,7 +192,7 @@ def push_with_retries(
         if not tries.again(report, cfg):
             break
     status = ExecStatus.UNREACHABLE if tries.report is None else tries.report.status
-    return tries.result(status, "; ".join(tries.notes), len(tries.notes))
+    return tries.result(status, "; ".join(said_once(tries.notes, 0)), len(tries.notes))
 
 
 @dataclass

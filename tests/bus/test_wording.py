@@ -6,7 +6,7 @@ import ast
 import re
 from pathlib import Path
 
-from bus.wording import collapse, counted, prefixed
+from bus.wording import collapse, counted, prefixed, said_once
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -66,3 +66,26 @@ def test_the_console_verdicts_and_report_count_through_counted() -> None:
                 if m := _HAND_PLURAL.search(text):
                     found.append(f"{name}:{node.lineno}: {m.group(0)}")
     assert not found, found
+
+
+def test_reasons_that_differ_only_in_their_numbers_are_said_once_and_counted() -> None:
+    """A refusal listed every candidate push's "beyond the arm's reach" verbatim, line after
+    line; each kind is said once now, with how many more there were."""
+    far = "arm0: ({}, 0.28, 0.79) beyond the arm's reach"
+    reasons = [far.format(x) for x in (0.86, 0.86, 0.84, 0.85)]
+    reasons += ["arm1: (0.86, 0.28, 0.79) beyond the arm's reach", "arm0: |force| 9.9 N > 8 N"]
+    assert said_once(reasons, 3) == [
+        "arm0: (0.86, 0.28, 0.79) beyond the arm's reach (and 3 more like it)",
+        "arm1: (0.86, 0.28, 0.79) beyond the arm's reach",  # another arm: another reason
+        "arm0: |force| 9.9 N > 8 N",
+    ]
+    assert said_once(reasons, 1) == [
+        "arm0: (0.86, 0.28, 0.79) beyond the arm's reach (and 3 more like it)",
+        "… 2 more",
+    ]
+    tries = ["refused: no arm: a (1.0, 2.0)", "refused: no arm: a (1.5, 2.0)", "contact: 9 N"]
+    assert said_once(tries, 0) == [
+        "refused: no arm: a (1.0, 2.0) (and 1 more like it)",
+        "contact: 9 N",
+    ]
+    assert said_once([]) == []

@@ -110,7 +110,9 @@ def test_a_refused_push_tries_the_next_central_point_and_every_refusal_is_unreac
     planner = _Planner(refuse=9, beyond_reach=True)
     out, done = _push(monkeypatch, planner, PushAsk(), ExecStatus.PUSHED)
     assert out.status is ExecStatus.UNREACHABLE and out.beyond_reach and not done
-    assert out.tries == 3 and out.reason.count("refused") == 3 and not out.planned_directions
+    assert out.tries == 3 and not out.planned_directions
+    # the same refusal three times is said once, and counted
+    assert out.reason.count("refused") == 1 and out.reason.endswith("(and 2 more like it)")
 
 
 def test_a_contact_plans_again_from_another_side_and_a_failure_or_stop_ends_the_push(

@@ -146,8 +146,8 @@ def print_summary(result: EvalPushResult) -> None:
     for r in result.per_push:
         print(
             f"push {r.push}: segmentation ratio {r.segmentation_ratio:.3f}, "
-            f"false positive rate {r.false_positive_rate:.3f} (n={r.n} objects pushed "
-            f"{counted(r.push, 'time')})"
+            f"false positive rate {r.false_positive_rate:.3f} ({counted(r.n, 'object')} "
+            f"pushed {counted(r.push, 'time')})"
         )
     d = result.details
     print(tally_line(d))
