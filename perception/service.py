@@ -54,6 +54,7 @@ from perception.push.session import (
     PushSession,
     PushStep,
     PushTrackingConfig,
+    disturbed_words,
     subsample,
     subsample_mask,
     upsample_mask,
@@ -461,10 +462,10 @@ class PerceptionService:
                 subsample(req.frame, stride), req.push_vector_world, req.pushed
             )
             tracking.seen = req.frame
-            a = step.analysis
+            said = step.analysis.message + disturbed_words(step.disturbed)
             if req.end:
-                return self._end(req.session_id, tracking, a.message, t0, step)
-            return self._track_reply(req, tracking, a.message, t0, step)
+                return self._end(req.session_id, tracking, said, t0, step)
+            return self._track_reply(req, tracking, said, t0, step)
 
     def learned_objects(self) -> dict[str, ObjectModel]:
         """The descriptors learned of pushed objects, by object id, oldest first."""

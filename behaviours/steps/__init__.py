@@ -54,12 +54,14 @@ from behaviours.steps.push import (
     turn_from,
 )
 from behaviours.steps.state import (
+    SEG_READS,
     SEG_WRITES,
     PushedObject,
     SceneState,
     adopt,
     carry_over,
     holding_segment,
+    keep_names,
     points_of,
     shared_segments,
     verified_segments,
@@ -68,6 +70,7 @@ from behaviours.steps.verify import nothing_to_split, split_call, verify_push
 
 __all__ = [
     "PUSHED_STAGES",
+    "SEG_READS",
     "SEG_WRITES",
     "STILL_THERE_M",
     "STILL_THERE_SHARE",
@@ -90,6 +93,7 @@ __all__ = [
     "has_question",
     "holding_segment",
     "home_call",
+    "keep_names",
     "known_objects",
     "lost_objects",
     "moved_something",

@@ -11,7 +11,14 @@ from behaviours import blackboard as bbk
 from behaviours.config import AppConfig
 from behaviours.leaves import Board, Call, StepFailed
 from behaviours.services import question_of
-from behaviours.steps.state import SEG_WRITES, SceneState, adopt, board_get, board_scene
+from behaviours.steps.state import (
+    SEG_READS,
+    SEG_WRITES,
+    SceneState,
+    adopt,
+    board_get,
+    board_scene,
+)
 from bus.acts import ActKind, DialogAct, ObjectRef
 from bus.dialog_msgs import AskReply, AskRequest
 from bus.keys import Node
@@ -104,7 +111,7 @@ def start_dialog_call(cfg: AppConfig) -> Call:
         request,
         on_reply,
         cfg.timeouts.analyse_s,
-        reads=(bbk.TRANSCRIPT, *SEG_WRITES),
+        reads=(bbk.TRANSCRIPT, *SEG_READS),
         writes=(bbk.QUESTION, bbk.TRANSCRIPT, *SEG_WRITES),
     )
 
@@ -125,7 +132,7 @@ def answer_call(cfg: AppConfig) -> Call:
         request,
         _analysis_reply,
         cfg.timeouts.analyse_s,
-        reads=(bbk.ANSWER, bbk.TRANSCRIPT, *SEG_WRITES),
+        reads=(bbk.ANSWER, bbk.TRANSCRIPT, *SEG_READS),
         writes=(bbk.QUESTION, bbk.TRANSCRIPT, *SEG_WRITES),
     )
 

@@ -14,6 +14,7 @@ from behaviours.leaves import Board, Call, StepFailed
 from behaviours.steps.decide import doubt_words
 from behaviours.steps.state import (
     PUSHED,
+    SEG_READS,
     SEG_WRITES,
     PushedObject,
     SceneState,
@@ -228,7 +229,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         request,
         on_reply,
         cfg.timeouts.segment_s,
-        reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
+        reads=(bbk.FRAME, bbk.PUSH_SESSION, *SEG_READS),
         writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED, bbk.JOINED),
     )
 

@@ -357,6 +357,9 @@ def begin_track_call(cfg: AppConfig) -> Call:
     def on_reply(bb: Board, reply: PushTrackReply) -> str:
         st = board_scene(bb)
         obj = PushedObject.of(reply, st.frame)
+        seg = next((s for s in st.segments if s.id == board_get(bb, bbk.TARGET)), None)
+        if seg is not None:  # the name its segment keeps (state.keep_names)
+            obj.name, obj.named_points = seg.color, seg.n_points
         tracked = dict(board_get(bb, bbk.PUSH_TRACKED, {}) or {})
         tracked[obj.session_id] = obj
         bb.set(bbk.PUSH_TRACKED, tracked, overwrite=True)
@@ -404,6 +407,7 @@ def track_call(cfg: AppConfig) -> Call:
         old = tracked.pop(obj.session_id, None)
         if isinstance(old, PushedObject):
             obj.memory = old.memory
+            obj.name, obj.named_points = old.name, old.named_points
         if not reply.ended:
             tracked[obj.session_id] = obj
         verified.pop(obj.session_id, None)

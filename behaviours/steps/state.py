@@ -3,6 +3,8 @@ objects pushed (:class:`PushedObject`), and typed reads of the board."""
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -97,6 +99,9 @@ class PushedObject:
         segment: its segment in the segmentation of ``frame`` when it was last verified
             (None: none held it).
         memory: what its pushes so far tell the next one (the push retry policy's).
+        name: the colour name of the segment it was first pushed as ("": none), which its
+            segment keeps while the segment stays about that size (:func:`keep_names`).
+        named_points: that segment's cloud points.
     """
 
     session_id: str
@@ -110,6 +115,8 @@ class PushedObject:
     motion_m: float = 0.0
     segment: int | None = None
     memory: PushMemory = field(default_factory=PushMemory)
+    name: str = ""
+    named_points: int = 0
 
     @classmethod
     def of(cls, reply: PushTrackReply, frame: RgbdFrame) -> PushedObject:
@@ -336,6 +343,49 @@ def _nearest_like(olds: Centroids, news: Centroids, sid: int) -> int:
     return best if all(d > best_d for d in rivals) else 0
 
 
+#: Point counts of two segments within this ratio of each other are one segment that kept its
+#: extent: a segment that split, merged or took a neighbour changed by half or more.
+SAME_EXTENT = 1.5
+
+
+def same_extent(a: int, b: int) -> bool:
+    """Whether two segments of ``a`` and ``b`` cloud points are about one size
+    (:data:`SAME_EXTENT`)."""
+    return a > 0 and b > 0 and max(a, b) <= SAME_EXTENT * min(a, b)
+
+
+def keep_names(
+    old: SceneState, new: SceneState, objects: Sequence[PushedObject] = ()
+) -> SceneState:
+    """``new`` with each segment that is an old one called by the old one's colour name: one
+    name per object through a run, though the colour read off its pixels wavers between
+    frames (light, the arm's shadow, what a push uncovered).
+
+    A new segment is an old one when it covers the same pixels (:func:`carry_over`, the only
+    old segment that maps to it) or holds a pushed object followed into its frame
+    (``objects``, :func:`verified_segments`: the object is at least half of it and it at least
+    half of the object), and it kept its extent (:func:`same_extent`); the pushed object's
+    name is the one it was first pushed as (:attr:`PushedObject.name`). A segment that split,
+    merged or took a neighbour keeps the colour read off it.
+    """
+    names: dict[int, str] = {}
+    olds = {s.id: s for s in old.segments}
+    news = {s.id: s for s in new.segments}
+    mapping = carry_over(old, new, old.ids)
+    hits = Counter(mapping.values())
+    for o, n in mapping.items():
+        if hits[n] == 1 and same_extent(olds[o].n_points, news[n].n_points):
+            names[n] = olds[o].color
+    followed = {o.session_id: o for o in objects if o.name}
+    for seg, session in verified_segments(new, followed).items():
+        obj = followed[session]
+        if same_extent(obj.named_points, news[seg].n_points):
+            names[seg] = obj.name
+    if not any(names.get(s.id, s.color) != s.color for s in new.segments):
+        return new
+    return replace(new, segments=[replace(s, color=names.get(s.id, s.color)) for s in new.segments])
+
+
 #: Why a segment is confident when it holds an object verified by pushing.
 PUSHED = "pushed"
 
@@ -352,6 +402,12 @@ def adopt(bb: Board, new: SceneState) -> str:
     old = board_get(bb, bbk.SEGMENTATION)
     step = int(board_get(bb, bbk.STEP, 0) or 0) + 1
     new = replace(new, step=step)
+    if isinstance(old, SceneState):
+        objects = {
+            **(board_get(bb, bbk.PUSH_TRACKED, {}) or {}),
+            **(board_get(bb, bbk.VERIFIED, {}) or {}),
+        }
+        new = keep_names(old, new, [o for o in objects.values() if isinstance(o, PushedObject)])
     confident: dict[int, str] = dict(board_get(bb, bbk.CONFIDENT, {}) or {})
     given_up: list[int] = list(board_get(bb, bbk.GIVEN_UP, []) or [])
     attempts: dict[int, int] = dict(board_get(bb, bbk.PUSH_ATTEMPTS, {}) or {})
@@ -402,6 +458,9 @@ SEG_WRITES = (
     bbk.TARGET,
     bbk.QUESTION,
 )
+#: What :func:`adopt` reads besides :data:`SEG_WRITES`: the pushed objects, whose segments
+#: keep their names (:func:`keep_names`).
+SEG_READS = (*SEG_WRITES, bbk.PUSH_TRACKED, bbk.VERIFIED)
 
 
 def pushed_object(bb: Board) -> PushedObject | None:

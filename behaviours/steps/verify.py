@@ -11,6 +11,7 @@ from behaviours import blackboard as bbk
 from behaviours.config import AppConfig
 from behaviours.leaves import Board, Call, StepFailed
 from behaviours.steps.state import (
+    SEG_READS,
     SEG_WRITES,
     PushedObject,
     SceneState,
@@ -144,6 +145,6 @@ def split_call(cfg: AppConfig) -> Call:
         request,
         on_reply,
         cfg.timeouts.segment_s,
-        reads=(bbk.SPLIT, bbk.SHARED, bbk.PUSH_ANALYSIS, bbk.VERIFIED, *SEG_WRITES),
+        reads=(bbk.SPLIT, bbk.SHARED, bbk.PUSH_ANALYSIS, *SEG_READS),
         writes=(bbk.SPLIT, bbk.SHARED, bbk.VERIFIED, *SEG_WRITES),
     )

@@ -14,7 +14,8 @@ segmentations after the first pushes the hand made (§V-D)::
     model = session.model                     # the learned descriptor (None: none)
 
 The perception service keeps one per pushed object (``perception/push_track``), and
-``interseg eval push`` drives the same class.
+``interseg eval push`` drives the same class. Each step also names the neighbours the push
+flung or turned over (:func:`disturbed`), which the service's reply says.
 """
 
 from __future__ import annotations
@@ -99,6 +100,123 @@ def upsample_mask(mask: np.ndarray, stride: int, shape: tuple[int, int]) -> np.n
     return np.ascontiguousarray(full[: shape[0], : shape[1]])
 
 
+@dataclass(frozen=True)
+class Disturbed:
+    """A neighbour a push moved much more than it pushed, or turned over (see
+    :func:`disturbed`).
+
+    Attributes:
+        hypothesis_id: the neighbour's hypothesis (the first, when several moved as one).
+        motion_m: mean displacement of its points, metres.
+        push_m: how far the push was to move the pushed object, metres (0: unknown).
+        tilt_deg: how far its up axis tilted, degrees.
+        turn_deg: how far it turned in all, degrees.
+        how: ``flung``, ``toppled`` or ``turned`` (the first that holds, in that order: a
+            toppled object also turned).
+    """
+
+    hypothesis_id: int
+    motion_m: float
+    push_m: float
+    tilt_deg: float
+    turn_deg: float
+    how: str
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    """When a neighbour's motion under a push is said (:func:`disturbed`).
+
+    Attributes:
+        far_factor: it moved more than this many times the push: flung (a neighbour pushed
+            along moves no farther than the push; 2 leaves room for the slide after it).
+        tilt_deg: its up axis tilted more than this: toppled (30°: a box on a face that
+            tilted so has fallen or leans on something).
+        turn_deg: it turned more than this about any axis: turned (45°: a neighbour pushed
+            along turns a little, not by an eighth of a turn).
+        same_motion_m: accepted hypotheses whose motions move the points within this of each
+            other are one object (the followed one, or one neighbour); metres.
+    """
+
+    far_factor: float = 2.0
+    tilt_deg: float = 30.0
+    turn_deg: float = 45.0
+    same_motion_m: float = 0.02
+
+
+def _angles_deg(T: np.ndarray) -> tuple[float, float]:
+    """(tilt of the up axis, whole turn) of a (4, 4) rigid motion, degrees."""
+    R = np.asarray(T, np.float64)[:3, :3]
+    tilt = float(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
+    turn = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
+    return tilt, turn
+
+
+def _same_motion(a: HypothesisOutcome, b: HypothesisOutcome, tol_m: float) -> bool:
+    """Whether two outcomes move ``a``'s points alike (mean distance within ``tol_m``)."""
+    src = a.before.points_world if a.before is not None and len(a.before) else None
+    if src is None:
+        return bool(np.linalg.norm(a.T_motion[:3, 3] - b.T_motion[:3, 3]) <= tol_m)
+    pts = np.asarray(src, np.float64)
+    pa = pts @ a.T_motion[:3, :3].T + a.T_motion[:3, 3]
+    pb = pts @ b.T_motion[:3, :3].T + b.T_motion[:3, 3]
+    return float(np.mean(np.linalg.norm(pa - pb, axis=1))) <= tol_m
+
+
+def disturbed(
+    analysis: PushAnalysis,
+    push_vector_world: np.ndarray | None,
+    config: DisturbanceConfig | None = None,
+) -> list[Disturbed]:
+    """The neighbours a push flung or turned over: accepted motions of other objects than the
+    followed one (accepted hypotheses whose motion is not the followed object's), one per
+    distinct motion, that moved more than ``far_factor`` times the push
+    (``push_vector_world``, (3,) metres; unknown: the followed object's motion), or tilted or
+    turned more than :class:`DisturbanceConfig` allows. A neighbour whose motion was not
+    accepted (not relocalised) is not seen here."""
+    cfg = config or DisturbanceConfig()
+    followed = tracked_outcome(analysis)
+    push_m = 0.0 if push_vector_world is None else float(np.linalg.norm(push_vector_world))
+    if push_m <= 0.0 and followed is not None:
+        push_m = float(followed.motion_m)
+    seen: list[HypothesisOutcome] = [] if followed is None else [followed]
+    out: list[Disturbed] = []
+    for o in sorted(analysis.accepted, key=lambda o: -o.motion_m):
+        if any(_same_motion(o, s, cfg.same_motion_m) for s in seen):
+            continue
+        seen.append(o)
+        tilt, turn = _angles_deg(o.T_motion)
+        how = (
+            "flung"
+            if push_m > 0.0 and o.motion_m > cfg.far_factor * push_m
+            else "toppled"
+            if tilt > cfg.tilt_deg
+            else "turned"
+            if turn > cfg.turn_deg
+            else ""
+        )
+        if how:
+            out.append(Disturbed(o.hypothesis_id, float(o.motion_m), push_m, tilt, turn, how))
+    return out
+
+
+def disturbed_words(found: list[Disturbed]) -> str:
+    """``; the push flung a neighbour: it moved 0.21 m, 4.2× the push's 0.05 m (tilted 3°)``,
+    one clause per neighbour; "" when none."""
+    out = []
+    for d in found:
+        far = (
+            f"moved {d.motion_m:.2f} m, {d.motion_m / d.push_m:.1f}× the push's {d.push_m:.2f} m"
+            if d.push_m > 0.0
+            else f"moved {d.motion_m:.2f} m"
+        )
+        out.append(
+            f"; the push {d.how} a neighbour: it {far}, tilted {d.tilt_deg:.0f}°, "
+            f"turned {d.turn_deg:.0f}°"
+        )
+    return "".join(out)
+
+
 @dataclass
 class PushStep:
     """What one push did to the session's object.
@@ -116,6 +234,7 @@ class PushStep:
         points_world: (N, 3) float64 the object's points after the push, world frame (empty
             when it was lost).
         learned: a descriptor was learned (or improved) from this push.
+        disturbed: the neighbours the push flung or turned over (:func:`disturbed`).
     """
 
     analysis: PushAnalysis
@@ -126,6 +245,7 @@ class PushStep:
     n_verified: int
     points_world: np.ndarray
     learned: bool = False
+    disturbed: list[Disturbed] = field(default_factory=list)
 
 
 class PushSession:
@@ -260,6 +380,7 @@ class PushSession:
             n_verified=tracked[0].n_confirmed if tracked else 0,
             points_world=(tracked[0].points_world if tracked else np.zeros((0, 3))),
             learned=learned,
+            disturbed=disturbed(a, push_vector_world) if pushed else [],
         )
         self.last = step
         return step

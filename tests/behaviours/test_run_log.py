@@ -4,10 +4,15 @@ round's pick, refusals said once, one colour name per object, neighbours a push 
 
 from __future__ import annotations
 
+import numpy as np
+
 from behaviours.commands._common import pushes_words
 from behaviours.run_metrics import compute_metrics
 from behaviours.steps.decide import in_question, set_aside
 from behaviours.steps.push import moved_something, pushes_made, pushes_moved, pushes_tally
+from behaviours.steps.state import PushedObject, SceneState, keep_names
+from bus.perception_msgs import SegmentInfo
+from hw.fakes import synthetic_frame
 
 # ----------------------------------------------------------------------------- pushes
 
@@ -71,3 +76,56 @@ def test_the_ranking_line_and_the_pick_follow_one_rule() -> None:
     left, _ = in_question(ranking, confident, [2], {1: 2, 3: 1}, 0)
     assert left == [(1, 0.5), (3, 0.3)]
     assert set_aside(7, {7: "answer"}, [], {}, 2) == "confident (answer)"
+
+
+# ----------------------------------------------------------------------------- names
+
+
+def _state(labels: np.ndarray, colours: dict[int, str], frame: object = None) -> SceneState:
+    segs = [
+        SegmentInfo(
+            i,
+            colours[i],
+            np.zeros(3),
+            np.zeros(3),
+            np.eye(3),
+            np.full(3, 0.05),
+            1e-4,
+            [],
+            int(np.count_nonzero(labels == i)),
+        )
+        for i in sorted(colours)
+    ]
+    f = frame if frame is not None else synthetic_frame()
+    return SceneState(f, labels.astype(np.int32), segs)  # type: ignore[arg-type]
+
+
+def _boxes(*boxes: tuple[int, int, int, int]) -> np.ndarray:
+    labels = np.zeros((48, 64), np.int32)
+    for k, (r0, r1, c0, c1) in enumerate(boxes, start=1):
+        labels[r0:r1, c0:c1] = k
+    return labels
+
+
+def test_a_segment_keeps_its_colour_name_while_it_is_the_same_segment() -> None:
+    """After a push the colour read off the segments wavers (the pushed "red" one reads
+    "orange", the still one "yellow" reads "green"): each keeps its name; the one that took
+    a neighbour (twice the size) is named afresh."""
+    old = _state(
+        _boxes((5, 15, 5, 15), (5, 15, 30, 40), (30, 40, 30, 40)),
+        {1: "red", 2: "yellow", 3: "blue"},
+    )
+    after = synthetic_frame()
+    # the red box moved 25 px down; the yellow one stayed; the blue one merged with a neighbour
+    labels = _boxes((30, 40, 5, 15), (5, 15, 30, 40), (30, 40, 30, 50))
+    new = _state(labels, {1: "orange", 2: "green", 3: "purple"}, after)
+    pushed = PushedObject(
+        "push-1", labels == 1, after, np.zeros((0, 3)), verified=True, name="red", named_points=100
+    )
+    named = keep_names(old, new, [pushed])
+    assert [s.color for s in named.segments] == ["red", "yellow", "purple"]
+    # without the pushed object followed into the frame, its segment is named afresh
+    assert [s.color for s in keep_names(old, new).segments] == ["orange", "yellow", "purple"]
+    # the object that was pushed as a segment of two boxes is one box now: named afresh
+    two = PushedObject("push-1", labels == 1, after, np.zeros((0, 3)), name="red", named_points=200)
+    assert keep_names(old, new, [two]).segments[0].color == "orange"
