@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from behaviours import blackboard as bbk
 from behaviours.leaves import Board, StepFailed
-from behaviours.steps.state import SceneState, board_cfg, board_get, board_scene
+from behaviours.steps.state import board_cfg, board_get, board_scene
 from bus.acts import ActKind, DialogAct
 from bus.wording import counted
 
@@ -130,43 +130,44 @@ def uncertain(bb: Board) -> list[tuple[int, float]]:
     return _question_board(bb)[0]
 
 
-def _aside_words(st: SceneState, aside: list[tuple[int, float, str]], top: float) -> str:
-    """`` (more doubtful but set aside: segment 4 (blue) (0.62) verified by a push)`` for the
-    segments set aside that rank above ``top`` (at most three named); "" when none does."""
-    above = [(i, p, why) for i, p, why in aside if p > top]
+def _aside_words(bb: Board, aside: list[tuple[int, float, str]], sid: int | None) -> str:
+    """`` (ranked above it but set aside: segment 4 (blue) (0.62) verified by a push)`` for the
+    segments set aside that the ranking puts before segment ``sid`` (None: all; at most three
+    named); "" when none is."""
+    order = {i: k for k, (i, _) in enumerate(board_get(bb, bbk.RANKING, []) or [])}
+    last = len(order) if sid is None else order.get(sid, len(order))
+    above = [(i, p, why) for i, p, why in aside if order.get(i, last) < last]
     if not above:
         return ""
+    st = board_scene(bb)
     named = "; ".join(f"{st.describe(i)} ({p:.2f}) {why}" for i, p, why in above[:3])
     if len(above) > 3:
         named += f"; {counted(len(above) - 3, 'more segment')}"
-    return f" (more doubtful but set aside: {named})"
+    return f" (ranked above it but set aside: {named})"
 
 
 def doubt_words(bb: Board) -> str:
     """The ranking as the log says it: the most doubtful segment still in question (the one
-    the next round picks, :func:`pick_target`) and the more doubtful ones set aside, with
+    the next round picks, :func:`pick_target`) and those ranked above it but set aside, with
     why; ``nothing in question`` when none is left."""
-    st = board_scene(bb)
     left, aside = _question_board(bb)
     if not left:
-        return "nothing in question" + _aside_words(st, aside, -1.0)
+        return "nothing in question" + _aside_words(bb, aside, None)
     i, p = left[0]
-    return f"most doubtful in question: {st.describe(i)}, p(wrong) = {p:.2f}" + _aside_words(
-        st, aside, p
-    )
+    head = f"most doubtful in question: {board_scene(bb).describe(i)}, p(wrong) = {p:.2f}"
+    return head + _aside_words(bb, aside, i)
 
 
 def pick_target(bb: Board) -> str:
     """The most doubtful segment still in question (:func:`in_question`) → ``/rank/target``;
-    says the more doubtful ones set aside, and why."""
+    says those ranked above it but set aside, and why."""
     bb.set(bbk.ROUND, int(board_get(bb, bbk.ROUND, 0) or 0) + 1, overwrite=True)
     left, aside = _question_board(bb)
     if not left:
         raise StepFailed("no uncertain segment left")
     sid, p = left[0]
     bb.set(bbk.TARGET, sid, overwrite=True)
-    st = board_scene(bb)
-    return f"{st.describe(sid)}, p(wrong) = {p:.2f}" + _aside_words(st, aside, p)
+    return f"{board_scene(bb).describe(sid)}, p(wrong) = {p:.2f}" + _aside_words(bb, aside, sid)
 
 
 def _target_p(bb: Board) -> float:

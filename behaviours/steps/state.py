@@ -344,8 +344,10 @@ def _nearest_like(olds: Centroids, news: Centroids, sid: int) -> int:
 
 
 #: Point counts of two segments within this ratio of each other are one segment that kept its
-#: extent: a segment that split, merged or took a neighbour changed by half or more.
-SAME_EXTENT = 1.5
+#: extent: a segment that split, merged or took a neighbour changed by more (on the default
+#: scene a two-box segment of 607 points split into 412 and 340); a pushed object seen anew
+#: changes by less.
+SAME_EXTENT = 1.25
 
 
 def same_extent(a: int, b: int) -> bool:

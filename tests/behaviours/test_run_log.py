@@ -129,3 +129,40 @@ def test_a_segment_keeps_its_colour_name_while_it_is_the_same_segment() -> None:
     # the object that was pushed as a segment of two boxes is one box now: named afresh
     two = PushedObject("push-1", labels == 1, after, np.zeros((0, 3)), name="red", named_points=200)
     assert keep_names(old, new, [two]).segments[0].color == "orange"
+
+
+def test_the_rank_line_names_the_segment_the_round_then_picks() -> None:
+    """ "Rank again: most doubtful: segment 4 …" then "Pick …: segment 1": the rank line named
+    the ranking's head, the pick skipped it as verified. Both say the same segment now, and why
+    the one ranked above it was set aside."""
+    import py_trees
+    from bh_fakes import seg_msg
+
+    from behaviours import blackboard as bbk
+    from behaviours.config import AppConfig
+    from behaviours.steps.decide import doubt_words, pick_target
+
+    bb = py_trees.blackboard.Client(name="test-run-log")
+    for k in bbk.ALL_KEYS:
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(bbk.CONFIG, AppConfig(), overwrite=True)
+    frame = synthetic_frame()
+    assert frame.labels is not None
+    st = SceneState.of(frame, seg_msg(frame.labels, "scene-1"), "segment")
+    for k, v in (
+        (bbk.SEGMENTATION, st),
+        (bbk.RANKING, [(2, 0.6), (1, 0.3)]),
+        (bbk.CONFIDENT, {2: "pushed"}),
+        (bbk.GIVEN_UP, []),
+        (bbk.PUSH_ATTEMPTS, {}),
+        (bbk.ROUND, 0),
+    ):
+        bb.set(k, v, overwrite=True)
+    said = doubt_words(bb)
+    picked = pick_target(bb)
+    first = st.describe(1)
+    assert said.startswith(f"most doubtful in question: {first}, p(wrong) = 0.30"), said
+    assert f"set aside: {st.describe(2)} (0.60) verified by a push" in said
+    assert picked.startswith(f"{first}, p(wrong) = 0.30") and bb.get(bbk.TARGET) == 1
+    bb.set(bbk.CONFIDENT, {1: "pushed", 2: "pushed"}, overwrite=True)
+    assert doubt_words(bb).startswith("nothing in question (ranked above it but set aside:")

@@ -137,7 +137,8 @@ def tally_line(details: dict[str, Any]) -> str:
     if far:
         out += f"; {len(far)} refused as out of reach ({', '.join(far)})"
     if other:
-        out += f"; {len(other)} not made otherwise ({'; '.join(other)})"
+        short = [o if len(o) <= 120 else o[:119] + "…" for o in other]  # the JSON has them whole
+        out += f"; {len(other)} not made otherwise ({'; '.join(short)})"
     return out + ("; a push not made is not scored" if far or other else "")
 
 
