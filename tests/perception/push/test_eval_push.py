@@ -104,13 +104,11 @@ def test_fig6_plot_is_written(tmp_path: Path) -> None:
 def test_fig6_counts_the_objects_behind_each_mean() -> None:
     from behaviours.commands.eval_push.results import fig6_points
 
-    def trial(ratios: list[float]) -> object:
-        rows = [
-            type("Row", (), {"segmentation_ratio": r, "false_positive_rate": 0.0})() for r in ratios
-        ]
-        return type("Trial", (), {"per_push": rows})()
+    def trial(ratios: list[float]) -> ObjectTrial:
+        rows = [PushRow(k + 1, r, 0.0, "pushed") for k, r in enumerate(ratios)]
+        return ObjectTrial("s", 1, rows)
 
-    points = fig6_points([trial([0.5, 1.0]), trial([0.7])], 2)  # type: ignore[list-item]
+    points = fig6_points([trial([0.5, 1.0]), trial([0.7])], 2)
     assert [(p.push, p.n) for p in points] == [(1, 2), (2, 1)]
     assert points[0].segmentation_ratio == pytest.approx(0.6)
     assert points[1].to_json()["n"] == 1
