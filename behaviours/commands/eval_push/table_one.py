@@ -209,7 +209,9 @@ def table_one_scenes(
     xy = objs[i_obj].position if place_xy is None else place_xy
 
     def with_yaw(y: float, *extra: Any) -> Any:
-        me = dataclasses.replace(objs[i_obj], position=xy, yaw_deg=y, tilt_xyzw=tilt_xyzw)
+        # (a scene's yaw lies in [-360, 360]: the learned yaw plus the quarter turn may not)
+        wrapped = (float(y) + 180.0) % 360.0 - 180.0
+        me = dataclasses.replace(objs[i_obj], position=xy, yaw_deg=wrapped, tilt_xyzw=tilt_xyzw)
         return dataclasses.replace(scene, objects=(*objs[:i_obj], me, *objs[i_obj + 1 :], *extra))
 
     out = {"similar_view": with_yaw(yaw), "different_view": with_yaw(yaw + 90.0)}

@@ -295,9 +295,14 @@ def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> N
             o.yaw_deg for i, o in enumerate(scene.objects) if i != 1
         ]
     assert len(out["occluded"].objects) == 4 and len(out["similar_view"].objects) == 3
-    assert table_one_scenes(scene, 1)["similar_view"].objects[1].yaw_deg == (
+    assert table_one_scenes(scene, 1)["similar_view"].objects[1].yaw_deg == pytest.approx(
         scene.objects[1].yaw_deg
     )
+    # a learned yaw of 270.4 (the scene's and the pushes' turn) plus the quarter turn is 360.4,
+    # which a scene refuses (eval push stopped on seed 43001): the same view, wrapped
+    late = table_one_scenes(scene, 1, yaw_deg=270.4)
+    assert late["different_view"].objects[1].yaw_deg == pytest.approx(0.4)
+    assert late["similar_view"].objects[1].yaw_deg == pytest.approx(-89.6)
     tilt = (0.5, 0.5, 0.5, 0.5)
     lying = table_one_scenes(scene, 1, 33.0, tilt)
     assert all(lying[c].objects[1].tilt_xyzw == tilt for c in ("similar_view", "occluded"))
