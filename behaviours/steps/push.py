@@ -430,8 +430,7 @@ def track_call(cfg: AppConfig) -> Call:
             }
             bb.set(bbk.PUSH_EVENTS, events, overwrite=True)
         tally = pushes_tally(events, int(board_get(bb, bbk.PUSHES, 0) or 0))
-        nothing = "" if moved_something(events[-1] if events else None) else "moved nothing; "
-        return f"{reply.message} ({reply.seconds:.1f} s); {nothing}{tally}"
+        return f"{reply.message} ({reply.seconds:.1f} s); {tally}"
 
     return Call(
         Node.PERCEPTION,
