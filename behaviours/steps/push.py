@@ -19,6 +19,7 @@ from behaviours.steps.state import (
     board_scene,
     points_of,
     pushed_object,
+    seen_through,
 )
 from bus.keys import Node
 from bus.manipulation_msgs import PushOutcome, PushRequest, PushStatus
@@ -93,12 +94,16 @@ def scene_points(frame: RgbdFrame, lo: np.ndarray, hi: np.ndarray, stride: int =
     return np.ascontiguousarray(pts[keep], dtype=np.float32)
 
 
-def _push_points(bb: Board, st: SceneState, target: int) -> np.ndarray:
+def push_points(bb: Board, st: SceneState, target: int) -> np.ndarray:
     """(N, 3) what a push of ``target`` pushes: the points of the object its tracking session
-    follows, or the segment's own points when the session has none."""
+    follows, or the segment's own points when the session has none or its points are not
+    where the object is now (the camera sees through most of those in view of the segmented
+    frame: the object fell over or went where the session did not follow it)."""
     obj = pushed_object(bb)
     if obj is not None and len(obj.points_world) >= 10:
-        return obj.points_world
+        in_view, through = seen_through(st.frame, obj.points_world)
+        if through <= 0.5 * in_view:
+            return obj.points_world
     return points_of(st.frame, st.labels == target)
 
 
@@ -108,7 +113,7 @@ def _push_request(cfg: AppConfig, bb: Board) -> PushRequest:
     target = board_get(bb, bbk.TARGET)
     if target is None:
         raise StepFailed("nothing to push: no target segment")
-    pts = _push_points(bb, st, int(target))
+    pts = push_points(bb, st, int(target))
     if len(pts) < 10:
         raise StepFailed(f"{st.describe(target)} has too few points to push ({len(pts)})")
     lo, hi = cfg.workspace.arrays()
@@ -221,7 +226,7 @@ def _push_reply(bb: Board, out: PushOutcome) -> str:
     obj = pushed_object(bb)
     if obj is not None:  # what the next push of the object must know of this one
         obj.memory.record(
-            _push_points(bb, st, target),
+            push_points(bb, st, target),
             tuple((float(x), float(y)) for x, y in out.planned_directions_world),
             tuple((float(x), float(y)) for x, y in out.tried_directions_world),
         )

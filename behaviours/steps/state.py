@@ -261,6 +261,38 @@ def points_of(frame: RgbdFrame, mask: np.ndarray) -> np.ndarray:
     return np.asarray((cam @ frame.T_world_cam.T)[:, :3], np.float64)
 
 
+#: A point nearer the camera than the surface it saw along the point's ray by more than this,
+#: metres, is seen through (the camera sees past where it would be): 2 cm, above a stereo
+#: head's depth noise at the table and below an object's size.
+SEEN_THROUGH_M = 0.02
+
+
+def seen_through(
+    frame: RgbdFrame, points_world: np.ndarray, tol_m: float = SEEN_THROUGH_M
+) -> tuple[int, int]:
+    """How many of ``points_world`` (N, 3) project into ``frame`` onto a pixel with depth, and
+    how many of those the camera sees through: they lie more than ``tol_m`` nearer than the
+    surface it saw there, so nothing stands where they are. Points behind the seen surface
+    (hidden, or turned away) count as in view, not seen through."""
+    pts = np.asarray(points_world, np.float64).reshape(-1, 3)
+    if not len(pts):
+        return 0, 0
+    T_cam_world = np.linalg.inv(frame.T_world_cam)
+    cam = pts @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+    z = cam[:, 2]
+    h, w = frame.shape
+    with np.errstate(divide="ignore", invalid="ignore"):
+        col = np.round(frame.K[0, 0] * cam[:, 0] / z + frame.K[0, 2])
+        row = np.round(frame.K[1, 1] * cam[:, 1] / z + frame.K[1, 2])
+    inside = (z > 1e-6) & (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    seen = np.full(len(pts), np.nan)
+    seen[inside] = frame.depth[row[inside].astype(np.int64), col[inside].astype(np.int64)]
+    with np.errstate(invalid="ignore"):
+        ok = inside & np.isfinite(seen) & (seen > 0)
+        through = ok & (z < seen - tol_m)
+    return int(np.count_nonzero(ok)), int(np.count_nonzero(through))
+
+
 #: A segment of fewer pixels than this (about 25 × 25) is small: its outline's jitter from frame
 #: to frame is a large part of it, so its intersection over union is no test of identity.
 SMALL_SEGMENT_PX = 625
