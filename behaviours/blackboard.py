@@ -26,6 +26,7 @@ FRAME_BEFORE_PUSH = "/look/frame_before_push"  # RgbdFrame seen before the last 
 SEGMENTATION = "/segment/segmentation"  # behaviours.steps.SceneState
 SHARED = "/segment/shared"  # dict[int, list[str]]: segment → the verified objects it holds
 JOINED = "/segment/joined"  # dict[int, list[str]]: segment → objects that took it by 1 push
+EXTENDED = "/segment/extended"  # dict[int, list[str]]: segment → objects that took more of them
 STEP = "/segment/step"  # int, how many segmentations were made (report image index)
 RANKING = "/rank/ranking"  # list[tuple[int, float]]: (segment id, p_wrong), doubtful first
 CONFIDENT = "/rank/confident"  # dict[int, str]: segment id → why it is trusted
@@ -65,6 +66,7 @@ ALL_KEYS: tuple[str, ...] = (
     SEGMENTATION,
     SHARED,
     JOINED,
+    EXTENDED,
     STEP,
     RANKING,
     CONFIDENT,

@@ -164,6 +164,7 @@ def create_push(cfg: AppConfig) -> Behaviour:
                 bbk.VERIFIED,
                 bbk.SHARED,
                 bbk.JOINED,
+                bbk.EXTENDED,
                 bbk.PUSH_EVENTS,
             ),
             writes=(bbk.CONFIDENT, bbk.SPLIT, bbk.VERIFIED),

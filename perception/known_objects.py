@@ -17,6 +17,12 @@ After :func:`perception.segment.impose_known` every known object is a segment of
   (something nearer stood in front of it, or no depth), touches the object and has its
   colour where they meet, is the object's newly seen part and joins it. A neighbour that was
   in view all along is not newly seen and stays apart, whatever its colour.
+- **On its footprint** (:func:`absorb_on_footprint`): a segment that holds no known object's
+  pixel and lies, most of it, on the known object itself — within a few point spacings of
+  its points across the table and no higher than its top — belongs to it (another colour of
+  a many-coloured object, which a re-segmentation cut off) unless it stood still while the
+  object moved: it joins the object and is not pushed. A neighbour, even one pushed along,
+  stands beside the object, not on it.
 """
 
 from __future__ import annotations
@@ -45,9 +51,11 @@ log = logging.getLogger(__name__)
 __all__ = [
     "MergeBook",
     "PairSeen",
+    "absorb_on_footprint",
     "extend_known",
     "merge_known",
     "moved_with",
+    "not_seen_through",
     "uncovered_pixels",
 ]
 
@@ -317,3 +325,105 @@ def _continues(
     lab_part = rgb_to_lab(colours[part]).mean(axis=0)
     lab_obj = rgb_to_lab(colours[obj][near]).mean(axis=0)
     return bool(float(np.linalg.norm(lab_part - lab_obj)) <= absorb_delta_e)
+
+
+def absorb_on_footprint(
+    seg: Segmentation,
+    known: list[np.ndarray],
+    motions: Sequence[MotionEvidence | None],
+    min_points: int,
+    extra: Sequence[np.ndarray | None] = (),
+    near_m: float = 0.008,
+    above_m: float = 0.01,
+    min_share: float = 0.8,
+) -> tuple[Segmentation, list[int]]:
+    """The segmentation with every segment that lies on a known object joined to the object's
+    segment; and the indices into ``known`` of the objects that took one.
+
+    A segment holding no known object's pixel lies on object ``k`` when at least
+    ``min_share`` of its points are within ``near_m`` across the table (the plane's x–y) of
+    the object's points and no more than ``above_m`` above its top; it joins unless the
+    object's last motion (``motions[k]``) says it stayed where it was while the object
+    moved. Of two objects it lies on, the one holding more of it takes it.
+
+    Args:
+        seg: a segmentation in which each known object is a segment of its own.
+        known: (H, W) bool masks of the known objects on that frame's grid, in order.
+        motions: per known object, its last accepted motion (None, or a shorter list: none).
+        min_points: as for :func:`perception.segment.impose_known`.
+        extra: per known object, more of its points (M, 3), world frame, where they are now
+            (its tracking session's, seen from earlier views; None or a shorter list: none).
+        near_m: about one and a half point spacings of the cloud (5 mm voxels), metres: a
+            side of the object lies under its top's edge, while a small neighbour against it
+            (a 1.6 cm die) reaches farther out.
+        above_m: above the object's top by more than this is something standing on it.
+        min_share: most of the segment (a neighbour touching the object has a rim on it).
+    """
+    if not known:
+        return seg, []
+    labels = np.asarray(seg.labels, dtype=np.int64)
+    own = known_owners(seg.cloud, known)
+    pts, chroma = seg.cloud.points_world, chromaticity(seg.cloud.colors)
+    R = seg.cloud.table_axes()
+    up, d0 = np.asarray(seg.cloud.plane[:3], np.float64), float(seg.cloud.plane[3])
+    more = list(extra)
+    objects: list[tuple[int, int, cKDTree, float, np.ndarray]] = []
+    for k in range(len(known)):
+        held = labels[(own == k + 1) & (labels > 0)]
+        if not len(held):
+            continue
+        mine = pts[own == k + 1]
+        if k < len(more) and more[k] is not None and len(more[k]):  # type: ignore[arg-type]
+            mine = np.concatenate([mine, np.asarray(more[k], np.float64).reshape(-1, 3)])
+        top = float(np.max(mine @ up + d0))
+        sid = int(np.bincount(held).argmax())
+        objects.append((k, sid, cKDTree(mine @ R[:2].T), top, mine))
+    taken = set(np.unique(labels[own > 0]).tolist())
+    out = labels.copy()
+    absorbed: list[int] = []
+    for sid in np.unique(labels):
+        if sid <= 0 or int(sid) in taken:
+            continue
+        part = labels == sid
+        p = pts[part]
+        best: tuple[float, int, int] | None = None
+        for k, target, tree, top, mine in objects:
+            d, _ = tree.query(p @ R[:2].T, k=1, distance_upper_bound=near_m)
+            share = float(np.mean(np.isfinite(d) & (p @ up + d0 <= top + above_m)))
+            if share < min_share or (best is not None and share <= best[0]):
+                continue
+            ev = motions[k] if k < len(motions) else None
+            if comoving(p, chroma[part], ev, object_after=mine) is Comoving.STAYED:
+                continue
+            best = (share, k, target)
+        if best is not None:
+            log.debug("segment %d lies on known object %d: joins it", sid, best[1])
+            out[part] = best[2]
+            if best[1] not in absorbed:
+                absorbed.append(best[1])
+    if not absorbed:
+        return seg, []
+    return make_segmentation(seg.cloud, relabel(seg.cloud, out, min_points)), absorbed
+
+
+def not_seen_through(
+    points_world: np.ndarray,
+    depth: np.ndarray,
+    K: np.ndarray,
+    T_world_cam: np.ndarray,
+    tol_m: float = 0.02,
+) -> np.ndarray:
+    """(N, 3) the points of ``points_world`` the camera of a frame (``depth`` (H, W) metres
+    along the optical axis, ``K``, ``T_world_cam``) does not see through: on or behind the
+    surface it saw along their ray, or out of its view. A point more than ``tol_m`` nearer
+    than that surface is not there (2 cm: above depth noise, below an object's size)."""
+    from perception.push.cloud import axis_depth, project
+
+    pts = np.asarray(points_world, np.float64).reshape(-1, 3)
+    idx, inside = project(pts, K, T_world_cam, depth.shape)
+    seen = np.asarray(depth, np.float64).reshape(-1)[idx]
+    with np.errstate(invalid="ignore"):
+        through = (
+            inside & np.isfinite(seen) & (seen > 0) & (axis_depth(pts, T_world_cam) < seen - tol_m)
+        )
+    return pts[~through]

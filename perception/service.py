@@ -257,6 +257,8 @@ class PerceptionService:
             seg, extended = self._extend_known(
                 seg, known, sessions[: len(sessions) - len(followed)], req
             )
+            seg, absorbed = self._absorb_known(seg, known, sessions, motions, req.frame)
+            extended += [s for s in absorbed if s not in extended]
         with self._lock:
             self._counter += 1
             scene_id = f"scene-{self._counter}"
@@ -337,6 +339,38 @@ class PerceptionService:
         n_min = self.segment_config.min_segment_points
         seg, extended = extend_known(seg, known, uncovered, n_min)
         return seg, [sessions[k] for k in extended]
+
+    def _absorb_known(
+        self,
+        seg: Segmentation,
+        known: list[np.ndarray],
+        sessions: list[str],
+        motions: list[MotionEvidence | None],
+        frame: RgbdFrame,
+    ) -> tuple[Segmentation, list[str]]:
+        """Each known object joined by the segments lying on it
+        (:func:`perception.known_objects.absorb_on_footprint`; its points are its mask's and
+        those its session follows that the frame does not see through); and the sessions
+        whose object took one."""
+        from perception.known_objects import absorb_on_footprint, not_seen_through
+
+        extra: list[np.ndarray | None] = []
+        for sid in sessions:
+            with self._lock:
+                tracking = self._tracking.get(sid)
+            pts = None
+            if tracking is not None and tracking.session.verified:
+                pts = tracking.session.target_points
+            extra.append(
+                None
+                if pts is None
+                else not_seen_through(pts, frame.depth, frame.K, frame.T_world_cam)
+            )
+        n_min = self.segment_config.min_segment_points
+        seg, absorbed = absorb_on_footprint(seg, known, motions, n_min, extra)
+        if absorbed:
+            log.info("segments on known objects joined them: %s", [sessions[k] for k in absorbed])
+        return seg, [sessions[k] for k in absorbed]
 
     def _motion(self, sid: str) -> MotionEvidence | None:
         """The last accepted motion of session ``sid``'s object and the scene before it (None:

@@ -31,6 +31,7 @@ def start_run(bb: Board) -> str:
         (bbk.PUSH_ATTEMPTS, {}),
         (bbk.SHARED, {}),
         (bbk.JOINED, {}),
+        (bbk.EXTENDED, {}),
         (bbk.PUSH_EVENTS, []),
         (bbk.TRANSCRIPT, []),
         (bbk.TARGET, None),

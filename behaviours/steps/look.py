@@ -213,6 +213,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             followed += 1
         two = _untrust_shared(bb, st, seen, confident, reply.merged_sessions)
         two += _untrust_joined(bb, st, seen, reply.joined_sessions, confident)
+        bb.set(bbk.EXTENDED, _held_by(st, seen, reply.extended_sessions), overwrite=True)
         found = f"; {followed} followed to where a push moved them" if followed else ""
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
@@ -228,7 +229,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         on_reply,
         cfg.timeouts.segment_s,
         reads=(bbk.FRAME, bbk.VERIFIED, bbk.PUSH_SESSION, *SEG_WRITES),
-        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED, bbk.JOINED),
+        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED, bbk.JOINED, bbk.EXTENDED),
     )
 
 
@@ -267,6 +268,20 @@ def _extended_note(st: SceneState, seen: dict[str, np.ndarray], reply: Segmentat
     )
 
 
+def _held_by(
+    st: SceneState, seen: dict[str, np.ndarray], sids: Sequence[str]
+) -> dict[int, list[str]]:
+    """``{segment of st: the sessions of sids}`` for each session whose object's pixels
+    (``seen``, in the frame of ``st``) a segment holds."""
+    held: dict[int, list[str]] = {}
+    for sid in sids:
+        mask = seen.get(sid)
+        found = holding_segment(st.labels, mask) if mask is not None else None
+        if found is not None:
+            held.setdefault(found[0], []).append(sid)
+    return held
+
+
 def _untrust_shared(
     bb: Board,
     st: SceneState,
@@ -301,12 +316,7 @@ def _untrust_joined(
     reply's ``joined_sessions``; ``seen``: their pixels in the frame of ``st``): a
     neighbour pushed along moves so too, so the segment waits for a push in another
     direction. Writes them to ``/segment/joined`` and says so."""
-    held: dict[int, list[str]] = {}
-    for sid in joined:
-        mask = seen.get(sid)
-        found = holding_segment(st.labels, mask) if mask is not None else None
-        if found is not None:
-            held.setdefault(found[0], []).append(sid)
+    held = _held_by(st, seen, joined)
     for seg in held:
         if confident.get(seg) == PUSHED:
             del confident[seg]

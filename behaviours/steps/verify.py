@@ -64,10 +64,11 @@ def verify_push(bb: Board) -> str:
     The object's pixels after the push (its tracking session: verified by this push or an
     earlier one, ``/push/verified``) are compared with the new segmentation: the segment
     that holds most of them becomes confident ("pushed") when they cover at least half of it,
-    it holds no other verified object (``/segment/shared``) and it did not take another
-    segment by the object's motion under one push direction only (``/segment/joined``: kept
-    doubtful); otherwise the segment held more than the object and is marked for a split
-    (``/push/split``).
+    or the re-segmentation gave it what lies on the object or a push uncovered of it
+    (``/segment/extended``), it holds no other verified object (``/segment/shared``) and it
+    did not take another segment by the object's motion under one push direction only
+    (``/segment/joined``: kept doubtful); otherwise the segment held more than the object and
+    is marked for a split (``/push/split``).
     """
     analysis = board_get(bb, bbk.PUSH_ANALYSIS)
     st = board_scene(bb)
@@ -92,13 +93,15 @@ def verify_push(bb: Board) -> str:
             f"{name} {how} but also holds the object verified by "
             f"{', '.join(others)}: it holds more than one object"
         )
-    if share >= 0.5:
+    took = analysis.session_id in (board_get(bb, bbk.EXTENDED, {}) or {}).get(sid, [])
+    if share >= 0.5 or took:
         confident = dict(board_get(bb, bbk.CONFIDENT, {}) or {})
         confident[sid] = "pushed"
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         _note_segment(bb, analysis, sid)
         points = counted(analysis.n_verified, "point")
-        return f"{name} {how} ({share:.0%} of it, {points} verified)"
+        more = "; the rest lies on it or was uncovered of it" if share < 0.5 else ""
+        return f"{name} {how} ({share:.0%} of it, {points} verified{more})"
     bb.set(bbk.SPLIT, sid, overwrite=True)
     return f"only {share:.0%} of {name} moved: it holds more than one object"
 

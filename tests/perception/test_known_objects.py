@@ -1,6 +1,6 @@
 """Known objects at a re-segmentation (perception.known_objects): two verified objects that
 moved as one merged under the join's hypothesis rule, and a verified object extended over what
-a push uncovered of it, on small inline clouds."""
+a push uncovered of it, or by a segment lying on it, on small inline clouds."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 from perception.comoving import Comoving, MotionEvidence, chromaticity
 from perception.known_objects import (
     MergeBook,
+    absorb_on_footprint,
     extend_known,
     merge_known,
     moved_with,
@@ -201,3 +202,58 @@ def test_a_segment_mostly_in_view_before_is_not_taken() -> None:
     idx = np.flatnonzero(masks[1][0])
     sliver[0, idx[: len(idx) // 4]] = True
     assert extend_known(seg, [masks[0]], [sliver], min_points=3) == (seg, [])
+
+
+def _side(x: float, y0: float, d: float, height: float, colour: tuple[float, float, float]) -> Part:
+    """A vertical face at x (5 mm grid) from y0 over ``d``, from the table up to ``height``."""
+    ys, zs = np.meshgrid(np.arange(y0, y0 + d - 1e-9, 0.005), np.arange(0.005, height, 0.005))
+    pts = np.stack([np.full(ys.size, x), ys.ravel(), zs.ravel()], axis=1)
+    return pts, np.tile(np.asarray(colour, np.float32), (len(pts), 1))
+
+
+# a 6 cm many-coloured cube: its red top (known) and a green side face of its own segment
+CUBE_TOP = _box(0.0, 0.0, 0.06, 0.06, RED)
+CUBE_TOP = (CUBE_TOP[0] + [0.0, 0.0, 0.01], CUBE_TOP[1])  # 6 cm up
+CUBE_SIDE = _side(-0.002, 0.0, 0.06, 0.058, GREEN)
+
+
+def test_a_segment_on_a_verified_object_joins_it() -> None:
+    """Another colour of a verified cube, cut off by the re-segmentation, is the cube's."""
+    seg, masks = _segmentation(CUBE_TOP, CUBE_SIDE, STILL)
+    out, absorbed = absorb_on_footprint(seg, [masks[0]], [None], min_points=3)
+    assert absorbed == [0]
+    assert out.n_segments == 2
+    n = len(CUBE_TOP[0]) + len(CUBE_SIDE[0])
+    assert len(np.unique(out.labels[:n])) == 1 and out.labels[n] != out.labels[0]
+
+
+def test_a_neighbour_beside_it_or_standing_on_it_stays_apart() -> None:
+    """A 1.6 cm die against the cube's side, a box 10 cm away and a block standing on the
+    cube's top are not on it."""
+    die = _box(-0.017, 0.02, 0.016, 0.016, BLUE)
+    die = (die[0] - [0.0, 0.0, 0.034], die[1])  # 1.6 cm high
+    on_top = _box(0.01, 0.01, 0.03, 0.03, GREEN)
+    on_top = (on_top[0] + [0.0, 0.0, 0.04], on_top[1])  # 9 cm up, 3 cm above the top
+    seg, masks = _segmentation(CUBE_TOP, die, STILL, on_top)
+    assert absorb_on_footprint(seg, [masks[0]], [None], min_points=3) == (seg, [])
+
+
+def test_a_segment_on_it_that_stood_still_while_it_moved_stays_apart() -> None:
+    """The same side face, but the object's last motion says it stayed where it was."""
+    T = _shift(0.0, 0.08)
+    seg, masks = _segmentation(CUBE_TOP, CUBE_SIDE)
+    before = [_moved(CUBE_TOP, np.linalg.inv(T)), CUBE_SIDE]
+    ev = _evidence(before, T)
+    assert absorb_on_footprint(seg, [masks[0]], [ev], min_points=3) == (seg, [])
+    # moved with it: joins
+    moved = _evidence([_moved(CUBE_TOP, np.linalg.inv(T)), _moved(CUBE_SIDE, np.linalg.inv(T))], T)
+    assert absorb_on_footprint(seg, [masks[0]], [moved], min_points=3)[1] == [0]
+
+
+def test_the_sessions_points_give_the_footprint_the_mask_does_not_show() -> None:
+    """Only the side is known in this frame; the session's points (its top, seen before)
+    put the top's segment on the object."""
+    seg, masks = _segmentation(CUBE_SIDE, CUBE_TOP)
+    assert absorb_on_footprint(seg, [masks[0]], [None], min_points=3) == (seg, [])
+    out, absorbed = absorb_on_footprint(seg, [masks[0]], [None], min_points=3, extra=[CUBE_TOP[0]])
+    assert absorbed == [0] and out.n_segments == 1
