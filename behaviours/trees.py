@@ -296,6 +296,7 @@ def create_explore(cfg: AppConfig) -> Behaviour:
                 bbk.PUSH_ATTEMPTS,
                 bbk.SHARED,
                 bbk.JOINED,
+                bbk.EXTENDED,
                 bbk.PUSH_EVENTS,
                 bbk.TRANSCRIPT,
                 bbk.TARGET,
