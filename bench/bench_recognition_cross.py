@@ -83,7 +83,9 @@ def main() -> None:
     for kv in args.dset:
         k, v = kv.split("=", 1)
         cur = getattr(dcfg, k)
-        dcfg = dataclasses.replace(dcfg, **{k: type(cur)(v) if not isinstance(cur, bool) else v == "1"})
+        dcfg = dataclasses.replace(
+            dcfg, **{k: type(cur)(v) if not isinstance(cur, bool) else v == "1"}
+        )
     extra = render(args.models, args.objects, args.render, args.seed) if args.render else []
     tcfg = TrackerConfig()
     found: list[Any] = []
