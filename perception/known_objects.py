@@ -420,10 +420,12 @@ def not_seen_through(
     from perception.push.cloud import axis_depth, project
 
     pts = np.asarray(points_world, np.float64).reshape(-1, 3)
-    idx, inside = project(pts, K, T_world_cam, depth.shape)
+    h, w = np.asarray(depth).shape
+    idx, inside = project(pts, K, T_world_cam, (h, w))
     seen = np.asarray(depth, np.float64).reshape(-1)[idx]
     with np.errstate(invalid="ignore"):
         through = (
             inside & np.isfinite(seen) & (seen > 0) & (axis_depth(pts, T_world_cam) < seen - tol_m)
         )
-    return pts[~through]
+    kept: np.ndarray = pts[~through]
+    return kept

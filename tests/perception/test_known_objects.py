@@ -15,6 +15,7 @@ from perception.known_objects import (
     extend_known,
     merge_known,
     moved_with,
+    not_seen_through,
     uncovered_pixels,
 )
 from perception.segment import make_segmentation
@@ -257,3 +258,13 @@ def test_the_sessions_points_give_the_footprint_the_mask_does_not_show() -> None
     assert absorb_on_footprint(seg, [masks[0]], [None], min_points=3) == (seg, [])
     out, absorbed = absorb_on_footprint(seg, [masks[0]], [None], min_points=3, extra=[CUBE_TOP[0]])
     assert absorbed == [0] and out.n_segments == 1
+
+
+def test_points_the_camera_sees_through_are_not_the_objects() -> None:
+    """A camera at the origin looking down +z at a surface 1 m away: a point 10 cm in front
+    of it is not there; one on it, one behind it (hidden) and one out of view are kept."""
+    K = np.array([[50.0, 0.0, 31.5], [0.0, 50.0, 23.5], [0.0, 0.0, 1.0]])
+    depth = np.ones((48, 64))
+    pts = np.array([[0.0, 0.0, 0.9], [0.0, 0.0, 1.0], [0.1, 0.0, 1.2], [5.0, 0.0, 1.0]])
+    kept = not_seen_through(pts, depth, K, np.eye(4))
+    np.testing.assert_array_equal(kept, pts[1:])
