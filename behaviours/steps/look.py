@@ -213,12 +213,11 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
             followed += 1
         two = _untrust_shared(bb, st, seen, confident, reply.merged_sessions)
         two += _untrust_joined(bb, st, seen, reply.joined_sessions, confident)
-        bb.set(bbk.EXTENDED, _held_by(st, seen, reply.extended_sessions), overwrite=True)
         found = f"; {followed} followed to where a push moved them" if followed else ""
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {counted(n, 'verified object')} kept" if n else ""
-        kept += _merged_note(st, seen, reply.merged_sessions) + _extended_note(st, seen, reply)
+        kept += _merged_note(st, seen, reply.merged_sessions) + _extended(bb, st, seen, reply)
         return msg + kept + found + two
 
     return Call(
@@ -259,9 +258,13 @@ def _merged_note(st: SceneState, seen: dict[str, np.ndarray], merged: dict[str, 
     return "".join(notes)
 
 
-def _extended_note(st: SceneState, seen: dict[str, np.ndarray], reply: SegmentationMsg) -> str:
-    """``; segment 3 (red), push-3's object, took what a push uncovered of it`` per session
-    the reply extended (``extended_sessions``)."""
+def _extended(
+    bb: Board, st: SceneState, seen: dict[str, np.ndarray], reply: SegmentationMsg
+) -> str:
+    """Write the segments of the sessions the reply extended (``extended_sessions``: what a
+    push uncovered of the object, or what lies on it) to ``/segment/extended``, and say
+    ``; segment 3 (red), push-3's object, took what a push uncovered of it`` per session."""
+    bb.set(bbk.EXTENDED, _held_by(st, seen, reply.extended_sessions), overwrite=True)
     return "".join(
         f"; {_holder(st, seen, [sid])}, {sid}'s object, took what a push uncovered of it"
         for sid in reply.extended_sessions
