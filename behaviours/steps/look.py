@@ -219,7 +219,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         bb.set(bbk.CONFIDENT, confident, overwrite=True)
         bb.set(bbk.VERIFIED, distinct_objects(verified), overwrite=True)
         kept = f"; {counted(n, 'verified object')} kept" if n else ""
-        kept += _merged_note(st, seen, reply.merged_sessions) + _extended_note(st, seen, reply)
+        kept += _merged_note(st, seen, reply.merged_sessions) + _extended(bb, st, seen, reply)
         return msg + kept + found + two
 
     return Call(
@@ -230,7 +230,7 @@ def segment_call(cfg: AppConfig, source: str = "segment") -> Call:
         on_reply,
         cfg.timeouts.segment_s,
         reads=(bbk.FRAME, bbk.PUSH_SESSION, *SEG_READS),
-        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED, bbk.JOINED),
+        writes=(*SEG_WRITES, bbk.VERIFIED, bbk.SHARED, bbk.JOINED, bbk.EXTENDED),
     )
 
 
@@ -260,13 +260,31 @@ def _merged_note(st: SceneState, seen: dict[str, np.ndarray], merged: dict[str, 
     return "".join(notes)
 
 
-def _extended_note(st: SceneState, seen: dict[str, np.ndarray], reply: SegmentationMsg) -> str:
-    """``; segment 3 (red), push-3's object, took what a push uncovered of it`` per session
-    the reply extended (``extended_sessions``)."""
+def _extended(
+    bb: Board, st: SceneState, seen: dict[str, np.ndarray], reply: SegmentationMsg
+) -> str:
+    """Write the segments of the sessions the reply extended (``extended_sessions``: what a
+    push uncovered of the object, or what lies on it) to ``/segment/extended``, and say
+    ``; segment 3 (red), push-3's object, took what a push uncovered of it`` per session."""
+    bb.set(bbk.EXTENDED, _held_by(st, seen, reply.extended_sessions), overwrite=True)
     return "".join(
         f"; {_holder(st, seen, [sid])}, {sid}'s object, took what a push uncovered of it"
         for sid in reply.extended_sessions
     )
+
+
+def _held_by(
+    st: SceneState, seen: dict[str, np.ndarray], sids: Sequence[str]
+) -> dict[int, list[str]]:
+    """``{segment of st: the sessions of sids}`` for each session whose object's pixels
+    (``seen``, in the frame of ``st``) a segment holds."""
+    held: dict[int, list[str]] = {}
+    for sid in sids:
+        mask = seen.get(sid)
+        found = holding_segment(st.labels, mask) if mask is not None else None
+        if found is not None:
+            held.setdefault(found[0], []).append(sid)
+    return held
 
 
 def _untrust_shared(
@@ -303,12 +321,7 @@ def _untrust_joined(
     reply's ``joined_sessions``; ``seen``: their pixels in the frame of ``st``): a
     neighbour pushed along moves so too, so the segment waits for a push in another
     direction. Writes them to ``/segment/joined`` and says so."""
-    held: dict[int, list[str]] = {}
-    for sid in joined:
-        mask = seen.get(sid)
-        found = holding_segment(st.labels, mask) if mask is not None else None
-        if found is not None:
-            held.setdefault(found[0], []).append(sid)
+    held = _held_by(st, seen, joined)
     for seg in held:
         if confident.get(seg) == PUSHED:
             del confident[seg]
