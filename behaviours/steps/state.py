@@ -1,5 +1,8 @@
 """What the leaves keep on the board between steps: the scene (:class:`SceneState`), the
-objects pushed (:class:`PushedObject`), and typed reads of the board."""
+objects pushed (:class:`PushedObject`), and typed reads of the board.
+
+Over 500 lines because the carrying of a scene across re-segmentations (ids, names, what a
+push's points still cover) reads the same state and is kept beside it."""
 
 from __future__ import annotations
 
