@@ -5,6 +5,10 @@ process and wraps, before the services start, the handlers the tree calls: the p
 node's ``segment``, ``rank``, ``push_track`` (and, inside them, the segmentation itself, the
 known objects imposed on it, the followed sessions and each session's analysis of a frame),
 the manipulation node's ``push`` (its planning and each arm move), and the twin's camera.
+Each of the twin's arm moves is also summed by its kind (the lowering, the push, the lift,
+the moves above the table, the home move): its simulated seconds, its wall seconds (its
+planning, by IK every 5 mm, and its physics steps), its path length and the physics
+thread's CPU seconds meanwhile.
 Each call's wall seconds and the CPU seconds of the thread that served it are summed per
 handler; every handler call runs under :mod:`cProfile` and the top functions by cumulative
 time are printed. The process's CPU seconds over the whole run are printed too (the twin's
@@ -39,6 +43,24 @@ _wall: dict[str, float] = defaultdict(float)
 _cpu: dict[str, float] = defaultdict(float)
 _calls: dict[str, int] = defaultdict(int)
 _stats: pstats.Stats | None = None
+#: per kind of arm move: [moves, simulated s, wall s, path m, the physics thread's CPU s,
+#: the moves' planned physics steps]
+_moves: dict[str, list[float]] = defaultdict(lambda: [0, 0.0, 0.0, 0.0, 0.0, 0])
+
+
+def _thread_cpu(name: str) -> float:
+    """CPU seconds so far of this process's thread called ``name`` (0 when there is none)."""
+    for t in threading.enumerate():
+        if t.name == name and t.native_id is not None:
+            try:
+                with open(f"/proc/self/task/{t.native_id}/stat", encoding="ascii") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                return 0.0
+            return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return 0.0
+
+
 _active = threading.local()
 
 
@@ -76,6 +98,73 @@ def _timed(name: str, fn: Callable[..., Any], profile: bool) -> Callable[..., An
                 _calls[name] += 1
 
     return wrapper
+
+
+def move_kind(start: Any, end: Any, speed_mps: float) -> str:
+    """A Cartesian move's kind from its first and last points (3,) m and its speed: mostly
+    down is the lowering, mostly up the lift, the rest slow (guarded speed, ≤ 0.1 m/s) the
+    push and fast the moves above the table."""
+    import numpy as np
+
+    d = np.asarray(end, float) - np.asarray(start, float)
+    dz, dxy = float(d[2]), float(np.linalg.norm(d[:2]))
+    if abs(dz) > 2.0 * dxy:
+        return "lower" if dz < 0 else "lift"
+    return "push" if speed_mps <= 0.1 else "above the table"
+
+
+def _simulated(kind_of: Callable[..., str], fn: Callable[..., Any]) -> Callable[..., Any]:
+    """A twin arm's ``fn`` (``move`` or ``home``) with its simulated and wall seconds and its
+    path summed under its kind (``kind_of(self, *args)``, read before the move); a move
+    inside another (the home move's lift) counts only in the outer one."""
+
+    @functools.wraps(fn)
+    def wrapper(self: Any, *args: Any) -> Any:
+        if getattr(_active, "move", False):
+            return fn(self, *args)
+        _active.move = True
+        _active.steps = 0
+        twin = self._twin
+        kind = kind_of(self, *args)
+        p0 = twin.arm.state().T_world_ee[:3, 3]
+        s0, t0, c0 = twin.sim_time_s, time.perf_counter(), _thread_cpu("twin-physics")
+        try:
+            return fn(self, *args)
+        finally:
+            import numpy as np
+
+            _active.move = False
+            p1 = twin.arm.state().T_world_ee[:3, 3]
+            with _lock:
+                row = _moves[kind]
+                row[0] += 1
+                row[1] += twin.sim_time_s - s0
+                row[2] += time.perf_counter() - t0
+                row[3] += float(np.linalg.norm(p1 - p0))
+                row[4] += _thread_cpu("twin-physics") - c0
+                row[5] += getattr(_active, "steps", 0)
+
+    return wrapper
+
+
+def _counted_plan(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``TwinArm.plan`` with the physics steps of each plan it returns added to the thread's
+    count (the motion's own steps; the twin's idle real-time steps while a move is being
+    planned, and the settling after its last target, are not in it)."""
+
+    @functools.wraps(fn)
+    def wrapper(self: Any, *args: Any) -> Any:
+        plan = fn(self, *args)
+        if not isinstance(plan, str):
+            _active.steps = getattr(_active, "steps", 0) + len(plan[0])
+        return plan
+
+    return wrapper
+
+
+def _move_kind_of(arm: Any, request: Any) -> str:
+    start = arm.state().T_world_ee[:3, 3]
+    return move_kind(start, request.waypoints_world[-1], float(request.speed_mps))
 
 
 class ThreadCpu:
@@ -150,8 +239,12 @@ def _patch(profile: bool = True) -> None:
         if hasattr(retry, name):
             setattr(retry, name, _timed(f"  push: {name}", getattr(retry, name), False))
     msvc.execute_plan = _timed("  push: execute_plan", msvc.execute_plan, False)  # type: ignore[attr-defined]
-    sarm.TwinArm.move = _timed("  arm: move (twin)", sarm.TwinArm.move, False)  # type: ignore[method-assign]
-    sarm.TwinArm.home = _timed("  arm: home (twin)", sarm.TwinArm.home, False)  # type: ignore[method-assign]
+    sarm.TwinArm.plan = _counted_plan(sarm.TwinArm.plan)  # type: ignore[method-assign]
+    home = _simulated(lambda arm: "home (lift and fold)", sarm.TwinArm.home)
+    sarm.TwinArm.move = _timed(  # type: ignore[method-assign]
+        "  arm: move (twin)", _simulated(_move_kind_of, sarm.TwinArm.move), False
+    )
+    sarm.TwinArm.home = _timed("  arm: home (twin)", home, False)  # type: ignore[method-assign]
     for cls_name in dir(shead):
         cls = getattr(shead, cls_name)
         if isinstance(cls, type) and hasattr(cls, "capture") and cls.__module__ == shead.__name__:
@@ -193,6 +286,12 @@ def main() -> int:
                 "cpu_s": _cpu[name],
             }
         )
+    if _moves:
+        print(
+            f"{'arm moves by kind':30s} {'moves':>6s} {'sim s':>8s} {'wall s':>8s} {'path m':>8s}"
+        )
+        for kind, (n, sim_s, wall_s, path_m) in sorted(_moves.items(), key=lambda kv: -kv[1][1]):
+            print(f"  {kind:28s} {int(n):6d} {sim_s:8.1f} {wall_s:8.1f} {path_m:8.2f}")
     if _stats is not None:
         out = io.StringIO()
         _stats.stream = out  # type: ignore[attr-defined]
@@ -205,7 +304,29 @@ def main() -> int:
     if args.out:
         with open(args.out, "w", encoding="utf-8") as f:
             json.dump(
-                {"wall_s": wall, "cpu_s": cpu, "calls": rows, "threads": threads.by_name()},
+                {
+                    "wall_s": wall,
+                    "cpu_s": cpu,
+                    "calls": rows,
+                    "threads": threads.by_name(),
+                    "moves": {
+                        k: dict(
+                            zip(
+                                (
+                                    "moves",
+                                    "sim_s",
+                                    "wall_s",
+                                    "path_m",
+                                    "physics_cpu_s",
+                                    "motion_steps",
+                                ),
+                                v,
+                                strict=True,
+                            )
+                        )
+                        for k, v in _moves.items()
+                    },
+                },
                 f,
                 indent=1,
             )
