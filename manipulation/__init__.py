@@ -14,6 +14,8 @@
     that keeps it on the table and in view;
   - :mod:`manipulation.visibility` — whether a push would leave the object hidden;
   - :mod:`manipulation.ranking` — the order the candidates are tried in (``PushRank``);
+  - :mod:`manipulation.guarded` — how much of the lowering and the lift must be slow (near
+    what the hand could meet);
   - :mod:`manipulation.rotations` — the hand's orientation and the one quaternion convention
     (x, y, z, w, w >= 0, through scipy's ``Rotation``).
 - :mod:`manipulation.clearance` — the other objects as a height map (``ObstacleMap``).
@@ -32,6 +34,7 @@ __all__ = [
     "clearance",
     "executor",
     "footprint",
+    "guarded",
     "hand",
     "kinematics",
     "planner",

@@ -3,9 +3,10 @@
 The object is pushed a fixed distance (10–20 cm) towards a central point in front of the robot,
 so that it stays on the table and in the camera's view. The hand approaches well above the
 object, is lowered beside it under a low force limit (an unexpected contact stops it), pushes
-under a higher limit, lifts and leaves the camera's view. Of several arms the best-placed one
-is chosen: the one that can push closest to the preferred direction with the largest
-joint-limit margin.
+under a higher limit, lifts and leaves the camera's view; with an obstacle map, the lowering and
+the lift are slow only near what the hand could meet (:mod:`manipulation.guarded`). Of several
+arms the best-placed one is chosen: the one that can push closest to the preferred direction
+with the largest joint-limit margin.
 
 The TCP pushes at 40 % of the object's height, 5–8 cm above the table, and a low object about
 its middle (the finger tips no higher than half its height, or 2 cm below its top when that is
@@ -36,7 +37,8 @@ may go, the settings and the plan), :mod:`manipulation.rotations` (the hand's or
 quaternions), :mod:`manipulation.hand` (the hand's shape, the push height),
 :mod:`manipulation.visibility` (occlusion prediction), :mod:`manipulation.candidates` (every
 push that keeps the object on the table and in view, checked against the obstacles),
-:mod:`manipulation.ranking` (the order they are tried in) and this module (the arms' IK, the
+:mod:`manipulation.ranking` (the order they are tried in), :mod:`manipulation.guarded` (where
+the lowering and the lift must be slow) and this module (the arms' IK, the
 stages and waypoints of the plan). The names importers use are re-exported here.
 """
 
@@ -51,6 +53,7 @@ from bus.errors import InputError
 from bus.messages import CartesianMove
 from manipulation.candidates import Candidate, candidates, obstacle_map, push_frame
 from manipulation.clearance import ObstacleMap
+from manipulation.guarded import split_heights
 from manipulation.hand import after_contact, hand_points_world, mark_contact, push_height_m
 from manipulation.kinematics import ArmModel
 from manipulation.push_types import (
@@ -174,7 +177,10 @@ def _plan_push(
         logger.info("every upright push lowers the hand onto another object; turning the hand")
     arm_reasons: list[str] = []
     for geo in order:
-        plan = _plan_with_best_arm(geo, arms, workspace, camera, cfg, frame.safe_z, arm_reasons)
+        split = split_heights(geo, target, obstacles, cfg, frame.safe_z, workspace.table_z_m)
+        plan = _plan_with_best_arm(
+            geo, arms, workspace, camera, cfg, frame.safe_z, arm_reasons, split
+        )
         if plan is not None:
             return plan
     shown = arm_reasons[:3] + ([f"… {len(arm_reasons) - 3} more"] if len(arm_reasons) > 3 else [])
@@ -212,10 +218,12 @@ def _plan_with_best_arm(
     cfg: PushConfig,
     safe_z: float,
     arm_reasons: list[str],
+    split: tuple[float | None, float | None] = (None, None),
 ) -> PushPlan | None:
     """The plan of candidate ``geo`` with the best-placed arm that can follow it (the largest
     joint-limit margin over its waypoints first), or ``None``; why each arm failed is
-    appended to ``arm_reasons``."""
+    appended to ``arm_reasons``. ``split``: the heights where the lowering turns slow and the
+    lift fast (:func:`manipulation.guarded.split_heights`)."""
     n = cfg.straight_line_checks
     line = [
         geo.start_world + (geo.end_world - geo.start_world) * (i + 1) / (n + 1) for i in range(n)
@@ -234,7 +242,7 @@ def _plan_with_best_arm(
                 arm_reasons.append(f"{arm.arm_id}: {why}")
     for margin, _, arm, R in sorted(passing, key=lambda t: (-t[0], t[1])):
         for neutral in (True, False):
-            plan = _assemble(arm, geo, R, margin, workspace, camera, cfg, safe_z, neutral)
+            plan = _assemble(arm, geo, R, margin, workspace, camera, cfg, safe_z, neutral, split)
             problem = verify_path(arm, plan)
             if problem is None:
                 logger.info(
@@ -317,8 +325,11 @@ def _assemble(
     cfg: PushConfig,
     safe_z: float,
     neutral_travel: bool,
+    split: tuple[float | None, float | None] = (None, None),
 ) -> PushPlan:
-    """The stages of a push whose waypoints passed the IK chain."""
+    """The stages of a push whose waypoints passed the IK chain; with ``split`` heights, the
+    lowering's part above the first and the lift's above the second run at the approach
+    speed, each a move of its own under the stage's force limit."""
     lifted = np.array([geo.end_world[0], geo.end_world[1], safe_z])
     retreat = _retreat_point(arm, workspace, camera, lifted, R_push)
     quat = quat_xyzw_from_matrix(R_push)
@@ -348,18 +359,22 @@ def _assemble(
             ),
         )
 
+    fast, slow = cfg.approach_speed_mps, cfg.guarded_speed_mps
+    down, lift, push = cfg.lower_force_limit_N, cfg.push_force_limit_N, cfg.push_force_limit_N
+    slow_from, fast_from = split
+    start, end = geo.start_world, geo.end_world
+    lowering = [(start, slow)]
+    if slow_from is not None:
+        lowering.insert(0, (np.array([start[0], start[1], slow_from]), fast))
+    lifting = [(lifted, slow)]
+    if fast_from is not None:
+        lifting = [(np.array([end[0], end[1], fast_from]), slow), (lifted, fast)]
     moves = (
-        stage(
-            Stage.APPROACH,
-            approach,
-            cfg.approach_speed_mps,
-            cfg.approach_force_limit_N,
-            orientations,
-        ),
-        stage(Stage.LOWER, geo.start_world, cfg.guarded_speed_mps, cfg.lower_force_limit_N),
-        stage(Stage.PUSH, geo.end_world, cfg.guarded_speed_mps, cfg.push_force_limit_N),
-        stage(Stage.LIFT, lifted, cfg.guarded_speed_mps, cfg.push_force_limit_N),
-        stage(Stage.RETREAT, retreat, cfg.approach_speed_mps, cfg.push_force_limit_N),
+        stage(Stage.APPROACH, approach, fast, cfg.approach_force_limit_N, orientations),
+        *(stage(Stage.LOWER, p, speed, down) for p, speed in lowering),
+        stage(Stage.PUSH, end, slow, push),
+        *(stage(Stage.LIFT, p, speed, lift) for p, speed in lifting),
+        stage(Stage.RETREAT, retreat, fast, push),
     )
     for pm in moves:
         if pm.move is not None:

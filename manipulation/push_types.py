@@ -272,6 +272,13 @@ class PushConfig:
             contact).
         approach_speed_mps: speed above the objects.
         guarded_speed_mps: speed of the lowering and the push.
+        guarded_zone_m: with an obstacle map, the lowering and the lift run at the guarded
+            speed only where some part of the hand is within this height of what lies under
+            it (the map's tops, the object's box); above, at the approach speed, still
+            guarded (:mod:`manipulation.guarded`); ``None``: all the way between the safe
+            height and the push. 0.05: a hand lowered beside the object creeps the last 5 cm
+            above whatever it could meet, not the whole way down from over the tallest
+            neighbour (evidence: ``docs/tuning.md``).
         table_margin_m: the pushed object must stay this far inside the table edge, >= 0.
         image_margin_px: the pushed object must stay this far inside the image, pixels.
         slide_margin_m: the pushed object may slide or roll this much past the hand's
@@ -360,6 +367,7 @@ class PushConfig:
     push_force_limit_N: float = 30.0
     approach_speed_mps: float = 0.2
     guarded_speed_mps: float = 0.05
+    guarded_zone_m: float | None = 0.05
     table_margin_m: float = 0.02
     image_margin_px: float = 8.0
     slide_margin_m: float = 0.03
@@ -395,6 +403,8 @@ class PushConfig:
             raise InputError(
                 f"approach_force_limit_N must be > 0, got {self.approach_force_limit_N}"
             )
+        if self.guarded_zone_m is not None and not self.guarded_zone_m >= 0.0:
+            raise InputError(f"guarded_zone_m must be >= 0 or None, got {self.guarded_zone_m}")
         if not self.tip_friction >= 0.0:
             raise InputError(f"tip_friction must be >= 0, got {self.tip_friction}")
         if not self.slide_margin_m >= 0.0:

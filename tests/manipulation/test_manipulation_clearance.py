@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bus.errors import InputError
+from bus.messages import CartesianMove
 from manipulation.candidates import Candidate, Clearance
 from manipulation.clearance import ObstacleMap
 from manipulation.planner import (
@@ -49,11 +50,16 @@ def table_points() -> np.ndarray:
     return np.array([[x, y, 0.0] for x in g for y in h])
 
 
+def lowered(plan: PushPlan) -> CartesianMove:
+    """The lowering's last move (the slow one, beside the object)."""
+    lower = [m.move for m in plan.moves if m.stage is Stage.LOWER][-1]
+    assert lower is not None
+    return lower
+
+
 def start_of(plan: PushPlan) -> np.ndarray:
     """Where the hand is lowered to (the start of the push)."""
-    lower = plan.moves[1].move
-    assert lower is not None
-    return np.asarray(lower.waypoints_world[0])
+    return np.asarray(lowered(plan).waypoints_world[0])
 
 
 def test_the_map_keeps_obstacle_tops_and_leaves_out_the_target_and_the_table() -> None:
@@ -129,7 +135,7 @@ def test_a_contact_marks_the_spot_and_the_new_plan_lowers_elsewhere() -> None:
     empty = obstacle_map(table_points(), WS, target)
     first = plan_push(target, [manip_scene.arm()], WS, CAM, obstacles=empty)
     assert first.moves[1].stage is Stage.LOWER
-    lower = first.moves[1].move
+    lower = lowered(first)
     assert lower is not None and lower.orientations_xyzw is not None
     from manipulation.planner import matrix_from_quat_xyzw
 
@@ -310,8 +316,8 @@ def test_a_cube_boxed_in_between_two_walls_is_pushed_with_the_hand_turned() -> N
     arm = manip_scene.arm()
     plan = plan_push(target, [arm], WS, CAM, obstacles=obstacles)  # on by default
     d = plan.push_vector_world / np.linalg.norm(plan.push_vector_world)
-    lower = plan.moves[1].move
-    assert lower is not None and lower.orientations_xyzw is not None
+    lower = lowered(plan)
+    assert lower.orientations_xyzw is not None
     from manipulation.planner import matrix_from_quat_xyzw
 
     R = matrix_from_quat_xyzw(lower.orientations_xyzw[0])

@@ -19,6 +19,7 @@ from bus.rpc import Client
 from bus.session import open_loopback_group
 from hw.fakes import FakeArm, FakeForceTorque
 from hw.node import DriverNode
+from manipulation.push_types import PushConfig
 from manipulation.service import ManipulationServiceConfig, run_manipulation_service
 
 WS = manip_scene.table()
@@ -140,7 +141,7 @@ def test_after_a_contact_the_push_is_planned_again_from_another_side(rig: Rig) -
         assert out.status is PushStatus.PUSHED, out.reason
         assert out.reason == "pushed (try 2)" and out.tries == 2
         assert out.planned_directions_world.shape == (2, 2)
-        lowered = [m for m in post.moves if m.guarded and m.force_limit_N == 8.0]
+        lowered = _lowerings(post.moves)
         assert len(lowered) == 2
         assert np.linalg.norm(lowered[1].waypoints_world[0, :2] - spot) > 0.03
         d0 = plain.push_vector_world[:2] / np.linalg.norm(plain.push_vector_world[:2])
@@ -184,9 +185,19 @@ def test_malformed_requests_get_error_replies_and_the_service_keeps_serving(rig:
     assert rig.push.call(request(), timeout_s=20.0).status is PushStatus.PUSHED
 
 
+def _lowerings(moves: list[CartesianMove]) -> list[CartesianMove]:
+    """The slow parts of the lowerings beside the object (the 8 N guarded moves at the
+    guarded speed; above what the hand could meet, a lowering is a fast move first)."""
+    return [
+        m
+        for m in moves
+        if m.guarded and m.force_limit_N == 8.0 and m.speed_mps == PushConfig().guarded_speed_mps
+    ]
+
+
 def _lowering_xy(moves: list[CartesianMove]) -> np.ndarray:
-    """Where the hand was lowered beside the object (the 8 N guarded move)."""
-    lower = [m for m in moves if m.guarded and m.force_limit_N == 8.0]
+    """Where the hand was lowered beside the object."""
+    lower = _lowerings(moves)
     assert len(lower) == 1
     return np.asarray(lower[0].waypoints_world[0, :2])
 
