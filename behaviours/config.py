@@ -471,7 +471,8 @@ def _build(cls: type[Any], data: Any, source: str, where: str) -> Any:
         default = getattr(cls(), name)
         if value is None and "None" in str(fields[name].type):
             kwargs[name] = None  # a field that may be null (``float | None``)
-        elif dataclasses.is_dataclass(default):
+            continue
+        if dataclasses.is_dataclass(default):
             kwargs[name] = _build(type(default), value, source, path)
             continue
         if isinstance(default, tuple):

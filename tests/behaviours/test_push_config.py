@@ -50,6 +50,18 @@ def test_the_push_sections_load_from_the_config_file(tmp_path: Path) -> None:
         _config(tmp_path, "push:\n  retry:\n    tries: 2\n")
 
 
+def test_null_sets_a_field_that_may_be_null_whatever_its_default(tmp_path: Path) -> None:
+    cfg = _config(
+        tmp_path,
+        "manipulation:\n  planner:\n    guarded_zone_m: null\n    tip_height_fraction: null\n",
+    )
+    assert cfg.manipulation.planner.guarded_zone_m is None
+    assert cfg.manipulation.planner.tip_height_fraction is None
+    assert _config(tmp_path, "budget:\n  max_pushes: null\n").budget.max_pushes is None
+    with pytest.raises(ConfigError, match=r"manipulation\.planner\.standoff_m must be a number"):
+        _config(tmp_path, "manipulation:\n  planner:\n    standoff_m: null\n")
+
+
 def test_eval_push_and_the_services_take_the_same_sections(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
