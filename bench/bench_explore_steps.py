@@ -288,10 +288,21 @@ def main() -> int:
         )
     if _moves:
         print(
-            f"{'arm moves by kind':30s} {'moves':>6s} {'sim s':>8s} {'wall s':>8s} {'path m':>8s}"
+            f"{'arm moves by kind':30s} {'moves':>6s} {'sim s':>8s} {'wall s':>8s} "
+            f"{'path m':>8s} {'physics CPU s':>14s} {'motion steps':>13s}"
         )
-        for kind, (n, sim_s, wall_s, path_m) in sorted(_moves.items(), key=lambda kv: -kv[1][1]):
-            print(f"  {kind:28s} {int(n):6d} {sim_s:8.1f} {wall_s:8.1f} {path_m:8.2f}")
+        for kind, (n, sim_s, wall_s, path_m, cpu_s, steps) in sorted(
+            _moves.items(), key=lambda kv: -kv[1][1]
+        ):
+            print(
+                f"  {kind:28s} {int(n):6d} {sim_s:8.1f} {wall_s:8.1f} {path_m:8.2f} {cpu_s:14.2f}"
+                f" {int(steps):13d}"
+            )
+        print(
+            "  (sim s: from the request to the outcome, the idle real time of its planning in it;"
+        )
+        print("   motion steps: the planned Cartesian motion's, 240 a simulated second; the home")
+        print("   move's joint motion is not counted)")
     if _stats is not None:
         out = io.StringIO()
         _stats.stream = out  # type: ignore[attr-defined]
