@@ -349,29 +349,37 @@ class PerceptionService:
         motions: list[MotionEvidence | None],
         frame: RgbdFrame,
     ) -> tuple[Segmentation, list[str]]:
-        """Each known object joined by the segments lying on it
-        (:func:`perception.known_objects.absorb_on_footprint`; its points are its mask's and
-        those its session follows that the frame does not see through); and the sessions
-        whose object took one."""
+        """Each verified object (a known mask whose session a push verified) joined by the
+        segments lying on it (:func:`perception.known_objects.absorb_on_footprint`; its points
+        are its mask's and those its session follows that the frame does not see through); and
+        the sessions whose object took one. A known mask without a verified session has no
+        evidence of where the object ends, and takes nothing."""
         from perception.known_objects import absorb_on_footprint, not_seen_through
 
+        ks: list[int] = []
         extra: list[np.ndarray | None] = []
-        for sid in sessions:
+        for k, sid in enumerate(sessions):
             with self._lock:
-                tracking = self._tracking.get(sid)
-            pts = None
-            if tracking is not None and tracking.session.verified:
-                pts = tracking.session.target_points
+                tracking = self._tracking.get(sid) if sid else None
+            if tracking is None or not tracking.session.verified:
+                continue
+            ks.append(k)
+            pts = tracking.session.target_points
             extra.append(
                 None
                 if pts is None
                 else not_seen_through(pts, frame.depth, frame.K, frame.T_world_cam)
             )
+        if not ks:
+            return seg, []
         n_min = self.segment_config.min_segment_points
-        seg, absorbed = absorb_on_footprint(seg, known, motions, n_min, extra)
-        if absorbed:
-            log.info("segments on known objects joined them: %s", [sessions[k] for k in absorbed])
-        return seg, [sessions[k] for k in absorbed]
+        seg, absorbed = absorb_on_footprint(
+            seg, [known[k] for k in ks], [motions[k] for k in ks], n_min, extra
+        )
+        took = [sessions[ks[j]] for j in absorbed]
+        if took:
+            log.info("segments on known objects joined them: %s", took)
+        return seg, took
 
     def _motion(self, sid: str) -> MotionEvidence | None:
         """The last accepted motion of session ``sid``'s object and the scene before it (None:
