@@ -101,8 +101,10 @@ def test_contact_while_lowering_is_reported_and_the_push_never_starts() -> None:
         out = rig.push.call(request(), timeout_s=20.0)
         assert out.status is PushStatus.CONTACT, out.reason
         assert out.stage == "lower"
-        # planned again from other sides (the retry policy's tries), which met it too
-        assert out.reason.count("contact during lower") == 3 and out.tries == 3
+        # planned again from other sides (the retry policy's tries), which met it too: the
+        # reason is said once and the other two counted
+        assert out.reason.count("contact during lower") == 1 and out.tries == 3
+        assert "(and 2 more like it)" in out.reason
         assert out.wrench is not None and out.wrench.force_magnitude_N > 8.0
         assert out.wrench.force_magnitude_N < 30.0
         assert not any(
