@@ -34,6 +34,7 @@ __all__ = [
     "partly_understood",
     "parts_of",
     "placed_apart",
+    "placed_with_a_yes",
     "ref_key",
     "restated_count",
     "said_of_it",
@@ -186,6 +187,23 @@ def relates_to_it(p: Parts, act: DialogAct, R: DialogAct | None) -> bool:
         and said_of_it(p) is None  # "it is two objects, stacked": a count said of it
         and act.nobjects in (None, 2)
         and (p.of_it or act.object is None or same_object(act.object, asked))
+    )
+
+
+def placed_with_a_yes(p: Parts, act: DialogAct, R: DialogAct | None) -> bool:
+    """Whether ``act``, a split built from a relation alone, is said after a yes to the scene
+    check ``R`` ("yes, the blue one is in front of it"): the relation places objects the
+    person has just called right, with no count and no split word, so nothing is to split."""
+    return (
+        R is not None
+        and R.kind == ActKind.CHECK_SCENE
+        and p.feedback == "Yes"
+        and act.kind == ActKind.ASSERT_RESEGMENT
+        and act.relation is not None
+        and p.action is None
+        and p.count is None
+        and p.number in (None, 1)
+        and not p.denied
     )
 
 

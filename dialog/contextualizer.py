@@ -32,6 +32,7 @@ from dialog.answer_parts import (
     partly_understood,
     parts_of,
     placed_apart,
+    placed_with_a_yes,
     ref_key,
     relates_to_it,
     relation_of_it,
@@ -256,6 +257,8 @@ class Contextualizer:
             # "no, they're stacked", "no, the blue one is in front of it" to "should I split
             # X?": the no denies the split, the relation describes X among its neighbours
             return DialogAct(ActKind.NEG_FEEDBACK)
+        if act is not None and placed_with_a_yes(p, act, R):
+            return DialogAct(ActKind.CONFIRM_SCENE)  # the yes, the relation a description
         if p.fine:
             return self._with_fine(act, p)
         if act is not None and act.kind == ActKind.ASSERT_RESEGMENT and p.denied:

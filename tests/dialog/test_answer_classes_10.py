@@ -85,3 +85,30 @@ def test_to_a_relation_question_a_no_with_another_relation_is_that_relation(
 ) -> None:
     got = _act("rel_top", text)
     assert got is not None and got[0] == "AssertResegment" and got[1]["relation"] == relation
+
+
+@pytest.mark.parametrize("ctx", ["check", "count2"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "yes, the blue one is in front of it",
+        "right, the blue one is in front",
+        "yes, the red one is next to it",
+        "yes, the green one sits on top of it",
+    ],
+)
+def test_a_yes_with_a_relation_to_a_scene_check_confirms(ctx: str, text: str) -> None:
+    # a blind tester's "yes, the blue one is in front of it" split the blue segment (3 times)
+    assert _act(ctx, text) == ("ConfirmScene", {})
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "yes, the blue one is two objects, one in front of the other",
+        "the blue one is in front of it",
+    ],
+)
+def test_a_split_said_with_a_relation_to_a_scene_check_stays_a_split(text: str) -> None:
+    got = _act("check", text)
+    assert got is not None and got[0] == "AssertResegment"
