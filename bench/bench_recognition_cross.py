@@ -6,7 +6,7 @@ replayed up to the second push) and looks for it in its own Table I frames (true
 eval's rule) and in the Table I frames of every *other* scene of the dump that holds no object
 of the same model (false positives: anything found there is one), so a few twin scenes give
 many false-positive tests. The scenes' models are read back from ``sim.random_scenes`` with the
-seeds in the stems (``random-4-seed43400``), so ``--models`` and ``--objects`` must be the eval's.
+seeds in the stems (``random-M-seedK``), so ``--models`` and ``--objects`` must be the eval's.
 With ``--render N --seed K`` it first renders N more random scenes (seeds K…, the same models,
 no pushes: the twin reset and one frame from Table I's camera) as further false-positive frames.
 

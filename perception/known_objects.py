@@ -77,6 +77,13 @@ class PairSeen:
     direction: np.ndarray | None
 
 
+def _segment_of(labels: np.ndarray, own: np.ndarray, k: int) -> int | None:
+    """The segment holding most of known object ``k``'s points (``own`` == k + 1, per point);
+    None when none of them is in a segment."""
+    held = labels[(own == k + 1) & (labels > 0)]
+    return int(np.bincount(held).argmax()) if len(held) else None
+
+
 def moved_with(
     seg: Segmentation, known: list[np.ndarray], motions: Sequence[MotionEvidence | None]
 ) -> list[PairSeen]:
@@ -99,10 +106,10 @@ def moved_with(
     present = [k for k in range(len(known)) if (own == k + 1).any()]
     out: list[PairSeen] = []
     for k, ev in enumerate(list(motions)[: len(known)]):
-        held = labels[(own == k + 1) & (labels > 0)]
-        if ev is None or not len(held):
+        sid = _segment_of(labels, own, k)
+        if ev is None or sid is None:
             continue
-        in_mine = labels == int(np.bincount(held).argmax())
+        in_mine = labels == sid
         mine = pts[in_mine]
         match = MotionMatch(ev, mine)
         direction = motion_direction(ev, mine)
@@ -213,9 +220,8 @@ def merge_known(
     for group in groups:
         sids = []
         for k in group:
-            held = labels[(own == k + 1) & (labels > 0)]
-            if len(held):
-                sids.append(int(np.bincount(held).argmax()))
+            if (sid := _segment_of(labels, own, k)) is not None:
+                sids.append(sid)
         for sid in sids[1:]:
             out[labels == sid] = sids[0]
     if np.array_equal(out, labels):
@@ -278,11 +284,11 @@ def extend_known(
     own = known_owners(seg.cloud, known)
     objects: list[tuple[int, int, np.ndarray]] = []  # (known index, its segment, new per point)
     for k, m in enumerate(masks):
-        held = labels[(own == k + 1) & (labels > 0)]
-        if m is None or not len(held):
+        sid = _segment_of(labels, own, k)
+        if m is None or sid is None:
             continue
         new = np.asarray(m, dtype=bool).ravel()[seg.cloud.pixel_index]
-        objects.append((k, int(np.bincount(held).argmax()), new))
+        objects.append((k, sid, new))
     taken = {sid for _, sid, _ in objects} | set(np.unique(labels[own > 0]).tolist())
     out = labels.copy()
     extended: list[int] = []
@@ -369,14 +375,13 @@ def absorb_on_footprint(
     more = list(extra)
     objects: list[tuple[int, int, cKDTree, float, np.ndarray]] = []
     for k in range(len(known)):
-        held = labels[(own == k + 1) & (labels > 0)]
-        if not len(held):
+        sid = _segment_of(labels, own, k)
+        if sid is None:
             continue
         mine = pts[own == k + 1]
         if k < len(more) and more[k] is not None and len(more[k]):  # type: ignore[arg-type]
             mine = np.concatenate([mine, np.asarray(more[k], np.float64).reshape(-1, 3)])
         top = float(np.max(mine @ up + d0))
-        sid = int(np.bincount(held).argmax())
         objects.append((k, sid, cKDTree(mine @ R[:2].T), top, mine))
     taken = set(np.unique(labels[own > 0]).tolist())
     out = labels.copy()

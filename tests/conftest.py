@@ -1,4 +1,4 @@
-"""Shared fixtures: loopback zenoh sessions, the data folder."""
+"""Shared fixtures: loopback zenoh sessions, the data folder, a clean py_trees blackboard."""
 
 from __future__ import annotations
 
@@ -34,3 +34,13 @@ def sessions() -> Iterator[list]:  # type: ignore[type-arg]
     yield group
     for s in group:
         s.close()
+
+
+@pytest.fixture
+def clean_blackboard() -> Iterator[None]:
+    """py_trees' blackboard emptied before and after the test (it is process-wide)."""
+    import py_trees
+
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()

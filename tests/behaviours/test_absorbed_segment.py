@@ -4,8 +4,6 @@ object's verified pixels are under half of it, not split."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import py_trees
 import pytest
@@ -18,12 +16,7 @@ from behaviours.config import AppConfig
 from bus.perception_msgs import PushTrackPhase, PushTrackReply
 from hw.fakes import synthetic_frame
 
-
-@pytest.fixture(autouse=True)
-def _clean_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
+pytestmark = pytest.mark.usefixtures("clean_blackboard")
 
 
 #: The pushed cube's segment (1: its verified face and its other colours), a box (2).

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import py_trees
 import pytest
@@ -13,12 +11,7 @@ from behaviours import blackboard as bbk
 from behaviours import steps
 from hw.fakes import synthetic_frame
 
-
-@pytest.fixture(autouse=True)
-def _clean_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
+pytestmark = pytest.mark.usefixtures("clean_blackboard")
 
 
 def _labels(*regions: tuple[int, int]) -> np.ndarray:

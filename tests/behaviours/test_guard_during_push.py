@@ -10,13 +10,11 @@ import dataclasses
 import re
 import threading
 import time
-from collections.abc import Iterator
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import py_trees
 import pytest
 
 from behaviours.commands.explore import exit_status
@@ -29,19 +27,12 @@ from bus.node import NodeHandle, Publisher
 from bus.session import open_loopback_group
 from manipulation.service import ManipulationServiceConfig, run_manipulation_service
 
-pytestmark = [pytest.mark.sim, pytest.mark.slow]
+pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.usefixtures("clean_blackboard")]
 
 HERE = Path(__file__).parent
 STAGES = ("approach", "lower", "push", "lift", "retreat")
 CRAWL_MPS = 0.01  # the n-th move's speed: seconds of motion for the trip to land in
 SPOOFED_N = 120.0
-
-
-@pytest.fixture(autouse=True)
-def _clean_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def _trip_during_move(tmp_path: Path, n: int) -> dict[str, Any]:

@@ -4,8 +4,6 @@ service says a push in another direction confirmed it (``joined_sessions``)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import py_trees
 import pytest
@@ -19,12 +17,7 @@ from behaviours.steps.decide import uncertain
 from bus.perception_msgs import PushTrackPhase, PushTrackReply
 from hw.fakes import synthetic_frame
 
-
-@pytest.fixture(autouse=True)
-def _clean_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
+pytestmark = pytest.mark.usefixtures("clean_blackboard")
 
 
 #: The pushed mug's segment (1: its verified piece and the piece that moved with it), a box (2).

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import py_trees
 import pytest
 from bh_fakes import FakeWorld, publish_wrench
 
@@ -36,12 +35,7 @@ from bus.perception_msgs import (
 )
 from bus.session import BusConfig, free_loopback_endpoint, open_session
 
-
-@pytest.fixture(autouse=True)
-def _clean_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
+pytestmark = pytest.mark.usefixtures("clean_blackboard")
 
 
 class Bus:

@@ -3,7 +3,6 @@ for either, and split when the push that verified one of them lands it there."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -18,12 +17,7 @@ from behaviours.config import AppConfig
 from bus.perception_msgs import PushTrackPhase, PushTrackReply
 from hw.fakes import synthetic_frame
 
-
-@pytest.fixture(autouse=True)
-def _clean_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
+pytestmark = pytest.mark.usefixtures("clean_blackboard")
 
 
 #: One segment (1) over columns 5…40 of rows 10…30, another (2) over columns 45…60.

@@ -1,13 +1,19 @@
-"""Small scenes and a fake re-segmentation for the dialog tests."""
+"""Small scenes, a fake re-segmentation, and short dialog drivers for the dialog tests."""
 
 from __future__ import annotations
 
+import functools
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from bus.acts import Relation
+from bus.acts import DialogAct, ObjectRef, Relation
 from perception.analysis import relation_axes
 from perception.segment import make_segmentation
 from perception.types import SceneCloud, Segmentation
+
+if TYPE_CHECKING:
+    from dialog.interpreter import Interpreter
 
 RGB = {
     "green": (0.1, 0.7, 0.1),
@@ -72,3 +78,42 @@ class FakeOps:
 
     def add(self, seg: Segmentation, n_total: int) -> Segmentation:
         return seg
+
+
+@functools.cache
+def _interpreter() -> Interpreter:
+    from dialog.interpreter import Interpreter
+
+    return Interpreter()
+
+
+def act_after(robot: DialogAct, text: str) -> tuple[str, dict[str, object]] | None:
+    """The contextualized act (kind, arguments) of ``text`` said after the robot's ``robot``
+    (8 segments in the scene); None when not understood."""
+    from dialog.contextualizer import Contextualizer
+    from dialog.grammar import tokenize
+
+    c = Contextualizer()
+    c.robot_said(robot, 8, 8, 8)
+    act = c.contextualize(_interpreter().interpret(tokenize(text)), text)
+    return (act.kind.value, act.args()) if act is not None else None
+
+
+def session_turns(
+    scene: list[ObjectRef], question: DialogAct, answers: list[str]
+) -> list[tuple[list[str], list[DialogAct]]]:
+    """(what the robot said, what went to the analysis) after each of ``answers``, in a dialog
+    session that named the segments ``scene`` and asked ``question``."""
+    from bus.acts import ActKind
+    from dialog.session import DialogSession
+
+    s = DialogSession()
+    for u in s.from_analysis([DialogAct(ActKind.SCENE, objects=scene), question]):
+        s.delivered(u)
+    out = []
+    for a in answers:
+        t = s.hear_text(a)
+        for u in t.utterances:
+            s.delivered(u)
+        out.append(([u.text for u in t.utterances], t.to_analysis))
+    return out

@@ -4,20 +4,12 @@ class: nine answers of this kind split a segment the person had said no to)."""
 from __future__ import annotations
 
 import pytest
+from dialog_helpers import act_after
 from dialog_paraphrases import CONTEXTS
-
-from dialog.contextualizer import Contextualizer
-from dialog.grammar import tokenize
-from dialog.interpreter import Interpreter
-
-INTERP = Interpreter()
 
 
 def _act(ctx: str, text: str) -> tuple[str, dict[str, object]] | None:
-    c = Contextualizer()
-    c.robot_said(CONTEXTS[ctx], 8, 8, 8)
-    act = c.contextualize(INTERP.interpret(tokenize(text)), text)
-    return (act.kind.value, act.args()) if act is not None else None
+    return act_after(CONTEXTS[ctx], text)
 
 
 @pytest.mark.parametrize(

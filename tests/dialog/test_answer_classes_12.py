@@ -5,26 +5,18 @@ stacking said as an answer, and a "no" that keeps what follows it."""
 from __future__ import annotations
 
 import pytest
-from dialog_helpers import FakeOps, fake_segmentation
+from dialog_helpers import FakeOps, act_after, fake_segmentation, session_turns
 from dialog_paraphrases import CONTEXTS
 
 from bus.acts import ActKind, DialogAct
-from dialog.contextualizer import Contextualizer
-from dialog.grammar import tokenize
-from dialog.interpreter import Interpreter
 from dialog.runner import ScriptChannel, converse
 from dialog.session import DialogSession
 from perception.analysis import SceneAnalysis
 from perception.attributes import distinguishing_refs
 
-INTERP = Interpreter()
-
 
 def _act(ctx: str, text: str) -> tuple[str, dict[str, object]] | None:
-    c = Contextualizer()
-    c.robot_said(CONTEXTS[ctx], 8, 8, 8)
-    act = c.contextualize(INTERP.interpret(tokenize(text)), text)
-    return (act.kind.value, act.args()) if act is not None else None
+    return act_after(CONTEXTS[ctx], text)
 
 
 def _analysis(colors: list[str]) -> SceneAnalysis:
@@ -82,17 +74,8 @@ ASK_BLUES = (
 def _talk(answers: list[str]) -> list[tuple[list[str], list[DialogAct]]]:
     """(what the robot said, what went to the analysis) after each answer to "I think there
     are four objects." in :data:`BLUES`."""
-    s = DialogSession()
-    opening = [DialogAct(ActKind.SCENE, objects=distinguishing_refs(BLUES))]
-    for u in s.from_analysis([*opening, DialogAct(ActKind.CHECK_SCENE, nobjects=4)]):
-        s.delivered(u)
-    out = []
-    for a in answers:
-        t = s.hear_text(a)
-        for u in t.utterances:
-            s.delivered(u)
-        out.append(([u.text for u in t.utterances], t.to_analysis))
-    return out
+    check = DialogAct(ActKind.CHECK_SCENE, nobjects=4)
+    return session_turns(distinguishing_refs(BLUES), check, answers)
 
 
 def _ids(acts: list[DialogAct]) -> list[tuple[str, list[int | None]]]:

@@ -30,6 +30,7 @@ from blind_paraphrases import (
     scene,
 )
 from blind_scoring import matches
+from dialog_helpers import session_turns
 from dialog_paraphrases import CONTEXTS
 
 from bus.acts import ActKind, DialogAct, ObjectRef, Relation
@@ -261,17 +262,7 @@ THREE = [
 
 def _turns(question: DialogAct, answers: list[str]) -> list[tuple[list[str], list[DialogAct]]]:
     """(what the robot said, what went to the analysis) after each answer."""
-    s = DialogSession()
-    acts = [DialogAct(ActKind.SCENE, objects=distinguishing_refs(THREE)), question]
-    for u in s.from_analysis(acts):
-        s.delivered(u)
-    out = []
-    for a in answers:
-        t = s.hear_text(a)
-        for u in t.utterances:
-            s.delivered(u)
-        out.append(([u.text for u in t.utterances], t.to_analysis))
-    return out
+    return session_turns(distinguishing_refs(THREE), question, answers)
 
 
 # every segment it may be is named (#33, round 12 e: the robot listed none of three)

@@ -299,7 +299,7 @@ def test_table_one_scenes_turn_the_object_to_the_view_it_was_learned_from() -> N
         scene.objects[1].yaw_deg
     )
     # a learned yaw of 270.4 (the scene's and the pushes' turn) plus the quarter turn is 360.4,
-    # which a scene refuses (eval push stopped on seed 43001): the same view, wrapped
+    # which a scene refuses: the same view, wrapped into [-180, 180)
     late = table_one_scenes(scene, 1, yaw_deg=270.4)
     assert late["different_view"].objects[1].yaw_deg == pytest.approx(0.4)
     assert late["similar_view"].objects[1].yaw_deg == pytest.approx(-89.6)
@@ -381,7 +381,7 @@ def test_objects_out_of_reach_are_no_pushed_objects_and_are_listed() -> None:
     refused = rows.objects[1].per_push[1]
     refused.out_of_reach, refused.status = True, "refused: beyond reach"
     out = summarise(rows, 2, 0.0, free_running=False).to_json()
-    # the second push of object 2 was refused: it is not scored as one (it was, as 0.8)
+    # the second push of the second object was refused: it is not scored as a push
     assert [p["segmentation_ratio"] for p in out["per_push"]] == pytest.approx([0.7, 0.6])
     assert [p["n"] for p in out["per_push"]] == [2, 1]
     assert out["per_push"][0]["false_positive_rate"] == pytest.approx(0.07)
